@@ -1,0 +1,147 @@
+# eigcal: plain Makefile. `make` builds the libraries and tools into build/.
+# Targets: all test sanitize bench demo cross firmware check-core install uninstall clean deps
+
+VERSION   := 0.1.0
+SOVERSION := 0
+PREFIX    ?= /usr/local
+DESTDIR   ?=
+LIBDIR    ?= $(PREFIX)/lib
+INCDIR    ?= $(PREFIX)/include
+BINDIR    ?= $(PREFIX)/bin
+
+CC       ?= cc
+OPT      ?= -O2 -g
+WARN     := -std=c99 -pedantic -Wall -Wextra -Wshadow -Wstrict-prototypes \
+            -Wmissing-prototypes -Wdouble-promotion -Werror
+CPPFLAGS += -Iinclude -Isrc -D_POSIX_C_SOURCE=200809L
+CFLAGS   += $(OPT) $(WARN) $(EXTRA_CFLAGS)
+LDFLAGS  += $(EXTRA_LDFLAGS)
+B        := build$(BUILD_SUFFIX)
+
+HOST_LIBS := -lpng -ljansson -lcairo -ljpeg -lm
+TEST_LIBS := -lcmocka -llapacke -llapack -lm
+BENCH_LIBS:= -llapacke -llapack -lgsl -lgslcblas -lm
+
+CORE_SRC  := $(sort $(wildcard src/core/*.c))
+HOST_SRC  := $(sort $(wildcard src/host/*.c))
+TOOL_SRC  := $(sort $(wildcard tools/eigcal-*.c))
+TEST_SRC  := $(sort $(wildcard tests/test_*.c))
+TSUP_SRC  := $(sort $(wildcard tests/support/*.c))
+BENCH_SRC := $(sort $(wildcard bench/bench_*.c))
+
+CORE_OBJ  := $(CORE_SRC:%.c=$(B)/obj/%.o)
+PIC_OBJ   := $(CORE_SRC:%.c=$(B)/pic/%.o)
+HOST_OBJ  := $(HOST_SRC:%.c=$(B)/obj/%.o)
+TSUP_OBJ  := $(TSUP_SRC:%.c=$(B)/obj/%.o)
+TOOLS     := $(TOOL_SRC:tools/%.c=$(B)/bin/%)
+TESTS     := $(TEST_SRC:tests/%.c=$(B)/tests/%)
+BENCHES   := $(BENCH_SRC:bench/%.c=$(B)/bench/%)
+
+LIBA      := $(B)/lib/libeigcal.a
+LIBSO     := $(B)/lib/libeigcal.so.$(VERSION)
+LIBHOST   := $(B)/lib/libeigcal-host.a
+DEPS      := $(B)/.deps-ok
+
+.PHONY: all test sanitize bench demo cross firmware check-core install uninstall clean deps
+all: $(LIBA) $(LIBSO) $(B)/eigcal.pc $(TOOLS)
+
+deps: $(DEPS)
+$(DEPS): scripts/deps.sh
+	@mkdir -p $(@D)
+	@sh scripts/deps.sh
+	@touch $@
+
+$(B)/obj/%.o: %.c | $(DEPS)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -MMD -MP -c $< -o $@
+$(B)/pic/%.o: %.c | $(DEPS)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -MMD -MP -c $< -o $@
+
+$(LIBA): $(CORE_OBJ)
+	@mkdir -p $(@D)
+	rm -f $@ && ar rcs $@ $^
+$(LIBSO): $(PIC_OBJ)
+	@mkdir -p $(@D)
+	$(CC) -shared -Wl,-soname,libeigcal.so.$(SOVERSION) -o $@ $^ -lm
+	ln -sf libeigcal.so.$(VERSION) $(B)/lib/libeigcal.so.$(SOVERSION)
+	ln -sf libeigcal.so.$(SOVERSION) $(B)/lib/libeigcal.so
+$(LIBHOST): $(HOST_OBJ)
+	@mkdir -p $(@D)
+	rm -f $@ && ar rcs $@ $^
+
+$(B)/eigcal.pc: Makefile
+	@mkdir -p $(@D)
+	printf 'prefix=%s\nlibdir=%s\nincludedir=%s\n\nName: eigcal\nDescription: %s\nVersion: %s\nLibs: -L$${libdir} -leigcal -lm\nCflags: -I$${includedir}\n' \
+	  '$(PREFIX)' '$(LIBDIR)' '$(INCDIR)' 'Fisheye calibration by eigenvalue minimization (core)' '$(VERSION)' > $@
+
+$(B)/bin/%: $(B)/obj/tools/%.o $(LIBHOST) $(LIBA)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -o $@ $< $(LIBHOST) $(LIBA) $(HOST_LIBS) $(LDFLAGS)
+
+$(B)/tests/%: $(B)/obj/tests/%.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -o $@ $< $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
+
+$(B)/bench/%: $(B)/obj/bench/%.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -o $@ $< $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(BENCH_LIBS) $(LDFLAGS)
+
+# The whole suite: CMocka binaries, then the end-to-end tool runs in tests/e2e/.
+test: all $(TESTS)
+	@sh scripts/run-tests.sh $(B)
+
+# The suite under AddressSanitizer and UndefinedBehaviorSanitizer, in build-sanitize/.
+sanitize:
+	$(MAKE) BUILD_SUFFIX=-sanitize OPT='-O1 -g -fno-omit-frame-pointer' \
+	  EXTRA_CFLAGS='-fsanitize=address,undefined -fno-sanitize-recover=all' \
+	  EXTRA_LDFLAGS='-fsanitize=address,undefined' EIGCAL_QUICK=1 test
+
+bench: all $(BENCHES)
+	@for b in $(BENCHES); do ./$$b || exit 1; done
+
+demo: all
+	@sh scripts/demo.sh $(B)
+
+# The core alone, cross-compiled for Cortex-M7 and Cortex-M4, with its size.
+CROSS_CC ?= arm-none-eabi-gcc
+CROSS_FLAGS := -std=c99 -pedantic -Wall -Wextra -Wshadow -Wstrict-prototypes \
+  -Wmissing-prototypes -Wdouble-promotion -Werror -Os -ffunction-sections -fdata-sections -Iinclude -Isrc
+cross:
+	@mkdir -p $(B)/cross/m7 $(B)/cross/m4
+	@for f in $(CORE_SRC); do \
+	  $(CROSS_CC) $(CROSS_FLAGS) -mthumb -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard -c $$f -o $(B)/cross/m7/$$(basename $$f .c).o || exit 1; \
+	  $(CROSS_CC) $(CROSS_FLAGS) -mthumb -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -c $$f -o $(B)/cross/m4/$$(basename $$f .c).o || exit 1; \
+	done
+	@arm-none-eabi-ar rcs $(B)/cross/libeigcal-m7.a $(B)/cross/m7/*.o
+	@arm-none-eabi-ar rcs $(B)/cross/libeigcal-m4.a $(B)/cross/m4/*.o
+	@echo "core for Cortex-M7 (fpv5-d16, -Os):"; arm-none-eabi-size -t $(B)/cross/libeigcal-m7.a | tail -n 1
+	@echo "core for Cortex-M4 (fpv4-sp-d16, -Os):"; arm-none-eabi-size -t $(B)/cross/libeigcal-m4.a | tail -n 1
+
+# Prove with nm that the core calls no allocator, stdio, exit or errno.
+check-core: $(LIBA)
+	@sh scripts/check-core.sh $(LIBA)
+
+firmware: cross
+	@if [ -f firmware_examples/Makefile ]; then $(MAKE) -C firmware_examples; fi
+
+install: all
+	install -d $(DESTDIR)$(LIBDIR) $(DESTDIR)$(LIBDIR)/pkgconfig $(DESTDIR)$(INCDIR)/eigcal $(DESTDIR)$(BINDIR)
+	install -m 644 $(LIBA) $(DESTDIR)$(LIBDIR)/
+	install -m 755 $(LIBSO) $(DESTDIR)$(LIBDIR)/
+	ln -sf libeigcal.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libeigcal.so.$(SOVERSION)
+	ln -sf libeigcal.so.$(SOVERSION) $(DESTDIR)$(LIBDIR)/libeigcal.so
+	install -m 644 include/eigcal/*.h $(DESTDIR)$(INCDIR)/eigcal/
+	install -m 644 $(B)/eigcal.pc $(DESTDIR)$(LIBDIR)/pkgconfig/
+	install -m 755 $(TOOLS) $(DESTDIR)$(BINDIR)/
+
+uninstall:
+	rm -f $(DESTDIR)$(LIBDIR)/libeigcal.* $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal.pc
+	rm -rf $(DESTDIR)$(INCDIR)/eigcal
+	rm -f $(addprefix $(DESTDIR)$(BINDIR)/,$(notdir $(TOOLS)))
+
+clean:
+	rm -rf build build-sanitize
+
+.SECONDARY:
+-include $(shell find $(B) -name '*.d' 2>/dev/null)
