@@ -13,7 +13,7 @@ CC       ?= cc
 OPT      ?= -O2 -g
 WARN     := -std=c99 -pedantic -Wall -Wextra -Wshadow -Wstrict-prototypes \
             -Wmissing-prototypes -Wdouble-promotion -Werror
-CPPFLAGS += -Iinclude -Isrc -D_POSIX_C_SOURCE=200809L
+CPPFLAGS += -Iinclude -Isrc -Itests/support -I/usr/include/cairo -D_POSIX_C_SOURCE=200809L
 CFLAGS   += $(OPT) $(WARN) $(EXTRA_CFLAGS)
 LDFLAGS  += $(EXTRA_LDFLAGS)
 B        := build$(BUILD_SUFFIX)
@@ -28,6 +28,11 @@ TOOL_SRC  := $(sort $(wildcard tools/eigcal-*.c))
 TEST_SRC  := $(sort $(wildcard tests/test_*.c))
 TSUP_SRC  := $(sort $(wildcard tests/support/*.c))
 BENCH_SRC := $(sort $(wildcard bench/bench_*.c))
+SHIM_SRC  := $(sort $(wildcard tests/shim/*.c))
+SHIMS     := $(SHIM_SRC:tests/shim/%.c=$(B)/tests/lib%.so)
+# C++ benchmarks against OpenCV (bench/bench_*.cpp): built only when opencv4 is installed.
+BENCHXX_SRC := $(if $(shell pkg-config --exists opencv4 2>/dev/null && echo y),$(sort $(wildcard bench/bench_*.cpp)))
+BENCHXX   := $(BENCHXX_SRC:bench/%.cpp=$(B)/bench/%)
 
 CORE_OBJ  := $(CORE_SRC:%.c=$(B)/obj/%.o)
 PIC_OBJ   := $(CORE_SRC:%.c=$(B)/pic/%.o)
@@ -35,7 +40,7 @@ HOST_OBJ  := $(HOST_SRC:%.c=$(B)/obj/%.o)
 TSUP_OBJ  := $(TSUP_SRC:%.c=$(B)/obj/%.o)
 TOOLS     := $(TOOL_SRC:tools/%.c=$(B)/bin/%)
 TESTS     := $(TEST_SRC:tests/%.c=$(B)/tests/%)
-BENCHES   := $(BENCH_SRC:bench/%.c=$(B)/bench/%)
+BENCHES   := $(BENCH_SRC:bench/%.c=$(B)/bench/%) $(BENCHXX)
 
 LIBA      := $(B)/lib/libeigcal.a
 LIBSO     := $(B)/lib/libeigcal.so.$(VERSION)
@@ -87,8 +92,17 @@ $(B)/bench/%: $(B)/obj/bench/%.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -o $@ $< $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(BENCH_LIBS) $(LDFLAGS)
 
+# LD_PRELOAD shims that fake hardware at the system-call boundary (tests/shim/*.c).
+$(B)/tests/lib%.so: tests/shim/%.c $(PIC_OBJ) | $(DEPS)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -fPIC -shared -o $@ $< $(PIC_OBJ) -ldl -lm
+
+$(B)/bench/%: bench/%.cpp $(LIBHOST) $(LIBA)
+	@mkdir -p $(@D)
+	$(CXX) -O2 -g -Iinclude -Isrc $$(pkg-config --cflags opencv4) -o $@ $< $(LIBHOST) $(LIBA) $$(pkg-config --libs opencv4) $(HOST_LIBS)
+
 # The whole suite: CMocka binaries, then the end-to-end tool runs in tests/e2e/.
-test: all $(TESTS)
+test: all $(TESTS) $(SHIMS)
 	@sh scripts/run-tests.sh $(B)
 
 # The suite under AddressSanitizer and UndefinedBehaviorSanitizer, in build-sanitize/.

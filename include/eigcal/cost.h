@@ -46,7 +46,14 @@ enum eigcal_constraint {
     EIGCAL_USE_COLLINEAR = 1,
     EIGCAL_USE_PARALLEL = 2,
     EIGCAL_USE_ORTHO = 4,
-    EIGCAL_USE_ALL = 7
+    EIGCAL_USE_ALL = 7,
+    /* Not a constraint but a variant of J1: each ray's term is weighted by the pixel
+     * weight of eigcal_model_ray_weight, so that J1 sums squared pixel distances instead
+     * of squared angles. The paper's plain eq. (15) lets the noise part of J1 shrink as
+     * the rays spread (larger f), which biases f upwards by a fixed fraction however many
+     * points there are (measured: +0.35% at 0.3 px noise); the weighted form keeps the
+     * noise part near its constant expectation. eigcal_lm_options_default() sets it. */
+    EIGCAL_USE_PIXEL_WEIGHTS = 8
 };
 
 /* Doubles of workspace eigcal_cost_eval needs for P parameters and nlines lines (groups
@@ -66,8 +73,9 @@ int eigcal_lines_check(const struct eigcal_lines *L);
  * row-major, optional): of the weighted sum; the Hessian needs the gradient's work, so
  * asking for hess without grad is allowed but costs the same.
  * Returns EIGCAL_OK, EIGCAL_EDOMAIN when a point falls outside the model's valid branch,
- * EIGCAL_ENONFINITE, EIGCAL_ENOMEM when work_len is too small, EIGCAL_EDATA when a group
- * used by the parallel term has fewer than 2 lines. */
+ * EIGCAL_ENONFINITE, EIGCAL_ENOMEM when work_len is too small, EIGCAL_EDATA when a line's
+ * rays are degenerate (all points on one ray). Groups with fewer than 2 lines (or whose
+ * lines coincide) have no direction and are left out of J2 and J3. */
 int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
                      const double gamma[3], double j[3], double *total, double *grad,
                      double *hess, double *work, size_t work_len);

@@ -115,9 +115,25 @@ int eigcal_model_limits(const struct eigcal_model *m, double *theta_max, double 
  * EIGCAL_EDOMAIN otherwise. */
 int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac);
 
+/* The same for many angles of one model: r_max from eigcal_model_limits (called once)
+ * bounds the search, so no branch scan is repeated. Use this (and the _bounded projection
+ * below) in loops over pixels or points. */
+int eigcal_model_radius_bounded(const struct eigcal_model *m, double theta, double r_max, double *r);
+
+/* The pixel weight of image point (x, y): w = 2 / (|dm/dx|^2 + |dm/dy|^2), the inverse of
+ * the mean squared angle a ray turns per pixel, so that w (n . m)^2 is the squared distance
+ * in pixels of the point from the image of the plane with normal n (exact for a conformal
+ * lens such as the stereographic one, where the stretch is the same in every direction).
+ * dw (P, optional) receives dw/dc_j analytically. Errors as for eigcal_model_ray. */
+int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, double *w, double *dw);
+
 /* The image point of a direction X (any length > 0; need not be in front of the camera).
  * EIGCAL_EDOMAIN when its theta lies beyond the valid branch. */
 int eigcal_model_project(const struct eigcal_model *m, const double X[3], double *x, double *y);
+
+/* eigcal_model_project with the branch end r_max already known (eigcal_model_limits). */
+int eigcal_model_project_bounded(const struct eigcal_model *m, const double X[3], double r_max,
+                                 double *x, double *y);
 
 /* d r / d c_j at a fixed theta for j = 0..P-1 (zero for u0, v0): the sensitivity of the
  * r(theta) curve, used for its uncertainty. */

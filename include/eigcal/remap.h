@@ -1,0 +1,202 @@
+/*
+ * eigcal/remap.h: remap tables for a view and the integer runtime remap.
+ *
+ * A remap table stores, for every output pixel of a view (eigcal/view.h), the fisheye image
+ * point to sample, in one of five encodings (docs/remap-formats.md has the bit layouts):
+ *
+ *   EIGCAL_REMAP_FLOAT   float (x, y) pairs, one per output pixel (OpenCV CV_32FC2): exact.
+ *   EIGCAL_REMAP_OPENCV  OpenCV's fixed-point layout, usable by cv::remap as it is:
+ *                        map   int16 (x, y) pairs per pixel, the integer parts (CV_16SC2),
+ *                        frac  uint16 per pixel, (fy << 5) | fx, 5-bit fractions (CV_16UC1,
+ *                              INTER_BITS = 5), so source = (x + fx/32, y + fy/32).
+ *   EIGCAL_REMAP_MESH    int32 (x, y) node pairs in Q.EIGCAL_MESH_FRAC_BITS, one node every
+ *                        2^m output pixels in x and y (node (i, j) at output (i 2^m, j 2^m));
+ *                        the runtime interpolates between nodes: the memory saver for ECUs.
+ *   EIGCAL_REMAP_TI_LDC  TI LDC mesh: int16 (dx, dy) offsets in S16Q3 (1/8 px) from the
+ *                        output pixel to the source point, one entry every 2^m px, rows padded
+ *                        to 16 bytes.
+ *   EIGCAL_REMAP_DW100   NXP i.MX8MP DW100 vertex map: one uint32 per vertex of 16x16 px
+ *                        blocks, x in bits 0-15, y in bits 16-31, each unsigned UQ12.4.
+ *
+ * Output pixels whose ray is invalid (eigcal_view_source) are flagged in a separate valid
+ * mask: one bit per output pixel, bit (x & 7) of byte y * EIGCAL_MASK_STRIDE(width) + x / 8,
+ * 1 = valid. The dense formats also store (-1, -1) at invalid pixels, so cv::remap with
+ * BORDER_CONSTANT fills them even without the mask. The mesh formats store, at nodes whose
+ * ray is invalid, a continuous extension of the map (the ray's theta clipped to the limit),
+ * so that interpolation next to the edge stays smooth; their validity is the mask's.
+ *
+ * Building: eigcal_remap_layout gives the sizes, the caller provides the buffers,
+ * eigcal_remap_build fills them from the model and view; eigcal_remap_lookup decodes one
+ * output pixel the way the runtime (or the hardware) does, and eigcal_remap_measure
+ * compares a table with the exact map.
+ *
+ *   struct eigcal_remap_table t;
+ *   eigcal_remap_layout(&t, EIGCAL_REMAP_MESH, 1280, 800, 4);        t.map_bytes etc.
+ *   static int32_t nodes[EIGCAL_MESH_NODES(1280, 800, 4) * 2];
+ *   static uint8_t mask[EIGCAL_MASK_BYTES(1280, 800)];
+ *   eigcal_remap_build(&t, &model, &view, &bounds, nodes, NULL, mask);
+ *   ...per frame, per tile of 64x16 output pixels at (x0, y0):
+ *   struct eigcal_image8 src = { 1280, 800, 1, 1280, frame };
+ *   struct eigcal_image8 dst = { 64, 16, 1, 64, tile };
+ *   eigcal_remap_u8(&t, &src, &dst, x0, y0, EIGCAL_PLANE_FULL, 0);
+ *
+ * The runtime (eigcal_remap_u8) uses integer arithmetic only, so one input gives the same
+ * bytes on every target; it works on any rectangle of the output (rows or tiles), giving
+ * the same bytes for each pixel whatever the tiling. Nothing here allocates or prints.
+ */
+#ifndef EIGCAL_REMAP_H
+#define EIGCAL_REMAP_H
+
+#include <stddef.h>
+#include <stdint.h>
+#include "eigcal/model.h"
+#include "eigcal/status.h"
+#include "eigcal/view.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+enum eigcal_remap_format {
+    EIGCAL_REMAP_FLOAT = 0,
+    EIGCAL_REMAP_OPENCV = 1,
+    EIGCAL_REMAP_MESH = 2,
+    EIGCAL_REMAP_TI_LDC = 3,
+    EIGCAL_REMAP_DW100 = 4,
+    EIGCAL_REMAP_FORMAT_COUNT = 5
+};
+
+#define EIGCAL_OPENCV_FRAC_BITS 5  /* OpenCV's INTER_BITS */
+#define EIGCAL_MESH_FRAC_BITS 8    /* fractional bits of EIGCAL_REMAP_MESH nodes */
+#define EIGCAL_TI_LDC_FRAC_BITS 3  /* S16Q3 */
+#define EIGCAL_DW100_FRAC_BITS 4   /* UQ12.4 */
+#define EIGCAL_DW100_LOG2 4        /* 16x16 px blocks */
+#define EIGCAL_MESH_MAX_LOG2 7     /* largest mesh step 2^m = 128 px */
+
+/* Bytes per row and in total of a valid mask of a w x h view. */
+#define EIGCAL_MASK_STRIDE(w) (((size_t)(w) + 7u) / 8u)
+#define EIGCAL_MASK_BYTES(w, h) (EIGCAL_MASK_STRIDE(w) * (size_t)(h))
+/* 1 when output pixel (x, y) of a mask of width w is valid. */
+#define EIGCAL_MASK_GET(mask, w, x, y) \
+    (((mask)[(size_t)(y) * EIGCAL_MASK_STRIDE(w) + (size_t)(x) / 8u] >> ((x) & 7)) & 1)
+/* Nodes per row, rows and nodes of an EIGCAL_REMAP_MESH with step 2^m over a w x h view:
+ * node i at output x = i 2^m, the last one at or past the last pixel w - 1. */
+#define EIGCAL_MESH_COLS(w, m) ((((w) - 1 + (1 << (m)) - 1) >> (m)) + 1)
+#define EIGCAL_MESH_ROWS(h, m) EIGCAL_MESH_COLS(h, m)
+#define EIGCAL_MESH_NODES(w, h, m) ((size_t)EIGCAL_MESH_COLS(w, m) * (size_t)EIGCAL_MESH_ROWS(h, m))
+/* Entries per row (and rows) of the hardware tables, ceil(w / 2^m) + 1: TI LDC (node i at
+ * x = i 2^m) and DW100 with m = 4 (vertex i at x = min(16 i, w), the last block being the
+ * remainder, as the i.MX8MP manual and the Linux dw100 driver describe it). */
+#define EIGCAL_HW_MESH_COLS(w, m) ((((w) + (1 << (m)) - 1) >> (m)) + 1)
+
+/* A remap table: its descriptor (from eigcal_remap_layout) and the caller's buffers. */
+struct eigcal_remap_table {
+    int format;          /* enum eigcal_remap_format */
+    int width, height;   /* output (view) size, px */
+    int mesh_log2;       /* m: node step 2^m px (MESH, TI_LDC; 4 for DW100; 0 for dense) */
+    int frac_bits;       /* fractional bits of the stored coordinates (FLOAT: 0) */
+    int cols, rows;      /* entries per table row and table rows */
+    size_t stride;       /* bytes from one table row to the next (TI_LDC rows are padded) */
+    size_t map_bytes;    /* bytes of map: rows * stride */
+    size_t frac_bytes;   /* bytes of frac (OPENCV only, else 0) */
+    size_t mask_bytes;   /* bytes of the valid mask: EIGCAL_MASK_BYTES(width, height) */
+    int src_width, src_height; /* source image size the table was built for (0 if unknown) */
+    const void *map;     /* the coordinates: float, int16, int32 or uint32 per format */
+    const uint16_t *frac;/* OPENCV: the interpolation indices, else NULL */
+    const uint8_t *mask; /* valid mask or NULL (then every pixel counts as valid) */
+};
+
+/* A non-owning 8-bit image: channels interleaved bytes per pixel, stride bytes per row
+ * (may exceed width * channels). */
+struct eigcal_image8 {
+    int width, height;
+    int channels;      /* 1..4 */
+    ptrdiff_t stride;
+    uint8_t *data;
+};
+
+/* Which plane of a frame eigcal_remap_u8 is working on. Chroma of YUV 4:2:2 and 4:2:0 is
+ * taken as co-sited with the even luma samples (BT.601 4:2:2; "top-left" 4:2:0 siting):
+ * chroma output pixel (xc, yc) uses the table entry of luma pixel (2 xc, yc) (4:2:2) or
+ * (2 xc, 2 yc) (4:2:0) and samples the chroma plane at that source point halved. */
+enum eigcal_plane_kind {
+    EIGCAL_PLANE_FULL = 0,   /* luma, grey, or a plane at the table's resolution */
+    EIGCAL_PLANE_422 = 1,    /* chroma halved horizontally */
+    EIGCAL_PLANE_420 = 2     /* chroma halved both ways */
+};
+
+/* Interpolation error of a table against the exact map, over the valid output pixels. */
+struct eigcal_remap_error {
+    double max_px;   /* largest distance |decoded - exact|, px */
+    double rms_px;   /* root mean square distance, px */
+    long count;      /* valid pixels compared */
+};
+
+/* "float", "opencv", "mesh", "ti-ldc", "dw100"; NULL for an unknown format. */
+const char *eigcal_remap_format_name(int format);
+/* The enum value for a name above, or -1. */
+int eigcal_remap_format_from_name(const char *name);
+
+/* Fill the descriptor t (all fields; src size 0, pointers NULL) for a table of the format
+ * over a width x height view. mesh_log2 is m for MESH and TI_LDC (0..EIGCAL_MESH_MAX_LOG2)
+ * and ignored for the others. Returns EIGCAL_EINVAL for an unknown format, a size or m out
+ * of range (DW100 and OPENCV need width, height <= 32767; DW100 coordinates must fit
+ * UQ12.4). */
+int eigcal_remap_layout(struct eigcal_remap_table *t, int format, int width, int height,
+                        int mesh_log2);
+
+/* Fill a table laid out by eigcal_remap_layout (t->width, t->height must be v's size) for
+ * model m, view v and bounds b (b must not be NULL: its width/height are the source size
+ * and are recorded in t). map must hold t->map_bytes (aligned for its element type), frac
+ * t->frac_bytes (OPENCV only; NULL otherwise), mask t->mask_bytes or be NULL (no mask).
+ * Sets t->map, t->frac, t->mask to the buffers. Dense coordinates beyond the int16 range
+ * make the pixel invalid; mesh nodes beyond their encoding's range (MESH +-16384 px, TI
+ * offsets +-4096 px, DW100 0..4095.9375) are clamped to it. Returns EIGCAL_OK, EIGCAL_EINVAL for a
+ * mismatch or missing buffer, EIGCAL_ENONFINITE if the model gives NaN. */
+int eigcal_remap_build(struct eigcal_remap_table *t, const struct eigcal_model *m,
+                       const struct eigcal_view *v, const struct eigcal_view_bounds *b,
+                       void *map, uint16_t *frac, uint8_t *mask);
+
+/* The source point the table encodes for output pixel (x, y), decoded as it is used:
+ * the stored value for the dense formats; for MESH, TI_LDC and DW100 the runtime's integer
+ * bilinear interpolation of the nodes to 1/256 px (bit-exact with what eigcal_remap_u8
+ * samples; the hardware engines interpolate the same nodes bilinearly, to their own
+ * rounding). valid (may be NULL) gets the mask bit (1 without a mask). EIGCAL_EINVAL when
+ * (x, y) is outside the view. */
+int eigcal_remap_lookup(const struct eigcal_remap_table *t, int x, int y, double *sx,
+                        double *sy, int *valid);
+
+/* Compare table t with the exact map of (m, v, b) over the pixels that are valid for both
+ * (eigcal_view_source and the mask). step > 1 compares every step-th pixel in x and y only
+ * (a quick estimate); step <= 1 compares all. */
+int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal_model *m,
+                         const struct eigcal_view *v, const struct eigcal_view_bounds *b,
+                         int step, struct eigcal_remap_error *e);
+
+/* Integer bilinear remap of one rectangle of the output. dst is the rectangle: its width
+ * and height are the rectangle's size, its data the top-left output pixel (x0, y0) (in
+ * output-plane coordinates; for chroma planes in chroma pixels). src is the whole source
+ * plane (the table's source size, halved for chroma). Both must have the same channels
+ * (interleaved channels share the coordinates). Supported formats: OPENCV (the 5-bit
+ * OpenCV kernel: weights (32-fx)(32-fy) ... / 1024), MESH, TI_LDC and DW100 (nodes
+ * interpolated in integers to 1/256 px, then 8-bit weights / 65536); rounding to nearest.
+ * Pixels that are invalid in the mask or whose source point lies outside
+ * [0, src.width-1] x [0, src.height-1] get fill. No heap, no floating point.
+ * Returns EIGCAL_OK, EIGCAL_EFORMAT for FLOAT tables or a plane kind the table cannot
+ * serve, EIGCAL_EINVAL for a rectangle outside the output or mismatched images. */
+int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
+                    struct eigcal_image8 *dst, int x0, int y0, int plane, uint8_t fill);
+
+/* The reference renderer: the exact map of (m, v, b) (eigcal_view_source per pixel, in
+ * double) and double-precision bilinear interpolation, rounded to nearest, into dst (the
+ * whole view; any channels, same as src). The image bound is src's size (b's width and
+ * height are not used). Invalid pixels get fill. This is what
+ * eigcal-rectify draws; eigcal_remap_u8 stays within about one grey level of it. */
+int eigcal_remap_exact_u8(const struct eigcal_model *m, const struct eigcal_view *v,
+                          const struct eigcal_view_bounds *b, const struct eigcal_image8 *src,
+                          struct eigcal_image8 *dst, uint8_t fill);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

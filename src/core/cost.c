@@ -1,0 +1,382 @@
+/*
+ * The three costs of Kanatani (2013) with their derivatives. See eigcal/cost.h.
+ *
+ * For each line k the 3x3 moment matrix M_k of its rays is decomposed with the closed-form
+ * eigensolver: lambda_min is its term of J1 and n_k (the eigenvector) the normal of the plane
+ * through the lens centre that best holds the rays. A second pass over the points with the
+ * ray Jacobian gives, per parameter c,
+ *     A_i(c) = (n_i, M_c n) = sum_a (n_i . m_c)(m . n) + (n_i . m)(m_c . n)      (eq. 20)
+ * for the three eigenvectors (i = 0 is n itself, giving the gradient, eq. 21), and the
+ * Gauss-Newton block sum_a (n . m_c)(n . m_c') of eq. (25). From those,
+ *     dn/dc = - sum_{i=1,2} A_i(c) n_i / (lambda_i - lambda_min)                 (eq. 30)
+ * and the Hessian of eq. (32). Groups repeat the same construction one level up with the
+ * normals n_k in place of the rays (eqs. 34-38), and orthogonal pairs use the group
+ * directions and their derivatives (eqs. 39-42).
+ *
+ * Memory: nothing per point is stored; the points are visited twice (rays, then rays with
+ * Jacobians), so the workspace grows with the number of lines only.
+ */
+#include <math.h>
+#include <float.h>
+#include <stddef.h>
+#include "eigcal/cost.h"
+#include "eigcal/eig3.h"
+
+/* Per-line and per-group records inside the caller's workspace. */
+#define REC_FIXED 12 /* w[3], V[9] */
+
+static size_t rec_len(int P) { return (size_t)REC_FIXED + 5u * (size_t)P; }
+
+size_t eigcal_cost_work_doubles(int nparams, int nlines)
+{
+    return EIGCAL_COST_WORK_DOUBLES(nparams, nlines);
+}
+
+int eigcal_lines_check(const struct eigcal_lines *L)
+{
+    int k, p;
+    if (!L || !L->xy || !L->line_start || L->nlines < 1) return EIGCAL_EINVAL;
+    if (L->ngroups < 0 || L->northo < 0 || L->ngroups > L->nlines) return EIGCAL_EINVAL;
+    if (L->line_start[0] != 0) return EIGCAL_EINVAL;
+    for (k = 0; k < L->nlines; k++) {
+        if (L->line_start[k + 1] - L->line_start[k] < 3) return EIGCAL_EINVAL;
+        if (L->line_group) {
+            int g = L->line_group[k];
+            if (g < -1 || g >= L->ngroups) return EIGCAL_EINVAL;
+        }
+    }
+    if (L->northo > 0 && !L->ortho) return EIGCAL_EINVAL;
+    for (p = 0; p < L->northo; p++) {
+        int a = L->ortho[2 * p], b = L->ortho[2 * p + 1];
+        if (a < 0 || b < 0 || a >= L->ngroups || b >= L->ngroups || a == b) return EIGCAL_EINVAL;
+    }
+    for (p = 0; p < 2 * L->line_start[L->nlines]; p++)
+        if (!isfinite(L->xy[p])) return EIGCAL_ENONFINITE;
+    return EIGCAL_OK;
+}
+
+static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+/* Column j of a row-major 3x3 matrix. */
+static void col3(const double *V, int j, double *v)
+{
+    v[0] = V[j];
+    v[1] = V[3 + j];
+    v[2] = V[6 + j];
+}
+
+/* Eigen-decomposition of a moment matrix with the error mapped to eigcal codes. */
+static int eig_moment(const double S[9], double *w, double *V)
+{
+    int rc = eigcal_eig3_sym(S, w, V);
+    if (rc) return rc;
+    if (!(w[1] - w[0] > 0.0) || !(w[2] - w[0] > 0.0)) return EIGCAL_EDATA;
+    return EIGCAL_OK;
+}
+
+int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
+                     const double gamma[3], double j[3], double *total, double *grad,
+                     double *hess, double *work, size_t work_len)
+{
+    const int P = m->degree + 3;
+    const int want_d = grad != NULL || hess != NULL;
+    const int use_c = (use & EIGCAL_USE_COLLINEAR) && gamma[0] > 0.0;
+    const int use_p = (use & EIGCAL_USE_PARALLEL) && gamma[1] > 0.0 && L->ngroups > 0;
+    const int use_o = (use & EIGCAL_USE_ORTHO) && gamma[2] > 0.0 && L->northo > 0;
+    const int need_groups = use_p || use_o;
+    const int pixel = (use & EIGCAL_USE_PIXEL_WEIGHTS) != 0;
+    const size_t rl = rec_len(P);
+    double jj[3] = {0.0, 0.0, 0.0};
+    double *lines_w, *groups_w, *g_loc;
+    double theta_max, r_max;
+    int rc, k, g, c, c2;
+
+    if (P > EIGCAL_MAX_PARAMS) return EIGCAL_EINVAL;
+    rc = eigcal_model_check(m);
+    if (rc) return rc;
+    rc = eigcal_lines_check(L);
+    if (rc) return rc;
+    if (!use_c && !use_p && !use_o) return EIGCAL_EINVAL;
+    if (use & ~(unsigned)(EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS)) return EIGCAL_EINVAL;
+    if (work_len < eigcal_cost_work_doubles(P, L->nlines)) return EIGCAL_ENOMEM;
+    rc = eigcal_model_limits(m, &theta_max, &r_max);
+    if (rc) return rc;
+
+    lines_w = work;
+    groups_w = lines_w + (size_t)L->nlines * rl;
+    g_loc = groups_w + (size_t)L->ngroups * rl; /* P scratch doubles */
+    if (grad)
+        for (c = 0; c < P; c++) grad[c] = 0.0;
+    if (hess)
+        for (c = 0; c < P * P; c++) hess[c] = 0.0;
+
+    /* ---- lines: J1 and the normals (needed by J2, J3 too) ---- */
+    for (k = 0; k < L->nlines; k++) {
+        double *rec = lines_w + (size_t)k * rl;
+        double *w = rec, *V = rec + 3, *A1 = rec + REC_FIXED, *A2 = A1 + P, *dn = A2 + P;
+        double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+        const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
+        const int in_group = L->line_group && L->line_group[k] >= 0;
+        int i;
+        if (!use_c && !(need_groups && in_group)) continue;
+        for (i = i0; i < i1; i++) {
+            double ray[3];
+            const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
+            if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
+            double pw = 1.0;
+            rc = eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], ray, NULL);
+            if (rc == EIGCAL_OK && pixel) rc = eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &pw, NULL);
+            if (rc) return rc;
+            S[0] += pw * ray[0] * ray[0];
+            S[1] += pw * ray[0] * ray[1];
+            S[2] += pw * ray[0] * ray[2];
+            S[4] += pw * ray[1] * ray[1];
+            S[5] += pw * ray[1] * ray[2];
+            S[8] += pw * ray[2] * ray[2];
+        }
+        S[3] = S[1];
+        S[6] = S[2];
+        S[7] = S[5];
+        rc = eig_moment(S, w, V);
+        if (rc) return rc;
+        if (use_c) jj[0] += w[0] > 0.0 ? w[0] : 0.0;
+        if (!want_d) continue;
+        {
+            double n[3], n1[3], n2[3];
+            double jac[3 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
+            const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
+            col3(V, 0, n);
+            col3(V, 2, n1);
+            col3(V, 1, n2);
+            for (c = 0; c < P; c++) {
+                A1[c] = 0.0;
+                A2[c] = 0.0;
+                gn[c] = 0.0;
+            }
+            for (i = i0; i < i1; i++) {
+                double ray[3], pn, p1, p2, qn[EIGCAL_MAX_PARAMS], pw = 1.0, dw[EIGCAL_MAX_PARAMS];
+                rc = eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], ray, jac);
+                if (rc == EIGCAL_OK && pixel) rc = eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &pw, dw);
+                if (rc) return rc;
+                pn = dot3(ray, n);
+                p1 = dot3(ray, n1);
+                p2 = dot3(ray, n2);
+                /* d M / dc = sum w (m_c m^T + m m_c^T) + w_c m m^T */
+                for (c = 0; c < P; c++) {
+                    const double *mc = jac + 3 * c, wc = pixel ? dw[c] : 0.0;
+                    qn[c] = dot3(mc, n);
+                    A1[c] += pw * (dot3(mc, n1) * pn + p1 * qn[c]) + wc * p1 * pn;
+                    A2[c] += pw * (dot3(mc, n2) * pn + p2 * qn[c]) + wc * p2 * pn;
+                    gn[c] += 2.0 * pw * qn[c] * pn + wc * pn * pn;
+                }
+                if (use_c && hess)
+                    for (c = 0; c < P; c++) {
+                        const double a = 2.0 * pw * qn[c] / gamma[0];
+                        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * qn[c2];
+                    }
+            }
+            for (c = 0; c < P; c++) {
+                const double b1 = A1[c] / gap1, b2 = A2[c] / gap2;
+                dn[3 * c + 0] = -(b1 * n1[0] + b2 * n2[0]);
+                dn[3 * c + 1] = -(b1 * n1[1] + b2 * n2[1]);
+                dn[3 * c + 2] = -(b1 * n1[2] + b2 * n2[2]);
+            }
+            if (use_c) {
+                if (grad)
+                    for (c = 0; c < P; c++) grad[c] += gn[c] / gamma[0];
+                if (hess)
+                    for (c = 0; c < P; c++)
+                        for (c2 = c; c2 < P; c2++)
+                            hess[c * P + c2] -= 2.0 * (A1[c] * A1[c2] / gap1 + A2[c] * A2[c2] / gap2) / gamma[0];
+            }
+        }
+    }
+
+    /* ---- groups: J2 and the directions l_g (needed by J3 too) ---- */
+    if (need_groups) {
+        for (g = 0; g < L->ngroups; g++) {
+            double *rec = groups_w + (size_t)g * rl;
+            double *w = rec, *V = rec + 3, *B1 = rec + REC_FIXED, *B2 = B1 + P, *dl = B2 + P;
+            double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+            double l[3], l1[3], l2[3];
+            int count = 0;
+            for (k = 0; k < L->nlines; k++) {
+                const double *n;
+                double nn[3];
+                if (L->line_group[k] != g) continue;
+                n = lines_w + (size_t)k * rl + 3;
+                col3(n, 0, nn);
+                S[0] += nn[0] * nn[0];
+                S[1] += nn[0] * nn[1];
+                S[2] += nn[0] * nn[2];
+                S[4] += nn[1] * nn[1];
+                S[5] += nn[1] * nn[2];
+                S[8] += nn[2] * nn[2];
+                count++;
+            }
+            S[3] = S[1];
+            S[6] = S[2];
+            S[7] = S[5];
+            /* A group of fewer than two lines (or of coincident lines) has no direction:
+             * it is marked (w[0] < 0) and left out of J2 and J3, not an error. */
+            rc = count >= 2 ? eig_moment(S, w, V) : EIGCAL_EDATA;
+            if (rc == EIGCAL_EDATA) {
+                w[0] = -1.0;
+                continue;
+            }
+            if (rc) return rc;
+            /* rounding can leave mu_min a hair below zero: keep the marker unambiguous */
+            if (w[0] < 0.0) w[0] = 0.0;
+            if (use_p) jj[1] += w[0] > 0.0 ? w[0] : 0.0;
+            if (!want_d) continue;
+            col3(V, 0, l);
+            col3(V, 2, l1);
+            col3(V, 1, l2);
+            for (c = 0; c < P; c++) {
+                B1[c] = 0.0;
+                B2[c] = 0.0;
+                g_loc[c] = 0.0;
+            }
+            for (k = 0; k < L->nlines; k++) {
+                const double *lrec = lines_w + (size_t)k * rl;
+                const double *dn = lrec + REC_FIXED + 2 * P;
+                double nn[3], pl, p1, p2, ql[EIGCAL_MAX_PARAMS];
+                if (L->line_group[k] != g) continue;
+                col3(lrec + 3, 0, nn);
+                pl = dot3(nn, l);
+                p1 = dot3(nn, l1);
+                p2 = dot3(nn, l2);
+                for (c = 0; c < P; c++) {
+                    const double *dnc = dn + 3 * c;
+                    ql[c] = dot3(dnc, l);
+                    B1[c] += dot3(dnc, l1) * pl + p1 * ql[c];
+                    B2[c] += dot3(dnc, l2) * pl + p2 * ql[c];
+                    g_loc[c] += 2.0 * ql[c] * pl;
+                }
+                if (use_p && hess)
+                    for (c = 0; c < P; c++) {
+                        const double a = 2.0 * ql[c] / gamma[1];
+                        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * ql[c2];
+                    }
+            }
+            {
+                const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
+                for (c = 0; c < P; c++) {
+                    const double b1 = B1[c] / gap1, b2 = B2[c] / gap2;
+                    dl[3 * c + 0] = -(b1 * l1[0] + b2 * l2[0]);
+                    dl[3 * c + 1] = -(b1 * l1[1] + b2 * l2[1]);
+                    dl[3 * c + 2] = -(b1 * l1[2] + b2 * l2[2]);
+                }
+                if (use_p) {
+                    if (grad)
+                        for (c = 0; c < P; c++) grad[c] += g_loc[c] / gamma[1];
+                    if (hess)
+                        for (c = 0; c < P; c++)
+                            for (c2 = c; c2 < P; c2++)
+                                hess[c * P + c2] -= 2.0 * (B1[c] * B1[c2] / gap1 + B2[c] * B2[c2] / gap2) / gamma[1];
+                }
+            }
+        }
+    }
+
+    /* ---- orthogonal pairs: J3 ---- */
+    if (use_o) {
+        int p;
+        for (p = 0; p < L->northo; p++) {
+            const double *ra = groups_w + (size_t)L->ortho[2 * p] * rl;
+            const double *rb = groups_w + (size_t)L->ortho[2 * p + 1] * rl;
+            double la[3], lb[3], d;
+            if (ra[0] < 0.0 || rb[0] < 0.0) continue;
+            col3(ra + 3, 0, la);
+            col3(rb + 3, 0, lb);
+            d = dot3(la, lb);
+            jj[2] += d * d;
+            if (!want_d) continue;
+            {
+                const double *dla = ra + REC_FIXED + 2 * P, *dlb = rb + REC_FIXED + 2 * P;
+                double D[EIGCAL_MAX_PARAMS];
+                for (c = 0; c < P; c++) {
+                    D[c] = dot3(dla + 3 * c, lb) + dot3(la, dlb + 3 * c);
+                    if (grad) grad[c] += 2.0 * d * D[c] / gamma[2];
+                }
+                if (hess)
+                    for (c = 0; c < P; c++)
+                        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += 2.0 * D[c] * D[c2] / gamma[2];
+            }
+        }
+    }
+
+    if (hess)
+        for (c = 0; c < P; c++)
+            for (c2 = 0; c2 < c; c2++) hess[c * P + c2] = hess[c2 * P + c];
+    {
+        double t = 0.0;
+        if (use_c) t += jj[0] / gamma[0];
+        if (use_p) t += jj[1] / gamma[1];
+        if (use_o) t += jj[2] / gamma[2];
+        if (!isfinite(t)) return EIGCAL_ENONFINITE;
+        if (grad)
+            for (c = 0; c < P; c++)
+                if (!isfinite(grad[c])) return EIGCAL_ENONFINITE;
+        if (hess)
+            for (c = 0; c < P * P; c++)
+                if (!isfinite(hess[c])) return EIGCAL_ENONFINITE;
+        if (total) *total = t;
+    }
+    if (j) {
+        j[0] = jj[0];
+        j[1] = jj[1];
+        j[2] = jj[2];
+    }
+    return EIGCAL_OK;
+}
+
+int eigcal_cost_line_stats(const struct eigcal_model *m, const struct eigcal_lines *L,
+                           struct eigcal_line_stat *stats)
+{
+    double theta_max, r_max;
+    int k, rc = eigcal_lines_check(L);
+    if (rc) return rc;
+    rc = eigcal_model_limits(m, &theta_max, &r_max);
+    if (rc) return rc;
+    for (k = 0; k < L->nlines; k++) {
+        struct eigcal_line_stat *st = stats + k;
+        double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, w[3], V[9], first[3] = {0, 0, 1}, best = 2.0;
+        double last[3] = {0, 0, 1};
+        const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
+        int i;
+        st->npoints = i1 - i0;
+        st->theta_min = 10.0;
+        st->theta_max = 0.0;
+        for (i = i0; i < i1; i++) {
+            double ray[3], t;
+            const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
+            if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
+            rc = eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], ray, NULL);
+            if (rc) return rc;
+            t = acos(ray[2] > 1.0 ? 1.0 : (ray[2] < -1.0 ? -1.0 : ray[2]));
+            if (t < st->theta_min) st->theta_min = t;
+            if (t > st->theta_max) st->theta_max = t;
+            if (i == i0) { first[0] = ray[0]; first[1] = ray[1]; first[2] = ray[2]; }
+            last[0] = ray[0]; last[1] = ray[1]; last[2] = ray[2];
+            S[0] += ray[0] * ray[0];
+            S[1] += ray[0] * ray[1];
+            S[2] += ray[0] * ray[2];
+            S[4] += ray[1] * ray[1];
+            S[5] += ray[1] * ray[2];
+            S[8] += ray[2] * ray[2];
+        }
+        S[3] = S[1];
+        S[6] = S[2];
+        S[7] = S[5];
+        rc = eigcal_eig3_sym(S, w, V);
+        if (rc) return rc;
+        st->lambda_min = w[0] > 0.0 ? w[0] : 0.0;
+        st->rms_angle = sqrt(st->lambda_min / (double)st->npoints);
+        best = dot3(first, last);
+        st->span = acos(best > 1.0 ? 1.0 : (best < -1.0 ? -1.0 : best));
+        col3(V, 0, st->normal);
+        st->axis_angle = asin(fabs(st->normal[2]) > 1.0 ? 1.0 : fabs(st->normal[2]));
+    }
+    return EIGCAL_OK;
+}

@@ -1,0 +1,445 @@
+/*
+ * eig3.c: closed-form eigen-decomposition of a symmetric 3x3 matrix (eigcal/eig3.h).
+ *
+ * Method (in the spirit of Smith 1961 and Eberly's "robust eigensolver for 3x3 symmetric
+ * matrices"; written from the mathematics, no code taken):
+ *
+ * 1. Scale A by an exact power of two 2^-k1 so that its largest entry lies in [1, 2), then
+ *    shift by m = trace/3: B = A 2^-k1 - m I. Scale B again by 2^-k2 so that its largest
+ *    entry lies in [1, 2). Both scalings are exact, so inputs from the subnormal range up to
+ *    DBL_MAX neither overflow nor underflow in the invariants below, and the second scaling
+ *    keeps tr(B^2) away from underflow when A is a tiny perturbation of a multiple of I.
+ *    The shift costs at most one rounding of the diagonal, eps |A|, which is the backward
+ *    error allowed anyway; it is applied twice (the second time with the mean of the
+ *    shifted diagonal) so that the trace of B is zero to eps |B|, not eps |A|, as the
+ *    cubic below assumes.
+ *
+ * 2. B has trace 0, so det(B - x I) = -(x^3 - 3 p^2 x - det B) with p^2 = tr(B^2)/6, and the
+ *    substitution x = 2 p cos(theta) gives cos(3 theta) = det(B) / (2 p^3) = beta. beta is
+ *    clamped to [-1, 1] before acos (rounding pushes it just outside for double roots).
+ *
+ * 3. Only the root farthest from the other two is taken from the cubic: the largest when
+ *    beta >= 0, the smallest when beta < 0 (as minus the largest root of -B). With trace 0
+ *    and det >= 0 the middle root x2 is <= 0, so the largest root x3 is the spectral radius
+ *    rho of B and x3 - x2 >= rho, x3 - x1 >= rho: this root is simple and well separated.
+ *    Near a double root the cubic determines the double root only to sqrt(eps) (the cubic,
+ *    not the matrix, is ill conditioned there), which is why the other two eigenvalues are
+ *    not taken from the trigonometric formula.
+ *
+ * 4. Its eigenvector spans the null space of C = B - x I, which has rank 2 with nonzero
+ *    eigenvalues d1, d2 of size >= rho. adj(C) = d1 d2 v v^T, and the three cross products
+ *    of rows of C are the columns of adj(C); the one of largest norm, c, has norm
+ *    >= |d1 d2| / sqrt(3) >= rho^2 / sqrt(3), so v = c / |c| is well conditioned.
+ *
+ * 5. The other two eigenvectors lie in the plane orthogonal to v. An orthonormal basis
+ *    (U, W = v x U) of that plane is built from the two larger components of c, the 2x2
+ *    matrix [U W]^T B [U W] is diagonalised by one Jacobi rotation (stable for any gap,
+ *    including exactly repeated eigenvalues, and orthogonal by construction), and its
+ *    eigenvalues are the other two of B. (v, U, W) is right-handed and the rotation keeps
+ *    it so, hence det(V) = +1 without a determinant test.
+ *
+ * 6. A cheap test checks ||B x_j - lambda_j x_j|| and |x_i . x_j - delta_ij| against a few
+ *    eps (in units of the normalised B). If it fails, or a non-finite intermediate shows up,
+ *    cyclic Jacobi rotations on B are used instead; they converge quadratically for any
+ *    symmetric matrix and need no separation between eigenvalues.
+ *
+ * The core may call only libm functions from the allowed list (scripts/check-core.sh), so the
+ * power-of-two scaling works on the IEEE-754 bits rather than ldexp/ilogb.
+ */
+#include "eigcal/eig3.h"
+
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#define EIG3_EPS 2.220446049250313080847e-16
+/* Tolerances of the acceptance test, in units of the normalised B (largest entry in [1, 2),
+ * Frobenius norm < 6). The closed form gives residuals of 1-4 eps, the largest seen in
+ * 2 10^7 random and degenerate matrices was 14 eps. Since 2^k2 <= 2 max|A| 2^-k1, a
+ * residual of 24 eps here is at most 48 eps ||A|| (plus the rounding of the shift), inside
+ * the 64 eps promised; 8 eps per entry of V^T V - I is at most 24 eps in Frobenius norm. */
+#define EIG3_RES_TOL (24.0 * EIG3_EPS)
+#define EIG3_ORTH_TOL (8.0 * EIG3_EPS)
+#define EIG3_JACOBI_SWEEPS 32
+
+/* 2^k as a double for -1022 <= k <= 1023, built from its bits. */
+static double pow2i(int k)
+{
+    uint64_t bits = (uint64_t)(k + 1023) << 52;
+    double x;
+    memcpy(&x, &bits, sizeof x);
+    return x;
+}
+
+/* The binary exponent e of a finite x > 0, so that x 2^-e lies in [1, 2). */
+static int exponent_of(double x)
+{
+    uint64_t bits;
+    int e;
+    memcpy(&bits, &x, sizeof bits);
+    e = (int)((bits >> 52) & 0x7ff);
+    if (e != 0)
+        return e - 1023;
+    x *= 18014398509481984.0; /* 2^54: subnormal to normal, exact */
+    memcpy(&bits, &x, sizeof bits);
+    return (int)((bits >> 52) & 0x7ff) - 1023 - 54;
+}
+
+/* x 2^k, exact unless the result over- or underflows; k may exceed the exponent range. */
+static double scale2(double x, int k)
+{
+    while (k > 1000) {
+        x *= pow2i(1000);
+        k -= 1000;
+    }
+    while (k < -1000) {
+        x *= pow2i(-1000);
+        k += 1000;
+    }
+    return x * pow2i(k);
+}
+
+/* Multiply the six upper-triangle entries by 2^k. */
+static void scale6(double a[6], int k)
+{
+    int i;
+    if (k >= -1000 && k <= 1000) {
+        double s = pow2i(k);
+        for (i = 0; i < 6; ++i)
+            a[i] *= s;
+    } else {
+        for (i = 0; i < 6; ++i)
+            a[i] = scale2(a[i], k);
+    }
+}
+
+static double max_abs6(const double a[6])
+{
+    double m = fabs(a[0]);
+    int i;
+    for (i = 1; i < 6; ++i)
+        if (fabs(a[i]) > m)
+            m = fabs(a[i]);
+    return m;
+}
+
+/* Swap columns i and j of X (and lam) and negate one of them, keeping det(X). */
+static void swap_columns(double lam[3], double X[9], int i, int j)
+{
+    double t = lam[i];
+    int r;
+    lam[i] = lam[j];
+    lam[j] = t;
+    for (r = 0; r < 3; ++r) {
+        t = X[3 * r + i];
+        X[3 * r + i] = X[3 * r + j];
+        X[3 * r + j] = -t;
+    }
+}
+
+static void sort_ascending(double lam[3], double X[9])
+{
+    if (lam[0] > lam[1])
+        swap_columns(lam, X, 0, 1);
+    if (lam[1] > lam[2])
+        swap_columns(lam, X, 1, 2);
+    if (lam[0] > lam[1])
+        swap_columns(lam, X, 0, 1);
+}
+
+/* tan of the Jacobi angle that zeroes b in [[a, b], [b, c]]: the root of t^2 + 2 theta t - 1
+ * of smaller magnitude, theta = (c - a) / (2 b). Large theta takes 1/(2 theta) (relative
+ * error 1/(4 theta^2)) so that theta^2 cannot overflow. */
+static double jacobi_tan(double a, double b, double c)
+{
+    double theta, t;
+    if (b == 0.0)
+        return 0.0;
+    theta = (c - a) / (2.0 * b);
+    if (fabs(theta) > 1e8)
+        return 0.5 / theta;
+    t = 1.0 / (fabs(theta) + sqrt(theta * theta + 1.0));
+    return theta < 0.0 ? -t : t;
+}
+
+/* Cyclic Jacobi on the symmetric B (upper triangle b00 b01 b02 b11 b12 b22): the fallback. */
+static void eig3_jacobi(const double b[6], double lam[3], double X[9])
+{
+    double S[9];
+    const int P[3] = {0, 0, 1}, Q[3] = {1, 2, 2};
+    int sweep, k, r;
+
+    S[0] = b[0]; S[1] = b[1]; S[2] = b[2];
+    S[3] = b[1]; S[4] = b[3]; S[5] = b[4];
+    S[6] = b[2]; S[7] = b[4]; S[8] = b[5];
+    memset(X, 0, 9 * sizeof X[0]);
+    X[0] = X[4] = X[8] = 1.0;
+
+    for (sweep = 0; sweep < EIG3_JACOBI_SWEEPS; ++sweep) {
+        double off = S[1] * S[1] + S[2] * S[2] + S[5] * S[5];
+        double dia = S[0] * S[0] + S[4] * S[4] + S[8] * S[8];
+        /* Off-diagonal below eps/64 of the norm changes nothing at double precision. */
+        if (off <= (EIG3_EPS * EIG3_EPS / 4096.0) * (dia + off))
+            break;
+        for (k = 0; k < 3; ++k) {
+            int p = P[k], q = Q[k];
+            double apq = S[3 * p + q];
+            double t = jacobi_tan(S[3 * p + p], apq, S[3 * q + q]);
+            double cs, sn;
+            if (t == 0.0)
+                continue;
+            cs = 1.0 / sqrt(t * t + 1.0);
+            sn = t * cs;
+            /* S <- J^T S J with J = [[cs, sn], [-sn, cs]] in the (p, q) plane. */
+            for (r = 0; r < 3; ++r) {
+                double sp = S[3 * r + p], sq = S[3 * r + q];
+                S[3 * r + p] = cs * sp - sn * sq;
+                S[3 * r + q] = sn * sp + cs * sq;
+            }
+            for (r = 0; r < 3; ++r) {
+                double sp = S[3 * p + r], sq = S[3 * q + r];
+                S[3 * p + r] = cs * sp - sn * sq;
+                S[3 * q + r] = sn * sp + cs * sq;
+            }
+            S[3 * p + q] = S[3 * q + p] = 0.0;
+            for (r = 0; r < 3; ++r) {
+                double xp = X[3 * r + p], xq = X[3 * r + q];
+                X[3 * r + p] = cs * xp - sn * xq;
+                X[3 * r + q] = sn * xp + cs * xq;
+            }
+        }
+    }
+    lam[0] = S[0];
+    lam[1] = S[4];
+    lam[2] = S[8];
+}
+
+/* The acceptance test: residuals and orthonormality of the columns of X for B. Written so
+ * that a NaN anywhere fails it. */
+static int eig3_accept(const double b[6], const double lam[3], const double X[9])
+{
+    int j, i;
+    for (j = 0; j < 3; ++j) {
+        double x0 = X[j], x1 = X[3 + j], x2 = X[6 + j], l = lam[j];
+        double r0 = (b[0] - l) * x0 + b[1] * x1 + b[2] * x2;
+        double r1 = b[1] * x0 + (b[3] - l) * x1 + b[4] * x2;
+        double r2 = b[2] * x0 + b[4] * x1 + (b[5] - l) * x2;
+        if (!(r0 * r0 + r1 * r1 + r2 * r2 <= EIG3_RES_TOL * EIG3_RES_TOL))
+            return 0;
+        for (i = 0; i <= j; ++i) {
+            double d = X[i] * x0 + X[3 + i] * x1 + X[6 + i] * x2 - (i == j ? 1.0 : 0.0);
+            if (!(fabs(d) <= EIG3_ORTH_TOL))
+                return 0;
+        }
+    }
+    return 1;
+}
+
+/* The closed form of steps 2-5 for B with largest entry in [1, 2). The run time is the
+ * latency of a chain of square roots and divisions, so the 2x2 problem is set up in the
+ * unnormalised basis (U' from the components of c, g = c x U') and the normalisations
+ * 1/|c| and 1/|U'| are applied as scalars, in parallel with it. */
+static void eig3_closed(const double b[6], double lam[3], double X[9])
+{
+    const double b00 = b[0], b01 = b[1], b02 = b[2], b11 = b[3], b12 = b[4], b22 = b[5];
+    double p2, p, det, beta, x, c0, c1, c2, nc, q0, q1, q2, nq, s, su, inu, u0, u1, u2;
+    double g0, g1, g2, h0, h1, h2, ea, eb, ec, d, r, cs, sn, mid, sw, cw;
+    double v[3], x1[3], x2[3];
+    int i;
+
+    p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12))
+         * (1.0 / 6.0);
+    p = sqrt(p2);
+    det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
+          + b02 * (b01 * b12 - b11 * b02);
+    beta = det / (2.0 * p2 * p);
+    if (beta > 1.0)
+        beta = 1.0;
+    else if (beta < -1.0)
+        beta = -1.0;
+    /* The smallest root of B is minus the largest root of -B (beta -> -beta). */
+    x = 2.0 * p * cos(acos(fabs(beta)) * (1.0 / 3.0));
+    if (beta < 0.0)
+        x = -x;
+
+    /* Cross products of the rows of C = B - x I; keep the longest. */
+    {
+        const double d0 = b00 - x, d1 = b11 - x, d2 = b22 - x;
+        c0 = b01 * b12 - b02 * d1; /* r0 x r1 */
+        c1 = b02 * b01 - d0 * b12;
+        c2 = d0 * d1 - b01 * b01;
+        nc = c0 * c0 + c1 * c1 + c2 * c2;
+        q0 = b01 * d2 - b02 * b12; /* r0 x r2 */
+        q1 = b02 * b02 - d0 * d2;
+        q2 = d0 * b12 - b01 * b02;
+        nq = q0 * q0 + q1 * q1 + q2 * q2;
+        if (nq > nc) {
+            c0 = q0; c1 = q1; c2 = q2; nc = nq;
+        }
+        q0 = d1 * d2 - b12 * b12; /* r1 x r2 */
+        q1 = b12 * b02 - b01 * d2;
+        q2 = b01 * b12 - d1 * b02;
+        nq = q0 * q0 + q1 * q1 + q2 * q2;
+        if (nq > nc) {
+            c0 = q0; c1 = q1; c2 = q2; nc = nq;
+        }
+    }
+    /* nc >= (|B|/2)^4 / 3 > 0 in exact arithmetic; a zero here fails the test later. */
+    s = 1.0 / sqrt(nc);
+
+    /* U' orthogonal to c from its two components of larger magnitude, |U'|^2 >= nc / 3. */
+    if (fabs(c0) > fabs(c1)) {
+        u0 = -c2; u1 = 0.0; u2 = c0;
+    } else {
+        u0 = 0.0; u1 = c2; u2 = -c1;
+    }
+    su = 1.0 / sqrt(u0 * u0 + u1 * u1 + u2 * u2);
+    inu = su * su;
+    g0 = c1 * u2 - c2 * u1; /* |g| = |c| |U'| */
+    g1 = c2 * u0 - c0 * u2;
+    g2 = c0 * u1 - c1 * u0;
+
+    /* The 2x2 matrix [U W]^T B [U W], U = U' su, W = g su s. */
+    h0 = b00 * u0 + b01 * u1 + b02 * u2;
+    h1 = b01 * u0 + b11 * u1 + b12 * u2;
+    h2 = b02 * u0 + b12 * u1 + b22 * u2;
+    ea = (u0 * h0 + u1 * h1 + u2 * h2) * inu;
+    eb = (g0 * h0 + g1 * h1 + g2 * h2) * (inu * s);
+    h0 = b00 * g0 + b01 * g1 + b02 * g2;
+    h1 = b01 * g0 + b11 * g1 + b12 * g2;
+    h2 = b02 * g0 + b12 * g1 + b22 * g2;
+    ec = (g0 * h0 + g1 * h1 + g2 * h2) * (inu * s * s);
+
+    /* One Jacobi rotation. Its tangent sgn(d) eb / (|d| + r), r = sqrt(d^2 + eb^2), is the
+     * root of smaller magnitude of t^2 + 2 (d / eb) t - 1; the rotation (cs, sn) is the
+     * vector (|d| + r, sgn(d) eb) over its norm sqrt(2 r (r + |d|)), which needs one square
+     * root and one division less than going through t. The eigenvalues are mid -+ r, and
+     * for d < 0 the rotation by a further quarter turn, (cs, sn) -> (-sn, cs), puts the
+     * smaller first. A block with r below 1e-150 (|B| ~ 1) is a multiple of I to double
+     * precision (and its squares may underflow): no rotation. */
+    d = 0.5 * (ec - ea);
+    mid = 0.5 * (ea + ec);
+    r = sqrt(d * d + eb * eb);
+    if (r > 1e-150) {
+        const double ad = fabs(d), in = 1.0 / sqrt(2.0 * r * (r + ad));
+        if (d >= 0.0) {
+            cs = (ad + r) * in;
+            sn = eb * in;
+        } else {
+            cs = eb * in;
+            sn = (ad + r) * in;
+        }
+    } else {
+        cs = 1.0;
+        sn = 0.0;
+        r = 0.0;
+    }
+    sw = sn * s;
+    cw = cs * s;
+    for (i = 0; i < 3; ++i) {
+        const double ui = (i == 0 ? u0 : i == 1 ? u1 : u2) * su;
+        const double gi = (i == 0 ? g0 : i == 1 ? g1 : g2) * su;
+        v[i] = (i == 0 ? c0 : i == 1 ? c1 : c2) * s;
+        x1[i] = cs * ui - sw * gi;
+        x2[i] = sn * ui + cw * gi;
+    }
+
+    /* (v, U, W) is right-handed (W = v x U) and so is (v, x1, x2). */
+    if (beta >= 0.0) { /* columns (x1, x2, v): a cyclic shift of (v, x1, x2) */
+        lam[0] = mid - r; lam[1] = mid + r; lam[2] = x;
+        for (i = 0; i < 3; ++i) {
+            X[3 * i] = x1[i]; X[3 * i + 1] = x2[i]; X[3 * i + 2] = v[i];
+        }
+    } else {
+        lam[0] = x; lam[1] = mid - r; lam[2] = mid + r;
+        for (i = 0; i < 3; ++i) {
+            X[3 * i] = v[i]; X[3 * i + 1] = x1[i]; X[3 * i + 2] = x2[i];
+        }
+    }
+}
+
+static void set_identity(double V[9])
+{
+    memset(V, 0, 9 * sizeof V[0]);
+    V[0] = V[4] = V[8] = 1.0;
+}
+
+static void set_nan(double w[3], double V[9])
+{
+    int i;
+    for (i = 0; i < 3; ++i)
+        w[i] = NAN;
+    for (i = 0; i < 9; ++i)
+        V[i] = NAN;
+}
+
+/* Step 1 on the upper triangle a (in place): a <- (a 2^-k1 - (m + m2) I) 2^-k2. Returns 0
+ * for the zero matrix, 1 for a multiple of I (eigenvalue (m + m2) 2^k1), else 2. */
+static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2)
+{
+    double amax = max_abs6(a), bmax;
+    if (amax == 0.0)
+        return 0;
+    *k1 = exponent_of(amax);
+    scale6(a, -*k1);
+    *m = (a[0] + a[3] + a[5]) * (1.0 / 3.0);
+    a[0] -= *m;
+    a[3] -= *m;
+    a[5] -= *m;
+    /* The rounded m leaves a trace of order eps |A|, which is large against B when A is
+     * near a multiple of I (even A = c I gives B = diag(d, d, d) with d != 0). A second
+     * shift, computed from B itself, brings the trace down to eps |B|. */
+    *m2 = (a[0] + a[3] + a[5]) * (1.0 / 3.0);
+    a[0] -= *m2;
+    a[3] -= *m2;
+    a[5] -= *m2;
+    bmax = max_abs6(a);
+    if (bmax == 0.0)
+        return 1;
+    *k2 = exponent_of(bmax);
+    scale6(a, -*k2);
+    return 2;
+}
+
+int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
+{
+    double a[6], m = 0.0, m2 = 0.0, lam[3];
+    int k1 = 0, k2 = 0, kind;
+
+    a[0] = A[0]; a[1] = A[1]; a[2] = A[2];
+    a[3] = A[4]; a[4] = A[5]; a[5] = A[8];
+    /* 0 x is (+-)0 for every finite x and NaN for NaN and infinities: one test for six. */
+    if (!(0.0 * a[0] + 0.0 * a[1] + 0.0 * a[2] + 0.0 * a[3] + 0.0 * a[4] + 0.0 * a[5]
+          == 0.0)) {
+        set_nan(w, V);
+        return EIGCAL_ENONFINITE;
+    }
+
+    kind = eig3_normalise(a, &k1, &m, &m2, &k2);
+    if (kind < 2) { /* A = 0 or A = (m + m2) 2^k1 I, exactly */
+        w[0] = w[1] = w[2] = kind == 0 ? 0.0 : scale2(m + m2, k1);
+        set_identity(V);
+        return EIGCAL_OK;
+    }
+
+    eig3_closed(a, lam, V);
+    if (!eig3_accept(a, lam, V))
+        eig3_jacobi(a, lam, V);
+    sort_ascending(lam, V);
+
+    if (k1 >= -1000 && k1 <= 1000 && k2 >= -1000) { /* |w| < 3 2^1001: no overflow */
+        const double s1 = pow2i(k1), s2 = pow2i(k2);
+        w[0] = (m + (m2 + lam[0] * s2)) * s1;
+        w[1] = (m + (m2 + lam[1] * s2)) * s1;
+        w[2] = (m + (m2 + lam[2] * s2)) * s1;
+        return EIGCAL_OK;
+    }
+    w[0] = scale2(m + (m2 + scale2(lam[0], k2)), k1);
+    w[1] = scale2(m + (m2 + scale2(lam[1], k2)), k1);
+    w[2] = scale2(m + (m2 + scale2(lam[2], k2)), k1);
+    if (!(isfinite(w[0]) && isfinite(w[1]) && isfinite(w[2]))) { /* beyond DBL_MAX */
+        set_nan(w, V);
+        return EIGCAL_ENONFINITE;
+    }
+    return EIGCAL_OK;
+}

@@ -1,0 +1,512 @@
+/*
+ * The lens model of eigcal/model.h: eq. (2) of Kanatani (2013) over a base projection.
+ *
+ * Write P(rho) = rho + a1 rho^3 + ... + aK rho^(2K+1), rho = r / f0, and s = f0 P(rho) / f,
+ * so that (2) reads h(theta) = s and theta = h^-1(s) (eq. 3 for the stereographic h).
+ * Every derivative of theta follows from d theta = ds / h'(theta):
+ *   ds/dr   = P'(rho) / f              P'(rho) = 1 + sum (2k+1) a_k rho^(2k)   (eq. 8 corrected)
+ *   ds/df   = -s / f                   (eq. 9: -sin(theta)/f for the stereographic h)
+ *   ds/da_k = f0 rho^(2k+1) / f        (eq. 11)
+ * and d r / d u0 = -(x - u0) / r, d r / d v0 = -(y - v0) / r (eq. 5).
+ */
+#include <math.h>
+#include <stddef.h>
+#include "eigcal/model.h"
+
+#define PI 3.14159265358979323846
+
+static const char *const proj_names[EIGCAL_PROJ_COUNT] = {
+    "stereographic", "equidistant", "equisolid", "orthographic", "perspective"};
+
+const char *eigcal_projection_name(int projection)
+{
+    if (projection < 0 || projection >= EIGCAL_PROJ_COUNT) return NULL;
+    return proj_names[projection];
+}
+
+static int str_eq(const char *a, const char *b)
+{
+    while (*a && *a == *b) { a++; b++; }
+    return *a == *b;
+}
+
+int eigcal_projection_from_name(const char *name)
+{
+    int i;
+    if (!name) return -1;
+    for (i = 0; i < EIGCAL_PROJ_COUNT; i++)
+        if (str_eq(name, proj_names[i])) return i;
+    return -1;
+}
+
+double eigcal_projection_h(int projection, double t)
+{
+    switch (projection) {
+    case EIGCAL_PROJ_STEREOGRAPHIC: return 2.0 * tan(0.5 * t);
+    case EIGCAL_PROJ_EQUIDISTANT: return t;
+    case EIGCAL_PROJ_EQUISOLID: return 2.0 * sin(0.5 * t);
+    case EIGCAL_PROJ_ORTHOGRAPHIC: return sin(t);
+    case EIGCAL_PROJ_PERSPECTIVE: return tan(t);
+    default: return NAN;
+    }
+}
+
+double eigcal_projection_dh(int projection, double t)
+{
+    double c;
+    switch (projection) {
+    case EIGCAL_PROJ_STEREOGRAPHIC: c = cos(0.5 * t); return 1.0 / (c * c);
+    case EIGCAL_PROJ_EQUIDISTANT: return 1.0;
+    case EIGCAL_PROJ_EQUISOLID: return cos(0.5 * t);
+    case EIGCAL_PROJ_ORTHOGRAPHIC: return cos(t);
+    case EIGCAL_PROJ_PERSPECTIVE: c = cos(t); return 1.0 / (c * c);
+    default: return NAN;
+    }
+}
+
+double eigcal_projection_theta_limit(int projection)
+{
+    switch (projection) {
+    case EIGCAL_PROJ_ORTHOGRAPHIC:
+    case EIGCAL_PROJ_PERSPECTIVE: return 0.5 * PI;
+    default: return PI;
+    }
+}
+
+/* theta = h^-1(s) on the increasing branch, or -1 when s is outside it. The end points
+ * (theta = pi, or pi/2 for orthographic and perspective) are excluded: there the azimuth or
+ * the derivative degenerates. */
+static double h_inverse(int projection, double s)
+{
+    double t;
+    if (!(s >= 0.0)) return -1.0;
+    switch (projection) {
+    case EIGCAL_PROJ_STEREOGRAPHIC: t = 2.0 * atan(0.5 * s); break;
+    case EIGCAL_PROJ_EQUIDISTANT: t = s; break;
+    case EIGCAL_PROJ_EQUISOLID: if (s >= 2.0) return -1.0; t = 2.0 * asin(0.5 * s); break;
+    case EIGCAL_PROJ_ORTHOGRAPHIC: if (s >= 1.0) return -1.0; t = asin(s); break;
+    case EIGCAL_PROJ_PERSPECTIVE: t = atan(s); break;
+    default: return -1.0;
+    }
+    if (t >= eigcal_projection_theta_limit(projection)) return -1.0;
+    return t;
+}
+
+/* P(rho) and P'(rho) by Horner's rule in rho^2. */
+static double poly(const struct eigcal_model *m, double rho, double *dp)
+{
+    double t = rho * rho, p = 0.0, d = 0.0;
+    int k;
+    for (k = m->degree; k >= 1; k--) {
+        p = p * t + m->a[k - 1];
+        d = d * t + (double)(2 * k + 1) * m->a[k - 1];
+    }
+    p = p * t + 1.0;
+    d = d * t + 1.0;
+    if (dp) *dp = d;
+    return rho * p;
+}
+
+int eigcal_model_init(struct eigcal_model *m, int projection, double f0, double u0, double v0,
+                      double f)
+{
+    int k;
+    if (!m) return EIGCAL_EINVAL;
+    if (!isfinite(f0) || !isfinite(u0) || !isfinite(v0) || !isfinite(f)) return EIGCAL_ENONFINITE;
+    if (projection < 0 || projection >= EIGCAL_PROJ_COUNT || !(f0 > 0.0) || !(f > 0.0))
+        return EIGCAL_EINVAL;
+    m->projection = projection;
+    m->degree = 0;
+    m->f0 = f0;
+    m->u0 = u0;
+    m->v0 = v0;
+    m->f = f;
+    for (k = 0; k < EIGCAL_MAX_DEGREE; k++) m->a[k] = 0.0;
+    return EIGCAL_OK;
+}
+
+int eigcal_model_check(const struct eigcal_model *m)
+{
+    int k;
+    if (!m) return EIGCAL_EINVAL;
+    if (m->projection < 0 || m->projection >= EIGCAL_PROJ_COUNT) return EIGCAL_EINVAL;
+    if (m->degree < 0 || m->degree > EIGCAL_MAX_DEGREE) return EIGCAL_EINVAL;
+    if (!isfinite(m->f0) || !isfinite(m->u0) || !isfinite(m->v0) || !isfinite(m->f))
+        return EIGCAL_ENONFINITE;
+    for (k = 0; k < m->degree; k++)
+        if (!isfinite(m->a[k])) return EIGCAL_ENONFINITE;
+    if (!(m->f0 > 0.0) || !(m->f > 0.0)) return EIGCAL_EINVAL;
+    return EIGCAL_OK;
+}
+
+int eigcal_model_nparams(const struct eigcal_model *m) { return m->degree + 3; }
+
+void eigcal_model_get_params(const struct eigcal_model *m, double *c)
+{
+    int k;
+    c[0] = m->u0;
+    c[1] = m->v0;
+    c[2] = m->f;
+    for (k = 0; k < m->degree; k++) c[3 + k] = m->a[k];
+}
+
+void eigcal_model_set_params(struct eigcal_model *m, const double *c)
+{
+    int k;
+    m->u0 = c[0];
+    m->v0 = c[1];
+    m->f = c[2];
+    for (k = 0; k < m->degree; k++) m->a[k] = c[3 + k];
+}
+
+int eigcal_model_set_degree(struct eigcal_model *m, int degree)
+{
+    int k;
+    if (!m || degree < 0 || degree > EIGCAL_MAX_DEGREE) return EIGCAL_EINVAL;
+    for (k = degree; k < EIGCAL_MAX_DEGREE; k++) m->a[k] = 0.0;
+    m->degree = degree;
+    return EIGCAL_OK;
+}
+
+double eigcal_model_default_f0(int width, int height)
+{
+    int s = width < height ? width : height;
+    if (s <= 0) return 150.0;
+    return 0.3125 * (double)s;
+}
+
+int eigcal_model_theta(const struct eigcal_model *m, double r, double *theta, double *dtheta_dr)
+{
+    double rho, p, dp, t;
+    if (!isfinite(r)) return EIGCAL_ENONFINITE;
+    if (r < 0.0) return EIGCAL_EDOMAIN;
+    rho = r / m->f0;
+    p = poly(m, rho, &dp);
+    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
+    t = h_inverse(m->projection, m->f0 * p / m->f);
+    if (t < 0.0) return EIGCAL_EDOMAIN;
+    if (theta) *theta = t;
+    if (dtheta_dr) *dtheta_dr = dp / (m->f * eigcal_projection_dh(m->projection, t));
+    return EIGCAL_OK;
+}
+
+/* Is rho on the valid branch locally: P' > 0 and h^-1 defined? */
+static int rho_ok(const struct eigcal_model *m, double rho)
+{
+    double dp, p = poly(m, rho, &dp);
+    return dp > 0.0 && h_inverse(m->projection, m->f0 * p / m->f) >= 0.0;
+}
+
+/* The largest rho of the valid branch [0, rho_max] (see eigcal_model_limits). A grid scan
+ * (fine near the image, coarser far out) finds the first invalid rho, then bisection. */
+static double branch_end(const struct eigcal_model *m)
+{
+    const double rho_cap = 1000.0;
+    double lo = 0.0, hi = -1.0, rho = 0.0;
+    int i;
+    while (rho < rho_cap) {
+        rho = rho < 10.0 ? rho + 0.005 : rho * 1.01;
+        if (rho > rho_cap) rho = rho_cap;
+        if (!rho_ok(m, rho)) { hi = rho; break; }
+        lo = rho;
+    }
+    if (hi < 0.0) return rho_cap;
+    for (i = 0; i < 80 && hi - lo > 1e-15 * hi; i++) {
+        double mid = 0.5 * (lo + hi);
+        if (rho_ok(m, mid)) lo = mid; else hi = mid;
+    }
+    /* Step back a little, so that r = rho f0 and its round trip r / f0 stay on the branch. */
+    return lo * (1.0 - 1e-12);
+}
+
+int eigcal_model_limits(const struct eigcal_model *m, double *theta_max, double *r_max)
+{
+    double rho, t;
+    int rc = eigcal_model_check(m);
+    if (rc) return rc;
+    rho = branch_end(m);
+    rc = eigcal_model_theta(m, rho * m->f0, &t, NULL);
+    if (rc) return rc;
+    if (theta_max) *theta_max = t;
+    if (r_max) *r_max = rho * m->f0;
+    return EIGCAL_OK;
+}
+
+/* Solve P(rho) = q on [0, rho_hi] where P is increasing: Newton steps kept inside a
+ * shrinking bracket, bisection when a step leaves it. */
+static double solve_rho(const struct eigcal_model *m, double q, double rho_hi)
+{
+    double lo = 0.0, hi = rho_hi, rho = q < rho_hi ? q : 0.5 * rho_hi;
+    int i;
+    for (i = 0; i < 100; i++) {
+        double dp, p = poly(m, rho, &dp) - q, next;
+        if (p == 0.0) return rho;
+        if (p < 0.0) lo = rho; else hi = rho;
+        next = dp > 0.0 ? rho - p / dp : -1.0;
+        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
+        if (fabs(next - rho) <= 1e-16 * (1.0 + rho)) return next;
+        rho = next;
+    }
+    return rho;
+}
+
+int eigcal_model_radius_bounded(const struct eigcal_model *m, double theta, double r_max, double *r)
+{
+    double q, rho_hi = r_max / m->f0, phi;
+    if (!isfinite(theta)) return EIGCAL_ENONFINITE;
+    if (theta < 0.0 || !(r_max > 0.0)) return EIGCAL_EDOMAIN;
+    q = m->f * eigcal_projection_h(m->projection, theta) / m->f0;
+    if (!(q >= 0.0)) return EIGCAL_EDOMAIN;
+    if (poly(m, rho_hi, NULL) < q) {
+        /* beyond the end of the branch, unless rounding put theta a hair past it */
+        if (!(theta <= eigcal_projection_theta_limit(m->projection)) ||
+            poly(m, rho_hi, NULL) < q * (1.0 - 1e-12))
+            return EIGCAL_EDOMAIN;
+        *r = r_max;
+        return EIGCAL_OK;
+    }
+    phi = solve_rho(m, q, rho_hi);
+    *r = m->f0 * phi;
+    return EIGCAL_OK;
+}
+
+int eigcal_model_radius(const struct eigcal_model *m, double theta, double *r)
+{
+    double q, lo = 0.0, rho = 0.0;
+    int rc = eigcal_model_check(m);
+    if (rc) return rc;
+    if (!isfinite(theta)) return EIGCAL_ENONFINITE;
+    if (theta < 0.0) return EIGCAL_EDOMAIN;
+    if (theta >= eigcal_projection_theta_limit(m->projection)) return EIGCAL_EDOMAIN;
+    q = m->f * eigcal_projection_h(m->projection, theta) / m->f0;
+    if (m->degree == 0) {
+        /* P(rho) = rho: the base projection alone */
+        *r = m->f0 * q;
+        return EIGCAL_OK;
+    }
+    /* March along the branch (the grid of branch_end) until P passes q: only the part of
+     * the branch below the answer is checked, so near radii are cheap. */
+    for (;;) {
+        rho = rho < 10.0 ? rho + 0.005 : rho * 1.01;
+        if (rho > 1000.0) return EIGCAL_EDOMAIN;
+        if (!rho_ok(m, rho)) {
+            /* the branch ends inside (lo, rho): the answer must lie before its end */
+            double hi = rho, dp;
+            int i;
+            for (i = 0; i < 80 && hi - lo > 1e-15 * hi; i++) {
+                double mid = 0.5 * (lo + hi);
+                if (rho_ok(m, mid)) lo = mid; else hi = mid;
+            }
+            if (poly(m, lo, &dp) < q) return EIGCAL_EDOMAIN;
+            *r = m->f0 * solve_rho(m, q, lo);
+            return EIGCAL_OK;
+        }
+        if (poly(m, rho, NULL) >= q) break;
+        lo = rho;
+    }
+    *r = m->f0 * solve_rho(m, q, rho);
+    return EIGCAL_OK;
+}
+
+int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)
+{
+    const double dx = x - m->u0, dy = y - m->v0;
+    const double r = sqrt(dx * dx + dy * dy);
+    double rho, p, dp, s, t, dh, st, ct, ex, ey, sr, dt_ds;
+    int j, k, P = m->degree + 3;
+
+    if (!isfinite(dx) || !isfinite(dy)) return EIGCAL_ENONFINITE;
+    rho = r / m->f0;
+    p = poly(m, rho, &dp);
+    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
+    s = m->f0 * p / m->f;
+    t = h_inverse(m->projection, s);
+    if (t < 0.0) return EIGCAL_EDOMAIN;
+    dh = eigcal_projection_dh(m->projection, t);
+    dt_ds = 1.0 / dh;
+    st = sin(t);
+    ct = cos(t);
+
+    if (r < 1e-12 * m->f0) {
+        /* The principal point: the limit of (6) is (0, 0, 1); sin(theta)/r tends to
+         * theta'(0) = 1/f (h'(0) = 1 for every base projection), and the f and a_k
+         * derivatives vanish with theta. */
+        ray[0] = 0.0;
+        ray[1] = 0.0;
+        ray[2] = 1.0;
+        if (jac) {
+            for (j = 0; j < 3 * P; j++) jac[j] = 0.0;
+            jac[0] = -1.0 / m->f;
+            jac[4] = -1.0 / m->f;
+        }
+        return EIGCAL_OK;
+    }
+    ex = dx / r;
+    ey = dy / r;
+    ray[0] = ex * st;
+    ray[1] = ey * st;
+    ray[2] = ct;
+    if (!jac) return EIGCAL_OK;
+
+    {
+        /* d m / d theta = (ex cos, ey cos, -sin); the unit vector e = (ex, ey) turns with
+         * the principal point: d e / d u0 = (-ey^2, ex ey) / r, d e / d v0 = (ex ey, -ex^2) / r
+         * (the two terms of eq. 7 combined), multiplied by sin(theta). */
+        const double tx = ex * ct, ty = ey * ct, tz = -st;
+        const double dt_dr = dt_ds * dp / m->f;
+        const double sr0 = st / r;
+        double rk, dtc;
+        sr = sr0;
+        /* u0 */
+        dtc = -dt_dr * ex;
+        jac[0] = -ey * ey * sr + tx * dtc;
+        jac[1] = ex * ey * sr + ty * dtc;
+        jac[2] = tz * dtc;
+        /* v0 */
+        dtc = -dt_dr * ey;
+        jac[3] = ex * ey * sr + tx * dtc;
+        jac[4] = -ex * ex * sr + ty * dtc;
+        jac[5] = tz * dtc;
+        /* f */
+        dtc = -dt_ds * s / m->f;
+        jac[6] = tx * dtc;
+        jac[7] = ty * dtc;
+        jac[8] = tz * dtc;
+        /* a_k */
+        rk = rho;
+        for (k = 1; k <= m->degree; k++) {
+            rk *= rho * rho;
+            dtc = dt_ds * m->f0 * rk / m->f;
+            jac[3 * (k + 2) + 0] = tx * dtc;
+            jac[3 * (k + 2) + 1] = ty * dtc;
+            jac[3 * (k + 2) + 2] = tz * dtc;
+        }
+    }
+    return EIGCAL_OK;
+}
+
+/* h''(theta) of the base projection, for the derivative of the pixel weight. */
+static double projection_d2h(int projection, double t)
+{
+    double c;
+    switch (projection) {
+    case EIGCAL_PROJ_STEREOGRAPHIC: c = cos(0.5 * t); return tan(0.5 * t) / (c * c);
+    case EIGCAL_PROJ_EQUIDISTANT: return 0.0;
+    case EIGCAL_PROJ_EQUISOLID: return -0.5 * sin(0.5 * t);
+    case EIGCAL_PROJ_ORTHOGRAPHIC: return -sin(t);
+    case EIGCAL_PROJ_PERSPECTIVE: c = cos(t); return 2.0 * tan(t) / (c * c);
+    default: return NAN;
+    }
+}
+
+int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, double *w, double *dw)
+{
+    /* Q = theta'(r)^2 + (sin(theta)/r)^2 is the sum of the squared lengths of dm/dx and
+     * dm/dy (radial and tangential stretch of the ray per pixel); w = 2 / Q. */
+    const double dx = x - m->u0, dy = y - m->v0, r = sqrt(dx * dx + dy * dy);
+    const double rho = r / m->f0;
+    double p, dp, d2p = 0.0, s, t, h1, h2, st, ct, tp, S, Q, rk, t2;
+    double dt_r, dt_f, dtp_r, dtp_f, dS_r, dS_f, dQ;
+    int k, P = m->degree + 3;
+
+    if (!isfinite(dx) || !isfinite(dy)) return EIGCAL_ENONFINITE;
+    p = poly(m, rho, &dp);
+    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
+    s = m->f0 * p / m->f;
+    t = h_inverse(m->projection, s);
+    if (t < 0.0) return EIGCAL_EDOMAIN;
+    t2 = rho * rho;
+    for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
+    d2p *= rho; /* P'' = sum (2k+1)(2k) a_k rho^(2k-1) */
+    h1 = eigcal_projection_dh(m->projection, t);
+    h2 = projection_d2h(m->projection, t);
+    st = sin(t);
+    ct = cos(t);
+    tp = dp / (m->f * h1);                       /* theta'(r) */
+    S = r > 1e-12 * m->f0 ? st / r : tp;         /* sin(theta)/r -> theta'(0) */
+    Q = tp * tp + S * S;
+    *w = 2.0 / Q;
+    if (!dw) return EIGCAL_OK;
+
+    dt_r = tp;
+    dt_f = -s / (m->f * h1);
+    dtp_r = d2p / (m->f0 * m->f * h1) - tp / h1 * h2 * dt_r;
+    dtp_f = -tp / m->f - tp / h1 * h2 * dt_f;
+    dS_r = r > 1e-9 * m->f0 ? (ct * tp * r - st) / (r * r) : 0.0;
+    /* at the principal point S = theta'(0) = 1/f, so dS/df = -1/f^2 = -theta'/f */
+    dS_f = r > 1e-12 * m->f0 ? ct * dt_f / r : -tp / m->f;
+    /* u0, v0 act through r: d/du0 = -(dx/r) d/dr */
+    dQ = 2.0 * tp * dtp_r + 2.0 * S * dS_r;
+    if (r > 1e-12 * m->f0) {
+        dw[0] = -(*w) / Q * dQ * (-dx / r);
+        dw[1] = -(*w) / Q * dQ * (-dy / r);
+    } else {
+        dw[0] = dw[1] = 0.0;
+    }
+    dQ = 2.0 * tp * dtp_f + 2.0 * S * dS_f;
+    dw[2] = -(*w) / Q * dQ;
+    rk = 1.0; /* rho^(2k) */
+    for (k = 1; k <= m->degree && 2 + k < P; k++) {
+        double dt_a, dtp_a, dS_a;
+        rk *= t2;
+        dt_a = m->f0 * rk * rho / (m->f * h1);
+        dtp_a = (double)(2 * k + 1) * rk / (m->f * h1) - tp / h1 * h2 * dt_a;
+        dS_a = r > 1e-12 * m->f0 ? ct * dt_a / r : 0.0;
+        dQ = 2.0 * tp * dtp_a + 2.0 * S * dS_a;
+        dw[2 + k] = -(*w) / Q * dQ;
+    }
+    return EIGCAL_OK;
+}
+
+/* Shared by the two projections: r_max < 0 means "no bound known, search". */
+static int project(const struct eigcal_model *m, const double X[3], double r_max, double *x, double *y)
+{
+    const double q = sqrt(X[0] * X[0] + X[1] * X[1]);
+    double theta, r;
+    int rc;
+    if (!isfinite(X[0]) || !isfinite(X[1]) || !isfinite(X[2])) return EIGCAL_ENONFINITE;
+    if (q == 0.0) {
+        if (!(X[2] > 0.0)) return X[2] < 0.0 ? EIGCAL_EDOMAIN : EIGCAL_EINVAL;
+        *x = m->u0;
+        *y = m->v0;
+        return EIGCAL_OK;
+    }
+    theta = atan2(q, X[2]);
+    rc = r_max < 0.0 ? eigcal_model_radius(m, theta, &r) : eigcal_model_radius_bounded(m, theta, r_max, &r);
+    if (rc) return rc;
+    *x = m->u0 + r * X[0] / q;
+    *y = m->v0 + r * X[1] / q;
+    return EIGCAL_OK;
+}
+
+int eigcal_model_project(const struct eigcal_model *m, const double X[3], double *x, double *y)
+{
+    return project(m, X, -1.0, x, y);
+}
+
+int eigcal_model_project_bounded(const struct eigcal_model *m, const double X[3], double r_max,
+                                 double *x, double *y)
+{
+    if (!(r_max > 0.0)) return EIGCAL_EINVAL;
+    return project(m, X, r_max, x, y);
+}
+
+int eigcal_model_radius_jacobian(const struct eigcal_model *m, double theta, double *dr_dc)
+{
+    /* At fixed theta, P(rho) = f h(theta) / f0: P'(rho) d rho = h / f0 df - sum rho^(2k+1) da_k. */
+    double r, dp, rho, rk;
+    int k, rc = eigcal_model_radius(m, theta, &r);
+    if (rc) return rc;
+    rho = r / m->f0;
+    (void)poly(m, rho, &dp);
+    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
+    dr_dc[0] = 0.0;
+    dr_dc[1] = 0.0;
+    dr_dc[2] = eigcal_projection_h(m->projection, theta) / dp;
+    rk = rho;
+    for (k = 1; k <= m->degree; k++) {
+        rk *= rho * rho;
+        dr_dc[2 + k] = -m->f0 * rk / dp;
+    }
+    return EIGCAL_OK;
+}

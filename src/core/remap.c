@@ -1,0 +1,533 @@
+/*
+ * Remap tables and the integer runtime remap.
+ *
+ * Every format is reduced, per output pixel, to one source coordinate in Q.8 (1/256 px):
+ * the OpenCV layout exactly (its 1/32 px values shifted left by 3), the meshes by integer
+ * bilinear interpolation of their nodes. One sampler then applies 8-bit bilinear weights
+ * (sum 65536) and rounds to nearest. For the OpenCV layout this equals OpenCV's own 5-bit
+ * kernel, (sum (32-fx)(32-fy) p + 512) >> 10, since every weight is 64 times OpenCV's.
+ *
+ * Integers only, and no right shift of a negative value (implementation-defined in C99):
+ * floor division is spelled out, so the bytes are the same on every compiler and target.
+ * Each output pixel is computed from its own coordinates alone, so any split into rows or
+ * tiles gives the same bytes.
+ *
+ * Mesh interpolation is separable: first along y between the node rows (rounded to Q.8),
+ * then along x; the products (differences up to 2^24 times steps up to 2^7) are formed in
+ * 64 bits.
+ */
+#include <math.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <string.h>
+
+#include "eigcal/remap.h"
+#include "core/view_internal.h"
+
+#define Q8 8
+#define MESH_CLAMP (1L << 22)  /* Q.8 node range, +-16384 px */
+
+static const char *const format_names[EIGCAL_REMAP_FORMAT_COUNT] = {
+    "float", "opencv", "mesh", "ti-ldc", "dw100"
+};
+
+const char *eigcal_remap_format_name(int format)
+{
+    return format >= 0 && format < EIGCAL_REMAP_FORMAT_COUNT ? format_names[format] : NULL;
+}
+
+int eigcal_remap_format_from_name(const char *name)
+{
+    int i;
+    if (!name) return -1;
+    for (i = 0; i < EIGCAL_REMAP_FORMAT_COUNT; i++)
+        if (strcmp(name, format_names[i]) == 0) return i;
+    return -1;
+}
+
+/* floor(n / d) for d > 0, without relying on the sign behaviour of / or >>. */
+static int32_t floor_div(int32_t n, int32_t d)
+{
+    int32_t q = n / d;
+    if (n % d != 0 && n < 0) q--;
+    return q;
+}
+
+/* round(n / d) for d > 0, halves upwards. The steps d are powers of two except the last
+ * DW100 block; those take shifts (written for negative n without a signed shift). */
+static int32_t round_div(int64_t n, int32_t d)
+{
+    int64_t q, num = 2 * n + d, den = 2 * (int64_t)d;
+    if ((d & (d - 1)) == 0) {
+        int k = 1;
+        while ((1 << (k - 1)) < d) k++;
+        q = num >= 0 ? num >> k : -((-num + den - 1) >> k);
+        return (int32_t)q;
+    }
+    q = num / den;
+    if (num % den != 0 && num < 0) q--;
+    return (int32_t)q;
+}
+
+int eigcal_remap_layout(struct eigcal_remap_table *t, int format, int width, int height,
+                        int mesh_log2)
+{
+    if (!t) return EIGCAL_EINVAL;
+    memset(t, 0, sizeof *t);
+    if (width <= 0 || height <= 0 || width > 32767 || height > 32767) return EIGCAL_EINVAL;
+    t->format = format;
+    t->width = width;
+    t->height = height;
+    t->mask_bytes = EIGCAL_MASK_BYTES(width, height);
+    switch (format) {
+    case EIGCAL_REMAP_FLOAT:
+        t->cols = width;
+        t->rows = height;
+        t->stride = (size_t)width * 2u * sizeof(float);
+        break;
+    case EIGCAL_REMAP_OPENCV:
+        t->frac_bits = EIGCAL_OPENCV_FRAC_BITS;
+        t->cols = width;
+        t->rows = height;
+        t->stride = (size_t)width * 2u * sizeof(int16_t);
+        t->frac_bytes = (size_t)width * (size_t)height * sizeof(uint16_t);
+        break;
+    case EIGCAL_REMAP_MESH:
+        if (mesh_log2 < 0 || mesh_log2 > EIGCAL_MESH_MAX_LOG2) return EIGCAL_EINVAL;
+        t->mesh_log2 = mesh_log2;
+        t->frac_bits = EIGCAL_MESH_FRAC_BITS;
+        t->cols = EIGCAL_MESH_COLS(width, mesh_log2);
+        t->rows = EIGCAL_MESH_ROWS(height, mesh_log2);
+        t->stride = (size_t)t->cols * 2u * sizeof(int32_t);
+        break;
+    case EIGCAL_REMAP_TI_LDC:
+        if (mesh_log2 < 0 || mesh_log2 > EIGCAL_MESH_MAX_LOG2) return EIGCAL_EINVAL;
+        t->mesh_log2 = mesh_log2;
+        t->frac_bits = EIGCAL_TI_LDC_FRAC_BITS;
+        t->cols = EIGCAL_HW_MESH_COLS(width, mesh_log2);
+        t->rows = EIGCAL_HW_MESH_COLS(height, mesh_log2);
+        /* 4 bytes per entry, each row padded to the 16-byte alignment LDC requires */
+        t->stride = ((size_t)t->cols * 4u + 15u) / 16u * 16u;
+        break;
+    case EIGCAL_REMAP_DW100:
+        t->mesh_log2 = EIGCAL_DW100_LOG2;
+        t->frac_bits = EIGCAL_DW100_FRAC_BITS;
+        t->cols = EIGCAL_HW_MESH_COLS(width, EIGCAL_DW100_LOG2);
+        t->rows = EIGCAL_HW_MESH_COLS(height, EIGCAL_DW100_LOG2);
+        t->stride = (size_t)t->cols * sizeof(uint32_t);
+        break;
+    default:
+        memset(t, 0, sizeof *t);
+        return EIGCAL_EINVAL;
+    }
+    t->map_bytes = t->stride * (size_t)t->rows;
+    return EIGCAL_OK;
+}
+
+/* Output position of node i along an axis of length n. */
+static int node_pos(const struct eigcal_remap_table *t, int i, int n)
+{
+    int p = i << t->mesh_log2;
+    if (t->format == EIGCAL_REMAP_DW100 && p > n) p = n;
+    return p;
+}
+
+static int is_mesh(int format)
+{
+    return format == EIGCAL_REMAP_MESH || format == EIGCAL_REMAP_TI_LDC
+        || format == EIGCAL_REMAP_DW100;
+}
+
+static long lround_clamp(double v, long lo, long hi)
+{
+    double r = floor(v + 0.5);
+    if (!(r >= (double)lo)) return lo; /* also NaN */
+    if (r > (double)hi) return hi;
+    return (long)r;
+}
+
+static void mask_set(uint8_t *mask, int w, int x, int y, int valid)
+{
+    uint8_t *b = mask + (size_t)y * EIGCAL_MASK_STRIDE(w) + (size_t)x / 8u;
+    uint8_t bit = (uint8_t)(1u << (x & 7));
+    if (valid) *b = (uint8_t)(*b | bit);
+    else *b = (uint8_t)(*b & (uint8_t)~bit);
+}
+
+/* Store one mesh node of source point (sx, sy) for node (i, j) at output (px, py). */
+static void put_node(struct eigcal_remap_table *t, void *map, int i, int j, int px, int py,
+                     double sx, double sy)
+{
+    uint8_t *row = (uint8_t *)map + (size_t)j * t->stride;
+    if (t->format == EIGCAL_REMAP_MESH) {
+        int32_t *n = (int32_t *)(void *)row + 2 * i;
+        n[0] = (int32_t)lround_clamp(sx * 256.0, -MESH_CLAMP, MESH_CLAMP);
+        n[1] = (int32_t)lround_clamp(sy * 256.0, -MESH_CLAMP, MESH_CLAMP);
+    } else if (t->format == EIGCAL_REMAP_TI_LDC) {
+        int16_t *n = (int16_t *)(void *)row + 2 * i;
+        n[0] = (int16_t)lround_clamp((sx - (double)px) * 8.0, -32768L, 32767L);
+        n[1] = (int16_t)lround_clamp((sy - (double)py) * 8.0, -32768L, 32767L);
+    } else {
+        uint32_t *n = (uint32_t *)(void *)row + i;
+        uint32_t qx = (uint32_t)lround_clamp(sx * 16.0, 0L, 65535L);
+        uint32_t qy = (uint32_t)lround_clamp(sy * 16.0, 0L, 65535L);
+        *n = (qy << 16) | qx;
+    }
+}
+
+/* Node (i, j) in Q.8. */
+static void get_node(const struct eigcal_remap_table *t, int i, int j, int32_t *qx, int32_t *qy)
+{
+    const uint8_t *row = (const uint8_t *)t->map + (size_t)j * t->stride;
+    if (t->format == EIGCAL_REMAP_MESH) {
+        const int32_t *n = (const int32_t *)(const void *)row + 2 * i;
+        *qx = n[0];
+        *qy = n[1];
+    } else if (t->format == EIGCAL_REMAP_TI_LDC) {
+        const int16_t *n = (const int16_t *)(const void *)row + 2 * i;
+        /* (position * 8 + offset) in Q.3, times 32 for Q.8 */
+        *qx = ((int32_t)(i << t->mesh_log2) * 8 + n[0]) * 32;
+        *qy = ((int32_t)(j << t->mesh_log2) * 8 + n[1]) * 32;
+    } else {
+        const uint32_t v = *((const uint32_t *)(const void *)row + i);
+        *qx = (int32_t)(v & 0xffffu) * 16;
+        *qy = (int32_t)(v >> 16) * 16;
+    }
+}
+
+/* The Q.8 source coordinate of output pixel (x, y) (inside the view). */
+static void coord_q8(const struct eigcal_remap_table *t, int x, int y, int32_t *qx, int32_t *qy)
+{
+    if (t->format == EIGCAL_REMAP_OPENCV) {
+        const int16_t *xy = (const int16_t *)t->map + 2 * ((size_t)y * (size_t)t->width + (size_t)x);
+        const uint16_t f = t->frac[(size_t)y * (size_t)t->width + (size_t)x];
+        *qx = ((int32_t)xy[0] * 32 + (int32_t)(f & 31u)) * 8;
+        *qy = ((int32_t)xy[1] * 32 + (int32_t)((f >> 5) & 31u)) * 8;
+        return;
+    } else {
+        int i = x >> t->mesh_log2, j = y >> t->mesh_log2;
+        int x0, x1, y0, y1;
+        int32_t ax, ay, bx, by, cx, cy, dx, dy, lx, ly, rx, ry;
+        if (i > t->cols - 2) i = t->cols - 2;
+        if (j > t->rows - 2) j = t->rows - 2;
+        if (i < 0) i = 0;
+        if (j < 0) j = 0;
+        x0 = node_pos(t, i, t->width);
+        x1 = node_pos(t, i + 1, t->width);
+        y0 = node_pos(t, j, t->height);
+        y1 = node_pos(t, j + 1, t->height);
+        get_node(t, i, j, &ax, &ay);
+        get_node(t, i + 1, j, &bx, &by);
+        get_node(t, i, j + 1, &cx, &cy);
+        get_node(t, i + 1, j + 1, &dx, &dy);
+        if (t->rows < 2 || y1 == y0) {
+            lx = ax; ly = ay; rx = bx; ry = by;
+        } else {
+            lx = ax + round_div((int64_t)(cx - ax) * (y - y0), y1 - y0);
+            ly = ay + round_div((int64_t)(cy - ay) * (y - y0), y1 - y0);
+            rx = bx + round_div((int64_t)(dx - bx) * (y - y0), y1 - y0);
+            ry = by + round_div((int64_t)(dy - by) * (y - y0), y1 - y0);
+        }
+        if (t->cols < 2 || x1 == x0) {
+            *qx = lx;
+            *qy = ly;
+        } else {
+            *qx = lx + round_div((int64_t)(rx - lx) * (x - x0), x1 - x0);
+            *qy = ly + round_div((int64_t)(ry - ly) * (x - x0), x1 - x0);
+        }
+    }
+}
+
+/* The (extended) map at output point (x, y), for mesh nodes: always some point. */
+static void mesh_point(const struct eigcal_model *m, const struct eigcal_view *v,
+                       const struct eigcal_view_bounds *b, double x, double y, double *sx,
+                       double *sy)
+{
+    int rc = eigcal_view_source_ext(m, v, b, x, y, sx, sy);
+    if (rc != EIGCAL_OK && rc != EIGCAL_EDOMAIN) {
+        /* e.g. an equirectangular node past the pole: use the nearest pixel of the view */
+        double cx = x < (double)(v->width - 1) ? x : (double)(v->width - 1);
+        double cy = y < (double)(v->height - 1) ? y : (double)(v->height - 1);
+        rc = eigcal_view_source_ext(m, v, b, cx, cy, sx, sy);
+        if (rc != EIGCAL_OK && rc != EIGCAL_EDOMAIN) *sx = *sy = 0.0;
+    }
+}
+
+/* Bilinear interpolation between exact nodes errs most at the cell centres, all with the
+ * sign of the map's curvature (for f = x^2 the centre is h^2/4 too high and the nodes
+ * exact). Moving every node by half the mean centre error of its cells spreads that error
+ * evenly over nodes and centres, which about halves the largest error for the same memory.
+ * Only the project's own MESH does this: the hardware tables keep exact node values. */
+static void mesh_correction(const struct eigcal_remap_table *t, const struct eigcal_model *m,
+                            const struct eigcal_view *v, const struct eigcal_view_bounds *b,
+                            int i, int j, double *cx, double *cy)
+{
+    int di, dj, n = 0;
+    double ex = 0.0, ey = 0.0;
+    for (dj = -1; dj <= 0; dj++)
+        for (di = -1; di <= 0; di++) {
+            int ci = i + di, cj = j + dj;
+            double x0, x1, y0, y1, ax, ay, bx, by, qx, qy, wx, wy, mx, my;
+            if (ci < 0 || cj < 0 || ci >= t->cols - 1 || cj >= t->rows - 1) continue;
+            x0 = (double)node_pos(t, ci, t->width);
+            x1 = (double)node_pos(t, ci + 1, t->width);
+            y0 = (double)node_pos(t, cj, t->height);
+            y1 = (double)node_pos(t, cj + 1, t->height);
+            mesh_point(m, v, b, x0, y0, &ax, &ay);
+            mesh_point(m, v, b, x1, y0, &bx, &by);
+            mesh_point(m, v, b, x0, y1, &qx, &qy);
+            mesh_point(m, v, b, x1, y1, &wx, &wy);
+            mesh_point(m, v, b, 0.5 * (x0 + x1), 0.5 * (y0 + y1), &mx, &my);
+            ex += mx - 0.25 * (ax + bx + qx + wx);
+            ey += my - 0.25 * (ay + by + qy + wy);
+            n++;
+        }
+    *cx = n ? 0.5 * ex / (double)n : 0.0;
+    *cy = n ? 0.5 * ey / (double)n : 0.0;
+}
+
+int eigcal_remap_build(struct eigcal_remap_table *t, const struct eigcal_model *m,
+                       const struct eigcal_view *v, const struct eigcal_view_bounds *b,
+                       void *map, uint16_t *frac, uint8_t *mask)
+{
+    int x, y, rc;
+    double sx, sy;
+    if (!t || !m || !v || !b || !map) return EIGCAL_EINVAL;
+    if (t->width != v->width || t->height != v->height) return EIGCAL_EINVAL;
+    if (t->format < 0 || t->format >= EIGCAL_REMAP_FORMAT_COUNT) return EIGCAL_EINVAL;
+    if (t->format == EIGCAL_REMAP_OPENCV && !frac) return EIGCAL_EINVAL;
+    rc = eigcal_model_check(m);
+    if (rc) return rc;
+    t->src_width = b->width;
+    t->src_height = b->height;
+    t->map = map;
+    t->frac = t->format == EIGCAL_REMAP_OPENCV ? frac : NULL;
+    t->mask = mask;
+    if (mask) memset(mask, 0, t->mask_bytes);
+
+    if (is_mesh(t->format)) {
+        int i, j;
+        for (j = 0; j < t->rows; j++) {
+            int py = node_pos(t, j, t->height);
+            for (i = 0; i < t->cols; i++) {
+                int px = node_pos(t, i, t->width);
+                mesh_point(m, v, b, (double)px, (double)py, &sx, &sy);
+                if (t->format == EIGCAL_REMAP_MESH) {
+                    double cx, cy;
+                    mesh_correction(t, m, v, b, i, j, &cx, &cy);
+                    sx += cx;
+                    sy += cy;
+                }
+                put_node(t, map, i, j, px, py, sx, sy);
+            }
+        }
+        if (mask) {
+            for (y = 0; y < t->height; y++)
+                for (x = 0; x < t->width; x++) {
+                    rc = eigcal_view_source_ext(m, v, b, (double)x, (double)y, &sx, &sy);
+                    if (rc == EIGCAL_ENONFINITE) return rc;
+                    mask_set(mask, t->width, x, y, rc == EIGCAL_OK);
+                }
+        }
+        return EIGCAL_OK;
+    }
+
+    for (y = 0; y < t->height; y++) {
+        for (x = 0; x < t->width; x++) {
+            size_t k = (size_t)y * (size_t)t->width + (size_t)x;
+            int ok;
+            rc = eigcal_view_source_ext(m, v, b, (double)x, (double)y, &sx, &sy);
+            if (rc == EIGCAL_ENONFINITE) return rc;
+            ok = rc == EIGCAL_OK;
+            if (t->format == EIGCAL_REMAP_FLOAT) {
+                float *f = (float *)map + 2 * k;
+                f[0] = ok ? (float)sx : -1.0f;
+                f[1] = ok ? (float)sy : -1.0f;
+            } else {
+                int16_t *xy = (int16_t *)map + 2 * k;
+                long qx = lround_clamp(sx * 32.0, -1048576L, 1048575L);
+                long qy = lround_clamp(sy * 32.0, -1048576L, 1048575L);
+                long ix = (long)floor_div((int32_t)qx, 32), iy = (long)floor_div((int32_t)qy, 32);
+                if (ix < -32768L || ix > 32767L || iy < -32768L || iy > 32767L) ok = 0;
+                if (ok) {
+                    xy[0] = (int16_t)ix;
+                    xy[1] = (int16_t)iy;
+                    frac[k] = (uint16_t)(((qy - iy * 32) << 5) | (qx - ix * 32));
+                } else {
+                    xy[0] = -1;
+                    xy[1] = -1;
+                    frac[k] = 0;
+                }
+            }
+            if (mask) mask_set(mask, t->width, x, y, ok);
+        }
+    }
+    return EIGCAL_OK;
+}
+
+int eigcal_remap_lookup(const struct eigcal_remap_table *t, int x, int y, double *sx,
+                        double *sy, int *valid)
+{
+    if (!t || !t->map || !sx || !sy) return EIGCAL_EINVAL;
+    if (x < 0 || y < 0 || x >= t->width || y >= t->height) return EIGCAL_EINVAL;
+    if (t->format == EIGCAL_REMAP_FLOAT) {
+        const float *f = (const float *)t->map + 2 * ((size_t)y * (size_t)t->width + (size_t)x);
+        *sx = (double)f[0];
+        *sy = (double)f[1];
+    } else {
+        int32_t qx, qy;
+        if (t->format == EIGCAL_REMAP_OPENCV && !t->frac) return EIGCAL_EINVAL;
+        coord_q8(t, x, y, &qx, &qy);
+        *sx = (double)qx / 256.0;
+        *sy = (double)qy / 256.0;
+    }
+    if (valid) *valid = t->mask ? EIGCAL_MASK_GET(t->mask, t->width, x, y) : 1;
+    return EIGCAL_OK;
+}
+
+int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal_model *m,
+                         const struct eigcal_view *v, const struct eigcal_view_bounds *b,
+                         int step, struct eigcal_remap_error *e)
+{
+    int x, y, rc, valid;
+    double sum = 0.0, mx = 0.0, ex, ey, tx, ty;
+    long n = 0;
+    if (!t || !m || !v || !b || !e) return EIGCAL_EINVAL;
+    if (t->width != v->width || t->height != v->height) return EIGCAL_EINVAL;
+    if (step < 1) step = 1;
+    for (y = 0; y < t->height; y += step)
+        for (x = 0; x < t->width; x += step) {
+            rc = eigcal_view_source_ext(m, v, b, (double)x, (double)y, &ex, &ey);
+            if (rc == EIGCAL_ENONFINITE) return rc;
+            if (rc != EIGCAL_OK) continue;
+            rc = eigcal_remap_lookup(t, x, y, &tx, &ty, &valid);
+            if (rc) return rc;
+            if (!valid) continue;
+            tx -= ex;
+            ty -= ey;
+            tx = tx * tx + ty * ty;
+            sum += tx;
+            if (tx > mx) mx = tx;
+            n++;
+        }
+    e->count = n;
+    e->max_px = sqrt(mx);
+    e->rms_px = n > 0 ? sqrt(sum / (double)n) : 0.0;
+    return EIGCAL_OK;
+}
+
+/* The output size of a plane kind for a table of w x h. */
+static void plane_size(int plane, int w, int h, int *pw, int *ph, int *lx, int *ly)
+{
+    *lx = plane == EIGCAL_PLANE_FULL ? 0 : 1;
+    *ly = plane == EIGCAL_PLANE_420 ? 1 : 0;
+    *pw = (w + (1 << *lx) - 1) >> *lx;
+    *ph = (h + (1 << *ly) - 1) >> *ly;
+}
+
+int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
+                    struct eigcal_image8 *dst, int x0, int y0, int plane, uint8_t fill)
+{
+    int pw, ph, lx, ly, x, y, c, ch;
+    int32_t xmax, ymax;
+    if (!t || !src || !dst || !t->map || !src->data || !dst->data) return EIGCAL_EINVAL;
+    if (t->format == EIGCAL_REMAP_FLOAT || t->format < 0
+        || t->format >= EIGCAL_REMAP_FORMAT_COUNT)
+        return EIGCAL_EFORMAT;
+    if (t->format == EIGCAL_REMAP_OPENCV && !t->frac) return EIGCAL_EINVAL;
+    if (plane != EIGCAL_PLANE_FULL && plane != EIGCAL_PLANE_422 && plane != EIGCAL_PLANE_420)
+        return EIGCAL_EFORMAT;
+    ch = src->channels;
+    if (ch < 1 || ch > 4 || dst->channels != ch) return EIGCAL_EINVAL;
+    if (src->width <= 0 || src->height <= 0 || src->width > 32767 || src->height > 32767)
+        return EIGCAL_EINVAL;
+    if (dst->width < 0 || dst->height < 0) return EIGCAL_EINVAL;
+    plane_size(plane, t->width, t->height, &pw, &ph, &lx, &ly);
+    if (x0 < 0 || y0 < 0 || x0 > pw - dst->width || y0 > ph - dst->height) return EIGCAL_EINVAL;
+    xmax = (int32_t)(src->width - 1) * 256;
+    ymax = (int32_t)(src->height - 1) * 256;
+
+    for (y = 0; y < dst->height; y++) {
+        uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride;
+        const int yl = (y0 + y) << ly;
+        for (x = 0; x < dst->width; x++) {
+            const int xl = (x0 + x) << lx;
+            int32_t qx, qy;
+            uint8_t *o = out + (ptrdiff_t)x * ch;
+            if (t->mask && !EIGCAL_MASK_GET(t->mask, t->width, xl, yl)) {
+                for (c = 0; c < ch; c++) o[c] = fill;
+                continue;
+            }
+            coord_q8(t, xl, yl, &qx, &qy);
+            /* co-sited chroma: the chroma plane coordinate is half the luma one */
+            if (lx) qx = floor_div(qx + 1, 2);
+            if (ly) qy = floor_div(qy + 1, 2);
+            if (qx < 0 || qy < 0 || qx > xmax || qy > ymax) {
+                for (c = 0; c < ch; c++) o[c] = fill;
+                continue;
+            }
+            {
+                const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
+                const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
+                const int ix1 = ix + 1 < src->width ? ix + 1 : ix;
+                const int iy1 = iy + 1 < src->height ? iy + 1 : iy;
+                const uint8_t *r0 = src->data + (ptrdiff_t)iy * src->stride;
+                const uint8_t *r1 = src->data + (ptrdiff_t)iy1 * src->stride;
+                const uint32_t w00 = (256u - fx) * (256u - fy), w10 = fx * (256u - fy);
+                const uint32_t w01 = (256u - fx) * fy, w11 = fx * fy;
+                for (c = 0; c < ch; c++) {
+                    uint32_t acc = w00 * r0[ix * ch + c] + w10 * r0[ix1 * ch + c]
+                                 + w01 * r1[ix * ch + c] + w11 * r1[ix1 * ch + c];
+                    o[c] = (uint8_t)((acc + 32768u) >> 16);
+                }
+            }
+        }
+    }
+    return EIGCAL_OK;
+}
+
+int eigcal_remap_exact_u8(const struct eigcal_model *m, const struct eigcal_view *v,
+                          const struct eigcal_view_bounds *b, const struct eigcal_image8 *src,
+                          struct eigcal_image8 *dst, uint8_t fill)
+{
+    struct eigcal_view_bounds bb;
+    int x, y, c, ch, rc;
+    if (!m || !v || !b || !src || !dst || !src->data || !dst->data) return EIGCAL_EINVAL;
+    ch = src->channels;
+    if (ch < 1 || ch > 4 || dst->channels != ch) return EIGCAL_EINVAL;
+    if (dst->width != v->width || dst->height != v->height) return EIGCAL_EINVAL;
+    /* the image bound is the source actually given */
+    bb = *b;
+    bb.width = src->width;
+    bb.height = src->height;
+    for (y = 0; y < v->height; y++) {
+        uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride;
+        for (x = 0; x < v->width; x++) {
+            double sx, sy;
+            uint8_t *o = out + (ptrdiff_t)x * ch;
+            rc = eigcal_view_source_ext(m, v, &bb, (double)x, (double)y, &sx, &sy);
+            if (rc == EIGCAL_ENONFINITE) return rc;
+            if (rc != EIGCAL_OK) {
+                for (c = 0; c < ch; c++) o[c] = fill;
+                continue;
+            }
+            {
+                const int ix = (int)floor(sx), iy = (int)floor(sy);
+                const double fx = sx - (double)ix, fy = sy - (double)iy;
+                const int ix1 = ix + 1 < src->width ? ix + 1 : ix;
+                const int iy1 = iy + 1 < src->height ? iy + 1 : iy;
+                const uint8_t *r0 = src->data + (ptrdiff_t)iy * src->stride;
+                const uint8_t *r1 = src->data + (ptrdiff_t)iy1 * src->stride;
+                for (c = 0; c < ch; c++) {
+                    double val = (1.0 - fx) * (1.0 - fy) * (double)r0[ix * ch + c]
+                               + fx * (1.0 - fy) * (double)r0[ix1 * ch + c]
+                               + (1.0 - fx) * fy * (double)r1[ix * ch + c]
+                               + fx * fy * (double)r1[ix1 * ch + c];
+                    val = floor(val + 0.5);
+                    o[c] = (uint8_t)(val < 0.0 ? 0.0 : (val > 255.0 ? 255.0 : val));
+                }
+            }
+        }
+    }
+    return EIGCAL_OK;
+}

@@ -1,0 +1,85 @@
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "testutil.h"
+#include "host/synthlines.h"
+
+#define PI 3.14159265358979323846
+
+void tu_lens(int which, struct tu_lens *out)
+{
+    memset(out, 0, sizeof *out);
+    switch (which) {
+    case 0:
+        out->name = "stereographic+odd";
+        out->width = 640;
+        out->height = 480;
+        out->fov_deg = 190.0;
+        eigcal_model_init(&out->model, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 322.4, 236.7, 148.0);
+        eigcal_model_set_degree(&out->model, 3);
+        out->model.a[0] = -0.018;
+        out->model.a[1] = 0.0031;
+        out->model.a[2] = -0.00025;
+        break;
+    case 1:
+        /* 190 degrees inside a 640x480 frame: the circle of 95 degrees has r = 300 px */
+        out->name = "equidistant-190";
+        out->width = 640;
+        out->height = 480;
+        out->fov_deg = 190.0;
+        eigcal_model_init(&out->model, EIGCAL_PROJ_EQUIDISTANT, 150.0, 318.2, 241.9, 300.0 / (95.0 * PI / 180.0));
+        break;
+    default:
+        out->name = "equisolid-200-offset";
+        out->width = 1024;
+        out->height = 1024;
+        out->fov_deg = 200.0;
+        eigcal_model_init(&out->model, EIGCAL_PROJ_EQUISOLID, 320.0, 511.5 + 20.0, 511.5 - 6.0,
+                          480.0 / (2.0 * sin(0.5 * 100.0 * PI / 180.0)));
+        break;
+    }
+}
+
+int tu_lines(const struct tu_lens *lens, double noise, unsigned long seed, struct eigcal_lineset *ls)
+{
+    char err[256];
+    struct eigcal_synthlines_options o = eigcal_synthlines_defaults(lens->width, lens->height);
+    o.noise = noise;
+    o.seed = seed;
+    o.theta_keep_deg = 0.5 * lens->fov_deg;
+    if (eigcal_synthlines_make(&lens->model, &o, ls, err, sizeof err) != 0) {
+        fprintf(stderr, "tu_lines: %s\n", err);
+        return -1;
+    }
+    return 0;
+}
+
+double tu_rtheta_error(const struct eigcal_model *est, const struct eigcal_model *truth,
+                       double theta_max_deg)
+{
+    double worst = 0.0;
+    int i;
+    for (i = 0; i <= 180; i++) {
+        double t = theta_max_deg * PI / 180.0 * (double)i / 180.0, r1, r2;
+        if (eigcal_model_radius(est, t, &r1) || eigcal_model_radius(truth, t, &r2)) return HUGE_VAL;
+        if (fabs(r1 - r2) > worst) worst = fabs(r1 - r2);
+    }
+    return worst;
+}
+
+int tu_calibrate(const struct eigcal_lineset *ls, int projection, int degree, unsigned use,
+                 struct eigcal_model *out, struct eigcal_lm_report *rep)
+{
+    struct eigcal_lines L = eigcal_lineset_view(ls);
+    struct eigcal_lm_options o = eigcal_lm_options_default();
+    size_t n = eigcal_lm_work_doubles(degree + 3, L.nlines);
+    double *work = malloc(n * sizeof *work);
+    int rc;
+    if (!work) return EIGCAL_ENOMEM;
+    o.use = use;
+    rc = eigcal_guess(out, projection, ls->width, ls->height, &L, NULL, 0.0);
+    if (rc == EIGCAL_OK) rc = eigcal_calibrate(out, &L, degree, &o, rep, work, n);
+    free(work);
+    return rc;
+}

@@ -1,0 +1,33 @@
+/* Shared helpers for the CMocka suites: known lenses, line sets and error measures. */
+#ifndef EIGCAL_TESTUTIL_H
+#define EIGCAL_TESTUTIL_H
+
+#include "eigcal/model.h"
+#include "eigcal/lm.h"
+#include "host/lines_io.h"
+
+/* The three lenses of the acceptance checks, on a w x h image:
+ * 0: stereographic with odd deviations (a1, a2 nonzero), 640x480;
+ * 1: equidistant 190 degrees, 640x480;
+ * 2: equisolid 200 degrees, principal point 20 px off centre, 1024x1024. */
+struct tu_lens {
+    const char *name;
+    struct eigcal_model model;
+    int width, height;
+    double fov_deg; /* the image circle: data end at fov/2 from the axis */
+};
+void tu_lens(int which, struct tu_lens *out);
+
+/* Exact (noise = 0) or noisy projected stripe lines, 10 positions x 4 angles. */
+int tu_lines(const struct tu_lens *lens, double noise, unsigned long seed, struct eigcal_lineset *ls);
+
+/* Max |r_est(theta) - r_true(theta)| over theta in [0, theta_max_deg]. */
+double tu_rtheta_error(const struct eigcal_model *est, const struct eigcal_model *truth,
+                       double theta_max_deg);
+
+/* Calibrate from the automatic guess: projection of the fit, degree K. Returns the status
+ * of eigcal_calibrate; *out holds the result. */
+int tu_calibrate(const struct eigcal_lineset *ls, int projection, int degree, unsigned use,
+                 struct eigcal_model *out, struct eigcal_lm_report *rep);
+
+#endif
