@@ -7,7 +7,7 @@ undef=$(nm -u "$lib" | awk 'NF==2 && $1=="U" {print $2}' | sort -u)
 bad=""
 for s in $undef; do
     case "$s" in
-        sqrt|cbrt|sin|cos|tan|atan|atan2|asin|acos|exp|log|fabs|hypot|pow|floor|ceil|fmod|round|lround|isnan|__isnan|memset|memcpy|memmove|strcmp) ;;
+        sqrt|cbrt|sin|cos|sincos|tan|atan|atan2|asin|acos|exp|log|fabs|hypot|pow|floor|ceil|fmod|round|lround|isnan|__isnan|memset|memcpy|memmove|strcmp) ;;
         eigcal_*) ;;
         __stack_chk_fail|_GLOBAL_OFFSET_TABLE_) ;;
         *) bad="$bad $s" ;;

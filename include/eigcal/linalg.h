@@ -25,7 +25,7 @@ void eigcal_chol_backsolve(int n, const double *L, double *b);
 /* Factor A (destroyed) and solve A x = b (b overwritten). */
 int eigcal_chol_solve(int n, double *A, double *b);
 /* The inverse of a symmetric positive definite matrix: A is overwritten by its inverse.
- * tmp needs n doubles. */
+ * tmp needs 2 n doubles. */
 int eigcal_chol_inverse(int n, double *A, double *tmp);
 
 /* Eigen-decomposition of a symmetric n x n matrix by cyclic Jacobi rotations: w ascending,

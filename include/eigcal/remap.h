@@ -24,6 +24,10 @@
  * BORDER_CONSTANT fills them even without the mask. The mesh formats store, at nodes whose
  * ray is invalid, a continuous extension of the map (the ray's theta clipped to the limit),
  * so that interpolation next to the edge stays smooth; their validity is the mask's.
+ * Where every row's valid pixels form at most k runs (k = 1 for side views of a fisheye
+ * image; up and down views of a sensor that clips the image circle need 2), a span table
+ * of 4k bytes per row can replace the bit mask (eigcal_remap_build_spans): 3.2 kB instead
+ * of 128 kB for 1280x800 with k = 1.
  *
  * Building: eigcal_remap_layout gives the sizes, the caller provides the buffers,
  * eigcal_remap_build fills them from the model and view; eigcal_remap_lookup decodes one
@@ -40,9 +44,16 @@
  *   struct eigcal_image8 dst = { 64, 16, 1, 64, tile };
  *   eigcal_remap_u8(&t, &src, &dst, x0, y0, EIGCAL_PLANE_FULL, 0);
  *
- * The runtime (eigcal_remap_u8) uses integer arithmetic only, so one input gives the same
- * bytes on every target; it works on any rectangle of the output (rows or tiles), giving
- * the same bytes for each pixel whatever the tiling. Nothing here allocates or prints.
+ * Tables made by eigcal-lut come as a C header (static const arrays and a ready
+ * `struct eigcal_remap_table PREFIX_VIEW_table` when this header is included first) or as
+ * a binary pack, opened in place by eigcal_remap_pack_view.
+ *
+ * The runtime (eigcal_remap_u8) uses integer arithmetic only, so one table and frame give
+ * the same bytes on every target and compiler; it works on any rectangle of the output
+ * (rows or tiles), giving the same bytes for each pixel whatever the tiling. Building
+ * tables uses floating point (libm), so build them once on the host for bit-identical
+ * results everywhere. Nothing here allocates or prints; the runtime reads the source
+ * plane at random (it should be in addressable RAM), and writes only the dst rectangle.
  */
 #ifndef EIGCAL_REMAP_H
 #define EIGCAL_REMAP_H
@@ -76,12 +87,18 @@ enum eigcal_remap_format {
 /* Bytes per row and in total of a valid mask of a w x h view. */
 #define EIGCAL_MASK_STRIDE(w) (((size_t)(w) + 7u) / 8u)
 #define EIGCAL_MASK_BYTES(w, h) (EIGCAL_MASK_STRIDE(w) * (size_t)(h))
+/* Bytes of a span table of a view h rows high with k runs per row: row y holds k pairs
+ * (first valid x, one past the last) as uint16 at spans[2k y + 2r], left to right, unused
+ * pairs (0, 0). */
+#define EIGCAL_MAX_SPAN_RUNS 8
+#define EIGCAL_SPANS_BYTES(h, k) ((size_t)(h) * (size_t)(k) * 2u * sizeof(uint16_t))
 /* 1 when output pixel (x, y) of a mask of width w is valid. */
 #define EIGCAL_MASK_GET(mask, w, x, y) \
     (((mask)[(size_t)(y) * EIGCAL_MASK_STRIDE(w) + (size_t)(x) / 8u] >> ((x) & 7)) & 1)
 /* Nodes per row, rows and nodes of an EIGCAL_REMAP_MESH with step 2^m over a w x h view:
- * node i at output x = i 2^m, the last one at or past the last pixel w - 1. */
-#define EIGCAL_MESH_COLS(w, m) ((((w) - 1 + (1 << (m)) - 1) >> (m)) + 1)
+ * node i at output x = i 2^m, the last one at or past the last pixel w - 1 (at least 2). */
+#define EIGCAL_MESH_COLS(w, m) \
+    ((w) > 1 ? ((((w) - 1 + (1 << (m)) - 1) >> (m)) + 1) : 2)
 #define EIGCAL_MESH_ROWS(h, m) EIGCAL_MESH_COLS(h, m)
 #define EIGCAL_MESH_NODES(w, h, m) ((size_t)EIGCAL_MESH_COLS(w, m) * (size_t)EIGCAL_MESH_ROWS(h, m))
 /* Entries per row (and rows) of the hardware tables, ceil(w / 2^m) + 1: TI LDC (node i at
@@ -103,7 +120,9 @@ struct eigcal_remap_table {
     int src_width, src_height; /* source image size the table was built for (0 if unknown) */
     const void *map;     /* the coordinates: float, int16, int32 or uint32 per format */
     const uint16_t *frac;/* OPENCV: the interpolation indices, else NULL */
-    const uint8_t *mask; /* valid mask or NULL (then every pixel counts as valid) */
+    const uint8_t *mask; /* valid mask or NULL (then spans, or every pixel counts as valid) */
+    int span_runs;       /* k: runs per row of spans (set by eigcal_remap_build_spans) */
+    const uint16_t *spans; /* valid runs per row, used when mask is NULL; or NULL */
 };
 
 /* A non-owning 8-bit image: channels interleaved bytes per pixel, stride bytes per row
@@ -157,17 +176,38 @@ int eigcal_remap_build(struct eigcal_remap_table *t, const struct eigcal_model *
                        const struct eigcal_view *v, const struct eigcal_view_bounds *b,
                        void *map, uint16_t *frac, uint8_t *mask);
 
+/* Compress the bit mask of table t (t->mask, not NULL) into spans of k runs per row
+ * (1 <= k <= EIGCAL_MAX_SPAN_RUNS; spans holds EIGCAL_SPANS_BYTES(t->height, k)). Sets
+ * t->spans and t->span_runs; the caller may then set t->mask = NULL (and drop the mask)
+ * to save memory: the runtime uses spans when there is no mask. Returns EIGCAL_EFORMAT
+ * when some row has more than k runs (use a larger k or keep the mask), EIGCAL_EINVAL
+ * without a mask or for k out of range. */
+int eigcal_remap_build_spans(struct eigcal_remap_table *t, int k, uint16_t *spans);
+
+/* An eigcal-lut binary pack (docs/remap-formats.md) in memory, e.g. in flash: the number
+ * of views, or view `index` as a table pointing into the pack (nothing is copied). pack
+ * must be 4-byte aligned and the target little-endian like the pack (else EIGCAL_EFORMAT).
+ * t receives the table (map, frac, mask, spans point into pack), v (may be NULL) the view,
+ * name (may be NULL; EIGCAL_PACK_NAME_LEN bytes) its NUL-terminated name, nviews (may be
+ * NULL) the number of views. Every size and offset is checked against bytes and against
+ * eigcal_remap_layout. Returns EIGCAL_OK, EIGCAL_EFORMAT for a damaged or foreign pack,
+ * EIGCAL_EINVAL for a bad index or argument. */
+#define EIGCAL_PACK_NAME_LEN 32
+int eigcal_remap_pack_view(const void *pack, size_t bytes, int index,
+                           struct eigcal_remap_table *t, struct eigcal_view *v, char *name,
+                           int *nviews);
+
 /* The source point the table encodes for output pixel (x, y), decoded as it is used:
  * the stored value for the dense formats; for MESH, TI_LDC and DW100 the runtime's integer
  * bilinear interpolation of the nodes to 1/256 px (bit-exact with what eigcal_remap_u8
  * samples; the hardware engines interpolate the same nodes bilinearly, to their own
- * rounding). valid (may be NULL) gets the mask bit (1 without a mask). EIGCAL_EINVAL when
+ * rounding). valid (may be NULL) gets the mask bit (or the span's verdict; 1 with neither). EIGCAL_EINVAL when
  * (x, y) is outside the view. */
 int eigcal_remap_lookup(const struct eigcal_remap_table *t, int x, int y, double *sx,
                         double *sy, int *valid);
 
 /* Compare table t with the exact map of (m, v, b) over the pixels that are valid for both
- * (eigcal_view_source and the mask). step > 1 compares every step-th pixel in x and y only
+ * (eigcal_view_source and the mask or spans). step > 1 compares every step-th pixel in x and y only
  * (a quick estimate); step <= 1 compares all. */
 int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal_model *m,
                          const struct eigcal_view *v, const struct eigcal_view_bounds *b,
@@ -180,8 +220,8 @@ int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal
  * (interleaved channels share the coordinates). Supported formats: OPENCV (the 5-bit
  * OpenCV kernel: weights (32-fx)(32-fy) ... / 1024), MESH, TI_LDC and DW100 (nodes
  * interpolated in integers to 1/256 px, then 8-bit weights / 65536); rounding to nearest.
- * Pixels that are invalid in the mask or whose source point lies outside
- * [0, src.width-1] x [0, src.height-1] get fill. No heap, no floating point.
+ * Pixels that are invalid in the mask (or outside their row's span) or whose source point
+ * lies outside [0, src.width-1] x [0, src.height-1] get fill. No heap, no floating point.
  * Returns EIGCAL_OK, EIGCAL_EFORMAT for FLOAT tables or a plane kind the table cannot
  * serve, EIGCAL_EINVAL for a rectangle outside the output or mismatched images. */
 int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,

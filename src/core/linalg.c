@@ -61,14 +61,27 @@ int eigcal_chol_solve(int n, double *A, double *b)
 
 int eigcal_chol_inverse(int n, double *A, double *tmp)
 {
-    /* Column j of the inverse is the solution for e_j; only the lower triangle holds L,
-     * so the columns are gathered into the upper triangle first and mirrored at the end. */
-    int i, j, rc = eigcal_chol_factor(n, A);
+    /* Column j of the inverse solves L L^T x = e_j. The factor's diagonal is kept in
+     * tmp[n..2n) because the inverse is gathered into the upper triangle including the
+     * diagonal, which the later back-substitutions would otherwise read. */
+    double *diag = tmp + n;
+    int i, j, k, rc = eigcal_chol_factor(n, A);
     if (rc) return rc;
-    for (j = 0; j < n; j++) {
+    for (i = 0; i < n; i++) diag[i] = A[i * n + i];
+    for (j = n - 1; j >= 0; j--) {
         for (i = 0; i < n; i++) tmp[i] = (i == j) ? 1.0 : 0.0;
-        eigcal_chol_backsolve(n, A, tmp);
-        for (i = 0; i <= j; i++) A[i * n + j] = tmp[i]; /* upper triangle incl. diagonal */
+        for (i = 0; i < n; i++) {
+            double s = tmp[i];
+            for (k = 0; k < i; k++) s -= A[i * n + k] * tmp[k];
+            tmp[i] = s / diag[i];
+        }
+        for (i = n - 1; i >= 0; i--) {
+            double s = tmp[i];
+            for (k = i + 1; k < n; k++) s -= A[k * n + i] * tmp[k];
+            tmp[i] = s / diag[i];
+        }
+        /* rows i <= j of column j; the strict lower triangle (L) is untouched */
+        for (i = 0; i <= j; i++) A[i * n + j] = tmp[i];
     }
     for (j = 0; j < n; j++)
         for (i = j + 1; i < n; i++) A[i * n + j] = A[j * n + i];

@@ -344,8 +344,8 @@ int eigcal_uncertainty(const struct eigcal_model *m, const struct eigcal_lines *
     int rc, i, j;
     if (work_len < eigcal_lm_work_doubles(P, L->nlines)) return EIGCAL_ENOMEM;
     H = work + cw;
-    g = H + P * P;
-    tmp = g + P;
+    tmp = H + P * P;   /* n x n */
+    g = tmp + P * P;   /* 2P scratch: the gradient, then the inverse's scratch */
     rc = hessian_at(m, L, o, rep, &J, H, g, work, cw);
     if (rc) return rc;
     eigcal_cost_dof(L, o->use, dof);

@@ -195,45 +195,62 @@ static void get_node(const struct eigcal_remap_table *t, int i, int j, int32_t *
     }
 }
 
-/* The Q.8 source coordinate of output pixel (x, y) (inside the view). */
-static void coord_q8(const struct eigcal_remap_table *t, int x, int y, int32_t *qx, int32_t *qy)
+/* The vertical interpolation of one mesh cell at one output row: what every pixel of
+ * that cell and row shares (the runtime computes it once per cell and row). */
+struct cell_row {
+    int i, y;           /* cell column and output row it is for; i = -1: empty */
+    int x0, x1;         /* output x of the cell's left and right nodes */
+    int32_t lx, ly, rx, ry;
+};
+
+static void cell_row_fill(const struct eigcal_remap_table *t, int i, int y, struct cell_row *c)
+{
+    int j = y >> t->mesh_log2, y0, y1;
+    int32_t ax, ay, bx, by, cx, cy, dx, dy;
+    if (j > t->rows - 2) j = t->rows - 2;
+    if (j < 0) j = 0;
+    c->i = i;
+    c->y = y;
+    c->x0 = node_pos(t, i, t->width);
+    c->x1 = node_pos(t, i + 1, t->width);
+    y0 = node_pos(t, j, t->height);
+    y1 = node_pos(t, j + 1, t->height);
+    get_node(t, i, j, &ax, &ay);
+    get_node(t, i + 1, j, &bx, &by);
+    get_node(t, i, j + 1, &cx, &cy);
+    get_node(t, i + 1, j + 1, &dx, &dy);
+    if (y1 == y0) {
+        c->lx = ax; c->ly = ay; c->rx = bx; c->ry = by;
+    } else {
+        c->lx = ax + round_div((int64_t)(cx - ax) * (y - y0), y1 - y0);
+        c->ly = ay + round_div((int64_t)(cy - ay) * (y - y0), y1 - y0);
+        c->rx = bx + round_div((int64_t)(dx - bx) * (y - y0), y1 - y0);
+        c->ry = by + round_div((int64_t)(dy - by) * (y - y0), y1 - y0);
+    }
+}
+
+/* The Q.8 source coordinate of output pixel (x, y) (inside the view). cache may be NULL;
+ * it only saves work, the result is the same. */
+static void coord_q8(const struct eigcal_remap_table *t, int x, int y, int32_t *qx, int32_t *qy,
+                     struct cell_row *cache)
 {
     if (t->format == EIGCAL_REMAP_OPENCV) {
         const int16_t *xy = (const int16_t *)t->map + 2 * ((size_t)y * (size_t)t->width + (size_t)x);
         const uint16_t f = t->frac[(size_t)y * (size_t)t->width + (size_t)x];
         *qx = ((int32_t)xy[0] * 32 + (int32_t)(f & 31u)) * 8;
         *qy = ((int32_t)xy[1] * 32 + (int32_t)((f >> 5) & 31u)) * 8;
-        return;
     } else {
-        int i = x >> t->mesh_log2, j = y >> t->mesh_log2;
-        int x0, x1, y0, y1;
-        int32_t ax, ay, bx, by, cx, cy, dx, dy, lx, ly, rx, ry;
+        struct cell_row local, *c = cache ? cache : &local;
+        int i = x >> t->mesh_log2;
         if (i > t->cols - 2) i = t->cols - 2;
-        if (j > t->rows - 2) j = t->rows - 2;
         if (i < 0) i = 0;
-        if (j < 0) j = 0;
-        x0 = node_pos(t, i, t->width);
-        x1 = node_pos(t, i + 1, t->width);
-        y0 = node_pos(t, j, t->height);
-        y1 = node_pos(t, j + 1, t->height);
-        get_node(t, i, j, &ax, &ay);
-        get_node(t, i + 1, j, &bx, &by);
-        get_node(t, i, j + 1, &cx, &cy);
-        get_node(t, i + 1, j + 1, &dx, &dy);
-        if (t->rows < 2 || y1 == y0) {
-            lx = ax; ly = ay; rx = bx; ry = by;
+        if (!cache || c->i != i || c->y != y) cell_row_fill(t, i, y, c);
+        if (c->x1 == c->x0) {
+            *qx = c->lx;
+            *qy = c->ly;
         } else {
-            lx = ax + round_div((int64_t)(cx - ax) * (y - y0), y1 - y0);
-            ly = ay + round_div((int64_t)(cy - ay) * (y - y0), y1 - y0);
-            rx = bx + round_div((int64_t)(dx - bx) * (y - y0), y1 - y0);
-            ry = by + round_div((int64_t)(dy - by) * (y - y0), y1 - y0);
-        }
-        if (t->cols < 2 || x1 == x0) {
-            *qx = lx;
-            *qy = ly;
-        } else {
-            *qx = lx + round_div((int64_t)(rx - lx) * (x - x0), x1 - x0);
-            *qy = ly + round_div((int64_t)(ry - ly) * (x - x0), x1 - x0);
+            *qx = c->lx + round_div((int64_t)(c->rx - c->lx) * (x - c->x0), c->x1 - c->x0);
+            *qy = c->ly + round_div((int64_t)(c->ry - c->ly) * (x - c->x0), c->x1 - c->x0);
         }
     }
 }
@@ -303,6 +320,8 @@ int eigcal_remap_build(struct eigcal_remap_table *t, const struct eigcal_model *
     t->map = map;
     t->frac = t->format == EIGCAL_REMAP_OPENCV ? frac : NULL;
     t->mask = mask;
+    t->spans = NULL;
+    t->span_runs = 0;
     if (mask) memset(mask, 0, t->mask_bytes);
 
     if (is_mesh(t->format)) {
@@ -365,6 +384,45 @@ int eigcal_remap_build(struct eigcal_remap_table *t, const struct eigcal_model *
     return EIGCAL_OK;
 }
 
+int eigcal_remap_build_spans(struct eigcal_remap_table *t, int k, uint16_t *spans)
+{
+    int x, y, r;
+    if (!t || !t->mask || !spans || t->width > 65535 || k < 1 || k > EIGCAL_MAX_SPAN_RUNS)
+        return EIGCAL_EINVAL;
+    for (y = 0; y < t->height; y++) {
+        uint16_t *row = spans + (size_t)2 * (size_t)k * (size_t)y;
+        int runs = 0, prev = 0;
+        for (r = 0; r < 2 * k; r++) row[r] = 0;
+        for (x = 0; x < t->width; x++) {
+            int c = EIGCAL_MASK_GET(t->mask, t->width, x, y);
+            if (c && !prev) {
+                if (runs == k) return EIGCAL_EFORMAT;
+                row[2 * runs] = (uint16_t)x;
+                runs++;
+            }
+            if (c) row[2 * runs - 1] = (uint16_t)(x + 1);
+            prev = c;
+        }
+    }
+    t->spans = spans;
+    t->span_runs = k;
+    return EIGCAL_OK;
+}
+
+/* The validity of output pixel (x, y) by the mask, else the spans, else 1. */
+static int pixel_valid(const struct eigcal_remap_table *t, int x, int y)
+{
+    if (t->mask) return EIGCAL_MASK_GET(t->mask, t->width, x, y);
+    if (t->spans) {
+        const uint16_t *row = t->spans + (size_t)2 * (size_t)t->span_runs * (size_t)y;
+        int r;
+        for (r = 0; r < t->span_runs; r++)
+            if (x >= row[2 * r] && x < row[2 * r + 1]) return 1;
+        return 0;
+    }
+    return 1;
+}
+
 int eigcal_remap_lookup(const struct eigcal_remap_table *t, int x, int y, double *sx,
                         double *sy, int *valid)
 {
@@ -377,11 +435,11 @@ int eigcal_remap_lookup(const struct eigcal_remap_table *t, int x, int y, double
     } else {
         int32_t qx, qy;
         if (t->format == EIGCAL_REMAP_OPENCV && !t->frac) return EIGCAL_EINVAL;
-        coord_q8(t, x, y, &qx, &qy);
+        coord_q8(t, x, y, &qx, &qy, NULL);
         *sx = (double)qx / 256.0;
         *sy = (double)qy / 256.0;
     }
-    if (valid) *valid = t->mask ? EIGCAL_MASK_GET(t->mask, t->width, x, y) : 1;
+    if (valid) *valid = pixel_valid(t, x, y);
     return EIGCAL_OK;
 }
 
@@ -450,15 +508,18 @@ int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_imag
     for (y = 0; y < dst->height; y++) {
         uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride;
         const int yl = (y0 + y) << ly;
+        struct cell_row cache;
+        cache.i = -1;
+        cache.y = -1;
         for (x = 0; x < dst->width; x++) {
             const int xl = (x0 + x) << lx;
             int32_t qx, qy;
             uint8_t *o = out + (ptrdiff_t)x * ch;
-            if (t->mask && !EIGCAL_MASK_GET(t->mask, t->width, xl, yl)) {
+            if (!pixel_valid(t, xl, yl)) {
                 for (c = 0; c < ch; c++) o[c] = fill;
                 continue;
             }
-            coord_q8(t, xl, yl, &qx, &qy);
+            coord_q8(t, xl, yl, &qx, &qy, &cache);
             /* co-sited chroma: the chroma plane coordinate is half the luma one */
             if (lx) qx = floor_div(qx + 1, 2);
             if (ly) qy = floor_div(qy + 1, 2);
@@ -528,6 +589,110 @@ int eigcal_remap_exact_u8(const struct eigcal_model *m, const struct eigcal_view
                 }
             }
         }
+    }
+    return EIGCAL_OK;
+}
+
+/* ---- binary packs: little-endian fields read byte by byte ---- */
+
+static uint32_t rd32(const uint8_t *b)
+{
+    return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+}
+
+static uint64_t rd64(const uint8_t *b)
+{
+    return (uint64_t)rd32(b) | (uint64_t)rd32(b + 4) << 32;
+}
+
+static double rdd(const uint8_t *b)
+{
+    uint64_t u = rd64(b);
+    double d;
+    memcpy(&d, &u, sizeof d);
+    return d;
+}
+
+/* Does [off, off + n) lie inside a pack of `bytes` bytes (and start 4-byte aligned)? */
+static int in_pack(uint64_t off, uint64_t n, size_t bytes)
+{
+    return off % 4u == 0 && off <= (uint64_t)bytes && n <= (uint64_t)bytes - off;
+}
+
+int eigcal_remap_pack_view(const void *pack, size_t bytes, int index,
+                           struct eigcal_remap_table *t, struct eigcal_view *v, char *name,
+                           int *nviews)
+{
+    static const char magic[8] = { 'E', 'I', 'G', 'C', 'A', 'L', 'U', 'T' };
+    const uint8_t *p = pack, *rec;
+    const uint16_t one = 1;
+    uint32_t n, hdr, recsz, format, w, h, mlog2, mask_bytes, span_runs, spans_bytes;
+    uint64_t off_map, off_frac, off_mask, off_spans;
+    struct eigcal_remap_table lay;
+    unsigned char first;
+    int i;
+    if (!p || !t) return EIGCAL_EINVAL;
+    memcpy(&first, &one, 1);
+    if (first != 1) return EIGCAL_EFORMAT; /* a big-endian target cannot point into it */
+    if (((uintptr_t)(const void *)p & 3u) != 0) return EIGCAL_EINVAL;
+    if (bytes < 40 || memcmp(p, magic, 8) != 0 || rd32(p + 8) != 1u) return EIGCAL_EFORMAT;
+    n = rd32(p + 12);
+    hdr = rd32(p + 32);
+    recsz = rd32(p + 36);
+    if (hdr != 40u || recsz != 256u || n == 0 || n > 4096u
+        || (uint64_t)hdr + (uint64_t)n * recsz > (uint64_t)bytes)
+        return EIGCAL_EFORMAT;
+    if (nviews) *nviews = (int)n;
+    if (index < 0 || (uint32_t)index >= n) return EIGCAL_EINVAL;
+    rec = p + hdr + (size_t)index * recsz;
+    format = rd32(rec + 32);
+    w = rd32(rec + 36);
+    h = rd32(rec + 40);
+    mlog2 = rd32(rec + 44);
+    if (format >= (uint32_t)EIGCAL_REMAP_FORMAT_COUNT || w > 32767u || h > 32767u
+        || mlog2 > (uint32_t)EIGCAL_MESH_MAX_LOG2)
+        return EIGCAL_EFORMAT;
+    if (eigcal_remap_layout(&lay, (int)format, (int)w, (int)h, (int)mlog2) != EIGCAL_OK)
+        return EIGCAL_EFORMAT;
+    mask_bytes = rd32(rec + 72);
+    span_runs = rd32(rec + 224);
+    spans_bytes = rd32(rec + 228);
+    if ((uint32_t)lay.frac_bits != rd32(rec + 48) || (uint32_t)lay.cols != rd32(rec + 52)
+        || (uint32_t)lay.rows != rd32(rec + 56) || lay.stride != (size_t)rd32(rec + 60)
+        || lay.map_bytes != (size_t)rd32(rec + 64) || lay.frac_bytes != (size_t)rd32(rec + 68)
+        || (mask_bytes != 0 && (size_t)mask_bytes != lay.mask_bytes)
+        || span_runs > (uint32_t)EIGCAL_MAX_SPAN_RUNS
+        || (size_t)spans_bytes != EIGCAL_SPANS_BYTES(h, span_runs))
+        return EIGCAL_EFORMAT;
+    off_map = rd64(rec + 192);
+    off_frac = rd64(rec + 200);
+    off_mask = rd64(rec + 208);
+    off_spans = rd64(rec + 216);
+    if (!in_pack(off_map, lay.map_bytes, bytes)
+        || (lay.frac_bytes && !in_pack(off_frac, lay.frac_bytes, bytes))
+        || (mask_bytes && !in_pack(off_mask, mask_bytes, bytes))
+        || (spans_bytes && !in_pack(off_spans, spans_bytes, bytes)))
+        return EIGCAL_EFORMAT;
+    *t = lay;
+    t->src_width = (int)rd32(p + 24);
+    t->src_height = (int)rd32(p + 28);
+    t->map = p + off_map;
+    t->frac = lay.frac_bytes ? (const uint16_t *)(const void *)(p + off_frac) : NULL;
+    t->mask = mask_bytes ? p + off_mask : NULL;
+    t->span_runs = spans_bytes ? (int)span_runs : 0;
+    t->spans = spans_bytes ? (const uint16_t *)(const void *)(p + off_spans) : NULL;
+    if (v) {
+        v->kind = (int)rd32(rec + 76);
+        v->width = (int)w;
+        v->height = (int)h;
+        v->focal = rdd(rec + 80);
+        v->cx = rdd(rec + 88);
+        v->cy = rdd(rec + 96);
+        for (i = 0; i < 9; i++) v->R[i] = rdd(rec + 104 + 8 * i);
+    }
+    if (name) {
+        memcpy(name, rec, EIGCAL_PACK_NAME_LEN);
+        name[EIGCAL_PACK_NAME_LEN - 1] = '\0';
     }
     return EIGCAL_OK;
 }
