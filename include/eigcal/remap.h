@@ -158,9 +158,8 @@ int eigcal_remap_format_from_name(const char *name);
 
 /* Fill the descriptor t (all fields; src size 0, pointers NULL) for a table of the format
  * over a width x height view. mesh_log2 is m for MESH and TI_LDC (0..EIGCAL_MESH_MAX_LOG2)
- * and ignored for the others. Returns EIGCAL_EINVAL for an unknown format, a size or m out
- * of range (DW100 and OPENCV need width, height <= 32767; DW100 coordinates must fit
- * UQ12.4). */
+ * and ignored for the others (DW100 is always m = 4). Returns EIGCAL_EINVAL for an unknown
+ * format, a size out of 1..32767 or m out of range. */
 int eigcal_remap_layout(struct eigcal_remap_table *t, int format, int width, int height,
                         int mesh_log2);
 
@@ -170,8 +169,10 @@ int eigcal_remap_layout(struct eigcal_remap_table *t, int format, int width, int
  * t->frac_bytes (OPENCV only; NULL otherwise), mask t->mask_bytes or be NULL (no mask).
  * Sets t->map, t->frac, t->mask to the buffers. Dense coordinates beyond the int16 range
  * make the pixel invalid; mesh nodes beyond their encoding's range (MESH +-16384 px, TI
- * offsets +-4096 px, DW100 0..4095.9375) are clamped to it. Returns EIGCAL_OK, EIGCAL_EINVAL for a
- * mismatch or missing buffer, EIGCAL_ENONFINITE if the model gives NaN. */
+ * offsets +-4096 px, DW100 0..4095.9375) are clamped to it. The MESH nodes are placed to
+ * balance the interpolation error (docs/remap-formats.md); the hardware tables hold the
+ * exact map at their nodes. Returns EIGCAL_OK, EIGCAL_EINVAL for a mismatch or missing
+ * buffer, EIGCAL_ENONFINITE if the model gives NaN. */
 int eigcal_remap_build(struct eigcal_remap_table *t, const struct eigcal_model *m,
                        const struct eigcal_view *v, const struct eigcal_view_bounds *b,
                        void *map, uint16_t *frac, uint8_t *mask);
@@ -201,14 +202,14 @@ int eigcal_remap_pack_view(const void *pack, size_t bytes, int index,
  * the stored value for the dense formats; for MESH, TI_LDC and DW100 the runtime's integer
  * bilinear interpolation of the nodes to 1/256 px (bit-exact with what eigcal_remap_u8
  * samples; the hardware engines interpolate the same nodes bilinearly, to their own
- * rounding). valid (may be NULL) gets the mask bit (or the span's verdict; 1 with neither). EIGCAL_EINVAL when
- * (x, y) is outside the view. */
+ * rounding). valid (may be NULL) gets the mask bit (or the spans' verdict; 1 with
+ * neither). EIGCAL_EINVAL when (x, y) is outside the view. */
 int eigcal_remap_lookup(const struct eigcal_remap_table *t, int x, int y, double *sx,
                         double *sy, int *valid);
 
 /* Compare table t with the exact map of (m, v, b) over the pixels that are valid for both
- * (eigcal_view_source and the mask or spans). step > 1 compares every step-th pixel in x and y only
- * (a quick estimate); step <= 1 compares all. */
+ * (eigcal_view_source and the mask or spans). step > 1 compares every step-th pixel in x
+ * and y only (a quick estimate); step <= 1 compares all. */
 int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal_model *m,
                          const struct eigcal_view *v, const struct eigcal_view_bounds *b,
                          int step, struct eigcal_remap_error *e);
@@ -230,8 +231,11 @@ int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_imag
 /* The reference renderer: the exact map of (m, v, b) (eigcal_view_source per pixel, in
  * double) and double-precision bilinear interpolation, rounded to nearest, into dst (the
  * whole view; any channels, same as src). The image bound is src's size (b's width and
- * height are not used). Invalid pixels get fill. This is what
- * eigcal-rectify draws; eigcal_remap_u8 stays within about one grey level of it. */
+ * height are not used). Invalid pixels get fill. This is what eigcal-rectify draws.
+ * eigcal_remap_u8 with an OPENCV table stays within 1 grey level of it on natural images;
+ * at sharp edges the 1/32 px position rounding (and for meshes their interpolation error)
+ * can move a value by a few levels (measured: 1 for OPENCV, 3 for MESH m = 4 on a
+ * synthetic image with 50-level steps). */
 int eigcal_remap_exact_u8(const struct eigcal_model *m, const struct eigcal_view *v,
                           const struct eigcal_view_bounds *b, const struct eigcal_image8 *src,
                           struct eigcal_image8 *dst, uint8_t fill);

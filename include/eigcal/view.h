@@ -137,8 +137,10 @@ int eigcal_view_bounds_init(struct eigcal_view_bounds *b, const struct eigcal_mo
                             int width, int height, double covered_theta_max);
 
 /* The fisheye image point (sx, sy) to sample for output pixel (x, y) of view v (eqs. 45, 49):
- * eigcal_model_project of eigcal_view_ray. b may be NULL: then only the lens limit applies
- * (computed on each call: slow; prefer bounds made once). Returns EIGCAL_OK for a valid
+ * eigcal_model_project of eigcal_view_ray. With bounds the lens is inverted by a bracketed
+ * Newton solve on [0, b->r_lens] (agrees with eigcal_model_project to about 1e-12 px, and
+ * is far faster: the limit is not searched again). b may be NULL: then only the lens limit
+ * applies (computed on each call: slow; prefer bounds made once). Returns EIGCAL_OK for a valid
  * pixel, EIGCAL_EDOMAIN for an invalid one (see Validity above): then (sx, sy) is still the
  * projected point when the ray projects (it may lie outside the image), or (-1, -1) when it
  * does not. Other codes for bad arguments. */

@@ -92,8 +92,15 @@ int eigcal_sym_eig(int n, double *A, double *w, double *V)
 {
     int i, j, k, sweep;
     if (n < 1 || n > 64) return EIGCAL_EINVAL;
-    for (i = 0; i < n * n; i++)
+    double amax = 0.0;
+    for (i = 0; i < n * n; i++) {
         if (!isfinite(A[i])) return EIGCAL_ENONFINITE;
+        if (fabs(A[i]) > amax) amax = fabs(A[i]);
+    }
+    /* Work on A / max|a_ij| so that the sums of squares of the convergence test neither
+     * overflow nor underflow; the eigenvalues are scaled back at the end. */
+    if (amax > 0.0)
+        for (i = 0; i < n * n; i++) A[i] /= amax;
     for (i = 0; i < n; i++)
         for (j = 0; j < n; j++) V[i * n + j] = (i == j) ? 1.0 : 0.0;
     for (sweep = 0; sweep < 100; sweep++) {
@@ -132,7 +139,7 @@ int eigcal_sym_eig(int n, double *A, double *w, double *V)
         }
     }
     if (sweep == 100) return EIGCAL_ENOCONV;
-    for (i = 0; i < n; i++) w[i] = A[i * n + i];
+    for (i = 0; i < n; i++) w[i] = A[i * n + i] * amax;
     /* Sort ascending, carrying the eigenvector columns. */
     for (i = 0; i < n; i++) {
         int m = i;

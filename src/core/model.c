@@ -182,6 +182,7 @@ int eigcal_model_theta(const struct eigcal_model *m, double r, double *theta, do
     if (r < 0.0) return EIGCAL_EDOMAIN;
     rho = r / m->f0;
     p = poly(m, rho, &dp);
+    if (!isfinite(p) || !isfinite(dp) || !isfinite(m->f)) return EIGCAL_ENONFINITE;
     if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
     t = h_inverse(m->projection, m->f0 * p / m->f);
     if (t < 0.0) return EIGCAL_EDOMAIN;
@@ -256,6 +257,7 @@ int eigcal_model_radius_bounded(const struct eigcal_model *m, double theta, doub
     if (!isfinite(theta)) return EIGCAL_ENONFINITE;
     if (theta < 0.0 || !(r_max > 0.0)) return EIGCAL_EDOMAIN;
     q = m->f * eigcal_projection_h(m->projection, theta) / m->f0;
+    if (!isfinite(q) || !isfinite(poly(m, rho_hi, NULL))) return EIGCAL_ENONFINITE;
     if (!(q >= 0.0)) return EIGCAL_EDOMAIN;
     if (poly(m, rho_hi, NULL) < q) {
         /* beyond the end of the branch, unless rounding put theta a hair past it */
@@ -280,15 +282,18 @@ int eigcal_model_radius(const struct eigcal_model *m, double theta, double *r)
     if (theta >= eigcal_projection_theta_limit(m->projection)) return EIGCAL_EDOMAIN;
     q = m->f * eigcal_projection_h(m->projection, theta) / m->f0;
     if (m->degree == 0) {
-        /* P(rho) = rho: the base projection alone */
+        /* P(rho) = rho: the base projection alone, within the search cap of branch_end */
+        if (q > 1000.0 * (1.0 - 1e-12)) return EIGCAL_EDOMAIN;
         *r = m->f0 * q;
         return EIGCAL_OK;
     }
     /* March along the branch (the grid of branch_end) until P passes q: only the part of
      * the branch below the answer is checked, so near radii are cheap. */
     for (;;) {
+        const double cap = 1000.0 * (1.0 - 1e-12);
+        if (rho >= cap) return EIGCAL_EDOMAIN;
         rho = rho < 10.0 ? rho + 0.005 : rho * 1.01;
-        if (rho > 1000.0) return EIGCAL_EDOMAIN;
+        if (rho > cap) rho = cap;
         if (!rho_ok(m, rho)) {
             /* the branch ends inside (lo, rho): the answer must lie before its end */
             double hi = rho, dp;
@@ -318,8 +323,9 @@ int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ra
     if (!isfinite(dx) || !isfinite(dy)) return EIGCAL_ENONFINITE;
     rho = r / m->f0;
     p = poly(m, rho, &dp);
-    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
     s = m->f0 * p / m->f;
+    if (!isfinite(s) || !isfinite(dp)) return EIGCAL_ENONFINITE;
+    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
     t = h_inverse(m->projection, s);
     if (t < 0.0) return EIGCAL_EDOMAIN;
     dh = eigcal_projection_dh(m->projection, t);
@@ -411,8 +417,9 @@ int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, do
 
     if (!isfinite(dx) || !isfinite(dy)) return EIGCAL_ENONFINITE;
     p = poly(m, rho, &dp);
-    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
     s = m->f0 * p / m->f;
+    if (!isfinite(s) || !isfinite(dp)) return EIGCAL_ENONFINITE;
+    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
     t = h_inverse(m->projection, s);
     if (t < 0.0) return EIGCAL_EDOMAIN;
     t2 = rho * rho;

@@ -1,0 +1,176 @@
+#!/bin/sh
+# End to end: the real eigcal-capture against a fake V4L2 camera filming a fake framebuffer
+# through a virtual fisheye lens (tests/shim/fakecam.c, LD_PRELOAD). A closed loop
+# (capture -> extract -> calibrate recovers the virtual lens), then pixel formats,
+# multi-planar, a driver that changes the size, EINTR/EIO, a vanishing device, Ctrl-C,
+# --resume, --display none and usage errors.
+set -eu
+BIN=${EIGCAL_BIN:-build/bin}
+B=${EIGCAL_BUILD:-build}
+SHIM=$(cd "$B/tests" && pwd)/libfakecam.so
+T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-capture.XXXXXX")
+trap 'rm -rf "$T"' EXIT
+
+fail() { echo "FAIL: $*" >&2; exit 1; }
+[ -f "$SHIM" ] || fail "no $SHIM (make $B/tests/libfakecam.so)"
+[ -x "$BIN/eigcal-capture" ] || fail "no $BIN/eigcal-capture"
+
+# The fake camera's lens (the shim's default, spelled out): stereographic, f0 150,
+# u0 322.5, v0 237.5, f 125 px, 640x480, field stop 190 degrees.
+LENS=stereographic:150:322.5:237.5:125
+# Unset anything of the caller's that would change the fake devices.
+for v in $(env | sed -n 's/^\(EIGCAL_FAKECAM_[A-Z_]*\)=.*/\1/p'); do unset "$v"; done
+
+# 60 frames per second and a short warm-up keep the runs quick; latency 3 frames = 50 ms.
+export EIGCAL_FAKECAM_FPS=60
+cap() { LD_PRELOAD="$SHIM" EIGCAL_FAKECAM_LENS=$LENS timeout 60 "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
+enters() { i=0; while [ "$i" -lt "$1" ]; do echo; i=$((i + 1)); done; }
+
+# Every frame session.txt lists exists and is a PNG; prints the frame count.
+check_session() {
+    [ "$(head -n 1 "$1/session.txt")" = "eigcal-session 1" ] || fail "$1: bad header"
+    for f in $(sed -n 's/^frame .*file=\([^ ]*\).*/\1/p' "$1/session.txt"); do
+        [ -s "$1/$f" ] || fail "$1: $f listed but missing"
+        head -c 8 "$1/$f" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' ||
+            fail "$1: $f is not a PNG"
+    done
+    ls "$1" | grep -q '\.tmp' && fail "$1: temporary file left behind"
+    grep -c '^frame ' "$1/session.txt"
+}
+
+# Value of "key": NUMBER in a JSON file (first occurrence after "model").
+json_num() { sed -n '/"model"/,$p' "$1" | tr ',{}' '\n\n\n' | sed -n "s/^ *\"$2\": *\([-0-9.eE+]*\).*/\1/p" | head -n 1; }
+near() { awk -v a="$1" -v b="$2" -v t="$3" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d <= t) }'; }
+
+# 1. The closed loop: 6 positions (the feedback after each is checked with --resume below).
+start=$(date +%s)
+enters 6 | cap --display fb:/dev/fb0 --positions 6 --period 100 --no-feedback \
+    -o "$T/s1" > "$T/out1.txt" 2> "$T/err1.txt" || { cat "$T/out1.txt" "$T/err1.txt"; fail "closed-loop capture failed"; }
+cat "$T/out1.txt"
+n=$(check_session "$T/s1")
+[ "$n" -eq 36 ] || fail "expected 36 frames, got $n"
+grep -qx "image 640 480" "$T/s1/session.txt" || fail "bad image line"
+grep -q "display-to-camera latency: [0-9]* ms" "$T/out1.txt" || fail "no latency report"
+lat=$(sed -n 's/display-to-camera latency: \([0-9]*\) ms.*/\1/p' "$T/out1.txt")
+# 3 frames at 60 fps: the switch falls somewhere in a frame period, so 33..50 ms (+ slack
+# for a loaded machine)
+[ "$lat" -ge 25 ] && [ "$lat" -le 90 ] || fail "latency $lat ms, expected about 33-50"
+grep -q "camera controls: exposure locked" "$T/out1.txt" || fail "exposure not locked"
+echo "closed-loop capture: $(( $(date +%s) - start )) s"
+
+"$BIN/eigcal-extract" "$T/s1" -o "$T/lines1.txt" > "$T/ext1.txt" || fail "eigcal-extract failed on the capture"
+nl=$(grep -c '^line ' "$T/lines1.txt")
+echo "lines extracted: $nl"
+[ "$nl" -ge 100 ] || fail "only $nl lines from the capture"
+if [ -x "$BIN/eigcal-calibrate" ] && "$BIN/eigcal-calibrate" --help 2>&1 | grep -qi session; then
+    "$BIN/eigcal-calibrate" "$T/s1" -o "$T/calib.json" > "$T/cal1.txt" 2>&1 ||
+        { cat "$T/cal1.txt"; fail "eigcal-calibrate failed on the capture"; }
+    u0=$(json_num "$T/calib.json" u0); v0=$(json_num "$T/calib.json" v0); f=$(json_num "$T/calib.json" f)
+    echo "recovered: u0 $u0 v0 $v0 f $f (true 322.5 237.5 125)"
+    near "$u0" 322.5 2.0 || fail "u0 $u0, true 322.5"
+    near "$v0" 237.5 2.0 || fail "v0 $v0, true 237.5"
+    near "$f" 125 3.0 || fail "f $f, true 125"
+else
+    echo "eigcal-calibrate does not read sessions yet: checked extraction only"
+fi
+
+# 2. Formats and drivers, one position of two angles each: frames of the right size.
+one() { # NAME EXPECTED_IMAGE_LINE ENV...
+    name=$1; want=$2; shift 2
+    enters 1 | env "$@" LD_PRELOAD="$SHIM" EIGCAL_FAKECAM_LENS=$LENS timeout 60 "$BIN/eigcal-capture" \
+        --warmup 0.2 --display fb:/dev/fb0 --positions 1 --angles 0,90 --period 100 --no-feedback \
+        -o "$T/$name" > "$T/$name.out" 2>&1 || { cat "$T/$name.out"; fail "$name: capture failed"; }
+    [ "$(check_session "$T/$name")" -eq 4 ] || fail "$name: expected 4 frames"
+    grep -qx "$want" "$T/$name/session.txt" || fail "$name: expected '$want'"
+    echo "ok $name: $(grep '^camera:' "$T/$name.out")"
+}
+# (every conversion is also covered by test_capture)
+one grey "image 640 480" EIGCAL_FAKECAM_FORMAT=GREY EIGCAL_FAKECAM_FB=800x480x24
+# the preference order: Y16 wins over MJPG listed first; a 16 bpp framebuffer
+one y16 "image 640 480" EIGCAL_FAKECAM_FORMAT=MJPG,UYVY,Y16 EIGCAL_FAKECAM_FB=800x480x16
+grep -q "Y16  640x480" "$T/y16.out" || fail "Y16 not preferred to MJPG and UYVY"
+one mjpeg "image 640 480" EIGCAL_FAKECAM_FORMAT=MJPG
+one bayer8 "image 320 240" EIGCAL_FAKECAM_FORMAT=RGGB
+# multi-planar two-plane NV12M, a driver that answers 800x600 to a 1280x720 request,
+# EINTR on every third call, damaged frames and DQBUF errors
+enters 1 | EIGCAL_FAKECAM_MPLANE=1 EIGCAL_FAKECAM_FORMAT=NM12 EIGCAL_FAKECAM_SIZE_OVERRIDE=800x600 \
+    EIGCAL_FAKECAM_EINTR=1 EIGCAL_FAKECAM_EIO=7 EIGCAL_FAKECAM_DQBUF_EIO=11 \
+    cap --display fb:/dev/fb0 --positions 1 --angles 0,90 --period 100 --no-feedback \
+    --size 1280x720 -o "$T/mp" > "$T/mp.out" 2>&1 || { cat "$T/mp.out"; fail "mplane/faults: capture failed"; }
+[ "$(check_session "$T/mp")" -eq 4 ] || fail "mplane: expected 4 frames"
+grep -qx "image 800 600" "$T/mp/session.txt" || fail "the driver's size answer was not honoured"
+grep -q "multi-planar" "$T/mp.out" || fail "not reported multi-planar"
+grep -q "the driver's answer" "$T/mp.out" || fail "size change not reported"
+grep -q "damaged" "$T/mp.out" || fail "no damaged-frame count"
+echo "ok multi-planar + size change + EINTR + EIO"
+
+# 3. The device vanishes during position 1: exit 1, a clear message, the session valid and
+# listing only frames that exist.
+set +e
+enters 3 | EIGCAL_FAKECAM_VANISH_AFTER=150 cap --display fb:/dev/fb0 --positions 3 --period 100 \
+    --no-feedback -o "$T/van" > "$T/van.out" 2> "$T/van.err"; rc=$?
+set -e
+cat "$T/van.err"
+[ "$rc" -eq 1 ] || fail "vanished device: exit $rc, expected 1"
+grep -q "eigcal-capture: error: the camera /dev/video0 vanished" "$T/van.err" || fail "unclear vanish message"
+n=$(check_session "$T/van")
+[ "$n" -ge 6 ] && [ "$n" -lt 18 ] || fail "vanish: $n frames, expected a partial session"
+"$BIN/eigcal-extract" "$T/van" -o "$T/lines_van.txt" > /dev/null || fail "the partial session does not extract"
+echo "ok vanish: $n frames kept"
+
+# 4. --resume adds positions (the shim's next screen pose), keeping the old frames; the
+# coverage feedback after the position, with a picture.
+enters 1 | EIGCAL_FAKECAM_POSE_FIRST=3 cap --display fb:/dev/fb0 --positions 1 --period 100 \
+    --coverage "$T/cov.png" --resume -o "$T/van" > "$T/res.out" 2>&1 || { cat "$T/res.out"; fail "resume failed"; }
+n2=$(check_session "$T/van")
+[ "$n2" -eq $((n + 6)) ] || fail "resume: $n2 frames, expected $((n + 6))"
+grep -q "pattern=white file=p002_white.png" "$T/van/session.txt" || fail "resume did not start at position 2"
+grep -q "^coverage after position 2: [0-9]* lines" "$T/res.out" || fail "no coverage report"
+grep -q "^next: turn the camera so the screen appears toward the" "$T/res.out" || fail "no advice for the next position"
+[ -s "$T/cov.png" ] || fail "no coverage picture"
+sed -n '/^coverage after/,/^next:/p' "$T/res.out"
+echo "ok resume + feedback: $n2 frames"
+
+# 5. Ctrl-C mid-session (unattended --interval rig): exit 1, session valid.
+EIGCAL_FAKECAM_LENS=$LENS LD_PRELOAD="$SHIM" "$BIN/eigcal-capture" --display fb:/dev/fb0 \
+    --warmup 0.2 --positions 20 --interval 0 --period 100 --no-feedback -o "$T/int" \
+    < /dev/null > "$T/int.out" 2> "$T/int.err" &
+pid=$!
+i=0
+while [ "$i" -lt 200 ] && ! grep -q "^position 0: " "$T/int.out" 2>/dev/null; do
+    sleep 0.1; i=$((i + 1))
+done
+kill -INT "$pid"
+set +e
+wait "$pid"; rc=$?
+set -e
+[ "$rc" -eq 1 ] || fail "Ctrl-C: exit $rc, expected 1"
+grep -q "interrupted" "$T/int.err" || fail "no interruption message"
+n=$(check_session "$T/int")
+[ "$n" -ge 6 ] || fail "Ctrl-C: only $n frames"
+echo "ok Ctrl-C: $n frames kept"
+
+# 6. --display none writes the patterns once and asks for each; a session already there is
+# refused; usage errors exit 2; --help exits 0.
+set +e
+enters 4 | cap --display none --screen 640x360 --positions 1 --angles 0,90 --timeout 1 \
+    --no-feedback -o "$T/none" > "$T/none.out" 2>&1; rc=$?
+set -e
+for p in white black a000 a090; do
+    [ -s "$T/none/patterns/$p.png" ] || fail "display none: patterns/$p.png not written"
+done
+grep -q "^show .*patterns/white.png (white) full screen, then press Enter" "$T/none.out" ||
+    fail "display none: no prompt"
+set +e
+enters 1 | cap --display fb:/dev/fb0 --positions 1 -o "$T/s1" > /dev/null 2> "$T/e1.txt"; rc1=$?
+"$BIN/eigcal-capture" --display fb:/dev/fb0 > /dev/null 2> "$T/e2.txt"; rc2=$?
+"$BIN/eigcal-capture" --display vga -o "$T/x" > /dev/null 2> "$T/e3.txt"; rc3=$?
+"$BIN/eigcal-capture" --help > "$T/help.txt"; rc4=$?
+set -e
+[ "$rc1" -eq 2 ] && grep -q "already holds a session.*--resume" "$T/e1.txt" || fail "existing session not refused ($rc1)"
+[ "$rc2" -eq 2 ] && grep -q "eigcal-capture: error: no session folder" "$T/e2.txt" || fail "missing -o: exit $rc2"
+[ "$rc3" -eq 2 ] || fail "bad --display: exit $rc3"
+[ "$rc4" -eq 0 ] && grep -q "^Usage: eigcal-capture" "$T/help.txt" || fail "--help"
+[ "$(check_session "$T/s1")" -eq 36 ] || fail "refused run touched the session"
+echo "ok display none, usage"
+echo "all capture checks passed in $(( $(date +%s) - start )) s"

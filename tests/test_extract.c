@@ -1,0 +1,830 @@
+/* Tests of host/edges (contours, chains, morphology) and host/extract (session -> lines). */
+#include <dirent.h>
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include "eigcal/model.h"
+#include "host/edges.h"
+#include "host/extract.h"
+#include "host/lines_io.h"
+#include "host/png_io.h"
+#include "host/render.h"
+#include "host/session.h"
+
+#define PI 3.14159265358979323846
+#define W 640
+#define H 480
+#define PERIOD 0.1
+
+/* ---- helpers ---------------------------------------------------------------------------- */
+
+/* The lens eigcal-synth uses by default for 640x480 (stereographic, 216 degrees). */
+static void fisheye(struct eigcal_model *m)
+{
+    assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 321.3, 238.2, 150.0),
+                     EIGCAL_OK);
+    assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
+    m->a[0] = -0.01;
+    m->a[1] = 0.002;
+}
+
+static double dot3(const double *a, const double *b)
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+struct offsets {
+    double mean, mabs, rms;
+    long n, outside;
+};
+
+/* Signed distances (positive towards the white side) of image points to the true image of
+ * the nearest stripe edge: each point is cast back onto the screen (eigcal_model_ray), the
+ * edge k nearest to it is found there, and the distance is taken to the tangent of that
+ * edge's exact projection (eigcal_render_project_screen_point) at the foot of the point.
+ * Points whose ray misses the active screen area are counted in outside. */
+static void measure(const struct eigcal_model *lens, const struct eigcal_screen *sc, double angle,
+                    double period, const double *xy, int n, struct offsets *acc)
+{
+    double nrm[3] = {sc->ex[1] * sc->ey[2] - sc->ex[2] * sc->ey[1],
+                     sc->ex[2] * sc->ey[0] - sc->ex[0] * sc->ey[2],
+                     sc->ex[0] * sc->ey[1] - sc->ex[1] * sc->ey[0]};
+    double ca = cos(angle * PI / 180.0), sa = sin(angle * PI / 180.0);
+    for (int i = 0; i < n; i++) {
+        double x = xy[2 * i], y = xy[2 * i + 1], r[3];
+        if (eigcal_model_ray(lens, x, y, r, NULL) != EIGCAL_OK) {
+            acc->outside++;
+            continue;
+        }
+        double dn = dot3(r, nrm), t = dn != 0.0 ? dot3(sc->center, nrm) / dn : -1.0;
+        double q[3] = {t * r[0] - sc->center[0], t * r[1] - sc->center[1], t * r[2] - sc->center[2]};
+        double su = dot3(q, sc->ex), tv = dot3(q, sc->ey);
+        if (t <= 0.0 || fabs(su) > 0.5 * sc->width || fabs(tv) > 0.5 * sc->height) {
+            acc->outside++;
+            continue;
+        }
+        double wv = -sa * su + ca * tv;
+        int k = (int)lround(wv / (0.5 * period));
+        double u = ca * su + sa * tv, s0, t0, x0, y0, xp, yp, xm, ym, hstep = 1e-4;
+        eigcal_render_stripe_edge_st(angle, period, 0.0, k, u, &s0, &t0);
+        assert_int_equal(eigcal_render_project_screen_point(lens, sc, s0, t0, &x0, &y0), EIGCAL_OK);
+        eigcal_render_stripe_edge_st(angle, period, 0.0, k, u + hstep, &s0, &t0);
+        assert_int_equal(eigcal_render_project_screen_point(lens, sc, s0, t0, &xp, &yp), EIGCAL_OK);
+        eigcal_render_stripe_edge_st(angle, period, 0.0, k, u - hstep, &s0, &t0);
+        assert_int_equal(eigcal_render_project_screen_point(lens, sc, s0, t0, &xm, &ym), EIGCAL_OK);
+        double tx = xp - xm, ty = yp - ym, tl = hypot(tx, ty);
+        double dist = fabs((x - x0) * ty / tl - (y - y0) * tx / tl);
+        /* Stripe k (between edges k and k+1) is white when k is even. */
+        double side = wv > 0.5 * period * (double)k ? 1.0 : -1.0;
+        double off = (k % 2 == 0) ? side * dist : -side * dist;
+        acc->mean += off;
+        acc->mabs += fabs(off);
+        acc->rms += off * off;
+        acc->n++;
+    }
+}
+
+static void offsets_finish(struct offsets *a)
+{
+    if (a->n > 0) {
+        a->mean /= (double)a->n;
+        a->mabs /= (double)a->n;
+        a->rms = sqrt(a->rms / (double)a->n);
+    }
+}
+
+/* Frames of one position rendered in memory: white, black and stripes at angles. */
+struct position_frames {
+    struct eigcal_grayf white, black, stripes[4];
+    const struct eigcal_grayf *sp[4];
+    int nangles;
+    double angles[4];
+};
+
+static void render_position(struct eigcal_renderer *r, const struct eigcal_screen *sc,
+                            const struct eigcal_render_options *base, struct position_frames *pf)
+{
+    struct eigcal_render_options o = *base;
+    static const double angles[4] = {0.0, 45.0, 90.0, 135.0};
+    pf->nangles = 4;
+    o.frame = 1;
+    assert_int_equal(eigcal_renderer_frame(r, sc, EIGCAL_PATTERN_WHITE, 0.0, PERIOD, &o, &pf->white),
+                     EIGCAL_OK);
+    o.frame = 2;
+    assert_int_equal(eigcal_renderer_frame(r, sc, EIGCAL_PATTERN_BLACK, 0.0, PERIOD, &o, &pf->black),
+                     EIGCAL_OK);
+    for (int k = 0; k < 4; k++) {
+        o.frame = 3 + k;
+        pf->angles[k] = angles[k];
+        assert_int_equal(eigcal_renderer_frame(r, sc, EIGCAL_PATTERN_STRIPES, angles[k], PERIOD, &o,
+                                               &pf->stripes[k]),
+                         EIGCAL_OK);
+        pf->sp[k] = &pf->stripes[k];
+    }
+}
+
+static void free_position(struct position_frames *pf)
+{
+    eigcal_grayf_free(&pf->white);
+    eigcal_grayf_free(&pf->black);
+    for (int k = 0; k < 4; k++)
+        eigcal_grayf_free(&pf->stripes[k]);
+}
+
+/* Extract every stripe frame of pf (with or without its references) and measure. */
+static void extract_and_measure(const struct eigcal_model *lens, const struct eigcal_screen *sc,
+                                struct position_frames *pf, int use_refs, double gamma,
+                                struct offsets *acc, double *gamma_used)
+{
+    struct eigcal_extract_options o;
+    struct eigcal_extract_refs *refs = malloc(sizeof *refs);
+    char err[512];
+    assert_non_null(refs);
+    eigcal_extract_options_default(&o);
+    o.gamma = gamma;
+    assert_int_equal(eigcal_extract_refs_build(refs, use_refs ? &pf->white : NULL,
+                                               use_refs ? &pf->black : NULL, pf->sp, pf->nangles,
+                                               &o, err, sizeof err),
+                     0);
+    if (gamma_used != NULL)
+        *gamma_used = refs->gamma;
+    for (int k = 0; k < pf->nangles; k++) {
+        struct eigcal_chains ch;
+        eigcal_chains_init(&ch);
+        assert_int_equal(eigcal_extract_frame(refs, &pf->stripes[k], &o, &ch, NULL, NULL, err,
+                                              sizeof err),
+                         0);
+        measure(lens, sc, pf->angles[k], PERIOD, ch.xy, ch.npoints, acc);
+        eigcal_chains_free(&ch);
+    }
+    eigcal_extract_refs_free(refs);
+    free(refs);
+}
+
+static void make_tmpdir(char *dir, size_t n)
+{
+    snprintf(dir, n, "/tmp/eigcal-test-extract-XXXXXX");
+    assert_non_null(mkdtemp(dir));
+}
+
+static void remove_tree(const char *dir)
+{
+    DIR *d = opendir(dir);
+    struct dirent *e;
+    char path[4096];
+    if (d == NULL)
+        return;
+    while ((e = readdir(d)) != NULL) {
+        struct stat st;
+        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
+            continue;
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        if (stat(path, &st) == 0 && S_ISDIR(st.st_mode))
+            remove_tree(path);
+        else
+            unlink(path);
+    }
+    closedir(d);
+    rmdir(dir);
+}
+
+/* Write a session folder: positions pos[0..npos) of scr, white/black when refs, stripes at
+ * 0/45/90/135, 8 or 16 bits. */
+static void write_session(const char *dir, const struct eigcal_model *lens,
+                          const struct eigcal_screen *scr, const int *pos, int npos, int refs,
+                          int bits)
+{
+    struct eigcal_render_options o;
+    struct eigcal_renderer *r = NULL;
+    struct eigcal_session s;
+    char err[4200], file[64], path[4200];
+    eigcal_render_options_default(&o);
+    o.bits = bits;
+    assert_int_equal(eigcal_renderer_create(lens, W, H, &o, &r), EIGCAL_OK);
+    eigcal_session_init(&s, W, H);
+    for (int i = 0; i < npos; i++) {
+        struct position_frames pf;
+        render_position(r, &scr[pos[i]], &o, &pf);
+        for (int k = -2; k < 4; k++) {
+            const struct eigcal_grayf *img;
+            int pattern;
+            double ang = 0.0;
+            if (k == -2 || k == -1) {
+                if (!refs)
+                    continue;
+                pattern = k == -2 ? EIGCAL_PATTERN_WHITE : EIGCAL_PATTERN_BLACK;
+                img = k == -2 ? &pf.white : &pf.black;
+                snprintf(file, sizeof file, "p%03d_%s.png", pos[i], k == -2 ? "white" : "black");
+            } else {
+                pattern = EIGCAL_PATTERN_STRIPES;
+                img = &pf.stripes[k];
+                ang = pf.angles[k];
+                snprintf(file, sizeof file, "p%03d_a%03d.png", pos[i], (int)ang);
+            }
+            snprintf(path, sizeof path, "%s/%s", dir, file);
+            if (bits == 16)
+                assert_int_equal(eigcal_png_write_gray16(path, img, err, sizeof err), 0);
+            else
+                assert_int_equal(eigcal_png_write_gray8(path, img, err, sizeof err), 0);
+            assert_int_equal(eigcal_session_add(&s, pos[i], pattern, ang, file), 0);
+        }
+        free_position(&pf);
+    }
+    assert_int_equal(eigcal_session_write(dir, &s, err, sizeof err), 0);
+    eigcal_session_free(&s);
+    eigcal_renderer_free(r);
+}
+
+/* ---- edges on hand-made images ---------------------------------------------------------- */
+
+/* A disc: its contour is closed and dropped (no straight line images as a loop). */
+static void test_edges_closed_contour_dropped(void **state)
+{
+    (void)state;
+    int w = 120, h = 100;
+    float *img = malloc((size_t)w * (size_t)h * sizeof *img);
+    assert_non_null(img);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++)
+            img[y * w + x] = hypot(x - 60.3, y - 49.6) < 30.0 ? 1.0f : 0.0f;
+    struct eigcal_edge_options o;
+    struct eigcal_edge_stats st;
+    struct eigcal_chains ch;
+    eigcal_edge_options_default(&o);
+    memset(&st, 0, sizeof st);
+    eigcal_chains_init(&ch);
+    assert_int_equal(eigcal_edges_find(img, w, h, NULL, &o, &ch, &st), 0);
+    assert_int_equal(st.closed, 1);
+    assert_int_equal(ch.nchains, 0);
+    assert_true(st.points > 100);
+    eigcal_chains_free(&ch);
+    free(img);
+}
+
+/* A straight blurred edge: one chain, evenly resampled at the spacing, on the true line. */
+static void test_edges_straight_resampled_evenly(void **state)
+{
+    (void)state;
+    int w = 200, h = 150;
+    float *img = malloc((size_t)w * (size_t)h * sizeof *img);
+    assert_non_null(img);
+    double nx = cos(0.3), ny = sin(0.3), c = 80.37;
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++)
+            img[y * w + x] = (float)(0.5 * erfc(-(x * nx + y * ny - c) / (1.2 * sqrt(2.0))));
+    struct eigcal_edge_options o;
+    struct eigcal_edge_stats st;
+    struct eigcal_chains ch;
+    eigcal_edge_options_default(&o);
+    memset(&st, 0, sizeof st);
+    eigcal_chains_init(&ch);
+    assert_int_equal(eigcal_edges_find(img, w, h, NULL, &o, &ch, &st), 0);
+    assert_int_equal(ch.nchains, 1);
+    assert_int_equal(st.kept, 1);
+    double worst = 0.0;
+    for (int i = ch.start[0]; i < ch.start[1]; i++) {
+        double d = fabs(ch.xy[2 * i] * nx + ch.xy[2 * i + 1] * ny - c);
+        worst = d > worst ? d : worst;
+        if (i > ch.start[0]) {
+            double sp = hypot(ch.xy[2 * i] - ch.xy[2 * i - 2], ch.xy[2 * i + 1] - ch.xy[2 * i - 1]);
+            assert_true(fabs(sp - o.spacing) < 0.1 * o.spacing);
+        }
+    }
+    printf("    straight edge: %d points, worst offset %.4f px\n", ch.npoints, worst);
+    assert_true(worst < 0.02);
+    eigcal_chains_free(&ch);
+    free(img);
+}
+
+/* An L-shaped edge (the corner of a bright square): split at the corner into two chains. */
+static void test_edges_corner_split(void **state)
+{
+    (void)state;
+    int w = 160, h = 160;
+    float *img = malloc((size_t)w * (size_t)h * sizeof *img);
+    assert_non_null(img);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++)
+            img[y * w + x] = (x > 60 && y > 60) ? 1.0f : 0.0f;
+    assert_int_equal(eigcal_edges_gauss(img, w, h, 0.8), 0);
+    struct eigcal_edge_options o;
+    struct eigcal_edge_stats st;
+    struct eigcal_chains ch;
+    eigcal_edge_options_default(&o);
+    memset(&st, 0, sizeof st);
+    eigcal_chains_init(&ch);
+    assert_int_equal(eigcal_edges_find(img, w, h, NULL, &o, &ch, &st), 0);
+    assert_int_equal(st.corner_splits, 1);
+    assert_int_equal(ch.nchains, 2);
+    /* Neither piece reaches round the corner. */
+    for (int k = 0; k < 2; k++) {
+        double x0 = ch.xy[2 * ch.start[k]], y0 = ch.xy[2 * ch.start[k] + 1];
+        double x1 = ch.xy[2 * (ch.start[k + 1] - 1)], y1 = ch.xy[2 * (ch.start[k + 1] - 1) + 1];
+        assert_true(fabs(x1 - x0) < 1.0 || fabs(y1 - y0) < 1.0);
+    }
+    eigcal_chains_free(&ch);
+    free(img);
+}
+
+/* A mask cuts a chain where it ends: no point outside it, short pieces dropped. */
+static void test_edges_mask_cuts_chains(void **state)
+{
+    (void)state;
+    int w = 200, h = 120;
+    float *img = malloc((size_t)w * (size_t)h * sizeof *img);
+    unsigned char *mask = malloc((size_t)w * (size_t)h);
+    assert_non_null(img);
+    assert_non_null(mask);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            img[y * w + x] = (float)(0.5 * erfc(-(y - 60.25) / (1.0 * sqrt(2.0))));
+            mask[y * w + x] = (unsigned char)(x < 90 || x > 110); /* a gap in the middle */
+            if (x > 185)
+                mask[y * w + x] = 0; /* leaves a 14 px stub at the right */
+        }
+    struct eigcal_edge_options o;
+    struct eigcal_edge_stats st;
+    struct eigcal_chains ch;
+    eigcal_edge_options_default(&o);
+    memset(&st, 0, sizeof st);
+    eigcal_chains_init(&ch);
+    assert_int_equal(eigcal_edges_find(img, w, h, mask, &o, &ch, &st), 0);
+    assert_int_equal(ch.nchains, 2);
+    for (int i = 0; i < ch.npoints; i++) {
+        int x = (int)floor(ch.xy[2 * i]);
+        assert_true(x < 90 || (x >= 110 && x < 186));
+    }
+    eigcal_chains_free(&ch);
+    free(img);
+    free(mask);
+}
+
+/* Box maximum / minimum and erosion against brute force. */
+static void test_edges_morphology_matches_brute_force(void **state)
+{
+    (void)state;
+    int w = 37, h = 23, r = 4;
+    size_t n = (size_t)w * (size_t)h;
+    float *in = malloc(n * sizeof *in), *mx = malloc(n * sizeof *mx), *mn = malloc(n * sizeof *mn);
+    unsigned char *m = malloc(n), *m0 = malloc(n);
+    assert_non_null(in);
+    assert_non_null(mx);
+    assert_non_null(mn);
+    assert_non_null(m);
+    assert_non_null(m0);
+    unsigned long long s = 12345;
+    for (size_t i = 0; i < n; i++) {
+        s = s * 6364136223846793005ull + 1442695040888963407ull;
+        in[i] = (float)(s >> 40) / (float)(1 << 24);
+        m0[i] = m[i] = (unsigned char)((s >> 20) % 10 != 0);
+    }
+    assert_int_equal(eigcal_edges_maxmin(in, w, h, r, mx, mn), 0);
+    assert_int_equal(eigcal_edges_erode(m, w, h, 2), 0);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            float bmx = -1.0f, bmn = 2.0f;
+            int all = 1;
+            for (int dy = -r; dy <= r; dy++)
+                for (int dx = -r; dx <= r; dx++) {
+                    int xx = x + dx, yy = y + dy;
+                    if (xx < 0 || yy < 0 || xx >= w || yy >= h)
+                        continue;
+                    bmx = fmaxf(bmx, in[yy * w + xx]);
+                    bmn = fminf(bmn, in[yy * w + xx]);
+                }
+            for (int dy = -2; dy <= 2; dy++)
+                for (int dx = -2; dx <= 2; dx++) {
+                    int xx = x + dx, yy = y + dy;
+                    if (xx < 0 || yy < 0 || xx >= w || yy >= h || !m0[yy * w + xx])
+                        all = 0;
+                }
+            assert_true(mx[y * w + x] == bmx);
+            assert_true(mn[y * w + x] == bmn);
+            assert_int_equal(m[y * w + x] != 0, all);
+        }
+    free(in);
+    free(mx);
+    free(mn);
+    free(m);
+    free(m0);
+}
+
+/* Only components of at least the given fraction of the largest survive. */
+static void test_edges_keep_large_components(void **state)
+{
+    (void)state;
+    int w = 50, h = 40;
+    unsigned char *m = calloc((size_t)w * (size_t)h, 1);
+    assert_non_null(m);
+    for (int y = 5; y < 30; y++)
+        for (int x = 5; x < 30; x++)
+            m[y * w + x] = 1; /* 625 px */
+    for (int y = 2; y < 6; y++)
+        for (int x = 40; x < 44; x++)
+            m[y * w + x] = 1; /* 16 px */
+    assert_int_equal(eigcal_edges_keep_large(m, w, h, 0.2), 625);
+    assert_int_equal(m[3 * w + 41], 0);
+    assert_int_equal(m[10 * w + 10], 1);
+    free(m);
+}
+
+/* ---- rendered frames -------------------------------------------------------------------- */
+
+/* Accuracy on straight edges (a perspective lens): the contour lies on the true line. */
+static void test_extract_accuracy_straight_edges(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    assert_int_equal(eigcal_model_init(&lens, EIGCAL_PROJ_PERSPECTIVE, 150.0, 320.0, 240.0, 300.0),
+                     EIGCAL_OK);
+    struct eigcal_screen sc = {{0.0, 0.0, 1.0}, {cos(0.1), sin(0.1), 0.0}, {-sin(0.1), cos(0.1), 0.0},
+                               1.4, 0.9, 0.05};
+    struct eigcal_render_options o;
+    struct eigcal_renderer *r = NULL;
+    struct position_frames pf;
+    struct offsets acc;
+    double g;
+    eigcal_render_options_default(&o); /* blur 0.8 px, noise 2 levels, gamma 2.2 */
+    assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
+    render_position(r, &sc, &o, &pf);
+    memset(&acc, 0, sizeof acc);
+    extract_and_measure(&lens, &sc, &pf, 1, 0.0, &acc, &g);
+    offsets_finish(&acc);
+    printf("    straight edges: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS %.4f px "
+           "(gamma %.3f)\n", acc.n, acc.mean, acc.mabs, acc.rms, g);
+    assert_true(acc.n > 3000);
+    assert_int_equal(acc.outside, 0);
+    assert_true(fabs(acc.mean) <= 0.05);
+    assert_true(acc.mabs <= 0.05);
+    assert_true(acc.rms <= 0.15);
+    free_position(&pf);
+    eigcal_renderer_free(r);
+}
+
+/* Accuracy on a fisheye at three positions, 2 grey levels of noise, 0.8 px blur, gamma 2.2
+ * estimated: mean |offset| <= 0.05 px and RMS <= 0.15 px against the true curves. */
+static void test_extract_accuracy_fisheye(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options o;
+    struct eigcal_renderer *r = NULL;
+    static const int pos[3] = {0, 2, 4};
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    eigcal_render_options_default(&o);
+    assert_true(o.noise_sigma == 2.0 && o.blur_sigma == 0.8);
+    assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
+    for (int i = 0; i < 3; i++) {
+        struct position_frames pf;
+        struct offsets acc;
+        double g;
+        render_position(r, &scr[pos[i]], &o, &pf);
+        memset(&acc, 0, sizeof acc);
+        extract_and_measure(&lens, &scr[pos[i]], &pf, 1, 0.0, &acc, &g);
+        offsets_finish(&acc);
+        printf("    fisheye position %d: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS "
+               "%.4f px (gamma %.3f)\n", pos[i], acc.n, acc.mean, acc.mabs, acc.rms, g);
+        assert_true(acc.n > 1500);
+        assert_int_equal(acc.outside, 0);
+        assert_true(fabs(acc.mean) <= 0.05);
+        assert_true(acc.mabs <= 0.05);
+        assert_true(acc.rms <= 0.15);
+        assert_true(fabs(g - 2.2) < 0.15);
+        free_position(&pf);
+    }
+    eigcal_renderer_free(r);
+}
+
+/* The gamma estimate follows the camera's gamma (1.0 linear, 1.8) within 0.1. */
+static void test_extract_gamma_estimate_follows_camera(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    static const double gammas[2] = {1.0, 1.8};
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    for (int i = 0; i < 2; i++) {
+        struct eigcal_render_options o;
+        struct eigcal_renderer *r = NULL;
+        struct position_frames pf;
+        eigcal_render_options_default(&o);
+        o.gamma = gammas[i];
+        assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
+        render_position(r, &scr[4], &o, &pf);
+        unsigned char *mask = malloc((size_t)W * H);
+        assert_non_null(mask);
+        for (size_t k = 0; k < (size_t)W * H; k++)
+            mask[k] = (unsigned char)(pf.white.data[k] - pf.black.data[k] > 0.2f);
+        assert_int_equal(eigcal_edges_erode(mask, W, H, 8), 0);
+        double g = eigcal_extract_estimate_gamma(&pf.white, &pf.black, mask, pf.sp, 4, 1.0);
+        printf("    camera gamma %.2f: estimated %.3f\n", gammas[i], g);
+        assert_true(fabs(g - gammas[i]) < 0.1);
+        free(mask);
+        free_position(&pf);
+        eigcal_renderer_free(r);
+    }
+}
+
+/* Without white and black frames the references come from the stripes: still on the curve
+ * and never off the screen. */
+static void test_extract_without_references(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options o;
+    struct eigcal_renderer *r = NULL;
+    struct position_frames pf;
+    struct offsets acc;
+    double g;
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    eigcal_render_options_default(&o);
+    assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
+    render_position(r, &scr[2], &o, &pf);
+    memset(&acc, 0, sizeof acc);
+    extract_and_measure(&lens, &scr[2], &pf, 0, 0.0, &acc, &g);
+    offsets_finish(&acc);
+    printf("    no references: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS %.4f px "
+           "(gamma %.3f)\n", acc.n, acc.mean, acc.mabs, acc.rms, g);
+    assert_true(acc.n > 1000);
+    assert_int_equal(acc.outside, 0);
+    assert_true(acc.mabs <= 0.1);
+    assert_true(acc.rms <= 0.2);
+    free_position(&pf);
+    eigcal_renderer_free(r);
+}
+
+/* ---- sessions ----------------------------------------------------------------------------- */
+
+static int parse_group(const char *attrs, int *pos, double *angle)
+{
+    return sscanf(attrs, "position=%d angle=%lf", pos, angle) == 2 ? 0 : -1;
+}
+
+/* A cluttered two-position session: one group per stripe frame with position= and angle=,
+ * ortho pairs exactly (0, 90) and (45, 135) per position, every point on the screen. */
+static void test_extract_session_groups_and_ortho(void **state)
+{
+    (void)state;
+    char dir[64], err[4200];
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    static const int pos[2] = {1, 3};
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    make_tmpdir(dir, sizeof dir);
+    write_session(dir, &lens, scr, pos, 2, 1, 8);
+    struct eigcal_extract_options o;
+    struct eigcal_extract_report rep;
+    struct eigcal_lineset ls;
+    eigcal_extract_options_default(&o);
+    int rc = eigcal_extract_session(dir, &o, &ls, &rep, err, sizeof err);
+    if (rc != 0)
+        printf("    %s\n", err);
+    assert_int_equal(rc, 0);
+    assert_int_equal(ls.width, W);
+    assert_int_equal(ls.height, H);
+    assert_int_equal(rep.positions, 2);
+    assert_int_equal(rep.frames_read, 12);
+    assert_int_equal(ls.ngroups, 8);
+    assert_int_equal(ls.northo, 4);
+    assert_int_equal(rep.warning[0], '\0');
+    for (int g = 0; g < ls.ngroups; g++) {
+        int p;
+        double a;
+        assert_int_equal(ls.group_id[g], g);
+        assert_int_equal(parse_group(ls.group_attrs[g], &p, &a), 0);
+        assert_int_equal(p, pos[g / 4]);
+        assert_true(a == 45.0 * (double)(g % 4));
+    }
+    for (int k = 0; k < ls.northo; k++) {
+        int pa, pb;
+        double aa, ab;
+        assert_int_equal(parse_group(ls.group_attrs[ls.ortho[2 * k]], &pa, &aa), 0);
+        assert_int_equal(parse_group(ls.group_attrs[ls.ortho[2 * k + 1]], &pb, &ab), 0);
+        assert_int_equal(pa, pb);
+        assert_true(fabs(fabs(aa - ab) - 90.0) < 1e-9);
+    }
+    /* Every line has a group, enough lines per group, and no point off the screen. */
+    int per_group[8] = {0};
+    struct offsets acc;
+    memset(&acc, 0, sizeof acc);
+    for (int l = 0; l < ls.nlines; l++) {
+        int g = ls.line_group[l], p;
+        double a;
+        assert_true(g >= 0 && g < 8);
+        per_group[g]++;
+        parse_group(ls.group_attrs[g], &p, &a);
+        measure(&lens, &scr[p], a, PERIOD, ls.xy + 2 * (size_t)ls.line_start[l],
+                ls.line_start[l + 1] - ls.line_start[l], &acc);
+    }
+    offsets_finish(&acc);
+    printf("    session: %d lines, %d points, mean |offset| %.4f px, RMS %.4f px, gamma %.3f\n",
+           ls.nlines, ls.npoints, acc.mabs, acc.rms, rep.gamma);
+    for (int g = 0; g < 8; g++)
+        assert_true(per_group[g] >= 5);
+    assert_int_equal(acc.outside, 0);
+    assert_true(acc.rms <= 0.15);
+    /* The result survives the writer and the reader. */
+    char path[4200];
+    struct eigcal_lineset back;
+    snprintf(path, sizeof path, "%s/lines.txt", dir);
+    assert_int_equal(eigcal_lineset_write(path, &ls, err, sizeof err), 0);
+    assert_int_equal(eigcal_lineset_read(path, &back, err, sizeof err), 0);
+    assert_int_equal(back.nlines, ls.nlines);
+    assert_int_equal(back.northo, 4);
+    eigcal_lineset_free(&back);
+    eigcal_lineset_free(&ls);
+    eigcal_extract_report_free(&rep);
+    remove_tree(dir);
+}
+
+/* 16-bit frames of one position: read in full, lines found, and a warning that one
+ * position makes a weak calibration; debug images are written, one per frame and a mask. */
+static void test_extract_one_position_16bit_warns_and_debugs(void **state)
+{
+    (void)state;
+    char dir[64], ddir[128], err[4200], path[300];
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    static const int pos[1] = {4};
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    make_tmpdir(dir, sizeof dir);
+    write_session(dir, &lens, scr, pos, 1, 1, 16);
+    snprintf(ddir, sizeof ddir, "%s/debug", dir);
+    struct eigcal_extract_options o;
+    struct eigcal_extract_report rep;
+    struct eigcal_lineset ls;
+    eigcal_extract_options_default(&o);
+    o.debug_dir = ddir;
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, &rep, err, sizeof err), 0);
+    assert_int_equal(rep.positions, 1);
+    assert_non_null(strstr(rep.warning, "one camera position"));
+    assert_true(ls.nlines >= 20);
+    assert_int_equal(ls.northo, 2);
+    static const char *names[5] = {"p004_a000_edges.png", "p004_a045_edges.png",
+                                   "p004_a090_edges.png", "p004_a135_edges.png",
+                                   "p004_mask.png"};
+    for (int i = 0; i < 5; i++) {
+        struct eigcal_img8 im;
+        snprintf(path, sizeof path, "%s/%s", ddir, names[i]);
+        assert_int_equal(eigcal_png_read8(path, 0, &im, err, sizeof err), 0);
+        assert_int_equal(im.width, W);
+        assert_int_equal(im.height, H);
+        assert_int_equal(im.channels, i < 4 ? 3 : 1);
+        eigcal_img8_free(&im);
+    }
+    eigcal_lineset_free(&ls);
+    eigcal_extract_report_free(&rep);
+    remove_tree(dir);
+}
+
+/* A truncated frame, a corrupt one, a missing one and one of the wrong size are errors
+ * that name the file. */
+static void test_extract_bad_frames_named(void **state)
+{
+    (void)state;
+    char dir[64], err[4200], path[300];
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    static const int pos[1] = {0};
+    struct eigcal_extract_options o;
+    struct eigcal_lineset ls;
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    make_tmpdir(dir, sizeof dir);
+    write_session(dir, &lens, scr, pos, 1, 1, 8);
+    eigcal_extract_options_default(&o);
+
+    /* Truncated: keep the first half of the file. */
+    snprintf(path, sizeof path, "%s/p000_a045.png", dir);
+    FILE *f = fopen(path, "rb");
+    assert_non_null(f);
+    char *buf = malloc(1 << 20);
+    assert_non_null(buf);
+    size_t n = fread(buf, 1, 1 << 20, f);
+    fclose(f);
+    assert_true(n > 100);
+    f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(buf, 1, n / 2, f), n / 2);
+    fclose(f);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    printf("    truncated: %s\n", err);
+    assert_non_null(strstr(err, "p000_a045.png"));
+    eigcal_lineset_free(&ls);
+
+    /* Corrupt: whole length, bytes in the middle overwritten. */
+    memset(buf + n / 2, 0x5a, 64);
+    f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(buf, 1, n, f), n);
+    fclose(f);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    printf("    corrupt: %s\n", err);
+    assert_non_null(strstr(err, "p000_a045.png"));
+    eigcal_lineset_free(&ls);
+
+    /* Wrong size: a 320x240 frame in a 640x480 session. */
+    struct eigcal_grayf small;
+    assert_int_equal(eigcal_grayf_alloc(&small, 320, 240), 0);
+    assert_int_equal(eigcal_png_write_gray8(path, &small, err, sizeof err), 0);
+    eigcal_grayf_free(&small);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    printf("    wrong size: %s\n", err);
+    assert_non_null(strstr(err, "p000_a045.png"));
+    assert_non_null(strstr(err, "320x240"));
+    eigcal_lineset_free(&ls);
+
+    /* Missing. */
+    assert_int_equal(unlink(path), 0);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    printf("    missing: %s\n", err);
+    assert_non_null(strstr(err, "p000_a045.png"));
+    eigcal_lineset_free(&ls);
+    free(buf);
+    remove_tree(dir);
+}
+
+/* Frames without any screen (uniform grey) give "no lines found" and what to check. */
+static void test_extract_no_lines_is_an_error(void **state)
+{
+    (void)state;
+    char dir[64], err[4200], path[300];
+    struct eigcal_grayf g;
+    struct eigcal_session s;
+    struct eigcal_extract_options o;
+    struct eigcal_lineset ls;
+    make_tmpdir(dir, sizeof dir);
+    assert_int_equal(eigcal_grayf_alloc(&g, W, H), 0);
+    for (size_t i = 0; i < (size_t)W * H; i++)
+        g.data[i] = 0.4f;
+    eigcal_session_init(&s, W, H);
+    static const char *files[2] = {"p000_a000.png", "p000_a090.png"};
+    for (int k = 0; k < 2; k++) {
+        snprintf(path, sizeof path, "%s/%s", dir, files[k]);
+        assert_int_equal(eigcal_png_write_gray8(path, &g, err, sizeof err), 0);
+        assert_int_equal(eigcal_session_add(&s, 0, EIGCAL_PATTERN_STRIPES, 90.0 * k, files[k]), 0);
+    }
+    assert_int_equal(eigcal_session_write(dir, &s, err, sizeof err), 0);
+    eigcal_session_free(&s);
+    eigcal_grayf_free(&g);
+    eigcal_extract_options_default(&o);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    printf("    %s\n", err);
+    assert_non_null(strstr(err, "no lines found"));
+    assert_non_null(strstr(err, "exposure"));
+    eigcal_lineset_free(&ls);
+    remove_tree(dir);
+}
+
+/* A folder without session.txt: the session reader's error comes through. */
+static void test_extract_missing_session_is_an_error(void **state)
+{
+    (void)state;
+    char dir[64], err[4200];
+    struct eigcal_lineset ls;
+    make_tmpdir(dir, sizeof dir);
+    assert_int_equal(eigcal_extract_session(dir, NULL, &ls, NULL, err, sizeof err), -1);
+    assert_non_null(strstr(err, "session.txt"));
+    eigcal_lineset_free(&ls);
+    remove_tree(dir);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_edges_closed_contour_dropped),
+        cmocka_unit_test(test_edges_straight_resampled_evenly),
+        cmocka_unit_test(test_edges_corner_split),
+        cmocka_unit_test(test_edges_mask_cuts_chains),
+        cmocka_unit_test(test_edges_morphology_matches_brute_force),
+        cmocka_unit_test(test_edges_keep_large_components),
+        cmocka_unit_test(test_extract_accuracy_straight_edges),
+        cmocka_unit_test(test_extract_accuracy_fisheye),
+        cmocka_unit_test(test_extract_gamma_estimate_follows_camera),
+        cmocka_unit_test(test_extract_without_references),
+        cmocka_unit_test(test_extract_session_groups_and_ortho),
+        cmocka_unit_test(test_extract_one_position_16bit_warns_and_debugs),
+        cmocka_unit_test(test_extract_bad_frames_named),
+        cmocka_unit_test(test_extract_no_lines_is_an_error),
+        cmocka_unit_test(test_extract_missing_session_is_an_error),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

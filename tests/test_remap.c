@@ -1,0 +1,904 @@
+/*
+ * test_remap.c: remap tables and the integer runtime remap (eigcal/remap.h).
+ *
+ * Oracles: the exact map (eigcal_view_source) for every table format, each within its
+ * quantisation; a double-precision bilinear reference for the integer runtime; the runtime
+ * against itself under different tilings (bit-identical); linear images, which bilinear
+ * interpolation reproduces exactly, for the chroma planes.
+ */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+#include "eigcal/remap.h"
+#include "host/lut_io.h"
+
+#define PI 3.14159265358979323846
+#define SW 1280
+#define SH 800
+
+/* A 190-degree stereographic lens with odd deviations on a 1280x800 sensor. */
+static void lens190(struct eigcal_model *m, struct eigcal_view_bounds *b)
+{
+    assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC,
+                                       eigcal_model_default_f0(SW, SH), 641.5, 398.0, 182.0),
+                     EIGCAL_OK);
+    assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
+    m->a[0] = -0.004;
+    m->a[1] = 0.0002;
+    assert_int_equal(eigcal_view_bounds_init(b, m, SW, SH, 0.0), EIGCAL_OK);
+}
+
+static unsigned long rng_state = 987654321UL;
+static unsigned urand8(void)
+{
+    rng_state = rng_state * 6364136223846793005UL + 1442695040888963407UL;
+    return (unsigned)(rng_state >> 56);
+}
+
+/* A textured test frame: smooth shading, sharp squares and a little noise. */
+static uint8_t *make_frame(int w, int h, int ch)
+{
+    uint8_t *f = malloc((size_t)w * (size_t)h * (size_t)ch);
+    int x, y, c;
+    assert_non_null(f);
+    for (y = 0; y < h; y++)
+        for (x = 0; x < w; x++)
+            for (c = 0; c < ch; c++) {
+                double v = 128.0 + 60.0 * sin(0.05 * x + c) * cos(0.07 * y);
+                if (((x / 40) + (y / 40)) % 2) v += 50.0;
+                v += (double)(urand8() % 9) - 4.0;
+                f[((size_t)y * (size_t)w + (size_t)x) * (size_t)ch + (size_t)c] =
+                    (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v);
+            }
+    return f;
+}
+
+/* Buffers of a table built for (m, v, b). */
+struct built {
+    struct eigcal_remap_table t;
+    void *map;
+    uint16_t *frac;
+    uint8_t *mask;
+};
+
+static void build(struct built *bt, int format, int m_log2, const struct eigcal_model *m,
+                  const struct eigcal_view *v, const struct eigcal_view_bounds *b)
+{
+    assert_int_equal(eigcal_remap_layout(&bt->t, format, v->width, v->height, m_log2),
+                     EIGCAL_OK);
+    bt->map = malloc(bt->t.map_bytes);
+    bt->frac = bt->t.frac_bytes ? malloc(bt->t.frac_bytes) : NULL;
+    bt->mask = malloc(bt->t.mask_bytes);
+    assert_non_null(bt->map);
+    assert_non_null(bt->mask);
+    assert_int_equal(eigcal_remap_build(&bt->t, m, v, b, bt->map, bt->frac, bt->mask),
+                     EIGCAL_OK);
+}
+
+static void unbuild(struct built *bt)
+{
+    free(bt->map);
+    free(bt->frac);
+    free(bt->mask);
+}
+
+/* Sizes, strides and padding of every format, as the header and the macros say. */
+static void test_remap_layout_sizes_per_format(void **state)
+{
+    struct eigcal_remap_table t;
+    (void)state;
+    assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_FLOAT, 1280, 800, 0), EIGCAL_OK);
+    assert_true(t.map_bytes == 1280u * 800u * 8u && t.frac_bytes == 0);
+    assert_true(t.mask_bytes == EIGCAL_MASK_BYTES(1280, 800) && t.mask_bytes == 160u * 800u);
+    assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_OPENCV, 1281, 800, 0), EIGCAL_OK);
+    assert_true(t.map_bytes == 1281u * 800u * 4u && t.frac_bytes == 1281u * 800u * 2u);
+    assert_int_equal(t.frac_bits, EIGCAL_OPENCV_FRAC_BITS);
+    assert_true(EIGCAL_MASK_STRIDE(1281) == 161u);
+    assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_MESH, 1280, 800, 4), EIGCAL_OK);
+    assert_int_equal(t.cols, 81);
+    assert_int_equal(t.rows, 51);
+    assert_true(t.map_bytes == EIGCAL_MESH_NODES(1280, 800, 4) * 8u);
+    assert_int_equal(EIGCAL_MESH_COLS(1281, 4), 81); /* last node at 1280 = last pixel */
+    assert_int_equal(EIGCAL_MESH_ROWS(802, 4), 52);
+    assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_MESH, 1, 1, 4), EIGCAL_OK);
+    assert_true(t.cols == 2 && t.rows == 2 && EIGCAL_MESH_COLS(1, 4) == 2); /* a cell at least */
+    assert_int_equal(t.frac_bits, EIGCAL_MESH_FRAC_BITS);
+    assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_TI_LDC, 1280, 800, 3), EIGCAL_OK);
+    assert_int_equal(t.cols, EIGCAL_HW_MESH_COLS(1280, 3));
+    assert_int_equal(t.cols, 161);
+    assert_true(t.stride == 656u && t.stride % 16u == 0); /* 161 * 4 = 644, padded */
+    assert_int_equal(t.frac_bits, EIGCAL_TI_LDC_FRAC_BITS);
+    assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_DW100, 1281, 801, 0), EIGCAL_OK);
+    assert_int_equal(t.cols, 82);
+    assert_int_equal(t.rows, 52);
+    assert_int_equal(t.mesh_log2, EIGCAL_DW100_LOG2);
+    assert_int_equal(t.frac_bits, EIGCAL_DW100_FRAC_BITS);
+    assert_true(t.stride == 82u * 4u);
+    assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_MESH, 640, 480,
+                                         EIGCAL_MESH_MAX_LOG2 + 1), EIGCAL_EINVAL);
+    assert_int_equal(eigcal_remap_layout(&t, 9, 640, 480, 0), EIGCAL_EINVAL);
+    assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_OPENCV, 40000, 480, 0), EIGCAL_EINVAL);
+    assert_int_equal(eigcal_remap_format_from_name("ti-ldc"), EIGCAL_REMAP_TI_LDC);
+    assert_string_equal(eigcal_remap_format_name(EIGCAL_REMAP_DW100), "dw100");
+    assert_int_equal(eigcal_remap_format_from_name("jpeg"), -1);
+}
+
+/* The float map is the exact map to float precision. */
+static void test_remap_float_exact(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built bt;
+    struct eigcal_remap_error e;
+    (void)state;
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, 640, 400, 110.0), EIGCAL_OK);
+    build(&bt, EIGCAL_REMAP_FLOAT, 0, &m, &v, &b);
+    assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 1, &e), EIGCAL_OK);
+    printf("float: max %.3g px, rms %.3g px over %ld px\n", e.max_px, e.rms_px, e.count);
+    assert_true(e.count > 200000 && e.max_px < 1e-3);
+    unbuild(&bt);
+}
+
+/* OpenCV-layout fields decode back to the exact map within 1/32 px (1/64 by rounding). */
+static void test_remap_opencv_decodes_within_1_32(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built bt, bf;
+    struct eigcal_remap_error e;
+    int x, y, n_invalid = 0;
+    (void)state;
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, 640, 400, 150.0), EIGCAL_OK);
+    assert_int_equal(eigcal_view_set_direction(&v, EIGCAL_DIR_LEFT), EIGCAL_OK);
+    build(&bt, EIGCAL_REMAP_OPENCV, 0, &m, &v, &b);
+    build(&bf, EIGCAL_REMAP_FLOAT, 0, &m, &v, &b);
+    for (y = 0; y < v.height; y++)
+        for (x = 0; x < v.width; x++) {
+            size_t k = (size_t)y * (size_t)v.width + (size_t)x;
+            const int16_t *xy = (const int16_t *)bt.map + 2 * k;
+            const float *f = (const float *)bf.map + 2 * k;
+            uint16_t fr = bt.frac[k];
+            if (!EIGCAL_MASK_GET(bt.mask, v.width, x, y)) {
+                /* invalid pixels carry (-1, -1), which cv::remap treats as outside */
+                assert_true(xy[0] == -1 && xy[1] == -1 && fr == 0);
+                n_invalid++;
+                continue;
+            }
+            /* decode by the documented layout: index = (fy << 5) | fx */
+            assert_true(fabs((double)xy[0] + (double)(fr & 31) / 32.0 - (double)f[0])
+                        <= 1.0 / 64.0 + 1e-4);
+            assert_true(fabs((double)xy[1] + (double)(fr >> 5) / 32.0 - (double)f[1])
+                        <= 1.0 / 64.0 + 1e-4);
+        }
+    assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 1, &e), EIGCAL_OK);
+    printf("opencv: max %.4f px, rms %.4f px; %d invalid px\n", e.max_px, e.rms_px, n_invalid);
+    assert_true(e.max_px <= sqrt(2.0) / 64.0 + 1e-9);
+    assert_true(n_invalid > 0);
+    unbuild(&bt);
+    unbuild(&bf);
+}
+
+/* The mesh with m = 4 on a 1280x800 view stays within 0.1 px of the exact map. */
+static void test_remap_mesh_error_m4_1280x800(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built bt;
+    struct eigcal_remap_error e;
+    int d, ml;
+    (void)state;
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, 1280, 800, 100.0), EIGCAL_OK);
+    for (d = 0; d < EIGCAL_DIR_COUNT; d += 2) {
+        assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
+        build(&bt, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
+        assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 1, &e), EIGCAL_OK);
+        printf("mesh m=4 %s 1280x800 (100 deg): max %.4f px, rms %.4f px, %zu bytes\n",
+               eigcal_view_dir_name(d), e.max_px, e.rms_px, bt.t.map_bytes);
+        assert_true(e.count > 100000);
+        assert_true(e.max_px <= 0.1);
+        unbuild(&bt);
+    }
+    /* coarser meshes are worse: the error grows with the step */
+    {
+        double last = 0.0;
+        assert_int_equal(eigcal_view_set_direction(&v, EIGCAL_DIR_FRONT), EIGCAL_OK);
+        for (ml = 3; ml <= 6; ml++) {
+            build(&bt, EIGCAL_REMAP_MESH, ml, &m, &v, &b);
+            assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 3, &e), EIGCAL_OK);
+            printf("mesh m=%d front: max %.4f px, rms %.4f px, %zu bytes\n", ml, e.max_px,
+                   e.rms_px, bt.t.map_bytes);
+            assert_true(e.max_px >= last * 0.9);
+            last = e.max_px;
+            unbuild(&bt);
+        }
+    }
+}
+
+/* TI LDC S16Q3 offsets decode at the nodes within 1/16 px, DW100 UQ12.4 within 1/32. */
+static void test_remap_hw_tables_decode_within_quantisation(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built bt;
+    struct eigcal_remap_error e;
+    int i, j, n = 0;
+    (void)state;
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, 1280, 800, 100.0), EIGCAL_OK);
+    build(&bt, EIGCAL_REMAP_TI_LDC, 3, &m, &v, &b);
+    for (j = 0; j < bt.t.rows; j++)
+        for (i = 0; i < bt.t.cols; i++) {
+            int px = i << 3, py = j << 3;
+            const int16_t *e16 = (const int16_t *)(const void *)((const uint8_t *)bt.map
+                                  + (size_t)j * bt.t.stride) + 2 * i;
+            double sx, sy;
+            if (px >= v.width || py >= v.height) continue;
+            if (eigcal_view_source(&m, &v, &b, px, py, &sx, &sy) != EIGCAL_OK) continue;
+            assert_true(fabs((double)px + (double)e16[0] / 8.0 - sx) <= 1.0 / 16.0 + 1e-9);
+            assert_true(fabs((double)py + (double)e16[1] / 8.0 - sy) <= 1.0 / 16.0 + 1e-9);
+            n++;
+        }
+    assert_true(n > 1000);
+    assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 1, &e), EIGCAL_OK);
+    printf("ti-ldc m=3: max %.4f px, rms %.4f px, %zu bytes\n", e.max_px, e.rms_px,
+           bt.t.map_bytes);
+    assert_true(e.max_px < 0.2);
+    unbuild(&bt);
+
+    n = 0;
+    build(&bt, EIGCAL_REMAP_DW100, 0, &m, &v, &b);
+    for (j = 0; j < bt.t.rows; j++)
+        for (i = 0; i < bt.t.cols; i++) {
+            int px = i * 16 < v.width ? i * 16 : v.width, py = j * 16 < v.height ? j * 16 : v.height;
+            uint32_t w = ((const uint32_t *)bt.map)[(size_t)j * (size_t)bt.t.cols + (size_t)i];
+            double sx, sy;
+            if (px >= v.width || py >= v.height) continue;
+            if (eigcal_view_source(&m, &v, &b, px, py, &sx, &sy) != EIGCAL_OK) continue;
+            assert_true(fabs((double)(w & 0xffffu) / 16.0 - sx) <= 1.0 / 32.0 + 1e-9);
+            assert_true(fabs((double)(w >> 16) / 16.0 - sy) <= 1.0 / 32.0 + 1e-9);
+            n++;
+        }
+    assert_true(n > 1000);
+    assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 1, &e), EIGCAL_OK);
+    printf("dw100: max %.4f px, rms %.4f px, %zu bytes\n", e.max_px, e.rms_px, bt.t.map_bytes);
+    assert_true(e.max_px < 0.2);
+    unbuild(&bt);
+}
+
+/* Double bilinear of src at (sx, sy), rounded: the reference for the runtime. */
+static int ref_bilinear(const uint8_t *src, int w, int ch, int c, double sx, double sy)
+{
+    int ix = (int)floor(sx), iy = (int)floor(sy);
+    double fx = sx - ix, fy = sy - iy, v;
+    int ix1 = ix + 1 < w ? ix + 1 : ix, iy1 = iy + 1 < SH ? iy + 1 : iy;
+    v = (1 - fx) * (1 - fy) * src[((size_t)iy * w + ix) * ch + c]
+      + fx * (1 - fy) * src[((size_t)iy * w + ix1) * ch + c]
+      + (1 - fx) * fy * src[((size_t)iy1 * w + ix) * ch + c]
+      + fx * fy * src[((size_t)iy1 * w + ix1) * ch + c];
+    return (int)floor(v + 0.5);
+}
+
+/* The integer runtime equals double bilinear at the decoded coordinates within 1 level. */
+static void test_remap_u8_matches_double_reference(void **state)
+{
+    static const int formats[] = { EIGCAL_REMAP_OPENCV, EIGCAL_REMAP_MESH, EIGCAL_REMAP_TI_LDC,
+                                   EIGCAL_REMAP_DW100 };
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    uint8_t *frame = make_frame(SW, SH, 1), *out;
+    int fi, x, y;
+    (void)state;
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, 640, 400, 120.0), EIGCAL_OK);
+    assert_int_equal(eigcal_view_rotate(&v, 20.0, -10.0, 5.0), EIGCAL_OK);
+    out = malloc(640 * 400);
+    assert_non_null(out);
+    for (fi = 0; fi < 4; fi++) {
+        struct built bt;
+        struct eigcal_image8 src = { SW, SH, 1, SW, frame };
+        struct eigcal_image8 dst = { 640, 400, 1, 640, out };
+        int worst = 0, n_fill = 0;
+        build(&bt, formats[fi], 4, &m, &v, &b);
+        assert_int_equal(eigcal_remap_u8(&bt.t, &src, &dst, 0, 0, EIGCAL_PLANE_FULL, 7), EIGCAL_OK);
+        for (y = 0; y < 400; y++)
+            for (x = 0; x < 640; x++) {
+                double sx, sy;
+                int valid, r, o = out[y * 640 + x];
+                assert_int_equal(eigcal_remap_lookup(&bt.t, x, y, &sx, &sy, &valid), EIGCAL_OK);
+                if (!valid || sx < 0 || sy < 0 || sx > SW - 1 || sy > SH - 1) {
+                    assert_int_equal(o, 7);
+                    n_fill++;
+                    continue;
+                }
+                r = ref_bilinear(frame, SW, 1, 0, sx, sy);
+                if (abs(r - o) > worst) worst = abs(r - o);
+            }
+        printf("%s runtime vs double bilinear: max %d grey levels, %d filled px\n",
+               eigcal_remap_format_name(formats[fi]), worst, n_fill);
+        assert_true(worst <= 1);
+        unbuild(&bt);
+    }
+    free(out);
+    free(frame);
+}
+
+/* Row-by-row and tiled calls give the same bytes as one whole-frame call (colour too). */
+static void test_remap_u8_tiles_bit_identical(void **state)
+{
+    static const int formats[] = { EIGCAL_REMAP_OPENCV, EIGCAL_REMAP_MESH };
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    uint8_t *frame = make_frame(SW, SH, 3);
+    const int W = 333, H = 211;
+    uint8_t *whole = malloc((size_t)W * H * 3), *pieces = malloc((size_t)W * H * 3);
+    int fi, x0, y0;
+    (void)state;
+    assert_non_null(whole);
+    assert_non_null(pieces);
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, W, H, 140.0), EIGCAL_OK);
+    for (fi = 0; fi < 2; fi++) {
+        struct built bt;
+        struct eigcal_image8 src = { SW, SH, 3, SW * 3, frame };
+        struct eigcal_image8 dst = { W, H, 3, W * 3, whole };
+        uint8_t tile[37 * 13 * 3];
+        build(&bt, formats[fi], 3, &m, &v, &b);
+        assert_int_equal(eigcal_remap_u8(&bt.t, &src, &dst, 0, 0, EIGCAL_PLANE_FULL, 0), EIGCAL_OK);
+        memset(pieces, 0xAA, (size_t)W * H * 3);
+        for (y0 = 0; y0 < H; y0++) {
+            struct eigcal_image8 row = { W, 1, 3, W * 3, pieces + (size_t)y0 * W * 3 };
+            assert_int_equal(eigcal_remap_u8(&bt.t, &src, &row, 0, y0, EIGCAL_PLANE_FULL, 0),
+                             EIGCAL_OK);
+        }
+        assert_memory_equal(whole, pieces, (size_t)W * H * 3);
+        memset(pieces, 0x55, (size_t)W * H * 3);
+        for (y0 = 0; y0 < H; y0 += 13)
+            for (x0 = 0; x0 < W; x0 += 37) {
+                int tw = W - x0 < 37 ? W - x0 : 37, th = H - y0 < 13 ? H - y0 : 13, r;
+                struct eigcal_image8 td = { tw, th, 3, 37 * 3, tile };
+                assert_int_equal(eigcal_remap_u8(&bt.t, &src, &td, x0, y0, EIGCAL_PLANE_FULL, 0),
+                                 EIGCAL_OK);
+                for (r = 0; r < th; r++)
+                    memcpy(pieces + ((size_t)(y0 + r) * W + x0) * 3, tile + (size_t)r * 37 * 3,
+                           (size_t)tw * 3);
+            }
+        assert_memory_equal(whole, pieces, (size_t)W * H * 3);
+        /* a rectangle outside the output is refused */
+        {
+            struct eigcal_image8 td = { 37, 13, 3, 37 * 3, tile };
+            assert_int_equal(eigcal_remap_u8(&bt.t, &src, &td, W - 10, 0, EIGCAL_PLANE_FULL, 0),
+                             EIGCAL_EINVAL);
+        }
+        unbuild(&bt);
+    }
+    free(whole);
+    free(pieces);
+    free(frame);
+}
+
+/* Chroma planes of 4:2:0 and 4:2:2: a linear image is remapped consistently with luma. */
+static void test_remap_u8_yuv_chroma_planes(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built bt;
+    const int W = 320, H = 200;
+    uint8_t *Y = malloc(SW * SH), *C = malloc(SW * SH), *oy = malloc(W * H), *oc = malloc(W * H);
+    int x, y, plane, worst = 0, n = 0;
+    (void)state;
+    assert_true(Y && C && oy && oc);
+    lens190(&m, &b);
+    for (y = 0; y < SH; y++)
+        for (x = 0; x < SW; x++) Y[y * SW + x] = (uint8_t)(10.5 + 0.1 * x + 0.12 * y);
+    assert_int_equal(eigcal_view_init_perspective(&v, W, H, 120.0), EIGCAL_OK);
+    build(&bt, EIGCAL_REMAP_MESH, 3, &m, &v, &b);
+    {
+        struct eigcal_image8 src = { SW, SH, 1, SW, Y };
+        struct eigcal_image8 dst = { W, H, 1, W, oy };
+        assert_int_equal(eigcal_remap_u8(&bt.t, &src, &dst, 0, 0, EIGCAL_PLANE_FULL, 0), EIGCAL_OK);
+    }
+    for (plane = EIGCAL_PLANE_422; plane <= EIGCAL_PLANE_420; plane++) {
+        int sy = plane == EIGCAL_PLANE_420 ? 2 : 1, cw = SW / 2, chh = SH / sy;
+        int ow = W / 2, oh = H / sy;
+        struct eigcal_image8 src = { cw, chh, 1, cw, C };
+        struct eigcal_image8 dst = { ow, oh, 1, ow, oc };
+        /* co-sited chroma: chroma sample (xc, yc) sits on luma (2 xc, sy yc) */
+        for (y = 0; y < chh; y++)
+            for (x = 0; x < cw; x++) C[y * cw + x] = Y[(y * sy) * SW + 2 * x];
+        assert_int_equal(eigcal_remap_u8(&bt.t, &src, &dst, 0, 0, plane, 0), EIGCAL_OK);
+        for (y = 0; y < oh; y++)
+            for (x = 0; x < ow; x++) {
+                int a = oc[y * ow + x], l = oy[(y * sy) * W + 2 * x], d = abs(a - l);
+                if (!EIGCAL_MASK_GET(bt.mask, W, 2 * x, y * sy)) continue;
+                if (l == 0 || a == 0) continue; /* fill near the border */
+                if (d > worst) worst = d;
+                n++;
+            }
+    }
+    printf("chroma vs luma on a linear image: max %d levels over %d px\n", worst, n);
+    assert_true(n > 10000);
+    assert_true(worst <= 2); /* the image is linear up to its 8-bit rounding */
+    unbuild(&bt);
+    free(Y);
+    free(C);
+    free(oy);
+    free(oc);
+}
+
+/* The valid mask marks rays beyond the lens limit, and the runtime fills them. */
+static void test_remap_mask_marks_beyond_lens_limit(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built bt;
+    uint8_t *frame = make_frame(640, 480, 1), out[160 * 160];
+    int x, y, n_beyond = 0, fi;
+    (void)state;
+    assert_int_equal(eigcal_model_init(&m, EIGCAL_PROJ_STEREOGRAPHIC, 80.0, 320.0, 240.0, 100.0),
+                     EIGCAL_OK);
+    assert_int_equal(eigcal_model_set_degree(&m, 1), EIGCAL_OK);
+    m.a[0] = -0.05; /* the branch ends near 69 degrees, r 207 px: inside the frame */
+    assert_int_equal(eigcal_view_bounds_init(&b, &m, 640, 480, 0.0), EIGCAL_OK);
+    assert_true(b.r_lens < 230.0);
+    assert_int_equal(eigcal_view_init_perspective(&v, 160, 160, 170.0), EIGCAL_OK);
+    for (fi = EIGCAL_REMAP_OPENCV; fi <= EIGCAL_REMAP_MESH; fi++) {
+        struct eigcal_image8 src = { 640, 480, 1, 640, frame };
+        struct eigcal_image8 dst = { 160, 160, 1, 160, out };
+        build(&bt, fi, 2, &m, &v, &b);
+        assert_int_equal(eigcal_remap_u8(&bt.t, &src, &dst, 0, 0, EIGCAL_PLANE_FULL, 3), EIGCAL_OK);
+        n_beyond = 0;
+        for (y = 0; y < 160; y++)
+            for (x = 0; x < 160; x++) {
+                double ray[3];
+                assert_int_equal(eigcal_view_ray(&v, x, y, ray), EIGCAL_OK);
+                if (acos(ray[2]) > b.theta_lens + 1e-9) {
+                    assert_int_equal(EIGCAL_MASK_GET(bt.mask, 160, x, y), 0);
+                    assert_int_equal(out[y * 160 + x], 3);
+                    n_beyond++;
+                } else if (acos(ray[2]) < b.theta_lens - 0.01) {
+                    assert_int_equal(EIGCAL_MASK_GET(bt.mask, 160, x, y), 1);
+                }
+            }
+        assert_true(n_beyond > 1000);
+        unbuild(&bt);
+    }
+    free(frame);
+}
+
+/* A span table replaces the mask with the same output; two runs in a row are refused. */
+static void test_remap_spans_replace_mask(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built bt;
+    uint8_t *frame = make_frame(SW, SH, 1), *o1 = malloc(640 * 400), *o2 = malloc(640 * 400);
+    uint16_t spans[2 * 2 * 400];
+    int d, x, y;
+    (void)state;
+    assert_true(o1 && o2);
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, 640, 400, 150.0), EIGCAL_OK);
+    for (d = EIGCAL_DIR_LEFT; d <= EIGCAL_DIR_DOWN; d++) {
+        struct eigcal_image8 src = { SW, SH, 1, SW, frame };
+        struct eigcal_image8 d1 = { 640, 400, 1, 640, o1 }, d2 = { 640, 400, 1, 640, o2 };
+        const uint8_t *mask;
+        assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
+        build(&bt, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
+        assert_true(sizeof spans == EIGCAL_SPANS_BYTES(400, 2));
+        assert_int_equal(eigcal_remap_u8(&bt.t, &src, &d1, 0, 0, EIGCAL_PLANE_FULL, 9), EIGCAL_OK);
+        /* side views: one run per row; up and down: the sensor clips the circle, two runs */
+        if (d == EIGCAL_DIR_UP || d == EIGCAL_DIR_DOWN) {
+            assert_int_equal(eigcal_remap_build_spans(&bt.t, 1, spans), EIGCAL_EFORMAT);
+            assert_int_equal(eigcal_remap_build_spans(&bt.t, 2, spans), EIGCAL_OK);
+        } else {
+            assert_int_equal(eigcal_remap_build_spans(&bt.t, 1, spans), EIGCAL_OK);
+        }
+        mask = bt.t.mask;
+        bt.t.mask = NULL;
+        for (y = 0; y < 400; y++)
+            for (x = 0; x < 640; x++) {
+                int valid;
+                double sx, sy;
+                assert_int_equal(eigcal_remap_lookup(&bt.t, x, y, &sx, &sy, &valid), EIGCAL_OK);
+                assert_int_equal(valid, EIGCAL_MASK_GET(mask, 640, x, y));
+            }
+        assert_int_equal(eigcal_remap_u8(&bt.t, &src, &d2, 0, 0, EIGCAL_PLANE_FULL, 9), EIGCAL_OK);
+        assert_memory_equal(o1, o2, 640 * 400);
+        unbuild(&bt);
+    }
+    {
+        struct eigcal_remap_table t;
+        uint8_t mk[2] = { 0x66, 0x00 }; /* row 0: x = 1, 2 and 5, 6 */
+        uint16_t sp[2 * 2 * 2];
+        assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_MESH, 8, 2, 1), EIGCAL_OK);
+        t.mask = mk;
+        assert_int_equal(eigcal_remap_build_spans(&t, 1, sp), EIGCAL_EFORMAT);
+        assert_int_equal(eigcal_remap_build_spans(&t, 2, sp), EIGCAL_OK);
+        assert_true(sp[0] == 1 && sp[1] == 3 && sp[2] == 5 && sp[3] == 7);
+        mk[0] = 0x3c; /* x = 2..5 */
+        assert_int_equal(eigcal_remap_build_spans(&t, 1, sp), EIGCAL_OK);
+        assert_true(sp[0] == 2 && sp[1] == 6 && sp[2] == 0 && sp[3] == 0);
+        assert_int_equal(eigcal_remap_build_spans(&t, EIGCAL_MAX_SPAN_RUNS + 1, sp), EIGCAL_EINVAL);
+        t.mask = NULL;
+        assert_int_equal(eigcal_remap_build_spans(&t, 1, sp), EIGCAL_EINVAL);
+    }
+    free(frame);
+    free(o1);
+    free(o2);
+}
+
+/* A binary pack written by eigcal-lut's writer reads back into the same tables. */
+static void test_remap_pack_roundtrip(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v[3];
+    struct built bt[3];
+    struct eigcal_lut_view lv[3];
+    struct eigcal_lut_info info = { "test.json", 0x0123456789abcdefULL, SW, SH, "t", NULL };
+    static const int formats[3] = { EIGCAL_REMAP_OPENCV, EIGCAL_REMAP_MESH, EIGCAL_REMAP_DW100 };
+    static const char *const names[3] = { "front", "left", "down" };
+    uint16_t spans[2 * 2 * 200];
+    char path[] = "/tmp/eigcal-test-pack-XXXXXX", err[256], name[EIGCAL_PACK_NAME_LEN];
+    uint8_t *frame = make_frame(SW, SH, 1), *o1 = malloc(320 * 200), *o2 = malloc(320 * 200);
+    uint8_t *pack;
+    long size;
+    FILE *f;
+    int i, n, fd;
+    (void)state;
+    lens190(&m, &b);
+    for (i = 0; i < 3; i++) {
+        assert_int_equal(eigcal_view_init_perspective(&v[i], 320, 200, 120.0), EIGCAL_OK);
+        assert_int_equal(eigcal_view_set_direction(&v[i], eigcal_view_dir_from_name(names[i])),
+                         EIGCAL_OK);
+        build(&bt[i], formats[i], 4, &m, &v[i], &b);
+        lv[i].name = names[i];
+        lv[i].view = &v[i];
+        lv[i].table = &bt[i].t;
+        lv[i].error.max_px = 0.5 * i;
+        lv[i].error.rms_px = 0.25;
+        lv[i].error.count = 1;
+    }
+    /* the middle view carries spans instead of its mask */
+    assert_int_equal(eigcal_remap_build_spans(&bt[1].t, 2, spans), EIGCAL_OK);
+    bt[1].t.mask = NULL;
+    fd = mkstemp(path);
+    assert_true(fd >= 0);
+    close(fd);
+    assert_int_equal(eigcal_lut_write_binary(path, &info, lv, 3, err, sizeof err), 0);
+    f = fopen(path, "rb");
+    assert_non_null(f);
+    fseek(f, 0, SEEK_END);
+    size = ftell(f);
+    rewind(f);
+    pack = malloc((size_t)size);
+    assert_non_null(pack);
+    assert_int_equal(fread(pack, 1, (size_t)size, f), (size_t)size);
+    fclose(f);
+    remove(path);
+    for (i = 0; i < 3; i++) {
+        struct eigcal_remap_table t;
+        struct eigcal_view pv;
+        struct eigcal_image8 src = { SW, SH, 1, SW, frame };
+        struct eigcal_image8 d1 = { 320, 200, 1, 320, o1 }, d2 = { 320, 200, 1, 320, o2 };
+        int k;
+        assert_int_equal(eigcal_remap_pack_view(pack, (size_t)size, i, &t, &pv, name, &n),
+                         EIGCAL_OK);
+        assert_int_equal(n, 3);
+        assert_string_equal(name, names[i]);
+        assert_int_equal(t.format, formats[i]);
+        assert_int_equal(t.src_width, SW);
+        assert_memory_equal(t.map, bt[i].t.map, bt[i].t.map_bytes);
+        assert_true((t.mask != NULL) == (i != 1) && (t.spans != NULL) == (i == 1));
+        for (k = 0; k < 9; k++) assert_true(pv.R[k] == v[i].R[k]);
+        assert_true(pv.focal == v[i].focal && pv.kind == v[i].kind);
+        assert_int_equal(eigcal_remap_u8(&t, &src, &d1, 0, 0, EIGCAL_PLANE_FULL, 5), EIGCAL_OK);
+        assert_int_equal(eigcal_remap_u8(&bt[i].t, &src, &d2, 0, 0, EIGCAL_PLANE_FULL, 5),
+                         EIGCAL_OK);
+        assert_memory_equal(o1, o2, 320 * 200);
+    }
+    {
+        struct eigcal_remap_table t;
+        assert_int_equal(eigcal_remap_pack_view(pack, (size_t)size, 3, &t, NULL, NULL, NULL),
+                         EIGCAL_EINVAL);
+        assert_int_equal(eigcal_remap_pack_view(pack, (size_t)size - 100, 2, &t, NULL, NULL,
+                                                NULL), EIGCAL_EFORMAT); /* truncated */
+        pack[40 + 256 + 32] ^= 0x40; /* the second record's format */
+        assert_int_equal(eigcal_remap_pack_view(pack, (size_t)size, 1, &t, NULL, NULL, NULL),
+                         EIGCAL_EFORMAT);
+        pack[0] = 'X';
+        assert_int_equal(eigcal_remap_pack_view(pack, (size_t)size, 0, &t, NULL, NULL, NULL),
+                         EIGCAL_EFORMAT);
+    }
+    for (i = 0; i < 3; i++) unbuild(&bt[i]);
+    free(pack);
+    free(frame);
+    free(o1);
+    free(o2);
+}
+
+/* A rendered straight edge comes out straight in rectified views (image-level check). */
+static void test_remap_rendered_edge_straight(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    uint8_t *img = malloc(SW * SH), *out = malloc(400 * 400);
+    int x, y, d, k;
+    double worst = 0.0;
+    (void)state;
+    assert_true(img && out);
+    lens190(&m, &b);
+    for (d = EIGCAL_DIR_FRONT; d <= EIGCAL_DIR_RIGHT; d++)
+        for (k = 0; k < 2; k++) {
+            /* the scene: two half-spaces split by a plane through the camera centre, whose
+             * image in any perspective view is a straight line; the fisheye frame is
+             * rendered from each pixel's ray with a smooth 0..255 step across the plane */
+            struct eigcal_image8 src = { SW, SH, 1, SW, img }, dst = { 400, 400, 1, 400, out };
+            double n[3], axis[3], nn, px[400], py[400], mx = 0, my = 0, sxx = 0, syy = 0, sxy = 0;
+            double lam, ux, uy;
+            int cnt = 0, i;
+            assert_int_equal(eigcal_view_init_perspective(&v, 400, 400, 90.0), EIGCAL_OK);
+            assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
+            assert_int_equal(eigcal_view_ray(&v, v.cx, v.cy, axis), EIGCAL_OK);
+            /* a plane containing the view axis, tilted 20 or 35 degrees from vertical */
+            {
+                double up[3] = { 0, -1, 0 }, side[3], t = (k ? 35.0 : 20.0) * PI / 180.0, dir[3];
+                side[0] = up[1] * axis[2] - up[2] * axis[1];
+                side[1] = up[2] * axis[0] - up[0] * axis[2];
+                side[2] = up[0] * axis[1] - up[1] * axis[0];
+                for (i = 0; i < 3; i++) dir[i] = cos(t) * up[i] + sin(t) * side[i];
+                n[0] = dir[1] * axis[2] - dir[2] * axis[1];
+                n[1] = dir[2] * axis[0] - dir[0] * axis[2];
+                n[2] = dir[0] * axis[1] - dir[1] * axis[0];
+                nn = sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
+                for (i = 0; i < 3; i++) n[i] /= nn;
+            }
+            for (y = 0; y < SH; y++)
+                for (x = 0; x < SW; x++) {
+                    double ray[3], s;
+                    if (eigcal_model_ray(&m, x, y, ray, NULL) != EIGCAL_OK) {
+                        img[y * SW + x] = 0;
+                        continue;
+                    }
+                    s = (n[0] * ray[0] + n[1] * ray[1] + n[2] * ray[2]) / 0.01;
+                    img[y * SW + x] = (uint8_t)floor(127.5 + 127.5 * tanh(s) + 0.5);
+                }
+            assert_int_equal(eigcal_remap_exact_u8(&m, &v, &b, &src, &dst, 0), EIGCAL_OK);
+            /* the 127.5 crossing along each row, to subpixel by linear interpolation */
+            for (y = 20; y < 380; y++)
+                for (x = 20; x < 379; x++) {
+                    double a = out[y * 400 + x] - 127.5, c = out[y * 400 + x + 1] - 127.5;
+                    double sx, sy;
+                    if ((a < 0) == (c < 0)) continue;
+                    /* only where both samples come from inside the image */
+                    if (eigcal_view_source(&m, &v, &b, x, y, &sx, &sy) != EIGCAL_OK
+                        || eigcal_view_source(&m, &v, &b, x + 1, y, &sx, &sy) != EIGCAL_OK)
+                        continue;
+                    {
+                        px[cnt] = x + a / (a - c);
+                        py[cnt] = y;
+                        cnt++;
+                        break;
+                    }
+                }
+            assert_true(cnt > 300);
+            for (i = 0; i < cnt; i++) {
+                mx += px[i];
+                my += py[i];
+            }
+            mx /= cnt;
+            my /= cnt;
+            for (i = 0; i < cnt; i++) {
+                sxx += (px[i] - mx) * (px[i] - mx);
+                syy += (py[i] - my) * (py[i] - my);
+                sxy += (px[i] - mx) * (py[i] - my);
+            }
+            /* the line direction: the larger eigenvector of the scatter */
+            lam = 0.5 * (sxx + syy) + sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy);
+            ux = sxy;
+            uy = lam - sxx;
+            nn = hypot(ux, uy);
+            ux /= nn;
+            uy /= nn;
+            for (i = 0; i < cnt; i++) {
+                double e = fabs(-(px[i] - mx) * uy + (py[i] - my) * ux);
+                if (e > worst) worst = e;
+            }
+        }
+    printf("rendered straight edge in rectified views: max deviation %.4f px\n", worst);
+    assert_true(worst < 0.05);
+    free(img);
+    free(out);
+}
+
+/* The tools' view requests: names, rotation, defaults and refusals (host/lut_io.h). */
+static void test_remap_view_request_build(void **state)
+{
+    struct eigcal_view_request r;
+    struct eigcal_named_view out[EIGCAL_LUT_MAX_VIEWS];
+    char err[256];
+    (void)state;
+    memset(&r, 0, sizeof r);
+    r.kind = EIGCAL_VIEW_PERSPECTIVE;
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, EIGCAL_LUT_MAX_VIEWS, err,
+                                               sizeof err), 1);
+    assert_string_equal(out[0].name, "front");
+    assert_true(out[0].view.width == 640 && fabs(out[0].view.focal - eigcal_view_focal_for_fov(
+                    EIGCAL_VIEW_PERSPECTIVE, 640, EIGCAL_LUT_DEFAULT_FOV)) < 1e-12);
+    r.names = "left,up,down";
+    r.width = 320;
+    r.height = 200;
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, EIGCAL_LUT_MAX_VIEWS, err,
+                                               sizeof err), 3);
+    assert_string_equal(out[2].name, "down");
+    assert_true(out[1].view.height == 200 && fabs(out[1].view.R[5] + 1.0) < 1e-12);
+    r.names = "left,sideways";
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, EIGCAL_LUT_MAX_VIEWS, err,
+                                               sizeof err), -1);
+    assert_non_null(strstr(err, "sideways"));
+    r.names = "left,left";
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), -1);
+    r.names = "left,";
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), -1);
+    r.names = "front,left";
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 1, err, sizeof err), -1);
+    r.names = NULL;
+    r.has_rotation = 1;
+    r.yaw = 90.0;
+    r.kind = EIGCAL_VIEW_CYLINDRICAL;
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), 1);
+    assert_string_equal(out[0].name, "rotated");
+    assert_true(fabs(out[0].view.focal - 320.0 / (EIGCAL_LUT_DEFAULT_PANO_FOV * PI / 180.0))
+                < 1e-9);
+    r.kind = EIGCAL_VIEW_PERSPECTIVE;
+    r.fov_deg = 200.0;
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), -1);
+    assert_true(eigcal_lut_is_identifier("cam_0") && !eigcal_lut_is_identifier("0cam")
+                && !eigcal_lut_is_identifier("a-b"));
+}
+
+/* The binary pack's file header carries the documented magic, version and sizes. */
+static void test_remap_pack_header_fields(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built bt;
+    struct eigcal_lut_view lv;
+    struct eigcal_lut_info info = { "c.json", 42u, SW, SH, "p", "eigcal-lut c.json" };
+    char path[] = "/tmp/eigcal-test-pack-XXXXXX", hpath[64], err[256];
+    unsigned char head[EIGCAL_LUT_HEADER_BYTES];
+    FILE *f;
+    int fd;
+    (void)state;
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, 64, 40, 90.0), EIGCAL_OK);
+    build(&bt, EIGCAL_REMAP_MESH, 3, &m, &v, &b);
+    lv.name = "front";
+    lv.view = &v;
+    lv.table = &bt.t;
+    lv.error.max_px = lv.error.rms_px = 0.0;
+    lv.error.count = 0;
+    fd = mkstemp(path);
+    assert_true(fd >= 0);
+    close(fd);
+    assert_int_equal(eigcal_lut_write_binary(path, &info, &lv, 1, err, sizeof err), 0);
+    f = fopen(path, "rb");
+    assert_non_null(f);
+    assert_int_equal(fread(head, 1, sizeof head, f), sizeof head);
+    fclose(f);
+    remove(path);
+    assert_memory_equal(head, EIGCAL_LUT_MAGIC, 8);
+    assert_int_equal(head[8], EIGCAL_LUT_VERSION);
+    assert_int_equal(head[12], 1);
+    assert_int_equal(head[16], 42);
+    assert_int_equal(head[32], EIGCAL_LUT_HEADER_BYTES);
+    assert_int_equal(head[36] | head[37] << 8, EIGCAL_LUT_RECORD_BYTES);
+    /* a bad view name is refused and nothing is written */
+    snprintf(hpath, sizeof hpath, "%s.h", path);
+    lv.name = "no good";
+    assert_int_equal(eigcal_lut_write_header(hpath, &info, &lv, 1, err, sizeof err), -1);
+    assert_non_null(strstr(err, "identifier"));
+    assert_int_equal(access(hpath, F_OK), -1);
+    assert_true(EIGCAL_LUT_NAME_LEN == EIGCAL_PACK_NAME_LEN);
+    unbuild(&bt);
+}
+
+/* eigcal-rectify's renderer and the integer runtime agree within 1 level on smooth images. */
+static void test_remap_exact_vs_runtime_within_1(void **state)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    uint8_t *smooth = malloc(SW * SH), *tex = make_frame(SW, SH, 1);
+    uint8_t *o1 = malloc(640 * 400), *o2 = malloc(640 * 400);
+    int x, y, fi, k;
+    (void)state;
+    assert_true(smooth && o1 && o2);
+    for (y = 0; y < SH; y++)
+        for (x = 0; x < SW; x++)
+            smooth[y * SW + x] = (uint8_t)(128.0 + 100.0 * sin(0.01 * x) * cos(0.013 * y));
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, 640, 400, 110.0), EIGCAL_OK);
+    for (k = 0; k < 2; k++) {
+        uint8_t *img = k == 0 ? smooth : tex;
+        struct eigcal_image8 src = { SW, SH, 1, SW, img };
+        struct eigcal_image8 d1 = { 640, 400, 1, 640, o1 }, d2 = { 640, 400, 1, 640, o2 };
+        assert_int_equal(eigcal_remap_exact_u8(&m, &v, &b, &src, &d1, 0), EIGCAL_OK);
+        for (fi = EIGCAL_REMAP_OPENCV; fi <= EIGCAL_REMAP_MESH; fi++) {
+            struct built bt;
+            int worst = 0;
+            long diff = 0;
+            build(&bt, fi, 4, &m, &v, &b);
+            assert_int_equal(eigcal_remap_u8(&bt.t, &src, &d2, 0, 0, EIGCAL_PLANE_FULL, 0),
+                             EIGCAL_OK);
+            for (x = 0; x < 640 * 400; x++) {
+                int d = abs((int)o1[x] - (int)o2[x]);
+                if (d > worst) worst = d;
+                if (d) diff++;
+            }
+            printf("%s image, %s runtime vs exact renderer: max %d levels, %ld px differ\n",
+                   k == 0 ? "smooth" : "textured", eigcal_remap_format_name(fi), worst, diff);
+            if (k == 0) assert_true(worst <= 1);
+            else assert_true(worst <= 32); /* sharp edges: 1/64 px of a 200-level step */
+            unbuild(&bt);
+        }
+    }
+    {
+        struct eigcal_remap_table t;
+        struct eigcal_image8 src = { SW, SH, 1, SW, smooth }, d1 = { 640, 400, 1, 640, o1 };
+        float dummy[2];
+        assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_FLOAT, 1, 1, 0), EIGCAL_OK);
+        t.map = dummy;
+        assert_int_equal(eigcal_remap_u8(&t, &src, &d1, 0, 0, EIGCAL_PLANE_FULL, 0),
+                         EIGCAL_EFORMAT);
+    }
+    free(smooth);
+    free(tex);
+    free(o1);
+    free(o2);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_remap_layout_sizes_per_format),
+        cmocka_unit_test(test_remap_float_exact),
+        cmocka_unit_test(test_remap_opencv_decodes_within_1_32),
+        cmocka_unit_test(test_remap_mesh_error_m4_1280x800),
+        cmocka_unit_test(test_remap_hw_tables_decode_within_quantisation),
+        cmocka_unit_test(test_remap_u8_matches_double_reference),
+        cmocka_unit_test(test_remap_u8_tiles_bit_identical),
+        cmocka_unit_test(test_remap_u8_yuv_chroma_planes),
+        cmocka_unit_test(test_remap_mask_marks_beyond_lens_limit),
+        cmocka_unit_test(test_remap_spans_replace_mask),
+        cmocka_unit_test(test_remap_pack_roundtrip),
+        cmocka_unit_test(test_remap_view_request_build),
+        cmocka_unit_test(test_remap_pack_header_fields),
+        cmocka_unit_test(test_remap_rendered_edge_straight),
+        cmocka_unit_test(test_remap_exact_vs_runtime_within_1),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

@@ -1,0 +1,325 @@
+/*
+ * eigcal-lut: remap tables for firmware from a calibration file, as a C header or a binary
+ * pack (docs/remap-formats.md), with each table's interpolation error against the exact map.
+ */
+#include "eigcal/remap.h"
+#include "eigcal/view.h"
+#include "host/calib_io.h"
+#include "host/lut_io.h"
+
+#include <inttypes.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define TOOL "eigcal-lut"
+#define PI 3.14159265358979323846
+
+static void usage(FILE *out)
+{
+    fprintf(out,
+            "Usage: " TOOL " CALIB.json [options] -o OUT\n"
+            "Remap tables of rectified views for firmware: a C header (default) or a binary\n"
+            "pack with the same descriptor, several views in one file. Prints each table's\n"
+            "interpolation error against the exact map (max and RMS, px) and its size.\n"
+            "\n"
+            "Tables:\n"
+            "  --format F             float | opencv | mesh | ti-ldc | dw100 (default mesh)\n"
+            "                         float   float x,y per pixel (CV_32FC2)\n"
+            "                         opencv  int16 x,y (CV_16SC2) + uint16 (fy<<5)|fx\n"
+            "                                 (CV_16UC1): cv::remap takes them as they are\n"
+            "                         mesh    int32 Q.8 nodes every 2^m px, for\n"
+            "                                 eigcal_remap_u8 on small ECUs\n"
+            "                         ti-ldc  TI LDC S16Q3 offsets, 2^m subsampled, rows\n"
+            "                                 padded to 16 bytes\n"
+            "                         dw100   NXP DW100 16x16-block vertices, UQ12.4\n"
+            "  --mesh-log2 M          node step 2^M px for mesh and ti-ldc, 0..7 (default 4)\n"
+            "  --mask KIND            how invalid pixels are marked: bits (a bit per pixel,\n"
+            "                         default), spans (the valid runs of each row, 4 bytes\n"
+            "                         per run and row: far smaller) or none\n"
+            "  --binary               write a binary pack instead of a C header\n"
+            "  --name PREFIX          C symbol prefix of the header (default eigcal_lut)\n"
+            "Views:\n"
+            "  --view LIST            front, left, right, up, down, comma-separated (default\n"
+            "                         front)\n"
+            "  --yaw DEG, --pitch DEG, --roll DEG   one explicit rotation instead\n"
+            "  --projection KIND      perspective (default), cylindrical or equirect\n"
+            "  --size WxH             output size (default: the calibrated image size)\n"
+            "  --fov DEG | --focal PX field of view (default 90; 180 for panoramas) or focal\n"
+            "  --covered-only         mark rays beyond the calibration data's theta range\n"
+            "                         invalid too\n"
+            "Output:\n"
+            "  -o OUT                 the header or pack (written atomically)\n"
+            "  -h, --help             this help\n"
+            "\n"
+            "Exit status: 0 success, 1 reading, building or writing failed, 2 usage error.\n");
+}
+
+static int usage_error(const char *msg, const char *arg)
+{
+    fprintf(stderr, TOOL ": error: %s%s%s\nTry '" TOOL " --help'.\n", msg, arg ? ": " : "",
+            arg ? arg : "");
+    return 2;
+}
+
+static int parse_double(const char *s, double *v)
+{
+    char *end;
+    if (!s || !*s) return -1;
+    *v = strtod(s, &end);
+    return (*end || !isfinite(*v)) ? -1 : 0;
+}
+
+static int parse_size(const char *s, int *w, int *h)
+{
+    char *end;
+    long a, b;
+    if (!s) return -1;
+    a = strtol(s, &end, 10);
+    if (end == s || (*end != 'x' && *end != 'X')) return -1;
+    s = end + 1;
+    b = strtol(s, &end, 10);
+    if (end == s || *end || a <= 0 || b <= 0 || a > 32767 || b > 32767) return -1;
+    *w = (int)a;
+    *h = (int)b;
+    return 0;
+}
+
+int main(int argc, char **argv)
+{
+    static struct eigcal_calib calib;
+    struct eigcal_view_request req;
+    struct eigcal_named_view views[EIGCAL_LUT_MAX_VIEWS];
+    struct eigcal_remap_table tables[EIGCAL_LUT_MAX_VIEWS];
+    struct eigcal_lut_view lv[EIGCAL_LUT_MAX_VIEWS];
+    void *maps[EIGCAL_LUT_MAX_VIEWS];
+    uint16_t *fracs[EIGCAL_LUT_MAX_VIEWS];
+    uint8_t *masks[EIGCAL_LUT_MAX_VIEWS];
+    struct eigcal_view_bounds bounds;
+    struct eigcal_lut_info info;
+    const char *calib_path = NULL, *out_path = NULL, *prefix = "eigcal_lut";
+    char err[1024], command[2048];
+    double covered = 0.0;
+    int i, nviews, format = EIGCAL_REMAP_MESH, mesh_log2 = 4, binary = 0, covered_only = 0;
+    int mask_kind = 0; /* 0 bits, 1 spans, 2 none */
+    uint16_t *spans[EIGCAL_LUT_MAX_VIEWS];
+    int rc, status = 0;
+    uint64_t hash;
+    size_t used = 0;
+
+    memset(&req, 0, sizeof req);
+    req.kind = EIGCAL_VIEW_PERSPECTIVE;
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            usage(stdout);
+            return 0;
+        } else if (strcmp(a, "--format") == 0) {
+            format = eigcal_remap_format_from_name(v);
+            if (format < 0)
+                return usage_error("--format must be float, opencv, mesh, ti-ldc or dw100", v);
+            i++;
+        } else if (strcmp(a, "--mesh-log2") == 0) {
+            char *end;
+            long m = v ? strtol(v, &end, 10) : -1;
+            if (!v || *end || m < 0 || m > EIGCAL_MESH_MAX_LOG2)
+                return usage_error("--mesh-log2 must be an integer 0..7", v);
+            mesh_log2 = (int)m;
+            i++;
+        } else if (strcmp(a, "--mask") == 0) {
+            if (v && strcmp(v, "bits") == 0) mask_kind = 0;
+            else if (v && strcmp(v, "spans") == 0) mask_kind = 1;
+            else if (v && strcmp(v, "none") == 0) mask_kind = 2;
+            else return usage_error("--mask must be bits, spans or none", v);
+            i++;
+        } else if (strcmp(a, "--binary") == 0) {
+            binary = 1;
+        } else if (strcmp(a, "--name") == 0) {
+            if (!v || !eigcal_lut_is_identifier(v))
+                return usage_error("--name must be a C identifier", v);
+            prefix = v;
+            i++;
+        } else if (strcmp(a, "--view") == 0) {
+            if (!v) return usage_error("--view needs a list", NULL);
+            req.names = v;
+            i++;
+        } else if (strcmp(a, "--yaw") == 0 || strcmp(a, "--pitch") == 0
+                   || strcmp(a, "--roll") == 0) {
+            double d;
+            if (parse_double(v, &d)) return usage_error("bad angle for", a);
+            if (a[2] == 'y') req.yaw = d;
+            else if (a[2] == 'p') req.pitch = d;
+            else req.roll = d;
+            req.has_rotation = 1;
+            i++;
+        } else if (strcmp(a, "--projection") == 0) {
+            req.kind = eigcal_view_kind_from_name(v);
+            if (req.kind < 0)
+                return usage_error("--projection must be perspective, cylindrical or equirect",
+                                   v);
+            i++;
+        } else if (strcmp(a, "--size") == 0) {
+            if (parse_size(v, &req.width, &req.height))
+                return usage_error("--size must be WxH, e.g. 640x480", v);
+            i++;
+        } else if (strcmp(a, "--fov") == 0) {
+            if (parse_double(v, &req.fov_deg) || !(req.fov_deg > 0.0))
+                return usage_error("--fov must be a positive number of degrees", v);
+            i++;
+        } else if (strcmp(a, "--focal") == 0) {
+            if (parse_double(v, &req.focal) || !(req.focal > 0.0))
+                return usage_error("--focal must be a positive number of pixels", v);
+            i++;
+        } else if (strcmp(a, "--covered-only") == 0) {
+            covered_only = 1;
+        } else if (strcmp(a, "-o") == 0) {
+            if (!v) return usage_error("-o needs a file name", NULL);
+            out_path = v;
+            i++;
+        } else if (a[0] == '-' && a[1] != '\0') {
+            return usage_error("unknown option", a);
+        } else {
+            if (calib_path) return usage_error("more than one calibration file", a);
+            calib_path = a;
+        }
+    }
+    if (!calib_path) return usage_error("no calibration file given", NULL);
+    if (!out_path) return usage_error("no output given (-o lut.h)", NULL);
+    if (req.fov_deg > 0.0 && req.focal > 0.0)
+        return usage_error("give --fov or --focal, not both", NULL);
+    if (req.has_rotation && req.names)
+        return usage_error("give --view or --yaw/--pitch/--roll, not both", NULL);
+
+    command[0] = '\0';
+    for (i = 0; i < argc && used + 2 < sizeof command; i++) {
+        int n = snprintf(command + used, sizeof command - used, "%s%s", i ? " " : "", argv[i]);
+        if (n < 0) break;
+        used += (size_t)n;
+        if (strstr(argv[i], "*/")) { command[0] = '\0'; break; } /* keep the comment valid */
+    }
+
+    if (eigcal_calib_read(calib_path, &calib, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        return 1;
+    }
+    rc = eigcal_calib_hash_file(calib_path, &hash);
+    if (rc) {
+        fprintf(stderr, TOOL ": error: %s: cannot hash: %s\n", calib_path, strerror(-rc));
+        return 1;
+    }
+    if (covered_only) {
+        if (!calib.has_coverage || !isfinite(calib.coverage.theta_max_deg)) {
+            fprintf(stderr, TOOL ": error: %s records no coverage (theta_max_deg); drop "
+                            "--covered-only or recalibrate with eigcal-calibrate\n", calib_path);
+            return 1;
+        }
+        covered = calib.coverage.theta_max_deg * PI / 180.0;
+    }
+    nviews = eigcal_view_request_build(&req, calib.width, calib.height, views,
+                                       EIGCAL_LUT_MAX_VIEWS, err, sizeof err);
+    if (nviews < 0) return usage_error(err, NULL);
+    rc = eigcal_view_bounds_init(&bounds, &calib.model, calib.width, calib.height, covered);
+    if (rc) {
+        fprintf(stderr, TOOL ": error: %s: the lens model has no valid range (%s)\n",
+                calib_path, eigcal_strerror(rc));
+        return 1;
+    }
+
+    memset(maps, 0, sizeof maps);
+    memset(fracs, 0, sizeof fracs);
+    memset(masks, 0, sizeof masks);
+    memset(spans, 0, sizeof spans);
+    for (i = 0; i < nviews && status == 0; i++) {
+        struct eigcal_remap_table *t = &tables[i];
+        const struct eigcal_view *v = &views[i].view;
+        rc = eigcal_remap_layout(t, format, v->width, v->height, mesh_log2);
+        if (rc) {
+            fprintf(stderr, TOOL ": error: a %s table cannot hold a %dx%d view\n",
+                    eigcal_remap_format_name(format), v->width, v->height);
+            status = 1;
+            break;
+        }
+        maps[i] = malloc(t->map_bytes);
+        fracs[i] = t->frac_bytes ? malloc(t->frac_bytes) : NULL;
+        masks[i] = malloc(t->mask_bytes);
+        if (!maps[i] || !masks[i] || (t->frac_bytes && !fracs[i])) {
+            fprintf(stderr, TOOL ": error: no memory for the %s view's table\n", views[i].name);
+            status = 1;
+            break;
+        }
+        rc = eigcal_remap_build(t, &calib.model, v, &bounds, maps[i], fracs[i], masks[i]);
+        if (!rc) rc = eigcal_remap_measure(t, &calib.model, v, &bounds, 1, &lv[i].error);
+        if (rc) {
+            fprintf(stderr, TOOL ": error: view %s: %s\n", views[i].name, eigcal_strerror(rc));
+            status = 1;
+            break;
+        }
+        if (mask_kind == 1) {
+            int k;
+            rc = EIGCAL_EFORMAT;
+            spans[i] = malloc(EIGCAL_SPANS_BYTES(v->height, EIGCAL_MAX_SPAN_RUNS));
+            if (!spans[i]) {
+                fprintf(stderr, TOOL ": error: no memory for the %s view's spans\n",
+                        views[i].name);
+                status = 1;
+                break;
+            }
+            for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS && rc == EIGCAL_EFORMAT; k++)
+                rc = eigcal_remap_build_spans(t, k, spans[i]);
+            if (rc) {
+                fprintf(stderr, TOOL ": error: view %s: some row has more than %d valid runs;"
+                                " use --mask bits\n", views[i].name, EIGCAL_MAX_SPAN_RUNS);
+                status = 1;
+                break;
+            }
+            t->mask = NULL;
+        } else if (mask_kind == 2) {
+            t->mask = NULL;
+        }
+        lv[i].name = views[i].name;
+        lv[i].view = v;
+        lv[i].table = t;
+        printf("view %s: %s %dx%d, format %s", views[i].name, eigcal_view_kind_name(v->kind),
+               v->width, v->height, eigcal_remap_format_name(format));
+        if (format >= EIGCAL_REMAP_MESH) printf(" (step %d px)", 1 << t->mesh_log2);
+        printf("\n  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n",
+               lv[i].error.max_px, lv[i].error.rms_px, lv[i].error.count);
+        {
+            size_t mb = t->mask ? t->mask_bytes : 0u;
+            size_t sb = t->spans && !t->mask ? EIGCAL_SPANS_BYTES(t->height, t->span_runs) : 0u;
+            printf("  memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes", t->map_bytes,
+                   t->frac_bytes, mb, sb, t->map_bytes + t->frac_bytes + mb + sb);
+            if (sb) printf(" (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
+            printf("\n");
+        }
+        if (lv[i].error.count == 0)
+            fprintf(stderr, TOOL ": warning: view %s has no valid pixel (is it pointing "
+                            "outside the lens?)\n", views[i].name);
+    }
+    if (status == 0) {
+        info.calib_path = calib_path;
+        info.calib_hash = hash;
+        info.src_width = calib.width;
+        info.src_height = calib.height;
+        info.prefix = prefix;
+        info.command = command[0] ? command : NULL;
+        rc = binary ? eigcal_lut_write_binary(out_path, &info, lv, nviews, err, sizeof err)
+                    : eigcal_lut_write_header(out_path, &info, lv, nviews, err, sizeof err);
+        if (rc) {
+            fprintf(stderr, TOOL ": error: %s\n", err);
+            status = 1;
+        } else {
+            printf("wrote %s (%s, %d view%s, calibration hash 0x%016" PRIx64 ")\n", out_path,
+                   binary ? "binary pack" : "C header", nviews, nviews > 1 ? "s" : "", hash);
+        }
+    }
+    for (i = 0; i < EIGCAL_LUT_MAX_VIEWS; i++) {
+        free(maps[i]);
+        free(fracs[i]);
+        free(masks[i]);
+        free(spans[i]);
+    }
+    return status;
+}
