@@ -236,7 +236,7 @@ static void test_bad_points_reported(void **state)
 {
     double xy[10] = {100, 100, 110, 105, 120, 110, 130, 115, 140, 120};
     int start[4] = {0, 3, 5, 5}, grp[3] = {-1, -1, -1};
-    struct eigcal_lines L = {xy, start, grp, NULL, 1, 0, 0};
+    struct eigcal_lines L = {xy, start, grp, NULL, 1, 0, 0, NULL, NULL};
     struct eigcal_model m;
     double one[3] = {1, 1, 1}, t, work[256];
     (void)state;

@@ -62,10 +62,10 @@ static void test_exact_lines_recover_lens(void **state)
     }
 }
 
-/* 0.3 px of noise on every point of dense lines (every 1.25 px): r(theta) within 0.45 px.
- * The issue's aim is 0.1 px; measured 0.20 / 0.27 / 0.40 px for the three lenses, a bias
- * that does not shrink with more points (the isotropic pixel weight of J1 is exact only for
- * conformal lenses, and J2, J3 carry noise-dependent terms of their own). */
+/* 0.3 px of noise on every point of dense lines (every 1.25 px): r(theta) within 0.1 px.
+ * With the variance weighting (gamma_i = J_i / dof_i) this was 0.20 / 0.27 / 0.40 px, a
+ * bias that did not shrink with more points: the 20 orthogonal pairs gave a poor estimate
+ * of gamma_3. The statistical weights propagated from the point noise fix it. */
 static void test_noisy_lines_recover_lens(void **state)
 {
     int which;
@@ -82,7 +82,7 @@ static void test_noisy_lines_recover_lens(void **state)
         e = tu_rtheta_error(&m, &lens.model, 90.0);
         pp = hypot(m.u0 - lens.model.u0, m.v0 - lens.model.v0);
         print_message("%s, 0.3 px noise, %d points: r err %.3f px, pp err %.3f px\n", lens.name, ls.npoints, e, pp);
-        assert_true(e < 0.45);
+        assert_true(e < 0.1);
         assert_true(pp < 0.15);
         eigcal_lineset_free(&ls);
     }
@@ -130,9 +130,14 @@ static void test_uncertainty_matches_spread(void **state)
         struct eigcal_lines L;
         double cov[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], sd[EIGCAL_MAX_PARAMS], *work;
         size_t n;
+        double *lw, *ow;
         assert_int_equal(tu_lines(&lens, 0.3, 1000 + (unsigned long)t, &ls), 0);
-        assert_int_equal(tu_calibrate(&ls, lens.model.projection, 2, o.use, &m, &rep), EIGCAL_OK);
+        lw = malloc(sizeof(double) * (size_t)ls.nlines);
+        ow = malloc(sizeof(double) * (size_t)(ls.northo + 1));
+        assert_int_equal(tu_calibrate_weights(&ls, lens.model.projection, 2, o.use, &m, &rep, lw, ow), EIGCAL_OK);
         L = eigcal_lineset_view(&ls);
+        L.line_weight = lw;
+        L.ortho_weight = ow;
         n = eigcal_lm_work_doubles(m.degree + 3, L.nlines);
         work = malloc(n * sizeof *work);
         assert_int_equal(eigcal_uncertainty(&m, &L, &o, &rep, cov, sd, work, n), EIGCAL_OK);
@@ -143,6 +148,8 @@ static void test_uncertainty_matches_spread(void **state)
         rep_f += sd[2] / trials;
         rep_u += sd[0] / trials;
         free(work);
+        free(lw);
+        free(ow);
         eigcal_lineset_free(&ls);
     }
     sdf = sqrt((sf2 - sf * sf / trials) / (trials - 1));
@@ -180,7 +187,7 @@ static void test_guess_from_extent(void **state)
 {
     double xy[6] = {320, 240, 420, 240, 520, 240};
     int start[2] = {0, 3};
-    struct eigcal_lines L = {xy, start, NULL, NULL, 1, 0, 0};
+    struct eigcal_lines L = {xy, start, NULL, NULL, 1, 0, 0, NULL, NULL};
     struct eigcal_model m;
     (void)state;
     assert_int_equal(eigcal_guess(&m, EIGCAL_PROJ_EQUIDISTANT, 641, 481, &L, NULL, 180.0), EIGCAL_OK);

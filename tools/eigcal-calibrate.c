@@ -34,7 +34,9 @@ static void usage(FILE *f)
             "  --max-iter N           LM iterations per fit (default 200)\n"
             "  --paper-j1             use the paper's unweighted collinearity cost (eq. 15) instead of\n"
             "                         the pixel-weighted one (biased under noise; for comparison)\n"
-            "  --weighting W          variance (default) or initial (the paper's gamma_i = J_i(start))\n"
+            "  --weighting W          statistical (default: inverse variances propagated from the\n"
+            "                         point noise), variance (gamma_i = J_i / dof_i) or initial\n"
+            "                         (the paper's gamma_i = J_i at the start)\n"
             "  --no-reject            keep every line (default: drop lines that do not fit)\n"
             "  --quiet                no progress output\n"
             "  -h, --help             this help\n"
@@ -133,7 +135,24 @@ struct fit_result {
     struct eigcal_model model;
     struct eigcal_lm_report rep;
     int rc;
+    double *line_weight, *ortho_weight; /* the statistical weights of the final fit (owned) */
 };
+
+static void fit_free(struct fit_result *r)
+{
+    free(r->line_weight);
+    free(r->ortho_weight);
+    r->line_weight = r->ortho_weight = NULL;
+}
+
+/* The lines with the fit's statistical weights, for uncertainty and diagnostics. */
+static struct eigcal_lines weighted_view(const struct eigcal_lineset *ls, const struct fit_result *r)
+{
+    struct eigcal_lines L = eigcal_lineset_view(ls);
+    L.line_weight = r->line_weight;
+    L.ortho_weight = r->ortho_weight;
+    return L;
+}
 
 static int fit(const struct eigcal_lineset *ls, const struct eigcal_model *start, int degree,
                const struct eigcal_lm_options *o, struct fit_result *res)
@@ -141,10 +160,20 @@ static int fit(const struct eigcal_lineset *ls, const struct eigcal_model *start
     struct eigcal_lines L = eigcal_lineset_view(ls);
     size_t n = eigcal_lm_work_doubles(degree + 3, L.nlines);
     double *work = malloc(n * sizeof *work);
-    if (!work) return EIGCAL_ENOMEM;
+    struct eigcal_lm_options oo = *o;
+    res->line_weight = malloc(sizeof(double) * (size_t)(L.nlines + 1));
+    res->ortho_weight = malloc(sizeof(double) * (size_t)(L.northo + 1));
+    if (!work || !res->line_weight || !res->ortho_weight) {
+        free(work);
+        fit_free(res);
+        return res->rc = EIGCAL_ENOMEM;
+    }
+    oo.line_weight_out = res->line_weight;
+    oo.ortho_weight_out = res->ortho_weight;
     res->model = *start;
     memset(&res->rep, 0, sizeof res->rep);
-    res->rc = eigcal_calibrate(&res->model, &L, degree, o, &res->rep, work, n);
+    res->rc = eigcal_calibrate(&res->model, &L, degree, &oo, &res->rep, work, n);
+    if (o->weighting != EIGCAL_WEIGHT_STATISTICAL) fit_free(res); /* unweighted view then */
     free(work);
     return res->rc;
 }
@@ -219,9 +248,10 @@ int main(int argc, char **argv)
             o.use &= ~(unsigned)EIGCAL_USE_PIXEL_WEIGHTS;
         } else if (!strcmp(a, "--weighting")) {
             if (!v) return usage_error("missing value for", a);
-            if (!strcmp(v, "variance")) o.weighting = EIGCAL_WEIGHT_VARIANCE;
+            if (!strcmp(v, "statistical")) o.weighting = EIGCAL_WEIGHT_STATISTICAL;
+            else if (!strcmp(v, "variance")) o.weighting = EIGCAL_WEIGHT_VARIANCE;
             else if (!strcmp(v, "initial")) o.weighting = EIGCAL_WEIGHT_INITIAL;
-            else return usage_error("--weighting takes variance or initial", v);
+            else return usage_error("--weighting takes statistical, variance or initial", v);
             i++;
         } else if (!strcmp(a, "--no-reject")) {
             reject = 0;
@@ -315,6 +345,7 @@ int main(int argc, char **argv)
                 free(lr);
                 free(pt);
             }
+            for (k = 1; k <= kmax; k++) fit_free(&fr[k]);
             {
                 double dof = (double)(ls.npoints - 2 * ls.nlines - (kmax + 3));
                 sig2 = jk[kmax] / (dof > 1 ? dof : 1);
@@ -369,9 +400,11 @@ int main(int argc, char **argv)
                     if (!quiet) fprintf(stderr, TOOL ": rejected %d lines that do not fit; refitting\n", ndrop);
                     if (fit(&kept, &best.model, degree, &o, &refit) == EIGCAL_OK) {
                         eigcal_lineset_free(&ls);
+                        fit_free(&best);
                         ls = kept;
                         best = refit;
                     } else {
+                        fit_free(&refit);
                         eigcal_lineset_free(&kept);
                         ndrop = 0;
                     }
@@ -386,7 +419,7 @@ int main(int argc, char **argv)
     }
 
     /* ---- report ---- */
-    L = eigcal_lineset_view(&ls);
+    L = weighted_view(&ls, &best);
     {
         const int P = best.model.degree + 3;
         size_t n = eigcal_lm_work_doubles(P, L.nlines);
@@ -406,7 +439,7 @@ int main(int argc, char **argv)
         cal.fit.iterations = best.rep.total_iterations;
         snprintf(cal.fit.stop, sizeof cal.fit.stop, "%s", eigcal_stop_name(best.rep.stop));
         snprintf(cal.fit.weighting, sizeof cal.fit.weighting, "%s%s",
-                 o.weighting == EIGCAL_WEIGHT_VARIANCE ? "variance" : "initial",
+                 o.weighting == EIGCAL_WEIGHT_STATISTICAL ? "statistical" : o.weighting == EIGCAL_WEIGHT_VARIANCE ? "variance" : "initial",
                  (o.use & EIGCAL_USE_PIXEL_WEIGHTS) ? "+pixel-j1" : "+paper-j1");
         for (k = 0; k < 3; k++) {
             cal.fit.gamma[k] = best.rep.gamma[k];
@@ -505,6 +538,7 @@ int main(int argc, char **argv)
         return 1;
     }
     if (!quiet) fprintf(stderr, TOOL ": wrote %s\n", output);
+    fit_free(&best);
     eigcal_lineset_free(&ls);
     return 0;
 }

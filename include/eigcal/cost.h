@@ -39,6 +39,11 @@ struct eigcal_lines {
     int nlines;
     int ngroups;
     int northo;
+    /* Optional statistical weights (NULL: all 1): line_weight[k] multiplies line k's normal
+     * in its group's moment matrix N_g (eq. 34), ortho_weight[p] pair p's term of J3 (eq.
+     * 39). eigcal_cost_stat_weights computes the inverse variances. */
+    const double *line_weight;
+    const double *ortho_weight;
 };
 
 /* Which constraints a cost uses (bit mask). */
@@ -79,6 +84,16 @@ int eigcal_lines_check(const struct eigcal_lines *L);
 int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
                      const double gamma[3], double j[3], double *total, double *grad,
                      double *hess, double *work, size_t work_len);
+
+/* Inverse-variance weights for J2 and J3 at model m, for point noise of variance sigma2
+ * (px^2 with EIGCAL_USE_PIXEL_WEIGHTS in use, else squared angle): line_weight (nlines)
+ * = 1 / Var(l_g . n_k), propagated from the points through the line fit; ortho_weight
+ * (northo) = 1 / Var(l_a . l_b) through the group fits. With them, J1 / sigma2, J2 and J3
+ * are sums of residuals of unit variance, so gamma = (sigma2, 1, 1) weighs them by the
+ * information they carry. work as for eigcal_cost_eval. */
+int eigcal_cost_stat_weights(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
+                             double sigma2, double *line_weight, double *ortho_weight,
+                             double *work, size_t work_len);
 
 /* Per-line figures for diagnostics and reports. */
 struct eigcal_line_stat {

@@ -44,7 +44,12 @@ enum eigcal_weighting {
      * covariance estimate assumes this weighting */
     EIGCAL_WEIGHT_VARIANCE = 1,
     /* the caller's gamma, as given */
-    EIGCAL_WEIGHT_FIXED = 2
+    EIGCAL_WEIGHT_FIXED = 2,
+    /* after the ladder: sigma^2 = J1 / dof1 (the point noise), per-line and per-pair
+     * inverse variances for J2 and J3 (eigcal_cost_stat_weights) and gamma = (sigma^2, 1, 1);
+     * the fit is repeated twice with weights recomputed. Every term is then a sum of
+     * residuals of unit variance (the default) */
+    EIGCAL_WEIGHT_STATISTICAL = 3
 };
 
 /* One accepted or rejected LM step, for progress output. */
@@ -60,7 +65,7 @@ struct eigcal_lm_iter {
 
 struct eigcal_lm_options {
     unsigned use;          /* enum eigcal_constraint mask; default EIGCAL_USE_ALL */
-    int weighting;         /* enum eigcal_weighting; default EIGCAL_WEIGHT_VARIANCE */
+    int weighting;         /* enum eigcal_weighting; default EIGCAL_WEIGHT_STATISTICAL */
     double gamma[3];       /* weights for EIGCAL_WEIGHT_FIXED */
     int max_iter;          /* per fit; default 200 */
     double lambda0;        /* starting damping, default 1e-4 */
@@ -68,6 +73,12 @@ struct eigcal_lm_options {
     double eps_a1;         /* threshold for a1; a_k gets eps_a1 * eps_ratio^(k-1) */
     double eps_ratio;      /* default 1e-5 and 0.1: the paper's 1e-5, 1e-6, ... */
     int fix_center;        /* 1: keep u0, v0 fixed */
+    /* EIGCAL_WEIGHT_STATISTICAL: where to leave the line (nlines) and pair (northo) weights
+     * of the final fit, so that eigcal_uncertainty and eigcal_diagnose can be given the
+     * same weighted view (set them in struct eigcal_lines). NULL: kept in the workspace
+     * only. */
+    double *line_weight_out;
+    double *ortho_weight_out;
     void (*progress)(void *user, const struct eigcal_lm_iter *it); /* optional */
     void *user;
 };
@@ -84,9 +95,11 @@ struct eigcal_lm_report {
     double lambda;        /* final damping */
 };
 
-/* Workspace in doubles for eigcal_lm_fit / eigcal_calibrate / eigcal_uncertainty. */
+/* Workspace in doubles for eigcal_lm_fit / eigcal_calibrate / eigcal_uncertainty (with at
+ * most NLINES orthogonal pairs). */
 #define EIGCAL_LM_WORK_DOUBLES(P, NLINES) \
-    (EIGCAL_COST_WORK_DOUBLES(P, NLINES) + 6u * (size_t)(P) * (size_t)(P) + 12u * (size_t)(P) + 16u)
+    (EIGCAL_COST_WORK_DOUBLES(P, NLINES) + 6u * (size_t)(P) * (size_t)(P) + 12u * (size_t)(P) + 16u + \
+     2u * (size_t)(NLINES))
 size_t eigcal_lm_work_doubles(int nparams, int nlines);
 
 /* One LM fit at the model's current degree, starting from *m. On EIGCAL_OK or

@@ -52,6 +52,12 @@ int eigcal_lines_check(const struct eigcal_lines *L)
     }
     for (p = 0; p < 2 * L->line_start[L->nlines]; p++)
         if (!isfinite(L->xy[p])) return EIGCAL_ENONFINITE;
+    if (L->line_weight)
+        for (k = 0; k < L->nlines; k++)
+            if (!(L->line_weight[k] >= 0.0) || !isfinite(L->line_weight[k])) return EIGCAL_EINVAL;
+    if (L->ortho_weight)
+        for (p = 0; p < L->northo; p++)
+            if (!(L->ortho_weight[p] >= 0.0) || !isfinite(L->ortho_weight[p])) return EIGCAL_EINVAL;
     return EIGCAL_OK;
 }
 
@@ -204,14 +210,15 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 const double *n;
                 double nn[3];
                 if (L->line_group[k] != g) continue;
+                const double v = L->line_weight ? L->line_weight[k] : 1.0;
                 n = lines_w + (size_t)k * rl + 3;
                 col3(n, 0, nn);
-                S[0] += nn[0] * nn[0];
-                S[1] += nn[0] * nn[1];
-                S[2] += nn[0] * nn[2];
-                S[4] += nn[1] * nn[1];
-                S[5] += nn[1] * nn[2];
-                S[8] += nn[2] * nn[2];
+                S[0] += v * nn[0] * nn[0];
+                S[1] += v * nn[0] * nn[1];
+                S[2] += v * nn[0] * nn[2];
+                S[4] += v * nn[1] * nn[1];
+                S[5] += v * nn[1] * nn[2];
+                S[8] += v * nn[2] * nn[2];
                 count++;
             }
             S[3] = S[1];
@@ -241,6 +248,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 const double *lrec = lines_w + (size_t)k * rl;
                 const double *dn = lrec + REC_FIXED + 2 * P;
                 double nn[3], pl, p1, p2, ql[EIGCAL_MAX_PARAMS];
+                const double v = L->line_weight ? L->line_weight[k] : 1.0;
                 if (L->line_group[k] != g) continue;
                 col3(lrec + 3, 0, nn);
                 pl = dot3(nn, l);
@@ -249,13 +257,13 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 for (c = 0; c < P; c++) {
                     const double *dnc = dn + 3 * c;
                     ql[c] = dot3(dnc, l);
-                    B1[c] += dot3(dnc, l1) * pl + p1 * ql[c];
-                    B2[c] += dot3(dnc, l2) * pl + p2 * ql[c];
-                    g_loc[c] += 2.0 * ql[c] * pl;
+                    B1[c] += v * (dot3(dnc, l1) * pl + p1 * ql[c]);
+                    B2[c] += v * (dot3(dnc, l2) * pl + p2 * ql[c]);
+                    g_loc[c] += 2.0 * v * ql[c] * pl;
                 }
                 if (use_p && hess)
                     for (c = 0; c < P; c++) {
-                        const double a = 2.0 * ql[c] / gamma[1];
+                        const double a = 2.0 * v * ql[c] / gamma[1];
                         for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * ql[c2];
                     }
             }
@@ -289,19 +297,20 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
             if (ra[0] < 0.0 || rb[0] < 0.0) continue;
             col3(ra + 3, 0, la);
             col3(rb + 3, 0, lb);
+            const double u = L->ortho_weight ? L->ortho_weight[p] : 1.0;
             d = dot3(la, lb);
-            jj[2] += d * d;
+            jj[2] += u * d * d;
             if (!want_d) continue;
             {
                 const double *dla = ra + REC_FIXED + 2 * P, *dlb = rb + REC_FIXED + 2 * P;
                 double D[EIGCAL_MAX_PARAMS];
                 for (c = 0; c < P; c++) {
                     D[c] = dot3(dla + 3 * c, lb) + dot3(la, dlb + 3 * c);
-                    if (grad) grad[c] += 2.0 * d * D[c] / gamma[2];
+                    if (grad) grad[c] += 2.0 * u * d * D[c] / gamma[2];
                 }
                 if (hess)
                     for (c = 0; c < P; c++)
-                        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += 2.0 * D[c] * D[c2] / gamma[2];
+                        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += 2.0 * u * D[c] * D[c2] / gamma[2];
             }
         }
     }
@@ -377,6 +386,70 @@ int eigcal_cost_line_stats(const struct eigcal_model *m, const struct eigcal_lin
         st->span = acos(best > 1.0 ? 1.0 : (best < -1.0 ? -1.0 : best));
         col3(V, 0, st->normal);
         st->axis_angle = asin(fabs(st->normal[2]) > 1.0 ? 1.0 : fabs(st->normal[2]));
+    }
+    return EIGCAL_OK;
+}
+
+int eigcal_cost_stat_weights(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
+                             double sigma2, double *line_weight, double *ortho_weight,
+                             double *work, size_t work_len)
+{
+    /* The normals' covariance from the point noise: for the line fit with residuals
+     * sqrt(w)(n . m) of variance sigma2, cov(n) = sigma2 sum_i n_i n_i^T / (lambda_i -
+     * lambda_min) (i over the two other eigenvectors); so Var(l . n_k) = sigma2 sum_i
+     * (l . n_i)^2 / gap_i. Likewise, with N weighted by the inverses of those variances,
+     * cov(l) = sum_i l_i l_i^T / (mu_i - mu_min) and Var(l_a . l_b) follows. */
+    const int P = m->degree + 3;
+    const size_t rl = rec_len(P);
+    const double one[3] = {1.0, 1.0, 1.0};
+    struct eigcal_lines W = *L;
+    double *lines_w = work, *groups_w = work + (size_t)L->nlines * rl;
+    int k, g, p, pass, rc;
+    if (!(sigma2 > 0.0) || !isfinite(sigma2)) return EIGCAL_EINVAL;
+    for (k = 0; k < L->nlines; k++) line_weight[k] = 1.0 / sigma2;
+    for (p = 0; p < L->northo; p++) ortho_weight[p] = 1.0;
+    W.ortho_weight = NULL;
+    /* Two passes: the first finds l with unit line weights, the second with the new ones. */
+    for (pass = 0; pass < 2; pass++) {
+        W.line_weight = pass ? line_weight : NULL;
+        rc = eigcal_cost_eval(m, &W, (use & EIGCAL_USE_PIXEL_WEIGHTS) | EIGCAL_USE_ALL, one, NULL, NULL, NULL, NULL,
+                              work, work_len);
+        if (rc) return rc;
+        if (pass == 1) break;
+        for (k = 0; k < L->nlines; k++) {
+            const double *rec = lines_w + (size_t)k * rl, *w = rec, *V = rec + 3;
+            const double *gr;
+            double l[3], n1[3], n2[3], a, b, var;
+            g = L->line_group ? L->line_group[k] : -1;
+            if (g < 0) continue;
+            gr = groups_w + (size_t)g * rl;
+            if (gr[0] < 0.0) continue;
+            col3(gr + 3, 0, l);
+            col3(V, 2, n1);
+            col3(V, 1, n2);
+            a = dot3(l, n1);
+            b = dot3(l, n2);
+            var = sigma2 * (a * a / (w[2] - w[0]) + b * b / (w[1] - w[0]));
+            line_weight[k] = var > 0.0 && isfinite(var) ? 1.0 / var : 1.0 / sigma2;
+        }
+    }
+    for (p = 0; p < L->northo; p++) {
+        const double *ra = groups_w + (size_t)L->ortho[2 * p] * rl;
+        const double *rb = groups_w + (size_t)L->ortho[2 * p + 1] * rl;
+        double la[3], lb[3], a1[3], a2[3], b1[3], b2[3], var, x, y, z, t;
+        if (ra[0] < 0.0 || rb[0] < 0.0) continue;
+        col3(ra + 3, 0, la);
+        col3(ra + 3, 2, a1);
+        col3(ra + 3, 1, a2);
+        col3(rb + 3, 0, lb);
+        col3(rb + 3, 2, b1);
+        col3(rb + 3, 1, b2);
+        x = dot3(lb, a1);
+        y = dot3(lb, a2);
+        z = dot3(la, b1);
+        t = dot3(la, b2);
+        var = x * x / (ra[2] - ra[0]) + y * y / (ra[1] - ra[0]) + z * z / (rb[2] - rb[0]) + t * t / (rb[1] - rb[0]);
+        ortho_weight[p] = var > 0.0 && isfinite(var) ? 1.0 / var : 1.0;
     }
     return EIGCAL_OK;
 }

@@ -29,7 +29,9 @@ struct eigcal_lm_options eigcal_lm_options_default(void)
 {
     struct eigcal_lm_options o;
     o.use = EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS;
-    o.weighting = EIGCAL_WEIGHT_VARIANCE;
+    o.weighting = EIGCAL_WEIGHT_STATISTICAL;
+    o.line_weight_out = NULL;
+    o.ortho_weight_out = NULL;
     o.gamma[0] = o.gamma[1] = o.gamma[2] = 1.0;
     o.max_iter = 200;
     o.lambda0 = 1e-4;
@@ -86,6 +88,14 @@ static void thresholds(const struct eigcal_model *m, const struct eigcal_lm_opti
     }
 }
 
+/* Zero the weights of terms not in use (or with nothing to act on). */
+static void weights_mask(unsigned use, const struct eigcal_lines *L, double gamma[3])
+{
+    if (!(use & EIGCAL_USE_COLLINEAR)) gamma[0] = 0.0;
+    if (!(use & EIGCAL_USE_PARALLEL) || L->ngroups == 0) gamma[1] = 0.0;
+    if (!(use & EIGCAL_USE_ORTHO) || L->northo == 0) gamma[2] = 0.0;
+}
+
 /* Weights from the unweighted costs: the paper's initial values, or residual variances.
  * A term that is exactly zero (noise-free data at the truth) gets a tiny floor so that it
  * still contributes its curvature. */
@@ -99,9 +109,7 @@ static void weights_from(const double j[3], const double dof[3], int variance, c
         double floor_v = 1e-28 * (variance ? 1.0 : d);
         gamma[i] = v > floor_v ? v : floor_v;
     }
-    if (!(use & EIGCAL_USE_COLLINEAR)) gamma[0] = 0.0;
-    if (!(use & EIGCAL_USE_PARALLEL) || L->ngroups == 0) gamma[1] = 0.0;
-    if (!(use & EIGCAL_USE_ORTHO) || L->northo == 0) gamma[2] = 0.0;
+    weights_mask(use, L, gamma);
 }
 
 /* Raw costs at m with unit weights, for choosing weights. */
@@ -251,7 +259,7 @@ int eigcal_lm_fit(struct eigcal_model *m, const struct eigcal_lines *L,
     rc = eigcal_model_check(m);
     if (rc) return rc;
     if (work_len < eigcal_lm_work_doubles(m->degree + 3, L->nlines)) return EIGCAL_ENOMEM;
-    rc = choose_weights(m, L, o, o->weighting == EIGCAL_WEIGHT_VARIANCE, gamma, work, work_len);
+    rc = choose_weights(m, L, o, o->weighting != EIGCAL_WEIGHT_INITIAL, gamma, work, work_len);
     if (rc) return rc;
     rc = fit_fixed(m, L, o, gamma, rep, work, work_len);
     rep->total_iterations = rep->iterations;
@@ -289,6 +297,33 @@ int eigcal_calibrate(struct eigcal_model *m, const struct eigcal_lines *L, int d
         if (rc) return rc;
         rc = fit_fixed(m, L, o, gamma, rep, work, work_len);
         total += rep->iterations;
+    } else if (o->weighting == EIGCAL_WEIGHT_STATISTICAL) {
+        const int P = degree + 3;
+        const size_t cw = eigcal_cost_work_doubles(P, L->nlines);
+        double *lw = work + cw + 6 * P * P + 12 * P + 16, *ow = lw + L->nlines, j[3], dof[3];
+        struct eigcal_lines W = *L;
+        int round;
+        if (L->northo > L->nlines) return EIGCAL_ENOMEM;
+        if (o->line_weight_out) lw = o->line_weight_out;
+        if (o->ortho_weight_out) ow = o->ortho_weight_out;
+        eigcal_cost_dof(L, o->use, dof);
+        for (round = 0; round < 2; round++) {
+            double sigma2;
+            rc = raw_costs(m, L, o->use | EIGCAL_USE_COLLINEAR, j, work, cw);
+            if (rc) return rc;
+            sigma2 = j[0] / (dof[0] > 1.0 ? dof[0] : 1.0);
+            if (!(sigma2 > 1e-28)) sigma2 = 1e-28; /* noise-free data: any scale will do */
+            rc = eigcal_cost_stat_weights(m, L, o->use, sigma2, lw, ow, work, cw);
+            if (rc) return rc;
+            W.line_weight = lw;
+            W.ortho_weight = ow;
+            gamma[0] = sigma2;
+            gamma[1] = gamma[2] = 1.0;
+            weights_mask(o->use, L, gamma);
+            rc = fit_fixed(m, &W, o, gamma, rep, work, work_len);
+            total += rep->iterations;
+            if (rc && rc != EIGCAL_ENOCONV) return rc;
+        }
     }
     for (k = 0; k < 3; k++) rep->j_initial[k] = j0[k];
     if (o->weighting != EIGCAL_WEIGHT_VARIANCE) rep->total_initial = t0;
@@ -438,6 +473,8 @@ int eigcal_diagnose(const struct eigcal_model *m, const struct eigcal_lines *L,
         one.nlines = 1;
         one.ngroups = 0;
         one.northo = 0;
+        one.line_weight = NULL;
+        one.ortho_weight = NULL;
         rc = eigcal_cost_line_stats(m, &one, &st);
         if (rc) return rc;
         if (st.span < short_span) d->n_short++;

@@ -27,7 +27,7 @@ pp = math.hypot(est["model"]["u0"] - tru["model"]["u0"], est["model"]["v0"] - tr
 print("r(theta) max error 0-90 deg: %.3f px, principal point off by %.3f px" % (worst, pp))
 assert est["format"] == "eigcal-calibration" and est["fit"]["degree"] == 3
 assert "std" in est and est["std"]["f"] > 0 and len(est["r_theta"]) > 90
-assert worst < 0.6 and pp < 0.6, "too far from the truth"
+assert worst < 0.3 and pp < 0.3, "too far from the truth"
 PY
 
 # 2. Malformed inputs: exit 1, the line number in the message, no output file.

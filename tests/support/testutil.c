@@ -71,6 +71,12 @@ double tu_rtheta_error(const struct eigcal_model *est, const struct eigcal_model
 int tu_calibrate(const struct eigcal_lineset *ls, int projection, int degree, unsigned use,
                  struct eigcal_model *out, struct eigcal_lm_report *rep)
 {
+    return tu_calibrate_weights(ls, projection, degree, use, out, rep, NULL, NULL);
+}
+
+int tu_calibrate_weights(const struct eigcal_lineset *ls, int projection, int degree, unsigned use,
+                         struct eigcal_model *out, struct eigcal_lm_report *rep, double *lw, double *ow)
+{
     struct eigcal_lines L = eigcal_lineset_view(ls);
     struct eigcal_lm_options o = eigcal_lm_options_default();
     size_t n = eigcal_lm_work_doubles(degree + 3, L.nlines);
@@ -78,6 +84,8 @@ int tu_calibrate(const struct eigcal_lineset *ls, int projection, int degree, un
     int rc;
     if (!work) return EIGCAL_ENOMEM;
     o.use = use;
+    o.line_weight_out = lw;
+    o.ortho_weight_out = ow;
     rc = eigcal_guess(out, projection, ls->width, ls->height, &L, NULL, 0.0);
     if (rc == EIGCAL_OK) rc = eigcal_calibrate(out, &L, degree, &o, rep, work, n);
     free(work);

@@ -25,9 +25,13 @@ int tu_lines(const struct tu_lens *lens, double noise, unsigned long seed, struc
 double tu_rtheta_error(const struct eigcal_model *est, const struct eigcal_model *truth,
                        double theta_max_deg);
 
-/* Calibrate from the automatic guess: projection of the fit, degree K. Returns the status
- * of eigcal_calibrate; *out holds the result. */
+/* Calibrate from the automatic guess: projection of the fit, degree K, default options but
+ * for `use`. Returns the status of eigcal_calibrate; *out holds the result. */
 int tu_calibrate(const struct eigcal_lineset *ls, int projection, int degree, unsigned use,
                  struct eigcal_model *out, struct eigcal_lm_report *rep);
+/* The same, leaving the statistical weights of the final fit in lw (nlines) and ow
+ * (northo) for a weighted view. */
+int tu_calibrate_weights(const struct eigcal_lineset *ls, int projection, int degree, unsigned use,
+                         struct eigcal_model *out, struct eigcal_lm_report *rep, double *lw, double *ow);
 
 #endif
