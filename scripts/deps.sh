@@ -1,20 +1,35 @@
 #!/bin/sh
 # Install the Debian packages eigcal needs, or print the exact apt-get line when not root.
 # Usage: scripts/deps.sh [extra-package...]
+# Required packages stop the build when missing; optional ones (qemu for the firmware test)
+# are installed when we are root and otherwise only reported.
 set -u
-pkgs="pkg-config libcmocka-dev liblapacke-dev libjansson-dev libpng-dev libcairo2-dev libgsl-dev libjpeg62-turbo-dev $*"
-missing=""
-for p in $pkgs; do
-    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || missing="$missing $p"
-done
-[ -z "$missing" ] && exit 0
+required="pkg-config python3 libcmocka-dev liblapacke-dev libjansson-dev libpng-dev libcairo2-dev libgsl-dev libjpeg62-turbo-dev gcc-arm-none-eabi libnewlib-arm-none-eabi $*"
+optional="qemu-system-arm"
+missing_of() {
+    out=""
+    for p in $1; do
+        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed' || out="$out $p"
+    done
+    echo "$out"
+}
+missing=$(missing_of "$required")
+opt_missing=$(missing_of "$optional")
+[ -z "$missing" ] && [ -z "$opt_missing" ] && exit 0
 if [ "$(id -u)" = 0 ]; then
-    echo "eigcal: installing missing packages:$missing" >&2
+    all="$missing $opt_missing"
+    echo "eigcal: installing missing packages:$all" >&2
     export DEBIAN_FRONTEND=noninteractive
-    apt-get update -qq >/dev/null && apt-get install -y -qq --no-install-recommends $missing >/dev/null || {
-        echo "eigcal: error: apt-get could not install:$missing" >&2; exit 1; }
-else
+    if ! { apt-get update -qq >/dev/null && apt-get install -y -qq --no-install-recommends $all >/dev/null; }; then
+        [ -n "$missing" ] && { echo "eigcal: error: apt-get could not install:$missing" >&2; exit 1; }
+        echo "eigcal: warning: could not install$opt_missing (the firmware run under qemu is skipped)" >&2
+    fi
+    exit 0
+fi
+if [ -n "$missing" ]; then
     echo "eigcal: error: missing Debian packages. Install them with:" >&2
-    echo "  sudo apt-get install -y$missing" >&2
+    echo "  sudo apt-get install -y$missing$opt_missing" >&2
     exit 1
 fi
+echo "eigcal: note: optional$opt_missing not installed (sudo apt-get install -y$opt_missing); the firmware run under qemu is skipped" >&2
+exit 0
