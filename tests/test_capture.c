@@ -179,6 +179,9 @@ static void test_fourcc_parse_and_print(void **state)
     assert_int_equal(eigcal_v4l2cap_fourcc_parse("MJPEG"), 0);
     assert_string_equal(eigcal_v4l2cap_fourcc_str(V4L2_PIX_FMT_NV12, b), "NV12");
     assert_string_equal(eigcal_v4l2cap_fourcc_str(0x01414141u, b), "AAA?");
+    /* Room for the 4 buffers asked of the driver and for two-plane NV12M. */
+    assert_true(EIGCAL_V4L2CAP_MAX_BUFFERS >= 4);
+    assert_true(EIGCAL_V4L2CAP_MAX_PLANES >= 2);
 }
 
 /* Angle 0 gives horizontal stripes (constant along x), 90 vertical; half the screen white. */
@@ -264,6 +267,34 @@ static void test_pattern_check_classifies(void **state)
     eigcal_img8_free(&g);
 }
 
+/* A pixel counts as lit only above EIGCAL_PATTERN_MASK_LEVEL; the white check needs
+ * EIGCAL_PATTERN_MIN_SCREEN of the frame lit. */
+static void test_pattern_lit_fraction_thresholds(void **state)
+{
+    struct eigcal_pattern_refs r;
+    struct eigcal_img8 d, f;
+    size_t n = 40 * 30, need = (size_t)(EIGCAL_PATTERN_MIN_SCREEN * (double)n) + 1, i;
+    (void)state;
+    eigcal_pattern_refs_init(&r);
+    assert_int_equal(eigcal_img8_alloc(&d, 40, 30, 1), 0);
+    assert_int_equal(eigcal_img8_alloc(&f, 40, 30, 1), 0);
+    memset(d.data, 30, n);
+    assert_int_equal(eigcal_pattern_refs_set_dark(&r, &d), 0);
+    memset(f.data, 30 + EIGCAL_PATTERN_MASK_LEVEL, n);
+    assert_true(eigcal_pattern_lit_fraction(&r, &f) == 0.0);
+    memset(f.data, 30, n);
+    for (i = 0; i < need; i++)
+        f.data[i] = 30 + EIGCAL_PATTERN_MASK_LEVEL + 1;
+    assert_true(eigcal_pattern_lit_fraction(&r, &f) >= EIGCAL_PATTERN_MIN_SCREEN);
+    assert_int_equal(eigcal_pattern_check(&r, &f, EIGCAL_PATTERN_WHITE, NULL), 0);
+    for (i = 0; i < 3; i++) /* well under the minimum now */
+        f.data[i] = 30;
+    assert_int_equal(eigcal_pattern_check(&r, &f, EIGCAL_PATTERN_WHITE, NULL), -EAGAIN);
+    eigcal_pattern_refs_free(&r);
+    eigcal_img8_free(&d);
+    eigcal_img8_free(&f);
+}
+
 static void set_fields(struct eigcal_fbdisplay *fb, int bpp, int ro, int rl, int go, int gl,
                        int bo, int bl)
 {
@@ -342,6 +373,7 @@ int main(void)
         cmocka_unit_test(test_fourcc_parse_and_print),
         cmocka_unit_test(test_pattern_render_orientation),
         cmocka_unit_test(test_pattern_check_classifies),
+        cmocka_unit_test(test_pattern_lit_fraction_thresholds),
         cmocka_unit_test(test_fbdisplay_pack_formats),
         cmocka_unit_test(test_fbdisplay_show_honours_geometry),
     };

@@ -1005,7 +1005,7 @@ int main(int argc, char **argv)
             }
         } else {
             printf("move the camera to position %d, then press Enter\n", r.position);
-            if (wait_enter() != 0)
+            if ((rc = wait_enter()) != 0)
                 break;
         }
         if (stop_requested)
@@ -1043,9 +1043,13 @@ int main(int argc, char **argv)
     }
     if (rc == 0 && !stop_requested)
         status = 0;
-    else if (stop_requested || rc == RUN_STOP)
+    else if (stop_requested)
         fprintf(stderr, TOOL ": interrupted at position %d; the session so far is kept (add "
                 "positions with --resume)\n", r.position);
+    else if (rc == RUN_STOP)
+        fprintf(stderr, TOOL ": error: end of input at position %d (one line per position is "
+                "read from stdin; use --interval for unattended runs); the session so far is "
+                "kept\n", r.position);
 done:
     if (r.sess.nframes > 0)
         printf("session %s: %d frames; next: eigcal-calibrate %s -o calib.json\n", r.outdir,

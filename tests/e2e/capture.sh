@@ -9,7 +9,7 @@ BIN=${EIGCAL_BIN:-build/bin}
 B=${EIGCAL_BUILD:-build}
 SHIM=$(cd "$B/tests" && pwd)/libfakecam.so
 T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-capture.XXXXXX")
-trap 'rm -rf "$T"' EXIT
+trap 'umount "$T/small" 2>/dev/null || true; rm -rf "$T"' EXIT
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
 [ -f "$SHIM" ] || fail "no $SHIM (make $B/tests/libfakecam.so)"
@@ -21,6 +21,9 @@ LENS=stereographic:150:322.5:237.5:125
 # Unset anything of the caller's that would change the fake devices.
 for v in $(env | sed -n 's/^\(EIGCAL_FAKECAM_[A-Z_]*\)=.*/\1/p'); do unset "$v"; done
 
+# A sanitizer build (make sanitize) must have its runtime first in the preload list.
+ASAN=$(ldd "$BIN/eigcal-capture" 2>/dev/null | sed -n 's/.*libasan[^ ]* => \([^ ]*\) .*/\1/p' | head -n 1)
+[ -n "$ASAN" ] && SHIM="$ASAN $SHIM"
 # 60 frames per second and a short warm-up keep the runs quick; latency 3 frames = 50 ms.
 export EIGCAL_FAKECAM_FPS=60
 cap() { LD_PRELOAD="$SHIM" EIGCAL_FAKECAM_LENS=$LENS timeout 60 "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
@@ -84,12 +87,15 @@ one() { # NAME EXPECTED_IMAGE_LINE ENV...
     grep -qx "$want" "$T/$name/session.txt" || fail "$name: expected '$want'"
     echo "ok $name: $(grep '^camera:' "$T/$name.out")"
 }
-# (every conversion is also covered by test_capture)
-one grey "image 640 480" EIGCAL_FAKECAM_FORMAT=GREY EIGCAL_FAKECAM_FB=800x480x24
+# (every conversion is also covered by test_capture; EIGCAL_QUICK, as in make sanitize, keeps
+# two of these runs)
+if [ -z "${EIGCAL_QUICK:-}" ]; then
+    one grey "image 640 480" EIGCAL_FAKECAM_FORMAT=GREY EIGCAL_FAKECAM_FB=800x480x24
+    one mjpeg "image 640 480" EIGCAL_FAKECAM_FORMAT=MJPG
+fi
 # the preference order: Y16 wins over MJPG listed first; a 16 bpp framebuffer
 one y16 "image 640 480" EIGCAL_FAKECAM_FORMAT=MJPG,UYVY,Y16 EIGCAL_FAKECAM_FB=800x480x16
 grep -q "Y16  640x480" "$T/y16.out" || fail "Y16 not preferred to MJPG and UYVY"
-one mjpeg "image 640 480" EIGCAL_FAKECAM_FORMAT=MJPG
 one bayer8 "image 320 240" EIGCAL_FAKECAM_FORMAT=RGGB
 # multi-planar two-plane NV12M, a driver that answers 800x600 to a 1280x720 request,
 # EINTR on every third call, damaged frames and DQBUF errors
@@ -150,7 +156,24 @@ n=$(check_session "$T/int")
 [ "$n" -ge 6 ] || fail "Ctrl-C: only $n frames"
 echo "ok Ctrl-C: $n frames kept"
 
-# 6. --display none writes the patterns once and asks for each; a session already there is
+# 6. A full disk (a 600 KB tmpfs; needs root, skipped otherwise): exit 1, the frames
+# written so far listed, nothing partial.
+if [ "$(id -u)" = 0 ] && mkdir -p "$T/small" && mount -t tmpfs -o size=600k tmpfs "$T/small" 2>/dev/null; then
+    set +e
+    enters 1 | cap --display fb:/dev/fb0 --positions 1 --period 100 --no-feedback \
+        -o "$T/small/s" > /dev/null 2> "$T/full.err"; rc=$?
+    set -e
+    n=$(check_session "$T/small/s")
+    umount "$T/small"
+    [ "$rc" -eq 1 ] || fail "full disk: exit $rc, expected 1"
+    grep -q "eigcal-capture: error: .*disk full" "$T/full.err" || fail "unclear full-disk message"
+    [ "$n" -ge 1 ] && [ "$n" -lt 6 ] || fail "full disk: $n frames listed"
+    echo "ok full disk: $n frames kept"
+else
+    echo "skipped the full-disk check (needs root to mount a small tmpfs)"
+fi
+
+# 7. --display none writes the patterns once and asks for each; a session already there is
 # refused; usage errors exit 2; --help exits 0.
 set +e
 enters 4 | cap --display none --screen 640x360 --positions 1 --angles 0,90 --timeout 1 \

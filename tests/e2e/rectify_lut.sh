@@ -220,6 +220,8 @@ int main(void)
         diff += e != 0;
     }
     printf("runtime (opencv table) vs eigcal-rectify: max %d grey levels, %d px differ\n", worst, diff);
+    eigcal_img8_free(&in);
+    eigcal_img8_free(&ref);
     return worst <= 1 ? 0 : 4;
 }
 EOF

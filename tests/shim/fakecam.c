@@ -1186,8 +1186,10 @@ static int cam_open(int flags)
     cam_negotiate(cam.formats[0], cam.sensor_w, cam.sensor_h, &cam.fourcc, &cam.w, &cam.h,
                   &cam.nplanes, cam.bpl, cam.sizeimage);
     vanished_before = 0;
-    logmsg("camera open: %d formats, %dx%d, %s", cam.nformats, cam.w, cam.h,
-           cam.mplane ? "multi-planar" : "single-planar");
+    logmsg("camera open: %d formats, %dx%d, %s; lens %s f0 %g u0 %g v0 %g f %g degree %d",
+           cam.nformats, cam.w, cam.h, cam.mplane ? "multi-planar" : "single-planar",
+           eigcal_projection_name(cam.lens.projection), cam.lens.f0, cam.lens.u0, cam.lens.v0,
+           cam.lens.f, cam.lens.degree);
     return fd;
 }
 
