@@ -75,10 +75,11 @@ $(LIBHOST): $(HOST_OBJ)
 	@mkdir -p $(@D)
 	rm -f $@ && ar rcs $@ $^
 
+PC_GEN = printf 'prefix=%s\nlibdir=%s\nincludedir=%s\n\nName: eigcal\nDescription: %s\nVersion: %s\nLibs: -L$${libdir} -leigcal -lm\nCflags: -I$${includedir}\n' \
+	  '$(PREFIX)' '$(LIBDIR)' '$(INCDIR)' 'Fisheye calibration by eigenvalue minimization (core)' '$(VERSION)'
 $(B)/eigcal.pc: Makefile
 	@mkdir -p $(@D)
-	printf 'prefix=%s\nlibdir=%s\nincludedir=%s\n\nName: eigcal\nDescription: %s\nVersion: %s\nLibs: -L$${libdir} -leigcal -lm\nCflags: -I$${includedir}\n' \
-	  '$(PREFIX)' '$(LIBDIR)' '$(INCDIR)' 'Fisheye calibration by eigenvalue minimization (core)' '$(VERSION)' > $@
+	$(PC_GEN) > $@
 
 $(B)/bin/%: $(B)/obj/tools/%.o $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
@@ -146,7 +147,7 @@ install: all
 	ln -sf libeigcal.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libeigcal.so.$(SOVERSION)
 	ln -sf libeigcal.so.$(SOVERSION) $(DESTDIR)$(LIBDIR)/libeigcal.so
 	install -m 644 include/eigcal/*.h $(DESTDIR)$(INCDIR)/eigcal/
-	install -m 644 $(B)/eigcal.pc $(DESTDIR)$(LIBDIR)/pkgconfig/
+	$(PC_GEN) > $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal.pc
 	install -m 755 $(TOOLS) $(DESTDIR)$(BINDIR)/
 
 uninstall:

@@ -1,0 +1,31 @@
+/*
+ * eigcal/eigcal.h: the umbrella header of the eigcal core (portable C99, no heap, no stdio).
+ *
+ *   #include <eigcal/eigcal.h>
+ *
+ *   struct eigcal_model m;                      // the lens (model.h)
+ *   struct eigcal_lines L = {...};              // image lines (cost.h)
+ *   static double work[EIGCAL_LM_WORK_DOUBLES(EIGCAL_MAX_PARAMS, 400)];
+ *   struct eigcal_lm_options o = eigcal_lm_options_default();
+ *   struct eigcal_lm_report rep;
+ *   eigcal_guess(&m, EIGCAL_PROJ_STEREOGRAPHIC, 640, 480, &L, NULL, 0.0);
+ *   eigcal_calibrate(&m, &L, 4, &o, &rep, work, sizeof work / sizeof work[0]);   // lm.h
+ *
+ * Modules: status.h (codes), eig3.h (closed-form 3x3 eigensolver), model.h (lens model,
+ * rays and their Jacobians), cost.h (the three eigenvalue costs), linalg.h (Cholesky,
+ * Jacobi), lm.h (Levenberg-Marquardt, uncertainty, diagnostics), view.h (virtual views),
+ * remap.h (remap tables and the integer runtime).
+ */
+#ifndef EIGCAL_EIGCAL_H
+#define EIGCAL_EIGCAL_H
+
+#include "eigcal/status.h"
+#include "eigcal/eig3.h"
+#include "eigcal/model.h"
+#include "eigcal/cost.h"
+#include "eigcal/linalg.h"
+#include "eigcal/lm.h"
+#include "eigcal/view.h"
+#include "eigcal/remap.h"
+
+#endif
