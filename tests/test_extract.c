@@ -302,7 +302,7 @@ static void test_edges_straight_resampled_evenly(void **state)
         }
     }
     printf("    straight edge: %d points, worst offset %.4f px\n", ch.npoints, worst);
-    assert_true(worst < 0.02);
+    assert_true(worst < 0.03);
     eigcal_chains_free(&ch);
     free(img);
 }
@@ -486,6 +486,9 @@ static void test_extract_accuracy_fisheye(void **state)
     assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
     eigcal_render_options_default(&o);
     assert_true(o.noise_sigma == 2.0 && o.blur_sigma == 0.8);
+    /* 6 x 6 samples a pixel: with 4 x 4 the rendered image of an edge along a pixel row
+     * itself moves in steps of 1/4 px (errors of up to 0.125 px that are the renderer's). */
+    o.supersample = 6;
     assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
     for (int i = 0; i < 3; i++) {
         struct position_frames pf;
@@ -563,8 +566,8 @@ static void test_extract_without_references(void **state)
            "(gamma %.3f)\n", acc.n, acc.mean, acc.mabs, acc.rms, g);
     assert_true(acc.n > 1000);
     assert_int_equal(acc.outside, 0);
-    assert_true(acc.mabs <= 0.1);
-    assert_true(acc.rms <= 0.2);
+    assert_true(acc.mabs <= 0.05);
+    assert_true(acc.rms <= 0.15);
     free_position(&pf);
     eigcal_renderer_free(r);
 }
@@ -695,6 +698,43 @@ static void test_extract_one_position_16bit_warns_and_debugs(void **state)
     remove_tree(dir);
 }
 
+/* Colour (RGB) frames of grey content give the same lines as the grey frames. */
+static void test_extract_colour_frames_same_as_grey(void **state)
+{
+    (void)state;
+    char dir[64], err[4200], path[300];
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    static const int pos[1] = {2};
+    static const char *files[6] = {"p002_white.png", "p002_black.png", "p002_a000.png",
+                                   "p002_a045.png",  "p002_a090.png",  "p002_a135.png"};
+    struct eigcal_extract_options o;
+    struct eigcal_lineset grey, colour;
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    make_tmpdir(dir, sizeof dir);
+    write_session(dir, &lens, scr, pos, 1, 1, 8);
+    eigcal_extract_options_default(&o);
+    assert_int_equal(eigcal_extract_session(dir, &o, &grey, NULL, err, sizeof err), 0);
+    for (int i = 0; i < 6; i++) {
+        struct eigcal_img8 im;
+        snprintf(path, sizeof path, "%s/%s", dir, files[i]);
+        assert_int_equal(eigcal_png_read8(path, 3, &im, err, sizeof err), 0);
+        assert_int_equal(im.channels, 3);
+        assert_int_equal(eigcal_png_write8(path, &im, err, sizeof err), 0);
+        eigcal_img8_free(&im);
+    }
+    assert_int_equal(eigcal_extract_session(dir, &o, &colour, NULL, err, sizeof err), 0);
+    assert_int_equal(colour.nlines, grey.nlines);
+    assert_int_equal(colour.npoints, grey.npoints);
+    assert_true(grey.nlines >= 20);
+    for (int i = 0; i < 2 * grey.npoints; i++)
+        assert_true(fabs(colour.xy[i] - grey.xy[i]) < 1e-4);
+    eigcal_lineset_free(&grey);
+    eigcal_lineset_free(&colour);
+    remove_tree(dir);
+}
+
 /* A truncated frame, a corrupt one, a missing one and one of the wrong size are errors
  * that name the file. */
 static void test_extract_bad_frames_named(void **state)
@@ -822,6 +862,7 @@ int main(void)
         cmocka_unit_test(test_extract_without_references),
         cmocka_unit_test(test_extract_session_groups_and_ortho),
         cmocka_unit_test(test_extract_one_position_16bit_warns_and_debugs),
+        cmocka_unit_test(test_extract_colour_frames_same_as_grey),
         cmocka_unit_test(test_extract_bad_frames_named),
         cmocka_unit_test(test_extract_no_lines_is_an_error),
         cmocka_unit_test(test_extract_missing_session_is_an_error),

@@ -34,6 +34,9 @@ static void usage(FILE *out)
             "  --margin PX            erosion of the screen mask (default: automatic)\n"
             "  --mask-threshold F     screen where white - black exceeds F times its 99th\n"
             "                         percentile (default 0.25)\n"
+            "  --ref-radius PX        without white/black frames: the spread of the\n"
+            "                         references taken from the stripes, at least half a\n"
+            "                         stripe period (default: min(width, height) / 40)\n"
             "  -q, --quiet            no summary on standard output\n"
             "  -h, --help             this help\n"
             "\n"
@@ -114,6 +117,11 @@ int main(int argc, char **argv)
             if (parse_num(val, 0.01, 0.99, &d) != 0)
                 return usage_error("--mask-threshold needs a fraction in 0.01..0.99", val);
             o.mask_threshold = d;
+            i++;
+        } else if (strcmp(a, "--ref-radius") == 0) {
+            if (parse_num(val, 1.0, 1000.0, &d) != 0 || d != floor(d))
+                return usage_error("--ref-radius needs a whole number of pixels (1..1000)", val);
+            o.ref_radius = (int)d;
             i++;
         } else if (a[0] == '-' && a[1] != '\0') {
             return usage_error("unknown option", a);

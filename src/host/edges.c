@@ -237,6 +237,19 @@ int eigcal_edges_erode(unsigned char *mask, int w, int h, int r)
     return 0;
 }
 
+int eigcal_edges_dilate(unsigned char *mask, int w, int h, int r)
+{
+    if (mask == NULL || w <= 0 || h <= 0 || r < 0)
+        return -EINVAL;
+    size_t n = (size_t)w * (size_t)h;
+    for (size_t i = 0; i < n; i++)
+        mask[i] = (unsigned char)!mask[i];
+    int rc = eigcal_edges_erode(mask, w, h, r);
+    for (size_t i = 0; i < n; i++)
+        mask[i] = (unsigned char)!mask[i];
+    return rc;
+}
+
 long eigcal_edges_keep_large(unsigned char *mask, int w, int h, double frac)
 {
     if (mask == NULL || w <= 0 || h <= 0)

@@ -96,6 +96,10 @@ int eigcal_edges_maxmin(const float *in, int w, int h, int r, float *out_max, fl
  * pixel within r of it (in x and y) is inside; outside the image counts as outside. */
 int eigcal_edges_erode(unsigned char *mask, int w, int h, int r);
 
+/* Dilate mask in place by the (2r+1) x (2r+1) square (the complement eroded; next to the
+ * image border the mask grows towards it). */
+int eigcal_edges_dilate(unsigned char *mask, int w, int h, int r);
+
 /* Keep only the 4-connected components of mask whose area is at least frac times the area
  * of the largest one (frac 1 keeps the largest only). Returns the pixels kept, or a
  * negative errno value. */

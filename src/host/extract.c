@@ -6,9 +6,18 @@
  * about the edge (d = 0) in light; after an encoding v = L^(1/gamma) the half level of the
  * ENCODED range lies at Phi = 0.31 for gamma 2.2 and the screen's contrast, half a blur
  * width (0.4-0.6 px here) into the dark side. So the frames are linearised before the
- * normalisation, with a gamma taken from the frames themselves when not given: the one that
- * makes the profiles across the edges point-symmetric (no other gamma does, because the
- * encoding bends the two halves of the profile differently).
+ * normalisation, with a gamma taken from the frames themselves when not given.
+ *
+ * How gamma is found: the screen's stripes are as wide black as white. Traced at the half
+ * level of a wrongly linearised frame every edge moves towards the same side (the dark one
+ * when gamma is too low), so one colour looks wider than the other by twice that shift,
+ * whatever the blur; at the right gamma they balance. The imbalance is measured along rows
+ * and columns over runs of three stripes (the middle one against the mean of its two
+ * neighbours, which cancels the change of scale across the image to first order) and its
+ * root found by regula falsi. Two things tried first and dropped: the symmetry of the edge
+ * profiles by interpolation (biased by the interpolation itself on sharp frames) and the
+ * skewness of the edge spread (biased by noise, which is larger on the bright side in
+ * light, through the estimated centre).
  */
 #include "host/extract.h"
 
@@ -186,7 +195,13 @@ static double width_imbalance(const float *we, const float *be, int w, struct bb
                               double sigma, double g, float *lut, float *N, long *count)
 {
     struct width_sum ws = {0.0, 0};
-    fill_lut(lut, g);
+    /* lut[65536 ...] lists the indices in use (count first): 256 of them for 8-bit frames. */
+    const float *used = lut + 65536;
+    int nused = (int)used[0];
+    for (int k = 1; k <= nused; k++) {
+        int i = (int)used[k];
+        lut[i] = (float)pow((double)i / 65535.0, g);
+    }
     for (int f = 0; f < nstripes && f < GAMMA_MAX_FRAMES; f++) {
         const float *e = stripes[f]->data;
         for (int y = 0; y < bb.h; y++)
@@ -222,29 +237,68 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
     if (bb.w < 8 || bb.h < 8)
         return 0.0;
     size_t cn = (size_t)bb.w * (size_t)bb.h;
-    float *lut = malloc(65536 * sizeof *lut);
+    float *lut = malloc(2 * 65536 * sizeof *lut + sizeof *lut);
     float *N = malloc(cn * sizeof *N);
     unsigned char *cmask = malloc(cn);
     double g = 0.0;
     long cnt = 0;
     if (lut == NULL || N == NULL || cmask == NULL)
         goto done;
+    {
+        /* The encoded values that occur (references and the frames used), so that each
+         * trial gamma needs only their powers. */
+        unsigned char *seen = calloc(65536, 1);
+        if (seen == NULL)
+            goto done;
+        for (int y = 0; y < bb.h; y++)
+            for (int x = 0; x < bb.w; x++) {
+                size_t i = (size_t)(y + bb.y0) * (size_t)w + (size_t)(x + bb.x0);
+                seen[idx16(white->data[i])] = seen[idx16(black->data[i])] = 1;
+                for (int f = 0; f < nstripes && f < GAMMA_MAX_FRAMES; f++)
+                    seen[idx16(stripes[f]->data[i])] = 1;
+            }
+        int nu = 0;
+        for (int i = 0; i < 65536; i++)
+            if (seen[i])
+                lut[65536 + 1 + nu++] = (float)i;
+        lut[65536] = (float)nu;
+        free(seen);
+    }
     for (int y = 0; y < bb.h; y++)
         memcpy(cmask + (size_t)y * (size_t)bb.w, mask + (size_t)(y + bb.y0) * (size_t)w + (size_t)bb.x0,
                (size_t)bb.w);
     /* The imbalance grows with gamma (too low a gamma leaves the half level on the dark side
      * of every edge: white stripes look wider). Regula falsi (Illinois) on 0.4..4. */
-    double a = 0.4, b = 4.0;
+    double a = 1.0, b = 3.0;
     double fa = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes, sigma,
                                 a, lut, N, &cnt);
     if (cnt < 100)
         goto done;
     double fb = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes, sigma,
                                 b, lut, N, &cnt);
-    if (cnt < 100 || (fa < 0.0) == (fb < 0.0))
+    if (cnt < 100)
         goto done;
+    if ((fa < 0.0) == (fb < 0.0)) {
+        /* Outside the usual range: widen the bracket on the side the imbalance points to. */
+        if (fa < 0.0) {
+            a = b;
+            fa = fb;
+            b = 4.0;
+            fb = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
+                                 sigma, b, lut, N, &cnt);
+        } else {
+            b = a;
+            fb = fa;
+            a = 0.4;
+            fa = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
+                                 sigma, a, lut, N, &cnt);
+        }
+        if (cnt < 100 || (fa < 0.0) == (fb < 0.0))
+            goto done;
+    }
     int side = 0;
-    for (int it = 0; it < 30 && b - a > 0.005; it++) {
+    double prev = 0.0;
+    for (int it = 0; it < 30 && b - a > 0.004; it++) {
         double m = (a * fb - b * fa) / (fb - fa);
         if (!(m > a && m < b))
             m = 0.5 * (a + b);
@@ -263,10 +317,11 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
                 fa *= 0.5;
             side = 1;
         }
-        if (fabs(fm) < 1e-4) {
+        if (fabs(fm) < 1e-4 || (it > 0 && fabs(m - prev) < 0.002)) {
             a = b = m;
             break;
         }
+        prev = m;
     }
     g = 0.5 * (a + b);
 done:
@@ -359,33 +414,66 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
             we = be = NULL;
             goto nomem;
         }
-        memcpy(mx, stripes[0]->data, n * sizeof *mx);
-        memcpy(mn, stripes[0]->data, n * sizeof *mn);
-        for (int f = 1; f < nstripes; f++)
-            for (size_t i = 0; i < n; i++) {
-                float v = stripes[f]->data[i];
-                mx[i] = v > mx[i] ? v : mx[i];
-                mn[i] = v < mn[i] ? v : mn[i];
+        /* Extremes of lightly smoothed frames: the maximum of raw noisy samples would sit
+         * three noise deviations above the white. */
+        int rc = 0;
+        for (int f = 0; f < nstripes && rc == 0; f++) {
+            memcpy(c, stripes[f]->data, n * sizeof *c);
+            rc = eigcal_edges_gauss(c, w, h, 1.0);
+            for (size_t i = 0; i < n && rc == 0; i++) {
+                mx[i] = (f == 0 || c[i] > mx[i]) ? c[i] : mx[i];
+                mn[i] = (f == 0 || c[i] < mn[i]) ? c[i] : mn[i];
             }
-        int rc = eigcal_edges_maxmin(mx, w, h, rr, we, NULL);
-        if (rc == 0)
+        }
+        /* The mask from what changes between the frames (the background does not, however
+         * much it contrasts in itself), closed over rr px to fill the spots of one colour
+         * in every frame. A single frame changes nowhere: then its local range has to do,
+         * which the background's own edges can pass (the session reports it). */
+        if (nstripes == 1 && rc == 0) {
+            rc = eigcal_edges_maxmin(mx, w, h, rr, we, NULL);
+            if (rc == 0)
+                rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, be);
+            for (size_t i = 0; i < n && rc == 0; i++)
+                c[i] = we[i] - be[i];
+        } else {
+            for (size_t i = 0; i < n; i++)
+                c[i] = mx[i] - mn[i];
+        }
+        /* (From one frame, at least half the screen's contrast: the background's local
+         * range comes close to a quarter of it.) */
+        double frac = nstripes == 1 && o->mask_threshold < 0.5 ? 0.5 : o->mask_threshold;
+        double thr0 = frac * positive_quantile(c, n, 0.99);
+        if (thr0 < 4.0 / 255.0)
+            thr0 = 4.0 / 255.0;
+        for (size_t i = 0; i < n; i++)
+            mask[i] = (unsigned char)((double)c[i] > thr0);
+        if (rc == 0 && nstripes > 1)
+            rc = eigcal_edges_dilate(mask, w, h, rr);
+        if (rc == 0 && nstripes > 1)
+            rc = eigcal_edges_erode(mask, w, h, rr);
+        if (rc == 0 && nstripes > 1)
+            rc = eigcal_edges_maxmin(mx, w, h, rr, we, NULL);
+        if (rc == 0 && nstripes > 1)
             rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, be);
         free(mx);
         free(mn);
         if (rc != 0)
             goto nomem;
     }
-    for (size_t i = 0; i < n; i++)
-        c[i] = we[i] - be[i];
-    double thr = o->mask_threshold * positive_quantile(c, n, 0.99);
-    if (thr < 4.0 / 255.0)
-        thr = 4.0 / 255.0;
-    for (size_t i = 0; i < n; i++)
-        mask[i] = (unsigned char)((double)c[i] > thr);
+    if (has_refs) {
+        for (size_t i = 0; i < n; i++)
+            c[i] = we[i] - be[i];
+        double thr = o->mask_threshold * positive_quantile(c, n, 0.99);
+        if (thr < 4.0 / 255.0)
+            thr = 4.0 / 255.0;
+        for (size_t i = 0; i < n; i++)
+            mask[i] = (unsigned char)((double)c[i] > thr);
+    }
     if (eigcal_edges_keep_large(mask, w, h, 0.2) < 0)
         goto nomem;
     int margin = o->mask_margin >= 0 ? o->mask_margin
-                                     : (int)ceil(3.0 * o->edge.sigma) + 4 + (has_refs ? 0 : rr);
+                                     : (int)ceil(3.0 * o->edge.sigma) + 4 +
+                                           (has_refs ? 0 : (nstripes == 1 ? rr : rr / 2));
     if (eigcal_edges_erode(mask, w, h, margin) != 0)
         goto nomem;
     double g = o->gamma;
@@ -739,6 +827,13 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             add_warning(rep, msg);
         }
         int refs_given = nw > 0 && nb > 0;
+        if (!refs_given && ns == 1) {
+            char msg[200];
+            snprintf(msg, sizeof msg,
+                     "position %d has one stripe frame and no white/black frames: its screen "
+                     "mask comes from that frame alone and may let background edges in", p);
+            add_warning(rep, msg);
+        }
         for (int k = 0; k < ns; k++)
             sp[k] = &imgs[2 + k];
         if (eigcal_extract_refs_build(refs, refs_given ? &imgs[0] : NULL,
@@ -765,18 +860,30 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             char attrs[128], ang[40];
             format_angle(ang, sizeof ang, f->angle);
             snprintf(attrs, sizeof attrs, "position=%d angle=%s", p, ang);
-            int g = eigcal_lineset_add_group(out, next_gid++, attrs);
-            if (g < 0) {
-                set_err(err, errlen, "%s: cannot add a group: %s", dir, strerror(-g));
-                goto done;
-            }
-            gidx[k] = g;
-            rep->groups++;
+            int gid = next_gid++;
             ch.nchains = ch.npoints = 0;
             struct eigcal_edge_stats st;
             memset(&st, 0, sizeof st);
             if (eigcal_extract_frame(refs, &imgs[2 + k], &oo, &ch, &st, NULL, err, errlen) != 0)
                 goto done;
+            int usable = 0;
+            for (int c = 0; c < ch.nchains; c++)
+                usable += ch.start[c + 1] - ch.start[c] >= EIGCAL_LINES_MIN_POINTS;
+            /* A family needs two lines for a direction: with fewer the frame gives no group
+             * (its one line, if any, still counts for collinearity). */
+            int g = -1;
+            gidx[k] = -1;
+            if (usable >= 2) {
+                g = eigcal_lineset_add_group(out, gid, attrs);
+                if (g < 0) {
+                    set_err(err, errlen, "%s: cannot add a group: %s", dir, strerror(-g));
+                    goto done;
+                }
+                gidx[k] = g;
+                rep->groups++;
+            } else {
+                rep->frames_without_group++;
+            }
             for (int c = 0; c < ch.nchains; c++) {
                 int np = ch.start[c + 1] - ch.start[c];
                 if (np < EIGCAL_LINES_MIN_POINTS)
@@ -807,7 +914,8 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         for (int a = 0; a < ns; a++)
             for (int b = a + 1; b < ns; b++) {
                 double d = fmod(fabs(s.frames[fidx[a]].angle - s.frames[fidx[b]].angle), 180.0);
-                if (fabs(d - 90.0) < 1e-6 && eigcal_lineset_add_ortho(out, gidx[a], gidx[b]) == 0)
+                if (gidx[a] >= 0 && gidx[b] >= 0 && fabs(d - 90.0) < 1e-6 &&
+                    eigcal_lineset_add_ortho(out, gidx[a], gidx[b]) == 0)
                     rep->ortho_pairs++;
             }
         rep->lines += pr->lines;
@@ -823,6 +931,13 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         eigcal_extract_refs_free(refs);
         for (int k = 0; k < ns + 2; k++)
             eigcal_grayf_free(&imgs[k]);
+    }
+    if (rep->frames_without_group > 0) {
+        char msg[200];
+        snprintf(msg, sizeof msg,
+                 "%d stripe frame%s gave fewer than 2 lines and no group (the screen barely in "
+                 "view?)", rep->frames_without_group, rep->frames_without_group > 1 ? "s" : "");
+        add_warning(rep, msg);
     }
     if (!(oo.gamma > 0.0))
         add_warning(rep, "the camera's gamma could not be estimated (too few stripes): frames "

@@ -19,8 +19,9 @@
  * What it does, per camera position:
  * 1. References. The white and black frames W and B (averaged when there are several);
  *    without them, estimates from the stripe frames themselves: the per-pixel maximum and
- *    minimum over the position's stripe frames, spread by a box maximum / minimum of
- *    ref_radius px so that a pixel black (or white) in every frame still gets a value.
+ *    minimum over the position's (lightly smoothed) stripe frames, spread by a box maximum
+ *    / minimum of ref_radius px so that a pixel black (or white) in every frame still gets
+ *    a value.
  * 2. Linear light. Cameras encode light with a gamma (value = light^(1/gamma)); the half
  *    level of an edge lies half way in LIGHT, not in encoded value (at gamma 2.2 the
  *    difference is half the blur width). Unless given, gamma is estimated from the stripes
@@ -28,14 +29,20 @@
  *    wide), by eigcal_extract_session once, at the first position that allows it, and used
  *    for every position. Frames are then linearised (a table over the 16-bit range) and
  *    normalised: N = (I - B) / (W - B) in linear light.
- * 3. Screen mask: W - B above mask_threshold times its 99th percentile, its large
- *    connected components only, eroded by mask_margin px (the smoothing, the camera blur and
- *    the screen border: the bezel and the background never give a point).
+ * 3. Screen mask: W - B above mask_threshold times its 99th percentile (without references:
+ *    the per-pixel range over the stripe frames, closed over ref_radius px, so that the
+ *    static background never counts; from a single stripe frame, its local range over
+ *    ref_radius px above at least half the percentile, where textured background can still
+ *    pass, with a warning), its large connected components only, eroded by
+ *    mask_margin px (the smoothing, the camera blur and the screen border: the bezel and the
+ *    background never give a point).
  * 4. Edges (host/edges.h): the N = 0.5 contour of each stripe frame inside the mask, linked,
  *    split, filtered and resampled. Each stripe frame gives one parallel group; two frames
  *    of one position whose angles differ by 90 degrees (mod 180) an orthogonal pair.
- * Groups are declared in order of position, then of the frames in session.txt, with IDs
- * 0, 1, 2, ... and the attributes "position=P angle=A".
+ * Groups are declared in order of position, then of the frames in session.txt, with ID k
+ * for the k-th stripe frame in that order and the attributes "position=P angle=A". A frame
+ * that gives fewer than 2 lines declares no group (a family needs two lines for its
+ * direction); its single line, if any, goes in with group -1, and the report counts it.
  *
  * Functions returning int give 0 on success and -1 on failure, with a message in err
  * (err may be NULL) naming the file and what to do.
@@ -54,7 +61,7 @@ struct eigcal_extract_options {
     double gamma;             /* the camera's encoding gamma; 0 = estimate it (default) */
     double mask_threshold;    /* fraction of the 99th percentile of W - B (0.25) */
     int mask_margin;          /* erosion of the mask, px; -1 = automatic (default):
-                                 ceil(3 sigma) + 4, plus ref_radius without references */
+                                 ceil(3 sigma) + 4, plus ref_radius / 2 without references */
     int ref_radius;           /* spread of the references estimated from stripes, px;
                                  0 = automatic (min(width, height) / 40, at least 4) */
 };
@@ -79,6 +86,7 @@ struct eigcal_extract_report {
     int stripe_frames;
     int positions;
     int groups, ortho_pairs, lines;
+    int frames_without_group;                 /* stripe frames with fewer than 2 lines */
     long points;
     struct eigcal_edge_stats edges;           /* totals over all frames */
     double gamma;                             /* given, or estimated (0: neither) */
@@ -102,7 +110,8 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
 
 /* ---- One position from frames in memory (the steps above; for tests and benchmarks) ---- */
 
-/* The references of one position: linear-light white and black, the eroded mask. */
+/* The references of one position: linear-light white and black, the eroded mask. About
+ * 256 KB with the table: allocate it on the heap. */
 struct eigcal_extract_refs {
     int width, height;
     double gamma;             /* the gamma used */

@@ -1,0 +1,227 @@
+/* bench extract: edge extraction per stripe frame (frames rendered in memory by host/render.h,
+ * references built once per position and shared by its four stripe frames) at 640x480 and
+ * 1280x800, and eigcal_extract_session over a 10-position 640x480 session folder (PNG
+ * decoding included). Times are CPU time of this process (the code is single-threaded: one
+ * core), so a busy machine does not inflate them. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <dirent.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "eigcal/model.h"
+#include "host/extract.h"
+#include "host/png_io.h"
+#include "host/render.h"
+#include "host/session.h"
+
+#define NANGLES 4
+#define PERIOD 0.1
+
+static double cpu_now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* The eigcal-synth default lens, scaled to the image width. */
+static int make_lens(int w, int h, struct eigcal_model *m)
+{
+    double s = (double)w / 640.0;
+    if (eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0 * s, 321.3 * s,
+                          238.2 * (double)h / 480.0, 150.0 * s) != EIGCAL_OK ||
+        eigcal_model_set_degree(m, 2) != EIGCAL_OK)
+        return -1;
+    m->a[0] = -0.01;
+    m->a[1] = 0.002;
+    return 0;
+}
+
+static const double angles[NANGLES] = {0.0, 45.0, 90.0, 135.0};
+
+/* Render white, black and the stripes of screen sc into f[0..NANGLES+1]. */
+static int render_position(struct eigcal_renderer *r, const struct eigcal_screen *sc,
+                           const struct eigcal_render_options *base, struct eigcal_grayf *f)
+{
+    struct eigcal_render_options o = *base;
+    o.frame = 1;
+    if (eigcal_renderer_frame(r, sc, EIGCAL_PATTERN_WHITE, 0.0, PERIOD, &o, &f[0]) != EIGCAL_OK)
+        return -1;
+    o.frame = 2;
+    if (eigcal_renderer_frame(r, sc, EIGCAL_PATTERN_BLACK, 0.0, PERIOD, &o, &f[1]) != EIGCAL_OK)
+        return -1;
+    for (int k = 0; k < NANGLES; k++) {
+        o.frame = 3 + k;
+        if (eigcal_renderer_frame(r, sc, EIGCAL_PATTERN_STRIPES, angles[k], PERIOD, &o,
+                                  &f[2 + k]) != EIGCAL_OK)
+            return -1;
+    }
+    return 0;
+}
+
+/* ms per stripe frame (references included, shared by the position's frames) over the
+ * positions pos[0..npos), repeated reps times. */
+static int bench_frames(int w, int h, const int *pos, int npos, int reps, double *ms_frame,
+                        double *ms_refs, double *ms_edges, long *lines)
+{
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options ro;
+    struct eigcal_renderer *r = NULL;
+    struct eigcal_extract_options o;
+    struct eigcal_extract_refs *refs = malloc(sizeof *refs);
+    char err[512];
+    double t_refs = 0.0, t_frames = 0.0;
+    long nframes = 0, nlines = 0;
+    if (refs == NULL || make_lens(w, h, &lens) != 0 ||
+        eigcal_render_positions(&lens, 10, 60.0, scr) != 10)
+        return -1;
+    eigcal_render_options_default(&ro);
+    eigcal_extract_options_default(&o);
+    if (eigcal_renderer_create(&lens, w, h, &ro, &r) != EIGCAL_OK)
+        return -1;
+    for (int i = 0; i < npos; i++) {
+        struct eigcal_grayf f[2 + NANGLES];
+        const struct eigcal_grayf *sp[NANGLES];
+        memset(f, 0, sizeof f);
+        if (render_position(r, &scr[pos[i]], &ro, f) != 0)
+            return -1;
+        for (int k = 0; k < NANGLES; k++)
+            sp[k] = &f[2 + k];
+        for (int rep = 0; rep < reps; rep++) {
+            double t0 = cpu_now();
+            if (eigcal_extract_refs_build(refs, &f[0], &f[1], sp, NANGLES, &o, err, sizeof err) != 0) {
+                fprintf(stderr, "bench extract: %s\n", err);
+                return -1;
+            }
+            double t1 = cpu_now();
+            for (int k = 0; k < NANGLES; k++) {
+                struct eigcal_chains ch;
+                eigcal_chains_init(&ch);
+                if (eigcal_extract_frame(refs, &f[2 + k], &o, &ch, NULL, NULL, err, sizeof err) != 0) {
+                    fprintf(stderr, "bench extract: %s\n", err);
+                    return -1;
+                }
+                if (rep == 0)
+                    nlines += ch.nchains;
+                eigcal_chains_free(&ch);
+            }
+            double t2 = cpu_now();
+            t_refs += t1 - t0;
+            t_frames += t2 - t1;
+            nframes += NANGLES;
+            eigcal_extract_refs_free(refs);
+        }
+        for (int k = 0; k < 2 + NANGLES; k++)
+            eigcal_grayf_free(&f[k]);
+    }
+    eigcal_renderer_free(r);
+    free(refs);
+    *ms_frame = 1e3 * (t_refs + t_frames) / (double)nframes;
+    *ms_refs = 1e3 * t_refs / (double)(npos * reps);
+    *ms_edges = 1e3 * t_frames / (double)nframes;
+    *lines = nlines;
+    return 0;
+}
+
+static void remove_tree(const char *dir)
+{
+    DIR *d = opendir(dir);
+    struct dirent *e;
+    char path[4096];
+    if (d == NULL)
+        return;
+    while ((e = readdir(d)) != NULL) {
+        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
+            continue;
+        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
+        unlink(path);
+    }
+    closedir(d);
+    rmdir(dir);
+}
+
+/* A 10-position 640x480 session folder, then eigcal_extract_session over it. */
+static int bench_session(double *seconds, int *nlines, long *npoints)
+{
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options ro;
+    struct eigcal_renderer *r = NULL;
+    struct eigcal_session s;
+    char dir[64] = "/tmp/eigcal-bench-extract-XXXXXX", err[4200], file[64], path[4200];
+    if (mkdtemp(dir) == NULL || make_lens(640, 480, &lens) != 0 ||
+        eigcal_render_positions(&lens, 10, 60.0, scr) != 10)
+        return -1;
+    eigcal_render_options_default(&ro);
+    if (eigcal_renderer_create(&lens, 640, 480, &ro, &r) != EIGCAL_OK)
+        return -1;
+    eigcal_session_init(&s, 640, 480);
+    for (int p = 0; p < 10; p++) {
+        struct eigcal_grayf f[2 + NANGLES];
+        memset(f, 0, sizeof f);
+        if (render_position(r, &scr[p], &ro, f) != 0)
+            return -1;
+        for (int k = 0; k < 2 + NANGLES; k++) {
+            if (k < 2)
+                snprintf(file, sizeof file, "p%03d_%s.png", p, k == 0 ? "white" : "black");
+            else
+                snprintf(file, sizeof file, "p%03d_a%03d.png", p, (int)angles[k - 2]);
+            snprintf(path, sizeof path, "%s/%s", dir, file);
+            if (eigcal_png_write_gray8(path, &f[k], err, sizeof err) != 0 ||
+                eigcal_session_add(&s, p, k == 0 ? EIGCAL_PATTERN_WHITE
+                                          : k == 1 ? EIGCAL_PATTERN_BLACK
+                                                   : EIGCAL_PATTERN_STRIPES,
+                                   k < 2 ? 0.0 : angles[k - 2], file) != 0) {
+                fprintf(stderr, "bench extract: %s\n", err);
+                return -1;
+            }
+            eigcal_grayf_free(&f[k]);
+        }
+    }
+    eigcal_renderer_free(r);
+    if (eigcal_session_write(dir, &s, err, sizeof err) != 0)
+        return -1;
+    eigcal_session_free(&s);
+
+    struct eigcal_extract_options o;
+    struct eigcal_lineset ls;
+    eigcal_extract_options_default(&o);
+    double t0 = cpu_now();
+    int rc = eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err);
+    *seconds = cpu_now() - t0;
+    if (rc != 0)
+        fprintf(stderr, "bench extract: %s\n", err);
+    *nlines = ls.nlines;
+    *npoints = ls.npoints;
+    eigcal_lineset_free(&ls);
+    remove_tree(dir);
+    return rc;
+}
+
+int main(void)
+{
+    static const int pos[3] = {0, 2, 4};
+    double ms, ms_refs, ms_edges, sec;
+    long lines, points;
+    int nl;
+    if (bench_frames(640, 480, pos, 3, 5, &ms, &ms_refs, &ms_edges, &lines) != 0)
+        return 1;
+    printf("bench extract 640x480: %.2f ms/frame (edges %.2f ms per stripe frame + references "
+           "and gamma estimate %.2f ms per position of %d stripe frames; %ld lines)\n", ms,
+           ms_edges, ms_refs, NANGLES, lines);
+    if (bench_frames(1280, 800, pos, 3, 3, &ms, &ms_refs, &ms_edges, &lines) != 0)
+        return 1;
+    printf("bench extract 1280x800: %.2f ms/frame (edges %.2f ms per stripe frame + references "
+           "and gamma estimate %.2f ms per position of %d stripe frames; %ld lines)\n", ms,
+           ms_edges, ms_refs, NANGLES, lines);
+    if (bench_session(&sec, &nl, &points) != 0)
+        return 1;
+    printf("bench session 10 positions 640x480: %.3f s (60 PNG frames read, %d lines, %ld "
+           "points; CPU time)\n", sec, nl, points);
+    return 0;
+}
