@@ -322,50 +322,73 @@ int main(int argc, char **argv)
         }
         if (!quiet) fprintf(stderr, TOOL ": start: u0=%.2f v0=%.2f f=%.2f (%s, fov %.0f deg)\n", start.u0, start.v0, start.f, eigcal_projection_name(projection), fov);
         if (degree < 0) {
-            /* Automatic degree: a BIC over the pixel collinearity residual, K = 1..8, each fit
-             * started from the previous one. */
-            double crit_best = HUGE_VAL, sig2 = 0.0, jk[9];
-            struct fit_result fr[9];
-            int k, kmax = 8, kbest = 1;
-            struct progress_state q = {1};
-            struct eigcal_lm_options oq = o;
-            oq.user = &q;
+            /* Automatic degree: the Bayesian information criterion of the pixel collinearity
+             * residual, J1 / sigma^2 + P log N, over K = 1, 2, ... each fit started from the
+             * previous one; the search stops two degrees after the last significant gain,
+             * and the best fit is kept as the result. */
+            double jk[EIGCAL_MAX_DEGREE + 1], crit_best = HUGE_VAL, sig2;
+            struct fit_result fr[EIGCAL_MAX_DEGREE + 1];
+            int k, kmax = 8, kbest = 1, klast = 0;
+            double logn = log((double)ls.npoints);
+            memset(fr, 0, sizeof fr);
             for (k = 1; k <= kmax; k++) {
                 struct eigcal_model s0 = k == 1 ? start : fr[k - 1].model;
                 double *lr = malloc(sizeof(double) * (size_t)ls.nlines), *pt = malloc(sizeof(double) * (size_t)ls.npoints);
                 int np = 0;
-                fit(&ls, &s0, k, &oq, &fr[k]);
+                struct eigcal_lm_options ok = o;
+                if (k > 1) {
+                    /* started from the fit of degree k-1: one weighted fit is enough */
+                    ok.stat_only = 1;
+                    ok.stat_rounds = 1;
+                }
+                fit(&ls, &s0, k, &ok, &fr[k]);
+                klast = k;
                 jk[k] = HUGE_VAL;
-                if ((fr[k].rc == EIGCAL_OK || fr[k].rc == EIGCAL_ENOCONV) && lr && pt &&
-                    residuals(&fr[k].model, &L, lr, pt, &np) == 0) {
-                    double s = 0.0;
-                    for (i = 0; i < np; i++) s += pt[i] * pt[i];
-                    jk[k] = s;
+                if (fr[k].rc == EIGCAL_OK && lr && pt && residuals(&fr[k].model, &L, lr, pt, &np) == 0) {
+                    double sum = 0.0;
+                    for (i = 0; i < np; i++) sum += pt[i] * pt[i];
+                    jk[k] = sum;
                 }
                 free(lr);
                 free(pt);
+                if (!quiet) fprintf(stderr, TOOL ": degree %d: pixel residual %.4e px^2 (%s)\n", k, jk[k], eigcal_strerror(fr[k].rc));
+                if (k >= 3 && isfinite(jk[k])) {
+                    /* no gain worth a parameter over the last two degrees: stop */
+                    double dof = (double)(ls.npoints - 2 * ls.nlines - (k + 3)), s2 = jk[k] / (dof > 1 ? dof : 1);
+                    if (jk[k - 2] - jk[k] < 2.0 * logn * s2) break;
+                }
             }
-            for (k = 1; k <= kmax; k++) fit_free(&fr[k]);
             {
-                double dof = (double)(ls.npoints - 2 * ls.nlines - (kmax + 3));
-                sig2 = jk[kmax] / (dof > 1 ? dof : 1);
+                double jmin = HUGE_VAL, dof;
+                for (k = 1; k <= klast; k++) if (jk[k] < jmin) jmin = jk[k];
+                dof = (double)(ls.npoints - 2 * ls.nlines - (klast + 3));
+                sig2 = jmin / (dof > 1 ? dof : 1);
             }
-            for (k = 1; k <= kmax; k++) {
-                double crit = jk[k] / (sig2 > 0 ? sig2 : 1e-300) + (double)(k + 3) * log((double)ls.npoints);
-                if (!quiet) fprintf(stderr, TOOL ": degree %d: residual %.4e px^2, criterion %.1f\n", k, jk[k], crit);
+            for (k = 1; k <= klast; k++) {
+                double crit = jk[k] / (sig2 > 0 ? sig2 : 1e-300) + (double)(k + 3) * logn;
                 if (crit < crit_best) { crit_best = crit; kbest = k; }
             }
+            if (!isfinite(crit_best)) {
+                fprintf(stderr, TOOL ": error: no degree could be fitted: %s (try --projection, --fov or --degree)\n", eigcal_strerror(fr[1].rc));
+                for (k = 1; k <= klast; k++) fit_free(&fr[k]);
+                eigcal_lineset_free(&ls);
+                return 1;
+            }
             degree = kbest;
-            if (!quiet) fprintf(stderr, TOOL ": chose degree %d (smallest Bayesian information criterion of the pixel residual)\n", degree);
-        }
-        if (!quiet) fprintf(stderr, TOOL ": fitting degree 0..%d with constraints %s\n", degree, cons);
-        rc = fit(&ls, &start, degree, &o, &best);
-        if (rc != EIGCAL_OK) {
-            fprintf(stderr, TOOL ": error: the fit failed: %s%s\n", eigcal_strerror(rc),
-                    rc == EIGCAL_ENOCONV ? " (raise --max-iter, or check the lines)" :
-                    rc == EIGCAL_EDOMAIN ? " (points fell outside the lens model's range: try --fov or --projection)" : "");
-            eigcal_lineset_free(&ls);
-            return 1;
+            best = fr[kbest];
+            for (k = 1; k <= klast; k++) if (k != kbest) fit_free(&fr[k]);
+            if (!quiet) fprintf(stderr, TOOL ": chose degree %d: the smallest Bayesian information criterion (pixel residual / sigma^2 + parameters x log points) over K = 1..%d\n", degree, klast);
+        } else {
+            if (!quiet) fprintf(stderr, TOOL ": fitting degree 0..%d with constraints %s\n", degree, cons);
+            rc = fit(&ls, &start, degree, &o, &best);
+            if (rc != EIGCAL_OK) {
+                fprintf(stderr, TOOL ": error: the fit failed: %s%s\n", eigcal_strerror(rc),
+                        rc == EIGCAL_ENOCONV ? " (raise --max-iter, or check the lines)" :
+                        rc == EIGCAL_EDOMAIN ? " (points fell outside the lens model's range: try --fov or --projection)" : "");
+                fit_free(&best);
+                eigcal_lineset_free(&ls);
+                return 1;
+            }
         }
     }
 

@@ -73,6 +73,9 @@ struct eigcal_lm_options {
     double eps_a1;         /* threshold for a1; a_k gets eps_a1 * eps_ratio^(k-1) */
     double eps_ratio;      /* default 1e-5 and 0.1: the paper's 1e-5, 1e-6, ... */
     int fix_center;        /* 1: keep u0, v0 fixed */
+    int stat_rounds;       /* EIGCAL_WEIGHT_STATISTICAL: weighted refits (default 2) */
+    int stat_only;         /* 1: the start is already a fit; skip the paper-weighted ladder
+                              and go straight to the weighted fits at the target degree */
     /* EIGCAL_WEIGHT_STATISTICAL: where to leave the line (nlines) and pair (northo) weights
      * of the final fit, so that eigcal_uncertainty and eigcal_diagnose can be given the
      * same weighted view (set them in struct eigcal_lines). NULL: kept in the workspace

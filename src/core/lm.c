@@ -39,6 +39,8 @@ struct eigcal_lm_options eigcal_lm_options_default(void)
     o.eps_a1 = 1e-5;
     o.eps_ratio = 0.1;
     o.fix_center = 0;
+    o.stat_rounds = 2;
+    o.stat_only = 0;
     o.progress = NULL;
     o.user = NULL;
     return o;
@@ -281,7 +283,16 @@ int eigcal_calibrate(struct eigcal_model *m, const struct eigcal_lines *L, int d
      * is applied once the shape is known, in a final refit. */
     rc = choose_weights(m, L, o, 0, gamma, work, work_len);
     if (rc) return rc;
-    for (k = m->degree; k <= degree; k++) {
+    if (o->weighting == EIGCAL_WEIGHT_STATISTICAL && o->stat_only) {
+        /* the start is a converged fit already: straight to the weighted fits */
+        eigcal_model_set_degree(m, degree);
+        rep->iterations = 0;
+        rc = raw_costs(m, L, o->use, j0, work, work_len);
+        if (rc) return rc;
+        k = degree + 1; /* skip the ladder */
+    } else
+        k = m->degree;
+    for (; k <= degree; k++) {
         eigcal_model_set_degree(m, k);
         rc = fit_fixed(m, L, o, gamma, rep, work, work_len);
         total += rep->iterations;
@@ -307,7 +318,7 @@ int eigcal_calibrate(struct eigcal_model *m, const struct eigcal_lines *L, int d
         if (o->line_weight_out) lw = o->line_weight_out;
         if (o->ortho_weight_out) ow = o->ortho_weight_out;
         eigcal_cost_dof(L, o->use, dof);
-        for (round = 0; round < 2; round++) {
+        for (round = 0; round < (o->stat_rounds > 0 ? o->stat_rounds : 1); round++) {
             double sigma2;
             rc = raw_costs(m, L, o->use | EIGCAL_USE_COLLINEAR, j, work, cw);
             if (rc) return rc;
