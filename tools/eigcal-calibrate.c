@@ -11,6 +11,7 @@
 #include "host/calib_io.h"
 #include "host/extract.h"
 #include "host/lines_io.h"
+#include "host/report.h"
 
 #define PI 3.14159265358979323846
 #define TOOL "eigcal-calibrate"
@@ -38,6 +39,9 @@ static void usage(FILE *f)
             "                         point noise), variance (gamma_i = J_i / dof_i) or initial\n"
             "                         (the paper's gamma_i = J_i at the start)\n"
             "  --no-reject            keep every line (default: drop lines that do not fit)\n"
+            "  --report DIR           write plots (r(theta) per degree with its uncertainty band,\n"
+            "                         coverage by theta and azimuth, residual per line) and a text\n"
+            "                         report with advice into DIR\n"
             "  --quiet                no progress output\n"
             "  -h, --help             this help\n"
             "Exit status: 0 success, 1 the calibration failed (bad data, no convergence), 2 usage.\n",
@@ -180,10 +184,12 @@ static int fit(const struct eigcal_lineset *ls, const struct eigcal_model *start
 
 int main(int argc, char **argv)
 {
-    const char *input = NULL, *output = NULL, *cons = "cpo";
+    const char *input = NULL, *output = NULL, *cons = "cpo", *report_dir = NULL;
+    struct eigcal_model ladder[EIGCAL_MAX_DEGREE + 1];
+    int nladder = 0;
     int degree = -1, projection = EIGCAL_PROJ_STEREOGRAPHIC, quiet = 0, reject = 1, i, rc;
     double fov = 190.0, center[2] = {0, 0};
-    int have_center = 0;
+    int have_center = 0, report_failed = 0;
     struct eigcal_lm_options o = eigcal_lm_options_default();
     struct progress_state ps;
     struct eigcal_lineset ls;
@@ -252,6 +258,10 @@ int main(int argc, char **argv)
             else if (!strcmp(v, "variance")) o.weighting = EIGCAL_WEIGHT_VARIANCE;
             else if (!strcmp(v, "initial")) o.weighting = EIGCAL_WEIGHT_INITIAL;
             else return usage_error("--weighting takes statistical, variance or initial", v);
+            i++;
+        } else if (!strcmp(a, "--report")) {
+            if (!v) return usage_error("missing value for", a);
+            report_dir = v;
             i++;
         } else if (!strcmp(a, "--no-reject")) {
             reject = 0;
@@ -376,6 +386,8 @@ int main(int argc, char **argv)
             }
             degree = kbest;
             best = fr[kbest];
+            for (k = 1; k <= klast; k++)
+                if (fr[k].rc == EIGCAL_OK) ladder[nladder++] = fr[k].model;
             for (k = 1; k <= klast; k++) if (k != kbest) fit_free(&fr[k]);
             if (!quiet) fprintf(stderr, TOOL ": chose degree %d: the smallest Bayesian information criterion (pixel residual / sigma^2 + parameters x log points) over K = 1..%d\n", degree, klast);
         } else {
@@ -551,6 +563,54 @@ int main(int argc, char **argv)
                 fprintf(stderr, "  residual: rms %.3f px, median %.3f px, max %.3f px\n", cal.residuals.rms_px, cal.residuals.median_px, cal.residuals.max_px);
         }
         for (k = 0; k < cal.nwarnings; k++) fprintf(stderr, TOOL ": warning: %s\n", cal.warnings[k]);
+        if (report_dir) {
+            struct eigcal_report_input ri = eigcal_report_input_default();
+            const char *wp[EIGCAL_CALIB_MAX_WARNINGS];
+            int npos = 0, g;
+            for (k = 0; k < cal.nwarnings; k++) wp[k] = cal.warnings[k];
+            /* distinct position= attributes of the groups */
+            for (g = 0; g < ls.ngroups; g++) {
+                const char *q = strstr(ls.group_attrs[g], "position=");
+                int pos, seen = 0, h;
+                if (!q || sscanf(q + 9, "%d", &pos) != 1) continue;
+                for (h = 0; h < g && !seen; h++) {
+                    const char *q2 = strstr(ls.group_attrs[h], "position=");
+                    int p2;
+                    seen = q2 && sscanf(q2 + 9, "%d", &p2) == 1 && p2 == pos;
+                }
+                npos += !seen;
+            }
+            ri.model = best.model;
+            ri.models = nladder ? ladder : NULL;
+            ri.nmodels = nladder;
+            ri.cov = have_cov ? cov : NULL;
+            ri.lines = L;
+            ri.line_rms_px = lr;
+            ri.width = ls.width;
+            ri.height = ls.height;
+            if (cal.has_coverage) {
+                ri.theta_min_deg = cal.coverage.theta_min_deg;
+                ri.theta_max_deg = cal.coverage.theta_max_deg;
+            }
+            ri.npositions = npos;
+            ri.iterations = best.rep.total_iterations;
+            ri.stop = eigcal_stop_name(best.rep.stop);
+            ri.constraints = cons;
+            ri.input = input;
+            for (k = 0; k < 3; k++) ri.j[k] = best.rep.j_final[k];
+            if (cal.has_residuals) {
+                ri.rms_px = cal.residuals.rms_px;
+                ri.median_px = cal.residuals.median_px;
+                ri.max_px = cal.residuals.max_px;
+            }
+            ri.warnings = wp;
+            ri.nwarnings = cal.nwarnings;
+            if (eigcal_report_write(report_dir, &ri, err, sizeof err) != 0) {
+                fprintf(stderr, TOOL ": error: the report could not be written: %s\n", err);
+                report_failed = 1;
+            } else if (!quiet)
+                fprintf(stderr, TOOL ": wrote the report to %s/\n", report_dir);
+        }
         free(work);
         free(lr);
         free(pt);
@@ -563,5 +623,5 @@ int main(int argc, char **argv)
     if (!quiet) fprintf(stderr, TOOL ": wrote %s\n", output);
     fit_free(&best);
     eigcal_lineset_free(&ls);
-    return 0;
+    return report_failed ? 1 : 0;
 }
