@@ -133,3 +133,63 @@ void eigcal_atomic_abort(FILE *f, const char *tmp_path)
         unlink(tmp_path);
     errno = e;
 }
+
+int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, char *err, size_t errlen)
+{
+    char tmp[4096];
+    FILE *f = eigcal_atomic_open(path, tmp, sizeof tmp);
+    int rc;
+    if (f == NULL) {
+        if (err && errlen) snprintf(err, errlen, "cannot create %s: %s", path, strerror(errno));
+        return -1;
+    }
+    if (len > 0 && fwrite(data, 1, len, f) != len) {
+        int e = errno;
+        eigcal_atomic_abort(f, tmp);
+        if (err && errlen) snprintf(err, errlen, "cannot write %s: %s", path, strerror(e));
+        return -1;
+    }
+    rc = eigcal_atomic_commit(f, tmp, path);
+    if (rc != 0) {
+        if (err && errlen) snprintf(err, errlen, "cannot write %s: %s", path, strerror(-rc));
+        return -1;
+    }
+    return 0;
+}
+
+int eigcal_file_read_all(const char *path, char **out, size_t *outlen)
+{
+    FILE *f = fopen(path, "rb");
+    char *buf = NULL, *q;
+    size_t cap = 0, len = 0, got;
+
+    if (f == NULL)
+        return -errno;
+    for (;;) {
+        if (len == cap) {
+            size_t ncap = cap == 0 ? 65536 : cap * 2;
+            q = ncap > cap ? realloc(buf, ncap) : NULL;
+            if (q == NULL) {
+                free(buf);
+                fclose(f);
+                return -ENOMEM;
+            }
+            buf = q;
+            cap = ncap;
+        }
+        got = fread(buf + len, 1, cap - len, f);
+        len += got;
+        if (got == 0)
+            break;
+    }
+    if (ferror(f)) {
+        int e = errno ? errno : EIO;
+        free(buf);
+        fclose(f);
+        return -e;
+    }
+    fclose(f);
+    *out = buf;
+    *outlen = len;
+    return 0;
+}

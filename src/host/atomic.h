@@ -36,4 +36,13 @@ int eigcal_atomic_commit(FILE *f, const char *tmp_path, const char *path);
  * can still report the error that made it abort. */
 void eigcal_atomic_abort(FILE *f, const char *tmp_path);
 
+/* Write len bytes of data to path atomically (eigcal_atomic_open, fwrite, commit). Returns
+ * 0, or -1 with err filled ("cannot create PATH: ...", "cannot write PATH: ..."); a failure
+ * leaves no file and no temporary behind. */
+int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, char *err, size_t errlen);
+
+/* The whole file at path in a malloc'ed buffer (*out, *outlen; free with free()). Returns 0
+ * or -errno (-ENOMEM when it does not fit in memory). */
+int eigcal_file_read_all(const char *path, char **out, size_t *outlen);
+
 #endif

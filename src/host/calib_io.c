@@ -484,44 +484,6 @@ int eigcal_calib_parse(const char *text, size_t len, const char *name, struct ei
     return rc;
 }
 
-/* The whole file into a malloc'ed buffer. Returns 0 or -errno. */
-static int slurp(const char *path, char **out, size_t *outlen)
-{
-    FILE *f = fopen(path, "rb");
-    char *buf = NULL, *q;
-    size_t cap = 0, len = 0, got;
-
-    if (f == NULL)
-        return -errno;
-    for (;;) {
-        if (len == cap) {
-            size_t ncap = cap == 0 ? 65536 : cap * 2;
-            q = ncap > cap ? realloc(buf, ncap) : NULL;
-            if (q == NULL) {
-                free(buf);
-                fclose(f);
-                return -ENOMEM;
-            }
-            buf = q;
-            cap = ncap;
-        }
-        got = fread(buf + len, 1, cap - len, f);
-        len += got;
-        if (got == 0)
-            break;
-    }
-    if (ferror(f)) {
-        int e = errno ? errno : EIO;
-        free(buf);
-        fclose(f);
-        return -e;
-    }
-    fclose(f);
-    *out = buf;
-    *outlen = len;
-    return 0;
-}
-
 int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_t errlen)
 {
     char *text = NULL;
@@ -529,7 +491,7 @@ int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_
     int rc;
 
     eigcal_calib_init(c);
-    rc = slurp(path, &text, &len);
+    rc = eigcal_file_read_all(path, &text, &len);
     if (rc != 0) {
         set_err(err, errlen, "cannot read %s: %s", path, strerror(-rc));
         return -1;
@@ -767,34 +729,14 @@ int eigcal_calib_format(const struct eigcal_calib *c, char **text, char *err, si
 int eigcal_calib_write(const char *path, const struct eigcal_calib *c, char *err,
                        size_t errlen)
 {
-    char tmp[4096], *text;
-    size_t len;
-    FILE *f;
+    char *text;
     int rc;
 
     if (eigcal_calib_format(c, &text, err, errlen) != 0)
         return -1;
-    len = strlen(text);
-    f = eigcal_atomic_open(path, tmp, sizeof tmp);
-    if (f == NULL) {
-        set_err(err, errlen, "cannot create %s: %s", path, strerror(errno));
-        free(text);
-        return -1;
-    }
-    if (fwrite(text, 1, len, f) != len) {
-        int e = errno;
-        eigcal_atomic_abort(f, tmp);
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(e));
-        free(text);
-        return -1;
-    }
+    rc = eigcal_atomic_write_buffer(path, text, strlen(text), err, errlen);
     free(text);
-    rc = eigcal_atomic_commit(f, tmp, path);
-    if (rc != 0) {
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
-        return -1;
-    }
-    return 0;
+    return rc;
 }
 
 /* ---- hash ---- */

@@ -826,36 +826,20 @@ int eigcal_lineset_parse(const char *text, size_t len, const char *name,
 
 int eigcal_lineset_read(const char *path, struct eigcal_lineset *ls, char *err, size_t errlen)
 {
-    FILE *f;
     char *buf = NULL;
-    size_t cap = 0, len = 0, got;
+    size_t len = 0;
     int rc;
 
     eigcal_lineset_init(ls, 0, 0);
-    f = fopen(path, "rb");
-    if (f == NULL) {
-        set_err(err, errlen, "cannot open %s: %s", path, strerror(errno));
+    rc = eigcal_file_read_all(path, &buf, &len);
+    if (rc == -ENOMEM) {
+        set_err(err, errlen, "%s: out of memory reading the file", path);
         return -1;
     }
-    for (;;) {
-        if (grow((void **)&buf, &cap, len + 65536, 1) != 0) {
-            set_err(err, errlen, "%s: out of memory reading the file", path);
-            free(buf);
-            fclose(f);
-            return -1;
-        }
-        got = fread(buf + len, 1, cap - len, f);
-        len += got;
-        if (got == 0)
-            break;
-    }
-    if (ferror(f)) {
-        set_err(err, errlen, "cannot read %s: %s", path, strerror(errno));
-        free(buf);
-        fclose(f);
+    if (rc != 0) {
+        set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
         return -1;
     }
-    fclose(f);
     rc = eigcal_lineset_parse(buf, len, path, ls, err, errlen);
     free(buf);
     return rc;
@@ -1020,31 +1004,13 @@ int eigcal_lineset_format(const struct eigcal_lineset *ls, char **text, size_t *
 int eigcal_lineset_write(const char *path, const struct eigcal_lineset *ls, char *err,
                          size_t errlen)
 {
-    char tmp[4096], *text;
+    char *text;
     size_t len;
-    FILE *f;
     int rc;
 
     if (eigcal_lineset_format(ls, &text, &len, err, errlen) != 0)
         return -1;
-    f = eigcal_atomic_open(path, tmp, sizeof tmp);
-    if (f == NULL) {
-        set_err(err, errlen, "cannot create %s: %s", path, strerror(errno));
-        free(text);
-        return -1;
-    }
-    if (fwrite(text, 1, len, f) != len) {
-        int e = errno;
-        eigcal_atomic_abort(f, tmp);
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(e));
-        free(text);
-        return -1;
-    }
+    rc = eigcal_atomic_write_buffer(path, text, len, err, errlen);
     free(text);
-    rc = eigcal_atomic_commit(f, tmp, path);
-    if (rc != 0) {
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
-        return -1;
-    }
-    return 0;
+    return rc;
 }
