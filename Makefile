@@ -47,7 +47,7 @@ LIBSO     := $(B)/lib/libeigcal.so.$(VERSION)
 LIBHOST   := $(B)/lib/libeigcal-host.a
 DEPS      := $(B)/.deps-ok
 
-.PHONY: all test sanitize bench demo cross firmware check-core install uninstall clean deps
+.PHONY: all test sanitize bench bench-run demo cross firmware check-core install uninstall clean deps
 all: $(LIBA) $(LIBSO) $(B)/eigcal.pc $(TOOLS)
 
 deps: $(DEPS)
@@ -112,7 +112,11 @@ sanitize:
 	  EXTRA_CFLAGS='-fsanitize=address,undefined -fno-sanitize-recover=all' \
 	  EXTRA_LDFLAGS='-fsanitize=address,undefined' EIGCAL_QUICK=1 test
 
-bench: all $(BENCHES)
+# The OpenCV baseline of the remap bench needs libopencv-dev (installed here when root).
+bench: all
+	@sh scripts/deps.sh libopencv-dev || echo "eigcal: bench: without libopencv-dev the remap bench against cv::remap is skipped"
+	@$(MAKE) --no-print-directory bench-run
+bench-run: $(BENCHES)
 	@for b in $(BENCHES); do ./$$b || exit 1; done
 
 demo: all

@@ -5,7 +5,7 @@
 # are installed when we are root and otherwise only reported.
 set -u
 required="pkg-config python3 libcmocka-dev liblapacke-dev libjansson-dev libpng-dev libcairo2-dev libgsl-dev libjpeg62-turbo-dev gcc-arm-none-eabi libnewlib-arm-none-eabi $*"
-optional="qemu-system-arm"
+optional="qemu-system-arm python3-yaml"
 missing_of() {
     out=""
     for p in $1; do

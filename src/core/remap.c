@@ -483,6 +483,116 @@ static void plane_size(int plane, int w, int h, int *pw, int *ph, int *lx, int *
     *ph = (h + (1 << *ly) - 1) >> *ly;
 }
 
+/* floor(n / 2^k) for 0 <= k <= 8 and |n| < 2^40, without a signed shift. */
+static int32_t floor_shift(int64_t n, int k)
+{
+    const int64_t bias = (int64_t)1 << 40;
+    return (int32_t)((int64_t)((uint64_t)(n + bias) >> k) - (bias >> k));
+}
+
+/* eigcal_remap_u8 for MESH tables on a full-resolution plane with one channel: the same
+ * arithmetic as coord_q8 and the sampler below (bit-identical output), with the cell set-up
+ * hoisted out of the pixel loop, shifts for the power-of-two steps (round_div(n, 2^m) =
+ * floor((2n + 2^m) / 2^(m+1))) and, with spans, only the valid runs visited. */
+static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
+                          struct eigcal_image8 *dst, int x0, int y0, uint8_t fill)
+{
+    const int m = t->mesh_log2, cols = t->cols, half = 1 << m;
+    const int32_t xmax = (int32_t)(src->width - 1) * 256, ymax = (int32_t)(src->height - 1) * 256;
+    const int use_spans = !t->mask && t->spans;
+    int y;
+    for (y = 0; y < dst->height; y++) {
+        const int yo = y0 + y;
+        uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride - x0;
+        const int32_t *a, *c;
+        int j = yo >> m, r, nruns = use_spans ? t->span_runs : 1;
+        int64_t ty;
+        if (j > t->rows - 2) j = t->rows - 2;
+        ty = yo - (j << m);
+        a = (const int32_t *)(const void *)((const uint8_t *)t->map + (size_t)j * t->stride);
+        c = (const int32_t *)(const void *)((const uint8_t *)t->map + (size_t)(j + 1) * t->stride);
+        memset(out + x0, fill, (size_t)dst->width);
+        for (r = 0; r < nruns; r++) {
+            int x = x0, xe = x0 + dst->width;
+            if (use_spans) {
+                const uint16_t *sp = t->spans + (size_t)2 * (size_t)nruns * (size_t)yo + 2 * r;
+                if (sp[0] > x) x = sp[0];
+                if (sp[1] < xe) xe = sp[1];
+            }
+            while (x < xe) {
+                int i = x >> m, xend;
+                int32_t lx, ly, rx, ry;
+                int64_t dx, dy;
+                if (i > cols - 2) i = cols - 2;
+                xend = i == cols - 2 || ((i + 1) << m) > xe ? xe : (i + 1) << m;
+                lx = a[2 * i] + floor_shift(2 * (int64_t)(c[2 * i] - a[2 * i]) * ty + half, m + 1);
+                ly = a[2 * i + 1]
+                   + floor_shift(2 * (int64_t)(c[2 * i + 1] - a[2 * i + 1]) * ty + half, m + 1);
+                rx = a[2 * i + 2]
+                   + floor_shift(2 * (int64_t)(c[2 * i + 2] - a[2 * i + 2]) * ty + half, m + 1);
+                ry = a[2 * i + 3]
+                   + floor_shift(2 * (int64_t)(c[2 * i + 3] - a[2 * i + 3]) * ty + half, m + 1);
+                dx = 2 * (int64_t)(rx - lx);
+                dy = 2 * (int64_t)(ry - ly);
+                for (; x < xend; x++) {
+                    const int64_t tx = x - (i << m);
+                    int32_t qx, qy;
+                    if (t->mask && !EIGCAL_MASK_GET(t->mask, t->width, x, yo)) continue;
+                    qx = lx + floor_shift(dx * tx + half, m + 1);
+                    qy = ly + floor_shift(dy * tx + half, m + 1);
+                    if (qx < 0 || qy < 0 || qx > xmax || qy > ymax) continue;
+                    {
+                        const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
+                        const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
+                        const int ix1 = ix + 1 < src->width ? ix + 1 : ix;
+                        const uint8_t *r0 = src->data + (ptrdiff_t)iy * src->stride;
+                        const uint8_t *r1 = iy + 1 < src->height ? r0 + src->stride : r0;
+                        const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
+                        const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
+                        out[x] = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/* eigcal_remap_u8 for OPENCV tables on a full-resolution plane with one channel: coord_q8's
+ * decoding and the sampler below without the per-pixel dispatch (bit-identical output). */
+static void remap_dense_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
+                           struct eigcal_image8 *dst, int x0, int y0, uint8_t fill)
+{
+    const int32_t xmax = (int32_t)(src->width - 1) * 256, ymax = (int32_t)(src->height - 1) * 256;
+    int x, y;
+    for (y = 0; y < dst->height; y++) {
+        const int yo = y0 + y;
+        const size_t base = (size_t)yo * (size_t)t->width + (size_t)x0;
+        const int16_t *xy = (const int16_t *)t->map + 2 * base;
+        const uint16_t *fr = t->frac + base;
+        uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride;
+        for (x = 0; x < dst->width; x++) {
+            const int32_t qx = ((int32_t)xy[2 * x] * 32 + (int32_t)(fr[x] & 31u)) * 8;
+            const int32_t qy = ((int32_t)xy[2 * x + 1] * 32 + (int32_t)((fr[x] >> 5) & 31u)) * 8;
+            if ((t->mask && !EIGCAL_MASK_GET(t->mask, t->width, x0 + x, yo))
+                || (!t->mask && t->spans && !pixel_valid(t, x0 + x, yo))
+                || qx < 0 || qy < 0 || qx > xmax || qy > ymax) {
+                out[x] = fill;
+                continue;
+            }
+            {
+                const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
+                const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
+                const int ix1 = ix + 1 < src->width ? ix + 1 : ix;
+                const uint8_t *r0 = src->data + (ptrdiff_t)iy * src->stride;
+                const uint8_t *r1 = iy + 1 < src->height ? r0 + src->stride : r0;
+                const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
+                const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
+                out[x] = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
+            }
+        }
+    }
+}
+
 int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
                     struct eigcal_image8 *dst, int x0, int y0, int plane, uint8_t fill)
 {
@@ -504,6 +614,14 @@ int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_imag
     if (x0 < 0 || y0 < 0 || x0 > pw - dst->width || y0 > ph - dst->height) return EIGCAL_EINVAL;
     xmax = (int32_t)(src->width - 1) * 256;
     ymax = (int32_t)(src->height - 1) * 256;
+    if (t->format == EIGCAL_REMAP_MESH && plane == EIGCAL_PLANE_FULL && ch == 1) {
+        remap_mesh_u8(t, src, dst, x0, y0, fill);
+        return EIGCAL_OK;
+    }
+    if (t->format == EIGCAL_REMAP_OPENCV && plane == EIGCAL_PLANE_FULL && ch == 1) {
+        remap_dense_u8(t, src, dst, x0, y0, fill);
+        return EIGCAL_OK;
+    }
 
     for (y = 0; y < dst->height; y++) {
         uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride;

@@ -1,0 +1,181 @@
+// bench_remap: the integer runtime remap (eigcal_remap_u8) of a 1280x800 grey frame against
+// OpenCV's cv::remap with its fixed-point maps (cv::convertMaps to CV_16SC2 + CV_16UC1), on
+// the same frame and view: a 100-degree perspective view of a 190-degree stereographic lens.
+// eigcal runs two tables: the dense fixed-point one (OpenCV's layout, 6 bytes per pixel) and
+// the 16-px mesh with a span mask; OpenCV runs on one thread (cv::setNumThreads(1)), as
+// eigcal does. Prints `bench NAME: OURS vs BASELINE THEIRS (RATIO x)` with RATIO = their
+// time / ours (above 1: eigcal is faster), then each table's error and the output difference.
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "eigcal/model.h"
+#include "eigcal/remap.h"
+#include "eigcal/view.h"
+
+namespace {
+
+const int W = 1280, H = 800;
+const int REPS = 25;
+
+double median_ms(std::vector<double> v)
+{
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+}
+
+template <class F> double time_ms(F f)
+{
+    std::vector<double> t;
+    f(); // warm up: page in the tables and the frame
+    for (int i = 0; i < REPS; i++) {
+        auto a = std::chrono::steady_clock::now();
+        f();
+        auto b = std::chrono::steady_clock::now();
+        t.push_back(std::chrono::duration<double, std::milli>(b - a).count());
+    }
+    return median_ms(t);
+}
+
+void fill_frame(cv::Mat &m)
+{
+    // smooth shading, a 40-px checkerboard and fine texture: like a scene, deterministic
+    for (int y = 0; y < m.rows; y++)
+        for (int x = 0; x < m.cols; x++) {
+            int v = (((x / 40) ^ (y / 40)) & 1) ? 170 : 70;
+            v += (x + 2 * y) / 64 % 20 + ((x * 5 + y * 3) & 15);
+            m.at<uint8_t>(y, x) = (uint8_t)std::min(v, 255);
+        }
+}
+
+std::string mem(size_t bytes)
+{
+    char b[32];
+    if (bytes >= 1000000) std::snprintf(b, sizeof b, "%.1f MB", bytes / 1e6);
+    else std::snprintf(b, sizeof b, "%.1f KB", bytes / 1e3);
+    return b;
+}
+
+int max_diff(const cv::Mat &a, const cv::Mat &b, const uint8_t *mask_ok)
+{
+    int d = 0;
+    for (int y = 0; y < a.rows; y++)
+        for (int x = 0; x < a.cols; x++) {
+            if (mask_ok && !mask_ok[(size_t)y * W + x]) continue;
+            d = std::max(d, std::abs((int)a.at<uint8_t>(y, x) - (int)b.at<uint8_t>(y, x)));
+        }
+    return d;
+}
+
+int fail(const char *what, int rc)
+{
+    std::fprintf(stderr, "bench_remap: %s failed: %s\n", what, eigcal_strerror(rc));
+    return 1;
+}
+
+} // namespace
+
+int main()
+{
+    struct eigcal_model m;
+    struct eigcal_view v;
+    struct eigcal_view_bounds b;
+    int rc;
+
+    // 190-degree stereographic lens on a 1280x800 sensor: r(95 deg) = 2 f tan(47.5 deg) = 415 px
+    rc = eigcal_model_init(&m, EIGCAL_PROJ_STEREOGRAPHIC, eigcal_model_default_f0(W, H), 639.5,
+                           399.5, 190.0);
+    if (rc) return fail("model", rc);
+    if ((rc = eigcal_view_init_perspective(&v, W, H, 100.0))) return fail("view", rc);
+    if ((rc = eigcal_view_bounds_init(&b, &m, W, H, 0.0))) return fail("bounds", rc);
+
+    // the dense fixed-point table (OpenCV layout) and the float map OpenCV starts from
+    struct eigcal_remap_table dense, flt, mesh;
+    eigcal_remap_layout(&dense, EIGCAL_REMAP_OPENCV, W, H, 0);
+    eigcal_remap_layout(&flt, EIGCAL_REMAP_FLOAT, W, H, 0);
+    eigcal_remap_layout(&mesh, EIGCAL_REMAP_MESH, W, H, 4);
+    std::vector<int16_t> dmap(dense.map_bytes / 2);
+    std::vector<uint16_t> dfrac(dense.frac_bytes / 2);
+    std::vector<float> fmap(flt.map_bytes / 4);
+    std::vector<int32_t> nodes(mesh.map_bytes / 4);
+    std::vector<uint8_t> mask(EIGCAL_MASK_BYTES(W, H));
+    if ((rc = eigcal_remap_build(&dense, &m, &v, &b, dmap.data(), dfrac.data(), NULL)))
+        return fail("dense table", rc);
+    if ((rc = eigcal_remap_build(&flt, &m, &v, &b, fmap.data(), NULL, NULL)))
+        return fail("float table", rc);
+    if ((rc = eigcal_remap_build(&mesh, &m, &v, &b, nodes.data(), NULL, mask.data())))
+        return fail("mesh table", rc);
+    std::vector<uint16_t> spans;
+    int k;
+    for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++) {
+        spans.assign(EIGCAL_SPANS_BYTES(H, k) / 2, 0);
+        if (eigcal_remap_build_spans(&mesh, k, spans.data()) == EIGCAL_OK) break;
+    }
+    if (k > EIGCAL_MAX_SPAN_RUNS) return fail("spans", EIGCAL_EFORMAT);
+    std::vector<uint8_t> valid((size_t)W * H);
+    for (int y = 0; y < H; y++)
+        for (int x = 0; x < W; x++) valid[(size_t)y * W + x] = EIGCAL_MASK_GET(mask.data(), W, x, y);
+    mesh.mask = NULL; // run on the spans: the small table
+    size_t dense_bytes = dense.map_bytes + dense.frac_bytes;
+    size_t mesh_bytes = mesh.map_bytes + EIGCAL_SPANS_BYTES(H, k);
+
+    struct eigcal_remap_error edense, emesh;
+    eigcal_remap_measure(&dense, &m, &v, &b, 1, &edense);
+    eigcal_remap_measure(&mesh, &m, &v, &b, 1, &emesh);
+
+    cv::setNumThreads(1);
+    cv::Mat src(H, W, CV_8UC1), out_cv(H, W, CV_8UC1), out_dense(H, W, CV_8UC1),
+        out_mesh(H, W, CV_8UC1);
+    fill_frame(src);
+    cv::Mat fm(H, W, CV_32FC2, fmap.data()), m1, m2;
+    cv::convertMaps(fm, cv::noArray(), m1, m2, CV_16SC2);
+    size_t cv_bytes = m1.total() * m1.elemSize() + m2.total() * m2.elemSize();
+
+    struct eigcal_image8 s8 = { W, H, 1, W, src.data };
+    struct eigcal_image8 dd = { W, H, 1, W, out_dense.data };
+    struct eigcal_image8 dm = { W, H, 1, W, out_mesh.data };
+    double t_cv = time_ms([&] {
+        cv::remap(src, out_cv, m1, m2, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+    });
+    double t_dense = time_ms([&] {
+        if (eigcal_remap_u8(&dense, &s8, &dd, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort();
+    });
+    double t_mesh = time_ms([&] {
+        if (eigcal_remap_u8(&mesh, &s8, &dm, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort();
+    });
+
+    // OpenCV's kernel on eigcal's own dense table (it takes the layout as it is): the two
+    // integer kernels should agree within 1 level; convertMaps rounds the float map to
+    // 1/32 px by itself, which can move a sharp edge by a few levels
+    cv::Mat e1(H, W, CV_16SC2, dmap.data()), e2(H, W, CV_16UC1, dfrac.data()), out_cv_same;
+    cv::remap(src, out_cv_same, e1, e2, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+
+    std::printf("bench remap-dense %dx%d: %.2f ms/frame (%s table) vs cv::remap %.2f ms/frame "
+                "(%s maps) (%.2fx)\n", W, H, t_dense, mem(dense_bytes).c_str(), t_cv,
+                mem(cv_bytes).c_str(), t_cv / t_dense);
+    std::printf("bench remap-mesh %dx%d: %.2f ms/frame (%s table) vs cv::remap %.2f ms/frame "
+                "(%s maps) (%.2fx)\n", W, H, t_mesh, mem(mesh_bytes).c_str(), t_cv,
+                mem(cv_bytes).c_str(), t_cv / t_mesh);
+    std::printf("  one thread each (cv::setNumThreads(1)), median of %d frames; 190-deg "
+                "stereographic lens, 100-deg front view\n", REPS);
+    std::printf("  dense: error vs exact map max %.4f px, RMS %.4f px; output vs cv::remap: "
+                "max %d grey levels (%d with cv::remap on eigcal's own table)\n", edense.max_px,
+                edense.rms_px, max_diff(out_dense, out_cv, NULL),
+                max_diff(out_dense, out_cv_same, NULL));
+    std::printf("  mesh (16 px, spans k=%d): error vs exact map max %.4f px, RMS %.4f px; "
+                "table %.0fx smaller than OpenCV's maps; output vs cv::remap: max %d grey "
+                "levels (valid pixels)\n", k, emesh.max_px, emesh.rms_px,
+                (double)cv_bytes / (double)mesh_bytes, max_diff(out_mesh, out_cv, valid.data()));
+    std::printf("  aim (mesh as fast as OpenCV, table >= 64x smaller, error <= 0.1 px): speed "
+                "%s, size %s, error %s\n", t_mesh <= t_cv ? "met" : "NOT met",
+                cv_bytes >= 64 * mesh_bytes ? "met" : "NOT met",
+                emesh.max_px <= 0.1 ? "met" : "NOT met");
+    return 0;
+}
