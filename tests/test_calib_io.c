@@ -12,73 +12,9 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "tmpdir.h"
+
 #include "host/calib_io.h"
-
-/* Golden files live in tests/data, relative to the repository root where `make test` runs;
- * EIGCAL_TEST_DATA overrides that. */
-static void data_path(char *out, size_t n, const char *file)
-{
-    const char *dir = getenv("EIGCAL_TEST_DATA");
-    snprintf(out, n, "%s/%s", dir != NULL ? dir : "tests/data", file);
-}
-
-static char *slurp(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    char *buf;
-    long n;
-
-    assert_non_null(f);
-    assert_int_equal(fseek(f, 0, SEEK_END), 0);
-    n = ftell(f);
-    assert_true(n >= 0);
-    rewind(f);
-    buf = malloc((size_t)n + 1);
-    assert_non_null(buf);
-    assert_int_equal(fread(buf, 1, (size_t)n, f), (size_t)n);
-    buf[n] = '\0';
-    fclose(f);
-    *len = (size_t)n;
-    return buf;
-}
-
-static int count_entries(const char *dir)
-{
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    int n = 0;
-
-    assert_non_null(d);
-    while ((e = readdir(d)) != NULL)
-        if (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0)
-            n++;
-    closedir(d);
-    return n;
-}
-
-static void make_tmpdir(char *dir, size_t n)
-{
-    const char *base = getenv("TMPDIR");
-    snprintf(dir, n, "%s/eigcal-calib-XXXXXX", base != NULL ? base : "/tmp");
-    assert_non_null(mkdtemp(dir));
-}
-
-static void remove_tmpdir(const char *dir)
-{
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    char p[4096];
-
-    assert_non_null(d);
-    while ((e = readdir(d)) != NULL) {
-        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
-            continue;
-        snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-        unlink(p);
-    }
-    closedir(d);
-    assert_int_equal(rmdir(dir), 0);
-}
 
 /* A valid calibration to vary in the error tests: body is spliced in after "model". */
 #define HEAD_OK "{\"format\": \"eigcal-calibration\", \"version\": 1, " \
@@ -118,7 +54,7 @@ static void test_read_golden_full(void **state)
     char path[512], err[512];
 
     (void)state;
-    data_path(path, sizeof path, "calib_valid.json");
+    tu_data_path(path, sizeof path, "calib_valid.json");
     if (eigcal_calib_read(path, &c, err, sizeof err) != 0)
         fail_msg("%s", err);
     assert_int_equal(c.version, EIGCAL_CALIB_VERSION);
@@ -169,7 +105,7 @@ static void test_read_golden_minimal(void **state)
     char path[512], err[512];
 
     (void)state;
-    data_path(path, sizeof path, "calib_minimal.json");
+    tu_data_path(path, sizeof path, "calib_minimal.json");
     if (eigcal_calib_read(path, &c, err, sizeof err) != 0)
         fail_msg("%s", err);
     assert_int_equal(c.width, 1280);
@@ -194,11 +130,11 @@ static void test_format_golden_canonical(void **state)
     size_t len;
 
     (void)state;
-    data_path(path, sizeof path, "calib_valid.json");
+    tu_data_path(path, sizeof path, "calib_valid.json");
     assert_int_equal(eigcal_calib_read(path, &c, err, sizeof err), 0);
     assert_int_equal(eigcal_calib_format(&c, &got, err, sizeof err), 0);
-    data_path(path, sizeof path, "calib_canonical.json");
-    want = slurp(path, &len);
+    tu_data_path(path, sizeof path, "calib_canonical.json");
+    want = tu_slurp(path, &len);
     assert_non_null(strstr(got, "\"format\": \"" EIGCAL_CALIB_FORMAT "\""));
     assert_string_equal(got, want);
     free(got);
@@ -262,11 +198,11 @@ static void test_write_read_roundtrip(void **state)
     strcpy(c.tool, "eigcal-calibrate 0.1.0");
     strcpy(c.input, "/data/caméra 1/session");
 
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "calib");
     snprintf(path, sizeof path, "%s/calib.json", dir);
     if (eigcal_calib_write(path, &c, err, sizeof err) != 0)
         fail_msg("%s", err);
-    assert_int_equal(count_entries(dir), 1);
+    assert_int_equal(tu_count_entries(dir), 1);
     if (eigcal_calib_read(path, &back, err, sizeof err) != 0)
         fail_msg("%s", err);
     assert_int_equal(back.width, 1920);
@@ -287,7 +223,7 @@ static void test_write_read_roundtrip(void **state)
         assert_string_equal(back.warnings[i], c.warnings[i]);
     assert_string_equal(back.tool, c.tool);
     assert_string_equal(back.input, c.input);
-    remove_tmpdir(dir);
+    tu_remove_tmpdir(dir);
 }
 
 /* An invalid model is refused by the writer and nothing is created. */
@@ -302,7 +238,7 @@ static void test_write_invalid_model_refused(void **state)
     c.height = 480;
     assert_int_equal(eigcal_model_init(&c.model, EIGCAL_PROJ_STEREOGRAPHIC, 150, 320, 240, 150),
                      EIGCAL_OK);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "calib");
     snprintf(path, sizeof path, "%s/calib.json", dir);
     c.model.f = -1.0;
     assert_int_equal(eigcal_calib_write(path, &c, err, sizeof err), -1);
@@ -315,12 +251,12 @@ static void test_write_invalid_model_refused(void **state)
     c.height = 0;
     assert_int_equal(eigcal_calib_write(path, &c, err, sizeof err), -1);
     assert_non_null(strstr(err, "positive"));
-    assert_int_equal(count_entries(dir), 0);
+    assert_int_equal(tu_count_entries(dir), 0);
     /* and the repaired one is written */
     c.height = 480;
     assert_int_equal(eigcal_calib_write(path, &c, err, sizeof err), 0);
-    assert_int_equal(count_entries(dir), 1);
-    remove_tmpdir(dir);
+    assert_int_equal(tu_count_entries(dir), 1);
+    tu_remove_tmpdir(dir);
 }
 
 /* Not a calibration file: bad JSON (with line:column), wrong top level, format, version. */
@@ -506,9 +442,9 @@ static void test_hash_known_values(void **state)
     assert_true(eigcal_calib_hash_bytes("", 0) == UINT64_C(0xcbf29ce484222325));
     assert_true(eigcal_calib_hash_bytes("a", 1) == UINT64_C(0xaf63dc4c8601ec8c));
     assert_true(eigcal_calib_hash_bytes("foobar", 6) == UINT64_C(0x85944171f73967e8));
-    data_path(path, sizeof path, "calib_valid.json");
+    tu_data_path(path, sizeof path, "calib_valid.json");
     assert_int_equal(eigcal_calib_hash_file(path, &h), 0);
-    text = slurp(path, &len);
+    text = tu_slurp(path, &len);
     assert_true(h == eigcal_calib_hash_bytes(text, len));
     free(text);
     assert_true(eigcal_calib_hash_file("/nonexistent/x.json", &h) < 0);

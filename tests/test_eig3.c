@@ -27,6 +27,7 @@
 #include <lapacke.h>
 
 #include "core/eig3.c"
+#include "rng.h"
 
 #define EPS DBL_EPSILON
 #define BOUND 64.0 /* in eps */
@@ -36,54 +37,17 @@
 static const double scales[] = {1e-150, 1e-75, 1.0, 1e75, 1e150};
 #define N_SCALES ((int)(sizeof scales / sizeof scales[0]))
 
-/* ---- fixed-seed PRNG: xoshiro256** seeded by splitmix64 ---- */
-
-struct rng {
-    uint64_t s[4];
-};
-
-static uint64_t splitmix64(uint64_t *x)
-{
-    uint64_t z = (*x += 0x9e3779b97f4a7c15u);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
-    return z ^ (z >> 31);
-}
-
-static void rng_seed(struct rng *r, uint64_t seed)
-{
-    int i;
-    for (i = 0; i < 4; ++i)
-        r->s[i] = splitmix64(&seed);
-}
-
-static uint64_t rotl(uint64_t x, int k)
-{
-    return (x << k) | (x >> (64 - k));
-}
-
-static uint64_t rng_next(struct rng *r)
-{
-    uint64_t *s = r->s;
-    uint64_t result = rotl(s[1] * 5, 7) * 9, t = s[1] << 17;
-    s[2] ^= s[0];
-    s[3] ^= s[1];
-    s[1] ^= s[2];
-    s[0] ^= s[3];
-    s[2] ^= t;
-    s[3] = rotl(s[3], 45);
-    return result;
-}
+/* ---- fixed-seed PRNG: xoshiro256** seeded by splitmix64 (rng.h) ---- */
 
 /* Uniform in [-1, 1). */
-static double rng_sym(struct rng *r)
+static double rng_sym(struct tu_xoshiro *r)
 {
-    return (double)(rng_next(r) >> 11) * (2.0 / 9007199254740992.0) - 1.0;
+    return (double)(tu_xoshiro_next(r) >> 11) * (2.0 / 9007199254740992.0) - 1.0;
 }
 
 /* ---- matrix builders ---- */
 
-static void random_symmetric(struct rng *r, double A[9])
+static void random_symmetric(struct tu_xoshiro *r, double A[9])
 {
     A[0] = rng_sym(r); A[1] = rng_sym(r); A[2] = rng_sym(r);
     A[4] = rng_sym(r); A[5] = rng_sym(r); A[8] = rng_sym(r);
@@ -91,7 +55,7 @@ static void random_symmetric(struct rng *r, double A[9])
 }
 
 /* A random rotation from a uniformly distributed unit quaternion (rejection sampling). */
-static void random_rotation(struct rng *r, double Q[9])
+static void random_rotation(struct tu_xoshiro *r, double Q[9])
 {
     double a, b, c, d, n;
     do {
@@ -285,12 +249,12 @@ static void test_eig3_random_uniform(void **state)
     const char *quick = getenv("EIGCAL_QUICK");
     const long count = (quick != NULL && *quick != '\0' && strcmp(quick, "0") != 0)
                            ? N_RANDOM / 10 : N_RANDOM;
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9];
     long n;
     (void)state;
-    rng_seed(&r, 20130101u);
+    tu_xoshiro_seed(&r, 20130101u);
     for (n = 0; n < count; ++n) {
         random_symmetric(&r, A);
         check_matrix(A, &wst);
@@ -303,12 +267,12 @@ static void test_eig3_random_uniform(void **state)
 static void test_eig3_random_scaled(void **state)
 {
     static const double more[] = {1e-300, 1e300};
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9];
     int s, n;
     (void)state;
-    rng_seed(&r, 2u);
+    tu_xoshiro_seed(&r, 2u);
     for (s = 0; s < N_SCALES + 2; ++s)
         for (n = 0; n < 20000; ++n) {
             random_symmetric(&r, A);
@@ -322,12 +286,12 @@ static void test_eig3_random_scaled(void **state)
  * w itself cannot be represented more finely than that. */
 static void test_eig3_subnormal_input(void **state)
 {
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9], in[9], w[3], V[9];
     int n;
     (void)state;
-    rng_seed(&r, 10u);
+    tu_xoshiro_seed(&r, 10u);
     for (n = 0; n < 20000; ++n) {
         random_symmetric(&r, A);
         scale_matrix(A, (n & 1) ? 1e-310 : 1e-320);
@@ -344,12 +308,12 @@ static void test_eig3_subnormal_input(void **state)
 /* Diagonal matrices with distinct, double, triple and zero entries in every order. */
 static void test_eig3_diagonal_matrices(void **state)
 {
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9], d[3];
     int s, n, kind;
     (void)state;
-    rng_seed(&r, 3u);
+    tu_xoshiro_seed(&r, 3u);
     for (s = 0; s < N_SCALES; ++s)
         for (n = 0; n < N_FAMILY; ++n) {
             kind = n % 5;
@@ -369,12 +333,12 @@ static void test_eig3_diagonal_matrices(void **state)
 /* Double and triple eigenvalues: Q diag(a, a, b) Q^T and Q diag(a, a, a) Q^T. */
 static void test_eig3_repeated_eigenvalues(void **state)
 {
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9], Q[9], d[3];
     int s, n;
     (void)state;
-    rng_seed(&r, 4u);
+    tu_xoshiro_seed(&r, 4u);
     for (s = 0; s < N_SCALES; ++s)
         for (n = 0; n < 2 * N_FAMILY; ++n) {
             random_rotation(&r, Q);
@@ -393,12 +357,12 @@ static void test_eig3_repeated_eigenvalues(void **state)
 /* Rank 1 (u u^T) and rank 2 (a u u^T + b v v^T) matrices. */
 static void test_eig3_rank_deficient(void **state)
 {
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9], u[3], v[3], a, b;
     int s, n, i, j;
     (void)state;
-    rng_seed(&r, 5u);
+    tu_xoshiro_seed(&r, 5u);
     for (s = 0; s < N_SCALES; ++s)
         for (n = 0; n < 2 * N_FAMILY; ++n) {
             for (i = 0; i < 3; ++i) {
@@ -440,19 +404,19 @@ static void test_eig3_zero_matrix(void **state)
 static void test_eig3_entries_ulp_apart(void **state)
 {
     static const int up[6] = {0, 1, 2, 4, 5, 8};
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9], x;
     int s, n, i;
     (void)state;
-    rng_seed(&r, 6u);
+    tu_xoshiro_seed(&r, 6u);
     for (s = 0; s < N_SCALES; ++s)
         for (n = 0; n < 2 * N_FAMILY; ++n) {
             x = rng_sym(&r) * scales[s];
             switch (n % 4) {
             case 0: /* every entry x, x^+ or x^- */
                 for (i = 0; i < 6; ++i) {
-                    uint64_t k = rng_next(&r) % 3;
+                    uint64_t k = tu_xoshiro_next(&r) % 3;
                     A[up[i]] = k == 0 ? x : nextafter(x, k == 1 ? INFINITY : -INFINITY);
                 }
                 break;
@@ -465,13 +429,13 @@ static void test_eig3_entries_ulp_apart(void **state)
                 A[0] = A[4] = A[8] = x;
                 for (i = 0; i < 3; ++i) {
                     double o = (n & 4) ? nextafter(0.0, 1.0) : nextafter(x, INFINITY) - x;
-                    A[up[i == 0 ? 1 : i == 1 ? 2 : 4]] = (rng_next(&r) & 1) ? o : -o;
+                    A[up[i == 0 ? 1 : i == 1 ? 2 : 4]] = (tu_xoshiro_next(&r) & 1) ? o : -o;
                 }
                 break;
             default: /* a random matrix with its entries nudged by an ulp */
                 for (i = 0; i < 6; ++i) {
                     double e = rng_sym(&r) * scales[s];
-                    A[up[i]] = (rng_next(&r) & 1) ? nextafter(e, INFINITY) : e;
+                    A[up[i]] = (tu_xoshiro_next(&r) & 1) ? nextafter(e, INFINITY) : e;
                 }
                 break;
             }
@@ -485,12 +449,12 @@ static void test_eig3_entries_ulp_apart(void **state)
 static void test_eig3_nearly_repeated(void **state)
 {
     static const double gaps[] = {1e-8, 1e-12, 1e-15};
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9], Q[9], d[3], a;
     int s, g, n;
     (void)state;
-    rng_seed(&r, 7u);
+    tu_xoshiro_seed(&r, 7u);
     for (s = 0; s < N_SCALES; ++s)
         for (g = 0; g < 3; ++g)
             for (n = 0; n < N_FAMILY; ++n) {
@@ -519,16 +483,16 @@ static void test_eig3_nearly_repeated(void **state)
 static void test_eig3_integer_and_graded(void **state)
 {
     static const int up[6] = {0, 1, 2, 4, 5, 8};
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9];
     int n, i;
     (void)state;
-    rng_seed(&r, 11u);
+    tu_xoshiro_seed(&r, 11u);
     for (n = 0; n < 40000; ++n) {
         for (i = 0; i < 6; ++i)
             A[up[i]] = (n & 1) ? rng_sym(&r) * pow(10.0, 20.0 * rng_sym(&r))
-                               : (double)((int)(rng_next(&r) % 5) - 2);
+                               : (double)((int)(tu_xoshiro_next(&r) % 5) - 2);
         A[3] = A[1]; A[6] = A[2]; A[7] = A[5];
         check_matrix(A, &wst);
     }
@@ -597,11 +561,11 @@ static void test_eig3_eigenvalue_overflow_reported(void **state)
 static void test_eig3_lower_triangle_ignored(void **state)
 {
     const double junk[4] = {NAN, INFINITY, 1e300, -7.0};
-    struct rng r;
+    struct tu_xoshiro r;
     double A[9], B[9], w0[3], V0[9], w1[3], V1[9];
     int n, k;
     (void)state;
-    rng_seed(&r, 8u);
+    tu_xoshiro_seed(&r, 8u);
     for (n = 0; n < 1000; ++n) {
         random_symmetric(&r, A);
         assert_int_equal(eigcal_eig3_sym(A, w0, V0), EIGCAL_OK);
@@ -618,12 +582,12 @@ static void test_eig3_lower_triangle_ignored(void **state)
 /* The Jacobi fallback alone (forced) meets the same bounds on random and degenerate input. */
 static void test_eig3_jacobi_fallback_accurate(void **state)
 {
-    struct rng r;
+    struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
     double A[9], Q[9], d[3], b[6], lam[3], X[9];
     int n;
     (void)state;
-    rng_seed(&r, 9u);
+    tu_xoshiro_seed(&r, 9u);
     for (n = 0; n < 100000; ++n) {
         if (n % 2 == 0) {
             random_symmetric(&r, A);
@@ -645,11 +609,11 @@ static void test_eig3_jacobi_fallback_accurate(void **state)
 /* The acceptance test passes the closed form's result and fails a perturbed or NaN one. */
 static void test_eig3_acceptance_test_rejects_bad(void **state)
 {
-    struct rng r;
+    struct tu_xoshiro r;
     double b[6], lam[3], X[9], Y[9], mu[3], m;
     int n;
     (void)state;
-    rng_seed(&r, 12u);
+    tu_xoshiro_seed(&r, 12u);
     for (n = 0; n < 1000; ++n) {
         b[0] = rng_sym(&r); b[1] = rng_sym(&r); b[2] = rng_sym(&r);
         b[3] = rng_sym(&r); b[4] = rng_sym(&r); b[5] = rng_sym(&r);

@@ -14,6 +14,8 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "tmpdir.h"
+
 #include "eigcal/model.h"
 #include "host/edges.h"
 #include "host/extract.h"
@@ -170,33 +172,6 @@ static void extract_and_measure(const struct eigcal_model *lens, const struct ei
     }
     eigcal_extract_refs_free(refs);
     free(refs);
-}
-
-static void make_tmpdir(char *dir, size_t n)
-{
-    snprintf(dir, n, "/tmp/eigcal-test-extract-XXXXXX");
-    assert_non_null(mkdtemp(dir));
-}
-
-static void remove_tree(const char *dir)
-{
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    char path[4096];
-    if (d == NULL)
-        return;
-    while ((e = readdir(d)) != NULL) {
-        struct stat st;
-        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
-            continue;
-        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-        if (stat(path, &st) == 0 && S_ISDIR(st.st_mode))
-            remove_tree(path);
-        else
-            unlink(path);
-    }
-    closedir(d);
-    rmdir(dir);
 }
 
 /* Write a session folder: positions pos[0..npos) of scr, white/black when refs, stripes at
@@ -590,7 +565,7 @@ static void test_extract_session_groups_and_ortho(void **state)
     static const int pos[2] = {1, 3};
     fisheye(&lens);
     assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "test-extract");
     write_session(dir, &lens, scr, pos, 2, 1, 8);
     struct eigcal_extract_options o;
     struct eigcal_extract_report rep;
@@ -654,7 +629,7 @@ static void test_extract_session_groups_and_ortho(void **state)
     eigcal_lineset_free(&back);
     eigcal_lineset_free(&ls);
     eigcal_extract_report_free(&rep);
-    remove_tree(dir);
+    tu_remove_tree(dir);
 }
 
 /* 16-bit frames of one position: read in full, lines found, and a warning that one
@@ -668,7 +643,7 @@ static void test_extract_one_position_16bit_warns_and_debugs(void **state)
     static const int pos[1] = {4};
     fisheye(&lens);
     assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "test-extract");
     write_session(dir, &lens, scr, pos, 1, 1, 16);
     snprintf(ddir, sizeof ddir, "%s/debug", dir);
     struct eigcal_extract_options o;
@@ -695,7 +670,7 @@ static void test_extract_one_position_16bit_warns_and_debugs(void **state)
     }
     eigcal_lineset_free(&ls);
     eigcal_extract_report_free(&rep);
-    remove_tree(dir);
+    tu_remove_tree(dir);
 }
 
 /* Colour (RGB) frames of grey content give the same lines as the grey frames. */
@@ -712,7 +687,7 @@ static void test_extract_colour_frames_same_as_grey(void **state)
     struct eigcal_lineset grey, colour;
     fisheye(&lens);
     assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "test-extract");
     write_session(dir, &lens, scr, pos, 1, 1, 8);
     eigcal_extract_options_default(&o);
     assert_int_equal(eigcal_extract_session(dir, &o, &grey, NULL, err, sizeof err), 0);
@@ -732,7 +707,7 @@ static void test_extract_colour_frames_same_as_grey(void **state)
         assert_true(fabs(colour.xy[i] - grey.xy[i]) < 1e-4);
     eigcal_lineset_free(&grey);
     eigcal_lineset_free(&colour);
-    remove_tree(dir);
+    tu_remove_tree(dir);
 }
 
 /* A truncated frame, a corrupt one, a missing one and one of the wrong size are errors
@@ -748,7 +723,7 @@ static void test_extract_bad_frames_named(void **state)
     struct eigcal_lineset ls;
     fisheye(&lens);
     assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "test-extract");
     write_session(dir, &lens, scr, pos, 1, 1, 8);
     eigcal_extract_options_default(&o);
 
@@ -799,7 +774,7 @@ static void test_extract_bad_frames_named(void **state)
     assert_non_null(strstr(err, "p000_a045.png"));
     eigcal_lineset_free(&ls);
     free(buf);
-    remove_tree(dir);
+    tu_remove_tree(dir);
 }
 
 /* Frames without any screen (uniform grey) give "no lines found" and what to check. */
@@ -811,7 +786,7 @@ static void test_extract_no_lines_is_an_error(void **state)
     struct eigcal_session s;
     struct eigcal_extract_options o;
     struct eigcal_lineset ls;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "test-extract");
     assert_int_equal(eigcal_grayf_alloc(&g, W, H), 0);
     for (size_t i = 0; i < (size_t)W * H; i++)
         g.data[i] = 0.4f;
@@ -831,7 +806,7 @@ static void test_extract_no_lines_is_an_error(void **state)
     assert_non_null(strstr(err, "no lines found"));
     assert_non_null(strstr(err, "exposure"));
     eigcal_lineset_free(&ls);
-    remove_tree(dir);
+    tu_remove_tree(dir);
 }
 
 /* A folder without session.txt: the session reader's error comes through. */
@@ -840,11 +815,11 @@ static void test_extract_missing_session_is_an_error(void **state)
     (void)state;
     char dir[64], err[4200];
     struct eigcal_lineset ls;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "test-extract");
     assert_int_equal(eigcal_extract_session(dir, NULL, &ls, NULL, err, sizeof err), -1);
     assert_non_null(strstr(err, "session.txt"));
     eigcal_lineset_free(&ls);
-    remove_tree(dir);
+    tu_remove_tree(dir);
 }
 
 int main(void)

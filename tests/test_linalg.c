@@ -24,35 +24,24 @@
 #include <lapacke.h>
 
 #include "eigcal/linalg.h"
+#include "rng.h"
 
 #define NMAX 64      /* the largest n the solvers accept */
 #define N_TEST 16    /* random matrices of n = 1..N_TEST */
 #define N_EACH 200   /* random matrices per n */
 
-/* ---- fixed-seed PRNG (splitmix64) ---- */
-
-struct rng {
-    uint64_t s;
-};
-
-static uint64_t rng_next(struct rng *g)
-{
-    uint64_t z = (g->s += 0x9e3779b97f4a7c15u);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
-    return z ^ (z >> 31);
-}
+/* ---- fixed-seed PRNG (splitmix64, rng.h) ---- */
 
 /* Uniform in [-1, 1). */
-static double rng_sym(struct rng *g)
+static double rng_sym(struct tu_splitmix *g)
 {
-    return (double)(rng_next(g) >> 11) * (2.0 / 9007199254740992.0) - 1.0;
+    return (double)(tu_splitmix_next(g) >> 11) * (2.0 / 9007199254740992.0) - 1.0;
 }
 
 /* ---- matrices ---- */
 
 /* A = B B^T + n I, B n x n uniform in [-1, 1]. */
-static void random_spd(struct rng *g, int n, double *A)
+static void random_spd(struct tu_splitmix *g, int n, double *A)
 {
     double B[NMAX * NMAX];
     int i, j, k;
@@ -65,7 +54,7 @@ static void random_spd(struct rng *g, int n, double *A)
         }
 }
 
-static void random_symmetric(struct rng *g, int n, double *A)
+static void random_symmetric(struct tu_splitmix *g, int n, double *A)
 {
     int i, j;
     for (i = 0; i < n; i++)
@@ -106,7 +95,7 @@ static double residual(int n, const double *A, const double *x, const double *b)
 /* chol_solve recovers a known x on random SPD matrices, n = 1..16, with a small residual. */
 static void test_chol_solve_random_spd(void **state)
 {
-    struct rng g = {21u};
+    struct tu_splitmix g = {21u};
     double A[NMAX * NMAX], F[NMAX * NMAX], x0[NMAX], b[NMAX], x[NMAX];
     double worst_res = 0.0, worst_err = 0.0;
     int n, l, i;
@@ -140,7 +129,7 @@ static void test_chol_solve_random_spd(void **state)
 /* L L^T = A with the strict upper triangle untouched; backsolve solves with the factor. */
 static void test_chol_factor_reconstructs_matrix(void **state)
 {
-    struct rng g = {22u};
+    struct tu_splitmix g = {22u};
     double A[NMAX * NMAX], F[NMAX * NMAX], b[NMAX], x[NMAX], worst = 0.0;
     int n, l, i, j, k;
     (void)state;
@@ -188,7 +177,7 @@ static void test_chol_solve_header_example(void **state)
 /* Singular, indefinite and below-tolerance (n eps dmax) matrices give EIGCAL_ESINGULAR. */
 static void test_chol_factor_singular_and_indefinite(void **state)
 {
-    struct rng g = {23u};
+    struct tu_splitmix g = {23u};
     double ones[4] = {1, 1, 1, 1};
     double rank1[9] = {1, 2, 3, 2, 4, 6, 3, 6, 9};
     double rank2[9] = {2, 1, 1, 1, 2, -1, 1, -1, 2}; /* eigenvalues 3, 3, 0 */
@@ -228,7 +217,7 @@ static void test_chol_factor_rank_deficient_random(void **state)
      * leaves the last pivot at up to ~1e5 n eps dmax, so the documented tolerance (n eps dmax)
      * does not always see it; an accepted factor must still show a pivot^2 <= 1e-8 dmax. The
      * acceptance rate is printed. */
-    struct rng g = {30u};
+    struct tu_splitmix g = {30u};
     double A[NMAX * NMAX], B[NMAX * NMAX], worst = 0.0;
     int n, l, i, j, k, accepted = 0, total = 0;
     (void)state;
@@ -237,7 +226,8 @@ static void test_chol_factor_rank_deficient_random(void **state)
             double dmax = 0.0, pmin = HUGE_VAL;
             int rc;
             for (i = 0; i < n; i++)
-                for (k = 0; k < n - 1; k++) B[i * n + k] = (double)((int)(rng_next(&g) % 7) - 3);
+                for (k = 0; k < n - 1; k++)
+                    B[i * n + k] = (double)((int)(tu_splitmix_next(&g) % 7) - 3);
             for (i = 0; i < n; i++)
                 for (j = 0; j < n; j++) {
                     double s = 0.0;
@@ -266,7 +256,7 @@ static void test_chol_factor_rank_deficient_random(void **state)
 /* NaN or infinite entries give EIGCAL_ENONFINITE; n outside 1..64 gives EIGCAL_EINVAL. */
 static void test_chol_factor_nonfinite_and_bad_size(void **state)
 {
-    struct rng g = {24u};
+    struct tu_splitmix g = {24u};
     double A[NMAX * NMAX], F[NMAX * NMAX], b[NMAX];
     int n, i;
     (void)state;
@@ -300,7 +290,7 @@ static void test_chol_factor_nonfinite_and_bad_size(void **state)
 /* The largest size, n = 64, factors and solves. */
 static void test_chol_solve_largest_size(void **state)
 {
-    struct rng g = {25u};
+    struct tu_splitmix g = {25u};
     double A[NMAX * NMAX], F[NMAX * NMAX], b[NMAX], x[NMAX];
     int i;
     (void)state;
@@ -314,7 +304,7 @@ static void test_chol_solve_largest_size(void **state)
 /* chol_inverse: A A^-1 = I (1e-12), symmetric, within 2 n doubles of tmp; singular fails. */
 static void test_chol_inverse_random_spd(void **state)
 {
-    struct rng g = {26u};
+    struct tu_splitmix g = {26u};
     double A[NMAX * NMAX], X[NMAX * NMAX], tmp[2 * NMAX + 4], worst = 0.0;
     double ones[4] = {1, 1, 1, 1};
     int n, l, i, j, k;
@@ -401,7 +391,7 @@ static void check_sym_eig(int n, const double *A, struct eig_worst *wst)
 /* sym_eig against dsyev on random symmetric matrices, n = 1..16. */
 static void test_sym_eig_random_symmetric(void **state)
 {
-    struct rng g = {27u};
+    struct tu_splitmix g = {27u};
     struct eig_worst wst = {0, 0, 0};
     double A[NMAX * NMAX];
     int n, l;
@@ -419,7 +409,7 @@ static void test_sym_eig_random_symmetric(void **state)
 static void test_sym_eig_spd_large_and_scaled(void **state)
 {
     static const double scales[] = {1e-100, 1e-20, 1e20, 1e100};
-    struct rng g = {28u};
+    struct tu_splitmix g = {28u};
     struct eig_worst wst = {0, 0, 0};
     double A[NMAX * NMAX];
     int n, l, s, i;
@@ -446,7 +436,7 @@ static void test_sym_eig_spd_large_and_scaled(void **state)
 /* Degenerate cases: zero, identity, unsorted diagonal, repeated eigenvalues, [0 1; 1 0]. */
 static void test_sym_eig_degenerate(void **state)
 {
-    struct rng g = {29u};
+    struct tu_splitmix g = {29u};
     struct eig_worst wst = {0, 0, 0};
     double A[NMAX * NMAX], Q[NMAX * NMAX], d[NMAX], w[NMAX], V[NMAX * NMAX];
     double swap[4] = {0, 1, 1, 0};
@@ -484,7 +474,7 @@ static void test_sym_eig_degenerate(void **state)
 static void test_sym_eig_extreme_scales(void **state)
 {
     static const double scales[] = {1e-200, 1e-170, 1e155, 1e200};
-    struct rng g = {31u};
+    struct tu_splitmix g = {31u};
     struct eig_worst wst = {0, 0, 0};
     double A[NMAX * NMAX], w[2], V[4];
     int s, i, rc, wrong = 0;

@@ -15,75 +15,10 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "tmpdir.h"
+
 #include "host/atomic.h"
 #include "host/lines_io.h"
-
-/* Golden files live in tests/data, relative to the repository root where `make test` runs;
- * EIGCAL_TEST_DATA overrides that. */
-static void data_path(char *out, size_t n, const char *file)
-{
-    const char *dir = getenv("EIGCAL_TEST_DATA");
-    snprintf(out, n, "%s/%s", dir != NULL ? dir : "tests/data", file);
-}
-
-static char *slurp(const char *path, size_t *len)
-{
-    FILE *f = fopen(path, "rb");
-    char *buf;
-    long n;
-
-    assert_non_null(f);
-    assert_int_equal(fseek(f, 0, SEEK_END), 0);
-    n = ftell(f);
-    assert_true(n >= 0);
-    rewind(f);
-    buf = malloc((size_t)n + 1);
-    assert_non_null(buf);
-    assert_int_equal(fread(buf, 1, (size_t)n, f), (size_t)n);
-    buf[n] = '\0';
-    fclose(f);
-    *len = (size_t)n;
-    return buf;
-}
-
-/* Number of entries (besides . and ..) in a directory. */
-static int count_entries(const char *dir)
-{
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    int n = 0;
-
-    assert_non_null(d);
-    while ((e = readdir(d)) != NULL)
-        if (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0)
-            n++;
-    closedir(d);
-    return n;
-}
-
-static void make_tmpdir(char *dir, size_t n)
-{
-    const char *base = getenv("TMPDIR");
-    snprintf(dir, n, "%s/eigcal-lines-XXXXXX", base != NULL ? base : "/tmp");
-    assert_non_null(mkdtemp(dir));
-}
-
-static void remove_tmpdir(const char *dir)
-{
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    char p[4096];
-
-    assert_non_null(d);
-    while ((e = readdir(d)) != NULL) {
-        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
-            continue;
-        snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-        unlink(p);
-    }
-    closedir(d);
-    assert_int_equal(rmdir(dir), 0);
-}
 
 /* Parse text as "t.txt" and insist that it fails with "t.txt:LINE:" (LINE 0: no line number)
  * and with keyword in the message. */
@@ -117,7 +52,7 @@ static void test_read_golden_valid(void **state)
     char path[512], err[512];
 
     (void)state;
-    data_path(path, sizeof path, "lines_valid.txt");
+    tu_data_path(path, sizeof path, "lines_valid.txt");
     if (eigcal_lineset_read(path, &ls, err, sizeof err) != 0)
         fail_msg("%s", err);
     assert_int_equal(ls.width, 640);
@@ -163,7 +98,7 @@ static void test_read_golden_crlf(void **state)
     char path[512], err[512];
 
     (void)state;
-    data_path(path, sizeof path, "lines_crlf.txt");
+    tu_data_path(path, sizeof path, "lines_crlf.txt");
     if (eigcal_lineset_read(path, &ls, err, sizeof err) != 0)
         fail_msg("%s", err);
     assert_int_equal(ls.width, 320);
@@ -182,11 +117,11 @@ static void test_format_golden_canonical(void **state)
     size_t wlen, glen;
 
     (void)state;
-    data_path(path, sizeof path, "lines_valid.txt");
+    tu_data_path(path, sizeof path, "lines_valid.txt");
     assert_int_equal(eigcal_lineset_read(path, &ls, err, sizeof err), 0);
     assert_int_equal(eigcal_lineset_format(&ls, &got, &glen, err, sizeof err), 0);
-    data_path(path, sizeof path, "lines_canonical.txt");
-    want = slurp(path, &wlen);
+    tu_data_path(path, sizeof path, "lines_canonical.txt");
+    want = tu_slurp(path, &wlen);
     assert_int_equal(glen, wlen);
     assert_string_equal(got, want);
     free(want);
@@ -222,11 +157,11 @@ static void test_write_read_roundtrip_exact(void **state)
         xy[3] = 1.7976931348623157e308;
         assert_int_equal(eigcal_lineset_add_line(&ls, k % 3 - 1, n, xy), k);
     }
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "lines");
     snprintf(path, sizeof path, "%s/lines.txt", dir);
     if (eigcal_lineset_write(path, &ls, err, sizeof err) != 0)
         fail_msg("%s", err);
-    assert_int_equal(count_entries(dir), 1); /* no temporary left behind */
+    assert_int_equal(tu_count_entries(dir), 1); /* no temporary left behind */
     if (eigcal_lineset_read(path, &back, err, sizeof err) != 0)
         fail_msg("%s", err);
     assert_int_equal(back.width, 1280);
@@ -244,7 +179,7 @@ static void test_write_read_roundtrip_exact(void **state)
     assert_true(signbit(back.xy[1]));
     eigcal_lineset_free(&back);
     eigcal_lineset_free(&ls);
-    remove_tmpdir(dir);
+    tu_remove_tmpdir(dir);
 }
 
 /* A file with 60,000 points and 5,000 groups parses in linear time. */
@@ -464,7 +399,7 @@ static void test_read_errors_name_file(void **state)
     FILE *f;
 
     (void)state;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "lines");
     snprintf(path, sizeof path, "%s/none.txt", dir);
     assert_int_equal(eigcal_lineset_read(path, &ls, err, sizeof err), -1);
     assert_non_null(strstr(err, path));
@@ -480,7 +415,7 @@ static void test_read_errors_name_file(void **state)
         snprintf(want, sizeof want, "%s:3: ", path);
         assert_non_null(strstr(err, want));
     }
-    remove_tmpdir(dir);
+    tu_remove_tmpdir(dir);
 }
 
 /* The builder refuses what the file could not hold or the reader would reject. */
@@ -593,15 +528,15 @@ static void test_write_missing_dir_fails(void **state)
     char dir[512], path[700], err[512];
 
     (void)state;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "lines");
     snprintf(path, sizeof path, "%s/no/such/dir/lines.txt", dir);
     eigcal_lineset_init(&ls, 64, 64);
     assert_int_equal(eigcal_lineset_add_line(&ls, -1, 3, xy), 0);
     assert_int_equal(eigcal_lineset_write(path, &ls, err, sizeof err), -1);
     assert_non_null(strstr(err, path));
-    assert_int_equal(count_entries(dir), 0);
+    assert_int_equal(tu_count_entries(dir), 0);
     eigcal_lineset_free(&ls);
-    remove_tmpdir(dir);
+    tu_remove_tmpdir(dir);
 }
 
 /* An aborted atomic write leaves neither the target nor a temporary file. */
@@ -611,20 +546,20 @@ static void test_atomic_abort_leaves_nothing(void **state)
     FILE *f;
 
     (void)state;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "lines");
     snprintf(path, sizeof path, "%s/out.txt", dir);
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     assert_non_null(f);
     assert_int_equal(strncmp(tmp, path, strlen(path)), 0);
     assert_non_null(strstr(tmp, ".tmp"));
     fputs("partial", f);
-    assert_int_equal(count_entries(dir), 1);
+    assert_int_equal(tu_count_entries(dir), 1);
     errno = EIO;
     eigcal_atomic_abort(f, tmp);
     assert_int_equal(errno, EIO); /* preserved for the caller's message */
-    assert_int_equal(count_entries(dir), 0);
+    assert_int_equal(tu_count_entries(dir), 0);
     assert_int_equal(access(path, F_OK), -1);
-    remove_tmpdir(dir);
+    tu_remove_tmpdir(dir);
 }
 
 /* Commit replaces an existing file whole and leaves no temporary; the mode follows umask. */
@@ -637,7 +572,7 @@ static void test_atomic_commit_replaces(void **state)
     mode_t mask;
 
     (void)state;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "lines");
     snprintf(path, sizeof path, "%s/out.txt", dir);
     f = fopen(path, "w");
     assert_non_null(f);
@@ -647,19 +582,19 @@ static void test_atomic_commit_replaces(void **state)
     assert_non_null(f);
     fputs("new", f);
     /* Until the commit, readers still see the old file. */
-    text = slurp(path, &len);
+    text = tu_slurp(path, &len);
     assert_string_equal(text, "old content that is longer than the new");
     free(text);
     assert_int_equal(eigcal_atomic_commit(f, tmp, path), 0);
-    text = slurp(path, &len);
+    text = tu_slurp(path, &len);
     assert_string_equal(text, "new");
     free(text);
-    assert_int_equal(count_entries(dir), 1);
+    assert_int_equal(tu_count_entries(dir), 1);
     mask = umask(022);
     umask(mask);
     assert_int_equal(stat(path, &st), 0);
     assert_int_equal((int)(st.st_mode & 0777), (int)(0666 & ~mask));
-    remove_tmpdir(dir);
+    tu_remove_tmpdir(dir);
 }
 
 /* Open fails cleanly (NULL, errno) for a missing folder or a too-small name buffer; a
@@ -670,7 +605,7 @@ static void test_atomic_failures(void **state)
     FILE *f;
 
     (void)state;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "lines");
     snprintf(path, sizeof path, "%s/missing/out.txt", dir);
     errno = 0;
     assert_null(eigcal_atomic_open(path, tmp, sizeof tmp));
@@ -684,8 +619,8 @@ static void test_atomic_failures(void **state)
     fputs("x", f);
     snprintf(path, sizeof path, "%s/missing/out.txt", dir);
     assert_int_equal(eigcal_atomic_commit(f, tmp, path), -ENOENT);
-    assert_int_equal(count_entries(dir), 0);
-    remove_tmpdir(dir);
+    assert_int_equal(tu_count_entries(dir), 0);
+    tu_remove_tmpdir(dir);
 }
 
 int main(void)

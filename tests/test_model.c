@@ -28,6 +28,7 @@
 #include <cmocka.h>
 
 #include "eigcal/model.h"
+#include "rng.h"
 
 #define PI 3.14159265358979323846
 #define DEG (PI / 180.0)
@@ -38,29 +39,17 @@
 #define R_IMAGE 400.0   /* px */
 #define TOL_D 1e-6      /* derivatives against finite differences */
 
-/* ---- fixed-seed PRNG (splitmix64) ---- */
-
-struct rng {
-    uint64_t s;
-};
-
-static uint64_t rng_next(struct rng *g)
-{
-    uint64_t z = (g->s += 0x9e3779b97f4a7c15u);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9u;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebu;
-    return z ^ (z >> 31);
-}
+/* ---- fixed-seed PRNG (splitmix64, rng.h) ---- */
 
 /* Uniform in [lo, hi). */
-static double rng_uniform(struct rng *g, double lo, double hi)
+static double rng_uniform(struct tu_splitmix *g, double lo, double hi)
 {
-    return lo + (hi - lo) * ((double)(rng_next(g) >> 11) / 9007199254740992.0);
+    return lo + (hi - lo) * ((double)(tu_splitmix_next(g) >> 11) / 9007199254740992.0);
 }
 
 /* ---- lenses and points ---- */
 
-static void random_model(struct rng *g, int proj, int degree, struct eigcal_model *m)
+static void random_model(struct tu_splitmix *g, int proj, int degree, struct eigcal_model *m)
 {
     int k;
     double u0 = rng_uniform(g, 315.0, 325.0), v0 = rng_uniform(g, 235.0, 245.0);
@@ -84,7 +73,7 @@ static double usable_radius(const struct eigcal_model *m, double *r_max, double 
 }
 
 /* Point i of a lens: the first N_TINY at r = 1e-6 px, the rest at r in [0.5, 0.9] r_use. */
-static void lens_point(struct rng *g, const struct eigcal_model *m, double r_use, int i,
+static void lens_point(struct tu_splitmix *g, const struct eigcal_model *m, double r_use, int i,
                        double *x, double *y)
 {
     double r = i < N_TINY ? 1e-6 : rng_uniform(g, 0.5, 0.9) * r_use;
@@ -230,7 +219,7 @@ static int check_ray_jacobian(const struct eigcal_model *m, double x, double y, 
 /* The ray Jacobian equals central differences of the ray, all projections, degrees 0..8. */
 static void test_ray_jacobian_matches_finite_differences(void **state)
 {
-    struct rng g = {11u};
+    struct tu_splitmix g = {11u};
     struct fd_worst w = {0, 0, 0};
     struct eigcal_model m;
     int proj, deg, l, i, ok;
@@ -259,7 +248,7 @@ static void test_ray_jacobian_matches_finite_differences(void **state)
 /* dw of eigcal_model_ray_weight equals central differences of w. */
 static void test_ray_weight_derivative_matches_finite_differences(void **state)
 {
-    struct rng g = {12u};
+    struct tu_splitmix g = {12u};
     struct fd_worst wst = {0, 0, 0};
     struct eigcal_model m;
     int proj, deg, l, i, j, ok;
@@ -303,7 +292,7 @@ static void test_ray_weight_derivative_matches_finite_differences(void **state)
 static void test_ray_weight_matches_ray_stretch(void **state)
 {
     /* central differences of the ray with steps of 1e-4 px */
-    struct rng g = {13u};
+    struct tu_splitmix g = {13u};
     struct eigcal_model m;
     double worst = 0.0;
     int proj, deg, i, k;
@@ -335,7 +324,7 @@ static void test_ray_weight_matches_ray_stretch(void **state)
 /* The principal point gives (0, 0, 1), and Jacobian and weight are the limits at r = 1e-7 px. */
 static void test_ray_principal_point_limit(void **state)
 {
-    struct rng g = {14u};
+    struct tu_splitmix g = {14u};
     struct eigcal_model m;
     double worst_j = 0.0, worst_w = 0.0;
     int proj, deg, l, i, j;
@@ -387,7 +376,7 @@ static void test_ray_principal_point_limit(void **state)
 static void test_theta_radius_inverse(void **state)
 {
     /* bounds: | |ray| - 1 | <= 1e-15, 1e-9 px for the radii, 1e-6 relative for dtheta_dr */
-    struct rng g = {15u};
+    struct tu_splitmix g = {15u};
     struct eigcal_model m;
     double worst_u = 0.0, worst_inv = 0.0, worst_b = 0.0, worst_d = 0.0;
     int proj, deg, l, i;
@@ -455,7 +444,7 @@ static double round_trip_error(const struct eigcal_model *m, double r_max, doubl
 /* ray(project(X)) = X/|X| (1e-12) for random lenses, theta up to that of 0.99 r_use. */
 static void test_project_ray_round_trip(void **state)
 {
-    struct rng g = {16u};
+    struct tu_splitmix g = {16u};
     struct eigcal_model m;
     double worst = 0.0;
     int proj, deg, l, i;
@@ -487,7 +476,7 @@ static void test_project_ray_round_trip_beyond_90_degrees(void **state)
 {
     /* 95 deg at r = 300 px and 100 deg at r = 480 px; theta to the nominal limit, then on to
      * 0.99 theta_max */
-    struct rng g = {17u};
+    struct tu_splitmix g = {17u};
     struct eigcal_model m[2];
     const double nominal[2] = {95.0 * DEG, 100.0 * DEG}, r_nominal[2] = {300.0, 480.0};
     double worst = 0.0;
@@ -692,7 +681,7 @@ static void test_radius_matches_limits_at_search_cap(void **state)
 /* radius_jacobian equals differences of radius in f and a_k, and is zero in u0, v0. */
 static void test_radius_jacobian_matches_finite_differences(void **state)
 {
-    struct rng g = {18u};
+    struct tu_splitmix g = {18u};
     struct fd_worst wst = {0, 0, 0};
     struct eigcal_model m;
     int proj, deg, l, i, j, ok;
@@ -925,7 +914,7 @@ static void test_default_f0_paper_value(void **state)
 /* get_params / set_params round trip the vector (u0, v0, f, a1..aK) in that order. */
 static void test_params_round_trip(void **state)
 {
-    struct rng g = {19u};
+    struct tu_splitmix g = {19u};
     struct eigcal_model m;
     double c[EIGCAL_MAX_PARAMS], d[EIGCAL_MAX_PARAMS];
     int deg, j;

@@ -17,17 +17,9 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
-static char tmpdir[256];
+#include "assert_near.h"
 
-/* |a - b| <= eps for doubles (cmocka's assert_float_equal casts its arguments to float). */
-#define assert_near(a, b, eps) near_check((double)(a), (double)(b), (eps), __FILE__, __LINE__)
-static void near_check(double a, double b, double eps, const char *file, int line)
-{
-    if (!(fabs(a - b) <= eps)) {
-        print_error("%.17g != %.17g (tolerance %g)\n", a, b, eps);
-        _fail(file, line);
-    }
-}
+static char tmpdir[256];
 
 static int setup_dir(void **state)
 {

@@ -20,6 +20,7 @@
 
 #include "eigcal/remap.h"
 #include "host/lut_io.h"
+#include "rng.h"
 
 #define PI 3.14159265358979323846
 #define SW 1280
@@ -37,11 +38,10 @@ static void lens190(struct eigcal_model *m, struct eigcal_view_bounds *b)
     assert_int_equal(eigcal_view_bounds_init(b, m, SW, SH, 0.0), EIGCAL_OK);
 }
 
-static unsigned long rng_state = 987654321UL;
+static uint64_t rng_state = 987654321UL;
 static unsigned urand8(void)
 {
-    rng_state = rng_state * 6364136223846793005UL + 1442695040888963407UL;
-    return (unsigned)(rng_state >> 56);
+    return (unsigned)(tu_lcg64(&rng_state) >> 56);
 }
 
 /* A textured test frame: smooth shading, sharp squares and a little noise. */

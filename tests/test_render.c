@@ -14,19 +14,11 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "assert_near.h"
+
 #define PI 3.14159265358979323846
 #define W 160
 #define H 120
-
-/* |a - b| <= eps for doubles (cmocka's assert_float_equal casts its arguments to float). */
-#define assert_near(a, b, eps) near_check((double)(a), (double)(b), (eps), __FILE__, __LINE__)
-static void near_check(double a, double b, double eps, const char *file, int line)
-{
-    if (!(fabs(a - b) <= eps)) {
-        print_error("%.17g != %.17g (tolerance %g)\n", a, b, eps);
-        _fail(file, line);
-    }
-}
 
 /* The default synth lens scaled to 160x120: stereographic with a1, a2, 216 deg diagonal. */
 static void small_lens(struct eigcal_model *m)

@@ -16,6 +16,8 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "tmpdir.h"
+
 #include "eigcal/lm.h"
 #include "host/lines_io.h"
 #include "host/report.h"
@@ -24,67 +26,15 @@
 
 static const char *const files[4] = {"rtheta.png", "coverage.png", "residuals.png", "report.txt"};
 
-static void make_tmpdir(char *dir, size_t n)
-{
-    const char *base = getenv("TMPDIR");
-    snprintf(dir, n, "%s/eigcal-report-XXXXXX", base != NULL ? base : "/tmp");
-    assert_non_null(mkdtemp(dir));
-}
-
 /* Remove dir and the files in it (one level), unless EIGCAL_TEST_KEEP is set (then print
  * where the report is, to look at the pictures). */
 static void remove_tree(const char *dir)
 {
-    DIR *d;
-    struct dirent *e;
-    char p[4096];
     if (getenv("EIGCAL_TEST_KEEP") != NULL) {
         fprintf(stderr, "report kept in %s\n", dir);
         return;
     }
-    d = opendir(dir);
-    if (d == NULL) return;
-    while ((e = readdir(d)) != NULL) {
-        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0) continue;
-        snprintf(p, sizeof p, "%s/%s", dir, e->d_name);
-        if (remove(p) != 0) {
-            char sub[4096];
-            snprintf(sub, sizeof sub, "%s", p);
-            remove_tree(sub);
-        }
-    }
-    closedir(d);
-    rmdir(dir);
-}
-
-static int count_entries(const char *dir)
-{
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    int n = 0;
-    assert_non_null(d);
-    while ((e = readdir(d)) != NULL)
-        if (strcmp(e->d_name, ".") != 0 && strcmp(e->d_name, "..") != 0) n++;
-    closedir(d);
-    return n;
-}
-
-static char *slurp(const char *path)
-{
-    FILE *f = fopen(path, "rb");
-    char *buf;
-    long n;
-    assert_non_null(f);
-    assert_int_equal(fseek(f, 0, SEEK_END), 0);
-    n = ftell(f);
-    assert_true(n >= 0);
-    rewind(f);
-    buf = malloc((size_t)n + 1);
-    assert_non_null(buf);
-    assert_int_equal(fread(buf, 1, (size_t)n, f), (size_t)n);
-    buf[n] = '\0';
-    fclose(f);
-    return buf;
+    tu_remove_tree(dir);
 }
 
 /* Read DIR/NAME back as a PNG, check its size, and return the share of pixels that are not
@@ -204,7 +154,7 @@ static void test_report_write_all_files(void **state)
     models[0] = fx.m1;
     models[1] = fx.m;
     in = fixture_input(&fx, models, 2);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "report");
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
     for (k = 0; k < 4; k++) {
         struct stat st;
@@ -212,12 +162,12 @@ static void test_report_write_all_files(void **state)
         assert_int_equal(stat(p, &st), 0);
         assert_true(st.st_size > 100);
     }
-    assert_int_equal(count_entries(dir), 4); /* no temporary file left */
+    assert_int_equal(tu_count_entries(dir), 4); /* no temporary file left */
     assert_true(png_ink(dir, "rtheta.png", 1000, 700) > 0.03);
     assert_true(png_ink(dir, "coverage.png", 860, 940) > 0.05);
     assert_true(png_ink(dir, "residuals.png", 1200, 880) > 0.3);
     snprintf(p, sizeof p, "%s/report.txt", dir);
-    txt = slurp(p);
+    txt = tu_slurp(p, NULL);
     assert_non_null(strstr(txt, "  u0 "));
     assert_non_null(strstr(txt, "  v0 "));
     assert_non_null(strstr(txt, "  f "));
@@ -244,11 +194,11 @@ static void test_report_write_overwrites_existing(void **state)
     (void)state;
     fixture_make(&fx, 4, 30.0);
     in = fixture_input(&fx, NULL, 0);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "report");
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
     in.cov = NULL;
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
-    assert_int_equal(count_entries(dir), 4);
+    assert_int_equal(tu_count_entries(dir), 4);
     assert_true(png_ink(dir, "rtheta.png", 1000, 700) > 0.03);
     remove_tree(dir);
     fixture_free(&fx);
@@ -265,10 +215,10 @@ static void test_report_write_bad_dir_fails(void **state)
     (void)state;
     fixture_make(&fx, 3, 30.0);
     in = fixture_input(&fx, NULL, 0);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "report");
     snprintf(sub, sizeof sub, "%s/new", dir);
     assert_int_equal(eigcal_report_write(sub, &in, err, sizeof err), 0);
-    assert_int_equal(count_entries(sub), 4);
+    assert_int_equal(tu_count_entries(sub), 4);
 
     snprintf(file, sizeof file, "%s/plain", dir);
     f = fopen(file, "w");
@@ -301,11 +251,11 @@ static void test_report_write_readonly_dir_fails(void **state)
     }
     fixture_make(&fx, 3, 30.0);
     in = fixture_input(&fx, NULL, 0);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "report");
     assert_int_equal(chmod(dir, 0555), 0);
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -1);
     assert_non_null(strstr(err, dir));
-    assert_int_equal(count_entries(dir), 0);
+    assert_int_equal(tu_count_entries(dir), 0);
     chmod(dir, 0755);
     remove_tree(dir);
     fixture_free(&fx);
@@ -326,10 +276,10 @@ static void test_report_write_computes_residuals(void **state)
     in.line_rms_px = NULL;
     in.rms_px = in.median_px = in.max_px = -1.0;
     in.theta_max_deg = -1.0;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "report");
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
     snprintf(p, sizeof p, "%s/report.txt", dir);
-    txt = slurp(p);
+    txt = tu_slurp(p, NULL);
     at = strstr(txt, "points:       rms ");
     assert_non_null(at);
     assert_int_equal(sscanf(at, "points:       rms %lf", &rms), 1);
@@ -350,7 +300,7 @@ static void test_report_write_invalid_input_fails(void **state)
     char dir[512], err[512] = "";
     (void)state;
     fixture_make(&fx, 3, 30.0);
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "report");
     in = fixture_input(&fx, NULL, 0);
     in.width = 0;
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -1);
@@ -363,7 +313,7 @@ static void test_report_write_invalid_input_fails(void **state)
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -1);
     assert_non_null(strstr(err, "model"));
     assert_int_equal(eigcal_report_write(dir, NULL, err, sizeof err), -1);
-    assert_int_equal(count_entries(dir), 0);
+    assert_int_equal(tu_count_entries(dir), 0);
     remove_tree(dir);
     fixture_free(&fx);
 }
@@ -417,10 +367,10 @@ static void test_report_write_real_fit(void **state)
     in.constraints = "cpo";
     in.input = "tu_lens 0, 0.3 px noise";
     for (k = 0; k < 3; k++) in.j[k] = rep.j_final[k];
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "report");
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
     snprintf(p, sizeof p, "%s/report.txt", dir);
-    txt = slurp(p);
+    txt = tu_slurp(p, NULL);
     assert_null(strstr(txt, "no lines beyond"));
     assert_non_null(strstr(txt, "  a3 "));
     assert_non_null(strstr(txt, "2 std (px)"));
@@ -466,10 +416,10 @@ static void test_report_advice_empty_sectors(void **state)
     in.lines = eigcal_lineset_view(&half);
     in.line_rms_px = NULL;
     in.npositions = 0;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "report");
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
     snprintf(p, sizeof p, "%s/report.txt", dir);
-    txt = slurp(p);
+    txt = tu_slurp(p, NULL);
     assert_non_null(strstr(txt, "azimuth sectors have no line points"));
     assert_non_null(strstr(txt, "no orthogonal pairs"));
     assert_null(strstr(txt, "positions:"));
@@ -498,10 +448,10 @@ static void test_report_write_circle_inside_frame(void **state)
     in.lines = eigcal_lineset_view(&ls);
     in.width = ls.width;
     in.height = ls.height;
-    make_tmpdir(dir, sizeof dir);
+    tu_make_tmpdir(dir, sizeof dir, "report");
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
     snprintf(p, sizeof p, "%s/report.txt", dir);
-    txt = slurp(p);
+    txt = tu_slurp(p, NULL);
     assert_null(strstr(txt, "no lines beyond"));
     assert_int_equal(sscanf(strstr(txt, "points:       rms "), "points:       rms %lf", &rms), 1);
     assert_true(rms >= 0.0 && rms < 1e-3);

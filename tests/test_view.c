@@ -18,6 +18,7 @@
 #include <cmocka.h>
 
 #include "eigcal/view.h"
+#include "rng.h"
 
 #define PI 3.14159265358979323846
 
@@ -41,11 +42,10 @@ static void lens_limited(struct eigcal_model *m)
     m->a[0] = -0.05;
 }
 
-static unsigned long rng_state = 12345;
+static uint64_t rng_state = 12345;
 static double urand(void)
 {
-    rng_state = rng_state * 6364136223846793005UL + 1442695040888963407UL;
-    return (double)((rng_state >> 11) & 0xFFFFFFFFFFFFFUL) / 4503599627370496.0;
+    return (double)((tu_lcg64(&rng_state) >> 11) & 0xFFFFFFFFFFFFFUL) / 4503599627370496.0;
 }
 
 /* Named directions rotate the view axis to the expected camera axes. */

@@ -9,6 +9,7 @@
 #include "eigcal/eig3.h"
 #include "eigcal/lm.h"
 #include "host/calib_io.h"
+#include "host/cli.h"
 #include "host/extract.h"
 #include "host/lines_io.h"
 #include "host/report.h"
@@ -46,13 +47,6 @@ static void usage(FILE *f)
             "  -h, --help             this help\n"
             "Exit status: 0 success, 1 the calibration failed (bad data, no convergence), 2 usage.\n",
             EIGCAL_MAX_DEGREE);
-}
-
-static int usage_error(const char *msg, const char *arg)
-{
-    fprintf(stderr, TOOL ": error: %s%s%s\n", msg, arg ? ": " : "", arg ? arg : "");
-    fprintf(stderr, "Try '" TOOL " --help'.\n");
-    return 2;
 }
 
 struct progress_state {
@@ -207,60 +201,63 @@ int main(int argc, char **argv)
             usage(stdout);
             return 0;
         } else if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
-            if (!v) return usage_error("missing value for", a);
+            if (!v) return eigcal_cli_usage_error(TOOL, "missing value for", a);
             output = v;
             i++;
         } else if (!strcmp(a, "--degree")) {
-            char *end;
             long k;
-            if (!v) return usage_error("missing value for", a);
+            if (!v) return eigcal_cli_usage_error(TOOL, "missing value for", a);
             i++;
             if (!strcmp(v, "auto")) { degree = -1; continue; }
-            k = strtol(v, &end, 10);
-            if (*end || end == v || k < 0 || k > EIGCAL_MAX_DEGREE) return usage_error("--degree takes auto or 0..13", v);
+            if (eigcal_cli_parse_long(v, 0, EIGCAL_MAX_DEGREE, &k))
+                return eigcal_cli_usage_error(TOOL, "--degree takes auto or 0..13", v);
             degree = (int)k;
         } else if (!strcmp(a, "--projection")) {
-            if (!v) return usage_error("missing value for", a);
+            if (!v) return eigcal_cli_usage_error(TOOL, "missing value for", a);
             projection = eigcal_projection_from_name(v);
-            if (projection < 0) return usage_error("unknown projection (stereographic, equidistant, equisolid, orthographic, perspective)", v);
+            if (projection < 0)
+                return eigcal_cli_usage_error(TOOL, "unknown projection (stereographic, "
+                                              "equidistant, equisolid, orthographic, perspective)",
+                                              v);
             i++;
         } else if (!strcmp(a, "--constraints")) {
-            if (!v) return usage_error("missing value for", a);
-            if (strcmp(v, "c") && strcmp(v, "cp") && strcmp(v, "cpo")) return usage_error("--constraints takes c, cp or cpo", v);
+            if (!v) return eigcal_cli_usage_error(TOOL, "missing value for", a);
+            if (strcmp(v, "c") && strcmp(v, "cp") && strcmp(v, "cpo"))
+                return eigcal_cli_usage_error(TOOL, "--constraints takes c, cp or cpo", v);
             cons = v;
             i++;
         } else if (!strcmp(a, "--fov")) {
-            char *end;
-            if (!v) return usage_error("missing value for", a);
-            fov = strtod(v, &end);
-            if (*end || end == v || !(fov > 10.0 && fov < 360.0)) return usage_error("--fov takes degrees in 10..360", v);
+            if (!v) return eigcal_cli_usage_error(TOOL, "missing value for", a);
+            if (eigcal_cli_parse_double(v, &fov) || !(fov > 10.0 && fov < 360.0))
+                return eigcal_cli_usage_error(TOOL, "--fov takes degrees in 10..360", v);
             i++;
         } else if (!strcmp(a, "--center")) {
             if (!v || sscanf(v, "%lf,%lf", &center[0], &center[1]) != 2 || !isfinite(center[0]) || !isfinite(center[1]))
-                return usage_error("--center takes X,Y in pixels", v);
+                return eigcal_cli_usage_error(TOOL, "--center takes X,Y in pixels", v);
             have_center = 1;
             i++;
         } else if (!strcmp(a, "--fix-center")) {
             o.fix_center = 1;
         } else if (!strcmp(a, "--max-iter")) {
-            char *end;
             long k;
-            if (!v) return usage_error("missing value for", a);
-            k = strtol(v, &end, 10);
-            if (*end || end == v || k < 1 || k > 100000) return usage_error("--max-iter takes 1..100000", v);
+            if (!v) return eigcal_cli_usage_error(TOOL, "missing value for", a);
+            if (eigcal_cli_parse_long(v, 1, 100000, &k))
+                return eigcal_cli_usage_error(TOOL, "--max-iter takes 1..100000", v);
             o.max_iter = (int)k;
             i++;
         } else if (!strcmp(a, "--paper-j1")) {
             o.use &= ~(unsigned)EIGCAL_USE_PIXEL_WEIGHTS;
         } else if (!strcmp(a, "--weighting")) {
-            if (!v) return usage_error("missing value for", a);
+            if (!v) return eigcal_cli_usage_error(TOOL, "missing value for", a);
             if (!strcmp(v, "statistical")) o.weighting = EIGCAL_WEIGHT_STATISTICAL;
             else if (!strcmp(v, "variance")) o.weighting = EIGCAL_WEIGHT_VARIANCE;
             else if (!strcmp(v, "initial")) o.weighting = EIGCAL_WEIGHT_INITIAL;
-            else return usage_error("--weighting takes statistical, variance or initial", v);
+            else
+                return eigcal_cli_usage_error(
+                    TOOL, "--weighting takes statistical, variance or initial", v);
             i++;
         } else if (!strcmp(a, "--report")) {
-            if (!v) return usage_error("missing value for", a);
+            if (!v) return eigcal_cli_usage_error(TOOL, "missing value for", a);
             report_dir = v;
             i++;
         } else if (!strcmp(a, "--no-reject")) {
@@ -268,15 +265,17 @@ int main(int argc, char **argv)
         } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
             quiet = 1;
         } else if (a[0] == '-' && a[1]) {
-            return usage_error("unknown option", a);
+            return eigcal_cli_usage_error(TOOL, "unknown option", a);
         } else if (!input) {
             input = a;
         } else {
-            return usage_error("more than one input given", a);
+            return eigcal_cli_usage_error(TOOL, "more than one input given", a);
         }
     }
-    if (!input) return usage_error("no input given (a lines file or a session folder)", NULL);
-    if (!output) return usage_error("no output given: add -o CALIB.json", NULL);
+    if (!input)
+        return eigcal_cli_usage_error(TOOL, "no input given (a lines file or a session folder)",
+                                      NULL);
+    if (!output) return eigcal_cli_usage_error(TOOL, "no output given: add -o CALIB.json", NULL);
 
     o.use = (o.use & EIGCAL_USE_PIXEL_WEIGHTS) | EIGCAL_USE_COLLINEAR | (strchr(cons, 'p') ? EIGCAL_USE_PARALLEL : 0u) |
             (strchr(cons, 'o') ? EIGCAL_USE_ORTHO : 0u);

@@ -8,6 +8,7 @@
  * arrive, so an interruption at any point leaves a valid session. See docs/capture.md.
  */
 #include "eigcal/model.h"
+#include "host/cli.h"
 #include "host/extract.h"
 #include "host/fbdisplay.h"
 #include "host/lines_io.h"
@@ -87,80 +88,11 @@ static void usage(FILE *out)
             "disk full, interrupted: the session so far stays valid); 2 usage error.\n");
 }
 
-static int usage_error(const char *fmt, const char *arg)
-{
-    fprintf(stderr, TOOL ": error: ");
-    fprintf(stderr, fmt, arg);
-    fprintf(stderr, "\nTry '" TOOL " --help'.\n");
-    return 2;
-}
-
-static int parse_num(const char *s, double *v)
-{
-    char *end;
-    if (s == NULL || *s == '\0')
-        return -1;
-    errno = 0;
-    *v = strtod(s, &end);
-    return (*end != '\0' || errno == ERANGE || !isfinite(*v)) ? -1 : 0;
-}
-
-static int parse_int(const char *s, long lo, long hi, long *v)
-{
-    char *end;
-    if (s == NULL || *s == '\0')
-        return -1;
-    errno = 0;
-    *v = strtol(s, &end, 10);
-    return (*end != '\0' || errno != 0 || *v < lo || *v > hi) ? -1 : 0;
-}
-
-static int parse_size(const char *s, int *w, int *h)
-{
-    int a, b;
-    char c;
-    if (s == NULL || sscanf(s, "%dx%d%c", &a, &b, &c) != 2 || a < 16 || b < 16 || a > 32768 ||
-        b > 32768)
-        return -1;
-    *w = a;
-    *h = b;
-    return 0;
-}
-
-static int parse_angles(const char *s, double *angles, int *n)
-{
-    char buf[1024], *tok, *save = NULL;
-    if (strlen(s) >= sizeof buf)
-        return -1;
-    strcpy(buf, s);
-    *n = 0;
-    for (tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
-        if (*n == MAX_ANGLES || parse_num(tok, &angles[*n]) != 0)
-            return -1;
-        (*n)++;
-    }
-    return *n > 0 ? 0 : -1;
-}
-
 static double now_s(void)
 {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-/* "a045" for whole degrees in [0, 1000), else the decimals with '.' as 'p', 'm' for minus
- * (the convention of host/session.h and eigcal-synth). */
-static void angle_tag(double a, char *buf, size_t len)
-{
-    if (a >= 0.0 && a < 1000.0 && a == floor(a)) {
-        snprintf(buf, len, "a%03d", (int)a);
-    } else {
-        char *p;
-        snprintf(buf, len, "a%s%g", a < 0.0 ? "m" : "", fabs(a));
-        while ((p = strchr(buf, '.')) != NULL)
-            *p = 'p';
-    }
 }
 
 /* ---- the run --------------------------------------------------------------------------- */
@@ -225,7 +157,7 @@ static void pattern_file(int kind, double angle, char *buf, size_t len)
 {
     char tag[32];
     if (kind == EIGCAL_PATTERN_STRIPES) {
-        angle_tag(angle, tag, sizeof tag);
+        eigcal_cli_angle_tag(angle, tag, sizeof tag);
         snprintf(buf, len, "patterns/%s.png", tag);
     } else {
         snprintf(buf, len, "patterns/%s.png", kind == EIGCAL_PATTERN_WHITE ? "white" : "black");
@@ -384,7 +316,7 @@ static int save_frame(struct run *r, int kind, double angle)
 {
     char name[64], tag[32], path[8192], err[8400];
     if (kind == EIGCAL_PATTERN_STRIPES) {
-        angle_tag(angle, tag, sizeof tag);
+        eigcal_cli_angle_tag(angle, tag, sizeof tag);
         snprintf(name, sizeof name, "p%03d_%s.png", r->position, tag);
     } else {
         snprintf(name, sizeof name, "p%03d_%s.png", r->position,
@@ -817,8 +749,8 @@ int main(int argc, char **argv)
             continue;
         }
         if (arg[0] != '-' || val == NULL)
-            return usage_error(arg[0] != '-' ? "unexpected argument '%s'"
-                                             : "option %s needs a value", arg);
+            return eigcal_cli_usage_errorf(TOOL, arg[0] != '-' ? "unexpected argument '%s'"
+                                                       : "option %s needs a value", arg);
         i++;
         if (strcmp(arg, "--device") == 0) {
             r.device = val;
@@ -830,71 +762,85 @@ int main(int argc, char **argv)
                 r.use_fb = 0;
                 r.display = val;
             } else {
-                return usage_error("--display wants fb:/dev/fbN or none, not '%s'", val);
+                return eigcal_cli_usage_errorf(
+                    TOOL, "--display wants fb:/dev/fbN or none, not '%s'", val);
             }
         } else if (strcmp(arg, "-o") == 0 || strcmp(arg, "--output") == 0) {
             r.outdir = val;
         } else if (strcmp(arg, "--positions") == 0) {
-            if (parse_int(val, 1, 1000, &l) != 0)
-                return usage_error("--positions wants a count 1..1000, not '%s'", val);
+            if (eigcal_cli_parse_long(val, 1, 1000, &l) != 0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "--positions wants a count 1..1000, not '%s'", val);
             npos = (int)l;
         } else if (strcmp(arg, "--interval") == 0) {
-            if (parse_num(val, &d) != 0 || d < 0.0 || d > 86400.0)
-                return usage_error("--interval wants seconds >= 0, not '%s'", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 86400.0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "--interval wants seconds >= 0, not '%s'", val);
             r.interval = d;
             r.interval_set = 1;
         } else if (strcmp(arg, "--timeout") == 0) {
-            if (parse_num(val, &d) != 0 || d <= 0.0 || d > 3600.0)
-                return usage_error("--timeout wants seconds > 0, not '%s'", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 3600.0)
+                return eigcal_cli_usage_errorf(TOOL, "--timeout wants seconds > 0, not '%s'", val);
             r.timeout = d;
         } else if (strcmp(arg, "--warmup") == 0) {
-            if (parse_num(val, &d) != 0 || d < 0.0 || d > 60.0)
-                return usage_error("--warmup wants seconds 0..60, not '%s'", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 60.0)
+                return eigcal_cli_usage_errorf(TOOL, "--warmup wants seconds 0..60, not '%s'", val);
             r.warmup = d;
         } else if (strcmp(arg, "--settle") == 0) {
-            if (parse_int(val, 1, 100, &l) != 0)
-                return usage_error("--settle wants a count 1..100, not '%s'", val);
+            if (eigcal_cli_parse_long(val, 1, 100, &l) != 0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "--settle wants a count 1..100, not '%s'", val);
             r.settle = (int)l;
         } else if (strcmp(arg, "--stable") == 0) {
-            if (parse_num(val, &d) != 0 || d <= 0.0 || d > 255.0)
-                return usage_error("--stable wants a grey level difference in (0, 255], not "
-                                   "'%s'", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 255.0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "--stable wants a grey level difference in (0, 255], not "
+                    "'%s'", val);
             r.stable = d;
         } else if (strcmp(arg, "--period") == 0) {
-            if (parse_num(val, &d) != 0 || d < 4.0)
-                return usage_error("--period wants screen pixels >= 4, not '%s'", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 4.0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "--period wants screen pixels >= 4, not '%s'", val);
             r.period = d;
         } else if (strcmp(arg, "--angles") == 0) {
-            if (parse_angles(val, r.angles, &r.nangles) != 0)
-                return usage_error("--angles wants degrees A,B,... (at most 32), not '%s'", val);
+            if (eigcal_cli_parse_list(val, r.angles, MAX_ANGLES, &r.nangles) != 0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "--angles wants degrees A,B,... (at most 32), not '%s'", val);
         } else if (strcmp(arg, "--size") == 0) {
-            if (parse_size(val, &r.req_w, &r.req_h) != 0)
-                return usage_error("--size wants WxH, not '%s'", val);
+            /* A lowercase x only, as this tool has always read WxH. */
+            if (strchr(val, 'X') != NULL
+                || eigcal_cli_parse_size(val, 16, 32768, &r.req_w, &r.req_h) != 0)
+                return eigcal_cli_usage_errorf(TOOL, "--size wants WxH, not '%s'", val);
         } else if (strcmp(arg, "--screen") == 0) {
-            if (parse_size(val, &r.screen_w, &r.screen_h) != 0)
-                return usage_error("--screen wants WxH, not '%s'", val);
+            if (strchr(val, 'X') != NULL
+                || eigcal_cli_parse_size(val, 16, 32768, &r.screen_w, &r.screen_h) != 0)
+                return eigcal_cli_usage_errorf(TOOL, "--screen wants WxH, not '%s'", val);
         } else if (strcmp(arg, "--format") == 0) {
             r.fourcc = eigcal_v4l2cap_fourcc_parse(val);
             if (r.fourcc == 0 || !eigcal_v4l2cap_supported(r.fourcc, 2, 2, NULL, NULL))
-                return usage_error("--format wants one of GREY Y16 YUYV UYVY NV12 NM12 MJPG "
-                                   "JPEG BA81 GBRG GRBG RGGB BG10 GB10 BA10 RG10, not '%s'", val);
+                return eigcal_cli_usage_errorf(
+                    TOOL, "--format wants one of GREY Y16 YUYV UYVY NV12 NM12 MJPG "
+                    "JPEG BA81 GBRG GRBG RGGB BG10 GB10 BA10 RG10, not '%s'", val);
         } else if (strcmp(arg, "--fov") == 0) {
-            if (parse_num(val, &d) != 0 || d <= 0.0 || d > 360.0)
-                return usage_error("--fov wants degrees in (0, 360], not '%s'", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 360.0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "--fov wants degrees in (0, 360], not '%s'", val);
             r.fov = d;
         } else if (strcmp(arg, "--coverage") == 0) {
             r.coverage_png = val;
         } else {
-            return usage_error("unknown option %s", arg);
+            return eigcal_cli_usage_errorf(TOOL, "unknown option %s", arg);
         }
     }
     if (r.outdir == NULL)
-        return usage_error("%s", "no session folder: give -o SESSION");
+        return eigcal_cli_usage_errorf(TOOL, "%s", "no session folder: give -o SESSION");
     if (r.display == NULL)
-        return usage_error("%s", "no screen: give --display fb:/dev/fbN or --display none");
+        return eigcal_cli_usage_errorf(
+            TOOL, "%s", "no screen: give --display fb:/dev/fbN or --display none");
     if (!r.use_fb && r.interval_set)
-        return usage_error("%s", "--interval needs --display fb:... (with --display none "
-                                 "someone shows each pattern)");
+        return eigcal_cli_usage_errorf(
+            TOOL, "%s", "--interval needs --display fb:... (with --display none "
+            "someone shows each pattern)");
 
     /* The session folder. */
     {
@@ -918,8 +864,9 @@ int main(int argc, char **argv)
                    r.outdir, r.sess.nframes, npositions, r.position, r.position + npos - 1);
         } else {
             if (stat(path, &sb) == 0)
-                return usage_error("%s already holds a session; add --resume to add positions "
-                                   "to it, or choose another folder", r.outdir);
+                return eigcal_cli_usage_errorf(
+                    TOOL, "%s already holds a session; add --resume to add positions "
+                    "to it, or choose another folder", r.outdir);
             if (mkdir(r.outdir, 0777) != 0 && errno != EEXIST) {
                 fprintf(stderr, TOOL ": error: cannot create %s: %s\n", r.outdir,
                         strerror(errno));

@@ -4,6 +4,7 @@
  * theta range and where that model stops being valid.
  */
 #include "host/calib_io.h"
+#include "host/cli.h"
 #include "host/export.h"
 
 #include <stdio.h>
@@ -36,13 +37,6 @@ static void usage(FILE *out)
             "Exit status: 0 success, 1 reading, fitting or writing failed, 2 usage error.\n");
 }
 
-static int usage_error(const char *msg, const char *arg)
-{
-    fprintf(stderr, TOOL ": error: %s%s%s\nTry '" TOOL " --help'.\n", msg, arg ? ": " : "",
-            arg ? arg : "");
-    return 2;
-}
-
 int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
@@ -60,28 +54,29 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--format") == 0) {
             if (v && strcmp(v, "opencv") == 0) format = EIGCAL_EXPORT_OPENCV;
             else if (v && strcmp(v, "ros") == 0) format = EIGCAL_EXPORT_ROS;
-            else return usage_error("--format must be opencv or ros", v);
+            else return eigcal_cli_usage_error(TOOL, "--format must be opencv or ros", v);
             i++;
         } else if (strcmp(a, "--camera-name") == 0) {
-            if (!v || !*v) return usage_error("--camera-name needs a name", NULL);
+            if (!v || !*v) return eigcal_cli_usage_error(TOOL, "--camera-name needs a name", NULL);
             camera_name = v;
             i++;
         } else if (strcmp(a, "-o") == 0) {
-            if (!v) return usage_error("-o needs a file name", NULL);
+            if (!v) return eigcal_cli_usage_error(TOOL, "-o needs a file name", NULL);
             out_path = v;
             i++;
         } else if (a[0] == '-' && a[1] != '\0') {
-            return usage_error("unknown option", a);
+            return eigcal_cli_usage_error(TOOL, "unknown option", a);
         } else {
-            if (calib_path) return usage_error("more than one calibration file", a);
+            if (calib_path)
+                return eigcal_cli_usage_error(TOOL, "more than one calibration file", a);
             calib_path = a;
         }
     }
-    if (!calib_path) return usage_error("no calibration file given", NULL);
-    if (format < 0) return usage_error("no --format given (opencv or ros)", NULL);
-    if (!out_path) return usage_error("no output given (-o OUT.yaml)", NULL);
+    if (!calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
+    if (format < 0) return eigcal_cli_usage_error(TOOL, "no --format given (opencv or ros)", NULL);
+    if (!out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o OUT.yaml)", NULL);
     if (camera_name && format != EIGCAL_EXPORT_ROS)
-        return usage_error("--camera-name is for --format ros only", NULL);
+        return eigcal_cli_usage_error(TOOL, "--camera-name is for --format ros only", NULL);
 
     if (eigcal_calib_read(calib_path, &calib, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);

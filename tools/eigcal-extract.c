@@ -2,6 +2,7 @@
  * eigcal-extract: the lines of a session folder (DESIGN.md), written as a lines file.
  * All the work is eigcal_extract_session (host/extract.h); this is arguments and messages.
  */
+#include "host/cli.h"
 #include "host/extract.h"
 #include "host/lines_io.h"
 
@@ -44,25 +45,6 @@ static void usage(FILE *out)
             "lines), 2 usage error.\n");
 }
 
-static int usage_error(const char *what, const char *arg)
-{
-    fprintf(stderr, TOOL ": error: %s%s%s\nTry '" TOOL " --help'.\n", what, arg ? ": " : "",
-            arg ? arg : "");
-    return 2;
-}
-
-static int parse_num(const char *s, double lo, double hi, double *v)
-{
-    char *end;
-    if (s == NULL || *s == '\0')
-        return -1;
-    double d = strtod(s, &end);
-    if (*end != '\0' || !isfinite(d) || d < lo || d > hi)
-        return -1;
-    *v = d;
-    return 0;
-}
-
 int main(int argc, char **argv)
 {
     struct eigcal_extract_options o;
@@ -80,61 +62,66 @@ int main(int argc, char **argv)
             quiet = 1;
         } else if (strcmp(a, "-o") == 0) {
             if (val == NULL)
-                return usage_error("-o needs a file name", NULL);
+                return eigcal_cli_usage_error(TOOL, "-o needs a file name", NULL);
             output = val;
             i++;
         } else if (strcmp(a, "--debug") == 0) {
             if (val == NULL)
-                return usage_error("--debug needs a folder", NULL);
+                return eigcal_cli_usage_error(TOOL, "--debug needs a folder", NULL);
             o.debug_dir = val;
             i++;
         } else if (strcmp(a, "--gamma") == 0) {
-            if (parse_num(val, 0.1, 10.0, &d) != 0)
-                return usage_error("--gamma needs a number in 0.1..10", val);
+            if (eigcal_cli_parse_double_range(val, 0.1, 10.0, &d) != 0)
+                return eigcal_cli_usage_error(TOOL, "--gamma needs a number in 0.1..10", val);
             o.gamma = d;
             i++;
         } else if (strcmp(a, "--sigma") == 0) {
-            if (parse_num(val, 0.0, 10.0, &d) != 0)
-                return usage_error("--sigma needs a number in 0..10 (px)", val);
+            if (eigcal_cli_parse_double_range(val, 0.0, 10.0, &d) != 0)
+                return eigcal_cli_usage_error(TOOL, "--sigma needs a number in 0..10 (px)", val);
             o.edge.sigma = d;
             i++;
         } else if (strcmp(a, "--min-length") == 0) {
-            if (parse_num(val, 3.0, 1e6, &d) != 0)
-                return usage_error("--min-length needs a length of 3 px or more", val);
+            if (eigcal_cli_parse_double_range(val, 3.0, 1e6, &d) != 0)
+                return eigcal_cli_usage_error(
+                    TOOL, "--min-length needs a length of 3 px or more", val);
             o.edge.min_length = d;
             i++;
         } else if (strcmp(a, "--spacing") == 0) {
-            if (parse_num(val, 0.25, 1000.0, &d) != 0)
-                return usage_error("--spacing needs a length in 0.25..1000 px", val);
+            if (eigcal_cli_parse_double_range(val, 0.25, 1000.0, &d) != 0)
+                return eigcal_cli_usage_error(
+                    TOOL, "--spacing needs a length in 0.25..1000 px", val);
             o.edge.spacing = d;
             i++;
         } else if (strcmp(a, "--margin") == 0) {
-            if (parse_num(val, 0.0, 1000.0, &d) != 0 || d != floor(d))
-                return usage_error("--margin needs a whole number of pixels (0..1000)", val);
+            if (eigcal_cli_parse_double_range(val, 0.0, 1000.0, &d) != 0 || d != floor(d))
+                return eigcal_cli_usage_error(
+                    TOOL, "--margin needs a whole number of pixels (0..1000)", val);
             o.mask_margin = (int)d;
             i++;
         } else if (strcmp(a, "--mask-threshold") == 0) {
-            if (parse_num(val, 0.01, 0.99, &d) != 0)
-                return usage_error("--mask-threshold needs a fraction in 0.01..0.99", val);
+            if (eigcal_cli_parse_double_range(val, 0.01, 0.99, &d) != 0)
+                return eigcal_cli_usage_error(
+                    TOOL, "--mask-threshold needs a fraction in 0.01..0.99", val);
             o.mask_threshold = d;
             i++;
         } else if (strcmp(a, "--ref-radius") == 0) {
-            if (parse_num(val, 1.0, 1000.0, &d) != 0 || d != floor(d))
-                return usage_error("--ref-radius needs a whole number of pixels (1..1000)", val);
+            if (eigcal_cli_parse_double_range(val, 1.0, 1000.0, &d) != 0 || d != floor(d))
+                return eigcal_cli_usage_error(
+                    TOOL, "--ref-radius needs a whole number of pixels (1..1000)", val);
             o.ref_radius = (int)d;
             i++;
         } else if (a[0] == '-' && a[1] != '\0') {
-            return usage_error("unknown option", a);
+            return eigcal_cli_usage_error(TOOL, "unknown option", a);
         } else if (session == NULL) {
             session = a;
         } else {
-            return usage_error("more than one session folder given", a);
+            return eigcal_cli_usage_error(TOOL, "more than one session folder given", a);
         }
     }
     if (session == NULL)
-        return usage_error("no session folder given", NULL);
+        return eigcal_cli_usage_error(TOOL, "no session folder given", NULL);
     if (output == NULL)
-        return usage_error("no output given (-o LINES)", NULL);
+        return eigcal_cli_usage_error(TOOL, "no output given (-o LINES)", NULL);
 
     struct eigcal_lineset ls;
     struct eigcal_extract_report rep;

@@ -5,6 +5,7 @@
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
 #include "host/calib_io.h"
+#include "host/cli.h"
 #include "host/lut_io.h"
 
 #include <inttypes.h>
@@ -14,7 +15,6 @@
 #include <string.h>
 
 #define TOOL "eigcal-lut"
-#define PI 3.14159265358979323846
 
 static void usage(FILE *out)
 {
@@ -56,36 +56,6 @@ static void usage(FILE *out)
             "Exit status: 0 success, 1 reading, building or writing failed, 2 usage error.\n");
 }
 
-static int usage_error(const char *msg, const char *arg)
-{
-    fprintf(stderr, TOOL ": error: %s%s%s\nTry '" TOOL " --help'.\n", msg, arg ? ": " : "",
-            arg ? arg : "");
-    return 2;
-}
-
-static int parse_double(const char *s, double *v)
-{
-    char *end;
-    if (!s || !*s) return -1;
-    *v = strtod(s, &end);
-    return (*end || !isfinite(*v)) ? -1 : 0;
-}
-
-static int parse_size(const char *s, int *w, int *h)
-{
-    char *end;
-    long a, b;
-    if (!s) return -1;
-    a = strtol(s, &end, 10);
-    if (end == s || (*end != 'x' && *end != 'X')) return -1;
-    s = end + 1;
-    b = strtol(s, &end, 10);
-    if (end == s || *end || a <= 0 || b <= 0 || a > 32767 || b > 32767) return -1;
-    *w = (int)a;
-    *h = (int)b;
-    return 0;
-}
-
 int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
@@ -119,78 +89,50 @@ int main(int argc, char **argv)
         } else if (strcmp(a, "--format") == 0) {
             format = eigcal_remap_format_from_name(v);
             if (format < 0)
-                return usage_error("--format must be float, opencv, mesh, ti-ldc or dw100", v);
+                return eigcal_cli_usage_error(
+                    TOOL, "--format must be float, opencv, mesh, ti-ldc or dw100", v);
             i++;
         } else if (strcmp(a, "--mesh-log2") == 0) {
             char *end;
             long m = v ? strtol(v, &end, 10) : -1;
             if (!v || *end || m < 0 || m > EIGCAL_MESH_MAX_LOG2)
-                return usage_error("--mesh-log2 must be an integer 0..7", v);
+                return eigcal_cli_usage_error(TOOL, "--mesh-log2 must be an integer 0..7", v);
             mesh_log2 = (int)m;
             i++;
         } else if (strcmp(a, "--mask") == 0) {
             if (v && strcmp(v, "bits") == 0) mask_kind = 0;
             else if (v && strcmp(v, "spans") == 0) mask_kind = 1;
             else if (v && strcmp(v, "none") == 0) mask_kind = 2;
-            else return usage_error("--mask must be bits, spans or none", v);
+            else return eigcal_cli_usage_error(TOOL, "--mask must be bits, spans or none", v);
             i++;
         } else if (strcmp(a, "--binary") == 0) {
             binary = 1;
         } else if (strcmp(a, "--name") == 0) {
             if (!v || !eigcal_lut_is_identifier(v))
-                return usage_error("--name must be a C identifier", v);
+                return eigcal_cli_usage_error(TOOL, "--name must be a C identifier", v);
             prefix = v;
             i++;
-        } else if (strcmp(a, "--view") == 0) {
-            if (!v) return usage_error("--view needs a list", NULL);
-            req.names = v;
-            i++;
-        } else if (strcmp(a, "--yaw") == 0 || strcmp(a, "--pitch") == 0
-                   || strcmp(a, "--roll") == 0) {
-            double d;
-            if (parse_double(v, &d)) return usage_error("bad angle for", a);
-            if (a[2] == 'y') req.yaw = d;
-            else if (a[2] == 'p') req.pitch = d;
-            else req.roll = d;
-            req.has_rotation = 1;
-            i++;
-        } else if (strcmp(a, "--projection") == 0) {
-            req.kind = eigcal_view_kind_from_name(v);
-            if (req.kind < 0)
-                return usage_error("--projection must be perspective, cylindrical or equirect",
-                                   v);
-            i++;
-        } else if (strcmp(a, "--size") == 0) {
-            if (parse_size(v, &req.width, &req.height))
-                return usage_error("--size must be WxH, e.g. 640x480", v);
-            i++;
-        } else if (strcmp(a, "--fov") == 0) {
-            if (parse_double(v, &req.fov_deg) || !(req.fov_deg > 0.0))
-                return usage_error("--fov must be a positive number of degrees", v);
-            i++;
-        } else if (strcmp(a, "--focal") == 0) {
-            if (parse_double(v, &req.focal) || !(req.focal > 0.0))
-                return usage_error("--focal must be a positive number of pixels", v);
+        } else if ((rc = eigcal_cli_view_option(TOOL, a, v, &req)) != 0) {
+            if (rc == 2) return 2;
             i++;
         } else if (strcmp(a, "--covered-only") == 0) {
             covered_only = 1;
         } else if (strcmp(a, "-o") == 0) {
-            if (!v) return usage_error("-o needs a file name", NULL);
+            if (!v) return eigcal_cli_usage_error(TOOL, "-o needs a file name", NULL);
             out_path = v;
             i++;
         } else if (a[0] == '-' && a[1] != '\0') {
-            return usage_error("unknown option", a);
+            return eigcal_cli_usage_error(TOOL, "unknown option", a);
         } else {
-            if (calib_path) return usage_error("more than one calibration file", a);
+            if (calib_path)
+                return eigcal_cli_usage_error(TOOL, "more than one calibration file", a);
             calib_path = a;
         }
     }
-    if (!calib_path) return usage_error("no calibration file given", NULL);
-    if (!out_path) return usage_error("no output given (-o lut.h)", NULL);
-    if (req.fov_deg > 0.0 && req.focal > 0.0)
-        return usage_error("give --fov or --focal, not both", NULL);
-    if (req.has_rotation && req.names)
-        return usage_error("give --view or --yaw/--pitch/--roll, not both", NULL);
+    if (!calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
+    if (!out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o lut.h)", NULL);
+    if (eigcal_cli_view_check(TOOL, &req) != 0)
+        return 2;
 
     command[0] = '\0';
     for (i = 0; i < argc && used + 2 < sizeof command; i++) {
@@ -209,17 +151,11 @@ int main(int argc, char **argv)
         fprintf(stderr, TOOL ": error: %s: cannot hash: %s\n", calib_path, strerror(-rc));
         return 1;
     }
-    if (covered_only) {
-        if (!calib.has_coverage || !isfinite(calib.coverage.theta_max_deg)) {
-            fprintf(stderr, TOOL ": error: %s records no coverage (theta_max_deg); drop "
-                            "--covered-only or recalibrate with eigcal-calibrate\n", calib_path);
-            return 1;
-        }
-        covered = calib.coverage.theta_max_deg * PI / 180.0;
-    }
+    if (covered_only && eigcal_cli_covered_theta(TOOL, &calib, calib_path, &covered) != 0)
+        return 1;
     nviews = eigcal_view_request_build(&req, calib.width, calib.height, views,
                                        EIGCAL_LUT_MAX_VIEWS, err, sizeof err);
-    if (nviews < 0) return usage_error(err, NULL);
+    if (nviews < 0) return eigcal_cli_usage_error(TOOL, err, NULL);
     rc = eigcal_view_bounds_init(&bounds, &calib.model, calib.width, calib.height, covered);
     if (rc) {
         fprintf(stderr, TOOL ": error: %s: the lens model has no valid range (%s)\n",

@@ -5,6 +5,7 @@
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
 #include "host/calib_io.h"
+#include "host/cli.h"
 #include "host/lut_io.h"
 #include "host/png_io.h"
 
@@ -14,7 +15,6 @@
 #include <string.h>
 
 #define TOOL "eigcal-rectify"
-#define PI 3.14159265358979323846
 
 static void usage(FILE *out)
 {
@@ -47,36 +47,6 @@ static void usage(FILE *out)
             "Exit status: 0 success, 1 reading, rectifying or writing failed, 2 usage error.\n");
 }
 
-static int usage_error(const char *msg, const char *arg)
-{
-    fprintf(stderr, TOOL ": error: %s%s%s\nTry '" TOOL " --help'.\n", msg, arg ? ": " : "",
-            arg ? arg : "");
-    return 2;
-}
-
-static int parse_double(const char *s, double *v)
-{
-    char *end;
-    if (!s || !*s) return -1;
-    *v = strtod(s, &end);
-    return (*end || !isfinite(*v)) ? -1 : 0;
-}
-
-static int parse_size(const char *s, int *w, int *h)
-{
-    char *end;
-    long a, b;
-    if (!s) return -1;
-    a = strtol(s, &end, 10);
-    if (end == s || (*end != 'x' && *end != 'X')) return -1;
-    s = end + 1;
-    b = strtol(s, &end, 10);
-    if (end == s || *end || a <= 0 || b <= 0 || a > 32767 || b > 32767) return -1;
-    *w = (int)a;
-    *h = (int)b;
-    return 0;
-}
-
 /* OUT with _NAME before its .png extension (or at the end). */
 static void suffixed(const char *out, const char *name, char *buf, size_t len)
 {
@@ -107,70 +77,35 @@ int main(int argc, char **argv)
         if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
             usage(stdout);
             return 0;
-        } else if (strcmp(a, "--view") == 0) {
-            if (!v) return usage_error("--view needs a list", NULL);
-            req.names = v;
-            i++;
-        } else if (strcmp(a, "--yaw") == 0 || strcmp(a, "--pitch") == 0
-                   || strcmp(a, "--roll") == 0) {
-            double d;
-            if (parse_double(v, &d)) return usage_error("bad angle for", a);
-            if (a[2] == 'y') req.yaw = d;
-            else if (a[2] == 'p') req.pitch = d;
-            else req.roll = d;
-            req.has_rotation = 1;
-            i++;
-        } else if (strcmp(a, "--projection") == 0) {
-            req.kind = eigcal_view_kind_from_name(v);
-            if (req.kind < 0)
-                return usage_error("--projection must be perspective, cylindrical or equirect",
-                                   v);
-            i++;
-        } else if (strcmp(a, "--size") == 0) {
-            if (parse_size(v, &req.width, &req.height))
-                return usage_error("--size must be WxH, e.g. 640x480", v);
-            i++;
-        } else if (strcmp(a, "--fov") == 0) {
-            if (parse_double(v, &req.fov_deg) || !(req.fov_deg > 0.0))
-                return usage_error("--fov must be a positive number of degrees", v);
-            i++;
-        } else if (strcmp(a, "--focal") == 0) {
-            if (parse_double(v, &req.focal) || !(req.focal > 0.0))
-                return usage_error("--focal must be a positive number of pixels", v);
+        } else if ((rc = eigcal_cli_view_option(TOOL, a, v, &req)) != 0) {
+            if (rc == 2) return 2;
             i++;
         } else if (strcmp(a, "--fill") == 0) {
-            if (parse_double(v, &fill) || fill < 0.0 || fill > 255.0 || fill != floor(fill))
-                return usage_error("--fill must be an integer 0..255", v);
+            if (eigcal_cli_parse_double(v, &fill) || fill < 0.0 || fill > 255.0
+                || fill != floor(fill))
+                return eigcal_cli_usage_error(TOOL, "--fill must be an integer 0..255", v);
             i++;
         } else if (strcmp(a, "--covered-only") == 0) {
             covered_only = 1;
         } else if (strcmp(a, "--grey") == 0 || strcmp(a, "--gray") == 0) {
             grey = 1;
         } else if (a[0] == '-' && a[1] != '\0') {
-            return usage_error("unknown option", a);
+            return eigcal_cli_usage_error(TOOL, "unknown option", a);
         } else {
-            if (npos == 3) return usage_error("too many arguments", a);
+            if (npos == 3) return eigcal_cli_usage_error(TOOL, "too many arguments", a);
             pos[npos++] = a;
         }
     }
-    if (npos != 3) return usage_error("expected CALIB.json IN.png OUT.png", NULL);
-    if (req.fov_deg > 0.0 && req.focal > 0.0)
-        return usage_error("give --fov or --focal, not both", NULL);
-    if (req.has_rotation && req.names)
-        return usage_error("give --view or --yaw/--pitch/--roll, not both", NULL);
+    if (npos != 3) return eigcal_cli_usage_error(TOOL, "expected CALIB.json IN.png OUT.png", NULL);
+    if (eigcal_cli_view_check(TOOL, &req) != 0)
+        return 2;
 
     if (eigcal_calib_read(pos[0], &calib, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         return 1;
     }
-    if (covered_only) {
-        if (!calib.has_coverage || !isfinite(calib.coverage.theta_max_deg)) {
-            fprintf(stderr, TOOL ": error: %s records no coverage (theta_max_deg); drop "
-                            "--covered-only or recalibrate with eigcal-calibrate\n", pos[0]);
-            return 1;
-        }
-        covered = calib.coverage.theta_max_deg * PI / 180.0;
-    }
+    if (covered_only && eigcal_cli_covered_theta(TOOL, &calib, pos[0], &covered) != 0)
+        return 1;
     if (eigcal_png_read8(pos[1], grey ? 1 : 0, &in, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         return 1;
@@ -186,7 +121,7 @@ int main(int argc, char **argv)
                                        err, sizeof err);
     if (nviews < 0) {
         eigcal_img8_free(&in);
-        return usage_error(err, NULL);
+        return eigcal_cli_usage_error(TOOL, err, NULL);
     }
     rc = eigcal_view_bounds_init(&bounds, &calib.model, in.width, in.height, covered);
     if (rc) {

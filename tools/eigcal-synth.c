@@ -5,6 +5,7 @@
  */
 #include "eigcal/model.h"
 #include "host/calib_io.h"
+#include "host/cli.h"
 #include "host/png_io.h"
 #include "host/render.h"
 #include "host/session.h"
@@ -63,66 +64,6 @@ static void usage(FILE *out)
             "  -h, --help             this help\n"
             "\n"
             "Exit status: 0 success, 1 rendering or writing failed, 2 usage error.\n");
-}
-
-static int usage_error(const char *fmt, const char *arg)
-{
-    fprintf(stderr, TOOL ": error: ");
-    fprintf(stderr, fmt, arg);
-    fprintf(stderr, "\nTry '" TOOL " --help'.\n");
-    return 2;
-}
-
-static int parse_num(const char *s, double *v)
-{
-    char *end;
-
-    if (s == NULL || *s == '\0')
-        return -1;
-    errno = 0;
-    *v = strtod(s, &end);
-    return (*end != '\0' || errno == ERANGE || !isfinite(*v)) ? -1 : 0;
-}
-
-static int parse_int(const char *s, long lo, long hi, long *v)
-{
-    char *end;
-
-    if (s == NULL || *s == '\0')
-        return -1;
-    errno = 0;
-    *v = strtol(s, &end, 10);
-    return (*end != '\0' || errno != 0 || *v < lo || *v > hi) ? -1 : 0;
-}
-
-static int parse_angles(const char *s, double *angles, int *n)
-{
-    char buf[1024], *tok, *save = NULL;
-
-    if (strlen(s) >= sizeof buf)
-        return -1;
-    strcpy(buf, s);
-    *n = 0;
-    for (tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
-        if (*n == MAX_ANGLES || parse_num(tok, &angles[*n]) != 0)
-            return -1;
-        (*n)++;
-    }
-    return *n > 0 ? 0 : -1;
-}
-
-/* The file name part of angle a: "a045" for whole degrees in [0, 360), otherwise with the
- * decimals, '.' written 'p' and a leading 'm' for negative values ("a022p5", "am010"). */
-static void angle_tag(double a, char *buf, size_t len)
-{
-    if (a >= 0.0 && a < 1000.0 && a == floor(a)) {
-        snprintf(buf, len, "a%03d", (int)a);
-    } else {
-        char *p;
-        snprintf(buf, len, "a%s%g", a < 0.0 ? "m" : "", fabs(a));
-        while ((p = strchr(buf, '.')) != NULL)
-            *p = 'p';
-    }
 }
 
 /* 1 when dir exists and holds anything, 0 when missing or empty, -1 if unreadable. */
@@ -259,10 +200,11 @@ int main(int argc, char **argv)
             continue;
         }
         if (arg[0] != '-')
-            return usage_error("unexpected argument '%s' (the output folder goes after -o)",
-                               arg);
+            return eigcal_cli_usage_errorf(
+                TOOL, "unexpected argument '%s' (the output folder goes after -o)",
+                arg);
         if (val == NULL)
-            return usage_error("option %s needs a value", arg);
+            return eigcal_cli_usage_errorf(TOOL, "option %s needs a value", arg);
         i++;
         if (strcmp(arg, "-o") == 0) {
             out = val;
@@ -270,94 +212,103 @@ int main(int argc, char **argv)
             lens_path = val;
         } else if (strcmp(arg, "--projection") == 0) {
             if (eigcal_projection_from_name(val) < 0)
-                return usage_error("unknown projection '%s' (stereographic, equidistant, "
-                                   "equisolid, orthographic, perspective)", val);
+                return eigcal_cli_usage_errorf(
+                    TOOL, "unknown projection '%s' (stereographic, equidistant, "
+                    "equisolid, orthographic, perspective)", val);
             proj_name = val;
         } else if (strcmp(arg, "--fov") == 0) {
-            if (parse_num(val, &fov) != 0 || !(fov > 0.0) || fov > 360.0)
-                return usage_error("bad --fov '%s': degrees in (0, 360]", val);
+            if (eigcal_cli_parse_double_strict(val, &fov) != 0 || !(fov > 0.0) || fov > 360.0)
+                return eigcal_cli_usage_errorf(TOOL, "bad --fov '%s': degrees in (0, 360]", val);
             have_fov = 1;
         } else if (strcmp(arg, "--size") == 0) {
             char *x;
             long w, h;
             char buf[64];
             if (strlen(val) >= sizeof buf)
-                return usage_error("bad --size '%s': expected WxH", val);
+                return eigcal_cli_usage_errorf(TOOL, "bad --size '%s': expected WxH", val);
             strcpy(buf, val);
             x = strchr(buf, 'x');
             if (x == NULL)
-                return usage_error("bad --size '%s': expected WxH", val);
+                return eigcal_cli_usage_errorf(TOOL, "bad --size '%s': expected WxH", val);
             *x = '\0';
-            if (parse_int(buf, 16, 8192, &w) != 0 || parse_int(x + 1, 16, 8192, &h) != 0)
-                return usage_error("bad --size '%s': expected WxH, 16..8192 each", val);
+            if (eigcal_cli_parse_long(buf, 16, 8192, &w) != 0
+                || eigcal_cli_parse_long(x + 1, 16, 8192, &h) != 0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "bad --size '%s': expected WxH, 16..8192 each", val);
             width = (int)w;
             height = (int)h;
             have_size = 1;
         } else if (strcmp(arg, "--positions") == 0) {
-            if (parse_int(val, 1, MAX_POSITIONS, &l) != 0)
-                return usage_error("bad --positions '%s': an integer 1..1000", val);
+            if (eigcal_cli_parse_long(val, 1, MAX_POSITIONS, &l) != 0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "bad --positions '%s': an integer 1..1000", val);
             npos = (int)l;
         } else if (strcmp(arg, "--angles") == 0) {
-            if (parse_angles(val, angles, &nangles) != 0)
-                return usage_error("bad --angles '%s': comma-separated degrees (at most 32)",
-                                   val);
+            if (eigcal_cli_parse_list(val, angles, MAX_ANGLES, &nangles) != 0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "bad --angles '%s': comma-separated degrees (at most 32)",
+                    val);
         } else if (strcmp(arg, "--period") == 0) {
-            if (parse_num(val, &period_px) != 0 || !(period_px >= 2.0))
-                return usage_error("bad --period '%s': pixels, at least 2", val);
+            if (eigcal_cli_parse_double_strict(val, &period_px) != 0 || !(period_px >= 2.0))
+                return eigcal_cli_usage_errorf(TOOL, "bad --period '%s': pixels, at least 2", val);
         } else if (strcmp(arg, "--screen-fov") == 0) {
-            if (parse_num(val, &screen_fov) != 0 || !(screen_fov > 1.0) || !(screen_fov < 150.0))
-                return usage_error("bad --screen-fov '%s': degrees in (1, 150)", val);
+            if (eigcal_cli_parse_double_strict(val, &screen_fov) != 0 || !(screen_fov > 1.0)
+                || !(screen_fov < 150.0))
+                return eigcal_cli_usage_errorf(
+                    TOOL, "bad --screen-fov '%s': degrees in (1, 150)", val);
         } else if (strcmp(arg, "--noise") == 0) {
-            if (parse_num(val, &d) != 0 || d < 0.0 || d > 255.0)
-                return usage_error("bad --noise '%s': grey levels 0..255", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 255.0)
+                return eigcal_cli_usage_errorf(TOOL, "bad --noise '%s': grey levels 0..255", val);
             o.noise_sigma = d;
         } else if (strcmp(arg, "--blur") == 0) {
-            if (parse_num(val, &d) != 0 || d < 0.0 || d > 50.0)
-                return usage_error("bad --blur '%s': sigma in px, 0..50", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 50.0)
+                return eigcal_cli_usage_errorf(TOOL, "bad --blur '%s': sigma in px, 0..50", val);
             o.blur_sigma = d;
         } else if (strcmp(arg, "--gamma") == 0) {
-            if (parse_num(val, &d) != 0 || !(d >= 0.1) || d > 10.0)
-                return usage_error("bad --gamma '%s': 0.1..10", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || !(d >= 0.1) || d > 10.0)
+                return eigcal_cli_usage_errorf(TOOL, "bad --gamma '%s': 0.1..10", val);
             o.gamma = d;
         } else if (strcmp(arg, "--vignetting") == 0) {
-            if (parse_num(val, &d) != 0 || d < 0.0 || d > 1.0)
-                return usage_error("bad --vignetting '%s': 0..1", val);
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 1.0)
+                return eigcal_cli_usage_errorf(TOOL, "bad --vignetting '%s': 0..1", val);
             o.vignetting = d;
         } else if (strcmp(arg, "--supersample") == 0) {
-            if (parse_int(val, 1, 32, &l) != 0)
-                return usage_error("bad --supersample '%s': an integer 1..32", val);
+            if (eigcal_cli_parse_long(val, 1, 32, &l) != 0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "bad --supersample '%s': an integer 1..32", val);
             o.supersample = (int)l;
         } else if (strcmp(arg, "--seed") == 0) {
-            if (parse_int(val, 0, 2147483647L, &l) != 0)
-                return usage_error("bad --seed '%s': an integer 0..2147483647", val);
+            if (eigcal_cli_parse_long(val, 0, 2147483647L, &l) != 0)
+                return eigcal_cli_usage_errorf(
+                    TOOL, "bad --seed '%s': an integer 0..2147483647", val);
             o.seed = (unsigned long)l;
         } else if (strcmp(arg, "--bits") == 0) {
-            if (parse_int(val, 8, 16, &l) != 0 || (l != 8 && l != 16))
-                return usage_error("bad --bits '%s': 8 or 16", val);
+            if (eigcal_cli_parse_long(val, 8, 16, &l) != 0 || (l != 8 && l != 16))
+                return eigcal_cli_usage_errorf(TOOL, "bad --bits '%s': 8 or 16", val);
             o.bits = (int)l;
         } else {
-            return usage_error("unknown option '%s'", arg);
+            return eigcal_cli_usage_errorf(TOOL, "unknown option '%s'", arg);
         }
     }
     if (out == NULL)
-        return usage_error("%s", "no output folder: give -o SESSION");
+        return eigcal_cli_usage_errorf(TOOL, "%s", "no output folder: give -o SESSION");
     if (strlen(out) >= sizeof outbuf)
-        return usage_error("%s", "output folder name too long");
+        return eigcal_cli_usage_errorf(TOOL, "%s", "output folder name too long");
     strcpy(outbuf, out);
     for (i = (int)strlen(outbuf); i > 1 && outbuf[i - 1] == '/'; i--)
         outbuf[i - 1] = '\0'; /* "dir/" renders into "dir.tmpXXXXXX", not "dir/.tmp..." */
     out = outbuf;
     if (lens_path != NULL && proj_name != NULL)
-        return usage_error("%s", "give either --lens or --projection, not both");
+        return eigcal_cli_usage_errorf(TOOL, "%s", "give either --lens or --projection, not both");
     if (have_fov && proj_name == NULL)
-        return usage_error("%s", "--fov goes with --projection");
+        return eigcal_cli_usage_errorf(TOOL, "%s", "--fov goes with --projection");
     for (a = 0; a < nangles; a++)
         for (i = 0; i < a; i++) {
             char t1[32], t2[32];
-            angle_tag(angles[a], t1, sizeof t1);
-            angle_tag(angles[i], t2, sizeof t2);
+            eigcal_cli_angle_tag(angles[a], t1, sizeof t1);
+            eigcal_cli_angle_tag(angles[i], t2, sizeof t2);
             if (strcmp(t1, t2) == 0)
-                return usage_error("angle %s is given twice in --angles", t1 + 1);
+                return eigcal_cli_usage_errorf(TOOL, "angle %s is given twice in --angles", t1 + 1);
         }
 
     if (lens_path != NULL) {
@@ -374,7 +325,7 @@ int main(int argc, char **argv)
         int proj = eigcal_projection_from_name(proj_name);
         double lim = eigcal_projection_theta_limit(proj) * 360.0 / PI;
         if (fov > lim || (proj == EIGCAL_PROJ_PERSPECTIVE && fov >= lim))
-            return usage_error("--fov too wide for projection %s", proj_name);
+            return eigcal_cli_usage_errorf(TOOL, "--fov too wide for projection %s", proj_name);
         o.max_theta_deg = 0.5 * fov;
         if (projection_lens(proj, fov, width, height, &lens) != EIGCAL_OK) {
             fprintf(stderr, TOOL ": error: cannot make a %s lens of %g degrees\n", proj_name,
@@ -443,7 +394,7 @@ int main(int argc, char **argv)
             double angle = pattern == EIGCAL_PATTERN_STRIPES ? angles[i - (white_black ? 2 : 0)]
                                                              : 0.0;
             if (pattern == EIGCAL_PATTERN_STRIPES) {
-                angle_tag(angle, tag, sizeof tag);
+                eigcal_cli_angle_tag(angle, tag, sizeof tag);
                 snprintf(name, sizeof name, "p%03d_%s.png", p, tag);
             } else {
                 snprintf(name, sizeof name, "p%03d_%s.png", p,

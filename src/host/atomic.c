@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <stdarg.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -134,24 +135,35 @@ void eigcal_atomic_abort(FILE *f, const char *tmp_path)
     errno = e;
 }
 
+void eigcal_set_err(char *err, size_t errlen, const char *fmt, ...)
+{
+    va_list ap;
+
+    if (err == NULL || errlen == 0)
+        return;
+    va_start(ap, fmt);
+    vsnprintf(err, errlen, fmt, ap);
+    va_end(ap);
+}
+
 int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, char *err, size_t errlen)
 {
     char tmp[4096];
     FILE *f = eigcal_atomic_open(path, tmp, sizeof tmp);
     int rc;
     if (f == NULL) {
-        if (err && errlen) snprintf(err, errlen, "cannot create %s: %s", path, strerror(errno));
+        eigcal_set_err(err, errlen, "cannot create %s: %s", path, strerror(errno));
         return -1;
     }
     if (len > 0 && fwrite(data, 1, len, f) != len) {
         int e = errno;
         eigcal_atomic_abort(f, tmp);
-        if (err && errlen) snprintf(err, errlen, "cannot write %s: %s", path, strerror(e));
+        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(e));
         return -1;
     }
     rc = eigcal_atomic_commit(f, tmp, path);
     if (rc != 0) {
-        if (err && errlen) snprintf(err, errlen, "cannot write %s: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
         return -1;
     }
     return 0;

@@ -41,6 +41,14 @@ void eigcal_atomic_abort(FILE *f, const char *tmp_path);
  * leaves no file and no temporary behind. */
 int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, char *err, size_t errlen);
 
+/* printf into the caller's message buffer err (errlen bytes, cut to fit): the err/errlen
+ * convention of the host functions. Does nothing when err is NULL or errlen is 0. */
+void eigcal_set_err(char *err, size_t errlen, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
 /* The whole file at path in a malloc'ed buffer (*out, *outlen; free with free()). Returns 0
  * or -errno (-ENOMEM when it does not fit in memory). */
 int eigcal_file_read_all(const char *path, char **out, size_t *outlen);

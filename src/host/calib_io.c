@@ -13,17 +13,6 @@
 
 #include "host/atomic.h"
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-
-    if (err == NULL || errlen == 0)
-        return;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
-
 /* Copy s (at most smax bytes of it: a struct field need not hold a NUL) into dst (size n),
  * cutting it at a UTF-8 character boundary if it is too long. */
 static void copy_cut(char *dst, size_t n, const char *s, size_t smax)
@@ -92,7 +81,7 @@ static int rerr(struct rd *r, const char *fmt, ...)
     va_start(ap, fmt);
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
-    set_err(r->err, r->errlen, "%s: %s", r->name, msg);
+    eigcal_set_err(r->err, r->errlen, "%s: %s", r->name, msg);
     return -1;
 }
 
@@ -473,8 +462,8 @@ int eigcal_calib_parse(const char *text, size_t len, const char *name, struct ei
         return rerr(&r, "no text");
     root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
     if (root == NULL) {
-        set_err(err, errlen, "%s:%d:%d: not valid JSON: %s", r.name, jerr.line, jerr.column,
-                jerr.text);
+        eigcal_set_err(err, errlen, "%s:%d:%d: not valid JSON: %s", r.name, jerr.line, jerr.column,
+                       jerr.text);
         return -1;
     }
     rc = read_root(&r, root, c);
@@ -493,7 +482,7 @@ int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_
     eigcal_calib_init(c);
     rc = eigcal_file_read_all(path, &text, &len);
     if (rc != 0) {
-        set_err(err, errlen, "cannot read %s: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "cannot read %s: %s", path, strerror(-rc));
         return -1;
     }
     rc = eigcal_calib_parse(text, len, path, c, err, errlen);
@@ -685,39 +674,40 @@ int eigcal_calib_format(const struct eigcal_calib *c, char **text, char *err, si
 
     *text = NULL;
     if (c->width <= 0 || c->height <= 0) {
-        set_err(err, errlen, "image size %d x %d: width and height must be positive", c->width,
-                c->height);
+        eigcal_set_err(err, errlen, "image size %d x %d: width and height must be positive",
+                       c->width, c->height);
         return -1;
     }
     rc = eigcal_model_check(&c->model);
     if (rc != EIGCAL_OK) {
-        set_err(err, errlen, "the model is not valid (%s): nothing written", eigcal_strerror(rc));
+        eigcal_set_err(err, errlen, "the model is not valid (%s): nothing written",
+                       eigcal_strerror(rc));
         return -1;
     }
     if (c->n_r_theta < 0 || c->n_r_theta > EIGCAL_CALIB_MAX_RTHETA || c->nwarnings < 0 ||
         c->nwarnings > EIGCAL_CALIB_MAX_WARNINGS) {
-        set_err(err, errlen, "r_theta rows (%d) or warnings (%d) out of range", c->n_r_theta,
-                c->nwarnings);
+        eigcal_set_err(err, errlen, "r_theta rows (%d) or warnings (%d) out of range", c->n_r_theta,
+                       c->nwarnings);
         return -1;
     }
     w.ok = 1;
     root = build(c, &w);
     if (root == NULL || !w.ok) {
         json_decref(root);
-        set_err(err, errlen, "out of memory building the calibration JSON");
+        eigcal_set_err(err, errlen, "out of memory building the calibration JSON");
         return -1;
     }
     s = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(17) | JSON_PRESERVE_ORDER);
     json_decref(root);
     if (s == NULL) {
-        set_err(err, errlen, "out of memory formatting the calibration JSON");
+        eigcal_set_err(err, errlen, "out of memory formatting the calibration JSON");
         return -1;
     }
     n = strlen(s);
     q = realloc(s, n + 2);
     if (q == NULL) {
         free(s);
-        set_err(err, errlen, "out of memory formatting the calibration JSON");
+        eigcal_set_err(err, errlen, "out of memory formatting the calibration JSON");
         return -1;
     }
     q[n] = '\n';

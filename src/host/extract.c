@@ -20,6 +20,7 @@
  * light, through the estimated centre).
  */
 #include "host/extract.h"
+#include "host/atomic.h"
 
 #include <errno.h>
 #include <limits.h>
@@ -64,19 +65,6 @@ void eigcal_extract_refs_free(struct eigcal_extract_refs *refs)
     free(refs->mask);
     refs->white = refs->black = NULL;
     refs->mask = NULL;
-}
-
-#if defined(__GNUC__)
-__attribute__((format(printf, 3, 4)))
-#endif
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    if (err == NULL || errlen == 0)
-        return;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
 }
 
 static int idx16(float v)
@@ -369,23 +357,27 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
     memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
     if (o == NULL || nstripes < 0 || (nstripes > 0 && stripes == NULL) ||
         ((white == NULL) != (black == NULL)) || (white == NULL && nstripes < 1)) {
-        set_err(err, errlen, "extract: bad arguments (no references and no stripes)");
+        eigcal_set_err(err, errlen, "extract: bad arguments (no references and no stripes)");
         return -1;
     }
     const struct eigcal_grayf *first = white != NULL ? white : stripes[0];
     int w = first->width, h = first->height;
     if (w < 16 || h < 16 || first->data == NULL) {
-        set_err(err, errlen, "extract: a frame of %dx%d is too small (16x16 at least)", w, h);
+        eigcal_set_err(err, errlen, "extract: a frame of %dx%d is too small (16x16 at least)", w,
+                       h);
         return -1;
     }
     if (black != NULL && (black->width != w || black->height != h)) {
-        set_err(err, errlen, "the black frame (%dx%d) and the white one (%dx%d) differ in size",
-                black->width, black->height, w, h);
+        eigcal_set_err(err, errlen,
+                       "the black frame (%dx%d) and the white one (%dx%d) differ in size",
+                       black->width, black->height, w, h);
         return -1;
     }
     for (int f = 0; f < nstripes; f++)
         if (stripes[f] == NULL || stripes[f]->width != w || stripes[f]->height != h) {
-            set_err(err, errlen, "stripe frame %d of the position differs in size from the first frame", f);
+            eigcal_set_err(err, errlen,
+                           "stripe frame %d of the position differs in size from the first frame",
+                           f);
             return -1;
         }
     size_t n = (size_t)w * (size_t)h;
@@ -508,7 +500,7 @@ nomem:
         free(be);
     }
     eigcal_extract_refs_free(refs);
-    set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
+    eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
     return -1;
 }
 
@@ -518,8 +510,8 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
 {
     if (refs == NULL || refs->mask == NULL || stripe == NULL || stripe->data == NULL ||
         stripe->width != refs->width || stripe->height != refs->height) {
-        set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
-                stripe ? stripe->width : 0, stripe ? stripe->height : 0);
+        eigcal_set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
+                       stripe ? stripe->width : 0, stripe ? stripe->height : 0);
         return -1;
     }
     int w = refs->width, h = refs->height;
@@ -535,7 +527,7 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
     if (N == NULL || cmask == NULL) {
         free(N);
         free(cmask);
-        set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
+        eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
         return -1;
     }
     for (int y = 0; y < bb.h; y++) {
@@ -558,7 +550,7 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
     free(N);
     free(cmask);
     if (rc != 0) {
-        set_err(err, errlen, "edge tracing failed: %s", strerror(-rc));
+        eigcal_set_err(err, errlen, "edge tracing failed: %s", strerror(-rc));
         return -1;
     }
     /* Back to frame coordinates. */
@@ -580,7 +572,7 @@ static int debug_edges(const char *path, const struct eigcal_grayf *frame, const
     cairo_surface_t *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h);
     if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
         cairo_surface_destroy(s);
-        set_err(err, errlen, "%s: cannot make the debug image (%dx%d)", path, w, h);
+        eigcal_set_err(err, errlen, "%s: cannot make the debug image (%dx%d)", path, w, h);
         return -1;
     }
     cairo_surface_flush(s);
@@ -638,7 +630,7 @@ static int debug_edges(const char *path, const struct eigcal_grayf *frame, const
         rc = eigcal_png_write8(path, &im, err, errlen);
         eigcal_img8_free(&im);
     } else {
-        set_err(err, errlen, "%s: out of memory for the debug image", path);
+        eigcal_set_err(err, errlen, "%s: out of memory for the debug image", path);
     }
     cairo_surface_destroy(s);
     return rc;
@@ -649,7 +641,7 @@ static int debug_mask(const char *path, const unsigned char *mask, int w, int h,
 {
     struct eigcal_img8 im;
     if (eigcal_img8_alloc(&im, w, h, 1) != 0) {
-        set_err(err, errlen, "%s: out of memory for the debug image", path);
+        eigcal_set_err(err, errlen, "%s: out of memory for the debug image", path);
         return -1;
     }
     for (int y = 0; y < h; y++)
@@ -749,7 +741,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
     if (pos == NULL || fidx == NULL || gidx == NULL || imgs == NULL || sp == NULL ||
         rep->per_position == NULL || refs == NULL) {
-        set_err(err, errlen, "%s: out of memory", dir);
+        eigcal_set_err(err, errlen, "%s: out of memory", dir);
         goto done;
     }
     eigcal_session_positions(&s, pos, npos);
@@ -876,7 +868,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             if (usable >= 2) {
                 g = eigcal_lineset_add_group(out, gid, attrs);
                 if (g < 0) {
-                    set_err(err, errlen, "%s: cannot add a group: %s", dir, strerror(-g));
+                    eigcal_set_err(err, errlen, "%s: cannot add a group: %s", dir, strerror(-g));
                     goto done;
                 }
                 gidx[k] = g;
@@ -889,7 +881,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                 if (np < EIGCAL_LINES_MIN_POINTS)
                     continue;
                 if (eigcal_lineset_add_line(out, g, np, ch.xy + 2 * (size_t)ch.start[c]) < 0) {
-                    set_err(err, errlen, "%s: cannot add a line (out of memory)", dir);
+                    eigcal_set_err(err, errlen, "%s: cannot add a line (out of memory)", dir);
                     goto done;
                 }
                 pr->lines++;

@@ -1,4 +1,5 @@
 #include "host/fbdisplay.h"
+#include "host/atomic.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -10,16 +11,6 @@
 #include <unistd.h>
 
 #include <linux/fb.h>
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-    if (err == NULL || errlen == 0)
-        return;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
 
 static int xioctl(int fd, unsigned long req, void *arg)
 {
@@ -45,14 +36,14 @@ int eigcal_fbdisplay_open(struct eigcal_fbdisplay *fb, const char *path, char *e
     } while (fb->fd < 0 && errno == EINTR);
     if (fb->fd < 0) {
         rc = -errno;
-        set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
         return rc;
     }
     memset(&v, 0, sizeof v);
     memset(&f, 0, sizeof f);
     if ((rc = xioctl(fb->fd, FBIOGET_VSCREENINFO, &v)) != 0 ||
         (rc = xioctl(fb->fd, FBIOGET_FSCREENINFO, &f)) != 0) {
-        set_err(err, errlen, "%s is not a framebuffer device: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "%s is not a framebuffer device: %s", path, strerror(-rc));
         goto fail;
     }
     fb->xres = (int)v.xres;
@@ -72,37 +63,40 @@ int eigcal_fbdisplay_open(struct eigcal_fbdisplay *fb, const char *path, char *e
     fb->blue_len = (int)v.blue.length;
     if (fb->bpp != 8 && fb->bpp != 16 && fb->bpp != 24 && fb->bpp != 32) {
         rc = -ENOTSUP;
-        set_err(err, errlen, "%s has %d bits per pixel; eigcal draws 8 (grey), 16, 24 or 32", path,
-                fb->bpp);
+        eigcal_set_err(err, errlen, "%s has %d bits per pixel; eigcal draws 8 (grey), 16, 24 or 32",
+                       path, fb->bpp);
         goto fail;
     }
     if (fb->bpp == 8 ? !(fb->grayscale || f.visual == FB_VISUAL_STATIC_PSEUDOCOLOR)
                      : f.visual != FB_VISUAL_TRUECOLOR && f.visual != FB_VISUAL_DIRECTCOLOR) {
         rc = -ENOTSUP;
-        set_err(err, errlen, "%s is not a true-colour framebuffer (visual %u); set a 16, 24 or "
-                "32 bit mode with fbset", path, f.visual);
+        eigcal_set_err(err, errlen,
+                       "%s is not a true-colour framebuffer (visual %u); set a 16, 24 or "
+                       "32 bit mode with fbset", path, f.visual);
         goto fail;
     }
     if (fb->xres <= 0 || fb->yres <= 0 ||
         fb->xoffset + fb->xres > (fb->xres_virtual > 0 ? fb->xres_virtual : fb->xres) ||
         fb->line_length < (size_t)fb->xres * (size_t)(fb->bpp / 8)) {
         rc = -EINVAL;
-        set_err(err, errlen, "%s reports an inconsistent geometry (%dx%d at +%d+%d, line %zu "
-                "bytes)", path, fb->xres, fb->yres, fb->xoffset, fb->yoffset, fb->line_length);
+        eigcal_set_err(err, errlen,
+                       "%s reports an inconsistent geometry (%dx%d at +%d+%d, line %zu bytes)",
+                       path, fb->xres, fb->yres, fb->xoffset, fb->yoffset, fb->line_length);
         goto fail;
     }
     need = fb->line_length * (size_t)(fb->yoffset + fb->yres);
     fb->memlen = f.smem_len;
     if (fb->memlen < need) {
         rc = -EINVAL;
-        set_err(err, errlen, "%s: framebuffer memory (%zu bytes) smaller than the visible area "
-                "needs (%zu)", path, fb->memlen, need);
+        eigcal_set_err(err, errlen,
+                       "%s: framebuffer memory (%zu bytes) smaller than the visible area "
+                       "needs (%zu)", path, fb->memlen, need);
         goto fail;
     }
     m = mmap(NULL, fb->memlen, PROT_READ | PROT_WRITE, MAP_SHARED, fb->fd, 0);
     if (m == MAP_FAILED) {
         rc = -errno;
-        set_err(err, errlen, "%s: mmap: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "%s: mmap: %s", path, strerror(-rc));
         goto fail;
     }
     fb->mem = m;

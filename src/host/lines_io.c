@@ -16,17 +16,6 @@ static const char ws[] = " \t\r\v\f";
 /* The core indexes points as xy[2 * i] with int i, so the point count must stay below this. */
 #define MAX_POINTS (INT_MAX / 2 - 1)
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-
-    if (err == NULL || errlen == 0)
-        return;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
-
 /* Make room for `need` elements of `size` bytes, growing by doubling so that appending n
  * items costs O(n) in total. Returns 0 or -ENOMEM (the old block is kept then). */
 static int grow(void **p, size_t *cap, size_t need, size_t size)
@@ -467,9 +456,9 @@ static int perr(struct parser *ps, const char *fmt, ...)
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
     if (ps->lineno > 0)
-        set_err(ps->err, ps->errlen, "%s:%d: %s", ps->name, ps->lineno, msg);
+        eigcal_set_err(ps->err, ps->errlen, "%s:%d: %s", ps->name, ps->lineno, msg);
     else
-        set_err(ps->err, ps->errlen, "%s: %s", ps->name, msg);
+        eigcal_set_err(ps->err, ps->errlen, "%s: %s", ps->name, msg);
     return -1;
 }
 
@@ -814,7 +803,7 @@ int eigcal_lineset_parse(const char *text, size_t len, const char *name,
     ps.errlen = errlen;
     eigcal_lineset_init(ls, 0, 0);
     if (text == NULL && len > 0) {
-        set_err(err, errlen, "%s: no text", ps.name);
+        eigcal_set_err(err, errlen, "%s: no text", ps.name);
         return -1;
     }
     if (parse_body(&ps, text != NULL ? text : "", len, ls) != 0) {
@@ -833,11 +822,11 @@ int eigcal_lineset_read(const char *path, struct eigcal_lineset *ls, char *err, 
     eigcal_lineset_init(ls, 0, 0);
     rc = eigcal_file_read_all(path, &buf, &len);
     if (rc == -ENOMEM) {
-        set_err(err, errlen, "%s: out of memory reading the file", path);
+        eigcal_set_err(err, errlen, "%s: out of memory reading the file", path);
         return -1;
     }
     if (rc != 0) {
-        set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
         return -1;
     }
     rc = eigcal_lineset_parse(buf, len, path, ls, err, errlen);
@@ -902,28 +891,28 @@ static int check_set(const struct eigcal_lineset *ls, char *err, size_t errlen)
     int k, g, i;
 
     if (ls->width <= 0 || ls->height <= 0) {
-        set_err(err, errlen, "image size %d x %d: width and height must be positive", ls->width,
-                ls->height);
+        eigcal_set_err(err, errlen, "image size %d x %d: width and height must be positive",
+                       ls->width, ls->height);
         return -1;
     }
     if (ls->nlines < 0 || ls->npoints < 0 || ls->ngroups < 0 || ls->northo < 0 ||
         (ls->nlines > 0 && (ls->line_start == NULL || ls->line_group == NULL || ls->xy == NULL)) ||
         (ls->ngroups > 0 && ls->group_id == NULL) || (ls->northo > 0 && ls->ortho == NULL)) {
-        set_err(err, errlen, "inconsistent line set (negative counts or missing arrays)");
+        eigcal_set_err(err, errlen, "inconsistent line set (negative counts or missing arrays)");
         return -1;
     }
     if (ls->nlines > 0 && (ls->line_start[0] != 0 || ls->line_start[ls->nlines] != ls->npoints)) {
-        set_err(err, errlen, "inconsistent line set: line offsets do not span the points");
+        eigcal_set_err(err, errlen, "inconsistent line set: line offsets do not span the points");
         return -1;
     }
     for (k = 0; k < ls->nlines; k++) {
         if (ls->line_start[k + 1] - ls->line_start[k] < 1) {
-            set_err(err, errlen, "line %d has no points", k);
+            eigcal_set_err(err, errlen, "line %d has no points", k);
             return -1;
         }
         if (ls->line_group[k] < -1 || ls->line_group[k] >= ls->ngroups) {
-            set_err(err, errlen, "line %d has group index %d, not in -1..%d", k, ls->line_group[k],
-                    ls->ngroups - 1);
+            eigcal_set_err(err, errlen, "line %d has group index %d, not in -1..%d", k,
+                           ls->line_group[k], ls->ngroups - 1);
             return -1;
         }
     }
@@ -931,20 +920,21 @@ static int check_set(const struct eigcal_lineset *ls, char *err, size_t errlen)
         if (ls->group_id[g] < 0 ||
             (ls->group_attrs != NULL && ls->group_attrs[g] != NULL &&
              !attrs_ok(ls->group_attrs[g]))) {
-            set_err(err, errlen, "group %d: negative ID or attributes with a newline or '#'", g);
+            eigcal_set_err(err, errlen, "group %d: negative ID or attributes with a newline or '#'",
+                           g);
             return -1;
         }
     }
     for (i = 0; i < 2 * ls->northo; i++) {
         if (ls->ortho[i] < 0 || ls->ortho[i] >= ls->ngroups) {
-            set_err(err, errlen, "ortho pair %d names group index %d, not in 0..%d", i / 2,
-                    ls->ortho[i], ls->ngroups - 1);
+            eigcal_set_err(err, errlen, "ortho pair %d names group index %d, not in 0..%d", i / 2,
+                           ls->ortho[i], ls->ngroups - 1);
             return -1;
         }
     }
     for (i = 0; i < 2 * ls->npoints; i++) {
         if (!isfinite(ls->xy[i])) {
-            set_err(err, errlen, "point %d has a non-finite coordinate", i / 2);
+            eigcal_set_err(err, errlen, "point %d has a non-finite coordinate", i / 2);
             return -1;
         }
     }
@@ -992,7 +982,7 @@ int eigcal_lineset_format(const struct eigcal_lineset *ls, char **text, size_t *
     }
     if (sb.oom) {
         free(sb.s);
-        set_err(err, errlen, "out of memory formatting the lines file");
+        eigcal_set_err(err, errlen, "out of memory formatting the lines file");
         return -1;
     }
     *text = sb.s;

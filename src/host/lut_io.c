@@ -12,21 +12,6 @@
 #include <stdio.h>
 #include <string.h>
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-    if (!err || errlen == 0) return;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
-
 int eigcal_lut_is_identifier(const char *s)
 {
     const char *p;
@@ -47,13 +32,13 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
     int w, h, n = 0, rc;
     double focal;
     if (!r || !out || max < 1) {
-        set_err(err, errlen, "no room for views");
+        eigcal_set_err(err, errlen, "no room for views");
         return -1;
     }
     w = r->width > 0 ? r->width : src_width;
     h = r->height > 0 ? r->height : src_height;
     if (w <= 0 || h <= 0 || w > 32767 || h > 32767) {
-        set_err(err, errlen, "view size %dx%d out of range (1..32767)", w, h);
+        eigcal_set_err(err, errlen, "view size %dx%d out of range (1..32767)", w, h);
         return -1;
     }
     if (r->focal > 0.0) {
@@ -64,21 +49,21 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
                                                          : EIGCAL_LUT_DEFAULT_PANO_FOV);
         focal = eigcal_view_focal_for_fov(r->kind, w, fov);
         if (!(focal > 0.0)) {
-            set_err(err, errlen, "field of view %g degrees is out of range for a %s view "
-                    "(perspective: below 180, panoramas: up to 360)", fov,
-                    eigcal_view_kind_name(r->kind) ? eigcal_view_kind_name(r->kind) : "?");
+            eigcal_set_err(err, errlen, "field of view %g degrees is out of range for a %s view "
+                           "(perspective: below 180, panoramas: up to 360)", fov,
+                           eigcal_view_kind_name(r->kind) ? eigcal_view_kind_name(r->kind) : "?");
             return -1;
         }
     }
     if (r->has_rotation) {
         if (r->names) {
-            set_err(err, errlen, "give either named views or yaw/pitch/roll, not both");
+            eigcal_set_err(err, errlen, "give either named views or yaw/pitch/roll, not both");
             return -1;
         }
         rc = eigcal_view_init(&out[0].view, r->kind, w, h, focal);
         if (!rc) rc = eigcal_view_rotate(&out[0].view, r->yaw, r->pitch, r->roll);
         if (rc) {
-            set_err(err, errlen, "bad view: %s", eigcal_strerror(rc));
+            eigcal_set_err(err, errlen, "bad view: %s", eigcal_strerror(rc));
             return -1;
         }
         snprintf(out[0].name, sizeof out[0].name, "rotated");
@@ -91,31 +76,31 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
             size_t len = strcspn(p, ",");
             int dir, k;
             if (len == 0 || len >= sizeof name) {
-                set_err(err, errlen, "bad view list '%s' (use e.g. front,left,right,up,down)",
-                        r->names);
+                eigcal_set_err(err, errlen,
+                               "bad view list '%s' (use e.g. front,left,right,up,down)", r->names);
                 return -1;
             }
             memcpy(name, p, len);
             name[len] = '\0';
             dir = eigcal_view_dir_from_name(name);
             if (dir < 0) {
-                set_err(err, errlen, "unknown view '%s' (known: front, left, right, up, down)",
-                        name);
+                eigcal_set_err(err, errlen,
+                               "unknown view '%s' (known: front, left, right, up, down)", name);
                 return -1;
             }
             for (k = 0; k < n; k++)
                 if (strcmp(out[k].name, name) == 0) {
-                    set_err(err, errlen, "view '%s' given twice", name);
+                    eigcal_set_err(err, errlen, "view '%s' given twice", name);
                     return -1;
                 }
             if (n >= max) {
-                set_err(err, errlen, "too many views (at most %d)", max);
+                eigcal_set_err(err, errlen, "too many views (at most %d)", max);
                 return -1;
             }
             rc = eigcal_view_init(&out[n].view, r->kind, w, h, focal);
             if (!rc) rc = eigcal_view_set_direction(&out[n].view, dir);
             if (rc) {
-                set_err(err, errlen, "bad view: %s", eigcal_strerror(rc));
+                eigcal_set_err(err, errlen, "bad view: %s", eigcal_strerror(rc));
                 return -1;
             }
             snprintf(out[n].name, sizeof out[n].name, "%s", name);
@@ -124,7 +109,7 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
             if (*p == ',') {
                 p++;
                 if (!*p) {
-                    set_err(err, errlen, "bad view list '%s' (trailing comma)", r->names);
+                    eigcal_set_err(err, errlen, "bad view list '%s' (trailing comma)", r->names);
                     return -1;
                 }
             }
@@ -138,24 +123,24 @@ static int check_views(const struct eigcal_lut_info *info, const struct eigcal_l
 {
     int i, j;
     if (!info || !views || nviews <= 0) {
-        set_err(err, errlen, "%s: no views to write", path);
+        eigcal_set_err(err, errlen, "%s: no views to write", path);
         return -1;
     }
     for (i = 0; i < nviews; i++) {
         const struct eigcal_remap_table *t = views[i].table;
         if (!eigcal_lut_is_identifier(views[i].name)
             || strlen(views[i].name) >= EIGCAL_LUT_NAME_LEN) {
-            set_err(err, errlen, "%s: view name '%s' is not a C identifier of < %d bytes",
-                    path, views[i].name ? views[i].name : "", EIGCAL_LUT_NAME_LEN);
+            eigcal_set_err(err, errlen, "%s: view name '%s' is not a C identifier of < %d bytes",
+                           path, views[i].name ? views[i].name : "", EIGCAL_LUT_NAME_LEN);
             return -1;
         }
         if (!t || !t->map || !views[i].view || (t->format == EIGCAL_REMAP_OPENCV && !t->frac)) {
-            set_err(err, errlen, "%s: view '%s' has no table", path, views[i].name);
+            eigcal_set_err(err, errlen, "%s: view '%s' has no table", path, views[i].name);
             return -1;
         }
         for (j = 0; j < i; j++)
             if (strcmp(views[i].name, views[j].name) == 0) {
-                set_err(err, errlen, "%s: view name '%s' used twice", path, views[i].name);
+                eigcal_set_err(err, errlen, "%s: view name '%s' used twice", path, views[i].name);
                 return -1;
             }
     }
@@ -327,22 +312,42 @@ static void put_view(FILE *f, const struct eigcal_lut_info *info, const struct e
             sfrac, smask, sb ? t->span_runs : 0, sspans);
 }
 
+/* The end of both writers: commit the temporary file, or remove it when a write failed
+ * (bad, or an error on the stream). 0, or -1 with err filled. */
+static int finish_write(FILE *f, const char *tmp, const char *path, int bad, char *err,
+                        size_t errlen)
+{
+    int rc;
+    if (bad || ferror(f)) {
+        int e = errno ? errno : EIO;
+        eigcal_atomic_abort(f, tmp);
+        eigcal_set_err(err, errlen, "%s: %s", path, strerror(e));
+        return -1;
+    }
+    rc = eigcal_atomic_commit(f, tmp, path);
+    if (rc) {
+        eigcal_set_err(err, errlen, "%s: %s", path, strerror(-rc));
+        return -1;
+    }
+    return 0;
+}
+
 int eigcal_lut_write_header(const char *path, const struct eigcal_lut_info *info,
                             const struct eigcal_lut_view *views, int nviews, char *err,
                             size_t errlen)
 {
     char tmp[4200];
     FILE *f;
-    int i, rc;
+    int i;
     if (check_views(info, views, nviews, path, err, errlen)) return -1;
     if (!eigcal_lut_is_identifier(info->prefix)) {
-        set_err(err, errlen, "%s: prefix '%s' is not a C identifier", path,
-                info->prefix ? info->prefix : "");
+        eigcal_set_err(err, errlen, "%s: prefix '%s' is not a C identifier", path,
+                       info->prefix ? info->prefix : "");
         return -1;
     }
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (!f) {
-        set_err(err, errlen, "%s: %s", path, strerror(errno));
+        eigcal_set_err(err, errlen, "%s: %s", path, strerror(errno));
         return -1;
     }
     fprintf(f, "/*\n * Remap tables generated by eigcal-lut: do not edit.\n");
@@ -362,18 +367,7 @@ int eigcal_lut_write_header(const char *path, const struct eigcal_lut_info *info
             nviews);
     for (i = 0; i < nviews; i++) fprintf(f, "%s&%s_%s", i ? ", " : " ", info->prefix, views[i].name);
     fprintf(f, " };\n\n#endif\n");
-    if (ferror(f)) {
-        int e = errno ? errno : EIO;
-        eigcal_atomic_abort(f, tmp);
-        set_err(err, errlen, "%s: %s", path, strerror(e));
-        return -1;
-    }
-    rc = eigcal_atomic_commit(f, tmp, path);
-    if (rc) {
-        set_err(err, errlen, "%s: %s", path, strerror(-rc));
-        return -1;
-    }
-    return 0;
+    return finish_write(f, tmp, path, 0, err, errlen);
 }
 
 /* ---- binary pack ---- */
@@ -455,11 +449,11 @@ int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info
     uint8_t head[EIGCAL_LUT_HEADER_BYTES], rec[EIGCAL_LUT_RECORD_BYTES];
     size_t off, pos;
     FILE *f;
-    int i, j, rc, bad = 0;
+    int i, j, bad = 0;
     if (check_views(info, views, nviews, path, err, errlen)) return -1;
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (!f) {
-        set_err(err, errlen, "%s: %s", path, strerror(errno));
+        eigcal_set_err(err, errlen, "%s: %s", path, strerror(errno));
         return -1;
     }
     memset(head, 0, sizeof head);
@@ -538,16 +532,5 @@ int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info
             pos = align16(pos);
         }
     }
-    if (bad || ferror(f)) {
-        int e = errno ? errno : EIO;
-        eigcal_atomic_abort(f, tmp);
-        set_err(err, errlen, "%s: %s", path, strerror(e));
-        return -1;
-    }
-    rc = eigcal_atomic_commit(f, tmp, path);
-    if (rc) {
-        set_err(err, errlen, "%s: %s", path, strerror(-rc));
-        return -1;
-    }
-    return 0;
+    return finish_write(f, tmp, path, bad, err, errlen);
 }

@@ -35,17 +35,6 @@ struct raw_png {
     unsigned char *data;
 };
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-
-    if (err == NULL || errlen == 0)
-        return;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
-
 static void on_png_error(png_structp png, png_const_charp msg)
 {
     struct png_state *st = (struct png_state *)png_get_error_ptr(png);
@@ -91,28 +80,28 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
 
     memset(raw, 0, sizeof *raw);
     if (path == NULL) {
-        set_err(err, errlen, "(null): no file name");
+        eigcal_set_err(err, errlen, "(null): no file name");
         return -1;
     }
     st = calloc(1, sizeof *st);
     if (st == NULL) {
-        set_err(err, errlen, "%s: out of memory", path);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
         return -1;
     }
     st->f = fopen(path, "rb");
     if (st->f == NULL) {
-        set_err(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+        eigcal_set_err(err, errlen, "%s: cannot open: %s", path, strerror(errno));
         read_cleanup(st);
         return -1;
     }
     n = fread(sig, 1, sizeof sig, st->f);
     if (n == 0) {
-        set_err(err, errlen, "%s: not a PNG file (empty file)", path);
+        eigcal_set_err(err, errlen, "%s: not a PNG file (empty file)", path);
         read_cleanup(st);
         return -1;
     }
     if (n < sizeof sig || png_sig_cmp(sig, 0, sizeof sig) != 0) {
-        set_err(err, errlen, "%s: not a PNG file (bad signature)", path);
+        eigcal_set_err(err, errlen, "%s: not a PNG file (bad signature)", path);
         read_cleanup(st);
         return -1;
     }
@@ -120,15 +109,16 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
     if (st->png != NULL)
         st->info = png_create_info_struct(st->png);
     if (st->png == NULL || st->info == NULL) {
-        set_err(err, errlen, "%s: out of memory", path);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
         read_cleanup(st);
         return -1;
     }
     if (setjmp(st->jb)) {
         if (feof(st->f))
-            set_err(err, errlen, "%s: truncated PNG (the file ends early): %s", path, st->msg);
+            eigcal_set_err(err, errlen, "%s: truncated PNG (the file ends early): %s", path,
+                           st->msg);
         else
-            set_err(err, errlen, "%s: corrupt PNG: %s", path, st->msg);
+            eigcal_set_err(err, errlen, "%s: corrupt PNG: %s", path, st->msg);
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
         return -1;
@@ -139,9 +129,10 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
     png_read_info(st->png, st->info);
     png_get_IHDR(st->png, st->info, &w, &h, &depth, &ctype, NULL, NULL, NULL);
     if (!size_ok((int)w, (int)h)) {
-        set_err(err, errlen, "%s: image size %lux%lu is too large (limit %d per side, %ld pixels)",
-                path, (unsigned long)w, (unsigned long)h, EIGCAL_PNG_MAX_DIM,
-                (long)EIGCAL_PNG_MAX_PIXELS);
+        eigcal_set_err(err, errlen,
+                       "%s: image size %lux%lu is too large (limit %d per side, %ld pixels)", path,
+                       (unsigned long)w, (unsigned long)h, EIGCAL_PNG_MAX_DIM,
+                       (long)EIGCAL_PNG_MAX_PIXELS);
         read_cleanup(st);
         return -1;
     }
@@ -159,8 +150,8 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
     raw->rowbytes = png_get_rowbytes(st->png, st->info);
     if ((raw->depth != 8 && raw->depth != 16) || raw->channels < 1 || raw->channels > 4 ||
         raw->rowbytes != (size_t)w * (size_t)raw->channels * (size_t)(raw->depth / 8)) {
-        set_err(err, errlen, "%s: unsupported sample layout (%d channels of %d bits)", path,
-                raw->channels, raw->depth);
+        eigcal_set_err(err, errlen, "%s: unsupported sample layout (%d channels of %d bits)", path,
+                       raw->channels, raw->depth);
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
         return -1;
@@ -168,7 +159,7 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
     /* rowbytes <= 32768 * 8 and h <= 32768: the product fits in 2^33, below SIZE_MAX on
      * the 64-bit hosts we build for; checked anyway for 32-bit ones. */
     if (raw->rowbytes > SIZE_MAX / (size_t)h) {
-        set_err(err, errlen, "%s: image too large for memory", path);
+        eigcal_set_err(err, errlen, "%s: image too large for memory", path);
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
         return -1;
@@ -176,8 +167,8 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
     st->data = malloc(raw->rowbytes * (size_t)h);
     st->rows = malloc(sizeof *st->rows * (size_t)h);
     if (st->data == NULL || st->rows == NULL) {
-        set_err(err, errlen, "%s: out of memory for %lux%lu pixels", path, (unsigned long)w,
-                (unsigned long)h);
+        eigcal_set_err(err, errlen, "%s: out of memory for %lux%lu pixels", path, (unsigned long)w,
+                       (unsigned long)h);
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
         return -1;
@@ -268,7 +259,7 @@ int eigcal_png_read_gray(const char *path, struct eigcal_grayf *img, char *err, 
     int x, y;
 
     if (img == NULL) {
-        set_err(err, errlen, "%s: no output image", path != NULL ? path : "(null)");
+        eigcal_set_err(err, errlen, "%s: no output image", path != NULL ? path : "(null)");
         return -1;
     }
     img->width = img->height = 0;
@@ -276,7 +267,7 @@ int eigcal_png_read_gray(const char *path, struct eigcal_grayf *img, char *err, 
     if (png_load(path, &raw, err, errlen) != 0)
         return -1;
     if (eigcal_grayf_alloc(img, raw.width, raw.height) != 0) {
-        set_err(err, errlen, "%s: out of memory", path);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
         free(raw.data);
         return -1;
     }
@@ -304,20 +295,20 @@ int eigcal_png_read8(const char *path, int channels_wanted, struct eigcal_img8 *
     int x, y, c, ch;
 
     if (img == NULL) {
-        set_err(err, errlen, "%s: no output image", path != NULL ? path : "(null)");
+        eigcal_set_err(err, errlen, "%s: no output image", path != NULL ? path : "(null)");
         return -1;
     }
     memset(img, 0, sizeof *img);
     if (channels_wanted != 0 && channels_wanted != 1 && channels_wanted != 3) {
-        set_err(err, errlen, "%s: cannot read as %d channels (0, 1 or 3)",
-                path != NULL ? path : "(null)", channels_wanted);
+        eigcal_set_err(err, errlen, "%s: cannot read as %d channels (0, 1 or 3)",
+                       path != NULL ? path : "(null)", channels_wanted);
         return -1;
     }
     if (png_load(path, &raw, err, errlen) != 0)
         return -1;
     ch = channels_wanted != 0 ? channels_wanted : (raw.channels <= 2 ? 1 : 3);
     if (eigcal_img8_alloc(img, raw.width, raw.height, ch) != 0) {
-        set_err(err, errlen, "%s: out of memory", path);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
         free(raw.data);
         return -1;
     }
@@ -357,13 +348,13 @@ static int png_store(const char *path, int width, int height, int ctype, int dep
     st = calloc(1, sizeof *st);
     if (st == NULL) {
         free(data);
-        set_err(err, errlen, "%s: out of memory", path);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
         return -1;
     }
     st->data = data;
     st->rows = malloc(sizeof *st->rows * (size_t)height);
     if (st->rows == NULL) {
-        set_err(err, errlen, "%s: out of memory", path);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
         write_cleanup(st);
         return -1;
     }
@@ -371,8 +362,8 @@ static int png_store(const char *path, int width, int height, int ctype, int dep
         st->rows[y] = st->data + (size_t)y * rowbytes;
     st->f = eigcal_atomic_open(path, st->tmp, sizeof st->tmp);
     if (st->f == NULL) {
-        set_err(err, errlen, "%s: cannot create a temporary file beside it: %s", path,
-                strerror(errno));
+        eigcal_set_err(err, errlen, "%s: cannot create a temporary file beside it: %s", path,
+                       strerror(errno));
         write_cleanup(st);
         return -1;
     }
@@ -380,13 +371,13 @@ static int png_store(const char *path, int width, int height, int ctype, int dep
     if (st->png != NULL)
         st->info = png_create_info_struct(st->png);
     if (st->png == NULL || st->info == NULL) {
-        set_err(err, errlen, "%s: out of memory", path);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
         eigcal_atomic_abort(st->f, st->tmp);
         write_cleanup(st);
         return -1;
     }
     if (setjmp(st->jb)) {
-        set_err(err, errlen, "%s: cannot write PNG: %s", path, st->msg);
+        eigcal_set_err(err, errlen, "%s: cannot write PNG: %s", path, st->msg);
         eigcal_atomic_abort(st->f, st->tmp);
         write_cleanup(st);
         return -1;
@@ -401,7 +392,7 @@ static int png_store(const char *path, int width, int height, int ctype, int dep
     png_write_end(st->png, NULL);
     rc = eigcal_atomic_commit(st->f, st->tmp, path);
     if (rc != 0) {
-        set_err(err, errlen, "%s: cannot write: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "%s: cannot write: %s", path, strerror(-rc));
         write_cleanup(st);
         return -1;
     }
@@ -418,13 +409,13 @@ int eigcal_png_write8(const char *path, const struct eigcal_img8 *img, char *err
     if (path == NULL || img == NULL || img->data == NULL || !size_ok(img->width, img->height) ||
         (img->channels != 1 && img->channels != 3 && img->channels != 4) ||
         img->stride < (size_t)img->width * (size_t)img->channels) {
-        set_err(err, errlen, "%s: invalid image to write", path != NULL ? path : "(null)");
+        eigcal_set_err(err, errlen, "%s: invalid image to write", path != NULL ? path : "(null)");
         return -1;
     }
     rowbytes = (size_t)img->width * (size_t)img->channels;
     buf = malloc(rowbytes * (size_t)img->height);
     if (buf == NULL) {
-        set_err(err, errlen, "%s: out of memory", path);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
         return -1;
     }
     for (y = 0; y < img->height; y++)
@@ -443,22 +434,22 @@ static int write_gray(const char *path, const struct eigcal_grayf *img, int dept
     double maxv = depth == 16 ? 65535.0 : 255.0;
 
     if (path == NULL || img == NULL || img->data == NULL || !size_ok(img->width, img->height)) {
-        set_err(err, errlen, "%s: invalid image to write", path != NULL ? path : "(null)");
+        eigcal_set_err(err, errlen, "%s: invalid image to write", path != NULL ? path : "(null)");
         return -1;
     }
     n = (size_t)img->width * (size_t)img->height;
     buf = malloc(n * bps);
     if (buf == NULL) {
-        set_err(err, errlen, "%s: out of memory", path);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
         return -1;
     }
     for (i = 0; i < n; i++) {
         double v = (double)img->data[i];
         unsigned q;
         if (v != v) {
-            set_err(err, errlen, "%s: pixel (%lu, %lu) is NaN", path,
-                    (unsigned long)(i % (size_t)img->width),
-                    (unsigned long)(i / (size_t)img->width));
+            eigcal_set_err(err, errlen, "%s: pixel (%lu, %lu) is NaN", path,
+                           (unsigned long)(i % (size_t)img->width),
+                           (unsigned long)(i / (size_t)img->width));
             free(buf);
             return -1;
         }

@@ -61,21 +61,6 @@ struct rctx {
     int nadvice;
 };
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-    if (err == NULL || errlen == 0) return;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
-
 struct eigcal_report_input eigcal_report_input_default(void)
 {
     struct eigcal_report_input in;
@@ -356,7 +341,7 @@ static int rctx_init(struct rctx *c, const struct eigcal_report_input *in, char 
         c->has_std = 1;
     }
     if (eigcal_model_limits(m, &c->tlim, &c->rlim) != EIGCAL_OK) {
-        set_err(err, errlen, "the final model has no valid branch");
+        eigcal_set_err(err, errlen, "the final model has no valid branch");
         return -1;
     }
 
@@ -435,7 +420,7 @@ static int rctx_init(struct rctx *c, const struct eigcal_report_input *in, char 
 nomem:
     free(pts);
     rctx_free(c);
-    set_err(err, errlen, "out of memory for the report");
+    eigcal_set_err(err, errlen, "out of memory for the report");
     return -1;
 }
 
@@ -514,13 +499,13 @@ static int finish_png(cairo_t *cr, cairo_surface_t *s, const char *dir, const ch
     if (st == CAIRO_STATUS_SUCCESS) st = cairo_surface_status(s);
     cairo_destroy(cr);
     if (st != CAIRO_STATUS_SUCCESS) {
-        set_err(err, errlen, "%s: cairo: %s", path, cairo_status_to_string(st));
+        eigcal_set_err(err, errlen, "%s: cairo: %s", path, cairo_status_to_string(st));
         cairo_surface_destroy(s);
         return -1;
     }
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (f == NULL) {
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
         cairo_surface_destroy(s);
         return -1;
     }
@@ -528,12 +513,12 @@ static int finish_png(cairo_t *cr, cairo_surface_t *s, const char *dir, const ch
     cairo_surface_destroy(s);
     if (st != CAIRO_STATUS_SUCCESS) {
         eigcal_atomic_abort(f, tmp);
-        set_err(err, errlen, "%s: cairo: %s", path, cairo_status_to_string(st));
+        eigcal_set_err(err, errlen, "%s: cairo: %s", path, cairo_status_to_string(st));
         return -1;
     }
     rc = eigcal_atomic_commit(f, tmp, path);
     if (rc != 0) {
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
         return -1;
     }
     return 0;
@@ -1056,7 +1041,7 @@ static int plot_residuals(const struct rctx *c, const char *dir, char *err, size
     if (H < 420) H = 420;
     order = malloc(sizeof *order * (size_t)L->nlines);
     if (order == NULL) {
-        set_err(err, errlen, "out of memory for the report");
+        eigcal_set_err(err, errlen, "out of memory for the report");
         return -1;
     }
     {
@@ -1064,7 +1049,7 @@ static int plot_residuals(const struct rctx *c, const char *dir, char *err, size
         int n = 0;
         if (srt == NULL) {
             free(order);
-            set_err(err, errlen, "out of memory for the report");
+            eigcal_set_err(err, errlen, "out of memory for the report");
             return -1;
         }
         for (k = 0; k < L->nlines; k++)
@@ -1359,19 +1344,19 @@ static int write_report_txt(const struct rctx *c, const char *dir, char *err, si
     snprintf(path, sizeof path, "%s/report.txt", dir);
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (f == NULL) {
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
+        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
         return -1;
     }
     write_text(c, f);
     if (ferror(f)) {
         int e = errno;
         eigcal_atomic_abort(f, tmp);
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(e ? e : EIO));
+        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(e ? e : EIO));
         return -1;
     }
     rc = eigcal_atomic_commit(f, tmp, path);
     if (rc != 0) {
-        set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
         return -1;
     }
     return 0;
@@ -1397,28 +1382,30 @@ int eigcal_report_write(const char *dir, const struct eigcal_report_input *in, c
     int rc;
 
     if (dir == NULL || dir[0] == '\0' || in == NULL) {
-        set_err(err, errlen, "no report folder given");
+        eigcal_set_err(err, errlen, "no report folder given");
         return -1;
     }
     if (eigcal_model_check(&in->model) != EIGCAL_OK) {
-        set_err(err, errlen, "invalid model for the report: %s", eigcal_strerror(eigcal_model_check(&in->model)));
+        eigcal_set_err(err, errlen, "invalid model for the report: %s",
+                       eigcal_strerror(eigcal_model_check(&in->model)));
         return -1;
     }
     if (in->width <= 0 || in->height <= 0) {
-        set_err(err, errlen, "invalid image size %d x %d for the report", in->width, in->height);
+        eigcal_set_err(err, errlen, "invalid image size %d x %d for the report", in->width,
+                       in->height);
         return -1;
     }
     if (in->lines.nlines < 1 || in->lines.xy == NULL || in->lines.line_start == NULL ||
         eigcal_lines_check(&in->lines) != EIGCAL_OK) {
-        set_err(err, errlen, "invalid or empty line set for the report");
+        eigcal_set_err(err, errlen, "invalid or empty line set for the report");
         return -1;
     }
     if (mkdir(dir, 0777) != 0 && errno != EEXIST) {
-        set_err(err, errlen, "cannot create folder %s: %s", dir, strerror(errno));
+        eigcal_set_err(err, errlen, "cannot create folder %s: %s", dir, strerror(errno));
         return -1;
     }
     if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode)) {
-        set_err(err, errlen, "%s exists and is not a folder", dir);
+        eigcal_set_err(err, errlen, "%s exists and is not a folder", dir);
         return -1;
     }
     if (rctx_init(&c, in, err, errlen) != 0) return -1;

@@ -15,17 +15,6 @@
 #define MAX_TOKENS 64
 #define MAX_POSITION 999999
 
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-
-    if (err == NULL || errlen == 0)
-        return;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
-
 void eigcal_session_init(struct eigcal_session *s, int width, int height)
 {
     if (s == NULL)
@@ -236,8 +225,8 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
         char *eq = strchr(tok[i], '=');
         const char *key, *val;
         if (eq == NULL || eq == tok[i]) {
-            set_err(rd->err, rd->errlen, "%s:%d: bad token '%s': expected key=value", rd->path,
-                    lineno, tok[i]);
+            eigcal_set_err(rd->err, rd->errlen, "%s:%d: bad token '%s': expected key=value",
+                           rd->path, lineno, tok[i]);
             return -1;
         }
         *eq = '\0';
@@ -250,7 +239,8 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
                         : strcmp(key, "file") == 0    ? &have_file
                                                       : NULL;
             if (seen != NULL && *seen) {
-                set_err(rd->err, rd->errlen, "%s:%d: key '%s' given twice", rd->path, lineno, key);
+                eigcal_set_err(rd->err, rd->errlen, "%s:%d: key '%s' given twice", rd->path, lineno,
+                               key);
                 return -1;
             }
             if (seen != NULL)
@@ -258,9 +248,9 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
         }
         if (strcmp(key, "position") == 0) {
             if (parse_int(val, 0, MAX_POSITION, &fr.position) != 0) {
-                set_err(rd->err, rd->errlen,
-                        "%s:%d: bad position '%s': expected an integer 0..%d", rd->path, lineno,
-                        val, MAX_POSITION);
+                eigcal_set_err(rd->err, rd->errlen,
+                               "%s:%d: bad position '%s': expected an integer 0..%d", rd->path,
+                               lineno, val, MAX_POSITION);
                 return -1;
             }
         } else if (strcmp(key, "pattern") == 0) {
@@ -271,7 +261,7 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
             else if (strcmp(val, "stripes") == 0)
                 fr.pattern = EIGCAL_PATTERN_STRIPES;
             else if (val[0] == '\0') {
-                set_err(rd->err, rd->errlen, "%s:%d: empty pattern", rd->path, lineno);
+                eigcal_set_err(rd->err, rd->errlen, "%s:%d: empty pattern", rd->path, lineno);
                 return -1;
             } else {
                 fr.pattern = EIGCAL_PATTERN_OTHER;
@@ -280,26 +270,24 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
             }
         } else if (strcmp(key, "angle") == 0) {
             if (parse_double(val, &fr.angle) != 0) {
-                set_err(rd->err, rd->errlen, "%s:%d: bad angle '%s': expected degrees",
-                        rd->path, lineno, val);
+                eigcal_set_err(rd->err, rd->errlen, "%s:%d: bad angle '%s': expected degrees",
+                               rd->path, lineno, val);
                 return -1;
             }
             angle_text = val;
         } else if (strcmp(key, "file") == 0) {
             if (val[0] == '\0') {
-                set_err(rd->err, rd->errlen, "%s:%d: empty file name", rd->path, lineno);
+                eigcal_set_err(rd->err, rd->errlen, "%s:%d: empty file name", rd->path, lineno);
                 return -1;
             }
             if (strlen(val) >= sizeof fr.file) {
-                set_err(rd->err, rd->errlen, "%s:%d: file name longer than %d bytes", rd->path,
-                        lineno, (int)sizeof fr.file - 1);
+                eigcal_set_err(rd->err, rd->errlen, "%s:%d: file name longer than %d bytes",
+                               rd->path, lineno, (int)sizeof fr.file - 1);
                 return -1;
             }
             if (path_escapes(val)) {
-                set_err(rd->err, rd->errlen,
-                        "%s:%d: file '%s' escapes the session folder (use a path relative to "
-                        "it, without '..')",
-                        rd->path, lineno, val);
+                eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s' escapes the session folder "
+                               "(use a path relative to it, without '..')", rd->path, lineno, val);
                 return -1;
             }
             strcpy(fr.file, val);
@@ -308,16 +296,17 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
         }
     }
     if (!have_pos) {
-        set_err(rd->err, rd->errlen, "%s:%d: frame without position=", rd->path, lineno);
+        eigcal_set_err(rd->err, rd->errlen, "%s:%d: frame without position=", rd->path, lineno);
         return -1;
     }
     if (!have_pat) {
-        set_err(rd->err, rd->errlen, "%s:%d: frame without pattern= (white, black or stripes)",
-                rd->path, lineno);
+        eigcal_set_err(rd->err, rd->errlen,
+                       "%s:%d: frame without pattern= (white, black or stripes)", rd->path, lineno);
         return -1;
     }
     if (fr.pattern == EIGCAL_PATTERN_STRIPES && !have_angle) {
-        set_err(rd->err, rd->errlen, "%s:%d: stripes frame without angle=", rd->path, lineno);
+        eigcal_set_err(rd->err, rd->errlen, "%s:%d: stripes frame without angle=", rd->path,
+                       lineno);
         return -1;
     }
     if (fr.pattern != EIGCAL_PATTERN_STRIPES && have_angle) {
@@ -327,25 +316,25 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
             goto too_long;
     }
     if (!have_file) {
-        set_err(rd->err, rd->errlen, "%s:%d: frame without file=", rd->path, lineno);
+        eigcal_set_err(rd->err, rd->errlen, "%s:%d: frame without file=", rd->path, lineno);
         return -1;
     }
     snprintf(full, sizeof full, "%s/%s", rd->dir, fr.file);
     if (stat(full, &sb) != 0) {
-        set_err(rd->err, rd->errlen, "%s:%d: file '%s' does not exist (%s: %s)", rd->path,
-                lineno, fr.file, full, strerror(errno));
+        eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s' does not exist (%s: %s)", rd->path,
+                       lineno, fr.file, full, strerror(errno));
         return -1;
     }
     if (!S_ISREG(sb.st_mode)) {
-        set_err(rd->err, rd->errlen, "%s:%d: file '%s' is not a regular file (%s)", rd->path,
-                lineno, fr.file, full);
+        eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s' is not a regular file (%s)", rd->path,
+                       lineno, fr.file, full);
         return -1;
     }
     for (i = 0; i < s->nframes; i++) {
         if (strcmp(s->frames[i].file, fr.file) == 0 ||
             (rd->ids[i].dev == sb.st_dev && rd->ids[i].ino == sb.st_ino)) {
-            set_err(rd->err, rd->errlen, "%s:%d: file '%s' is already used by line %d",
-                    rd->path, lineno, fr.file, rd->ids[i].line);
+            eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s' is already used by line %d",
+                           rd->path, lineno, fr.file, rd->ids[i].line);
             return -1;
         }
     }
@@ -365,11 +354,12 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
     return 0;
 
 too_long:
-    set_err(rd->err, rd->errlen, "%s:%d: unknown key=value tokens longer than %d bytes in all",
-            rd->path, lineno, (int)sizeof fr.extra - 1);
+    eigcal_set_err(rd->err, rd->errlen,
+                   "%s:%d: unknown key=value tokens longer than %d bytes in all", rd->path, lineno,
+                   (int)sizeof fr.extra - 1);
     return -1;
 nomem:
-    set_err(rd->err, rd->errlen, "%s:%d: out of memory", rd->path, lineno);
+    eigcal_set_err(rd->err, rd->errlen, "%s:%d: out of memory", rd->path, lineno);
     return -1;
 }
 
@@ -385,17 +375,17 @@ int eigcal_session_read(const char *dir, struct eigcal_session *s, char *err, si
     size_t dl;
 
     if (s == NULL) {
-        set_err(err, errlen, "no session to read into");
+        eigcal_set_err(err, errlen, "no session to read into");
         return -1;
     }
     eigcal_session_init(s, 0, 0);
     if (dir == NULL || dir[0] == '\0') {
-        set_err(err, errlen, "no session folder given");
+        eigcal_set_err(err, errlen, "no session folder given");
         return -1;
     }
     dl = strlen(dir);
     if (dl >= sizeof s->dir) {
-        set_err(err, errlen, "%s: folder name too long", dir);
+        eigcal_set_err(err, errlen, "%s: folder name too long", dir);
         return -1;
     }
     memset(&rd, 0, sizeof rd);
@@ -406,14 +396,14 @@ int eigcal_session_read(const char *dir, struct eigcal_session *s, char *err, si
              EIGCAL_SESSION_FILE);
     f = fopen(rd.path, "r");
     if (f == NULL) {
-        set_err(err, errlen, "%s: cannot open: %s", rd.path, strerror(errno));
+        eigcal_set_err(err, errlen, "%s: cannot open: %s", rd.path, strerror(errno));
         return -1;
     }
     while ((len = getline(&line, &linecap, f)) >= 0) {
         char *hash;
         lineno++;
         if ((size_t)len != strlen(line)) {
-            set_err(err, errlen, "%s:%d: NUL byte in a text file", rd.path, lineno);
+            eigcal_set_err(err, errlen, "%s:%d: NUL byte in a text file", rd.path, lineno);
             goto out;
         }
         hash = strchr(line, '#');
@@ -423,77 +413,75 @@ int eigcal_session_read(const char *dir, struct eigcal_session *s, char *err, si
         if (ntok == 0)
             continue;
         if (ntok < 0) {
-            set_err(err, errlen, "%s:%d: more than %d tokens", rd.path, lineno, MAX_TOKENS);
+            eigcal_set_err(err, errlen, "%s:%d: more than %d tokens", rd.path, lineno, MAX_TOKENS);
             goto out;
         }
         if (!have_header) {
             int version;
             if (strcmp(tok[0], "eigcal-session") != 0 || ntok != 2 ||
                 parse_int(tok[1], 0, INT_MAX, &version) != 0) {
-                set_err(err, errlen,
-                        "%s:%d: bad header: expected 'eigcal-session %d' as the first line",
-                        rd.path, lineno, EIGCAL_SESSION_VERSION);
+                eigcal_set_err(err, errlen,
+                               "%s:%d: bad header: expected 'eigcal-session %d' as the first line",
+                               rd.path, lineno, EIGCAL_SESSION_VERSION);
                 goto out;
             }
             if (version != EIGCAL_SESSION_VERSION) {
-                set_err(err, errlen,
-                        "%s:%d: session format version %d is not supported (this eigcal reads "
-                        "version %d); update eigcal",
-                        rd.path, lineno, version, EIGCAL_SESSION_VERSION);
+                eigcal_set_err(err, errlen, "%s:%d: session format version %d is not supported "
+                               "(this eigcal reads version %d); update eigcal", rd.path, lineno,
+                               version, EIGCAL_SESSION_VERSION);
                 goto out;
             }
             have_header = 1;
         } else if (strcmp(tok[0], "image") == 0) {
             if (have_image) {
-                set_err(err, errlen, "%s:%d: second 'image' line", rd.path, lineno);
+                eigcal_set_err(err, errlen, "%s:%d: second 'image' line", rd.path, lineno);
                 goto out;
             }
             if (ntok != 3 || parse_int(tok[1], 1, 65535, &s->width) != 0 ||
                 parse_int(tok[2], 1, 65535, &s->height) != 0) {
-                set_err(err, errlen,
-                        "%s:%d: bad image line: expected 'image WIDTH HEIGHT' (1..65535 px)",
-                        rd.path, lineno);
+                eigcal_set_err(err, errlen,
+                               "%s:%d: bad image line: expected 'image WIDTH HEIGHT' (1..65535 px)",
+                               rd.path, lineno);
                 goto out;
             }
             have_image = 1;
         } else if (strcmp(tok[0], "frame") == 0) {
             if (!have_image) {
-                set_err(err, errlen,
-                        "%s:%d: missing 'image WIDTH HEIGHT' line before the first frame",
-                        rd.path, lineno);
+                eigcal_set_err(err, errlen,
+                               "%s:%d: missing 'image WIDTH HEIGHT' line before the first frame",
+                               rd.path, lineno);
                 goto out;
             }
             if (parse_frame(&rd, s, tok, ntok, lineno) != 0)
                 goto out;
         } else {
-            set_err(err, errlen, "%s:%d: unknown line '%s' (expected image or frame)", rd.path,
-                    lineno, tok[0]);
+            eigcal_set_err(err, errlen, "%s:%d: unknown line '%s' (expected image or frame)",
+                           rd.path, lineno, tok[0]);
             goto out;
         }
     }
     if (ferror(f)) {
-        set_err(err, errlen, "%s: read error: %s", rd.path, strerror(errno));
+        eigcal_set_err(err, errlen, "%s: read error: %s", rd.path, strerror(errno));
         goto out;
     }
     if (!have_header) {
-        set_err(err, errlen, "%s:%d: bad header: empty file, expected 'eigcal-session %d'",
-                rd.path, lineno > 0 ? lineno : 1, EIGCAL_SESSION_VERSION);
+        eigcal_set_err(err, errlen, "%s:%d: bad header: empty file, expected 'eigcal-session %d'",
+                       rd.path, lineno > 0 ? lineno : 1, EIGCAL_SESSION_VERSION);
         goto out;
     }
     if (!have_image) {
-        set_err(err, errlen, "%s:%d: missing 'image WIDTH HEIGHT' line", rd.path, lineno);
+        eigcal_set_err(err, errlen, "%s:%d: missing 'image WIDTH HEIGHT' line", rd.path, lineno);
         goto out;
     }
     if (s->nframes == 0) {
-        set_err(err, errlen, "%s:%d: empty session: no frame lines", rd.path, lineno);
+        eigcal_set_err(err, errlen, "%s:%d: empty session: no frame lines", rd.path, lineno);
         goto out;
     }
     for (i = 0; i < s->nframes; i++)
         nstripes += s->frames[i].pattern == EIGCAL_PATTERN_STRIPES;
     if (nstripes == 0) {
-        set_err(err, errlen,
-                "%s:%d: no stripes frame: a session needs at least one pattern=stripes frame",
-                rd.path, lineno);
+        eigcal_set_err(err, errlen, "%s:%d: no stripes frame: a session needs at least one "
+                       "pattern=stripes frame", rd.path, lineno);
         goto out;
     }
     memcpy(s->dir, dir, dl + 1);
@@ -544,33 +532,33 @@ int eigcal_session_write(const char *dir, const struct eigcal_session *s, char *
     size_t dl;
 
     if (dir == NULL || dir[0] == '\0' || s == NULL) {
-        set_err(err, errlen, "no session folder or session given");
+        eigcal_set_err(err, errlen, "no session folder or session given");
         return -1;
     }
     dl = strlen(dir);
     if (dl >= 4096) {
-        set_err(err, errlen, "%s: folder name too long", dir);
+        eigcal_set_err(err, errlen, "%s: folder name too long", dir);
         return -1;
     }
     snprintf(path, sizeof path, "%s%s%s", dir, dir[dl - 1] == '/' ? "" : "/",
              EIGCAL_SESSION_FILE);
     if (s->width < 1 || s->height < 1 || s->width > 65535 || s->height > 65535) {
-        set_err(err, errlen, "%s: bad image size %dx%d", path, s->width, s->height);
+        eigcal_set_err(err, errlen, "%s: bad image size %dx%d", path, s->width, s->height);
         return -1;
     }
     for (i = 0; i < s->nframes; i++) {
         const struct eigcal_session_frame *fr = &s->frames[i];
         if (!file_name_ok(fr->file) || fr->position < 0 || !isfinite(fr->angle) ||
             strchr(fr->extra, '\n') != NULL || strchr(fr->extra, '#') != NULL) {
-            set_err(err, errlen, "%s: frame %d (file '%s') cannot be written", path, i,
-                    fr->file);
+            eigcal_set_err(err, errlen, "%s: frame %d (file '%s') cannot be written", path, i,
+                           fr->file);
             return -1;
         }
     }
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (f == NULL) {
-        set_err(err, errlen, "%s: cannot create a temporary file beside it: %s", path,
-                strerror(errno));
+        eigcal_set_err(err, errlen, "%s: cannot create a temporary file beside it: %s", path,
+                       strerror(errno));
         return -1;
     }
     fprintf(f, "eigcal-session %d\nimage %d %d\n", EIGCAL_SESSION_VERSION, s->width, s->height);
@@ -590,7 +578,7 @@ int eigcal_session_write(const char *dir, const struct eigcal_session *s, char *
     }
     rc = eigcal_atomic_commit(f, tmp, path);
     if (rc != 0) {
-        set_err(err, errlen, "%s: cannot write: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "%s: cannot write: %s", path, strerror(-rc));
         return -1;
     }
     return 0;

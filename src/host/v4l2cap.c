@@ -1,4 +1,5 @@
 #include "host/v4l2cap.h"
+#include "host/atomic.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -25,16 +26,6 @@ static const uint32_t preferred[] = {
     V4L2_PIX_FMT_SBGGR10, V4L2_PIX_FMT_SGBRG10, V4L2_PIX_FMT_SGRBG10, V4L2_PIX_FMT_SRGGB10,
 };
 #define NPREFERRED (sizeof preferred / sizeof preferred[0])
-
-static void set_err(char *err, size_t errlen, const char *fmt, ...)
-{
-    va_list ap;
-    if (err == NULL || errlen == 0)
-        return;
-    va_start(ap, fmt);
-    vsnprintf(err, errlen, fmt, ap);
-    va_end(ap);
-}
 
 /* ioctl with EINTR retried: 0 or -errno. */
 static int xioctl(int fd, unsigned long req, void *arg)
@@ -284,7 +275,7 @@ static int take_format(struct eigcal_v4l2cap *cam, const struct v4l2_format *f, 
         cam->height = (int)f->fmt.pix_mp.height;
         cam->nplanes = f->fmt.pix_mp.num_planes;
         if (cam->nplanes < 1 || cam->nplanes > EIGCAL_V4L2CAP_MAX_PLANES) {
-            set_err(err, errlen, "the driver answered with %d planes", cam->nplanes);
+            eigcal_set_err(err, errlen, "the driver answered with %d planes", cam->nplanes);
             return -EINVAL;
         }
         for (i = 0; i < cam->nplanes; i++) {
@@ -303,8 +294,9 @@ static int take_format(struct eigcal_v4l2cap *cam, const struct v4l2_format *f, 
         !eigcal_v4l2cap_supported(cam->fourcc, cam->width, cam->height, &cam->out_width,
                                   &cam->out_height) ||
         cam->out_width <= 0 || cam->out_height <= 0) {
-        set_err(err, errlen, "the driver answered with format %s %dx%d, which cannot be read",
-                eigcal_v4l2cap_fourcc_str(cam->fourcc, s), cam->width, cam->height);
+        eigcal_set_err(err, errlen,
+                       "the driver answered with format %s %dx%d, which cannot be read",
+                       eigcal_v4l2cap_fourcc_str(cam->fourcc, s), cam->width, cam->height);
         return -EINVAL;
     }
     return 0;
@@ -329,14 +321,14 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
     } while (cam->fd < 0 && errno == EINTR);
     if (cam->fd < 0) {
         rc = -errno;
-        set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
         return rc;
     }
     memset(&cap, 0, sizeof cap);
     rc = xioctl(cam->fd, VIDIOC_QUERYCAP, &cap);
     if (rc != 0) {
-        set_err(err, errlen, "%s is not a V4L2 device (VIDIOC_QUERYCAP: %s)", path,
-                strerror(-rc));
+        eigcal_set_err(err, errlen, "%s is not a V4L2 device (VIDIOC_QUERYCAP: %s)", path,
+                       strerror(-rc));
         goto fail;
     }
     memcpy(cam->driver, cap.driver, 16);
@@ -350,13 +342,14 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
         cam->buf_type = V4L2_BUF_TYPE_VIDEO_CAPTURE_MPLANE;
     } else {
         rc = -ENODEV;
-        set_err(err, errlen, "%s (%s) is not a video capture device; try another /dev/video*",
-                path, cam->card);
+        eigcal_set_err(err, errlen,
+                       "%s (%s) is not a video capture device; try another /dev/video*", path,
+                       cam->card);
         goto fail;
     }
     if (!(caps & V4L2_CAP_STREAMING)) {
         rc = -ENOTSUP;
-        set_err(err, errlen, "%s (%s) does not support streaming I/O", path, cam->card);
+        eigcal_set_err(err, errlen, "%s (%s) does not support streaming I/O", path, cam->card);
         goto fail;
     }
 
@@ -374,8 +367,8 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
                 chosen = force_fourcc;
         if (chosen == 0 || !eigcal_v4l2cap_supported(chosen, 2, 2, NULL, NULL)) {
             rc = -EINVAL;
-            set_err(err, errlen, "%s does not offer format %s or it cannot be read", path,
-                    eigcal_v4l2cap_fourcc_str(force_fourcc, s));
+            eigcal_set_err(err, errlen, "%s does not offer format %s or it cannot be read", path,
+                           eigcal_v4l2cap_fourcc_str(force_fourcc, s));
             goto fail;
         }
     } else {
@@ -394,10 +387,10 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
                      eigcal_v4l2cap_fourcc_str(offered[i], s));
         }
         rc = -EINVAL;
-        set_err(err, errlen,
-                "%s offers no format eigcal can read (it offers: %s; readable are GREY Y16 "
-                "YUYV UYVY NV12 MJPG and 8/10-bit Bayer)",
-                path, noffered ? list : "none");
+        eigcal_set_err(err, errlen,
+                       "%s offers no format eigcal can read (it offers: %s; readable are GREY Y16 "
+                       "YUYV UYVY NV12 MJPG and 8/10-bit Bayer)",
+                       path, noffered ? list : "none");
         goto fail;
     }
 
@@ -406,7 +399,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
     f.type = cam->buf_type;
     rc = xioctl(cam->fd, VIDIOC_G_FMT, &f);
     if (rc != 0) {
-        set_err(err, errlen, "%s: VIDIOC_G_FMT: %s", path, strerror(-rc));
+        eigcal_set_err(err, errlen, "%s: VIDIOC_G_FMT: %s", path, strerror(-rc));
         goto fail;
     }
     if (cam->mplane) {
@@ -429,8 +422,8 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
     }
     rc = xioctl(cam->fd, VIDIOC_S_FMT, &f);
     if (rc != 0) {
-        set_err(err, errlen, "%s: VIDIOC_S_FMT %s: %s", path,
-                eigcal_v4l2cap_fourcc_str(chosen, s), strerror(-rc));
+        eigcal_set_err(err, errlen, "%s: VIDIOC_S_FMT %s: %s", path,
+                       eigcal_v4l2cap_fourcc_str(chosen, s), strerror(-rc));
         goto fail;
     }
     rc = take_format(cam, &f, err, errlen);
@@ -445,8 +438,8 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
     if (rc != 0 || rb.count < 2) {
         if (rc == 0)
             rc = -ENOMEM;
-        set_err(err, errlen, "%s: VIDIOC_REQBUFS (memory-mapped): %s", path,
-                rc == -ENOMEM && rb.count < 2 ? "fewer than 2 buffers" : strerror(-rc));
+        eigcal_set_err(err, errlen, "%s: VIDIOC_REQBUFS (memory-mapped): %s", path,
+                       rc == -ENOMEM && rb.count < 2 ? "fewer than 2 buffers" : strerror(-rc));
         goto fail;
     }
     if (rb.count > EIGCAL_V4L2CAP_MAX_BUFFERS)
@@ -465,7 +458,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
         }
         rc = xioctl(cam->fd, VIDIOC_QUERYBUF, &b);
         if (rc != 0) {
-            set_err(err, errlen, "%s: VIDIOC_QUERYBUF %d: %s", path, i, strerror(-rc));
+            eigcal_set_err(err, errlen, "%s: VIDIOC_QUERYBUF %d: %s", path, i, strerror(-rc));
             goto fail;
         }
         cam->nbuffers = i + 1;
@@ -473,7 +466,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
         if (cam->buf[i].nplanes < 1 || cam->buf[i].nplanes > EIGCAL_V4L2CAP_MAX_PLANES) {
             rc = -EINVAL;
             cam->buf[i].nplanes = 0;
-            set_err(err, errlen, "%s: buffer %d has %u planes", path, i, b.length);
+            eigcal_set_err(err, errlen, "%s: buffer %d has %u planes", path, i, b.length);
             goto fail;
         }
         for (j = 0; j < cam->buf[i].nplanes; j++) {
@@ -483,7 +476,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
             if (m == MAP_FAILED) {
                 rc = -errno;
                 cam->buf[i].start[j] = NULL;
-                set_err(err, errlen, "%s: mmap of buffer %d: %s", path, i, strerror(-rc));
+                eigcal_set_err(err, errlen, "%s: mmap of buffer %d: %s", path, i, strerror(-rc));
                 goto fail;
             }
             cam->buf[i].start[j] = m;
