@@ -17,13 +17,17 @@ H = {
 
 
 def radius(m, t):
-    """r(theta) on the monotone branch of eq. (2), by bisection."""
+    """r(theta) on the monotone branch of eq. (2): march until P passes q, then bisect."""
     q = m["f"] * H[m["projection"]](t) / m["f0"]
     P = lambda rho: rho + sum(a * rho ** (2 * k + 3) for k, a in enumerate(m["a"]))
-    lo, hi = 0.0, 1.0
-    while P(hi) < q and hi < 1e3:
-        lo, hi = hi, hi * 2
-    for _ in range(200):
+    lo, hi, step = 0.0, 0.0, 0.005
+    while P(hi) < q:
+        lo, hi = hi, hi + step
+        if P(hi) < P(lo):
+            return float("nan")  # the branch ends before theta: outside the model
+        if hi > 1e3:
+            return float("nan")
+    for _ in range(100):
         mid = (lo + hi) / 2
         lo, hi = (mid, hi) if P(mid) < q else (lo, mid)
     return lo * m["f0"]

@@ -62,6 +62,27 @@ static void test_exact_lines_recover_lens(void **state)
     }
 }
 
+/* Degree 8 at the default f0: the normal matrix's diagonal spans 1e15, which the damped
+ * step must survive (it is solved in diagonally scaled form). */
+static void test_high_degree_converges(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_model m;
+    struct eigcal_lm_report rep;
+    double e;
+    (void)state;
+    tu_lens(0, &lens);
+    assert_int_equal(tu_lines(&lens, 0.0, 4, &ls), 0);
+    assert_int_equal(tu_calibrate(&ls, EIGCAL_PROJ_STEREOGRAPHIC, 8, EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS, &m, &rep), EIGCAL_OK);
+    e = tu_rtheta_error(&m, &lens.model, 90.0);
+    print_message("K=8: stop %s after %d iterations, r err %.2e px\n", eigcal_stop_name(rep.stop), rep.total_iterations, e);
+    assert_int_equal(m.degree, 8);
+    assert_int_equal(rep.stop, EIGCAL_STOP_CONVERGED);
+    assert_true(e < 1e-3);
+    eigcal_lineset_free(&ls);
+}
+
 /* 0.3 px of noise on every point of dense lines (every 1.25 px): r(theta) within 0.1 px.
  * With the variance weighting (gamma_i = J_i / dof_i) this was 0.20 / 0.27 / 0.40 px, a
  * bias that did not shrink with more points: the 20 orthogonal pairs gave a poor estimate
@@ -230,6 +251,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_exact_lines_recover_lens),
+        cmocka_unit_test(test_high_degree_converges),
         cmocka_unit_test(test_noisy_lines_recover_lens),
         cmocka_unit_test(test_pixel_weights_remove_bias_of_f),
         cmocka_unit_test(test_uncertainty_matches_spread),

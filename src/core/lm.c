@@ -139,7 +139,27 @@ static int damped_step(int P, const double *H, const double *g, double lambda, i
             Hd[i * P + i] = 1.0;
             dc[i] = 0.0;
         }
-    return eigcal_chol_solve(P, Hd, dc);
+    {
+        /* Solve the diagonally scaled system S Hd S y = S b, dc = S y with S = diag(Hd)^-1/2:
+         * the diagonal of H spans 1e15 and more at high degree (a_k multiplies rho^(2k+1)),
+         * and Cholesky's pivot test, relative to the largest diagonal entry, would refuse
+         * every damped system although each is well conditioned after scaling. */
+        double sc[EIGCAL_MAX_PARAMS];
+        int rc;
+        for (i = 0; i < P; i++) {
+            double d = Hd[i * P + i];
+            if (!(d > 0.0) || !isfinite(d)) return EIGCAL_ESINGULAR;
+            sc[i] = 1.0 / sqrt(d);
+        }
+        for (i = 0; i < P; i++) {
+            for (j = 0; j < P; j++) Hd[i * P + j] *= sc[i] * sc[j];
+            dc[i] *= sc[i];
+        }
+        rc = eigcal_chol_solve(P, Hd, dc);
+        if (rc) return rc;
+        for (i = 0; i < P; i++) dc[i] *= sc[i];
+        return EIGCAL_OK;
+    }
 }
 
 static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
@@ -193,7 +213,10 @@ static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
                     rc = eigcal_cost_eval(&trial, L, o->use, gamma, jn, &Jn, NULL, NULL, work, cw);
                 if (rc != EIGCAL_OK) Jn = HUGE_VAL; /* off the valid branch: reject */
                 accepted = Jn <= J;
-                if (step < 1.0 && lambda <= 1.0) done = 1; /* converged, whether or not J fell */
+                /* Converged: every increment below its threshold (the paper's rule), for a step
+                 * that was taken, or for any step while the damping is light (then no smaller
+                 * step can lower J: the point is a minimum within rounding). */
+                if (step < 1.0 && (accepted || lambda <= 1.0)) done = 1;
                 if (accepted || done) break;
             }
             lambda *= 10.0;
@@ -398,14 +421,23 @@ int eigcal_uncertainty(const struct eigcal_model *m, const struct eigcal_lines *
     dtot = dof[0] + dof[1] + dof[2] - (double)n;
     if (!(dtot > 0.0)) return EIGCAL_EDATA;
     s2 = J / dtot;
-    /* Reduced matrix of the free parameters, inverted in place at the top-left of H. */
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) tmp[i * n + j] = H[(i + off) * P + (j + off)];
-    rc = eigcal_chol_inverse(n, tmp, g);
-    if (rc) return rc;
-    for (i = 0; i < P * P; i++) cov[i] = 0.0;
-    for (i = 0; i < n; i++)
-        for (j = 0; j < n; j++) cov[(i + off) * P + (j + off)] = 2.0 * s2 * tmp[i * n + j];
+    /* Reduced matrix of the free parameters, scaled to unit diagonal (see damped_step) and
+     * inverted in tmp; the scale is undone on the way out. */
+    {
+        double sc[EIGCAL_MAX_PARAMS];
+        for (i = 0; i < n; i++) {
+            double d = H[(i + off) * P + (i + off)];
+            if (!(d > 0.0)) return EIGCAL_ESINGULAR;
+            sc[i] = 1.0 / sqrt(d);
+        }
+        for (i = 0; i < n; i++)
+            for (j = 0; j < n; j++) tmp[i * n + j] = H[(i + off) * P + (j + off)] * sc[i] * sc[j];
+        rc = eigcal_chol_inverse(n, tmp, g);
+        if (rc) return rc;
+        for (i = 0; i < P * P; i++) cov[i] = 0.0;
+        for (i = 0; i < n; i++)
+            for (j = 0; j < n; j++) cov[(i + off) * P + (j + off)] = 2.0 * s2 * tmp[i * n + j] * sc[i] * sc[j];
+    }
     if (std)
         for (i = 0; i < P; i++) std[i] = sqrt(cov[i * P + i] > 0.0 ? cov[i * P + i] : 0.0);
     return EIGCAL_OK;
