@@ -2,7 +2,7 @@
  * eigcal/status.h: the status codes every eigcal function returns.
  *
  *   int rc = eigcal_eig3_sym(A, w, V);
- *   if (rc != EIGCAL_OK) fprintf(stderr, "%s\n", eigcal_strerror(rc));
+ *   if (rc != EIGCAL_OK) show_error(eigcal_strerror(rc));   (a static English string)
  *
  * EIGCAL_OK is zero; every failure is a negative code. eigcal_strerror() returns a static
  * string and never fails (unknown codes give "unknown eigcal status").
