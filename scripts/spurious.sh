@@ -3,23 +3,20 @@
 # solutions when orthogonality is left out). Deterministic: the default rendered session
 # (seed 1) and a 4-position one, their lines extracted once; then eigcal-calibrate for
 # K = 0..8 and the constraint sets c, cp, cpo (default cost, and the paper's cost), K = 5 and
-# 8 on the 4-position lines, K = 8 and K = 5 from other starting guesses, and a small probe
-# of the LM's normal matrix linked against the core library. Prints the Markdown tables of
-# the document and leaves them in WORK/results.md. 3 to 4 minutes on 2 cores.
+# 8 on the 4-position lines, and K = 8 and K = 5 from other starting guesses, all at the
+# tool's own f0 (150 for 640x480). Prints the Markdown tables of the document and leaves
+# them in WORK/results.md. About 3 minutes on 2 cores.
 #
 #   make all && scripts/spurious.sh [WORK] [BUILD]     (defaults /tmp/eigcal-spurious, build)
 #
-# Two variants of the same lines file are fitted:
-#   f0=150  the lines as extracted (image 640 480): the tool picks f0 = 0.3125 * 480 = 150;
-#   f0=225  the same points with the header changed to "image 960 720", which only changes
-#           the conditioning scale f0 (0.3125 * 720 = 225) and the default centre, which
-#           --center 319.5,239.5 puts back. r(theta) does not depend on f0; the change is a
-#           workaround for the LM being unable to move a6..a8 at f0 = 150 (see the document).
+# Cross-check only: a copy of the lines with the header changed to "image 960 720" makes
+# the tool pick f0 = 0.3125 * 720 = 225 (and --center 319.5,239.5 puts the start back).
+# r(theta) does not depend on f0, so its K = 6..8 fits should agree with the f0 = 150 ones.
+# (An earlier build needed this copy because its LM could not move a6..a8 at f0 = 150.)
 set -eu
 WORK=${1:-/tmp/eigcal-spurious}
 BUILD=${2:-build}
 B=$BUILD/bin
-ROOT=$(cd "$(dirname "$0")/.." && pwd)
 for t in eigcal-synth eigcal-extract eigcal-calibrate; do
     if [ ! -x "$B/$t" ]; then
         echo "spurious.sh: error: $B/$t is missing; run 'make all' first" >&2
@@ -30,11 +27,10 @@ rm -rf "$WORK"
 mkdir -p "$WORK/runs" "$WORK/bin"
 # Private copies: a rebuild of build/bin during the run must not change (or break) the tools.
 for t in eigcal-synth eigcal-extract eigcal-calibrate; do cp "$B/$t" "$WORK/bin/$t"; done
-cp "$BUILD/lib/libeigcal.a" "$BUILD/lib/libeigcal-host.a" "$WORK/bin/"
 B=$WORK/bin
 JOBS=$(nproc 2>/dev/null || echo 2)
 CENTER=319.5,239.5 # the centre of the 640x480 image, the tool's default starting point
-ITER=300           # LM iterations per fit (default 200; the K = 8 fits at f0 = 225 need more)
+ITER=300           # LM iterations per fit (default 200; raised so slow K = 8 fits can finish)
 
 echo "== rendering the session (default lens, 10 positions, default noise, seed 1)" >&2
 "$B/eigcal-synth" --seed 1 -o "$WORK/session" >&2
@@ -44,7 +40,6 @@ sed '2s/^image 640 480$/image 960 720/' "$WORK/f150.lines" >"$WORK/f225.lines"
 echo "== rendering and extracting a second session with 4 positions (seed 1)" >&2
 "$B/eigcal-synth" --seed 1 --positions 4 -o "$WORK/session4" >&2
 "$B/eigcal-extract" "$WORK/session4" -o "$WORK/p4f150.lines" --quiet
-sed '2s/^image 640 480$/image 960 720/' "$WORK/p4f150.lines" >"$WORK/p4f225.lines"
 if ! sed -n 2p "$WORK/f225.lines" | grep -qx 'image 960 720'; then
     echo "spurious.sh: error: the lines file does not start with 'image 640 480'" >&2
     exit 1
@@ -52,29 +47,24 @@ fi
 
 # One line per fit: NAME LINES ARGS...; run in parallel, each writing runs/NAME.{json,rc,err}.
 {
-    for v in p4f150 p4f225; do
-        for c in c cp cpo; do
-            for k in 5 8; do
-                echo "${v}_${c}_k$k $v --constraints $c --degree $k"
-            done
-        done
-    done
-    for v in f150 f225; do
-        for c in c cp cpo; do
-            for k in 0 1 2 3 4 5 6 7 8; do
-                echo "${v}_${c}_k$k $v --constraints $c --degree $k"
-            done
+    for c in c cp cpo; do
+        for k in 5 8; do
+            echo "p4f150_${c}_k$k p4f150 --constraints $c --degree $k"
         done
     done
     for c in c cp cpo; do
         for k in 0 1 2 3 4 5 6 7 8; do
-            echo "paper_f225_${c}_k$k f225 --constraints $c --degree $k --paper-j1 --weighting initial"
+            echo "f150_${c}_k$k f150 --constraints $c --degree $k"
+            echo "paper_f150_${c}_k$k f150 --constraints $c --degree $k --paper-j1 --weighting initial"
         done
+        for k in 6 7 8; do
+            echo "f225_${c}_k$k f225 --constraints $c --degree $k"
+        done
+        echo "paper_f225_${c}_k8 f225 --constraints $c --degree 8 --paper-j1 --weighting initial"
     done
-    for vk in f225:8 f150:5; do
-        v=${vk%:*} k=${vk#*:}
+    for k in 8 5; do
         for c in c cp cpo; do
-            p="start_${v}_${c}_k$k $v --constraints $c --degree $k"
+            p="start_f150_${c}_k$k f150 --constraints $c --degree $k"
             echo "${p%% *}_fov150 ${p#* } --fov 150"
             echo "${p%% *}_fov230 ${p#* } --fov 230"
             echo "${p%% *}_cxp20 ${p#* } --center 339.5,239.5"
@@ -96,83 +86,6 @@ xargs -P "$JOBS" -L 1 sh -c '
         --max-iter "$ITER" $c "$@" 2>"$WORK/runs/$name.err" || rc=$?
     echo "$rc" >"$WORK/runs/$name.rc"
 ' <"$WORK/runs.txt"
-
-# The LM's normal matrix at the K = 5 collinearity solution with a6 = 0 added (K = 6), at
-# f0 = 150 and 225: its diagonal and whether the damped system factors (section "Problems").
-cat >"$WORK/hdiag.c" <<'CEOF'
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include "eigcal/cost.h"
-#include "eigcal/linalg.h"
-#include "eigcal/model.h"
-#include "host/lines_io.h"
-/* hdiag LINES K F0_OF_A F0 U0 V0 F A1 ... : diagonal of the collinearity Hessian and the
- * Cholesky status of H with its diagonal scaled by 1 + lambda, lambda = 1e-4 .. 1e16. */
-int main(int argc, char **argv)
-{
-    struct eigcal_lineset ls;
-    struct eigcal_lines L;
-    struct eigcal_model m;
-    char err[512];
-    int i, k, K, P, refused = 0, tried = 0;
-    double f0a, f0, g[EIGCAL_MAX_PARAMS], H[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS];
-    double Hd[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], gam[3] = {1, 0, 0}, j[3], J, lam, *w;
-    double dmax = 0.0, dmin = 1e300;
-    size_t n;
-    if (argc < 8) return 2;
-    K = atoi(argv[2]);
-    f0a = atof(argv[3]);
-    f0 = atof(argv[4]);
-    if (eigcal_lineset_read(argv[1], &ls, err, sizeof err)) { fprintf(stderr, "%s\n", err); return 1; }
-    L = eigcal_lineset_view(&ls);
-    eigcal_model_init(&m, EIGCAL_PROJ_STEREOGRAPHIC, f0, atof(argv[5]), atof(argv[6]), atof(argv[7]));
-    eigcal_model_set_degree(&m, K);
-    for (k = 0; k < K && 8 + k < argc; k++) {
-        double sc = 1.0;
-        for (i = 0; i <= k; i++) sc *= (f0 / f0a) * (f0 / f0a);
-        m.a[k] = atof(argv[8 + k]) * sc;
-    }
-    P = K + 3;
-    n = eigcal_cost_work_doubles(P, L.nlines);
-    w = malloc(n * sizeof *w);
-    if (!w || eigcal_cost_eval(&m, &L, EIGCAL_USE_COLLINEAR | EIGCAL_USE_PIXEL_WEIGHTS, gam, j, &J, g, H, w, n))
-        return 1;
-    printf("diag");
-    for (i = 0; i < P; i++) {
-        double d = H[i * P + i];
-        if (d > dmax) dmax = d;
-        if (d < dmin) dmin = d;
-        printf(" %.3e", d);
-    }
-    for (lam = 1e-4; lam < 1e17; lam *= 100.0) {
-        memcpy(Hd, H, sizeof(double) * (size_t)(P * P));
-        for (i = 0; i < P; i++) Hd[i * P + i] *= 1.0 + lam;
-        tried++;
-        refused += eigcal_chol_factor(P, Hd) != EIGCAL_OK;
-    }
-    printf("\nratio %.3e\nrefused %d of %d\n", dmax / dmin, refused, tried);
-    free(w);
-    return 0;
-}
-CEOF
-HDIAG=ok
-"${CC:-cc}" -std=c99 -O1 -D_POSIX_C_SOURCE=200809L -I"$ROOT/include" -I"$ROOT/src" "$WORK/hdiag.c" \
-    "$WORK/bin/libeigcal-host.a" "$WORK/bin/libeigcal.a" -lpng -ljansson -lcairo -ljpeg -lm \
-    -o "$WORK/hdiag" 2>"$WORK/hdiag.err" || HDIAG=failed
-if [ "$HDIAG" = ok ]; then
-    args=$(python3 -c 'import json,sys; m=json.load(open(sys.argv[1]))["model"]; print(m["f0"], m["u0"], m["v0"], m["f"], *m["a"])' \
-        "$WORK/runs/f150_c_k5.json")
-    # shellcheck disable=SC2086 # word splitting into the model's numbers is intended
-    set -- $args
-    f0a=$1
-    shift
-    for f0 in 150 225; do
-        if "$WORK/hdiag" "$WORK/f150.lines" 6 "$f0a" "$f0" "$@" >"$WORK/hdiag.tmp"; then
-            mv "$WORK/hdiag.tmp" "$WORK/hdiag$f0.txt"
-        fi
-    done
-fi
 
 {
 echo "Tools: $(cd "$WORK/bin" && sha256sum eigcal-calibrate eigcal-extract eigcal-synth | cut -c1-12 | tr '\n' ' ')(first 12 hex digits of sha256: calibrate, extract, synth)."
@@ -276,30 +189,51 @@ for name, what in (('f150_cpo_k2', 'default session (10 positions)'), ('p4f150_c
 print('e(t) = r_fit(t) - r_true(t) in px; kappa = tan(theta_fit(r)) / tan(theta_true(r)) (median over r = 20..400 px; 1 = the true lens).\n')
 names = {'c': 'collinearity only (c)', 'cp': 'collinearity + parallelism (cp)',
          'cpo': 'collinearity + parallelism + orthogonality (cpo)'}
-for v in ('f150', 'f225'):
-    for c in ('c', 'cp', 'cpo'):
-        print('### %s, %s\n' % (v.replace('f', 'f0 = '), names[c]))
-        print(HEAD)
-        for k in range(9):
-            print(line(str(k), '%s_%s_k%d' % (v, c, k)))
-        print()
-
 for c in ('c', 'cp', 'cpo'):
-    print('### f0 = 225, %s, the paper\'s cost (--paper-j1 --weighting initial)\n' % names[c])
+    print('### f0 = 150, %s, default cost\n' % names[c])
     print(HEAD)
     for k in range(9):
-        print(line(str(k), 'paper_f225_%s_k%d' % (c, k)))
+        print(line(str(k), 'f150_%s_k%d' % (c, k)))
     print()
 
-print('### Kappa spread (max - min of the ratio over r = 20..400 px) at K = 8, f0 = 225\n')
-print('| set | kappa | spread |\n|:--|--:|--:|')
 for c in ('c', 'cp', 'cpo'):
-    r, err = row('f225_%s_k8' % c)
-    print('| %s | %.4f | %.4f |' % (c, r['kappa'], r['spread']) if r else '| %s | %s | |' % (c, err))
+    print('### f0 = 150, %s, the paper\'s cost (--paper-j1 --weighting initial)\n' % names[c])
+    print(HEAD)
+    for k in range(9):
+        print(line(str(k), 'paper_f150_%s_k%d' % (c, k)))
+    print()
+
+print('### Cross-check: the same lines at f0 = 225 (header "image 960 720")\n')
+print(HEAD.replace('| K |', '| cost, set, K |', 1))
+for c in ('c', 'cp', 'cpo'):
+    for k in (6, 7, 8):
+        print(line('default, %s, %d' % (c, k), 'f225_%s_k%d' % (c, k)))
+for c in ('c', 'cp', 'cpo'):
+    print(line('paper, %s, 8' % c, 'paper_f225_%s_k8' % c))
 print()
 
-print('### Costs at K = 8, f0 = 225: the spurious fits against the cpo fit\n')
-g = {c: load('f225_%s_k8' % c)[0] for c in ('c', 'cp', 'cpo')}
+print('### Highest coefficient a_K of the K = 6..8 fits (f0 = 225 values rescaled to f0 = 150)\n')
+print('| cost, set, K | a_K at f0 = 150 | a_K from f0 = 225 |\n|:--|--:|--:|')
+for pre, lab in (('', 'default'), ('paper_', 'paper')):
+    for c in ('c', 'cp', 'cpo'):
+        for k in ((6, 7, 8) if pre == '' else (8,)):
+            d150, d225 = load('%sf150_%s_k%d' % (pre, c, k))[0], load('%sf225_%s_k%d' % (pre, c, k))[0]
+            a150 = '%.4g' % d150['model']['a'][-1] if d150 else 'failed'
+            a225 = '%.4g' % (d225['model']['a'][-1] * (150.0 / 225.0) ** (2 * k)) if d225 else 'failed'
+            print('| %s, %s, %d | %s | %s |' % (lab, c, k, a150, a225))
+print()
+
+print('### Kappa spread (max - min of the ratio over r = 20..400 px) at K = 8, f0 = 150\n')
+print('| set | kappa | spread |\n|:--|--:|--:|')
+for pre in ('', 'paper_'):
+    for c in ('c', 'cp', 'cpo'):
+        r, err = row('%sf150_%s_k8' % (pre, c))
+        lab = c + (' (paper cost)' if pre else '')
+        print('| %s | %.4f | %.4f |' % (lab, r['kappa'], r['spread']) if r else '| %s | %s | |' % (lab, err))
+print()
+
+print('### Costs at K = 8, f0 = 150: the spurious fits against the cpo fit\n')
+g = {c: load('f150_%s_k8' % c)[0] for c in ('c', 'cp', 'cpo')}
 if all(g.values()):
     g1 = g['cpo']['fit']['gamma'][0]
     print('gamma1* = %.6g (the cpo fit\'s sigma^2 estimate, px^2), used for every row.\n' % g1)
@@ -310,28 +244,23 @@ if all(g.values()):
               cc['J1'] / g1, cc['J1'] / g1 + cc['J2']))
     print()
 
-print('### The last LM iteration of the fits that failed\n')
-print('| fit | last progress line of eigcal-calibrate |\n|:--|:--|')
+print('### Fits that failed or did not stop as "converged": the last LM iteration\n')
+print('| fit | exit | stop | last progress line of eigcal-calibrate |\n|:--|--:|:--|:--|')
 for rcf in sorted(os.listdir(os.path.join(work, 'runs'))):
-    if rcf.endswith('.rc') and int(open(os.path.join(work, 'runs', rcf)).read()) != 0:
-        name = rcf[:-3]
+    if not rcf.endswith('.rc'):
+        continue
+    name = rcf[:-3]
+    rc = int(open(os.path.join(work, 'runs', rcf)).read())
+    d = load(name)[0]
+    stop = d['fit']['stop'] if d else '-'
+    if rc != 0 or stop != 'converged':
         prog = [l.strip() for l in open(os.path.join(work, 'runs', name + '.err')) if l.startswith('  K=')]
-        print('| %s | `%s` |' % (name, prog[-1] if prog else ''))
+        print('| %s | %d | %s | `%s` |' % (name, rc, stop, prog[-1] if prog else ''))
 print()
-
-print('### The normal matrix at K = 6 (the K = 5 c solution, f0 = 150 lines, a6 = 0)\n')
-if all(os.path.exists(os.path.join(work, 'hdiag%s.txt' % f0)) for f0 in ('150', '225')):
-    print('| f0 | diagonal of H (u0, v0, f, a1..a6) | max/min | damped systems refused (lambda = 1e-4..1e16) |\n|--:|:--|--:|--:|')
-    for f0 in ('150', '225'):
-        t = dict(l.split(' ', 1) for l in open(os.path.join(work, 'hdiag%s.txt' % f0)).read().splitlines())
-        print('| %s | %s | %s | %s |' % (f0, t['diag'].replace(' ', ', '), t['ratio'], t['refused']))
-    print('\nThe factorisation refuses a pivot below max(diag) x n x DBL_EPSILON; 1/(9 DBL_EPSILON) = %.2e.\n' % (1 / (9 * 2.220446049250313e-16)))
-else:
-    print('(the Hessian probe did not compile or run: see WORK/hdiag.err)\n')
 
 print('### 4 positions instead of 10 (second session)\n')
 print(HEAD.replace('| K |', '| f0, set, K |', 1))
-for v in ('p4f150', 'p4f225'):
+for v in ('p4f150',):
     for c in ('c', 'cp', 'cpo'):
         for k in (5, 8):
             print(line('%s, %s, %d' % (v[2:].replace('f', ''), c, k), '%s_%s_k%d' % (v, c, k)))
@@ -340,7 +269,7 @@ print()
 starts = [('fov 190, centre (319.5, 239.5) (default)', None), ('fov 150', 'fov150'), ('fov 230', 'fov230'),
           ('centre (339.5, 239.5)', 'cxp20'), ('centre (319.5, 219.5)', 'cym20'), ('centre (339.5, 259.5)', 'cpp20'),
           ('centre (299.5, 219.5)', 'cmm20')]
-for v, k in (('f225', 8), ('f150', 5)):
+for v, k in (('f150', 8), ('f150', 5)):
     print('### K = %d from other starting guesses (f0 = %s)\n' % (k, v[1:]))
     print(HEAD.replace('| K |', '| start |', 1))
     for c in ('c', 'cp', 'cpo'):
