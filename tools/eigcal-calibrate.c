@@ -179,7 +179,7 @@ static int fit(const struct eigcal_lineset *ls, const struct eigcal_model *start
 int main(int argc, char **argv)
 {
     const char *input = NULL, *output = NULL, *cons = "cpo", *report_dir = NULL;
-    struct eigcal_model ladder[EIGCAL_MAX_DEGREE + 1];
+    struct eigcal_model ladder[EIGCAL_MAX_DEGREE + 1], start_model;
     int nladder = 0;
     int degree = -1, projection = EIGCAL_PROJ_STEREOGRAPHIC, quiet = 0, reject = 1, i, rc;
     double fov = 190.0, center[2] = {0, 0};
@@ -325,6 +325,7 @@ int main(int argc, char **argv)
         struct eigcal_model start;
         L = eigcal_lineset_view(&ls);
         rc = eigcal_guess(&start, projection, ls.width, ls.height, &L, have_center ? center : NULL, fov);
+        start_model = start;
         if (rc) {
             fprintf(stderr, TOOL ": error: no starting guess: %s\n", eigcal_strerror(rc));
             return 1;
@@ -403,6 +404,15 @@ int main(int argc, char **argv)
         }
     }
 
+    /* A fit that never left its start (no step lowered the cost at any damping) is no
+     * calibration, whatever its stop reason says. */
+    if (best.model.u0 == start_model.u0 && best.model.v0 == start_model.v0 && best.model.f == start_model.f) {
+        fprintf(stderr, TOOL ": error: the fit did not move from its start: no step lowers the cost (%s); "
+                        "try another --fov or --center, or --constraints cpo\n", eigcal_stop_name(best.rep.stop));
+        fit_free(&best);
+        eigcal_lineset_free(&ls);
+        return 1;
+    }
     eigcal_calib_init(&cal);
     if (reject) {
         double *lr = malloc(sizeof(double) * (size_t)ls.nlines), *sorted = malloc(sizeof(double) * (size_t)ls.nlines);
@@ -438,6 +448,8 @@ int main(int argc, char **argv)
                         ls = kept;
                         best = refit;
                     } else {
+                        eigcal_calib_add_warning(&cal, "the refit without the %d rejected lines failed (%s); the result keeps every line",
+                                                 ndrop, eigcal_strerror(refit.rc));
                         fit_free(&refit);
                         eigcal_lineset_free(&kept);
                         ndrop = 0;

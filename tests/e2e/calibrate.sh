@@ -57,7 +57,12 @@ printf 'not a lines file\n' > "$T/hdr.lines"
 check_bad hdr.lines "hdr.lines:1"
 check_bad missing.lines "missing.lines"
 
-# 3. Usage errors exit 2.
+# 3. A start from which no step lowers the cost (collinearity alone, a far-off field of
+#    view): an error, not a calibration that never moved.
+"$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/stuck.json" --constraints c --degree 8 --fov 230 --quiet 2>"$T/err"; rc=$?
+[ "$rc" -eq 1 ] && grep -q "did not move" "$T/err" && [ ! -e "$T/stuck.json" ] || { cat "$T/err"; fail "stuck fit: exit $rc"; }
+
+# 4. Usage errors exit 2.
 "$BIN/eigcal-calibrate" 2>/dev/null; [ $? -eq 2 ] || fail "no arguments: wanted exit 2"
 "$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/x.json" --degree 99 2>/dev/null; [ $? -eq 2 ] || fail "bad degree: wanted exit 2"
 "$BIN/eigcal-calibrate" --help >/dev/null || fail "--help"
