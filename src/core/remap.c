@@ -534,22 +534,33 @@ static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigca
                    + floor_shift(2 * (int64_t)(c[2 * i + 3] - a[2 * i + 3]) * ty + half, m + 1);
                 dx = 2 * (int64_t)(rx - lx);
                 dy = 2 * (int64_t)(ry - ly);
-                for (; x < xend; x++) {
-                    const int64_t tx = x - (i << m);
-                    int32_t qx, qy;
-                    if (t->mask && !EIGCAL_MASK_GET(t->mask, t->width, x, yo)) continue;
-                    qx = lx + floor_shift(dx * tx + half, m + 1);
-                    qy = ly + floor_shift(dy * tx + half, m + 1);
-                    if (qx < 0 || qy < 0 || qx > xmax || qy > ymax) continue;
-                    {
-                        const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
-                        const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
-                        const int ix1 = ix + 1 < src->width ? ix + 1 : ix;
-                        const uint8_t *r0 = src->data + (ptrdiff_t)iy * src->stride;
-                        const uint8_t *r1 = iy + 1 < src->height ? r0 + src->stride : r0;
-                        const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
-                        const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
-                        out[x] = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
+                {
+                    /* floor_shift(d * tx + half, m + 1) kept as a running sum (one add per
+                     * pixel instead of a multiply); every invariant in a local, because the
+                     * uint8_t stores to out[] may alias anything the compiler would reload */
+                    const int k = m + 1;
+                    const int64_t bias = (int64_t)1 << 40, bk = bias >> k;
+                    const int64_t tx0 = x - (i << m);
+                    uint64_t accx = (uint64_t)(dx * tx0 + half + bias), accy = (uint64_t)(dy * tx0 + half + bias);
+                    const uint64_t stepx = (uint64_t)dx, stepy = (uint64_t)dy;
+                    const uint8_t *const mask = t->mask, *const sdata = src->data;
+                    const ptrdiff_t sstride = src->stride;
+                    const int tw = t->width, sw = src->width, sh = src->height;
+                    for (; x < xend; x++, accx += stepx, accy += stepy) {
+                        const int32_t qx = lx + (int32_t)((int64_t)(accx >> k) - bk);
+                        const int32_t qy = ly + (int32_t)((int64_t)(accy >> k) - bk);
+                        if (mask && !EIGCAL_MASK_GET(mask, tw, x, yo)) continue;
+                        if (qx < 0 || qy < 0 || qx > xmax || qy > ymax) continue;
+                        {
+                            const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
+                            const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
+                            const int ix1 = ix + 1 < sw ? ix + 1 : ix;
+                            const uint8_t *r0 = sdata + (ptrdiff_t)iy * sstride;
+                            const uint8_t *r1 = iy + 1 < sh ? r0 + sstride : r0;
+                            const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
+                            const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
+                            out[x] = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
+                        }
                     }
                 }
             }
