@@ -127,10 +127,16 @@ static int damped_step(int P, const double *H, const double *g, double lambda, i
                        double *Hd, double *dc)
 {
     int i, j;
+    double dmax = 0.0;
     for (i = 0; i < P * P; i++) Hd[i] = H[i];
+    for (i = 0; i < P; i++)
+        if (fabs(H[i * P + i]) > dmax) dmax = fabs(H[i * P + i]);
     for (i = 0; i < P; i++) {
-        double d = H[i * P + i];
-        Hd[i * P + i] = d + lambda * (d > 0.0 ? d : DBL_MIN);
+        /* Marquardt's scaling by |H_ii|: far from the solution the paper's Hessian can have
+         * a negative diagonal entry (its eigenvector-correction terms outweigh the
+         * Gauss-Newton part), and H_ii + lambda H_ii would then never turn positive */
+        double d = H[i * P + i], a = fabs(d) > 1e-12 * dmax ? fabs(d) : 1e-12 * dmax + DBL_MIN;
+        Hd[i * P + i] = d + lambda * a;
         dc[i] = -g[i];
     }
     if (fix_center)

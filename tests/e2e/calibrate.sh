@@ -57,10 +57,12 @@ printf 'not a lines file\n' > "$T/hdr.lines"
 check_bad hdr.lines "hdr.lines:1"
 check_bad missing.lines "missing.lines"
 
-# 3. A start from which no step lowers the cost (collinearity alone, a far-off field of
-#    view): an error, not a calibration that never moved.
-"$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/stuck.json" --constraints c --degree 8 --fov 230 --quiet 2>"$T/err"; rc=$?
-[ "$rc" -eq 1 ] && grep -q "did not move" "$T/err" && [ ! -e "$T/stuck.json" ] || { cat "$T/err"; fail "stuck fit: exit $rc"; }
+# 3. Collinearity alone from a far-off start, where the paper's Hessian has a negative
+#    diagonal entry: the damped step must still move (it once stalled with no step taken),
+#    and the tool must warn that without orthogonality the result may be spurious.
+"$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/conly.json" --constraints c --degree 8 --fov 230 --quiet 2>"$T/err" || { cat "$T/err"; fail "collinearity-only fit exited $?"; }
+grep -q "no orthogonality constraint" "$T/err" || fail "no spurious-solution warning"
+python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['fit']['stop']=='converged', d['fit']['stop']" "$T/conly.json" || fail "collinearity-only fit did not converge"
 
 # 4. Usage errors exit 2.
 "$BIN/eigcal-calibrate" 2>/dev/null; [ $? -eq 2 ] || fail "no arguments: wanted exit 2"
