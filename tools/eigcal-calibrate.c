@@ -27,8 +27,9 @@ static void usage(FILE *f)
             "  -o, --output FILE      calibration file to write (JSON); required\n"
             "  --degree K|auto        correction degree K (0..%d); auto picks it by an information\n"
             "                         criterion over K = 1..8 (default: auto)\n"
-            "  --projection NAME      base projection: stereographic (default), equidistant,\n"
-            "                         equisolid, orthographic, perspective\n"
+            "  --projection NAME      base projection: stereographic, equidistant, equisolid,\n"
+            "                         orthographic, perspective (default: the best fitting of the\n"
+            "                         first three at K = 2)\n"
             "  --constraints SET      c, cp or cpo: collinearity, parallelism, orthogonality (default cpo)\n"
             "  --fov DEG              nominal field of view for the starting guess (default 190)\n"
             "  --center X,Y           starting principal point (default: the image centre)\n"
@@ -181,7 +182,7 @@ int main(int argc, char **argv)
     const char *input = NULL, *output = NULL, *cons = "cpo", *report_dir = NULL;
     struct eigcal_model ladder[EIGCAL_MAX_DEGREE + 1], start_model;
     int nladder = 0;
-    int degree = -1, projection = EIGCAL_PROJ_STEREOGRAPHIC, quiet = 0, reject = 1, i, rc;
+    int degree = -1, projection = -1, quiet = 0, reject = 1, i, rc;
     double fov = 190.0, center[2] = {0, 0};
     int have_center = 0, report_failed = 0;
     struct eigcal_lm_options o = eigcal_lm_options_default();
@@ -324,6 +325,41 @@ int main(int argc, char **argv)
     {
         struct eigcal_model start;
         L = eigcal_lineset_view(&ls);
+        if (projection < 0) {
+            /* No base projection given: fit K = 2 on the stereographic, equidistant and
+             * equisolid bases and keep the one whose pixel residual is smallest. A base far
+             * from the lens needs many correction terms, and past about 150 degrees the
+             * stereographic one cannot bend enough at all. */
+            static const int cand[3] = {EIGCAL_PROJ_STEREOGRAPHIC, EIGCAL_PROJ_EQUIDISTANT, EIGCAL_PROJ_EQUISOLID};
+            double best_res = HUGE_VAL;
+            double *lr = malloc(sizeof(double) * (size_t)ls.nlines), *pt = malloc(sizeof(double) * (size_t)ls.npoints);
+            int c;
+            struct eigcal_lm_options oq = o;
+            struct progress_state q = {1};
+            oq.user = &q;
+            oq.max_iter = 100;
+            projection = EIGCAL_PROJ_STEREOGRAPHIC;
+            for (c = 0; c < 3 && lr && pt; c++) {
+                struct eigcal_model s0;
+                struct fit_result fr;
+                int np = 0;
+                double sum = HUGE_VAL;
+                if (eigcal_guess(&s0, cand[c], ls.width, ls.height, &L, have_center ? center : NULL, fov)) continue;
+                if (fit(&ls, &s0, 2, &oq, &fr) == EIGCAL_OK && residuals(&fr.model, &L, lr, pt, &np) == 0) {
+                    sum = 0.0;
+                    for (i = 0; i < np; i++) sum += pt[i] * pt[i];
+                }
+                fit_free(&fr);
+                if (!quiet) fprintf(stderr, TOOL ": base %s: pixel residual at K=2 %.4e px^2\n", eigcal_projection_name(cand[c]), sum);
+                if (sum < best_res * 0.98) { /* ties go to the earlier (the paper's) base */
+                    best_res = sum;
+                    projection = cand[c];
+                }
+            }
+            free(lr);
+            free(pt);
+            if (!quiet) fprintf(stderr, TOOL ": base projection %s (smallest residual; --projection sets it)\n", eigcal_projection_name(projection));
+        }
         rc = eigcal_guess(&start, projection, ls.width, ls.height, &L, have_center ? center : NULL, fov);
         start_model = start;
         if (rc) {

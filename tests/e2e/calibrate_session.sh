@@ -22,6 +22,8 @@ e95 = max(abs(radius(est["model"], math.radians(d)) - radius(tru["model"], math.
 pp = math.hypot(est["model"]["u0"] - tru["model"]["u0"], est["model"]["v0"] - tru["model"]["v0"])
 print("session: r error %.4f px (0-90), %.4f px (0-95), principal point %.4f px" % (e90, e95, pp))
 assert e90 < 0.1 and e95 < 0.3 and pp < 0.2
+# no --projection given: the base that fits best is chosen, here the lens's own
+assert est["model"]["projection"] == "equidistant", est["model"]["projection"]
 PY
 for f in rtheta.png coverage.png residuals.png report.txt; do [ -s "$T/rep/$f" ] || fail "report lacks $f"; done
 
