@@ -106,6 +106,19 @@ static int residuals(const struct eigcal_model *m, const struct eigcal_lines *L,
     return 0;
 }
 
+/* The sum of squared point residuals (px^2) of a fit, the measure the base projection and
+ * the degree are chosen by; HUGE_VAL when the fit failed or the buffers are missing. lr
+ * (nlines) and pt (points) are scratch. */
+static double residual_ss(const struct eigcal_model *m, const struct eigcal_lines *L, int rc,
+                          double *lr, double *pt)
+{
+    double sum = 0.0;
+    int i, np = 0;
+    if (rc != EIGCAL_OK || !lr || !pt || residuals(m, L, lr, pt, &np) != 0) return HUGE_VAL;
+    for (i = 0; i < np; i++) sum += pt[i] * pt[i];
+    return sum;
+}
+
 static int cmp_double(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
@@ -342,13 +355,9 @@ int main(int argc, char **argv)
             for (c = 0; c < 3 && lr && pt; c++) {
                 struct eigcal_model s0;
                 struct fit_result fr;
-                int np = 0;
-                double sum = HUGE_VAL;
+                double sum;
                 if (eigcal_guess(&s0, cand[c], ls.width, ls.height, &L, have_center ? center : NULL, fov)) continue;
-                if (fit(&ls, &s0, 2, &oq, &fr) == EIGCAL_OK && residuals(&fr.model, &L, lr, pt, &np) == 0) {
-                    sum = 0.0;
-                    for (i = 0; i < np; i++) sum += pt[i] * pt[i];
-                }
+                sum = residual_ss(&fr.model, &L, fit(&ls, &s0, 2, &oq, &fr), lr, pt);
                 fit_free(&fr);
                 if (!quiet) fprintf(stderr, TOOL ": base %s: pixel residual at K=2 %.4e px^2\n", eigcal_projection_name(cand[c]), sum);
                 if (sum < best_res * 0.98) { /* ties go to the earlier (the paper's) base */
@@ -377,10 +386,9 @@ int main(int argc, char **argv)
             int k, kmax = 8, kbest = 1, klast = 0;
             double logn = log((double)ls.npoints);
             memset(fr, 0, sizeof fr);
+            double *lr = malloc(sizeof(double) * (size_t)ls.nlines), *pt = malloc(sizeof(double) * (size_t)ls.npoints);
             for (k = 1; k <= kmax; k++) {
                 struct eigcal_model s0 = k == 1 ? start : fr[k - 1].model;
-                double *lr = malloc(sizeof(double) * (size_t)ls.nlines), *pt = malloc(sizeof(double) * (size_t)ls.npoints);
-                int np = 0;
                 struct eigcal_lm_options ok = o;
                 if (k > 1) {
                     /* started from the fit of degree k-1: one weighted fit is enough */
@@ -389,14 +397,7 @@ int main(int argc, char **argv)
                 }
                 fit(&ls, &s0, k, &ok, &fr[k]);
                 klast = k;
-                jk[k] = HUGE_VAL;
-                if (fr[k].rc == EIGCAL_OK && lr && pt && residuals(&fr[k].model, &L, lr, pt, &np) == 0) {
-                    double sum = 0.0;
-                    for (i = 0; i < np; i++) sum += pt[i] * pt[i];
-                    jk[k] = sum;
-                }
-                free(lr);
-                free(pt);
+                jk[k] = residual_ss(&fr[k].model, &L, fr[k].rc, lr, pt);
                 if (!quiet) fprintf(stderr, TOOL ": degree %d: pixel residual %.4e px^2 (%s)\n", k, jk[k], eigcal_strerror(fr[k].rc));
                 if (k >= 3 && isfinite(jk[k])) {
                     /* no gain worth a parameter over the last two degrees: stop */
@@ -404,6 +405,8 @@ int main(int argc, char **argv)
                     if (jk[k - 2] - jk[k] < 2.0 * logn * s2) break;
                 }
             }
+            free(lr);
+            free(pt);
             {
                 double jmin = HUGE_VAL, dof;
                 for (k = 1; k <= klast; k++) if (jk[k] < jmin) jmin = jk[k];
