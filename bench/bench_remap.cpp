@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <functional>
 #include <vector>
 
 #include "eigcal/model.h"
@@ -23,7 +24,7 @@
 namespace {
 
 const int W = 1280, H = 800;
-const int REPS = 25;
+const int REPS = 41;
 
 double median_ms(std::vector<double> v)
 {
@@ -31,17 +32,22 @@ double median_ms(std::vector<double> v)
     return v[v.size() / 2];
 }
 
-template <class F> double time_ms(F f)
+// The kernels are timed in turn within each repetition (cv, dense, mesh, cv, ...), so that
+// a load change on the machine falls on all of them alike; each gets the median of its REPS.
+std::vector<double> time_interleaved_ms(const std::vector<std::function<void()>> &fs)
 {
-    std::vector<double> t;
-    f(); // warm up: page in the tables and the frame
-    for (int i = 0; i < REPS; i++) {
-        auto a = std::chrono::steady_clock::now();
-        f();
-        auto b = std::chrono::steady_clock::now();
-        t.push_back(std::chrono::duration<double, std::milli>(b - a).count());
-    }
-    return median_ms(t);
+    std::vector<std::vector<double>> t(fs.size());
+    for (auto &f : fs) f(); // warm up: page in the tables and the frame
+    for (int i = 0; i < REPS; i++)
+        for (size_t k = 0; k < fs.size(); k++) {
+            auto a = std::chrono::steady_clock::now();
+            fs[k]();
+            auto b = std::chrono::steady_clock::now();
+            t[k].push_back(std::chrono::duration<double, std::milli>(b - a).count());
+        }
+    std::vector<double> med;
+    for (auto &v : t) med.push_back(median_ms(v));
+    return med;
 }
 
 void fill_frame(cv::Mat &m)
@@ -123,6 +129,15 @@ int main()
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) valid[(size_t)y * W + x] = EIGCAL_MASK_GET(mask.data(), W, x, y);
     mesh.mask = NULL; // run on the spans: the small table
+    // the hardware-style meshes, run by the general (per-pixel) path, for reference
+    struct eigcal_remap_table ldc, dw;
+    eigcal_remap_layout(&ldc, EIGCAL_REMAP_TI_LDC, W, H, 3);
+    eigcal_remap_layout(&dw, EIGCAL_REMAP_DW100, W, H, 0);
+    std::vector<uint8_t> ldc_map(ldc.map_bytes), dw_map(dw.map_bytes);
+    if ((rc = eigcal_remap_build(&ldc, &m, &v, &b, ldc_map.data(), NULL, NULL)))
+        return fail("ti-ldc table", rc);
+    if ((rc = eigcal_remap_build(&dw, &m, &v, &b, dw_map.data(), NULL, NULL)))
+        return fail("dw100 table", rc);
     size_t dense_bytes = dense.map_bytes + dense.frac_bytes;
     size_t mesh_bytes = mesh.map_bytes + EIGCAL_SPANS_BYTES(H, k);
 
@@ -141,15 +156,16 @@ int main()
     struct eigcal_image8 s8 = { W, H, 1, W, src.data };
     struct eigcal_image8 dd = { W, H, 1, W, out_dense.data };
     struct eigcal_image8 dm = { W, H, 1, W, out_mesh.data };
-    double t_cv = time_ms([&] {
-        cv::remap(src, out_cv, m1, m2, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+    cv::Mat out_other(H, W, CV_8UC1);
+    struct eigcal_image8 dx = { W, H, 1, W, out_other.data };
+    const std::vector<double> t = time_interleaved_ms({
+        [&] { cv::remap(src, out_cv, m1, m2, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0)); },
+        [&] { if (eigcal_remap_u8(&dense, &s8, &dd, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
+        [&] { if (eigcal_remap_u8(&mesh, &s8, &dm, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
+        [&] { if (eigcal_remap_u8(&ldc, &s8, &dx, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
+        [&] { if (eigcal_remap_u8(&dw, &s8, &dx, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
     });
-    double t_dense = time_ms([&] {
-        if (eigcal_remap_u8(&dense, &s8, &dd, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort();
-    });
-    double t_mesh = time_ms([&] {
-        if (eigcal_remap_u8(&mesh, &s8, &dm, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort();
-    });
+    const double t_cv = t[0], t_dense = t[1], t_mesh = t[2], t_ldc = t[3], t_dw = t[4];
 
     // OpenCV's kernel on eigcal's own dense table (it takes the layout as it is): the two
     // integer kernels should agree within 1 level; convertMaps rounds the float map to
@@ -163,7 +179,7 @@ int main()
     std::printf("bench remap-mesh %dx%d: %.2f ms/frame (%s table) vs cv::remap %.2f ms/frame "
                 "(%s maps) (%.2fx)\n", W, H, t_mesh, mem(mesh_bytes).c_str(), t_cv,
                 mem(cv_bytes).c_str(), t_cv / t_mesh);
-    std::printf("  one thread each (cv::setNumThreads(1)), median of %d frames; 190-deg "
+    std::printf("  one thread each (cv::setNumThreads(1)), median of %d frames, timed in turn; 190-deg "
                 "stereographic lens, 100-deg front view\n", REPS);
     std::printf("  dense: error vs exact map max %.4f px, RMS %.4f px; output vs cv::remap: "
                 "max %d grey levels (%d with cv::remap on eigcal's own table)\n", edense.max_px,
@@ -173,6 +189,8 @@ int main()
                 "table %.0fx smaller than OpenCV's maps; output vs cv::remap: max %d grey "
                 "levels (valid pixels)\n", k, emesh.max_px, emesh.rms_px,
                 (double)cv_bytes / (double)mesh_bytes, max_diff(out_mesh, out_cv, valid.data()));
+    std::printf("  general path (per pixel, no spans): ti-ldc m=3 %.2f ms/frame (%s), dw100 %.2f "
+                "ms/frame (%s)\n", t_ldc, mem(ldc.map_bytes).c_str(), t_dw, mem(dw.map_bytes).c_str());
     std::printf("  aim (mesh as fast as OpenCV, table >= 64x smaller, error <= 0.1 px): speed "
                 "%s, size %s, error %s\n", t_mesh <= t_cv ? "met" : "NOT met",
                 cv_bytes >= 64 * mesh_bytes ? "met" : "NOT met",

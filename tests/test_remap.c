@@ -394,6 +394,149 @@ static void test_remap_u8_tiles_bit_identical(void **state)
     free(frame);
 }
 
+/* The one-channel fast paths (chunked, with every tested pixel one by one at the borders)
+ * give the same bytes as the general sampler, which a three-channel frame with equal
+ * channels runs through: mesh steps 1 to 128 px and the OpenCV layout; with a bit mask,
+ * with spans and with neither; a padded source stride; a source cropped so that cells
+ * cross its right and lower borders; and tiles of 37 x 13 equal to one whole call. */
+static void test_remap_u8_fast_paths_match_general(void **state)
+{
+    static const int cases[][2] = { { EIGCAL_REMAP_MESH, 0 }, { EIGCAL_REMAP_MESH, 2 },
+                                    { EIGCAL_REMAP_MESH, 4 }, { EIGCAL_REMAP_MESH, 7 },
+                                    { EIGCAL_REMAP_OPENCV, 0 } };
+    static const int crops[][2] = { { SW, SH }, { 700, 450 } };
+    const int W = 480, H = 300, PAD = 13;
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    uint8_t *frame = make_frame(SW + PAD, SH, 1);
+    uint8_t *frame3 = malloc((size_t)SW * SH * 3), *o1 = malloc((size_t)W * H),
+            *o3 = malloc((size_t)W * H * 3), *ot = malloc((size_t)W * H);
+    uint16_t *spans = malloc(EIGCAL_SPANS_BYTES(H, EIGCAL_MAX_SPAN_RUNS));
+    size_t i;
+    int ci, cr, mode, x, y, n_checked = 0;
+    (void)state;
+    assert_true(frame3 && o1 && o3 && ot && spans);
+    lens190(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, W, H, 170.0), EIGCAL_OK);
+    assert_int_equal(eigcal_view_rotate(&v, 60.0, 10.0, -5.0), EIGCAL_OK);
+    for (cr = 0; cr < 2; cr++) {
+        const int cw = crops[cr][0], chh = crops[cr][1];
+        for (y = 0; y < chh; y++)
+            for (x = 0; x < cw; x++)
+                for (i = 0; i < 3; i++)
+                    frame3[((size_t)y * cw + x) * 3 + i] = frame[(size_t)y * (SW + PAD) + x];
+        for (ci = 0; ci < 5; ci++) {
+            struct built bt;
+            const uint8_t *mask;
+            int k;
+            build(&bt, cases[ci][0], cases[ci][1], &m, &v, &b);
+            mask = bt.t.mask;
+            for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++)
+                if (eigcal_remap_build_spans(&bt.t, k, spans) == EIGCAL_OK) break;
+            assert_true(k <= EIGCAL_MAX_SPAN_RUNS);
+            for (mode = 0; mode < 3; mode++) { /* mask, spans, neither */
+                struct eigcal_image8 s1 = { cw, chh, 1, SW + PAD, frame };
+                struct eigcal_image8 s3 = { cw, chh, 3, (ptrdiff_t)cw * 3, frame3 };
+                struct eigcal_image8 d1 = { W, H, 1, W, o1 }, d3 = { W, H, 3, W * 3, o3 };
+                int x0, y0, diff = 0, nfill = 0;
+                bt.t.mask = mode == 0 ? mask : NULL;
+                bt.t.spans = mode == 1 ? spans : NULL;
+                bt.t.span_runs = mode == 1 ? k : 0;
+                memset(o1, 0x5a, (size_t)W * H);
+                assert_int_equal(eigcal_remap_u8(&bt.t, &s1, &d1, 0, 0, EIGCAL_PLANE_FULL, 3),
+                                 EIGCAL_OK);
+                assert_int_equal(eigcal_remap_u8(&bt.t, &s3, &d3, 0, 0, EIGCAL_PLANE_FULL, 3),
+                                 EIGCAL_OK);
+                for (i = 0; i < (size_t)W * H; i++) {
+                    if (o1[i] != o3[3 * i]) diff++;
+                    if (o1[i] == 3) nfill++;
+                }
+                assert_int_equal(diff, 0);
+                /* pixels beyond the lens or the source: the tested paths ran too */
+                assert_true(nfill > W * H / 4 && nfill < W * H * 3 / 4);
+                memset(ot, 0xa5, (size_t)W * H);
+                for (y0 = 0; y0 < H; y0 += 13)
+                    for (x0 = 0; x0 < W; x0 += 37) {
+                        struct eigcal_image8 td = { W - x0 < 37 ? W - x0 : 37,
+                                                    H - y0 < 13 ? H - y0 : 13, 1, W,
+                                                    ot + (size_t)y0 * W + x0 };
+                        assert_int_equal(eigcal_remap_u8(&bt.t, &s1, &td, x0, y0,
+                                                         EIGCAL_PLANE_FULL, 3), EIGCAL_OK);
+                    }
+                assert_memory_equal(o1, ot, (size_t)W * H);
+                n_checked++;
+            }
+            bt.t.mask = mask;
+            bt.t.spans = NULL;
+            unbuild(&bt);
+        }
+    }
+    assert_int_equal(n_checked, 30);
+    free(frame);
+    free(frame3);
+    free(o1);
+    free(o3);
+    free(ot);
+    free(spans);
+}
+
+/* Hand-made identity tables (mesh nodes and OpenCV entries at the pixel centres) give back
+ * the source byte for byte, the last row and column included, where the 2x2 neighbourhood
+ * leaves the source with a zero weight (under `make sanitize` a read past the buffer would
+ * stop the test); shifted one pixel right, the last column is filled. */
+static void test_remap_u8_identity_tables_reproduce_source(void **state)
+{
+    const int W = 193, H = 65; /* the last mesh nodes fall on the last column and row */
+    uint8_t *src = make_frame(W, H, 1), *out = malloc((size_t)W * H);
+    int shift, fi, x, y;
+    (void)state;
+    assert_non_null(out);
+    for (shift = 0; shift < 2; shift++)
+        for (fi = 0; fi < 2; fi++) {
+            struct eigcal_remap_table t;
+            void *map;
+            uint16_t *frac = NULL;
+            struct eigcal_image8 s8 = { W, H, 1, W, src }, d8 = { W, H, 1, W, out };
+            const int format = fi ? EIGCAL_REMAP_OPENCV : EIGCAL_REMAP_MESH;
+            assert_int_equal(eigcal_remap_layout(&t, format, W, H, 4), EIGCAL_OK);
+            map = malloc(t.map_bytes);
+            assert_non_null(map);
+            if (fi) {
+                int16_t *xy = map;
+                frac = calloc((size_t)W * H, sizeof *frac);
+                assert_non_null(frac);
+                for (y = 0; y < H; y++)
+                    for (x = 0; x < W; x++) {
+                        xy[2 * ((size_t)y * W + x)] = (int16_t)(x + shift);
+                        xy[2 * ((size_t)y * W + x) + 1] = (int16_t)y;
+                    }
+                t.frac = frac;
+            } else {
+                for (y = 0; y < t.rows; y++)
+                    for (x = 0; x < t.cols; x++) {
+                        int32_t *n = (int32_t *)(void *)((uint8_t *)map + (size_t)y * t.stride);
+                        n[2 * x] = ((x << 4) + shift) * 256;
+                        n[2 * x + 1] = (y << 4) * 256;
+                    }
+            }
+            t.map = map;
+            memset(out, 0x11, (size_t)W * H);
+            assert_int_equal(eigcal_remap_u8(&t, &s8, &d8, 0, 0, EIGCAL_PLANE_FULL, 1), EIGCAL_OK);
+            for (y = 0; y < H; y++)
+                for (x = 0; x < W; x++) {
+                    const int want = x + shift < W ? src[(size_t)y * W + x + shift] : 1;
+                    if (out[(size_t)y * W + x] != want)
+                        fail_msg("%s shift %d: (%d, %d) is %d, not %d", fi ? "opencv" : "mesh",
+                                 shift, x, y, out[(size_t)y * W + x], want);
+                }
+            free(map);
+            free(frac);
+        }
+    free(src);
+    free(out);
+}
+
 /* Chroma planes of 4:2:0 and 4:2:2: a linear image is remapped consistently with luma. */
 static void test_remap_u8_yuv_chroma_planes(void **state)
 {
@@ -891,6 +1034,8 @@ int main(void)
         cmocka_unit_test(test_remap_hw_tables_decode_within_quantisation),
         cmocka_unit_test(test_remap_u8_matches_double_reference),
         cmocka_unit_test(test_remap_u8_tiles_bit_identical),
+        cmocka_unit_test(test_remap_u8_fast_paths_match_general),
+        cmocka_unit_test(test_remap_u8_identity_tables_reproduce_source),
         cmocka_unit_test(test_remap_u8_yuv_chroma_planes),
         cmocka_unit_test(test_remap_mask_marks_beyond_lens_limit),
         cmocka_unit_test(test_remap_spans_replace_mask),

@@ -223,6 +223,10 @@ int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal
  * interpolated in integers to 1/256 px, then 8-bit weights / 65536); rounding to nearest.
  * Pixels that are invalid in the mask (or outside their row's span) or whose source point
  * lies outside [0, src.width-1] x [0, src.height-1] get fill. No heap, no floating point.
+ * Speed: one-channel full planes of MESH and OPENCV tables take a fast path that works
+ * in chunks of up to 128 pixels of a row and uses about 1.3 KB of stack; it is written for
+ * a compiler's vectoriser (gcc -O3) and gives the same bytes as the general path. Sources
+ * with stride * height above 2^32 bytes, or a negative stride, use the general path.
  * Returns EIGCAL_OK, EIGCAL_EFORMAT for FLOAT tables or a plane kind the table cannot
  * serve, EIGCAL_EINVAL for a rectangle outside the output or mismatched images. */
 int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,

@@ -490,17 +490,146 @@ static int32_t floor_shift(int64_t n, int k)
     return (int32_t)((int64_t)((uint64_t)(n + bias) >> k) - (bias >> k));
 }
 
+/* Whether the mask bits of pixels [x, xe) of row y are all set. */
+static int mask_run_set(const uint8_t *mask, int w, int x, int xe, int y)
+{
+    const size_t row = (size_t)y * (size_t)((w + 7) / 8);
+    for (; x < xe && (x & 7); x++)
+        if (!EIGCAL_MASK_GET(mask, w, x, y)) return 0;
+    for (; x + 8 <= xe; x += 8)
+        if (mask[row + (size_t)(x >> 3)] != 0xffu) return 0;
+    for (; x < xe; x++)
+        if (!EIGCAL_MASK_GET(mask, w, x, y)) return 0;
+    return 1;
+}
+
+/* Interior pixels are processed in chunks of up to MESH_CHUNK consecutive pixels of a row,
+ * in three passes over small arrays (1.3 KB of stack): the coordinates (as the offset of the
+ * 2x2 neighbourhood and two 8-bit fractions), then the neighbourhoods gathered, then the
+ * bilinear sums. The first and the last pass have
+ * no data-dependent access and no branch, so a compiler can vectorise them; only the
+ * gather stays scalar. */
+#define MESH_CHUNK 128
+
+struct mesh_chunk {
+    int n;                 /* pixels queued */
+    int x;                 /* output x of the first */
+    /* source offset of each 2x2 neighbourhood: needs stride * height <= 2^32 */
+    uint32_t off[MESH_CHUNK];
+    uint8_t fx[MESH_CHUNK], fy[MESH_CHUNK];
+    uint16_t ab[MESH_CHUNK], cd[MESH_CHUNK];
+};
+
+/* Queue one mesh segment of n pixels whose every 2x2 neighbourhood lies inside the
+ * source. Its running sums Q = q * 2^k + (d * tx + half) are then non-negative and below
+ * 2^31 (q < 2^23, k <= 8), so 32-bit unsigned arithmetic gives them exactly and q = Q >> k
+ * needs no bias. The sums are kept as running sums, not j * s: without a 32-bit vector
+ * multiply (SSE2) that was 1.3x slower. */
+static void mesh_chunk_add(struct mesh_chunk *c, int n, int k, uint32_t qx, uint32_t qy,
+                           uint32_t sx, uint32_t sy, uint32_t stride)
+{
+    uint32_t *restrict const off = c->off + c->n;
+    uint8_t *restrict const fx = c->fx + c->n;
+    uint8_t *restrict const fy = c->fy + c->n;
+    int j;
+    for (j = 0; j < n; j++) {
+        const uint32_t px = qx >> k, py = qy >> k;
+        off[j] = (py >> Q8) * stride + (px >> Q8);
+        fx[j] = (uint8_t)px;
+        fy[j] = (uint8_t)py;
+        qx += sx;
+        qy += sy;
+    }
+    c->n += n;
+}
+
+/* Sample the queued pixels into out[c->x ...]. Each 2x2 neighbourhood is gathered as two
+ * byte pairs; the bilinear sum is then formed as (256 - fy) ((256 - fx) a + fx b) +
+ * fy ((256 - fx) c + fx d), whose row sums are at most 255 * 256 and fit 16 bits, and the
+ * whole is the same integer as the sampler's (bit-identical output). */
+static void mesh_chunk_flush(struct mesh_chunk *c, const struct eigcal_image8 *src,
+                             uint8_t *out)
+{
+    const uint8_t *const sdata = src->data;
+    const ptrdiff_t stride = src->stride;
+    const int n = c->n;
+    uint8_t *const o = out + c->x;
+    int j;
+    for (j = 0; j < n; j++) {
+        const uint8_t *p = sdata + c->off[j], *q = p + stride;
+        c->ab[j] = (uint16_t)(p[0] | p[1] << 8);
+        c->cd[j] = (uint16_t)(q[0] | q[1] << 8);
+    }
+    for (j = 0; j < n; j++) {
+        const uint16_t wx = c->fx[j], wy = c->fy[j], ab = c->ab[j], cd = c->cd[j];
+        const uint16_t top = (uint16_t)((256 - wx) * (ab & 255) + wx * (ab >> 8));
+        const uint16_t bot = (uint16_t)((256 - wx) * (cd & 255) + wx * (cd >> 8));
+        o[j] = (uint8_t)(((uint32_t)(256 - wy) * top + (uint32_t)wy * bot + 32768u) >> 16);
+    }
+    c->n = 0;
+}
+
+/* One mesh segment near the source border or under a bit mask: every pixel tested. */
+static void mesh_segment_edge(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
+                              uint8_t *out, int x, int xend, int yo, int k, int32_t lx,
+                              int32_t ly, int64_t dx, int64_t dy, int64_t tx0, int half)
+{
+    const int64_t bias = (int64_t)1 << 40, bk = bias >> k;
+    uint64_t accx = (uint64_t)(dx * tx0 + half + bias), accy = (uint64_t)(dy * tx0 + half + bias);
+    const uint64_t stepx = (uint64_t)dx, stepy = (uint64_t)dy;
+    const uint8_t *const mask = t->mask, *const sdata = src->data;
+    const ptrdiff_t sstride = src->stride;
+    const int tw = t->width, sw = src->width, sh = src->height;
+    const int32_t xmax = (int32_t)(sw - 1) * 256, ymax = (int32_t)(sh - 1) * 256;
+    for (; x < xend; x++, accx += stepx, accy += stepy) {
+        const int32_t qx = lx + (int32_t)((int64_t)(accx >> k) - bk);
+        const int32_t qy = ly + (int32_t)((int64_t)(accy >> k) - bk);
+        if (mask && !EIGCAL_MASK_GET(mask, tw, x, yo)) continue;
+        if (qx < 0 || qy < 0 || qx > xmax || qy > ymax) continue;
+        {
+            const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
+            const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
+            const int ix1 = ix + 1 < sw ? ix + 1 : ix;
+            const uint8_t *r0 = sdata + (ptrdiff_t)iy * sstride;
+            const uint8_t *r1 = iy + 1 < sh ? r0 + sstride : r0;
+            const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
+            const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
+            out[x] = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
+        }
+    }
+}
+
+/* Node n of the current output row: the node rows a and c interpolated at ty (Q.8). */
+static void mesh_row_node(const int32_t *a, const int32_t *c, int i, int64_t ty, int m,
+                          int32_t *qx, int32_t *qy)
+{
+    const int half = 1 << m;
+    *qx = a[2 * i] + floor_shift(2 * (int64_t)(c[2 * i] - a[2 * i]) * ty + half, m + 1);
+    *qy = a[2 * i + 1] + floor_shift(2 * (int64_t)(c[2 * i + 1] - a[2 * i + 1]) * ty + half, m + 1);
+}
+
 /* eigcal_remap_u8 for MESH tables on a full-resolution plane with one channel: the same
  * arithmetic as coord_q8 and the sampler below (bit-identical output), with the cell set-up
  * hoisted out of the pixel loop, shifts for the power-of-two steps (round_div(n, 2^m) =
- * floor((2n + 2^m) / 2^(m+1))) and, with spans, only the valid runs visited. */
+ * floor((2n + 2^m) / 2^(m+1))), the cells that sample inside the source done in chunks
+ * without per-pixel tests and, with spans, only the valid runs visited.
+ *
+ * Along a cell row, q(tx) = l + floor((2 (r - l) tx + 2^m) / 2^(m+1)) is monotone in tx and
+ * equals l at tx = 0 and r at tx = 2^m, so the cell's two nodes bound every coordinate in
+ * it: a cell whose nodes both lie at least one pixel inside the last row and column needs
+ * no per-pixel test. */
 static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
                           struct eigcal_image8 *dst, int x0, int y0, uint8_t fill)
 {
-    const int m = t->mesh_log2, cols = t->cols, half = 1 << m;
+    const int m = t->mesh_log2, cols = t->cols, half = 1 << m, k = m + 1;
     const int32_t xmax = (int32_t)(src->width - 1) * 256, ymax = (int32_t)(src->height - 1) * 256;
     const int use_spans = !t->mask && t->spans;
+    const int chunked = src->stride > 0
+                        && (uint64_t)src->stride * (uint64_t)src->height <= UINT32_MAX;
+    struct mesh_chunk ch;
     int y;
+    ch.n = 0;
+    ch.x = 0;
     for (y = 0; y < dst->height; y++) {
         const int yo = y0 + y;
         uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride - x0;
@@ -513,6 +642,124 @@ static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigca
         c = (const int32_t *)(const void *)((const uint8_t *)t->map + (size_t)(j + 1) * t->stride);
         memset(out + x0, fill, (size_t)dst->width);
         for (r = 0; r < nruns; r++) {
+            int x = x0, xe = x0 + dst->width, i, inode = -1;
+            int32_t lx = 0, ly = 0, rx = 0, ry = 0;
+            if (use_spans) {
+                const uint16_t *sp = t->spans + (size_t)2 * (size_t)nruns * (size_t)yo + 2 * r;
+                if (sp[0] > x) x = sp[0];
+                if (sp[1] < xe) xe = sp[1];
+            }
+            while (x < xe) {
+                int xend, n;
+                int64_t dx, dy, tx0;
+                i = x >> m;
+                if (i > cols - 2) i = cols - 2;
+                xend = i == cols - 2 || ((i + 1) << m) > xe ? xe : (i + 1) << m;
+                n = xend - x;
+                if (inode == i) {           /* the last cell's right node is this one's left */
+                    lx = rx;
+                    ly = ry;
+                } else {
+                    mesh_row_node(a, c, i, ty, m, &lx, &ly);
+                }
+                mesh_row_node(a, c, i + 1, ty, m, &rx, &ry);
+                inode = i + 1;
+                dx = 2 * (int64_t)(rx - lx);
+                dy = 2 * (int64_t)(ry - ly);
+                tx0 = x - (i << m);
+                if (chunked && n <= MESH_CHUNK && lx >= 0 && rx >= 0 && ly >= 0 && ry >= 0
+                    && lx < xmax && rx < xmax && ly < ymax && ry < ymax
+                    && (!t->mask || mask_run_set(t->mask, t->width, x, xend, yo))) {
+                    if (ch.n + n > MESH_CHUNK) mesh_chunk_flush(&ch, src, out);
+                    if (!ch.n) ch.x = x;
+                    mesh_chunk_add(&ch, n, k, (uint32_t)((int64_t)lx * half * 2 + dx * tx0 + half),
+                                   (uint32_t)((int64_t)ly * half * 2 + dy * tx0 + half),
+                                   (uint32_t)(uint64_t)dx, (uint32_t)(uint64_t)dy,
+                                   (uint32_t)src->stride);
+                } else {
+                    if (ch.n) mesh_chunk_flush(&ch, src, out);
+                    mesh_segment_edge(t, src, out, x, xend, yo, k, lx, ly, dx, dy, tx0, half);
+                }
+                x = xend;
+            }
+            if (ch.n) mesh_chunk_flush(&ch, src, out);
+        }
+    }
+}
+
+/* One pixel of an OPENCV table, tested: the sampler with the fill for invalid pixels. */
+static void dense_pixel(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
+                        uint8_t *out, size_t i, int x, int y, uint8_t fill)
+{
+    const int32_t xmax = (int32_t)(src->width - 1) * 256, ymax = (int32_t)(src->height - 1) * 256;
+    const int16_t *xy = (const int16_t *)t->map + 2 * i;
+    const uint16_t f = t->frac[i];
+    const int32_t qx = ((int32_t)xy[0] * 32 + (int32_t)(f & 31u)) * 8;
+    const int32_t qy = ((int32_t)xy[1] * 32 + (int32_t)((f >> 5) & 31u)) * 8;
+    if ((t->mask && !EIGCAL_MASK_GET(t->mask, t->width, x, y))
+        || (!t->mask && t->spans && !pixel_valid(t, x, y))
+        || qx < 0 || qy < 0 || qx > xmax || qy > ymax) {
+        *out = fill;
+        return;
+    }
+    {
+        const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
+        const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
+        const int ix1 = ix + 1 < src->width ? ix + 1 : ix;
+        const uint8_t *r0 = src->data + (ptrdiff_t)iy * src->stride;
+        const uint8_t *r1 = iy + 1 < src->height ? r0 + src->stride : r0;
+        const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
+        const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
+        *out = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
+    }
+}
+
+/* Queue n pixels of an OPENCV table starting at table index i; returns 0 when every one
+ * samples inside the source (its 2x2 neighbourhood within it), else nonzero and queues
+ * nothing usable. The test is an OR over the chunk, so the loop has no branch. */
+static uint32_t dense_chunk_add(struct mesh_chunk *c, const struct eigcal_remap_table *t,
+                                size_t i, int n, uint32_t xmax, uint32_t ymax, uint32_t stride)
+{
+    const int16_t *restrict const xy = (const int16_t *)t->map + 2 * i;
+    const uint16_t *restrict const fr = t->frac + i;
+    uint32_t *restrict const off = c->off;
+    uint8_t *restrict const fx = c->fx;
+    uint8_t *restrict const fy = c->fy;
+    uint32_t bad = 0;
+    int j;
+    for (j = 0; j < n; j++) {
+        const uint32_t qx = (uint32_t)(((int32_t)xy[2 * j] * 32 + (int32_t)(fr[j] & 31u)) * 8);
+        const uint32_t qy =
+            (uint32_t)(((int32_t)xy[2 * j + 1] * 32 + (int32_t)((fr[j] >> 5) & 31u)) * 8);
+        bad |= (uint32_t)(qx >= xmax) | (uint32_t)(qy >= ymax);
+        off[j] = (qy >> Q8) * stride + (qx >> Q8);
+        fx[j] = (uint8_t)qx;
+        fy[j] = (uint8_t)qy;
+    }
+    c->n = n;
+    return bad;
+}
+
+/* eigcal_remap_u8 for OPENCV tables on a full-resolution plane with one channel: coord_q8's
+ * decoding and the sampler (bit-identical output), in chunks where every pixel samples
+ * inside the source and one by one elsewhere; with spans only the valid runs are visited. */
+static void remap_dense_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
+                           struct eigcal_image8 *dst, int x0, int y0, uint8_t fill)
+{
+    const uint32_t xmax = (uint32_t)(src->width - 1) * 256u, ymax = (uint32_t)(src->height - 1) * 256u;
+    const int use_spans = !t->mask && t->spans;
+    const int chunked = src->stride > 0
+                        && (uint64_t)src->stride * (uint64_t)src->height <= UINT32_MAX;
+    struct mesh_chunk ch;
+    int y;
+    ch.n = 0;
+    for (y = 0; y < dst->height; y++) {
+        const int yo = y0 + y, nruns = use_spans ? t->span_runs : 1;
+        const size_t base = (size_t)yo * (size_t)t->width;
+        uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride - x0;
+        int r;
+        if (use_spans) memset(out + x0, fill, (size_t)dst->width);
+        for (r = 0; r < nruns; r++) {
             int x = x0, xe = x0 + dst->width;
             if (use_spans) {
                 const uint16_t *sp = t->spans + (size_t)2 * (size_t)nruns * (size_t)yo + 2 * r;
@@ -520,85 +767,18 @@ static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigca
                 if (sp[1] < xe) xe = sp[1];
             }
             while (x < xe) {
-                int i = x >> m, xend;
-                int32_t lx, ly, rx, ry;
-                int64_t dx, dy;
-                if (i > cols - 2) i = cols - 2;
-                xend = i == cols - 2 || ((i + 1) << m) > xe ? xe : (i + 1) << m;
-                lx = a[2 * i] + floor_shift(2 * (int64_t)(c[2 * i] - a[2 * i]) * ty + half, m + 1);
-                ly = a[2 * i + 1]
-                   + floor_shift(2 * (int64_t)(c[2 * i + 1] - a[2 * i + 1]) * ty + half, m + 1);
-                rx = a[2 * i + 2]
-                   + floor_shift(2 * (int64_t)(c[2 * i + 2] - a[2 * i + 2]) * ty + half, m + 1);
-                ry = a[2 * i + 3]
-                   + floor_shift(2 * (int64_t)(c[2 * i + 3] - a[2 * i + 3]) * ty + half, m + 1);
-                dx = 2 * (int64_t)(rx - lx);
-                dy = 2 * (int64_t)(ry - ly);
-                {
-                    /* floor_shift(d * tx + half, m + 1) kept as a running sum (one add per
-                     * pixel instead of a multiply); every invariant in a local, because the
-                     * uint8_t stores to out[] may alias anything the compiler would reload */
-                    const int k = m + 1;
-                    const int64_t bias = (int64_t)1 << 40, bk = bias >> k;
-                    const int64_t tx0 = x - (i << m);
-                    uint64_t accx = (uint64_t)(dx * tx0 + half + bias), accy = (uint64_t)(dy * tx0 + half + bias);
-                    const uint64_t stepx = (uint64_t)dx, stepy = (uint64_t)dy;
-                    const uint8_t *const mask = t->mask, *const sdata = src->data;
-                    const ptrdiff_t sstride = src->stride;
-                    const int tw = t->width, sw = src->width, sh = src->height;
-                    for (; x < xend; x++, accx += stepx, accy += stepy) {
-                        const int32_t qx = lx + (int32_t)((int64_t)(accx >> k) - bk);
-                        const int32_t qy = ly + (int32_t)((int64_t)(accy >> k) - bk);
-                        if (mask && !EIGCAL_MASK_GET(mask, tw, x, yo)) continue;
-                        if (qx < 0 || qy < 0 || qx > xmax || qy > ymax) continue;
-                        {
-                            const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
-                            const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
-                            const int ix1 = ix + 1 < sw ? ix + 1 : ix;
-                            const uint8_t *r0 = sdata + (ptrdiff_t)iy * sstride;
-                            const uint8_t *r1 = iy + 1 < sh ? r0 + sstride : r0;
-                            const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
-                            const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
-                            out[x] = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
-                        }
-                    }
+                const int n = xe - x < MESH_CHUNK ? xe - x : MESH_CHUNK;
+                if (chunked && (!t->mask || mask_run_set(t->mask, t->width, x, x + n, yo))
+                    && !dense_chunk_add(&ch, t, base + (size_t)x, n, xmax, ymax,
+                                        (uint32_t)src->stride)) {
+                    ch.x = x;
+                    mesh_chunk_flush(&ch, src, out);
+                } else {
+                    int xx;
+                    for (xx = x; xx < x + n; xx++)
+                        dense_pixel(t, src, out + xx, base + (size_t)xx, xx, yo, fill);
                 }
-            }
-        }
-    }
-}
-
-/* eigcal_remap_u8 for OPENCV tables on a full-resolution plane with one channel: coord_q8's
- * decoding and the sampler below without the per-pixel dispatch (bit-identical output). */
-static void remap_dense_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
-                           struct eigcal_image8 *dst, int x0, int y0, uint8_t fill)
-{
-    const int32_t xmax = (int32_t)(src->width - 1) * 256, ymax = (int32_t)(src->height - 1) * 256;
-    int x, y;
-    for (y = 0; y < dst->height; y++) {
-        const int yo = y0 + y;
-        const size_t base = (size_t)yo * (size_t)t->width + (size_t)x0;
-        const int16_t *xy = (const int16_t *)t->map + 2 * base;
-        const uint16_t *fr = t->frac + base;
-        uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride;
-        for (x = 0; x < dst->width; x++) {
-            const int32_t qx = ((int32_t)xy[2 * x] * 32 + (int32_t)(fr[x] & 31u)) * 8;
-            const int32_t qy = ((int32_t)xy[2 * x + 1] * 32 + (int32_t)((fr[x] >> 5) & 31u)) * 8;
-            if ((t->mask && !EIGCAL_MASK_GET(t->mask, t->width, x0 + x, yo))
-                || (!t->mask && t->spans && !pixel_valid(t, x0 + x, yo))
-                || qx < 0 || qy < 0 || qx > xmax || qy > ymax) {
-                out[x] = fill;
-                continue;
-            }
-            {
-                const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
-                const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
-                const int ix1 = ix + 1 < src->width ? ix + 1 : ix;
-                const uint8_t *r0 = src->data + (ptrdiff_t)iy * src->stride;
-                const uint8_t *r1 = iy + 1 < src->height ? r0 + src->stride : r0;
-                const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
-                const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
-                out[x] = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
+                x += n;
             }
         }
     }
