@@ -103,14 +103,15 @@ int main()
     if ((rc = eigcal_view_bounds_init(&b, &m, W, H, 0.0))) return fail("bounds", rc);
 
     // the dense fixed-point table (OpenCV layout) and the float map OpenCV starts from
-    struct eigcal_remap_table dense, flt, mesh;
+    struct eigcal_remap_table dense, flt, mesh, cub;
     eigcal_remap_layout(&dense, EIGCAL_REMAP_OPENCV, W, H, 0);
     eigcal_remap_layout(&flt, EIGCAL_REMAP_FLOAT, W, H, 0);
     eigcal_remap_layout(&mesh, EIGCAL_REMAP_MESH, W, H, 4);
+    eigcal_remap_layout(&cub, EIGCAL_REMAP_MESH_CUBIC, W, H, 4);
     std::vector<int16_t> dmap(dense.map_bytes / 2);
     std::vector<uint16_t> dfrac(dense.frac_bytes / 2);
     std::vector<float> fmap(flt.map_bytes / 4);
-    std::vector<int32_t> nodes(mesh.map_bytes / 4);
+    std::vector<int32_t> nodes(mesh.map_bytes / 4), cnodes(cub.map_bytes / 4);
     std::vector<uint8_t> mask(EIGCAL_MASK_BYTES(W, H));
     if ((rc = eigcal_remap_build(&dense, &m, &v, &b, dmap.data(), dfrac.data(), NULL)))
         return fail("dense table", rc);
@@ -118,6 +119,8 @@ int main()
         return fail("float table", rc);
     if ((rc = eigcal_remap_build(&mesh, &m, &v, &b, nodes.data(), NULL, mask.data())))
         return fail("mesh table", rc);
+    if ((rc = eigcal_remap_build(&cub, &m, &v, &b, cnodes.data(), NULL, NULL)))
+        return fail("mesh-cubic table", rc);
     std::vector<uint16_t> spans;
     int k;
     for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++) {
@@ -129,6 +132,8 @@ int main()
     for (int y = 0; y < H; y++)
         for (int x = 0; x < W; x++) valid[(size_t)y * W + x] = EIGCAL_MASK_GET(mask.data(), W, x, y);
     mesh.mask = NULL; // run on the spans: the small table
+    cub.spans = mesh.spans;
+    cub.span_runs = mesh.span_runs;
     // the hardware-style meshes, run by the general (per-pixel) path, for reference
     struct eigcal_remap_table ldc, dw;
     eigcal_remap_layout(&ldc, EIGCAL_REMAP_TI_LDC, W, H, 3);
@@ -141,9 +146,10 @@ int main()
     size_t dense_bytes = dense.map_bytes + dense.frac_bytes;
     size_t mesh_bytes = mesh.map_bytes + EIGCAL_SPANS_BYTES(H, k);
 
-    struct eigcal_remap_error edense, emesh;
+    struct eigcal_remap_error edense, emesh, ecub;
     eigcal_remap_measure(&dense, &m, &v, &b, 1, &edense);
     eigcal_remap_measure(&mesh, &m, &v, &b, 1, &emesh);
+    eigcal_remap_measure(&cub, &m, &v, &b, 1, &ecub);
 
     cv::setNumThreads(1);
     cv::Mat src(H, W, CV_8UC1), out_cv(H, W, CV_8UC1), out_dense(H, W, CV_8UC1),
@@ -158,14 +164,18 @@ int main()
     struct eigcal_image8 dm = { W, H, 1, W, out_mesh.data };
     cv::Mat out_other(H, W, CV_8UC1);
     struct eigcal_image8 dx = { W, H, 1, W, out_other.data };
+    cv::Mat out_cub(H, W, CV_8UC1);
+    struct eigcal_image8 dc = { W, H, 1, W, out_cub.data };
     const std::vector<double> t = time_interleaved_ms({
         [&] { cv::remap(src, out_cv, m1, m2, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0)); },
         [&] { if (eigcal_remap_u8(&dense, &s8, &dd, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
         [&] { if (eigcal_remap_u8(&mesh, &s8, &dm, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
         [&] { if (eigcal_remap_u8(&ldc, &s8, &dx, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
         [&] { if (eigcal_remap_u8(&dw, &s8, &dx, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
+        [&] { if (eigcal_remap_u8(&cub, &s8, &dc, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
     });
-    const double t_cv = t[0], t_dense = t[1], t_mesh = t[2], t_ldc = t[3], t_dw = t[4];
+    const double t_cv = t[0], t_dense = t[1], t_mesh = t[2], t_ldc = t[3], t_dw = t[4],
+                 t_cub = t[5];
 
     // OpenCV's kernel on eigcal's own dense table (it takes the layout as it is): the two
     // integer kernels should agree within 1 level; convertMaps rounds the float map to
@@ -179,6 +189,9 @@ int main()
     std::printf("bench remap-mesh %dx%d: %.2f ms/frame (%s table) vs cv::remap %.2f ms/frame "
                 "(%s maps) (%.2fx)\n", W, H, t_mesh, mem(mesh_bytes).c_str(), t_cv,
                 mem(cv_bytes).c_str(), t_cv / t_mesh);
+    std::printf("bench remap-mesh-cubic %dx%d: %.2f ms/frame (%s table) vs cv::remap %.2f ms/frame "
+                "(%s maps) (%.2fx)\n", W, H, t_cub, mem(mesh_bytes).c_str(), t_cv,
+                mem(cv_bytes).c_str(), t_cv / t_cub);
     std::printf("  one thread each (cv::setNumThreads(1)), median of %d frames, timed in turn; 190-deg "
                 "stereographic lens, 100-deg front view\n", REPS);
     std::printf("  dense: error vs exact map max %.4f px, RMS %.4f px; output vs cv::remap: "
@@ -189,11 +202,15 @@ int main()
                 "table %.0fx smaller than OpenCV's maps; output vs cv::remap: max %d grey "
                 "levels (valid pixels)\n", k, emesh.max_px, emesh.rms_px,
                 (double)cv_bytes / (double)mesh_bytes, max_diff(out_mesh, out_cv, valid.data()));
+    std::printf("  mesh-cubic (16 px, same nodes and spans): error vs exact map max %.4f px, RMS "
+                "%.4f px; output vs cv::remap: max %d grey levels (valid pixels)\n", ecub.max_px,
+                ecub.rms_px, max_diff(out_cub, out_cv, valid.data()));
     std::printf("  general path (per pixel, no spans): ti-ldc m=3 %.2f ms/frame (%s), dw100 %.2f "
                 "ms/frame (%s)\n", t_ldc, mem(ldc.map_bytes).c_str(), t_dw, mem(dw.map_bytes).c_str());
     std::printf("  aim (mesh as fast as OpenCV, table >= 64x smaller, error <= 0.1 px): speed "
-                "%s, size %s, error %s\n", t_mesh <= t_cv ? "met" : "NOT met",
-                cv_bytes >= 64 * mesh_bytes ? "met" : "NOT met",
-                emesh.max_px <= 0.1 ? "met" : "NOT met");
+                "%s, size %s, error %s; mesh-cubic: speed %s, size %s, error %s\n",
+                t_mesh <= t_cv ? "met" : "NOT met", cv_bytes >= 64 * mesh_bytes ? "met" : "NOT met",
+                emesh.max_px <= 0.1 ? "met" : "NOT met", t_cub <= t_cv ? "met" : "NOT met",
+                cv_bytes >= 64 * mesh_bytes ? "met" : "NOT met", ecub.max_px <= 0.1 ? "met" : "NOT met");
     return 0;
 }

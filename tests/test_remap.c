@@ -229,6 +229,48 @@ static void test_remap_mesh_error_m4_1280x800(void **state)
     }
 }
 
+/* The bicubic mesh, on the same nodes as MESH: on the 100-degree views of the 190-degree
+ * lens its error is at most 0.011 px (about the Q.8 rounding: bilinear 0.014 to 0.07 px),
+ * on the 150-degree views a tenth of the bilinear error or that; with a step twice as long
+ * (a quarter of the memory) it still beats MESH. */
+static void test_remap_mesh_cubic_error(void **state)
+{
+    static const double fovs[] = { 100.0, 150.0 };
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built lin, cub, cub5;
+    struct eigcal_remap_error el, ec, ec5;
+    int d, fi;
+    (void)state;
+    lens190(&m, &b);
+    for (fi = 0; fi < 2; fi++)
+        for (d = 0; d < EIGCAL_DIR_COUNT; d++) {
+            assert_int_equal(eigcal_view_init_perspective(&v, 1280, 800, fovs[fi]), EIGCAL_OK);
+            assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
+            build(&lin, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
+            build(&cub, EIGCAL_REMAP_MESH_CUBIC, 4, &m, &v, &b);
+            build(&cub5, EIGCAL_REMAP_MESH_CUBIC, 5, &m, &v, &b);
+            assert_int_equal(cub.t.map_bytes, lin.t.map_bytes);
+            assert_int_equal(eigcal_remap_measure(&lin.t, &m, &v, &b, 1, &el), EIGCAL_OK);
+            assert_int_equal(eigcal_remap_measure(&cub.t, &m, &v, &b, 1, &ec), EIGCAL_OK);
+            assert_int_equal(eigcal_remap_measure(&cub5.t, &m, &v, &b, 1, &ec5), EIGCAL_OK);
+            printf("%s %.0f deg: mesh m=4 max %.4f px; mesh-cubic m=4 max %.4f rms %.4f px, "
+                   "m=5 max %.4f px\n", eigcal_view_dir_name(d), fovs[fi], el.max_px, ec.max_px,
+                   ec.rms_px, ec5.max_px);
+            assert_true(ec.count > 100000 && ec.count == el.count);
+            /* at most about the Q.8 rounding, or a tenth of the bilinear error where the
+             * view reaches far past 90 degrees (150-degree side views: 0.66 px bilinear) */
+            assert_true(ec.max_px <= el.max_px);
+            assert_true(ec.max_px <= 0.011 || ec.max_px <= 0.1 * el.max_px);
+            if (fi == 0) assert_true(ec.max_px <= 0.011);
+            assert_true(ec5.max_px < el.max_px);
+            unbuild(&lin);
+            unbuild(&cub);
+            unbuild(&cub5);
+        }
+}
+
 /* TI LDC S16Q3 offsets decode at the nodes within 1/16 px, DW100 UQ12.4 within 1/32. */
 static void test_remap_hw_tables_decode_within_quantisation(void **state)
 {
@@ -298,7 +340,7 @@ static int ref_bilinear(const uint8_t *src, int w, int ch, int c, double sx, dou
 static void test_remap_u8_matches_double_reference(void **state)
 {
     static const int formats[] = { EIGCAL_REMAP_OPENCV, EIGCAL_REMAP_MESH, EIGCAL_REMAP_TI_LDC,
-                                   EIGCAL_REMAP_DW100 };
+                                   EIGCAL_REMAP_DW100, EIGCAL_REMAP_MESH_CUBIC };
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
@@ -310,7 +352,7 @@ static void test_remap_u8_matches_double_reference(void **state)
     assert_int_equal(eigcal_view_rotate(&v, 20.0, -10.0, 5.0), EIGCAL_OK);
     out = malloc(640 * 400);
     assert_non_null(out);
-    for (fi = 0; fi < 4; fi++) {
+    for (fi = 0; fi < 5; fi++) {
         struct built bt;
         struct eigcal_image8 src = { SW, SH, 1, SW, frame };
         struct eigcal_image8 dst = { 640, 400, 1, 640, out };
@@ -403,7 +445,9 @@ static void test_remap_u8_fast_paths_match_general(void **state)
 {
     static const int cases[][2] = { { EIGCAL_REMAP_MESH, 0 }, { EIGCAL_REMAP_MESH, 2 },
                                     { EIGCAL_REMAP_MESH, 4 }, { EIGCAL_REMAP_MESH, 7 },
-                                    { EIGCAL_REMAP_OPENCV, 0 } };
+                                    { EIGCAL_REMAP_OPENCV, 0 }, { EIGCAL_REMAP_MESH_CUBIC, 0 },
+                                    { EIGCAL_REMAP_MESH_CUBIC, 1 }, { EIGCAL_REMAP_MESH_CUBIC, 4 },
+                                    { EIGCAL_REMAP_MESH_CUBIC, 7 } };
     static const int crops[][2] = { { SW, SH }, { 700, 450 } };
     const int W = 480, H = 300, PAD = 13;
     struct eigcal_model m;
@@ -426,7 +470,7 @@ static void test_remap_u8_fast_paths_match_general(void **state)
             for (x = 0; x < cw; x++)
                 for (i = 0; i < 3; i++)
                     frame3[((size_t)y * cw + x) * 3 + i] = frame[(size_t)y * (SW + PAD) + x];
-        for (ci = 0; ci < 5; ci++) {
+        for (ci = 0; ci < 9; ci++) {
             struct built bt;
             const uint8_t *mask;
             int k;
@@ -472,7 +516,7 @@ static void test_remap_u8_fast_paths_match_general(void **state)
             unbuild(&bt);
         }
     }
-    assert_int_equal(n_checked, 30);
+    assert_int_equal(n_checked, 54);
     free(frame);
     free(frame3);
     free(o1);
@@ -493,16 +537,17 @@ static void test_remap_u8_identity_tables_reproduce_source(void **state)
     (void)state;
     assert_non_null(out);
     for (shift = 0; shift < 2; shift++)
-        for (fi = 0; fi < 2; fi++) {
+        for (fi = 0; fi < 3; fi++) {
             struct eigcal_remap_table t;
             void *map;
             uint16_t *frac = NULL;
             struct eigcal_image8 s8 = { W, H, 1, W, src }, d8 = { W, H, 1, W, out };
-            const int format = fi ? EIGCAL_REMAP_OPENCV : EIGCAL_REMAP_MESH;
+            const int format = fi == 1 ? EIGCAL_REMAP_OPENCV
+                             : fi == 2 ? EIGCAL_REMAP_MESH_CUBIC : EIGCAL_REMAP_MESH;
             assert_int_equal(eigcal_remap_layout(&t, format, W, H, 4), EIGCAL_OK);
             map = malloc(t.map_bytes);
             assert_non_null(map);
-            if (fi) {
+            if (fi == 1) {
                 int16_t *xy = map;
                 frac = calloc((size_t)W * H, sizeof *frac);
                 assert_non_null(frac);
@@ -527,7 +572,7 @@ static void test_remap_u8_identity_tables_reproduce_source(void **state)
                 for (x = 0; x < W; x++) {
                     const int want = x + shift < W ? src[(size_t)y * W + x + shift] : 1;
                     if (out[(size_t)y * W + x] != want)
-                        fail_msg("%s shift %d: (%d, %d) is %d, not %d", fi ? "opencv" : "mesh",
+                        fail_msg("%s shift %d: (%d, %d) is %d, not %d", eigcal_remap_format_name(format),
                                  shift, x, y, out[(size_t)y * W + x], want);
                 }
             free(map);
@@ -990,10 +1035,11 @@ static void test_remap_exact_vs_runtime_within_1(void **state)
         struct eigcal_image8 src = { SW, SH, 1, SW, img };
         struct eigcal_image8 d1 = { 640, 400, 1, 640, o1 }, d2 = { 640, 400, 1, 640, o2 };
         assert_int_equal(eigcal_remap_exact_u8(&m, &v, &b, &src, &d1, 0), EIGCAL_OK);
-        for (fi = EIGCAL_REMAP_OPENCV; fi <= EIGCAL_REMAP_MESH; fi++) {
+        for (fi = EIGCAL_REMAP_OPENCV; fi <= EIGCAL_REMAP_MESH_CUBIC; fi++) {
             struct built bt;
             int worst = 0;
             long diff = 0;
+            if (fi == EIGCAL_REMAP_TI_LDC || fi == EIGCAL_REMAP_DW100) continue;
             build(&bt, fi, 4, &m, &v, &b);
             assert_int_equal(eigcal_remap_u8(&bt.t, &src, &d2, 0, 0, EIGCAL_PLANE_FULL, 0),
                              EIGCAL_OK);
@@ -1004,8 +1050,9 @@ static void test_remap_exact_vs_runtime_within_1(void **state)
             }
             printf("%s image, %s runtime vs exact renderer: max %d levels, %ld px differ\n",
                    k == 0 ? "smooth" : "textured", eigcal_remap_format_name(fi), worst, diff);
-            if (k == 0) assert_true(worst <= 1);
-            else assert_true(worst <= 32); /* sharp edges: 1/64 px of a 200-level step */
+            /* the bilinear mesh's 0.01-0.07 px move sharp edges by a few levels */
+            if (k == 0 || fi != EIGCAL_REMAP_MESH) assert_true(worst <= 1);
+            else assert_true(worst <= 8);
             unbuild(&bt);
         }
     }
@@ -1031,6 +1078,7 @@ int main(void)
         cmocka_unit_test(test_remap_float_exact),
         cmocka_unit_test(test_remap_opencv_decodes_within_1_32),
         cmocka_unit_test(test_remap_mesh_error_m4_1280x800),
+        cmocka_unit_test(test_remap_mesh_cubic_error),
         cmocka_unit_test(test_remap_hw_tables_decode_within_quantisation),
         cmocka_unit_test(test_remap_u8_matches_double_reference),
         cmocka_unit_test(test_remap_u8_tiles_bit_identical),

@@ -25,7 +25,8 @@ static void usage(FILE *out)
             "interpolation error against the exact map (max and RMS, px) and its size.\n"
             "\n"
             "Tables:\n"
-            "  --format F             float | opencv | mesh | ti-ldc | dw100 (default mesh)\n"
+            "  --format F             float | opencv | mesh | mesh-cubic | ti-ldc | dw100\n"
+            "                         (default mesh)\n"
             "                         float   float x,y per pixel (CV_32FC2)\n"
             "                         opencv  int16 x,y (CV_16SC2) + uint16 (fy<<5)|fx\n"
             "                                 (CV_16UC1): cv::remap takes them as they are\n"
@@ -90,7 +91,7 @@ int main(int argc, char **argv)
             format = eigcal_remap_format_from_name(v);
             if (format < 0)
                 return eigcal_cli_usage_error(
-                    TOOL, "--format must be float, opencv, mesh, ti-ldc or dw100", v);
+                    TOOL, "--format must be float, opencv, mesh, mesh-cubic, ti-ldc or dw100", v);
             i++;
         } else if (strcmp(a, "--mesh-log2") == 0) {
             char *end;

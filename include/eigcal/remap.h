@@ -17,6 +17,9 @@
  *                        to 16 bytes.
  *   EIGCAL_REMAP_DW100   NXP i.MX8MP DW100 vertex map: one uint32 per vertex of 16x16 px
  *                        blocks, x in bits 0-15, y in bits 16-31, each unsigned UQ12.4.
+ *   EIGCAL_REMAP_MESH_CUBIC  MESH's layout with exact nodes, interpolated bicubically
+ *                        (Catmull-Rom in integers, docs/remap-formats.md): at the same size
+ *                        about 50 to 100 times less interpolation error than MESH.
  *
  * Output pixels whose ray is invalid (eigcal_view_source) are flagged in a separate valid
  * mask: one bit per output pixel, bit (x & 7) of byte y * EIGCAL_MASK_STRIDE(width) + x / 8,
@@ -74,7 +77,8 @@ enum eigcal_remap_format {
     EIGCAL_REMAP_MESH = 2,
     EIGCAL_REMAP_TI_LDC = 3,
     EIGCAL_REMAP_DW100 = 4,
-    EIGCAL_REMAP_FORMAT_COUNT = 5
+    EIGCAL_REMAP_MESH_CUBIC = 5,
+    EIGCAL_REMAP_FORMAT_COUNT = 6
 };
 
 #define EIGCAL_OPENCV_FRAC_BITS 5  /* OpenCV's INTER_BITS */

@@ -298,7 +298,16 @@ static void project_clipped(const struct eigcal_model *m, const struct eigcal_vi
         *sy = m->v0;
         return;
     }
-    r = t >= b->theta_lens ? b->r_lens : lens_radius(m, t, b->r_lens);
+    if (t >= b->theta_lens) {
+        /* past the lens limit, continued along the tangent of r(theta) (slope 0 at a branch
+         * end): the mesh nodes out there then join the valid part smoothly, which keeps
+         * interpolation next to the limit accurate (a cubic mesh overshoots at a kink) */
+        const double h = 1e-4;
+        const double slope = (b->r_lens - lens_radius(m, b->theta_lens - h, b->r_lens)) / h;
+        r = b->r_lens + (slope > 0.0 ? slope : 0.0) * (t - b->theta_lens);
+    } else {
+        r = lens_radius(m, t, b->r_lens);
+    }
     *sx = m->u0 + r * X[0] / q;
     *sy = m->v0 + r * X[1] / q;
 }

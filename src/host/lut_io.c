@@ -154,7 +154,8 @@ static const char *elem_type(int format)
     switch (format) {
     case EIGCAL_REMAP_FLOAT: return "float";
     case EIGCAL_REMAP_OPENCV: return "int16_t";
-    case EIGCAL_REMAP_MESH: return "int32_t";
+    case EIGCAL_REMAP_MESH:
+    case EIGCAL_REMAP_MESH_CUBIC: return "int32_t";
     case EIGCAL_REMAP_TI_LDC: return "int16_t";
     default: return "uint32_t";
     }
@@ -178,6 +179,7 @@ static void put_elem(FILE *f, int format, const void *map, size_t k)
         fprintf(f, "%d", (int)((const int16_t *)map)[k]);
         break;
     case EIGCAL_REMAP_MESH:
+    case EIGCAL_REMAP_MESH_CUBIC:
         fprintf(f, "%ld", (long)((const int32_t *)map)[k]);
         break;
     default:
@@ -194,7 +196,7 @@ static void put_desc_type(FILE *f)
             "/* One remap table of an eigcal-lut pack (docs/remap-formats.md). */\n"
             "struct eigcal_lut_desc {\n"
             "    const char *name;          /* the view */\n"
-            "    int format;                /* 0 float, 1 opencv, 2 mesh, 3 ti-ldc, 4 dw100 */\n"
+            "    int format;                /* 0 float, 1 opencv, 2 mesh, 3 ti-ldc, 4 dw100, 5 mesh-cubic */\n"
             "    int width, height;         /* output size, px */\n"
             "    int src_width, src_height; /* fisheye image size, px */\n"
             "    int mesh_log2;             /* node step 2^m px (meshes), 0 for dense */\n"

@@ -105,7 +105,7 @@ $CC $CFLAGS -o "$T/check_spans" "$T/check_spans.c" "$BUILD/lib/libeigcal.a" -lm 
 "$T/check_spans" || fail "spans check failed ($?)"
 
 # 2. every other format compiles and describes itself (a small view keeps them short)
-for f in float opencv ti-ldc dw100; do
+for f in float opencv ti-ldc dw100 mesh-cubic; do
     "$BIN/eigcal-lut" "$T/calib.json" --format "$f" --mesh-log2 3 --size 160x120 --fov 100 \
         --name t -o "$T/lut_$f.h" > /dev/null
     cat > "$T/check_$f.c" <<EOF
@@ -118,6 +118,7 @@ int main(void)
     if (d->format == 1 && d->frac_bytes != 160u * 120u * 2u) return 3;
     if (d->format == 3 && (d->stride % 16u != 0 || d->cols != 21)) return 4;
     if (d->format == 4 && (d->cols != 11 || d->rows != 9)) return 5;
+    if (d->format == 5 && (d->cols != 21 || d->rows != 16 || d->mesh_log2 != 3)) return 6;
     return 0;
 }
 EOF
@@ -195,34 +196,41 @@ set -e
 
 "$BIN/eigcal-lut" "$T/calib.json" --view front --format opencv --fov 100 --name ocv \
     -o "$T/lut_ocv.h" > /dev/null
+"$BIN/eigcal-lut" "$T/calib.json" --view front --format mesh-cubic --fov 100 --name cub \
+    -o "$T/lut_cub.h" > /dev/null
 cat > "$T/cmp.c" <<EOF
 #include <stdio.h>
 #include <stdlib.h>
 #include "eigcal/remap.h"
 #include "host/png_io.h"
 #include "$T/lut_ocv.h"
+#include "$T/lut_cub.h"
 int main(void)
 {
+    const struct eigcal_remap_table *t[2] = { &ocv_front_table, &cub_front_table };
     struct eigcal_img8 in, ref;
     static uint8_t out[640 * 480];
     char err[256];
-    int i, worst = 0, diff = 0;
+    int i, k, worst_all = 0;
     if (eigcal_png_read8("$T/in.png", 1, &in, err, sizeof err)) return 1;
     if (eigcal_png_read8("$T/out_front.png", 1, &ref, err, sizeof err)) return 2;
-    {
+    for (k = 0; k < 2; k++) {
         struct eigcal_image8 s = { in.width, in.height, 1, (ptrdiff_t)in.stride, in.data };
         struct eigcal_image8 d = { 640, 480, 1, 640, out };
-        if (eigcal_remap_u8(&ocv_front_table, &s, &d, 0, 0, EIGCAL_PLANE_FULL, 0)) return 3;
+        int worst = 0, diff = 0;
+        if (eigcal_remap_u8(t[k], &s, &d, 0, 0, EIGCAL_PLANE_FULL, 0)) return 3;
+        for (i = 0; i < 640 * 480; i++) {
+            int e = abs((int)out[i] - (int)ref.data[(i / 640) * ref.stride + i % 640]);
+            if (e > worst) worst = e;
+            diff += e != 0;
+        }
+        printf("runtime (%s table) vs eigcal-rectify: max %d grey levels, %d px differ\n",
+               eigcal_remap_format_name(t[k]->format), worst, diff);
+        if (worst > worst_all) worst_all = worst;
     }
-    for (i = 0; i < 640 * 480; i++) {
-        int e = abs((int)out[i] - (int)ref.data[(i / 640) * ref.stride + i % 640]);
-        if (e > worst) worst = e;
-        diff += e != 0;
-    }
-    printf("runtime (opencv table) vs eigcal-rectify: max %d grey levels, %d px differ\n", worst, diff);
     eigcal_img8_free(&in);
     eigcal_img8_free(&ref);
-    return worst <= 1 ? 0 : 4;
+    return worst_all <= 1 ? 0 : 4;
 }
 EOF
 $CC $CFLAGS -o "$T/cmp" "$T/cmp.c" "$BUILD/lib/libeigcal-host.a" "$BUILD/lib/libeigcal.a" -lpng -lm \
@@ -235,6 +243,7 @@ cat > "$T/det.c" <<EOF
 #include "eigcal/remap.h"
 #include "$T/lut_mesh.h"
 #include "$T/lut_ocv.h"
+#include "$T/lut_cub.h"
 static uint8_t frame[640 * 480], chroma[320 * 240], out[640 * 480];
 static uint64_t fnv(uint64_t h, const uint8_t *p, size_t n)
 {
@@ -243,14 +252,14 @@ static uint64_t fnv(uint64_t h, const uint8_t *p, size_t n)
 }
 int main(void)
 {
-    const struct eigcal_remap_table *t[4] = { &cam_front_table, &cam_left_table, &cam_right_table,
-                                              &ocv_front_table };
+    const struct eigcal_remap_table *t[5] = { &cam_front_table, &cam_left_table, &cam_right_table,
+                                              &ocv_front_table, &cub_front_table };
     struct eigcal_image8 src = { 640, 480, 1, 640, frame }, csrc = { 320, 240, 1, 320, chroma };
     uint64_t h = UINT64_C(0xcbf29ce484222325);
     int i, y;
     for (i = 0; i < 640 * 480; i++) frame[i] = (uint8_t)((i * 2654435761u) >> 24);
     for (i = 0; i < 320 * 240; i++) chroma[i] = (uint8_t)((i * 40503u) >> 8);
-    for (i = 0; i < 4; i++) {
+    for (i = 0; i < 5; i++) {
         struct eigcal_image8 d = { 640, 480, 1, 640, out }, c = { 320, 240, 1, 320, out };
         if (eigcal_remap_u8(t[i], &src, &d, 0, 0, EIGCAL_PLANE_FULL, 0)) return 1;
         h = fnv(h, out, 640 * 480);
