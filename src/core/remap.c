@@ -827,6 +827,22 @@ static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigca
     }
 }
 
+/* Column values c0..c1 of one output row where all four node rows exist (no extension):
+ * cubic_1d's arithmetic without the checks. */
+#define CUBIC_BLOCK 64
+static void cubic_columns_fast(const int32_t *const r[4], struct cubic_w w, int c0, int c1,
+                               int32_t *vx, int32_t *vy)
+{
+    const int32_t *const a = r[0], *const b = r[1], *const c = r[2], *const d = r[3];
+    int k;
+    for (k = 2 * c0; k <= 2 * c1 + 1; k++) {
+        const int64_t p1 = b[k];
+        const int32_t v = cubic_1d(w, a[k], p1, c[k], d[k]);
+        if (k & 1) vy[(k >> 1) - c0] = v;
+        else vx[(k >> 1) - c0] = v;
+    }
+}
+
 /* cubic_column for MESH_CUBIC nodes read through the row pointers r[0..3] (rows j-1..j+2;
  * NULL where the row is missing and extended). */
 static void cubic_column_rows(const int32_t *const r[4], int rows, struct cubic_w w, int i,
@@ -879,12 +895,14 @@ static void cubic_chunk_add(struct mesh_chunk *c, int n, const int16_t *restrict
  * coordinate lies within min(0, d2) - (|d0| + |d3|) / 8 - 2 and max(0, d2) + ... of p1. */
 static int cubic_inside(const int32_t p[4], int32_t qmax, int16_t d[3])
 {
-    const int64_t d0 = (int64_t)p[0] - p[1], d2 = (int64_t)p[2] - p[1], d3 = (int64_t)p[3] - p[1];
-    const int64_t a0 = d0 < 0 ? -d0 : d0, a3 = d3 < 0 ? -d3 : d3, a2 = d2 < 0 ? -d2 : d2;
-    const int64_t margin = (a0 + a3) / 8 + 2;
+    /* column values lie within +-2^24 (nodes within +-2^22, overshoot below 1.2x), so the
+     * differences and sums fit 32 bits */
+    const int32_t d0 = p[0] - p[1], d2 = p[2] - p[1], d3 = p[3] - p[1];
+    const int32_t a0 = d0 < 0 ? -d0 : d0, a3 = d3 < 0 ? -d3 : d3, a2 = d2 < 0 ? -d2 : d2;
+    const int32_t margin = (a0 + a3) / 8 + 2;
     if (a0 > 32767 || a2 > 32767 || a3 > 32767) return 0;
-    if ((int64_t)p[1] + (d2 < 0 ? d2 : 0) - margin < 0) return 0;
-    if ((int64_t)p[1] + (d2 > 0 ? d2 : 0) + margin >= qmax) return 0;
+    if (p[1] + (d2 < 0 ? d2 : 0) - margin < 0) return 0;
+    if (p[1] + (d2 > 0 ? d2 : 0) + margin >= qmax) return 0;
     d[0] = (int16_t)d0;
     d[1] = (int16_t)d2;
     d[2] = (int16_t)d3;
@@ -905,6 +923,7 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
     const int chunked = src->stride > 0
                         && (uint64_t)src->stride * (uint64_t)src->height <= UINT32_MAX;
     int16_t w0[MESH_STEP_MAX + 1], w2[MESH_STEP_MAX + 1], w3[MESH_STEP_MAX + 1];
+    int32_t colx[CUBIC_BLOCK + 4], coly[CUBIC_BLOCK + 4];
     struct mesh_chunk ch;
     int y, s;
     for (s = 0; s <= T; s++) {
@@ -931,60 +950,62 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
                         : NULL;
         memset(out + x0, fill, (size_t)dst->width);
         for (r = 0; r < nruns; r++) {
-            int x = x0, xe = x0 + dst->width, base = -10;
-            int32_t cx[4] = { 0, 0, 0, 0 }, cy[4] = { 0, 0, 0, 0 };
+            int x = x0, xe = x0 + dst->width;
             if (use_spans) {
                 const uint16_t *sp = t->spans + (size_t)2 * (size_t)nruns * (size_t)yo + 2 * r;
                 if (sp[0] > x) x = sp[0];
                 if (sp[1] < xe) xe = sp[1];
             }
             while (x < xe) {
-                int xend, n;
-                int32_t px[4], py[4];
-                int16_t dx[3], dy[3];
-                i = x >> m;
-                if (i > cols - 2) i = cols - 2;
-                xend = i == cols - 2 || ((i + 1) << m) > xe ? xe : (i + 1) << m;
-                n = xend - x;
-                sx = x - (i << m);
-                /* columns i-1 .. i+2 of this row: slide the window by one cell when we can */
-                if (base == i - 2) {
-                    for (k = 0; k < 3; k++) {
-                        cx[k] = cx[k + 1];
-                        cy[k] = cy[k + 1];
-                    }
-                    if (i + 2 < cols) cubic_column_rows(rp, t->rows, wy, i + 2, &cx[3], &cy[3]);
+                /* a block of up to CUBIC_BLOCK cells: their column values first */
+                const int ib = (x >> m) > cols - 2 ? cols - 2 : x >> m;
+                int ie = ((xe - 1) >> m) > cols - 2 ? cols - 2 : (xe - 1) >> m, c;
+                /* colx[c - (ib - 1)] is column c; columns -1 and cols are extended later */
+                const int c0 = ib - 1 < 0 ? 0 : ib - 1, base = ib - 1;
+                int c1;
+                if (ie > ib + CUBIC_BLOCK - 1) ie = ib + CUBIC_BLOCK - 1;
+                c1 = ie + 2 > cols - 1 ? cols - 1 : ie + 2;
+                colx[0] = coly[0] = colx[c1 - base + 1] = coly[c1 - base + 1] = 0;
+                if (rp[0] && rp[3]) {
+                    cubic_columns_fast(rp, wy, c0, c1, colx + (c0 - base), coly + (c0 - base));
                 } else {
-                    for (k = 0; k < 4; k++)
-                        if (i - 1 + k >= 0 && i - 1 + k < cols)
-                            cubic_column_rows(rp, t->rows, wy, i - 1 + k, &cx[k], &cy[k]);
+                    for (c = c0; c <= c1; c++)
+                        cubic_column_rows(rp, t->rows, wy, c, &colx[c - base], &coly[c - base]);
                 }
-                base = i - 1;
-                for (k = 0; k < 4; k++) {
-                    px[k] = cx[k];
-                    py[k] = cy[k];
-                }
-                cubic_extend(px, i == 0, i + 2 >= cols, cols);
-                cubic_extend(py, i == 0, i + 2 >= cols, cols);
-                if (chunked && n <= MESH_CHUNK && cubic_inside(px, xmax, dx)
-                    && cubic_inside(py, ymax, dy)
-                    && (!t->mask || mask_run_set(t->mask, t->width, x, xend, yo))) {
-                    if (ch.n + n > MESH_CHUNK) mesh_chunk_flush(&ch, src, out);
-                    if (!ch.n) ch.x = x;
-                    cubic_chunk_add(&ch, n, w0 + sx, w2 + sx, w3 + sx, (uint32_t)px[1], dx,
-                                    (uint32_t)py[1], dy, (uint32_t)src->stride);
-                } else {
-                    if (ch.n) mesh_chunk_flush(&ch, src, out);
-                    for (; x < xend; x++, sx++) {
-                        const struct cubic_w wx = { w0[sx], w2[sx], w3[sx] };
-                        const int32_t qx = cubic_1d(wx, px[0], px[1], px[2], px[3]);
-                        const int32_t qy = cubic_1d(wx, py[0], py[1], py[2], py[3]);
-                        if (t->mask && !EIGCAL_MASK_GET(t->mask, t->width, x, yo)) continue;
-                        if (qx < 0 || qy < 0 || qx > xmax || qy > ymax) continue;
-                        out[x] = sample_q8(src, qx, qy);
+                for (i = ib; i <= ie && x < xe; i++) {
+                    const int xend = i == cols - 2 || ((i + 1) << m) > xe ? xe : (i + 1) << m;
+                    const int n = xend - x;
+                    int32_t px[4], py[4];
+                    int16_t dx[3], dy[3];
+                    for (k = 0; k < 4; k++) {
+                        px[k] = colx[i - 1 + k - base];
+                        py[k] = coly[i - 1 + k - base];
                     }
+                    if (i == 0 || i + 2 >= cols) {
+                        cubic_extend(px, i == 0, i + 2 >= cols, cols);
+                        cubic_extend(py, i == 0, i + 2 >= cols, cols);
+                    }
+                    sx = x - (i << m);
+                    if (chunked && n <= MESH_CHUNK && cubic_inside(px, xmax, dx)
+                        && cubic_inside(py, ymax, dy)
+                        && (!t->mask || mask_run_set(t->mask, t->width, x, xend, yo))) {
+                        if (ch.n + n > MESH_CHUNK) mesh_chunk_flush(&ch, src, out);
+                        if (!ch.n) ch.x = x;
+                        cubic_chunk_add(&ch, n, w0 + sx, w2 + sx, w3 + sx, (uint32_t)px[1], dx,
+                                        (uint32_t)py[1], dy, (uint32_t)src->stride);
+                    } else {
+                        if (ch.n) mesh_chunk_flush(&ch, src, out);
+                        for (; x < xend; x++, sx++) {
+                            const struct cubic_w wx = { w0[sx], w2[sx], w3[sx] };
+                            const int32_t qx = cubic_1d(wx, px[0], px[1], px[2], px[3]);
+                            const int32_t qy = cubic_1d(wx, py[0], py[1], py[2], py[3]);
+                            if (t->mask && !EIGCAL_MASK_GET(t->mask, t->width, x, yo)) continue;
+                            if (qx < 0 || qy < 0 || qx > xmax || qy > ymax) continue;
+                            out[x] = sample_q8(src, qx, qy);
+                        }
+                    }
+                    x = xend;
                 }
-                x = xend;
             }
             if (ch.n) mesh_chunk_flush(&ch, src, out);
         }
