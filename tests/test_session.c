@@ -237,6 +237,35 @@ static void test_session_malformed_refused(void **state)
     }
 }
 
+/* A capture stopped in its first position (white only, or no frame yet) is refused by
+ * eigcal_session_read but read by eigcal_session_read_partial (for --resume), which still
+ * refuses everything else that is malformed. */
+static void test_session_partial_read(void **state)
+{
+    struct eigcal_session s;
+    char err[5000];
+
+    (void)state;
+    write_session_txt(HDR "frame position=0 pattern=white file=a.png\n");
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), 0);
+    assert_int_equal(s.nframes, 1);
+    assert_int_equal(s.frames[0].pattern, EIGCAL_PATTERN_WHITE);
+    assert_int_equal(s.width, 640);
+    eigcal_session_free(&s);
+    write_session_txt(HDR);
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), 0);
+    assert_int_equal(s.nframes, 0);
+    eigcal_session_free(&s);
+    write_session_txt(HDR "frame position=0 pattern=white file=zz.png\n");
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -1);
+    assert_non_null(strstr(err, "'zz.png' does not exist"));
+    write_session_txt("eigcal-session 2\nimage 640 480\n");
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -1);
+    assert_non_null(strstr(err, "version 2"));
+}
+
 /* A folder without session.txt is "cannot open" naming the file; a trailing slash on the
  * folder name does not double it. */
 static void test_session_missing_file(void **state)
@@ -293,6 +322,7 @@ int main(void)
         cmocka_unit_test(test_session_write_plain_angles),
         cmocka_unit_test(test_session_unknown_tokens_kept),
         cmocka_unit_test(test_session_malformed_refused),
+        cmocka_unit_test(test_session_partial_read),
         cmocka_unit_test(test_session_missing_file),
         cmocka_unit_test(test_session_add_write_errors),
     };

@@ -849,7 +849,13 @@ int main(int argc, char **argv)
         snprintf(path, sizeof path, "%s/%s", r.outdir, EIGCAL_SESSION_FILE);
         if (resume) {
             int npositions, *pos;
-            if (eigcal_session_read(r.outdir, &r.sess, err, sizeof err) != 0) {
+            if (stat(path, &sb) != 0) {
+                fprintf(stderr, TOOL ": error: --resume: nothing to resume in %s (no %s); run "
+                        "without --resume to start a session there\n", r.outdir,
+                        EIGCAL_SESSION_FILE);
+                return 1;
+            }
+            if (eigcal_session_read_partial(r.outdir, &r.sess, err, sizeof err) != 0) {
                 fprintf(stderr, TOOL ": error: --resume: %s\n", err);
                 return 1;
             }
@@ -860,6 +866,23 @@ int main(int argc, char **argv)
             eigcal_session_positions(&r.sess, pos, npositions);
             r.position = npositions > 0 ? pos[npositions - 1] + 1 : 0;
             free(pos);
+            /* A capture that stopped before any stripes of its last position leaves only
+             * reference frames there: take that position again (its files are replaced). */
+            if (r.position > 0) {
+                int last = r.position - 1, has_stripes = 0, k2, kept = 0;
+                for (k2 = 0; k2 < r.sess.nframes; k2++)
+                    has_stripes |= r.sess.frames[k2].position == last
+                                   && r.sess.frames[k2].pattern == EIGCAL_PATTERN_STRIPES;
+                if (!has_stripes) {
+                    for (k2 = 0; k2 < r.sess.nframes; k2++)
+                        if (r.sess.frames[k2].position != last)
+                            r.sess.frames[kept++] = r.sess.frames[k2];
+                    printf("position %d has no stripes frame (the capture stopped there): "
+                           "taking it again\n", last);
+                    r.sess.nframes = kept;
+                    r.position = last;
+                }
+            }
             printf("resuming %s: %d frames in %d positions; adding positions %d..%d\n",
                    r.outdir, r.sess.nframes, npositions, r.position, r.position + npos - 1);
         } else {

@@ -363,7 +363,8 @@ nomem:
     return -1;
 }
 
-int eigcal_session_read(const char *dir, struct eigcal_session *s, char *err, size_t errlen)
+static int session_read(const char *dir, struct eigcal_session *s, int partial, char *err,
+                        size_t errlen)
 {
     struct reader rd;
     FILE *f;
@@ -473,13 +474,13 @@ int eigcal_session_read(const char *dir, struct eigcal_session *s, char *err, si
         eigcal_set_err(err, errlen, "%s:%d: missing 'image WIDTH HEIGHT' line", rd.path, lineno);
         goto out;
     }
-    if (s->nframes == 0) {
+    if (s->nframes == 0 && !partial) {
         eigcal_set_err(err, errlen, "%s:%d: empty session: no frame lines", rd.path, lineno);
         goto out;
     }
     for (i = 0; i < s->nframes; i++)
         nstripes += s->frames[i].pattern == EIGCAL_PATTERN_STRIPES;
-    if (nstripes == 0) {
+    if (nstripes == 0 && !partial) {
         eigcal_set_err(err, errlen, "%s:%d: no stripes frame: a session needs at least one "
                        "pattern=stripes frame", rd.path, lineno);
         goto out;
@@ -493,6 +494,17 @@ out:
     if (rc != 0)
         eigcal_session_free(s);
     return rc;
+}
+
+int eigcal_session_read(const char *dir, struct eigcal_session *s, char *err, size_t errlen)
+{
+    return session_read(dir, s, 0, err, errlen);
+}
+
+int eigcal_session_read_partial(const char *dir, struct eigcal_session *s, char *err,
+                                size_t errlen)
+{
+    return session_read(dir, s, 1, err, errlen);
 }
 
 /* The shortest %g rendering of v that reads back exactly. */

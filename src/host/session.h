@@ -83,6 +83,11 @@ void eigcal_session_init(struct eigcal_session *s, int width, int height);
  * A missing session.txt gives "DIR/session.txt: cannot open: REASON". On failure s is left
  * empty. '#' starts a comment anywhere on a line; blank lines are skipped. */
 int eigcal_session_read(const char *dir, struct eigcal_session *s, char *err, size_t errlen);
+/* eigcal_session_read for a session still being captured (eigcal-capture --resume): the
+ * same checks, except that a session without frames or without any stripes frame (a
+ * capture stopped during its first position) is accepted. */
+int eigcal_session_read_partial(const char *dir, struct eigcal_session *s, char *err,
+                                size_t errlen);
 
 /* Append a frame. angle is stored only for EIGCAL_PATTERN_STRIPES (0 otherwise). file must
  * be a non-empty relative path shorter than 256 bytes without whitespace. -1 for bad

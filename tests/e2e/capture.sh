@@ -28,6 +28,17 @@ ASAN=$(ldd "$BIN/eigcal-capture" 2>/dev/null | sed -n 's/.*libasan[^ ]* => \([^ 
 export EIGCAL_FAKECAM_FPS=60
 cap() { LD_PRELOAD="$SHIM" EIGCAL_FAKECAM_LENS=$LENS timeout 60 "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
 enters() { i=0; while [ "$i" -lt "$1" ]; do echo; i=$((i + 1)); done; }
+# Where --resume goes on in a session: "NEXT DROPPED": the last position again (its DROPPED
+# reference frames replaced) when it has no stripes frame, else the one after it.
+resume_point() {
+    last=$(sed -n 's/^frame position=\([0-9]*\) .*/\1/p' "$1/session.txt" | sort -n | tail -n 1)
+    [ -n "$last" ] || { echo "0 0"; return; }
+    if grep -q "^frame position=$last pattern=stripes" "$1/session.txt"; then
+        echo "$((last + 1)) 0"
+    else
+        echo "$last $(grep -c "^frame position=$last " "$1/session.txt")"
+    fi
+}
 
 # Every frame session.txt lists exists and is a PNG; prints the frame count.
 check_session() {
@@ -125,17 +136,41 @@ n=$(check_session "$T/van")
 echo "ok vanish: $n frames kept"
 
 # 4. --resume adds positions (the shim's next screen pose), keeping the old frames; the
-# coverage feedback after the position, with a picture.
+# coverage feedback after the position, with a picture. How far the vanished run got depends
+# on the machine's speed: a last position without stripes is taken again.
+set -- $(resume_point "$T/van"); next=$1; dropped=$2
 enters 1 | EIGCAL_FAKECAM_POSE_FIRST=3 cap --display fb:/dev/fb0 --positions 1 --period 100 \
     --coverage "$T/cov.png" --resume -o "$T/van" > "$T/res.out" 2>&1 || { cat "$T/res.out"; fail "resume failed"; }
 n2=$(check_session "$T/van")
-[ "$n2" -eq $((n + 6)) ] || fail "resume: $n2 frames, expected $((n + 6))"
-grep -q "pattern=white file=p002_white.png" "$T/van/session.txt" || fail "resume did not start at position 2"
-grep -q "^coverage after position 2: [0-9]* lines" "$T/res.out" || fail "no coverage report"
+[ "$n2" -eq $((n - dropped + 6)) ] || fail "resume: $n2 frames, expected $((n - dropped + 6))"
+grep -q "pattern=white file=p00${next}_white.png" "$T/van/session.txt" || fail "resume did not start at position $next"
+grep -q "^coverage after position $next: [0-9]* lines" "$T/res.out" || { cat "$T/res.out"; fail "no coverage report"; }
 grep -q "^next: turn the camera so the screen appears toward the" "$T/res.out" || fail "no advice for the next position"
 [ -s "$T/cov.png" ] || fail "no coverage picture"
 sed -n '/^coverage after/,/^next:/p' "$T/res.out"
 echo "ok resume + feedback: $n2 frames"
+
+# 4b. A capture that stops in its first position (only the white frame saved) resumes: the
+# next position is added; with nothing saved at all, --resume says there is nothing to resume.
+set +e
+enters 1 | EIGCAL_FAKECAM_VANISH_AFTER=40 cap --display fb:/dev/fb0 --positions 1 --period 100 \
+    --no-feedback -o "$T/early" > /dev/null 2>&1; rc=$?
+set -e
+[ "$rc" -eq 1 ] || fail "early vanish: exit $rc, expected 1"
+n0=$(check_session "$T/early")
+[ "$n0" -lt 6 ] || fail "early vanish: $n0 frames, expected a stop within the first position"
+set -- $(resume_point "$T/early"); dropped=$2
+enters 1 | EIGCAL_FAKECAM_POSE_FIRST=3 cap --display fb:/dev/fb0 --positions 1 --period 100 \
+    --no-feedback --resume -o "$T/early" > "$T/early.out" 2>&1 || { cat "$T/early.out"; fail "resume after an early stop failed"; }
+n1=$(check_session "$T/early")
+[ "$n1" -eq $((n0 - dropped + 6)) ] || fail "resume after an early stop: $n1 frames, expected $((n0 - dropped + 6))"
+grep -q "pattern=white file=p000_white.png" "$T/early/session.txt" || fail "early resume: no position 0"
+mkdir "$T/none"
+set +e
+cap --display fb:/dev/fb0 --positions 1 --resume -o "$T/none" < /dev/null > /dev/null 2> "$T/none.err"; rc=$?
+set -e
+[ "$rc" -eq 1 ] && grep -q "nothing to resume" "$T/none.err" || { cat "$T/none.err"; fail "resume of an empty folder: exit $rc"; }
+echo "ok resume after a stop in the first position: $n0 frames, $dropped taken again, now $n1"
 
 # 5. Ctrl-C mid-session (unattended --interval rig): exit 1, session valid.
 EIGCAL_FAKECAM_LENS=$LENS LD_PRELOAD="$SHIM" "$BIN/eigcal-capture" --display fb:/dev/fb0 \
