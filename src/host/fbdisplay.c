@@ -1,4 +1,5 @@
 #include "host/fbdisplay.h"
+#include "host/sysio.h"
 #include "host/atomic.h"
 
 #include <errno.h>
@@ -12,14 +13,6 @@
 
 #include <linux/fb.h>
 
-static int xioctl(int fd, unsigned long req, void *arg)
-{
-    int r;
-    do {
-        r = ioctl(fd, req, arg);
-    } while (r < 0 && errno == EINTR);
-    return r < 0 ? -errno : 0;
-}
 
 int eigcal_fbdisplay_open(struct eigcal_fbdisplay *fb, const char *path, char *err,
                           size_t errlen)
@@ -41,8 +34,8 @@ int eigcal_fbdisplay_open(struct eigcal_fbdisplay *fb, const char *path, char *e
     }
     memset(&v, 0, sizeof v);
     memset(&f, 0, sizeof f);
-    if ((rc = xioctl(fb->fd, FBIOGET_VSCREENINFO, &v)) != 0 ||
-        (rc = xioctl(fb->fd, FBIOGET_FSCREENINFO, &f)) != 0) {
+    if ((rc = eigcal_ioctl_retry(fb->fd, FBIOGET_VSCREENINFO, &v)) != 0 ||
+        (rc = eigcal_ioctl_retry(fb->fd, FBIOGET_FSCREENINFO, &f)) != 0) {
         eigcal_set_err(err, errlen, "%s is not a framebuffer device: %s", path, strerror(-rc));
         goto fail;
     }
@@ -163,10 +156,10 @@ int eigcal_fbdisplay_show(struct eigcal_fbdisplay *fb, const struct eigcal_img8 
         }
     }
     memset(&v, 0, sizeof v);
-    if (xioctl(fb->fd, FBIOGET_VSCREENINFO, &v) == 0) {
+    if (eigcal_ioctl_retry(fb->fd, FBIOGET_VSCREENINFO, &v) == 0) {
         v.xoffset = (uint32_t)fb->xoffset;
         v.yoffset = (uint32_t)fb->yoffset;
-        (void)xioctl(fb->fd, FBIOPAN_DISPLAY, &v);
+        (void)eigcal_ioctl_retry(fb->fd, FBIOPAN_DISPLAY, &v);
     }
     return 0;
 }

@@ -1,4 +1,5 @@
 #include "host/v4l2cap.h"
+#include "host/sysio.h"
 #include "host/atomic.h"
 
 #include <errno.h>
@@ -28,14 +29,6 @@ static const uint32_t preferred[] = {
 #define NPREFERRED (sizeof preferred / sizeof preferred[0])
 
 /* ioctl with EINTR retried: 0 or -errno. */
-static int xioctl(int fd, unsigned long req, void *arg)
-{
-    int r;
-    do {
-        r = ioctl(fd, req, arg);
-    } while (r < 0 && errno == EINTR);
-    return r < 0 ? -errno : 0;
-}
 
 static double now_monotonic(void)
 {
@@ -258,7 +251,7 @@ void eigcal_v4l2cap_close(struct eigcal_v4l2cap *cam)
     rb.count = 0;
     rb.type = cam->buf_type;
     rb.memory = V4L2_MEMORY_MMAP;
-    xioctl(cam->fd, VIDIOC_REQBUFS, &rb); /* release the driver's buffers; may fail if gone */
+    eigcal_ioctl_retry(cam->fd, VIDIOC_REQBUFS, &rb); /* release the driver's buffers; may fail if gone */
     close(cam->fd);
     cam->fd = -1;
 }
@@ -325,7 +318,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
         return rc;
     }
     memset(&cap, 0, sizeof cap);
-    rc = xioctl(cam->fd, VIDIOC_QUERYCAP, &cap);
+    rc = eigcal_ioctl_retry(cam->fd, VIDIOC_QUERYCAP, &cap);
     if (rc != 0) {
         eigcal_set_err(err, errlen, "%s is not a V4L2 device (VIDIOC_QUERYCAP: %s)", path,
                        strerror(-rc));
@@ -357,7 +350,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
         memset(&fd, 0, sizeof fd);
         fd.index = (uint32_t)i;
         fd.type = cam->buf_type;
-        if (xioctl(cam->fd, VIDIOC_ENUM_FMT, &fd) != 0)
+        if (eigcal_ioctl_retry(cam->fd, VIDIOC_ENUM_FMT, &fd) != 0)
             break;
         offered[noffered++] = fd.pixelformat;
     }
@@ -397,7 +390,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
     /* Start from the current format so fields we do not set keep sane values. */
     memset(&f, 0, sizeof f);
     f.type = cam->buf_type;
-    rc = xioctl(cam->fd, VIDIOC_G_FMT, &f);
+    rc = eigcal_ioctl_retry(cam->fd, VIDIOC_G_FMT, &f);
     if (rc != 0) {
         eigcal_set_err(err, errlen, "%s: VIDIOC_G_FMT: %s", path, strerror(-rc));
         goto fail;
@@ -420,7 +413,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
         f.fmt.pix.field = V4L2_FIELD_NONE;
         f.fmt.pix.bytesperline = 0;
     }
-    rc = xioctl(cam->fd, VIDIOC_S_FMT, &f);
+    rc = eigcal_ioctl_retry(cam->fd, VIDIOC_S_FMT, &f);
     if (rc != 0) {
         eigcal_set_err(err, errlen, "%s: VIDIOC_S_FMT %s: %s", path,
                        eigcal_v4l2cap_fourcc_str(chosen, s), strerror(-rc));
@@ -434,7 +427,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
     rb.count = 4;
     rb.type = cam->buf_type;
     rb.memory = V4L2_MEMORY_MMAP;
-    rc = xioctl(cam->fd, VIDIOC_REQBUFS, &rb);
+    rc = eigcal_ioctl_retry(cam->fd, VIDIOC_REQBUFS, &rb);
     if (rc != 0 || rb.count < 2) {
         if (rc == 0)
             rc = -ENOMEM;
@@ -456,7 +449,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
             b.m.planes = planes;
             b.length = VIDEO_MAX_PLANES;
         }
-        rc = xioctl(cam->fd, VIDIOC_QUERYBUF, &b);
+        rc = eigcal_ioctl_retry(cam->fd, VIDIOC_QUERYBUF, &b);
         if (rc != 0) {
             eigcal_set_err(err, errlen, "%s: VIDIOC_QUERYBUF %d: %s", path, i, strerror(-rc));
             goto fail;
@@ -496,12 +489,12 @@ static int set_ctrl(int fd, uint32_t id, int32_t value)
     struct v4l2_control c;
     memset(&q, 0, sizeof q);
     q.id = id;
-    if (xioctl(fd, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED))
+    if (eigcal_ioctl_retry(fd, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED))
         return 0;
     memset(&c, 0, sizeof c);
     c.id = id;
     c.value = value;
-    return xioctl(fd, VIDIOC_S_CTRL, &c) == 0 ? 1 : -1;
+    return eigcal_ioctl_retry(fd, VIDIOC_S_CTRL, &c) == 0 ? 1 : -1;
 }
 
 int eigcal_v4l2cap_lock_controls(struct eigcal_v4l2cap *cam, char *info, size_t infolen)
@@ -546,7 +539,7 @@ static int queue_buffer(struct eigcal_v4l2cap *cam, int index)
         b.m.planes = planes;
         b.length = (uint32_t)cam->buf[index].nplanes;
     }
-    return xioctl(cam->fd, VIDIOC_QBUF, &b);
+    return eigcal_ioctl_retry(cam->fd, VIDIOC_QBUF, &b);
 }
 
 int eigcal_v4l2cap_start(struct eigcal_v4l2cap *cam)
@@ -563,7 +556,7 @@ int eigcal_v4l2cap_start(struct eigcal_v4l2cap *cam)
             return rc;
     }
     type = cam->buf_type;
-    rc = xioctl(cam->fd, VIDIOC_STREAMON, &type);
+    rc = eigcal_ioctl_retry(cam->fd, VIDIOC_STREAMON, &type);
     if (rc == 0)
         cam->streaming = 1;
     return rc;
@@ -578,7 +571,7 @@ int eigcal_v4l2cap_stop(struct eigcal_v4l2cap *cam)
     if (!cam->streaming)
         return 0;
     type = cam->buf_type;
-    rc = xioctl(cam->fd, VIDIOC_STREAMOFF, &type);
+    rc = eigcal_ioctl_retry(cam->fd, VIDIOC_STREAMOFF, &type);
     cam->streaming = 0;
     return rc;
 }
@@ -604,7 +597,7 @@ int eigcal_v4l2cap_grab(struct eigcal_v4l2cap *cam, int timeout_ms, struct eigca
             b.m.planes = planes;
             b.length = VIDEO_MAX_PLANES;
         }
-        rc = xioctl(cam->fd, VIDIOC_DQBUF, &b);
+        rc = eigcal_ioctl_retry(cam->fd, VIDIOC_DQBUF, &b);
         if (rc == 0)
             break;
         if (rc == -EAGAIN) {
