@@ -271,6 +271,50 @@ static void test_remap_mesh_cubic_error(void **state)
         }
 }
 
+/* Catmull-Rom reproduces quadratics, and the edge extension through three nodes keeps
+ * that at the borders: nodes sampled from a map quadratic in x and in y give, at every
+ * pixel (border cells and the clamped last row and column included), the map within the
+ * Q.8 rounding; the bilinear mesh on the same nodes errs by the curvature, h^2/8 f''. */
+static void test_remap_mesh_cubic_reproduces_quadratics(void **state)
+{
+    const int W = 301, H = 133; /* the last nodes fall past the last pixel */
+    struct eigcal_remap_table t;
+    int32_t *map;
+    int x, y, i, j;
+    double worst = 0.0, worst_lin = 0.0;
+    (void)state;
+    assert_int_equal(eigcal_remap_layout(&t, EIGCAL_REMAP_MESH_CUBIC, W, H, 4), EIGCAL_OK);
+    map = malloc(t.map_bytes);
+    assert_non_null(map);
+    for (j = 0; j < t.rows; j++)
+        for (i = 0; i < t.cols; i++) {
+            const double px = 16.0 * i, py = 16.0 * j;
+            const double fx = 5.0 + 0.6 * px + 0.0007 * px * px + 0.0002 * px * py;
+            const double fy = 3.0 + 0.5 * py - 0.0009 * py * py + 0.0003 * px * py;
+            map[2 * ((size_t)j * (size_t)t.cols + (size_t)i)] = (int32_t)lround(256.0 * fx);
+            map[2 * ((size_t)j * (size_t)t.cols + (size_t)i) + 1] = (int32_t)lround(256.0 * fy);
+        }
+    t.map = map;
+    for (i = 0; i < 2; i++) {
+        t.format = i ? EIGCAL_REMAP_MESH : EIGCAL_REMAP_MESH_CUBIC;
+        for (y = 0; y < H; y++)
+            for (x = 0; x < W; x++) {
+                double sx, sy, e;
+                const double fx = 5.0 + 0.6 * x + 0.0007 * x * x + 0.0002 * x * y;
+                const double fy = 3.0 + 0.5 * y - 0.0009 * y * y + 0.0003 * x * y;
+                assert_int_equal(eigcal_remap_lookup(&t, x, y, &sx, &sy, NULL), EIGCAL_OK);
+                e = hypot(sx - fx, sy - fy);
+                if (i) worst_lin = e > worst_lin ? e : worst_lin;
+                else worst = e > worst ? e : worst;
+            }
+    }
+    printf("quadratic map: mesh-cubic max error %.5f px, bilinear mesh on the same nodes %.4f px\n",
+           worst, worst_lin);
+    assert_true(worst <= 0.012);
+    assert_true(worst_lin > 0.02);
+    free(map);
+}
+
 /* TI LDC S16Q3 offsets decode at the nodes within 1/16 px, DW100 UQ12.4 within 1/32. */
 static void test_remap_hw_tables_decode_within_quantisation(void **state)
 {
@@ -448,7 +492,7 @@ static void test_remap_u8_fast_paths_match_general(void **state)
                                     { EIGCAL_REMAP_OPENCV, 0 }, { EIGCAL_REMAP_MESH_CUBIC, 0 },
                                     { EIGCAL_REMAP_MESH_CUBIC, 1 }, { EIGCAL_REMAP_MESH_CUBIC, 4 },
                                     { EIGCAL_REMAP_MESH_CUBIC, 7 } };
-    static const int crops[][2] = { { SW, SH }, { 700, 450 } };
+    static const int crops[][2] = { { SW, SH }, { 700, 450 }, { SW, SH } };
     const int W = 480, H = 300, PAD = 13;
     struct eigcal_model m;
     struct eigcal_view_bounds b;
@@ -462,10 +506,13 @@ static void test_remap_u8_fast_paths_match_general(void **state)
     (void)state;
     assert_true(frame3 && o1 && o3 && ot && spans);
     lens190(&m, &b);
-    assert_int_equal(eigcal_view_init_perspective(&v, W, H, 170.0), EIGCAL_OK);
-    assert_int_equal(eigcal_view_rotate(&v, 60.0, 10.0, -5.0), EIGCAL_OK);
-    for (cr = 0; cr < 2; cr++) {
+    for (cr = 0; cr < 3; cr++) {
         const int cw = crops[cr][0], chh = crops[cr][1];
+        /* a wide view reaching past the lens and the sensor; then a front view, nearly all
+         * of it in the chunked path */
+        assert_int_equal(eigcal_view_init_perspective(&v, W, H, cr < 2 ? 170.0 : 100.0),
+                         EIGCAL_OK);
+        if (cr < 2) assert_int_equal(eigcal_view_rotate(&v, 60.0, 10.0, -5.0), EIGCAL_OK);
         for (y = 0; y < chh; y++)
             for (x = 0; x < cw; x++)
                 for (i = 0; i < 3; i++)
@@ -498,7 +545,8 @@ static void test_remap_u8_fast_paths_match_general(void **state)
                 }
                 assert_int_equal(diff, 0);
                 /* pixels beyond the lens or the source: the tested paths ran too */
-                assert_true(nfill > W * H / 4 && nfill < W * H * 3 / 4);
+                if (cr < 2) assert_true(nfill > W * H / 4 && nfill < W * H * 3 / 4);
+                else assert_true(nfill < W * H / 20);
                 memset(ot, 0xa5, (size_t)W * H);
                 for (y0 = 0; y0 < H; y0 += 13)
                     for (x0 = 0; x0 < W; x0 += 37) {
@@ -516,7 +564,7 @@ static void test_remap_u8_fast_paths_match_general(void **state)
             unbuild(&bt);
         }
     }
-    assert_int_equal(n_checked, 54);
+    assert_int_equal(n_checked, 81);
     free(frame);
     free(frame3);
     free(o1);
@@ -1079,6 +1127,7 @@ int main(void)
         cmocka_unit_test(test_remap_opencv_decodes_within_1_32),
         cmocka_unit_test(test_remap_mesh_error_m4_1280x800),
         cmocka_unit_test(test_remap_mesh_cubic_error),
+        cmocka_unit_test(test_remap_mesh_cubic_reproduces_quadratics),
         cmocka_unit_test(test_remap_hw_tables_decode_within_quantisation),
         cmocka_unit_test(test_remap_u8_matches_double_reference),
         cmocka_unit_test(test_remap_u8_tiles_bit_identical),

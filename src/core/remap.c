@@ -236,42 +236,43 @@ static void cell_row_fill(const struct eigcal_remap_table *t, int i, int y, stru
     }
 }
 
-/* MESH_CUBIC: Catmull-Rom interpolation in integers. For step T = 2^m and s = 0..T the
- * weights of the four nodes p0..p3 around the cell (p1 at s = 0, p2 at s = T) are
- *   W0 = -s T^2 + 2 s^2 T - s^3,  W2 = s T^2 + 4 s^2 T - 3 s^3,  W3 = s^3 - s^2 T
- * over 2 T^3 (W1 is the rest of the unit sum), rounded to Q.14:
- *   w_k(s) = floor((W_k 2^14 + T^3) / (2 T^3)),
- * and q = p1 + floor((w0 (p0 - p1) + w2 (p2 - p1) + w3 (p3 - p1) + 2^13) / 2^14), so a
- * constant map stays exact whatever the rounding. The map is interpolated along y first,
- * at every node column, and then along x between those values; past the first and the last
- * node row or column the missing node is extended linearly (p(-1) = 2 p(0) - p(1)). Its
- * error falls as T^4 instead of bilinear's T^2: 0.0001 to 0.004 px at T = 16 on 100 to 150
- * degree views of a 190-degree lens where MESH errs 0.016 to 0.16 px. */
+/* MESH_CUBIC: Catmull-Rom interpolation in integers. Between p1 (at s = 0) and p2 (at
+ * s = T = 2^m) with the outer nodes p0 and p3, the Catmull-Rom cubic is the straight line
+ * plus two second differences, p1 + t (p2 - p1) + w0(t) (p0 - 2 p1 + p2) + w3(t) (p1 - 2 p2
+ * + p3) with t = s / T, w0 = -t (1-t)^2 / 2 and w3 = -t^2 (1-t) / 2. In Q.14:
+ *   lin(s) = s 2^(14-m),  w0(s) = floor((-s (T-s)^2 2^14 + T^3) / (2 T^3)),
+ *   w3(s) = floor((-s^2 (T-s) 2^14 + T^3) / (2 T^3)),
+ *   q = p1 + floor((lin (p2-p1) + w0 (p0 - 2 p1 + p2) + w3 (p1 - 2 p2 + p3) + 2^13) / 2^14),
+ * which keeps constant and linear maps exact whatever the rounding, and needs two
+ * multiplies per pixel besides the running sum of the line. The map is interpolated along
+ * y first, at every node column, then along x between those values; past the first and
+ * the last node row or column the missing node is extended through the nearest three
+ * (cubic_extend). The error falls as T^4 instead of bilinear's T^2: 0.0001 to 0.004 px
+ * before rounding at T = 16 on 100 to 150 degree views of a 190-degree lens where MESH errs
+ * 0.016 to 0.16 px; with the Q.8 rounding about 0.0075 px. */
 #define CUBIC_ONE 16384
 #define MESH_STEP_MAX (1 << EIGCAL_MESH_MAX_LOG2)
 
 struct cubic_w {
-    int16_t w0, w2, w3;
+    int32_t lin;
+    int16_t w0, w3;
 };
 
 static struct cubic_w cubic_weight(int m, int s_)
 {
     const int64_t T = (int64_t)1 << m, T3 = T * T * T, s = s_;
-    const int64_t W0 = -s * T * T + 2 * s * s * T - s * s * s;
-    const int64_t W2 = s * T * T + 4 * s * s * T - 3 * s * s * s;
-    const int64_t W3 = s * s * s - s * s * T;
     struct cubic_w w;
-    w.w0 = (int16_t)floor_div64(W0 * CUBIC_ONE + T3, 2 * T3);
-    w.w2 = (int16_t)floor_div64(W2 * CUBIC_ONE + T3, 2 * T3);
-    w.w3 = (int16_t)floor_div64(W3 * CUBIC_ONE + T3, 2 * T3);
+    w.lin = (int32_t)(s * (CUBIC_ONE >> m));
+    w.w0 = (int16_t)floor_div64(-s * (T - s) * (T - s) * CUBIC_ONE + T3, 2 * T3);
+    w.w3 = (int16_t)floor_div64(-s * s * (T - s) * CUBIC_ONE + T3, 2 * T3);
     return w;
 }
 
 /* p1 + the rounded cubic term, in 64 bits (any node values). */
 static int32_t cubic_1d(struct cubic_w w, int64_t p0, int64_t p1, int64_t p2, int64_t p3)
 {
-    const int64_t e = (int64_t)w.w0 * (p0 - p1) + (int64_t)w.w2 * (p2 - p1)
-                    + (int64_t)w.w3 * (p3 - p1);
+    const int64_t e = (int64_t)w.lin * (p2 - p1) + (int64_t)w.w0 * (p0 - 2 * p1 + p2)
+                    + (int64_t)w.w3 * (p1 - 2 * p2 + p3);
     /* floor((e + 2^13) / 2^14) for |e| < 2^61, without a signed shift or a division */
     const uint64_t bias = (uint64_t)1 << 61;
     return (int32_t)(p1 + ((int64_t)(((uint64_t)e + CUBIC_ONE / 2 + bias) >> 14)
@@ -864,48 +865,50 @@ static void cubic_column_rows(const int32_t *const r[4], int rows, struct cubic_
 }
 
 /* MESH_CUBIC segments: the chunk queue's first pass with the cubic along x instead of
- * the running sums. d0, d2, d3 are the outer column values less p1 and fit 16 bits, so
- * each product fits 31 bits and a compiler can take them 8 at a time (pmullw/pmulhw);
- * floor((e + 2^13) / 2^14) is taken on e + 2^13 + 2^31, which is positive. */
+ * the bilinear running sums: the line's term lin (p2 - p1) as a running sum (l, step dl)
+ * and the two second differences (16 bits) times the weights, so each product fits 31 bits
+ * and a compiler can take them 8 at a time (pmullw/pmulhw); the sum and its floor are
+ * formed in unsigned arithmetic on e + 2^13 + 2^31, which is positive. */
 static void cubic_chunk_add(struct mesh_chunk *c, int n, const int16_t *restrict w0,
-                            const int16_t *restrict w2, const int16_t *restrict w3, uint32_t px1,
-                            const int16_t dx[3], uint32_t py1, const int16_t dy[3],
-                            uint32_t stride)
+                            const int16_t *restrict w3, uint32_t px1, uint32_t lx, uint32_t dlx,
+                            int16_t ax, int16_t bx, uint32_t py1, uint32_t ly, uint32_t dly,
+                            int16_t ay, int16_t by, uint32_t stride)
 {
     uint32_t *restrict const off = c->off + c->n;
     uint8_t *restrict const fx = c->fx + c->n;
     uint8_t *restrict const fy = c->fy + c->n;
-    const int16_t x0 = dx[0], x2 = dx[1], x3 = dx[2], y0 = dy[0], y2 = dy[1], y3 = dy[2];
-    const uint32_t bx = px1 - (1u << 17), by = py1 - (1u << 17), bias = (1u << 13) + (1u << 31);
+    const uint32_t bias = (1u << 13) + (1u << 31);
+    const uint32_t ox = px1 - (1u << 17), oy = py1 - (1u << 17);
     int j;
     for (j = 0; j < n; j++) {
-        const int32_t ex = w0[j] * x0 + w2[j] * x2 + w3[j] * x3;
-        const int32_t ey = w0[j] * y0 + w2[j] * y2 + w3[j] * y3;
-        const uint32_t px = bx + (((uint32_t)ex + bias) >> 14);
-        const uint32_t py = by + (((uint32_t)ey + bias) >> 14);
+        const uint32_t ex = lx + (uint32_t)(w0[j] * ax + w3[j] * bx) + bias;
+        const uint32_t ey = ly + (uint32_t)(w0[j] * ay + w3[j] * by) + bias;
+        const uint32_t px = ox + (ex >> 14), py = oy + (ey >> 14);
         off[j] = (py >> Q8) * stride + (px >> Q8);
         fx[j] = (uint8_t)px;
         fy[j] = (uint8_t)py;
+        lx += dlx;
+        ly += dly;
     }
     c->n += n;
 }
 
 /* Whether a cubic segment through column values p[4] (p[1] at s = 0) stays in [0, qmax)
- * with its outer differences in 16 bits: |w0|, |w3| <= 0.075 and 0 <= w2 <= 1, so the
- * coordinate lies within min(0, d2) - (|d0| + |d3|) / 8 - 2 and max(0, d2) + ... of p1. */
-static int cubic_inside(const int32_t p[4], int32_t qmax, int16_t d[3])
+ * and fits cubic_chunk_add: |p2 - p1| below 2^16 and the second differences in 16 bits.
+ * |w0|, |w3| <= 0.075 and the line lies between p1 and p2, so the coordinate lies within
+ * (|second differences|) / 8 + 2 of [min(p1, p2), max(p1, p2)]. Column values lie within
+ * +-2^24 (nodes within +-2^22, overshoot below 1.2x), so everything fits 32 bits. */
+static int cubic_inside(const int32_t p[4], int32_t qmax, int32_t *d, int16_t *a, int16_t *b)
 {
-    /* column values lie within +-2^24 (nodes within +-2^22, overshoot below 1.2x), so the
-     * differences and sums fit 32 bits */
-    const int32_t d0 = p[0] - p[1], d2 = p[2] - p[1], d3 = p[3] - p[1];
-    const int32_t a0 = d0 < 0 ? -d0 : d0, a3 = d3 < 0 ? -d3 : d3, a2 = d2 < 0 ? -d2 : d2;
-    const int32_t margin = (a0 + a3) / 8 + 2;
-    if (a0 > 32767 || a2 > 32767 || a3 > 32767) return 0;
+    const int32_t d2 = p[2] - p[1], s1 = p[0] - 2 * p[1] + p[2], s2 = p[1] - 2 * p[2] + p[3];
+    const int32_t a1 = s1 < 0 ? -s1 : s1, a2 = s2 < 0 ? -s2 : s2;
+    const int32_t margin = (a1 + a2) / 8 + 2;
+    if (d2 > 65535 || d2 < -65535 || a1 > 32767 || a2 > 32767) return 0;
     if (p[1] + (d2 < 0 ? d2 : 0) - margin < 0) return 0;
     if (p[1] + (d2 > 0 ? d2 : 0) + margin >= qmax) return 0;
-    d[0] = (int16_t)d0;
-    d[1] = (int16_t)d2;
-    d[2] = (int16_t)d3;
+    *d = d2;
+    *a = (int16_t)s1;
+    *b = (int16_t)s2;
     return 1;
 }
 
@@ -922,14 +925,13 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
     const int use_spans = !t->mask && t->spans;
     const int chunked = src->stride > 0
                         && (uint64_t)src->stride * (uint64_t)src->height <= UINT32_MAX;
-    int16_t w0[MESH_STEP_MAX + 1], w2[MESH_STEP_MAX + 1], w3[MESH_STEP_MAX + 1];
+    int16_t w0[MESH_STEP_MAX + 1], w3[MESH_STEP_MAX + 1];
     int32_t colx[CUBIC_BLOCK + 4], coly[CUBIC_BLOCK + 4];
     struct mesh_chunk ch;
     int y, s;
     for (s = 0; s <= T; s++) {
         const struct cubic_w w = cubic_weight(m, s);
         w0[s] = w.w0;
-        w2[s] = w.w2;
         w3[s] = w.w3;
     }
     ch.n = 0;
@@ -975,8 +977,8 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
                 for (i = ib; i <= ie && x < xe; i++) {
                     const int xend = i == cols - 2 || ((i + 1) << m) > xe ? xe : (i + 1) << m;
                     const int n = xend - x;
-                    int32_t px[4], py[4];
-                    int16_t dx[3], dy[3];
+                    int32_t px[4], py[4], dx, dy;
+                    int16_t ax, bx, ay, by;
                     for (k = 0; k < 4; k++) {
                         px[k] = colx[i - 1 + k - base];
                         py[k] = coly[i - 1 + k - base];
@@ -986,17 +988,20 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
                         cubic_extend(py, i == 0, i + 2 >= cols, cols);
                     }
                     sx = x - (i << m);
-                    if (chunked && n <= MESH_CHUNK && cubic_inside(px, xmax, dx)
-                        && cubic_inside(py, ymax, dy)
+                    if (chunked && n <= MESH_CHUNK && cubic_inside(px, xmax, &dx, &ax, &bx)
+                        && cubic_inside(py, ymax, &dy, &ay, &by)
                         && (!t->mask || mask_run_set(t->mask, t->width, x, xend, yo))) {
+                        const uint32_t q = (uint32_t)(CUBIC_ONE >> m);
                         if (ch.n + n > MESH_CHUNK) mesh_chunk_flush(&ch, src, out);
                         if (!ch.n) ch.x = x;
-                        cubic_chunk_add(&ch, n, w0 + sx, w2 + sx, w3 + sx, (uint32_t)px[1], dx,
-                                        (uint32_t)py[1], dy, (uint32_t)src->stride);
+                        cubic_chunk_add(&ch, n, w0 + sx, w3 + sx, (uint32_t)px[1],
+                                        (uint32_t)sx * q * (uint32_t)dx, q * (uint32_t)dx, ax, bx,
+                                        (uint32_t)py[1], (uint32_t)sx * q * (uint32_t)dy,
+                                        q * (uint32_t)dy, ay, by, (uint32_t)src->stride);
                     } else {
                         if (ch.n) mesh_chunk_flush(&ch, src, out);
                         for (; x < xend; x++, sx++) {
-                            const struct cubic_w wx = { w0[sx], w2[sx], w3[sx] };
+                            const struct cubic_w wx = cubic_weight(m, sx);
                             const int32_t qx = cubic_1d(wx, px[0], px[1], px[2], px[3]);
                             const int32_t qy = cubic_1d(wx, py[0], py[1], py[2], py[3]);
                             if (t->mask && !EIGCAL_MASK_GET(t->mask, t->width, x, yo)) continue;

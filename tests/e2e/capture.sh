@@ -150,27 +150,25 @@ grep -q "^next: turn the camera so the screen appears toward the" "$T/res.out" |
 sed -n '/^coverage after/,/^next:/p' "$T/res.out"
 echo "ok resume + feedback: $n2 frames"
 
-# 4b. A capture that stops in its first position (only the white frame saved) resumes: the
-# next position is added; with nothing saved at all, --resume says there is nothing to resume.
-set +e
-enters 1 | EIGCAL_FAKECAM_VANISH_AFTER=40 cap --display fb:/dev/fb0 --positions 1 --period 100 \
-    --no-feedback -o "$T/early" > /dev/null 2>&1; rc=$?
-set -e
-[ "$rc" -eq 1 ] || fail "early vanish: exit $rc, expected 1"
-n0=$(check_session "$T/early")
-[ "$n0" -lt 6 ] || fail "early vanish: $n0 frames, expected a stop within the first position"
-set -- $(resume_point "$T/early"); dropped=$2
-enters 1 | EIGCAL_FAKECAM_POSE_FIRST=3 cap --display fb:/dev/fb0 --positions 1 --period 100 \
-    --no-feedback --resume -o "$T/early" > "$T/early.out" 2>&1 || { cat "$T/early.out"; fail "resume after an early stop failed"; }
+# 4b. A capture that stopped in its first position (only the white frame saved; made by
+# hand, so it does not depend on the machine's speed) resumes by taking position 0 again;
+# with no session at all, --resume says there is nothing to resume.
+mkdir "$T/early"
+cp "$T/van/p000_white.png" "$T/early/"
+printf 'eigcal-session 1\nimage 640 480\nframe position=0 pattern=white file=p000_white.png\n' \
+    > "$T/early/session.txt"
+enters 1 | cap --display fb:/dev/fb0 --positions 1 --period 100 --no-feedback --resume \
+    -o "$T/early" > "$T/early.out" 2>&1 || { cat "$T/early.out"; fail "resume after an early stop failed"; }
 n1=$(check_session "$T/early")
-[ "$n1" -eq $((n0 - dropped + 6)) ] || fail "resume after an early stop: $n1 frames, expected $((n0 - dropped + 6))"
-grep -q "pattern=white file=p000_white.png" "$T/early/session.txt" || fail "early resume: no position 0"
+[ "$n1" -eq 6 ] || fail "resume after an early stop: $n1 frames, expected 6"
+grep -q "position 0 has no stripes frame" "$T/early.out" || fail "early resume: not reported"
+[ "$(grep -c '^frame position=0 ' "$T/early/session.txt")" -eq 6 ] || fail "early resume: position 0 not taken again"
 mkdir "$T/none"
 set +e
 cap --display fb:/dev/fb0 --positions 1 --resume -o "$T/none" < /dev/null > /dev/null 2> "$T/none.err"; rc=$?
 set -e
 [ "$rc" -eq 1 ] && grep -q "nothing to resume" "$T/none.err" || { cat "$T/none.err"; fail "resume of an empty folder: exit $rc"; }
-echo "ok resume after a stop in the first position: $n0 frames, $dropped taken again, now $n1"
+echo "ok resume after a stop in the first position: position 0 taken again, $n1 frames"
 
 # 5. Ctrl-C mid-session (unattended --interval rig): exit 1, session valid.
 EIGCAL_FAKECAM_LENS=$LENS LD_PRELOAD="$SHIM" "$BIN/eigcal-capture" --display fb:/dev/fb0 \
