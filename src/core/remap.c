@@ -3,7 +3,8 @@
  *
  * Every format is reduced, per output pixel, to one source coordinate in Q.8 (1/256 px):
  * the OpenCV layout exactly (its 1/32 px values shifted left by 3), the meshes by integer
- * bilinear interpolation of their nodes. One sampler then applies 8-bit bilinear weights
+ * bilinear (MESH_CUBIC: Catmull-Rom) interpolation of their nodes. One sampler then applies
+ * 8-bit bilinear weights
  * (sum 65536) and rounds to nearest. For the OpenCV layout this equals OpenCV's own 5-bit
  * kernel, (sum (32-fx)(32-fy) p + 512) >> 10, since every weight is 64 times OpenCV's.
  *
@@ -15,6 +16,11 @@
  * Mesh interpolation is separable: first along y between the node rows (rounded to Q.8),
  * then along x; the products (differences up to 2^24 times steps up to 2^7) are formed in
  * 64 bits.
+ *
+ * Speed: the one-channel fast paths (remap_mesh_u8, remap_cubic_u8, remap_dense_u8) queue
+ * the pixels whose 2x2 neighbourhood is known to lie inside the source in chunks and run
+ * them in passes written for a vectoriser; everything else is tested pixel by pixel. Both
+ * give the bytes of the general path, which tests/test_remap.c checks.
  */
 #include <math.h>
 #include <stddef.h>
