@@ -636,6 +636,14 @@ static int mask_run_set(const uint8_t *mask, int w, int x, int xe, int y)
     return 1;
 }
 
+/* Clip [*x, *xe) to run r of output row y of t's span table. */
+static void span_clip(const struct eigcal_remap_table *t, int y, int r, int *x, int *xe)
+{
+    const uint16_t *sp = t->spans + (size_t)2 * (size_t)t->span_runs * (size_t)y + 2 * r;
+    if (sp[0] > *x) *x = sp[0];
+    if (sp[1] < *xe) *xe = sp[1];
+}
+
 /* The sampler: bilinear with 8-bit weights at Q.8 point (qx, qy) inside the source,
  * neighbours clamped to the last row and column. */
 static uint8_t sample_q8(const struct eigcal_image8 *src, int32_t qx, int32_t qy)
@@ -724,25 +732,15 @@ static void mesh_segment_edge(const struct eigcal_remap_table *t, const struct e
     const int64_t bias = (int64_t)1 << 40, bk = bias >> k;
     uint64_t accx = (uint64_t)(dx * tx0 + half + bias), accy = (uint64_t)(dy * tx0 + half + bias);
     const uint64_t stepx = (uint64_t)dx, stepy = (uint64_t)dy;
-    const uint8_t *const mask = t->mask, *const sdata = src->data;
-    const ptrdiff_t sstride = src->stride;
-    const int tw = t->width, sw = src->width, sh = src->height;
-    const int32_t xmax = (int32_t)(sw - 1) * 256, ymax = (int32_t)(sh - 1) * 256;
+    const uint8_t *const mask = t->mask;
+    const int tw = t->width;
+    const int32_t xmax = (int32_t)(src->width - 1) * 256, ymax = (int32_t)(src->height - 1) * 256;
     for (; x < xend; x++, accx += stepx, accy += stepy) {
         const int32_t qx = lx + (int32_t)((int64_t)(accx >> k) - bk);
         const int32_t qy = ly + (int32_t)((int64_t)(accy >> k) - bk);
         if (mask && !EIGCAL_MASK_GET(mask, tw, x, yo)) continue;
         if (qx < 0 || qy < 0 || qx > xmax || qy > ymax) continue;
-        {
-            const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
-            const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
-            const int ix1 = ix + 1 < sw ? ix + 1 : ix;
-            const uint8_t *r0 = sdata + (ptrdiff_t)iy * sstride;
-            const uint8_t *r1 = iy + 1 < sh ? r0 + sstride : r0;
-            const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
-            const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
-            out[x] = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
-        }
+        out[x] = sample_q8(src, qx, qy);
     }
 }
 
@@ -791,11 +789,7 @@ static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigca
         for (r = 0; r < nruns; r++) {
             int x = x0, xe = x0 + dst->width, i, inode = -1;
             int32_t lx = 0, ly = 0, rx = 0, ry = 0;
-            if (use_spans) {
-                const uint16_t *sp = t->spans + (size_t)2 * (size_t)nruns * (size_t)yo + 2 * r;
-                if (sp[0] > x) x = sp[0];
-                if (sp[1] < xe) xe = sp[1];
-            }
+            if (use_spans) span_clip(t, yo, r, &x, &xe);
             while (x < xe) {
                 int xend, n;
                 int64_t dx, dy, tx0;
@@ -959,11 +953,7 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
         memset(out + x0, fill, (size_t)dst->width);
         for (r = 0; r < nruns; r++) {
             int x = x0, xe = x0 + dst->width;
-            if (use_spans) {
-                const uint16_t *sp = t->spans + (size_t)2 * (size_t)nruns * (size_t)yo + 2 * r;
-                if (sp[0] > x) x = sp[0];
-                if (sp[1] < xe) xe = sp[1];
-            }
+            if (use_spans) span_clip(t, yo, r, &x, &xe);
             while (x < xe) {
                 /* a block of up to CUBIC_BLOCK cells: their column values first */
                 const int ib = (x >> m) > cols - 2 ? cols - 2 : x >> m;
@@ -1038,16 +1028,7 @@ static void dense_pixel(const struct eigcal_remap_table *t, const struct eigcal_
         *out = fill;
         return;
     }
-    {
-        const int ix = (int)(qx >> Q8), iy = (int)(qy >> Q8);
-        const uint32_t fx = (uint32_t)(qx & 255), fy = (uint32_t)(qy & 255);
-        const int ix1 = ix + 1 < src->width ? ix + 1 : ix;
-        const uint8_t *r0 = src->data + (ptrdiff_t)iy * src->stride;
-        const uint8_t *r1 = iy + 1 < src->height ? r0 + src->stride : r0;
-        const uint32_t top = (256u - fx) * r0[ix] + fx * r0[ix1];
-        const uint32_t bot = (256u - fx) * r1[ix] + fx * r1[ix1];
-        *out = (uint8_t)(((256u - fy) * top + fy * bot + 32768u) >> 16);
-    }
+    *out = sample_q8(src, qx, qy);
 }
 
 /* Queue n pixels of an OPENCV table starting at table index i; returns 0 when every one
@@ -1097,11 +1078,7 @@ static void remap_dense_u8(const struct eigcal_remap_table *t, const struct eigc
         if (use_spans) memset(out + x0, fill, (size_t)dst->width);
         for (r = 0; r < nruns; r++) {
             int x = x0, xe = x0 + dst->width;
-            if (use_spans) {
-                const uint16_t *sp = t->spans + (size_t)2 * (size_t)nruns * (size_t)yo + 2 * r;
-                if (sp[0] > x) x = sp[0];
-                if (sp[1] < xe) xe = sp[1];
-            }
+            if (use_spans) span_clip(t, yo, r, &x, &xe);
             while (x < xe) {
                 const int n = xe - x < MESH_CHUNK ? xe - x : MESH_CHUNK;
                 if (chunked && (!t->mask || mask_run_set(t->mask, t->width, x, x + n, yo))
