@@ -217,6 +217,49 @@ static void test_guess_from_extent(void **state)
     assert_int_equal(eigcal_guess(&m, EIGCAL_PROJ_EQUIDISTANT, 0, 480, &L, NULL, 180.0), EIGCAL_EINVAL);
 }
 
+/* A full-frame fisheye that sees 170 degrees off the axis: the guess (farthest point at 95
+ * degrees) starts f 1.8 times too large; the search brings it within 2^(1/8) of the truth,
+ * and the fit from there recovers the lens. Bad arguments are refused. */
+static void test_guess_scan_full_frame(void **state)
+{
+    struct eigcal_model lens, m;
+    struct eigcal_lineset ls;
+    struct eigcal_lines L;
+    struct eigcal_synthlines_options o = eigcal_synthlines_defaults(1280, 800);
+    struct eigcal_lm_options lo = eigcal_lm_options_default();
+    struct eigcal_lm_report rep;
+    char err[256];
+    double *work, f_guess;
+    size_t n;
+    (void)state;
+    assert_int_equal(eigcal_model_init(&lens, EIGCAL_PROJ_EQUIDISTANT,
+                                       eigcal_model_default_f0(1280, 800), 639.5, 399.5, 150.0),
+                     EIGCAL_OK);
+    o.theta_center_max_deg = 140.0;
+    o.theta_keep_deg = 170.0;
+    assert_int_equal(eigcal_synthlines_make(&lens, &o, &ls, err, sizeof err), 0);
+    L = eigcal_lineset_view(&ls);
+    n = eigcal_lm_work_doubles(5, L.nlines);
+    work = malloc(n * sizeof *work);
+    assert_non_null(work);
+    assert_int_equal(eigcal_guess(&m, EIGCAL_PROJ_EQUIDISTANT, 1280, 800, &L, NULL, 0.0), EIGCAL_OK);
+    f_guess = m.f;
+    assert_true(f_guess > 1.6 * 150.0);
+    assert_int_equal(eigcal_guess_scan(&m, &L, work, eigcal_cost_work_doubles(3, L.nlines) - 1),
+                     EIGCAL_ENOMEM);
+    assert_int_equal(eigcal_guess_scan(NULL, &L, work, n), EIGCAL_EINVAL);
+    assert_true(m.f == f_guess);
+    assert_int_equal(eigcal_guess_scan(&m, &L, work, n), EIGCAL_OK);
+    print_message("full-frame 170 deg: guess f %.1f, after the search %.1f (true 150)\n", f_guess, m.f);
+    assert_true(m.f > 150.0 / 1.0905 && m.f < 150.0 * 1.0905);
+    lo.use = EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS;
+    assert_int_equal(eigcal_calibrate(&m, &L, 2, &lo, &rep, work, n), EIGCAL_OK);
+    print_message("  fitted from there: r error %.2e px\n", tu_rtheta_error(&m, &lens, 90.0));
+    assert_true(tu_rtheta_error(&m, &lens, 90.0) < 0.01);
+    free(work);
+    eigcal_lineset_free(&ls);
+}
+
 /* Diagnostics: lines through the principal point and a missing orthogonal pair are seen. */
 static void test_diagnostics_flag_weak_data(void **state)
 {
@@ -257,6 +300,7 @@ int main(void)
         cmocka_unit_test(test_uncertainty_matches_spread),
         cmocka_unit_test(test_workspace_macro),
         cmocka_unit_test(test_guess_from_extent),
+        cmocka_unit_test(test_guess_scan_full_frame),
         cmocka_unit_test(test_diagnostics_flag_weak_data),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

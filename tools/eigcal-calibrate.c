@@ -166,6 +166,16 @@ static struct eigcal_lines weighted_view(const struct eigcal_lineset *ls, const 
     return L;
 }
 
+/* The starting f from a coarse search (eigcal_guess_scan) when no --fov was given; the
+ * guess is kept if the search cannot run. */
+static void scan_start(struct eigcal_model *m, const struct eigcal_lines *L)
+{
+    size_t n = eigcal_cost_work_doubles(m->degree + 3, L->nlines);
+    double *w = malloc(sizeof(double) * n);
+    if (w) eigcal_guess_scan(m, L, w, n);
+    free(w);
+}
+
 static int fit(const struct eigcal_lineset *ls, const struct eigcal_model *start, int degree,
                const struct eigcal_lm_options *o, struct fit_result *res)
 {
@@ -197,6 +207,7 @@ int main(int argc, char **argv)
     int nladder = 0;
     int degree = -1, projection = -1, quiet = 0, reject = 1, i, rc;
     double fov = 190.0, center[2] = {0, 0};
+    int have_fov = 0;
     int have_center = 0, report_failed = 0;
     struct eigcal_lm_options o = eigcal_lm_options_default();
     struct progress_state ps;
@@ -244,6 +255,7 @@ int main(int argc, char **argv)
             if (!v) return eigcal_cli_usage_error(TOOL, "missing value for", a);
             if (eigcal_cli_parse_double(v, &fov) || !(fov > 10.0 && fov < 360.0))
                 return eigcal_cli_usage_error(TOOL, "--fov takes degrees in 10..360", v);
+            have_fov = 1;
             i++;
         } else if (!strcmp(a, "--center")) {
             if (!v || sscanf(v, "%lf,%lf", &center[0], &center[1]) != 2 || !isfinite(center[0]) || !isfinite(center[1]))
@@ -357,6 +369,7 @@ int main(int argc, char **argv)
                 struct fit_result fr;
                 double sum;
                 if (eigcal_guess(&s0, cand[c], ls.width, ls.height, &L, have_center ? center : NULL, fov)) continue;
+                if (!have_fov) scan_start(&s0, &L);
                 sum = residual_ss(&fr.model, &L, fit(&ls, &s0, 2, &oq, &fr), lr, pt);
                 fit_free(&fr);
                 if (!quiet) fprintf(stderr, TOOL ": base %s: pixel residual at K=2 %.4e px^2\n", eigcal_projection_name(cand[c]), sum);
@@ -370,12 +383,18 @@ int main(int argc, char **argv)
             if (!quiet) fprintf(stderr, TOOL ": base projection %s (smallest residual; --projection sets it)\n", eigcal_projection_name(projection));
         }
         rc = eigcal_guess(&start, projection, ls.width, ls.height, &L, have_center ? center : NULL, fov);
+        if (!rc && !have_fov) scan_start(&start, &L);
         start_model = start;
         if (rc) {
             fprintf(stderr, TOOL ": error: no starting guess: %s\n", eigcal_strerror(rc));
             return 1;
         }
-        if (!quiet) fprintf(stderr, TOOL ": start: u0=%.2f v0=%.2f f=%.2f (%s, fov %.0f deg)\n", start.u0, start.v0, start.f, eigcal_projection_name(projection), fov);
+        if (!quiet) {
+            if (have_fov)
+                fprintf(stderr, TOOL ": start: u0=%.2f v0=%.2f f=%.2f (%s, fov %.0f deg)\n", start.u0, start.v0, start.f, eigcal_projection_name(projection), fov);
+            else
+                fprintf(stderr, TOOL ": start: u0=%.2f v0=%.2f f=%.2f (%s, f from a search of the collinearity cost; --fov sets it)\n", start.u0, start.v0, start.f, eigcal_projection_name(projection));
+        }
         if (degree < 0) {
             /* Automatic degree: the Bayesian information criterion of the pixel collinearity
              * residual, J1 / sigma^2 + P log N, over K = 1, 2, ... each fit started from the

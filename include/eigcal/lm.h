@@ -124,6 +124,16 @@ int eigcal_calibrate(struct eigcal_model *m, const struct eigcal_lines *L, int d
 int eigcal_guess(struct eigcal_model *m, int projection, int width, int height,
                  const struct eigcal_lines *L, const double *center, double fov_deg);
 
+/* Refine the f of a starting model by a coarse search, for when the field of view is not
+ * known: the pixel collinearity cost J1 (EIGCAL_USE_COLLINEAR | EIGCAL_USE_PIXEL_WEIGHTS)
+ * at f 2^(k/4), k = -8..8 (a quarter to four times the given f), everything else kept;
+ * m->f gets the smallest. An f at which points leave the model's valid branch is skipped.
+ * work: eigcal_cost_work_doubles(m->degree + 3, L->nlines) doubles. Returns EIGCAL_OK,
+ * EIGCAL_EINVAL, EIGCAL_ENOMEM, or EIGCAL_EDOMAIN (m unchanged) when no f could be
+ * evaluated. */
+int eigcal_guess_scan(struct eigcal_model *m, const struct eigcal_lines *L, double *work,
+                      size_t work_len);
+
 /* Degrees of freedom of each term (J1: sum of (points - 2) over lines; J2: sum over groups
  * of (lines - 2); J3: number of pairs) for the constraints in `use`. */
 void eigcal_cost_dof(const struct eigcal_lines *L, unsigned use, double dof[3]);

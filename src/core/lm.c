@@ -400,6 +400,38 @@ int eigcal_guess(struct eigcal_model *m, int projection, int width, int height,
     return eigcal_model_init(m, projection, eigcal_model_default_f0(width, height), u0, v0, f);
 }
 
+/* The guess puts the farthest point at half the nominal field of view; a lens that sees
+ * much wider (a full-frame fisheye whose sensor shows 180 degrees off the axis) then starts
+ * with f about twice too large, and LM settles in a wrong minimum 170 px away. J1 alone is
+ * enough to place f within a factor 2^(1/8): the fit does the rest with all three terms. */
+int eigcal_guess_scan(struct eigcal_model *m, const struct eigcal_lines *L, double *work,
+                      size_t work_len)
+{
+    static const double gamma[3] = { 1.0, 1.0, 1.0 };
+    const unsigned use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PIXEL_WEIGHTS;
+    struct eigcal_model t;
+    double best = HUGE_VAL, fbest = 0.0;
+    int k, rc;
+    if (!m || !L || !work) return EIGCAL_EINVAL;
+    if (!(m->f > 0.0) || !isfinite(m->f)) return EIGCAL_EINVAL;
+    if (work_len < eigcal_cost_work_doubles(m->degree + 3, L->nlines)) return EIGCAL_ENOMEM;
+    t = *m;
+    for (k = -8; k <= 8; k++) {
+        double j[3];
+        t.f = m->f * pow(2.0, 0.25 * (double)k);
+        rc = eigcal_cost_eval(&t, L, use, gamma, j, NULL, NULL, NULL, work, work_len);
+        if (rc == EIGCAL_ENOMEM || rc == EIGCAL_EINVAL) return rc;
+        if (rc != EIGCAL_OK || !isfinite(j[0])) continue;
+        if (j[0] < best) {
+            best = j[0];
+            fbest = t.f;
+        }
+    }
+    if (!(fbest > 0.0)) return EIGCAL_EDOMAIN;
+    m->f = fbest;
+    return EIGCAL_OK;
+}
+
 /* Hessian of the weighted cost at m with the report's weights into H (P x P). */
 static int hessian_at(const struct eigcal_model *m, const struct eigcal_lines *L,
                       const struct eigcal_lm_options *o, const struct eigcal_lm_report *rep,

@@ -25,6 +25,28 @@ assert e90 < 0.1 and e95 < 0.3 and pp < 0.2
 # no --projection given: the base that fits best is chosen, here the lens's own
 assert est["model"]["projection"] == "equidistant", est["model"]["projection"]
 PY
+# A full-frame fisheye: 1280x800, equidistant f = 229, no image circle, so the corners see
+# 180 degrees off the axis. The starting f used to come out twice too large and the fit
+# ended 170 px from the truth; the search of f fixes it. Skipped under EIGCAL_QUICK
+# (make sanitize): about 20 s.
+if [ -z "${EIGCAL_QUICK:-}" ]; then
+    cat > "$T/ff_lens.json" <<'JSON'
+{"format":"eigcal-calibration","version":1,"image":{"width":1280,"height":800},
+ "model":{"projection":"equidistant","f0":250.0,"u0":639.5,"v0":399.5,"f":229.18,"a":[]}}
+JSON
+    "$BIN/eigcal-synth" --lens "$T/ff_lens.json" --supersample 2 --seed 5 -o "$T/ff" >/dev/null 2>&1 || fail "synth full frame"
+    "$BIN/eigcal-calibrate" "$T/ff" -o "$T/ff.json" --quiet 2>/dev/null || fail "full frame: calibrate exited $?"
+    python3 - "$T/ff.json" "$T/ff/true_lens.json" <<'PY' || fail "full frame: not within 0.1 px of the truth"
+import json, math, sys
+sys.path.insert(0, "scripts")
+from rtheta import radius
+est, tru = (json.load(open(p)) for p in sys.argv[1:3])
+e90 = max(abs(radius(est["model"], math.radians(d)) - radius(tru["model"], math.radians(d))) for d in range(0, 91))
+pp = math.hypot(est["model"]["u0"] - tru["model"]["u0"], est["model"]["v0"] - tru["model"]["v0"])
+print("full-frame session: r error %.4f px (0-90), principal point %.4f px, base %s" % (e90, pp, est["model"]["projection"]))
+assert e90 < 0.1 and pp < 0.2
+PY
+fi
 for f in rtheta.png coverage.png residuals.png report.txt; do [ -s "$T/rep/$f" ] || fail "report lacks $f"; done
 
 # a corrupt frame: named, exit 1, no output
