@@ -81,6 +81,8 @@ export B WORK CENTER ITER
 xargs -P "$JOBS" -L 1 sh -c '
     name=$0 lines=$1; shift
     case " $* " in *" --center "*) c="" ;; *) c="--center $CENTER" ;; esac
+    # the experiment starts from the nominal 190 degrees, as in the paper (no search of f)
+    case " $* " in *" --fov "*) ;; *) c="$c --fov 190" ;; esac
     rc=0
     "$B/eigcal-calibrate" "$WORK/$lines.lines" -o "$WORK/runs/$name.json" \
         --max-iter "$ITER" $c "$@" 2>"$WORK/runs/$name.err" || rc=$?
