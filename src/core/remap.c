@@ -304,19 +304,33 @@ static void cubic_extend(int32_t p[4], int first, int last, int n)
     }
 }
 
-/* Node column i (0..cols-1) interpolated along y at output row y: the cell row j and
- * s = y - j 2^m, nodes past the first and last row extended linearly. */
-static void cubic_column(const struct eigcal_remap_table *t, struct cubic_w w, int i, int j,
-                         int32_t *vx, int32_t *vy)
+/* The node rows j-1 .. j+2 of a MESH_CUBIC table, NULL where a row is missing (extended). */
+static void cubic_rows(const struct eigcal_remap_table *t, int j, const int32_t *r[4])
+{
+    int k;
+    for (k = 0; k < 4; k++)
+        r[k] = j - 1 + k >= 0 && j - 1 + k < t->rows
+                   ? (const int32_t *)(const void *)((const uint8_t *)t->map
+                                                     + (size_t)(j - 1 + k) * t->stride)
+                   : NULL;
+}
+
+/* Node column i interpolated along y (weights w) from the node rows r[0..3] of cubic_rows:
+ * a missing first or last row extended (cubic_extend). */
+static void cubic_column_rows(const int32_t *const r[4], int rows, struct cubic_w w, int i,
+                              int32_t *vx, int32_t *vy)
 {
     int32_t x[4] = { 0, 0, 0, 0 }, y[4] = { 0, 0, 0, 0 };
     int k;
-    for (k = 0; k < 4; k++) {
-        const int r = j - 1 + k;
-        if (r >= 0 && r < t->rows) get_node(t, i, r, &x[k], &y[k]);
+    for (k = 0; k < 4; k++)
+        if (r[k]) {
+            x[k] = r[k][2 * i];
+            y[k] = r[k][2 * i + 1];
+        }
+    if (!r[0] || !r[3]) {
+        cubic_extend(x, !r[0], !r[3], rows);
+        cubic_extend(y, !r[0], !r[3], rows);
     }
-    cubic_extend(x, j == 0, j + 2 >= t->rows, t->rows);
-    cubic_extend(y, j == 0, j + 2 >= t->rows, t->rows);
     *vx = cubic_1d(w, x[0], x[1], x[2], x[3]);
     *vy = cubic_1d(w, y[0], y[1], y[2], y[3]);
 }
@@ -338,11 +352,13 @@ static void cubic_cell(const struct eigcal_remap_table *t, int x, int y, int *i,
 static void cubic_columns(const struct eigcal_remap_table *t, struct cubic_w w, int i, int j,
                           int32_t vx[4], int32_t vy[4])
 {
+    const int32_t *rp[4];
     int k;
+    cubic_rows(t, j, rp);
     for (k = 0; k < 4; k++) vx[k] = vy[k] = 0;
     for (k = 0; k < 4; k++) {
         const int c = i - 1 + k;
-        if (c >= 0 && c < t->cols) cubic_column(t, w, c, j, &vx[k], &vy[k]);
+        if (c >= 0 && c < t->cols) cubic_column_rows(rp, t->rows, w, c, &vx[k], &vy[k]);
     }
     cubic_extend(vx, i == 0, i + 2 >= t->cols, t->cols);
     cubic_extend(vy, i == 0, i + 2 >= t->cols, t->cols);
@@ -844,26 +860,6 @@ static void cubic_columns_fast(const int32_t *const r[4], struct cubic_w w, int 
     }
 }
 
-/* cubic_column for MESH_CUBIC nodes read through the row pointers r[0..3] (rows j-1..j+2;
- * NULL where the row is missing and extended). */
-static void cubic_column_rows(const int32_t *const r[4], int rows, struct cubic_w w, int i,
-                              int32_t *vx, int32_t *vy)
-{
-    int32_t x[4] = { 0, 0, 0, 0 }, y[4] = { 0, 0, 0, 0 };
-    int k;
-    for (k = 0; k < 4; k++)
-        if (r[k]) {
-            x[k] = r[k][2 * i];
-            y[k] = r[k][2 * i + 1];
-        }
-    if (!r[0] || !r[3]) {
-        cubic_extend(x, !r[0], !r[3], rows);
-        cubic_extend(y, !r[0], !r[3], rows);
-    }
-    *vx = cubic_1d(w, x[0], x[1], x[2], x[3]);
-    *vy = cubic_1d(w, y[0], y[1], y[2], y[3]);
-}
-
 /* MESH_CUBIC segments: the chunk queue's first pass with the cubic along x instead of
  * the bilinear running sums: the line's term lin (p2 - p1) as a running sum (l, step dl)
  * and the two second differences (16 bits) times the weights, so each product fits 31 bits
@@ -945,11 +941,7 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
         int k;
         cubic_cell(t, x0, yo, &i, &j, &sx, &sy);
         wy = cubic_weight(m, sy);
-        for (k = 0; k < 4; k++)
-            rp[k] = j - 1 + k >= 0 && j - 1 + k < t->rows
-                        ? (const int32_t *)(const void *)((const uint8_t *)t->map
-                                                          + (size_t)(j - 1 + k) * t->stride)
-                        : NULL;
+        cubic_rows(t, j, rp);
         memset(out + x0, fill, (size_t)dst->width);
         for (r = 0; r < nruns; r++) {
             int x = x0, xe = x0 + dst->width;
