@@ -13,7 +13,7 @@ CC       ?= cc
 OPT      ?= -O2 -g
 WARN     := -std=c99 -pedantic -Wall -Wextra -Wshadow -Wstrict-prototypes \
             -Wmissing-prototypes -Wdouble-promotion -Werror
-CPPFLAGS += -Iinclude -Isrc -Itests/support -I/usr/include/cairo -D_POSIX_C_SOURCE=200809L
+CPPFLAGS += -Iinclude -Isrc -D_POSIX_C_SOURCE=200809L
 CFLAGS   += $(OPT) $(WARN) $(EXTRA_CFLAGS)
 LDFLAGS  += $(EXTRA_LDFLAGS)
 B        := build$(BUILD_SUFFIX)
@@ -23,7 +23,10 @@ TEST_LIBS := -lcmocka -llapacke -llapack -lm
 BENCH_LIBS:= -llapacke -llapack -lgsl -lgslcblas -lm
 
 CORE_SRC  := $(sort $(wildcard src/core/*.c))
-HOST_SRC  := $(sort $(wildcard src/host/*.c))
+# The host code, one folder and one archive per dependency set (see the README's source map),
+# listed in link order: a folder uses only those after it, and all use the core.
+HOST_DIRS := capture calib extract synth io util
+HOST_SRC  := $(sort $(foreach d,$(HOST_DIRS),$(wildcard src/host/$(d)/*.c)))
 TOOL_SRC  := $(sort $(wildcard tools/eigcal-*.c))
 TEST_SRC  := $(sort $(wildcard tests/test_*.c))
 TSUP_SRC  := $(sort $(wildcard tests/support/*.c))
@@ -44,7 +47,7 @@ BENCHES   := $(BENCH_SRC:bench/%.c=$(B)/bench/%) $(BENCHXX)
 
 LIBA      := $(B)/lib/libeigcal.a
 LIBSO     := $(B)/lib/libeigcal.so.$(VERSION)
-LIBHOST   := $(B)/lib/libeigcal-host.a
+LIBHOST   := $(foreach d,$(HOST_DIRS),$(B)/lib/libeigcal-$(d).a)
 DEPS      := $(B)/.deps-ok
 
 .PHONY: all test sanitize bench bench-run demo cross firmware check-core install uninstall clean deps
@@ -77,9 +80,19 @@ $(LIBSO): $(PIC_OBJ)
 	$(CC) -shared -Wl,-soname,libeigcal.so.$(SOVERSION) -o $@ $^ -lm
 	ln -sf libeigcal.so.$(VERSION) $(B)/lib/libeigcal.so.$(SOVERSION)
 	ln -sf libeigcal.so.$(SOVERSION) $(B)/lib/libeigcal.so
-$(LIBHOST): $(HOST_OBJ)
-	@mkdir -p $(@D)
-	rm -f $@ && ar rcs $@ $^
+# One archive per host folder: libeigcal-util.a holds src/host/util/*.c, and so on.
+define HOST_ARCHIVE
+$(B)/lib/libeigcal-$(1).a: $(patsubst %.c,$(B)/obj/%.o,$(wildcard src/host/$(1)/*.c))
+	@mkdir -p $$(@D)
+	rm -f $$@ && ar rcs $$@ $$^
+endef
+$(foreach d,$(HOST_DIRS),$(eval $(call HOST_ARCHIVE,$(d))))
+
+# Include paths beyond the core's: cairo for the folders that draw, the test helpers for the
+# tests and benchmarks.
+CAIRO_CFLAGS := $(shell pkg-config --cflags cairo 2>/dev/null)
+$(B)/obj/src/host/calib/%.o $(B)/obj/src/host/extract/%.o: CPPFLAGS += $(CAIRO_CFLAGS)
+$(B)/obj/tests/%.o $(B)/obj/bench/%.o: CPPFLAGS += -Itests/support $(CAIRO_CFLAGS)
 
 PC_GEN = printf 'prefix=%s\nlibdir=%s\nincludedir=%s\n\nName: eigcal\nDescription: %s\nVersion: %s\nLibs: -L$${libdir} -leigcal -lm\nCflags: -I$${includedir}\n' \
 	  '$(PREFIX)' '$(LIBDIR)' '$(INCDIR)' 'Fisheye calibration by eigenvalue minimization (core)' '$(VERSION)'
@@ -113,6 +126,8 @@ test: all $(TESTS) $(SHIMS)
 	@sh scripts/run-tests.sh $(B)
 
 # The suite under AddressSanitizer and UndefinedBehaviorSanitizer, in build-sanitize/.
+# tests/lsan.supp: fontconfig (loaded by cairo's text API) never frees its configuration.
+sanitize: export LSAN_OPTIONS = suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0
 sanitize:
 	$(MAKE) BUILD_SUFFIX=-sanitize OPT='-O1 -g -fno-omit-frame-pointer' \
 	  EXTRA_CFLAGS='-fsanitize=address,undefined -fno-sanitize-recover=all' \

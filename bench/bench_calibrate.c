@@ -11,7 +11,7 @@
 
 #include "eigcal/linalg.h"
 #include "eigcal/lm.h"
-#include "host/synthlines.h"
+#include "host/synth/synthlines.h"
 #include "testutil.h"
 
 #define K 5

@@ -1,4 +1,4 @@
-/* bench extract: edge extraction per stripe frame (frames rendered in memory by host/render.h,
+/* bench extract: edge extraction per stripe frame (frames rendered in memory by host/synth/render.h,
  * references built once per position and shared by its four stripe frames) at 640x480 and
  * 1280x800, and eigcal_extract_session over a 10-position 640x480 session folder (PNG
  * decoding included). Times are CPU time of this process (the code is single-threaded: one
@@ -13,10 +13,10 @@
 #include <unistd.h>
 
 #include "eigcal/model.h"
-#include "host/extract.h"
-#include "host/png_io.h"
-#include "host/render.h"
-#include "host/session.h"
+#include "host/extract/extract.h"
+#include "host/io/png_io.h"
+#include "host/synth/render.h"
+#include "host/io/session.h"
 
 #define NANGLES 4
 #define PERIOD 0.1

@@ -7,8 +7,8 @@
 #include <time.h>
 
 #include "eigcal/lm.h"
-#include "host/extract.h"
-#include "host/lines_io.h"
+#include "host/extract/extract.h"
+#include "host/io/lines_io.h"
 
 static double now(void)
 {

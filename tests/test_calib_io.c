@@ -14,7 +14,7 @@
 
 #include "tmpdir.h"
 
-#include "host/calib_io.h"
+#include "host/io/calib_io.h"
 
 /* A valid calibration to vary in the error tests: body is spliced in after "model". */
 #define HEAD_OK "{\"format\": \"eigcal-calibration\", \"version\": 1, " \

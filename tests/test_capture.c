@@ -1,6 +1,6 @@
-/* Tests of the capture modules without devices: V4L2 frame conversion (host/v4l2cap.h),
- * the patterns and their checks (host/pattern.h), framebuffer pixel packing and drawing
- * (host/fbdisplay.h). The devices themselves are faked in tests/e2e/capture.sh. */
+/* Tests of the capture modules without devices: V4L2 frame conversion (host/capture/v4l2cap.h),
+ * the patterns and their checks (host/synth/pattern.h), framebuffer pixel packing and drawing
+ * (host/capture/fbdisplay.h). The devices themselves are faked in tests/e2e/capture.sh. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -14,11 +14,11 @@
 #include <jpeglib.h>
 #include <linux/videodev2.h>
 
-#include "host/fbdisplay.h"
-#include "host/pattern.h"
-#include "host/png_io.h"
-#include "host/session.h"
-#include "host/v4l2cap.h"
+#include "host/capture/fbdisplay.h"
+#include "host/synth/pattern.h"
+#include "host/io/png_io.h"
+#include "host/io/session.h"
+#include "host/capture/v4l2cap.h"
 
 /* Convert one plane of w x h with the given bytes per line. */
 static int convert1(uint32_t fcc, int w, int h, const unsigned char *buf, uint32_t bpl,

@@ -12,7 +12,7 @@
 
 #include "eigcal/cost.h"
 #include "eigcal/lm.h"
-#include "host/synthlines.h"
+#include "host/synth/synthlines.h"
 #include "testutil.h"
 
 #define MAXP EIGCAL_MAX_PARAMS

@@ -12,8 +12,8 @@
 #include <cmocka.h>
 
 #include "eigcal/model.h"
-#include "host/calib_io.h"
-#include "host/export.h"
+#include "host/io/calib_io.h"
+#include "host/calib/export.h"
 
 #define DEG (3.14159265358979323846 / 180.0)
 

@@ -17,12 +17,12 @@
 #include "tmpdir.h"
 
 #include "eigcal/model.h"
-#include "host/edges.h"
-#include "host/extract.h"
-#include "host/lines_io.h"
-#include "host/png_io.h"
-#include "host/render.h"
-#include "host/session.h"
+#include "host/extract/edges.h"
+#include "host/extract/extract.h"
+#include "host/io/lines_io.h"
+#include "host/io/png_io.h"
+#include "host/synth/render.h"
+#include "host/io/session.h"
 
 #define PI 3.14159265358979323846
 #define W 640

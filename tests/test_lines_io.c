@@ -17,8 +17,8 @@
 
 #include "tmpdir.h"
 
-#include "host/atomic.h"
-#include "host/lines_io.h"
+#include "host/util/atomic.h"
+#include "host/io/lines_io.h"
 
 /* Parse text as "t.txt" and insist that it fails with "t.txt:LINE:" (LINE 0: no line number)
  * and with keyword in the message. */

@@ -12,7 +12,7 @@
 #include <cmocka.h>
 
 #include "eigcal/lm.h"
-#include "host/synthlines.h"
+#include "host/synth/synthlines.h"
 #include "testutil.h"
 
 #define PI 3.14159265358979323846

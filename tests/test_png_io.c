@@ -1,6 +1,6 @@
 /* Tests of host/png_io: round trips at 8 and 16 bits, grey, RGB(A), palette and low bit
  * depths written by libpng directly, and every kind of bad file. */
-#include "host/png_io.h"
+#include "host/io/png_io.h"
 
 #include <dirent.h>
 #include <math.h>

@@ -19,7 +19,7 @@
 #include <cmocka.h>
 
 #include "eigcal/remap.h"
-#include "host/lut_io.h"
+#include "host/io/lut_io.h"
 #include "rng.h"
 
 #define PI 3.14159265358979323846
@@ -969,7 +969,7 @@ static void test_remap_rendered_edge_straight(void **state)
     free(out);
 }
 
-/* The tools' view requests: names, rotation, defaults and refusals (host/lut_io.h). */
+/* The tools' view requests: names, rotation, defaults and refusals (host/io/lut_io.h). */
 static void test_remap_view_request_build(void **state)
 {
     struct eigcal_view_request r;

@@ -1,7 +1,7 @@
 /* Tests of host/render: the virtual camera. Its stripe edges are the known answer the edge
  * extractor is tested against, so the edge position is checked against eigcal_model_project
  * to a tenth of a pixel. */
-#include "host/render.h"
+#include "host/synth/render.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -19,9 +19,9 @@
 #include "tmpdir.h"
 
 #include "eigcal/lm.h"
-#include "host/lines_io.h"
-#include "host/report.h"
-#include "host/synthlines.h"
+#include "host/io/lines_io.h"
+#include "host/calib/report.h"
+#include "host/synth/synthlines.h"
 #include "testutil.h"
 
 static const char *const files[4] = {"rtheta.png", "coverage.png", "residuals.png", "report.txt"};

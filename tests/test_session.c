@@ -1,5 +1,5 @@
 /* Tests of host/session: the session folder reader and writer (DESIGN.md contract). */
-#include "host/session.h"
+#include "host/io/session.h"
 
 #include <dirent.h>
 #include <math.h>

@@ -8,11 +8,11 @@
 
 #include "eigcal/eig3.h"
 #include "eigcal/lm.h"
-#include "host/calib_io.h"
-#include "host/cli.h"
-#include "host/extract.h"
-#include "host/lines_io.h"
-#include "host/report.h"
+#include "host/io/calib_io.h"
+#include "host/util/cli.h"
+#include "host/extract/extract.h"
+#include "host/io/lines_io.h"
+#include "host/calib/report.h"
 
 #define PI 3.14159265358979323846
 #define TOOL "eigcal-calibrate"

@@ -4,18 +4,18 @@
  * (DESIGN.md). Per camera position: white, black, then each stripe angle with a blank
  * (black) screen between two angles. After each switch, frames exposed before it are
  * discarded (by their timestamps); a frame is accepted once it is stable and checked to
- * show the pattern (host/pattern.h). Frames and session.txt are written atomically as they
+ * show the pattern (host/synth/pattern.h). Frames and session.txt are written atomically as they
  * arrive, so an interruption at any point leaves a valid session. See docs/capture.md.
  */
 #include "eigcal/model.h"
-#include "host/cli.h"
-#include "host/extract.h"
-#include "host/fbdisplay.h"
-#include "host/lines_io.h"
-#include "host/pattern.h"
-#include "host/png_io.h"
-#include "host/session.h"
-#include "host/v4l2cap.h"
+#include "host/util/cli.h"
+#include "host/extract/extract.h"
+#include "host/capture/fbdisplay.h"
+#include "host/io/lines_io.h"
+#include "host/synth/pattern.h"
+#include "host/io/png_io.h"
+#include "host/io/session.h"
+#include "host/capture/v4l2cap.h"
 
 #include <errno.h>
 #include <math.h>

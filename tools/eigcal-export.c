@@ -1,11 +1,11 @@
 /*
  * eigcal-export: a calibration as an OpenCV fisheye or ROS equidistant camera (the
- * Kannala-Brandt model fitted to eigcal's r(theta), host/export.h), with the fit error per
+ * Kannala-Brandt model fitted to eigcal's r(theta), host/calib/export.h), with the fit error per
  * theta range and where that model stops being valid.
  */
-#include "host/calib_io.h"
-#include "host/cli.h"
-#include "host/export.h"
+#include "host/io/calib_io.h"
+#include "host/util/cli.h"
+#include "host/calib/export.h"
 
 #include <stdio.h>
 #include <string.h>

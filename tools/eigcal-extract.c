@@ -1,10 +1,10 @@
 /*
  * eigcal-extract: the lines of a session folder (DESIGN.md), written as a lines file.
- * All the work is eigcal_extract_session (host/extract.h); this is arguments and messages.
+ * All the work is eigcal_extract_session (host/extract/extract.h); this is arguments and messages.
  */
-#include "host/cli.h"
-#include "host/extract.h"
-#include "host/lines_io.h"
+#include "host/util/cli.h"
+#include "host/extract/extract.h"
+#include "host/io/lines_io.h"
 
 #include <math.h>
 #include <stdio.h>

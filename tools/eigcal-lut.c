@@ -4,9 +4,9 @@
  */
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
-#include "host/calib_io.h"
-#include "host/cli.h"
-#include "host/lut_io.h"
+#include "host/io/calib_io.h"
+#include "host/util/cli.h"
+#include "host/io/lut_io.h"
 
 #include <inttypes.h>
 #include <math.h>

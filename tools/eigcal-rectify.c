@@ -4,10 +4,10 @@
  */
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
-#include "host/calib_io.h"
-#include "host/cli.h"
-#include "host/lut_io.h"
-#include "host/png_io.h"
+#include "host/io/calib_io.h"
+#include "host/util/cli.h"
+#include "host/io/lut_io.h"
+#include "host/io/png_io.h"
 
 #include <math.h>
 #include <stdio.h>

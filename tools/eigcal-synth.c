@@ -1,14 +1,14 @@
 /*
  * eigcal-synth: render a session folder (DESIGN.md) from a known lens with the virtual
- * camera of host/render.h: a screen showing white, black and stripe patterns at several
+ * camera of host/synth/render.h: a screen showing white, black and stripe patterns at several
  * positions around the camera. The true lens is saved beside the frames as true_lens.json.
  */
 #include "eigcal/model.h"
-#include "host/calib_io.h"
-#include "host/cli.h"
-#include "host/png_io.h"
-#include "host/render.h"
-#include "host/session.h"
+#include "host/io/calib_io.h"
+#include "host/util/cli.h"
+#include "host/io/png_io.h"
+#include "host/synth/render.h"
+#include "host/io/session.h"
 
 #include <dirent.h>
 #include <errno.h>

@@ -154,7 +154,7 @@ set -e
 cat > "$T/mkpng.c" <<'EOF'
 #include <math.h>
 #include <stdio.h>
-#include "host/png_io.h"
+#include "host/io/png_io.h"
 int main(int argc, char **argv)
 {
     struct eigcal_img8 g, c;
@@ -179,7 +179,7 @@ int main(int argc, char **argv)
     return 0;
 }
 EOF
-$CC $CFLAGS -o "$T/mkpng" "$T/mkpng.c" "$BUILD/lib/libeigcal-host.a" "$BUILD/lib/libeigcal.a" -lpng -lm \
+$CC $CFLAGS -o "$T/mkpng" "$T/mkpng.c" "$BUILD/lib/libeigcal-io.a" "$BUILD/lib/libeigcal-util.a" "$BUILD/lib/libeigcal.a" -lpng -lm \
     || fail "cannot build the PNG maker"
 "$T/mkpng" "$T/in.png" "$T/in_rgb.png"
 "$BIN/eigcal-rectify" "$T/calib.json" "$T/in.png" "$T/out.png" --view front,left --fov 100
@@ -202,7 +202,7 @@ cat > "$T/cmp.c" <<EOF
 #include <stdio.h>
 #include <stdlib.h>
 #include "eigcal/remap.h"
-#include "host/png_io.h"
+#include "host/io/png_io.h"
 #include "$T/lut_ocv.h"
 #include "$T/lut_cub.h"
 int main(void)
@@ -233,7 +233,7 @@ int main(void)
     return worst_all <= 1 ? 0 : 4;
 }
 EOF
-$CC $CFLAGS -o "$T/cmp" "$T/cmp.c" "$BUILD/lib/libeigcal-host.a" "$BUILD/lib/libeigcal.a" -lpng -lm \
+$CC $CFLAGS -o "$T/cmp" "$T/cmp.c" "$BUILD/lib/libeigcal-io.a" "$BUILD/lib/libeigcal-util.a" "$BUILD/lib/libeigcal.a" -lpng -lm \
     || fail "cannot build the comparison"
 "$T/cmp" || fail "runtime remap differs from eigcal-rectify by more than 1 grey level"
 # 6. the integer runtime gives the same bytes whatever the compiler and optimisation: the

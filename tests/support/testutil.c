@@ -3,7 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "testutil.h"
-#include "host/synthlines.h"
+#include "host/synth/synthlines.h"
 
 #define PI 3.14159265358979323846
 

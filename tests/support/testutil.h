@@ -4,7 +4,7 @@
 
 #include "eigcal/model.h"
 #include "eigcal/lm.h"
-#include "host/lines_io.h"
+#include "host/io/lines_io.h"
 
 /* The three lenses of the acceptance checks, on a w x h image:
  * 0: stereographic with odd deviations (a1, a2 nonzero), 640x480;

@@ -1,0 +1,367 @@
+/*
+ * Kannala-Brandt export of an eigcal calibration (see host/calib/export.h).
+ *
+ * The fit is linear: r = c0 theta + c1 theta^3 + ... + c4 theta^9 with fx = c0 and
+ * k_j = c_j / c0, so least squares in r (pixels, the error users see) needs no iteration.
+ * The odd-power basis is badly conditioned on [0, pi/2] (about 1e5 after scaling theta to
+ * [0, 1]), so the normal equations (condition squared, 1e10) would cost five digits; the
+ * rows are folded one at a time into a 5x5 triangle by Givens rotations instead (a QR
+ * factorisation without storing the 2000 x 5 matrix), which keeps an exactly equidistant
+ * lens at k = 0 to rounding.
+ */
+#include "host/calib/export.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "host/util/atomic.h"
+
+#define PI 3.14159265358979323846
+#define DEG (PI / 180.0)
+#define NB 5            /* basis functions theta^1 .. theta^9 */
+#define RANGE_STEP 0.05 /* degrees between error samples */
+
+double eigcal_kb_radius(const struct eigcal_kb_fit *fit, double theta)
+{
+    double t2 = theta * theta;
+    double poly = 1.0 + t2 * (fit->k[0] + t2 * (fit->k[1] + t2 * (fit->k[2] + t2 * fit->k[3])));
+    return fit->fx * theta * poly;
+}
+
+/* d theta_d / d theta. */
+static double kb_slope(const struct eigcal_kb_fit *fit, double theta)
+{
+    double t2 = theta * theta;
+    return 1.0 + t2 * (3.0 * fit->k[0] + t2 * (5.0 * fit->k[1]
+                 + t2 * (7.0 * fit->k[2] + t2 * 9.0 * fit->k[3])));
+}
+
+/* Fold the row (a, b) into the triangle R (row-major NB x NB) and rhs z by Givens rotations. */
+static void givens_add(double R[NB * NB], double z[NB], double a[NB], double b)
+{
+    int i, j;
+    for (i = 0; i < NB; i++) {
+        double c, s, h, t;
+        if (a[i] == 0.0) continue;
+        h = hypot(R[i * NB + i], a[i]);
+        c = R[i * NB + i] / h;
+        s = a[i] / h;
+        for (j = i; j < NB; j++) {
+            t = R[i * NB + j];
+            R[i * NB + j] = c * t + s * a[j];
+            a[j] = -s * t + c * a[j];
+        }
+        t = z[i];
+        z[i] = c * t + s * b;
+        b = -s * t + c * b;
+    }
+}
+
+static void measure_range(const struct eigcal_model *m, double r_max,
+                          const struct eigcal_kb_fit *fit, double lo, double hi,
+                          struct eigcal_kb_range *rg)
+{
+    double sum2 = 0.0;
+    int i, n;
+    rg->lo_deg = lo;
+    rg->hi_deg = hi;
+    rg->max_px = 0.0;
+    rg->rms_px = 0.0;
+    rg->count = 0;
+    if (!(hi > lo)) return;
+    n = (int)ceil((hi - lo) / RANGE_STEP);
+    for (i = 0; i <= n; i++) {
+        double th = (i == n ? hi : lo + RANGE_STEP * i) * DEG, r, e;
+        if (eigcal_model_radius_bounded(m, th, r_max, &r) != EIGCAL_OK) continue;
+        e = fabs(eigcal_kb_radius(fit, th) - r);
+        if (e > rg->max_px) rg->max_px = e;
+        sum2 += e * e;
+        rg->count++;
+    }
+    if (rg->count > 0) rg->rms_px = sqrt(sum2 / rg->count);
+}
+
+int eigcal_export_fit_kb(const struct eigcal_model *m, double covered_rad,
+                         struct eigcal_kb_fit *fit)
+{
+    double R[NB * NB], z[NB], d[NB], a[NB];
+    double theta_lim, r_lim, top, tfit, sum2 = 0.0, maxe = 0.0;
+    int i, j, rc;
+
+    if (!m || !fit) return EIGCAL_EINVAL;
+    memset(fit, 0, sizeof *fit);
+    rc = eigcal_model_check(m);
+    if (rc != EIGCAL_OK) return rc;
+    rc = eigcal_model_limits(m, &theta_lim, &r_lim);
+    if (rc != EIGCAL_OK) return rc;
+    top = theta_lim;
+    if (covered_rad > 0.0 && covered_rad < top) top = covered_rad;
+    tfit = top < EIGCAL_KB_THETA_MAX_DEG * DEG ? top : EIGCAL_KB_THETA_MAX_DEG * DEG;
+    if (!(tfit >= 1.0 * DEG)) return EIGCAL_EDATA;
+
+    /* theta = tfit t with t in (0, 1]: unknowns d_j = c_j tfit^(2j+1) */
+    memset(R, 0, sizeof R);
+    memset(z, 0, sizeof z);
+    for (i = 1; i <= EIGCAL_KB_SAMPLES; i++) {
+        double t = (double)i / EIGCAL_KB_SAMPLES, r, p = t;
+        rc = eigcal_model_radius_bounded(m, t * tfit, r_lim, &r);
+        if (rc != EIGCAL_OK) return rc;
+        if (!isfinite(r)) return EIGCAL_ENONFINITE;
+        for (j = 0; j < NB; j++) {
+            a[j] = p;
+            p *= t * t;
+        }
+        givens_add(R, z, a, r);
+    }
+    for (i = NB - 1; i >= 0; i--) {
+        double s = z[i];
+        for (j = i + 1; j < NB; j++) s -= R[i * NB + j] * d[j];
+        if (!(fabs(R[i * NB + i]) > 0.0)) return EIGCAL_ESINGULAR;
+        d[i] = s / R[i * NB + i];
+    }
+    fit->fx = d[0] / tfit;
+    if (!(fit->fx > 0.0) || !isfinite(fit->fx)) return EIGCAL_ENONFINITE;
+    for (j = 1; j < NB; j++) fit->k[j - 1] = d[j] / d[0] / pow(tfit, 2.0 * j);
+    fit->fy = fit->fx;
+    fit->cx = m->u0;
+    fit->cy = m->v0;
+    fit->theta_fit_deg = tfit / DEG;
+    fit->theta_covered_deg = top / DEG;
+    for (j = 0; j < 4; j++)
+        if (!isfinite(fit->k[j])) return EIGCAL_ENONFINITE;
+
+    for (i = 1; i <= EIGCAL_KB_SAMPLES; i++) {
+        double th = tfit * i / EIGCAL_KB_SAMPLES, r, e;
+        eigcal_model_radius_bounded(m, th, r_lim, &r);
+        e = fabs(eigcal_kb_radius(fit, th) - r);
+        if (e > maxe) maxe = e;
+        sum2 += e * e;
+    }
+    fit->max_px = maxe;
+    fit->rms_px = sqrt(sum2 / EIGCAL_KB_SAMPLES);
+
+    fit->theta_monotone_deg = 180.0;
+    for (i = 1; i * RANGE_STEP <= 180.0; i++)
+        if (!(kb_slope(fit, i * RANGE_STEP * DEG) > 0.0)) {
+            fit->theta_monotone_deg = i * RANGE_STEP;
+            break;
+        }
+
+    for (j = 0; j < 3; j++) {
+        double lo = 30.0 * j, hi = 30.0 * (j + 1);
+        if (hi > fit->theta_covered_deg) hi = fit->theta_covered_deg;
+        measure_range(m, r_lim, fit, lo, hi, &fit->range[j]);
+        fit->range[j].hi_deg = hi > lo ? hi : 30.0 * (j + 1);
+    }
+    measure_range(m, r_lim, fit, 90.0, fit->theta_covered_deg, &fit->range[3]);
+    return EIGCAL_OK;
+}
+
+double eigcal_export_covered(const struct eigcal_calib *c)
+{
+    if (c && c->has_coverage && isfinite(c->coverage.theta_max_deg)
+        && c->coverage.theta_max_deg > 0.0)
+        return c->coverage.theta_max_deg * DEG;
+    return 0.0;
+}
+
+void eigcal_export_report(FILE *out, const struct eigcal_kb_fit *fit, const char *prefix)
+{
+    const char *p = prefix ? prefix : "";
+    int j;
+    fprintf(out, "%sKannala-Brandt fit (OpenCV fisheye, ROS equidistant): fx = fy = %.6f px, "
+            "cx = %.6f, cy = %.6f\n", p, fit->fx, fit->cx, fit->cy);
+    fprintf(out, "%s  k1 = %.9g, k2 = %.9g, k3 = %.9g, k4 = %.9g\n", p, fit->k[0], fit->k[1],
+            fit->k[2], fit->k[3]);
+    fprintf(out, "%s  fitted to eigcal's r(theta) over theta 0-%.1f deg (%d samples; covered "
+            "%.1f deg): max %.4g px, RMS %.4g px\n", p, fit->theta_fit_deg, EIGCAL_KB_SAMPLES,
+            fit->theta_covered_deg, fit->max_px, fit->rms_px);
+    fprintf(out, "%s  error |r_KB - r_eigcal| by theta range:\n", p);
+    for (j = 0; j < 3; j++) {
+        const struct eigcal_kb_range *rg = &fit->range[j];
+        if (rg->count == 0)
+            fprintf(out, "%s    %2.0f-%2.0f deg: not covered\n", p, 30.0 * j, 30.0 * (j + 1));
+        else
+            fprintf(out, "%s    %2.0f-%2.0f deg: max %.4g px, RMS %.4g px%s\n", p, rg->lo_deg,
+                    30.0 * (j + 1), rg->max_px, rg->rms_px,
+                    rg->hi_deg < 30.0 * (j + 1) ? " (covered part only)" : "");
+    }
+    if (fit->range[3].count == 0)
+        fprintf(out, "%s    beyond 90 deg: not covered by this calibration\n", p);
+    else
+        fprintf(out, "%s    beyond 90 deg (90-%.1f deg, polynomial extrapolated): max %.4g px, "
+                "RMS %.4g px: NOT USABLE\n", p, fit->range[3].hi_deg, fit->range[3].max_px,
+                fit->range[3].rms_px);
+    fprintf(out, "%s  validity: this model holds below 90 deg only. OpenCV and ROS project a "
+            "ray through\n%s  the pinhole plane (theta = atan(r)), so rays at 90 deg or more "
+            "cannot be projected\n%s  or undistorted%s\n", p, p, p,
+            fit->theta_covered_deg > 90.0 ? ": the part of this lens's field beyond 90 deg is "
+            "lost in this format." : "; this calibration stays within that range.");
+    if (fit->theta_monotone_deg < fit->theta_fit_deg)
+        fprintf(out, "%s  warning: theta_d stops increasing at %.1f deg, inside the fitted "
+                "range: cv::fisheye::undistortPoints is unreliable beyond it\n", p,
+                fit->theta_monotone_deg);
+}
+
+/* A double with 17 significant digits that YAML readers take as a float (never an int). */
+static void put_num(FILE *f, double v)
+{
+    char buf[64];
+    snprintf(buf, sizeof buf, "%.17g", v);
+    if (!strpbrk(buf, ".eEni")) strcat(buf, ".0");
+    fputs(buf, f);
+}
+
+static void put_list(FILE *f, const double *v, int n)
+{
+    int i;
+    fputs("[ ", f);
+    for (i = 0; i < n; i++) {
+        if (i) fputs(", ", f);
+        put_num(f, v[i]);
+    }
+    fputs(" ]\n", f);
+}
+
+static int name_ok(const char *s)
+{
+    if (!s || !*s) return 0;
+    for (; *s; s++)
+        if (!((*s >= 'a' && *s <= 'z') || (*s >= 'A' && *s <= 'Z') || (*s >= '0' && *s <= '9')
+              || *s == '_' || *s == '-'))
+            return 0;
+    return 1;
+}
+
+int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fit *fit,
+                         int format, const char *camera_name, char **text, char *err,
+                         size_t errlen)
+{
+    double K[9], P[12], Rm[9] = { 1, 0, 0, 0, 1, 0, 0, 0, 1 };
+    char *buf = NULL;
+    size_t len = 0;
+    FILE *f;
+    int j;
+
+    if (text) *text = NULL;
+    if (!c || !fit || !text) {
+        snprintf(err, errlen, "missing argument");
+        return -1;
+    }
+    if (format != EIGCAL_EXPORT_OPENCV && format != EIGCAL_EXPORT_ROS) {
+        snprintf(err, errlen, "unknown export format %d", format);
+        return -1;
+    }
+    if (!camera_name) camera_name = "eigcal";
+    if (!name_ok(camera_name)) {
+        snprintf(err, errlen, "camera name must be letters, digits, '_' or '-'");
+        return -1;
+    }
+    if (!(fit->fx > 0.0) || !isfinite(fit->fx) || !isfinite(fit->cx) || !isfinite(fit->cy)) {
+        snprintf(err, errlen, "the fit is not valid (fx %g)", fit->fx);
+        return -1;
+    }
+    for (j = 0; j < 4; j++)
+        if (!isfinite(fit->k[j])) {
+            snprintf(err, errlen, "the fit is not valid (k%d is not finite)", j + 1);
+            return -1;
+        }
+    K[0] = fit->fx; K[1] = 0.0; K[2] = fit->cx;
+    K[3] = 0.0; K[4] = fit->fy; K[5] = fit->cy;
+    K[6] = 0.0; K[7] = 0.0; K[8] = 1.0;
+    memset(P, 0, sizeof P);
+    P[0] = fit->fx; P[2] = fit->cx; P[5] = fit->fy; P[6] = fit->cy; P[10] = 1.0;
+
+    f = open_memstream(&buf, &len);
+    if (!f) {
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    if (format == EIGCAL_EXPORT_OPENCV) {
+        fputs("%YAML:1.0\n---\n", f);
+        fputs("# OpenCV fisheye (cv::fisheye, Kannala-Brandt) camera from an eigcal calibration:\n"
+              "#   cv::FileStorage fs(\"cam.yaml\", cv::FileStorage::READ);\n"
+              "#   fs[\"camera_matrix\"] >> K; fs[\"distortion_coefficients\"] >> D;\n", f);
+    } else {
+        fputs("# ROS camera_info (camera_info_manager / camera_calibration_parsers file), "
+              "distortion_model\n# equidistant (Kannala-Brandt), from an eigcal calibration. "
+              "width, height, D, K, R, P\n# repeat it as the sensor_msgs/CameraInfo fields.\n", f);
+    }
+    eigcal_export_report(f, fit, "# ");
+    fprintf(f, "image_width: %d\nimage_height: %d\n", c->width, c->height);
+    if (format == EIGCAL_EXPORT_OPENCV) {
+        fputs("camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: ", f);
+        put_list(f, K, 9);
+        fputs("distortion_coefficients: !!opencv-matrix\n   rows: 4\n   cols: 1\n   dt: d\n"
+              "   data: ", f);
+        put_list(f, fit->k, 4);
+        fputs("distortion_model: fisheye\n", f);
+    } else {
+        fprintf(f, "camera_name: %s\n", camera_name);
+        fputs("camera_matrix:\n  rows: 3\n  cols: 3\n  data: ", f);
+        put_list(f, K, 9);
+        fputs("distortion_model: equidistant\n", f);
+        fputs("distortion_coefficients:\n  rows: 1\n  cols: 4\n  data: ", f);
+        put_list(f, fit->k, 4);
+        fputs("rectification_matrix:\n  rows: 3\n  cols: 3\n  data: ", f);
+        put_list(f, Rm, 9);
+        fputs("projection_matrix:\n  rows: 3\n  cols: 4\n  data: ", f);
+        put_list(f, P, 12);
+        fprintf(f, "width: %d\nheight: %d\n", c->width, c->height);
+        fputs("D: ", f);
+        put_list(f, fit->k, 4);
+        fputs("K: ", f);
+        put_list(f, K, 9);
+        fputs("R: ", f);
+        put_list(f, Rm, 9);
+        fputs("P: ", f);
+        put_list(f, P, 12);
+    }
+    fputs("fit_theta_max_deg: ", f);
+    put_num(f, fit->theta_fit_deg);
+    fputs("\nfit_max_error_px: ", f);
+    put_num(f, fit->max_px);
+    fputs("\nfit_rms_error_px: ", f);
+    put_num(f, fit->rms_px);
+    fputs("\nvalid_theta_max_deg: 90.0\n", f);
+    if (ferror(f) || fclose(f) != 0) {
+        free(buf);
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    *text = buf;
+    return 0;
+}
+
+int eigcal_export_write(const char *path, const struct eigcal_calib *c,
+                        const struct eigcal_kb_fit *fit, int format, const char *camera_name,
+                        char *err, size_t errlen)
+{
+    char *text = NULL, tmp[4096];
+    FILE *f;
+    int rc;
+
+    if (eigcal_export_format(c, fit, format, camera_name, &text, err, errlen) != 0) return -1;
+    f = eigcal_atomic_open(path, tmp, sizeof tmp);
+    if (!f) {
+        snprintf(err, errlen, "%s: cannot create: %s", path, strerror(errno));
+        free(text);
+        return -1;
+    }
+    if (fputs(text, f) == EOF) {
+        int e = errno;
+        eigcal_atomic_abort(f, tmp);
+        snprintf(err, errlen, "%s: write failed: %s", path, strerror(e));
+        free(text);
+        return -1;
+    }
+    free(text);
+    rc = eigcal_atomic_commit(f, tmp, path);
+    if (rc != 0) {
+        snprintf(err, errlen, "%s: write failed: %s", path, strerror(-rc));
+        return -1;
+    }
+    return 0;
+}

@@ -1,0 +1,93 @@
+/*
+ * host/calib/export.h: a calibration in the models other tools use.
+ *
+ * OpenCV's fisheye model (cv::fisheye) and ROS's "equidistant" camera_info are the
+ * Kannala-Brandt model with four coefficients:
+ *
+ *     theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8),
+ *     r = fx theta_d                    (fy = fx, principal point (cx, cy) = (u0, v0)),
+ *
+ * theta in radians, r in px. eigcal_export_fit_kb fits (fx, k1..k4) to eigcal's r(theta)
+ * (eigcal_model_radius) by linear least squares in r over theta samples spread evenly on
+ * (0, theta_fit], theta_fit = min(90 deg, the covered theta, the lens limit), and measures
+ * the error |r_KB - r_eigcal| (px) in the ranges 0-30, 30-60, 60-90 deg and beyond 90 deg
+ * (up to the covered theta: the polynomial extrapolated, for information only).
+ *
+ * Where the model stops: OpenCV projects a ray through the pinhole plane (theta =
+ * atan(|(x/z, y/z)|)) and undistorts to that plane, so no ray at or beyond 90 degrees can
+ * be projected or undistorted, whatever the coefficients. A lens calibrated past 90 degrees
+ * loses that part of its field of view in these formats.
+ *
+ *   struct eigcal_kb_fit fit;
+ *   char *yaml, err[256];
+ *   eigcal_export_fit_kb(&calib.model, covered_rad, &fit);
+ *   eigcal_export_format(&calib, &fit, EIGCAL_EXPORT_OPENCV, NULL, &yaml, err, sizeof err);
+ *   or eigcal_export_write("cam.yaml", &calib, &fit, EIGCAL_EXPORT_ROS, "front", err, sizeof err);
+ *
+ * Numbers are written with 17 significant digits, so they read back exactly. The fit report
+ * (eigcal_export_report) is also written into the YAML as '#' comments.
+ */
+#ifndef EIGCAL_HOST_EXPORT_H
+#define EIGCAL_HOST_EXPORT_H
+
+#include <stddef.h>
+#include <stdio.h>
+#include "eigcal/model.h"
+#include "host/io/calib_io.h"
+
+enum eigcal_export_format {
+    EIGCAL_EXPORT_OPENCV = 0, /* OpenCV FileStorage YAML, cv::fisheye */
+    EIGCAL_EXPORT_ROS = 1     /* ROS camera_info YAML, distortion_model equidistant */
+};
+
+#define EIGCAL_KB_NRANGES 4      /* 0-30, 30-60, 60-90, beyond 90 degrees */
+#define EIGCAL_KB_SAMPLES 2000   /* theta samples of the least-squares fit */
+#define EIGCAL_KB_THETA_MAX_DEG 90.0 /* the model's own limit */
+
+/* The fit error in one theta range. */
+struct eigcal_kb_range {
+    double lo_deg, hi_deg; /* the range as measured (hi cut to the covered theta) */
+    double max_px, rms_px; /* |r_KB - r_eigcal| over it */
+    int count;             /* samples (every 0.05 deg); 0: the range was not covered */
+};
+
+struct eigcal_kb_fit {
+    double fx, fy, cx, cy;   /* px */
+    double k[4];             /* k1..k4 */
+    double theta_fit_deg;    /* the fit used theta in (0, theta_fit_deg] */
+    double theta_covered_deg; /* the covered theta (or the lens limit without coverage) */
+    double theta_monotone_deg; /* theta_d(theta) increases up to here (searched to 180) */
+    double max_px, rms_px;   /* error over the fitted range */
+    struct eigcal_kb_range range[EIGCAL_KB_NRANGES];
+};
+
+/* Kannala-Brandt r(theta) in px of a fit. */
+double eigcal_kb_radius(const struct eigcal_kb_fit *fit, double theta);
+
+/* Fit the Kannala-Brandt model to m (see the top). covered_rad is the theta the calibration
+ * data reached (radians); <= 0 or NaN means unknown (the lens limit is used). Returns
+ * EIGCAL_OK, EIGCAL_EINVAL for a bad model, EIGCAL_EDATA when the usable range is below
+ * 1 degree, EIGCAL_ENONFINITE when the model or the fit gives NaN. */
+int eigcal_export_fit_kb(const struct eigcal_model *m, double covered_rad,
+                         struct eigcal_kb_fit *fit);
+
+/* The covered theta (radians) recorded in a calibration, or 0 when it has none. */
+double eigcal_export_covered(const struct eigcal_calib *c);
+
+/* Print the fit report to out, each line starting with prefix ("" or "# "). */
+void eigcal_export_report(FILE *out, const struct eigcal_kb_fit *fit, const char *prefix);
+
+/* The YAML text of the fit for calibration c in the format, malloc'ed into *text.
+ * camera_name (ROS only; NULL: "eigcal") must be non-empty [A-Za-z0-9_-]. Returns 0, or -1
+ * with err filled. */
+int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fit *fit,
+                         int format, const char *camera_name, char **text, char *err,
+                         size_t errlen);
+
+/* The same written atomically to path. Returns 0, or -1 with err filled; a failure leaves
+ * no partial file. */
+int eigcal_export_write(const char *path, const struct eigcal_calib *c,
+                        const struct eigcal_kb_fit *fit, int format, const char *camera_name,
+                        char *err, size_t errlen);
+
+#endif

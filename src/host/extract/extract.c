@@ -1,0 +1,964 @@
+/*
+ * host/extract.c: session folder -> lines (references, gamma, mask, edges, groups).
+ *
+ * Why linear light matters: the blur of the lens and the pixel area act on light, and the
+ * camera encodes afterwards. The blurred step B + (W - B) Phi(d / s) is point-symmetric
+ * about the edge (d = 0) in light; after an encoding v = L^(1/gamma) the half level of the
+ * ENCODED range lies at Phi = 0.31 for gamma 2.2 and the screen's contrast, half a blur
+ * width (0.4-0.6 px here) into the dark side. So the frames are linearised before the
+ * normalisation, with a gamma taken from the frames themselves when not given.
+ *
+ * How gamma is found: the screen's stripes are as wide black as white. Traced at the half
+ * level of a wrongly linearised frame every edge moves towards the same side (the dark one
+ * when gamma is too low), so one colour looks wider than the other by twice that shift,
+ * whatever the blur; at the right gamma they balance. The imbalance is measured along rows
+ * and columns over runs of three stripes (the middle one against the mean of its two
+ * neighbours, which cancels the change of scale across the image to first order) and its
+ * root found by regula falsi. Two things tried first and dropped: the symmetry of the edge
+ * profiles by interpolation (biased by the interpolation itself on sharp frames) and the
+ * skewness of the edge spread (biased by noise, which is larger on the bright side in
+ * light, through the estimated centre).
+ */
+#include "host/extract/extract.h"
+#include "host/util/atomic.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <cairo/cairo.h>
+
+#include "host/io/session.h"
+
+#define GAMMA_MAX_FRAMES 2 /* stripe frames used for the gamma estimate */
+
+void eigcal_extract_options_default(struct eigcal_extract_options *o)
+{
+    memset(o, 0, sizeof *o);
+    o->debug_dir = NULL;
+    eigcal_edge_options_default(&o->edge);
+    o->gamma = 0.0;
+    o->mask_threshold = 0.25;
+    o->mask_margin = -1;
+    o->ref_radius = 0;
+}
+
+void eigcal_extract_report_free(struct eigcal_extract_report *r)
+{
+    if (r == NULL)
+        return;
+    free(r->per_position);
+    memset(r, 0, sizeof *r);
+}
+
+void eigcal_extract_refs_free(struct eigcal_extract_refs *refs)
+{
+    if (refs == NULL)
+        return;
+    free(refs->white);
+    free(refs->black);
+    free(refs->mask);
+    refs->white = refs->black = NULL;
+    refs->mask = NULL;
+}
+
+static int idx16(float v)
+{
+    double d = (double)v * 65535.0 + 0.5;
+    if (!(d > 0.0))
+        return 0;
+    if (d >= 65535.0)
+        return 65535;
+    return (int)d;
+}
+
+/* The bounding box of the mask grown by pad px (clipped to the image); empty when the mask
+ * is. Everything per frame is done inside it: the screen is often a tenth of the view. */
+struct bbox {
+    int x0, y0, w, h;
+};
+
+static struct bbox mask_bbox(const unsigned char *mask, int w, int h, int pad)
+{
+    int x0 = w, y0 = h, x1 = -1, y1 = -1;
+    for (int y = 0; y < h; y++) {
+        const unsigned char *row = mask + (size_t)y * (size_t)w;
+        for (int x = 0; x < w; x++)
+            if (row[x]) {
+                if (x < x0)
+                    x0 = x;
+                if (x > x1)
+                    x1 = x;
+                if (y < y0)
+                    y0 = y;
+                y1 = y;
+            }
+    }
+    struct bbox b = {0, 0, 0, 0};
+    if (x1 < 0)
+        return b;
+    b.x0 = x0 - pad > 0 ? x0 - pad : 0;
+    b.y0 = y0 - pad > 0 ? y0 - pad : 0;
+    b.w = (x1 + pad < w - 1 ? x1 + pad : w - 1) - b.x0 + 1;
+    b.h = (y1 + pad < h - 1 ? y1 + pad : h - 1) - b.y0 + 1;
+    return b;
+}
+
+/* ---- gamma from the balance of stripe widths --------------------------------------- */
+
+static void fill_lut(float *lut, double g)
+{
+    for (int i = 0; i < 65536; i++)
+        lut[i] = (float)pow((double)i / 65535.0, g);
+}
+
+struct width_sum {
+    double sum; /* sum of (black - white) width differences, px along the scan */
+    long n;
+};
+
+/* Scan the lines of N (rows, or columns when transpose) for runs of four consecutive half
+ * level crossings inside the mask; each run holds a stripe between two of the other colour:
+ * add (black - white) = +-(middle - mean of the outer two), which cancels the first-order
+ * change of the image scale across the stripes. */
+static void scan_widths(const float *N, const unsigned char *mask, int w, int h, int transpose,
+                        struct width_sum *ws)
+{
+    int nl = transpose ? w : h, len = transpose ? h : w;
+    size_t step = transpose ? (size_t)w : 1, across = transpose ? 1 : (size_t)w;
+    for (int l = 1; l + 1 < nl; l++) {
+        size_t base = transpose ? (size_t)l : (size_t)l * (size_t)w;
+        double c[4];
+        int rising[4], nc = 0;
+        for (int k = 1; k + 2 < len; k++) {
+            size_t i = base + (size_t)k * step;
+            if (!mask[i] || !mask[i + step]) {
+                nc = 0;
+                continue;
+            }
+            float v0 = N[i], v1 = N[i + step];
+            if ((v0 >= 0.5f) == (v1 >= 0.5f))
+                continue;
+            double ga = (double)v1 - (double)v0;
+            double gb = 0.5 * ((double)N[i + across] - (double)N[i - across]);
+            if (fabs(ga) < 0.05 || fabs(ga) < 1.2 * fabs(gb)) {
+                nc = 0; /* an edge this scan crosses too obliquely, or a weak one */
+                continue;
+            }
+            double pos = (double)k + (0.5 - (double)v0) / ga;
+            int r = ga > 0.0;
+            if (nc > 0 && (r == rising[nc - 1] || pos - c[nc - 1] < 1.5)) {
+                nc = 0; /* noise: two crossings of one polarity, or a sliver */
+                continue;
+            }
+            if (nc == 4) {
+                memmove(c, c + 1, 3 * sizeof *c);
+                memmove(rising, rising + 1, 3 * sizeof *rising);
+                nc = 3;
+            }
+            c[nc] = pos;
+            rising[nc] = r;
+            nc++;
+            if (nc == 4) {
+                double i0 = c[1] - c[0], i1 = c[2] - c[1], i2 = c[3] - c[2];
+                /* the middle interval is white when it starts with a rising crossing */
+                double d = i1 - 0.5 * (i0 + i2);
+                ws->sum += rising[1] ? -d : d;
+                ws->n++;
+            }
+        }
+    }
+}
+
+/* The mean (black - white) width imbalance of the frames linearised with gamma g, inside the
+ * box bb (cmask: the mask cropped to it; N: bb.w * bb.h floats of work). */
+static double width_imbalance(const float *we, const float *be, int w, struct bbox bb,
+                              const unsigned char *cmask,
+                              const struct eigcal_grayf *const *stripes, int nstripes,
+                              double sigma, double g, float *lut, float *N, long *count)
+{
+    struct width_sum ws = {0.0, 0};
+    /* lut[65536 ...] lists the indices in use (count first): 256 of them for 8-bit frames. */
+    const float *used = lut + 65536;
+    int nused = (int)used[0];
+    for (int k = 1; k <= nused; k++) {
+        int i = (int)used[k];
+        lut[i] = (float)pow((double)i / 65535.0, g);
+    }
+    for (int f = 0; f < nstripes && f < GAMMA_MAX_FRAMES; f++) {
+        const float *e = stripes[f]->data;
+        for (int y = 0; y < bb.h; y++)
+            for (int x = 0; x < bb.w; x++) {
+                size_t i = (size_t)(y + bb.y0) * (size_t)w + (size_t)(x + bb.x0);
+                float wl = lut[idx16(we[i])], bl = lut[idx16(be[i])], c = wl - bl;
+                float v = c > 1e-4f ? (lut[idx16(e[i])] - bl) / c : 0.5f;
+                N[(size_t)y * (size_t)bb.w + (size_t)x] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
+            }
+        if (eigcal_edges_gauss(N, bb.w, bb.h, sigma) != 0)
+            break;
+        scan_widths(N, cmask, bb.w, bb.h, 0, &ws);
+        scan_widths(N, cmask, bb.w, bb.h, 1, &ws);
+    }
+    *count = ws.n;
+    return ws.n ? ws.sum / (double)ws.n : 0.0;
+}
+
+double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const struct eigcal_grayf *black,
+                                     const unsigned char *mask,
+                                     const struct eigcal_grayf *const *stripes, int nstripes,
+                                     double sigma)
+{
+    if (white == NULL || black == NULL || mask == NULL || stripes == NULL || nstripes < 1 ||
+        white->width != black->width || white->height != black->height || white->width < 16 ||
+        white->height < 16)
+        return 0.0;
+    int w = white->width, h = white->height;
+    for (int f = 0; f < nstripes; f++)
+        if (stripes[f] == NULL || stripes[f]->width != w || stripes[f]->height != h)
+            return 0.0;
+    struct bbox bb = mask_bbox(mask, w, h, (int)ceil(3.0 * sigma) + 2);
+    if (bb.w < 8 || bb.h < 8)
+        return 0.0;
+    size_t cn = (size_t)bb.w * (size_t)bb.h;
+    float *lut = malloc(2 * 65536 * sizeof *lut + sizeof *lut);
+    float *N = malloc(cn * sizeof *N);
+    unsigned char *cmask = malloc(cn);
+    double g = 0.0;
+    long cnt = 0;
+    if (lut == NULL || N == NULL || cmask == NULL)
+        goto done;
+    {
+        /* The encoded values that occur (references and the frames used), so that each
+         * trial gamma needs only their powers. */
+        unsigned char *seen = calloc(65536, 1);
+        if (seen == NULL)
+            goto done;
+        for (int y = 0; y < bb.h; y++)
+            for (int x = 0; x < bb.w; x++) {
+                size_t i = (size_t)(y + bb.y0) * (size_t)w + (size_t)(x + bb.x0);
+                seen[idx16(white->data[i])] = seen[idx16(black->data[i])] = 1;
+                for (int f = 0; f < nstripes && f < GAMMA_MAX_FRAMES; f++)
+                    seen[idx16(stripes[f]->data[i])] = 1;
+            }
+        int nu = 0;
+        for (int i = 0; i < 65536; i++)
+            if (seen[i])
+                lut[65536 + 1 + nu++] = (float)i;
+        lut[65536] = (float)nu;
+        free(seen);
+    }
+    for (int y = 0; y < bb.h; y++)
+        memcpy(cmask + (size_t)y * (size_t)bb.w, mask + (size_t)(y + bb.y0) * (size_t)w + (size_t)bb.x0,
+               (size_t)bb.w);
+    /* The imbalance grows with gamma (too low a gamma leaves the half level on the dark side
+     * of every edge: white stripes look wider). Regula falsi (Illinois) on 0.4..4. */
+    double a = 1.0, b = 3.0;
+    double fa = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes, sigma,
+                                a, lut, N, &cnt);
+    if (cnt < 100)
+        goto done;
+    double fb = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes, sigma,
+                                b, lut, N, &cnt);
+    if (cnt < 100)
+        goto done;
+    if ((fa < 0.0) == (fb < 0.0)) {
+        /* Outside the usual range: widen the bracket on the side the imbalance points to. */
+        if (fa < 0.0) {
+            a = b;
+            fa = fb;
+            b = 4.0;
+            fb = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
+                                 sigma, b, lut, N, &cnt);
+        } else {
+            b = a;
+            fb = fa;
+            a = 0.4;
+            fa = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
+                                 sigma, a, lut, N, &cnt);
+        }
+        if (cnt < 100 || (fa < 0.0) == (fb < 0.0))
+            goto done;
+    }
+    int side = 0;
+    double prev = 0.0;
+    for (int it = 0; it < 30 && b - a > 0.004; it++) {
+        double m = (a * fb - b * fa) / (fb - fa);
+        if (!(m > a && m < b))
+            m = 0.5 * (a + b);
+        double fm = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
+                                    sigma, m, lut, N, &cnt);
+        if ((fm < 0.0) == (fa < 0.0)) {
+            a = m;
+            fa = fm;
+            if (side == -1)
+                fb *= 0.5;
+            side = -1;
+        } else {
+            b = m;
+            fb = fm;
+            if (side == 1)
+                fa *= 0.5;
+            side = 1;
+        }
+        if (fabs(fm) < 1e-4 || (it > 0 && fabs(m - prev) < 0.002)) {
+            a = b = m;
+            break;
+        }
+        prev = m;
+    }
+    g = 0.5 * (a + b);
+done:
+    free(lut);
+    free(N);
+    free(cmask);
+    return g;
+}
+
+/* ---- references and mask --------------------------------------------------------------- */
+
+/* The q-quantile (0..1) of the positive values of c (n of them), by a histogram over 0..1. */
+static double positive_quantile(const float *c, size_t n, double q)
+{
+    enum { NB = 4096 };
+    static const int nb = NB;
+    long hist[NB];
+    long total = 0;
+    memset(hist, 0, sizeof hist);
+    for (size_t i = 0; i < n; i++) {
+        if (!(c[i] > 0.0f))
+            continue;
+        int b = (int)((double)c[i] * (double)nb);
+        if (b >= nb)
+            b = nb - 1;
+        hist[b]++;
+        total++;
+    }
+    if (total == 0)
+        return 0.0;
+    long target = (long)(q * (double)total), acc = 0;
+    for (int b = 0; b < nb; b++) {
+        acc += hist[b];
+        if (acc > target)
+            return ((double)b + 0.5) / (double)nb;
+    }
+    return 1.0;
+}
+
+int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eigcal_grayf *white,
+                              const struct eigcal_grayf *black,
+                              const struct eigcal_grayf *const *stripes, int nstripes,
+                              const struct eigcal_extract_options *o, char *err, size_t errlen)
+{
+    memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
+    if (o == NULL || nstripes < 0 || (nstripes > 0 && stripes == NULL) ||
+        ((white == NULL) != (black == NULL)) || (white == NULL && nstripes < 1)) {
+        eigcal_set_err(err, errlen, "extract: bad arguments (no references and no stripes)");
+        return -1;
+    }
+    const struct eigcal_grayf *first = white != NULL ? white : stripes[0];
+    int w = first->width, h = first->height;
+    if (w < 16 || h < 16 || first->data == NULL) {
+        eigcal_set_err(err, errlen, "extract: a frame of %dx%d is too small (16x16 at least)", w,
+                       h);
+        return -1;
+    }
+    if (black != NULL && (black->width != w || black->height != h)) {
+        eigcal_set_err(err, errlen,
+                       "the black frame (%dx%d) and the white one (%dx%d) differ in size",
+                       black->width, black->height, w, h);
+        return -1;
+    }
+    for (int f = 0; f < nstripes; f++)
+        if (stripes[f] == NULL || stripes[f]->width != w || stripes[f]->height != h) {
+            eigcal_set_err(err, errlen,
+                           "stripe frame %d of the position differs in size from the first frame",
+                           f);
+            return -1;
+        }
+    size_t n = (size_t)w * (size_t)h;
+    int has_refs = white != NULL;
+    int rr = o->ref_radius > 0 ? o->ref_radius : ((w < h ? w : h) / 40 > 4 ? (w < h ? w : h) / 40 : 4);
+    float *we = NULL, *be = NULL;
+    float *c = malloc(n * sizeof *c);
+    unsigned char *mask = malloc(n);
+    refs->white = malloc(n * sizeof *refs->white);
+    refs->black = malloc(n * sizeof *refs->black);
+    if (c == NULL || mask == NULL || refs->white == NULL || refs->black == NULL)
+        goto nomem;
+    if (has_refs) {
+        we = white->data;
+        be = black->data;
+    } else {
+        /* Estimates: per-pixel extremes over the stripes, spread over rr px. */
+        float *mx = malloc(n * sizeof *mx), *mn = malloc(n * sizeof *mn);
+        we = malloc(n * sizeof *we);
+        be = malloc(n * sizeof *be);
+        if (mx == NULL || mn == NULL || we == NULL || be == NULL) {
+            free(mx);
+            free(mn);
+            free(we);
+            free(be);
+            we = be = NULL;
+            goto nomem;
+        }
+        /* Extremes of lightly smoothed frames: the maximum of raw noisy samples would sit
+         * three noise deviations above the white. */
+        int rc = 0;
+        for (int f = 0; f < nstripes && rc == 0; f++) {
+            memcpy(c, stripes[f]->data, n * sizeof *c);
+            rc = eigcal_edges_gauss(c, w, h, 1.0);
+            for (size_t i = 0; i < n && rc == 0; i++) {
+                mx[i] = (f == 0 || c[i] > mx[i]) ? c[i] : mx[i];
+                mn[i] = (f == 0 || c[i] < mn[i]) ? c[i] : mn[i];
+            }
+        }
+        /* The mask from what changes between the frames (the background does not, however
+         * much it contrasts in itself), closed over rr px to fill the spots of one colour
+         * in every frame. A single frame changes nowhere: then its local range has to do,
+         * which the background's own edges can pass (the session reports it). */
+        if (nstripes == 1 && rc == 0) {
+            rc = eigcal_edges_maxmin(mx, w, h, rr, we, NULL);
+            if (rc == 0)
+                rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, be);
+            for (size_t i = 0; i < n && rc == 0; i++)
+                c[i] = we[i] - be[i];
+        } else {
+            for (size_t i = 0; i < n; i++)
+                c[i] = mx[i] - mn[i];
+        }
+        /* (From one frame, at least half the screen's contrast: the background's local
+         * range comes close to a quarter of it.) */
+        double frac = nstripes == 1 && o->mask_threshold < 0.5 ? 0.5 : o->mask_threshold;
+        double thr0 = frac * positive_quantile(c, n, 0.99);
+        if (thr0 < 4.0 / 255.0)
+            thr0 = 4.0 / 255.0;
+        for (size_t i = 0; i < n; i++)
+            mask[i] = (unsigned char)((double)c[i] > thr0);
+        if (rc == 0 && nstripes > 1)
+            rc = eigcal_edges_dilate(mask, w, h, rr);
+        if (rc == 0 && nstripes > 1)
+            rc = eigcal_edges_erode(mask, w, h, rr);
+        if (rc == 0 && nstripes > 1)
+            rc = eigcal_edges_maxmin(mx, w, h, rr, we, NULL);
+        if (rc == 0 && nstripes > 1)
+            rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, be);
+        free(mx);
+        free(mn);
+        if (rc != 0)
+            goto nomem;
+    }
+    if (has_refs) {
+        for (size_t i = 0; i < n; i++)
+            c[i] = we[i] - be[i];
+        double thr = o->mask_threshold * positive_quantile(c, n, 0.99);
+        if (thr < 4.0 / 255.0)
+            thr = 4.0 / 255.0;
+        for (size_t i = 0; i < n; i++)
+            mask[i] = (unsigned char)((double)c[i] > thr);
+    }
+    if (eigcal_edges_keep_large(mask, w, h, 0.2) < 0)
+        goto nomem;
+    int margin = o->mask_margin >= 0 ? o->mask_margin
+                                     : (int)ceil(3.0 * o->edge.sigma) + 4 +
+                                           (has_refs ? 0 : (nstripes == 1 ? rr : rr / 2));
+    if (eigcal_edges_erode(mask, w, h, margin) != 0)
+        goto nomem;
+    double g = o->gamma;
+    if (!(g > 0.0) && nstripes > 0) {
+        struct eigcal_grayf W = {w, h, we}, B = {w, h, be};
+        g = eigcal_extract_estimate_gamma(&W, &B, mask, stripes, nstripes, o->edge.sigma);
+        refs->gamma_estimated = g > 0.0;
+    }
+    if (!(g > 0.0))
+        g = 1.0; /* too few edges to tell: the caller sees the gamma in the report */
+    refs->gamma = g;
+    fill_lut(refs->lut, g);
+    for (size_t i = 0; i < n; i++) {
+        refs->white[i] = refs->lut[idx16(we[i])];
+        refs->black[i] = refs->lut[idx16(be[i])];
+        refs->mask_pixels += mask[i] != 0;
+    }
+    refs->mask = mask;
+    refs->width = w;
+    refs->height = h;
+    free(c);
+    if (!has_refs) {
+        free(we);
+        free(be);
+    }
+    return 0;
+nomem:
+    free(c);
+    free(mask);
+    if (!has_refs) {
+        free(we);
+        free(be);
+    }
+    eigcal_extract_refs_free(refs);
+    eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
+    return -1;
+}
+
+int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
+                         const struct eigcal_extract_options *o, struct eigcal_chains *out,
+                         struct eigcal_edge_stats *st, float *norm, char *err, size_t errlen)
+{
+    if (refs == NULL || refs->mask == NULL || stripe == NULL || stripe->data == NULL ||
+        stripe->width != refs->width || stripe->height != refs->height) {
+        eigcal_set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
+                       stripe ? stripe->width : 0, stripe ? stripe->height : 0);
+        return -1;
+    }
+    int w = refs->width, h = refs->height;
+    struct bbox bb = mask_bbox(refs->mask, w, h, (int)ceil(3.0 * o->edge.sigma) + 2);
+    if (norm != NULL)
+        for (size_t i = 0; i < (size_t)w * (size_t)h; i++)
+            norm[i] = 0.5f;
+    if (bb.w < 3 || bb.h < 3)
+        return 0; /* no screen: no edges */
+    size_t cn = (size_t)bb.w * (size_t)bb.h;
+    float *N = malloc(cn * sizeof *N);
+    unsigned char *cmask = malloc(cn);
+    if (N == NULL || cmask == NULL) {
+        free(N);
+        free(cmask);
+        eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
+        return -1;
+    }
+    for (int y = 0; y < bb.h; y++) {
+        size_t row = (size_t)(y + bb.y0) * (size_t)w + (size_t)bb.x0;
+        float *nr = N + (size_t)y * (size_t)bb.w;
+        memcpy(cmask + (size_t)y * (size_t)bb.w, refs->mask + row, (size_t)bb.w);
+        for (int x = 0; x < bb.w; x++) {
+            size_t i = row + (size_t)x;
+            float c = refs->white[i] - refs->black[i];
+            float v = 0.5f;
+            if (c > 1e-4f)
+                v = (refs->lut[idx16(stripe->data[i])] - refs->black[i]) / c;
+            nr[x] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
+        }
+        if (norm != NULL)
+            memcpy(norm + row, nr, (size_t)bb.w * sizeof *nr);
+    }
+    int first = out->nchains;
+    int rc = eigcal_edges_find(N, bb.w, bb.h, cmask, &o->edge, out, st);
+    free(N);
+    free(cmask);
+    if (rc != 0) {
+        eigcal_set_err(err, errlen, "edge tracing failed: %s", strerror(-rc));
+        return -1;
+    }
+    /* Back to frame coordinates. */
+    if (out->nchains > first)
+        for (int i = out->start[first]; i < out->npoints; i++) {
+            out->xy[2 * i] += (double)bb.x0;
+            out->xy[2 * i + 1] += (double)bb.y0;
+        }
+    return 0;
+}
+
+/* ---- debug images ----------------------------------------------------------------------- */
+
+/* The frame in grey, dimmed and tinted blue outside the mask, the chains in colour. */
+static int debug_edges(const char *path, const struct eigcal_grayf *frame, const unsigned char *mask,
+                       const struct eigcal_chains *ch, char *err, size_t errlen)
+{
+    int w = frame->width, h = frame->height;
+    cairo_surface_t *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h);
+    if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
+        cairo_surface_destroy(s);
+        eigcal_set_err(err, errlen, "%s: cannot make the debug image (%dx%d)", path, w, h);
+        return -1;
+    }
+    cairo_surface_flush(s);
+    unsigned char *d = cairo_image_surface_get_data(s);
+    int stride = cairo_image_surface_get_stride(s);
+    for (int y = 0; y < h; y++) {
+        unsigned int *row = (unsigned int *)(void *)(d + (size_t)y * (size_t)stride);
+        for (int x = 0; x < w; x++) {
+            size_t i = (size_t)y * (size_t)w + (size_t)x;
+            double v = (double)frame->data[i];
+            int g = (int)(255.0 * (v < 0.0 ? 0.0 : (v > 1.0 ? 1.0 : v)) + 0.5);
+            unsigned int r = (unsigned int)g, gg = (unsigned int)g, b = (unsigned int)g;
+            if (mask != NULL && !mask[i]) {
+                r = (unsigned int)g / 3;
+                gg = (unsigned int)g / 3;
+                b = (unsigned int)g / 3 + 70;
+            }
+            row[x] = (r << 16) | (gg << 8) | b;
+        }
+    }
+    cairo_surface_mark_dirty(s);
+    cairo_t *cr = cairo_create(s);
+    cairo_set_line_width(cr, 1.0);
+    static const double col[6][3] = {{1, 0.2, 0.2}, {0.2, 1, 0.2}, {1, 0.8, 0}, {0, 0.9, 1},
+                                      {1, 0.3, 1}, {1, 0.55, 0}};
+    for (int k = 0; k < ch->nchains; k++) {
+        cairo_set_source_rgb(cr, col[k % 6][0], col[k % 6][1], col[k % 6][2]);
+        /* cairo puts pixel centres at +0.5; the project at integers. */
+        for (int i = ch->start[k]; i < ch->start[k + 1]; i++) {
+            double x = ch->xy[2 * i] + 0.5, y = ch->xy[2 * i + 1] + 0.5;
+            if (i == ch->start[k])
+                cairo_move_to(cr, x, y);
+            else
+                cairo_line_to(cr, x, y);
+        }
+        cairo_stroke(cr);
+        int i0 = ch->start[k];
+        cairo_arc(cr, ch->xy[2 * i0] + 0.5, ch->xy[2 * i0 + 1] + 0.5, 1.5, 0, 6.283185307179586);
+        cairo_fill(cr);
+    }
+    cairo_destroy(cr);
+    cairo_surface_flush(s);
+    struct eigcal_img8 im;
+    int rc = -1;
+    if (eigcal_img8_alloc(&im, w, h, 3) == 0) {
+        for (int y = 0; y < h; y++) {
+            const unsigned int *row = (const unsigned int *)(const void *)(d + (size_t)y * (size_t)stride);
+            unsigned char *o8 = im.data + (size_t)y * im.stride;
+            for (int x = 0; x < w; x++) {
+                o8[3 * x] = (unsigned char)(row[x] >> 16);
+                o8[3 * x + 1] = (unsigned char)(row[x] >> 8);
+                o8[3 * x + 2] = (unsigned char)row[x];
+            }
+        }
+        rc = eigcal_png_write8(path, &im, err, errlen);
+        eigcal_img8_free(&im);
+    } else {
+        eigcal_set_err(err, errlen, "%s: out of memory for the debug image", path);
+    }
+    cairo_surface_destroy(s);
+    return rc;
+}
+
+static int debug_mask(const char *path, const unsigned char *mask, int w, int h, char *err,
+                      size_t errlen)
+{
+    struct eigcal_img8 im;
+    if (eigcal_img8_alloc(&im, w, h, 1) != 0) {
+        eigcal_set_err(err, errlen, "%s: out of memory for the debug image", path);
+        return -1;
+    }
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++)
+            im.data[(size_t)y * im.stride + (size_t)x] = mask[(size_t)y * (size_t)w + (size_t)x] ? 255 : 0;
+    int rc = eigcal_png_write8(path, &im, err, errlen);
+    eigcal_img8_free(&im);
+    return rc;
+}
+
+/* ---- the session ------------------------------------------------------------------------ */
+
+static void add_warning(struct eigcal_extract_report *rep, const char *text)
+{
+    size_t len = strlen(rep->warning);
+    if (len + 3 >= sizeof rep->warning)
+        return;
+    snprintf(rep->warning + len, sizeof rep->warning - len, "%s%s", len ? "; " : "", text);
+}
+
+/* Shortest %g form of an angle that reads back exactly. */
+static void format_angle(char *buf, size_t len, double a)
+{
+    for (int prec = 6; prec <= 17; prec++) {
+        snprintf(buf, len, "%.*g", prec, a);
+        if (strtod(buf, NULL) == a)
+            return;
+    }
+}
+
+static int read_frame(const struct eigcal_session *s, const char *dir, int idx,
+                      struct eigcal_grayf *img, char *err, size_t errlen)
+{
+    char path[8192];
+    snprintf(path, sizeof path, "%s/%s", dir, s->frames[idx].file);
+    if (eigcal_png_read_gray(path, img, err, errlen) != 0)
+        return -1;
+    if (img->width != s->width || img->height != s->height) {
+        if (err != NULL && errlen > 0)
+            snprintf(err, errlen,
+                     "%s: frame is %dx%d but session.txt says image %d %d: re-capture it or fix "
+                     "the image line",
+                     path, img->width, img->height, s->width, s->height);
+        eigcal_grayf_free(img);
+        return -1;
+    }
+    return 0;
+}
+
+/* Debug image name: the frame's file name with '/' replaced, without ".png", plus suffix. */
+static void debug_name(char *buf, size_t len, const char *ddir, const char *file, const char *suffix)
+{
+    char base[300];
+    snprintf(base, sizeof base, "%s", file);
+    for (char *p = base; *p; p++)
+        if (*p == '/')
+            *p = '_';
+    size_t bl = strlen(base);
+    if (bl > 4 && strcmp(base + bl - 4, ".png") == 0)
+        base[bl - 4] = '\0';
+    snprintf(buf, len, "%s/%s%s", ddir, base, suffix);
+}
+
+int eigcal_extract_session(const char *dir, const struct eigcal_extract_options *o,
+                           struct eigcal_lineset *out, struct eigcal_extract_report *rep,
+                           char *err, size_t errlen)
+{
+    struct eigcal_extract_report local;
+    struct eigcal_session s;
+    struct eigcal_extract_options def;
+    if (rep == NULL)
+        rep = &local;
+    memset(rep, 0, sizeof *rep);
+    eigcal_lineset_init(out, 0, 0);
+    if (o == NULL) {
+        eigcal_extract_options_default(&def);
+        o = &def;
+    }
+    if (eigcal_session_read(dir, &s, err, errlen) != 0) {
+        if (rep == &local)
+            eigcal_extract_report_free(rep);
+        return -1;
+    }
+    eigcal_lineset_init(out, s.width, s.height);
+    int npos = eigcal_session_positions(&s, NULL, 0);
+    int *pos = malloc((size_t)(npos > 0 ? npos : 1) * sizeof *pos);
+    int *fidx = malloc((size_t)s.nframes * sizeof *fidx);
+    int *gidx = malloc((size_t)s.nframes * sizeof *gidx);
+    struct eigcal_grayf *imgs = calloc((size_t)s.nframes + 2, sizeof *imgs);
+    const struct eigcal_grayf **sp = malloc((size_t)s.nframes * sizeof *sp);
+    rep->per_position = calloc((size_t)(npos > 0 ? npos : 1), sizeof *rep->per_position);
+    struct eigcal_chains ch;
+    struct eigcal_extract_refs *refs = malloc(sizeof *refs);
+    int rc = -1;
+    eigcal_chains_init(&ch);
+    if (refs != NULL)
+        memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
+    if (pos == NULL || fidx == NULL || gidx == NULL || imgs == NULL || sp == NULL ||
+        rep->per_position == NULL || refs == NULL) {
+        eigcal_set_err(err, errlen, "%s: out of memory", dir);
+        goto done;
+    }
+    eigcal_session_positions(&s, pos, npos);
+    rep->positions = npos;
+    struct eigcal_extract_options oo = *o;
+    rep->gamma = o->gamma > 0.0 ? o->gamma : 0.0;
+    rep->gamma_position = -1;
+    if (npos == 1)
+        add_warning(rep, "the session has one camera position only: the calibration will be "
+                         "weak (film the screen from several positions across the view)");
+    if (o->debug_dir != NULL && mkdir(o->debug_dir, 0777) != 0 && errno != EEXIST) {
+        if (err != NULL && errlen > 0)
+            snprintf(err, errlen, "%s: cannot create the debug folder: %s", o->debug_dir,
+                     strerror(errno));
+        goto done;
+    }
+    int next_gid = 0;
+    for (int pi = 0; pi < npos; pi++) {
+        int p = pos[pi];
+        struct eigcal_extract_position *pr = &rep->per_position[pi];
+        pr->position = p;
+        int nw = 0, nb = 0, ns = 0;
+        /* imgs[0] = white (mean), imgs[1] = black (mean), imgs[2..] = stripes. */
+        for (int i = 0; i < s.nframes; i++) {
+            const struct eigcal_session_frame *f = &s.frames[i];
+            if (f->position != p || f->pattern == EIGCAL_PATTERN_OTHER)
+                continue;
+            if (f->pattern == EIGCAL_PATTERN_STRIPES) {
+                if (read_frame(&s, dir, i, &imgs[2 + ns], err, errlen) != 0)
+                    goto done;
+                fidx[ns++] = i;
+            } else {
+                int slot = f->pattern == EIGCAL_PATTERN_WHITE ? 0 : 1;
+                struct eigcal_grayf tmp;
+                if (read_frame(&s, dir, i, &tmp, err, errlen) != 0)
+                    goto done;
+                if (imgs[slot].data == NULL) {
+                    imgs[slot] = tmp;
+                } else {
+                    size_t n = (size_t)tmp.width * (size_t)tmp.height;
+                    for (size_t k = 0; k < n; k++)
+                        imgs[slot].data[k] += tmp.data[k];
+                    eigcal_grayf_free(&tmp);
+                }
+                if (slot == 0)
+                    nw++;
+                else
+                    nb++;
+            }
+            rep->frames_read++;
+        }
+        for (int slot = 0; slot < 2; slot++) {
+            int cnt = slot == 0 ? nw : nb;
+            if (cnt > 1) {
+                size_t n = (size_t)imgs[slot].width * (size_t)imgs[slot].height;
+                for (size_t k = 0; k < n; k++)
+                    imgs[slot].data[k] /= (float)cnt;
+            }
+        }
+        pr->stripe_frames = ns;
+        rep->stripe_frames += ns;
+        if (ns == 0) {
+            char msg[160];
+            snprintf(msg, sizeof msg, "position %d has no stripe frame (ignored)", p);
+            add_warning(rep, msg);
+            eigcal_grayf_free(&imgs[0]);
+            eigcal_grayf_free(&imgs[1]);
+            continue;
+        }
+        if ((nw > 0) != (nb > 0)) {
+            char msg[200];
+            snprintf(msg, sizeof msg,
+                     "position %d has a %s frame but no %s one: references estimated from the "
+                     "stripes", p, nw ? "white" : "black", nw ? "black" : "white");
+            add_warning(rep, msg);
+        }
+        int refs_given = nw > 0 && nb > 0;
+        if (!refs_given && ns == 1) {
+            char msg[200];
+            snprintf(msg, sizeof msg,
+                     "position %d has one stripe frame and no white/black frames: its screen "
+                     "mask comes from that frame alone and may let background edges in", p);
+            add_warning(rep, msg);
+        }
+        for (int k = 0; k < ns; k++)
+            sp[k] = &imgs[2 + k];
+        if (eigcal_extract_refs_build(refs, refs_given ? &imgs[0] : NULL,
+                                      refs_given ? &imgs[1] : NULL, sp, ns, &oo, err,
+                                      errlen) != 0)
+            goto done;
+        if (!(oo.gamma > 0.0) && refs->gamma_estimated) {
+            /* The camera's gamma does not change with the position: keep the first. */
+            oo.gamma = refs->gamma;
+            rep->gamma = refs->gamma;
+            rep->gamma_position = p;
+        }
+        pr->has_refs = refs_given;
+        pr->gamma = refs->gamma;
+        pr->mask_pixels = refs->mask_pixels;
+        if (o->debug_dir != NULL) {
+            char path[8192];
+            snprintf(path, sizeof path, "%s/p%03d_mask.png", o->debug_dir, p);
+            if (debug_mask(path, refs->mask, refs->width, refs->height, err, errlen) != 0)
+                goto done;
+        }
+        for (int k = 0; k < ns; k++) {
+            const struct eigcal_session_frame *f = &s.frames[fidx[k]];
+            char attrs[128], ang[40];
+            format_angle(ang, sizeof ang, f->angle);
+            snprintf(attrs, sizeof attrs, "position=%d angle=%s", p, ang);
+            int gid = next_gid++;
+            ch.nchains = ch.npoints = 0;
+            struct eigcal_edge_stats st;
+            memset(&st, 0, sizeof st);
+            if (eigcal_extract_frame(refs, &imgs[2 + k], &oo, &ch, &st, NULL, err, errlen) != 0)
+                goto done;
+            int usable = 0;
+            for (int c = 0; c < ch.nchains; c++)
+                usable += ch.start[c + 1] - ch.start[c] >= EIGCAL_LINES_MIN_POINTS;
+            /* A family needs two lines for a direction: with fewer the frame gives no group
+             * (its one line, if any, still counts for collinearity). */
+            int g = -1;
+            gidx[k] = -1;
+            if (usable >= 2) {
+                g = eigcal_lineset_add_group(out, gid, attrs);
+                if (g < 0) {
+                    eigcal_set_err(err, errlen, "%s: cannot add a group: %s", dir, strerror(-g));
+                    goto done;
+                }
+                gidx[k] = g;
+                rep->groups++;
+            } else {
+                rep->frames_without_group++;
+            }
+            for (int c = 0; c < ch.nchains; c++) {
+                int np = ch.start[c + 1] - ch.start[c];
+                if (np < EIGCAL_LINES_MIN_POINTS)
+                    continue;
+                if (eigcal_lineset_add_line(out, g, np, ch.xy + 2 * (size_t)ch.start[c]) < 0) {
+                    eigcal_set_err(err, errlen, "%s: cannot add a line (out of memory)", dir);
+                    goto done;
+                }
+                pr->lines++;
+                pr->points += np;
+            }
+            pr->edges.points += st.points;
+            pr->edges.weak += st.weak;
+            pr->edges.chains += st.chains;
+            pr->edges.closed += st.closed;
+            pr->edges.short_dropped += st.short_dropped;
+            pr->edges.corner_splits += st.corner_splits;
+            pr->edges.kept += st.kept;
+            pr->edges.samples += st.samples;
+            if (o->debug_dir != NULL) {
+                char path[8192];
+                debug_name(path, sizeof path, o->debug_dir, f->file, "_edges.png");
+                if (debug_edges(path, &imgs[2 + k], refs->mask, &ch, err, errlen) != 0)
+                    goto done;
+            }
+        }
+        /* Orthogonal pairs: angles 90 degrees apart (mod 180). */
+        for (int a = 0; a < ns; a++)
+            for (int b = a + 1; b < ns; b++) {
+                double d = fmod(fabs(s.frames[fidx[a]].angle - s.frames[fidx[b]].angle), 180.0);
+                if (gidx[a] >= 0 && gidx[b] >= 0 && fabs(d - 90.0) < 1e-6 &&
+                    eigcal_lineset_add_ortho(out, gidx[a], gidx[b]) == 0)
+                    rep->ortho_pairs++;
+            }
+        rep->lines += pr->lines;
+        rep->points += pr->points;
+        rep->edges.points += pr->edges.points;
+        rep->edges.weak += pr->edges.weak;
+        rep->edges.chains += pr->edges.chains;
+        rep->edges.closed += pr->edges.closed;
+        rep->edges.short_dropped += pr->edges.short_dropped;
+        rep->edges.corner_splits += pr->edges.corner_splits;
+        rep->edges.kept += pr->edges.kept;
+        rep->edges.samples += pr->edges.samples;
+        eigcal_extract_refs_free(refs);
+        for (int k = 0; k < ns + 2; k++)
+            eigcal_grayf_free(&imgs[k]);
+    }
+    if (rep->frames_without_group > 0) {
+        char msg[200];
+        snprintf(msg, sizeof msg,
+                 "%d stripe frame%s gave fewer than 2 lines and no group (the screen barely in "
+                 "view?)", rep->frames_without_group, rep->frames_without_group > 1 ? "s" : "");
+        add_warning(rep, msg);
+    }
+    if (!(oo.gamma > 0.0))
+        add_warning(rep, "the camera's gamma could not be estimated (too few stripes): frames "
+                         "taken as linear; give --gamma if the camera encodes light");
+    if (rep->lines < EIGCAL_LINES_MIN_LINES) {
+        if (err != NULL && errlen > 0)
+            snprintf(err, errlen,
+                     "%s: %s in %d stripe frames (%d found, %d needed): check the exposure (the "
+                     "white and black screens must differ clearly), the focus, and that the "
+                     "screen fills a good part of the view",
+                     dir, rep->lines ? "too few lines" : "no lines found", rep->stripe_frames,
+                     rep->lines, EIGCAL_LINES_MIN_LINES);
+        goto done;
+    }
+    rc = 0;
+done:
+    if (imgs != NULL)
+        for (int k = 0; k < s.nframes + 2; k++)
+            eigcal_grayf_free(&imgs[k]);
+    eigcal_extract_refs_free(refs);
+    free(refs);
+    eigcal_chains_free(&ch);
+    free(pos);
+    free(fidx);
+    free(gidx);
+    free(imgs);
+    free(sp);
+    eigcal_session_free(&s);
+    if (rep == &local)
+        eigcal_extract_report_free(rep);
+    return rc;
+}

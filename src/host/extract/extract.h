@@ -1,0 +1,155 @@
+/*
+ * host/extract/extract.h: from a session folder of stripe frames to a lines file (host only).
+ *
+ *   struct eigcal_extract_options o;
+ *   struct eigcal_extract_report rep;
+ *   struct eigcal_lineset ls;
+ *   char err[4200];
+ *   eigcal_extract_options_default(&o);
+ *   o.debug_dir = "debug";                       (or NULL)
+ *   if (eigcal_extract_session("capture1", &o, &ls, &rep, err, sizeof err) != 0) {
+ *       fprintf(stderr, "eigcal-extract: error: %s\n", err);
+ *       return 1;
+ *   }
+ *   if (rep.warning[0]) fprintf(stderr, "eigcal-extract: warning: %s\n", rep.warning);
+ *   eigcal_lineset_write("lines.txt", &ls, err, sizeof err);
+ *   eigcal_lineset_free(&ls);
+ *   eigcal_extract_report_free(&rep);
+ *
+ * What it does, per camera position:
+ * 1. References. The white and black frames W and B (averaged when there are several);
+ *    without them, estimates from the stripe frames themselves: the per-pixel maximum and
+ *    minimum over the position's (lightly smoothed) stripe frames, spread by a box maximum
+ *    / minimum of ref_radius px so that a pixel black (or white) in every frame still gets
+ *    a value.
+ * 2. Linear light. Cameras encode light with a gamma (value = light^(1/gamma)); the half
+ *    level of an edge lies half way in LIGHT, not in encoded value (at gamma 2.2 the
+ *    difference is half the blur width). Unless given, gamma is estimated from the stripes
+ *    (eigcal_extract_estimate_gamma: the one at which black and white stripes are equally
+ *    wide), by eigcal_extract_session once, at the first position that allows it, and used
+ *    for every position. Frames are then linearised (a table over the 16-bit range) and
+ *    normalised: N = (I - B) / (W - B) in linear light.
+ * 3. Screen mask: W - B above mask_threshold times its 99th percentile (without references:
+ *    the per-pixel range over the stripe frames, closed over ref_radius px, so that the
+ *    static background never counts; from a single stripe frame, its local range over
+ *    ref_radius px above at least half the percentile, where textured background can still
+ *    pass, with a warning), its large connected components only, eroded by
+ *    mask_margin px (the smoothing, the camera blur and the screen border: the bezel and the
+ *    background never give a point).
+ * 4. Edges (host/extract/edges.h): the N = 0.5 contour of each stripe frame inside the mask, linked,
+ *    split, filtered and resampled. Each stripe frame gives one parallel group; two frames
+ *    of one position whose angles differ by 90 degrees (mod 180) an orthogonal pair.
+ * Groups are declared in order of position, then of the frames in session.txt, with ID k
+ * for the k-th stripe frame in that order and the attributes "position=P angle=A". A frame
+ * that gives fewer than 2 lines declares no group (a family needs two lines for its
+ * direction); its single line, if any, goes in with group -1, and the report counts it.
+ *
+ * Functions returning int give 0 on success and -1 on failure, with a message in err
+ * (err may be NULL) naming the file and what to do.
+ */
+#ifndef EIGCAL_HOST_EXTRACT_H
+#define EIGCAL_HOST_EXTRACT_H
+
+#include <stddef.h>
+#include "host/extract/edges.h"
+#include "host/io/lines_io.h"
+#include "host/io/png_io.h"
+
+struct eigcal_extract_options {
+    const char *debug_dir;    /* write edge and mask images here (created if missing); NULL */
+    struct eigcal_edge_options edge; /* contour, chain and resampling options */
+    double gamma;             /* the camera's encoding gamma; 0 = estimate it (default) */
+    double mask_threshold;    /* fraction of the 99th percentile of W - B (0.25) */
+    int mask_margin;          /* erosion of the mask, px; -1 = automatic (default):
+                                 ceil(3 sigma) + 4, plus ref_radius / 2 without references */
+    int ref_radius;           /* spread of the references estimated from stripes, px;
+                                 0 = automatic (min(width, height) / 40, at least 4) */
+};
+
+/* The defaults above. */
+void eigcal_extract_options_default(struct eigcal_extract_options *o);
+
+/* What one position gave. */
+struct eigcal_extract_position {
+    int position;
+    int stripe_frames;
+    int has_refs;             /* 1 when white and black frames were given */
+    double gamma;             /* the gamma used (estimated or given) */
+    long mask_pixels;         /* pixels in the eroded mask */
+    int lines;                /* lines kept */
+    long points;              /* points in them */
+    struct eigcal_edge_stats edges;
+};
+
+struct eigcal_extract_report {
+    int frames_read;
+    int stripe_frames;
+    int positions;
+    int groups, ortho_pairs, lines;
+    int frames_without_group;                 /* stripe frames with fewer than 2 lines */
+    long points;
+    struct eigcal_edge_stats edges;           /* totals over all frames */
+    double gamma;                             /* given, or estimated (0: neither) */
+    int gamma_position;                       /* where it was estimated (-1: given, none) */
+    struct eigcal_extract_position *per_position; /* positions entries, owned */
+    char warning[512];                        /* "" or warnings, "; "-separated */
+};
+
+/* Release per_position and zero the report. NULL is fine. */
+void eigcal_extract_report_free(struct eigcal_extract_report *r);
+
+/* Extract the lines of session folder dir into out (initialised here with the session's
+ * image size; free with eigcal_lineset_free, also after a failure). rep (may be NULL) is
+ * filled (free with eigcal_extract_report_free). Errors: the session reader's, a missing,
+ * corrupt or truncated frame (named), a frame whose size differs from the session's image
+ * size, debug images that cannot be written, no lines at all (check exposure and focus).
+ * A session of one position succeeds with a warning in rep (weak calibration). */
+int eigcal_extract_session(const char *dir, const struct eigcal_extract_options *o,
+                           struct eigcal_lineset *out, struct eigcal_extract_report *rep,
+                           char *err, size_t errlen);
+
+/* ---- One position from frames in memory (the steps above; for tests and benchmarks) ---- */
+
+/* The references of one position: linear-light white and black, the eroded mask. About
+ * 256 KB with the table: allocate it on the heap. */
+struct eigcal_extract_refs {
+    int width, height;
+    double gamma;             /* the gamma used */
+    int gamma_estimated;      /* 1 when it was estimated here (0: given, or the fallback 1) */
+    float *white, *black;     /* linear light, width * height */
+    unsigned char *mask;      /* eroded mask, nonzero inside */
+    long mask_pixels;
+    float lut[65536];         /* encoded value (16-bit index) -> linear light */
+};
+
+/* Build the references of a position from white and black (both NULL to estimate them from
+ * the stripes) and its nstripes stripe frames (all of one size; needed for the gamma
+ * estimate and when there are no references). refs is overwritten. 0, or -1 with err. */
+int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eigcal_grayf *white,
+                              const struct eigcal_grayf *black,
+                              const struct eigcal_grayf *const *stripes, int nstripes,
+                              const struct eigcal_extract_options *o, char *err, size_t errlen);
+
+/* Release the buffers of refs. NULL is fine. */
+void eigcal_extract_refs_free(struct eigcal_extract_refs *refs);
+
+/* The chains of one stripe frame, APPENDED to out; st (may be NULL) is added to. norm (may be
+ * NULL) receives the normalised image (width * height floats) for debugging. 0, or -1 with
+ * err. */
+int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
+                         const struct eigcal_extract_options *o, struct eigcal_chains *out,
+                         struct eigcal_edge_stats *st, float *norm, char *err, size_t errlen);
+
+/* The encoding gamma of the camera, from the stripes themselves: stripes of a screen pattern
+ * are as wide black as white, and the half level of light is the only one at which they
+ * look so in every blur (any other level, or the half level of a wrongly linearised frame,
+ * sits on one side of every edge and makes one colour wider). white and black are the
+ * encoded references, mask the usable pixels (required), sigma the smoothing the edges are
+ * traced with. Uses the first two stripe frames; searched over 0.4..4. Returns the
+ * estimate, or 0 when there are too few stripe triples to tell (fewer than 100). */
+double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const struct eigcal_grayf *black,
+                                     const unsigned char *mask,
+                                     const struct eigcal_grayf *const *stripes, int nstripes,
+                                     double sigma);
+
+#endif

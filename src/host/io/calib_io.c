@@ -1,0 +1,772 @@
+#include "host/io/calib_io.h"
+
+#include <errno.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <jansson.h>
+
+#include "host/util/atomic.h"
+
+/* Copy s (at most smax bytes of it: a struct field need not hold a NUL) into dst (size n),
+ * cutting it at a UTF-8 character boundary if it is too long. */
+static void copy_cut(char *dst, size_t n, const char *s, size_t smax)
+{
+    size_t len = strnlen(s, smax);
+
+    if (len >= n) {
+        len = n - 1;
+        while (len > 0 && ((unsigned char)s[len] & 0xC0) == 0x80)
+            len--;
+    }
+    memcpy(dst, s, len);
+    dst[len] = '\0';
+}
+
+void eigcal_calib_init(struct eigcal_calib *c)
+{
+    int k;
+
+    memset(c, 0, sizeof *c);
+    c->version = EIGCAL_CALIB_VERSION;
+    c->model.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    c->fit.degree = -1;
+    c->fit.iterations = -1;
+    c->fit.lines = c->fit.points = c->fit.groups = -1;
+    c->fit.ortho_pairs = c->fit.rejected_lines = -1;
+    for (k = 0; k < 3; k++)
+        c->fit.gamma[k] = c->fit.cost[k] = c->fit.cost_initial[k] = NAN;
+    c->std.u0 = c->std.v0 = c->std.f = NAN;
+    for (k = 0; k < EIGCAL_MAX_DEGREE; k++)
+        c->std.a[k] = NAN;
+    c->coverage.theta_min_deg = c->coverage.theta_max_deg = NAN;
+    c->coverage.valid_theta_max_deg = c->coverage.valid_r_max = NAN;
+    c->residuals.rms_px = c->residuals.median_px = c->residuals.max_px = NAN;
+    c->residuals.rms_rad = NAN;
+}
+
+int eigcal_calib_add_warning(struct eigcal_calib *c, const char *fmt, ...)
+{
+    char buf[EIGCAL_CALIB_WARNING_LEN * 2];
+    va_list ap;
+
+    if (c->nwarnings >= EIGCAL_CALIB_MAX_WARNINGS)
+        return -1;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    copy_cut(c->warnings[c->nwarnings], EIGCAL_CALIB_WARNING_LEN, buf, sizeof buf);
+    c->nwarnings++;
+    return 0;
+}
+
+/* ---- reader ---- */
+
+struct rd {
+    const char *name;
+    char *err;
+    size_t errlen;
+};
+
+static int rerr(struct rd *r, const char *fmt, ...)
+{
+    char msg[400];
+    va_list ap;
+
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    eigcal_set_err(r->err, r->errlen, "%s: %s", r->name, msg);
+    return -1;
+}
+
+enum {
+    REQUIRED = 1,  /* the key must be there */
+    POSITIVE = 2,  /* > 0 */
+    NONNEG = 4,    /* >= 0 */
+    NULL_NAN = 8   /* null reads as NaN (optional sections: "could not be estimated") */
+};
+
+/* A number at sec.key (sec NULL: top level). Missing and not REQUIRED: *out is untouched. */
+static int get_real(struct rd *r, const json_t *obj, const char *sec, const char *key,
+                    int flags, double *out)
+{
+    const json_t *v = json_object_get(obj, key);
+    const char *dot = sec != NULL ? "." : "";
+    const char *what = flags & POSITIVE ? "a positive number"
+                       : flags & NONNEG ? "a non-negative number" : "a finite number";
+    double x;
+
+    if (sec == NULL)
+        sec = "";
+    if (v == NULL) {
+        if (flags & REQUIRED)
+            return rerr(r, "%s%s%s is missing: it must be %s", sec, dot, key, what);
+        return 0;
+    }
+    if (json_is_null(v) && (flags & NULL_NAN)) {
+        *out = NAN;
+        return 0;
+    }
+    if (!json_is_number(v))
+        return rerr(r, "%s%s%s must be %s", sec, dot, key, what);
+    x = json_number_value(v);
+    if (!isfinite(x) || ((flags & POSITIVE) && !(x > 0.0)) || ((flags & NONNEG) && x < 0.0))
+        return rerr(r, "%s%s%s must be %s", sec, dot, key, what);
+    *out = x;
+    return 0;
+}
+
+/* An integer at sec.key in [lo, INT_MAX]. */
+static int get_int(struct rd *r, const json_t *obj, const char *sec, const char *key,
+                   int required, int lo, int *out)
+{
+    const json_t *v = json_object_get(obj, key);
+    const char *what = lo > 0 ? "a positive integer" : lo == 0 ? "a non-negative integer"
+                                                               : "an integer";
+    json_int_t x;
+
+    if (v == NULL) {
+        if (required)
+            return rerr(r, "%s.%s is missing: it must be %s", sec, key, what);
+        return 0;
+    }
+    if (!json_is_integer(v))
+        return rerr(r, "%s.%s must be %s", sec, key, what);
+    x = json_integer_value(v);
+    if (x < lo || x > INT_MAX)
+        return rerr(r, "%s.%s must be %s (not %lld)", sec, key, what, (long long)x);
+    *out = (int)x;
+    return 0;
+}
+
+/* An optional informational string at sec.key, cut to fit. */
+static int get_str(struct rd *r, const json_t *obj, const char *sec, const char *key, char *dst,
+                   size_t n)
+{
+    const json_t *v = json_object_get(obj, key);
+
+    if (v == NULL)
+        return 0;
+    if (!json_is_string(v))
+        return rerr(r, "%s%s%s must be a string", sec != NULL ? sec : "", sec != NULL ? "." : "",
+                    key);
+    copy_cut(dst, n, json_string_value(v), SIZE_MAX);
+    return 0;
+}
+
+/* An optional object section; *out NULL when it is absent. */
+static int get_section(struct rd *r, const json_t *root, const char *key, json_t **out)
+{
+    json_t *v = json_object_get(root, key);
+
+    *out = NULL;
+    if (v == NULL)
+        return 0;
+    if (!json_is_object(v))
+        return rerr(r, "%s must be an object", key);
+    *out = v;
+    return 0;
+}
+
+/* The array sec.key of exactly n numbers (null allowed as NaN). */
+static int get_triple(struct rd *r, const json_t *obj, const char *sec, const char *key,
+                      double *out)
+{
+    const json_t *v = json_object_get(obj, key);
+    size_t i;
+
+    if (v == NULL)
+        return 0;
+    if (!json_is_array(v) || json_array_size(v) != 3)
+        return rerr(r, "%s.%s must be an array of 3 numbers", sec, key);
+    for (i = 0; i < 3; i++) {
+        const json_t *e = json_array_get(v, i);
+        if (json_is_null(e))
+            out[i] = NAN;
+        else if (json_is_number(e) && isfinite(json_number_value(e)))
+            out[i] = json_number_value(e);
+        else
+            return rerr(r, "%s.%s[%zu] must be a finite number", sec, key, i);
+    }
+    return 0;
+}
+
+/* {"J1": .., "J2": .., "J3": ..} at fit.key. */
+static int get_costs(struct rd *r, const json_t *fit, const char *key, double *out)
+{
+    static const char *names[3] = {"J1", "J2", "J3"};
+    const json_t *v = json_object_get(fit, key);
+    char sec[32];
+    int k;
+
+    if (v == NULL)
+        return 0;
+    snprintf(sec, sizeof sec, "fit.%s", key);
+    if (!json_is_object(v))
+        return rerr(r, "%s must be an object {\"J1\", \"J2\", \"J3\"}", sec);
+    for (k = 0; k < 3; k++)
+        if (get_real(r, v, sec, names[k], NONNEG | NULL_NAN, &out[k]) != 0)
+            return -1;
+    return 0;
+}
+
+static int read_model(struct rd *r, const json_t *root, struct eigcal_calib *c)
+{
+    const json_t *m = json_object_get(root, "model"), *v, *a;
+    struct eigcal_model *mod = &c->model;
+    size_t k, na;
+    int proj;
+
+    if (m == NULL)
+        return rerr(r, "no \"model\" object: this file holds no lens model");
+    if (!json_is_object(m))
+        return rerr(r, "model must be an object");
+    v = json_object_get(m, "projection");
+    if (v == NULL)
+        return rerr(r, "model.projection is missing: it must name the base projection "
+                       "(stereographic, equidistant, equisolid, orthographic, perspective)");
+    if (!json_is_string(v))
+        return rerr(r, "model.projection must be a string");
+    proj = eigcal_projection_from_name(json_string_value(v));
+    if (proj < 0)
+        return rerr(r, "model.projection \"%s\" is unknown: use stereographic, equidistant, "
+                       "equisolid, orthographic or perspective",
+                    json_string_value(v));
+    mod->projection = proj;
+    if (get_real(r, m, "model", "f0", REQUIRED | POSITIVE, &mod->f0) != 0 ||
+        get_real(r, m, "model", "u0", REQUIRED, &mod->u0) != 0 ||
+        get_real(r, m, "model", "v0", REQUIRED, &mod->v0) != 0 ||
+        get_real(r, m, "model", "f", REQUIRED | POSITIVE, &mod->f) != 0)
+        return -1;
+    a = json_object_get(m, "a");
+    na = 0;
+    if (a != NULL) {
+        if (!json_is_array(a))
+            return rerr(r, "model.a must be an array of numbers (may be empty)");
+        na = json_array_size(a);
+        if (na > EIGCAL_MAX_DEGREE)
+            return rerr(r, "model.a has %zu coefficients: degree too high (this eigcal supports "
+                           "at most %d)",
+                        na, EIGCAL_MAX_DEGREE);
+        for (k = 0; k < na; k++) {
+            const json_t *e = json_array_get(a, k);
+            if (!json_is_number(e) || !isfinite(json_number_value(e)))
+                return rerr(r, "model.a[%zu] must be a finite number", k);
+            mod->a[k] = json_number_value(e);
+        }
+    }
+    mod->degree = (int)na;
+    if (eigcal_model_check(mod) != EIGCAL_OK)
+        return rerr(r, "model is not a valid lens model (%s)",
+                    eigcal_strerror(eigcal_model_check(mod)));
+    return 0;
+}
+
+static int read_fit(struct rd *r, const json_t *s, struct eigcal_calib *c)
+{
+    struct eigcal_calib_fit *f = &c->fit;
+
+    c->has_fit = 1;
+    if (get_str(r, s, "fit", "constraints", f->constraints, sizeof f->constraints) != 0 ||
+        get_int(r, s, "fit", "degree", 0, 0, &f->degree) != 0 ||
+        get_int(r, s, "fit", "iterations", 0, 0, &f->iterations) != 0 ||
+        get_str(r, s, "fit", "stop", f->stop, sizeof f->stop) != 0 ||
+        get_str(r, s, "fit", "weighting", f->weighting, sizeof f->weighting) != 0 ||
+        get_triple(r, s, "fit", "gamma", f->gamma) != 0 ||
+        get_costs(r, s, "cost", f->cost) != 0 ||
+        get_costs(r, s, "cost_initial", f->cost_initial) != 0 ||
+        get_int(r, s, "fit", "lines", 0, 0, &f->lines) != 0 ||
+        get_int(r, s, "fit", "points", 0, 0, &f->points) != 0 ||
+        get_int(r, s, "fit", "groups", 0, 0, &f->groups) != 0 ||
+        get_int(r, s, "fit", "ortho_pairs", 0, 0, &f->ortho_pairs) != 0 ||
+        get_int(r, s, "fit", "rejected_lines", 0, 0, &f->rejected_lines) != 0)
+        return -1;
+    return 0;
+}
+
+static int read_std(struct rd *r, const json_t *s, struct eigcal_calib *c)
+{
+    const json_t *a;
+    size_t k, na;
+
+    c->has_std = 1;
+    if (get_real(r, s, "std", "u0", NONNEG | NULL_NAN, &c->std.u0) != 0 ||
+        get_real(r, s, "std", "v0", NONNEG | NULL_NAN, &c->std.v0) != 0 ||
+        get_real(r, s, "std", "f", NONNEG | NULL_NAN, &c->std.f) != 0)
+        return -1;
+    a = json_object_get(s, "a");
+    if (a == NULL)
+        return 0;
+    if (!json_is_array(a))
+        return rerr(r, "std.a must be an array of numbers");
+    na = json_array_size(a);
+    if (na != (size_t)c->model.degree)
+        return rerr(r, "std.a has %zu entries but model.a has %d: they must match", na,
+                    c->model.degree);
+    for (k = 0; k < na; k++) {
+        const json_t *e = json_array_get(a, k);
+        if (json_is_null(e))
+            c->std.a[k] = NAN;
+        else if (json_is_number(e) && json_number_value(e) >= 0.0)
+            c->std.a[k] = json_number_value(e);
+        else
+            return rerr(r, "std.a[%zu] must be a non-negative number", k);
+    }
+    return 0;
+}
+
+static int read_rtheta(struct rd *r, const json_t *v, struct eigcal_calib *c)
+{
+    size_t i, n, j;
+
+    if (!json_is_array(v))
+        return rerr(r, "r_theta must be an array of [theta_deg, r_px, r_std_px] rows");
+    n = json_array_size(v);
+    if (n > EIGCAL_CALIB_MAX_RTHETA)
+        return rerr(r, "r_theta has %zu rows: at most %d are supported", n,
+                    EIGCAL_CALIB_MAX_RTHETA);
+    for (i = 0; i < n; i++) {
+        const json_t *row = json_array_get(v, i);
+        if (!json_is_array(row) || json_array_size(row) != 3)
+            return rerr(r, "r_theta[%zu] must be [theta_deg, r_px, r_std_px]", i);
+        for (j = 0; j < 3; j++) {
+            const json_t *e = json_array_get(row, j);
+            if (json_is_null(e))
+                c->r_theta[i][j] = NAN;
+            else if (json_is_number(e))
+                c->r_theta[i][j] = json_number_value(e);
+            else
+                return rerr(r, "r_theta[%zu][%zu] must be a number", i, j);
+        }
+    }
+    c->n_r_theta = (int)n;
+    return 0;
+}
+
+static int read_warnings(struct rd *r, const json_t *v, struct eigcal_calib *c)
+{
+    size_t i, n;
+
+    if (!json_is_array(v))
+        return rerr(r, "warnings must be an array of strings");
+    n = json_array_size(v);
+    for (i = 0; i < n; i++) {
+        const json_t *e = json_array_get(v, i);
+        if (!json_is_string(e))
+            return rerr(r, "warnings[%zu] must be a string", i);
+        if (c->nwarnings < EIGCAL_CALIB_MAX_WARNINGS)
+            copy_cut(c->warnings[c->nwarnings++], EIGCAL_CALIB_WARNING_LEN,
+                     json_string_value(e), SIZE_MAX);
+    }
+    return 0;
+}
+
+static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
+{
+    const json_t *v, *img;
+    json_t *s;
+
+    if (!json_is_object(root))
+        return rerr(r, "the top level must be a JSON object: not a calibration file");
+    v = json_object_get(root, "format");
+    if (v == NULL)
+        return rerr(r, "no \"format\" key: not an eigcal calibration file");
+    if (!json_is_string(v) || strcmp(json_string_value(v), EIGCAL_CALIB_FORMAT) != 0)
+        return rerr(r, "format is %s%s%s, not \"%s\": not an eigcal calibration file",
+                    json_is_string(v) ? "\"" : "",
+                    json_is_string(v) ? json_string_value(v) : "not a string",
+                    json_is_string(v) ? "\"" : "", EIGCAL_CALIB_FORMAT);
+    v = json_object_get(root, "version");
+    if (v != NULL) {
+        json_int_t ver;
+        if (!json_is_integer(v))
+            return rerr(r, "version must be an integer");
+        ver = json_integer_value(v);
+        if (ver > EIGCAL_CALIB_VERSION)
+            return rerr(r, "calibration format version %lld is newer than this eigcal reads (%d): "
+                           "update eigcal to read it",
+                        (long long)ver, EIGCAL_CALIB_VERSION);
+        if (ver < 1)
+            return rerr(r, "version %lld is not valid (the first version is 1)", (long long)ver);
+        c->version = (int)ver;
+    }
+    img = json_object_get(root, "image");
+    if (img == NULL)
+        return rerr(r, "no \"image\" object: the image size is part of the calibration");
+    if (!json_is_object(img))
+        return rerr(r, "image must be an object {\"width\", \"height\"}");
+    if (get_int(r, img, "image", "width", 1, 1, &c->width) != 0 ||
+        get_int(r, img, "image", "height", 1, 1, &c->height) != 0)
+        return -1;
+    if (read_model(r, root, c) != 0)
+        return -1;
+
+    if (get_section(r, root, "fit", &s) != 0 || (s != NULL && read_fit(r, s, c) != 0))
+        return -1;
+    if (get_section(r, root, "std", &s) != 0 || (s != NULL && read_std(r, s, c) != 0))
+        return -1;
+    if (get_section(r, root, "coverage", &s) != 0)
+        return -1;
+    if (s != NULL) {
+        struct eigcal_calib_coverage *cv = &c->coverage;
+        c->has_coverage = 1;
+        if (get_real(r, s, "coverage", "theta_min_deg", NULL_NAN, &cv->theta_min_deg) != 0 ||
+            get_real(r, s, "coverage", "theta_max_deg", NULL_NAN, &cv->theta_max_deg) != 0 ||
+            get_real(r, s, "coverage", "valid_theta_max_deg", NULL_NAN,
+                     &cv->valid_theta_max_deg) != 0 ||
+            get_real(r, s, "coverage", "valid_r_max", NULL_NAN, &cv->valid_r_max) != 0)
+            return -1;
+    }
+    if (get_section(r, root, "residuals", &s) != 0)
+        return -1;
+    if (s != NULL) {
+        struct eigcal_calib_residuals *rs = &c->residuals;
+        c->has_residuals = 1;
+        if (get_real(r, s, "residuals", "rms_px", NONNEG | NULL_NAN, &rs->rms_px) != 0 ||
+            get_real(r, s, "residuals", "median_px", NONNEG | NULL_NAN, &rs->median_px) != 0 ||
+            get_real(r, s, "residuals", "max_px", NONNEG | NULL_NAN, &rs->max_px) != 0 ||
+            get_real(r, s, "residuals", "rms_rad", NONNEG | NULL_NAN, &rs->rms_rad) != 0)
+            return -1;
+    }
+    v = json_object_get(root, "r_theta");
+    if (v != NULL && read_rtheta(r, v, c) != 0)
+        return -1;
+    v = json_object_get(root, "warnings");
+    if (v != NULL && read_warnings(r, v, c) != 0)
+        return -1;
+    if (get_str(r, root, NULL, "tool", c->tool, sizeof c->tool) != 0 ||
+        get_str(r, root, NULL, "input", c->input, sizeof c->input) != 0)
+        return -1;
+    return 0;
+}
+
+int eigcal_calib_parse(const char *text, size_t len, const char *name, struct eigcal_calib *c,
+                       char *err, size_t errlen)
+{
+    struct rd r;
+    json_error_t jerr;
+    json_t *root;
+    int rc;
+
+    r.name = name != NULL ? name : "calibration";
+    r.err = err;
+    r.errlen = errlen;
+    eigcal_calib_init(c);
+    if (text == NULL)
+        return rerr(&r, "no text");
+    root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
+    if (root == NULL) {
+        eigcal_set_err(err, errlen, "%s:%d:%d: not valid JSON: %s", r.name, jerr.line, jerr.column,
+                       jerr.text);
+        return -1;
+    }
+    rc = read_root(&r, root, c);
+    json_decref(root);
+    if (rc != 0)
+        eigcal_calib_init(c);
+    return rc;
+}
+
+int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_t errlen)
+{
+    char *text = NULL;
+    size_t len = 0;
+    int rc;
+
+    eigcal_calib_init(c);
+    rc = eigcal_file_read_all(path, &text, &len);
+    if (rc != 0) {
+        eigcal_set_err(err, errlen, "cannot read %s: %s", path, strerror(-rc));
+        return -1;
+    }
+    rc = eigcal_calib_parse(text, len, path, c, err, errlen);
+    free(text);
+    return rc;
+}
+
+/* ---- writer ---- */
+
+/* Everything the writer adds goes through these; one failed allocation makes `ok` 0 and
+ * the tree is thrown away at the end (jansson's set_new/append_new free the value then). */
+struct wr {
+    int ok;
+};
+
+static json_t *jnum(double x)
+{
+    return isfinite(x) ? json_real(x) : json_null();
+}
+
+/* A string that jansson accepts: it refuses invalid UTF-8, which a file path may hold, so
+ * such bytes are replaced by '?' rather than losing the field. */
+static json_t *jstr(const char *s)
+{
+    json_t *v = json_string(s);
+    char *copy;
+    size_t i;
+
+    if (v != NULL)
+        return v;
+    copy = malloc(strlen(s) + 1);
+    if (copy == NULL)
+        return NULL;
+    for (i = 0; s[i] != '\0'; i++)
+        copy[i] = (unsigned char)s[i] < 0x80 ? s[i] : '?';
+    copy[i] = '\0';
+    v = json_string(copy);
+    free(copy);
+    return v;
+}
+
+static void put(struct wr *w, json_t *obj, const char *key, json_t *v)
+{
+    if (obj == NULL || v == NULL || json_object_set_new(obj, key, v) != 0) {
+        if (obj == NULL && v != NULL)
+            json_decref(v);
+        w->ok = 0;
+    }
+}
+
+static void append(struct wr *w, json_t *arr, json_t *v)
+{
+    if (arr == NULL || v == NULL || json_array_append_new(arr, v) != 0) {
+        if (arr == NULL && v != NULL)
+            json_decref(v);
+        w->ok = 0;
+    }
+}
+
+static void put_count(struct wr *w, json_t *obj, const char *key, int n)
+{
+    if (n >= 0)
+        put(w, obj, key, json_integer(n));
+}
+
+static void put_str(struct wr *w, json_t *obj, const char *key, const char *s, size_t n)
+{
+    char buf[4096];
+
+    copy_cut(buf, sizeof buf, s, n);
+    if (buf[0] != '\0')
+        put(w, obj, key, jstr(buf));
+}
+
+static json_t *costs(struct wr *w, const double *j)
+{
+    json_t *o = json_object();
+
+    put(w, o, "J1", jnum(j[0]));
+    put(w, o, "J2", jnum(j[1]));
+    put(w, o, "J3", jnum(j[2]));
+    return o;
+}
+
+static json_t *build(const struct eigcal_calib *c, struct wr *w)
+{
+    json_t *root = json_object(), *o, *a, *row;
+    const struct eigcal_model *m = &c->model;
+    int k, i;
+
+    put(w, root, "format", json_string(EIGCAL_CALIB_FORMAT));
+    put(w, root, "version", json_integer(EIGCAL_CALIB_VERSION));
+    o = json_object();
+    put(w, o, "width", json_integer(c->width));
+    put(w, o, "height", json_integer(c->height));
+    put(w, root, "image", o);
+
+    o = json_object();
+    put(w, o, "projection", json_string(eigcal_projection_name(m->projection)));
+    put(w, o, "f0", json_real(m->f0));
+    put(w, o, "u0", json_real(m->u0));
+    put(w, o, "v0", json_real(m->v0));
+    put(w, o, "f", json_real(m->f));
+    a = json_array();
+    for (k = 0; k < m->degree; k++)
+        append(w, a, json_real(m->a[k]));
+    put(w, o, "a", a);
+    put(w, root, "model", o);
+
+    if (c->has_fit) {
+        const struct eigcal_calib_fit *f = &c->fit;
+        o = json_object();
+        put_str(w, o, "constraints", f->constraints, sizeof f->constraints);
+        put_count(w, o, "degree", f->degree);
+        put_count(w, o, "iterations", f->iterations);
+        put_str(w, o, "stop", f->stop, sizeof f->stop);
+        put_str(w, o, "weighting", f->weighting, sizeof f->weighting);
+        a = json_array();
+        for (k = 0; k < 3; k++)
+            append(w, a, jnum(f->gamma[k]));
+        put(w, o, "gamma", a);
+        put(w, o, "cost", costs(w, f->cost));
+        put(w, o, "cost_initial", costs(w, f->cost_initial));
+        put_count(w, o, "lines", f->lines);
+        put_count(w, o, "points", f->points);
+        put_count(w, o, "groups", f->groups);
+        put_count(w, o, "ortho_pairs", f->ortho_pairs);
+        put_count(w, o, "rejected_lines", f->rejected_lines);
+        put(w, root, "fit", o);
+    }
+    if (c->has_std) {
+        o = json_object();
+        put(w, o, "u0", jnum(c->std.u0));
+        put(w, o, "v0", jnum(c->std.v0));
+        put(w, o, "f", jnum(c->std.f));
+        a = json_array();
+        for (k = 0; k < m->degree; k++)
+            append(w, a, jnum(c->std.a[k]));
+        put(w, o, "a", a);
+        put(w, root, "std", o);
+    }
+    if (c->has_coverage) {
+        o = json_object();
+        put(w, o, "theta_min_deg", jnum(c->coverage.theta_min_deg));
+        put(w, o, "theta_max_deg", jnum(c->coverage.theta_max_deg));
+        put(w, o, "valid_theta_max_deg", jnum(c->coverage.valid_theta_max_deg));
+        put(w, o, "valid_r_max", jnum(c->coverage.valid_r_max));
+        put(w, root, "coverage", o);
+    }
+    if (c->has_residuals) {
+        o = json_object();
+        put(w, o, "rms_px", jnum(c->residuals.rms_px));
+        put(w, o, "median_px", jnum(c->residuals.median_px));
+        put(w, o, "max_px", jnum(c->residuals.max_px));
+        put(w, o, "rms_rad", jnum(c->residuals.rms_rad));
+        put(w, root, "residuals", o);
+    }
+    if (c->n_r_theta > 0) {
+        a = json_array();
+        for (i = 0; i < c->n_r_theta; i++) {
+            row = json_array();
+            for (k = 0; k < 3; k++)
+                append(w, row, jnum(c->r_theta[i][k]));
+            append(w, a, row);
+        }
+        put(w, root, "r_theta", a);
+    }
+    if (c->nwarnings > 0) {
+        a = json_array();
+        for (i = 0; i < c->nwarnings; i++) {
+            char buf[EIGCAL_CALIB_WARNING_LEN];
+            copy_cut(buf, sizeof buf, c->warnings[i], sizeof c->warnings[i]);
+            append(w, a, jstr(buf));
+        }
+        put(w, root, "warnings", a);
+    }
+    put_str(w, root, "tool", c->tool, sizeof c->tool);
+    put_str(w, root, "input", c->input, sizeof c->input);
+    return root;
+}
+
+int eigcal_calib_format(const struct eigcal_calib *c, char **text, char *err, size_t errlen)
+{
+    struct wr w;
+    json_t *root;
+    char *s, *q;
+    size_t n;
+    int rc;
+
+    *text = NULL;
+    if (c->width <= 0 || c->height <= 0) {
+        eigcal_set_err(err, errlen, "image size %d x %d: width and height must be positive",
+                       c->width, c->height);
+        return -1;
+    }
+    rc = eigcal_model_check(&c->model);
+    if (rc != EIGCAL_OK) {
+        eigcal_set_err(err, errlen, "the model is not valid (%s): nothing written",
+                       eigcal_strerror(rc));
+        return -1;
+    }
+    if (c->n_r_theta < 0 || c->n_r_theta > EIGCAL_CALIB_MAX_RTHETA || c->nwarnings < 0 ||
+        c->nwarnings > EIGCAL_CALIB_MAX_WARNINGS) {
+        eigcal_set_err(err, errlen, "r_theta rows (%d) or warnings (%d) out of range", c->n_r_theta,
+                       c->nwarnings);
+        return -1;
+    }
+    w.ok = 1;
+    root = build(c, &w);
+    if (root == NULL || !w.ok) {
+        json_decref(root);
+        eigcal_set_err(err, errlen, "out of memory building the calibration JSON");
+        return -1;
+    }
+    s = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(17) | JSON_PRESERVE_ORDER);
+    json_decref(root);
+    if (s == NULL) {
+        eigcal_set_err(err, errlen, "out of memory formatting the calibration JSON");
+        return -1;
+    }
+    n = strlen(s);
+    q = realloc(s, n + 2);
+    if (q == NULL) {
+        free(s);
+        eigcal_set_err(err, errlen, "out of memory formatting the calibration JSON");
+        return -1;
+    }
+    q[n] = '\n';
+    q[n + 1] = '\0';
+    *text = q;
+    return 0;
+}
+
+int eigcal_calib_write(const char *path, const struct eigcal_calib *c, char *err,
+                       size_t errlen)
+{
+    char *text;
+    int rc;
+
+    if (eigcal_calib_format(c, &text, err, errlen) != 0)
+        return -1;
+    rc = eigcal_atomic_write_buffer(path, text, strlen(text), err, errlen);
+    free(text);
+    return rc;
+}
+
+/* ---- hash ---- */
+
+#define FNV_OFFSET 0xcbf29ce484222325ull
+#define FNV_PRIME 0x100000001b3ull
+
+static uint64_t fnv1a(uint64_t h, const unsigned char *p, size_t n)
+{
+    size_t i;
+
+    for (i = 0; i < n; i++) {
+        h ^= p[i];
+        h *= FNV_PRIME;
+    }
+    return h;
+}
+
+uint64_t eigcal_calib_hash_bytes(const void *data, size_t len)
+{
+    return fnv1a(FNV_OFFSET, data, len);
+}
+
+int eigcal_calib_hash_file(const char *path, uint64_t *hash)
+{
+    unsigned char buf[65536];
+    uint64_t h = FNV_OFFSET;
+    FILE *f = fopen(path, "rb");
+    size_t got;
+
+    if (f == NULL)
+        return -errno;
+    while ((got = fread(buf, 1, sizeof buf, f)) > 0)
+        h = fnv1a(h, buf, got);
+    if (ferror(f)) {
+        int e = errno ? errno : EIO;
+        fclose(f);
+        return -e;
+    }
+    fclose(f);
+    *hash = h;
+    return 0;
+}

@@ -1,0 +1,85 @@
+/*
+ * host/io/png_io.h: PNG reading and writing through libpng (host only).
+ *
+ *   struct eigcal_grayf g;
+ *   char err[512];
+ *   if (eigcal_png_read_gray("frame.png", &g, err, sizeof err) != 0) {
+ *       fprintf(stderr, "eigcal-extract: error: %s\n", err);
+ *       return 1;
+ *   }
+ *   float v = g.data[(size_t)y * (size_t)g.width + (size_t)x];   (0..1)
+ *   eigcal_grayf_free(&g);
+ *
+ * Images here are OWNED buffers (allocated by the reader, released with the _free
+ * functions); a struct that was freed or never filled has data == NULL and may be freed
+ * again. Pixel (x, y) is column x, row y, row 0 at the top (the project's pixel convention).
+ *
+ * Every function returns 0 on success and -1 on failure; on failure err (if not NULL and
+ * errlen > 0) receives a NUL-terminated English message that names the file and the cause,
+ * e.g. "frame.png: not a PNG file" or "frame.png: IDAT: CRC error", and the output image is
+ * left empty (data == NULL): nothing leaks. Images wider or taller than
+ * EIGCAL_PNG_MAX_DIM, or larger than EIGCAL_PNG_MAX_PIXELS pixels, are refused.
+ *
+ * Writers are atomic: the image goes to a temporary file in the same directory, is
+ * fsync'ed and renamed over PATH, so a failure never leaves a partial PATH behind.
+ */
+#ifndef EIGCAL_HOST_PNG_IO_H
+#define EIGCAL_HOST_PNG_IO_H
+
+#include <stddef.h>
+
+#define EIGCAL_PNG_MAX_DIM 32768                  /* largest width or height accepted */
+#define EIGCAL_PNG_MAX_PIXELS (64L * 1024 * 1024)  /* largest width * height accepted */
+
+/* A grey image of floats, row-major with stride = width, values 0..1 (0 black, 1 the
+ * largest value the file's bit depth can store). */
+struct eigcal_grayf {
+    int width, height;
+    float *data; /* width * height floats, owned */
+};
+
+/* An 8-bit image: channels 1 (grey), 3 (RGB) or 4 (RGBA), interleaved; row y starts at
+ * data + y * stride (stride >= width * channels bytes). */
+struct eigcal_img8 {
+    int width, height, channels;
+    size_t stride;       /* bytes per row */
+    unsigned char *data; /* height * stride bytes, owned */
+};
+
+/* Read any PNG (bit depth 1, 2, 4, 8 or 16; grey, grey+alpha, RGB, RGBA or palette;
+ * interlaced or not) as luminance: Y = 0.299 R + 0.587 G + 0.114 B of the stored values,
+ * scaled to 0..1 by the bit depth (low bit depths are scaled so their maximum is 1). No
+ * gamma or colour-profile conversion is applied; alpha and tRNS are ignored; 16-bit
+ * samples keep their full precision. img is overwritten (not freed first). */
+int eigcal_png_read_gray(const char *path, struct eigcal_grayf *img, char *err, size_t errlen);
+
+/* Read any PNG as 8-bit samples (16-bit samples are reduced by rounding v / 257).
+ * channels_wanted: 0 = as stored without alpha (1 for grey, 3 for RGB and palette),
+ * 1 = grey (the luminance above, rounded), 3 = RGB (grey replicated). Alpha is dropped.
+ * The result has stride = width * channels. Any other channels_wanted is an error. */
+int eigcal_png_read8(const char *path, int channels_wanted, struct eigcal_img8 *img, char *err,
+                     size_t errlen);
+
+/* Write an 8-bit image (channels 1, 3 or 4 -> grey, RGB, RGBA PNG), atomically. */
+int eigcal_png_write8(const char *path, const struct eigcal_img8 *img, char *err, size_t errlen);
+
+/* Write a grey float image as a 16-bit grey PNG, value round(clamp(v, 0, 1) * 65535),
+ * atomically. NaN is an error. */
+int eigcal_png_write_gray16(const char *path, const struct eigcal_grayf *img, char *err,
+                            size_t errlen);
+
+/* Write a grey float image as an 8-bit grey PNG, value round(clamp(v, 0, 1) * 255),
+ * atomically. NaN is an error. */
+int eigcal_png_write_gray8(const char *path, const struct eigcal_grayf *img, char *err,
+                           size_t errlen);
+
+/* Allocate a zeroed width x height grey image. 0, or -1 for bad sizes or no memory. */
+int eigcal_grayf_alloc(struct eigcal_grayf *img, int width, int height);
+/* Allocate a zeroed image with stride = width * channels (channels 1, 3 or 4). 0 or -1. */
+int eigcal_img8_alloc(struct eigcal_img8 *img, int width, int height, int channels);
+
+/* Release the pixels and reset the struct to empty. NULL and empty images are fine. */
+void eigcal_grayf_free(struct eigcal_grayf *img);
+void eigcal_img8_free(struct eigcal_img8 *img);
+
+#endif

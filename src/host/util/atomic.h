@@ -1,0 +1,56 @@
+/*
+ * host/util/atomic.h: write a file so that readers see either the old file or the whole new one.
+ *
+ * The new content goes to a unique temporary file in the target's directory ("PATH.tmpXXXXXX",
+ * so the final rename never crosses a file system); commit flushes it to disk and renames it
+ * over PATH; abort (or any failure) removes it. A crash or an error never leaves a partial
+ * PATH behind.
+ *
+ *   char tmp[4096];
+ *   FILE *f = eigcal_atomic_open("out/calib.json", tmp, sizeof tmp);
+ *   if (f == NULL) return -errno;
+ *   if (fputs(text, f) == EOF) { eigcal_atomic_abort(f, tmp); return -EIO; }
+ *   int rc = eigcal_atomic_commit(f, tmp, "out/calib.json");   (0 or -errno)
+ *
+ * Host only (POSIX). Not safe against another process writing the same PATH at the same time
+ * (the last rename wins, which is still a whole file).
+ */
+#ifndef EIGCAL_HOST_ATOMIC_H
+#define EIGCAL_HOST_ATOMIC_H
+
+#include <stddef.h>
+#include <stdio.h>
+
+/* Create the temporary file for PATH, opened for writing ("w" semantics, binary), with the
+ * permissions a plain fopen would give (0666 minus the umask). Its name is stored in
+ * tmp_path (tmp_len bytes, NUL-terminated; strlen(path) + 8 bytes are enough). Returns the
+ * stream, or NULL with errno set (ENAMETOOLONG when tmp_path is too small). */
+FILE *eigcal_atomic_open(const char *path, char *tmp_path, size_t tmp_len);
+
+/* Flush, fsync and close f, then rename tmp_path to path (and fsync the directory, best
+ * effort). Returns 0, or -errno of the first step that failed; on failure the temporary
+ * file is removed and path is untouched. f is closed in every case. */
+int eigcal_atomic_commit(FILE *f, const char *tmp_path, const char *path);
+
+/* Close f (may be NULL) and remove tmp_path. Never fails; errno is preserved so the caller
+ * can still report the error that made it abort. */
+void eigcal_atomic_abort(FILE *f, const char *tmp_path);
+
+/* Write len bytes of data to path atomically (eigcal_atomic_open, fwrite, commit). Returns
+ * 0, or -1 with err filled ("cannot create PATH: ...", "cannot write PATH: ..."); a failure
+ * leaves no file and no temporary behind. */
+int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, char *err, size_t errlen);
+
+/* printf into the caller's message buffer err (errlen bytes, cut to fit): the err/errlen
+ * convention of the host functions. Does nothing when err is NULL or errlen is 0. */
+void eigcal_set_err(char *err, size_t errlen, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* The whole file at path in a malloc'ed buffer (*out, *outlen; free with free()). Returns 0
+ * or -errno (-ENOMEM when it does not fit in memory). */
+int eigcal_file_read_all(const char *path, char **out, size_t *outlen);
+
+#endif

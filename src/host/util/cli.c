@@ -1,0 +1,163 @@
+/* host/cli.c: argument helpers of the tools (host/util/cli.h). */
+#include "host/util/cli.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define PI 3.14159265358979323846
+
+int eigcal_cli_usage_error(const char *tool, const char *msg, const char *arg)
+{
+    fprintf(stderr, "%s: error: %s%s%s\nTry '%s --help'.\n", tool, msg, arg ? ": " : "",
+            arg ? arg : "", tool);
+    return 2;
+}
+
+int eigcal_cli_usage_errorf(const char *tool, const char *fmt, const char *arg)
+{
+    fprintf(stderr, "%s: error: ", tool);
+    fprintf(stderr, fmt, arg);
+    fprintf(stderr, "\nTry '%s --help'.\n", tool);
+    return 2;
+}
+
+int eigcal_cli_parse_double(const char *s, double *v)
+{
+    char *end;
+    if (s == NULL || *s == '\0')
+        return -1;
+    *v = strtod(s, &end);
+    return (*end != '\0' || !isfinite(*v)) ? -1 : 0;
+}
+
+int eigcal_cli_parse_double_strict(const char *s, double *v)
+{
+    char *end;
+    if (s == NULL || *s == '\0')
+        return -1;
+    errno = 0;
+    *v = strtod(s, &end);
+    return (*end != '\0' || errno == ERANGE || !isfinite(*v)) ? -1 : 0;
+}
+
+int eigcal_cli_parse_double_range(const char *s, double lo, double hi, double *v)
+{
+    double d;
+    if (eigcal_cli_parse_double(s, &d) != 0 || d < lo || d > hi)
+        return -1;
+    *v = d;
+    return 0;
+}
+
+int eigcal_cli_parse_long(const char *s, long lo, long hi, long *v)
+{
+    char *end;
+    if (s == NULL || *s == '\0')
+        return -1;
+    errno = 0;
+    *v = strtol(s, &end, 10);
+    return (*end != '\0' || errno != 0 || *v < lo || *v > hi) ? -1 : 0;
+}
+
+int eigcal_cli_parse_size(const char *s, int lo, int hi, int *w, int *h)
+{
+    char *end;
+    long a, b;
+    if (s == NULL)
+        return -1;
+    a = strtol(s, &end, 10);
+    if (end == s || (*end != 'x' && *end != 'X'))
+        return -1;
+    s = end + 1;
+    b = strtol(s, &end, 10);
+    if (end == s || *end != '\0' || a < lo || b < lo || a > hi || b > hi)
+        return -1;
+    *w = (int)a;
+    *h = (int)b;
+    return 0;
+}
+
+int eigcal_cli_parse_list(const char *s, double *vals, int max, int *n)
+{
+    char buf[1024], *tok, *save = NULL;
+    if (s == NULL || strlen(s) >= sizeof buf)
+        return -1;
+    strcpy(buf, s);
+    *n = 0;
+    for (tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
+        if (*n == max || eigcal_cli_parse_double_strict(tok, &vals[*n]) != 0)
+            return -1;
+        (*n)++;
+    }
+    return *n > 0 ? 0 : -1;
+}
+
+int eigcal_cli_view_option(const char *tool, const char *a, const char *v,
+                           struct eigcal_view_request *req)
+{
+    if (strcmp(a, "--view") == 0) {
+        if (!v) return eigcal_cli_usage_error(tool, "--view needs a list", NULL);
+        req->names = v;
+    } else if (strcmp(a, "--yaw") == 0 || strcmp(a, "--pitch") == 0
+               || strcmp(a, "--roll") == 0) {
+        double d;
+        if (eigcal_cli_parse_double(v, &d)) return eigcal_cli_usage_error(tool, "bad angle for", a);
+        if (a[2] == 'y') req->yaw = d;
+        else if (a[2] == 'p') req->pitch = d;
+        else req->roll = d;
+        req->has_rotation = 1;
+    } else if (strcmp(a, "--projection") == 0) {
+        req->kind = eigcal_view_kind_from_name(v);
+        if (req->kind < 0)
+            return eigcal_cli_usage_error(
+                tool, "--projection must be perspective, cylindrical or equirect", v);
+    } else if (strcmp(a, "--size") == 0) {
+        if (eigcal_cli_parse_size(v, 1, 32767, &req->width, &req->height))
+            return eigcal_cli_usage_error(tool, "--size must be WxH, e.g. 640x480", v);
+    } else if (strcmp(a, "--fov") == 0) {
+        if (eigcal_cli_parse_double(v, &req->fov_deg) || !(req->fov_deg > 0.0))
+            return eigcal_cli_usage_error(tool, "--fov must be a positive number of degrees", v);
+    } else if (strcmp(a, "--focal") == 0) {
+        if (eigcal_cli_parse_double(v, &req->focal) || !(req->focal > 0.0))
+            return eigcal_cli_usage_error(tool, "--focal must be a positive number of pixels", v);
+    } else {
+        return 0;
+    }
+    return 1;
+}
+
+int eigcal_cli_view_check(const char *tool, const struct eigcal_view_request *req)
+{
+    if (req->fov_deg > 0.0 && req->focal > 0.0)
+        return eigcal_cli_usage_error(tool, "give --fov or --focal, not both", NULL);
+    if (req->has_rotation && req->names)
+        return eigcal_cli_usage_error(tool, "give --view or --yaw/--pitch/--roll, not both", NULL);
+    return 0;
+}
+
+int eigcal_cli_covered_theta(const char *tool, const struct eigcal_calib *c, const char *path,
+                             double *theta)
+{
+    if (!c->has_coverage || !isfinite(c->coverage.theta_max_deg)) {
+        fprintf(stderr, "%s: error: %s records no coverage (theta_max_deg); drop "
+                        "--covered-only or recalibrate with eigcal-calibrate\n", tool, path);
+        return 1;
+    }
+    *theta = c->coverage.theta_max_deg * PI / 180.0;
+    return 0;
+}
+
+void eigcal_cli_angle_tag(double a, char *buf, size_t len)
+{
+    if (a >= 0.0 && a < 1000.0 && a == floor(a)) {
+        snprintf(buf, len, "a%03d", (int)a);
+    } else {
+        char *p;
+        snprintf(buf, len, "a%s%g", a < 0.0 ? "m" : "", fabs(a));
+        while ((p = strchr(buf, '.')) != NULL)
+            *p = 'p';
+    }
+}
