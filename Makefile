@@ -47,11 +47,17 @@ BENCHES   := $(BENCH_SRC:bench/%.c=$(B)/bench/%) $(BENCHXX)
 
 LIBA      := $(B)/lib/libeigcal.a
 LIBSO     := $(B)/lib/libeigcal.so.$(VERSION)
+# The installed file library for programs that load calibrations in C: the calibration and
+# lines files (and the other readers of src/host/io) with the atomic writer they use.
+IO_SRC    := $(sort $(wildcard src/host/io/*.c)) src/host/util/atomic.c
+IO_HEADERS:= src/host/io/calib_io.h src/host/io/lines_io.h
+LIBIOA    := $(B)/lib/libeigcal-files.a
+LIBIOSO   := $(B)/lib/libeigcal-files.so.$(VERSION)
 LIBHOST   := $(foreach d,$(HOST_DIRS),$(B)/lib/libeigcal-$(d).a)
 DEPS      := $(B)/.deps-ok
 
 .PHONY: all test sanitize bench bench-run demo cross firmware check-core install uninstall clean deps
-all: $(LIBA) $(LIBSO) $(B)/eigcal.pc $(TOOLS)
+all: $(LIBA) $(LIBSO) $(LIBIOA) $(LIBIOSO) $(B)/eigcal.pc $(B)/eigcal-files.pc $(TOOLS)
 
 deps: $(DEPS)
 $(DEPS): scripts/deps.sh
@@ -94,11 +100,26 @@ CAIRO_CFLAGS := $(shell pkg-config --cflags cairo 2>/dev/null)
 $(B)/obj/src/host/calib/%.o $(B)/obj/src/host/extract/%.o: CPPFLAGS += $(CAIRO_CFLAGS)
 $(B)/obj/tests/%.o $(B)/obj/bench/%.o: CPPFLAGS += -Itests/support $(CAIRO_CFLAGS)
 
+$(LIBIOA): $(IO_SRC:%.c=$(B)/obj/%.o)
+	@mkdir -p $(@D)
+	rm -f $@ && ar rcs $@ $^
+$(LIBIOSO): $(IO_SRC:%.c=$(B)/pic/%.o) $(LIBSO)
+	@mkdir -p $(@D)
+	$(CC) -shared -Wl,-soname,libeigcal-files.so.$(SOVERSION) -o $@ $(IO_SRC:%.c=$(B)/pic/%.o) \
+	  -L$(B)/lib -leigcal -lpng -ljansson -lm
+	ln -sf libeigcal-files.so.$(VERSION) $(B)/lib/libeigcal-files.so.$(SOVERSION)
+	ln -sf libeigcal-files.so.$(SOVERSION) $(B)/lib/libeigcal-files.so
+
 PC_GEN = printf 'prefix=%s\nlibdir=%s\nincludedir=%s\n\nName: eigcal\nDescription: %s\nVersion: %s\nLibs: -L$${libdir} -leigcal -lm\nCflags: -I$${includedir}\n' \
 	  '$(PREFIX)' '$(LIBDIR)' '$(INCDIR)' 'Fisheye calibration by eigenvalue minimization (core)' '$(VERSION)'
 $(B)/eigcal.pc: Makefile
 	@mkdir -p $(@D)
 	$(PC_GEN) > $@
+PC_FILES_GEN = printf 'prefix=%s\nlibdir=%s\nincludedir=%s\n\nName: eigcal-files\nDescription: %s\nVersion: %s\nRequires: eigcal = %s\nRequires.private: jansson libpng\nLibs: -L$${libdir} -leigcal-files\nCflags: -I$${includedir}\n' \
+	  '$(PREFIX)' '$(LIBDIR)' '$(INCDIR)' 'eigcal calibration and lines files (read and write)' '$(VERSION)' '$(VERSION)'
+$(B)/eigcal-files.pc: Makefile
+	@mkdir -p $(@D)
+	$(PC_FILES_GEN) > $@
 
 $(B)/bin/%: $(B)/obj/tools/%.o $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
@@ -173,10 +194,18 @@ install: all
 	ln -sf libeigcal.so.$(SOVERSION) $(DESTDIR)$(LIBDIR)/libeigcal.so
 	install -m 644 include/eigcal/*.h $(DESTDIR)$(INCDIR)/eigcal/
 	$(PC_GEN) > $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal.pc
+	install -d $(DESTDIR)$(INCDIR)/eigcal/files
+	install -m 644 $(LIBIOA) $(DESTDIR)$(LIBDIR)/
+	install -m 755 $(LIBIOSO) $(DESTDIR)$(LIBDIR)/
+	ln -sf libeigcal-files.so.$(VERSION) $(DESTDIR)$(LIBDIR)/libeigcal-files.so.$(SOVERSION)
+	ln -sf libeigcal-files.so.$(SOVERSION) $(DESTDIR)$(LIBDIR)/libeigcal-files.so
+	install -m 644 $(IO_HEADERS) $(DESTDIR)$(INCDIR)/eigcal/files/
+	$(PC_FILES_GEN) > $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal-files.pc
 	install -m 755 $(TOOLS) $(DESTDIR)$(BINDIR)/
 
 uninstall:
-	rm -f $(DESTDIR)$(LIBDIR)/libeigcal.* $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal.pc
+	rm -f $(DESTDIR)$(LIBDIR)/libeigcal.* $(DESTDIR)$(LIBDIR)/libeigcal-files.* $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal.pc \
+	  $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal-files.pc
 	rm -rf $(DESTDIR)$(INCDIR)/eigcal
 	rm -f $(addprefix $(DESTDIR)$(BINDIR)/,$(notdir $(TOOLS)))
 

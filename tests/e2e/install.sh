@@ -31,4 +31,47 @@ out=$("$T/p")
 [ "$out" = "1.000000 3.000000 5.000000 100.000000" ] || { echo "FAIL: got '$out'"; exit 1; }
 cc -std=c99 $cflags "$T/p.c" -L"$T/root/usr/lib" -leigcal -lm -o "$T/ps"
 [ "$(LD_LIBRARY_PATH=$T/root/usr/lib "$T/ps")" = "$out" ] || { echo "FAIL: shared library"; exit 1; }
-echo "install e2e: ok ($out)"
+
+# The file library, found only through pkg-config (eigcal-files.pc, which requires eigcal.pc):
+# read the example calibration, project a ray 40 degrees off the axis, check the lens equation
+# by hand, write the calibration again and read a lines file.
+[ -f "$T/root/usr/lib/pkgconfig/eigcal-files.pc" ] || { echo "FAIL: eigcal-files.pc not installed"; exit 1; }
+[ -f "$T/root/usr/include/eigcal/files/calib_io.h" ] || { echo "FAIL: file headers not installed"; exit 1; }
+cat > "$T/f.c" <<'C'
+#include <math.h>
+#include <stdio.h>
+#include <eigcal/eigcal.h>
+#include <eigcal/files/calib_io.h>
+#include <eigcal/files/lines_io.h>
+static struct eigcal_calib c, back;
+int main(int argc, char **argv)
+{
+    char err[512];
+    struct eigcal_lineset ls;
+    double th = 40.0 * 3.14159265358979323846 / 180.0, X[3], x, y, rho, lhs, g;
+    if (argc != 4) return 2;
+    if (eigcal_calib_read(argv[1], &c, err, sizeof err) != 0) { fprintf(stderr, "%s\n", err); return 1; }
+    X[0] = sin(th); X[1] = 0.0; X[2] = cos(th);
+    if (eigcal_model_project(&c.model, X, &x, &y) != EIGCAL_OK) return 1;
+    rho = (x - c.model.u0) / c.model.f0;
+    lhs = rho;
+    for (int k = 0; k < c.model.degree; k++) lhs += c.model.a[k] * pow(rho, 2 * k + 3);
+    g = 2.0 * c.model.f * tan(th / 2.0) / c.model.f0; /* stereographic */
+    if (fabs(lhs - g) > 1e-9 || fabs(y - c.model.v0) > 1e-9) { fprintf(stderr, "lens equation off\n"); return 1; }
+    if (eigcal_calib_write(argv[2], &c, err, sizeof err) != 0) { fprintf(stderr, "%s\n", err); return 1; }
+    if (eigcal_calib_read(argv[2], &back, err, sizeof err) != 0 || back.model.f != c.model.f) return 1;
+    if (eigcal_lineset_read(argv[3], &ls, err, sizeof err) != 0) { fprintf(stderr, "%s\n", err); return 1; }
+    printf("%.6f %.6f %d\n", x, y, ls.nlines);
+    eigcal_lineset_free(&ls);
+    return 0;
+}
+C
+export PKG_CONFIG_PATH="$T/root/usr/lib/pkgconfig" PKG_CONFIG_SYSROOT_DIR="$T/root"
+cc -std=c99 -D_POSIX_C_SOURCE=200809L $(pkg-config --cflags eigcal-files) "$T/f.c" -o "$T/f" $(pkg-config --libs eigcal-files) -lm
+fout=$(LD_LIBRARY_PATH=$T/root/usr/lib "$T/f" examples/stereo640_true.json "$T/w.json" examples/stereo640_noisy.lines)
+cc -std=c99 -D_POSIX_C_SOURCE=200809L -static-libgcc $(pkg-config --cflags eigcal-files) "$T/f.c" -o "$T/fs" \
+  -Wl,-Bstatic $(pkg-config --static --libs-only-l eigcal-files | sed 's/-lm//g') -Wl,-Bdynamic \
+  $(pkg-config --static --libs-only-L eigcal-files) -lz -lm
+[ "$("$T/fs" examples/stereo640_true.json "$T/w2.json" examples/stereo640_noisy.lines)" = "$fout" ] || { echo "FAIL: static file library"; exit 1; }
+case "$fout" in *" "*" "[1-9]*) ;; *) echo "FAIL: file library gave '$fout'"; exit 1 ;; esac
+echo "install e2e: ok ($out; file library: $fout)"
