@@ -56,7 +56,7 @@ LIBIOSO   := $(B)/lib/libeigcal-files.so.$(VERSION)
 LIBHOST   := $(foreach d,$(HOST_DIRS),$(B)/lib/libeigcal-$(d).a)
 DEPS      := $(B)/.deps-ok
 
-.PHONY: all test sanitize bench bench-run demo cross firmware check-core install uninstall clean deps
+.PHONY: all test test-long sanitize bench bench-run demo cross firmware check-core install uninstall clean deps
 all: $(LIBA) $(LIBSO) $(LIBIOA) $(LIBIOSO) $(B)/eigcal.pc $(B)/eigcal-files.pc $(TOOLS)
 
 deps: $(DEPS)
@@ -142,9 +142,13 @@ $(B)/bench/%: bench/%.cpp $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
 	$(CXX) -O2 -g -Iinclude -Isrc $$(pkg-config --cflags opencv4) -o $@ $< $(LIBHOST) $(LIBA) $$(pkg-config --libs opencv4) $(HOST_LIBS)
 
-# The whole suite: CMocka binaries, then the end-to-end tool runs in tests/e2e/.
+# The whole suite: CMocka binaries and the end-to-end tool runs in tests/e2e/, one job per
+# core. `make test-long` adds the long cases (EIGCAL_LONG=1): many-trial statistics, 10^6
+# random eigenproblems, every pixel format through the fake camera, the full-frame session.
 test: all $(TESTS) $(SHIMS)
 	@sh scripts/run-tests.sh $(B)
+test-long: all $(TESTS) $(SHIMS)
+	@EIGCAL_LONG=1 sh scripts/run-tests.sh $(B)
 
 # The suite under AddressSanitizer and UndefinedBehaviorSanitizer, in build-sanitize/.
 # tests/lsan.supp: fontconfig (loaded by cairo's text API) never frees its configuration.

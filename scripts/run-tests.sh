@@ -1,22 +1,74 @@
 #!/bin/sh
-# Run every CMocka suite in BUILD/tests and every end-to-end script in tests/e2e/, then
-# print one closing line "N passed, N failed". Exit status 1 when anything failed.
+# Run every CMocka suite in BUILD/tests and every end-to-end script in tests/e2e/, JOBS at a
+# time (default: the number of cores), then print one closing line "N passed, N failed".
+# Exit status 1 when anything failed.
+#
+# The long cases (many-trial statistics, every pixel format through the fake camera, the
+# full-frame session) run only with EIGCAL_LONG=1 (`make test-long`); otherwise EIGCAL_QUICK=1
+# is set for the suites, which is what they test to skip them.
+#
+# Usage: scripts/run-tests.sh BUILD            (everything)
+#        scripts/run-tests.sh BUILD one NAME   (internal: run one suite or script)
 set -u
 B=${1:-build}
+R="$B/test-results"
+
+# One job: a CMocka binary (test_*) or an e2e script (e2e/NAME); writes R/NAME.{log,res}
+# where .res is "passed failed".
+run_one() {
+    name=$1
+    case "$name" in
+    e2e/*)
+        s="tests/$name.sh"; base=$(basename "$name")
+        log="$R/e2e-$base.log"
+        if EIGCAL_BIN="$B/bin" EIGCAL_BUILD="$B" sh "$s" >"$log" 2>&1; then
+            echo "1 0" >"$R/e2e-$base.res"
+        else
+            echo "0 1" >"$R/e2e-$base.res"
+        fi
+        ;;
+    *)
+        log="$R/$name.log"
+        "$B/tests/$name" >"$log" 2>&1; rc=$?
+        n_ok=$(sed -n 's/^\[  PASSED  \] \([0-9]*\) test.*/\1/p' "$log" | tail -n 1)
+        n_bad=$(sed -n 's/^\[  FAILED  \] \([0-9]*\) test.*/\1/p' "$log" | tail -n 1)
+        [ -n "$n_ok" ] || n_ok=0
+        [ -n "$n_bad" ] || n_bad=0
+        if [ "$rc" -ne 0 ] && [ "$n_bad" -eq 0 ]; then n_bad=1; fi
+        echo "$n_ok $n_bad" >"$R/$name.res"
+        ;;
+    esac
+}
+
+if [ "${2:-}" = one ]; then
+    run_one "$3"
+    exit 0
+fi
+
+if [ "${EIGCAL_LONG:-}" = 1 ]; then unset EIGCAL_QUICK; else export EIGCAL_QUICK=1; fi
+rm -rf "$R"; mkdir -p "$R"
+jobs=${EIGCAL_TEST_JOBS:-$(nproc 2>/dev/null || echo 2)}
+# The slowest first, so that the jobs end together. A script that measures wall-clock timing
+# (it says "# eigcal-test: serial") runs afterwards, alone.
+{
+    for s in tests/e2e/*.sh; do
+        [ -f "$s" ] && ! grep -q '^# eigcal-test: serial' "$s" && echo "e2e/$(basename "$s" .sh)"
+    done
+    for t in "$B"/tests/test_*; do [ -x "$t" ] && basename "$t"; done
+} | xargs -P "$jobs" -n 1 sh "$0" "$B" one
+for s in tests/e2e/*.sh; do
+    [ -f "$s" ] && grep -q '^# eigcal-test: serial' "$s" && run_one "e2e/$(basename "$s" .sh)"
+done
+
 passed=0; failed=0; failures=""
 for t in "$B"/tests/test_*; do
     [ -x "$t" ] || continue
     name=$(basename "$t")
-    out=$("$t" 2>&1); rc=$?
-    n_ok=$(printf '%s\n' "$out" | sed -n 's/^\[  PASSED  \] \([0-9]*\) test.*/\1/p' | tail -n 1)
-    n_bad=$(printf '%s\n' "$out" | sed -n 's/^\[  FAILED  \] \([0-9]*\) test.*/\1/p' | tail -n 1)
-    [ -n "$n_ok" ] || n_ok=0
-    [ -n "$n_bad" ] || n_bad=0
-    if [ "$rc" -ne 0 ] && [ "$n_bad" -eq 0 ]; then n_bad=1; fi
+    read -r n_ok n_bad <"$R/$name.res" || { n_ok=0; n_bad=1; }
     passed=$((passed + n_ok)); failed=$((failed + n_bad))
-    if [ "$rc" -ne 0 ]; then
+    if [ "$n_bad" -ne 0 ]; then
         failures="$failures $name"
-        printf '%s\n' "$out" | grep -vE '^\[ (RUN|      OK) ' | tail -n 40
+        grep -vE '^\[ (RUN|      OK) ' "$R/$name.log" | tail -n 40
         echo "FAIL $name ($n_ok passed, $n_bad failed)"
     else
         echo "ok   $name ($n_ok tests)"
@@ -25,12 +77,13 @@ done
 for s in tests/e2e/*.sh; do
     [ -f "$s" ] || continue
     name=$(basename "$s" .sh)
-    log="$B/e2e-$name.log"
-    if EIGCAL_BIN="$B/bin" EIGCAL_BUILD="$B" sh "$s" >"$log" 2>&1; then
-        passed=$((passed + 1)); echo "ok   e2e/$name"
+    read -r n_ok n_bad <"$R/e2e-$name.res" || { n_ok=0; n_bad=1; }
+    passed=$((passed + n_ok)); failed=$((failed + n_bad))
+    if [ "$n_bad" -ne 0 ]; then
+        failures="$failures e2e/$name"
+        tail -n 30 "$R/e2e-$name.log"; echo "FAIL e2e/$name (log: $R/e2e-$name.log)"
     else
-        failed=$((failed + 1)); failures="$failures e2e/$name"
-        tail -n 30 "$log"; echo "FAIL e2e/$name (log: $log)"
+        echo "ok   e2e/$name"
     fi
 done
 [ -n "$failures" ] && echo "failing:$failures"

@@ -1,4 +1,5 @@
 #!/bin/sh
+# eigcal-test: serial (it measures the display-to-camera latency on the wall clock)
 # End to end: the real eigcal-capture against a fake V4L2 camera filming a fake framebuffer
 # through a virtual fisheye lens (tests/shim/fakecam.c, LD_PRELOAD). A closed loop
 # (capture -> extract -> calibrate recovers the virtual lens), then pixel formats,
