@@ -71,6 +71,36 @@ static void col3(const double *V, int j, double *v)
     v[2] = V[6 + j];
 }
 
+/* Eq. (30): the derivative of the unit eigenvector e0 of a moment matrix S (eigenvalues
+ * w0 < w1 < w2, other eigenvectors e2 for w2 and e1 for w1) along parameter c is
+ * -(e2 (e2^T S_c e0) / (w2 - w0) + e1 (e1^T S_c e0) / (w1 - w0)). A1[c] = e2^T S_c e0 and
+ * A2[c] = e1^T S_c e0 are accumulated by the caller over the points (or lines); gap1 and
+ * gap2 are the two gaps, so d[3c..3c+2] receives the derivative for each of the P
+ * parameters. */
+static void eigvec_derivative(int P, const double *A1, const double *A2, double gap1, double gap2,
+                              const double e2[3], const double e1[3], double *d)
+{
+    int c;
+    for (c = 0; c < P; c++) {
+        const double b1 = A1[c] / gap1, b2 = A2[c] / gap2;
+        d[3 * c + 0] = -(b1 * e2[0] + b2 * e1[0]);
+        d[3 * c + 1] = -(b1 * e2[1] + b2 * e1[1]);
+        d[3 * c + 2] = -(b1 * e2[2] + b2 * e1[2]);
+    }
+}
+
+/* The part of the paper's Hessian of an eigenvalue cost that comes from the eigenvector's
+ * motion (eqs. 32 and 37): -2 sum_j A_j[c] A_j[c'] / gap_j, divided by the cost's gamma, added
+ * to the upper triangle of hess. */
+static void eigvec_hessian_term(int P, const double *A1, const double *A2, double gap1, double gap2,
+                                double gamma, double *hess)
+{
+    int c, c2;
+    for (c = 0; c < P; c++)
+        for (c2 = c; c2 < P; c2++)
+            hess[c * P + c2] -= 2.0 * (A1[c] * A1[c2] / gap1 + A2[c] * A2[c2] / gap2) / gamma;
+}
+
 /* Eigen-decomposition of a moment matrix with the error mapped to eigcal codes. */
 static int eig_moment(const double S[9], double *w, double *V)
 {
@@ -181,19 +211,11 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                         for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * qn[c2];
                     }
             }
-            for (c = 0; c < P; c++) {
-                const double b1 = A1[c] / gap1, b2 = A2[c] / gap2;
-                dn[3 * c + 0] = -(b1 * n1[0] + b2 * n2[0]);
-                dn[3 * c + 1] = -(b1 * n1[1] + b2 * n2[1]);
-                dn[3 * c + 2] = -(b1 * n1[2] + b2 * n2[2]);
-            }
+            eigvec_derivative(P, A1, A2, gap1, gap2, n1, n2, dn);
             if (use_c) {
                 if (grad)
                     for (c = 0; c < P; c++) grad[c] += gn[c] / gamma[0];
-                if (hess)
-                    for (c = 0; c < P; c++)
-                        for (c2 = c; c2 < P; c2++)
-                            hess[c * P + c2] -= 2.0 * (A1[c] * A1[c2] / gap1 + A2[c] * A2[c2] / gap2) / gamma[0];
+                if (hess) eigvec_hessian_term(P, A1, A2, gap1, gap2, gamma[0], hess);
             }
         }
     }
@@ -269,19 +291,11 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
             }
             {
                 const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
-                for (c = 0; c < P; c++) {
-                    const double b1 = B1[c] / gap1, b2 = B2[c] / gap2;
-                    dl[3 * c + 0] = -(b1 * l1[0] + b2 * l2[0]);
-                    dl[3 * c + 1] = -(b1 * l1[1] + b2 * l2[1]);
-                    dl[3 * c + 2] = -(b1 * l1[2] + b2 * l2[2]);
-                }
+                eigvec_derivative(P, B1, B2, gap1, gap2, l1, l2, dl);
                 if (use_p) {
                     if (grad)
                         for (c = 0; c < P; c++) grad[c] += g_loc[c] / gamma[1];
-                    if (hess)
-                        for (c = 0; c < P; c++)
-                            for (c2 = c; c2 < P; c2++)
-                                hess[c * P + c2] -= 2.0 * (B1[c] * B1[c2] / gap1 + B2[c] * B2[c2] / gap2) / gamma[1];
+                    if (hess) eigvec_hessian_term(P, B1, B2, gap1, gap2, gamma[1], hess);
                 }
             }
         }
