@@ -6,6 +6,7 @@
 #include "eigcal/view.h"
 #include "host/io/calib_io.h"
 #include "host/util/cli.h"
+#include "host/io/lut_check.h"
 #include "host/io/lut_io.h"
 
 #include <inttypes.h>
@@ -50,6 +51,16 @@ static void usage(FILE *out)
             "  --fov DEG | --focal PX field of view (default 90; 180 for panoramas) or focal\n"
             "  --covered-only         mark rays beyond the calibration data's theta range\n"
             "                         invalid too\n"
+            "Checks:\n"
+            "  --max-error PX         every valid pixel of every table is compared with the\n"
+            "                         exact model; pixels off by more than PX (default 0.25)\n"
+            "                         are masked invalid, or with --mask none the table is\n"
+            "                         refused\n"
+            "  --max-bytes N          memory budget of all tables together, checked before\n"
+            "                         anything is allocated (default 512M; K, M, G suffixes)\n"
+            "  dw100 and ti-ldc check their device's size limits (DW100: 176x144 to\n"
+            "  4096x3072 in steps of 8; TI LDC: up to 16383 px a side, rows up to 65535\n"
+            "  bytes). A lens model with non-finite or absurd numbers is refused.\n"
             "Output:\n"
             "  -o OUT                 the header or pack (written atomically)\n"
             "  -h, --help             this help\n"
@@ -67,8 +78,11 @@ int main(int argc, char **argv)
     void *maps[EIGCAL_LUT_MAX_VIEWS];
     uint16_t *fracs[EIGCAL_LUT_MAX_VIEWS];
     uint8_t *masks[EIGCAL_LUT_MAX_VIEWS];
+    struct eigcal_lut_check checks[EIGCAL_LUT_MAX_VIEWS];
     struct eigcal_view_bounds bounds;
     struct eigcal_lut_info info;
+    double max_error = EIGCAL_LUT_DEFAULT_MAX_ERROR;
+    size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES, need = 0;
     const char *calib_path = NULL, *out_path = NULL, *prefix = "eigcal_lut";
     char err[1024], command[2048];
     double covered = 0.0;
@@ -77,7 +91,6 @@ int main(int argc, char **argv)
     uint16_t *spans[EIGCAL_LUT_MAX_VIEWS];
     int rc, status = 0;
     uint64_t hash;
-    size_t used = 0;
 
     memset(&req, 0, sizeof req);
     req.kind = EIGCAL_VIEW_PERSPECTIVE;
@@ -105,6 +118,16 @@ int main(int argc, char **argv)
             else if (v && strcmp(v, "spans") == 0) mask_kind = 1;
             else if (v && strcmp(v, "none") == 0) mask_kind = 2;
             else return eigcal_cli_usage_error(TOOL, "--mask must be bits, spans or none", v);
+            i++;
+        } else if (strcmp(a, "--max-error") == 0) {
+            if (eigcal_cli_parse_double_range(v, 0.0, 1e6, &max_error) != 0)
+                return eigcal_cli_usage_error(TOOL, "--max-error must be a number of pixels "
+                                                    ">= 0", v);
+            i++;
+        } else if (strcmp(a, "--max-bytes") == 0) {
+            if (eigcal_lut_parse_bytes(v, &max_bytes) != 0)
+                return eigcal_cli_usage_error(TOOL, "--max-bytes must be a positive byte "
+                                                    "count (e.g. 67108864 or 64M)", v);
             i++;
         } else if (strcmp(a, "--binary") == 0) {
             binary = 1;
@@ -135,13 +158,7 @@ int main(int argc, char **argv)
     if (eigcal_cli_view_check(TOOL, &req) != 0)
         return 2;
 
-    command[0] = '\0';
-    for (i = 0; i < argc && used + 2 < sizeof command; i++) {
-        int n = snprintf(command + used, sizeof command - used, "%s%s", i ? " " : "", argv[i]);
-        if (n < 0) break;
-        used += (size_t)n;
-        if (strstr(argv[i], "*/")) { command[0] = '\0'; break; } /* keep the comment valid */
-    }
+    eigcal_lut_sanitize_command(argc, argv, command, sizeof command);
 
     if (eigcal_calib_read(calib_path, &calib, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
@@ -150,6 +167,11 @@ int main(int argc, char **argv)
     rc = eigcal_calib_hash_file(calib_path, &hash);
     if (rc) {
         fprintf(stderr, TOOL ": error: %s: cannot hash: %s\n", calib_path, strerror(-rc));
+        return 1;
+    }
+    if (eigcal_lut_check_model(&calib.model, calib.width, calib.height, err, sizeof err)) {
+        fprintf(stderr, TOOL ": error: %s: the lens model is not usable: %s; check the file "
+                        "or recalibrate\n", calib_path, err);
         return 1;
     }
     if (covered_only && eigcal_cli_covered_theta(TOOL, &calib, calib_path, &covered) != 0)
@@ -168,31 +190,65 @@ int main(int argc, char **argv)
     memset(fracs, 0, sizeof fracs);
     memset(masks, 0, sizeof masks);
     memset(spans, 0, sizeof spans);
-    for (i = 0; i < nviews && status == 0; i++) {
-        struct eigcal_remap_table *t = &tables[i];
+    /* every size is checked, against the device and the budget, before anything is
+     * allocated */
+    for (i = 0; i < nviews; i++) {
         const struct eigcal_view *v = &views[i].view;
-        rc = eigcal_remap_layout(t, format, v->width, v->height, mesh_log2);
+        size_t bytes;
+        rc = eigcal_remap_layout(&tables[i], format, v->width, v->height, mesh_log2);
         if (rc) {
             fprintf(stderr, TOOL ": error: a %s table cannot hold a %dx%d view\n",
                     eigcal_remap_format_name(format), v->width, v->height);
-            status = 1;
-            break;
+            return 1;
         }
-        maps[i] = malloc(t->map_bytes);
-        fracs[i] = t->frac_bytes ? malloc(t->frac_bytes) : NULL;
-        masks[i] = malloc(t->mask_bytes);
+        if (eigcal_lut_check_device(format, v->width, v->height, calib.width, calib.height,
+                                    mesh_log2, err, sizeof err)) {
+            fprintf(stderr, TOOL ": error: view %s: %s\n", views[i].name, err);
+            return 1;
+        }
+        bytes = eigcal_lut_table_bytes(format, v->width, v->height, mesh_log2);
+        need = bytes == 0 || need > (size_t)-1 - bytes ? (size_t)-1 : need + bytes;
+    }
+    if (need > max_bytes) {
+        fprintf(stderr, TOOL ": error: %d %s table%s of %dx%d take %zu bytes to build, more "
+                        "than the memory budget of %zu bytes (--max-bytes); use a smaller "
+                        "--size, a mesh format, fewer views, or raise --max-bytes\n", nviews,
+                eigcal_remap_format_name(format), nviews > 1 ? "s" : "", views[0].view.width,
+                views[0].view.height, need, max_bytes);
+        return 1;
+    }
+    for (i = 0; i < nviews && status == 0; i++) {
+        struct eigcal_remap_table *t = &tables[i];
+        const struct eigcal_view *v = &views[i].view;
+        /* zeroed: the TI LDC row padding the build does not write stays 0 */
+        maps[i] = calloc(1, t->map_bytes);
+        fracs[i] = t->frac_bytes ? calloc(1, t->frac_bytes) : NULL;
+        masks[i] = calloc(1, t->mask_bytes);
         if (!maps[i] || !masks[i] || (t->frac_bytes && !fracs[i])) {
             fprintf(stderr, TOOL ": error: no memory for the %s view's table\n", views[i].name);
             status = 1;
             break;
         }
         rc = eigcal_remap_build(t, &calib.model, v, &bounds, maps[i], fracs[i], masks[i]);
-        if (!rc) rc = eigcal_remap_measure(t, &calib.model, v, &bounds, 1, &lv[i].error);
+        if (!rc)
+            rc = eigcal_lut_check_table(t, masks[i], &calib.model, v, &bounds, max_error,
+                                        mask_kind != 2, &checks[i]);
         if (rc) {
             fprintf(stderr, TOOL ": error: view %s: %s\n", views[i].name, eigcal_strerror(rc));
             status = 1;
             break;
         }
+        if (mask_kind == 2 && checks[i].over > 0) {
+            fprintf(stderr, TOOL ": error: view %s: %ld valid px of the %s table are more than "
+                            "--max-error %g px from the exact model (max %.4g px), and --mask "
+                            "none cannot mark them invalid; use --mask bits or spans, a smaller "
+                            "--mesh-log2 or view, or a larger --max-error\n", views[i].name,
+                    checks[i].over, eigcal_remap_format_name(format), max_error,
+                    checks[i].before.max_px);
+            status = 1;
+            break;
+        }
+        lv[i].error = checks[i].after;
         if (mask_kind == 1) {
             int k;
             rc = EIGCAL_EFORMAT;
@@ -221,7 +277,10 @@ int main(int argc, char **argv)
         printf("view %s: %s %dx%d, format %s", views[i].name, eigcal_view_kind_name(v->kind),
                v->width, v->height, eigcal_remap_format_name(format));
         if (format >= EIGCAL_REMAP_MESH) printf(" (step %d px)", 1 << t->mesh_log2);
-        printf("\n  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n",
+        printf("\n  checked every valid pixel against the exact model: max %.4g px; %ld px "
+               "over --max-error %g px, %ld of them masked\n",
+               checks[i].before.max_px, checks[i].over, max_error, checks[i].masked);
+        printf("  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n",
                lv[i].error.max_px, lv[i].error.rms_px, lv[i].error.count);
         {
             size_t mb = t->mask ? t->mask_bytes : 0u;
@@ -242,6 +301,7 @@ int main(int argc, char **argv)
         info.src_height = calib.height;
         info.prefix = prefix;
         info.command = command[0] ? command : NULL;
+        info.checks = checks;
         rc = binary ? eigcal_lut_write_binary(out_path, &info, lv, nviews, err, sizeof err)
                     : eigcal_lut_write_header(out_path, &info, lv, nviews, err, sizeof err);
         if (rc) {

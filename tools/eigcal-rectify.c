@@ -5,14 +5,18 @@
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
 #include "host/io/calib_io.h"
+#include "host/util/atomic.h"
 #include "host/util/cli.h"
+#include "host/io/lut_check.h"
 #include "host/io/lut_io.h"
 #include "host/io/png_io.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #define TOOL "eigcal-rectify"
 
@@ -40,10 +44,14 @@ static void usage(FILE *out)
             "                         data covered (needs the file's coverage section)\n"
             "  --fill V               grey level of invalid pixels (default 0)\n"
             "  --grey                 convert the input to grey first\n"
+            "  --max-bytes N          memory budget of the input and all views together,\n"
+            "                         checked before the views are allocated (default 512M;\n"
+            "                         K, M, G suffixes)\n"
             "  -h, --help             this help\n"
             "\n"
             "Pixels whose ray falls outside the image or beyond the lens model's valid range\n"
-            "are filled, not extrapolated.\n"
+            "are filled, not extrapolated. Several views are all or nothing: when one fails, none\n"
+            "of the files is written.\n"
             "Exit status: 0 success, 1 reading, rectifying or writing failed, 2 usage error.\n");
 }
 
@@ -57,17 +65,118 @@ static void suffixed(const char *out, const char *name, char *buf, size_t len)
         snprintf(buf, len, "%s_%s", out, name);
 }
 
+#define PATH_LEN 4096
+
+/* The output path of view i of n. */
+static void view_path(const char *out, const struct eigcal_named_view *views, int n, int i,
+                      char *buf, size_t len)
+{
+    if (n > 1) suffixed(out, views[i].name, buf, len);
+    else snprintf(buf, len, "%s", out);
+}
+
+/* Render every view of in into memory, write them to temporary files beside their outputs,
+ * and rename them only when all are written. Returns the exit status (0 or 1, with the
+ * message printed). */
+static int render_and_write(const struct eigcal_calib *calib, const struct eigcal_img8 *in,
+                            const struct eigcal_named_view *views, int nviews,
+                            const struct eigcal_view_bounds *bounds, const char *out,
+                            uint8_t fill, size_t max_bytes)
+{
+    static char paths[EIGCAL_LUT_MAX_VIEWS][PATH_LEN], tmps[EIGCAL_LUT_MAX_VIEWS][PATH_LEN + 16];
+    struct eigcal_img8 imgs[EIGCAL_LUT_MAX_VIEWS];
+    char err[1024];
+    size_t need = in->stride * (size_t)in->height;
+    int i, k, status = 1, ntmp = 0, done = 0;
+    memset(imgs, 0, sizeof imgs);
+    for (i = 0; i < nviews; i++) {
+        struct stat st;
+        const struct eigcal_view *v = &views[i].view;
+        size_t bytes = (size_t)v->width * (size_t)v->height * (size_t)in->channels;
+        view_path(out, views, nviews, i, paths[i], sizeof paths[i]);
+        if (stat(paths[i], &st) == 0 && S_ISDIR(st.st_mode)) {
+            fprintf(stderr, TOOL ": error: %s is a directory; give another output name\n",
+                    paths[i]);
+            return 1;
+        }
+        need = need > (size_t)-1 - bytes ? (size_t)-1 : need + bytes;
+    }
+    if (need > max_bytes) {
+        fprintf(stderr, TOOL ": error: the input and %d view%s of %dx%d take %zu bytes, more "
+                        "than the memory budget of %zu bytes (--max-bytes); use a smaller "
+                        "--size, fewer views, or raise --max-bytes\n", nviews,
+                nviews > 1 ? "s" : "", views[0].view.width, views[0].view.height, need,
+                max_bytes);
+        return 1;
+    }
+    for (i = 0; i < nviews; i++) {
+        struct eigcal_image8 s, d;
+        const struct eigcal_view *v = &views[i].view;
+        int rc;
+        if (eigcal_img8_alloc(&imgs[i], v->width, v->height, in->channels) != 0) {
+            fprintf(stderr, TOOL ": error: no memory for a %dx%d view\n", v->width, v->height);
+            goto out;
+        }
+        s.width = in->width;
+        s.height = in->height;
+        s.channels = in->channels;
+        s.stride = (ptrdiff_t)in->stride;
+        s.data = in->data;
+        d.width = imgs[i].width;
+        d.height = imgs[i].height;
+        d.channels = imgs[i].channels;
+        d.stride = (ptrdiff_t)imgs[i].stride;
+        d.data = imgs[i].data;
+        rc = eigcal_remap_exact_u8(&calib->model, v, bounds, &s, &d, fill);
+        if (rc) {
+            fprintf(stderr, TOOL ": error: view %s: %s\n", views[i].name, eigcal_strerror(rc));
+            goto out;
+        }
+    }
+    for (i = 0; i < nviews; i++) {
+        FILE *f = eigcal_atomic_open(paths[i], tmps[i], sizeof tmps[i]);
+        if (!f) {
+            fprintf(stderr, TOOL ": error: %s: cannot create: %s\n", paths[i], strerror(errno));
+            goto out;
+        }
+        fclose(f);
+        ntmp = i + 1;
+        if (eigcal_png_write8(tmps[i], &imgs[i], err, sizeof err) != 0) {
+            fprintf(stderr, TOOL ": error: %s: %s\n", paths[i], err);
+            goto out;
+        }
+    }
+    for (i = 0; i < nviews; i++) {
+        if (rename(tmps[i], paths[i]) != 0) {
+            fprintf(stderr, TOOL ": error: %s: %s\n", paths[i], strerror(errno));
+            for (k = 0; k < done; k++) remove(paths[k]);
+            goto out;
+        }
+        done = i + 1;
+    }
+    for (i = 0; i < nviews; i++)
+        printf("%s: view %s, %s %dx%d, focal %.2f px\n", paths[i], views[i].name,
+               eigcal_view_kind_name(views[i].view.kind), views[i].view.width,
+               views[i].view.height, views[i].view.focal);
+    status = 0;
+out:
+    for (k = done; k < ntmp; k++) remove(tmps[k]);
+    for (i = 0; i < nviews; i++) eigcal_img8_free(&imgs[i]);
+    return status;
+}
+
 int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
     struct eigcal_view_request req;
     struct eigcal_named_view views[EIGCAL_LUT_MAX_VIEWS];
     struct eigcal_view_bounds bounds;
-    struct eigcal_img8 in, out;
+    struct eigcal_img8 in;
     const char *pos[3];
     char err[1024];
     double covered = 0.0, fill = 0.0;
-    int npos = 0, i, nviews, covered_only = 0, grey = 0, rc;
+    size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES;
+    int npos = 0, i, nviews, covered_only = 0, grey = 0, rc, status;
 
     memset(&req, 0, sizeof req);
     req.kind = EIGCAL_VIEW_PERSPECTIVE;
@@ -84,6 +193,11 @@ int main(int argc, char **argv)
             if (eigcal_cli_parse_double(v, &fill) || fill < 0.0 || fill > 255.0
                 || fill != floor(fill))
                 return eigcal_cli_usage_error(TOOL, "--fill must be an integer 0..255", v);
+            i++;
+        } else if (strcmp(a, "--max-bytes") == 0) {
+            if (eigcal_lut_parse_bytes(v, &max_bytes) != 0)
+                return eigcal_cli_usage_error(TOOL, "--max-bytes must be a positive byte "
+                                                    "count (e.g. 67108864 or 64M)", v);
             i++;
         } else if (strcmp(a, "--covered-only") == 0) {
             covered_only = 1;
@@ -130,44 +244,11 @@ int main(int argc, char **argv)
         eigcal_img8_free(&in);
         return 1;
     }
-    for (i = 0; i < nviews; i++) {
-        char path[4096];
-        struct eigcal_image8 s, d;
-        const struct eigcal_view *v = &views[i].view;
-        if (eigcal_img8_alloc(&out, v->width, v->height, in.channels) != 0) {
-            fprintf(stderr, TOOL ": error: no memory for a %dx%d view\n", v->width, v->height);
-            eigcal_img8_free(&in);
-            return 1;
-        }
-        s.width = in.width;
-        s.height = in.height;
-        s.channels = in.channels;
-        s.stride = (ptrdiff_t)in.stride;
-        s.data = in.data;
-        d.width = out.width;
-        d.height = out.height;
-        d.channels = out.channels;
-        d.stride = (ptrdiff_t)out.stride;
-        d.data = out.data;
-        rc = eigcal_remap_exact_u8(&calib.model, v, &bounds, &s, &d, (uint8_t)fill);
-        if (rc) {
-            fprintf(stderr, TOOL ": error: view %s: %s\n", views[i].name, eigcal_strerror(rc));
-            eigcal_img8_free(&out);
-            eigcal_img8_free(&in);
-            return 1;
-        }
-        if (nviews > 1) suffixed(pos[2], views[i].name, path, sizeof path);
-        else snprintf(path, sizeof path, "%s", pos[2]);
-        if (eigcal_png_write8(path, &out, err, sizeof err) != 0) {
-            fprintf(stderr, TOOL ": error: %s\n", err);
-            eigcal_img8_free(&out);
-            eigcal_img8_free(&in);
-            return 1;
-        }
-        printf("%s: view %s, %s %dx%d, focal %.2f px\n", path, views[i].name,
-               eigcal_view_kind_name(v->kind), v->width, v->height, v->focal);
-        eigcal_img8_free(&out);
-    }
+    /* all views are rendered, then written under temporary names, then renamed: a failure
+     * anywhere leaves none of them */
+    status = render_and_write(&calib, &in, views, nviews, &bounds, pos[2], (uint8_t)fill,
+                              max_bytes);
     eigcal_img8_free(&in);
-    return 0;
+    return status;
 }
+

@@ -24,7 +24,7 @@ make -s -C "$ROOT/firmware_examples" LUT="$BIN/eigcal-lut" OUT="$T/fw" all > "$T
     || { cat "$T/build.txt"; fail "firmware build failed"; }
 cat "$T/build.txt"
 grep -q "text.*data.*bss" "$T/build.txt" || fail "no size printed"
-grep -q "static const int32_t cam_front_map" "$T/fw/lut_cam.h" || fail "header not generated"
+grep -q "const union { int32_t v\[[0-9]*\]; EIGCAL_LUT_ALIGN_MEMBERS } cam_front_map_u" "$T/fw/lut_cam.h" || fail "header not generated"
 arm-none-eabi-readelf -h "$T/fw/rectify-m7.elf" | grep -q "Machine:.*ARM" || fail "not an ARM ELF"
 arm-none-eabi-readelf -A "$T/fw/rectify-m7.elf" | grep -q "Tag_ABI_VFP_args: VFP registers" \
     || fail "firmware not built for the hard-float ABI"

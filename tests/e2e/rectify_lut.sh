@@ -104,20 +104,23 @@ EOF
 $CC $CFLAGS -o "$T/check_spans" "$T/check_spans.c" "$BUILD/lib/libeigcal.a" -lm || fail "spans header does not compile"
 "$T/check_spans" || fail "spans check failed ($?)"
 
-# 2. every other format compiles and describes itself (a small view keeps them short)
+# 2. every other format compiles and describes itself (a small view keeps them short; the
+#    DW100 takes nothing below 176x144)
 for f in float opencv ti-ldc dw100 mesh-cubic; do
-    "$BIN/eigcal-lut" "$T/calib.json" --format "$f" --mesh-log2 3 --size 160x120 --fov 100 \
+    W=160; H=120
+    [ "$f" = dw100 ] && { W=176; H=144; }
+    "$BIN/eigcal-lut" "$T/calib.json" --format "$f" --mesh-log2 3 --size ${W}x$H --fov 100 \
         --name t -o "$T/lut_$f.h" > /dev/null
     cat > "$T/check_$f.c" <<EOF
 #include "$T/lut_$f.h"
 int main(void)
 {
     const struct eigcal_lut_desc *d = t_views[0];
-    if (t_NVIEWS != 1 || d->width != 160 || d->height != 120) return 1;
+    if (t_NVIEWS != 1 || d->width != $W || d->height != $H) return 1;
     if (sizeof t_front_map != d->map_bytes || sizeof t_front_mask != d->mask_bytes) return 2;
     if (d->format == 1 && d->frac_bytes != 160u * 120u * 2u) return 3;
     if (d->format == 3 && (d->stride % 16u != 0 || d->cols != 21)) return 4;
-    if (d->format == 4 && (d->cols != 11 || d->rows != 9)) return 5;
+    if (d->format == 4 && (d->cols != 12 || d->rows != 10)) return 5;
     if (d->format == 5 && (d->cols != 21 || d->rows != 16 || d->mesh_log2 != 3)) return 6;
     return 0;
 }

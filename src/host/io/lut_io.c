@@ -188,6 +188,62 @@ static void put_elem(FILE *f, int format, const void *map, size_t k)
     }
 }
 
+/* The alignment every table array gets (16 bytes: TI LDC needs it for its mesh base, and
+ * it is harmless elsewhere), defined once per translation unit. A compiler with neither
+ * gcc's attribute nor C11's _Alignas gets a union with the widest scalar types instead
+ * (16 bytes where long double is, e.g. x86-64; define EIGCAL_LUT_ALIGN16 before including
+ * the header on others). */
+static void put_align_macros(FILE *f)
+{
+    fprintf(f,
+            "#ifndef EIGCAL_LUT_ALIGN16\n"
+            "#  if (defined(__GNUC__) || defined(__clang__)) && !defined(EIGCAL_LUT_NO_ATTRIBUTE)\n"
+            "#    define EIGCAL_LUT_ALIGN16 __attribute__((aligned(16)))\n"
+            "#  elif defined(__STDC_VERSION__) && __STDC_VERSION__ >= 201112L\n"
+            "#    define EIGCAL_LUT_ALIGN16 _Alignas(16)\n"
+            "#  else\n"
+            "#    define EIGCAL_LUT_ALIGN16\n"
+            "#    define EIGCAL_LUT_ALIGN_MEMBERS long double eigcal_align_ld_; void *eigcal_align_p_; "
+            "uint64_t eigcal_align_u_;\n"
+            "#  endif\n"
+            "#endif\n"
+            "#ifndef EIGCAL_LUT_ALIGN_MEMBERS\n"
+            "#  define EIGCAL_LUT_ALIGN_MEMBERS\n"
+            "#endif\n\n");
+}
+
+/* A table array PREFIX_NAME_SUFFIX of count elements of type, 16-byte aligned: a union
+ * object PREFIX_NAME_SUFFIX_u and a macro naming its array. */
+static void open_array(FILE *f, const char *type, const char *p, const char *n,
+                       const char *suffix, size_t count)
+{
+    fprintf(f, "static EIGCAL_LUT_ALIGN16 const union { %s v[%zu]; EIGCAL_LUT_ALIGN_MEMBERS } "
+               "%s_%s_%s_u = { {", type, count, p, n, suffix);
+}
+
+static void close_array(FILE *f, const char *p, const char *n, const char *suffix)
+{
+    fprintf(f, "\n} };\n#define %s_%s_%s (%s_%s_%s_u.v)\n", p, n, suffix, p, n, suffix);
+}
+
+/* 1 when element k of table t is TI LDC row padding (written as 0). */
+static int is_padding(const struct eigcal_remap_table *t, size_t k)
+{
+    size_t per_row;
+    if (t->format != EIGCAL_REMAP_TI_LDC || t->stride == 0) return 0;
+    per_row = t->stride / 2u;
+    return k % per_row >= (size_t)t->cols * 2u;
+}
+
+/* Comment text: printable ASCII, no '*' or '/' (so nothing can end or open a comment). */
+static void put_comment_text(FILE *f, const char *s)
+{
+    for (; *s; s++) {
+        unsigned char c = (unsigned char)*s;
+        fputc(c < 0x20 || c > 0x7e || c == '*' || c == '/' ? '_' : c, f);
+    }
+}
+
 static void put_desc_type(FILE *f)
 {
     fprintf(f,
@@ -239,7 +295,8 @@ static const char *sym(char *buf, size_t len, int present, const char *p, const 
     return buf;
 }
 
-static void put_view(FILE *f, const struct eigcal_lut_info *info, const struct eigcal_lut_view *lv)
+static void put_view(FILE *f, const struct eigcal_lut_info *info, const struct eigcal_lut_view *lv,
+                     const struct eigcal_lut_check *ck)
 {
     const struct eigcal_remap_table *t = lv->table;
     const struct eigcal_view *v = lv->view;
@@ -262,31 +319,39 @@ static void put_view(FILE *f, const struct eigcal_lut_info *info, const struct e
             " valid px\n * memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes */\n",
             lv->error.max_px, lv->error.rms_px, lv->error.count, t->map_bytes, t->frac_bytes,
             mb, sb, t->map_bytes + t->frac_bytes + mb + sb);
+    if (ck)
+        fprintf(f,
+                "/* view %s: checked at every valid pixel against the exact model: max %.4g px"
+                " before masking;\n * %ld px over --max-error %.4g px, %ld of them masked;"
+                " after: max %.4g px, RMS %.4g px over %ld px */\n",
+                n, ck->before.max_px, ck->over, ck->max_error, ck->masked, ck->after.max_px,
+                ck->after.rms_px, ck->after.count);
 
-    fprintf(f, "static const %s %s_%s_map[%zu] = {", elem_type(t->format), p, n, count);
+    open_array(f, elem_type(t->format), p, n, "map", count);
     for (k = 0; k < count; k++) {
         fputs(k % 12 == 0 ? "\n    " : " ", f);
-        put_elem(f, t->format, t->map, k);
+        if (is_padding(t, k)) fputc('0', f);
+        else put_elem(f, t->format, t->map, k);
         fputc(',', f);
     }
-    fprintf(f, "\n};\n");
+    close_array(f, p, n, "map");
     if (t->format == EIGCAL_REMAP_OPENCV) {
         size_t nf = t->frac_bytes / 2u;
-        fprintf(f, "static const uint16_t %s_%s_frac[%zu] = {", p, n, nf);
+        open_array(f, "uint16_t", p, n, "frac", nf);
         for (k = 0; k < nf; k++) fprintf(f, "%s%u,", k % 16 == 0 ? "\n    " : " ", t->frac[k]);
-        fprintf(f, "\n};\n");
+        close_array(f, p, n, "frac");
     }
     if (mb) {
-        fprintf(f, "static const uint8_t %s_%s_mask[%zu] = {", p, n, mb);
+        open_array(f, "uint8_t", p, n, "mask", mb);
         for (k = 0; k < mb; k++)
             fprintf(f, "%s0x%02x,", k % 16 == 0 ? "\n    " : " ", (unsigned)t->mask[k]);
-        fprintf(f, "\n};\n");
+        close_array(f, p, n, "mask");
     }
     if (sb) {
-        fprintf(f, "static const uint16_t %s_%s_spans[%zu] = {", p, n, sb / 2u);
+        open_array(f, "uint16_t", p, n, "spans", sb / 2u);
         for (k = 0; k < sb / 2u; k++)
             fprintf(f, "%s%u,", k % 16 == 0 ? "\n    " : " ", (unsigned)t->spans[k]);
-        fprintf(f, "\n};\n");
+        close_array(f, p, n, "spans");
     }
 
     fprintf(f, "static const struct eigcal_lut_desc %s_%s = {\n", p, n);
@@ -338,7 +403,7 @@ int eigcal_lut_write_header(const char *path, const struct eigcal_lut_info *info
                             const struct eigcal_lut_view *views, int nviews, char *err,
                             size_t errlen)
 {
-    char tmp[4200];
+    char tmp[4200], base[256];
     FILE *f;
     int i;
     if (check_views(info, views, nviews, path, err, errlen)) return -1;
@@ -352,18 +417,24 @@ int eigcal_lut_write_header(const char *path, const struct eigcal_lut_info *info
         eigcal_set_err(err, errlen, "%s: %s", path, strerror(errno));
         return -1;
     }
+    eigcal_lut_sanitize_name(info->calib_path, base, sizeof base);
     fprintf(f, "/*\n * Remap tables generated by eigcal-lut: do not edit.\n");
-    fprintf(f, " * calibration: %s (FNV-1a 64: 0x%016" PRIx64 "), source %dx%d\n",
-            info->calib_path ? info->calib_path : "?", info->calib_hash, info->src_width,
-            info->src_height);
-    if (info->command) fprintf(f, " * command: %s\n", info->command);
+    fprintf(f, " * calibration: %s (FNV-1a 64: 0x%016" PRIx64 "), source %dx%d\n", base,
+            info->calib_hash, info->src_width, info->src_height);
+    if (info->command) {
+        fputs(" * command: ", f);
+        put_comment_text(f, info->command);
+        fputc('\n', f);
+    }
     fprintf(f, " * layouts: docs/remap-formats.md. Include eigcal/remap.h first to get\n"
                " * ready struct eigcal_remap_table values (%s_<view>_table).\n */\n",
             info->prefix);
     fprintf(f, "#ifndef %s_H\n#define %s_H\n\n#include <stdint.h>\n\n", info->prefix,
             info->prefix);
     put_desc_type(f);
-    for (i = 0; i < nviews; i++) put_view(f, info, &views[i]);
+    put_align_macros(f);
+    for (i = 0; i < nviews; i++)
+        put_view(f, info, &views[i], info->checks ? &info->checks[i] : NULL);
     fprintf(f, "#define %s_NVIEWS %d\n", info->prefix, nviews);
     fprintf(f, "static const struct eigcal_lut_desc *const %s_views[%d] = {", info->prefix,
             nviews);
@@ -443,6 +514,20 @@ static int put_zeros(FILE *f, size_t n)
     return 0;
 }
 
+/* The map of t, with TI LDC row padding written as 0 whatever the buffer holds. */
+static int put_map(FILE *f, const struct eigcal_remap_table *t)
+{
+    size_t es = elem_size(t->format), row = (size_t)t->cols * 4u;
+    int j;
+    if (t->format != EIGCAL_REMAP_TI_LDC || t->stride <= row)
+        return put_le(f, t->map, t->map_bytes, es);
+    for (j = 0; j < t->rows; j++) {
+        if (put_le(f, (const uint8_t *)t->map + (size_t)j * t->stride, row, es)) return -1;
+        if (put_zeros(f, t->stride - row)) return -1;
+    }
+    return 0;
+}
+
 int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info,
                             const struct eigcal_lut_view *views, int nviews, char *err,
                             size_t errlen)
@@ -503,6 +588,13 @@ int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info
         le32(rec + 224, spans_bytes_of(t) ? (uint32_t)t->span_runs : 0u);
         le32(rec + 228, (uint32_t)spans_bytes_of(t));
         off = align16(off + spans_bytes_of(t));
+        if (info->checks) {
+            const struct eigcal_lut_check *ck = &info->checks[i];
+            led(rec + 232, ck->max_error);
+            le32(rec + 240, (uint32_t)ck->masked);
+            le32(rec + 244, (uint32_t)ck->after.count);
+            led(rec + 248, ck->before.max_px);
+        }
         bad |= fwrite(rec, 1, sizeof rec, f) != sizeof rec;
     }
     pos = EIGCAL_LUT_HEADER_BYTES + (size_t)nviews * EIGCAL_LUT_RECORD_BYTES;
@@ -510,8 +602,7 @@ int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info
     pos = align16(pos);
     for (i = 0; i < nviews && !bad; i++) {
         const struct eigcal_remap_table *t = views[i].table;
-        bad |= put_le(f, t->map, t->map_bytes, t->format == EIGCAL_REMAP_OPENCV
-                                                   || t->format == EIGCAL_REMAP_TI_LDC ? 2u : 4u);
+        bad |= put_map(f, t) != 0;
         pos += t->map_bytes;
         bad |= put_zeros(f, align16(pos) - pos) != 0;
         pos = align16(pos);

@@ -20,6 +20,14 @@
  * A table's validity is written as its mask if t->mask is set, else as its spans if
  * t->spans is set, else not at all (sizes 0).
  *
+ * Only the last path component of calib_path goes into a header, reduced to "._+-",
+ * letters and digits; '*', '/' and control characters of the command become '_', so no
+ * path or text can end the comment. Every array is 16-byte aligned (the TI LDC engine
+ * needs it for its mesh): gcc/clang `aligned`, else C11 `_Alignas`, else a union with the
+ * widest scalar types, and PREFIX_NAME_map etc. are macros naming the union's array (the
+ * same array expression, sizeof works). TI LDC row padding is written as 0 whatever the
+ * buffer holds there.
+ *
  * Both writers are atomic (temporary file + rename): failure leaves no partial file.
  * Return 0, or -1 with err filled ("lut.h: No space left on device").
  */
@@ -30,6 +38,7 @@
 #include <stdint.h>
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
+#include "host/io/lut_check.h"
 
 #define EIGCAL_LUT_MAGIC "EIGCALUT"  /* first 8 bytes of a binary pack */
 #define EIGCAL_LUT_VERSION 1
@@ -52,6 +61,8 @@ struct eigcal_lut_info {
     int src_width, src_height;
     const char *prefix;      /* C identifier prefix of the header's symbols */
     const char *command;     /* the command line, for the comment (may be NULL) */
+    const struct eigcal_lut_check *checks; /* per view: eigcal_lut_check_table's result, for
+                              * the comments and the pack records; NULL: not checked */
 };
 
 /* The views a command line asks for (eigcal-rectify, eigcal-lut): named directions, or
