@@ -290,6 +290,12 @@ int main(int argc, char **argv)
             if (sb) printf(" (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
             printf("\n");
         }
+        if (checks[i].masked > 0 && checks[i].masked * 100 > checks[i].before.count)
+            fprintf(stderr, TOOL ": warning: view %s: %ld of %ld valid px (%.1f%%) were masked "
+                            "for being more than %g px off; a smaller --mesh-log2 or view keeps "
+                            "more of them\n", views[i].name, checks[i].masked,
+                    checks[i].before.count,
+                    100.0 * (double)checks[i].masked / (double)checks[i].before.count, max_error);
         if (lv[i].error.count == 0)
             fprintf(stderr, TOOL ": warning: view %s has no valid pixel (is it pointing "
                             "outside the lens?)\n", views[i].name);
