@@ -392,7 +392,8 @@ static void test_writers_padding_and_check_fields(void **state)
     assert_true(bt.t.stride > row);
     for (j = 0; j < bt.t.rows; j++)
         memset((uint8_t *)bt.map + (size_t)j * bt.t.stride + row, 0xab, bt.t.stride - row);
-    assert_int_equal(eigcal_lut_check_table(&bt.t, bt.mask, &m, &v, &b, 0.25, 1, &c), EIGCAL_OK);
+    assert_int_equal(eigcal_lut_check_table(&bt.t, bt.mask, &m, &v, &b,
+                                            EIGCAL_LUT_DEFAULT_MAX_ERROR, 1, &c), EIGCAL_OK);
     assert_true(c.masked > 0);
     lv.name = "front";
     lv.view = &v;
@@ -405,12 +406,13 @@ static void test_writers_padding_and_check_fields(void **state)
     info.src_height = SH;
     info.prefix = "p";
     info.command = "eigcal-lut a*/b\n";
-    info.checks = &c;
     tu_make_tmpdir(dir, sizeof dir, "lutcheck");
     snprintf(path, sizeof path, "%s/t.bin", dir);
     snprintf(hpath, sizeof hpath, "%s/t.h", dir);
-    assert_int_equal(eigcal_lut_write_binary(path, &info, &lv, 1, err, sizeof err), 0);
-    assert_int_equal(eigcal_lut_write_header(hpath, &info, &lv, 1, err, sizeof err), 0);
+    assert_int_equal(eigcal_lut_write_binary_checked(path, &info, &lv, &c, 1, err, sizeof err),
+                     0);
+    assert_int_equal(eigcal_lut_write_header_checked(hpath, &info, &lv, &c, 1, err, sizeof err),
+                     0);
 
     pack = read_file(path, &size);
     assert_int_equal(rd32(pack + 8), 1u);

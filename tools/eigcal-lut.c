@@ -307,9 +307,10 @@ int main(int argc, char **argv)
         info.src_height = calib.height;
         info.prefix = prefix;
         info.command = command[0] ? command : NULL;
-        info.checks = checks;
-        rc = binary ? eigcal_lut_write_binary(out_path, &info, lv, nviews, err, sizeof err)
-                    : eigcal_lut_write_header(out_path, &info, lv, nviews, err, sizeof err);
+        rc = binary ? eigcal_lut_write_binary_checked(out_path, &info, lv, checks, nviews, err,
+                                                      sizeof err)
+                    : eigcal_lut_write_header_checked(out_path, &info, lv, checks, nviews, err,
+                                                      sizeof err);
         if (rc) {
             fprintf(stderr, TOOL ": error: %s\n", err);
             status = 1;

@@ -403,6 +403,14 @@ int eigcal_lut_write_header(const char *path, const struct eigcal_lut_info *info
                             const struct eigcal_lut_view *views, int nviews, char *err,
                             size_t errlen)
 {
+    return eigcal_lut_write_header_checked(path, info, views, NULL, nviews, err, errlen);
+}
+
+int eigcal_lut_write_header_checked(const char *path, const struct eigcal_lut_info *info,
+                                    const struct eigcal_lut_view *views,
+                                    const struct eigcal_lut_check *checks, int nviews,
+                                    char *err, size_t errlen)
+{
     char tmp[4200], base[256];
     FILE *f;
     int i;
@@ -434,7 +442,7 @@ int eigcal_lut_write_header(const char *path, const struct eigcal_lut_info *info
     put_desc_type(f);
     put_align_macros(f);
     for (i = 0; i < nviews; i++)
-        put_view(f, info, &views[i], info->checks ? &info->checks[i] : NULL);
+        put_view(f, info, &views[i], checks ? &checks[i] : NULL);
     fprintf(f, "#define %s_NVIEWS %d\n", info->prefix, nviews);
     fprintf(f, "static const struct eigcal_lut_desc *const %s_views[%d] = {", info->prefix,
             nviews);
@@ -532,6 +540,14 @@ int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info
                             const struct eigcal_lut_view *views, int nviews, char *err,
                             size_t errlen)
 {
+    return eigcal_lut_write_binary_checked(path, info, views, NULL, nviews, err, errlen);
+}
+
+int eigcal_lut_write_binary_checked(const char *path, const struct eigcal_lut_info *info,
+                                    const struct eigcal_lut_view *views,
+                                    const struct eigcal_lut_check *checks, int nviews,
+                                    char *err, size_t errlen)
+{
     char tmp[4200];
     uint8_t head[EIGCAL_LUT_HEADER_BYTES], rec[EIGCAL_LUT_RECORD_BYTES];
     size_t off, pos;
@@ -588,8 +604,8 @@ int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info
         le32(rec + 224, spans_bytes_of(t) ? (uint32_t)t->span_runs : 0u);
         le32(rec + 228, (uint32_t)spans_bytes_of(t));
         off = align16(off + spans_bytes_of(t));
-        if (info->checks) {
-            const struct eigcal_lut_check *ck = &info->checks[i];
+        if (checks) {
+            const struct eigcal_lut_check *ck = &checks[i];
             led(rec + 232, ck->max_error);
             le32(rec + 240, (uint32_t)ck->masked);
             le32(rec + 244, (uint32_t)ck->after.count);

@@ -61,8 +61,6 @@ struct eigcal_lut_info {
     int src_width, src_height;
     const char *prefix;      /* C identifier prefix of the header's symbols */
     const char *command;     /* the command line, for the comment (may be NULL) */
-    const struct eigcal_lut_check *checks; /* per view: eigcal_lut_check_table's result, for
-                              * the comments and the pack records; NULL: not checked */
 };
 
 /* The views a command line asks for (eigcal-rectify, eigcal-lut): named directions, or
@@ -105,5 +103,17 @@ int eigcal_lut_write_header(const char *path, const struct eigcal_lut_info *info
 int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info,
                             const struct eigcal_lut_view *views, int nviews, char *err,
                             size_t errlen);
+
+/* The same with the table check of each view (checks[nviews], eigcal_lut_check_table's
+ * results; NULL: not checked): the header gets a comment per view with it, the pack's
+ * records its fields (docs/remap-formats.md, record bytes 232-255). */
+int eigcal_lut_write_header_checked(const char *path, const struct eigcal_lut_info *info,
+                                    const struct eigcal_lut_view *views,
+                                    const struct eigcal_lut_check *checks, int nviews,
+                                    char *err, size_t errlen);
+int eigcal_lut_write_binary_checked(const char *path, const struct eigcal_lut_info *info,
+                                    const struct eigcal_lut_view *views,
+                                    const struct eigcal_lut_check *checks, int nviews,
+                                    char *err, size_t errlen);
 
 #endif
