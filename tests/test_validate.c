@@ -362,7 +362,8 @@ static void test_compare_known_shifts(void **state)
     o.theta_max_deg = 80.0;
     assert_int_equal(eigcal_compare_models(&lens.model, &b, lens.width, lens.height, &o, &c, err, sizeof err), 0);
     assert_int_equal(c.map_w, (lens.width - 1) / 5 + 1);
-    assert_near(c.theta_max_deg, 80.0, 1e-9);
+    /* the largest theta the grid meets below the cap */
+    assert_true(c.theta_max_deg <= 80.0 && c.theta_max_deg > 79.0);
     for (i = 0; i < EIGCAL_VALIDATE_NBANDS; i++) {
         double lo;
         eigcal_validate_band_range(i, &lo, NULL);
@@ -377,8 +378,8 @@ static void test_compare_known_shifts(void **state)
         }
     /* r(theta) difference: 0.01 f theta */
     i = c.ncurve - 1;
-    assert_near(c.curve[i][0], 80.0, 1e-9);
-    assert_near(c.curve[i][3], 0.01 * lens.model.f * 80.0 * PI / 180.0, 1e-6);
+    assert_near(c.curve[i][0], c.theta_max_deg, 1e-9);
+    assert_near(c.curve[i][3], 0.01 * lens.model.f * c.theta_max_deg * PI / 180.0, 1e-6);
     assert_near(c.overall.max_px, 0.01 * c.curve[i][1], 0.05);
     eigcal_compare_result_free(&c);
 }

@@ -408,6 +408,7 @@ static void compare_pass(const struct side *from, const struct side *to, double 
                 continue;
             }
             d = hypot(px - x, py - y);
+            if (th * DEG > res->theta_max_deg) res->theta_max_deg = th * DEG;
             acc_add(pass, d, 0);
             acc_add(&bands[eigcal_validate_band_of(th * DEG)], d, 0);
             if (cell) *cell = (float)d;
@@ -467,7 +468,7 @@ int eigcal_compare_models(const struct eigcal_model *a, const struct eigcal_mode
     res->du0 = b->u0 - a->u0;
     res->dv0 = b->v0 - a->v0;
     res->dpp = hypot(res->du0, res->dv0);
-    res->theta_max_deg = cap * DEG;
+    res->theta_max_deg = 0.0; /* the largest theta the passes meet */
     res->theta_limit_a_deg = A.th_max * DEG;
     res->theta_limit_b_deg = B.th_max * DEG;
     res->map_w = gw;
@@ -499,6 +500,7 @@ int eigcal_compare_models(const struct eigcal_model *a, const struct eigcal_mode
     if (pba.mx > all.mx) all.mx = pba.mx;
     res->overall = cstat(&all);
     for (i = 0; i < EIGCAL_VALIDATE_NBANDS; i++) res->bands[i] = cstat(&bands[i]);
+    cap = res->theta_max_deg / DEG;
 
     /* r(theta) of both over the common range, every half degree (fewer samples when the
      * range is wider than the table). */

@@ -31,7 +31,9 @@
  * difference there, counted when the ray is also inside B's valid range and B's image point
  * lies in the image. The same with A and B swapped (the symmetric pass). Both passes are
  * aggregated per theta band (of the ray) and overall. Also: the principal points'
- * difference and r_B(theta) - r_A(theta) sampled over the common theta range.
+ * difference and r_B(theta) - r_A(theta) sampled up to the largest theta compared (near
+ * the end of a branch r(theta) runs away, so a range the image does not reach would
+ * dominate a plot with differences no pixel shows).
  *
  *   struct eigcal_validate_result v;
  *   char err[512];
@@ -152,7 +154,8 @@ struct eigcal_compare_stat {
 struct eigcal_compare_result {
     int width, height;
     double du0, dv0, dpp;        /* B minus A principal point, and its length, px */
-    double theta_max_deg;        /* the common valid theta range compared, [0, this] */
+    double theta_max_deg;        /* the largest theta of a sample compared (the common valid
+                                    field within the image): the r(theta) curve ends there */
     double theta_limit_a_deg, theta_limit_b_deg; /* each model's valid range */
     struct eigcal_compare_stat ab, ba; /* the two passes */
     struct eigcal_compare_stat bands[EIGCAL_VALIDATE_NBANDS]; /* both passes */

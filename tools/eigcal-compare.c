@@ -1,0 +1,173 @@
+/* eigcal-compare: how far two calibrations of one camera differ in the image
+ * (host/calib/validate.h). */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "host/calib/validate.h"
+#include "host/calib/validate_report.h"
+#include "host/io/calib_io.h"
+#include "host/util/cli.h"
+
+#define TOOL "eigcal-compare"
+#define VERSION_STRING "eigcal-compare 0.1.0"
+#define PI 3.14159265358979323846
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: " TOOL " A.json B.json [options]\n"
+            "The difference of two calibrations of one camera (two sessions, or a camera against\n"
+            "its golden unit) over their common valid field: on a grid over the image, each pixel\n"
+            "valid in A is unprojected with A and projected with B, and the pixel distance taken;\n"
+            "the same from B to A. Counted where the ray is inside both models' valid theta\n"
+            "range and lands in the image. Reported as RMS and max px per theta band (0-30,\n"
+            "30-60, 60-90, then every 10 degrees) and overall, with the principal points'\n"
+            "difference and r_B(theta) - r_A(theta).\n"
+            "options:\n"
+            "  --max-px PX       fail (exit 1) when the largest difference exceeds PX\n"
+            "  --theta-max DEG   compare only rays up to DEG from the axis\n"
+            "  --covered-only    compare only up to the theta both calibrations' data covered\n"
+            "  --step PX         grid spacing (default: about 160 samples across the image)\n"
+            "  --json FILE       write every number as JSON\n"
+            "  --report DIR      write rdiff.png (r difference against theta) and map.png (the\n"
+            "                    difference over the image) into DIR (created if missing)\n"
+            "  -h, --help        this help\n"
+            "The last line of the output is the verdict: PASS, FAIL or none (no --max-px).\n"
+            "Exit status: 0 pass (or no threshold), 1 fail or bad input, 2 usage error.\n");
+}
+
+int main(int argc, char **argv)
+{
+    static struct eigcal_calib ca, cb;
+    struct eigcal_compare_options o = eigcal_compare_options_default();
+    struct eigcal_compare_result c;
+    struct eigcal_validate_meta meta = eigcal_validate_meta_default();
+    struct eigcal_outfile out[3];
+    char err[4200], why[256], pr[4200], pm[4200];
+    const char *pa = NULL, *pb = NULL, *json = NULL, *report = NULL;
+    int i, k, nout = 0, covered = 0, verdict, created = 0;
+
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            usage(stdout);
+            return 0;
+        } else if (strcmp(a, "--max-px") == 0) {
+            if (eigcal_cli_parse_double(val, &meta.max_px) != 0 || !(meta.max_px > 0.0))
+                return eigcal_cli_usage_errorf(TOOL, "--max-px needs a positive number of px, not '%s'", val ? val : "");
+            i++;
+        } else if (strcmp(a, "--theta-max") == 0) {
+            if (eigcal_cli_parse_double_range(val, 1e-6, 180.0, &o.theta_max_deg) != 0)
+                return eigcal_cli_usage_errorf(TOOL, "--theta-max needs degrees in (0, 180], not '%s'", val ? val : "");
+            i++;
+        } else if (strcmp(a, "--step") == 0) {
+            long s;
+            if (eigcal_cli_parse_long(val, 1, 4096, &s) != 0)
+                return eigcal_cli_usage_errorf(TOOL, "--step needs a whole number of px in 1..4096, not '%s'", val ? val : "");
+            o.step = (int)s;
+            i++;
+        } else if (strcmp(a, "--covered-only") == 0) {
+            covered = 1;
+        } else if (strcmp(a, "--json") == 0) {
+            if (!val || !*val) return eigcal_cli_usage_error(TOOL, "--json needs a file name", NULL);
+            json = val;
+            i++;
+        } else if (strcmp(a, "--report") == 0) {
+            if (!val || !*val) return eigcal_cli_usage_error(TOOL, "--report needs a folder", NULL);
+            report = val;
+            i++;
+        } else if (a[0] == '-' && a[1] != '\0') {
+            return eigcal_cli_usage_error(TOOL, "unknown option", a);
+        } else if (!pa) {
+            pa = a;
+        } else if (!pb) {
+            pb = a;
+        } else {
+            return eigcal_cli_usage_error(TOOL, "more than two calibration files given", a);
+        }
+    }
+    if (!pa || !pb) return eigcal_cli_usage_error(TOOL, "give two calibration files, A and B", NULL);
+
+    if ((json && eigcal_output_check(json, 0, err, sizeof err) != 0) ||
+        (report && eigcal_output_check(report, 1, err, sizeof err) != 0)) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        return 1;
+    }
+    if (eigcal_calib_read(pa, &ca, err, sizeof err) != 0 || eigcal_calib_read(pb, &cb, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        return 1;
+    }
+    if (ca.width != cb.width || ca.height != cb.height) {
+        fprintf(stderr, TOOL ": error: %s is for a %dx%d image and %s for %dx%d: compare calibrations of one "
+                "camera mode\n", pa, ca.width, ca.height, pb, cb.width, cb.height);
+        return 1;
+    }
+    if (covered) {
+        double ta, tb, t;
+        if (eigcal_cli_covered_theta(TOOL, &ca, pa, &ta) != 0 || eigcal_cli_covered_theta(TOOL, &cb, pb, &tb) != 0)
+            return 1;
+        t = (ta < tb ? ta : tb) * 180.0 / PI;
+        if (o.theta_max_deg <= 0.0 || t < o.theta_max_deg) o.theta_max_deg = t;
+    }
+    if (eigcal_compare_models(&ca.model, &cb.model, ca.width, ca.height, &o, &c, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s and %s: %s\n", pa, pb, err);
+        return 1;
+    }
+
+    meta.tool = VERSION_STRING;
+    meta.calib_path = pa;
+    meta.input_path = pb;
+    meta.width = ca.width;
+    meta.height = ca.height;
+    memset(out, 0, sizeof out);
+    if (json) {
+        out[nout].path = json;
+        if (eigcal_compare_json(&c, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
+    }
+    if (report) {
+        snprintf(pr, sizeof pr, "%s/rdiff.png", report);
+        snprintf(pm, sizeof pm, "%s/map.png", report);
+        out[nout].path = pr;
+        if (eigcal_compare_plot_rdiff(&c, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
+        out[nout].path = pm;
+        if (eigcal_compare_plot_map(&c, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
+        if (eigcal_output_mkdir(report, &created, err, sizeof err) != 0) goto fail_out;
+    }
+    if (eigcal_outfiles_write(out, nout, err, sizeof err) != 0) {
+        if (created) rmdir(report);
+        goto fail_out;
+    }
+    eigcal_outfiles_free(out, nout);
+
+    printf(TOOL ": A = %s, B = %s (%dx%d, grid every %d px)\n", pa, pb, ca.width, ca.height, c.map_step);
+    printf("principal point: B - A = (%+.3f, %+.3f) px, %.3f px apart\n", c.du0, c.dv0, c.dpp);
+    printf("common valid field: theta 0-%.1f deg (A valid to %.1f, B to %.1f); %ld of %ld samples\n",
+           c.theta_max_deg, c.theta_limit_a_deg, c.theta_limit_b_deg, c.overall.n, 2 * c.grid_points);
+    printf("difference |project_B(ray_A(p)) - p| and back, px:\n");
+    printf("  %-18s %8s %8s %8s\n", "", "samples", "rms", "max");
+    for (k = 0; k < EIGCAL_VALIDATE_NBANDS; k++) {
+        char lab[40];
+        double lo, hi;
+        if (c.bands[k].n == 0) continue;
+        eigcal_validate_band_range(k, &lo, &hi);
+        snprintf(lab, sizeof lab, "theta %g-%g deg", lo, hi);
+        printf("  %-18s %8ld %8.3f %8.3f\n", lab, c.bands[k].n, c.bands[k].rms_px, c.bands[k].max_px);
+    }
+    printf("  %-18s %8ld %8.3f %8.3f\n", "overall", c.overall.n, c.overall.rms_px, c.overall.max_px);
+    printf("largest A->B difference at (%.0f, %.0f)\n", c.max_x, c.max_y);
+    if (json) printf("wrote %s\n", json);
+    if (report) printf("wrote %s and %s\n", pr, pm);
+    verdict = eigcal_compare_verdict(&c, &meta, why, sizeof why);
+    printf("verdict: %s (%s)\n", verdict < 0 ? "none" : verdict ? "PASS" : "FAIL", why);
+    eigcal_compare_result_free(&c);
+    return verdict == 0 ? 1 : 0;
+
+fail_out:
+    fprintf(stderr, TOOL ": error: %s\n", err);
+    eigcal_outfiles_free(out, nout);
+    eigcal_compare_result_free(&c);
+    return 1;
+}

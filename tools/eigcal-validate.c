@@ -1,0 +1,219 @@
+/* eigcal-validate: check a calibration on lines it never saw (host/calib/validate.h). */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "host/calib/validate.h"
+#include "host/calib/validate_report.h"
+#include "host/extract/extract.h"
+#include "host/io/calib_io.h"
+#include "host/io/lines_io.h"
+#include "host/util/cli.h"
+
+#define TOOL "eigcal-validate"
+#define VERSION_STRING "eigcal-validate 0.1.0"
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: " TOOL " CALIB.json INPUT [options]\n"
+            "Check a calibration on data it never saw. INPUT is a lines file (eigcal-lines 1) or a\n"
+            "session folder (its lines are extracted as eigcal-calibrate does); use positions that\n"
+            "were not in the calibration. For each line: its straightness through the calibration,\n"
+            "the distance in px of its points from the line's great circle of best fit, projected\n"
+            "back into the image (about the point noise when the lens is right; a wrong lens bends\n"
+            "the lines). Reported per camera position, per theta band (0-30, 30-60, 60-90, then\n"
+            "every 10 degrees) and overall as RMS and max; for each parallel group the angle of its\n"
+            "lines' planes to the group's common direction, for each orthogonal pair the error\n"
+            "from 90 degrees.\n"
+            "options:\n"
+            "  --max-rms PX    fail (exit 1) when the overall RMS straightness exceeds PX\n"
+            "  --max-px PX     fail (exit 1) when the largest point distance exceeds PX\n"
+            "  --json FILE     write every number (and each line's) as JSON\n"
+            "  --report DIR    write straightness_theta.png and straightness_position.png into DIR\n"
+            "                  (created if missing; its parent must exist)\n"
+            "  --quiet         no progress messages on stderr\n"
+            "  -h, --help      this help\n"
+            "The last line of the output is the verdict: PASS, FAIL or none (no threshold given).\n"
+            "Exit status: 0 pass (or no threshold), 1 fail or bad input, 2 usage error.\n");
+}
+
+/* A positive number of px for option opt; 0, or 2 after a usage error. */
+static int parse_px(const char *opt, const char *v, double *out)
+{
+    char msg[96];
+    if (eigcal_cli_parse_double(v, out) == 0 && *out > 0.0) return 0;
+    snprintf(msg, sizeof msg, "%s needs a positive number of px, not '%%s'", opt);
+    return eigcal_cli_usage_errorf(TOOL, msg, v ? v : "");
+}
+
+static void print_stat(const char *label, const struct eigcal_validate_stat *s)
+{
+    printf("  %-18s %6d %8ld %8.3f %8.3f\n", label, s->nlines, s->npoints, s->rms_px, s->max_px);
+}
+
+int main(int argc, char **argv)
+{
+    static struct eigcal_calib calib;
+    struct eigcal_lineset ls;
+    struct eigcal_validate_result v;
+    struct eigcal_validate_meta meta = eigcal_validate_meta_default();
+    struct eigcal_outfile out[3];
+    char err[4200], why[256], pj[4200], pp[4200];
+    const char *calib_path = NULL, *input = NULL, *json = NULL, *report = NULL;
+    struct stat st;
+    int i, k, nout = 0, quiet = 0, verdict, created = 0;
+
+    for (i = 1; i < argc; i++) {
+        const char *a = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            usage(stdout);
+            return 0;
+        } else if (strcmp(a, "--max-rms") == 0) {
+            if (parse_px(a, val, &meta.max_rms_px)) return 2;
+            i++;
+        } else if (strcmp(a, "--max-px") == 0) {
+            if (parse_px(a, val, &meta.max_px)) return 2;
+            i++;
+        } else if (strcmp(a, "--json") == 0) {
+            if (!val || !*val) return eigcal_cli_usage_error(TOOL, "--json needs a file name", NULL);
+            json = val;
+            i++;
+        } else if (strcmp(a, "--report") == 0) {
+            if (!val || !*val) return eigcal_cli_usage_error(TOOL, "--report needs a folder", NULL);
+            report = val;
+            i++;
+        } else if (strcmp(a, "--quiet") == 0) {
+            quiet = 1;
+        } else if (a[0] == '-' && a[1] != '\0') {
+            return eigcal_cli_usage_error(TOOL, "unknown option", a);
+        } else if (!calib_path) {
+            calib_path = a;
+        } else if (!input) {
+            input = a;
+        } else {
+            return eigcal_cli_usage_error(TOOL, "more than two arguments given", a);
+        }
+    }
+    if (!calib_path || !input)
+        return eigcal_cli_usage_error(TOOL, "give a calibration file and a lines file or session folder", NULL);
+
+    /* Outputs first: nothing is worth computing that cannot be written. */
+    if ((json && eigcal_output_check(json, 0, err, sizeof err) != 0) ||
+        (report && eigcal_output_check(report, 1, err, sizeof err) != 0)) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        return 1;
+    }
+    if (eigcal_calib_read(calib_path, &calib, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        return 1;
+    }
+    if (stat(input, &st) != 0) {
+        fprintf(stderr, TOOL ": error: cannot open %s: %s\n", input, strerror(errno));
+        return 1;
+    }
+    if (S_ISDIR(st.st_mode)) {
+        struct eigcal_extract_options eo;
+        struct eigcal_extract_report er;
+        eigcal_extract_options_default(&eo);
+        memset(&er, 0, sizeof er);
+        if (!quiet) fprintf(stderr, TOOL ": extracting lines from session %s\n", input);
+        if (eigcal_extract_session(input, &eo, &ls, &er, err, sizeof err) != 0) {
+            fprintf(stderr, TOOL ": error: %s\n", err);
+            eigcal_lineset_free(&ls);
+            eigcal_extract_report_free(&er);
+            return 1;
+        }
+        if (er.warning[0] && !quiet) fprintf(stderr, TOOL ": warning: %s\n", er.warning);
+        eigcal_extract_report_free(&er);
+    } else if (eigcal_lineset_read(input, &ls, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        return 1;
+    }
+    if (ls.width != calib.width || ls.height != calib.height) {
+        fprintf(stderr, TOOL ": error: %s is %dx%d but %s is a calibration of a %dx%d image: "
+                "validate with data of the same camera and mode\n",
+                input, ls.width, ls.height, calib_path, calib.width, calib.height);
+        eigcal_lineset_free(&ls);
+        return 1;
+    }
+    if (eigcal_validate_lines(&calib.model, &ls, &v, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s: %s\n", input, err);
+        eigcal_lineset_free(&ls);
+        return 1;
+    }
+
+    meta.tool = VERSION_STRING;
+    meta.calib_path = calib_path;
+    meta.input_path = input;
+    meta.width = calib.width;
+    meta.height = calib.height;
+    memset(out, 0, sizeof out);
+    if (json) {
+        out[nout].path = json;
+        if (eigcal_validate_json(&v, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
+    }
+    if (report) {
+        snprintf(pj, sizeof pj, "%s/straightness_theta.png", report);
+        snprintf(pp, sizeof pp, "%s/straightness_position.png", report);
+        out[nout].path = pj;
+        if (eigcal_validate_plot_theta(&v, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
+        out[nout].path = pp;
+        if (eigcal_validate_plot_position(&v, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
+        if (eigcal_output_mkdir(report, &created, err, sizeof err) != 0) goto fail_out;
+    }
+    if (eigcal_outfiles_write(out, nout, err, sizeof err) != 0) {
+        if (created) rmdir(report);
+        goto fail_out;
+    }
+    eigcal_outfiles_free(out, nout);
+
+    printf(TOOL ": calibration %s, input %s (%dx%d)\n", calib_path, input, calib.width, calib.height);
+    printf("lines: %d of %d used, %ld points; %ld points outside the calibration's valid field\n", v.lines_valid,
+           v.nlines, v.overall.npoints, v.points_outside);
+    printf("straightness (distance of each point from its line's great circle through the calibration, px):\n");
+    printf("  %-18s %6s %8s %8s %8s\n", "", "lines", "points", "rms", "max");
+    for (k = 0; k < v.npositions; k++) {
+        char lab[40];
+        if (v.positions[k].position < 0) snprintf(lab, sizeof lab, "no position");
+        else snprintf(lab, sizeof lab, "position %d", v.positions[k].position);
+        print_stat(lab, &v.positions[k].s);
+    }
+    for (k = 0; k < EIGCAL_VALIDATE_NBANDS; k++) {
+        char lab[40];
+        double lo, hi;
+        if (v.bands[k].npoints == 0) continue;
+        eigcal_validate_band_range(k, &lo, &hi);
+        snprintf(lab, sizeof lab, "theta %g-%g deg", lo, hi);
+        print_stat(lab, &v.bands[k]);
+    }
+    print_stat("overall", &v.overall);
+    if (v.groups_valid > 0)
+        printf("parallel groups: %d; angle of each line's plane to its group's direction: rms %.4f deg, max %.4f deg\n",
+               v.groups_valid, v.parallel_rms_deg, v.parallel_max_deg);
+    else
+        printf("parallel groups: none with 2 valid lines\n");
+    if (v.pairs_valid > 0)
+        printf("orthogonal pairs: %d; error of their directions from 90 deg: rms %.4f deg, max %.4f deg\n",
+               v.pairs_valid, v.ortho_rms_deg, v.ortho_max_deg);
+    else
+        printf("orthogonal pairs: none\n");
+    if (json) printf("wrote %s\n", json);
+    if (report) printf("wrote %s and %s\n", pj, pp);
+    verdict = eigcal_validate_verdict(&v, &meta, why, sizeof why);
+    printf("verdict: %s (%s)\n", verdict < 0 ? "none" : verdict ? "PASS" : "FAIL", why);
+    eigcal_validate_result_free(&v);
+    eigcal_lineset_free(&ls);
+    return verdict == 0 ? 1 : 0;
+
+fail_out:
+    fprintf(stderr, TOOL ": error: %s\n", err);
+    eigcal_outfiles_free(out, nout);
+    eigcal_validate_result_free(&v);
+    eigcal_lineset_free(&ls);
+    return 1;
+}
