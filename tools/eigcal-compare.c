@@ -29,7 +29,8 @@ static void usage(FILE *f)
             "options:\n"
             "  --max-px PX       fail (exit 1) when the largest difference exceeds PX\n"
             "  --theta-max DEG   compare only rays up to DEG from the axis\n"
-            "  --covered-only    compare only up to the theta both calibrations' data covered\n"
+            "  --covered-only    compare only up to the theta the calibrations' data covered\n"
+            "                    (the smaller; a file that records no coverage is ignored)\n"
             "  --step PX         grid spacing (default: about 160 samples across the image)\n"
             "  --json FILE       write every number as JSON\n"
             "  --report DIR      write rdiff.png (r difference against theta) and map.png (the\n"
@@ -106,9 +107,17 @@ int main(int argc, char **argv)
         return 1;
     }
     if (covered) {
-        double ta, tb, t;
-        if (eigcal_cli_covered_theta(TOOL, &ca, pa, &ta) != 0 || eigcal_cli_covered_theta(TOOL, &cb, pb, &tb) != 0)
+        /* A golden unit's file may hold only the model: the other file's coverage then
+         * decides; with neither, the helper says what is missing. */
+        double ta = HUGE_VAL, tb = HUGE_VAL, t;
+        int ha = ca.has_coverage && isfinite(ca.coverage.theta_max_deg);
+        int hb = cb.has_coverage && isfinite(cb.coverage.theta_max_deg);
+        if (!ha && !hb) {
+            eigcal_cli_covered_theta(TOOL, &ca, pa, &ta);
             return 1;
+        }
+        if (ha && eigcal_cli_covered_theta(TOOL, &ca, pa, &ta) != 0) return 1;
+        if (hb && eigcal_cli_covered_theta(TOOL, &cb, pb, &tb) != 0) return 1;
         t = (ta < tb ? ta : tb) * 180.0 / PI;
         if (o.theta_max_deg <= 0.0 || t < o.theta_max_deg) o.theta_max_deg = t;
     }

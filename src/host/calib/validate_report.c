@@ -54,7 +54,7 @@ int eigcal_validate_verdict(const struct eigcal_validate_result *v, const struct
         snprintf(buf + used, sizeof buf - used, "%smax %.3f px %s %.3g px", used ? ", " : "", v->overall.max_px,
                  v->overall.max_px > meta->max_px ? ">" : "<=", meta->max_px);
     }
-    if (why && whylen) snprintf(why, whylen, "%s", any ? buf : "no threshold given (--max-rms, --max-px)");
+    if (why && whylen) snprintf(why, whylen, "%s", any ? buf : "no threshold given: --max-rms, --max-px");
     return any ? !fail : -1;
 }
 
@@ -62,7 +62,7 @@ int eigcal_compare_verdict(const struct eigcal_compare_result *c, const struct e
                            char *why, size_t whylen)
 {
     if (!given(meta->max_px)) {
-        if (why && whylen) snprintf(why, whylen, "no threshold given (--max-px)");
+        if (why && whylen) snprintf(why, whylen, "no threshold given: --max-px");
         return -1;
     }
     if (why && whylen)
