@@ -5,6 +5,9 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include <jansson.h>
+#include <unistd.h>
+
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
@@ -12,8 +15,10 @@
 #include <cmocka.h>
 
 #include "assert_near.h"
+#include "tmpdir.h"
 #include "testutil.h"
 #include "host/calib/validate.h"
+#include "host/calib/validate_report.h"
 #include "host/io/lines_io.h"
 #include "host/synth/synthlines.h"
 
@@ -320,6 +325,7 @@ static void test_compare_self(void **state)
         assert_true(c.overall.n > 1000);
         assert_true(c.overall.max_px < 1e-6);
         assert_near(c.dpp, 0.0, 0.0);
+        assert_true(c.ncurve >= 2 && c.ncurve <= EIGCAL_COMPARE_CURVE);
         for (i = 0; i < c.ncurve; i++) assert_true(fabs(c.curve[i][3]) < 1e-9);
         eigcal_compare_result_free(&c);
     }
@@ -403,6 +409,111 @@ static void test_compare_disjoint(void **state)
     assert_int_equal(eigcal_compare_models(&lens.model, &b, lens.width, lens.height, NULL, &c, err, sizeof err), -1);
 }
 
+/* The verdict: none without thresholds, pass at or under them, fail over either. */
+static void test_verdict(void **state)
+{
+    struct eigcal_validate_result v;
+    struct eigcal_compare_result c;
+    struct eigcal_validate_meta m = eigcal_validate_meta_default();
+    char why[256];
+    (void)state;
+    memset(&v, 0, sizeof v);
+    memset(&c, 0, sizeof c);
+    v.overall.rms_px = 0.3;
+    v.overall.max_px = 1.2;
+    c.overall.max_px = 0.7;
+    assert_int_equal(eigcal_validate_verdict(&v, &m, why, sizeof why), -1);
+    assert_int_equal(eigcal_compare_verdict(&c, &m, why, sizeof why), -1);
+    m.max_rms_px = 0.3;
+    assert_int_equal(eigcal_validate_verdict(&v, &m, why, sizeof why), 1);
+    m.max_px = 1.0;
+    assert_int_equal(eigcal_validate_verdict(&v, &m, why, sizeof why), 0);
+    assert_non_null(strstr(why, "max 1.200 px > 1 px"));
+    m.max_px = 2.0;
+    m.max_rms_px = 0.29;
+    assert_int_equal(eigcal_validate_verdict(&v, &m, why, sizeof why), 0);
+    assert_non_null(strstr(why, "rms 0.300 px > 0.29 px"));
+    assert_int_equal(eigcal_compare_verdict(&c, &m, why, sizeof why), 1);
+    m.max_px = 0.5;
+    assert_int_equal(eigcal_compare_verdict(&c, &m, why, sizeof why), 0);
+}
+
+/* The JSON holds the result's numbers (read back with jansson), the plots are PNGs, and a
+ * set of files whose last cannot be written leaves none of them. */
+static void test_outputs(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_validate_result v;
+    struct eigcal_compare_result c;
+    struct eigcal_validate_meta m = eigcal_validate_meta_default();
+    struct eigcal_outfile out[4];
+    struct eigcal_model b;
+    json_t *root, *o;
+    json_error_t je;
+    char err[512], dir[512], p0[600], p1[600], p2[600];
+    int i;
+    (void)state;
+    tu_lens(0, &lens);
+    assert_int_equal(tu_lines(&lens, 0.2, 7, &ls), 0);
+    assert_int_equal(eigcal_validate_lines(&lens.model, &ls, &v, err, sizeof err), 0);
+    b = lens.model;
+    b.v0 -= 0.25;
+    assert_int_equal(eigcal_compare_models(&lens.model, &b, lens.width, lens.height, NULL, &c, err, sizeof err), 0);
+    m.calib_path = "dir/a \"quoted\".json";
+    m.input_path = "lines.txt";
+    m.max_rms_px = 0.5;
+    memset(out, 0, sizeof out);
+    assert_int_equal(eigcal_validate_json(&v, &m, &out[0], err, sizeof err), 0);
+    root = json_loadb((const char *)out[0].data, out[0].len, 0, &je);
+    assert_non_null(root);
+    assert_string_equal(json_string_value(json_object_get(root, "format")), "eigcal-validation");
+    assert_string_equal(json_string_value(json_object_get(root, "calibration")), m.calib_path);
+    assert_string_equal(json_string_value(json_object_get(root, "verdict")), "pass");
+    o = json_object_get(root, "overall");
+    assert_near(json_number_value(json_object_get(o, "rms_px")), v.overall.rms_px, 1e-9 * v.overall.rms_px);
+    assert_int_equal(json_integer_value(json_object_get(o, "points")), v.overall.npoints);
+    assert_int_equal((int)json_array_size(json_object_get(root, "lines")), ls.nlines);
+    assert_int_equal((int)json_array_size(json_object_get(root, "by_position")), v.npositions);
+    assert_true(json_is_null(json_object_get(json_object_get(root, "thresholds"), "max_px")));
+    json_decref(root);
+    assert_int_equal(eigcal_compare_json(&c, &m, &out[1], err, sizeof err), 0);
+    root = json_loadb((const char *)out[1].data, out[1].len, 0, &je);
+    assert_non_null(root);
+    assert_near(json_number_value(json_object_get(json_object_get(root, "overall"), "max_px")), 0.25, 1e-6);
+    assert_string_equal(json_string_value(json_object_get(root, "verdict")), "none");
+    json_decref(root);
+    assert_int_equal(eigcal_validate_plot_theta(&v, &m, &out[2], err, sizeof err), 0);
+    assert_int_equal(eigcal_compare_plot_map(&c, &m, &out[3], err, sizeof err), 0);
+    for (i = 2; i < 4; i++) {
+        assert_true(out[i].len > 1000);
+        assert_memory_equal(out[i].data, "\x89PNG\r\n\x1a\n", 8);
+    }
+
+    tu_make_tmpdir(dir, sizeof dir, "validate");
+    snprintf(p0, sizeof p0, "%s/v.json", dir);
+    snprintf(p1, sizeof p1, "%s/theta.png", dir);
+    snprintf(p2, sizeof p2, "%s/missing/map.png", dir);
+    out[0].path = p0;
+    out[1].path = p1;
+    out[2].path = p2;
+    assert_int_equal(eigcal_output_check(p0, 0, err, sizeof err), 0);
+    assert_int_equal(eigcal_output_check(p2, 0, err, sizeof err), -1);
+    assert_non_null(strstr(err, "does not exist"));
+    assert_int_equal(eigcal_output_check(dir, 0, err, sizeof err), -1);
+    assert_int_equal(eigcal_outfiles_write(out, 3, err, sizeof err), -1);
+    assert_non_null(strstr(err, "missing/map.png"));
+    assert_int_equal(tu_count_entries(dir), 0);
+    assert_int_equal(eigcal_outfiles_write(out, 2, err, sizeof err), 0);
+    assert_int_equal(tu_count_entries(dir), 2);
+    assert_int_equal(access(p1, R_OK), 0);
+    tu_remove_tmpdir(dir);
+    eigcal_outfiles_free(out, 4);
+    eigcal_compare_result_free(&c);
+    eigcal_validate_result_free(&v);
+    eigcal_lineset_free(&ls);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -415,6 +526,8 @@ int main(void)
         cmocka_unit_test(test_compare_self),
         cmocka_unit_test(test_compare_known_shifts),
         cmocka_unit_test(test_compare_disjoint),
+        cmocka_unit_test(test_verdict),
+        cmocka_unit_test(test_outputs),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
