@@ -44,6 +44,9 @@ struct eigcal_synthlines_options eigcal_synthlines_defaults(int width, int heigh
     o.noise = 0.0;
     o.theta_keep_deg = 0.0;
     o.seed = 1;
+    o.skew_deg = 0.0;
+    o.bow_position = -1;
+    o.bow = 0.0;
     return o;
 }
 
@@ -64,8 +67,8 @@ static void unit3(double *a)
 
 /* Emit the visible runs of one scene line as lines of group g. */
 static int emit_line(const struct eigcal_model *lens, const struct eigcal_synthlines_options *o,
-                     double theta_keep, double r_lim, const double *P0, const double *u, double s0, double s1,
-                     int g, unsigned long long *rng, struct eigcal_lineset *ls, double *buf,
+                     double theta_keep, double r_lim, const double *P0, const double *u, const double *bw,
+                     double s0, double s1, int g, unsigned long long *rng, struct eigcal_lineset *ls, double *buf,
                      int bufcap)
 {
     const int fine = 3000;
@@ -79,6 +82,12 @@ static int emit_line(const struct eigcal_model *lens, const struct eigcal_synthl
             X[0] = P0[0] + s * u[0];
             X[1] = P0[1] + s * u[1];
             X[2] = P0[2] + s * u[2];
+            if (bw) {
+                const double q = (2.0 * s - s0 - s1) / (s1 - s0), b = 1.0 - q * q;
+                X[0] += b * bw[0];
+                X[1] += b * bw[1];
+                X[2] += b * bw[2];
+            }
             {
                 double th = atan2(sqrt(X[0] * X[0] + X[1] * X[1]), X[2]);
                 ok = th <= theta_keep && eigcal_model_project_bounded(lens, X, r_lim, &x, &y) == EIGCAL_OK &&
@@ -157,7 +166,9 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
         }
         for (a = 0; a < o->nangles; a++) {
             char attrs[64];
-            double al = o->angles[a] * PI / 180.0, u[3], w[3];
+            const double nominal = fmod(fmod(o->angles[a], 180.0) + 180.0, 180.0);
+            double al = (o->angles[a] + (nominal >= 90.0 ? o->skew_deg : 0.0)) * PI / 180.0, u[3], w[3], bw[3];
+            const int bowed = p == o->bow_position && o->bow != 0.0;
             int g, id = p * 1000 + (int)lround(o->angles[a]);
             snprintf(attrs, sizeof attrs, "position=%d angle=%g", p, o->angles[a]);
             g = eigcal_lineset_add_group(ls, id, attrs);
@@ -165,6 +176,7 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
             for (j = 0; j < 3; j++) {
                 u[j] = cos(al) * ex[j] + sin(al) * ey[j];
                 w[j] = -sin(al) * ex[j] + cos(al) * ey[j];
+                bw[j] = o->bow * w[j];
             }
             for (j = 0; j < o->lines_per_family; j++) {
                 /* offset t along w; the line's extent inside the square screen |a|,|b| <= h */
@@ -185,7 +197,7 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
                 } else if (fabs(t * ca) > h) continue;
                 if (!(s1 > s0)) continue;
                 for (int q = 0; q < 3; q++) P0[q] = d[q] + t * w[q];
-                if (emit_line(lens, o, theta_keep, r_lim, P0, u, s0, s1, g, &rng, ls, buf, bufcap) < 0) goto fail;
+                if (emit_line(lens, o, theta_keep, r_lim, P0, u, bowed ? bw : NULL, s0, s1, g, &rng, ls, buf, bufcap) < 0) goto fail;
             }
         }
         for (a = 0; a < o->nangles; a++) {

@@ -23,6 +23,13 @@ struct eigcal_synthlines_options {
     double noise;           /* Gaussian sigma on x and y, px (default 0) */
     double theta_keep_deg;  /* drop points beyond this incidence (default: 0.98 of the lens limit) */
     unsigned long seed;     /* PRNG seed for noise and placement jitter */
+    /* Target defects, for the diagnostics' tests (both 0 by default: a perfect target). */
+    double skew_deg;        /* families at nominal angles in [90, 180) are drawn this much
+                               further round (the pairs then meet at 90 + skew_deg degrees) */
+    int bow_position;       /* the position whose lines bow (-1: none, the default) */
+    double bow;             /* their bow: each scene line's middle is displaced by this (in
+                               units of the screen distance) within the screen, towards the
+                               family's +90 degree side, as a parabola vanishing at its ends */
 };
 struct eigcal_synthlines_options eigcal_synthlines_defaults(int width, int height);
 
