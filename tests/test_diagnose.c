@@ -388,6 +388,80 @@ static void test_skew_detected_and_downweighted(void **state)
     eigcal_lineset_free(&ls);
 }
 
+/* The same set with the lines of the families at 90 and 135 degrees reversed in the odd
+ * positions: the scene is the same, but the oriented angle reads 90 - skew there. */
+static void reverse_some(const struct eigcal_lineset *in, struct eigcal_lineset *out)
+{
+    int g, k, p;
+    eigcal_lineset_init(out, in->width, in->height);
+    for (g = 0; g < in->ngroups; g++) assert_int_equal(eigcal_lineset_add_group(out, in->group_id[g], in->group_attrs[g]), g);
+    for (p = 0; p < in->northo; p++) assert_int_equal(eigcal_lineset_add_ortho(out, in->ortho[2 * p], in->ortho[2 * p + 1]), 0);
+    for (k = 0; k < in->nlines; k++) {
+        const int i0 = in->line_start[k], n = in->line_start[k + 1] - i0;
+        double *xy = malloc(sizeof(double) * 2 * (size_t)n);
+        int i;
+        g = in->line_group[k];
+        const int pos = eigcal_diag_group_position(in, g), ang = in->group_id[g] % 1000;
+        const int rev = (pos % 2 == 1) && ang >= 90;
+        assert_non_null(xy);
+        for (i = 0; i < n; i++) {
+            const int j = rev ? n - 1 - i : i;
+            xy[2 * i] = in->xy[2 * (i0 + j)];
+            xy[2 * i + 1] = in->xy[2 * (i0 + j) + 1];
+        }
+        assert_true(eigcal_lineset_add_line(out, g, n, xy) >= 0);
+        free(xy);
+    }
+}
+
+/* The default robust treatment: a common skew when the pairs share one, down-weighting when
+ * their signs disagree, nothing on clean data. */
+static void test_robust_ortho_default(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls, mixed;
+    struct eigcal_model m, t;
+    struct eigcal_lm_report rep;
+    struct eigcal_consistency cs;
+    struct eigcal_ortho_result res;
+    struct eigcal_lines L;
+    struct eigcal_lm_options o = eigcal_lm_options_default();
+    (void)state;
+    make_lines(0.05, 12, 0.2, -1, 0.0, &ls, &lens);
+    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
+    L = eigcal_lineset_view(&ls);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
+    t = m;
+    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), EIGCAL_OK);
+    print_message("common: method %d, skew %.4f, ratio3 %.1f -> %.2f\n", res.method, res.skew_deg, res.ratio3,
+                  res.ratio3_skew);
+    assert_int_equal(res.method, EIGCAL_ORTHO_SKEW);
+    assert_near(res.skew_deg, 0.2, 0.01);
+    assert_true(hypot(t.u0 - lens.model.u0, t.v0 - lens.model.v0) < 0.1);
+
+    reverse_some(&ls, &mixed);
+    L = eigcal_lineset_view(&mixed);
+    fit_from(&mixed, &lens.model, USE_STD, &m, &rep);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
+    t = m;
+    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), EIGCAL_OK);
+    print_message("mixed signs: method %d, skew %.4f +- %.4f\n", res.method, res.skew_deg, res.se_deg);
+    assert_int_equal(res.method, EIGCAL_ORTHO_DOWNWEIGHT);
+    assert_true(hypot(t.u0 - lens.model.u0, t.v0 - lens.model.v0) < hypot(m.u0 - lens.model.u0, m.v0 - lens.model.v0));
+    eigcal_lineset_free(&mixed);
+    eigcal_lineset_free(&ls);
+
+    make_lines(0.3, 12, 0.0, -1, 0.0, &ls, &lens);
+    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
+    L = eigcal_lineset_view(&ls);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
+    t = m;
+    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), EIGCAL_OK);
+    assert_int_equal(res.method, EIGCAL_ORTHO_PLAIN);
+    assert_memory_equal(&t, &m, sizeof t);
+    eigcal_lineset_free(&ls);
+}
+
 /* A bow of about 0.3 px in position 3 is found there, with its size; clean lines give none. */
 static void test_bow_found_in_one_position(void **state)
 {
@@ -498,6 +572,19 @@ static void test_fisheye1_real_board(void **state)
         assert_true(hypot(mr.u0 - m.u0, mr.v0 - m.v0) > 0.2);
         assert_int_equal(eigcal_diag_skew(&mr, &L, USE_STD, &sk, NULL), EIGCAL_OK);
         print_message("fisheye1: skew at the down-weighted fit %.4f +- %.4f deg\n", sk.skew_deg, sk.se_deg);
+        {
+            struct eigcal_ortho_result res;
+            struct eigcal_model md = m;
+            assert_int_equal(eigcal_diag_robust_ortho(&md, &L, &o, &cs, &res), EIGCAL_OK);
+            print_message("fisheye1: default robust method %d: centre %.3f %.3f, skew %.4f +- %.4f deg, "
+                          "J3 ratio %.1f -> %.2f\n", res.method, md.u0, md.v0, res.skew_deg, res.se_deg,
+                          res.ratio3, res.ratio3_skew);
+            assert_int_equal(res.method, EIGCAL_ORTHO_SKEW);
+            /* the free-board re-adjustment of the data set's README: (543.578, 377.879) */
+            assert_true(hypot(md.u0 - 543.578, md.v0 - 377.879) < 0.2);
+            assert_true(hypot(m.u0 - 543.578, m.v0 - 377.879) > 0.5);
+            assert_near(res.skew_deg, 0.17, 0.04);
+        }
         mr = m;
         {
             double skew;
@@ -543,6 +630,7 @@ int main(void)
         cmocka_unit_test(test_combine_and_band),
         cmocka_unit_test(test_consistency_clean_near_one),
         cmocka_unit_test(test_skew_detected_and_downweighted),
+        cmocka_unit_test(test_robust_ortho_default),
         cmocka_unit_test(test_bow_found_in_one_position),
         cmocka_unit_test(test_fisheye1_real_board),
     };

@@ -735,6 +735,66 @@ done:
     return rc;
 }
 
+/* J3s / (pairs - 1) at m with the statistical weights: the consistency of the pairs with
+ * one common skew. */
+static int skew_ratio(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use, double sigma,
+                      double *ratio)
+{
+    const int P = m->degree + 3;
+    size_t nw = eigcal_cost_skew_work_doubles(P, L->nlines), nl = eigcal_lm_work_doubles(P, L->nlines);
+    double *work = malloc(sizeof(double) * (nw > nl ? nw : nl));
+    double *lw = malloc(sizeof(double) * (size_t)L->nlines), *ow = malloc(sizeof(double) * (size_t)L->northo);
+    struct eigcal_lines W;
+    struct eigcal_skew sk;
+    double j3 = 0.0;
+    int rc = !work || !lw || !ow ? EIGCAL_ENOMEM : EIGCAL_OK;
+    if (rc == EIGCAL_OK) rc = weighted_view(m, L, use, sigma * sigma, lw, ow, &W);
+    if (rc == EIGCAL_OK)
+        rc = eigcal_cost_skew_eval(m, &W, use, 1.0, 1, 0.0, &j3, NULL, NULL, NULL, work, nw > nl ? nw : nl);
+    if (rc == EIGCAL_OK) rc = eigcal_diag_skew(m, L, use, &sk, NULL);
+    if (rc == EIGCAL_OK) *ratio = sk.npairs > 1 ? j3 / (double)(sk.npairs - 1) : 0.0;
+    free(work);
+    free(lw);
+    free(ow);
+    return rc;
+}
+
+int eigcal_diag_robust_ortho(struct eigcal_model *m, const struct eigcal_lines *L,
+                             const struct eigcal_lm_options *o, const struct eigcal_consistency *cs,
+                             struct eigcal_ortho_result *out)
+{
+    struct eigcal_skew sk;
+    struct eigcal_model t = *m;
+    int rc;
+    memset(out, 0, sizeof *out);
+    out->method = EIGCAL_ORTHO_PLAIN;
+    out->ratio3 = cs->ratio[2];
+    rc = eigcal_diag_skew(m, L, o->use, &sk, NULL);
+    if (rc) return rc == EIGCAL_EDATA ? EIGCAL_OK : rc;
+    out->skew_deg = sk.skew_deg;
+    out->se_deg = sk.se_deg;
+    if (!(cs->ratio[2] > EIGCAL_DIAG_RATIO_WARN)) return EIGCAL_OK;
+    if (sk.npairs >= 3 && fabs(sk.skew_deg) > 3.0 * sk.se_deg && 5 * sk.nsame_sign >= 4 * sk.npairs) {
+        rc = eigcal_diag_fit_skew(&t, L, o, cs->sigma, NULL, NULL);
+        if (rc == EIGCAL_OK) rc = skew_ratio(&t, L, o->use, cs->sigma, &out->ratio3_skew);
+        if (rc == EIGCAL_OK && (out->ratio3_skew <= EIGCAL_DIAG_RATIO_WARN || out->ratio3_skew < 0.25 * cs->ratio[2])) {
+            out->method = EIGCAL_ORTHO_SKEW;
+            goto measured;
+        }
+        t = *m;
+    }
+    rc = eigcal_diag_fit_downweighted(&t, L, o, cs->sigma, cs->ratio[2], NULL);
+    if (rc) return rc;
+    out->method = EIGCAL_ORTHO_DOWNWEIGHT;
+measured:
+    *m = t;
+    if (eigcal_diag_skew(m, L, o->use, &sk, NULL) == EIGCAL_OK) {
+        out->skew_deg = sk.skew_deg;
+        out->se_deg = sk.se_deg;
+    }
+    return EIGCAL_OK;
+}
+
 /* ------------------------------------------------------------------ bow */
 
 /* Fit e = a + b t + c t^2 to (t_i, e_i) by least squares; c and the (c, c) entry of

@@ -29,20 +29,28 @@
  *    compared with its noise-based standard error.
  *
  * Robust orthogonality: the default argued. Two ways keep a skewed target from pulling the
- * principal point: (a) estimate one common skew and fit the pairs to 90 + skew degrees, or
- * (b) down-weight J3 by its consistency ratio (variance inflation: gamma3 = ratio, so that the
- * weighted J3 ends at its expectation). eigcal_diag_fit_downweighted does (b), and (b) should
- * be the default whenever the J3 ratio is large (above EIGCAL_DIAG_RATIO_WARN):
- * - it assumes nothing about the cause. (a) is right only for a single rigid target whose
- *   skew is one angle of one sign; a set assembled from several boards, a monitor whose
- *   stripes are not square, or pairs that are wrong for another reason (mislabelled
- *   families) have no common skew, and (a) then fits a wrong model as confidently as before;
- * - a common skew is itself a nuisance parameter estimated from the same 15 or so pairs that
- *   carry the orthogonality information: what (a) keeps of J3 is what remains after taking
- *   out its mean, a small gain over (b) when J2 already fixes the centre;
- * - (b) needs no new cost and leaves the fit's structure, weights and covariance formula
- *   unchanged (the covariance with the inflated gamma3 is then also honest about J3).
- * The skew estimate is still reported, so that the user learns the target's defect.
+ * lens: (a) estimate one common skew and hold the pairs to 90 + skew degrees
+ * (eigcal_diag_fit_skew, on the new core cost eigcal/cost_skew.h with the skew profiled out),
+ * or (b) down-weight J3 by its consistency ratio (variance inflation, gamma3 = ratio, so that
+ * the weighted J3 ends at its expectation; eigcal_diag_fit_downweighted). The default
+ * (eigcal_diag_robust_ortho) is (a) when J3 is inconsistent AND the pairs share one skew
+ * (3 standard errors from 0, >= 80% of the pairs of its sign), and the common skew explains
+ * most of J3's excess ((a)'s ratio J3s / (pairs - 1) under EIGCAL_DIAG_RATIO_WARN or under a
+ * quarter of the plain ratio: on fisheye1 174 falls to 13, the pairs scattering about the
+ * common skew by a little more than their noise); otherwise (b). Why (a) first:
+ * - a skewed print is one angle of one sign for every image of the board, so (a) is the
+ *   right model for the common case, and it keeps what J3 knows about f and the a_k: all
+ *   but one of its degrees of freedom. (b) throws that away with the skew. Measured
+ *   (tests/test_diagnose.c, 0.2 degrees rendered, 0.05 px noise): centre error plain 0.42 px,
+ *   (b) 0.07, (a) 0.06; worst r(theta) error to 80 degrees plain 0.28 px, (b) 0.14, (a) 0.02.
+ *   On fisheye1 (real board at 90.17 degrees): centre 0.68 px from the free-board
+ *   re-adjustment of its README with the plain fit, 0.21 with (b), 0.08 with (a).
+ * - (a) is wrong when there is no common skew (several boards, mislabelled families,
+ *   stripes of a monitor that are not square, a skew of mixed sign): the sign test and
+ *   (a)'s residual ratio catch that, and (b) assumes nothing about the cause.
+ * The skew estimate is reported in both cases, so that the user learns the target's defect.
+ * Measure the skew at the robust fit: the plain fit hides part of it in the lens (0.17 of a
+ * rendered 0.2 degrees).
  *
  * Usage (after a fit of `m` on the lineset `ls`, see tests/test_diagnose.c):
  *   struct eigcal_lines L = eigcal_lineset_view(&ls);
@@ -211,6 +219,30 @@ int eigcal_diag_fit_downweighted(struct eigcal_model *m, const struct eigcal_lin
  * iterations (may be NULL): steps taken. Returns EIGCAL_OK or an eigcal status. */
 int eigcal_diag_fit_skew(struct eigcal_model *m, const struct eigcal_lines *L,
                          const struct eigcal_lm_options *o, double sigma, double *skew_deg, int *iterations);
+
+enum eigcal_ortho_method {
+    EIGCAL_ORTHO_PLAIN = 0,      /* J3 consistent: the fit stays as it is */
+    EIGCAL_ORTHO_SKEW = 1,       /* (a) common skew estimated */
+    EIGCAL_ORTHO_DOWNWEIGHT = 2  /* (b) J3 down-weighted by its ratio */
+};
+
+struct eigcal_ortho_result {
+    int method;        /* enum eigcal_ortho_method */
+    double ratio3;     /* J3's consistency ratio at the plain fit */
+    double skew_deg;   /* the skew at the final model (eigcal_diag_skew), degrees */
+    double se_deg;
+    double ratio3_skew; /* (a)'s J3s / (pairs - 1) when (a) was tried, else 0: above
+                           EIGCAL_DIAG_RATIO_WARN the pairs scatter about the common skew
+                           by more than their noise (worth a warning of its own) */
+};
+
+/* The default robust treatment of the orthogonal pairs described at the top: m (the plain
+ * fit, changed in place unless the method is EIGCAL_ORTHO_PLAIN) is refitted by (a) or (b).
+ * o: the fit's options. cs: eigcal_diag_consistency at the plain fit. Returns EIGCAL_OK or a
+ * status (m unchanged then). */
+int eigcal_diag_robust_ortho(struct eigcal_model *m, const struct eigcal_lines *L,
+                             const struct eigcal_lm_options *o, const struct eigcal_consistency *cs,
+                             struct eigcal_ortho_result *out);
 
 /* ---- 4. bow of the lines ---- */
 
