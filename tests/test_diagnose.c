@@ -208,6 +208,74 @@ static void test_jackknife_units_and_subsets(void **state)
     eigcal_lineset_free(&ls);
 }
 
+/* Over 8 noisy trials of lens 0 (pixel noise only, where the analytic covariance is right:
+ * test_lm.c checks it against 50 trials) the mean jackknife std of u0, f and r(60 deg) is
+ * within 25% of the mean analytic std, and within a factor 2 of the observed spread of the
+ * 8 estimates (itself uncertain by about 25%). Measured over 16 trials: spread / analytic /
+ * jackknife u0 0.124 / 0.144 / 0.157 px, f 0.076 / 0.069 / 0.069, r(60) 0.079 / 0.073 / 0.074. */
+static void test_jackknife_matches_spread_over_trials(void **state)
+{
+    const int NT = 8;
+    const double th = 60.0 * PI / 180.0;
+    double su[3] = {0, 0, 0}, suu[3] = {0, 0, 0}, jk[3] = {0, 0, 0}, an[3] = {0, 0, 0};
+    int t, k;
+    (void)state;
+    if (getenv("EIGCAL_QUICK")) skip(); /* 96 fits */
+    for (t = 0; t < NT; t++) {
+        struct tu_lens lens;
+        struct eigcal_lineset ls;
+        struct eigcal_model m;
+        struct eigcal_lm_report rep;
+        struct eigcal_jackknife J;
+        double r, rj;
+        char err[256];
+        struct eigcal_lines L;
+        struct eigcal_lm_options o = eigcal_lm_options_default();
+        size_t n;
+        double *work, *lw, *ow, cov[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], sd[EIGCAL_MAX_PARAMS], ra;
+        make_lines(0.3, 100u + (unsigned long)t, 0.0, -1, 0.0, &ls, &lens);
+        L = eigcal_lineset_view(&ls);
+        n = eigcal_lm_work_doubles(lens.model.degree + 3, L.nlines);
+        work = malloc(n * sizeof *work);
+        lw = malloc(sizeof(double) * (size_t)L.nlines);
+        ow = malloc(sizeof(double) * (size_t)L.northo);
+        assert_true(work && lw && ow);
+        m = lens.model;
+        o.stat_only = 1;
+        o.line_weight_out = lw;
+        o.ortho_weight_out = ow;
+        assert_int_equal(eigcal_calibrate(&m, &L, m.degree, &o, &rep, work, n), EIGCAL_OK);
+        L.line_weight = lw;
+        L.ortho_weight = ow;
+        assert_int_equal(eigcal_uncertainty(&m, &L, &o, &rep, cov, sd, work, n), EIGCAL_OK);
+        assert_int_equal(eigcal_radius_std(&m, cov, th, &ra), EIGCAL_OK);
+        assert_int_equal(eigcal_model_radius(&m, th, &r), EIGCAL_OK);
+        assert_int_equal(eigcal_diag_jackknife(&ls, &m, EIGCAL_JK_AUTO, refit, NULL, &th, 1, &J, &rj, NULL, err,
+                                               sizeof err),
+                         0);
+        {
+            const double v[3] = {m.u0, m.f, r}, j[3] = {J.std_resampled[0], J.std_resampled[2], rj};
+            const double a[3] = {sd[0], sd[2], ra};
+            for (k = 0; k < 3; k++) {
+                su[k] += v[k];
+                suu[k] += v[k] * v[k];
+                jk[k] += j[k] / NT;
+                an[k] += a[k] / NT;
+            }
+        }
+        free(work);
+        free(lw);
+        free(ow);
+        eigcal_lineset_free(&ls);
+    }
+    for (k = 0; k < 3; k++) {
+        const double mean = su[k] / NT, sd = sqrt((suu[k] - NT * mean * mean) / (NT - 1));
+        print_message("quantity %d: spread %.4f, mean analytic %.4f, mean jackknife %.4f\n", k, sd, an[k], jk[k]);
+        assert_true(jk[k] > 0.75 * an[k] && jk[k] < 1.25 * an[k]);
+        assert_true(jk[k] > 0.5 * sd && jk[k] < 2.0 * sd);
+    }
+}
+
 /* Combination and band: the larger std, the 2x flag, the growth beyond the coverage. */
 static void test_combine_and_band(void **state)
 {
@@ -627,6 +695,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_jackknife_std_of_mean_is_exact),
         cmocka_unit_test(test_jackknife_units_and_subsets),
+        cmocka_unit_test(test_jackknife_matches_spread_over_trials),
         cmocka_unit_test(test_combine_and_band),
         cmocka_unit_test(test_consistency_clean_near_one),
         cmocka_unit_test(test_skew_detected_and_downweighted),
