@@ -45,6 +45,22 @@ static int refit(void *user, struct eigcal_lineset *sub, const struct eigcal_mod
     return rc == EIGCAL_OK || rc == EIGCAL_ENOCONV ? 0 : -1;
 }
 
+/* The same with the default robust treatment of the pairs after the fit. */
+static int refit_robust(void *user, struct eigcal_lineset *sub, const struct eigcal_model *start,
+                        struct eigcal_model *out)
+{
+    struct eigcal_lm_options o = eigcal_lm_options_default();
+    struct eigcal_consistency cs;
+    struct eigcal_ortho_result res;
+    struct eigcal_lines L;
+    int rc = refit(user, sub, start, out);
+    if (rc) return rc;
+    L = eigcal_lineset_view(sub);
+    rc = eigcal_diag_consistency(out, &L, USE_STD, 0.0, &cs);
+    if (rc && rc != EIGCAL_ESINGULAR) return -1;
+    return eigcal_diag_robust_ortho(out, &L, &o, &cs, &res) == EIGCAL_OK ? 0 : -1;
+}
+
 /* Synthetic lines of lens 0 with noise, skew and bow. */
 static void make_lines(double noise, unsigned long seed, double skew_deg, int bow_position, double bow,
                        struct eigcal_lineset *ls, struct tu_lens *lens)
@@ -274,6 +290,23 @@ static void test_jackknife_matches_spread_over_trials(void **state)
         assert_true(jk[k] > 0.75 * an[k] && jk[k] < 1.25 * an[k]);
         assert_true(jk[k] > 0.5 * sd && jk[k] < 2.0 * sd);
     }
+}
+
+/* The covered theta range: synthetic lines kept within 95 degrees of the axis. */
+static void test_coverage_of_the_data(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_lines L;
+    double lo, hi;
+    (void)state;
+    make_lines(0.0, 3, 0.0, -1, 0.0, &ls, &lens);
+    L = eigcal_lineset_view(&ls);
+    assert_int_equal(eigcal_diag_coverage(&lens.model, &L, &lo, &hi), EIGCAL_OK);
+    print_message("coverage %.3f..%.3f deg\n", lo * 180.0 / PI, hi * 180.0 / PI);
+    assert_true(hi <= 95.0 * PI / 180.0 + 1e-9 && hi > 90.0 * PI / 180.0);
+    assert_true(lo >= 0.0 && lo < 5.0 * PI / 180.0);
+    eigcal_lineset_free(&ls);
 }
 
 /* Combination and band: the larger std, the 2x flag, the growth beyond the coverage. */
@@ -574,6 +607,18 @@ static void test_bow_found_in_one_position(void **state)
     assert_non_null(strstr(msg, "the lines of position 3 bow by about 0.3"));
     assert_non_null(strstr(msg, "px: the target is not flat"));
     eigcal_diag_bow_free(&bow);
+    /* without positions the worst group is named, and it is one of position 3's */
+    assert_int_equal(eigcal_diag_bow(&m, &L, NULL, USE_STD, 0.0, &bow), EIGCAL_OK);
+    assert_int_equal(bow.npositions, 0);
+    assert_int_equal(eigcal_diag_bow_sentence(&bow, &ls, msg, sizeof msg), 1);
+    {
+        int id = -1, g;
+        assert_int_equal(sscanf(msg, "the lines of group %d bow", &id), 1);
+        g = eigcal_lineset_group_index(&ls, id);
+        assert_true(g >= 0);
+        assert_int_equal(eigcal_diag_group_position(&ls, g), 3);
+    }
+    eigcal_diag_bow_free(&bow);
     eigcal_diag_bow_free(&exact);
     eigcal_lineset_free(&ls);
 
@@ -673,7 +718,23 @@ static void test_fisheye1_real_board(void **state)
                       jk.nused, jk.std_resampled[0], jk.std_resampled[1], jk.std_resampled[2], rstd, rsh);
         assert_int_equal(jk.unit, EIGCAL_JK_POSITION);
         assert_int_equal(jk.nused, 15);
-        assert_true(rstd > 0.2); /* well above the analytic 0.13 px */
+        assert_true(rstd > 0.5); /* well above the analytic 0.13 px */
+        {
+            /* with the common skew taken out the images agree far better */
+            struct eigcal_model mr = m;
+            struct eigcal_lm_options o = eigcal_lm_options_default();
+            struct eigcal_ortho_result res;
+            double rstd2, rsh2;
+            assert_int_equal(eigcal_diag_robust_ortho(&mr, &L, &o, &cs, &res), EIGCAL_OK);
+            assert_int_equal(eigcal_diag_jackknife(&ls, &mr, EIGCAL_JK_AUTO, refit_robust, NULL, &th, 1, &jk, &rstd2,
+                                                   &rsh2, err, sizeof err),
+                             0);
+            print_message("fisheye1: robust jackknife: std u0 %.3f v0 %.3f f %.3f; r(55) std %.3f, largest shift "
+                          "%.3f px\n",
+                          jk.std_resampled[0], jk.std_resampled[1], jk.std_resampled[2], rstd2, rsh2);
+            assert_int_equal(jk.nused, 15);
+            assert_true(rstd2 < 0.5 * rstd);
+        }
     }
     {
         struct eigcal_bow bow;
@@ -696,6 +757,7 @@ int main(void)
         cmocka_unit_test(test_jackknife_std_of_mean_is_exact),
         cmocka_unit_test(test_jackknife_units_and_subsets),
         cmocka_unit_test(test_jackknife_matches_spread_over_trials),
+        cmocka_unit_test(test_coverage_of_the_data),
         cmocka_unit_test(test_combine_and_band),
         cmocka_unit_test(test_consistency_clean_near_one),
         cmocka_unit_test(test_skew_detected_and_downweighted),
