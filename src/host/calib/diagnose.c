@@ -601,6 +601,7 @@ int eigcal_diag_fit_downweighted(struct eigcal_model *m, const struct eigcal_lin
     double *lw = malloc(sizeof(double) * (size_t)L->nlines);
     double *ow = malloc(sizeof(double) * (size_t)(L->northo > 0 ? L->northo : 1));
     int rc = EIGCAL_OK, round;
+    memset(&r, 0, sizeof r);
     if (!work || !lw || !ow) {
         rc = EIGCAL_ENOMEM;
         goto done;

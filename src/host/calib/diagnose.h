@@ -52,18 +52,25 @@
  * Measure the skew at the robust fit: the plain fit hides part of it in the lens (0.17 of a
  * rendered 0.2 degrees).
  *
- * Usage (after a fit of `m` on the lineset `ls`, see tests/test_diagnose.c):
+ * Usage (after a fit of `m` on the lineset `ls` with options `o`; see tests/test_diagnose.c):
  *   struct eigcal_lines L = eigcal_lineset_view(&ls);
  *   struct eigcal_consistency cs;
- *   eigcal_diag_consistency(&m, &L, use, 0.0, &cs);           ratios in cs.ratio[]
+ *   eigcal_diag_consistency(&m, &L, o.use, 0.0, &cs);        ratios in cs.ratio[]
+ *   struct eigcal_ortho_result orr;                           J3 inconsistent: refit m
+ *   eigcal_diag_robust_ortho(&m, &L, &o, &cs, &orr);          orr.method, orr.skew_deg
  *   struct eigcal_skew sk;
- *   eigcal_diag_skew(&m, &L, use, &sk, NULL);                 sk.skew_deg
- *   double th[3] = {0.5, 0.96, 1.5}, rstd[3], rshift[3];
- *   struct eigcal_jackknife jk;
+ *   eigcal_diag_skew(&m, &L, o.use, &sk, NULL);
+ *   sk.ratio3 = cs.ratio[2];                                  the plain fit's ratio, for the text
+ *   eigcal_diag_skew_sentence(&sk, msg, sizeof msg);          "... about 0.19 degrees of skew ..."
+ *   double th[3] = {0.5, 0.96, 1.5}, rstd[3], rshift[3];      radians
+ *   struct eigcal_jackknife jk;                               my_fit: the same policy as above
  *   eigcal_diag_jackknife(&ls, &m, EIGCAL_JK_AUTO, my_fit, ctx, th, 3, &jk, rstd, rshift,
  *                         err, sizeof err);
+ *   eigcal_diag_band(th, 3, theta_lo, theta_hi, analytic_rstd, rstd, band, extrap, disagree);
  *   struct eigcal_bow bow;
- *   eigcal_diag_bow(&m, &L, &ls, use, cs.sigma, &bow);  ...  eigcal_diag_bow_free(&bow);
+ *   eigcal_diag_bow(&m, &L, &ls, o.use, cs.sigma, &bow);
+ *   eigcal_diag_bow_sentence(&bow, &ls, msg, sizeof msg);     "the lines of position 3 bow ..."
+ *   eigcal_diag_bow_free(&bow);
  *
  * Host code: may allocate. Functions returning int give 0 (EIGCAL_OK) or a negative
  * eigcal status (or -1 with err filled where err is taken).
