@@ -368,6 +368,19 @@ static void test_consistency_clean_near_one(void **state)
     /* J3: 20 pairs (sd about 0.32) */
     assert_true(cs.ratio[2] > 0.2 && cs.ratio[2] < 2.5);
     assert_near(cs.leverage[0] + cs.leverage[1] + cs.leverage[2], 6.0, 1e-6); /* P = 6 */
+    {
+        /* no warnings on clean data; with too small a sigma every term is named */
+        struct eigcal_consistency cl;
+        char msg[256];
+        int i;
+        for (i = 0; i < 3; i++) assert_int_equal(eigcal_diag_consistency_sentence(&cs, i, msg, sizeof msg), 0);
+        assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.1, &cl), EIGCAL_OK);
+        assert_near(cl.ratio[0], 9.0 * cs.ratio[0], 0.05 * cs.ratio[0]);
+        assert_int_equal(eigcal_diag_consistency_sentence(&cl, 0, msg, sizeof msg), 1);
+        assert_non_null(strstr(msg, "the lines are not straight: J1 is 9"));
+        assert_int_equal(eigcal_diag_consistency_sentence(&cl, 1, msg, sizeof msg), 1);
+        assert_non_null(strstr(msg, "the parallel families are not parallel: J2 is"));
+    }
     assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &ce), EIGCAL_OK);
     assert_int_equal(ce.sigma_estimated, 1);
     assert_near(ce.sigma, 0.3, 0.015);
@@ -668,6 +681,9 @@ static void test_fisheye1_real_board(void **state)
     print_message("fisheye1: sigma %.4f px; ratio J1 %.2f J2 %.2f J3 %.1f (expected %.1f %.1f %.1f)\n", cs.sigma,
                   cs.ratio[0], cs.ratio[1], cs.ratio[2], cs.expected[0], cs.expected[1], cs.expected[2]);
     assert_true(cs.ratio[2] > 50.0);
+    assert_true(cs.ratio[1] < EIGCAL_DIAG_RATIO_WARN);
+    assert_int_equal(eigcal_diag_consistency_sentence(&cs, 2, msg, sizeof msg), 1);
+    print_message("fisheye1: %s\n", msg);
     assert_int_equal(eigcal_diag_skew(&m, &L, USE_STD, &sk, NULL), EIGCAL_OK);
     print_message("fisheye1: skew %.4f +- %.4f deg, %d of %d pairs same sign\n", sk.skew_deg, sk.se_deg,
                   sk.nsame_sign, sk.npairs);

@@ -424,6 +424,19 @@ done:
     return rc;
 }
 
+int eigcal_diag_consistency_sentence(const struct eigcal_consistency *cs, int i, char *buf, size_t len)
+{
+    static const char *const what[3] = {"the lines are not straight", "the parallel families are not parallel",
+                                        "the orthogonal pairs are not orthogonal"};
+    if (len) buf[0] = '\0';
+    if (!cs || i < 0 || i > 2 || !cs->used[i] || !(cs->ratio[i] > EIGCAL_DIAG_RATIO_WARN)) return 0;
+    if (i == 0 && cs->sigma_estimated) return 0; /* 1 by construction */
+    snprintf(buf, len, cs->ratio[i] >= 10.0 ? "%s: J%d is %.0f times its expected value under %.2g px of point noise"
+                                            : "%s: J%d is %.2g times its expected value under %.2g px of point noise",
+             what[i], i + 1, cs->ratio[i], cs->sigma);
+    return 1;
+}
+
 /* ------------------------------------------------------------------ skew */
 
 /* Per line: unit normal of the (pixel-weighted) plane and the travel vector m_last - m_first. */

@@ -187,6 +187,13 @@ struct eigcal_consistency {
 int eigcal_diag_consistency(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
                             double sigma, struct eigcal_consistency *out);
 
+/* The warning naming term i (0, 1, 2) when its ratio exceeds EIGCAL_DIAG_RATIO_WARN:
+ * "the lines are not straight: J1 is 2.5 times its expected value" (only with a given
+ * sigma), "the parallel families are not parallel: J2 is 4.1 times ...", "the orthogonal
+ * pairs are not orthogonal: J3 is 174 times ..." (eigcal_diag_skew_sentence says more).
+ * Returns 1 and fills buf, or 0 (buf = ""). */
+int eigcal_diag_consistency_sentence(const struct eigcal_consistency *cs, int i, char *buf, size_t len);
+
 /* ---- 3. skew of the orthogonal pairs ---- */
 
 struct eigcal_skew {
