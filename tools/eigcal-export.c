@@ -1,37 +1,69 @@
 /*
- * eigcal-export: a calibration as an OpenCV fisheye or ROS equidistant camera (the
- * Kannala-Brandt model fitted to eigcal's r(theta), host/calib/export.h), with the fit error per
- * theta range and where that model stops being valid.
+ * eigcal-export: a calibration in the camera models other tools read, each fitted to eigcal's
+ * model: OpenCV fisheye and ROS equidistant (Kannala-Brandt, below 90 degrees;
+ * host/calib/export.h) and five models that keep the field beyond 90 degrees (cv::omnidir,
+ * double sphere and extended unified for Kalibr and Basalt, OCamCalib, mrcal;
+ * host/calib/export_wide.h), with the fit error per theta band and where the export stops
+ * being valid.
  */
 #include "host/io/calib_io.h"
 #include "host/util/cli.h"
 #include "host/calib/export.h"
+#include "host/calib/export_wide.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+
+static const struct {
+    const char *name;
+    int format;
+    const char *what;
+} formats[] = {
+    { "opencv", EIGCAL_EXPORT_OPENCV, "OpenCV FileStorage YAML, cv::fisheye" },
+    { "ros", EIGCAL_EXPORT_ROS, "ROS camera_info YAML, equidistant" },
+    { "omnidir", EIGCAL_EXPORT_OMNIDIR, "OpenCV FileStorage YAML, cv::omnidir" },
+    { "ds-kalibr", EIGCAL_EXPORT_DS_KALIBR, "Kalibr camchain YAML, camera_model ds" },
+    { "ds-basalt", EIGCAL_EXPORT_DS_BASALT, "Basalt calibration JSON, camera_type ds" },
+    { "eucm-kalibr", EIGCAL_EXPORT_EUCM_KALIBR, "Kalibr camchain YAML, camera_model eucm" },
+    { "eucm-basalt", EIGCAL_EXPORT_EUCM_BASALT, "Basalt calibration JSON, camera_type eucm" },
+    { "ocamcalib", EIGCAL_EXPORT_OCAMCALIB, "OCamCalib calib_results.txt" },
+    { "mrcal", EIGCAL_EXPORT_MRCAL, "mrcal .cameramodel, LENSMODEL_SPLINED_STEREOGRAPHIC" },
+};
+#define NFORMATS (int)(sizeof formats / sizeof formats[0])
 
 #define TOOL "eigcal-export"
 
 static void usage(FILE *out)
 {
     fprintf(out,
-            "Usage: " TOOL " CALIB.json --format opencv|ros -o OUT.yaml\n"
-            "Export a calibration to the Kannala-Brandt (4-coefficient) model other tools use:\n"
-            "  theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8),\n"
-            "  r = fx theta_d,\n"
-            "fitted by least squares to eigcal's r(theta) for theta up to min(90 deg, the\n"
-            "covered range). Prints the fit error per theta range (0-30, 30-60, 60-90 deg,\n"
-            "beyond) and writes the same report as comments into the YAML. The model cannot\n"
-            "represent rays at 90 degrees or more: that part of a wider lens is lost.\n"
+            "Usage: " TOOL " CALIB.json --format F -o OUT\n"
+            "Export a calibration to a camera model other tools read, fitted to eigcal's model.\n"
+            "Prints the fit error per theta band and the theta beyond which the export is not\n"
+            "valid, and writes the same report beside the parameters in the file.\n"
+            "\n"
+            "Below 90 degrees only (Kannala-Brandt, theta_d = theta (1 + k1 theta^2 + ... +\n"
+            "k4 theta^8), r = fx theta_d, fitted to r(theta) up to min(90 deg, covered)):\n"
+            "  --format opencv     OpenCV FileStorage YAML for cv::fisheye\n"
+            "  --format ros        ROS camera_info YAML (distortion_model: equidistant)\n"
+            "The whole valid field (theta up to the calibration's covered theta, all\n"
+            "azimuths; principal point kept, fx = fy):\n"
+            "  --format omnidir    OpenCV FileStorage YAML for cv::omnidir (camera_matrix,\n"
+            "                      distortion_coefficients k1 k2 p1 p2 with p = 0, xi)\n"
+            "  --format ds-kalibr  double sphere, Kalibr camchain YAML (intrinsics\n"
+            "                      [xi, alpha, fu, fv, pu, pv], distortion_model none)\n"
+            "  --format ds-basalt  double sphere, Basalt calibration JSON (camera_type ds)\n"
+            "  --format eucm-kalibr, eucm-basalt\n"
+            "                      extended unified (intrinsics [alpha, beta, fu, fv, pu, pv])\n"
+            "  --format ocamcalib  OCamCalib calib_results.txt (ss, invpol, centre row and\n"
+            "                      column from 0, affine 1 0 0, height width)\n"
+            "  --format mrcal      mrcal .cameramodel, LENSMODEL_SPLINED_STEREOGRAPHIC_order=3\n"
+            "See docs/exports.md for the formulas and the measured errors.\n"
             "\n"
             "Options:\n"
-            "  --format F          opencv  OpenCV FileStorage YAML (%%YAML:1.0, camera_matrix\n"
-            "                              and distortion_coefficients as opencv-matrix) for\n"
-            "                              cv::fisheye\n"
-            "                      ros     ROS camera_info YAML (distortion_model: equidistant,\n"
-            "                              D: [k1, k2, k3, k4]) for camera_info_manager\n"
+            "  --format F          one of the formats above\n"
             "  --camera-name NAME  camera_name of the ROS file (default eigcal)\n"
-            "  -o OUT.yaml         the output (written atomically)\n"
+            "  -o OUT              the output (written atomically)\n"
             "  -h, --help          this help\n"
             "\n"
             "Exit status: 0 success, 1 reading, fitting or writing failed, 2 usage error.\n");
@@ -41,6 +73,7 @@ int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
     struct eigcal_kb_fit fit;
+    struct eigcal_wide_fit *wide;
     const char *calib_path = NULL, *out_path = NULL, *camera_name = NULL;
     char err[1024];
     int i, format = -1, rc;
@@ -52,9 +85,13 @@ int main(int argc, char **argv)
             usage(stdout);
             return 0;
         } else if (strcmp(a, "--format") == 0) {
-            if (v && strcmp(v, "opencv") == 0) format = EIGCAL_EXPORT_OPENCV;
-            else if (v && strcmp(v, "ros") == 0) format = EIGCAL_EXPORT_ROS;
-            else return eigcal_cli_usage_error(TOOL, "--format must be opencv or ros", v);
+            int k;
+            for (k = 0; v && k < NFORMATS; k++)
+                if (strcmp(v, formats[k].name) == 0) format = formats[k].format;
+            if (format < 0)
+                return eigcal_cli_usage_error(TOOL, "--format must be opencv, ros, omnidir, "
+                                              "ds-kalibr, ds-basalt, eucm-kalibr, eucm-basalt, "
+                                              "ocamcalib or mrcal", v);
             i++;
         } else if (strcmp(a, "--camera-name") == 0) {
             if (!v || !*v) return eigcal_cli_usage_error(TOOL, "--camera-name needs a name", NULL);
@@ -73,14 +110,41 @@ int main(int argc, char **argv)
         }
     }
     if (!calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
-    if (format < 0) return eigcal_cli_usage_error(TOOL, "no --format given (opencv or ros)", NULL);
-    if (!out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o OUT.yaml)", NULL);
+    if (format < 0) return eigcal_cli_usage_error(TOOL, "no --format given (see --help)", NULL);
+    if (!out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o OUT)", NULL);
     if (camera_name && format != EIGCAL_EXPORT_ROS)
         return eigcal_cli_usage_error(TOOL, "--camera-name is for --format ros only", NULL);
 
     if (eigcal_calib_read(calib_path, &calib, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         return 1;
+    }
+    if (eigcal_export_check_model(&calib, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s: %s; nothing written\n", calib_path, err);
+        return 1;
+    }
+    if (eigcal_export_format_kind(format) >= 0) {
+        wide = malloc(sizeof *wide);
+        if (!wide) {
+            fprintf(stderr, TOOL ": error: out of memory\n");
+            return 1;
+        }
+        if (eigcal_export_fit_wide(&calib, eigcal_export_format_kind(format), wide, err,
+                                   sizeof err) != 0) {
+            fprintf(stderr, TOOL ": error: %s: the fit failed: %s\n", calib_path, err);
+            free(wide);
+            return 1;
+        }
+        if (eigcal_export_wide_write(out_path, &calib, wide, format, err, sizeof err) != 0) {
+            fprintf(stderr, TOOL ": error: %s\n", err);
+            free(wide);
+            return 1;
+        }
+        eigcal_wide_report(stdout, wide, "");
+        free(wide);
+        for (i = 0; i < NFORMATS; i++)
+            if (formats[i].format == format) printf("wrote %s (%s)\n", out_path, formats[i].what);
+        return 0;
     }
     rc = eigcal_export_fit_kb(&calib.model, eigcal_export_covered(&calib), &fit);
     if (rc != EIGCAL_OK) {

@@ -37,7 +37,15 @@
 
 enum eigcal_export_format {
     EIGCAL_EXPORT_OPENCV = 0, /* OpenCV FileStorage YAML, cv::fisheye */
-    EIGCAL_EXPORT_ROS = 1     /* ROS camera_info YAML, distortion_model equidistant */
+    EIGCAL_EXPORT_ROS = 1,    /* ROS camera_info YAML, distortion_model equidistant */
+    /* models valid beyond 90 degrees (host/calib/export_wide.h) */
+    EIGCAL_EXPORT_OMNIDIR = 2,     /* OpenCV FileStorage YAML for cv::omnidir (Mei) */
+    EIGCAL_EXPORT_DS_KALIBR = 3,   /* Kalibr camchain YAML, camera_model ds */
+    EIGCAL_EXPORT_DS_BASALT = 4,   /* Basalt calibration JSON, camera_type ds */
+    EIGCAL_EXPORT_EUCM_KALIBR = 5, /* Kalibr camchain YAML, camera_model eucm */
+    EIGCAL_EXPORT_EUCM_BASALT = 6, /* Basalt calibration JSON, camera_type eucm */
+    EIGCAL_EXPORT_OCAMCALIB = 7,   /* OCamCalib calib_results.txt */
+    EIGCAL_EXPORT_MRCAL = 8        /* mrcal .cameramodel, splined stereographic */
 };
 
 #define EIGCAL_KB_NRANGES 4      /* 0-30, 30-60, 60-90, beyond 90 degrees */
