@@ -124,6 +124,14 @@ def project_basalt(path, X, model):
     assert cam["camera_type"] == model
     p = cam["intrinsics"]
     assert len(d["value0"]["T_imu_cam"]) == 1 and len(d["value0"]["resolution"]) == 1
+    # every member basalt::Calibration's cereal serialize() reads by name
+    for key in ("T_imu_cam", "intrinsics", "resolution", "calib_accel_bias", "calib_gyro_bias",
+                "imu_update_rate", "accel_noise_std", "gyro_noise_std", "accel_bias_std",
+                "gyro_bias_std", "cam_time_offset_ns", "vignette"):
+        assert key in d["value0"], key
+    assert set(d["value0"]["T_imu_cam"][0]) == {"px", "py", "pz", "qx", "qy", "qz", "qw"}
+    want = {"fx", "fy", "cx", "cy"} | ({"xi", "alpha"} if model == "ds" else {"alpha", "beta"})
+    assert set(p) == want, p
     if model == "ds":
         return ds_project(X, p["fx"], p["fy"], p["cx"], p["cy"], p["xi"], p["alpha"])
     return eucm_project(X, p["fx"], p["fy"], p["cx"], p["cy"], p["alpha"], p["beta"])
