@@ -192,6 +192,19 @@ def project_mrcal(path, X):
     assert lensmodel.startswith("LENSMODEL_SPLINED_STEREOGRAPHIC_order=3"), lensmodel
     assert np.allclose(m.extrinsics_rt_fromref(), 0)
     q = mrcal.project(np.ascontiguousarray(X), lensmodel, intr)
+    # the valid-intrinsics region holds every ray of the valid field that lands in the imager
+    # (away from the contour's own sampling, 1 degree in)
+    th = np.arccos(np.clip(X[:, 2] / np.linalg.norm(X, axis=1), -1, 1))
+    w, h = m.imagersize()
+    inside = ((q[:, 0] > 1) & (q[:, 0] < w - 2) & (q[:, 1] > 1) & (q[:, 1] < h - 2) &
+              (th < th.max() - np.radians(1.0)))
+    mask = mrcal.is_within_valid_intrinsics_region(q[inside], m)
+    assert mask is not None and mask.all(), "rays outside the valid-intrinsics region"
+    far = mrcal.project(np.array([[np.sin(th.max() + 0.1), 0, np.cos(th.max() + 0.1)]]),
+                        lensmodel, intr)
+    if 0 < far[0, 0] < w - 1:
+        assert not mrcal.is_within_valid_intrinsics_region(far, m).any(), \
+            "a ray beyond the valid field lies in the valid-intrinsics region"
     return q, np.ones(len(X), bool)
 
 

@@ -795,7 +795,28 @@ static void write_mrcal(FILE *f, const struct eigcal_wide_fit *w)
     fputs(" ],\n", f);
     fputs("    # extrinsics are rt_fromref: the camera is the reference\n"
           "    'extrinsics': [ 0.0, 0.0, 0.0, 0.0, 0.0, 0.0 ],\n", f);
-    fprintf(f, "    'imagersize': [ %d, %d ],\n}\n", w->width, w->height);
+    fprintf(f, "    'imagersize': [ %d, %d ],\n", w->width, w->height);
+    /* mrcal's own way to say where a model holds: the contour of theta = theta_valid,
+     * clamped to the imager (a closed polygon, first point repeated) */
+    fprintf(f, "    # where the export is valid: theta <= %.2f deg, within the imager\n"
+            "    'valid_intrinsics_region': [", w->theta_valid_deg);
+    for (i = 0; i <= 360; i++) {
+        double phi = 2.0 * EW_PI * (i % 360) / 360.0, X[3], q[2];
+        X[0] = sin(w->theta_valid_deg * EW_DEG) * cos(phi);
+        X[1] = sin(w->theta_valid_deg * EW_DEG) * sin(phi);
+        X[2] = cos(w->theta_valid_deg * EW_DEG);
+        if (ew_project_mrcal(w, X, &q[0], &q[1]) != EIGCAL_OK) {
+            q[0] = w->cx;
+            q[1] = w->cy;
+        }
+        if (q[0] < 0.0) q[0] = 0.0;
+        if (q[0] > w->width - 1.0) q[0] = w->width - 1.0;
+        if (q[1] < 0.0) q[1] = 0.0;
+        if (q[1] > w->height - 1.0) q[1] = w->height - 1.0;
+        fputs(i % 4 == 0 ? "\n        " : " ", f);
+        put_list(f, q, 2, "[ ", " ],");
+    }
+    fputs(" ],\n}\n", f);
 }
 
 int eigcal_export_wide_format(const struct eigcal_calib *c, const struct eigcal_wide_fit *w,
