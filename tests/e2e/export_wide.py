@@ -274,7 +274,8 @@ def check(name, calib, fmt, must_fit, covered):
                      (name, fmt, lo, hi))
             continue
         e = err[sel].max()
-        line.append("%g-%g: %.4f (file %.4f)" % (lo, hi, e, rmax))
+        line.append("%g-%g: %.4f/%.4f (file %.4f)" % (lo, hi, e, math.sqrt((err[sel] ** 2).mean()),
+                                                    rmax))
         if not e <= rmax * 1.05 + 2e-3:
             fail("%s %s: band %g-%g deg: %.4g px measured, the file reports %.4g" %
                  (name, fmt, lo, hi, e, rmax))
