@@ -15,7 +15,7 @@
  * interval inside the field's disc, plus a dense ring on its edge; a tiny ridge term pins
  * control points no sample reaches (outside the disc) at zero, i.e. at the pure
  * stereographic projection. The B-spline basis is well conditioned, so normal equations
- * (one dense Cholesky of at most 784 unknowns) lose nothing measurable here.
+ * (one band Cholesky of at most 1600 unknowns) lose nothing measurable here.
  */
 #include "host/calib/export_wide_priv.h"
 
@@ -26,7 +26,7 @@
 #define RING 1440    /* samples on the edge of the field */
 #define PER_KNOT 3   /* grid samples per knot interval and axis */
 #define N_MIN 8
-#define N_MAX 28
+#define N_MAX 40
 #define N_STEP 4
 
 static double segments_per_u(int nx, int fov_x_deg)
@@ -80,20 +80,24 @@ int ew_project_mrcal(const struct eigcal_wide_fit *w, const double X[3], double 
     return isfinite(*x) && isfinite(*y) ? EIGCAL_OK : EIGCAL_ENONFINITE;
 }
 
-/* In-place Cholesky of the n x n SPD matrix A (lower triangle) and solve for two right-hand
- * sides b[2n] (x parts then y parts). */
-static int chol2(int n, double *A, double *b)
+/* In-place Cholesky of the n x n SPD band matrix A (lower triangle; entries more than bw
+ * below the diagonal are zero, and so are those of the factor) and solve for two
+ * right-hand sides b[2n] (x parts then y parts). A point touches 4 x 4 neighbouring knots,
+ * so with the knots numbered row by row the band is 3 nx + 3 wide. */
+static int chol2(int n, int bw, double *A, double *b)
 {
     int i, j, k, r;
     for (j = 0; j < n; j++) {
+        int k0 = j - bw > 0 ? j - bw : 0, i1 = j + bw < n - 1 ? j + bw : n - 1;
         double s = A[(size_t)j * n + j];
-        for (k = 0; k < j; k++) s -= A[(size_t)j * n + k] * A[(size_t)j * n + k];
+        for (k = k0; k < j; k++) s -= A[(size_t)j * n + k] * A[(size_t)j * n + k];
         if (!(s > 0.0)) return EIGCAL_ESINGULAR;
         s = sqrt(s);
         A[(size_t)j * n + j] = s;
-        for (i = j + 1; i < n; i++) {
+        for (i = j + 1; i <= i1; i++) {
+            int kk = i - bw > k0 ? i - bw : k0;
             double t = A[(size_t)i * n + j];
-            for (k = 0; k < j; k++) t -= A[(size_t)i * n + k] * A[(size_t)j * n + k];
+            for (k = kk; k < j; k++) t -= A[(size_t)i * n + k] * A[(size_t)j * n + k];
             A[(size_t)i * n + j] = t / s;
         }
     }
@@ -101,12 +105,13 @@ static int chol2(int n, double *A, double *b)
         double *v = b + (size_t)r * n;
         for (i = 0; i < n; i++) {
             double t = v[i];
-            for (k = 0; k < i; k++) t -= A[(size_t)i * n + k] * v[k];
+            for (k = i - bw > 0 ? i - bw : 0; k < i; k++) t -= A[(size_t)i * n + k] * v[k];
             v[i] = t / A[(size_t)i * n + i];
         }
         for (i = n - 1; i >= 0; i--) {
             double t = v[i];
-            for (k = i + 1; k < n; k++) t -= A[(size_t)k * n + i] * v[k];
+            int k1 = i + bw < n - 1 ? i + bw : n - 1;
+            for (k = i + 1; k <= k1; k++) t -= A[(size_t)k * n + i] * v[k];
             v[i] = t / A[(size_t)i * n + i];
         }
     }
@@ -176,7 +181,7 @@ static int fit_grid(const struct ew_truth *t, struct eigcal_wide_fit *w, int nx,
     }
     for (i = 0; i < N; i++) trace += A[(size_t)i * N + i];
     for (i = 0; i < N; i++) A[(size_t)i * N + i] += 1e-9 * trace / N;
-    if (chol2(N, A, b) != EIGCAL_OK) {
+    if (chol2(N, 3 * nx + 3, A, b) != EIGCAL_OK) {
         free(A);
         return EIGCAL_ESINGULAR;
     }
