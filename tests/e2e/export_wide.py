@@ -235,6 +235,13 @@ def check(name, calib, fmt, must_fit, covered):
         return None
     model = json.load(open(calib))["model"]
     bands, valid, acc = reported(out, fmt)
+    # the same report is printed: every band line of the file is on stdout
+    printed = re.findall(r"band [0-9.]+-[0-9.]+ deg: [^\n]*", res.stdout)
+    if not printed or "valid_theta_max_deg: %.2f" % valid not in res.stdout:
+        fail("%s %s: the fit report is not printed" % (name, fmt))
+    if not fmt.endswith("basalt") and printed != re.findall(r"band [0-9.]+-[0-9.]+ deg: [^\n]*",
+                                                           open(out).read()):
+        fail("%s %s: the printed bands differ from the file's" % (name, fmt))
     if not bands or abs(bands[0][0]) > 1e-9 or abs(bands[-1][1] - covered) > 0.01:
         fail("%s %s: bands %s do not span 0-%g deg" % (name, fmt, bands, covered))
     want_edges = [0, 60, 90] + list(range(100, int(math.ceil(covered)), 10))

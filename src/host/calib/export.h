@@ -26,6 +26,9 @@
  *
  * Numbers are written with 17 significant digits, so they read back exactly. The fit report
  * (eigcal_export_report) is also written into the YAML as '#' comments.
+ *
+ * The formats that keep the field beyond 90 degrees (EIGCAL_EXPORT_OMNIDIR and after) are
+ * fitted and written by host/calib/export_wide.h.
  */
 #ifndef EIGCAL_HOST_EXPORT_H
 #define EIGCAL_HOST_EXPORT_H
