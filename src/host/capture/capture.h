@@ -1,0 +1,229 @@
+/*
+ * host/capture/capture.h: the capture state machine of eigcal-capture (docs/capture.md), with
+ * the camera, the screen, the clock and the operator injected, so a program (or a test,
+ * frame by frame) drives it with any frame source.
+ *
+ *   struct eigcal_capture_options o;
+ *   struct eigcal_capture_result res;
+ *   eigcal_capture_options_default(&o);
+ *   o.outdir = "capture1";
+ *   o.positions = 6;
+ *   if (eigcal_capture_prepare(&o, &ev, &res) != 0) ...       (before opening any device)
+ *   ... open the devices, fill cam / disp (eigcal_capture_camera_v4l2, _display_fb, ...) ...
+ *   rc = eigcal_capture_run(&o, &cam, &disp, &clk, &ev, &res);
+ *   ... res.session lists the frames on disk ...
+ *   eigcal_capture_result_free(&res);
+ *
+ * Per position: black (a dark reference, not saved), white, black, then each stripe angle
+ * (with a black blank between two angles when the run switches the screen itself). After a
+ * switch, frames stamped before it (plus half the measured latency) are discarded; a frame
+ * is accepted when it is checked to show the pattern (host/synth/pattern.h) and --settle
+ * consecutive accepted frames agree. Frames and session.txt are written atomically as they
+ * arrive. The first position of a run that switches the screen itself warms the camera up
+ * on white, locks its controls and measures the display-to-camera latency.
+ *
+ * Nothing is printed: every message goes through ev->message, one line each, without the
+ * tool's name (the caller adds "TOOL: error: " to EIGCAL_CAPTURE_ERROR lines and so on).
+ * Functions returning int give 0, EIGCAL_CAPTURE_STOP (interrupted or the operator's input
+ * ended) or -errno; every failure has sent an EIGCAL_CAPTURE_ERROR message first.
+ */
+#ifndef EIGCAL_HOST_CAPTURE_H
+#define EIGCAL_HOST_CAPTURE_H
+
+#include <stddef.h>
+#include "host/io/png_io.h"
+#include "host/io/session.h"
+#include "host/io/lines_io.h"
+
+#define EIGCAL_CAPTURE_MAX_ANGLES 32
+/* Returned when the run was interrupted (ev->stop_requested) or the operator's input ended. */
+#define EIGCAL_CAPTURE_STOP (-1000)
+/* Returned by eigcal_capture_prepare: the folder already holds a session (no resume). */
+#define EIGCAL_CAPTURE_EXISTS (-1001)
+/* The coverage cells: rings of 15 degrees of nominal theta, sectors of 45 degrees. */
+#define EIGCAL_CAPTURE_RINGS 7
+#define EIGCAL_CAPTURE_SECTORS 8
+
+/* Message levels: INFO and PROMPT are for the user's terminal (stdout), NOTICE, WARNING and
+ * ERROR for stderr ("TOOL: ", "TOOL: warning: ", "TOOL: error: "). */
+enum {
+    EIGCAL_CAPTURE_INFO = 0,
+    EIGCAL_CAPTURE_NOTICE = 1,
+    EIGCAL_CAPTURE_WARNING = 2,
+    EIGCAL_CAPTURE_ERROR = 3
+};
+
+/* A frame source. grab waits up to timeout_ms for the next frame, converts it into frame
+ * (grey, width x height, allocated by the run) and gives its timestamp in *t (seconds on
+ * the clock of struct eigcal_capture_clock). grab returns 0, -ETIMEDOUT (no frame yet),
+ * -EIO (a damaged frame: skipped), -ENODEV (the camera is gone) or another -errno. start
+ * and stop bracket each position (streaming on and off; -EPIPE from start also means the
+ * camera is gone). lock (may be NULL: nothing to lock) switches exposure, gain and white
+ * balance to manual and summarises what it did in info. */
+struct eigcal_capture_camera {
+    void *user;
+    int width, height;
+    int (*start)(void *user);
+    int (*stop)(void *user);
+    int (*grab)(void *user, int timeout_ms, struct eigcal_img8 *frame, double *t);
+    int (*lock)(void *user, char *info, size_t infolen);
+};
+
+/* A screen. show puts pattern kind (EIGCAL_PATTERN_WHITE, _BLACK, _STRIPES at angle
+ * degrees) on screen and returns once it is (0, EIGCAL_CAPTURE_STOP or -errno). picture is
+ * the pattern rendered at width x height, or NULL when manual is 1. manual: someone else
+ * shows each pattern when show asks them (--display none): the patterns are then written
+ * to SESSION/patterns/ once, there is no black screen while the camera moves, no warm-up,
+ * no latency measurement and no blank between angles. */
+struct eigcal_capture_display {
+    void *user;
+    int width, height;
+    int manual;
+    int (*show)(void *user, int kind, double angle, const struct eigcal_img8 *picture);
+};
+
+/* Time: now in seconds on the camera's timestamp clock (CLOCK_MONOTONIC for V4L2); sleep
+ * (between positions of an --interval rig) at most s seconds. */
+struct eigcal_capture_clock {
+    void *user;
+    double (*now)(void *user);
+    void (*sleep)(void *user, double s);
+};
+
+struct eigcal_capture_coverage;
+
+/* The caller's side. message: one line of output (may be NULL). ask: show prompt and wait
+ * for the operator's Enter; 0, or EIGCAL_CAPTURE_STOP at the end of input (used between
+ * positions without an interval). stop_requested (may be NULL): nonzero stops the run at
+ * the next frame (Ctrl-C). feedback (may be NULL): the coverage after each position. */
+struct eigcal_capture_events {
+    void *user;
+    void (*message)(void *user, int level, const char *text);
+    int (*ask)(void *user, const char *prompt);
+    int (*stop_requested)(void *user);
+    void (*feedback)(void *user, const struct eigcal_capture_coverage *cov);
+};
+
+struct eigcal_capture_options {
+    const char *outdir;        /* the session folder (required) */
+    const char *camera_name;   /* for messages ("/dev/video0") */
+    const char *display_name;  /* for messages ("/dev/fb0") */
+    int positions;             /* positions to capture (8) */
+    int resume;                /* 1: add positions to the session in outdir (0) */
+    int lock;                  /* lock exposure, gain and white balance (1) */
+    int feedback;              /* extract lines and report the coverage after each (1) */
+    int settle;                /* consecutive agreeing frames to accept one (2) */
+    int nangles;               /* stripe angles (4: 0 45 90 135) */
+    double angles[EIGCAL_CAPTURE_MAX_ANGLES];
+    double period;             /* stripe period in screen px; 0: screen width / 8 (0) */
+    double timeout;            /* s to see a pattern (5) */
+    double stable;             /* grey levels two agreeing frames may differ by (4) */
+    double interval;           /* s between positions; < 0: ask (-1) */
+    double fov;                /* nominal field of view for the coverage cells (180) */
+    double warmup;             /* s of auto exposure on white before locking (1) */
+    const char *coverage_png;  /* write the coverage picture here after each position */
+};
+
+void eigcal_capture_options_default(struct eigcal_capture_options *o);
+
+/* What a run did. counts are of the last position taken. */
+struct eigcal_capture_result {
+    struct eigcal_session session; /* the frames on disk (session.txt as written), owned */
+    int start_position;  /* the first position of this run */
+    int position;        /* the position being (or last) captured */
+    int positions_done;  /* positions completed by this run */
+    double latency;      /* display-to-camera latency, s; -1 when not measured */
+    double frame_dt;     /* frame period from timestamps, s; 0 when not measured */
+    long stale, rejected, damaged; /* frames too early / not matching / damaged */
+    int vanished;        /* 1: the camera disappeared */
+    int interrupted;     /* 1: ev->stop_requested stopped the run */
+    int end_of_input;    /* 1: ev->ask reported the end of input */
+    int removed_tmp;     /* temporary files of a killed run removed by prepare */
+};
+
+void eigcal_capture_result_free(struct eigcal_capture_result *res);
+
+/* Before any device is opened: check that outdir can hold the session (an existing folder
+ * is written to by a probe file; a new one's parent must be writable), and with o->resume
+ * read the session there, drop a last position without stripes (it is taken again), remove
+ * the temporary files a killed run left (NAME.tmpXXXXXX) and say where the run goes on.
+ * res is initialised here. Returns 0; EIGCAL_CAPTURE_EXISTS (no message) when outdir holds
+ * a session and o->resume is 0; -errno after an error message. */
+int eigcal_capture_prepare(const struct eigcal_capture_options *o,
+                           const struct eigcal_capture_events *ev,
+                           struct eigcal_capture_result *res);
+
+/* Capture o->positions positions into outdir (created if missing) after prepare. Returns
+ * 0 when all were captured, EIGCAL_CAPTURE_STOP (res->interrupted or res->end_of_input;
+ * a message said so), or -errno after an error message; the session on disk is valid in
+ * every case. */
+int eigcal_capture_run(const struct eigcal_capture_options *o,
+                       const struct eigcal_capture_camera *cam,
+                       const struct eigcal_capture_display *disp,
+                       const struct eigcal_capture_clock *clk,
+                       const struct eigcal_capture_events *ev,
+                       struct eigcal_capture_result *res);
+
+/* ---- coverage --------------------------------------------------------------------------- */
+
+/* Line points per cell of the image circle, with theta from a nominal equidistant lens
+ * centred in the image whose shorter side spans fov degrees (0 right, 90 down in azimuth). */
+struct eigcal_capture_coverage {
+    int position;        /* after this position */
+    int nlines, positions;
+    long npoints;
+    double fov;
+    long count[EIGCAL_CAPTURE_RINGS][EIGCAL_CAPTURE_SECTORS];
+    int inside[EIGCAL_CAPTURE_RINGS][EIGCAL_CAPTURE_SECTORS]; /* 1: partly in the frame */
+    int next_ring, next_sector; /* the emptiest cell in the frame (inner first); -1: none */
+    double next_theta;   /* degrees off the axis of its centre ring */
+};
+
+/* The cell of image point (x, y) of a width x height frame: ring, sector, theta (degrees). */
+void eigcal_capture_cell(int width, int height, double fov, double x, double y, double *theta,
+                         int *ring, int *sector);
+
+/* Count the points of ls into cov (fov as above) and choose the next cell. */
+void eigcal_capture_coverage_count(const struct eigcal_lineset *ls, double fov,
+                                   struct eigcal_capture_coverage *cov);
+
+/* "right", "lower right", "bottom", ... for sector 0..7. */
+const char *eigcal_capture_sector_name(int sector);
+
+/* Write the coverage picture: cells shaded by their count, the points in red. */
+int eigcal_capture_coverage_png(const char *path, const struct eigcal_lineset *ls,
+                                const struct eigcal_capture_coverage *cov, char *err,
+                                size_t errlen);
+
+/* ---- the real devices as interfaces ------------------------------------------------------- */
+
+struct eigcal_v4l2cap;
+struct eigcal_fbdisplay;
+
+/* A V4L2 camera (host/capture/v4l2cap.h, opened) as a frame source: grey out_width x
+ * out_height frames. */
+void eigcal_capture_camera_v4l2(struct eigcal_capture_camera *c, struct eigcal_v4l2cap *cam);
+
+/* A framebuffer (host/capture/fbdisplay.h, opened) as the screen. */
+void eigcal_capture_display_fb(struct eigcal_capture_display *d, struct eigcal_fbdisplay *fb);
+
+/* A screen driven by someone else (--display none) of width x height: show asks through
+ * ev->ask "show SESSION/patterns/NAME.png (LABEL) full screen, then press Enter". state is
+ * the caller's storage for the lifetime of d. */
+struct eigcal_capture_manual {
+    const struct eigcal_capture_events *ev;
+    const char *outdir;
+};
+void eigcal_capture_display_manual(struct eigcal_capture_display *d,
+                                   struct eigcal_capture_manual *state,
+                                   const struct eigcal_capture_events *ev, const char *outdir,
+                                   int width, int height);
+
+/* CLOCK_MONOTONIC and nanosleep. */
+void eigcal_capture_clock_monotonic(struct eigcal_capture_clock *c);
+
+/* The file a pattern is written to for a manual display, relative to the session folder:
+ * "patterns/white.png", "patterns/a045.png", ... */
+void eigcal_capture_pattern_file(int kind, double angle, char *buf, size_t len);
+
+#endif
