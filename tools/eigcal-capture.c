@@ -1,8 +1,7 @@
 /*
- * eigcal-capture: film the calibration patterns with a V4L2 camera while a screen (a Linux
- * framebuffer, or a screen driven by another computer) shows them, into a session folder
- * (DESIGN.md). The state machine is host/capture/capture.h; this is its command line, the
- * devices and the terminal. See docs/capture.md.
+ * eigcal-capture: film the calibration patterns with a V4L2 camera while a screen shows them,
+ * into a session folder (DESIGN.md). The state machine is host/capture/capture.h; this is its
+ * command line, the devices and the terminal. See docs/capture.md.
  */
 #include "host/capture/capture.h"
 #include "host/capture/fbdisplay.h"
@@ -92,15 +91,11 @@ static int on_ask(void *user, const char *prompt)
     printf("%s\n", prompt);
     fflush(stdout);
     for (;;) {
-        if (stop_flag)
-            return EIGCAL_CAPTURE_STOP;
-        if (fgets(line, sizeof line, stdin) != NULL)
+        if (!stop_flag && fgets(line, sizeof line, stdin) != NULL)
             return 0;
-        if (ferror(stdin) && errno == EINTR && !stop_flag) {
-            clearerr(stdin);
-            continue;
-        }
-        return EIGCAL_CAPTURE_STOP;
+        if (stop_flag || !ferror(stdin) || errno != EINTR)
+            return EIGCAL_CAPTURE_STOP;
+        clearerr(stdin); /* a signal that does not stop the run */
     }
 }
 
@@ -113,25 +108,27 @@ static int on_stop(void *user)
 /* The tool's own settings besides the run's options. */
 struct tool {
     const char *device, *fb_path;
-    int screen_w, screen_h, req_w, req_h, interval_set;
+    int screen_w, screen_h, req_w, req_h;
     uint32_t fourcc;
 };
 
 /* Parse the command line into o and t: -1 to go on, else the exit status. */
 static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct tool *t)
 {
-    int i, have_display = 0;
+    int i;
     for (i = 1; i < argc; i++) {
         const char *arg = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
-        double d;
-        long l;
+        const char *bad = NULL; /* the usage message for a bad value */
+        double d = 0.0;
+        long l = 0;
+        int *flag = strcmp(arg, "--resume") == 0      ? &o->resume
+                    : strcmp(arg, "--no-lock") == 0     ? &o->lock
+                    : strcmp(arg, "--no-feedback") == 0 ? &o->feedback : NULL;
         if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
             usage(stdout);
             return 0;
-        } else if (strcmp(arg, "--resume") == 0 || strcmp(arg, "--no-lock") == 0 ||
-                   strcmp(arg, "--no-feedback") == 0) {
-            *(arg[2] == 'r' ? &o->resume : arg[5] == 'l' ? &o->lock : &o->feedback) =
-                arg[2] == 'r';
+        } else if (flag != NULL) {
+            *flag = flag == &o->resume; /* --resume sets, the --no- options clear */
             continue;
         }
         if (arg[0] != '-' || val == NULL)
@@ -146,84 +143,97 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
             else if (strcmp(val, "none") == 0)
                 t->fb_path = NULL, o->display_name = val;
             else
-                return eigcal_cli_usage_errorf(
-                    TOOL, "--display wants fb:/dev/fbN or none, not '%s'", val);
-            have_display = 1;
+                bad = "--display wants fb:/dev/fbN or none, not '%s'";
         } else if (strcmp(arg, "-o") == 0 || strcmp(arg, "--output") == 0) {
             o->outdir = val;
         } else if (strcmp(arg, "--positions") == 0) {
             if (eigcal_cli_parse_long(val, 1, 1000, &l) != 0)
-                return eigcal_cli_usage_errorf(
-                    TOOL, "--positions wants a count 1..1000, not '%s'", val);
+                bad = "--positions wants a count 1..1000, not '%s'";
             o->positions = (int)l;
         } else if (strcmp(arg, "--interval") == 0) {
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 86400.0)
-                return eigcal_cli_usage_errorf(
-                    TOOL, "--interval wants seconds >= 0, not '%s'", val);
+                bad = "--interval wants seconds >= 0, not '%s'";
             o->interval = d;
-            t->interval_set = 1;
         } else if (strcmp(arg, "--timeout") == 0) {
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 3600.0)
-                return eigcal_cli_usage_errorf(TOOL, "--timeout wants seconds > 0, not '%s'", val);
+                bad = "--timeout wants seconds > 0, not '%s'";
             o->timeout = d;
         } else if (strcmp(arg, "--warmup") == 0) {
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 60.0)
-                return eigcal_cli_usage_errorf(TOOL, "--warmup wants seconds 0..60, not '%s'", val);
+                bad = "--warmup wants seconds 0..60, not '%s'";
             o->warmup = d;
         } else if (strcmp(arg, "--settle") == 0) {
             if (eigcal_cli_parse_long(val, 1, 100, &l) != 0)
-                return eigcal_cli_usage_errorf(
-                    TOOL, "--settle wants a count 1..100, not '%s'", val);
+                bad = "--settle wants a count 1..100, not '%s'";
             o->settle = (int)l;
         } else if (strcmp(arg, "--stable") == 0) {
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 255.0)
-                return eigcal_cli_usage_errorf(
-                    TOOL, "--stable wants a grey level difference in (0, 255], not '%s'", val);
+                bad = "--stable wants a grey level difference in (0, 255], not '%s'";
             o->stable = d;
         } else if (strcmp(arg, "--period") == 0) {
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 4.0)
-                return eigcal_cli_usage_errorf(
-                    TOOL, "--period wants screen pixels >= 4, not '%s'", val);
+                bad = "--period wants screen pixels >= 4, not '%s'";
             o->period = d;
         } else if (strcmp(arg, "--angles") == 0) {
             if (eigcal_cli_parse_list(val, o->angles, EIGCAL_CAPTURE_MAX_ANGLES, &o->nangles) != 0)
-                return eigcal_cli_usage_errorf(
-                    TOOL, "--angles wants degrees A,B,... (at most 32), not '%s'", val);
+                bad = "--angles wants degrees A,B,... (at most 32), not '%s'";
         } else if (strcmp(arg, "--size") == 0 || strcmp(arg, "--screen") == 0) {
             int scr = arg[3] == 'c';
             /* A lowercase x only, as this tool has always read WxH. */
             if (strchr(val, 'X') != NULL ||
                 eigcal_cli_parse_size(val, 16, 32768, scr ? &t->screen_w : &t->req_w,
                                       scr ? &t->screen_h : &t->req_h) != 0)
-                return eigcal_cli_usage_errorf(TOOL, scr ? "--screen wants WxH, not '%s'"
-                                                         : "--size wants WxH, not '%s'", val);
+                bad = scr ? "--screen wants WxH, not '%s'" : "--size wants WxH, not '%s'";
         } else if (strcmp(arg, "--format") == 0) {
             t->fourcc = eigcal_v4l2cap_fourcc_parse(val);
             if (t->fourcc == 0 || !eigcal_v4l2cap_supported(t->fourcc, 2, 2, NULL, NULL))
-                return eigcal_cli_usage_errorf(
-                    TOOL, "--format wants one of GREY Y16 YUYV UYVY NV12 NM12 MJPG "
-                    "JPEG BA81 GBRG GRBG RGGB BG10 GB10 BA10 RG10, not '%s'", val);
+                bad = "--format wants one of GREY Y16 YUYV UYVY NV12 NM12 MJPG "
+                    "JPEG BA81 GBRG GRBG RGGB BG10 GB10 BA10 RG10, not '%s'";
         } else if (strcmp(arg, "--fov") == 0) {
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 360.0)
-                return eigcal_cli_usage_errorf(
-                    TOOL, "--fov wants degrees in (0, 360], not '%s'", val);
+                bad = "--fov wants degrees in (0, 360], not '%s'";
             o->fov = d;
         } else if (strcmp(arg, "--coverage") == 0) {
             o->coverage_png = val;
         } else {
             return eigcal_cli_usage_errorf(TOOL, "unknown option %s", arg);
         }
+        if (bad != NULL)
+            return eigcal_cli_usage_errorf(TOOL, bad, val);
     }
     if (o->outdir == NULL)
         return eigcal_cli_usage_errorf(TOOL, "%s", "no session folder: give -o SESSION");
-    if (!have_display)
+    if (o->display_name == NULL)
         return eigcal_cli_usage_errorf(
             TOOL, "%s", "no screen: give --display fb:/dev/fbN or --display none");
-    if (t->fb_path == NULL && t->interval_set)
+    if (t->fb_path == NULL && o->interval >= 0.0)
         return eigcal_cli_usage_errorf(
             TOOL, "%s", "--interval needs --display fb:... (with --display none someone "
             "shows each pattern)");
     return -1;
+}
+
+/* The screen and the camera, described on stdout: 0, or -1 with err filled. */
+static int open_devices(const struct tool *t, struct eigcal_fbdisplay *fb,
+                        struct eigcal_v4l2cap *cam, char *err, size_t errlen)
+{
+    char fcc[5];
+    if (t->fb_path != NULL) {
+        if (eigcal_fbdisplay_open(fb, t->fb_path, err, errlen) != 0)
+            return -1;
+        printf("screen: %s, %dx%d, %d bits per pixel\n", t->fb_path, fb->xres, fb->yres,
+               fb->bpp);
+    }
+    if (eigcal_v4l2cap_open(cam, t->device, t->req_w, t->req_h, t->fourcc, err, errlen) != 0)
+        return -1;
+    printf("camera: %s (%s), %s %dx%d%s, %s\n", t->device, cam->card,
+           eigcal_v4l2cap_fourcc_str(cam->fourcc, fcc), cam->width, cam->height,
+           (t->req_w > 0 && (t->req_w != cam->width || t->req_h != cam->height))
+               ? " (the driver's answer to the size asked)" : "",
+           cam->mplane ? "multi-planar" : "single-planar");
+    if (cam->out_width != cam->width)
+        printf("raw Bayer: frames are binned 2x2 to %dx%d grey\n", cam->out_width, cam->out_height);
+    return 0;
 }
 
 int main(int argc, char **argv)
@@ -237,14 +247,14 @@ int main(int argc, char **argv)
     struct eigcal_capture_display disp;
     struct eigcal_capture_manual manual;
     struct eigcal_capture_clock clk;
-    struct tool t = {"/dev/video0", NULL, 1920, 1080, 0, 0, 0, 0};
+    struct tool t = {"/dev/video0", NULL, 1920, 1080, 0, 0, 0};
     struct sigaction sa;
-    char err[8400], fcc[5];
-    int rc, status = 1;
-
+    char err[8400];
+    int rc, i, status = 1, sigs[3] = {SIGINT, SIGTERM, SIGHUP};
 
     eigcal_capture_options_default(&o);
     o.camera_name = t.device;
+    o.display_name = NULL; /* required */
     if ((rc = parse(argc, argv, &o, &t)) >= 0)
         return rc;
     /* The session folder first: a read-only one is found before any device is touched. */
@@ -261,37 +271,20 @@ int main(int argc, char **argv)
     sa.sa_handler = on_signal;
     sigemptyset(&sa.sa_mask);
     sa.sa_flags = 0; /* no SA_RESTART: a read of stdin returns at once */
-    sigaction(SIGINT, &sa, NULL);
-    sigaction(SIGTERM, &sa, NULL);
-    sigaction(SIGHUP, &sa, NULL);
+    for (i = 0; i < 3; i++)
+        sigaction(sigs[i], &sa, NULL);
     cam.fd = fb.fd = -1;
-    if (t.fb_path != NULL) {
-        if (eigcal_fbdisplay_open(&fb, t.fb_path, err, sizeof err) != 0) {
-            fprintf(stderr, TOOL ": error: %s\n", err);
-            goto done;
-        }
-        printf("screen: %s, %dx%d, %d bits per pixel\n", t.fb_path, fb.xres, fb.yres, fb.bpp);
-        eigcal_capture_display_fb(&disp, &fb);
+    if (open_devices(&t, &fb, &cam, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err); /* nothing was written */
     } else {
-        eigcal_capture_display_manual(&disp, &manual, &ev, o.outdir, t.screen_w, t.screen_h);
+        if (t.fb_path != NULL)
+            eigcal_capture_display_fb(&disp, &fb);
+        else
+            eigcal_capture_display_manual(&disp, &manual, &ev, o.outdir, t.screen_w, t.screen_h);
+        eigcal_capture_camera_v4l2(&camif, &cam);
+        eigcal_capture_clock_monotonic(&clk);
+        status = eigcal_capture_run(&o, &camif, &disp, &clk, &ev, &res) == 0 ? 0 : 1;
     }
-    if (eigcal_v4l2cap_open(&cam, t.device, t.req_w, t.req_h, t.fourcc, err, sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
-        goto done;
-    }
-    printf("camera: %s (%s), %s %dx%d%s, %s\n", t.device, cam.card,
-           eigcal_v4l2cap_fourcc_str(cam.fourcc, fcc), cam.width, cam.height,
-           (t.req_w > 0 && (t.req_w != cam.width || t.req_h != cam.height))
-               ? " (the driver's answer to the size asked)" : "",
-           cam.mplane ? "multi-planar" : "single-planar");
-    if (cam.out_width != cam.width)
-        printf("raw Bayer: frames are binned 2x2 to %dx%d grey\n", cam.out_width,
-               cam.out_height);
-    eigcal_capture_camera_v4l2(&camif, &cam);
-    eigcal_capture_clock_monotonic(&clk);
-    if (eigcal_capture_run(&o, &camif, &disp, &clk, &ev, &res) == 0)
-        status = 0;
-done:
     if (res.session.nframes > 0)
         printf("session %s: %d frames; next: eigcal-calibrate %s -o calib.json\n", o.outdir,
                res.session.nframes, o.outdir);

@@ -3,13 +3,14 @@
 # through a virtual fisheye lens (tests/shim/fakecam.c, LD_PRELOAD). A closed loop
 # (capture -> extract -> calibrate recovers the virtual lens), then pixel formats,
 # multi-planar, a driver that changes the size, EINTR/EIO, a vanishing device, Ctrl-C,
-# --resume, --display none and usage errors.
+# --resume, a full disk, --display none, usage errors, a read-only folder and a missing
+# camera. The state machine itself is tested frame by frame in tests/test_capture_run.c.
 set -eu
 BIN=${EIGCAL_BIN:-build/bin}
 B=${EIGCAL_BUILD:-build}
 SHIM=$(cd "$B/tests" && pwd)/libfakecam.so
 T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-capture.XXXXXX")
-trap 'umount "$T/small" 2>/dev/null || true; rm -rf "$T"' EXIT
+trap 'umount "$T/small" 2>/dev/null || true; umount "$T/ro" 2>/dev/null || true; rm -rf "$T"' EXIT
 
 fail() { echo "FAIL: $*" >&2; exit 1; }
 [ -f "$SHIM" ] || fail "no $SHIM (make $B/tests/libfakecam.so)"
@@ -28,18 +29,6 @@ ASAN=$(ldd "$BIN/eigcal-capture" 2>/dev/null | sed -n 's/.*libasan[^ ]* => \([^ 
 export EIGCAL_FAKECAM_FPS=60
 cap() { LD_PRELOAD="$SHIM" EIGCAL_FAKECAM_LENS=$LENS timeout 60 "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
 enters() { i=0; while [ "$i" -lt "$1" ]; do echo; i=$((i + 1)); done; }
-# Where --resume goes on in a session: "NEXT DROPPED": the last position again (its DROPPED
-# reference frames replaced) when it has no stripes frame, else the one after it.
-resume_point() {
-    last=$(sed -n 's/^frame position=\([0-9]*\) .*/\1/p' "$1/session.txt" | sort -n | tail -n 1)
-    [ -n "$last" ] || { echo "0 0"; return; }
-    if grep -q "^frame position=$last pattern=stripes" "$1/session.txt"; then
-        echo "$((last + 1)) 0"
-    else
-        echo "$last $(grep -c "^frame position=$last " "$1/session.txt")"
-    fi
-}
-
 # Every frame session.txt lists exists and is a PNG; prints the frame count.
 check_session() {
     [ "$(head -n 1 "$1/session.txt")" = "eigcal-session 1" ] || fail "$1: bad header"
@@ -135,31 +124,26 @@ n=$(check_session "$T/van")
 "$BIN/eigcal-extract" "$T/van" -o "$T/lines_van.txt" > /dev/null || fail "the partial session does not extract"
 echo "ok vanish: $n frames kept"
 
-# 4. --resume adds positions (the shim's next screen pose), keeping the old frames; the
-# coverage feedback after the position, with a picture. How far the vanished run got depends
-# on the machine's speed: a last position without stripes is taken again.
-set -- $(resume_point "$T/van"); next=$1; dropped=$2
-enters 1 | EIGCAL_FAKECAM_POSE_FIRST=3 cap --display fb:/dev/fb0 --positions 1 --period 100 \
-    --coverage "$T/cov.png" --resume -o "$T/van" > "$T/res.out" 2>&1 || { cat "$T/res.out"; fail "resume failed"; }
-n2=$(check_session "$T/van")
-[ "$n2" -eq $((n - dropped + 6)) ] || fail "resume: $n2 frames, expected $((n - dropped + 6))"
-grep -q "pattern=white file=p00${next}_white.png" "$T/van/session.txt" || fail "resume did not start at position $next"
-grep -q "^coverage after position $next: [0-9]* lines" "$T/res.out" || { cat "$T/res.out"; fail "no coverage report"; }
-grep -q "^next: turn the camera so the screen appears toward the" "$T/res.out" || fail "no advice for the next position"
-[ -s "$T/cov.png" ] || fail "no coverage picture"
-sed -n '/^coverage after/,/^next:/p' "$T/res.out"
-echo "ok resume + feedback: $n2 frames"
-
-# 4b. A capture that stopped in its first position (only the white frame saved; made by
-# hand, so it does not depend on the machine's speed) resumes by taking position 0 again;
-# with no session at all, --resume says there is nothing to resume.
+# 4. --resume: a capture that stopped in its first position (only the white frame saved;
+# made by hand, so it does not depend on the machine's speed) resumes by taking position 0
+# again, removing the temporary files a killed run left, with the coverage feedback and its
+# picture; with no session at all, --resume says there is nothing to resume. (Resuming after
+# complete positions, the vanished camera's partial session and the feedback after each
+# position are covered frame by frame in test_capture_run.)
 mkdir "$T/early"
 cp "$T/van/p000_white.png" "$T/early/"
+cp "$T/van/p000_white.png" "$T/early/p000_black.png.tmpAb12Cd"
 printf 'eigcal-session 1\nimage 640 480\nframe position=0 pattern=white file=p000_white.png\n' \
     > "$T/early/session.txt"
-enters 1 | cap --display fb:/dev/fb0 --positions 1 --period 100 --no-feedback --resume \
+enters 1 | cap --display fb:/dev/fb0 --positions 1 --period 100 --coverage "$T/cov.png" --resume \
     -o "$T/early" > "$T/early.out" 2>&1 || { cat "$T/early.out"; fail "resume after an early stop failed"; }
 n1=$(check_session "$T/early")
+grep -q "^removed 1 temporary files left by an interrupted run" "$T/early.out" || fail "early resume: temporary file not reported"
+grep -q "^resuming .*: 0 frames in 0 positions; adding positions 0..0" "$T/early.out" || fail "early resume: counts before the drop"
+grep -q "^coverage after position 0: [0-9]* lines" "$T/early.out" || { cat "$T/early.out"; fail "no coverage report"; }
+grep -q "^next: turn the camera so the screen appears toward the" "$T/early.out" || fail "no advice for the next position"
+[ -s "$T/cov.png" ] || fail "no coverage picture"
+sed -n '/^coverage after/,/^next:/p' "$T/early.out"
 [ "$n1" -eq 6 ] || fail "resume after an early stop: $n1 frames, expected 6"
 grep -q "position 0 has no stripes frame" "$T/early.out" || fail "early resume: not reported"
 [ "$(grep -c '^frame position=0 ' "$T/early/session.txt")" -eq 6 ] || fail "early resume: position 0 not taken again"
@@ -229,4 +213,23 @@ set -e
 [ "$rc4" -eq 0 ] && grep -q "^Usage: eigcal-capture" "$T/help.txt" || fail "--help"
 [ "$(check_session "$T/s1")" -eq 36 ] || fail "refused run touched the session"
 echo "ok display none, usage"
+
+# 8. The session folder is checked before any device is opened: a read-only folder (a
+# read-only mount as root, else a folder without write permission) gets a clear message and
+# no warm-up; a camera that cannot be opened leaves no session folder behind.
+mkdir "$T/ro"
+if [ "$(id -u)" = 0 ]; then mount -t tmpfs -o ro,size=64k tmpfs "$T/ro"; else chmod 0555 "$T/ro"; fi
+set +e
+enters 1 | cap --display fb:/dev/fb0 --positions 1 -o "$T/ro/s" > "$T/ro.out" 2> "$T/ro.err"; rc1=$?
+enters 1 | "$BIN/eigcal-capture" --display none --device "$T/no-such-camera" -o "$T/nocam" \
+    > /dev/null 2> "$T/nocam.err"; rc2=$?
+set -e
+if [ "$(id -u)" = 0 ]; then umount "$T/ro"; else chmod 0755 "$T/ro"; fi
+[ "$rc1" -eq 1 ] && grep -q "eigcal-capture: error: cannot create the session folder $T/ro/s: $T/ro is" "$T/ro.err" ||
+    { cat "$T/ro.err"; fail "read-only folder: exit $rc1"; }
+grep -q "disk full" "$T/ro.err" && fail "read-only folder reported as a full disk"
+grep -q "^camera:" "$T/ro.out" && fail "read-only folder: the camera was opened first"
+[ "$rc2" -eq 1 ] && grep -q "eigcal-capture: error: .*no-such-camera" "$T/nocam.err" || { cat "$T/nocam.err"; fail "missing camera: exit $rc2"; }
+[ -e "$T/nocam" ] && fail "missing camera: a session folder was left behind"
+echo "ok read-only folder, missing camera"
 echo "all capture checks passed in $(( $(date +%s) - start )) s"
