@@ -160,6 +160,15 @@ static int show(struct cap *c, int kind, double angle, double *t)
     return 0;
 }
 
+/* Black on a screen the run switches itself, best effort (while the camera moves, at the
+ * end): a failure shows at the next pattern. */
+static void blank(struct cap *c)
+{
+    if (!c->disp->manual && c->screen.data != NULL &&
+        eigcal_pattern_render(&c->screen, EIGCAL_PATTERN_BLACK, 0.0, 0.0) == 0)
+        c->disp->show(c->disp->user, EIGCAL_PATTERN_BLACK, 0.0, &c->screen);
+}
+
 /* Describe a capture error and return it. */
 static int capture_error(struct cap *c, int rc, const char *what)
 {
@@ -872,10 +881,7 @@ static int wait_position(struct cap *c, int k)
 {
     char prompt[128];
     int rc;
-    if (!c->disp->manual) {
-        double t;
-        show(c, EIGCAL_PATTERN_BLACK, 0.0, &t); /* best effort while the camera moves */
-    }
+    blank(c);
     if (c->o->interval >= 0.0) {
         double until;
         if (k == 0)
@@ -993,10 +999,7 @@ int eigcal_capture_run(const struct eigcal_capture_options *o,
         say(ev, EIGCAL_CAPTURE_ERROR, "end of input at position %d (one line per position is "
             "read from stdin; use --interval for unattended runs); the session so far is kept",
             res->position);
-    if (!disp->manual && c.screen.data != NULL) {
-        double t;
-        show(&c, EIGCAL_PATTERN_BLACK, 0.0, &t);
-    }
+    blank(&c);
     eigcal_img8_free(&c.screen);
     eigcal_img8_free(&c.cur);
     eigcal_img8_free(&c.last);

@@ -94,7 +94,7 @@ struct eigcal_capture_coverage;
 
 /* The caller's side. message: one line of output (may be NULL). ask: show prompt and wait
  * for the operator's Enter; 0, or EIGCAL_CAPTURE_STOP at the end of input (used between
- * positions without an interval). stop_requested (may be NULL): nonzero stops the run at
+ * positions without an interval, and by the manual display: required then). stop_requested (may be NULL): nonzero stops the run at
  * the next frame (Ctrl-C). feedback (may be NULL): the coverage after each position. */
 struct eigcal_capture_events {
     void *user;
