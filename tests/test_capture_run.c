@@ -3,6 +3,7 @@
  * sleeps). The frame at timestamp t shows what the screen showed at t - latency, pasted into
  * a rectangle of the frame; faults (damaged frames, a stall, a vanishing camera, a dimmed
  * room, flicker) are switched on by frame number. */
+#include "host/capture/backends.h"
 #include "host/capture/capture.h"
 #include "host/io/png_io.h"
 #include "host/io/session.h"

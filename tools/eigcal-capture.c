@@ -3,6 +3,7 @@
  * into a session folder (DESIGN.md). The state machine is host/capture/capture.h; this is its
  * command line, the devices and the terminal. See docs/capture.md.
  */
+#include "host/capture/backends.h"
 #include "host/capture/capture.h"
 #include "host/capture/fbdisplay.h"
 #include "host/capture/v4l2cap.h"

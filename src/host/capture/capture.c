@@ -5,8 +5,6 @@
  */
 #include "host/capture/capture.h"
 
-#include "host/capture/fbdisplay.h"
-#include "host/capture/v4l2cap.h"
 #include "host/extract/extract.h"
 #include "host/synth/pattern.h"
 #include "host/util/cli.h"
@@ -20,10 +18,8 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/types.h>
-#include <time.h>
 #include <unistd.h>
 
-#define PI 3.14159265358979323846
 #define DAMAGED_IN_ROW 30 /* damaged frames in a row that stop the session */
 
 /* The state of one run. */
@@ -100,7 +96,7 @@ static int stopped(const struct cap *c)
     return 0;
 }
 
-static const char *pattern_label(int kind, double angle, char *buf, size_t len)
+const char *eigcal_capture_pattern_label(int kind, double angle, char *buf, size_t len)
 {
     if (kind == EIGCAL_PATTERN_STRIPES)
         snprintf(buf, len, "stripes at %g degrees", angle);
@@ -215,7 +211,7 @@ static int capture_pattern(struct cap *c, int kind, double angle, int check)
     long frames = 0;
     const struct eigcal_img8 *prev = NULL;
 
-    pattern_label(kind, angle, label, sizeof label);
+    eigcal_capture_pattern_label(kind, angle, label, sizeof label);
     rc = show(c, kind, angle, &t_switch);
     if (rc != 0)
         return rc;
@@ -507,120 +503,6 @@ static int capture_position(struct cap *c)
 }
 
 /* ---- coverage feedback ------------------------------------------------------------------ */
-
-static const char *const sector_names[EIGCAL_CAPTURE_SECTORS] = {
-    "right", "lower right", "bottom", "lower left", "left", "upper left", "top", "upper right"};
-
-const char *eigcal_capture_sector_name(int sector)
-{
-    return sector >= 0 && sector < EIGCAL_CAPTURE_SECTORS ? sector_names[sector] : "?";
-}
-
-void eigcal_capture_cell(int width, int height, double fov, double x, double y, double *theta,
-                         int *ring, int *sector)
-{
-    double cx = 0.5 * (width - 1), cy = 0.5 * (height - 1);
-    double rr = hypot(x - cx, y - cy), half = 0.5 * (width < height ? width : height);
-    double az = atan2(y - cy, x - cx) * 180.0 / PI; /* 0 right, 90 down (y is down) */
-    *theta = rr / half * 0.5 * fov;
-    *ring = (int)(*theta / 15.0);
-    if (*ring >= EIGCAL_CAPTURE_RINGS)
-        *ring = EIGCAL_CAPTURE_RINGS - 1;
-    if (az < 0.0)
-        az += 360.0;
-    *sector = (int)floor((az + 22.5) / 45.0) % EIGCAL_CAPTURE_SECTORS;
-}
-
-void eigcal_capture_coverage_count(const struct eigcal_lineset *ls, double fov,
-                                   struct eigcal_capture_coverage *cov)
-{
-    int i, j, w = ls->width, h = ls->height;
-    long best = -1;
-
-    memset(cov->count, 0, sizeof cov->count);
-    memset(cov->inside, 0, sizeof cov->inside);
-    cov->fov = fov;
-    cov->nlines = ls->nlines;
-    cov->npoints = ls->npoints;
-    cov->next_ring = cov->next_sector = -1;
-    cov->next_theta = 0.0;
-    for (i = 0; i < ls->npoints; i++) {
-        double th;
-        int ring, sect;
-        eigcal_capture_cell(w, h, fov, ls->xy[2 * i], ls->xy[2 * i + 1], &th, &ring, &sect);
-        cov->count[ring][sect]++;
-    }
-    /* A cell is worth asking for if part of it is in the frame. */
-    for (j = 0; j < h; j += 4)
-        for (i = 0; i < w; i += 4) {
-            double th;
-            int ring, sect;
-            eigcal_capture_cell(w, h, fov, i, j, &th, &ring, &sect);
-            cov->inside[ring][sect] = 1;
-        }
-    /* The next position: the emptiest cell, the inner rings first among equals (the
-     * coverage grows outward from what the screen already reached). */
-    for (i = 0; i < EIGCAL_CAPTURE_RINGS; i++)
-        for (j = 0; j < EIGCAL_CAPTURE_SECTORS; j++)
-            if (cov->inside[i][j] && (best < 0 || cov->count[i][j] < best)) {
-                best = cov->count[i][j];
-                cov->next_ring = i;
-                cov->next_sector = j;
-            }
-    if (cov->next_ring >= 0)
-        cov->next_theta = 15.0 * cov->next_ring + 7.0;
-}
-
-int eigcal_capture_coverage_png(const char *path, const struct eigcal_lineset *ls,
-                                const struct eigcal_capture_coverage *cov, char *err,
-                                size_t errlen)
-{
-    struct eigcal_img8 img = {0, 0, 0, 0, NULL};
-    int x, y, i, rc, w = ls->width, h = ls->height;
-    long maxc = 1;
-
-    if (eigcal_img8_alloc(&img, w, h, 3) != 0) {
-        snprintf(err, errlen, "out of memory for a %dx%d picture", w, h);
-        return -1;
-    }
-    for (i = 0; i < EIGCAL_CAPTURE_RINGS * EIGCAL_CAPTURE_SECTORS; i++)
-        if (cov->count[i / EIGCAL_CAPTURE_SECTORS][i % EIGCAL_CAPTURE_SECTORS] > maxc)
-            maxc = cov->count[i / EIGCAL_CAPTURE_SECTORS][i % EIGCAL_CAPTURE_SECTORS];
-    for (y = 0; y < h; y++)
-        for (x = 0; x < w; x++) {
-            double th, v;
-            int ring, sect, ring2, sect2;
-            unsigned char *p = img.data + (size_t)y * img.stride + 3 * (size_t)x;
-            eigcal_capture_cell(w, h, cov->fov, x, y, &th, &ring, &sect);
-            v = log1p((double)cov->count[ring][sect]) / log1p((double)maxc);
-            p[0] = 40;
-            p[1] = (unsigned char)(40 + 160 * v);
-            p[2] = (unsigned char)(40 + 40 * v);
-            /* Cell borders. */
-            if (x + 1 < w) {
-                eigcal_capture_cell(w, h, cov->fov, x + 1, y, &th, &ring2, &sect2);
-                if (ring2 != ring || sect2 != sect)
-                    p[0] = p[1] = p[2] = 140;
-            }
-            if (y + 1 < h) {
-                eigcal_capture_cell(w, h, cov->fov, x, y + 1, &th, &ring2, &sect2);
-                if (ring2 != ring || sect2 != sect)
-                    p[0] = p[1] = p[2] = 140;
-            }
-        }
-    for (i = 0; i < ls->npoints; i++) {
-        int px = (int)lrint(ls->xy[2 * i]), py = (int)lrint(ls->xy[2 * i + 1]);
-        if (px >= 0 && px < w && py >= 0 && py < h) {
-            unsigned char *p = img.data + (size_t)py * img.stride + 3 * (size_t)px;
-            p[0] = 255;
-            p[1] = 60;
-            p[2] = 40;
-        }
-    }
-    rc = eigcal_png_write8(path, &img, err, errlen);
-    eigcal_img8_free(&img);
-    return rc;
-}
 
 /* Which cells of the image circle have line points so far, and where to go next. */
 static void feedback(struct cap *c)
@@ -1008,104 +890,4 @@ int eigcal_capture_run(const struct eigcal_capture_options *o,
     eigcal_img8_free(&c.bright);
     eigcal_pattern_refs_free(&c.refs);
     return rc;
-}
-
-/* ---- the real devices ------------------------------------------------------------------- */
-
-static int v4l2_start(void *user)
-{
-    return eigcal_v4l2cap_start(user);
-}
-
-static int v4l2_stop(void *user)
-{
-    return eigcal_v4l2cap_stop(user);
-}
-
-static int v4l2_grab(void *user, int timeout_ms, struct eigcal_img8 *frame, double *t)
-{
-    return eigcal_v4l2cap_grab(user, timeout_ms, frame, t, NULL);
-}
-
-static int v4l2_lock(void *user, char *info, size_t infolen)
-{
-    return eigcal_v4l2cap_lock_controls(user, info, infolen);
-}
-
-void eigcal_capture_camera_v4l2(struct eigcal_capture_camera *c, struct eigcal_v4l2cap *cam)
-{
-    c->user = cam;
-    c->width = cam->out_width;
-    c->height = cam->out_height;
-    c->start = v4l2_start;
-    c->stop = v4l2_stop;
-    c->grab = v4l2_grab;
-    c->lock = v4l2_lock;
-}
-
-static int fb_show(void *user, int kind, double angle, const struct eigcal_img8 *picture)
-{
-    (void)kind;
-    (void)angle;
-    return eigcal_fbdisplay_show(user, picture);
-}
-
-void eigcal_capture_display_fb(struct eigcal_capture_display *d, struct eigcal_fbdisplay *fb)
-{
-    d->user = fb;
-    d->width = fb->xres;
-    d->height = fb->yres;
-    d->manual = 0;
-    d->show = fb_show;
-}
-
-static int manual_show(void *user, int kind, double angle, const struct eigcal_img8 *picture)
-{
-    const struct eigcal_capture_manual *m = user;
-    char name[64], label[64], prompt[8400];
-    (void)picture;
-    eigcal_capture_pattern_file(kind, angle, name, sizeof name);
-    snprintf(prompt, sizeof prompt, "show %s/%s (%s) full screen, then press Enter", m->outdir,
-             name, pattern_label(kind, angle, label, sizeof label));
-    return m->ev->ask(m->ev->user, prompt) != 0 ? EIGCAL_CAPTURE_STOP : 0;
-}
-
-void eigcal_capture_display_manual(struct eigcal_capture_display *d,
-                                   struct eigcal_capture_manual *state,
-                                   const struct eigcal_capture_events *ev, const char *outdir,
-                                   int width, int height)
-{
-    state->ev = ev;
-    state->outdir = outdir;
-    d->user = state;
-    d->width = width;
-    d->height = height;
-    d->manual = 1;
-    d->show = manual_show;
-}
-
-static double mono_now(void *user)
-{
-    struct timespec ts;
-    (void)user;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-static void mono_sleep(void *user, double s)
-{
-    struct timespec ts;
-    (void)user;
-    if (!(s > 0.0))
-        return;
-    ts.tv_sec = (time_t)s;
-    ts.tv_nsec = (long)((s - (double)ts.tv_sec) * 1e9);
-    nanosleep(&ts, NULL);
-}
-
-void eigcal_capture_clock_monotonic(struct eigcal_capture_clock *c)
-{
-    c->user = NULL;
-    c->now = mono_now;
-    c->sleep = mono_sleep;
 }

@@ -9,7 +9,7 @@
  *   o.outdir = "capture1";
  *   o.positions = 6;
  *   if (eigcal_capture_prepare(&o, &ev, &res) != 0) ...       (before opening any device)
- *   ... open the devices, fill cam / disp (eigcal_capture_camera_v4l2, _display_fb, ...) ...
+ *   ... open the devices, fill cam / disp / clk (host/capture/backends.h) ...
  *   rc = eigcal_capture_run(&o, &cam, &disp, &clk, &ev, &res);
  *   ... res.session lists the frames on disk ...
  *   eigcal_capture_result_free(&res);
@@ -33,16 +33,13 @@
 #include <stddef.h>
 #include "host/io/png_io.h"
 #include "host/io/session.h"
-#include "host/io/lines_io.h"
+#include "host/capture/coverage.h"
 
 #define EIGCAL_CAPTURE_MAX_ANGLES 32
 /* Returned when the run was interrupted (ev->stop_requested) or the operator's input ended. */
 #define EIGCAL_CAPTURE_STOP (-1000)
 /* Returned by eigcal_capture_prepare: the folder already holds a session (no resume). */
 #define EIGCAL_CAPTURE_EXISTS (-1001)
-/* The coverage cells: rings of 15 degrees of nominal theta, sectors of 45 degrees. */
-#define EIGCAL_CAPTURE_RINGS 7
-#define EIGCAL_CAPTURE_SECTORS 8
 
 /* Message levels: INFO and PROMPT are for the user's terminal (stdout), NOTICE, WARNING and
  * ERROR for stderr ("TOOL: ", "TOOL: warning: ", "TOOL: error: "). */
@@ -89,8 +86,6 @@ struct eigcal_capture_clock {
     double (*now)(void *user);
     void (*sleep)(void *user, double s);
 };
-
-struct eigcal_capture_coverage;
 
 /* The caller's side. message: one line of output (may be NULL). ask: show prompt and wait
  * for the operator's Enter; 0, or EIGCAL_CAPTURE_STOP at the end of input (used between
@@ -164,66 +159,11 @@ int eigcal_capture_run(const struct eigcal_capture_options *o,
                        const struct eigcal_capture_events *ev,
                        struct eigcal_capture_result *res);
 
-/* ---- coverage --------------------------------------------------------------------------- */
-
-/* Line points per cell of the image circle, with theta from a nominal equidistant lens
- * centred in the image whose shorter side spans fov degrees (0 right, 90 down in azimuth). */
-struct eigcal_capture_coverage {
-    int position;        /* after this position */
-    int nlines, positions;
-    long npoints;
-    double fov;
-    long count[EIGCAL_CAPTURE_RINGS][EIGCAL_CAPTURE_SECTORS];
-    int inside[EIGCAL_CAPTURE_RINGS][EIGCAL_CAPTURE_SECTORS]; /* 1: partly in the frame */
-    int next_ring, next_sector; /* the emptiest cell in the frame (inner first); -1: none */
-    double next_theta;   /* degrees off the axis of its centre ring */
-};
-
-/* The cell of image point (x, y) of a width x height frame: ring, sector, theta (degrees). */
-void eigcal_capture_cell(int width, int height, double fov, double x, double y, double *theta,
-                         int *ring, int *sector);
-
-/* Count the points of ls into cov (fov as above) and choose the next cell. */
-void eigcal_capture_coverage_count(const struct eigcal_lineset *ls, double fov,
-                                   struct eigcal_capture_coverage *cov);
-
-/* "right", "lower right", "bottom", ... for sector 0..7. */
-const char *eigcal_capture_sector_name(int sector);
-
-/* Write the coverage picture: cells shaded by their count, the points in red. */
-int eigcal_capture_coverage_png(const char *path, const struct eigcal_lineset *ls,
-                                const struct eigcal_capture_coverage *cov, char *err,
-                                size_t errlen);
-
-/* ---- the real devices as interfaces ------------------------------------------------------- */
-
-struct eigcal_v4l2cap;
-struct eigcal_fbdisplay;
-
-/* A V4L2 camera (host/capture/v4l2cap.h, opened) as a frame source: grey out_width x
- * out_height frames. */
-void eigcal_capture_camera_v4l2(struct eigcal_capture_camera *c, struct eigcal_v4l2cap *cam);
-
-/* A framebuffer (host/capture/fbdisplay.h, opened) as the screen. */
-void eigcal_capture_display_fb(struct eigcal_capture_display *d, struct eigcal_fbdisplay *fb);
-
-/* A screen driven by someone else (--display none) of width x height: show asks through
- * ev->ask "show SESSION/patterns/NAME.png (LABEL) full screen, then press Enter". state is
- * the caller's storage for the lifetime of d. */
-struct eigcal_capture_manual {
-    const struct eigcal_capture_events *ev;
-    const char *outdir;
-};
-void eigcal_capture_display_manual(struct eigcal_capture_display *d,
-                                   struct eigcal_capture_manual *state,
-                                   const struct eigcal_capture_events *ev, const char *outdir,
-                                   int width, int height);
-
-/* CLOCK_MONOTONIC and nanosleep. */
-void eigcal_capture_clock_monotonic(struct eigcal_capture_clock *c);
-
 /* The file a pattern is written to for a manual display, relative to the session folder:
  * "patterns/white.png", "patterns/a045.png", ... */
 void eigcal_capture_pattern_file(int kind, double angle, char *buf, size_t len);
+
+/* "white", "black", "stripes at 45 degrees" into buf; returns buf. */
+const char *eigcal_capture_pattern_label(int kind, double angle, char *buf, size_t len);
 
 #endif
