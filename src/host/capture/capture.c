@@ -116,11 +116,14 @@ void eigcal_capture_pattern_file(int kind, double angle, char *buf, size_t len)
     }
 }
 
-static int copy_img(struct eigcal_img8 *dst, const struct eigcal_img8 *src)
+static int copy_img(struct cap *c, struct eigcal_img8 *dst, const struct eigcal_img8 *src)
 {
     int y;
-    if (dst->data == NULL && eigcal_img8_alloc(dst, src->width, src->height, 1) != 0)
+    if (dst->data == NULL && eigcal_img8_alloc(dst, src->width, src->height, 1) != 0) {
+        say(c->ev, EIGCAL_CAPTURE_ERROR, "out of memory for a %dx%d frame", src->width,
+            src->height);
         return -ENOMEM;
+    }
     for (y = 0; y < src->height; y++)
         memcpy(dst->data + (size_t)y * dst->stride, src->data + (size_t)y * src->stride,
                (size_t)src->width);
@@ -272,12 +275,12 @@ static int capture_pattern(struct cap *c, int kind, double angle, int check)
         if (agree > 0 && eigcal_pattern_frame_diff(&c->refs, &c->cur, &c->last) > c->o->stable)
             agree = 0;
         agree++;
-        if (copy_img(&c->last, &c->cur) != 0)
+        if (copy_img(c, &c->last, &c->cur) != 0)
             return -ENOMEM;
         if (agree >= c->o->settle)
             break;
     }
-    return copy_img(&c->accepted, &c->cur);
+    return copy_img(c, &c->accepted, &c->cur);
 }
 
 /* Save c->accepted as a frame of the session, then session.txt. */
@@ -307,6 +310,14 @@ static int save_frame(struct cap *c, int kind, double angle)
         return -EIO;
     }
     return 0;
+}
+
+/* A screen reference that could not be stored (out of memory, a frame of another size). */
+static int refs_error(struct cap *c, int rc)
+{
+    say(c->ev, EIGCAL_CAPTURE_ERROR, "position %d: the screen references: %s",
+        c->res->position, strerror(-rc));
+    return rc;
 }
 
 /* The warm-up's frames after t0 (lock_phase 0: at least 5 over the warm-up time; 1: two
@@ -344,13 +355,13 @@ static int warm_up_frames(struct cap *c, double t0, double limit, int lock_phase
             if (first < 0.0)
                 first = ts;
             if (++n >= 5 && ts >= first + c->o->warmup)
-                return copy_img(&c->bright, &c->cur);
+                return copy_img(c, &c->bright, &c->cur);
             continue;
         }
         /* The white screen at the locked exposure: two agreeing frames after the lock. */
         if (n > 0 && eigcal_pattern_frame_diff(NULL, &c->cur, &c->bright) > c->o->stable)
             n = 0;
-        if (copy_img(&c->bright, &c->cur) != 0)
+        if (copy_img(c, &c->bright, &c->cur) != 0)
             return -ENOMEM;
         if (++n >= 2)
             return 0;
@@ -388,7 +399,7 @@ static int warm_up(struct cap *c)
     if (rc != 0)
         return rc;
     if ((rc = eigcal_pattern_refs_set_dark(&c->refs, &c->accepted)) != 0)
-        return rc;
+        return refs_error(c, rc);
     rc = show(c, EIGCAL_PATTERN_WHITE, 0.0, &ts_switch);
     if (rc != 0)
         return rc;
@@ -435,13 +446,6 @@ static int check_screen_size(struct cap *c)
     return -EINVAL;
 }
 
-static int refs_error(struct cap *c, int rc)
-{
-    say(c->ev, EIGCAL_CAPTURE_ERROR, "position %d: the screen references: %s",
-        c->res->position, strerror(-rc));
-    return rc;
-}
-
 /* One position: black (the dark reference), white, black, stripes (blanks between). Every
  * pattern is checked by its content against the dark reference, with every display: a
  * manual one is shown by someone who may press Enter before the screen has changed. */
@@ -460,7 +464,7 @@ static int capture_position(struct cap *c)
         rc = save_frame(c, EIGCAL_PATTERN_WHITE, 0.0);
     if (rc != 0)
         return rc;
-    if (copy_img(&white, &c->accepted) != 0 || copy_img(&c->bright, &c->accepted) != 0) {
+    if (copy_img(c, &white, &c->accepted) != 0 || copy_img(c, &c->bright, &c->accepted) != 0) {
         eigcal_img8_free(&white);
         return -ENOMEM;
     }
@@ -495,7 +499,7 @@ static int capture_position(struct cap *c)
             rc = save_frame(c, EIGCAL_PATTERN_STRIPES, c->o->angles[i]);
         if (rc != 0)
             return rc;
-        if (copy_img(&c->prev_stripes, &c->accepted) != 0)
+        if (copy_img(c, &c->prev_stripes, &c->accepted) != 0)
             return -ENOMEM;
         c->have_prev_stripes = 1;
     }
