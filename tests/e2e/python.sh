@@ -1,0 +1,103 @@
+#!/bin/sh
+# End to end: the Python module python/eigcal.py (ctypes over build/lib) with Debian's
+# python3, numpy and OpenCV. Its ctypes structs against the C layout (a C program prints
+# sizeof and offsetof), project against an independent bisection of the README's lens
+# equation, the project/unproject round trip over the valid field, the C reader's errors as
+# Python exceptions (the same text eigcal-rectify prints), cv2.remap with remap_maps against
+# eigcal-rectify's output of the same views, and the same answers without numpy (lists).
+# The checks themselves are in tests/e2e/python_check.py.
+set -eu
+BIN=${EIGCAL_BIN:-build/bin}
+BUILD=${EIGCAL_BUILD:-build}
+CC=${CC:-cc}
+PY=/usr/bin/python3
+HERE=$(dirname "$0")
+ROOT=$(cd "$HERE/../.." && pwd)
+T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-python.XXXXXX")
+trap 'rm -rf "$T"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+[ -x "$PY" ] || fail "$PY not found (sh scripts/deps.sh installs python3)"
+# the libraries of the build under test, whatever the tree holds
+export EIGCAL_LIB="$ROOT/$BUILD/lib"
+case "$BUILD" in /*) EIGCAL_LIB="$BUILD/lib" ;; esac
+[ -f "$EIGCAL_LIB/libeigcal.so" ] && [ -f "$EIGCAL_LIB/libeigcal-files.so" ] \
+    || fail "no shared libraries in $EIGCAL_LIB (run make all)"
+
+# 1. the C side of the struct layouts
+$CC -std=c99 -Iinclude -Isrc -D_POSIX_C_SOURCE=200809L -o "$T/layout" "$HERE/python_layout.c" \
+    || fail "python_layout.c does not build"
+"$T/layout" > "$T/layout.txt"
+
+# 2. a textured fisheye image of the example lens, and eigcal-rectify's views of it
+CAL=examples/stereo640_true.json
+"$BIN/eigcal-synth" --lens "$CAL" --positions 1 --angles 45 --no-white-black --supersample 2 \
+    --seed 3 -o "$T/session" > /dev/null
+IMG="$T/session/p000_a045.png"
+[ -f "$IMG" ] || fail "eigcal-synth wrote no $IMG"
+# each line: NAME|rectify options|remap_maps keyword arguments (Python)
+cat > "$T/views.txt" <<'VIEWS'
+front|--fov 90|fov=90
+left|--view left --size 400x300 --fov 100|view="left", size=(400, 300), fov=100
+rot|--yaw 35 --pitch -20 --roll 12 --size 500x360 --focal 210|yaw=35, pitch=-20, roll=12, size=(500, 360), focal=210
+up|--view up --fov 120|view="up", fov=120
+cyl|--projection cylindrical --fov 220 --size 700x300|kind="cylindrical", fov=220, size=(700, 300)
+VIEWS
+while IFS='|' read -r name opts kw; do
+    # shellcheck disable=SC2086
+    "$BIN/eigcal-rectify" $opts --fill 7 "$CAL" "$IMG" "$T/rect_$name.png" > /dev/null \
+        || fail "eigcal-rectify $opts failed"
+done < "$T/views.txt"
+
+# 3. bad files, and what eigcal-rectify says of them
+printf '{"format": "eigcal-calibration", "image": {"width": 640,' > "$T/corrupt.json"
+sed 's/"f": 148.0/"f": -148.0/' "$CAL" > "$T/bad_f.json"
+grep -q '"f": -148.0' "$T/bad_f.json" || fail "could not make bad_f.json"
+for bad in "$T/missing.json" "$T/corrupt.json" "$T/bad_f.json"; do
+    set +e
+    "$BIN/eigcal-rectify" "$bad" "$IMG" "$T/never.png" > /dev/null 2> "$T/$(basename "$bad").err"
+    rc=$?
+    set -e
+    [ "$rc" -eq 1 ] || fail "eigcal-rectify $bad: exit $rc, expected 1"
+done
+
+# 4. without numpy: the same calls on lists, dumped for the numpy run to compare
+"$PY" - "$ROOT/python" "$CAL" "$T/nonumpy.json" <<'NONUMPY' || fail "the no-numpy run failed"
+import sys
+sys.modules["numpy"] = None  # import numpy now raises ImportError
+sys.path.insert(0, sys.argv[1])
+import json, math
+import eigcal
+assert eigcal.HAVE_NUMPY is False and eigcal.numpy is None, "numpy was imported"
+cal = eigcal.load(sys.argv[2])
+rays = [(math.sin(t) * math.cos(3 * t), math.sin(t) * math.sin(3 * t), math.cos(t))
+        for t in (0.02 * k for k in range(100))]
+px = cal.project(rays)
+assert isinstance(px, list) and all(isinstance(p, tuple) and len(p) == 2 for p in px)
+one = cal.project((0.0, 0.0, 1.0))
+assert one == (cal.u0, cal.v0), one
+back = cal.unproject(px)
+assert isinstance(back, list) and all(isinstance(r, tuple) and len(r) == 3 for r in back)
+mx, my = cal.remap_maps(view="left", size=(64, 48), fov=100)
+assert len(mx) == 48 and len(mx[0]) == 64 and isinstance(mx[0][0], float)
+try:
+    cal.project(rays, as_numpy=True)
+    raise SystemExit("as_numpy=True without numpy did not raise")
+except eigcal.EigcalError as e:
+    assert "numpy" in str(e)
+try:
+    eigcal.load(sys.argv[2] + ".missing")
+    raise SystemExit("a missing file did not raise")
+except eigcal.EigcalError as e:
+    assert "No such file" in str(e), str(e)
+nan = lambda v: None if math.isnan(v) else v
+json.dump({"rays": rays, "px": [[nan(v) for v in p] for p in px],
+           "back": [[nan(v) for v in r] for r in back], "mx": mx, "my": my},
+          open(sys.argv[3], "w"))
+print("no numpy: %d rays, %d invalid, maps 64x48 as lists" % (len(rays),
+      sum(1 for p in px if math.isnan(p[0]))))
+NONUMPY
+
+# 5. everything else, with numpy and cv2
+"$PY" "$HERE/python_check.py" "$ROOT/python" "$CAL" "$T" "$IMG" || fail "python_check.py failed"
+echo "python: ok"
