@@ -98,6 +98,37 @@ print("no numpy: %d rays, %d invalid, maps 64x48 as lists" % (len(rays),
       sum(1 for p in px if math.isnan(p[0]))))
 NONUMPY
 
-# 5. everything else, with numpy and cv2
+# 5. library lookup: EIGCAL_LIB first, then the tree beside the module, then the system; a
+# clear error otherwise
+lookup='import sys; sys.path.insert(0, sys.argv[1]); import eigcal
+try:
+    print("found", *eigcal.library_paths())
+    eigcal.load(sys.argv[2])
+except eigcal.EigcalError as e:
+    print("error", e)'
+out=$("$PY" -c "$lookup" "$ROOT/python" "$CAL")
+[ "$out" = "found $EIGCAL_LIB/libeigcal.so $EIGCAL_LIB/libeigcal-files.so" ] \
+    || fail "EIGCAL_LIB=$EIGCAL_LIB not used: $out"
+mkdir "$T/empty"
+out=$(EIGCAL_LIB="$T/empty" "$PY" -c "$lookup" "$ROOT/python" "$CAL")
+case "$out" in "error EIGCAL_LIB=$T/empty holds no libeigcal.so"*"make"*) ;;
+    *) fail "a bad EIGCAL_LIB: $out" ;; esac
+if [ -f "$ROOT/build/lib/libeigcal.so" ]; then
+    out=$(env -u EIGCAL_LIB "$PY" -c "$lookup" "$ROOT/python" "$CAL")
+    [ "$out" = "found $ROOT/build/lib/libeigcal.so $ROOT/build/lib/libeigcal-files.so" ] \
+        || fail "the tree's build/lib not found: $out"
+fi
+mkdir -p "$T/alone/python"
+cp "$ROOT/python/eigcal.py" "$T/alone/python/"
+if ! "$PY" -c 'import ctypes.util, sys; sys.exit(ctypes.util.find_library("eigcal") is not None)'; then
+    echo "libeigcal is installed on the system: the not-found message is not tested"
+else
+    out=$(env -u EIGCAL_LIB "$PY" -c "$lookup" "$T/alone/python" "$CAL")
+    case "$out" in "error cannot find libeigcal.so"*"run \`make\`"*) ;;
+        *) fail "no library anywhere: $out" ;; esac
+    echo "lookup: $out"
+fi
+
+# 6. everything else, with numpy and cv2
 "$PY" "$HERE/python_check.py" "$ROOT/python" "$CAL" "$T" "$IMG" || fail "python_check.py failed"
 echo "python: ok"
