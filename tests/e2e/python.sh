@@ -23,6 +23,13 @@ export EIGCAL_LIB="$ROOT/$BUILD/lib"
 case "$BUILD" in /*) EIGCAL_LIB="$BUILD/lib" ;; esac
 [ -f "$EIGCAL_LIB/libeigcal.so" ] && [ -f "$EIGCAL_LIB/libeigcal-files.so" ] \
     || fail "no shared libraries in $EIGCAL_LIB (run make all)"
+# libraries built by `make sanitize` need the sanitizer runtimes loaded first into python3
+# (and leak checks off: the interpreter keeps its memory at exit)
+PYENV=
+if nm -D "$EIGCAL_LIB/libeigcal.so" 2>/dev/null | grep -q ' U __asan_'; then
+    PYENV="LD_PRELOAD=$($CC -print-file-name=libasan.so):$($CC -print-file-name=libubsan.so) ASAN_OPTIONS=detect_leaks=0"
+fi
+py() { env $PYENV "$PY" "$@"; }
 
 # 1. the C side of the struct layouts
 $CC -std=c99 -Iinclude -Isrc -D_POSIX_C_SOURCE=200809L -o "$T/layout" "$HERE/python_layout.c" \
@@ -62,7 +69,7 @@ for bad in "$T/missing.json" "$T/corrupt.json" "$T/bad_f.json"; do
 done
 
 # 4. without numpy: the same calls on lists, dumped for the numpy run to compare
-"$PY" - "$ROOT/python" "$CAL" "$T/nonumpy.json" <<'NONUMPY' || fail "the no-numpy run failed"
+py - "$ROOT/python" "$CAL" "$T/nonumpy.json" <<'NONUMPY' || fail "the no-numpy run failed"
 import sys
 sys.modules["numpy"] = None  # import numpy now raises ImportError
 sys.path.insert(0, sys.argv[1])
@@ -106,15 +113,15 @@ try:
     eigcal.load(sys.argv[2])
 except eigcal.EigcalError as e:
     print("error", e)'
-out=$("$PY" -c "$lookup" "$ROOT/python" "$CAL")
+out=$(py -c "$lookup" "$ROOT/python" "$CAL")
 [ "$out" = "found $EIGCAL_LIB/libeigcal.so $EIGCAL_LIB/libeigcal-files.so" ] \
     || fail "EIGCAL_LIB=$EIGCAL_LIB not used: $out"
 mkdir "$T/empty"
-out=$(EIGCAL_LIB="$T/empty" "$PY" -c "$lookup" "$ROOT/python" "$CAL")
+out=$(EIGCAL_LIB="$T/empty" py -c "$lookup" "$ROOT/python" "$CAL")
 case "$out" in "error EIGCAL_LIB=$T/empty holds no libeigcal.so"*"make"*) ;;
     *) fail "a bad EIGCAL_LIB: $out" ;; esac
 if [ -f "$ROOT/build/lib/libeigcal.so" ]; then
-    out=$(env -u EIGCAL_LIB "$PY" -c "$lookup" "$ROOT/python" "$CAL")
+    out=$(env -u EIGCAL_LIB $PYENV "$PY" -c "$lookup" "$ROOT/python" "$CAL")
     [ "$out" = "found $ROOT/build/lib/libeigcal.so $ROOT/build/lib/libeigcal-files.so" ] \
         || fail "the tree's build/lib not found: $out"
 fi
@@ -123,12 +130,12 @@ cp "$ROOT/python/eigcal.py" "$T/alone/python/"
 if ! "$PY" -c 'import ctypes.util, sys; sys.exit(ctypes.util.find_library("eigcal") is not None)'; then
     echo "libeigcal is installed on the system: the not-found message is not tested"
 else
-    out=$(env -u EIGCAL_LIB "$PY" -c "$lookup" "$T/alone/python" "$CAL")
+    out=$(env -u EIGCAL_LIB $PYENV "$PY" -c "$lookup" "$T/alone/python" "$CAL")
     case "$out" in "error cannot find libeigcal.so"*"run \`make\`"*) ;;
         *) fail "no library anywhere: $out" ;; esac
     echo "lookup: $out"
 fi
 
 # 6. everything else, with numpy and cv2
-"$PY" "$HERE/python_check.py" "$ROOT/python" "$CAL" "$T" "$IMG" || fail "python_check.py failed"
+py "$HERE/python_check.py" "$ROOT/python" "$CAL" "$T" "$IMG" || fail "python_check.py failed"
 echo "python: ok"
