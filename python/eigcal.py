@@ -25,7 +25,8 @@ and return float64 numpy arrays of shape (..., 2) or (..., 3); remap_maps return
 arrays of shape (height, width). Without numpy (or with as_numpy=False) they take a point or a
 list of points and return a tuple or a list of tuples, and remap_maps returns two lists of
 rows. The C functions take one point: the loops run in Python over prepared ctypes calls
-(about 1 to 2 microseconds a point); remap_maps runs in C (eigcal_remap_build).
+(measured 2 us a point for project, 3.5 us for unproject); remap_maps runs in C
+(eigcal_remap_build: 0.17 s for a 640x480 view).
 
 Views (remap_maps), as eigcal-rectify and eigcal-lut take them (include/eigcal/view.h):
 kind "perspective" (default), "cylindrical" or "equirect"; size (width, height), default
