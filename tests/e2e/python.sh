@@ -11,6 +11,7 @@ BIN=${EIGCAL_BIN:-build/bin}
 BUILD=${EIGCAL_BUILD:-build}
 CC=${CC:-cc}
 PY=/usr/bin/python3
+export PYTHONDONTWRITEBYTECODE=1  # no __pycache__ in the tree
 HERE=$(dirname "$0")
 ROOT=$(cd "$HERE/../.." && pwd)
 T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-python.XXXXXX")
