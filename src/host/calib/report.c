@@ -10,11 +10,11 @@
 
 #include <cairo.h>
 
-#include "eigcal/eig3.h"
 #include "eigcal/lm.h"
 #include "eigcal/model.h"
 #include "host/util/atomic.h"
 #include "host/calib/report.h"
+#include "host/calib/residuals.h"
 
 #define PI 3.14159265358979323846
 #define RAD2DEG (180.0 / PI)
@@ -89,46 +89,6 @@ static const char *param_name(int i, char *buf, size_t n)
 }
 
 /* ---------------------------------------------------------------- derived data */
-
-/* Point residuals in px: sqrt(w) |n . m| with n the normal of the pixel-weighted plane fit
- * of the line's rays (the smallest eigenvector of sum w m m^T), the measure the tool prints.
- * pts (npoints) receives each point's residual (NaN for lines off the branch). */
-static void compute_residuals(const struct eigcal_model *m, const struct eigcal_lines *L,
-                              double *line_rms, double *pts)
-{
-    int k;
-    for (k = 0; k < L->nlines; k++) {
-        double S[9] = {0}, ev[3], V[9], nrm[3], acc = 0.0;
-        int i, a, b, ok = 1, i0 = L->line_start[k], i1 = L->line_start[k + 1];
-        for (i = i0; i < i1 && ok; i++) {
-            double r[3], w;
-            if (eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], r, NULL) != EIGCAL_OK ||
-                eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &w, NULL) != EIGCAL_OK)
-                ok = 0;
-            else
-                for (a = 0; a < 3; a++)
-                    for (b = 0; b < 3; b++) S[3 * a + b] += w * r[a] * r[b];
-        }
-        if (ok && eigcal_eig3_sym(S, ev, V) != EIGCAL_OK) ok = 0;
-        if (!ok || i1 <= i0) {
-            line_rms[k] = NAN;
-            for (i = i0; i < i1; i++) pts[i] = NAN;
-            continue;
-        }
-        nrm[0] = V[0];
-        nrm[1] = V[3];
-        nrm[2] = V[6];
-        for (i = i0; i < i1; i++) {
-            double r[3], w, d;
-            eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], r, NULL);
-            eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &w, NULL);
-            d = sqrt(w) * fabs(r[0] * nrm[0] + r[1] * nrm[1] + r[2] * nrm[2]);
-            pts[i] = d;
-            acc += d * d;
-        }
-        line_rms[k] = sqrt(acc / (double)(i1 - i0));
-    }
-}
 
 /* Median of the finite values of v[0..n) (copied), or -1 when there are none. */
 static double median_of(const double *v, int n)
@@ -384,7 +344,7 @@ static int rctx_init(struct rctx *c, const struct eigcal_report_input *in, char 
         pts = malloc(sizeof(double) * (size_t)(c->npoints > 0 ? c->npoints : 1));
         c->own_rms = malloc(sizeof(double) * (size_t)L->nlines);
         if (pts == NULL || c->own_rms == NULL) goto nomem;
-        compute_residuals(m, L, c->own_rms, pts);
+        (void)eigcal_line_residuals(m, L, c->own_rms, pts); /* NaN marks a line off the model */
         if (c->line_rms == NULL) c->line_rms = c->own_rms;
         if (c->rms < 0.0 || c->mx < 0.0) {
             double s2 = 0.0, mx = 0.0;

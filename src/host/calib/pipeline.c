@@ -1,0 +1,702 @@
+/* The calibration pipeline: see host/calib/pipeline.h. */
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "host/calib/pipeline.h"
+#include "host/calib/report.h"
+#include "host/calib/residuals.h"
+#include "host/extract/extract.h"
+
+#define PI 3.14159265358979323846
+
+struct eigcal_pipeline_options eigcal_pipeline_options_default(void)
+{
+    struct eigcal_pipeline_options o;
+    memset(&o, 0, sizeof o);
+    o.degree = -1;
+    o.projection = -1;
+    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL | EIGCAL_USE_ORTHO;
+    o.max_iter = 200;
+    o.weighting = EIGCAL_WEIGHT_STATISTICAL;
+    o.reject = 1;
+    return o;
+}
+
+struct eigcal_lm_options eigcal_pipeline_lm_options(const struct eigcal_pipeline_options *po)
+{
+    struct eigcal_lm_options o = eigcal_lm_options_default();
+    o.max_iter = po->max_iter;
+    o.fix_center = po->fix_center;
+    o.weighting = po->weighting;
+    if (po->paper_j1) o.use &= ~(unsigned)EIGCAL_USE_PIXEL_WEIGHTS;
+    o.use = (o.use & EIGCAL_USE_PIXEL_WEIGHTS) | EIGCAL_USE_COLLINEAR | (po->use & EIGCAL_USE_PARALLEL) |
+            (po->use & EIGCAL_USE_ORTHO);
+    o.progress = po->progress;
+    o.user = po->user;
+    return o;
+}
+
+const char *eigcal_pipeline_constraints_name(unsigned use)
+{
+    static const char *const names[4] = {"c", "cp", "co", "cpo"};
+    return names[((use & EIGCAL_USE_PARALLEL) ? 1 : 0) + ((use & EIGCAL_USE_ORTHO) ? 2 : 0)];
+}
+
+static void say(const struct eigcal_pipeline_options *o, int level, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static void say(const struct eigcal_pipeline_options *o, int level, const char *fmt, ...)
+{
+    char buf[1024];
+    va_list ap;
+    if (!o->message) return;
+    va_start(ap, fmt);
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    va_end(ap);
+    o->message(o->user, level, buf);
+}
+
+static void warn(struct eigcal_pipeline_result *r, int code, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static void warn(struct eigcal_pipeline_result *r, int code, const char *fmt, ...)
+{
+    va_list ap;
+    if (r->nwarnings >= EIGCAL_CALIB_MAX_WARNINGS) return;
+    r->warnings[r->nwarnings].code = code;
+    va_start(ap, fmt);
+    vsnprintf(r->warnings[r->nwarnings].text, sizeof r->warnings[r->nwarnings].text, fmt, ap);
+    va_end(ap);
+    r->nwarnings++;
+}
+
+static int fail(struct eigcal_pipeline_result *r, int failure, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static int fail(struct eigcal_pipeline_result *r, int failure, const char *fmt, ...)
+{
+    va_list ap;
+    r->failure = failure;
+    va_start(ap, fmt);
+    vsnprintf(r->error, sizeof r->error, fmt, ap);
+    va_end(ap);
+    return -1;
+}
+
+static const char *param_name(int i, char *buf, size_t n)
+{
+    static const char *const base[3] = {"u0", "v0", "f"};
+    if (i < 3) return base[i];
+    snprintf(buf, n, "a%d", i - 2);
+    return buf;
+}
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* The sum of squared point residuals (px^2) of a fit, the measure the base projection and
+ * the degree are chosen by; HUGE_VAL when the fit failed or the buffers are missing. lr
+ * (nlines) and pt (points) are scratch. */
+static double residual_ss(const struct eigcal_model *m, const struct eigcal_lines *L, int rc,
+                          double *lr, double *pt)
+{
+    double sum = 0.0;
+    int i;
+    if (rc != EIGCAL_OK || !lr || !pt || eigcal_line_residuals(m, L, lr, pt) != 0) return HUGE_VAL;
+    for (i = 0; i < L->line_start[L->nlines]; i++) sum += pt[i] * pt[i];
+    return sum;
+}
+
+/* Copy ls without the lines flagged in drop[] (NULL: none), groups with fewer than 2 lines
+ * pruned. */
+static int copy_without(const struct eigcal_lineset *ls, const unsigned char *drop, struct eigcal_lineset *out)
+{
+    int g, k, p;
+    eigcal_lineset_init(out, ls->width, ls->height);
+    for (g = 0; g < ls->ngroups; g++)
+        if (eigcal_lineset_add_group(out, ls->group_id[g], ls->group_attrs[g]) < 0) return -1;
+    for (p = 0; p < ls->northo; p++)
+        if (eigcal_lineset_add_ortho(out, ls->ortho[2 * p], ls->ortho[2 * p + 1]) < 0) return -1;
+    for (k = 0; k < ls->nlines; k++) {
+        if (drop && drop[k]) continue;
+        if (eigcal_lineset_add_line(out, ls->line_group[k], ls->line_start[k + 1] - ls->line_start[k],
+                                    ls->xy + 2 * ls->line_start[k]) < 0)
+            return -1;
+    }
+    return eigcal_lineset_prune_groups(out, 2) < 0 ? -1 : 0;
+}
+
+static void fit_free(struct eigcal_pipeline_fit *f)
+{
+    free(f->line_weight);
+    free(f->ortho_weight);
+    f->line_weight = f->ortho_weight = NULL;
+}
+
+struct eigcal_lines eigcal_pipeline_fit_lines(const struct eigcal_lineset *ls,
+                                              const struct eigcal_pipeline_fit *f)
+{
+    struct eigcal_lines L = eigcal_lineset_view(ls);
+    L.line_weight = f->line_weight;
+    L.ortho_weight = f->ortho_weight;
+    return L;
+}
+
+/* The starting f from a coarse search (eigcal_guess_scan) when no field of view was given;
+ * the guess is kept if the search cannot run. */
+static void scan_start(struct eigcal_model *m, const struct eigcal_lines *L)
+{
+    size_t n = eigcal_cost_work_doubles(m->degree + 3, L->nlines);
+    double *w = malloc(sizeof(double) * n);
+    if (w) eigcal_guess_scan(m, L, w, n);
+    free(w);
+}
+
+/* eigcal_calibrate from start to `degree`, leaving the statistical weights of its last
+ * round in res (the lines are unweighted for the other weightings). */
+static int fit(const struct eigcal_lineset *ls, const struct eigcal_model *start, int degree,
+               const struct eigcal_lm_options *o, struct eigcal_pipeline_fit *res)
+{
+    struct eigcal_lines L = eigcal_lineset_view(ls);
+    size_t n = eigcal_lm_work_doubles(degree + 3, L.nlines);
+    double *work = malloc(n * sizeof *work);
+    struct eigcal_lm_options oo = *o;
+    res->line_weight = malloc(sizeof(double) * (size_t)(L.nlines + 1));
+    res->ortho_weight = malloc(sizeof(double) * (size_t)(L.northo + 1));
+    if (!work || !res->line_weight || !res->ortho_weight) {
+        free(work);
+        fit_free(res);
+        return res->rc = EIGCAL_ENOMEM;
+    }
+    oo.line_weight_out = res->line_weight;
+    oo.ortho_weight_out = res->ortho_weight;
+    res->model = *start;
+    memset(&res->rep, 0, sizeof res->rep);
+    res->rc = eigcal_calibrate(&res->model, &L, degree, &oo, &res->rep, work, n);
+    if (o->weighting != EIGCAL_WEIGHT_STATISTICAL) fit_free(res);
+    free(work);
+    return res->rc;
+}
+
+int eigcal_pipeline_uncertainty(const struct eigcal_lineset *ls, const struct eigcal_pipeline_fit *f,
+                                const struct eigcal_pipeline_options *o, double *cov, double *std)
+{
+    struct eigcal_lines L = eigcal_pipeline_fit_lines(ls, f);
+    struct eigcal_lm_options lo = eigcal_pipeline_lm_options(o);
+    size_t n = eigcal_lm_work_doubles(f->model.degree + 3, L.nlines);
+    double *work = malloc(n * sizeof *work);
+    int rc;
+    if (!work) return EIGCAL_ENOMEM;
+    rc = eigcal_uncertainty(&f->model, &L, &lo, &f->rep, cov, std, work, n);
+    free(work);
+    return rc;
+}
+
+int eigcal_pipeline_load(const char *input, const struct eigcal_pipeline_options *o,
+                         struct eigcal_lineset *ls, char *err, size_t errlen)
+{
+    struct stat st;
+    char e[4400];
+    eigcal_lineset_init(ls, 0, 0);
+    if (stat(input, &st) != 0) {
+        snprintf(err, errlen, "cannot open %s: %s", input, strerror(errno));
+        return -1;
+    }
+    if (S_ISDIR(st.st_mode)) {
+        struct eigcal_extract_options eo;
+        struct eigcal_extract_report er;
+        eigcal_extract_options_default(&eo);
+        memset(&er, 0, sizeof er);
+        say(o, EIGCAL_PIPELINE_INFO, "extracting lines from session %s", input);
+        if (eigcal_extract_session(input, &eo, ls, &er, e, sizeof e) != 0) {
+            snprintf(err, errlen, "%s", e);
+            eigcal_extract_report_free(&er);
+            return -1;
+        }
+        if (er.warning[0]) say(o, EIGCAL_PIPELINE_NOTICE, "%s", er.warning);
+        eigcal_extract_report_free(&er);
+    } else if (eigcal_lineset_read(input, ls, e, sizeof e) != 0) {
+        snprintf(err, errlen, "%s", e);
+        return -1;
+    }
+    if (eigcal_lineset_prune_groups(ls, 2) < 0) {
+        snprintf(err, errlen, "out of memory");
+        return -1;
+    }
+    if (ls->nlines < 3) {
+        snprintf(err, errlen,
+                 "%s has only %d lines; at least 3 are needed (10 positions x 4 stripe angles is typical)",
+                 input, ls->nlines);
+        return -1;
+    }
+    say(o, EIGCAL_PIPELINE_INFO, "%d lines, %d points, %d groups, %d orthogonal pairs, image %dx%d", ls->nlines,
+        ls->npoints, ls->ngroups, ls->northo, ls->width, ls->height);
+    return 0;
+}
+
+static void result_init(struct eigcal_pipeline_result *r)
+{
+    int i;
+    memset(r, 0, sizeof *r);
+    eigcal_lineset_init(&r->lines, 0, 0);
+    r->projection = -1;
+    r->rejected_lines = -1;
+    for (i = 0; i < 3; i++) r->base_residual[i] = NAN;
+    for (i = 0; i <= EIGCAL_MAX_DEGREE; i++) r->degree_residual[i] = NAN;
+    for (i = 0; i < EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS; i++) r->cov[i] = NAN;
+    for (i = 0; i < EIGCAL_MAX_PARAMS; i++) r->std[i] = NAN;
+    r->rms_px = r->median_px = r->max_px = r->rms_rad = NAN;
+}
+
+void eigcal_pipeline_result_free(struct eigcal_pipeline_result *r)
+{
+    if (!r) return;
+    fit_free(&r->fit);
+    free(r->line_rms);
+    r->line_rms = NULL;
+    eigcal_lineset_free(&r->lines);
+}
+
+/* Step 1: the base projection whose K = 2 fit leaves the smallest pixel residual. */
+static int choose_base(const struct eigcal_lineset *ls, const struct eigcal_pipeline_options *po,
+                       const struct eigcal_lm_options *o, struct eigcal_pipeline_result *r)
+{
+    /* A base far from the lens needs many correction terms, and past about 150 degrees
+     * the stereographic one cannot bend enough at all. */
+    static const int cand[3] = {EIGCAL_PROJ_STEREOGRAPHIC, EIGCAL_PROJ_EQUIDISTANT, EIGCAL_PROJ_EQUISOLID};
+    struct eigcal_lines L = eigcal_lineset_view(ls);
+    double best_res = HUGE_VAL, fov = po->fov_deg > 0.0 ? po->fov_deg : 190.0;
+    double *lr = malloc(sizeof(double) * (size_t)ls->nlines), *pt = malloc(sizeof(double) * (size_t)ls->npoints);
+    struct eigcal_lm_options oq = *o;
+    int c, projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    oq.progress = NULL;
+    oq.max_iter = 100;
+    for (c = 0; c < 3 && lr && pt; c++) {
+        struct eigcal_model s0;
+        struct eigcal_pipeline_fit fr;
+        double sum;
+        memset(&fr, 0, sizeof fr);
+        if (eigcal_guess(&s0, cand[c], ls->width, ls->height, &L, po->have_center ? po->center : NULL, fov)) continue;
+        if (!(po->fov_deg > 0.0)) scan_start(&s0, &L);
+        sum = residual_ss(&fr.model, &L, fit(ls, &s0, 2, &oq, &fr), lr, pt);
+        fit_free(&fr);
+        r->base_residual[c] = sum;
+        say(po, EIGCAL_PIPELINE_INFO, "base %s: pixel residual at K=2 %.4e px^2", eigcal_projection_name(cand[c]), sum);
+        if (sum < best_res * 0.98) { /* ties go to the earlier (the paper's) base */
+            best_res = sum;
+            projection = cand[c];
+        }
+    }
+    free(lr);
+    free(pt);
+    say(po, EIGCAL_PIPELINE_INFO, "base projection %s (smallest residual; --projection sets it)",
+        eigcal_projection_name(projection));
+    return projection;
+}
+
+/* Step 3: the automatic degree. The Bayesian information criterion of the pixel
+ * collinearity residual, J1 / sigma^2 + P log N, over K = 1, 2, ... each fit started from
+ * the previous one; the search stops two degrees after the last significant gain, and the
+ * best fit is kept as the result. */
+static int choose_degree(const struct eigcal_lineset *ls, const struct eigcal_pipeline_options *po,
+                         const struct eigcal_lm_options *o, struct eigcal_pipeline_result *r)
+{
+    struct eigcal_lines L = eigcal_lineset_view(ls);
+    double jk[EIGCAL_MAX_DEGREE + 1], crit_best = HUGE_VAL, sig2;
+    struct eigcal_pipeline_fit fr[EIGCAL_MAX_DEGREE + 1];
+    int k, kmax = 8, kbest = 1, klast = 0;
+    double logn = log((double)ls->npoints);
+    double *lr = malloc(sizeof(double) * (size_t)ls->nlines), *pt = malloc(sizeof(double) * (size_t)ls->npoints);
+    memset(fr, 0, sizeof fr);
+    for (k = 1; k <= kmax; k++) {
+        struct eigcal_model s0 = k == 1 ? r->start : fr[k - 1].model;
+        struct eigcal_lm_options ok = *o;
+        if (k > 1) {
+            /* started from the fit of degree k-1: one weighted fit is enough */
+            ok.stat_only = 1;
+            ok.stat_rounds = 1;
+        }
+        fit(ls, &s0, k, &ok, &fr[k]);
+        klast = k;
+        jk[k] = residual_ss(&fr[k].model, &L, fr[k].rc, lr, pt);
+        r->degree_residual[k] = jk[k];
+        say(po, EIGCAL_PIPELINE_INFO, "degree %d: pixel residual %.4e px^2 (%s)", k, jk[k], eigcal_strerror(fr[k].rc));
+        if (k >= 3 && isfinite(jk[k])) {
+            /* no gain worth a parameter over the last two degrees: stop */
+            double dof = (double)(ls->npoints - 2 * ls->nlines - (k + 3)), s2 = jk[k] / (dof > 1 ? dof : 1);
+            if (jk[k - 2] - jk[k] < 2.0 * logn * s2) break;
+        }
+    }
+    free(lr);
+    free(pt);
+    {
+        double jmin = HUGE_VAL, dof;
+        for (k = 1; k <= klast; k++)
+            if (jk[k] < jmin) jmin = jk[k];
+        dof = (double)(ls->npoints - 2 * ls->nlines - (klast + 3));
+        sig2 = jmin / (dof > 1 ? dof : 1);
+    }
+    for (k = 1; k <= klast; k++) {
+        double crit = jk[k] / (sig2 > 0 ? sig2 : 1e-300) + (double)(k + 3) * logn;
+        if (crit < crit_best) {
+            crit_best = crit;
+            kbest = k;
+        }
+    }
+    if (!isfinite(crit_best)) {
+        int rc1 = fr[1].rc;
+        for (k = 1; k <= klast; k++) fit_free(&fr[k]);
+        return fail(r, EIGCAL_PIPELINE_EFIT, "no degree could be fitted: %s (try --projection, --fov or --degree)",
+                    eigcal_strerror(rc1));
+    }
+    r->fit = fr[kbest];
+    r->degree_chosen = 1;
+    for (k = 1; k <= klast; k++)
+        if (fr[k].rc == EIGCAL_OK) r->ladder[r->nladder++] = fr[k].model;
+    for (k = 1; k <= klast; k++)
+        if (k != kbest) fit_free(&fr[k]);
+    say(po, EIGCAL_PIPELINE_INFO,
+        "chose degree %d: the smallest Bayesian information criterion (pixel residual / sigma^2 + parameters x log points) over K = 1..%d",
+        kbest, klast);
+    return 0;
+}
+
+/* Step 5: drop the lines far above the typical residual and refit from the result. */
+static int reject_lines(const struct eigcal_pipeline_options *po, const struct eigcal_lm_options *o,
+                        struct eigcal_pipeline_result *r)
+{
+    struct eigcal_lineset *ls = &r->lines;
+    double *lr = malloc(sizeof(double) * (size_t)ls->nlines), *sorted = malloc(sizeof(double) * (size_t)ls->nlines);
+    unsigned char *drop = calloc((size_t)ls->nlines, 1);
+    struct eigcal_lines L = eigcal_lineset_view(ls);
+    int ndrop = 0, k;
+    if (!lr || !sorted || !drop) {
+        free(lr);
+        free(sorted);
+        free(drop);
+        return fail(r, EIGCAL_PIPELINE_ENOMEM, "out of memory");
+    }
+    if (eigcal_line_residuals(&r->fit.model, &L, lr, NULL) == 0) {
+        double med, lim;
+        memcpy(sorted, lr, sizeof(double) * (size_t)ls->nlines);
+        qsort(sorted, (size_t)ls->nlines, sizeof(double), cmp_double);
+        med = sorted[ls->nlines / 2];
+        /* A line whose RMS residual is far above the typical line's is not straight in the
+         * scene (a reflection, a mis-linked chain): 4x the median and at least 0.5 px. */
+        lim = fmax(4.0 * med, 0.5);
+        for (k = 0; k < ls->nlines; k++)
+            if (lr[k] > lim) {
+                drop[k] = 1;
+                ndrop++;
+                if (ndrop <= 10)
+                    warn(r, EIGCAL_PIPELINE_W_REJECTED,
+                         "line %d (group %d, %d points) rejected: RMS residual %.2f px > %.2f px (4x the median line)", k,
+                         ls->line_group[k] >= 0 ? ls->group_id[ls->line_group[k]] : -1,
+                         ls->line_start[k + 1] - ls->line_start[k], lr[k], lim);
+            }
+        if (ndrop > 0 && ls->nlines - ndrop >= 3) {
+            struct eigcal_lineset kept;
+            if (copy_without(ls, drop, &kept) == 0) {
+                struct eigcal_pipeline_fit refit;
+                memset(&refit, 0, sizeof refit);
+                say(po, EIGCAL_PIPELINE_INFO, "rejected %d lines that do not fit; refitting", ndrop);
+                if (fit(&kept, &r->fit.model, r->fit.model.degree, o, &refit) == EIGCAL_OK) {
+                    eigcal_lineset_free(ls);
+                    fit_free(&r->fit);
+                    *ls = kept;
+                    r->fit = refit;
+                } else {
+                    warn(r, EIGCAL_PIPELINE_W_REFIT_FAILED,
+                         "the refit without the %d rejected lines failed (%s); the result keeps every line", ndrop,
+                         eigcal_strerror(refit.rc));
+                    fit_free(&refit);
+                    eigcal_lineset_free(&kept);
+                    ndrop = 0;
+                }
+            } else {
+                eigcal_lineset_free(&kept);
+                ndrop = 0;
+            }
+        } else
+            ndrop = 0;
+        if (ndrop > 10) warn(r, EIGCAL_PIPELINE_W_REJECTED_MORE, "... and %d more lines rejected", ndrop - 10);
+    }
+    r->rejected_lines = ndrop;
+    free(lr);
+    free(sorted);
+    free(drop);
+    return 0;
+}
+
+/* Step 6: uncertainty, diagnostics, residuals, r(theta) and the warnings of the final fit. */
+static int describe(const struct eigcal_pipeline_options *po, const struct eigcal_lm_options *o,
+                    struct eigcal_pipeline_result *r)
+{
+    const struct eigcal_model *m = &r->fit.model;
+    struct eigcal_lines L = eigcal_pipeline_fit_lines(&r->lines, &r->fit);
+    const int P = m->degree + 3;
+    size_t n = eigcal_lm_work_doubles(P, L.nlines);
+    double *work = malloc(n * sizeof *work), *pt = malloc(sizeof(double) * (size_t)(L.line_start[L.nlines] + 1));
+    struct eigcal_diag dg;
+    char nb[16], nb2[16];
+    int k, i;
+    (void)po;
+    r->line_rms = malloc(sizeof(double) * (size_t)(L.nlines + 1));
+    if (!work || !pt || !r->line_rms) {
+        free(work);
+        free(pt);
+        return fail(r, EIGCAL_PIPELINE_ENOMEM, "out of memory");
+    }
+    r->has_cov = eigcal_uncertainty(m, &L, o, &r->fit.rep, r->cov, r->std, work, n) == EIGCAL_OK;
+    if (!r->has_cov) {
+        for (i = 0; i < P * P; i++) r->cov[i] = NAN;
+        for (i = 0; i < P; i++) r->std[i] = NAN;
+        warn(r, EIGCAL_PIPELINE_W_SINGULAR,
+             "the normal matrix is singular: no standard deviations (the data do not determine every parameter)");
+    }
+    eigcal_model_limits(m, &r->valid_theta_max, &r->valid_r_max);
+    if (eigcal_diagnose(m, &L, o, &r->fit.rep, 0.0, 0.0, &dg, work, n) == EIGCAL_OK) {
+        r->has_diag = 1;
+        r->diag = dg;
+        if (dg.cond > 1e10)
+            warn(r, EIGCAL_PIPELINE_W_CONDITION,
+                 "the fit is poorly conditioned (condition number %.1e): the weakest direction is mostly %s%s%s; add positions that put lines where they would change it (more of the image circle, longer lines)",
+                 dg.cond, param_name(dg.weak_param, nb, sizeof nb), dg.weak_second >= 0 ? " and " : "",
+                 dg.weak_second >= 0 ? param_name(dg.weak_second, nb2, sizeof nb2) : "");
+        if (dg.n_short > 0)
+            warn(r, EIGCAL_PIPELINE_W_SHORT_LINES,
+                 "%d lines span less than 3 degrees of view: they carry little curvature; use longer stripes or a closer screen",
+                 dg.n_short);
+        if (dg.n_near_axis > 0)
+            warn(r, EIGCAL_PIPELINE_W_NEAR_AXIS,
+                 "%d lines pass within about 1 degree of the principal point: their image is straight for any lens, so they say nothing about distortion",
+                 dg.n_near_axis);
+        if (!(o->use & EIGCAL_USE_ORTHO) || dg.n_ortho == 0)
+            warn(r, EIGCAL_PIPELINE_W_NO_ORTHO,
+                 "no orthogonality constraint was used: collinearity and parallelism alone admit spurious solutions (paper section 7.4); show stripes at angles 90 degrees apart and use --constraints cpo");
+        if (dg.theta_max * 180.0 / PI < 80.0)
+            warn(r, EIGCAL_PIPELINE_W_COVERAGE,
+                 "no lines beyond %.0f degrees of incidence: r(theta) past that is extrapolated; add positions with the screen near the rim of the image circle",
+                 dg.theta_max * 180.0 / PI);
+        if (m->degree > dg.max_degree_advised)
+            warn(r, EIGCAL_PIPELINE_W_DEGREE,
+                 "degree %d is high for data reaching %.0f degrees: the extra terms are poorly determined; consider --degree %d",
+                 m->degree, dg.theta_max * 180.0 / PI, dg.max_degree_advised);
+    }
+    if (r->fit.rep.stop != EIGCAL_STOP_CONVERGED)
+        warn(r, EIGCAL_PIPELINE_W_NOT_CONVERGED, "the last fit ended by '%s', not by convergence of every parameter",
+             eigcal_stop_name(r->fit.rep.stop));
+    if (eigcal_line_residuals(m, &L, r->line_rms, pt) == 0 && L.line_start[L.nlines] > 0) {
+        double s = 0.0, mx = 0.0;
+        int np = L.line_start[L.nlines];
+        for (i = 0; i < np; i++) {
+            s += pt[i] * pt[i];
+            if (pt[i] > mx) mx = pt[i];
+        }
+        qsort(pt, (size_t)np, sizeof(double), cmp_double);
+        r->has_residuals = 1;
+        r->rms_px = sqrt(s / np);
+        r->median_px = pt[np / 2];
+        r->max_px = mx;
+        r->rms_rad = (o->use & EIGCAL_USE_PIXEL_WEIGHTS) ? r->rms_px / m->f : sqrt(r->fit.rep.j_final[0] / np);
+    }
+    /* r(theta) every degree up to the end of the valid branch */
+    r->n_r_theta = 0;
+    for (k = 0; k <= 180 && r->n_r_theta < EIGCAL_PIPELINE_MAX_RTHETA; k++) {
+        double t = k * PI / 180.0, rad, rs = 0.0;
+        if (t > r->valid_theta_max) break;
+        if (eigcal_model_radius(m, t, &rad)) break;
+        if (r->has_cov) eigcal_radius_std(m, r->cov, t, &rs);
+        r->r_theta[r->n_r_theta][0] = (double)k;
+        r->r_theta[r->n_r_theta][1] = rad;
+        r->r_theta[r->n_r_theta][2] = rs;
+        r->n_r_theta++;
+    }
+    free(work);
+    free(pt);
+    return 0;
+}
+
+int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pipeline_options *po,
+                        struct eigcal_pipeline_result *r)
+{
+    struct eigcal_lm_options o;
+    struct eigcal_lines L;
+    double fov;
+    int rc;
+    result_init(r);
+    if (!in || !po) return fail(r, EIGCAL_PIPELINE_EINVAL, "no lines or no options given");
+    if (po->degree < -1 || po->degree > EIGCAL_MAX_DEGREE || po->projection < -1 ||
+        po->projection > EIGCAL_PROJ_PERSPECTIVE || po->max_iter < 1 || !(po->fov_deg >= 0.0 && po->fov_deg < 360.0))
+        return fail(r, EIGCAL_PIPELINE_EINVAL, "an option is out of range (degree %d, projection %d, max_iter %d, fov %g)",
+                    po->degree, po->projection, po->max_iter, po->fov_deg);
+    if (copy_without(in, NULL, &r->lines) != 0) return fail(r, EIGCAL_PIPELINE_ENOMEM, "out of memory");
+    if (r->lines.nlines < 3)
+        return fail(r, EIGCAL_PIPELINE_EINVAL,
+                    "the lines set has only %d lines; at least 3 are needed (10 positions x 4 stripe angles is typical)",
+                    r->lines.nlines);
+    o = eigcal_pipeline_lm_options(po);
+    L = eigcal_lineset_view(&r->lines);
+    fov = po->fov_deg > 0.0 ? po->fov_deg : 190.0;
+
+    /* ---- steps 1 and 2: base projection and start ---- */
+    r->projection = po->projection >= 0 ? po->projection : choose_base(&r->lines, po, &o, r);
+    rc = eigcal_guess(&r->start, r->projection, r->lines.width, r->lines.height, &L,
+                      po->have_center ? po->center : NULL, fov);
+    if (rc) return fail(r, EIGCAL_PIPELINE_ESTART, "no starting guess: %s", eigcal_strerror(rc));
+    if (!(po->fov_deg > 0.0)) scan_start(&r->start, &L);
+    if (po->fov_deg > 0.0)
+        say(po, EIGCAL_PIPELINE_INFO, "start: u0=%.2f v0=%.2f f=%.2f (%s, fov %.0f deg)", r->start.u0, r->start.v0,
+            r->start.f, eigcal_projection_name(r->projection), fov);
+    else
+        say(po, EIGCAL_PIPELINE_INFO,
+            "start: u0=%.2f v0=%.2f f=%.2f (%s, f from a search of the collinearity cost; --fov sets it)", r->start.u0,
+            r->start.v0, r->start.f, eigcal_projection_name(r->projection));
+
+    /* ---- step 3: the degree ---- */
+    if (po->degree < 0) {
+        if (choose_degree(&r->lines, po, &o, r) != 0) return -1;
+    } else {
+        say(po, EIGCAL_PIPELINE_INFO, "fitting degree 0..%d with constraints %s", po->degree,
+            eigcal_pipeline_constraints_name(po->use));
+        rc = fit(&r->lines, &r->start, po->degree, &o, &r->fit);
+        if (rc != EIGCAL_OK)
+            return fail(r, EIGCAL_PIPELINE_EFIT, "the fit failed: %s%s", eigcal_strerror(rc),
+                        rc == EIGCAL_ENOCONV ? " (raise --max-iter, or check the lines)"
+                        : rc == EIGCAL_EDOMAIN
+                            ? " (points fell outside the lens model's range: try --fov or --projection)"
+                            : "");
+    }
+
+    /* ---- step 4: a fit that never left its start (no step lowered the cost at any
+     * damping) is no calibration, whatever its stop reason says ---- */
+    if (r->fit.model.u0 == r->start.u0 && r->fit.model.v0 == r->start.v0 && r->fit.model.f == r->start.f)
+        return fail(r, EIGCAL_PIPELINE_ESTALLED,
+                    "the fit did not move from its start: no step lowers the cost (%s); try another --fov or --center, or --constraints cpo",
+                    eigcal_stop_name(r->fit.rep.stop));
+
+    /* ---- steps 5 and 6 ---- */
+    if (po->reject && reject_lines(po, &o, r) != 0) return -1;
+    if (describe(po, &o, r) != 0) return -1;
+    r->model = r->fit.model;
+    return 0;
+}
+
+void eigcal_pipeline_calib(const struct eigcal_pipeline_result *r, const struct eigcal_pipeline_options *po,
+                           struct eigcal_calib *c)
+{
+    const struct eigcal_model *m = &r->model;
+    struct eigcal_lm_options o = eigcal_pipeline_lm_options(po);
+    int k;
+    eigcal_calib_init(c);
+    c->width = r->lines.width;
+    c->height = r->lines.height;
+    c->model = *m;
+    c->has_fit = 1;
+    snprintf(c->fit.constraints, sizeof c->fit.constraints, "%s", eigcal_pipeline_constraints_name(po->use));
+    c->fit.degree = m->degree;
+    c->fit.iterations = r->fit.rep.total_iterations;
+    snprintf(c->fit.stop, sizeof c->fit.stop, "%s", eigcal_stop_name(r->fit.rep.stop));
+    snprintf(c->fit.weighting, sizeof c->fit.weighting, "%s%s",
+             o.weighting == EIGCAL_WEIGHT_STATISTICAL ? "statistical"
+             : o.weighting == EIGCAL_WEIGHT_VARIANCE  ? "variance"
+                                                      : "initial",
+             (o.use & EIGCAL_USE_PIXEL_WEIGHTS) ? "+pixel-j1" : "+paper-j1");
+    for (k = 0; k < 3; k++) {
+        c->fit.gamma[k] = r->fit.rep.gamma[k];
+        c->fit.cost[k] = r->fit.rep.j_final[k];
+        c->fit.cost_initial[k] = r->fit.rep.j_initial[k];
+    }
+    c->fit.lines = r->lines.nlines;
+    c->fit.points = r->lines.npoints;
+    c->fit.groups = r->lines.ngroups;
+    c->fit.ortho_pairs = r->lines.northo;
+    if (r->rejected_lines >= 0) c->fit.rejected_lines = r->rejected_lines;
+    if (r->has_cov) {
+        c->has_std = 1;
+        c->std.u0 = r->std[0];
+        c->std.v0 = r->std[1];
+        c->std.f = r->std[2];
+        for (k = 0; k < m->degree; k++) c->std.a[k] = r->std[3 + k];
+    }
+    if (r->has_diag) {
+        c->has_coverage = 1;
+        c->coverage.theta_min_deg = r->diag.theta_min * 180.0 / PI;
+        c->coverage.theta_max_deg = r->diag.theta_max * 180.0 / PI;
+        c->coverage.valid_theta_max_deg = r->valid_theta_max * 180.0 / PI;
+        c->coverage.valid_r_max = r->valid_r_max;
+    }
+    if (r->has_residuals) {
+        c->has_residuals = 1;
+        c->residuals.rms_px = r->rms_px;
+        c->residuals.median_px = r->median_px;
+        c->residuals.max_px = r->max_px;
+        c->residuals.rms_rad = r->rms_rad;
+    }
+    c->n_r_theta = r->n_r_theta < EIGCAL_CALIB_MAX_RTHETA ? r->n_r_theta : EIGCAL_CALIB_MAX_RTHETA;
+    for (k = 0; k < c->n_r_theta; k++) memcpy(c->r_theta[k], r->r_theta[k], sizeof c->r_theta[k]);
+    for (k = 0; k < r->nwarnings; k++) eigcal_calib_add_warning(c, "%s", r->warnings[k].text);
+}
+
+int eigcal_pipeline_report(const char *dir, const struct eigcal_pipeline_result *r,
+                           const struct eigcal_pipeline_options *po, const char *input, char *err,
+                           size_t errlen)
+{
+    struct eigcal_report_input ri = eigcal_report_input_default();
+    const struct eigcal_lineset *ls = &r->lines;
+    const char *wp[EIGCAL_CALIB_MAX_WARNINGS];
+    int npos = 0, g, k;
+    for (k = 0; k < r->nwarnings; k++) wp[k] = r->warnings[k].text;
+    /* distinct position= attributes of the groups */
+    for (g = 0; g < ls->ngroups; g++) {
+        const char *q = strstr(ls->group_attrs[g], "position=");
+        int pos, seen = 0, h;
+        if (!q || sscanf(q + 9, "%d", &pos) != 1) continue;
+        for (h = 0; h < g && !seen; h++) {
+            const char *q2 = strstr(ls->group_attrs[h], "position=");
+            int p2;
+            seen = q2 && sscanf(q2 + 9, "%d", &p2) == 1 && p2 == pos;
+        }
+        npos += !seen;
+    }
+    ri.model = r->model;
+    ri.models = r->nladder ? r->ladder : NULL;
+    ri.nmodels = r->nladder;
+    ri.cov = r->has_cov ? r->cov : NULL;
+    ri.lines = eigcal_pipeline_fit_lines(ls, &r->fit);
+    ri.line_rms_px = r->line_rms;
+    ri.width = ls->width;
+    ri.height = ls->height;
+    if (r->has_diag) {
+        ri.theta_min_deg = r->diag.theta_min * 180.0 / PI;
+        ri.theta_max_deg = r->diag.theta_max * 180.0 / PI;
+    }
+    ri.npositions = npos;
+    ri.iterations = r->fit.rep.total_iterations;
+    ri.stop = eigcal_stop_name(r->fit.rep.stop);
+    ri.constraints = eigcal_pipeline_constraints_name(po->use);
+    ri.input = input;
+    for (k = 0; k < 3; k++) ri.j[k] = r->fit.rep.j_final[k];
+    if (r->has_residuals) {
+        ri.rms_px = r->rms_px;
+        ri.median_px = r->median_px;
+        ri.max_px = r->max_px;
+    }
+    ri.warnings = wp;
+    ri.nwarnings = r->nwarnings;
+    return eigcal_report_write(dir, &ri, err, errlen);
+}

@@ -1,0 +1,319 @@
+/* Tests of host/calib/pipeline: the calibration policy (base, degree, rejection, weights and
+ * uncertainty, refusals) and the shared pixel residual. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include "assert_near.h"
+#include "tmpdir.h"
+
+#include "eigcal/lm.h"
+#include "host/calib/pipeline.h"
+#include "host/calib/residuals.h"
+#include "host/io/lines_io.h"
+#include "testutil.h"
+
+#define PI 3.14159265358979323846
+
+/* Lines of tu_lens(which) with Gaussian noise (px). */
+static void lens_lines(int which, double noise, struct tu_lens *lens, struct eigcal_lineset *ls)
+{
+    tu_lens(which, lens);
+    assert_int_equal(tu_lines(lens, noise, 7, ls), 0);
+}
+
+/* Whether r holds a warning of this code. */
+static int has_warning(const struct eigcal_pipeline_result *r, int code)
+{
+    int i;
+    for (i = 0; i < r->nwarnings; i++)
+        if (r->warnings[i].code == code) return 1;
+    return 0;
+}
+
+struct counts {
+    int iterations, messages;
+};
+static void count_iter(void *user, const struct eigcal_lm_iter *it)
+{
+    (void)it;
+    ((struct counts *)user)->iterations++;
+}
+static void count_message(void *user, int level, const char *text)
+{
+    (void)level;
+    assert_true(strlen(text) > 0);
+    ((struct counts *)user)->messages++;
+}
+
+/* Exact lines through the true lens have no residual; a point moved off its line shows up
+ * in its line's RMS, and a point off the model's branch makes the line NaN. */
+static void test_residuals_exact_and_marked(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_lines L;
+    double *lr, *pt, save;
+    int k, i0;
+    (void)state;
+    lens_lines(0, 0.0, &lens, &ls);
+    L = eigcal_lineset_view(&ls);
+    lr = malloc(sizeof(double) * (size_t)ls.nlines);
+    pt = malloc(sizeof(double) * (size_t)ls.npoints);
+    assert_non_null(lr);
+    assert_non_null(pt);
+    assert_int_equal(eigcal_line_residuals(&lens.model, &L, lr, pt), 0);
+    for (k = 0; k < ls.nlines; k++) assert_true(lr[k] < 1e-6);
+    /* move the middle point of line 3 by 2 px across the line (the line is short enough to
+     * be near straight there): its residual is about 2 px, spread by the refit plane */
+    i0 = ls.line_start[3] + (ls.line_start[4] - ls.line_start[3]) / 2;
+    {
+        double dx = ls.xy[2 * i0 + 2] - ls.xy[2 * i0 - 2], dy = ls.xy[2 * i0 + 3] - ls.xy[2 * i0 - 1];
+        double n = hypot(dx, dy);
+        ls.xy[2 * i0] += 2.0 * -dy / n;
+        ls.xy[2 * i0 + 1] += 2.0 * dx / n;
+    }
+    assert_int_equal(eigcal_line_residuals(&lens.model, &L, lr, NULL), 0);
+    assert_true(lr[3] > 0.1 && lr[3] < 2.0);
+    assert_true(lr[2] < 1e-6);
+    /* a point far outside the image circle of a lens whose branch ends: NaN, counted */
+    save = ls.xy[2 * ls.line_start[5]];
+    ls.xy[2 * ls.line_start[5]] = 1e9;
+    assert_int_equal(eigcal_line_residuals(&lens.model, &L, lr, pt), 1);
+    assert_true(isnan(lr[5]));
+    assert_true(isnan(pt[ls.line_start[5]]));
+    ls.xy[2 * ls.line_start[5]] = save;
+    free(lr);
+    free(pt);
+    eigcal_lineset_free(&ls);
+}
+
+/* An equidistant lens picks the equidistant base, an equisolid one the equisolid base, and
+ * the result is close to the truth. */
+static void test_base_choice_known_base(void **state)
+{
+    static const int which[2] = {1, 2};
+    static const int want[2] = {EIGCAL_PROJ_EQUIDISTANT, EIGCAL_PROJ_EQUISOLID};
+    int c;
+    (void)state;
+    for (c = 0; c < 2; c++) {
+        struct tu_lens lens;
+        struct eigcal_lineset ls;
+        struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+        struct eigcal_pipeline_result r;
+        lens_lines(which[c], 0.1, &lens, &ls);
+        o.degree = 2;
+        assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+        assert_int_equal(r.failure, EIGCAL_PIPELINE_OK);
+        assert_int_equal(r.projection, want[c]);
+        assert_int_equal(r.model.projection, want[c]);
+        /* the winning base has the smallest K = 2 residual of the three */
+        assert_true(r.base_residual[want[c] == EIGCAL_PROJ_EQUIDISTANT ? 1 : 2] <= r.base_residual[0]);
+        assert_true(tu_rtheta_error(&r.model, &lens.model, 0.5 * lens.fov_deg - 2.0) < 0.5);
+        eigcal_pipeline_result_free(&r);
+        eigcal_lineset_free(&ls);
+    }
+}
+
+/* The automatic degree: a lens of degree 0 on its own base needs no terms (K = 1, the
+ * smallest tried), the stereographic lens with three odd terms needs at least 3; both stop
+ * the search early and keep every successful fit of the ladder. */
+static void test_degree_choice(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    struct counts n = {0, 0};
+    (void)state;
+    lens_lines(1, 0.3, &lens, &ls);
+    o.projection = EIGCAL_PROJ_EQUIDISTANT;
+    o.progress = count_iter;
+    o.message = count_message;
+    o.user = &n;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_true(r.degree_chosen);
+    assert_int_equal(r.model.degree, 1);
+    assert_true(r.nladder >= 3 && r.nladder < 8); /* stopped two degrees after no gain */
+    assert_true(isnan(r.degree_residual[r.nladder + 1]));
+    assert_true(n.iterations > 0 && n.messages > 0);
+    assert_true(tu_rtheta_error(&r.model, &lens.model, 90.0) < 0.3);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+
+    lens_lines(0, 0.3, &lens, &ls);
+    o = eigcal_pipeline_options_default();
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_true(r.model.degree >= 3);
+    assert_true(r.degree_residual[3] < 0.95 * r.degree_residual[1]);
+    assert_true(tu_rtheta_error(&r.model, &lens.model, 90.0) < 0.3);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* A line whose points zig-zag by +-1.5 px (a mis-linked chain) is rejected (warned, dropped from the result's lines) and the
+ * refit is as good as a fit without it; --no-reject keeps it. */
+static void test_reject_outlier_line_and_refit(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r, keep;
+    int i, i0, i1, bad = 17;
+    (void)state;
+    lens_lines(0, 0.2, &lens, &ls);
+    i0 = ls.line_start[bad];
+    i1 = ls.line_start[bad + 1];
+    {
+        double dx = ls.xy[2 * (i1 - 1)] - ls.xy[2 * i0], dy = ls.xy[2 * (i1 - 1) + 1] - ls.xy[2 * i0 + 1];
+        double n = hypot(dx, dy);
+        for (i = i0; i < i1; i++) {
+            ls.xy[2 * i] += ((i % 2) ? 1.5 : -1.5) * -dy / n;
+            ls.xy[2 * i + 1] += ((i % 2) ? 1.5 : -1.5) * dx / n;
+        }
+    }
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.degree = 3;
+    o.fov_deg = 190.0;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_int_equal(r.rejected_lines, 1);
+    assert_int_equal(r.lines.nlines, ls.nlines - 1);
+    assert_int_equal(r.lines.npoints, ls.npoints - (i1 - i0));
+    assert_true(has_warning(&r, EIGCAL_PIPELINE_W_REJECTED));
+    assert_non_null(strstr(r.warnings[0].text, "line 17 "));
+    assert_true(r.max_px < 1.0);
+
+    o.reject = 0;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &keep), 0);
+    assert_int_equal(keep.rejected_lines, -1);
+    assert_int_equal(keep.lines.nlines, ls.nlines);
+    assert_false(has_warning(&keep, EIGCAL_PIPELINE_W_REJECTED));
+    assert_true(keep.max_px > 1.2);
+    assert_true(keep.line_rms[bad] > 4.0 * keep.median_px);
+    /* the refit is not worse than the fit that kept the bent line */
+    assert_true(tu_rtheta_error(&r.model, &lens.model, 90.0) <= tu_rtheta_error(&keep.model, &lens.model, 90.0) + 0.02);
+    eigcal_pipeline_result_free(&r);
+    eigcal_pipeline_result_free(&keep);
+    eigcal_lineset_free(&ls);
+}
+
+/* The uncertainty comes from the fit result and its own weights: recomputing it from
+ * r.fit gives r.std and the r_theta column; the weights are the statistical ones (and
+ * matter: the unweighted view gives another answer); with the paper's weighting there are
+ * none. The calibration sections carry the same numbers. */
+static void test_uncertainty_from_fit(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    struct eigcal_pipeline_fit bare;
+    static struct eigcal_calib cal;
+    double cov[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], sd[EIGCAL_MAX_PARAMS], rs;
+    int k, P;
+    (void)state;
+    lens_lines(0, 0.3, &lens, &ls);
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.degree = 3;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    P = r.model.degree + 3;
+    assert_true(r.has_cov);
+    assert_non_null(r.fit.line_weight);
+    assert_non_null(r.fit.ortho_weight);
+    assert_int_equal(eigcal_pipeline_uncertainty(&r.lines, &r.fit, &o, cov, sd), EIGCAL_OK);
+    for (k = 0; k < P; k++) {
+        assert_near(sd[k], r.std[k], 1e-12 * fabs(r.std[k]));
+        assert_true(sd[k] > 0.0);
+    }
+    for (k = 0; k < r.n_r_theta; k += 10) {
+        assert_int_equal(eigcal_radius_std(&r.model, r.cov, r.r_theta[k][0] * PI / 180.0, &rs), EIGCAL_OK);
+        assert_near(r.r_theta[k][2], rs, 1e-12 + 1e-12 * rs);
+    }
+    /* the noise was 0.3 px: the fit's f is within a few of its stated deviations */
+    assert_true(fabs(r.model.f - lens.model.f) < 5.0 * r.std[2] + 0.05);
+    bare = r.fit;
+    bare.line_weight = bare.ortho_weight = NULL;
+    k = eigcal_pipeline_uncertainty(&r.lines, &bare, &o, cov, sd);
+    assert_true(k != EIGCAL_OK || fabs(sd[2] - r.std[2]) > 1e-6 * r.std[2]);
+
+    eigcal_pipeline_calib(&r, &o, &cal);
+    assert_true(cal.has_std && cal.has_fit && cal.has_coverage && cal.has_residuals);
+    assert_near(cal.std.f, r.std[2], 0.0);
+    assert_int_equal(cal.n_r_theta, r.n_r_theta);
+    assert_string_equal(cal.fit.constraints, "cpo");
+    assert_string_equal(cal.fit.weighting, "statistical+pixel-j1");
+    assert_int_equal(cal.fit.rejected_lines, r.rejected_lines);
+    assert_int_equal(cal.nwarnings, r.nwarnings);
+    eigcal_pipeline_result_free(&r);
+
+    o.weighting = EIGCAL_WEIGHT_INITIAL;
+    o.degree = 2;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_null(r.fit.line_weight);
+    assert_true(r.has_cov);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* Error returns: too few lines, options out of range, a fit that cannot converge, a
+ * missing input; each with a failure code and a message, and the result freeable. */
+static void test_errors(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls, two;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    char err[512];
+    (void)state;
+    lens_lines(0, 0.3, &lens, &ls);
+
+    eigcal_lineset_init(&two, 640, 480);
+    assert_true(eigcal_lineset_add_line(&two, -1, ls.line_start[1], ls.xy) >= 0);
+    assert_true(eigcal_lineset_add_line(&two, -1, ls.line_start[2] - ls.line_start[1], ls.xy + 2 * ls.line_start[1]) >= 0);
+    assert_int_equal(eigcal_pipeline_run(&two, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EINVAL);
+    assert_non_null(strstr(r.error, "only 2 lines"));
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&two);
+
+    o.degree = EIGCAL_MAX_DEGREE + 1;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EINVAL);
+    eigcal_pipeline_result_free(&r);
+
+    o = eigcal_pipeline_options_default();
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.degree = 3;
+    o.max_iter = 1;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EFIT);
+    assert_non_null(strstr(r.error, "--max-iter"));
+    eigcal_pipeline_result_free(&r);
+
+    err[0] = '\0';
+    assert_int_equal(eigcal_pipeline_load("/nonexistent/eigcal.lines", &o, &two, err, sizeof err), -1);
+    assert_non_null(strstr(err, "/nonexistent/eigcal.lines"));
+    eigcal_lineset_free(&two);
+    eigcal_lineset_free(&ls);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_residuals_exact_and_marked),
+        cmocka_unit_test(test_base_choice_known_base),
+        cmocka_unit_test(test_degree_choice),
+        cmocka_unit_test(test_reject_outlier_line_and_refit),
+        cmocka_unit_test(test_uncertainty_from_fit),
+        cmocka_unit_test(test_errors),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
