@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include <stdarg.h>
 #include <stddef.h>
@@ -305,6 +306,195 @@ static void test_errors(void **state)
     eigcal_lineset_free(&ls);
 }
 
+/* The real checkerboard lines (tests/data/fisheye1.lines). */
+static void fisheye1(struct eigcal_lineset *ls)
+{
+    char path[512], err[512];
+    tu_data_path(path, sizeof path, "fisheye1.lines");
+    if (eigcal_lineset_read(path, ls, err, sizeof err) != 0) fail_msg("%s", err);
+    assert_true(eigcal_lineset_prune_groups(ls, 2) >= 0);
+}
+
+/* A line of 4 identical points (and one spanning 0.05 px) has no extent: refused before
+ * any fit, naming the line. */
+static void test_refuse_line_without_extent(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    const double same[8] = {100.25, 200.5, 100.25, 200.5, 100.25, 200.5, 100.25, 200.5};
+    const double tiny[8] = {300.0, 100.0, 300.02, 100.02, 300.03, 100.03, 300.035, 100.035};
+    (void)state;
+    lens_lines(0, 0.3, &lens, &ls);
+    assert_true(eigcal_lineset_add_line(&ls, -1, 4, same) >= 0);
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_ENOEXTENT);
+    assert_non_null(strstr(r.error, "no extent"));
+    assert_non_null(strstr(r.error, "4 points"));
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+
+    lens_lines(0, 0.3, &lens, &ls);
+    assert_true(eigcal_lineset_add_line(&ls, -1, 4, tiny) >= 0);
+    o.allow_degenerate = 1; /* input errors are never allowed */
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_ENOEXTENT);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* On real checkerboard lines: collinearity alone runs f away (3276 px for about 335),
+ * collinearity and parallelism leave the normal matrix singular, the perspective base puts
+ * every point at the end of its branch; each is refused with its reason, and cpo is not. */
+static void test_refuse_undetermined_real_lines(void **state)
+{
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o;
+    struct eigcal_pipeline_result r;
+    (void)state;
+    fisheye1(&ls);
+
+    o = eigcal_pipeline_options_default();
+    o.use = EIGCAL_USE_COLLINEAR;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
+    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_RUNAWAY);
+    assert_non_null(strstr(r.error, "ran away"));
+    eigcal_pipeline_result_free(&r);
+
+    o = eigcal_pipeline_options_default();
+    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
+    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_SINGULAR);
+    assert_non_null(strstr(r.error, "do not determine every parameter"));
+    eigcal_pipeline_result_free(&r);
+
+    o = eigcal_pipeline_options_default();
+    o.projection = EIGCAL_PROJ_PERSPECTIVE;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
+    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_BRANCH);
+    assert_non_null(strstr(r.error, "no valid branch"));
+    eigcal_pipeline_result_free(&r);
+
+    o = eigcal_pipeline_options_default();
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_int_equal(r.degeneracy, 0);
+    assert_true(r.stretch_std < EIGCAL_PIPELINE_MAX_STRETCH_STD);
+    assert_true(r.has_cov);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* allow_degenerate keeps the singular cp fit, marked: degenerate with its reason in the
+ * result, the warnings and the calibration's fit section; the unknown deviations are NaN
+ * (null in the file), never 0. */
+static void test_allow_degenerate_marks_and_nulls(void **state)
+{
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    static struct eigcal_calib cal, back;
+    char *text = NULL, err[512];
+    int k;
+    (void)state;
+    fisheye1(&ls);
+    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL;
+    o.allow_degenerate = 1;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_true(r.degenerate);
+    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_SINGULAR);
+    assert_false(r.has_cov);
+    assert_true(has_warning(&r, EIGCAL_PIPELINE_W_DEGENERATE));
+    assert_true(has_warning(&r, EIGCAL_PIPELINE_W_SINGULAR));
+    for (k = 0; k < r.model.degree + 3; k++) assert_true(isnan(r.std[k]));
+    assert_true(r.n_r_theta > 10);
+    for (k = 0; k < r.n_r_theta; k++) assert_true(isnan(r.r_theta[k][2]));
+
+    eigcal_pipeline_calib(&r, &o, &cal);
+    assert_true(cal.fit.degenerate);
+    assert_non_null(strstr(cal.fit.degenerate_reason, "do not determine"));
+    assert_int_equal(eigcal_calib_format(&cal, &text, err, sizeof err), 0);
+    assert_non_null(strstr(text, "\"degenerate\": true"));
+    assert_non_null(strstr(text, "\"f\": null"));
+    assert_null(strstr(text, ", 0.0]")); /* no r_theta std of 0 */
+    assert_int_equal(eigcal_calib_parse(text, strlen(text), "mem", &back, err, sizeof err), 0);
+    assert_true(back.fit.degenerate);
+    assert_true(back.has_std && isnan(back.std.f));
+    assert_true(isnan(back.r_theta[5][2]));
+    free(text);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* Outputs are checked before any work: a folder where the file goes, a missing folder, a
+ * file where the report folder goes, the same name for both. */
+static void test_check_outputs(void **state)
+{
+    char dir[512], p[600], q[600], err[512];
+    FILE *f;
+    (void)state;
+    tu_make_tmpdir(dir, sizeof dir, "pipeline");
+    snprintf(p, sizeof p, "%s/c.json", dir);
+    snprintf(q, sizeof q, "%s/report", dir);
+    assert_int_equal(eigcal_pipeline_check_outputs(p, q, err, sizeof err), 0);
+    assert_int_equal(eigcal_pipeline_check_outputs(dir, NULL, err, sizeof err), -1);
+    assert_non_null(strstr(err, "a folder"));
+    snprintf(p, sizeof p, "%s/missing/c.json", dir);
+    assert_int_equal(eigcal_pipeline_check_outputs(p, NULL, err, sizeof err), -1);
+    assert_non_null(strstr(err, "missing"));
+    snprintf(p, sizeof p, "%s/afile", dir);
+    f = fopen(p, "w");
+    assert_non_null(f);
+    fclose(f);
+    snprintf(q, sizeof q, "%s/c.json", dir);
+    assert_int_equal(eigcal_pipeline_check_outputs(q, p, err, sizeof err), -1);
+    assert_non_null(strstr(err, "not a folder"));
+    assert_int_equal(eigcal_pipeline_check_outputs(q, q, err, sizeof err), -1);
+    snprintf(q, sizeof q, "%s/afile/sub", dir);
+    assert_int_equal(eigcal_pipeline_check_outputs(NULL, q, err, sizeof err), -1);
+    unlink(p);
+    tu_remove_tmpdir(dir);
+}
+
+/* A report that fails while being written leaves no calibration file either. */
+static void test_write_all_or_nothing(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    static struct eigcal_calib cal;
+    char dir[512], p[600], q[600], err[4400];
+    FILE *f;
+    (void)state;
+    lens_lines(0, 0.3, &lens, &ls);
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.degree = 2;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    eigcal_pipeline_calib(&r, &o, &cal);
+    tu_make_tmpdir(dir, sizeof dir, "pipeline");
+    snprintf(p, sizeof p, "%s/afile", dir);
+    f = fopen(p, "w");
+    assert_non_null(f);
+    fclose(f);
+    snprintf(p, sizeof p, "%s/c.json", dir);
+    snprintf(q, sizeof q, "%s/afile/report", dir);
+    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &r, &o, NULL, err, sizeof err), -1);
+    assert_non_null(strstr(err, "the report could not be written"));
+    assert_int_equal(tu_count_entries(dir), 1); /* only afile: no c.json, no temporary */
+    snprintf(q, sizeof q, "%s/report", dir);
+    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &r, &o, NULL, err, sizeof err), 0);
+    assert_int_equal(tu_count_entries(dir), 3);
+    assert_int_equal(tu_count_entries(q), 4);
+    tu_remove_tmpdir(q);
+    tu_remove_tmpdir(dir);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -314,6 +504,11 @@ int main(void)
         cmocka_unit_test(test_reject_outlier_line_and_refit),
         cmocka_unit_test(test_uncertainty_from_fit),
         cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_refuse_line_without_extent),
+        cmocka_unit_test(test_refuse_undetermined_real_lines),
+        cmocka_unit_test(test_allow_degenerate_marks_and_nulls),
+        cmocka_unit_test(test_check_outputs),
+        cmocka_unit_test(test_write_all_or_nothing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -37,6 +37,9 @@ static void usage(FILE *f)
             "                         point noise), variance (gamma_i = J_i / dof_i) or initial\n"
             "                         (the paper's gamma_i = J_i at the start)\n"
             "  --no-reject            keep every line (default: drop lines that do not fit)\n"
+            "  --allow-degenerate     write the calibration even when the data do not determine it\n"
+            "                         (singular normal matrix, f or the section 7.4 stretch ran away,\n"
+            "                         data at the end of the lens's branch); marked in fit and warnings\n"
             "  --report DIR           write plots (r(theta) per degree with its uncertainty band,\n"
             "                         coverage by theta and azimuth, residual per line) and a text\n"
             "                         report with advice into DIR\n"
@@ -81,7 +84,8 @@ static void print_summary(const struct eigcal_pipeline_result *r)
         if (k < 3) snprintf(nb, sizeof nb, "%s", k == 0 ? "u0" : k == 1 ? "v0" : "f");
         else snprintf(nb, sizeof nb, "a%d", k - 2);
         fprintf(stderr, "  %-3s = %.6g", nb, c[k]);
-        if (r->has_cov) fprintf(stderr, "  +- %.2g", r->std[k]);
+        if (r->has_cov && isfinite(r->std[k])) fprintf(stderr, "  +- %.2g", r->std[k]);
+        else fprintf(stderr, "  +- unknown");
         fprintf(stderr, "\n");
     }
     if (r->has_residuals)
@@ -106,6 +110,8 @@ static int parse(int argc, char **argv, struct eigcal_pipeline_options *o, const
             o->paper_j1 = 1;
         } else if (!strcmp(a, "--no-reject")) {
             o->reject = 0;
+        } else if (!strcmp(a, "--allow-degenerate")) {
+            o->allow_degenerate = 1;
         } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
             *quiet = 1;
         } else if (!strcmp(a, "-o") || !strcmp(a, "--output") || !strcmp(a, "--degree") ||
@@ -177,10 +183,14 @@ int main(int argc, char **argv)
     struct eigcal_lineset ls;
     static struct eigcal_calib cal;
     char err[4400];
-    int rc, k, report_failed = 0;
+    int rc, k;
 
     rc = parse(argc, argv, &o, &input, &output, &report_dir, &ps.quiet);
     if (rc >= 0) return rc;
+    if (eigcal_pipeline_check_outputs(output, report_dir, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        return 1;
+    }
     o.progress = progress;
     o.message = message;
     o.user = &ps;
@@ -190,7 +200,8 @@ int main(int argc, char **argv)
         eigcal_lineset_free(&ls);
         return 1;
     }
-    if (eigcal_pipeline_run(&ls, &o, &r) != 0) {
+    rc = eigcal_pipeline_run(&ls, &o, &r);
+    if (rc != 0) {
         fprintf(stderr, TOOL ": error: %s\n", r.error);
         eigcal_pipeline_result_free(&r);
         eigcal_lineset_free(&ls);
@@ -203,18 +214,13 @@ int main(int argc, char **argv)
 
     if (!ps.quiet) print_summary(&r);
     for (k = 0; k < cal.nwarnings; k++) fprintf(stderr, TOOL ": warning: %s\n", cal.warnings[k]);
-    if (report_dir) {
-        if (eigcal_pipeline_report(report_dir, &r, &o, input, err, sizeof err) != 0) {
-            fprintf(stderr, TOOL ": error: the report could not be written: %s\n", err);
-            report_failed = 1;
-        } else if (!ps.quiet)
-            fprintf(stderr, TOOL ": wrote the report to %s/\n", report_dir);
-    }
+    rc = eigcal_pipeline_write(output, &cal, report_dir, &r, &o, input, err, sizeof err);
     eigcal_pipeline_result_free(&r);
-    if (eigcal_calib_write(output, &cal, err, sizeof err) != 0) {
+    if (rc != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         return 1;
     }
+    if (!ps.quiet && report_dir) fprintf(stderr, TOOL ": wrote the report to %s/\n", report_dir);
     if (!ps.quiet) fprintf(stderr, TOOL ": wrote %s\n", output);
-    return report_failed ? 1 : 0;
+    return 0;
 }

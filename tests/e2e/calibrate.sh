@@ -58,11 +58,21 @@ check_bad hdr.lines "hdr.lines:1"
 check_bad missing.lines "missing.lines"
 
 # 3. Collinearity alone from a far-off start, where the paper's Hessian has a negative
-#    diagonal entry: the damped step must still move (it once stalled with no step taken),
-#    and the tool must warn that without orthogonality the result may be spurious.
-"$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/conly.json" --constraints c --degree 8 --fov 230 --quiet 2>"$T/err" || { cat "$T/err"; fail "collinearity-only fit exited $?"; }
+#    diagonal entry: the damped step must still move (it once stalled with no step taken).
+#    The fit it reaches is the drift of the paper's section 7.4 (f about 1600 for 148), so
+#    it is refused (exit 1, no file); --allow-degenerate writes it, converged and marked,
+#    with the spurious-solution warning.
+"$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/conly.json" --constraints c --degree 8 --fov 230 --quiet 2>"$T/err"; rc=$?
+[ "$rc" -eq 1 ] || { cat "$T/err"; fail "collinearity-only fit: exit $rc, wanted 1"; }
+grep -q "the fit ran away: f went from" "$T/err" || { cat "$T/err"; fail "no run-away message"; }
+[ ! -e "$T/conly.json" ] || fail "a refused fit left a file"
+"$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/conly.json" --constraints c --degree 8 --fov 230 --allow-degenerate --quiet 2>"$T/err" || { cat "$T/err"; fail "collinearity-only fit with --allow-degenerate exited $?"; }
 grep -q "no orthogonality constraint" "$T/err" || fail "no spurious-solution warning"
-python3 -c "import json,sys; d=json.load(open(sys.argv[1])); assert d['fit']['stop']=='converged', d['fit']['stop']" "$T/conly.json" || fail "collinearity-only fit did not converge"
+python3 -c "
+import json,sys; d=json.load(open(sys.argv[1]))
+assert d['fit']['stop']=='converged', d['fit']['stop']
+assert d['fit']['degenerate'] is True and 'ran away' in d['fit']['degenerate_reason'], d['fit']
+assert any('--allow-degenerate' in w for w in d['warnings'])" "$T/conly.json" || fail "collinearity-only fit not converged or not marked degenerate"
 
 # 4. Usage errors exit 2.
 "$BIN/eigcal-calibrate" 2>/dev/null; [ $? -eq 2 ] || fail "no arguments: wanted exit 2"

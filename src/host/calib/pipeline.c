@@ -6,11 +6,14 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
+#include "eigcal/linalg.h"
 #include "host/calib/pipeline.h"
 #include "host/calib/report.h"
 #include "host/calib/residuals.h"
 #include "host/extract/extract.h"
+#include "host/util/atomic.h"
 
 #define PI 3.14159265358979323846
 
@@ -260,6 +263,7 @@ static void result_init(struct eigcal_pipeline_result *r)
     for (i = 0; i < EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS; i++) r->cov[i] = NAN;
     for (i = 0; i < EIGCAL_MAX_PARAMS; i++) r->std[i] = NAN;
     r->rms_px = r->median_px = r->max_px = r->rms_rad = NAN;
+    r->stretch_std = NAN;
 }
 
 void eigcal_pipeline_result_free(struct eigcal_pipeline_result *r)
@@ -469,7 +473,8 @@ static int describe(const struct eigcal_pipeline_options *po, const struct eigca
              "the normal matrix is singular: no standard deviations (the data do not determine every parameter)");
     }
     eigcal_model_limits(m, &r->valid_theta_max, &r->valid_r_max);
-    if (eigcal_diagnose(m, &L, o, &r->fit.rep, 0.0, 0.0, &dg, work, n) == EIGCAL_OK) {
+    r->diag_rc = eigcal_diagnose(m, &L, o, &r->fit.rep, 0.0, 0.0, &dg, work, n);
+    if (r->diag_rc == EIGCAL_OK) {
         r->has_diag = 1;
         r->diag = dg;
         if (dg.cond > 1e10)
@@ -517,10 +522,10 @@ static int describe(const struct eigcal_pipeline_options *po, const struct eigca
     /* r(theta) every degree up to the end of the valid branch */
     r->n_r_theta = 0;
     for (k = 0; k <= 180 && r->n_r_theta < EIGCAL_PIPELINE_MAX_RTHETA; k++) {
-        double t = k * PI / 180.0, rad, rs = 0.0;
+        double t = k * PI / 180.0, rad, rs = NAN;
         if (t > r->valid_theta_max) break;
         if (eigcal_model_radius(m, t, &rad)) break;
-        if (r->has_cov) eigcal_radius_std(m, r->cov, t, &rs);
+        if (r->has_cov && eigcal_radius_std(m, r->cov, t, &rs) != EIGCAL_OK) rs = NAN;
         r->r_theta[r->n_r_theta][0] = (double)k;
         r->r_theta[r->n_r_theta][1] = rad;
         r->r_theta[r->n_r_theta][2] = rs;
@@ -529,6 +534,130 @@ static int describe(const struct eigcal_pipeline_options *po, const struct eigca
     free(work);
     free(pt);
     return 0;
+}
+
+/* The first line whose points span less than EIGCAL_PIPELINE_MIN_EXTENT (bounding-box
+ * diagonal, px), or -1; its span in *span. */
+static int line_without_extent(const struct eigcal_lineset *ls, double *span)
+{
+    int k, i;
+    for (k = 0; k < ls->nlines; k++) {
+        double x0 = HUGE_VAL, x1 = -HUGE_VAL, y0 = HUGE_VAL, y1 = -HUGE_VAL;
+        for (i = ls->line_start[k]; i < ls->line_start[k + 1]; i++) {
+            x0 = fmin(x0, ls->xy[2 * i]);
+            x1 = fmax(x1, ls->xy[2 * i]);
+            y0 = fmin(y0, ls->xy[2 * i + 1]);
+            y1 = fmax(y1, ls->xy[2 * i + 1]);
+        }
+        *span = ls->line_start[k + 1] > ls->line_start[k] ? hypot(x1 - x0, y1 - y0) : 0.0;
+        if (!(*span >= EIGCAL_PIPELINE_MIN_EXTENT)) return k;
+    }
+    return -1;
+}
+
+/* The standard deviation of the stretch k of tan(theta') = k tan(theta) at k = 1 with the
+ * other directions held (see STRETCH in pipeline.h), over theta in [t0, t1]; NaN when it
+ * cannot be computed, HUGE_VAL when the covariance is not positive definite. */
+static double stretch_std(const struct eigcal_model *m, const double *cov, double t0, double t1)
+{
+    enum { NS = 64 };
+    const int P = m->degree + 3, Q = m->degree + 1; /* f, a1..aK: r(theta) ignores u0, v0 */
+    double A[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], b[EIGCAL_MAX_PARAMS], sc[EIGCAL_MAX_PARAMS];
+    double C[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], d[EIGCAL_MAX_PARAMS], x[EIGCAL_MAX_PARAMS];
+    double y[EIGCAL_MAX_PARAMS], q = 0.0;
+    int i, j, l, n, idx[EIGCAL_MAX_PARAMS];
+    if (!(t1 > t0)) return NAN;
+    memset(A, 0, sizeof A);
+    memset(b, 0, sizeof b);
+    for (i = 0; i < NS; i++) {
+        double t = t0 + (t1 - t0) * (i + 0.5) / NS, h = 1e-6, rp, rm, J[EIGCAL_MAX_PARAMS], dr;
+        if (eigcal_model_radius(m, t + h, &rp) || eigcal_model_radius(m, t - h, &rm) ||
+            eigcal_model_radius_jacobian(m, t, J))
+            return NAN;
+        dr = (rp - rm) / (2.0 * h) * sin(t) * cos(t); /* d r(theta'(k)) / dk at k = 1 */
+        for (j = 0; j < Q; j++) {
+            b[j] += J[2 + j] * dr;
+            for (l = 0; l < Q; l++) A[j * Q + l] += J[2 + j] * J[2 + l];
+        }
+    }
+    /* diagonal scaling: the columns of f and a_k differ by many orders of magnitude */
+    for (j = 0; j < Q; j++) sc[j] = A[j * Q + j] > 0.0 ? 1.0 / sqrt(A[j * Q + j]) : 1.0;
+    for (j = 0; j < Q; j++) {
+        b[j] *= sc[j];
+        for (l = 0; l < Q; l++) A[j * Q + l] *= sc[j] * sc[l];
+        A[j * Q + j] += 1e-12;
+    }
+    if (eigcal_chol_solve(Q, A, b) != EIGCAL_OK) return NAN;
+    d[0] = d[1] = 0.0;
+    for (j = 0; j < Q; j++) d[2 + j] = b[j] * sc[j];
+    /* d^T cov^-1 d = y^T C^-1 y with cov = S C S, S = diag(sqrt(cov_jj)), y = S^-1 d */
+    /* over the free parameters only: a fixed one (--fix-center) has zero variance */
+    for (j = 0, n = 0; j < P; j++)
+        if (cov[j * P + j] > 0.0) {
+            sc[n] = 1.0 / sqrt(cov[j * P + j]);
+            idx[n++] = j;
+        }
+    for (j = 0; j < n; j++) {
+        x[j] = y[j] = d[idx[j]] * sc[j];
+        for (l = 0; l < n; l++) C[j * n + l] = cov[idx[j] * P + idx[l]] * sc[j] * sc[l];
+    }
+    if (n == 0 || eigcal_chol_solve(n, C, x) != EIGCAL_OK) return HUGE_VAL;
+    for (j = 0; j < n; j++) q += y[j] * x[j];
+    return q > 0.0 ? 1.0 / sqrt(q) : HUGE_VAL;
+}
+
+/* Step 7 on the described final fit: set r->degeneracy and r->degenerate_reason. */
+static void check_determined(struct eigcal_pipeline_result *r)
+{
+    const struct eigcal_model *m = &r->fit.model;
+    const char *tail = ""; /* the refusal adds how to keep the file */
+    char why[512] = "", nb[16], nb2[16];
+    unsigned bits = 0;
+    if (r->has_diag && r->diag.theta_max > r->valid_theta_max - PI / 180.0) {
+        bits |= EIGCAL_PIPELINE_D_BRANCH;
+        snprintf(why, sizeof why,
+                 "no valid branch over the data: the fitted lens's monotone branch ends at %.2f degrees and the data reach %.2f degrees, where r(theta) saturates; use another --projection (or leave it out) or give --fov%s",
+                 r->valid_theta_max * 180.0 / PI, r->diag.theta_max * 180.0 / PI, tail);
+    } else if (!r->has_diag && r->diag_rc == EIGCAL_EDOMAIN) {
+        bits |= EIGCAL_PIPELINE_D_BRANCH;
+        snprintf(why, sizeof why,
+                 "no valid branch over the data: some points fall outside the fitted lens's monotone branch; use another --projection (or leave it out) or give --fov%s",
+                 tail);
+    }
+    if (!(m->f >= r->start.f / 4.0 && m->f <= 4.0 * r->start.f)) {
+        if (!bits)
+            snprintf(why, sizeof why,
+                     "the fit ran away: f went from %.2f px at the start to %.6g px, outside a quarter to four times the start (the drift of the paper's section 7.4, or a base projection that cannot map the data); use --constraints cpo with orthogonal pairs, another --projection or --fov%s",
+                     r->start.f, m->f, tail);
+        bits |= EIGCAL_PIPELINE_D_RUNAWAY;
+    }
+    if (!r->has_cov || (r->has_diag && !(r->diag.cond <= EIGCAL_PIPELINE_MAX_COND))) {
+        if (!bits) {
+            if (r->has_diag)
+                snprintf(why, sizeof why,
+                         "the data do not determine every parameter: the normal matrix is %s (condition number %.1e, above %.0e), its weakest direction mostly %s%s%s; add positions that cover more of the image circle, use --constraints cpo with orthogonal pairs, or lower --degree%s",
+                         r->has_cov ? "numerically rank-deficient" : "singular", r->diag.cond, EIGCAL_PIPELINE_MAX_COND,
+                         param_name(r->diag.weak_param, nb, sizeof nb), r->diag.weak_second >= 0 ? " and " : "",
+                         r->diag.weak_second >= 0 ? param_name(r->diag.weak_second, nb2, sizeof nb2) : "", tail);
+            else
+                snprintf(why, sizeof why,
+                         "the data do not determine every parameter: the normal matrix is singular; add positions that cover more of the image circle, use --constraints cpo with orthogonal pairs, or lower --degree%s",
+                         tail);
+        }
+        bits |= EIGCAL_PIPELINE_D_SINGULAR;
+    }
+    if (r->has_cov && r->has_diag) {
+        r->stretch_std = stretch_std(m, r->cov, r->diag.theta_min, fmin(r->diag.theta_max, r->valid_theta_max));
+        if (!(r->stretch_std <= EIGCAL_PIPELINE_MAX_STRETCH_STD) && !isnan(r->stretch_std)) {
+            if (!bits)
+                snprintf(why, sizeof why,
+                         "the data do not fix the stretch tan(theta') = k tan(theta) of the paper's section 7.4 (k is known only to +-%.2g, above %.2g), which keeps lines straight and parallel lines parallel; use --constraints cpo with orthogonal pairs or a lower --degree%s",
+                         r->stretch_std, EIGCAL_PIPELINE_MAX_STRETCH_STD, tail);
+            bits |= EIGCAL_PIPELINE_D_STRETCH;
+        }
+    }
+    r->degeneracy = bits;
+    if (bits) snprintf(r->degenerate_reason, sizeof r->degenerate_reason, "%s", why);
 }
 
 int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pipeline_options *po,
@@ -549,6 +678,15 @@ int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pip
         return fail(r, EIGCAL_PIPELINE_EINVAL,
                     "the lines set has only %d lines; at least 3 are needed (10 positions x 4 stripe angles is typical)",
                     r->lines.nlines);
+    {
+        double span;
+        int k = line_without_extent(&r->lines, &span);
+        if (k >= 0)
+            return fail(r, EIGCAL_PIPELINE_ENOEXTENT,
+                        "line %d (group %d, %d points) has no extent: its points span %.3g px (less than %.1f px), so it gives no direction; remove it from the lines file or extract the lines again",
+                        k, r->lines.line_group[k] >= 0 ? r->lines.group_id[r->lines.line_group[k]] : -1,
+                        r->lines.line_start[k + 1] - r->lines.line_start[k], span, EIGCAL_PIPELINE_MIN_EXTENT);
+    }
     o = eigcal_pipeline_lm_options(po);
     L = eigcal_lineset_view(&r->lines);
     fov = po->fov_deg > 0.0 ? po->fov_deg : 190.0;
@@ -593,6 +731,14 @@ int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pip
     if (po->reject && reject_lines(po, &o, r) != 0) return -1;
     if (describe(po, &o, r) != 0) return -1;
     r->model = r->fit.model;
+
+    /* ---- step 7 ---- */
+    check_determined(r);
+    if (r->degeneracy) {
+        if (!po->allow_degenerate) return fail(r, EIGCAL_PIPELINE_EDEGENERATE, "%s (--allow-degenerate writes the file anyway, marked)", r->degenerate_reason);
+        r->degenerate = 1;
+        warn(r, EIGCAL_PIPELINE_W_DEGENERATE, "written with --allow-degenerate although %s", r->degenerate_reason);
+    }
     return 0;
 }
 
@@ -626,8 +772,12 @@ void eigcal_pipeline_calib(const struct eigcal_pipeline_result *r, const struct 
     c->fit.groups = r->lines.ngroups;
     c->fit.ortho_pairs = r->lines.northo;
     if (r->rejected_lines >= 0) c->fit.rejected_lines = r->rejected_lines;
-    if (r->has_cov) {
-        c->has_std = 1;
+    if (r->degenerate) {
+        c->fit.degenerate = 1;
+        snprintf(c->fit.degenerate_reason, sizeof c->fit.degenerate_reason, "%s", r->degenerate_reason);
+    }
+    c->has_std = 1; /* unknown deviations are NaN: null in the file, never 0 */
+    {
         c->std.u0 = r->std[0];
         c->std.v0 = r->std[1];
         c->std.f = r->std[2];
@@ -699,4 +849,128 @@ int eigcal_pipeline_report(const char *dir, const struct eigcal_pipeline_result 
     ri.warnings = wp;
     ri.nwarnings = r->nwarnings;
     return eigcal_report_write(dir, &ri, err, errlen);
+}
+
+/* 0 when folder dir exists and files can be created in it; else -1 with err naming what. */
+static int check_folder(const char *dir, const char *what, const char *opt, char *err, size_t errlen)
+{
+    struct stat st;
+    if (stat(dir, &st) != 0) {
+        snprintf(err, errlen, "cannot write %s: folder %s: %s; create it or give another %s", what, dir,
+                 strerror(errno), opt);
+        return -1;
+    }
+    if (!S_ISDIR(st.st_mode)) {
+        snprintf(err, errlen, "cannot write %s: %s is not a folder; give another %s", what, dir, opt);
+        return -1;
+    }
+    if (access(dir, W_OK | X_OK) != 0) {
+        snprintf(err, errlen, "cannot write %s: folder %s: %s; give another %s", what, dir, strerror(errno), opt);
+        return -1;
+    }
+    return 0;
+}
+
+/* The folder part of path ("." when there is none) into buf. */
+static void parent_of(const char *path, char *buf, size_t n)
+{
+    const char *slash = strrchr(path, '/');
+    if (!slash) snprintf(buf, n, ".");
+    else if (slash == path) snprintf(buf, n, "/");
+    else snprintf(buf, n, "%.*s", (int)(slash - path), path);
+}
+
+int eigcal_pipeline_check_outputs(const char *output, const char *report_dir, char *err, size_t errlen)
+{
+    struct stat st;
+    char parent[4096];
+    if (output) {
+        if (!output[0] || output[strlen(output) - 1] == '/') {
+            snprintf(err, errlen, "cannot write the calibration to '%s': that names a folder; give a file name with -o", output);
+            return -1;
+        }
+        if (stat(output, &st) == 0 && !S_ISREG(st.st_mode)) {
+            snprintf(err, errlen, "cannot write the calibration to %s: it is %s, not a file; give another -o", output,
+                     S_ISDIR(st.st_mode) ? "a folder" : "a special file");
+            return -1;
+        }
+        parent_of(output, parent, sizeof parent);
+        if (check_folder(parent, "the calibration", "-o", err, errlen) != 0) return -1;
+    }
+    if (report_dir) {
+        if (output && strcmp(output, report_dir) == 0) {
+            snprintf(err, errlen, "-o and --report both name %s; give the report its own folder", output);
+            return -1;
+        }
+        if (stat(report_dir, &st) == 0) {
+            if (!S_ISDIR(st.st_mode)) {
+                snprintf(err, errlen, "cannot write the report into %s: it is a file, not a folder; give --report a folder (it is created if missing)", report_dir);
+                return -1;
+            }
+            return check_folder(report_dir, "the report", "--report", err, errlen);
+        }
+        if (errno != ENOENT) {
+            snprintf(err, errlen, "cannot write the report into %s: %s; give another --report", report_dir, strerror(errno));
+            return -1;
+        }
+        parent_of(report_dir, parent, sizeof parent);
+        if (check_folder(parent, "the report", "--report", err, errlen) != 0) return -1;
+    }
+    return 0;
+}
+
+static const char *const report_files[4] = {"rtheta.png", "coverage.png", "residuals.png", "report.txt"};
+
+int eigcal_pipeline_write(const char *output, const struct eigcal_calib *c, const char *report_dir,
+                          const struct eigcal_pipeline_result *r, const struct eigcal_pipeline_options *o,
+                          const char *input, char *err, size_t errlen)
+{
+    char *text = NULL, tmp[4200], e[4400];
+    FILE *f;
+    int had[4] = {0, 0, 0, 0}, had_dir = 0, k, rc;
+    struct stat st;
+    if (eigcal_calib_format(c, &text, err, errlen) != 0) return -1;
+    f = eigcal_atomic_open(output, tmp, sizeof tmp);
+    if (!f) {
+        snprintf(err, errlen, "cannot create %s: %s", output, strerror(errno));
+        free(text);
+        return -1;
+    }
+    if (fputs(text, f) == EOF) {
+        snprintf(err, errlen, "cannot write %s: %s", output, strerror(errno));
+        eigcal_atomic_abort(f, tmp);
+        free(text);
+        return -1;
+    }
+    free(text);
+    if (report_dir) {
+        had_dir = stat(report_dir, &st) == 0;
+        for (k = 0; k < 4 && had_dir; k++) {
+            char p[4200];
+            snprintf(p, sizeof p, "%s/%s", report_dir, report_files[k]);
+            had[k] = stat(p, &st) == 0;
+        }
+        if (eigcal_pipeline_report(report_dir, r, o, input, e, sizeof e) != 0) {
+            snprintf(err, errlen, "the report could not be written: %s", e);
+            eigcal_atomic_abort(f, tmp);
+            goto undo_report;
+        }
+    }
+    rc = eigcal_atomic_commit(f, tmp, output);
+    if (rc != 0) {
+        snprintf(err, errlen, "cannot write %s: %s", output, strerror(-rc));
+        if (report_dir) goto undo_report;
+        return -1;
+    }
+    return 0;
+undo_report:
+    /* leave no output of this run: the report files it created, and its folder if new */
+    for (k = 0; k < 4; k++) {
+        char p[4200];
+        if (had[k]) continue;
+        snprintf(p, sizeof p, "%s/%s", report_dir, report_files[k]);
+        unlink(p);
+    }
+    if (!had_dir) rmdir(report_dir);
+    return -1;
 }

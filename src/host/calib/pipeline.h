@@ -34,6 +34,8 @@
  * 6. Uncertainty (eigcal_uncertainty on the final fit's weighted lines), diagnostics
  *    (eigcal_diagnose), residuals (host/calib/residuals.h), r(theta) every degree to the
  *    end of the valid branch, and the warnings.
+ * 7. Refusals of a fit the data do not determine (enum eigcal_pipeline_degeneracy below);
+ *    allow_degenerate keeps it, marked. Before step 1, a line with no extent is refused.
  *
  * Errors: functions return 0, or -1 with a message (one sentence saying what is missing and
  * what to do; no "error:" prefix) and, for eigcal_pipeline_run, r->failure set to an
@@ -66,6 +68,8 @@ struct eigcal_pipeline_options {
     int paper_j1;        /* 1: the paper's unweighted J1 (eq. 15) */
     int weighting;       /* enum eigcal_weighting; default EIGCAL_WEIGHT_STATISTICAL */
     int reject;          /* 1 (default): step 5 */
+    int allow_degenerate; /* 1: a fit the data do not determine (step 7) is kept, with
+                             r->degenerate set and a warning, instead of failing */
     /* Per LM iteration (may be NULL), and stage messages (may be NULL), with user. */
     void (*progress)(void *user, const struct eigcal_lm_iter *it);
     void (*message)(void *user, int level, const char *text);
@@ -80,8 +84,41 @@ enum eigcal_pipeline_failure {
     EIGCAL_PIPELINE_ENOMEM,
     EIGCAL_PIPELINE_ESTART,   /* no starting guess */
     EIGCAL_PIPELINE_EFIT,     /* the fit failed (no convergence, points off the model) */
-    EIGCAL_PIPELINE_ESTALLED  /* the fit never left its start */
+    EIGCAL_PIPELINE_ESTALLED, /* the fit never left its start */
+    EIGCAL_PIPELINE_ENOEXTENT, /* a line's points span less than EIGCAL_PIPELINE_MIN_EXTENT */
+    EIGCAL_PIPELINE_EDEGENERATE /* step 7: r->degeneracy says why */
 };
+
+/* Step 7, the refusals (bits of r->degeneracy), checked on the final fit:
+ * - SINGULAR: the normal matrix is singular, or numerically rank-deficient: the condition
+ *   number of its correlation form (diagonal scaled to 1) is above
+ *   EIGCAL_PIPELINE_MAX_COND. Its inverse, the covariance, then has fewer than about 4
+ *   correct digits (relative error cond x 2.2e-16 > 2e-4) in the weakest direction, and
+ *   that direction is determined 10^6 times worse than the best one: the data leave a
+ *   combination of parameters free.
+ * - RUNAWAY: f left [start f / 4, 4 x start f], the range the starting search covers.
+ * - STRETCH: the paper's section 7.4 family tan(theta') = k tan(theta) (a stretch of the
+ *   scene along the axis, which keeps lines straight and parallel lines parallel) is not
+ *   fixed by the data: with d the parameter step that best reproduces the change of
+ *   r(theta) for k = 1 + dk over the covered theta range (least squares of
+ *   dr/dc d = r'(theta) sin(theta) cos(theta)), the standard deviation of k with every
+ *   other direction held, 1 / sqrt(d^T cov^-1 d), exceeds EIGCAL_PIPELINE_MAX_STRETCH_STD.
+ *   Measured: 2e-5 for cpo fits (rendered and real), 3e-4 to 1e-3 for c and cp fits near
+ *   the truth, 2.5e-3 to 9e-3 for the drifted c and cp fits of docs/spurious-solutions.md
+ *   (f 336 and 117 for 150) and the 0.3 px example at K = 8 (f 1600). A statistical test:
+ *   a drifted minimum that the data curve sharply would pass it (f has its own test).
+ * - BRANCH: the data reach within 1 degree of the end of the model's monotone branch (or
+ *   beyond it), where r(theta) saturates: the fit bent the lens to its limit instead of
+ *   mapping the data. */
+enum eigcal_pipeline_degeneracy {
+    EIGCAL_PIPELINE_D_SINGULAR = 1,
+    EIGCAL_PIPELINE_D_RUNAWAY = 2,
+    EIGCAL_PIPELINE_D_STRETCH = 4,
+    EIGCAL_PIPELINE_D_BRANCH = 8
+};
+#define EIGCAL_PIPELINE_MAX_COND 1e12
+#define EIGCAL_PIPELINE_MAX_STRETCH_STD 0.002
+#define EIGCAL_PIPELINE_MIN_EXTENT 0.1 /* px: a line's bounding-box diagonal */
 
 /* What a warning is about (r->warnings[i].code); the text says it to a user. */
 enum eigcal_pipeline_warning_code {
@@ -95,7 +132,8 @@ enum eigcal_pipeline_warning_code {
     EIGCAL_PIPELINE_W_NO_ORTHO,       /* no orthogonality: spurious solutions possible */
     EIGCAL_PIPELINE_W_COVERAGE,       /* no lines beyond 80 degrees */
     EIGCAL_PIPELINE_W_DEGREE,         /* degree above what the coverage supports */
-    EIGCAL_PIPELINE_W_NOT_CONVERGED   /* the last fit stopped other than by convergence */
+    EIGCAL_PIPELINE_W_NOT_CONVERGED,  /* the last fit stopped other than by convergence */
+    EIGCAL_PIPELINE_W_DEGENERATE      /* step 7 would refuse: kept by allow_degenerate */
 };
 
 struct eigcal_pipeline_warning {
@@ -132,7 +170,8 @@ struct eigcal_pipeline_result {
     int nladder;
     struct eigcal_lineset lines;     /* the lines of the final fit (owned: the input minus
                                         the rejected lines) */
-    int rejected_lines;              /* lines dropped by step 5 (0 when its refit failed) */
+    int rejected_lines;              /* lines dropped by step 5 (0 when its refit failed, -1
+                                        when step 5 is off) */
 
     /* ---- uncertainty ---- */
     int has_cov;                     /* 0: the normal matrix is singular, cov and std NaN */
@@ -141,6 +180,7 @@ struct eigcal_pipeline_result {
 
     /* ---- diagnostics ---- */
     int has_diag;
+    int diag_rc;                     /* eigcal_diagnose's status */
     struct eigcal_diag diag;
     double valid_theta_max, valid_r_max; /* end of the monotone branch (rad, px) */
 
@@ -152,6 +192,12 @@ struct eigcal_pipeline_result {
     /* ---- r(theta): rows of theta (deg), r (px), std of r (px; NaN: unknown) ---- */
     int n_r_theta;
     double r_theta[EIGCAL_PIPELINE_MAX_RTHETA][3];
+
+    /* ---- step 7 ---- */
+    unsigned degeneracy;             /* enum eigcal_pipeline_degeneracy bits (0: none) */
+    int degenerate;                  /* 1: degeneracy != 0 and kept (allow_degenerate) */
+    char degenerate_reason[512];     /* the first reason, one sentence */
+    double stretch_std;              /* the standard deviation of k (NaN: not computed) */
 
     /* ---- warnings, in the order the tool prints them ---- */
     int nwarnings;
@@ -200,5 +246,19 @@ void eigcal_pipeline_calib(const struct eigcal_pipeline_result *r,
 int eigcal_pipeline_report(const char *dir, const struct eigcal_pipeline_result *r,
                            const struct eigcal_pipeline_options *o, const char *input, char *err,
                            size_t errlen);
+
+/* Check, before any work, that the calibration can be written to output (not a folder, its
+ * folder exists and is writable) and the report into report_dir (a folder or a new name in
+ * a writable folder, not output); either may be NULL. Returns 0 or -1 with err filled. */
+int eigcal_pipeline_check_outputs(const char *output, const char *report_dir, char *err, size_t errlen);
+
+/* Write c to output and (report_dir not NULL) the report of r into report_dir, all or
+ * nothing: the calibration goes to a temporary name, the report is written, and only then
+ * is the calibration renamed into place; on any failure the temporary file, the report
+ * files this call created and a report folder it created are removed. Returns 0 or -1 with
+ * err filled ("the report could not be written: ..." for the report). */
+int eigcal_pipeline_write(const char *output, const struct eigcal_calib *c, const char *report_dir,
+                          const struct eigcal_pipeline_result *r, const struct eigcal_pipeline_options *o,
+                          const char *input, char *err, size_t errlen);
 
 #endif

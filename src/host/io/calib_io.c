@@ -285,8 +285,14 @@ static int read_fit(struct rd *r, const json_t *s, struct eigcal_calib *c)
         get_int(r, s, "fit", "points", 0, 0, &f->points) != 0 ||
         get_int(r, s, "fit", "groups", 0, 0, &f->groups) != 0 ||
         get_int(r, s, "fit", "ortho_pairs", 0, 0, &f->ortho_pairs) != 0 ||
-        get_int(r, s, "fit", "rejected_lines", 0, 0, &f->rejected_lines) != 0)
+        get_int(r, s, "fit", "rejected_lines", 0, 0, &f->rejected_lines) != 0 ||
+        get_str(r, s, "fit", "degenerate_reason", f->degenerate_reason, sizeof f->degenerate_reason) != 0)
         return -1;
+    {
+        const json_t *d = json_object_get(s, "degenerate");
+        if (d != NULL && !json_is_boolean(d)) return rerr(r, "fit.degenerate must be true or false");
+        f->degenerate = d != NULL && json_is_true(d);
+    }
     return 0;
 }
 
@@ -611,6 +617,10 @@ static json_t *build(const struct eigcal_calib *c, struct wr *w)
         put_count(w, o, "groups", f->groups);
         put_count(w, o, "ortho_pairs", f->ortho_pairs);
         put_count(w, o, "rejected_lines", f->rejected_lines);
+        if (f->degenerate) {
+            put(w, o, "degenerate", json_true());
+            put_str(w, o, "degenerate_reason", f->degenerate_reason, sizeof f->degenerate_reason);
+        }
         put(w, root, "fit", o);
     }
     if (c->has_std) {

@@ -8,7 +8,8 @@
  *    "fit": {"constraints": "cpo", "degree": 2, "iterations": 14, "stop": "converged",
  *            "weighting": "variance", "gamma": [g1, g2, g3],
  *            "cost": {"J1": .., "J2": .., "J3": ..}, "cost_initial": {...},
- *            "lines": n, "points": n, "groups": n, "ortho_pairs": n, "rejected_lines": n},
+ *            "lines": n, "points": n, "groups": n, "ortho_pairs": n, "rejected_lines": n,
+ *            "degenerate": true, "degenerate_reason": ".."},     (only when degenerate)
  *    "std": {"u0": .., "v0": .., "f": .., "a": [..]},
  *    "coverage": {"theta_min_deg": .., "theta_max_deg": .., "valid_theta_max_deg": ..,
  *                 "valid_r_max": ..},
@@ -67,6 +68,11 @@ struct eigcal_calib_fit {
     double cost[3];         /* final J1, J2, J3 */
     double cost_initial[3]; /* J1, J2, J3 at the starting model */
     int lines, points, groups, ortho_pairs, rejected_lines;
+    /* 1: written although the data do not determine the lens (eigcal-calibrate
+     * --allow-degenerate); "degenerate": true and "degenerate_reason" in the file, both
+     * left out when 0 */
+    int degenerate;
+    char degenerate_reason[512];
 };
 
 /* The "std" section: standard deviations of the parameters (same units as the model). */
