@@ -19,6 +19,7 @@
 #include "host/calib/pipeline.h"
 #include "host/calib/residuals.h"
 #include "host/io/lines_io.h"
+#include "host/synth/synthlines.h"
 #include "testutil.h"
 
 #define PI 3.14159265358979323846
@@ -388,6 +389,51 @@ static void test_refuse_undetermined_real_lines(void **state)
     eigcal_lineset_free(&ls);
 }
 
+/* The stretch of section 7.4 alone: the demo lens seen from 4 positions, collinearity and
+ * parallelism at K = 4 reach f = 410 for 150 (within four times the start, and the normal
+ * matrix is regular), but the data fix k = tan(theta') / tan(theta) only to +-0.007: refused
+ * as STRETCH only. With orthogonality the same lines calibrate. */
+static void test_refuse_stretch_without_ortho(void **state)
+{
+    struct eigcal_model lens;
+    struct eigcal_lineset ls;
+    struct eigcal_synthlines_options so = eigcal_synthlines_defaults(640, 480);
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    char err[256];
+    (void)state;
+    eigcal_model_init(&lens, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 321.3, 238.2, 150.0);
+    eigcal_model_set_degree(&lens, 2);
+    lens.a[0] = -0.01;
+    lens.a[1] = 0.002;
+    so.noise = 0.1;
+    so.seed = 3;
+    so.positions = 4;
+    assert_int_equal(eigcal_synthlines_make(&lens, &so, &ls, err, sizeof err), 0);
+    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL;
+    o.degree = 4;
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.have_center = 1;
+    o.center[0] = 319.5;
+    o.center[1] = 239.5;
+    o.max_iter = 300;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
+    assert_int_equal(r.degeneracy, EIGCAL_PIPELINE_D_STRETCH);
+    assert_true(r.fit.model.f > 300.0); /* the drift it caught */
+    assert_true(r.stretch_std > EIGCAL_PIPELINE_MAX_STRETCH_STD);
+    assert_non_null(strstr(r.error, "stretch tan(theta') = k tan(theta)"));
+    eigcal_pipeline_result_free(&r);
+
+    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL | EIGCAL_USE_ORTHO;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_int_equal(r.degeneracy, 0);
+    assert_true(r.stretch_std < 0.1 * EIGCAL_PIPELINE_MAX_STRETCH_STD);
+    assert_true(tu_rtheta_error(&r.model, &lens, 90.0) < 0.1);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
 /* allow_degenerate keeps the singular cp fit, marked: degenerate with its reason in the
  * result, the warnings and the calibration's fit section; the unknown deviations are NaN
  * (null in the file), never 0. */
@@ -506,6 +552,7 @@ int main(void)
         cmocka_unit_test(test_errors),
         cmocka_unit_test(test_refuse_line_without_extent),
         cmocka_unit_test(test_refuse_undetermined_real_lines),
+        cmocka_unit_test(test_refuse_stretch_without_ortho),
         cmocka_unit_test(test_allow_degenerate_marks_and_nulls),
         cmocka_unit_test(test_check_outputs),
         cmocka_unit_test(test_write_all_or_nothing),
