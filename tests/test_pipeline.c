@@ -246,6 +246,16 @@ static void test_uncertainty_from_fit(void **state)
     k = eigcal_pipeline_uncertainty(&r.lines, &bare, &o, cov, sd);
     assert_true(k != EIGCAL_OK || fabs(sd[2] - r.std[2]) > 1e-6 * r.std[2]);
 
+    /* a refit of the result on its own lines stays there and brings its own weights */
+    {
+        struct eigcal_pipeline_fit again;
+        assert_int_equal(eigcal_pipeline_refit(&r.lines, &r.model, r.model.degree, &o, &again), EIGCAL_OK);
+        assert_near(again.model.f, r.model.f, 1e-3);
+        assert_near(again.model.u0, r.model.u0, 1e-3);
+        assert_non_null(again.line_weight);
+        eigcal_pipeline_fit_free(&again);
+    }
+
     eigcal_pipeline_calib(&r, &o, &cal);
     assert_true(cal.has_std && cal.has_fit && cal.has_coverage && cal.has_residuals);
     assert_near(cal.std.f, r.std[2], 0.0);

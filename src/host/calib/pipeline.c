@@ -143,8 +143,9 @@ static int copy_without(const struct eigcal_lineset *ls, const unsigned char *dr
     return eigcal_lineset_prune_groups(out, 2) < 0 ? -1 : 0;
 }
 
-static void fit_free(struct eigcal_pipeline_fit *f)
+void eigcal_pipeline_fit_free(struct eigcal_pipeline_fit *f)
 {
+    if (!f) return;
     free(f->line_weight);
     free(f->ortho_weight);
     f->line_weight = f->ortho_weight = NULL;
@@ -182,7 +183,7 @@ static int fit(const struct eigcal_lineset *ls, const struct eigcal_model *start
     res->ortho_weight = malloc(sizeof(double) * (size_t)(L.northo + 1));
     if (!work || !res->line_weight || !res->ortho_weight) {
         free(work);
-        fit_free(res);
+        eigcal_pipeline_fit_free(res);
         return res->rc = EIGCAL_ENOMEM;
     }
     oo.line_weight_out = res->line_weight;
@@ -190,9 +191,17 @@ static int fit(const struct eigcal_lineset *ls, const struct eigcal_model *start
     res->model = *start;
     memset(&res->rep, 0, sizeof res->rep);
     res->rc = eigcal_calibrate(&res->model, &L, degree, &oo, &res->rep, work, n);
-    if (o->weighting != EIGCAL_WEIGHT_STATISTICAL) fit_free(res);
+    if (o->weighting != EIGCAL_WEIGHT_STATISTICAL) eigcal_pipeline_fit_free(res);
     free(work);
     return res->rc;
+}
+
+int eigcal_pipeline_refit(const struct eigcal_lineset *ls, const struct eigcal_model *start, int degree,
+                          const struct eigcal_pipeline_options *o, struct eigcal_pipeline_fit *out)
+{
+    struct eigcal_lm_options lo = eigcal_pipeline_lm_options(o);
+    memset(out, 0, sizeof *out);
+    return fit(ls, start, degree, &lo, out);
 }
 
 int eigcal_pipeline_uncertainty(const struct eigcal_lineset *ls, const struct eigcal_pipeline_fit *f,
@@ -269,7 +278,7 @@ static void result_init(struct eigcal_pipeline_result *r)
 void eigcal_pipeline_result_free(struct eigcal_pipeline_result *r)
 {
     if (!r) return;
-    fit_free(&r->fit);
+    eigcal_pipeline_fit_free(&r->fit);
     free(r->line_rms);
     r->line_rms = NULL;
     eigcal_lineset_free(&r->lines);
@@ -297,7 +306,7 @@ static int choose_base(const struct eigcal_lineset *ls, const struct eigcal_pipe
         if (eigcal_guess(&s0, cand[c], ls->width, ls->height, &L, po->have_center ? po->center : NULL, fov)) continue;
         if (!(po->fov_deg > 0.0)) scan_start(&s0, &L);
         sum = residual_ss(&fr.model, &L, fit(ls, &s0, 2, &oq, &fr), lr, pt);
-        fit_free(&fr);
+        eigcal_pipeline_fit_free(&fr);
         r->base_residual[c] = sum;
         say(po, EIGCAL_PIPELINE_INFO, "base %s: pixel residual at K=2 %.4e px^2", eigcal_projection_name(cand[c]), sum);
         if (sum < best_res * 0.98) { /* ties go to the earlier (the paper's) base */
@@ -363,7 +372,7 @@ static int choose_degree(const struct eigcal_lineset *ls, const struct eigcal_pi
     }
     if (!isfinite(crit_best)) {
         int rc1 = fr[1].rc;
-        for (k = 1; k <= klast; k++) fit_free(&fr[k]);
+        for (k = 1; k <= klast; k++) eigcal_pipeline_fit_free(&fr[k]);
         return fail(r, EIGCAL_PIPELINE_EFIT, "no degree could be fitted: %s (try --projection, --fov or --degree)",
                     eigcal_strerror(rc1));
     }
@@ -372,7 +381,7 @@ static int choose_degree(const struct eigcal_lineset *ls, const struct eigcal_pi
     for (k = 1; k <= klast; k++)
         if (fr[k].rc == EIGCAL_OK) r->ladder[r->nladder++] = fr[k].model;
     for (k = 1; k <= klast; k++)
-        if (k != kbest) fit_free(&fr[k]);
+        if (k != kbest) eigcal_pipeline_fit_free(&fr[k]);
     say(po, EIGCAL_PIPELINE_INFO,
         "chose degree %d: the smallest Bayesian information criterion (pixel residual / sigma^2 + parameters x log points) over K = 1..%d",
         kbest, klast);
@@ -420,14 +429,14 @@ static int reject_lines(const struct eigcal_pipeline_options *po, const struct e
                 say(po, EIGCAL_PIPELINE_INFO, "rejected %d lines that do not fit; refitting", ndrop);
                 if (fit(&kept, &r->fit.model, r->fit.model.degree, o, &refit) == EIGCAL_OK) {
                     eigcal_lineset_free(ls);
-                    fit_free(&r->fit);
+                    eigcal_pipeline_fit_free(&r->fit);
                     *ls = kept;
                     r->fit = refit;
                 } else {
                     warn(r, EIGCAL_PIPELINE_W_REFIT_FAILED,
                          "the refit without the %d rejected lines failed (%s); the result keeps every line", ndrop,
                          eigcal_strerror(refit.rc));
-                    fit_free(&refit);
+                    eigcal_pipeline_fit_free(&refit);
                     eigcal_lineset_free(&kept);
                     ndrop = 0;
                 }
@@ -458,14 +467,13 @@ static int describe(const struct eigcal_pipeline_options *po, const struct eigca
     struct eigcal_diag dg;
     char nb[16], nb2[16];
     int k, i;
-    (void)po;
     r->line_rms = malloc(sizeof(double) * (size_t)(L.nlines + 1));
     if (!work || !pt || !r->line_rms) {
         free(work);
         free(pt);
         return fail(r, EIGCAL_PIPELINE_ENOMEM, "out of memory");
     }
-    r->has_cov = eigcal_uncertainty(m, &L, o, &r->fit.rep, r->cov, r->std, work, n) == EIGCAL_OK;
+    r->has_cov = eigcal_pipeline_uncertainty(&r->lines, &r->fit, po, r->cov, r->std) == EIGCAL_OK;
     if (!r->has_cov) {
         for (i = 0; i < P * P; i++) r->cov[i] = NAN;
         for (i = 0; i < P; i++) r->std[i] = NAN;

@@ -5,15 +5,18 @@
  *   struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
  *   struct eigcal_pipeline_result r;
  *   struct eigcal_lineset ls;
+ *   static struct eigcal_calib cal;
  *   char err[4400];
- *   o.use = EIGCAL_USE_ALL;                      (the default: cpo)
- *   if (eigcal_pipeline_load("session1", &o, &ls, err, sizeof err) != 0 ||   (or a lines file)
- *       eigcal_pipeline_run(&ls, &o, &r) != 0) {
- *       fprintf(stderr, "eigcal-calibrate: error: %s\n", err or r.error);
- *       ...
+ *   o.degree = -1;                               (the defaults: automatic base and degree, cpo)
+ *   if (eigcal_pipeline_check_outputs("c.json", NULL, err, sizeof err) != 0 ||
+ *       eigcal_pipeline_load("session1", &o, &ls, err, sizeof err) != 0) ...   (or a lines file)
+ *   if (eigcal_pipeline_run(&ls, &o, &r) != 0)
+ *       fprintf(stderr, "eigcal-calibrate: error: %s\n", r.error);    (r.failure says why)
+ *   else {
+ *       r.model, r.std, r.r_theta, r.warnings[i].code / .text ...
+ *       eigcal_pipeline_calib(&r, &o, &cal);    (the calibration file's sections)
+ *       eigcal_pipeline_write("c.json", &cal, NULL, &r, &o, "session1", err, sizeof err);
  *   }
- *   r.model, r.std, r.r_theta, r.warnings[i].text ...
- *   eigcal_pipeline_calib(&r, &o, &cal);        (the calibration file's sections)
  *   eigcal_pipeline_result_free(&r);
  *   eigcal_lineset_free(&ls);
  *
@@ -218,6 +221,15 @@ int eigcal_pipeline_run(const struct eigcal_lineset *ls, const struct eigcal_pip
                         struct eigcal_pipeline_result *r);
 
 void eigcal_pipeline_result_free(struct eigcal_pipeline_result *r);
+
+/* One fit as the pipeline runs it (eigcal_calibrate with the LM options for o, from start
+ * to `degree`, keeping the statistical weights of its last round): for refits on subsets
+ * of the lines (resampling), started from r->model at r->model.degree. out is initialised
+ * here; free it with eigcal_pipeline_fit_free. Returns eigcal_calibrate's status (also in
+ * out->rc). */
+int eigcal_pipeline_refit(const struct eigcal_lineset *ls, const struct eigcal_model *start, int degree,
+                          const struct eigcal_pipeline_options *o, struct eigcal_pipeline_fit *out);
+void eigcal_pipeline_fit_free(struct eigcal_pipeline_fit *f);
 
 /* The lines of fit f's data with its statistical weights (a view of ls and f; valid while
  * both are). */
