@@ -1,0 +1,571 @@
+/* Tests of host/calib/pipeline: the calibration policy (base, degree, rejection, weights and
+ * uncertainty, refusals) and the shared pixel residual. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <setjmp.h>
+#include <cmocka.h>
+
+#include "assert_near.h"
+#include "tmpdir.h"
+
+#include "eigcal/lm.h"
+#include "host/calib/pipeline.h"
+#include "host/calib/residuals.h"
+#include "host/io/lines_io.h"
+#include "host/synth/synthlines.h"
+#include "testutil.h"
+
+#define PI 3.14159265358979323846
+
+/* Lines of tu_lens(which) with Gaussian noise (px). */
+static void lens_lines(int which, double noise, struct tu_lens *lens, struct eigcal_lineset *ls)
+{
+    tu_lens(which, lens);
+    assert_int_equal(tu_lines(lens, noise, 7, ls), 0);
+}
+
+/* Whether r holds a warning of this code. */
+static int has_warning(const struct eigcal_pipeline_result *r, int code)
+{
+    int i;
+    for (i = 0; i < r->nwarnings; i++)
+        if (r->warnings[i].code == code) return 1;
+    return 0;
+}
+
+struct counts {
+    int iterations, messages;
+};
+static void count_iter(void *user, const struct eigcal_lm_iter *it)
+{
+    (void)it;
+    ((struct counts *)user)->iterations++;
+}
+static void count_message(void *user, int level, const char *text)
+{
+    (void)level;
+    assert_true(strlen(text) > 0);
+    ((struct counts *)user)->messages++;
+}
+
+/* Exact lines through the true lens have no residual; a point moved off its line shows up
+ * in its line's RMS, and a point off the model's branch makes the line NaN. */
+static void test_residuals_exact_and_marked(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_lines L;
+    double *lr, *pt, save;
+    int k, i0;
+    (void)state;
+    lens_lines(0, 0.0, &lens, &ls);
+    L = eigcal_lineset_view(&ls);
+    lr = malloc(sizeof(double) * (size_t)ls.nlines);
+    pt = malloc(sizeof(double) * (size_t)ls.npoints);
+    assert_non_null(lr);
+    assert_non_null(pt);
+    assert_int_equal(eigcal_line_residuals(&lens.model, &L, lr, pt), 0);
+    for (k = 0; k < ls.nlines; k++) assert_true(lr[k] < 1e-6);
+    /* move the middle point of line 3 by 2 px across the line (the line is short enough to
+     * be near straight there): its residual is about 2 px, spread by the refit plane */
+    i0 = ls.line_start[3] + (ls.line_start[4] - ls.line_start[3]) / 2;
+    {
+        double dx = ls.xy[2 * i0 + 2] - ls.xy[2 * i0 - 2], dy = ls.xy[2 * i0 + 3] - ls.xy[2 * i0 - 1];
+        double n = hypot(dx, dy);
+        ls.xy[2 * i0] += 2.0 * -dy / n;
+        ls.xy[2 * i0 + 1] += 2.0 * dx / n;
+    }
+    assert_int_equal(eigcal_line_residuals(&lens.model, &L, lr, NULL), 0);
+    assert_true(lr[3] > 0.1 && lr[3] < 2.0);
+    assert_true(lr[2] < 1e-6);
+    /* a point far outside the image circle of a lens whose branch ends: NaN, counted */
+    save = ls.xy[2 * ls.line_start[5]];
+    ls.xy[2 * ls.line_start[5]] = 1e9;
+    assert_int_equal(eigcal_line_residuals(&lens.model, &L, lr, pt), 1);
+    assert_true(isnan(lr[5]));
+    assert_true(isnan(pt[ls.line_start[5]]));
+    ls.xy[2 * ls.line_start[5]] = save;
+    free(lr);
+    free(pt);
+    eigcal_lineset_free(&ls);
+}
+
+/* An equidistant lens picks the equidistant base, an equisolid one the equisolid base, and
+ * the result is close to the truth. */
+static void test_base_choice_known_base(void **state)
+{
+    static const int which[2] = {1, 2};
+    static const int want[2] = {EIGCAL_PROJ_EQUIDISTANT, EIGCAL_PROJ_EQUISOLID};
+    int c;
+    (void)state;
+    for (c = 0; c < 2; c++) {
+        struct tu_lens lens;
+        struct eigcal_lineset ls;
+        struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+        struct eigcal_pipeline_result r;
+        lens_lines(which[c], 0.1, &lens, &ls);
+        o.degree = 2;
+        assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+        assert_int_equal(r.failure, EIGCAL_PIPELINE_OK);
+        assert_int_equal(r.projection, want[c]);
+        assert_int_equal(r.model.projection, want[c]);
+        /* the winning base has the smallest K = 2 residual of the three */
+        assert_true(r.base_residual[want[c] == EIGCAL_PROJ_EQUIDISTANT ? 1 : 2] <= r.base_residual[0]);
+        assert_true(tu_rtheta_error(&r.model, &lens.model, 0.5 * lens.fov_deg - 2.0) < 0.5);
+        eigcal_pipeline_result_free(&r);
+        eigcal_lineset_free(&ls);
+    }
+}
+
+/* The automatic degree: a lens of degree 0 on its own base needs no terms (K = 1, the
+ * smallest tried), the stereographic lens with three odd terms needs at least 3; both stop
+ * the search early and keep every successful fit of the ladder. */
+static void test_degree_choice(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    struct counts n = {0, 0};
+    (void)state;
+    lens_lines(1, 0.3, &lens, &ls);
+    o.projection = EIGCAL_PROJ_EQUIDISTANT;
+    o.progress = count_iter;
+    o.message = count_message;
+    o.user = &n;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_true(r.degree_chosen);
+    assert_int_equal(r.model.degree, 1);
+    assert_true(r.nladder >= 3 && r.nladder < 8); /* stopped two degrees after no gain */
+    assert_true(isnan(r.degree_residual[r.nladder + 1]));
+    assert_true(n.iterations > 0 && n.messages > 0);
+    assert_true(tu_rtheta_error(&r.model, &lens.model, 90.0) < 0.3);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+
+    lens_lines(0, 0.3, &lens, &ls);
+    o = eigcal_pipeline_options_default();
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_true(r.model.degree >= 3);
+    assert_true(r.degree_residual[3] < 0.95 * r.degree_residual[1]);
+    assert_true(tu_rtheta_error(&r.model, &lens.model, 90.0) < 0.3);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* A line whose points zig-zag by +-1.5 px (a mis-linked chain) is rejected (warned, dropped from the result's lines) and the
+ * refit is as good as a fit without it; --no-reject keeps it. */
+static void test_reject_outlier_line_and_refit(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r, keep;
+    int i, i0, i1, bad = 17;
+    (void)state;
+    lens_lines(0, 0.2, &lens, &ls);
+    i0 = ls.line_start[bad];
+    i1 = ls.line_start[bad + 1];
+    {
+        double dx = ls.xy[2 * (i1 - 1)] - ls.xy[2 * i0], dy = ls.xy[2 * (i1 - 1) + 1] - ls.xy[2 * i0 + 1];
+        double n = hypot(dx, dy);
+        for (i = i0; i < i1; i++) {
+            ls.xy[2 * i] += ((i % 2) ? 1.5 : -1.5) * -dy / n;
+            ls.xy[2 * i + 1] += ((i % 2) ? 1.5 : -1.5) * dx / n;
+        }
+    }
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.degree = 3;
+    o.fov_deg = 190.0;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_int_equal(r.rejected_lines, 1);
+    assert_int_equal(r.lines.nlines, ls.nlines - 1);
+    assert_int_equal(r.lines.npoints, ls.npoints - (i1 - i0));
+    assert_true(has_warning(&r, EIGCAL_PIPELINE_W_REJECTED));
+    assert_non_null(strstr(r.warnings[0].text, "line 17 "));
+    assert_true(r.max_px < 1.0);
+
+    o.reject = 0;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &keep), 0);
+    assert_int_equal(keep.rejected_lines, -1);
+    assert_int_equal(keep.lines.nlines, ls.nlines);
+    assert_false(has_warning(&keep, EIGCAL_PIPELINE_W_REJECTED));
+    assert_true(keep.max_px > 1.2);
+    assert_true(keep.line_rms[bad] > 4.0 * keep.median_px);
+    /* the refit is not worse than the fit that kept the bent line */
+    assert_true(tu_rtheta_error(&r.model, &lens.model, 90.0) <= tu_rtheta_error(&keep.model, &lens.model, 90.0) + 0.02);
+    eigcal_pipeline_result_free(&r);
+    eigcal_pipeline_result_free(&keep);
+    eigcal_lineset_free(&ls);
+}
+
+/* The uncertainty comes from the fit result and its own weights: recomputing it from
+ * r.fit gives r.std and the r_theta column; the weights are the statistical ones (and
+ * matter: the unweighted view gives another answer); with the paper's weighting there are
+ * none. The calibration sections carry the same numbers. */
+static void test_uncertainty_from_fit(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    struct eigcal_pipeline_fit bare;
+    static struct eigcal_calib cal;
+    double cov[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], sd[EIGCAL_MAX_PARAMS], rs;
+    int k, P;
+    (void)state;
+    lens_lines(0, 0.3, &lens, &ls);
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.degree = 3;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    P = r.model.degree + 3;
+    assert_true(r.has_cov);
+    assert_non_null(r.fit.line_weight);
+    assert_non_null(r.fit.ortho_weight);
+    assert_int_equal(eigcal_pipeline_uncertainty(&r.lines, &r.fit, &o, cov, sd), EIGCAL_OK);
+    for (k = 0; k < P; k++) {
+        assert_near(sd[k], r.std[k], 1e-12 * fabs(r.std[k]));
+        assert_true(sd[k] > 0.0);
+    }
+    for (k = 0; k < r.n_r_theta; k += 10) {
+        assert_int_equal(eigcal_radius_std(&r.model, r.cov, r.r_theta[k][0] * PI / 180.0, &rs), EIGCAL_OK);
+        assert_near(r.r_theta[k][2], rs, 1e-12 + 1e-12 * rs);
+    }
+    /* the noise was 0.3 px: the fit's f is within a few of its stated deviations */
+    assert_true(fabs(r.model.f - lens.model.f) < 5.0 * r.std[2] + 0.05);
+    bare = r.fit;
+    bare.line_weight = bare.ortho_weight = NULL;
+    k = eigcal_pipeline_uncertainty(&r.lines, &bare, &o, cov, sd);
+    assert_true(k != EIGCAL_OK || fabs(sd[2] - r.std[2]) > 1e-6 * r.std[2]);
+
+    /* a refit of the result on its own lines stays there and brings its own weights */
+    {
+        struct eigcal_pipeline_fit again;
+        assert_int_equal(eigcal_pipeline_refit(&r.lines, &r.model, r.model.degree, &o, &again), EIGCAL_OK);
+        assert_near(again.model.f, r.model.f, 1e-3);
+        assert_near(again.model.u0, r.model.u0, 1e-3);
+        assert_non_null(again.line_weight);
+        eigcal_pipeline_fit_free(&again);
+    }
+
+    eigcal_pipeline_calib(&r, &o, &cal);
+    assert_true(cal.has_std && cal.has_fit && cal.has_coverage && cal.has_residuals);
+    assert_near(cal.std.f, r.std[2], 0.0);
+    assert_int_equal(cal.n_r_theta, r.n_r_theta);
+    assert_string_equal(cal.fit.constraints, "cpo");
+    assert_string_equal(cal.fit.weighting, "statistical+pixel-j1");
+    assert_int_equal(cal.fit.rejected_lines, r.rejected_lines);
+    assert_int_equal(cal.nwarnings, r.nwarnings);
+    eigcal_pipeline_result_free(&r);
+
+    o.weighting = EIGCAL_WEIGHT_INITIAL;
+    o.degree = 2;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_null(r.fit.line_weight);
+    assert_true(r.has_cov);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* Error returns: too few lines, options out of range, a fit that cannot converge, a
+ * missing input; each with a failure code and a message, and the result freeable. */
+static void test_errors(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls, two;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    char err[512];
+    (void)state;
+    lens_lines(0, 0.3, &lens, &ls);
+
+    eigcal_lineset_init(&two, 640, 480);
+    assert_true(eigcal_lineset_add_line(&two, -1, ls.line_start[1], ls.xy) >= 0);
+    assert_true(eigcal_lineset_add_line(&two, -1, ls.line_start[2] - ls.line_start[1], ls.xy + 2 * ls.line_start[1]) >= 0);
+    assert_int_equal(eigcal_pipeline_run(&two, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EINVAL);
+    assert_non_null(strstr(r.error, "only 2 lines"));
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&two);
+
+    o.degree = EIGCAL_MAX_DEGREE + 1;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EINVAL);
+    eigcal_pipeline_result_free(&r);
+
+    o = eigcal_pipeline_options_default();
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.degree = 3;
+    o.max_iter = 1;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EFIT);
+    assert_non_null(strstr(r.error, "--max-iter"));
+    eigcal_pipeline_result_free(&r);
+
+    err[0] = '\0';
+    assert_int_equal(eigcal_pipeline_load("/nonexistent/eigcal.lines", &o, &two, err, sizeof err), -1);
+    assert_non_null(strstr(err, "/nonexistent/eigcal.lines"));
+    eigcal_lineset_free(&two);
+    eigcal_lineset_free(&ls);
+}
+
+/* The real checkerboard lines (tests/data/fisheye1.lines). */
+static void fisheye1(struct eigcal_lineset *ls)
+{
+    char path[512], err[512];
+    tu_data_path(path, sizeof path, "fisheye1.lines");
+    if (eigcal_lineset_read(path, ls, err, sizeof err) != 0) fail_msg("%s", err);
+    assert_true(eigcal_lineset_prune_groups(ls, 2) >= 0);
+}
+
+/* A line of 4 identical points (and one spanning 0.05 px) has no extent: refused before
+ * any fit, naming the line. */
+static void test_refuse_line_without_extent(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    const double same[8] = {100.25, 200.5, 100.25, 200.5, 100.25, 200.5, 100.25, 200.5};
+    const double tiny[8] = {300.0, 100.0, 300.02, 100.02, 300.03, 100.03, 300.035, 100.035};
+    (void)state;
+    lens_lines(0, 0.3, &lens, &ls);
+    assert_true(eigcal_lineset_add_line(&ls, -1, 4, same) >= 0);
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_ENOEXTENT);
+    assert_non_null(strstr(r.error, "no extent"));
+    assert_non_null(strstr(r.error, "4 points"));
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+
+    lens_lines(0, 0.3, &lens, &ls);
+    assert_true(eigcal_lineset_add_line(&ls, -1, 4, tiny) >= 0);
+    o.allow_degenerate = 1; /* input errors are never allowed */
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_ENOEXTENT);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* On real checkerboard lines: collinearity alone runs f away (3276 px for about 335),
+ * collinearity and parallelism leave the normal matrix singular, the perspective base puts
+ * every point at the end of its branch; each is refused with its reason, and cpo is not. */
+static void test_refuse_undetermined_real_lines(void **state)
+{
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o;
+    struct eigcal_pipeline_result r;
+    (void)state;
+    fisheye1(&ls);
+
+    o = eigcal_pipeline_options_default();
+    o.use = EIGCAL_USE_COLLINEAR;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
+    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_RUNAWAY);
+    assert_non_null(strstr(r.error, "ran away"));
+    eigcal_pipeline_result_free(&r);
+
+    o = eigcal_pipeline_options_default();
+    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
+    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_SINGULAR);
+    assert_non_null(strstr(r.error, "do not determine every parameter"));
+    eigcal_pipeline_result_free(&r);
+
+    o = eigcal_pipeline_options_default();
+    o.projection = EIGCAL_PROJ_PERSPECTIVE;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
+    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_BRANCH);
+    assert_non_null(strstr(r.error, "no valid branch"));
+    eigcal_pipeline_result_free(&r);
+
+    o = eigcal_pipeline_options_default();
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_int_equal(r.degeneracy, 0);
+    assert_true(r.stretch_std < EIGCAL_PIPELINE_MAX_STRETCH_STD);
+    assert_true(r.has_cov);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* The stretch of section 7.4 alone: the demo lens seen from 4 positions, collinearity and
+ * parallelism at K = 4 reach f = 410 for 150 (within four times the start, and the normal
+ * matrix is regular), but the data fix k = tan(theta') / tan(theta) only to +-0.007: refused
+ * as STRETCH only. With orthogonality the same lines calibrate. */
+static void test_refuse_stretch_without_ortho(void **state)
+{
+    struct eigcal_model lens;
+    struct eigcal_lineset ls;
+    struct eigcal_synthlines_options so = eigcal_synthlines_defaults(640, 480);
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    char err[256];
+    (void)state;
+    eigcal_model_init(&lens, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 321.3, 238.2, 150.0);
+    eigcal_model_set_degree(&lens, 2);
+    lens.a[0] = -0.01;
+    lens.a[1] = 0.002;
+    so.noise = 0.1;
+    so.seed = 3;
+    so.positions = 4;
+    assert_int_equal(eigcal_synthlines_make(&lens, &so, &ls, err, sizeof err), 0);
+    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL;
+    o.degree = 4;
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.have_center = 1;
+    o.center[0] = 319.5;
+    o.center[1] = 239.5;
+    o.max_iter = 300;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
+    assert_int_equal(r.degeneracy, EIGCAL_PIPELINE_D_STRETCH);
+    assert_true(r.fit.model.f > 300.0); /* the drift it caught */
+    assert_true(r.stretch_std > EIGCAL_PIPELINE_MAX_STRETCH_STD);
+    assert_non_null(strstr(r.error, "stretch tan(theta') = k tan(theta)"));
+    eigcal_pipeline_result_free(&r);
+
+    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL | EIGCAL_USE_ORTHO;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_int_equal(r.degeneracy, 0);
+    assert_true(r.stretch_std < 0.1 * EIGCAL_PIPELINE_MAX_STRETCH_STD);
+    assert_true(tu_rtheta_error(&r.model, &lens, 90.0) < 0.1);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* allow_degenerate keeps the singular cp fit, marked: degenerate with its reason in the
+ * result, the warnings and the calibration's fit section; the unknown deviations are NaN
+ * (null in the file), never 0. */
+static void test_allow_degenerate_marks_and_nulls(void **state)
+{
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    static struct eigcal_calib cal, back;
+    char *text = NULL, err[512];
+    int k;
+    (void)state;
+    fisheye1(&ls);
+    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL;
+    o.allow_degenerate = 1;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_true(r.degenerate);
+    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_SINGULAR);
+    assert_false(r.has_cov);
+    assert_true(has_warning(&r, EIGCAL_PIPELINE_W_DEGENERATE));
+    assert_true(has_warning(&r, EIGCAL_PIPELINE_W_SINGULAR));
+    for (k = 0; k < r.model.degree + 3; k++) assert_true(isnan(r.std[k]));
+    assert_true(r.n_r_theta > 10);
+    for (k = 0; k < r.n_r_theta; k++) assert_true(isnan(r.r_theta[k][2]));
+
+    eigcal_pipeline_calib(&r, &o, &cal);
+    assert_true(cal.fit.degenerate);
+    assert_non_null(strstr(cal.fit.degenerate_reason, "do not determine"));
+    assert_int_equal(eigcal_calib_format(&cal, &text, err, sizeof err), 0);
+    assert_non_null(strstr(text, "\"degenerate\": true"));
+    assert_non_null(strstr(text, "\"f\": null"));
+    assert_null(strstr(text, ", 0.0]")); /* no r_theta std of 0 */
+    assert_int_equal(eigcal_calib_parse(text, strlen(text), "mem", &back, err, sizeof err), 0);
+    assert_true(back.fit.degenerate);
+    assert_true(back.has_std && isnan(back.std.f));
+    assert_true(isnan(back.r_theta[5][2]));
+    free(text);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* Outputs are checked before any work: a folder where the file goes, a missing folder, a
+ * file where the report folder goes, the same name for both. */
+static void test_check_outputs(void **state)
+{
+    char dir[512], p[600], q[600], err[512];
+    FILE *f;
+    (void)state;
+    tu_make_tmpdir(dir, sizeof dir, "pipeline");
+    snprintf(p, sizeof p, "%s/c.json", dir);
+    snprintf(q, sizeof q, "%s/report", dir);
+    assert_int_equal(eigcal_pipeline_check_outputs(p, q, err, sizeof err), 0);
+    assert_int_equal(eigcal_pipeline_check_outputs(dir, NULL, err, sizeof err), -1);
+    assert_non_null(strstr(err, "a folder"));
+    snprintf(p, sizeof p, "%s/missing/c.json", dir);
+    assert_int_equal(eigcal_pipeline_check_outputs(p, NULL, err, sizeof err), -1);
+    assert_non_null(strstr(err, "missing"));
+    snprintf(p, sizeof p, "%s/afile", dir);
+    f = fopen(p, "w");
+    assert_non_null(f);
+    fclose(f);
+    snprintf(q, sizeof q, "%s/c.json", dir);
+    assert_int_equal(eigcal_pipeline_check_outputs(q, p, err, sizeof err), -1);
+    assert_non_null(strstr(err, "not a folder"));
+    assert_int_equal(eigcal_pipeline_check_outputs(q, q, err, sizeof err), -1);
+    snprintf(q, sizeof q, "%s/afile/sub", dir);
+    assert_int_equal(eigcal_pipeline_check_outputs(NULL, q, err, sizeof err), -1);
+    unlink(p);
+    tu_remove_tmpdir(dir);
+}
+
+/* A report that fails while being written leaves no calibration file either. */
+static void test_write_all_or_nothing(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    static struct eigcal_calib cal;
+    char dir[512], p[600], q[600], err[4400];
+    FILE *f;
+    (void)state;
+    lens_lines(0, 0.3, &lens, &ls);
+    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    o.degree = 2;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    eigcal_pipeline_calib(&r, &o, &cal);
+    tu_make_tmpdir(dir, sizeof dir, "pipeline");
+    snprintf(p, sizeof p, "%s/afile", dir);
+    f = fopen(p, "w");
+    assert_non_null(f);
+    fclose(f);
+    snprintf(p, sizeof p, "%s/c.json", dir);
+    snprintf(q, sizeof q, "%s/afile/report", dir);
+    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &r, &o, NULL, err, sizeof err), -1);
+    assert_non_null(strstr(err, "the report could not be written"));
+    assert_int_equal(tu_count_entries(dir), 1); /* only afile: no c.json, no temporary */
+    snprintf(q, sizeof q, "%s/report", dir);
+    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &r, &o, NULL, err, sizeof err), 0);
+    assert_int_equal(tu_count_entries(dir), 3);
+    assert_int_equal(tu_count_entries(q), 4);
+    tu_remove_tmpdir(q);
+    tu_remove_tmpdir(dir);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_residuals_exact_and_marked),
+        cmocka_unit_test(test_base_choice_known_base),
+        cmocka_unit_test(test_degree_choice),
+        cmocka_unit_test(test_reject_outlier_line_and_refit),
+        cmocka_unit_test(test_uncertainty_from_fit),
+        cmocka_unit_test(test_errors),
+        cmocka_unit_test(test_refuse_line_without_extent),
+        cmocka_unit_test(test_refuse_undetermined_real_lines),
+        cmocka_unit_test(test_refuse_stretch_without_ortho),
+        cmocka_unit_test(test_allow_degenerate_marks_and_nulls),
+        cmocka_unit_test(test_check_outputs),
+        cmocka_unit_test(test_write_all_or_nothing),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
