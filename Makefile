@@ -70,7 +70,7 @@ $(B)/pic/%.o: %.c | $(DEPS)
 # but not at -O2: bench_remap measured the 1280x800 mesh remap at 3.9 ms with -O2 and 1.9 ms
 # with -O3 (identical bytes). `make REMAP_OPT=` builds it with OPT alone.
 REMAP_OPT ?= -O3
-$(B)/obj/src/core/remap.o $(B)/pic/src/core/remap.o: CFLAGS += $(REMAP_OPT)
+$(B)/obj/src/core/remap_run.o $(B)/pic/src/core/remap_run.o: CFLAGS += $(REMAP_OPT)
 
 $(LIBA): $(CORE_OBJ)
 	@mkdir -p $(@D)
