@@ -19,8 +19,10 @@
 #include <cmocka.h>
 
 #include "eigcal/remap.h"
+#include "core/pack_layout.h"
 #include "host/io/lut_io.h"
 #include "rng.h"
+#include "tmpdir.h"
 
 #define PI 3.14159265358979323846
 #define SW 1280
@@ -1119,6 +1121,411 @@ static void test_remap_exact_vs_runtime_within_1(void **state)
     free(o2);
 }
 
+/* ---- damaged and hostile packs: the reader refuses what the runtime cannot run ---- */
+
+#define PW 80 /* a small lens, quick to build: an 80x50 sensor */
+#define PH 50
+#define NODE_MAX (16384 * 256) /* the Q.8 node range of MESH (docs/remap-formats.md) */
+
+static void small_lens(struct eigcal_model *m, struct eigcal_view_bounds *b)
+{
+    assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC,
+                                       eigcal_model_default_f0(PW, PH), 40.16, 24.81, 21.0),
+                     EIGCAL_OK);
+    assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
+    m->a[0] = -0.012;
+    m->a[1] = 0.0021;
+    assert_int_equal(eigcal_view_bounds_init(b, m, PW, PH, 0.0), EIGCAL_OK);
+}
+
+/* A pack of one 150-degree 64x48 view of the small lens (it sees past the sensor's edge)
+ * in the format, with a bit mask (masking 0), spans (1) or neither (2); *size its bytes.
+ * The buffer is malloc'ed (aligned for the reader). */
+static uint8_t *small_pack(int format, int masking, size_t *size)
+{
+    struct eigcal_model m;
+    struct eigcal_view_bounds b;
+    struct eigcal_view v;
+    struct built bt;
+    struct eigcal_lut_view lv;
+    struct eigcal_lut_info info = { "s.json", 7u, PW, PH, "s", NULL };
+    char path[] = "/tmp/eigcal-test-pack-XXXXXX", err[256];
+    uint16_t spans[2 * EIGCAL_MAX_SPAN_RUNS * 48];
+    uint8_t *pack;
+    int fd, k;
+    small_lens(&m, &b);
+    assert_int_equal(eigcal_view_init_perspective(&v, 64, 48, 150.0), EIGCAL_OK);
+    build(&bt, format, 3, &m, &v, &b);
+    if (masking == 1) {
+        for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++)
+            if (eigcal_remap_build_spans(&bt.t, k, spans) == EIGCAL_OK) break;
+        assert_true(k <= EIGCAL_MAX_SPAN_RUNS);
+        bt.t.mask = NULL;
+    } else if (masking == 2) {
+        bt.t.mask = NULL;
+    }
+    lv.name = "v";
+    lv.view = &v;
+    lv.table = &bt.t;
+    lv.error.max_px = lv.error.rms_px = 0.0;
+    lv.error.count = 0;
+    fd = mkstemp(path);
+    assert_true(fd >= 0);
+    close(fd);
+    assert_int_equal(eigcal_lut_write_binary(path, &info, &lv, 1, err, sizeof err), 0);
+    pack = (uint8_t *)tu_slurp(path, size);
+    remove(path);
+    unbuild(&bt);
+    return pack;
+}
+
+static void put32(uint8_t *b, uint32_t v)
+{
+    b[0] = (uint8_t)v;
+    b[1] = (uint8_t)(v >> 8);
+    b[2] = (uint8_t)(v >> 16);
+    b[3] = (uint8_t)(v >> 24);
+}
+
+static void put64(uint8_t *b, uint64_t v)
+{
+    put32(b, (uint32_t)v);
+    put32(b + 4, (uint32_t)(v >> 32));
+}
+
+static uint64_t get64(const uint8_t *b)
+{
+    uint64_t v = 0;
+    int i;
+    for (i = 7; i >= 0; i--) v = v << 8 | b[i];
+    return v;
+}
+
+/* The reader's verdict on a copy of pack with the 4 (or 8) bytes at off replaced. */
+static int pack_with(const uint8_t *pack, size_t size, size_t off, uint64_t value, int wide)
+{
+    struct eigcal_remap_table t;
+    uint8_t *c = malloc(size);
+    int rc;
+    assert_non_null(c);
+    memcpy(c, pack, size);
+    if (wide) put64(c + off, value);
+    else put32(c + off, (uint32_t)value);
+    rc = eigcal_remap_pack_view(c, size, 0, &t, NULL, NULL, NULL);
+    free(c);
+    return rc;
+}
+
+/* Damaged structure (counts, sizes, offsets, truncation) of every format: EIGCAL_EFORMAT,
+ * and a damaged view: EIGCAL_EINVAL; the undamaged pack reads. */
+static void test_remap_pack_refuses_damaged_structure(void **state)
+{
+    int format, masking;
+    (void)state;
+    for (format = 0; format < EIGCAL_REMAP_FORMAT_COUNT; format++)
+        for (masking = 0; masking < 3; masking++) {
+            const size_t R = PACK_HEADER_BYTES;
+            struct eigcal_remap_table t;
+            size_t size, len, end;
+            uint8_t *pack = small_pack(format, masking, &size);
+            const uint64_t off_map = get64(pack + R + PACK_R_OFF_MAP);
+            const uint64_t sizes[4] = { get64(pack + R + PACK_R_MAP_BYTES) & 0xffffffffu,
+                                        get64(pack + R + PACK_R_FRAC_BYTES) & 0xffffffffu,
+                                        get64(pack + R + PACK_R_MASK_BYTES) & 0xffffffffu,
+                                        get64(pack + R + PACK_R_SPANS_BYTES) & 0xffffffffu };
+            uint64_t tail = 0;
+            int k;
+            assert_int_equal(eigcal_remap_pack_view(pack, size, 0, &t, NULL, NULL, NULL),
+                             EIGCAL_OK);
+            /* counts */
+            assert_int_equal(pack_with(pack, size, PACK_H_NVIEWS, 0xffffffffu, 0), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, PACK_H_NVIEWS, 0, 0), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, PACK_H_NVIEWS, 2, 0), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_SPAN_RUNS, 9, 0), EIGCAL_EFORMAT);
+            /* sizes */
+            assert_int_equal(pack_with(pack, size, PACK_H_SRC_WIDTH, 0, 0), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, PACK_H_SRC_HEIGHT, 40000, 0), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, PACK_H_SRC_WIDTH, 0x80000000u, 0),
+                             EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_WIDTH, 1000, 0), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_HEIGHT, 0, 0), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_COLS, 0x7fffffffu, 0),
+                             EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_MAP_BYTES, 0xfffffff0u, 0),
+                             EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_MASK_BYTES, 1, 0), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_SPANS_BYTES, 0x7ffffff0u, 0),
+                             EIGCAL_EFORMAT);
+            /* offsets: past the end, wrapping, misaligned, into the records, absent tables */
+            assert_int_equal(pack_with(pack, size, R + PACK_R_OFF_MAP, size, 1), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_OFF_MAP, ~(uint64_t)7, 1),
+                             EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_OFF_MAP, off_map + 2, 1),
+                             EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_OFF_MAP, 0, 1), EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_OFF_MASK, masking ? 16 : size, 1),
+                             EIGCAL_EFORMAT);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_OFF_SPANS,
+                                       masking == 1 ? (uint64_t)size - 4 : off_map, 1),
+                             EIGCAL_EFORMAT);
+            if (format != EIGCAL_REMAP_OPENCV)
+                assert_int_equal(pack_with(pack, size, R + PACK_R_OFF_FRAC, off_map, 1),
+                                 EIGCAL_EFORMAT);
+            /* the view */
+            assert_int_equal(pack_with(pack, size, R + PACK_R_VIEW_KIND, 3, 0), EIGCAL_EINVAL);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_FOCAL, 0x7ff8000000000000ULL, 1),
+                             EIGCAL_EINVAL);
+            assert_int_equal(pack_with(pack, size, R + PACK_R_ROT + 32, 0x7ff0000000000000ULL, 1),
+                             EIGCAL_EINVAL);
+            /* every truncation through the records, and of the tables by 1 to 16 bytes */
+            for (len = 0; len < R + PACK_RECORD_BYTES + 16 && len < size; len++)
+                assert_int_not_equal(eigcal_remap_pack_view(pack, len, 0, &t, NULL, NULL, NULL),
+                                     EIGCAL_OK);
+            for (k = 0; k < 4; k++) /* the end of the last table (padding follows it) */
+                if (get64(pack + R + PACK_R_OFF_MAP + 8 * k)
+                    && get64(pack + R + PACK_R_OFF_MAP + 8 * k) + sizes[k] > tail)
+                    tail = get64(pack + R + PACK_R_OFF_MAP + 8 * k) + sizes[k];
+            assert_true(tail > R + PACK_RECORD_BYTES && tail <= size);
+            for (end = 1; end <= 16; end++)
+                assert_int_equal(eigcal_remap_pack_view(pack, (size_t)tail - end, 0, &t, NULL,
+                                                        NULL, NULL), EIGCAL_EFORMAT);
+            free(pack);
+        }
+}
+
+/* Values no builder writes: MESH and MESH_CUBIC nodes beyond +-16384 px (among them the
+ * wrapped values that once read megabytes past the source), OPENCV fractions of 1024 and
+ * more, non-finite FLOAT values, disordered spans: EIGCAL_EINVAL; the limits themselves read. */
+static void test_remap_pack_refuses_bad_values(void **state)
+{
+    static const int meshes[2] = { EIGCAL_REMAP_MESH, EIGCAL_REMAP_MESH_CUBIC };
+    const size_t R = PACK_HEADER_BYTES;
+    size_t size, om, of, os;
+    uint8_t *pack;
+    int k;
+    (void)state;
+    for (k = 0; k < 2; k++) {
+        const size_t node = 8 * 7 + 4; /* y of node 7 of row 0 */
+        pack = small_pack(meshes[k], 0, &size);
+        om = (size_t)get64(pack + R + PACK_R_OFF_MAP);
+        assert_int_equal(pack_with(pack, size, om, 0x7fffff00u, 0), EIGCAL_EINVAL);
+        assert_int_equal(pack_with(pack, size, om + node, 0x80000100u, 0), EIGCAL_EINVAL);
+        assert_int_equal(pack_with(pack, size, om + node, NODE_MAX + 1, 0), EIGCAL_EINVAL);
+        assert_int_equal(pack_with(pack, size, om + node, (uint32_t)-(NODE_MAX + 1), 0),
+                         EIGCAL_EINVAL);
+        assert_int_equal(pack_with(pack, size, om + (EIGCAL_MESH_NODES(64, 48, 3) - 1) * 8,
+                                   0x40000000u, 0), EIGCAL_EINVAL); /* the last node */
+        assert_int_equal(pack_with(pack, size, om + node, NODE_MAX, 0), EIGCAL_OK);
+        assert_int_equal(pack_with(pack, size, om + node, (uint32_t)-NODE_MAX, 0), EIGCAL_OK);
+        free(pack);
+    }
+    pack = small_pack(EIGCAL_REMAP_OPENCV, 0, &size);
+    of = (size_t)get64(pack + R + PACK_R_OFF_FRAC);
+    assert_int_equal(pack_with(pack, size, of + 100, 1024u | (1023u << 16), 0), EIGCAL_EINVAL);
+    assert_int_equal(pack_with(pack, size, of + 100, 1023u | (0x8000u << 16), 0), EIGCAL_EINVAL);
+    assert_int_equal(pack_with(pack, size, of + 100, 1023u | (1023u << 16), 0), EIGCAL_OK);
+    free(pack);
+    pack = small_pack(EIGCAL_REMAP_FLOAT, 0, &size);
+    om = (size_t)get64(pack + R + PACK_R_OFF_MAP);
+    assert_int_equal(pack_with(pack, size, om + 40, 0x7fc00000u, 0), EIGCAL_EINVAL); /* NaN */
+    assert_int_equal(pack_with(pack, size, om + 44, 0xff800000u, 0), EIGCAL_EINVAL); /* -inf */
+    assert_int_equal(pack_with(pack, size, om + 44, 0x7f7fffffu, 0), EIGCAL_OK);     /* FLT_MAX */
+    free(pack);
+    pack = small_pack(EIGCAL_REMAP_MESH, 1, &size);
+    os = (size_t)get64(pack + R + PACK_R_OFF_SPANS);
+    k = (int)(get64(pack + R + PACK_R_SPAN_RUNS) & 0xffffffffu);
+    /* row 20: one run (the view sees the middle of the sensor there) */
+    assert_int_equal(pack_with(pack, size, os + (size_t)(4 * k * 20), 5u | 65u << 16, 0),
+                     EIGCAL_EINVAL); /* past the width */
+    assert_int_equal(pack_with(pack, size, os + (size_t)(4 * k * 20), 9u | 9u << 16, 0),
+                     EIGCAL_EINVAL); /* empty */
+    assert_int_equal(pack_with(pack, size, os + (size_t)(4 * k * 20), 9u | 4u << 16, 0),
+                     EIGCAL_EINVAL); /* reversed */
+    assert_int_equal(pack_with(pack, size, os + (size_t)(4 * k * 20), 0u | 64u << 16, 0),
+                     EIGCAL_OK);     /* the whole row */
+    if (k >= 2) {
+        uint8_t *c = malloc(size);
+        struct eigcal_remap_table t;
+        assert_non_null(c);
+        memcpy(c, pack, size);
+        put32(c + os + (size_t)(4 * k * 20), 0);           /* (0, 0), then a used run */
+        put32(c + os + (size_t)(4 * k * 20) + 4, 3u | 8u << 16);
+        assert_int_equal(eigcal_remap_pack_view(c, size, 0, &t, NULL, NULL, NULL), EIGCAL_EINVAL);
+        put32(c + os + (size_t)(4 * k * 20), 2u | 6u << 16); /* overlapping runs */
+        assert_int_equal(eigcal_remap_pack_view(c, size, 0, &t, NULL, NULL, NULL), EIGCAL_EINVAL);
+        put32(c + os + (size_t)(4 * k * 20), 0u | 3u << 16); /* touching: accepted */
+        assert_int_equal(eigcal_remap_pack_view(c, size, 0, &t, NULL, NULL, NULL), EIGCAL_OK);
+        free(c);
+    }
+    free(pack);
+}
+
+/* A random value in [lo, hi] (hi - lo < 2^32). */
+static int64_t rand_in(struct tu_xoshiro *g, int64_t lo, int64_t hi)
+{
+    return lo + (int64_t)(tu_xoshiro_next(g) % (uint64_t)(hi - lo + 1));
+}
+
+/* A Q.8 source coordinate along an axis of n pixels that the runtime's border tests must
+ * get right: on, just inside or just outside the first and last pixel, anywhere near the
+ * sensor, or at the limits of the node range. */
+static int64_t hostile_q8(struct tu_xoshiro *g, int n)
+{
+    const int64_t last = (int64_t)(n - 1) * 256;
+    switch (tu_xoshiro_next(g) % 8) {
+    case 0: return rand_in(g, -2, 2);
+    case 1: return last + rand_in(g, -2, 2);
+    case 2: return last - 256 + rand_in(g, -2, 2);
+    case 3: return rand_in(g, 0, 1) ? NODE_MAX : -NODE_MAX;
+    default: return rand_in(g, -3 * 256, last + 3 * 256);
+    }
+}
+
+/* Overwrite the map (and frac) of a one-view pack with hostile values the reader must
+ * accept: every element in range for its format, most near the source border. */
+static void fill_hostile(uint8_t *pack, struct tu_xoshiro *g)
+{
+    const size_t R = PACK_HEADER_BYTES;
+    const uint32_t format = (uint32_t)get64(pack + R + PACK_R_FORMAT);
+    const uint32_t cols = (uint32_t)get64(pack + R + PACK_R_COLS);
+    const uint32_t rows = (uint32_t)get64(pack + R + PACK_R_ROWS);
+    const uint32_t stride = (uint32_t)get64(pack + R + PACK_R_STRIDE);
+    const uint32_t w = (uint32_t)get64(pack + R + PACK_R_WIDTH);
+    const uint32_t h = (uint32_t)get64(pack + R + PACK_R_HEIGHT);
+    const uint32_t m = (uint32_t)get64(pack + R + PACK_R_MESH_LOG2);
+    uint8_t *map = pack + get64(pack + R + PACK_R_OFF_MAP);
+    uint32_t i, j;
+    for (j = 0; j < rows; j++)
+        for (i = 0; i < cols; i++) {
+            const int64_t qx = hostile_q8(g, PW), qy = hostile_q8(g, PH);
+            uint8_t *row = map + (size_t)j * stride;
+            if (format == EIGCAL_REMAP_MESH || format == EIGCAL_REMAP_MESH_CUBIC) {
+                put32(row + 8 * i, (uint32_t)qx);
+                put32(row + 8 * i + 4, (uint32_t)qy);
+            } else if (format == EIGCAL_REMAP_TI_LDC) {
+                int64_t dx = qx / 32 - (int64_t)(i << m) * 8, dy = qy / 32 - (int64_t)(j << m) * 8;
+                if (tu_xoshiro_next(g) % 16 == 0) dx = rand_in(g, 0, 1) ? 32767 : -32768;
+                dx = dx < -32768 ? -32768 : dx > 32767 ? 32767 : dx;
+                dy = dy < -32768 ? -32768 : dy > 32767 ? 32767 : dy;
+                put32(row + 4 * i, (uint32_t)(uint16_t)dx | (uint32_t)(uint16_t)dy << 16);
+            } else if (format == EIGCAL_REMAP_DW100) {
+                int64_t ux = qx / 16, uy = qy / 16;
+                ux = ux < 0 ? 0 : ux > 65535 ? 65535 : ux;
+                uy = uy < 0 ? 0 : uy > 65535 ? 65535 : uy;
+                if (tu_xoshiro_next(g) % 16 == 0) ux = 65535;
+                put32(row + 4 * i, (uint32_t)ux | (uint32_t)uy << 16);
+            }
+        }
+    if (format == EIGCAL_REMAP_OPENCV) {
+        uint8_t *frac = pack + get64(pack + R + PACK_R_OFF_FRAC);
+        size_t k;
+        for (k = 0; k < (size_t)w * h; k++) {
+            const int64_t qx = hostile_q8(g, PW) / 8, qy = hostile_q8(g, PH) / 8;
+            int64_t ix = qx >= 0 ? qx / 32 : -((-qx + 31) / 32);
+            int64_t iy = qy >= 0 ? qy / 32 : -((-qy + 31) / 32);
+            const uint32_t f = (uint32_t)(qx - ix * 32) | (uint32_t)(qy - iy * 32) << 5;
+            if (tu_xoshiro_next(g) % 16 == 0) ix = rand_in(g, 0, 1) ? 32767 : -32768;
+            ix = ix < -32768 ? -32768 : ix > 32767 ? 32767 : ix;
+            iy = iy < -32768 ? -32768 : iy > 32767 ? 32767 : iy;
+            put32(map + 4 * k, (uint32_t)(uint16_t)ix | (uint32_t)(uint16_t)iy << 16);
+            frac[2 * k] = (uint8_t)f;
+            frac[2 * k + 1] = (uint8_t)(f >> 8);
+        }
+    }
+}
+
+/* The runtime on hostile tables the reader accepts (nodes on, beside and far past the
+ * source border, at the limits of every encoding): every output pixel of the full plane,
+ * for one and two channels, is the fill or the bilinear sample at eigcal_remap_lookup's
+ * point, and the chroma planes run; the source is allocated to the byte, so a read past
+ * it shows under ASan (build this suite with -fsanitize=address,undefined). */
+static void test_remap_pack_hostile_values_remap_inside(void **state)
+{
+    static const int formats[5] = { EIGCAL_REMAP_OPENCV, EIGCAL_REMAP_MESH,
+                                    EIGCAL_REMAP_MESH_CUBIC, EIGCAL_REMAP_TI_LDC,
+                                    EIGCAL_REMAP_DW100 };
+    struct tu_xoshiro g;
+    int f, masking, rep, ch, plane;
+    (void)state;
+    tu_xoshiro_seed(&g, 909);
+    for (f = 0; f < 5; f++)
+        for (masking = 0; masking < 3; masking++)
+            for (rep = 0; rep < 4; rep++) {
+                struct eigcal_remap_table t;
+                size_t size;
+                uint8_t *pack = small_pack(formats[f], masking, &size);
+                fill_hostile(pack, &g);
+                assert_int_equal(eigcal_remap_pack_view(pack, size, 0, &t, NULL, NULL, NULL),
+                                 EIGCAL_OK);
+                for (ch = 1; ch <= 2; ch++) {
+                    uint8_t *pix = make_frame(PW, PH, ch);
+                    uint8_t *out = malloc((size_t)64 * 48 * (size_t)ch);
+                    struct eigcal_image8 src = { PW, PH, ch, PW * ch, pix };
+                    struct eigcal_image8 dst = { 64, 48, ch, 64 * ch, out };
+                    int x, y, c;
+                    assert_non_null(out);
+                    assert_int_equal(eigcal_remap_u8(&t, &src, &dst, 0, 0, EIGCAL_PLANE_FULL, 3),
+                                     EIGCAL_OK);
+                    for (y = 0; y < 48; y++)
+                        for (x = 0; x < 64; x++) {
+                            double sx, sy;
+                            int valid;
+                            int32_t qx, qy;
+                            assert_int_equal(eigcal_remap_lookup(&t, x, y, &sx, &sy, &valid),
+                                             EIGCAL_OK);
+                            qx = (int32_t)(sx * 256.0);
+                            qy = (int32_t)(sy * 256.0);
+                            for (c = 0; c < ch; c++) {
+                                unsigned want = 3;
+                                if (valid && qx >= 0 && qy >= 0 && qx <= (PW - 1) * 256
+                                    && qy <= (PH - 1) * 256) {
+                                    const int ix = qx >> 8, iy = qy >> 8;
+                                    const int ix1 = ix + 1 < PW ? ix + 1 : ix;
+                                    const int iy1 = iy + 1 < PH ? iy + 1 : iy;
+                                    const unsigned fx = (unsigned)qx & 255u;
+                                    const unsigned fy = (unsigned)qy & 255u;
+                                    const uint8_t *r0 = pix + (size_t)iy * PW * ch;
+                                    const uint8_t *r1 = pix + (size_t)iy1 * PW * ch;
+                                    want = ((256u - fx) * (256u - fy) * r0[ix * ch + c]
+                                            + fx * (256u - fy) * r0[ix1 * ch + c]
+                                            + (256u - fx) * fy * r1[ix * ch + c]
+                                            + fx * fy * r1[ix1 * ch + c] + 32768u) >> 16;
+                                }
+                                assert_int_equal(out[(size_t)(y * 64 + x) * ch + c], want);
+                            }
+                        }
+                    for (plane = EIGCAL_PLANE_422; plane <= EIGCAL_PLANE_420; plane++) {
+                        struct eigcal_image8 cd = { 32, plane == EIGCAL_PLANE_420 ? 24 : 48, ch,
+                                                    32 * ch, out };
+                        assert_int_equal(eigcal_remap_u8(&t, &src, &cd, 0, 0, plane, 3),
+                                         EIGCAL_OK);
+                    }
+                    free(out);
+                    free(pix);
+                }
+                free(pack);
+            }
+}
+
+/* The fuzzer's findings (tests/fuzz/corpus/pack: MESH_CUBIC packs with nodes wrapped past
+ * 2^31, which once read past the source) are refused as damaged values. */
+static void test_remap_pack_corpus_refused(void **state)
+{
+    static const char *const files[2] = { "tests/fuzz/corpus/pack/segv-mesh-cubic-wrapped-nodes",
+                                          "tests/fuzz/corpus/pack/ubsan-mesh-cubic-overflow" };
+    int i;
+    (void)state;
+    for (i = 0; i < 2; i++) {
+        struct eigcal_remap_table t;
+        size_t size;
+        uint8_t *pack = (uint8_t *)tu_slurp(files[i], &size);
+        int n = 0;
+        assert_int_equal(eigcal_remap_pack_view(pack, size, 0, &t, NULL, NULL, &n), EIGCAL_EINVAL);
+        assert_int_equal(n, 1);
+        free(pack);
+    }
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1141,6 +1548,10 @@ int main(void)
         cmocka_unit_test(test_remap_pack_header_fields),
         cmocka_unit_test(test_remap_rendered_edge_straight),
         cmocka_unit_test(test_remap_exact_vs_runtime_within_1),
+        cmocka_unit_test(test_remap_pack_refuses_damaged_structure),
+        cmocka_unit_test(test_remap_pack_refuses_bad_values),
+        cmocka_unit_test(test_remap_pack_hostile_values_remap_inside),
+        cmocka_unit_test(test_remap_pack_corpus_refused),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

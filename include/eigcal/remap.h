@@ -195,8 +195,14 @@ int eigcal_remap_build_spans(struct eigcal_remap_table *t, int k, uint16_t *span
  * t receives the table (map, frac, mask, spans point into pack), v (may be NULL) the view,
  * name (may be NULL; EIGCAL_PACK_NAME_LEN bytes) its NUL-terminated name, nviews (may be
  * NULL) the number of views. Every size and offset is checked against bytes and against
- * eigcal_remap_layout. Returns EIGCAL_OK, EIGCAL_EFORMAT for a damaged or foreign pack,
- * EIGCAL_EINVAL for a bad index or argument. */
+ * eigcal_remap_layout, and every element of the view's tables against what a builder
+ * writes (MESH and MESH_CUBIC nodes within +-16384 px, OPENCV fractions below 1024, finite
+ * FLOAT values, ordered spans within the width; src/core/remap_pack.c lists the rules), so
+ * eigcal_remap_u8 on any table this accepts reads only inside its source and tables. The
+ * check reads each element once (about 1 ms for a 1280x800 OPENCV table). Returns
+ * EIGCAL_OK, EIGCAL_EFORMAT for a damaged or foreign pack structure (header, sizes,
+ * offsets, truncation), EIGCAL_EINVAL for a bad index or argument or for table or view
+ * values no builder makes (nviews is set for those). */
 #define EIGCAL_PACK_NAME_LEN 32
 int eigcal_remap_pack_view(const void *pack, size_t bytes, int index,
                            struct eigcal_remap_table *t, struct eigcal_view *v, char *name,

@@ -5,12 +5,19 @@
  */
 #include "host/io/lut_io.h"
 #include "host/util/atomic.h"
+#include "core/pack_layout.h"
 
 #include <errno.h>
 #include <inttypes.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <string.h>
+
+/* the writer's constants (lut_io.h) are the shared pack layout's */
+PACK_ASSERT(lut_io_sizes, EIGCAL_LUT_HEADER_BYTES == PACK_HEADER_BYTES
+                          && EIGCAL_LUT_RECORD_BYTES == PACK_RECORD_BYTES
+                          && EIGCAL_LUT_VERSION == PACK_VERSION
+                          && EIGCAL_LUT_NAME_LEN == PACK_R_NAME_SIZE);
 
 int eigcal_lut_is_identifier(const char *s)
 {
@@ -401,7 +408,7 @@ static void led(uint8_t *b, double d)
 
 static size_t align16(size_t n)
 {
-    return (n + 15u) / 16u * 16u;
+    return (n + PACK_TABLE_ALIGN - 1u) / PACK_TABLE_ALIGN * PACK_TABLE_ALIGN;
 }
 
 /* Write n bytes of elements of size es from p in little-endian order. */
@@ -459,14 +466,14 @@ int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info
         return -1;
     }
     memset(head, 0, sizeof head);
-    memcpy(head, EIGCAL_LUT_MAGIC, 8);
-    le32(head + 8, EIGCAL_LUT_VERSION);
-    le32(head + 12, (uint32_t)nviews);
-    le64(head + 16, info->calib_hash);
-    le32(head + 24, (uint32_t)info->src_width);
-    le32(head + 28, (uint32_t)info->src_height);
-    le32(head + 32, EIGCAL_LUT_HEADER_BYTES);
-    le32(head + 36, EIGCAL_LUT_RECORD_BYTES);
+    memcpy(head + PACK_H_MAGIC, EIGCAL_LUT_MAGIC, PACK_MAGIC_SIZE);
+    le32(head + PACK_H_VERSION, EIGCAL_LUT_VERSION);
+    le32(head + PACK_H_NVIEWS, (uint32_t)nviews);
+    le64(head + PACK_H_CALIB_HASH, info->calib_hash);
+    le32(head + PACK_H_SRC_WIDTH, (uint32_t)info->src_width);
+    le32(head + PACK_H_SRC_HEIGHT, (uint32_t)info->src_height);
+    le32(head + PACK_H_HEADER_SIZE, EIGCAL_LUT_HEADER_BYTES);
+    le32(head + PACK_H_RECORD_SIZE, EIGCAL_LUT_RECORD_BYTES);
     bad |= fwrite(head, 1, sizeof head, f) != sizeof head;
 
     off = align16(EIGCAL_LUT_HEADER_BYTES + (size_t)nviews * EIGCAL_LUT_RECORD_BYTES);
@@ -474,34 +481,34 @@ int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info
         const struct eigcal_remap_table *t = views[i].table;
         const struct eigcal_view *v = views[i].view;
         memset(rec, 0, sizeof rec);
-        memcpy(rec, views[i].name, strlen(views[i].name));
-        le32(rec + 32, (uint32_t)t->format);
-        le32(rec + 36, (uint32_t)t->width);
-        le32(rec + 40, (uint32_t)t->height);
-        le32(rec + 44, (uint32_t)t->mesh_log2);
-        le32(rec + 48, (uint32_t)t->frac_bits);
-        le32(rec + 52, (uint32_t)t->cols);
-        le32(rec + 56, (uint32_t)t->rows);
-        le32(rec + 60, (uint32_t)t->stride);
-        le32(rec + 64, (uint32_t)t->map_bytes);
-        le32(rec + 68, (uint32_t)t->frac_bytes);
-        le32(rec + 72, (uint32_t)mask_bytes_of(t));
-        le32(rec + 76, (uint32_t)v->kind);
-        led(rec + 80, v->focal);
-        led(rec + 88, v->cx);
-        led(rec + 96, v->cy);
-        for (j = 0; j < 9; j++) led(rec + 104 + 8 * j, v->R[j]);
-        led(rec + 176, views[i].error.max_px);
-        led(rec + 184, views[i].error.rms_px);
-        le64(rec + 192, (uint64_t)off);
+        memcpy(rec + PACK_R_NAME, views[i].name, strlen(views[i].name));
+        le32(rec + PACK_R_FORMAT, (uint32_t)t->format);
+        le32(rec + PACK_R_WIDTH, (uint32_t)t->width);
+        le32(rec + PACK_R_HEIGHT, (uint32_t)t->height);
+        le32(rec + PACK_R_MESH_LOG2, (uint32_t)t->mesh_log2);
+        le32(rec + PACK_R_FRAC_BITS, (uint32_t)t->frac_bits);
+        le32(rec + PACK_R_COLS, (uint32_t)t->cols);
+        le32(rec + PACK_R_ROWS, (uint32_t)t->rows);
+        le32(rec + PACK_R_STRIDE, (uint32_t)t->stride);
+        le32(rec + PACK_R_MAP_BYTES, (uint32_t)t->map_bytes);
+        le32(rec + PACK_R_FRAC_BYTES, (uint32_t)t->frac_bytes);
+        le32(rec + PACK_R_MASK_BYTES, (uint32_t)mask_bytes_of(t));
+        le32(rec + PACK_R_VIEW_KIND, (uint32_t)v->kind);
+        led(rec + PACK_R_FOCAL, v->focal);
+        led(rec + PACK_R_CX, v->cx);
+        led(rec + PACK_R_CY, v->cy);
+        for (j = 0; j < 9; j++) led(rec + PACK_R_ROT + 8 * j, v->R[j]);
+        led(rec + PACK_R_ERR_MAX, views[i].error.max_px);
+        led(rec + PACK_R_ERR_RMS, views[i].error.rms_px);
+        le64(rec + PACK_R_OFF_MAP, (uint64_t)off);
         off = align16(off + t->map_bytes);
-        le64(rec + 200, t->frac_bytes ? (uint64_t)off : 0u);
+        le64(rec + PACK_R_OFF_FRAC, t->frac_bytes ? (uint64_t)off : 0u);
         off = align16(off + t->frac_bytes);
-        le64(rec + 208, mask_bytes_of(t) ? (uint64_t)off : 0u);
+        le64(rec + PACK_R_OFF_MASK, mask_bytes_of(t) ? (uint64_t)off : 0u);
         off = align16(off + mask_bytes_of(t));
-        le64(rec + 216, spans_bytes_of(t) ? (uint64_t)off : 0u);
-        le32(rec + 224, spans_bytes_of(t) ? (uint32_t)t->span_runs : 0u);
-        le32(rec + 228, (uint32_t)spans_bytes_of(t));
+        le64(rec + PACK_R_OFF_SPANS, spans_bytes_of(t) ? (uint64_t)off : 0u);
+        le32(rec + PACK_R_SPAN_RUNS, spans_bytes_of(t) ? (uint32_t)t->span_runs : 0u);
+        le32(rec + PACK_R_SPANS_BYTES, (uint32_t)spans_bytes_of(t));
         off = align16(off + spans_bytes_of(t));
         bad |= fwrite(rec, 1, sizeof rec, f) != sizeof rec;
     }
