@@ -12,8 +12,8 @@
 #include <math.h>
 #include <stddef.h>
 #include "eigcal/model.h"
+#include "core/model_internal.h"
 
-#define PI 3.14159265358979323846
 
 static const char *const proj_names[EIGCAL_PROJ_COUNT] = {
     "stereographic", "equidistant", "equisolid", "orthographic", "perspective"};
@@ -68,8 +68,8 @@ double eigcal_projection_theta_limit(int projection)
 {
     switch (projection) {
     case EIGCAL_PROJ_ORTHOGRAPHIC:
-    case EIGCAL_PROJ_PERSPECTIVE: return 0.5 * PI;
-    default: return PI;
+    case EIGCAL_PROJ_PERSPECTIVE: return 0.5 * EIGCAL_PI;
+    default: return EIGCAL_PI;
     }
 }
 
@@ -198,26 +198,46 @@ static int rho_ok(const struct eigcal_model *m, double rho)
     return dp > 0.0 && h_inverse(m->projection, m->f0 * p / m->f) >= 0.0;
 }
 
-/* The largest rho of the valid branch [0, rho_max] (see eigcal_model_limits). A grid scan
- * (fine near the image, coarser far out) finds the first invalid rho, then bisection. */
-static double branch_end(const struct eigcal_model *m)
+/* The scan along the branch, shared by the limit and the inverse: rho from 0 over a grid
+ * (steps of 0.005 up to rho = 10, then 1 %) up to cap, until the branch ends (returns 1:
+ * the end lies in (*lo, *hi]) or, when has_q, until P(rho) >= q (returns 0: *hi is that
+ * rho, *lo the grid point before). Returns -1 when the whole grid up to cap is valid and
+ * below q (*lo = cap). */
+static int branch_scan(const struct eigcal_model *m, int has_q, double q, double cap,
+                       double *lo, double *hi)
 {
-    const double rho_cap = 1000.0;
-    double lo = 0.0, hi = -1.0, rho = 0.0;
-    int i;
-    while (rho < rho_cap) {
+    double rho = 0.0;
+    *lo = 0.0;
+    while (rho < cap) {
         rho = rho < 10.0 ? rho + 0.005 : rho * 1.01;
-        if (rho > rho_cap) rho = rho_cap;
-        if (!rho_ok(m, rho)) { hi = rho; break; }
-        lo = rho;
+        if (rho > cap) rho = cap;
+        if (!rho_ok(m, rho)) { *hi = rho; return 1; }
+        if (has_q && poly(m, rho, NULL) >= q) { *hi = rho; return 0; }
+        *lo = rho;
     }
-    if (hi < 0.0) return rho_cap;
+    return -1;
+}
+
+/* The end of the branch inside (lo, hi] (lo valid, hi not) by bisection: the last valid rho. */
+static double branch_bisect(const struct eigcal_model *m, double lo, double hi)
+{
+    int i;
     for (i = 0; i < 80 && hi - lo > 1e-15 * hi; i++) {
         double mid = 0.5 * (lo + hi);
         if (rho_ok(m, mid)) lo = mid; else hi = mid;
     }
+    return lo;
+}
+
+/* The largest rho of the valid branch [0, rho_max] (see eigcal_model_limits): the grid scan
+ * (fine near the image, coarser far out) finds the first invalid rho, then bisection. */
+static double branch_end(const struct eigcal_model *m)
+{
+    const double rho_cap = 1000.0;
+    double lo, hi;
+    if (branch_scan(m, 0, 0.0, rho_cap, &lo, &hi) < 0) return rho_cap;
     /* Step back a little, so that r = rho f0 and its round trip r / f0 stay on the branch. */
-    return lo * (1.0 - 1e-12);
+    return branch_bisect(m, lo, hi) * (1.0 - 1e-12);
 }
 
 int eigcal_model_limits(const struct eigcal_model *m, double *theta_max, double *r_max)
@@ -274,7 +294,7 @@ int eigcal_model_radius_bounded(const struct eigcal_model *m, double theta, doub
 
 int eigcal_model_radius(const struct eigcal_model *m, double theta, double *r)
 {
-    double q, lo = 0.0, rho = 0.0;
+    double q, lo, hi;
     int rc = eigcal_model_check(m);
     if (rc) return rc;
     if (!isfinite(theta)) return EIGCAL_ENONFINITE;
@@ -289,28 +309,25 @@ int eigcal_model_radius(const struct eigcal_model *m, double theta, double *r)
     }
     /* March along the branch (the grid of branch_end) until P passes q: only the part of
      * the branch below the answer is checked, so near radii are cheap. */
-    for (;;) {
-        const double cap = 1000.0 * (1.0 - 1e-12);
-        if (rho >= cap) return EIGCAL_EDOMAIN;
-        rho = rho < 10.0 ? rho + 0.005 : rho * 1.01;
-        if (rho > cap) rho = cap;
-        if (!rho_ok(m, rho)) {
-            /* the branch ends inside (lo, rho): the answer must lie before its end */
-            double hi = rho, dp;
-            int i;
-            for (i = 0; i < 80 && hi - lo > 1e-15 * hi; i++) {
-                double mid = 0.5 * (lo + hi);
-                if (rho_ok(m, mid)) lo = mid; else hi = mid;
-            }
-            if (poly(m, lo, &dp) < q) return EIGCAL_EDOMAIN;
-            *r = m->f0 * solve_rho(m, q, lo);
-            return EIGCAL_OK;
-        }
-        if (poly(m, rho, NULL) >= q) break;
-        lo = rho;
+    switch (branch_scan(m, 1, q, 1000.0 * (1.0 - 1e-12), &lo, &hi)) {
+    case 0:
+        *r = m->f0 * solve_rho(m, q, hi);
+        return EIGCAL_OK;
+    case 1:
+        /* the branch ends inside (lo, hi): the answer must lie before its end */
+        lo = branch_bisect(m, lo, hi);
+        if (poly(m, lo, NULL) < q) return EIGCAL_EDOMAIN;
+        *r = m->f0 * solve_rho(m, q, lo);
+        return EIGCAL_OK;
+    default:
+        return EIGCAL_EDOMAIN;
     }
-    *r = m->f0 * solve_rho(m, q, rho);
-    return EIGCAL_OK;
+}
+
+double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double r_hi)
+{
+    const double q = m->f * eigcal_projection_h(m->projection, theta) / m->f0;
+    return m->f0 * solve_rho(m, q, r_hi / m->f0);
 }
 
 int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)

@@ -8,16 +8,18 @@
  *
  * eigcal_model_project recomputes the lens limit on every call (a scan of the branch), far
  * too slow for a per-pixel map; with bounds made once, eigcal_view_source instead solves the
- * lens polynomial P(rho) = f h(theta) / f0 by a Newton iteration bracketed in [0, r_lens]
- * (P is increasing there by construction of the limit), which gives the same point.
+ * lens polynomial P(rho) = f h(theta) / f0 by the model's own bracketed Newton iteration in
+ * [0, r_lens] (eigcal_model_radius_in; P is increasing there by construction of the limit),
+ * which gives the same point.
  */
 #include <math.h>
 #include <string.h>
 
 #include "eigcal/view.h"
+#include "core/model_internal.h"
 #include "core/view_internal.h"
 
-#define DEG (3.14159265358979323846 / 180.0)
+#define DEG (EIGCAL_PI / 180.0)
 
 static const char *const kind_names[EIGCAL_VIEW_KIND_COUNT] = {
     "perspective", "cylindrical", "equirect"
@@ -182,7 +184,7 @@ int eigcal_view_ray(const struct eigcal_view *v, double x, double y, double ray[
         d[2] = cos(a);
         break;
     case EIGCAL_VIEW_EQUIRECT:
-        if (fabs(b) > 0.5 * 3.14159265358979323846 + 1e-12) return EIGCAL_EDOMAIN;
+        if (fabs(b) > 0.5 * EIGCAL_PI + 1e-12) return EIGCAL_EDOMAIN;
         d[0] = cos(b) * sin(a);
         d[1] = sin(b);
         d[2] = cos(b) * cos(a);
@@ -250,39 +252,6 @@ int eigcal_view_bounds_init(struct eigcal_view_bounds *b, const struct eigcal_mo
     return EIGCAL_OK;
 }
 
-/* rho + a1 rho^3 + ... + aK rho^(2K+1) (the left side of eq. 2) and its derivative. */
-static double lens_poly(const struct eigcal_model *m, double rho, double *dp)
-{
-    double r2 = rho * rho, p = rho, d = 1.0, pk = rho;
-    int k;
-    for (k = 1; k <= m->degree; k++) {
-        d += (double)(2 * k + 1) * m->a[k - 1] * pk * rho;
-        pk *= r2;
-        p += m->a[k - 1] * pk;
-    }
-    *dp = d;
-    return p;
-}
-
-/* r(theta) on [0, r_hi] where P is increasing: bracketed Newton on P(rho) = q. */
-static double lens_radius(const struct eigcal_model *m, double theta, double r_hi)
-{
-    const double q = m->f * eigcal_projection_h(m->projection, theta) / m->f0;
-    double lo = 0.0, hi = r_hi / m->f0, rho, dp, p, next;
-    int i;
-    rho = q < hi ? q : 0.5 * hi;
-    for (i = 0; i < 100; i++) {
-        p = lens_poly(m, rho, &dp) - q;
-        if (p == 0.0) break;
-        if (p < 0.0) lo = rho; else hi = rho;
-        next = dp > 0.0 ? rho - p / dp : -1.0;
-        if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
-        if (fabs(next - rho) <= 1e-15 * (1.0 + rho)) { rho = next; break; }
-        rho = next;
-    }
-    return rho * m->f0;
-}
-
 /* The image point of unit ray X with theta clipped to the lens limit (a continuous
  * extension past the edge of the valid branch); *theta gets the unclipped angle. */
 static void project_clipped(const struct eigcal_model *m, const struct eigcal_view_bounds *b,
@@ -293,7 +262,7 @@ static void project_clipped(const struct eigcal_model *m, const struct eigcal_vi
     *theta = t;
     if (q == 0.0) {
         /* on the axis; straight behind the camera the direction is arbitrary: take +x */
-        r = t > 0.0 ? (t > b->theta_lens ? b->r_lens : lens_radius(m, t, b->r_lens)) : 0.0;
+        r = t > 0.0 ? (t > b->theta_lens ? b->r_lens : eigcal_model_radius_in(m, t, b->r_lens)) : 0.0;
         *sx = m->u0 + r;
         *sy = m->v0;
         return;
@@ -303,10 +272,10 @@ static void project_clipped(const struct eigcal_model *m, const struct eigcal_vi
          * end): the mesh nodes out there then join the valid part smoothly, which keeps
          * interpolation next to the limit accurate (a cubic mesh overshoots at a kink) */
         const double h = 1e-4;
-        const double slope = (b->r_lens - lens_radius(m, b->theta_lens - h, b->r_lens)) / h;
+        const double slope = (b->r_lens - eigcal_model_radius_in(m, b->theta_lens - h, b->r_lens)) / h;
         r = b->r_lens + (slope > 0.0 ? slope : 0.0) * (t - b->theta_lens);
     } else {
-        r = lens_radius(m, t, b->r_lens);
+        r = eigcal_model_radius_in(m, t, b->r_lens);
     }
     *sx = m->u0 + r * X[0] / q;
     *sy = m->v0 + r * X[1] / q;
