@@ -10,8 +10,10 @@
  *   int rc = eigcal_calibrate(&m, &lines, 5, &o, &rep, work, sizeof work / sizeof work[0]);
  *
  * The cost is eq. (43) of the paper; its Hessian is the paper's (eqs. 32, 37, 42). The
- * damped step solves (H + lambda diag(H)) dc = -g by Cholesky; a step that does not lower
- * J raises lambda tenfold, one that does lowers it tenfold. The iteration stops when every
+ * damped step solves (H + lambda diag(|H_11|, ..., |H_PP|)) dc = -g by Cholesky (the
+ * absolute values because that Hessian can be indefinite away from the solution); a step
+ * that does not lower J, or a damped matrix that is not positive definite, raises lambda
+ * tenfold, a step that lowers J lowers it tenfold. The iteration stops when every
  * parameter moved by less than its threshold (the paper's section 7.3: 1e-3 px for u0, v0,
  * f and 10^-(4+k) for a_k, at f0 = 150 px) or at the iteration cap.
  */

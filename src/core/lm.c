@@ -3,16 +3,20 @@
  * starting guess, uncertainty and diagnostics. See eigcal/lm.h.
  *
  * The Hessian used for the step is the paper's (eqs. 32, 37, 42): the Gauss-Newton-type
- * approximation that is exact at a noise-free solution and positive semi-definite, so the
- * damped matrix H + lambda diag(H) is positive definite and Cholesky applies.
+ * approximation that is exact at a noise-free solution. It is not positive semi-definite
+ * in general: far from the solution its eigenvector-correction terms can outweigh the
+ * Gauss-Newton part and make diagonal entries (or the whole matrix) indefinite. So the
+ * step damps with Marquardt's |H_ii| (damped_step: H + lambda diag(|H_ii|), floored at
+ * 1e-12 of the largest), and when Cholesky still refuses the damped matrix, or the step
+ * does not lower J, lambda rises tenfold (a large enough lambda makes the scaled matrix
+ * diagonally dominant, hence positive definite) until lambda passes 1e16 (stalled).
  */
 #include <math.h>
 #include <float.h>
 #include <stddef.h>
 #include "eigcal/lm.h"
 #include "eigcal/linalg.h"
-
-#define PI 3.14159265358979323846
+#include "core/model_internal.h"
 
 const char *eigcal_stop_name(int stop)
 {
@@ -122,7 +126,9 @@ static int raw_costs(const struct eigcal_model *m, const struct eigcal_lines *L,
     return eigcal_cost_eval(m, L, use, one, j, NULL, NULL, NULL, work, work_len);
 }
 
-/* Solve (H + lambda diag H) dc = -g with fixed parameters held at zero. */
+/* Solve (H + lambda D) dc = -g, D = diag(|H_ii|) (floored), with fixed parameters held at
+ * zero; EIGCAL_ESINGULAR (or Cholesky's error) when the damped matrix is not positive
+ * definite, and the caller raises lambda. */
 static int damped_step(int P, const double *H, const double *g, double lambda, int fix_center,
                        double *Hd, double *dc)
 {
@@ -392,9 +398,9 @@ int eigcal_guess(struct eigcal_model *m, int projection, int width, int height,
         rfar = hw;
     }
     if (!(fov_deg > 0.0)) fov_deg = 190.0;
-    half = 0.5 * fov_deg * PI / 180.0;
+    half = 0.5 * fov_deg * EIGCAL_PI / 180.0;
     lim = eigcal_projection_theta_limit(projection);
-    if (projection == EIGCAL_PROJ_PERSPECTIVE && half > 0.45 * PI) half = 0.45 * PI;
+    if (projection == EIGCAL_PROJ_PERSPECTIVE && half > 0.45 * EIGCAL_PI) half = 0.45 * EIGCAL_PI;
     if (half > 0.97 * lim) half = 0.97 * lim;
     f = rfar / eigcal_projection_h(projection, half);
     return eigcal_model_init(m, projection, eigcal_model_default_f0(width, height), u0, v0, f);
@@ -573,7 +579,7 @@ int eigcal_diagnose(const struct eigcal_model *m, const struct eigcal_lines *L,
     d->n_ortho = L->northo;
     /* Each further odd power needs data reaching further out: about 15 degrees of
      * incidence per correction term is what the paper's data (95 degrees, K <= 5..6) had. */
-    k = (int)floor(d->theta_max * 180.0 / PI / 15.0);
+    k = (int)floor(d->theta_max * 180.0 / EIGCAL_PI / 15.0);
     d->max_degree_advised = k < 1 ? 1 : (k > EIGCAL_MAX_DEGREE ? EIGCAL_MAX_DEGREE : k);
     return EIGCAL_OK;
 }
