@@ -2,7 +2,7 @@
  * eigcal/remap.h: remap tables for a view and the integer runtime remap.
  *
  * A remap table stores, for every output pixel of a view (eigcal/view.h), the fisheye image
- * point to sample, in one of five encodings (docs/remap-formats.md has the bit layouts):
+ * point to sample, in one of six encodings (docs/remap-formats.md has the bit layouts):
  *
  *   EIGCAL_REMAP_FLOAT   float (x, y) pairs, one per output pixel (OpenCV CV_32FC2): exact.
  *   EIGCAL_REMAP_OPENCV  OpenCV's fixed-point layout, usable by cv::remap as it is:
@@ -82,7 +82,7 @@ enum eigcal_remap_format {
 };
 
 #define EIGCAL_OPENCV_FRAC_BITS 5  /* OpenCV's INTER_BITS */
-#define EIGCAL_MESH_FRAC_BITS 8    /* fractional bits of EIGCAL_REMAP_MESH nodes */
+#define EIGCAL_MESH_FRAC_BITS 8    /* fractional bits of MESH and MESH_CUBIC nodes */
 #define EIGCAL_TI_LDC_FRAC_BITS 3  /* S16Q3 */
 #define EIGCAL_DW100_FRAC_BITS 4   /* UQ12.4 */
 #define EIGCAL_DW100_LOG2 4        /* 16x16 px blocks */
@@ -99,7 +99,7 @@ enum eigcal_remap_format {
 /* 1 when output pixel (x, y) of a mask of width w is valid. */
 #define EIGCAL_MASK_GET(mask, w, x, y) \
     (((mask)[(size_t)(y) * EIGCAL_MASK_STRIDE(w) + (size_t)(x) / 8u] >> ((x) & 7)) & 1)
-/* Nodes per row, rows and nodes of an EIGCAL_REMAP_MESH with step 2^m over a w x h view:
+/* Nodes per row, rows and nodes of a MESH or MESH_CUBIC table with step 2^m over a w x h view:
  * node i at output x = i 2^m, the last one at or past the last pixel w - 1 (at least 2). */
 #define EIGCAL_MESH_COLS(w, m) \
     ((w) > 1 ? ((((w) - 1 + (1 << (m)) - 1) >> (m)) + 1) : 2)
@@ -114,7 +114,8 @@ enum eigcal_remap_format {
 struct eigcal_remap_table {
     int format;          /* enum eigcal_remap_format */
     int width, height;   /* output (view) size, px */
-    int mesh_log2;       /* m: node step 2^m px (MESH, TI_LDC; 4 for DW100; 0 for dense) */
+    int mesh_log2;       /* m: node step 2^m px (MESH, MESH_CUBIC, TI_LDC; 4 for DW100; 0 for
+                            dense) */
     int frac_bits;       /* fractional bits of the stored coordinates (FLOAT: 0) */
     int cols, rows;      /* entries per table row and table rows */
     size_t stride;       /* bytes from one table row to the next (TI_LDC rows are padded) */
@@ -155,15 +156,16 @@ struct eigcal_remap_error {
     long count;      /* valid pixels compared */
 };
 
-/* "float", "opencv", "mesh", "ti-ldc", "dw100"; NULL for an unknown format. */
+/* "float", "opencv", "mesh", "ti-ldc", "dw100", "mesh-cubic" (the enum order); NULL for an
+ * unknown format. */
 const char *eigcal_remap_format_name(int format);
 /* The enum value for a name above, or -1. */
 int eigcal_remap_format_from_name(const char *name);
 
 /* Fill the descriptor t (all fields; src size 0, pointers NULL) for a table of the format
- * over a width x height view. mesh_log2 is m for MESH and TI_LDC (0..EIGCAL_MESH_MAX_LOG2)
- * and ignored for the others (DW100 is always m = 4). Returns EIGCAL_EINVAL for an unknown
- * format, a size out of 1..32767 or m out of range. */
+ * over a width x height view. mesh_log2 is m for MESH, MESH_CUBIC and TI_LDC
+ * (0..EIGCAL_MESH_MAX_LOG2) and ignored for the others (DW100 is always m = 4). Returns
+ * EIGCAL_EINVAL for an unknown format, a size out of 1..32767 or m out of range. */
 int eigcal_remap_layout(struct eigcal_remap_table *t, int format, int width, int height,
                         int mesh_log2);
 
@@ -210,10 +212,11 @@ int eigcal_remap_pack_view(const void *pack, size_t bytes, int index,
 
 /* The source point the table encodes for output pixel (x, y), decoded as it is used:
  * the stored value for the dense formats; for MESH, TI_LDC and DW100 the runtime's integer
- * bilinear interpolation of the nodes to 1/256 px (bit-exact with what eigcal_remap_u8
- * samples; the hardware engines interpolate the same nodes bilinearly, to their own
- * rounding). valid (may be NULL) gets the mask bit (or the spans' verdict; 1 with
- * neither). EIGCAL_EINVAL when (x, y) is outside the view. */
+ * bilinear interpolation of the nodes to 1/256 px, for MESH_CUBIC its integer Catmull-Rom
+ * interpolation (both bit-exact with what eigcal_remap_u8 samples; the hardware engines
+ * interpolate the same nodes bilinearly, to their own rounding). valid (may be NULL) gets
+ * the mask bit (or the spans' verdict; 1 with neither). EIGCAL_EINVAL when (x, y) is
+ * outside the view. */
 int eigcal_remap_lookup(const struct eigcal_remap_table *t, int x, int y, double *sx,
                         double *sy, int *valid);
 
@@ -224,19 +227,24 @@ int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal
                          const struct eigcal_view *v, const struct eigcal_view_bounds *b,
                          int step, struct eigcal_remap_error *e);
 
-/* Integer bilinear remap of one rectangle of the output. dst is the rectangle: its width
+/* Integer remap of one rectangle of the output. dst is the rectangle: its width
  * and height are the rectangle's size, its data the top-left output pixel (x0, y0) (in
  * output-plane coordinates; for chroma planes in chroma pixels). src is the whole source
  * plane (the table's source size, halved for chroma). Both must have the same channels
  * (interleaved channels share the coordinates). Supported formats: OPENCV (the 5-bit
  * OpenCV kernel: weights (32-fx)(32-fy) ... / 1024), MESH, TI_LDC and DW100 (nodes
- * interpolated in integers to 1/256 px, then 8-bit weights / 65536); rounding to nearest.
+ * interpolated bilinearly in integers to 1/256 px), MESH_CUBIC (Catmull-Rom in integers to
+ * 1/256 px), then 8-bit bilinear weights / 65536; rounding to nearest.
  * Pixels that are invalid in the mask (or outside their row's span) or whose source point
  * lies outside [0, src.width-1] x [0, src.height-1] get fill. No heap, no floating point.
- * Speed: one-channel full planes of MESH and OPENCV tables take a fast path that works
- * in chunks of up to 128 pixels of a row and uses about 1.3 KB of stack; it is written for
- * a compiler's vectoriser (gcc -O3) and gives the same bytes as the general path. Sources
+ * Speed: one-channel full planes of MESH, MESH_CUBIC and OPENCV tables take a fast path
+ * that works in chunks of up to 128 pixels of a row and uses about 1.3 KB of stack (MESH_CUBIC
+ * about 1 KB more); it is written for a compiler's vectoriser (gcc -O3: src/core/remap_run.c)
+ * and gives the same bytes as the general path. Sources
  * with stride * height above 2^32 bytes, or a negative stride, use the general path.
+ * Tables from eigcal_remap_build or eigcal_remap_pack_view are safe for any source; a table
+ * written by other means must keep MESH and MESH_CUBIC nodes within +-16384 px (the
+ * builder's clamp) for the integer arithmetic to hold (src/core/remap_pack.c).
  * Returns EIGCAL_OK, EIGCAL_EFORMAT for FLOAT tables or a plane kind the table cannot
  * serve, EIGCAL_EINVAL for a rectangle outside the output or mismatched images. */
 int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,

@@ -65,7 +65,8 @@
 #define PACK_ASSERT(name, cond) typedef char pack_layout_check_##name[(cond) ? 1 : -1]
 PACK_ASSERT(magic, sizeof PACK_MAGIC == PACK_MAGIC_SIZE + 1
                    && PACK_H_MAGIC + PACK_MAGIC_SIZE == PACK_H_VERSION);
-PACK_ASSERT(header_u32, PACK_H_VERSION + 4 == PACK_H_NVIEWS && PACK_H_NVIEWS + 4 == PACK_H_CALIB_HASH);
+PACK_ASSERT(header_u32, PACK_H_VERSION + 4 == PACK_H_NVIEWS
+                        && PACK_H_NVIEWS + 4 == PACK_H_CALIB_HASH);
 PACK_ASSERT(header_hash, PACK_H_CALIB_HASH + 8 == PACK_H_SRC_WIDTH);
 PACK_ASSERT(header_tail, PACK_H_SRC_WIDTH + 4 == PACK_H_SRC_HEIGHT
                          && PACK_H_SRC_HEIGHT + 4 == PACK_H_HEADER_SIZE

@@ -5,8 +5,7 @@
  * Every format is reduced, per output pixel, to one source coordinate in Q.8 (1/256 px):
  * the OpenCV layout exactly (its 1/32 px values shifted left by 3), the meshes by integer
  * bilinear (MESH_CUBIC: Catmull-Rom) interpolation of their nodes. One sampler then applies
- * 8-bit bilinear weights
- * (sum 65536) and rounds to nearest. For the OpenCV layout this equals OpenCV's own 5-bit
+ * 8-bit bilinear weights (sum 65536) and rounds to nearest. For the OpenCV layout this equals OpenCV's own 5-bit
  * kernel, (sum (32-fx)(32-fy) p + 512) >> 10, since every weight is 64 times OpenCV's.
  *
  * Integers only, and no right shift of a negative value (implementation-defined in C99):
@@ -17,6 +16,22 @@
  * Mesh interpolation is separable: first along y between the node rows (rounded to Q.8),
  * then along x; the products (differences up to 2^24 times steps up to 2^7) are formed in
  * 64 bits.
+ *
+ * What the arithmetic relies on (no overflow, no read outside the tables or the source),
+ * for every table eigcal_remap_build makes and eigcal_remap_pack_view accepts (it checks
+ * each element: remap_pack.c):
+ *   - sizes: view and source 1..32767 px, cols/rows/stride/map_bytes from
+ *     eigcal_remap_layout (cols, rows >= 2), so every node index formed (cells clamped to
+ *     cols - 2, rows - 2) lies in the map, and (width + 2^7) * 2^8 < 2^24;
+ *   - MESH, MESH_CUBIC nodes within +-MESH_CLAMP = +-2^22: node differences below 2^23,
+ *     cubic column values below 1.6 * 2^22 (line plus 0.075 of two second differences)
+ *     and border extensions clamped to +-2^22, so every Q.8 coordinate is below 2^24 in
+ *     magnitude and every int32 sum or difference fits; 64-bit products stay below 2^40;
+ *   - TI_LDC (int16 offsets) and DW100 (uint16 pairs), OPENCV (int16 integer parts, 5-bit
+ *     fractions): any value gives a Q.8 coordinate below 2^24 in magnitude;
+ *   - every coordinate is tested against the source actually given ([0, (w-1) 2^8] x
+ *     [0, (h-1) 2^8]) before it is sampled; the fast paths test a whole cell or chunk at
+ *     once, by bounds that hold because of the ranges above.
  *
  * Speed: the one-channel fast paths (remap_mesh_u8, remap_cubic_u8, remap_dense_u8) queue
  * the pixels whose 2x2 neighbourhood is known to lie inside the source in chunks and run
