@@ -1,11 +1,11 @@
 /*
- * Remap tables and the integer runtime remap.
+ * The integer runtime remap (eigcal_remap_u8) and the decoding it shares with
+ * eigcal_remap_lookup.
  *
  * Every format is reduced, per output pixel, to one source coordinate in Q.8 (1/256 px):
  * the OpenCV layout exactly (its 1/32 px values shifted left by 3), the meshes by integer
  * bilinear (MESH_CUBIC: Catmull-Rom) interpolation of their nodes. One sampler then applies
- * 8-bit bilinear weights
- * (sum 65536) and rounds to nearest. For the OpenCV layout this equals OpenCV's own 5-bit
+ * 8-bit bilinear weights (sum 65536) and rounds to nearest. For the OpenCV layout this equals OpenCV's own 5-bit
  * kernel, (sum (32-fx)(32-fy) p + 512) >> 10, since every weight is 64 times OpenCV's.
  *
  * Integers only, and no right shift of a negative value (implementation-defined in C99):
@@ -17,47 +17,33 @@
  * then along x; the products (differences up to 2^24 times steps up to 2^7) are formed in
  * 64 bits.
  *
+ * What the arithmetic relies on (no overflow, no read outside the tables or the source),
+ * for every table eigcal_remap_build makes and eigcal_remap_pack_view accepts (it checks
+ * each element: remap_pack.c):
+ *   - sizes: view and source 1..32767 px, cols/rows/stride/map_bytes from
+ *     eigcal_remap_layout (cols, rows >= 2), so every node index formed (cells clamped to
+ *     cols - 2, rows - 2) lies in the map, and (width + 2^7) * 2^8 < 2^24;
+ *   - MESH, MESH_CUBIC nodes within +-MESH_CLAMP = +-2^22: node differences below 2^23,
+ *     cubic column values below 1.6 * 2^22 (line plus 0.075 of two second differences)
+ *     and border extensions clamped to +-2^22, so every Q.8 coordinate is below 2^24 in
+ *     magnitude and every int32 sum or difference fits; 64-bit products stay below 2^40;
+ *   - TI_LDC (int16 offsets) and DW100 (uint16 pairs), OPENCV (int16 integer parts, 5-bit
+ *     fractions): any value gives a Q.8 coordinate below 2^24 in magnitude;
+ *   - every coordinate is tested against the source actually given ([0, (w-1) 2^8] x
+ *     [0, (h-1) 2^8]) before it is sampled; the fast paths test a whole cell or chunk at
+ *     once, by bounds that hold because of the ranges above.
+ *
  * Speed: the one-channel fast paths (remap_mesh_u8, remap_cubic_u8, remap_dense_u8) queue
  * the pixels whose 2x2 neighbourhood is known to lie inside the source in chunks and run
  * them in passes written for a vectoriser; everything else is tested pixel by pixel. Both
  * give the bytes of the general path, which tests/test_remap.c checks.
  */
-#include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
 
 #include "eigcal/remap.h"
-#include "core/view_internal.h"
-
-#define Q8 8
-#define MESH_CLAMP (1L << 22)  /* Q.8 node range, +-16384 px */
-
-static const char *const format_names[EIGCAL_REMAP_FORMAT_COUNT] = {
-    "float", "opencv", "mesh", "ti-ldc", "dw100", "mesh-cubic"
-};
-
-const char *eigcal_remap_format_name(int format)
-{
-    return format >= 0 && format < EIGCAL_REMAP_FORMAT_COUNT ? format_names[format] : NULL;
-}
-
-int eigcal_remap_format_from_name(const char *name)
-{
-    int i;
-    if (!name) return -1;
-    for (i = 0; i < EIGCAL_REMAP_FORMAT_COUNT; i++)
-        if (strcmp(name, format_names[i]) == 0) return i;
-    return -1;
-}
-
-/* floor(n / d) for d > 0, without relying on the sign behaviour of / or >>. */
-static int32_t floor_div(int32_t n, int32_t d)
-{
-    int32_t q = n / d;
-    if (n % d != 0 && n < 0) q--;
-    return q;
-}
+#include "core/remap_internal.h"
 
 /* floor(n / d) for d > 0 in 64 bits. */
 static int64_t floor_div64(int64_t n, int64_t d)
@@ -79,113 +65,6 @@ static int32_t round_div(int64_t n, int32_t d)
     q = num / den;
     if (num % den != 0 && num < 0) q--;
     return (int32_t)q;
-}
-
-int eigcal_remap_layout(struct eigcal_remap_table *t, int format, int width, int height,
-                        int mesh_log2)
-{
-    if (!t) return EIGCAL_EINVAL;
-    memset(t, 0, sizeof *t);
-    if (width <= 0 || height <= 0 || width > 32767 || height > 32767) return EIGCAL_EINVAL;
-    t->format = format;
-    t->width = width;
-    t->height = height;
-    t->mask_bytes = EIGCAL_MASK_BYTES(width, height);
-    switch (format) {
-    case EIGCAL_REMAP_FLOAT:
-        t->cols = width;
-        t->rows = height;
-        t->stride = (size_t)width * 2u * sizeof(float);
-        break;
-    case EIGCAL_REMAP_OPENCV:
-        t->frac_bits = EIGCAL_OPENCV_FRAC_BITS;
-        t->cols = width;
-        t->rows = height;
-        t->stride = (size_t)width * 2u * sizeof(int16_t);
-        t->frac_bytes = (size_t)width * (size_t)height * sizeof(uint16_t);
-        break;
-    case EIGCAL_REMAP_MESH:
-    case EIGCAL_REMAP_MESH_CUBIC:
-        if (mesh_log2 < 0 || mesh_log2 > EIGCAL_MESH_MAX_LOG2) return EIGCAL_EINVAL;
-        t->mesh_log2 = mesh_log2;
-        t->frac_bits = EIGCAL_MESH_FRAC_BITS;
-        t->cols = EIGCAL_MESH_COLS(width, mesh_log2);
-        t->rows = EIGCAL_MESH_ROWS(height, mesh_log2);
-        t->stride = (size_t)t->cols * 2u * sizeof(int32_t);
-        break;
-    case EIGCAL_REMAP_TI_LDC:
-        if (mesh_log2 < 0 || mesh_log2 > EIGCAL_MESH_MAX_LOG2) return EIGCAL_EINVAL;
-        t->mesh_log2 = mesh_log2;
-        t->frac_bits = EIGCAL_TI_LDC_FRAC_BITS;
-        t->cols = EIGCAL_HW_MESH_COLS(width, mesh_log2);
-        t->rows = EIGCAL_HW_MESH_COLS(height, mesh_log2);
-        /* 4 bytes per entry, each row padded to the 16-byte alignment LDC requires */
-        t->stride = ((size_t)t->cols * 4u + 15u) / 16u * 16u;
-        break;
-    case EIGCAL_REMAP_DW100:
-        t->mesh_log2 = EIGCAL_DW100_LOG2;
-        t->frac_bits = EIGCAL_DW100_FRAC_BITS;
-        t->cols = EIGCAL_HW_MESH_COLS(width, EIGCAL_DW100_LOG2);
-        t->rows = EIGCAL_HW_MESH_COLS(height, EIGCAL_DW100_LOG2);
-        t->stride = (size_t)t->cols * sizeof(uint32_t);
-        break;
-    default:
-        memset(t, 0, sizeof *t);
-        return EIGCAL_EINVAL;
-    }
-    t->map_bytes = t->stride * (size_t)t->rows;
-    return EIGCAL_OK;
-}
-
-/* Output position of node i along an axis of length n. */
-static int node_pos(const struct eigcal_remap_table *t, int i, int n)
-{
-    int p = i << t->mesh_log2;
-    if (t->format == EIGCAL_REMAP_DW100 && p > n) p = n;
-    return p;
-}
-
-static int is_mesh(int format)
-{
-    return format == EIGCAL_REMAP_MESH || format == EIGCAL_REMAP_TI_LDC
-        || format == EIGCAL_REMAP_DW100 || format == EIGCAL_REMAP_MESH_CUBIC;
-}
-
-static long lround_clamp(double v, long lo, long hi)
-{
-    double r = floor(v + 0.5);
-    if (!(r >= (double)lo)) return lo; /* also NaN */
-    if (r > (double)hi) return hi;
-    return (long)r;
-}
-
-static void mask_set(uint8_t *mask, int w, int x, int y, int valid)
-{
-    uint8_t *b = mask + (size_t)y * EIGCAL_MASK_STRIDE(w) + (size_t)x / 8u;
-    uint8_t bit = (uint8_t)(1u << (x & 7));
-    if (valid) *b = (uint8_t)(*b | bit);
-    else *b = (uint8_t)(*b & (uint8_t)~bit);
-}
-
-/* Store one mesh node of source point (sx, sy) for node (i, j) at output (px, py). */
-static void put_node(struct eigcal_remap_table *t, void *map, int i, int j, int px, int py,
-                     double sx, double sy)
-{
-    uint8_t *row = (uint8_t *)map + (size_t)j * t->stride;
-    if (t->format == EIGCAL_REMAP_MESH || t->format == EIGCAL_REMAP_MESH_CUBIC) {
-        int32_t *n = (int32_t *)(void *)row + 2 * i;
-        n[0] = (int32_t)lround_clamp(sx * 256.0, -MESH_CLAMP, MESH_CLAMP);
-        n[1] = (int32_t)lround_clamp(sy * 256.0, -MESH_CLAMP, MESH_CLAMP);
-    } else if (t->format == EIGCAL_REMAP_TI_LDC) {
-        int16_t *n = (int16_t *)(void *)row + 2 * i;
-        n[0] = (int16_t)lround_clamp((sx - (double)px) * 8.0, -32768L, 32767L);
-        n[1] = (int16_t)lround_clamp((sy - (double)py) * 8.0, -32768L, 32767L);
-    } else {
-        uint32_t *n = (uint32_t *)(void *)row + i;
-        uint32_t qx = (uint32_t)lround_clamp(sx * 16.0, 0L, 65535L);
-        uint32_t qy = (uint32_t)lround_clamp(sy * 16.0, 0L, 65535L);
-        *n = (qy << 16) | qx;
-    }
 }
 
 /* Node (i, j) in Q.8. */
@@ -404,160 +283,6 @@ static void coord_q8(const struct eigcal_remap_table *t, int x, int y, int32_t *
     }
 }
 
-/* The (extended) map at output point (x, y), for mesh nodes: always some point. */
-static void mesh_point(const struct eigcal_model *m, const struct eigcal_view *v,
-                       const struct eigcal_view_bounds *b, double x, double y, double *sx,
-                       double *sy)
-{
-    int rc = eigcal_view_source_ext(m, v, b, x, y, sx, sy);
-    if (rc != EIGCAL_OK && rc != EIGCAL_EDOMAIN) {
-        /* e.g. an equirectangular node past the pole: use the nearest pixel of the view */
-        double cx = x < (double)(v->width - 1) ? x : (double)(v->width - 1);
-        double cy = y < (double)(v->height - 1) ? y : (double)(v->height - 1);
-        rc = eigcal_view_source_ext(m, v, b, cx, cy, sx, sy);
-        if (rc != EIGCAL_OK && rc != EIGCAL_EDOMAIN) *sx = *sy = 0.0;
-    }
-}
-
-/* Bilinear interpolation between exact nodes errs most at the cell centres, all with the
- * sign of the map's curvature (for f = x^2 the centre is h^2/4 too high and the nodes
- * exact). Moving every node by half the mean centre error of its cells spreads that error
- * evenly over nodes and centres, which about halves the largest error for the same memory.
- * Only the project's own MESH does this: the hardware tables keep exact node values. */
-static void mesh_correction(const struct eigcal_remap_table *t, const struct eigcal_model *m,
-                            const struct eigcal_view *v, const struct eigcal_view_bounds *b,
-                            int i, int j, double *cx, double *cy)
-{
-    int di, dj, n = 0;
-    double ex = 0.0, ey = 0.0;
-    for (dj = -1; dj <= 0; dj++)
-        for (di = -1; di <= 0; di++) {
-            int ci = i + di, cj = j + dj;
-            double x0, x1, y0, y1, ax, ay, bx, by, qx, qy, wx, wy, mx, my;
-            if (ci < 0 || cj < 0 || ci >= t->cols - 1 || cj >= t->rows - 1) continue;
-            x0 = (double)node_pos(t, ci, t->width);
-            x1 = (double)node_pos(t, ci + 1, t->width);
-            y0 = (double)node_pos(t, cj, t->height);
-            y1 = (double)node_pos(t, cj + 1, t->height);
-            mesh_point(m, v, b, x0, y0, &ax, &ay);
-            mesh_point(m, v, b, x1, y0, &bx, &by);
-            mesh_point(m, v, b, x0, y1, &qx, &qy);
-            mesh_point(m, v, b, x1, y1, &wx, &wy);
-            mesh_point(m, v, b, 0.5 * (x0 + x1), 0.5 * (y0 + y1), &mx, &my);
-            ex += mx - 0.25 * (ax + bx + qx + wx);
-            ey += my - 0.25 * (ay + by + qy + wy);
-            n++;
-        }
-    *cx = n ? 0.5 * ex / (double)n : 0.0;
-    *cy = n ? 0.5 * ey / (double)n : 0.0;
-}
-
-int eigcal_remap_build(struct eigcal_remap_table *t, const struct eigcal_model *m,
-                       const struct eigcal_view *v, const struct eigcal_view_bounds *b,
-                       void *map, uint16_t *frac, uint8_t *mask)
-{
-    int x, y, rc;
-    double sx, sy;
-    if (!t || !m || !v || !b || !map) return EIGCAL_EINVAL;
-    if (t->width != v->width || t->height != v->height) return EIGCAL_EINVAL;
-    if (t->format < 0 || t->format >= EIGCAL_REMAP_FORMAT_COUNT) return EIGCAL_EINVAL;
-    if (t->format == EIGCAL_REMAP_OPENCV && !frac) return EIGCAL_EINVAL;
-    rc = eigcal_model_check(m);
-    if (rc) return rc;
-    t->src_width = b->width;
-    t->src_height = b->height;
-    t->map = map;
-    t->frac = t->format == EIGCAL_REMAP_OPENCV ? frac : NULL;
-    t->mask = mask;
-    t->spans = NULL;
-    t->span_runs = 0;
-    if (mask) memset(mask, 0, t->mask_bytes);
-
-    if (is_mesh(t->format)) {
-        int i, j;
-        for (j = 0; j < t->rows; j++) {
-            int py = node_pos(t, j, t->height);
-            for (i = 0; i < t->cols; i++) {
-                int px = node_pos(t, i, t->width);
-                mesh_point(m, v, b, (double)px, (double)py, &sx, &sy);
-                if (t->format == EIGCAL_REMAP_MESH) {
-                    double cx, cy;
-                    mesh_correction(t, m, v, b, i, j, &cx, &cy);
-                    sx += cx;
-                    sy += cy;
-                }
-                put_node(t, map, i, j, px, py, sx, sy);
-            }
-        }
-        if (mask) {
-            for (y = 0; y < t->height; y++)
-                for (x = 0; x < t->width; x++) {
-                    rc = eigcal_view_source_ext(m, v, b, (double)x, (double)y, &sx, &sy);
-                    if (rc == EIGCAL_ENONFINITE) return rc;
-                    mask_set(mask, t->width, x, y, rc == EIGCAL_OK);
-                }
-        }
-        return EIGCAL_OK;
-    }
-
-    for (y = 0; y < t->height; y++) {
-        for (x = 0; x < t->width; x++) {
-            size_t k = (size_t)y * (size_t)t->width + (size_t)x;
-            int ok;
-            rc = eigcal_view_source_ext(m, v, b, (double)x, (double)y, &sx, &sy);
-            if (rc == EIGCAL_ENONFINITE) return rc;
-            ok = rc == EIGCAL_OK;
-            if (t->format == EIGCAL_REMAP_FLOAT) {
-                float *f = (float *)map + 2 * k;
-                f[0] = ok ? (float)sx : -1.0f;
-                f[1] = ok ? (float)sy : -1.0f;
-            } else {
-                int16_t *xy = (int16_t *)map + 2 * k;
-                long qx = lround_clamp(sx * 32.0, -1048576L, 1048575L);
-                long qy = lround_clamp(sy * 32.0, -1048576L, 1048575L);
-                long ix = (long)floor_div((int32_t)qx, 32), iy = (long)floor_div((int32_t)qy, 32);
-                if (ix < -32768L || ix > 32767L || iy < -32768L || iy > 32767L) ok = 0;
-                if (ok) {
-                    xy[0] = (int16_t)ix;
-                    xy[1] = (int16_t)iy;
-                    frac[k] = (uint16_t)(((qy - iy * 32) << 5) | (qx - ix * 32));
-                } else {
-                    xy[0] = -1;
-                    xy[1] = -1;
-                    frac[k] = 0;
-                }
-            }
-            if (mask) mask_set(mask, t->width, x, y, ok);
-        }
-    }
-    return EIGCAL_OK;
-}
-
-int eigcal_remap_build_spans(struct eigcal_remap_table *t, int k, uint16_t *spans)
-{
-    int x, y, r;
-    if (!t || !t->mask || !spans || t->width > 65535 || k < 1 || k > EIGCAL_MAX_SPAN_RUNS)
-        return EIGCAL_EINVAL;
-    for (y = 0; y < t->height; y++) {
-        uint16_t *row = spans + (size_t)2 * (size_t)k * (size_t)y;
-        int runs = 0, prev = 0;
-        for (r = 0; r < 2 * k; r++) row[r] = 0;
-        for (x = 0; x < t->width; x++) {
-            int c = EIGCAL_MASK_GET(t->mask, t->width, x, y);
-            if (c && !prev) {
-                if (runs == k) return EIGCAL_EFORMAT;
-                row[2 * runs] = (uint16_t)x;
-                runs++;
-            }
-            if (c) row[2 * runs - 1] = (uint16_t)(x + 1);
-            prev = c;
-        }
-    }
-    t->spans = spans;
-    t->span_runs = k;
-    return EIGCAL_OK;
-}
-
 /* The validity of output pixel (x, y) by the mask, else the spans, else 1. */
 static int pixel_valid(const struct eigcal_remap_table *t, int x, int y)
 {
@@ -589,37 +314,6 @@ int eigcal_remap_lookup(const struct eigcal_remap_table *t, int x, int y, double
         *sy = (double)qy / 256.0;
     }
     if (valid) *valid = pixel_valid(t, x, y);
-    return EIGCAL_OK;
-}
-
-int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal_model *m,
-                         const struct eigcal_view *v, const struct eigcal_view_bounds *b,
-                         int step, struct eigcal_remap_error *e)
-{
-    int x, y, rc, valid;
-    double sum = 0.0, mx = 0.0, ex, ey, tx, ty;
-    long n = 0;
-    if (!t || !m || !v || !b || !e) return EIGCAL_EINVAL;
-    if (t->width != v->width || t->height != v->height) return EIGCAL_EINVAL;
-    if (step < 1) step = 1;
-    for (y = 0; y < t->height; y += step)
-        for (x = 0; x < t->width; x += step) {
-            rc = eigcal_view_source_ext(m, v, b, (double)x, (double)y, &ex, &ey);
-            if (rc == EIGCAL_ENONFINITE) return rc;
-            if (rc != EIGCAL_OK) continue;
-            rc = eigcal_remap_lookup(t, x, y, &tx, &ty, &valid);
-            if (rc) return rc;
-            if (!valid) continue;
-            tx -= ex;
-            ty -= ey;
-            tx = tx * tx + ty * ty;
-            sum += tx;
-            if (tx > mx) mx = tx;
-            n++;
-        }
-    e->count = n;
-    e->max_px = sqrt(mx);
-    e->rms_px = n > 0 ? sqrt(sum / (double)n) : 0.0;
     return EIGCAL_OK;
 }
 
@@ -1161,156 +855,6 @@ int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_imag
                 }
             }
         }
-    }
-    return EIGCAL_OK;
-}
-
-int eigcal_remap_exact_u8(const struct eigcal_model *m, const struct eigcal_view *v,
-                          const struct eigcal_view_bounds *b, const struct eigcal_image8 *src,
-                          struct eigcal_image8 *dst, uint8_t fill)
-{
-    struct eigcal_view_bounds bb;
-    int x, y, c, ch, rc;
-    if (!m || !v || !b || !src || !dst || !src->data || !dst->data) return EIGCAL_EINVAL;
-    ch = src->channels;
-    if (ch < 1 || ch > 4 || dst->channels != ch) return EIGCAL_EINVAL;
-    if (dst->width != v->width || dst->height != v->height) return EIGCAL_EINVAL;
-    /* the image bound is the source actually given */
-    bb = *b;
-    bb.width = src->width;
-    bb.height = src->height;
-    for (y = 0; y < v->height; y++) {
-        uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride;
-        for (x = 0; x < v->width; x++) {
-            double sx, sy;
-            uint8_t *o = out + (ptrdiff_t)x * ch;
-            rc = eigcal_view_source_ext(m, v, &bb, (double)x, (double)y, &sx, &sy);
-            if (rc == EIGCAL_ENONFINITE) return rc;
-            if (rc != EIGCAL_OK) {
-                for (c = 0; c < ch; c++) o[c] = fill;
-                continue;
-            }
-            {
-                const int ix = (int)floor(sx), iy = (int)floor(sy);
-                const double fx = sx - (double)ix, fy = sy - (double)iy;
-                const int ix1 = ix + 1 < src->width ? ix + 1 : ix;
-                const int iy1 = iy + 1 < src->height ? iy + 1 : iy;
-                const uint8_t *r0 = src->data + (ptrdiff_t)iy * src->stride;
-                const uint8_t *r1 = src->data + (ptrdiff_t)iy1 * src->stride;
-                for (c = 0; c < ch; c++) {
-                    double val = (1.0 - fx) * (1.0 - fy) * (double)r0[ix * ch + c]
-                               + fx * (1.0 - fy) * (double)r0[ix1 * ch + c]
-                               + (1.0 - fx) * fy * (double)r1[ix * ch + c]
-                               + fx * fy * (double)r1[ix1 * ch + c];
-                    val = floor(val + 0.5);
-                    o[c] = (uint8_t)(val < 0.0 ? 0.0 : (val > 255.0 ? 255.0 : val));
-                }
-            }
-        }
-    }
-    return EIGCAL_OK;
-}
-
-/* ---- binary packs: little-endian fields read byte by byte ---- */
-
-static uint32_t rd32(const uint8_t *b)
-{
-    return (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
-}
-
-static uint64_t rd64(const uint8_t *b)
-{
-    return (uint64_t)rd32(b) | (uint64_t)rd32(b + 4) << 32;
-}
-
-static double rdd(const uint8_t *b)
-{
-    uint64_t u = rd64(b);
-    double d;
-    memcpy(&d, &u, sizeof d);
-    return d;
-}
-
-/* Does [off, off + n) lie inside a pack of `bytes` bytes (and start 4-byte aligned)? */
-static int in_pack(uint64_t off, uint64_t n, size_t bytes)
-{
-    return off % 4u == 0 && off <= (uint64_t)bytes && n <= (uint64_t)bytes - off;
-}
-
-int eigcal_remap_pack_view(const void *pack, size_t bytes, int index,
-                           struct eigcal_remap_table *t, struct eigcal_view *v, char *name,
-                           int *nviews)
-{
-    static const char magic[8] = { 'E', 'I', 'G', 'C', 'A', 'L', 'U', 'T' };
-    const uint8_t *p = pack, *rec;
-    const uint16_t one = 1;
-    uint32_t n, hdr, recsz, format, w, h, mlog2, mask_bytes, span_runs, spans_bytes;
-    uint64_t off_map, off_frac, off_mask, off_spans;
-    struct eigcal_remap_table lay;
-    unsigned char first;
-    int i;
-    if (!p || !t) return EIGCAL_EINVAL;
-    memcpy(&first, &one, 1);
-    if (first != 1) return EIGCAL_EFORMAT; /* a big-endian target cannot point into it */
-    if (((uintptr_t)(const void *)p & 3u) != 0) return EIGCAL_EINVAL;
-    if (bytes < 40 || memcmp(p, magic, 8) != 0 || rd32(p + 8) != 1u) return EIGCAL_EFORMAT;
-    n = rd32(p + 12);
-    hdr = rd32(p + 32);
-    recsz = rd32(p + 36);
-    if (hdr != 40u || recsz != 256u || n == 0 || n > 4096u
-        || (uint64_t)hdr + (uint64_t)n * recsz > (uint64_t)bytes)
-        return EIGCAL_EFORMAT;
-    if (nviews) *nviews = (int)n;
-    if (index < 0 || (uint32_t)index >= n) return EIGCAL_EINVAL;
-    rec = p + hdr + (size_t)index * recsz;
-    format = rd32(rec + 32);
-    w = rd32(rec + 36);
-    h = rd32(rec + 40);
-    mlog2 = rd32(rec + 44);
-    if (format >= (uint32_t)EIGCAL_REMAP_FORMAT_COUNT || w > 32767u || h > 32767u
-        || mlog2 > (uint32_t)EIGCAL_MESH_MAX_LOG2)
-        return EIGCAL_EFORMAT;
-    if (eigcal_remap_layout(&lay, (int)format, (int)w, (int)h, (int)mlog2) != EIGCAL_OK)
-        return EIGCAL_EFORMAT;
-    mask_bytes = rd32(rec + 72);
-    span_runs = rd32(rec + 224);
-    spans_bytes = rd32(rec + 228);
-    if ((uint32_t)lay.frac_bits != rd32(rec + 48) || (uint32_t)lay.cols != rd32(rec + 52)
-        || (uint32_t)lay.rows != rd32(rec + 56) || lay.stride != (size_t)rd32(rec + 60)
-        || lay.map_bytes != (size_t)rd32(rec + 64) || lay.frac_bytes != (size_t)rd32(rec + 68)
-        || (mask_bytes != 0 && (size_t)mask_bytes != lay.mask_bytes)
-        || span_runs > (uint32_t)EIGCAL_MAX_SPAN_RUNS
-        || (size_t)spans_bytes != EIGCAL_SPANS_BYTES(h, span_runs))
-        return EIGCAL_EFORMAT;
-    off_map = rd64(rec + 192);
-    off_frac = rd64(rec + 200);
-    off_mask = rd64(rec + 208);
-    off_spans = rd64(rec + 216);
-    if (!in_pack(off_map, lay.map_bytes, bytes)
-        || (lay.frac_bytes && !in_pack(off_frac, lay.frac_bytes, bytes))
-        || (mask_bytes && !in_pack(off_mask, mask_bytes, bytes))
-        || (spans_bytes && !in_pack(off_spans, spans_bytes, bytes)))
-        return EIGCAL_EFORMAT;
-    *t = lay;
-    t->src_width = (int)rd32(p + 24);
-    t->src_height = (int)rd32(p + 28);
-    t->map = p + off_map;
-    t->frac = lay.frac_bytes ? (const uint16_t *)(const void *)(p + off_frac) : NULL;
-    t->mask = mask_bytes ? p + off_mask : NULL;
-    t->span_runs = spans_bytes ? (int)span_runs : 0;
-    t->spans = spans_bytes ? (const uint16_t *)(const void *)(p + off_spans) : NULL;
-    if (v) {
-        v->kind = (int)rd32(rec + 76);
-        v->width = (int)w;
-        v->height = (int)h;
-        v->focal = rdd(rec + 80);
-        v->cx = rdd(rec + 88);
-        v->cy = rdd(rec + 96);
-        for (i = 0; i < 9; i++) v->R[i] = rdd(rec + 104 + 8 * i);
-    }
-    if (name) {
-        memcpy(name, rec, EIGCAL_PACK_NAME_LEN);
-        name[EIGCAL_PACK_NAME_LEN - 1] = '\0';
     }
     return EIGCAL_OK;
 }
