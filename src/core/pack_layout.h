@@ -57,7 +57,12 @@
 #define PACK_R_OFF_SPANS    216          /* u64, 0 if none */
 #define PACK_R_SPAN_RUNS    224          /* u32, k, 0 if none */
 #define PACK_R_SPANS_BYTES  228          /* u32 */
-#define PACK_R_END          232          /* the rest of the record is zero */
+/* The table check of eigcal-lut (zero in packs written before it: "not checked"). */
+#define PACK_R_CHECK_TOL    232          /* f64, --max-error px */
+#define PACK_R_CHECK_MASKED 240          /* u32, valid pixels masked for their table error */
+#define PACK_R_CHECK_VALID  244          /* u32, valid pixels after the check */
+#define PACK_R_CHECK_BEFORE 248          /* f64, max table error before masking, px */
+#define PACK_R_END          256          /* the end of the record */
 
 /* Compile-time checks (C99: an array of negative size does not compile). Each field ends
  * where the next begins, the header and the record hold their fields, and the 8-byte
@@ -94,7 +99,12 @@ PACK_ASSERT(record_u64, PACK_R_OFF_MAP == PACK_R_ERR_RMS + 8 && PACK_R_OFF_MAP %
                         && PACK_R_OFF_SPANS == PACK_R_OFF_MASK + 8);
 PACK_ASSERT(record_spans, PACK_R_SPAN_RUNS == PACK_R_OFF_SPANS + 8
                           && PACK_R_SPANS_BYTES == PACK_R_SPAN_RUNS + 4
-                          && PACK_R_END == PACK_R_SPANS_BYTES + 4);
+                          && PACK_R_CHECK_TOL == PACK_R_SPANS_BYTES + 4);
+PACK_ASSERT(record_check, PACK_R_CHECK_TOL % 8 == 0 && PACK_R_CHECK_MASKED == PACK_R_CHECK_TOL + 8
+                          && PACK_R_CHECK_VALID == PACK_R_CHECK_MASKED + 4
+                          && PACK_R_CHECK_BEFORE == PACK_R_CHECK_VALID + 4
+                          && PACK_R_CHECK_BEFORE % 8 == 0
+                          && PACK_R_END == PACK_R_CHECK_BEFORE + 8);
 PACK_ASSERT(record_size, PACK_R_END <= PACK_RECORD_BYTES && PACK_RECORD_BYTES % 8 == 0);
 PACK_ASSERT(table_align, PACK_TABLE_ALIGN % 4 == 0);
 

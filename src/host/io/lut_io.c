@@ -613,10 +613,10 @@ int eigcal_lut_write_binary_checked(const char *path, const struct eigcal_lut_in
         off = align16(off + spans_bytes_of(t));
         if (checks) {
             const struct eigcal_lut_check *ck = &checks[i];
-            led(rec + 232, ck->max_error);
-            le32(rec + 240, (uint32_t)ck->masked);
-            le32(rec + 244, (uint32_t)ck->after.count);
-            led(rec + 248, ck->before.max_px);
+            led(rec + PACK_R_CHECK_TOL, ck->max_error);
+            le32(rec + PACK_R_CHECK_MASKED, (uint32_t)ck->masked);
+            le32(rec + PACK_R_CHECK_VALID, (uint32_t)ck->after.count);
+            led(rec + PACK_R_CHECK_BEFORE, ck->before.max_px);
         }
         bad |= fwrite(rec, 1, sizeof rec, f) != sizeof rec;
     }
