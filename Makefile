@@ -1,5 +1,5 @@
 # eigcal: plain Makefile. `make` builds the libraries and tools into build/.
-# Targets: all test sanitize bench demo cross firmware check-core install uninstall clean deps
+# Targets: all test sanitize fuzz bench demo cross firmware check-core install uninstall clean deps
 
 VERSION   := 0.1.0
 SOVERSION := 0
@@ -50,7 +50,7 @@ LIBSO     := $(B)/lib/libeigcal.so.$(VERSION)
 LIBHOST   := $(foreach d,$(HOST_DIRS),$(B)/lib/libeigcal-$(d).a)
 DEPS      := $(B)/.deps-ok
 
-.PHONY: all test sanitize bench bench-run demo cross firmware check-core install uninstall clean deps
+.PHONY: all test sanitize fuzz fuzz-build bench bench-run demo cross firmware check-core install uninstall clean deps
 all: $(LIBA) $(LIBSO) $(B)/eigcal.pc $(TOOLS)
 
 deps: $(DEPS)
@@ -121,8 +121,25 @@ $(B)/bench/%: bench/%.cpp $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
 	$(CXX) -O2 -g -Iinclude -Isrc $$(pkg-config --cflags opencv4) -o $@ $< $(LIBHOST) $(LIBA) $$(pkg-config --libs opencv4) $(HOST_LIBS)
 
+# Fuzz harnesses (tests/fuzz/fuzz_NAME.c, one LLVMFuzzerTestOneInput each). `make test` replays
+# the committed corpus tests/fuzz/corpus/NAME/ (seeds and the inputs that once failed) through
+# each harness built with ASan and UBSan and a plain main (tests/fuzz/replay.c), so it needs
+# no libFuzzer: objects in $(B)/san/, binaries $(B)/fuzz-replay/NAME, run by
+# tests/e2e/fuzz_replay.sh.
+FUZZ_SRC   := $(sort $(wildcard tests/fuzz/fuzz_*.c))
+FUZZ_NAMES := $(FUZZ_SRC:tests/fuzz/%.c=%)
+REPLAYS    := $(FUZZ_NAMES:%=$(B)/fuzz-replay/%)
+SAN_FLAGS  := -fsanitize=address,undefined -fno-sanitize-recover=all
+SAN_OBJ    := $(patsubst %.c,$(B)/san/%.o,$(CORE_SRC) $(wildcard src/host/io/*.c src/host/util/*.c))
+$(B)/san/%.o: %.c | $(DEPS)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) -O1 -g -fno-omit-frame-pointer $(WARN) $(SAN_FLAGS) -MMD -MP -c $< -o $@
+$(B)/fuzz-replay/%: $(B)/san/tests/fuzz/%.o $(B)/san/tests/fuzz/replay.o $(SAN_OBJ)
+	@mkdir -p $(@D)
+	$(CC) -O1 -g $(SAN_FLAGS) -o $@ $^ -lpng -ljansson -lm
+
 # The whole suite: CMocka binaries, then the end-to-end tool runs in tests/e2e/.
-test: all $(TESTS) $(SHIMS)
+test: all $(TESTS) $(SHIMS) $(REPLAYS)
 	@sh scripts/run-tests.sh $(B)
 
 # The suite under AddressSanitizer and UndefinedBehaviorSanitizer, in build-sanitize/.
@@ -132,6 +149,35 @@ sanitize:
 	$(MAKE) BUILD_SUFFIX=-sanitize OPT='-O1 -g -fno-omit-frame-pointer' \
 	  EXTRA_CFLAGS='-fsanitize=address,undefined -fno-sanitize-recover=all' \
 	  EXTRA_LDFLAGS='-fsanitize=address,undefined' EIGCAL_QUICK=1 test
+
+# libFuzzer (clang) over every harness in turn, FUZZ_SECONDS each (FUZZ_ONLY=fuzz_lines for
+# one), with ASan and UBSan, in build-fuzz/: the growing corpus in build-fuzz/corpus/NAME
+# (seeded from tests/fuzz/corpus/NAME, which is only read), failing inputs written to
+# build-fuzz/crash/NAME-*. (-Wno-double-promotion: clang, unlike gcc, flags the float constant
+# NAN assigned to a double.) Copy a failing input into tests/fuzz/corpus/NAME/ once fixed, so
+# the replay in `make test` keeps it fixed. tests/fuzz/NAME.dict is used when present.
+FUZZ_SECONDS ?= 600
+FUZZ_ONLY    ?= $(FUZZ_NAMES)
+FUZZ_CC      ?= clang
+fuzz:
+	$(MAKE) BUILD_SUFFIX=-fuzz CC=$(FUZZ_CC) OPT='-O1 -g -fno-omit-frame-pointer' \
+	  EXTRA_CFLAGS='-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -Wno-double-promotion' \
+	  EXTRA_LDFLAGS='-fsanitize=address,undefined' fuzz-build
+	@mkdir -p build-fuzz/crash build-fuzz/tmp
+	@for f in $(FUZZ_ONLY); do \
+	  mkdir -p build-fuzz/corpus/$$f tests/fuzz/corpus/$$f; \
+	  echo "fuzz $$f: $(FUZZ_SECONDS) s"; \
+	  TMPDIR=$(CURDIR)/build-fuzz/tmp ./build-fuzz/fuzz/$$f -max_total_time=$(FUZZ_SECONDS) \
+	    -timeout=10 -artifact_prefix=build-fuzz/crash/$$f- -print_final_stats=1 \
+	    $$( [ -f tests/fuzz/$$f.dict ] && echo -dict=tests/fuzz/$$f.dict ) \
+	    build-fuzz/corpus/$$f tests/fuzz/corpus/$$f || exit 1; \
+	done
+fuzz-build: $(FUZZ_NAMES:%=$(B)/fuzz/%)
+# The readers live in the core, io and util: only those are built with clang.
+FUZZ_LIBS := $(B)/lib/libeigcal-io.a $(B)/lib/libeigcal-util.a $(LIBA)
+$(B)/fuzz/%: $(B)/obj/tests/fuzz/%.o $(FUZZ_LIBS)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -fsanitize=fuzzer -o $@ $< $(FUZZ_LIBS) -lpng -ljansson -lm $(LDFLAGS)
 
 # The OpenCV baseline of the remap bench needs libopencv-dev (installed here when root).
 bench: all
@@ -181,7 +227,7 @@ uninstall:
 	rm -f $(addprefix $(DESTDIR)$(BINDIR)/,$(notdir $(TOOLS)))
 
 clean:
-	rm -rf build build-sanitize
+	rm -rf build build-sanitize build-fuzz
 
 .SECONDARY:
 -include $(shell find $(B) -name '*.d' 2>/dev/null)

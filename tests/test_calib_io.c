@@ -430,6 +430,50 @@ static void test_read_missing_file(void **state)
     assert_non_null(strstr(err, "No such file"));
 }
 
+/* Calibration files are capped at EIGCAL_CALIB_MAX_BYTES before jansson sees them (it needs
+ * about 20 times the text): a valid file padded past the limit with blanks is refused from
+ * its size, in memory and on disk, naming the size and the limit; so are a device
+ * (/dev/zero would be read forever) and a directory. The same file at the limit reads. */
+static void test_read_size_limit(void **state)
+{
+    static struct eigcal_calib c;
+    const char *json = "{\"format\": \"eigcal-calibration\", \"image\": {\"width\": 64, "
+                       "\"height\": 48}, \"model\": {\"projection\": \"stereographic\", "
+                       "\"f0\": 150, \"u0\": 32, \"v0\": 24, \"f\": 150}}";
+    size_t n = EIGCAL_CALIB_MAX_BYTES, k = strlen(json);
+    char dir[512], path[600], err[512], want[200];
+    char *text = malloc(n + 1);
+    FILE *f;
+
+    (void)state;
+    assert_non_null(text);
+    memset(text, ' ', n + 1);
+    memcpy(text, json, k);
+    assert_int_equal(eigcal_calib_parse(text, n, "at-limit", &c, err, sizeof err), 0);
+    assert_int_equal(c.width, 64);
+    assert_int_equal(eigcal_calib_parse(text, n + 1, "big", &c, err, sizeof err), -1);
+    snprintf(want, sizeof want, "big is %zu bytes, more than the limit of %zu bytes", n + 1, n);
+    assert_non_null(strstr(err, want));
+    tu_make_tmpdir(dir, sizeof dir, "calib");
+    snprintf(path, sizeof path, "%s/big.json", dir);
+    f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(text, 1, n + 1, f), n + 1);
+    assert_int_equal(fclose(f), 0);
+    free(text);
+    assert_int_equal(eigcal_calib_read(path, &c, err, sizeof err), -1);
+    assert_non_null(strstr(err, path));
+    assert_non_null(strstr(err, "is 1048577 bytes, more than the limit of 1048576 bytes for a "
+                                "calibration file"));
+    assert_int_equal(c.width, 0);
+    unlink(path);
+    assert_int_equal(eigcal_calib_read("/dev/zero", &c, err, sizeof err), -1);
+    assert_non_null(strstr(err, "/dev/zero is a device, not a calibration file"));
+    assert_int_equal(eigcal_calib_read(dir, &c, err, sizeof err), -1);
+    assert_non_null(strstr(err, "is a directory, not a calibration file"));
+    tu_remove_tmpdir(dir);
+}
+
 /* FNV-1a 64 matches the published test vectors; the file hash equals the buffer hash. */
 static void test_hash_known_values(void **state)
 {
@@ -465,6 +509,7 @@ int main(void)
         cmocka_unit_test(test_read_limits),
         cmocka_unit_test(test_add_warning_limits),
         cmocka_unit_test(test_read_missing_file),
+        cmocka_unit_test(test_read_size_limit),
         cmocka_unit_test(test_hash_known_values),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -419,6 +419,62 @@ static void test_read_errors_name_file(void **state)
 }
 
 /* The builder refuses what the file could not hold or the reader would reject. */
+/* Whole-file reads are capped: a lines file over EIGCAL_LINES_MAX_BYTES (a sparse file, so
+ * the test writes nothing) is refused from its size before it is read, naming the size and
+ * the limit; /dev/zero, which used to be read until memory ran out, and a directory are
+ * refused; a pipe is read (up to the limit). The generic reader refuses a pipe that holds
+ * more than its limit. */
+static void test_read_limits_and_file_types(void **state)
+{
+    struct eigcal_lineset ls;
+    char dir[512], path[600], err[1024], want[800], *buf;
+    size_t len;
+    FILE *f;
+    int fds[2];
+
+    (void)state;
+    tu_make_tmpdir(dir, sizeof dir, "lines");
+    snprintf(path, sizeof path, "%s/huge.txt", dir);
+    f = fopen(path, "w");
+    assert_non_null(f);
+    assert_int_equal(fclose(f), 0);
+    assert_int_equal(truncate(path, (off_t)EIGCAL_LINES_MAX_BYTES + 1), 0);
+    assert_int_equal(eigcal_lineset_read(path, &ls, err, sizeof err), -1);
+    snprintf(want, sizeof want, "huge.txt is %zu bytes, more than the limit of %zu bytes for a "
+             "lines file", EIGCAL_LINES_MAX_BYTES + 1, EIGCAL_LINES_MAX_BYTES);
+    assert_non_null(strstr(err, want));
+    assert_non_null(strstr(err, path));
+    assert_int_equal(ls.nlines, 0);
+    unlink(path);
+    assert_int_equal(eigcal_lineset_read("/dev/zero", &ls, err, sizeof err), -1);
+    assert_string_equal(err, "/dev/zero is a device, not a lines file: give a regular file");
+    assert_int_equal(eigcal_lineset_read(dir, &ls, err, sizeof err), -1);
+    assert_non_null(strstr(err, "is a directory, not a lines file"));
+    assert_int_equal(eigcal_file_read_all("/dev/zero", &buf, &len), -ENODEV);
+
+    /* A pipe: what fits is read, more than the limit is refused. */
+    assert_int_equal(pipe(fds), 0);
+    assert_int_equal(write(fds[1], HEAD, strlen(HEAD)), (ssize_t)strlen(HEAD));
+    close(fds[1]);
+    snprintf(path, sizeof path, "/dev/fd/%d", fds[0]);
+    assert_int_equal(eigcal_file_read_max(path, 1000, "lines file", &buf, &len, err, sizeof err), 0);
+    assert_int_equal(len, strlen(HEAD));
+    assert_memory_equal(buf, HEAD, len);
+    assert_int_equal(buf[len], '\0');
+    free(buf);
+    close(fds[0]);
+    assert_int_equal(pipe(fds), 0);
+    assert_int_equal(write(fds[1], HEAD, strlen(HEAD)), (ssize_t)strlen(HEAD));
+    close(fds[1]);
+    snprintf(path, sizeof path, "/dev/fd/%d", fds[0]);
+    assert_int_equal(eigcal_file_read_max(path, 10, "lines file", &buf, &len, err, sizeof err), -1);
+    assert_null(buf);
+    snprintf(want, sizeof want, "%s holds more than the limit of 10 bytes for a lines file", path);
+    assert_string_equal(err, want);
+    close(fds[0]);
+    tu_remove_tmpdir(dir);
+}
+
 static void test_builder_rejects_bad_input(void **state)
 {
     struct eigcal_lineset ls;
@@ -627,6 +683,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_read_golden_valid),
+        cmocka_unit_test(test_read_limits_and_file_types),
         cmocka_unit_test(test_read_golden_crlf),
         cmocka_unit_test(test_format_golden_canonical),
         cmocka_unit_test(test_write_read_roundtrip_exact),

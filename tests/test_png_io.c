@@ -455,6 +455,79 @@ static void test_absurd_size_refused(void **state)
     assert_null(g.data);
 }
 
+/* CRC-32 of PNG chunks (ISO 3309, as in the PNG specification's sample code). */
+static uint32_t crc32_png(const unsigned char *p, size_t n)
+{
+    uint32_t c = 0xffffffffu;
+    size_t i;
+    int k;
+
+    for (i = 0; i < n; i++) {
+        c ^= p[i];
+        for (k = 0; k < 8; k++)
+            c = (c & 1u) ? 0xedb88320u ^ (c >> 1) : c >> 1;
+    }
+    return c ^ 0xffffffffu;
+}
+
+static void put_chunk(FILE *f, const char *type, const unsigned char *data, size_t n)
+{
+    unsigned char buf[64];
+    uint32_t crc;
+
+    assert_true(n + 4 <= sizeof buf);
+    memcpy(buf, type, 4);
+    memcpy(buf + 4, data, n);
+    crc = crc32_png(buf, n + 4);
+    fputc((int)(n >> 24) & 255, f);
+    fputc((int)(n >> 16) & 255, f);
+    fputc((int)(n >> 8) & 255, f);
+    fputc((int)n & 255, f);
+    fwrite(buf, 1, n + 4, f);
+    fputc((int)(crc >> 24), f);
+    fputc((int)(crc >> 16) & 255, f);
+    fputc((int)(crc >> 8) & 255, f);
+    fputc((int)crc & 255, f);
+}
+
+/* The decoded size (width x height x channels x bytes) is checked against
+ * EIGCAL_PNG_MAX_BYTES from the header alone: a 70-byte file announcing 8192 x 8192 RGBA of
+ * 16 bits (512 MiB decoded, within the pixel limit) is refused by that check, naming the
+ * size and the limit, before any pixel memory is allocated (not as a truncated file).
+ * Devices are not PNG files. */
+static void test_decoded_size_refused_from_header(void **state)
+{
+    static const unsigned char sig[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    static const unsigned char ihdr[13] = {0, 0, 0x20, 0, 0, 0, 0x20, 0, 16, 6, 0, 0, 0};
+    static const unsigned char idat[8] = {0x78, 0x9c, 0x63, 0x60, 0, 0, 0, 2};
+    struct eigcal_grayf g;
+    struct eigcal_img8 im;
+    char path[512], err[512];
+    FILE *f;
+
+    (void)state;
+    tpath(path, sizeof path, "header-only.png");
+    f = fopen(path, "wb");
+    assert_non_null(f);
+    fwrite(sig, 1, sizeof sig, f);
+    put_chunk(f, "IHDR", ihdr, sizeof ihdr); /* 8192 x 8192, 16 bits, RGBA */
+    put_chunk(f, "IDAT", idat, sizeof idat); /* png_read_info stops at the first IDAT */
+    put_chunk(f, "IEND", NULL, 0);
+    assert_int_equal(fclose(f), 0);
+    assert_true(8192L * 8192L <= EIGCAL_PNG_MAX_PIXELS);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_non_null(strstr(err, path));
+    assert_non_null(strstr(err, "8192x8192 of 4 channels of 16 bits needs 536870912 bytes"));
+    assert_non_null(strstr(err, "more than the limit of 268435456 bytes"));
+    assert_null(g.data);
+    assert_int_equal(eigcal_png_read8(path, 0, &im, err, sizeof err), -1);
+    assert_non_null(strstr(err, "more than the limit"));
+    assert_null(im.data);
+    assert_int_equal(eigcal_png_read_gray("/dev/zero", &g, err, sizeof err), -1);
+    assert_non_null(strstr(err, "/dev/zero: not a regular file"));
+    unlink(path);
+}
+
 /* Writing replaces an existing file whole; a write into a missing folder fails cleanly;
  * bad arguments and NaN are refused. */
 static void test_write_atomic_and_errors(void **state)
@@ -506,6 +579,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_gray8_roundtrip_exact),
+        cmocka_unit_test(test_decoded_size_refused_from_header),
         cmocka_unit_test(test_gray16_roundtrip_full_precision),
         cmocka_unit_test(test_rgb8_roundtrip_and_luma),
         cmocka_unit_test(test_rgba_read_drops_alpha),

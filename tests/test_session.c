@@ -1,4 +1,6 @@
 /* Tests of host/session: the session folder reader and writer (DESIGN.md contract). */
+#define _XOPEN_SOURCE 700 /* symlink, realpath */
+
 #include "host/io/session.h"
 
 #include <dirent.h>
@@ -315,6 +317,101 @@ static void test_session_add_write_errors(void **state)
     assert_string_equal(eigcal_session_pattern_name(EIGCAL_PATTERN_STRIPES), "stripes");
 }
 
+/* Frames that are symbolic links, or lie in a linked folder, are refused when the link leads
+ * out of the session folder (the message names the frame, its target and the folder), and
+ * followed when it stays inside. */
+static void test_session_symlinks_stay_inside(void **state)
+{
+    char outside[256], p[600], q[600], cmd[2400], err[5000];
+    struct eigcal_session s;
+    FILE *f;
+
+    (void)state;
+    snprintf(outside, sizeof outside, "/tmp/eigcal-test-session-out-XXXXXX");
+    assert_non_null(mkdtemp(outside));
+    snprintf(p, sizeof p, "%s/secret.png", outside);
+    f = fopen(p, "w");
+    assert_non_null(f);
+    fputs("not part of the session", f);
+    assert_int_equal(fclose(f), 0);
+    snprintf(q, sizeof q, "%s/out.png", tmpdir);
+    assert_int_equal(symlink(p, q), 0);
+    snprintf(q, sizeof q, "%s/outdir", tmpdir);
+    assert_int_equal(symlink(outside, q), 0);
+    snprintf(q, sizeof q, "%s/in.png", tmpdir);
+    assert_int_equal(symlink("c.png", q), 0);
+    snprintf(q, sizeof q, "%s/insub", tmpdir);
+    assert_int_equal(symlink("sub", q), 0);
+    snprintf(q, sizeof q, "%s/up.png", tmpdir);
+    snprintf(p, sizeof p, "../%s/secret.png", strrchr(outside, '/') + 1);
+    assert_int_equal(symlink(p, q), 0); /* relative target that climbs out */
+
+    write_session_txt(HDR OKF "frame position=1 pattern=white file=out.png\n");
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_non_null(strstr(err, ":4: file 'out.png' is a symbolic link"));
+    assert_non_null(strstr(err, "secret.png, outside the session folder"));
+    assert_null(s.frames);
+
+    write_session_txt(HDR OKF "frame position=1 pattern=white file=outdir/secret.png\n");
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_non_null(strstr(err, ":4: file 'outdir/secret.png' is a symbolic link (or lies in a "
+                                "linked folder)"));
+
+    write_session_txt(HDR "frame position=1 pattern=stripes angle=0 file=up.png\n");
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -1);
+    assert_non_null(strstr(err, ":3: file 'up.png' is a symbolic link"));
+
+    /* Links whose targets stay inside the folder are fine. */
+    write_session_txt(HDR OKF "frame position=1 pattern=white file=in.png\n"
+                      "frame position=1 pattern=stripes angle=5 file=insub/e.png\n");
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), 0);
+    assert_int_equal(s.nframes, 3);
+    assert_string_equal(s.frames[1].file, "in.png");
+    eigcal_session_free(&s);
+
+    /* The folder itself may be reached through a link. */
+    snprintf(q, sizeof q, "%s/via-link", outside);
+    assert_int_equal(symlink(tmpdir, q), 0);
+    assert_int_equal(eigcal_session_read(q, &s, err, sizeof err), 0);
+    eigcal_session_free(&s);
+
+    snprintf(cmd, sizeof cmd, "rm -rf '%s' '%s/out.png' '%s/outdir' '%s/in.png' '%s/insub' '%s/up.png'",
+             outside, tmpdir, tmpdir, tmpdir, tmpdir, tmpdir);
+    assert_int_equal(system(cmd), 0);
+}
+
+/* session.txt must be a regular file of at most EIGCAL_SESSION_MAX_BYTES: a device (which
+ * getline would read as one endless line) or a huge file is refused before it is read. */
+static void test_session_file_limits(void **state)
+{
+    char p[600], err[5000], *big;
+    struct eigcal_session s;
+    FILE *f;
+    size_t n = EIGCAL_SESSION_MAX_BYTES + 1, i;
+
+    (void)state;
+    snprintf(p, sizeof p, "%s/" EIGCAL_SESSION_FILE, tmpdir);
+    unlink(p);
+    assert_int_equal(symlink("/dev/zero", p), 0);
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_non_null(strstr(err, "session.txt: not a regular file"));
+    unlink(p);
+    big = malloc(n);
+    assert_non_null(big);
+    memset(big, ' ', n);
+    memcpy(big, "eigcal-session 1\nimage 64 48\n", 29);
+    for (i = 100; i < n; i += 100)
+        big[i] = '\n';
+    f = fopen(p, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(big, 1, n, f), n);
+    assert_int_equal(fclose(f), 0);
+    free(big);
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -1);
+    assert_non_null(strstr(err, "1048577 bytes, more than the limit of 1048576 bytes"));
+    assert_null(s.frames);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -325,6 +422,8 @@ int main(void)
         cmocka_unit_test(test_session_partial_read),
         cmocka_unit_test(test_session_missing_file),
         cmocka_unit_test(test_session_add_write_errors),
+        cmocka_unit_test(test_session_symlinks_stay_inside),
+        cmocka_unit_test(test_session_file_limits),
     };
     return cmocka_run_group_tests(tests, setup_dir, teardown_dir);
 }

@@ -460,6 +460,14 @@ int eigcal_calib_parse(const char *text, size_t len, const char *name, struct ei
     eigcal_calib_init(c);
     if (text == NULL)
         return rerr(&r, "no text");
+    /* jansson keeps every value as a separate node: an array of small numbers costs about
+     * 20 times its text (measured: 28 MB of "0," took 548 MB, 1 MiB took 22 MB), hence the
+     * limit before parsing. */
+    if (len > EIGCAL_CALIB_MAX_BYTES) {
+        eigcal_set_err(err, errlen, "%s is %zu bytes, more than the limit of %zu bytes for a "
+                       "calibration file", r.name, len, (size_t)EIGCAL_CALIB_MAX_BYTES);
+        return -1;
+    }
     root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
     if (root == NULL) {
         eigcal_set_err(err, errlen, "%s:%d:%d: not valid JSON: %s", r.name, jerr.line, jerr.column,
@@ -480,11 +488,9 @@ int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_
     int rc;
 
     eigcal_calib_init(c);
-    rc = eigcal_file_read_all(path, &text, &len);
-    if (rc != 0) {
-        eigcal_set_err(err, errlen, "cannot read %s: %s", path, strerror(-rc));
+    if (eigcal_file_read_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", &text, &len, err,
+                             errlen) != 0)
         return -1;
-    }
     rc = eigcal_calib_parse(text, len, path, c, err, errlen);
     free(text);
     return rc;

@@ -55,6 +55,11 @@
 #define EIGCAL_CALIB_MAX_WARNINGS 64  /* warnings kept; more in a file are dropped */
 #define EIGCAL_CALIB_WARNING_LEN 512  /* bytes per warning including the NUL (longer: cut) */
 #define EIGCAL_CALIB_MAX_RTHETA 400   /* rows of the r_theta table (more in a file: error) */
+/* Largest calibration file read or parsed: 1 MiB. The biggest file the writer can make (400
+ * r_theta rows, 64 warnings of 512 bytes, a 4 kB input path) is about 80 kB; jansson needs
+ * about 20 times the text for a file of small numbers (a 28 MB array took 548 MB, 1 MiB
+ * 22 MB), so parsing stays in tens of MB whatever the file holds. A larger file is refused before it is parsed. */
+#define EIGCAL_CALIB_MAX_BYTES ((size_t)1 << 20)
 
 /* The "fit" section: how the model was obtained. */
 struct eigcal_calib_fit {
@@ -121,7 +126,9 @@ int eigcal_calib_add_warning(struct eigcal_calib *c, const char *fmt, ...)
  * "version" (if present) of at most EIGCAL_CALIB_VERSION, "image" with positive integer
  * width and height, and "model" with a known "projection", positive "f0" and "f", finite
  * "u0" and "v0" and an array "a" (may be empty or missing) of at most EIGCAL_MAX_DEGREE
- * numbers, the whole passing eigcal_model_check. Returns 0, or -1 with err filled as
+ * numbers, the whole passing eigcal_model_check. The file must be a regular file (or a pipe)
+ * of at most EIGCAL_CALIB_MAX_BYTES, and so must the text given to eigcal_calib_parse.
+ * Returns 0, or -1 with err filled as
  * "PATH: KEY ..." (or "PATH:LINE:COLUMN: ..." for JSON syntax). On failure *c is the
  * eigcal_calib_init state. */
 int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_t errlen);

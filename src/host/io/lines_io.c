@@ -820,15 +820,9 @@ int eigcal_lineset_read(const char *path, struct eigcal_lineset *ls, char *err, 
     int rc;
 
     eigcal_lineset_init(ls, 0, 0);
-    rc = eigcal_file_read_all(path, &buf, &len);
-    if (rc == -ENOMEM) {
-        eigcal_set_err(err, errlen, "%s: out of memory reading the file", path);
+    if (eigcal_file_read_max(path, EIGCAL_LINES_MAX_BYTES, "lines file", &buf, &len, err,
+                             errlen) != 0)
         return -1;
-    }
-    if (rc != 0) {
-        eigcal_set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
-        return -1;
-    }
     rc = eigcal_lineset_parse(buf, len, path, ls, err, errlen);
     free(buf);
     return rc;

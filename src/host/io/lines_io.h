@@ -49,7 +49,9 @@
  *   outside the image.
  * - At least 3 lines in total.
  * Numbers are parsed with strtod/strtol in the C locale the tools run in. The reader is
- * linear in the file size.
+ * linear in the file size. eigcal_lineset_read takes a regular file or a pipe of at most
+ * EIGCAL_LINES_MAX_BYTES (a directory, a device or a larger file is refused, naming the size
+ * and the limit).
  *
  * Functions returning int give 0 on success (or an index, where stated) and a negative value
  * on failure; those with err write a message of at most errlen bytes into it (err may be
@@ -64,6 +66,11 @@
 #define EIGCAL_LINES_VERSION 1 /* the format version this code reads and writes */
 #define EIGCAL_LINES_MIN_POINTS 3 /* points per line the reader requires */
 #define EIGCAL_LINES_MIN_LINES 3  /* lines per file the reader requires */
+/* Largest lines file eigcal_lineset_read accepts: 1 GiB. 10^6 lines of 20 points (far more
+ * than any calibration needs; 10^4 lines of 20 points take 7.6 MB) are about 760 MB of text,
+ * and the parsed set needs less than the text (16 bytes a point), so a read stays below
+ * about 2 GB of memory. A bigger file, or /dev/zero, is refused before it is read. */
+#define EIGCAL_LINES_MAX_BYTES ((size_t)1 << 30)
 
 struct eigcal_lineset {
     int width, height;    /* image size, px */

@@ -11,6 +11,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 /* libpng reports errors by calling our handler, which must not return: it records the
  * message and longjmps back. Everything that lives across the setjmp (stream, libpng
@@ -94,6 +95,14 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
         read_cleanup(st);
         return -1;
     }
+    {
+        struct stat sb;
+        if (fstat(fileno(st->f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
+            eigcal_set_err(err, errlen, "%s: not a regular file (a PNG image is expected)", path);
+            read_cleanup(st);
+            return -1;
+        }
+    }
     n = fread(sig, 1, sizeof sig, st->f);
     if (n == 0) {
         eigcal_set_err(err, errlen, "%s: not a PNG file (empty file)", path);
@@ -158,8 +167,13 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
     }
     /* rowbytes <= 32768 * 8 and h <= 32768: the product fits in 2^33, below SIZE_MAX on
      * the 64-bit hosts we build for; checked anyway for 32-bit ones. */
-    if (raw->rowbytes > SIZE_MAX / (size_t)h) {
-        eigcal_set_err(err, errlen, "%s: image too large for memory", path);
+    if (raw->rowbytes > SIZE_MAX / (size_t)h ||
+        raw->rowbytes * (size_t)h > (size_t)EIGCAL_PNG_MAX_BYTES) {
+        eigcal_set_err(err, errlen,
+                       "%s: image %lux%lu of %d channels of %d bits needs %.0f bytes decoded, more "
+                       "than the limit of %ld bytes", path, (unsigned long)w, (unsigned long)h,
+                       raw->channels, raw->depth, (double)raw->rowbytes * (double)h,
+                       (long)EIGCAL_PNG_MAX_BYTES);
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
         return -1;

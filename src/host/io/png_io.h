@@ -18,7 +18,10 @@
  * errlen > 0) receives a NUL-terminated English message that names the file and the cause,
  * e.g. "frame.png: not a PNG file" or "frame.png: IDAT: CRC error", and the output image is
  * left empty (data == NULL): nothing leaks. Images wider or taller than
- * EIGCAL_PNG_MAX_DIM, or larger than EIGCAL_PNG_MAX_PIXELS pixels, are refused.
+ * EIGCAL_PNG_MAX_DIM, larger than EIGCAL_PNG_MAX_PIXELS pixels, or whose decoded samples
+ * (width x height x channels x bytes per sample) exceed EIGCAL_PNG_MAX_BYTES are refused
+ * from the header, before any pixel is decoded or any image memory is allocated (a PNG of
+ * a few hundred bytes can announce gigapixels). The file must be a regular file.
  *
  * Writers are atomic: the image goes to a temporary file in the same directory, is
  * fsync'ed and renamed over PATH, so a failure never leaves a partial PATH behind.
@@ -30,6 +33,9 @@
 
 #define EIGCAL_PNG_MAX_DIM 32768                  /* largest width or height accepted */
 #define EIGCAL_PNG_MAX_PIXELS (64L * 1024 * 1024)  /* largest width * height accepted */
+/* Largest decoded image read, in bytes: 256 MiB, a 64-megapixel RGB image of 8-bit samples
+ * or 8 Mpx of 16-bit RGBA; the grey float image made from it adds 4 bytes a pixel. */
+#define EIGCAL_PNG_MAX_BYTES (256L * 1024 * 1024)
 
 /* A grey image of floats, row-major with stride = width, values 0..1 (0 black, 1 the
  * largest value the file's bit depth can store). */

@@ -1,3 +1,6 @@
+/* realpath (frames must resolve inside the session folder) is an X/Open function. */
+#define _XOPEN_SOURCE 700
+
 #include "host/io/session.h"
 
 #include "host/util/atomic.h"
@@ -204,6 +207,7 @@ struct file_id {
 
 struct reader {
     const char *dir;
+    char real_dir[PATH_MAX]; /* dir with every link resolved */
     char path[4200]; /* DIR/session.txt */
     char *err;
     size_t errlen;
@@ -330,6 +334,30 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
                        lineno, fr.file, full);
         return -1;
     }
+    /* A frame that is a symbolic link, or lies in a linked folder, may point anywhere: the
+     * tools would read (and an extraction report would show) a file that is not part of the
+     * session. Links are fine as long as their target is inside the folder. */
+    {
+        char real[PATH_MAX];
+        size_t n = strlen(rd->real_dir);
+        if (realpath(full, real) == NULL) {
+            eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s': cannot resolve %s: %s",
+                           rd->path, lineno, fr.file, full, strerror(errno));
+            return -1;
+        }
+        if (n > 1 && (strncmp(real, rd->real_dir, n) != 0 || real[n] != '/')) {
+            eigcal_set_err(rd->err, rd->errlen,
+                           "%s:%d: file '%s' is a symbolic link (or lies in a linked folder) to "
+                           "%s, outside the session folder %s: copy the frame into the folder",
+                           rd->path, lineno, fr.file, real, rd->real_dir);
+            return -1;
+        }
+    }
+    if (s->nframes >= EIGCAL_SESSION_MAX_FRAMES) {
+        eigcal_set_err(rd->err, rd->errlen, "%s:%d: more than %d frames: split the session",
+                       rd->path, lineno, EIGCAL_SESSION_MAX_FRAMES);
+        return -1;
+    }
     for (i = 0; i < s->nframes; i++) {
         if (strcmp(s->frames[i].file, fr.file) == 0 ||
             (rd->ids[i].dev == sb.st_dev && rd->ids[i].ino == sb.st_ino)) {
@@ -398,6 +426,28 @@ static int session_read(const char *dir, struct eigcal_session *s, int partial, 
     f = fopen(rd.path, "r");
     if (f == NULL) {
         eigcal_set_err(err, errlen, "%s: cannot open: %s", rd.path, strerror(errno));
+        return -1;
+    }
+    {
+        /* A session.txt is a few kB; refuse devices (/dev/zero would be one endless line)
+         * and anything far beyond a real session before reading it. */
+        struct stat sb;
+        if (fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
+            eigcal_set_err(err, errlen, "%s: not a regular file", rd.path);
+            fclose(f);
+            return -1;
+        }
+        if (sb.st_size > EIGCAL_SESSION_MAX_BYTES) {
+            eigcal_set_err(err, errlen, "%s: %lld bytes, more than the limit of %d bytes for a "
+                           "session file", rd.path, (long long)sb.st_size, EIGCAL_SESSION_MAX_BYTES);
+            fclose(f);
+            return -1;
+        }
+    }
+    if (realpath(dir, rd.real_dir) == NULL) {
+        eigcal_set_err(err, errlen, "%s: cannot resolve the session folder: %s", dir,
+                       strerror(errno));
+        fclose(f);
         return -1;
     }
     while ((len = getline(&line, &linecap, f)) >= 0) {

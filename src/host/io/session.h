@@ -43,6 +43,11 @@
 
 #define EIGCAL_SESSION_FILE "session.txt"
 #define EIGCAL_SESSION_VERSION 1
+/* Limits of the reader: session.txt of at most 1 MiB (a session of 1000 positions with 10
+ * frames each is about 70 kB) and at most 10000 frames (the check that no file is named
+ * twice compares every pair). */
+#define EIGCAL_SESSION_MAX_BYTES (1024 * 1024)
+#define EIGCAL_SESSION_MAX_FRAMES 10000
 
 /* The pattern a frame shows. OTHER is any pattern=NAME this version does not know: the
  * token is kept verbatim in extra (and written back from there). */
@@ -78,8 +83,11 @@ void eigcal_session_init(struct eigcal_session *s, int width, int height);
  * keyword, a token that is not key=value, a repeated key, a bad position, a missing
  * pattern, a stripes frame without angle, a non-finite angle, a missing file= token, a file
  * path that is absolute or contains a ".." component (escapes the folder), a file that does
- * not exist or is not a regular file (the message names it), a file named twice (with the
- * line of the first), a session without frames, and a session without any stripes frame.
+ * not exist or is not a regular file (the message names it), a file that is a symbolic link
+ * or lies in a linked folder whose target is outside the folder (links that stay inside are
+ * followed), a file named twice (with the line of the first), more than
+ * EIGCAL_SESSION_MAX_FRAMES frames, a session without frames, and a session without any
+ * stripes frame. session.txt must be a regular file of at most EIGCAL_SESSION_MAX_BYTES.
  * A missing session.txt gives "DIR/session.txt: cannot open: REASON". On failure s is left
  * empty. '#' starts a comment anywhere on a line; blank lines are skipped. */
 int eigcal_session_read(const char *dir, struct eigcal_session *s, char *err, size_t errlen);

@@ -169,39 +169,136 @@ int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, c
     return 0;
 }
 
-int eigcal_file_read_all(const char *path, char **out, size_t *outlen)
+/* The reader behind both entry points: 0 or -errno; on -EFBIG *seen is the size of a
+ * regular file, or 0 when only "more than max" is known (a pipe). */
+static int read_capped(const char *path, size_t max, char **out, size_t *outlen, size_t *seen,
+                       int *opened)
 {
-    FILE *f = fopen(path, "rb");
+    struct stat sb;
     char *buf = NULL, *q;
-    size_t cap = 0, len = 0, got;
+    size_t cap, len = 0;
+    ssize_t got;
+    int fd, e;
 
-    if (f == NULL)
+    *out = NULL;
+    *outlen = 0;
+    *seen = 0;
+    *opened = 0;
+    do {
+        fd = open(path, O_RDONLY);
+    } while (fd < 0 && errno == EINTR);
+    if (fd < 0)
         return -errno;
+    *opened = 1;
+    if (fstat(fd, &sb) != 0) {
+        e = errno;
+        close(fd);
+        return -e;
+    }
+    if (S_ISDIR(sb.st_mode) || S_ISCHR(sb.st_mode) || S_ISBLK(sb.st_mode)) {
+        close(fd);
+        return S_ISDIR(sb.st_mode) ? -EISDIR : -ENODEV;
+    }
+    if (S_ISREG(sb.st_mode)) {
+        if (sb.st_size < 0 || (unsigned long long)sb.st_size > (unsigned long long)max) {
+            *seen = (size_t)sb.st_size;
+            close(fd);
+            return -EFBIG;
+        }
+        cap = (size_t)sb.st_size + 1; /* one more byte sees a file that grew meanwhile */
+    } else {
+        cap = max < 65536 ? max + 1 : 65536;
+    }
     for (;;) {
         if (len == cap) {
-            size_t ncap = cap == 0 ? 65536 : cap * 2;
-            q = ncap > cap ? realloc(buf, ncap) : NULL;
+            size_t ncap;
+            if (len > max) /* read max + 1 bytes: there is more than the limit */
+                break;
+            ncap = cap > (max + 1) / 2 ? max + 1 : 2 * cap;
+            q = realloc(buf, ncap + 1);
             if (q == NULL) {
                 free(buf);
-                fclose(f);
+                close(fd);
                 return -ENOMEM;
             }
             buf = q;
             cap = ncap;
         }
-        got = fread(buf + len, 1, cap - len, f);
-        len += got;
+        if (buf == NULL) {
+            buf = malloc(cap + 1);
+            if (buf == NULL) {
+                close(fd);
+                return -ENOMEM;
+            }
+        }
+        got = read(fd, buf + len, cap - len);
+        if (got < 0) {
+            if (errno == EINTR)
+                continue;
+            e = errno;
+            free(buf);
+            close(fd);
+            return -e;
+        }
         if (got == 0)
             break;
+        len += (size_t)got;
     }
-    if (ferror(f)) {
-        int e = errno ? errno : EIO;
+    close(fd);
+    if (len > max) {
         free(buf);
-        fclose(f);
-        return -e;
+        *seen = 0; /* a pipe (or a file that grew): only "more than max" is known */
+        return -EFBIG;
     }
-    fclose(f);
+    if (buf == NULL) {
+        buf = malloc(1);
+        if (buf == NULL)
+            return -ENOMEM;
+    }
+    buf[len] = '\0';
     *out = buf;
     *outlen = len;
+    *seen = len;
     return 0;
+}
+
+int eigcal_file_read_max(const char *path, size_t max, const char *what, char **out,
+                         size_t *outlen, char *err, size_t errlen)
+{
+    size_t seen = 0;
+    int rc, opened = 0;
+
+    if (what == NULL)
+        what = "file";
+    if (path == NULL || out == NULL || outlen == NULL) {
+        eigcal_set_err(err, errlen, "no %s given", what);
+        return -1;
+    }
+    rc = read_capped(path, max, out, outlen, &seen, &opened);
+    if (rc == 0)
+        return 0;
+    if (rc == -EISDIR)
+        eigcal_set_err(err, errlen, "%s is a directory, not a %s", path, what);
+    else if (rc == -ENODEV)
+        eigcal_set_err(err, errlen, "%s is a device, not a %s: give a regular file", path, what);
+    else if (rc == -EFBIG && seen > 0)
+        eigcal_set_err(err, errlen, "%s is %zu bytes, more than the limit of %zu bytes for a %s",
+                       path, seen, max, what);
+    else if (rc == -EFBIG)
+        eigcal_set_err(err, errlen, "%s holds more than the limit of %zu bytes for a %s", path,
+                       max, what);
+    else if (rc == -ENOMEM)
+        eigcal_set_err(err, errlen, "%s: out of memory reading the %s", path, what);
+    else
+        eigcal_set_err(err, errlen, "cannot %s %s: %s", opened ? "read" : "open", path,
+                       strerror(-rc));
+    return -1;
+}
+
+int eigcal_file_read_all(const char *path, char **out, size_t *outlen)
+{
+    size_t seen;
+    int opened;
+
+    return read_capped(path, EIGCAL_FILE_MAX_BYTES, out, outlen, &seen, &opened);
 }

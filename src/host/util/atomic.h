@@ -49,8 +49,24 @@ void eigcal_set_err(char *err, size_t errlen, const char *fmt, ...)
 #endif
     ;
 
-/* The whole file at path in a malloc'ed buffer (*out, *outlen; free with free()). Returns 0
- * or -errno (-ENOMEM when it does not fit in memory). */
+/* Whole-file reads are capped: a reader given /dev/zero or a file of gigabytes must say so
+ * instead of eating the machine's memory. Each format has its own limit (lines_io.h,
+ * calib_io.h); this is the default of eigcal_file_read_all. */
+#define EIGCAL_FILE_MAX_BYTES ((size_t)1 << 30) /* 1 GiB */
+
+/* The whole file at path in a malloc'ed buffer (*out, *outlen; free with free()) with a NUL
+ * after the last byte (not counted in *outlen). path must be a regular file or a pipe (a
+ * FIFO, /dev/stdin from a pipe, a shell's <(...)) of at most max bytes: a regular file is
+ * measured before anything is read; a pipe is read up to max bytes and refused if more
+ * follow. Returns 0, or -1 with err filled, naming the path and `what` (e.g. "lines
+ * file"): "cannot open PATH: REASON", "PATH is a directory, not a WHAT", "PATH is a device,
+ * not a WHAT", "PATH is N bytes, more than the limit of M bytes for a WHAT", "PATH: out of
+ * memory ...", "cannot read PATH: REASON". *out is NULL on failure. */
+int eigcal_file_read_max(const char *path, size_t max, const char *what, char **out,
+                         size_t *outlen, char *err, size_t errlen);
+
+/* The same with max = EIGCAL_FILE_MAX_BYTES and the reason as -errno: -EISDIR, -ENODEV (a
+ * device), -EFBIG (over the limit), -ENOMEM, or the -errno of open/read. */
 int eigcal_file_read_all(const char *path, char **out, size_t *outlen);
 
 #endif
