@@ -1,14 +1,14 @@
 /* bench lines: a large lines file, read and calibrated as eigcal-calibrate does it (guess,
- * f scan, degree ladder to K = 2 with statistical weights, uncertainty).
+ * f scan, degree ladder to K = 3 with statistical weights, uncertainty).
  *
  *   bench_lines [NLINES [--write FILE]]
  *
  * NLINES (default 100000) lines of exactly 20 points each: exact projections through a
- * stereographic lens with odd deviations (tests/support testutil lens 0) of stripe edges on
+ * stereographic lens with odd deviations of degree 3 (tests/support testutil lens 0) of stripe edges on
  * screens at NLINES / 36 random positions (4 stripe families of 9 lines each per position: a
  * group per family, the two orthogonal pairs per position). The text is formatted in memory, then the timed part parses it
  * (eigcal_lineset_parse, what eigcal_lineset_read does after reading the file) and
- * calibrates. Prints
+ * calibrates to the lens's degree. Prints
  *
  *   bench lines-read: T ms for N lines of 20 points (R ns/point)
  *   bench lines-calibrate: T s for N lines of 20 points (I iterations, rms R px of truth)
@@ -124,7 +124,7 @@ int main(int argc, char **argv)
     struct eigcal_lm_report rep;
     char *text, err[512];
     size_t len, n;
-    double *work, *lw, *ow, t0, t_read, t_cal, cov[25], sd[5];
+    double *work, *lw, *ow, t0, t_read, t_cal, cov[36], sd[6];
     int nlines = argc > 1 ? atoi(argv[1]) : 100000, rc;
 
     if (nlines < 36) {
@@ -162,7 +162,7 @@ int main(int argc, char **argv)
     free(text);
 
     L = eigcal_lineset_view(&ls);
-    n = eigcal_lm_work_doubles(5, L.nlines);
+    n = eigcal_lm_work_doubles(6, L.nlines);
     work = malloc(n * sizeof *work);
     lw = malloc(sizeof *lw * (size_t)(L.nlines + 1));
     ow = malloc(sizeof *ow * (size_t)(L.northo + 1));
@@ -180,7 +180,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "bench lines: scanning the starting f (%.1f s)\n", now() - t0);
         eigcal_guess_scan(&m, &L, work, n);
         fprintf(stderr, "bench lines: degree ladder (%.1f s)\n", now() - t0);
-        rc = eigcal_calibrate(&m, &L, 2, &o, &rep, work, n);
+        rc = eigcal_calibrate(&m, &L, 3, &o, &rep, work, n);
     }
     if (rc == EIGCAL_OK || rc == EIGCAL_ENOCONV) {
         struct eigcal_lines Lw = L;
