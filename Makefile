@@ -159,15 +159,18 @@ sanitize:
 FUZZ_SECONDS ?= 600
 FUZZ_ONLY    ?= $(FUZZ_NAMES)
 FUZZ_CC      ?= clang
+# The harnesses write each input to a file (the session one also rewrites session.txt through
+# the atomic writer, which fsyncs): on tmpfs that runs at 2500 inputs/s, on disk at 90.
+FUZZ_TMP     ?= $(if $(wildcard /dev/shm),/dev/shm/eigcal-fuzz,$(CURDIR)/build-fuzz/tmp)
 fuzz:
 	$(MAKE) BUILD_SUFFIX=-fuzz CC=$(FUZZ_CC) OPT='-O1 -g -fno-omit-frame-pointer' \
 	  EXTRA_CFLAGS='-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -Wno-double-promotion' \
 	  EXTRA_LDFLAGS='-fsanitize=address,undefined' fuzz-build
-	@mkdir -p build-fuzz/crash build-fuzz/tmp
+	@mkdir -p build-fuzz/crash $(FUZZ_TMP)
 	@for f in $(FUZZ_ONLY); do \
 	  mkdir -p build-fuzz/corpus/$$f tests/fuzz/corpus/$$f; \
 	  echo "fuzz $$f: $(FUZZ_SECONDS) s"; \
-	  TMPDIR=$(CURDIR)/build-fuzz/tmp ./build-fuzz/fuzz/$$f -max_total_time=$(FUZZ_SECONDS) \
+	  TMPDIR=$(FUZZ_TMP) ./build-fuzz/fuzz/$$f -max_total_time=$(FUZZ_SECONDS) \
 	    -timeout=10 -artifact_prefix=build-fuzz/crash/$$f- -print_final_stats=1 \
 	    $$( [ -f tests/fuzz/$$f.dict ] && echo -dict=tests/fuzz/$$f.dict ) \
 	    build-fuzz/corpus/$$f tests/fuzz/corpus/$$f || exit 1; \
