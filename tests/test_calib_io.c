@@ -1,5 +1,6 @@
 /* Tests of host/calib_io: the calibration JSON reader, writer and file hash. */
 #include <dirent.h>
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -492,6 +493,7 @@ static void test_hash_known_values(void **state)
     assert_true(h == eigcal_calib_hash_bytes(text, len));
     free(text);
     assert_true(eigcal_calib_hash_file("/nonexistent/x.json", &h) < 0);
+    assert_int_equal(eigcal_calib_hash_file("/dev/zero", &h), -ENODEV); /* not hashed for ever */
 }
 
 int main(void)

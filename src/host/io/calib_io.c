@@ -758,21 +758,19 @@ uint64_t eigcal_calib_hash_bytes(const void *data, size_t len)
 
 int eigcal_calib_hash_file(const char *path, uint64_t *hash)
 {
-    unsigned char buf[65536];
-    uint64_t h = FNV_OFFSET;
-    FILE *f = fopen(path, "rb");
-    size_t got;
+    /* Through the capped reader: a device such as /dev/zero would otherwise be hashed for
+     * ever. */
+    char *text;
+    size_t len;
+    int rc = eigcal_file_read_all(path, &text, &len);
 
-    if (f == NULL)
-        return -errno;
-    while ((got = fread(buf, 1, sizeof buf, f)) > 0)
-        h = fnv1a(h, buf, got);
-    if (ferror(f)) {
-        int e = errno ? errno : EIO;
-        fclose(f);
-        return -e;
+    if (rc != 0)
+        return rc;
+    if (len > EIGCAL_CALIB_MAX_BYTES) {
+        free(text);
+        return -EFBIG;
     }
-    fclose(f);
-    *hash = h;
+    *hash = eigcal_calib_hash_bytes(text, len);
+    free(text);
     return 0;
 }

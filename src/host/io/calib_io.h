@@ -151,7 +151,8 @@ int eigcal_calib_write(const char *path, const struct eigcal_calib *c, char *err
  * tag the LUT tool puts on tables made from a calibration file. */
 uint64_t eigcal_calib_hash_bytes(const void *data, size_t len);
 
-/* The same hash of the whole file at path, into *hash. Returns 0 or -errno. */
+/* The same hash of the whole file at path, into *hash. Returns 0 or -errno (-ENODEV for a
+ * device, -EISDIR, -EFBIG beyond EIGCAL_CALIB_MAX_BYTES). */
 int eigcal_calib_hash_file(const char *path, uint64_t *hash);
 
 #endif
