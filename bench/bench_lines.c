@@ -10,8 +10,9 @@
  * (eigcal_lineset_parse, what eigcal_lineset_read does after reading the file) and
  * calibrates to the lens's degree. Prints
  *
- *   bench lines-read: T ms for N lines of 20 points (R ns/point)
- *   bench lines-calibrate: T s for N lines of 20 points (I iterations, rms R px of truth)
+ *   bench lines-read: T ms for N lines of 20 points (R ns/point; C ms CPU)
+ *   bench lines-calibrate: T s for N lines of 20 points (C s CPU, I iterations, r(theta)
+ *                          E px from the truth to 90 deg)
  *
  * with progress on stderr. Issue 9 asks for 10^5 lines of 20 points within 60 s. --write FILE
  * only writes the lines file (for timing eigcal-calibrate itself) and exits. */
@@ -28,6 +29,12 @@
 
 #define POINTS 20
 #define PI 3.14159265358979323846
+
+/* CPU seconds of this process: the machine the bench runs on may be shared. */
+static double cpu_now(void)
+{
+    return (double)clock() / (double)CLOCKS_PER_SEC;
+}
 
 static double now(void)
 {
@@ -124,7 +131,7 @@ int main(int argc, char **argv)
     struct eigcal_lm_report rep;
     char *text, err[512];
     size_t len, n;
-    double *work, *lw, *ow, t0, t_read, t_cal, cov[36], sd[6];
+    double *work, *lw, *ow, t0, c0, t_read, t_cal, c_read, c_cal, cov[36], sd[6];
     int nlines = argc > 1 ? atoi(argv[1]) : 100000, rc;
 
     if (nlines < 36) {
@@ -154,11 +161,13 @@ int main(int argc, char **argv)
     }
 
     t0 = now();
+    c0 = cpu_now();
     if (eigcal_lineset_parse(text, len, "bench", &ls, err, sizeof err) != 0) {
         fprintf(stderr, "bench lines: %s\n", err);
         return 1;
     }
     t_read = now() - t0;
+    c_read = cpu_now() - c0;
     free(text);
 
     L = eigcal_lineset_view(&ls);
@@ -175,6 +184,7 @@ int main(int argc, char **argv)
     o.progress = progress;
     o.user = &t0;
     t0 = now();
+    c0 = cpu_now();
     rc = eigcal_guess(&m, EIGCAL_PROJ_STEREOGRAPHIC, ls.width, ls.height, &L, NULL, 0.0);
     if (rc == EIGCAL_OK) {
         fprintf(stderr, "bench lines: scanning the starting f (%.1f s)\n", now() - t0);
@@ -190,16 +200,17 @@ int main(int argc, char **argv)
         (void)eigcal_uncertainty(&m, &Lw, &o, &rep, cov, sd, work, n);
     }
     t_cal = now() - t0;
+    c_cal = cpu_now() - c0;
     fprintf(stderr, "\n");
     if (rc != EIGCAL_OK && rc != EIGCAL_ENOCONV) {
         fprintf(stderr, "bench lines: calibration failed: %s\n", eigcal_strerror(rc));
         return 1;
     }
-    printf("bench lines-read: %.1f ms for %d lines of %d points (%.1f ns/point)\n", 1e3 * t_read,
-           ls.nlines, POINTS, 1e9 * t_read / (double)ls.npoints);
-    printf("bench lines-calibrate: %.2f s for %d lines of %d points (%d iterations, r(theta) "
-           "%.3g px from the truth to 90 deg)\n",
-           t_cal, ls.nlines, POINTS, rep.total_iterations,
+    printf("bench lines-read: %.1f ms for %d lines of %d points (%.1f ns/point; %.1f ms CPU)\n",
+           1e3 * t_read, ls.nlines, POINTS, 1e9 * t_read / (double)ls.npoints, 1e3 * c_read);
+    printf("bench lines-calibrate: %.2f s for %d lines of %d points (%.2f s CPU, %d iterations, "
+           "r(theta) %.3g px from the truth to 90 deg)\n",
+           t_cal, ls.nlines, POINTS, c_cal, rep.total_iterations,
            tu_rtheta_error(&m, &lens.model, 90.0));
     free(work);
     free(lw);
