@@ -209,7 +209,7 @@ int main(int argc, char **argv)
     printf("bench lines-read: %.1f ms for %d lines of %d points (%.1f ns/point; %.1f ms CPU)\n",
            1e3 * t_read, ls.nlines, POINTS, 1e9 * t_read / (double)ls.npoints, 1e3 * c_read);
     printf("bench lines-calibrate: %.2f s for %d lines of %d points (%.2f s CPU, %d iterations, "
-           "r(theta) %.3g px from the truth to 90 deg)\n",
+           "r(theta) %.3g px from the truth to 90 deg; issue 9 target: 60 s for 100000)\n",
            t_cal, ls.nlines, POINTS, c_cal, rep.total_iterations,
            tu_rtheta_error(&m, &lens.model, 90.0));
     free(work);
