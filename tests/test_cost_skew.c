@@ -17,7 +17,6 @@
 #include "assert_near.h"
 #include "testutil.h"
 
-#define PI 3.14159265358979323846
 #define PIX EIGCAL_USE_PIXEL_WEIGHTS
 
 static void skewed_lines(double skew_deg, double noise, struct eigcal_lineset *ls, struct tu_lens *lens)
@@ -100,7 +99,7 @@ static void test_gradient_matches_finite_differences(void **state)
     m.v0 += 0.6;
     m.a[0] += 0.002;
     for (profile = 0; profile < 2; profile++) {
-        const double t = -sin(0.25 * PI / 180.0);
+        const double t = -sin(0.25 * EIGCAL_PI / 180.0);
         double g[6], c0[6], j3;
         assert_int_equal(eigcal_cost_skew_eval(&m, &L, PIX, 2.0, profile, t, &j3, NULL, g, NULL, work, nw), EIGCAL_OK);
         assert_true(j3 > 0.0);
@@ -143,7 +142,7 @@ static void test_recovers_rendered_skew(void **state)
     assert_int_equal(eigcal_cost_skew_eval(&lens.model, &L, PIX, 1.0, 1, 0.0, &j3, &dbar, NULL, NULL, work,
                                            sizeof work / sizeof work[0]),
                      EIGCAL_OK);
-    assert_near(acos(dbar) * 180.0 / PI, 90.3, 1e-6);
+    assert_near(acos(dbar) * 180.0 / EIGCAL_PI, 90.3, 1e-6);
     assert_near(j3, 0.0, 1e-14);
     assert_int_equal(eigcal_cost_skew_eval(&lens.model, &L, PIX, 1.0, 0, dbar, &jfix, NULL, NULL, NULL, work,
                                            sizeof work / sizeof work[0]),

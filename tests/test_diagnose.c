@@ -18,7 +18,6 @@
 #include "assert_near.h"
 #include "testutil.h"
 
-#define PI 3.14159265358979323846
 #define USE_STD (EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS)
 
 /* The refit of one jackknife replicate: drop the groups left with < 2 lines, then the
@@ -232,7 +231,7 @@ static void test_jackknife_units_and_subsets(void **state)
 static void test_jackknife_matches_spread_over_trials(void **state)
 {
     const int NT = 8;
-    const double th = 60.0 * PI / 180.0;
+    const double th = 60.0 * EIGCAL_PI / 180.0;
     double su[3] = {0, 0, 0}, suu[3] = {0, 0, 0}, jk[3] = {0, 0, 0}, an[3] = {0, 0, 0};
     int t, k;
     (void)state;
@@ -303,9 +302,9 @@ static void test_coverage_of_the_data(void **state)
     make_lines(0.0, 3, 0.0, -1, 0.0, &ls, &lens);
     L = eigcal_lineset_view(&ls);
     assert_int_equal(eigcal_diag_coverage(&lens.model, &L, &lo, &hi), EIGCAL_OK);
-    print_message("coverage %.3f..%.3f deg\n", lo * 180.0 / PI, hi * 180.0 / PI);
-    assert_true(hi <= 95.0 * PI / 180.0 + 1e-9 && hi > 90.0 * PI / 180.0);
-    assert_true(lo >= 0.0 && lo < 5.0 * PI / 180.0);
+    print_message("coverage %.3f..%.3f deg\n", lo * 180.0 / EIGCAL_PI, hi * 180.0 / EIGCAL_PI);
+    assert_true(hi <= 95.0 * EIGCAL_PI / 180.0 + 1e-9 && hi > 90.0 * EIGCAL_PI / 180.0);
+    assert_true(lo >= 0.0 && lo < 5.0 * EIGCAL_PI / 180.0);
     eigcal_lineset_free(&ls);
 }
 
@@ -391,7 +390,7 @@ static void test_consistency_clean_near_one(void **state)
         size_t n = eigcal_lm_work_doubles(m.degree + 3, L.nlines);
         double *work = malloc(n * sizeof *work), *lw = malloc(sizeof(double) * (size_t)L.nlines);
         double *ow = malloc(sizeof(double) * (size_t)L.northo);
-        double cov[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], sd[EIGCAL_MAX_PARAMS], th = 60.0 * PI / 180.0;
+        double cov[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], sd[EIGCAL_MAX_PARAMS], th = 60.0 * EIGCAL_PI / 180.0;
         double rstd, ran;
         struct eigcal_jackknife jk;
         struct eigcal_model m2 = m;
@@ -724,7 +723,7 @@ static void test_fisheye1_real_board(void **state)
         }
     }
     if (!getenv("EIGCAL_QUICK")) {
-        double th = 55.0 * PI / 180.0, rstd, rsh;
+        double th = 55.0 * EIGCAL_PI / 180.0, rstd, rsh;
         struct eigcal_jackknife jk;
         assert_int_equal(eigcal_diag_jackknife(&ls, &m, EIGCAL_JK_AUTO, refit, NULL, &th, 1, &jk, &rstd, &rsh, err,
                                                sizeof err),

@@ -19,8 +19,7 @@
 #include "host/calib/export.h"
 #include "host/calib/export_wide.h"
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180.0)
+#define DEG (EIGCAL_PI / 180.0)
 
 static struct eigcal_calib calib;
 static struct eigcal_wide_fit fit;
@@ -94,7 +93,7 @@ static void test_wide_ocam_equidistant(void **state)
     make_calib(EIGCAL_PROJ_EQUIDISTANT, 300.0, NULL, 0, 100.0);
     assert_int_equal(eigcal_export_fit_wide(&calib, EIGCAL_WIDE_OCAM, &fit, err, sizeof err), 0);
     assert_int_equal(fit.n_inv, 4);
-    assert_near(fit.inv[0], 300.0 * PI / 2.0, 1e-6);
+    assert_near(fit.inv[0], 300.0 * EIGCAL_PI / 2.0, 1e-6);
     assert_near(fit.inv[1], 300.0, 1e-6);
     for (i = 2; i < fit.n_inv; i++) assert_near(fit.inv[i], 0.0, 1e-6);
     assert_true(fit.max_px < 1e-6);

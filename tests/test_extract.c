@@ -24,7 +24,6 @@
 #include "host/synth/render.h"
 #include "host/io/session.h"
 
-#define PI 3.14159265358979323846
 #define W 640
 #define H 480
 #define PERIOD 0.1
@@ -62,7 +61,7 @@ static void measure(const struct eigcal_model *lens, const struct eigcal_screen 
     double nrm[3] = {sc->ex[1] * sc->ey[2] - sc->ex[2] * sc->ey[1],
                      sc->ex[2] * sc->ey[0] - sc->ex[0] * sc->ey[2],
                      sc->ex[0] * sc->ey[1] - sc->ex[1] * sc->ey[0]};
-    double ca = cos(angle * PI / 180.0), sa = sin(angle * PI / 180.0);
+    double ca = cos(angle * EIGCAL_PI / 180.0), sa = sin(angle * EIGCAL_PI / 180.0);
     for (int i = 0; i < n; i++) {
         double x = xy[2 * i], y = xy[2 * i + 1], r[3];
         if (eigcal_model_ray(lens, x, y, r, NULL) != EIGCAL_OK) {

@@ -15,7 +15,6 @@
 #include "host/synth/synthlines.h"
 #include "testutil.h"
 
-#define PI 3.14159265358979323846
 
 static int lines_dense(const struct tu_lens *lens, double noise, unsigned long seed, double spacing,
                        struct eigcal_lineset *ls)
@@ -213,7 +212,7 @@ static void test_guess_from_extent(void **state)
     (void)state;
     assert_int_equal(eigcal_guess(&m, EIGCAL_PROJ_EQUIDISTANT, 641, 481, &L, NULL, 180.0), EIGCAL_OK);
     assert_true(fabs(m.u0 - 320.0) < 1e-12 && fabs(m.v0 - 240.0) < 1e-12);
-    assert_true(fabs(m.f - 200.0 / (PI / 2)) < 1e-9);
+    assert_true(fabs(m.f - 200.0 / (EIGCAL_PI / 2)) < 1e-9);
     assert_int_equal(eigcal_guess(&m, EIGCAL_PROJ_EQUIDISTANT, 0, 480, &L, NULL, 180.0), EIGCAL_EINVAL);
 }
 
@@ -281,9 +280,9 @@ static void test_diagnostics_flag_weak_data(void **state)
     work = malloc(n * sizeof *work);
     assert_int_equal(eigcal_diagnose(&m, &L, &o, &rep, 0.0, 0.0, &d, work, n), EIGCAL_OK);
     print_message("cond %.2e, near-axis %d, short %d, theta %.1f..%.1f deg, advised K <= %d\n", d.cond, d.n_near_axis,
-                  d.n_short, d.theta_min * 180 / PI, d.theta_max * 180 / PI, d.max_degree_advised);
+                  d.n_short, d.theta_min * 180 / EIGCAL_PI, d.theta_max * 180 / EIGCAL_PI, d.max_degree_advised);
     assert_true(d.n_near_axis > 0); /* the screen on the axis has lines through the centre */
-    assert_true(d.theta_max * 180 / PI > 90.0);
+    assert_true(d.theta_max * 180 / EIGCAL_PI > 90.0);
     assert_int_equal(d.n_ortho, 20);
     assert_true(d.cond >= 1.0 && isfinite(d.cond));
     free(work);

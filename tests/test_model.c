@@ -30,8 +30,7 @@
 #include "eigcal/model.h"
 #include "rng.h"
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180.0)
+#define DEG (EIGCAL_PI / 180.0)
 #define TEST_DEGREE 8   /* degrees 0..TEST_DEGREE */
 #define N_LENSES 20     /* random lenses per projection and degree */
 #define N_FAR 40        /* points at r in [0.5, 0.9] r_use per lens */
@@ -77,7 +76,7 @@ static void lens_point(struct tu_splitmix *g, const struct eigcal_model *m, doub
                        double *x, double *y)
 {
     double r = i < N_TINY ? 1e-6 : rng_uniform(g, 0.5, 0.9) * r_use;
-    double phi = rng_uniform(g, -PI, PI);
+    double phi = rng_uniform(g, -EIGCAL_PI, EIGCAL_PI);
     *x = m->u0 + r * cos(phi);
     *y = m->v0 + r * sin(phi);
 }
@@ -344,7 +343,7 @@ static void test_ray_principal_point_limit(void **state)
                 assert_true(fabs(w0 - m.f * m.f) <= 1e-12 * m.f * m.f);
                 assert_true(fabs(dw0[2] - 2.0 * m.f) <= 1e-12 * m.f);
                 for (i = 0; i < 8; i++) {
-                    double phi = 2.0 * PI * (double)i / 8.0 + 0.1, n = 0.0, e = 0.0, nw = 0.0,
+                    double phi = 2.0 * EIGCAL_PI * (double)i / 8.0 + 0.1, n = 0.0, e = 0.0, nw = 0.0,
                            ew = 0.0, x = m.u0 + 1e-7 * cos(phi), y = m.v0 + 1e-7 * sin(phi);
                     assert_int_equal(eigcal_model_ray(&m, x, y, ray, J), EIGCAL_OK);
                     assert_int_equal(eigcal_model_ray_weight(&m, x, y, &w, dw), EIGCAL_OK);
@@ -458,7 +457,7 @@ static void test_project_ray_round_trip(void **state)
                 assert_int_equal(eigcal_model_theta(&m, 0.99 * r_use, &t_hi, NULL), EIGCAL_OK);
                 for (i = 0; i < 50; i++) {
                     double t = i == 0 ? 1e-9 : (i == 1 ? t_hi : rng_uniform(&g, 0.0, t_hi));
-                    double e = round_trip_error(&m, r_max, t, rng_uniform(&g, -PI, PI),
+                    double e = round_trip_error(&m, r_max, t, rng_uniform(&g, -EIGCAL_PI, EIGCAL_PI),
                                                 rng_uniform(&g, 0.1, 10.0));
                     if (e > worst) worst = e;
                     if (e > 1e-12) {
@@ -497,7 +496,7 @@ static void test_project_ray_round_trip_beyond_90_degrees(void **state)
             double t = i < 1000 ? nominal[l] * (double)i / 1000.0
                                 : nominal[l] + (0.99 * t_max - nominal[l]) *
                                                    (double)(i - 1000) / 1000.0;
-            double e = round_trip_error(&m[l], r_max, t, rng_uniform(&g, -PI, PI), 2.5);
+            double e = round_trip_error(&m[l], r_max, t, rng_uniform(&g, -EIGCAL_PI, EIGCAL_PI), 2.5);
             if (e > worst) worst = e;
             if (e > 1e-12) print_message("lens %d theta = %.17g deg: error %.3g\n", l, t / DEG, e);
             assert_true(e <= 1e-12);
@@ -583,16 +582,16 @@ static void test_limits_orthographic_ninety_degrees(void **state)
                      EIGCAL_OK);
     assert_int_equal(eigcal_model_limits(&m, &t_max, &r_max), EIGCAL_OK);
     print_message("  orthographic: theta_max = 90 deg %+.3g rad, r_max = f %+.3g px\n",
-                  t_max - 0.5 * PI, r_max - 170.0);
+                  t_max - 0.5 * EIGCAL_PI, r_max - 170.0);
     /* r_max sits 1e-12 (relative) inside the branch end, and theta = asin(s) turns that into
      * pi/2 - sqrt(2e-12) = pi/2 - 1.4e-6 */
-    assert_true(fabs(t_max - 0.5 * PI) <= 1e-5);
-    assert_true(t_max < 0.5 * PI);
+    assert_true(fabs(t_max - 0.5 * EIGCAL_PI) <= 1e-5);
+    assert_true(t_max < 0.5 * EIGCAL_PI);
     assert_true(fabs(r_max - 170.0) <= 1e-9 * 170.0);
-    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_ORTHOGRAPHIC) == 0.5 * PI);
+    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_ORTHOGRAPHIC) == 0.5 * EIGCAL_PI);
     assert_int_equal(eigcal_model_radius(&m, 89.9 * DEG, &r), EIGCAL_OK);
     assert_true(fabs(r - 170.0 * sin(89.9 * DEG)) <= 1e-9);
-    assert_int_equal(eigcal_model_radius(&m, 0.5 * PI, &r), EIGCAL_EDOMAIN);
+    assert_int_equal(eigcal_model_radius(&m, 0.5 * EIGCAL_PI, &r), EIGCAL_EDOMAIN);
     assert_int_equal(eigcal_model_radius(&m, 100.0 * DEG, &r), EIGCAL_EDOMAIN);
     assert_int_equal(eigcal_model_ray(&m, 320.0 + 170.5, 240.0, ray, NULL), EIGCAL_EDOMAIN);
     assert_int_equal(eigcal_model_ray(&m, 320.0 + 169.5, 240.0, ray, NULL), EIGCAL_OK);
@@ -602,11 +601,11 @@ static void test_limits_orthographic_ninety_degrees(void **state)
 static void test_projection_theta_limit_values(void **state)
 {
     (void)state;
-    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_STEREOGRAPHIC) == PI);
-    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_EQUIDISTANT) == PI);
-    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_EQUISOLID) == PI);
-    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_ORTHOGRAPHIC) == 0.5 * PI);
-    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_PERSPECTIVE) == 0.5 * PI);
+    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_STEREOGRAPHIC) == EIGCAL_PI);
+    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_EQUIDISTANT) == EIGCAL_PI);
+    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_EQUISOLID) == EIGCAL_PI);
+    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_ORTHOGRAPHIC) == 0.5 * EIGCAL_PI);
+    assert_true(eigcal_projection_theta_limit(EIGCAL_PROJ_PERSPECTIVE) == 0.5 * EIGCAL_PI);
 }
 
 /* A lens increasing past the 1000 f0 search cap: theta beyond theta_max is EIGCAL_EDOMAIN. */
@@ -621,8 +620,8 @@ static void test_radius_beyond_search_cap_degree1(void **state)
     m.a[0] = 1e-9;
     assert_int_equal(eigcal_model_limits(&m, &t_max, &r_max), EIGCAL_OK);
     assert_true(fabs(r_max - 150.0 * 1000.0) <= 1e-6 * r_max);
-    assert_true(t_max < PI);
-    t = 0.5 * (t_max + PI);
+    assert_true(t_max < EIGCAL_PI);
+    t = 0.5 * (t_max + EIGCAL_PI);
     assert_int_equal(eigcal_model_radius(&m, t, &r), EIGCAL_EDOMAIN);
     assert_int_equal(eigcal_model_radius_bounded(&m, t, r_max, &r), EIGCAL_EDOMAIN);
     X[0] = sin(t);

@@ -22,7 +22,6 @@
 #include "host/synth/synthlines.h"
 #include "testutil.h"
 
-#define PI 3.14159265358979323846
 
 /* Lines of tu_lens(which) with Gaussian noise (px). */
 static void lens_lines(int which, double noise, struct tu_lens *lens, struct eigcal_lineset *ls)
@@ -236,7 +235,7 @@ static void test_uncertainty_from_fit(void **state)
         assert_true(sd[k] > 0.0);
     }
     for (k = 0; k < r.n_r_theta; k += 10) {
-        assert_int_equal(eigcal_radius_std(&r.model, r.cov, r.r_theta[k][0] * PI / 180.0, &rs), EIGCAL_OK);
+        assert_int_equal(eigcal_radius_std(&r.model, r.cov, r.r_theta[k][0] * EIGCAL_PI / 180.0, &rs), EIGCAL_OK);
         assert_near(r.r_theta[k][2], rs, 1e-12 + 1e-12 * rs);
     }
     /* the noise was 0.3 px: the fit's f is within a few of its stated deviations */

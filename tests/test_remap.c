@@ -24,7 +24,6 @@
 #include "rng.h"
 #include "tmpdir.h"
 
-#define PI 3.14159265358979323846
 #define SW 1280
 #define SH 800
 
@@ -902,7 +901,7 @@ static void test_remap_rendered_edge_straight(void **state)
             assert_int_equal(eigcal_view_ray(&v, v.cx, v.cy, axis), EIGCAL_OK);
             /* a plane containing the view axis, tilted 20 or 35 degrees from vertical */
             {
-                double up[3] = { 0, -1, 0 }, side[3], t = (k ? 35.0 : 20.0) * PI / 180.0, dir[3];
+                double up[3] = { 0, -1, 0 }, side[3], t = (k ? 35.0 : 20.0) * EIGCAL_PI / 180.0, dir[3];
                 side[0] = up[1] * axis[2] - up[2] * axis[1];
                 side[1] = up[2] * axis[0] - up[0] * axis[2];
                 side[2] = up[0] * axis[1] - up[1] * axis[0];
@@ -1008,7 +1007,7 @@ static void test_remap_view_request_build(void **state)
     r.kind = EIGCAL_VIEW_CYLINDRICAL;
     assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), 1);
     assert_string_equal(out[0].name, "rotated");
-    assert_true(fabs(out[0].view.focal - 320.0 / (EIGCAL_LUT_DEFAULT_PANO_FOV * PI / 180.0))
+    assert_true(fabs(out[0].view.focal - 320.0 / (EIGCAL_LUT_DEFAULT_PANO_FOV * EIGCAL_PI / 180.0))
                 < 1e-9);
     r.kind = EIGCAL_VIEW_PERSPECTIVE;
     r.fov_deg = 200.0;

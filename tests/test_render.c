@@ -16,7 +16,6 @@
 
 #include "assert_near.h"
 
-#define PI 3.14159265358979323846
 #define W 160
 #define H 120
 
@@ -35,7 +34,7 @@ static void small_lens(struct eigcal_model *m)
  * (theta reaches 180 degrees at the rim). */
 static void circle_lens(struct eigcal_model *m)
 {
-    double f = 55.0 / PI; /* 180 deg at r = 55 px */
+    double f = 55.0 / EIGCAL_PI; /* 180 deg at r = 55 px */
 
     assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_EQUIDISTANT, 40.0, 80.2, 59.7, f),
                      EIGCAL_OK);
@@ -58,7 +57,7 @@ static void exact_options(struct eigcal_render_options *o, int ss)
 static void screen_at(double theta_deg, double phi_deg, double roll_deg, double width,
                       struct eigcal_screen *s)
 {
-    double t = theta_deg * PI / 180.0, p = phi_deg * PI / 180.0, r = roll_deg * PI / 180.0;
+    double t = theta_deg * EIGCAL_PI / 180.0, p = phi_deg * EIGCAL_PI / 180.0, r = roll_deg * EIGCAL_PI / 180.0;
     double u[3] = {sin(t) * cos(p), sin(t) * sin(p), cos(t)}, a[3] = {0.0, 1.0, 0.0};
     double ex[3], ey[3], n;
     int i;
@@ -373,7 +372,7 @@ static void test_render_positions_spread_wide(void **state)
     for (i = 0; i < 12; i++) {
         double n[3], c = sqrt(s[i].center[0] * s[i].center[0] + s[i].center[1] * s[i].center[1] +
                               s[i].center[2] * s[i].center[2]);
-        double th = acos(s[i].center[2] / c) * 180.0 / PI;
+        double th = acos(s[i].center[2] / c) * 180.0 / EIGCAL_PI;
         n[0] = s[i].ex[1] * s[i].ey[2] - s[i].ex[2] * s[i].ey[1];
         n[1] = s[i].ex[2] * s[i].ey[0] - s[i].ex[0] * s[i].ey[2];
         n[2] = s[i].ex[0] * s[i].ey[1] - s[i].ex[1] * s[i].ey[0];
@@ -382,7 +381,7 @@ static void test_render_positions_spread_wide(void **state)
         /* facing: the normal is along the line of sight */
         assert_near((n[0] * s[i].center[0] + n[1] * s[i].center[1] + n[2] * s[i].center[2]) / c,
                     1.0, 1e-9);
-        assert_near(s[i].width, 2.0 * tan(30.0 * PI / 180.0), 1e-12);
+        assert_near(s[i].width, 2.0 * tan(30.0 * EIGCAL_PI / 180.0), 1e-12);
         assert_true(th >= last - 1e-9);
         last = th;
         behind += s[i].center[2] < 0.0;

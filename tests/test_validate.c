@@ -22,7 +22,6 @@
 #include "host/io/lines_io.h"
 #include "host/synth/synthlines.h"
 
-#define PI 3.14159265358979323846
 
 /* Band edges: [0,30) [30,60) [60,90) then ten degrees; out-of-range angles clamp. */
 static void test_band_of_edges(void **state)
@@ -214,7 +213,7 @@ static void test_band_counts(void **state)
         int last = -1;
         assert_int_equal(eigcal_lineset_add_group(&ls, 10 + k, attrs[k]), k);
         for (i = 0; i < 5; i++) {
-            double r = 100.0 * th[k][i] * PI / 180.0;
+            double r = 100.0 * th[k][i] * EIGCAL_PI / 180.0;
             xy[2 * i] = 400.0 + r * cos(az);
             xy[2 * i + 1] = 300.0 + r * sin(az);
             b = eigcal_validate_band_of(th[k][i]);
@@ -258,8 +257,8 @@ static void test_ortho_skew_known(void **state)
     struct eigcal_lineset ls;
     struct eigcal_validate_result v;
     char err[512];
-    const double skew = 2.0 * PI / 180.0;
-    const double dir[2][3] = {{1, 0, 0}, {cos(PI / 2 + skew), sin(PI / 2 + skew), 0}};
+    const double skew = 2.0 * EIGCAL_PI / 180.0;
+    const double dir[2][3] = {{1, 0, 0}, {cos(EIGCAL_PI / 2 + skew), sin(EIGCAL_PI / 2 + skew), 0}};
     int g, j, i;
     (void)state;
     tu_lens(0, &lens);
@@ -385,7 +384,7 @@ static void test_compare_known_shifts(void **state)
     /* r(theta) difference: 0.01 f theta */
     i = c.ncurve - 1;
     assert_near(c.curve[i][0], c.theta_max_deg, 1e-9);
-    assert_near(c.curve[i][3], 0.01 * lens.model.f * c.theta_max_deg * PI / 180.0, 1e-6);
+    assert_near(c.curve[i][3], 0.01 * lens.model.f * c.theta_max_deg * EIGCAL_PI / 180.0, 1e-6);
     assert_near(c.overall.max_px, 0.01 * c.curve[i][1], 0.05);
     eigcal_compare_result_free(&c);
 }

@@ -20,7 +20,6 @@
 #include "eigcal/view.h"
 #include "rng.h"
 
-#define PI 3.14159265358979323846
 
 /* A 190-degree stereographic lens with mild odd deviation on a 1280x800 sensor. */
 static void lens190(struct eigcal_model *m)
@@ -128,7 +127,7 @@ static void test_view_init_fov_and_rejects_bad_args(void **state)
     assert_true(fabs(v.cx - 319.5) < 1e-12 && fabs(v.cy - 239.5) < 1e-12);
     assert_int_equal(eigcal_view_init_panorama(&v, EIGCAL_VIEW_EQUIRECT, 720, 360, 360.0),
                      EIGCAL_OK);
-    assert_true(fabs(v.focal - 720.0 / (2.0 * PI)) < 1e-9);
+    assert_true(fabs(v.focal - 720.0 / (2.0 * EIGCAL_PI)) < 1e-9);
     assert_int_equal(eigcal_view_init_perspective(&v, 640, 480, 180.0), EIGCAL_EINVAL);
     assert_int_equal(eigcal_view_init_perspective(&v, 0, 480, 90.0), EIGCAL_EINVAL);
     assert_int_equal(eigcal_view_init_perspective(&v, 640, 480, NAN), EIGCAL_ENONFINITE);
@@ -291,9 +290,9 @@ static void test_view_source_marks_invalid_rays(void **state)
     (void)state;
     lens_limited(&m);
     assert_int_equal(eigcal_view_bounds_init(&b, &m, 0, 0, 0.0), EIGCAL_OK);
-    assert_true(b.theta_lens > 70.0 * PI / 180.0 && b.theta_lens < 90.0 * PI / 180.0);
-    assert_int_equal(eigcal_view_bounds_init(&bc, &m, 0, 0, 60.0 * PI / 180.0), EIGCAL_OK);
-    assert_true(fabs(bc.theta_max - 60.0 * PI / 180.0) < 1e-15);
+    assert_true(b.theta_lens > 70.0 * EIGCAL_PI / 180.0 && b.theta_lens < 90.0 * EIGCAL_PI / 180.0);
+    assert_int_equal(eigcal_view_bounds_init(&bc, &m, 0, 0, 60.0 * EIGCAL_PI / 180.0), EIGCAL_OK);
+    assert_true(fabs(bc.theta_max - 60.0 * EIGCAL_PI / 180.0) < 1e-15);
     assert_int_equal(eigcal_view_init_perspective(&v, 200, 200, 175.0), EIGCAL_OK);
     for (y = 0; y < 200; y += 7)
         for (x = 0; x < 200; x += 7) {
@@ -341,10 +340,10 @@ static void test_view_panorama_wider_than_180(void **state)
     for (kind = EIGCAL_VIEW_CYLINDRICAL; kind <= EIGCAL_VIEW_EQUIRECT; kind++) {
         assert_int_equal(eigcal_view_init_panorama(&v, kind, 1900, 400, 190.0), EIGCAL_OK);
         /* 93 degrees left and right of the axis */
-        assert_int_equal(eigcal_view_source(&m, &v, &b, v.cx - 93.0 * PI / 180.0 * v.focal,
+        assert_int_equal(eigcal_view_source(&m, &v, &b, v.cx - 93.0 * EIGCAL_PI / 180.0 * v.focal,
                                             v.cy, &sx, &sy), EIGCAL_OK);
         assert_true(sx < m.u0 - 300.0);
-        assert_int_equal(eigcal_view_source(&m, &v, &b, v.cx + 93.0 * PI / 180.0 * v.focal,
+        assert_int_equal(eigcal_view_source(&m, &v, &b, v.cx + 93.0 * EIGCAL_PI / 180.0 * v.focal,
                                             v.cy, &sx, &sy), EIGCAL_OK);
         assert_true(sx > m.u0 + 300.0);
     }

@@ -13,7 +13,6 @@
 
 #define TOOL "eigcal-compare"
 #define VERSION_STRING "eigcal-compare 0.1.0"
-#define PI 3.14159265358979323846
 
 static void usage(FILE *f)
 {
@@ -118,7 +117,7 @@ int main(int argc, char **argv)
         }
         if (ha && eigcal_cli_covered_theta(TOOL, &ca, pa, &ta) != 0) return 1;
         if (hb && eigcal_cli_covered_theta(TOOL, &cb, pb, &tb) != 0) return 1;
-        t = (ta < tb ? ta : tb) * 180.0 / PI;
+        t = (ta < tb ? ta : tb) * 180.0 / EIGCAL_PI;
         if (o.theta_max_deg <= 0.0 || t < o.theta_max_deg) o.theta_max_deg = t;
     }
     if (eigcal_compare_models(&ca.model, &cb.model, ca.width, ca.height, &o, &c, err, sizeof err) != 0) {

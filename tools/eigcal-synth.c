@@ -23,7 +23,6 @@
 #define TOOL "eigcal-synth"
 #define MAX_ANGLES 32
 #define MAX_POSITIONS 1000
-#define PI 3.14159265358979323846
 
 static void usage(FILE *out)
 {
@@ -135,7 +134,7 @@ static int default_lens(int width, int height, struct eigcal_model *m)
 static int projection_lens(int proj, double fov, int width, int height, struct eigcal_model *m)
 {
     double R = 0.95 * 0.5 * (width < height ? width : height);
-    double h = eigcal_projection_h(proj, 0.5 * fov * PI / 180.0);
+    double h = eigcal_projection_h(proj, 0.5 * fov * EIGCAL_PI / 180.0);
 
     if (!(h > 0.0) || !isfinite(h))
         return EIGCAL_EINVAL;
@@ -323,7 +322,7 @@ int main(int argc, char **argv)
         }
     } else if (proj_name != NULL) {
         int proj = eigcal_projection_from_name(proj_name);
-        double lim = eigcal_projection_theta_limit(proj) * 360.0 / PI;
+        double lim = eigcal_projection_theta_limit(proj) * 360.0 / EIGCAL_PI;
         if (fov > lim || (proj == EIGCAL_PROJ_PERSPECTIVE && fov >= lim))
             return eigcal_cli_usage_errorf(TOOL, "--fov too wide for projection %s", proj_name);
         o.max_theta_deg = 0.5 * fov;

@@ -38,6 +38,7 @@ extern "C" {
 
 #define EIGCAL_MAX_DEGREE 13                   /* largest K */
 #define EIGCAL_MAX_PARAMS (EIGCAL_MAX_DEGREE + 3) /* largest P = K + 3 */
+#define EIGCAL_PI 3.14159265358979323846     /* pi, for angles in degrees <-> radians */
 
 enum eigcal_projection {
     EIGCAL_PROJ_STEREOGRAPHIC = 0,

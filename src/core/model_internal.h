@@ -7,8 +7,6 @@
 
 #include "eigcal/model.h"
 
-#define EIGCAL_PI 3.14159265358979323846
-
 /* r(theta) of model m (checked by the caller) where r(theta) is known to lie in
  * [0, r_hi] with the lens polynomial P increasing on [0, r_hi / f0] (e.g. r_hi the lens
  * limit of eigcal_model_limits): bracketed Newton on P(rho) = f h(theta) / f0. No checks,

@@ -5,7 +5,6 @@
 #include "testutil.h"
 #include "host/synth/synthlines.h"
 
-#define PI 3.14159265358979323846
 
 void tu_lens(int which, struct tu_lens *out)
 {
@@ -28,7 +27,7 @@ void tu_lens(int which, struct tu_lens *out)
         out->width = 640;
         out->height = 480;
         out->fov_deg = 190.0;
-        eigcal_model_init(&out->model, EIGCAL_PROJ_EQUIDISTANT, 150.0, 318.2, 241.9, 300.0 / (95.0 * PI / 180.0));
+        eigcal_model_init(&out->model, EIGCAL_PROJ_EQUIDISTANT, 150.0, 318.2, 241.9, 300.0 / (95.0 * EIGCAL_PI / 180.0));
         break;
     default:
         out->name = "equisolid-200-offset";
@@ -36,7 +35,7 @@ void tu_lens(int which, struct tu_lens *out)
         out->height = 1024;
         out->fov_deg = 200.0;
         eigcal_model_init(&out->model, EIGCAL_PROJ_EQUISOLID, 320.0, 511.5 + 20.0, 511.5 - 6.0,
-                          480.0 / (2.0 * sin(0.5 * 100.0 * PI / 180.0)));
+                          480.0 / (2.0 * sin(0.5 * 100.0 * EIGCAL_PI / 180.0)));
         break;
     }
 }
@@ -61,7 +60,7 @@ double tu_rtheta_error(const struct eigcal_model *est, const struct eigcal_model
     double worst = 0.0;
     int i;
     for (i = 0; i <= 180; i++) {
-        double t = theta_max_deg * PI / 180.0 * (double)i / 180.0, r1, r2;
+        double t = theta_max_deg * EIGCAL_PI / 180.0 * (double)i / 180.0, r1, r2;
         if (eigcal_model_radius(est, t, &r1) || eigcal_model_radius(truth, t, &r2)) return HUGE_VAL;
         if (fabs(r1 - r2) > worst) worst = fabs(r1 - r2);
     }

@@ -18,8 +18,7 @@
 
 #include "host/util/atomic.h"
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180.0)
+#define DEG (EIGCAL_PI / 180.0)
 #define NB 5            /* basis functions theta^1 .. theta^9 */
 #define RANGE_STEP 0.05 /* degrees between error samples */
 

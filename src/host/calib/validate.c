@@ -10,8 +10,7 @@
 #include "eigcal/eig3.h"
 #include "host/util/atomic.h"
 
-#define PI 3.14159265358979323846
-#define DEG (180.0 / PI)
+#define DEG (180.0 / EIGCAL_PI)
 
 int eigcal_validate_band_of(double theta_deg)
 {

@@ -14,7 +14,6 @@
 
 #include "host/util/atomic.h"
 
-#define PI 3.14159265358979323846
 #define PLOT_FONT "DejaVu Sans"
 #define PLOT_W 1000
 #define PLOT_H 650
@@ -373,7 +372,7 @@ static void draw_frame(cairo_t *cr, const struct frame *a, const char *xlabel, c
     put_text(cr, 0.5 * (a->left + a->right), a->bottom + 30, 0.5, 0.0, 14, 0, xlabel);
     cairo_save(cr);
     cairo_translate(cr, 22, 0.5 * (a->top + a->bottom));
-    cairo_rotate(cr, -(PI / 2));
+    cairo_rotate(cr, -(EIGCAL_PI / 2));
     put_text(cr, 0, 0, 0.5, 0.5, 14, 0, ylabel);
     cairo_restore(cr);
 }
@@ -511,7 +510,7 @@ int eigcal_validate_plot_theta(const struct eigcal_validate_result *v, const str
         cairo_move_to(cr, fx(&a, L->theta_min_deg), fy(&a, L->rms_px));
         cairo_line_to(cr, fx(&a, L->theta_max_deg), fy(&a, L->rms_px));
         cairo_stroke(cr);
-        cairo_arc(cr, fx(&a, L->theta_mean_deg), fy(&a, L->rms_px), 3.0, 0, 2 * PI);
+        cairo_arc(cr, fx(&a, L->theta_mean_deg), fy(&a, L->rms_px), 3.0, 0, 2 * EIGCAL_PI);
         cairo_fill(cr);
     }
     /* the RMS per band as a step line */
@@ -743,7 +742,7 @@ int eigcal_compare_plot_map(const struct eigcal_compare_result *c, const struct 
     /* the largest difference */
     cairo_set_source_rgb(cr, 0.9, 0.1, 0.1);
     cairo_set_line_width(cr, 2.0);
-    cairo_arc(cr, ox + scale * (c->max_x + 0.5), oy + scale * (c->max_y + 0.5), 7.0, 0, 2 * PI);
+    cairo_arc(cr, ox + scale * (c->max_x + 0.5), oy + scale * (c->max_y + 0.5), 7.0, 0, 2 * EIGCAL_PI);
     cairo_stroke(cr);
     /* colour bar */
     for (i = 0; i < 256; i++) {

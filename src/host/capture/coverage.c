@@ -9,7 +9,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#define PI 3.14159265358979323846
 
 static const char *const sector_names[EIGCAL_CAPTURE_SECTORS] = {
     "right", "lower right", "bottom", "lower left", "left", "upper left", "top", "upper right"};
@@ -24,7 +23,7 @@ void eigcal_capture_cell(int width, int height, double fov, double x, double y, 
 {
     double cx = 0.5 * (width - 1), cy = 0.5 * (height - 1);
     double rr = hypot(x - cx, y - cy), half = 0.5 * (width < height ? width : height);
-    double az = atan2(y - cy, x - cx) * 180.0 / PI; /* 0 right, 90 down (y is down) */
+    double az = atan2(y - cy, x - cx) * 180.0 / EIGCAL_PI; /* 0 right, 90 down (y is down) */
     *theta = rr / half * 0.5 * fov;
     *ring = (int)(*theta / 15.0);
     if (*ring >= EIGCAL_CAPTURE_RINGS)

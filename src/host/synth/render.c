@@ -5,8 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PI 3.14159265358979323846
-#define DEG (PI / 180.0)
+#define DEG (EIGCAL_PI / 180.0)
 #define CLUTTER_RECTS 28 /* rectangles per cube face */
 #define TILE 8           /* pixels per side of a culling tile */
 
@@ -640,7 +639,7 @@ int eigcal_render_positions_upto(const struct eigcal_model *lens, int n, double 
         return EIGCAL_EINVAL;
     if (eigcal_model_limits(lens, &theta_max, &r_max) != EIGCAL_OK)
         return EIGCAL_EDOMAIN;
-    tmax = theta_max > PI ? PI : theta_max;
+    tmax = theta_max > EIGCAL_PI ? EIGCAL_PI : theta_max;
     if (tmax > theta_cap_deg * DEG)
         tmax = theta_cap_deg * DEG;
     tmax -= 5.0 * DEG;

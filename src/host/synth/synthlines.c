@@ -5,7 +5,6 @@
 #include <string.h>
 #include "host/synth/synthlines.h"
 
-#define PI 3.14159265358979323846
 
 double eigcal_rand_uniform(unsigned long long *state)
 {
@@ -22,7 +21,7 @@ double eigcal_rand_normal(unsigned long long *state)
     double u1, u2;
     do u1 = eigcal_rand_uniform(state); while (u1 <= 0.0);
     u2 = eigcal_rand_uniform(state);
-    return sqrt(-2.0 * log(u1)) * cos(2.0 * PI * u2);
+    return sqrt(-2.0 * log(u1)) * cos(2.0 * EIGCAL_PI * u2);
 }
 
 struct eigcal_synthlines_options eigcal_synthlines_defaults(int width, int height)
@@ -131,10 +130,10 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
         snprintf(err, errlen, "invalid lens model");
         return -1;
     }
-    tcmax = o->theta_center_max_deg > 0.0 ? o->theta_center_max_deg * PI / 180.0
-                                          : fmin(theta_lim - 20.0 * PI / 180.0, 85.0 * PI / 180.0);
-    theta_keep = o->theta_keep_deg > 0.0 ? o->theta_keep_deg * PI / 180.0 : 0.98 * theta_lim;
-    h = tan(o->screen_half_deg * PI / 180.0);
+    tcmax = o->theta_center_max_deg > 0.0 ? o->theta_center_max_deg * EIGCAL_PI / 180.0
+                                          : fmin(theta_lim - 20.0 * EIGCAL_PI / 180.0, 85.0 * EIGCAL_PI / 180.0);
+    theta_keep = o->theta_keep_deg > 0.0 ? o->theta_keep_deg * EIGCAL_PI / 180.0 : 0.98 * theta_lim;
+    h = tan(o->screen_half_deg * EIGCAL_PI / 180.0);
     buf = malloc(sizeof(double) * 2 * (size_t)bufcap);
     if (!buf) {
         snprintf(err, errlen, "out of memory");
@@ -146,7 +145,7 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
         const double ring[3] = {0.4, 0.72, 1.0};
         double tc = p == 0 ? 0.0 : tcmax * ring[(p - 1) % 3];
         double ph = 2.39996322972865332 * (double)p + 0.3;
-        double d[3], ex[3], ey[3], up[3] = {0.0, 1.0, 0.0}, roll = 2.0 * PI * eigcal_rand_uniform(&rng);
+        double d[3], ex[3], ey[3], up[3] = {0.0, 1.0, 0.0}, roll = 2.0 * EIGCAL_PI * eigcal_rand_uniform(&rng);
         d[0] = sin(tc) * cos(ph);
         d[1] = sin(tc) * sin(ph);
         d[2] = cos(tc);
@@ -167,7 +166,7 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
         for (a = 0; a < o->nangles; a++) {
             char attrs[64];
             const double nominal = fmod(fmod(o->angles[a], 180.0) + 180.0, 180.0);
-            double al = (o->angles[a] + (nominal >= 90.0 ? o->skew_deg : 0.0)) * PI / 180.0, u[3], w[3], bw[3];
+            double al = (o->angles[a] + (nominal >= 90.0 ? o->skew_deg : 0.0)) * EIGCAL_PI / 180.0, u[3], w[3], bw[3];
             const int bowed = p == o->bow_position && o->bow != 0.0;
             int g, id = p * 1000 + (int)lround(o->angles[a]);
             snprintf(attrs, sizeof attrs, "position=%d angle=%g", p, o->angles[a]);

@@ -7,7 +7,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PI 3.14159265358979323846
 
 int eigcal_cli_usage_error(const char *tool, const char *msg, const char *arg)
 {
@@ -146,7 +145,7 @@ int eigcal_cli_covered_theta(const char *tool, const struct eigcal_calib *c, con
                         "--covered-only or recalibrate with eigcal-calibrate\n", tool, path);
         return 1;
     }
-    *theta = c->coverage.theta_max_deg * PI / 180.0;
+    *theta = c->coverage.theta_max_deg * EIGCAL_PI / 180.0;
     return 0;
 }
 
