@@ -62,8 +62,10 @@ enum eigcal_constraint {
 };
 
 /* Doubles of workspace eigcal_cost_eval needs for P parameters and nlines lines (groups
- * never outnumber lines). The macro is for static arrays; the function is the same number. */
-#define EIGCAL_COST_WORK_DOUBLES(P, NLINES) ((size_t)(NLINES) * (36u + 10u * (size_t)(P)) + 16u)
+ * never outnumber lines): a record per line and per group, P scratch, and the lines sorted
+ * by group (so that the cost stays linear in the lines). The macro is for static arrays;
+ * the function is the same number. */
+#define EIGCAL_COST_WORK_DOUBLES(P, NLINES) ((size_t)(NLINES) * (38u + 10u * (size_t)(P)) + 17u)
 size_t eigcal_cost_work_doubles(int nparams, int nlines);
 
 /* Check a line set: offsets in range, groups and pairs valid, coordinates finite, at least

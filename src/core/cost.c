@@ -123,7 +123,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     const int pixel = (use & EIGCAL_USE_PIXEL_WEIGHTS) != 0;
     const size_t rl = rec_len(P);
     double jj[3] = {0.0, 0.0, 0.0};
-    double *lines_w, *groups_w, *g_loc;
+    double *lines_w, *groups_w, *g_loc, *by_group, *group_start;
     double theta_max, r_max;
     int rc, k, g, c, c2;
 
@@ -140,7 +140,9 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
 
     lines_w = work;
     groups_w = lines_w + (size_t)L->nlines * rl;
-    g_loc = groups_w + (size_t)L->ngroups * rl; /* P scratch doubles */
+    g_loc = groups_w + (size_t)L->ngroups * rl; /* P <= 16 scratch doubles */
+    by_group = g_loc + 16;                       /* nlines line indices, sorted by group */
+    group_start = by_group + L->nlines;          /* ngroups + 1 offsets into by_group */
     if (grad)
         for (c = 0; c < P; c++) grad[c] = 0.0;
     if (hess)
@@ -222,16 +224,31 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
 
     /* ---- groups: J2 and the directions l_g (needed by J3 too) ---- */
     if (need_groups) {
+        /* The lines of each group in index order (a stable counting sort, the indices held
+         * as doubles, exact below 2^53), so that both passes below visit each group's lines
+         * in the order a scan of all lines per group did, with the same sums, in time
+         * linear in the lines: the scan per group was quadratic (10^5 lines in 11111
+         * groups spent about 10 s per evaluation in it). */
+        for (g = 0; g <= L->ngroups; g++) group_start[g] = 0.0;
+        for (k = 0; L->line_group && k < L->nlines; k++)
+            if (L->line_group[k] >= 0) group_start[L->line_group[k] + 1] += 1.0;
+        for (g = 0; g < L->ngroups; g++) group_start[g + 1] += group_start[g];
+        for (k = 0; L->line_group && k < L->nlines; k++) /* group_start[g] moves to its end */
+            if (L->line_group[k] >= 0) by_group[(size_t)group_start[L->line_group[k]]++] = (double)k;
+        for (g = L->ngroups; g > 0; g--) group_start[g] = group_start[g - 1];
+        group_start[0] = 0.0;
         for (g = 0; g < L->ngroups; g++) {
             double *rec = groups_w + (size_t)g * rl;
             double *w = rec, *V = rec + 3, *B1 = rec + REC_FIXED, *B2 = B1 + P, *dl = B2 + P;
             double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
             double l[3], l1[3], l2[3];
-            int count = 0;
-            for (k = 0; k < L->nlines; k++) {
+            const int j0 = (int)group_start[g], j1 = (int)group_start[g + 1];
+            const int count = j1 - j0;
+            int q;
+            for (q = j0; q < j1; q++) {
                 const double *n;
                 double nn[3];
-                if (L->line_group[k] != g) continue;
+                k = (int)by_group[q];
                 const double v = L->line_weight ? L->line_weight[k] : 1.0;
                 n = lines_w + (size_t)k * rl + 3;
                 col3(n, 0, nn);
@@ -241,7 +258,6 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 S[4] += v * nn[1] * nn[1];
                 S[5] += v * nn[1] * nn[2];
                 S[8] += v * nn[2] * nn[2];
-                count++;
             }
             S[3] = S[1];
             S[6] = S[2];
@@ -266,12 +282,13 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 B2[c] = 0.0;
                 g_loc[c] = 0.0;
             }
-            for (k = 0; k < L->nlines; k++) {
-                const double *lrec = lines_w + (size_t)k * rl;
-                const double *dn = lrec + REC_FIXED + 2 * P;
+            for (q = j0; q < j1; q++) {
+                const double *lrec, *dn;
                 double nn[3], pl, p1, p2, ql[EIGCAL_MAX_PARAMS];
+                k = (int)by_group[q];
+                lrec = lines_w + (size_t)k * rl;
+                dn = lrec + REC_FIXED + 2 * P;
                 const double v = L->line_weight ? L->line_weight[k] : 1.0;
-                if (L->line_group[k] != g) continue;
                 col3(lrec + 3, 0, nn);
                 pl = dot3(nn, l);
                 p1 = dot3(nn, l1);

@@ -55,19 +55,29 @@ size_t eigcal_lm_work_doubles(int nparams, int nlines)
     return EIGCAL_LM_WORK_DOUBLES(nparams, nlines);
 }
 
-void eigcal_cost_dof(const struct eigcal_lines *L, unsigned use, double dof[3])
+/* Lines per group counted in scratch (ngroups doubles), one pass: linear in lines + groups
+ * (a count over all lines per group and per pair was quadratic: 5 s per call at 10^5 lines
+ * in 11111 groups). */
+static void dof_counted(const struct eigcal_lines *L, unsigned use, double dof[3], double *count)
 {
-    int k, g;
-    int p;
+    int k, g, p;
     dof[0] = dof[1] = dof[2] = 0.0;
     for (k = 0; k < L->nlines; k++) dof[0] += (double)(L->line_start[k + 1] - L->line_start[k] - 2);
-    if (L->line_group) {
-        for (g = 0; g < L->ngroups; g++) {
-            int count = 0;
-            for (k = 0; k < L->nlines; k++) count += L->line_group[k] == g;
-            if (count > 2) dof[1] += (double)(count - 2);
-        }
+    if (L->line_group && count) {
+        for (g = 0; g < L->ngroups; g++) count[g] = 0.0;
+        for (k = 0; k < L->nlines; k++)
+            if (L->line_group[k] >= 0 && L->line_group[k] < L->ngroups) count[L->line_group[k]] += 1.0;
+        for (g = 0; g < L->ngroups; g++)
+            if (count[g] > 2.0) dof[1] += count[g] - 2.0;
         /* pairs whose groups both have a direction (two lines or more) */
+        for (p = 0; p < L->northo; p++)
+            dof[2] += count[L->ortho[2 * p]] >= 2.0 && count[L->ortho[2 * p + 1]] >= 2.0;
+    } else if (L->line_group) {
+        for (g = 0; g < L->ngroups; g++) {
+            int cnt = 0;
+            for (k = 0; k < L->nlines; k++) cnt += L->line_group[k] == g;
+            if (cnt > 2) dof[1] += (double)(cnt - 2);
+        }
         for (p = 0; p < L->northo; p++) {
             int ca = 0, cb = 0;
             for (k = 0; k < L->nlines; k++) {
@@ -80,6 +90,11 @@ void eigcal_cost_dof(const struct eigcal_lines *L, unsigned use, double dof[3])
     if (!(use & EIGCAL_USE_COLLINEAR)) dof[0] = 0.0;
     if (!(use & EIGCAL_USE_PARALLEL) || L->ngroups == 0) dof[1] = 0.0;
     if (!(use & EIGCAL_USE_ORTHO) || L->northo == 0) dof[2] = 0.0;
+}
+
+void eigcal_cost_dof(const struct eigcal_lines *L, unsigned use, double dof[3])
+{
+    dof_counted(L, use, dof, NULL);
 }
 
 /* Per-parameter stopping thresholds (paper section 7.3). */
@@ -281,7 +296,7 @@ static int choose_weights(const struct eigcal_model *m, const struct eigcal_line
     }
     rc = raw_costs(m, L, o->use, j, work, work_len);
     if (rc) return rc;
-    eigcal_cost_dof(L, o->use, dof);
+    dof_counted(L, o->use, dof, work); /* the cost workspace is free again */
     weights_from(j, dof, variance, o->use, L, gamma);
     return EIGCAL_OK;
 }
@@ -352,7 +367,7 @@ int eigcal_calibrate(struct eigcal_model *m, const struct eigcal_lines *L, int d
         if (L->northo > L->nlines) return EIGCAL_ENOMEM;
         if (o->line_weight_out) lw = o->line_weight_out;
         if (o->ortho_weight_out) ow = o->ortho_weight_out;
-        eigcal_cost_dof(L, o->use, dof);
+        dof_counted(L, o->use, dof, work);
         for (round = 0; round < (o->stat_rounds > 0 ? o->stat_rounds : 1); round++) {
             double sigma2;
             rc = raw_costs(m, L, o->use | EIGCAL_USE_COLLINEAR, j, work, cw);
@@ -461,7 +476,7 @@ int eigcal_uncertainty(const struct eigcal_model *m, const struct eigcal_lines *
     g = tmp + P * P;   /* 2P scratch: the gradient, then the inverse's scratch */
     rc = hessian_at(m, L, o, rep, &J, H, g, work, cw);
     if (rc) return rc;
-    eigcal_cost_dof(L, o->use, dof);
+    dof_counted(L, o->use, dof, work);
     dtot = dof[0] + dof[1] + dof[2] - (double)n;
     if (!(dtot > 0.0)) return EIGCAL_EDATA;
     s2 = J / dtot;
@@ -570,12 +585,13 @@ int eigcal_diagnose(const struct eigcal_model *m, const struct eigcal_lines *L,
         if (st.theta_max > d->theta_max) d->theta_max = st.theta_max;
     }
     d->n_groups_used = 0;
-    if (L->line_group)
-        for (g = 0; g < L->ngroups; g++) {
-            int count = 0;
-            for (k = 0; k < L->nlines; k++) count += L->line_group[k] == g;
-            d->n_groups_used += count >= 2;
-        }
+    if (L->line_group) {
+        double *count = work; /* the cost workspace is free again: ngroups <= nlines doubles */
+        for (g = 0; g < L->ngroups; g++) count[g] = 0.0;
+        for (k = 0; k < L->nlines; k++)
+            if (L->line_group[k] >= 0) count[L->line_group[k]] += 1.0;
+        for (g = 0; g < L->ngroups; g++) d->n_groups_used += count[g] >= 2.0;
+    }
     d->n_ortho = L->northo;
     /* Each further odd power needs data reaching further out: about 15 degrees of
      * incidence per correction term is what the paper's data (95 degrees, K <= 5..6) had. */
