@@ -214,25 +214,51 @@ static void eig3_jacobi(const double b[6], double lam[3], double X[9])
     lam[2] = S[8];
 }
 
-/* The acceptance test: residuals and orthonormality of the columns of X for B. Written so
- * that a NaN anywhere fails it. */
+/* The acceptance test: residuals and orthonormality of the columns of X for B. The twelve
+ * quantities are folded into one maximum (each measured against its own tolerance) and
+ * compared once, so that the test is a single, always-taken branch; a NaN anywhere fails
+ * it, since fmax-free comparisons below propagate it into the final comparison. */
 static int eig3_accept(const double b[6], const double lam[3], const double X[9])
 {
+    const double rs = 1.0 / (EIG3_RES_TOL * EIG3_RES_TOL), os = 1.0 / EIG3_ORTH_TOL;
+    double worst = 0.0, bad = 0.0;
     int j, i;
     for (j = 0; j < 3; ++j) {
-        double x0 = X[j], x1 = X[3 + j], x2 = X[6 + j], l = lam[j];
-        double r0 = (b[0] - l) * x0 + b[1] * x1 + b[2] * x2;
-        double r1 = b[1] * x0 + (b[3] - l) * x1 + b[4] * x2;
-        double r2 = b[2] * x0 + b[4] * x1 + (b[5] - l) * x2;
-        if (!(r0 * r0 + r1 * r1 + r2 * r2 <= EIG3_RES_TOL * EIG3_RES_TOL))
-            return 0;
+        const double x0 = X[j], x1 = X[3 + j], x2 = X[6 + j], l = lam[j];
+        const double r0 = (b[0] - l) * x0 + b[1] * x1 + b[2] * x2;
+        const double r1 = b[1] * x0 + (b[3] - l) * x1 + b[4] * x2;
+        const double r2 = b[2] * x0 + b[4] * x1 + (b[5] - l) * x2;
+        const double q = (r0 * r0 + r1 * r1 + r2 * r2) * rs;
+        worst = q > worst ? q : worst;
+        bad += q - q; /* NaN if q is NaN or infinite, else 0 */
         for (i = 0; i <= j; ++i) {
-            double d = X[i] * x0 + X[3 + i] * x1 + X[6 + i] * x2 - (i == j ? 1.0 : 0.0);
-            if (!(fabs(d) <= EIG3_ORTH_TOL))
-                return 0;
+            const double d = fabs(X[i] * x0 + X[3 + i] * x1 + X[6 + i] * x2
+                                  - (i == j ? 1.0 : 0.0)) * os;
+            worst = d > worst ? d : worst;
+            bad += d - d;
         }
     }
-    return 1;
+    return worst + bad <= 1.0;
+}
+
+/* The largest root y of 4 y^3 - 3 y = beta for 0 <= beta <= 1, i.e. cos(acos(beta) / 3),
+ * without acos and cos. On this branch y lies in [sqrt(3)/2, 1] and f'(y) = 12 y^2 - 3 >= 6,
+ * so the root is simple and analytic in beta on [0, 1] (its nearest singularity is the
+ * double root at beta = -1). A degree-8 polynomial in s = 2 beta - 1 (Chebyshev fit, max
+ * error 1.6e-9) starts one Newton step, whose error is below 2 e0^2 (f'' / (2 f') <= 2):
+ * 5e-18, far below the rounding of the step itself (0.47 ulp seen over 10^7 points, as libm's
+ * cos(acos(beta) / 3)). */
+static double cubic_root_largest(double beta)
+{
+    const double s = 2.0 * beta - 1.0, s2 = s * s, s4 = s2 * s2;
+    /* Estrin's scheme: the four pairs and the two quads are independent. */
+    const double p01 = 0.93969262059295788 + 0.065821795421740534 * s;
+    const double p23 = -0.0064314044282307711 + 0.0011068109410117156 * s;
+    const double p45 = -0.00023372067059530976 + 5.4364739881673245e-05 * s;
+    const double p67 = -1.3585118328416167e-05 + 4.325623634147391e-06 * s;
+    const double y = (p01 + p23 * s2) + s4 * ((p45 + p67 * s2) + s4 * -1.208281667414064e-06);
+    const double y2 = y * y;
+    return y - ((4.0 * y2 - 3.0) * y - beta) / (12.0 * y2 - 3.0);
 }
 
 /* The closed form of steps 2-5 for B with largest entry in [1, 2). The run time is the
@@ -242,7 +268,7 @@ static int eig3_accept(const double b[6], const double lam[3], const double X[9]
 static void eig3_closed(const double b[6], double lam[3], double X[9])
 {
     const double b00 = b[0], b01 = b[1], b02 = b[2], b11 = b[3], b12 = b[4], b22 = b[5];
-    double p2, p, det, beta, x, c0, c1, c2, nc, q0, q1, q2, nq, s, su, inu, u0, u1, u2;
+    double p2, p, det, beta, x, c0, c1, c2, nc, s, su, inu, u0, u1, u2;
     double g0, g1, g2, h0, h1, h2, ea, eb, ec, d, r, cs, sn, mid, sw, cw;
     double v[3], x1[3], x2[3];
     int i;
@@ -258,41 +284,33 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
     else if (beta < -1.0)
         beta = -1.0;
     /* The smallest root of B is minus the largest root of -B (beta -> -beta). */
-    x = 2.0 * p * cos(acos(fabs(beta)) * (1.0 / 3.0));
+    x = 2.0 * p * cubic_root_largest(fabs(beta));
     if (beta < 0.0)
         x = -x;
 
-    /* Cross products of the rows of C = B - x I; keep the longest. */
+    /* The eigenvector is a column of adj(C), C = B - x I, whose columns are the cross
+     * products of rows of C (adj(C) is symmetric: six distinct entries). adj(C) = d1 d2 v v^T
+     * with d1 d2 > 0, so the column k of the largest diagonal entry d1 d2 v_k^2 is the
+     * longest, and its k-th entry is its largest in magnitude. The choices are selects, not
+     * branches: for random input they are unpredictable. */
     {
         const double d0 = b00 - x, d1 = b11 - x, d2 = b22 - x;
-        c0 = b01 * b12 - b02 * d1; /* r0 x r1 */
-        c1 = b02 * b01 - d0 * b12;
-        c2 = d0 * d1 - b01 * b01;
+        const double a00 = d1 * d2 - b12 * b12, a11 = d0 * d2 - b02 * b02;
+        const double a22 = d0 * d1 - b01 * b01, a01 = b02 * b12 - b01 * d2;
+        const double a02 = b01 * b12 - b02 * d1, a12 = b01 * b02 - d0 * b12;
+        const int k1 = a11 > a00, k2 = a22 > (k1 ? a11 : a00);
+        c0 = k2 ? a02 : k1 ? a01 : a00;
+        c1 = k2 ? a12 : k1 ? a11 : a01;
+        c2 = k2 ? a22 : k1 ? a12 : a02;
         nc = c0 * c0 + c1 * c1 + c2 * c2;
-        q0 = b01 * d2 - b02 * b12; /* r0 x r2 */
-        q1 = b02 * b02 - d0 * d2;
-        q2 = d0 * b12 - b01 * b02;
-        nq = q0 * q0 + q1 * q1 + q2 * q2;
-        if (nq > nc) {
-            c0 = q0; c1 = q1; c2 = q2; nc = nq;
-        }
-        q0 = d1 * d2 - b12 * b12; /* r1 x r2 */
-        q1 = b12 * b02 - b01 * d2;
-        q2 = b01 * b12 - d1 * b02;
-        nq = q0 * q0 + q1 * q1 + q2 * q2;
-        if (nq > nc) {
-            c0 = q0; c1 = q1; c2 = q2; nc = nq;
-        }
+        /* U' orthogonal to c from c_k and one more entry, |U'|^2 >= c_k^2 >= nc / 3. */
+        u0 = (k1 | k2) ? 0.0 : -c2;
+        u1 = (k1 | k2) ? c2 : 0.0;
+        u2 = (k1 | k2) ? -c1 : c0;
     }
     /* nc >= (|B|/2)^4 / 3 > 0 in exact arithmetic; a zero here fails the test later. */
     s = 1.0 / sqrt(nc);
 
-    /* U' orthogonal to c from its two components of larger magnitude, |U'|^2 >= nc / 3. */
-    if (fabs(c0) > fabs(c1)) {
-        u0 = -c2; u1 = 0.0; u2 = c0;
-    } else {
-        u0 = 0.0; u1 = c2; u2 = -c1;
-    }
     su = 1.0 / sqrt(u0 * u0 + u1 * u1 + u2 * u2);
     inu = su * su;
     g0 = c1 * u2 - c2 * u1; /* |g| = |c| |U'| */
@@ -322,13 +340,9 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
     r = sqrt(d * d + eb * eb);
     if (r > 1e-150) {
         const double ad = fabs(d), in = 1.0 / sqrt(2.0 * r * (r + ad));
-        if (d >= 0.0) {
-            cs = (ad + r) * in;
-            sn = eb * in;
-        } else {
-            cs = eb * in;
-            sn = (ad + r) * in;
-        }
+        const double big = (ad + r) * in, small = eb * in;
+        cs = d >= 0.0 ? big : small;
+        sn = d >= 0.0 ? small : big;
     } else {
         cs = 1.0;
         sn = 0.0;
@@ -345,15 +359,18 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
     }
 
     /* (v, U, W) is right-handed (W = v x U) and so is (v, x1, x2). */
-    if (beta >= 0.0) { /* columns (x1, x2, v): a cyclic shift of (v, x1, x2) */
-        lam[0] = mid - r; lam[1] = mid + r; lam[2] = x;
+    /* beta >= 0: columns (x1, x2, v), a cyclic shift of (v, x1, x2); else (v, x1, x2).
+     * Either way the eigenvalues come out ascending (x is the isolated root, at distance
+     * >= rho from the other two, and r >= 0), so no sort is needed. */
+    {
+        const int neg = beta < 0.0;
+        lam[0] = neg ? x : mid - r;
+        lam[1] = neg ? mid - r : mid + r;
+        lam[2] = neg ? mid + r : x;
         for (i = 0; i < 3; ++i) {
-            X[3 * i] = x1[i]; X[3 * i + 1] = x2[i]; X[3 * i + 2] = v[i];
-        }
-    } else {
-        lam[0] = x; lam[1] = mid - r; lam[2] = mid + r;
-        for (i = 0; i < 3; ++i) {
-            X[3 * i] = v[i]; X[3 * i + 1] = x1[i]; X[3 * i + 2] = x2[i];
+            X[3 * i] = neg ? v[i] : x1[i];
+            X[3 * i + 1] = neg ? x1[i] : x2[i];
+            X[3 * i + 2] = neg ? x2[i] : v[i];
         }
     }
 }
@@ -423,9 +440,10 @@ int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
     }
 
     eig3_closed(a, lam, V);
-    if (!eig3_accept(a, lam, V))
+    if (!eig3_accept(a, lam, V)) {
         eig3_jacobi(a, lam, V);
-    sort_ascending(lam, V);
+        sort_ascending(lam, V);
+    }
 
     if (k1 >= -1000 && k1 <= 1000 && k2 >= -1000) { /* |w| < 3 2^1001: no overflow */
         const double s1 = pow2i(k1), s2 = pow2i(k2);
