@@ -38,8 +38,8 @@
  *    eigenvalues are the other two of B. (v, U, W) is right-handed and the rotation keeps
  *    it so, hence det(V) = +1 without a determinant test.
  *
- * 6. A cheap test checks ||B x_j - lambda_j x_j|| and |x_i . x_j - delta_ij| against a few
- *    eps (in units of the normalised B). If it fails, or a non-finite intermediate shows up,
+ * 6. A cheap test checks ||B x_j - lambda_j x_j|| against a few eps (in units of the
+ *    normalised B; orthonormality holds by construction, see eig3_accept). If it fails, or a non-finite intermediate shows up,
  *    cyclic Jacobi rotations on B are used instead; they converge quadratically for any
  *    symmetric matrix and need no separation between eigenvalues.
  *
@@ -53,13 +53,12 @@
 #include <string.h>
 
 #define EIG3_EPS 2.220446049250313080847e-16
-/* Tolerances of the acceptance test, in units of the normalised B (largest entry in [1, 2),
+/* Tolerance of the acceptance test, in units of the normalised B (largest entry in [1, 2),
  * Frobenius norm < 6). The closed form gives residuals of 1-4 eps, the largest seen in
  * 2 10^7 random and degenerate matrices was 14 eps. Since 2^k2 <= 2 max|A| 2^-k1, a
  * residual of 24 eps here is at most 48 eps ||A|| (plus the rounding of the shift), inside
- * the 64 eps promised; 8 eps per entry of V^T V - I is at most 24 eps in Frobenius norm. */
+ * the 64 eps promised. */
 #define EIG3_RES_TOL (24.0 * EIG3_EPS)
-#define EIG3_ORTH_TOL (8.0 * EIG3_EPS)
 #define EIG3_JACOBI_SWEEPS 32
 
 /* 2^k as a double for -1022 <= k <= 1023, built from its bits. */
@@ -214,31 +213,28 @@ static void eig3_jacobi(const double b[6], double lam[3], double X[9])
     lam[2] = S[8];
 }
 
-/* The acceptance test: residuals and orthonormality of the columns of X for B. The twelve
- * quantities are folded into one maximum (each measured against its own tolerance) and
- * compared once, so that the test is a single, always-taken branch; a NaN anywhere fails
- * it, since fmax-free comparisons below propagate it into the final comparison. */
+/* The acceptance test: the residuals ||B x_j - lambda_j x_j|| of the three columns of X,
+ * folded into one maximum and compared once (a single, always-taken branch); a NaN or
+ * infinity anywhere fails it. The orthonormality of X is not tested: the closed form makes
+ * it hold to a few eps by construction whenever its intermediates are finite and |c|^2 is
+ * not near underflow (eig3_closed turns that case into a NaN): U' . c = 0 exactly, W is the
+ * rounded cross product of two orthogonal vectors, the three scalings are correctly rounded
+ * square roots and reciprocals, and (cs, sn) is a unit vector to 2 eps. The test suite
+ * measures ||V^T V - I|| over all its families. */
 static int eig3_accept(const double b[6], const double lam[3], const double X[9])
 {
-    const double rs = 1.0 / (EIG3_RES_TOL * EIG3_RES_TOL), os = 1.0 / EIG3_ORTH_TOL;
     double worst = 0.0, bad = 0.0;
-    int j, i;
+    int j;
     for (j = 0; j < 3; ++j) {
         const double x0 = X[j], x1 = X[3 + j], x2 = X[6 + j], l = lam[j];
         const double r0 = (b[0] - l) * x0 + b[1] * x1 + b[2] * x2;
         const double r1 = b[1] * x0 + (b[3] - l) * x1 + b[4] * x2;
         const double r2 = b[2] * x0 + b[4] * x1 + (b[5] - l) * x2;
-        const double q = (r0 * r0 + r1 * r1 + r2 * r2) * rs;
+        const double q = r0 * r0 + r1 * r1 + r2 * r2;
         worst = q > worst ? q : worst;
         bad += q - q; /* NaN if q is NaN or infinite, else 0 */
-        for (i = 0; i <= j; ++i) {
-            const double d = fabs(X[i] * x0 + X[3 + i] * x1 + X[6 + i] * x2
-                                  - (i == j ? 1.0 : 0.0)) * os;
-            worst = d > worst ? d : worst;
-            bad += d - d;
-        }
     }
-    return worst + bad <= 1.0;
+    return worst + bad <= EIG3_RES_TOL * EIG3_RES_TOL;
 }
 
 /* The largest root y of 4 y^3 - 3 y = beta for 0 <= beta <= 1, i.e. cos(acos(beta) / 3),
@@ -268,17 +264,21 @@ static double cubic_root_largest(double beta)
 static void eig3_closed(const double b[6], double lam[3], double X[9])
 {
     const double b00 = b[0], b01 = b[1], b02 = b[2], b11 = b[3], b12 = b[4], b22 = b[5];
-    double p2, p, det, beta, x, c0, c1, c2, nc, s, su, inu, u0, u1, u2;
+    double p2, p, ip2, det, beta, x, c0, c1, c2, nc, s, su, nu, inu, u0, u1, u2;
     double g0, g1, g2, h0, h1, h2, ea, eb, ec, d, r, cs, sn, mid, sw, cw;
     double v[3], x1[3], x2[3];
     int i;
 
     p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12))
          * (1.0 / 6.0);
+    /* The run time is the latency of a chain of square roots and divisions: each
+     * 1/sqrt(q) is taken as sqrt(q) (1/q), whose two halves run in parallel (1.5 ulp
+     * instead of 1, and some 10 cycles less per use). */
     p = sqrt(p2);
+    ip2 = 1.0 / p2;
     det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
           + b02 * (b01 * b12 - b11 * b02);
-    beta = det / (2.0 * p2 * p);
+    beta = (0.5 * det) * (p * ip2) * ip2; /* det / (2 p^3) */
     if (beta > 1.0)
         beta = 1.0;
     else if (beta < -1.0)
@@ -308,11 +308,14 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
         u1 = (k1 | k2) ? c2 : 0.0;
         u2 = (k1 | k2) ? -c1 : c0;
     }
-    /* nc >= (|B|/2)^4 / 3 > 0 in exact arithmetic; a zero here fails the test later. */
-    s = 1.0 / sqrt(nc);
+    /* nc >= (|B|/2)^4 / 3 > 0 in exact arithmetic; a tiny one fails the test later. */
+    s = sqrt(nc) * (1.0 / nc);
+    if (!(nc >= 0x1p-600)) /* orthonormality by construction needs |c| far from underflow */
+        s = NAN;
 
-    su = 1.0 / sqrt(u0 * u0 + u1 * u1 + u2 * u2);
-    inu = su * su;
+    nu = u0 * u0 + u1 * u1 + u2 * u2;
+    inu = 1.0 / nu;
+    su = sqrt(nu) * inu;
     g0 = c1 * u2 - c2 * u1; /* |g| = |c| |U'| */
     g1 = c2 * u0 - c0 * u2;
     g2 = c0 * u1 - c1 * u0;
@@ -339,7 +342,7 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
     mid = 0.5 * (ea + ec);
     r = sqrt(d * d + eb * eb);
     if (r > 1e-150) {
-        const double ad = fabs(d), in = 1.0 / sqrt(2.0 * r * (r + ad));
+        const double ad = fabs(d), q = 2.0 * r * (r + ad), in = sqrt(q) * (1.0 / q);
         const double big = (ad + r) * in, small = eb * in;
         cs = d >= 0.0 ? big : small;
         sn = d >= 0.0 ? small : big;
@@ -397,8 +400,15 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2)
     double amax = max_abs6(a), bmax;
     if (amax == 0.0)
         return 0;
-    *k1 = exponent_of(amax);
-    scale6(a, -*k1);
+    /* For 2^-300 <= max|A| <= 2^300 the scaling of A can be skipped: the shift below then
+     * neither overflows nor loses anything against eps ||A|| (a subnormal sum is off by
+     * at most 2^-1075), and B gets its own exact scaling anyway. */
+    if (amax >= 0x1p-300 && amax <= 0x1p300) {
+        *k1 = 0;
+    } else {
+        *k1 = exponent_of(amax);
+        scale6(a, -*k1);
+    }
     *m = (a[0] + a[3] + a[5]) * (1.0 / 3.0);
     a[0] -= *m;
     a[3] -= *m;
@@ -414,7 +424,12 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2)
     if (bmax == 0.0)
         return 1;
     *k2 = exponent_of(bmax);
-    scale6(a, -*k2);
+    if (*k2 >= -1000) { /* the common case, inline: one multiplication per entry */
+        const double sc = pow2i(-*k2);
+        a[0] *= sc; a[1] *= sc; a[2] *= sc; a[3] *= sc; a[4] *= sc; a[5] *= sc;
+    } else {
+        scale6(a, -*k2);
+    }
     return 2;
 }
 
