@@ -633,6 +633,27 @@ static void test_eig3_acceptance_test_rejects_bad(void **state)
     }
 }
 
+/* The polynomial-plus-Newton root of 4 y^3 - 3 y = beta equals cos(acos(beta) / 3) (the
+ * trigonometric formula it replaces, in long double) to 1 ulp over [0, 1] and at its ends. */
+static void test_eig3_cubic_root_matches_trig(void **state)
+{
+    double worst = 0.0;
+    long n;
+    (void)state;
+    for (n = 0; n <= 200000; ++n) {
+        const double b = (n == 200000) ? 1.0 : (double)n / 200000.0 + 1e-7 * (double)(n & 7);
+        const double bb = b > 1.0 ? 1.0 : b;
+        const long double ref = cosl(acosl((long double)bb) / 3.0L);
+        const double e = (double)(fabsl((long double)cubic_root_largest(bb) - ref) / ref);
+        if (e > worst)
+            worst = e;
+    }
+    assert_true(fabs(cubic_root_largest(0.0) - 0.86602540378443865) <= EPS); /* sqrt(3)/2 */
+    assert_true(fabs(cubic_root_largest(1.0) - 1.0) <= EPS);
+    print_message("  cubic root vs cos(acos(beta)/3): %.2f eps\n", worst / EPS);
+    assert_true(worst <= 1.0 * EPS);
+}
+
 /* Summary over all matrices; the closed form is accepted almost always (speed). */
 static void test_eig3_summary_closed_form_rate(void **state)
 {
@@ -666,6 +687,7 @@ int main(void)
         cmocka_unit_test(test_eig3_random_uniform),
         cmocka_unit_test(test_eig3_jacobi_fallback_accurate),
         cmocka_unit_test(test_eig3_acceptance_test_rejects_bad),
+        cmocka_unit_test(test_eig3_cubic_root_matches_trig),
         cmocka_unit_test(test_eig3_summary_closed_form_rate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

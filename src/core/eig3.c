@@ -12,11 +12,14 @@
  *    The shift costs at most one rounding of the diagonal, eps |A|, which is the backward
  *    error allowed anyway; it is applied twice (the second time with the mean of the
  *    shifted diagonal) so that the trace of B is zero to eps |B|, not eps |A|, as the
- *    cubic below assumes.
+ *    cubic below assumes. The first scaling is skipped (k1 = 0) when 2^-300 <= max|A| <=
+ *    2^300, where it protects nothing: only B's own scaling matters to the invariants.
  *
  * 2. B has trace 0, so det(B - x I) = -(x^3 - 3 p^2 x - det B) with p^2 = tr(B^2)/6, and the
- *    substitution x = 2 p cos(theta) gives cos(3 theta) = det(B) / (2 p^3) = beta. beta is
- *    clamped to [-1, 1] before acos (rounding pushes it just outside for double roots).
+ *    substitution x = 2 p y gives 4 y^3 - 3 y = det(B) / (2 p^3) = beta (y = cos(theta) and
+ *    beta = cos(3 theta)). beta is clamped to [-1, 1] (rounding pushes it just outside for
+ *    double roots), and the largest root y of the cubic for |beta| is found without acos and
+ *    cos, by a polynomial start and one Newton step (cubic_root_largest).
  *
  * 3. Only the root farthest from the other two is taken from the cubic: the largest when
  *    beta >= 0, the smallest when beta < 0 (as minus the largest root of -B). With trace 0
