@@ -294,8 +294,9 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
     /* The eigenvector is a column of adj(C), C = B - x I, whose columns are the cross
      * products of rows of C (adj(C) is symmetric: six distinct entries). adj(C) = d1 d2 v v^T
      * with d1 d2 > 0, so the column k of the largest diagonal entry d1 d2 v_k^2 is the
-     * longest, and its k-th entry is its largest in magnitude. The choices are selects, not
-     * branches: for random input they are unpredictable. */
+     * longest, and its k-th entry is its largest in magnitude. (Branch-free versions of
+     * these choices, by indexed loads and exact 0/1 blends, measured slower on x86-64 than
+     * the compiler's branches, even on random input.) */
     {
         const double d0 = b00 - x, d1 = b11 - x, d2 = b22 - x;
         const double a00 = d1 * d2 - b12 * b12, a11 = d0 * d2 - b02 * b02;
