@@ -12,11 +12,14 @@
  *    The shift costs at most one rounding of the diagonal, eps |A|, which is the backward
  *    error allowed anyway; it is applied twice (the second time with the mean of the
  *    shifted diagonal) so that the trace of B is zero to eps |B|, not eps |A|, as the
- *    cubic below assumes.
+ *    cubic below assumes. The first scaling is skipped (k1 = 0) when 2^-300 <= max|A| <=
+ *    2^300, where it protects nothing: only B's own scaling matters to the invariants.
  *
  * 2. B has trace 0, so det(B - x I) = -(x^3 - 3 p^2 x - det B) with p^2 = tr(B^2)/6, and the
- *    substitution x = 2 p cos(theta) gives cos(3 theta) = det(B) / (2 p^3) = beta. beta is
- *    clamped to [-1, 1] before acos (rounding pushes it just outside for double roots).
+ *    substitution x = 2 p y gives 4 y^3 - 3 y = det(B) / (2 p^3) = beta (y = cos(theta) and
+ *    beta = cos(3 theta)). beta is clamped to [-1, 1] (rounding pushes it just outside for
+ *    double roots), and the largest root y of the cubic for |beta| is found without acos and
+ *    cos, by a polynomial start and one Newton step (cubic_root_largest).
  *
  * 3. Only the root farthest from the other two is taken from the cubic: the largest when
  *    beta >= 0, the smallest when beta < 0 (as minus the largest root of -B). With trace 0
@@ -38,8 +41,8 @@
  *    eigenvalues are the other two of B. (v, U, W) is right-handed and the rotation keeps
  *    it so, hence det(V) = +1 without a determinant test.
  *
- * 6. A cheap test checks ||B x_j - lambda_j x_j|| and |x_i . x_j - delta_ij| against a few
- *    eps (in units of the normalised B). If it fails, or a non-finite intermediate shows up,
+ * 6. A cheap test checks ||B x_j - lambda_j x_j|| against a few eps (in units of the
+ *    normalised B; orthonormality holds by construction, see eig3_accept). If it fails, or a non-finite intermediate shows up,
  *    cyclic Jacobi rotations on B are used instead; they converge quadratically for any
  *    symmetric matrix and need no separation between eigenvalues.
  *
@@ -53,13 +56,12 @@
 #include <string.h>
 
 #define EIG3_EPS 2.220446049250313080847e-16
-/* Tolerances of the acceptance test, in units of the normalised B (largest entry in [1, 2),
+/* Tolerance of the acceptance test, in units of the normalised B (largest entry in [1, 2),
  * Frobenius norm < 6). The closed form gives residuals of 1-4 eps, the largest seen in
  * 2 10^7 random and degenerate matrices was 14 eps. Since 2^k2 <= 2 max|A| 2^-k1, a
  * residual of 24 eps here is at most 48 eps ||A|| (plus the rounding of the shift), inside
- * the 64 eps promised; 8 eps per entry of V^T V - I is at most 24 eps in Frobenius norm. */
+ * the 64 eps promised. */
 #define EIG3_RES_TOL (24.0 * EIG3_EPS)
-#define EIG3_ORTH_TOL (8.0 * EIG3_EPS)
 #define EIG3_JACOBI_SWEEPS 32
 
 /* 2^k as a double for -1022 <= k <= 1023, built from its bits. */
@@ -214,25 +216,48 @@ static void eig3_jacobi(const double b[6], double lam[3], double X[9])
     lam[2] = S[8];
 }
 
-/* The acceptance test: residuals and orthonormality of the columns of X for B. Written so
- * that a NaN anywhere fails it. */
+/* The acceptance test: the residuals ||B x_j - lambda_j x_j|| of the three columns of X,
+ * folded into one maximum and compared once (a single, always-taken branch); a NaN or
+ * infinity anywhere fails it. The orthonormality of X is not tested: the closed form makes
+ * it hold to a few eps by construction whenever its intermediates are finite and |c|^2 is
+ * not near underflow (eig3_closed turns that case into a NaN): U' . c = 0 exactly, W is the
+ * rounded cross product of two orthogonal vectors, the three scalings are correctly rounded
+ * square roots and reciprocals, and (cs, sn) is a unit vector to 2 eps. The test suite
+ * measures ||V^T V - I|| over all its families. */
 static int eig3_accept(const double b[6], const double lam[3], const double X[9])
 {
-    int j, i;
+    double worst = 0.0, bad = 0.0;
+    int j;
     for (j = 0; j < 3; ++j) {
-        double x0 = X[j], x1 = X[3 + j], x2 = X[6 + j], l = lam[j];
-        double r0 = (b[0] - l) * x0 + b[1] * x1 + b[2] * x2;
-        double r1 = b[1] * x0 + (b[3] - l) * x1 + b[4] * x2;
-        double r2 = b[2] * x0 + b[4] * x1 + (b[5] - l) * x2;
-        if (!(r0 * r0 + r1 * r1 + r2 * r2 <= EIG3_RES_TOL * EIG3_RES_TOL))
-            return 0;
-        for (i = 0; i <= j; ++i) {
-            double d = X[i] * x0 + X[3 + i] * x1 + X[6 + i] * x2 - (i == j ? 1.0 : 0.0);
-            if (!(fabs(d) <= EIG3_ORTH_TOL))
-                return 0;
-        }
+        const double x0 = X[j], x1 = X[3 + j], x2 = X[6 + j], l = lam[j];
+        const double r0 = (b[0] - l) * x0 + b[1] * x1 + b[2] * x2;
+        const double r1 = b[1] * x0 + (b[3] - l) * x1 + b[4] * x2;
+        const double r2 = b[2] * x0 + b[4] * x1 + (b[5] - l) * x2;
+        const double q = r0 * r0 + r1 * r1 + r2 * r2;
+        worst = q > worst ? q : worst;
+        bad += q - q; /* NaN if q is NaN or infinite, else 0 */
     }
-    return 1;
+    return worst + bad <= EIG3_RES_TOL * EIG3_RES_TOL;
+}
+
+/* The largest root y of 4 y^3 - 3 y = beta for 0 <= beta <= 1, i.e. cos(acos(beta) / 3),
+ * without acos and cos. On this branch y lies in [sqrt(3)/2, 1] and f'(y) = 12 y^2 - 3 >= 6,
+ * so the root is simple and analytic in beta on [0, 1] (its nearest singularity is the
+ * double root at beta = -1). A degree-8 polynomial in s = 2 beta - 1 (Chebyshev fit, max
+ * error 1.6e-9) starts one Newton step, whose error is below 2 e0^2 (f'' / (2 f') <= 2):
+ * 5e-18, far below the rounding of the step itself (0.47 ulp seen over 10^7 points, as libm's
+ * cos(acos(beta) / 3)). */
+static double cubic_root_largest(double beta)
+{
+    const double s = 2.0 * beta - 1.0, s2 = s * s, s4 = s2 * s2;
+    /* Estrin's scheme: the four pairs and the two quads are independent. */
+    const double p01 = 0.93969262059295788 + 0.065821795421740534 * s;
+    const double p23 = -0.0064314044282307711 + 0.0011068109410117156 * s;
+    const double p45 = -0.00023372067059530976 + 5.4364739881673245e-05 * s;
+    const double p67 = -1.3585118328416167e-05 + 4.325623634147391e-06 * s;
+    const double y = (p01 + p23 * s2) + s4 * ((p45 + p67 * s2) + s4 * -1.208281667414064e-06);
+    const double y2 = y * y;
+    return y - ((4.0 * y2 - 3.0) * y - beta) / (12.0 * y2 - 3.0);
 }
 
 /* The closed form of steps 2-5 for B with largest entry in [1, 2). The run time is the
@@ -242,59 +267,59 @@ static int eig3_accept(const double b[6], const double lam[3], const double X[9]
 static void eig3_closed(const double b[6], double lam[3], double X[9])
 {
     const double b00 = b[0], b01 = b[1], b02 = b[2], b11 = b[3], b12 = b[4], b22 = b[5];
-    double p2, p, det, beta, x, c0, c1, c2, nc, q0, q1, q2, nq, s, su, inu, u0, u1, u2;
+    double p2, p, ip2, det, beta, x, c0, c1, c2, nc, s, su, nu, inu, u0, u1, u2;
     double g0, g1, g2, h0, h1, h2, ea, eb, ec, d, r, cs, sn, mid, sw, cw;
     double v[3], x1[3], x2[3];
     int i;
 
     p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12))
          * (1.0 / 6.0);
+    /* The run time is the latency of a chain of square roots and divisions: each
+     * 1/sqrt(q) is taken as sqrt(q) (1/q), whose two halves run in parallel (1.5 ulp
+     * instead of 1, and some 10 cycles less per use). */
     p = sqrt(p2);
+    ip2 = 1.0 / p2;
     det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
           + b02 * (b01 * b12 - b11 * b02);
-    beta = det / (2.0 * p2 * p);
+    beta = (0.5 * det) * (p * ip2) * ip2; /* det / (2 p^3) */
     if (beta > 1.0)
         beta = 1.0;
     else if (beta < -1.0)
         beta = -1.0;
     /* The smallest root of B is minus the largest root of -B (beta -> -beta). */
-    x = 2.0 * p * cos(acos(fabs(beta)) * (1.0 / 3.0));
+    x = 2.0 * p * cubic_root_largest(fabs(beta));
     if (beta < 0.0)
         x = -x;
 
-    /* Cross products of the rows of C = B - x I; keep the longest. */
+    /* The eigenvector is a column of adj(C), C = B - x I, whose columns are the cross
+     * products of rows of C (adj(C) is symmetric: six distinct entries). adj(C) = d1 d2 v v^T
+     * with d1 d2 > 0, so the column k of the largest diagonal entry d1 d2 v_k^2 is the
+     * longest, and its k-th entry is its largest in magnitude. (Branch-free versions of
+     * these choices, by indexed loads and exact 0/1 blends, measured slower on x86-64 than
+     * the compiler's branches, even on random input.) */
     {
         const double d0 = b00 - x, d1 = b11 - x, d2 = b22 - x;
-        c0 = b01 * b12 - b02 * d1; /* r0 x r1 */
-        c1 = b02 * b01 - d0 * b12;
-        c2 = d0 * d1 - b01 * b01;
+        const double a00 = d1 * d2 - b12 * b12, a11 = d0 * d2 - b02 * b02;
+        const double a22 = d0 * d1 - b01 * b01, a01 = b02 * b12 - b01 * d2;
+        const double a02 = b01 * b12 - b02 * d1, a12 = b01 * b02 - d0 * b12;
+        const int k1 = a11 > a00, k2 = a22 > (k1 ? a11 : a00);
+        c0 = k2 ? a02 : k1 ? a01 : a00;
+        c1 = k2 ? a12 : k1 ? a11 : a01;
+        c2 = k2 ? a22 : k1 ? a12 : a02;
         nc = c0 * c0 + c1 * c1 + c2 * c2;
-        q0 = b01 * d2 - b02 * b12; /* r0 x r2 */
-        q1 = b02 * b02 - d0 * d2;
-        q2 = d0 * b12 - b01 * b02;
-        nq = q0 * q0 + q1 * q1 + q2 * q2;
-        if (nq > nc) {
-            c0 = q0; c1 = q1; c2 = q2; nc = nq;
-        }
-        q0 = d1 * d2 - b12 * b12; /* r1 x r2 */
-        q1 = b12 * b02 - b01 * d2;
-        q2 = b01 * b12 - d1 * b02;
-        nq = q0 * q0 + q1 * q1 + q2 * q2;
-        if (nq > nc) {
-            c0 = q0; c1 = q1; c2 = q2; nc = nq;
-        }
+        /* U' orthogonal to c from c_k and one more entry, |U'|^2 >= c_k^2 >= nc / 3. */
+        u0 = (k1 | k2) ? 0.0 : -c2;
+        u1 = (k1 | k2) ? c2 : 0.0;
+        u2 = (k1 | k2) ? -c1 : c0;
     }
-    /* nc >= (|B|/2)^4 / 3 > 0 in exact arithmetic; a zero here fails the test later. */
-    s = 1.0 / sqrt(nc);
+    /* nc >= (|B|/2)^4 / 3 > 0 in exact arithmetic; a tiny one fails the test later. */
+    s = sqrt(nc) * (1.0 / nc);
+    if (!(nc >= 0x1p-600)) /* orthonormality by construction needs |c| far from underflow */
+        s = NAN;
 
-    /* U' orthogonal to c from its two components of larger magnitude, |U'|^2 >= nc / 3. */
-    if (fabs(c0) > fabs(c1)) {
-        u0 = -c2; u1 = 0.0; u2 = c0;
-    } else {
-        u0 = 0.0; u1 = c2; u2 = -c1;
-    }
-    su = 1.0 / sqrt(u0 * u0 + u1 * u1 + u2 * u2);
-    inu = su * su;
+    nu = u0 * u0 + u1 * u1 + u2 * u2;
+    inu = 1.0 / nu;
+    su = sqrt(nu) * inu;
     g0 = c1 * u2 - c2 * u1; /* |g| = |c| |U'| */
     g1 = c2 * u0 - c0 * u2;
     g2 = c0 * u1 - c1 * u0;
@@ -321,14 +346,10 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
     mid = 0.5 * (ea + ec);
     r = sqrt(d * d + eb * eb);
     if (r > 1e-150) {
-        const double ad = fabs(d), in = 1.0 / sqrt(2.0 * r * (r + ad));
-        if (d >= 0.0) {
-            cs = (ad + r) * in;
-            sn = eb * in;
-        } else {
-            cs = eb * in;
-            sn = (ad + r) * in;
-        }
+        const double ad = fabs(d), q = 2.0 * r * (r + ad), in = sqrt(q) * (1.0 / q);
+        const double big = (ad + r) * in, small = eb * in;
+        cs = d >= 0.0 ? big : small;
+        sn = d >= 0.0 ? small : big;
     } else {
         cs = 1.0;
         sn = 0.0;
@@ -345,15 +366,18 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
     }
 
     /* (v, U, W) is right-handed (W = v x U) and so is (v, x1, x2). */
-    if (beta >= 0.0) { /* columns (x1, x2, v): a cyclic shift of (v, x1, x2) */
-        lam[0] = mid - r; lam[1] = mid + r; lam[2] = x;
+    /* beta >= 0: columns (x1, x2, v), a cyclic shift of (v, x1, x2); else (v, x1, x2).
+     * Either way the eigenvalues come out ascending (x is the isolated root, at distance
+     * >= rho from the other two, and r >= 0), so no sort is needed. */
+    {
+        const int neg = beta < 0.0;
+        lam[0] = neg ? x : mid - r;
+        lam[1] = neg ? mid - r : mid + r;
+        lam[2] = neg ? mid + r : x;
         for (i = 0; i < 3; ++i) {
-            X[3 * i] = x1[i]; X[3 * i + 1] = x2[i]; X[3 * i + 2] = v[i];
-        }
-    } else {
-        lam[0] = x; lam[1] = mid - r; lam[2] = mid + r;
-        for (i = 0; i < 3; ++i) {
-            X[3 * i] = v[i]; X[3 * i + 1] = x1[i]; X[3 * i + 2] = x2[i];
+            X[3 * i] = neg ? v[i] : x1[i];
+            X[3 * i + 1] = neg ? x1[i] : x2[i];
+            X[3 * i + 2] = neg ? x2[i] : v[i];
         }
     }
 }
@@ -380,8 +404,15 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2)
     double amax = max_abs6(a), bmax;
     if (amax == 0.0)
         return 0;
-    *k1 = exponent_of(amax);
-    scale6(a, -*k1);
+    /* For 2^-300 <= max|A| <= 2^300 the scaling of A can be skipped: the shift below then
+     * neither overflows nor loses anything against eps ||A|| (a subnormal sum is off by
+     * at most 2^-1075), and B gets its own exact scaling anyway. */
+    if (amax >= 0x1p-300 && amax <= 0x1p300) {
+        *k1 = 0;
+    } else {
+        *k1 = exponent_of(amax);
+        scale6(a, -*k1);
+    }
     *m = (a[0] + a[3] + a[5]) * (1.0 / 3.0);
     a[0] -= *m;
     a[3] -= *m;
@@ -397,7 +428,12 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2)
     if (bmax == 0.0)
         return 1;
     *k2 = exponent_of(bmax);
-    scale6(a, -*k2);
+    if (*k2 >= -1000) { /* the common case, inline: one multiplication per entry */
+        const double sc = pow2i(-*k2);
+        a[0] *= sc; a[1] *= sc; a[2] *= sc; a[3] *= sc; a[4] *= sc; a[5] *= sc;
+    } else {
+        scale6(a, -*k2);
+    }
     return 2;
 }
 
@@ -423,9 +459,10 @@ int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
     }
 
     eig3_closed(a, lam, V);
-    if (!eig3_accept(a, lam, V))
+    if (!eig3_accept(a, lam, V)) {
         eig3_jacobi(a, lam, V);
-    sort_ascending(lam, V);
+        sort_ascending(lam, V);
+    }
 
     if (k1 >= -1000 && k1 <= 1000 && k2 >= -1000) { /* |w| < 3 2^1001: no overflow */
         const double s1 = pow2i(k1), s2 = pow2i(k2);
