@@ -84,7 +84,8 @@ class CalibFit(ctypes.Structure):
                 ("weighting", ctypes.c_char * 32), ("gamma", ctypes.c_double * 3),
                 ("cost", ctypes.c_double * 3), ("cost_initial", ctypes.c_double * 3),
                 ("lines", ctypes.c_int), ("points", ctypes.c_int), ("groups", ctypes.c_int),
-                ("ortho_pairs", ctypes.c_int), ("rejected_lines", ctypes.c_int)]
+                ("ortho_pairs", ctypes.c_int), ("rejected_lines", ctypes.c_int),
+                ("degenerate", ctypes.c_int), ("degenerate_reason", ctypes.c_char * 512)]
 
 
 class CalibStd(ctypes.Structure):

@@ -1506,12 +1506,12 @@ static void test_remap_pack_hostile_values_remap_inside(void **state)
             }
 }
 
-/* The fuzzer's findings (tests/fuzz/corpus/pack: MESH_CUBIC packs with nodes wrapped past
+/* The fuzzer's findings (tests/fuzz/corpus/fuzz_pack: MESH_CUBIC packs with nodes wrapped past
  * 2^31, which once read past the source) are refused as damaged values. */
 static void test_remap_pack_corpus_refused(void **state)
 {
-    static const char *const files[2] = { "tests/fuzz/corpus/pack/segv-mesh-cubic-wrapped-nodes",
-                                          "tests/fuzz/corpus/pack/ubsan-mesh-cubic-overflow" };
+    static const char *const files[2] = { "tests/fuzz/corpus/fuzz_pack/segv-mesh-cubic-wrapped-nodes",
+                                          "tests/fuzz/corpus/fuzz_pack/ubsan-mesh-cubic-overflow" };
     int i;
     (void)state;
     for (i = 0; i < 2; i++) {

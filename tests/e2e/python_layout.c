@@ -30,6 +30,8 @@ int main(void)
     FIELD(eigcal_calib_fit, lines); FIELD(eigcal_calib_fit, points);
     FIELD(eigcal_calib_fit, groups); FIELD(eigcal_calib_fit, ortho_pairs);
     FIELD(eigcal_calib_fit, rejected_lines);
+    FIELD(eigcal_calib_fit, degenerate);
+    FIELD(eigcal_calib_fit, degenerate_reason);
 
     SIZE(eigcal_calib_std);
     FIELD(eigcal_calib_std, u0); FIELD(eigcal_calib_std, v0); FIELD(eigcal_calib_std, f);

@@ -8,9 +8,9 @@
  *
  *   clang -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
  *     -Iinclude -Isrc tests/fuzz/fuzz_pack.c src/core/[a-z]*.c -lm -o fuzz_pack
- *   ./fuzz_pack -max_len=200000 tests/fuzz/corpus/pack SEEDS
+ *   ./fuzz_pack -max_len=200000 tests/fuzz/corpus/fuzz_pack SEEDS
  *
- * Inputs that once failed are kept in tests/fuzz/corpus/pack/ (see its README).
+ * Inputs that once failed are kept in tests/fuzz/corpus/fuzz_pack/ (see its README).
  */
 #include <stddef.h>
 #include <stdint.h>
