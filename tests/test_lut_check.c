@@ -22,6 +22,7 @@
 #include "eigcal/remap.h"
 #include "host/io/lut_check.h"
 #include "host/io/lut_io.h"
+#include "remap_fixture.h"
 #include "tmpdir.h"
 
 #define SW 1280
@@ -45,34 +46,6 @@ static void lens_stereo(struct eigcal_model *m, struct eigcal_view_bounds *b)
     assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 640.0, 400.0, 300.0),
                      EIGCAL_OK);
     assert_int_equal(eigcal_view_bounds_init(b, m, SW, SH, 0.0), EIGCAL_OK);
-}
-
-struct built {
-    struct eigcal_remap_table t;
-    void *map;
-    uint16_t *frac;
-    uint8_t *mask;
-};
-
-static void build(struct built *bt, int format, int m_log2, const struct eigcal_model *m,
-                  const struct eigcal_view *v, const struct eigcal_view_bounds *b)
-{
-    assert_int_equal(eigcal_remap_layout(&bt->t, format, v->width, v->height, m_log2),
-                     EIGCAL_OK);
-    bt->map = calloc(1, bt->t.map_bytes);
-    bt->frac = bt->t.frac_bytes ? calloc(1, bt->t.frac_bytes) : NULL;
-    bt->mask = calloc(1, bt->t.mask_bytes);
-    assert_non_null(bt->map);
-    assert_non_null(bt->mask);
-    assert_int_equal(eigcal_remap_build(&bt->t, m, v, b, bt->map, bt->frac, bt->mask),
-                     EIGCAL_OK);
-}
-
-static void unbuild(struct built *bt)
-{
-    free(bt->map);
-    free(bt->frac);
-    free(bt->mask);
 }
 
 /* The test's own oracle: largest |decoded - exact| over the pixels valid in mask and for the
@@ -116,12 +89,12 @@ static void test_check_masks_lens_limit_all_formats(void **state)
     assert_int_equal(eigcal_view_init_panorama(&v, EIGCAL_VIEW_CYLINDRICAL, 640, 400, 260.0),
                      EIGCAL_OK);
     for (i = 0; i < 4; i++) {
-        struct built bt;
+        struct tu_table bt;
         struct eigcal_lut_check c;
         struct eigcal_remap_error e;
         long n0, over0, n1, over1;
         double before;
-        build(&bt, formats[i], 4, &m, &v, &b);
+        tu_table_build(&bt, formats[i], 4, &m, &v, &b);
         before = oracle_max(&bt.t, bt.mask, &m, &v, &b, 0.25, &n0, &over0);
         assert_true(before > 50.0);             /* the silent wrong answer */
         assert_true(over0 > 0);
@@ -140,7 +113,7 @@ static void test_check_masks_lens_limit_all_formats(void **state)
         assert_true(e.max_px <= 0.25);
         assert_int_equal(e.count, c.after.count);
         assert_true(fabs(e.rms_px - c.after.rms_px) < 1e-9);
-        unbuild(&bt);
+        tu_table_free(&bt);
     }
 }
 
@@ -151,15 +124,15 @@ static void test_check_dw100_clamped_edge(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built dw, me;
+    struct tu_table dw, me;
     struct eigcal_lut_check c;
     long n, over;
     (void)state;
     lens_stereo(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, 640, 400, 100.0), EIGCAL_OK);
     assert_int_equal(eigcal_view_rotate(&v, -60.0, 0.0, 0.0), EIGCAL_OK);
-    build(&dw, EIGCAL_REMAP_DW100, 4, &m, &v, &b);
-    build(&me, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
+    tu_table_build(&dw, EIGCAL_REMAP_DW100, 4, &m, &v, &b);
+    tu_table_build(&me, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
     assert_true(oracle_max(&dw.t, dw.mask, &m, &v, &b, 0.25, &n, &over) > 1.0);
     assert_true(oracle_max(&me.t, me.mask, &m, &v, &b, 0.25, &n, &over) < 0.2);
     assert_int_equal(eigcal_lut_check_table(&me.t, me.mask, &m, &v, &b, 0.25, 1, &c), EIGCAL_OK);
@@ -170,8 +143,8 @@ static void test_check_dw100_clamped_edge(void **state)
     assert_true(c.masked < c.before.count / 20);   /* a band along the edge, not the view */
     assert_true(oracle_max(&dw.t, dw.mask, &m, &v, &b, 0.25, &n, &over) <= 0.25);
     assert_int_equal(over, 0);
-    unbuild(&dw);
-    unbuild(&me);
+    tu_table_free(&dw);
+    tu_table_free(&me);
 }
 
 /* clear = 0 counts without touching the mask (what --mask none uses to refuse). */
@@ -180,14 +153,14 @@ static void test_check_count_only_leaves_mask(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt;
+    struct tu_table bt;
     struct eigcal_lut_check c;
     uint8_t *copy;
     (void)state;
     lens_limited(&m, &b);
     assert_int_equal(eigcal_view_init_panorama(&v, EIGCAL_VIEW_CYLINDRICAL, 320, 200, 260.0),
                      EIGCAL_OK);
-    build(&bt, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
+    tu_table_build(&bt, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
     copy = malloc(bt.t.mask_bytes);
     assert_non_null(copy);
     memcpy(copy, bt.mask, bt.t.mask_bytes);
@@ -212,7 +185,7 @@ static void test_check_count_only_leaves_mask(void **state)
     assert_int_equal(eigcal_lut_check_table(&bt.t, bt.mask, &m, &v, &b, 0.25, 1, &c),
                      EIGCAL_EINVAL);
     free(copy);
-    unbuild(&bt);
+    tu_table_free(&bt);
 }
 
 /* The device limits: DW100 176x144 .. 4096x3072 in steps of 8 (output and source), TI LDC
@@ -373,7 +346,7 @@ static void test_writers_padding_and_check_fields(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v, pv;
-    struct built bt;
+    struct tu_table bt;
     struct eigcal_lut_check c;
     struct eigcal_lut_view lv;
     struct eigcal_lut_info info;
@@ -387,7 +360,7 @@ static void test_writers_padding_and_check_fields(void **state)
     lens_limited(&m, &b);
     assert_int_equal(eigcal_view_init_panorama(&v, EIGCAL_VIEW_CYLINDRICAL, 200, 100, 260.0),
                      EIGCAL_OK);
-    build(&bt, EIGCAL_REMAP_TI_LDC, 3, &m, &v, &b);
+    tu_table_build(&bt, EIGCAL_REMAP_TI_LDC, 3, &m, &v, &b);
     row = (size_t)bt.t.cols * 4u;
     assert_true(bt.t.stride > row);
     for (j = 0; j < bt.t.rows; j++)
@@ -451,7 +424,7 @@ static void test_writers_padding_and_check_fields(void **state)
     remove(path);
     remove(hpath);
     tu_remove_tmpdir(dir);
-    unbuild(&bt);
+    tu_table_free(&bt);
 }
 
 int main(void)

@@ -22,6 +22,7 @@
 #include "core/pack_layout.h"
 #include "host/io/lut_io.h"
 #include "rng.h"
+#include "remap_fixture.h"
 #include "tmpdir.h"
 
 #define SW 1280
@@ -61,35 +62,6 @@ static uint8_t *make_frame(int w, int h, int ch)
                     (uint8_t)(v < 0 ? 0 : v > 255 ? 255 : v);
             }
     return f;
-}
-
-/* Buffers of a table built for (m, v, b). */
-struct built {
-    struct eigcal_remap_table t;
-    void *map;
-    uint16_t *frac;
-    uint8_t *mask;
-};
-
-static void build(struct built *bt, int format, int m_log2, const struct eigcal_model *m,
-                  const struct eigcal_view *v, const struct eigcal_view_bounds *b)
-{
-    assert_int_equal(eigcal_remap_layout(&bt->t, format, v->width, v->height, m_log2),
-                     EIGCAL_OK);
-    bt->map = malloc(bt->t.map_bytes);
-    bt->frac = bt->t.frac_bytes ? malloc(bt->t.frac_bytes) : NULL;
-    bt->mask = malloc(bt->t.mask_bytes);
-    assert_non_null(bt->map);
-    assert_non_null(bt->mask);
-    assert_int_equal(eigcal_remap_build(&bt->t, m, v, b, bt->map, bt->frac, bt->mask),
-                     EIGCAL_OK);
-}
-
-static void unbuild(struct built *bt)
-{
-    free(bt->map);
-    free(bt->frac);
-    free(bt->mask);
 }
 
 /* Sizes, strides and padding of every format, as the header and the macros say. */
@@ -139,16 +111,16 @@ static void test_remap_float_exact(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt;
+    struct tu_table bt;
     struct eigcal_remap_error e;
     (void)state;
     lens190(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, 640, 400, 110.0), EIGCAL_OK);
-    build(&bt, EIGCAL_REMAP_FLOAT, 0, &m, &v, &b);
+    tu_table_build(&bt, EIGCAL_REMAP_FLOAT, 0, &m, &v, &b);
     assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 1, &e), EIGCAL_OK);
     printf("float: max %.3g px, rms %.3g px over %ld px\n", e.max_px, e.rms_px, e.count);
     assert_true(e.count > 200000 && e.max_px < 1e-3);
-    unbuild(&bt);
+    tu_table_free(&bt);
 }
 
 /* OpenCV-layout fields decode back to the exact map within 1/32 px (1/64 by rounding). */
@@ -157,15 +129,15 @@ static void test_remap_opencv_decodes_within_1_32(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt, bf;
+    struct tu_table bt, bf;
     struct eigcal_remap_error e;
     int x, y, n_invalid = 0;
     (void)state;
     lens190(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, 640, 400, 150.0), EIGCAL_OK);
     assert_int_equal(eigcal_view_set_direction(&v, EIGCAL_DIR_LEFT), EIGCAL_OK);
-    build(&bt, EIGCAL_REMAP_OPENCV, 0, &m, &v, &b);
-    build(&bf, EIGCAL_REMAP_FLOAT, 0, &m, &v, &b);
+    tu_table_build(&bt, EIGCAL_REMAP_OPENCV, 0, &m, &v, &b);
+    tu_table_build(&bf, EIGCAL_REMAP_FLOAT, 0, &m, &v, &b);
     for (y = 0; y < v.height; y++)
         for (x = 0; x < v.width; x++) {
             size_t k = (size_t)y * (size_t)v.width + (size_t)x;
@@ -188,8 +160,8 @@ static void test_remap_opencv_decodes_within_1_32(void **state)
     printf("opencv: max %.4f px, rms %.4f px; %d invalid px\n", e.max_px, e.rms_px, n_invalid);
     assert_true(e.max_px <= sqrt(2.0) / 64.0 + 1e-9);
     assert_true(n_invalid > 0);
-    unbuild(&bt);
-    unbuild(&bf);
+    tu_table_free(&bt);
+    tu_table_free(&bf);
 }
 
 /* The mesh with m = 4 on a 1280x800 view stays within 0.1 px of the exact map. */
@@ -198,7 +170,7 @@ static void test_remap_mesh_error_m4_1280x800(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt;
+    struct tu_table bt;
     struct eigcal_remap_error e;
     int d, ml;
     (void)state;
@@ -206,26 +178,26 @@ static void test_remap_mesh_error_m4_1280x800(void **state)
     assert_int_equal(eigcal_view_init_perspective(&v, 1280, 800, 100.0), EIGCAL_OK);
     for (d = 0; d < EIGCAL_DIR_COUNT; d += 2) {
         assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
-        build(&bt, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
+        tu_table_build(&bt, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
         assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 1, &e), EIGCAL_OK);
         printf("mesh m=4 %s 1280x800 (100 deg): max %.4f px, rms %.4f px, %zu bytes\n",
                eigcal_view_dir_name(d), e.max_px, e.rms_px, bt.t.map_bytes);
         assert_true(e.count > 100000);
         assert_true(e.max_px <= 0.1);
-        unbuild(&bt);
+        tu_table_free(&bt);
     }
     /* coarser meshes are worse: the error grows with the step */
     {
         double last = 0.0;
         assert_int_equal(eigcal_view_set_direction(&v, EIGCAL_DIR_FRONT), EIGCAL_OK);
         for (ml = 3; ml <= 6; ml++) {
-            build(&bt, EIGCAL_REMAP_MESH, ml, &m, &v, &b);
+            tu_table_build(&bt, EIGCAL_REMAP_MESH, ml, &m, &v, &b);
             assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 3, &e), EIGCAL_OK);
             printf("mesh m=%d front: max %.4f px, rms %.4f px, %zu bytes\n", ml, e.max_px,
                    e.rms_px, bt.t.map_bytes);
             assert_true(e.max_px >= last * 0.9);
             last = e.max_px;
-            unbuild(&bt);
+            tu_table_free(&bt);
         }
     }
 }
@@ -240,7 +212,7 @@ static void test_remap_mesh_cubic_error(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built lin, cub, cub5;
+    struct tu_table lin, cub, cub5;
     struct eigcal_remap_error el, ec, ec5;
     int d, fi;
     (void)state;
@@ -249,9 +221,9 @@ static void test_remap_mesh_cubic_error(void **state)
         for (d = 0; d < EIGCAL_DIR_COUNT; d++) {
             assert_int_equal(eigcal_view_init_perspective(&v, 1280, 800, fovs[fi]), EIGCAL_OK);
             assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
-            build(&lin, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
-            build(&cub, EIGCAL_REMAP_MESH_CUBIC, 4, &m, &v, &b);
-            build(&cub5, EIGCAL_REMAP_MESH_CUBIC, 5, &m, &v, &b);
+            tu_table_build(&lin, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
+            tu_table_build(&cub, EIGCAL_REMAP_MESH_CUBIC, 4, &m, &v, &b);
+            tu_table_build(&cub5, EIGCAL_REMAP_MESH_CUBIC, 5, &m, &v, &b);
             assert_int_equal(cub.t.map_bytes, lin.t.map_bytes);
             assert_int_equal(eigcal_remap_measure(&lin.t, &m, &v, &b, 1, &el), EIGCAL_OK);
             assert_int_equal(eigcal_remap_measure(&cub.t, &m, &v, &b, 1, &ec), EIGCAL_OK);
@@ -266,9 +238,9 @@ static void test_remap_mesh_cubic_error(void **state)
             assert_true(ec.max_px <= 0.011 || ec.max_px <= 0.1 * el.max_px);
             if (fi == 0) assert_true(ec.max_px <= 0.011);
             assert_true(ec5.max_px < el.max_px);
-            unbuild(&lin);
-            unbuild(&cub);
-            unbuild(&cub5);
+            tu_table_free(&lin);
+            tu_table_free(&cub);
+            tu_table_free(&cub5);
         }
 }
 
@@ -322,13 +294,13 @@ static void test_remap_hw_tables_decode_within_quantisation(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt;
+    struct tu_table bt;
     struct eigcal_remap_error e;
     int i, j, n = 0;
     (void)state;
     lens190(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, 1280, 800, 100.0), EIGCAL_OK);
-    build(&bt, EIGCAL_REMAP_TI_LDC, 3, &m, &v, &b);
+    tu_table_build(&bt, EIGCAL_REMAP_TI_LDC, 3, &m, &v, &b);
     for (j = 0; j < bt.t.rows; j++)
         for (i = 0; i < bt.t.cols; i++) {
             int px = i << 3, py = j << 3;
@@ -346,10 +318,10 @@ static void test_remap_hw_tables_decode_within_quantisation(void **state)
     printf("ti-ldc m=3: max %.4f px, rms %.4f px, %zu bytes\n", e.max_px, e.rms_px,
            bt.t.map_bytes);
     assert_true(e.max_px < 0.2);
-    unbuild(&bt);
+    tu_table_free(&bt);
 
     n = 0;
-    build(&bt, EIGCAL_REMAP_DW100, 0, &m, &v, &b);
+    tu_table_build(&bt, EIGCAL_REMAP_DW100, 0, &m, &v, &b);
     for (j = 0; j < bt.t.rows; j++)
         for (i = 0; i < bt.t.cols; i++) {
             int px = i * 16 < v.width ? i * 16 : v.width, py = j * 16 < v.height ? j * 16 : v.height;
@@ -365,7 +337,7 @@ static void test_remap_hw_tables_decode_within_quantisation(void **state)
     assert_int_equal(eigcal_remap_measure(&bt.t, &m, &v, &b, 1, &e), EIGCAL_OK);
     printf("dw100: max %.4f px, rms %.4f px, %zu bytes\n", e.max_px, e.rms_px, bt.t.map_bytes);
     assert_true(e.max_px < 0.2);
-    unbuild(&bt);
+    tu_table_free(&bt);
 }
 
 /* Double bilinear of src at (sx, sy), rounded: the reference for the runtime. */
@@ -398,11 +370,11 @@ static void test_remap_u8_matches_double_reference(void **state)
     out = malloc(640 * 400);
     assert_non_null(out);
     for (fi = 0; fi < 5; fi++) {
-        struct built bt;
+        struct tu_table bt;
         struct eigcal_image8 src = { SW, SH, 1, SW, frame };
         struct eigcal_image8 dst = { 640, 400, 1, 640, out };
         int worst = 0, n_fill = 0;
-        build(&bt, formats[fi], 4, &m, &v, &b);
+        tu_table_build(&bt, formats[fi], 4, &m, &v, &b);
         assert_int_equal(eigcal_remap_u8(&bt.t, &src, &dst, 0, 0, EIGCAL_PLANE_FULL, 7), EIGCAL_OK);
         for (y = 0; y < 400; y++)
             for (x = 0; x < 640; x++) {
@@ -420,7 +392,7 @@ static void test_remap_u8_matches_double_reference(void **state)
         printf("%s runtime vs double bilinear: max %d grey levels, %d filled px\n",
                eigcal_remap_format_name(formats[fi]), worst, n_fill);
         assert_true(worst <= 1);
-        unbuild(&bt);
+        tu_table_free(&bt);
     }
     free(out);
     free(frame);
@@ -443,11 +415,11 @@ static void test_remap_u8_tiles_bit_identical(void **state)
     lens190(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, W, H, 140.0), EIGCAL_OK);
     for (fi = 0; fi < 2; fi++) {
-        struct built bt;
+        struct tu_table bt;
         struct eigcal_image8 src = { SW, SH, 3, SW * 3, frame };
         struct eigcal_image8 dst = { W, H, 3, W * 3, whole };
         uint8_t tile[37 * 13 * 3];
-        build(&bt, formats[fi], 3, &m, &v, &b);
+        tu_table_build(&bt, formats[fi], 3, &m, &v, &b);
         assert_int_equal(eigcal_remap_u8(&bt.t, &src, &dst, 0, 0, EIGCAL_PLANE_FULL, 0), EIGCAL_OK);
         memset(pieces, 0xAA, (size_t)W * H * 3);
         for (y0 = 0; y0 < H; y0++) {
@@ -474,7 +446,7 @@ static void test_remap_u8_tiles_bit_identical(void **state)
             assert_int_equal(eigcal_remap_u8(&bt.t, &src, &td, W - 10, 0, EIGCAL_PLANE_FULL, 0),
                              EIGCAL_EINVAL);
         }
-        unbuild(&bt);
+        tu_table_free(&bt);
     }
     free(whole);
     free(pieces);
@@ -519,10 +491,10 @@ static void test_remap_u8_fast_paths_match_general(void **state)
                 for (i = 0; i < 3; i++)
                     frame3[((size_t)y * cw + x) * 3 + i] = frame[(size_t)y * (SW + PAD) + x];
         for (ci = 0; ci < 9; ci++) {
-            struct built bt;
+            struct tu_table bt;
             const uint8_t *mask;
             int k;
-            build(&bt, cases[ci][0], cases[ci][1], &m, &v, &b);
+            tu_table_build(&bt, cases[ci][0], cases[ci][1], &m, &v, &b);
             mask = bt.t.mask;
             for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++)
                 if (eigcal_remap_build_spans(&bt.t, k, spans) == EIGCAL_OK) break;
@@ -562,7 +534,7 @@ static void test_remap_u8_fast_paths_match_general(void **state)
             }
             bt.t.mask = mask;
             bt.t.spans = NULL;
-            unbuild(&bt);
+            tu_table_free(&bt);
         }
     }
     assert_int_equal(n_checked, 81);
@@ -637,7 +609,7 @@ static void test_remap_u8_yuv_chroma_planes(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt;
+    struct tu_table bt;
     const int W = 320, H = 200;
     uint8_t *Y = malloc(SW * SH), *C = malloc(SW * SH), *oy = malloc(W * H), *oc = malloc(W * H);
     int x, y, plane, worst = 0, n = 0;
@@ -647,7 +619,7 @@ static void test_remap_u8_yuv_chroma_planes(void **state)
     for (y = 0; y < SH; y++)
         for (x = 0; x < SW; x++) Y[y * SW + x] = (uint8_t)(10.5 + 0.1 * x + 0.12 * y);
     assert_int_equal(eigcal_view_init_perspective(&v, W, H, 120.0), EIGCAL_OK);
-    build(&bt, EIGCAL_REMAP_MESH, 3, &m, &v, &b);
+    tu_table_build(&bt, EIGCAL_REMAP_MESH, 3, &m, &v, &b);
     {
         struct eigcal_image8 src = { SW, SH, 1, SW, Y };
         struct eigcal_image8 dst = { W, H, 1, W, oy };
@@ -674,7 +646,7 @@ static void test_remap_u8_yuv_chroma_planes(void **state)
     printf("chroma vs luma on a linear image: max %d levels over %d px\n", worst, n);
     assert_true(n > 10000);
     assert_true(worst <= 2); /* the image is linear up to its 8-bit rounding */
-    unbuild(&bt);
+    tu_table_free(&bt);
     free(Y);
     free(C);
     free(oy);
@@ -687,7 +659,7 @@ static void test_remap_mask_marks_beyond_lens_limit(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt;
+    struct tu_table bt;
     uint8_t *frame = make_frame(640, 480, 1), out[160 * 160];
     int x, y, n_beyond = 0, fi;
     (void)state;
@@ -701,7 +673,7 @@ static void test_remap_mask_marks_beyond_lens_limit(void **state)
     for (fi = EIGCAL_REMAP_OPENCV; fi <= EIGCAL_REMAP_MESH; fi++) {
         struct eigcal_image8 src = { 640, 480, 1, 640, frame };
         struct eigcal_image8 dst = { 160, 160, 1, 160, out };
-        build(&bt, fi, 2, &m, &v, &b);
+        tu_table_build(&bt, fi, 2, &m, &v, &b);
         assert_int_equal(eigcal_remap_u8(&bt.t, &src, &dst, 0, 0, EIGCAL_PLANE_FULL, 3), EIGCAL_OK);
         n_beyond = 0;
         for (y = 0; y < 160; y++)
@@ -717,7 +689,7 @@ static void test_remap_mask_marks_beyond_lens_limit(void **state)
                 }
             }
         assert_true(n_beyond > 1000);
-        unbuild(&bt);
+        tu_table_free(&bt);
     }
     free(frame);
 }
@@ -728,7 +700,7 @@ static void test_remap_spans_replace_mask(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt;
+    struct tu_table bt;
     uint8_t *frame = make_frame(SW, SH, 1), *o1 = malloc(640 * 400), *o2 = malloc(640 * 400);
     uint16_t spans[2 * 2 * 400];
     int d, x, y;
@@ -741,7 +713,7 @@ static void test_remap_spans_replace_mask(void **state)
         struct eigcal_image8 d1 = { 640, 400, 1, 640, o1 }, d2 = { 640, 400, 1, 640, o2 };
         const uint8_t *mask;
         assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
-        build(&bt, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
+        tu_table_build(&bt, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
         assert_true(sizeof spans == EIGCAL_SPANS_BYTES(400, 2));
         assert_int_equal(eigcal_remap_u8(&bt.t, &src, &d1, 0, 0, EIGCAL_PLANE_FULL, 9), EIGCAL_OK);
         /* side views: one run per row; up and down: the sensor clips the circle, two runs */
@@ -762,7 +734,7 @@ static void test_remap_spans_replace_mask(void **state)
             }
         assert_int_equal(eigcal_remap_u8(&bt.t, &src, &d2, 0, 0, EIGCAL_PLANE_FULL, 9), EIGCAL_OK);
         assert_memory_equal(o1, o2, 640 * 400);
-        unbuild(&bt);
+        tu_table_free(&bt);
     }
     {
         struct eigcal_remap_table t;
@@ -791,7 +763,7 @@ static void test_remap_pack_roundtrip(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v[3];
-    struct built bt[3];
+    struct tu_table bt[3];
     struct eigcal_lut_view lv[3];
     struct eigcal_lut_info info = { "test.json", 0x0123456789abcdefULL, SW, SH, "t", NULL };
     static const int formats[3] = { EIGCAL_REMAP_OPENCV, EIGCAL_REMAP_MESH, EIGCAL_REMAP_DW100 };
@@ -809,7 +781,7 @@ static void test_remap_pack_roundtrip(void **state)
         assert_int_equal(eigcal_view_init_perspective(&v[i], 320, 200, 120.0), EIGCAL_OK);
         assert_int_equal(eigcal_view_set_direction(&v[i], eigcal_view_dir_from_name(names[i])),
                          EIGCAL_OK);
-        build(&bt[i], formats[i], 4, &m, &v[i], &b);
+        tu_table_build(&bt[i], formats[i], 4, &m, &v[i], &b);
         lv[i].name = names[i];
         lv[i].view = &v[i];
         lv[i].table = &bt[i].t;
@@ -868,7 +840,7 @@ static void test_remap_pack_roundtrip(void **state)
         assert_int_equal(eigcal_remap_pack_view(pack, (size_t)size, 0, &t, NULL, NULL, NULL),
                          EIGCAL_EFORMAT);
     }
-    for (i = 0; i < 3; i++) unbuild(&bt[i]);
+    for (i = 0; i < 3; i++) tu_table_free(&bt[i]);
     free(pack);
     free(frame);
     free(o1);
@@ -1022,7 +994,7 @@ static void test_remap_pack_header_fields(void **state)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt;
+    struct tu_table bt;
     struct eigcal_lut_view lv;
     struct eigcal_lut_info info = { "c.json", 42u, SW, SH, "p", "eigcal-lut c.json" };
     char path[] = "/tmp/eigcal-test-pack-XXXXXX", hpath[64], err[256];
@@ -1032,7 +1004,7 @@ static void test_remap_pack_header_fields(void **state)
     (void)state;
     lens190(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, 64, 40, 90.0), EIGCAL_OK);
-    build(&bt, EIGCAL_REMAP_MESH, 3, &m, &v, &b);
+    tu_table_build(&bt, EIGCAL_REMAP_MESH, 3, &m, &v, &b);
     lv.name = "front";
     lv.view = &v;
     lv.table = &bt.t;
@@ -1060,7 +1032,7 @@ static void test_remap_pack_header_fields(void **state)
     assert_non_null(strstr(err, "identifier"));
     assert_int_equal(access(hpath, F_OK), -1);
     assert_true(EIGCAL_LUT_NAME_LEN == EIGCAL_PACK_NAME_LEN);
-    unbuild(&bt);
+    tu_table_free(&bt);
 }
 
 /* eigcal-rectify's renderer and the integer runtime agree within 1 level on smooth images. */
@@ -1085,11 +1057,11 @@ static void test_remap_exact_vs_runtime_within_1(void **state)
         struct eigcal_image8 d1 = { 640, 400, 1, 640, o1 }, d2 = { 640, 400, 1, 640, o2 };
         assert_int_equal(eigcal_remap_exact_u8(&m, &v, &b, &src, &d1, 0), EIGCAL_OK);
         for (fi = EIGCAL_REMAP_OPENCV; fi <= EIGCAL_REMAP_MESH_CUBIC; fi++) {
-            struct built bt;
+            struct tu_table bt;
             int worst = 0;
             long diff = 0;
             if (fi == EIGCAL_REMAP_TI_LDC || fi == EIGCAL_REMAP_DW100) continue;
-            build(&bt, fi, 4, &m, &v, &b);
+            tu_table_build(&bt, fi, 4, &m, &v, &b);
             assert_int_equal(eigcal_remap_u8(&bt.t, &src, &d2, 0, 0, EIGCAL_PLANE_FULL, 0),
                              EIGCAL_OK);
             for (x = 0; x < 640 * 400; x++) {
@@ -1102,7 +1074,7 @@ static void test_remap_exact_vs_runtime_within_1(void **state)
             /* the bilinear mesh's 0.01-0.07 px move sharp edges by a few levels */
             if (k == 0 || fi != EIGCAL_REMAP_MESH) assert_true(worst <= 1);
             else assert_true(worst <= 8);
-            unbuild(&bt);
+            tu_table_free(&bt);
         }
     }
     {
@@ -1145,7 +1117,7 @@ static uint8_t *small_pack(int format, int masking, size_t *size)
     struct eigcal_model m;
     struct eigcal_view_bounds b;
     struct eigcal_view v;
-    struct built bt;
+    struct tu_table bt;
     struct eigcal_lut_view lv;
     struct eigcal_lut_info info = { "s.json", 7u, PW, PH, "s", NULL };
     char path[] = "/tmp/eigcal-test-pack-XXXXXX", err[256];
@@ -1154,7 +1126,7 @@ static uint8_t *small_pack(int format, int masking, size_t *size)
     int fd, k;
     small_lens(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, 64, 48, 150.0), EIGCAL_OK);
-    build(&bt, format, 3, &m, &v, &b);
+    tu_table_build(&bt, format, 3, &m, &v, &b);
     if (masking == 1) {
         for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++)
             if (eigcal_remap_build_spans(&bt.t, k, spans) == EIGCAL_OK) break;
@@ -1174,7 +1146,7 @@ static uint8_t *small_pack(int format, int masking, size_t *size)
     assert_int_equal(eigcal_lut_write_binary(path, &info, &lv, 1, err, sizeof err), 0);
     pack = (uint8_t *)tu_slurp(path, size);
     remove(path);
-    unbuild(&bt);
+    tu_table_free(&bt);
     return pack;
 }
 
