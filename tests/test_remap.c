@@ -23,21 +23,29 @@
 #include "host/io/lut_io.h"
 #include "rng.h"
 #include "remap_fixture.h"
+#include "testutil.h"
 #include "tmpdir.h"
 
 #define SW 1280
 #define SH 800
 
+/* A stereographic lens of degree 2 (deviations a1, a2) on a w x h sensor, its bounds in b. */
+static void stereo_lens(struct eigcal_model *m, struct eigcal_view_bounds *b, int w, int h,
+                        double cx, double cy, double fov, double a1, double a2)
+{
+    assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC,
+                                       eigcal_model_default_f0(w, h), cx, cy, fov),
+                     EIGCAL_OK);
+    assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
+    m->a[0] = a1;
+    m->a[1] = a2;
+    assert_int_equal(eigcal_view_bounds_init(b, m, w, h, 0.0), EIGCAL_OK);
+}
+
 /* A 190-degree stereographic lens with odd deviations on a 1280x800 sensor. */
 static void lens190(struct eigcal_model *m, struct eigcal_view_bounds *b)
 {
-    assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC,
-                                       eigcal_model_default_f0(SW, SH), 641.5, 398.0, 182.0),
-                     EIGCAL_OK);
-    assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
-    m->a[0] = -0.004;
-    m->a[1] = 0.0002;
-    assert_int_equal(eigcal_view_bounds_init(b, m, SW, SH, 0.0), EIGCAL_OK);
+    stereo_lens(m, b, SW, SH, 641.5, 398.0, 182.0, -0.004, 0.0002);
 }
 
 static uint64_t rng_state = 987654321UL;
@@ -865,8 +873,7 @@ static void test_remap_rendered_edge_straight(void **state)
              * image in any perspective view is a straight line; the fisheye frame is
              * rendered from each pixel's ray with a smooth 0..255 step across the plane */
             struct eigcal_image8 src = { SW, SH, 1, SW, img }, dst = { 400, 400, 1, 400, out };
-            double n[3], axis[3], nn, px[400], py[400], mx = 0, my = 0, sxx = 0, syy = 0, sxy = 0;
-            double lam, ux, uy;
+            double n[3], axis[3], nn, px[400], py[400], e;
             int cnt = 0, i;
             assert_int_equal(eigcal_view_init_perspective(&v, 400, 400, 90.0), EIGCAL_OK);
             assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
@@ -913,28 +920,8 @@ static void test_remap_rendered_edge_straight(void **state)
                     }
                 }
             assert_true(cnt > 300);
-            for (i = 0; i < cnt; i++) {
-                mx += px[i];
-                my += py[i];
-            }
-            mx /= cnt;
-            my /= cnt;
-            for (i = 0; i < cnt; i++) {
-                sxx += (px[i] - mx) * (px[i] - mx);
-                syy += (py[i] - my) * (py[i] - my);
-                sxy += (px[i] - mx) * (py[i] - my);
-            }
-            /* the line direction: the larger eigenvector of the scatter */
-            lam = 0.5 * (sxx + syy) + sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy);
-            ux = sxy;
-            uy = lam - sxx;
-            nn = hypot(ux, uy);
-            ux /= nn;
-            uy /= nn;
-            for (i = 0; i < cnt; i++) {
-                double e = fabs(-(px[i] - mx) * uy + (py[i] - my) * ux);
-                if (e > worst) worst = e;
-            }
+            e = tu_tls_max_offset(px, py, cnt);
+            if (e > worst) worst = e;
         }
     printf("rendered straight edge in rectified views: max deviation %.4f px\n", worst);
     assert_true(worst < 0.05);
@@ -988,6 +975,25 @@ static void test_remap_view_request_build(void **state)
                 && !eigcal_lut_is_identifier("a-b"));
 }
 
+/* A pack of one view (name, v, table t; error fields zero) written to a fresh file made from
+ * the mkstemp template path; lv keeps the view record. */
+static void write_pack1(char *path, const struct eigcal_lut_info *info, struct eigcal_lut_view *lv,
+                        const char *name, const struct eigcal_view *v,
+                        const struct eigcal_remap_table *t)
+{
+    char err[256];
+    int fd;
+    lv->name = name;
+    lv->view = v;
+    lv->table = t;
+    lv->error.max_px = lv->error.rms_px = 0.0;
+    lv->error.count = 0;
+    fd = mkstemp(path);
+    assert_true(fd >= 0);
+    close(fd);
+    assert_int_equal(eigcal_lut_write_binary(path, info, lv, 1, err, sizeof err), 0);
+}
+
 /* The binary pack's file header carries the documented magic, version and sizes. */
 static void test_remap_pack_header_fields(void **state)
 {
@@ -1000,20 +1006,11 @@ static void test_remap_pack_header_fields(void **state)
     char path[] = "/tmp/eigcal-test-pack-XXXXXX", hpath[64], err[256];
     unsigned char head[EIGCAL_LUT_HEADER_BYTES];
     FILE *f;
-    int fd;
     (void)state;
     lens190(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, 64, 40, 90.0), EIGCAL_OK);
     tu_table_build(&bt, EIGCAL_REMAP_MESH, 3, &m, &v, &b);
-    lv.name = "front";
-    lv.view = &v;
-    lv.table = &bt.t;
-    lv.error.max_px = lv.error.rms_px = 0.0;
-    lv.error.count = 0;
-    fd = mkstemp(path);
-    assert_true(fd >= 0);
-    close(fd);
-    assert_int_equal(eigcal_lut_write_binary(path, &info, &lv, 1, err, sizeof err), 0);
+    write_pack1(path, &info, &lv, "front", &v, &bt.t);
     f = fopen(path, "rb");
     assert_non_null(f);
     assert_int_equal(fread(head, 1, sizeof head, f), sizeof head);
@@ -1100,13 +1097,7 @@ static void test_remap_exact_vs_runtime_within_1(void **state)
 
 static void small_lens(struct eigcal_model *m, struct eigcal_view_bounds *b)
 {
-    assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC,
-                                       eigcal_model_default_f0(PW, PH), 40.16, 24.81, 21.0),
-                     EIGCAL_OK);
-    assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
-    m->a[0] = -0.012;
-    m->a[1] = 0.0021;
-    assert_int_equal(eigcal_view_bounds_init(b, m, PW, PH, 0.0), EIGCAL_OK);
+    stereo_lens(m, b, PW, PH, 40.16, 24.81, 21.0, -0.012, 0.0021);
 }
 
 /* A pack of one 150-degree 64x48 view of the small lens (it sees past the sensor's edge)
@@ -1120,10 +1111,10 @@ static uint8_t *small_pack(int format, int masking, size_t *size)
     struct tu_table bt;
     struct eigcal_lut_view lv;
     struct eigcal_lut_info info = { "s.json", 7u, PW, PH, "s", NULL };
-    char path[] = "/tmp/eigcal-test-pack-XXXXXX", err[256];
+    char path[] = "/tmp/eigcal-test-pack-XXXXXX";
     uint16_t spans[2 * EIGCAL_MAX_SPAN_RUNS * 48];
     uint8_t *pack;
-    int fd, k;
+    int k;
     small_lens(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, 64, 48, 150.0), EIGCAL_OK);
     tu_table_build(&bt, format, 3, &m, &v, &b);
@@ -1135,15 +1126,7 @@ static uint8_t *small_pack(int format, int masking, size_t *size)
     } else if (masking == 2) {
         bt.t.mask = NULL;
     }
-    lv.name = "v";
-    lv.view = &v;
-    lv.table = &bt.t;
-    lv.error.max_px = lv.error.rms_px = 0.0;
-    lv.error.count = 0;
-    fd = mkstemp(path);
-    assert_true(fd >= 0);
-    close(fd);
-    assert_int_equal(eigcal_lut_write_binary(path, &info, &lv, 1, err, sizeof err), 0);
+    write_pack1(path, &info, &lv, "v", &v, &bt.t);
     pack = (uint8_t *)tu_slurp(path, size);
     remove(path);
     tu_table_free(&bt);

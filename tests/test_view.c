@@ -19,6 +19,7 @@
 
 #include "eigcal/view.h"
 #include "rng.h"
+#include "testutil.h"
 
 
 /* A 190-degree stereographic lens with mild odd deviation on a 1280x800 sensor. */
@@ -30,6 +31,16 @@ static void lens190(struct eigcal_model *m)
     assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
     m->a[0] = -0.004;
     m->a[1] = 0.0002;
+}
+
+/* lens190 with its bounds on the 1280x800 sensor and a w x h perspective view of the
+ * given horizontal field of view (degrees). */
+static void lens190_view(struct eigcal_model *m, struct eigcal_view_bounds *b,
+                         struct eigcal_view *v, int w, int h, double fov)
+{
+    lens190(m);
+    assert_int_equal(eigcal_view_bounds_init(b, m, 1280, 800, 0.0), EIGCAL_OK);
+    assert_int_equal(eigcal_view_init_perspective(v, w, h, fov), EIGCAL_OK);
 }
 
 /* A lens whose valid branch ends near 81 degrees (strong negative a1), 640x480. */
@@ -147,9 +158,7 @@ static void test_view_source_matches_model_project(void **state)
     int d, k;
     double worst = 0.0;
     (void)state;
-    lens190(&m);
-    assert_int_equal(eigcal_view_bounds_init(&b, &m, 1280, 800, 0.0), EIGCAL_OK);
-    assert_int_equal(eigcal_view_init_perspective(&v, 640, 480, 100.0), EIGCAL_OK);
+    lens190_view(&m, &b, &v, 640, 480, 100.0);
     for (d = 0; d < EIGCAL_DIR_COUNT; d++) {
         assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
         for (k = 0; k < 100; k++) {
@@ -180,9 +189,7 @@ static void test_view_source_190_side_views_valid(void **state)
     double sx, sy;
     int d;
     (void)state;
-    lens190(&m);
-    assert_int_equal(eigcal_view_bounds_init(&b, &m, 1280, 800, 0.0), EIGCAL_OK);
-    assert_int_equal(eigcal_view_init_perspective(&v, 320, 240, 60.0), EIGCAL_OK);
+    lens190_view(&m, &b, &v, 320, 240, 60.0);
     for (d = 0; d < EIGCAL_DIR_COUNT; d++) {
         assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
         assert_int_equal(eigcal_view_source(&m, &v, &b, v.cx, v.cy, &sx, &sy), EIGCAL_OK);
@@ -202,16 +209,13 @@ static void test_view_lines_straight_in_every_direction(void **state)
     int d, l, k, n_lines = 0;
     double worst = 0.0, worst_fwd = 0.0;
     (void)state;
-    lens190(&m);
-    assert_int_equal(eigcal_view_bounds_init(&b, &m, 1280, 800, 0.0), EIGCAL_OK);
-    assert_int_equal(eigcal_view_init_perspective(&v, 640, 480, 90.0), EIGCAL_OK);
+    lens190_view(&m, &b, &v, 640, 480, 90.0);
     for (d = 0; d < EIGCAL_DIR_COUNT; d++) {
         assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
         for (l = 0; l < 20; l++) {
             /* a 3D line through two points seen by this view, at different depths */
             double A[3], B[3], ra[3], rb[3], da = 2.0 + 8.0 * urand(), db = 2.0 + 8.0 * urand();
-            double px[41], py[41], mx = 0.0, my = 0.0, sxx = 0.0, syy = 0.0, sxy = 0.0;
-            double nx, ny, lam;
+            double px[41], py[41], off;
             int n = 0, i;
             assert_int_equal(eigcal_view_ray(&v, 40.0 + 560.0 * urand(), 40.0 + 400.0 * urand(),
                                              ra), EIGCAL_OK);
@@ -239,36 +243,8 @@ static void test_view_lines_straight_in_every_direction(void **state)
                 n++;
             }
             if (n < 10) continue;
-            for (i = 0; i < n; i++) {
-                mx += px[i];
-                my += py[i];
-            }
-            mx /= n;
-            my /= n;
-            for (i = 0; i < n; i++) {
-                sxx += (px[i] - mx) * (px[i] - mx);
-                syy += (py[i] - my) * (py[i] - my);
-                sxy += (px[i] - mx) * (py[i] - my);
-            }
-            /* the normal of the total-least-squares line: smallest eigenvector of scatter */
-            lam = 0.5 * (sxx + syy) - sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy);
-            nx = sxy;
-            ny = lam - sxx;
-            if (hypot(nx, ny) < 1e-12) {
-                nx = lam - syy;
-                ny = sxy;
-            }
-            if (hypot(nx, ny) < 1e-12) {
-                nx = 1.0;
-                ny = 0.0;
-            }
-            lam = hypot(nx, ny);
-            nx /= lam;
-            ny /= lam;
-            for (i = 0; i < n; i++) {
-                double e = fabs((px[i] - mx) * nx + (py[i] - my) * ny);
-                if (e > worst) worst = e;
-            }
+            off = tu_tls_max_offset(px, py, n);
+            if (off > worst) worst = off;
             n_lines++;
         }
     }

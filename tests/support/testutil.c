@@ -90,3 +90,33 @@ int tu_calibrate_weights(const struct eigcal_lineset *ls, int projection, int de
     free(work);
     return rc;
 }
+
+double tu_tls_max_offset(const double *px, const double *py, int n)
+{
+    double mx = 0.0, my = 0.0, sxx = 0.0, syy = 0.0, sxy = 0.0, t, ux, uy, worst = 0.0;
+    int i;
+    if (n < 2)
+        return 0.0;
+    for (i = 0; i < n; i++) {
+        mx += px[i];
+        my += py[i];
+    }
+    mx /= n;
+    my /= n;
+    for (i = 0; i < n; i++) {
+        sxx += (px[i] - mx) * (px[i] - mx);
+        syy += (py[i] - my) * (py[i] - my);
+        sxy += (px[i] - mx) * (py[i] - my);
+    }
+    /* the angle of the principal axis: no cancellation for lines near an axis, and a
+     * direction (1, 0) when the points are all one point */
+    t = 0.5 * atan2(2.0 * sxy, sxx - syy);
+    ux = cos(t);
+    uy = sin(t);
+    for (i = 0; i < n; i++) {
+        double e = fabs(-(px[i] - mx) * uy + (py[i] - my) * ux);
+        if (e > worst)
+            worst = e;
+    }
+    return worst;
+}

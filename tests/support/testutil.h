@@ -34,4 +34,8 @@ int tu_calibrate(const struct eigcal_lineset *ls, int projection, int degree, un
 int tu_calibrate_weights(const struct eigcal_lineset *ls, int projection, int degree, unsigned use,
                          struct eigcal_model *out, struct eigcal_lm_report *rep, double *lw, double *ow);
 
+/* The largest distance of the n points (px[i], py[i]) from their total-least-squares line
+ * (through the centroid, along the larger eigenvector of the scatter); 0 for n < 2. */
+double tu_tls_max_offset(const double *px, const double *py, int n);
+
 #endif
