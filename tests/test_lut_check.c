@@ -192,36 +192,34 @@ static void test_check_count_only_leaves_mask(void **state)
  * up to 16383 px a side and 65535-byte rows; the message names the limit broken. */
 static void test_device_limits(void **state)
 {
+    static const struct {
+        int format, width, height, src_width, src_height, m_log2, rc;
+        const char *says[2]; /* what the message names (NULL: nothing more) */
+    } cases[] = {
+        {EIGCAL_REMAP_DW100, 1280, 800, 1280, 800, 4, 0, {NULL, NULL}},
+        {EIGCAL_REMAP_DW100, 176, 144, 4096, 3072, 4, 0, {NULL, NULL}},
+        {EIGCAL_REMAP_DW100, 100, 75, 1280, 800, 4, -1, {"176x144", "100x75"}},
+        {EIGCAL_REMAP_DW100, 4104, 800, 1280, 800, 4, -1, {"4096x3072", NULL}},
+        {EIGCAL_REMAP_DW100, 1284, 800, 1280, 800, 4, -1, {"steps of 8", NULL}},
+        {EIGCAL_REMAP_DW100, 1280, 800, 5000, 800, 4, -1, {"source", NULL}},
+        {EIGCAL_REMAP_TI_LDC, 1280, 800, 1280, 800, 3, 0, {NULL, NULL}},
+        {EIGCAL_REMAP_TI_LDC, 16384, 800, 1280, 800, 7, -1, {"16383", NULL}},
+        /* 16383 px at m = 0: 16385 entries of 4 bytes, above the 16-bit pitch */
+        {EIGCAL_REMAP_TI_LDC, 16383, 8, 1280, 800, 0, -1, {"65535", NULL}},
+        {EIGCAL_REMAP_MESH, 100, 75, 1280, 800, 4, 0, {NULL, NULL}},
+    };
     char err[256];
+    size_t i;
+    int k;
     (void)state;
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 1280, 800, 1280, 800, 4, err,
-                                             sizeof err), 0);
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 176, 144, 4096, 3072, 4, err,
-                                             sizeof err), 0);
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 100, 75, 1280, 800, 4, err,
-                                             sizeof err), -1);
-    assert_non_null(strstr(err, "176x144"));
-    assert_non_null(strstr(err, "100x75"));
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 4104, 800, 1280, 800, 4, err,
-                                             sizeof err), -1);
-    assert_non_null(strstr(err, "4096x3072"));
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 1284, 800, 1280, 800, 4, err,
-                                             sizeof err), -1);
-    assert_non_null(strstr(err, "steps of 8"));
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 1280, 800, 5000, 800, 4, err,
-                                             sizeof err), -1);
-    assert_non_null(strstr(err, "source"));
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_TI_LDC, 1280, 800, 1280, 800, 3, err,
-                                             sizeof err), 0);
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_TI_LDC, 16384, 800, 1280, 800, 7, err,
-                                             sizeof err), -1);
-    assert_non_null(strstr(err, "16383"));
-    /* 16383 px at m = 0: 16385 entries of 4 bytes, above the 16-bit pitch */
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_TI_LDC, 16383, 8, 1280, 800, 0, err,
-                                             sizeof err), -1);
-    assert_non_null(strstr(err, "65535"));
-    assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_MESH, 100, 75, 1280, 800, 4, err,
-                                             sizeof err), 0);
+    for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        assert_int_equal(eigcal_lut_check_device(cases[i].format, cases[i].width,
+                                                 cases[i].height, cases[i].src_width,
+                                                 cases[i].src_height, cases[i].m_log2, err,
+                                                 sizeof err), cases[i].rc);
+        for (k = 0; k < 2 && cases[i].says[k] != NULL; k++)
+            assert_non_null(strstr(err, cases[i].says[k]));
+    }
 }
 
 /* Table bytes for the budget: map + frac + mask + the largest span table, as the layout
