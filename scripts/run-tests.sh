@@ -49,10 +49,12 @@ if [ "${EIGCAL_LONG:-}" = 1 ]; then unset EIGCAL_QUICK; else export EIGCAL_QUICK
 rm -rf "$R"; mkdir -p "$R"
 jobs=${EIGCAL_TEST_JOBS:-$(nproc 2>/dev/null || echo 2)}
 # The slowest first, so that the jobs end together. A script that measures wall-clock timing
-# (it says "# eigcal-test: serial") runs afterwards, alone.
+# (it says "# eigcal-test: serial") runs afterwards, alone; one that says "# eigcal-test:
+# library" (tests/e2e/lib.sh) is sourced by the others and never run.
 {
     for s in tests/e2e/*.sh; do
-        [ -f "$s" ] && ! grep -q '^# eigcal-test: serial' "$s" && echo "e2e/$(basename "$s" .sh)"
+        [ -f "$s" ] && ! grep -q '^# eigcal-test: \(serial\|library\)' "$s" \
+            && echo "e2e/$(basename "$s" .sh)"
     done
     for t in "$B"/tests/test_*; do [ -x "$t" ] && basename "$t"; done
 } | xargs -P "$jobs" -n 1 sh "$0" "$B" one
@@ -75,7 +77,7 @@ for t in "$B"/tests/test_*; do
     fi
 done
 for s in tests/e2e/*.sh; do
-    [ -f "$s" ] || continue
+    [ -f "$s" ] && ! grep -q '^# eigcal-test: library' "$s" || continue
     name=$(basename "$s" .sh)
     read -r n_ok n_bad <"$R/e2e-$name.res" || { n_ok=0; n_bad=1; }
     passed=$((passed + n_ok)); failed=$((failed + n_bad))

@@ -4,11 +4,8 @@
 # With OpenCV installed, cv::FileStorage reads the file and cv::fisheye::projectPoints
 # reproduces the lens (r = 2 f tan(theta/2)) within 0.05 px up to 85 degrees.
 set -eu
-BIN=${EIGCAL_BIN:-build/bin}
-T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-export.XXXXXX")
-trap 'rm -rf "$T"' EXIT
-
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir export
 
 cat > "$T/calib.json" <<'EOF'
 {"format":"eigcal-calibration","version":1,"image":{"width":1280,"height":800},

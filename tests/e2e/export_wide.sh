@@ -5,12 +5,9 @@
 # compared with eigcal's model over the whole valid field; and the refusal of absurd models
 # (exit 1, the value and the limit named, no output file).
 set -eu
-BIN=${EIGCAL_BIN:-build/bin}
 HERE=$(dirname "$0")
-T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-export-wide.XXXXXX")
-trap 'rm -rf "$T"' EXIT
-
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$HERE/lib.sh"
+e2e_tmpdir export-wide
 
 # 1. absurd and non-finite models are refused for every format
 calib() { # u0 f

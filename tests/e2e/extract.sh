@@ -4,11 +4,8 @@
 # sessions fail with exit 1 and a message naming the file; usage errors exit 2; a failure
 # leaves no output file behind. When eigcal-calibrate is built, the lines calibrate.
 set -eu
-BIN=${EIGCAL_BIN:-build/bin}
-T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-extract.XXXXXX")
-trap 'rm -rf "$T"' EXIT
-
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir extract
 
 [ -x "$BIN/eigcal-synth" ] || fail "eigcal-synth not built"
 

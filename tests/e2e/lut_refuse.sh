@@ -12,18 +12,9 @@
 #   absolute path;
 # - eigcal-rectify: multi-view output all or nothing, and its --max-bytes.
 set -eu
-BIN=${EIGCAL_BIN:-build/bin}
-BUILD=${EIGCAL_BUILD:-build}
-CC=${CC:-cc}
-ROOT=$(pwd)
-T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-lr.XXXXXX")
-trap 'rm -rf "$T"' EXIT
-CFLAGS="-std=c99 -pedantic -Wall -Wextra -Werror -D_POSIX_C_SOURCE=200809L -I$ROOT/include -I$ROOT/src"
-if nm "$BUILD/lib/libeigcal.a" 2>/dev/null | grep -q '__asan\|__ubsan'; then
-    CFLAGS="$CFLAGS -fsanitize=address,undefined"
-fi
-
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir lr
+e2e_cflags
 
 # expect RC CMD...: run CMD with stderr to $T/err, require exit status RC
 expect() {

@@ -7,16 +7,13 @@
 # eigcal-rectify's output of the same views, and the same answers without numpy (lists).
 # The checks themselves are in tests/e2e/python_check.py.
 set -eu
-BIN=${EIGCAL_BIN:-build/bin}
-BUILD=${EIGCAL_BUILD:-build}
+. "$(dirname "$0")/lib.sh"
 CC=${CC:-cc}
 PY=/usr/bin/python3
 export PYTHONDONTWRITEBYTECODE=1  # no __pycache__ in the tree
 HERE=$(dirname "$0")
 ROOT=$(cd "$HERE/../.." && pwd)
-T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-python.XXXXXX")
-trap 'rm -rf "$T"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+e2e_tmpdir python
 
 [ -x "$PY" ] || fail "$PY not found (sh scripts/deps.sh installs python3)"
 # the libraries of the build under test, whatever the tree holds

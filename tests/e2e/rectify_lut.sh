@@ -3,20 +3,9 @@
 # descriptors and runs the integer remap; eigcal-rectify on a PNG, compared with that
 # runtime remap (within 1 grey level on a smooth image); usage and data errors.
 set -eu
-BIN=${EIGCAL_BIN:-build/bin}
-BUILD=${EIGCAL_BUILD:-build}
-CC=${CC:-cc}
-ROOT=$(pwd)
-T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-rl.XXXXXX")
-trap 'rm -rf "$T"' EXIT
-BASEFLAGS="-std=c99 -pedantic -Wall -Wextra -Werror -D_POSIX_C_SOURCE=200809L -I$ROOT/include -I$ROOT/src"
-CFLAGS=$BASEFLAGS
-# under `make sanitize` the libraries are instrumented: link the checks the same way
-if nm "$BUILD/lib/libeigcal.a" 2>/dev/null | grep -q '__asan\|__ubsan'; then
-    CFLAGS="$CFLAGS -fsanitize=address,undefined"
-fi
-
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir rl
+e2e_cflags
 
 cat > "$T/calib.json" <<'EOF'
 {"format":"eigcal-calibration","version":1,"image":{"width":640,"height":480},

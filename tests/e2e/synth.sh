@@ -2,11 +2,8 @@
 # End to end: eigcal-synth renders a session folder (session.txt, frames, true_lens.json);
 # a non-empty output is refused unless --force; usage errors exit 2.
 set -eu
-BIN=${EIGCAL_BIN:-build/bin}
-T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-synth.XXXXXX")
-trap 'rm -rf "$T"' EXIT
-
-fail() { echo "FAIL: $*" >&2; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir synth
 
 # 1. default lens, 3 positions x (white, black, 4 angles) = 18 frames
 "$BIN/eigcal-synth" --size 320x240 --positions 3 --seed 5 -o "$T/s1" > "$T/out1.txt"

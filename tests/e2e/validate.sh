@@ -4,10 +4,8 @@
 # answers), a rendered session validated directly, bad inputs exit 1 with a clear message
 # and no output, usage errors exit 2.
 set -u
-BIN=${EIGCAL_BIN:-build/bin}
-T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-validate.XXXXXX")
-trap 'rm -rf "$T"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir validate
 V="$BIN/eigcal-validate"
 C="$BIN/eigcal-compare"
 EX=examples/stereo640_noisy.lines
