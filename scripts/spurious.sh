@@ -191,19 +191,14 @@ for name, what in (('f150_cpo_k2', 'default session (10 positions)'), ('p4f150_c
 print('e(t) = r_fit(t) - r_true(t) in px; kappa = tan(theta_fit(r)) / tan(theta_true(r)) (median over r = 20..400 px; 1 = the true lens).\n')
 names = {'c': 'collinearity only (c)', 'cp': 'collinearity + parallelism (cp)',
          'cpo': 'collinearity + parallelism + orthogonality (cpo)'}
-for c in ('c', 'cp', 'cpo'):
-    print('### f0 = 150, %s, default cost\n' % names[c])
-    print(HEAD)
-    for k in range(9):
-        print(line(str(k), 'f150_%s_k%d' % (c, k)))
-    print()
-
-for c in ('c', 'cp', 'cpo'):
-    print('### f0 = 150, %s, the paper\'s cost (--paper-j1 --weighting initial)\n' % names[c])
-    print(HEAD)
-    for k in range(9):
-        print(line(str(k), 'paper_f150_%s_k%d' % (c, k)))
-    print()
+for title, prefix in (('default cost', 'f150'),
+                      ('the paper\'s cost (--paper-j1 --weighting initial)', 'paper_f150')):
+    for c in ('c', 'cp', 'cpo'):
+        print('### f0 = 150, %s, %s\n' % (names[c], title))
+        print(HEAD)
+        for k in range(9):
+            print(line(str(k), '%s_%s_k%d' % (prefix, c, k)))
+        print()
 
 print('### Cross-check: the same lines at f0 = 225 (header "image 960 720")\n')
 print(HEAD.replace('| K |', '| cost, set, K |', 1))
