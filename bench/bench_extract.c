@@ -17,6 +17,7 @@
 #include "host/io/png_io.h"
 #include "host/synth/render.h"
 #include "host/io/session.h"
+#include "fsutil.h"
 
 #define NANGLES 4
 #define PERIOD 0.1
@@ -128,23 +129,6 @@ static int bench_frames(int w, int h, const int *pos, int npos, int reps, double
     return 0;
 }
 
-static void remove_tree(const char *dir)
-{
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    char path[4096];
-    if (d == NULL)
-        return;
-    while ((e = readdir(d)) != NULL) {
-        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
-            continue;
-        snprintf(path, sizeof path, "%s/%s", dir, e->d_name);
-        unlink(path);
-    }
-    closedir(d);
-    rmdir(dir);
-}
-
 /* A 10-position 640x480 session folder, then eigcal_extract_session over it. */
 static int bench_session(double *seconds, int *nlines, long *npoints)
 {
@@ -199,7 +183,7 @@ static int bench_session(double *seconds, int *nlines, long *npoints)
     *nlines = ls.nlines;
     *npoints = ls.npoints;
     eigcal_lineset_free(&ls);
-    remove_tree(dir);
+    tu_remove_tree(dir);
     return rc;
 }
 

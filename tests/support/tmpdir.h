@@ -26,6 +26,8 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "fsutil.h" /* tu_remove_tree */
+
 /* tests/data/FILE, relative to the repository root where `make test` runs; the folder
  * EIGCAL_TEST_DATA names overrides tests/data. */
 static inline void tu_data_path(char *out, size_t n, const char *file)
@@ -58,31 +60,6 @@ static inline void tu_remove_tmpdir(const char *dir)
     }
     closedir(d);
     assert_int_equal(rmdir(dir), 0);
-}
-
-/* Remove a folder and everything below it, best effort (never fails the test); symbolic
- * links are removed, not followed. */
-static inline void tu_remove_tree(const char *dir)
-{
-    DIR *d = opendir(dir);
-    struct dirent *e;
-    char path[4096];
-
-    if (d == NULL)
-        return;
-    while ((e = readdir(d)) != NULL) {
-        struct stat st;
-        if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
-            continue;
-        if ((size_t)snprintf(path, sizeof path, "%s/%s", dir, e->d_name) >= sizeof path)
-            continue;
-        if (lstat(path, &st) == 0 && S_ISDIR(st.st_mode))
-            tu_remove_tree(path);
-        else
-            unlink(path);
-    }
-    closedir(d);
-    rmdir(dir);
 }
 
 /* The number of entries of a folder besides "." and "..". */
