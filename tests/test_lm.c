@@ -28,6 +28,20 @@ static int lines_dense(const struct tu_lens *lens, double noise, unsigned long s
     return eigcal_synthlines_make(&lens->model, &o, ls, err, sizeof err);
 }
 
+/* Calibrate ls with all terms and the pixel weights (base projection, degree), asserting
+ * success; the r(theta) error to 90 degrees and the principal point error against the lens
+ * in *e and *pp. Returns the iterations of the fit. */
+static int fit_errors(const struct eigcal_lineset *ls, const struct tu_lens *lens, int projection,
+                      int degree, double *e, double *pp)
+{
+    struct eigcal_model m;
+    struct eigcal_lm_report rep;
+    assert_int_equal(tu_calibrate(ls, projection, degree, EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS, &m, &rep), EIGCAL_OK);
+    *e = tu_rtheta_error(&m, &lens->model, 90.0);
+    *pp = hypot(m.u0 - lens->model.u0, m.v0 - lens->model.v0);
+    return rep.total_iterations;
+}
+
 /* Exact lines through the three acceptance lenses: r(theta) and the principal point within
  * 0.01 px, fitted with the lens's own base projection and with the stereographic default. */
 static void test_exact_lines_recover_lens(void **state)
@@ -37,22 +51,17 @@ static void test_exact_lines_recover_lens(void **state)
     for (which = 0; which < 3; which++) {
         struct tu_lens lens;
         struct eigcal_lineset ls;
-        struct eigcal_model m;
-        struct eigcal_lm_report rep;
         double e, pp;
+        int iterations;
         tu_lens(which, &lens);
         assert_int_equal(tu_lines(&lens, 0.0, 1, &ls), 0);
-        assert_int_equal(tu_calibrate(&ls, lens.model.projection, 4, EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS, &m, &rep), EIGCAL_OK);
-        e = tu_rtheta_error(&m, &lens.model, 90.0);
-        pp = hypot(m.u0 - lens.model.u0, m.v0 - lens.model.v0);
-        print_message("%s (own projection, K=4): r err %.2e px, pp err %.2e px, %d iterations\n", lens.name, e, pp, rep.total_iterations);
+        iterations = fit_errors(&ls, &lens, lens.model.projection, 4, &e, &pp);
+        print_message("%s (own projection, K=4): r err %.2e px, pp err %.2e px, %d iterations\n", lens.name, e, pp, iterations);
         assert_true(e < 0.01);
         assert_true(pp < 0.01);
         if (which != 2) {
             /* the stereographic base with correction terms stands in for the others */
-            assert_int_equal(tu_calibrate(&ls, EIGCAL_PROJ_STEREOGRAPHIC, 6, EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS, &m, &rep), EIGCAL_OK);
-            e = tu_rtheta_error(&m, &lens.model, 90.0);
-            pp = hypot(m.u0 - lens.model.u0, m.v0 - lens.model.v0);
+            fit_errors(&ls, &lens, EIGCAL_PROJ_STEREOGRAPHIC, 6, &e, &pp);
             print_message("%s (stereographic base, K=6): r err %.2e px, pp err %.2e px\n", lens.name, e, pp);
             assert_true(e < 0.01);
             assert_true(pp < 0.01);
@@ -93,14 +102,10 @@ static void test_noisy_lines_recover_lens(void **state)
     for (which = 0; which < 3; which++) {
         struct tu_lens lens;
         struct eigcal_lineset ls;
-        struct eigcal_model m;
-        struct eigcal_lm_report rep;
         double e, pp;
         tu_lens(which, &lens);
         assert_int_equal(lines_dense(&lens, 0.3, 77, 1.25, &ls), 0);
-        assert_int_equal(tu_calibrate(&ls, lens.model.projection, 3, EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS, &m, &rep), EIGCAL_OK);
-        e = tu_rtheta_error(&m, &lens.model, 90.0);
-        pp = hypot(m.u0 - lens.model.u0, m.v0 - lens.model.v0);
+        fit_errors(&ls, &lens, lens.model.projection, 3, &e, &pp);
         print_message("%s, 0.3 px noise, %d points: r err %.3f px, pp err %.3f px\n", lens.name, ls.npoints, e, pp);
         assert_true(e < 0.1);
         assert_true(pp < 0.15);
