@@ -222,23 +222,39 @@ static void write_session(const char *dir, const struct eigcal_model *lens,
 
 /* ---- edges on hand-made images ---------------------------------------------------------- */
 
+/* A w x h float image, uninitialised (free it). */
+static float *new_image(int w, int h)
+{
+    float *img = malloc((size_t)w * (size_t)h * sizeof *img);
+    assert_non_null(img);
+    return img;
+}
+
+/* eigcal_edges_find on img (mask may be NULL) with the default options (left in *o), the
+ * statistics zeroed first; ch is initialised here and freed by the caller. */
+static void find_edges(const float *img, int w, int h, const unsigned char *mask,
+                       struct eigcal_edge_options *o, struct eigcal_chains *ch,
+                       struct eigcal_edge_stats *st)
+{
+    eigcal_edge_options_default(o);
+    memset(st, 0, sizeof *st);
+    eigcal_chains_init(ch);
+    assert_int_equal(eigcal_edges_find(img, w, h, mask, o, ch, st), 0);
+}
+
 /* A disc: its contour is closed and dropped (no straight line images as a loop). */
 static void test_edges_closed_contour_dropped(void **state)
 {
     (void)state;
     int w = 120, h = 100;
-    float *img = malloc((size_t)w * (size_t)h * sizeof *img);
-    assert_non_null(img);
+    float *img = new_image(w, h);
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++)
             img[y * w + x] = hypot(x - 60.3, y - 49.6) < 30.0 ? 1.0f : 0.0f;
     struct eigcal_edge_options o;
     struct eigcal_edge_stats st;
     struct eigcal_chains ch;
-    eigcal_edge_options_default(&o);
-    memset(&st, 0, sizeof st);
-    eigcal_chains_init(&ch);
-    assert_int_equal(eigcal_edges_find(img, w, h, NULL, &o, &ch, &st), 0);
+    find_edges(img, w, h, NULL, &o, &ch, &st);
     assert_int_equal(st.closed, 1);
     assert_int_equal(ch.nchains, 0);
     assert_true(st.points > 100);
@@ -251,8 +267,7 @@ static void test_edges_straight_resampled_evenly(void **state)
 {
     (void)state;
     int w = 200, h = 150;
-    float *img = malloc((size_t)w * (size_t)h * sizeof *img);
-    assert_non_null(img);
+    float *img = new_image(w, h);
     double nx = cos(0.3), ny = sin(0.3), c = 80.37;
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++)
@@ -260,10 +275,7 @@ static void test_edges_straight_resampled_evenly(void **state)
     struct eigcal_edge_options o;
     struct eigcal_edge_stats st;
     struct eigcal_chains ch;
-    eigcal_edge_options_default(&o);
-    memset(&st, 0, sizeof st);
-    eigcal_chains_init(&ch);
-    assert_int_equal(eigcal_edges_find(img, w, h, NULL, &o, &ch, &st), 0);
+    find_edges(img, w, h, NULL, &o, &ch, &st);
     assert_int_equal(ch.nchains, 1);
     assert_int_equal(st.kept, 1);
     double worst = 0.0;
@@ -286,8 +298,7 @@ static void test_edges_corner_split(void **state)
 {
     (void)state;
     int w = 160, h = 160;
-    float *img = malloc((size_t)w * (size_t)h * sizeof *img);
-    assert_non_null(img);
+    float *img = new_image(w, h);
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++)
             img[y * w + x] = (x > 60 && y > 60) ? 1.0f : 0.0f;
@@ -295,10 +306,7 @@ static void test_edges_corner_split(void **state)
     struct eigcal_edge_options o;
     struct eigcal_edge_stats st;
     struct eigcal_chains ch;
-    eigcal_edge_options_default(&o);
-    memset(&st, 0, sizeof st);
-    eigcal_chains_init(&ch);
-    assert_int_equal(eigcal_edges_find(img, w, h, NULL, &o, &ch, &st), 0);
+    find_edges(img, w, h, NULL, &o, &ch, &st);
     assert_int_equal(st.corner_splits, 1);
     assert_int_equal(ch.nchains, 2);
     /* Neither piece reaches round the corner. */
@@ -316,9 +324,8 @@ static void test_edges_mask_cuts_chains(void **state)
 {
     (void)state;
     int w = 200, h = 120;
-    float *img = malloc((size_t)w * (size_t)h * sizeof *img);
+    float *img = new_image(w, h);
     unsigned char *mask = malloc((size_t)w * (size_t)h);
-    assert_non_null(img);
     assert_non_null(mask);
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++) {
@@ -330,10 +337,7 @@ static void test_edges_mask_cuts_chains(void **state)
     struct eigcal_edge_options o;
     struct eigcal_edge_stats st;
     struct eigcal_chains ch;
-    eigcal_edge_options_default(&o);
-    memset(&st, 0, sizeof st);
-    eigcal_chains_init(&ch);
-    assert_int_equal(eigcal_edges_find(img, w, h, mask, &o, &ch, &st), 0);
+    find_edges(img, w, h, mask, &o, &ch, &st);
     assert_int_equal(ch.nchains, 2);
     for (int i = 0; i < ch.npoints; i++) {
         int x = (int)floor(ch.xy[2 * i]);
