@@ -173,6 +173,21 @@ static void extract_and_measure(const struct eigcal_model *lens, const struct ei
     free(refs);
 }
 
+/* Render the four stripe frames (and references) of screen sc, extract them with or
+ * without the references (use_refs) and measure them against the true curves: offsets in
+ * *acc (finished), the gamma used in *g. */
+static void accuracy_at(const struct eigcal_model *lens, const struct eigcal_screen *sc,
+                        struct eigcal_renderer *r, const struct eigcal_render_options *o,
+                        int use_refs, struct offsets *acc, double *g)
+{
+    struct position_frames pf;
+    render_position(r, sc, o, &pf);
+    memset(acc, 0, sizeof *acc);
+    extract_and_measure(lens, sc, &pf, use_refs, 0.0, acc, g);
+    offsets_finish(acc);
+    free_position(&pf);
+}
+
 /* Write a session folder: positions pos[0..npos) of scr, white/black when refs, stripes at
  * 0/45/90/135, 8 or 16 bits. */
 static void write_session(const char *dir, const struct eigcal_model *lens,
@@ -218,6 +233,17 @@ static void write_session(const char *dir, const struct eigcal_model *lens,
     assert_int_equal(eigcal_session_write(dir, &s, err, sizeof err), 0);
     eigcal_session_free(&s);
     eigcal_renderer_free(r);
+}
+
+/* A fresh session folder (its name in dir) of the synth lens (in *lens) at positions
+ * pos[0..npos) of its ten screens (scr), with references, 8 or 16 bits. */
+static void make_session(char *dir, size_t n, struct eigcal_model *lens,
+                         struct eigcal_screen scr[10], const int *pos, int npos, int bits)
+{
+    fisheye(lens);
+    assert_int_equal(eigcal_render_positions(lens, 10, 60.0, scr), 10);
+    tu_make_tmpdir(dir, n, "test-extract");
+    write_session(dir, lens, scr, pos, npos, 1, bits);
 }
 
 /* ---- edges on hand-made images ---------------------------------------------------------- */
@@ -430,15 +456,11 @@ static void test_extract_accuracy_straight_edges(void **state)
                                1.4, 0.9, 0.05};
     struct eigcal_render_options o;
     struct eigcal_renderer *r = NULL;
-    struct position_frames pf;
     struct offsets acc;
     double g;
     eigcal_render_options_default(&o); /* blur 0.8 px, noise 2 levels, gamma 2.2 */
     assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
-    render_position(r, &sc, &o, &pf);
-    memset(&acc, 0, sizeof acc);
-    extract_and_measure(&lens, &sc, &pf, 1, 0.0, &acc, &g);
-    offsets_finish(&acc);
+    accuracy_at(&lens, &sc, r, &o, 1, &acc, &g);
     printf("    straight edges: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS %.4f px "
            "(gamma %.3f)\n", acc.n, acc.mean, acc.mabs, acc.rms, g);
     assert_true(acc.n > 3000);
@@ -446,7 +468,6 @@ static void test_extract_accuracy_straight_edges(void **state)
     assert_true(fabs(acc.mean) <= 0.05);
     assert_true(acc.mabs <= 0.05);
     assert_true(acc.rms <= 0.15);
-    free_position(&pf);
     eigcal_renderer_free(r);
 }
 
@@ -469,13 +490,9 @@ static void test_extract_accuracy_fisheye(void **state)
     o.supersample = 6;
     assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
     for (int i = 0; i < 3; i++) {
-        struct position_frames pf;
         struct offsets acc;
         double g;
-        render_position(r, &scr[pos[i]], &o, &pf);
-        memset(&acc, 0, sizeof acc);
-        extract_and_measure(&lens, &scr[pos[i]], &pf, 1, 0.0, &acc, &g);
-        offsets_finish(&acc);
+        accuracy_at(&lens, &scr[pos[i]], r, &o, 1, &acc, &g);
         printf("    fisheye position %d: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS "
                "%.4f px (gamma %.3f)\n", pos[i], acc.n, acc.mean, acc.mabs, acc.rms, g);
         assert_true(acc.n > 1500);
@@ -484,7 +501,6 @@ static void test_extract_accuracy_fisheye(void **state)
         assert_true(acc.mabs <= 0.05);
         assert_true(acc.rms <= 0.15);
         assert_true(fabs(g - 2.2) < 0.15);
-        free_position(&pf);
     }
     eigcal_renderer_free(r);
 }
@@ -529,24 +545,19 @@ static void test_extract_without_references(void **state)
     struct eigcal_screen scr[10];
     struct eigcal_render_options o;
     struct eigcal_renderer *r = NULL;
-    struct position_frames pf;
     struct offsets acc;
     double g;
     fisheye(&lens);
     assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
     eigcal_render_options_default(&o);
     assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
-    render_position(r, &scr[2], &o, &pf);
-    memset(&acc, 0, sizeof acc);
-    extract_and_measure(&lens, &scr[2], &pf, 0, 0.0, &acc, &g);
-    offsets_finish(&acc);
+    accuracy_at(&lens, &scr[2], r, &o, 0, &acc, &g);
     printf("    no references: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS %.4f px "
            "(gamma %.3f)\n", acc.n, acc.mean, acc.mabs, acc.rms, g);
     assert_true(acc.n > 1000);
     assert_int_equal(acc.outside, 0);
     assert_true(acc.mabs <= 0.05);
     assert_true(acc.rms <= 0.15);
-    free_position(&pf);
     eigcal_renderer_free(r);
 }
 
@@ -566,10 +577,7 @@ static void test_extract_session_groups_and_ortho(void **state)
     struct eigcal_model lens;
     struct eigcal_screen scr[10];
     static const int pos[2] = {1, 3};
-    fisheye(&lens);
-    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    tu_make_tmpdir(dir, sizeof dir, "test-extract");
-    write_session(dir, &lens, scr, pos, 2, 1, 8);
+    make_session(dir, sizeof dir, &lens, scr, pos, 2, 8);
     struct eigcal_extract_options o;
     struct eigcal_extract_report rep;
     struct eigcal_lineset ls;
@@ -644,10 +652,7 @@ static void test_extract_one_position_16bit_warns_and_debugs(void **state)
     struct eigcal_model lens;
     struct eigcal_screen scr[10];
     static const int pos[1] = {4};
-    fisheye(&lens);
-    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    tu_make_tmpdir(dir, sizeof dir, "test-extract");
-    write_session(dir, &lens, scr, pos, 1, 1, 16);
+    make_session(dir, sizeof dir, &lens, scr, pos, 1, 16);
     snprintf(ddir, sizeof ddir, "%s/debug", dir);
     struct eigcal_extract_options o;
     struct eigcal_extract_report rep;
@@ -688,10 +693,7 @@ static void test_extract_colour_frames_same_as_grey(void **state)
                                    "p002_a045.png",  "p002_a090.png",  "p002_a135.png"};
     struct eigcal_extract_options o;
     struct eigcal_lineset grey, colour;
-    fisheye(&lens);
-    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    tu_make_tmpdir(dir, sizeof dir, "test-extract");
-    write_session(dir, &lens, scr, pos, 1, 1, 8);
+    make_session(dir, sizeof dir, &lens, scr, pos, 1, 8);
     eigcal_extract_options_default(&o);
     assert_int_equal(eigcal_extract_session(dir, &o, &grey, NULL, err, sizeof err), 0);
     for (int i = 0; i < 6; i++) {
@@ -713,6 +715,18 @@ static void test_extract_colour_frames_same_as_grey(void **state)
     tu_remove_tree(dir);
 }
 
+/* extract_session over dir fails (-1) with a message naming p000_a045.png (left in err,
+ * printed after what). */
+static void refused_naming_frame(const char *dir, const struct eigcal_extract_options *o,
+                                 const char *what, char *err, size_t n)
+{
+    struct eigcal_lineset ls;
+    assert_int_equal(eigcal_extract_session(dir, o, &ls, NULL, err, n), -1);
+    printf("    %s: %s\n", what, err);
+    assert_non_null(strstr(err, "p000_a045.png"));
+    eigcal_lineset_free(&ls);
+}
+
 /* A truncated frame, a corrupt one, a missing one and one of the wrong size are errors
  * that name the file. */
 static void test_extract_bad_frames_named(void **state)
@@ -723,11 +737,7 @@ static void test_extract_bad_frames_named(void **state)
     struct eigcal_screen scr[10];
     static const int pos[1] = {0};
     struct eigcal_extract_options o;
-    struct eigcal_lineset ls;
-    fisheye(&lens);
-    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    tu_make_tmpdir(dir, sizeof dir, "test-extract");
-    write_session(dir, &lens, scr, pos, 1, 1, 8);
+    make_session(dir, sizeof dir, &lens, scr, pos, 1, 8);
     eigcal_extract_options_default(&o);
 
     /* Truncated: keep the first half of the file. */
@@ -743,10 +753,7 @@ static void test_extract_bad_frames_named(void **state)
     assert_non_null(f);
     assert_int_equal(fwrite(buf, 1, n / 2, f), n / 2);
     fclose(f);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
-    printf("    truncated: %s\n", err);
-    assert_non_null(strstr(err, "p000_a045.png"));
-    eigcal_lineset_free(&ls);
+    refused_naming_frame(dir, &o, "truncated", err, sizeof err);
 
     /* Corrupt: whole length, bytes in the middle overwritten. */
     memset(buf + n / 2, 0x5a, 64);
@@ -754,28 +761,19 @@ static void test_extract_bad_frames_named(void **state)
     assert_non_null(f);
     assert_int_equal(fwrite(buf, 1, n, f), n);
     fclose(f);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
-    printf("    corrupt: %s\n", err);
-    assert_non_null(strstr(err, "p000_a045.png"));
-    eigcal_lineset_free(&ls);
+    refused_naming_frame(dir, &o, "corrupt", err, sizeof err);
 
     /* Wrong size: a 320x240 frame in a 640x480 session. */
     struct eigcal_grayf small;
     assert_int_equal(eigcal_grayf_alloc(&small, 320, 240), 0);
     assert_int_equal(eigcal_png_write_gray8(path, &small, err, sizeof err), 0);
     eigcal_grayf_free(&small);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
-    printf("    wrong size: %s\n", err);
-    assert_non_null(strstr(err, "p000_a045.png"));
+    refused_naming_frame(dir, &o, "wrong size", err, sizeof err);
     assert_non_null(strstr(err, "320x240"));
-    eigcal_lineset_free(&ls);
 
     /* Missing. */
     assert_int_equal(unlink(path), 0);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
-    printf("    missing: %s\n", err);
-    assert_non_null(strstr(err, "p000_a045.png"));
-    eigcal_lineset_free(&ls);
+    refused_naming_frame(dir, &o, "missing", err, sizeof err);
     free(buf);
     tu_remove_tree(dir);
 }
