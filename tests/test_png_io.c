@@ -18,6 +18,7 @@
 #include <cmocka.h>
 
 #include "assert_near.h"
+#include "tmpdir.h"
 
 static char tmpdir[256];
 
@@ -320,47 +321,21 @@ static void test_low_depth_and_gray_alpha16(void **state)
     eigcal_grayf_free(&g);
 }
 
-/* Read the whole file into memory. */
-static unsigned char *slurp(const char *path, long *n)
-{
-    FILE *f = fopen(path, "rb");
-    unsigned char *b;
-
-    assert_non_null(f);
-    fseek(f, 0, SEEK_END);
-    *n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    b = malloc((size_t)*n);
-    assert_non_null(b);
-    assert_int_equal(fread(b, 1, (size_t)*n, f), (size_t)*n);
-    fclose(f);
-    return b;
-}
-
-static void spit(const char *path, const unsigned char *b, long n)
-{
-    FILE *f = fopen(path, "wb");
-
-    assert_non_null(f);
-    assert_int_equal(fwrite(b, 1, (size_t)n, f), (size_t)n);
-    assert_int_equal(fclose(f), 0);
-}
-
 /* Flipped bytes inside the image data are an error naming the file. */
 static void test_corrupt_file_fails(void **state)
 {
     struct eigcal_grayf g = {1, 1, NULL};
     char path[512], err[512];
     unsigned char *b;
-    long n, i;
+    size_t n, i;
 
     (void)state;
     tpath(path, sizeof path, "corrupt.png");
     write_test_gray8(path, 64, 64);
-    b = slurp(path, &n);
+    b = (unsigned char *)tu_slurp(path, &n);
     for (i = n / 2; i < n / 2 + 8; i++)
         b[i] ^= 0x5A;
-    spit(path, b, n);
+    tu_write_file(path, b, n);
     free(b);
     err[0] = '\0';
     assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
@@ -376,13 +351,13 @@ static void test_truncated_file_fails(void **state)
     struct eigcal_img8 m;
     char path[512], err[512];
     unsigned char *b;
-    long n;
+    size_t n;
 
     (void)state;
     tpath(path, sizeof path, "trunc.png");
     write_test_gray8(path, 64, 64);
-    b = slurp(path, &n);
-    spit(path, b, n / 2);
+    b = (unsigned char *)tu_slurp(path, &n);
+    tu_write_file(path, b, n / 2);
     err[0] = '\0';
     assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
     assert_non_null(strstr(err, path));
@@ -391,11 +366,11 @@ static void test_truncated_file_fails(void **state)
     assert_non_null(strstr(err, "trunc.png"));
     assert_null(m.data);
     /* cut just after the signature and inside the IHDR */
-    spit(path, b, 20);
+    tu_write_file(path, b, 20);
     assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
     assert_non_null(strstr(err, path));
     /* cut before IEND: the image is complete but the file is not */
-    spit(path, b, n - 6);
+    tu_write_file(path, b, n - 6);
     assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
     assert_non_null(strstr(err, path));
     free(b);
@@ -409,11 +384,11 @@ static void test_non_png_fails(void **state)
 
     (void)state;
     tpath(path, sizeof path, "text.png");
-    spit(path, (const unsigned char *)"hello, this is not a PNG\n", 25);
+    tu_write_file(path, (const unsigned char *)"hello, this is not a PNG\n", 25);
     assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
     assert_non_null(strstr(err, path));
     assert_non_null(strstr(err, "not a PNG"));
-    spit(path, (const unsigned char *)"", 0);
+    tu_write_file(path, (const unsigned char *)"", 0);
     assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
     assert_non_null(strstr(err, "not a PNG"));
 }
@@ -437,18 +412,18 @@ static void test_absurd_size_refused(void **state)
     struct eigcal_grayf g;
     char path[512], err[512];
     unsigned char *b;
-    long n;
+    size_t n;
 
     (void)state;
     tpath(path, sizeof path, "huge.png");
     write_test_gray8(path, 8, 8);
-    b = slurp(path, &n);
+    b = (unsigned char *)tu_slurp(path, &n);
     /* IHDR width at offset 16 (big-endian): 0x7fff0000 */
     b[16] = 0x7f;
     b[17] = 0xff;
     b[18] = 0;
     b[19] = 0;
-    spit(path, b, n);
+    tu_write_file(path, b, n);
     free(b);
     assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
     assert_non_null(strstr(err, path));

@@ -17,30 +17,25 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "tmpdir.h"
+
 static char tmpdir[256];
 
+/* A one-byte file NAME in the session folder. */
 static void touch(const char *name)
 {
     char p[600];
-    FILE *f;
 
     snprintf(p, sizeof p, "%s/%s", tmpdir, name);
-    f = fopen(p, "w");
-    assert_non_null(f);
-    fputs("x", f);
-    fclose(f);
+    tu_write_file(p, "x", 1);
 }
 
 static void write_session_txt(const char *text)
 {
     char p[600];
-    FILE *f;
 
     snprintf(p, sizeof p, "%s/" EIGCAL_SESSION_FILE, tmpdir);
-    f = fopen(p, "w");
-    assert_non_null(f);
-    fputs(text, f);
-    assert_int_equal(fclose(f), 0);
+    tu_write_file(p, text, strlen(text));
 }
 
 static int setup_dir(void **state)
@@ -324,16 +319,12 @@ static void test_session_symlinks_stay_inside(void **state)
 {
     char outside[256], p[600], q[600], cmd[2400], err[5000];
     struct eigcal_session s;
-    FILE *f;
 
     (void)state;
     snprintf(outside, sizeof outside, "/tmp/eigcal-test-session-out-XXXXXX");
     assert_non_null(mkdtemp(outside));
     snprintf(p, sizeof p, "%s/secret.png", outside);
-    f = fopen(p, "w");
-    assert_non_null(f);
-    fputs("not part of the session", f);
-    assert_int_equal(fclose(f), 0);
+    tu_write_file(p, "not part of the session", 23);
     snprintf(q, sizeof q, "%s/out.png", tmpdir);
     assert_int_equal(symlink(p, q), 0);
     snprintf(q, sizeof q, "%s/outdir", tmpdir);
@@ -386,7 +377,6 @@ static void test_session_file_limits(void **state)
 {
     char p[600], err[5000], *big;
     struct eigcal_session s;
-    FILE *f;
     size_t n = EIGCAL_SESSION_MAX_BYTES + 1, i;
 
     (void)state;
@@ -402,10 +392,7 @@ static void test_session_file_limits(void **state)
     memcpy(big, "eigcal-session 1\nimage 64 48\n", 29);
     for (i = 100; i < n; i += 100)
         big[i] = '\n';
-    f = fopen(p, "wb");
-    assert_non_null(f);
-    assert_int_equal(fwrite(big, 1, n, f), n);
-    assert_int_equal(fclose(f), 0);
+    tu_write_file(p, big, n);
     free(big);
     assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -1);
     assert_non_null(strstr(err, "1048577 bytes, more than the limit of 1048576 bytes"));

@@ -100,4 +100,14 @@ static inline char *tu_slurp(const char *path, size_t *len)
     return buf;
 }
 
+/* Write n bytes of data as the whole file path (created or truncated); asserted. */
+static inline void tu_write_file(const char *path, const void *data, size_t n)
+{
+    FILE *f = fopen(path, "wb");
+
+    assert_non_null(f);
+    assert_int_equal(fwrite(data, 1, n, f), n);
+    assert_int_equal(fclose(f), 0);
+}
+
 #endif
