@@ -11,6 +11,8 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "testutil.h"
+
 #include "eigcal/model.h"
 #include "host/io/calib_io.h"
 #include "host/calib/export.h"
@@ -21,14 +23,7 @@ static struct eigcal_calib calib;
 
 static void make_calib(int projection, double f, const double *a, int degree)
 {
-    int i;
-    eigcal_calib_init(&calib);
-    calib.width = 1280;
-    calib.height = 800;
-    assert_int_equal(eigcal_model_init(&calib.model, projection, 300.0, 641.5, 398.25, f),
-                     EIGCAL_OK);
-    assert_int_equal(eigcal_model_set_degree(&calib.model, degree), EIGCAL_OK);
-    for (i = 0; i < degree; i++) calib.model.a[i] = a[i];
+    assert_int_equal(tu_calib_1280(&calib, projection, f, a, degree), EIGCAL_OK);
 }
 
 /* The numbers of the flow list "[ a, b, ... ]" that follows `key` (and then "data:" when

@@ -13,6 +13,8 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "testutil.h"
+
 #include "support/assert_near.h"
 #include "eigcal/model.h"
 #include "host/io/calib_io.h"
@@ -27,14 +29,7 @@ static char err[512];
 
 static void make_calib(int projection, double f, const double *a, int degree, double covered)
 {
-    int i;
-    eigcal_calib_init(&calib);
-    calib.width = 1280;
-    calib.height = 800;
-    assert_int_equal(eigcal_model_init(&calib.model, projection, 300.0, 641.5, 398.25, f),
-                     EIGCAL_OK);
-    assert_int_equal(eigcal_model_set_degree(&calib.model, degree), EIGCAL_OK);
-    for (i = 0; i < degree; i++) calib.model.a[i] = a[i];
+    assert_int_equal(tu_calib_1280(&calib, projection, f, a, degree), EIGCAL_OK);
     if (covered > 0.0) {
         calib.has_coverage = 1;
         calib.coverage.theta_min_deg = 1.0;

@@ -321,6 +321,15 @@ static void test_low_depth_and_gray_alpha16(void **state)
     eigcal_grayf_free(&g);
 }
 
+/* A w x h grey test PNG written as NAME in the folder (its path in path) and read back:
+ * the file's bytes (free them), their number in *n. */
+static unsigned char *png_bytes(char *path, size_t len, const char *name, int w, int h, size_t *n)
+{
+    tpath(path, len, name);
+    write_test_gray8(path, w, h);
+    return (unsigned char *)tu_slurp(path, n);
+}
+
 /* Flipped bytes inside the image data are an error naming the file. */
 static void test_corrupt_file_fails(void **state)
 {
@@ -330,9 +339,7 @@ static void test_corrupt_file_fails(void **state)
     size_t n, i;
 
     (void)state;
-    tpath(path, sizeof path, "corrupt.png");
-    write_test_gray8(path, 64, 64);
-    b = (unsigned char *)tu_slurp(path, &n);
+    b = png_bytes(path, sizeof path, "corrupt.png", 64, 64, &n);
     for (i = n / 2; i < n / 2 + 8; i++)
         b[i] ^= 0x5A;
     tu_write_file(path, b, n);
@@ -354,9 +361,7 @@ static void test_truncated_file_fails(void **state)
     size_t n;
 
     (void)state;
-    tpath(path, sizeof path, "trunc.png");
-    write_test_gray8(path, 64, 64);
-    b = (unsigned char *)tu_slurp(path, &n);
+    b = png_bytes(path, sizeof path, "trunc.png", 64, 64, &n);
     tu_write_file(path, b, n / 2);
     err[0] = '\0';
     assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
@@ -415,9 +420,7 @@ static void test_absurd_size_refused(void **state)
     size_t n;
 
     (void)state;
-    tpath(path, sizeof path, "huge.png");
-    write_test_gray8(path, 8, 8);
-    b = (unsigned char *)tu_slurp(path, &n);
+    b = png_bytes(path, sizeof path, "huge.png", 8, 8, &n);
     /* IHDR width at offset 16 (big-endian): 0x7fff0000 */
     b[16] = 0x7f;
     b[17] = 0xff;

@@ -120,3 +120,17 @@ double tu_tls_max_offset(const double *px, const double *py, int n)
     }
     return worst;
 }
+
+int tu_calib_1280(struct eigcal_calib *c, int projection, double f, const double *a, int degree)
+{
+    int i, rc;
+    eigcal_calib_init(c);
+    c->width = 1280;
+    c->height = 800;
+    rc = eigcal_model_init(&c->model, projection, 300.0, 641.5, 398.25, f);
+    if (rc == EIGCAL_OK)
+        rc = eigcal_model_set_degree(&c->model, degree);
+    for (i = 0; rc == EIGCAL_OK && i < degree; i++)
+        c->model.a[i] = a[i];
+    return rc;
+}

@@ -5,6 +5,7 @@
 #include "eigcal/model.h"
 #include "eigcal/lm.h"
 #include "host/io/lines_io.h"
+#include "host/io/calib_io.h"
 
 /* The three lenses of the acceptance checks, on a w x h image:
  * 0: stereographic with odd deviations (a1, a2 nonzero), 640x480;
@@ -37,5 +38,9 @@ int tu_calibrate_weights(const struct eigcal_lineset *ls, int projection, int de
 /* The largest distance of the n points (px[i], py[i]) from their total-least-squares line
  * (through the centroid, along the larger eigenvector of the scatter); 0 for n < 2. */
 double tu_tls_max_offset(const double *px, const double *py, int n);
+
+/* A calibration of a 1280x800 camera (f0 300, principal point (641.5, 398.25)): the base
+ * projection and f, deviations a[0..degree). Returns EIGCAL_OK or the model's error. */
+int tu_calib_1280(struct eigcal_calib *c, int projection, double f, const double *a, int degree);
 
 #endif
