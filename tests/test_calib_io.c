@@ -48,16 +48,22 @@ static void expect_ok(const char *text, struct eigcal_calib *c)
         fail_msg("%s", err);
 }
 
+/* Read tests/data/FILE, failing the test with the reader's message if it does not read. */
+static void read_golden(const char *file, struct eigcal_calib *out)
+{
+    char path[512], err[512];
+    tu_data_path(path, sizeof path, file);
+    if (eigcal_calib_read(path, out, err, sizeof err) != 0)
+        fail_msg("%s", err);
+}
+
 /* The full golden file reads to the values written in it; unknown keys are ignored. */
 static void test_read_golden_full(void **state)
 {
     static struct eigcal_calib c;
-    char path[512], err[512];
 
     (void)state;
-    tu_data_path(path, sizeof path, "calib_valid.json");
-    if (eigcal_calib_read(path, &c, err, sizeof err) != 0)
-        fail_msg("%s", err);
+    read_golden("calib_valid.json", &c);
     assert_int_equal(c.version, EIGCAL_CALIB_VERSION);
     assert_int_equal(c.width, 640);
     assert_int_equal(c.height, 480);
@@ -103,12 +109,9 @@ static void test_read_golden_full(void **state)
 static void test_read_golden_minimal(void **state)
 {
     static struct eigcal_calib c;
-    char path[512], err[512];
 
     (void)state;
-    tu_data_path(path, sizeof path, "calib_minimal.json");
-    if (eigcal_calib_read(path, &c, err, sizeof err) != 0)
-        fail_msg("%s", err);
+    read_golden("calib_minimal.json", &c);
     assert_int_equal(c.width, 1280);
     assert_int_equal(c.height, 800);
     assert_int_equal(c.model.projection, EIGCAL_PROJ_EQUIDISTANT);

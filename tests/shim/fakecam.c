@@ -141,26 +141,29 @@ static void logmsg(const char *fmt, ...)
     fputc('\n', stderr);
 }
 
-static long env_long(const char *name, long def)
+/* The text of the environment variable, or NULL when it is unset or empty. */
+static const char *env_text(const char *name)
 {
     const char *s = getenv(name);
-    char *end;
-    long v;
-    if (s == NULL || *s == '\0')
-        return def;
-    v = strtol(s, &end, 10);
-    return *end == '\0' ? v : def;
+    return s != NULL && *s != '\0' ? s : NULL;
 }
 
+/* The variable as a decimal integer; def when it is unset, empty or not one. */
+static long env_long(const char *name, long def)
+{
+    const char *s = env_text(name);
+    char *end = NULL;
+    long v = s != NULL ? strtol(s, &end, 10) : def;
+    return s == NULL || *end == '\0' ? v : def;
+}
+
+/* The variable as a finite number; def when it is unset, empty or not one. */
 static double env_double(const char *name, double def)
 {
-    const char *s = getenv(name);
-    char *end;
-    double v;
-    if (s == NULL || *s == '\0')
-        return def;
-    v = strtod(s, &end);
-    return *end == '\0' && isfinite(v) ? v : def;
+    const char *s = env_text(name);
+    char *end = NULL;
+    double v = s != NULL ? strtod(s, &end) : def;
+    return s == NULL || (*end == '\0' && isfinite(v)) ? v : def;
 }
 
 static int env_size(const char *name, int *w, int *h)
@@ -221,6 +224,12 @@ static struct {
     off_t pos;
 } fb;
 
+static void fb_channel(struct fb_bitfield *c, uint32_t offset, uint32_t length)
+{
+    c->offset = offset;
+    c->length = length;
+}
+
 static void fb_config(void)
 {
     int x = 800, y = 480, bpp = 32;
@@ -244,20 +253,14 @@ static void fb_config(void)
     fb.var.xoffset = 0;
     fb.var.yoffset = (uint32_t)y;
     fb.var.bits_per_pixel = (uint32_t)bpp;
-    if (bpp == 16) {
-        fb.var.red.offset = 11;
-        fb.var.red.length = 5;
-        fb.var.green.offset = 5;
-        fb.var.green.length = 6;
-        fb.var.blue.offset = 0;
-        fb.var.blue.length = 5;
+    if (bpp == 16) { /* RGB565 */
+        fb_channel(&fb.var.red, 11, 5);
+        fb_channel(&fb.var.green, 5, 6);
+        fb_channel(&fb.var.blue, 0, 5);
     } else {
-        fb.var.red.offset = 16;
-        fb.var.red.length = 8;
-        fb.var.green.offset = 8;
-        fb.var.green.length = 8;
-        fb.var.blue.offset = 0;
-        fb.var.blue.length = 8;
+        fb_channel(&fb.var.red, 16, 8);
+        fb_channel(&fb.var.green, 8, 8);
+        fb_channel(&fb.var.blue, 0, 8);
     }
     fb.var.width = 300;
     fb.var.height = (uint32_t)(300 * y / x);
@@ -725,6 +728,18 @@ static void cam_negotiate(uint32_t want, int w, int h, uint32_t *f, int *ow, int
     }
     bpl[1] = bpl[0];
     size[1] = *np == 2 ? bpl[0] * (uint32_t)h / 2 : 0;
+}
+
+/* Make (fc, w x h, np planes, bytes per line, plane sizes) the camera's format. */
+static void cam_set_format(uint32_t fc, int w, int h, int np, const uint32_t bpl[2],
+                           const uint32_t size[2])
+{
+    cam.fourcc = fc;
+    cam.w = w;
+    cam.h = h;
+    cam.nplanes = np;
+    memcpy(cam.bpl, bpl, sizeof cam.bpl);
+    memcpy(cam.sizeimage, size, sizeof cam.sizeimage);
 }
 
 static void fill_format(struct v4l2_format *fmt)
@@ -1321,12 +1336,7 @@ static int cam_ioctl(unsigned long req, void *arg)
             cam_negotiate(f->fmt.pix.pixelformat, (int)f->fmt.pix.width, (int)f->fmt.pix.height,
                           &fc, &w, &h, &np, bpl, size);
         if (req == VIDIOC_S_FMT) {
-            cam.fourcc = fc;
-            cam.w = w;
-            cam.h = h;
-            cam.nplanes = np;
-            memcpy(cam.bpl, bpl, sizeof bpl);
-            memcpy(cam.sizeimage, size, sizeof size);
+            cam_set_format(fc, w, h, np, bpl, size);
             fill_format(f);
             logmsg("S_FMT: %c%c%c%c %dx%d, bytesperline %u", (int)(fc & 0xff),
                    (int)(fc >> 8 & 0xff), (int)(fc >> 16 & 0xff), (int)(fc >> 24), w, h, bpl[0]);
@@ -1335,19 +1345,10 @@ static int cam_ioctl(unsigned long req, void *arg)
             int sw = cam.w, sh = cam.h, sn = cam.nplanes;
             memcpy(sb, cam.bpl, sizeof sb);
             memcpy(ss, cam.sizeimage, sizeof ss);
-            cam.fourcc = fc;
-            cam.w = w;
-            cam.h = h;
-            cam.nplanes = np;
-            memcpy(cam.bpl, bpl, sizeof bpl);
-            memcpy(cam.sizeimage, size, sizeof size);
+            /* TRY_FMT: f as S_FMT would leave it, the current format unchanged */
+            cam_set_format(fc, w, h, np, bpl, size);
             fill_format(f);
-            cam.fourcc = sf;
-            cam.w = sw;
-            cam.h = sh;
-            cam.nplanes = sn;
-            memcpy(cam.bpl, sb, sizeof sb);
-            memcpy(cam.sizeimage, ss, sizeof ss);
+            cam_set_format(sf, sw, sh, sn, sb, ss);
         }
         return 0;
     }
@@ -1552,64 +1553,54 @@ static int fake_open(const char *path, int flags)
     return fb_open();
 }
 
+/* The mode argument of an open call that creates a file (O_CREAT, O_TMPFILE), else 0. A
+ * macro: only the variadic function itself can read its arguments. */
+#define OPEN_MODE(mode, flags)                                                                \
+    do {                                                                                      \
+        (mode) = 0;                                                                           \
+        if ((flags) & (O_CREAT | O_TMPFILE)) {                                                \
+            va_list ap_;                                                                      \
+            va_start(ap_, flags);                                                             \
+            (mode) = (mode_t)va_arg(ap_, int);                                                \
+            va_end(ap_);                                                                      \
+        }                                                                                     \
+    } while (0)
+
+/* Is path a device the shim fakes? (Resolves the real functions first.) */
+static int is_fake_path(const char *path)
+{
+    resolve();
+    return is_cam_path(path) || is_fb_path(path);
+}
+
 int open(const char *path, int flags, ...)
 {
-    mode_t mode = 0;
-    resolve();
-    if (flags & (O_CREAT | O_TMPFILE)) {
-        va_list ap;
-        va_start(ap, flags);
-        mode = (mode_t)va_arg(ap, int);
-        va_end(ap);
-    }
-    if (is_cam_path(path) || is_fb_path(path))
-        return fake_open(path, flags);
-    return real_open(path, flags, mode);
+    mode_t mode;
+    OPEN_MODE(mode, flags);
+    return is_fake_path(path) ? fake_open(path, flags) : real_open(path, flags, mode);
 }
 
 int open64(const char *path, int flags, ...)
 {
-    mode_t mode = 0;
-    resolve();
-    if (flags & (O_CREAT | O_TMPFILE)) {
-        va_list ap;
-        va_start(ap, flags);
-        mode = (mode_t)va_arg(ap, int);
-        va_end(ap);
-    }
-    if (is_cam_path(path) || is_fb_path(path))
-        return fake_open(path, flags);
-    return real_open(path, flags | O_LARGEFILE, mode);
+    mode_t mode;
+    OPEN_MODE(mode, flags);
+    return is_fake_path(path) ? fake_open(path, flags)
+                              : real_open(path, flags | O_LARGEFILE, mode);
 }
 
 int openat(int dirfd, const char *path, int flags, ...)
 {
-    mode_t mode = 0;
-    resolve();
-    if (flags & (O_CREAT | O_TMPFILE)) {
-        va_list ap;
-        va_start(ap, flags);
-        mode = (mode_t)va_arg(ap, int);
-        va_end(ap);
-    }
-    if (is_cam_path(path) || is_fb_path(path))
-        return fake_open(path, flags);
-    return real_openat(dirfd, path, flags, mode);
+    mode_t mode;
+    OPEN_MODE(mode, flags);
+    return is_fake_path(path) ? fake_open(path, flags) : real_openat(dirfd, path, flags, mode);
 }
 
 int openat64(int dirfd, const char *path, int flags, ...)
 {
-    mode_t mode = 0;
-    resolve();
-    if (flags & (O_CREAT | O_TMPFILE)) {
-        va_list ap;
-        va_start(ap, flags);
-        mode = (mode_t)va_arg(ap, int);
-        va_end(ap);
-    }
-    if (is_cam_path(path) || is_fb_path(path))
-        return fake_open(path, flags);
-    return real_openat(dirfd, path, flags | O_LARGEFILE, mode);
+    mode_t mode;
+    OPEN_MODE(mode, flags);
+    return is_fake_path(path) ? fake_open(path, flags)
+                              : real_openat(dirfd, path, flags | O_LARGEFILE, mode);
 }
 
 /* The fortified entry points (_FORTIFY_SOURCE builds call these for open without O_CREAT). */
