@@ -215,23 +215,25 @@ static int check_ray_jacobian(const struct eigcal_model *m, double x, double y, 
     return compare_derivatives(3, P, jac, fd, r > 1e-3, w);
 }
 
-/* The ray Jacobian equals central differences of the ray, all projections, degrees 0..8. */
-static void test_ray_jacobian_matches_finite_differences(void **state)
+/* A property of model m at image point (x, y): 1 when it holds; worst deviations into *w. */
+typedef int (*point_check)(const struct eigcal_model *m, double x, double y, struct fd_worst *w);
+
+/* check at points 0..npoints-1 (lens_point) of N_LENSES random lenses of every projection and
+ * degree 0..TEST_DEGREE, drawn from the seed; a failure describes the model and the point. */
+static void check_lens_points(uint64_t seed, int npoints, point_check check, struct fd_worst *w)
 {
-    struct tu_splitmix g = {11u};
-    struct fd_worst w = {0, 0, 0};
+    struct tu_splitmix g = {seed};
     struct eigcal_model m;
     int proj, deg, l, i, ok;
-    (void)state;
     for (proj = 0; proj < EIGCAL_PROJ_COUNT; proj++)
         for (deg = 0; deg <= TEST_DEGREE; deg++)
             for (l = 0; l < N_LENSES; l++) {
                 double r_use, x, y;
                 random_model(&g, proj, deg, &m);
                 r_use = usable_radius(&m, NULL, NULL);
-                for (i = 0; i < N_TINY + N_FAR; i++) {
+                for (i = 0; i < npoints; i++) {
                     lens_point(&g, &m, r_use, i, &x, &y);
-                    ok = check_ray_jacobian(&m, x, y, &w);
+                    ok = check(&m, x, y, w);
                     if (!ok) {
                         describe_model(&m);
                         print_message("point (%.17g, %.17g), r = %.17g\n", x, y,
@@ -240,49 +242,45 @@ static void test_ray_jacobian_matches_finite_differences(void **state)
                     assert_true(ok);
                 }
             }
+}
+
+/* The ray Jacobian equals central differences of the ray, all projections, degrees 0..8. */
+static void test_ray_jacobian_matches_finite_differences(void **state)
+{
+    struct fd_worst w = {0, 0, 0};
+    (void)state;
+    check_lens_points(11u, N_TINY + N_FAR, check_ray_jacobian, &w);
     print_message("  ray Jacobian vs central differences, %ld points: worst %.3g overall, "
                   "%.3g per group\n", w.count, w.total, w.group);
+}
+
+/* dw of eigcal_model_ray_weight at (x, y) against central differences of w. */
+static int check_ray_weight(const struct eigcal_model *m, double x, double y, struct fd_worst *wst)
+{
+    double w, dw[EIGCAL_MAX_PARAMS], fd[EIGCAL_MAX_PARAMS];
+    double r = radius_of(m, x, y);
+    int P = eigcal_model_nparams(m), j, ok;
+    assert_int_equal(eigcal_model_ray_weight(m, x, y, &w, dw), EIGCAL_OK);
+    assert_true(w > 0.0 && isfinite(w));
+    for (j = 0; j < P; j++) {
+        double h = ray_step(m, j, r), wp, wm, cp, cm;
+        struct eigcal_model mp = perturbed(m, j, h, &cp), mm = perturbed(m, j, -h, &cm);
+        assert_int_equal(eigcal_model_ray_weight(&mp, x, y, &wp, NULL), EIGCAL_OK);
+        assert_int_equal(eigcal_model_ray_weight(&mm, x, y, &wm, NULL), EIGCAL_OK);
+        fd[j] = (wp - wm) / (cp - cm);
+    }
+    ok = compare_derivatives(1, P, dw, fd, r > 1e-3, wst);
+    if (!ok)
+        print_message("w = %.17g\n", w);
+    return ok;
 }
 
 /* dw of eigcal_model_ray_weight equals central differences of w. */
 static void test_ray_weight_derivative_matches_finite_differences(void **state)
 {
-    struct tu_splitmix g = {12u};
     struct fd_worst wst = {0, 0, 0};
-    struct eigcal_model m;
-    int proj, deg, l, i, j, ok;
     (void)state;
-    for (proj = 0; proj < EIGCAL_PROJ_COUNT; proj++)
-        for (deg = 0; deg <= TEST_DEGREE; deg++)
-            for (l = 0; l < N_LENSES; l++) {
-                double r_use, x, y, w, dw[EIGCAL_MAX_PARAMS], fd[EIGCAL_MAX_PARAMS];
-                int P;
-                random_model(&g, proj, deg, &m);
-                P = eigcal_model_nparams(&m);
-                r_use = usable_radius(&m, NULL, NULL);
-                for (i = 0; i < N_TINY + N_FAR; i++) {
-                    double r;
-                    lens_point(&g, &m, r_use, i, &x, &y);
-                    r = radius_of(&m, x, y);
-                    assert_int_equal(eigcal_model_ray_weight(&m, x, y, &w, dw), EIGCAL_OK);
-                    assert_true(w > 0.0 && isfinite(w));
-                    for (j = 0; j < P; j++) {
-                        double h = ray_step(&m, j, r), wp, wm, cp, cm;
-                        struct eigcal_model mp = perturbed(&m, j, h, &cp),
-                                            mm = perturbed(&m, j, -h, &cm);
-                        assert_int_equal(eigcal_model_ray_weight(&mp, x, y, &wp, NULL), EIGCAL_OK);
-                        assert_int_equal(eigcal_model_ray_weight(&mm, x, y, &wm, NULL), EIGCAL_OK);
-                        fd[j] = (wp - wm) / (cp - cm);
-                    }
-                    ok = compare_derivatives(1, P, dw, fd, r > 1e-3, &wst);
-                    if (!ok) {
-                        describe_model(&m);
-                        print_message("point (%.17g, %.17g), r = %.17g, w = %.17g\n", x, y,
-                                      radius_of(&m, x, y), w);
-                    }
-                    assert_true(ok);
-                }
-            }
+    check_lens_points(12u, N_TINY + N_FAR, check_ray_weight, &wst);
     print_message("  ray weight dw vs central differences, %ld points: worst %.3g overall, "
                   "%.3g per group\n", wst.count, wst.total, wst.group);
 }
@@ -677,47 +675,37 @@ static void test_radius_matches_limits_at_search_cap(void **state)
 
 /* ---- radius Jacobian ---- */
 
+/* radius_jacobian at the angle of image point (x, y) against differences of radius in f and
+ * a_k; zero in u0, v0. */
+static int check_radius_jacobian(const struct eigcal_model *m, double x, double y,
+                                 struct fd_worst *wst)
+{
+    double t, r, dr[EIGCAL_MAX_PARAMS], fd[EIGCAL_MAX_PARAMS];
+    int P = eigcal_model_nparams(m), j, ok;
+    assert_int_equal(eigcal_model_theta(m, radius_of(m, x, y), &t, NULL), EIGCAL_OK);
+    assert_int_equal(eigcal_model_radius(m, t, &r), EIGCAL_OK);
+    assert_int_equal(eigcal_model_radius_jacobian(m, t, dr), EIGCAL_OK);
+    assert_true(dr[0] == 0.0 && dr[1] == 0.0);
+    fd[0] = fd[1] = 0.0;
+    for (j = 2; j < P; j++) {
+        double h = radius_step(m, j, r), rp, rm, cp, cm;
+        struct eigcal_model mp = perturbed(m, j, h, &cp), mm = perturbed(m, j, -h, &cm);
+        assert_int_equal(eigcal_model_radius(&mp, t, &rp), EIGCAL_OK);
+        assert_int_equal(eigcal_model_radius(&mm, t, &rm), EIGCAL_OK);
+        fd[j] = (rp - rm) / (cp - cm);
+    }
+    ok = compare_derivatives(1, P, dr, fd, r > 1e-3, wst);
+    if (!ok)
+        print_message("theta = %.17g r = %.17g\n", t, r);
+    return ok;
+}
+
 /* radius_jacobian equals differences of radius in f and a_k, and is zero in u0, v0. */
 static void test_radius_jacobian_matches_finite_differences(void **state)
 {
-    struct tu_splitmix g = {18u};
     struct fd_worst wst = {0, 0, 0};
-    struct eigcal_model m;
-    int proj, deg, l, i, j, ok;
     (void)state;
-    for (proj = 0; proj < EIGCAL_PROJ_COUNT; proj++)
-        for (deg = 0; deg <= TEST_DEGREE; deg++)
-            for (l = 0; l < N_LENSES; l++) {
-                double r_use, x, y;
-                int P;
-                random_model(&g, proj, deg, &m);
-                P = eigcal_model_nparams(&m);
-                r_use = usable_radius(&m, NULL, NULL);
-                for (i = 0; i < N_TINY + 8; i++) {
-                    double t, r, dr[EIGCAL_MAX_PARAMS], fd[EIGCAL_MAX_PARAMS];
-                    lens_point(&g, &m, r_use, i, &x, &y);
-                    assert_int_equal(eigcal_model_theta(&m, radius_of(&m, x, y), &t, NULL),
-                                     EIGCAL_OK);
-                    assert_int_equal(eigcal_model_radius(&m, t, &r), EIGCAL_OK);
-                    assert_int_equal(eigcal_model_radius_jacobian(&m, t, dr), EIGCAL_OK);
-                    assert_true(dr[0] == 0.0 && dr[1] == 0.0);
-                    fd[0] = fd[1] = 0.0;
-                    for (j = 2; j < P; j++) {
-                        double h = radius_step(&m, j, r), rp, rm, cp, cm;
-                        struct eigcal_model mp = perturbed(&m, j, h, &cp),
-                                            mm = perturbed(&m, j, -h, &cm);
-                        assert_int_equal(eigcal_model_radius(&mp, t, &rp), EIGCAL_OK);
-                        assert_int_equal(eigcal_model_radius(&mm, t, &rm), EIGCAL_OK);
-                        fd[j] = (rp - rm) / (cp - cm);
-                    }
-                    ok = compare_derivatives(1, P, dr, fd, r > 1e-3, &wst);
-                    if (!ok) {
-                        describe_model(&m);
-                        print_message("theta = %.17g r = %.17g\n", t, r);
-                    }
-                    assert_true(ok);
-                }
-            }
+    check_lens_points(18u, N_TINY + 8, check_radius_jacobian, &wst);
     print_message("  radius Jacobian vs central differences, %ld angles: worst %.3g overall, "
                   "%.3g per group\n", wst.count, wst.total, wst.group);
 }
