@@ -139,6 +139,22 @@ static struct eigcal_report_input fixture_input(const struct fixture *fx, const 
     return in;
 }
 
+/* The fixture of npos positions (screens 30 degrees off the axis), its report input without
+ * extra models, and a fresh folder for the report (its name in dir). */
+static void report_setup(struct fixture *fx, struct eigcal_report_input *in, char *dir, size_t n,
+                         int npos)
+{
+    fixture_make(fx, npos, 30.0);
+    *in = fixture_input(fx, NULL, 0);
+    tu_make_tmpdir(dir, n, "report");
+}
+
+static void report_teardown(struct fixture *fx, const char *dir)
+{
+    remove_tree(dir);
+    fixture_free(fx);
+}
+
 /* All four files appear, the PNGs read back at their sizes with real content, the text names
  * every parameter and carries the caller's warning and the derived coverage advice. */
 static void test_report_write_all_files(void **state)
@@ -180,8 +196,7 @@ static void test_report_write_all_files(void **state)
     assert_non_null(strstr(txt, "rms 0.2100 px, median 0.1500 px, max 2.9000 px"));
     assert_non_null(strstr(txt, "std"));
     free(txt);
-    remove_tree(dir);
-    fixture_free(&fx);
+    report_teardown(&fx, dir);
 }
 
 /* A second write over an existing report replaces the files and still leaves no
@@ -192,16 +207,13 @@ static void test_report_write_overwrites_existing(void **state)
     struct eigcal_report_input in;
     char dir[512], err[512] = "";
     (void)state;
-    fixture_make(&fx, 4, 30.0);
-    in = fixture_input(&fx, NULL, 0);
-    tu_make_tmpdir(dir, sizeof dir, "report");
+    report_setup(&fx, &in, dir, sizeof dir, 4);
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
     in.cov = NULL;
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
     assert_int_equal(tu_count_entries(dir), 4);
     assert_true(png_ink(dir, "rtheta.png", 1000, 700) > 0.03);
-    remove_tree(dir);
-    fixture_free(&fx);
+    report_teardown(&fx, dir);
 }
 
 /* A missing folder is created (one level); a path under a regular file fails with a message
@@ -211,20 +223,14 @@ static void test_report_write_bad_dir_fails(void **state)
     struct fixture fx;
     struct eigcal_report_input in;
     char dir[512], sub[1024], file[1024], err[512] = "";
-    FILE *f;
     (void)state;
-    fixture_make(&fx, 3, 30.0);
-    in = fixture_input(&fx, NULL, 0);
-    tu_make_tmpdir(dir, sizeof dir, "report");
+    report_setup(&fx, &in, dir, sizeof dir, 3);
     snprintf(sub, sizeof sub, "%s/new", dir);
     assert_int_equal(eigcal_report_write(sub, &in, err, sizeof err), 0);
     assert_int_equal(tu_count_entries(sub), 4);
 
     snprintf(file, sizeof file, "%s/plain", dir);
-    f = fopen(file, "w");
-    assert_non_null(f);
-    fputs("x\n", f);
-    fclose(f);
+    tu_write_file(file, "x\n", 2);
     snprintf(sub, sizeof sub, "%s/plain/report", dir);
     err[0] = '\0';
     assert_int_equal(eigcal_report_write(sub, &in, err, sizeof err), -1);
@@ -233,8 +239,7 @@ static void test_report_write_bad_dir_fails(void **state)
     assert_int_equal(eigcal_report_write(file, &in, err, sizeof err), -1);
     assert_non_null(strstr(err, file));
     assert_non_null(strstr(err, "not a folder"));
-    remove_tree(dir);
-    fixture_free(&fx);
+    report_teardown(&fx, dir);
 }
 
 /* A folder that cannot be written (mode 0555; skipped as root, who may write anyway) fails
@@ -249,16 +254,13 @@ static void test_report_write_readonly_dir_fails(void **state)
         skip();
         return;
     }
-    fixture_make(&fx, 3, 30.0);
-    in = fixture_input(&fx, NULL, 0);
-    tu_make_tmpdir(dir, sizeof dir, "report");
+    report_setup(&fx, &in, dir, sizeof dir, 3);
     assert_int_equal(chmod(dir, 0555), 0);
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -1);
     assert_non_null(strstr(err, dir));
     assert_int_equal(tu_count_entries(dir), 0);
     chmod(dir, 0755);
-    remove_tree(dir);
-    fixture_free(&fx);
+    report_teardown(&fx, dir);
 }
 
 /* Without per-line residuals or statistics the report computes them: exact lines through
@@ -287,8 +289,7 @@ static void test_report_write_computes_residuals(void **state)
     assert_null(strstr(txt, "(worst: line"));
     free(txt);
     assert_true(png_ink(dir, "residuals.png", 1200, 880) > 0.3);
-    remove_tree(dir);
-    fixture_free(&fx);
+    report_teardown(&fx, dir);
 }
 
 /* Invalid input (no image size, no lines, bad model) fails with a message and writes
@@ -299,9 +300,7 @@ static void test_report_write_invalid_input_fails(void **state)
     struct eigcal_report_input in;
     char dir[512], err[512] = "";
     (void)state;
-    fixture_make(&fx, 3, 30.0);
-    tu_make_tmpdir(dir, sizeof dir, "report");
-    in = fixture_input(&fx, NULL, 0);
+    report_setup(&fx, &in, dir, sizeof dir, 3);
     in.width = 0;
     assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -1);
     assert_non_null(strstr(err, "image size"));
@@ -314,8 +313,7 @@ static void test_report_write_invalid_input_fails(void **state)
     assert_non_null(strstr(err, "model"));
     assert_int_equal(eigcal_report_write(dir, NULL, err, sizeof err), -1);
     assert_int_equal(tu_count_entries(dir), 0);
-    remove_tree(dir);
-    fixture_free(&fx);
+    report_teardown(&fx, dir);
 }
 
 /* A real fit of the acceptance lens (degree ladder 1..3 with its covariance) over data that
