@@ -330,11 +330,23 @@ static unsigned char *png_bytes(char *path, size_t len, const char *name, int w,
     return (unsigned char *)tu_slurp(path, n);
 }
 
+/* eigcal_png_read_gray of path fails (-1) with a message naming the file and holding says
+ * (unless NULL); *g is left as the failed read leaves it. */
+static void gray_refused(const char *path, const char *says, struct eigcal_grayf *g)
+{
+    char err[1024];
+    err[0] = '\0';
+    assert_int_equal(eigcal_png_read_gray(path, g, err, sizeof err), -1);
+    assert_non_null(strstr(err, path));
+    if (says != NULL)
+        assert_non_null(strstr(err, says));
+}
+
 /* Flipped bytes inside the image data are an error naming the file. */
 static void test_corrupt_file_fails(void **state)
 {
     struct eigcal_grayf g = {1, 1, NULL};
-    char path[512], err[512];
+    char path[512];
     unsigned char *b;
     size_t n, i;
 
@@ -344,9 +356,7 @@ static void test_corrupt_file_fails(void **state)
         b[i] ^= 0x5A;
     tu_write_file(path, b, n);
     free(b);
-    err[0] = '\0';
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    gray_refused(path, NULL, &g);
     assert_null(g.data);
     assert_int_equal(g.width, 0);
 }
@@ -363,21 +373,17 @@ static void test_truncated_file_fails(void **state)
     (void)state;
     b = png_bytes(path, sizeof path, "trunc.png", 64, 64, &n);
     tu_write_file(path, b, n / 2);
-    err[0] = '\0';
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    gray_refused(path, NULL, &g);
     err[0] = '\0';
     assert_int_equal(eigcal_png_read8(path, 0, &m, err, sizeof err), -1);
     assert_non_null(strstr(err, "trunc.png"));
     assert_null(m.data);
     /* cut just after the signature and inside the IHDR */
     tu_write_file(path, b, 20);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    gray_refused(path, NULL, &g);
     /* cut before IEND: the image is complete but the file is not */
     tu_write_file(path, b, n - 6);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    gray_refused(path, NULL, &g);
     free(b);
 }
 
@@ -385,37 +391,32 @@ static void test_truncated_file_fails(void **state)
 static void test_non_png_fails(void **state)
 {
     struct eigcal_grayf g;
-    char path[512], err[512];
+    char path[512];
 
     (void)state;
     tpath(path, sizeof path, "text.png");
     tu_write_file(path, (const unsigned char *)"hello, this is not a PNG\n", 25);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
-    assert_non_null(strstr(err, "not a PNG"));
+    gray_refused(path, "not a PNG", &g);
     tu_write_file(path, (const unsigned char *)"", 0);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, "not a PNG"));
+    gray_refused(path, "not a PNG", &g);
 }
 
 /* A missing file is an error naming it and the cause. */
 static void test_missing_file_fails(void **state)
 {
     struct eigcal_grayf g;
-    char path[512], err[512];
+    char path[512];
 
     (void)state;
     tpath(path, sizeof path, "does-not-exist.png");
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
-    assert_non_null(strstr(err, "No such file"));
+    gray_refused(path, "No such file", &g);
 }
 
 /* A PNG whose header claims an absurd size is refused before any allocation. */
 static void test_absurd_size_refused(void **state)
 {
     struct eigcal_grayf g;
-    char path[512], err[512];
+    char path[512];
     unsigned char *b;
     size_t n;
 
@@ -428,8 +429,7 @@ static void test_absurd_size_refused(void **state)
     b[19] = 0;
     tu_write_file(path, b, n);
     free(b);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    gray_refused(path, NULL, &g);
     assert_null(g.data);
 }
 
