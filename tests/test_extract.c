@@ -14,6 +14,7 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "testutil.h"
 #include "tmpdir.h"
 
 #include "eigcal/model.h"
@@ -33,11 +34,7 @@
 /* The lens eigcal-synth uses by default for 640x480 (stereographic, 216 degrees). */
 static void fisheye(struct eigcal_model *m)
 {
-    assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 321.3, 238.2, 150.0),
-                     EIGCAL_OK);
-    assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
-    m->a[0] = -0.01;
-    m->a[1] = 0.002;
+    assert_int_equal(tu_stereo2(m, 150.0, 321.3, 238.2, 150.0, -0.01, 0.002), EIGCAL_OK);
 }
 
 static double dot3(const double *a, const double *b)

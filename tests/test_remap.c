@@ -29,16 +29,13 @@
 #define SW 1280
 #define SH 800
 
-/* A stereographic lens of degree 2 (deviations a1, a2) on a w x h sensor, its bounds in b. */
+/* A stereographic lens of degree 2 (principal point (cx, cy), f px, deviations a1, a2) on a
+ * w x h sensor at its default f0, its bounds in b. */
 static void stereo_lens(struct eigcal_model *m, struct eigcal_view_bounds *b, int w, int h,
-                        double cx, double cy, double fov, double a1, double a2)
+                        double cx, double cy, double f, double a1, double a2)
 {
-    assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC,
-                                       eigcal_model_default_f0(w, h), cx, cy, fov),
+    assert_int_equal(tu_stereo2(m, eigcal_model_default_f0(w, h), cx, cy, f, a1, a2),
                      EIGCAL_OK);
-    assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
-    m->a[0] = a1;
-    m->a[1] = a2;
     assert_int_equal(eigcal_view_bounds_init(b, m, w, h, 0.0), EIGCAL_OK);
 }
 

@@ -15,6 +15,7 @@
 #include <cmocka.h>
 
 #include "assert_near.h"
+#include "testutil.h"
 
 #define W 160
 #define H 120
@@ -22,11 +23,7 @@
 /* The default synth lens scaled to 160x120: stereographic with a1, a2, 216 deg diagonal. */
 static void small_lens(struct eigcal_model *m)
 {
-    assert_int_equal(eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC, 37.5, 79.95, 59.175, 37.5),
-                     EIGCAL_OK);
-    assert_int_equal(eigcal_model_set_degree(m, 2), EIGCAL_OK);
-    m->a[0] = -0.01;
-    m->a[1] = 0.002;
+    assert_int_equal(tu_stereo2(m, 37.5, 79.95, 59.175, 37.5, -0.01, 0.002), EIGCAL_OK);
     assert_int_equal(eigcal_model_check(m), EIGCAL_OK);
 }
 

@@ -134,3 +134,16 @@ int tu_calib_1280(struct eigcal_calib *c, int projection, double f, const double
         c->model.a[i] = a[i];
     return rc;
 }
+
+int tu_stereo2(struct eigcal_model *m, double f0, double u0, double v0, double f, double a1,
+               double a2)
+{
+    int rc = eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC, f0, u0, v0, f);
+    if (rc == EIGCAL_OK)
+        rc = eigcal_model_set_degree(m, 2);
+    if (rc == EIGCAL_OK) {
+        m->a[0] = a1;
+        m->a[1] = a2;
+    }
+    return rc;
+}

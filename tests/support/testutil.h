@@ -43,4 +43,9 @@ double tu_tls_max_offset(const double *px, const double *py, int n);
  * projection and f, deviations a[0..degree). Returns EIGCAL_OK or the model's error. */
 int tu_calib_1280(struct eigcal_calib *c, int projection, double f, const double *a, int degree);
 
+/* A stereographic lens with two deviation terms: eigcal_model_init(m, stereographic, f0, u0,
+ * v0, f), degree 2, a = (a1, a2). Returns EIGCAL_OK or the model's error. */
+int tu_stereo2(struct eigcal_model *m, double f0, double u0, double v0, double f, double a1,
+               double a2);
+
 #endif
