@@ -127,6 +127,20 @@ static void test_fit_kb_bad_input_refused(void **state)
     assert_int_not_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
 }
 
+/* The export text (free it) of a calibration of make_calib's camera with the given base
+ * projection and f, no deviations, in format (camera name as eigcal_export_format takes it);
+ * the fit it holds in *fit. */
+static char *fit_and_format(int projection, double f, int format, const char *name,
+                            struct eigcal_kb_fit *fit)
+{
+    char *text = NULL, err[256];
+    make_calib(projection, f, NULL, 0);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_format(&calib, fit, format, name, &text, err, sizeof err), 0);
+    assert_non_null(text);
+    return text;
+}
+
 /* The OpenCV YAML has the FileStorage header and matrices whose numbers read back exactly. */
 static void test_format_opencv_numbers_read_back(void **state)
 {
@@ -135,10 +149,7 @@ static void test_format_opencv_numbers_read_back(void **state)
     char *text = NULL, err[256];
     int j;
     (void)state;
-    make_calib(EIGCAL_PROJ_STEREOGRAPHIC, 330.0, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
-    assert_int_equal(eigcal_export_format(&calib, &fit, EIGCAL_EXPORT_OPENCV, NULL, &text, err,
-                                          sizeof err), 0);
+    text = fit_and_format(EIGCAL_PROJ_STEREOGRAPHIC, 330.0, EIGCAL_EXPORT_OPENCV, NULL, &fit);
     assert_non_null(text);
     assert_memory_equal(text, "%YAML:1.0\n---\n", 14);
     assert_non_null(strstr(text, "\nimage_width: 1280\n"));
@@ -164,13 +175,10 @@ static void test_format_ros_numbers_read_back(void **state)
 {
     struct eigcal_kb_fit fit;
     double v[16];
-    char *text = NULL, err[256];
+    char *text;
     int j;
     (void)state;
-    make_calib(EIGCAL_PROJ_EQUISOLID, 350.0, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
-    assert_int_equal(eigcal_export_format(&calib, &fit, EIGCAL_EXPORT_ROS, "front_cam", &text,
-                                          err, sizeof err), 0);
+    text = fit_and_format(EIGCAL_PROJ_EQUISOLID, 350.0, EIGCAL_EXPORT_ROS, "front_cam", &fit);
     assert_non_null(strstr(text, "\ndistortion_model: equidistant\n"));
     assert_non_null(strstr(text, "\ncamera_name: front_cam\n"));
     assert_null(strstr(text, "%YAML"));
