@@ -46,8 +46,8 @@ static double grad_error(const struct eigcal_model *m0, const struct eigcal_line
                          const double *gamma)
 {
     const int P = m0->degree + 3;
-    size_t n = eigcal_cost_work_doubles(P, L->nlines);
-    double *work = malloc(n * sizeof *work), g[MAXP], h[MAXP], c[MAXP], worst = 0.0, gnorm = 0.0;
+    size_t n;
+    double *work = tu_cost_work(P, L, &n), g[MAXP], h[MAXP], c[MAXP], worst = 0.0, gnorm = 0.0;
     int j;
     assert_non_null(work);
     assert_int_equal(eigcal_cost_eval(m0, L, use, gamma, NULL, NULL, g, NULL, work, n), EIGCAL_OK);
@@ -73,8 +73,8 @@ static double hess_error(const struct eigcal_model *m0, const struct eigcal_line
                          const double *gamma)
 {
     const int P = m0->degree + 3;
-    size_t n = eigcal_cost_work_doubles(P, L->nlines);
-    double *work = malloc(n * sizeof *work), H[MAXP * MAXP], gp[MAXP], gm[MAXP], h[MAXP], c[MAXP];
+    size_t n;
+    double *work = tu_cost_work(P, L, &n), H[MAXP * MAXP], gp[MAXP], gm[MAXP], h[MAXP], c[MAXP];
     double worst = 0.0, hnorm = 0.0;
     int i, j;
     assert_non_null(work);
@@ -130,8 +130,8 @@ static void test_gradient_matches_finite_differences(void **state)
         for (trial = 0; trial < 3; trial++) {
             struct eigcal_model m;
             double one[3] = {1, 1, 1}, tt;
-            size_t nw = eigcal_cost_work_doubles(6, L.nlines);
-            double *wk = malloc(nw * sizeof *wk);
+            size_t nw;
+            double *wk = tu_cost_work(6, &L, &nw);
             int tries = 0;
             /* draw until every point is on the perturbed model's valid branch */
             do {
@@ -199,8 +199,8 @@ static void test_costs_vanish_at_truth(void **state)
     tu_lens(0, &lens);
     assert_int_equal(tu_lines(&lens, 0.0, 1, &ls), 0);
     L = eigcal_lineset_view(&ls);
-    n = eigcal_cost_work_doubles(lens.model.degree + 3, L.nlines);
-    work = malloc(n * sizeof *work);
+    work = tu_cost_work(lens.model.degree + 3, &L, &n);
+    assert_non_null(work);
     assert_int_equal(eigcal_cost_eval(&lens.model, &L, EIGCAL_USE_ALL, one, j, NULL, NULL, NULL, work, n), EIGCAL_OK);
     assert_true(j[0] < 1e-9 && j[1] < 1e-12 && j[2] < 1e-12);
     lens.model.f *= 1.01;
@@ -278,8 +278,8 @@ static void test_single_line_group_left_out(void **state)
             if (first < 0) first = k; else grp[k] = -1; /* group 0 keeps one line */
         }
     L.line_group = grp;
-    n = eigcal_cost_work_doubles(lens.model.degree + 3, L.nlines);
-    work = malloc(n * sizeof *work);
+    work = tu_cost_work(lens.model.degree + 3, &L, &n);
+    assert_non_null(work);
     assert_int_equal(eigcal_cost_eval(&lens.model, &L, EIGCAL_USE_ALL, one, j, NULL, NULL, NULL, work, n), EIGCAL_OK);
     assert_true(j[1] < 1e-12);
     free(work);

@@ -52,8 +52,7 @@ static void test_zero_target_is_eq39(void **state)
     m = lens.model;
     m.u0 += 1.5;
     m.f *= 1.01;
-    n = eigcal_cost_work_doubles(6, L.nlines);
-    cw = malloc(n * sizeof *cw);
+    cw = tu_cost_work(6, &L, &n);
     assert_non_null(cw);
     assert_int_equal(eigcal_cost_eval(&m, &L, EIGCAL_USE_ORTHO | PIX, gamma, j, NULL, g0, h0, cw, n), EIGCAL_OK);
     assert_int_equal(eigcal_cost_skew_eval(&m, &L, PIX, 0.5, 0, 0.0, &j3, &dbar, g, h, work,

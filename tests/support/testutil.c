@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "testutil.h"
+#include "eigcal/cost.h"
 #include "host/synth/synthlines.h"
 
 
@@ -146,4 +147,10 @@ int tu_stereo2(struct eigcal_model *m, double f0, double u0, double v0, double f
         m->a[1] = a2;
     }
     return rc;
+}
+
+double *tu_cost_work(int nparams, const struct eigcal_lines *L, size_t *n)
+{
+    *n = eigcal_cost_work_doubles(nparams, L->nlines);
+    return malloc(*n * sizeof(double));
 }

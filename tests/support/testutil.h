@@ -48,4 +48,8 @@ int tu_calib_1280(struct eigcal_calib *c, int projection, double f, const double
 int tu_stereo2(struct eigcal_model *m, double f0, double u0, double v0, double f, double a1,
                double a2);
 
+/* A malloc'ed workspace (free it) of the eigcal_cost_work_doubles(nparams, L->nlines)
+ * doubles that eigcal_cost_eval needs, its size in *n; NULL when malloc fails. */
+double *tu_cost_work(int nparams, const struct eigcal_lines *L, size_t *n);
+
 #endif
