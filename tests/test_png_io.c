@@ -18,6 +18,7 @@
 #include <cmocka.h>
 
 #include "assert_near.h"
+#include "tmpdir.h"
 
 static char tmpdir[256];
 
@@ -320,51 +321,42 @@ static void test_low_depth_and_gray_alpha16(void **state)
     eigcal_grayf_free(&g);
 }
 
-/* Read the whole file into memory. */
-static unsigned char *slurp(const char *path, long *n)
+/* A w x h grey test PNG written as NAME in the folder (its path in path) and read back:
+ * the file's bytes (free them), their number in *n. */
+static unsigned char *png_bytes(char *path, size_t len, const char *name, int w, int h, size_t *n)
 {
-    FILE *f = fopen(path, "rb");
-    unsigned char *b;
-
-    assert_non_null(f);
-    fseek(f, 0, SEEK_END);
-    *n = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    b = malloc((size_t)*n);
-    assert_non_null(b);
-    assert_int_equal(fread(b, 1, (size_t)*n, f), (size_t)*n);
-    fclose(f);
-    return b;
+    tpath(path, len, name);
+    write_test_gray8(path, w, h);
+    return (unsigned char *)tu_slurp(path, n);
 }
 
-static void spit(const char *path, const unsigned char *b, long n)
+/* eigcal_png_read_gray of path fails (-1) with a message naming the file and holding says
+ * (unless NULL); *g is left as the failed read leaves it. */
+static void gray_refused(const char *path, const char *says, struct eigcal_grayf *g)
 {
-    FILE *f = fopen(path, "wb");
-
-    assert_non_null(f);
-    assert_int_equal(fwrite(b, 1, (size_t)n, f), (size_t)n);
-    assert_int_equal(fclose(f), 0);
+    char err[1024];
+    err[0] = '\0';
+    assert_int_equal(eigcal_png_read_gray(path, g, err, sizeof err), -1);
+    assert_non_null(strstr(err, path));
+    if (says != NULL)
+        assert_non_null(strstr(err, says));
 }
 
 /* Flipped bytes inside the image data are an error naming the file. */
 static void test_corrupt_file_fails(void **state)
 {
     struct eigcal_grayf g = {1, 1, NULL};
-    char path[512], err[512];
+    char path[512];
     unsigned char *b;
-    long n, i;
+    size_t n, i;
 
     (void)state;
-    tpath(path, sizeof path, "corrupt.png");
-    write_test_gray8(path, 64, 64);
-    b = slurp(path, &n);
+    b = png_bytes(path, sizeof path, "corrupt.png", 64, 64, &n);
     for (i = n / 2; i < n / 2 + 8; i++)
         b[i] ^= 0x5A;
-    spit(path, b, n);
+    tu_write_file(path, b, n);
     free(b);
-    err[0] = '\0';
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    gray_refused(path, NULL, &g);
     assert_null(g.data);
     assert_int_equal(g.width, 0);
 }
@@ -376,28 +368,22 @@ static void test_truncated_file_fails(void **state)
     struct eigcal_img8 m;
     char path[512], err[512];
     unsigned char *b;
-    long n;
+    size_t n;
 
     (void)state;
-    tpath(path, sizeof path, "trunc.png");
-    write_test_gray8(path, 64, 64);
-    b = slurp(path, &n);
-    spit(path, b, n / 2);
-    err[0] = '\0';
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    b = png_bytes(path, sizeof path, "trunc.png", 64, 64, &n);
+    tu_write_file(path, b, n / 2);
+    gray_refused(path, NULL, &g);
     err[0] = '\0';
     assert_int_equal(eigcal_png_read8(path, 0, &m, err, sizeof err), -1);
     assert_non_null(strstr(err, "trunc.png"));
     assert_null(m.data);
     /* cut just after the signature and inside the IHDR */
-    spit(path, b, 20);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    tu_write_file(path, b, 20);
+    gray_refused(path, NULL, &g);
     /* cut before IEND: the image is complete but the file is not */
-    spit(path, b, n - 6);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    tu_write_file(path, b, n - 6);
+    gray_refused(path, NULL, &g);
     free(b);
 }
 
@@ -405,53 +391,45 @@ static void test_truncated_file_fails(void **state)
 static void test_non_png_fails(void **state)
 {
     struct eigcal_grayf g;
-    char path[512], err[512];
+    char path[512];
 
     (void)state;
     tpath(path, sizeof path, "text.png");
-    spit(path, (const unsigned char *)"hello, this is not a PNG\n", 25);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
-    assert_non_null(strstr(err, "not a PNG"));
-    spit(path, (const unsigned char *)"", 0);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, "not a PNG"));
+    tu_write_file(path, (const unsigned char *)"hello, this is not a PNG\n", 25);
+    gray_refused(path, "not a PNG", &g);
+    tu_write_file(path, (const unsigned char *)"", 0);
+    gray_refused(path, "not a PNG", &g);
 }
 
 /* A missing file is an error naming it and the cause. */
 static void test_missing_file_fails(void **state)
 {
     struct eigcal_grayf g;
-    char path[512], err[512];
+    char path[512];
 
     (void)state;
     tpath(path, sizeof path, "does-not-exist.png");
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
-    assert_non_null(strstr(err, "No such file"));
+    gray_refused(path, "No such file", &g);
 }
 
 /* A PNG whose header claims an absurd size is refused before any allocation. */
 static void test_absurd_size_refused(void **state)
 {
     struct eigcal_grayf g;
-    char path[512], err[512];
+    char path[512];
     unsigned char *b;
-    long n;
+    size_t n;
 
     (void)state;
-    tpath(path, sizeof path, "huge.png");
-    write_test_gray8(path, 8, 8);
-    b = slurp(path, &n);
+    b = png_bytes(path, sizeof path, "huge.png", 8, 8, &n);
     /* IHDR width at offset 16 (big-endian): 0x7fff0000 */
     b[16] = 0x7f;
     b[17] = 0xff;
     b[18] = 0;
     b[19] = 0;
-    spit(path, b, n);
+    tu_write_file(path, b, n);
     free(b);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
-    assert_non_null(strstr(err, path));
+    gray_refused(path, NULL, &g);
     assert_null(g.data);
 }
 

@@ -3,6 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "testutil.h"
+#include "eigcal/cost.h"
 #include "host/synth/synthlines.h"
 
 
@@ -89,4 +90,67 @@ int tu_calibrate_weights(const struct eigcal_lineset *ls, int projection, int de
     if (rc == EIGCAL_OK) rc = eigcal_calibrate(out, &L, degree, &o, rep, work, n);
     free(work);
     return rc;
+}
+
+double tu_tls_max_offset(const double *px, const double *py, int n)
+{
+    double mx = 0.0, my = 0.0, sxx = 0.0, syy = 0.0, sxy = 0.0, t, ux, uy, worst = 0.0;
+    int i;
+    if (n < 2)
+        return 0.0;
+    for (i = 0; i < n; i++) {
+        mx += px[i];
+        my += py[i];
+    }
+    mx /= n;
+    my /= n;
+    for (i = 0; i < n; i++) {
+        sxx += (px[i] - mx) * (px[i] - mx);
+        syy += (py[i] - my) * (py[i] - my);
+        sxy += (px[i] - mx) * (py[i] - my);
+    }
+    /* the angle of the principal axis: no cancellation for lines near an axis, and a
+     * direction (1, 0) when the points are all one point */
+    t = 0.5 * atan2(2.0 * sxy, sxx - syy);
+    ux = cos(t);
+    uy = sin(t);
+    for (i = 0; i < n; i++) {
+        double e = fabs(-(px[i] - mx) * uy + (py[i] - my) * ux);
+        if (e > worst)
+            worst = e;
+    }
+    return worst;
+}
+
+int tu_calib_1280(struct eigcal_calib *c, int projection, double f, const double *a, int degree)
+{
+    int i, rc;
+    eigcal_calib_init(c);
+    c->width = 1280;
+    c->height = 800;
+    rc = eigcal_model_init(&c->model, projection, 300.0, 641.5, 398.25, f);
+    if (rc == EIGCAL_OK)
+        rc = eigcal_model_set_degree(&c->model, degree);
+    for (i = 0; rc == EIGCAL_OK && i < degree; i++)
+        c->model.a[i] = a[i];
+    return rc;
+}
+
+int tu_stereo2(struct eigcal_model *m, double f0, double u0, double v0, double f, double a1,
+               double a2)
+{
+    int rc = eigcal_model_init(m, EIGCAL_PROJ_STEREOGRAPHIC, f0, u0, v0, f);
+    if (rc == EIGCAL_OK)
+        rc = eigcal_model_set_degree(m, 2);
+    if (rc == EIGCAL_OK) {
+        m->a[0] = a1;
+        m->a[1] = a2;
+    }
+    return rc;
+}
+
+double *tu_cost_work(int nparams, const struct eigcal_lines *L, size_t *n)
+{
+    *n = eigcal_cost_work_doubles(nparams, L->nlines);
+    return malloc(*n * sizeof(double));
 }
