@@ -40,6 +40,14 @@ static void usage(FILE *f)
             "  --allow-degenerate     write the calibration even when the data do not determine it\n"
             "                         (singular normal matrix, f or the section 7.4 stretch ran away,\n"
             "                         data at the end of the lens's branch); marked in fit and warnings\n"
+            "  --robust-ortho M       treatment of orthogonal pairs that are not orthogonal (J3 above\n"
+            "                         3 times its expected value): auto (default: a common skew when\n"
+            "                         the pairs share one, else J3 down-weighted), skew, downweight,\n"
+            "                         or plain (keep the fit; the skew is still named)\n"
+            "  --no-robust-ortho      the same as --robust-ortho plain\n"
+            "  --no-resample          skip the jackknife over positions (pairs for lines files\n"
+            "                         without positions) that gives std_resampled; it costs one\n"
+            "                         refit per position and is skipped above 100000 points\n"
             "  --report DIR           write plots (r(theta) per degree with its uncertainty band,\n"
             "                         coverage by theta and azimuth, residual per line) and a text\n"
             "                         report with advice into DIR\n"
@@ -112,18 +120,28 @@ static int parse(int argc, char **argv, struct eigcal_pipeline_options *o, const
             o->reject = 0;
         } else if (!strcmp(a, "--allow-degenerate")) {
             o->allow_degenerate = 1;
+        } else if (!strcmp(a, "--no-robust-ortho")) {
+            o->robust_ortho = EIGCAL_PIPELINE_ORTHO_PLAIN;
+        } else if (!strcmp(a, "--no-resample")) {
+            o->resample = 0;
         } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
             *quiet = 1;
         } else if (!strcmp(a, "-o") || !strcmp(a, "--output") || !strcmp(a, "--degree") ||
                    !strcmp(a, "--projection") || !strcmp(a, "--constraints") || !strcmp(a, "--fov") ||
                    !strcmp(a, "--center") || !strcmp(a, "--max-iter") || !strcmp(a, "--weighting") ||
-                   !strcmp(a, "--report")) {
+                   !strcmp(a, "--report") || !strcmp(a, "--robust-ortho")) {
             if (!v && strcmp(a, "--center")) return eigcal_cli_usage_error(TOOL, "missing value for", a);
             i++;
             if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
                 *output = v;
             } else if (!strcmp(a, "--report")) {
                 *report_dir = v;
+            } else if (!strcmp(a, "--robust-ortho")) {
+                if (!strcmp(v, "auto")) o->robust_ortho = EIGCAL_PIPELINE_ORTHO_AUTO;
+                else if (!strcmp(v, "plain")) o->robust_ortho = EIGCAL_PIPELINE_ORTHO_PLAIN;
+                else if (!strcmp(v, "skew")) o->robust_ortho = EIGCAL_PIPELINE_ORTHO_SKEW;
+                else if (!strcmp(v, "downweight")) o->robust_ortho = EIGCAL_PIPELINE_ORTHO_DOWNWEIGHT;
+                else return eigcal_cli_usage_error(TOOL, "--robust-ortho takes auto, skew, downweight or plain", v);
             } else if (!strcmp(a, "--degree")) {
                 if (!strcmp(v, "auto")) o->degree = -1;
                 else if (eigcal_cli_parse_long(v, 0, EIGCAL_MAX_DEGREE, &k))

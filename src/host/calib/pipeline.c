@@ -27,6 +27,9 @@ struct eigcal_pipeline_options eigcal_pipeline_options_default(void)
     o.max_iter = 200;
     o.weighting = EIGCAL_WEIGHT_STATISTICAL;
     o.reject = 1;
+    o.robust_ortho = EIGCAL_PIPELINE_ORTHO_AUTO;
+    o.resample = 1;
+    o.resample_max_points = EIGCAL_PIPELINE_RESAMPLE_MAX_POINTS;
     return o;
 }
 
@@ -273,6 +276,8 @@ static void result_init(struct eigcal_pipeline_result *r)
     for (i = 0; i < EIGCAL_MAX_PARAMS; i++) r->std[i] = NAN;
     r->rms_px = r->median_px = r->max_px = r->rms_rad = NAN;
     r->stretch_std = NAN;
+    r->skew_deg = r->skew_se_deg = NAN;
+    for (i = 0; i < EIGCAL_MAX_PARAMS; i++) r->jk.std_resampled[i] = NAN;
 }
 
 void eigcal_pipeline_result_free(struct eigcal_pipeline_result *r)
@@ -281,6 +286,8 @@ void eigcal_pipeline_result_free(struct eigcal_pipeline_result *r)
     eigcal_pipeline_fit_free(&r->fit);
     free(r->line_rms);
     r->line_rms = NULL;
+    if (r->has_bow) eigcal_diag_bow_free(&r->bow);
+    r->has_bow = 0;
     eigcal_lineset_free(&r->lines);
 }
 
@@ -537,6 +544,9 @@ static int describe(const struct eigcal_pipeline_options *po, const struct eigca
         r->r_theta[r->n_r_theta][0] = (double)k;
         r->r_theta[r->n_r_theta][1] = rad;
         r->r_theta[r->n_r_theta][2] = rs;
+        r->r_theta[r->n_r_theta][3] = NAN;
+        r->r_theta[r->n_r_theta][4] = NAN;
+        r->r_band[r->n_r_theta] = rs;
         r->n_r_theta++;
     }
     free(work);
@@ -668,6 +678,182 @@ static void check_determined(struct eigcal_pipeline_result *r)
     if (bits) snprintf(r->degenerate_reason, sizeof r->degenerate_reason, "%s", why);
 }
 
+/* ---- step 6a: consistency of the costs and the treatment of the orthogonal pairs ---- */
+static int ortho_step(const struct eigcal_pipeline_options *po, const struct eigcal_lm_options *o,
+                      struct eigcal_pipeline_result *r)
+{
+    struct eigcal_lines L = eigcal_lineset_view(&r->lines);
+    struct eigcal_consistency *cs = &r->consistency;
+    struct eigcal_model m = r->fit.model;
+    struct eigcal_skew sk;
+    char msg[EIGCAL_CALIB_WARNING_LEN];
+    int rc, i, inconsistent3;
+    r->plain_model = r->fit.model;
+    r->ortho_method = EIGCAL_ORTHO_PLAIN;
+    rc = eigcal_diag_consistency(&r->fit.model, &L, o->use, 0.0, cs);
+    if (rc != EIGCAL_OK && rc != EIGCAL_ESINGULAR) return 0; /* nothing to say */
+    r->has_consistency = 1;
+    inconsistent3 = (o->use & EIGCAL_USE_ORTHO) && cs->used[2] && cs->ratio[2] > EIGCAL_DIAG_RATIO_WARN;
+    if ((o->use & EIGCAL_USE_ORTHO) && cs->used[2] && po->robust_ortho != EIGCAL_PIPELINE_ORTHO_PLAIN &&
+        (inconsistent3 || po->robust_ortho != EIGCAL_PIPELINE_ORTHO_AUTO)) {
+        struct eigcal_ortho_result orr;
+        memset(&orr, 0, sizeof orr);
+        if (po->robust_ortho == EIGCAL_PIPELINE_ORTHO_AUTO) {
+            rc = eigcal_diag_robust_ortho(&m, &L, o, cs, &orr);
+            if (rc == EIGCAL_OK) r->ratio3_skew = orr.ratio3_skew;
+        } else if (po->robust_ortho == EIGCAL_PIPELINE_ORTHO_SKEW) {
+            rc = eigcal_diag_fit_skew(&m, &L, o, cs->sigma, NULL, NULL);
+            orr.method = EIGCAL_ORTHO_SKEW;
+        } else {
+            rc = eigcal_diag_fit_downweighted(&m, &L, o, cs->sigma, cs->ratio[2] > 1.0 ? cs->ratio[2] : 1.0, NULL);
+            orr.method = EIGCAL_ORTHO_DOWNWEIGHT;
+        }
+        if (rc == EIGCAL_OK && eigcal_model_check(&m) == EIGCAL_OK) {
+            r->fit.model = m;
+            r->ortho_method = orr.method;
+            if (orr.method != EIGCAL_ORTHO_PLAIN)
+                say(po, EIGCAL_PIPELINE_INFO, "orthogonal pairs: %s refit (J3 %.3g times its expected value); centre moved %.3f px",
+                    orr.method == EIGCAL_ORTHO_SKEW ? "common-skew" : "down-weighted", cs->ratio[2],
+                    hypot(m.u0 - r->plain_model.u0, m.v0 - r->plain_model.v0));
+        } else {
+            warn(r, EIGCAL_PIPELINE_W_INCONSISTENT,
+                 "the robust refit of the orthogonal pairs failed (%s): the plain fit is kept, and the orthogonality cost may pull the centre",
+                 eigcal_strerror(rc));
+        }
+    }
+    /* the skew at the final model (the plain fit hides part of it in the lens) */
+    if ((o->use & EIGCAL_USE_ORTHO) && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, NULL) == EIGCAL_OK) {
+        r->skew_deg = sk.skew_deg;
+        r->skew_se_deg = sk.se_deg;
+        sk.ratio3 = cs->ratio[2];
+        if (eigcal_diag_skew_sentence(&sk, msg, sizeof msg)) {
+            warn(r, EIGCAL_PIPELINE_W_SKEW, "%s%s", msg,
+                 r->ortho_method == EIGCAL_ORTHO_SKEW ? "; estimated with the lens, so that it does not pull the centre"
+                 : r->ortho_method == EIGCAL_ORTHO_DOWNWEIGHT ? "; the orthogonality cost was down-weighted by that factor"
+                                                            : "; --robust-ortho auto keeps it from pulling the centre");
+            inconsistent3 = 0; /* said */
+        }
+    }
+    for (i = 0; i < 3; i++) {
+        if (i == 2 && !inconsistent3) continue;
+        if (eigcal_diag_consistency_sentence(cs, i, msg, sizeof msg))
+            warn(r, EIGCAL_PIPELINE_W_INCONSISTENT, "%s", msg);
+    }
+    if (r->ratio3_skew > EIGCAL_DIAG_RATIO_WARN && r->ortho_method == EIGCAL_ORTHO_SKEW)
+        warn(r, EIGCAL_PIPELINE_W_INCONSISTENT,
+             "the orthogonal pairs scatter about their common skew by more than their noise (%.3g times): the board may not be flat, or the pairs are not all of one target",
+             r->ratio3_skew);
+    return 0;
+}
+
+/* ---- step 6b: bow of the lines per position ---- */
+static void bow_step(const struct eigcal_lm_options *o, struct eigcal_pipeline_result *r)
+{
+    struct eigcal_lines L = eigcal_lineset_view(&r->lines);
+    char msg[EIGCAL_CALIB_WARNING_LEN];
+    if (eigcal_diag_bow(&r->fit.model, &L, &r->lines, o->use, r->has_consistency ? r->consistency.sigma : 0.0,
+                        &r->bow) != EIGCAL_OK)
+        return;
+    r->has_bow = 1;
+    if (eigcal_diag_bow_sentence(&r->bow, &r->lines, msg, sizeof msg)) warn(r, EIGCAL_PIPELINE_W_BOW, "%s", msg);
+}
+
+/* ---- step 6c: the jackknife, each replicate fitted as the full fit was ---- */
+struct jk_ctx {
+    const struct eigcal_pipeline_options *po;
+    const struct eigcal_lm_options *o;
+    int method;     /* enum eigcal_ortho_method of the full fit */
+    double sigma;   /* point noise of the full fit */
+    double scale;   /* the down-weighting of J3 */
+};
+
+static int jk_fit(void *user, struct eigcal_lineset *sub, const struct eigcal_model *start, struct eigcal_model *out)
+{
+    const struct jk_ctx *x = user;
+    struct eigcal_pipeline_fit f;
+    struct eigcal_lines L;
+    int rc;
+    if (eigcal_lineset_prune_groups(sub, 2) < 0 || sub->nlines < 3) return -1;
+    rc = eigcal_pipeline_refit(sub, start, start->degree, x->po, &f);
+    *out = f.model;
+    eigcal_pipeline_fit_free(&f);
+    if (rc != EIGCAL_OK && rc != EIGCAL_ENOCONV) return -1;
+    L = eigcal_lineset_view(sub);
+    if (x->method == EIGCAL_ORTHO_SKEW) rc = eigcal_diag_fit_skew(out, &L, x->o, x->sigma, NULL, NULL);
+    else if (x->method == EIGCAL_ORTHO_DOWNWEIGHT) rc = eigcal_diag_fit_downweighted(out, &L, x->o, x->sigma, x->scale, NULL);
+    else rc = EIGCAL_OK;
+    return rc == EIGCAL_OK || rc == EIGCAL_ENOCONV ? 0 : -1;
+}
+
+static void resample_step(const struct eigcal_pipeline_options *po, const struct eigcal_lm_options *o,
+                          struct eigcal_pipeline_result *r)
+{
+    double th[EIGCAL_PIPELINE_MAX_RTHETA], an[EIGCAL_PIPELINE_MAX_RTHETA], rs[EIGCAL_PIPELINE_MAX_RTHETA];
+    int ex[EIGCAL_PIPELINE_MAX_RTHETA], dis[EIGCAL_PIPELINE_MAX_RTHETA];
+    double t0 = r->has_diag ? r->diag.theta_min : 0.0, t1 = r->has_diag ? r->diag.theta_max : 0.0;
+    char err[512], where[160] = "";
+    int k, n = r->n_r_theta;
+    r->resample_skipped = 1;
+    for (k = 0; k < n; k++) {
+        th[k] = r->r_theta[k][0] * PI / 180.0;
+        an[k] = r->r_theta[k][2];
+        rs[k] = NAN;
+    }
+    if (!po->resample) {
+        say(po, EIGCAL_PIPELINE_INFO, "resampled uncertainty: off (--no-resample)");
+    } else if (po->resample_max_points > 0 && r->lines.npoints > po->resample_max_points) {
+        warn(r, EIGCAL_PIPELINE_W_RESAMPLE,
+             "note: the resampled uncertainty was skipped for %d points (more than %ld; it costs one refit per position): only the analytic std, which sees pixel noise only, is given",
+             r->lines.npoints, po->resample_max_points);
+    } else {
+        struct jk_ctx x;
+        x.po = po;
+        x.o = o;
+        x.method = r->ortho_method;
+        x.sigma = r->has_consistency ? r->consistency.sigma : 0.0;
+        x.scale = r->has_consistency && r->consistency.ratio[2] > 1.0 ? r->consistency.ratio[2] : 1.0;
+        say(po, EIGCAL_PIPELINE_INFO, "resampled uncertainty: jackknife (one refit per unit; --no-resample skips it)");
+        if (eigcal_diag_jackknife(&r->lines, &r->fit.model, EIGCAL_JK_AUTO, jk_fit, &x, th, n, &r->jk, rs, NULL, err,
+                                  sizeof err) == 0) {
+            r->has_resampled = 1;
+            r->resample_skipped = 0;
+        } else {
+            warn(r, EIGCAL_PIPELINE_W_RESAMPLE, "no resampled uncertainty: %s", err);
+            for (k = 0; k < EIGCAL_MAX_PARAMS; k++) r->jk.std_resampled[k] = NAN;
+        }
+    }
+    if (n == 0) return;
+    if (!r->has_diag) t1 = th[n - 1];
+    eigcal_diag_band(th, n, t0, t1, an, r->has_resampled ? rs : NULL, r->r_band, ex, dis);
+    for (k = 0; k < n; k++) {
+        r->r_theta[k][3] = rs[k];
+        r->r_theta[k][4] = ex[k] ? 1.0 : 0.0;
+        if (dis[k] && !ex[k] && !r->any_disagree) {
+            r->any_disagree = 1;
+            snprintf(where, sizeof where, "r(%.0f deg): %.3g px analytic, %.3g px resampled", r->r_theta[k][0], an[k],
+                     rs[k]);
+        }
+    }
+    if (r->has_resampled) {
+        const int P = r->fit.model.degree + 3;
+        char nb[16];
+        for (k = 0; k < P; k++) {
+            int d = 0;
+            eigcal_diag_combine(r->std[k], r->jk.std_resampled[k], &d);
+            if (d && !r->any_disagree) {
+                r->any_disagree = 1;
+                snprintf(where, sizeof where, "%s: %.3g analytic, %.3g resampled", param_name(k, nb, sizeof nb), r->std[k],
+                         r->jk.std_resampled[k]);
+            }
+        }
+        if (r->any_disagree)
+            warn(r, EIGCAL_PIPELINE_W_DISAGREE,
+                 "the analytic and resampled standard deviations disagree by more than %.0fx (%s): errors that differ from %s to %s, not pixel noise alone, decide the uncertainty; the text and plots use the larger",
+                 EIGCAL_DIAG_DISAGREE, where, r->jk.unit == EIGCAL_JK_POSITION ? "position" : "pair",
+                 r->jk.unit == EIGCAL_JK_POSITION ? "position" : "pair");
+    }
+}
+
 int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pipeline_options *po,
                         struct eigcal_pipeline_result *r)
 {
@@ -737,8 +923,11 @@ int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pip
 
     /* ---- steps 5 and 6 ---- */
     if (po->reject && reject_lines(po, &o, r) != 0) return -1;
+    ortho_step(po, &o, r);
     if (describe(po, &o, r) != 0) return -1;
     r->model = r->fit.model;
+    bow_step(&o, r);
+    resample_step(po, &o, r);
 
     /* ---- step 7 ---- */
     check_determined(r);
@@ -805,7 +994,52 @@ void eigcal_pipeline_calib(const struct eigcal_pipeline_result *r, const struct 
         c->residuals.max_px = r->max_px;
         c->residuals.rms_rad = r->rms_rad;
     }
+    if (r->has_consistency || r->ortho_method != EIGCAL_ORTHO_PLAIN) {
+        snprintf(c->fit.ortho, sizeof c->fit.ortho, "%s",
+                 r->ortho_method == EIGCAL_ORTHO_SKEW         ? "common-skew"
+                 : r->ortho_method == EIGCAL_ORTHO_DOWNWEIGHT ? "down-weighted"
+                                                              : "plain");
+        c->fit.skew_deg = r->skew_deg;
+        c->fit.skew_se_deg = r->skew_se_deg;
+    }
+    if (r->has_consistency) {
+        const struct eigcal_consistency *cs = &r->consistency;
+        c->has_consistency = 1;
+        c->consistency.sigma_px = (o.use & EIGCAL_USE_PIXEL_WEIGHTS) ? cs->sigma : cs->sigma * m->f;
+        for (k = 0; k < 3; k++) {
+            c->consistency.used[k] = cs->used[k];
+            c->consistency.cost[k] = cs->cost[k];
+            c->consistency.dof[k] = cs->dof[k];
+            c->consistency.leverage[k] = cs->leverage[k];
+            c->consistency.expected[k] = cs->expected[k];
+            c->consistency.ratio[k] = cs->ratio[k];
+        }
+    }
+    c->has_resampled = 1;
+    if (r->has_resampled) {
+        c->has_std_resampled = 1;
+        snprintf(c->resampled.unit, sizeof c->resampled.unit, "%s", r->jk.unit == EIGCAL_JK_POSITION ? "position" : "pair");
+        c->resampled.n = r->jk.nused;
+        c->resampled.failed = r->jk.nfailed;
+        c->std_resampled.u0 = r->jk.std_resampled[0];
+        c->std_resampled.v0 = r->jk.std_resampled[1];
+        c->std_resampled.f = r->jk.std_resampled[2];
+        for (k = 0; k < m->degree; k++) c->std_resampled.a[k] = r->jk.std_resampled[3 + k];
+    } else {
+        snprintf(c->resampled.unit, sizeof c->resampled.unit, "skipped");
+    }
+    if (r->has_bow)
+        for (k = 0; k < r->bow.npositions && c->nbow < EIGCAL_CALIB_MAX_BOW; k++) {
+            const struct eigcal_bow_unit *u = &r->bow.positions[k];
+            c->bow[c->nbow].position = u->id;
+            c->bow[c->nbow].bow_px = u->bow_px;
+            c->bow[c->nbow].se_px = u->se_px;
+            c->bow[c->nbow].rms_px = u->rms_px;
+            c->bow[c->nbow].z = u->z;
+            c->nbow++;
+        }
     c->n_r_theta = r->n_r_theta < EIGCAL_CALIB_MAX_RTHETA ? r->n_r_theta : EIGCAL_CALIB_MAX_RTHETA;
+    c->r_theta_columns = 5;
     for (k = 0; k < c->n_r_theta; k++) memcpy(c->r_theta[k], r->r_theta[k], sizeof c->r_theta[k]);
     for (k = 0; k < r->nwarnings; k++) eigcal_calib_add_warning(c, "%s", r->warnings[k].text);
 }
@@ -835,6 +1069,11 @@ int eigcal_pipeline_report(const char *dir, const struct eigcal_pipeline_result 
     ri.models = r->nladder ? r->ladder : NULL;
     ri.nmodels = r->nladder;
     ri.cov = r->has_cov ? r->cov : NULL;
+    if (r->has_resampled) ri.std_resampled = r->jk.std_resampled;
+    ri.rtheta = r->n_r_theta > 0 ? &r->r_theta[0][0] : NULL;
+    ri.band = r->n_r_theta > 0 ? r->r_band : NULL;
+    ri.n_rtheta = r->n_r_theta;
+    ri.disagree = r->any_disagree;
     ri.lines = eigcal_pipeline_fit_lines(ls, &r->fit);
     ri.line_rms_px = r->line_rms;
     ri.width = ls->width;

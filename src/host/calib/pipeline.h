@@ -34,9 +34,19 @@
  * 4. Refusals (below): a fit that never left its start, or one the data do not determine.
  * 5. Rejection (o.reject): lines whose RMS residual exceeds max(4 x the median line, 0.5 px)
  *    are dropped and the fit repeated from the result (kept only when it succeeds).
- * 6. Uncertainty (eigcal_uncertainty on the final fit's weighted lines), diagnostics
- *    (eigcal_diagnose), residuals (host/calib/residuals.h), r(theta) every degree to the
- *    end of the valid branch, and the warnings.
+ * 6a. Consistency of each cost with its chi-square expectation (eigcal_diag_consistency)
+ *    at this plain fit; a ratio above EIGCAL_DIAG_RATIO_WARN is named. When J3's is, the
+ *    pairs are refitted by o.robust_ortho (eigcal_diag_robust_ortho: a common skew, or J3
+ *    down-weighted), which replaces the model, and the skew is named.
+ * 6. Uncertainty (eigcal_uncertainty on the final fit's weighted lines, at the final model),
+ *    diagnostics (eigcal_diagnose), residuals (host/calib/residuals.h), r(theta) every
+ *    degree to the end of the valid branch, and the warnings.
+ * 6b. Bow of the lines per position (eigcal_diag_bow), named above EIGCAL_DIAG_BOW_Z.
+ * 6c. Resampled uncertainty (o.resample): a jackknife over positions (pairs or groups for a
+ *    lines file without positions), each replicate refitted from the final model at its
+ *    degree with the same weighting and the same treatment of the pairs as the full fit;
+ *    skipped above o.resample_max_points points. r(theta)'s band is the larger std, grown
+ *    past the covered theta (eigcal_diag_band).
  * 7. Refusals of a fit the data do not determine (enum eigcal_pipeline_degeneracy below);
  *    allow_degenerate keeps it, marked. Before step 1, a line with no extent is refused.
  *
@@ -50,6 +60,7 @@
 #include <stddef.h>
 #include "eigcal/lm.h"
 #include "eigcal/model.h"
+#include "host/calib/diagnose.h"
 #include "host/io/calib_io.h"
 #include "host/io/lines_io.h"
 
@@ -73,12 +84,28 @@ struct eigcal_pipeline_options {
     int reject;          /* 1 (default): step 5 */
     int allow_degenerate; /* 1: a fit the data do not determine (step 7) is kept, with
                              r->degenerate set and a warning, instead of failing */
+    int robust_ortho;    /* enum eigcal_pipeline_ortho (step 6a); default AUTO */
+    int resample;        /* 1 (default): step 6c, the jackknife */
+    long resample_max_points; /* more points than this: step 6c is skipped, with a warning;
+                                 default EIGCAL_PIPELINE_RESAMPLE_MAX_POINTS, <= 0: no limit */
     /* Per LM iteration (may be NULL), and stage messages (may be NULL), with user. */
     void (*progress)(void *user, const struct eigcal_lm_iter *it);
     void (*message)(void *user, int level, const char *text);
     void *user;
 };
 struct eigcal_pipeline_options eigcal_pipeline_options_default(void);
+
+/* Step 6a, the treatment of the orthogonal pairs after the final fit (host/calib/diagnose.h):
+ * AUTO refits by eigcal_diag_robust_ortho (a common skew, or J3 down-weighted) only when J3
+ * is inconsistent (ratio above EIGCAL_DIAG_RATIO_WARN); SKEW and DOWNWEIGHT force that
+ * method; PLAIN keeps the fit as it is (the skew is still measured and named). */
+enum eigcal_pipeline_ortho {
+    EIGCAL_PIPELINE_ORTHO_AUTO = 0,
+    EIGCAL_PIPELINE_ORTHO_PLAIN = 1,
+    EIGCAL_PIPELINE_ORTHO_SKEW = 2,
+    EIGCAL_PIPELINE_ORTHO_DOWNWEIGHT = 3
+};
+#define EIGCAL_PIPELINE_RESAMPLE_MAX_POINTS 100000L
 
 /* Why eigcal_pipeline_run failed (r->failure). */
 enum eigcal_pipeline_failure {
@@ -136,7 +163,12 @@ enum eigcal_pipeline_warning_code {
     EIGCAL_PIPELINE_W_COVERAGE,       /* no lines beyond 80 degrees */
     EIGCAL_PIPELINE_W_DEGREE,         /* degree above what the coverage supports */
     EIGCAL_PIPELINE_W_NOT_CONVERGED,  /* the last fit stopped other than by convergence */
-    EIGCAL_PIPELINE_W_DEGENERATE      /* step 7 would refuse: kept by allow_degenerate */
+    EIGCAL_PIPELINE_W_DEGENERATE,     /* step 7 would refuse: kept by allow_degenerate */
+    EIGCAL_PIPELINE_W_INCONSISTENT,   /* a cost well above its expectation (not J3's skew) */
+    EIGCAL_PIPELINE_W_SKEW,           /* the orthogonal pairs share a skew */
+    EIGCAL_PIPELINE_W_BOW,            /* the lines of a position bow */
+    EIGCAL_PIPELINE_W_DISAGREE,       /* analytic and resampled std differ by more than 2x */
+    EIGCAL_PIPELINE_W_RESAMPLE        /* the jackknife was skipped or failed */
 };
 
 struct eigcal_pipeline_warning {
@@ -192,9 +224,30 @@ struct eigcal_pipeline_result {
     double *line_rms;                /* lines.nlines, owned */
     double rms_px, median_px, max_px, rms_rad;
 
-    /* ---- r(theta): rows of theta (deg), r (px), std of r (px; NaN: unknown) ---- */
+    /* ---- step 6a/6b: consistency, orthogonality, bow ---- */
+    int has_consistency;             /* eigcal_diag_consistency ran at the plain fit */
+    struct eigcal_consistency consistency; /* at the plain fit (the one that names a defect) */
+    struct eigcal_model plain_model; /* the fit before step 6a */
+    int ortho_method;                /* enum eigcal_ortho_method applied */
+    double skew_deg, skew_se_deg;    /* skew of the pairs at the final model (NaN: none) */
+    double ratio3_skew;              /* (a)'s residual ratio, or 0 */
+    int has_bow;
+    struct eigcal_bow bow;           /* owned */
+
+    /* ---- step 6c: the jackknife ---- */
+    int has_resampled;               /* 1: jk holds a result */
+    int resample_skipped;            /* 1: not run (off, too many points, or failed) */
+    struct eigcal_jackknife jk;
+    int any_disagree;                /* a parameter or r(theta) in the covered range differs
+                                        by more than EIGCAL_DIAG_DISAGREE */
+
+    /* ---- r(theta): rows of theta (deg), r (px), std of r (px; NaN: unknown), resampled
+     * std of r (px; NaN: unknown), extrapolated (1: theta outside the covered range) ---- */
     int n_r_theta;
-    double r_theta[EIGCAL_PIPELINE_MAX_RTHETA][3];
+    double r_theta[EIGCAL_PIPELINE_MAX_RTHETA][5];
+    double r_band[EIGCAL_PIPELINE_MAX_RTHETA]; /* the std the text and plots use: the larger
+                                        of the two, grown past the covered theta
+                                        (eigcal_diag_band; NaN: both unknown) */
 
     /* ---- step 7 ---- */
     unsigned degeneracy;             /* enum eigcal_pipeline_degeneracy bits (0: none) */

@@ -543,6 +543,20 @@ static void subtitle_text(const struct rctx *c, char *buf, size_t n)
              in->model.degree, in->model.f, in->model.f0, in->width, in->height);
 }
 
+/* The caller's band at theta (degrees), linear between its rows; NaN outside them. */
+static double band_at(const struct eigcal_report_input *in, double t)
+{
+    int k;
+    for (k = 0; k + 1 < in->n_rtheta; k++) {
+        double t0 = in->rtheta[5 * k], t1 = in->rtheta[5 * (k + 1)];
+        if (t >= t0 && t <= t1) {
+            double u = t1 > t0 ? (t - t0) / (t1 - t0) : 0.0;
+            return in->band[k] + u * (in->band[k + 1] - in->band[k]);
+        }
+    }
+    return NAN;
+}
+
 static int plot_rtheta(const struct rctx *c, const char *dir, char *err, size_t errlen)
 {
     enum { NS = 400 };
@@ -641,8 +655,26 @@ static int plot_rtheta(const struct rctx *c, const char *dir, char *err, size_t 
         cairo_stroke(cr);
         cairo_set_dash(cr, NULL, 0, 0.0);
     }
-    /* uncertainty band of the final model */
-    if (in->cov != NULL) {
+    /* uncertainty band of the final model: the caller's band (the larger of the analytic and
+     * the resampled std, grown past the data), else the covariance's */
+    if (in->rtheta != NULL && in->band != NULL && in->n_rtheta > 1) {
+        n = sample_curve(fm, A.xmax, th, r, NS);
+        for (i = 0; i < n; i++) {
+            rs[i] = band_at(in, th[i]);
+            if (!isfinite(rs[i])) break;
+        }
+        n = i;
+        if (n > 1) {
+            has_band = 1;
+            for (i = 0; i < n; i++)
+                if (th[i] <= c->th_max && 2.0 * rs[i] > band_max) band_max = 2.0 * rs[i];
+            for (i = 0; i < n; i++) cairo_line_to(cr, ax_x(&A, th[i]), ax_y(&A, r[i] + 2.0 * rs[i]));
+            for (i = n - 1; i >= 0; i--) cairo_line_to(cr, ax_x(&A, th[i]), ax_y(&A, r[i] - 2.0 * rs[i]));
+            cairo_close_path(cr);
+            rgb(cr, palette[fm->degree % 10], 0.28);
+            cairo_fill(cr);
+        }
+    } else if (in->cov != NULL) {
         n = sample_curve(fm, A.xmax, th, r, NS);
         for (i = 0; i < n; i++)
             if (eigcal_radius_std(fm, in->cov, th[i] * DEG2RAD, &rs[i]) != EIGCAL_OK || !isfinite(rs[i])) break;
@@ -711,7 +743,7 @@ static int plot_rtheta(const struct rctx *c, const char *dir, char *err, size_t 
         int rows = ncurves + 1 + has_band;
         double w = 0.0;
         font(cr, 13.0, 0);
-        snprintf(buf, sizeof buf, "final \xc2\xb1" "2\xcf\x83 (at most %.2g px over the data)", band_max);
+        snprintf(buf, sizeof buf, "final \xc2\xb1" "2\xcf\x83%s (at most %.2g px over the data)", in->band ? ", the larger std" : "", band_max);
         if (has_band) w = text_width(cr, buf);
         for (k = 0; k < ncurves; k++) {
             snprintf(buf, sizeof buf, "K = %d%s", curves[k]->degree, k == fin ? " (final)" : "");
@@ -743,7 +775,7 @@ static int plot_rtheta(const struct rctx *c, const char *dir, char *err, size_t 
             cairo_rectangle(cr, lx + 10.0, ly + 5.0, 32.0, row - 10.0);
             cairo_fill(cr);
             cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-            snprintf(buf, sizeof buf, "final \xc2\xb1" "2\xcf\x83 (at most %.2g px over the data)", band_max);
+            snprintf(buf, sizeof buf, "final \xc2\xb1" "2\xcf\x83%s (at most %.2g px over the data)", in->band ? ", the larger std" : "", band_max);
             text(cr, lx + 50.0, ly + row / 2, 0.0, 0.5, buf);
             ly += row;
         }
@@ -1211,13 +1243,26 @@ static void write_text(const struct rctx *c, FILE *f)
         if (in->j[k] >= 0.0) fprintf(f, "J%d:           %.6e\n", k + 1, in->j[k]);
 
     fprintf(f, "\nParameters\n----------\n");
-    fprintf(f, "  %-4s %16s %12s\n", "name", "value", c->has_std ? "std" : "");
+    fprintf(f, "  %-4s %16s %12s", "name", "value", "std");
+    if (in->std_resampled) fprintf(f, " %14s", "std resampled");
+    fprintf(f, "\n");
     for (k = 0; k < c->P; k++) {
         fprintf(f, "  %-4s %16.8g", param_name(k, nb, sizeof nb), p[k]);
-        if (c->has_std) fprintf(f, " %12.3g", c->std[k]);
+        if (c->has_std && isfinite(c->std[k])) fprintf(f, " %12.3g", c->std[k]);
+        else fprintf(f, " %12s", "unknown");
+        if (in->std_resampled) {
+            if (isfinite(in->std_resampled[k])) fprintf(f, " %14.3g", in->std_resampled[k]);
+            else fprintf(f, " %14s", "unknown");
+        }
         fprintf(f, "%s\n", k < 3 ? " px" : "");
     }
-    if (!c->has_std) fprintf(f, "  (no standard deviations: no covariance was given)\n");
+    if (!c->has_std) fprintf(f, "  (std unknown: no covariance was given, or the normal matrix is singular)\n");
+    if (in->std_resampled)
+        fprintf(f, "  std: from the covariance (pixel noise only); std resampled: jackknife over positions\n"
+                   "  (or pairs), which also sees errors that differ from position to position\n");
+    if (in->disagree)
+        fprintf(f, "  the two estimates disagree by more than 2x: the larger is used in the r(theta) table\n"
+                   "  and the band of rtheta.png\n");
 
     fprintf(f, "\nResiduals\n---------\n");
     if (c->rms >= 0.0)
@@ -1273,14 +1318,33 @@ static void write_text(const struct rctx *c, FILE *f)
     }
 
     fprintf(f, "\nr(theta)\n--------\n");
-    fprintf(f, "  %8s %12s %12s\n", "theta", "r (px)", c->in->cov ? "2 std (px)" : "");
-    for (t = 0.0; t <= 180.0 + 1e-9; t += 10.0) {
+    if (in->rtheta != NULL && in->band != NULL) {
+        fprintf(f, "  %8s %12s %12s %12s %12s\n", "theta", "r (px)", "2 std used", "2 std", "2 std resamp");
+        for (k = 0; k < in->n_rtheta; k++) {
+            const double *row = in->rtheta + 5 * k;
+            int j;
+            if (fmod(row[0], 10.0) != 0.0) continue;
+            fprintf(f, "  %8.0f %12.3f", row[0], row[1]);
+            for (j = 0; j < 3; j++) {
+                double v = j == 0 ? in->band[k] : row[1 + j];
+                if (isfinite(v)) fprintf(f, " %12.3f", 2.0 * v);
+                else fprintf(f, " %12s", "unknown");
+            }
+            fprintf(f, "%s\n", row[4] == 1.0 ? "   (extrapolated: outside the data)" : "");
+            if (row[1] > 1.3 * c->corner_r) break;
+        }
+        fprintf(f, "  2 std used: the larger of the two, grown past the theta the data cover\n");
+    }
+    if (in->rtheta == NULL || in->band == NULL) fprintf(f, "  %8s %12s %12s\n", "theta", "r (px)", "2 std (px)");
+    for (t = 0.0; (in->rtheta == NULL || in->band == NULL) && t <= 180.0 + 1e-9; t += 10.0) {
         double r, rs;
         if (t * DEG2RAD > c->tlim) break;
         if (eigcal_model_radius(m, t * DEG2RAD, &r) != EIGCAL_OK) break;
         fprintf(f, "  %8.0f %12.3f", t, r);
-        if (in->cov != NULL && eigcal_radius_std(m, in->cov, t * DEG2RAD, &rs) == EIGCAL_OK)
+        if (in->cov != NULL && eigcal_radius_std(m, in->cov, t * DEG2RAD, &rs) == EIGCAL_OK && isfinite(rs))
             fprintf(f, " %12.3f", 2.0 * rs);
+        else
+            fprintf(f, " %12s", "unknown");
         fprintf(f, "%s\n", (t < floor(c->th_min) || t > ceil(c->th_max)) ? "   (outside the data)" : "");
         if (r > 1.3 * c->corner_r) break; /* past the frame: the rest is of no use */
     }

@@ -63,6 +63,16 @@ struct eigcal_report_input {
     const double *cov;
     /* Standard deviations of the P parameters, or NULL: taken from the diagonal of cov. */
     const double *std;
+    /* Resampled (jackknife) standard deviations of the P parameters, or NULL (NaN: unknown). */
+    const double *std_resampled;
+    /* r(theta) rows of 5 doubles (theta_deg ascending, r_px, analytic std, resampled std,
+     * extrapolated 1/0; NaN: unknown), n_rtheta rows, and band[n_rtheta], the std the band
+     * and the table use (the larger, grown past the covered theta: eigcal_diag_band); NULL:
+     * the band comes from cov. */
+    const double *rtheta;
+    const double *band;
+    int n_rtheta;
+    int disagree;                /* 1: analytic and resampled differ by more than 2x */
 
     /* ---- the data ---- */
     struct eigcal_lines lines;   /* the lines of the final fit (required, nlines >= 1) */

@@ -48,6 +48,18 @@ void eigcal_calib_init(struct eigcal_calib *c)
     c->coverage.valid_theta_max_deg = c->coverage.valid_r_max = NAN;
     c->residuals.rms_px = c->residuals.median_px = c->residuals.max_px = NAN;
     c->residuals.rms_rad = NAN;
+    c->fit.skew_deg = c->fit.skew_se_deg = NAN;
+    c->consistency.sigma_px = NAN;
+    for (k = 0; k < 3; k++)
+        c->consistency.cost[k] = c->consistency.dof[k] = c->consistency.leverage[k] =
+            c->consistency.expected[k] = c->consistency.ratio[k] = NAN;
+    c->std_resampled.u0 = c->std_resampled.v0 = c->std_resampled.f = NAN;
+    for (k = 0; k < EIGCAL_MAX_DEGREE; k++)
+        c->std_resampled.a[k] = NAN;
+    c->resampled.n = c->resampled.failed = -1;
+    c->r_theta_columns = 3;
+    for (k = 0; k < EIGCAL_CALIB_MAX_RTHETA; k++)
+        c->r_theta[k][3] = c->r_theta[k][4] = NAN;
 }
 
 int eigcal_calib_add_warning(struct eigcal_calib *c, const char *fmt, ...)
@@ -286,7 +298,10 @@ static int read_fit(struct rd *r, const json_t *s, struct eigcal_calib *c)
         get_int(r, s, "fit", "groups", 0, 0, &f->groups) != 0 ||
         get_int(r, s, "fit", "ortho_pairs", 0, 0, &f->ortho_pairs) != 0 ||
         get_int(r, s, "fit", "rejected_lines", 0, 0, &f->rejected_lines) != 0 ||
-        get_str(r, s, "fit", "degenerate_reason", f->degenerate_reason, sizeof f->degenerate_reason) != 0)
+        get_str(r, s, "fit", "degenerate_reason", f->degenerate_reason, sizeof f->degenerate_reason) != 0 ||
+        get_str(r, s, "fit", "ortho", f->ortho, sizeof f->ortho) != 0 ||
+        get_real(r, s, "fit", "skew_deg", NULL_NAN, &f->skew_deg) != 0 ||
+        get_real(r, s, "fit", "skew_se_deg", NONNEG | NULL_NAN, &f->skew_se_deg) != 0)
         return -1;
     {
         const json_t *d = json_object_get(s, "degenerate");
@@ -296,33 +311,93 @@ static int read_fit(struct rd *r, const json_t *s, struct eigcal_calib *c)
     return 0;
 }
 
-static int read_std(struct rd *r, const json_t *s, struct eigcal_calib *c)
+/* "std" or "std_resampled" (sec) into st. */
+static int read_std(struct rd *r, const json_t *s, const char *sec, const struct eigcal_calib *c,
+                    struct eigcal_calib_std *st)
 {
     const json_t *a;
     size_t k, na;
 
-    c->has_std = 1;
-    if (get_real(r, s, "std", "u0", NONNEG | NULL_NAN, &c->std.u0) != 0 ||
-        get_real(r, s, "std", "v0", NONNEG | NULL_NAN, &c->std.v0) != 0 ||
-        get_real(r, s, "std", "f", NONNEG | NULL_NAN, &c->std.f) != 0)
+    if (get_real(r, s, sec, "u0", NONNEG | NULL_NAN, &st->u0) != 0 ||
+        get_real(r, s, sec, "v0", NONNEG | NULL_NAN, &st->v0) != 0 ||
+        get_real(r, s, sec, "f", NONNEG | NULL_NAN, &st->f) != 0)
         return -1;
     a = json_object_get(s, "a");
     if (a == NULL)
         return 0;
     if (!json_is_array(a))
-        return rerr(r, "std.a must be an array of numbers");
+        return rerr(r, "%s.a must be an array of numbers", sec);
     na = json_array_size(a);
     if (na != (size_t)c->model.degree)
-        return rerr(r, "std.a has %zu entries but model.a has %d: they must match", na,
+        return rerr(r, "%s.a has %zu entries but model.a has %d: they must match", sec, na,
                     c->model.degree);
     for (k = 0; k < na; k++) {
         const json_t *e = json_array_get(a, k);
         if (json_is_null(e))
-            c->std.a[k] = NAN;
+            st->a[k] = NAN;
         else if (json_is_number(e) && json_number_value(e) >= 0.0)
-            c->std.a[k] = json_number_value(e);
+            st->a[k] = json_number_value(e);
         else
-            return rerr(r, "std.a[%zu] must be a non-negative number", k);
+            return rerr(r, "%s.a[%zu] must be a non-negative number", sec, k);
+    }
+    return 0;
+}
+
+static int read_consistency(struct rd *r, const json_t *s, struct eigcal_calib *c)
+{
+    static const char *names[3] = {"J1", "J2", "J3"};
+    struct eigcal_calib_consistency *cs = &c->consistency;
+    char sec[32];
+    int k;
+
+    c->has_consistency = 1;
+    if (get_real(r, s, "consistency", "sigma_px", NONNEG | NULL_NAN, &cs->sigma_px) != 0)
+        return -1;
+    for (k = 0; k < 3; k++) {
+        const json_t *t = json_object_get(s, names[k]);
+        if (t == NULL)
+            continue;
+        snprintf(sec, sizeof sec, "consistency.%s", names[k]);
+        if (!json_is_object(t))
+            return rerr(r, "%s must be an object", sec);
+        cs->used[k] = 1;
+        if (get_real(r, t, sec, "cost", NONNEG | NULL_NAN, &cs->cost[k]) != 0 ||
+            get_real(r, t, sec, "dof", NULL_NAN, &cs->dof[k]) != 0 ||
+            get_real(r, t, sec, "leverage", NULL_NAN, &cs->leverage[k]) != 0 ||
+            get_real(r, t, sec, "expected", NULL_NAN, &cs->expected[k]) != 0 ||
+            get_real(r, t, sec, "ratio", NULL_NAN, &cs->ratio[k]) != 0)
+            return -1;
+    }
+    return 0;
+}
+
+static int read_bow(struct rd *r, const json_t *s, struct eigcal_calib *c)
+{
+    const json_t *p = json_object_get(s, "positions");
+    size_t i, n;
+    char sec[48];
+
+    if (p == NULL)
+        return 0;
+    if (!json_is_array(p))
+        return rerr(r, "bow.positions must be an array of objects");
+    n = json_array_size(p);
+    for (i = 0; i < n; i++) {
+        const json_t *e = json_array_get(p, i);
+        struct eigcal_calib_bow b;
+        snprintf(sec, sizeof sec, "bow.positions[%zu]", i);
+        if (!json_is_object(e))
+            return rerr(r, "%s must be an object", sec);
+        b.position = -1;
+        b.bow_px = b.se_px = b.rms_px = b.z = NAN;
+        if (get_int(r, e, sec, "position", 0, 0, &b.position) != 0 ||
+            get_real(r, e, sec, "bow_px", NULL_NAN, &b.bow_px) != 0 ||
+            get_real(r, e, sec, "se_px", NONNEG | NULL_NAN, &b.se_px) != 0 ||
+            get_real(r, e, sec, "rms_px", NONNEG | NULL_NAN, &b.rms_px) != 0 ||
+            get_real(r, e, sec, "z", NULL_NAN, &b.z) != 0)
+            return -1;
+        if (c->nbow < EIGCAL_CALIB_MAX_BOW)
+            c->bow[c->nbow++] = b;
     }
     return 0;
 }
@@ -339,12 +414,19 @@ static int read_rtheta(struct rd *r, const json_t *v, struct eigcal_calib *c)
                     EIGCAL_CALIB_MAX_RTHETA);
     for (i = 0; i < n; i++) {
         const json_t *row = json_array_get(v, i);
-        if (!json_is_array(row) || json_array_size(row) != 3)
-            return rerr(r, "r_theta[%zu] must be [theta_deg, r_px, r_std_px]", i);
-        for (j = 0; j < 3; j++) {
+        size_t nc = json_is_array(row) ? json_array_size(row) : 0;
+        if (nc != 3 && nc != 5)
+            return rerr(r, "r_theta[%zu] must be [theta_deg, r_px, r_std_px] or [theta_deg, r_px, "
+                           "r_std_px, r_std_resampled_px, extrapolated]",
+                        i);
+        if (nc == 5)
+            c->r_theta_columns = 5;
+        for (j = 0; j < nc; j++) {
             const json_t *e = json_array_get(row, j);
             if (json_is_null(e))
                 c->r_theta[i][j] = NAN;
+            else if (j == 4 && json_is_boolean(e))
+                c->r_theta[i][j] = json_is_true(e) ? 1.0 : 0.0;
             else if (json_is_number(e))
                 c->r_theta[i][j] = json_number_value(e);
             else
@@ -415,7 +497,25 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
 
     if (get_section(r, root, "fit", &s) != 0 || (s != NULL && read_fit(r, s, c) != 0))
         return -1;
-    if (get_section(r, root, "std", &s) != 0 || (s != NULL && read_std(r, s, c) != 0))
+    if (get_section(r, root, "std", &s) != 0 || (s != NULL && read_std(r, s, "std", c, &c->std) != 0))
+        return -1;
+    c->has_std = s != NULL;
+    if (get_section(r, root, "std_resampled", &s) != 0 ||
+        (s != NULL && read_std(r, s, "std_resampled", c, &c->std_resampled) != 0))
+        return -1;
+    c->has_std_resampled = s != NULL;
+    if (get_section(r, root, "resampled", &s) != 0)
+        return -1;
+    if (s != NULL) {
+        c->has_resampled = 1;
+        if (get_str(r, s, "resampled", "unit", c->resampled.unit, sizeof c->resampled.unit) != 0 ||
+            get_int(r, s, "resampled", "n", 0, 0, &c->resampled.n) != 0 ||
+            get_int(r, s, "resampled", "failed", 0, 0, &c->resampled.failed) != 0)
+            return -1;
+    }
+    if (get_section(r, root, "consistency", &s) != 0 || (s != NULL && read_consistency(r, s, c) != 0))
+        return -1;
+    if (get_section(r, root, "bow", &s) != 0 || (s != NULL && read_bow(r, s, c) != 0))
         return -1;
     if (get_section(r, root, "coverage", &s) != 0)
         return -1;
@@ -573,6 +673,20 @@ static json_t *costs(struct wr *w, const double *j)
     return o;
 }
 
+static json_t *std_obj(struct wr *w, const struct eigcal_calib_std *st, int degree)
+{
+    json_t *o = json_object(), *a = json_array();
+    int k;
+
+    put(w, o, "u0", jnum(st->u0));
+    put(w, o, "v0", jnum(st->v0));
+    put(w, o, "f", jnum(st->f));
+    for (k = 0; k < degree; k++)
+        append(w, a, jnum(st->a[k]));
+    put(w, o, "a", a);
+    return o;
+}
+
 static json_t *build(const struct eigcal_calib *c, struct wr *w)
 {
     json_t *root = json_object(), *o, *a, *row;
@@ -621,18 +735,57 @@ static json_t *build(const struct eigcal_calib *c, struct wr *w)
             put(w, o, "degenerate", json_true());
             put_str(w, o, "degenerate_reason", f->degenerate_reason, sizeof f->degenerate_reason);
         }
+        put_str(w, o, "ortho", f->ortho, sizeof f->ortho);
+        if (f->ortho[0] != '\0' || isfinite(f->skew_deg)) {
+            put(w, o, "skew_deg", jnum(f->skew_deg));
+            put(w, o, "skew_se_deg", jnum(f->skew_se_deg));
+        }
         put(w, root, "fit", o);
     }
-    if (c->has_std) {
+    if (c->has_std)
+        put(w, root, "std", std_obj(w, &c->std, m->degree));
+    if (c->has_std_resampled)
+        put(w, root, "std_resampled", std_obj(w, &c->std_resampled, m->degree));
+    if (c->has_resampled) {
         o = json_object();
-        put(w, o, "u0", jnum(c->std.u0));
-        put(w, o, "v0", jnum(c->std.v0));
-        put(w, o, "f", jnum(c->std.f));
+        put_str(w, o, "unit", c->resampled.unit, sizeof c->resampled.unit);
+        put_count(w, o, "n", c->resampled.n);
+        put_count(w, o, "failed", c->resampled.failed);
+        put(w, root, "resampled", o);
+    }
+    if (c->has_consistency) {
+        static const char *names[3] = {"J1", "J2", "J3"};
+        const struct eigcal_calib_consistency *cs = &c->consistency;
+        o = json_object();
+        put(w, o, "sigma_px", jnum(cs->sigma_px));
+        for (k = 0; k < 3; k++) {
+            json_t *t;
+            if (!cs->used[k])
+                continue;
+            t = json_object();
+            put(w, t, "cost", jnum(cs->cost[k]));
+            put(w, t, "dof", jnum(cs->dof[k]));
+            put(w, t, "leverage", jnum(cs->leverage[k]));
+            put(w, t, "expected", jnum(cs->expected[k]));
+            put(w, t, "ratio", jnum(cs->ratio[k]));
+            put(w, o, names[k], t);
+        }
+        put(w, root, "consistency", o);
+    }
+    if (c->nbow > 0) {
+        o = json_object();
         a = json_array();
-        for (k = 0; k < m->degree; k++)
-            append(w, a, jnum(c->std.a[k]));
-        put(w, o, "a", a);
-        put(w, root, "std", o);
+        for (i = 0; i < c->nbow && i < EIGCAL_CALIB_MAX_BOW; i++) {
+            json_t *e = json_object();
+            put(w, e, "position", json_integer(c->bow[i].position));
+            put(w, e, "bow_px", jnum(c->bow[i].bow_px));
+            put(w, e, "se_px", jnum(c->bow[i].se_px));
+            put(w, e, "rms_px", jnum(c->bow[i].rms_px));
+            put(w, e, "z", jnum(c->bow[i].z));
+            append(w, a, e);
+        }
+        put(w, o, "positions", a);
+        put(w, root, "bow", o);
     }
     if (c->has_coverage) {
         o = json_object();
@@ -654,8 +807,11 @@ static json_t *build(const struct eigcal_calib *c, struct wr *w)
         a = json_array();
         for (i = 0; i < c->n_r_theta; i++) {
             row = json_array();
-            for (k = 0; k < 3; k++)
+            for (k = 0; k < 4 && k < c->r_theta_columns; k++)
                 append(w, row, jnum(c->r_theta[i][k]));
+            if (c->r_theta_columns >= 5)
+                append(w, row, isfinite(c->r_theta[i][4]) ? json_boolean(c->r_theta[i][4] != 0.0)
+                                                            : json_null());
             append(w, a, row);
         }
         put(w, root, "r_theta", a);
@@ -692,6 +848,10 @@ int eigcal_calib_format(const struct eigcal_calib *c, char **text, char *err, si
     if (rc != EIGCAL_OK) {
         eigcal_set_err(err, errlen, "the model is not valid (%s): nothing written",
                        eigcal_strerror(rc));
+        return -1;
+    }
+    if (c->r_theta_columns != 3 && c->r_theta_columns != 5) {
+        eigcal_set_err(err, errlen, "r_theta columns %d: must be 3 or 5", c->r_theta_columns);
         return -1;
     }
     if (c->n_r_theta < 0 || c->n_r_theta > EIGCAL_CALIB_MAX_RTHETA || c->nwarnings < 0 ||

@@ -6,6 +6,7 @@
  *    "model": {"projection": "stereographic", "f0": 150.0, "u0": 317.9, "v0": 239.9,
  *              "f": 146.5, "a": [-0.018, 0.0093]},
  *    "fit": {"constraints": "cpo", "degree": 2, "iterations": 14, "stop": "converged",
+ *            "ortho": "plain" | "common-skew" | "down-weighted", "skew_deg": .., "skew_se_deg": ..,
  *            "weighting": "variance", "gamma": [g1, g2, g3],
  *            "cost": {"J1": .., "J2": .., "J3": ..}, "cost_initial": {...},
  *            "lines": n, "points": n, "groups": n, "ortho_pairs": n, "rejected_lines": n,
@@ -14,7 +15,12 @@
  *    "coverage": {"theta_min_deg": .., "theta_max_deg": .., "valid_theta_max_deg": ..,
  *                 "valid_r_max": ..},
  *    "residuals": {"rms_px": .., "median_px": .., "max_px": .., "rms_rad": ..},
- *    "r_theta": [[theta_deg, r_px, r_std_px], ...],
+ *    "consistency": {"sigma_px": .., "J1": {"cost", "dof", "leverage", "expected", "ratio"},
+ *                    "J2": {..}, "J3": {..}},                     (terms in use only)
+ *    "std_resampled": {"u0": .., "v0": .., "f": .., "a": [..]},  (the shape of "std")
+ *    "resampled": {"unit": "position" | "pair" | "skipped", "n": .., "failed": ..},
+ *    "bow": {"positions": [{"position", "bow_px", "se_px", "rms_px", "z"}, ...]},
+ *    "r_theta": [[theta_deg, r_px, r_std_px, r_std_resampled_px, extrapolated], ...],
  *    "warnings": ["..."],
  *    "tool": "eigcal-calibrate 0.1.0", "input": "path"}
  *
@@ -25,6 +31,11 @@
  * as ""). A key that is present with the wrong type or value is an error. Unknown keys are
  * ignored, so a newer tool's extra fields do not break older readers; informational strings
  * longer than their field are cut (at a UTF-8 boundary) rather than refused.
+ *
+ * r_theta rows have 3 columns (older files, and c.r_theta_columns = 3) or 5: the two
+ * standard deviations of r (analytic from the covariance, resampled by the jackknife; null
+ * when unknown) and whether r there is extrapolated (true/false: theta outside the range
+ * the data covered). Either is read; the writer writes c.r_theta_columns columns.
  *
  * Non-finite numbers: JSON has none. The model must be finite (the writer refuses
  * otherwise); a non-finite number in an optional section (a standard deviation that could
@@ -73,6 +84,10 @@ struct eigcal_calib_fit {
      * left out when 0 */
     int degenerate;
     char degenerate_reason[512];
+    /* How the orthogonal pairs were treated ("plain", "common-skew", "down-weighted"; "":
+     * left out) and the skew of the pairs at the result, degrees (angle - 90; NaN: left out) */
+    char ortho[24];
+    double skew_deg, skew_se_deg;
 };
 
 /* The "std" section: standard deviations of the parameters (same units as the model). */
@@ -94,6 +109,28 @@ struct eigcal_calib_residuals {
     double rms_rad;                   /* ray-to-plane angle, rad */
 };
 
+/* The "consistency" section: each cost against its chi-square expectation under the
+ * estimated point noise (host/calib/diagnose.h, struct eigcal_consistency). */
+struct eigcal_calib_consistency {
+    double sigma_px;       /* point noise used */
+    int used[3];           /* 1: term Ji is written / was read */
+    double cost[3], dof[3], leverage[3], expected[3], ratio[3];
+};
+
+/* The "resampled" section: how std_resampled was obtained. */
+struct eigcal_calib_resampled {
+    char unit[16];         /* "position", "pair" or "skipped" */
+    int n, failed;         /* replicates used and failed (-1: left out) */
+};
+
+#define EIGCAL_CALIB_MAX_BOW 256 /* positions in the "bow" section (more in a file: dropped) */
+
+/* One entry of "bow"."positions": the pooled bow of the lines of one position. */
+struct eigcal_calib_bow {
+    int position;
+    double bow_px, se_px, rms_px, z;
+};
+
 struct eigcal_calib {
     int version;                /* as read (EIGCAL_CALIB_VERSION when written) */
     int width, height;          /* image size, px */
@@ -103,8 +140,17 @@ struct eigcal_calib {
     struct eigcal_calib_std std;
     struct eigcal_calib_coverage coverage;
     struct eigcal_calib_residuals residuals;
+    int has_consistency, has_std_resampled, has_resampled; /* as has_fit */
+    struct eigcal_calib_consistency consistency;
+    struct eigcal_calib_std std_resampled;  /* NaN: unknown */
+    struct eigcal_calib_resampled resampled;
+    int nbow;                   /* entries of bow (0: the section is left out) */
+    struct eigcal_calib_bow bow[EIGCAL_CALIB_MAX_BOW];
     int n_r_theta;              /* rows of r_theta (0: the section is left out) */
-    double r_theta[EIGCAL_CALIB_MAX_RTHETA][3]; /* theta_deg, r_px, r_std_px */
+    int r_theta_columns;        /* 3 or 5 (written; as read: 5 when any row had 5) */
+    /* theta_deg, r_px, r_std_px, r_std_resampled_px (NaN: unknown), extrapolated (1 or 0;
+     * NaN: unknown); columns past r_theta_columns are NaN */
+    double r_theta[EIGCAL_CALIB_MAX_RTHETA][5];
     int nwarnings;              /* 0: the section is left out */
     char warnings[EIGCAL_CALIB_MAX_WARNINGS][EIGCAL_CALIB_WARNING_LEN];
     char tool[64];              /* "eigcal-calibrate 0.1.0" ("": left out) */
