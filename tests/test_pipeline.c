@@ -551,6 +551,186 @@ static void test_write_all_or_nothing(void **state)
     eigcal_lineset_free(&ls);
 }
 
+/* ---- the diagnostics wired into the pipeline (issue 9 section 2) ---- */
+
+/* Rendered lines of tu_lens(0) with noise and the given target defects. */
+static void defect_lines(double noise, double skew_deg, int bow_position, double bow, struct tu_lens *lens,
+                         struct eigcal_lineset *ls)
+{
+    char err[256];
+    struct eigcal_synthlines_options o;
+    tu_lens(0, lens);
+    o = eigcal_synthlines_defaults(lens->width, lens->height);
+    o.noise = noise;
+    o.seed = 12;
+    o.theta_keep_deg = 0.5 * lens->fov_deg;
+    o.skew_deg = skew_deg;
+    o.bow_position = bow_position;
+    o.bow = bow;
+    assert_int_equal(eigcal_synthlines_make(&lens->model, &o, ls, err, sizeof err), 0);
+}
+
+static int warning_has(const struct eigcal_pipeline_result *r, int code, const char *text)
+{
+    int i;
+    for (i = 0; i < r->nwarnings; i++)
+        if (r->warnings[i].code == code && strstr(r->warnings[i].text, text)) return 1;
+    return 0;
+}
+
+/* Clean data: every cost consistent, the plain fit kept, the jackknife run over positions
+ * with std_resampled >= 0, the rows flagged extrapolated exactly outside the covered theta,
+ * the band the larger std and growing past the data; the JSON carries it all and reads
+ * back. */
+static void test_diagnostics_clean(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    static struct eigcal_calib c, back;
+    char err[512], *text;
+    int k, last_in = -1;
+    (void)state;
+    defect_lines(0.05, 0.0, -1, 0.0, &lens, &ls);
+    o.degree = 3;
+    o.projection = lens.model.projection;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_true(r.has_consistency);
+    for (k = 0; k < 3; k++) {
+        assert_true(r.consistency.used[k]);
+        assert_true(r.consistency.ratio[k] > 0.3 && r.consistency.ratio[k] < EIGCAL_DIAG_RATIO_WARN);
+    }
+    assert_int_equal(r.ortho_method, EIGCAL_ORTHO_PLAIN);
+    assert_true(r.model.u0 == r.plain_model.u0 && r.model.f == r.plain_model.f);
+    assert_false(has_warning(&r, EIGCAL_PIPELINE_W_SKEW));
+    assert_false(has_warning(&r, EIGCAL_PIPELINE_W_BOW));
+    assert_false(has_warning(&r, EIGCAL_PIPELINE_W_INCONSISTENT));
+    assert_false(has_warning(&r, EIGCAL_PIPELINE_W_DISAGREE));
+    assert_true(r.has_resampled);
+    assert_int_equal(r.jk.unit, EIGCAL_JK_POSITION);
+    assert_int_equal(r.jk.nused, 10);
+    for (k = 0; k < r.model.degree + 3; k++) {
+        assert_true(isfinite(r.jk.std_resampled[k]) && r.jk.std_resampled[k] >= 0.0);
+        /* pixel noise only: the two estimates agree within 2x */
+        assert_true(r.jk.std_resampled[k] < 2.0 * r.std[k] && r.std[k] < 2.0 * r.jk.std_resampled[k]);
+    }
+    for (k = 0; k < r.n_r_theta; k++) {
+        double t = r.r_theta[k][0] * PI / 180.0;
+        int outside = t < r.diag.theta_min || t > r.diag.theta_max;
+        assert_true(isnan(r.r_theta[k][3]) || r.r_theta[k][3] >= 0.0);
+        assert_true(r.r_theta[k][4] == (outside ? 1.0 : 0.0));
+        if (!outside) {
+            last_in = k;
+            if (isfinite(r.r_theta[k][3]))
+                assert_near(r.r_band[k], fmax(r.r_theta[k][2], r.r_theta[k][3]), 1e-12);
+        }
+    }
+    assert_true(last_in > 0 && last_in + 5 < r.n_r_theta);
+    /* past the data the band grows faster than either estimate */
+    assert_true(r.r_band[last_in + 5] > r.r_band[last_in]);
+    assert_true(r.r_band[last_in + 5] >= fmax(r.r_theta[last_in + 5][2], r.r_theta[last_in + 5][3]));
+
+    eigcal_pipeline_calib(&r, &o, &c);
+    assert_int_equal(eigcal_calib_format(&c, &text, err, sizeof err), 0);
+    assert_non_null(strstr(text, "\"consistency\""));
+    assert_non_null(strstr(text, "\"std_resampled\""));
+    assert_non_null(strstr(text, "\"resampled\""));
+    assert_non_null(strstr(text, "\"bow\""));
+    assert_non_null(strstr(text, "\"ortho\": \"plain\""));
+    assert_int_equal(eigcal_calib_parse(text, strlen(text), "t", &back, err, sizeof err), 0);
+    free(text);
+    assert_true(back.has_consistency && back.consistency.used[2]);
+    assert_near(back.consistency.ratio[2], r.consistency.ratio[2], 1e-12);
+    assert_true(back.has_std_resampled);
+    assert_near(back.std_resampled.u0, r.jk.std_resampled[0], 1e-12);
+    assert_string_equal(back.resampled.unit, "position");
+    assert_int_equal(back.resampled.n, 10);
+    assert_int_equal(back.nbow, 10);
+    assert_int_equal(back.r_theta_columns, 5);
+    assert_true(back.r_theta[0][4] == r.r_theta[0][4] && back.r_theta[last_in][4] == 0.0);
+    assert_true(back.r_theta[r.n_r_theta - 1][4] == 1.0);
+    eigcal_pipeline_result_free(&r);
+
+    /* --no-resample: std_resampled absent, the column null, the band the analytic std */
+    o.resample = 0;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_false(r.has_resampled);
+    for (k = 0; k < r.n_r_theta; k++) assert_true(isnan(r.r_theta[k][3]));
+    eigcal_pipeline_calib(&r, &o, &c);
+    assert_false(c.has_std_resampled);
+    assert_string_equal(c.resampled.unit, "skipped");
+    eigcal_pipeline_result_free(&r);
+
+    /* a large input: skipped with a note */
+    o.resample = 1;
+    o.resample_max_points = 1000;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_false(r.has_resampled);
+    assert_true(warning_has(&r, EIGCAL_PIPELINE_W_RESAMPLE, "skipped"));
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* A board printed 0.2 degrees skewed: J3 inconsistent, the common skew chosen and named at
+ * about 0.2 degrees, the centre nearer the truth than the plain fit's; plain keeps the fit
+ * but still names the skew. */
+static void test_diagnostics_skew(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    double e_plain, e_robust;
+    (void)state;
+    defect_lines(0.05, 0.2, -1, 0.0, &lens, &ls);
+    o.degree = 3;
+    o.projection = lens.model.projection;
+    o.resample = 0;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_true(r.consistency.ratio[2] > EIGCAL_DIAG_RATIO_WARN);
+    assert_int_equal(r.ortho_method, EIGCAL_ORTHO_SKEW);
+    assert_near(r.skew_deg, 0.2, 0.03);
+    assert_true(warning_has(&r, EIGCAL_PIPELINE_W_SKEW, "degrees of skew"));
+    e_plain = hypot(r.plain_model.u0 - lens.model.u0, r.plain_model.v0 - lens.model.v0);
+    e_robust = hypot(r.model.u0 - lens.model.u0, r.model.v0 - lens.model.v0);
+    print_message("skew 0.2 deg: centre error plain %.3f px, robust %.3f px; skew %.3f deg\n", e_plain, e_robust,
+                  r.skew_deg);
+    assert_true(e_robust < 0.5 * e_plain);
+    eigcal_pipeline_result_free(&r);
+    o.robust_ortho = EIGCAL_PIPELINE_ORTHO_PLAIN;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_int_equal(r.ortho_method, EIGCAL_ORTHO_PLAIN);
+    assert_true(r.model.u0 == r.plain_model.u0);
+    assert_true(warning_has(&r, EIGCAL_PIPELINE_W_SKEW, "degrees of skew"));
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
+/* The lines of position 3 bowed: named in the warnings, and the JSON's largest z is
+ * position 3's. */
+static void test_diagnostics_bow(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
+    struct eigcal_pipeline_result r;
+    int k, worst = -1;
+    (void)state;
+    defect_lines(0.05, 0.0, 3, 0.0034, &lens, &ls);
+    o.degree = 3;
+    o.projection = lens.model.projection;
+    o.resample = 0;
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
+    assert_true(r.has_bow);
+    assert_true(warning_has(&r, EIGCAL_PIPELINE_W_BOW, "position 3 bow"));
+    for (k = 0; k < r.bow.npositions; k++)
+        if (worst < 0 || r.bow.positions[k].z > r.bow.positions[worst].z) worst = k;
+    assert_int_equal(r.bow.positions[worst].id, 3);
+    eigcal_pipeline_result_free(&r);
+    eigcal_lineset_free(&ls);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -566,6 +746,9 @@ int main(void)
         cmocka_unit_test(test_allow_degenerate_marks_and_nulls),
         cmocka_unit_test(test_check_outputs),
         cmocka_unit_test(test_write_all_or_nothing),
+        cmocka_unit_test(test_diagnostics_clean),
+        cmocka_unit_test(test_diagnostics_skew),
+        cmocka_unit_test(test_diagnostics_bow),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
