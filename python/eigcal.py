@@ -63,6 +63,7 @@ MAX_DEGREE = 13            # EIGCAL_MAX_DEGREE
 CALIB_MAX_WARNINGS = 64    # EIGCAL_CALIB_MAX_WARNINGS
 CALIB_WARNING_LEN = 512    # EIGCAL_CALIB_WARNING_LEN
 CALIB_MAX_RTHETA = 400     # EIGCAL_CALIB_MAX_RTHETA
+CALIB_MAX_BOW = 256        # EIGCAL_CALIB_MAX_BOW
 
 OK, EINVAL, ENONFINITE, EDOMAIN = 0, -1, -2, -3
 REMAP_FLOAT = 0
@@ -84,7 +85,10 @@ class CalibFit(ctypes.Structure):
                 ("weighting", ctypes.c_char * 32), ("gamma", ctypes.c_double * 3),
                 ("cost", ctypes.c_double * 3), ("cost_initial", ctypes.c_double * 3),
                 ("lines", ctypes.c_int), ("points", ctypes.c_int), ("groups", ctypes.c_int),
-                ("ortho_pairs", ctypes.c_int), ("rejected_lines", ctypes.c_int)]
+                ("ortho_pairs", ctypes.c_int), ("rejected_lines", ctypes.c_int),
+                ("degenerate", ctypes.c_int), ("degenerate_reason", ctypes.c_char * 512),
+                ("ortho", ctypes.c_char * 24), ("skew_deg", ctypes.c_double),
+                ("skew_se_deg", ctypes.c_double)]
 
 
 class CalibStd(ctypes.Structure):
@@ -105,6 +109,25 @@ class CalibResiduals(ctypes.Structure):
                 ("max_px", ctypes.c_double), ("rms_rad", ctypes.c_double)]
 
 
+class CalibConsistency(ctypes.Structure):
+    """struct eigcal_calib_consistency"""
+    _fields_ = [("sigma_px", ctypes.c_double), ("used", ctypes.c_int * 3),
+                ("cost", ctypes.c_double * 3), ("dof", ctypes.c_double * 3),
+                ("leverage", ctypes.c_double * 3), ("expected", ctypes.c_double * 3),
+                ("ratio", ctypes.c_double * 3)]
+
+
+class CalibResampled(ctypes.Structure):
+    """struct eigcal_calib_resampled"""
+    _fields_ = [("unit", ctypes.c_char * 16), ("n", ctypes.c_int), ("failed", ctypes.c_int)]
+
+
+class CalibBow(ctypes.Structure):
+    """struct eigcal_calib_bow"""
+    _fields_ = [("position", ctypes.c_int), ("bow_px", ctypes.c_double),
+                ("se_px", ctypes.c_double), ("rms_px", ctypes.c_double), ("z", ctypes.c_double)]
+
+
 class Calib(ctypes.Structure):
     """struct eigcal_calib (about 50 kB)"""
     _fields_ = [("version", ctypes.c_int), ("width", ctypes.c_int), ("height", ctypes.c_int),
@@ -113,8 +136,12 @@ class Calib(ctypes.Structure):
                 ("has_coverage", ctypes.c_int), ("has_residuals", ctypes.c_int),
                 ("fit", CalibFit), ("std", CalibStd), ("coverage", CalibCoverage),
                 ("residuals", CalibResiduals),
-                ("n_r_theta", ctypes.c_int),
-                ("r_theta", (ctypes.c_double * 3) * CALIB_MAX_RTHETA),
+                ("has_consistency", ctypes.c_int), ("has_std_resampled", ctypes.c_int),
+                ("has_resampled", ctypes.c_int), ("consistency", CalibConsistency),
+                ("std_resampled", CalibStd), ("resampled", CalibResampled),
+                ("nbow", ctypes.c_int), ("bow", CalibBow * CALIB_MAX_BOW),
+                ("n_r_theta", ctypes.c_int), ("r_theta_columns", ctypes.c_int),
+                ("r_theta", (ctypes.c_double * 5) * CALIB_MAX_RTHETA),
                 ("nwarnings", ctypes.c_int),
                 ("warnings", (ctypes.c_char * CALIB_WARNING_LEN) * CALIB_MAX_WARNINGS),
                 ("tool", ctypes.c_char * 64), ("input", ctypes.c_char * 4096)]
@@ -148,6 +175,8 @@ class RemapTable(ctypes.Structure):
 
 STRUCTS = {"eigcal_model": Model, "eigcal_calib_fit": CalibFit, "eigcal_calib_std": CalibStd,
            "eigcal_calib_coverage": CalibCoverage, "eigcal_calib_residuals": CalibResiduals,
+           "eigcal_calib_consistency": CalibConsistency, "eigcal_calib_resampled": CalibResampled,
+           "eigcal_calib_bow": CalibBow,
            "eigcal_calib": Calib, "eigcal_view": View, "eigcal_view_bounds": ViewBounds,
            "eigcal_remap_table": RemapTable}
 

@@ -29,7 +29,23 @@ int main(void)
     FIELD(eigcal_calib_fit, cost); FIELD(eigcal_calib_fit, cost_initial);
     FIELD(eigcal_calib_fit, lines); FIELD(eigcal_calib_fit, points);
     FIELD(eigcal_calib_fit, groups); FIELD(eigcal_calib_fit, ortho_pairs);
-    FIELD(eigcal_calib_fit, rejected_lines);
+    FIELD(eigcal_calib_fit, rejected_lines); FIELD(eigcal_calib_fit, degenerate);
+    FIELD(eigcal_calib_fit, degenerate_reason); FIELD(eigcal_calib_fit, ortho);
+    FIELD(eigcal_calib_fit, skew_deg); FIELD(eigcal_calib_fit, skew_se_deg);
+
+    SIZE(eigcal_calib_consistency);
+    FIELD(eigcal_calib_consistency, sigma_px); FIELD(eigcal_calib_consistency, used);
+    FIELD(eigcal_calib_consistency, cost); FIELD(eigcal_calib_consistency, dof);
+    FIELD(eigcal_calib_consistency, leverage); FIELD(eigcal_calib_consistency, expected);
+    FIELD(eigcal_calib_consistency, ratio);
+
+    SIZE(eigcal_calib_resampled);
+    FIELD(eigcal_calib_resampled, unit); FIELD(eigcal_calib_resampled, n);
+    FIELD(eigcal_calib_resampled, failed);
+
+    SIZE(eigcal_calib_bow);
+    FIELD(eigcal_calib_bow, position); FIELD(eigcal_calib_bow, bow_px);
+    FIELD(eigcal_calib_bow, se_px); FIELD(eigcal_calib_bow, rms_px); FIELD(eigcal_calib_bow, z);
 
     SIZE(eigcal_calib_std);
     FIELD(eigcal_calib_std, u0); FIELD(eigcal_calib_std, v0); FIELD(eigcal_calib_std, f);
@@ -49,7 +65,11 @@ int main(void)
     FIELD(eigcal_calib, model); FIELD(eigcal_calib, has_fit); FIELD(eigcal_calib, has_std);
     FIELD(eigcal_calib, has_coverage); FIELD(eigcal_calib, has_residuals);
     FIELD(eigcal_calib, fit); FIELD(eigcal_calib, std); FIELD(eigcal_calib, coverage);
-    FIELD(eigcal_calib, residuals); FIELD(eigcal_calib, n_r_theta);
+    FIELD(eigcal_calib, residuals); FIELD(eigcal_calib, has_consistency);
+    FIELD(eigcal_calib, has_std_resampled); FIELD(eigcal_calib, has_resampled);
+    FIELD(eigcal_calib, consistency); FIELD(eigcal_calib, std_resampled);
+    FIELD(eigcal_calib, resampled); FIELD(eigcal_calib, nbow); FIELD(eigcal_calib, bow);
+    FIELD(eigcal_calib, n_r_theta); FIELD(eigcal_calib, r_theta_columns);
     FIELD(eigcal_calib, r_theta); FIELD(eigcal_calib, nwarnings);
     FIELD(eigcal_calib, warnings); FIELD(eigcal_calib, tool); FIELD(eigcal_calib, input);
 
