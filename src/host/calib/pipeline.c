@@ -276,7 +276,7 @@ static void result_init(struct eigcal_pipeline_result *r)
     for (i = 0; i < EIGCAL_MAX_PARAMS; i++) r->std[i] = NAN;
     r->rms_px = r->median_px = r->max_px = r->rms_rad = NAN;
     r->stretch_std = NAN;
-    r->skew_deg = r->skew_se_deg = NAN;
+    r->skew_deg = r->skew_se_deg = r->ortho_rms_deg = NAN;
     for (i = 0; i < EIGCAL_MAX_PARAMS; i++) r->jk.std_resampled[i] = NAN;
 }
 
@@ -694,6 +694,17 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
     if (rc != EIGCAL_OK && rc != EIGCAL_ESINGULAR) return 0; /* nothing to say */
     r->has_consistency = 1;
     inconsistent3 = (o->use & EIGCAL_USE_ORTHO) && cs->used[2] && cs->ratio[2] > EIGCAL_DIAG_RATIO_WARN;
+    if (inconsistent3) {
+        /* the practical floor: the RMS deviation of the pair angles from 90 degrees */
+        double *dev = malloc(sizeof(double) * (size_t)(L.northo + 1)), ss = 0.0;
+        int np = 0;
+        if (dev && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, dev) == EIGCAL_OK)
+            for (i = 0; i < L.northo; i++)
+                if (isfinite(dev[i])) ss += dev[i] * dev[i], np++;
+        free(dev);
+        r->ortho_rms_deg = np > 0 ? sqrt(ss / np) : (double)NAN;
+        if (np > 0 && !(r->ortho_rms_deg > EIGCAL_PIPELINE_ORTHO_MIN_DEG)) inconsistent3 = 0;
+    }
     if ((o->use & EIGCAL_USE_ORTHO) && cs->used[2] && po->robust_ortho != EIGCAL_PIPELINE_ORTHO_PLAIN &&
         (inconsistent3 || po->robust_ortho != EIGCAL_PIPELINE_ORTHO_AUTO)) {
         struct eigcal_ortho_result orr;
@@ -726,7 +737,7 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
         r->skew_deg = sk.skew_deg;
         r->skew_se_deg = sk.se_deg;
         sk.ratio3 = cs->ratio[2];
-        if (eigcal_diag_skew_sentence(&sk, msg, sizeof msg)) {
+        if ((inconsistent3 || r->ortho_method != EIGCAL_ORTHO_PLAIN) && eigcal_diag_skew_sentence(&sk, msg, sizeof msg)) {
             warn(r, EIGCAL_PIPELINE_W_SKEW, "%s%s", msg,
                  r->ortho_method == EIGCAL_ORTHO_SKEW ? "; estimated with the lens, so that it does not pull the centre"
                  : r->ortho_method == EIGCAL_ORTHO_DOWNWEIGHT ? "; the orthogonality cost was down-weighted by that factor"
@@ -755,7 +766,30 @@ static void bow_step(const struct eigcal_lm_options *o, struct eigcal_pipeline_r
                         &r->bow) != EIGCAL_OK)
         return;
     r->has_bow = 1;
-    if (eigcal_diag_bow_sentence(&r->bow, &r->lines, msg, sizeof msg)) warn(r, EIGCAL_PIPELINE_W_BOW, "%s", msg);
+    {
+        /* the worst position (or, without positions, group) above both floors */
+        const struct eigcal_bow_unit *u = r->bow.npositions > 0 ? r->bow.positions : r->bow.groups;
+        int n = r->bow.npositions > 0 ? r->bow.npositions : r->bow.ngroups, k, w = -1;
+        for (k = 0; k < n; k++) {
+            double size = fabs(u[k].bow_px) > u[k].rms_px ? fabs(u[k].bow_px) : u[k].rms_px;
+            if (u[k].nlines > 0 && u[k].z > EIGCAL_DIAG_BOW_Z && size > EIGCAL_PIPELINE_BOW_MIN_PX &&
+                (w < 0 || u[k].z > u[w].z))
+                w = k;
+        }
+        if (w >= 0) {
+            double size = fabs(u[w].bow_px) > u[w].rms_px ? fabs(u[w].bow_px) : u[w].rms_px;
+            int others = 0;
+            for (k = 0; k < n; k++) {
+                double sz = fabs(u[k].bow_px) > u[k].rms_px ? fabs(u[k].bow_px) : u[k].rms_px;
+                others += k != w && u[k].nlines > 0 && u[k].z > EIGCAL_DIAG_BOW_Z && sz > EIGCAL_PIPELINE_BOW_MIN_PX;
+            }
+            snprintf(msg, sizeof msg, "the lines of %s %d bow by about %.1g px: the target is not flat%s",
+                     r->bow.npositions > 0 ? "position" : "group",
+                     r->bow.npositions > 0 ? u[w].id : (r->lines.group_id ? r->lines.group_id[w] : w), size,
+                     others ? " (and at other positions: see \"bow\" in the calibration file)" : "");
+            warn(r, EIGCAL_PIPELINE_W_BOW, "%s", msg);
+        }
+    }
 }
 
 /* ---- step 6c: the jackknife, each replicate fitted as the full fit was ---- */
@@ -828,7 +862,7 @@ static void resample_step(const struct eigcal_pipeline_options *po, const struct
     for (k = 0; k < n; k++) {
         r->r_theta[k][3] = rs[k];
         r->r_theta[k][4] = ex[k] ? 1.0 : 0.0;
-        if (dis[k] && !ex[k] && !r->any_disagree) {
+        if (dis[k] && !ex[k] && !r->any_disagree && fabs(rs[k] - an[k]) > EIGCAL_PIPELINE_DISAGREE_MIN_PX) {
             r->any_disagree = 1;
             snprintf(where, sizeof where, "r(%.0f deg): %.3g px analytic, %.3g px resampled", r->r_theta[k][0], an[k],
                      rs[k]);
@@ -837,10 +871,10 @@ static void resample_step(const struct eigcal_pipeline_options *po, const struct
     if (r->has_resampled) {
         const int P = r->fit.model.degree + 3;
         char nb[16];
-        for (k = 0; k < P; k++) {
+        for (k = 0; k < P && k < 3; k++) {
             int d = 0;
             eigcal_diag_combine(r->std[k], r->jk.std_resampled[k], &d);
-            if (d && !r->any_disagree) {
+            if (d && !r->any_disagree && fabs(r->std[k] - r->jk.std_resampled[k]) > EIGCAL_PIPELINE_DISAGREE_MIN_PX) {
                 r->any_disagree = 1;
                 snprintf(where, sizeof where, "%s: %.3g analytic, %.3g resampled", param_name(k, nb, sizeof nb), r->std[k],
                          r->jk.std_resampled[k]);

@@ -35,13 +35,15 @@
  * 5. Rejection (o.reject): lines whose RMS residual exceeds max(4 x the median line, 0.5 px)
  *    are dropped and the fit repeated from the result (kept only when it succeeds).
  * 6a. Consistency of each cost with its chi-square expectation (eigcal_diag_consistency)
- *    at this plain fit; a ratio above EIGCAL_DIAG_RATIO_WARN is named. When J3's is, the
+ *    at this plain fit; a ratio above EIGCAL_DIAG_RATIO_WARN is named. When J3's is (and the
+ *    pair angles are off by more than EIGCAL_PIPELINE_ORTHO_MIN_DEG RMS), the
  *    pairs are refitted by o.robust_ortho (eigcal_diag_robust_ortho: a common skew, or J3
  *    down-weighted), which replaces the model, and the skew is named.
  * 6. Uncertainty (eigcal_uncertainty on the final fit's weighted lines, at the final model),
  *    diagnostics (eigcal_diagnose), residuals (host/calib/residuals.h), r(theta) every
  *    degree to the end of the valid branch, and the warnings.
- * 6b. Bow of the lines per position (eigcal_diag_bow), named above EIGCAL_DIAG_BOW_Z.
+ * 6b. Bow of the lines per position (eigcal_diag_bow), named above EIGCAL_DIAG_BOW_Z and
+ *    EIGCAL_PIPELINE_BOW_MIN_PX.
  * 6c. Resampled uncertainty (o.resample): a jackknife over positions (pairs or groups for a
  *    lines file without positions), each replicate refitted from the final model at its
  *    degree with the same weighting and the same treatment of the pairs as the full fit;
@@ -106,6 +108,23 @@ enum eigcal_pipeline_ortho {
     EIGCAL_PIPELINE_ORTHO_DOWNWEIGHT = 3
 };
 #define EIGCAL_PIPELINE_RESAMPLE_MAX_POINTS 100000L
+
+/* Practical floors under the statistical tests of step 6. The tests compare with the point
+ * noise estimated from J1, which on clean rendered or well-extracted data is a few
+ * hundredths of a pixel, so that defects far too small to matter are significant (the demo
+ * session: J3 3.6 times its expectation with no common skew, a 0.02 px bow, a resampled
+ * std of 0.04 px against 0.02). A defect is named (and step 6a refits) only when it is also
+ * large enough to matter:
+ * - the pairs: the RMS deviation of the pair angles from 90 degrees at the plain fit above
+ *   EIGCAL_PIPELINE_ORTHO_MIN_DEG (fisheye1: 0.19; the demo: 0.005);
+ * - a bow: max(|mean bow|, RMS bow) of the position above EIGCAL_PIPELINE_BOW_MIN_PX
+ *   (fisheye1: 0.1 to 0.44 px at the six positions with z > 5; the demo: 0.02);
+ * - a disagreement: the two std differ by more than EIGCAL_PIPELINE_DISAGREE_MIN_PX (u0, v0,
+ *   f and r(theta) over the covered theta), a fifth of the 0.25 px that eigcal's tables are
+ *   held to by default. */
+#define EIGCAL_PIPELINE_ORTHO_MIN_DEG 0.02
+#define EIGCAL_PIPELINE_BOW_MIN_PX 0.1
+#define EIGCAL_PIPELINE_DISAGREE_MIN_PX 0.05
 
 /* Why eigcal_pipeline_run failed (r->failure). */
 enum eigcal_pipeline_failure {
@@ -231,6 +250,7 @@ struct eigcal_pipeline_result {
     int ortho_method;                /* enum eigcal_ortho_method applied */
     double skew_deg, skew_se_deg;    /* skew of the pairs at the final model (NaN: none) */
     double ratio3_skew;              /* (a)'s residual ratio, or 0 */
+    double ortho_rms_deg;            /* RMS pair angle - 90 at the plain fit (NaN: not computed) */
     int has_bow;
     struct eigcal_bow bow;           /* owned */
 
