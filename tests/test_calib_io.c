@@ -362,8 +362,58 @@ static void test_read_bad_optional_sections(void **state)
     expect_error(HEAD_OK MODEL_OK ", \"r_theta\": [[0, 0, 0], [1, 2]]}", "r_theta[1]", NULL);
     expect_error(HEAD_OK MODEL_OK ", \"r_theta\": {}}", "r_theta must be an array", NULL);
     expect_error(HEAD_OK MODEL_OK ", \"r_theta\": [[0, \"a\", 0]]}", "r_theta[0][1]", NULL);
+    expect_error(HEAD_OK MODEL_OK ", \"r_theta\": [[0, 0, 0, 0]]}", "r_theta[0]", NULL);
+    expect_error(HEAD_OK MODEL_OK ", \"std_resampled\": {\"u0\": -1}}", "std_resampled.u0", NULL);
+    expect_error(HEAD_OK MODEL_OK ", \"consistency\": {\"J3\": 4}}", "consistency.J3", NULL);
+    expect_error(HEAD_OK MODEL_OK ", \"bow\": {\"positions\": [{\"position\": \"3\"}]}}",
+                 "bow.positions[0].position", NULL);
     expect_error(HEAD_OK MODEL_OK ", \"warnings\": [\"a\", 2]}", "warnings[1]", NULL);
     expect_error(HEAD_OK MODEL_OK ", \"tool\": 1}", "tool must be a string", NULL);
+}
+
+/* The sections of the diagnostics: 5-column r_theta rows (null and booleans) beside old
+ * 3-column ones, std_resampled, resampled, consistency, bow and the fit's ortho fields. */
+static void test_read_diagnostics(void **state)
+{
+    static struct eigcal_calib c;
+    char err[512];
+    const char *text = HEAD_OK MODEL_OK ", \"fit\": {\"ortho\": \"common-skew\", \"skew_deg\": 0.19, "
+                       "\"skew_se_deg\": 0.015}, \"std_resampled\": {\"u0\": 0.3, \"v0\": null, \"f\": 0.4, "
+                       "\"a\": [null]}, \"resampled\": {\"unit\": \"position\", \"n\": 15, \"failed\": 0}, "
+                       "\"consistency\": {\"sigma_px\": 0.16, \"J3\": {\"cost\": 2000, \"dof\": 15, "
+                       "\"leverage\": 3.5, \"expected\": 11.5, \"ratio\": 174}}, "
+                       "\"bow\": {\"positions\": [{\"position\": 3, \"bow_px\": -0.13, \"se_px\": 0.04, "
+                       "\"rms_px\": 0.44, \"z\": 20.8}]}, "
+                       "\"r_theta\": [[0, 0, 0], [10, 58.5, 0.05, null, false], [90, 501, 0.9, 1.0, true]]}";
+    (void)state;
+    assert_int_equal(eigcal_calib_parse(text, strlen(text), "d.json", &c, err, sizeof err), 0);
+    assert_string_equal(c.fit.ortho, "common-skew");
+    assert_true(c.fit.skew_deg == 0.19 && c.fit.skew_se_deg == 0.015);
+    assert_true(c.has_std_resampled && c.std_resampled.u0 == 0.3 && isnan(c.std_resampled.v0));
+    assert_true(isnan(c.std_resampled.a[0]));
+    assert_true(c.has_resampled && c.resampled.n == 15 && c.resampled.failed == 0);
+    assert_string_equal(c.resampled.unit, "position");
+    assert_true(c.has_consistency && !c.consistency.used[0] && c.consistency.used[2]);
+    assert_true(c.consistency.ratio[2] == 174.0 && c.consistency.sigma_px == 0.16);
+    assert_int_equal(c.nbow, 1);
+    assert_true(c.bow[0].position == 3 && c.bow[0].z == 20.8);
+    assert_int_equal(c.n_r_theta, 3);
+    assert_int_equal(c.r_theta_columns, 5);
+    assert_true(isnan(c.r_theta[0][3]) && isnan(c.r_theta[0][4]));   /* the old row */
+    assert_true(isnan(c.r_theta[1][3]) && c.r_theta[1][4] == 0.0);
+    assert_true(c.r_theta[2][3] == 1.0 && c.r_theta[2][4] == 1.0);
+    /* an old file: 3 columns, and written back with 3 */
+    {
+        char *out;
+        const char *old = HEAD_OK MODEL_OK ", \"r_theta\": [[0, 0, 0], [10, 58.5, null]]}";
+        assert_int_equal(eigcal_calib_parse(old, strlen(old), "o.json", &c, err, sizeof err), 0);
+        assert_int_equal(c.r_theta_columns, 3);
+        assert_true(isnan(c.r_theta[1][2]) && isnan(c.r_theta[1][3]));
+        assert_int_equal(eigcal_calib_format(&c, &out, err, sizeof err), 0);
+        assert_null(strstr(out, "std_resampled"));
+        assert_non_null(strstr(out, "null\n    ]"));
+        free(out);
+    }
 }
 
 /* More r_theta rows than the table holds is an error; more warnings are dropped; long
@@ -463,6 +513,7 @@ int main(void)
         cmocka_unit_test(test_read_bad_model),
         cmocka_unit_test(test_read_bad_optional_sections),
         cmocka_unit_test(test_read_limits),
+        cmocka_unit_test(test_read_diagnostics),
         cmocka_unit_test(test_add_warning_limits),
         cmocka_unit_test(test_read_missing_file),
         cmocka_unit_test(test_hash_known_values),
