@@ -92,10 +92,26 @@ static void print_summary(const struct eigcal_pipeline_result *r)
         if (k < 3) snprintf(nb, sizeof nb, "%s", k == 0 ? "u0" : k == 1 ? "v0" : "f");
         else snprintf(nb, sizeof nb, "a%d", k - 2);
         fprintf(stderr, "  %-3s = %.6g", nb, c[k]);
-        if (r->has_cov && isfinite(r->std[k])) fprintf(stderr, "  +- %.2g", r->std[k]);
-        else fprintf(stderr, "  +- unknown");
+        {
+            double a = r->has_cov ? r->std[k] : (double)NAN, b = r->has_resampled ? r->jk.std_resampled[k] : (double)NAN;
+            double u = eigcal_diag_combine(a, b, NULL);
+            if (isfinite(u)) fprintf(stderr, "  +- %.2g", u);
+            else fprintf(stderr, "  +- unknown");
+            if (r->has_resampled) {
+                /* both estimates, the larger above */
+                fprintf(stderr, "  (analytic ");
+                if (isfinite(a)) fprintf(stderr, "%.2g", a);
+                else fprintf(stderr, "unknown");
+                fprintf(stderr, ", resampled ");
+                if (isfinite(b)) fprintf(stderr, "%.2g)", b);
+                else fprintf(stderr, "unknown)");
+            }
+        }
         fprintf(stderr, "\n");
     }
+    if (r->has_diag && r->n_r_theta > 0)
+        fprintf(stderr, "  r(theta): data cover %.1f to %.1f degrees; r is extrapolated outside (the band grows there)\n",
+                r->diag.theta_min * 180.0 / 3.14159265358979323846, r->diag.theta_max * 180.0 / 3.14159265358979323846);
     if (r->has_residuals)
         fprintf(stderr, "  residual: rms %.3f px, median %.3f px, max %.3f px\n", r->rms_px, r->median_px, r->max_px);
 }

@@ -835,6 +835,9 @@ static void resample_step(const struct eigcal_pipeline_options *po, const struct
     }
     if (!po->resample) {
         say(po, EIGCAL_PIPELINE_INFO, "resampled uncertainty: off (--no-resample)");
+    } else if (!r->has_cov) {
+        /* the data leave a direction free: the spread of refits along it says nothing */
+        say(po, EIGCAL_PIPELINE_INFO, "resampled uncertainty: skipped (the normal matrix is singular)");
     } else if (po->resample_max_points > 0 && r->lines.npoints > po->resample_max_points) {
         warn(r, EIGCAL_PIPELINE_W_RESAMPLE,
              "note: the resampled uncertainty was skipped for %d points (more than %ld; it costs one refit per position): only the analytic std, which sees pixel noise only, is given",
