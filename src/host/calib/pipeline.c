@@ -819,6 +819,18 @@ static int jk_fit(void *user, struct eigcal_lineset *sub, const struct eigcal_mo
     return rc == EIGCAL_OK || rc == EIGCAL_ENOCONV ? 0 : -1;
 }
 
+/* The number of replicates the jackknife of ls would fit (positions, else pairs/groups). */
+static int resample_units(const struct eigcal_lineset *ls)
+{
+    int *u = malloc(sizeof(int) * (size_t)(ls->ngroups + 1)), n, g, all = 1;
+    if (!u) return 0;
+    n = eigcal_diag_units(ls, EIGCAL_JK_POSITION, u);
+    for (g = 0; g < ls->ngroups && n > 0; g++) all &= u[g] >= 0;
+    if (!(n >= 3 && all)) n = eigcal_diag_units(ls, EIGCAL_JK_PAIR, u);
+    free(u);
+    return n > 0 ? n : 0;
+}
+
 static void resample_step(const struct eigcal_pipeline_options *po, const struct eigcal_lm_options *o,
                           struct eigcal_pipeline_result *r)
 {
@@ -842,6 +854,11 @@ static void resample_step(const struct eigcal_pipeline_options *po, const struct
         warn(r, EIGCAL_PIPELINE_W_RESAMPLE,
              "note: the resampled uncertainty was skipped for %d points (more than %ld; it costs one refit per position): only the analytic std, which sees pixel noise only, is given",
              r->lines.npoints, po->resample_max_points);
+    } else if (po->resample_max_points > 0 &&
+               resample_units(&r->lines) * (double)r->lines.nlines > EIGCAL_PIPELINE_RESAMPLE_MAX_UNIT_LINES) {
+        warn(r, EIGCAL_PIPELINE_W_RESAMPLE,
+             "note: the resampled uncertainty was skipped: %d units to leave out, each a refit of %d lines, is more than %.0f line refits; only the analytic std, which sees pixel noise only, is given",
+             resample_units(&r->lines), r->lines.nlines, EIGCAL_PIPELINE_RESAMPLE_MAX_UNIT_LINES);
     } else {
         struct jk_ctx x;
         x.po = po;

@@ -88,8 +88,10 @@ struct eigcal_pipeline_options {
                              r->degenerate set and a warning, instead of failing */
     int robust_ortho;    /* enum eigcal_pipeline_ortho (step 6a); default AUTO */
     int resample;        /* 1 (default): step 6c, the jackknife */
-    long resample_max_points; /* more points than this: step 6c is skipped, with a warning;
-                                 default EIGCAL_PIPELINE_RESAMPLE_MAX_POINTS, <= 0: no limit */
+    long resample_max_points; /* more points than this, or more units x lines than
+                                 EIGCAL_PIPELINE_RESAMPLE_MAX_UNIT_LINES: step 6c is
+                                 skipped, with a note in the warnings; default
+                                 EIGCAL_PIPELINE_RESAMPLE_MAX_POINTS, <= 0: no limit */
     /* Per LM iteration (may be NULL), and stage messages (may be NULL), with user. */
     void (*progress)(void *user, const struct eigcal_lm_iter *it);
     void (*message)(void *user, int level, const char *text);
@@ -108,6 +110,10 @@ enum eigcal_pipeline_ortho {
     EIGCAL_PIPELINE_ORTHO_DOWNWEIGHT = 3
 };
 #define EIGCAL_PIPELINE_RESAMPLE_MAX_POINTS 100000L
+/* The jackknife is also skipped (when resample_max_points > 0) when units x lines exceeds
+ * this: its cost is one refit of about all the lines per unit, and a refit grows faster
+ * than the lines (fisheye1: 15 x 210 lines, 0.6 s; 75 positions x 1050 lines took 50 s). */
+#define EIGCAL_PIPELINE_RESAMPLE_MAX_UNIT_LINES 20000.0
 
 /* Practical floors under the statistical tests of step 6. The tests compare with the point
  * noise estimated from J1, which on clean rendered or well-extracted data is a few
