@@ -28,7 +28,7 @@ static void expect_error(const char *text, int line, const char *keyword)
     char err[512], where[64];
 
     err[0] = '\0';
-    assert_int_equal(eigcal_lineset_parse(text, strlen(text), "t.txt", &ls, err, sizeof err), -1);
+    assert_int_equal(eigcal_lineset_parse(text, strlen(text), "t.txt", &ls, err, sizeof err), -EINVAL);
     if (line > 0)
         snprintf(where, sizeof where, "t.txt:%d: ", line);
     else
@@ -367,7 +367,7 @@ static void test_parse_unknown_and_too_few_lines(void **state)
         struct eigcal_lineset ls;
         char err[256];
         static const char t[] = "eigcal-lines 1\nimage 1\0 2\n";
-        assert_int_equal(eigcal_lineset_parse(t, sizeof t - 1, "t.txt", &ls, err, sizeof err), -1);
+        assert_int_equal(eigcal_lineset_parse(t, sizeof t - 1, "t.txt", &ls, err, sizeof err), -EINVAL);
         assert_non_null(strstr(err, "t.txt:2: "));
         assert_non_null(strstr(err, "NUL"));
     }
@@ -401,7 +401,7 @@ static void test_read_errors_name_file(void **state)
     (void)state;
     tu_make_tmpdir(dir, sizeof dir, "lines");
     snprintf(path, sizeof path, "%s/none.txt", dir);
-    assert_int_equal(eigcal_lineset_read(path, &ls, err, sizeof err), -1);
+    assert_int_equal(eigcal_lineset_read(path, &ls, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, path));
     assert_non_null(strstr(err, "No such file"));
     snprintf(path, sizeof path, "%s/bad.txt", dir);
@@ -409,7 +409,7 @@ static void test_read_errors_name_file(void **state)
     assert_non_null(f);
     fputs(HEAD "line -1 3\n1 2\n", f);
     fclose(f);
-    assert_int_equal(eigcal_lineset_read(path, &ls, err, sizeof err), -1);
+    assert_int_equal(eigcal_lineset_read(path, &ls, err, sizeof err), -EINVAL);
     {
         char want[700];
         snprintf(want, sizeof want, "%s:3: ", path);
@@ -439,16 +439,16 @@ static void test_read_limits_and_file_types(void **state)
     assert_non_null(f);
     assert_int_equal(fclose(f), 0);
     assert_int_equal(truncate(path, (off_t)EIGCAL_LINES_MAX_BYTES + 1), 0);
-    assert_int_equal(eigcal_lineset_read(path, &ls, err, sizeof err), -1);
+    assert_int_equal(eigcal_lineset_read(path, &ls, err, sizeof err), -EFBIG);
     snprintf(want, sizeof want, "huge.txt is %zu bytes, more than the limit of %zu bytes for a "
              "lines file", EIGCAL_LINES_MAX_BYTES + 1, EIGCAL_LINES_MAX_BYTES);
     assert_non_null(strstr(err, want));
     assert_non_null(strstr(err, path));
     assert_int_equal(ls.nlines, 0);
     unlink(path);
-    assert_int_equal(eigcal_lineset_read("/dev/zero", &ls, err, sizeof err), -1);
+    assert_int_equal(eigcal_lineset_read("/dev/zero", &ls, err, sizeof err), -ENODEV);
     assert_string_equal(err, "/dev/zero is a device, not a lines file: give a regular file");
-    assert_int_equal(eigcal_lineset_read(dir, &ls, err, sizeof err), -1);
+    assert_int_equal(eigcal_lineset_read(dir, &ls, err, sizeof err), -EISDIR);
     assert_non_null(strstr(err, "is a directory, not a lines file"));
     assert_int_equal(eigcal_file_read_all("/dev/zero", &buf, &len), -ENODEV);
 
@@ -467,7 +467,7 @@ static void test_read_limits_and_file_types(void **state)
     assert_int_equal(write(fds[1], HEAD, strlen(HEAD)), (ssize_t)strlen(HEAD));
     close(fds[1]);
     snprintf(path, sizeof path, "/dev/fd/%d", fds[0]);
-    assert_int_equal(eigcal_file_read_max(path, 10, "lines file", &buf, &len, err, sizeof err), -1);
+    assert_int_equal(eigcal_file_read_max(path, 10, "lines file", &buf, &len, err, sizeof err), -EFBIG);
     assert_null(buf);
     snprintf(want, sizeof want, "%s holds more than the limit of 10 bytes for a lines file", path);
     assert_string_equal(err, want);
@@ -491,7 +491,7 @@ static void test_builder_rejects_bad_input(void **state)
     assert_int_equal(eigcal_lineset_add_group(&ls, 6, " \t a=1  b=2 \t"), 1);
     assert_string_equal(ls.group_attrs[1], "a=1  b=2");
     assert_int_equal(eigcal_lineset_group_index(&ls, 6), 1);
-    assert_int_equal(eigcal_lineset_group_index(&ls, 5), -1);
+    assert_int_equal(eigcal_lineset_group_index(&ls, 5), -ENOENT);
     assert_int_equal(eigcal_lineset_add_ortho(&ls, 0, 0), -EINVAL);
     assert_int_equal(eigcal_lineset_add_ortho(&ls, 0, 2), -EINVAL);
     assert_int_equal(eigcal_lineset_add_ortho(&ls, 0, 1), 0);
@@ -507,11 +507,11 @@ static void test_builder_rejects_bad_input(void **state)
     assert_int_equal(ls.npoints, 3);
     /* Non-finite data put in by hand is caught by the writer. */
     ls.xy[4] = INFINITY;
-    assert_int_equal(eigcal_lineset_format(&ls, &text, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_lineset_format(&ls, &text, NULL, err, sizeof err), -EINVAL);
     assert_null(text);
     assert_non_null(strstr(err, "non-finite"));
     ls.width = 0;
-    assert_int_equal(eigcal_lineset_format(&ls, &text, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_lineset_format(&ls, &text, NULL, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "positive"));
     eigcal_lineset_free(&ls);
 }
@@ -548,7 +548,7 @@ static void test_prune_groups_small(void **state)
     assert_int_equal(ls.line_group[3], 1);
     assert_int_equal(ls.line_group[5], -1);
     assert_int_equal(eigcal_lineset_group_index(&ls, 13), 1);
-    assert_int_equal(eigcal_lineset_group_index(&ls, 11), -1);
+    assert_int_equal(eigcal_lineset_group_index(&ls, 11), -ENOENT);
     assert_int_equal(eigcal_lineset_add_group(&ls, 13, NULL), -EEXIST);
     assert_int_equal(eigcal_lineset_add_group(&ls, 11, NULL), 2);
     assert_int_equal(eigcal_lineset_add_ortho(&ls, 0, 1), 0);
@@ -588,7 +588,7 @@ static void test_write_missing_dir_fails(void **state)
     snprintf(path, sizeof path, "%s/no/such/dir/lines.txt", dir);
     eigcal_lineset_init(&ls, 64, 64);
     assert_int_equal(eigcal_lineset_add_line(&ls, -1, 3, xy), 0);
-    assert_int_equal(eigcal_lineset_write(path, &ls, err, sizeof err), -1);
+    assert_int_equal(eigcal_lineset_write(path, &ls, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, path));
     assert_int_equal(tu_count_entries(dir), 0);
     eigcal_lineset_free(&ls);

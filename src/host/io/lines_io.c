@@ -91,12 +91,12 @@ int eigcal_lineset_group_index(const struct eigcal_lineset *ls, int id)
     int slot;
 
     if (ls->group_hash_cap == 0 || id < 0)
-        return -1;
+        return -ENOENT;
     mask = ls->group_hash_cap - 1;
     for (i = hash_u32((uint32_t)id) & mask;; i = (i + 1) & mask) {
         slot = ls->group_hash[i];
         if (slot == 0)
-            return -1;
+            return -ENOENT;
         if (ls->group_id[slot - 1] == id)
             return slot - 1;
     }
@@ -188,12 +188,12 @@ static int ortho_find(const struct eigcal_lineset *ls, int a, int b)
     int slot, x, y;
 
     if (ls->ortho_hash_cap == 0)
-        return -1;
+        return -ENOENT;
     mask = ls->ortho_hash_cap - 1;
     for (i = hash_pair(a, b) & mask;; i = (i + 1) & mask) {
         slot = ls->ortho_hash[i];
         if (slot == 0)
-            return -1;
+            return -ENOENT;
         x = ls->ortho[2 * (slot - 1)];
         y = ls->ortho[2 * (slot - 1) + 1];
         if ((x == a && y == b) || (x == b && y == a))
@@ -459,7 +459,7 @@ static int perr(struct parser *ps, const char *fmt, ...)
         eigcal_set_err(ps->err, ps->errlen, "%s:%d: %s", ps->name, ps->lineno, msg);
     else
         eigcal_set_err(ps->err, ps->errlen, "%s: %s", ps->name, msg);
-    return -1;
+    return -EINVAL;
 }
 
 /* An int token: decimal, the whole token, in range. what names it in the message. */
@@ -543,7 +543,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
     int line_declared = 0; /* N of that record */
     int line_gid = 0;      /* G of that record */
     int after_points = 0;  /* the last record was the last point row of a line */
-    int rc = -1;
+    int rc = -EINVAL;
 
     while (pos < len || remaining > 0) {
         const char *eol;
@@ -569,6 +569,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
         }
         if (grow((void **)&buf, &bufcap, n + 1, 1) != 0) {
             perr(ps, "out of memory");
+            rc = -ENOMEM;
             goto out;
         }
         memcpy(buf, text + pos, n);
@@ -637,6 +638,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
                 goto out;
             if (push_point(ls, x, y) != 0) {
                 perr(ps, "too many points (out of memory)");
+                rc = -ENOMEM;
                 goto out;
             }
             if (--remaining == 0) {
@@ -703,6 +705,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
             }
             if (g < 0) {
                 perr(ps, "cannot store group %d (out of memory)", id);
+                rc = -ENOMEM;
                 goto out;
             }
             continue;
@@ -733,6 +736,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
             }
             if (r != 0) {
                 perr(ps, "cannot store the ortho pair (out of memory)");
+                rc = r;
                 goto out;
             }
             continue;
@@ -762,6 +766,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
             }
             if (line_begin(ls, g) != 0) {
                 perr(ps, "too many lines (out of memory)");
+                rc = -ENOMEM;
                 goto out;
             }
             remaining = npts;
@@ -796,6 +801,7 @@ int eigcal_lineset_parse(const char *text, size_t len, const char *name,
                          struct eigcal_lineset *ls, char *err, size_t errlen)
 {
     struct parser ps;
+    int rc;
 
     ps.name = name != NULL ? name : "lines";
     ps.lineno = 0;
@@ -804,13 +810,12 @@ int eigcal_lineset_parse(const char *text, size_t len, const char *name,
     eigcal_lineset_init(ls, 0, 0);
     if (text == NULL && len > 0) {
         eigcal_set_err(err, errlen, "%s: no text", ps.name);
-        return -1;
+        return -EINVAL;
     }
-    if (parse_body(&ps, text != NULL ? text : "", len, ls) != 0) {
+    rc = parse_body(&ps, text != NULL ? text : "", len, ls);
+    if (rc != 0)
         eigcal_lineset_free(ls);
-        return -1;
-    }
-    return 0;
+    return rc;
 }
 
 int eigcal_lineset_read(const char *path, struct eigcal_lineset *ls, char *err, size_t errlen)
@@ -820,9 +825,10 @@ int eigcal_lineset_read(const char *path, struct eigcal_lineset *ls, char *err, 
     int rc;
 
     eigcal_lineset_init(ls, 0, 0);
-    if (eigcal_file_read_max(path, EIGCAL_LINES_MAX_BYTES, "lines file", &buf, &len, err,
-                             errlen) != 0)
-        return -1;
+    rc = eigcal_file_read_max(path, EIGCAL_LINES_MAX_BYTES, "lines file", &buf, &len, err,
+                              errlen);
+    if (rc != 0)
+        return rc;
     rc = eigcal_lineset_parse(buf, len, path, ls, err, errlen);
     free(buf);
     return rc;
@@ -887,27 +893,27 @@ static int check_set(const struct eigcal_lineset *ls, char *err, size_t errlen)
     if (ls->width <= 0 || ls->height <= 0) {
         eigcal_set_err(err, errlen, "image size %d x %d: width and height must be positive",
                        ls->width, ls->height);
-        return -1;
+        return -EINVAL;
     }
     if (ls->nlines < 0 || ls->npoints < 0 || ls->ngroups < 0 || ls->northo < 0 ||
         (ls->nlines > 0 && (ls->line_start == NULL || ls->line_group == NULL || ls->xy == NULL)) ||
         (ls->ngroups > 0 && ls->group_id == NULL) || (ls->northo > 0 && ls->ortho == NULL)) {
         eigcal_set_err(err, errlen, "inconsistent line set (negative counts or missing arrays)");
-        return -1;
+        return -EINVAL;
     }
     if (ls->nlines > 0 && (ls->line_start[0] != 0 || ls->line_start[ls->nlines] != ls->npoints)) {
         eigcal_set_err(err, errlen, "inconsistent line set: line offsets do not span the points");
-        return -1;
+        return -EINVAL;
     }
     for (k = 0; k < ls->nlines; k++) {
         if (ls->line_start[k + 1] - ls->line_start[k] < 1) {
             eigcal_set_err(err, errlen, "line %d has no points", k);
-            return -1;
+            return -EINVAL;
         }
         if (ls->line_group[k] < -1 || ls->line_group[k] >= ls->ngroups) {
             eigcal_set_err(err, errlen, "line %d has group index %d, not in -1..%d", k,
                            ls->line_group[k], ls->ngroups - 1);
-            return -1;
+            return -EINVAL;
         }
     }
     for (g = 0; g < ls->ngroups; g++) {
@@ -916,20 +922,20 @@ static int check_set(const struct eigcal_lineset *ls, char *err, size_t errlen)
              !attrs_ok(ls->group_attrs[g]))) {
             eigcal_set_err(err, errlen, "group %d: negative ID or attributes with a newline or '#'",
                            g);
-            return -1;
+            return -EINVAL;
         }
     }
     for (i = 0; i < 2 * ls->northo; i++) {
         if (ls->ortho[i] < 0 || ls->ortho[i] >= ls->ngroups) {
             eigcal_set_err(err, errlen, "ortho pair %d names group index %d, not in 0..%d", i / 2,
                            ls->ortho[i], ls->ngroups - 1);
-            return -1;
+            return -EINVAL;
         }
     }
     for (i = 0; i < 2 * ls->npoints; i++) {
         if (!isfinite(ls->xy[i])) {
             eigcal_set_err(err, errlen, "point %d has a non-finite coordinate", i / 2);
-            return -1;
+            return -EINVAL;
         }
     }
     return 0;
@@ -940,13 +946,14 @@ int eigcal_lineset_format(const struct eigcal_lineset *ls, char **text, size_t *
 {
     struct strbuf sb = {NULL, 0, 0, 0};
     char num[64];
-    int k, g, i, n;
+    int k, g, i, n, rc;
 
     *text = NULL;
     if (len != NULL)
         *len = 0;
-    if (check_set(ls, err, errlen) != 0)
-        return -1;
+    rc = check_set(ls, err, errlen);
+    if (rc != 0)
+        return rc;
     sb_printf(&sb, "eigcal-lines %d\nimage %d %d\n", EIGCAL_LINES_VERSION, ls->width, ls->height);
     for (g = 0; g < ls->ngroups; g++) {
         const char *attrs = ls->group_attrs != NULL && ls->group_attrs[g] != NULL
@@ -977,7 +984,7 @@ int eigcal_lineset_format(const struct eigcal_lineset *ls, char **text, size_t *
     if (sb.oom) {
         free(sb.s);
         eigcal_set_err(err, errlen, "out of memory formatting the lines file");
-        return -1;
+        return -ENOMEM;
     }
     *text = sb.s;
     if (len != NULL)
@@ -992,8 +999,9 @@ int eigcal_lineset_write(const char *path, const struct eigcal_lineset *ls, char
     size_t len;
     int rc;
 
-    if (eigcal_lineset_format(ls, &text, &len, err, errlen) != 0)
-        return -1;
+    rc = eigcal_lineset_format(ls, &text, &len, err, errlen);
+    if (rc != 0)
+        return rc;
     rc = eigcal_atomic_write_buffer(path, text, len, err, errlen);
     free(text);
     return rc;

@@ -100,7 +100,7 @@ void eigcal_lineset_free(struct eigcal_lineset *ls);
  * duplicate id, -EINVAL for a bad id or attrs, -ENOMEM. */
 int eigcal_lineset_add_group(struct eigcal_lineset *ls, int id, const char *attrs);
 
-/* The index of group `id`, or -1. */
+/* The index of group `id`, or -ENOENT when no group has that ID. */
 int eigcal_lineset_group_index(const struct eigcal_lineset *ls, int id);
 
 /* Mark group indices a and b orthogonal. Returns 0, -EINVAL (out of range or a == b),
@@ -124,23 +124,26 @@ int eigcal_lineset_prune_groups(struct eigcal_lineset *ls, int min_lines);
 struct eigcal_lines eigcal_lineset_view(const struct eigcal_lineset *ls);
 
 /* Parse the lines file text[0..len) into ls (which need not be initialised; any content is
- * overwritten without being freed). name is used in messages ("name:LINE: ..."). Returns 0 or
- * -1 with err filled. */
+ * overwritten without being freed). name is used in messages ("name:LINE: ..."). Returns 0,
+ * -EINVAL for a malformed file or -ENOMEM, with err filled. */
 int eigcal_lineset_parse(const char *text, size_t len, const char *name,
                          struct eigcal_lineset *ls, char *err, size_t errlen);
 
-/* Read and parse the file at path (as eigcal_lineset_parse, with name = path). */
+/* Read and parse the file at path (as eigcal_lineset_parse, with name = path). Returns 0,
+ * the codes of eigcal_lineset_parse, or those of eigcal_file_read_max (-ENOENT for a missing
+ * file, -EISDIR, -ENODEV, -EFBIG for one over EIGCAL_LINES_MAX_BYTES), with err filled. */
 int eigcal_lineset_read(const char *path, struct eigcal_lineset *ls, char *err, size_t errlen);
 
 /* Format ls as file text: a malloc'ed NUL-terminated string in *text (length in *len, may be
  * NULL). Coordinates are printed in the shortest of %.15g, %.16g, %.17g that reads back to
- * the same double, so read(write(ls)) reproduces every coordinate exactly. Returns 0, or -1
- * with err filled (inconsistent or non-finite set, no memory). */
+ * the same double, so read(write(ls)) reproduces every coordinate exactly. Returns 0, or
+ * -EINVAL (an inconsistent or non-finite set) or -ENOMEM, with err filled. */
 int eigcal_lineset_format(const struct eigcal_lineset *ls, char **text, size_t *len, char *err,
                           size_t errlen);
 
 /* Write ls to path atomically (temporary file in the same folder, then rename): a failure
- * leaves no partial file. Returns 0 or -1 with err filled. */
+ * leaves no partial file. Returns 0, the codes of eigcal_lineset_format, or the -errno of
+ * the write (eigcal_atomic_write_buffer), with err filled. */
 int eigcal_lineset_write(const char *path, const struct eigcal_lineset *ls, char *err,
                          size_t errlen);
 

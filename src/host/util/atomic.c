@@ -152,19 +152,20 @@ int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, c
     FILE *f = eigcal_atomic_open(path, tmp, sizeof tmp);
     int rc;
     if (f == NULL) {
-        eigcal_set_err(err, errlen, "cannot create %s: %s", path, strerror(errno));
-        return -1;
+        int e = errno != 0 ? errno : EIO;
+        eigcal_set_err(err, errlen, "cannot create %s: %s", path, strerror(e));
+        return -e;
     }
     if (len > 0 && fwrite(data, 1, len, f) != len) {
-        int e = errno;
+        int e = errno != 0 ? errno : EIO;
         eigcal_atomic_abort(f, tmp);
         eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(e));
-        return -1;
+        return -e;
     }
     rc = eigcal_atomic_commit(f, tmp, path);
     if (rc != 0) {
         eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
-        return -1;
+        return rc;
     }
     return 0;
 }
@@ -272,7 +273,7 @@ int eigcal_file_read_max(const char *path, size_t max, const char *what, char **
         what = "file";
     if (path == NULL || out == NULL || outlen == NULL) {
         eigcal_set_err(err, errlen, "no %s given", what);
-        return -1;
+        return -EINVAL;
     }
     rc = read_capped(path, max, out, outlen, &seen, &opened);
     if (rc == 0)
@@ -292,7 +293,7 @@ int eigcal_file_read_max(const char *path, size_t max, const char *what, char **
     else
         eigcal_set_err(err, errlen, "cannot %s %s: %s", opened ? "read" : "open", path,
                        strerror(-rc));
-    return -1;
+    return rc;
 }
 
 int eigcal_file_read_all(const char *path, char **out, size_t *outlen)

@@ -12,6 +12,8 @@
  *   if (fputs(text, f) == EOF) { eigcal_atomic_abort(f, tmp); return -EIO; }
  *   int rc = eigcal_atomic_commit(f, tmp, "out/calib.json");   (0 or -errno)
  *
+ * Error codes: the convention of host/util/errors.h (0 or -errno, messages in err).
+ *
  * Host only (POSIX). Not safe against another process writing the same PATH at the same time
  * (the last rename wins, which is still a whole file).
  */
@@ -37,7 +39,8 @@ int eigcal_atomic_commit(FILE *f, const char *tmp_path, const char *path);
 void eigcal_atomic_abort(FILE *f, const char *tmp_path);
 
 /* Write len bytes of data to path atomically (eigcal_atomic_open, fwrite, commit). Returns
- * 0, or -1 with err filled ("cannot create PATH: ...", "cannot write PATH: ..."); a failure
+ * 0, or -errno of the failed step (-EIO when none is known) with err filled ("cannot create
+ * PATH: ...", "cannot write PATH: ..."); a failure
  * leaves no file and no temporary behind. */
 int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, char *err, size_t errlen);
 
@@ -58,7 +61,8 @@ void eigcal_set_err(char *err, size_t errlen, const char *fmt, ...)
  * after the last byte (not counted in *outlen). path must be a regular file or a pipe (a
  * FIFO, /dev/stdin from a pipe, a shell's <(...)) of at most max bytes: a regular file is
  * measured before anything is read; a pipe is read up to max bytes and refused if more
- * follow. Returns 0, or -1 with err filled, naming the path and `what` (e.g. "lines
+ * follow. Returns 0, or the -errno of eigcal_file_read_all below (-EINVAL when path, out
+ * or outlen is NULL) with err filled, naming the path and `what` (e.g. "lines
  * file"): "cannot open PATH: REASON", "PATH is a directory, not a WHAT", "PATH is a device,
  * not a WHAT", "PATH is N bytes, more than the limit of M bytes for a WHAT", "PATH: out of
  * memory ...", "cannot read PATH: REASON". *out is NULL on failure. */

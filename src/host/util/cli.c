@@ -27,26 +27,26 @@ int eigcal_cli_parse_double(const char *s, double *v)
 {
     char *end;
     if (s == NULL || *s == '\0')
-        return -1;
+        return -EINVAL;
     *v = strtod(s, &end);
-    return (*end != '\0' || !isfinite(*v)) ? -1 : 0;
+    return (*end != '\0' || !isfinite(*v)) ? -EINVAL : 0;
 }
 
 int eigcal_cli_parse_double_strict(const char *s, double *v)
 {
     char *end;
     if (s == NULL || *s == '\0')
-        return -1;
+        return -EINVAL;
     errno = 0;
     *v = strtod(s, &end);
-    return (*end != '\0' || errno == ERANGE || !isfinite(*v)) ? -1 : 0;
+    return (*end != '\0' || errno == ERANGE || !isfinite(*v)) ? -EINVAL : 0;
 }
 
 int eigcal_cli_parse_double_range(const char *s, double lo, double hi, double *v)
 {
     double d;
     if (eigcal_cli_parse_double(s, &d) != 0 || d < lo || d > hi)
-        return -1;
+        return -EINVAL;
     *v = d;
     return 0;
 }
@@ -55,10 +55,10 @@ int eigcal_cli_parse_long(const char *s, long lo, long hi, long *v)
 {
     char *end;
     if (s == NULL || *s == '\0')
-        return -1;
+        return -EINVAL;
     errno = 0;
     *v = strtol(s, &end, 10);
-    return (*end != '\0' || errno != 0 || *v < lo || *v > hi) ? -1 : 0;
+    return (*end != '\0' || errno != 0 || *v < lo || *v > hi) ? -EINVAL : 0;
 }
 
 int eigcal_cli_parse_size(const char *s, int lo, int hi, int *w, int *h)
@@ -66,14 +66,14 @@ int eigcal_cli_parse_size(const char *s, int lo, int hi, int *w, int *h)
     char *end;
     long a, b;
     if (s == NULL)
-        return -1;
+        return -EINVAL;
     a = strtol(s, &end, 10);
     if (end == s || (*end != 'x' && *end != 'X'))
-        return -1;
+        return -EINVAL;
     s = end + 1;
     b = strtol(s, &end, 10);
     if (end == s || *end != '\0' || a < lo || b < lo || a > hi || b > hi)
-        return -1;
+        return -EINVAL;
     *w = (int)a;
     *h = (int)b;
     return 0;
@@ -83,15 +83,15 @@ int eigcal_cli_parse_list(const char *s, double *vals, int max, int *n)
 {
     char buf[1024], *tok, *save = NULL;
     if (s == NULL || strlen(s) >= sizeof buf)
-        return -1;
+        return -EINVAL;
     strcpy(buf, s);
     *n = 0;
     for (tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
         if (*n == max || eigcal_cli_parse_double_strict(tok, &vals[*n]) != 0)
-            return -1;
+            return -EINVAL;
         (*n)++;
     }
-    return *n > 0 ? 0 : -1;
+    return *n > 0 ? 0 : -EINVAL;
 }
 
 int eigcal_cli_view_option(const char *tool, const char *a, const char *v,

@@ -7,7 +7,7 @@
  *       return eigcal_cli_usage_error(TOOL, "--fov must be a positive number of degrees", v);
  *
  * The parsers read the whole string: trailing characters, an empty string or NULL (a
- * missing option value) fail with -1 and leave nothing to free. On failure the output may
+ * missing option value) fail with -EINVAL and leave nothing to free. On failure the output may
  * have been overwritten; callers give up on the argument then. Messages go to stderr; the
  * usage-error functions return 2, the exit status of a usage error (DESIGN.md).
  */
@@ -26,27 +26,27 @@ int eigcal_cli_usage_error(const char *tool, const char *msg, const char *arg);
 int eigcal_cli_usage_errorf(const char *tool, const char *fmt, const char *arg);
 
 /* s as a finite double (strtod, the whole string). A value that underflows is taken as
- * strtod rounds it. Returns 0 or -1. */
+ * strtod rounds it. Returns 0 or -EINVAL. */
 int eigcal_cli_parse_double(const char *s, double *v);
 
-/* The same, but also -1 when strtod reports ERANGE (a value that underflows). */
+/* The same, but also -EINVAL when strtod reports ERANGE (a value that underflows). */
 int eigcal_cli_parse_double_strict(const char *s, double *v);
 
 /* s as a finite double in [lo, hi] (eigcal_cli_parse_double). *v is set only on success.
- * Returns 0 or -1. */
+ * Returns 0 or -EINVAL. */
 int eigcal_cli_parse_double_range(const char *s, double lo, double hi, double *v);
 
 /* s as a base-10 integer in [lo, hi] (strtol, the whole string, no ERANGE). Returns 0 or
- * -1. */
+ * -EINVAL. */
 int eigcal_cli_parse_long(const char *s, long lo, long hi, long *v);
 
 /* "WxH" (or "WXH") with both numbers base-10 integers in [lo, hi]: *w, *h set only on
- * success. Returns 0 or -1. */
+ * success. Returns 0 or -EINVAL. */
 int eigcal_cli_parse_size(const char *s, int lo, int hi, int *w, int *h);
 
 /* A comma-separated list of doubles (eigcal_cli_parse_double_strict each, empty items
  * skipped) of 1..max values, shorter than 1024 bytes: "0,45,90,135". Sets *n to the count
- * read. Returns 0 or -1. */
+ * read. Returns 0 or -EINVAL. */
 int eigcal_cli_parse_list(const char *s, double *vals, int max, int *n);
 
 /* The view options of eigcal-lut and eigcal-rectify, a the option and v its value (NULL if
