@@ -2,6 +2,7 @@
  * depths written by libpng directly, and every kind of bad file. */
 #include "host/io/png_io.h"
 
+#include <errno.h>
 #include <dirent.h>
 #include <math.h>
 #include <png.h>
@@ -363,7 +364,7 @@ static void test_corrupt_file_fails(void **state)
     spit(path, b, n);
     free(b);
     err[0] = '\0';
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, path));
     assert_null(g.data);
     assert_int_equal(g.width, 0);
@@ -384,19 +385,19 @@ static void test_truncated_file_fails(void **state)
     b = slurp(path, &n);
     spit(path, b, n / 2);
     err[0] = '\0';
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, path));
     err[0] = '\0';
-    assert_int_equal(eigcal_png_read8(path, 0, &m, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read8(path, 0, &m, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "trunc.png"));
     assert_null(m.data);
     /* cut just after the signature and inside the IHDR */
     spit(path, b, 20);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, path));
     /* cut before IEND: the image is complete but the file is not */
     spit(path, b, n - 6);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, path));
     free(b);
 }
@@ -410,11 +411,11 @@ static void test_non_png_fails(void **state)
     (void)state;
     tpath(path, sizeof path, "text.png");
     spit(path, (const unsigned char *)"hello, this is not a PNG\n", 25);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, path));
     assert_non_null(strstr(err, "not a PNG"));
     spit(path, (const unsigned char *)"", 0);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "not a PNG"));
 }
 
@@ -426,7 +427,7 @@ static void test_missing_file_fails(void **state)
 
     (void)state;
     tpath(path, sizeof path, "does-not-exist.png");
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, path));
     assert_non_null(strstr(err, "No such file"));
 }
@@ -450,7 +451,7 @@ static void test_absurd_size_refused(void **state)
     b[19] = 0;
     spit(path, b, n);
     free(b);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, path));
     assert_null(g.data);
 }
@@ -515,15 +516,15 @@ static void test_decoded_size_refused_from_header(void **state)
     put_chunk(f, "IEND", NULL, 0);
     assert_int_equal(fclose(f), 0);
     assert_true(8192L * 8192L <= EIGCAL_PNG_MAX_PIXELS);
-    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray(path, &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, path));
     assert_non_null(strstr(err, "8192x8192 of 4 channels of 16 bits needs 536870912 bytes"));
     assert_non_null(strstr(err, "more than the limit of 268435456 bytes"));
     assert_null(g.data);
-    assert_int_equal(eigcal_png_read8(path, 0, &im, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read8(path, 0, &im, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "more than the limit"));
     assert_null(im.data);
-    assert_int_equal(eigcal_png_read_gray("/dev/zero", &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read_gray("/dev/zero", &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "/dev/zero: not a regular file"));
     unlink(path);
 }
@@ -549,27 +550,27 @@ static void test_write_atomic_and_errors(void **state)
     assert_int_equal(count_tmp_files(), 0);
 
     tpath(path, sizeof path, "no-such-dir/x.png");
-    assert_int_equal(eigcal_png_write_gray16(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_write_gray16(path, &g, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, path));
 
     tpath(path, sizeof path, "nan.png");
     g.data[0] = NAN;
-    assert_int_equal(eigcal_png_write_gray8(path, &g, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_write_gray8(path, &g, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "NaN"));
     assert_int_equal(access(path, F_OK), -1);
     assert_int_equal(count_tmp_files(), 0);
     eigcal_grayf_free(&g);
 
-    assert_int_equal(eigcal_img8_alloc(&m, 4, 4, 2), -1);
-    assert_int_equal(eigcal_grayf_alloc(&g, 0, 4), -1);
-    assert_int_equal(eigcal_grayf_alloc(&g, EIGCAL_PNG_MAX_DIM + 1, 1), -1);
+    assert_int_equal(eigcal_img8_alloc(&m, 4, 4, 2), -EINVAL);
+    assert_int_equal(eigcal_grayf_alloc(&g, 0, 4), -EINVAL);
+    assert_int_equal(eigcal_grayf_alloc(&g, EIGCAL_PNG_MAX_DIM + 1, 1), -EINVAL);
     assert_int_equal(eigcal_grayf_alloc(&g, EIGCAL_PNG_MAX_DIM,
                                         (int)(EIGCAL_PNG_MAX_PIXELS / EIGCAL_PNG_MAX_DIM) + 1),
-                     -1);
+                     -EINVAL);
     assert_null(g.data);
     tpath(path, sizeof path, "rgb_for_ch.png");
     write_test_gray8(path, 4, 4);
-    assert_int_equal(eigcal_png_read8(path, 2, &m, err, sizeof err), -1);
+    assert_int_equal(eigcal_png_read8(path, 2, &m, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, path));
     eigcal_grayf_free(NULL);
     eigcal_img8_free(NULL);

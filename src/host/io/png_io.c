@@ -82,37 +82,38 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
     memset(raw, 0, sizeof *raw);
     if (path == NULL) {
         eigcal_set_err(err, errlen, "(null): no file name");
-        return -1;
+        return -EINVAL;
     }
     st = calloc(1, sizeof *st);
     if (st == NULL) {
         eigcal_set_err(err, errlen, "%s: out of memory", path);
-        return -1;
+        return -ENOMEM;
     }
     st->f = fopen(path, "rb");
     if (st->f == NULL) {
-        eigcal_set_err(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+        int e = errno;
+        eigcal_set_err(err, errlen, "%s: cannot open: %s", path, strerror(e));
         read_cleanup(st);
-        return -1;
+        return -e;
     }
     {
         struct stat sb;
         if (fstat(fileno(st->f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
             eigcal_set_err(err, errlen, "%s: not a regular file (a PNG image is expected)", path);
             read_cleanup(st);
-            return -1;
+            return -EINVAL;
         }
     }
     n = fread(sig, 1, sizeof sig, st->f);
     if (n == 0) {
         eigcal_set_err(err, errlen, "%s: not a PNG file (empty file)", path);
         read_cleanup(st);
-        return -1;
+        return -EINVAL;
     }
     if (n < sizeof sig || png_sig_cmp(sig, 0, sizeof sig) != 0) {
         eigcal_set_err(err, errlen, "%s: not a PNG file (bad signature)", path);
         read_cleanup(st);
-        return -1;
+        return -EINVAL;
     }
     st->png = png_create_read_struct(PNG_LIBPNG_VER_STRING, st, on_png_error, on_png_warning);
     if (st->png != NULL)
@@ -120,7 +121,7 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
     if (st->png == NULL || st->info == NULL) {
         eigcal_set_err(err, errlen, "%s: out of memory", path);
         read_cleanup(st);
-        return -1;
+        return -ENOMEM;
     }
     if (setjmp(st->jb)) {
         if (feof(st->f))
@@ -130,7 +131,7 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
             eigcal_set_err(err, errlen, "%s: corrupt PNG: %s", path, st->msg);
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
-        return -1;
+        return -EINVAL;
     }
     png_set_user_limits(st->png, EIGCAL_PNG_MAX_DIM, EIGCAL_PNG_MAX_DIM);
     png_init_io(st->png, st->f);
@@ -143,7 +144,7 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
                        (unsigned long)w, (unsigned long)h, EIGCAL_PNG_MAX_DIM,
                        (long)EIGCAL_PNG_MAX_PIXELS);
         read_cleanup(st);
-        return -1;
+        return -EINVAL;
     }
     if (ctype == PNG_COLOR_TYPE_PALETTE)
         png_set_palette_to_rgb(st->png);
@@ -163,7 +164,7 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
                        raw->channels, raw->depth);
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
-        return -1;
+        return -EINVAL;
     }
     /* rowbytes <= 32768 * 8 and h <= 32768: the product fits in 2^33, below SIZE_MAX on
      * the 64-bit hosts we build for; checked anyway for 32-bit ones. */
@@ -176,7 +177,7 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
                        (long)EIGCAL_PNG_MAX_BYTES);
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
-        return -1;
+        return -EINVAL;
     }
     st->data = malloc(raw->rowbytes * (size_t)h);
     st->rows = malloc(sizeof *st->rows * (size_t)h);
@@ -185,7 +186,7 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
                        (unsigned long)h);
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
-        return -1;
+        return -ENOMEM;
     }
     for (y = 0; y < (int)h; y++)
         st->rows[y] = st->data + (size_t)y * raw->rowbytes;
@@ -220,14 +221,14 @@ static double raw_luma(const struct raw_png *raw, const unsigned char *p, int x)
 int eigcal_grayf_alloc(struct eigcal_grayf *img, int width, int height)
 {
     if (img == NULL)
-        return -1;
+        return -EINVAL;
     img->width = img->height = 0;
     img->data = NULL;
     if (!size_ok(width, height))
-        return -1;
+        return -EINVAL;
     img->data = calloc((size_t)width * (size_t)height, sizeof *img->data);
     if (img->data == NULL)
-        return -1;
+        return -ENOMEM;
     img->width = width;
     img->height = height;
     return 0;
@@ -236,13 +237,13 @@ int eigcal_grayf_alloc(struct eigcal_grayf *img, int width, int height)
 int eigcal_img8_alloc(struct eigcal_img8 *img, int width, int height, int channels)
 {
     if (img == NULL)
-        return -1;
+        return -EINVAL;
     memset(img, 0, sizeof *img);
     if (!size_ok(width, height) || (channels != 1 && channels != 3 && channels != 4))
-        return -1;
+        return -EINVAL;
     img->data = calloc((size_t)width * (size_t)height, (size_t)channels);
     if (img->data == NULL)
-        return -1;
+        return -ENOMEM;
     img->width = width;
     img->height = height;
     img->channels = channels;
@@ -270,20 +271,21 @@ void eigcal_img8_free(struct eigcal_img8 *img)
 int eigcal_png_read_gray(const char *path, struct eigcal_grayf *img, char *err, size_t errlen)
 {
     struct raw_png raw;
-    int x, y;
+    int x, y, rc;
 
     if (img == NULL) {
         eigcal_set_err(err, errlen, "%s: no output image", path != NULL ? path : "(null)");
-        return -1;
+        return -EINVAL;
     }
     img->width = img->height = 0;
     img->data = NULL;
-    if (png_load(path, &raw, err, errlen) != 0)
-        return -1;
+    rc = png_load(path, &raw, err, errlen);
+    if (rc != 0)
+        return rc;
     if (eigcal_grayf_alloc(img, raw.width, raw.height) != 0) {
         eigcal_set_err(err, errlen, "%s: out of memory", path);
         free(raw.data);
-        return -1;
+        return -ENOMEM;
     }
     for (y = 0; y < raw.height; y++) {
         const unsigned char *p = raw.data + (size_t)y * raw.rowbytes;
@@ -306,25 +308,26 @@ int eigcal_png_read8(const char *path, int channels_wanted, struct eigcal_img8 *
                      size_t errlen)
 {
     struct raw_png raw;
-    int x, y, c, ch;
+    int x, y, c, ch, rc;
 
     if (img == NULL) {
         eigcal_set_err(err, errlen, "%s: no output image", path != NULL ? path : "(null)");
-        return -1;
+        return -EINVAL;
     }
     memset(img, 0, sizeof *img);
     if (channels_wanted != 0 && channels_wanted != 1 && channels_wanted != 3) {
         eigcal_set_err(err, errlen, "%s: cannot read as %d channels (0, 1 or 3)",
                        path != NULL ? path : "(null)", channels_wanted);
-        return -1;
+        return -EINVAL;
     }
-    if (png_load(path, &raw, err, errlen) != 0)
-        return -1;
+    rc = png_load(path, &raw, err, errlen);
+    if (rc != 0)
+        return rc;
     ch = channels_wanted != 0 ? channels_wanted : (raw.channels <= 2 ? 1 : 3);
     if (eigcal_img8_alloc(img, raw.width, raw.height, ch) != 0) {
         eigcal_set_err(err, errlen, "%s: out of memory", path);
         free(raw.data);
-        return -1;
+        return -ENOMEM;
     }
     for (y = 0; y < raw.height; y++) {
         const unsigned char *p = raw.data + (size_t)y * raw.rowbytes;
@@ -363,23 +366,24 @@ static int png_store(const char *path, int width, int height, int ctype, int dep
     if (st == NULL) {
         free(data);
         eigcal_set_err(err, errlen, "%s: out of memory", path);
-        return -1;
+        return -ENOMEM;
     }
     st->data = data;
     st->rows = malloc(sizeof *st->rows * (size_t)height);
     if (st->rows == NULL) {
         eigcal_set_err(err, errlen, "%s: out of memory", path);
         write_cleanup(st);
-        return -1;
+        return -ENOMEM;
     }
     for (y = 0; y < height; y++)
         st->rows[y] = st->data + (size_t)y * rowbytes;
     st->f = eigcal_atomic_open(path, st->tmp, sizeof st->tmp);
     if (st->f == NULL) {
+        int e = errno;
         eigcal_set_err(err, errlen, "%s: cannot create a temporary file beside it: %s", path,
-                       strerror(errno));
+                       strerror(e));
         write_cleanup(st);
-        return -1;
+        return -e;
     }
     st->png = png_create_write_struct(PNG_LIBPNG_VER_STRING, st, on_png_error, on_png_warning);
     if (st->png != NULL)
@@ -388,13 +392,13 @@ static int png_store(const char *path, int width, int height, int ctype, int dep
         eigcal_set_err(err, errlen, "%s: out of memory", path);
         eigcal_atomic_abort(st->f, st->tmp);
         write_cleanup(st);
-        return -1;
+        return -ENOMEM;
     }
     if (setjmp(st->jb)) {
         eigcal_set_err(err, errlen, "%s: cannot write PNG: %s", path, st->msg);
         eigcal_atomic_abort(st->f, st->tmp);
         write_cleanup(st);
-        return -1;
+        return -EIO;
     }
     png_init_io(st->png, st->f);
     png_set_IHDR(st->png, st->info, (png_uint_32)width, (png_uint_32)height, depth, ctype,
@@ -408,7 +412,7 @@ static int png_store(const char *path, int width, int height, int ctype, int dep
     if (rc != 0) {
         eigcal_set_err(err, errlen, "%s: cannot write: %s", path, strerror(-rc));
         write_cleanup(st);
-        return -1;
+        return rc;
     }
     write_cleanup(st);
     return 0;
@@ -424,13 +428,13 @@ int eigcal_png_write8(const char *path, const struct eigcal_img8 *img, char *err
         (img->channels != 1 && img->channels != 3 && img->channels != 4) ||
         img->stride < (size_t)img->width * (size_t)img->channels) {
         eigcal_set_err(err, errlen, "%s: invalid image to write", path != NULL ? path : "(null)");
-        return -1;
+        return -EINVAL;
     }
     rowbytes = (size_t)img->width * (size_t)img->channels;
     buf = malloc(rowbytes * (size_t)img->height);
     if (buf == NULL) {
         eigcal_set_err(err, errlen, "%s: out of memory", path);
-        return -1;
+        return -ENOMEM;
     }
     for (y = 0; y < img->height; y++)
         memcpy(buf + (size_t)y * rowbytes, img->data + (size_t)y * img->stride, rowbytes);
@@ -449,13 +453,13 @@ static int write_gray(const char *path, const struct eigcal_grayf *img, int dept
 
     if (path == NULL || img == NULL || img->data == NULL || !size_ok(img->width, img->height)) {
         eigcal_set_err(err, errlen, "%s: invalid image to write", path != NULL ? path : "(null)");
-        return -1;
+        return -EINVAL;
     }
     n = (size_t)img->width * (size_t)img->height;
     buf = malloc(n * bps);
     if (buf == NULL) {
         eigcal_set_err(err, errlen, "%s: out of memory", path);
-        return -1;
+        return -ENOMEM;
     }
     for (i = 0; i < n; i++) {
         double v = (double)img->data[i];
@@ -465,7 +469,7 @@ static int write_gray(const char *path, const struct eigcal_grayf *img, int dept
                            (unsigned long)(i % (size_t)img->width),
                            (unsigned long)(i / (size_t)img->width));
             free(buf);
-            return -1;
+            return -EINVAL;
         }
         v = v < 0.0 ? 0.0 : v > 1.0 ? 1.0 : v;
         q = (unsigned)floor(v * maxv + 0.5);

@@ -14,7 +14,11 @@
  * functions); a struct that was freed or never filled has data == NULL and may be freed
  * again. Pixel (x, y) is column x, row y, row 0 at the top (the project's pixel convention).
  *
- * Every function returns 0 on success and -1 on failure; on failure err (if not NULL and
+ * Every function returns 0 on success and a negative errno on failure (host/util/errors.h):
+ * -EINVAL for a file that is not a usable PNG (not a regular file, bad signature, corrupt or
+ * truncated data, an unsupported layout, too large) or a bad argument, -ENOMEM, the -errno
+ * of open or of the atomic write (-ENOENT for a missing file), -EIO when libpng fails to
+ * write. On failure err (if not NULL and
  * errlen > 0) receives a NUL-terminated English message that names the file and the cause,
  * e.g. "frame.png: not a PNG file" or "frame.png: IDAT: CRC error", and the output image is
  * left empty (data == NULL): nothing leaks. Images wider or taller than
@@ -79,9 +83,10 @@ int eigcal_png_write_gray16(const char *path, const struct eigcal_grayf *img, ch
 int eigcal_png_write_gray8(const char *path, const struct eigcal_grayf *img, char *err,
                            size_t errlen);
 
-/* Allocate a zeroed width x height grey image. 0, or -1 for bad sizes or no memory. */
+/* Allocate a zeroed width x height grey image. 0, -EINVAL for bad sizes, or -ENOMEM. */
 int eigcal_grayf_alloc(struct eigcal_grayf *img, int width, int height);
-/* Allocate a zeroed image with stride = width * channels (channels 1, 3 or 4). 0 or -1. */
+/* Allocate a zeroed image with stride = width * channels (channels 1, 3 or 4). 0, -EINVAL or
+ * -ENOMEM. */
 int eigcal_img8_alloc(struct eigcal_img8 *img, int width, int height, int channels);
 
 /* Release the pixels and reset the struct to empty. NULL and empty images are fine. */
