@@ -8,6 +8,7 @@
  * mesh next to the lens limit of a 260-degree cylinder, hundreds of px off; a DW100 table
  * whose vertices left of the image were clamped to 0, 3 px off).
  */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -203,14 +204,14 @@ static void test_check_count_only_leaves_mask(void **state)
     assert_int_equal(c.over, 0);
     assert_memory_equal(copy, bt.mask, bt.t.mask_bytes);
     /* bad arguments */
-    assert_int_equal(eigcal_lut_check_table(&bt.t, NULL, &m, &v, &b, 0.25, 1, &c), EIGCAL_EINVAL);
+    assert_int_equal(eigcal_lut_check_table(&bt.t, NULL, &m, &v, &b, 0.25, 1, &c), -EINVAL);
     assert_int_equal(eigcal_lut_check_table(&bt.t, bt.mask, &m, &v, &b, -1.0, 1, &c),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     assert_int_equal(eigcal_lut_check_table(&bt.t, bt.mask, &m, &v, &b, NAN, 1, &c),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     v.width = 321;
     assert_int_equal(eigcal_lut_check_table(&bt.t, bt.mask, &m, &v, &b, 0.25, 1, &c),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     free(copy);
     unbuild(&bt);
 }
@@ -226,26 +227,26 @@ static void test_device_limits(void **state)
     assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 176, 144, 4096, 3072, 4, err,
                                              sizeof err), 0);
     assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 100, 75, 1280, 800, 4, err,
-                                             sizeof err), -1);
+                                             sizeof err), -EINVAL);
     assert_non_null(strstr(err, "176x144"));
     assert_non_null(strstr(err, "100x75"));
     assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 4104, 800, 1280, 800, 4, err,
-                                             sizeof err), -1);
+                                             sizeof err), -EINVAL);
     assert_non_null(strstr(err, "4096x3072"));
     assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 1284, 800, 1280, 800, 4, err,
-                                             sizeof err), -1);
+                                             sizeof err), -EINVAL);
     assert_non_null(strstr(err, "steps of 8"));
     assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_DW100, 1280, 800, 5000, 800, 4, err,
-                                             sizeof err), -1);
+                                             sizeof err), -EINVAL);
     assert_non_null(strstr(err, "source"));
     assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_TI_LDC, 1280, 800, 1280, 800, 3, err,
                                              sizeof err), 0);
     assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_TI_LDC, 16384, 800, 1280, 800, 7, err,
-                                             sizeof err), -1);
+                                             sizeof err), -EINVAL);
     assert_non_null(strstr(err, "16383"));
     /* 16383 px at m = 0: 16385 entries of 4 bytes, above the 16-bit pitch */
     assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_TI_LDC, 16383, 8, 1280, 800, 0, err,
-                                             sizeof err), -1);
+                                             sizeof err), -EINVAL);
     assert_non_null(strstr(err, "65535"));
     assert_int_equal(eigcal_lut_check_device(EIGCAL_REMAP_MESH, 100, 75, 1280, 800, 4, err,
                                              sizeof err), 0);
@@ -277,21 +278,21 @@ static void test_model_check(void **state)
     lens_limited(&m, &b);
     assert_int_equal(eigcal_lut_check_model(&m, SW, SH, err, sizeof err), 0);
     m.u0 = 1e300;
-    assert_int_equal(eigcal_lut_check_model(&m, SW, SH, err, sizeof err), -1);
+    assert_int_equal(eigcal_lut_check_model(&m, SW, SH, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "u0 = 1e+300"));
     assert_non_null(strstr(err, "[-1280, 2560]"));
     m.u0 = 640.0;
     m.v0 = NAN;
-    assert_int_equal(eigcal_lut_check_model(&m, SW, SH, err, sizeof err), -1);
+    assert_int_equal(eigcal_lut_check_model(&m, SW, SH, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "v0"));
     m.v0 = 400.0;
     m.f = 1e300;
-    assert_int_equal(eigcal_lut_check_model(&m, SW, SH, err, sizeof err), -1);
+    assert_int_equal(eigcal_lut_check_model(&m, SW, SH, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "f = 1e+300"));
     assert_non_null(strstr(err, "128000"));
     m.f = 260.0;
     m.a[0] = INFINITY;
-    assert_int_equal(eigcal_lut_check_model(&m, SW, SH, err, sizeof err), -1);
+    assert_int_equal(eigcal_lut_check_model(&m, SW, SH, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "a1"));
 }
 
@@ -328,11 +329,11 @@ static void test_parse_bytes(void **state)
     assert_true(n == (size_t)64 << 20);
     assert_int_equal(eigcal_lut_parse_bytes("2K", &n), 0);
     assert_true(n == 2048u);
-    assert_int_equal(eigcal_lut_parse_bytes("0", &n), -1);
-    assert_int_equal(eigcal_lut_parse_bytes("-5", &n), -1);
-    assert_int_equal(eigcal_lut_parse_bytes("5X", &n), -1);
-    assert_int_equal(eigcal_lut_parse_bytes("99999999999999999999999", &n), -1);
-    assert_int_equal(eigcal_lut_parse_bytes(NULL, &n), -1);
+    assert_int_equal(eigcal_lut_parse_bytes("0", &n), -EINVAL);
+    assert_int_equal(eigcal_lut_parse_bytes("-5", &n), -EINVAL);
+    assert_int_equal(eigcal_lut_parse_bytes("5X", &n), -EINVAL);
+    assert_int_equal(eigcal_lut_parse_bytes("99999999999999999999999", &n), -EINVAL);
+    assert_int_equal(eigcal_lut_parse_bytes(NULL, &n), -EINVAL);
 }
 
 static uint8_t *read_file(const char *path, long *size)

@@ -6,6 +6,7 @@
  * against itself under different tilings (bit-identical); linear images, which bilinear
  * interpolation reproduces exactly, for the chroma planes.
  */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -993,14 +994,14 @@ static void test_remap_view_request_build(void **state)
     assert_true(out[1].view.height == 200 && fabs(out[1].view.R[5] + 1.0) < 1e-12);
     r.names = "left,sideways";
     assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, EIGCAL_LUT_MAX_VIEWS, err,
-                                               sizeof err), -1);
+                                               sizeof err), -EINVAL);
     assert_non_null(strstr(err, "sideways"));
     r.names = "left,left";
-    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), -1);
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), -EINVAL);
     r.names = "left,";
-    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), -1);
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), -EINVAL);
     r.names = "front,left";
-    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 1, err, sizeof err), -1);
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 1, err, sizeof err), -EINVAL);
     r.names = NULL;
     r.has_rotation = 1;
     r.yaw = 90.0;
@@ -1011,7 +1012,7 @@ static void test_remap_view_request_build(void **state)
                 < 1e-9);
     r.kind = EIGCAL_VIEW_PERSPECTIVE;
     r.fov_deg = 200.0;
-    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), -1);
+    assert_int_equal(eigcal_view_request_build(&r, 640, 480, out, 4, err, sizeof err), -EINVAL);
     assert_true(eigcal_lut_is_identifier("cam_0") && !eigcal_lut_is_identifier("0cam")
                 && !eigcal_lut_is_identifier("a-b"));
 }
@@ -1056,7 +1057,7 @@ static void test_remap_pack_header_fields(void **state)
     /* a bad view name is refused and nothing is written */
     snprintf(hpath, sizeof hpath, "%s.h", path);
     lv.name = "no good";
-    assert_int_equal(eigcal_lut_write_header(hpath, &info, &lv, 1, err, sizeof err), -1);
+    assert_int_equal(eigcal_lut_write_header(hpath, &info, &lv, 1, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "identifier"));
     assert_int_equal(access(hpath, F_OK), -1);
     assert_true(EIGCAL_LUT_NAME_LEN == EIGCAL_PACK_NAME_LEN);

@@ -3,6 +3,7 @@
 
 #include "host/io/session.h"
 
+#include <errno.h>
 #include <dirent.h>
 #include <math.h>
 #include <stdio.h>
@@ -228,8 +229,11 @@ static void test_session_malformed_refused(void **state)
     for (i = 0; i < sizeof cases / sizeof cases[0]; i++) {
         write_session_txt(cases[i].text);
         err[0] = '\0';
-        if (eigcal_session_read(tmpdir, &s, err, sizeof err) != -1)
-            fail_msg("case %u was accepted:\n%s", (unsigned)i, cases[i].text);
+        /* a missing frame file is what the OS says; everything else is malformed data */
+        if (eigcal_session_read(tmpdir, &s, err, sizeof err) !=
+            (strstr(cases[i].what, "does not exist") != NULL ? -ENOENT : -EINVAL))
+            fail_msg("case %u was accepted or gave the wrong code:\n%s", (unsigned)i,
+                     cases[i].text);
         if (strncmp(err, prefix, strlen(prefix)) != 0 || strstr(err, cases[i].where) == NULL ||
             strstr(err, cases[i].what) == NULL)
             fail_msg("case %u: message '%s' lacks '%s' / '%s'", (unsigned)i, err,
@@ -249,22 +253,22 @@ static void test_session_partial_read(void **state)
 
     (void)state;
     write_session_txt(HDR "frame position=0 pattern=white file=a.png\n");
-    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -EINVAL);
     assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), 0);
     assert_int_equal(s.nframes, 1);
     assert_int_equal(s.frames[0].pattern, EIGCAL_PATTERN_WHITE);
     assert_int_equal(s.width, 640);
     eigcal_session_free(&s);
     write_session_txt(HDR);
-    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -EINVAL);
     assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), 0);
     assert_int_equal(s.nframes, 0);
     eigcal_session_free(&s);
     write_session_txt(HDR "frame position=0 pattern=white file=zz.png\n");
-    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, "'zz.png' does not exist"));
     write_session_txt("eigcal-session 2\nimage 640 480\n");
-    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "version 2"));
 }
 
@@ -277,7 +281,7 @@ static void test_session_missing_file(void **state)
 
     (void)state;
     snprintf(dir, sizeof dir, "%s/sub/", tmpdir);
-    assert_int_equal(eigcal_session_read(dir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read(dir, &s, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, "/sub/session.txt: cannot open"));
     assert_null(strstr(err, "//"));
 }
@@ -290,12 +294,12 @@ static void test_session_add_write_errors(void **state)
 
     (void)state;
     eigcal_session_init(&s, 640, 480);
-    assert_int_equal(eigcal_session_add(&s, -1, EIGCAL_PATTERN_WHITE, 0.0, "a.png"), -1);
-    assert_int_equal(eigcal_session_add(&s, 0, 7, 0.0, "a.png"), -1);
-    assert_int_equal(eigcal_session_add(&s, 0, EIGCAL_PATTERN_STRIPES, NAN, "a.png"), -1);
-    assert_int_equal(eigcal_session_add(&s, 0, EIGCAL_PATTERN_STRIPES, 0.0, "a b.png"), -1);
-    assert_int_equal(eigcal_session_add(&s, 0, EIGCAL_PATTERN_STRIPES, 0.0, "../a.png"), -1);
-    assert_int_equal(eigcal_session_add(&s, 0, EIGCAL_PATTERN_STRIPES, 0.0, ""), -1);
+    assert_int_equal(eigcal_session_add(&s, -1, EIGCAL_PATTERN_WHITE, 0.0, "a.png"), -EINVAL);
+    assert_int_equal(eigcal_session_add(&s, 0, 7, 0.0, "a.png"), -EINVAL);
+    assert_int_equal(eigcal_session_add(&s, 0, EIGCAL_PATTERN_STRIPES, NAN, "a.png"), -EINVAL);
+    assert_int_equal(eigcal_session_add(&s, 0, EIGCAL_PATTERN_STRIPES, 0.0, "a b.png"), -EINVAL);
+    assert_int_equal(eigcal_session_add(&s, 0, EIGCAL_PATTERN_STRIPES, 0.0, "../a.png"), -EINVAL);
+    assert_int_equal(eigcal_session_add(&s, 0, EIGCAL_PATTERN_STRIPES, 0.0, ""), -EINVAL);
     assert_int_equal(s.nframes, 0);
     for (int i = 0; i < 100; i++) { /* growth past the first allocation */
         char name[32];
@@ -306,10 +310,10 @@ static void test_session_add_write_errors(void **state)
     assert_string_equal(s.frames[99].file, "f099.png");
     assert_int_equal(eigcal_session_positions(&s, NULL, 0), 17);
     snprintf(dir, sizeof dir, "%s/no-such-folder", tmpdir);
-    assert_int_equal(eigcal_session_write(dir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_write(dir, &s, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, "no-such-folder/session.txt"));
     s.width = 0;
-    assert_int_equal(eigcal_session_write(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_write(tmpdir, &s, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "bad image size"));
     eigcal_session_free(&s);
     eigcal_session_free(&s);
@@ -347,18 +351,18 @@ static void test_session_symlinks_stay_inside(void **state)
     assert_int_equal(symlink(p, q), 0); /* relative target that climbs out */
 
     write_session_txt(HDR OKF "frame position=1 pattern=white file=out.png\n");
-    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, ":4: file 'out.png' is a symbolic link"));
     assert_non_null(strstr(err, "secret.png, outside the session folder"));
     assert_null(s.frames);
 
     write_session_txt(HDR OKF "frame position=1 pattern=white file=outdir/secret.png\n");
-    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, ":4: file 'outdir/secret.png' is a symbolic link (or lies in a "
                                 "linked folder)"));
 
     write_session_txt(HDR "frame position=1 pattern=stripes angle=0 file=up.png\n");
-    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, ":3: file 'up.png' is a symbolic link"));
 
     /* Links whose targets stay inside the folder are fine. */
@@ -393,7 +397,7 @@ static void test_session_file_limits(void **state)
     snprintf(p, sizeof p, "%s/" EIGCAL_SESSION_FILE, tmpdir);
     unlink(p);
     assert_int_equal(symlink("/dev/zero", p), 0);
-    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read(tmpdir, &s, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "session.txt: not a regular file"));
     unlink(p);
     big = malloc(n);
@@ -407,7 +411,7 @@ static void test_session_file_limits(void **state)
     assert_int_equal(fwrite(big, 1, n, f), n);
     assert_int_equal(fclose(f), 0);
     free(big);
-    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -1);
+    assert_int_equal(eigcal_session_read_partial(tmpdir, &s, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "1048577 bytes, more than the limit of 1048576 bytes"));
     assert_null(s.frames);
 }

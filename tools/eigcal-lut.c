@@ -9,6 +9,7 @@
 #include "host/io/lut_check.h"
 #include "host/io/lut_io.h"
 
+#include <errno.h>
 #include <inttypes.h>
 #include <math.h>
 #include <stdio.h>
@@ -230,11 +231,17 @@ int main(int argc, char **argv)
             break;
         }
         rc = eigcal_remap_build(t, &calib.model, v, &bounds, maps[i], fracs[i], masks[i]);
-        if (!rc)
-            rc = eigcal_lut_check_table(t, masks[i], &calib.model, v, &bounds, max_error,
-                                        mask_kind != 2, &checks[i]);
         if (rc) {
             fprintf(stderr, TOOL ": error: view %s: %s\n", views[i].name, eigcal_strerror(rc));
+            status = 1;
+            break;
+        }
+        rc = eigcal_lut_check_table(t, masks[i], &calib.model, v, &bounds, max_error,
+                                    mask_kind != 2, &checks[i]);
+        if (rc) {
+            fprintf(stderr, TOOL ": error: view %s: cannot check the table against the model: "
+                            "%s\n", views[i].name, rc == -EINVAL ? "a NaN in the model or the "
+                            "table" : strerror(-rc));
             status = 1;
             break;
         }

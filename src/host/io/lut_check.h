@@ -41,8 +41,8 @@ struct eigcal_lut_check {
  * decoded source point (eigcal_remap_lookup) is more than max_error px from the exact one
  * counts in `over`; with clear = 1 its bit in mask is cleared (so t, if t->mask == mask,
  * stops using it) and it counts in `masked`. out->after is then measured over the pixels
- * left valid (with clear = 0 it equals out->before). Returns EIGCAL_OK, EIGCAL_EINVAL for
- * bad arguments or a size mismatch, EIGCAL_ENONFINITE when the model gives NaN. */
+ * left valid (with clear = 0 it equals out->before). Returns 0, or -EINVAL for bad arguments,
+ * a size mismatch, or a NaN from the model or the table (host/util/errors.h). */
 int eigcal_lut_check_table(const struct eigcal_remap_table *t, uint8_t *mask,
                            const struct eigcal_model *m, const struct eigcal_view *v,
                            const struct eigcal_view_bounds *b, double max_error, int clear,
@@ -55,7 +55,7 @@ int eigcal_lut_check_table(const struct eigcal_remap_table *t, uint8_t *mask,
  *   TI_LDC (TI SPRUJB3 LDC registers): output and source at most 16383 px a side
  *         (LDC_CORE_MESH_FRSZ, 14-bit fields), row pitch at most 65535 bytes
  *         (LDC_CORE_MESH_OFST, 16 bits), mesh_log2 0..7 (LDC_CORE_MESHTABLE_CFG M, 3 bits).
- * Returns 0, or -1 with err naming the device, the value and the limit it broke. */
+ * Returns 0, or -EINVAL with err naming the device, the value and the limit it broke. */
 int eigcal_lut_check_device(int format, int width, int height, int src_width,
                             int src_height, int mesh_log2, char *err, size_t errlen);
 
@@ -65,13 +65,13 @@ int eigcal_lut_check_device(int format, int width, int height, int src_width,
 size_t eigcal_lut_table_bytes(int format, int width, int height, int mesh_log2);
 
 /* A byte count for --max-bytes: a positive integer, optionally followed by K, M or G
- * (KiB, MiB, GiB). Returns 0, or -1 when s is not one or it overflows size_t. */
+ * (KiB, MiB, GiB). Returns 0, or -EINVAL when s is not one or it overflows size_t. */
 int eigcal_lut_parse_bytes(const char *s, size_t *out);
 
 /* The lens model of a calibration of a width x height image is one eigcal-lut can use:
  * every number finite, f0 and f in (0, 100 max(width, height)], the principal point within
  * one image size of the image ([-width, 2 width] x [-height, 2 height]), |a_k| <= 1e6.
- * Returns 0, or -1 with err naming the value and its limit. */
+ * Returns 0, or -EINVAL with err naming the value and its limit. */
 int eigcal_lut_check_model(const struct eigcal_model *m, int width, int height, char *err,
                            size_t errlen);
 

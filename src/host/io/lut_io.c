@@ -5,6 +5,7 @@
  */
 #include "host/io/lut_io.h"
 #include "host/util/atomic.h"
+#include "host/util/errors.h"
 #include "core/pack_layout.h"
 
 #include <errno.h>
@@ -40,13 +41,13 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
     double focal;
     if (!r || !out || max < 1) {
         eigcal_set_err(err, errlen, "no room for views");
-        return -1;
+        return -EINVAL;
     }
     w = r->width > 0 ? r->width : src_width;
     h = r->height > 0 ? r->height : src_height;
     if (w <= 0 || h <= 0 || w > 32767 || h > 32767) {
         eigcal_set_err(err, errlen, "view size %dx%d out of range (1..32767)", w, h);
-        return -1;
+        return -EINVAL;
     }
     if (r->focal > 0.0) {
         focal = r->focal;
@@ -59,19 +60,19 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
             eigcal_set_err(err, errlen, "field of view %g degrees is out of range for a %s view "
                            "(perspective: below 180, panoramas: up to 360)", fov,
                            eigcal_view_kind_name(r->kind) ? eigcal_view_kind_name(r->kind) : "?");
-            return -1;
+            return -EINVAL;
         }
     }
     if (r->has_rotation) {
         if (r->names) {
             eigcal_set_err(err, errlen, "give either named views or yaw/pitch/roll, not both");
-            return -1;
+            return -EINVAL;
         }
         rc = eigcal_view_init(&out[0].view, r->kind, w, h, focal);
         if (!rc) rc = eigcal_view_rotate(&out[0].view, r->yaw, r->pitch, r->roll);
         if (rc) {
             eigcal_set_err(err, errlen, "bad view: %s", eigcal_strerror(rc));
-            return -1;
+            return eigcal_host_errno(rc);
         }
         snprintf(out[0].name, sizeof out[0].name, "rotated");
         return 1;
@@ -85,7 +86,7 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
             if (len == 0 || len >= sizeof name) {
                 eigcal_set_err(err, errlen,
                                "bad view list '%s' (use e.g. front,left,right,up,down)", r->names);
-                return -1;
+                return -EINVAL;
             }
             memcpy(name, p, len);
             name[len] = '\0';
@@ -93,22 +94,22 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
             if (dir < 0) {
                 eigcal_set_err(err, errlen,
                                "unknown view '%s' (known: front, left, right, up, down)", name);
-                return -1;
+                return -EINVAL;
             }
             for (k = 0; k < n; k++)
                 if (strcmp(out[k].name, name) == 0) {
                     eigcal_set_err(err, errlen, "view '%s' given twice", name);
-                    return -1;
+                    return -EINVAL;
                 }
             if (n >= max) {
                 eigcal_set_err(err, errlen, "too many views (at most %d)", max);
-                return -1;
+                return -EINVAL;
             }
             rc = eigcal_view_init(&out[n].view, r->kind, w, h, focal);
             if (!rc) rc = eigcal_view_set_direction(&out[n].view, dir);
             if (rc) {
                 eigcal_set_err(err, errlen, "bad view: %s", eigcal_strerror(rc));
-                return -1;
+                return eigcal_host_errno(rc);
             }
             snprintf(out[n].name, sizeof out[n].name, "%s", name);
             n++;
@@ -117,7 +118,7 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
                 p++;
                 if (!*p) {
                     eigcal_set_err(err, errlen, "bad view list '%s' (trailing comma)", r->names);
-                    return -1;
+                    return -EINVAL;
                 }
             }
         }
@@ -131,7 +132,7 @@ static int check_views(const struct eigcal_lut_info *info, const struct eigcal_l
     int i, j;
     if (!info || !views || nviews <= 0) {
         eigcal_set_err(err, errlen, "%s: no views to write", path);
-        return -1;
+        return -EINVAL;
     }
     for (i = 0; i < nviews; i++) {
         const struct eigcal_remap_table *t = views[i].table;
@@ -139,16 +140,16 @@ static int check_views(const struct eigcal_lut_info *info, const struct eigcal_l
             || strlen(views[i].name) >= EIGCAL_LUT_NAME_LEN) {
             eigcal_set_err(err, errlen, "%s: view name '%s' is not a C identifier of < %d bytes",
                            path, views[i].name ? views[i].name : "", EIGCAL_LUT_NAME_LEN);
-            return -1;
+            return -EINVAL;
         }
         if (!t || !t->map || !views[i].view || (t->format == EIGCAL_REMAP_OPENCV && !t->frac)) {
             eigcal_set_err(err, errlen, "%s: view '%s' has no table", path, views[i].name);
-            return -1;
+            return -EINVAL;
         }
         for (j = 0; j < i; j++)
             if (strcmp(views[i].name, views[j].name) == 0) {
                 eigcal_set_err(err, errlen, "%s: view name '%s' used twice", path, views[i].name);
-                return -1;
+                return -EINVAL;
             }
     }
     return 0;
@@ -387,7 +388,7 @@ static void put_view(FILE *f, const struct eigcal_lut_info *info, const struct e
 }
 
 /* The end of both writers: commit the temporary file, or remove it when a write failed
- * (bad, or an error on the stream). 0, or -1 with err filled. */
+ * (bad, or an error on the stream). 0, or -errno (-EIO when none is known) with err filled. */
 static int finish_write(FILE *f, const char *tmp, const char *path, int bad, char *err,
                         size_t errlen)
 {
@@ -396,12 +397,12 @@ static int finish_write(FILE *f, const char *tmp, const char *path, int bad, cha
         int e = errno ? errno : EIO;
         eigcal_atomic_abort(f, tmp);
         eigcal_set_err(err, errlen, "%s: %s", path, strerror(e));
-        return -1;
+        return -e;
     }
     rc = eigcal_atomic_commit(f, tmp, path);
     if (rc) {
         eigcal_set_err(err, errlen, "%s: %s", path, strerror(-rc));
-        return -1;
+        return rc;
     }
     return 0;
 }
@@ -421,16 +422,17 @@ int eigcal_lut_write_header_checked(const char *path, const struct eigcal_lut_in
     char tmp[4200], base[256];
     FILE *f;
     int i;
-    if (check_views(info, views, nviews, path, err, errlen)) return -1;
+    if (check_views(info, views, nviews, path, err, errlen)) return -EINVAL;
     if (!eigcal_lut_is_identifier(info->prefix)) {
         eigcal_set_err(err, errlen, "%s: prefix '%s' is not a C identifier", path,
                        info->prefix ? info->prefix : "");
-        return -1;
+        return -EINVAL;
     }
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (!f) {
-        eigcal_set_err(err, errlen, "%s: %s", path, strerror(errno));
-        return -1;
+        int e = errno;
+        eigcal_set_err(err, errlen, "%s: %s", path, strerror(e));
+        return -e;
     }
     eigcal_lut_sanitize_name(info->calib_path, base, sizeof base);
     fprintf(f, "/*\n * Remap tables generated by eigcal-lut: do not edit.\n");
@@ -511,7 +513,7 @@ static int put_le(FILE *f, const void *p, size_t n, size_t es)
         k += es;
         used += es;
         if (used == sizeof buf || k >= n) {
-            if (fwrite(buf, 1, used, f) != used) return -1;
+            if (fwrite(buf, 1, used, f) != used) return -EIO;
             used = 0;
         }
     }
@@ -523,7 +525,7 @@ static int put_zeros(FILE *f, size_t n)
     static const uint8_t z[16];
     while (n > 0) {
         size_t m = n < sizeof z ? n : sizeof z;
-        if (fwrite(z, 1, m, f) != m) return -1;
+        if (fwrite(z, 1, m, f) != m) return -EIO;
         n -= m;
     }
     return 0;
@@ -537,8 +539,8 @@ static int put_map(FILE *f, const struct eigcal_remap_table *t)
     if (t->format != EIGCAL_REMAP_TI_LDC || t->stride <= row)
         return put_le(f, t->map, t->map_bytes, es);
     for (j = 0; j < t->rows; j++) {
-        if (put_le(f, (const uint8_t *)t->map + (size_t)j * t->stride, row, es)) return -1;
-        if (put_zeros(f, t->stride - row)) return -1;
+        if (put_le(f, (const uint8_t *)t->map + (size_t)j * t->stride, row, es)) return -EIO;
+        if (put_zeros(f, t->stride - row)) return -EIO;
     }
     return 0;
 }
@@ -560,11 +562,12 @@ int eigcal_lut_write_binary_checked(const char *path, const struct eigcal_lut_in
     size_t off, pos;
     FILE *f;
     int i, j, bad = 0;
-    if (check_views(info, views, nviews, path, err, errlen)) return -1;
+    if (check_views(info, views, nviews, path, err, errlen)) return -EINVAL;
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (!f) {
-        eigcal_set_err(err, errlen, "%s: %s", path, strerror(errno));
-        return -1;
+        int e = errno;
+        eigcal_set_err(err, errlen, "%s: %s", path, strerror(e));
+        return -e;
     }
     memset(head, 0, sizeof head);
     memcpy(head + PACK_H_MAGIC, EIGCAL_LUT_MAGIC, PACK_MAGIC_SIZE);

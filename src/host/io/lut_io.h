@@ -29,7 +29,8 @@
  * buffer holds there.
  *
  * Both writers are atomic (temporary file + rename): failure leaves no partial file.
- * Return 0, or -1 with err filled ("lut.h: No space left on device").
+ * Return 0, or -EINVAL (bad views or prefix), -EIO or the -errno of the write, with err
+ * filled ("lut.h: No space left on device").
  */
 #ifndef EIGCAL_HOST_LUT_IO_H
 #define EIGCAL_HOST_LUT_IO_H
@@ -88,7 +89,8 @@ struct eigcal_named_view {
 
 /* Turn a request into views over a src_width x src_height source. Without names and
  * rotation: one "front" view; with a rotation: one view named "rotated". Returns the
- * number of views (1..max), or -1 with err filled (unknown name, too many, bad size or fov). */
+ * number of views (1..max), or -EINVAL with err filled (unknown name, too many, bad size or
+ * fov). */
 int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width,
                               int src_height, struct eigcal_named_view *out, int max,
                               char *err, size_t errlen);

@@ -85,11 +85,11 @@ static int grow(struct eigcal_session *s)
     if (s->nframes < s->cap)
         return 0;
     if (s->cap > INT_MAX / 2)
-        return -1;
+        return -EINVAL;
     cap = s->cap > 0 ? 2 * s->cap : 16;
     f = realloc(s->frames, sizeof *f * (size_t)cap);
     if (f == NULL)
-        return -1;
+        return -ENOMEM;
     s->frames = f;
     s->cap = cap;
     return 0;
@@ -102,9 +102,9 @@ int eigcal_session_add(struct eigcal_session *s, int position, int pattern, doub
 
     if (s == NULL || position < 0 || position > MAX_POSITION || pattern < EIGCAL_PATTERN_WHITE ||
         pattern > EIGCAL_PATTERN_OTHER || !isfinite(angle) || !file_name_ok(file))
-        return -1;
+        return -EINVAL;
     if (grow(s) != 0)
-        return -1;
+        return -ENOMEM;
     fr = &s->frames[s->nframes++];
     memset(fr, 0, sizeof *fr);
     fr->position = position;
@@ -150,7 +150,7 @@ static int tokenize(char *line, char **tok, int maxtok)
         if (*p == '\0')
             return n;
         if (n == maxtok)
-            return -1;
+            return -EINVAL;
         tok[n++] = p;
         while (*p != '\0' && *p != ' ' && *p != '\t' && *p != '\r' && *p != '\n' && *p != '\v' &&
                *p != '\f')
@@ -168,7 +168,7 @@ static int parse_int(const char *t, long lo, long hi, int *out)
     errno = 0;
     v = strtol(t, &end, 10);
     if (end == t || *end != '\0' || errno != 0 || v < lo || v > hi)
-        return -1;
+        return -EINVAL;
     *out = (int)v;
     return 0;
 }
@@ -181,7 +181,7 @@ static int parse_double(const char *t, double *out)
     errno = 0;
     v = strtod(t, &end);
     if (end == t || *end != '\0' || errno == ERANGE || !isfinite(v))
-        return -1;
+        return -EINVAL;
     *out = v;
     return 0;
 }
@@ -193,7 +193,7 @@ static int append_extra(char *extra, size_t cap, const char *key, const char *va
 
     if (w < 0 || (size_t)w >= cap - n) {
         extra[n] = '\0';
-        return -1;
+        return -EINVAL;
     }
     return 0;
 }
@@ -231,7 +231,7 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
         if (eq == NULL || eq == tok[i]) {
             eigcal_set_err(rd->err, rd->errlen, "%s:%d: bad token '%s': expected key=value",
                            rd->path, lineno, tok[i]);
-            return -1;
+            return -EINVAL;
         }
         *eq = '\0';
         key = tok[i];
@@ -245,7 +245,7 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
             if (seen != NULL && *seen) {
                 eigcal_set_err(rd->err, rd->errlen, "%s:%d: key '%s' given twice", rd->path, lineno,
                                key);
-                return -1;
+                return -EINVAL;
             }
             if (seen != NULL)
                 *seen = 1;
@@ -255,7 +255,7 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
                 eigcal_set_err(rd->err, rd->errlen,
                                "%s:%d: bad position '%s': expected an integer 0..%d", rd->path,
                                lineno, val, MAX_POSITION);
-                return -1;
+                return -EINVAL;
             }
         } else if (strcmp(key, "pattern") == 0) {
             if (strcmp(val, "white") == 0)
@@ -266,7 +266,7 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
                 fr.pattern = EIGCAL_PATTERN_STRIPES;
             else if (val[0] == '\0') {
                 eigcal_set_err(rd->err, rd->errlen, "%s:%d: empty pattern", rd->path, lineno);
-                return -1;
+                return -EINVAL;
             } else {
                 fr.pattern = EIGCAL_PATTERN_OTHER;
                 if (append_extra(fr.extra, sizeof fr.extra, key, val) != 0)
@@ -276,23 +276,23 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
             if (parse_double(val, &fr.angle) != 0) {
                 eigcal_set_err(rd->err, rd->errlen, "%s:%d: bad angle '%s': expected degrees",
                                rd->path, lineno, val);
-                return -1;
+                return -EINVAL;
             }
             angle_text = val;
         } else if (strcmp(key, "file") == 0) {
             if (val[0] == '\0') {
                 eigcal_set_err(rd->err, rd->errlen, "%s:%d: empty file name", rd->path, lineno);
-                return -1;
+                return -EINVAL;
             }
             if (strlen(val) >= sizeof fr.file) {
                 eigcal_set_err(rd->err, rd->errlen, "%s:%d: file name longer than %d bytes",
                                rd->path, lineno, (int)sizeof fr.file - 1);
-                return -1;
+                return -EINVAL;
             }
             if (path_escapes(val)) {
                 eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s' escapes the session folder "
                                "(use a path relative to it, without '..')", rd->path, lineno, val);
-                return -1;
+                return -EINVAL;
             }
             strcpy(fr.file, val);
         } else if (append_extra(fr.extra, sizeof fr.extra, key, val) != 0) {
@@ -301,17 +301,17 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
     }
     if (!have_pos) {
         eigcal_set_err(rd->err, rd->errlen, "%s:%d: frame without position=", rd->path, lineno);
-        return -1;
+        return -EINVAL;
     }
     if (!have_pat) {
         eigcal_set_err(rd->err, rd->errlen,
                        "%s:%d: frame without pattern= (white, black or stripes)", rd->path, lineno);
-        return -1;
+        return -EINVAL;
     }
     if (fr.pattern == EIGCAL_PATTERN_STRIPES && !have_angle) {
         eigcal_set_err(rd->err, rd->errlen, "%s:%d: stripes frame without angle=", rd->path,
                        lineno);
-        return -1;
+        return -EINVAL;
     }
     if (fr.pattern != EIGCAL_PATTERN_STRIPES && have_angle) {
         /* Meaningless for this pattern: kept as an unknown token so a rewrite keeps it. */
@@ -321,18 +321,19 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
     }
     if (!have_file) {
         eigcal_set_err(rd->err, rd->errlen, "%s:%d: frame without file=", rd->path, lineno);
-        return -1;
+        return -EINVAL;
     }
     snprintf(full, sizeof full, "%s/%s", rd->dir, fr.file);
     if (stat(full, &sb) != 0) {
+        int e = errno;
         eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s' does not exist (%s: %s)", rd->path,
-                       lineno, fr.file, full, strerror(errno));
-        return -1;
+                       lineno, fr.file, full, strerror(e));
+        return -e;
     }
     if (!S_ISREG(sb.st_mode)) {
         eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s' is not a regular file (%s)", rd->path,
                        lineno, fr.file, full);
-        return -1;
+        return -EINVAL;
     }
     /* A frame that is a symbolic link, or lies in a linked folder, may point anywhere: the
      * tools would read (and an extraction report would show) a file that is not part of the
@@ -341,29 +342,30 @@ static int parse_frame(struct reader *rd, struct eigcal_session *s, char **tok, 
         char real[PATH_MAX];
         size_t n = strlen(rd->real_dir);
         if (realpath(full, real) == NULL) {
+            int e = errno;
             eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s': cannot resolve %s: %s",
-                           rd->path, lineno, fr.file, full, strerror(errno));
-            return -1;
+                           rd->path, lineno, fr.file, full, strerror(e));
+            return -e;
         }
         if (n > 1 && (strncmp(real, rd->real_dir, n) != 0 || real[n] != '/')) {
             eigcal_set_err(rd->err, rd->errlen,
                            "%s:%d: file '%s' is a symbolic link (or lies in a linked folder) to "
                            "%s, outside the session folder %s: copy the frame into the folder",
                            rd->path, lineno, fr.file, real, rd->real_dir);
-            return -1;
+            return -EINVAL;
         }
     }
     if (s->nframes >= EIGCAL_SESSION_MAX_FRAMES) {
         eigcal_set_err(rd->err, rd->errlen, "%s:%d: more than %d frames: split the session",
                        rd->path, lineno, EIGCAL_SESSION_MAX_FRAMES);
-        return -1;
+        return -EINVAL;
     }
     for (i = 0; i < s->nframes; i++) {
         if (strcmp(s->frames[i].file, fr.file) == 0 ||
             (rd->ids[i].dev == sb.st_dev && rd->ids[i].ino == sb.st_ino)) {
             eigcal_set_err(rd->err, rd->errlen, "%s:%d: file '%s' is already used by line %d",
                            rd->path, lineno, fr.file, rd->ids[i].line);
-            return -1;
+            return -EINVAL;
         }
     }
     if (grow(s) != 0)
@@ -385,10 +387,10 @@ too_long:
     eigcal_set_err(rd->err, rd->errlen,
                    "%s:%d: unknown key=value tokens longer than %d bytes in all", rd->path, lineno,
                    (int)sizeof fr.extra - 1);
-    return -1;
+    return -EINVAL;
 nomem:
     eigcal_set_err(rd->err, rd->errlen, "%s:%d: out of memory", rd->path, lineno);
-    return -1;
+    return -ENOMEM;
 }
 
 static int session_read(const char *dir, struct eigcal_session *s, int partial, char *err,
@@ -400,22 +402,22 @@ static int session_read(const char *dir, struct eigcal_session *s, int partial, 
     size_t linecap = 0;
     ssize_t len;
     char *tok[MAX_TOKENS];
-    int lineno = 0, have_header = 0, have_image = 0, nstripes = 0, ntok, i, rc = -1;
+    int lineno = 0, have_header = 0, have_image = 0, nstripes = 0, ntok, i, rc = -EINVAL;
     size_t dl;
 
     if (s == NULL) {
         eigcal_set_err(err, errlen, "no session to read into");
-        return -1;
+        return -EINVAL;
     }
     eigcal_session_init(s, 0, 0);
     if (dir == NULL || dir[0] == '\0') {
         eigcal_set_err(err, errlen, "no session folder given");
-        return -1;
+        return -EINVAL;
     }
     dl = strlen(dir);
     if (dl >= sizeof s->dir) {
         eigcal_set_err(err, errlen, "%s: folder name too long", dir);
-        return -1;
+        return -EINVAL;
     }
     memset(&rd, 0, sizeof rd);
     rd.dir = dir;
@@ -425,8 +427,9 @@ static int session_read(const char *dir, struct eigcal_session *s, int partial, 
              EIGCAL_SESSION_FILE);
     f = fopen(rd.path, "r");
     if (f == NULL) {
-        eigcal_set_err(err, errlen, "%s: cannot open: %s", rd.path, strerror(errno));
-        return -1;
+        int e = errno;
+        eigcal_set_err(err, errlen, "%s: cannot open: %s", rd.path, strerror(e));
+        return -e;
     }
     {
         /* A session.txt is a few kB; refuse devices (/dev/zero would be one endless line)
@@ -435,20 +438,21 @@ static int session_read(const char *dir, struct eigcal_session *s, int partial, 
         if (fstat(fileno(f), &sb) != 0 || !S_ISREG(sb.st_mode)) {
             eigcal_set_err(err, errlen, "%s: not a regular file", rd.path);
             fclose(f);
-            return -1;
+            return -EINVAL;
         }
         if (sb.st_size > EIGCAL_SESSION_MAX_BYTES) {
             eigcal_set_err(err, errlen, "%s: %lld bytes, more than the limit of %d bytes for a "
                            "session file", rd.path, (long long)sb.st_size, EIGCAL_SESSION_MAX_BYTES);
             fclose(f);
-            return -1;
+            return -EINVAL;
         }
     }
     if (realpath(dir, rd.real_dir) == NULL) {
+        int e = errno;
         eigcal_set_err(err, errlen, "%s: cannot resolve the session folder: %s", dir,
-                       strerror(errno));
+                       strerror(e));
         fclose(f);
-        return -1;
+        return -e;
     }
     while ((len = getline(&line, &linecap, f)) >= 0) {
         char *hash;
@@ -503,8 +507,10 @@ static int session_read(const char *dir, struct eigcal_session *s, int partial, 
                                rd.path, lineno);
                 goto out;
             }
-            if (parse_frame(&rd, s, tok, ntok, lineno) != 0)
+            rc = parse_frame(&rd, s, tok, ntok, lineno);
+            if (rc != 0)
                 goto out;
+            rc = -EINVAL;
         } else {
             eigcal_set_err(err, errlen, "%s:%d: unknown line '%s' (expected image or frame)",
                            rd.path, lineno, tok[0]);
@@ -512,7 +518,8 @@ static int session_read(const char *dir, struct eigcal_session *s, int partial, 
         }
     }
     if (ferror(f)) {
-        eigcal_set_err(err, errlen, "%s: read error: %s", rd.path, strerror(errno));
+        rc = errno != 0 ? -errno : -EIO;
+        eigcal_set_err(err, errlen, "%s: read error: %s", rd.path, strerror(-rc));
         goto out;
     }
     if (!have_header) {
@@ -595,18 +602,18 @@ int eigcal_session_write(const char *dir, const struct eigcal_session *s, char *
 
     if (dir == NULL || dir[0] == '\0' || s == NULL) {
         eigcal_set_err(err, errlen, "no session folder or session given");
-        return -1;
+        return -EINVAL;
     }
     dl = strlen(dir);
     if (dl >= 4096) {
         eigcal_set_err(err, errlen, "%s: folder name too long", dir);
-        return -1;
+        return -EINVAL;
     }
     snprintf(path, sizeof path, "%s%s%s", dir, dir[dl - 1] == '/' ? "" : "/",
              EIGCAL_SESSION_FILE);
     if (s->width < 1 || s->height < 1 || s->width > 65535 || s->height > 65535) {
         eigcal_set_err(err, errlen, "%s: bad image size %dx%d", path, s->width, s->height);
-        return -1;
+        return -EINVAL;
     }
     for (i = 0; i < s->nframes; i++) {
         const struct eigcal_session_frame *fr = &s->frames[i];
@@ -614,14 +621,15 @@ int eigcal_session_write(const char *dir, const struct eigcal_session *s, char *
             strchr(fr->extra, '\n') != NULL || strchr(fr->extra, '#') != NULL) {
             eigcal_set_err(err, errlen, "%s: frame %d (file '%s') cannot be written", path, i,
                            fr->file);
-            return -1;
+            return -EINVAL;
         }
     }
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (f == NULL) {
+        int e = errno;
         eigcal_set_err(err, errlen, "%s: cannot create a temporary file beside it: %s", path,
-                       strerror(errno));
-        return -1;
+                       strerror(e));
+        return -e;
     }
     fprintf(f, "eigcal-session %d\nimage %d %d\n", EIGCAL_SESSION_VERSION, s->width, s->height);
     for (i = 0; i < s->nframes; i++) {
@@ -641,7 +649,7 @@ int eigcal_session_write(const char *dir, const struct eigcal_session *s, char *
     rc = eigcal_atomic_commit(f, tmp, path);
     if (rc != 0) {
         eigcal_set_err(err, errlen, "%s: cannot write: %s", path, strerror(-rc));
-        return -1;
+        return rc;
     }
     return 0;
 }

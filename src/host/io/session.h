@@ -32,8 +32,10 @@
  * Frame file names follow the convention pPPP_white.png, pPPP_black.png, pPPP_aAAA.png
  * (position and angle in degrees, zero-padded to 3 digits); readers must not rely on it.
  *
- * All functions returning int give 0 on success and -1 on failure; err (if not NULL and
- * errlen > 0) then holds a message. A struct eigcal_session that was zeroed, initialised,
+ * All functions returning int give 0 on success and a negative errno on failure
+ * (host/util/errors.h): -EINVAL for a malformed session file or a bad argument, -ENOMEM, or
+ * what the system said (-ENOENT for a missing session.txt or frame file, the -errno of the
+ * atomic write); err (if not NULL and errlen > 0) then holds a message. A struct eigcal_session that was zeroed, initialised,
  * read or freed may be freed (again).
  */
 #ifndef EIGCAL_HOST_SESSION_H
@@ -98,8 +100,8 @@ int eigcal_session_read_partial(const char *dir, struct eigcal_session *s, char 
                                 size_t errlen);
 
 /* Append a frame. angle is stored only for EIGCAL_PATTERN_STRIPES (0 otherwise). file must
- * be a non-empty relative path shorter than 256 bytes without whitespace. -1 for bad
- * arguments (bad position or pattern, non-finite angle, bad file) or no memory. */
+ * be a non-empty relative path shorter than 256 bytes without whitespace. 0, -EINVAL for
+ * bad arguments (bad position or pattern, non-finite angle, bad file) or -ENOMEM. */
 int eigcal_session_add(struct eigcal_session *s, int position, int pattern, double angle,
                        const char *file);
 

@@ -1,5 +1,5 @@
 /*
- * host/util/errors.h: the one error convention of the host code (src/host/**, tools/).
+ * host/util/errors.h: the one error convention of the host code (src/host and tools).
  *
  * - A host function returns 0 on success (or a non-negative count or index where its header
  *   says so) and a negative errno value on failure:
