@@ -1,4 +1,5 @@
 /* Tests of host/export: the Kannala-Brandt fit against known lenses and the YAML files. */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -201,9 +202,9 @@ static void test_format_bad_camera_name_refused(void **state)
     make_calib(EIGCAL_PROJ_EQUIDISTANT, 300.0, NULL, 0);
     assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
     assert_int_equal(eigcal_export_format(&calib, &fit, EIGCAL_EXPORT_ROS, "a: b", &text, err,
-                                          sizeof err), -1);
+                                          sizeof err), -EINVAL);
     assert_null(text);
-    assert_int_equal(eigcal_export_format(&calib, &fit, 7, NULL, &text, err, sizeof err), -1);
+    assert_int_equal(eigcal_export_format(&calib, &fit, 7, NULL, &text, err, sizeof err), -EINVAL);
 }
 
 /* Writing gives the formatted text; a failed write leaves nothing behind. */
@@ -232,7 +233,7 @@ static void test_write_file_atomic(void **state)
     assert_string_equal(buf, text);
     free(text);
     assert_int_equal(eigcal_export_write(bad, &calib, &fit, EIGCAL_EXPORT_ROS, NULL, err,
-                                         sizeof err), -1);
+                                         sizeof err), -ENOENT);
     assert_non_null(strstr(err, "missing"));
     assert_int_equal(unlink(path), 0);
     assert_int_equal(rmdir(dir), 0); /* fails if a temporary file was left */

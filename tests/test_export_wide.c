@@ -2,6 +2,7 @@
  * projection formulas against the papers' vector forms, mrcal's spline layout, the bands,
  * and the refusal of absurd models. (The files are read back by their clients in
  * tests/e2e/export_wide.sh.) */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -285,29 +286,29 @@ static void test_check_model_refuses_absurd(void **state)
     make_calib(EIGCAL_PROJ_STEREOGRAPHIC, 330.0, NULL, 0, 100.0);
     assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), 0);
     calib.model.f = 1e300;
-    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -1);
+    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "f = 1e+300 px"));
     assert_non_null(strstr(err, "1.50944e+06"));
-    assert_int_equal(eigcal_export_fit_wide(&calib, EIGCAL_WIDE_DS, &fit, err, sizeof err), -1);
+    assert_int_equal(eigcal_export_fit_wide(&calib, EIGCAL_WIDE_DS, &fit, err, sizeof err), -EINVAL);
     calib.model.f = NAN;
-    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -1);
+    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "non-finite"));
     calib.model.f = 330.0;
     calib.model.u0 = 1e300;
-    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -1);
+    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "u0 = 1e+300"));
     calib.model.u0 = 641.5;
     calib.model.v0 = -900.0;
-    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -1);
+    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "v0 = -900"));
     calib.model.v0 = 398.25;
     assert_int_equal(eigcal_model_set_degree(&calib.model, 1), EIGCAL_OK);
     calib.model.a[0] = INFINITY;
-    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -1);
+    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "a1"));
     calib.model.a[0] = 0.0;
     calib.width = 0;
-    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -1);
+    assert_int_equal(eigcal_export_check_model(&calib, err, sizeof err), -EINVAL);
 }
 
 /* A fit goes only into the formats of its model; the files carry the parameters. */
@@ -318,7 +319,7 @@ static void test_wide_format_kinds(void **state)
     make_calib(EIGCAL_PROJ_STEREOGRAPHIC, 330.0, NULL, 0, 100.0);
     assert_int_equal(eigcal_export_fit_wide(&calib, EIGCAL_WIDE_DS, &fit, err, sizeof err), 0);
     assert_int_equal(eigcal_export_wide_format(&calib, &fit, EIGCAL_EXPORT_EUCM_KALIBR, &text,
-                                               err, sizeof err), -1);
+                                               err, sizeof err), -EINVAL);
     assert_null(text);
     assert_int_equal(eigcal_export_wide_format(&calib, &fit, EIGCAL_EXPORT_DS_KALIBR, &text,
                                                err, sizeof err), 0);

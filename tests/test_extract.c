@@ -739,7 +739,7 @@ static void test_extract_bad_frames_named(void **state)
     assert_non_null(f);
     assert_int_equal(fwrite(buf, 1, n / 2, f), n / 2);
     fclose(f);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -EINVAL);
     printf("    truncated: %s\n", err);
     assert_non_null(strstr(err, "p000_a045.png"));
     eigcal_lineset_free(&ls);
@@ -750,7 +750,7 @@ static void test_extract_bad_frames_named(void **state)
     assert_non_null(f);
     assert_int_equal(fwrite(buf, 1, n, f), n);
     fclose(f);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -EINVAL);
     printf("    corrupt: %s\n", err);
     assert_non_null(strstr(err, "p000_a045.png"));
     eigcal_lineset_free(&ls);
@@ -760,7 +760,7 @@ static void test_extract_bad_frames_named(void **state)
     assert_int_equal(eigcal_grayf_alloc(&small, 320, 240), 0);
     assert_int_equal(eigcal_png_write_gray8(path, &small, err, sizeof err), 0);
     eigcal_grayf_free(&small);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -EINVAL);
     printf("    wrong size: %s\n", err);
     assert_non_null(strstr(err, "p000_a045.png"));
     assert_non_null(strstr(err, "320x240"));
@@ -768,7 +768,7 @@ static void test_extract_bad_frames_named(void **state)
 
     /* Missing. */
     assert_int_equal(unlink(path), 0);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -ENOENT);
     printf("    missing: %s\n", err);
     assert_non_null(strstr(err, "p000_a045.png"));
     eigcal_lineset_free(&ls);
@@ -800,7 +800,7 @@ static void test_extract_no_lines_is_an_error(void **state)
     eigcal_session_free(&s);
     eigcal_grayf_free(&g);
     eigcal_extract_options_default(&o);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -EINVAL);
     printf("    %s\n", err);
     assert_non_null(strstr(err, "no lines found"));
     assert_non_null(strstr(err, "exposure"));
@@ -815,7 +815,7 @@ static void test_extract_missing_session_is_an_error(void **state)
     char dir[64], err[4200];
     struct eigcal_lineset ls;
     tu_make_tmpdir(dir, sizeof dir, "test-extract");
-    assert_int_equal(eigcal_extract_session(dir, NULL, &ls, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_extract_session(dir, NULL, &ls, NULL, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, "session.txt"));
     eigcal_lineset_free(&ls);
     tu_remove_tree(dir);

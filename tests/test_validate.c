@@ -1,5 +1,6 @@
 /* Tests of host/calib/validate: straightness and angle errors of lines through a
  * calibration, and the difference of two calibrations, against known answers. */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -302,7 +303,7 @@ static void test_no_line_in_field(void **state)
     tu_lens(0, &lens);
     eigcal_lineset_init(&ls, lens.width, lens.height);
     assert_int_equal(eigcal_lineset_add_line(&ls, -1, 3, xy), 0);
-    assert_int_equal(eigcal_validate_lines(&lens.model, &ls, &v, err, sizeof err), -1);
+    assert_int_equal(eigcal_validate_lines(&lens.model, &ls, &v, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "valid field"));
     assert_null(v.lines);
     eigcal_validate_result_free(&v);
@@ -400,12 +401,12 @@ static void test_compare_disjoint(void **state)
     tu_lens(0, &lens);
     b = lens.model;
     b.u0 += 1e5;
-    assert_int_equal(eigcal_compare_models(&lens.model, &b, lens.width, lens.height, NULL, &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_compare_models(&lens.model, &b, lens.width, lens.height, NULL, &c, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "no valid field"));
     assert_null(c.map);
     b = lens.model;
     b.f = -1.0;
-    assert_int_equal(eigcal_compare_models(&lens.model, &b, lens.width, lens.height, NULL, &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_compare_models(&lens.model, &b, lens.width, lens.height, NULL, &c, err, sizeof err), -EINVAL);
 }
 
 /* The verdict: none without thresholds, pass at or under them, fail over either. */
@@ -497,10 +498,10 @@ static void test_outputs(void **state)
     out[1].path = p1;
     out[2].path = p2;
     assert_int_equal(eigcal_output_check(p0, 0, err, sizeof err), 0);
-    assert_int_equal(eigcal_output_check(p2, 0, err, sizeof err), -1);
+    assert_int_equal(eigcal_output_check(p2, 0, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, "does not exist"));
-    assert_int_equal(eigcal_output_check(dir, 0, err, sizeof err), -1);
-    assert_int_equal(eigcal_outfiles_write(out, 3, err, sizeof err), -1);
+    assert_int_equal(eigcal_output_check(dir, 0, err, sizeof err), -EINVAL);
+    assert_int_equal(eigcal_outfiles_write(out, 3, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, "missing/map.png"));
     assert_int_equal(tu_count_entries(dir), 0);
     assert_int_equal(eigcal_outfiles_write(out, 2, err, sizeof err), 0);

@@ -247,25 +247,25 @@ int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fi
     if (text) *text = NULL;
     if (!c || !fit || !text) {
         snprintf(err, errlen, "missing argument");
-        return -1;
+        return -EINVAL;
     }
     if (format != EIGCAL_EXPORT_OPENCV && format != EIGCAL_EXPORT_ROS) {
         snprintf(err, errlen, "unknown export format %d", format);
-        return -1;
+        return -EINVAL;
     }
     if (!camera_name) camera_name = "eigcal";
     if (!name_ok(camera_name)) {
         snprintf(err, errlen, "camera name must be letters, digits, '_' or '-'");
-        return -1;
+        return -EINVAL;
     }
     if (!(fit->fx > 0.0) || !isfinite(fit->fx) || !isfinite(fit->cx) || !isfinite(fit->cy)) {
         snprintf(err, errlen, "the fit is not valid (fx %g)", fit->fx);
-        return -1;
+        return -EINVAL;
     }
     for (j = 0; j < 4; j++)
         if (!isfinite(fit->k[j])) {
             snprintf(err, errlen, "the fit is not valid (k%d is not finite)", j + 1);
-            return -1;
+            return -EINVAL;
         }
     K[0] = fit->fx; K[1] = 0.0; K[2] = fit->cx;
     K[3] = 0.0; K[4] = fit->fy; K[5] = fit->cy;
@@ -276,7 +276,7 @@ int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fi
     f = open_memstream(&buf, &len);
     if (!f) {
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     if (format == EIGCAL_EXPORT_OPENCV) {
         fputs("%YAML:1.0\n---\n", f);
@@ -328,7 +328,7 @@ int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fi
     if (ferror(f) || fclose(f) != 0) {
         free(buf);
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     *text = buf;
     return 0;
@@ -342,25 +342,27 @@ int eigcal_export_write(const char *path, const struct eigcal_calib *c,
     FILE *f;
     int rc;
 
-    if (eigcal_export_format(c, fit, format, camera_name, &text, err, errlen) != 0) return -1;
+    rc = eigcal_export_format(c, fit, format, camera_name, &text, err, errlen);
+    if (rc != 0) return rc;
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (!f) {
-        snprintf(err, errlen, "%s: cannot create: %s", path, strerror(errno));
+        int e = errno;
+        snprintf(err, errlen, "%s: cannot create: %s", path, strerror(e));
         free(text);
-        return -1;
+        return -e;
     }
     if (fputs(text, f) == EOF) {
         int e = errno;
         eigcal_atomic_abort(f, tmp);
         snprintf(err, errlen, "%s: write failed: %s", path, strerror(e));
         free(text);
-        return -1;
+        return -e;
     }
     free(text);
     rc = eigcal_atomic_commit(f, tmp, path);
     if (rc != 0) {
         snprintf(err, errlen, "%s: write failed: %s", path, strerror(-rc));
-        return -1;
+        return rc;
     }
     return 0;
 }

@@ -89,13 +89,14 @@ double eigcal_export_covered(const struct eigcal_calib *c);
 void eigcal_export_report(FILE *out, const struct eigcal_kb_fit *fit, const char *prefix);
 
 /* The YAML text of the fit for calibration c in the format, malloc'ed into *text.
- * camera_name (ROS only; NULL: "eigcal") must be non-empty [A-Za-z0-9_-]. Returns 0, or -1
- * with err filled. */
+ * camera_name (ROS only; NULL: "eigcal") must be non-empty [A-Za-z0-9_-]. Returns 0, or
+ * -EINVAL (bad arguments or fit) or -ENOMEM, with err filled. */
 int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fit *fit,
                          int format, const char *camera_name, char **text, char *err,
                          size_t errlen);
 
-/* The same written atomically to path. Returns 0, or -1 with err filled; a failure leaves
+/* The same written atomically to path. Returns 0, or a negative errno (those of
+ * eigcal_export_format, the -errno of the write) with err filled; a failure leaves
  * no partial file. */
 int eigcal_export_write(const char *path, const struct eigcal_calib *c,
                         const struct eigcal_kb_fit *fit, int format, const char *camera_name,

@@ -19,6 +19,7 @@
  */
 #include "host/calib/export_wide_priv.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -224,11 +225,11 @@ int ew_fit_mrcal(const struct ew_truth *t, struct eigcal_wide_fit *w, char *err,
     }
     if (best_n == 0) {
         snprintf(err, errlen, "the mrcal spline fit failed");
-        return -1;
+        return -EINVAL;
     }
     if (best_n != w->nx && fit_grid(t, w, best_n, &e) != EIGCAL_OK) {
         snprintf(err, errlen, "the mrcal spline fit failed");
-        return -1;
+        return -EINVAL;
     }
     w->theta_model_deg = w->fov_x_deg / 2.0;
     if (w->theta_model_deg > 180.0) w->theta_model_deg = 180.0;

@@ -15,6 +15,7 @@
  */
 #include "host/calib/export_wide_priv.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -59,7 +60,7 @@ int ew_fit_ocam(const struct ew_truth *t, struct eigcal_wide_fit *w, char *err, 
         free(th);
         free(ls);
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     rho = th + OCAM_SAMPLES + 1;
     F = rho + OCAM_SAMPLES + 1;
@@ -162,5 +163,5 @@ int ew_fit_ocam(const struct ew_truth *t, struct eigcal_wide_fit *w, char *err, 
 fail:
     free(th);
     free(ls);
-    return -1;
+    return -EINVAL;
 }

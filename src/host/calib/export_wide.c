@@ -12,6 +12,7 @@
  * done in two dimensions with the client's own projection formula (eigcal_wide_project).
  */
 #include "host/calib/export_wide_priv.h"
+#include "host/util/errors.h"
 
 #include <errno.h>
 #include <math.h>
@@ -62,23 +63,23 @@ int eigcal_export_check_model(const struct eigcal_calib *c, char *err, size_t er
 
     if (!c) {
         snprintf(err, errlen, "no calibration");
-        return -1;
+        return -EINVAL;
     }
     m = &c->model;
     if (c->width <= 0 || c->height <= 0) {
         snprintf(err, errlen, "the image size %dx%d is not positive", c->width, c->height);
-        return -1;
+        return -EINVAL;
     }
     if (!isfinite(m->f) || !isfinite(m->f0) || !isfinite(m->u0) || !isfinite(m->v0)) {
         snprintf(err, errlen, "the model has a non-finite value (f = %g, f0 = %g, u0 = %g, "
                  "v0 = %g): not a lens", m->f, m->f0, m->u0, m->v0);
-        return -1;
+        return -EINVAL;
     }
     for (k = 0; k < m->degree && k < EIGCAL_MAX_DEGREE; k++)
         if (!isfinite(m->a[k])) {
             snprintf(err, errlen, "the model's a%d = %g is not finite: not a lens", k + 1,
                      m->a[k]);
-            return -1;
+            return -EINVAL;
         }
     diag = hypot((double)c->width, (double)c->height);
     lo = diag / 1000.0;
@@ -86,28 +87,28 @@ int eigcal_export_check_model(const struct eigcal_calib *c, char *err, size_t er
     if (!(m->f >= lo && m->f <= hi)) {
         snprintf(err, errlen, "f = %g px is outside [%g, %g] px (1/1000 to 1000 times the "
                  "image diagonal of %dx%d): not a lens", m->f, lo, hi, c->width, c->height);
-        return -1;
+        return -EINVAL;
     }
     if (!(m->f0 >= lo && m->f0 <= hi)) {
         snprintf(err, errlen, "f0 = %g px is outside [%g, %g] px (1/1000 to 1000 times the "
                  "image diagonal of %dx%d)", m->f0, lo, hi, c->width, c->height);
-        return -1;
+        return -EINVAL;
     }
     if (!(m->u0 >= -(double)c->width && m->u0 <= 2.0 * c->width)) {
         snprintf(err, errlen, "u0 = %g px lies far outside the image (limit %d to %d px for a "
                  "width of %d): not a lens centre", m->u0, -c->width, 2 * c->width, c->width);
-        return -1;
+        return -EINVAL;
     }
     if (!(m->v0 >= -(double)c->height && m->v0 <= 2.0 * c->height)) {
         snprintf(err, errlen, "v0 = %g px lies far outside the image (limit %d to %d px for a "
                  "height of %d): not a lens centre", m->v0, -c->height, 2 * c->height,
                  c->height);
-        return -1;
+        return -EINVAL;
     }
     if (eigcal_model_check(m) != EIGCAL_OK) {
         snprintf(err, errlen, "the model is not valid (projection %d, degree %d)",
                  m->projection, m->degree);
-        return -1;
+        return -EINVAL;
     }
     return 0;
 }
@@ -336,7 +337,7 @@ static int fit_param(const struct ew_truth *t, struct eigcal_wide_fit *w, char *
 
     if (!wk) {
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     for (i = 0; i < FIT_SAMPLES; i++) {
         wk->theta[i] = t->top * (i + 1) / FIT_SAMPLES;
@@ -344,7 +345,7 @@ static int fit_param(const struct ew_truth *t, struct eigcal_wide_fit *w, char *
             snprintf(err, errlen, "eigcal's model has no radius at theta %.2f deg",
                      wk->theta[i] / EW_DEG);
             free(wk);
-            return -1;
+            return -EINVAL;
         }
     }
     for (s = 0; s < 4; s++) {
@@ -361,7 +362,7 @@ static int fit_param(const struct ew_truth *t, struct eigcal_wide_fit *w, char *
     if (!isfinite(best)) {
         snprintf(err, errlen, "the %s fit found no parameters valid over theta 0-%.1f deg",
                  eigcal_wide_kind_name(w->kind), t->top / EW_DEG);
-        return -1;
+        return -EINVAL;
     }
     set_p(w, bp, t->slope);
     /* the model's own end: where its test rejects the ray or r stops increasing */
@@ -484,14 +485,15 @@ int eigcal_export_fit_wide(const struct eigcal_calib *c, int kind, struct eigcal
 
     if (!c || !w || !eigcal_wide_kind_name(kind)) {
         snprintf(err, errlen, "bad arguments");
-        return -1;
+        return -EINVAL;
     }
     memset(w, 0, sizeof *w);
-    if (eigcal_export_check_model(c, err, errlen) != 0) return -1;
+    rc = eigcal_export_check_model(c, err, errlen);
+    if (rc != 0) return rc;
     rc = eigcal_model_limits(&c->model, &theta_lim, &t.r_lim);
     if (rc != EIGCAL_OK) {
         snprintf(err, errlen, "the model has no valid branch (%s)", eigcal_strerror(rc));
-        return -1;
+        return eigcal_host_errno(rc);
     }
     t.m = &c->model;
     t.top = theta_lim;
@@ -505,11 +507,11 @@ int eigcal_export_fit_wide(const struct eigcal_calib *c, int kind, struct eigcal
     if (!(t.top >= 1.0 * EW_DEG)) {
         snprintf(err, errlen, "the usable field ends at theta %.2f deg: nothing to fit",
                  t.top / EW_DEG);
-        return -1;
+        return -EINVAL;
     }
     if (ew_truth_radius(&t, 1e-4, &r1) != EIGCAL_OK || !(r1 > 0.0)) {
         snprintf(err, errlen, "eigcal's model has no radius near the axis");
-        return -1;
+        return -EINVAL;
     }
     t.slope = r1 / 1e-4;
     w->kind = kind;
@@ -521,13 +523,13 @@ int eigcal_export_fit_wide(const struct eigcal_calib *c, int kind, struct eigcal
     if (kind == EIGCAL_WIDE_OCAM) rc = ew_fit_ocam(&t, w, err, errlen);
     else if (kind == EIGCAL_WIDE_MRCAL) rc = ew_fit_mrcal(&t, w, err, errlen);
     else rc = fit_param(&t, w, err, errlen);
-    if (rc != 0) return -1;
+    if (rc != 0) return rc;
     w->theta_valid_deg = w->theta_model_deg < w->theta_top_deg ? w->theta_model_deg
                                                                : w->theta_top_deg;
     measure(&t, w);
     if (!isfinite(w->max_px) || !isfinite(w->fx)) {
         snprintf(err, errlen, "the %s fit gave non-finite values", eigcal_wide_kind_name(kind));
-        return -1;
+        return -EINVAL;
     }
     return 0;
 }
@@ -829,21 +831,21 @@ int eigcal_export_wide_format(const struct eigcal_calib *c, const struct eigcal_
     if (text) *text = NULL;
     if (!c || !w || !text) {
         snprintf(err, errlen, "missing argument");
-        return -1;
+        return -EINVAL;
     }
     if (eigcal_export_format_kind(format) != w->kind) {
         snprintf(err, errlen, "format %d does not take a %s fit", format,
                  eigcal_wide_kind_name(w->kind) ? eigcal_wide_kind_name(w->kind) : "?");
-        return -1;
+        return -EINVAL;
     }
     if (!(w->fx > 0.0) || !isfinite(w->fx) || !isfinite(w->max_px)) {
         snprintf(err, errlen, "the fit is not valid (fx %g)", w->fx);
-        return -1;
+        return -EINVAL;
     }
     f = open_memstream(&buf, &len);
     if (!f) {
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     switch (format) {
     case EIGCAL_EXPORT_OMNIDIR: write_omnidir(f, w); break;
@@ -857,7 +859,7 @@ int eigcal_export_wide_format(const struct eigcal_calib *c, const struct eigcal_
     if (ferror(f) || fclose(f) != 0) {
         free(buf);
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     *text = buf;
     return 0;
@@ -871,25 +873,27 @@ int eigcal_export_wide_write(const char *path, const struct eigcal_calib *c,
     FILE *f;
     int rc;
 
-    if (eigcal_export_wide_format(c, w, format, &text, err, errlen) != 0) return -1;
+    rc = eigcal_export_wide_format(c, w, format, &text, err, errlen);
+    if (rc != 0) return rc;
     f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (!f) {
-        snprintf(err, errlen, "%s: cannot create: %s", path, strerror(errno));
+        int e = errno;
+        snprintf(err, errlen, "%s: cannot create: %s", path, strerror(e));
         free(text);
-        return -1;
+        return -e;
     }
     if (fputs(text, f) == EOF) {
         int e = errno;
         eigcal_atomic_abort(f, tmp);
         snprintf(err, errlen, "%s: write failed: %s", path, strerror(e));
         free(text);
-        return -1;
+        return -e;
     }
     free(text);
     rc = eigcal_atomic_commit(f, tmp, path);
     if (rc != 0) {
         snprintf(err, errlen, "%s: write failed: %s", path, strerror(-rc));
-        return -1;
+        return rc;
     }
     return 0;
 }

@@ -93,11 +93,12 @@ struct eigcal_wide_fit {
 
 /* Refuse models no lens has: not finite, f or f0 outside [diagonal / 1000, 1000 diagonal],
  * a principal point more than one image size outside the image, no image size. Returns 0,
- * or -1 with err naming the value and the limit. */
+ * or -EINVAL with err naming the value and the limit. */
 int eigcal_export_check_model(const struct eigcal_calib *c, char *err, size_t errlen);
 
-/* Fit the target model `kind` to calibration c (see the top). Returns 0, or -1 with err
- * filled (bad model, no usable field, the fit failed). */
+/* Fit the target model `kind` to calibration c (see the top). Returns 0, or -EINVAL
+ * (bad model, no usable field, the fit failed), -EDOM (no valid branch) or -ENOMEM, with err
+ * filled. */
 int eigcal_export_fit_wide(const struct eigcal_calib *c, int kind, struct eigcal_wide_fit *w,
                            char *err, size_t errlen);
 
@@ -114,7 +115,8 @@ void eigcal_wide_report(FILE *out, const struct eigcal_wide_fit *w, const char *
 
 /* The file text for format (EIGCAL_EXPORT_OMNIDIR ... EIGCAL_EXPORT_MRCAL of export.h, which
  * must match w->kind), malloc'ed into *text; and the same written atomically to path.
- * Return 0, or -1 with err filled (no partial file). */
+ * Return 0, or -EINVAL, -ENOMEM or the -errno of the write, with err filled (no partial
+ * file). */
 int eigcal_export_wide_format(const struct eigcal_calib *c, const struct eigcal_wide_fit *w,
                               int format, char **text, char *err, size_t errlen);
 int eigcal_export_wide_write(const char *path, const struct eigcal_calib *c,

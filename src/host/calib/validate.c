@@ -2,6 +2,7 @@
  * calibration, and the difference of two calibrations (see validate.h). */
 #include "host/calib/validate.h"
 
+#include <errno.h>
 #include <ctype.h>
 #include <math.h>
 #include <stdlib.h>
@@ -109,8 +110,8 @@ static int cmp_int(const void *a, const void *b)
 /* The point's ray when (x, y) lies inside the model's valid field (radius r_max). */
 static int ray_in_field(const struct eigcal_model *m, double r_max, double x, double y, double ray[3])
 {
-    if (hypot(x - m->u0, y - m->v0) > r_max) return -1;
-    return eigcal_model_ray(m, x, y, ray, NULL) == EIGCAL_OK ? 0 : -1;
+    if (hypot(x - m->u0, y - m->v0) > r_max) return -EDOM;
+    return eigcal_model_ray(m, x, y, ray, NULL) == EIGCAL_OK ? 0 : -EDOM;
 }
 
 static double theta_of(const double v[3])
@@ -286,11 +287,11 @@ int eigcal_validate_lines(const struct eigcal_model *m, const struct eigcal_line
     if (!m || !ls || eigcal_model_check(m) != EIGCAL_OK ||
         eigcal_model_limits(m, &th_max, &r_max) != EIGCAL_OK) {
         eigcal_set_err(err, errlen, "the calibration's model is invalid");
-        return -1;
+        return -EINVAL;
     }
     if (ls->nlines < 1) {
         eigcal_set_err(err, errlen, "there are no lines to validate on");
-        return -1;
+        return -EINVAL;
     }
     res->nlines = ls->nlines;
     res->ngroups = ls->ngroups;
@@ -324,7 +325,7 @@ int eigcal_validate_lines(const struct eigcal_model *m, const struct eigcal_line
                        ls->nlines, th_max * DEG, r_max);
         free(pos);
         eigcal_validate_result_free(res);
-        return -1;
+        return -EINVAL;
     }
     for (b = 0; b < EIGCAL_VALIDATE_NBANDS; b++) res->bands[b] = acc_stat(&bands[b]);
     res->overall = acc_stat(&all);
@@ -363,7 +364,7 @@ nomem:
     free(pos);
     eigcal_validate_result_free(res);
     eigcal_set_err(err, errlen, "out of memory validating %d lines", ls->nlines);
-    return -1;
+    return -ENOMEM;
 }
 
 /* ---- compare ---- */
@@ -441,19 +442,19 @@ int eigcal_compare_models(const struct eigcal_model *a, const struct eigcal_mode
     if (!o) o = &dflt;
     if (!a || !b || eigcal_model_check(a) != EIGCAL_OK || eigcal_model_check(b) != EIGCAL_OK) {
         eigcal_set_err(err, errlen, "a model to compare is invalid");
-        return -1;
+        return -EINVAL;
     }
     if (width < 1 || height < 1 || width > 65535 || height > 65535 || o->step < 0 || o->step > 65535 ||
         !isfinite(o->theta_max_deg)) {
         eigcal_set_err(err, errlen, "bad image size %dx%d or compare options", width, height);
-        return -1;
+        return -EINVAL;
     }
     A.m = a;
     B.m = b;
     if (eigcal_model_limits(a, &A.th_max, &A.r_max) != EIGCAL_OK ||
         eigcal_model_limits(b, &B.th_max, &B.r_max) != EIGCAL_OK) {
         eigcal_set_err(err, errlen, "a model to compare has no valid branch");
-        return -1;
+        return -EINVAL;
     }
     step = o->step > 0 ? o->step : (int)ceil((width > height ? width : height) / 160.0);
     if (step < 1) step = 1;
@@ -477,7 +478,7 @@ int eigcal_compare_models(const struct eigcal_model *a, const struct eigcal_mode
     res->map = malloc(sizeof(float) * (size_t)gw * (size_t)gh);
     if (!res->map) {
         eigcal_set_err(err, errlen, "out of memory for a %dx%d comparison grid", gw, gh);
-        return -1;
+        return -ENOMEM;
     }
     for (i = 0; i < EIGCAL_VALIDATE_NBANDS; i++) acc_init(&bands[i]);
     acc_init(&pab);
@@ -489,7 +490,7 @@ int eigcal_compare_models(const struct eigcal_model *a, const struct eigcal_mode
         eigcal_set_err(err, errlen, "the two calibrations share no valid field on the %dx%d image "
                        "(valid up to %.1f and %.1f deg): are they of the same camera?",
                        width, height, A.th_max * DEG, B.th_max * DEG);
-        return -1;
+        return -EINVAL;
     }
     res->ab = cstat(&pab);
     res->ba = cstat(&pba);

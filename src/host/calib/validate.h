@@ -47,8 +47,9 @@
  *       ...
  *   eigcal_compare_result_free(&c);
  *
- * Functions returning int give 0 or -1 with a message in err (errlen bytes; err may be
- * NULL). On failure the result holds nothing to free.
+ * Functions returning int (but the verdict-like values documented as such) give 0, or a
+ * negative errno (host/util/errors.h: -EINVAL for an invalid model, no lines or no shared
+ * field, -ENOMEM) with a message in err (errlen bytes; err may be NULL). On failure the result holds nothing to free.
  */
 #ifndef EIGCAL_HOST_VALIDATE_H
 #define EIGCAL_HOST_VALIDATE_H
@@ -133,7 +134,8 @@ int eigcal_validate_lines(const struct eigcal_model *m, const struct eigcal_line
 /* Release the arrays and zero the result. NULL is fine. */
 void eigcal_validate_result_free(struct eigcal_validate_result *res);
 
-/* The "position=" attribute of group index g of ls (non-negative integer), or -1. */
+/* The "position=" attribute of group index g of ls (non-negative integer), or -1 when it has
+ * none (a value, not an error: the -1 of the position fields above). */
 int eigcal_validate_group_position(const struct eigcal_lineset *ls, int g);
 
 /* ---- Comparing two models ---- */

@@ -115,7 +115,7 @@ static int mem_close(FILE *f, struct eigcal_outfile *out, char **buf, size_t *le
     if (fclose(f) != 0 || bad) {
         free(*buf);
         eigcal_set_err(err, errlen, "out of memory formatting the results");
-        return -1;
+        return -ENOMEM;
     }
     out->data = (unsigned char *)*buf;
     out->len = *len;
@@ -158,7 +158,7 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
     size_t len;
     int k, b, first, verdict;
     FILE *f = mem_open(out, &buf, &len, err, errlen);
-    if (!f) return -1;
+    if (!f) return -ENOMEM;
     verdict = eigcal_validate_verdict(v, meta, why, sizeof why);
     json_head(f, "eigcal-validation", meta, "calibration", "input");
     fprintf(f, "  \"lines_total\": %d,\n  \"lines_valid\": %d,\n  \"points_outside\": %ld,\n", v->nlines,
@@ -256,7 +256,7 @@ int eigcal_compare_json(const struct eigcal_compare_result *c, const struct eigc
     size_t len;
     int b, first, verdict;
     FILE *f = mem_open(out, &buf, &len, err, errlen);
-    if (!f) return -1;
+    if (!f) return -ENOMEM;
     verdict = eigcal_compare_verdict(c, meta, why, sizeof why);
     json_head(f, "eigcal-comparison", meta, "a", "b");
     fprintf(f, "  \"principal_point\": {\"du0\": ");
@@ -427,26 +427,28 @@ static int finish(cairo_t *cr, cairo_surface_t *s, struct eigcal_outfile *out, c
     char *buf;
     size_t len;
     FILE *f;
+    int rc;
     cairo_destroy(cr);
     if (st == CAIRO_STATUS_SUCCESS) st = cairo_surface_status(s);
     if (st != CAIRO_STATUS_SUCCESS) {
         cairo_surface_destroy(s);
         eigcal_set_err(err, errlen, "cairo: %s", cairo_status_to_string(st));
-        return -1;
+        return st == CAIRO_STATUS_NO_MEMORY ? -ENOMEM : -EIO;
     }
     f = mem_open(out, &buf, &len, err, errlen);
     if (!f) {
         cairo_surface_destroy(s);
-        return -1;
+        return -ENOMEM;
     }
     st = cairo_surface_write_to_png_stream(s, png_to_stream, f);
     cairo_surface_destroy(s);
-    if (mem_close(f, out, &buf, &len, err, errlen) != 0) return -1;
+    rc = mem_close(f, out, &buf, &len, err, errlen);
+    if (rc != 0) return rc;
     if (st != CAIRO_STATUS_SUCCESS) {
         free(out->data);
         out->data = NULL;
         eigcal_set_err(err, errlen, "cairo: %s", cairo_status_to_string(st));
-        return -1;
+        return st == CAIRO_STATUS_NO_MEMORY ? -ENOMEM : -EIO;
     }
     return 0;
 }
@@ -554,8 +556,7 @@ int eigcal_validate_plot_theta(const struct eigcal_validate_result *v, const str
     }
     put_text(cr, a.right + 15, a.bottom - 34, 0.0, 0.0, 12, 0, "black steps:");
     put_text(cr, a.right + 15, a.bottom - 18, 0.0, 0.0, 12, 0, "RMS per band");
-    if (finish(cr, s, out, err, errlen) != 0) return -1;
-    return 0;
+    return finish(cr, s, out, err, errlen);
 }
 
 int eigcal_validate_plot_position(const struct eigcal_validate_result *v,
@@ -770,24 +771,26 @@ int eigcal_outfiles_write(const struct eigcal_outfile *files, int n, char *err, 
 {
     char(*tmp)[4096] = calloc((size_t)(n > 0 ? n : 1), sizeof *tmp);
     FILE **f = calloc((size_t)(n > 0 ? n : 1), sizeof *f);
-    int i, opened = 0, done = 0, rc;
+    int i, opened = 0, done = 0, rc = 0;
     if (!tmp || !f) {
         free(tmp);
         free(f);
         eigcal_set_err(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     /* Every file to its temporary first, so that a full disk or a bad folder stops the
      * whole set before anything is renamed into place. */
     for (opened = 0; opened < n; opened++) {
         f[opened] = eigcal_atomic_open(files[opened].path, tmp[opened], sizeof tmp[opened]);
         if (!f[opened]) {
-            eigcal_set_err(err, errlen, "cannot create %s: %s", files[opened].path, strerror(errno));
+            rc = errno != 0 ? -errno : -EIO;
+            eigcal_set_err(err, errlen, "cannot create %s: %s", files[opened].path, strerror(-rc));
             goto undo;
         }
         if (fwrite(files[opened].data, 1, files[opened].len, f[opened]) != files[opened].len ||
             fflush(f[opened]) != 0) {
-            eigcal_set_err(err, errlen, "cannot write %s: %s", files[opened].path, strerror(errno));
+            rc = errno != 0 ? -errno : -EIO;
+            eigcal_set_err(err, errlen, "cannot write %s: %s", files[opened].path, strerror(-rc));
             opened++;
             goto undo;
         }
@@ -811,7 +814,7 @@ undo:
         if (f[i]) eigcal_atomic_abort(f[i], tmp[i]);
     free(tmp);
     free(f);
-    return -1;
+    return rc;
 }
 
 void eigcal_outfiles_free(struct eigcal_outfile *files, int n)
@@ -841,35 +844,37 @@ int eigcal_output_check(const char *path, int is_dir, char *err, size_t errlen)
     char parent[4096];
     if (!path || !*path) {
         eigcal_set_err(err, errlen, "an output path is empty");
-        return -1;
+        return -EINVAL;
     }
     if (strlen(path) > 4000) {
         eigcal_set_err(err, errlen, "output path too long: %.60s...", path);
-        return -1;
+        return -EINVAL;
     }
     if (stat(path, &st) == 0) {
         if (is_dir && !S_ISDIR(st.st_mode)) {
             eigcal_set_err(err, errlen, "%s exists and is not a folder: give a folder for the report", path);
-            return -1;
+            return -EINVAL;
         }
         if (!is_dir && S_ISDIR(st.st_mode)) {
             eigcal_set_err(err, errlen, "%s is a folder: give a file name", path);
-            return -1;
+            return -EINVAL;
         }
         if (is_dir && access(path, W_OK | X_OK) != 0) {
-            eigcal_set_err(err, errlen, "cannot write into folder %s: %s", path, strerror(errno));
-            return -1;
+            int e = errno;
+            eigcal_set_err(err, errlen, "cannot write into folder %s: %s", path, strerror(e));
+            return -e;
         }
     }
     if (is_dir && stat(path, &st) == 0) return 0;
     parent_of(path, parent, sizeof parent);
     if (stat(parent, &st) != 0 || !S_ISDIR(st.st_mode)) {
         eigcal_set_err(err, errlen, "cannot write %s: folder %s does not exist", path, parent);
-        return -1;
+        return -ENOENT;
     }
     if (access(parent, W_OK | X_OK) != 0) {
-        eigcal_set_err(err, errlen, "cannot write %s: folder %s: %s", path, parent, strerror(errno));
-        return -1;
+        int e = errno;
+        eigcal_set_err(err, errlen, "cannot write %s: folder %s: %s", path, parent, strerror(e));
+        return -e;
     }
     return 0;
 }
@@ -880,8 +885,9 @@ int eigcal_output_mkdir(const char *dir, int *created, char *err, size_t errlen)
     *created = 0;
     if (stat(dir, &st) == 0 && S_ISDIR(st.st_mode)) return 0;
     if (mkdir(dir, 0777) != 0) {
-        eigcal_set_err(err, errlen, "cannot create folder %s: %s", dir, strerror(errno));
-        return -1;
+        int e = errno;
+        eigcal_set_err(err, errlen, "cannot create folder %s: %s", dir, strerror(e));
+        return -e;
     }
     *created = 1;
     return 0;

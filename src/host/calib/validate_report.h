@@ -22,7 +22,9 @@
  *     difference over the image grid in colour, grey outside the common field, both
  *     principal points; the image scaled to 800 px across, plus a colour bar).
  *
- * Functions returning int give 0, or -1 with a message in err (errlen bytes, may be NULL).
+ * Functions returning int give 0, or a negative errno (host/util/errors.h: -ENOMEM, -EIO for a
+ * cairo failure, -EINVAL for a bad path, the -errno of the file system, -ENOENT for a missing
+ * folder) with a message in err (errlen bytes, may be NULL); the verdicts are values.
  */
 #ifndef EIGCAL_HOST_VALIDATE_REPORT_H
 #define EIGCAL_HOST_VALIDATE_REPORT_H
@@ -82,11 +84,11 @@ void eigcal_outfiles_free(struct eigcal_outfile *files, int n);
 
 /* Before any work: a file path whose folder exists and is writable and that is not a folder
  * itself (is_dir 0), or a folder that exists writable or can be created in a writable
- * parent (is_dir 1; nothing is created here). 0, or -1 with err naming the path. */
+ * parent (is_dir 1; nothing is created here). 0, or -errno with err naming the path. */
 int eigcal_output_check(const char *path, int is_dir, char *err, size_t errlen);
 
 /* Create folder dir if missing (its parent must exist). *created = 1 when it was made here
- * (so the caller can remove it after a failure). 0 or -1 with err. */
+ * (so the caller can remove it after a failure). 0 or -errno with err. */
 int eigcal_output_mkdir(const char *dir, int *created, char *err, size_t errlen);
 
 #endif

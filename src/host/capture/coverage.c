@@ -5,6 +5,7 @@
 #include "host/capture/coverage.h"
 #include "host/io/png_io.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -83,7 +84,7 @@ int eigcal_capture_coverage_png(const char *path, const struct eigcal_lineset *l
 
     if (eigcal_img8_alloc(&img, w, h, 3) != 0) {
         snprintf(err, errlen, "out of memory for a %dx%d picture", w, h);
-        return -1;
+        return -ENOMEM;
     }
     for (i = 0; i < EIGCAL_CAPTURE_RINGS * EIGCAL_CAPTURE_SECTORS; i++)
         if (cov->count[i / EIGCAL_CAPTURE_SECTORS][i % EIGCAL_CAPTURE_SECTORS] > maxc)

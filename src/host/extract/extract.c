@@ -358,27 +358,27 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
     if (o == NULL || nstripes < 0 || (nstripes > 0 && stripes == NULL) ||
         ((white == NULL) != (black == NULL)) || (white == NULL && nstripes < 1)) {
         eigcal_set_err(err, errlen, "extract: bad arguments (no references and no stripes)");
-        return -1;
+        return -EINVAL;
     }
     const struct eigcal_grayf *first = white != NULL ? white : stripes[0];
     int w = first->width, h = first->height;
     if (w < 16 || h < 16 || first->data == NULL) {
         eigcal_set_err(err, errlen, "extract: a frame of %dx%d is too small (16x16 at least)", w,
                        h);
-        return -1;
+        return -EINVAL;
     }
     if (black != NULL && (black->width != w || black->height != h)) {
         eigcal_set_err(err, errlen,
                        "the black frame (%dx%d) and the white one (%dx%d) differ in size",
                        black->width, black->height, w, h);
-        return -1;
+        return -EINVAL;
     }
     for (int f = 0; f < nstripes; f++)
         if (stripes[f] == NULL || stripes[f]->width != w || stripes[f]->height != h) {
             eigcal_set_err(err, errlen,
                            "stripe frame %d of the position differs in size from the first frame",
                            f);
-            return -1;
+            return -EINVAL;
         }
     size_t n = (size_t)w * (size_t)h;
     int has_refs = white != NULL;
@@ -501,7 +501,7 @@ nomem:
     }
     eigcal_extract_refs_free(refs);
     eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
-    return -1;
+    return -ENOMEM;
 }
 
 int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
@@ -512,7 +512,7 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
         stripe->width != refs->width || stripe->height != refs->height) {
         eigcal_set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
                        stripe ? stripe->width : 0, stripe ? stripe->height : 0);
-        return -1;
+        return -EINVAL;
     }
     int w = refs->width, h = refs->height;
     struct bbox bb = mask_bbox(refs->mask, w, h, (int)ceil(3.0 * o->edge.sigma) + 2);
@@ -528,7 +528,7 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
         free(N);
         free(cmask);
         eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
-        return -1;
+        return -ENOMEM;
     }
     for (int y = 0; y < bb.h; y++) {
         size_t row = (size_t)(y + bb.y0) * (size_t)w + (size_t)bb.x0;
@@ -551,7 +551,7 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
     free(cmask);
     if (rc != 0) {
         eigcal_set_err(err, errlen, "edge tracing failed: %s", strerror(-rc));
-        return -1;
+        return rc;
     }
     /* Back to frame coordinates. */
     if (out->nchains > first)
@@ -573,7 +573,7 @@ static int debug_edges(const char *path, const struct eigcal_grayf *frame, const
     if (cairo_surface_status(s) != CAIRO_STATUS_SUCCESS) {
         cairo_surface_destroy(s);
         eigcal_set_err(err, errlen, "%s: cannot make the debug image (%dx%d)", path, w, h);
-        return -1;
+        return -EINVAL;
     }
     cairo_surface_flush(s);
     unsigned char *d = cairo_image_surface_get_data(s);
@@ -616,7 +616,7 @@ static int debug_edges(const char *path, const struct eigcal_grayf *frame, const
     cairo_destroy(cr);
     cairo_surface_flush(s);
     struct eigcal_img8 im;
-    int rc = -1;
+    int rc = -ENOMEM;
     if (eigcal_img8_alloc(&im, w, h, 3) == 0) {
         for (int y = 0; y < h; y++) {
             const unsigned int *row = (const unsigned int *)(const void *)(d + (size_t)y * (size_t)stride);
@@ -642,7 +642,7 @@ static int debug_mask(const char *path, const unsigned char *mask, int w, int h,
     struct eigcal_img8 im;
     if (eigcal_img8_alloc(&im, w, h, 1) != 0) {
         eigcal_set_err(err, errlen, "%s: out of memory for the debug image", path);
-        return -1;
+        return -ENOMEM;
     }
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++)
@@ -677,8 +677,9 @@ static int read_frame(const struct eigcal_session *s, const char *dir, int idx,
 {
     char path[8192];
     snprintf(path, sizeof path, "%s/%s", dir, s->frames[idx].file);
-    if (eigcal_png_read_gray(path, img, err, errlen) != 0)
-        return -1;
+    int rc = eigcal_png_read_gray(path, img, err, errlen);
+    if (rc != 0)
+        return rc;
     if (img->width != s->width || img->height != s->height) {
         if (err != NULL && errlen > 0)
             snprintf(err, errlen,
@@ -686,7 +687,7 @@ static int read_frame(const struct eigcal_session *s, const char *dir, int idx,
                      "the image line",
                      path, img->width, img->height, s->width, s->height);
         eigcal_grayf_free(img);
-        return -1;
+        return -EINVAL;
     }
     return 0;
 }
@@ -720,10 +721,11 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         eigcal_extract_options_default(&def);
         o = &def;
     }
-    if (eigcal_session_read(dir, &s, err, errlen) != 0) {
+    int rc = eigcal_session_read(dir, &s, err, errlen);
+    if (rc != 0) {
         if (rep == &local)
             eigcal_extract_report_free(rep);
-        return -1;
+        return rc;
     }
     eigcal_lineset_init(out, s.width, s.height);
     int npos = eigcal_session_positions(&s, NULL, 0);
@@ -735,13 +737,14 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     rep->per_position = calloc((size_t)(npos > 0 ? npos : 1), sizeof *rep->per_position);
     struct eigcal_chains ch;
     struct eigcal_extract_refs *refs = malloc(sizeof *refs);
-    int rc = -1;
+    rc = -EINVAL;
     eigcal_chains_init(&ch);
     if (refs != NULL)
         memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
     if (pos == NULL || fidx == NULL || gidx == NULL || imgs == NULL || sp == NULL ||
         rep->per_position == NULL || refs == NULL) {
         eigcal_set_err(err, errlen, "%s: out of memory", dir);
+        rc = -ENOMEM;
         goto done;
     }
     eigcal_session_positions(&s, pos, npos);
@@ -753,9 +756,10 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         add_warning(rep, "the session has one camera position only: the calibration will be "
                          "weak (film the screen from several positions across the view)");
     if (o->debug_dir != NULL && mkdir(o->debug_dir, 0777) != 0 && errno != EEXIST) {
+        rc = -errno;
         if (err != NULL && errlen > 0)
             snprintf(err, errlen, "%s: cannot create the debug folder: %s", o->debug_dir,
-                     strerror(errno));
+                     strerror(-rc));
         goto done;
     }
     int next_gid = 0;
@@ -770,13 +774,13 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             if (f->position != p || f->pattern == EIGCAL_PATTERN_OTHER)
                 continue;
             if (f->pattern == EIGCAL_PATTERN_STRIPES) {
-                if (read_frame(&s, dir, i, &imgs[2 + ns], err, errlen) != 0)
+                if ((rc = read_frame(&s, dir, i, &imgs[2 + ns], err, errlen)) != 0)
                     goto done;
                 fidx[ns++] = i;
             } else {
                 int slot = f->pattern == EIGCAL_PATTERN_WHITE ? 0 : 1;
                 struct eigcal_grayf tmp;
-                if (read_frame(&s, dir, i, &tmp, err, errlen) != 0)
+                if ((rc = read_frame(&s, dir, i, &tmp, err, errlen)) != 0)
                     goto done;
                 if (imgs[slot].data == NULL) {
                     imgs[slot] = tmp;
@@ -828,9 +832,9 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         }
         for (int k = 0; k < ns; k++)
             sp[k] = &imgs[2 + k];
-        if (eigcal_extract_refs_build(refs, refs_given ? &imgs[0] : NULL,
-                                      refs_given ? &imgs[1] : NULL, sp, ns, &oo, err,
-                                      errlen) != 0)
+        rc = eigcal_extract_refs_build(refs, refs_given ? &imgs[0] : NULL,
+                                       refs_given ? &imgs[1] : NULL, sp, ns, &oo, err, errlen);
+        if (rc != 0)
             goto done;
         if (!(oo.gamma > 0.0) && refs->gamma_estimated) {
             /* The camera's gamma does not change with the position: keep the first. */
@@ -844,7 +848,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         if (o->debug_dir != NULL) {
             char path[8192];
             snprintf(path, sizeof path, "%s/p%03d_mask.png", o->debug_dir, p);
-            if (debug_mask(path, refs->mask, refs->width, refs->height, err, errlen) != 0)
+            if ((rc = debug_mask(path, refs->mask, refs->width, refs->height, err, errlen)) != 0)
                 goto done;
         }
         for (int k = 0; k < ns; k++) {
@@ -856,7 +860,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             ch.nchains = ch.npoints = 0;
             struct eigcal_edge_stats st;
             memset(&st, 0, sizeof st);
-            if (eigcal_extract_frame(refs, &imgs[2 + k], &oo, &ch, &st, NULL, err, errlen) != 0)
+            if ((rc = eigcal_extract_frame(refs, &imgs[2 + k], &oo, &ch, &st, NULL, err, errlen)) != 0)
                 goto done;
             int usable = 0;
             for (int c = 0; c < ch.nchains; c++)
@@ -869,6 +873,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                 g = eigcal_lineset_add_group(out, gid, attrs);
                 if (g < 0) {
                     eigcal_set_err(err, errlen, "%s: cannot add a group: %s", dir, strerror(-g));
+                    rc = g;
                     goto done;
                 }
                 gidx[k] = g;
@@ -882,6 +887,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                     continue;
                 if (eigcal_lineset_add_line(out, g, np, ch.xy + 2 * (size_t)ch.start[c]) < 0) {
                     eigcal_set_err(err, errlen, "%s: cannot add a line (out of memory)", dir);
+                    rc = -ENOMEM;
                     goto done;
                 }
                 pr->lines++;
@@ -898,7 +904,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             if (o->debug_dir != NULL) {
                 char path[8192];
                 debug_name(path, sizeof path, o->debug_dir, f->file, "_edges.png");
-                if (debug_edges(path, &imgs[2 + k], refs->mask, &ch, err, errlen) != 0)
+                if ((rc = debug_edges(path, &imgs[2 + k], refs->mask, &ch, err, errlen)) != 0)
                     goto done;
             }
         }
@@ -942,6 +948,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                      "screen fills a good part of the view",
                      dir, rep->lines ? "too few lines" : "no lines found", rep->stripe_frames,
                      rep->lines, EIGCAL_LINES_MIN_LINES);
+        rc = -EINVAL;
         goto done;
     }
     rc = 0;

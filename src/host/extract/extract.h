@@ -44,8 +44,11 @@
  * that gives fewer than 2 lines declares no group (a family needs two lines for its
  * direction); its single line, if any, goes in with group -1, and the report counts it.
  *
- * Functions returning int give 0 on success and -1 on failure, with a message in err
- * (err may be NULL) naming the file and what to do.
+ * Functions returning int give 0 on success and a negative errno on failure
+ * (host/util/errors.h): -EINVAL for bad frames or arguments and for a session that gives too
+ * few lines, -ENOMEM, or the code of the session or PNG reader (-ENOENT for a missing
+ * session.txt or frame), with a message in err (err may be NULL) naming the file and what
+ * to do.
  */
 #ifndef EIGCAL_HOST_EXTRACT_H
 #define EIGCAL_HOST_EXTRACT_H
@@ -124,7 +127,8 @@ struct eigcal_extract_refs {
 
 /* Build the references of a position from white and black (both NULL to estimate them from
  * the stripes) and its nstripes stripe frames (all of one size; needed for the gamma
- * estimate and when there are no references). refs is overwritten. 0, or -1 with err. */
+ * estimate and when there are no references). refs is overwritten. 0, or -EINVAL
+ * or -ENOMEM with err. */
 int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eigcal_grayf *white,
                               const struct eigcal_grayf *black,
                               const struct eigcal_grayf *const *stripes, int nstripes,
@@ -134,8 +138,8 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
 void eigcal_extract_refs_free(struct eigcal_extract_refs *refs);
 
 /* The chains of one stripe frame, APPENDED to out; st (may be NULL) is added to. norm (may be
- * NULL) receives the normalised image (width * height floats) for debugging. 0, or -1 with
- * err. */
+ * NULL) receives the normalised image (width * height floats) for debugging. 0, or -EINVAL
+ * or -ENOMEM with err. */
 int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
                          const struct eigcal_extract_options *o, struct eigcal_chains *out,
                          struct eigcal_edge_stats *st, float *norm, char *err, size_t errlen);

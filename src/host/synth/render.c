@@ -1,5 +1,6 @@
 #include "host/synth/render.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -75,7 +76,7 @@ static int normalize3(double a[3])
     double n = sqrt(dot3(a, a));
 
     if (!(n > 0.0) || !isfinite(n))
-        return -1;
+        return -EINVAL;
     a[0] /= n;
     a[1] /= n;
     a[2] /= n;

@@ -1,4 +1,5 @@
 /* Exact projected lines for tests and examples: see host/synth/synthlines.h. */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -107,7 +108,8 @@ static int emit_line(const struct eigcal_model *lens, const struct eigcal_synthl
             if (n >= 8) {
                 int k;
                 for (k = 0; k < 2 * n; k++) buf[k] += o->noise * eigcal_rand_normal(rng);
-                if (eigcal_lineset_add_line(ls, g, n, buf) < 0) return -1;
+                int rc = eigcal_lineset_add_line(ls, g, n, buf);
+                if (rc < 0) return rc;
                 added++;
             }
             n = 0;
@@ -128,7 +130,7 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
     eigcal_lineset_init(ls, o->width, o->height);
     if (eigcal_model_limits(lens, &theta_lim, &r_lim) != EIGCAL_OK) {
         snprintf(err, errlen, "invalid lens model");
-        return -1;
+        return -EINVAL;
     }
     tcmax = o->theta_center_max_deg > 0.0 ? o->theta_center_max_deg * EIGCAL_PI / 180.0
                                           : fmin(theta_lim - 20.0 * EIGCAL_PI / 180.0, 85.0 * EIGCAL_PI / 180.0);
@@ -137,7 +139,7 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
     buf = malloc(sizeof(double) * 2 * (size_t)bufcap);
     if (!buf) {
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     for (p = 0; p < o->positions; p++) {
         /* Screen centres: one on the axis, the rest on three rings out to tcmax with the
@@ -215,12 +217,12 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
     if (ls->nlines < 3) {
         snprintf(err, errlen, "no lines are visible through this lens");
         eigcal_lineset_free(ls);
-        return -1;
+        return -EINVAL;
     }
     return 0;
 fail:
     free(buf);
     snprintf(err, errlen, "could not build the line set (out of memory?)");
     eigcal_lineset_free(ls);
-    return -1;
+    return -ENOMEM;
 }

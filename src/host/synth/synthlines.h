@@ -34,7 +34,7 @@ struct eigcal_synthlines_options {
 struct eigcal_synthlines_options eigcal_synthlines_defaults(int width, int height);
 
 /* Fill ls (initialised here; free with eigcal_lineset_free) with the projected lines.
- * Returns 0, or -1 with err filled (invalid lens, no line survived). */
+ * Returns 0, or -EINVAL (or -ENOMEM) with err filled (invalid lens, no line survived). */
 int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_synthlines_options *o,
                            struct eigcal_lineset *ls, char *err, size_t errlen);
 
