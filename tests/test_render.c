@@ -3,6 +3,7 @@
  * to a tenth of a pixel. */
 #include "host/synth/render.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -388,8 +389,8 @@ static void test_render_positions_spread_wide(void **state)
     }
     assert_near(last, vis - 5.0, 1e-6);
     assert_true(behind >= 1);
-    assert_int_equal(eigcal_render_positions(&m, 0, 60.0, s), EIGCAL_EINVAL);
-    assert_int_equal(eigcal_render_positions(&m, 3, 170.0, s), EIGCAL_EINVAL);
+    assert_int_equal(eigcal_render_positions(&m, 0, 60.0, s), -EINVAL);
+    assert_int_equal(eigcal_render_positions(&m, 3, 170.0, s), -EINVAL);
 }
 
 /* Gamma encodes linear light, vignetting darkens the rim, noise has the asked sigma. */
@@ -458,26 +459,26 @@ static void test_render_bad_arguments(void **state)
     screen_at(0.0, 0.0, 0.0, 1.0, &s);
     exact_options(&o, 1);
     assert_int_equal(eigcal_render_frame(&m, W, H, &s, EIGCAL_PATTERN_OTHER, 0.0, 1.0, &o, &g),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     assert_null(g.data);
     assert_int_equal(eigcal_render_frame(&m, W, H, &s, EIGCAL_PATTERN_STRIPES, 0.0, 0.0, &o, &g),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     o.bits = 12;
     assert_int_equal(eigcal_render_frame(&m, W, H, &s, EIGCAL_PATTERN_WHITE, 0.0, 1.0, &o, &g),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     exact_options(&o, 0);
     assert_int_equal(eigcal_render_frame(&m, W, H, &s, EIGCAL_PATTERN_WHITE, 0.0, 1.0, &o, &g),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     exact_options(&o, 1);
     s.ex[0] = 2.0;
     assert_int_equal(eigcal_render_frame(&m, W, H, &s, EIGCAL_PATTERN_WHITE, 0.0, 1.0, &o, &g),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     screen_at(0.0, 0.0, 0.0, 1.0, &s);
     assert_int_equal(eigcal_render_frame(&m, 0, H, &s, EIGCAL_PATTERN_WHITE, 0.0, 1.0, &o, &g),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     m.f = -1.0;
     assert_int_equal(eigcal_render_frame(&m, W, H, &s, EIGCAL_PATTERN_WHITE, 0.0, 1.0, &o, &g),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
     eigcal_renderer_free(NULL);
 }
 

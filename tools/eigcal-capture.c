@@ -214,19 +214,22 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
     return -1;
 }
 
-/* The screen and the camera, described on stdout: 0, or -1 with err filled. */
+/* The screen and the camera, described on stdout: 0, or the -errno of the device that
+ * failed with err filled. */
 static int open_devices(const struct tool *t, struct eigcal_fbdisplay *fb,
                         struct eigcal_v4l2cap *cam, char *err, size_t errlen)
 {
     char fcc[5];
+    int rc;
     if (t->fb_path != NULL) {
-        if (eigcal_fbdisplay_open(fb, t->fb_path, err, errlen) != 0)
-            return -1;
+        if ((rc = eigcal_fbdisplay_open(fb, t->fb_path, err, errlen)) != 0)
+            return rc;
         printf("screen: %s, %dx%d, %d bits per pixel\n", t->fb_path, fb->xres, fb->yres,
                fb->bpp);
     }
-    if (eigcal_v4l2cap_open(cam, t->device, t->req_w, t->req_h, t->fourcc, err, errlen) != 0)
-        return -1;
+    rc = eigcal_v4l2cap_open(cam, t->device, t->req_w, t->req_h, t->fourcc, err, errlen);
+    if (rc != 0)
+        return rc;
     printf("camera: %s (%s), %s %dx%d%s, %s\n", t->device, cam->card,
            eigcal_v4l2cap_fourcc_str(cam->fourcc, fcc), cam->width, cam->height,
            (t->req_w > 0 && (t->req_w != cam->width || t->req_h != cam->height))

@@ -84,35 +84,36 @@ static int dir_nonempty(const char *dir)
 }
 
 /* Remove a folder tree we created or were told (--force) to replace; never follows
- * symbolic links. */
+ * symbolic links. 0, or the -errno of the first failure. */
 static int remove_tree(const char *path)
 {
     struct stat sb;
     DIR *d;
     struct dirent *e;
     char sub[8192];
-    int rc = 0;
+    int rc = 0, r;
 
     if (lstat(path, &sb) != 0)
-        return errno == ENOENT ? 0 : -1;
+        return errno == ENOENT ? 0 : -errno;
     if (!S_ISDIR(sb.st_mode))
-        return unlink(path);
+        return unlink(path) == 0 ? 0 : -errno;
     d = opendir(path);
     if (d == NULL)
-        return -1;
+        return -errno;
     while ((e = readdir(d)) != NULL) {
         if (strcmp(e->d_name, ".") == 0 || strcmp(e->d_name, "..") == 0)
             continue;
         if ((size_t)snprintf(sub, sizeof sub, "%s/%s", path, e->d_name) >= sizeof sub) {
-            rc = -1;
+            rc = -ENAMETOOLONG;
             continue;
         }
-        if (remove_tree(sub) != 0)
-            rc = -1;
+        r = remove_tree(sub);
+        if (r != 0)
+            rc = r;
     }
     closedir(d);
-    if (rmdir(path) != 0)
-        rc = -1;
+    if (rmdir(path) != 0 && rc == 0)
+        rc = -errno;
     return rc;
 }
 
@@ -150,9 +151,9 @@ static double screen_period(const struct eigcal_model *lens, const struct eigcal
 {
     double eps = 1e-3 * scr->width, x0, y0, x1, y1, x2, y2, scale;
 
-    if (eigcal_render_project_screen_point(lens, scr, -eps, 0.0, &x0, &y0) == EIGCAL_OK &&
-        eigcal_render_project_screen_point(lens, scr, eps, 0.0, &x1, &y1) == EIGCAL_OK &&
-        eigcal_render_project_screen_point(lens, scr, 0.0, eps, &x2, &y2) == EIGCAL_OK) {
+    if (eigcal_render_project_screen_point(lens, scr, -eps, 0.0, &x0, &y0) == 0 &&
+        eigcal_render_project_screen_point(lens, scr, eps, 0.0, &x1, &y1) == 0 &&
+        eigcal_render_project_screen_point(lens, scr, 0.0, eps, &x2, &y2) == 0) {
         scale = 0.5 * (hypot(x1 - x0, y1 - y0) / (2.0 * eps) + hypot(x2 - x0, y2 - y0) /
                        hypot(eps, eps));
     } else {
@@ -349,7 +350,7 @@ int main(int argc, char **argv)
         return 2;
     }
 
-    if (eigcal_render_visible_theta(&lens, width, height, &theta_vis) != EIGCAL_OK) {
+    if (eigcal_render_visible_theta(&lens, width, height, &theta_vis) != 0) {
         fprintf(stderr, TOOL ": error: the lens gives no valid image\n");
         return 1;
     }
@@ -365,8 +366,8 @@ int main(int argc, char **argv)
         goto done;
     }
     rc = eigcal_renderer_create(&lens, width, height, &o, &renderer);
-    if (rc != EIGCAL_OK) {
-        fprintf(stderr, TOOL ": error: cannot set up the renderer: %s\n", eigcal_strerror(rc));
+    if (rc != 0) {
+        fprintf(stderr, TOOL ": error: cannot set up the renderer: %s\n", strerror(-rc));
         goto done;
     }
 
@@ -401,9 +402,9 @@ int main(int argc, char **argv)
             }
             o.frame = nframes;
             rc = eigcal_renderer_frame(renderer, &screens[p], pattern, angle, period, &o, &img);
-            if (rc != EIGCAL_OK) {
+            if (rc != 0) {
                 fprintf(stderr, TOOL ": error: rendering %s failed: %s\n", name,
-                        eigcal_strerror(rc));
+                        strerror(-rc));
                 goto done;
             }
             snprintf(path, sizeof path, "%s/%s", tmpdir, name);

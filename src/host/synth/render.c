@@ -1,4 +1,5 @@
 #include "host/synth/render.h"
+#include "host/util/errors.h"
 
 #include <errno.h>
 #include <math.h>
@@ -123,7 +124,7 @@ static int make_tiles(struct eigcal_renderer *r)
     r->tile_dir = malloc(sizeof *r->tile_dir * 3 * (size_t)nt);
     r->tile_rad = malloc(sizeof *r->tile_rad * (size_t)nt);
     if (r->vfrac == NULL || r->tile_dir == NULL || r->tile_rad == NULL)
-        return EIGCAL_ENOMEM;
+        return -ENOMEM;
     for (p = 0; p < npix; p++) {
         int nv = 0;
         for (j = 0; j < ss2; j++)
@@ -179,20 +180,20 @@ int eigcal_renderer_create(const struct eigcal_model *lens, int width, int heigh
     size_t k = 0, n;
 
     if (out == NULL)
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     *out = NULL;
     if (lens == NULL || !options_ok(o) || width < 1 || height < 1 || width > 16384 ||
         height > 16384)
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     if (eigcal_model_check(lens) != EIGCAL_OK)
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     ss = o->supersample;
     n = (size_t)width * (size_t)height * (size_t)ss * (size_t)ss;
     if (n > ((size_t)1 << 31))
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     r = calloc(1, sizeof *r);
     if (r == NULL)
-        return EIGCAL_ENOMEM;
+        return -ENOMEM;
     r->lens = *lens;
     r->width = width;
     r->height = height;
@@ -200,13 +201,13 @@ int eigcal_renderer_create(const struct eigcal_model *lens, int width, int heigh
     r->nsamples = n;
     if (eigcal_model_limits(lens, &r->theta_max, &r->r_max) != EIGCAL_OK || !(r->r_max > 0.0)) {
         free(r);
-        return EIGCAL_EDOMAIN;
+        return -EDOM;
     }
     if (o->max_theta_deg > 0.0 && o->max_theta_deg * DEG < r->theta_max) {
         double rs;
         if (eigcal_model_radius(lens, o->max_theta_deg * DEG, &rs) != EIGCAL_OK || !(rs > 0.0)) {
             free(r);
-            return EIGCAL_EDOMAIN;
+            return -EDOM;
         }
         r->theta_max = o->max_theta_deg * DEG;
         r->r_max = rs;
@@ -215,7 +216,7 @@ int eigcal_renderer_create(const struct eigcal_model *lens, int width, int heigh
     r->valid = malloc(n);
     if (r->ray == NULL || r->valid == NULL) {
         eigcal_renderer_free(r);
-        return EIGCAL_ENOMEM;
+        return -ENOMEM;
     }
     for (y = 0; y < height; y++) {
         for (x = 0; x < width; x++) {
@@ -240,7 +241,7 @@ int eigcal_renderer_create(const struct eigcal_model *lens, int width, int heigh
     }
     if (make_tiles(r) != EIGCAL_OK) {
         eigcal_renderer_free(r);
-        return EIGCAL_ENOMEM;
+        return -ENOMEM;
     }
     *out = r;
     return EIGCAL_OK;
@@ -342,7 +343,7 @@ static int clutter_cache(struct eigcal_renderer *r, unsigned long seed)
             free(r->bg);
             free(r->bg_mean);
             r->bg = r->bg_mean = NULL;
-            return EIGCAL_ENOMEM;
+            return -ENOMEM;
         }
     }
     clutter_make(seed, rects);
@@ -371,7 +372,7 @@ static int blur(float *img, int width, int height, double sigma)
     if (k == NULL || line == NULL) {
         free(k);
         free(line);
-        return EIGCAL_ENOMEM;
+        return -ENOMEM;
     }
     for (i = -rad; i <= rad; i++)
         sum += k[i + rad] = exp(-0.5 * i * i / (sigma * sigma));
@@ -422,18 +423,18 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
         out->data = NULL;
     }
     if (r == NULL || out == NULL || !screen_ok(scr) || !options_ok(o))
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     if (pattern != EIGCAL_PATTERN_WHITE && pattern != EIGCAL_PATTERN_BLACK &&
         pattern != EIGCAL_PATTERN_STRIPES)
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     if (pattern == EIGCAL_PATTERN_STRIPES && (!(period > 0.0) || !isfinite(period) ||
                                               !isfinite(angle_deg)))
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     clutter = o->clutter != 0;
     if (clutter && (rc = clutter_cache(r, o->seed)) != EIGCAL_OK)
         return rc;
     if (eigcal_grayf_alloc(out, r->width, r->height) != 0)
-        return EIGCAL_ENOMEM;
+        return -ENOMEM;
 
     cross3(scr->ex, scr->ey, n);
     cn = dot3(scr->center, n);
@@ -448,7 +449,7 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
     if (pattern == EIGCAL_PATTERN_STRIPES &&
         !((sqrt(hw * hw + hh * hh) + fabs(o->phase)) * inv_half < 1e15)) {
         eigcal_grayf_free(out);
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     }
     ss2 = r->ss * r->ss;
 
@@ -608,9 +609,9 @@ int eigcal_render_visible_theta(const struct eigcal_model *lens, int width, int 
     int c;
 
     if (lens == NULL || theta_deg == NULL || width < 1 || height < 1)
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     if (eigcal_model_limits(lens, &theta_max, &r_max) != EIGCAL_OK)
-        return EIGCAL_EDOMAIN;
+        return -EDOM;
     for (c = 0; c < 4; c++) {
         double cx = (c & 1) ? width - 0.5 : -0.5, cy = (c & 2) ? height - 0.5 : -0.5;
         double r = hypot(cx - lens->u0, cy - lens->v0), th;
@@ -637,15 +638,15 @@ int eigcal_render_positions_upto(const struct eigcal_model *lens, int n, double 
 
     if (lens == NULL || out == NULL || n < 1 || !(fov_deg > 0.0) || !(fov_deg < 150.0) ||
         !(theta_cap_deg > 0.0))
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     if (eigcal_model_limits(lens, &theta_max, &r_max) != EIGCAL_OK)
-        return EIGCAL_EDOMAIN;
+        return -EDOM;
     tmax = theta_max > EIGCAL_PI ? EIGCAL_PI : theta_max;
     if (tmax > theta_cap_deg * DEG)
         tmax = theta_cap_deg * DEG;
     tmax -= 5.0 * DEG;
     if (!(tmax > 0.0))
-        return EIGCAL_EDOMAIN;
+        return -EDOM;
     cmin = cos(tmax);
     w = 2.0 * tan(0.5 * fov_deg * DEG);
     for (i = 0; i < n; i++) {
@@ -669,7 +670,7 @@ int eigcal_render_positions_upto(const struct eigcal_model *lens, int n, double 
         }
         cross3(a, u, ex);
         if (normalize3(ex) != 0)
-            return EIGCAL_EDOMAIN;
+            return -EDOM;
         cross3(u, ex, ey);
         memcpy(s->center, u, sizeof u);
         for (int c = 0; c < 3; c++) {
@@ -699,9 +700,9 @@ int eigcal_render_project_screen_point(const struct eigcal_model *lens,
     double X[3];
 
     if (lens == NULL || scr == NULL || x == NULL || y == NULL)
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     eigcal_render_screen_point(scr, s, t, X);
-    return eigcal_model_project(lens, X, x, y);
+    return eigcal_host_errno(eigcal_model_project(lens, X, x, y));
 }
 
 void eigcal_render_stripe_edge_st(double angle_deg, double period, double phase, int k,
@@ -744,7 +745,7 @@ static int edge_crossing(const struct eigcal_model *lens, const struct eigcal_sc
     int i, found = 0;
 
     if (lens == NULL || scr == NULL || out == NULL || !(period > 0.0) || !isfinite(c0))
-        return EIGCAL_EINVAL;
+        return -EINVAL;
     hw = 0.5 * scr->width;
     hh = 0.5 * scr->height;
     /* The u range where (s, t) = w (-sa, ca) + u (ca, sa) stays in the active area. */
@@ -753,17 +754,17 @@ static int edge_crossing(const struct eigcal_model *lens, const struct eigcal_sc
         ulo = fmax(ulo, fmin(a, b));
         uhi = fmin(uhi, fmax(a, b));
     } else if (fabs(-sa * w) > hw) {
-        return EIGCAL_EDOMAIN;
+        return -EDOM;
     }
     if (fabs(sa) > 1e-12) {
         double a = (-hh - ca * w) / sa, b = (hh - ca * w) / sa;
         ulo = fmax(ulo, fmin(a, b));
         uhi = fmin(uhi, fmax(a, b));
     } else if (fabs(ca * w) > hh) {
-        return EIGCAL_EDOMAIN;
+        return -EDOM;
     }
     if (!(uhi > ulo))
-        return EIGCAL_EDOMAIN;
+        return -EDOM;
     for (i = 0; i <= STEPS; i++) {
         double u = ulo + (uhi - ulo) * i / STEPS;
         double f = edge_off(lens, scr, angle_deg, period, phase, k, u, axis, c0, &ov);
@@ -796,7 +797,7 @@ static int edge_crossing(const struct eigcal_model *lens, const struct eigcal_sc
         uprev = u;
     }
     if (!found)
-        return EIGCAL_EDOMAIN;
+        return -EDOM;
     *out = bestv;
     return EIGCAL_OK;
 }

@@ -11,7 +11,7 @@
  *   eigcal_render_options_default(&o);
  *   o.seed = 7;
  *   if (eigcal_render_frame(&lens, 640, 480, &scr[0], EIGCAL_PATTERN_STRIPES, 45.0, 0.1,
- *                           &o, &img) == EIGCAL_OK)
+ *                           &o, &img) == 0)
  *       eigcal_png_write_gray8("p000_a045.png", &img, err, sizeof err);
  *   eigcal_grayf_free(&img);
  *
@@ -56,8 +56,8 @@
  * 0..1 (write it with eigcal_png_write_gray8 or _gray16 for bits 8 or 16 without further
  * rounding).
  *
- * Status: EIGCAL_OK, EIGCAL_EINVAL (bad size, option, screen or pattern), EIGCAL_ENOMEM
- * (host heap), EIGCAL_EDOMAIN (the lens gives no valid image, or a point beyond its branch).
+ * Status (host/util/errors.h): 0, -EINVAL (bad size, option, screen or pattern), -ENOMEM,
+ * -EDOM (the lens gives no valid image, or a point beyond its branch).
  */
 #ifndef EIGCAL_HOST_RENDER_H
 #define EIGCAL_HOST_RENDER_H
@@ -131,7 +131,7 @@ int eigcal_render_frame(const struct eigcal_model *lens, int width, int height,
  * eigcal_model_limits, capped at 180 degrees), each screen facing the camera, 16:10, of
  * width 2 tan(fov_deg / 2) (so it subtends fov_deg horizontally), with a bezel of 3% of its
  * width and an in-plane roll that varies with the position. Position 0 is on the axis.
- * Returns n (>= 1), or EIGCAL_EINVAL (n < 1, fov_deg outside (0, 150)) / EIGCAL_EDOMAIN. */
+ * Returns n (>= 1), or -EINVAL (n < 1, fov_deg outside (0, 150)) / -EDOM. */
 int eigcal_render_positions(const struct eigcal_model *lens, int n, double fov_deg,
                             struct eigcal_screen *out);
 
@@ -150,7 +150,7 @@ int eigcal_render_visible_theta(const struct eigcal_model *lens, int width, int 
 void eigcal_render_screen_point(const struct eigcal_screen *scr, double s, double t,
                                 double X[3]);
 
-/* The exact image point (eigcal_model_project) of screen point P(s, t). EIGCAL_EDOMAIN
+/* The exact image point (eigcal_model_project) of screen point P(s, t). -EDOM
  * when it lies beyond the lens's branch. */
 int eigcal_render_project_screen_point(const struct eigcal_model *lens,
                                        const struct eigcal_screen *scr, double s, double t,
@@ -164,7 +164,7 @@ void eigcal_render_stripe_edge_st(double angle_deg, double period, double phase,
 
 /* Where the image of stripe edge k crosses image row y: the x of the crossing nearest
  * x_hint, over the part of the edge inside the active area. Found by scanning the edge
- * (2000 steps) and bisection on eigcal_model_project (to ~1e-12 px). EIGCAL_EDOMAIN if the
+ * (2000 steps) and bisection on eigcal_model_project (to ~1e-12 px). -EDOM if the
  * edge's image does not cross that row. This is the exact answer a subpixel edge detector
  * should find on a frame rendered with the same screen, angle, period and o->phase. */
 int eigcal_render_stripe_edge_at_row(const struct eigcal_model *lens,
