@@ -99,6 +99,7 @@ $(foreach d,$(HOST_DIRS),$(eval $(call HOST_ARCHIVE,$(d))))
 CAIRO_CFLAGS := $(shell pkg-config --cflags cairo 2>/dev/null)
 $(B)/obj/src/host/calib/%.o $(B)/obj/src/host/extract/%.o: CPPFLAGS += $(CAIRO_CFLAGS)
 $(B)/obj/tests/%.o $(B)/obj/bench/%.o: CPPFLAGS += -Itests/support $(CAIRO_CFLAGS)
+$(B)/obj/src/host/util/cli.o $(B)/pic/src/host/util/cli.o: CPPFLAGS += -DEIGCAL_VERSION='"$(VERSION)"'
 
 $(LIBIOA): $(IO_SRC:%.c=$(B)/obj/%.o)
 	@mkdir -p $(@D)

@@ -40,82 +40,100 @@ static void usage(FILE *out)
             "                         stripe period (default: min(width, height) / 40)\n"
             "  -q, --quiet            no summary on standard output\n"
             "  -h, --help             this help\n"
+            "  --version              the version\n"
             "\n"
             "Exit status: 0 success, 1 the extraction failed (bad or missing frames, no\n"
             "lines), 2 usage error.\n");
 }
 
+enum { OPT_QUIET, OPT_OUT, OPT_DEBUG, OPT_GAMMA, OPT_SIGMA, OPT_MIN_LENGTH, OPT_SPACING,
+       OPT_MARGIN, OPT_MASK_THRESHOLD, OPT_REF_RADIUS };
+
+static const struct eigcal_cli_option options[] = {
+    {"--quiet", "-q", 0, OPT_QUIET, NULL},
+    {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
+    {"--debug", NULL, 1, OPT_DEBUG, "--debug needs a folder"},
+    {"--gamma", NULL, 1, OPT_GAMMA, NULL},
+    {"--sigma", NULL, 1, OPT_SIGMA, NULL},
+    {"--min-length", NULL, 1, OPT_MIN_LENGTH, NULL},
+    {"--spacing", NULL, 1, OPT_SPACING, NULL},
+    {"--margin", NULL, 1, OPT_MARGIN, NULL},
+    {"--mask-threshold", NULL, 1, OPT_MASK_THRESHOLD, NULL},
+    {"--ref-radius", NULL, 1, OPT_REF_RADIUS, NULL},
+    {NULL, NULL, 0, 0, NULL}};
+
 int main(int argc, char **argv)
 {
     struct eigcal_extract_options o;
+    struct eigcal_cli cli;
     const char *session = NULL, *output = NULL;
-    int quiet = 0;
+    int quiet = 0, k;
     eigcal_extract_options_default(&o);
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *val = i + 1 < argc ? argv[i + 1] : NULL;
+    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *val = cli.value;
         double d;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+        switch (k) {
+        case EIGCAL_CLI_HELP:
             usage(stdout);
             return 0;
-        } else if (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0) {
+        case EIGCAL_CLI_EXIT:
+            return cli.status;
+        case EIGCAL_CLI_OPERAND:
+            if (session != NULL)
+                return eigcal_cli_usage_error(TOOL, "more than one session folder given",
+                                              cli.arg);
+            session = cli.arg;
+            break;
+        case OPT_QUIET:
             quiet = 1;
-        } else if (strcmp(a, "-o") == 0) {
-            if (val == NULL)
-                return eigcal_cli_usage_error(TOOL, "-o needs a file name", NULL);
+            break;
+        case OPT_OUT:
             output = val;
-            i++;
-        } else if (strcmp(a, "--debug") == 0) {
-            if (val == NULL)
-                return eigcal_cli_usage_error(TOOL, "--debug needs a folder", NULL);
+            break;
+        case OPT_DEBUG:
             o.debug_dir = val;
-            i++;
-        } else if (strcmp(a, "--gamma") == 0) {
+            break;
+        case OPT_GAMMA:
             if (eigcal_cli_parse_double_range(val, 0.1, 10.0, &d) != 0)
                 return eigcal_cli_usage_error(TOOL, "--gamma needs a number in 0.1..10", val);
             o.gamma = d;
-            i++;
-        } else if (strcmp(a, "--sigma") == 0) {
+            break;
+        case OPT_SIGMA:
             if (eigcal_cli_parse_double_range(val, 0.0, 10.0, &d) != 0)
                 return eigcal_cli_usage_error(TOOL, "--sigma needs a number in 0..10 (px)", val);
             o.edge.sigma = d;
-            i++;
-        } else if (strcmp(a, "--min-length") == 0) {
+            break;
+        case OPT_MIN_LENGTH:
             if (eigcal_cli_parse_double_range(val, 3.0, 1e6, &d) != 0)
                 return eigcal_cli_usage_error(
                     TOOL, "--min-length needs a length of 3 px or more", val);
             o.edge.min_length = d;
-            i++;
-        } else if (strcmp(a, "--spacing") == 0) {
+            break;
+        case OPT_SPACING:
             if (eigcal_cli_parse_double_range(val, 0.25, 1000.0, &d) != 0)
                 return eigcal_cli_usage_error(
                     TOOL, "--spacing needs a length in 0.25..1000 px", val);
             o.edge.spacing = d;
-            i++;
-        } else if (strcmp(a, "--margin") == 0) {
+            break;
+        case OPT_MARGIN:
             if (eigcal_cli_parse_double_range(val, 0.0, 1000.0, &d) != 0 || d != floor(d))
                 return eigcal_cli_usage_error(
                     TOOL, "--margin needs a whole number of pixels (0..1000)", val);
             o.mask_margin = (int)d;
-            i++;
-        } else if (strcmp(a, "--mask-threshold") == 0) {
+            break;
+        case OPT_MASK_THRESHOLD:
             if (eigcal_cli_parse_double_range(val, 0.01, 0.99, &d) != 0)
                 return eigcal_cli_usage_error(
                     TOOL, "--mask-threshold needs a fraction in 0.01..0.99", val);
             o.mask_threshold = d;
-            i++;
-        } else if (strcmp(a, "--ref-radius") == 0) {
+            break;
+        case OPT_REF_RADIUS:
             if (eigcal_cli_parse_double_range(val, 1.0, 1000.0, &d) != 0 || d != floor(d))
                 return eigcal_cli_usage_error(
                     TOOL, "--ref-radius needs a whole number of pixels (1..1000)", val);
             o.ref_radius = (int)d;
-            i++;
-        } else if (a[0] == '-' && a[1] != '\0') {
-            return eigcal_cli_usage_error(TOOL, "unknown option", a);
-        } else if (session == NULL) {
-            session = a;
-        } else {
-            return eigcal_cli_usage_error(TOOL, "more than one session folder given", a);
+            break;
         }
     }
     if (session == NULL)

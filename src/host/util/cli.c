@@ -160,3 +160,90 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len)
             *p = 'p';
     }
 }
+
+#ifndef EIGCAL_VERSION
+#define EIGCAL_VERSION "unknown" /* the Makefile passes -DEIGCAL_VERSION="\"$(VERSION)\"" */
+#endif
+
+const char *eigcal_cli_version(void)
+{
+    return EIGCAL_VERSION;
+}
+
+void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **argv,
+                     const struct eigcal_cli_option *opts)
+{
+    memset(c, 0, sizeof *c);
+    c->tool = tool;
+    c->argc = argc;
+    c->argv = argv;
+    c->next = 1;
+    c->opts = opts;
+}
+
+static const struct eigcal_cli_option *find_option(const struct eigcal_cli_option *opts,
+                                                   const char *name)
+{
+    for (; opts != NULL && opts->name != NULL; opts++)
+        if (strcmp(opts->name, name) == 0 || (opts->alias && strcmp(opts->alias, name) == 0))
+            return opts;
+    return NULL;
+}
+
+static int cli_exit(struct eigcal_cli *c, int status)
+{
+    c->status = status;
+    return EIGCAL_CLI_EXIT;
+}
+
+int eigcal_cli_next(struct eigcal_cli *c)
+{
+    const struct eigcal_cli_option *o;
+    const char *a, *eq = NULL;
+
+    c->arg = c->value = NULL;
+    if (c->next >= c->argc)
+        return EIGCAL_CLI_END;
+    a = c->argv[c->next++];
+    if (c->operands_only || a[0] != '-' || a[1] == '\0') {
+        c->arg = a;
+        return EIGCAL_CLI_OPERAND;
+    }
+    if (strcmp(a, "--") == 0) {
+        c->operands_only = 1;
+        return eigcal_cli_next(c);
+    }
+    if (a[1] == '-' && (eq = strchr(a, '=')) != NULL) {
+        size_t n = (size_t)(eq - a);
+        if (n >= sizeof c->name)
+            return cli_exit(c, eigcal_cli_usage_error(c->tool, "unknown option", a));
+        memcpy(c->name, a, n);
+        c->name[n] = '\0';
+        a = c->name;
+    }
+    o = find_option(c->opts, a);
+    if (o == NULL) {
+        if (eq == NULL && (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0))
+            return EIGCAL_CLI_HELP;
+        if (eq == NULL && strcmp(a, "--version") == 0) {
+            printf("%s %s\n", c->tool, eigcal_cli_version());
+            return cli_exit(c, 0);
+        }
+        return cli_exit(c, eigcal_cli_usage_error(c->tool, "unknown option",
+                                                  c->argv[c->next - 1]));
+    }
+    c->arg = o->name;
+    if (!o->takes_value) {
+        if (eq != NULL)
+            return cli_exit(c, eigcal_cli_usage_error(c->tool, "this option takes no value",
+                                                      c->argv[c->next - 1]));
+        return o->id;
+    }
+    if (eq != NULL)
+        c->value = eq + 1;
+    else if (c->next < c->argc)
+        c->value = c->argv[c->next++];
+    else if (o->missing != NULL)
+        return cli_exit(c, eigcal_cli_usage_error(c->tool, o->missing, NULL));
+    return o->id;
+}

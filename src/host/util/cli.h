@@ -70,4 +70,81 @@ int eigcal_cli_covered_theta(const char *tool, const struct eigcal_calib *c, con
  * "am010"): the convention of host/io/session.h. */
 void eigcal_cli_angle_tag(double a, char *buf, size_t len);
 
+/* ---- The option loop ------------------------------------------------------------------- *
+ *
+ * A tool lists its options in a table ended by {NULL}, and takes them one at a time:
+ *
+ *   enum { OPT_OUT, OPT_GAMMA, OPT_QUIET };
+ *   static const struct eigcal_cli_option opts[] = {
+ *       {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
+ *       {"--gamma", NULL, 1, OPT_GAMMA, NULL},        (NULL: the value may be NULL, see below)
+ *       {"--quiet", "-q", 0, OPT_QUIET, NULL},
+ *       {NULL, NULL, 0, 0, NULL}};
+ *   struct eigcal_cli c;
+ *   int k;
+ *   eigcal_cli_init(&c, TOOL, argc, argv, opts);
+ *   while ((k = eigcal_cli_next(&c)) != EIGCAL_CLI_END) {
+ *       switch (k) {
+ *       case EIGCAL_CLI_HELP: usage(stdout); return 0;
+ *       case EIGCAL_CLI_EXIT: return c.status;                (--version, or a usage error)
+ *       case EIGCAL_CLI_OPERAND: ... c.arg ...; break;
+ *       case OPT_GAMMA: ... c.value ...; break;
+ *       ...
+ *       }
+ *   }
+ *
+ * Spellings: "--name VALUE" and "--name=VALUE" for a long option that takes a value, the
+ * next argument for a short one ("-o FILE"); a flag given "=VALUE" is a usage error. "--"
+ * ends the options (what follows are operands, even when they begin with '-'); "-" alone is
+ * an operand. "-h"/"--help" give EIGCAL_CLI_HELP (unless the table names them), "--version"
+ * prints "TOOL VERSION" (EIGCAL_VERSION) on stdout and gives EIGCAL_CLI_EXIT with status 0.
+ * An unknown option prints "TOOL: error: unknown option: ARG" (the usage-error format) and
+ * gives EIGCAL_CLI_EXIT with status 2.
+ *
+ * The value of an option that takes one is the next argument whatever it looks like
+ * ("--yaw -30"). When it is missing (the option is the last argument): with a `missing`
+ * message, that message is printed as a usage error (EIGCAL_CLI_EXIT, status 2); without
+ * one, the option's id is returned with value NULL so that the tool's own check (the
+ * parsers above fail on NULL) says what the option wants. */
+
+/* One option of a tool. name is "--long" or "-s"; alias (may be NULL) another spelling. */
+struct eigcal_cli_option {
+    const char *name;
+    const char *alias;
+    int takes_value;     /* 1: takes a value, 0: a flag */
+    int id;              /* what eigcal_cli_next returns for it: >= 0 */
+    const char *missing; /* usage error when the value is missing; NULL: give value NULL */
+};
+
+enum {
+    EIGCAL_CLI_END = -1,     /* no more arguments */
+    EIGCAL_CLI_OPERAND = -2, /* an operand, in arg */
+    EIGCAL_CLI_HELP = -3,    /* -h or --help: print the usage and exit 0 */
+    EIGCAL_CLI_EXIT = -4     /* exit with status (0 after --version, 2 after a usage error) */
+};
+
+/* The state of the loop; read arg, value and status, do not change the rest. */
+struct eigcal_cli {
+    const char *tool;
+    int argc;
+    char **argv;
+    int next;                              /* index of the next argument */
+    int operands_only;                     /* after "--" */
+    const struct eigcal_cli_option *opts;
+    const char *arg;   /* the option as its table name spells it, or the operand */
+    const char *value; /* the option's value (NULL for a flag or a missing value) */
+    int status;        /* with EIGCAL_CLI_EXIT: the exit status */
+    char name[64];     /* the long name of "--name=VALUE" */
+};
+
+/* Start the loop over argv[1..argc-1] with the options of table opts (ended by a NULL name). */
+void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **argv,
+                     const struct eigcal_cli_option *opts);
+
+/* The next argument: an option's id, or one of the EIGCAL_CLI_ codes above. */
+int eigcal_cli_next(struct eigcal_cli *c);
+
+/* The version every tool prints for --version (the Makefile's VERSION). */
+const char *eigcal_cli_version(void);
+
 #endif
