@@ -65,48 +65,58 @@ static void usage(FILE *out)
             "  --camera-name NAME  camera_name of the ROS file (default eigcal)\n"
             "  -o OUT              the output (written atomically)\n"
             "  -h, --help          this help\n"
+            "  --version           the version\n"
             "\n"
             "Exit status: 0 success, 1 reading, fitting or writing failed, 2 usage error.\n");
 }
+
+enum { OPT_FORMAT, OPT_CAMERA_NAME, OPT_OUT };
+
+static const struct eigcal_cli_option options[] = {
+    {"--format", NULL, 1, OPT_FORMAT, NULL},
+    {"--camera-name", NULL, 1, OPT_CAMERA_NAME, "--camera-name needs a name"},
+    {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
+    {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
     struct eigcal_kb_fit fit;
     struct eigcal_wide_fit *wide;
+    struct eigcal_cli cli;
     const char *calib_path = NULL, *out_path = NULL, *camera_name = NULL;
     char err[1024];
-    int i, format = -1, rc;
+    int i, format = -1, rc, opt;
 
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    while ((opt = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *v = cli.value;
+        switch (opt) {
+        case EIGCAL_CLI_HELP:
             usage(stdout);
             return 0;
-        } else if (strcmp(a, "--format") == 0) {
-            int k;
-            for (k = 0; v && k < NFORMATS; k++)
-                if (strcmp(v, formats[k].name) == 0) format = formats[k].format;
+        case EIGCAL_CLI_EXIT:
+            return cli.status;
+        case OPT_FORMAT:
+            for (i = 0; v && i < NFORMATS; i++)
+                if (strcmp(v, formats[i].name) == 0) format = formats[i].format;
             if (format < 0)
                 return eigcal_cli_usage_error(TOOL, "--format must be opencv, ros, omnidir, "
                                               "ds-kalibr, ds-basalt, eucm-kalibr, eucm-basalt, "
                                               "ocamcalib or mrcal", v);
-            i++;
-        } else if (strcmp(a, "--camera-name") == 0) {
-            if (!v || !*v) return eigcal_cli_usage_error(TOOL, "--camera-name needs a name", NULL);
+            break;
+        case OPT_CAMERA_NAME:
+            if (!*v) return eigcal_cli_usage_error(TOOL, "--camera-name needs a name", NULL);
             camera_name = v;
-            i++;
-        } else if (strcmp(a, "-o") == 0) {
-            if (!v) return eigcal_cli_usage_error(TOOL, "-o needs a file name", NULL);
+            break;
+        case OPT_OUT:
             out_path = v;
-            i++;
-        } else if (a[0] == '-' && a[1] != '\0') {
-            return eigcal_cli_usage_error(TOOL, "unknown option", a);
-        } else {
+            break;
+        case EIGCAL_CLI_OPERAND:
             if (calib_path)
-                return eigcal_cli_usage_error(TOOL, "more than one calibration file", a);
-            calib_path = a;
+                return eigcal_cli_usage_error(TOOL, "more than one calibration file", cli.arg);
+            calib_path = cli.arg;
+            break;
         }
     }
     if (!calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
