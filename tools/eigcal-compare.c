@@ -35,9 +35,21 @@ static void usage(FILE *f)
             "  --report DIR      write rdiff.png (r difference against theta) and map.png (the\n"
             "                    difference over the image) into DIR (created if missing)\n"
             "  -h, --help        this help\n"
+            "  --version         the version\n"
             "The last line of the output is the verdict: PASS, FAIL or none (no --max-px).\n"
             "Exit status: 0 pass (or no threshold), 1 fail or bad input, 2 usage error.\n");
 }
+
+enum { OPT_MAX_PX, OPT_THETA_MAX, OPT_STEP, OPT_COVERED_ONLY, OPT_JSON, OPT_REPORT };
+
+static const struct eigcal_cli_option options[] = {
+    {"--max-px", NULL, 1, OPT_MAX_PX, NULL},
+    {"--theta-max", NULL, 1, OPT_THETA_MAX, NULL},
+    {"--step", NULL, 1, OPT_STEP, NULL},
+    {"--covered-only", NULL, 0, OPT_COVERED_ONLY, NULL},
+    {"--json", NULL, 1, OPT_JSON, "--json needs a file name"},
+    {"--report", NULL, 1, OPT_REPORT, "--report needs a folder"},
+    {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
 {
@@ -46,47 +58,53 @@ int main(int argc, char **argv)
     struct eigcal_compare_result c;
     struct eigcal_validate_meta meta = eigcal_validate_meta_default();
     struct eigcal_outfile out[3];
+    struct eigcal_cli cli;
     char err[4200], why[256], pr[4200], pm[4200];
     const char *pa = NULL, *pb = NULL, *json = NULL, *report = NULL;
     int i, k, nout = 0, covered = 0, verdict, created = 0;
 
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *val = cli.value;
+        long s;
+        switch (i) {
+        case EIGCAL_CLI_HELP:
             usage(stdout);
             return 0;
-        } else if (strcmp(a, "--max-px") == 0) {
+        case EIGCAL_CLI_EXIT:
+            return cli.status;
+        case OPT_MAX_PX:
             if (eigcal_cli_parse_double(val, &meta.max_px) != 0 || !(meta.max_px > 0.0))
                 return eigcal_cli_usage_errorf(TOOL, "--max-px needs a positive number of px, not '%s'", val ? val : "");
-            i++;
-        } else if (strcmp(a, "--theta-max") == 0) {
+            break;
+        case OPT_THETA_MAX:
             if (eigcal_cli_parse_double_range(val, 1e-6, 180.0, &o.theta_max_deg) != 0)
                 return eigcal_cli_usage_errorf(TOOL, "--theta-max needs degrees in (0, 180], not '%s'", val ? val : "");
-            i++;
-        } else if (strcmp(a, "--step") == 0) {
-            long s;
+            break;
+        case OPT_STEP:
             if (eigcal_cli_parse_long(val, 1, 4096, &s) != 0)
                 return eigcal_cli_usage_errorf(TOOL, "--step needs a whole number of px in 1..4096, not '%s'", val ? val : "");
             o.step = (int)s;
-            i++;
-        } else if (strcmp(a, "--covered-only") == 0) {
+            break;
+        case OPT_COVERED_ONLY:
             covered = 1;
-        } else if (strcmp(a, "--json") == 0) {
-            if (!val || !*val) return eigcal_cli_usage_error(TOOL, "--json needs a file name", NULL);
+            break;
+        case OPT_JSON:
+            if (!*val) return eigcal_cli_usage_error(TOOL, "--json needs a file name", NULL);
             json = val;
-            i++;
-        } else if (strcmp(a, "--report") == 0) {
-            if (!val || !*val) return eigcal_cli_usage_error(TOOL, "--report needs a folder", NULL);
+            break;
+        case OPT_REPORT:
+            if (!*val) return eigcal_cli_usage_error(TOOL, "--report needs a folder", NULL);
             report = val;
-            i++;
-        } else if (a[0] == '-' && a[1] != '\0') {
-            return eigcal_cli_usage_error(TOOL, "unknown option", a);
-        } else if (!pa) {
-            pa = a;
-        } else if (!pb) {
-            pb = a;
-        } else {
-            return eigcal_cli_usage_error(TOOL, "more than two calibration files given", a);
+            break;
+        case EIGCAL_CLI_OPERAND:
+            if (!pa)
+                pa = cli.arg;
+            else if (!pb)
+                pb = cli.arg;
+            else
+                return eigcal_cli_usage_error(TOOL, "more than two calibration files given", cli.arg);
+            break;
         }
     }
     if (!pa || !pb) return eigcal_cli_usage_error(TOOL, "give two calibration files, A and B", NULL);

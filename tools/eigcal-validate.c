@@ -38,6 +38,7 @@ static void usage(FILE *f)
             "                  (created if missing; its parent must exist)\n"
             "  --quiet         no progress messages on stderr\n"
             "  -h, --help      this help\n"
+            "  --version       the version\n"
             "The last line of the output is the verdict: PASS, FAIL or none (no threshold given).\n"
             "Exit status: 0 pass (or no threshold), 1 fail or bad input, 2 usage error.\n");
 }
@@ -56,6 +57,16 @@ static void print_stat(const char *label, const struct eigcal_validate_stat *s)
     printf("  %-18s %6d %8ld %8.3f %8.3f\n", label, s->nlines, s->npoints, s->rms_px, s->max_px);
 }
 
+enum { OPT_MAX_RMS, OPT_MAX_PX, OPT_JSON, OPT_REPORT, OPT_QUIET };
+
+static const struct eigcal_cli_option options[] = {
+    {"--max-rms", NULL, 1, OPT_MAX_RMS, NULL},
+    {"--max-px", NULL, 1, OPT_MAX_PX, NULL},
+    {"--json", NULL, 1, OPT_JSON, "--json needs a file name"},
+    {"--report", NULL, 1, OPT_REPORT, "--report needs a folder"},
+    {"--quiet", NULL, 0, OPT_QUIET, NULL},
+    {NULL, NULL, 0, 0, NULL}};
+
 int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
@@ -63,40 +74,46 @@ int main(int argc, char **argv)
     struct eigcal_validate_result v;
     struct eigcal_validate_meta meta = eigcal_validate_meta_default();
     struct eigcal_outfile out[3];
+    struct eigcal_cli cli;
     char err[4200], why[256], pj[4200], pp[4200];
     const char *calib_path = NULL, *input = NULL, *json = NULL, *report = NULL;
     struct stat st;
     int i, k, nout = 0, quiet = 0, verdict, created = 0;
 
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *val = cli.value;
+        switch (i) {
+        case EIGCAL_CLI_HELP:
             usage(stdout);
             return 0;
-        } else if (strcmp(a, "--max-rms") == 0) {
-            if (parse_px(a, val, &meta.max_rms_px)) return 2;
-            i++;
-        } else if (strcmp(a, "--max-px") == 0) {
-            if (parse_px(a, val, &meta.max_px)) return 2;
-            i++;
-        } else if (strcmp(a, "--json") == 0) {
-            if (!val || !*val) return eigcal_cli_usage_error(TOOL, "--json needs a file name", NULL);
+        case EIGCAL_CLI_EXIT:
+            return cli.status;
+        case OPT_MAX_RMS:
+            if (parse_px(cli.arg, val, &meta.max_rms_px)) return 2;
+            break;
+        case OPT_MAX_PX:
+            if (parse_px(cli.arg, val, &meta.max_px)) return 2;
+            break;
+        case OPT_JSON:
+            if (!*val) return eigcal_cli_usage_error(TOOL, "--json needs a file name", NULL);
             json = val;
-            i++;
-        } else if (strcmp(a, "--report") == 0) {
-            if (!val || !*val) return eigcal_cli_usage_error(TOOL, "--report needs a folder", NULL);
+            break;
+        case OPT_REPORT:
+            if (!*val) return eigcal_cli_usage_error(TOOL, "--report needs a folder", NULL);
             report = val;
-            i++;
-        } else if (strcmp(a, "--quiet") == 0) {
+            break;
+        case OPT_QUIET:
             quiet = 1;
-        } else if (a[0] == '-' && a[1] != '\0') {
-            return eigcal_cli_usage_error(TOOL, "unknown option", a);
-        } else if (!calib_path) {
-            calib_path = a;
-        } else if (!input) {
-            input = a;
-        } else {
-            return eigcal_cli_usage_error(TOOL, "more than two arguments given", a);
+            break;
+        case EIGCAL_CLI_OPERAND:
+            if (!calib_path)
+                calib_path = cli.arg;
+            else if (!input)
+                input = cli.arg;
+            else
+                return eigcal_cli_usage_error(TOOL, "more than two arguments given", cli.arg);
+            break;
         }
     }
     if (!calib_path || !input)
