@@ -61,6 +61,7 @@ static void usage(FILE *out)
             "  -o SESSION             output folder (must not exist or be empty)\n"
             "  --force                replace an existing non-empty SESSION\n"
             "  -h, --help             this help\n"
+            "  --version              the version\n"
             "\n"
             "Exit status: 0 success, 1 rendering or writing failed, 2 usage error.\n");
 }
@@ -162,6 +163,32 @@ static double screen_period(const struct eigcal_model *lens, const struct eigcal
     return period_px / scale;
 }
 
+enum {
+    OPT_FORCE, OPT_NO_CLUTTER, OPT_NO_WHITE_BLACK, OPT_O, OPT_LENS, OPT_PROJECTION, OPT_FOV, OPT_SIZE, OPT_POSITIONS, OPT_ANGLES, OPT_PERIOD, OPT_SCREEN_FOV, OPT_NOISE, OPT_BLUR, OPT_GAMMA, OPT_VIGNETTING, OPT_SUPERSAMPLE, OPT_SEED, OPT_BITS
+};
+
+static const struct eigcal_cli_option options[] = {
+    {"--force", NULL, 0, OPT_FORCE, NULL},
+    {"--no-clutter", NULL, 0, OPT_NO_CLUTTER, NULL},
+    {"--no-white-black", NULL, 0, OPT_NO_WHITE_BLACK, NULL},
+    {"-o", NULL, 1, OPT_O, "option %s needs a value"},
+    {"--lens", NULL, 1, OPT_LENS, "option %s needs a value"},
+    {"--projection", NULL, 1, OPT_PROJECTION, "option %s needs a value"},
+    {"--fov", NULL, 1, OPT_FOV, "option %s needs a value"},
+    {"--size", NULL, 1, OPT_SIZE, "option %s needs a value"},
+    {"--positions", NULL, 1, OPT_POSITIONS, "option %s needs a value"},
+    {"--angles", NULL, 1, OPT_ANGLES, "option %s needs a value"},
+    {"--period", NULL, 1, OPT_PERIOD, "option %s needs a value"},
+    {"--screen-fov", NULL, 1, OPT_SCREEN_FOV, "option %s needs a value"},
+    {"--noise", NULL, 1, OPT_NOISE, "option %s needs a value"},
+    {"--blur", NULL, 1, OPT_BLUR, "option %s needs a value"},
+    {"--gamma", NULL, 1, OPT_GAMMA, "option %s needs a value"},
+    {"--vignetting", NULL, 1, OPT_VIGNETTING, "option %s needs a value"},
+    {"--supersample", NULL, 1, OPT_SUPERSAMPLE, "option %s needs a value"},
+    {"--seed", NULL, 1, OPT_SEED, "option %s needs a value"},
+    {"--bits", NULL, 1, OPT_BITS, "option %s needs a value"},
+    {NULL, NULL, 0, 0, NULL}};
+
 int main(int argc, char **argv)
 {
     const char *out = NULL, *lens_path = NULL, *proj_name = NULL;
@@ -177,50 +204,54 @@ int main(int argc, char **argv)
     struct eigcal_grayf img = {0, 0, NULL};
     static struct eigcal_calib calib;
     char outbuf[4096], tmpdir[4200], path[8500], err[8700], name[64], tag[32];
-    int made_tmp = 0, nframes = 0;
+    int made_tmp = 0, nframes = 0, k;
+    struct eigcal_cli cli;
 
     eigcal_render_options_default(&o);
     eigcal_session_init(&sess, 0, 0);
-    for (i = 1; i < argc; i++) {
-        const char *arg = argv[i];
-        const char *val = i + 1 < argc ? argv[i + 1] : NULL;
+    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    cli.unknown_fmt = "unknown option '%s'";
+    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *val = cli.value;
         double d;
         long l;
-        if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
+        switch (k) {
+        case EIGCAL_CLI_HELP:
             usage(stdout);
             return 0;
-        } else if (strcmp(arg, "--force") == 0) {
-            force = 1;
-            continue;
-        } else if (strcmp(arg, "--no-clutter") == 0) {
-            o.clutter = 0;
-            continue;
-        } else if (strcmp(arg, "--no-white-black") == 0) {
-            white_black = 0;
-            continue;
-        }
-        if (arg[0] != '-')
+        case EIGCAL_CLI_EXIT:
+            return cli.status;
+        case EIGCAL_CLI_OPERAND:
             return eigcal_cli_usage_errorf(
-                TOOL, "unexpected argument '%s' (the output folder goes after -o)",
-                arg);
-        if (val == NULL)
-            return eigcal_cli_usage_errorf(TOOL, "option %s needs a value", arg);
-        i++;
-        if (strcmp(arg, "-o") == 0) {
+                TOOL, "unexpected argument '%s' (the output folder goes after -o)", cli.arg);
+        case OPT_FORCE:
+            force = 1;
+            break;
+        case OPT_NO_CLUTTER:
+            o.clutter = 0;
+            break;
+        case OPT_NO_WHITE_BLACK:
+            white_black = 0;
+            break;
+        case OPT_O:
             out = val;
-        } else if (strcmp(arg, "--lens") == 0) {
+            break;
+        case OPT_LENS:
             lens_path = val;
-        } else if (strcmp(arg, "--projection") == 0) {
+            break;
+        case OPT_PROJECTION:
             if (eigcal_projection_from_name(val) < 0)
                 return eigcal_cli_usage_errorf(
                     TOOL, "unknown projection '%s' (stereographic, equidistant, "
                     "equisolid, orthographic, perspective)", val);
             proj_name = val;
-        } else if (strcmp(arg, "--fov") == 0) {
+            break;
+        case OPT_FOV:
             if (eigcal_cli_parse_double_strict(val, &fov) != 0 || !(fov > 0.0) || fov > 360.0)
                 return eigcal_cli_usage_errorf(TOOL, "bad --fov '%s': degrees in (0, 360]", val);
             have_fov = 1;
-        } else if (strcmp(arg, "--size") == 0) {
+            break;
+        case OPT_SIZE: {
             char *x;
             long w, h;
             char buf[64];
@@ -238,56 +269,67 @@ int main(int argc, char **argv)
             width = (int)w;
             height = (int)h;
             have_size = 1;
-        } else if (strcmp(arg, "--positions") == 0) {
+            break;
+        }
+        case OPT_POSITIONS:
             if (eigcal_cli_parse_long(val, 1, MAX_POSITIONS, &l) != 0)
                 return eigcal_cli_usage_errorf(
                     TOOL, "bad --positions '%s': an integer 1..1000", val);
             npos = (int)l;
-        } else if (strcmp(arg, "--angles") == 0) {
+            break;
+        case OPT_ANGLES:
             if (eigcal_cli_parse_list(val, angles, MAX_ANGLES, &nangles) != 0)
                 return eigcal_cli_usage_errorf(
                     TOOL, "bad --angles '%s': comma-separated degrees (at most 32)",
                     val);
-        } else if (strcmp(arg, "--period") == 0) {
+            break;
+        case OPT_PERIOD:
             if (eigcal_cli_parse_double_strict(val, &period_px) != 0 || !(period_px >= 2.0))
                 return eigcal_cli_usage_errorf(TOOL, "bad --period '%s': pixels, at least 2", val);
-        } else if (strcmp(arg, "--screen-fov") == 0) {
+            break;
+        case OPT_SCREEN_FOV:
             if (eigcal_cli_parse_double_strict(val, &screen_fov) != 0 || !(screen_fov > 1.0)
                 || !(screen_fov < 150.0))
                 return eigcal_cli_usage_errorf(
                     TOOL, "bad --screen-fov '%s': degrees in (1, 150)", val);
-        } else if (strcmp(arg, "--noise") == 0) {
+            break;
+        case OPT_NOISE:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 255.0)
                 return eigcal_cli_usage_errorf(TOOL, "bad --noise '%s': grey levels 0..255", val);
             o.noise_sigma = d;
-        } else if (strcmp(arg, "--blur") == 0) {
+            break;
+        case OPT_BLUR:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 50.0)
                 return eigcal_cli_usage_errorf(TOOL, "bad --blur '%s': sigma in px, 0..50", val);
             o.blur_sigma = d;
-        } else if (strcmp(arg, "--gamma") == 0) {
+            break;
+        case OPT_GAMMA:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || !(d >= 0.1) || d > 10.0)
                 return eigcal_cli_usage_errorf(TOOL, "bad --gamma '%s': 0.1..10", val);
             o.gamma = d;
-        } else if (strcmp(arg, "--vignetting") == 0) {
+            break;
+        case OPT_VIGNETTING:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 1.0)
                 return eigcal_cli_usage_errorf(TOOL, "bad --vignetting '%s': 0..1", val);
             o.vignetting = d;
-        } else if (strcmp(arg, "--supersample") == 0) {
+            break;
+        case OPT_SUPERSAMPLE:
             if (eigcal_cli_parse_long(val, 1, 32, &l) != 0)
                 return eigcal_cli_usage_errorf(
                     TOOL, "bad --supersample '%s': an integer 1..32", val);
             o.supersample = (int)l;
-        } else if (strcmp(arg, "--seed") == 0) {
+            break;
+        case OPT_SEED:
             if (eigcal_cli_parse_long(val, 0, 2147483647L, &l) != 0)
                 return eigcal_cli_usage_errorf(
                     TOOL, "bad --seed '%s': an integer 0..2147483647", val);
             o.seed = (unsigned long)l;
-        } else if (strcmp(arg, "--bits") == 0) {
+            break;
+        case OPT_BITS:
             if (eigcal_cli_parse_long(val, 8, 16, &l) != 0 || (l != 8 && l != 16))
                 return eigcal_cli_usage_errorf(TOOL, "bad --bits '%s': 8 or 16", val);
             o.bits = (int)l;
-        } else {
-            return eigcal_cli_usage_errorf(TOOL, "unknown option '%s'", arg);
+            break;
         }
     }
     if (out == NULL)

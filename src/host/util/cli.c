@@ -229,6 +229,9 @@ int eigcal_cli_next(struct eigcal_cli *c)
             printf("%s %s\n", c->tool, eigcal_cli_version());
             return cli_exit(c, 0);
         }
+        if (c->unknown_fmt != NULL)
+            return cli_exit(c, eigcal_cli_usage_errorf(c->tool, c->unknown_fmt,
+                                                       c->argv[c->next - 1]));
         return cli_exit(c, eigcal_cli_usage_error(c->tool, "unknown option",
                                                   c->argv[c->next - 1]));
     }
@@ -243,6 +246,8 @@ int eigcal_cli_next(struct eigcal_cli *c)
         c->value = eq + 1;
     else if (c->next < c->argc)
         c->value = c->argv[c->next++];
+    else if (o->missing != NULL && strstr(o->missing, "%s") != NULL)
+        return cli_exit(c, eigcal_cli_usage_errorf(c->tool, o->missing, o->name));
     else if (o->missing != NULL)
         return cli_exit(c, eigcal_cli_usage_error(c->tool, o->missing, NULL));
     return o->id;

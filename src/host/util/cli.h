@@ -103,7 +103,8 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len);
  *
  * The value of an option that takes one is the next argument whatever it looks like
  * ("--yaw -30"). When it is missing (the option is the last argument): with a `missing`
- * message, that message is printed as a usage error (EIGCAL_CLI_EXIT, status 2); without
+ * message, that message is printed as a usage error (EIGCAL_CLI_EXIT, status 2; a %s in it
+ * takes the option's name); without
  * one, the option's id is returned with value NULL so that the tool's own check (the
  * parsers above fail on NULL) says what the option wants. */
 
@@ -135,6 +136,8 @@ struct eigcal_cli {
     const char *value; /* the option's value (NULL for a flag or a missing value) */
     int status;        /* with EIGCAL_CLI_EXIT: the exit status */
     char name[64];     /* the long name of "--name=VALUE" */
+    const char *unknown_fmt; /* set after init to word the unknown-option error: a format
+                              * with one %s for the argument; NULL: "unknown option: ARG" */
 };
 
 /* Start the loop over argv[1..argc-1] with the options of table opts (ended by a NULL name). */
