@@ -65,9 +65,26 @@ static void usage(FILE *out)
             "Output:\n"
             "  -o OUT                 the header or pack (written atomically)\n"
             "  -h, --help             this help\n"
+            "  --version              the version\n"
             "\n"
             "Exit status: 0 success, 1 reading, building or writing failed, 2 usage error.\n");
 }
+
+enum { OPT_FORMAT, OPT_MESH_LOG2, OPT_MASK, OPT_MAX_ERROR, OPT_MAX_BYTES, OPT_BINARY, OPT_NAME,
+       OPT_VIEW, OPT_COVERED_ONLY, OPT_OUT };
+
+static const struct eigcal_cli_option options[] = {
+    {"--format", NULL, 1, OPT_FORMAT, NULL},
+    {"--mesh-log2", NULL, 1, OPT_MESH_LOG2, NULL},
+    {"--mask", NULL, 1, OPT_MASK, NULL},
+    {"--max-error", NULL, 1, OPT_MAX_ERROR, NULL},
+    {"--max-bytes", NULL, 1, OPT_MAX_BYTES, NULL},
+    {"--binary", NULL, 0, OPT_BINARY, NULL},
+    {"--name", NULL, 1, OPT_NAME, NULL},
+    EIGCAL_CLI_VIEW_OPTIONS(OPT_VIEW),
+    {"--covered-only", NULL, 0, OPT_COVERED_ONLY, NULL},
+    {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
+    {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
 {
@@ -92,66 +109,71 @@ int main(int argc, char **argv)
     uint16_t *spans[EIGCAL_LUT_MAX_VIEWS];
     int rc, status = 0;
     uint64_t hash;
+    struct eigcal_cli cli;
 
     memset(&req, 0, sizeof req);
     req.kind = EIGCAL_VIEW_PERSPECTIVE;
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *v = cli.value;
+        switch (i) {
+        case EIGCAL_CLI_HELP:
             usage(stdout);
             return 0;
-        } else if (strcmp(a, "--format") == 0) {
+        case EIGCAL_CLI_EXIT:
+            return cli.status;
+        case OPT_FORMAT:
             format = eigcal_remap_format_from_name(v);
             if (format < 0)
                 return eigcal_cli_usage_error(
                     TOOL, "--format must be float, opencv, mesh, mesh-cubic, ti-ldc or dw100", v);
-            i++;
-        } else if (strcmp(a, "--mesh-log2") == 0) {
+            break;
+        case OPT_MESH_LOG2: {
             char *end;
             long m = v ? strtol(v, &end, 10) : -1;
             if (!v || *end || m < 0 || m > EIGCAL_MESH_MAX_LOG2)
                 return eigcal_cli_usage_error(TOOL, "--mesh-log2 must be an integer 0..7", v);
             mesh_log2 = (int)m;
-            i++;
-        } else if (strcmp(a, "--mask") == 0) {
+            break;
+        }
+        case OPT_MASK:
             if (v && strcmp(v, "bits") == 0) mask_kind = 0;
             else if (v && strcmp(v, "spans") == 0) mask_kind = 1;
             else if (v && strcmp(v, "none") == 0) mask_kind = 2;
             else return eigcal_cli_usage_error(TOOL, "--mask must be bits, spans or none", v);
-            i++;
-        } else if (strcmp(a, "--max-error") == 0) {
+            break;
+        case OPT_MAX_ERROR:
             if (eigcal_cli_parse_double_range(v, 0.0, 1e6, &max_error) != 0)
                 return eigcal_cli_usage_error(TOOL, "--max-error must be a number of pixels "
                                                     ">= 0", v);
-            i++;
-        } else if (strcmp(a, "--max-bytes") == 0) {
+            break;
+        case OPT_MAX_BYTES:
             if (eigcal_lut_parse_bytes(v, &max_bytes) != 0)
                 return eigcal_cli_usage_error(TOOL, "--max-bytes must be a positive byte "
                                                     "count (e.g. 67108864 or 64M)", v);
-            i++;
-        } else if (strcmp(a, "--binary") == 0) {
+            break;
+        case OPT_BINARY:
             binary = 1;
-        } else if (strcmp(a, "--name") == 0) {
+            break;
+        case OPT_NAME:
             if (!v || !eigcal_lut_is_identifier(v))
                 return eigcal_cli_usage_error(TOOL, "--name must be a C identifier", v);
             prefix = v;
-            i++;
-        } else if ((rc = eigcal_cli_view_option(TOOL, a, v, &req)) != 0) {
-            if (rc == 2) return 2;
-            i++;
-        } else if (strcmp(a, "--covered-only") == 0) {
+            break;
+        case OPT_VIEW:
+            if (eigcal_cli_view_option(TOOL, cli.arg, v, &req) == 2) return 2;
+            break;
+        case OPT_COVERED_ONLY:
             covered_only = 1;
-        } else if (strcmp(a, "-o") == 0) {
-            if (!v) return eigcal_cli_usage_error(TOOL, "-o needs a file name", NULL);
+            break;
+        case OPT_OUT:
             out_path = v;
-            i++;
-        } else if (a[0] == '-' && a[1] != '\0') {
-            return eigcal_cli_usage_error(TOOL, "unknown option", a);
-        } else {
+            break;
+        case EIGCAL_CLI_OPERAND:
             if (calib_path)
-                return eigcal_cli_usage_error(TOOL, "more than one calibration file", a);
-            calib_path = a;
+                return eigcal_cli_usage_error(TOOL, "more than one calibration file", cli.arg);
+            calib_path = cli.arg;
+            break;
         }
     }
     if (!calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);

@@ -48,6 +48,7 @@ static void usage(FILE *out)
             "                         checked before the views are allocated (default 512M;\n"
             "                         K, M, G suffixes)\n"
             "  -h, --help             this help\n"
+            "  --version              the version\n"
             "\n"
             "Pixels whose ray falls outside the image or beyond the lens model's valid range\n"
             "are filled, not extrapolated. Several views are all or nothing: when one fails, none\n"
@@ -165,6 +166,16 @@ out:
     return status;
 }
 
+enum { OPT_VIEW, OPT_FILL, OPT_MAX_BYTES, OPT_COVERED_ONLY, OPT_GREY };
+
+static const struct eigcal_cli_option options[] = {
+    EIGCAL_CLI_VIEW_OPTIONS(OPT_VIEW),
+    {"--fill", NULL, 1, OPT_FILL, NULL},
+    {"--max-bytes", NULL, 1, OPT_MAX_BYTES, NULL},
+    {"--covered-only", NULL, 0, OPT_COVERED_ONLY, NULL},
+    {"--grey", "--gray", 0, OPT_GREY, NULL},
+    {NULL, NULL, 0, 0, NULL}};
+
 int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
@@ -177,37 +188,42 @@ int main(int argc, char **argv)
     double covered = 0.0, fill = 0.0;
     size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES;
     int npos = 0, i, nviews, covered_only = 0, grey = 0, rc, status;
+    struct eigcal_cli cli;
 
     memset(&req, 0, sizeof req);
     req.kind = EIGCAL_VIEW_PERSPECTIVE;
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *v = cli.value;
+        switch (i) {
+        case EIGCAL_CLI_HELP:
             usage(stdout);
             return 0;
-        } else if ((rc = eigcal_cli_view_option(TOOL, a, v, &req)) != 0) {
-            if (rc == 2) return 2;
-            i++;
-        } else if (strcmp(a, "--fill") == 0) {
+        case EIGCAL_CLI_EXIT:
+            return cli.status;
+        case OPT_VIEW:
+            if (eigcal_cli_view_option(TOOL, cli.arg, v, &req) == 2) return 2;
+            break;
+        case OPT_FILL:
             if (eigcal_cli_parse_double(v, &fill) || fill < 0.0 || fill > 255.0
                 || fill != floor(fill))
                 return eigcal_cli_usage_error(TOOL, "--fill must be an integer 0..255", v);
-            i++;
-        } else if (strcmp(a, "--max-bytes") == 0) {
+            break;
+        case OPT_MAX_BYTES:
             if (eigcal_lut_parse_bytes(v, &max_bytes) != 0)
                 return eigcal_cli_usage_error(TOOL, "--max-bytes must be a positive byte "
                                                     "count (e.g. 67108864 or 64M)", v);
-            i++;
-        } else if (strcmp(a, "--covered-only") == 0) {
+            break;
+        case OPT_COVERED_ONLY:
             covered_only = 1;
-        } else if (strcmp(a, "--grey") == 0 || strcmp(a, "--gray") == 0) {
+            break;
+        case OPT_GREY:
             grey = 1;
-        } else if (a[0] == '-' && a[1] != '\0') {
-            return eigcal_cli_usage_error(TOOL, "unknown option", a);
-        } else {
-            if (npos == 3) return eigcal_cli_usage_error(TOOL, "too many arguments", a);
-            pos[npos++] = a;
+            break;
+        case EIGCAL_CLI_OPERAND:
+            if (npos == 3) return eigcal_cli_usage_error(TOOL, "too many arguments", cli.arg);
+            pos[npos++] = cli.arg;
+            break;
         }
     }
     if (npos != 3) return eigcal_cli_usage_error(TOOL, "expected CALIB.json IN.png OUT.png", NULL);

@@ -56,6 +56,14 @@ int eigcal_cli_parse_list(const char *s, double *vals, int max, int *n);
 int eigcal_cli_view_option(const char *tool, const char *a, const char *v,
                            struct eigcal_view_request *req);
 
+/* The table entries of those options for the option loop below, all with id ID: pass
+ * cli.arg and cli.value to eigcal_cli_view_option when eigcal_cli_next returns ID. */
+#define EIGCAL_CLI_VIEW_OPTIONS(ID)                                                          \
+    {"--view", NULL, 1, (ID), NULL}, {"--yaw", NULL, 1, (ID), NULL},                         \
+    {"--pitch", NULL, 1, (ID), NULL}, {"--roll", NULL, 1, (ID), NULL},                       \
+    {"--projection", NULL, 1, (ID), NULL}, {"--size", NULL, 1, (ID), NULL},                  \
+    {"--fov", NULL, 1, (ID), NULL}, {"--focal", NULL, 1, (ID), NULL}
+
 /* After the options: 0 when req is consistent, else 2 after printing a usage error (both
  * --fov and --focal, or named views together with a rotation). */
 int eigcal_cli_view_check(const char *tool, const struct eigcal_view_request *req);
