@@ -65,6 +65,7 @@ static void usage(FILE *out)
             "  --coverage PNG         write a coverage picture after each position\n"
             "  --no-feedback          skip the line extraction after each position\n"
             "  -h, --help             this help\n"
+            "  --version              the version\n"
             "\n"
             "Exit status: 0 success; 1 the capture failed (device vanished, pattern not seen,\n"
             "disk full, interrupted: the session so far stays valid); 2 usage error.\n");
@@ -113,91 +114,138 @@ struct tool {
     uint32_t fourcc;
 };
 
+enum { OPT_RESUME, OPT_NO_LOCK, OPT_NO_FEEDBACK, OPT_DEVICE, OPT_DISPLAY, OPT_O, OPT_POSITIONS,
+       OPT_INTERVAL, OPT_TIMEOUT, OPT_WARMUP, OPT_SETTLE, OPT_STABLE, OPT_PERIOD, OPT_ANGLES,
+       OPT_SIZE, OPT_FORMAT, OPT_FOV, OPT_COVERAGE };
+
+static const struct eigcal_cli_option options[] = {
+    {"--resume", NULL, 0, OPT_RESUME, NULL},
+    {"--no-lock", NULL, 0, OPT_NO_LOCK, NULL},
+    {"--no-feedback", NULL, 0, OPT_NO_FEEDBACK, NULL},
+    {"--device", NULL, 1, OPT_DEVICE, "option %s needs a value"},
+    {"--display", NULL, 1, OPT_DISPLAY, "option %s needs a value"},
+    {"-o", NULL, 1, OPT_O, "option %s needs a value"},
+    {"--output", NULL, 1, OPT_O, "option %s needs a value"},
+    {"--positions", NULL, 1, OPT_POSITIONS, "option %s needs a value"},
+    {"--interval", NULL, 1, OPT_INTERVAL, "option %s needs a value"},
+    {"--timeout", NULL, 1, OPT_TIMEOUT, "option %s needs a value"},
+    {"--warmup", NULL, 1, OPT_WARMUP, "option %s needs a value"},
+    {"--settle", NULL, 1, OPT_SETTLE, "option %s needs a value"},
+    {"--stable", NULL, 1, OPT_STABLE, "option %s needs a value"},
+    {"--period", NULL, 1, OPT_PERIOD, "option %s needs a value"},
+    {"--angles", NULL, 1, OPT_ANGLES, "option %s needs a value"},
+    {"--size", NULL, 1, OPT_SIZE, "option %s needs a value"},
+    {"--screen", NULL, 1, OPT_SIZE, "option %s needs a value"},
+    {"--format", NULL, 1, OPT_FORMAT, "option %s needs a value"},
+    {"--fov", NULL, 1, OPT_FOV, "option %s needs a value"},
+    {"--coverage", NULL, 1, OPT_COVERAGE, "option %s needs a value"},
+    {NULL, NULL, 0, 0, NULL}};
+
 /* Parse the command line into o and t: -1 to go on, else the exit status. */
 static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct tool *t)
 {
-    int i;
-    for (i = 1; i < argc; i++) {
-        const char *arg = argv[i], *val = i + 1 < argc ? argv[i + 1] : NULL;
+    struct eigcal_cli cli;
+    int k;
+    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    cli.unknown_fmt = "unknown option %s";
+    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *arg = cli.arg, *val = cli.value;
         const char *bad = NULL; /* the usage message for a bad value */
         double d = 0.0;
         long l = 0;
-        int *flag = strcmp(arg, "--resume") == 0      ? &o->resume
-                    : strcmp(arg, "--no-lock") == 0     ? &o->lock
-                    : strcmp(arg, "--no-feedback") == 0 ? &o->feedback : NULL;
-        if (strcmp(arg, "-h") == 0 || strcmp(arg, "--help") == 0) {
+        switch (k) {
+        case EIGCAL_CLI_HELP:
             usage(stdout);
             return 0;
-        } else if (flag != NULL) {
-            *flag = flag == &o->resume; /* --resume sets, the --no- options clear */
-            continue;
-        }
-        if (arg[0] != '-' || val == NULL)
-            return eigcal_cli_usage_errorf(TOOL, arg[0] != '-' ? "unexpected argument '%s'"
-                                                               : "option %s needs a value", arg);
-        i++;
-        if (strcmp(arg, "--device") == 0) {
+        case EIGCAL_CLI_EXIT:
+            return cli.status;
+        case EIGCAL_CLI_OPERAND:
+            return eigcal_cli_usage_errorf(TOOL, "unexpected argument '%s'", arg);
+        case OPT_RESUME:
+            o->resume = 1;
+            break;
+        case OPT_NO_LOCK:
+            o->lock = 0;
+            break;
+        case OPT_NO_FEEDBACK:
+            o->feedback = 0;
+            break;
+        case OPT_DEVICE:
             t->device = o->camera_name = val;
-        } else if (strcmp(arg, "--display") == 0) {
+            break;
+        case OPT_DISPLAY:
             if (strncmp(val, "fb:", 3) == 0 && val[3] != '\0')
                 t->fb_path = o->display_name = val + 3;
             else if (strcmp(val, "none") == 0)
                 t->fb_path = NULL, o->display_name = val;
             else
                 bad = "--display wants fb:/dev/fbN or none, not '%s'";
-        } else if (strcmp(arg, "-o") == 0 || strcmp(arg, "--output") == 0) {
+            break;
+        case OPT_O:
             o->outdir = val;
-        } else if (strcmp(arg, "--positions") == 0) {
+            break;
+        case OPT_POSITIONS:
             if (eigcal_cli_parse_long(val, 1, 1000, &l) != 0)
                 bad = "--positions wants a count 1..1000, not '%s'";
             o->positions = (int)l;
-        } else if (strcmp(arg, "--interval") == 0) {
+            break;
+        case OPT_INTERVAL:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 86400.0)
                 bad = "--interval wants seconds >= 0, not '%s'";
             o->interval = d;
-        } else if (strcmp(arg, "--timeout") == 0) {
+            break;
+        case OPT_TIMEOUT:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 3600.0)
                 bad = "--timeout wants seconds > 0, not '%s'";
             o->timeout = d;
-        } else if (strcmp(arg, "--warmup") == 0) {
+            break;
+        case OPT_WARMUP:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 0.0 || d > 60.0)
                 bad = "--warmup wants seconds 0..60, not '%s'";
             o->warmup = d;
-        } else if (strcmp(arg, "--settle") == 0) {
+            break;
+        case OPT_SETTLE:
             if (eigcal_cli_parse_long(val, 1, 100, &l) != 0)
                 bad = "--settle wants a count 1..100, not '%s'";
             o->settle = (int)l;
-        } else if (strcmp(arg, "--stable") == 0) {
+            break;
+        case OPT_STABLE:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 255.0)
                 bad = "--stable wants a grey level difference in (0, 255], not '%s'";
             o->stable = d;
-        } else if (strcmp(arg, "--period") == 0) {
+            break;
+        case OPT_PERIOD:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d < 4.0)
                 bad = "--period wants screen pixels >= 4, not '%s'";
             o->period = d;
-        } else if (strcmp(arg, "--angles") == 0) {
+            break;
+        case OPT_ANGLES:
             if (eigcal_cli_parse_list(val, o->angles, EIGCAL_CAPTURE_MAX_ANGLES, &o->nangles) != 0)
                 bad = "--angles wants degrees A,B,... (at most 32), not '%s'";
-        } else if (strcmp(arg, "--size") == 0 || strcmp(arg, "--screen") == 0) {
+            break;
+        case OPT_SIZE: {
             int scr = arg[3] == 'c';
             /* A lowercase x only, as this tool has always read WxH. */
             if (strchr(val, 'X') != NULL ||
                 eigcal_cli_parse_size(val, 16, 32768, scr ? &t->screen_w : &t->req_w,
                                       scr ? &t->screen_h : &t->req_h) != 0)
                 bad = scr ? "--screen wants WxH, not '%s'" : "--size wants WxH, not '%s'";
-        } else if (strcmp(arg, "--format") == 0) {
+            break;
+        }
+        case OPT_FORMAT:
             t->fourcc = eigcal_v4l2cap_fourcc_parse(val);
             if (t->fourcc == 0 || !eigcal_v4l2cap_supported(t->fourcc, 2, 2, NULL, NULL))
                 bad = "--format wants one of GREY Y16 YUYV UYVY NV12 NM12 MJPG "
                     "JPEG BA81 GBRG GRBG RGGB BG10 GB10 BA10 RG10, not '%s'";
-        } else if (strcmp(arg, "--fov") == 0) {
+            break;
+        case OPT_FOV:
             if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 360.0)
                 bad = "--fov wants degrees in (0, 360], not '%s'";
             o->fov = d;
-        } else if (strcmp(arg, "--coverage") == 0) {
+            break;
+        case OPT_COVERAGE:
             o->coverage_png = val;
-        } else {
-            return eigcal_cli_usage_errorf(TOOL, "unknown option %s", arg);
+            break;
         }
         if (bad != NULL)
             return eigcal_cli_usage_errorf(TOOL, bad, val);
