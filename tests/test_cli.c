@@ -1,0 +1,142 @@
+/*
+ * test_cli.c: the option loop and the number parsers of host/util/cli.h.
+ */
+#include "host/util/cli.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <string.h>
+
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <cmocka.h>
+
+enum { OPT_OUT, OPT_GAMMA, OPT_QUIET, OPT_NAMED };
+
+static const struct eigcal_cli_option opts[] = {
+    {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
+    {"--gamma", NULL, 1, OPT_GAMMA, NULL},
+    {"--quiet", "-q", 0, OPT_QUIET, NULL},
+    {"--named", NULL, 1, OPT_NAMED, "option %s needs a value"},
+    {NULL, NULL, 0, 0, NULL}};
+
+/* Run the loop over args (NULL-terminated, argv[0] added) and record what it returns. */
+static int run(const char **args, int *codes, const char **vals, int max)
+{
+    char *argv[32];
+    struct eigcal_cli c;
+    int argc = 1, n = 0, k;
+    argv[0] = (char *)"tool";
+    while (args[argc - 1] != NULL)
+        argv[argc] = (char *)args[argc - 1], argc++;
+    eigcal_cli_init(&c, "eigcal-test", argc, argv, opts);
+    while ((k = eigcal_cli_next(&c)) != EIGCAL_CLI_END && n < max) {
+        codes[n] = k == EIGCAL_CLI_EXIT ? 100 + c.status : k;
+        vals[n] = k == EIGCAL_CLI_OPERAND ? c.arg : c.value;
+        n++;
+        if (k == EIGCAL_CLI_EXIT)
+            break;
+    }
+    return n;
+}
+
+/* Both spellings of a value, a short option, an alias, operands and "--". */
+static void test_cli_spellings(void **state)
+{
+    const char *args[] = {"--gamma", "2.2", "--gamma=-1", "-o", "-x", "-q", "--quiet", "a",
+                          "-", "--", "--gamma", NULL};
+    int codes[16];
+    const char *vals[16];
+    (void)state;
+    assert_int_equal(run(args, codes, vals, 16), 8);
+    assert_int_equal(codes[0], OPT_GAMMA);
+    assert_string_equal(vals[0], "2.2");
+    assert_int_equal(codes[1], OPT_GAMMA);
+    assert_string_equal(vals[1], "-1");
+    assert_int_equal(codes[2], OPT_OUT);
+    assert_string_equal(vals[2], "-x"); /* a value is the next argument, whatever it is */
+    assert_int_equal(codes[3], OPT_QUIET);
+    assert_null(vals[3]);
+    assert_int_equal(codes[4], OPT_QUIET);
+    assert_int_equal(codes[5], EIGCAL_CLI_OPERAND);
+    assert_string_equal(vals[5], "a");
+    assert_int_equal(codes[6], EIGCAL_CLI_OPERAND);
+    assert_string_equal(vals[6], "-");
+    assert_int_equal(codes[7], EIGCAL_CLI_OPERAND); /* after "--" */
+    assert_string_equal(vals[7], "--gamma");
+}
+
+/* Unknown options, a flag given a value and a missing value with a message exit 2. */
+static void test_cli_usage_errors(void **state)
+{
+    const char *unknown[] = {"--nope", NULL}, *flag[] = {"--quiet=1", NULL};
+    const char *missing[] = {"-o", NULL}, *named[] = {"--named", NULL};
+    const char *bare[] = {"--gamma", NULL};
+    int codes[4];
+    const char *vals[4];
+    (void)state;
+    assert_int_equal(run(unknown, codes, vals, 4), 1);
+    assert_int_equal(codes[0], 102);
+    assert_int_equal(run(flag, codes, vals, 4), 1);
+    assert_int_equal(codes[0], 102);
+    assert_int_equal(run(missing, codes, vals, 4), 1);
+    assert_int_equal(codes[0], 102);
+    assert_int_equal(run(named, codes, vals, 4), 1);
+    assert_int_equal(codes[0], 102);
+    /* without a message the tool's own check sees value NULL */
+    assert_int_equal(run(bare, codes, vals, 4), 1);
+    assert_int_equal(codes[0], OPT_GAMMA);
+    assert_null(vals[0]);
+}
+
+/* -h and --help ask for the usage; --version exits 0. */
+static void test_cli_help_version(void **state)
+{
+    const char *h[] = {"-h", NULL}, *help[] = {"--help", NULL}, *v[] = {"--version", NULL};
+    int codes[4];
+    const char *vals[4];
+    (void)state;
+    assert_int_equal(run(h, codes, vals, 4), 1);
+    assert_int_equal(codes[0], EIGCAL_CLI_HELP);
+    assert_int_equal(run(help, codes, vals, 4), 1);
+    assert_int_equal(codes[0], EIGCAL_CLI_HELP);
+    assert_int_equal(run(v, codes, vals, 4), 1);
+    assert_int_equal(codes[0], 100);
+    /* the Makefile's VERSION reached cli.o (not the "unknown" fallback) */
+    assert_string_not_equal(eigcal_cli_version(), "unknown");
+    assert_non_null(strchr(eigcal_cli_version(), '.'));
+}
+
+/* The parsers fail with -EINVAL on junk, NULL and out-of-range values. */
+static void test_cli_parsers_einval(void **state)
+{
+    double d, list[4];
+    long l;
+    int w, h, n;
+    (void)state;
+    assert_int_equal(eigcal_cli_parse_double("1.5", &d), 0);
+    assert_true(d == 1.5);
+    assert_int_equal(eigcal_cli_parse_double("1.5x", &d), -EINVAL);
+    assert_int_equal(eigcal_cli_parse_double(NULL, &d), -EINVAL);
+    assert_int_equal(eigcal_cli_parse_double_strict("1e-400", &d), -EINVAL);
+    assert_int_equal(eigcal_cli_parse_double_range("11", 0.0, 10.0, &d), -EINVAL);
+    assert_int_equal(eigcal_cli_parse_long("12", 0, 10, &l), -EINVAL);
+    assert_int_equal(eigcal_cli_parse_size("640x", 1, 100000, &w, &h), -EINVAL);
+    assert_int_equal(eigcal_cli_parse_size("640x480", 1, 100000, &w, &h), 0);
+    assert_int_equal(w * 1000 + h, 640480);
+    assert_int_equal(eigcal_cli_parse_list("1,2,3,4,5", list, 4, &n), -EINVAL);
+    assert_int_equal(eigcal_cli_parse_list(",,", list, 4, &n), -EINVAL);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_cli_spellings),
+        cmocka_unit_test(test_cli_usage_errors),
+        cmocka_unit_test(test_cli_help_version),
+        cmocka_unit_test(test_cli_parsers_einval),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
