@@ -338,31 +338,12 @@ int eigcal_export_write(const char *path, const struct eigcal_calib *c,
                         const struct eigcal_kb_fit *fit, int format, const char *camera_name,
                         char *err, size_t errlen)
 {
-    char *text = NULL, tmp[4096];
-    FILE *f;
+    char *text = NULL;
     int rc;
 
     rc = eigcal_export_format(c, fit, format, camera_name, &text, err, errlen);
     if (rc != 0) return rc;
-    f = eigcal_atomic_open(path, tmp, sizeof tmp);
-    if (!f) {
-        int e = errno;
-        snprintf(err, errlen, "%s: cannot create: %s", path, strerror(e));
-        free(text);
-        return -e;
-    }
-    if (fputs(text, f) == EOF) {
-        int e = errno;
-        eigcal_atomic_abort(f, tmp);
-        snprintf(err, errlen, "%s: write failed: %s", path, strerror(e));
-        free(text);
-        return -e;
-    }
+    rc = eigcal_atomic_write_buffer(path, text, strlen(text), err, errlen);
     free(text);
-    rc = eigcal_atomic_commit(f, tmp, path);
-    if (rc != 0) {
-        snprintf(err, errlen, "%s: write failed: %s", path, strerror(-rc));
-        return rc;
-    }
-    return 0;
+    return rc;
 }
