@@ -61,7 +61,7 @@ int main(int argc, char **argv)
     struct eigcal_cli cli;
     char err[4200], why[256], pr[4200], pm[4200];
     const char *pa = NULL, *pb = NULL, *json = NULL, *report = NULL;
-    int i, k, nout = 0, covered = 0, verdict, created = 0;
+    int i, k, nout = 0, covered = 0, verdict;
 
     eigcal_cli_init(&cli, TOOL, argc, argv, options);
     while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
@@ -160,12 +160,8 @@ int main(int argc, char **argv)
         if (eigcal_compare_plot_rdiff(&c, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
         out[nout].path = pm;
         if (eigcal_compare_plot_map(&c, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
-        if (eigcal_output_mkdir(report, &created, err, sizeof err) != 0) goto fail_out;
     }
-    if (eigcal_outfiles_write(out, nout, err, sizeof err) != 0) {
-        if (created) rmdir(report);
-        goto fail_out;
-    }
+    if (eigcal_outfiles_commit(out, nout, report, err, sizeof err) != 0) goto fail_out;
     eigcal_outfiles_free(out, nout);
 
     printf(TOOL ": A = %s, B = %s (%dx%d, grid every %d px)\n", pa, pb, ca.width, ca.height, c.map_step);

@@ -78,7 +78,7 @@ int main(int argc, char **argv)
     char err[4200], why[256], pj[4200], pp[4200];
     const char *calib_path = NULL, *input = NULL, *json = NULL, *report = NULL;
     struct stat st;
-    int i, k, nout = 0, quiet = 0, verdict, created = 0;
+    int i, k, nout = 0, quiet = 0, verdict;
 
     eigcal_cli_init(&cli, TOOL, argc, argv, options);
     while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
@@ -181,12 +181,8 @@ int main(int argc, char **argv)
         if (eigcal_validate_plot_theta(&v, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
         out[nout].path = pp;
         if (eigcal_validate_plot_position(&v, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
-        if (eigcal_output_mkdir(report, &created, err, sizeof err) != 0) goto fail_out;
     }
-    if (eigcal_outfiles_write(out, nout, err, sizeof err) != 0) {
-        if (created) rmdir(report);
-        goto fail_out;
-    }
+    if (eigcal_outfiles_commit(out, nout, report, err, sizeof err) != 0) goto fail_out;
     eigcal_outfiles_free(out, nout);
 
     printf(TOOL ": calibration %s, input %s (%dx%d)\n", calib_path, input, calib.width, calib.height);

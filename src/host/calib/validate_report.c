@@ -838,6 +838,16 @@ static void parent_of(const char *path, char *buf, size_t n)
     else snprintf(buf, n, "%.*s", (int)len, path);
 }
 
+int eigcal_outfiles_commit(const struct eigcal_outfile *files, int n, const char *dir,
+                           char *err, size_t errlen)
+{
+    int created = 0, rc;
+    if (dir && (rc = eigcal_output_mkdir(dir, &created, err, errlen)) != 0) return rc;
+    rc = eigcal_outfiles_write(files, n, err, errlen);
+    if (rc != 0 && created) rmdir(dir);
+    return rc;
+}
+
 int eigcal_output_check(const char *path, int is_dir, char *err, size_t errlen)
 {
     struct stat st;

@@ -82,6 +82,12 @@ int eigcal_compare_plot_map(const struct eigcal_compare_result *c, const struct 
 int eigcal_outfiles_write(const struct eigcal_outfile *files, int n, char *err, size_t errlen);
 void eigcal_outfiles_free(struct eigcal_outfile *files, int n);
 
+/* The end of a run: create folder dir when it is not NULL (the report folder,
+ * eigcal_output_mkdir), then eigcal_outfiles_write; a folder created here is removed again
+ * when the write fails. 0 or -errno with err. */
+int eigcal_outfiles_commit(const struct eigcal_outfile *files, int n, const char *dir,
+                           char *err, size_t errlen);
+
 /* Before any work: a file path whose folder exists and is writable and that is not a folder
  * itself (is_dir 0), or a folder that exists writable or can be created in a writable
  * parent (is_dir 1; nothing is created here). 0, or -errno with err naming the path. */
