@@ -118,16 +118,8 @@ static int render_and_write(const struct eigcal_calib *calib, const struct eigca
             fprintf(stderr, TOOL ": error: no memory for a %dx%d view\n", v->width, v->height);
             goto out;
         }
-        s.width = in->width;
-        s.height = in->height;
-        s.channels = in->channels;
-        s.stride = (ptrdiff_t)in->stride;
-        s.data = in->data;
-        d.width = imgs[i].width;
-        d.height = imgs[i].height;
-        d.channels = imgs[i].channels;
-        d.stride = (ptrdiff_t)imgs[i].stride;
-        d.data = imgs[i].data;
+        s = eigcal_img8_view(in);
+        d = eigcal_img8_view(&imgs[i]);
         rc = eigcal_remap_exact_u8(&calib->model, v, bounds, &s, &d, fill);
         if (rc) {
             fprintf(stderr, TOOL ": error: view %s: %s\n", views[i].name, eigcal_strerror(rc));

@@ -35,6 +35,8 @@
 
 #include <stddef.h>
 
+#include "eigcal/remap.h"
+
 #define EIGCAL_PNG_MAX_DIM 32768                  /* largest width or height accepted */
 #define EIGCAL_PNG_MAX_PIXELS (64L * 1024 * 1024)  /* largest width * height accepted */
 /* Largest decoded image read, in bytes: 256 MiB, a 64-megapixel RGB image of 8-bit samples
@@ -55,6 +57,19 @@ struct eigcal_img8 {
     size_t stride;       /* bytes per row */
     unsigned char *data; /* height * stride bytes, owned */
 };
+
+/* The core's non-owning view of im (eigcal/remap.h), for the remap functions: the one place
+ * the owning host image becomes a struct eigcal_image8. */
+static inline struct eigcal_image8 eigcal_img8_view(const struct eigcal_img8 *im)
+{
+    struct eigcal_image8 v;
+    v.width = im->width;
+    v.height = im->height;
+    v.channels = im->channels;
+    v.stride = (ptrdiff_t)im->stride;
+    v.data = im->data;
+    return v;
+}
 
 /* Read any PNG (bit depth 1, 2, 4, 8 or 16; grey, grey+alpha, RGB, RGBA or palette;
  * interlaced or not) as luminance: Y = 0.299 R + 0.587 G + 0.114 B of the stored values,
