@@ -102,29 +102,43 @@ int eigcal_lineset_group_index(const struct eigcal_lineset *ls, int id)
     }
 }
 
-/* Rebuild the group table at twice the size once it is half full (so probes stay short). */
-static int group_hash_reserve(struct eigcal_lineset *ls, size_t count)
+/* The hash of entry k of the group table (its ID) or of the ortho table (its pair). */
+static uint32_t group_key(const struct eigcal_lineset *ls, int k)
 {
-    size_t cap, mask, i;
-    int g, *tab;
+    return hash_u32((uint32_t)ls->group_id[k]);
+}
 
-    if (count * 2 <= ls->group_hash_cap)
+static uint32_t ortho_key(const struct eigcal_lineset *ls, int k)
+{
+    return hash_pair(ls->ortho[2 * k], ls->ortho[2 * k + 1]);
+}
+
+/* Rebuild an open-addressing table (*tab of *cap slots holding entry index + 1, 0 empty)
+ * of the n entries at twice the size once it would be half full with count entries (so
+ * probes stay short). 0 or -ENOMEM (the old table kept). */
+static int hash_reserve(const struct eigcal_lineset *ls, int **tab, size_t *cap, int n,
+                        size_t count, uint32_t (*key)(const struct eigcal_lineset *, int))
+{
+    size_t ncap, mask, i;
+    int k, *t;
+
+    if (count * 2 <= *cap)
         return 0;
-    cap = ls->group_hash_cap < 32 ? 32 : ls->group_hash_cap;
-    while (count * 2 > cap)
-        cap *= 2;
-    tab = calloc(cap, sizeof *tab);
-    if (tab == NULL)
+    ncap = *cap < 32 ? 32 : *cap;
+    while (count * 2 > ncap)
+        ncap *= 2;
+    t = calloc(ncap, sizeof *t);
+    if (t == NULL)
         return -ENOMEM;
-    mask = cap - 1;
-    for (g = 0; g < ls->ngroups; g++) {
-        for (i = hash_u32((uint32_t)ls->group_id[g]) & mask; tab[i] != 0; i = (i + 1) & mask)
+    mask = ncap - 1;
+    for (k = 0; k < n; k++) {
+        for (i = key(ls, k) & mask; t[i] != 0; i = (i + 1) & mask)
             ;
-        tab[i] = g + 1;
+        t[i] = k + 1;
     }
-    free(ls->group_hash);
-    ls->group_hash = tab;
-    ls->group_hash_cap = cap;
+    free(*tab);
+    *tab = t;
+    *cap = ncap;
     return 0;
 }
 
@@ -159,7 +173,7 @@ int eigcal_lineset_add_group(struct eigcal_lineset *ls, int id, const char *attr
         ls->group_attrs = q;
         ls->cap_groups = cap;
     }
-    if (group_hash_reserve(ls, n) != 0)
+    if (hash_reserve(ls, &ls->group_hash, &ls->group_hash_cap, ls->ngroups, n, group_key) != 0)
         return -ENOMEM;
     /* Stored trimmed, as the reader would give it back after a write. */
     attrs += strspn(attrs, ws);
@@ -201,32 +215,6 @@ static int ortho_find(const struct eigcal_lineset *ls, int a, int b)
     }
 }
 
-static int ortho_hash_reserve(struct eigcal_lineset *ls, size_t count)
-{
-    size_t cap, mask, i;
-    int p, *tab;
-
-    if (count * 2 <= ls->ortho_hash_cap)
-        return 0;
-    cap = ls->ortho_hash_cap < 32 ? 32 : ls->ortho_hash_cap;
-    while (count * 2 > cap)
-        cap *= 2;
-    tab = calloc(cap, sizeof *tab);
-    if (tab == NULL)
-        return -ENOMEM;
-    mask = cap - 1;
-    for (p = 0; p < ls->northo; p++) {
-        for (i = hash_pair(ls->ortho[2 * p], ls->ortho[2 * p + 1]) & mask; tab[i] != 0;
-             i = (i + 1) & mask)
-            ;
-        tab[i] = p + 1;
-    }
-    free(ls->ortho_hash);
-    ls->ortho_hash = tab;
-    ls->ortho_hash_cap = cap;
-    return 0;
-}
-
 int eigcal_lineset_add_ortho(struct eigcal_lineset *ls, int a, int b)
 {
     size_t n, mask, i;
@@ -241,7 +229,7 @@ int eigcal_lineset_add_ortho(struct eigcal_lineset *ls, int a, int b)
     n = (size_t)ls->northo + 1;
     if (grow((void **)&ls->ortho, &ls->cap_ortho, 2 * n, sizeof *ls->ortho) != 0)
         return -ENOMEM;
-    if (ortho_hash_reserve(ls, n) != 0)
+    if (hash_reserve(ls, &ls->ortho_hash, &ls->ortho_hash_cap, ls->northo, n, ortho_key) != 0)
         return -ENOMEM;
     p = ls->northo;
     ls->ortho[2 * p] = a;
