@@ -1,5 +1,6 @@
 #include "host/synth/render.h"
 #include "host/util/errors.h"
+#include "host/util/vec3.h"
 
 #include <errno.h>
 #include <math.h>
@@ -60,29 +61,6 @@ static double next_unit(uint64_t *s)
     return ((double)(next_u64(s) >> 11) + 1.0) / 9007199254740992.0;
 }
 
-static double dot3(const double a[3], const double b[3])
-{
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-static void cross3(const double a[3], const double b[3], double c[3])
-{
-    c[0] = a[1] * b[2] - a[2] * b[1];
-    c[1] = a[2] * b[0] - a[0] * b[2];
-    c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static int normalize3(double a[3])
-{
-    double n = sqrt(dot3(a, a));
-
-    if (!(n > 0.0) || !isfinite(n))
-        return -EINVAL;
-    a[0] /= n;
-    a[1] /= n;
-    a[2] /= n;
-    return 0;
-}
 
 static int options_ok(const struct eigcal_render_options *o)
 {
@@ -105,8 +83,9 @@ static int screen_ok(const struct eigcal_screen *scr)
             return 0;
     return scr->width > 0.0 && scr->height > 0.0 && scr->bezel >= 0.0 && isfinite(scr->width) &&
            isfinite(scr->height) && isfinite(scr->bezel) &&
-           fabs(dot3(scr->ex, scr->ex) - 1.0) < 1e-6 && fabs(dot3(scr->ey, scr->ey) - 1.0) < 1e-6 &&
-           fabs(dot3(scr->ex, scr->ey)) < 1e-6;
+           fabs(eigcal_dot3(scr->ex, scr->ex) - 1.0) < 1e-6 &&
+           fabs(eigcal_dot3(scr->ey, scr->ey) - 1.0) < 1e-6 &&
+           fabs(eigcal_dot3(scr->ex, scr->ey)) < 1e-6;
 }
 
 /* The cone of rays of every TILE x TILE block of pixels, so that a frame shades only the
@@ -148,7 +127,7 @@ static int make_tiles(struct eigcal_renderer *r)
                         dir[2] += (double)r->ray[3 * k + 2];
                         any = 1;
                     }
-            if (!any || normalize3(dir) != 0) {
+            if (!any || eigcal_normalize3(dir) != 0) {
                 /* empty, or rays so spread that they cancel: always shade it */
                 r->tile_rad[t] = any ? 4.0 : -1.0;
                 continue;
@@ -436,8 +415,8 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
     if (eigcal_grayf_alloc(out, r->width, r->height) != 0)
         return -ENOMEM;
 
-    cross3(scr->ex, scr->ey, n);
-    cn = dot3(scr->center, n);
+    eigcal_cross3(scr->ex, scr->ey, n);
+    cn = eigcal_dot3(scr->center, n);
     hw = 0.5 * scr->width;
     hh = 0.5 * scr->height;
     bw = hw + scr->bezel;
@@ -457,7 +436,7 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
      * alpha about its centre direction cdir) are shaded sample by sample; the others see
      * the background alone. */
     {
-        double R = sqrt(bw * bw + bh * bh), dist = sqrt(dot3(scr->center, scr->center));
+        double R = sqrt(bw * bw + bh * bh), dist = sqrt(eigcal_dot3(scr->center, scr->center));
         cull = dist > 1.001 * R;
         if (cull) {
             alpha = asin(R / dist) + 1e-4; /* margin for the float rays */
@@ -476,7 +455,7 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
             if (r->tile_rad[ti] < 0.0) {
                 shade = 0;
             } else if (cull) {
-                double c = dot3(&r->tile_dir[3 * ti], cdir);
+                double c = eigcal_dot3(&r->tile_dir[3 * ti], cdir);
                 c = c < -1.0 ? -1.0 : c > 1.0 ? 1.0 : c;
                 shade = acos(c) - r->tile_rad[ti] <= alpha;
             }
@@ -499,13 +478,13 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
                         d[1] = (double)df[1];
                         d[2] = (double)df[2];
                         v = clutter ? (double)r->bg[k] : o->background;
-                        dn = dot3(d, n);
+                        dn = eigcal_dot3(d, n);
                         if (dn != 0.0 && (t = cn / dn) > 0.0) {
                             q[0] = t * d[0] - scr->center[0];
                             q[1] = t * d[1] - scr->center[1];
                             q[2] = t * d[2] - scr->center[2];
-                            su = dot3(q, scr->ex);
-                            tv = dot3(q, scr->ey);
+                            su = eigcal_dot3(q, scr->ex);
+                            tv = eigcal_dot3(q, scr->ey);
                             if (fabs(su) <= hw && fabs(tv) <= hh) {
                                 if (pattern == EIGCAL_PATTERN_WHITE) {
                                     v = EIGCAL_RENDER_WHITE;
@@ -668,10 +647,10 @@ int eigcal_render_positions_upto(const struct eigcal_model *lens, int n, double 
             a[0] = 1.0;
             a[1] = 0.0;
         }
-        cross3(a, u, ex);
-        if (normalize3(ex) != 0)
+        eigcal_cross3(a, u, ex);
+        if (eigcal_normalize3(ex) != 0)
             return -EDOM;
-        cross3(u, ex, ey);
+        eigcal_cross3(u, ex, ey);
         memcpy(s->center, u, sizeof u);
         for (int c = 0; c < 3; c++) {
             s->ex[c] = cos(roll) * ex[c] + sin(roll) * ey[c];

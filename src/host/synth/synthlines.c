@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include "host/synth/synthlines.h"
+#include "host/util/vec3.h"
 
 
 double eigcal_rand_uniform(unsigned long long *state)
@@ -48,21 +49,6 @@ struct eigcal_synthlines_options eigcal_synthlines_defaults(int width, int heigh
     o.bow_position = -1;
     o.bow = 0.0;
     return o;
-}
-
-static void cross3(const double *a, const double *b, double *c)
-{
-    c[0] = a[1] * b[2] - a[2] * b[1];
-    c[1] = a[2] * b[0] - a[0] * b[2];
-    c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static void unit3(double *a)
-{
-    double n = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-    a[0] /= n;
-    a[1] /= n;
-    a[2] /= n;
 }
 
 /* Emit the visible runs of one scene line as lines of group g. */
@@ -152,9 +138,9 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
         d[1] = sin(tc) * sin(ph);
         d[2] = cos(tc);
         if (fabs(d[1]) > 0.9) { up[0] = 1.0; up[1] = 0.0; }
-        cross3(up, d, ex);
-        unit3(ex);
-        cross3(d, ex, ey);
+        eigcal_cross3(up, d, ex);
+        (void)eigcal_normalize3(ex); /* up is never along d here */
+        eigcal_cross3(d, ex, ey);
         {
             /* a random roll of the screen in its own plane */
             double c = cos(roll), s = sin(roll), e2[3], f2[3];
