@@ -31,7 +31,7 @@ static int run(const char **args, int *codes, const char **vals, int max)
     argv[0] = (char *)"tool";
     while (args[argc - 1] != NULL)
         argv[argc] = (char *)args[argc - 1], argc++;
-    eigcal_cli_init(&c, "eigcal-test", argc, argv, opts);
+    eigcal_cli_init(&c, "eigcal-test", argc, argv, opts, NULL);
     while ((k = eigcal_cli_next(&c)) != EIGCAL_CLI_END && n < max) {
         codes[n] = k == EIGCAL_CLI_EXIT ? 100 + c.status : k;
         vals[n] = k == EIGCAL_CLI_OPERAND ? c.arg : c.value;
@@ -109,6 +109,26 @@ static void test_cli_help_version(void **state)
     assert_non_null(strchr(eigcal_cli_version(), '.'));
 }
 
+static int usage_calls;
+static void count_usage(FILE *f)
+{
+    (void)f;
+    usage_calls++;
+}
+
+/* With a usage function, --help prints it and exits 0. */
+static void test_cli_help_prints_usage(void **state)
+{
+    char *argv[] = {(char *)"tool", (char *)"--help", NULL};
+    struct eigcal_cli c;
+    (void)state;
+    usage_calls = 0;
+    eigcal_cli_init(&c, "eigcal-test", 2, argv, opts, count_usage);
+    assert_int_equal(eigcal_cli_next(&c), EIGCAL_CLI_EXIT);
+    assert_int_equal(c.status, 0);
+    assert_int_equal(usage_calls, 1);
+}
+
 /* The parsers fail with -EINVAL on junk, NULL and out-of-range values. */
 static void test_cli_parsers_einval(void **state)
 {
@@ -136,6 +156,7 @@ int main(void)
         cmocka_unit_test(test_cli_spellings),
         cmocka_unit_test(test_cli_usage_errors),
         cmocka_unit_test(test_cli_help_version),
+        cmocka_unit_test(test_cli_help_prints_usage),
         cmocka_unit_test(test_cli_parsers_einval),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

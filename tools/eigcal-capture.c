@@ -146,7 +146,7 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
 {
     struct eigcal_cli cli;
     int k;
-    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     cli.unknown_fmt = "unknown option %s";
     while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *arg = cli.arg, *val = cli.value;
@@ -154,9 +154,6 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
         double d = 0.0;
         long l = 0;
         switch (k) {
-        case EIGCAL_CLI_HELP:
-            usage(stdout);
-            return 0;
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case EIGCAL_CLI_OPERAND:

@@ -63,14 +63,11 @@ int main(int argc, char **argv)
     const char *pa = NULL, *pb = NULL, *json = NULL, *report = NULL;
     int i, k, nout = 0, covered = 0, verdict;
 
-    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *val = cli.value;
         long s;
         switch (i) {
-        case EIGCAL_CLI_HELP:
-            usage(stdout);
-            return 0;
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case OPT_MAX_PX:

@@ -88,13 +88,10 @@ int main(int argc, char **argv)
     char err[1024];
     int i, format = -1, rc, opt;
 
-    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((opt = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *v = cli.value;
         switch (opt) {
-        case EIGCAL_CLI_HELP:
-            usage(stdout);
-            return 0;
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case OPT_FORMAT:

@@ -69,14 +69,11 @@ int main(int argc, char **argv)
     const char *session = NULL, *output = NULL;
     int quiet = 0, k;
     eigcal_extract_options_default(&o);
-    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *val = cli.value;
         double d;
         switch (k) {
-        case EIGCAL_CLI_HELP:
-            usage(stdout);
-            return 0;
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case EIGCAL_CLI_OPERAND:

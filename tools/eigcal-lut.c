@@ -113,13 +113,10 @@ int main(int argc, char **argv)
 
     memset(&req, 0, sizeof req);
     req.kind = EIGCAL_VIEW_PERSPECTIVE;
-    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *v = cli.value;
         switch (i) {
-        case EIGCAL_CLI_HELP:
-            usage(stdout);
-            return 0;
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case OPT_FORMAT:

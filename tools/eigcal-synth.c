@@ -211,16 +211,13 @@ int main(int argc, char **argv)
 
     eigcal_render_options_default(&o);
     eigcal_session_init(&sess, 0, 0);
-    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     cli.unknown_fmt = "unknown option '%s'";
     while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *val = cli.value;
         double d;
         long l;
         switch (k) {
-        case EIGCAL_CLI_HELP:
-            usage(stdout);
-            return 0;
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case EIGCAL_CLI_OPERAND:

@@ -80,13 +80,10 @@ int main(int argc, char **argv)
     struct stat st;
     int i, k, nout = 0, quiet = 0, verdict;
 
-    eigcal_cli_init(&cli, TOOL, argc, argv, options);
+    eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *val = cli.value;
         switch (i) {
-        case EIGCAL_CLI_HELP:
-            usage(stdout);
-            return 0;
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case OPT_MAX_RMS:

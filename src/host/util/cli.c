@@ -171,7 +171,7 @@ const char *eigcal_cli_version(void)
 }
 
 void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **argv,
-                     const struct eigcal_cli_option *opts)
+                     const struct eigcal_cli_option *opts, void (*usage)(FILE *))
 {
     memset(c, 0, sizeof *c);
     c->tool = tool;
@@ -179,6 +179,7 @@ void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **ar
     c->argv = argv;
     c->next = 1;
     c->opts = opts;
+    c->usage = usage;
 }
 
 static const struct eigcal_cli_option *find_option(const struct eigcal_cli_option *opts,
@@ -223,8 +224,12 @@ int eigcal_cli_next(struct eigcal_cli *c)
     }
     o = find_option(c->opts, a);
     if (o == NULL) {
-        if (eq == NULL && (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0))
-            return EIGCAL_CLI_HELP;
+        if (eq == NULL && (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0)) {
+            if (c->usage == NULL)
+                return EIGCAL_CLI_HELP;
+            c->usage(stdout);
+            return cli_exit(c, 0);
+        }
         if (eq == NULL && strcmp(a, "--version") == 0) {
             printf("%s %s\n", c->tool, eigcal_cli_version());
             return cli_exit(c, 0);

@@ -14,6 +14,8 @@
 #ifndef EIGCAL_HOST_CLI_H
 #define EIGCAL_HOST_CLI_H
 
+#include <stdio.h>
+
 #include "host/io/calib_io.h"
 #include "host/io/lut_io.h"
 
@@ -90,11 +92,10 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len);
  *       {NULL, NULL, 0, 0, NULL}};
  *   struct eigcal_cli c;
  *   int k;
- *   eigcal_cli_init(&c, TOOL, argc, argv, opts);
+ *   eigcal_cli_init(&c, TOOL, argc, argv, opts, usage);     (usage(FILE *) prints the help)
  *   while ((k = eigcal_cli_next(&c)) != EIGCAL_CLI_END) {
  *       switch (k) {
- *       case EIGCAL_CLI_HELP: usage(stdout); return 0;
- *       case EIGCAL_CLI_EXIT: return c.status;                (--version, or a usage error)
+ *       case EIGCAL_CLI_EXIT: return c.status;      (--help, --version, or a usage error)
  *       case EIGCAL_CLI_OPERAND: ... c.arg ...; break;
  *       case OPT_GAMMA: ... c.value ...; break;
  *       ...
@@ -104,7 +105,8 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len);
  * Spellings: "--name VALUE" and "--name=VALUE" for a long option that takes a value, the
  * next argument for a short one ("-o FILE"); a flag given "=VALUE" is a usage error. "--"
  * ends the options (what follows are operands, even when they begin with '-'); "-" alone is
- * an operand. "-h"/"--help" give EIGCAL_CLI_HELP (unless the table names them), "--version"
+ * an operand. "-h"/"--help" (unless the table names them) print usage(stdout) and give
+ * EIGCAL_CLI_EXIT with status 0 (EIGCAL_CLI_HELP when usage is NULL), "--version"
  * prints "TOOL VERSION" (EIGCAL_VERSION) on stdout and gives EIGCAL_CLI_EXIT with status 0.
  * An unknown option prints "TOOL: error: unknown option: ARG" (the usage-error format) and
  * gives EIGCAL_CLI_EXIT with status 2.
@@ -128,7 +130,7 @@ struct eigcal_cli_option {
 enum {
     EIGCAL_CLI_END = -1,     /* no more arguments */
     EIGCAL_CLI_OPERAND = -2, /* an operand, in arg */
-    EIGCAL_CLI_HELP = -3,    /* -h or --help: print the usage and exit 0 */
+    EIGCAL_CLI_HELP = -3,    /* -h or --help without a usage function: print it, exit 0 */
     EIGCAL_CLI_EXIT = -4     /* exit with status (0 after --version, 2 after a usage error) */
 };
 
@@ -144,13 +146,15 @@ struct eigcal_cli {
     const char *value; /* the option's value (NULL for a flag or a missing value) */
     int status;        /* with EIGCAL_CLI_EXIT: the exit status */
     char name[64];     /* the long name of "--name=VALUE" */
+    void (*usage)(FILE *);   /* prints the help (may be NULL) */
     const char *unknown_fmt; /* set after init to word the unknown-option error: a format
                               * with one %s for the argument; NULL: "unknown option: ARG" */
 };
 
-/* Start the loop over argv[1..argc-1] with the options of table opts (ended by a NULL name). */
+/* Start the loop over argv[1..argc-1] with the options of table opts (ended by a NULL name);
+ * usage (may be NULL) prints the tool's help for -h and --help. */
 void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **argv,
-                     const struct eigcal_cli_option *opts);
+                     const struct eigcal_cli_option *opts, void (*usage)(FILE *));
 
 /* The next argument: an option's id, or one of the EIGCAL_CLI_ codes above. */
 int eigcal_cli_next(struct eigcal_cli *c);
