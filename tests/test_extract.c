@@ -715,10 +715,10 @@ static void test_extract_colour_frames_same_as_grey(void **state)
 /* extract_session over dir fails (-1) with a message naming p000_a045.png (left in err,
  * printed after what). */
 static void refused_naming_frame(const char *dir, const struct eigcal_extract_options *o,
-                                 const char *what, char *err, size_t n)
+                                 const char *what, int code, char *err, size_t n)
 {
     struct eigcal_lineset ls;
-    assert_int_equal(eigcal_extract_session(dir, o, &ls, NULL, err, n), -1);
+    assert_int_equal(eigcal_extract_session(dir, o, &ls, NULL, err, n), code);
     printf("    %s: %s\n", what, err);
     assert_non_null(strstr(err, "p000_a045.png"));
     eigcal_lineset_free(&ls);
@@ -750,7 +750,7 @@ static void test_extract_bad_frames_named(void **state)
     assert_non_null(f);
     assert_int_equal(fwrite(buf, 1, n / 2, f), n / 2);
     fclose(f);
-    refused_naming_frame(dir, &o, "truncated", err, sizeof err);
+    refused_naming_frame(dir, &o, "truncated", -EINVAL, err, sizeof err);
 
     /* Corrupt: whole length, bytes in the middle overwritten. */
     memset(buf + n / 2, 0x5a, 64);
@@ -758,19 +758,19 @@ static void test_extract_bad_frames_named(void **state)
     assert_non_null(f);
     assert_int_equal(fwrite(buf, 1, n, f), n);
     fclose(f);
-    refused_naming_frame(dir, &o, "corrupt", err, sizeof err);
+    refused_naming_frame(dir, &o, "corrupt", -EINVAL, err, sizeof err);
 
     /* Wrong size: a 320x240 frame in a 640x480 session. */
     struct eigcal_grayf small;
     assert_int_equal(eigcal_grayf_alloc(&small, 320, 240), 0);
     assert_int_equal(eigcal_png_write_gray8(path, &small, err, sizeof err), 0);
     eigcal_grayf_free(&small);
-    refused_naming_frame(dir, &o, "wrong size", err, sizeof err);
+    refused_naming_frame(dir, &o, "wrong size", -EINVAL, err, sizeof err);
     assert_non_null(strstr(err, "320x240"));
 
     /* Missing. */
     assert_int_equal(unlink(path), 0);
-    refused_naming_frame(dir, &o, "missing", err, sizeof err);
+    refused_naming_frame(dir, &o, "missing", -ENOENT, err, sizeof err);
     free(buf);
     tu_remove_tree(dir);
 }
@@ -799,7 +799,7 @@ static void test_extract_no_lines_is_an_error(void **state)
     eigcal_session_free(&s);
     eigcal_grayf_free(&g);
     eigcal_extract_options_default(&o);
-    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err), -EINVAL);
     printf("    %s\n", err);
     assert_non_null(strstr(err, "no lines found"));
     assert_non_null(strstr(err, "exposure"));
@@ -814,7 +814,7 @@ static void test_extract_missing_session_is_an_error(void **state)
     char dir[64], err[4200];
     struct eigcal_lineset ls;
     tu_make_tmpdir(dir, sizeof dir, "test-extract");
-    assert_int_equal(eigcal_extract_session(dir, NULL, &ls, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_extract_session(dir, NULL, &ls, NULL, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, "session.txt"));
     eigcal_lineset_free(&ls);
     tu_remove_tree(dir);

@@ -91,40 +91,54 @@ int eigcal_lineset_group_index(const struct eigcal_lineset *ls, int id)
     int slot;
 
     if (ls->group_hash_cap == 0 || id < 0)
-        return -1;
+        return -ENOENT;
     mask = ls->group_hash_cap - 1;
     for (i = hash_u32((uint32_t)id) & mask;; i = (i + 1) & mask) {
         slot = ls->group_hash[i];
         if (slot == 0)
-            return -1;
+            return -ENOENT;
         if (ls->group_id[slot - 1] == id)
             return slot - 1;
     }
 }
 
-/* Rebuild the group table at twice the size once it is half full (so probes stay short). */
-static int group_hash_reserve(struct eigcal_lineset *ls, size_t count)
+/* The hash of entry k of the group table (its ID) or of the ortho table (its pair). */
+static uint32_t group_key(const struct eigcal_lineset *ls, int k)
 {
-    size_t cap, mask, i;
-    int g, *tab;
+    return hash_u32((uint32_t)ls->group_id[k]);
+}
 
-    if (count * 2 <= ls->group_hash_cap)
+static uint32_t ortho_key(const struct eigcal_lineset *ls, int k)
+{
+    return hash_pair(ls->ortho[2 * k], ls->ortho[2 * k + 1]);
+}
+
+/* Rebuild an open-addressing table (*tab of *cap slots holding entry index + 1, 0 empty)
+ * of the n entries at twice the size once it would be half full with count entries (so
+ * probes stay short). 0 or -ENOMEM (the old table kept). */
+static int hash_reserve(const struct eigcal_lineset *ls, int **tab, size_t *cap, int n,
+                        size_t count, uint32_t (*key)(const struct eigcal_lineset *, int))
+{
+    size_t ncap, mask, i;
+    int k, *t;
+
+    if (count * 2 <= *cap)
         return 0;
-    cap = ls->group_hash_cap < 32 ? 32 : ls->group_hash_cap;
-    while (count * 2 > cap)
-        cap *= 2;
-    tab = calloc(cap, sizeof *tab);
-    if (tab == NULL)
+    ncap = *cap < 32 ? 32 : *cap;
+    while (count * 2 > ncap)
+        ncap *= 2;
+    t = calloc(ncap, sizeof *t);
+    if (t == NULL)
         return -ENOMEM;
-    mask = cap - 1;
-    for (g = 0; g < ls->ngroups; g++) {
-        for (i = hash_u32((uint32_t)ls->group_id[g]) & mask; tab[i] != 0; i = (i + 1) & mask)
+    mask = ncap - 1;
+    for (k = 0; k < n; k++) {
+        for (i = key(ls, k) & mask; t[i] != 0; i = (i + 1) & mask)
             ;
-        tab[i] = g + 1;
+        t[i] = k + 1;
     }
-    free(ls->group_hash);
-    ls->group_hash = tab;
-    ls->group_hash_cap = cap;
+    free(*tab);
+    *tab = t;
+    *cap = ncap;
     return 0;
 }
 
@@ -159,7 +173,7 @@ int eigcal_lineset_add_group(struct eigcal_lineset *ls, int id, const char *attr
         ls->group_attrs = q;
         ls->cap_groups = cap;
     }
-    if (group_hash_reserve(ls, n) != 0)
+    if (hash_reserve(ls, &ls->group_hash, &ls->group_hash_cap, ls->ngroups, n, group_key) != 0)
         return -ENOMEM;
     /* Stored trimmed, as the reader would give it back after a write. */
     attrs += strspn(attrs, ws);
@@ -188,43 +202,17 @@ static int ortho_find(const struct eigcal_lineset *ls, int a, int b)
     int slot, x, y;
 
     if (ls->ortho_hash_cap == 0)
-        return -1;
+        return -ENOENT;
     mask = ls->ortho_hash_cap - 1;
     for (i = hash_pair(a, b) & mask;; i = (i + 1) & mask) {
         slot = ls->ortho_hash[i];
         if (slot == 0)
-            return -1;
+            return -ENOENT;
         x = ls->ortho[2 * (slot - 1)];
         y = ls->ortho[2 * (slot - 1) + 1];
         if ((x == a && y == b) || (x == b && y == a))
             return slot - 1;
     }
-}
-
-static int ortho_hash_reserve(struct eigcal_lineset *ls, size_t count)
-{
-    size_t cap, mask, i;
-    int p, *tab;
-
-    if (count * 2 <= ls->ortho_hash_cap)
-        return 0;
-    cap = ls->ortho_hash_cap < 32 ? 32 : ls->ortho_hash_cap;
-    while (count * 2 > cap)
-        cap *= 2;
-    tab = calloc(cap, sizeof *tab);
-    if (tab == NULL)
-        return -ENOMEM;
-    mask = cap - 1;
-    for (p = 0; p < ls->northo; p++) {
-        for (i = hash_pair(ls->ortho[2 * p], ls->ortho[2 * p + 1]) & mask; tab[i] != 0;
-             i = (i + 1) & mask)
-            ;
-        tab[i] = p + 1;
-    }
-    free(ls->ortho_hash);
-    ls->ortho_hash = tab;
-    ls->ortho_hash_cap = cap;
-    return 0;
 }
 
 int eigcal_lineset_add_ortho(struct eigcal_lineset *ls, int a, int b)
@@ -241,7 +229,7 @@ int eigcal_lineset_add_ortho(struct eigcal_lineset *ls, int a, int b)
     n = (size_t)ls->northo + 1;
     if (grow((void **)&ls->ortho, &ls->cap_ortho, 2 * n, sizeof *ls->ortho) != 0)
         return -ENOMEM;
-    if (ortho_hash_reserve(ls, n) != 0)
+    if (hash_reserve(ls, &ls->ortho_hash, &ls->ortho_hash_cap, ls->northo, n, ortho_key) != 0)
         return -ENOMEM;
     p = ls->northo;
     ls->ortho[2 * p] = a;
@@ -459,7 +447,7 @@ static int perr(struct parser *ps, const char *fmt, ...)
         eigcal_set_err(ps->err, ps->errlen, "%s:%d: %s", ps->name, ps->lineno, msg);
     else
         eigcal_set_err(ps->err, ps->errlen, "%s: %s", ps->name, msg);
-    return -1;
+    return -EINVAL;
 }
 
 /* An int token: decimal, the whole token, in range. what names it in the message. */
@@ -543,7 +531,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
     int line_declared = 0; /* N of that record */
     int line_gid = 0;      /* G of that record */
     int after_points = 0;  /* the last record was the last point row of a line */
-    int rc = -1;
+    int rc = -EINVAL;
 
     while (pos < len || remaining > 0) {
         const char *eol;
@@ -569,6 +557,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
         }
         if (grow((void **)&buf, &bufcap, n + 1, 1) != 0) {
             perr(ps, "out of memory");
+            rc = -ENOMEM;
             goto out;
         }
         memcpy(buf, text + pos, n);
@@ -637,6 +626,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
                 goto out;
             if (push_point(ls, x, y) != 0) {
                 perr(ps, "too many points (out of memory)");
+                rc = -ENOMEM;
                 goto out;
             }
             if (--remaining == 0) {
@@ -703,6 +693,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
             }
             if (g < 0) {
                 perr(ps, "cannot store group %d (out of memory)", id);
+                rc = -ENOMEM;
                 goto out;
             }
             continue;
@@ -733,6 +724,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
             }
             if (r != 0) {
                 perr(ps, "cannot store the ortho pair (out of memory)");
+                rc = r;
                 goto out;
             }
             continue;
@@ -762,6 +754,7 @@ static int parse_body(struct parser *ps, const char *text, size_t len, struct ei
             }
             if (line_begin(ls, g) != 0) {
                 perr(ps, "too many lines (out of memory)");
+                rc = -ENOMEM;
                 goto out;
             }
             remaining = npts;
@@ -796,6 +789,7 @@ int eigcal_lineset_parse(const char *text, size_t len, const char *name,
                          struct eigcal_lineset *ls, char *err, size_t errlen)
 {
     struct parser ps;
+    int rc;
 
     ps.name = name != NULL ? name : "lines";
     ps.lineno = 0;
@@ -804,13 +798,12 @@ int eigcal_lineset_parse(const char *text, size_t len, const char *name,
     eigcal_lineset_init(ls, 0, 0);
     if (text == NULL && len > 0) {
         eigcal_set_err(err, errlen, "%s: no text", ps.name);
-        return -1;
+        return -EINVAL;
     }
-    if (parse_body(&ps, text != NULL ? text : "", len, ls) != 0) {
+    rc = parse_body(&ps, text != NULL ? text : "", len, ls);
+    if (rc != 0)
         eigcal_lineset_free(ls);
-        return -1;
-    }
-    return 0;
+    return rc;
 }
 
 int eigcal_lineset_read(const char *path, struct eigcal_lineset *ls, char *err, size_t errlen)
@@ -820,9 +813,10 @@ int eigcal_lineset_read(const char *path, struct eigcal_lineset *ls, char *err, 
     int rc;
 
     eigcal_lineset_init(ls, 0, 0);
-    if (eigcal_file_read_max(path, EIGCAL_LINES_MAX_BYTES, "lines file", &buf, &len, err,
-                             errlen) != 0)
-        return -1;
+    rc = eigcal_file_read_max(path, EIGCAL_LINES_MAX_BYTES, "lines file", &buf, &len, err,
+                              errlen);
+    if (rc != 0)
+        return rc;
     rc = eigcal_lineset_parse(buf, len, path, ls, err, errlen);
     free(buf);
     return rc;
@@ -887,27 +881,27 @@ static int check_set(const struct eigcal_lineset *ls, char *err, size_t errlen)
     if (ls->width <= 0 || ls->height <= 0) {
         eigcal_set_err(err, errlen, "image size %d x %d: width and height must be positive",
                        ls->width, ls->height);
-        return -1;
+        return -EINVAL;
     }
     if (ls->nlines < 0 || ls->npoints < 0 || ls->ngroups < 0 || ls->northo < 0 ||
         (ls->nlines > 0 && (ls->line_start == NULL || ls->line_group == NULL || ls->xy == NULL)) ||
         (ls->ngroups > 0 && ls->group_id == NULL) || (ls->northo > 0 && ls->ortho == NULL)) {
         eigcal_set_err(err, errlen, "inconsistent line set (negative counts or missing arrays)");
-        return -1;
+        return -EINVAL;
     }
     if (ls->nlines > 0 && (ls->line_start[0] != 0 || ls->line_start[ls->nlines] != ls->npoints)) {
         eigcal_set_err(err, errlen, "inconsistent line set: line offsets do not span the points");
-        return -1;
+        return -EINVAL;
     }
     for (k = 0; k < ls->nlines; k++) {
         if (ls->line_start[k + 1] - ls->line_start[k] < 1) {
             eigcal_set_err(err, errlen, "line %d has no points", k);
-            return -1;
+            return -EINVAL;
         }
         if (ls->line_group[k] < -1 || ls->line_group[k] >= ls->ngroups) {
             eigcal_set_err(err, errlen, "line %d has group index %d, not in -1..%d", k,
                            ls->line_group[k], ls->ngroups - 1);
-            return -1;
+            return -EINVAL;
         }
     }
     for (g = 0; g < ls->ngroups; g++) {
@@ -916,20 +910,20 @@ static int check_set(const struct eigcal_lineset *ls, char *err, size_t errlen)
              !attrs_ok(ls->group_attrs[g]))) {
             eigcal_set_err(err, errlen, "group %d: negative ID or attributes with a newline or '#'",
                            g);
-            return -1;
+            return -EINVAL;
         }
     }
     for (i = 0; i < 2 * ls->northo; i++) {
         if (ls->ortho[i] < 0 || ls->ortho[i] >= ls->ngroups) {
             eigcal_set_err(err, errlen, "ortho pair %d names group index %d, not in 0..%d", i / 2,
                            ls->ortho[i], ls->ngroups - 1);
-            return -1;
+            return -EINVAL;
         }
     }
     for (i = 0; i < 2 * ls->npoints; i++) {
         if (!isfinite(ls->xy[i])) {
             eigcal_set_err(err, errlen, "point %d has a non-finite coordinate", i / 2);
-            return -1;
+            return -EINVAL;
         }
     }
     return 0;
@@ -940,13 +934,14 @@ int eigcal_lineset_format(const struct eigcal_lineset *ls, char **text, size_t *
 {
     struct strbuf sb = {NULL, 0, 0, 0};
     char num[64];
-    int k, g, i, n;
+    int k, g, i, n, rc;
 
     *text = NULL;
     if (len != NULL)
         *len = 0;
-    if (check_set(ls, err, errlen) != 0)
-        return -1;
+    rc = check_set(ls, err, errlen);
+    if (rc != 0)
+        return rc;
     sb_printf(&sb, "eigcal-lines %d\nimage %d %d\n", EIGCAL_LINES_VERSION, ls->width, ls->height);
     for (g = 0; g < ls->ngroups; g++) {
         const char *attrs = ls->group_attrs != NULL && ls->group_attrs[g] != NULL
@@ -977,7 +972,7 @@ int eigcal_lineset_format(const struct eigcal_lineset *ls, char **text, size_t *
     if (sb.oom) {
         free(sb.s);
         eigcal_set_err(err, errlen, "out of memory formatting the lines file");
-        return -1;
+        return -ENOMEM;
     }
     *text = sb.s;
     if (len != NULL)
@@ -992,8 +987,9 @@ int eigcal_lineset_write(const char *path, const struct eigcal_lineset *ls, char
     size_t len;
     int rc;
 
-    if (eigcal_lineset_format(ls, &text, &len, err, errlen) != 0)
-        return -1;
+    rc = eigcal_lineset_format(ls, &text, &len, err, errlen);
+    if (rc != 0)
+        return rc;
     rc = eigcal_atomic_write_buffer(path, text, len, err, errlen);
     free(text);
     return rc;

@@ -14,7 +14,11 @@
  * functions); a struct that was freed or never filled has data == NULL and may be freed
  * again. Pixel (x, y) is column x, row y, row 0 at the top (the project's pixel convention).
  *
- * Every function returns 0 on success and -1 on failure; on failure err (if not NULL and
+ * Every function returns 0 on success and a negative errno on failure (host/util/errors.h):
+ * -EINVAL for a file that is not a usable PNG (not a regular file, bad signature, corrupt or
+ * truncated data, an unsupported layout, too large) or a bad argument, -ENOMEM, the -errno
+ * of open or of the atomic write (-ENOENT for a missing file), -EIO when libpng fails to
+ * write. On failure err (if not NULL and
  * errlen > 0) receives a NUL-terminated English message that names the file and the cause,
  * e.g. "frame.png: not a PNG file" or "frame.png: IDAT: CRC error", and the output image is
  * left empty (data == NULL): nothing leaks. Images wider or taller than
@@ -30,6 +34,8 @@
 #define EIGCAL_HOST_PNG_IO_H
 
 #include <stddef.h>
+
+#include "eigcal/remap.h"
 
 #define EIGCAL_PNG_MAX_DIM 32768                  /* largest width or height accepted */
 #define EIGCAL_PNG_MAX_PIXELS (64L * 1024 * 1024)  /* largest width * height accepted */
@@ -51,6 +57,19 @@ struct eigcal_img8 {
     size_t stride;       /* bytes per row */
     unsigned char *data; /* height * stride bytes, owned */
 };
+
+/* The core's non-owning view of im (eigcal/remap.h), for the remap functions: the one place
+ * the owning host image becomes a struct eigcal_image8. */
+static inline struct eigcal_image8 eigcal_img8_view(const struct eigcal_img8 *im)
+{
+    struct eigcal_image8 v;
+    v.width = im->width;
+    v.height = im->height;
+    v.channels = im->channels;
+    v.stride = (ptrdiff_t)im->stride;
+    v.data = im->data;
+    return v;
+}
 
 /* Read any PNG (bit depth 1, 2, 4, 8 or 16; grey, grey+alpha, RGB, RGBA or palette;
  * interlaced or not) as luminance: Y = 0.299 R + 0.587 G + 0.114 B of the stored values,
@@ -79,9 +98,10 @@ int eigcal_png_write_gray16(const char *path, const struct eigcal_grayf *img, ch
 int eigcal_png_write_gray8(const char *path, const struct eigcal_grayf *img, char *err,
                            size_t errlen);
 
-/* Allocate a zeroed width x height grey image. 0, or -1 for bad sizes or no memory. */
+/* Allocate a zeroed width x height grey image. 0, -EINVAL for bad sizes, or -ENOMEM. */
 int eigcal_grayf_alloc(struct eigcal_grayf *img, int width, int height);
-/* Allocate a zeroed image with stride = width * channels (channels 1, 3 or 4). 0 or -1. */
+/* Allocate a zeroed image with stride = width * channels (channels 1, 3 or 4). 0, -EINVAL or
+ * -ENOMEM. */
 int eigcal_img8_alloc(struct eigcal_img8 *img, int width, int height, int channels);
 
 /* Release the pixels and reset the struct to empty. NULL and empty images are fine. */

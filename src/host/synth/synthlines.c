@@ -1,9 +1,11 @@
 /* Exact projected lines for tests and examples: see host/synth/synthlines.h. */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include "host/synth/synthlines.h"
+#include "host/util/vec3.h"
 
 
 double eigcal_rand_uniform(unsigned long long *state)
@@ -49,21 +51,6 @@ struct eigcal_synthlines_options eigcal_synthlines_defaults(int width, int heigh
     return o;
 }
 
-static void cross3(const double *a, const double *b, double *c)
-{
-    c[0] = a[1] * b[2] - a[2] * b[1];
-    c[1] = a[2] * b[0] - a[0] * b[2];
-    c[2] = a[0] * b[1] - a[1] * b[0];
-}
-
-static void unit3(double *a)
-{
-    double n = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
-    a[0] /= n;
-    a[1] /= n;
-    a[2] /= n;
-}
-
 /* Emit the visible runs of one scene line as lines of group g. */
 static int emit_line(const struct eigcal_model *lens, const struct eigcal_synthlines_options *o,
                      double theta_keep, double r_lim, const double *P0, const double *u, const double *bw,
@@ -107,7 +94,8 @@ static int emit_line(const struct eigcal_model *lens, const struct eigcal_synthl
             if (n >= 8) {
                 int k;
                 for (k = 0; k < 2 * n; k++) buf[k] += o->noise * eigcal_rand_normal(rng);
-                if (eigcal_lineset_add_line(ls, g, n, buf) < 0) return -1;
+                int rc = eigcal_lineset_add_line(ls, g, n, buf);
+                if (rc < 0) return rc;
                 added++;
             }
             n = 0;
@@ -128,7 +116,7 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
     eigcal_lineset_init(ls, o->width, o->height);
     if (eigcal_model_limits(lens, &theta_lim, &r_lim) != EIGCAL_OK) {
         snprintf(err, errlen, "invalid lens model");
-        return -1;
+        return -EINVAL;
     }
     tcmax = o->theta_center_max_deg > 0.0 ? o->theta_center_max_deg * EIGCAL_PI / 180.0
                                           : fmin(theta_lim - 20.0 * EIGCAL_PI / 180.0, 85.0 * EIGCAL_PI / 180.0);
@@ -137,7 +125,7 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
     buf = malloc(sizeof(double) * 2 * (size_t)bufcap);
     if (!buf) {
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     for (p = 0; p < o->positions; p++) {
         /* Screen centres: one on the axis, the rest on three rings out to tcmax with the
@@ -150,9 +138,9 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
         d[1] = sin(tc) * sin(ph);
         d[2] = cos(tc);
         if (fabs(d[1]) > 0.9) { up[0] = 1.0; up[1] = 0.0; }
-        cross3(up, d, ex);
-        unit3(ex);
-        cross3(d, ex, ey);
+        eigcal_cross3(up, d, ex);
+        (void)eigcal_normalize3(ex); /* up is never along d here */
+        eigcal_cross3(d, ex, ey);
         {
             /* a random roll of the screen in its own plane */
             double c = cos(roll), s = sin(roll), e2[3], f2[3];
@@ -215,12 +203,12 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
     if (ls->nlines < 3) {
         snprintf(err, errlen, "no lines are visible through this lens");
         eigcal_lineset_free(ls);
-        return -1;
+        return -EINVAL;
     }
     return 0;
 fail:
     free(buf);
     snprintf(err, errlen, "could not build the line set (out of memory?)");
     eigcal_lineset_free(ls);
-    return -1;
+    return -ENOMEM;
 }

@@ -27,26 +27,26 @@ int eigcal_cli_parse_double(const char *s, double *v)
 {
     char *end;
     if (s == NULL || *s == '\0')
-        return -1;
+        return -EINVAL;
     *v = strtod(s, &end);
-    return (*end != '\0' || !isfinite(*v)) ? -1 : 0;
+    return (*end != '\0' || !isfinite(*v)) ? -EINVAL : 0;
 }
 
 int eigcal_cli_parse_double_strict(const char *s, double *v)
 {
     char *end;
     if (s == NULL || *s == '\0')
-        return -1;
+        return -EINVAL;
     errno = 0;
     *v = strtod(s, &end);
-    return (*end != '\0' || errno == ERANGE || !isfinite(*v)) ? -1 : 0;
+    return (*end != '\0' || errno == ERANGE || !isfinite(*v)) ? -EINVAL : 0;
 }
 
 int eigcal_cli_parse_double_range(const char *s, double lo, double hi, double *v)
 {
     double d;
     if (eigcal_cli_parse_double(s, &d) != 0 || d < lo || d > hi)
-        return -1;
+        return -EINVAL;
     *v = d;
     return 0;
 }
@@ -55,10 +55,10 @@ int eigcal_cli_parse_long(const char *s, long lo, long hi, long *v)
 {
     char *end;
     if (s == NULL || *s == '\0')
-        return -1;
+        return -EINVAL;
     errno = 0;
     *v = strtol(s, &end, 10);
-    return (*end != '\0' || errno != 0 || *v < lo || *v > hi) ? -1 : 0;
+    return (*end != '\0' || errno != 0 || *v < lo || *v > hi) ? -EINVAL : 0;
 }
 
 int eigcal_cli_parse_size(const char *s, int lo, int hi, int *w, int *h)
@@ -66,14 +66,14 @@ int eigcal_cli_parse_size(const char *s, int lo, int hi, int *w, int *h)
     char *end;
     long a, b;
     if (s == NULL)
-        return -1;
+        return -EINVAL;
     a = strtol(s, &end, 10);
     if (end == s || (*end != 'x' && *end != 'X'))
-        return -1;
+        return -EINVAL;
     s = end + 1;
     b = strtol(s, &end, 10);
     if (end == s || *end != '\0' || a < lo || b < lo || a > hi || b > hi)
-        return -1;
+        return -EINVAL;
     *w = (int)a;
     *h = (int)b;
     return 0;
@@ -83,15 +83,15 @@ int eigcal_cli_parse_list(const char *s, double *vals, int max, int *n)
 {
     char buf[1024], *tok, *save = NULL;
     if (s == NULL || strlen(s) >= sizeof buf)
-        return -1;
+        return -EINVAL;
     strcpy(buf, s);
     *n = 0;
     for (tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save)) {
         if (*n == max || eigcal_cli_parse_double_strict(tok, &vals[*n]) != 0)
-            return -1;
+            return -EINVAL;
         (*n)++;
     }
-    return *n > 0 ? 0 : -1;
+    return *n > 0 ? 0 : -EINVAL;
 }
 
 int eigcal_cli_view_option(const char *tool, const char *a, const char *v,
@@ -159,4 +159,101 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len)
         while ((p = strchr(buf, '.')) != NULL)
             *p = 'p';
     }
+}
+
+#ifndef EIGCAL_VERSION
+#define EIGCAL_VERSION "unknown" /* the Makefile passes -DEIGCAL_VERSION="\"$(VERSION)\"" */
+#endif
+
+const char *eigcal_cli_version(void)
+{
+    return EIGCAL_VERSION;
+}
+
+void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **argv,
+                     const struct eigcal_cli_option *opts, void (*usage)(FILE *))
+{
+    memset(c, 0, sizeof *c);
+    c->tool = tool;
+    c->argc = argc;
+    c->argv = argv;
+    c->next = 1;
+    c->opts = opts;
+    c->usage = usage;
+}
+
+static const struct eigcal_cli_option *find_option(const struct eigcal_cli_option *opts,
+                                                   const char *name)
+{
+    for (; opts != NULL && opts->name != NULL; opts++)
+        if (strcmp(opts->name, name) == 0 || (opts->alias && strcmp(opts->alias, name) == 0))
+            return opts;
+    return NULL;
+}
+
+static int cli_exit(struct eigcal_cli *c, int status)
+{
+    c->status = status;
+    return EIGCAL_CLI_EXIT;
+}
+
+int eigcal_cli_next(struct eigcal_cli *c)
+{
+    const struct eigcal_cli_option *o;
+    const char *a, *eq = NULL;
+
+    c->arg = c->value = NULL;
+    if (c->next >= c->argc)
+        return EIGCAL_CLI_END;
+    a = c->argv[c->next++];
+    if (c->operands_only || a[0] != '-' || a[1] == '\0') {
+        c->arg = a;
+        return EIGCAL_CLI_OPERAND;
+    }
+    if (strcmp(a, "--") == 0) {
+        c->operands_only = 1;
+        return eigcal_cli_next(c);
+    }
+    if (a[1] == '-' && (eq = strchr(a, '=')) != NULL) {
+        size_t n = (size_t)(eq - a);
+        if (n >= sizeof c->name)
+            return cli_exit(c, eigcal_cli_usage_error(c->tool, "unknown option", a));
+        memcpy(c->name, a, n);
+        c->name[n] = '\0';
+        a = c->name;
+    }
+    o = find_option(c->opts, a);
+    if (o == NULL) {
+        if (eq == NULL && (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0)) {
+            if (c->usage == NULL)
+                return EIGCAL_CLI_HELP;
+            c->usage(stdout);
+            return cli_exit(c, 0);
+        }
+        if (eq == NULL && strcmp(a, "--version") == 0) {
+            printf("%s %s\n", c->tool, eigcal_cli_version());
+            return cli_exit(c, 0);
+        }
+        if (c->unknown_fmt != NULL)
+            return cli_exit(c, eigcal_cli_usage_errorf(c->tool, c->unknown_fmt,
+                                                       c->argv[c->next - 1]));
+        return cli_exit(c, eigcal_cli_usage_error(c->tool, "unknown option",
+                                                  c->argv[c->next - 1]));
+    }
+    c->arg = o->name;
+    if (!o->takes_value) {
+        if (eq != NULL)
+            return cli_exit(c, eigcal_cli_usage_error(c->tool, "this option takes no value",
+                                                      c->argv[c->next - 1]));
+        return o->id;
+    }
+    if (eq != NULL)
+        c->value = eq + 1;
+    else if (c->next < c->argc)
+        c->value = c->argv[c->next++];
+    else if (o->missing != NULL && strstr(o->missing, "%s") != NULL)
+        return cli_exit(c, eigcal_cli_usage_errorf(c->tool, o->missing, o->name));
+    else if (o->missing != NULL)
+        return cli_exit(c, eigcal_cli_usage_error(c->tool, o->missing, NULL));
+    return o->id;
 }

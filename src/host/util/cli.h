@@ -7,12 +7,14 @@
  *       return eigcal_cli_usage_error(TOOL, "--fov must be a positive number of degrees", v);
  *
  * The parsers read the whole string: trailing characters, an empty string or NULL (a
- * missing option value) fail with -1 and leave nothing to free. On failure the output may
+ * missing option value) fail with -EINVAL and leave nothing to free. On failure the output may
  * have been overwritten; callers give up on the argument then. Messages go to stderr; the
  * usage-error functions return 2, the exit status of a usage error (DESIGN.md).
  */
 #ifndef EIGCAL_HOST_CLI_H
 #define EIGCAL_HOST_CLI_H
+
+#include <stdio.h>
 
 #include "host/io/calib_io.h"
 #include "host/io/lut_io.h"
@@ -26,27 +28,27 @@ int eigcal_cli_usage_error(const char *tool, const char *msg, const char *arg);
 int eigcal_cli_usage_errorf(const char *tool, const char *fmt, const char *arg);
 
 /* s as a finite double (strtod, the whole string). A value that underflows is taken as
- * strtod rounds it. Returns 0 or -1. */
+ * strtod rounds it. Returns 0 or -EINVAL. */
 int eigcal_cli_parse_double(const char *s, double *v);
 
-/* The same, but also -1 when strtod reports ERANGE (a value that underflows). */
+/* The same, but also -EINVAL when strtod reports ERANGE (a value that underflows). */
 int eigcal_cli_parse_double_strict(const char *s, double *v);
 
 /* s as a finite double in [lo, hi] (eigcal_cli_parse_double). *v is set only on success.
- * Returns 0 or -1. */
+ * Returns 0 or -EINVAL. */
 int eigcal_cli_parse_double_range(const char *s, double lo, double hi, double *v);
 
 /* s as a base-10 integer in [lo, hi] (strtol, the whole string, no ERANGE). Returns 0 or
- * -1. */
+ * -EINVAL. */
 int eigcal_cli_parse_long(const char *s, long lo, long hi, long *v);
 
 /* "WxH" (or "WXH") with both numbers base-10 integers in [lo, hi]: *w, *h set only on
- * success. Returns 0 or -1. */
+ * success. Returns 0 or -EINVAL. */
 int eigcal_cli_parse_size(const char *s, int lo, int hi, int *w, int *h);
 
 /* A comma-separated list of doubles (eigcal_cli_parse_double_strict each, empty items
  * skipped) of 1..max values, shorter than 1024 bytes: "0,45,90,135". Sets *n to the count
- * read. Returns 0 or -1. */
+ * read. Returns 0 or -EINVAL. */
 int eigcal_cli_parse_list(const char *s, double *vals, int max, int *n);
 
 /* The view options of eigcal-lut and eigcal-rectify, a the option and v its value (NULL if
@@ -55,6 +57,14 @@ int eigcal_cli_parse_list(const char *s, double *vals, int max, int *n);
  * skip it), 0 when it was not, 2 after printing a usage error. */
 int eigcal_cli_view_option(const char *tool, const char *a, const char *v,
                            struct eigcal_view_request *req);
+
+/* The table entries of those options for the option loop below, all with id ID: pass
+ * cli.arg and cli.value to eigcal_cli_view_option when eigcal_cli_next returns ID. */
+#define EIGCAL_CLI_VIEW_OPTIONS(ID)                                                          \
+    {"--view", NULL, 1, (ID), NULL}, {"--yaw", NULL, 1, (ID), NULL},                         \
+    {"--pitch", NULL, 1, (ID), NULL}, {"--roll", NULL, 1, (ID), NULL},                       \
+    {"--projection", NULL, 1, (ID), NULL}, {"--size", NULL, 1, (ID), NULL},                  \
+    {"--fov", NULL, 1, (ID), NULL}, {"--focal", NULL, 1, (ID), NULL}
 
 /* After the options: 0 when req is consistent, else 2 after printing a usage error (both
  * --fov and --focal, or named views together with a rotation). */
@@ -69,5 +79,87 @@ int eigcal_cli_covered_theta(const char *tool, const struct eigcal_calib *c, con
  * the decimals with '.' written 'p' and a leading 'm' for negative values ("a022p5",
  * "am010"): the convention of host/io/session.h. */
 void eigcal_cli_angle_tag(double a, char *buf, size_t len);
+
+/* ---- The option loop ------------------------------------------------------------------- *
+ *
+ * A tool lists its options in a table ended by {NULL}, and takes them one at a time:
+ *
+ *   enum { OPT_OUT, OPT_GAMMA, OPT_QUIET };
+ *   static const struct eigcal_cli_option opts[] = {
+ *       {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
+ *       {"--gamma", NULL, 1, OPT_GAMMA, NULL},        (NULL: the value may be NULL, see below)
+ *       {"--quiet", "-q", 0, OPT_QUIET, NULL},
+ *       {NULL, NULL, 0, 0, NULL}};
+ *   struct eigcal_cli c;
+ *   int k;
+ *   eigcal_cli_init(&c, TOOL, argc, argv, opts, usage);     (usage(FILE *) prints the help)
+ *   while ((k = eigcal_cli_next(&c)) != EIGCAL_CLI_END) {
+ *       switch (k) {
+ *       case EIGCAL_CLI_EXIT: return c.status;      (--help, --version, or a usage error)
+ *       case EIGCAL_CLI_OPERAND: ... c.arg ...; break;
+ *       case OPT_GAMMA: ... c.value ...; break;
+ *       ...
+ *       }
+ *   }
+ *
+ * Spellings: "--name VALUE" and "--name=VALUE" for a long option that takes a value, the
+ * next argument for a short one ("-o FILE"); a flag given "=VALUE" is a usage error. "--"
+ * ends the options (what follows are operands, even when they begin with '-'); "-" alone is
+ * an operand. "-h"/"--help" (unless the table names them) print usage(stdout) and give
+ * EIGCAL_CLI_EXIT with status 0 (EIGCAL_CLI_HELP when usage is NULL), "--version"
+ * prints "TOOL VERSION" (EIGCAL_VERSION) on stdout and gives EIGCAL_CLI_EXIT with status 0.
+ * An unknown option prints "TOOL: error: unknown option: ARG" (the usage-error format) and
+ * gives EIGCAL_CLI_EXIT with status 2.
+ *
+ * The value of an option that takes one is the next argument whatever it looks like
+ * ("--yaw -30"). When it is missing (the option is the last argument): with a `missing`
+ * message, that message is printed as a usage error (EIGCAL_CLI_EXIT, status 2; a %s in it
+ * takes the option's name); without
+ * one, the option's id is returned with value NULL so that the tool's own check (the
+ * parsers above fail on NULL) says what the option wants. */
+
+/* One option of a tool. name is "--long" or "-s"; alias (may be NULL) another spelling. */
+struct eigcal_cli_option {
+    const char *name;
+    const char *alias;
+    int takes_value;     /* 1: takes a value, 0: a flag */
+    int id;              /* what eigcal_cli_next returns for it: >= 0 */
+    const char *missing; /* usage error when the value is missing; NULL: give value NULL */
+};
+
+enum {
+    EIGCAL_CLI_END = -1,     /* no more arguments */
+    EIGCAL_CLI_OPERAND = -2, /* an operand, in arg */
+    EIGCAL_CLI_HELP = -3,    /* -h or --help without a usage function: print it, exit 0 */
+    EIGCAL_CLI_EXIT = -4     /* exit with status (0 after --version, 2 after a usage error) */
+};
+
+/* The state of the loop; read arg, value and status, do not change the rest. */
+struct eigcal_cli {
+    const char *tool;
+    int argc;
+    char **argv;
+    int next;                              /* index of the next argument */
+    int operands_only;                     /* after "--" */
+    const struct eigcal_cli_option *opts;
+    const char *arg;   /* the option as its table name spells it, or the operand */
+    const char *value; /* the option's value (NULL for a flag or a missing value) */
+    int status;        /* with EIGCAL_CLI_EXIT: the exit status */
+    char name[64];     /* the long name of "--name=VALUE" */
+    void (*usage)(FILE *);   /* prints the help (may be NULL) */
+    const char *unknown_fmt; /* set after init to word the unknown-option error: a format
+                              * with one %s for the argument; NULL: "unknown option: ARG" */
+};
+
+/* Start the loop over argv[1..argc-1] with the options of table opts (ended by a NULL name);
+ * usage (may be NULL) prints the tool's help for -h and --help. */
+void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **argv,
+                     const struct eigcal_cli_option *opts, void (*usage)(FILE *));
+
+/* The next argument: an option's id, or one of the EIGCAL_CLI_ codes above. */
+int eigcal_cli_next(struct eigcal_cli *c);
+
+/* The version every tool prints for --version (the Makefile's VERSION). */
+const char *eigcal_cli_version(void);
 
 #endif
