@@ -28,7 +28,6 @@
 #include "testutil.h"
 
 #define POINTS 20
-#define PI 3.14159265358979323846
 
 /* CPU seconds of this process: the machine the bench runs on may be shared. */
 static double cpu_now(void)
@@ -50,7 +49,7 @@ static double now(void)
  * lies well inside the lens's 95-degree image circle. */
 static int make_lines(const struct tu_lens *lens, int nlines, struct eigcal_lineset *ls)
 {
-    const double h = tan(25.0 * PI / 180.0), tcmax = 55.0 * PI / 180.0;
+    const double h = tan(25.0 * EIGCAL_PI / 180.0), tcmax = 55.0 * EIGCAL_PI / 180.0;
     const double angles[4] = {0.0, 45.0, 90.0, 135.0};
     unsigned long long rng = 12345;
     double xy[2 * POINTS];
@@ -58,8 +57,8 @@ static int make_lines(const struct tu_lens *lens, int nlines, struct eigcal_line
 
     eigcal_lineset_init(ls, lens->width, lens->height);
     for (p = 0; ls->nlines < nlines; p++) {
-        double tc = tcmax * sqrt(eigcal_rand_uniform(&rng)), ph = 2.0 * PI * eigcal_rand_uniform(&rng);
-        double roll = 2.0 * PI * eigcal_rand_uniform(&rng), d[3], ex[3], ey[3], nrm;
+        double tc = tcmax * sqrt(eigcal_rand_uniform(&rng)), ph = 2.0 * EIGCAL_PI * eigcal_rand_uniform(&rng);
+        double roll = 2.0 * EIGCAL_PI * eigcal_rand_uniform(&rng), d[3], ex[3], ey[3], nrm;
         int g[4];
         d[0] = sin(tc) * cos(ph);
         d[1] = sin(tc) * sin(ph);
@@ -84,7 +83,7 @@ static int make_lines(const struct tu_lens *lens, int nlines, struct eigcal_line
         if (eigcal_lineset_add_ortho(ls, g[0], g[2]) != 0 || eigcal_lineset_add_ortho(ls, g[1], g[3]) != 0)
             goto nomem;
         for (a = 0; a < 4 && ls->nlines < nlines; a++) {
-            double al = angles[a] * PI / 180.0 + roll, u[3], w[3];
+            double al = angles[a] * EIGCAL_PI / 180.0 + roll, u[3], w[3];
             for (q = 0; q < 3; q++) {
                 u[q] = cos(al) * ex[q] + sin(al) * ey[q];
                 w[q] = -sin(al) * ex[q] + cos(al) * ey[q];

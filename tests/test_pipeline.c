@@ -615,7 +615,7 @@ static void test_diagnostics_clean(void **state)
         assert_true(r.jk.std_resampled[k] < 2.0 * r.std[k] && r.std[k] < 2.0 * r.jk.std_resampled[k]);
     }
     for (k = 0; k < r.n_r_theta; k++) {
-        double t = r.r_theta[k][0] * PI / 180.0;
+        double t = r.r_theta[k][0] * EIGCAL_PI / 180.0;
         int outside = t < r.diag.theta_min || t > r.diag.theta_max;
         assert_true(isnan(r.r_theta[k][3]) || r.r_theta[k][3] >= 0.0);
         assert_true(r.r_theta[k][4] == (outside ? 1.0 : 0.0));

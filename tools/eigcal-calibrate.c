@@ -53,6 +53,7 @@ static void usage(FILE *f)
             "                         report with advice into DIR\n"
             "  --quiet                no progress output\n"
             "  -h, --help             this help\n"
+            "      --version          print the version and exit\n"
             "Exit status: 0 success, 1 the calibration failed (bad data, no convergence), 2 usage.\n",
             EIGCAL_MAX_DEGREE);
 }
@@ -127,6 +128,9 @@ static int parse(int argc, char **argv, struct eigcal_pipeline_options *o, const
         long k;
         if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
             usage(stdout);
+            return 0;
+        } else if (!strcmp(a, "--version")) {
+            printf("%s %s\n", TOOL, eigcal_cli_version());
             return 0;
         } else if (!strcmp(a, "--fix-center")) {
             o->fix_center = 1;

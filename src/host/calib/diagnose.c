@@ -9,8 +9,7 @@
 #include "eigcal/linalg.h"
 #include "host/calib/diagnose.h"
 
-#define PI 3.14159265358979323846
-#define DEG (180.0 / PI)
+#define DEG (180.0 / EIGCAL_PI)
 #define DNAN ((double)NAN)
 
 static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
@@ -552,7 +551,7 @@ int eigcal_diag_skew(const struct eigcal_model *m, const struct eigcal_lines *L,
         d = dot3(dir + 3 * a, dir + 3 * b);
         if (d > 1.0) d = 1.0;
         if (d < -1.0) d = -1.0;
-        dev[p] = (acos(d) - 0.5 * PI) * DEG; /* angle - 90 degrees */
+        dev[p] = (acos(d) - 0.5 * EIGCAL_PI) * DEG; /* angle - 90 degrees */
         sw += ow[p];
         swx += ow[p] * dev[p];
         out->npairs++;
@@ -739,7 +738,7 @@ int eigcal_diag_fit_skew(struct eigcal_model *m, const struct eigcal_lines *L,
     if (rc == EIGCAL_OK && skew_deg) {
         if (dbar > 1.0) dbar = 1.0;
         if (dbar < -1.0) dbar = -1.0;
-        *skew_deg = (acos(dbar) - 0.5 * PI) * DEG;
+        *skew_deg = (acos(dbar) - 0.5 * EIGCAL_PI) * DEG;
     }
     if (iterations) *iterations = iters;
 done:

@@ -15,7 +15,6 @@
 #include "host/extract/extract.h"
 #include "host/util/atomic.h"
 
-#define PI 3.14159265358979323846
 
 struct eigcal_pipeline_options eigcal_pipeline_options_default(void)
 {
@@ -508,14 +507,14 @@ static int describe(const struct eigcal_pipeline_options *po, const struct eigca
         if (!(o->use & EIGCAL_USE_ORTHO) || dg.n_ortho == 0)
             warn(r, EIGCAL_PIPELINE_W_NO_ORTHO,
                  "no orthogonality constraint was used: collinearity and parallelism alone admit spurious solutions (paper section 7.4); show stripes at angles 90 degrees apart and use --constraints cpo");
-        if (dg.theta_max * 180.0 / PI < 80.0)
+        if (dg.theta_max * 180.0 / EIGCAL_PI < 80.0)
             warn(r, EIGCAL_PIPELINE_W_COVERAGE,
                  "no lines beyond %.0f degrees of incidence: r(theta) past that is extrapolated; add positions with the screen near the rim of the image circle",
-                 dg.theta_max * 180.0 / PI);
+                 dg.theta_max * 180.0 / EIGCAL_PI);
         if (m->degree > dg.max_degree_advised)
             warn(r, EIGCAL_PIPELINE_W_DEGREE,
                  "degree %d is high for data reaching %.0f degrees: the extra terms are poorly determined; consider --degree %d",
-                 m->degree, dg.theta_max * 180.0 / PI, dg.max_degree_advised);
+                 m->degree, dg.theta_max * 180.0 / EIGCAL_PI, dg.max_degree_advised);
     }
     if (r->fit.rep.stop != EIGCAL_STOP_CONVERGED)
         warn(r, EIGCAL_PIPELINE_W_NOT_CONVERGED, "the last fit ended by '%s', not by convergence of every parameter",
@@ -537,7 +536,7 @@ static int describe(const struct eigcal_pipeline_options *po, const struct eigca
     /* r(theta) every degree up to the end of the valid branch */
     r->n_r_theta = 0;
     for (k = 0; k <= 180 && r->n_r_theta < EIGCAL_PIPELINE_MAX_RTHETA; k++) {
-        double t = k * PI / 180.0, rad, rs = NAN;
+        double t = k * EIGCAL_PI / 180.0, rad, rs = NAN;
         if (t > r->valid_theta_max) break;
         if (eigcal_model_radius(m, t, &rad)) break;
         if (r->has_cov && eigcal_radius_std(m, r->cov, t, &rs) != EIGCAL_OK) rs = NAN;
@@ -631,11 +630,11 @@ static void check_determined(struct eigcal_pipeline_result *r)
     const char *tail = ""; /* the refusal adds how to keep the file */
     char why[512] = "", nb[16], nb2[16];
     unsigned bits = 0;
-    if (r->has_diag && r->diag.theta_max > r->valid_theta_max - PI / 180.0) {
+    if (r->has_diag && r->diag.theta_max > r->valid_theta_max - EIGCAL_PI / 180.0) {
         bits |= EIGCAL_PIPELINE_D_BRANCH;
         snprintf(why, sizeof why,
                  "no valid branch over the data: the fitted lens's monotone branch ends at %.2f degrees and the data reach %.2f degrees, where r(theta) saturates; use another --projection (or leave it out) or give --fov%s",
-                 r->valid_theta_max * 180.0 / PI, r->diag.theta_max * 180.0 / PI, tail);
+                 r->valid_theta_max * 180.0 / EIGCAL_PI, r->diag.theta_max * 180.0 / EIGCAL_PI, tail);
     } else if (!r->has_diag && r->diag_rc == EIGCAL_EDOMAIN) {
         bits |= EIGCAL_PIPELINE_D_BRANCH;
         snprintf(why, sizeof why,
@@ -841,7 +840,7 @@ static void resample_step(const struct eigcal_pipeline_options *po, const struct
     int k, n = r->n_r_theta;
     r->resample_skipped = 1;
     for (k = 0; k < n; k++) {
-        th[k] = r->r_theta[k][0] * PI / 180.0;
+        th[k] = r->r_theta[k][0] * EIGCAL_PI / 180.0;
         an[k] = r->r_theta[k][2];
         rs[k] = NAN;
     }
@@ -1036,9 +1035,9 @@ void eigcal_pipeline_calib(const struct eigcal_pipeline_result *r, const struct 
     }
     if (r->has_diag) {
         c->has_coverage = 1;
-        c->coverage.theta_min_deg = r->diag.theta_min * 180.0 / PI;
-        c->coverage.theta_max_deg = r->diag.theta_max * 180.0 / PI;
-        c->coverage.valid_theta_max_deg = r->valid_theta_max * 180.0 / PI;
+        c->coverage.theta_min_deg = r->diag.theta_min * 180.0 / EIGCAL_PI;
+        c->coverage.theta_max_deg = r->diag.theta_max * 180.0 / EIGCAL_PI;
+        c->coverage.valid_theta_max_deg = r->valid_theta_max * 180.0 / EIGCAL_PI;
         c->coverage.valid_r_max = r->valid_r_max;
     }
     if (r->has_residuals) {
@@ -1133,8 +1132,8 @@ int eigcal_pipeline_report(const char *dir, const struct eigcal_pipeline_result 
     ri.width = ls->width;
     ri.height = ls->height;
     if (r->has_diag) {
-        ri.theta_min_deg = r->diag.theta_min * 180.0 / PI;
-        ri.theta_max_deg = r->diag.theta_max * 180.0 / PI;
+        ri.theta_min_deg = r->diag.theta_min * 180.0 / EIGCAL_PI;
+        ri.theta_max_deg = r->diag.theta_max * 180.0 / EIGCAL_PI;
     }
     ri.npositions = npos;
     ri.iterations = r->fit.rep.total_iterations;

@@ -16,9 +16,8 @@
 #include "host/calib/report.h"
 #include "host/calib/residuals.h"
 
-#define PI 3.14159265358979323846
-#define RAD2DEG (180.0 / PI)
-#define DEG2RAD (PI / 180.0)
+#define RAD2DEG (180.0 / EIGCAL_PI)
+#define DEG2RAD (EIGCAL_PI / 180.0)
 
 /* Azimuth sectors of the coverage check: 12 of 30 degrees, counting only points at least
  * SECTOR_THETA_DEG from the axis (near the axis every azimuth is close to every other, so a
@@ -246,7 +245,7 @@ static void border_and_cells(struct rctx *c)
                 double az = atan2(ray[1], ray[0]);
                 c->bt[i] = th;
                 c->ba[i] = az;
-                if (az < 0.0) az += 2.0 * PI;
+                if (az < 0.0) az += 2.0 * EIGCAL_PI;
                 s = (int)(az * RAD2DEG / 30.0) % NSECT;
                 if (th > c->sect_lim[s]) c->sect_lim[s] = th;
                 if (th > c->outline_max) c->outline_max = th;
@@ -315,7 +314,7 @@ static int rctx_init(struct rctx *c, const struct eigcal_report_input *in, char 
         }
         c->theta[i] = acos(r[2] > 1.0 ? 1.0 : r[2] < -1.0 ? -1.0 : r[2]);
         c->azim[i] = atan2(r[1], r[0]);
-        if (c->azim[i] < 0.0) c->azim[i] += 2.0 * PI;
+        if (c->azim[i] < 0.0) c->azim[i] += 2.0 * EIGCAL_PI;
         if (c->theta[i] * RAD2DEG < c->th_min) c->th_min = c->theta[i] * RAD2DEG;
         if (c->theta[i] * RAD2DEG > c->th_max) c->th_max = c->theta[i] * RAD2DEG;
     }
@@ -727,7 +726,7 @@ static int plot_rtheta(const struct rctx *c, const char *dir, char *err, size_t 
     text(cr, 0.5 * (A.left + A.right), A.bottom + 34.0, 0.5, 0.0, "incidence angle \xce\xb8 (degrees)");
     cairo_save(cr);
     cairo_translate(cr, 22.0, 0.5 * (A.top + A.bottom));
-    cairo_rotate(cr, -PI / 2.0);
+    cairo_rotate(cr, -EIGCAL_PI / 2.0);
     text(cr, 0.0, 0.0, 0.5, 0.5, "image radius r (px)");
     cairo_restore(cr);
     if (c->tlim * RAD2DEG < A.xmax - 0.05) {
@@ -827,7 +826,7 @@ static int plot_coverage(const struct rctx *c, const char *dir, char *err, size_
 
     /* disc and the empty sectors */
     cairo_set_source_rgb(cr, 0.975, 0.975, 0.975);
-    cairo_arc(cr, cx, cy, R, 0.0, 2.0 * PI);
+    cairo_arc(cr, cx, cy, R, 0.0, 2.0 * EIGCAL_PI);
     cairo_fill(cr);
     /* cells inside the image with no point */
     for (s = 0; s < NSECT; s++) {
@@ -847,7 +846,7 @@ static int plot_coverage(const struct rctx *c, const char *dir, char *err, size_
     cairo_set_line_width(cr, 1.0);
     for (v = 15.0; v <= outer + 1e-9; v += 15.0) {
         cairo_new_sub_path(cr);
-        cairo_arc(cr, cx, cy, R * v / outer, 0.0, 2.0 * PI);
+        cairo_arc(cr, cx, cy, R * v / outer, 0.0, 2.0 * EIGCAL_PI);
     }
     for (k = 0; k < 12; k++) {
         cairo_move_to(cr, cx, cy);
@@ -859,7 +858,7 @@ static int plot_coverage(const struct rctx *c, const char *dir, char *err, size_
         cairo_set_dash(cr, dash, 2, 0.0);
         cairo_set_source_rgb(cr, 0.75, 0.2, 0.2);
         cairo_set_line_width(cr, 1.4);
-        cairo_arc(cr, cx, cy, R * c->tlim * RAD2DEG / outer, 0.0, 2.0 * PI);
+        cairo_arc(cr, cx, cy, R * c->tlim * RAD2DEG / outer, 0.0, 2.0 * EIGCAL_PI);
         cairo_stroke(cr);
         cairo_set_dash(cr, NULL, 0, 0.0);
     }
@@ -888,7 +887,7 @@ static int plot_coverage(const struct rctx *c, const char *dir, char *err, size_
             if (!isfinite(c->theta[i])) continue;
             rr = R * c->theta[i] * RAD2DEG / outer;
             cairo_new_sub_path(cr);
-            cairo_arc(cr, cx + rr * cos(c->azim[i]), cy + rr * sin(c->azim[i]), 1.4, 0.0, 2.0 * PI);
+            cairo_arc(cr, cx + rr * cos(c->azim[i]), cy + rr * sin(c->azim[i]), 1.4, 0.0, 2.0 * EIGCAL_PI);
         }
         cairo_fill(cr);
     }
@@ -896,7 +895,7 @@ static int plot_coverage(const struct rctx *c, const char *dir, char *err, size_
     /* labels: rings on the 45-degree spoke above right, azimuth outside the disc */
     font(cr, 12.0, 0);
     for (v = 15.0; v <= outer + 1e-9; v += 15.0) {
-        double x = cx + R * v / outer * cos(-PI / 4.0), y = cy + R * v / outer * sin(-PI / 4.0);
+        double x = cx + R * v / outer * cos(-EIGCAL_PI / 4.0), y = cy + R * v / outer * sin(-EIGCAL_PI / 4.0);
         double w;
         snprintf(buf, sizeof buf, "%.0f\xc2\xb0", v);
         w = text_width(cr, buf);
@@ -960,7 +959,7 @@ static int plot_coverage(const struct rctx *c, const char *dir, char *err, size_
         lx += 34.0 + text_width(cr, "image border") + 30.0;
         for (k = 0; k < 4; k++) {
             rgb(cr, palette[k], 0.85);
-            cairo_arc(cr, lx + 5.0 + 9.0 * k, y + 9.0, 3.0, 0.0, 2.0 * PI);
+            cairo_arc(cr, lx + 5.0 + 9.0 * k, y + 9.0, 3.0, 0.0, 2.0 * EIGCAL_PI);
             cairo_fill(cr);
         }
         cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
@@ -1075,12 +1074,12 @@ static int plot_residuals(const struct rctx *c, const char *dir, char *err, size
     /* the horizon (theta = 90 degrees) as a reference circle */
     {
         double r90;
-        if (PI / 2.0 <= c->tlim && eigcal_model_radius(&in->model, PI / 2.0, &r90) == EIGCAL_OK) {
+        if (EIGCAL_PI / 2.0 <= c->tlim && eigcal_model_radius(&in->model, EIGCAL_PI / 2.0, &r90) == EIGCAL_OK) {
             const double dash[2] = {5.0, 4.0};
             cairo_set_dash(cr, dash, 2, 0.0);
             cairo_set_source_rgb(cr, 0.6, 0.6, 0.6);
             cairo_set_line_width(cr, 1.0);
-            cairo_arc(cr, left + (in->model.u0 + 0.5) * sc, top + (in->model.v0 + 0.5) * sc, r90 * sc, 0.0, 2.0 * PI);
+            cairo_arc(cr, left + (in->model.u0 + 0.5) * sc, top + (in->model.v0 + 0.5) * sc, r90 * sc, 0.0, 2.0 * EIGCAL_PI);
             cairo_stroke(cr);
             cairo_set_dash(cr, NULL, 0, 0.0);
             /* label it where the circle is inside the frame */
@@ -1147,7 +1146,7 @@ static int plot_residuals(const struct rctx *c, const char *dir, char *err, size
         cairo_move_to(cr, px, py - 11.0);
         cairo_line_to(cr, px, py + 11.0);
         cairo_stroke(cr);
-        cairo_arc(cr, px, py, 6.0, 0.0, 2.0 * PI);
+        cairo_arc(cr, px, py, 6.0, 0.0, 2.0 * EIGCAL_PI);
         cairo_stroke(cr);
         font(cr, 12.0, 1);
         snprintf(buf, sizeof buf, "principal point (%.1f, %.1f)", in->model.u0, in->model.v0);
@@ -1202,7 +1201,7 @@ static int plot_residuals(const struct rctx *c, const char *dir, char *err, size
     font(cr, 13.0, 0);
     cairo_save(cr);
     cairo_translate(cr, bx + 31.0 + tick_w + 16.0, 0.5 * (bt + bb));
-    cairo_rotate(cr, -PI / 2.0);
+    cairo_rotate(cr, -EIGCAL_PI / 2.0);
     text(cr, 0.0, 0.0, 0.5, 0.5, "line RMS residual (px)");
     cairo_restore(cr);
 
