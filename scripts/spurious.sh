@@ -84,8 +84,10 @@ xargs -P "$JOBS" -L 1 sh -c '
     # the experiment starts from the nominal 190 degrees, as in the paper (no search of f)
     case " $* " in *" --fov "*) ;; *) c="$c --fov 190" ;; esac
     rc=0
+    # --allow-degenerate: the drifted c and cp fits this experiment shows are refused by
+    # default (issue 9); here they are written, marked "degenerate", so they can be tabulated.
     "$B/eigcal-calibrate" "$WORK/$lines.lines" -o "$WORK/runs/$name.json" \
-        --max-iter "$ITER" $c "$@" 2>"$WORK/runs/$name.err" || rc=$?
+        --max-iter "$ITER" --allow-degenerate $c "$@" 2>"$WORK/runs/$name.err" || rc=$?
     echo "$rc" >"$WORK/runs/$name.rc"
 ' <"$WORK/runs.txt"
 
