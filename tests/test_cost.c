@@ -11,6 +11,7 @@
 #include <cmocka.h>
 
 #include "eigcal/cost.h"
+#include "eigcal/eig3.h"
 #include "eigcal/lm.h"
 #include "host/synth/synthlines.h"
 #include "testutil.h"
@@ -210,6 +211,52 @@ static void test_costs_vanish_at_truth(void **state)
     eigcal_lineset_free(&ls);
 }
 
+/* The line moment matrix: the sum of m m^T over the line's rays computed here by hand, its
+ * smallest eigenvalues summing to J1 (plain and pixel-weighted), and a point beyond r_max
+ * refused. */
+static void test_line_moment_matches_j1(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_lines L;
+    double j[3], one[3] = {1, 1, 1}, *work, S[9], w[3], V[9], sum[2] = {0, 0};
+    size_t n;
+    int k, pix, i, a, b;
+    (void)state;
+    tu_lens(0, &lens);
+    assert_int_equal(tu_lines(&lens, 0.3, 7, &ls), 0);
+    L = eigcal_lineset_view(&ls);
+    work = tu_cost_work(lens.model.degree + 3, &L, &n);
+    assert_non_null(work);
+    for (k = 0; k < L.nlines; k++) {
+        double H[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
+        for (i = L.line_start[k]; i < L.line_start[k + 1]; i++) {
+            double m[3];
+            assert_int_equal(eigcal_model_ray(&lens.model, L.xy[2 * i], L.xy[2 * i + 1], m, NULL), EIGCAL_OK);
+            for (a = 0; a < 3; a++)
+                for (b = 0; b < 3; b++) H[3 * a + b] += m[a] * m[b];
+        }
+        for (pix = 0; pix < 2; pix++) {
+            assert_int_equal(eigcal_cost_line_moment(&lens.model, &L, k, pix, INFINITY, S), EIGCAL_OK);
+            if (!pix)
+                for (a = 0; a < 9; a++) assert_true(fabs(S[a] - H[a]) <= 1e-12 * (1.0 + fabs(H[a])));
+            assert_true(S[1] == S[3] && S[2] == S[6] && S[5] == S[7]);
+            assert_int_equal(eigcal_eig3_sym(S, w, V), EIGCAL_OK);
+            sum[pix] += w[0] > 0.0 ? w[0] : 0.0;
+        }
+    }
+    assert_int_equal(eigcal_cost_eval(&lens.model, &L, EIGCAL_USE_COLLINEAR, one, j, NULL, NULL, NULL, work, n),
+                     EIGCAL_OK);
+    assert_true(fabs(sum[0] - j[0]) <= 1e-12 * j[0]);
+    assert_int_equal(eigcal_cost_eval(&lens.model, &L, EIGCAL_USE_COLLINEAR | EIGCAL_USE_PIXEL_WEIGHTS, one, j,
+                                      NULL, NULL, NULL, work, n), EIGCAL_OK);
+    assert_true(fabs(sum[1] - j[0]) <= 1e-12 * j[0]);
+    assert_true(fabs(sum[1] - sum[0]) > 1e-6 * sum[0]); /* the weights matter */
+    assert_int_equal(eigcal_cost_line_moment(&lens.model, &L, 0, 0, 1.0, S), EIGCAL_EDOMAIN);
+    free(work);
+    eigcal_lineset_free(&ls);
+}
+
 /* The workspace macro sizes a static array; a smaller one is refused. */
 static void test_workspace_macro_and_too_small(void **state)
 {
@@ -293,6 +340,7 @@ int main(void)
         cmocka_unit_test(test_gradient_matches_finite_differences),
         cmocka_unit_test(test_hessian_exact_at_noise_free_solution),
         cmocka_unit_test(test_costs_vanish_at_truth),
+        cmocka_unit_test(test_line_moment_matches_j1),
         cmocka_unit_test(test_workspace_macro_and_too_small),
         cmocka_unit_test(test_bad_points_reported),
         cmocka_unit_test(test_single_line_group_left_out),

@@ -110,6 +110,14 @@ struct eigcal_line_stat {
     double normal[3];    /* unit normal n_k */
 };
 
+/* The moment matrix S = sum_i w_i m_i m_i^T (row-major, symmetric) of the rays m_i of line k,
+ * w_i the pixel weights of eigcal_model_ray_weight when pixel_weights is nonzero, else 1:
+ * the matrix whose smallest eigenvalue is the line's term of J1 (eq. 15). A point farther
+ * than r_max px from the principal point gives EIGCAL_EDOMAIN (INFINITY: no such test);
+ * otherwise the codes of eigcal_model_ray. No checks of m, L or k (the callers' job). */
+int eigcal_cost_line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
+                            int pixel_weights, double r_max, double S[9]);
+
 /* Fill stats[k] for every line. EIGCAL_EDOMAIN if a point is off the valid branch. */
 int eigcal_cost_line_stats(const struct eigcal_model *m, const struct eigcal_lines *L,
                            struct eigcal_line_stat *stats);

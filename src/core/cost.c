@@ -110,6 +110,33 @@ static int eig_moment(const double S[9], double *w, double *V)
     return EIGCAL_OK;
 }
 
+int eigcal_cost_line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
+                            int pixel_weights, double r_max, double S[9])
+{
+    const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
+    int i, rc;
+    for (i = 0; i < 9; i++) S[i] = 0.0;
+    for (i = i0; i < i1; i++) {
+        double ray[3], pw = 1.0;
+        const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
+        if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
+        rc = eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], ray, NULL);
+        if (rc == EIGCAL_OK && pixel_weights)
+            rc = eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &pw, NULL);
+        if (rc) return rc;
+        S[0] += pw * ray[0] * ray[0];
+        S[1] += pw * ray[0] * ray[1];
+        S[2] += pw * ray[0] * ray[2];
+        S[4] += pw * ray[1] * ray[1];
+        S[5] += pw * ray[1] * ray[2];
+        S[8] += pw * ray[2] * ray[2];
+    }
+    S[3] = S[1];
+    S[6] = S[2];
+    S[7] = S[5];
+    return EIGCAL_OK;
+}
+
 int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
                      const double gamma[3], double j[3], double *total, double *grad,
                      double *hess, double *work, size_t work_len)
@@ -157,24 +184,8 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         const int in_group = L->line_group && L->line_group[k] >= 0;
         int i;
         if (!use_c && !(need_groups && in_group)) continue;
-        for (i = i0; i < i1; i++) {
-            double ray[3];
-            const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
-            if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
-            double pw = 1.0;
-            rc = eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], ray, NULL);
-            if (rc == EIGCAL_OK && pixel) rc = eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &pw, NULL);
-            if (rc) return rc;
-            S[0] += pw * ray[0] * ray[0];
-            S[1] += pw * ray[0] * ray[1];
-            S[2] += pw * ray[0] * ray[2];
-            S[4] += pw * ray[1] * ray[1];
-            S[5] += pw * ray[1] * ray[2];
-            S[8] += pw * ray[2] * ray[2];
-        }
-        S[3] = S[1];
-        S[6] = S[2];
-        S[7] = S[5];
+        rc = eigcal_cost_line_moment(m, L, k, pixel, r_max, S);
+        if (rc) return rc;
         rc = eig_moment(S, w, V);
         if (rc) return rc;
         if (use_c) jj[0] += w[0] > 0.0 ? w[0] : 0.0;

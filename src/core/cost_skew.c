@@ -73,23 +73,8 @@ int eigcal_cost_skew_eval(const struct eigcal_model *m, const struct eigcal_line
         g = L->line_group[k];
         rec[3] = -1.0;
         if (g < 0 || groups_w[(size_t)g * rl + 3] < -0.5) continue;
-        for (i = i0; i < i1; i++) {
-            double ray[3], pw = 1.0;
-            const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
-            if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
-            rc = eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], ray, NULL);
-            if (rc == EIGCAL_OK && pixel) rc = eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &pw, NULL);
-            if (rc) return rc;
-            S[0] += pw * ray[0] * ray[0];
-            S[1] += pw * ray[0] * ray[1];
-            S[2] += pw * ray[0] * ray[2];
-            S[4] += pw * ray[1] * ray[1];
-            S[5] += pw * ray[1] * ray[2];
-            S[8] += pw * ray[2] * ray[2];
-        }
-        S[3] = S[1];
-        S[6] = S[2];
-        S[7] = S[5];
+        rc = eigcal_cost_line_moment(m, L, k, pixel, r_max, S);
+        if (rc) return rc;
         rc = eigcal_eig3_sym(S, w, V);
         if (rc) return rc;
         if (!(w[1] - w[0] > 0.0) || !(w[2] - w[0] > 0.0)) return EIGCAL_EDATA;

@@ -445,22 +445,10 @@ static int line_plane(const struct eigcal_model *m, const struct eigcal_lines *L
     double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0}, w[3], V[9], first[3] = {0, 0, 0}, ray[3] = {0, 0, 0};
     const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
     int i, rc;
-    for (i = i0; i < i1; i++) {
-        double pw = 1.0;
-        rc = eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], ray, NULL);
-        if (rc == EIGCAL_OK && pix) rc = eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &pw, NULL);
-        if (rc) return rc;
-        if (i == i0) memcpy(first, ray, sizeof first);
-        S[0] += pw * ray[0] * ray[0];
-        S[1] += pw * ray[0] * ray[1];
-        S[2] += pw * ray[0] * ray[2];
-        S[4] += pw * ray[1] * ray[1];
-        S[5] += pw * ray[1] * ray[2];
-        S[8] += pw * ray[2] * ray[2];
-    }
-    S[3] = S[1];
-    S[6] = S[2];
-    S[7] = S[5];
+    rc = eigcal_cost_line_moment(m, L, k, pix, INFINITY, S);
+    if (rc == EIGCAL_OK) rc = eigcal_model_ray(m, L->xy[2 * i0], L->xy[2 * i0 + 1], first, NULL);
+    if (rc == EIGCAL_OK) rc = eigcal_model_ray(m, L->xy[2 * i1 - 2], L->xy[2 * i1 - 1], ray, NULL);
+    if (rc) return rc;
     rc = eigcal_eig3_sym(S, w, V);
     if (rc) return rc;
     n[0] = V[0];
