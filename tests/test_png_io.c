@@ -456,7 +456,7 @@ static void put_chunk(FILE *f, const char *type, const unsigned char *data, size
 
     assert_true(n + 4 <= sizeof buf);
     memcpy(buf, type, 4);
-    memcpy(buf + 4, data, n);
+    if (n > 0) memcpy(buf + 4, data, n); /* IEND has no data (data may be NULL) */
     crc = crc32_png(buf, n + 4);
     fputc((int)(n >> 24) & 255, f);
     fputc((int)(n >> 16) & 255, f);

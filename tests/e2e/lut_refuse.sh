@@ -154,7 +154,14 @@ grep -q "at most 16383 px" "$T/err" || fail "ti-ldc size: $(cat "$T/err")"
 
 # 5. memory budget before any allocation (under a 2 GB address-space limit the old code
 #    failed on allocation instead, with another message)
-expect 1 sh -c "ulimit -v 2000000; exec \"$BIN/eigcal-lut\" \"$T/st.json\" --size 32767x32767 --format float -o \"$T/big.h\""
+# (AddressSanitizer reserves terabytes of shadow address space at start, which ulimit -v
+# forbids: under make sanitize this one case runs without the limit, where the budget check
+# must refuse the size before anything is allocated just the same.)
+if nm "$BIN/eigcal-lut" 2>/dev/null | grep -q __asan_init; then
+    expect 1 "$BIN/eigcal-lut" "$T/st.json" --size 32767x32767 --format float -o "$T/big.h"
+else
+    expect 1 sh -c "ulimit -v 2000000; exec \"$BIN/eigcal-lut\" \"$T/st.json\" --size 32767x32767 --format float -o \"$T/big.h\""
+fi
 grep -q "more than the memory budget of 536870912 bytes (--max-bytes)" "$T/err" \
     || fail "budget: $(cat "$T/err")"
 [ ! -e "$T/big.h" ] || fail "budget refusal left a file"
@@ -222,11 +229,13 @@ int main(int argc, char **argv)
 {
     struct eigcal_img8 g;
     char err[256];
-    int x, y;
+    int x, y, rc;
     if (argc != 2 || eigcal_img8_alloc(&g, 1280, 800, 1)) return 1;
     for (y = 0; y < 800; y++)
         for (x = 0; x < 1280; x++) g.data[y * g.stride + x] = (unsigned char)(x ^ y);
-    return eigcal_png_write8(argv[1], &g, err, sizeof err) ? 1 : 0;
+    rc = eigcal_png_write8(argv[1], &g, err, sizeof err) ? 1 : 0;
+    eigcal_img8_free(&g);
+    return rc;
 }
 EOF
 $CC $CFLAGS -o "$T/mkpng" "$T/mkpng.c" "$BUILD/lib/libeigcal-io.a" "$BUILD/lib/libeigcal-util.a" \
