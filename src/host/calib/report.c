@@ -656,28 +656,18 @@ static int plot_rtheta(const struct rctx *c, const char *dir, char *err, size_t 
     }
     /* uncertainty band of the final model: the caller's band (the larger of the analytic and
      * the resampled std, grown past the data), else the covariance's */
-    if (in->rtheta != NULL && in->band != NULL && in->n_rtheta > 1) {
-        n = sample_curve(fm, A.xmax, th, r, NS);
-        for (i = 0; i < n; i++) {
-            rs[i] = band_at(in, th[i]);
-            if (!isfinite(rs[i])) break;
+    {
+        const int from_band = in->rtheta != NULL && in->band != NULL && in->n_rtheta > 1;
+        n = 0;
+        if (from_band || in->cov != NULL) {
+            n = sample_curve(fm, A.xmax, th, r, NS);
+            for (i = 0; i < n; i++) {
+                if (from_band) rs[i] = band_at(in, th[i]);
+                else if (eigcal_radius_std(fm, in->cov, th[i] * DEG2RAD, &rs[i]) != EIGCAL_OK) break;
+                if (!isfinite(rs[i])) break;
+            }
+            n = i;
         }
-        n = i;
-        if (n > 1) {
-            has_band = 1;
-            for (i = 0; i < n; i++)
-                if (th[i] <= c->th_max && 2.0 * rs[i] > band_max) band_max = 2.0 * rs[i];
-            for (i = 0; i < n; i++) cairo_line_to(cr, ax_x(&A, th[i]), ax_y(&A, r[i] + 2.0 * rs[i]));
-            for (i = n - 1; i >= 0; i--) cairo_line_to(cr, ax_x(&A, th[i]), ax_y(&A, r[i] - 2.0 * rs[i]));
-            cairo_close_path(cr);
-            rgb(cr, palette[fm->degree % 10], 0.28);
-            cairo_fill(cr);
-        }
-    } else if (in->cov != NULL) {
-        n = sample_curve(fm, A.xmax, th, r, NS);
-        for (i = 0; i < n; i++)
-            if (eigcal_radius_std(fm, in->cov, th[i] * DEG2RAD, &rs[i]) != EIGCAL_OK || !isfinite(rs[i])) break;
-        n = i;
         if (n > 1) {
             has_band = 1;
             for (i = 0; i < n; i++)
