@@ -150,6 +150,43 @@ static void test_cli_parsers_einval(void **state)
     assert_int_equal(eigcal_cli_parse_list(",,", list, 4, &n), -EINVAL);
 }
 
+/* -q and --quiet, absent from the table, set quiet and are not returned; an old spelling
+ * (both "--old V" and "--old=V") is returned as its new name with its value. */
+static void test_cli_quiet_and_renamed(void **state)
+{
+    static const struct eigcal_cli_option small[] = {
+        {"--base", NULL, 1, OPT_NAMED, NULL}, {NULL, NULL, 0, 0, NULL}};
+    static const struct eigcal_cli_rename renamed[] = {
+        {"--projection", "--base"}, {NULL, NULL}};
+    char *argv[] = {(char *)"tool", (char *)"--projection", (char *)"equidistant",
+                    (char *)"-q", (char *)"--projection=stereographic", (char *)"x"};
+    struct eigcal_cli c;
+    (void)state;
+    eigcal_cli_init(&c, "eigcal-test", 6, argv, small, NULL);
+    c.renamed = renamed;
+    assert_int_equal(c.quiet, 0);
+    assert_int_equal(eigcal_cli_next(&c), OPT_NAMED);
+    assert_string_equal(c.arg, "--base");
+    assert_string_equal(c.value, "equidistant");
+    assert_int_equal(eigcal_cli_next(&c), OPT_NAMED); /* -q was taken on the way */
+    assert_int_equal(c.quiet, 1);
+    assert_string_equal(c.arg, "--base");
+    assert_string_equal(c.value, "stereographic");
+    assert_int_equal(eigcal_cli_next(&c), EIGCAL_CLI_OPERAND);
+    assert_int_equal(eigcal_cli_next(&c), EIGCAL_CLI_END);
+    /* without the rename table the old spelling is unknown */
+    eigcal_cli_init(&c, "eigcal-test", 3, argv, small, NULL);
+    assert_int_equal(eigcal_cli_next(&c), EIGCAL_CLI_EXIT);
+    assert_int_equal(c.status, 2);
+}
+
+/* A mode error is a usage error. */
+static void test_cli_mode_error(void **state)
+{
+    (void)state;
+    assert_int_equal(eigcal_cli_mode_error("eigcal-test", "--mesh-log2", "--format float"), 2);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -158,6 +195,8 @@ int main(void)
         cmocka_unit_test(test_cli_help_version),
         cmocka_unit_test(test_cli_help_prints_usage),
         cmocka_unit_test(test_cli_parsers_einval),
+        cmocka_unit_test(test_cli_quiet_and_renamed),
+        cmocka_unit_test(test_cli_mode_error),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -21,11 +21,11 @@ static void usage(FILE *f)
             "  -o, --output FILE      calibration file to write (JSON); required\n"
             "  --degree K|auto        correction degree K (0..%d); auto picks it by an information\n"
             "                         criterion over K = 1..8 (default: auto)\n"
-            "  --projection NAME      base projection: stereographic, equidistant, equisolid,\n"
+            "  --base NAME            base projection: stereographic, equidistant, equisolid,\n"
             "                         orthographic, perspective (default: the best fitting of the\n"
             "                         first three at K = 2)\n"
             "  --constraints SET      c, cp or cpo: collinearity, parallelism, orthogonality (default cpo)\n"
-            "  --fov DEG              nominal field of view for the starting guess (the\n"
+            "  --fov-guess DEG        nominal field of view for the starting guess (the\n"
             "                         farthest point at half of it); without it the\n"
             "                         starting f is searched by the collinearity cost\n"
             "  --center X,Y           starting principal point (default: the image centre)\n"
@@ -51,7 +51,7 @@ static void usage(FILE *f)
             "  --report DIR           write plots (r(theta) per degree with its uncertainty band,\n"
             "                         coverage by theta and azimuth, residual per line) and a text\n"
             "                         report with advice into DIR\n"
-            "  --quiet                no progress output\n"
+            "  -q, --quiet            no progress output\n"
             "  -h, --help             this help\n"
             "      --version          print the version and exit\n"
             "Exit status: 0 success, 1 the calibration failed (bad data, no convergence), 2 usage.\n",
@@ -117,98 +117,128 @@ static void print_summary(const struct eigcal_pipeline_result *r)
         fprintf(stderr, "  residual: rms %.3f px, median %.3f px, max %.3f px\n", r->rms_px, r->median_px, r->max_px);
 }
 
+enum { OPT_OUT, OPT_DEGREE, OPT_BASE, OPT_CONSTRAINTS, OPT_FOV_GUESS, OPT_CENTER,
+       OPT_FIX_CENTER, OPT_MAX_ITER, OPT_PAPER_J1, OPT_WEIGHTING, OPT_NO_REJECT,
+       OPT_ALLOW_DEGENERATE, OPT_ROBUST_ORTHO, OPT_NO_ROBUST_ORTHO, OPT_NO_RESAMPLE, OPT_REPORT };
+
+static const struct eigcal_cli_option options[] = {
+    {"-o", "--output", 1, OPT_OUT, "missing value for %s"},
+    {"--degree", NULL, 1, OPT_DEGREE, "missing value for %s"},
+    {"--base", NULL, 1, OPT_BASE, "missing value for %s"},
+    {"--constraints", NULL, 1, OPT_CONSTRAINTS, "missing value for %s"},
+    {"--fov-guess", NULL, 1, OPT_FOV_GUESS, "missing value for %s"},
+    {"--center", NULL, 1, OPT_CENTER, NULL},
+    {"--fix-center", NULL, 0, OPT_FIX_CENTER, NULL},
+    {"--max-iter", NULL, 1, OPT_MAX_ITER, "missing value for %s"},
+    {"--paper-j1", NULL, 0, OPT_PAPER_J1, NULL},
+    {"--weighting", NULL, 1, OPT_WEIGHTING, "missing value for %s"},
+    {"--no-reject", NULL, 0, OPT_NO_REJECT, NULL},
+    {"--allow-degenerate", NULL, 0, OPT_ALLOW_DEGENERATE, NULL},
+    {"--robust-ortho", NULL, 1, OPT_ROBUST_ORTHO, "missing value for %s"},
+    {"--no-robust-ortho", NULL, 0, OPT_NO_ROBUST_ORTHO, NULL},
+    {"--no-resample", NULL, 0, OPT_NO_RESAMPLE, NULL},
+    {"--report", NULL, 1, OPT_REPORT, "missing value for %s"},
+    {NULL, NULL, 0, 0, NULL}};
+
+static const struct eigcal_cli_rename renamed[] = {
+    {"--projection", "--base"}, {"--fov", "--fov-guess"}, {NULL, NULL}};
+
+/* The index of v in the NULL-ended names, or -1. */
+static int word(const char *v, const char *const *names)
+{
+    int i;
+    for (i = 0; names[i] != NULL; i++)
+        if (strcmp(v, names[i]) == 0) return i;
+    return -1;
+}
+
 /* Parse argv into o, input, output and report_dir. Returns -1 to go on, or an exit status. */
 static int parse(int argc, char **argv, struct eigcal_pipeline_options *o, const char **input,
                  const char **output, const char **report_dir, int *quiet)
 {
-    int i;
-    for (i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
-        long k;
-        if (!strcmp(a, "-h") || !strcmp(a, "--help")) {
-            usage(stdout);
-            return 0;
-        } else if (!strcmp(a, "--version")) {
-            printf("%s %s\n", TOOL, eigcal_cli_version());
-            return 0;
-        } else if (!strcmp(a, "--fix-center")) {
-            o->fix_center = 1;
-        } else if (!strcmp(a, "--paper-j1")) {
-            o->paper_j1 = 1;
-        } else if (!strcmp(a, "--no-reject")) {
-            o->reject = 0;
-        } else if (!strcmp(a, "--allow-degenerate")) {
-            o->allow_degenerate = 1;
-        } else if (!strcmp(a, "--no-robust-ortho")) {
-            o->robust_ortho = EIGCAL_PIPELINE_ORTHO_PLAIN;
-        } else if (!strcmp(a, "--no-resample")) {
-            o->resample = 0;
-        } else if (!strcmp(a, "--quiet") || !strcmp(a, "-q")) {
-            *quiet = 1;
-        } else if (!strcmp(a, "-o") || !strcmp(a, "--output") || !strcmp(a, "--degree") ||
-                   !strcmp(a, "--projection") || !strcmp(a, "--constraints") || !strcmp(a, "--fov") ||
-                   !strcmp(a, "--center") || !strcmp(a, "--max-iter") || !strcmp(a, "--weighting") ||
-                   !strcmp(a, "--report") || !strcmp(a, "--robust-ortho")) {
-            if (!v && strcmp(a, "--center")) return eigcal_cli_usage_error(TOOL, "missing value for", a);
-            i++;
-            if (!strcmp(a, "-o") || !strcmp(a, "--output")) {
-                *output = v;
-            } else if (!strcmp(a, "--report")) {
-                *report_dir = v;
-            } else if (!strcmp(a, "--robust-ortho")) {
-                if (!strcmp(v, "auto")) o->robust_ortho = EIGCAL_PIPELINE_ORTHO_AUTO;
-                else if (!strcmp(v, "plain")) o->robust_ortho = EIGCAL_PIPELINE_ORTHO_PLAIN;
-                else if (!strcmp(v, "skew")) o->robust_ortho = EIGCAL_PIPELINE_ORTHO_SKEW;
-                else if (!strcmp(v, "downweight")) o->robust_ortho = EIGCAL_PIPELINE_ORTHO_DOWNWEIGHT;
-                else return eigcal_cli_usage_error(TOOL, "--robust-ortho takes auto, skew, downweight or plain", v);
-            } else if (!strcmp(a, "--degree")) {
-                if (!strcmp(v, "auto")) o->degree = -1;
-                else if (eigcal_cli_parse_long(v, 0, EIGCAL_MAX_DEGREE, &k))
-                    return eigcal_cli_usage_error(TOOL, "--degree takes auto or 0..13", v);
-                else o->degree = (int)k;
-            } else if (!strcmp(a, "--projection")) {
-                o->projection = eigcal_projection_from_name(v);
-                if (o->projection < 0)
-                    return eigcal_cli_usage_error(TOOL, "unknown projection (stereographic, "
-                                                  "equidistant, equisolid, orthographic, perspective)", v);
-            } else if (!strcmp(a, "--constraints")) {
-                if (strcmp(v, "c") && strcmp(v, "cp") && strcmp(v, "cpo"))
-                    return eigcal_cli_usage_error(TOOL, "--constraints takes c, cp or cpo", v);
-                o->use = EIGCAL_USE_COLLINEAR | (strchr(v, 'p') ? EIGCAL_USE_PARALLEL : 0u) |
-                         (strchr(v, 'o') ? EIGCAL_USE_ORTHO : 0u);
-            } else if (!strcmp(a, "--fov")) {
-                if (eigcal_cli_parse_double(v, &o->fov_deg) || !(o->fov_deg > 10.0 && o->fov_deg < 360.0))
-                    return eigcal_cli_usage_error(TOOL, "--fov takes degrees in 10..360", v);
-            } else if (!strcmp(a, "--center")) {
-                if (!v || sscanf(v, "%lf,%lf", &o->center[0], &o->center[1]) != 2 || !isfinite(o->center[0]) ||
-                    !isfinite(o->center[1]))
-                    return eigcal_cli_usage_error(TOOL, "--center takes X,Y in pixels", v);
-                o->have_center = 1;
-            } else if (!strcmp(a, "--max-iter")) {
-                if (eigcal_cli_parse_long(v, 1, 100000, &k))
-                    return eigcal_cli_usage_error(TOOL, "--max-iter takes 1..100000", v);
-                o->max_iter = (int)k;
-            } else if (!strcmp(v, "statistical")) {
-                o->weighting = EIGCAL_WEIGHT_STATISTICAL;
-            } else if (!strcmp(v, "variance")) {
-                o->weighting = EIGCAL_WEIGHT_VARIANCE;
-            } else if (!strcmp(v, "initial")) {
-                o->weighting = EIGCAL_WEIGHT_INITIAL;
-            } else {
+    static const char *const ortho[] = {"auto", "plain", "skew", "downweight", NULL};
+    static const int ortho_v[] = {EIGCAL_PIPELINE_ORTHO_AUTO, EIGCAL_PIPELINE_ORTHO_PLAIN,
+                                  EIGCAL_PIPELINE_ORTHO_SKEW, EIGCAL_PIPELINE_ORTHO_DOWNWEIGHT};
+    static const char *const weights[] = {"statistical", "variance", "initial", NULL};
+    static const int weights_v[] = {EIGCAL_WEIGHT_STATISTICAL, EIGCAL_WEIGHT_VARIANCE,
+                                    EIGCAL_WEIGHT_INITIAL};
+    static const char *const sets[] = {"c", "cp", "cpo", NULL};
+    struct eigcal_cli cli;
+    const char *ortho_opt = NULL;
+    int k, i;
+    long l;
+    eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
+    cli.renamed = renamed;
+    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *v = cli.value;
+        switch (k) {
+        case EIGCAL_CLI_EXIT:
+            return cli.status;
+        case EIGCAL_CLI_OPERAND:
+            if (*input) return eigcal_cli_usage_error(TOOL, "more than one input given", cli.arg);
+            *input = cli.arg;
+            break;
+        case OPT_OUT: *output = v; break;
+        case OPT_REPORT: *report_dir = v; break;
+        case OPT_FIX_CENTER: o->fix_center = 1; break;
+        case OPT_PAPER_J1: o->paper_j1 = 1; break;
+        case OPT_NO_REJECT: o->reject = 0; break;
+        case OPT_ALLOW_DEGENERATE: o->allow_degenerate = 1; break;
+        case OPT_NO_RESAMPLE: o->resample = 0; break;
+        case OPT_NO_ROBUST_ORTHO:
+        case OPT_ROBUST_ORTHO:
+            i = k == OPT_NO_ROBUST_ORTHO ? 1 : word(v, ortho);
+            if (i < 0)
+                return eigcal_cli_usage_error(TOOL, "--robust-ortho takes auto, skew, downweight or plain", v);
+            o->robust_ortho = ortho_v[i];
+            ortho_opt = cli.arg;
+            break;
+        case OPT_DEGREE:
+            if (!strcmp(v, "auto")) o->degree = -1;
+            else if (eigcal_cli_parse_long(v, 0, EIGCAL_MAX_DEGREE, &l))
+                return eigcal_cli_usage_error(TOOL, "--degree takes auto or 0..13", v);
+            else o->degree = (int)l;
+            break;
+        case OPT_BASE:
+            o->projection = eigcal_projection_from_name(v);
+            if (o->projection < 0)
+                return eigcal_cli_usage_error(TOOL, "unknown base projection (stereographic, "
+                                              "equidistant, equisolid, orthographic, perspective)", v);
+            break;
+        case OPT_CONSTRAINTS:
+            if (word(v, sets) < 0)
+                return eigcal_cli_usage_error(TOOL, "--constraints takes c, cp or cpo", v);
+            o->use = EIGCAL_USE_COLLINEAR | (strchr(v, 'p') ? EIGCAL_USE_PARALLEL : 0u) |
+                     (strchr(v, 'o') ? EIGCAL_USE_ORTHO : 0u);
+            break;
+        case OPT_FOV_GUESS:
+            if (eigcal_cli_parse_double(v, &o->fov_deg) || !(o->fov_deg > 10.0 && o->fov_deg < 360.0))
+                return eigcal_cli_usage_error(TOOL, "--fov-guess takes degrees in 10..360", v);
+            break;
+        case OPT_CENTER:
+            if (!v || sscanf(v, "%lf,%lf", &o->center[0], &o->center[1]) != 2 || !isfinite(o->center[0]) ||
+                !isfinite(o->center[1]))
+                return eigcal_cli_usage_error(TOOL, "--center takes X,Y in pixels", v);
+            o->have_center = 1;
+            break;
+        case OPT_MAX_ITER:
+            if (eigcal_cli_parse_long(v, 1, 100000, &l))
+                return eigcal_cli_usage_error(TOOL, "--max-iter takes 1..100000", v);
+            o->max_iter = (int)l;
+            break;
+        case OPT_WEIGHTING:
+            if ((i = word(v, weights)) < 0)
                 return eigcal_cli_usage_error(TOOL, "--weighting takes statistical, variance or initial", v);
-            }
-        } else if (a[0] == '-' && a[1]) {
-            return eigcal_cli_usage_error(TOOL, "unknown option", a);
-        } else if (!*input) {
-            *input = a;
-        } else {
-            return eigcal_cli_usage_error(TOOL, "more than one input given", a);
+            o->weighting = weights_v[i];
+            break;
         }
     }
+    *quiet = cli.quiet;
     if (!*input)
         return eigcal_cli_usage_error(TOOL, "no input given (a lines file or a session folder)", NULL);
     if (!*output) return eigcal_cli_usage_error(TOOL, "no output given: add -o CALIB.json", NULL);
+    if (ortho_opt && !(o->use & EIGCAL_USE_ORTHO))
+        return eigcal_cli_mode_error(TOOL, ortho_opt, "--constraints c or cp (no orthogonal pairs are fitted)");
     return -1;
 }
 

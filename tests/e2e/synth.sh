@@ -30,7 +30,7 @@ cmp -s "$T/s1/p001_a045.png" "$T/s2/p001_a045.png" || fail "same seed gave diffe
 
 # 3. options: no white/black, 16 bits, two angles, a projection lens
 "$BIN/eigcal-synth" --size 200x150 --positions 2 --angles 0,90 --no-white-black --bits 16 \
-    --projection equidistant --fov 190 --no-clutter --noise 0 -o "$T/s3/" > /dev/null
+    --base equidistant --circle-fov 190 --no-clutter --noise 0 -o "$T/s3/" > /dev/null
 n=$(grep -c '^frame ' "$T/s3/session.txt")
 [ "$n" -eq 4 ] || fail "expected 4 frame lines, got $n"
 grep -q 'pattern=white' "$T/s3/session.txt" && fail "white frame despite --no-white-black"
@@ -56,8 +56,8 @@ grep -q "eigcal-synth: error: .*not empty.*--force" "$T/err5.txt" || fail "unhel
 ls "$T" | grep -q -e tmp -e old && fail "temporary folder left behind after --force"
 
 # 6. usage errors exit 2, --help exits 0
-for args in "" "--bogus -o $T/x" "--bits 12 -o $T/x" "--size 10 -o $T/x" "--fov 100 -o $T/x" \
-            "--projection fisheye -o $T/x" "--angles 0,0 -o $T/x" "--projection perspective --fov 200 -o $T/x"; do
+for args in "" "--bogus -o $T/x" "--bits 12 -o $T/x" "--size 10 -o $T/x" "--circle-fov 100 -o $T/x" \
+            "--base fisheye -o $T/x" "--angles 0,0 -o $T/x" "--base perspective --circle-fov 200 -o $T/x"; do
     set +e
     # shellcheck disable=SC2086
     "$BIN/eigcal-synth" $args 2> "$T/err6.txt"; rc=$?

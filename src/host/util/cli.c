@@ -165,6 +165,13 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len)
 #define EIGCAL_VERSION "unknown" /* the Makefile passes -DEIGCAL_VERSION="\"$(VERSION)\"" */
 #endif
 
+int eigcal_cli_mode_error(const char *tool, const char *opt, const char *mode)
+{
+    fprintf(stderr, "%s: error: %s does not apply to %s\nTry '%s --help'.\n", tool, opt, mode,
+            tool);
+    return 2;
+}
+
 const char *eigcal_cli_version(void)
 {
     return EIGCAL_VERSION;
@@ -222,7 +229,21 @@ int eigcal_cli_next(struct eigcal_cli *c)
         c->name[n] = '\0';
         a = c->name;
     }
+    if (c->renamed != NULL) {
+        const struct eigcal_cli_rename *r;
+        for (r = c->renamed; r->old_name != NULL; r++)
+            if (strcmp(r->old_name, a) == 0) {
+                fprintf(stderr, "%s: warning: %s is deprecated; use %s\n", c->tool, a,
+                        r->new_name);
+                a = r->new_name;
+                break;
+            }
+    }
     o = find_option(c->opts, a);
+    if (o == NULL && eq == NULL && (strcmp(a, "-q") == 0 || strcmp(a, "--quiet") == 0)) {
+        c->quiet = 1;
+        return eigcal_cli_next(c);
+    }
     if (o == NULL) {
         if (eq == NULL && (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0)) {
             if (c->usage == NULL)

@@ -109,7 +109,14 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len);
  * EIGCAL_CLI_EXIT with status 0 (EIGCAL_CLI_HELP when usage is NULL), "--version"
  * prints "TOOL VERSION" (EIGCAL_VERSION) on stdout and gives EIGCAL_CLI_EXIT with status 0.
  * An unknown option prints "TOOL: error: unknown option: ARG" (the usage-error format) and
- * gives EIGCAL_CLI_EXIT with status 2.
+ * gives EIGCAL_CLI_EXIT with status 2. "-q"/"--quiet" (unless the table names them) set
+ * quiet and are not returned: every tool takes them, and then prints no progress or
+ * information on stderr (errors and warnings still go there).
+ *
+ * Renamed options: set renamed after init to a table of {old, new} spellings ended by
+ * {NULL, NULL}. An old spelling is taken as the new one (its value too) after one line
+ * "TOOL: warning: OLD is deprecated; use NEW" on stderr, so that scripts keep working for one
+ * release; the help names only the new spelling.
  *
  * The value of an option that takes one is the next argument whatever it looks like
  * ("--yaw -30"). When it is missing (the option is the last argument): with a `missing`
@@ -117,6 +124,12 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len);
  * takes the option's name); without
  * one, the option's id is returned with value NULL so that the tool's own check (the
  * parsers above fail on NULL) says what the option wants. */
+
+/* An old spelling of an option and the name that replaced it. */
+struct eigcal_cli_rename {
+    const char *old_name;
+    const char *new_name;
+};
 
 /* One option of a tool. name is "--long" or "-s"; alias (may be NULL) another spelling. */
 struct eigcal_cli_option {
@@ -149,6 +162,8 @@ struct eigcal_cli {
     void (*usage)(FILE *);   /* prints the help (may be NULL) */
     const char *unknown_fmt; /* set after init to word the unknown-option error: a format
                               * with one %s for the argument; NULL: "unknown option: ARG" */
+    const struct eigcal_cli_rename *renamed; /* set after init: old spellings (may be NULL) */
+    int quiet;                               /* 1 after -q or --quiet */
 };
 
 /* Start the loop over argv[1..argc-1] with the options of table opts (ended by a NULL name);
@@ -158,6 +173,11 @@ void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **ar
 
 /* The next argument: an option's id, or one of the EIGCAL_CLI_ codes above. */
 int eigcal_cli_next(struct eigcal_cli *c);
+
+/* Print "TOOL: error: OPT does not apply to MODE" as a usage error: an option given with a
+ * mode that ignores it (eigcal_cli_mode_error(TOOL, "--mesh-log2", "--format float")).
+ * Returns 2. */
+int eigcal_cli_mode_error(const char *tool, const char *opt, const char *mode);
 
 /* The version every tool prints for --version (the Makefile's VERSION). */
 const char *eigcal_cli_version(void);
