@@ -180,10 +180,16 @@ static void test_cli_quiet_and_renamed(void **state)
     assert_int_equal(c.status, 2);
 }
 
-/* A mode error is a usage error. */
-static void test_cli_mode_error(void **state)
+/* Operands fill the slots in order; one more is a usage error that keeps the slots. */
+static void test_cli_operand_slots(void **state)
 {
+    const char *slots[2] = {NULL, NULL};
     (void)state;
+    assert_int_equal(eigcal_cli_operand("eigcal-test", slots, 2, "a", "too many"), 0);
+    assert_int_equal(eigcal_cli_operand("eigcal-test", slots, 2, "b", "too many"), 0);
+    assert_int_equal(eigcal_cli_operand("eigcal-test", slots, 2, "c", "too many"), 2);
+    assert_string_equal(slots[0], "a");
+    assert_string_equal(slots[1], "b");
     assert_int_equal(eigcal_cli_mode_error("eigcal-test", "--mesh-log2", "--format float"), 2);
 }
 
@@ -196,7 +202,7 @@ int main(void)
         cmocka_unit_test(test_cli_help_prints_usage),
         cmocka_unit_test(test_cli_parsers_einval),
         cmocka_unit_test(test_cli_quiet_and_renamed),
-        cmocka_unit_test(test_cli_mode_error),
+        cmocka_unit_test(test_cli_operand_slots),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

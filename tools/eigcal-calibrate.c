@@ -175,8 +175,7 @@ static int parse(int argc, char **argv, struct eigcal_pipeline_options *o, const
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case EIGCAL_CLI_OPERAND:
-            if (*input) return eigcal_cli_usage_error(TOOL, "more than one input given", cli.arg);
-            *input = cli.arg;
+            if (eigcal_cli_operand(TOOL, input, 1, cli.arg, "more than one input given")) return 2;
             break;
         case OPT_OUT: *output = v; break;
         case OPT_REPORT: *report_dir = v; break;

@@ -2,13 +2,10 @@
  * (host/calib/validate.h). */
 #include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
-#include <unistd.h>
 
+#include "host/calib/tool.h"
 #include "host/calib/validate.h"
-#include "host/calib/validate_report.h"
-#include "host/io/calib_io.h"
 #include "host/util/cli.h"
 
 #define TOOL "eigcal-compare"
@@ -57,11 +54,10 @@ int main(int argc, char **argv)
     struct eigcal_compare_options o = eigcal_compare_options_default();
     struct eigcal_compare_result c;
     struct eigcal_validate_meta meta = eigcal_validate_meta_default();
-    struct eigcal_outfile out[3];
     struct eigcal_cli cli;
-    char err[4200], why[256], pr[4200], pm[4200];
-    const char *pa = NULL, *pb = NULL, *json = NULL, *report = NULL;
-    int i, k, nout = 0, covered = 0, verdict;
+    char err[4200], why[256], plots[2][EIGCAL_TOOL_PATH_LEN];
+    const char *files[2] = {NULL, NULL}, *pa, *pb, *json = NULL, *report = NULL;
+    int i, k, covered = 0, verdict;
 
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
@@ -95,26 +91,18 @@ int main(int argc, char **argv)
             report = val;
             break;
         case EIGCAL_CLI_OPERAND:
-            if (!pa)
-                pa = cli.arg;
-            else if (!pb)
-                pb = cli.arg;
-            else
-                return eigcal_cli_usage_error(TOOL, "more than two calibration files given", cli.arg);
+            if (eigcal_cli_operand(TOOL, files, 2, cli.arg, "more than two calibration files given"))
+                return 2;
             break;
         }
     }
-    if (!pa || !pb) return eigcal_cli_usage_error(TOOL, "give two calibration files, A and B", NULL);
+    pa = files[0];
+    pb = files[1];
+    if (!pb) return eigcal_cli_usage_error(TOOL, "give two calibration files, A and B", NULL);
 
-    if ((json && eigcal_output_check(json, 0, err, sizeof err) != 0) ||
-        (report && eigcal_output_check(report, 1, err, sizeof err) != 0)) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
+    if (eigcal_tool_check_outputs(TOOL, json, report) != 0 ||
+        eigcal_tool_read_calib(TOOL, pa, &ca) != 0 || eigcal_tool_read_calib(TOOL, pb, &cb) != 0)
         return 1;
-    }
-    if (eigcal_calib_read(pa, &ca, err, sizeof err) != 0 || eigcal_calib_read(pb, &cb, err, sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
-        return 1;
-    }
     if (ca.width != cb.width || ca.height != cb.height) {
         fprintf(stderr, TOOL ": error: %s is for a %dx%d image and %s for %dx%d: compare calibrations of one "
                 "camera mode\n", pa, ca.width, ca.height, pb, cb.width, cb.height);
@@ -140,27 +128,11 @@ int main(int argc, char **argv)
         return 1;
     }
 
-    meta.tool = VERSION_STRING;
-    meta.calib_path = pa;
-    meta.input_path = pb;
-    meta.width = ca.width;
-    meta.height = ca.height;
-    memset(out, 0, sizeof out);
-    if (json) {
-        out[nout].path = json;
-        if (eigcal_compare_json(&c, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
+    eigcal_tool_meta(&meta, VERSION_STRING, pa, pb, ca.width, ca.height);
+    if (eigcal_tool_write_outputs(TOOL, EIGCAL_TOOL_COMPARISON, &c, &meta, json, report, plots)) {
+        eigcal_compare_result_free(&c);
+        return 1;
     }
-    if (report) {
-        snprintf(pr, sizeof pr, "%s/rdiff.png", report);
-        snprintf(pm, sizeof pm, "%s/map.png", report);
-        out[nout].path = pr;
-        if (eigcal_compare_plot_rdiff(&c, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
-        out[nout].path = pm;
-        if (eigcal_compare_plot_map(&c, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
-    }
-    if (eigcal_outfiles_commit(out, nout, report, err, sizeof err) != 0) goto fail_out;
-    eigcal_outfiles_free(out, nout);
-
     printf(TOOL ": A = %s, B = %s (%dx%d, grid every %d px)\n", pa, pb, ca.width, ca.height, c.map_step);
     printf("principal point: B - A = (%+.3f, %+.3f) px, %.3f px apart\n", c.du0, c.dv0, c.dpp);
     printf("common valid field: theta 0-%.1f deg (A valid to %.1f, B to %.1f); %ld of %ld samples\n",
@@ -169,24 +141,13 @@ int main(int argc, char **argv)
     printf("  %-18s %8s %8s %8s\n", "", "samples", "rms", "max");
     for (k = 0; k < EIGCAL_VALIDATE_NBANDS; k++) {
         char lab[40];
-        double lo, hi;
         if (c.bands[k].n == 0) continue;
-        eigcal_validate_band_range(k, &lo, &hi);
-        snprintf(lab, sizeof lab, "theta %g-%g deg", lo, hi);
+        eigcal_tool_band_label(k, lab, sizeof lab);
         printf("  %-18s %8ld %8.3f %8.3f\n", lab, c.bands[k].n, c.bands[k].rms_px, c.bands[k].max_px);
     }
     printf("  %-18s %8ld %8.3f %8.3f\n", "overall", c.overall.n, c.overall.rms_px, c.overall.max_px);
     printf("largest A->B difference at (%.0f, %.0f)\n", c.max_x, c.max_y);
-    if (json) printf("wrote %s\n", json);
-    if (report) printf("wrote %s and %s\n", pr, pm);
     verdict = eigcal_compare_verdict(&c, &meta, why, sizeof why);
-    printf("verdict: %s (%s)\n", verdict < 0 ? "none" : verdict ? "PASS" : "FAIL", why);
     eigcal_compare_result_free(&c);
-    return verdict == 0 ? 1 : 0;
-
-fail_out:
-    fprintf(stderr, TOOL ": error: %s\n", err);
-    eigcal_outfiles_free(out, nout);
-    eigcal_compare_result_free(&c);
-    return 1;
+    return eigcal_tool_finish(json, report, plots, verdict, why);
 }

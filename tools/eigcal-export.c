@@ -7,6 +7,7 @@
  * being valid.
  */
 #include "host/io/calib_io.h"
+#include "host/calib/tool.h"
 #include "host/util/cli.h"
 #include "host/calib/export.h"
 #include "host/calib/export_wide.h"
@@ -110,9 +111,8 @@ int main(int argc, char **argv)
             out_path = v;
             break;
         case EIGCAL_CLI_OPERAND:
-            if (calib_path)
-                return eigcal_cli_usage_error(TOOL, "more than one calibration file", cli.arg);
-            calib_path = cli.arg;
+            if (eigcal_cli_operand(TOOL, &calib_path, 1, cli.arg, "more than one calibration file"))
+                return 2;
             break;
         }
     }
@@ -122,10 +122,8 @@ int main(int argc, char **argv)
     if (camera_name && format != EIGCAL_EXPORT_ROS)
         return eigcal_cli_usage_error(TOOL, "--camera-name is for --format ros only", NULL);
 
-    if (eigcal_calib_read(calib_path, &calib, err, sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
+    if (eigcal_tool_read_calib(TOOL, calib_path, &calib) != 0)
         return 1;
-    }
     if (eigcal_export_check_model(&calib, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s: %s; nothing written\n", calib_path, err);
         return 1;

@@ -77,10 +77,8 @@ int main(int argc, char **argv)
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case EIGCAL_CLI_OPERAND:
-            if (session != NULL)
-                return eigcal_cli_usage_error(TOOL, "more than one session folder given",
-                                              cli.arg);
-            session = cli.arg;
+            if (eigcal_cli_operand(TOOL, &session, 1, cli.arg, "more than one session folder given"))
+                return 2;
             break;
         case OPT_QUIET:
             quiet = 1;

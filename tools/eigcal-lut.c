@@ -5,6 +5,7 @@
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
 #include "host/io/calib_io.h"
+#include "host/calib/tool.h"
 #include "host/util/cli.h"
 #include "host/io/lut_check.h"
 #include "host/io/lut_io.h"
@@ -145,9 +146,7 @@ int main(int argc, char **argv)
                                                     ">= 0", v);
             break;
         case OPT_MAX_BYTES:
-            if (eigcal_lut_parse_bytes(v, &max_bytes) != 0)
-                return eigcal_cli_usage_error(TOOL, "--max-bytes must be a positive byte "
-                                                    "count (e.g. 67108864 or 64M)", v);
+            if (eigcal_tool_max_bytes(TOOL, v, &max_bytes)) return 2;
             break;
         case OPT_BINARY:
             binary = 1;
@@ -167,9 +166,8 @@ int main(int argc, char **argv)
             out_path = v;
             break;
         case EIGCAL_CLI_OPERAND:
-            if (calib_path)
-                return eigcal_cli_usage_error(TOOL, "more than one calibration file", cli.arg);
-            calib_path = cli.arg;
+            if (eigcal_cli_operand(TOOL, &calib_path, 1, cli.arg, "more than one calibration file"))
+                return 2;
             break;
         }
     }
@@ -180,10 +178,8 @@ int main(int argc, char **argv)
 
     eigcal_lut_sanitize_command(argc, argv, command, sizeof command);
 
-    if (eigcal_calib_read(calib_path, &calib, err, sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
+    if (eigcal_tool_read_calib(TOOL, calib_path, &calib) != 0)
         return 1;
-    }
     rc = eigcal_calib_hash_file(calib_path, &hash);
     if (rc) {
         fprintf(stderr, TOOL ": error: %s: cannot hash: %s\n", calib_path, strerror(-rc));

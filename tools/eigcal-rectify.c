@@ -6,6 +6,7 @@
 #include "eigcal/view.h"
 #include "host/io/calib_io.h"
 #include "host/util/atomic.h"
+#include "host/calib/tool.h"
 #include "host/util/cli.h"
 #include "host/io/lut_check.h"
 #include "host/io/lut_io.h"
@@ -175,11 +176,11 @@ int main(int argc, char **argv)
     struct eigcal_named_view views[EIGCAL_LUT_MAX_VIEWS];
     struct eigcal_view_bounds bounds;
     struct eigcal_img8 in;
-    const char *pos[3];
+    const char *pos[3] = {NULL, NULL, NULL};
     char err[1024];
     double covered = 0.0, fill = 0.0;
     size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES;
-    int npos = 0, i, nviews, covered_only = 0, grey = 0, rc, status;
+    int i, nviews, covered_only = 0, grey = 0, rc, status;
     struct eigcal_cli cli;
 
     memset(&req, 0, sizeof req);
@@ -199,9 +200,7 @@ int main(int argc, char **argv)
                 return eigcal_cli_usage_error(TOOL, "--fill must be an integer 0..255", v);
             break;
         case OPT_MAX_BYTES:
-            if (eigcal_lut_parse_bytes(v, &max_bytes) != 0)
-                return eigcal_cli_usage_error(TOOL, "--max-bytes must be a positive byte "
-                                                    "count (e.g. 67108864 or 64M)", v);
+            if (eigcal_tool_max_bytes(TOOL, v, &max_bytes)) return 2;
             break;
         case OPT_COVERED_ONLY:
             covered_only = 1;
@@ -210,19 +209,16 @@ int main(int argc, char **argv)
             grey = 1;
             break;
         case EIGCAL_CLI_OPERAND:
-            if (npos == 3) return eigcal_cli_usage_error(TOOL, "too many arguments", cli.arg);
-            pos[npos++] = cli.arg;
+            if (eigcal_cli_operand(TOOL, pos, 3, cli.arg, "too many arguments")) return 2;
             break;
         }
     }
-    if (npos != 3) return eigcal_cli_usage_error(TOOL, "expected CALIB.json IN.png OUT.png", NULL);
+    if (!pos[2]) return eigcal_cli_usage_error(TOOL, "expected CALIB.json IN.png OUT.png", NULL);
     if (eigcal_cli_view_check(TOOL, &req) != 0)
         return 2;
 
-    if (eigcal_calib_read(pos[0], &calib, err, sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
+    if (eigcal_tool_read_calib(TOOL, pos[0], &calib) != 0)
         return 1;
-    }
     if (covered_only && eigcal_cli_covered_theta(TOOL, &calib, pos[0], &covered) != 0)
         return 1;
     if (eigcal_png_read8(pos[1], grey ? 1 : 0, &in, err, sizeof err) != 0) {

@@ -1,17 +1,9 @@
 /* eigcal-validate: check a calibration on lines it never saw (host/calib/validate.h). */
-#include <errno.h>
-#include <math.h>
 #include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-#include <sys/stat.h>
-#include <unistd.h>
 
 #include "host/calib/validate.h"
+#include "host/calib/tool.h"
 #include "host/calib/validate_report.h"
-#include "host/extract/extract.h"
-#include "host/io/calib_io.h"
-#include "host/io/lines_io.h"
 #include "host/util/cli.h"
 
 #define TOOL "eigcal-validate"
@@ -36,7 +28,7 @@ static void usage(FILE *f)
             "  --json FILE     write every number (and each line's) as JSON\n"
             "  --report DIR    write straightness_theta.png and straightness_position.png into DIR\n"
             "                  (created if missing; its parent must exist)\n"
-            "  --quiet         no progress messages on stderr\n"
+            "  -q, --quiet     no progress messages on stderr\n"
             "  -h, --help      this help\n"
             "  --version       the version\n"
             "The last line of the output is the verdict: PASS, FAIL or none (no threshold given).\n"
@@ -57,14 +49,13 @@ static void print_stat(const char *label, const struct eigcal_validate_stat *s)
     printf("  %-18s %6d %8ld %8.3f %8.3f\n", label, s->nlines, s->npoints, s->rms_px, s->max_px);
 }
 
-enum { OPT_MAX_RMS, OPT_MAX_PX, OPT_JSON, OPT_REPORT, OPT_QUIET };
+enum { OPT_MAX_RMS, OPT_MAX_PX, OPT_JSON, OPT_REPORT };
 
 static const struct eigcal_cli_option options[] = {
     {"--max-rms", NULL, 1, OPT_MAX_RMS, NULL},
     {"--max-px", NULL, 1, OPT_MAX_PX, NULL},
     {"--json", NULL, 1, OPT_JSON, "--json needs a file name"},
     {"--report", NULL, 1, OPT_REPORT, "--report needs a folder"},
-    {"--quiet", NULL, 0, OPT_QUIET, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -73,12 +64,10 @@ int main(int argc, char **argv)
     struct eigcal_lineset ls;
     struct eigcal_validate_result v;
     struct eigcal_validate_meta meta = eigcal_validate_meta_default();
-    struct eigcal_outfile out[3];
     struct eigcal_cli cli;
-    char err[4200], why[256], pj[4200], pp[4200];
-    const char *calib_path = NULL, *input = NULL, *json = NULL, *report = NULL;
-    struct stat st;
-    int i, k, nout = 0, quiet = 0, verdict;
+    char err[4200], why[256], plots[2][EIGCAL_TOOL_PATH_LEN];
+    const char *args[2] = {NULL, NULL}, *calib_path, *input, *json = NULL, *report = NULL;
+    int i, k, verdict, quiet;
 
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
@@ -100,54 +89,23 @@ int main(int argc, char **argv)
             if (!*val) return eigcal_cli_usage_error(TOOL, "--report needs a folder", NULL);
             report = val;
             break;
-        case OPT_QUIET:
-            quiet = 1;
-            break;
         case EIGCAL_CLI_OPERAND:
-            if (!calib_path)
-                calib_path = cli.arg;
-            else if (!input)
-                input = cli.arg;
-            else
-                return eigcal_cli_usage_error(TOOL, "more than two arguments given", cli.arg);
+            if (eigcal_cli_operand(TOOL, args, 2, cli.arg, "more than two arguments given"))
+                return 2;
             break;
         }
     }
-    if (!calib_path || !input)
+    calib_path = args[0];
+    input = args[1];
+    if (!input)
         return eigcal_cli_usage_error(TOOL, "give a calibration file and a lines file or session folder", NULL);
+    quiet = cli.quiet;
 
     /* Outputs first: nothing is worth computing that cannot be written. */
-    if ((json && eigcal_output_check(json, 0, err, sizeof err) != 0) ||
-        (report && eigcal_output_check(report, 1, err, sizeof err) != 0)) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
+    if (eigcal_tool_check_outputs(TOOL, json, report) != 0 ||
+        eigcal_tool_read_calib(TOOL, calib_path, &calib) != 0 ||
+        eigcal_tool_read_lines(TOOL, input, quiet, &ls) != 0)
         return 1;
-    }
-    if (eigcal_calib_read(calib_path, &calib, err, sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
-        return 1;
-    }
-    if (stat(input, &st) != 0) {
-        fprintf(stderr, TOOL ": error: cannot open %s: %s\n", input, strerror(errno));
-        return 1;
-    }
-    if (S_ISDIR(st.st_mode)) {
-        struct eigcal_extract_options eo;
-        struct eigcal_extract_report er;
-        eigcal_extract_options_default(&eo);
-        memset(&er, 0, sizeof er);
-        if (!quiet) fprintf(stderr, TOOL ": extracting lines from session %s\n", input);
-        if (eigcal_extract_session(input, &eo, &ls, &er, err, sizeof err) != 0) {
-            fprintf(stderr, TOOL ": error: %s\n", err);
-            eigcal_lineset_free(&ls);
-            eigcal_extract_report_free(&er);
-            return 1;
-        }
-        if (er.warning[0] && !quiet) fprintf(stderr, TOOL ": warning: %s\n", er.warning);
-        eigcal_extract_report_free(&er);
-    } else if (eigcal_lineset_read(input, &ls, err, sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
-        return 1;
-    }
     if (ls.width != calib.width || ls.height != calib.height) {
         fprintf(stderr, TOOL ": error: %s is %dx%d but %s is a calibration of a %dx%d image: "
                 "validate with data of the same camera and mode\n",
@@ -161,27 +119,12 @@ int main(int argc, char **argv)
         return 1;
     }
 
-    meta.tool = VERSION_STRING;
-    meta.calib_path = calib_path;
-    meta.input_path = input;
-    meta.width = calib.width;
-    meta.height = calib.height;
-    memset(out, 0, sizeof out);
-    if (json) {
-        out[nout].path = json;
-        if (eigcal_validate_json(&v, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
+    eigcal_tool_meta(&meta, VERSION_STRING, calib_path, input, calib.width, calib.height);
+    if (eigcal_tool_write_outputs(TOOL, EIGCAL_TOOL_VALIDATION, &v, &meta, json, report, plots)) {
+        eigcal_validate_result_free(&v);
+        eigcal_lineset_free(&ls);
+        return 1;
     }
-    if (report) {
-        snprintf(pj, sizeof pj, "%s/straightness_theta.png", report);
-        snprintf(pp, sizeof pp, "%s/straightness_position.png", report);
-        out[nout].path = pj;
-        if (eigcal_validate_plot_theta(&v, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
-        out[nout].path = pp;
-        if (eigcal_validate_plot_position(&v, &meta, &out[nout++], err, sizeof err) != 0) goto fail_out;
-    }
-    if (eigcal_outfiles_commit(out, nout, report, err, sizeof err) != 0) goto fail_out;
-    eigcal_outfiles_free(out, nout);
-
     printf(TOOL ": calibration %s, input %s (%dx%d)\n", calib_path, input, calib.width, calib.height);
     printf("lines: %d of %d used, %ld points; %ld points outside the calibration's valid field\n", v.lines_valid,
            v.nlines, v.overall.npoints, v.points_outside);
@@ -195,10 +138,8 @@ int main(int argc, char **argv)
     }
     for (k = 0; k < EIGCAL_VALIDATE_NBANDS; k++) {
         char lab[40];
-        double lo, hi;
         if (v.bands[k].npoints == 0) continue;
-        eigcal_validate_band_range(k, &lo, &hi);
-        snprintf(lab, sizeof lab, "theta %g-%g deg", lo, hi);
+        eigcal_tool_band_label(k, lab, sizeof lab);
         print_stat(lab, &v.bands[k]);
     }
     print_stat("overall", &v.overall);
@@ -212,18 +153,8 @@ int main(int argc, char **argv)
                v.pairs_valid, v.ortho_rms_deg, v.ortho_max_deg);
     else
         printf("orthogonal pairs: none\n");
-    if (json) printf("wrote %s\n", json);
-    if (report) printf("wrote %s and %s\n", pj, pp);
     verdict = eigcal_validate_verdict(&v, &meta, why, sizeof why);
-    printf("verdict: %s (%s)\n", verdict < 0 ? "none" : verdict ? "PASS" : "FAIL", why);
     eigcal_validate_result_free(&v);
     eigcal_lineset_free(&ls);
-    return verdict == 0 ? 1 : 0;
-
-fail_out:
-    fprintf(stderr, TOOL ": error: %s\n", err);
-    eigcal_outfiles_free(out, nout);
-    eigcal_validate_result_free(&v);
-    eigcal_lineset_free(&ls);
-    return 1;
+    return eigcal_tool_finish(json, report, plots, verdict, why);
 }

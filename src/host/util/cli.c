@@ -165,6 +165,18 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len)
 #define EIGCAL_VERSION "unknown" /* the Makefile passes -DEIGCAL_VERSION="\"$(VERSION)\"" */
 #endif
 
+int eigcal_cli_operand(const char *tool, const char **slots, int n, const char *arg,
+                       const char *too_many)
+{
+    int i;
+    for (i = 0; i < n; i++)
+        if (slots[i] == NULL) {
+            slots[i] = arg;
+            return 0;
+        }
+    return eigcal_cli_usage_error(tool, too_many, arg);
+}
+
 int eigcal_cli_mode_error(const char *tool, const char *opt, const char *mode)
 {
     fprintf(stderr, "%s: error: %s does not apply to %s\nTry '%s --help'.\n", tool, opt, mode,

@@ -174,6 +174,11 @@ void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **ar
 /* The next argument: an option's id, or one of the EIGCAL_CLI_ codes above. */
 int eigcal_cli_next(struct eigcal_cli *c);
 
+/* An operand into the first NULL of slots[0..n-1]. Returns 0, or 2 after the usage error
+ * "TOOL: error: TOO_MANY: ARG" when every slot is taken. */
+int eigcal_cli_operand(const char *tool, const char **slots, int n, const char *arg,
+                       const char *too_many);
+
 /* Print "TOOL: error: OPT does not apply to MODE" as a usage error: an option given with a
  * mode that ignores it (eigcal_cli_mode_error(TOOL, "--mesh-log2", "--format float")).
  * Returns 2. */
