@@ -7,8 +7,7 @@
 #include "host/io/calib_io.h"
 #include "host/calib/tool.h"
 #include "host/util/cli.h"
-#include "host/io/lut_check.h"
-#include "host/io/lut_io.h"
+#include "host/io/lut_build.h"
 
 #include <errno.h>
 #include <inttypes.h>
@@ -87,110 +86,149 @@ static const struct eigcal_cli_option options[] = {
     {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
     {NULL, NULL, 0, 0, NULL}};
 
-int main(int argc, char **argv)
-{
-    static struct eigcal_calib calib;
-    struct eigcal_view_request req;
-    struct eigcal_named_view views[EIGCAL_LUT_MAX_VIEWS];
-    struct eigcal_remap_table tables[EIGCAL_LUT_MAX_VIEWS];
-    struct eigcal_lut_view lv[EIGCAL_LUT_MAX_VIEWS];
-    void *maps[EIGCAL_LUT_MAX_VIEWS];
-    uint16_t *fracs[EIGCAL_LUT_MAX_VIEWS];
-    uint8_t *masks[EIGCAL_LUT_MAX_VIEWS];
-    struct eigcal_lut_check checks[EIGCAL_LUT_MAX_VIEWS];
-    struct eigcal_view_bounds bounds;
-    struct eigcal_lut_info info;
-    double max_error = EIGCAL_LUT_DEFAULT_MAX_ERROR;
-    size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES, need = 0;
-    const char *calib_path = NULL, *out_path = NULL, *prefix = "eigcal_lut";
-    char err[1024], command[2048];
-    double covered = 0.0;
-    int i, nviews, format = EIGCAL_REMAP_MESH, mesh_log2 = 4, binary = 0, covered_only = 0;
-    int mask_kind = 0; /* 0 bits, 1 spans, 2 none */
-    uint16_t *spans[EIGCAL_LUT_MAX_VIEWS];
-    int rc, status = 0;
-    uint64_t hash;
-    struct eigcal_cli cli;
+/* The options besides the views. */
+struct request {
+    struct eigcal_lut_build_options b;
+    const char *calib_path, *out_path, *prefix, *mesh_opt, *name_opt;
+    int binary, covered_only, quiet;
+};
 
-    memset(&req, 0, sizeof req);
-    req.kind = EIGCAL_VIEW_PERSPECTIVE;
+/* Parse argv into q and req: -1 to go on, else the exit status. */
+static int parse(int argc, char **argv, struct request *q, struct eigcal_view_request *req)
+{
+    struct eigcal_cli cli;
+    int i;
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *v = cli.value;
+        long m;
         switch (i) {
         case EIGCAL_CLI_EXIT:
             return cli.status;
         case OPT_FORMAT:
-            format = eigcal_remap_format_from_name(v);
-            if (format < 0)
+            q->b.format = eigcal_remap_format_from_name(v);
+            if (q->b.format < 0)
                 return eigcal_cli_usage_error(
                     TOOL, "--format must be float, opencv, mesh, mesh-cubic, ti-ldc or dw100", v);
             break;
-        case OPT_MESH_LOG2: {
-            char *end;
-            long m = v ? strtol(v, &end, 10) : -1;
-            if (!v || *end || m < 0 || m > EIGCAL_MESH_MAX_LOG2)
+        case OPT_MESH_LOG2:
+            if (eigcal_cli_parse_long(v, 0, EIGCAL_MESH_MAX_LOG2, &m) != 0)
                 return eigcal_cli_usage_error(TOOL, "--mesh-log2 must be an integer 0..7", v);
-            mesh_log2 = (int)m;
+            q->b.mesh_log2 = (int)m;
+            q->mesh_opt = cli.arg;
             break;
-        }
         case OPT_MASK:
-            if (v && strcmp(v, "bits") == 0) mask_kind = 0;
-            else if (v && strcmp(v, "spans") == 0) mask_kind = 1;
-            else if (v && strcmp(v, "none") == 0) mask_kind = 2;
-            else return eigcal_cli_usage_error(TOOL, "--mask must be bits, spans or none", v);
+            if ((q->b.mask = eigcal_lut_mask_from_name(v)) < 0)
+                return eigcal_cli_usage_error(TOOL, "--mask must be bits, spans or none", v);
             break;
         case OPT_MAX_ERROR:
-            if (eigcal_cli_parse_double_range(v, 0.0, 1e6, &max_error) != 0)
+            if (eigcal_cli_parse_double_range(v, 0.0, 1e6, &q->b.max_error) != 0)
                 return eigcal_cli_usage_error(TOOL, "--max-error must be a number of pixels "
                                                     ">= 0", v);
             break;
         case OPT_MAX_BYTES:
-            if (eigcal_tool_max_bytes(TOOL, v, &max_bytes)) return 2;
+            if (eigcal_tool_max_bytes(TOOL, v, &q->b.max_bytes)) return 2;
             break;
-        case OPT_BINARY:
-            binary = 1;
-            break;
+        case OPT_BINARY: q->binary = 1; break;
         case OPT_NAME:
             if (!v || !eigcal_lut_is_identifier(v))
                 return eigcal_cli_usage_error(TOOL, "--name must be a C identifier", v);
-            prefix = v;
+            q->prefix = q->name_opt = v;
             break;
         case OPT_VIEW:
-            if (eigcal_cli_view_option(TOOL, cli.arg, v, &req) == 2) return 2;
+            if (eigcal_cli_view_option(TOOL, cli.arg, v, req) == 2) return 2;
             break;
-        case OPT_COVERED_ONLY:
-            covered_only = 1;
-            break;
-        case OPT_OUT:
-            out_path = v;
-            break;
+        case OPT_COVERED_ONLY: q->covered_only = 1; break;
+        case OPT_OUT: q->out_path = v; break;
         case EIGCAL_CLI_OPERAND:
-            if (eigcal_cli_operand(TOOL, &calib_path, 1, cli.arg, "more than one calibration file"))
+            if (eigcal_cli_operand(TOOL, &q->calib_path, 1, cli.arg, "more than one calibration file"))
                 return 2;
             break;
         }
     }
-    if (!calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
-    if (!out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o lut.h)", NULL);
-    if (eigcal_cli_view_check(TOOL, &req) != 0)
-        return 2;
+    q->quiet = cli.quiet;
+    if (!q->calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
+    if (!q->out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o lut.h)", NULL);
+    if (q->mesh_opt && q->b.format != EIGCAL_REMAP_MESH && q->b.format != EIGCAL_REMAP_MESH_CUBIC
+        && q->b.format != EIGCAL_REMAP_TI_LDC) {
+        char mode[64];
+        snprintf(mode, sizeof mode, "--format %s (its step is fixed)",
+                 eigcal_remap_format_name(q->b.format));
+        return eigcal_cli_mode_error(TOOL, "--mesh-log2", mode);
+    }
+    if (q->name_opt && q->binary)
+        return eigcal_cli_mode_error(TOOL, "--name", "--binary (a pack has no C symbols)");
+    return eigcal_cli_view_check(TOOL, req) != 0 ? 2 : -1;
+}
 
+/* What the check of table i found, on stdout (and a warning for a view mostly masked or
+ * empty). */
+static void print_view(const struct request *q, const struct eigcal_lut_set *s, int i)
+{
+    const struct eigcal_remap_table *t = &s->tables[i];
+    const struct eigcal_view *v = s->lv[i].view;
+    const struct eigcal_lut_check *c = &s->checks[i];
+    const struct eigcal_remap_error *e = &s->lv[i].error;
+    size_t mb = t->mask ? t->mask_bytes : 0u;
+    size_t sb = t->spans && !t->mask ? EIGCAL_SPANS_BYTES(t->height, t->span_runs) : 0u;
+    printf("view %s: %s %dx%d, format %s", s->lv[i].name, eigcal_view_kind_name(v->kind),
+           v->width, v->height, eigcal_remap_format_name(q->b.format));
+    if (q->b.format >= EIGCAL_REMAP_MESH) printf(" (step %d px)", 1 << t->mesh_log2);
+    printf("\n  checked every valid pixel against the exact model: max %.4g px; %ld px "
+           "over --max-error %g px, %ld of them masked\n",
+           c->before.max_px, c->over, q->b.max_error, c->masked);
+    printf("  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n", e->max_px,
+           e->rms_px, e->count);
+    printf("  memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes", t->map_bytes,
+           t->frac_bytes, mb, sb, t->map_bytes + t->frac_bytes + mb + sb);
+    if (sb) printf(" (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
+    printf("\n");
+    if (c->masked > 0 && c->masked * 100 > c->before.count)
+        fprintf(stderr, TOOL ": warning: view %s: %ld of %ld valid px (%.1f%%) were masked "
+                        "for being more than %g px off; a smaller --mesh-log2 or view keeps "
+                        "more of them\n", s->lv[i].name, c->masked, c->before.count,
+                100.0 * (double)c->masked / (double)c->before.count, q->b.max_error);
+    if (e->count == 0)
+        fprintf(stderr, TOOL ": warning: view %s has no valid pixel (is it pointing "
+                        "outside the lens?)\n", s->lv[i].name);
+}
+
+int main(int argc, char **argv)
+{
+    static struct eigcal_calib calib;
+    static struct eigcal_lut_set set;
+    struct request q;
+    struct eigcal_view_request req;
+    struct eigcal_named_view views[EIGCAL_LUT_MAX_VIEWS];
+    struct eigcal_view_bounds bounds;
+    struct eigcal_lut_info info;
+    char err[1024], command[2048];
+    double covered = 0.0;
+    int i, nviews, rc, status = 0;
+    uint64_t hash;
+
+    memset(&q, 0, sizeof q);
+    q.b = eigcal_lut_build_options_default();
+    q.prefix = "eigcal_lut";
+    memset(&req, 0, sizeof req);
+    req.kind = EIGCAL_VIEW_PERSPECTIVE;
+    if ((rc = parse(argc, argv, &q, &req)) >= 0)
+        return rc;
     eigcal_lut_sanitize_command(argc, argv, command, sizeof command);
 
-    if (eigcal_tool_read_calib(TOOL, calib_path, &calib) != 0)
+    if (eigcal_tool_read_calib(TOOL, q.calib_path, &calib) != 0)
         return 1;
-    rc = eigcal_calib_hash_file(calib_path, &hash);
+    rc = eigcal_calib_hash_file(q.calib_path, &hash);
     if (rc) {
-        fprintf(stderr, TOOL ": error: %s: cannot hash: %s\n", calib_path, strerror(-rc));
+        fprintf(stderr, TOOL ": error: %s: cannot hash: %s\n", q.calib_path, strerror(-rc));
         return 1;
     }
     if (eigcal_lut_check_model(&calib.model, calib.width, calib.height, err, sizeof err)) {
         fprintf(stderr, TOOL ": error: %s: the lens model is not usable: %s; check the file "
-                        "or recalibrate\n", calib_path, err);
+                        "or recalibrate\n", q.calib_path, err);
         return 1;
     }
-    if (covered_only && eigcal_cli_covered_theta(TOOL, &calib, calib_path, &covered) != 0)
+    if (q.covered_only && eigcal_cli_covered_theta(TOOL, &calib, q.calib_path, &covered) != 0)
         return 1;
     nviews = eigcal_view_request_build(&req, calib.width, calib.height, views,
                                        EIGCAL_LUT_MAX_VIEWS, err, sizeof err);
@@ -198,154 +236,34 @@ int main(int argc, char **argv)
     rc = eigcal_view_bounds_init(&bounds, &calib.model, calib.width, calib.height, covered);
     if (rc) {
         fprintf(stderr, TOOL ": error: %s: the lens model has no valid range (%s)\n",
-                calib_path, eigcal_strerror(rc));
+                q.calib_path, eigcal_strerror(rc));
         return 1;
     }
-
-    memset(maps, 0, sizeof maps);
-    memset(fracs, 0, sizeof fracs);
-    memset(masks, 0, sizeof masks);
-    memset(spans, 0, sizeof spans);
-    /* every size is checked, against the device and the budget, before anything is
-     * allocated */
-    for (i = 0; i < nviews; i++) {
-        const struct eigcal_view *v = &views[i].view;
-        size_t bytes;
-        rc = eigcal_remap_layout(&tables[i], format, v->width, v->height, mesh_log2);
-        if (rc) {
-            fprintf(stderr, TOOL ": error: a %s table cannot hold a %dx%d view\n",
-                    eigcal_remap_format_name(format), v->width, v->height);
-            return 1;
-        }
-        if (eigcal_lut_check_device(format, v->width, v->height, calib.width, calib.height,
-                                    mesh_log2, err, sizeof err)) {
-            fprintf(stderr, TOOL ": error: view %s: %s\n", views[i].name, err);
-            return 1;
-        }
-        bytes = eigcal_lut_table_bytes(format, v->width, v->height, mesh_log2);
-        need = bytes == 0 || need > (size_t)-1 - bytes ? (size_t)-1 : need + bytes;
-    }
-    if (need > max_bytes) {
-        fprintf(stderr, TOOL ": error: %d %s table%s of %dx%d take %zu bytes to build, more "
-                        "than the memory budget of %zu bytes (--max-bytes); use a smaller "
-                        "--size, a mesh format, fewer views, or raise --max-bytes\n", nviews,
-                eigcal_remap_format_name(format), nviews > 1 ? "s" : "", views[0].view.width,
-                views[0].view.height, need, max_bytes);
+    if (eigcal_lut_set_build(&set, &q.b, &calib.model, calib.width, calib.height, views, nviews,
+                             &bounds, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        eigcal_lut_set_free(&set);
         return 1;
     }
-    for (i = 0; i < nviews && status == 0; i++) {
-        struct eigcal_remap_table *t = &tables[i];
-        const struct eigcal_view *v = &views[i].view;
-        /* zeroed: the TI LDC row padding the build does not write stays 0 */
-        maps[i] = calloc(1, t->map_bytes);
-        fracs[i] = t->frac_bytes ? calloc(1, t->frac_bytes) : NULL;
-        masks[i] = calloc(1, t->mask_bytes);
-        if (!maps[i] || !masks[i] || (t->frac_bytes && !fracs[i])) {
-            fprintf(stderr, TOOL ": error: no memory for the %s view's table\n", views[i].name);
-            status = 1;
-            break;
-        }
-        rc = eigcal_remap_build(t, &calib.model, v, &bounds, maps[i], fracs[i], masks[i]);
-        if (rc) {
-            fprintf(stderr, TOOL ": error: view %s: %s\n", views[i].name, eigcal_strerror(rc));
-            status = 1;
-            break;
-        }
-        rc = eigcal_lut_check_table(t, masks[i], &calib.model, v, &bounds, max_error,
-                                    mask_kind != 2, &checks[i]);
-        if (rc) {
-            fprintf(stderr, TOOL ": error: view %s: cannot check the table against the model: "
-                            "%s\n", views[i].name, rc == -EINVAL ? "a NaN in the model or the "
-                            "table" : strerror(-rc));
-            status = 1;
-            break;
-        }
-        if (mask_kind == 2 && checks[i].over > 0) {
-            fprintf(stderr, TOOL ": error: view %s: %ld valid px of the %s table are more than "
-                            "--max-error %g px from the exact model (max %.4g px), and --mask "
-                            "none cannot mark them invalid; use --mask bits or spans, a smaller "
-                            "--mesh-log2 or view, or a larger --max-error\n", views[i].name,
-                    checks[i].over, eigcal_remap_format_name(format), max_error,
-                    checks[i].before.max_px);
-            status = 1;
-            break;
-        }
-        lv[i].error = checks[i].after;
-        if (mask_kind == 1) {
-            int k;
-            rc = EIGCAL_EFORMAT;
-            spans[i] = malloc(EIGCAL_SPANS_BYTES(v->height, EIGCAL_MAX_SPAN_RUNS));
-            if (!spans[i]) {
-                fprintf(stderr, TOOL ": error: no memory for the %s view's spans\n",
-                        views[i].name);
-                status = 1;
-                break;
-            }
-            for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS && rc == EIGCAL_EFORMAT; k++)
-                rc = eigcal_remap_build_spans(t, k, spans[i]);
-            if (rc) {
-                fprintf(stderr, TOOL ": error: view %s: some row has more than %d valid runs;"
-                                " use --mask bits\n", views[i].name, EIGCAL_MAX_SPAN_RUNS);
-                status = 1;
-                break;
-            }
-            t->mask = NULL;
-        } else if (mask_kind == 2) {
-            t->mask = NULL;
-        }
-        lv[i].name = views[i].name;
-        lv[i].view = v;
-        lv[i].table = t;
-        printf("view %s: %s %dx%d, format %s", views[i].name, eigcal_view_kind_name(v->kind),
-               v->width, v->height, eigcal_remap_format_name(format));
-        if (format >= EIGCAL_REMAP_MESH) printf(" (step %d px)", 1 << t->mesh_log2);
-        printf("\n  checked every valid pixel against the exact model: max %.4g px; %ld px "
-               "over --max-error %g px, %ld of them masked\n",
-               checks[i].before.max_px, checks[i].over, max_error, checks[i].masked);
-        printf("  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n",
-               lv[i].error.max_px, lv[i].error.rms_px, lv[i].error.count);
-        {
-            size_t mb = t->mask ? t->mask_bytes : 0u;
-            size_t sb = t->spans && !t->mask ? EIGCAL_SPANS_BYTES(t->height, t->span_runs) : 0u;
-            printf("  memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes", t->map_bytes,
-                   t->frac_bytes, mb, sb, t->map_bytes + t->frac_bytes + mb + sb);
-            if (sb) printf(" (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
-            printf("\n");
-        }
-        if (checks[i].masked > 0 && checks[i].masked * 100 > checks[i].before.count)
-            fprintf(stderr, TOOL ": warning: view %s: %ld of %ld valid px (%.1f%%) were masked "
-                            "for being more than %g px off; a smaller --mesh-log2 or view keeps "
-                            "more of them\n", views[i].name, checks[i].masked,
-                    checks[i].before.count,
-                    100.0 * (double)checks[i].masked / (double)checks[i].before.count, max_error);
-        if (lv[i].error.count == 0)
-            fprintf(stderr, TOOL ": warning: view %s has no valid pixel (is it pointing "
-                            "outside the lens?)\n", views[i].name);
+    for (i = 0; i < nviews; i++)
+        print_view(&q, &set, i);
+    info.calib_path = q.calib_path;
+    info.calib_hash = hash;
+    info.src_width = calib.width;
+    info.src_height = calib.height;
+    info.prefix = q.prefix;
+    info.command = command[0] ? command : NULL;
+    rc = q.binary ? eigcal_lut_write_binary_checked(q.out_path, &info, set.lv, set.checks, nviews,
+                                                    err, sizeof err)
+                  : eigcal_lut_write_header_checked(q.out_path, &info, set.lv, set.checks, nviews,
+                                                    err, sizeof err);
+    if (rc) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        status = 1;
+    } else if (!q.quiet) {
+        printf("wrote %s (%s, %d view%s, calibration hash 0x%016" PRIx64 ")\n", q.out_path,
+               q.binary ? "binary pack" : "C header", nviews, nviews > 1 ? "s" : "", hash);
     }
-    if (status == 0) {
-        info.calib_path = calib_path;
-        info.calib_hash = hash;
-        info.src_width = calib.width;
-        info.src_height = calib.height;
-        info.prefix = prefix;
-        info.command = command[0] ? command : NULL;
-        rc = binary ? eigcal_lut_write_binary_checked(out_path, &info, lv, checks, nviews, err,
-                                                      sizeof err)
-                    : eigcal_lut_write_header_checked(out_path, &info, lv, checks, nviews, err,
-                                                      sizeof err);
-        if (rc) {
-            fprintf(stderr, TOOL ": error: %s\n", err);
-            status = 1;
-        } else {
-            printf("wrote %s (%s, %d view%s, calibration hash 0x%016" PRIx64 ")\n", out_path,
-                   binary ? "binary pack" : "C header", nviews, nviews > 1 ? "s" : "", hash);
-        }
-    }
-    for (i = 0; i < EIGCAL_LUT_MAX_VIEWS; i++) {
-        free(maps[i]);
-        free(fracs[i]);
-        free(masks[i]);
-        free(spans[i]);
-    }
+    eigcal_lut_set_free(&set);
     return status;
 }

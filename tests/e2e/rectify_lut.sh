@@ -98,7 +98,10 @@ $CC $CFLAGS -o "$T/check_spans" "$T/check_spans.c" "$BUILD/lib/libeigcal.a" -lm 
 for f in float opencv ti-ldc dw100 mesh-cubic; do
     W=160; H=120
     [ "$f" = dw100 ] && { W=176; H=144; }
-    "$BIN/eigcal-lut" "$T/calib.json" --format "$f" --mesh-log2 3 --size ${W}x$H --fov 100 \
+    step=""   # --mesh-log2 is a usage error with the formats of a fixed step
+    case $f in ti-ldc|mesh-cubic) step="--mesh-log2 3" ;; esac
+    # shellcheck disable=SC2086
+    "$BIN/eigcal-lut" "$T/calib.json" --format "$f" $step --size ${W}x$H --fov 100 \
         --name t -o "$T/lut_$f.h" > /dev/null
     cat > "$T/check_$f.c" <<EOF
 #include "$T/lut_$f.h"
