@@ -65,8 +65,8 @@ fi
     for k in 8 5; do
         for c in c cp cpo; do
             p="start_f150_${c}_k$k f150 --constraints $c --degree $k"
-            echo "${p%% *}_fov150 ${p#* } --fov 150"
-            echo "${p%% *}_fov230 ${p#* } --fov 230"
+            echo "${p%% *}_fov150 ${p#* } --fov-guess 150"
+            echo "${p%% *}_fov230 ${p#* } --fov-guess 230"
             echo "${p%% *}_cxp20 ${p#* } --center 339.5,239.5"
             echo "${p%% *}_cym20 ${p#* } --center 319.5,219.5"
             echo "${p%% *}_cpp20 ${p#* } --center 339.5,259.5"
@@ -82,7 +82,7 @@ xargs -P "$JOBS" -L 1 sh -c '
     name=$0 lines=$1; shift
     case " $* " in *" --center "*) c="" ;; *) c="--center $CENTER" ;; esac
     # the experiment starts from the nominal 190 degrees, as in the paper (no search of f)
-    case " $* " in *" --fov "*) ;; *) c="$c --fov 190" ;; esac
+    case " $* " in *" --fov-guess "*) ;; *) c="$c --fov-guess 190" ;; esac
     rc=0
     # --allow-degenerate: the drifted c and cp fits this experiment shows are refused by
     # default (issue 9); here they are written, marked "degenerate", so they can be tabulated.

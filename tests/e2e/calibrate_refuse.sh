@@ -27,8 +27,8 @@ refuse() {
 # 1. Real checkerboard lines without orthogonality, or through a base that cannot map them.
 refuse c-only "the fit ran away: f went from" "$FE" --constraints c
 refuse cp-singular "the data do not determine every parameter: the normal matrix is singular" "$FE" --constraints cp
-refuse perspective "no valid branch over the data" "$FE" --projection perspective
-refuse orthographic "no valid branch over the data" "$FE" --projection orthographic
+refuse perspective "no valid branch over the data" "$FE" --base perspective
+refuse orthographic "no valid branch over the data" "$FE" --base orthographic
 
 # 2. Lines with no extent: all one repeated point, or one line of 4 identical points.
 {

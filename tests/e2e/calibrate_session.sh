@@ -8,7 +8,7 @@ T=$(mktemp -d)
 trap 'rm -rf "$T"' EXIT
 fail() { echo "FAIL: $*"; exit 1; }
 
-"$BIN/eigcal-synth" --projection equidistant --fov 190 --seed 7 -o "$T/s" >/dev/null 2>&1 || fail "synth"
+"$BIN/eigcal-synth" --base equidistant --circle-fov 190 --seed 7 -o "$T/s" >/dev/null 2>&1 || fail "synth"
 "$BIN/eigcal-calibrate" "$T/s" -o "$T/c.json" --report "$T/rep" --quiet 2>"$T/log" || { cat "$T/log"; fail "calibrate exited $?"; }
 python3 scripts/rtheta.py "$T/c.json" "$T/s/true_lens.json" 95 > "$T/cmp" || fail "compare"
 tail -n 1 "$T/cmp"
@@ -22,7 +22,7 @@ e95 = max(abs(radius(est["model"], math.radians(d)) - radius(tru["model"], math.
 pp = math.hypot(est["model"]["u0"] - tru["model"]["u0"], est["model"]["v0"] - tru["model"]["v0"])
 print("session: r error %.4f px (0-90), %.4f px (0-95), principal point %.4f px" % (e90, e95, pp))
 assert e90 < 0.1 and e95 < 0.3 and pp < 0.2
-# no --projection given: the base that fits best is chosen, here the lens's own
+# no --base given: the base that fits best is chosen, here the lens's own
 assert est["model"]["projection"] == "equidistant", est["model"]["projection"]
 PY
 # A full-frame fisheye: 1280x800, equidistant f = 229, no image circle, so the corners see

@@ -322,7 +322,7 @@ static int choose_base(const struct eigcal_lineset *ls, const struct eigcal_pipe
     }
     free(lr);
     free(pt);
-    say(po, EIGCAL_PIPELINE_INFO, "base projection %s (smallest residual; --projection sets it)",
+    say(po, EIGCAL_PIPELINE_INFO, "base projection %s (smallest residual; --base sets it)",
         eigcal_projection_name(projection));
     return projection;
 }
@@ -379,7 +379,7 @@ static int choose_degree(const struct eigcal_lineset *ls, const struct eigcal_pi
     if (!isfinite(crit_best)) {
         int rc1 = fr[1].rc;
         for (k = 1; k <= klast; k++) eigcal_pipeline_fit_free(&fr[k]);
-        return fail(r, EIGCAL_PIPELINE_EFIT, "no degree could be fitted: %s (try --projection, --fov or --degree)",
+        return fail(r, EIGCAL_PIPELINE_EFIT, "no degree could be fitted: %s (try --base, --fov-guess or --degree)",
                     eigcal_strerror(rc1));
     }
     r->fit = fr[kbest];
@@ -633,18 +633,18 @@ static void check_determined(struct eigcal_pipeline_result *r)
     if (r->has_diag && r->diag.theta_max > r->valid_theta_max - EIGCAL_PI / 180.0) {
         bits |= EIGCAL_PIPELINE_D_BRANCH;
         snprintf(why, sizeof why,
-                 "no valid branch over the data: the fitted lens's monotone branch ends at %.2f degrees and the data reach %.2f degrees, where r(theta) saturates; use another --projection (or leave it out) or give --fov%s",
+                 "no valid branch over the data: the fitted lens's monotone branch ends at %.2f degrees and the data reach %.2f degrees, where r(theta) saturates; use another --base (or leave it out) or give --fov-guess%s",
                  r->valid_theta_max * 180.0 / EIGCAL_PI, r->diag.theta_max * 180.0 / EIGCAL_PI, tail);
     } else if (!r->has_diag && r->diag_rc == EIGCAL_EDOMAIN) {
         bits |= EIGCAL_PIPELINE_D_BRANCH;
         snprintf(why, sizeof why,
-                 "no valid branch over the data: some points fall outside the fitted lens's monotone branch; use another --projection (or leave it out) or give --fov%s",
+                 "no valid branch over the data: some points fall outside the fitted lens's monotone branch; use another --base (or leave it out) or give --fov-guess%s",
                  tail);
     }
     if (!(m->f >= r->start.f / 4.0 && m->f <= 4.0 * r->start.f)) {
         if (!bits)
             snprintf(why, sizeof why,
-                     "the fit ran away: f went from %.2f px at the start to %.6g px, outside a quarter to four times the start (the drift of the paper's section 7.4, or a base projection that cannot map the data); use --constraints cpo with orthogonal pairs, another --projection or --fov%s",
+                     "the fit ran away: f went from %.2f px at the start to %.6g px, outside a quarter to four times the start (the drift of the paper's section 7.4, or a base projection that cannot map the data); use --constraints cpo with orthogonal pairs, another --base or --fov-guess%s",
                      r->start.f, m->f, tail);
         bits |= EIGCAL_PIPELINE_D_RUNAWAY;
     }
@@ -949,7 +949,7 @@ int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pip
             r->start.f, eigcal_projection_name(r->projection), fov);
     else
         say(po, EIGCAL_PIPELINE_INFO,
-            "start: u0=%.2f v0=%.2f f=%.2f (%s, f from a search of the collinearity cost; --fov sets it)", r->start.u0,
+            "start: u0=%.2f v0=%.2f f=%.2f (%s, f from a search of the collinearity cost; --fov-guess sets it)", r->start.u0,
             r->start.v0, r->start.f, eigcal_projection_name(r->projection));
 
     /* ---- step 3: the degree ---- */
@@ -963,7 +963,7 @@ int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pip
             return fail(r, EIGCAL_PIPELINE_EFIT, "the fit failed: %s%s", eigcal_strerror(rc),
                         rc == EIGCAL_ENOCONV ? " (raise --max-iter, or check the lines)"
                         : rc == EIGCAL_EDOMAIN
-                            ? " (points fell outside the lens model's range: try --fov or --projection)"
+                            ? " (points fell outside the lens model's range: try --fov-guess or --base)"
                             : "");
     }
 
@@ -971,7 +971,7 @@ int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pip
      * damping) is no calibration, whatever its stop reason says ---- */
     if (r->fit.model.u0 == r->start.u0 && r->fit.model.v0 == r->start.v0 && r->fit.model.f == r->start.f)
         return fail(r, EIGCAL_PIPELINE_ESTALLED,
-                    "the fit did not move from its start: no step lowers the cost (%s); try another --fov or --center, or --constraints cpo",
+                    "the fit did not move from its start: no step lowers the cost (%s); try another --fov-guess or --center, or --constraints cpo",
                     eigcal_stop_name(r->fit.rep.stop));
 
     /* ---- steps 5 and 6 ---- */

@@ -1,0 +1,173 @@
+/* host/capture/capture_args.c: eigcal-capture's command line (host/capture/capture_args.h). */
+#include "host/capture/capture_args.h"
+
+#include "host/capture/v4l2cap.h"
+#include "host/util/cli.h"
+
+#include <string.h>
+
+#define TOOL "eigcal-capture"
+
+enum { OPT_RESUME, OPT_NO_LOCK, OPT_NO_FEEDBACK, OPT_DEVICE, OPT_DISPLAY, OPT_O, OPT_POSITIONS,
+       OPT_INTERVAL, OPT_TIMEOUT, OPT_WARMUP, OPT_SETTLE, OPT_STABLE, OPT_PERIOD, OPT_ANGLES,
+       OPT_SIZE, OPT_PIXEL_FORMAT, OPT_LENS_FOV, OPT_COVERAGE };
+
+#define NEEDS "option %s needs a value"
+static const struct eigcal_cli_option options[] = {
+    {"--resume", NULL, 0, OPT_RESUME, NULL},
+    {"--no-lock", NULL, 0, OPT_NO_LOCK, NULL},
+    {"--no-feedback", NULL, 0, OPT_NO_FEEDBACK, NULL},
+    {"--device", NULL, 1, OPT_DEVICE, NEEDS},
+    {"--display", NULL, 1, OPT_DISPLAY, NEEDS},
+    {"-o", "--output", 1, OPT_O, NEEDS},
+    {"--positions", NULL, 1, OPT_POSITIONS, NEEDS},
+    {"--interval", NULL, 1, OPT_INTERVAL, NEEDS},
+    {"--timeout", NULL, 1, OPT_TIMEOUT, NEEDS},
+    {"--warmup", NULL, 1, OPT_WARMUP, NEEDS},
+    {"--settle", NULL, 1, OPT_SETTLE, NEEDS},
+    {"--stable", NULL, 1, OPT_STABLE, NEEDS},
+    {"--period", NULL, 1, OPT_PERIOD, NEEDS},
+    {"--angles", NULL, 1, OPT_ANGLES, NEEDS},
+    {"--size", NULL, 1, OPT_SIZE, NEEDS},
+    {"--screen", NULL, 1, OPT_SIZE, NEEDS},
+    {"--pixel-format", NULL, 1, OPT_PIXEL_FORMAT, NEEDS},
+    {"--lens-fov", NULL, 1, OPT_LENS_FOV, NEEDS},
+    {"--coverage", NULL, 1, OPT_COVERAGE, NEEDS},
+    {NULL, NULL, 0, 0, NULL}};
+
+static const struct eigcal_cli_rename renamed[] = {
+    {"--fov", "--lens-fov"}, {"--format", "--pixel-format"}, {NULL, NULL}};
+
+/* v as a number in [lo, hi] (lo excluded when open_lo); else *bad = msg. */
+static double real_in(const char *v, double lo, double hi, int open_lo, const char **bad,
+                      const char *msg)
+{
+    double d = 0.0;
+    if (eigcal_cli_parse_double_strict(v, &d) != 0 || d < lo || d > hi || (open_lo && d == lo))
+        *bad = msg;
+    return d;
+}
+
+/* The same for an integer. */
+static int int_in(const char *v, long lo, long hi, const char **bad, const char *msg)
+{
+    long l = 0;
+    if (eigcal_cli_parse_long(v, lo, hi, &l) != 0)
+        *bad = msg;
+    return (int)l;
+}
+
+/* One option with a value into o or a: NULL, or the usage message for a bad value. */
+static const char *take(int k, const char *arg, const char *val,
+                        struct eigcal_capture_options *o, struct eigcal_capture_args *a)
+{
+    const char *bad = NULL;
+    int scr;
+    switch (k) {
+    case OPT_DEVICE: a->device = o->camera_name = val; break;
+    case OPT_DISPLAY:
+        if (strncmp(val, "fb:", 3) == 0 && val[3] != '\0')
+            a->fb_path = o->display_name = val + 3;
+        else if (strcmp(val, "none") == 0)
+            a->fb_path = NULL, o->display_name = val;
+        else
+            bad = "--display wants fb:/dev/fbN or none, not '%s'";
+        break;
+    case OPT_O: o->outdir = val; break;
+    case OPT_POSITIONS:
+        o->positions = int_in(val, 1, 1000, &bad, "--positions wants a count 1..1000, not '%s'");
+        break;
+    case OPT_INTERVAL:
+        o->interval = real_in(val, 0.0, 86400.0, 0, &bad, "--interval wants seconds >= 0, not '%s'");
+        break;
+    case OPT_TIMEOUT:
+        o->timeout = real_in(val, 0.0, 3600.0, 1, &bad, "--timeout wants seconds > 0, not '%s'");
+        break;
+    case OPT_WARMUP:
+        o->warmup = real_in(val, 0.0, 60.0, 0, &bad, "--warmup wants seconds 0..60, not '%s'");
+        break;
+    case OPT_SETTLE:
+        o->settle = int_in(val, 1, 100, &bad, "--settle wants a count 1..100, not '%s'");
+        break;
+    case OPT_STABLE:
+        o->stable = real_in(val, 0.0, 255.0, 1, &bad,
+                            "--stable wants a grey level difference in (0, 255], not '%s'");
+        break;
+    case OPT_PERIOD:
+        o->period = real_in(val, 4.0, 1e300, 0, &bad, "--period wants screen pixels >= 4, not '%s'");
+        break;
+    case OPT_ANGLES:
+        if (eigcal_cli_parse_list(val, o->angles, EIGCAL_CAPTURE_MAX_ANGLES, &o->nangles) != 0)
+            bad = "--angles wants degrees A,B,... (at most 32), not '%s'";
+        break;
+    case OPT_SIZE:
+        scr = arg[3] == 'c';
+        /* A lowercase x only, as this tool has always read WxH. */
+        if (strchr(val, 'X') != NULL ||
+            eigcal_cli_parse_size(val, 16, 32768, scr ? &a->screen_w : &a->req_w,
+                                  scr ? &a->screen_h : &a->req_h) != 0)
+            bad = scr ? "--screen wants WxH, not '%s'" : "--size wants WxH, not '%s'";
+        break;
+    case OPT_PIXEL_FORMAT:
+        a->fourcc = eigcal_v4l2cap_fourcc_parse(val);
+        if (a->fourcc == 0 || !eigcal_v4l2cap_supported(a->fourcc, 2, 2, NULL, NULL))
+            bad = "--pixel-format wants one of GREY Y16 YUYV UYVY NV12 NM12 MJPG "
+                  "JPEG BA81 GBRG GRBG RGGB BG10 GB10 BA10 RG10, not '%s'";
+        break;
+    case OPT_LENS_FOV:
+        o->fov = real_in(val, 0.0, 360.0, 1, &bad, "--lens-fov wants degrees in (0, 360], not '%s'");
+        break;
+    case OPT_COVERAGE: o->coverage_png = val; break;
+    }
+    return bad;
+}
+
+int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
+                              struct eigcal_capture_options *o, struct eigcal_capture_args *a)
+{
+    struct eigcal_cli cli;
+    const char *given[OPT_COVERAGE + 1];
+    int k, screen = 0;
+    memset(a, 0, sizeof *a);
+    memset(given, 0, sizeof given);
+    a->device = "/dev/video0";
+    a->screen_w = 1920;
+    a->screen_h = 1080;
+    o->camera_name = a->device;
+    o->display_name = NULL; /* required */
+    eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
+    cli.unknown_fmt = "unknown option %s";
+    cli.renamed = renamed;
+    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
+        const char *bad = NULL;
+        if (k == EIGCAL_CLI_EXIT)
+            return cli.status;
+        if (k == EIGCAL_CLI_OPERAND)
+            return eigcal_cli_usage_errorf(TOOL, "unexpected argument '%s'", cli.arg);
+        given[k] = cli.arg;
+        screen |= k == OPT_SIZE && strcmp(cli.arg, "--screen") == 0;
+        if (k == OPT_RESUME) o->resume = 1;
+        else if (k == OPT_NO_LOCK) o->lock = 0;
+        else if (k == OPT_NO_FEEDBACK) o->feedback = 0;
+        else bad = take(k, cli.arg, cli.value, o, a);
+        if (bad != NULL)
+            return eigcal_cli_usage_errorf(TOOL, bad, cli.value);
+    }
+    a->quiet = cli.quiet;
+    if (o->outdir == NULL)
+        return eigcal_cli_usage_errorf(TOOL, "%s", "no session folder: give -o SESSION");
+    if (o->display_name == NULL)
+        return eigcal_cli_usage_errorf(
+            TOOL, "%s", "no screen: give --display fb:/dev/fbN or --display none");
+    if (a->fb_path == NULL && o->interval >= 0.0)
+        return eigcal_cli_usage_errorf(
+            TOOL, "%s", "--interval needs --display fb:... (with --display none someone "
+            "shows each pattern)");
+    if (a->fb_path != NULL && screen)
+        return eigcal_cli_mode_error(TOOL, "--screen", "--display fb:... (the framebuffer's "
+                                     "own size is used)");
+    if (!o->feedback && (given[OPT_COVERAGE] || given[OPT_LENS_FOV]))
+        return eigcal_cli_mode_error(TOOL, given[OPT_COVERAGE] ? "--coverage" : "--lens-fov",
+                                     "--no-feedback (no coverage is measured)");
+    return -1;
+}
