@@ -31,6 +31,7 @@ static void usage(FILE *f)
             "  --json FILE       write every number as JSON\n"
             "  --report DIR      write rdiff.png (r difference against theta) and map.png (the\n"
             "                    difference over the image) into DIR (created if missing)\n"
+            "  -q, --quiet       accepted by every tool (this one prints only its results)\n"
             "  -h, --help        this help\n"
             "  --version         the version\n"
             "The last line of the output is the verdict: PASS, FAIL or none (no --max-px).\n"

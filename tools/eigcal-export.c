@@ -65,6 +65,7 @@ static void usage(FILE *out)
             "  --format F          one of the formats above\n"
             "  --camera-name NAME  camera_name of the ROS file (default eigcal)\n"
             "  -o OUT              the output (written atomically)\n"
+            "  -q, --quiet         no \"wrote\" line (the fit report still prints)\n"
             "  -h, --help          this help\n"
             "  --version           the version\n"
             "\n"
@@ -147,7 +148,7 @@ int main(int argc, char **argv)
         }
         eigcal_wide_report(stdout, wide, "");
         free(wide);
-        for (i = 0; i < NFORMATS; i++)
+        for (i = 0; i < NFORMATS && !cli.quiet; i++)
             if (formats[i].format == format) printf("wrote %s (%s)\n", out_path, formats[i].what);
         return 0;
     }
@@ -162,7 +163,8 @@ int main(int argc, char **argv)
         return 1;
     }
     eigcal_export_report(stdout, &fit, "");
-    printf("wrote %s (%s)\n", out_path,
+    if (!cli.quiet)
+        printf("wrote %s (%s)\n", out_path,
            format == EIGCAL_EXPORT_OPENCV ? "OpenCV FileStorage YAML, cv::fisheye"
                                           : "ROS camera_info YAML, equidistant");
     return 0;

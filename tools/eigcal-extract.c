@@ -46,11 +46,10 @@ static void usage(FILE *out)
             "lines), 2 usage error.\n");
 }
 
-enum { OPT_QUIET, OPT_OUT, OPT_DEBUG, OPT_GAMMA, OPT_SIGMA, OPT_MIN_LENGTH, OPT_SPACING,
+enum { OPT_OUT, OPT_DEBUG, OPT_GAMMA, OPT_SIGMA, OPT_MIN_LENGTH, OPT_SPACING,
        OPT_MARGIN, OPT_MASK_THRESHOLD, OPT_REF_RADIUS };
 
 static const struct eigcal_cli_option options[] = {
-    {"--quiet", "-q", 0, OPT_QUIET, NULL},
     {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
     {"--debug", NULL, 1, OPT_DEBUG, "--debug needs a folder"},
     {"--gamma", NULL, 1, OPT_GAMMA, NULL},
@@ -79,9 +78,6 @@ int main(int argc, char **argv)
         case EIGCAL_CLI_OPERAND:
             if (eigcal_cli_operand(TOOL, &session, 1, cli.arg, "more than one session folder given"))
                 return 2;
-            break;
-        case OPT_QUIET:
-            quiet = 1;
             break;
         case OPT_OUT:
             output = val;
@@ -131,6 +127,7 @@ int main(int argc, char **argv)
             break;
         }
     }
+    quiet = cli.quiet;
     if (session == NULL)
         return eigcal_cli_usage_error(TOOL, "no session folder given", NULL);
     if (output == NULL)

@@ -64,6 +64,7 @@ static void usage(FILE *out)
             "  bytes). A lens model with non-finite or absurd numbers is refused.\n"
             "Output:\n"
             "  -o OUT                 the header or pack (written atomically)\n"
+            "  -q, --quiet            no \"wrote\" line (the tables' errors still print)\n"
             "  -h, --help             this help\n"
             "  --version              the version\n"
             "\n"

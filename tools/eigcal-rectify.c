@@ -48,6 +48,7 @@ static void usage(FILE *out)
             "  --max-bytes N          memory budget of the input and all views together,\n"
             "                         checked before the views are allocated (default 512M;\n"
             "                         K, M, G suffixes)\n"
+            "  -q, --quiet            accepted by every tool (this one prints only its results)\n"
             "  -h, --help             this help\n"
             "  --version              the version\n"
             "\n"
