@@ -96,12 +96,13 @@ static void test_lut_build_spans_and_none(void **state)
     eigcal_lut_set_free(&set);
 }
 
+static const struct CMUnitTest tests[] = {
+    cmocka_unit_test(test_lut_build_mesh_bits),
+    cmocka_unit_test(test_lut_build_budget_first),
+    cmocka_unit_test(test_lut_build_spans_and_none),
+};
+
 int main(void)
 {
-    const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_lut_build_mesh_bits),
-        cmocka_unit_test(test_lut_build_budget_first),
-        cmocka_unit_test(test_lut_build_spans_and_none),
-    };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -171,12 +171,11 @@ static int parse(int argc, char **argv, struct eigcal_pipeline_options *o, const
     cli.renamed = renamed;
     while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *v = cli.value;
+        if (k == EIGCAL_CLI_EXIT) return cli.status;
+        if (k == EIGCAL_CLI_OPERAND && eigcal_cli_operand(TOOL, input, 1, cli.arg,
+                                                          "more than one input given"))
+            return 2;
         switch (k) {
-        case EIGCAL_CLI_EXIT:
-            return cli.status;
-        case EIGCAL_CLI_OPERAND:
-            if (eigcal_cli_operand(TOOL, input, 1, cli.arg, "more than one input given")) return 2;
-            break;
         case OPT_OUT: *output = v; break;
         case OPT_REPORT: *report_dir = v; break;
         case OPT_FIX_CENTER: o->fix_center = 1; break;

@@ -66,25 +66,20 @@ enum {
 
 #define NEEDS "option %s needs a value"
 static const struct eigcal_cli_option options[] = {
-    {"--force", NULL, 0, OPT_FORCE, NULL},
-    {"--no-clutter", NULL, 0, OPT_NO_CLUTTER, NULL},
-    {"--no-white-black", NULL, 0, OPT_NO_WHITE_BLACK, NULL},
-    {"-o", NULL, 1, OPT_O, NEEDS},
-    {"--lens", NULL, 1, OPT_LENS, NEEDS},
-    {"--base", NULL, 1, OPT_BASE, NEEDS},
+    /* lens */
+    {"--lens", NULL, 1, OPT_LENS, NEEDS}, {"--base", NULL, 1, OPT_BASE, NEEDS},
     {"--circle-fov", NULL, 1, OPT_CIRCLE_FOV, NEEDS},
-    {"--size", NULL, 1, OPT_SIZE, NEEDS},
-    {"--positions", NULL, 1, OPT_POSITIONS, NEEDS},
-    {"--angles", NULL, 1, OPT_ANGLES, NEEDS},
-    {"--period", NULL, 1, OPT_PERIOD, NEEDS},
+    /* scene and camera */
+    {"--size", NULL, 1, OPT_SIZE, NEEDS}, {"--positions", NULL, 1, OPT_POSITIONS, NEEDS},
+    {"--angles", NULL, 1, OPT_ANGLES, NEEDS}, {"--period", NULL, 1, OPT_PERIOD, NEEDS},
     {"--screen-fov", NULL, 1, OPT_SCREEN_FOV, NEEDS},
-    {"--noise", NULL, 1, OPT_NOISE, NEEDS},
-    {"--blur", NULL, 1, OPT_BLUR, NEEDS},
-    {"--gamma", NULL, 1, OPT_GAMMA, NEEDS},
-    {"--vignetting", NULL, 1, OPT_VIGNETTING, NEEDS},
-    {"--supersample", NULL, 1, OPT_SUPERSAMPLE, NEEDS},
-    {"--seed", NULL, 1, OPT_SEED, NEEDS},
-    {"--bits", NULL, 1, OPT_BITS, NEEDS},
+    {"--noise", NULL, 1, OPT_NOISE, NEEDS}, {"--blur", NULL, 1, OPT_BLUR, NEEDS},
+    {"--gamma", NULL, 1, OPT_GAMMA, NEEDS}, {"--vignetting", NULL, 1, OPT_VIGNETTING, NEEDS},
+    {"--supersample", NULL, 1, OPT_SUPERSAMPLE, NEEDS}, {"--seed", NULL, 1, OPT_SEED, NEEDS},
+    {"--bits", NULL, 1, OPT_BITS, NEEDS}, {"--no-clutter", NULL, 0, OPT_NO_CLUTTER, NULL},
+    {"--no-white-black", NULL, 0, OPT_NO_WHITE_BLACK, NULL},
+    /* output */
+    {"-o", NULL, 1, OPT_O, NEEDS}, {"--force", NULL, 0, OPT_FORCE, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
 static const struct eigcal_cli_rename renamed[] = {

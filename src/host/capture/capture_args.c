@@ -14,26 +14,21 @@ enum { OPT_RESUME, OPT_NO_LOCK, OPT_NO_FEEDBACK, OPT_DEVICE, OPT_DISPLAY, OPT_O,
 
 #define NEEDS "option %s needs a value"
 static const struct eigcal_cli_option options[] = {
-    {"--resume", NULL, 0, OPT_RESUME, NULL},
-    {"--no-lock", NULL, 0, OPT_NO_LOCK, NULL},
-    {"--no-feedback", NULL, 0, OPT_NO_FEEDBACK, NULL},
-    {"--device", NULL, 1, OPT_DEVICE, NEEDS},
-    {"--display", NULL, 1, OPT_DISPLAY, NEEDS},
-    {"-o", "--output", 1, OPT_O, NEEDS},
-    {"--positions", NULL, 1, OPT_POSITIONS, NEEDS},
-    {"--interval", NULL, 1, OPT_INTERVAL, NEEDS},
-    {"--timeout", NULL, 1, OPT_TIMEOUT, NEEDS},
+    /* camera */
+    {"--device", NULL, 1, OPT_DEVICE, NEEDS}, {"--size", NULL, 1, OPT_SIZE, NEEDS},
+    {"--pixel-format", NULL, 1, OPT_PIXEL_FORMAT, NEEDS}, {"--no-lock", NULL, 0, OPT_NO_LOCK, NULL},
     {"--warmup", NULL, 1, OPT_WARMUP, NEEDS},
-    {"--settle", NULL, 1, OPT_SETTLE, NEEDS},
+    /* screen */
+    {"--display", NULL, 1, OPT_DISPLAY, NEEDS}, {"--screen", NULL, 1, OPT_SIZE, NEEDS},
+    {"--period", NULL, 1, OPT_PERIOD, NEEDS}, {"--angles", NULL, 1, OPT_ANGLES, NEEDS},
+    /* session */
+    {"-o", "--output", 1, OPT_O, NEEDS}, {"--positions", NULL, 1, OPT_POSITIONS, NEEDS},
+    {"--resume", NULL, 0, OPT_RESUME, NULL}, {"--interval", NULL, 1, OPT_INTERVAL, NEEDS},
+    {"--timeout", NULL, 1, OPT_TIMEOUT, NEEDS}, {"--settle", NULL, 1, OPT_SETTLE, NEEDS},
     {"--stable", NULL, 1, OPT_STABLE, NEEDS},
-    {"--period", NULL, 1, OPT_PERIOD, NEEDS},
-    {"--angles", NULL, 1, OPT_ANGLES, NEEDS},
-    {"--size", NULL, 1, OPT_SIZE, NEEDS},
-    {"--screen", NULL, 1, OPT_SIZE, NEEDS},
-    {"--pixel-format", NULL, 1, OPT_PIXEL_FORMAT, NEEDS},
-    {"--lens-fov", NULL, 1, OPT_LENS_FOV, NEEDS},
-    {"--coverage", NULL, 1, OPT_COVERAGE, NEEDS},
-    {NULL, NULL, 0, 0, NULL}};
+    /* feedback */
+    {"--lens-fov", NULL, 1, OPT_LENS_FOV, NEEDS}, {"--coverage", NULL, 1, OPT_COVERAGE, NEEDS},
+    {"--no-feedback", NULL, 0, OPT_NO_FEEDBACK, NULL}, {NULL, NULL, 0, 0, NULL}};
 
 static const struct eigcal_cli_rename renamed[] = {
     {"--fov", "--lens-fov"}, {"--format", "--pixel-format"}, {NULL, NULL}};
@@ -97,8 +92,8 @@ static const char *take(int k, const char *arg, const char *val,
         o->period = real_in(val, 4.0, 1e300, 0, &bad, "--period wants screen pixels >= 4, not '%s'");
         break;
     case OPT_ANGLES:
-        if (eigcal_cli_parse_list(val, o->angles, EIGCAL_CAPTURE_MAX_ANGLES, &o->nangles) != 0)
-            bad = "--angles wants degrees A,B,... (at most 32), not '%s'";
+        bad = eigcal_cli_parse_list(val, o->angles, EIGCAL_CAPTURE_MAX_ANGLES, &o->nangles) == 0
+                  ? NULL : "--angles wants degrees A,B,... (at most 32), not '%s'";
         break;
     case OPT_SIZE:
         scr = arg[3] == 'c';
