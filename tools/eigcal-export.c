@@ -105,8 +105,7 @@ int main(int argc, char **argv)
                                               "ocamcalib or mrcal", v);
             break;
         case OPT_CAMERA_NAME:
-            if (!*v) return eigcal_cli_usage_error(TOOL, "--camera-name needs a name", NULL);
-            camera_name = v;
+            if (eigcal_cli_text(TOOL, cli.arg, v, "a name", &camera_name)) return 2;
             break;
         case OPT_OUT:
             out_path = v;

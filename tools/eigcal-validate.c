@@ -82,12 +82,10 @@ int main(int argc, char **argv)
             if (parse_px(cli.arg, val, &meta.max_px)) return 2;
             break;
         case OPT_JSON:
-            if (!*val) return eigcal_cli_usage_error(TOOL, "--json needs a file name", NULL);
-            json = val;
-            break;
         case OPT_REPORT:
-            if (!*val) return eigcal_cli_usage_error(TOOL, "--report needs a folder", NULL);
-            report = val;
+            if (eigcal_cli_text(TOOL, cli.arg, val, i == OPT_JSON ? "a file name" : "a folder",
+                                i == OPT_JSON ? &json : &report))
+                return 2;
             break;
         case EIGCAL_CLI_OPERAND:
             if (eigcal_cli_operand(TOOL, args, 2, cli.arg, "more than two arguments given"))

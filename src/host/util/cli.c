@@ -165,6 +165,18 @@ void eigcal_cli_angle_tag(double a, char *buf, size_t len)
 #define EIGCAL_VERSION "unknown" /* the Makefile passes -DEIGCAL_VERSION="\"$(VERSION)\"" */
 #endif
 
+int eigcal_cli_text(const char *tool, const char *opt, const char *v, const char *what,
+                    const char **out)
+{
+    char msg[128];
+    if (v != NULL && *v != '\0') {
+        *out = v;
+        return 0;
+    }
+    snprintf(msg, sizeof msg, "%s needs %s", opt, what);
+    return eigcal_cli_usage_error(tool, msg, NULL);
+}
+
 int eigcal_cli_operand(const char *tool, const char **slots, int n, const char *arg,
                        const char *too_many)
 {

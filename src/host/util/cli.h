@@ -174,6 +174,12 @@ void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **ar
 /* The next argument: an option's id, or one of the EIGCAL_CLI_ codes above. */
 int eigcal_cli_next(struct eigcal_cli *c);
 
+/* The value v of option opt into *out when it is not empty; else 2 after the usage error
+ * "TOOL: error: OPT needs WHAT" (eigcal_cli_text(TOOL, "--json", v, "a file name", &json)).
+ * Returns 0 or 2. */
+int eigcal_cli_text(const char *tool, const char *opt, const char *v, const char *what,
+                    const char **out);
+
 /* An operand into the first NULL of slots[0..n-1]. Returns 0, or 2 after the usage error
  * "TOOL: error: TOO_MANY: ARG" when every slot is taken. */
 int eigcal_cli_operand(const char *tool, const char **slots, int n, const char *arg,
