@@ -148,8 +148,8 @@ static int render_into(const char *dir, const struct eigcal_model *lens, int wid
                        const struct eigcal_synth_options *o, const struct eigcal_screen *screens,
                        struct eigcal_synth_result *res, char *err, size_t errlen)
 {
-    static struct eigcal_calib calib;
     struct eigcal_render_options ro = o->render;
+    struct eigcal_calib *calib;
     struct eigcal_renderer *renderer = NULL;
     struct eigcal_session sess;
     struct eigcal_grayf img = {0, 0, NULL};
@@ -198,13 +198,20 @@ static int render_into(const char *dir, const struct eigcal_model *lens, int wid
     eigcal_session_free(&sess);
     if (rc != 0)
         return rc < 0 ? rc : -EIO;
-    eigcal_calib_init(&calib);
-    calib.width = width;
-    calib.height = height;
-    calib.model = *lens;
-    snprintf(calib.tool, sizeof calib.tool, "%s", o->tool);
+    calib = malloc(sizeof *calib); /* large: not on the stack */
+    if (calib == NULL) {
+        snprintf(err, errlen, "out of memory");
+        return -ENOMEM;
+    }
+    eigcal_calib_init(calib);
+    calib->width = width;
+    calib->height = height;
+    calib->model = *lens;
+    snprintf(calib->tool, sizeof calib->tool, "%s", o->tool);
     snprintf(path, sizeof path, "%s/true_lens.json", dir);
-    return eigcal_calib_write(path, &calib, err, errlen) != 0 ? -EIO : 0;
+    rc = eigcal_calib_write(path, calib, err, errlen) != 0 ? -EIO : 0;
+    free(calib);
+    return rc;
 }
 
 /* Rename the finished folder tmp to out; an old non-empty out is moved aside first so that a
