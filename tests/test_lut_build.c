@@ -1,7 +1,7 @@
 /*
- * test_lut_build.c: the checked tables of several views (host/io/lut_build.h).
+ * test_lut_build.c: the checked tables of several views (host/calib/lut_build.h).
  */
-#include "host/io/lut_build.h"
+#include "host/calib/lut_build.h"
 
 #include <string.h>
 

@@ -7,7 +7,7 @@
 #include "host/io/calib_io.h"
 #include "host/calib/tool.h"
 #include "host/util/cli.h"
-#include "host/io/lut_build.h"
+#include "host/calib/lut_build.h"
 
 #include <errno.h>
 #include <inttypes.h>

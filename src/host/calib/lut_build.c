@@ -1,5 +1,5 @@
-/* host/io/lut_build.c: the checked tables of several views (host/io/lut_build.h). */
-#include "host/io/lut_build.h"
+/* host/io/lut_build.c: the checked tables of several views (host/calib/lut_build.h). */
+#include "host/calib/lut_build.h"
 
 #include <errno.h>
 #include <stdio.h>

@@ -1,5 +1,5 @@
 /*
- * host/io/lut_build.h: the remap tables of eigcal-lut, built and checked for several views:
+ * host/calib/lut_build.h: the remap tables of eigcal-lut, built and checked for several views:
  * every size checked against the device and a memory budget before anything is allocated,
  * each table built (eigcal_remap_build), compared with the exact map at every valid pixel
  * (eigcal_lut_check_table, which masks what is off by more than the tolerance), and its
