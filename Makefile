@@ -97,6 +97,10 @@ $(foreach d,$(HOST_DIRS),$(eval $(call HOST_ARCHIVE,$(d))))
 # Include paths beyond the core's: cairo for the folders that draw, the test helpers for the
 # tests and benchmarks.
 CAIRO_CFLAGS := $(shell pkg-config --cflags cairo 2>/dev/null)
+# The kernel's DRM/KMS uapi headers (drm.h, drm_mode.h) come with libdrm-dev; its library is
+# not linked. -isystem: they use anonymous unions, which -pedantic C99 refuses.
+DRM_CFLAGS := $(patsubst -I%,-isystem %,$(shell pkg-config --cflags libdrm 2>/dev/null))
+$(B)/obj/src/host/capture/%.o $(B)/obj/tools/%.o $(B)/obj/tests/%.o $(B)/tests/lib%.so: CPPFLAGS += $(DRM_CFLAGS)
 $(B)/obj/src/host/calib/%.o $(B)/obj/src/host/extract/%.o: CPPFLAGS += $(CAIRO_CFLAGS)
 $(B)/obj/tests/%.o $(B)/obj/bench/%.o: CPPFLAGS += -Itests/support $(CAIRO_CFLAGS)
 $(B)/obj/src/host/util/cli.o $(B)/pic/src/host/util/cli.o: CPPFLAGS += -DEIGCAL_VERSION='"$(VERSION)"'

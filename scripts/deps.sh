@@ -4,7 +4,7 @@
 # Required packages stop the build when missing; optional ones (qemu for the firmware test)
 # are installed when we are root and otherwise only reported.
 set -u
-required="pkg-config python3 python3-numpy python3-yaml python3-opencv python3-mrcal libcmocka-dev liblapacke-dev libjansson-dev libpng-dev libcairo2-dev libgsl-dev libjpeg62-turbo-dev gcc-arm-none-eabi libnewlib-arm-none-eabi $*"
+required="pkg-config python3 python3-numpy python3-yaml python3-opencv python3-mrcal libcmocka-dev liblapacke-dev libjansson-dev libpng-dev libcairo2-dev libgsl-dev libjpeg62-turbo-dev libdrm-dev gcc-arm-none-eabi libnewlib-arm-none-eabi $*"
 optional="qemu-system-arm"
 missing_of() {
     out=""

@@ -27,7 +27,7 @@ static void on_signal(int sig)
 static void usage(FILE *out)
 {
     fprintf(out,
-            "Usage: " TOOL " [options] --display fb:/dev/fbN|none -o SESSION\n"
+            "Usage: " TOOL " [options] --display fb:/dev/fbN|drm:/dev/dri/cardN|none -o SESSION\n"
             "Film stripe patterns shown on a screen with a V4L2 camera, at several camera\n"
             "positions, into a session folder for eigcal-extract / eigcal-calibrate.\n"
             "\n"
@@ -42,6 +42,11 @@ static void usage(FILE *out)
             "                         before locking it (default 1)\n"
             "Screen:\n"
             "  --display fb:PATH      draw on a Linux framebuffer (16, 24 or 32 bpp)\n"
+            "  --display drm:PATH[:CONNECTOR]\n"
+            "                         drive a screen through DRM/KMS (/dev/dri/card0): the\n"
+            "                         first connected connector, or the one named (HDMI-A-1)\n"
+            "                         or numbered, in its preferred mode, page-flipped; run\n"
+            "                         from a text console (no compositor holds the screen)\n"
             "  --display none         another computer drives the screen: the patterns are\n"
             "                         written once to SESSION/patterns/ and you are asked to\n"
             "                         show each one\n"
@@ -109,7 +114,8 @@ static int on_stop(void *user)
 
 /* The tool's own settings besides the run's options. */
 struct tool {
-    const char *device, *fb_path;
+    const char *device;
+    struct eigcal_capture_screen screen;
     int screen_w, screen_h, req_w, req_h;
     uint32_t fourcc;
 };
@@ -171,12 +177,10 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
             t->device = o->camera_name = val;
             break;
         case OPT_DISPLAY:
-            if (strncmp(val, "fb:", 3) == 0 && val[3] != '\0')
-                t->fb_path = o->display_name = val + 3;
-            else if (strcmp(val, "none") == 0)
-                t->fb_path = NULL, o->display_name = val;
-            else
-                bad = "--display wants fb:/dev/fbN or none, not '%s'";
+            if (eigcal_capture_screen_parse(&t->screen, val) != 0)
+                bad = "--display wants fb:/dev/fbN, drm:/dev/dri/cardN[:CONNECTOR] or none, "
+                      "not '%s'";
+            o->display_name = t->screen.kind == EIGCAL_SCREEN_NONE ? val : t->screen.path;
             break;
         case OPT_O:
             o->outdir = val;
@@ -251,27 +255,29 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
         return eigcal_cli_usage_errorf(TOOL, "%s", "no session folder: give -o SESSION");
     if (o->display_name == NULL)
         return eigcal_cli_usage_errorf(
-            TOOL, "%s", "no screen: give --display fb:/dev/fbN or --display none");
-    if (t->fb_path == NULL && o->interval >= 0.0)
+            TOOL, "%s", "no screen: give --display fb:/dev/fbN, drm:/dev/dri/cardN or none");
+    if (t->screen.kind == EIGCAL_SCREEN_NONE && o->interval >= 0.0)
         return eigcal_cli_usage_errorf(
-            TOOL, "%s", "--interval needs --display fb:... (with --display none someone "
+            TOOL, "%s", "--interval needs a screen the tool drives (with --display none someone "
             "shows each pattern)");
     return -1;
 }
 
 /* The screen and the camera, described on stdout: 0, or the -errno of the device that
  * failed with err filled. */
-static int open_devices(const struct tool *t, struct eigcal_fbdisplay *fb,
-                        struct eigcal_v4l2cap *cam, char *err, size_t errlen)
+static int open_devices(struct tool *t, const struct eigcal_capture_options *o,
+                        const struct eigcal_capture_events *ev,
+                        struct eigcal_capture_display *disp, struct eigcal_v4l2cap *cam,
+                        char *err, size_t errlen)
 {
-    char fcc[5];
+    char fcc[5], desc[4400];
     int rc;
-    if (t->fb_path != NULL) {
-        if ((rc = eigcal_fbdisplay_open(fb, t->fb_path, err, errlen)) != 0)
-            return rc;
-        printf("screen: %s, %dx%d, %d bits per pixel\n", t->fb_path, fb->xres, fb->yres,
-               fb->bpp);
-    }
+    rc = eigcal_capture_screen_open(&t->screen, disp, ev, o->outdir, t->screen_w, t->screen_h,
+                                    desc, sizeof desc, err, errlen);
+    if (rc != 0)
+        return rc;
+    if (t->screen.kind != EIGCAL_SCREEN_NONE)
+        printf("screen: %s\n", desc);
     rc = eigcal_v4l2cap_open(cam, t->device, t->req_w, t->req_h, t->fourcc, err, errlen);
     if (rc != 0)
         return rc;
@@ -288,20 +294,23 @@ static int open_devices(const struct tool *t, struct eigcal_fbdisplay *fb,
 int main(int argc, char **argv)
 {
     static struct eigcal_v4l2cap cam;
-    static struct eigcal_fbdisplay fb;
+    static struct tool t;
     struct eigcal_capture_options o;
     struct eigcal_capture_result res;
     struct eigcal_capture_events ev = {NULL, on_message, on_ask, on_stop, NULL};
     struct eigcal_capture_camera camif;
     struct eigcal_capture_display disp;
-    struct eigcal_capture_manual manual;
     struct eigcal_capture_clock clk;
-    struct tool t = {"/dev/video0", NULL, 1920, 1080, 0, 0, 0};
     struct sigaction sa;
     char err[8400];
     int rc, i, status = 1, sigs[3] = {SIGINT, SIGTERM, SIGHUP};
 
+    const char *hint;
     eigcal_capture_options_default(&o);
+    t.device = "/dev/video0";
+    t.screen_w = 1920;
+    t.screen_h = 1080;
+    eigcal_capture_screen_parse(&t.screen, "none");
     o.camera_name = t.device;
     o.display_name = NULL; /* required */
     if ((rc = parse(argc, argv, &o, &t)) >= 0)
@@ -322,14 +331,10 @@ int main(int argc, char **argv)
     sa.sa_flags = 0; /* no SA_RESTART: a read of stdin returns at once */
     for (i = 0; i < 3; i++)
         sigaction(sigs[i], &sa, NULL);
-    cam.fd = fb.fd = -1;
-    if (open_devices(&t, &fb, &cam, err, sizeof err) != 0) {
+    cam.fd = -1;
+    if (open_devices(&t, &o, &ev, &disp, &cam, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err); /* nothing was written */
     } else {
-        if (t.fb_path != NULL)
-            eigcal_capture_display_fb(&disp, &fb);
-        else
-            eigcal_capture_display_manual(&disp, &manual, &ev, o.outdir, t.screen_w, t.screen_h);
         eigcal_capture_camera_v4l2(&camif, &cam);
         eigcal_capture_clock_monotonic(&clk);
         status = eigcal_capture_run(&o, &camif, &disp, &clk, &ev, &res) == 0 ? 0 : 1;
@@ -340,8 +345,10 @@ int main(int argc, char **argv)
     if (status != 0 && res.vanished)
         fprintf(stderr, TOOL ": the camera is gone; reconnect it and add positions with "
                 "--resume\n");
+    if (status != 0 && (hint = eigcal_capture_screen_hint(&t.screen)) != NULL)
+        fprintf(stderr, TOOL ": error: %s: %s\n", o.display_name, hint);
     eigcal_v4l2cap_close(&cam);
-    eigcal_fbdisplay_close(&fb);
+    eigcal_capture_screen_close(&t.screen);
     eigcal_capture_result_free(&res);
     return status;
 }

@@ -7,45 +7,18 @@
 # --resume, a full disk, --display none, usage errors, a read-only folder and a missing
 # camera. The state machine itself is tested frame by frame in tests/test_capture_run.c.
 set -eu
-BIN=${EIGCAL_BIN:-build/bin}
-B=${EIGCAL_BUILD:-build}
-SHIM=$(cd "$B/tests" && pwd)/libfakecam.so
+. "$(dirname "$0")/lib.sh"
+B=$BUILD
 T=$(mktemp -d "${TMPDIR:-/tmp}/eigcal-e2e-capture.XXXXXX")
 trap 'umount "$T/small" 2>/dev/null || true; umount "$T/ro" 2>/dev/null || true; rm -rf "$T"' EXIT
-
-fail() { echo "FAIL: $*" >&2; exit 1; }
-[ -f "$SHIM" ] || fail "no $SHIM (make $B/tests/libfakecam.so)"
-[ -x "$BIN/eigcal-capture" ] || fail "no $BIN/eigcal-capture"
+e2e_fake_devices
 
 # The fake camera's lens (the shim's default, spelled out): stereographic, f0 150,
 # u0 322.5, v0 237.5, f 125 px, 640x480, field stop 190 degrees.
 LENS=stereographic:150:322.5:237.5:125
-# Unset anything of the caller's that would change the fake devices.
-for v in $(env | sed -n 's/^\(EIGCAL_FAKECAM_[A-Z_]*\)=.*/\1/p'); do unset "$v"; done
-
-# A sanitizer build (make sanitize) must have its runtime first in the preload list.
-ASAN=$(ldd "$BIN/eigcal-capture" 2>/dev/null | sed -n 's/.*libasan[^ ]* => \([^ ]*\) .*/\1/p' | head -n 1)
-[ -n "$ASAN" ] && SHIM="$ASAN $SHIM"
 # 60 frames per second and a short warm-up keep the runs quick; latency 3 frames = 50 ms.
 export EIGCAL_FAKECAM_FPS=60
 cap() { LD_PRELOAD="$SHIM" EIGCAL_FAKECAM_LENS=$LENS timeout 60 "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
-enters() { i=0; while [ "$i" -lt "$1" ]; do echo; i=$((i + 1)); done; }
-# Every frame session.txt lists exists and is a PNG; prints the frame count.
-check_session() {
-    [ "$(head -n 1 "$1/session.txt")" = "eigcal-session 1" ] || fail "$1: bad header"
-    for f in $(sed -n 's/^frame .*file=\([^ ]*\).*/\1/p' "$1/session.txt"); do
-        [ -s "$1/$f" ] || fail "$1: $f listed but missing"
-        head -c 8 "$1/$f" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' ||
-            fail "$1: $f is not a PNG"
-    done
-    ls "$1" | grep -q '\.tmp' && fail "$1: temporary file left behind"
-    grep -c '^frame ' "$1/session.txt"
-}
-
-# Value of "key": NUMBER in a JSON file (first occurrence after "model").
-json_num() { sed -n '/"model"/,$p' "$1" | tr ',{}' '\n\n\n' | sed -n "s/^ *\"$2\": *\([-0-9.eE+]*\).*/\1/p" | head -n 1; }
-near() { awk -v a="$1" -v b="$2" -v t="$3" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d <= t) }'; }
-
 # 1. The closed loop: 6 positions (the feedback after each is checked with --resume below).
 start=$(date +%s)
 enters 6 | cap --display fb:/dev/fb0 --positions 6 --period 100 --no-feedback \
@@ -66,17 +39,7 @@ echo "closed-loop capture: $(( $(date +%s) - start )) s"
 nl=$(grep -c '^line ' "$T/lines1.txt")
 echo "lines extracted: $nl"
 [ "$nl" -ge 100 ] || fail "only $nl lines from the capture"
-if [ -x "$BIN/eigcal-calibrate" ] && "$BIN/eigcal-calibrate" --help 2>&1 | grep -qi session; then
-    "$BIN/eigcal-calibrate" "$T/s1" -o "$T/calib.json" > "$T/cal1.txt" 2>&1 ||
-        { cat "$T/cal1.txt"; fail "eigcal-calibrate failed on the capture"; }
-    u0=$(json_num "$T/calib.json" u0); v0=$(json_num "$T/calib.json" v0); f=$(json_num "$T/calib.json" f)
-    echo "recovered: u0 $u0 v0 $v0 f $f (true 322.5 237.5 125)"
-    near "$u0" 322.5 2.0 || fail "u0 $u0, true 322.5"
-    near "$v0" 237.5 2.0 || fail "v0 $v0, true 237.5"
-    near "$f" 125 3.0 || fail "f $f, true 125"
-else
-    echo "eigcal-calibrate does not read sessions yet: checked extraction only"
-fi
+check_fake_lens "$T/s1" "$T/calib.json"
 
 # 2. Formats and drivers, one position of two angles each: frames of the right size.
 one() { # NAME EXPECTED_IMAGE_LINE ENV...

@@ -32,3 +32,49 @@ e2e_cflags() {
         CFLAGS="$CFLAGS -fsanitize=address,undefined"
     fi
 }
+
+# The fake devices of tests/shim for eigcal-capture: SHIM is the LD_PRELOAD list (the fake
+# DRM card, then the fake camera that films it or the fake framebuffer; a sanitizer runtime
+# first when the tool is instrumented), and the caller's EIGCAL_FAKECAM_* / EIGCAL_FAKEDRM_*
+# variables are unset.
+e2e_fake_devices() {
+    SHIM="$(cd "$BUILD/tests" && pwd)/libfakedrm.so $(cd "$BUILD/tests" && pwd)/libfakecam.so"
+    for f in $SHIM; do [ -f "$f" ] || fail "no $f (make $BUILD/tests/$(basename "$f"))"; done
+    [ -x "$BIN/eigcal-capture" ] || fail "no $BIN/eigcal-capture"
+    for v in $(env | sed -n 's/^\(EIGCAL_FAKE\(CAM\|DRM\)_[A-Z_]*\)=.*/\1/p'); do unset "$v"; done
+    asan=$(ldd "$BIN/eigcal-capture" 2>/dev/null | sed -n 's/.*libasan[^ ]* => \([^ ]*\) .*/\1/p' | head -n 1)
+    [ -n "$asan" ] && SHIM="$asan $SHIM"
+    return 0
+}
+
+# N empty lines (one Enter per position).
+enters() { i=0; while [ "$i" -lt "$1" ]; do echo; i=$((i + 1)); done; }
+
+# Every frame session.txt of folder $1 lists exists and is a PNG, nothing temporary is left;
+# prints the frame count.
+check_session() {
+    [ "$(head -n 1 "$1/session.txt")" = "eigcal-session 1" ] || fail "$1: bad header"
+    for f in $(sed -n 's/^frame .*file=\([^ ]*\).*/\1/p' "$1/session.txt"); do
+        [ -s "$1/$f" ] || fail "$1: $f listed but missing"
+        head -c 8 "$1/$f" | od -An -tx1 | tr -d ' \n' | grep -q '^89504e470d0a1a0a$' ||
+            fail "$1: $f is not a PNG"
+    done
+    ls "$1" | grep -q '\.tmp' && fail "$1: temporary file left behind"
+    grep -c '^frame ' "$1/session.txt"
+}
+
+# Value of "key": NUMBER in a calibration JSON file (first occurrence after "model").
+json_num() { sed -n '/"model"/,$p' "$1" | tr ',{}' '\n\n\n' | sed -n "s/^ *\"$2\": *\([-0-9.eE+]*\).*/\1/p" | head -n 1; }
+# |a - b| <= tol
+near() { awk -v a="$1" -v b="$2" -v t="$3" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d <= t) }'; }
+
+# Calibrate session $1 into $2 and check the fake camera's lens (stereographic, u0 322.5,
+# v0 237.5, f 125) comes back within 2 px (centre) and 3 px (f); prints the recovered values.
+check_fake_lens() {
+    "$BIN/eigcal-calibrate" "$1" -o "$2" > "$2.log" 2>&1 || { cat "$2.log"; fail "eigcal-calibrate failed on $1"; }
+    u0=$(json_num "$2" u0); v0=$(json_num "$2" v0); f=$(json_num "$2" f)
+    echo "recovered: u0 $u0 v0 $v0 f $f (true 322.5 237.5 125)"
+    near "$u0" 322.5 2.0 || fail "u0 $u0, true 322.5"
+    near "$v0" 237.5 2.0 || fail "v0 $v0, true 237.5"
+    near "$f" 125 3.0 || fail "f $f, true 125"
+}

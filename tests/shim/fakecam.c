@@ -279,7 +279,7 @@ static unsigned field_get(uint32_t p, const struct fb_bitfield *b)
 }
 
 /* A new picture appears on the screen: the visible area as grey. */
-static void fb_snapshot(double t)
+static void fb_snapshot_of(const unsigned char *base, double t)
 {
     int x, y, Bpp = (int)fb.var.bits_per_pixel / 8;
     int w = (int)fb.var.xres, h = (int)fb.var.yres;
@@ -299,7 +299,7 @@ static void fb_snapshot(double t)
     }
     for (y = 0; y < h; y++) {
         const unsigned char *row =
-            fb.mem + (size_t)(y + (int)fb.var.yoffset) * fb.fix.line_length +
+            base + (size_t)(y + (int)fb.var.yoffset) * fb.fix.line_length +
             (size_t)fb.var.xoffset * (size_t)Bpp;
         for (x = 0; x < w; x++) {
             const unsigned char *q = row + (size_t)x * (size_t)Bpp;
@@ -317,6 +317,11 @@ static void fb_snapshot(double t)
     fb.head = (fb.head + 1) % NVERSIONS;
     if (fb.nv < NVERSIONS)
         fb.nv++;
+}
+
+static void fb_snapshot(double t)
+{
+    fb_snapshot_of(fb.mem, t);
 }
 
 /* For programs that never pan: the screen changes when the memory does. */
@@ -429,6 +434,39 @@ static int fb_ioctl(unsigned long req, void *arg)
         errno = ENOTTY;
         return -1;
     }
+}
+
+/* The screen of another shim (tests/shim/fakedrm.c, preloaded beside this one and finding
+ * these by dlsym): a width x height XRGB8888 display replacing the framebuffer. screen_show
+ * puts a picture of rows pitch bytes apart on it from time t on (a completed page flip). */
+void eigcal_fakecam_screen(int width, int height);
+void eigcal_fakecam_screen_show(double t, const unsigned char *mem, size_t pitch);
+static void cam_advance(double now);
+
+void eigcal_fakecam_screen(int width, int height)
+{
+    int i;
+    for (i = 0; i < NVERSIONS; i++) {
+        free(fb.v[i].grey);
+        fb.v[i].grey = NULL;
+    }
+    fb.nv = fb.head = 0;
+    memset(&fb.var, 0, sizeof fb.var);
+    memset(&fb.fix, 0, sizeof fb.fix);
+    fb.var.xres = fb.var.xres_virtual = (uint32_t)width;
+    fb.var.yres = fb.var.yres_virtual = (uint32_t)height;
+    fb.var.bits_per_pixel = 32;
+    fb_channel(&fb.var.red, 16, 8);
+    fb_channel(&fb.var.green, 8, 8);
+    fb_channel(&fb.var.blue, 0, 8);
+    logmsg("screen of another shim: %dx%d XRGB8888", width, height);
+}
+
+void eigcal_fakecam_screen_show(double t, const unsigned char *mem, size_t pitch)
+{
+    cam_advance(t < now_s() ? t : now_s()); /* frames before the change see the old one */
+    fb.fix.line_length = (uint32_t)pitch;
+    fb_snapshot_of(mem, t);
 }
 
 /* ---- the lens and the screen ---------------------------------------------------------- */

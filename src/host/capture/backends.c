@@ -6,7 +6,9 @@
 #include "host/capture/fbdisplay.h"
 #include "host/capture/v4l2cap.h"
 
+#include <errno.h>
 #include <stdio.h>
+#include <string.h>
 #include <time.h>
 
 static int v4l2_start(void *user)
@@ -56,6 +58,22 @@ void eigcal_capture_display_fb(struct eigcal_capture_display *d, struct eigcal_f
     d->show = fb_show;
 }
 
+static int drm_show(void *user, int kind, double angle, const struct eigcal_img8 *picture)
+{
+    (void)kind;
+    (void)angle;
+    return eigcal_drmdisplay_show(user, picture);
+}
+
+void eigcal_capture_display_drm(struct eigcal_capture_display *d, struct eigcal_drmdisplay *drm)
+{
+    d->user = drm;
+    d->width = drm->width;
+    d->height = drm->height;
+    d->manual = 0;
+    d->show = drm_show;
+}
+
 static int manual_show(void *user, int kind, double angle, const struct eigcal_img8 *picture)
 {
     const struct eigcal_capture_manual *m = user;
@@ -79,6 +97,100 @@ void eigcal_capture_display_manual(struct eigcal_capture_display *d,
     d->height = height;
     d->manual = 1;
     d->show = manual_show;
+}
+
+/* The --display forms: a prefix and the device after it, or a word alone. */
+static const struct {
+    const char *prefix;
+    int kind;
+    int has_device;
+} screen_kinds[] = {
+    {"fb:", EIGCAL_SCREEN_FB, 1},
+    {"drm:", EIGCAL_SCREEN_DRM, 1},
+    {"none", EIGCAL_SCREEN_NONE, 0},
+};
+
+int eigcal_capture_screen_parse(struct eigcal_capture_screen *s, const char *spec)
+{
+    size_t i;
+    memset(s, 0, sizeof *s);
+    s->kind = -1;
+    s->fb.fd = s->drm.fd = -1;
+    for (i = 0; i < sizeof screen_kinds / sizeof screen_kinds[0]; i++) {
+        size_t n = strlen(screen_kinds[i].prefix);
+        const char *rest = spec + n, *colon;
+        if (!screen_kinds[i].has_device) {
+            if (strcmp(spec, screen_kinds[i].prefix) != 0)
+                continue;
+            s->kind = screen_kinds[i].kind;
+            return 0;
+        }
+        if (strncmp(spec, screen_kinds[i].prefix, n) != 0 || rest[0] == '\0')
+            continue;
+        /* drm:PATH:CONNECTOR; device paths have no colon. */
+        colon = screen_kinds[i].kind == EIGCAL_SCREEN_DRM ? strchr(rest, ':') : NULL;
+        if (colon != NULL && (colon == rest || colon[1] == '\0' ||
+                              strlen(colon + 1) >= sizeof s->connector))
+            return -EINVAL;
+        n = colon != NULL ? (size_t)(colon - rest) : strlen(rest);
+        if (n >= sizeof s->path)
+            return -EINVAL;
+        memcpy(s->path, rest, n);
+        s->path[n] = '\0';
+        if (colon != NULL)
+            snprintf(s->connector, sizeof s->connector, "%s", colon + 1);
+        s->kind = screen_kinds[i].kind;
+        return 0;
+    }
+    return -EINVAL;
+}
+
+int eigcal_capture_screen_open(struct eigcal_capture_screen *s, struct eigcal_capture_display *d,
+                               const struct eigcal_capture_events *ev, const char *outdir,
+                               int width, int height, char *desc, size_t desclen, char *err,
+                               size_t errlen)
+{
+    int rc;
+    switch (s->kind) {
+    case EIGCAL_SCREEN_FB:
+        if ((rc = eigcal_fbdisplay_open(&s->fb, s->path, err, errlen)) != 0)
+            return rc;
+        eigcal_capture_display_fb(d, &s->fb);
+        snprintf(desc, desclen, "%s, %dx%d, %d bits per pixel", s->path, s->fb.xres, s->fb.yres,
+                 s->fb.bpp);
+        return 0;
+    case EIGCAL_SCREEN_DRM:
+        rc = eigcal_drmdisplay_open(&s->drm, s->path, s->connector[0] ? s->connector : NULL,
+                                    err, errlen);
+        if (rc != 0)
+            return rc;
+        eigcal_capture_display_drm(d, &s->drm);
+        snprintf(desc, desclen, "%s connector %s (id %u), %dx%d at %.0f Hz, page flips", s->path,
+                 s->drm.connector, s->drm.connector_id, s->drm.width, s->drm.height,
+                 s->drm.refresh);
+        return 0;
+    default:
+        eigcal_capture_display_manual(d, &s->manual, ev, outdir, width, height);
+        snprintf(desc, desclen, "shown by someone else, patterns %dx%d", width, height);
+        return 0;
+    }
+}
+
+const char *eigcal_capture_screen_hint(const struct eigcal_capture_screen *s)
+{
+    if (s->kind == EIGCAL_SCREEN_DRM && s->drm.lost_master)
+        return "another program took over the screen (it became DRM master: a compositor "
+               "or login screen started, or the virtual terminal was switched); stop it or "
+               "switch back, then run again (with --resume to add to a session that was kept)";
+    return NULL;
+}
+
+void eigcal_capture_screen_close(struct eigcal_capture_screen *s)
+{
+    if (s->kind == EIGCAL_SCREEN_FB)
+        eigcal_fbdisplay_close(&s->fb);
+    else if (s->kind == EIGCAL_SCREEN_DRM)
+        eigcal_drmdisplay_close(&s->drm);
 }
 
 static double mono_now(void *user)

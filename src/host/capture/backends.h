@@ -12,14 +12,20 @@
  *   eigcal_capture_run(&o, &camif, &disp, &clk, &ev, &res);
  *
  * The structs keep pointers to cam, fb and state: those must outlive the run.
+ *
+ * The screen a tool's --display names (fb:PATH, drm:PATH[:CONNECTOR], none) is opened through
+ * struct eigcal_capture_screen: parse the option, open, run, close. A new kind of screen is
+ * one more entry in the table of backends.c and one more case in open, show and close.
  */
 #ifndef EIGCAL_HOST_BACKENDS_H
 #define EIGCAL_HOST_BACKENDS_H
 
 #include "host/capture/capture.h"
 
+#include "host/capture/drmdisplay.h"
+#include "host/capture/fbdisplay.h"
+
 struct eigcal_v4l2cap;
-struct eigcal_fbdisplay;
 
 /* A V4L2 camera (host/capture/v4l2cap.h, opened) as a frame source: grey out_width x
  * out_height frames. */
@@ -39,6 +45,45 @@ void eigcal_capture_display_manual(struct eigcal_capture_display *d,
                                    struct eigcal_capture_manual *state,
                                    const struct eigcal_capture_events *ev, const char *outdir,
                                    int width, int height);
+
+/* A DRM/KMS display (host/capture/drmdisplay.h, opened) as the screen. */
+void eigcal_capture_display_drm(struct eigcal_capture_display *d, struct eigcal_drmdisplay *drm);
+
+/* The kinds of screen --display names. */
+enum {
+    EIGCAL_SCREEN_NONE = 0, /* "none": someone else shows the patterns */
+    EIGCAL_SCREEN_FB = 1,   /* "fb:/dev/fbN" */
+    EIGCAL_SCREEN_DRM = 2   /* "drm:/dev/dri/cardN[:CONNECTOR]" */
+};
+
+/* The screen behind a display, with the storage of each kind. */
+struct eigcal_capture_screen {
+    int kind;
+    char path[4096];           /* the device */
+    char connector[64];        /* DRM: the connector's id or name, "" for the first connected */
+    struct eigcal_fbdisplay fb;
+    struct eigcal_drmdisplay drm;
+    struct eigcal_capture_manual manual;
+};
+
+/* Parse a --display value into s (nothing opened). Returns 0, or -EINVAL when spec is none of
+ * the forms above. */
+int eigcal_capture_screen_parse(struct eigcal_capture_screen *s, const char *spec);
+
+/* Open the screen and fill d. width x height: the pattern size of a manual screen. desc gets
+ * a one-line description for the user ("/dev/fb0, 800x480, 32 bits per pixel"). Returns 0 or
+ * -errno with err filled (what is wrong and what to do). */
+int eigcal_capture_screen_open(struct eigcal_capture_screen *s, struct eigcal_capture_display *d,
+                               const struct eigcal_capture_events *ev, const char *outdir,
+                               int width, int height, char *desc, size_t desclen, char *err,
+                               size_t errlen);
+
+/* After a failed run: what the user should know about the screen (a lost DRM master), or
+ * NULL. */
+const char *eigcal_capture_screen_hint(const struct eigcal_capture_screen *s);
+
+/* Close the screen (a DRM display gets its previous picture back). Safe when not open. */
+void eigcal_capture_screen_close(struct eigcal_capture_screen *s);
 
 /* CLOCK_MONOTONIC and nanosleep. */
 void eigcal_capture_clock_monotonic(struct eigcal_capture_clock *c);

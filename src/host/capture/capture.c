@@ -35,6 +35,7 @@ struct cap {
     struct eigcal_img8 cur, last, accepted, prev_stripes;
     struct eigcal_img8 bright; /* a frame of the white screen, for unreferenced black checks */
     int have_prev_stripes, have_bright;
+    int display_failed; /* 1: the screen refused a pattern */
     struct eigcal_pattern_refs refs;
 };
 
@@ -151,6 +152,7 @@ static int show(struct cap *c, int kind, double angle, double *t)
         return rc;
     }
     if (rc != 0) {
+        c->display_failed = 1;
         say(c->ev, EIGCAL_CAPTURE_ERROR, "cannot draw on %s: %s", c->o->display_name,
             strerror(-rc));
         return rc;
@@ -659,6 +661,17 @@ static int remove_tmp_files(const char *dir)
     return removed;
 }
 
+/* Remove the frames of position from s (in memory); returns how many. */
+static int forget_position(struct eigcal_session *s, int position)
+{
+    int k, kept = 0, n = s->nframes;
+    for (k = 0; k < s->nframes; k++)
+        if (s->frames[k].position != position)
+            s->frames[kept++] = s->frames[k];
+    s->nframes = kept;
+    return n - kept;
+}
+
 int eigcal_capture_prepare(const struct eigcal_capture_options *o,
                            const struct eigcal_capture_events *ev,
                            struct eigcal_capture_result *res)
@@ -704,17 +717,14 @@ int eigcal_capture_prepare(const struct eigcal_capture_options *o,
      * frames there: take that position again (its files are replaced). */
     if (res->position > 0) {
         struct eigcal_session *s = &res->session;
-        int last = res->position - 1, has_stripes = 0, k, kept = 0;
+        int last = res->position - 1, has_stripes = 0, k;
         for (k = 0; k < s->nframes; k++)
             has_stripes |= s->frames[k].position == last &&
                            s->frames[k].pattern == EIGCAL_PATTERN_STRIPES;
         if (!has_stripes) {
-            for (k = 0; k < s->nframes; k++)
-                if (s->frames[k].position != last)
-                    s->frames[kept++] = s->frames[k];
+            forget_position(s, last);
             say(ev, EIGCAL_CAPTURE_INFO, "position %d has no stripes frame (the capture "
                 "stopped there): taking it again", last);
-            s->nframes = kept;
             res->position = last;
             npositions--;
         }
@@ -792,6 +802,38 @@ static int wait_position(struct cap *c, int k)
     return rc != 0 ? EIGCAL_CAPTURE_STOP : 0;
 }
 
+/* After the screen failed (a lost DRM master): the position cannot be finished, so its frames
+ * leave the session (files and session.txt), which then holds complete positions only. */
+static void drop_position(struct cap *c)
+{
+    struct eigcal_session *s = &c->res->session;
+    char path[8192], err[8400];
+    int k, n;
+    for (k = 0; k < s->nframes; k++)
+        if (s->frames[k].position == c->res->position) {
+            snprintf(path, sizeof path, "%s/%s", c->o->outdir, s->frames[k].file);
+            unlink(path);
+        }
+    n = forget_position(s, c->res->position);
+    if (s->nframes == 0 && !c->o->resume) {
+        /* Nothing complete: no session at all (the folder goes if this run made it empty). */
+        snprintf(path, sizeof path, "%s/%s", c->o->outdir, EIGCAL_SESSION_FILE);
+        unlink(path);
+        rmdir(c->o->outdir);
+        say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d was not finished: no session was "
+            "written", c->res->position);
+        return;
+    }
+    if (n == 0)
+        return;
+    if (eigcal_session_write(c->o->outdir, s, err, sizeof err) != 0)
+        say(c->ev, EIGCAL_CAPTURE_ERROR, "%s", err);
+    else
+        say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d was not finished: its %d frames were "
+            "removed; the session holds complete positions only (%d)", c->res->position, n,
+            eigcal_session_positions(s, NULL, 0));
+}
+
 static int run_positions(struct cap *c)
 {
     const struct eigcal_capture_options *o = c->o;
@@ -820,6 +862,8 @@ static int run_positions(struct cap *c)
             rc = capture_position(c);
         if (rc != 0) {
             c->cam->stop(c->cam->user);
+            if (c->display_failed)
+                drop_position(c);
             return rc;
         }
         rc = c->cam->stop(c->cam->user);

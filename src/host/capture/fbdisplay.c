@@ -24,12 +24,10 @@ int eigcal_fbdisplay_open(struct eigcal_fbdisplay *fb, const char *path, char *e
     void *m;
 
     memset(fb, 0, sizeof *fb);
-    do {
-        fb->fd = open(path, O_RDWR);
-    } while (fb->fd < 0 && errno == EINTR);
+    fb->fd = eigcal_open_device(path, O_RDWR, err, errlen);
     if (fb->fd < 0) {
-        rc = -errno;
-        eigcal_set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
+        rc = fb->fd;
+        fb->fd = -1;
         return rc;
     }
     memset(&v, 0, sizeof v);
@@ -120,15 +118,12 @@ uint32_t eigcal_fbdisplay_pack(const struct eigcal_fbdisplay *fb, unsigned v)
            field(v, fb->blue_off, fb->blue_len);
 }
 
-int eigcal_fbdisplay_show(struct eigcal_fbdisplay *fb, const struct eigcal_img8 *pic)
+void eigcal_fbdisplay_draw(const struct eigcal_fbdisplay *fb, const struct eigcal_img8 *pic)
 {
-    struct fb_var_screeninfo v;
     uint32_t lut[256];
     int x, y, dx, dy, Bpp;
     unsigned i;
 
-    if (fb == NULL || fb->mem == NULL || pic == NULL || pic->data == NULL || pic->channels != 1)
-        return -EINVAL;
     for (i = 0; i < 256; i++)
         lut[i] = eigcal_fbdisplay_pack(fb, i);
     Bpp = fb->bpp / 8;
@@ -155,6 +150,14 @@ int eigcal_fbdisplay_show(struct eigcal_fbdisplay *fb, const struct eigcal_img8 
             }
         }
     }
+}
+
+int eigcal_fbdisplay_show(struct eigcal_fbdisplay *fb, const struct eigcal_img8 *pic)
+{
+    struct fb_var_screeninfo v;
+    if (fb == NULL || fb->mem == NULL || pic == NULL || pic->data == NULL || pic->channels != 1)
+        return -EINVAL;
+    eigcal_fbdisplay_draw(fb, pic);
     memset(&v, 0, sizeof v);
     if (eigcal_ioctl_retry(fb->fd, FBIOGET_VSCREENINFO, &v) == 0) {
         v.xoffset = (uint32_t)fb->xoffset;

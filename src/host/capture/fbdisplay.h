@@ -52,6 +52,10 @@ uint32_t eigcal_fbdisplay_pack(const struct eigcal_fbdisplay *fb, unsigned v);
  * rest black) on the visible area and pan to it. */
 int eigcal_fbdisplay_show(struct eigcal_fbdisplay *fb, const struct eigcal_img8 *pic);
 
+/* Only the drawing of show, into fb->mem (no ioctl; fb->fd is not used): pic must be grey
+ * and fb->mem set. host/capture/drmdisplay.c draws its dumb buffers with it. */
+void eigcal_fbdisplay_draw(const struct eigcal_fbdisplay *fb, const struct eigcal_img8 *pic);
+
 /* Unmap and close (the picture stays on screen). Safe on a closed fb. */
 void eigcal_fbdisplay_close(struct eigcal_fbdisplay *fb);
 

@@ -309,12 +309,10 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
 
     memset(cam, 0, sizeof *cam);
     cam->fd = -1;
-    do {
-        cam->fd = open(path, O_RDWR | O_NONBLOCK);
-    } while (cam->fd < 0 && errno == EINTR);
+    cam->fd = eigcal_open_device(path, O_RDWR | O_NONBLOCK, err, errlen);
     if (cam->fd < 0) {
-        rc = -errno;
-        eigcal_set_err(err, errlen, "cannot open %s: %s", path, strerror(-rc));
+        rc = cam->fd;
+        cam->fd = -1;
         return rc;
     }
     memset(&cap, 0, sizeof cap);
