@@ -531,17 +531,16 @@ int close(int fd)
     return nx.close(fd);
 }
 
+/* ioctl's third argument is a pointer for every request the card knows. */
 int ioctl(int fd, unsigned long req, ...)
 {
     va_list ap;
     void *arg;
+    next_init();
     va_start(ap, req);
     arg = va_arg(ap, void *);
     va_end(ap);
-    if (is_card(fd))
-        return card_ioctl(req, arg);
-    next_init();
-    return nx.ioctl(fd, req, arg);
+    return is_card(fd) ? card_ioctl(req, arg) : nx.ioctl(fd, req, arg);
 }
 
 void *mmap(void *addr, size_t len, int prot, int flags, int fd, off_t off)

@@ -49,13 +49,20 @@ static int fb_show(void *user, int kind, double angle, const struct eigcal_img8 
     return eigcal_fbdisplay_show(user, picture);
 }
 
+/* A screen the run switches itself. */
+static void switched_display(struct eigcal_capture_display *d, void *user, int width, int height,
+                             int (*show)(void *, int, double, const struct eigcal_img8 *))
+{
+    d->user = user;
+    d->width = width;
+    d->height = height;
+    d->manual = 0;
+    d->show = show;
+}
+
 void eigcal_capture_display_fb(struct eigcal_capture_display *d, struct eigcal_fbdisplay *fb)
 {
-    d->user = fb;
-    d->width = fb->xres;
-    d->height = fb->yres;
-    d->manual = 0;
-    d->show = fb_show;
+    switched_display(d, fb, fb->xres, fb->yres, fb_show);
 }
 
 static int drm_show(void *user, int kind, double angle, const struct eigcal_img8 *picture)
@@ -67,11 +74,7 @@ static int drm_show(void *user, int kind, double angle, const struct eigcal_img8
 
 void eigcal_capture_display_drm(struct eigcal_capture_display *d, struct eigcal_drmdisplay *drm)
 {
-    d->user = drm;
-    d->width = drm->width;
-    d->height = drm->height;
-    d->manual = 0;
-    d->show = drm_show;
+    switched_display(d, drm, drm->width, drm->height, drm_show);
 }
 
 static int manual_show(void *user, int kind, double angle, const struct eigcal_img8 *picture)

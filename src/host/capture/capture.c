@@ -190,6 +190,20 @@ static int grab(struct cap *c, int timeout_ms, double *t)
     return c->cam->grab(c->cam->user, timeout_ms, &c->cur, t);
 }
 
+/* A frame outside a pattern's capture (warm-up, latency): 0, 1 when there is none to use
+ * (none yet, or damaged), EIGCAL_CAPTURE_STOP when the run is stopped, or the error after
+ * its message. */
+static int grab_usable(struct cap *c, int timeout_ms, double *t, const char *what)
+{
+    int rc;
+    if (stopped(c))
+        return EIGCAL_CAPTURE_STOP;
+    rc = grab(c, timeout_ms, t);
+    if (rc == -EIO || rc == -ETIMEDOUT)
+        return 1;
+    return rc != 0 ? capture_error(c, rc, what) : 0;
+}
+
 /* The fraction of pixels at least the mask level darker in frame than in bright: a black
  * screen after a white one, before there are references. */
 static double darker_fraction(const struct eigcal_img8 *bright, const struct eigcal_img8 *frame)
@@ -331,8 +345,6 @@ static int warm_up_frames(struct cap *c, double t0, double limit, int lock_phase
     double first = -1.0;
     for (;;) {
         double ts = 0.0, t = now(c);
-        if (stopped(c))
-            return EIGCAL_CAPTURE_STOP;
         if (t > t0 + limit) {
             if (lock_phase)
                 say(c->ev, EIGCAL_CAPTURE_ERROR, "the picture does not settle after locking "
@@ -342,11 +354,11 @@ static int warm_up_frames(struct cap *c, double t0, double limit, int lock_phase
                     "check the device and its frame rate", n, t - t0);
             return -ETIMEDOUT;
         }
-        rc = grab(c, 2000, &ts);
-        if (rc == -EIO || rc == -ETIMEDOUT)
+        rc = grab_usable(c, 2000, &ts, "the first frames");
+        if (rc == 1)
             continue;
         if (rc != 0)
-            return capture_error(c, rc, "the first frames");
+            return rc;
         /* Only frames exposed after the switch (or the lock) count: a queue of old frames
          * arrives first. */
         if (ts <= t0)
@@ -406,18 +418,16 @@ static int warm_up(struct cap *c)
     if (rc != 0)
         return rc;
     for (;;) {
-        if (stopped(c))
-            return EIGCAL_CAPTURE_STOP;
         if (now(c) > ts_switch + c->o->timeout) {
             say(c->ev, EIGCAL_CAPTURE_ERROR, "the camera does not see the white screen within "
                 "%g s: point it at the screen and check the screen is on", c->o->timeout);
             return -ETIMEDOUT;
         }
-        rc = grab(c, 1000, &t);
-        if (rc == -EIO || rc == -ETIMEDOUT)
+        rc = grab_usable(c, 1000, &t, "the latency measurement");
+        if (rc == 1)
             continue;
         if (rc != 0)
-            return capture_error(c, rc, "the latency measurement");
+            return rc;
         /* The frame period: the shortest gap (damaged or dropped frames lengthen others). */
         if (last_t > 0.0 && t > last_t && (dt_min == 0.0 || t - last_t < dt_min))
             dt_min = t - last_t;

@@ -295,6 +295,22 @@ static int take_format(struct eigcal_v4l2cap *cam, const struct v4l2_format *f, 
     return 0;
 }
 
+/* A memory-mapped buffer request for buffer index (planes for a multi-planar node, nplanes
+ * of them offered), cleared. */
+static void buffer_request(const struct eigcal_v4l2cap *cam, struct v4l2_buffer *b,
+                           struct v4l2_plane *planes, int index, int nplanes)
+{
+    memset(b, 0, sizeof *b);
+    memset(planes, 0, sizeof(struct v4l2_plane) * VIDEO_MAX_PLANES);
+    b->index = (uint32_t)index;
+    b->type = cam->buf_type;
+    b->memory = V4L2_MEMORY_MMAP;
+    if (cam->mplane) {
+        b->m.planes = planes;
+        b->length = (uint32_t)nplanes;
+    }
+}
+
 int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width, int height,
                         uint32_t force_fourcc, char *err, size_t errlen)
 {
@@ -438,15 +454,7 @@ int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width,
     for (i = 0; i < (int)rb.count; i++) {
         struct v4l2_buffer b;
         struct v4l2_plane planes[VIDEO_MAX_PLANES];
-        memset(&b, 0, sizeof b);
-        memset(planes, 0, sizeof planes);
-        b.index = (uint32_t)i;
-        b.type = cam->buf_type;
-        b.memory = V4L2_MEMORY_MMAP;
-        if (cam->mplane) {
-            b.m.planes = planes;
-            b.length = VIDEO_MAX_PLANES;
-        }
+        buffer_request(cam, &b, planes, i, VIDEO_MAX_PLANES);
         rc = eigcal_ioctl_retry(cam->fd, VIDIOC_QUERYBUF, &b);
         if (rc != 0) {
             eigcal_set_err(err, errlen, "%s: VIDIOC_QUERYBUF %d: %s", path, i, strerror(-rc));
@@ -528,15 +536,7 @@ static int queue_buffer(struct eigcal_v4l2cap *cam, int index)
 {
     struct v4l2_buffer b;
     struct v4l2_plane planes[VIDEO_MAX_PLANES];
-    memset(&b, 0, sizeof b);
-    memset(planes, 0, sizeof planes);
-    b.index = (uint32_t)index;
-    b.type = cam->buf_type;
-    b.memory = V4L2_MEMORY_MMAP;
-    if (cam->mplane) {
-        b.m.planes = planes;
-        b.length = (uint32_t)cam->buf[index].nplanes;
-    }
+    buffer_request(cam, &b, planes, index, cam->buf[index].nplanes);
     return eigcal_ioctl_retry(cam->fd, VIDIOC_QBUF, &b);
 }
 
