@@ -37,6 +37,7 @@ struct shown {
     double t; /* on screen from */
     int kind;
     double angle;
+    double gain; /* the fraction of the white-black range the camera films it at (1) */
     unsigned char pic[SW * SH];
 };
 
@@ -61,6 +62,10 @@ struct sim {
     long stop_after;      /* > 0: Ctrl-C after this many frames */
     int ask_limit;        /* > 0: the input ends at this ask */
     int asks, starts, stops, locks;
+    const char *lock_failed; /* what lock reports it could not lock (NULL: nothing) */
+    int drift_takes;      /* > 0: the first this many stripes shows are filmed at ... */
+    double drift_gain;    /* ... this fraction of the white-black range (an exposure that moved) */
+    int stripes_shows;    /* stripes patterns shown so far */
     int nfeedback, feedback_pos[16];
     long feedback_points[16];
     char log[65536];
@@ -129,6 +134,8 @@ static int sim_grab(void *user, int timeout_ms, struct eigcal_img8 *frame, doubl
                 int p = sh != NULL ? sh->pic[(y - SY) * SW + (x - SX)] : 0;
                 int lo = firstwhite_seen ? s->late_black : BLACK;
                 int hi = s->dim_white > 0 ? s->dim_white : WHITE;
+                if (sh != NULL)
+                    hi = lo + (int)lrint((hi - lo) * sh->gain);
                 v = lo + (hi - lo) * p / 255;
                 if (s->flicker_every > 0 && s->frames % s->flicker_every == 0)
                     v = 120;
@@ -155,10 +162,12 @@ static int sim_stop(void *user)
     return 0;
 }
 
-static int sim_lock(void *user, char *info, size_t len)
+static int sim_lock(void *user, char *info, size_t len, char *failed, size_t flen)
 {
-    ((struct sim *)user)->locks++;
+    struct sim *s = user;
+    s->locks++;
     snprintf(info, len, "exposure locked");
+    snprintf(failed, flen, "%s", s->lock_failed != NULL ? s->lock_failed : "");
     return 1;
 }
 
@@ -172,6 +181,9 @@ static int sim_show(void *user, int kind, double angle, const struct eigcal_img8
     sh->kind = kind;
     sh->angle = angle;
     sh->t = s->t + (s->manual ? s->manual_delay : 0.0);
+    sh->gain = 1.0;
+    if (kind == EIGCAL_PATTERN_STRIPES && ++s->stripes_shows <= s->drift_takes)
+        sh->gain = s->drift_gain;
     if (getenv("EIGCAL_TEST_TRACE") != NULL)
         fprintf(stderr, "show %d %g at %.3f\n", kind, angle, sh->t);
     if (s->manual) {
@@ -375,7 +387,8 @@ static void test_run_fb_warmup_latency_and_sequence(void **state)
     assert_true(fabs(r.res.frame_dt - r.s->dt) < 1e-9);
     assert_true(logged(&r, "I display-to-camera latency: 1"));
     assert_true(logged(&r, "frames at 30.0 fps)"));
-    assert_true(logged(&r, "I camera controls: exposure locked\n"));
+    assert_true(logged(&r, "N camera controls: exposure locked\n"));
+    assert_false(logged(&r, "camera controls not locked"));
     assert_int_equal(r.s->locks, 1);
     assert_int_equal(r.s->starts, 2);
     assert_int_equal(r.s->stops, 2);
@@ -432,7 +445,7 @@ static void test_run_manual_enter_before_screen_changes(void **state)
     assert_frames_right(&r, 1);
     assert_true(r.res.rejected > 0);
     assert_int_equal(r.s->locks, 1);
-    assert_true(logged(&r, "I camera controls: exposure locked (display none: latency not measured)"));
+    assert_true(logged(&r, "N camera controls: exposure locked (display none: latency not measured)"));
     assert_true(logged(&r, "I patterns for the screen written to "));
     assert_true(r.res.latency < 0.0);
     /* Per position: a dark reference, white, black, two stripes (no blank between them). */
@@ -484,6 +497,62 @@ static void test_run_damaged_and_flickering_frames_retried(void **state)
     assert_true(r.res.damaged > 0);
     assert_true(r.res.rejected > 0);
     assert_true(logged(&r, " damaged)"));
+    rig_free(&r);
+}
+
+/* One position on a switched screen whose first takes stripes shows are filmed at gain times
+ * the white-black range. */
+static void rig_drift(struct rig *r, int takes, double gain)
+{
+    rig_init(r, 0);
+    r->o.positions = 1;
+    r->s->drift_takes = takes;
+    r->s->drift_gain = gain;
+}
+
+/* A stripes frame filmed at 80% of the position's white level (the exposure moved) is
+ * retaken, once, and the frame kept is the one at the white level; one at 105% is kept as
+ * it is (within the 8% allowed). Controls the camera could not lock are reported as a
+ * warning. */
+static void test_run_white_level_moved_frame_retaken(void **state)
+{
+    struct rig r;
+    (void)state;
+    rig_drift(&r, 1, 0.8);
+    r.s->lock_failed = "gain (no control)";
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.res.retaken, 1);
+    assert_true(logged(&r, "N position 0: stripes at 0 degrees: the white level moved to 80% of "
+                           "the white frame's; taking it again"));
+    assert_true(logged(&r, "W camera controls not locked: gain (no control); the white level is "
+                           "checked"));
+    assert_session_on_disk(&r, 4);
+    assert_frames_right(&r, 0); /* the a000 frame reaches the white level */
+    rig_free(&r);
+
+    rig_drift(&r, 1, 1.05);
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.res.retaken, 0);
+    assert_false(logged(&r, "taking it again"));
+    assert_false(logged(&r, "camera controls not locked"));
+    rig_free(&r);
+}
+
+/* A white level that stays off (an exposure that cannot be locked): retakes up to
+ * o.retakes, then a clear error; the frames before stay in the session. */
+static void test_run_white_level_keeps_moving_error(void **state)
+{
+    struct rig r;
+    rig_drift(&r, 100, 0.7);
+    (void)state;
+    r.o.retakes = 2;
+    assert_int_equal(rig_run(&r), -ERANGE);
+    assert_int_equal(r.res.retaken, 2);
+    assert_true(logged(&r, "E position 0: stripes at 0 degrees: the white level is 70% of the "
+                           "position's white frame (more than 8% off) in 3 takes: the camera's "
+                           "exposure, gain or white balance changes by itself"));
+    assert_session_on_disk(&r, 2); /* white and black of position 0 */
+    assert_int_equal(r.s->stops, r.s->starts);
     rig_free(&r);
 }
 
@@ -865,6 +934,8 @@ int main(void)
         cmocka_unit_test(test_run_screen_too_small_says_why),
         cmocka_unit_test(test_run_interrupted),
         cmocka_unit_test(test_run_interval_waits_on_the_clock),
+        cmocka_unit_test(test_run_white_level_moved_frame_retaken),
+        cmocka_unit_test(test_run_white_level_keeps_moving_error),
         cmocka_unit_test(test_run_feedback_after_each_position),
         cmocka_unit_test(test_coverage_count_cells),
     };

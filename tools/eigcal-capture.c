@@ -38,6 +38,9 @@ static void usage(FILE *out)
             "  --format FOURCC        use this pixel format (default: the first the device\n"
             "                         offers of GREY Y16 YUYV UYVY NV12 MJPG, Bayer 8/10 bit)\n"
             "  --no-lock              leave auto exposure, gain and white balance alone\n"
+            "                         (locked by default, and put back at exit)\n"
+            "  --mains 50|60          the mains frequency: the camera's power-line filter is\n"
+            "                         set to it (default: left as it is)\n"
             "  --warmup SEC           let auto exposure settle on the white screen this long\n"
             "                         before locking it (default 1)\n"
             "Screen:\n"
@@ -116,13 +119,13 @@ static int on_stop(void *user)
 struct tool {
     const char *device;
     struct eigcal_capture_screen screen;
-    int screen_w, screen_h, req_w, req_h;
+    int screen_w, screen_h, req_w, req_h, mains;
     uint32_t fourcc;
 };
 
 enum { OPT_RESUME, OPT_NO_LOCK, OPT_NO_FEEDBACK, OPT_DEVICE, OPT_DISPLAY, OPT_O, OPT_POSITIONS,
        OPT_INTERVAL, OPT_TIMEOUT, OPT_WARMUP, OPT_SETTLE, OPT_STABLE, OPT_PERIOD, OPT_ANGLES,
-       OPT_SIZE, OPT_FORMAT, OPT_FOV, OPT_COVERAGE };
+       OPT_SIZE, OPT_FORMAT, OPT_FOV, OPT_COVERAGE, OPT_MAINS };
 
 static const struct eigcal_cli_option options[] = {
     {"--resume", NULL, 0, OPT_RESUME, NULL},
@@ -145,6 +148,7 @@ static const struct eigcal_cli_option options[] = {
     {"--format", NULL, 1, OPT_FORMAT, "option %s needs a value"},
     {"--fov", NULL, 1, OPT_FOV, "option %s needs a value"},
     {"--coverage", NULL, 1, OPT_COVERAGE, "option %s needs a value"},
+    {"--mains", NULL, 1, OPT_MAINS, "option %s needs a value"},
     {NULL, NULL, 0, 0, NULL}};
 
 /* Parse the command line into o and t: -1 to go on, else the exit status. */
@@ -247,6 +251,11 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
         case OPT_COVERAGE:
             o->coverage_png = val;
             break;
+        case OPT_MAINS:
+            if (eigcal_cli_parse_long(val, 50, 60, &l) != 0 || (l != 50 && l != 60))
+                bad = "--mains wants 50 or 60 (Hz), not '%s'";
+            t->mains = (int)l;
+            break;
         }
         if (bad != NULL)
             return eigcal_cli_usage_errorf(TOOL, bad, val);
@@ -281,6 +290,7 @@ static int open_devices(struct tool *t, const struct eigcal_capture_options *o,
     rc = eigcal_v4l2cap_open(cam, t->device, t->req_w, t->req_h, t->fourcc, err, errlen);
     if (rc != 0)
         return rc;
+    cam->mains = t->mains;
     printf("camera: %s (%s), %s %dx%d%s, %s\n", t->device, cam->card,
            eigcal_v4l2cap_fourcc_str(cam->fourcc, fcc), cam->width, cam->height,
            (t->req_w > 0 && (t->req_w != cam->width || t->req_h != cam->height))
@@ -347,6 +357,14 @@ int main(int argc, char **argv)
                 "--resume\n");
     if (status != 0 && (hint = eigcal_capture_screen_hint(&t.screen)) != NULL)
         fprintf(stderr, TOOL ": error: %s: %s\n", o.display_name, hint);
+    if (cam.nsaved > 0) {
+        int n = cam.nsaved, back = eigcal_v4l2cap_restore_controls(&cam);
+        if (back == n)
+            fprintf(stderr, TOOL ": camera controls put back as they were (%d)\n", back);
+        else
+            fprintf(stderr, TOOL ": warning: %d of %d camera controls could not be put back "
+                    "(the camera is gone?)\n", n - back, n);
+    }
     eigcal_v4l2cap_close(&cam);
     eigcal_capture_screen_close(&t.screen);
     eigcal_capture_result_free(&res);

@@ -32,7 +32,8 @@ lat=$(sed -n 's/display-to-camera latency: \([0-9]*\) ms.*/\1/p' "$T/out1.txt")
 # 3 frames at 60 fps: the switch falls somewhere in a frame period, so 33..50 ms (+ slack
 # for a loaded machine)
 [ "$lat" -ge 25 ] && [ "$lat" -le 90 ] || fail "latency $lat ms, expected about 33-50"
-grep -q "camera controls: exposure locked" "$T/out1.txt" || fail "exposure not locked"
+grep -q "^eigcal-capture: camera controls: exposure locked at [0-9]* x 100 us, exposure priority off, gain locked at 32, white balance locked at 4600 K" "$T/err1.txt" || fail "exposure not locked"
+grep -q "camera controls not locked" "$T/err1.txt" && fail "a control reported not locked"
 echo "closed-loop capture: $(( $(date +%s) - start )) s"
 
 "$BIN/eigcal-extract" "$T/s1" -o "$T/lines1.txt" > "$T/ext1.txt" || fail "eigcal-extract failed on the capture"

@@ -50,10 +50,18 @@
  *   EIGCAL_FAKECAM_EIO=N              every Nth frame carries V4L2_BUF_FLAG_ERROR
  *   EIGCAL_FAKECAM_DQBUF_EIO=N        every Nth VIDIOC_DQBUF fails with EIO
  *   EIGCAL_FAKECAM_STALL_AFTER=N      no frames after the Nth (timeouts)
- * Automatic exposure and gain are on until the program switches them off
- * (V4L2_CID_EXPOSURE_AUTO, V4L2_CID_AUTOGAIN); while on, the gain chases a mean grey of 110,
- * so a program that does not lock them sees the picture pump (gain 0.25..4). The summary printed at close
- * (with EIGCAL_FAKECAM_LOG) says whether they were locked.
+ * Controls (VIDIOC_QUERYCTRL, G_CTRL, S_CTRL) as a UVC webcam has them: auto exposure (menu,
+ * aperture priority), exposure priority, exposure time, autogain, gain, auto white balance,
+ * white balance temperature, power-line frequency (disabled). Automatic exposure and gain are
+ * on until the program switches them off (V4L2_CID_EXPOSURE_AUTO, V4L2_CID_AUTOGAIN); while
+ * on, the exposure chases a mean grey of 110, so a program that does not lock them sees the
+ * picture pump (0.25..4 x). The summary printed at close (with EIGCAL_FAKECAM_LOG) says
+ * whether they were locked.
+ *   EIGCAL_FAKECAM_CTRL=readonly      every S_CTRL fails with EACCES (controls cannot be set)
+ *   EIGCAL_FAKECAM_CTRL=none          there are no controls (QUERYCTRL: EINVAL)
+ *   EIGCAL_FAKECAM_AE_DRIFT=0.3       while auto exposure is on, the picture also wanders by
+ *                                     this fraction (sine, 4 s period): stopped by locking only
+ *   EIGCAL_FAKECAM_CTRL_STATE=FILE    at close, write the automatic controls' values there
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -623,7 +631,10 @@ static struct {
     int vanished, vanish_after, eintr, eio, dqbuf_eio, stall_after;
     /* controls */
     int ae_auto, ae_prio, ag_auto, awb_auto, locked_seen;
-    double gain;
+    int gain_ctl, wb_temp, power_line; /* V4L2_CID_GAIN, _WHITE_BALANCE_TEMPERATURE, ... */
+    int ctrl_mode;       /* 0 controls work, 1 they refuse to be set, 2 there are none */
+    double ae_drift;     /* amplitude of the automatic exposure's slow drift */
+    double gain;         /* the exposure (V4L2_CID_EXPOSURE_ABSOLUTE = 166 * gain) */
     /* rendering */
     struct eigcal_model lens;
     double fov;
@@ -691,6 +702,12 @@ static void cam_defaults(void)
     cam.ag_auto = 1;
     cam.awb_auto = 1;
     cam.gain = 1.0;
+    cam.gain_ctl = 32;
+    cam.wb_temp = 4600;
+    cam.power_line = V4L2_CID_POWER_LINE_FREQUENCY_DISABLED;
+    s = getenv("EIGCAL_FAKECAM_CTRL");
+    cam.ctrl_mode = s == NULL ? 0 : strcmp(s, "readonly") == 0 ? 1 : strcmp(s, "none") == 0 ? 2 : 0;
+    cam.ae_drift = env_double("EIGCAL_FAKECAM_AE_DRIFT", 0.0);
     /* The camera encodes linear light with gamma 2.2, as webcams do. */
     for (i = 0; i < 4096; i++)
         cam.gamma_lut[i] = (unsigned char)lrint(255.0 * pow(i / 4095.0, 1.0 / 2.2));
@@ -930,8 +947,8 @@ static void cam_render(double t)
 {
     const float *scr = fb_at(t);
     int fw = (int)fb.var.xres, fh = (int)fb.var.yres;
-    size_t pix, np = (size_t)cam.w * (size_t)cam.h;
-    double sum = 0.0, mean;
+    size_t pix, np = (size_t)cam.w * (size_t)cam.h, nmeter = 0;
+    double sum = 0.0, mean, scale, rmeter = 0.3 * (cam.w < cam.h ? cam.w : cam.h);
 
     for (pix = 0; pix < np; pix++) {
         const float *o = cam.map + 2 * SS * SS * pix;
@@ -961,17 +978,31 @@ static void cam_render(double t)
             acc += e;
         }
         cam.img[pix] = acc / (float)(SS * SS) * cam.vig[pix];
-        sum += (double)cam.img[pix];
+        {
+            double dx = (double)(pix % (size_t)cam.w) - 0.5 * cam.w;
+            double dy = (double)(pix / (size_t)cam.w) - 0.5 * cam.h;
+            if (dx * dx + dy * dy < rmeter * rmeter) {
+                sum += (double)cam.img[pix];
+                nmeter++;
+            }
+        }
     }
-    mean = sum / (double)np;
+    mean = nmeter > 0 ? sum / (double)nmeter : 0.0;
     if (cam.ae_auto != V4L2_EXPOSURE_MANUAL || cam.ag_auto) {
-        /* Automatic exposure: chase a mean linear level of 0.1 (encoded grey about 90). */
-        double target = 0.1 / (mean > 1e-4 ? mean : 1e-4);
+        /* Automatic exposure, centre-weighted as webcams meter: chase a linear level of 0.18
+         * (middle grey) over the central disc, so a white, a black and a striped screen in
+         * view each get their own exposure (the pumping locking stops). */
+        double target = 0.18 / (mean > 1e-4 ? mean : 1e-4);
         cam.gain *= pow(target / cam.gain, 0.3);
         cam.gain = cam.gain < 0.25 ? 0.25 : cam.gain > 4.0 ? 4.0 : cam.gain;
     }
+    /* The picture's scale: exposure, gain (32 = 1x) and, while the automatic exposure is on,
+     * its slow wander (a 4 s period) on top of the chase. */
+    scale = cam.gain * cam.gain_ctl / 32.0;
+    if (cam.ae_auto != V4L2_EXPOSURE_MANUAL && cam.ae_drift > 0.0)
+        scale *= 1.0 + cam.ae_drift * sin(2.0 * FAKE_PI * t / 4.0);
     for (pix = 0; pix < np; pix++) {
-        double l = (double)cam.img[pix] * cam.gain;
+        double l = (double)cam.img[pix] * scale;
         int q;
         l = l < 0.0 ? 0.0 : l > 1.0 ? 1.0 : l;
         q = (int)cam.gamma_lut[(int)(l * 4095.0 + 0.5)];
@@ -1251,6 +1282,15 @@ static void cam_close(void)
     logmsg("camera closed: %ld frames dequeued, exposure %s, gain %s", cam.delivered,
            cam.ae_auto == V4L2_EXPOSURE_MANUAL ? "locked" : "auto",
            cam.ag_auto ? "auto" : "locked");
+    if (getenv("EIGCAL_FAKECAM_CTRL_STATE") != NULL) {
+        FILE *f = fopen(getenv("EIGCAL_FAKECAM_CTRL_STATE"), "w");
+        if (f != NULL) {
+            fprintf(f, "exposure_auto=%d exposure_priority=%d autogain=%d auto_white_balance=%d "
+                    "power_line=%d\n", cam.ae_auto, cam.ae_prio, cam.ag_auto, cam.awb_auto,
+                    cam.power_line);
+            fclose(f);
+        }
+    }
     cam_free_buffers();
     real_close(cam.fd);
     cam.fd = -1;
@@ -1271,36 +1311,52 @@ static int fail(int e)
     return -1;
 }
 
+/* The camera's controls, as a UVC webcam has them. */
+static const struct fakectrl {
+    uint32_t id;
+    uint32_t type;
+    const char *name;
+    int min, max, def;
+} fake_ctrls[] = {
+    {V4L2_CID_EXPOSURE_AUTO, V4L2_CTRL_TYPE_MENU, "Auto Exposure", 0, 3,
+     V4L2_EXPOSURE_APERTURE_PRIORITY},
+    {V4L2_CID_EXPOSURE_AUTO_PRIORITY, V4L2_CTRL_TYPE_BOOLEAN, "Exposure, Dynamic Framerate", 0,
+     1, 1},
+    {V4L2_CID_EXPOSURE_ABSOLUTE, V4L2_CTRL_TYPE_INTEGER, "Exposure Time, Absolute", 1, 5000, 166},
+    {V4L2_CID_AUTOGAIN, V4L2_CTRL_TYPE_BOOLEAN, "Gain, Automatic", 0, 1, 1},
+    {V4L2_CID_GAIN, V4L2_CTRL_TYPE_INTEGER, "Gain", 0, 255, 32},
+    {V4L2_CID_AUTO_WHITE_BALANCE, V4L2_CTRL_TYPE_BOOLEAN, "White Balance, Automatic", 0, 1, 1},
+    {V4L2_CID_WHITE_BALANCE_TEMPERATURE, V4L2_CTRL_TYPE_INTEGER, "White Balance Temperature",
+     2800, 6500, 4600},
+    {V4L2_CID_POWER_LINE_FREQUENCY, V4L2_CTRL_TYPE_MENU, "Power Line Frequency", 0, 3, 0},
+};
+
+static const struct fakectrl *ctrl_find(uint32_t id)
+{
+    size_t i;
+    if (cam.ctrl_mode == 2)
+        return NULL;
+    for (i = 0; i < sizeof fake_ctrls / sizeof fake_ctrls[0]; i++)
+        if (fake_ctrls[i].id == id)
+            return &fake_ctrls[i];
+    return NULL;
+}
+
 static int ctrl_query(struct v4l2_queryctrl *q)
 {
     uint32_t id = q->id;
+    const struct fakectrl *c = ctrl_find(id);
     memset(q, 0, sizeof *q);
     q->id = id;
-    switch (id) {
-    case V4L2_CID_EXPOSURE_AUTO:
-        q->type = V4L2_CTRL_TYPE_MENU;
-        snprintf((char *)q->name, sizeof q->name, "Auto Exposure");
-        q->minimum = 0;
-        q->maximum = 3;
-        q->step = 1;
-        q->default_value = V4L2_EXPOSURE_APERTURE_PRIORITY;
-        return 0;
-    case V4L2_CID_EXPOSURE_AUTO_PRIORITY:
-    case V4L2_CID_AUTOGAIN:
-    case V4L2_CID_AUTO_WHITE_BALANCE:
-        q->type = V4L2_CTRL_TYPE_BOOLEAN;
-        snprintf((char *)q->name, sizeof q->name, "%s",
-                 id == V4L2_CID_AUTOGAIN ? "Gain, Automatic"
-                 : id == V4L2_CID_AUTO_WHITE_BALANCE ? "White Balance, Automatic"
-                                                     : "Exposure, Dynamic Framerate");
-        q->minimum = 0;
-        q->maximum = 1;
-        q->step = 1;
-        q->default_value = 1;
-        return 0;
-    default:
+    if (c == NULL)
         return fail(EINVAL);
-    }
+    q->type = c->type;
+    snprintf((char *)q->name, sizeof q->name, "%s", c->name);
+    q->minimum = c->min;
+    q->maximum = c->max;
+    q->step = 1;
+    q->default_value = c->def;
+    return 0;
 }
 
 static int *ctrl_ptr(uint32_t id)
@@ -1310,8 +1366,34 @@ static int *ctrl_ptr(uint32_t id)
     case V4L2_CID_EXPOSURE_AUTO_PRIORITY: return &cam.ae_prio;
     case V4L2_CID_AUTOGAIN: return &cam.ag_auto;
     case V4L2_CID_AUTO_WHITE_BALANCE: return &cam.awb_auto;
+    case V4L2_CID_GAIN: return &cam.gain_ctl;
+    case V4L2_CID_WHITE_BALANCE_TEMPERATURE: return &cam.wb_temp;
+    case V4L2_CID_POWER_LINE_FREQUENCY: return &cam.power_line;
     default: return NULL;
     }
+}
+
+/* VIDIOC_G_CTRL / S_CTRL. The exposure time is the automatic's current choice. */
+static int ctrl_access(unsigned long req, struct v4l2_control *c)
+{
+    const struct fakectrl *k = ctrl_find(c->id);
+    int *p = ctrl_ptr(c->id);
+    if (k == NULL)
+        return fail(EINVAL);
+    if (req == VIDIOC_G_CTRL) {
+        c->value = p != NULL ? *p : (int)lrint(166.0 * cam.gain);
+        return 0;
+    }
+    if (cam.ctrl_mode == 1)
+        return fail(EACCES); /* a camera whose controls cannot be set */
+    if (c->value < k->min || c->value > k->max)
+        return fail(ERANGE);
+    if (p != NULL)
+        *p = c->value;
+    else
+        cam.gain = c->value / 166.0;
+    logmsg("control %#x = %d", c->id, c->value);
+    return 0;
 }
 
 static int cam_ioctl(unsigned long req, void *arg)
@@ -1521,21 +1603,8 @@ static int cam_ioctl(unsigned long req, void *arg)
     case VIDIOC_QUERYCTRL:
         return ctrl_query(arg);
     case VIDIOC_G_CTRL:
-    case VIDIOC_S_CTRL: {
-        struct v4l2_control *c = arg;
-        int *p = ctrl_ptr(c->id);
-        if (p == NULL)
-            return fail(EINVAL);
-        if (req == VIDIOC_G_CTRL) {
-            c->value = *p;
-            return 0;
-        }
-        if (c->value < 0 || c->value > (c->id == V4L2_CID_EXPOSURE_AUTO ? 3 : 1))
-            return fail(ERANGE);
-        *p = c->value;
-        logmsg("control %#x = %d", c->id, c->value);
-        return 0;
-    }
+    case VIDIOC_S_CTRL:
+        return ctrl_access(req, arg);
     case VIDIOC_G_PARM:
     case VIDIOC_S_PARM: {
         struct v4l2_streamparm *s = arg;

@@ -26,9 +26,9 @@ static int v4l2_grab(void *user, int timeout_ms, struct eigcal_img8 *frame, doub
     return eigcal_v4l2cap_grab(user, timeout_ms, frame, t, NULL);
 }
 
-static int v4l2_lock(void *user, char *info, size_t infolen)
+static int v4l2_lock(void *user, char *info, size_t infolen, char *failed, size_t failedlen)
 {
-    return eigcal_v4l2cap_lock_controls(user, info, infolen);
+    return eigcal_v4l2cap_lock_controls(user, info, infolen, failed, failedlen);
 }
 
 void eigcal_capture_camera_v4l2(struct eigcal_capture_camera *c, struct eigcal_v4l2cap *cam)

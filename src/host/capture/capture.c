@@ -70,6 +70,8 @@ void eigcal_capture_options_default(struct eigcal_capture_options *o)
     o->angles[3] = 135.0;
     o->timeout = 5.0;
     o->stable = 4.0;
+    o->white_drift = 0.08;
+    o->retakes = 3;
     o->interval = -1.0;
     o->fov = 180.0;
     o->warmup = 1.0;
@@ -299,6 +301,73 @@ static int capture_pattern(struct cap *c, int kind, double angle, int check)
     return copy_img(c, &c->accepted, &c->cur);
 }
 
+/* The white level of a stripes frame against the references (see capture.h): the median of
+ * (f - dark) / (white - dark) over the mask pixels above half way, 1 when unmoved; -1 when
+ * no pixel is (nothing to judge). A 1/256 histogram over [0.5, 2). */
+static double white_level(const struct eigcal_pattern_refs *r, const struct eigcal_img8 *f)
+{
+    enum { NB = 384 };
+    long hist[NB], n = 0, half, acc = 0;
+    int x, y, b;
+    memset(hist, 0, sizeof hist);
+    for (y = 0; y < f->height; y++) {
+        const unsigned char *row = f->data + (size_t)y * f->stride;
+        for (x = 0; x < f->width; x++) {
+            size_t k = (size_t)y * (size_t)r->width + (size_t)x;
+            double range, v;
+            if (!r->mask[k])
+                continue;
+            range = (double)r->white[k] - (double)r->dark[k];
+            v = ((double)row[x] - (double)r->dark[k]) / range;
+            if (v < 0.5)
+                continue;
+            b = (int)((v - 0.5) * 256.0);
+            hist[b < NB ? b : NB - 1]++;
+            n++;
+        }
+    }
+    if (n == 0)
+        return -1.0;
+    half = (n + 1) / 2;
+    for (b = 0; b < NB; b++) {
+        acc += hist[b];
+        if (acc >= half)
+            break;
+    }
+    return 0.5 + ((double)b + 0.5) / 256.0;
+}
+
+/* A stripes frame whose white level moved from the position's white frame is taken again
+ * (see capture.h); then the accepted frame is in c->accepted. */
+static int capture_stripes(struct cap *c, double angle)
+{
+    char label[64];
+    int take, rc;
+    double level = 1.0;
+    eigcal_capture_pattern_label(EIGCAL_PATTERN_STRIPES, angle, label, sizeof label);
+    for (take = 0; take <= c->o->retakes; take++) {
+        if (take > 0) {
+            c->res->retaken++;
+            say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d: %s: the white level moved to %.0f%% "
+                "of the white frame's; taking it again", c->res->position, label,
+                100.0 * level);
+        }
+        rc = capture_pattern(c, EIGCAL_PATTERN_STRIPES, angle, 1);
+        if (rc != 0)
+            return rc;
+        level = white_level(&c->refs, &c->accepted);
+        if (level < 0.0 || fabs(level - 1.0) <= c->o->white_drift)
+            return 0;
+    }
+    say(c->ev, EIGCAL_CAPTURE_ERROR, "position %d: %s: the white level is %.0f%% of the "
+        "position's white frame (more than %.0f%% off) in %d takes: the camera's exposure, "
+        "gain or white balance changes by itself (see the controls that could not be locked; "
+        "lock them by hand, e.g. v4l2-ctl -c auto_exposure=1) or the light on the screen "
+        "changes; then resume", c->res->position, label, 100.0 * level,
+        100.0 * c->o->white_drift, c->o->retakes + 1);
+    return -ERANGE;
+}
+
 /* Save c->accepted as a frame of the session, then session.txt. */
 static int save_frame(struct cap *c, int kind, double angle)
 {
@@ -382,6 +451,19 @@ static int warm_up_frames(struct cap *c, double t0, double limit, int lock_phase
     }
 }
 
+/* Lock the camera's controls; say on stderr what was locked and what could not be. */
+static void lock_controls(struct cap *c, const char *note)
+{
+    char info[512] = "none to lock", failed[512] = "";
+    if (c->cam->lock != NULL)
+        c->cam->lock(c->cam->user, info, sizeof info, failed, sizeof failed);
+    say(c->ev, EIGCAL_CAPTURE_NOTICE, "camera controls: %s%s", info, note);
+    if (failed[0] != '\0')
+        say(c->ev, EIGCAL_CAPTURE_WARNING, "camera controls not locked: %s; the white level is "
+            "checked between the frames of each position (a frame is retaken when it moved)",
+            failed);
+}
+
 /* At the start: let auto exposure settle on the white screen, lock it, and measure the
  * display-to-camera latency with a black-to-white switch. */
 static int warm_up(struct cap *c)
@@ -397,12 +479,7 @@ static int warm_up(struct cap *c)
     if (rc != 0)
         return rc;
     if (c->o->lock) {
-        char info[256] = "";
-        if (c->cam->lock != NULL)
-            c->cam->lock(c->cam->user, info, sizeof info);
-        else
-            snprintf(info, sizeof info, "none to lock");
-        say(c->ev, EIGCAL_CAPTURE_INFO, "camera controls: %s", info);
+        lock_controls(c, "");
         rc = warm_up_frames(c, now(c), c->o->timeout, 1);
         if (rc != 0)
             return rc;
@@ -506,7 +583,7 @@ static int capture_position(struct cap *c)
             if (rc != 0)
                 return rc;
         }
-        rc = capture_pattern(c, EIGCAL_PATTERN_STRIPES, c->o->angles[i], 1);
+        rc = capture_stripes(c, c->o->angles[i]);
         if (rc == 0)
             rc = save_frame(c, EIGCAL_PATTERN_STRIPES, c->o->angles[i]);
         if (rc != 0)
@@ -861,11 +938,7 @@ static int run_positions(struct cap *c)
         if (k == 0 && !c->disp->manual) {
             rc = warm_up(c);
         } else if (k == 0 && o->lock) {
-            char info[256] = "none to lock";
-            if (c->cam->lock != NULL)
-                c->cam->lock(c->cam->user, info, sizeof info);
-            say(c->ev, EIGCAL_CAPTURE_INFO, "camera controls: %s (display none: latency not "
-                "measured)", info);
+            lock_controls(c, " (display none: latency not measured)");
         }
         res->stale = res->rejected = res->damaged = 0;
         if (rc == 0)

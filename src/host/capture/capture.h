@@ -22,6 +22,13 @@
  * arrive. The first position of a run that switches the screen itself warms the camera up
  * on white, locks its controls and measures the display-to-camera latency.
  *
+ * The white level of every stripes frame is checked against the position's white frame: over
+ * the screen mask, the median of (frame - black) / (white - black) among the pixels above half
+ * way (the white stripes) must lie within 1 +- white_drift (0.08: 8% of the white-black
+ * range, about 16 grey levels on a 200-level screen, twice what noise and the stripes' edges
+ * move it). A frame outside is retaken (up to retakes times, then an error): the camera's
+ * exposure, gain or white balance moved (not locked, or it cannot be), or the light did.
+ *
  * Nothing is printed: every message goes through ev->message, one line each, without the
  * tool's name (the caller adds "TOOL: error: " to EIGCAL_CAPTURE_ERROR lines and so on).
  * Functions returning int give 0, EIGCAL_CAPTURE_STOP (interrupted or the operator's input
@@ -55,15 +62,16 @@ enum {
  * the clock of struct eigcal_capture_clock). grab returns 0, -ETIMEDOUT (no frame yet),
  * -EIO (a damaged frame: skipped), -ENODEV (the camera is gone) or another -errno. start
  * and stop bracket each position (streaming on and off; -EPIPE from start also means the
- * camera is gone). lock (may be NULL: nothing to lock) switches exposure, gain and white
- * balance to manual and summarises what it did in info. */
+ * camera is gone). lock (may be NULL: nothing to lock) switches exposure, gain, white
+ * balance (and the power-line filter) to manual, summarises what it locked in info and what
+ * it could not in failed ("" when nothing failed). */
 struct eigcal_capture_camera {
     void *user;
     int width, height;
     int (*start)(void *user);
     int (*stop)(void *user);
     int (*grab)(void *user, int timeout_ms, struct eigcal_img8 *frame, double *t);
-    int (*lock)(void *user, char *info, size_t infolen);
+    int (*lock)(void *user, char *info, size_t infolen, char *failed, size_t failedlen);
 };
 
 /* A screen. show puts pattern kind (EIGCAL_PATTERN_WHITE, _BLACK, _STRIPES at angle
@@ -116,6 +124,9 @@ struct eigcal_capture_options {
     double interval;           /* s between positions; < 0: ask (-1) */
     double fov;                /* nominal field of view for the coverage cells (180) */
     double warmup;             /* s of auto exposure on white before locking (1) */
+    double white_drift;        /* the white level a stripes frame may move by (0.08 of the
+                                  white reference) before it is retaken */
+    int retakes;               /* retakes of a frame whose white level moved (3) */
     const char *coverage_png;  /* write the coverage picture here after each position */
 };
 
@@ -130,6 +141,7 @@ struct eigcal_capture_result {
     double latency;      /* display-to-camera latency, s; -1 when not measured */
     double frame_dt;     /* frame period from timestamps, s; 0 when not measured */
     long stale, rejected, damaged; /* frames too early / not matching / damaged */
+    long retaken;        /* frames retaken because the white level moved (the whole run) */
     int vanished;        /* 1: the camera disappeared */
     int interrupted;     /* 1: ev->stop_requested stopped the run */
     int end_of_input;    /* 1: ev->ask reported the end of input */

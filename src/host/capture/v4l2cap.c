@@ -246,6 +246,7 @@ void eigcal_v4l2cap_close(struct eigcal_v4l2cap *cam)
         return;
     if (cam->streaming)
         eigcal_v4l2cap_stop(cam);
+    eigcal_v4l2cap_restore_controls(cam);
     unmap_all(cam);
     memset(&rb, 0, sizeof rb);
     rb.count = 0;
@@ -488,48 +489,164 @@ fail:
     return rc;
 }
 
-/* Set a boolean or menu control if the driver has it. 1 set, 0 absent, -1 refused. */
-static int set_ctrl(int fd, uint32_t id, int32_t value)
+/* Is control id there (and enabled)? */
+static int ctrl_present(int fd, uint32_t id, struct v4l2_queryctrl *q)
+{
+    memset(q, 0, sizeof *q);
+    q->id = id;
+    return eigcal_ioctl_retry(fd, VIDIOC_QUERYCTRL, q) == 0 &&
+           !(q->flags & V4L2_CTRL_FLAG_DISABLED);
+}
+
+static int ctrl_get(int fd, uint32_t id, int32_t *value)
+{
+    struct v4l2_control c;
+    int rc;
+    memset(&c, 0, sizeof c);
+    c.id = id;
+    rc = eigcal_ioctl_retry(fd, VIDIOC_G_CTRL, &c);
+    if (rc == 0)
+        *value = c.value;
+    return rc;
+}
+
+/* Set control id to value, remembering its value before (the first time) for
+ * eigcal_v4l2cap_restore_controls: 1 set, 0 absent, -errno refused. */
+static int ctrl_set_saved(struct eigcal_v4l2cap *cam, uint32_t id, int32_t value)
 {
     struct v4l2_queryctrl q;
     struct v4l2_control c;
-    memset(&q, 0, sizeof q);
-    q.id = id;
-    if (eigcal_ioctl_retry(fd, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED))
+    int32_t old = 0;
+    int rc, have_old, k, known = 0;
+    if (!ctrl_present(cam->fd, id, &q))
         return 0;
+    if (q.flags & V4L2_CTRL_FLAG_READ_ONLY)
+        return -EACCES;
+    have_old = ctrl_get(cam->fd, id, &old) == 0;
     memset(&c, 0, sizeof c);
     c.id = id;
     c.value = value;
-    return eigcal_ioctl_retry(fd, VIDIOC_S_CTRL, &c) == 0 ? 1 : -1;
+    if ((rc = eigcal_ioctl_retry(cam->fd, VIDIOC_S_CTRL, &c)) != 0)
+        return rc;
+    for (k = 0; k < cam->nsaved; k++)
+        known |= cam->saved[k].id == id;
+    if (have_old && !known && cam->nsaved < EIGCAL_V4L2CAP_MAX_SAVED) {
+        cam->saved[cam->nsaved].id = id;
+        cam->saved[cam->nsaved].value = old;
+        cam->nsaved++;
+    }
+    return 1;
 }
 
-int eigcal_v4l2cap_lock_controls(struct eigcal_v4l2cap *cam, char *info, size_t infolen)
+/* Append ", TEXT" (or TEXT first) to buf. */
+static void add_item(char *buf, size_t len, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+static void add_item(char *buf, size_t len, const char *fmt, ...)
 {
+    size_t n;
+    va_list ap;
+    if (buf == NULL || len == 0)
+        return;
+    n = strlen(buf);
+    if (n > 0 && n + 2 < len) {
+        memcpy(buf + n, ", ", 3);
+        n += 2;
+    }
+    va_start(ap, fmt);
+    vsnprintf(buf + n, len - n, fmt, ap);
+    va_end(ap);
+}
+
+static void add_refusal(char *buf, size_t len, const char *name, int r)
+{
+    if (r == 0)
+        add_item(buf, len, "%s (no control)", name);
+    else
+        add_item(buf, len, "%s (refused: %s)", name, strerror(-r));
+}
+
+int eigcal_v4l2cap_lock_controls(struct eigcal_v4l2cap *cam, char *info, size_t infolen,
+                                 char *failed, size_t failedlen)
+{
+    /* An automatic control switched to manual, and the value it had chosen, kept: some
+     * drivers jump to a default value when their automatic is switched off. */
     static const struct {
-        uint32_t id;
-        int32_t value;
-        const char *name;
-    } ctl[] = {
-        {V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL, "exposure"},
-        {V4L2_CID_EXPOSURE_AUTO_PRIORITY, 0, "exposure priority"},
-        {V4L2_CID_AUTOGAIN, 0, "gain"},
-        {V4L2_CID_AUTO_WHITE_BALANCE, 0, "white balance"},
+        uint32_t auto_id;
+        int32_t manual;
+        uint32_t value_id;
+        const char *name, *unit;
+        int optional; /* absent: nothing to lock, not worth a word */
+    } spec[] = {
+        {V4L2_CID_EXPOSURE_AUTO, V4L2_EXPOSURE_MANUAL, V4L2_CID_EXPOSURE_ABSOLUTE, "exposure",
+         " x 100 us", 0},
+        {V4L2_CID_EXPOSURE_AUTO_PRIORITY, 0, 0, "exposure priority", "", 1},
+        {V4L2_CID_AUTOGAIN, 0, V4L2_CID_GAIN, "gain", "", 0},
+        {V4L2_CID_AUTO_WHITE_BALANCE, 0, V4L2_CID_WHITE_BALANCE_TEMPERATURE, "white balance",
+         " K", 0},
     };
-    size_t i, n = 0;
-    int locked = 0;
+    struct v4l2_queryctrl q;
+    size_t i;
+    int locked = 0, r;
 
     if (info != NULL && infolen > 0)
         info[0] = '\0';
-    for (i = 0; i < sizeof ctl / sizeof ctl[0]; i++) {
-        int r = set_ctrl(cam->fd, ctl[i].id, ctl[i].value);
-        locked += r == 1;
-        if (info != NULL && n < infolen) {
-            snprintf(info + n, infolen - n, "%s%s %s", i ? ", " : "", ctl[i].name,
-                     r == 1 ? "locked" : r == 0 ? "(no control)" : "(refused)");
-            n = strlen(info);
+    if (failed != NULL && failedlen > 0)
+        failed[0] = '\0';
+    for (i = 0; i < sizeof spec / sizeof spec[0]; i++) {
+        int32_t value = 0;
+        int have_value = spec[i].value_id != 0 && ctrl_present(cam->fd, spec[i].value_id, &q) &&
+                         ctrl_get(cam->fd, spec[i].value_id, &value) == 0;
+        r = ctrl_set_saved(cam, spec[i].auto_id, spec[i].manual);
+        if (r != 1) {
+            if (!(r == 0 && spec[i].optional))
+                add_refusal(failed, failedlen, spec[i].name, r);
+            continue;
         }
+        locked++;
+        if (have_value && ctrl_set_saved(cam, spec[i].value_id, value) == 1)
+            add_item(info, infolen, "%s locked at %ld%s", spec[i].name, (long)value,
+                     spec[i].unit);
+        else if (spec[i].value_id == 0)
+            add_item(info, infolen, "%s off", spec[i].name);
+        else
+            add_item(info, infolen, "%s locked", spec[i].name);
     }
+    if (cam->mains == 50 || cam->mains == 60) {
+        r = ctrl_set_saved(cam, V4L2_CID_POWER_LINE_FREQUENCY,
+                           cam->mains == 50 ? V4L2_CID_POWER_LINE_FREQUENCY_50HZ
+                                            : V4L2_CID_POWER_LINE_FREQUENCY_60HZ);
+        if (r == 1) {
+            locked++;
+            add_item(info, infolen, "power-line filter %d Hz", cam->mains);
+        } else {
+            add_refusal(failed, failedlen, "power-line filter", r);
+        }
+    } else if (ctrl_present(cam->fd, V4L2_CID_POWER_LINE_FREQUENCY, &q)) {
+        add_item(info, infolen, "power-line filter left as it is (give --mains 50 or 60)");
+    }
+    if (info != NULL && infolen > 0 && info[0] == '\0')
+        snprintf(info, infolen, "none locked");
     return locked;
+}
+
+int eigcal_v4l2cap_restore_controls(struct eigcal_v4l2cap *cam)
+{
+    int k, n = 0;
+    if (cam == NULL || cam->fd < 0)
+        return 0;
+    /* Newest first: a value (exposure time) goes back while its automatic is still off. */
+    for (k = cam->nsaved - 1; k >= 0; k--) {
+        struct v4l2_control c;
+        memset(&c, 0, sizeof c);
+        c.id = cam->saved[k].id;
+        c.value = cam->saved[k].value;
+        n += eigcal_ioctl_retry(cam->fd, VIDIOC_S_CTRL, &c) == 0;
+    }
+    cam->nsaved = 0;
+    return n;
 }
 
 static int queue_buffer(struct eigcal_v4l2cap *cam, int index)

@@ -20,7 +20,7 @@
  *   struct eigcal_v4l2cap cam;
  *   char err[512];
  *   if (eigcal_v4l2cap_open(&cam, "/dev/video0", 1280, 720, 0, err, sizeof err) != 0) ...
- *   eigcal_v4l2cap_lock_controls(&cam, info, sizeof info);        (best effort)
+ *   eigcal_v4l2cap_lock_controls(&cam, info, sizeof info, failed, sizeof failed);
  *   eigcal_v4l2cap_start(&cam);
  *   struct eigcal_img8 img;  eigcal_img8_alloc(&img, cam.out_width, cam.out_height, 1);
  *   double t;
@@ -42,6 +42,7 @@
 
 #define EIGCAL_V4L2CAP_MAX_BUFFERS 8
 #define EIGCAL_V4L2CAP_MAX_PLANES 4
+#define EIGCAL_V4L2CAP_MAX_SAVED 16
 
 struct eigcal_v4l2cap_buffer {
     int nplanes;
@@ -64,6 +65,12 @@ struct eigcal_v4l2cap {
     int streaming;
     char driver[17], card[33];
     uint32_t frames, damaged; /* counters since open */
+    int mains;             /* 50 or 60: the power-line filter lock_controls sets; 0: left */
+    int nsaved;            /* controls lock_controls set, with their previous values */
+    struct {
+        uint32_t id;
+        int32_t value;
+    } saved[EIGCAL_V4L2CAP_MAX_SAVED];
 };
 
 /* Open the device, pick the format (force_fourcc if not 0, else the preference order
@@ -74,11 +81,22 @@ struct eigcal_v4l2cap {
 int eigcal_v4l2cap_open(struct eigcal_v4l2cap *cam, const char *path, int width, int height,
                         uint32_t force_fourcc, char *err, size_t errlen);
 
-/* Where the driver has them, switch exposure, gain and white balance to manual (keeping
- * their current values) and auto-exposure priority off, so the patterns do not pump the
- * exposure. Best effort: a summary ("exposure locked, gain: no control, ...") goes to
- * info. Returns the number of controls locked. */
-int eigcal_v4l2cap_lock_controls(struct eigcal_v4l2cap *cam, char *info, size_t infolen);
+/* Where the driver has them, switch exposure, gain and white balance to manual keeping the
+ * values their automatics had chosen (V4L2_CID_EXPOSURE_AUTO to manual with
+ * V4L2_CID_EXPOSURE_ABSOLUTE kept, V4L2_CID_AUTOGAIN off with V4L2_CID_GAIN kept,
+ * V4L2_CID_AUTO_WHITE_BALANCE off with V4L2_CID_WHITE_BALANCE_TEMPERATURE kept), exposure
+ * priority off, and with cam->mains 50 or 60 the power-line filter
+ * (V4L2_CID_POWER_LINE_FREQUENCY) to that frequency, so the patterns do not pump the
+ * exposure. Best effort: info gets what was locked ("exposure locked at 166 x 100 us, gain
+ * locked at 32, ..."), failed what could not be ("white balance (no control), gain (refused:
+ * Permission denied)", "" when none). Every control set is remembered with its previous value
+ * for eigcal_v4l2cap_restore_controls. Returns the number of controls locked. */
+int eigcal_v4l2cap_lock_controls(struct eigcal_v4l2cap *cam, char *info, size_t infolen,
+                                 char *failed, size_t failedlen);
+
+/* Put back every control lock_controls set, newest first. Returns how many went back (the
+ * rest: the device is gone). close does it too. */
+int eigcal_v4l2cap_restore_controls(struct eigcal_v4l2cap *cam);
 
 /* Queue every buffer and start streaming / stop streaming (which returns all buffers). */
 int eigcal_v4l2cap_start(struct eigcal_v4l2cap *cam);
