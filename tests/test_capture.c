@@ -14,6 +14,8 @@
 #include <jpeglib.h>
 #include <linux/videodev2.h>
 
+#include "host/capture/backends.h"
+#include "host/capture/drmdisplay.h"
 #include "host/capture/fbdisplay.h"
 #include "host/synth/pattern.h"
 #include "host/io/png_io.h"
@@ -362,6 +364,49 @@ static void test_fbdisplay_show_honours_geometry(void **state)
     eigcal_img8_free(&pic);
 }
 
+/* --display values: fb:PATH, drm:PATH, drm:PATH:CONNECTOR, none; anything else refused. */
+static void test_screen_parse_forms(void **state)
+{
+    static struct eigcal_capture_screen sc;
+    (void)state;
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "drm:/dev/dri/card0:HDMI-A-1"), 0);
+    assert_int_equal(sc.kind, EIGCAL_SCREEN_DRM);
+    assert_string_equal(sc.path, "/dev/dri/card0");
+    assert_string_equal(sc.connector, "HDMI-A-1");
+    assert_int_equal(sc.drm.fd, -1);
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "drm:/dev/dri/card1"), 0);
+    assert_int_equal(sc.kind, EIGCAL_SCREEN_DRM);
+    assert_string_equal(sc.path, "/dev/dri/card1");
+    assert_string_equal(sc.connector, "");
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "fb:/dev/fb1"), 0);
+    assert_int_equal(sc.kind, EIGCAL_SCREEN_FB);
+    assert_string_equal(sc.path, "/dev/fb1");
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "none"), 0);
+    assert_int_equal(sc.kind, EIGCAL_SCREEN_NONE);
+    assert_null(eigcal_capture_screen_hint(&sc));
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "drm:"), -EINVAL);
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "drm:/dev/dri/card0:"), -EINVAL);
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "drm::31"), -EINVAL);
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "fb:"), -EINVAL);
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "nonesuch"), -EINVAL);
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "vga"), -EINVAL);
+    /* a lost master is the one hint */
+    assert_int_equal(eigcal_capture_screen_parse(&sc, "drm:/dev/dri/card0"), 0);
+    sc.drm.lost_master = 1;
+    assert_non_null(strstr(eigcal_capture_screen_hint(&sc), "became DRM master"));
+}
+
+/* The kernel's connector names (drm_connector_enum_list). */
+static void test_drm_connector_type_names(void **state)
+{
+    (void)state;
+    assert_string_equal(eigcal_drmdisplay_type_name(11), "HDMI-A");
+    assert_string_equal(eigcal_drmdisplay_type_name(10), "DP");
+    assert_string_equal(eigcal_drmdisplay_type_name(14), "eDP");
+    assert_string_equal(eigcal_drmdisplay_type_name(16), "DSI");
+    assert_string_equal(eigcal_drmdisplay_type_name(1000), "Unknown");
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -376,6 +421,8 @@ int main(void)
         cmocka_unit_test(test_pattern_lit_fraction_thresholds),
         cmocka_unit_test(test_fbdisplay_pack_formats),
         cmocka_unit_test(test_fbdisplay_show_honours_geometry),
+        cmocka_unit_test(test_screen_parse_forms),
+        cmocka_unit_test(test_drm_connector_type_names),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -66,6 +66,7 @@ struct sim {
     int drift_takes;      /* > 0: the first this many stripes shows are filmed at ... */
     double drift_gain;    /* ... this fraction of the white-black range (an exposure that moved) */
     int stripes_shows;    /* stripes patterns shown so far */
+    int show_fail_after;  /* > 0: show fails with -EACCES after this many (a lost master) */
     int nfeedback, feedback_pos[16];
     long feedback_points[16];
     char log[65536];
@@ -176,6 +177,8 @@ static int sim_show(void *user, int kind, double angle, const struct eigcal_img8
     struct sim *s = user;
     struct shown *sh;
     int y;
+    if (s->show_fail_after > 0 && s->nshows >= s->show_fail_after)
+        return -EACCES;
     assert_true(s->nshows < MAXSHOWS);
     sh = &s->shows[s->nshows++];
     sh->kind = kind;
@@ -535,6 +538,32 @@ static void test_run_white_level_moved_frame_retaken(void **state)
     assert_int_equal(r.res.retaken, 0);
     assert_false(logged(&r, "taking it again"));
     assert_false(logged(&r, "camera controls not locked"));
+    rig_free(&r);
+}
+
+/* The screen refuses a pattern (a lost DRM master) in position 1: the run stops, position
+ * 1's frames leave the session (files and session.txt) and position 0 stays; in position 0,
+ * nothing is left, not even the folder. */
+static void test_run_display_lost_drops_the_position(void **state)
+{
+    struct rig r;
+    struct stat sb;
+    (void)state;
+    rig_init(&r, 0);
+    r.s->show_fail_after = 16; /* 3 (warm-up) + 6 per position (2 angles): in position 1 */
+    assert_int_equal(rig_run(&r), -EACCES);
+    assert_true(logged(&r, "E cannot draw on the screen: Permission denied"));
+    assert_true(logged(&r, "N position 1 was not finished: its "));
+    assert_session_on_disk(&r, 4);
+    assert_int_equal(r.res.session.frames[3].position, 0);
+    rig_free(&r);
+
+    rig_init(&r, 0);
+    r.s->show_fail_after = 5; /* after the white of position 0 */
+    assert_int_equal(rig_run(&r), -EACCES);
+    assert_true(logged(&r, "N position 0 was not finished: no session was written"));
+    assert_int_equal(r.res.session.nframes, 0);
+    assert_int_not_equal(stat(r.out, &sb), 0);
     rig_free(&r);
 }
 
@@ -936,6 +965,7 @@ int main(void)
         cmocka_unit_test(test_run_interval_waits_on_the_clock),
         cmocka_unit_test(test_run_white_level_moved_frame_retaken),
         cmocka_unit_test(test_run_white_level_keeps_moving_error),
+        cmocka_unit_test(test_run_display_lost_drops_the_position),
         cmocka_unit_test(test_run_feedback_after_each_position),
         cmocka_unit_test(test_coverage_count_cells),
     };
