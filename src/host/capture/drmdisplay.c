@@ -202,18 +202,18 @@ static int set_crtc(struct eigcal_drmdisplay *d, uint32_t fb_id, const void *mod
     return eigcal_ioctl_retry(d->fd, DRM_IOCTL_MODE_SETCRTC, &c);
 }
 
-/* The connectors of the card as "HDMI-A-1 (id 42, connected), ..." into buf. */
-static void list_connectors(int fd, const uint32_t *ids, uint32_t n, char *buf, size_t len)
+/* The connectors of the card as "HDMI-A-1 (id 42, connected), ..." into buf (k: scratch). */
+static void list_connectors(int fd, const uint32_t *ids, uint32_t n, struct conn *k, char *buf,
+                            size_t len)
 {
-    static struct conn k;
     size_t used = 0;
     uint32_t i;
     buf[0] = '\0';
     for (i = 0; i < n && used + 1 < len; i++) {
-        if (get_connector(fd, ids[i], &k) != 0)
+        if (get_connector(fd, ids[i], k) != 0)
             continue;
-        snprintf(buf + used, len - used, "%s%s (id %u, %s)", used ? ", " : "", k.name, ids[i],
-                 connection_name(k.c.connection));
+        snprintf(buf + used, len - used, "%s%s (id %u, %s)", used ? ", " : "", k->name, ids[i],
+                 connection_name(k->c.connection));
         used = strlen(buf);
     }
     if (buf[0] == '\0')
@@ -269,7 +269,7 @@ static int find_connector(struct eigcal_drmdisplay *d, const char *path, const c
     }
     list_connectors(d->fd, conns, res.count_connectors < MAX_CONNECTORS ? res.count_connectors
                                                                         : MAX_CONNECTORS,
-                    list, sizeof list);
+                    k, list, sizeof list);
     if (want != NULL)
         eigcal_set_err(err, errlen, "%s has no connector '%s'; it has: %s (give drm:%s:NAME "
                        "or drm:%s:ID)", path, want, list, path, path);
@@ -282,7 +282,7 @@ static int find_connector(struct eigcal_drmdisplay *d, const char *path, const c
 int eigcal_drmdisplay_open(struct eigcal_drmdisplay *d, const char *path, const char *connector,
                            char *err, size_t errlen)
 {
-    static struct conn k;
+    struct conn k; /* about 5 KB */
     struct drm_get_cap cap;
     struct drm_mode_crtc saved;
     uint32_t crtcs[MAX_ITEMS], ncrtcs = 0, i;
