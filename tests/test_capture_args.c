@@ -31,12 +31,14 @@ static void test_capture_args_values(void **state)
 {
     const char *args[] = {"--display", "fb:/dev/fb1", "-o", "s", "--positions", "3",
                           "--lens-fov", "200", "--size", "640x480", "--pixel-format", "YUYV",
-                          "--angles", "0,90", "--interval", "2", "-q", NULL};
+                          "--angles", "0,90", "--interval", "2", "-q", "--mains", "50", NULL};
     const char *old[] = {"--display", "none", "--output", "s", "--fov", "150", "--format",
                          "GREY", "--screen", "800x600", NULL};
     (void)state;
     assert_int_equal(parse(args), -1);
-    assert_string_equal(a.fb_path, "/dev/fb1");
+    assert_int_equal(a.screen.kind, EIGCAL_SCREEN_FB);
+    assert_string_equal(a.screen.path, "/dev/fb1");
+    assert_int_equal(a.mains, 50);
     assert_string_equal(o.outdir, "s");
     assert_int_equal(o.positions, 3);
     assert_true(o.fov == 200.0);
@@ -48,7 +50,8 @@ static void test_capture_args_values(void **state)
     assert_int_equal(a.quiet, 1);
     assert_string_equal(a.device, "/dev/video0");
     assert_int_equal(parse(old), -1);
-    assert_null(a.fb_path);
+    assert_int_equal(a.screen.kind, EIGCAL_SCREEN_NONE);
+    assert_int_equal(a.mains, 0);
     assert_true(o.fov == 150.0);
     assert_int_not_equal(a.fourcc, 0);
     assert_int_equal(a.screen_w, 800);
@@ -69,7 +72,14 @@ static void test_capture_args_usage_errors(void **state)
                          NULL};
     const char *fov[] = {"--display", "none", "-o", "s", "--lens-fov", "190", "--no-feedback",
                          NULL};
+    const char *mains[] = {"--display", "none", "-o", "s", "--mains", "55", NULL};
+    const char *screen_drm[] = {"--display", "drm:/dev/dri/card0", "-o", "s", "--screen",
+                                "800x600", NULL};
+    const char *bad_display[] = {"--display", "vga:0", "-o", "s", NULL};
     (void)state;
+    assert_int_equal(parse(mains), 2);
+    assert_int_equal(parse(screen_drm), 2);
+    assert_int_equal(parse(bad_display), 2);
     assert_int_equal(parse(bad_fov), 2);
     assert_int_equal(parse(bad_size), 2);
     assert_int_equal(parse(no_out), 2);

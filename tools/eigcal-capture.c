@@ -28,7 +28,7 @@ static void on_signal(int sig)
 static void usage(FILE *out)
 {
     fprintf(out,
-            "Usage: " TOOL " [options] --display fb:/dev/fbN|none -o SESSION\n"
+            "Usage: " TOOL " [options] --display fb:/dev/fbN|drm:/dev/dri/cardN|none -o SESSION\n"
             "Film stripe patterns shown on a screen with a V4L2 camera, at several camera\n"
             "positions, into a session folder for eigcal-extract / eigcal-calibrate.\n"
             "\n"
@@ -39,10 +39,18 @@ static void usage(FILE *out)
             "  --pixel-format FOURCC  use this pixel format (default: the first the device\n"
             "                         offers of GREY Y16 YUYV UYVY NV12 MJPG, Bayer 8/10 bit)\n"
             "  --no-lock              leave auto exposure, gain and white balance alone\n"
+            "                         (locked by default, and put back at exit)\n"
+            "  --mains 50|60          the mains frequency: the camera's power-line filter is\n"
+            "                         set to it (default: left as it is)\n"
             "  --warmup SEC           let auto exposure settle on the white screen this long\n"
             "                         before locking it (default 1)\n"
             "Screen:\n"
             "  --display fb:PATH      draw on a Linux framebuffer (16, 24 or 32 bpp)\n"
+            "  --display drm:PATH[:CONNECTOR]\n"
+            "                         drive a screen through DRM/KMS (/dev/dri/card0): the\n"
+            "                         first connected connector, or the one named (HDMI-A-1)\n"
+            "                         or numbered, in its preferred mode, page-flipped; run\n"
+            "                         from a text console (no compositor holds the screen)\n"
             "  --display none         another computer drives the screen: the patterns are\n"
             "                         written once to SESSION/patterns/ and you are asked to\n"
             "                         show each one\n"
@@ -112,20 +120,23 @@ static int on_stop(void *user)
 
 /* The screen and the camera, described on stdout: 0, or the -errno of the device that
  * failed with err filled. */
-static int open_devices(const struct eigcal_capture_args *t, struct eigcal_fbdisplay *fb,
-                        struct eigcal_v4l2cap *cam, char *err, size_t errlen)
+static int open_devices(struct eigcal_capture_args *t, const struct eigcal_capture_options *o,
+                        const struct eigcal_capture_events *ev,
+                        struct eigcal_capture_display *disp, struct eigcal_v4l2cap *cam,
+                        char *err, size_t errlen)
 {
-    char fcc[5];
+    char fcc[5], desc[4400];
     int rc;
-    if (t->fb_path != NULL) {
-        if ((rc = eigcal_fbdisplay_open(fb, t->fb_path, err, errlen)) != 0)
-            return rc;
-        printf("screen: %s, %dx%d, %d bits per pixel\n", t->fb_path, fb->xres, fb->yres,
-               fb->bpp);
-    }
+    rc = eigcal_capture_screen_open(&t->screen, disp, ev, o->outdir, t->screen_w, t->screen_h,
+                                    desc, sizeof desc, err, errlen);
+    if (rc != 0)
+        return rc;
+    if (t->screen.kind != EIGCAL_SCREEN_NONE)
+        printf("screen: %s\n", desc);
     rc = eigcal_v4l2cap_open(cam, t->device, t->req_w, t->req_h, t->fourcc, err, errlen);
     if (rc != 0)
         return rc;
+    cam->mains = t->mains;
     printf("camera: %s (%s), %s %dx%d%s, %s\n", t->device, cam->card,
            eigcal_v4l2cap_fourcc_str(cam->fourcc, fcc), cam->width, cam->height,
            (t->req_w > 0 && (t->req_w != cam->width || t->req_h != cam->height))
@@ -139,17 +150,16 @@ static int open_devices(const struct eigcal_capture_args *t, struct eigcal_fbdis
 int main(int argc, char **argv)
 {
     static struct eigcal_v4l2cap cam;
-    static struct eigcal_fbdisplay fb;
+    static struct eigcal_capture_args t;
     struct eigcal_capture_options o;
     struct eigcal_capture_result res;
     struct eigcal_capture_events ev = {NULL, on_message, on_ask, on_stop, NULL};
-    struct eigcal_capture_args t;
     struct eigcal_capture_camera camif;
     struct eigcal_capture_display disp;
-    struct eigcal_capture_manual manual;
     struct eigcal_capture_clock clk;
     struct sigaction sa;
     char err[8400];
+    const char *hint;
     int rc, i, status = 1, sigs[3] = {SIGINT, SIGTERM, SIGHUP};
 
     eigcal_capture_options_default(&o);
@@ -172,14 +182,10 @@ int main(int argc, char **argv)
     sa.sa_flags = 0; /* no SA_RESTART: a read of stdin returns at once */
     for (i = 0; i < 3; i++)
         sigaction(sigs[i], &sa, NULL);
-    cam.fd = fb.fd = -1;
-    if (open_devices(&t, &fb, &cam, err, sizeof err) != 0) {
+    cam.fd = -1;
+    if (open_devices(&t, &o, &ev, &disp, &cam, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err); /* nothing was written */
     } else {
-        if (t.fb_path != NULL)
-            eigcal_capture_display_fb(&disp, &fb);
-        else
-            eigcal_capture_display_manual(&disp, &manual, &ev, o.outdir, t.screen_w, t.screen_h);
         eigcal_capture_camera_v4l2(&camif, &cam);
         eigcal_capture_clock_monotonic(&clk);
         status = eigcal_capture_run(&o, &camif, &disp, &clk, &ev, &res) == 0 ? 0 : 1;
@@ -190,8 +196,18 @@ int main(int argc, char **argv)
     if (status != 0 && res.vanished)
         fprintf(stderr, TOOL ": the camera is gone; reconnect it and add positions with "
                 "--resume\n");
+    if (status != 0 && (hint = eigcal_capture_screen_hint(&t.screen)) != NULL)
+        fprintf(stderr, TOOL ": error: %s: %s\n", o.display_name, hint);
+    if (cam.nsaved > 0) {
+        int n = cam.nsaved, back = eigcal_v4l2cap_restore_controls(&cam);
+        if (back == n)
+            fprintf(stderr, TOOL ": camera controls put back as they were (%d)\n", back);
+        else
+            fprintf(stderr, TOOL ": warning: %d of %d camera controls could not be put back "
+                    "(the camera is gone?)\n", n - back, n);
+    }
     eigcal_v4l2cap_close(&cam);
-    eigcal_fbdisplay_close(&fb);
+    eigcal_capture_screen_close(&t.screen);
     eigcal_capture_result_free(&res);
     return status;
 }

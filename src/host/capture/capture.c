@@ -35,6 +35,7 @@ struct cap {
     struct eigcal_img8 cur, last, accepted, prev_stripes;
     struct eigcal_img8 bright; /* a frame of the white screen, for unreferenced black checks */
     int have_prev_stripes, have_bright;
+    int display_failed; /* 1: the screen refused a pattern */
     struct eigcal_pattern_refs refs;
 };
 
@@ -69,6 +70,8 @@ void eigcal_capture_options_default(struct eigcal_capture_options *o)
     o->angles[3] = 135.0;
     o->timeout = 5.0;
     o->stable = 4.0;
+    o->white_drift = 0.08;
+    o->retakes = 3;
     o->interval = -1.0;
     o->fov = 180.0;
     o->warmup = 1.0;
@@ -151,6 +154,7 @@ static int show(struct cap *c, int kind, double angle, double *t)
         return rc;
     }
     if (rc != 0) {
+        c->display_failed = 1;
         say(c->ev, EIGCAL_CAPTURE_ERROR, "cannot draw on %s: %s", c->o->display_name,
             strerror(-rc));
         return rc;
@@ -186,6 +190,20 @@ static int capture_error(struct cap *c, int rc, const char *what)
 static int grab(struct cap *c, int timeout_ms, double *t)
 {
     return c->cam->grab(c->cam->user, timeout_ms, &c->cur, t);
+}
+
+/* A frame outside a pattern's capture (warm-up, latency): 0, 1 when there is none to use
+ * (none yet, or damaged), EIGCAL_CAPTURE_STOP when the run is stopped, or the error after
+ * its message. */
+static int grab_usable(struct cap *c, int timeout_ms, double *t, const char *what)
+{
+    int rc;
+    if (stopped(c))
+        return EIGCAL_CAPTURE_STOP;
+    rc = grab(c, timeout_ms, t);
+    if (rc == -EIO || rc == -ETIMEDOUT)
+        return 1;
+    return rc != 0 ? capture_error(c, rc, what) : 0;
 }
 
 /* The fraction of pixels at least the mask level darker in frame than in bright: a black
@@ -283,6 +301,73 @@ static int capture_pattern(struct cap *c, int kind, double angle, int check)
     return copy_img(c, &c->accepted, &c->cur);
 }
 
+/* The white level of a stripes frame against the references (see capture.h): the median of
+ * (f - dark) / (white - dark) over the mask pixels above half way, 1 when unmoved; -1 when
+ * no pixel is (nothing to judge). A 1/256 histogram over [0.5, 2). */
+static double white_level(const struct eigcal_pattern_refs *r, const struct eigcal_img8 *f)
+{
+    enum { NB = 384 };
+    long hist[NB], n = 0, half, acc = 0;
+    int x, y, b;
+    memset(hist, 0, sizeof hist);
+    for (y = 0; y < f->height; y++) {
+        const unsigned char *row = f->data + (size_t)y * f->stride;
+        for (x = 0; x < f->width; x++) {
+            size_t k = (size_t)y * (size_t)r->width + (size_t)x;
+            double range, v;
+            if (!r->mask[k])
+                continue;
+            range = (double)r->white[k] - (double)r->dark[k];
+            v = ((double)row[x] - (double)r->dark[k]) / range;
+            if (v < 0.5)
+                continue;
+            b = (int)((v - 0.5) * 256.0);
+            hist[b < NB ? b : NB - 1]++;
+            n++;
+        }
+    }
+    if (n == 0)
+        return -1.0;
+    half = (n + 1) / 2;
+    for (b = 0; b < NB; b++) {
+        acc += hist[b];
+        if (acc >= half)
+            break;
+    }
+    return 0.5 + ((double)b + 0.5) / 256.0;
+}
+
+/* A stripes frame whose white level moved from the position's white frame is taken again
+ * (see capture.h); then the accepted frame is in c->accepted. */
+static int capture_stripes(struct cap *c, double angle)
+{
+    char label[64];
+    int take, rc;
+    double level = 1.0;
+    eigcal_capture_pattern_label(EIGCAL_PATTERN_STRIPES, angle, label, sizeof label);
+    for (take = 0; take <= c->o->retakes; take++) {
+        if (take > 0) {
+            c->res->retaken++;
+            say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d: %s: the white level moved to %.0f%% "
+                "of the white frame's; taking it again", c->res->position, label,
+                100.0 * level);
+        }
+        rc = capture_pattern(c, EIGCAL_PATTERN_STRIPES, angle, 1);
+        if (rc != 0)
+            return rc;
+        level = white_level(&c->refs, &c->accepted);
+        if (level < 0.0 || fabs(level - 1.0) <= c->o->white_drift)
+            return 0;
+    }
+    say(c->ev, EIGCAL_CAPTURE_ERROR, "position %d: %s: the white level is %.0f%% of the "
+        "position's white frame (more than %.0f%% off) in %d takes: the camera's exposure, "
+        "gain or white balance changes by itself (see the controls that could not be locked; "
+        "lock them by hand, e.g. v4l2-ctl -c auto_exposure=1) or the light on the screen "
+        "changes; then resume", c->res->position, label, 100.0 * level,
+        100.0 * c->o->white_drift, c->o->retakes + 1);
+    return -ERANGE;
+}
+
 /* Save c->accepted as a frame of the session, then session.txt. */
 static int save_frame(struct cap *c, int kind, double angle)
 {
@@ -329,8 +414,6 @@ static int warm_up_frames(struct cap *c, double t0, double limit, int lock_phase
     double first = -1.0;
     for (;;) {
         double ts = 0.0, t = now(c);
-        if (stopped(c))
-            return EIGCAL_CAPTURE_STOP;
         if (t > t0 + limit) {
             if (lock_phase)
                 say(c->ev, EIGCAL_CAPTURE_ERROR, "the picture does not settle after locking "
@@ -340,11 +423,11 @@ static int warm_up_frames(struct cap *c, double t0, double limit, int lock_phase
                     "check the device and its frame rate", n, t - t0);
             return -ETIMEDOUT;
         }
-        rc = grab(c, 2000, &ts);
-        if (rc == -EIO || rc == -ETIMEDOUT)
+        rc = grab_usable(c, 2000, &ts, "the first frames");
+        if (rc == 1)
             continue;
         if (rc != 0)
-            return capture_error(c, rc, "the first frames");
+            return rc;
         /* Only frames exposed after the switch (or the lock) count: a queue of old frames
          * arrives first. */
         if (ts <= t0)
@@ -368,6 +451,19 @@ static int warm_up_frames(struct cap *c, double t0, double limit, int lock_phase
     }
 }
 
+/* Lock the camera's controls; say on stderr what was locked and what could not be. */
+static void lock_controls(struct cap *c, const char *note)
+{
+    char info[512] = "none to lock", failed[512] = "";
+    if (c->cam->lock != NULL)
+        c->cam->lock(c->cam->user, info, sizeof info, failed, sizeof failed);
+    say(c->ev, EIGCAL_CAPTURE_NOTICE, "camera controls: %s%s", info, note);
+    if (failed[0] != '\0')
+        say(c->ev, EIGCAL_CAPTURE_WARNING, "camera controls not locked: %s; the white level is "
+            "checked between the frames of each position (a frame is retaken when it moved)",
+            failed);
+}
+
 /* At the start: let auto exposure settle on the white screen, lock it, and measure the
  * display-to-camera latency with a black-to-white switch. */
 static int warm_up(struct cap *c)
@@ -383,12 +479,7 @@ static int warm_up(struct cap *c)
     if (rc != 0)
         return rc;
     if (c->o->lock) {
-        char info[256] = "";
-        if (c->cam->lock != NULL)
-            c->cam->lock(c->cam->user, info, sizeof info);
-        else
-            snprintf(info, sizeof info, "none to lock");
-        say(c->ev, EIGCAL_CAPTURE_INFO, "camera controls: %s", info);
+        lock_controls(c, "");
         rc = warm_up_frames(c, now(c), c->o->timeout, 1);
         if (rc != 0)
             return rc;
@@ -404,18 +495,16 @@ static int warm_up(struct cap *c)
     if (rc != 0)
         return rc;
     for (;;) {
-        if (stopped(c))
-            return EIGCAL_CAPTURE_STOP;
         if (now(c) > ts_switch + c->o->timeout) {
             say(c->ev, EIGCAL_CAPTURE_ERROR, "the camera does not see the white screen within "
                 "%g s: point it at the screen and check the screen is on", c->o->timeout);
             return -ETIMEDOUT;
         }
-        rc = grab(c, 1000, &t);
-        if (rc == -EIO || rc == -ETIMEDOUT)
+        rc = grab_usable(c, 1000, &t, "the latency measurement");
+        if (rc == 1)
             continue;
         if (rc != 0)
-            return capture_error(c, rc, "the latency measurement");
+            return rc;
         /* The frame period: the shortest gap (damaged or dropped frames lengthen others). */
         if (last_t > 0.0 && t > last_t && (dt_min == 0.0 || t - last_t < dt_min))
             dt_min = t - last_t;
@@ -494,7 +583,7 @@ static int capture_position(struct cap *c)
             if (rc != 0)
                 return rc;
         }
-        rc = capture_pattern(c, EIGCAL_PATTERN_STRIPES, c->o->angles[i], 1);
+        rc = capture_stripes(c, c->o->angles[i]);
         if (rc == 0)
             rc = save_frame(c, EIGCAL_PATTERN_STRIPES, c->o->angles[i]);
         if (rc != 0)
@@ -659,6 +748,17 @@ static int remove_tmp_files(const char *dir)
     return removed;
 }
 
+/* Remove the frames of position from s (in memory); returns how many. */
+static int forget_position(struct eigcal_session *s, int position)
+{
+    int k, kept = 0, n = s->nframes;
+    for (k = 0; k < s->nframes; k++)
+        if (s->frames[k].position != position)
+            s->frames[kept++] = s->frames[k];
+    s->nframes = kept;
+    return n - kept;
+}
+
 int eigcal_capture_prepare(const struct eigcal_capture_options *o,
                            const struct eigcal_capture_events *ev,
                            struct eigcal_capture_result *res)
@@ -704,17 +804,14 @@ int eigcal_capture_prepare(const struct eigcal_capture_options *o,
      * frames there: take that position again (its files are replaced). */
     if (res->position > 0) {
         struct eigcal_session *s = &res->session;
-        int last = res->position - 1, has_stripes = 0, k, kept = 0;
+        int last = res->position - 1, has_stripes = 0, k;
         for (k = 0; k < s->nframes; k++)
             has_stripes |= s->frames[k].position == last &&
                            s->frames[k].pattern == EIGCAL_PATTERN_STRIPES;
         if (!has_stripes) {
-            for (k = 0; k < s->nframes; k++)
-                if (s->frames[k].position != last)
-                    s->frames[kept++] = s->frames[k];
+            forget_position(s, last);
             say(ev, EIGCAL_CAPTURE_INFO, "position %d has no stripes frame (the capture "
                 "stopped there): taking it again", last);
-            s->nframes = kept;
             res->position = last;
             npositions--;
         }
@@ -792,6 +889,38 @@ static int wait_position(struct cap *c, int k)
     return rc != 0 ? EIGCAL_CAPTURE_STOP : 0;
 }
 
+/* After the screen failed (a lost DRM master): the position cannot be finished, so its frames
+ * leave the session (files and session.txt), which then holds complete positions only. */
+static void drop_position(struct cap *c)
+{
+    struct eigcal_session *s = &c->res->session;
+    char path[8192], err[8400];
+    int k, n;
+    for (k = 0; k < s->nframes; k++)
+        if (s->frames[k].position == c->res->position) {
+            snprintf(path, sizeof path, "%s/%s", c->o->outdir, s->frames[k].file);
+            unlink(path);
+        }
+    n = forget_position(s, c->res->position);
+    if (s->nframes == 0 && !c->o->resume) {
+        /* Nothing complete: no session at all (the folder goes if this run made it empty). */
+        snprintf(path, sizeof path, "%s/%s", c->o->outdir, EIGCAL_SESSION_FILE);
+        unlink(path);
+        rmdir(c->o->outdir);
+        say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d was not finished: no session was "
+            "written", c->res->position);
+        return;
+    }
+    if (n == 0)
+        return;
+    if (eigcal_session_write(c->o->outdir, s, err, sizeof err) != 0)
+        say(c->ev, EIGCAL_CAPTURE_ERROR, "%s", err);
+    else
+        say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d was not finished: its %d frames were "
+            "removed; the session holds complete positions only (%d)", c->res->position, n,
+            eigcal_session_positions(s, NULL, 0));
+}
+
 static int run_positions(struct cap *c)
 {
     const struct eigcal_capture_options *o = c->o;
@@ -809,17 +938,15 @@ static int run_positions(struct cap *c)
         if (k == 0 && !c->disp->manual) {
             rc = warm_up(c);
         } else if (k == 0 && o->lock) {
-            char info[256] = "none to lock";
-            if (c->cam->lock != NULL)
-                c->cam->lock(c->cam->user, info, sizeof info);
-            say(c->ev, EIGCAL_CAPTURE_INFO, "camera controls: %s (display none: latency not "
-                "measured)", info);
+            lock_controls(c, " (display none: latency not measured)");
         }
         res->stale = res->rejected = res->damaged = 0;
         if (rc == 0)
             rc = capture_position(c);
         if (rc != 0) {
             c->cam->stop(c->cam->user);
+            if (c->display_failed)
+                drop_position(c);
             return rc;
         }
         rc = c->cam->stop(c->cam->user);

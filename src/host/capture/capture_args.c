@@ -10,14 +10,14 @@
 
 enum { OPT_RESUME, OPT_NO_LOCK, OPT_NO_FEEDBACK, OPT_DEVICE, OPT_DISPLAY, OPT_O, OPT_POSITIONS,
        OPT_INTERVAL, OPT_TIMEOUT, OPT_WARMUP, OPT_SETTLE, OPT_STABLE, OPT_PERIOD, OPT_ANGLES,
-       OPT_SIZE, OPT_PIXEL_FORMAT, OPT_LENS_FOV, OPT_COVERAGE };
+       OPT_SIZE, OPT_PIXEL_FORMAT, OPT_LENS_FOV, OPT_MAINS, OPT_COVERAGE };
 
 #define NEEDS "option %s needs a value"
 static const struct eigcal_cli_option options[] = {
     /* camera */
     {"--device", NULL, 1, OPT_DEVICE, NEEDS}, {"--size", NULL, 1, OPT_SIZE, NEEDS},
     {"--pixel-format", NULL, 1, OPT_PIXEL_FORMAT, NEEDS}, {"--no-lock", NULL, 0, OPT_NO_LOCK, NULL},
-    {"--warmup", NULL, 1, OPT_WARMUP, NEEDS},
+    {"--warmup", NULL, 1, OPT_WARMUP, NEEDS}, {"--mains", NULL, 1, OPT_MAINS, NEEDS},
     /* screen */
     {"--display", NULL, 1, OPT_DISPLAY, NEEDS}, {"--screen", NULL, 1, OPT_SIZE, NEEDS},
     {"--period", NULL, 1, OPT_PERIOD, NEEDS}, {"--angles", NULL, 1, OPT_ANGLES, NEEDS},
@@ -61,12 +61,15 @@ static const char *take(int k, const char *arg, const char *val,
     switch (k) {
     case OPT_DEVICE: a->device = o->camera_name = val; break;
     case OPT_DISPLAY:
-        if (strncmp(val, "fb:", 3) == 0 && val[3] != '\0')
-            a->fb_path = o->display_name = val + 3;
-        else if (strcmp(val, "none") == 0)
-            a->fb_path = NULL, o->display_name = val;
-        else
-            bad = "--display wants fb:/dev/fbN or none, not '%s'";
+        if (eigcal_capture_screen_parse(&a->screen, val) != 0)
+            bad = "--display wants fb:/dev/fbN, drm:/dev/dri/cardN[:CONNECTOR] or none, "
+                  "not '%s'";
+        o->display_name = a->screen.kind == EIGCAL_SCREEN_NONE ? val : a->screen.path;
+        break;
+    case OPT_MAINS:
+        a->mains = int_in(val, 50, 60, &bad, "--mains wants 50 or 60 (Hz), not '%s'");
+        if (a->mains != 50 && a->mains != 60)
+            bad = "--mains wants 50 or 60 (Hz), not '%s'";
         break;
     case OPT_O: o->outdir = val; break;
     case OPT_POSITIONS:
@@ -128,6 +131,7 @@ int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
     a->device = "/dev/video0";
     a->screen_w = 1920;
     a->screen_h = 1080;
+    eigcal_capture_screen_parse(&a->screen, "none");
     o->camera_name = a->device;
     o->display_name = NULL; /* required */
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
@@ -153,13 +157,13 @@ int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
         return eigcal_cli_usage_errorf(TOOL, "%s", "no session folder: give -o SESSION");
     if (o->display_name == NULL)
         return eigcal_cli_usage_errorf(
-            TOOL, "%s", "no screen: give --display fb:/dev/fbN or --display none");
-    if (a->fb_path == NULL && o->interval >= 0.0)
+            TOOL, "%s", "no screen: give --display fb:/dev/fbN, drm:/dev/dri/cardN or none");
+    if (a->screen.kind == EIGCAL_SCREEN_NONE && o->interval >= 0.0)
         return eigcal_cli_usage_errorf(
-            TOOL, "%s", "--interval needs --display fb:... (with --display none someone "
+            TOOL, "%s", "--interval needs a screen the tool drives (with --display none someone "
             "shows each pattern)");
-    if (a->fb_path != NULL && screen)
-        return eigcal_cli_mode_error(TOOL, "--screen", "--display fb:... (the framebuffer's "
+    if (a->screen.kind != EIGCAL_SCREEN_NONE && screen)
+        return eigcal_cli_mode_error(TOOL, "--screen", "--display fb: or drm: (the screen's "
                                      "own size is used)");
     if (!o->feedback && (given[OPT_COVERAGE] || given[OPT_LENS_FOV]))
         return eigcal_cli_mode_error(TOOL, given[OPT_COVERAGE] ? "--coverage" : "--lens-fov",

@@ -17,12 +17,14 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "host/capture/backends.h"
 #include "host/capture/capture.h"
 
 /* The devices and the tool's own settings besides the run's options. */
 struct eigcal_capture_args {
     const char *device;     /* V4L2 capture device; default /dev/video0 */
-    const char *fb_path;    /* framebuffer of --display fb:PATH; NULL for --display none */
+    struct eigcal_capture_screen screen; /* --display: its kind, device and storage */
+    int mains;              /* --mains 50|60; 0: the power-line filter is left alone */
     int screen_w, screen_h; /* pattern size for --display none; default 1920x1080 */
     int req_w, req_h;       /* size asked of the driver; 0: its current one */
     uint32_t fourcc;        /* pixel format asked; 0: the first supported */
