@@ -274,7 +274,7 @@ static void rig_init(struct rig *r, int manual)
     r->o.warmup = 0.2;
     r->o.feedback = 0;
     r->cam = (struct eigcal_capture_camera){s, FW, FH, sim_start, sim_stop, sim_grab, sim_lock};
-    r->disp = (struct eigcal_capture_display){s, SW, SH, manual, sim_show};
+    r->disp = (struct eigcal_capture_display){s, SW, SH, manual, sim_show, NULL};
     r->clk = (struct eigcal_capture_clock){s, sim_now, sim_sleep};
     r->ev = (struct eigcal_capture_events){s, sim_message, sim_ask, sim_stop_requested,
                                            sim_feedback};

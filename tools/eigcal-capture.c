@@ -6,12 +6,14 @@
 #include "host/capture/backends.h"
 #include "host/capture/capture.h"
 #include "host/capture/fbdisplay.h"
+#include "host/capture/httpdisplay.h"
 #include "host/capture/v4l2cap.h"
 #include "host/util/cli.h"
 
 #include <errno.h>
 #include <signal.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #define TOOL "eigcal-capture"
@@ -27,7 +29,7 @@ static void on_signal(int sig)
 static void usage(FILE *out)
 {
     fprintf(out,
-            "Usage: " TOOL " [options] --display fb:/dev/fbN|none -o SESSION\n"
+            "Usage: " TOOL " [options] --display fb:/dev/fbN|http:ADDR:PORT|none -o SESSION\n"
             "Film stripe patterns shown on a screen with a V4L2 camera, at several camera\n"
             "positions, into a session folder for eigcal-extract / eigcal-calibrate.\n"
             "\n"
@@ -42,10 +44,22 @@ static void usage(FILE *out)
             "                         before locking it (default 1)\n"
             "Screen:\n"
             "  --display fb:PATH      draw on a Linux framebuffer (16, 24 or 32 bpp)\n"
+            "  --display http:ADDR:PORT  serve the patterns to a browser: listen on ADDR\n"
+            "                         (this machine's address, 127.0.0.1, or 0.0.0.0 for\n"
+            "                         all) at PORT (0: any free port) and print a URL with a\n"
+            "                         secret token; open it on the screen, full screen (click\n"
+            "                         the page or press F11). The page paints each pattern\n"
+            "                         pixel for pixel and reports when it is on screen; a\n"
+            "                         page closed or reloaded mid-position makes the position\n"
+            "                         be taken again once it is back. Requests without the\n"
+            "                         token get 403\n"
+            "  --wait-browser SEC     how long to wait for the page to be opened (or opened\n"
+            "                         again) before giving up (default 60)\n"
             "  --display none         another computer drives the screen: the patterns are\n"
             "                         written once to SESSION/patterns/ and you are asked to\n"
             "                         show each one\n"
             "  --screen WxH           pattern size for --display none (default 1920x1080)\n"
+            "                         and http (default: the page's size when it connects)\n"
             "  --period PX            stripe period in screen pixels (default: width / 8)\n"
             "  --angles A,B,...       stripe angles, degrees (default 0,45,90,135)\n"
             "Session:\n"
@@ -112,11 +126,14 @@ struct tool {
     const char *device, *fb_path;
     int screen_w, screen_h, req_w, req_h;
     uint32_t fourcc;
+    char http_addr[256], http_port[16]; /* http_addr[0] == 0: no browser display */
+    int screen_given;                   /* --screen was given */
+    double wait_browser;
 };
 
 enum { OPT_RESUME, OPT_NO_LOCK, OPT_NO_FEEDBACK, OPT_DEVICE, OPT_DISPLAY, OPT_O, OPT_POSITIONS,
        OPT_INTERVAL, OPT_TIMEOUT, OPT_WARMUP, OPT_SETTLE, OPT_STABLE, OPT_PERIOD, OPT_ANGLES,
-       OPT_SIZE, OPT_FORMAT, OPT_FOV, OPT_COVERAGE };
+       OPT_SIZE, OPT_FORMAT, OPT_FOV, OPT_COVERAGE, OPT_WAIT_BROWSER };
 
 static const struct eigcal_cli_option options[] = {
     {"--resume", NULL, 0, OPT_RESUME, NULL},
@@ -139,7 +156,33 @@ static const struct eigcal_cli_option options[] = {
     {"--format", NULL, 1, OPT_FORMAT, "option %s needs a value"},
     {"--fov", NULL, 1, OPT_FOV, "option %s needs a value"},
     {"--coverage", NULL, 1, OPT_COVERAGE, "option %s needs a value"},
+    {"--wait-browser", NULL, 1, OPT_WAIT_BROWSER, "option %s needs a value"},
     {NULL, NULL, 0, 0, NULL}};
+
+/* http:ADDR:PORT (ADDR may be [IPv6]) into t: 0, or -1 when it is not of that form. */
+static int parse_http(const char *val, struct tool *t)
+{
+    const char *a = val + 5, *colon = strrchr(a, ':');
+    size_t n;
+    long port;
+    char *end;
+    if (colon == NULL || colon == a || colon[1] == '\0')
+        return -1;
+    port = strtol(colon + 1, &end, 10);
+    if (*end != '\0' || port < 0 || port > 65535)
+        return -1;
+    n = (size_t)(colon - a);
+    if (a[0] == '[' && n >= 2 && a[n - 1] == ']') {
+        a++;
+        n -= 2;
+    }
+    if (n == 0 || n >= sizeof t->http_addr)
+        return -1;
+    memcpy(t->http_addr, a, n);
+    t->http_addr[n] = '\0';
+    snprintf(t->http_port, sizeof t->http_port, "%ld", port);
+    return 0;
+}
 
 /* Parse the command line into o and t: -1 to go on, else the exit status. */
 static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct tool *t)
@@ -171,12 +214,19 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
             t->device = o->camera_name = val;
             break;
         case OPT_DISPLAY:
+            t->fb_path = NULL;
+            t->http_addr[0] = '\0';
             if (strncmp(val, "fb:", 3) == 0 && val[3] != '\0')
                 t->fb_path = o->display_name = val + 3;
             else if (strcmp(val, "none") == 0)
-                t->fb_path = NULL, o->display_name = val;
+                o->display_name = val;
+            else if (strncmp(val, "http:", 5) == 0 && parse_http(val, t) == 0)
+                o->display_name = "the browser's page";
+            else if (strncmp(val, "http:", 5) == 0)
+                bad = "--display http wants http:ADDR:PORT (e.g. http:0.0.0.0:8080, "
+                      "http:[::1]:8080), not '%s'";
             else
-                bad = "--display wants fb:/dev/fbN or none, not '%s'";
+                bad = "--display wants fb:/dev/fbN, http:ADDR:PORT or none, not '%s'";
             break;
         case OPT_O:
             o->outdir = val;
@@ -227,6 +277,7 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
                 eigcal_cli_parse_size(val, 16, 32768, scr ? &t->screen_w : &t->req_w,
                                       scr ? &t->screen_h : &t->req_h) != 0)
                 bad = scr ? "--screen wants WxH, not '%s'" : "--size wants WxH, not '%s'";
+            t->screen_given |= scr;
             break;
         }
         case OPT_FORMAT:
@@ -243,6 +294,11 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
         case OPT_COVERAGE:
             o->coverage_png = val;
             break;
+        case OPT_WAIT_BROWSER:
+            if (eigcal_cli_parse_double_strict(val, &d) != 0 || d <= 0.0 || d > 86400.0)
+                bad = "--wait-browser wants seconds > 0, not '%s'";
+            t->wait_browser = d;
+            break;
         }
         if (bad != NULL)
             return eigcal_cli_usage_errorf(TOOL, bad, val);
@@ -251,21 +307,62 @@ static int parse(int argc, char **argv, struct eigcal_capture_options *o, struct
         return eigcal_cli_usage_errorf(TOOL, "%s", "no session folder: give -o SESSION");
     if (o->display_name == NULL)
         return eigcal_cli_usage_errorf(
-            TOOL, "%s", "no screen: give --display fb:/dev/fbN or --display none");
-    if (t->fb_path == NULL && o->interval >= 0.0)
+            TOOL, "%s", "no screen: give --display fb:/dev/fbN, http:ADDR:PORT or none");
+    if (t->fb_path == NULL && t->http_addr[0] == '\0' && o->interval >= 0.0)
         return eigcal_cli_usage_errorf(
-            TOOL, "%s", "--interval needs --display fb:... (with --display none someone "
-            "shows each pattern)");
+            TOOL, "%s", "--interval needs --display fb:... or http:... (with --display none "
+            "someone shows each pattern)");
     return -1;
+}
+
+/* The browser's page: wait for it, and in an attended run for the operator to make it full
+ * screen; the patterns take its size then (or --screen). 0, or -errno with err filled. */
+static int wait_browser(const struct tool *t, const struct eigcal_capture_options *o,
+                        struct eigcal_httpdisplay *h, char *err, size_t errlen)
+{
+    int rc = eigcal_httpdisplay_wait_page(h, t->wait_browser, err, errlen);
+    if (rc == EIGCAL_CAPTURE_STOP)
+        snprintf(err, errlen, "interrupted while waiting for the browser");
+    if (rc != 0)
+        return rc;
+    if (o->interval < 0.0 && !t->screen_given) {
+        if (on_ask(NULL, "make the page full screen on the screen (click it or press F11), "
+                   "then press Enter") != 0) {
+            snprintf(err, errlen, "end of input while waiting for the full-screen page");
+            return EIGCAL_CAPTURE_STOP;
+        }
+        (void)eigcal_httpdisplay_serve(h, 300); /* a resize asks again with the new size */
+        if (h->pid[0] == '\0') {
+            rc = eigcal_httpdisplay_wait_page(h, t->wait_browser, err, errlen);
+            if (rc != 0)
+                return rc;
+        }
+    }
+    h->screen_w = t->screen_given ? t->screen_w : h->page_w;
+    h->screen_h = t->screen_given ? t->screen_h : h->page_h;
+    printf("screen: the browser's page, patterns of %dx%d pixels (page %dx%d device pixels, "
+           "devicePixelRatio %g)\n", h->screen_w, h->screen_h, h->page_w, h->page_h, h->dpr);
+    return 0;
 }
 
 /* The screen and the camera, described on stdout: 0, or the -errno of the device that
  * failed with err filled. */
-static int open_devices(const struct tool *t, struct eigcal_fbdisplay *fb,
+static int open_devices(const struct tool *t, const struct eigcal_capture_options *o,
+                        struct eigcal_fbdisplay *fb, struct eigcal_httpdisplay *http,
                         struct eigcal_v4l2cap *cam, char *err, size_t errlen)
 {
     char fcc[5];
     int rc;
+    if (t->http_addr[0] != '\0') {
+        if ((rc = eigcal_httpdisplay_open(http, t->http_addr, t->http_port, err, errlen)) != 0)
+            return rc;
+        http->wait = t->wait_browser;
+        http->message = on_message;
+        http->stop = on_stop;
+        printf("screen: open %s in a browser on the screen (listening on %s only)\n",
+               http->url, t->http_addr);
+        fflush(stdout);
+    }
     if (t->fb_path != NULL) {
         if ((rc = eigcal_fbdisplay_open(fb, t->fb_path, err, errlen)) != 0)
             return rc;
@@ -282,13 +379,15 @@ static int open_devices(const struct tool *t, struct eigcal_fbdisplay *fb,
            cam->mplane ? "multi-planar" : "single-planar");
     if (cam->out_width != cam->width)
         printf("raw Bayer: frames are binned 2x2 to %dx%d grey\n", cam->out_width, cam->out_height);
-    return 0;
+    fflush(stdout);
+    return t->http_addr[0] != '\0' ? wait_browser(t, o, http, err, errlen) : 0;
 }
 
 int main(int argc, char **argv)
 {
     static struct eigcal_v4l2cap cam;
     static struct eigcal_fbdisplay fb;
+    static struct eigcal_httpdisplay http;
     struct eigcal_capture_options o;
     struct eigcal_capture_result res;
     struct eigcal_capture_events ev = {NULL, on_message, on_ask, on_stop, NULL};
@@ -296,7 +395,7 @@ int main(int argc, char **argv)
     struct eigcal_capture_display disp;
     struct eigcal_capture_manual manual;
     struct eigcal_capture_clock clk;
-    struct tool t = {"/dev/video0", NULL, 1920, 1080, 0, 0, 0};
+    struct tool t = {"/dev/video0", NULL, 1920, 1080, 0, 0, 0, "", "", 0, 60.0};
     struct sigaction sa;
     char err[8400];
     int rc, i, status = 1, sigs[3] = {SIGINT, SIGTERM, SIGHUP};
@@ -322,12 +421,15 @@ int main(int argc, char **argv)
     sa.sa_flags = 0; /* no SA_RESTART: a read of stdin returns at once */
     for (i = 0; i < 3; i++)
         sigaction(sigs[i], &sa, NULL);
-    cam.fd = fb.fd = -1;
-    if (open_devices(&t, &fb, &cam, err, sizeof err) != 0) {
+    cam.fd = fb.fd = http.lfd = -1;
+    memset(&disp, 0, sizeof disp); /* hooks a backend does not set stay NULL */
+    if (open_devices(&t, &o, &fb, &http, &cam, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err); /* nothing was written */
     } else {
         if (t.fb_path != NULL)
             eigcal_capture_display_fb(&disp, &fb);
+        else if (t.http_addr[0] != '\0')
+            eigcal_capture_display_http(&disp, &http);
         else
             eigcal_capture_display_manual(&disp, &manual, &ev, o.outdir, t.screen_w, t.screen_h);
         eigcal_capture_camera_v4l2(&camif, &cam);
@@ -342,6 +444,7 @@ int main(int argc, char **argv)
                 "--resume\n");
     eigcal_v4l2cap_close(&cam);
     eigcal_fbdisplay_close(&fb);
+    eigcal_httpdisplay_close(&http);
     eigcal_capture_result_free(&res);
     return status;
 }

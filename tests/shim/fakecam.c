@@ -1844,3 +1844,44 @@ ssize_t read(int fd, void *buf, size_t len)
     }
     return real_read(fd, buf, len);
 }
+
+/* ---- a screen another shim drives ----------------------------------------------------- */
+
+/* grey (w x h display-encoded grey levels, rows packed) appears on the fake screen at time
+ * t, as if a framebuffer had been panned to it: for screens that are no framebuffer (the
+ * browser's page of tests/shim/fakepage.c, which calls this through dlsym). Ignored while a
+ * framebuffer is open. A new size changes the screen's aspect (it stays 1 unit wide). */
+void eigcal_fakecam_screen_show(double t, const unsigned char *grey, int w, int h);
+void eigcal_fakecam_screen_show(double t, const unsigned char *grey, int w, int h)
+{
+    static float lin[256];
+    struct version *v;
+    size_t i, n = (size_t)w * (size_t)h;
+    resolve();
+    if (fb.fd >= 0 || w < 16 || h < 16)
+        return;
+    if (lin[255] == 0.0f) /* the light of fb_snapshot for a grey pixel */
+        for (i = 0; i < 256; i++)
+            lin[i] = 0.03f + 0.89f * (float)pow((double)i / 255.0, 2.2);
+    if ((int)fb.var.xres != w || (int)fb.var.yres != h) {
+        for (i = 0; i < NVERSIONS; i++) {
+            free(fb.v[i].grey);
+            fb.v[i].grey = NULL;
+        }
+        fb.nv = fb.head = 0;
+        fb.var.xres = (uint32_t)w;
+        fb.var.yres = (uint32_t)h;
+        cam.map_pose = -1; /* map the screen again */
+    }
+    cam_advance(t); /* frames exposed before the change see the old picture */
+    v = &fb.v[fb.head];
+    if (v->grey == NULL && (v->grey = malloc(sizeof(float) * n)) == NULL)
+        return;
+    for (i = 0; i < n; i++)
+        v->grey[i] = lin[grey[i]];
+    v->t = t;
+    fb.head = (fb.head + 1) % NVERSIONS;
+    if (fb.nv < NVERSIONS)
+        fb.nv++;
+    logmsg("screen %dx%d shown by another shim", w, h);
+}

@@ -54,6 +54,7 @@ void eigcal_capture_display_fb(struct eigcal_capture_display *d, struct eigcal_f
     d->height = fb->yres;
     d->manual = 0;
     d->show = fb_show;
+    d->lost = NULL;
 }
 
 static int manual_show(void *user, int kind, double angle, const struct eigcal_img8 *picture)
@@ -79,6 +80,7 @@ void eigcal_capture_display_manual(struct eigcal_capture_display *d,
     d->height = height;
     d->manual = 1;
     d->show = manual_show;
+    d->lost = NULL;
 }
 
 static double mono_now(void *user)

@@ -21,6 +21,7 @@
 #include <unistd.h>
 
 #define DAMAGED_IN_ROW 30 /* damaged frames in a row that stop the session */
+#define MAX_RETRIES 5     /* times a position is taken again after the screen lost it */
 
 /* The state of one run. */
 struct cap {
@@ -150,6 +151,8 @@ static int show(struct cap *c, int kind, double angle, double *t)
             c->res->end_of_input = 1;
         return rc;
     }
+    if (rc == EIGCAL_CAPTURE_RETRY)
+        return rc;
     if (rc != 0) {
         say(c->ev, EIGCAL_CAPTURE_ERROR, "cannot draw on %s: %s", c->o->display_name,
             strerror(-rc));
@@ -176,15 +179,18 @@ static int capture_error(struct cap *c, int rc, const char *what)
         say(c->ev, EIGCAL_CAPTURE_ERROR,
             "the camera %s vanished (unplugged or reset) while waiting for %s; the session so "
             "far is kept", c->o->camera_name, what);
-    } else if (rc != EIGCAL_CAPTURE_STOP) {
+    } else if (rc != EIGCAL_CAPTURE_STOP && rc != EIGCAL_CAPTURE_RETRY) {
         say(c->ev, EIGCAL_CAPTURE_ERROR, "%s: capturing %s: %s", c->o->camera_name, what,
             strerror(-rc));
     }
     return rc;
 }
 
+/* The next frame, unless the screen lost its picture (EIGCAL_CAPTURE_RETRY). */
 static int grab(struct cap *c, int timeout_ms, double *t)
 {
+    if (c->disp->lost != NULL && c->disp->lost(c->disp->user))
+        return EIGCAL_CAPTURE_RETRY;
     return c->cam->grab(c->cam->user, timeout_ms, &c->cur, t);
 }
 
@@ -792,11 +798,33 @@ static int wait_position(struct cap *c, int k)
     return rc != 0 ? EIGCAL_CAPTURE_STOP : 0;
 }
 
+/* The screen lost its picture during the position (EIGCAL_CAPTURE_RETRY): forget the
+ * position's frames (they are taken again under the same names) and say so; -EIO after
+ * MAX_RETRIES. */
+static int retry_position(struct cap *c, int *tries)
+{
+    struct eigcal_session *s = &c->res->session;
+    int k, kept = 0;
+    if (++*tries > MAX_RETRIES) {
+        say(c->ev, EIGCAL_CAPTURE_ERROR, "position %d: %s lost the picture %d times; check "
+            "the screen and resume", c->res->position, c->o->display_name, MAX_RETRIES);
+        return -EIO;
+    }
+    for (k = 0; k < s->nframes; k++)
+        if (s->frames[k].position != c->res->position)
+            s->frames[kept++] = s->frames[k];
+    s->nframes = kept;
+    c->res->stale = c->res->rejected = c->res->damaged = 0;
+    say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d: %s lost the picture (page closed or "
+        "reloaded); taking the position again", c->res->position, c->o->display_name);
+    return 0;
+}
+
 static int run_positions(struct cap *c)
 {
     const struct eigcal_capture_options *o = c->o;
     struct eigcal_capture_result *res = c->res;
-    int k, rc;
+    int k, rc, tries;
 
     for (k = 0; k < o->positions; k++, res->position++) {
         if (stopped(c))
@@ -806,8 +834,10 @@ static int run_positions(struct cap *c)
         rc = c->cam->start(c->cam->user);
         if (rc != 0)
             return capture_error(c, rc == -EPIPE ? -ENODEV : rc, "the start of streaming");
+        tries = 0;
         if (k == 0 && !c->disp->manual) {
-            rc = warm_up(c);
+            while ((rc = warm_up(c)) == EIGCAL_CAPTURE_RETRY && retry_position(c, &tries) == 0)
+                ;
         } else if (k == 0 && o->lock) {
             char info[256] = "none to lock";
             if (c->cam->lock != NULL)
@@ -816,8 +846,11 @@ static int run_positions(struct cap *c)
                 "measured)", info);
         }
         res->stale = res->rejected = res->damaged = 0;
-        if (rc == 0)
-            rc = capture_position(c);
+        while (rc == 0 && (rc = capture_position(c)) == EIGCAL_CAPTURE_RETRY &&
+               (rc = retry_position(c, &tries)) == 0)
+            ;
+        if (rc == EIGCAL_CAPTURE_RETRY)
+            rc = -EIO; /* retry_position said why */
         if (rc != 0) {
             c->cam->stop(c->cam->user);
             return rc;

@@ -40,6 +40,9 @@
 #define EIGCAL_CAPTURE_STOP (-1000)
 /* Returned by eigcal_capture_prepare: the folder already holds a session (no resume). */
 #define EIGCAL_CAPTURE_EXISTS (-1001)
+/* Returned by a display's show or lost: the screen lost the picture (a browser page closed
+ * or reloaded); the run takes the position again. */
+#define EIGCAL_CAPTURE_RETRY (-1002)
 
 /* Message levels: INFO and PROMPT are for the user's terminal (stdout), NOTICE, WARNING and
  * ERROR for stderr ("TOOL: ", "TOOL: warning: ", "TOOL: error: "). */
@@ -71,12 +74,17 @@ struct eigcal_capture_camera {
  * the pattern rendered at width x height, or NULL when manual is 1. manual: someone else
  * shows each pattern when show asks them (--display none): the patterns are then written
  * to SESSION/patterns/ once, there is no black screen while the camera moves, no warm-up,
- * no latency measurement and no blank between angles. */
+ * no latency measurement and no blank between angles. show may also return
+ * EIGCAL_CAPTURE_RETRY (the previous picture was lost since). lost (may be NULL: a screen
+ * that keeps its picture) is asked before every camera frame: 1 once the picture of the
+ * last show is no longer on screen; the run then takes the position again (at most 5
+ * times), the camera streaming on and its frames of the position replaced. */
 struct eigcal_capture_display {
     void *user;
     int width, height;
     int manual;
     int (*show)(void *user, int kind, double angle, const struct eigcal_img8 *picture);
+    int (*lost)(void *user);
 };
 
 /* Time: now in seconds on the camera's timestamp clock (CLOCK_MONOTONIC for V4L2); sleep
