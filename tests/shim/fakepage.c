@@ -23,10 +23,12 @@
 #include <sys/stat.h>
 #include <sys/types.h>
 #include <time.h>
+#include <unistd.h>
 
 #define MAXFD 256
 
 static ssize_t (*real_recv)(int, void *, size_t, int);
+static int (*real_close)(int);
 static void (*screen_show)(double, const unsigned char *, int, int);
 
 /* The bytes of each socket not yet parsed into a complete request. */
@@ -91,6 +93,19 @@ static void parse(struct stream *s)
         memmove(s->b, s->b + hlen + clen, s->len - hlen - clen);
         s->len -= hlen + clen;
     }
+}
+
+/* A connection closed before its end was read: a new one may get its number and starts
+ * with an empty stream. (libfakecam.so's close passes other descriptors on to this one.) */
+int close(int fd)
+{
+    if (real_close == NULL) {
+        void *p = dlsym(RTLD_NEXT, "close");
+        memcpy(&real_close, &p, sizeof p);
+    }
+    if (fd >= 0 && fd < MAXFD)
+        streams[fd].len = 0;
+    return real_close(fd);
 }
 
 ssize_t recv(int fd, void *buf, size_t len, int flags)

@@ -1,0 +1,145 @@
+#!/bin/sh
+# eigcal-test: serial (a headless Chromium and the fake camera run on the wall clock)
+# End to end: eigcal-capture --display http:ADDR:PORT with a real headless Chromium opening
+# the printed URL. The fake camera (tests/shim/fakecam.c) films what the page reports it
+# painted: tests/shim/fakepage.c takes the canvas read-back the page sends with each
+# "painted" report off the server's socket and puts exactly those pixels on the fake
+# screen. Nothing is screenshot and nothing tells the fake what the server meant to show,
+# so a page that paints nothing, or the wrong thing, gives frames the capture rejects.
+# Checked: bad addresses, a port in use, no browser within the wait (exit 1, clear
+# messages, no session folder); requests without the token get 403 and the socket is bound
+# to the address given only; the browser closed and opened again mid-run (the position is
+# taken again); the session extracts and calibrates to the fake lens as the fbdev one does
+# (tests/e2e/capture.sh).
+set -eu
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir capture-http
+SHIM=$(cd "$BUILD/tests" && pwd)/libfakecam.so
+PAGE=$(cd "$BUILD/tests" && pwd)/libfakepage.so
+[ -f "$SHIM" ] && [ -f "$PAGE" ] || fail "no $SHIM or $PAGE (make $BUILD/tests/libfakecam.so $BUILD/tests/libfakepage.so)"
+for v in $(env | sed -n 's/^\(EIGCAL_FAKECAM_[A-Z_]*\)=.*/\1/p'); do unset "$v"; done
+ASAN=$(ldd "$BIN/eigcal-capture" 2>/dev/null | sed -n 's/.*libasan[^ ]* => \([^ ]*\) .*/\1/p' | head -n 1)
+PRELOAD="$SHIM $PAGE"
+[ -n "$ASAN" ] && PRELOAD="$ASAN $PRELOAD"
+export EIGCAL_FAKECAM_FPS=60
+LENS=stereographic:150:322.5:237.5:125
+cap() { LD_PRELOAD="$PRELOAD" EIGCAL_FAKECAM_LENS=$LENS timeout 120 "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
+start=$(date +%s)
+
+# 1. Errors before any browser: exit 2 for a malformed --display, 1 with a clear message for
+# an address that is bad or not this machine's, a port in use, and no page within the wait.
+set +e
+cap --display http:nowhere -o "$T/u" < /dev/null > /dev/null 2> "$T/e1"; rc1=$?
+cap --display http:999.1.1.1:8080 --interval 0 -o "$T/u" < /dev/null > /dev/null 2> "$T/e2"; rc2=$?
+cap --display http:192.0.2.1:8080 --interval 0 -o "$T/u" < /dev/null > /dev/null 2> "$T/e3"; rc3=$?
+set -e
+[ "$rc1" -eq 2 ] && grep -q "error: --display http wants http:ADDR:PORT" "$T/e1" || { cat "$T/e1"; fail "malformed http display: exit $rc1"; }
+[ "$rc2" -eq 1 ] && grep -q "error: http:999.1.1.1:8080: bad address" "$T/e2" || { cat "$T/e2"; fail "bad address: exit $rc2"; }
+[ "$rc3" -eq 1 ] && grep -q "192.0.2.1 is not an address of this machine" "$T/e3" || { cat "$T/e3"; fail "foreign address: exit $rc3"; }
+/usr/bin/python3 -c '
+import socket, sys, time
+s = socket.socket(); s.bind(("127.0.0.1", 0)); s.listen(1)
+open(sys.argv[1], "w").write(str(s.getsockname()[1])); time.sleep(30)' "$T/busy" &
+busy=$!
+i=0; while [ ! -s "$T/busy" ] && [ "$i" -lt 50 ]; do sleep 0.1; i=$((i + 1)); done
+set +e
+cap --display "http:127.0.0.1:$(cat "$T/busy")" --interval 0 -o "$T/u" < /dev/null > /dev/null 2> "$T/e4"; rc4=$?
+cap --display http:127.0.0.1:0 --interval 0 --wait-browser 1 -o "$T/u" < /dev/null > "$T/o5" 2> "$T/e5"; rc5=$?
+set -e
+kill "$busy" 2>/dev/null || true
+[ "$rc4" -eq 1 ] && grep -q "the port is in use" "$T/e4" || { cat "$T/e4"; fail "port in use: exit $rc4"; }
+[ "$rc5" -eq 1 ] && grep -q "error: no browser opened the page within 1 s: open http://127.0.0.1:[0-9]*/[0-9a-f]\{32\}/ in a browser" "$T/e5" ||
+    { cat "$T/e5"; fail "no browser: exit $rc5"; }
+[ -e "$T/u" ] && fail "a failed start left a session folder behind"
+echo "ok errors: malformed, bad address, foreign address, port in use, no browser"
+
+CHROMIUM=$(command -v chromium || command -v chromium-browser || true)
+if [ -z "$CHROMIUM" ]; then
+    echo "SKIP: the browser checks need Chromium (Debian package chromium: sh scripts/deps.sh installs it); only the error checks ran"
+    exit 0
+fi
+# New headless mode; the throttling of background pages off (no window is ever in front).
+browser() { # PROFILE URL
+    "$CHROMIUM" --headless=new --no-sandbox --disable-gpu --no-first-run --no-default-browser-check \
+        --disable-background-timer-throttling --disable-renderer-backgrounding \
+        --disable-backgrounding-occluded-windows --disable-extensions --user-data-dir="$T/$1" \
+        --window-size=640,400 "$2" > "$T/$1.log" 2>&1 &
+    echo $!
+}
+
+# 2. The run: positions with an unattended interval; the browser is killed during a
+# position after the first two and opened again.
+NPOS=6
+[ -n "${EIGCAL_QUICK:-}" ] && NPOS=4
+cap --display http:127.0.0.1:0 --positions $NPOS --interval 0 --period 80 --no-feedback \
+    --wait-browser 30 -o "$T/s" < /dev/null > "$T/out" 2> "$T/err" &
+cpid=$!
+i=0; while ! grep -q '^screen: open http' "$T/out" 2>/dev/null && [ "$i" -lt 100 ]; do sleep 0.1; i=$((i + 1)); done
+URL=$(sed -n 's/^screen: open \(http:[^ ]*\) in a browser.*/\1/p' "$T/out")
+[ -n "$URL" ] || { kill "$cpid"; cat "$T/out" "$T/err"; fail "no URL printed"; }
+HOSTPORT=$(echo "$URL" | sed 's|^http://\([^/]*\)/.*|\1|')
+TOKEN=$(echo "$URL" | sed 's|^http://[^/]*/\([0-9a-f]*\)/$|\1|')
+echo "$TOKEN" | grep -q '^[0-9a-f]\{32\}$' || fail "no 128-bit token in $URL"
+# The token: nothing without it, the page with it.
+code() { curl -s -o "$T/body" -w '%{http_code}' "$@"; }
+[ "$(code "http://$HOSTPORT/")" = 403 ] || fail "/ without the token was not refused"
+[ "$(code "http://$HOSTPORT/0123456789abcdef0123456789abcdef/")" = 403 ] || fail "a wrong token was not refused"
+[ "$(code "http://$HOSTPORT/next?pid=x&w=8&h=8&painted=0" -X POST)" = 403 ] || fail "the report endpoint without the token was not refused"
+[ "$(code "http://$HOSTPORT/picture?id=1")" = 403 ] || fail "the picture without the token was not refused"
+[ "$(code "http://$HOSTPORT/${TOKEN}x/")" = 403 ] || fail "a longer token was accepted"
+[ "$(code "$URL")" = 200 ] && grep -q '<canvas' "$T/body" && grep -q 'requestAnimationFrame' "$T/body" ||
+    fail "the page with the token was not served"
+# Bound to 127.0.0.1 only: another address of this machine (if it has one) refuses.
+OTHER=$(hostname -I 2>/dev/null | tr ' ' '\n' | grep -v '^127\.' | grep '^[0-9.]*$' | head -n 1 || true)
+if [ -n "$OTHER" ]; then
+    PORT=${HOSTPORT##*:}
+    c=$(curl -s -m 2 -o /dev/null -w '%{http_code}' "http://$OTHER:$PORT/$TOKEN/" || true)
+    [ "$c" = 000 ] || fail "the server answered on $OTHER ($c) though bound to 127.0.0.1"
+fi
+echo "ok token: 403 without it, the page with it; bound to 127.0.0.1${OTHER:+ (refused on $OTHER)}"
+b1=$(browser prof1 "$URL")
+# After two positions, kill the browser during the third and open the page again.
+i=0; while ! grep -q '^position 1: ' "$T/out" && [ "$i" -lt 600 ] && kill -0 "$cpid" 2>/dev/null; do sleep 0.1; i=$((i + 1)); done
+sleep 0.4
+kill "$b1" 2>/dev/null || true
+wait "$b1" 2>/dev/null || true
+sleep 1.5
+b2=$(browser prof2 "$URL")
+set +e
+wait "$cpid"; rc=$?
+set -e
+kill "$b2" 2>/dev/null || true
+wait "$b2" 2>/dev/null || true
+cat "$T/out"
+cat "$T/err" >&2
+[ "$rc" -eq 0 ] || fail "the capture through the browser failed (exit $rc)"
+grep -q '^browser page connected: [0-9]*x[0-9]* device pixels (devicePixelRatio 1)' "$T/out" || fail "no page connection reported"
+grep -q '^screen: the browser.s page, patterns of [0-9]*x[0-9]* pixels' "$T/out" || fail "no screen size reported"
+grep -q 'refused a request without the URL.s token (403)' "$T/err" || fail "the refusals were not reported"
+grep -q "position 2: the browser's page lost the picture (page closed or reloaded); taking the position again" "$T/err" ||
+    fail "position 2 was not taken again after the page closed"
+[ "$(grep -c '^browser page connected' "$T/out")" -ge 2 ] || fail "the reopened page was not taken"
+n=$(grep -c '^frame ' "$T/s/session.txt")
+[ "$n" -eq $((6 * NPOS)) ] || fail "expected $((6 * NPOS)) frames, got $n"
+p=0
+while [ "$p" -lt "$NPOS" ]; do
+    [ "$(grep -c "^frame position=$p " "$T/s/session.txt")" -eq 6 ] || fail "position $p does not have 6 frames"
+    p=$((p + 1))
+done
+for f in $(sed -n 's/^frame .*file=\([^ ]*\).*/\1/p' "$T/s/session.txt"); do [ -s "$T/s/$f" ] || fail "$f missing"; done
+ls "$T/s" | grep -q '\.tmp' && fail "temporary file left behind"
+echo "ok browser run: $n frames in $NPOS positions, position 2 taken again after the page closed"
+
+# 3. It calibrates as the fbdev session does (the checks of tests/e2e/capture.sh).
+json_num() { sed -n '/"model"/,$p' "$1" | tr ',{}' '\n\n\n' | sed -n "s/^ *\"$2\": *\([-0-9.eE+]*\).*/\1/p" | head -n 1; }
+near() { awk -v a="$1" -v b="$2" -v t="$3" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d <= t) }'; }
+"$BIN/eigcal-extract" "$T/s" -o "$T/lines.txt" > /dev/null || fail "eigcal-extract failed on the browser session"
+nl=$(grep -c '^line ' "$T/lines.txt")
+[ "$nl" -ge 60 ] || fail "only $nl lines from the browser session"
+"$BIN/eigcal-calibrate" "$T/s" -o "$T/calib.json" > "$T/cal.txt" 2>&1 || { cat "$T/cal.txt"; fail "eigcal-calibrate failed on the browser session"; }
+u0=$(json_num "$T/calib.json" u0); v0=$(json_num "$T/calib.json" v0); f=$(json_num "$T/calib.json" f)
+echo "recovered from the browser session: $nl lines, u0 $u0 v0 $v0 f $f (true 322.5 237.5 125)"
+near "$u0" 322.5 2.0 || fail "u0 $u0, true 322.5"
+near "$v0" 237.5 2.0 || fail "v0 $v0, true 237.5"
+near "$f" 125 3.0 || fail "f $f, true 125"
+echo "all browser capture checks passed in $(( $(date +%s) - start )) s"
