@@ -1,11 +1,12 @@
 #!/bin/sh
 # Install the Debian packages eigcal needs, or print the exact apt-get line when not root.
 # Usage: scripts/deps.sh [extra-package...]
-# Required packages stop the build when missing; optional ones (qemu for the firmware test)
-# are installed when we are root and otherwise only reported.
+# Required packages stop the build when missing; optional ones (qemu for the firmware test,
+# chromium for the browser capture test) are installed when we are root and otherwise only
+# reported.
 set -u
 required="pkg-config python3 python3-numpy python3-yaml python3-opencv python3-mrcal libcmocka-dev liblapacke-dev libjansson-dev libpng-dev libcairo2-dev libgsl-dev libjpeg62-turbo-dev gcc-arm-none-eabi libnewlib-arm-none-eabi $*"
-optional="qemu-system-arm"
+optional="qemu-system-arm chromium"
 missing_of() {
     out=""
     for p in $1; do
@@ -17,13 +18,18 @@ missing=$(missing_of "$required")
 opt_missing=$(missing_of "$optional")
 [ -z "$missing" ] && [ -z "$opt_missing" ] && exit 0
 if [ "$(id -u)" = 0 ]; then
-    all="$missing $opt_missing"
-    echo "eigcal: installing missing packages:$all" >&2
+    echo "eigcal: installing missing packages:$missing $opt_missing" >&2
     export DEBIAN_FRONTEND=noninteractive
-    if ! { apt-get update -qq >/dev/null && apt-get install -y -qq --no-install-recommends $all >/dev/null; }; then
-        [ -n "$missing" ] && { echo "eigcal: error: apt-get could not install:$missing" >&2; exit 1; }
-        echo "eigcal: warning: could not install$opt_missing (the firmware run under qemu is skipped)" >&2
+    apt-get update -qq >/dev/null
+    if [ -n "$missing" ] && ! apt-get install -y -qq --no-install-recommends $missing >/dev/null; then
+        echo "eigcal: error: apt-get could not install:$missing" >&2
+        exit 1
     fi
+    # One at a time: an optional package a distribution lacks must not stop the others.
+    for p in $opt_missing; do
+        apt-get install -y -qq --no-install-recommends "$p" >/dev/null 2>&1 ||
+            echo "eigcal: warning: could not install $p (the tests that need it are skipped)" >&2
+    done
     exit 0
 fi
 if [ -n "$missing" ]; then
@@ -31,5 +37,5 @@ if [ -n "$missing" ]; then
     echo "  sudo apt-get install -y$missing$opt_missing" >&2
     exit 1
 fi
-echo "eigcal: note: optional$opt_missing not installed (sudo apt-get install -y$opt_missing); the firmware run under qemu is skipped" >&2
+echo "eigcal: note: optional$opt_missing not installed (sudo apt-get install -y$opt_missing); the tests that need them are skipped" >&2
 exit 0

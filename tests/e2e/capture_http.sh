@@ -25,6 +25,24 @@ export EIGCAL_FAKECAM_FPS=60
 LENS=stereographic:150:322.5:237.5:125
 cap() { LD_PRELOAD="$PRELOAD" EIGCAL_FAKECAM_LENS=$LENS timeout 120 "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
 start=$(date +%s)
+CHROMIUM=$(command -v chromium || command -v chromium-browser || true)
+# One headless browser (new headless mode; the throttling of background pages off: no
+# window is ever in front), started first so its start-up overlaps the errors checks; the
+# page is opened and closed as a tab through the DevTools HTTP endpoints (/json/new,
+# /json/close), which is what closing and reopening it in a real browser does.
+if [ -n "$CHROMIUM" ]; then
+    "$CHROMIUM" --headless=new --no-sandbox --disable-gpu --no-first-run \
+        --no-default-browser-check --disable-background-timer-throttling \
+        --disable-renderer-backgrounding --disable-backgrounding-occluded-windows \
+        --disable-extensions --user-data-dir="$T/prof" --remote-debugging-address=127.0.0.1 \
+        --remote-debugging-port=0 --window-size=640,400 about:blank > "$T/chromium.log" 2>&1 &
+    bpid=$!
+    trap 'kill "$bpid" 2>/dev/null; wait "$bpid" 2>/dev/null; rm -rf "$T"' EXIT
+fi
+devtools() { # PATH: the DevTools endpoint's answer
+    curl -s -m 10 -X PUT "http://127.0.0.1:$(head -n 1 "$T/prof/DevToolsActivePort")$1"
+}
+open_page() { devtools "/json/new?$1" | sed -n 's/^ *"id": *"\([^"]*\)".*/\1/p'; }
 
 # 1. Errors before any browser: exit 2 for a malformed --display, 1 with a clear message for
 # an address that is bad or not this machine's, a port in use, and no page within the wait.
@@ -51,26 +69,18 @@ kill "$busy" 2>/dev/null || true
 [ "$rc5" -eq 1 ] && grep -q "error: no browser opened the page within 1 s: open http://127.0.0.1:[0-9]*/[0-9a-f]\{32\}/ in a browser" "$T/e5" ||
     { cat "$T/e5"; fail "no browser: exit $rc5"; }
 [ -e "$T/u" ] && fail "a failed start left a session folder behind"
-echo "ok errors: malformed, bad address, foreign address, port in use, no browser"
+echo "ok errors: malformed, bad address, foreign address, port in use, no browser ($(( $(date +%s) - start )) s)"
 
-CHROMIUM=$(command -v chromium || command -v chromium-browser || true)
 if [ -z "$CHROMIUM" ]; then
     echo "SKIP: the browser checks need Chromium (Debian package chromium: sh scripts/deps.sh installs it); only the error checks ran"
     exit 0
 fi
-# New headless mode; the throttling of background pages off (no window is ever in front).
-browser() { # PROFILE URL
-    "$CHROMIUM" --headless=new --no-sandbox --disable-gpu --no-first-run --no-default-browser-check \
-        --disable-background-timer-throttling --disable-renderer-backgrounding \
-        --disable-backgrounding-occluded-windows --disable-extensions --user-data-dir="$T/$1" \
-        --window-size=640,400 "$2" > "$T/$1.log" 2>&1 &
-    echo $!
-}
 
-# 2. The run: positions with an unattended interval; the browser is killed during a
-# position after the first two and opened again.
-NPOS=6
-[ -n "${EIGCAL_QUICK:-}" ] && NPOS=4
+# 2. The run: positions with an unattended interval; the page is closed during position K
+# and opened again. (EIGCAL_QUICK: 3 positions, as few as still calibrate within the
+# tolerances below.)
+NPOS=6 K=2
+[ -n "${EIGCAL_QUICK:-}" ] && NPOS=3 K=1
 cap --display http:127.0.0.1:0 --positions $NPOS --interval 0 --period 80 --no-feedback \
     --wait-browser 30 -o "$T/s" < /dev/null > "$T/out" 2> "$T/err" &
 cpid=$!
@@ -97,27 +107,27 @@ if [ -n "$OTHER" ]; then
     [ "$c" = 000 ] || fail "the server answered on $OTHER ($c) though bound to 127.0.0.1"
 fi
 echo "ok token: 403 without it, the page with it; bound to 127.0.0.1${OTHER:+ (refused on $OTHER)}"
-b1=$(browser prof1 "$URL")
-# After two positions, kill the browser during the third and open the page again.
-i=0; while ! grep -q '^position 1: ' "$T/out" && [ "$i" -lt 600 ] && kill -0 "$cpid" 2>/dev/null; do sleep 0.1; i=$((i + 1)); done
+i=0; while [ ! -s "$T/prof/DevToolsActivePort" ] && [ "$i" -lt 300 ]; do sleep 0.1; i=$((i + 1)); done
+[ -s "$T/prof/DevToolsActivePort" ] || { kill "$cpid"; cat "$T/chromium.log"; fail "Chromium did not start"; }
+tab=$(open_page "$URL")
+[ -n "$tab" ] || { kill "$cpid"; fail "Chromium did not open the page"; }
+# Once position K-1 is saved, close the page during position K and open it again.
+i=0; while ! grep -q "^position $((K - 1)): " "$T/out" && [ "$i" -lt 600 ] && kill -0 "$cpid" 2>/dev/null; do sleep 0.1; i=$((i + 1)); done
 sleep 0.4
-kill "$b1" 2>/dev/null || true
-wait "$b1" 2>/dev/null || true
+devtools "/json/close/$tab" > /dev/null
 sleep 1.5
-b2=$(browser prof2 "$URL")
+tab=$(open_page "$URL")
 set +e
 wait "$cpid"; rc=$?
 set -e
-kill "$b2" 2>/dev/null || true
-wait "$b2" 2>/dev/null || true
 cat "$T/out"
 cat "$T/err" >&2
 [ "$rc" -eq 0 ] || fail "the capture through the browser failed (exit $rc)"
 grep -q '^browser page connected: [0-9]*x[0-9]* device pixels (devicePixelRatio 1)' "$T/out" || fail "no page connection reported"
 grep -q '^screen: the browser.s page, patterns of [0-9]*x[0-9]* pixels' "$T/out" || fail "no screen size reported"
 grep -q 'refused a request without the URL.s token (403)' "$T/err" || fail "the refusals were not reported"
-grep -q "position 2: the browser's page lost the picture (page closed or reloaded); taking the position again" "$T/err" ||
-    fail "position 2 was not taken again after the page closed"
+grep -q "position $K: the browser's page lost the picture (page closed or reloaded); taking the position again" "$T/err" ||
+    fail "position $K was not taken again after the page closed"
 [ "$(grep -c '^browser page connected' "$T/out")" -ge 2 ] || fail "the reopened page was not taken"
 n=$(grep -c '^frame ' "$T/s/session.txt")
 [ "$n" -eq $((6 * NPOS)) ] || fail "expected $((6 * NPOS)) frames, got $n"
@@ -128,7 +138,7 @@ while [ "$p" -lt "$NPOS" ]; do
 done
 for f in $(sed -n 's/^frame .*file=\([^ ]*\).*/\1/p' "$T/s/session.txt"); do [ -s "$T/s/$f" ] || fail "$f missing"; done
 ls "$T/s" | grep -q '\.tmp' && fail "temporary file left behind"
-echo "ok browser run: $n frames in $NPOS positions, position 2 taken again after the page closed"
+echo "ok browser run: $n frames in $NPOS positions, position $K taken again after the page closed ($(( $(date +%s) - start )) s)"
 
 # 3. It calibrates as the fbdev session does (the checks of tests/e2e/capture.sh).
 json_num() { sed -n '/"model"/,$p' "$1" | tr ',{}' '\n\n\n' | sed -n "s/^ *\"$2\": *\([-0-9.eE+]*\).*/\1/p" | head -n 1; }

@@ -817,6 +817,9 @@ static int retry_position(struct cap *c, int *tries)
     c->res->stale = c->res->rejected = c->res->damaged = 0;
     say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d: %s lost the picture (page closed or "
         "reloaded); taking the position again", c->res->position, c->o->display_name);
+    /* As at the start of a position, the screen is black before the dark reference is
+     * taken: what it showed last (white, stripes) must not pass for it. */
+    blank(c);
     return 0;
 }
 

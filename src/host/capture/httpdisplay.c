@@ -393,7 +393,6 @@ static int handle(struct eigcal_httpdisplay *h, struct eigcal_http_conn *c, cons
                   char *target, const unsigned char *body, size_t blen)
 {
     size_t tl = strlen(h->token);
-    if (getenv("HTTPDBG")) fprintf(stderr, "DBG %.3f %s %s body %zu id %u painted %u pid %s\n", mono(), method, target, blen, h->id, h->painted_id, h->pid);
     char *rest, *q;
     if (target[0] != '/' || strncmp(target + 1, h->token, tl) != 0 ||
         (target[1 + tl] != '\0' && target[1 + tl] != '/' && target[1 + tl] != '?')) {
