@@ -348,6 +348,7 @@ static int wait_browser(const struct tool *t, const struct eigcal_capture_option
 /* The screen and the camera, described on stdout: 0, or the -errno of the device that
  * failed with err filled. */
 static int open_devices(const struct tool *t, const struct eigcal_capture_options *o,
+                        const struct eigcal_capture_events *ev,
                         struct eigcal_fbdisplay *fb, struct eigcal_httpdisplay *http,
                         struct eigcal_v4l2cap *cam, char *err, size_t errlen)
 {
@@ -357,8 +358,7 @@ static int open_devices(const struct tool *t, const struct eigcal_capture_option
         if ((rc = eigcal_httpdisplay_open(http, t->http_addr, t->http_port, err, errlen)) != 0)
             return rc;
         http->wait = t->wait_browser;
-        http->message = on_message;
-        http->stop = on_stop;
+        http->ev = ev;
         printf("screen: open %s in a browser on the screen (listening on %s only)\n",
                http->url, t->http_addr);
         fflush(stdout);
@@ -423,7 +423,7 @@ int main(int argc, char **argv)
         sigaction(sigs[i], &sa, NULL);
     cam.fd = fb.fd = http.lfd = -1;
     memset(&disp, 0, sizeof disp); /* hooks a backend does not set stay NULL */
-    if (open_devices(&t, &o, &fb, &http, &cam, err, sizeof err) != 0) {
+    if (open_devices(&t, &o, &ev, &fb, &http, &cam, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err); /* nothing was written */
     } else {
         if (t.fb_path != NULL)

@@ -39,10 +39,9 @@ struct cap {
     struct eigcal_pattern_refs refs;
 };
 
-#if defined(__GNUC__)
-__attribute__((format(printf, 3, 4)))
-#endif
-static void say(const struct eigcal_capture_events *ev, int level, const char *fmt, ...)
+#define say eigcal_capture_say
+
+void eigcal_capture_say(const struct eigcal_capture_events *ev, int level, const char *fmt, ...)
 {
     char text[2048];
     va_list ap;

@@ -129,6 +129,13 @@ struct eigcal_capture_options {
 
 void eigcal_capture_options_default(struct eigcal_capture_options *o);
 
+/* One line (printf format) through ev->message at level; nothing when ev or its message is
+ * NULL. For the backends' messages too. */
+#if defined(__GNUC__)
+__attribute__((format(printf, 3, 4)))
+#endif
+void eigcal_capture_say(const struct eigcal_capture_events *ev, int level, const char *fmt, ...);
+
 /* What a run did. counts are of the last position taken. */
 struct eigcal_capture_result {
     struct eigcal_session session; /* the frames on disk (session.txt as written), owned */

@@ -18,7 +18,6 @@
 #include <netdb.h>
 #include <netinet/in.h>
 #include <poll.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -95,21 +94,6 @@ static const char page_html[] =
     "pw=c.w;ph=c.h;say('');draw();await frame();await frame();\n"
     "body=readBack();painted=c.id;}}\n"
     "run();\n</script></body></html>\n";
-
-#if defined(__GNUC__)
-__attribute__((format(printf, 3, 4)))
-#endif
-static void say(const struct eigcal_httpdisplay *h, int level, const char *fmt, ...)
-{
-    char text[1024];
-    va_list ap;
-    if (h->message == NULL)
-        return;
-    va_start(ap, fmt);
-    vsnprintf(text, sizeof text, fmt, ap);
-    va_end(ap);
-    h->message(h->user, level, text);
-}
 
 static double mono(void)
 {
@@ -358,10 +342,10 @@ static int handle_next(struct eigcal_httpdisplay *h, struct eigcal_http_conn *c,
         snprintf(h->pid, sizeof h->pid, "%s", pid);
         h->page_painted = 0;
         h->sent_pid[0] = '\0';
-        say(h, EIGCAL_CAPTURE_INFO, "browser page connected: %dx%d device pixels "
+        eigcal_capture_say(h->ev, EIGCAL_CAPTURE_INFO, "browser page connected: %dx%d device pixels "
             "(devicePixelRatio %g)", w, hh, dpr);
     } else if (w != h->page_w || hh != h->page_h) {
-        say(h, EIGCAL_CAPTURE_INFO, "browser page resized to %dx%d device pixels%s", w, hh,
+        eigcal_capture_say(h->ev, EIGCAL_CAPTURE_INFO, "browser page resized to %dx%d device pixels%s", w, hh,
             h->pic != NULL && (w != h->screen_w || hh != h->screen_h)
                 ? " (the patterns stay at their size, centred)" : "");
         if (h->page_painted)
@@ -397,7 +381,7 @@ static int handle(struct eigcal_httpdisplay *h, struct eigcal_http_conn *c, cons
     if (target[0] != '/' || strncmp(target + 1, h->token, tl) != 0 ||
         (target[1 + tl] != '\0' && target[1 + tl] != '/' && target[1 + tl] != '?')) {
         if (h->refused++ == 0)
-            say(h, EIGCAL_CAPTURE_NOTICE, "refused a request without the URL's token (403); "
+            eigcal_capture_say(h->ev, EIGCAL_CAPTURE_NOTICE, "refused a request without the URL's token (403); "
                 "open %s", h->url);
         return respond_text(c, 403, "403 forbidden: open the URL eigcal-capture printed, "
                             "with its token\n");
@@ -529,7 +513,7 @@ static void page_gone(struct eigcal_httpdisplay *h)
         h->gone = 1;
     h->pid[0] = '\0';
     h->page_painted = 0;
-    say(h, EIGCAL_CAPTURE_NOTICE, "the browser's page was closed");
+    eigcal_capture_say(h->ev, EIGCAL_CAPTURE_NOTICE, "the browser's page was closed");
 }
 
 int eigcal_httpdisplay_serve(struct eigcal_httpdisplay *h, int timeout_ms)
@@ -565,7 +549,7 @@ int eigcal_httpdisplay_serve(struct eigcal_httpdisplay *h, int timeout_ms)
 
 static int stop_requested(const struct eigcal_httpdisplay *h)
 {
-    return h->stop != NULL && h->stop(h->user);
+    return h->ev != NULL && h->ev->stop_requested != NULL && h->ev->stop_requested(h->ev->user);
 }
 
 int eigcal_httpdisplay_wait_page(struct eigcal_httpdisplay *h, double timeout, char *err,
@@ -630,13 +614,13 @@ int eigcal_httpdisplay_show(struct eigcal_httpdisplay *h, const struct eigcal_im
         if (h->pid[0] == '\0') {
             if (h->wait_failed || t - t_page > h->wait) {
                 if (!h->wait_failed)
-                    say(h, EIGCAL_CAPTURE_ERROR, "no browser page came back within %g s: "
+                    eigcal_capture_say(h->ev, EIGCAL_CAPTURE_ERROR, "no browser page came back within %g s: "
                         "open %s on the screen (or raise --wait-browser)", h->wait, h->url);
                 h->wait_failed = 1;
                 return -ENOTCONN;
             }
             if (!told && t - t_page > 1.0) {
-                say(h, EIGCAL_CAPTURE_NOTICE, "waiting up to %g s for the browser: open %s on "
+                eigcal_capture_say(h->ev, EIGCAL_CAPTURE_NOTICE, "waiting up to %g s for the browser: open %s on "
                     "the screen", h->wait, h->url);
                 told = 1;
             }
@@ -644,7 +628,7 @@ int eigcal_httpdisplay_show(struct eigcal_httpdisplay *h, const struct eigcal_im
         } else {
             t_page = t;
             if (t - t0 > h->paint_timeout) {
-                say(h, EIGCAL_CAPTURE_ERROR, "the browser's page did not report painting the "
+                eigcal_capture_say(h->ev, EIGCAL_CAPTURE_ERROR, "the browser's page did not report painting the "
                     "pattern within %g s (a background tab does not paint: bring it to the "
                     "front)", h->paint_timeout);
                 return -ETIMEDOUT;
@@ -652,13 +636,13 @@ int eigcal_httpdisplay_show(struct eigcal_httpdisplay *h, const struct eigcal_im
         }
         rc = eigcal_httpdisplay_serve(h, 50);
         if (rc != 0 && rc != -EINTR) {
-            say(h, EIGCAL_CAPTURE_ERROR, "serving the page: %s", strerror(-rc));
+            eigcal_capture_say(h->ev, EIGCAL_CAPTURE_ERROR, "serving the page: %s", strerror(-rc));
             return rc;
         }
     }
     h->wait_failed = 0;
     if (h->mismatch != 0) {
-        say(h, EIGCAL_CAPTURE_ERROR, "the browser's page holds %ld of %ld pixels different "
+        eigcal_capture_say(h->ev, EIGCAL_CAPTURE_ERROR, "the browser's page holds %ld of %ld pixels different "
             "from the pattern (a browser that alters canvas pixels, e.g. fingerprinting "
             "protection); use another browser", h->mismatch, (long)h->page_w * h->page_h);
         return -EIO;
@@ -704,10 +688,5 @@ static int http_lost(void *user)
 
 void eigcal_capture_display_http(struct eigcal_capture_display *d, struct eigcal_httpdisplay *h)
 {
-    d->user = h;
-    d->width = h->screen_w;
-    d->height = h->screen_h;
-    d->manual = 0;
-    d->show = http_show;
-    d->lost = http_lost;
+    *d = (struct eigcal_capture_display){h, h->screen_w, h->screen_h, 0, http_show, http_lost};
 }

@@ -74,10 +74,9 @@ struct eigcal_httpdisplay {
     long refused;               /* requests refused for a missing token */
     double wait;                /* s to wait for a page in show() (60) */
     double paint_timeout;       /* s for a connected page to report painting (10) */
-    /* The caller's side (may be NULL): messages and Ctrl-C. */
-    void *user;
-    void (*message)(void *user, int level, const char *text);
-    int (*stop)(void *user);
+    /* The caller's side (may be NULL): messages (ev->message) and Ctrl-C
+     * (ev->stop_requested). */
+    const struct eigcal_capture_events *ev;
 };
 
 /* Listen on addr:port (numeric or a name; port "0": any free one). err says what is wrong:
