@@ -60,6 +60,7 @@ struct sim {
     double latency_after_warmup; /* > 0: the latency becomes this after the first position */
     long stop_after;      /* > 0: Ctrl-C after this many frames */
     int ask_limit;        /* > 0: the input ends at this ask */
+    int lose_at, losses;  /* > 0: the screen loses its picture after show lose_at, losses times */
     int asks, starts, stops, locks;
     int nfeedback, feedback_pos[16];
     long feedback_points[16];
@@ -195,6 +196,18 @@ static int sim_show(void *user, int kind, double angle, const struct eigcal_img8
     if (kind == EIGCAL_PATTERN_STRIPES && s->no_stripes)
         memset(sh->pic, 0, sizeof sh->pic);
     return 0;
+}
+
+/* A screen that loses its picture (a browser page closed) once lose_at shows were made,
+ * losses times (one show apart). */
+static int sim_lost(void *user)
+{
+    struct sim *s = user;
+    if (s->lose_at <= 0 || s->losses <= 0 || s->nshows < s->lose_at)
+        return 0;
+    s->losses--;
+    s->lose_at = s->nshows + 1;
+    return 1;
 }
 
 static double sim_now(void *user)
@@ -797,6 +810,53 @@ static void test_run_feedback_after_each_position(void **state)
 
 /* The cells: the centre is ring 0, a point right of it sector 0, below it sector 2; points
  * are counted per cell and the advice is the emptiest cell in the frame, inner first. */
+/* The screen loses its picture in the middle of position 1 (after its first stripes): the
+ * position is taken again on the same stream, its frames replaced; a screen that keeps
+ * losing it stops the run after 5 retries with a message. */
+static void test_run_lost_picture_retakes_position(void **state)
+{
+    struct rig r;
+    (void)state;
+    rig_init(&r, 0);
+    r.disp.lost = sim_lost;
+    /* Shows of position 0: warm-up 3, then black white black stripes black stripes; the
+     * blank; position 1: black white black stripes (14). */
+    r.s->lose_at = 14;
+    r.s->losses = 1;
+    assert_int_equal(rig_run(&r), 0);
+    assert_int_equal(r.res.positions_done, 2);
+    assert_session_on_disk(&r, 8);
+    assert_frames_right(&r, 0);
+    assert_frames_right(&r, 1);
+    assert_true(logged(&r, "N position 1: the screen lost the picture (page closed or reloaded); "
+                           "taking the position again"));
+    assert_int_equal(r.s->starts, 2); /* the camera kept streaming */
+    assert_true(logged(&r, "I position 1: 4 frames saved ("));
+    rig_free(&r);
+
+    /* Lost after position 1's white and black were saved: session.txt drops them at once. */
+    rig_init(&r, 0);
+    r.disp.lost = sim_lost;
+    r.o.positions = 2;
+    r.s->lose_at = 14;
+    r.s->losses = 100;
+    assert_int_equal(rig_run(&r), -EIO);
+    assert_int_equal(r.res.positions_done, 1);
+    assert_session_on_disk(&r, 4);
+    rig_free(&r);
+
+    rig_init(&r, 0);
+    r.disp.lost = sim_lost;
+    r.s->lose_at = 5;
+    r.s->losses = 100;
+    assert_int_equal(rig_run(&r), -EIO);
+    assert_true(logged(&r, "E position 0: the screen lost the picture 5 times; check the "
+                           "screen and resume"));
+    assert_int_equal(r.res.positions_done, 0);
+    assert_int_equal(r.res.session.nframes, 0); /* what a retry saved was dropped */
+    rig_free(&r);
+}
+
 static void test_coverage_count_cells(void **state)
 {
     struct eigcal_lineset ls;
@@ -866,6 +926,7 @@ int main(void)
         cmocka_unit_test(test_run_interrupted),
         cmocka_unit_test(test_run_interval_waits_on_the_clock),
         cmocka_unit_test(test_run_feedback_after_each_position),
+        cmocka_unit_test(test_run_lost_picture_retakes_position),
         cmocka_unit_test(test_coverage_count_cells),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

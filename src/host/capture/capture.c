@@ -803,16 +803,30 @@ static int wait_position(struct cap *c, int k)
 static int retry_position(struct cap *c, int *tries)
 {
     struct eigcal_session *s = &c->res->session;
+    char err[8400];
     int k, kept = 0;
     if (++*tries > MAX_RETRIES) {
         say(c->ev, EIGCAL_CAPTURE_ERROR, "position %d: %s lost the picture %d times; check "
             "the screen and resume", c->res->position, c->o->display_name, MAX_RETRIES);
         return -EIO;
     }
-    for (k = 0; k < s->nframes; k++)
-        if (s->frames[k].position != c->res->position)
+    for (k = 0; k < s->nframes; k++) {
+        char path[8192];
+        if (s->frames[k].position != c->res->position) {
             s->frames[kept++] = s->frames[k];
-    s->nframes = kept;
+            continue;
+        }
+        snprintf(path, sizeof path, "%s/%s", c->o->outdir, s->frames[k].file);
+        unlink(path);
+    }
+    /* session.txt lists what is kept, and the folder holds nothing else. */
+    if (kept != s->nframes) {
+        s->nframes = kept;
+        if (eigcal_session_write(c->o->outdir, s, err, sizeof err) != 0) {
+            say(c->ev, EIGCAL_CAPTURE_ERROR, "%s; the previous session.txt is kept", err);
+            return -EIO;
+        }
+    }
     c->res->stale = c->res->rejected = c->res->damaged = 0;
     say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d: %s lost the picture (page closed or "
         "reloaded); taking the position again", c->res->position, c->o->display_name);

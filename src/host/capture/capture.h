@@ -77,8 +77,9 @@ struct eigcal_capture_camera {
  * no latency measurement and no blank between angles. show may also return
  * EIGCAL_CAPTURE_RETRY (the previous picture was lost since). lost (may be NULL: a screen
  * that keeps its picture) is asked before every camera frame: 1 once the picture of the
- * last show is no longer on screen; the run then takes the position again (at most 5
- * times), the camera streaming on and its frames of the position replaced. */
+ * last show is no longer on screen; the run then drops the position's frames (files
+ * removed, session.txt rewritten) and takes it again after a black screen, the camera
+ * streaming on (at most 5 times, then -EIO). */
 struct eigcal_capture_display {
     void *user;
     int width, height;
