@@ -28,7 +28,8 @@ static void on_signal(int sig)
 static void usage(FILE *out)
 {
     fprintf(out,
-            "Usage: " TOOL " [options] --display fb:/dev/fbN|drm:/dev/dri/cardN|none -o SESSION\n"
+            "Usage: " TOOL " [options] --display fb:/dev/fbN|drm:/dev/dri/cardN|http:ADDR:PORT|none\n"
+            "       -o SESSION\n"
             "Film stripe patterns shown on a screen with a V4L2 camera, at several camera\n"
             "positions, into a session folder for eigcal-extract / eigcal-calibrate.\n"
             "\n"
@@ -51,10 +52,22 @@ static void usage(FILE *out)
             "                         first connected connector, or the one named (HDMI-A-1)\n"
             "                         or numbered, in its preferred mode, page-flipped; run\n"
             "                         from a text console (no compositor holds the screen)\n"
+            "  --display http:ADDR:PORT  serve the patterns to a browser: listen on ADDR\n"
+            "                         (this machine's address, 127.0.0.1, or 0.0.0.0 for\n"
+            "                         all) at PORT (0: any free port) and print a URL with a\n"
+            "                         secret token; open it on the screen, full screen (click\n"
+            "                         the page or press F11). The page paints each pattern\n"
+            "                         pixel for pixel and reports when it is on screen; a\n"
+            "                         page closed or reloaded mid-position makes the position\n"
+            "                         be taken again once it is back. Requests without the\n"
+            "                         token get 403\n"
+            "  --wait-browser SEC     how long to wait for the page to be opened (or opened\n"
+            "                         again) before giving up (default 60)\n"
             "  --display none         another computer drives the screen: the patterns are\n"
             "                         written once to SESSION/patterns/ and you are asked to\n"
             "                         show each one\n"
             "  --screen WxH           pattern size for --display none (default 1920x1080)\n"
+            "                         and http (default: the page's size when it connects)\n"
             "  --period PX            stripe period in screen pixels (default: width / 8)\n"
             "  --angles A,B,...       stripe angles, degrees (default 0,45,90,135)\n"
             "Session:\n"
@@ -133,6 +146,7 @@ static int open_devices(struct eigcal_capture_args *t, const struct eigcal_captu
         return rc;
     if (t->screen.kind != EIGCAL_SCREEN_NONE)
         printf("screen: %s\n", desc);
+    fflush(stdout);
     rc = eigcal_v4l2cap_open(cam, t->device, t->req_w, t->req_h, t->fourcc, err, errlen);
     if (rc != 0)
         return rc;
@@ -144,7 +158,13 @@ static int open_devices(struct eigcal_capture_args *t, const struct eigcal_captu
            cam->mplane ? "multi-planar" : "single-planar");
     if (cam->out_width != cam->width)
         printf("raw Bayer: frames are binned 2x2 to %dx%d grey\n", cam->out_width, cam->out_height);
-    return 0;
+    fflush(stdout);
+    rc = eigcal_capture_screen_ready(&t->screen, disp, ev, o->interval < 0.0,
+                                     t->screen_given ? t->screen_w : 0, t->screen_h, desc,
+                                     sizeof desc, err, errlen);
+    if (rc == 0 && desc[0] != '\0')
+        printf("screen: %s\n", desc);
+    return rc;
 }
 
 int main(int argc, char **argv)
@@ -183,6 +203,7 @@ int main(int argc, char **argv)
     for (i = 0; i < 3; i++)
         sigaction(sigs[i], &sa, NULL);
     cam.fd = -1;
+    memset(&disp, 0, sizeof disp); /* hooks a backend does not set stay NULL */
     if (open_devices(&t, &o, &ev, &disp, &cam, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err); /* nothing was written */
     } else {

@@ -8,6 +8,7 @@
 
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -58,6 +59,7 @@ static void switched_display(struct eigcal_capture_display *d, void *user, int w
     d->height = height;
     d->manual = 0;
     d->show = show;
+    d->lost = NULL;
 }
 
 void eigcal_capture_display_fb(struct eigcal_capture_display *d, struct eigcal_fbdisplay *fb)
@@ -100,6 +102,7 @@ void eigcal_capture_display_manual(struct eigcal_capture_display *d,
     d->height = height;
     d->manual = 1;
     d->show = manual_show;
+    d->lost = NULL;
 }
 
 /* The --display forms: a prefix and the device after it, or a word alone. */
@@ -110,15 +113,43 @@ static const struct {
 } screen_kinds[] = {
     {"fb:", EIGCAL_SCREEN_FB, 1},
     {"drm:", EIGCAL_SCREEN_DRM, 1},
+    {"http:", EIGCAL_SCREEN_HTTP, 1},
     {"none", EIGCAL_SCREEN_NONE, 0},
 };
+
+/* ADDR:PORT of http: (ADDR may be [IPv6]) into s->path and s->http_port: 0 or -EINVAL. */
+static int parse_http(struct eigcal_capture_screen *s, const char *a)
+{
+    const char *colon = strrchr(a, ':');
+    size_t n;
+    long port;
+    char *end;
+    if (colon == NULL || colon == a || colon[1] == '\0')
+        return -EINVAL;
+    port = strtol(colon + 1, &end, 10);
+    if (*end != '\0' || port < 0 || port > 65535)
+        return -EINVAL;
+    n = (size_t)(colon - a);
+    if (a[0] == '[' && n >= 2 && a[n - 1] == ']') {
+        a++;
+        n -= 2;
+    }
+    if (n == 0 || n >= sizeof s->path)
+        return -EINVAL;
+    memcpy(s->path, a, n);
+    s->path[n] = '\0';
+    snprintf(s->http_port, sizeof s->http_port, "%ld", port);
+    s->kind = EIGCAL_SCREEN_HTTP;
+    return 0;
+}
 
 int eigcal_capture_screen_parse(struct eigcal_capture_screen *s, const char *spec)
 {
     size_t i;
     memset(s, 0, sizeof *s);
     s->kind = -1;
-    s->fb.fd = s->drm.fd = -1;
+    s->fb.fd = s->drm.fd = s->http.lfd = -1;
+    s->wait_browser = 60.0;
     for (i = 0; i < sizeof screen_kinds / sizeof screen_kinds[0]; i++) {
         size_t n = strlen(screen_kinds[i].prefix);
         const char *rest = spec + n, *colon;
@@ -130,6 +161,8 @@ int eigcal_capture_screen_parse(struct eigcal_capture_screen *s, const char *spe
         }
         if (strncmp(spec, screen_kinds[i].prefix, n) != 0 || rest[0] == '\0')
             continue;
+        if (screen_kinds[i].kind == EIGCAL_SCREEN_HTTP)
+            return parse_http(s, rest);
         /* drm:PATH:CONNECTOR; device paths have no colon. */
         colon = screen_kinds[i].kind == EIGCAL_SCREEN_DRM ? strchr(rest, ':') : NULL;
         if (colon != NULL && (colon == rest || colon[1] == '\0' ||
@@ -172,11 +205,54 @@ int eigcal_capture_screen_open(struct eigcal_capture_screen *s, struct eigcal_ca
                  s->drm.connector, s->drm.connector_id, s->drm.width, s->drm.height,
                  s->drm.refresh);
         return 0;
+    case EIGCAL_SCREEN_HTTP:
+        if ((rc = eigcal_httpdisplay_open(&s->http, s->path, s->http_port, err, errlen)) != 0)
+            return rc;
+        s->http.wait = s->wait_browser;
+        s->http.ev = ev;
+        snprintf(desc, desclen, "open %s in a browser on the screen (listening on %s only)",
+                 s->http.url, s->path);
+        return 0; /* d is filled by eigcal_capture_screen_ready once the page is there */
     default:
         eigcal_capture_display_manual(d, &s->manual, ev, outdir, width, height);
         snprintf(desc, desclen, "shown by someone else, patterns %dx%d", width, height);
         return 0;
     }
+}
+
+int eigcal_capture_screen_ready(struct eigcal_capture_screen *s, struct eigcal_capture_display *d,
+                                const struct eigcal_capture_events *ev, int attended, int width,
+                                int height, char *desc, size_t desclen, char *err, size_t errlen)
+{
+    struct eigcal_httpdisplay *h = &s->http;
+    int rc;
+    desc[0] = '\0';
+    if (s->kind != EIGCAL_SCREEN_HTTP)
+        return 0;
+    rc = eigcal_httpdisplay_wait_page(h, s->wait_browser, err, errlen);
+    if (rc == EIGCAL_CAPTURE_STOP)
+        snprintf(err, errlen, "interrupted while waiting for the browser");
+    if (rc != 0)
+        return rc;
+    if (attended && width == 0) {
+        if (ev->ask == NULL ||
+            ev->ask(ev->user, "make the page full screen on the screen (click it or press "
+                    "F11), then press Enter") != 0) {
+            snprintf(err, errlen, "end of input while waiting for the full-screen page");
+            return EIGCAL_CAPTURE_STOP;
+        }
+        (void)eigcal_httpdisplay_serve(h, 300); /* a resize asks again with the new size */
+        if (h->pid[0] == '\0' &&
+            (rc = eigcal_httpdisplay_wait_page(h, s->wait_browser, err, errlen)) != 0)
+            return rc;
+    }
+    h->screen_w = width > 0 ? width : h->page_w;
+    h->screen_h = width > 0 ? height : h->page_h;
+    eigcal_capture_display_http(d, h);
+    snprintf(desc, desclen, "the browser's page, patterns of %dx%d pixels (page %dx%d device "
+             "pixels, devicePixelRatio %g)", h->screen_w, h->screen_h, h->page_w, h->page_h,
+             h->dpr);
+    return 0;
 }
 
 const char *eigcal_capture_screen_hint(const struct eigcal_capture_screen *s)
@@ -194,6 +270,8 @@ void eigcal_capture_screen_close(struct eigcal_capture_screen *s)
         eigcal_fbdisplay_close(&s->fb);
     else if (s->kind == EIGCAL_SCREEN_DRM)
         eigcal_drmdisplay_close(&s->drm);
+    else if (s->kind == EIGCAL_SCREEN_HTTP)
+        eigcal_httpdisplay_close(&s->http);
 }
 
 static double mono_now(void *user)

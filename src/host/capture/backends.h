@@ -24,6 +24,7 @@
 
 #include "host/capture/drmdisplay.h"
 #include "host/capture/fbdisplay.h"
+#include "host/capture/httpdisplay.h"
 
 struct eigcal_v4l2cap;
 
@@ -53,7 +54,8 @@ void eigcal_capture_display_drm(struct eigcal_capture_display *d, struct eigcal_
 enum {
     EIGCAL_SCREEN_NONE = 0, /* "none": someone else shows the patterns */
     EIGCAL_SCREEN_FB = 1,   /* "fb:/dev/fbN" */
-    EIGCAL_SCREEN_DRM = 2   /* "drm:/dev/dri/cardN[:CONNECTOR]" */
+    EIGCAL_SCREEN_DRM = 2,  /* "drm:/dev/dri/cardN[:CONNECTOR]" */
+    EIGCAL_SCREEN_HTTP = 3  /* "http:ADDR:PORT" (ADDR may be [IPv6]) */
 };
 
 /* The screen behind a display, with the storage of each kind. */
@@ -61,7 +63,10 @@ struct eigcal_capture_screen {
     int kind;
     char path[4096];           /* the device */
     char connector[64];        /* DRM: the connector's id or name, "" for the first connected */
+    char http_port[16];        /* http: the port; path holds the address */
+    double wait_browser;       /* http: s to wait for the page to be opened (default 60) */
     struct eigcal_fbdisplay fb;
+    struct eigcal_httpdisplay http;
     struct eigcal_drmdisplay drm;
     struct eigcal_capture_manual manual;
 };
@@ -77,6 +82,16 @@ int eigcal_capture_screen_open(struct eigcal_capture_screen *s, struct eigcal_ca
                                const struct eigcal_capture_events *ev, const char *outdir,
                                int width, int height, char *desc, size_t desclen, char *err,
                                size_t errlen);
+
+/* Make the screen ready once it is open: for a browser's page (http), wait for the page to
+ * be opened at the URL desc printed by eigcal_capture_screen_open, and when attended (someone
+ * presses Enter through ev->ask) and width is 0, ask for it to be made full screen; the
+ * patterns take the page's size, or width x height when not 0; then fill d. Other kinds:
+ * nothing to do. desc gets a line for the user ("" when nothing). 0, EIGCAL_CAPTURE_STOP or
+ * -errno with err filled. */
+int eigcal_capture_screen_ready(struct eigcal_capture_screen *s, struct eigcal_capture_display *d,
+                                const struct eigcal_capture_events *ev, int attended, int width,
+                                int height, char *desc, size_t desclen, char *err, size_t errlen);
 
 /* After a failed run: what the user should know about the screen (a lost DRM master), or
  * NULL. */

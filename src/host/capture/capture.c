@@ -21,6 +21,7 @@
 #include <unistd.h>
 
 #define DAMAGED_IN_ROW 30 /* damaged frames in a row that stop the session */
+#define MAX_RETRIES 5     /* times a position is taken again after the screen lost it */
 
 /* The state of one run. */
 struct cap {
@@ -39,10 +40,9 @@ struct cap {
     struct eigcal_pattern_refs refs;
 };
 
-#if defined(__GNUC__)
-__attribute__((format(printf, 3, 4)))
-#endif
-static void say(const struct eigcal_capture_events *ev, int level, const char *fmt, ...)
+#define say eigcal_capture_say
+
+void eigcal_capture_say(const struct eigcal_capture_events *ev, int level, const char *fmt, ...)
 {
     char text[2048];
     va_list ap;
@@ -153,6 +153,8 @@ static int show(struct cap *c, int kind, double angle, double *t)
             c->res->end_of_input = 1;
         return rc;
     }
+    if (rc == EIGCAL_CAPTURE_RETRY)
+        return rc;
     if (rc != 0) {
         c->display_failed = 1;
         say(c->ev, EIGCAL_CAPTURE_ERROR, "cannot draw on %s: %s", c->o->display_name,
@@ -180,15 +182,18 @@ static int capture_error(struct cap *c, int rc, const char *what)
         say(c->ev, EIGCAL_CAPTURE_ERROR,
             "the camera %s vanished (unplugged or reset) while waiting for %s; the session so "
             "far is kept", c->o->camera_name, what);
-    } else if (rc != EIGCAL_CAPTURE_STOP) {
+    } else if (rc != EIGCAL_CAPTURE_STOP && rc != EIGCAL_CAPTURE_RETRY) {
         say(c->ev, EIGCAL_CAPTURE_ERROR, "%s: capturing %s: %s", c->o->camera_name, what,
             strerror(-rc));
     }
     return rc;
 }
 
+/* The next frame, unless the screen lost its picture (EIGCAL_CAPTURE_RETRY). */
 static int grab(struct cap *c, int timeout_ms, double *t)
 {
+    if (c->disp->lost != NULL && c->disp->lost(c->disp->user))
+        return EIGCAL_CAPTURE_RETRY;
     return c->cam->grab(c->cam->user, timeout_ms, &c->cur, t);
 }
 
@@ -889,19 +894,28 @@ static int wait_position(struct cap *c, int k)
     return rc != 0 ? EIGCAL_CAPTURE_STOP : 0;
 }
 
+/* The current position's frames leave the session: their files are removed and the list
+ * forgets them (session.txt is not rewritten here). Returns how many there were. */
+static int remove_position_frames(struct cap *c)
+{
+    struct eigcal_session *s = &c->res->session;
+    char path[8192];
+    int k;
+    for (k = 0; k < s->nframes; k++)
+        if (s->frames[k].position == c->res->position) {
+            snprintf(path, sizeof path, "%s/%s", c->o->outdir, s->frames[k].file);
+            unlink(path);
+        }
+    return forget_position(s, c->res->position);
+}
+
 /* After the screen failed (a lost DRM master): the position cannot be finished, so its frames
  * leave the session (files and session.txt), which then holds complete positions only. */
 static void drop_position(struct cap *c)
 {
     struct eigcal_session *s = &c->res->session;
     char path[8192], err[8400];
-    int k, n;
-    for (k = 0; k < s->nframes; k++)
-        if (s->frames[k].position == c->res->position) {
-            snprintf(path, sizeof path, "%s/%s", c->o->outdir, s->frames[k].file);
-            unlink(path);
-        }
-    n = forget_position(s, c->res->position);
+    int n = remove_position_frames(c);
     if (s->nframes == 0 && !c->o->resume) {
         /* Nothing complete: no session at all (the folder goes if this run made it empty). */
         snprintf(path, sizeof path, "%s/%s", c->o->outdir, EIGCAL_SESSION_FILE);
@@ -921,11 +935,38 @@ static void drop_position(struct cap *c)
             eigcal_session_positions(s, NULL, 0));
 }
 
+/* The screen lost its picture during the position (EIGCAL_CAPTURE_RETRY): forget the
+ * position's frames (they are taken again under the same names) and say so; -EIO after
+ * MAX_RETRIES. */
+static int retry_position(struct cap *c, int *tries)
+{
+    struct eigcal_session *s = &c->res->session;
+    char err[8400];
+    if (++*tries > MAX_RETRIES) {
+        say(c->ev, EIGCAL_CAPTURE_ERROR, "position %d: %s lost the picture %d times; check "
+            "the screen and resume", c->res->position, c->o->display_name, MAX_RETRIES);
+        return -EIO;
+    }
+    /* session.txt lists what is kept, and the folder holds nothing else. */
+    if (remove_position_frames(c) > 0 &&
+        eigcal_session_write(c->o->outdir, s, err, sizeof err) != 0) {
+        say(c->ev, EIGCAL_CAPTURE_ERROR, "%s; the previous session.txt is kept", err);
+        return -EIO;
+    }
+    c->res->stale = c->res->rejected = c->res->damaged = 0;
+    say(c->ev, EIGCAL_CAPTURE_NOTICE, "position %d: %s lost the picture (page closed or "
+        "reloaded); taking the position again", c->res->position, c->o->display_name);
+    /* As at the start of a position, the screen is black before the dark reference is
+     * taken: what it showed last (white, stripes) must not pass for it. */
+    blank(c);
+    return 0;
+}
+
 static int run_positions(struct cap *c)
 {
     const struct eigcal_capture_options *o = c->o;
     struct eigcal_capture_result *res = c->res;
-    int k, rc;
+    int k, rc, tries;
 
     for (k = 0; k < o->positions; k++, res->position++) {
         if (stopped(c))
@@ -935,14 +976,19 @@ static int run_positions(struct cap *c)
         rc = c->cam->start(c->cam->user);
         if (rc != 0)
             return capture_error(c, rc == -EPIPE ? -ENODEV : rc, "the start of streaming");
+        tries = 0;
         if (k == 0 && !c->disp->manual) {
-            rc = warm_up(c);
+            while ((rc = warm_up(c)) == EIGCAL_CAPTURE_RETRY && retry_position(c, &tries) == 0)
+                ;
         } else if (k == 0 && o->lock) {
             lock_controls(c, " (display none: latency not measured)");
         }
         res->stale = res->rejected = res->damaged = 0;
-        if (rc == 0)
-            rc = capture_position(c);
+        while (rc == 0 && (rc = capture_position(c)) == EIGCAL_CAPTURE_RETRY &&
+               (rc = retry_position(c, &tries)) == 0)
+            ;
+        if (rc == EIGCAL_CAPTURE_RETRY)
+            rc = -EIO; /* retry_position said why */
         if (rc != 0) {
             c->cam->stop(c->cam->user);
             if (c->display_failed)

@@ -10,7 +10,7 @@
 
 enum { OPT_RESUME, OPT_NO_LOCK, OPT_NO_FEEDBACK, OPT_DEVICE, OPT_DISPLAY, OPT_O, OPT_POSITIONS,
        OPT_INTERVAL, OPT_TIMEOUT, OPT_WARMUP, OPT_SETTLE, OPT_STABLE, OPT_PERIOD, OPT_ANGLES,
-       OPT_SIZE, OPT_PIXEL_FORMAT, OPT_LENS_FOV, OPT_MAINS, OPT_COVERAGE };
+       OPT_SIZE, OPT_PIXEL_FORMAT, OPT_LENS_FOV, OPT_MAINS, OPT_WAIT_BROWSER, OPT_COVERAGE };
 
 #define NEEDS "option %s needs a value"
 static const struct eigcal_cli_option options[] = {
@@ -20,7 +20,7 @@ static const struct eigcal_cli_option options[] = {
     {"--warmup", NULL, 1, OPT_WARMUP, NEEDS}, {"--mains", NULL, 1, OPT_MAINS, NEEDS},
     /* screen */
     {"--display", NULL, 1, OPT_DISPLAY, NEEDS}, {"--screen", NULL, 1, OPT_SIZE, NEEDS},
-    {"--period", NULL, 1, OPT_PERIOD, NEEDS}, {"--angles", NULL, 1, OPT_ANGLES, NEEDS},
+    {"--wait-browser", NULL, 1, OPT_WAIT_BROWSER, NEEDS}, {"--period", NULL, 1, OPT_PERIOD, NEEDS}, {"--angles", NULL, 1, OPT_ANGLES, NEEDS},
     /* session */
     {"-o", "--output", 1, OPT_O, NEEDS}, {"--positions", NULL, 1, OPT_POSITIONS, NEEDS},
     {"--resume", NULL, 0, OPT_RESUME, NULL}, {"--interval", NULL, 1, OPT_INTERVAL, NEEDS},
@@ -62,9 +62,18 @@ static const char *take(int k, const char *arg, const char *val,
     case OPT_DEVICE: a->device = o->camera_name = val; break;
     case OPT_DISPLAY:
         if (eigcal_capture_screen_parse(&a->screen, val) != 0)
-            bad = "--display wants fb:/dev/fbN, drm:/dev/dri/cardN[:CONNECTOR] or none, "
-                  "not '%s'";
-        o->display_name = a->screen.kind == EIGCAL_SCREEN_NONE ? val : a->screen.path;
+            bad = strncmp(val, "http:", 5) == 0
+                      ? "--display http wants http:ADDR:PORT (e.g. http:0.0.0.0:8080, "
+                        "http:[::1]:8080), not '%s'"
+                      : "--display wants fb:/dev/fbN, drm:/dev/dri/cardN[:CONNECTOR], "
+                        "http:ADDR:PORT or none, not '%s'";
+        o->display_name = a->screen.kind == EIGCAL_SCREEN_NONE   ? val
+                          : a->screen.kind == EIGCAL_SCREEN_HTTP ? "the browser's page"
+                                                                 : a->screen.path;
+        break;
+    case OPT_WAIT_BROWSER:
+        a->wait_browser = real_in(val, 0.0, 86400.0, 1, &bad,
+                                         "--wait-browser wants seconds > 0, not '%s'");
         break;
     case OPT_MAINS:
         a->mains = int_in(val, 50, 60, &bad, "--mains wants 50 or 60 (Hz), not '%s'");
@@ -132,6 +141,7 @@ int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
     a->screen_w = 1920;
     a->screen_h = 1080;
     eigcal_capture_screen_parse(&a->screen, "none");
+    a->wait_browser = 60.0;
     o->camera_name = a->device;
     o->display_name = NULL; /* required */
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
@@ -157,12 +167,17 @@ int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
         return eigcal_cli_usage_errorf(TOOL, "%s", "no session folder: give -o SESSION");
     if (o->display_name == NULL)
         return eigcal_cli_usage_errorf(
-            TOOL, "%s", "no screen: give --display fb:/dev/fbN, drm:/dev/dri/cardN or none");
+            TOOL, "%s", "no screen: give --display fb:/dev/fbN, drm:/dev/dri/cardN, "
+            "http:ADDR:PORT or none");
     if (a->screen.kind == EIGCAL_SCREEN_NONE && o->interval >= 0.0)
         return eigcal_cli_usage_errorf(
             TOOL, "%s", "--interval needs a screen the tool drives (with --display none someone "
             "shows each pattern)");
-    if (a->screen.kind != EIGCAL_SCREEN_NONE && screen)
+    a->screen_given = screen;
+    a->screen.wait_browser = a->wait_browser;
+    if (given[OPT_WAIT_BROWSER] && a->screen.kind != EIGCAL_SCREEN_HTTP)
+        return eigcal_cli_mode_error(TOOL, "--wait-browser", "a --display other than http:");
+    if ((a->screen.kind == EIGCAL_SCREEN_FB || a->screen.kind == EIGCAL_SCREEN_DRM) && screen)
         return eigcal_cli_mode_error(TOOL, "--screen", "--display fb: or drm: (the screen's "
                                      "own size is used)");
     if (!o->feedback && (given[OPT_COVERAGE] || given[OPT_LENS_FOV]))

@@ -25,7 +25,9 @@ struct eigcal_capture_args {
     const char *device;     /* V4L2 capture device; default /dev/video0 */
     struct eigcal_capture_screen screen; /* --display: its kind, device and storage */
     int mains;              /* --mains 50|60; 0: the power-line filter is left alone */
-    int screen_w, screen_h; /* pattern size for --display none; default 1920x1080 */
+    int screen_w, screen_h; /* pattern size for --display none (default 1920x1080) and http */
+    double wait_browser;    /* --wait-browser: s to wait for the page (default 60) */
+    int screen_given;       /* --screen was given (http: else the page's own size) */
     int req_w, req_h;       /* size asked of the driver; 0: its current one */
     uint32_t fourcc;        /* pixel format asked; 0: the first supported */
     int quiet;              /* -q: no progress on stdout or stderr */
