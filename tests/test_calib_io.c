@@ -30,7 +30,7 @@ static void expect_error(const char *text, const char *kw1, const char *kw2)
     char err[512];
 
     err[0] = '\0';
-    assert_int_equal(eigcal_calib_parse(text, strlen(text), "c.json", &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_calib_parse(text, strlen(text), "c.json", &c, err, sizeof err), -EINVAL);
     if (strncmp(err, "c.json:", 7) != 0 || strstr(err, kw1) == NULL ||
         (kw2 != NULL && strstr(err, kw2) == NULL))
         fail_msg("error \"%s\" lacks \"c.json:\", \"%s\" or \"%s\"", err, kw1,
@@ -245,15 +245,15 @@ static void test_write_invalid_model_refused(void **state)
     tu_make_tmpdir(dir, sizeof dir, "calib");
     snprintf(path, sizeof path, "%s/calib.json", dir);
     c.model.f = -1.0;
-    assert_int_equal(eigcal_calib_write(path, &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_calib_write(path, &c, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "model"));
     c.model.f = 150.0;
     c.model.u0 = NAN;
-    assert_int_equal(eigcal_calib_write(path, &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_calib_write(path, &c, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "non-finite"));
     c.model.u0 = 320.0;
     c.height = 0;
-    assert_int_equal(eigcal_calib_write(path, &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_calib_write(path, &c, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "positive"));
     assert_int_equal(tu_count_entries(dir), 0);
     /* and the repaired one is written */
@@ -466,7 +466,7 @@ static void test_add_warning_limits(void **state)
     assert_int_equal(strlen(c.warnings[0]), EIGCAL_CALIB_WARNING_LEN - 1);
     for (i = 1; i < EIGCAL_CALIB_MAX_WARNINGS; i++)
         assert_int_equal(eigcal_calib_add_warning(&c, "w%d", i), 0);
-    assert_int_equal(eigcal_calib_add_warning(&c, "one too many"), -1);
+    assert_int_equal(eigcal_calib_add_warning(&c, "one too many"), -ENOSPC);
     assert_int_equal(c.nwarnings, EIGCAL_CALIB_MAX_WARNINGS);
     assert_string_equal(c.warnings[EIGCAL_CALIB_MAX_WARNINGS - 1], "w63");
 }
@@ -479,7 +479,7 @@ static void test_read_missing_file(void **state)
 
     (void)state;
     assert_int_equal(eigcal_calib_read("/nonexistent/eigcal/calib.json", &c, err, sizeof err),
-                     -1);
+                     -ENOENT);
     assert_non_null(strstr(err, "/nonexistent/eigcal/calib.json"));
     assert_non_null(strstr(err, "No such file"));
 }
@@ -505,7 +505,7 @@ static void test_read_size_limit(void **state)
     memcpy(text, json, k);
     assert_int_equal(eigcal_calib_parse(text, n, "at-limit", &c, err, sizeof err), 0);
     assert_int_equal(c.width, 64);
-    assert_int_equal(eigcal_calib_parse(text, n + 1, "big", &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_calib_parse(text, n + 1, "big", &c, err, sizeof err), -EINVAL);
     snprintf(want, sizeof want, "big is %zu bytes, more than the limit of %zu bytes", n + 1, n);
     assert_non_null(strstr(err, want));
     tu_make_tmpdir(dir, sizeof dir, "calib");
@@ -515,15 +515,15 @@ static void test_read_size_limit(void **state)
     assert_int_equal(fwrite(text, 1, n + 1, f), n + 1);
     assert_int_equal(fclose(f), 0);
     free(text);
-    assert_int_equal(eigcal_calib_read(path, &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_calib_read(path, &c, err, sizeof err), -EFBIG);
     assert_non_null(strstr(err, path));
     assert_non_null(strstr(err, "is 1048577 bytes, more than the limit of 1048576 bytes for a "
                                 "calibration file"));
     assert_int_equal(c.width, 0);
     unlink(path);
-    assert_int_equal(eigcal_calib_read("/dev/zero", &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_calib_read("/dev/zero", &c, err, sizeof err), -ENODEV);
     assert_non_null(strstr(err, "/dev/zero is a device, not a calibration file"));
-    assert_int_equal(eigcal_calib_read(dir, &c, err, sizeof err), -1);
+    assert_int_equal(eigcal_calib_read(dir, &c, err, sizeof err), -EISDIR);
     assert_non_null(strstr(err, "is a directory, not a calibration file"));
     tu_remove_tmpdir(dir);
 }

@@ -60,7 +60,7 @@ static void test_fit_kb_equidistant_exact(void **state)
     int j;
     (void)state;
     make_calib(EIGCAL_PROJ_EQUIDISTANT, 410.0, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, NULL, 0), 0);
     assert_true(fabs(fit.fx - 410.0) < 1e-9);
     assert_true(fit.fy == fit.fx);
     assert_true(fit.cx == 641.5 && fit.cy == 398.25);
@@ -81,7 +81,7 @@ static void test_fit_kb_stereographic_small_below_60(void **state)
     double r, th = 45.0 * DEG;
     (void)state;
     make_calib(EIGCAL_PROJ_STEREOGRAPHIC, 330.0, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, NULL, 0), 0);
     assert_true(fit.range[0].count > 0 && fit.range[1].count > 0);
     assert_true(fit.range[0].max_px < 0.01);
     assert_true(fit.range[1].max_px < 0.01);
@@ -105,8 +105,8 @@ static void test_fit_kb_covered_range_limits_fit(void **state)
     calib.has_coverage = 1;
     calib.coverage.theta_max_deg = 50.0;
     assert_true(fabs(eigcal_export_covered(&calib) - 50.0 * DEG) < 1e-15);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, eigcal_export_covered(&calib), &fit),
-                     EIGCAL_OK);
+    assert_int_equal(
+        eigcal_export_fit_kb(&calib.model, eigcal_export_covered(&calib), &fit, NULL, 0), 0);
     assert_true(fabs(fit.theta_fit_deg - 50.0) < 1e-9);
     assert_true(fit.range[0].count > 0);
     assert_true(fabs(fit.range[1].hi_deg - 50.0) < 1e-9);
@@ -119,13 +119,16 @@ static void test_fit_kb_covered_range_limits_fit(void **state)
 static void test_fit_kb_bad_input_refused(void **state)
 {
     struct eigcal_kb_fit fit;
+    char err[256];
     (void)state;
     make_calib(EIGCAL_PROJ_EQUIDISTANT, 300.0, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.5 * DEG, &fit), EIGCAL_EDATA);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.5 * DEG, &fit, err, sizeof err),
+                     -EINVAL);
+    assert_non_null(strstr(err, "the Kannala-Brandt fit failed"));
     calib.model.f = -1.0;
-    assert_int_not_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, err, sizeof err), -EINVAL);
     calib.model.f = NAN;
-    assert_int_not_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, err, sizeof err), -EINVAL);
 }
 
 /* The export text (free it) of a calibration of make_calib's camera with the given base
@@ -136,7 +139,7 @@ static char *fit_and_format(int projection, double f, int format, const char *na
 {
     char *text = NULL, err[256];
     make_calib(projection, f, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, fit, NULL, 0), 0);
     assert_int_equal(eigcal_export_format(&calib, fit, format, name, &text, err, sizeof err), 0);
     assert_non_null(text);
     return text;
@@ -203,7 +206,7 @@ static void test_format_bad_camera_name_refused(void **state)
     char *text = NULL, err[256];
     (void)state;
     make_calib(EIGCAL_PROJ_EQUIDISTANT, 300.0, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, NULL, 0), 0);
     assert_int_equal(eigcal_export_format(&calib, &fit, EIGCAL_EXPORT_ROS, "a: b", &text, err,
                                           sizeof err), -EINVAL);
     assert_null(text);
@@ -223,7 +226,7 @@ static void test_write_file_atomic(void **state)
     snprintf(path, sizeof path, "%s/cam.yaml", dir);
     snprintf(bad, sizeof bad, "%s/missing/cam.yaml", dir);
     make_calib(EIGCAL_PROJ_STEREOGRAPHIC, 330.0, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, NULL, 0), 0);
     assert_int_equal(eigcal_export_write(path, &calib, &fit, EIGCAL_EXPORT_OPENCV, NULL, err,
                                          sizeof err), 0);
     assert_int_equal(eigcal_export_format(&calib, &fit, EIGCAL_EXPORT_OPENCV, NULL, &text, err,

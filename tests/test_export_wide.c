@@ -124,7 +124,7 @@ static void test_wide_project_formulas(void **state)
         m[1] = X[1] / (X[2] + w.xi * d1);
         r2 = m[0] * m[0] + m[1] * m[1];
         mm = 1.0 + w.k1 * r2 + w.k2 * r2 * r2;
-        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), EIGCAL_OK);
+        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), 0);
         assert_near(x, w.fx * m[0] * mm + w.cx, 1e-9);
         assert_near(y, w.fx * m[1] * mm + w.cy, 1e-9);
         /* double sphere */
@@ -133,7 +133,7 @@ static void test_wide_project_formulas(void **state)
         k = w.xi * d1 + X[2];
         d2 = sqrt(X[0] * X[0] + X[1] * X[1] + k * k);
         den = w.alpha * d2 + (1.0 - w.alpha) * k;
-        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), EIGCAL_OK);
+        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), 0);
         assert_near(x, w.fx * X[0] / den + w.cx, 1e-9);
         assert_near(y, w.fx * X[1] / den + w.cy, 1e-9);
         /* EUCM */
@@ -141,7 +141,7 @@ static void test_wide_project_formulas(void **state)
         w.alpha = 0.62; w.beta = 1.1;
         d2 = sqrt(w.beta * (X[0] * X[0] + X[1] * X[1]) + X[2] * X[2]);
         den = w.alpha * d2 + (1.0 - w.alpha) * X[2];
-        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), EIGCAL_OK);
+        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), 0);
         xe = w.fx * X[0] / den + w.cx;
         ye = w.fx * X[1] / den + w.cy;
         assert_near(x, xe, 1e-9);
@@ -155,16 +155,16 @@ static void test_wide_project_formulas(void **state)
         double w1 = 0.4 / 0.6, w2 = (w1 - 0.2) / sqrt(2.0 * w1 * -0.2 + 0.04 + 1.0);
         double lim = acos(-w2);
         unit_ray(lim - 0.01, phi, X);
-        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), EIGCAL_OK);
+        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), 0);
         unit_ray(lim + 0.01, phi, X);
-        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), EIGCAL_EDOMAIN);
+        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), -EDOM);
     }
     /* OCamCalib: invpol in t = atan(-z / |xy|), the centre (row, col) = (cy, cx) */
     w.kind = EIGCAL_WIDE_OCAM;
     w.n_inv = 3;
     w.inv[0] = 400.0; w.inv[1] = 250.0; w.inv[2] = -10.0;
     unit_ray(100.0 * DEG, phi, X);
-    assert_int_equal(eigcal_wide_project(&w, X, &x, &y), EIGCAL_OK);
+    assert_int_equal(eigcal_wide_project(&w, X, &x, &y), 0);
     {
         double t = 10.0 * DEG, rho = 400.0 + 250.0 * t - 10.0 * t * t;
         assert_near(x, w.cx + rho * cos(phi), 1e-9);
@@ -196,7 +196,7 @@ static void test_wide_mrcal_spline_layout(void **state)
         double th = (5.0 + 4.5 * k) * DEG, phi = 0.3 * k, u;
         unit_ray(th, phi, X);
         u = 2.0 * tan(th / 2.0);
-        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), EIGCAL_OK);
+        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), 0);
         assert_near(x, (u * cos(phi) + 0.01) * w.fx + w.cx, 1e-9);
         assert_near(y, (u * sin(phi) - 0.02) * w.fx + w.cy, 1e-9);
     }
@@ -214,7 +214,7 @@ static void test_wide_mrcal_spline_layout(void **state)
         ux = 2.0 * tan(th / 2.0) * cos(phi);
         uy = 2.0 * tan(th / 2.0) * sin(phi);
         if (fabs(ux) > u_edge || fabs(uy) > u_edge) continue;
-        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), EIGCAL_OK);
+        assert_int_equal(eigcal_wide_project(&w, X, &x, &y), 0);
         assert_near(x, (ux + 0.1 * ux - 0.03 * uy) * w.fx + w.cx, 1e-9);
         assert_near(y, (uy + 0.02 * uy) * w.fx + w.cy, 1e-9);
     }

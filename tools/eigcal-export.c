@@ -153,10 +153,9 @@ int main(int argc, char **argv)
             if (formats[i].format == format) printf("wrote %s (%s)\n", out_path, formats[i].what);
         return 0;
     }
-    rc = eigcal_export_fit_kb(&calib.model, eigcal_export_covered(&calib), &fit);
-    if (rc != EIGCAL_OK) {
-        fprintf(stderr, TOOL ": error: %s: the Kannala-Brandt fit failed (%s); check the "
-                "model in the file\n", calib_path, eigcal_strerror(rc));
+    rc = eigcal_export_fit_kb(&calib.model, eigcal_export_covered(&calib), &fit, err, sizeof err);
+    if (rc != 0) {
+        fprintf(stderr, TOOL ": error: %s: %s; check the model in the file\n", calib_path, err);
         return 1;
     }
     if (eigcal_export_write(out_path, &calib, &fit, format, camera_name, err, sizeof err) != 0) {

@@ -17,6 +17,7 @@
 #include <string.h>
 
 #include "host/util/atomic.h"
+#include "host/util/errors.h"
 
 #define DEG (EIGCAL_PI / 180.0)
 #define NB 5            /* basis functions theta^1 .. theta^9 */
@@ -82,8 +83,8 @@ static void measure_range(const struct eigcal_model *m, double r_max,
     if (rg->count > 0) rg->rms_px = sqrt(sum2 / rg->count);
 }
 
-int eigcal_export_fit_kb(const struct eigcal_model *m, double covered_rad,
-                         struct eigcal_kb_fit *fit)
+/* The fit with core status codes, as the model routines it calls give them. */
+static int fit_kb(const struct eigcal_model *m, double covered_rad, struct eigcal_kb_fit *fit)
 {
     double R[NB * NB], z[NB], d[NB], a[NB];
     double theta_lim, r_lim, top, tfit, sum2 = 0.0, maxe = 0.0;
@@ -156,6 +157,18 @@ int eigcal_export_fit_kb(const struct eigcal_model *m, double covered_rad,
     }
     measure_range(m, r_lim, fit, 90.0, fit->theta_covered_deg, &fit->range[3]);
     return EIGCAL_OK;
+}
+
+int eigcal_export_fit_kb(const struct eigcal_model *m, double covered_rad,
+                         struct eigcal_kb_fit *fit, char *err, size_t errlen)
+{
+    int rc = fit_kb(m, covered_rad, fit);
+
+    if (rc != EIGCAL_OK) {
+        eigcal_set_err(err, errlen, "the Kannala-Brandt fit failed (%s)", eigcal_strerror(rc));
+        return eigcal_host_errno(rc);
+    }
+    return 0;
 }
 
 double eigcal_export_covered(const struct eigcal_calib *c)

@@ -20,7 +20,7 @@
  *
  *   struct eigcal_kb_fit fit;
  *   char *yaml, err[256];
- *   eigcal_export_fit_kb(&calib.model, covered_rad, &fit);
+ *   eigcal_export_fit_kb(&calib.model, covered_rad, &fit, err, sizeof err);
  *   eigcal_export_format(&calib, &fit, EIGCAL_EXPORT_OPENCV, NULL, &yaml, err, sizeof err);
  *   or eigcal_export_write("cam.yaml", &calib, &fit, EIGCAL_EXPORT_ROS, "front", err, sizeof err);
  *
@@ -76,11 +76,11 @@ struct eigcal_kb_fit {
 double eigcal_kb_radius(const struct eigcal_kb_fit *fit, double theta);
 
 /* Fit the Kannala-Brandt model to m (see the top). covered_rad is the theta the calibration
- * data reached (radians); <= 0 or NaN means unknown (the lens limit is used). Returns
- * EIGCAL_OK, EIGCAL_EINVAL for a bad model, EIGCAL_EDATA when the usable range is below
- * 1 degree, EIGCAL_ENONFINITE when the model or the fit gives NaN. */
+ * data reached (radians); <= 0 or NaN means unknown (the lens limit is used). Returns 0,
+ * or -EINVAL (a bad model, a usable range below 1 degree, NaN from the model or the fit) or
+ * -EDOM (a singular fit), with err filled ("the Kannala-Brandt fit failed (REASON)"). */
 int eigcal_export_fit_kb(const struct eigcal_model *m, double covered_rad,
-                         struct eigcal_kb_fit *fit);
+                         struct eigcal_kb_fit *fit, char *err, size_t errlen);
 
 /* The covered theta (radians) recorded in a calibration, or 0 when it has none. */
 double eigcal_export_covered(const struct eigcal_calib *c);

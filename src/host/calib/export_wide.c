@@ -384,7 +384,8 @@ static int fit_param(const struct ew_truth *t, struct eigcal_wide_fit *w, char *
 
 /* ---- projection and measurement --------------------------------------------------------- */
 
-int eigcal_wide_project(const struct eigcal_wide_fit *w, const double X[3], double *x,
+/* The projection with core status codes, as the model routines it calls give them. */
+static int wide_project(const struct eigcal_wide_fit *w, const double X[3], double *x,
                         double *y)
 {
     double rho, theta, r;
@@ -405,6 +406,12 @@ int eigcal_wide_project(const struct eigcal_wide_fit *w, const double X[3], doub
     *x = w->cx + r * X[0] / rho;
     *y = w->cy + r * X[1] / rho;
     return EIGCAL_OK;
+}
+
+int eigcal_wide_project(const struct eigcal_wide_fit *w, const double X[3], double *x,
+                        double *y)
+{
+    return eigcal_host_errno(wide_project(w, X, x, y));
 }
 
 static void measure(const struct ew_truth *t, struct eigcal_wide_fit *w)

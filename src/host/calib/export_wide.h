@@ -103,7 +103,8 @@ int eigcal_export_fit_wide(const struct eigcal_calib *c, int kind, struct eigcal
                            char *err, size_t errlen);
 
 /* The target's projection of direction X (any length > 0) as the client computes it.
- * EIGCAL_EDOMAIN outside the model's domain. */
+ * Returns 0, -EDOM outside the model's domain, or -EINVAL (a NULL argument, a non-finite
+ * result). */
 int eigcal_wide_project(const struct eigcal_wide_fit *w, const double X[3], double *x,
                         double *y);
 

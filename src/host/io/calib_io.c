@@ -68,7 +68,7 @@ int eigcal_calib_add_warning(struct eigcal_calib *c, const char *fmt, ...)
     va_list ap;
 
     if (c->nwarnings >= EIGCAL_CALIB_MAX_WARNINGS)
-        return -1;
+        return -ENOSPC;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
@@ -94,7 +94,7 @@ static int rerr(struct rd *r, const char *fmt, ...)
     vsnprintf(msg, sizeof msg, fmt, ap);
     va_end(ap);
     eigcal_set_err(r->err, r->errlen, "%s: %s", r->name, msg);
-    return -1;
+    return -EINVAL;
 }
 
 enum {
@@ -224,7 +224,7 @@ static int get_costs(struct rd *r, const json_t *fit, const char *key, double *o
         return rerr(r, "%s must be an object {\"J1\", \"J2\", \"J3\"}", sec);
     for (k = 0; k < 3; k++)
         if (get_real(r, v, sec, names[k], NONNEG | NULL_NAN, &out[k]) != 0)
-            return -1;
+            return -EINVAL;
     return 0;
 }
 
@@ -255,7 +255,7 @@ static int read_model(struct rd *r, const json_t *root, struct eigcal_calib *c)
         get_real(r, m, "model", "u0", REQUIRED, &mod->u0) != 0 ||
         get_real(r, m, "model", "v0", REQUIRED, &mod->v0) != 0 ||
         get_real(r, m, "model", "f", REQUIRED | POSITIVE, &mod->f) != 0)
-        return -1;
+        return -EINVAL;
     a = json_object_get(m, "a");
     na = 0;
     if (a != NULL) {
@@ -302,7 +302,7 @@ static int read_fit(struct rd *r, const json_t *s, struct eigcal_calib *c)
         get_str(r, s, "fit", "ortho", f->ortho, sizeof f->ortho) != 0 ||
         get_real(r, s, "fit", "skew_deg", NULL_NAN, &f->skew_deg) != 0 ||
         get_real(r, s, "fit", "skew_se_deg", NONNEG | NULL_NAN, &f->skew_se_deg) != 0)
-        return -1;
+        return -EINVAL;
     {
         const json_t *d = json_object_get(s, "degenerate");
         if (d != NULL && !json_is_boolean(d)) return rerr(r, "fit.degenerate must be true or false");
@@ -321,7 +321,7 @@ static int read_std(struct rd *r, const json_t *s, const char *sec, const struct
     if (get_real(r, s, sec, "u0", NONNEG | NULL_NAN, &st->u0) != 0 ||
         get_real(r, s, sec, "v0", NONNEG | NULL_NAN, &st->v0) != 0 ||
         get_real(r, s, sec, "f", NONNEG | NULL_NAN, &st->f) != 0)
-        return -1;
+        return -EINVAL;
     a = json_object_get(s, "a");
     if (a == NULL)
         return 0;
@@ -352,7 +352,7 @@ static int read_consistency(struct rd *r, const json_t *s, struct eigcal_calib *
 
     c->has_consistency = 1;
     if (get_real(r, s, "consistency", "sigma_px", NONNEG | NULL_NAN, &cs->sigma_px) != 0)
-        return -1;
+        return -EINVAL;
     for (k = 0; k < 3; k++) {
         const json_t *t = json_object_get(s, names[k]);
         if (t == NULL)
@@ -366,7 +366,7 @@ static int read_consistency(struct rd *r, const json_t *s, struct eigcal_calib *
             get_real(r, t, sec, "leverage", NULL_NAN, &cs->leverage[k]) != 0 ||
             get_real(r, t, sec, "expected", NULL_NAN, &cs->expected[k]) != 0 ||
             get_real(r, t, sec, "ratio", NULL_NAN, &cs->ratio[k]) != 0)
-            return -1;
+            return -EINVAL;
     }
     return 0;
 }
@@ -395,7 +395,7 @@ static int read_bow(struct rd *r, const json_t *s, struct eigcal_calib *c)
             get_real(r, e, sec, "se_px", NONNEG | NULL_NAN, &b.se_px) != 0 ||
             get_real(r, e, sec, "rms_px", NONNEG | NULL_NAN, &b.rms_px) != 0 ||
             get_real(r, e, sec, "z", NULL_NAN, &b.z) != 0)
-            return -1;
+            return -EINVAL;
         if (c->nbow < EIGCAL_CALIB_MAX_BOW)
             c->bow[c->nbow++] = b;
     }
@@ -491,34 +491,34 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
         return rerr(r, "image must be an object {\"width\", \"height\"}");
     if (get_int(r, img, "image", "width", 1, 1, &c->width) != 0 ||
         get_int(r, img, "image", "height", 1, 1, &c->height) != 0)
-        return -1;
+        return -EINVAL;
     if (read_model(r, root, c) != 0)
-        return -1;
+        return -EINVAL;
 
     if (get_section(r, root, "fit", &s) != 0 || (s != NULL && read_fit(r, s, c) != 0))
-        return -1;
+        return -EINVAL;
     if (get_section(r, root, "std", &s) != 0 || (s != NULL && read_std(r, s, "std", c, &c->std) != 0))
-        return -1;
+        return -EINVAL;
     c->has_std = s != NULL;
     if (get_section(r, root, "std_resampled", &s) != 0 ||
         (s != NULL && read_std(r, s, "std_resampled", c, &c->std_resampled) != 0))
-        return -1;
+        return -EINVAL;
     c->has_std_resampled = s != NULL;
     if (get_section(r, root, "resampled", &s) != 0)
-        return -1;
+        return -EINVAL;
     if (s != NULL) {
         c->has_resampled = 1;
         if (get_str(r, s, "resampled", "unit", c->resampled.unit, sizeof c->resampled.unit) != 0 ||
             get_int(r, s, "resampled", "n", 0, 0, &c->resampled.n) != 0 ||
             get_int(r, s, "resampled", "failed", 0, 0, &c->resampled.failed) != 0)
-            return -1;
+            return -EINVAL;
     }
     if (get_section(r, root, "consistency", &s) != 0 || (s != NULL && read_consistency(r, s, c) != 0))
-        return -1;
+        return -EINVAL;
     if (get_section(r, root, "bow", &s) != 0 || (s != NULL && read_bow(r, s, c) != 0))
-        return -1;
+        return -EINVAL;
     if (get_section(r, root, "coverage", &s) != 0)
-        return -1;
+        return -EINVAL;
     if (s != NULL) {
         struct eigcal_calib_coverage *cv = &c->coverage;
         c->has_coverage = 1;
@@ -527,10 +527,10 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
             get_real(r, s, "coverage", "valid_theta_max_deg", NULL_NAN,
                      &cv->valid_theta_max_deg) != 0 ||
             get_real(r, s, "coverage", "valid_r_max", NULL_NAN, &cv->valid_r_max) != 0)
-            return -1;
+            return -EINVAL;
     }
     if (get_section(r, root, "residuals", &s) != 0)
-        return -1;
+        return -EINVAL;
     if (s != NULL) {
         struct eigcal_calib_residuals *rs = &c->residuals;
         c->has_residuals = 1;
@@ -538,17 +538,17 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
             get_real(r, s, "residuals", "median_px", NONNEG | NULL_NAN, &rs->median_px) != 0 ||
             get_real(r, s, "residuals", "max_px", NONNEG | NULL_NAN, &rs->max_px) != 0 ||
             get_real(r, s, "residuals", "rms_rad", NONNEG | NULL_NAN, &rs->rms_rad) != 0)
-            return -1;
+            return -EINVAL;
     }
     v = json_object_get(root, "r_theta");
     if (v != NULL && read_rtheta(r, v, c) != 0)
-        return -1;
+        return -EINVAL;
     v = json_object_get(root, "warnings");
     if (v != NULL && read_warnings(r, v, c) != 0)
-        return -1;
+        return -EINVAL;
     if (get_str(r, root, NULL, "tool", c->tool, sizeof c->tool) != 0 ||
         get_str(r, root, NULL, "input", c->input, sizeof c->input) != 0)
-        return -1;
+        return -EINVAL;
     return 0;
 }
 
@@ -572,13 +572,13 @@ int eigcal_calib_parse(const char *text, size_t len, const char *name, struct ei
     if (len > EIGCAL_CALIB_MAX_BYTES) {
         eigcal_set_err(err, errlen, "%s is %zu bytes, more than the limit of %zu bytes for a "
                        "calibration file", r.name, len, (size_t)EIGCAL_CALIB_MAX_BYTES);
-        return -1;
+        return -EINVAL;
     }
     root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
     if (root == NULL) {
         eigcal_set_err(err, errlen, "%s:%d:%d: not valid JSON: %s", r.name, jerr.line, jerr.column,
                        jerr.text);
-        return -1;
+        return -EINVAL;
     }
     rc = read_root(&r, root, c);
     json_decref(root);
@@ -594,9 +594,10 @@ int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_
     int rc;
 
     eigcal_calib_init(c);
-    if (eigcal_file_read_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", &text, &len, err,
-                             errlen) != 0)
-        return -1;
+    rc = eigcal_file_read_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", &text, &len, err,
+                              errlen);
+    if (rc != 0)
+        return rc;
     rc = eigcal_calib_parse(text, len, path, c, err, errlen);
     free(text);
     return rc;
@@ -848,43 +849,43 @@ int eigcal_calib_format(const struct eigcal_calib *c, char **text, char *err, si
     if (c->width <= 0 || c->height <= 0) {
         eigcal_set_err(err, errlen, "image size %d x %d: width and height must be positive",
                        c->width, c->height);
-        return -1;
+        return -EINVAL;
     }
     rc = eigcal_model_check(&c->model);
     if (rc != EIGCAL_OK) {
         eigcal_set_err(err, errlen, "the model is not valid (%s): nothing written",
                        eigcal_strerror(rc));
-        return -1;
+        return -EINVAL;
     }
     if (c->r_theta_columns != 3 && c->r_theta_columns != 5) {
         eigcal_set_err(err, errlen, "r_theta columns %d: must be 3 or 5", c->r_theta_columns);
-        return -1;
+        return -EINVAL;
     }
     if (c->n_r_theta < 0 || c->n_r_theta > EIGCAL_CALIB_MAX_RTHETA || c->nwarnings < 0 ||
         c->nwarnings > EIGCAL_CALIB_MAX_WARNINGS) {
         eigcal_set_err(err, errlen, "r_theta rows (%d) or warnings (%d) out of range", c->n_r_theta,
                        c->nwarnings);
-        return -1;
+        return -EINVAL;
     }
     w.ok = 1;
     root = build(c, &w);
     if (root == NULL || !w.ok) {
         json_decref(root);
         eigcal_set_err(err, errlen, "out of memory building the calibration JSON");
-        return -1;
+        return -ENOMEM;
     }
     s = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(17) | JSON_PRESERVE_ORDER);
     json_decref(root);
     if (s == NULL) {
         eigcal_set_err(err, errlen, "out of memory formatting the calibration JSON");
-        return -1;
+        return -ENOMEM;
     }
     n = strlen(s);
     q = realloc(s, n + 2);
     if (q == NULL) {
         free(s);
         eigcal_set_err(err, errlen, "out of memory formatting the calibration JSON");
-        return -1;
+        return -ENOMEM;
     }
     q[n] = '\n';
     q[n + 1] = '\0';
@@ -898,8 +899,9 @@ int eigcal_calib_write(const char *path, const struct eigcal_calib *c, char *err
     char *text;
     int rc;
 
-    if (eigcal_calib_format(c, &text, err, errlen) != 0)
-        return -1;
+    rc = eigcal_calib_format(c, &text, err, errlen);
+    if (rc != 0)
+        return rc;
     rc = eigcal_atomic_write_buffer(path, text, strlen(text), err, errlen);
     free(text);
     return rc;

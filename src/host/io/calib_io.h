@@ -167,7 +167,7 @@ struct eigcal_calib {
 void eigcal_calib_init(struct eigcal_calib *c);
 
 /* Append a warning (printf-style; cut at EIGCAL_CALIB_WARNING_LEN - 1 bytes). Returns 0, or
- * -1 when EIGCAL_CALIB_MAX_WARNINGS are already there (the warning is dropped). */
+ * -ENOSPC when EIGCAL_CALIB_MAX_WARNINGS are already there (the warning is dropped). */
 int eigcal_calib_add_warning(struct eigcal_calib *c, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 2, 3)))
@@ -180,22 +180,25 @@ int eigcal_calib_add_warning(struct eigcal_calib *c, const char *fmt, ...)
  * "u0" and "v0" and an array "a" (may be empty or missing) of at most EIGCAL_MAX_DEGREE
  * numbers, the whole passing eigcal_model_check. The file must be a regular file (or a pipe)
  * of at most EIGCAL_CALIB_MAX_BYTES, and so must the text given to eigcal_calib_parse.
- * Returns 0, or -1 with err filled as
- * "PATH: KEY ..." (or "PATH:LINE:COLUMN: ..." for JSON syntax). On failure *c is the
+ * Returns 0, or -EINVAL for a bad file (err filled as "PATH: KEY ..." or
+ * "PATH:LINE:COLUMN: ..." for JSON syntax), or the -errno of eigcal_file_read_max (-ENOENT,
+ * -EISDIR, -ENODEV, -EFBIG, -ENOMEM, ...) with its message. On failure *c is the
  * eigcal_calib_init state. */
 int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_t errlen);
 
-/* The same from JSON text in memory; name stands for the path in messages. */
+/* The same from JSON text in memory; name stands for the path in messages. Returns 0 or
+ * -EINVAL (text too long, not JSON, not a valid calibration) with err filled. */
 int eigcal_calib_parse(const char *text, size_t len, const char *name, struct eigcal_calib *c,
                        char *err, size_t errlen);
 
 /* The JSON text of c (2-space indent, doubles with 17 significant digits so they read back
- * exactly, a final newline), malloc'ed into *text. Returns 0, or -1 with err filled (model
- * invalid or non-finite, size or counts out of range, no memory). */
+ * exactly, a final newline), malloc'ed into *text. Returns 0, or -EINVAL (model
+ * invalid or non-finite, size or counts out of range) or -ENOMEM, with err filled. */
 int eigcal_calib_format(const struct eigcal_calib *c, char **text, char *err, size_t errlen);
 
 /* Write c to path atomically (temporary file in the same folder, then rename). Returns 0
- * or -1 with err filled; a failure leaves no partial file. */
+ * or a negative errno (those of eigcal_calib_format, the -errno of the write) with err
+ * filled; a failure leaves no partial file. */
 int eigcal_calib_write(const char *path, const struct eigcal_calib *c, char *err,
                        size_t errlen);
 
