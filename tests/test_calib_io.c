@@ -13,6 +13,7 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "assert_near.h"
 #include "tmpdir.h"
 
 #include "host/io/calib_io.h"
@@ -44,8 +45,7 @@ static void expect_error(const char *text, const char *kw1, const char *kw2)
 static void expect_ok(const char *text, struct eigcal_calib *c)
 {
     char err[512];
-    if (eigcal_calib_parse(text, strlen(text), "c.json", c, err, sizeof err) != 0)
-        fail_msg("%s", err);
+    assert_ok(eigcal_calib_parse(text, strlen(text), "c.json", c, err, sizeof err), err);
 }
 
 /* Read tests/data/FILE, failing the test with the reader's message if it does not read. */
@@ -53,8 +53,7 @@ static void read_golden(const char *file, struct eigcal_calib *out)
 {
     char path[512], err[512];
     tu_data_path(path, sizeof path, file);
-    if (eigcal_calib_read(path, out, err, sizeof err) != 0)
-        fail_msg("%s", err);
+    assert_ok(eigcal_calib_read(path, out, err, sizeof err), err);
 }
 
 /* The full golden file reads to the values written in it; unknown keys are ignored. */

@@ -15,6 +15,7 @@
 #include <setjmp.h>
 #include <cmocka.h>
 
+#include "assert_near.h"
 #include "tmpdir.h"
 
 #include "host/util/atomic.h"
@@ -44,21 +45,34 @@ static void expect_error(const char *text, int line, const char *keyword)
 #define HEAD "eigcal-lines 1\nimage 640 480\n"
 #define THREE_LINES "line -1 3\n1 1\n2 2\n3 3\nline -1 3\n1 1\n2 2\n3 3\nline -1 3\n1 1\n2 2\n3 3\n"
 
+/* Read the test data file name into ls, failing the test with the reader's message. */
+static void read_data(const char *name, struct eigcal_lineset *ls)
+{
+    char path[512], err[512];
+
+    tu_data_path(path, sizeof path, name);
+    assert_ok(eigcal_lineset_read(path, ls, err, sizeof err), err);
+}
+
+/* The image size and the counts of lines and points of ls. */
+static void check_sizes(const struct eigcal_lineset *ls, int width, int height, int nlines,
+                        int npoints)
+{
+    assert_int_equal(ls->width, width);
+    assert_int_equal(ls->height, height);
+    assert_int_equal(ls->nlines, nlines);
+    assert_int_equal(ls->npoints, npoints);
+}
+
 /* The golden file parses to the values written in it. */
 static void test_read_golden_valid(void **state)
 {
     struct eigcal_lineset ls;
     struct eigcal_lines L;
-    char path[512], err[512];
 
     (void)state;
-    tu_data_path(path, sizeof path, "lines_valid.txt");
-    if (eigcal_lineset_read(path, &ls, err, sizeof err) != 0)
-        fail_msg("%s", err);
-    assert_int_equal(ls.width, 640);
-    assert_int_equal(ls.height, 480);
-    assert_int_equal(ls.nlines, 4);
-    assert_int_equal(ls.npoints, 13);
+    read_data("lines_valid.txt", &ls);
+    check_sizes(&ls, 640, 480, 4, 13);
     assert_int_equal(ls.ngroups, 3);
     assert_int_equal(ls.northo, 1);
     assert_int_equal(ls.group_id[0], 0);
@@ -95,15 +109,10 @@ static void test_read_golden_valid(void **state)
 static void test_read_golden_crlf(void **state)
 {
     struct eigcal_lineset ls;
-    char path[512], err[512];
 
     (void)state;
-    tu_data_path(path, sizeof path, "lines_crlf.txt");
-    if (eigcal_lineset_read(path, &ls, err, sizeof err) != 0)
-        fail_msg("%s", err);
-    assert_int_equal(ls.width, 320);
-    assert_int_equal(ls.nlines, 3);
-    assert_int_equal(ls.npoints, 9);
+    read_data("lines_crlf.txt", &ls);
+    check_sizes(&ls, 320, 240, 3, 9);
     assert_string_equal(ls.group_attrs[0], "angle=45");
     assert_true(ls.xy[2 * 8] == 2.0 && ls.xy[2 * 8 + 1] == 2.0);
     eigcal_lineset_free(&ls);
@@ -223,55 +232,98 @@ static void test_parse_large_fast(void **state)
     eigcal_lineset_free(&ls);
 }
 
-/* Header problems: missing, wrong, newer version, bad version, missing version. */
-static void test_parse_bad_header(void **state)
+/* Texts the parser refuses: the line its message names (0: none) and a keyword of it. */
+struct refused_case {
+    const char *text;
+    int line;
+    const char *keyword;
+};
+
+static const struct refused_case refused[] = {
+    /* header: missing, wrong, newer, bad or missing version; empty; a second header */
+    {"image 640 480\n" THREE_LINES, 1, "eigcal-lines 1"},
+    {"# comment\n\neigcal-points 1\n", 3, "is this a lines file"},
+    {"eigcal-lines 2\nimage 640 480\n", 1, "newer"},
+    {"eigcal-lines 0\n", 1, "bad header version"},
+    {"eigcal-lines x1\n", 1, "bad header version"},
+    {"eigcal-lines\n", 1, "no version"},
+    {"eigcal-lines 1 extra\n", 1, "unexpected `extra`"},
+    {"", 0, "empty file"},
+    {"# only a comment\n", 0, "empty file"},
+    {HEAD THREE_LINES "eigcal-lines 1\n", 15, "second header"},
+    /* the image record: missing, non-numeric, non-positive, duplicate, late */
+    {"eigcal-lines 1\n", 0, "missing `image W H`"},
+    {"eigcal-lines 1\nimage 640\n", 2, "missing image height"},
+    {"eigcal-lines 1\nimage 640 4x80\n", 2, "bad image height"},
+    {"eigcal-lines 1\nimage 0 480\n", 2, "must be positive"},
+    {"eigcal-lines 1\nimage 640 480 3\n", 2, "unexpected"},
+    {HEAD "image 640 480\n", 3, "second `image`"},
+    {"eigcal-lines 1\ngroup 0\nimage 640 480\n", 2, "before the image size"},
+    /* point rows: trailing junk, overflow, NaN, Inf, one or three numbers; bad line records */
+    {HEAD "line -1 3\n1 2\n3.5x 4\n5 6\n", 5, "bad number `3.5x`"},
+    {HEAD "line -1 3\n1 2\n3 1e400\n5 6\n", 5, "overflow"},
+    {HEAD "line -1 3\n1 2\n3 -1e400\n5 6\n", 5, "overflow"},
+    {HEAD "line -1 3\n1 2\nnan 4\n5 6\n", 5, "not finite"},
+    {HEAD "line -1 3\n1 2\n3 4\n5 -inf\n", 6, "not finite"},
+    {HEAD "line -1 3\n1 2\n3\n5 6\n", 5, "one number"},
+    {HEAD "line -1 3\n1 2\n3 4 5\n5 6\n", 5, "unexpected `5`"},
+    {HEAD "line -1 3\n1 2\nfoo bar\n5 6\n", 5, "bad number `foo`"},
+    {HEAD "line x 3\n", 3, "bad line group"},
+    {HEAD "line -1 3.0\n", 3, "bad line point count"},
+    {HEAD "line -1 99999999999\n", 3, "out of range"},
+    /* point counts that disagree with the rows: fewer before a keyword or EOF, or more */
+    /* fewer rows, then a keyword: reported at the `line` record (line 3) */
+    {HEAD "line -1 4\n1 2\n3 4\n5 6\nline -1 3\n", 3, "only 3 follow"},
+    /* fewer rows after comments and blank lines, then EOF */
+    {HEAD "# c\n\nline -1 5\n1 2\n\n# c\n3 4\n", 5, "before the end of the file"},
+    /* more rows: reported at the surplus row (line 7) */
+    {HEAD "line -1 3\n1 2\n3 4\n5 6\n7 8\n", 7, "extra point row"},
+    {HEAD "line -1 3\n1 2\n3 4\n5 6\n# gap\n\n-7 8\n", 9, "at line 3"},
+    /* a point row with no line at all */
+    {HEAD "group 0\n1 2\n", 4, "outside any line"},
+    /* lines with N < 3 (too few points to define a line) */
+    {HEAD "line -1 2\n1 2\n3 4\n", 3, "too few points"},
+    {HEAD "line -1 0\n", 3, "too few points"},
+    {HEAD "line -1 -4\n", 3, "too few points"},
+    /* groups: undeclared, declared after use, duplicate, negative or bad ID */
+    {HEAD "group 0\nline 1 3\n1 1\n2 2\n3 3\n", 4, "group 1, which is not declared"},
+    {HEAD "line 4 3\n1 1\n2 2\n3 3\ngroup 4\n", 3, "not declared"},
+    {HEAD "group 3 a=1\ngroup 5\ngroup 3 a=2\n", 5, "duplicate group ID 3"},
+    {HEAD "group -1\n", 3, "non-negative"},
+    {HEAD "group\n", 3, "missing group ID"},
+    {HEAD "group 2x\n", 3, "bad group ID"},
+    /* ortho pairs: undeclared group, A == B, duplicates in either order */
+    {HEAD "group 0\northo 0 9\n", 4, "group 9, which is not declared"},
+    {HEAD "group 0\ngroup 1\northo 1 1\n", 5, "with itself"},
+    {HEAD "group 0\ngroup 1\northo 0 1\northo 0 1\n", 6, "duplicate ortho pair"},
+    {HEAD "group 0\ngroup 1\northo 0 1\n# x\northo 1 0\n", 7, "duplicate ortho pair"},
+    {HEAD "group 0\ngroup 1\northo 0\n", 5, "missing ortho group B"},
+    {HEAD "group 0\ngroup 1\northo 0 1 2\n", 5, "unexpected `2`"},
+    /* unknown keywords and too few lines */
+    {HEAD "grup 0\n", 3, "unknown keyword `grup`"},
+    {HEAD THREE_LINES "Line -1 3\n", 15, "unknown keyword"},
+    {HEAD "line -1 3\n1 1\n2 2\n3 3\n", 0, "too few lines to calibrate"},
+    {HEAD, 0, "only 0 lines"},
+};
+
+/* Every text of the table is refused with its line and keyword and leaves nothing behind. */
+static void test_parse_refused(void **state)
 {
+    size_t k;
+
     (void)state;
-    expect_error("image 640 480\n" THREE_LINES, 1, "eigcal-lines 1");
-    expect_error("# comment\n\neigcal-points 1\n", 3, "is this a lines file");
-    expect_error("eigcal-lines 2\nimage 640 480\n", 1, "newer");
-    {
-        char t[64];
-        snprintf(t, sizeof t, "eigcal-lines %d\n", EIGCAL_LINES_VERSION + 1);
-        expect_error(t, 1, "update eigcal");
-    }
-    expect_error("eigcal-lines 0\n", 1, "bad header version");
-    expect_error("eigcal-lines x1\n", 1, "bad header version");
-    expect_error("eigcal-lines\n", 1, "no version");
-    expect_error("eigcal-lines 1 extra\n", 1, "unexpected `extra`");
-    expect_error("", 0, "empty file");
-    expect_error("# only a comment\n", 0, "empty file");
-    expect_error(HEAD THREE_LINES "eigcal-lines 1\n", 15, "second header");
+    for (k = 0; k < sizeof refused / sizeof refused[0]; k++)
+        expect_error(refused[k].text, refused[k].line, refused[k].keyword);
 }
 
-/* The image record: missing, non-numeric, non-positive, duplicate, late. */
-static void test_parse_bad_image(void **state)
+/* A header version one above the newest this reader knows asks for an update. */
+static void test_parse_newer_version(void **state)
 {
-    (void)state;
-    expect_error("eigcal-lines 1\n", 0, "missing `image W H`");
-    expect_error("eigcal-lines 1\nimage 640\n", 2, "missing image height");
-    expect_error("eigcal-lines 1\nimage 640 4x80\n", 2, "bad image height");
-    expect_error("eigcal-lines 1\nimage 0 480\n", 2, "must be positive");
-    expect_error("eigcal-lines 1\nimage 640 480 3\n", 2, "unexpected");
-    expect_error(HEAD "image 640 480\n", 3, "second `image`");
-    expect_error("eigcal-lines 1\ngroup 0\nimage 640 480\n", 2, "before the image size");
-}
+    char t[64];
 
-/* Bad numbers in point rows: trailing junk, overflow, NaN, Inf, one or three numbers. */
-static void test_parse_bad_numbers(void **state)
-{
     (void)state;
-    expect_error(HEAD "line -1 3\n1 2\n3.5x 4\n5 6\n", 5, "bad number `3.5x`");
-    expect_error(HEAD "line -1 3\n1 2\n3 1e400\n5 6\n", 5, "overflow");
-    expect_error(HEAD "line -1 3\n1 2\n3 -1e400\n5 6\n", 5, "overflow");
-    expect_error(HEAD "line -1 3\n1 2\nnan 4\n5 6\n", 5, "not finite");
-    expect_error(HEAD "line -1 3\n1 2\n3 4\n5 -inf\n", 6, "not finite");
-    expect_error(HEAD "line -1 3\n1 2\n3\n5 6\n", 5, "one number");
-    expect_error(HEAD "line -1 3\n1 2\n3 4 5\n5 6\n", 5, "unexpected `5`");
-    expect_error(HEAD "line -1 3\n1 2\nfoo bar\n5 6\n", 5, "bad number `foo`");
-    expect_error(HEAD "line x 3\n", 3, "bad line group");
-    expect_error(HEAD "line -1 3.0\n", 3, "bad line point count");
-    expect_error(HEAD "line -1 99999999999\n", 3, "out of range");
+    snprintf(t, sizeof t, "eigcal-lines %d\n", EIGCAL_LINES_VERSION + 1);
+    expect_error(t, 1, "update eigcal");
 }
 
 /* Subnormal underflow (1e-400 -> 0) is a finite value and accepted. */
@@ -289,30 +341,12 @@ static void test_parse_underflow_accepted(void **state)
     eigcal_lineset_free(&ls);
 }
 
-/* Point counts that disagree with the rows: fewer before a keyword or EOF, or more. */
-static void test_parse_count_mismatch(void **state)
-{
-    (void)state;
-    /* fewer rows, then a keyword: reported at the `line` record (line 3) */
-    expect_error(HEAD "line -1 4\n1 2\n3 4\n5 6\nline -1 3\n", 3, "only 3 follow");
-    /* fewer rows after comments and blank lines, then EOF */
-    expect_error(HEAD "# c\n\nline -1 5\n1 2\n\n# c\n3 4\n", 5, "before the end of the file");
-    /* more rows: reported at the surplus row (line 7) */
-    expect_error(HEAD "line -1 3\n1 2\n3 4\n5 6\n7 8\n", 7, "extra point row");
-    expect_error(HEAD "line -1 3\n1 2\n3 4\n5 6\n# gap\n\n-7 8\n", 9, "at line 3");
-    /* a point row with no line at all */
-    expect_error(HEAD "group 0\n1 2\n", 4, "outside any line");
-}
-
-/* Lines with N < 3 are refused (too few points to define a line). */
+/* The limits the macros state: MIN_POINTS per line and MIN_LINES per file pass, one point
+ * less is refused by the builder. */
 static void test_parse_too_few_points(void **state)
 {
     (void)state;
-    expect_error(HEAD "line -1 2\n1 2\n3 4\n", 3, "too few points");
-    expect_error(HEAD "line -1 0\n", 3, "too few points");
-    expect_error(HEAD "line -1 -4\n", 3, "too few points");
     {
-        /* the limits the macros state: MIN_POINTS per line and MIN_LINES per file pass */
         struct eigcal_lineset ls;
         double xy[2 * EIGCAL_LINES_MIN_POINTS] = {0};
         char err[256], *text;
@@ -331,38 +365,10 @@ static void test_parse_too_few_points(void **state)
     }
 }
 
-/* Group errors: undeclared, declared after use, duplicate, negative ID. */
-static void test_parse_bad_groups(void **state)
+/* A NUL byte in the text is refused at its line. */
+static void test_parse_nul_byte(void **state)
 {
     (void)state;
-    expect_error(HEAD "group 0\nline 1 3\n1 1\n2 2\n3 3\n", 4, "group 1, which is not declared");
-    expect_error(HEAD "line 4 3\n1 1\n2 2\n3 3\ngroup 4\n", 3, "not declared");
-    expect_error(HEAD "group 3 a=1\ngroup 5\ngroup 3 a=2\n", 5, "duplicate group ID 3");
-    expect_error(HEAD "group -1\n", 3, "non-negative");
-    expect_error(HEAD "group\n", 3, "missing group ID");
-    expect_error(HEAD "group 2x\n", 3, "bad group ID");
-}
-
-/* Ortho errors: undeclared group, A == B, duplicates in either order. */
-static void test_parse_bad_ortho(void **state)
-{
-    (void)state;
-    expect_error(HEAD "group 0\northo 0 9\n", 4, "group 9, which is not declared");
-    expect_error(HEAD "group 0\ngroup 1\northo 1 1\n", 5, "with itself");
-    expect_error(HEAD "group 0\ngroup 1\northo 0 1\northo 0 1\n", 6, "duplicate ortho pair");
-    expect_error(HEAD "group 0\ngroup 1\northo 0 1\n# x\northo 1 0\n", 7, "duplicate ortho pair");
-    expect_error(HEAD "group 0\ngroup 1\northo 0\n", 5, "missing ortho group B");
-    expect_error(HEAD "group 0\ngroup 1\northo 0 1 2\n", 5, "unexpected `2`");
-}
-
-/* Unknown keywords, NUL bytes and a too-short file. */
-static void test_parse_unknown_and_too_few_lines(void **state)
-{
-    (void)state;
-    expect_error(HEAD "grup 0\n", 3, "unknown keyword `grup`");
-    expect_error(HEAD THREE_LINES "Line -1 3\n", 15, "unknown keyword");
-    expect_error(HEAD "line -1 3\n1 1\n2 2\n3 3\n", 0, "too few lines to calibrate");
-    expect_error(HEAD, 0, "only 0 lines");
     {
         struct eigcal_lineset ls;
         char err[256];
@@ -688,15 +694,11 @@ int main(void)
         cmocka_unit_test(test_format_golden_canonical),
         cmocka_unit_test(test_write_read_roundtrip_exact),
         cmocka_unit_test(test_parse_large_fast),
-        cmocka_unit_test(test_parse_bad_header),
-        cmocka_unit_test(test_parse_bad_image),
-        cmocka_unit_test(test_parse_bad_numbers),
+        cmocka_unit_test(test_parse_refused),
+        cmocka_unit_test(test_parse_newer_version),
         cmocka_unit_test(test_parse_underflow_accepted),
-        cmocka_unit_test(test_parse_count_mismatch),
         cmocka_unit_test(test_parse_too_few_points),
-        cmocka_unit_test(test_parse_bad_groups),
-        cmocka_unit_test(test_parse_bad_ortho),
-        cmocka_unit_test(test_parse_unknown_and_too_few_lines),
+        cmocka_unit_test(test_parse_nul_byte),
         cmocka_unit_test(test_parse_crlf_comments_in_memory),
         cmocka_unit_test(test_read_errors_name_file),
         cmocka_unit_test(test_builder_rejects_bad_input),
