@@ -174,22 +174,16 @@ static void test_write_read_roundtrip(void **state)
     }
     c.fit.lines = 7;
     c.fit.points = 2000000;
-    c.fit.groups = 0;
-    c.fit.ortho_pairs = 0;
-    c.fit.rejected_lines = 0;
+    c.fit.groups = c.fit.ortho_pairs = c.fit.rejected_lines = 0;
     c.std.u0 = 0.1;
     c.std.v0 = NAN; /* could not be estimated: written as null */
     c.std.f = 2.2250738585072014e-308;
     for (k = 0; k < EIGCAL_MAX_DEGREE; k++)
         c.std.a[k] = k * 1e-5;
-    c.coverage.theta_min_deg = 0.0;
-    c.coverage.theta_max_deg = 101.23456789012345;
-    c.coverage.valid_theta_max_deg = 120.0;
-    c.coverage.valid_r_max = 1e3;
-    c.residuals.rms_px = 0.3;
-    c.residuals.median_px = 0.2;
-    c.residuals.max_px = 4.0;
-    c.residuals.rms_rad = 1e-4;
+    /* theta_min_deg, theta_max_deg, valid_theta_max_deg, valid_r_max */
+    c.coverage = (struct eigcal_calib_coverage){0.0, 101.23456789012345, 120.0, 1e3};
+    /* rms_px, median_px, max_px, rms_rad */
+    c.residuals = (struct eigcal_calib_residuals){0.3, 0.2, 4.0, 1e-4};
     c.n_r_theta = EIGCAL_CALIB_MAX_RTHETA;
     for (i = 0; i < c.n_r_theta; i++) {
         c.r_theta[i][0] = i * 0.3;

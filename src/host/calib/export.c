@@ -16,6 +16,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "host/calib/export_text.h"
 #include "host/util/atomic.h"
 #include "host/util/errors.h"
 
@@ -217,26 +218,6 @@ void eigcal_export_report(FILE *out, const struct eigcal_kb_fit *fit, const char
                 fit->theta_monotone_deg);
 }
 
-/* A double with 17 significant digits that YAML readers take as a float (never an int). */
-static void put_num(FILE *f, double v)
-{
-    char buf[64];
-    snprintf(buf, sizeof buf, "%.17g", v);
-    if (!strpbrk(buf, ".eEni")) strcat(buf, ".0");
-    fputs(buf, f);
-}
-
-static void put_list(FILE *f, const double *v, int n)
-{
-    int i;
-    fputs("[ ", f);
-    for (i = 0; i < n; i++) {
-        if (i) fputs(", ", f);
-        put_num(f, v[i]);
-    }
-    fputs(" ]\n", f);
-}
-
 static int name_ok(const char *s)
 {
     if (!s || !*s) return 0;
@@ -247,14 +228,75 @@ static int name_ok(const char *s)
     return 1;
 }
 
+/* What the OpenCV and ROS texts are written from. */
+struct kb_text {
+    const struct eigcal_calib *c;
+    const struct eigcal_kb_fit *fit;
+    int format;
+    const char *camera_name;
+};
+
+/* label, then the n numbers as a YAML flow list and a newline. */
+static void put_list(FILE *f, const char *label, const double *v, int n)
+{
+    fputs(label, f);
+    ex_put_list(f, v, n, "[ ", " ]\n");
+}
+
+static void write_kb(FILE *f, const void *arg)
+{
+    const struct kb_text *a = arg;
+    const struct eigcal_calib *c = a->c;
+    const struct eigcal_kb_fit *fit = a->fit;
+    double K[9], P[12], Rm[9] = { 1, 0, 0, 0, 1, 0, 0, 0, 1 };
+
+    K[0] = fit->fx; K[1] = 0.0; K[2] = fit->cx;
+    K[3] = 0.0; K[4] = fit->fy; K[5] = fit->cy;
+    K[6] = 0.0; K[7] = 0.0; K[8] = 1.0;
+    memset(P, 0, sizeof P);
+    P[0] = fit->fx; P[2] = fit->cx; P[5] = fit->fy; P[6] = fit->cy; P[10] = 1.0;
+    if (a->format == EIGCAL_EXPORT_OPENCV) {
+        fputs("%YAML:1.0\n---\n", f);
+        fputs("# OpenCV fisheye (cv::fisheye, Kannala-Brandt) camera from an eigcal calibration:\n"
+              "#   cv::FileStorage fs(\"cam.yaml\", cv::FileStorage::READ);\n"
+              "#   fs[\"camera_matrix\"] >> K; fs[\"distortion_coefficients\"] >> D;\n", f);
+    } else {
+        fputs("# ROS camera_info (camera_info_manager / camera_calibration_parsers file), "
+              "distortion_model\n# equidistant (Kannala-Brandt), from an eigcal calibration. "
+              "width, height, D, K, R, P\n# repeat it as the sensor_msgs/CameraInfo fields.\n", f);
+    }
+    eigcal_export_report(f, fit, "# ");
+    fprintf(f, "image_width: %d\nimage_height: %d\n", c->width, c->height);
+    if (a->format == EIGCAL_EXPORT_OPENCV) {
+        put_list(f, "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n"
+                 "   data: ", K, 9);
+        put_list(f, "distortion_coefficients: !!opencv-matrix\n   rows: 4\n   cols: 1\n   dt: d\n"
+                 "   data: ", fit->k, 4);
+        fputs("distortion_model: fisheye\n", f);
+    } else {
+        fprintf(f, "camera_name: %s\n", a->camera_name);
+        put_list(f, "camera_matrix:\n  rows: 3\n  cols: 3\n  data: ", K, 9);
+        fputs("distortion_model: equidistant\n", f);
+        put_list(f, "distortion_coefficients:\n  rows: 1\n  cols: 4\n  data: ", fit->k, 4);
+        put_list(f, "rectification_matrix:\n  rows: 3\n  cols: 3\n  data: ", Rm, 9);
+        put_list(f, "projection_matrix:\n  rows: 3\n  cols: 4\n  data: ", P, 12);
+        fprintf(f, "width: %d\nheight: %d\n", c->width, c->height);
+        put_list(f, "D: ", fit->k, 4);
+        put_list(f, "K: ", K, 9);
+        put_list(f, "R: ", Rm, 9);
+        put_list(f, "P: ", P, 12);
+    }
+    ex_put_labeled(f, "fit_theta_max_deg: ", fit->theta_fit_deg);
+    ex_put_labeled(f, "\nfit_max_error_px: ", fit->max_px);
+    ex_put_labeled(f, "\nfit_rms_error_px: ", fit->rms_px);
+    fputs("\nvalid_theta_max_deg: 90.0\n", f);
+}
+
 int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fit *fit,
                          int format, const char *camera_name, char **text, char *err,
                          size_t errlen)
 {
-    double K[9], P[12], Rm[9] = { 1, 0, 0, 0, 1, 0, 0, 0, 1 };
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f;
+    struct kb_text a;
     int j;
 
     if (text) *text = NULL;
@@ -280,71 +322,11 @@ int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fi
             snprintf(err, errlen, "the fit is not valid (k%d is not finite)", j + 1);
             return -EINVAL;
         }
-    K[0] = fit->fx; K[1] = 0.0; K[2] = fit->cx;
-    K[3] = 0.0; K[4] = fit->fy; K[5] = fit->cy;
-    K[6] = 0.0; K[7] = 0.0; K[8] = 1.0;
-    memset(P, 0, sizeof P);
-    P[0] = fit->fx; P[2] = fit->cx; P[5] = fit->fy; P[6] = fit->cy; P[10] = 1.0;
-
-    f = open_memstream(&buf, &len);
-    if (!f) {
-        snprintf(err, errlen, "out of memory");
-        return -ENOMEM;
-    }
-    if (format == EIGCAL_EXPORT_OPENCV) {
-        fputs("%YAML:1.0\n---\n", f);
-        fputs("# OpenCV fisheye (cv::fisheye, Kannala-Brandt) camera from an eigcal calibration:\n"
-              "#   cv::FileStorage fs(\"cam.yaml\", cv::FileStorage::READ);\n"
-              "#   fs[\"camera_matrix\"] >> K; fs[\"distortion_coefficients\"] >> D;\n", f);
-    } else {
-        fputs("# ROS camera_info (camera_info_manager / camera_calibration_parsers file), "
-              "distortion_model\n# equidistant (Kannala-Brandt), from an eigcal calibration. "
-              "width, height, D, K, R, P\n# repeat it as the sensor_msgs/CameraInfo fields.\n", f);
-    }
-    eigcal_export_report(f, fit, "# ");
-    fprintf(f, "image_width: %d\nimage_height: %d\n", c->width, c->height);
-    if (format == EIGCAL_EXPORT_OPENCV) {
-        fputs("camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: ", f);
-        put_list(f, K, 9);
-        fputs("distortion_coefficients: !!opencv-matrix\n   rows: 4\n   cols: 1\n   dt: d\n"
-              "   data: ", f);
-        put_list(f, fit->k, 4);
-        fputs("distortion_model: fisheye\n", f);
-    } else {
-        fprintf(f, "camera_name: %s\n", camera_name);
-        fputs("camera_matrix:\n  rows: 3\n  cols: 3\n  data: ", f);
-        put_list(f, K, 9);
-        fputs("distortion_model: equidistant\n", f);
-        fputs("distortion_coefficients:\n  rows: 1\n  cols: 4\n  data: ", f);
-        put_list(f, fit->k, 4);
-        fputs("rectification_matrix:\n  rows: 3\n  cols: 3\n  data: ", f);
-        put_list(f, Rm, 9);
-        fputs("projection_matrix:\n  rows: 3\n  cols: 4\n  data: ", f);
-        put_list(f, P, 12);
-        fprintf(f, "width: %d\nheight: %d\n", c->width, c->height);
-        fputs("D: ", f);
-        put_list(f, fit->k, 4);
-        fputs("K: ", f);
-        put_list(f, K, 9);
-        fputs("R: ", f);
-        put_list(f, Rm, 9);
-        fputs("P: ", f);
-        put_list(f, P, 12);
-    }
-    fputs("fit_theta_max_deg: ", f);
-    put_num(f, fit->theta_fit_deg);
-    fputs("\nfit_max_error_px: ", f);
-    put_num(f, fit->max_px);
-    fputs("\nfit_rms_error_px: ", f);
-    put_num(f, fit->rms_px);
-    fputs("\nvalid_theta_max_deg: 90.0\n", f);
-    if (ferror(f) || fclose(f) != 0) {
-        free(buf);
-        snprintf(err, errlen, "out of memory");
-        return -ENOMEM;
-    }
-    *text = buf;
-    return 0;
+    a.c = c;
+    a.fit = fit;
+    a.format = format;
+    a.camera_name = camera_name;
+    return ex_text(write_kb, &a, text, err, errlen);
 }
 
 int eigcal_export_write(const char *path, const struct eigcal_calib *c,
@@ -352,11 +334,7 @@ int eigcal_export_write(const char *path, const struct eigcal_calib *c,
                         char *err, size_t errlen)
 {
     char *text = NULL;
-    int rc;
+    int rc = eigcal_export_format(c, fit, format, camera_name, &text, err, errlen);
 
-    rc = eigcal_export_format(c, fit, format, camera_name, &text, err, errlen);
-    if (rc != 0) return rc;
-    rc = eigcal_atomic_write_buffer(path, text, strlen(text), err, errlen);
-    free(text);
-    return rc;
+    return ex_write_text(path, rc, text, err, errlen);
 }

@@ -21,6 +21,7 @@
 
 #include "eigcal/linalg.h"
 #include "host/calib/export.h"
+#include "host/calib/export_text.h"
 #include "host/util/atomic.h"
 
 #define FIT_SAMPLES 800    /* theta samples of the parametric fits */
@@ -618,30 +619,11 @@ void eigcal_wide_report(FILE *out, const struct eigcal_wide_fit *w, const char *
 
 /* ---- writers ----------------------------------------------------------------------------- */
 
-static void put_num(FILE *f, double v)
-{
-    char buf[64];
-    snprintf(buf, sizeof buf, "%.17g", v);
-    if (!strpbrk(buf, ".eEni")) strcat(buf, ".0");
-    fputs(buf, f);
-}
-
-static void put_list(FILE *f, const double *v, int n, const char *open, const char *close)
-{
-    int i;
-    fputs(open, f);
-    for (i = 0; i < n; i++) {
-        if (i) fputs(", ", f);
-        put_num(f, v[i]);
-    }
-    fputs(close, f);
-}
-
 static void put_cvmat(FILE *f, const char *key, int rows, int cols, const double *v)
 {
     fprintf(f, "%s: !!opencv-matrix\n   rows: %d\n   cols: %d\n   dt: d\n   data: ", key, rows,
             cols);
-    put_list(f, v, rows * cols, "[ ", " ]\n");
+    ex_put_list(f, v, rows * cols, "[ ", " ]\n");
 }
 
 static void write_omnidir(FILE *f, const struct eigcal_wide_fit *w)
@@ -662,63 +644,67 @@ static void write_omnidir(FILE *f, const struct eigcal_wide_fit *w)
     put_cvmat(f, "camera_matrix", 3, 3, K);
     put_cvmat(f, "distortion_coefficients", 1, 4, D);
     put_cvmat(f, "xi", 1, 1, xi);
-    fputs("valid_theta_max_deg: ", f);
-    put_num(f, w->theta_valid_deg);
-    fputs("\nfit_max_error_px: ", f);
-    put_num(f, w->max_px);
-    fputs("\nfit_rms_error_px: ", f);
-    put_num(f, w->rms_px);
-    fputs("\naccurate_theta_max_deg: ", f);
-    put_num(f, w->theta_accurate_deg);
+    ex_put_labeled(f, "valid_theta_max_deg: ", w->theta_valid_deg);
+    ex_put_labeled(f, "\nfit_max_error_px: ", w->max_px);
+    ex_put_labeled(f, "\nfit_rms_error_px: ", w->rms_px);
+    ex_put_labeled(f, "\naccurate_theta_max_deg: ", w->theta_accurate_deg);
     fputs("\n", f);
+}
+
+/* The model's own two parameters, in the order Kalibr and Basalt list them: xi, alpha
+ * (double sphere) or alpha, beta (extended unified). */
+static void ds_eucm_params(const struct eigcal_wide_fit *w, const char *name[2], double v[2])
+{
+    int ds = w->kind == EIGCAL_WIDE_DS;
+    name[0] = ds ? "xi" : "alpha";
+    name[1] = ds ? "alpha" : "beta";
+    v[0] = ds ? w->xi : w->alpha;
+    v[1] = ds ? w->alpha : w->beta;
 }
 
 static void write_kalibr(FILE *f, const struct eigcal_wide_fit *w)
 {
+    const char *name[2];
     double v[6];
-    if (w->kind == EIGCAL_WIDE_DS) {
-        v[0] = w->xi;
-        v[1] = w->alpha;
-    } else {
-        v[0] = w->alpha;
-        v[1] = w->beta;
-    }
+    ds_eucm_params(w, name, v);
     v[2] = w->fx; v[3] = w->fx; v[4] = w->cx; v[5] = w->cy;
-    fprintf(f, "# Kalibr camchain (camera_model %s, intrinsics [%s, fu, fv, pu, pv]) from an "
+    fprintf(f, "# Kalibr camchain (camera_model %s, intrinsics [%s, %s, fu, fv, pu, pv]) from an "
             "eigcal\n# calibration; extrinsics are not part of it.\n",
-            eigcal_wide_kind_name(w->kind), w->kind == EIGCAL_WIDE_DS ? "xi, alpha" : "alpha, beta");
+            eigcal_wide_kind_name(w->kind), name[0], name[1]);
     eigcal_wide_report(f, w, "# ");
     fprintf(f, "cam0:\n  camera_model: %s\n  intrinsics: ", eigcal_wide_kind_name(w->kind));
-    put_list(f, v, 6, "[", "]\n");
+    ex_put_list(f, v, 6, "[", "]\n");
     fprintf(f, "  distortion_model: none\n  distortion_coeffs: []\n  resolution: [%d, %d]\n"
             "  rostopic: /cam0/image_raw\n", w->width, w->height);
 }
 
+/* n JSON members "key": number, each after sep (the first after first). */
+static void put_members(FILE *f, const char *first, const char *sep, const char *const *key,
+                        const double *v, int n)
+{
+    int i;
+    for (i = 0; i < n; i++) {
+        fprintf(f, "%s\"%s\": ", i ? sep : first, key[i]);
+        ex_put_num(f, v[i]);
+    }
+}
+
 static void write_basalt(FILE *f, const struct eigcal_wide_fit *w)
 {
+    static const char *const fit_key[5] = { "theta_top_deg", "valid_theta_max_deg",
+                                            "accurate_theta_max_deg", "max_px", "rms_px" };
+    const char *key[6] = { "fx", "fy", "cx", "cy", NULL, NULL };
+    double v[6], fv[5];
     int b, first = 1;
+    ds_eucm_params(w, key + 4, v + 4);
+    v[0] = w->fx; v[1] = w->fx; v[2] = w->cx; v[3] = w->cy;
+    fv[0] = w->theta_top_deg; fv[1] = w->theta_valid_deg; fv[2] = w->theta_accurate_deg;
+    fv[3] = w->max_px; fv[4] = w->rms_px;
     fputs("{\n  \"value0\": {\n    \"T_imu_cam\": [\n      {\"px\": 0.0, \"py\": 0.0, \"pz\": 0.0, "
           "\"qx\": 0.0, \"qy\": 0.0, \"qz\": 0.0, \"qw\": 1.0}\n    ],\n", f);
     fprintf(f, "    \"intrinsics\": [\n      {\n        \"camera_type\": \"%s\",\n"
-            "        \"intrinsics\": {\n          \"fx\": ", eigcal_wide_kind_name(w->kind));
-    put_num(f, w->fx);
-    fputs(",\n          \"fy\": ", f);
-    put_num(f, w->fx);
-    fputs(",\n          \"cx\": ", f);
-    put_num(f, w->cx);
-    fputs(",\n          \"cy\": ", f);
-    put_num(f, w->cy);
-    if (w->kind == EIGCAL_WIDE_DS) {
-        fputs(",\n          \"xi\": ", f);
-        put_num(f, w->xi);
-        fputs(",\n          \"alpha\": ", f);
-        put_num(f, w->alpha);
-    } else {
-        fputs(",\n          \"alpha\": ", f);
-        put_num(f, w->alpha);
-        fputs(",\n          \"beta\": ", f);
-        put_num(f, w->beta);
-    }
+            "        \"intrinsics\": {", eigcal_wide_kind_name(w->kind));
+    put_members(f, "\n          ", ",\n          ", key, v, 6);
     fprintf(f, "\n        }\n      }\n    ],\n    \"resolution\": [[%d, %d]],\n", w->width,
             w->height);
     fputs("    \"vignette\": [],\n"
@@ -732,32 +718,21 @@ static void write_basalt(FILE *f, const struct eigcal_wide_fit *w)
           "    \"cam_time_offset_ns\": 0\n  },\n", f);
     /* after value0: cereal reads the archive's first member and leaves this one alone */
     fprintf(f, "  \"eigcal_fit\": {\n    \"note\": \"%s fitted to eigcal's model; T_imu_cam and "
-            "the IMU values are placeholders\",\n    \"theta_top_deg\": ", long_name(w->kind));
-    put_num(f, w->theta_top_deg);
-    fputs(",\n    \"valid_theta_max_deg\": ", f);
-    put_num(f, w->theta_valid_deg);
-    fputs(",\n    \"accurate_theta_max_deg\": ", f);
-    put_num(f, w->theta_accurate_deg);
-    fputs(",\n    \"max_px\": ", f);
-    put_num(f, w->max_px);
-    fputs(",\n    \"rms_px\": ", f);
-    put_num(f, w->rms_px);
+            "the IMU values are placeholders\"", long_name(w->kind));
+    put_members(f, ",\n    ", ",\n    ", fit_key, fv, 5);
     fputs(",\n    \"bands\": [", f);
     for (b = 0; b < w->nbands; b++) {
         const struct eigcal_wide_band *bd = &w->band[b];
         fprintf(f, "%s\n      {\"lo_deg\": ", first ? "" : ",");
         first = 0;
-        put_num(f, bd->lo_deg);
-        fputs(", \"hi_deg\": ", f);
-        put_num(f, bd->hi_deg);
+        ex_put_num(f, bd->lo_deg);
+        ex_put_labeled(f, ", \"hi_deg\": ", bd->hi_deg);
         if (bd->lo_deg >= w->theta_valid_deg - 1e-9) {
             fputs(", \"valid\": false}", f);
             continue;
         }
-        fputs(", \"valid\": true, \"max_px\": ", f);
-        put_num(f, bd->max_px);
-        fputs(", \"rms_px\": ", f);
-        put_num(f, bd->rms_px);
+        ex_put_labeled(f, ", \"valid\": true, \"max_px\": ", bd->max_px);
+        ex_put_labeled(f, ", \"rms_px\": ", bd->rms_px);
         fputs("}", f);
     }
     fputs("\n    ]\n  }\n}\n", f);
@@ -796,10 +771,10 @@ static void write_mrcal(FILE *f, const struct eigcal_wide_fit *w)
             "fov_x_deg=%d',\n", w->nx, w->ny, w->fov_x_deg);
     fputs("    # intrinsics are fx,fy,cx,cy, then the control points (x, y per knot, rows of y)\n"
           "    'intrinsics': [ ", f);
-    put_list(f, core, 4, "", "");
+    ex_put_list(f, core, 4, "", "");
     for (i = 0; i < n; i++) {
         fputs(i % 8 == 0 ? ",\n        " : ", ", f);
-        put_num(f, w->ctrl[i]);
+        ex_put_num(f, w->ctrl[i]);
     }
     fputs(" ],\n", f);
     fputs("    # extrinsics are rt_fromref: the camera is the reference\n"
@@ -823,17 +798,36 @@ static void write_mrcal(FILE *f, const struct eigcal_wide_fit *w)
         if (q[1] < 0.0) q[1] = 0.0;
         if (q[1] > w->height - 1.0) q[1] = w->height - 1.0;
         fputs(i % 4 == 0 ? "\n        " : " ", f);
-        put_list(f, q, 2, "[ ", " ],");
+        ex_put_list(f, q, 2, "[ ", " ],");
     }
     fputs(" ],\n}\n", f);
+}
+
+/* A fit and the file format it is written in (its kind checked by the caller). */
+struct wide_text {
+    const struct eigcal_wide_fit *w;
+    int format;
+};
+
+static void write_format(FILE *f, const void *arg)
+{
+    const struct wide_text *a = arg;
+    const struct eigcal_wide_fit *w = a->w;
+    switch (a->format) {
+    case EIGCAL_EXPORT_OMNIDIR: write_omnidir(f, w); break;
+    case EIGCAL_EXPORT_DS_KALIBR:
+    case EIGCAL_EXPORT_EUCM_KALIBR: write_kalibr(f, w); break;
+    case EIGCAL_EXPORT_DS_BASALT:
+    case EIGCAL_EXPORT_EUCM_BASALT: write_basalt(f, w); break;
+    case EIGCAL_EXPORT_OCAMCALIB: write_ocam(f, w); break;
+    default: write_mrcal(f, w); break;
+    }
 }
 
 int eigcal_export_wide_format(const struct eigcal_calib *c, const struct eigcal_wide_fit *w,
                               int format, char **text, char *err, size_t errlen)
 {
-    char *buf = NULL;
-    size_t len = 0;
-    FILE *f;
+    struct wide_text a;
 
     if (text) *text = NULL;
     if (!c || !w || !text) {
@@ -849,27 +843,9 @@ int eigcal_export_wide_format(const struct eigcal_calib *c, const struct eigcal_
         snprintf(err, errlen, "the fit is not valid (fx %g)", w->fx);
         return -EINVAL;
     }
-    f = open_memstream(&buf, &len);
-    if (!f) {
-        snprintf(err, errlen, "out of memory");
-        return -ENOMEM;
-    }
-    switch (format) {
-    case EIGCAL_EXPORT_OMNIDIR: write_omnidir(f, w); break;
-    case EIGCAL_EXPORT_DS_KALIBR:
-    case EIGCAL_EXPORT_EUCM_KALIBR: write_kalibr(f, w); break;
-    case EIGCAL_EXPORT_DS_BASALT:
-    case EIGCAL_EXPORT_EUCM_BASALT: write_basalt(f, w); break;
-    case EIGCAL_EXPORT_OCAMCALIB: write_ocam(f, w); break;
-    default: write_mrcal(f, w); break;
-    }
-    if (ferror(f) || fclose(f) != 0) {
-        free(buf);
-        snprintf(err, errlen, "out of memory");
-        return -ENOMEM;
-    }
-    *text = buf;
-    return 0;
+    a.w = w;
+    a.format = format;
+    return ex_text(write_format, &a, text, err, errlen);
 }
 
 int eigcal_export_wide_write(const char *path, const struct eigcal_calib *c,
@@ -877,11 +853,7 @@ int eigcal_export_wide_write(const char *path, const struct eigcal_calib *c,
                              size_t errlen)
 {
     char *text = NULL;
-    int rc;
+    int rc = eigcal_export_wide_format(c, w, format, &text, err, errlen);
 
-    rc = eigcal_export_wide_format(c, w, format, &text, err, errlen);
-    if (rc != 0) return rc;
-    rc = eigcal_atomic_write_buffer(path, text, strlen(text), err, errlen);
-    free(text);
-    return rc;
+    return ex_write_text(path, rc, text, err, errlen);
 }

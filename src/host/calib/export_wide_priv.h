@@ -34,8 +34,8 @@ void ew_ls_add(struct ew_ls *ls, const double *a, double b);
 /* Back substitution into x; EIGCAL_ESINGULAR when a pivot is zero. */
 int ew_ls_solve(const struct ew_ls *ls, double *x);
 
-/* The per-model fits: fill the model's parameters and theta_model_deg of w. Return 0 or -1
- * with err filled. */
+/* The per-model fits: fill the model's parameters and theta_model_deg of w. Return 0 or a
+ * negative errno (-EINVAL, -ENOMEM) with err filled. */
 int ew_fit_ocam(const struct ew_truth *t, struct eigcal_wide_fit *w, char *err, size_t errlen);
 int ew_fit_mrcal(const struct ew_truth *t, struct eigcal_wide_fit *w, char *err, size_t errlen);
 int ew_project_ocam(const struct eigcal_wide_fit *w, const double X[3], double *x, double *y);
