@@ -49,12 +49,24 @@ int ew_project_ocam(const struct eigcal_wide_fit *w, const double X[3], double *
     return EIGCAL_OK;
 }
 
+/* Keep the coefficients c[0..n-1] of a fit whose largest error maxe beats *best (into
+ * out[], *n_out). Returns 1 when the fit is good enough to stop raising the degree. */
+static int keep_best(double maxe, const double *c, int n, double *best, double *out, int *n_out)
+{
+    if (maxe < *best) {
+        *best = maxe;
+        *n_out = n;
+        memcpy(out, c, (size_t)n * sizeof *c);
+    }
+    return maxe < EIGCAL_WIDE_GOOD_PX / 2.0;
+}
+
 int ew_fit_ocam(const struct ew_truth *t, struct eigcal_wide_fit *w, char *err, size_t errlen)
 {
     double *th = malloc(sizeof(double) * 4 * (OCAM_SAMPLES + 1));
     double *rho, *F, *wt, rs, best_inv = HUGE_VAL, best_ss = HUGE_VAL;
     struct ew_ls *ls = malloc(sizeof *ls);
-    int i, j, n;
+    int i, j, n, rc = -EINVAL;
 
     if (!th || !ls) {
         free(th);
@@ -102,12 +114,7 @@ int ew_fit_ocam(const struct ew_truth *t, struct eigcal_wide_fit *w, char *err, 
             double e = fabs(polyval(d, n, th[i] - EW_PI / 2.0) - rho[i]);
             if (e > maxe) maxe = e;
         }
-        if (maxe < best_inv) {
-            best_inv = maxe;
-            w->n_inv = n;
-            memcpy(w->inv, d, (size_t)n * sizeof *d);
-        }
-        if (maxe < EIGCAL_WIDE_GOOD_PX / 2.0) break;
+        if (keep_best(maxe, d, n, &best_inv, w->inv, &w->n_inv)) break;
     }
     /* ss(rho) = ss0 + sum_{j>=2} ss_j rho^j, weighted into pixels */
     for (n = 3; n <= EIGCAL_OCAM_MAX_POL; n++) {
@@ -131,12 +138,7 @@ int ew_fit_ocam(const struct ew_truth *t, struct eigcal_wide_fit *w, char *err, 
             double e = wt[i] * fabs(polyval(c, n, rho[i]) - F[i]);
             if (e > maxe) maxe = e;
         }
-        if (maxe < best_ss) {
-            best_ss = maxe;
-            w->n_ss = n;
-            memcpy(w->ss, c, (size_t)n * sizeof *c);
-        }
-        if (maxe < EIGCAL_WIDE_GOOD_PX / 2.0) break;
+        if (keep_best(maxe, c, n, &best_ss, w->ss, &w->n_ss)) break;
     }
     if (!isfinite(best_inv) || !isfinite(best_ss) || w->n_inv == 0 || w->n_ss == 0) {
         snprintf(err, errlen, "the OCamCalib polynomial fits failed");
@@ -157,11 +159,9 @@ int ew_fit_ocam(const struct ew_truth *t, struct eigcal_wide_fit *w, char *err, 
             prev = r;
         }
     }
-    free(th);
-    free(ls);
-    return 0;
+    rc = 0;
 fail:
     free(th);
     free(ls);
-    return -EINVAL;
+    return rc;
 }

@@ -546,13 +546,13 @@ int eigcal_export_fit_wide(const struct eigcal_calib *c, int kind, struct eigcal
 
 static const char *long_name(int kind)
 {
-    switch (kind) {
-    case EIGCAL_WIDE_OMNIDIR: return "OpenCV omnidir (Mei unified model)";
-    case EIGCAL_WIDE_DS: return "double sphere (Usenko et al. 2018)";
-    case EIGCAL_WIDE_EUCM: return "extended unified (Khomutenko et al. 2016)";
-    case EIGCAL_WIDE_OCAM: return "OCamCalib (Scaramuzza)";
-    default: return "mrcal splined stereographic";
-    }
+    static const char *const name[] = {
+        "OpenCV omnidir (Mei unified model)",        /* EIGCAL_WIDE_OMNIDIR */
+        "double sphere (Usenko et al. 2018)",        /* EIGCAL_WIDE_DS */
+        "extended unified (Khomutenko et al. 2016)", /* EIGCAL_WIDE_EUCM */
+        "OCamCalib (Scaramuzza)",                    /* EIGCAL_WIDE_OCAM */
+    };
+    return kind >= 0 && kind < EIGCAL_WIDE_MRCAL ? name[kind] : "mrcal splined stereographic";
 }
 
 void eigcal_wide_report(FILE *out, const struct eigcal_wide_fit *w, const char *prefix)
