@@ -233,10 +233,10 @@ static void test_report_write_bad_dir_fails(void **state)
     tu_write_file(file, "x\n", 2);
     snprintf(sub, sizeof sub, "%s/plain/report", dir);
     err[0] = '\0';
-    assert_int_equal(eigcal_report_write(sub, &in, err, sizeof err), -1);
+    assert_int_equal(eigcal_report_write(sub, &in, err, sizeof err), -ENOTDIR);
     assert_non_null(strstr(err, sub));
     err[0] = '\0';
-    assert_int_equal(eigcal_report_write(file, &in, err, sizeof err), -1);
+    assert_int_equal(eigcal_report_write(file, &in, err, sizeof err), -ENOTDIR);
     assert_non_null(strstr(err, file));
     assert_non_null(strstr(err, "not a folder"));
     report_teardown(&fx, dir);
@@ -256,7 +256,7 @@ static void test_report_write_readonly_dir_fails(void **state)
     }
     report_setup(&fx, &in, dir, sizeof dir, 3);
     assert_int_equal(chmod(dir, 0555), 0);
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -1);
+    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -EACCES);
     assert_non_null(strstr(err, dir));
     assert_int_equal(tu_count_entries(dir), 0);
     chmod(dir, 0755);
@@ -302,16 +302,16 @@ static void test_report_write_invalid_input_fails(void **state)
     (void)state;
     report_setup(&fx, &in, dir, sizeof dir, 3);
     in.width = 0;
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -1);
+    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "image size"));
     in = fixture_input(&fx, NULL, 0);
     in.lines.nlines = 0;
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -1);
+    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -EINVAL);
     in = fixture_input(&fx, NULL, 0);
     in.model.f = -1.0;
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -1);
+    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "model"));
-    assert_int_equal(eigcal_report_write(dir, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_report_write(dir, NULL, err, sizeof err), -EINVAL);
     assert_int_equal(tu_count_entries(dir), 0);
     report_teardown(&fx, dir);
 }

@@ -333,7 +333,7 @@ void eigcal_pipeline_calib(const struct eigcal_pipeline_result *r,
                            const struct eigcal_pipeline_options *o, struct eigcal_calib *c);
 
 /* Write the report (host/calib/report.h) of r into dir; input names the data in its title
- * (may be NULL). Returns 0 or -1 with err filled. */
+ * (may be NULL). Returns 0 or the negative errno of eigcal_report_write with err filled. */
 int eigcal_pipeline_report(const char *dir, const struct eigcal_pipeline_result *r,
                            const struct eigcal_pipeline_options *o, const char *input, char *err,
                            size_t errlen);

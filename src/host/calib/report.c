@@ -12,6 +12,7 @@
 
 #include "eigcal/lm.h"
 #include "eigcal/model.h"
+#include "host/calib/plot.h"
 #include "host/util/atomic.h"
 #include "host/calib/report.h"
 #include "host/calib/residuals.h"
@@ -301,7 +302,7 @@ static int rctx_init(struct rctx *c, const struct eigcal_report_input *in, char 
     }
     if (eigcal_model_limits(m, &c->tlim, &c->rlim) != EIGCAL_OK) {
         eigcal_set_err(err, errlen, "the final model has no valid branch");
-        return -1;
+        return -EDOM;
     }
 
     c->th_min = 1e300;
@@ -380,7 +381,7 @@ nomem:
     free(pts);
     rctx_free(c);
     eigcal_set_err(err, errlen, "out of memory for the report");
-    return -1;
+    return -ENOMEM;
 }
 
 /* ---------------------------------------------------------------- drawing helpers */
@@ -439,58 +440,25 @@ static void fmt_tick(char *buf, size_t n, double v, double step)
     snprintf(buf, n, "%.*f", dec, v);
 }
 
-static cairo_status_t png_sink(void *closure, const unsigned char *data, unsigned int length)
-{
-    FILE *f = closure;
-    return fwrite(data, 1, length, f) == length ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
-}
-
-/* Check the drawing, then write the surface to DIR/NAME through a temporary file. */
+/* Check the drawing, then write it as PNG to DIR/NAME through a temporary file. Destroys cr
+ * and s. */
 static int finish_png(cairo_t *cr, cairo_surface_t *s, const char *dir, const char *name, char *err,
                       size_t errlen)
 {
-    char path[4096], tmp[4200];
-    cairo_status_t st = cairo_status(cr);
-    FILE *f;
+    char path[4096], msg[256];
+    unsigned char *png;
+    size_t len;
     int rc;
 
     snprintf(path, sizeof path, "%s/%s", dir, name);
-    if (st == CAIRO_STATUS_SUCCESS) st = cairo_surface_status(s);
-    cairo_destroy(cr);
-    if (st != CAIRO_STATUS_SUCCESS) {
-        eigcal_set_err(err, errlen, "%s: cairo: %s", path, cairo_status_to_string(st));
-        cairo_surface_destroy(s);
-        return -1;
-    }
-    f = eigcal_atomic_open(path, tmp, sizeof tmp);
-    if (f == NULL) {
-        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        cairo_surface_destroy(s);
-        return -1;
-    }
-    st = cairo_surface_write_to_png_stream(s, png_sink, f);
-    cairo_surface_destroy(s);
-    if (st != CAIRO_STATUS_SUCCESS) {
-        eigcal_atomic_abort(f, tmp);
-        eigcal_set_err(err, errlen, "%s: cairo: %s", path, cairo_status_to_string(st));
-        return -1;
-    }
-    rc = eigcal_atomic_commit(f, tmp, path);
+    rc = eigcal_plot_png(cr, s, &png, &len, msg, sizeof msg);
     if (rc != 0) {
-        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
-        return -1;
+        eigcal_set_err(err, errlen, "%s: %s", path, msg);
+        return rc;
     }
-    return 0;
-}
-
-static cairo_t *new_canvas(int w, int h, cairo_surface_t **s)
-{
-    cairo_t *cr;
-    *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h);
-    cr = cairo_create(*s);
-    cairo_set_source_rgb(cr, 1.0, 1.0, 1.0);
-    cairo_paint(cr);
-    return cr;
+    rc = eigcal_atomic_write_buffer(path, png, len, err, errlen);
+    free(png);
+    return rc;
 }
 
 static void title_block(cairo_t *cr, double x, const char *title, const char *subtitle)
@@ -567,7 +535,7 @@ static int plot_rtheta(const struct rctx *c, const char *dir, char *err, size_t 
     int ncurves = 0, i, k, n, fin = 0, has_band = 0;
     struct axes A;
     cairo_surface_t *s;
-    cairo_t *cr = new_canvas(RT_W, RT_H, &s);
+    cairo_t *cr = eigcal_plot_canvas(RT_W, RT_H, &s);
 
     /* the ladder sorted by degree, one curve per degree, the final model for its degree */
     for (k = 0; k <= EIGCAL_MAX_DEGREE; k++) {
@@ -803,7 +771,7 @@ static int plot_coverage(const struct rctx *c, const char *dir, char *err, size_
     char buf[320];
     int i, k, s;
     cairo_surface_t *surf;
-    cairo_t *cr = new_canvas(CV_W, CV_H, &surf);
+    cairo_t *cr = eigcal_plot_canvas(CV_W, CV_H, &surf);
 
     static const double dash[2] = {6.0, 4.0};
     v = c->th_max > c->outline_max ? c->th_max : c->outline_max;
@@ -1023,7 +991,7 @@ static int plot_residuals(const struct rctx *c, const char *dir, char *err, size
     order = malloc(sizeof *order * (size_t)L->nlines);
     if (order == NULL) {
         eigcal_set_err(err, errlen, "out of memory for the report");
-        return -1;
+        return -ENOMEM;
     }
     {
         double *srt = malloc(sizeof(double) * (size_t)L->nlines);
@@ -1031,7 +999,7 @@ static int plot_residuals(const struct rctx *c, const char *dir, char *err, size
         if (srt == NULL) {
             free(order);
             eigcal_set_err(err, errlen, "out of memory for the report");
-            return -1;
+            return -ENOMEM;
         }
         for (k = 0; k < L->nlines; k++)
             if (isfinite(c->line_rms[k])) srt[n++] = c->line_rms[k];
@@ -1053,7 +1021,7 @@ static int plot_residuals(const struct rctx *c, const char *dir, char *err, size
     step = nice_step(vmax, 5);
     if (!clipped) vmax = ceil(vmax / step - 1e-9) * step;
 
-    cr = new_canvas(W, H, &s);
+    cr = eigcal_plot_canvas(W, H, &s);
     cairo_set_source_rgb(cr, 0.95, 0.95, 0.95);
     cairo_rectangle(cr, left, top, iw, ih);
     cairo_fill(cr);
@@ -1351,28 +1319,26 @@ static void write_text(const struct rctx *c, FILE *f)
 
 static int write_report_txt(const struct rctx *c, const char *dir, char *err, size_t errlen)
 {
-    char path[4096], tmp[4200];
-    FILE *f;
-    int rc;
+    char path[4096], *text = NULL;
+    size_t len = 0;
+    FILE *f = open_memstream(&text, &len);
+    int rc, bad;
+
     snprintf(path, sizeof path, "%s/report.txt", dir);
-    f = eigcal_atomic_open(path, tmp, sizeof tmp);
     if (f == NULL) {
-        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(errno));
-        return -1;
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
+        return -ENOMEM;
     }
     write_text(c, f);
-    if (ferror(f)) {
-        int e = errno;
-        eigcal_atomic_abort(f, tmp);
-        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(e ? e : EIO));
-        return -1;
+    bad = ferror(f);
+    if (fclose(f) != 0 || bad) {
+        free(text);
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
+        return -ENOMEM;
     }
-    rc = eigcal_atomic_commit(f, tmp, path);
-    if (rc != 0) {
-        eigcal_set_err(err, errlen, "cannot write %s: %s", path, strerror(-rc));
-        return -1;
-    }
-    return 0;
+    rc = eigcal_atomic_write_buffer(path, text, len, err, errlen);
+    free(text);
+    return rc;
 }
 
 /* ---------------------------------------------------------------- entry */
@@ -1385,32 +1351,34 @@ int eigcal_report_write(const char *dir, const struct eigcal_report_input *in, c
 
     if (dir == NULL || dir[0] == '\0' || in == NULL) {
         eigcal_set_err(err, errlen, "no report folder given");
-        return -1;
+        return -EINVAL;
     }
     if (eigcal_model_check(&in->model) != EIGCAL_OK) {
         eigcal_set_err(err, errlen, "invalid model for the report: %s",
                        eigcal_strerror(eigcal_model_check(&in->model)));
-        return -1;
+        return -EINVAL;
     }
     if (in->width <= 0 || in->height <= 0) {
         eigcal_set_err(err, errlen, "invalid image size %d x %d for the report", in->width,
                        in->height);
-        return -1;
+        return -EINVAL;
     }
     if (in->lines.nlines < 1 || in->lines.xy == NULL || in->lines.line_start == NULL ||
         eigcal_lines_check(&in->lines) != EIGCAL_OK) {
         eigcal_set_err(err, errlen, "invalid or empty line set for the report");
-        return -1;
+        return -EINVAL;
     }
     if (mkdir(dir, 0777) != 0 && errno != EEXIST) {
-        eigcal_set_err(err, errlen, "cannot create folder %s: %s", dir, strerror(errno));
-        return -1;
+        rc = -errno;
+        eigcal_set_err(err, errlen, "cannot create folder %s: %s", dir, strerror(-rc));
+        return rc;
     }
     if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode)) {
         eigcal_set_err(err, errlen, "%s exists and is not a folder", dir);
-        return -1;
+        return -ENOTDIR;
     }
-    if (rctx_init(&c, in, err, errlen) != 0) return -1;
+    rc = rctx_init(&c, in, err, errlen);
+    if (rc != 0) return rc;
     rc = plot_rtheta(&c, dir, err, errlen);
     if (rc == 0) rc = plot_coverage(&c, dir, err, errlen);
     if (rc == 0) rc = plot_residuals(&c, dir, err, errlen);

@@ -103,10 +103,12 @@ struct eigcal_report_input {
  * j, rms_px, median_px, max_px, iterations, theta_max_deg -1; the model of degree 0. */
 struct eigcal_report_input eigcal_report_input_default(void);
 
-/* Write the four files above into dir. Returns 0, or -1 with err (errlen bytes, may be
- * NULL) naming the file or folder and the cause ("report/rtheta.png: cairo: out of memory",
- * "cannot create folder x/y: Permission denied", "invalid model: ..."). Files written before
- * a failure stay (each is whole). */
+/* Write the four files above into dir. Returns 0, or a negative errno with err (errlen
+ * bytes, may be NULL) naming the file or folder and the cause: -EINVAL (an invalid model,
+ * size or line set, "invalid model: ..."), -EDOM (a model without a valid branch), -ENOTDIR,
+ * -ENOMEM ("report/rtheta.png: cairo: out of memory"), the -errno of mkdir or of the write
+ * ("cannot create folder x/y: Permission denied"). Files written before a failure stay (each
+ * is whole). */
 int eigcal_report_write(const char *dir, const struct eigcal_report_input *in, char *err,
                         size_t errlen);
 

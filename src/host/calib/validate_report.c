@@ -12,6 +12,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "host/calib/plot.h"
 #include "host/util/atomic.h"
 
 #define PLOT_FONT "DejaVu Sans"
@@ -415,52 +416,10 @@ static void dashed_hline(cairo_t *cr, const struct frame *a, double y, double r,
     put_text(cr, a->right - 4, fy(a, y) - 3, 1.0, 1.0, 12, 0, label);
 }
 
-static cairo_status_t png_to_stream(void *closure, const unsigned char *data, unsigned int length)
-{
-    return fwrite(data, 1, length, (FILE *)closure) == length ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
-}
-
 /* Finish a drawing into PNG bytes in out; destroys cr and s. */
 static int finish(cairo_t *cr, cairo_surface_t *s, struct eigcal_outfile *out, char *err, size_t errlen)
 {
-    cairo_status_t st = cairo_status(cr);
-    char *buf;
-    size_t len;
-    FILE *f;
-    int rc;
-    cairo_destroy(cr);
-    if (st == CAIRO_STATUS_SUCCESS) st = cairo_surface_status(s);
-    if (st != CAIRO_STATUS_SUCCESS) {
-        cairo_surface_destroy(s);
-        eigcal_set_err(err, errlen, "cairo: %s", cairo_status_to_string(st));
-        return st == CAIRO_STATUS_NO_MEMORY ? -ENOMEM : -EIO;
-    }
-    f = mem_open(out, &buf, &len, err, errlen);
-    if (!f) {
-        cairo_surface_destroy(s);
-        return -ENOMEM;
-    }
-    st = cairo_surface_write_to_png_stream(s, png_to_stream, f);
-    cairo_surface_destroy(s);
-    rc = mem_close(f, out, &buf, &len, err, errlen);
-    if (rc != 0) return rc;
-    if (st != CAIRO_STATUS_SUCCESS) {
-        free(out->data);
-        out->data = NULL;
-        eigcal_set_err(err, errlen, "cairo: %s", cairo_status_to_string(st));
-        return st == CAIRO_STATUS_NO_MEMORY ? -ENOMEM : -EIO;
-    }
-    return 0;
-}
-
-static cairo_t *canvas(int w, int h, cairo_surface_t **s)
-{
-    cairo_t *cr;
-    *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h);
-    cr = cairo_create(*s);
-    cairo_set_source_rgb(cr, 1, 1, 1);
-    cairo_paint(cr);
-    return cr;
+    return eigcal_plot_png(cr, s, &out->data, &out->len, err, errlen);
 }
 
 static const char *base_name(const char *p)
@@ -482,7 +441,7 @@ int eigcal_validate_plot_theta(const struct eigcal_validate_result *v, const str
                                struct eigcal_outfile *out, char *err, size_t errlen)
 {
     cairo_surface_t *s;
-    cairo_t *cr = canvas(PLOT_W, PLOT_H, &s);
+    cairo_t *cr = eigcal_plot_canvas(PLOT_W, PLOT_H, &s);
     struct frame a = {80, PLOT_W - 170, 70, PLOT_H - 70, 0, 90, 0, 1};
     double tmax = 0.0, ymax = 0.0;
     char sub[512];
@@ -564,7 +523,7 @@ int eigcal_validate_plot_position(const struct eigcal_validate_result *v,
                                   char *err, size_t errlen)
 {
     cairo_surface_t *s;
-    cairo_t *cr = canvas(PLOT_W, PLOT_H, &s);
+    cairo_t *cr = eigcal_plot_canvas(PLOT_W, PLOT_H, &s);
     struct frame a = {80, PLOT_W - 40, 70, PLOT_H - 90, -0.5, 0.5, 0, 1};
     double ymax = 0.0, bw;
     char sub[512];
@@ -619,7 +578,7 @@ int eigcal_compare_plot_rdiff(const struct eigcal_compare_result *c, const struc
                               struct eigcal_outfile *out, char *err, size_t errlen)
 {
     cairo_surface_t *s;
-    cairo_t *cr = canvas(PLOT_W, PLOT_H, &s);
+    cairo_t *cr = eigcal_plot_canvas(PLOT_W, PLOT_H, &s);
     struct frame a = {80, PLOT_W - 40, 70, PLOT_H - 70, 0, 90, -1, 1};
     double ext = 0.0;
     char sub[512];
@@ -710,7 +669,7 @@ int eigcal_compare_plot_map(const struct eigcal_compare_result *c, const struct 
     const double ox = 40.0, oy = 70.0;
     const int W = (int)ceil(ox + scale * c->width + 170.0), H = (int)ceil(oy + scale * c->height + 60.0);
     cairo_surface_t *s;
-    cairo_t *cr = canvas(W, H > 420 ? H : 420, &s);
+    cairo_t *cr = eigcal_plot_canvas(W, H > 420 ? H : 420, &s);
     double vmax = c->ab.max_px > 0.0 ? c->ab.max_px : 1.0, cell = scale * c->map_step, rgb[3], v;
     char sub[512], lab[64];
     int gx, gy, i;
