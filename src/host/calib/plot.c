@@ -60,3 +60,25 @@ int eigcal_plot_png(cairo_t *cr, cairo_surface_t *s, unsigned char **data, size_
     *len = n;
     return 0;
 }
+
+void eigcal_plot_ramp(const double stop[5][3], double t, double rgb[3])
+{
+    double u;
+    int i, k;
+    if (!(t > 0.0)) t = 0.0;
+    if (t > 1.0) t = 1.0;
+    u = t * 4.0;
+    i = (int)u;
+    if (i > 3) i = 3;
+    u -= i;
+    for (k = 0; k < 3; k++) rgb[k] = stop[i][k] + u * (stop[i + 1][k] - stop[i][k]);
+}
+
+void eigcal_plot_cross(cairo_t *cr, double x, double y, double h)
+{
+    cairo_move_to(cr, x - h, y);
+    cairo_line_to(cr, x + h, y);
+    cairo_move_to(cr, x, y - h);
+    cairo_line_to(cr, x, y + h);
+    cairo_stroke(cr);
+}

@@ -24,4 +24,11 @@ cairo_t *eigcal_plot_canvas(int w, int h, cairo_surface_t **s);
 int eigcal_plot_png(cairo_t *cr, cairo_surface_t *s, unsigned char **data, size_t *len, char *err,
                     size_t errlen);
 
+/* The colour at t in [0, 1] (clamped) of a scale through five evenly spaced stops, linear
+ * between them. */
+void eigcal_plot_ramp(const double stop[5][3], double t, double rgb[3]);
+
+/* A "+" of half-width h at (x, y), stroked in the current colour and width. */
+void eigcal_plot_cross(cairo_t *cr, double x, double y, double h);
+
 #endif

@@ -871,11 +871,7 @@ static int plot_coverage(const struct rctx *c, const char *dir, char *err, size_
         text(cr, cx + (R + 20.0) * cos(a), cy + (R + 20.0) * sin(a), 0.5, 0.5, buf);
     }
     cairo_set_line_width(cr, 1.5);
-    cairo_move_to(cr, cx - 6.0, cy);
-    cairo_line_to(cr, cx + 6.0, cy);
-    cairo_move_to(cr, cx, cy - 6.0);
-    cairo_line_to(cr, cx, cy + 6.0);
-    cairo_stroke(cr);
+    eigcal_plot_cross(cr, cx, cy, 6.0);
 
     title_block(cr, 30.0, "Coverage of the image circle", NULL);
     font(cr, 13.0, 0);
@@ -945,17 +941,7 @@ static void heat(double t, double *out)
 {
     static const double st[5][3] = {
         {0.19, 0.21, 0.58}, {0.13, 0.57, 0.82}, {0.35, 0.72, 0.35}, {0.97, 0.66, 0.12}, {0.80, 0.08, 0.10}};
-    double u;
-    int i;
-    if (!(t > 0.0)) t = 0.0;
-    if (t > 1.0) t = 1.0;
-    u = t * 4.0;
-    i = (int)u;
-    if (i > 3) i = 3;
-    u -= i;
-    out[0] = st[i][0] + u * (st[i + 1][0] - st[i][0]);
-    out[1] = st[i][1] + u * (st[i + 1][1] - st[i][1]);
-    out[2] = st[i][2] + u * (st[i + 1][2] - st[i][2]);
+    eigcal_plot_ramp(st, t, out);
 }
 
 /* Lines in drawing order: lowest residual first, so the worst lines end up on top. */
@@ -1092,18 +1078,10 @@ static int plot_residuals(const struct rctx *c, const char *dir, char *err, size
         double ccx = left + iw / 2, ccy = top + ih / 2;
         cairo_set_source_rgb(cr, 0.45, 0.45, 0.45);
         cairo_set_line_width(cr, 1.0);
-        cairo_move_to(cr, ccx - 5.0, ccy);
-        cairo_line_to(cr, ccx + 5.0, ccy);
-        cairo_move_to(cr, ccx, ccy - 5.0);
-        cairo_line_to(cr, ccx, ccy + 5.0);
-        cairo_stroke(cr);
+        eigcal_plot_cross(cr, ccx, ccy, 5.0);
         cairo_set_source_rgb(cr, 0.0, 0.0, 0.0);
         cairo_set_line_width(cr, 2.0);
-        cairo_move_to(cr, px - 11.0, py);
-        cairo_line_to(cr, px + 11.0, py);
-        cairo_move_to(cr, px, py - 11.0);
-        cairo_line_to(cr, px, py + 11.0);
-        cairo_stroke(cr);
+        eigcal_plot_cross(cr, px, py, 11.0);
         cairo_arc(cr, px, py, 6.0, 0.0, 2.0 * EIGCAL_PI);
         cairo_stroke(cr);
         font(cr, 12.0, 1);

@@ -416,6 +416,16 @@ static void dashed_hline(cairo_t *cr, const struct frame *a, double y, double r,
     put_text(cr, a->right - 4, fy(a, y) - 3, 1.0, 1.0, 12, 0, label);
 }
 
+/* The dashed line of a limit the caller gave (option "--max-px" and its value), labelled. */
+static void limit_line(cairo_t *cr, const struct frame *a, const char *option, double value, double r,
+                       double g, double b)
+{
+    char lab[64];
+    if (!given(value)) return;
+    snprintf(lab, sizeof lab, "%s %.3g px", option, value);
+    dashed_hline(cr, a, value, r, g, b, lab);
+}
+
 /* Finish a drawing into PNG bytes in out; destroys cr and s. */
 static int finish(cairo_t *cr, cairo_surface_t *s, struct eigcal_outfile *out, char *err, size_t errlen)
 {
@@ -489,11 +499,7 @@ int eigcal_validate_plot_theta(const struct eigcal_validate_result *v, const str
         }
     }
     cairo_restore(cr);
-    if (given(meta->max_rms_px)) {
-        char lab[64];
-        snprintf(lab, sizeof lab, "--max-rms %.3g px", meta->max_rms_px);
-        dashed_hline(cr, &a, meta->max_rms_px, 0.8, 0.1, 0.1, lab);
-    }
+    limit_line(cr, &a, "--max-rms", meta->max_rms_px, 0.8, 0.1, 0.1);
     /* legend: positions */
     cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
     put_text(cr, a.right + 15, a.top, 0.0, 0.0, 13, 1, "position");
@@ -561,16 +567,8 @@ int eigcal_validate_plot_position(const struct eigcal_validate_result *v,
             put_text(cr, x, a.bottom + 6, 0.5, 0.0, 13, 0, lab);
         }
     }
-    if (given(meta->max_rms_px)) {
-        char lab[64];
-        snprintf(lab, sizeof lab, "--max-rms %.3g px", meta->max_rms_px);
-        dashed_hline(cr, &a, meta->max_rms_px, 0.8, 0.1, 0.1, lab);
-    }
-    if (given(meta->max_px)) {
-        char lab[64];
-        snprintf(lab, sizeof lab, "--max-px %.3g px", meta->max_px);
-        dashed_hline(cr, &a, meta->max_px, 0.9, 0.5, 0.0, lab);
-    }
+    limit_line(cr, &a, "--max-rms", meta->max_rms_px, 0.8, 0.1, 0.1);
+    limit_line(cr, &a, "--max-px", meta->max_px, 0.9, 0.5, 0.0);
     return finish(cr, s, out, err, errlen);
 }
 
@@ -633,11 +631,7 @@ int eigcal_compare_plot_rdiff(const struct eigcal_compare_result *c, const struc
     }
     cairo_stroke(cr);
     cairo_restore(cr);
-    if (given(meta->max_px)) {
-        char lab[64];
-        snprintf(lab, sizeof lab, "--max-px %.3g px", meta->max_px);
-        dashed_hline(cr, &a, meta->max_px, 0.8, 0.1, 0.1, lab);
-    }
+    limit_line(cr, &a, "--max-px", meta->max_px, 0.8, 0.1, 0.1);
     cairo_set_source_rgb(cr, 0.1, 0.3, 0.8);
     put_text(cr, a.left + 12, a.top + 10, 0.0, 0.0, 13, 0, "blue: r_B(theta) - r_A(theta)");
     cairo_set_source_rgb(cr, 0.85, 0.4, 0.0);
@@ -651,15 +645,7 @@ static void ramp(double t, double rgb[3])
 {
     static const double stop[5][3] = {{0.20, 0.05, 0.35}, {0.15, 0.35, 0.55}, {0.10, 0.60, 0.55}, {0.55, 0.80, 0.25},
                                       {0.98, 0.90, 0.15}};
-    double u;
-    int i, k;
-    if (!(t > 0.0)) t = 0.0;
-    if (t > 1.0) t = 1.0;
-    u = t * 4.0;
-    i = (int)u;
-    if (i > 3) i = 3;
-    u -= i;
-    for (k = 0; k < 3; k++) rgb[k] = stop[i][k] + u * (stop[i + 1][k] - stop[i][k]);
+    eigcal_plot_ramp(stop, t, rgb);
 }
 
 int eigcal_compare_plot_map(const struct eigcal_compare_result *c, const struct eigcal_validate_meta *meta,
