@@ -91,6 +91,14 @@ static void jnum(FILE *f, double x)
     else fputs("null", f);
 }
 
+/* x, then ', "key": ' and y, both as jnum writes them. */
+static void jnum_then(FILE *f, double x, const char *key, double y)
+{
+    jnum(f, x);
+    fprintf(f, ", \"%s\": ", key);
+    jnum(f, y);
+}
+
 static void jint_or_null(FILE *f, int v)
 {
     if (v >= 0) fprintf(f, "%d", v);
@@ -165,18 +173,14 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
     fprintf(f, "  \"lines_total\": %d,\n  \"lines_valid\": %d,\n  \"points_outside\": %ld,\n", v->nlines,
             v->lines_valid, v->points_outside);
     fprintf(f, "  \"overall\": {\"lines\": %d, \"points\": %ld, \"rms_px\": ", v->overall.nlines, v->overall.npoints);
-    jnum(f, v->overall.rms_px);
-    fprintf(f, ", \"max_px\": ");
-    jnum(f, v->overall.max_px);
+    jnum_then(f, v->overall.rms_px, "max_px", v->overall.max_px);
     fprintf(f, "},\n  \"by_position\": [");
     for (k = 0; k < v->npositions; k++) {
         const struct eigcal_validate_position *p = &v->positions[k];
         fprintf(f, "%s\n    {\"position\": ", k ? "," : "");
         jint_or_null(f, p->position);
         fprintf(f, ", \"lines\": %d, \"points\": %ld, \"rms_px\": ", p->s.nlines, p->s.npoints);
-        jnum(f, p->s.rms_px);
-        fprintf(f, ", \"max_px\": ");
-        jnum(f, p->s.max_px);
+        jnum_then(f, p->s.rms_px, "max_px", p->s.max_px);
         fputc('}', f);
     }
     fprintf(f, "\n  ],\n  \"by_theta\": [");
@@ -186,16 +190,12 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
         eigcal_validate_band_range(b, &lo, &hi);
         fprintf(f, "%s\n    {\"theta_min_deg\": %g, \"theta_max_deg\": %g, \"lines\": %d, \"points\": %ld, \"rms_px\": ",
                 first ? "" : ",", lo, hi, v->bands[b].nlines, v->bands[b].npoints);
-        jnum(f, v->bands[b].rms_px);
-        fprintf(f, ", \"max_px\": ");
-        jnum(f, v->bands[b].max_px);
+        jnum_then(f, v->bands[b].rms_px, "max_px", v->bands[b].max_px);
         fputc('}', f);
         first = 0;
     }
     fprintf(f, "\n  ],\n  \"parallel\": {\"groups\": %d, \"rms_deg\": ", v->groups_valid);
-    jnum(f, v->groups_valid ? v->parallel_rms_deg : (double)NAN);
-    fprintf(f, ", \"max_deg\": ");
-    jnum(f, v->groups_valid ? v->parallel_max_deg : (double)NAN);
+    jnum_then(f, v->groups_valid ? v->parallel_rms_deg : (double)NAN, "max_deg", v->groups_valid ? v->parallel_max_deg : (double)NAN);
     fprintf(f, ", \"by_group\": [");
     for (k = 0, first = 1; k < v->ngroups; k++) {
         const struct eigcal_validate_group *g = &v->groups[k];
@@ -203,25 +203,19 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
         fprintf(f, "%s\n    {\"group\": %d, \"position\": ", first ? "" : ",", g->id);
         jint_or_null(f, g->position);
         fprintf(f, ", \"lines\": %d, \"rms_deg\": ", g->nlines);
-        jnum(f, g->rms_deg);
-        fprintf(f, ", \"max_deg\": ");
-        jnum(f, g->max_deg);
+        jnum_then(f, g->rms_deg, "max_deg", g->max_deg);
         fputc('}', f);
         first = 0;
     }
     fprintf(f, "%s]},\n  \"orthogonal\": {\"pairs\": %d, \"rms_deg\": ", first ? "" : "\n  ", v->pairs_valid);
-    jnum(f, v->pairs_valid ? v->ortho_rms_deg : (double)NAN);
-    fprintf(f, ", \"max_deg\": ");
-    jnum(f, v->pairs_valid ? v->ortho_max_deg : (double)NAN);
+    jnum_then(f, v->pairs_valid ? v->ortho_rms_deg : (double)NAN, "max_deg", v->pairs_valid ? v->ortho_max_deg : (double)NAN);
     fprintf(f, ", \"by_pair\": [");
     for (k = 0, first = 1; k < v->npairs; k++) {
         const struct eigcal_validate_pair *p = &v->pairs[k];
         if (!p->valid) continue;
         fprintf(f, "%s\n    {\"a\": %d, \"b\": %d, \"angle_deg\": ", first ? "" : ",", v->groups[p->a].id,
                 v->groups[p->b].id);
-        jnum(f, p->angle_deg);
-        fprintf(f, ", \"error_deg\": ");
-        jnum(f, p->error_deg);
+        jnum_then(f, p->angle_deg, "error_deg", p->error_deg);
         fputc('}', f);
         first = 0;
     }
@@ -234,13 +228,9 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
         jint_or_null(f, L->position);
         fprintf(f, ", \"valid\": %s, \"points\": %d, \"outside\": %d, \"rms_px\": ", L->valid ? "true" : "false",
                 L->npoints, L->noutside);
-        jnum(f, L->valid ? L->rms_px : (double)NAN);
-        fprintf(f, ", \"max_px\": ");
-        jnum(f, L->valid ? L->max_px : (double)NAN);
+        jnum_then(f, L->valid ? L->rms_px : (double)NAN, "max_px", L->valid ? L->max_px : (double)NAN);
         fprintf(f, ", \"theta_min_deg\": ");
-        jnum(f, L->valid ? L->theta_min_deg : (double)NAN);
-        fprintf(f, ", \"theta_max_deg\": ");
-        jnum(f, L->valid ? L->theta_max_deg : (double)NAN);
+        jnum_then(f, L->valid ? L->theta_min_deg : (double)NAN, "theta_max_deg", L->valid ? L->theta_max_deg : (double)NAN);
         fprintf(f, ", \"theta_mean_deg\": ");
         jnum(f, L->valid ? L->theta_mean_deg : (double)NAN);
         fputc('}', f);
@@ -261,35 +251,25 @@ int eigcal_compare_json(const struct eigcal_compare_result *c, const struct eigc
     verdict = eigcal_compare_verdict(c, meta, why, sizeof why);
     json_head(f, "eigcal-comparison", meta, "a", "b");
     fprintf(f, "  \"principal_point\": {\"du0\": ");
-    jnum(f, c->du0);
-    fprintf(f, ", \"dv0\": ");
-    jnum(f, c->dv0);
+    jnum_then(f, c->du0, "dv0", c->dv0);
     fprintf(f, ", \"distance_px\": ");
     jnum(f, c->dpp);
     fprintf(f, "},\n  \"theta_max_deg\": ");
     jnum(f, c->theta_max_deg);
     fprintf(f, ",\n  \"valid_theta_max_deg\": {\"a\": ");
-    jnum(f, c->theta_limit_a_deg);
-    fprintf(f, ", \"b\": ");
-    jnum(f, c->theta_limit_b_deg);
+    jnum_then(f, c->theta_limit_a_deg, "b", c->theta_limit_b_deg);
     fprintf(f, "},\n  \"grid_step_px\": %d,\n  \"grid_points\": %ld,\n  \"outside\": %ld,\n", c->map_step,
             c->grid_points, c->outside);
     fprintf(f, "  \"overall\": {\"samples\": %ld, \"rms_px\": ", c->overall.n);
-    jnum(f, c->overall.rms_px);
-    fprintf(f, ", \"max_px\": ");
-    jnum(f, c->overall.max_px);
+    jnum_then(f, c->overall.rms_px, "max_px", c->overall.max_px);
     fprintf(f, ", \"max_at\": [");
     jnum(f, c->max_x);
     fprintf(f, ", ");
     jnum(f, c->max_y);
     fprintf(f, "]},\n  \"a_to_b\": {\"samples\": %ld, \"rms_px\": ", c->ab.n);
-    jnum(f, c->ab.rms_px);
-    fprintf(f, ", \"max_px\": ");
-    jnum(f, c->ab.max_px);
+    jnum_then(f, c->ab.rms_px, "max_px", c->ab.max_px);
     fprintf(f, "},\n  \"b_to_a\": {\"samples\": %ld, \"rms_px\": ", c->ba.n);
-    jnum(f, c->ba.rms_px);
-    fprintf(f, ", \"max_px\": ");
-    jnum(f, c->ba.max_px);
+    jnum_then(f, c->ba.rms_px, "max_px", c->ba.max_px);
     fprintf(f, "},\n  \"by_theta\": [");
     for (b = 0, first = 1; b < EIGCAL_VALIDATE_NBANDS; b++) {
         double lo, hi;
@@ -297,9 +277,7 @@ int eigcal_compare_json(const struct eigcal_compare_result *c, const struct eigc
         eigcal_validate_band_range(b, &lo, &hi);
         fprintf(f, "%s\n    {\"theta_min_deg\": %g, \"theta_max_deg\": %g, \"samples\": %ld, \"rms_px\": ",
                 first ? "" : ",", lo, hi, c->bands[b].n);
-        jnum(f, c->bands[b].rms_px);
-        fprintf(f, ", \"max_px\": ");
-        jnum(f, c->bands[b].max_px);
+        jnum_then(f, c->bands[b].rms_px, "max_px", c->bands[b].max_px);
         fputc('}', f);
         first = 0;
     }
