@@ -589,6 +589,30 @@ int eigcal_diag_skew_sentence(const struct eigcal_skew *s, char *buf, size_t len
     return 1;
 }
 
+/* The memory of a weighted fit: nw doubles of work, a weight per line and per ortho pair. */
+struct wbufs {
+    double *work, *lw, *ow;
+    size_t nw;
+};
+
+static void wbufs_free(struct wbufs *b)
+{
+    free(b->work);
+    free(b->lw);
+    free(b->ow);
+}
+
+static int wbufs_alloc(struct wbufs *b, size_t nw, const struct eigcal_lines *L)
+{
+    b->nw = nw;
+    b->work = malloc(sizeof(double) * nw);
+    b->lw = malloc(sizeof(double) * (size_t)L->nlines);
+    b->ow = malloc(sizeof(double) * (size_t)(L->northo > 0 ? L->northo : 1));
+    if (b->work && b->lw && b->ow) return EIGCAL_OK;
+    wbufs_free(b);
+    return EIGCAL_ENOMEM;
+}
+
 int eigcal_diag_fit_downweighted(struct eigcal_model *m, const struct eigcal_lines *L,
                                  const struct eigcal_lm_options *o, double sigma, double scale,
                                  struct eigcal_lm_report *rep)
@@ -596,16 +620,11 @@ int eigcal_diag_fit_downweighted(struct eigcal_model *m, const struct eigcal_lin
     struct eigcal_lm_options oo = *o;
     struct eigcal_lm_report r;
     const int P = m->degree + 3;
-    size_t nw = eigcal_lm_work_doubles(P, L->nlines);
-    double *work = malloc(sizeof(double) * nw);
-    double *lw = malloc(sizeof(double) * (size_t)L->nlines);
-    double *ow = malloc(sizeof(double) * (size_t)(L->northo > 0 ? L->northo : 1));
-    int rc = EIGCAL_OK, round;
+    struct wbufs b;
+    int rc, round;
     memset(&r, 0, sizeof r);
-    if (!work || !lw || !ow) {
-        rc = EIGCAL_ENOMEM;
-        goto done;
-    }
+    rc = wbufs_alloc(&b, eigcal_lm_work_doubles(P, L->nlines), L);
+    if (rc) return rc;
     if (!(sigma > 0.0) || !(scale >= 1.0) || !isfinite(scale)) {
         rc = EIGCAL_EINVAL;
         goto done;
@@ -618,16 +637,14 @@ int eigcal_diag_fit_downweighted(struct eigcal_model *m, const struct eigcal_lin
     oo.ortho_weight_out = NULL;
     for (round = 0; round < 2; round++) {
         struct eigcal_lines W;
-        rc = weighted_view(m, L, oo.use, sigma * sigma, lw, ow, &W);
+        rc = weighted_view(m, L, oo.use, sigma * sigma, b.lw, b.ow, &W);
         if (rc) break;
-        rc = eigcal_lm_fit(m, &W, &oo, &r, work, nw);
+        rc = eigcal_lm_fit(m, &W, &oo, &r, b.work, b.nw);
         if (rc && rc != EIGCAL_ENOCONV) break;
     }
     if (rep) *rep = r;
 done:
-    free(work);
-    free(lw);
-    free(ow);
+    wbufs_free(&b);
     return rc;
 }
 
@@ -659,16 +676,11 @@ int eigcal_diag_fit_skew(struct eigcal_model *m, const struct eigcal_lines *L,
     const int P = m->degree + 3;
     const double s2 = sigma * sigma;
     size_t nw = eigcal_lm_work_doubles(P, L->nlines), ns = eigcal_cost_skew_work_doubles(P, L->nlines);
-    double *work, *lw = malloc(sizeof(double) * (size_t)L->nlines);
-    double *ow = malloc(sizeof(double) * (size_t)(L->northo > 0 ? L->northo : 1));
+    struct wbufs b;
     double dbar = 0.0;
-    int rc = EIGCAL_OK, round, iters = 0;
-    if (ns > nw) nw = ns;
-    work = malloc(sizeof(double) * nw);
-    if (!work || !lw || !ow) {
-        rc = EIGCAL_ENOMEM;
-        goto done;
-    }
+    int rc, round, iters = 0;
+    rc = wbufs_alloc(&b, ns > nw ? ns : nw, L);
+    if (rc) return rc;
     if (!(sigma > 0.0) || !isfinite(sigma) || !(o->use & EIGCAL_USE_ORTHO)) {
         rc = EIGCAL_EINVAL;
         goto done;
@@ -678,9 +690,9 @@ int eigcal_diag_fit_skew(struct eigcal_model *m, const struct eigcal_lines *L,
         double lambda = o->lambda0 > 0.0 ? o->lambda0 : 1e-4, total, g[EIGCAL_MAX_PARAMS];
         double H[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS];
         int it, done_fit = 0;
-        rc = weighted_view(m, L, o->use, s2, lw, ow, &W);
+        rc = weighted_view(m, L, o->use, s2, b.lw, b.ow, &W);
         if (rc) break;
-        rc = skew_total(m, &W, o->use, s2, &total, g, H, &dbar, work, nw);
+        rc = skew_total(m, &W, o->use, s2, &total, g, H, &dbar, b.work, b.nw);
         if (rc) break;
         /* the damped Gauss-Newton step of eigcal_lm_fit, on this cost */
         for (it = 0; it < (o->max_iter > 0 ? o->max_iter : 200) && !done_fit; it++) {
@@ -709,11 +721,11 @@ int eigcal_diag_fit_skew(struct eigcal_model *m, const struct eigcal_lines *L,
                 for (c = 0; c < P; c++) cpar[c] += dc[c];
                 eigcal_model_set_params(&t, cpar);
                 if (eigcal_model_check(&t) == EIGCAL_OK &&
-                    skew_total(&t, &W, o->use, s2, &tt, NULL, NULL, NULL, work, nw) == EIGCAL_OK && tt <= total) {
+                    skew_total(&t, &W, o->use, s2, &tt, NULL, NULL, NULL, b.work, b.nw) == EIGCAL_OK && tt <= total) {
                     *m = t;
                     accepted = 1;
                     lambda = lambda > 1e-12 ? lambda / 10.0 : lambda;
-                    rc = skew_total(m, &W, o->use, s2, &total, g, H, &dbar, work, nw);
+                    rc = skew_total(m, &W, o->use, s2, &total, g, H, &dbar, b.work, b.nw);
                     if (rc) { done_fit = 1; break; }
                     if (big < 1.0) done_fit = 1;
                 } else {
@@ -730,9 +742,7 @@ int eigcal_diag_fit_skew(struct eigcal_model *m, const struct eigcal_lines *L,
     }
     if (iterations) *iterations = iters;
 done:
-    free(work);
-    free(lw);
-    free(ow);
+    wbufs_free(&b);
     return rc;
 }
 
@@ -743,20 +753,18 @@ static int skew_ratio(const struct eigcal_model *m, const struct eigcal_lines *L
 {
     const int P = m->degree + 3;
     size_t nw = eigcal_cost_skew_work_doubles(P, L->nlines), nl = eigcal_lm_work_doubles(P, L->nlines);
-    double *work = malloc(sizeof(double) * (nw > nl ? nw : nl));
-    double *lw = malloc(sizeof(double) * (size_t)L->nlines), *ow = malloc(sizeof(double) * (size_t)L->northo);
+    struct wbufs b;
     struct eigcal_lines W;
     struct eigcal_skew sk;
     double j3 = 0.0;
-    int rc = !work || !lw || !ow ? EIGCAL_ENOMEM : EIGCAL_OK;
-    if (rc == EIGCAL_OK) rc = weighted_view(m, L, use, sigma * sigma, lw, ow, &W);
+    int rc = wbufs_alloc(&b, nw > nl ? nw : nl, L);
+    if (rc) return rc;
+    rc = weighted_view(m, L, use, sigma * sigma, b.lw, b.ow, &W);
     if (rc == EIGCAL_OK)
-        rc = eigcal_cost_skew_eval(m, &W, use, 1.0, 1, 0.0, &j3, NULL, NULL, NULL, work, nw > nl ? nw : nl);
+        rc = eigcal_cost_skew_eval(m, &W, use, 1.0, 1, 0.0, &j3, NULL, NULL, NULL, b.work, b.nw);
     if (rc == EIGCAL_OK) rc = eigcal_diag_skew(m, L, use, &sk, NULL);
     if (rc == EIGCAL_OK) *ratio = sk.npairs > 1 ? j3 / (double)(sk.npairs - 1) : 0.0;
-    free(work);
-    free(lw);
-    free(ow);
+    wbufs_free(&b);
     return rc;
 }
 
