@@ -596,9 +596,8 @@ int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_
     eigcal_calib_init(c);
     rc = eigcal_file_read_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", &text, &len, err,
                               errlen);
-    if (rc != 0)
-        return rc;
-    rc = eigcal_calib_parse(text, len, path, c, err, errlen);
+    if (rc == 0) /* text is NULL on failure */
+        rc = eigcal_calib_parse(text, len, path, c, err, errlen);
     free(text);
     return rc;
 }
@@ -670,13 +669,21 @@ static void put_str(struct wr *w, json_t *obj, const char *key, const char *s, s
         put(w, obj, key, jstr(buf));
 }
 
+/* n members key[i]: v[i] (jnum) added to obj in order. */
+static void put_nums(struct wr *w, json_t *obj, const char *const *key, const double *v, int n)
+{
+    int i;
+
+    for (i = 0; i < n; i++)
+        put(w, obj, key[i], jnum(v[i]));
+}
+
 static json_t *costs(struct wr *w, const double *j)
 {
+    static const char *const key[3] = {"J1", "J2", "J3"};
     json_t *o = json_object();
 
-    put(w, o, "J1", jnum(j[0]));
-    put(w, o, "J2", jnum(j[1]));
-    put(w, o, "J3", jnum(j[2]));
+    put_nums(w, o, key, j, 3);
     return o;
 }
 
@@ -769,12 +776,11 @@ static json_t *build(const struct eigcal_calib *c, struct wr *w)
             json_t *t;
             if (!cs->used[k])
                 continue;
+            static const char *const key[5] = {"cost", "dof", "leverage", "expected", "ratio"};
+            const double v[5] = {cs->cost[k], cs->dof[k], cs->leverage[k], cs->expected[k],
+                                 cs->ratio[k]};
             t = json_object();
-            put(w, t, "cost", jnum(cs->cost[k]));
-            put(w, t, "dof", jnum(cs->dof[k]));
-            put(w, t, "leverage", jnum(cs->leverage[k]));
-            put(w, t, "expected", jnum(cs->expected[k]));
-            put(w, t, "ratio", jnum(cs->ratio[k]));
+            put_nums(w, t, key, v, 5);
             put(w, o, names[k], t);
         }
         put(w, root, "consistency", o);
@@ -783,31 +789,33 @@ static json_t *build(const struct eigcal_calib *c, struct wr *w)
         o = json_object();
         a = json_array();
         for (i = 0; i < c->nbow && i < EIGCAL_CALIB_MAX_BOW; i++) {
+            static const char *const key[4] = {"bow_px", "se_px", "rms_px", "z"};
+            const struct eigcal_calib_bow *b = &c->bow[i];
+            const double v[4] = {b->bow_px, b->se_px, b->rms_px, b->z};
             json_t *e = json_object();
-            put(w, e, "position", json_integer(c->bow[i].position));
-            put(w, e, "bow_px", jnum(c->bow[i].bow_px));
-            put(w, e, "se_px", jnum(c->bow[i].se_px));
-            put(w, e, "rms_px", jnum(c->bow[i].rms_px));
-            put(w, e, "z", jnum(c->bow[i].z));
+            put(w, e, "position", json_integer(b->position));
+            put_nums(w, e, key, v, 4);
             append(w, a, e);
         }
         put(w, o, "positions", a);
         put(w, root, "bow", o);
     }
     if (c->has_coverage) {
+        static const char *const key[4] = {"theta_min_deg", "theta_max_deg",
+                                           "valid_theta_max_deg", "valid_r_max"};
+        const struct eigcal_calib_coverage *cv = &c->coverage;
+        const double v[4] = {cv->theta_min_deg, cv->theta_max_deg, cv->valid_theta_max_deg,
+                             cv->valid_r_max};
         o = json_object();
-        put(w, o, "theta_min_deg", jnum(c->coverage.theta_min_deg));
-        put(w, o, "theta_max_deg", jnum(c->coverage.theta_max_deg));
-        put(w, o, "valid_theta_max_deg", jnum(c->coverage.valid_theta_max_deg));
-        put(w, o, "valid_r_max", jnum(c->coverage.valid_r_max));
+        put_nums(w, o, key, v, 4);
         put(w, root, "coverage", o);
     }
     if (c->has_residuals) {
+        static const char *const key[4] = {"rms_px", "median_px", "max_px", "rms_rad"};
+        const struct eigcal_calib_residuals *rs = &c->residuals;
+        const double v[4] = {rs->rms_px, rs->median_px, rs->max_px, rs->rms_rad};
         o = json_object();
-        put(w, o, "rms_px", jnum(c->residuals.rms_px));
-        put(w, o, "median_px", jnum(c->residuals.median_px));
-        put(w, o, "max_px", jnum(c->residuals.max_px));
-        put(w, o, "rms_rad", jnum(c->residuals.rms_rad));
+        put_nums(w, o, key, v, 4);
         put(w, root, "residuals", o);
     }
     if (c->n_r_theta > 0) {
