@@ -85,17 +85,8 @@ struct rd {
     size_t errlen;
 };
 
-static int rerr(struct rd *r, const char *fmt, ...)
-{
-    char msg[400];
-    va_list ap;
-
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
-    eigcal_set_err(r->err, r->errlen, "%s: %s", r->name, msg);
-    return -EINVAL;
-}
+/* "NAME: MSG" into the reader's err; -EINVAL. */
+#define rerr(r, ...) eigcal_err_input((r)->err, (r)->errlen, (r)->name, 0, __VA_ARGS__)
 
 enum {
     REQUIRED = 1,  /* the key must be there */

@@ -435,20 +435,8 @@ static char *next_token(char **p)
     return s;
 }
 
-static int perr(struct parser *ps, const char *fmt, ...)
-{
-    char msg[400];
-    va_list ap;
-
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
-    if (ps->lineno > 0)
-        eigcal_set_err(ps->err, ps->errlen, "%s:%d: %s", ps->name, ps->lineno, msg);
-    else
-        eigcal_set_err(ps->err, ps->errlen, "%s: %s", ps->name, msg);
-    return -EINVAL;
-}
+/* "NAME:LINE: MSG" (or "NAME: MSG" before the first line) into the parser's err; -EINVAL. */
+#define perr(ps, ...) eigcal_err_input((ps)->err, (ps)->errlen, (ps)->name, (ps)->lineno, __VA_ARGS__)
 
 /* An int token: decimal, the whole token, in range. what names it in the message. */
 static int parse_int(struct parser *ps, const char *tok, const char *what, int *out)

@@ -146,6 +146,21 @@ void eigcal_set_err(char *err, size_t errlen, const char *fmt, ...)
     va_end(ap);
 }
 
+int eigcal_err_input(char *err, size_t errlen, const char *name, int line, const char *fmt, ...)
+{
+    char msg[400];
+    va_list ap;
+
+    va_start(ap, fmt);
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    va_end(ap);
+    if (line > 0)
+        eigcal_set_err(err, errlen, "%s:%d: %s", name, line, msg);
+    else
+        eigcal_set_err(err, errlen, "%s: %s", name, msg);
+    return -EINVAL;
+}
+
 int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, char *err, size_t errlen)
 {
     char tmp[4096];

@@ -52,6 +52,14 @@ void eigcal_set_err(char *err, size_t errlen, const char *fmt, ...)
 #endif
     ;
 
+/* The message of bad input into err, "NAME:LINE: MSG" (or "NAME: MSG" when line <= 0, MSG
+ * printf-style, cut at 400 bytes), and -EINVAL: the readers' `return bad(...)`. */
+int eigcal_err_input(char *err, size_t errlen, const char *name, int line, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 5, 6)))
+#endif
+    ;
+
 /* Whole-file reads are capped: a reader given /dev/zero or a file of gigabytes must say so
  * instead of eating the machine's memory. Each format has its own limit (lines_io.h,
  * calib_io.h); this is the default of eigcal_file_read_all. */
