@@ -30,6 +30,15 @@ static void lens_lines(int which, double noise, struct tu_lens *lens, struct eig
     assert_int_equal(tu_lines(lens, noise, 7, ls), 0);
 }
 
+/* What most cases work on: a lens, its lines, the options (set to the defaults first) and
+ * the result. */
+struct pcase {
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_pipeline_options o;
+    struct eigcal_pipeline_result r;
+};
+
 /* Whether r holds a warning of this code. */
 static int has_warning(const struct eigcal_pipeline_result *r, int code)
 {
@@ -128,82 +137,80 @@ static void test_base_choice_known_base(void **state)
  * the search early and keep every successful fit of the ladder. */
 static void test_degree_choice(void **state)
 {
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
-    struct eigcal_pipeline_result r;
+    struct pcase pc;
     struct counts n = {0, 0};
     (void)state;
-    lens_lines(1, 0.3, &lens, &ls);
-    o.projection = EIGCAL_PROJ_EQUIDISTANT;
-    o.progress = count_iter;
-    o.message = count_message;
-    o.user = &n;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_true(r.degree_chosen);
-    assert_int_equal(r.model.degree, 1);
-    assert_true(r.nladder >= 3 && r.nladder < 8); /* stopped two degrees after no gain */
-    assert_true(isnan(r.degree_residual[r.nladder + 1]));
+    pc.o = eigcal_pipeline_options_default();
+    lens_lines(1, 0.3, &pc.lens, &pc.ls);
+    pc.o.projection = EIGCAL_PROJ_EQUIDISTANT;
+    pc.o.progress = count_iter;
+    pc.o.message = count_message;
+    pc.o.user = &n;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_true(pc.r.degree_chosen);
+    assert_int_equal(pc.r.model.degree, 1);
+    assert_true(pc.r.nladder >= 3 && pc.r.nladder < 8); /* stopped two degrees after no gain */
+    assert_true(isnan(pc.r.degree_residual[pc.r.nladder + 1]));
     assert_true(n.iterations > 0 && n.messages > 0);
-    assert_true(tu_rtheta_error(&r.model, &lens.model, 90.0) < 0.3);
-    eigcal_pipeline_result_free(&r);
-    eigcal_lineset_free(&ls);
+    assert_true(tu_rtheta_error(&pc.r.model, &pc.lens.model, 90.0) < 0.3);
+    eigcal_pipeline_result_free(&pc.r);
+    eigcal_lineset_free(&pc.ls);
 
-    lens_lines(0, 0.3, &lens, &ls);
-    o = eigcal_pipeline_options_default();
-    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_true(r.model.degree >= 3);
-    assert_true(r.degree_residual[3] < 0.95 * r.degree_residual[1]);
-    assert_true(tu_rtheta_error(&r.model, &lens.model, 90.0) < 0.3);
-    eigcal_pipeline_result_free(&r);
-    eigcal_lineset_free(&ls);
+    lens_lines(0, 0.3, &pc.lens, &pc.ls);
+    pc.o = eigcal_pipeline_options_default();
+    pc.o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_true(pc.r.model.degree >= 3);
+    assert_true(pc.r.degree_residual[3] < 0.95 * pc.r.degree_residual[1]);
+    assert_true(tu_rtheta_error(&pc.r.model, &pc.lens.model, 90.0) < 0.3);
+    eigcal_pipeline_result_free(&pc.r);
+    eigcal_lineset_free(&pc.ls);
 }
 
 /* A line whose points zig-zag by +-1.5 px (a mis-linked chain) is rejected (warned, dropped from the result's lines) and the
  * refit is as good as a fit without it; --no-reject keeps it. */
 static void test_reject_outlier_line_and_refit(void **state)
 {
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
-    struct eigcal_pipeline_result r, keep;
+    struct pcase pc;
+    struct eigcal_pipeline_result keep;
     int i, i0, i1, bad = 17;
     (void)state;
-    lens_lines(0, 0.2, &lens, &ls);
-    i0 = ls.line_start[bad];
-    i1 = ls.line_start[bad + 1];
+    pc.o = eigcal_pipeline_options_default();
+    lens_lines(0, 0.2, &pc.lens, &pc.ls);
+    i0 = pc.ls.line_start[bad];
+    i1 = pc.ls.line_start[bad + 1];
     {
-        double dx = ls.xy[2 * (i1 - 1)] - ls.xy[2 * i0], dy = ls.xy[2 * (i1 - 1) + 1] - ls.xy[2 * i0 + 1];
+        double dx = pc.ls.xy[2 * (i1 - 1)] - pc.ls.xy[2 * i0], dy = pc.ls.xy[2 * (i1 - 1) + 1] - pc.ls.xy[2 * i0 + 1];
         double n = hypot(dx, dy);
         for (i = i0; i < i1; i++) {
-            ls.xy[2 * i] += ((i % 2) ? 1.5 : -1.5) * -dy / n;
-            ls.xy[2 * i + 1] += ((i % 2) ? 1.5 : -1.5) * dx / n;
+            pc.ls.xy[2 * i] += ((i % 2) ? 1.5 : -1.5) * -dy / n;
+            pc.ls.xy[2 * i + 1] += ((i % 2) ? 1.5 : -1.5) * dx / n;
         }
     }
-    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
-    o.degree = 3;
-    o.fov_deg = 190.0;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_int_equal(r.rejected_lines, 1);
-    assert_int_equal(r.lines.nlines, ls.nlines - 1);
-    assert_int_equal(r.lines.npoints, ls.npoints - (i1 - i0));
-    assert_true(has_warning(&r, EIGCAL_PIPELINE_W_REJECTED));
-    assert_non_null(strstr(r.warnings[0].text, "line 17 "));
-    assert_true(r.max_px < 1.0);
+    pc.o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    pc.o.degree = 3;
+    pc.o.fov_deg = 190.0;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_int_equal(pc.r.rejected_lines, 1);
+    assert_int_equal(pc.r.lines.nlines, pc.ls.nlines - 1);
+    assert_int_equal(pc.r.lines.npoints, pc.ls.npoints - (i1 - i0));
+    assert_true(has_warning(&pc.r, EIGCAL_PIPELINE_W_REJECTED));
+    assert_non_null(strstr(pc.r.warnings[0].text, "line 17 "));
+    assert_true(pc.r.max_px < 1.0);
 
-    o.reject = 0;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &keep), 0);
+    pc.o.reject = 0;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &keep), 0);
     assert_int_equal(keep.rejected_lines, -1);
-    assert_int_equal(keep.lines.nlines, ls.nlines);
+    assert_int_equal(keep.lines.nlines, pc.ls.nlines);
     assert_false(has_warning(&keep, EIGCAL_PIPELINE_W_REJECTED));
     assert_true(keep.max_px > 1.2);
     assert_true(keep.line_rms[bad] > 4.0 * keep.median_px);
     /* the refit is not worse than the fit that kept the bent line */
-    assert_true(tu_rtheta_error(&r.model, &lens.model, 90.0) <= tu_rtheta_error(&keep.model, &lens.model, 90.0) + 0.02);
-    eigcal_pipeline_result_free(&r);
+    assert_true(tu_rtheta_error(&pc.r.model, &pc.lens.model, 90.0) <=
+                tu_rtheta_error(&keep.model, &pc.lens.model, 90.0) + 0.02);
+    eigcal_pipeline_result_free(&pc.r);
     eigcal_pipeline_result_free(&keep);
-    eigcal_lineset_free(&ls);
+    eigcal_lineset_free(&pc.ls);
 }
 
 /* The uncertainty comes from the fit result and its own weights: recomputing it from
@@ -212,66 +219,65 @@ static void test_reject_outlier_line_and_refit(void **state)
  * none. The calibration sections carry the same numbers. */
 static void test_uncertainty_from_fit(void **state)
 {
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
-    struct eigcal_pipeline_result r;
+    struct pcase pc;
     struct eigcal_pipeline_fit bare;
     static struct eigcal_calib cal;
     double cov[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], sd[EIGCAL_MAX_PARAMS], rs;
     int k, P;
     (void)state;
-    lens_lines(0, 0.3, &lens, &ls);
-    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
-    o.degree = 3;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    P = r.model.degree + 3;
-    assert_true(r.has_cov);
-    assert_non_null(r.fit.line_weight);
-    assert_non_null(r.fit.ortho_weight);
-    assert_int_equal(eigcal_pipeline_uncertainty(&r.lines, &r.fit, &o, cov, sd), EIGCAL_OK);
+    pc.o = eigcal_pipeline_options_default();
+    lens_lines(0, 0.3, &pc.lens, &pc.ls);
+    pc.o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    pc.o.degree = 3;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    P = pc.r.model.degree + 3;
+    assert_true(pc.r.has_cov);
+    assert_non_null(pc.r.fit.line_weight);
+    assert_non_null(pc.r.fit.ortho_weight);
+    assert_int_equal(eigcal_pipeline_uncertainty(&pc.r.lines, &pc.r.fit, &pc.o, cov, sd), EIGCAL_OK);
     for (k = 0; k < P; k++) {
-        assert_near(sd[k], r.std[k], 1e-12 * fabs(r.std[k]));
+        assert_near(sd[k], pc.r.std[k], 1e-12 * fabs(pc.r.std[k]));
         assert_true(sd[k] > 0.0);
     }
-    for (k = 0; k < r.n_r_theta; k += 10) {
-        assert_int_equal(eigcal_radius_std(&r.model, r.cov, r.r_theta[k][0] * EIGCAL_PI / 180.0, &rs), EIGCAL_OK);
-        assert_near(r.r_theta[k][2], rs, 1e-12 + 1e-12 * rs);
+    for (k = 0; k < pc.r.n_r_theta; k += 10) {
+        assert_int_equal(eigcal_radius_std(&pc.r.model, pc.r.cov,
+                                           pc.r.r_theta[k][0] * EIGCAL_PI / 180.0, &rs), EIGCAL_OK);
+        assert_near(pc.r.r_theta[k][2], rs, 1e-12 + 1e-12 * rs);
     }
     /* the noise was 0.3 px: the fit's f is within a few of its stated deviations */
-    assert_true(fabs(r.model.f - lens.model.f) < 5.0 * r.std[2] + 0.05);
-    bare = r.fit;
+    assert_true(fabs(pc.r.model.f - pc.lens.model.f) < 5.0 * pc.r.std[2] + 0.05);
+    bare = pc.r.fit;
     bare.line_weight = bare.ortho_weight = NULL;
-    k = eigcal_pipeline_uncertainty(&r.lines, &bare, &o, cov, sd);
-    assert_true(k != EIGCAL_OK || fabs(sd[2] - r.std[2]) > 1e-6 * r.std[2]);
+    k = eigcal_pipeline_uncertainty(&pc.r.lines, &bare, &pc.o, cov, sd);
+    assert_true(k != EIGCAL_OK || fabs(sd[2] - pc.r.std[2]) > 1e-6 * pc.r.std[2]);
 
     /* a refit of the result on its own lines stays there and brings its own weights */
     {
         struct eigcal_pipeline_fit again;
-        assert_int_equal(eigcal_pipeline_refit(&r.lines, &r.model, r.model.degree, &o, &again), EIGCAL_OK);
-        assert_near(again.model.f, r.model.f, 1e-3);
-        assert_near(again.model.u0, r.model.u0, 1e-3);
+        assert_int_equal(eigcal_pipeline_refit(&pc.r.lines, &pc.r.model, pc.r.model.degree, &pc.o, &again), EIGCAL_OK);
+        assert_near(again.model.f, pc.r.model.f, 1e-3);
+        assert_near(again.model.u0, pc.r.model.u0, 1e-3);
         assert_non_null(again.line_weight);
         eigcal_pipeline_fit_free(&again);
     }
 
-    eigcal_pipeline_calib(&r, &o, &cal);
+    eigcal_pipeline_calib(&pc.r, &pc.o, &cal);
     assert_true(cal.has_std && cal.has_fit && cal.has_coverage && cal.has_residuals);
-    assert_near(cal.std.f, r.std[2], 0.0);
-    assert_int_equal(cal.n_r_theta, r.n_r_theta);
+    assert_near(cal.std.f, pc.r.std[2], 0.0);
+    assert_int_equal(cal.n_r_theta, pc.r.n_r_theta);
     assert_string_equal(cal.fit.constraints, "cpo");
     assert_string_equal(cal.fit.weighting, "statistical+pixel-j1");
-    assert_int_equal(cal.fit.rejected_lines, r.rejected_lines);
-    assert_int_equal(cal.nwarnings, r.nwarnings);
-    eigcal_pipeline_result_free(&r);
+    assert_int_equal(cal.fit.rejected_lines, pc.r.rejected_lines);
+    assert_int_equal(cal.nwarnings, pc.r.nwarnings);
+    eigcal_pipeline_result_free(&pc.r);
 
-    o.weighting = EIGCAL_WEIGHT_INITIAL;
-    o.degree = 2;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_null(r.fit.line_weight);
-    assert_true(r.has_cov);
-    eigcal_pipeline_result_free(&r);
-    eigcal_lineset_free(&ls);
+    pc.o.weighting = EIGCAL_WEIGHT_INITIAL;
+    pc.o.degree = 2;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_null(pc.r.fit.line_weight);
+    assert_true(pc.r.has_cov);
+    eigcal_pipeline_result_free(&pc.r);
+    eigcal_lineset_free(&pc.ls);
 }
 
 /* Error returns: too few lines, options out of range, a fit that cannot converge, a
@@ -329,29 +335,27 @@ static void fisheye1(struct eigcal_lineset *ls)
  * any fit, naming the line. */
 static void test_refuse_line_without_extent(void **state)
 {
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
-    struct eigcal_pipeline_result r;
+    struct pcase pc;
     const double same[8] = {100.25, 200.5, 100.25, 200.5, 100.25, 200.5, 100.25, 200.5};
     const double tiny[8] = {300.0, 100.0, 300.02, 100.02, 300.03, 100.03, 300.035, 100.035};
     (void)state;
-    lens_lines(0, 0.3, &lens, &ls);
-    assert_true(eigcal_lineset_add_line(&ls, -1, 4, same) >= 0);
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
-    assert_int_equal(r.failure, EIGCAL_PIPELINE_ENOEXTENT);
-    assert_non_null(strstr(r.error, "no extent"));
-    assert_non_null(strstr(r.error, "4 points"));
-    eigcal_pipeline_result_free(&r);
-    eigcal_lineset_free(&ls);
+    pc.o = eigcal_pipeline_options_default();
+    lens_lines(0, 0.3, &pc.lens, &pc.ls);
+    assert_true(eigcal_lineset_add_line(&pc.ls, -1, 4, same) >= 0);
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), -1);
+    assert_int_equal(pc.r.failure, EIGCAL_PIPELINE_ENOEXTENT);
+    assert_non_null(strstr(pc.r.error, "no extent"));
+    assert_non_null(strstr(pc.r.error, "4 points"));
+    eigcal_pipeline_result_free(&pc.r);
+    eigcal_lineset_free(&pc.ls);
 
-    lens_lines(0, 0.3, &lens, &ls);
-    assert_true(eigcal_lineset_add_line(&ls, -1, 4, tiny) >= 0);
-    o.allow_degenerate = 1; /* input errors are never allowed */
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
-    assert_int_equal(r.failure, EIGCAL_PIPELINE_ENOEXTENT);
-    eigcal_pipeline_result_free(&r);
-    eigcal_lineset_free(&ls);
+    lens_lines(0, 0.3, &pc.lens, &pc.ls);
+    assert_true(eigcal_lineset_add_line(&pc.ls, -1, 4, tiny) >= 0);
+    pc.o.allow_degenerate = 1; /* input errors are never allowed */
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), -1);
+    assert_int_equal(pc.r.failure, EIGCAL_PIPELINE_ENOEXTENT);
+    eigcal_pipeline_result_free(&pc.r);
+    eigcal_lineset_free(&pc.ls);
 }
 
 /* On real checkerboard lines: collinearity alone runs f away (3276 px for about 335),
@@ -517,19 +521,17 @@ static void test_check_outputs(void **state)
 /* A report that fails while being written leaves no calibration file either. */
 static void test_write_all_or_nothing(void **state)
 {
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
-    struct eigcal_pipeline_result r;
+    struct pcase pc;
     static struct eigcal_calib cal;
     char dir[512], p[600], q[600], err[4400];
     FILE *f;
     (void)state;
-    lens_lines(0, 0.3, &lens, &ls);
-    o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
-    o.degree = 2;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    eigcal_pipeline_calib(&r, &o, &cal);
+    pc.o = eigcal_pipeline_options_default();
+    lens_lines(0, 0.3, &pc.lens, &pc.ls);
+    pc.o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    pc.o.degree = 2;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    eigcal_pipeline_calib(&pc.r, &pc.o, &cal);
     tu_make_tmpdir(dir, sizeof dir, "pipeline");
     snprintf(p, sizeof p, "%s/afile", dir);
     f = fopen(p, "w");
@@ -537,17 +539,17 @@ static void test_write_all_or_nothing(void **state)
     fclose(f);
     snprintf(p, sizeof p, "%s/c.json", dir);
     snprintf(q, sizeof q, "%s/afile/report", dir);
-    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &r, &o, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &pc.r, &pc.o, NULL, err, sizeof err), -1);
     assert_non_null(strstr(err, "the report could not be written"));
     assert_int_equal(tu_count_entries(dir), 1); /* only afile: no c.json, no temporary */
     snprintf(q, sizeof q, "%s/report", dir);
-    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &r, &o, NULL, err, sizeof err), 0);
+    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &pc.r, &pc.o, NULL, err, sizeof err), 0);
     assert_int_equal(tu_count_entries(dir), 3);
     assert_int_equal(tu_count_entries(q), 4);
     tu_remove_tmpdir(q);
     tu_remove_tmpdir(dir);
-    eigcal_pipeline_result_free(&r);
-    eigcal_lineset_free(&ls);
+    eigcal_pipeline_result_free(&pc.r);
+    eigcal_lineset_free(&pc.ls);
 }
 
 /* ---- the diagnostics wired into the pipeline (issue 9 section 2) ---- */
@@ -583,54 +585,52 @@ static int warning_has(const struct eigcal_pipeline_result *r, int code, const c
  * back. */
 static void test_diagnostics_clean(void **state)
 {
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
-    struct eigcal_pipeline_result r;
+    struct pcase pc;
     static struct eigcal_calib c, back;
     char err[512], *text;
     int k, last_in = -1;
     (void)state;
-    defect_lines(0.05, 0.0, -1, 0.0, &lens, &ls);
-    o.degree = 3;
-    o.projection = lens.model.projection;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_true(r.has_consistency);
+    pc.o = eigcal_pipeline_options_default();
+    defect_lines(0.05, 0.0, -1, 0.0, &pc.lens, &pc.ls);
+    pc.o.degree = 3;
+    pc.o.projection = pc.lens.model.projection;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_true(pc.r.has_consistency);
     for (k = 0; k < 3; k++) {
-        assert_true(r.consistency.used[k]);
-        assert_true(r.consistency.ratio[k] > 0.3 && r.consistency.ratio[k] < EIGCAL_DIAG_RATIO_WARN);
+        assert_true(pc.r.consistency.used[k]);
+        assert_true(pc.r.consistency.ratio[k] > 0.3 && pc.r.consistency.ratio[k] < EIGCAL_DIAG_RATIO_WARN);
     }
-    assert_int_equal(r.ortho_method, EIGCAL_ORTHO_PLAIN);
-    assert_true(r.model.u0 == r.plain_model.u0 && r.model.f == r.plain_model.f);
-    assert_false(has_warning(&r, EIGCAL_PIPELINE_W_SKEW));
-    assert_false(has_warning(&r, EIGCAL_PIPELINE_W_BOW));
-    assert_false(has_warning(&r, EIGCAL_PIPELINE_W_INCONSISTENT));
-    assert_false(has_warning(&r, EIGCAL_PIPELINE_W_DISAGREE));
-    assert_true(r.has_resampled);
-    assert_int_equal(r.jk.unit, EIGCAL_JK_POSITION);
-    assert_int_equal(r.jk.nused, 10);
-    for (k = 0; k < r.model.degree + 3; k++) {
-        assert_true(isfinite(r.jk.std_resampled[k]) && r.jk.std_resampled[k] >= 0.0);
+    assert_int_equal(pc.r.ortho_method, EIGCAL_ORTHO_PLAIN);
+    assert_true(pc.r.model.u0 == pc.r.plain_model.u0 && pc.r.model.f == pc.r.plain_model.f);
+    assert_false(has_warning(&pc.r, EIGCAL_PIPELINE_W_SKEW));
+    assert_false(has_warning(&pc.r, EIGCAL_PIPELINE_W_BOW));
+    assert_false(has_warning(&pc.r, EIGCAL_PIPELINE_W_INCONSISTENT));
+    assert_false(has_warning(&pc.r, EIGCAL_PIPELINE_W_DISAGREE));
+    assert_true(pc.r.has_resampled);
+    assert_int_equal(pc.r.jk.unit, EIGCAL_JK_POSITION);
+    assert_int_equal(pc.r.jk.nused, 10);
+    for (k = 0; k < pc.r.model.degree + 3; k++) {
+        assert_true(isfinite(pc.r.jk.std_resampled[k]) && pc.r.jk.std_resampled[k] >= 0.0);
         /* pixel noise only: the two estimates agree within 2x */
-        assert_true(r.jk.std_resampled[k] < 2.0 * r.std[k] && r.std[k] < 2.0 * r.jk.std_resampled[k]);
+        assert_true(pc.r.jk.std_resampled[k] < 2.0 * pc.r.std[k] && pc.r.std[k] < 2.0 * pc.r.jk.std_resampled[k]);
     }
-    for (k = 0; k < r.n_r_theta; k++) {
-        double t = r.r_theta[k][0] * EIGCAL_PI / 180.0;
-        int outside = t < r.diag.theta_min || t > r.diag.theta_max;
-        assert_true(isnan(r.r_theta[k][3]) || r.r_theta[k][3] >= 0.0);
-        assert_true(r.r_theta[k][4] == (outside ? 1.0 : 0.0));
+    for (k = 0; k < pc.r.n_r_theta; k++) {
+        double t = pc.r.r_theta[k][0] * EIGCAL_PI / 180.0;
+        int outside = t < pc.r.diag.theta_min || t > pc.r.diag.theta_max;
+        assert_true(isnan(pc.r.r_theta[k][3]) || pc.r.r_theta[k][3] >= 0.0);
+        assert_true(pc.r.r_theta[k][4] == (outside ? 1.0 : 0.0));
         if (!outside) {
             last_in = k;
-            if (isfinite(r.r_theta[k][3]))
-                assert_near(r.r_band[k], fmax(r.r_theta[k][2], r.r_theta[k][3]), 1e-12);
+            if (isfinite(pc.r.r_theta[k][3]))
+                assert_near(pc.r.r_band[k], fmax(pc.r.r_theta[k][2], pc.r.r_theta[k][3]), 1e-12);
         }
     }
-    assert_true(last_in > 0 && last_in + 5 < r.n_r_theta);
+    assert_true(last_in > 0 && last_in + 5 < pc.r.n_r_theta);
     /* past the data the band grows faster than either estimate */
-    assert_true(r.r_band[last_in + 5] > r.r_band[last_in]);
-    assert_true(r.r_band[last_in + 5] >= fmax(r.r_theta[last_in + 5][2], r.r_theta[last_in + 5][3]));
+    assert_true(pc.r.r_band[last_in + 5] > pc.r.r_band[last_in]);
+    assert_true(pc.r.r_band[last_in + 5] >= fmax(pc.r.r_theta[last_in + 5][2], pc.r.r_theta[last_in + 5][3]));
 
-    eigcal_pipeline_calib(&r, &o, &c);
+    eigcal_pipeline_calib(&pc.r, &pc.o, &c);
     assert_int_equal(eigcal_calib_format(&c, &text, err, sizeof err), 0);
     assert_non_null(strstr(text, "\"consistency\""));
     assert_non_null(strstr(text, "\"std_resampled\""));
@@ -640,35 +640,35 @@ static void test_diagnostics_clean(void **state)
     assert_int_equal(eigcal_calib_parse(text, strlen(text), "t", &back, err, sizeof err), 0);
     free(text);
     assert_true(back.has_consistency && back.consistency.used[2]);
-    assert_near(back.consistency.ratio[2], r.consistency.ratio[2], 1e-12);
+    assert_near(back.consistency.ratio[2], pc.r.consistency.ratio[2], 1e-12);
     assert_true(back.has_std_resampled);
-    assert_near(back.std_resampled.u0, r.jk.std_resampled[0], 1e-12);
+    assert_near(back.std_resampled.u0, pc.r.jk.std_resampled[0], 1e-12);
     assert_string_equal(back.resampled.unit, "position");
     assert_int_equal(back.resampled.n, 10);
     assert_int_equal(back.nbow, 10);
     assert_int_equal(back.r_theta_columns, 5);
-    assert_true(back.r_theta[0][4] == r.r_theta[0][4] && back.r_theta[last_in][4] == 0.0);
-    assert_true(back.r_theta[r.n_r_theta - 1][4] == 1.0);
-    eigcal_pipeline_result_free(&r);
+    assert_true(back.r_theta[0][4] == pc.r.r_theta[0][4] && back.r_theta[last_in][4] == 0.0);
+    assert_true(back.r_theta[pc.r.n_r_theta - 1][4] == 1.0);
+    eigcal_pipeline_result_free(&pc.r);
 
     /* --no-resample: std_resampled absent, the column null, the band the analytic std */
-    o.resample = 0;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_false(r.has_resampled);
-    for (k = 0; k < r.n_r_theta; k++) assert_true(isnan(r.r_theta[k][3]));
-    eigcal_pipeline_calib(&r, &o, &c);
+    pc.o.resample = 0;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_false(pc.r.has_resampled);
+    for (k = 0; k < pc.r.n_r_theta; k++) assert_true(isnan(pc.r.r_theta[k][3]));
+    eigcal_pipeline_calib(&pc.r, &pc.o, &c);
     assert_false(c.has_std_resampled);
     assert_string_equal(c.resampled.unit, "skipped");
-    eigcal_pipeline_result_free(&r);
+    eigcal_pipeline_result_free(&pc.r);
 
     /* a large input: skipped with a note */
-    o.resample = 1;
-    o.resample_max_points = 1000;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_false(r.has_resampled);
-    assert_true(warning_has(&r, EIGCAL_PIPELINE_W_RESAMPLE, "skipped"));
-    eigcal_pipeline_result_free(&r);
-    eigcal_lineset_free(&ls);
+    pc.o.resample = 1;
+    pc.o.resample_max_points = 1000;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_false(pc.r.has_resampled);
+    assert_true(warning_has(&pc.r, EIGCAL_PIPELINE_W_RESAMPLE, "skipped"));
+    eigcal_pipeline_result_free(&pc.r);
+    eigcal_lineset_free(&pc.ls);
 }
 
 /* A board printed 0.2 degrees skewed: J3 inconsistent, the common skew chosen and named at
@@ -676,58 +676,54 @@ static void test_diagnostics_clean(void **state)
  * but still names the skew. */
 static void test_diagnostics_skew(void **state)
 {
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
-    struct eigcal_pipeline_result r;
+    struct pcase pc;
     double e_plain, e_robust;
     (void)state;
-    defect_lines(0.05, 0.2, -1, 0.0, &lens, &ls);
-    o.degree = 3;
-    o.projection = lens.model.projection;
-    o.resample = 0;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_true(r.consistency.ratio[2] > EIGCAL_DIAG_RATIO_WARN);
-    assert_int_equal(r.ortho_method, EIGCAL_ORTHO_SKEW);
-    assert_near(r.skew_deg, 0.2, 0.03);
-    assert_true(warning_has(&r, EIGCAL_PIPELINE_W_SKEW, "degrees of skew"));
-    e_plain = hypot(r.plain_model.u0 - lens.model.u0, r.plain_model.v0 - lens.model.v0);
-    e_robust = hypot(r.model.u0 - lens.model.u0, r.model.v0 - lens.model.v0);
+    pc.o = eigcal_pipeline_options_default();
+    defect_lines(0.05, 0.2, -1, 0.0, &pc.lens, &pc.ls);
+    pc.o.degree = 3;
+    pc.o.projection = pc.lens.model.projection;
+    pc.o.resample = 0;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_true(pc.r.consistency.ratio[2] > EIGCAL_DIAG_RATIO_WARN);
+    assert_int_equal(pc.r.ortho_method, EIGCAL_ORTHO_SKEW);
+    assert_near(pc.r.skew_deg, 0.2, 0.03);
+    assert_true(warning_has(&pc.r, EIGCAL_PIPELINE_W_SKEW, "degrees of skew"));
+    e_plain = hypot(pc.r.plain_model.u0 - pc.lens.model.u0, pc.r.plain_model.v0 - pc.lens.model.v0);
+    e_robust = hypot(pc.r.model.u0 - pc.lens.model.u0, pc.r.model.v0 - pc.lens.model.v0);
     print_message("skew 0.2 deg: centre error plain %.3f px, robust %.3f px; skew %.3f deg\n", e_plain, e_robust,
-                  r.skew_deg);
+                  pc.r.skew_deg);
     assert_true(e_robust < 0.5 * e_plain);
-    eigcal_pipeline_result_free(&r);
-    o.robust_ortho = EIGCAL_PIPELINE_ORTHO_PLAIN;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_int_equal(r.ortho_method, EIGCAL_ORTHO_PLAIN);
-    assert_true(r.model.u0 == r.plain_model.u0);
-    assert_true(warning_has(&r, EIGCAL_PIPELINE_W_SKEW, "degrees of skew"));
-    eigcal_pipeline_result_free(&r);
-    eigcal_lineset_free(&ls);
+    eigcal_pipeline_result_free(&pc.r);
+    pc.o.robust_ortho = EIGCAL_PIPELINE_ORTHO_PLAIN;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_int_equal(pc.r.ortho_method, EIGCAL_ORTHO_PLAIN);
+    assert_true(pc.r.model.u0 == pc.r.plain_model.u0);
+    assert_true(warning_has(&pc.r, EIGCAL_PIPELINE_W_SKEW, "degrees of skew"));
+    eigcal_pipeline_result_free(&pc.r);
+    eigcal_lineset_free(&pc.ls);
 }
 
 /* The lines of position 3 bowed: named in the warnings, and the JSON's largest z is
  * position 3's. */
 static void test_diagnostics_bow(void **state)
 {
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_pipeline_options o = eigcal_pipeline_options_default();
-    struct eigcal_pipeline_result r;
+    struct pcase pc;
     int k, worst = -1;
     (void)state;
-    defect_lines(0.05, 0.0, 3, 0.0034, &lens, &ls);
-    o.degree = 3;
-    o.projection = lens.model.projection;
-    o.resample = 0;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
-    assert_true(r.has_bow);
-    assert_true(warning_has(&r, EIGCAL_PIPELINE_W_BOW, "position 3 bow"));
-    for (k = 0; k < r.bow.npositions; k++)
-        if (worst < 0 || r.bow.positions[k].z > r.bow.positions[worst].z) worst = k;
-    assert_int_equal(r.bow.positions[worst].id, 3);
-    eigcal_pipeline_result_free(&r);
-    eigcal_lineset_free(&ls);
+    pc.o = eigcal_pipeline_options_default();
+    defect_lines(0.05, 0.0, 3, 0.0034, &pc.lens, &pc.ls);
+    pc.o.degree = 3;
+    pc.o.projection = pc.lens.model.projection;
+    pc.o.resample = 0;
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    assert_true(pc.r.has_bow);
+    assert_true(warning_has(&pc.r, EIGCAL_PIPELINE_W_BOW, "position 3 bow"));
+    for (k = 0; k < pc.r.bow.npositions; k++)
+        if (worst < 0 || pc.r.bow.positions[k].z > pc.r.bow.positions[worst].z) worst = k;
+    assert_int_equal(pc.r.bow.positions[worst].id, 3);
+    eigcal_pipeline_result_free(&pc.r);
+    eigcal_lineset_free(&pc.ls);
 }
 
 int main(void)
