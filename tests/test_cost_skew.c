@@ -21,16 +21,12 @@
 
 static void skewed_lines(double skew_deg, double noise, struct eigcal_lineset *ls, struct tu_lens *lens)
 {
-    char err[256];
     struct eigcal_synthlines_options o;
     tu_lens(0, lens);
-    o = eigcal_synthlines_defaults(lens->width, lens->height);
+    o = tu_synth_options(lens, noise, 5);
     o.skew_deg = skew_deg;
-    o.noise = noise;
-    o.seed = 5;
     o.spacing = 8.0;
-    o.theta_keep_deg = 0.5 * lens->fov_deg;
-    assert_int_equal(eigcal_synthlines_make(&lens->model, &o, ls, err, sizeof err), 0);
+    assert_int_equal(tu_synth(lens, &o, ls), 0);
 }
 
 /* With target 0 the cost, gradient and Hessian are eq. (39)'s, whatever the orientation. */

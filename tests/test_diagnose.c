@@ -64,17 +64,7 @@ static int refit_robust(void *user, struct eigcal_lineset *sub, const struct eig
 static void make_lines(double noise, unsigned long seed, double skew_deg, int bow_position, double bow,
                        struct eigcal_lineset *ls, struct tu_lens *lens)
 {
-    char err[256];
-    struct eigcal_synthlines_options o;
-    tu_lens(0, lens);
-    o = eigcal_synthlines_defaults(lens->width, lens->height);
-    o.noise = noise;
-    o.seed = seed;
-    o.theta_keep_deg = 0.5 * lens->fov_deg;
-    o.skew_deg = skew_deg;
-    o.bow_position = bow_position;
-    o.bow = bow;
-    assert_int_equal(eigcal_synthlines_make(&lens->model, &o, ls, err, sizeof err), 0);
+    assert_int_equal(tu_defect_lines(noise, seed, skew_deg, bow_position, bow, lens, ls), 0);
 }
 
 /* A fit of degree 3 of the set, started from the truth (the diagnostics, not the start, are

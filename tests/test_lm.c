@@ -19,13 +19,9 @@
 static int lines_dense(const struct tu_lens *lens, double noise, unsigned long seed, double spacing,
                        struct eigcal_lineset *ls)
 {
-    char err[256];
-    struct eigcal_synthlines_options o = eigcal_synthlines_defaults(lens->width, lens->height);
-    o.noise = noise;
-    o.seed = seed;
+    struct eigcal_synthlines_options o = tu_synth_options(lens, noise, seed);
     o.spacing = spacing;
-    o.theta_keep_deg = 0.5 * lens->fov_deg;
-    return eigcal_synthlines_make(&lens->model, &o, ls, err, sizeof err);
+    return tu_synth(lens, &o, ls);
 }
 
 /* Calibrate ls with all terms and the pixel weights (base projection, degree), asserting

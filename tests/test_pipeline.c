@@ -363,35 +363,33 @@ static void test_refuse_line_without_extent(void **state)
  * every point at the end of its branch; each is refused with its reason, and cpo is not. */
 static void test_refuse_undetermined_real_lines(void **state)
 {
+    /* the constraints or the base (0, -1: the default), the degeneracy and its message */
+    static const struct {
+        unsigned use;
+        int projection, flag;
+        const char *why;
+    } bad[3] = {
+        {EIGCAL_USE_COLLINEAR, -1, EIGCAL_PIPELINE_D_RUNAWAY, "ran away"},
+        {EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL, -1, EIGCAL_PIPELINE_D_SINGULAR,
+         "do not determine every parameter"},
+        {0, EIGCAL_PROJ_PERSPECTIVE, EIGCAL_PIPELINE_D_BRANCH, "no valid branch"},
+    };
+    int k;
     struct eigcal_lineset ls;
     struct eigcal_pipeline_options o;
     struct eigcal_pipeline_result r;
     (void)state;
     fisheye1(&ls);
-
-    o = eigcal_pipeline_options_default();
-    o.use = EIGCAL_USE_COLLINEAR;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
-    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
-    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_RUNAWAY);
-    assert_non_null(strstr(r.error, "ran away"));
-    eigcal_pipeline_result_free(&r);
-
-    o = eigcal_pipeline_options_default();
-    o.use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PARALLEL;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
-    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
-    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_SINGULAR);
-    assert_non_null(strstr(r.error, "do not determine every parameter"));
-    eigcal_pipeline_result_free(&r);
-
-    o = eigcal_pipeline_options_default();
-    o.projection = EIGCAL_PROJ_PERSPECTIVE;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
-    assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
-    assert_true(r.degeneracy & EIGCAL_PIPELINE_D_BRANCH);
-    assert_non_null(strstr(r.error, "no valid branch"));
-    eigcal_pipeline_result_free(&r);
+    for (k = 0; k < 3; k++) {
+        o = eigcal_pipeline_options_default();
+        if (bad[k].use) o.use = bad[k].use;
+        if (bad[k].projection >= 0) o.projection = bad[k].projection;
+        assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+        assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
+        assert_true(r.degeneracy & bad[k].flag);
+        assert_non_null(strstr(r.error, bad[k].why));
+        eigcal_pipeline_result_free(&r);
+    }
 
     o = eigcal_pipeline_options_default();
     assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), 0);
@@ -558,17 +556,7 @@ static void test_write_all_or_nothing(void **state)
 static void defect_lines(double noise, double skew_deg, int bow_position, double bow, struct tu_lens *lens,
                          struct eigcal_lineset *ls)
 {
-    char err[256];
-    struct eigcal_synthlines_options o;
-    tu_lens(0, lens);
-    o = eigcal_synthlines_defaults(lens->width, lens->height);
-    o.noise = noise;
-    o.seed = 12;
-    o.theta_keep_deg = 0.5 * lens->fov_deg;
-    o.skew_deg = skew_deg;
-    o.bow_position = bow_position;
-    o.bow = bow;
-    assert_int_equal(eigcal_synthlines_make(&lens->model, &o, ls, err, sizeof err), 0);
+    assert_int_equal(tu_defect_lines(noise, 12, skew_deg, bow_position, bow, lens, ls), 0);
 }
 
 static int warning_has(const struct eigcal_pipeline_result *r, int code, const char *text)

@@ -41,18 +41,43 @@ void tu_lens(int which, struct tu_lens *out)
     }
 }
 
-int tu_lines(const struct tu_lens *lens, double noise, unsigned long seed, struct eigcal_lineset *ls)
+struct eigcal_synthlines_options tu_synth_options(const struct tu_lens *lens, double noise,
+                                                  unsigned long seed)
 {
-    char err[256];
     struct eigcal_synthlines_options o = eigcal_synthlines_defaults(lens->width, lens->height);
     o.noise = noise;
     o.seed = seed;
     o.theta_keep_deg = 0.5 * lens->fov_deg;
-    if (eigcal_synthlines_make(&lens->model, &o, ls, err, sizeof err) != 0) {
-        fprintf(stderr, "tu_lines: %s\n", err);
+    return o;
+}
+
+int tu_synth(const struct tu_lens *lens, const struct eigcal_synthlines_options *o,
+             struct eigcal_lineset *ls)
+{
+    char err[256];
+    if (eigcal_synthlines_make(&lens->model, o, ls, err, sizeof err) != 0) {
+        fprintf(stderr, "tu_synth: %s\n", err);
         return -1;
     }
     return 0;
+}
+
+int tu_lines(const struct tu_lens *lens, double noise, unsigned long seed, struct eigcal_lineset *ls)
+{
+    struct eigcal_synthlines_options o = tu_synth_options(lens, noise, seed);
+    return tu_synth(lens, &o, ls);
+}
+
+int tu_defect_lines(double noise, unsigned long seed, double skew_deg, int bow_position,
+                    double bow, struct tu_lens *lens, struct eigcal_lineset *ls)
+{
+    struct eigcal_synthlines_options o;
+    tu_lens(0, lens);
+    o = tu_synth_options(lens, noise, seed);
+    o.skew_deg = skew_deg;
+    o.bow_position = bow_position;
+    o.bow = bow;
+    return tu_synth(lens, &o, ls);
 }
 
 double tu_rtheta_error(const struct eigcal_model *est, const struct eigcal_model *truth,

@@ -6,6 +6,7 @@
 #include "eigcal/lm.h"
 #include "host/io/lines_io.h"
 #include "host/io/calib_io.h"
+#include "host/synth/synthlines.h"
 
 /* The three lenses of the acceptance checks, on a w x h image:
  * 0: stereographic with odd deviations (a1, a2 nonzero), 640x480;
@@ -21,6 +22,21 @@ void tu_lens(int which, struct tu_lens *out);
 
 /* Exact (noise = 0) or noisy projected stripe lines, 10 positions x 4 angles. */
 int tu_lines(const struct tu_lens *lens, double noise, unsigned long seed, struct eigcal_lineset *ls);
+
+/* The options tu_lines uses: eigcal_synthlines_defaults for the lens's image with noise (px),
+ * seed and theta_keep_deg half the lens's field; change more before tu_synth. */
+struct eigcal_synthlines_options tu_synth_options(const struct tu_lens *lens, double noise,
+                                                  unsigned long seed);
+
+/* eigcal_synthlines_make of lens with o into ls. Returns 0, or -1 with the message on
+ * stderr. */
+int tu_synth(const struct tu_lens *lens, const struct eigcal_synthlines_options *o,
+             struct eigcal_lineset *ls);
+
+/* tu_lines of tu_lens(0) (into *lens) with target defects: a common skew of the orthogonal
+ * pairs (deg) and a bow of the stripes at one position (px; position -1: none). */
+int tu_defect_lines(double noise, unsigned long seed, double skew_deg, int bow_position,
+                    double bow, struct tu_lens *lens, struct eigcal_lineset *ls);
 
 /* Max |r_est(theta) - r_true(theta)| over theta in [0, theta_max_deg]. */
 double tu_rtheta_error(const struct eigcal_model *est, const struct eigcal_model *truth,
