@@ -305,79 +305,84 @@ static void test_eig3_subnormal_input(void **state)
 
 /* ---- degenerate families, each at every scale ---- */
 
-/* Diagonal matrices with distinct, double, triple and zero entries in every order. */
-static void test_eig3_diagonal_matrices(void **state)
+/* A family: count matrices from make(r, n, A) at every scale, checked and reported as what
+ * (the generator's random stream seeded once with seed, as each family always was). */
+static void check_family(const char *what, unsigned seed, int count,
+                         void (*make)(struct tu_xoshiro *r, int n, double A[9]))
 {
     struct tu_xoshiro r;
     struct worst wst = {0, 0, 0, 0, 0};
-    double A[9], d[3];
-    int s, n, kind;
-    (void)state;
-    tu_xoshiro_seed(&r, 3u);
+    double A[9];
+    int s, n;
+    tu_xoshiro_seed(&r, seed);
     for (s = 0; s < N_SCALES; ++s)
-        for (n = 0; n < N_FAMILY; ++n) {
-            kind = n % 5;
-            d[0] = rng_sym(&r); d[1] = rng_sym(&r); d[2] = rng_sym(&r);
-            if (kind == 1) d[(n / 5) % 3] = d[(n / 5 + 1) % 3];
-            if (kind == 2) d[1] = d[2] = d[0];
-            if (kind == 3) d[(n / 5) % 3] = 0.0;
-            if (kind == 4) d[(n / 5) % 3] = d[(n / 5 + 1) % 3] = 0.0;
-            memset(A, 0, sizeof A);
-            A[0] = d[0]; A[4] = d[1]; A[8] = d[2];
+        for (n = 0; n < count; ++n) {
+            make(&r, n, A);
             scale_matrix(A, scales[s]);
             check_matrix(A, &wst);
         }
-    worst_report("diagonal", &wst, 1);
+    worst_report(what, &wst, 1);
+}
+
+static void make_diagonal(struct tu_xoshiro *r, int n, double A[9])
+{
+    double d[3];
+    int kind = n % 5;
+    d[0] = rng_sym(r); d[1] = rng_sym(r); d[2] = rng_sym(r);
+    if (kind == 1) d[(n / 5) % 3] = d[(n / 5 + 1) % 3];
+    if (kind == 2) d[1] = d[2] = d[0];
+    if (kind == 3) d[(n / 5) % 3] = 0.0;
+    if (kind == 4) d[(n / 5) % 3] = d[(n / 5 + 1) % 3] = 0.0;
+    memset(A, 0, 9 * sizeof *A);
+    A[0] = d[0]; A[4] = d[1]; A[8] = d[2];
+}
+
+/* Diagonal matrices with distinct, double, triple and zero entries in every order. */
+static void test_eig3_diagonal_matrices(void **state)
+{
+    (void)state;
+    check_family("diagonal", 3u, N_FAMILY, make_diagonal);
+}
+
+static void make_repeated(struct tu_xoshiro *r, int n, double A[9])
+{
+    double Q[9], d[3];
+    random_rotation(r, Q);
+    d[0] = d[1] = rng_sym(r);
+    d[2] = (n % 4 == 0) ? d[0] : (n % 4 == 1) ? -d[0] : rng_sym(r);
+    if (n % 8 == 3) { /* the double eigenvalue in the middle and at each end */
+        double t = d[2]; d[2] = d[0]; d[0] = t;
+    }
+    rotated_diagonal(Q, d, A);
 }
 
 /* Double and triple eigenvalues: Q diag(a, a, b) Q^T and Q diag(a, a, a) Q^T. */
 static void test_eig3_repeated_eigenvalues(void **state)
 {
-    struct tu_xoshiro r;
-    struct worst wst = {0, 0, 0, 0, 0};
-    double A[9], Q[9], d[3];
-    int s, n;
     (void)state;
-    tu_xoshiro_seed(&r, 4u);
-    for (s = 0; s < N_SCALES; ++s)
-        for (n = 0; n < 2 * N_FAMILY; ++n) {
-            random_rotation(&r, Q);
-            d[0] = d[1] = rng_sym(&r);
-            d[2] = (n % 4 == 0) ? d[0] : (n % 4 == 1) ? -d[0] : rng_sym(&r);
-            if (n % 8 == 3) { /* the double eigenvalue in the middle and at each end */
-                double t = d[2]; d[2] = d[0]; d[0] = t;
-            }
-            rotated_diagonal(Q, d, A);
-            scale_matrix(A, scales[s]);
-            check_matrix(A, &wst);
-        }
-    worst_report("double and triple", &wst, 1);
+    check_family("double and triple", 4u, 2 * N_FAMILY, make_repeated);
+}
+
+static void make_rank_deficient(struct tu_xoshiro *r, int n, double A[9])
+{
+    double u[3], v[3], a, b;
+    int i, j;
+    for (i = 0; i < 3; ++i) {
+        u[i] = rng_sym(r);
+        v[i] = rng_sym(r);
+    }
+    a = (n & 2) ? -1.0 : 1.0;
+    b = (n & 1) ? rng_sym(r) : 0.0; /* odd n: rank 2 */
+    for (i = 0; i < 3; ++i)
+        for (j = 0; j < 3; ++j)
+            A[3 * i + j] = a * u[i] * u[j] + b * v[i] * v[j];
 }
 
 /* Rank 1 (u u^T) and rank 2 (a u u^T + b v v^T) matrices. */
 static void test_eig3_rank_deficient(void **state)
 {
-    struct tu_xoshiro r;
-    struct worst wst = {0, 0, 0, 0, 0};
-    double A[9], u[3], v[3], a, b;
-    int s, n, i, j;
     (void)state;
-    tu_xoshiro_seed(&r, 5u);
-    for (s = 0; s < N_SCALES; ++s)
-        for (n = 0; n < 2 * N_FAMILY; ++n) {
-            for (i = 0; i < 3; ++i) {
-                u[i] = rng_sym(&r);
-                v[i] = rng_sym(&r);
-            }
-            a = (n & 2) ? -1.0 : 1.0;
-            b = (n & 1) ? rng_sym(&r) : 0.0; /* odd n: rank 2 */
-            for (i = 0; i < 3; ++i)
-                for (j = 0; j < 3; ++j)
-                    A[3 * i + j] = a * u[i] * u[j] + b * v[i] * v[j];
-            scale_matrix(A, scales[s]);
-            check_matrix(A, &wst);
-        }
-    worst_report("rank 1 and 2", &wst, 1);
+    check_family("rank 1 and 2", 5u, 2 * N_FAMILY, make_rank_deficient);
 }
 
 /* The zero matrix (with +0 and -0 entries): eigenvalues exactly 0, V orthonormal. */

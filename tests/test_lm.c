@@ -38,6 +38,18 @@ static int fit_errors(const struct eigcal_lineset *ls, const struct tu_lens *len
     return rep.total_iterations;
 }
 
+/* fit_errors, printed with what, and asserted within max_e and max_pp (px). */
+static void fit_within(const struct eigcal_lineset *ls, const struct tu_lens *lens, int projection,
+                       int degree, const char *what, double max_e, double max_pp)
+{
+    double e, pp;
+    int iterations = fit_errors(ls, lens, projection, degree, &e, &pp);
+    print_message("%s (%s, K=%d), %d points: r err %.2e px, pp err %.2e px, %d iterations\n",
+                  lens->name, what, degree, ls->npoints, e, pp, iterations);
+    assert_true(e < max_e);
+    assert_true(pp < max_pp);
+}
+
 /* Exact lines through the three acceptance lenses: r(theta) and the principal point within
  * 0.01 px, fitted with the lens's own base projection and with the stereographic default. */
 static void test_exact_lines_recover_lens(void **state)
@@ -47,21 +59,11 @@ static void test_exact_lines_recover_lens(void **state)
     for (which = 0; which < 3; which++) {
         struct tu_lens lens;
         struct eigcal_lineset ls;
-        double e, pp;
-        int iterations;
         tu_lens(which, &lens);
         assert_int_equal(tu_lines(&lens, 0.0, 1, &ls), 0);
-        iterations = fit_errors(&ls, &lens, lens.model.projection, 4, &e, &pp);
-        print_message("%s (own projection, K=4): r err %.2e px, pp err %.2e px, %d iterations\n", lens.name, e, pp, iterations);
-        assert_true(e < 0.01);
-        assert_true(pp < 0.01);
-        if (which != 2) {
-            /* the stereographic base with correction terms stands in for the others */
-            fit_errors(&ls, &lens, EIGCAL_PROJ_STEREOGRAPHIC, 6, &e, &pp);
-            print_message("%s (stereographic base, K=6): r err %.2e px, pp err %.2e px\n", lens.name, e, pp);
-            assert_true(e < 0.01);
-            assert_true(pp < 0.01);
-        }
+        fit_within(&ls, &lens, lens.model.projection, 4, "own projection", 0.01, 0.01);
+        /* the stereographic base with correction terms stands in for the others */
+        if (which != 2) fit_within(&ls, &lens, EIGCAL_PROJ_STEREOGRAPHIC, 6, "stereographic base", 0.01, 0.01);
         eigcal_lineset_free(&ls);
     }
 }
@@ -93,18 +95,14 @@ static void test_high_degree_converges(void **state)
  * of gamma_3. The statistical weights propagated from the point noise fix it. */
 static void test_noisy_lines_recover_lens(void **state)
 {
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
     int which;
     (void)state;
     for (which = 0; which < 3; which++) {
-        struct tu_lens lens;
-        struct eigcal_lineset ls;
-        double e, pp;
         tu_lens(which, &lens);
         assert_int_equal(lines_dense(&lens, 0.3, 77, 1.25, &ls), 0);
-        fit_errors(&ls, &lens, lens.model.projection, 3, &e, &pp);
-        print_message("%s, 0.3 px noise, %d points: r err %.3f px, pp err %.3f px\n", lens.name, ls.npoints, e, pp);
-        assert_true(e < 0.1);
-        assert_true(pp < 0.15);
+        fit_within(&ls, &lens, lens.model.projection, 3, "0.3 px noise", 0.1, 0.15);
         eigcal_lineset_free(&ls);
     }
 }
