@@ -253,35 +253,65 @@ static float *new_image(int w, int h)
     return img;
 }
 
+/* A w x h image of the values f(x, y, par) at the pixel centres' integer coordinates. */
+static float *image_of(int w, int h, float (*f)(int x, int y, const double *par), const double *par)
+{
+    float *img = new_image(w, h);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++)
+            img[y * w + x] = f(x, y, par);
+    return img;
+}
+
+/* A bright disc of radius par[2] about (par[0], par[1]). */
+static float disc(int x, int y, const double *par)
+{
+    return hypot(x - par[0], y - par[1]) < par[2] ? 1.0f : 0.0f;
+}
+
+/* A straight edge x nx + y ny = c (par = nx, ny, c) blurred by a Gaussian of sigma par[3]. */
+static float blurred_edge(int x, int y, const double *par)
+{
+    return (float)(0.5 * erfc(-(x * par[0] + y * par[1] - par[2]) / (par[3] * sqrt(2.0))));
+}
+
+/* The bright square x > par[0], y > par[0]. */
+static float square(int x, int y, const double *par)
+{
+    return (x > par[0] && y > par[0]) ? 1.0f : 0.0f;
+}
+
 /* eigcal_edges_find on img (mask may be NULL) with the default options (left in *o), the
  * statistics zeroed first; ch is initialised here and freed by the caller. */
+/* One run of the edge finder: its default options, its statistics and its chains. */
+struct edge_run {
+    struct eigcal_edge_options o;
+    struct eigcal_edge_stats st;
+    struct eigcal_chains ch;
+};
+
 static void find_edges(const float *img, int w, int h, const unsigned char *mask,
-                       struct eigcal_edge_options *o, struct eigcal_chains *ch,
-                       struct eigcal_edge_stats *st)
+                       struct edge_run *e)
 {
-    eigcal_edge_options_default(o);
-    memset(st, 0, sizeof *st);
-    eigcal_chains_init(ch);
-    assert_int_equal(eigcal_edges_find(img, w, h, mask, o, ch, st), 0);
+    eigcal_edge_options_default(&e->o);
+    memset(&e->st, 0, sizeof e->st);
+    eigcal_chains_init(&e->ch);
+    assert_int_equal(eigcal_edges_find(img, w, h, mask, &e->o, &e->ch, &e->st), 0);
 }
 
 /* A disc: its contour is closed and dropped (no straight line images as a loop). */
 static void test_edges_closed_contour_dropped(void **state)
 {
+    static const double par[3] = {60.3, 49.6, 30.0};
     (void)state;
     int w = 120, h = 100;
-    float *img = new_image(w, h);
-    for (int y = 0; y < h; y++)
-        for (int x = 0; x < w; x++)
-            img[y * w + x] = hypot(x - 60.3, y - 49.6) < 30.0 ? 1.0f : 0.0f;
-    struct eigcal_edge_options o;
-    struct eigcal_edge_stats st;
-    struct eigcal_chains ch;
-    find_edges(img, w, h, NULL, &o, &ch, &st);
-    assert_int_equal(st.closed, 1);
-    assert_int_equal(ch.nchains, 0);
-    assert_true(st.points > 100);
-    eigcal_chains_free(&ch);
+    float *img = image_of(w, h, disc, par);
+    struct edge_run e;
+    find_edges(img, w, h, NULL, &e);
+    assert_int_equal(e.st.closed, 1);
+    assert_int_equal(e.ch.nchains, 0);
+    assert_true(e.st.points > 100);
+    eigcal_chains_free(&e.ch);
     free(img);
 }
 
@@ -290,55 +320,47 @@ static void test_edges_straight_resampled_evenly(void **state)
 {
     (void)state;
     int w = 200, h = 150;
-    float *img = new_image(w, h);
     double nx = cos(0.3), ny = sin(0.3), c = 80.37;
-    for (int y = 0; y < h; y++)
-        for (int x = 0; x < w; x++)
-            img[y * w + x] = (float)(0.5 * erfc(-(x * nx + y * ny - c) / (1.2 * sqrt(2.0))));
-    struct eigcal_edge_options o;
-    struct eigcal_edge_stats st;
-    struct eigcal_chains ch;
-    find_edges(img, w, h, NULL, &o, &ch, &st);
-    assert_int_equal(ch.nchains, 1);
-    assert_int_equal(st.kept, 1);
+    const double par[4] = {nx, ny, c, 1.2};
+    float *img = image_of(w, h, blurred_edge, par);
+    struct edge_run e;
+    find_edges(img, w, h, NULL, &e);
+    assert_int_equal(e.ch.nchains, 1);
+    assert_int_equal(e.st.kept, 1);
     double worst = 0.0;
-    for (int i = ch.start[0]; i < ch.start[1]; i++) {
-        double d = fabs(ch.xy[2 * i] * nx + ch.xy[2 * i + 1] * ny - c);
+    for (int i = e.ch.start[0]; i < e.ch.start[1]; i++) {
+        double d = fabs(e.ch.xy[2 * i] * nx + e.ch.xy[2 * i + 1] * ny - c);
         worst = d > worst ? d : worst;
-        if (i > ch.start[0]) {
-            double sp = hypot(ch.xy[2 * i] - ch.xy[2 * i - 2], ch.xy[2 * i + 1] - ch.xy[2 * i - 1]);
-            assert_true(fabs(sp - o.spacing) < 0.1 * o.spacing);
+        if (i > e.ch.start[0]) {
+            double sp = hypot(e.ch.xy[2 * i] - e.ch.xy[2 * i - 2], e.ch.xy[2 * i + 1] - e.ch.xy[2 * i - 1]);
+            assert_true(fabs(sp - e.o.spacing) < 0.1 * e.o.spacing);
         }
     }
-    printf("    straight edge: %d points, worst offset %.4f px\n", ch.npoints, worst);
+    printf("    straight edge: %d points, worst offset %.4f px\n", e.ch.npoints, worst);
     assert_true(worst < 0.03);
-    eigcal_chains_free(&ch);
+    eigcal_chains_free(&e.ch);
     free(img);
 }
 
 /* An L-shaped edge (the corner of a bright square): split at the corner into two chains. */
 static void test_edges_corner_split(void **state)
 {
+    static const double par[1] = {60.0};
     (void)state;
     int w = 160, h = 160;
-    float *img = new_image(w, h);
-    for (int y = 0; y < h; y++)
-        for (int x = 0; x < w; x++)
-            img[y * w + x] = (x > 60 && y > 60) ? 1.0f : 0.0f;
+    float *img = image_of(w, h, square, par);
     assert_int_equal(eigcal_edges_gauss(img, w, h, 0.8), 0);
-    struct eigcal_edge_options o;
-    struct eigcal_edge_stats st;
-    struct eigcal_chains ch;
-    find_edges(img, w, h, NULL, &o, &ch, &st);
-    assert_int_equal(st.corner_splits, 1);
-    assert_int_equal(ch.nchains, 2);
+    struct edge_run e;
+    find_edges(img, w, h, NULL, &e);
+    assert_int_equal(e.st.corner_splits, 1);
+    assert_int_equal(e.ch.nchains, 2);
     /* Neither piece reaches round the corner. */
     for (int k = 0; k < 2; k++) {
-        double x0 = ch.xy[2 * ch.start[k]], y0 = ch.xy[2 * ch.start[k] + 1];
-        double x1 = ch.xy[2 * (ch.start[k + 1] - 1)], y1 = ch.xy[2 * (ch.start[k + 1] - 1) + 1];
+        double x0 = e.ch.xy[2 * e.ch.start[k]], y0 = e.ch.xy[2 * e.ch.start[k] + 1];
+        double x1 = e.ch.xy[2 * (e.ch.start[k + 1] - 1)], y1 = e.ch.xy[2 * (e.ch.start[k + 1] - 1) + 1];
         assert_true(fabs(x1 - x0) < 1.0 || fabs(y1 - y0) < 1.0);
     }
-    eigcal_chains_free(&ch);
+    eigcal_chains_free(&e.ch);
     free(img);
 }
 
@@ -357,16 +379,14 @@ static void test_edges_mask_cuts_chains(void **state)
             if (x > 185)
                 mask[y * w + x] = 0; /* leaves a 14 px stub at the right */
         }
-    struct eigcal_edge_options o;
-    struct eigcal_edge_stats st;
-    struct eigcal_chains ch;
-    find_edges(img, w, h, mask, &o, &ch, &st);
-    assert_int_equal(ch.nchains, 2);
-    for (int i = 0; i < ch.npoints; i++) {
-        int x = (int)floor(ch.xy[2 * i]);
+    struct edge_run e;
+    find_edges(img, w, h, mask, &e);
+    assert_int_equal(e.ch.nchains, 2);
+    for (int i = 0; i < e.ch.npoints; i++) {
+        int x = (int)floor(e.ch.xy[2 * i]);
         assert_true(x < 90 || (x >= 110 && x < 186));
     }
-    eigcal_chains_free(&ch);
+    eigcal_chains_free(&e.ch);
     free(img);
     free(mask);
 }
