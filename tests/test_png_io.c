@@ -115,22 +115,34 @@ static void write_test_gray8(const char *path, int w, int h)
     eigcal_grayf_free(&g);
 }
 
+typedef int (*gray_writer)(const char *path, const struct eigcal_grayf *img, char *err,
+                           size_t errlen);
+
+/* g written to the test file name (its path in path, n bytes) with write and read back
+ * into r, both asserted to succeed. */
+static void write_read(gray_writer write, const struct eigcal_grayf *g, const char *name, char *path,
+                       size_t n, struct eigcal_grayf *r)
+{
+    char err[512];
+    tpath(path, n, name);
+    assert_int_equal(write(path, g, err, sizeof err), 0);
+    assert_int_equal(eigcal_png_read_gray(path, r, err, sizeof err), 0);
+}
+
 /* 8-bit grey: every value k/255 reads back exactly, and no temporary file is left. */
 static void test_gray8_roundtrip_exact(void **state)
 {
     struct eigcal_grayf g, r;
-    char path[512], err[512];
+    char path[512];
     int i;
 
     (void)state;
-    tpath(path, sizeof path, "g8.png");
     assert_int_equal(eigcal_grayf_alloc(&g, 37, 11), 0);
     for (i = 0; i < 37 * 11; i++)
         g.data[i] = (float)((i % 256) / 255.0);
     g.data[0] = -0.5f; /* clamped to 0 */
     g.data[1] = 2.0f;  /* clamped to 1 */
-    assert_int_equal(eigcal_png_write_gray8(path, &g, err, sizeof err), 0);
-    assert_int_equal(eigcal_png_read_gray(path, &r, err, sizeof err), 0);
+    write_read(eigcal_png_write_gray8, &g, "g8.png", path, sizeof path, &r);
     assert_int_equal(r.width, 37);
     assert_int_equal(r.height, 11);
     assert_near(r.data[0], 0.0, 1e-7);
@@ -152,12 +164,10 @@ static void test_gray16_roundtrip_full_precision(void **state)
     int i;
 
     (void)state;
-    tpath(path, sizeof path, "g16.png");
     assert_int_equal(eigcal_grayf_alloc(&g, 64, 50), 0);
     for (i = 0; i < 64 * 50; i++)
         g.data[i] = (float)(((unsigned)i * 2654435761u % 65536u) / 65535.0);
-    assert_int_equal(eigcal_png_write_gray16(path, &g, err, sizeof err), 0);
-    assert_int_equal(eigcal_png_read_gray(path, &r, err, sizeof err), 0);
+    write_read(eigcal_png_write_gray16, &g, "g16.png", path, sizeof path, &r);
     for (i = 0; i < 64 * 50; i++)
         assert_near(r.data[i], g.data[i], 1e-7);
     /* not merely 8-bit: some value differs from every 8-bit level */

@@ -2,10 +2,8 @@
 # End-to-end runs of eigcal-calibrate: a known answer from the committed example, and
 # malformed lines files that must fail with exit 1, a line number and no output file.
 set -u
-BIN=${EIGCAL_BIN:-build/bin}
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir calibrate
 
 # 1. The example (stereographic lens with odd terms, 0.3 px noise) against its true lens.
 "$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/c.json" --degree 3 --quiet || fail "calibrate exited $?"

@@ -7,10 +7,8 @@
 # JSON carries the new sections, --no-resample leaves them null, and the report marks the
 # extrapolated range.
 set -u
-BIN=${EIGCAL_BIN:-build/bin}
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir calibrate-diagnose
 D=tests/data/fisheye1.lines
 
 "$BIN/eigcal-calibrate" "$D" -o "$T/robust.json" --report "$T/rep" --quiet 2>"$T/robust.err" ||

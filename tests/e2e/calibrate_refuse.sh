@@ -4,10 +4,8 @@
 # sentence saying what is missing, and leave no file; --allow-degenerate writes the file,
 # marked, with unknown deviations as null.
 set -u
-BIN=${EIGCAL_BIN:-build/bin}
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir calibrate-refuse
 FE=tests/data/fisheye1.lines
 
 # refuse NAME WANT ARGS...: exit 1, WANT in the message, no calibration file or temporary.

@@ -3,10 +3,8 @@
 # to the truth with the defaults; broken sessions fail with exit 1, a message naming the
 # problem and no output file; --report writes its pictures.
 set -u
-BIN=${EIGCAL_BIN:-build/bin}
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir calibrate-session
 
 "$BIN/eigcal-synth" --projection equidistant --fov 190 --seed 7 -o "$T/s" >/dev/null 2>&1 || fail "synth"
 "$BIN/eigcal-calibrate" "$T/s" -o "$T/c.json" --report "$T/rep" --quiet 2>"$T/log" || { cat "$T/log"; fail "calibrate exited $?"; }

@@ -4,10 +4,9 @@
 # ASan and UBSan and a plain main (tests/fuzz/replay.c) as EIGCAL_BUILD/fuzz-replay/NAME.
 # Any sanitizer report, leak or broken harness property aborts the replay and fails here.
 set -u
-B=${EIGCAL_BUILD:-build}
-T=$(mktemp -d)
-trap 'rm -rf "$T"' EXIT
-fail() { echo "FAIL: $*"; exit 1; }
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir fuzz-replay
+B=$BUILD
 
 n=0
 for src in tests/fuzz/fuzz_*.c; do
