@@ -53,10 +53,7 @@ const char *eigcal_pipeline_constraints_name(unsigned use)
 }
 
 static void say(const struct eigcal_pipeline_options *o, int level, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
+    EIGCAL_PRINTF(3, 4);
 static void say(const struct eigcal_pipeline_options *o, int level, const char *fmt, ...)
 {
     char buf[1024];
@@ -69,10 +66,7 @@ static void say(const struct eigcal_pipeline_options *o, int level, const char *
 }
 
 static void warn(struct eigcal_pipeline_result *r, int code, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
+    EIGCAL_PRINTF(3, 4);
 static void warn(struct eigcal_pipeline_result *r, int code, const char *fmt, ...)
 {
     va_list ap;
@@ -84,18 +78,16 @@ static void warn(struct eigcal_pipeline_result *r, int code, const char *fmt, ..
     r->nwarnings++;
 }
 
+/* Record the failure and its message (printf-style) in r; -1. */
 static int fail(struct eigcal_pipeline_result *r, int failure, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
+    EIGCAL_PRINTF(3, 4);
 static int fail(struct eigcal_pipeline_result *r, int failure, const char *fmt, ...)
 {
     va_list ap;
-    r->failure = failure;
     va_start(ap, fmt);
     vsnprintf(r->error, sizeof r->error, fmt, ap);
     va_end(ap);
+    r->failure = failure;
     return -1;
 }
 

@@ -44,6 +44,14 @@ void eigcal_atomic_abort(FILE *f, const char *tmp_path);
  * leaves no file and no temporary behind. */
 int eigcal_atomic_write_buffer(const char *path, const void *data, size_t len, char *err, size_t errlen);
 
+/* The printf format check of GCC and Clang on a function's format argument f and its first
+ * variable argument a (nothing elsewhere). */
+#if defined(__GNUC__)
+#define EIGCAL_PRINTF(f, a) __attribute__((format(printf, f, a)))
+#else
+#define EIGCAL_PRINTF(f, a)
+#endif
+
 /* printf into the caller's message buffer err (errlen bytes, cut to fit): the err/errlen
  * convention of the host functions. Does nothing when err is NULL or errlen is 0. */
 void eigcal_set_err(char *err, size_t errlen, const char *fmt, ...)
