@@ -141,18 +141,31 @@ static struct eigcal_report_input fixture_input(const struct fixture *fx, const 
 
 /* The fixture of npos positions (screens 30 degrees off the axis), its report input without
  * extra models, and a fresh folder for the report (its name in dir). */
-static void report_setup(struct fixture *fx, struct eigcal_report_input *in, char *dir, size_t n,
-                         int npos)
+/* A report case: the fixture of npos positions, its report input and a fresh folder. */
+struct report_case {
+    struct fixture fx;
+    struct eigcal_report_input in;
+    char dir[512], err[512];
+};
+
+static void report_setup(struct report_case *rc, int npos)
 {
-    fixture_make(fx, npos, 30.0);
-    *in = fixture_input(fx, NULL, 0);
-    tu_make_tmpdir(dir, n, "report");
+    fixture_make(&rc->fx, npos, 30.0);
+    rc->in = fixture_input(&rc->fx, NULL, 0);
+    tu_make_tmpdir(rc->dir, sizeof rc->dir, "report");
+    rc->err[0] = '\0';
 }
 
-static void report_teardown(struct fixture *fx, const char *dir)
+/* The folder dir removed with its files, and the fixture freed. */
+static void fixture_done(struct fixture *fx, const char *dir)
 {
     remove_tree(dir);
     fixture_free(fx);
+}
+
+static void report_teardown(struct report_case *rc)
+{
+    fixture_done(&rc->fx, rc->dir);
 }
 
 /* All four files appear, the PNGs read back at their sizes with real content, the text names
@@ -196,71 +209,66 @@ static void test_report_write_all_files(void **state)
     assert_non_null(strstr(txt, "rms 0.2100 px, median 0.1500 px, max 2.9000 px"));
     assert_non_null(strstr(txt, "std"));
     free(txt);
-    report_teardown(&fx, dir);
+    fixture_done(&fx, dir);
 }
 
 /* A second write over an existing report replaces the files and still leaves no
  * temporary file. */
 static void test_report_write_overwrites_existing(void **state)
 {
-    struct fixture fx;
-    struct eigcal_report_input in;
-    char dir[512], err[512] = "";
+    struct report_case rc;
     (void)state;
-    report_setup(&fx, &in, dir, sizeof dir, 4);
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
-    in.cov = NULL;
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
-    assert_int_equal(tu_count_entries(dir), 4);
-    assert_true(png_ink(dir, "rtheta.png", 1000, 700) > 0.03);
-    report_teardown(&fx, dir);
+    report_setup(&rc, 4);
+    assert_int_equal(eigcal_report_write(rc.dir, &rc.in, rc.err, sizeof rc.err), 0);
+    rc.in.cov = NULL;
+    assert_int_equal(eigcal_report_write(rc.dir, &rc.in, rc.err, sizeof rc.err), 0);
+    assert_int_equal(tu_count_entries(rc.dir), 4);
+    assert_true(png_ink(rc.dir, "rtheta.png", 1000, 700) > 0.03);
+    report_teardown(&rc);
 }
 
 /* A missing folder is created (one level); a path under a regular file fails with a message
  * naming it, and so does a regular file given as the folder. */
 static void test_report_write_bad_dir_fails(void **state)
 {
-    struct fixture fx;
-    struct eigcal_report_input in;
-    char dir[512], sub[1024], file[1024], err[512] = "";
+    struct report_case rc;
+    char sub[1024], file[1024];
     (void)state;
-    report_setup(&fx, &in, dir, sizeof dir, 3);
-    snprintf(sub, sizeof sub, "%s/new", dir);
-    assert_int_equal(eigcal_report_write(sub, &in, err, sizeof err), 0);
+    report_setup(&rc, 3);
+    snprintf(sub, sizeof sub, "%s/new", rc.dir);
+    assert_int_equal(eigcal_report_write(sub, &rc.in, rc.err, sizeof rc.err), 0);
     assert_int_equal(tu_count_entries(sub), 4);
 
-    snprintf(file, sizeof file, "%s/plain", dir);
+    snprintf(file, sizeof file, "%s/plain", rc.dir);
     tu_write_file(file, "x\n", 2);
-    snprintf(sub, sizeof sub, "%s/plain/report", dir);
-    err[0] = '\0';
-    assert_int_equal(eigcal_report_write(sub, &in, err, sizeof err), -ENOTDIR);
-    assert_non_null(strstr(err, sub));
-    err[0] = '\0';
-    assert_int_equal(eigcal_report_write(file, &in, err, sizeof err), -ENOTDIR);
-    assert_non_null(strstr(err, file));
-    assert_non_null(strstr(err, "not a folder"));
-    report_teardown(&fx, dir);
+    snprintf(sub, sizeof sub, "%s/plain/report", rc.dir);
+    rc.err[0] = '\0';
+    assert_int_equal(eigcal_report_write(sub, &rc.in, rc.err, sizeof rc.err), -ENOTDIR);
+    assert_non_null(strstr(rc.err, sub));
+    rc.err[0] = '\0';
+    assert_int_equal(eigcal_report_write(file, &rc.in, rc.err, sizeof rc.err), -ENOTDIR);
+    assert_non_null(strstr(rc.err, file));
+    assert_non_null(strstr(rc.err, "not a folder"));
+    report_teardown(&rc);
 }
 
 /* A folder that cannot be written (mode 0555; skipped as root, who may write anyway) fails
  * naming the file and leaves nothing behind. */
 static void test_report_write_readonly_dir_fails(void **state)
 {
-    struct fixture fx;
-    struct eigcal_report_input in;
-    char dir[512], err[512] = "";
+    struct report_case rc;
     (void)state;
     if (geteuid() == 0) {
         skip();
         return;
     }
-    report_setup(&fx, &in, dir, sizeof dir, 3);
-    assert_int_equal(chmod(dir, 0555), 0);
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -EACCES);
-    assert_non_null(strstr(err, dir));
-    assert_int_equal(tu_count_entries(dir), 0);
-    chmod(dir, 0755);
-    report_teardown(&fx, dir);
+    report_setup(&rc, 3);
+    assert_int_equal(chmod(rc.dir, 0555), 0);
+    assert_int_equal(eigcal_report_write(rc.dir, &rc.in, rc.err, sizeof rc.err), -EACCES);
+    assert_non_null(strstr(rc.err, rc.dir));
+    assert_int_equal(tu_count_entries(rc.dir), 0);
+    chmod(rc.dir, 0755);
+    report_teardown(&rc);
 }
 
 /* Without per-line residuals or statistics the report computes them: exact lines through
@@ -289,31 +297,29 @@ static void test_report_write_computes_residuals(void **state)
     assert_null(strstr(txt, "(worst: line"));
     free(txt);
     assert_true(png_ink(dir, "residuals.png", 1200, 880) > 0.3);
-    report_teardown(&fx, dir);
+    fixture_done(&fx, dir);
 }
 
 /* Invalid input (no image size, no lines, bad model) fails with a message and writes
  * nothing. */
 static void test_report_write_invalid_input_fails(void **state)
 {
-    struct fixture fx;
-    struct eigcal_report_input in;
-    char dir[512], err[512] = "";
+    struct report_case rc;
     (void)state;
-    report_setup(&fx, &in, dir, sizeof dir, 3);
-    in.width = 0;
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -EINVAL);
-    assert_non_null(strstr(err, "image size"));
-    in = fixture_input(&fx, NULL, 0);
-    in.lines.nlines = 0;
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -EINVAL);
-    in = fixture_input(&fx, NULL, 0);
-    in.model.f = -1.0;
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), -EINVAL);
-    assert_non_null(strstr(err, "model"));
-    assert_int_equal(eigcal_report_write(dir, NULL, err, sizeof err), -EINVAL);
-    assert_int_equal(tu_count_entries(dir), 0);
-    report_teardown(&fx, dir);
+    report_setup(&rc, 3);
+    rc.in.width = 0;
+    assert_int_equal(eigcal_report_write(rc.dir, &rc.in, rc.err, sizeof rc.err), -EINVAL);
+    assert_non_null(strstr(rc.err, "image size"));
+    rc.in = fixture_input(&rc.fx, NULL, 0);
+    rc.in.lines.nlines = 0;
+    assert_int_equal(eigcal_report_write(rc.dir, &rc.in, rc.err, sizeof rc.err), -EINVAL);
+    rc.in = fixture_input(&rc.fx, NULL, 0);
+    rc.in.model.f = -1.0;
+    assert_int_equal(eigcal_report_write(rc.dir, &rc.in, rc.err, sizeof rc.err), -EINVAL);
+    assert_non_null(strstr(rc.err, "model"));
+    assert_int_equal(eigcal_report_write(rc.dir, NULL, rc.err, sizeof rc.err), -EINVAL);
+    assert_int_equal(tu_count_entries(rc.dir), 0);
+    report_teardown(&rc);
 }
 
 /* A real fit of the acceptance lens (degree ladder 1..3 with its covariance) over data that
