@@ -2,6 +2,7 @@
  * extractor is tested against, so the edge position is checked against eigcal_model_project
  * to a tenth of a pixel. */
 #include "host/synth/render.h"
+#include "host/util/vec3.h"
 
 #include <errno.h>
 #include <math.h>
@@ -57,22 +58,16 @@ static void screen_at(double theta_deg, double phi_deg, double roll_deg, double 
 {
     double t = theta_deg * EIGCAL_PI / 180.0, p = phi_deg * EIGCAL_PI / 180.0, r = roll_deg * EIGCAL_PI / 180.0;
     double u[3] = {sin(t) * cos(p), sin(t) * sin(p), cos(t)}, a[3] = {0.0, 1.0, 0.0};
-    double ex[3], ey[3], n;
+    double ex[3], ey[3];
     int i;
 
     if (fabs(u[1]) > 0.9) {
         a[0] = 1.0;
         a[1] = 0.0;
     }
-    ex[0] = a[1] * u[2] - a[2] * u[1];
-    ex[1] = a[2] * u[0] - a[0] * u[2];
-    ex[2] = a[0] * u[1] - a[1] * u[0];
-    n = sqrt(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2]);
-    for (i = 0; i < 3; i++)
-        ex[i] /= n;
-    ey[0] = u[1] * ex[2] - u[2] * ex[1];
-    ey[1] = u[2] * ex[0] - u[0] * ex[2];
-    ey[2] = u[0] * ex[1] - u[1] * ex[0];
+    eigcal_cross3(a, u, ex);
+    assert_int_equal(eigcal_normalize3(ex), 0);
+    eigcal_cross3(u, ex, ey);
     for (i = 0; i < 3; i++) {
         s->center[i] = u[i];
         s->ex[i] = cos(r) * ex[i] + sin(r) * ey[i];
