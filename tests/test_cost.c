@@ -188,6 +188,19 @@ static void test_hessian_exact_at_noise_free_solution(void **state)
     }
 }
 
+/* Lines of tu_lens(0) (noise px, seed) with their view and cost work (free it) of *n doubles. */
+static double *lens_lines_work(double noise, unsigned long seed, struct tu_lens *lens,
+                               struct eigcal_lineset *ls, struct eigcal_lines *L, size_t *n)
+{
+    double *work;
+    tu_lens(0, lens);
+    assert_int_equal(tu_lines(lens, noise, seed, ls), 0);
+    *L = eigcal_lineset_view(ls);
+    work = tu_cost_work(lens->model.degree + 3, L, n);
+    assert_non_null(work);
+    return work;
+}
+
 /* Noise-free data through the true lens give costs at rounding level. */
 static void test_costs_vanish_at_truth(void **state)
 {
@@ -197,11 +210,7 @@ static void test_costs_vanish_at_truth(void **state)
     double j[3], one[3] = {1, 1, 1}, *work;
     size_t n;
     (void)state;
-    tu_lens(0, &lens);
-    assert_int_equal(tu_lines(&lens, 0.0, 1, &ls), 0);
-    L = eigcal_lineset_view(&ls);
-    work = tu_cost_work(lens.model.degree + 3, &L, &n);
-    assert_non_null(work);
+    work = lens_lines_work(0.0, 1, &lens, &ls, &L, &n);
     assert_int_equal(eigcal_cost_eval(&lens.model, &L, EIGCAL_USE_ALL, one, j, NULL, NULL, NULL, work, n), EIGCAL_OK);
     assert_true(j[0] < 1e-9 && j[1] < 1e-12 && j[2] < 1e-12);
     lens.model.f *= 1.01;
@@ -223,11 +232,7 @@ static void test_line_moment_matches_j1(void **state)
     size_t n;
     int k, pix, i, a, b;
     (void)state;
-    tu_lens(0, &lens);
-    assert_int_equal(tu_lines(&lens, 0.3, 7, &ls), 0);
-    L = eigcal_lineset_view(&ls);
-    work = tu_cost_work(lens.model.degree + 3, &L, &n);
-    assert_non_null(work);
+    work = lens_lines_work(0.3, 7, &lens, &ls, &L, &n);
     for (k = 0; k < L.nlines; k++) {
         double H[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
         for (i = L.line_start[k]; i < L.line_start[k + 1]; i++) {
