@@ -12,6 +12,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "host/calib/plot.h"
 #include "host/util/atomic.h"
 
 #define PLOT_FONT "DejaVu Sans"
@@ -90,6 +91,14 @@ static void jnum(FILE *f, double x)
     else fputs("null", f);
 }
 
+/* x, then ', "key": ' and y, both as jnum writes them. */
+static void jnum_then(FILE *f, double x, const char *key, double y)
+{
+    jnum(f, x);
+    fprintf(f, ", \"%s\": ", key);
+    jnum(f, y);
+}
+
 static void jint_or_null(FILE *f, int v)
 {
     if (v >= 0) fprintf(f, "%d", v);
@@ -164,18 +173,14 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
     fprintf(f, "  \"lines_total\": %d,\n  \"lines_valid\": %d,\n  \"points_outside\": %ld,\n", v->nlines,
             v->lines_valid, v->points_outside);
     fprintf(f, "  \"overall\": {\"lines\": %d, \"points\": %ld, \"rms_px\": ", v->overall.nlines, v->overall.npoints);
-    jnum(f, v->overall.rms_px);
-    fprintf(f, ", \"max_px\": ");
-    jnum(f, v->overall.max_px);
+    jnum_then(f, v->overall.rms_px, "max_px", v->overall.max_px);
     fprintf(f, "},\n  \"by_position\": [");
     for (k = 0; k < v->npositions; k++) {
         const struct eigcal_validate_position *p = &v->positions[k];
         fprintf(f, "%s\n    {\"position\": ", k ? "," : "");
         jint_or_null(f, p->position);
         fprintf(f, ", \"lines\": %d, \"points\": %ld, \"rms_px\": ", p->s.nlines, p->s.npoints);
-        jnum(f, p->s.rms_px);
-        fprintf(f, ", \"max_px\": ");
-        jnum(f, p->s.max_px);
+        jnum_then(f, p->s.rms_px, "max_px", p->s.max_px);
         fputc('}', f);
     }
     fprintf(f, "\n  ],\n  \"by_theta\": [");
@@ -185,16 +190,12 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
         eigcal_validate_band_range(b, &lo, &hi);
         fprintf(f, "%s\n    {\"theta_min_deg\": %g, \"theta_max_deg\": %g, \"lines\": %d, \"points\": %ld, \"rms_px\": ",
                 first ? "" : ",", lo, hi, v->bands[b].nlines, v->bands[b].npoints);
-        jnum(f, v->bands[b].rms_px);
-        fprintf(f, ", \"max_px\": ");
-        jnum(f, v->bands[b].max_px);
+        jnum_then(f, v->bands[b].rms_px, "max_px", v->bands[b].max_px);
         fputc('}', f);
         first = 0;
     }
     fprintf(f, "\n  ],\n  \"parallel\": {\"groups\": %d, \"rms_deg\": ", v->groups_valid);
-    jnum(f, v->groups_valid ? v->parallel_rms_deg : (double)NAN);
-    fprintf(f, ", \"max_deg\": ");
-    jnum(f, v->groups_valid ? v->parallel_max_deg : (double)NAN);
+    jnum_then(f, v->groups_valid ? v->parallel_rms_deg : (double)NAN, "max_deg", v->groups_valid ? v->parallel_max_deg : (double)NAN);
     fprintf(f, ", \"by_group\": [");
     for (k = 0, first = 1; k < v->ngroups; k++) {
         const struct eigcal_validate_group *g = &v->groups[k];
@@ -202,25 +203,19 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
         fprintf(f, "%s\n    {\"group\": %d, \"position\": ", first ? "" : ",", g->id);
         jint_or_null(f, g->position);
         fprintf(f, ", \"lines\": %d, \"rms_deg\": ", g->nlines);
-        jnum(f, g->rms_deg);
-        fprintf(f, ", \"max_deg\": ");
-        jnum(f, g->max_deg);
+        jnum_then(f, g->rms_deg, "max_deg", g->max_deg);
         fputc('}', f);
         first = 0;
     }
     fprintf(f, "%s]},\n  \"orthogonal\": {\"pairs\": %d, \"rms_deg\": ", first ? "" : "\n  ", v->pairs_valid);
-    jnum(f, v->pairs_valid ? v->ortho_rms_deg : (double)NAN);
-    fprintf(f, ", \"max_deg\": ");
-    jnum(f, v->pairs_valid ? v->ortho_max_deg : (double)NAN);
+    jnum_then(f, v->pairs_valid ? v->ortho_rms_deg : (double)NAN, "max_deg", v->pairs_valid ? v->ortho_max_deg : (double)NAN);
     fprintf(f, ", \"by_pair\": [");
     for (k = 0, first = 1; k < v->npairs; k++) {
         const struct eigcal_validate_pair *p = &v->pairs[k];
         if (!p->valid) continue;
         fprintf(f, "%s\n    {\"a\": %d, \"b\": %d, \"angle_deg\": ", first ? "" : ",", v->groups[p->a].id,
                 v->groups[p->b].id);
-        jnum(f, p->angle_deg);
-        fprintf(f, ", \"error_deg\": ");
-        jnum(f, p->error_deg);
+        jnum_then(f, p->angle_deg, "error_deg", p->error_deg);
         fputc('}', f);
         first = 0;
     }
@@ -233,13 +228,9 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
         jint_or_null(f, L->position);
         fprintf(f, ", \"valid\": %s, \"points\": %d, \"outside\": %d, \"rms_px\": ", L->valid ? "true" : "false",
                 L->npoints, L->noutside);
-        jnum(f, L->valid ? L->rms_px : (double)NAN);
-        fprintf(f, ", \"max_px\": ");
-        jnum(f, L->valid ? L->max_px : (double)NAN);
+        jnum_then(f, L->valid ? L->rms_px : (double)NAN, "max_px", L->valid ? L->max_px : (double)NAN);
         fprintf(f, ", \"theta_min_deg\": ");
-        jnum(f, L->valid ? L->theta_min_deg : (double)NAN);
-        fprintf(f, ", \"theta_max_deg\": ");
-        jnum(f, L->valid ? L->theta_max_deg : (double)NAN);
+        jnum_then(f, L->valid ? L->theta_min_deg : (double)NAN, "theta_max_deg", L->valid ? L->theta_max_deg : (double)NAN);
         fprintf(f, ", \"theta_mean_deg\": ");
         jnum(f, L->valid ? L->theta_mean_deg : (double)NAN);
         fputc('}', f);
@@ -260,35 +251,25 @@ int eigcal_compare_json(const struct eigcal_compare_result *c, const struct eigc
     verdict = eigcal_compare_verdict(c, meta, why, sizeof why);
     json_head(f, "eigcal-comparison", meta, "a", "b");
     fprintf(f, "  \"principal_point\": {\"du0\": ");
-    jnum(f, c->du0);
-    fprintf(f, ", \"dv0\": ");
-    jnum(f, c->dv0);
+    jnum_then(f, c->du0, "dv0", c->dv0);
     fprintf(f, ", \"distance_px\": ");
     jnum(f, c->dpp);
     fprintf(f, "},\n  \"theta_max_deg\": ");
     jnum(f, c->theta_max_deg);
     fprintf(f, ",\n  \"valid_theta_max_deg\": {\"a\": ");
-    jnum(f, c->theta_limit_a_deg);
-    fprintf(f, ", \"b\": ");
-    jnum(f, c->theta_limit_b_deg);
+    jnum_then(f, c->theta_limit_a_deg, "b", c->theta_limit_b_deg);
     fprintf(f, "},\n  \"grid_step_px\": %d,\n  \"grid_points\": %ld,\n  \"outside\": %ld,\n", c->map_step,
             c->grid_points, c->outside);
     fprintf(f, "  \"overall\": {\"samples\": %ld, \"rms_px\": ", c->overall.n);
-    jnum(f, c->overall.rms_px);
-    fprintf(f, ", \"max_px\": ");
-    jnum(f, c->overall.max_px);
+    jnum_then(f, c->overall.rms_px, "max_px", c->overall.max_px);
     fprintf(f, ", \"max_at\": [");
     jnum(f, c->max_x);
     fprintf(f, ", ");
     jnum(f, c->max_y);
     fprintf(f, "]},\n  \"a_to_b\": {\"samples\": %ld, \"rms_px\": ", c->ab.n);
-    jnum(f, c->ab.rms_px);
-    fprintf(f, ", \"max_px\": ");
-    jnum(f, c->ab.max_px);
+    jnum_then(f, c->ab.rms_px, "max_px", c->ab.max_px);
     fprintf(f, "},\n  \"b_to_a\": {\"samples\": %ld, \"rms_px\": ", c->ba.n);
-    jnum(f, c->ba.rms_px);
-    fprintf(f, ", \"max_px\": ");
-    jnum(f, c->ba.max_px);
+    jnum_then(f, c->ba.rms_px, "max_px", c->ba.max_px);
     fprintf(f, "},\n  \"by_theta\": [");
     for (b = 0, first = 1; b < EIGCAL_VALIDATE_NBANDS; b++) {
         double lo, hi;
@@ -296,9 +277,7 @@ int eigcal_compare_json(const struct eigcal_compare_result *c, const struct eigc
         eigcal_validate_band_range(b, &lo, &hi);
         fprintf(f, "%s\n    {\"theta_min_deg\": %g, \"theta_max_deg\": %g, \"samples\": %ld, \"rms_px\": ",
                 first ? "" : ",", lo, hi, c->bands[b].n);
-        jnum(f, c->bands[b].rms_px);
-        fprintf(f, ", \"max_px\": ");
-        jnum(f, c->bands[b].max_px);
+        jnum_then(f, c->bands[b].rms_px, "max_px", c->bands[b].max_px);
         fputc('}', f);
         first = 0;
     }
@@ -415,52 +394,20 @@ static void dashed_hline(cairo_t *cr, const struct frame *a, double y, double r,
     put_text(cr, a->right - 4, fy(a, y) - 3, 1.0, 1.0, 12, 0, label);
 }
 
-static cairo_status_t png_to_stream(void *closure, const unsigned char *data, unsigned int length)
+/* The dashed line of a limit the caller gave (option "--max-px" and its value), labelled. */
+static void limit_line(cairo_t *cr, const struct frame *a, const char *option, double value, double r,
+                       double g, double b)
 {
-    return fwrite(data, 1, length, (FILE *)closure) == length ? CAIRO_STATUS_SUCCESS : CAIRO_STATUS_WRITE_ERROR;
+    char lab[64];
+    if (!given(value)) return;
+    snprintf(lab, sizeof lab, "%s %.3g px", option, value);
+    dashed_hline(cr, a, value, r, g, b, lab);
 }
 
 /* Finish a drawing into PNG bytes in out; destroys cr and s. */
 static int finish(cairo_t *cr, cairo_surface_t *s, struct eigcal_outfile *out, char *err, size_t errlen)
 {
-    cairo_status_t st = cairo_status(cr);
-    char *buf;
-    size_t len;
-    FILE *f;
-    int rc;
-    cairo_destroy(cr);
-    if (st == CAIRO_STATUS_SUCCESS) st = cairo_surface_status(s);
-    if (st != CAIRO_STATUS_SUCCESS) {
-        cairo_surface_destroy(s);
-        eigcal_set_err(err, errlen, "cairo: %s", cairo_status_to_string(st));
-        return st == CAIRO_STATUS_NO_MEMORY ? -ENOMEM : -EIO;
-    }
-    f = mem_open(out, &buf, &len, err, errlen);
-    if (!f) {
-        cairo_surface_destroy(s);
-        return -ENOMEM;
-    }
-    st = cairo_surface_write_to_png_stream(s, png_to_stream, f);
-    cairo_surface_destroy(s);
-    rc = mem_close(f, out, &buf, &len, err, errlen);
-    if (rc != 0) return rc;
-    if (st != CAIRO_STATUS_SUCCESS) {
-        free(out->data);
-        out->data = NULL;
-        eigcal_set_err(err, errlen, "cairo: %s", cairo_status_to_string(st));
-        return st == CAIRO_STATUS_NO_MEMORY ? -ENOMEM : -EIO;
-    }
-    return 0;
-}
-
-static cairo_t *canvas(int w, int h, cairo_surface_t **s)
-{
-    cairo_t *cr;
-    *s = cairo_image_surface_create(CAIRO_FORMAT_RGB24, w, h);
-    cr = cairo_create(*s);
-    cairo_set_source_rgb(cr, 1, 1, 1);
-    cairo_paint(cr);
-    return cr;
+    return eigcal_plot_png(cr, s, &out->data, &out->len, err, errlen);
 }
 
 static const char *base_name(const char *p)
@@ -482,7 +429,7 @@ int eigcal_validate_plot_theta(const struct eigcal_validate_result *v, const str
                                struct eigcal_outfile *out, char *err, size_t errlen)
 {
     cairo_surface_t *s;
-    cairo_t *cr = canvas(PLOT_W, PLOT_H, &s);
+    cairo_t *cr = eigcal_plot_canvas(PLOT_W, PLOT_H, &s);
     struct frame a = {80, PLOT_W - 170, 70, PLOT_H - 70, 0, 90, 0, 1};
     double tmax = 0.0, ymax = 0.0;
     char sub[512];
@@ -530,11 +477,7 @@ int eigcal_validate_plot_theta(const struct eigcal_validate_result *v, const str
         }
     }
     cairo_restore(cr);
-    if (given(meta->max_rms_px)) {
-        char lab[64];
-        snprintf(lab, sizeof lab, "--max-rms %.3g px", meta->max_rms_px);
-        dashed_hline(cr, &a, meta->max_rms_px, 0.8, 0.1, 0.1, lab);
-    }
+    limit_line(cr, &a, "--max-rms", meta->max_rms_px, 0.8, 0.1, 0.1);
     /* legend: positions */
     cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
     put_text(cr, a.right + 15, a.top, 0.0, 0.0, 13, 1, "position");
@@ -564,7 +507,7 @@ int eigcal_validate_plot_position(const struct eigcal_validate_result *v,
                                   char *err, size_t errlen)
 {
     cairo_surface_t *s;
-    cairo_t *cr = canvas(PLOT_W, PLOT_H, &s);
+    cairo_t *cr = eigcal_plot_canvas(PLOT_W, PLOT_H, &s);
     struct frame a = {80, PLOT_W - 40, 70, PLOT_H - 90, -0.5, 0.5, 0, 1};
     double ymax = 0.0, bw;
     char sub[512];
@@ -602,16 +545,8 @@ int eigcal_validate_plot_position(const struct eigcal_validate_result *v,
             put_text(cr, x, a.bottom + 6, 0.5, 0.0, 13, 0, lab);
         }
     }
-    if (given(meta->max_rms_px)) {
-        char lab[64];
-        snprintf(lab, sizeof lab, "--max-rms %.3g px", meta->max_rms_px);
-        dashed_hline(cr, &a, meta->max_rms_px, 0.8, 0.1, 0.1, lab);
-    }
-    if (given(meta->max_px)) {
-        char lab[64];
-        snprintf(lab, sizeof lab, "--max-px %.3g px", meta->max_px);
-        dashed_hline(cr, &a, meta->max_px, 0.9, 0.5, 0.0, lab);
-    }
+    limit_line(cr, &a, "--max-rms", meta->max_rms_px, 0.8, 0.1, 0.1);
+    limit_line(cr, &a, "--max-px", meta->max_px, 0.9, 0.5, 0.0);
     return finish(cr, s, out, err, errlen);
 }
 
@@ -619,7 +554,7 @@ int eigcal_compare_plot_rdiff(const struct eigcal_compare_result *c, const struc
                               struct eigcal_outfile *out, char *err, size_t errlen)
 {
     cairo_surface_t *s;
-    cairo_t *cr = canvas(PLOT_W, PLOT_H, &s);
+    cairo_t *cr = eigcal_plot_canvas(PLOT_W, PLOT_H, &s);
     struct frame a = {80, PLOT_W - 40, 70, PLOT_H - 70, 0, 90, -1, 1};
     double ext = 0.0;
     char sub[512];
@@ -674,11 +609,7 @@ int eigcal_compare_plot_rdiff(const struct eigcal_compare_result *c, const struc
     }
     cairo_stroke(cr);
     cairo_restore(cr);
-    if (given(meta->max_px)) {
-        char lab[64];
-        snprintf(lab, sizeof lab, "--max-px %.3g px", meta->max_px);
-        dashed_hline(cr, &a, meta->max_px, 0.8, 0.1, 0.1, lab);
-    }
+    limit_line(cr, &a, "--max-px", meta->max_px, 0.8, 0.1, 0.1);
     cairo_set_source_rgb(cr, 0.1, 0.3, 0.8);
     put_text(cr, a.left + 12, a.top + 10, 0.0, 0.0, 13, 0, "blue: r_B(theta) - r_A(theta)");
     cairo_set_source_rgb(cr, 0.85, 0.4, 0.0);
@@ -692,15 +623,7 @@ static void ramp(double t, double rgb[3])
 {
     static const double stop[5][3] = {{0.20, 0.05, 0.35}, {0.15, 0.35, 0.55}, {0.10, 0.60, 0.55}, {0.55, 0.80, 0.25},
                                       {0.98, 0.90, 0.15}};
-    double u;
-    int i, k;
-    if (!(t > 0.0)) t = 0.0;
-    if (t > 1.0) t = 1.0;
-    u = t * 4.0;
-    i = (int)u;
-    if (i > 3) i = 3;
-    u -= i;
-    for (k = 0; k < 3; k++) rgb[k] = stop[i][k] + u * (stop[i + 1][k] - stop[i][k]);
+    eigcal_plot_ramp(stop, t, rgb);
 }
 
 int eigcal_compare_plot_map(const struct eigcal_compare_result *c, const struct eigcal_validate_meta *meta,
@@ -710,7 +633,7 @@ int eigcal_compare_plot_map(const struct eigcal_compare_result *c, const struct 
     const double ox = 40.0, oy = 70.0;
     const int W = (int)ceil(ox + scale * c->width + 170.0), H = (int)ceil(oy + scale * c->height + 60.0);
     cairo_surface_t *s;
-    cairo_t *cr = canvas(W, H > 420 ? H : 420, &s);
+    cairo_t *cr = eigcal_plot_canvas(W, H > 420 ? H : 420, &s);
     double vmax = c->ab.max_px > 0.0 ? c->ab.max_px : 1.0, cell = scale * c->map_step, rgb[3], v;
     char sub[512], lab[64];
     int gx, gy, i;

@@ -68,7 +68,7 @@ int eigcal_calib_add_warning(struct eigcal_calib *c, const char *fmt, ...)
     va_list ap;
 
     if (c->nwarnings >= EIGCAL_CALIB_MAX_WARNINGS)
-        return -1;
+        return -ENOSPC;
     va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
     va_end(ap);
@@ -85,17 +85,8 @@ struct rd {
     size_t errlen;
 };
 
-static int rerr(struct rd *r, const char *fmt, ...)
-{
-    char msg[400];
-    va_list ap;
-
-    va_start(ap, fmt);
-    vsnprintf(msg, sizeof msg, fmt, ap);
-    va_end(ap);
-    eigcal_set_err(r->err, r->errlen, "%s: %s", r->name, msg);
-    return -1;
-}
+/* "NAME: MSG" into the reader's err; -EINVAL. */
+#define rerr(r, ...) eigcal_err_input((r)->err, (r)->errlen, (r)->name, 0, __VA_ARGS__)
 
 enum {
     REQUIRED = 1,  /* the key must be there */
@@ -224,7 +215,7 @@ static int get_costs(struct rd *r, const json_t *fit, const char *key, double *o
         return rerr(r, "%s must be an object {\"J1\", \"J2\", \"J3\"}", sec);
     for (k = 0; k < 3; k++)
         if (get_real(r, v, sec, names[k], NONNEG | NULL_NAN, &out[k]) != 0)
-            return -1;
+            return -EINVAL;
     return 0;
 }
 
@@ -255,7 +246,7 @@ static int read_model(struct rd *r, const json_t *root, struct eigcal_calib *c)
         get_real(r, m, "model", "u0", REQUIRED, &mod->u0) != 0 ||
         get_real(r, m, "model", "v0", REQUIRED, &mod->v0) != 0 ||
         get_real(r, m, "model", "f", REQUIRED | POSITIVE, &mod->f) != 0)
-        return -1;
+        return -EINVAL;
     a = json_object_get(m, "a");
     na = 0;
     if (a != NULL) {
@@ -302,7 +293,7 @@ static int read_fit(struct rd *r, const json_t *s, struct eigcal_calib *c)
         get_str(r, s, "fit", "ortho", f->ortho, sizeof f->ortho) != 0 ||
         get_real(r, s, "fit", "skew_deg", NULL_NAN, &f->skew_deg) != 0 ||
         get_real(r, s, "fit", "skew_se_deg", NONNEG | NULL_NAN, &f->skew_se_deg) != 0)
-        return -1;
+        return -EINVAL;
     {
         const json_t *d = json_object_get(s, "degenerate");
         if (d != NULL && !json_is_boolean(d)) return rerr(r, "fit.degenerate must be true or false");
@@ -321,7 +312,7 @@ static int read_std(struct rd *r, const json_t *s, const char *sec, const struct
     if (get_real(r, s, sec, "u0", NONNEG | NULL_NAN, &st->u0) != 0 ||
         get_real(r, s, sec, "v0", NONNEG | NULL_NAN, &st->v0) != 0 ||
         get_real(r, s, sec, "f", NONNEG | NULL_NAN, &st->f) != 0)
-        return -1;
+        return -EINVAL;
     a = json_object_get(s, "a");
     if (a == NULL)
         return 0;
@@ -352,7 +343,7 @@ static int read_consistency(struct rd *r, const json_t *s, struct eigcal_calib *
 
     c->has_consistency = 1;
     if (get_real(r, s, "consistency", "sigma_px", NONNEG | NULL_NAN, &cs->sigma_px) != 0)
-        return -1;
+        return -EINVAL;
     for (k = 0; k < 3; k++) {
         const json_t *t = json_object_get(s, names[k]);
         if (t == NULL)
@@ -366,7 +357,7 @@ static int read_consistency(struct rd *r, const json_t *s, struct eigcal_calib *
             get_real(r, t, sec, "leverage", NULL_NAN, &cs->leverage[k]) != 0 ||
             get_real(r, t, sec, "expected", NULL_NAN, &cs->expected[k]) != 0 ||
             get_real(r, t, sec, "ratio", NULL_NAN, &cs->ratio[k]) != 0)
-            return -1;
+            return -EINVAL;
     }
     return 0;
 }
@@ -395,7 +386,7 @@ static int read_bow(struct rd *r, const json_t *s, struct eigcal_calib *c)
             get_real(r, e, sec, "se_px", NONNEG | NULL_NAN, &b.se_px) != 0 ||
             get_real(r, e, sec, "rms_px", NONNEG | NULL_NAN, &b.rms_px) != 0 ||
             get_real(r, e, sec, "z", NULL_NAN, &b.z) != 0)
-            return -1;
+            return -EINVAL;
         if (c->nbow < EIGCAL_CALIB_MAX_BOW)
             c->bow[c->nbow++] = b;
     }
@@ -491,34 +482,34 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
         return rerr(r, "image must be an object {\"width\", \"height\"}");
     if (get_int(r, img, "image", "width", 1, 1, &c->width) != 0 ||
         get_int(r, img, "image", "height", 1, 1, &c->height) != 0)
-        return -1;
+        return -EINVAL;
     if (read_model(r, root, c) != 0)
-        return -1;
+        return -EINVAL;
 
     if (get_section(r, root, "fit", &s) != 0 || (s != NULL && read_fit(r, s, c) != 0))
-        return -1;
+        return -EINVAL;
     if (get_section(r, root, "std", &s) != 0 || (s != NULL && read_std(r, s, "std", c, &c->std) != 0))
-        return -1;
+        return -EINVAL;
     c->has_std = s != NULL;
     if (get_section(r, root, "std_resampled", &s) != 0 ||
         (s != NULL && read_std(r, s, "std_resampled", c, &c->std_resampled) != 0))
-        return -1;
+        return -EINVAL;
     c->has_std_resampled = s != NULL;
     if (get_section(r, root, "resampled", &s) != 0)
-        return -1;
+        return -EINVAL;
     if (s != NULL) {
         c->has_resampled = 1;
         if (get_str(r, s, "resampled", "unit", c->resampled.unit, sizeof c->resampled.unit) != 0 ||
             get_int(r, s, "resampled", "n", 0, 0, &c->resampled.n) != 0 ||
             get_int(r, s, "resampled", "failed", 0, 0, &c->resampled.failed) != 0)
-            return -1;
+            return -EINVAL;
     }
     if (get_section(r, root, "consistency", &s) != 0 || (s != NULL && read_consistency(r, s, c) != 0))
-        return -1;
+        return -EINVAL;
     if (get_section(r, root, "bow", &s) != 0 || (s != NULL && read_bow(r, s, c) != 0))
-        return -1;
+        return -EINVAL;
     if (get_section(r, root, "coverage", &s) != 0)
-        return -1;
+        return -EINVAL;
     if (s != NULL) {
         struct eigcal_calib_coverage *cv = &c->coverage;
         c->has_coverage = 1;
@@ -527,10 +518,10 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
             get_real(r, s, "coverage", "valid_theta_max_deg", NULL_NAN,
                      &cv->valid_theta_max_deg) != 0 ||
             get_real(r, s, "coverage", "valid_r_max", NULL_NAN, &cv->valid_r_max) != 0)
-            return -1;
+            return -EINVAL;
     }
     if (get_section(r, root, "residuals", &s) != 0)
-        return -1;
+        return -EINVAL;
     if (s != NULL) {
         struct eigcal_calib_residuals *rs = &c->residuals;
         c->has_residuals = 1;
@@ -538,17 +529,17 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
             get_real(r, s, "residuals", "median_px", NONNEG | NULL_NAN, &rs->median_px) != 0 ||
             get_real(r, s, "residuals", "max_px", NONNEG | NULL_NAN, &rs->max_px) != 0 ||
             get_real(r, s, "residuals", "rms_rad", NONNEG | NULL_NAN, &rs->rms_rad) != 0)
-            return -1;
+            return -EINVAL;
     }
     v = json_object_get(root, "r_theta");
     if (v != NULL && read_rtheta(r, v, c) != 0)
-        return -1;
+        return -EINVAL;
     v = json_object_get(root, "warnings");
     if (v != NULL && read_warnings(r, v, c) != 0)
-        return -1;
+        return -EINVAL;
     if (get_str(r, root, NULL, "tool", c->tool, sizeof c->tool) != 0 ||
         get_str(r, root, NULL, "input", c->input, sizeof c->input) != 0)
-        return -1;
+        return -EINVAL;
     return 0;
 }
 
@@ -572,13 +563,13 @@ int eigcal_calib_parse(const char *text, size_t len, const char *name, struct ei
     if (len > EIGCAL_CALIB_MAX_BYTES) {
         eigcal_set_err(err, errlen, "%s is %zu bytes, more than the limit of %zu bytes for a "
                        "calibration file", r.name, len, (size_t)EIGCAL_CALIB_MAX_BYTES);
-        return -1;
+        return -EINVAL;
     }
     root = json_loadb(text, len, JSON_REJECT_DUPLICATES, &jerr);
     if (root == NULL) {
         eigcal_set_err(err, errlen, "%s:%d:%d: not valid JSON: %s", r.name, jerr.line, jerr.column,
                        jerr.text);
-        return -1;
+        return -EINVAL;
     }
     rc = read_root(&r, root, c);
     json_decref(root);
@@ -594,10 +585,10 @@ int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_
     int rc;
 
     eigcal_calib_init(c);
-    if (eigcal_file_read_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", &text, &len, err,
-                             errlen) != 0)
-        return -1;
-    rc = eigcal_calib_parse(text, len, path, c, err, errlen);
+    rc = eigcal_file_read_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", &text, &len, err,
+                              errlen);
+    if (rc == 0) /* text is NULL on failure */
+        rc = eigcal_calib_parse(text, len, path, c, err, errlen);
     free(text);
     return rc;
 }
@@ -669,13 +660,21 @@ static void put_str(struct wr *w, json_t *obj, const char *key, const char *s, s
         put(w, obj, key, jstr(buf));
 }
 
+/* n members key[i]: v[i] (jnum) added to obj in order. */
+static void put_nums(struct wr *w, json_t *obj, const char *const *key, const double *v, int n)
+{
+    int i;
+
+    for (i = 0; i < n; i++)
+        put(w, obj, key[i], jnum(v[i]));
+}
+
 static json_t *costs(struct wr *w, const double *j)
 {
+    static const char *const key[3] = {"J1", "J2", "J3"};
     json_t *o = json_object();
 
-    put(w, o, "J1", jnum(j[0]));
-    put(w, o, "J2", jnum(j[1]));
-    put(w, o, "J3", jnum(j[2]));
+    put_nums(w, o, key, j, 3);
     return o;
 }
 
@@ -768,12 +767,11 @@ static json_t *build(const struct eigcal_calib *c, struct wr *w)
             json_t *t;
             if (!cs->used[k])
                 continue;
+            static const char *const key[5] = {"cost", "dof", "leverage", "expected", "ratio"};
+            const double v[5] = {cs->cost[k], cs->dof[k], cs->leverage[k], cs->expected[k],
+                                 cs->ratio[k]};
             t = json_object();
-            put(w, t, "cost", jnum(cs->cost[k]));
-            put(w, t, "dof", jnum(cs->dof[k]));
-            put(w, t, "leverage", jnum(cs->leverage[k]));
-            put(w, t, "expected", jnum(cs->expected[k]));
-            put(w, t, "ratio", jnum(cs->ratio[k]));
+            put_nums(w, t, key, v, 5);
             put(w, o, names[k], t);
         }
         put(w, root, "consistency", o);
@@ -782,31 +780,33 @@ static json_t *build(const struct eigcal_calib *c, struct wr *w)
         o = json_object();
         a = json_array();
         for (i = 0; i < c->nbow && i < EIGCAL_CALIB_MAX_BOW; i++) {
+            static const char *const key[4] = {"bow_px", "se_px", "rms_px", "z"};
+            const struct eigcal_calib_bow *b = &c->bow[i];
+            const double v[4] = {b->bow_px, b->se_px, b->rms_px, b->z};
             json_t *e = json_object();
-            put(w, e, "position", json_integer(c->bow[i].position));
-            put(w, e, "bow_px", jnum(c->bow[i].bow_px));
-            put(w, e, "se_px", jnum(c->bow[i].se_px));
-            put(w, e, "rms_px", jnum(c->bow[i].rms_px));
-            put(w, e, "z", jnum(c->bow[i].z));
+            put(w, e, "position", json_integer(b->position));
+            put_nums(w, e, key, v, 4);
             append(w, a, e);
         }
         put(w, o, "positions", a);
         put(w, root, "bow", o);
     }
     if (c->has_coverage) {
+        static const char *const key[4] = {"theta_min_deg", "theta_max_deg",
+                                           "valid_theta_max_deg", "valid_r_max"};
+        const struct eigcal_calib_coverage *cv = &c->coverage;
+        const double v[4] = {cv->theta_min_deg, cv->theta_max_deg, cv->valid_theta_max_deg,
+                             cv->valid_r_max};
         o = json_object();
-        put(w, o, "theta_min_deg", jnum(c->coverage.theta_min_deg));
-        put(w, o, "theta_max_deg", jnum(c->coverage.theta_max_deg));
-        put(w, o, "valid_theta_max_deg", jnum(c->coverage.valid_theta_max_deg));
-        put(w, o, "valid_r_max", jnum(c->coverage.valid_r_max));
+        put_nums(w, o, key, v, 4);
         put(w, root, "coverage", o);
     }
     if (c->has_residuals) {
+        static const char *const key[4] = {"rms_px", "median_px", "max_px", "rms_rad"};
+        const struct eigcal_calib_residuals *rs = &c->residuals;
+        const double v[4] = {rs->rms_px, rs->median_px, rs->max_px, rs->rms_rad};
         o = json_object();
-        put(w, o, "rms_px", jnum(c->residuals.rms_px));
-        put(w, o, "median_px", jnum(c->residuals.median_px));
-        put(w, o, "max_px", jnum(c->residuals.max_px));
-        put(w, o, "rms_rad", jnum(c->residuals.rms_rad));
+        put_nums(w, o, key, v, 4);
         put(w, root, "residuals", o);
     }
     if (c->n_r_theta > 0) {
@@ -848,43 +848,43 @@ int eigcal_calib_format(const struct eigcal_calib *c, char **text, char *err, si
     if (c->width <= 0 || c->height <= 0) {
         eigcal_set_err(err, errlen, "image size %d x %d: width and height must be positive",
                        c->width, c->height);
-        return -1;
+        return -EINVAL;
     }
     rc = eigcal_model_check(&c->model);
     if (rc != EIGCAL_OK) {
         eigcal_set_err(err, errlen, "the model is not valid (%s): nothing written",
                        eigcal_strerror(rc));
-        return -1;
+        return -EINVAL;
     }
     if (c->r_theta_columns != 3 && c->r_theta_columns != 5) {
         eigcal_set_err(err, errlen, "r_theta columns %d: must be 3 or 5", c->r_theta_columns);
-        return -1;
+        return -EINVAL;
     }
     if (c->n_r_theta < 0 || c->n_r_theta > EIGCAL_CALIB_MAX_RTHETA || c->nwarnings < 0 ||
         c->nwarnings > EIGCAL_CALIB_MAX_WARNINGS) {
         eigcal_set_err(err, errlen, "r_theta rows (%d) or warnings (%d) out of range", c->n_r_theta,
                        c->nwarnings);
-        return -1;
+        return -EINVAL;
     }
     w.ok = 1;
     root = build(c, &w);
     if (root == NULL || !w.ok) {
         json_decref(root);
         eigcal_set_err(err, errlen, "out of memory building the calibration JSON");
-        return -1;
+        return -ENOMEM;
     }
     s = json_dumps(root, JSON_INDENT(2) | JSON_REAL_PRECISION(17) | JSON_PRESERVE_ORDER);
     json_decref(root);
     if (s == NULL) {
         eigcal_set_err(err, errlen, "out of memory formatting the calibration JSON");
-        return -1;
+        return -ENOMEM;
     }
     n = strlen(s);
     q = realloc(s, n + 2);
     if (q == NULL) {
         free(s);
         eigcal_set_err(err, errlen, "out of memory formatting the calibration JSON");
-        return -1;
+        return -ENOMEM;
     }
     q[n] = '\n';
     q[n + 1] = '\0';
@@ -898,8 +898,9 @@ int eigcal_calib_write(const char *path, const struct eigcal_calib *c, char *err
     char *text;
     int rc;
 
-    if (eigcal_calib_format(c, &text, err, errlen) != 0)
-        return -1;
+    rc = eigcal_calib_format(c, &text, err, errlen);
+    if (rc != 0)
+        return rc;
     rc = eigcal_atomic_write_buffer(path, text, strlen(text), err, errlen);
     free(text);
     return rc;
