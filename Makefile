@@ -130,6 +130,17 @@ $(B)/tests/%: $(B)/obj/tests/%.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -o $@ $< $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
 
+# tests/test_remap.c once more against the firmware configuration of the runtime remap
+# (-DEIGCAL_SMALL: no fast paths, every table through the general loop), linked before the
+# library so that its eigcal_remap_u8 is the one tested.
+TESTS += $(B)/tests/test_remap_small
+$(B)/small/remap_run.o: src/core/remap_run.c | $(DEPS)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) -DEIGCAL_SMALL -MMD -MP -c $< -o $@
+$(B)/tests/test_remap_small: $(B)/obj/tests/test_remap.o $(B)/small/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -o $@ $< $(B)/small/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
+
 $(B)/bench/%: $(B)/obj/bench/%.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -o $@ $< $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(BENCH_LIBS) $(LDFLAGS)
@@ -218,20 +229,34 @@ bench-run: $(BENCHES)
 demo: all
 	@sh scripts/demo.sh $(B)
 
-# The core alone, cross-compiled for Cortex-M7 and Cortex-M4, with its size.
+# The core alone, cross-compiled for Cortex-M7 and Cortex-M4, with its size. The firmware
+# configuration (-DEIGCAL_SMALL, the figure `make bench` reports) leaves out what only the host
+# tools use: the remap's one-channel fast paths (the general loop gives the same bytes), the
+# fit's reports (eigcal_diagnose, eigcal_uncertainty, eigcal_radius_std, the skew cost, the
+# line statistics, eigcal_chol_inverse, eigcal_sym_eig) and the reference renderer. The whole
+# core is cross-compiled too (build/cross/full-m7), so it stays portable.
 CROSS_CC ?= arm-none-eabi-gcc
 CROSS_FLAGS := -std=c99 -pedantic -Wall -Wextra -Wshadow -Wstrict-prototypes \
   -Wmissing-prototypes -Wdouble-promotion -Werror -Os -ffunction-sections -fdata-sections -Iinclude -Isrc
+CROSS_M7 := -mthumb -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard
+CROSS_M4 := -mthumb -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+CORE_HOST_ONLY := src/core/cost_skew.c src/core/remap_exact.c
+CORE_SMALL_SRC := $(filter-out $(CORE_HOST_ONLY),$(CORE_SRC))
 cross:
-	@mkdir -p $(B)/cross/m7 $(B)/cross/m4
+	@rm -rf $(B)/cross && mkdir -p $(B)/cross/m7 $(B)/cross/m4 $(B)/cross/full-m7
+	@for f in $(CORE_SMALL_SRC); do \
+	  $(CROSS_CC) $(CROSS_FLAGS) -DEIGCAL_SMALL $(CROSS_M7) -c $$f -o $(B)/cross/m7/$$(basename $$f .c).o || exit 1; \
+	  $(CROSS_CC) $(CROSS_FLAGS) -DEIGCAL_SMALL $(CROSS_M4) -c $$f -o $(B)/cross/m4/$$(basename $$f .c).o || exit 1; \
+	done
 	@for f in $(CORE_SRC); do \
-	  $(CROSS_CC) $(CROSS_FLAGS) -mthumb -mcpu=cortex-m7 -mfpu=fpv5-d16 -mfloat-abi=hard -c $$f -o $(B)/cross/m7/$$(basename $$f .c).o || exit 1; \
-	  $(CROSS_CC) $(CROSS_FLAGS) -mthumb -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -c $$f -o $(B)/cross/m4/$$(basename $$f .c).o || exit 1; \
+	  $(CROSS_CC) $(CROSS_FLAGS) $(CROSS_M7) -c $$f -o $(B)/cross/full-m7/$$(basename $$f .c).o || exit 1; \
 	done
 	@arm-none-eabi-ar rcs $(B)/cross/libeigcal-m7.a $(B)/cross/m7/*.o
 	@arm-none-eabi-ar rcs $(B)/cross/libeigcal-m4.a $(B)/cross/m4/*.o
-	@echo "core for Cortex-M7 (fpv5-d16, -Os):"; arm-none-eabi-size -t $(B)/cross/libeigcal-m7.a | tail -n 1
-	@echo "core for Cortex-M4 (fpv4-sp-d16, -Os):"; arm-none-eabi-size -t $(B)/cross/libeigcal-m4.a | tail -n 1
+	@arm-none-eabi-ar rcs $(B)/cross/libeigcal-full-m7.a $(B)/cross/full-m7/*.o
+	@echo "core for Cortex-M7 (fpv5-d16, -Os, -DEIGCAL_SMALL):"; arm-none-eabi-size -t $(B)/cross/libeigcal-m7.a | tail -n 1
+	@echo "core for Cortex-M4 (fpv4-sp-d16, -Os, -DEIGCAL_SMALL):"; arm-none-eabi-size -t $(B)/cross/libeigcal-m4.a | tail -n 1
+	@echo "whole core with the host paths for Cortex-M7 (fpv5-d16, -Os):"; arm-none-eabi-size -t $(B)/cross/libeigcal-full-m7.a | tail -n 1
 
 # Prove with nm that the core calls no allocator, stdio, exit or errno.
 check-core: $(LIBA)

@@ -145,6 +145,18 @@ int main(void)
     t_ours = now() - t0;
     J_ours = rep.total_final;
 
+    /* EIGCAL_BENCH_OURS=1: only eigcal's fit, with J to every digit (for profiling and for
+     * checking that a change keeps the bits) */
+    if (getenv("EIGCAL_BENCH_OURS")) {
+        printf("bench calibrate: %.1f ms (%d it, J=%.17g, c =", 1e3 * t_ours, rep.iterations, J_ours);
+        eigcal_model_get_params(&m, c);
+        for (i = 0; i < P; i++) printf(" %.17g", c[i]);
+        printf(")\n");
+        free(work);
+        eigcal_lineset_free(&ls);
+        return 0;
+    }
+
     /* finite-difference LM */
     memcpy(c, c0, sizeof c);
     nevals = 0;

@@ -21,6 +21,7 @@
 #include <stddef.h>
 #include "eigcal/cost.h"
 #include "eigcal/eig3.h"
+#include "core/model_internal.h"
 
 /* Per-line and per-group records inside the caller's workspace. */
 #define REC_FIXED 12 /* w[3], V[9] */
@@ -110,31 +111,58 @@ static int eig_moment(const double S[9], double *w, double *V)
     return EIGCAL_OK;
 }
 
-int eigcal_cost_line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
-                            int pixel_weights, double r_max, double S[9])
+/* Per point of a line, what the derivative pass needs again: the ray, the pixel weight, the
+ * ray's Jacobian and the weight's derivatives (4 + 4P doubles). The moment pass keeps them
+ * for the first points of each line in a buffer on the stack (host builds: 24 KB, about 80
+ * points at K = 5), so that the derivative pass reads them instead of evaluating the model
+ * again; points beyond it are evaluated again, to the same bits. */
+#ifdef EIGCAL_SMALL
+#define POINT_CACHE_DOUBLES 1
+#else
+#define POINT_CACHE_DOUBLES 3072
+#endif
+static size_t point_rec(int P) { return 4u + 4u * (size_t)P; }
+
+/* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
+ * point_rec(P) doubles) the first points' values are kept there. */
+static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
+                       int pixel_weights, double r_max, double S[9], double *cache, int cap, int P)
 {
     const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
+    const size_t pr = point_rec(P);
     int i, rc;
     for (i = 0; i < 9; i++) S[i] = 0.0;
     for (i = i0; i < i1; i++) {
-        double ray[3], pw = 1.0;
+        double ray_l[3], pw_l = 1.0, *ray = ray_l, *pw = &pw_l, *jac = NULL, *dw = NULL;
         const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
         if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
-        rc = eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], ray, NULL);
-        if (rc == EIGCAL_OK && pixel_weights)
-            rc = eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &pw, NULL);
+        if (cache && i - i0 < cap) {
+            ray = cache + (size_t)(i - i0) * pr;
+            pw = ray + 3;
+            jac = ray + 4;
+            dw = jac + 3 * P;
+            *pw = 1.0;
+        }
+        rc = eigcal_model_ray_all(m, L->xy[2 * i], L->xy[2 * i + 1], ray, jac,
+                                  pixel_weights ? pw : NULL, dw);
         if (rc) return rc;
-        S[0] += pw * ray[0] * ray[0];
-        S[1] += pw * ray[0] * ray[1];
-        S[2] += pw * ray[0] * ray[2];
-        S[4] += pw * ray[1] * ray[1];
-        S[5] += pw * ray[1] * ray[2];
-        S[8] += pw * ray[2] * ray[2];
+        S[0] += *pw * ray[0] * ray[0];
+        S[1] += *pw * ray[0] * ray[1];
+        S[2] += *pw * ray[0] * ray[2];
+        S[4] += *pw * ray[1] * ray[1];
+        S[5] += *pw * ray[1] * ray[2];
+        S[8] += *pw * ray[2] * ray[2];
     }
     S[3] = S[1];
     S[6] = S[2];
     S[7] = S[5];
     return EIGCAL_OK;
+}
+
+int eigcal_cost_line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
+                            int pixel_weights, double r_max, double S[9])
+{
+    return line_moment(m, L, k, pixel_weights, r_max, S, NULL, 0, m->degree + 3);
 }
 
 int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
@@ -151,7 +179,8 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     const size_t rl = rec_len(P);
     double jj[3] = {0.0, 0.0, 0.0};
     double *lines_w, *groups_w, *g_loc, *by_group, *group_start;
-    double theta_max, r_max;
+    double theta_max, r_max, cache[POINT_CACHE_DOUBLES];
+    const int cap = (int)(POINT_CACHE_DOUBLES / point_rec(P));
     int rc, k, g, c, c2;
 
     if (P > EIGCAL_MAX_PARAMS) return EIGCAL_EINVAL;
@@ -184,7 +213,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         const int in_group = L->line_group && L->line_group[k] >= 0;
         int i;
         if (!use_c && !(need_groups && in_group)) continue;
-        rc = eigcal_cost_line_moment(m, L, k, pixel, r_max, S);
+        rc = line_moment(m, L, k, pixel, r_max, S, want_d ? cache : NULL, cap, P);
         if (rc) return rc;
         rc = eig_moment(S, w, V);
         if (rc) return rc;
@@ -192,7 +221,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         if (!want_d) continue;
         {
             double n[3], n1[3], n2[3];
-            double jac[3 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
+            double jac_l[3 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
             col3(V, 0, n);
             col3(V, 2, n1);
@@ -203,10 +232,18 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 gn[c] = 0.0;
             }
             for (i = i0; i < i1; i++) {
-                double ray[3], pn, p1, p2, qn[EIGCAL_MAX_PARAMS], pw = 1.0, dw[EIGCAL_MAX_PARAMS];
-                rc = eigcal_model_ray(m, L->xy[2 * i], L->xy[2 * i + 1], ray, jac);
-                if (rc == EIGCAL_OK && pixel) rc = eigcal_model_ray_weight(m, L->xy[2 * i], L->xy[2 * i + 1], &pw, dw);
-                if (rc) return rc;
+                double ray_l[3], pn, p1, p2, qn[EIGCAL_MAX_PARAMS], pw = 1.0, dw_l[EIGCAL_MAX_PARAMS];
+                const double *ray = ray_l, *jac = jac_l, *dw = dw_l;
+                if (i - i0 < cap) {
+                    ray = cache + (size_t)(i - i0) * point_rec(P);
+                    pw = ray[3];
+                    jac = ray + 4;
+                    dw = jac + 3 * P;
+                } else {
+                    rc = eigcal_model_ray_all(m, L->xy[2 * i], L->xy[2 * i + 1], ray_l, jac_l,
+                                              pixel ? &pw : NULL, dw_l);
+                    if (rc) return rc;
+                }
                 pn = dot3(ray, n);
                 p1 = dot3(ray, n1);
                 p2 = dot3(ray, n2);
@@ -382,6 +419,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     return EIGCAL_OK;
 }
 
+#ifndef EIGCAL_SMALL /* diagnostics for the host tools (see eigcal/cost.h) */
 int eigcal_cost_line_stats(const struct eigcal_model *m, const struct eigcal_lines *L,
                            struct eigcal_line_stat *stats)
 {
@@ -431,6 +469,7 @@ int eigcal_cost_line_stats(const struct eigcal_model *m, const struct eigcal_lin
     }
     return EIGCAL_OK;
 }
+#endif
 
 int eigcal_cost_stat_weights(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
                              double sigma2, double *line_weight, double *ortho_weight,

@@ -59,6 +59,7 @@ int eigcal_chol_solve(int n, double *A, double *b)
     return EIGCAL_OK;
 }
 
+#ifndef EIGCAL_SMALL /* used by the fit's reports only (see eigcal/linalg.h) */
 int eigcal_chol_inverse(int n, double *A, double *tmp)
 {
     /* Column j of the inverse solves L L^T x = e_j. The factor's diagonal is kept in
@@ -158,3 +159,4 @@ int eigcal_sym_eig(int n, double *A, double *w, double *V)
     }
     return EIGCAL_OK;
 }
+#endif

@@ -195,7 +195,7 @@ static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
 {
     const int P = m->degree + 3;
     const size_t cw = eigcal_cost_work_doubles(P, L->nlines);
-    double *H, *Hd, *g, *c, *cn, *dc, *eps;
+    double *H, *Hd, *g, *c, *cn, *dc, *eps, *Hn, *gn;
     double J, jv[3], lambda = o->lambda0 > 0.0 ? o->lambda0 : 1e-4;
     struct eigcal_model trial;
     int rc, it, i;
@@ -208,6 +208,8 @@ static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
     cn = c + P;
     dc = cn + P;
     eps = dc + P;
+    Hn = eps + P;
+    gn = Hn + P * P;
     thresholds(m, o, eps);
 
     rep->degree = m->degree;
@@ -222,7 +224,7 @@ static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
     rep->stop = EIGCAL_STOP_MAX_ITER;
 
     for (it = 1; it <= o->max_iter; it++) {
-        int accepted = 0, done = 0;
+        int accepted = 0, done = 0, tries = 0, have_d = 0;
         double step = 0.0, Jn = HUGE_VAL, jn[3] = {0, 0, 0};
         for (;;) {
             rc = damped_step(P, H, g, lambda, o->fix_center, Hd, dc);
@@ -236,8 +238,20 @@ static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
                 trial = *m;
                 eigcal_model_set_params(&trial, cn);
                 rc = eigcal_model_check(&trial);
-                if (rc == EIGCAL_OK)
-                    rc = eigcal_cost_eval(&trial, L, o->use, gamma, jn, &Jn, NULL, NULL, work, cw);
+                /* The first trial of an iteration, which is usually taken, brings its
+                 * gradient and Hessian along: the derivative pass then reuses the rays of
+                 * the cost pass, and the evaluation at the new point is not repeated. The
+                 * numbers are those of the separate evaluation, bit for bit (and where the
+                 * derivatives fail, the step is judged by its cost as before). */
+                have_d = tries++ == 0;
+                if (rc == EIGCAL_OK) {
+                    rc = eigcal_cost_eval(&trial, L, o->use, gamma, jn, &Jn, have_d ? gn : NULL,
+                                          have_d ? Hn : NULL, work, cw);
+                    if (rc != EIGCAL_OK && have_d) { /* judge the step by its cost alone */
+                        have_d = 0;
+                        rc = eigcal_cost_eval(&trial, L, o->use, gamma, jn, &Jn, NULL, NULL, work, cw);
+                    }
+                }
                 if (rc != EIGCAL_OK) Jn = HUGE_VAL; /* off the valid branch: reject */
                 accepted = Jn <= J;
                 /* Converged: every increment below its threshold (the paper's rule), for a step
@@ -277,8 +291,13 @@ static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
             rep->stop = EIGCAL_STOP_STALLED;
             break;
         }
-        rc = eigcal_cost_eval(m, L, o->use, gamma, NULL, NULL, g, H, work, cw);
-        if (rc) return rc;
+        if (have_d) {
+            for (i = 0; i < P; i++) g[i] = gn[i];
+            for (i = 0; i < P * P; i++) H[i] = Hn[i];
+        } else {
+            rc = eigcal_cost_eval(m, L, o->use, gamma, NULL, NULL, g, H, work, cw);
+            if (rc) return rc;
+        }
     }
     rep->lambda = lambda;
     return rep->stop == EIGCAL_STOP_MAX_ITER ? EIGCAL_ENOCONV : EIGCAL_OK;
@@ -453,6 +472,7 @@ int eigcal_guess_scan(struct eigcal_model *m, const struct eigcal_lines *L, doub
     return EIGCAL_OK;
 }
 
+#ifndef EIGCAL_SMALL /* the fit's reports, for the host tools (see eigcal/lm.h) */
 /* Hessian of the weighted cost at m with the report's weights into H (P x P). */
 static int hessian_at(const struct eigcal_model *m, const struct eigcal_lines *L,
                       const struct eigcal_lm_options *o, const struct eigcal_lm_report *rep,
@@ -599,3 +619,4 @@ int eigcal_diagnose(const struct eigcal_model *m, const struct eigcal_lines *L,
     d->max_degree_advised = k < 1 ? 1 : (k > EIGCAL_MAX_DEGREE ? EIGCAL_MAX_DEGREE : k);
     return EIGCAL_OK;
 }
+#endif /* !EIGCAL_SMALL */

@@ -51,17 +51,39 @@ double eigcal_projection_h(int projection, double t)
     }
 }
 
-double eigcal_projection_dh(int projection, double t)
+/* h'(theta) and h''(theta) of the base projection (the second for the derivative of the
+ * pixel weight); h2 may be NULL. Each is the expression eigcal_projection_dh uses, the
+ * stereographic cosine computed once for both. */
+static double projection_dh2(int projection, double t, double *h2)
 {
     double c;
     switch (projection) {
-    case EIGCAL_PROJ_STEREOGRAPHIC: c = cos(0.5 * t); return 1.0 / (c * c);
-    case EIGCAL_PROJ_EQUIDISTANT: return 1.0;
-    case EIGCAL_PROJ_EQUISOLID: return cos(0.5 * t);
-    case EIGCAL_PROJ_ORTHOGRAPHIC: return cos(t);
-    case EIGCAL_PROJ_PERSPECTIVE: c = cos(t); return 1.0 / (c * c);
-    default: return NAN;
+    case EIGCAL_PROJ_STEREOGRAPHIC:
+        c = cos(0.5 * t);
+        if (h2) *h2 = tan(0.5 * t) / (c * c);
+        return 1.0 / (c * c);
+    case EIGCAL_PROJ_EQUIDISTANT:
+        if (h2) *h2 = 0.0;
+        return 1.0;
+    case EIGCAL_PROJ_EQUISOLID:
+        if (h2) *h2 = -0.5 * sin(0.5 * t);
+        return cos(0.5 * t);
+    case EIGCAL_PROJ_ORTHOGRAPHIC:
+        if (h2) *h2 = -sin(t);
+        return cos(t);
+    case EIGCAL_PROJ_PERSPECTIVE:
+        c = cos(t);
+        if (h2) *h2 = 2.0 * tan(t) / (c * c);
+        return 1.0 / (c * c);
+    default:
+        if (h2) *h2 = NAN;
+        return NAN;
     }
+}
+
+double eigcal_projection_dh(int projection, double t)
+{
+    return projection_dh2(projection, t, NULL);
 }
 
 double eigcal_projection_theta_limit(int projection)
@@ -330,25 +352,41 @@ double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double
     return m->f0 * solve_rho(m, q, r_hi / m->f0);
 }
 
-int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)
-{
-    const double dx = x - m->u0, dy = y - m->v0;
-    const double r = sqrt(dx * dx + dy * dy);
-    double rho, p, dp, s, t, dh, st, ct, ex, ey, sr, dt_ds;
-    int j, k, P = m->degree + 3;
+/* What the ray, its Jacobian, the pixel weight and its derivatives share at one pixel: one
+ * polynomial, one inverse projection, one sine and cosine. eigcal_model_ray,
+ * eigcal_model_ray_weight and eigcal_model_ray_all take them from here, so the three give
+ * the same bits; the cost (cost.c) calls eigcal_model_ray_all once per point instead of the
+ * two public functions twice (about 2/3 of a calibration's time was libm). */
+struct ray_base {
+    double dx, dy, r, rho, p, dp, s, t, st, ct;
+};
 
-    if (!isfinite(dx) || !isfinite(dy)) return EIGCAL_ENONFINITE;
-    rho = r / m->f0;
-    p = poly(m, rho, &dp);
-    s = m->f0 * p / m->f;
-    if (!isfinite(s) || !isfinite(dp)) return EIGCAL_ENONFINITE;
-    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
-    t = h_inverse(m->projection, s);
-    if (t < 0.0) return EIGCAL_EDOMAIN;
-    dh = eigcal_projection_dh(m->projection, t);
-    dt_ds = 1.0 / dh;
-    st = sin(t);
-    ct = cos(t);
+static int ray_base(const struct eigcal_model *m, double x, double y, struct ray_base *b)
+{
+    b->dx = x - m->u0;
+    b->dy = y - m->v0;
+    b->r = sqrt(b->dx * b->dx + b->dy * b->dy);
+    if (!isfinite(b->dx) || !isfinite(b->dy)) return EIGCAL_ENONFINITE;
+    b->rho = b->r / m->f0;
+    b->p = poly(m, b->rho, &b->dp);
+    b->s = m->f0 * b->p / m->f;
+    if (!isfinite(b->s) || !isfinite(b->dp)) return EIGCAL_ENONFINITE;
+    if (!(b->dp > 0.0)) return EIGCAL_EDOMAIN;
+    b->t = h_inverse(m->projection, b->s);
+    if (b->t < 0.0) return EIGCAL_EDOMAIN;
+    b->st = sin(b->t);
+    b->ct = cos(b->t);
+    return EIGCAL_OK;
+}
+
+/* The ray (6) and, when jac is not NULL, its Jacobian (7) from the shared values; dh = h'. */
+static void ray_from(const struct eigcal_model *m, const struct ray_base *b, double dh,
+                     double ray[3], double *jac)
+{
+    const double r = b->r, rho = b->rho, s = b->s, st = b->st, ct = b->ct;
+    const double dt_ds = 1.0 / dh;
+    double ex, ey;
+    int j, k, P = m->degree + 3;
 
     if (r < 1e-12 * m->f0) {
         /* The principal point: the limit of (6) is (0, 0, 1); sin(theta)/r tends to
@@ -362,24 +400,23 @@ int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ra
             jac[0] = -1.0 / m->f;
             jac[4] = -1.0 / m->f;
         }
-        return EIGCAL_OK;
+        return;
     }
-    ex = dx / r;
-    ey = dy / r;
+    ex = b->dx / r;
+    ey = b->dy / r;
     ray[0] = ex * st;
     ray[1] = ey * st;
     ray[2] = ct;
-    if (!jac) return EIGCAL_OK;
+    if (!jac) return;
 
     {
         /* d m / d theta = (ex cos, ey cos, -sin); the unit vector e = (ex, ey) turns with
          * the principal point: d e / d u0 = (-ey^2, ex ey) / r, d e / d v0 = (ex ey, -ex^2) / r
          * (the two terms of eq. 7 combined), multiplied by sin(theta). */
         const double tx = ex * ct, ty = ey * ct, tz = -st;
-        const double dt_dr = dt_ds * dp / m->f;
-        const double sr0 = st / r;
+        const double dt_dr = dt_ds * b->dp / m->f;
+        const double sr = st / r;
         double rk, dtc;
-        sr = sr0;
         /* u0 */
         dtc = -dt_dr * ex;
         jac[0] = -ey * ey * sr + tx * dtc;
@@ -405,53 +442,30 @@ int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ra
             jac[3 * (k + 2) + 2] = tz * dtc;
         }
     }
-    return EIGCAL_OK;
 }
 
-/* h''(theta) of the base projection, for the derivative of the pixel weight. */
-static double projection_d2h(int projection, double t)
-{
-    double c;
-    switch (projection) {
-    case EIGCAL_PROJ_STEREOGRAPHIC: c = cos(0.5 * t); return tan(0.5 * t) / (c * c);
-    case EIGCAL_PROJ_EQUIDISTANT: return 0.0;
-    case EIGCAL_PROJ_EQUISOLID: return -0.5 * sin(0.5 * t);
-    case EIGCAL_PROJ_ORTHOGRAPHIC: return -sin(t);
-    case EIGCAL_PROJ_PERSPECTIVE: c = cos(t); return 2.0 * tan(t) / (c * c);
-    default: return NAN;
-    }
-}
-
-int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, double *w, double *dw)
+/* The pixel weight and, when dw is not NULL, its derivatives from the shared values;
+ * h1 = h', h2 = h'' (read only with dw). */
+static void weight_from(const struct eigcal_model *m, const struct ray_base *b, double h1,
+                        double h2, double *w, double *dw)
 {
     /* Q = theta'(r)^2 + (sin(theta)/r)^2 is the sum of the squared lengths of dm/dx and
      * dm/dy (radial and tangential stretch of the ray per pixel); w = 2 / Q. */
-    const double dx = x - m->u0, dy = y - m->v0, r = sqrt(dx * dx + dy * dy);
-    const double rho = r / m->f0;
-    double p, dp, d2p = 0.0, s, t, h1, h2, st, ct, tp, S, Q, rk, t2;
+    const double dx = b->dx, dy = b->dy, r = b->r, rho = b->rho, s = b->s;
+    const double st = b->st, ct = b->ct, dp = b->dp;
+    double d2p = 0.0, tp, S, Q, rk, t2;
     double dt_r, dt_f, dtp_r, dtp_f, dS_r, dS_f, dQ;
     int k, P = m->degree + 3;
 
-    if (!isfinite(dx) || !isfinite(dy)) return EIGCAL_ENONFINITE;
-    p = poly(m, rho, &dp);
-    s = m->f0 * p / m->f;
-    if (!isfinite(s) || !isfinite(dp)) return EIGCAL_ENONFINITE;
-    if (!(dp > 0.0)) return EIGCAL_EDOMAIN;
-    t = h_inverse(m->projection, s);
-    if (t < 0.0) return EIGCAL_EDOMAIN;
-    t2 = rho * rho;
-    for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
-    d2p *= rho; /* P'' = sum (2k+1)(2k) a_k rho^(2k-1) */
-    h1 = eigcal_projection_dh(m->projection, t);
-    h2 = projection_d2h(m->projection, t);
-    st = sin(t);
-    ct = cos(t);
     tp = dp / (m->f * h1);                       /* theta'(r) */
     S = r > 1e-12 * m->f0 ? st / r : tp;         /* sin(theta)/r -> theta'(0) */
     Q = tp * tp + S * S;
     *w = 2.0 / Q;
-    if (!dw) return EIGCAL_OK;
+    if (!dw) return;
 
+    t2 = rho * rho;
+    for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
+    d2p *= rho; /* P'' = sum (2k+1)(2k) a_k rho^(2k-1) */
     dt_r = tp;
     dt_f = -s / (m->f * h1);
     dtp_r = d2p / (m->f0 * m->f * h1) - tp / h1 * h2 * dt_r;
@@ -479,6 +493,38 @@ int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, do
         dQ = 2.0 * tp * dtp_a + 2.0 * S * dS_a;
         dw[2 + k] = -(*w) / Q * dQ;
     }
+}
+
+int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)
+{
+    struct ray_base b;
+    int rc = ray_base(m, x, y, &b);
+    if (rc) return rc;
+    ray_from(m, &b, projection_dh2(m->projection, b.t, NULL), ray, jac);
+    return EIGCAL_OK;
+}
+
+int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, double *w, double *dw)
+{
+    struct ray_base b;
+    double h1, h2 = 0.0;
+    int rc = ray_base(m, x, y, &b);
+    if (rc) return rc;
+    h1 = projection_dh2(m->projection, b.t, dw ? &h2 : NULL);
+    weight_from(m, &b, h1, h2, w, dw);
+    return EIGCAL_OK;
+}
+
+int eigcal_model_ray_all(const struct eigcal_model *m, double x, double y, double ray[3],
+                         double *jac, double *w, double *dw)
+{
+    struct ray_base b;
+    double h1, h2 = 0.0;
+    int rc = ray_base(m, x, y, &b);
+    if (rc) return rc;
+    h1 = projection_dh2(m->projection, b.t, w && dw ? &h2 : NULL);
+    ray_from(m, &b, h1, ray, jac);
+    if (w) weight_from(m, &b, h1, h2, w, dw);
     return EIGCAL_OK;
 }
 

@@ -13,4 +13,10 @@
  * no branch scan: for per-pixel maps. */
 double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double r_hi);
 
+/* eigcal_model_ray and, when w is not NULL, eigcal_model_ray_weight at one pixel from one
+ * evaluation of the values they share: the same bits as the two calls, in about half the
+ * time. jac and dw may be NULL (as for the two functions); returns their codes. */
+int eigcal_model_ray_all(const struct eigcal_model *m, double x, double y, double ray[3],
+                         double *jac, double *w, double *dw);
+
 #endif

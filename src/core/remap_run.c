@@ -326,6 +326,11 @@ static void plane_size(int plane, int w, int h, int *pw, int *ph, int *lx, int *
     *ph = (h + (1 << *ly) - 1) >> *ly;
 }
 
+/* The one-channel fast paths below are built on the host only: with EIGCAL_SMALL (the
+ * firmware configuration, `make cross`) every table goes through the general per-pixel loop
+ * of eigcal_remap_u8, which gives the same bytes (tests/test_remap.c compares the two on the
+ * host with EIGCAL_SMALL set) in 5 KB less code. */
+#ifndef EIGCAL_SMALL
 /* floor(n / 2^k) for 0 <= k <= 8 and |n| < 2^40, without a signed shift. */
 static int32_t floor_shift(int64_t n, int k)
 {
@@ -783,6 +788,8 @@ static void remap_dense_u8(const struct eigcal_remap_table *t, const struct eigc
     }
 }
 
+#endif /* !EIGCAL_SMALL */
+
 int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
                     struct eigcal_image8 *dst, int x0, int y0, int plane, uint8_t fill)
 {
@@ -804,6 +811,7 @@ int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_imag
     if (x0 < 0 || y0 < 0 || x0 > pw - dst->width || y0 > ph - dst->height) return EIGCAL_EINVAL;
     xmax = (int32_t)(src->width - 1) * 256;
     ymax = (int32_t)(src->height - 1) * 256;
+#ifndef EIGCAL_SMALL
     if (t->format == EIGCAL_REMAP_MESH && plane == EIGCAL_PLANE_FULL && ch == 1) {
         remap_mesh_u8(t, src, dst, x0, y0, fill);
         return EIGCAL_OK;
@@ -816,6 +824,7 @@ int eigcal_remap_u8(const struct eigcal_remap_table *t, const struct eigcal_imag
         remap_cubic_u8(t, src, dst, x0, y0, fill);
         return EIGCAL_OK;
     }
+#endif
 
     for (y = 0; y < dst->height; y++) {
         uint8_t *out = dst->data + (ptrdiff_t)y * dst->stride;
