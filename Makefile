@@ -56,7 +56,7 @@ LIBIOSO   := $(B)/lib/libeigcal-files.so.$(VERSION)
 LIBHOST   := $(foreach d,$(HOST_DIRS),$(B)/lib/libeigcal-$(d).a)
 DEPS      := $(B)/.deps-ok
 
-.PHONY: all test test-long sanitize fuzz fuzz-build bench bench-run demo cross firmware check-core install uninstall clean deps
+.PHONY: all test test-long sanitize fuzz fuzz-build bench bench-run bench-size demo cross firmware check-core install uninstall clean deps
 all: $(LIBA) $(LIBSO) $(LIBIOA) $(LIBIOSO) $(B)/eigcal.pc $(B)/eigcal-files.pc $(TOOLS)
 
 deps: $(DEPS)
@@ -225,6 +225,16 @@ bench: all
 	@$(MAKE) --no-print-directory bench-run
 bench-run: $(BENCHES)
 	@for b in $(BENCHES); do ./$$b || exit 1; done
+	@if command -v $(CROSS_CC) > /dev/null 2>&1; then $(MAKE) --no-print-directory bench-size; \
+	  else echo "eigcal: bench: without $(CROSS_CC) the core size is not measured"; fi
+# The core's Cortex-M7 text in the firmware configuration against the whole core, and the
+# runtime part of it (what a rectifying firmware links: model, views, tables, packs, remap).
+CORE_RUNTIME_OBJ := model remap_build remap_pack remap_run status view
+bench-size: cross
+	@fw=$$(arm-none-eabi-size -t $(B)/cross/libeigcal-m7.a | awk 'END { print $$1 }'); \
+	 full=$$(arm-none-eabi-size -t $(B)/cross/libeigcal-full-m7.a | awk 'END { print $$1 }'); \
+	 rt=$$(cd $(B)/cross/m7 && arm-none-eabi-size -t $(CORE_RUNTIME_OBJ:%=%.o) | awk 'END { print $$1 }'); \
+	 awk -v fw=$$fw -v full=$$full -v rt=$$rt 'BEGIN { printf "bench core-cortex-m7 -Os: %.1f KB text (-DEIGCAL_SMALL) vs whole core %.1f KB (%.2fx smaller); runtime part %.1f KB; target 24 KB\n", fw / 1000, full / 1000, full / fw, rt / 1000 }'
 
 demo: all
 	@sh scripts/demo.sh $(B)

@@ -80,6 +80,18 @@ int max_diff(const cv::Mat &a, const cv::Mat &b, const uint8_t *mask_ok)
     return d;
 }
 
+// FNV-1a 64 of an image's bytes, so that a change to the kernels shows whether the output moved.
+uint64_t fnv(const cv::Mat &m)
+{
+    uint64_t h = 1469598103934665603ull;
+    for (int y = 0; y < m.rows; y++)
+        for (int x = 0; x < m.cols; x++) {
+            h ^= m.at<uint8_t>(y, x);
+            h *= 1099511628211ull;
+        }
+    return h;
+}
+
 int fail(const char *what, int rc)
 {
     std::fprintf(stderr, "bench_remap: %s failed: %s\n", what, eigcal_strerror(rc));
@@ -166,6 +178,12 @@ int main()
     struct eigcal_image8 dx = { W, H, 1, W, out_other.data };
     cv::Mat out_cub(H, W, CV_8UC1);
     struct eigcal_image8 dc = { W, H, 1, W, out_cub.data };
+    // The physical floor of each remap: the bytes it must move per frame (read the frame and
+    // the table, write the output) timed as memcpy of the same total (a copy of n bytes reads
+    // n and writes n), in the same interleaved run.
+    const size_t frame = (size_t)W * H;
+    const size_t moved_dense = 2 * frame + dense_bytes, moved_mesh = 2 * frame + mesh_bytes;
+    std::vector<uint8_t> cp_from(moved_dense / 2 + 64, 1), cp_to(moved_dense / 2 + 64);
     const std::vector<double> t = time_interleaved_ms({
         [&] { cv::remap(src, out_cv, m1, m2, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0)); },
         [&] { if (eigcal_remap_u8(&dense, &s8, &dd, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
@@ -173,7 +191,10 @@ int main()
         [&] { if (eigcal_remap_u8(&ldc, &s8, &dx, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
         [&] { if (eigcal_remap_u8(&dw, &s8, &dx, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
         [&] { if (eigcal_remap_u8(&cub, &s8, &dc, 0, 0, EIGCAL_PLANE_FULL, 0)) std::abort(); },
+        [&] { std::memcpy(cp_to.data(), cp_from.data(), moved_dense / 2); },
+        [&] { std::memcpy(cp_to.data(), cp_from.data(), moved_mesh / 2); },
     });
+    const double f_dense = t[6], f_mesh = t[7];
     const double t_cv = t[0], t_dense = t[1], t_mesh = t[2], t_ldc = t[3], t_dw = t[4],
                  t_cub = t[5];
 
@@ -184,14 +205,20 @@ int main()
     cv::remap(src, out_cv_same, e1, e2, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
 
     std::printf("bench remap-dense %dx%d: %.2f ms/frame (%s table) vs cv::remap %.2f ms/frame "
-                "(%s maps) (%.2fx)\n", W, H, t_dense, mem(dense_bytes).c_str(), t_cv,
-                mem(cv_bytes).c_str(), t_cv / t_dense);
+                "(%s maps) (%.2fx); floor %.2f ms (%s moved, memcpy)\n", W, H, t_dense,
+                mem(dense_bytes).c_str(), t_cv, mem(cv_bytes).c_str(), t_cv / t_dense, f_dense,
+                mem(moved_dense).c_str());
     std::printf("bench remap-mesh %dx%d: %.2f ms/frame (%s table) vs cv::remap %.2f ms/frame "
-                "(%s maps) (%.2fx)\n", W, H, t_mesh, mem(mesh_bytes).c_str(), t_cv,
-                mem(cv_bytes).c_str(), t_cv / t_mesh);
+                "(%s maps) (%.2fx); floor %.2f ms (%s moved, memcpy)\n", W, H, t_mesh,
+                mem(mesh_bytes).c_str(), t_cv, mem(cv_bytes).c_str(), t_cv / t_mesh, f_mesh,
+                mem(moved_mesh).c_str());
     std::printf("bench remap-mesh-cubic %dx%d: %.2f ms/frame (%s table) vs cv::remap %.2f ms/frame "
-                "(%s maps) (%.2fx)\n", W, H, t_cub, mem(mesh_bytes).c_str(), t_cv,
-                mem(cv_bytes).c_str(), t_cv / t_cub);
+                "(%s maps) (%.2fx); floor %.2f ms (%s moved, memcpy)\n", W, H, t_cub,
+                mem(mesh_bytes).c_str(), t_cv, mem(cv_bytes).c_str(), t_cv / t_cub, f_mesh,
+                mem(moved_mesh).c_str());
+    std::printf("  output fnv1a64: dense %016llx, mesh %016llx, mesh-cubic %016llx\n",
+                (unsigned long long)fnv(out_dense), (unsigned long long)fnv(out_mesh),
+                (unsigned long long)fnv(out_cub));
     std::printf("  one thread each (cv::setNumThreads(1)), median of %d frames, timed in turn; 190-deg "
                 "stereographic lens, 100-deg front view\n", REPS);
     std::printf("  dense: error vs exact map max %.4f px, RMS %.4f px; output vs cv::remap: "

@@ -15,6 +15,16 @@
  * rays and their Jacobians), cost.h (the three eigenvalue costs), linalg.h (Cholesky,
  * Jacobi), lm.h (Levenberg-Marquardt, uncertainty, diagnostics), view.h (virtual views),
  * remap.h (remap tables and the integer runtime).
+ *
+ * Firmware configuration: built with -DEIGCAL_SMALL (as `make cross` does), the core leaves
+ * out what only the host tools use, 11 KB of Cortex-M7 code: the one-channel fast paths of
+ * eigcal_remap_u8 (every table then takes the general loop, with the same bytes), the fit's
+ * reports (eigcal_uncertainty, eigcal_radius_std, eigcal_diagnose, eigcal_cost_line_stats,
+ * eigcal_chol_inverse, eigcal_sym_eig; cost_skew.c and remap_exact.c are not compiled), and
+ * the cost's per-line point buffer (24 KB of stack; the points are evaluated again, to the
+ * same bits). It keeps the lens model, the costs and their derivatives, the 3x3 eigensolver,
+ * Cholesky, LM and eigcal_calibrate, the views, table building, packs and the
+ * runtime remap.
  */
 #ifndef EIGCAL_EIGCAL_H
 #define EIGCAL_EIGCAL_H

@@ -21,6 +21,7 @@
 #include <stddef.h>
 #include "eigcal/cost.h"
 #include "eigcal/eig3.h"
+#include "core/cost_internal.h"
 #include "core/model_internal.h"
 
 /* Per-line and per-group records inside the caller's workspace. */
@@ -62,16 +63,6 @@ int eigcal_lines_check(const struct eigcal_lines *L)
     return EIGCAL_OK;
 }
 
-static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-/* Column j of a row-major 3x3 matrix. */
-static void col3(const double *V, int j, double *v)
-{
-    v[0] = V[j];
-    v[1] = V[3 + j];
-    v[2] = V[6 + j];
-}
-
 /* Eq. (30): the derivative of the unit eigenvector e0 of a moment matrix S (eigenvalues
  * w0 < w1 < w2, other eigenvectors e2 for w2 and e1 for w1) along parameter c is
  * -(e2 (e2^T S_c e0) / (w2 - w0) + e1 (e1^T S_c e0) / (w1 - w0)). A1[c] = e2^T S_c e0 and
@@ -102,6 +93,32 @@ static void eigvec_hessian_term(int P, const double *A1, const double *A2, doubl
             hess[c * P + c2] -= 2.0 * (A1[c] * A1[c2] / gap1 + A2[c] * A2[c2] / gap2) / gamma;
 }
 
+/* One point (or line) of a cost level with weight v and q[c] = e0 . dm/dc: its Gauss-Newton
+ * Hessian term 2 v q q^T / gamma into hess's upper triangle. */
+static void hess_rank1(int P, double v, const double *q, double gamma, double *hess)
+{
+    int c, c2;
+    for (c = 0; c < P; c++) {
+        const double a = 2.0 * v * q[c] / gamma;
+        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * q[c2];
+    }
+}
+
+/* The end of one level (lines for J1, groups for J2) once its sums A1, A2 and gsum are
+ * formed: the eigenvector derivative de (eq. 30) for the next level and, when the level's
+ * cost is used (weight gamma), its gradient and Hessian terms. */
+static void level_finish(int P, const double *A1, const double *A2, double gap1, double gap2,
+                         const double *e1, const double *e2, double *de, int used, double gamma,
+                         const double *gsum, double *grad, double *hess)
+{
+    int c;
+    eigvec_derivative(P, A1, A2, gap1, gap2, e1, e2, de);
+    if (!used) return;
+    if (grad)
+        for (c = 0; c < P; c++) grad[c] += gsum[c] / gamma;
+    if (hess) eigvec_hessian_term(P, A1, A2, gap1, gap2, gamma, hess);
+}
+
 /* Eigen-decomposition of a moment matrix with the error mapped to eigcal codes. */
 static int eig_moment(const double S[9], double *w, double *V)
 {
@@ -113,14 +130,10 @@ static int eig_moment(const double S[9], double *w, double *V)
 
 /* Per point of a line, what the derivative pass needs again: the ray, the pixel weight, the
  * ray's Jacobian and the weight's derivatives (4 + 4P doubles). The moment pass keeps them
- * for the first points of each line in a buffer on the stack (host builds: 24 KB, about 80
+ * for the first points of each line in a buffer on the stack (not with EIGCAL_SMALL: 24 KB, about 80
  * points at K = 5), so that the derivative pass reads them instead of evaluating the model
  * again; points beyond it are evaluated again, to the same bits. */
-#ifdef EIGCAL_SMALL
-#define POINT_CACHE_DOUBLES 1
-#else
 #define POINT_CACHE_DOUBLES 3072
-#endif
 static size_t point_rec(int P) { return 4u + 4u * (size_t)P; }
 
 /* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
@@ -146,12 +159,7 @@ static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *
         rc = eigcal_model_ray_all(m, L->xy[2 * i], L->xy[2 * i + 1], ray, jac,
                                   pixel_weights ? pw : NULL, dw);
         if (rc) return rc;
-        S[0] += *pw * ray[0] * ray[0];
-        S[1] += *pw * ray[0] * ray[1];
-        S[2] += *pw * ray[0] * ray[2];
-        S[4] += *pw * ray[1] * ray[1];
-        S[5] += *pw * ray[1] * ray[2];
-        S[8] += *pw * ray[2] * ray[2];
+        moment_add(S, *pw, ray);
     }
     S[3] = S[1];
     S[6] = S[2];
@@ -179,8 +187,14 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     const size_t rl = rec_len(P);
     double jj[3] = {0.0, 0.0, 0.0};
     double *lines_w, *groups_w, *g_loc, *by_group, *group_start;
-    double theta_max, r_max, cache[POINT_CACHE_DOUBLES];
+    double theta_max, r_max;
+#ifndef EIGCAL_SMALL
+    double cache[POINT_CACHE_DOUBLES];
     const int cap = (int)(POINT_CACHE_DOUBLES / point_rec(P));
+#else
+    double *const cache = NULL; /* firmware: no 24 KB of stack; the points are evaluated again */
+    const int cap = 0;
+#endif
     int rc, k, g, c, c2;
 
     if (P > EIGCAL_MAX_PARAMS) return EIGCAL_EINVAL;
@@ -255,18 +269,9 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                     A2[c] += pw * (dot3(mc, n2) * pn + p2 * qn[c]) + wc * p2 * pn;
                     gn[c] += 2.0 * pw * qn[c] * pn + wc * pn * pn;
                 }
-                if (use_c && hess)
-                    for (c = 0; c < P; c++) {
-                        const double a = 2.0 * pw * qn[c] / gamma[0];
-                        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * qn[c2];
-                    }
+                if (use_c && hess) hess_rank1(P, pw, qn, gamma[0], hess);
             }
-            eigvec_derivative(P, A1, A2, gap1, gap2, n1, n2, dn);
-            if (use_c) {
-                if (grad)
-                    for (c = 0; c < P; c++) grad[c] += gn[c] / gamma[0];
-                if (hess) eigvec_hessian_term(P, A1, A2, gap1, gap2, gamma[0], hess);
-            }
+            level_finish(P, A1, A2, gap1, gap2, n1, n2, dn, use_c, gamma[0], gn, grad, hess);
         }
     }
 
@@ -300,12 +305,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 const double v = L->line_weight ? L->line_weight[k] : 1.0;
                 n = lines_w + (size_t)k * rl + 3;
                 col3(n, 0, nn);
-                S[0] += v * nn[0] * nn[0];
-                S[1] += v * nn[0] * nn[1];
-                S[2] += v * nn[0] * nn[2];
-                S[4] += v * nn[1] * nn[1];
-                S[5] += v * nn[1] * nn[2];
-                S[8] += v * nn[2] * nn[2];
+                moment_add(S, v, nn);
             }
             S[3] = S[1];
             S[6] = S[2];
@@ -348,21 +348,10 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                     B2[c] += v * (dot3(dnc, l2) * pl + p2 * ql[c]);
                     g_loc[c] += 2.0 * v * ql[c] * pl;
                 }
-                if (use_p && hess)
-                    for (c = 0; c < P; c++) {
-                        const double a = 2.0 * v * ql[c] / gamma[1];
-                        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * ql[c2];
-                    }
+                if (use_p && hess) hess_rank1(P, v, ql, gamma[1], hess);
             }
-            {
-                const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
-                eigvec_derivative(P, B1, B2, gap1, gap2, l1, l2, dl);
-                if (use_p) {
-                    if (grad)
-                        for (c = 0; c < P; c++) grad[c] += g_loc[c] / gamma[1];
-                    if (hess) eigvec_hessian_term(P, B1, B2, gap1, gap2, gamma[1], hess);
-                }
-            }
+            level_finish(P, B1, B2, w[2] - w[0], w[1] - w[0], l1, l2, dl, use_p, gamma[1], g_loc,
+                         grad, hess);
         }
     }
 
@@ -394,21 +383,13 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         }
     }
 
-    if (hess)
-        for (c = 0; c < P; c++)
-            for (c2 = 0; c2 < c; c2++) hess[c * P + c2] = hess[c2 * P + c];
+    rc = derivs_finish(P, grad, hess);
     {
         double t = 0.0;
         if (use_c) t += jj[0] / gamma[0];
         if (use_p) t += jj[1] / gamma[1];
         if (use_o) t += jj[2] / gamma[2];
-        if (!isfinite(t)) return EIGCAL_ENONFINITE;
-        if (grad)
-            for (c = 0; c < P; c++)
-                if (!isfinite(grad[c])) return EIGCAL_ENONFINITE;
-        if (hess)
-            for (c = 0; c < P * P; c++)
-                if (!isfinite(hess[c])) return EIGCAL_ENONFINITE;
+        if (!isfinite(t) || rc) return EIGCAL_ENONFINITE;
         if (total) *total = t;
     }
     if (j) {

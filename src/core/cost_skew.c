@@ -12,15 +12,8 @@
 #include <stddef.h>
 #include "eigcal/cost_skew.h"
 #include "eigcal/eig3.h"
+#include "core/cost_internal.h"
 
-static double dot3(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-
-static void col3(const double *V, int j, double *v)
-{
-    v[0] = V[j];
-    v[1] = V[3 + j];
-    v[2] = V[6 + j];
-}
 
 size_t eigcal_cost_skew_work_doubles(int nparams, int nlines)
 {
@@ -123,12 +116,7 @@ int eigcal_cost_skew_eval(const struct eigcal_model *m, const struct eigcal_line
             const int a = L->line_start[k], b = L->line_start[k + 1] - 1;
             double ra[3], rb[3];
             if (L->line_group[k] != g) continue;
-            S[0] += v * n[0] * n[0];
-            S[1] += v * n[0] * n[1];
-            S[2] += v * n[0] * n[2];
-            S[4] += v * n[1] * n[1];
-            S[5] += v * n[1] * n[2];
-            S[8] += v * n[2] * n[2];
+            moment_add(S, v, n);
             rc = eigcal_model_ray(m, L->xy[2 * a], L->xy[2 * a + 1], ra, NULL);
             if (rc == EIGCAL_OK) rc = eigcal_model_ray(m, L->xy[2 * b], L->xy[2 * b + 1], rb, NULL);
             if (rc) return rc;
@@ -213,16 +201,7 @@ int eigcal_cost_skew_eval(const struct eigcal_model *m, const struct eigcal_line
         if (hess && profile)
             for (c = 0; c < P; c++)
                 for (c2 = c; c2 < P; c2++) hess[c * P + c2] -= 2.0 * suD[c] * suD[c2] / (su * gamma3);
-        if (hess)
-            for (c = 0; c < P; c++)
-                for (c2 = 0; c2 < c; c2++) hess[c * P + c2] = hess[c2 * P + c];
-        if (!isfinite(jv)) return EIGCAL_ENONFINITE;
-        if (grad)
-            for (c = 0; c < P; c++)
-                if (!isfinite(grad[c])) return EIGCAL_ENONFINITE;
-        if (hess)
-            for (c = 0; c < P * P; c++)
-                if (!isfinite(hess[c])) return EIGCAL_ENONFINITE;
+        if (derivs_finish(P, grad, hess) || !isfinite(jv)) return EIGCAL_ENONFINITE;
         if (j3) *j3 = jv;
         if (cos_mean) *cos_mean = dbar;
     }

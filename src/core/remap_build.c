@@ -56,22 +56,18 @@ int eigcal_remap_layout(struct eigcal_remap_table *t, int format, int width, int
         break;
     case EIGCAL_REMAP_MESH:
     case EIGCAL_REMAP_MESH_CUBIC:
+    case EIGCAL_REMAP_TI_LDC: {
+        const int ldc = format == EIGCAL_REMAP_TI_LDC;
         if (mesh_log2 < 0 || mesh_log2 > EIGCAL_MESH_MAX_LOG2) return EIGCAL_EINVAL;
         t->mesh_log2 = mesh_log2;
-        t->frac_bits = EIGCAL_MESH_FRAC_BITS;
-        t->cols = EIGCAL_MESH_COLS(width, mesh_log2);
-        t->rows = EIGCAL_MESH_ROWS(height, mesh_log2);
-        t->stride = (size_t)t->cols * 2u * sizeof(int32_t);
+        t->frac_bits = ldc ? EIGCAL_TI_LDC_FRAC_BITS : EIGCAL_MESH_FRAC_BITS;
+        t->cols = ldc ? EIGCAL_HW_MESH_COLS(width, mesh_log2) : EIGCAL_MESH_COLS(width, mesh_log2);
+        t->rows = ldc ? EIGCAL_HW_MESH_COLS(height, mesh_log2) : EIGCAL_MESH_ROWS(height, mesh_log2);
+        /* LDC: 4 bytes per entry, each row padded to the 16-byte alignment it requires */
+        t->stride = ldc ? ((size_t)t->cols * 4u + 15u) / 16u * 16u
+                        : (size_t)t->cols * 2u * sizeof(int32_t);
         break;
-    case EIGCAL_REMAP_TI_LDC:
-        if (mesh_log2 < 0 || mesh_log2 > EIGCAL_MESH_MAX_LOG2) return EIGCAL_EINVAL;
-        t->mesh_log2 = mesh_log2;
-        t->frac_bits = EIGCAL_TI_LDC_FRAC_BITS;
-        t->cols = EIGCAL_HW_MESH_COLS(width, mesh_log2);
-        t->rows = EIGCAL_HW_MESH_COLS(height, mesh_log2);
-        /* 4 bytes per entry, each row padded to the 16-byte alignment LDC requires */
-        t->stride = ((size_t)t->cols * 4u + 15u) / 16u * 16u;
-        break;
+    }
     case EIGCAL_REMAP_DW100:
         t->mesh_log2 = EIGCAL_DW100_LOG2;
         t->frac_bits = EIGCAL_DW100_FRAC_BITS;

@@ -38,6 +38,15 @@ static int str_eq(const char *a, const char *b)
     return a && b && strcmp(a, b) == 0;
 }
 
+/* The index of name in names[0..n), or -1. */
+static int name_index(const char *const *names, int n, const char *name)
+{
+    int i;
+    for (i = 0; i < n; i++)
+        if (str_eq(name, names[i])) return i;
+    return -1;
+}
+
 const char *eigcal_view_kind_name(int kind)
 {
     return kind >= 0 && kind < EIGCAL_VIEW_KIND_COUNT ? kind_names[kind] : NULL;
@@ -45,10 +54,7 @@ const char *eigcal_view_kind_name(int kind)
 
 int eigcal_view_kind_from_name(const char *name)
 {
-    int i;
-    for (i = 0; i < EIGCAL_VIEW_KIND_COUNT; i++)
-        if (str_eq(name, kind_names[i])) return i;
-    return -1;
+    return name_index(kind_names, EIGCAL_VIEW_KIND_COUNT, name);
 }
 
 const char *eigcal_view_dir_name(int dir)
@@ -58,10 +64,7 @@ const char *eigcal_view_dir_name(int dir)
 
 int eigcal_view_dir_from_name(const char *name)
 {
-    int i;
-    for (i = 0; i < EIGCAL_DIR_COUNT; i++)
-        if (str_eq(name, dir_names[i])) return i;
-    return -1;
+    return name_index(dir_names, EIGCAL_DIR_COUNT, name);
 }
 
 int eigcal_view_init(struct eigcal_view *v, int kind, int width, int height, double focal)
