@@ -4,6 +4,7 @@
  */
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
+#include "host/calib/viewcam.h"
 #include "host/io/calib_io.h"
 #include "host/util/cli.h"
 #include "host/io/lut_check.h"
@@ -63,7 +64,14 @@ static void usage(FILE *out)
             "  4096x3072 in steps of 8; TI LDC: up to 16383 px a side, rows up to 65535\n"
             "  bytes). A lens model with non-finite or absurd numbers is refused.\n"
             "Output:\n"
-            "  -o OUT                 the header or pack (written atomically)\n"
+            "  -o OUT                 the header or pack (written atomically); -o - writes the\n"
+            "                         header to stdout (the messages go to stderr then)\n"
+            "  --camera-out FILE      also write each view's camera (K, R, P, size; the\n"
+            "                         panoramas' focal, centre and ranges) as YAML, one file\n"
+            "                         per view: cam.yaml -> cam_front.yaml, ... when there\n"
+            "                         are several (docs/views.md)\n"
+            "  --camera-format F      opencv (FileStorage YAML, default) or ros (camera_info,\n"
+            "                         perspective views only)\n"
             "  -h, --help             this help\n"
             "  --version              the version\n"
             "\n"
@@ -71,7 +79,7 @@ static void usage(FILE *out)
 }
 
 enum { OPT_FORMAT, OPT_MESH_LOG2, OPT_MASK, OPT_MAX_ERROR, OPT_MAX_BYTES, OPT_BINARY, OPT_NAME,
-       OPT_VIEW, OPT_COVERED_ONLY, OPT_OUT };
+       OPT_VIEW, OPT_COVERED_ONLY, OPT_OUT, OPT_CAM_OUT, OPT_CAM_FORMAT };
 
 static const struct eigcal_cli_option options[] = {
     {"--format", NULL, 1, OPT_FORMAT, NULL},
@@ -84,6 +92,8 @@ static const struct eigcal_cli_option options[] = {
     EIGCAL_CLI_VIEW_OPTIONS(OPT_VIEW),
     {"--covered-only", NULL, 0, OPT_COVERED_ONLY, NULL},
     {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
+    {"--camera-out", NULL, 1, OPT_CAM_OUT, "--camera-out needs a file name"},
+    {"--camera-format", NULL, 1, OPT_CAM_FORMAT, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -101,7 +111,9 @@ int main(int argc, char **argv)
     struct eigcal_lut_info info;
     double max_error = EIGCAL_LUT_DEFAULT_MAX_ERROR;
     size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES, need = 0;
-    const char *calib_path = NULL, *out_path = NULL, *prefix = "eigcal_lut";
+    const char *calib_path = NULL, *out_path = NULL, *prefix = "eigcal_lut", *cam_out = NULL;
+    int cam_format = -1;
+    FILE *msg = stdout; /* stderr when the header goes to stdout */
     char err[1024], command[2048];
     double covered = 0.0;
     int i, nviews, format = EIGCAL_REMAP_MESH, mesh_log2 = 4, binary = 0, covered_only = 0;
@@ -166,6 +178,13 @@ int main(int argc, char **argv)
         case OPT_OUT:
             out_path = v;
             break;
+        case OPT_CAM_OUT:
+            cam_out = v;
+            break;
+        case OPT_CAM_FORMAT:
+            if ((cam_format = eigcal_viewcam_format_from_name(v)) < 0)
+                return eigcal_cli_usage_error(TOOL, "--camera-format must be opencv or ros", v);
+            break;
         case EIGCAL_CLI_OPERAND:
             if (calib_path)
                 return eigcal_cli_usage_error(TOOL, "more than one calibration file", cli.arg);
@@ -177,6 +196,15 @@ int main(int argc, char **argv)
     if (!out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o lut.h)", NULL);
     if (eigcal_cli_view_check(TOOL, &req) != 0)
         return 2;
+    if (strcmp(out_path, "-") == 0 && binary)
+        return eigcal_cli_usage_error(TOOL, "-o - is for C headers; write a --binary pack to "
+                                            "a file", NULL);
+    if (strcmp(out_path, "-") == 0) msg = stderr;
+    if (cam_format >= 0 && !cam_out)
+        return eigcal_cli_usage_error(TOOL, "--camera-format needs --camera-out FILE", NULL);
+    if (cam_format == EIGCAL_VIEWCAM_ROS && req.kind != EIGCAL_VIEW_PERSPECTIVE)
+        return eigcal_cli_usage_error(TOOL, "--camera-format ros describes perspective views "
+                                            "only; use opencv for panoramas", NULL);
 
     eigcal_lut_sanitize_command(argc, argv, command, sizeof command);
 
@@ -300,21 +328,23 @@ int main(int argc, char **argv)
         lv[i].name = views[i].name;
         lv[i].view = v;
         lv[i].table = t;
-        printf("view %s: %s %dx%d, format %s", views[i].name, eigcal_view_kind_name(v->kind),
-               v->width, v->height, eigcal_remap_format_name(format));
-        if (format >= EIGCAL_REMAP_MESH) printf(" (step %d px)", 1 << t->mesh_log2);
-        printf("\n  checked every valid pixel against the exact model: max %.4g px; %ld px "
+        fprintf(msg, "view %s: %s %dx%d, f %.2f px%s, cx %.2f, cy %.2f, format %s",
+                views[i].name, eigcal_view_kind_name(v->kind), v->width, v->height, v->focal,
+                v->kind == EIGCAL_VIEW_PERSPECTIVE ? "" : " per radian", v->cx, v->cy,
+                eigcal_remap_format_name(format));
+        if (format >= EIGCAL_REMAP_MESH) fprintf(msg, " (step %d px)", 1 << t->mesh_log2);
+        fprintf(msg, "\n  checked every valid pixel against the exact model: max %.4g px; %ld px "
                "over --max-error %g px, %ld of them masked\n",
                checks[i].before.max_px, checks[i].over, max_error, checks[i].masked);
-        printf("  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n",
+        fprintf(msg, "  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n",
                lv[i].error.max_px, lv[i].error.rms_px, lv[i].error.count);
         {
             size_t mb = t->mask ? t->mask_bytes : 0u;
             size_t sb = t->spans && !t->mask ? EIGCAL_SPANS_BYTES(t->height, t->span_runs) : 0u;
-            printf("  memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes", t->map_bytes,
+            fprintf(msg, "  memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes", t->map_bytes,
                    t->frac_bytes, mb, sb, t->map_bytes + t->frac_bytes + mb + sb);
-            if (sb) printf(" (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
-            printf("\n");
+            if (sb) fprintf(msg, " (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
+            fprintf(msg, "\n");
         }
         if (checks[i].masked > 0 && checks[i].masked * 100 > checks[i].before.count)
             fprintf(stderr, TOOL ": warning: view %s: %ld of %ld valid px (%.1f%%) were masked "
@@ -325,6 +355,12 @@ int main(int argc, char **argv)
         if (lv[i].error.count == 0)
             fprintf(stderr, TOOL ": warning: view %s has no valid pixel (is it pointing "
                             "outside the lens?)\n", views[i].name);
+    }
+    if (status == 0 && cam_out
+        && eigcal_viewcam_write(cam_out, views, nviews, cam_format < 0 ? 0 : cam_format, err,
+                                sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        status = 1;
     }
     if (status == 0) {
         info.calib_path = calib_path;
@@ -339,9 +375,10 @@ int main(int argc, char **argv)
                                                       sizeof err);
         if (rc) {
             fprintf(stderr, TOOL ": error: %s\n", err);
+            if (cam_out) eigcal_viewcam_remove(cam_out, views, nviews);
             status = 1;
         } else {
-            printf("wrote %s (%s, %d view%s, calibration hash 0x%016" PRIx64 ")\n", out_path,
+            fprintf(msg, "wrote %s (%s, %d view%s, calibration hash 0x%016" PRIx64 ")\n", out_path,
                    binary ? "binary pack" : "C header", nviews, nviews > 1 ? "s" : "", hash);
         }
     }

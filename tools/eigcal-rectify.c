@@ -4,6 +4,8 @@
  */
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
+#include "host/calib/viewcam.h"
+#include "host/capture/jpeg_write.h"
 #include "host/io/calib_io.h"
 #include "host/util/atomic.h"
 #include "host/util/cli.h"
@@ -16,6 +18,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 
 #define TOOL "eigcal-rectify"
@@ -23,10 +26,12 @@
 static void usage(FILE *out)
 {
     fprintf(out,
-            "Usage: " TOOL " [options] CALIB.json IN.png OUT.png\n"
+            "Usage: " TOOL " [options] CALIB.json IN.png OUT.png|OUT.jpg\n"
             "Rectify a fisheye image into perspective views (or panoramas) through the lens\n"
-            "of a calibration file, by the exact map and bilinear interpolation. Grey and\n"
-            "colour PNGs are kept as they are (alpha is dropped).\n"
+            "of a calibration file, by the exact map and bilinear interpolation. Grey stays\n"
+            "grey and colour colour (alpha is dropped); the output has 8 bits per sample\n"
+            "(16-bit PNGs are reduced to 8 bits, round(v / 257)). OUT ending in .png is a\n"
+            "PNG, in .jpg or .jpeg a JPEG; other names are refused.\n"
             "\n"
             "Views:\n"
             "  --view LIST            named views, comma-separated: front, left, right, up,\n"
@@ -44,6 +49,12 @@ static void usage(FILE *out)
             "                         data covered (needs the file's coverage section)\n"
             "  --fill V               grey level of invalid pixels (default 0)\n"
             "  --grey                 convert the input to grey first\n"
+            "  --quality Q            JPEG quality 1..100 (default 90; JPEG outputs only)\n"
+            "  --camera-out FILE      also write each view's camera (K, R, P, size; the\n"
+            "                         panoramas' focal, centre and ranges) as YAML, one file\n"
+            "                         per view with the suffixes above (docs/views.md)\n"
+            "  --camera-format F      opencv (FileStorage YAML, default) or ros (camera_info,\n"
+            "                         perspective views only)\n"
             "  --max-bytes N          memory budget of the input and all views together,\n"
             "                         checked before the views are allocated (default 512M;\n"
             "                         K, M, G suffixes)\n"
@@ -56,24 +67,15 @@ static void usage(FILE *out)
             "Exit status: 0 success, 1 reading, rectifying or writing failed, 2 usage error.\n");
 }
 
-/* OUT with _NAME before its .png extension (or at the end). */
-static void suffixed(const char *out, const char *name, char *buf, size_t len)
-{
-    size_t n = strlen(out);
-    if (n >= 4 && strcmp(out + n - 4, ".png") == 0)
-        snprintf(buf, len, "%.*s_%s.png", (int)(n - 4), out, name);
-    else
-        snprintf(buf, len, "%s_%s", out, name);
-}
-
 #define PATH_LEN 4096
 
-/* The output path of view i of n. */
-static void view_path(const char *out, const struct eigcal_named_view *views, int n, int i,
-                      char *buf, size_t len)
+/* 1 for a JPEG output name, 0 for a PNG one, -1 for any other. */
+static int out_kind(const char *out)
 {
-    if (n > 1) suffixed(out, views[i].name, buf, len);
-    else snprintf(buf, len, "%s", out);
+    const char *slash = strrchr(out, '/'), *dot = strrchr(slash ? slash + 1 : out, '.');
+    if (dot && strcasecmp(dot, ".png") == 0) return 0;
+    if (dot && (strcasecmp(dot, ".jpg") == 0 || strcasecmp(dot, ".jpeg") == 0)) return 1;
+    return -1;
 }
 
 /* Render every view of in into memory, write them to temporary files beside their outputs,
@@ -82,7 +84,7 @@ static void view_path(const char *out, const struct eigcal_named_view *views, in
 static int render_and_write(const struct eigcal_calib *calib, const struct eigcal_img8 *in,
                             const struct eigcal_named_view *views, int nviews,
                             const struct eigcal_view_bounds *bounds, const char *out,
-                            uint8_t fill, size_t max_bytes)
+                            uint8_t fill, size_t max_bytes, int quality)
 {
     static char paths[EIGCAL_LUT_MAX_VIEWS][PATH_LEN], tmps[EIGCAL_LUT_MAX_VIEWS][PATH_LEN + 16];
     struct eigcal_img8 imgs[EIGCAL_LUT_MAX_VIEWS];
@@ -94,7 +96,7 @@ static int render_and_write(const struct eigcal_calib *calib, const struct eigca
         struct stat st;
         const struct eigcal_view *v = &views[i].view;
         size_t bytes = (size_t)v->width * (size_t)v->height * (size_t)in->channels;
-        view_path(out, views, nviews, i, paths[i], sizeof paths[i]);
+        eigcal_viewcam_path(out, views[i].name, nviews, paths[i], sizeof paths[i]);
         if (stat(paths[i], &st) == 0 && S_ISDIR(st.st_mode)) {
             fprintf(stderr, TOOL ": error: %s is a directory; give another output name\n",
                     paths[i]);
@@ -134,7 +136,8 @@ static int render_and_write(const struct eigcal_calib *calib, const struct eigca
         }
         fclose(f);
         ntmp = i + 1;
-        if (eigcal_png_write8(tmps[i], &imgs[i], err, sizeof err) != 0) {
+        if ((out_kind(out) ? eigcal_jpeg_write8(tmps[i], &imgs[i], quality, err, sizeof err)
+                           : eigcal_png_write8(tmps[i], &imgs[i], err, sizeof err)) != 0) {
             fprintf(stderr, TOOL ": error: %s: %s\n", paths[i], err);
             goto out;
         }
@@ -148,9 +151,11 @@ static int render_and_write(const struct eigcal_calib *calib, const struct eigca
         done = i + 1;
     }
     for (i = 0; i < nviews; i++)
-        printf("%s: view %s, %s %dx%d, focal %.2f px\n", paths[i], views[i].name,
-               eigcal_view_kind_name(views[i].view.kind), views[i].view.width,
-               views[i].view.height, views[i].view.focal);
+        printf("%s: view %s, %s %dx%d, focal %.2f px%s, cx %.2f, cy %.2f\n", paths[i],
+               views[i].name, eigcal_view_kind_name(views[i].view.kind), views[i].view.width,
+               views[i].view.height, views[i].view.focal,
+               views[i].view.kind == EIGCAL_VIEW_PERSPECTIVE ? "" : " per radian",
+               views[i].view.cx, views[i].view.cy);
     status = 0;
 out:
     for (k = done; k < ntmp; k++) remove(tmps[k]);
@@ -158,7 +163,8 @@ out:
     return status;
 }
 
-enum { OPT_VIEW, OPT_FILL, OPT_MAX_BYTES, OPT_COVERED_ONLY, OPT_GREY };
+enum { OPT_VIEW, OPT_FILL, OPT_MAX_BYTES, OPT_COVERED_ONLY, OPT_GREY, OPT_QUALITY, OPT_CAM_OUT,
+       OPT_CAM_FORMAT };
 
 static const struct eigcal_cli_option options[] = {
     EIGCAL_CLI_VIEW_OPTIONS(OPT_VIEW),
@@ -166,6 +172,9 @@ static const struct eigcal_cli_option options[] = {
     {"--max-bytes", NULL, 1, OPT_MAX_BYTES, NULL},
     {"--covered-only", NULL, 0, OPT_COVERED_ONLY, NULL},
     {"--grey", "--gray", 0, OPT_GREY, NULL},
+    {"--quality", NULL, 1, OPT_QUALITY, NULL},
+    {"--camera-out", NULL, 1, OPT_CAM_OUT, "--camera-out needs a file name"},
+    {"--camera-format", NULL, 1, OPT_CAM_FORMAT, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -180,6 +189,9 @@ int main(int argc, char **argv)
     double covered = 0.0, fill = 0.0;
     size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES;
     int npos = 0, i, nviews, covered_only = 0, grey = 0, rc, status;
+    long quality = -1;
+    const char *cam_out = NULL;
+    int cam_format = -1;
     struct eigcal_cli cli;
 
     memset(&req, 0, sizeof req);
@@ -209,6 +221,17 @@ int main(int argc, char **argv)
         case OPT_GREY:
             grey = 1;
             break;
+        case OPT_QUALITY:
+            if (eigcal_cli_parse_long(v, 1, 100, &quality) != 0)
+                return eigcal_cli_usage_error(TOOL, "--quality must be an integer 1..100", v);
+            break;
+        case OPT_CAM_OUT:
+            cam_out = v;
+            break;
+        case OPT_CAM_FORMAT:
+            if ((cam_format = eigcal_viewcam_format_from_name(v)) < 0)
+                return eigcal_cli_usage_error(TOOL, "--camera-format must be opencv or ros", v);
+            break;
         case EIGCAL_CLI_OPERAND:
             if (npos == 3) return eigcal_cli_usage_error(TOOL, "too many arguments", cli.arg);
             pos[npos++] = cli.arg;
@@ -218,6 +241,15 @@ int main(int argc, char **argv)
     if (npos != 3) return eigcal_cli_usage_error(TOOL, "expected CALIB.json IN.png OUT.png", NULL);
     if (eigcal_cli_view_check(TOOL, &req) != 0)
         return 2;
+    if (out_kind(pos[2]) < 0)
+        return eigcal_cli_usage_error(TOOL, "OUT must end in .png, .jpg or .jpeg", pos[2]);
+    if (quality >= 0 && out_kind(pos[2]) != 1)
+        return eigcal_cli_usage_error(TOOL, "--quality is for JPEG outputs (.jpg, .jpeg)", NULL);
+    if (cam_format >= 0 && !cam_out)
+        return eigcal_cli_usage_error(TOOL, "--camera-format needs --camera-out FILE", NULL);
+    if (cam_format == EIGCAL_VIEWCAM_ROS && req.kind != EIGCAL_VIEW_PERSPECTIVE)
+        return eigcal_cli_usage_error(TOOL, "--camera-format ros describes perspective views "
+                                            "only; use opencv for panoramas", NULL);
 
     if (eigcal_calib_read(pos[0], &calib, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
@@ -251,8 +283,15 @@ int main(int argc, char **argv)
     }
     /* all views are rendered, then written under temporary names, then renamed: a failure
      * anywhere leaves none of them */
+    if (cam_out && eigcal_viewcam_write(cam_out, views, nviews, cam_format < 0 ? 0 : cam_format,
+                                        err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        eigcal_img8_free(&in);
+        return 1;
+    }
     status = render_and_write(&calib, &in, views, nviews, &bounds, pos[2], (uint8_t)fill,
-                              max_bytes);
+                              max_bytes, quality < 0 ? EIGCAL_JPEG_DEFAULT_QUALITY : (int)quality);
+    if (status != 0 && cam_out) eigcal_viewcam_remove(cam_out, views, nviews);
     eigcal_img8_free(&in);
     return status;
 }

@@ -205,7 +205,7 @@ void eigcal_export_report(FILE *out, const struct eigcal_kb_fit *fit, const char
 }
 
 /* A double with 17 significant digits that YAML readers take as a float (never an int). */
-static void put_num(FILE *f, double v)
+void eigcal_export_put_num(FILE *f, double v)
 {
     char buf[64];
     snprintf(buf, sizeof buf, "%.17g", v);
@@ -213,13 +213,13 @@ static void put_num(FILE *f, double v)
     fputs(buf, f);
 }
 
-static void put_list(FILE *f, const double *v, int n)
+void eigcal_export_put_list(FILE *f, const double *v, int n)
 {
     int i;
     fputs("[ ", f);
     for (i = 0; i < n; i++) {
         if (i) fputs(", ", f);
-        put_num(f, v[i]);
+        eigcal_export_put_num(f, v[i]);
     }
     fputs(" ]\n", f);
 }
@@ -292,38 +292,38 @@ int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fi
     fprintf(f, "image_width: %d\nimage_height: %d\n", c->width, c->height);
     if (format == EIGCAL_EXPORT_OPENCV) {
         fputs("camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: ", f);
-        put_list(f, K, 9);
+        eigcal_export_put_list(f, K, 9);
         fputs("distortion_coefficients: !!opencv-matrix\n   rows: 4\n   cols: 1\n   dt: d\n"
               "   data: ", f);
-        put_list(f, fit->k, 4);
+        eigcal_export_put_list(f, fit->k, 4);
         fputs("distortion_model: fisheye\n", f);
     } else {
         fprintf(f, "camera_name: %s\n", camera_name);
         fputs("camera_matrix:\n  rows: 3\n  cols: 3\n  data: ", f);
-        put_list(f, K, 9);
+        eigcal_export_put_list(f, K, 9);
         fputs("distortion_model: equidistant\n", f);
         fputs("distortion_coefficients:\n  rows: 1\n  cols: 4\n  data: ", f);
-        put_list(f, fit->k, 4);
+        eigcal_export_put_list(f, fit->k, 4);
         fputs("rectification_matrix:\n  rows: 3\n  cols: 3\n  data: ", f);
-        put_list(f, Rm, 9);
+        eigcal_export_put_list(f, Rm, 9);
         fputs("projection_matrix:\n  rows: 3\n  cols: 4\n  data: ", f);
-        put_list(f, P, 12);
+        eigcal_export_put_list(f, P, 12);
         fprintf(f, "width: %d\nheight: %d\n", c->width, c->height);
         fputs("D: ", f);
-        put_list(f, fit->k, 4);
+        eigcal_export_put_list(f, fit->k, 4);
         fputs("K: ", f);
-        put_list(f, K, 9);
+        eigcal_export_put_list(f, K, 9);
         fputs("R: ", f);
-        put_list(f, Rm, 9);
+        eigcal_export_put_list(f, Rm, 9);
         fputs("P: ", f);
-        put_list(f, P, 12);
+        eigcal_export_put_list(f, P, 12);
     }
     fputs("fit_theta_max_deg: ", f);
-    put_num(f, fit->theta_fit_deg);
+    eigcal_export_put_num(f, fit->theta_fit_deg);
     fputs("\nfit_max_error_px: ", f);
-    put_num(f, fit->max_px);
+    eigcal_export_put_num(f, fit->max_px);
     fputs("\nfit_rms_error_px: ", f);
-    put_num(f, fit->rms_px);
+    eigcal_export_put_num(f, fit->rms_px);
     fputs("\nvalid_theta_max_deg: 90.0\n", f);
     if (ferror(f) || fclose(f) != 0) {
         free(buf);

@@ -88,6 +88,11 @@ double eigcal_export_covered(const struct eigcal_calib *c);
 /* Print the fit report to out, each line starting with prefix ("" or "# "). */
 void eigcal_export_report(FILE *out, const struct eigcal_kb_fit *fit, const char *prefix);
 
+/* A double with 17 significant digits that YAML readers take as a float (never an int), and
+ * a list "[ a, b, ... ]\n" of n of them (the writers of host/calib share them). */
+void eigcal_export_put_num(FILE *f, double v);
+void eigcal_export_put_list(FILE *f, const double *v, int n);
+
 /* The YAML text of the fit for calibration c in the format, malloc'ed into *text.
  * camera_name (ROS only; NULL: "eigcal") must be non-empty [A-Za-z0-9_-]. Returns 0, or
  * -EINVAL (bad arguments or fit) or -ENOMEM, with err filled. */

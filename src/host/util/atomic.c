@@ -21,6 +21,16 @@ FILE *eigcal_atomic_open(const char *path, char *tmp_path, size_t tmp_len)
         errno = EINVAL;
         return NULL;
     }
+    if (strcmp(path, EIGCAL_ATOMIC_STDOUT) == 0) {
+        /* stdout: the output is held in an anonymous file until commit copies it, so that a
+         * failure writes nothing there either */
+        if (tmp_len < 1) {
+            errno = ENAMETOOLONG;
+            return NULL;
+        }
+        tmp_path[0] = '\0';
+        return tmpfile();
+    }
     n = strlen(path);
     if (tmp_len < n + sizeof suffix) {
         errno = ENAMETOOLONG;
@@ -83,6 +93,21 @@ static void sync_parent_dir(const char *path)
     (void)close(fd);
 }
 
+/* The stdout case of commit: copy the anonymous file f to stdout and close it. */
+static int commit_stdout(FILE *f)
+{
+    char buf[8192];
+    size_t n;
+    int rc = ferror(f) || fflush(f) != 0 || fseek(f, 0L, SEEK_SET) != 0 ? -EIO : 0;
+    while (rc == 0 && (n = fread(buf, 1, sizeof buf, f)) > 0)
+        if (fwrite(buf, 1, n, stdout) != n) rc = errno ? -errno : -EIO;
+    if (rc == 0 && ferror(f)) rc = -EIO;
+    fclose(f);
+    errno = 0;
+    if (fflush(stdout) != 0 && rc == 0) rc = errno ? -errno : -EIO;
+    return rc;
+}
+
 int eigcal_atomic_commit(FILE *f, const char *tmp_path, const char *path)
 {
     int rc = 0;
@@ -95,6 +120,8 @@ int eigcal_atomic_commit(FILE *f, const char *tmp_path, const char *path)
             unlink(tmp_path);
         return -EINVAL;
     }
+    if (tmp_path[0] == '\0' && strcmp(path, EIGCAL_ATOMIC_STDOUT) == 0)
+        return commit_stdout(f);
     if (ferror(f))
         rc = -EIO; /* an earlier fwrite failed and the caller did not notice */
     errno = 0;

@@ -14,6 +14,10 @@
  *
  * Error codes: the convention of host/util/errors.h (0 or -errno, messages in err).
  *
+ * PATH "-" (EIGCAL_ATOMIC_STDOUT) is standard output: the content is held in an anonymous
+ * temporary file (tmpfile) and copied to stdout by commit, so a failure before commit writes
+ * nothing there; tmp_path is set to "". Tools whose output is not text refuse "-" first.
+ *
  * Host only (POSIX). Not safe against another process writing the same PATH at the same time
  * (the last rename wins, which is still a whole file).
  */
@@ -22,6 +26,8 @@
 
 #include <stddef.h>
 #include <stdio.h>
+
+#define EIGCAL_ATOMIC_STDOUT "-" /* the path that means standard output */
 
 /* Create the temporary file for PATH, opened for writing ("w" semantics, binary), with the
  * permissions a plain fopen would give (0666 minus the umask). Its name is stored in
