@@ -63,19 +63,27 @@ static void usage(FILE *out)
             "Options:\n"
             "  --format F          one of the formats above\n"
             "  --camera-name NAME  camera_name of the ROS file (default eigcal)\n"
-            "  -o OUT              the output (written atomically)\n"
+            "  --balance B         ROS only: the projection matrix P as\n"
+            "                      cv::fisheye::estimateNewCameraMatrixForUndistortRectify\n"
+            "                      gives it for balance B in [0, 1] (R = I, same size)\n"
+            "  --view-fov DEG      ROS only: P with that horizontal field of view across the\n"
+            "                      width, centred (default without either: P = [K | 0])\n"
+            "  -o OUT              the output (written atomically); -o - writes it to stdout\n"
+            "                      (the report goes to stderr then)\n"
             "  -h, --help          this help\n"
             "  --version           the version\n"
             "\n"
             "Exit status: 0 success, 1 reading, fitting or writing failed, 2 usage error.\n");
 }
 
-enum { OPT_FORMAT, OPT_CAMERA_NAME, OPT_OUT };
+enum { OPT_FORMAT, OPT_CAMERA_NAME, OPT_OUT, OPT_BALANCE, OPT_VIEW_FOV };
 
 static const struct eigcal_cli_option options[] = {
     {"--format", NULL, 1, OPT_FORMAT, NULL},
     {"--camera-name", NULL, 1, OPT_CAMERA_NAME, "--camera-name needs a name"},
     {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
+    {"--balance", NULL, 1, OPT_BALANCE, NULL},
+    {"--view-fov", NULL, 1, OPT_VIEW_FOV, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -87,6 +95,8 @@ int main(int argc, char **argv)
     const char *calib_path = NULL, *out_path = NULL, *camera_name = NULL;
     char err[1024];
     int i, format = -1, rc, opt;
+    double balance = -1.0, view_fov = 0.0;
+    FILE *msg = stdout; /* stderr when the output goes to stdout */
 
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((opt = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
@@ -109,6 +119,15 @@ int main(int argc, char **argv)
         case OPT_OUT:
             out_path = v;
             break;
+        case OPT_BALANCE:
+            if (eigcal_cli_parse_double_range(v, 0.0, 1.0, &balance) != 0)
+                return eigcal_cli_usage_error(TOOL, "--balance must be a number in [0, 1]", v);
+            break;
+        case OPT_VIEW_FOV:
+            if (eigcal_cli_parse_double(v, &view_fov) != 0 || !(view_fov > 0.0)
+                || !(view_fov < 180.0))
+                return eigcal_cli_usage_error(TOOL, "--view-fov must be degrees in (0, 180)", v);
+            break;
         case EIGCAL_CLI_OPERAND:
             if (calib_path)
                 return eigcal_cli_usage_error(TOOL, "more than one calibration file", cli.arg);
@@ -121,6 +140,12 @@ int main(int argc, char **argv)
     if (!out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o OUT)", NULL);
     if (camera_name && format != EIGCAL_EXPORT_ROS)
         return eigcal_cli_usage_error(TOOL, "--camera-name is for --format ros only", NULL);
+    if ((balance >= 0.0 || view_fov > 0.0) && format != EIGCAL_EXPORT_ROS)
+        return eigcal_cli_usage_error(TOOL, "--balance and --view-fov are for --format ros "
+                                            "only", NULL);
+    if (balance >= 0.0 && view_fov > 0.0)
+        return eigcal_cli_usage_error(TOOL, "give --balance or --view-fov, not both", NULL);
+    if (strcmp(out_path, "-") == 0) msg = stderr;
 
     if (eigcal_calib_read(calib_path, &calib, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
@@ -147,10 +172,11 @@ int main(int argc, char **argv)
             free(wide);
             return 1;
         }
-        eigcal_wide_report(stdout, wide, "");
+        eigcal_wide_report(msg, wide, "");
         free(wide);
         for (i = 0; i < NFORMATS; i++)
-            if (formats[i].format == format) printf("wrote %s (%s)\n", out_path, formats[i].what);
+            if (formats[i].format == format)
+                fprintf(msg, "wrote %s (%s)\n", out_path, formats[i].what);
         return 0;
     }
     rc = eigcal_export_fit_kb(&calib.model, eigcal_export_covered(&calib), &fit);
@@ -159,12 +185,23 @@ int main(int argc, char **argv)
                 "model in the file\n", calib_path, eigcal_strerror(rc));
         return 1;
     }
+    rc = balance >= 0.0 || view_fov > 0.0
+             ? eigcal_export_ros_projection(&calib, &fit, balance < 0.0 ? 0.0 : balance,
+                                            view_fov, err, sizeof err) : 0;
+    if (rc < 0) {
+        fprintf(stderr, TOOL ": error: %s: %s; nothing written\n", calib_path, err);
+        return 1;
+    }
+    if (rc > 0) fprintf(stderr, TOOL ": warning: --balance: %s\n", err);
     if (eigcal_export_write(out_path, &calib, &fit, format, camera_name, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         return 1;
     }
-    eigcal_export_report(stdout, &fit, "");
-    printf("wrote %s (%s)\n", out_path,
+    eigcal_export_report(msg, &fit, "");
+    if (fit.P[10] == 1.0)
+        fprintf(msg, "projection matrix P: f %.4f px, cx %.4f, cy %.4f (%s)\n", fit.P[0],
+                fit.P[2], fit.P[6], view_fov > 0.0 ? "--view-fov" : "--balance");
+    fprintf(msg, "wrote %s (%s)\n", out_path,
            format == EIGCAL_EXPORT_OPENCV ? "OpenCV FileStorage YAML, cv::fisheye"
                                           : "ROS camera_info YAML, equidistant");
     return 0;

@@ -204,6 +204,118 @@ void eigcal_export_report(FILE *out, const struct eigcal_kb_fit *fit, const char
                 fit->theta_monotone_deg);
 }
 
+/* theta of theta_d by the fit (Newton from theta_d, kept in a bracket by bisection), or -1
+ * when theta_d is beyond the fit's monotone part or 90 degrees. */
+static double kb_theta(const struct eigcal_kb_fit *fit, double theta_d)
+{
+    double lo = 0.0, hi = fit->theta_monotone_deg > 0.0 ? fit->theta_monotone_deg * DEG : EIGCAL_PI;
+    double t = theta_d;
+    int i;
+    if (hi > 0.5 * EIGCAL_PI) hi = 0.5 * EIGCAL_PI;
+    if (!(eigcal_kb_radius(fit, hi) / fit->fx > theta_d)) return -1.0;
+    if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
+    for (i = 0; i < 200; i++) {
+        double g = eigcal_kb_radius(fit, t) / fit->fx - theta_d, step;
+        if (g > 0.0) hi = t;
+        else lo = t;
+        step = g / kb_slope(fit, t);
+        t -= step;
+        if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
+        if (fabs(step) < 1e-15 || hi - lo < 1e-15) break;
+    }
+    return t;
+}
+
+int eigcal_export_ros_projection(const struct eigcal_calib *c, struct eigcal_kb_fit *fit,
+                                 double balance, double view_fov_deg, char *err, size_t errlen)
+{
+    double px[4][2], cn[2] = { 0.0, 0.0 }, f[4], flo, fhi, fb, mnx, mxx, mny, mxy;
+    int w, h, i, clamped = 0;
+
+    if (!c || !fit || !(fit->fx > 0.0) || c->width <= 0 || c->height <= 0) {
+        eigcal_set_err(err, errlen, "bad arguments");
+        return -EINVAL;
+    }
+    w = c->width;
+    h = c->height;
+    memset(fit->P, 0, sizeof fit->P);
+    fit->P[10] = 1.0;
+    if (view_fov_deg != 0.0) {
+        if (!(view_fov_deg > 0.0 && view_fov_deg < 180.0)) {
+            eigcal_set_err(err, errlen, "the view field of view %g deg is not in (0, 180)",
+                           view_fov_deg);
+            return -EINVAL;
+        }
+        fit->P[0] = fit->P[5] = 0.5 * w / tan(0.5 * view_fov_deg * DEG);
+        fit->P[2] = 0.5 * (w - 1);
+        fit->P[6] = 0.5 * (h - 1);
+        return 0;
+    }
+    if (!(balance >= 0.0 && balance <= 1.0)) {
+        eigcal_set_err(err, errlen, "the balance %g is not in [0, 1]", balance);
+        return -EINVAL;
+    }
+    px[0][0] = w / 2; px[0][1] = 0;
+    px[1][0] = w;     px[1][1] = h / 2;
+    px[2][0] = w / 2; px[2][1] = h;
+    px[3][0] = 0;     px[3][1] = h / 2;
+    for (i = 0; i < 4; i++) {
+        double x = (px[i][0] - fit->cx) / fit->fx, y = (px[i][1] - fit->cy) / fit->fy;
+        double td = hypot(x, y), th, s;
+        /* cv::fisheye::undistortPoints clamps theta_d to pi/2 (and divides by the clamped
+         * value below): done the same way, so that P is the one OpenCV users get */
+        if (td > 0.5 * EIGCAL_PI) {
+            td = 0.5 * EIGCAL_PI;
+            clamped++;
+        }
+        th = td > 0.0 ? kb_theta(fit, td) : 0.0;
+        if (th < 0.0 || th >= 0.5 * EIGCAL_PI - 1e-9) {
+            eigcal_set_err(err, errlen, "the image edge midpoint (%g, %g) lies at or beyond 90 "
+                           "degrees of the Kannala-Brandt fit, where OpenCV cannot undistort "
+                           "it, so --balance has no meaning for this lens; give --view-fov DEG",
+                           px[i][0], px[i][1]);
+            return -EINVAL;
+        }
+        s = td > 0.0 ? tan(th) / td : 1.0;
+        px[i][0] = x * s;
+        px[i][1] = y * s;
+        cn[0] += 0.25 * px[i][0];
+        cn[1] += 0.25 * px[i][1];
+    }
+    /* fx = fy: OpenCV's aspect ratio is 1 */
+    mnx = mxx = px[0][0];
+    mny = mxy = px[0][1];
+    for (i = 1; i < 4; i++) {
+        mnx = fmin(mnx, px[i][0]); mxx = fmax(mxx, px[i][0]);
+        mny = fmin(mny, px[i][1]); mxy = fmax(mxy, px[i][1]);
+    }
+    f[0] = 0.5 * w / (cn[0] - mnx);
+    f[1] = 0.5 * w / (mxx - cn[0]);
+    f[2] = 0.5 * h / (cn[1] - mny);
+    f[3] = 0.5 * h / (mxy - cn[1]);
+    flo = fhi = f[0];
+    for (i = 1; i < 4; i++) {
+        flo = fmin(flo, f[i]);
+        fhi = fmax(fhi, f[i]);
+    }
+    fb = balance * flo + (1.0 - balance) * fhi;
+    if (!(fb > 0.0) || !isfinite(fb)) {
+        eigcal_set_err(err, errlen, "the balanced focal length is not finite");
+        return -EINVAL;
+    }
+    fit->P[0] = fit->P[5] = fb;
+    fit->P[2] = -cn[0] * fb + 0.5 * w;
+    fit->P[6] = -cn[1] * fb + 0.5 * h;
+    if (clamped) {
+        eigcal_set_err(err, errlen, "%d of the 4 image edge midpoints lie beyond theta_d = pi/2 "
+                       "(r > fx pi/2), where OpenCV clamps them to theta_d = pi/2: P is "
+                       "OpenCV's, but those midpoints are not where the balance puts them",
+                       clamped);
+        return 1;
+    }
+    return 0;
+}
+
 /* A double with 17 significant digits that YAML readers take as a float (never an int). */
 void eigcal_export_put_num(FILE *f, double v)
 {
@@ -272,6 +384,7 @@ int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fi
     K[6] = 0.0; K[7] = 0.0; K[8] = 1.0;
     memset(P, 0, sizeof P);
     P[0] = fit->fx; P[2] = fit->cx; P[5] = fit->fy; P[6] = fit->cy; P[10] = 1.0;
+    if (fit->P[10] == 1.0) memcpy(P, fit->P, sizeof P);
 
     f = open_memstream(&buf, &len);
     if (!f) {

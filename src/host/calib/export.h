@@ -70,6 +70,8 @@ struct eigcal_kb_fit {
     double theta_monotone_deg; /* theta_d(theta) increases up to here (searched to 180) */
     double max_px, rms_px;   /* error over the fitted range */
     struct eigcal_kb_range range[EIGCAL_KB_NRANGES];
+    double P[12];            /* the ROS file's projection matrix (row-major 3x4); all zero:
+                              * [K | 0] (eigcal_export_ros_projection sets another) */
 };
 
 /* Kannala-Brandt r(theta) in px of a fit. */
@@ -81,6 +83,26 @@ double eigcal_kb_radius(const struct eigcal_kb_fit *fit, double theta);
  * 1 degree, EIGCAL_ENONFINITE when the model or the fit gives NaN. */
 int eigcal_export_fit_kb(const struct eigcal_model *m, double covered_rad,
                          struct eigcal_kb_fit *fit);
+
+/* The projection matrix P of the ROS file, for rectifying with R = identity
+ * (cv::fisheye::initUndistortRectifyMap(K, D, I, P[:, :3], size)), into fit->P:
+ * - balance in [0, 1] (view_fov_deg 0): what cv::fisheye::estimateNewCameraMatrixForUndistortRectify
+ *   gives for the file's K and D, image size c->width x c->height, R = identity, new size the
+ *   same and fov_scale 1: the midpoints of the four image edges (w/2, 0), (w, h/2), (w/2, h),
+ *   (0, h/2) (w/2, h/2 in integers, as OpenCV) are undistorted by the Kannala-Brandt fit;
+ *   f = balance fmin + (1 - balance) fmax over the four focal lengths that put each of them
+ *   on its edge, and the centre keeps their centre of mass at the image centre. balance 0
+ *   keeps only valid pixels on the axes' edges, 1 the whole edge midpoints in view;
+ * - view_fov_deg in (0, 180) (balance ignored): f = (w / 2) / tan(fov / 2) (that horizontal
+ *   field of view across the width, as eigcal-rectify --fov) and centre ((w-1)/2, (h-1)/2).
+ * As OpenCV, theta_d = r / fx of a midpoint is clamped to pi/2 first (the scale then divides
+ * by the clamped value): P is OpenCV's, but a clamped midpoint is not on its edge.
+ * Returns 0; 1 when a midpoint was clamped (P is set, err holds a note to print as a
+ * warning); -EINVAL with err filled for bad arguments, or a midpoint whose theta reaches 90
+ * degrees (or the end of the fit's monotone part), which OpenCV cannot undistort (use a view
+ * field of view then). */
+int eigcal_export_ros_projection(const struct eigcal_calib *c, struct eigcal_kb_fit *fit,
+                                 double balance, double view_fov_deg, char *err, size_t errlen);
 
 /* The covered theta (radians) recorded in a calibration, or 0 when it has none. */
 double eigcal_export_covered(const struct eigcal_calib *c);
