@@ -8,6 +8,8 @@ DESTDIR   ?=
 LIBDIR    ?= $(PREFIX)/lib
 INCDIR    ?= $(PREFIX)/include
 BINDIR    ?= $(PREFIX)/bin
+# python/eigcal.py goes to $(PYDIR); it finds the libraries in $(PYDIR)/../../../lib
+PYDIR     ?= $(PREFIX)/share/eigcal/python
 
 CC       ?= cc
 OPT      ?= -O2 -g
@@ -215,7 +217,14 @@ bench: all
 bench-run: $(BENCHES)
 	@for b in $(BENCHES); do ./$$b || exit 1; done
 
-demo: all
+# make demo: the build in parallel and quiet (its log is shown only when it fails, without
+# the command lines), then scripts/demo.sh, which ends with a one-line verdict.
+demo:
+	@echo "== eigcal demo: building (make -j$$(nproc) all; log in $(B)/demo-build.log)"
+	@mkdir -p $(B)
+	@$(MAKE) --no-print-directory -j$$(nproc) all > $(B)/demo-build.log 2>&1 || \
+	  { grep -v -E '^(cc|gcc|clang|c\+\+|ar|rm|ln|printf|mkdir|install) ' $(B)/demo-build.log >&2; \
+	    echo "demo: FAIL (the build failed; the whole log is $(B)/demo-build.log)" >&2; exit 1; }
 	@sh scripts/demo.sh $(B)
 
 # The core alone, cross-compiled for Cortex-M7 and Cortex-M4, with its size.
@@ -256,12 +265,15 @@ install: all
 	install -m 644 $(IO_HEADERS) $(DESTDIR)$(INCDIR)/eigcal/files/
 	$(PC_FILES_GEN) > $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal-files.pc
 	install -m 755 $(TOOLS) $(DESTDIR)$(BINDIR)/
+	install -d $(DESTDIR)$(PYDIR)
+	install -m 644 python/eigcal.py $(DESTDIR)$(PYDIR)/
 
 uninstall:
 	rm -f $(DESTDIR)$(LIBDIR)/libeigcal.* $(DESTDIR)$(LIBDIR)/libeigcal-files.* $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal.pc \
 	  $(DESTDIR)$(LIBDIR)/pkgconfig/eigcal-files.pc
 	rm -rf $(DESTDIR)$(INCDIR)/eigcal
 	rm -f $(addprefix $(DESTDIR)$(BINDIR)/,$(notdir $(TOOLS)))
+	rm -rf $(DESTDIR)$(PREFIX)/share/eigcal
 
 clean:
 	rm -rf build build-sanitize build-fuzz

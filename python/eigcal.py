@@ -39,7 +39,9 @@ source images of the calibrated size.
 
 The libraries are looked up in this order: the folder (or libeigcal.so file) named by the
 environment variable EIGCAL_LIB, the tree this file sits in (../build/lib, as `make` builds
-it), then the system (ctypes.util.find_library, e.g. after `make install`).
+it), the prefix `make install` put it in (it installs this file as
+PREFIX/share/eigcal/python/eigcal.py, beside PREFIX/lib), then the system
+(ctypes.util.find_library).
 """
 
 import ctypes
@@ -218,6 +220,11 @@ def library_paths():
     tree = os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "build", "lib")
     tree = os.path.normpath(tree)
     core, files = _in_dir(tree, _CORE), _in_dir(tree, _FILES)
+    if core and files:
+        return core, files
+    here = os.path.dirname(os.path.abspath(__file__))
+    prefix_lib = os.path.normpath(os.path.join(here, os.pardir, os.pardir, os.pardir, "lib"))
+    core, files = _in_dir(prefix_lib, _CORE), _in_dir(prefix_lib, _FILES)
     if core and files:
         return core, files
     core, files = ctypes.util.find_library("eigcal"), ctypes.util.find_library("eigcal-files")

@@ -1,4 +1,4 @@
-/* Tests of host/session: the session folder reader and writer (DESIGN.md contract). */
+/* Tests of host/session: the session folder reader and writer (README.md, "File formats"). */
 #define _XOPEN_SOURCE 700 /* symlink, realpath */
 
 #include "host/io/session.h"

@@ -18,7 +18,7 @@ static void usage(FILE *f)
             "usage: " TOOL " INPUT -o CALIB.json [options]\n"
             "  INPUT is a lines file (eigcal-lines 1) or a session folder (session.txt + frames).\n"
             "options:\n"
-            "  -o, --output FILE      calibration file to write (JSON); required\n"
+            "  -o, --output FILE      calibration file to write (JSON; - for stdout); required\n"
             "  --degree K|auto        correction degree K (0..%d); auto picks it by an information\n"
             "                         criterion over K = 1..8 (default: auto)\n"
             "  --projection NAME      base projection: stereographic, equidistant, equisolid,\n"

@@ -1,6 +1,6 @@
 /*
  * eigcal-capture: film the calibration patterns with a V4L2 camera while a screen shows them,
- * into a session folder (DESIGN.md). The state machine is host/capture/capture.h; this is its
+ * into a session folder (README.md, "File formats"). The state machine is host/capture/capture.h; this is its
  * command line, the devices and the terminal. See docs/capture.md.
  */
 #include "host/capture/backends.h"

@@ -1,5 +1,5 @@
 /*
- * eigcal-extract: the lines of a session folder (DESIGN.md), written as a lines file.
+ * eigcal-extract: the lines of a session folder (README.md, "File formats"), written as a lines file.
  * All the work is eigcal_extract_session (host/extract/extract.h); this is arguments and messages.
  */
 #include "host/util/cli.h"

@@ -1,5 +1,5 @@
 /*
- * eigcal-synth: render a session folder (DESIGN.md) from a known lens with the virtual
+ * eigcal-synth: render a session folder (README.md, "File formats") from a known lens with the virtual
  * camera of host/synth/render.h: a screen showing white, black and stripe patterns at several
  * positions around the camera. The true lens is saved beside the frames as true_lens.json.
  */

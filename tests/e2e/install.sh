@@ -74,4 +74,21 @@ cc -std=c99 -D_POSIX_C_SOURCE=200809L -static-libgcc $(pkg-config --cflags eigca
   $(pkg-config --static --libs-only-L eigcal-files) -lz -lm
 [ "$("$T/fs" examples/stereo640_true.json "$T/w2.json" examples/stereo640_noisy.lines)" = "$fout" ] || { echo "FAIL: static file library"; exit 1; }
 case "$fout" in *" "*" "[1-9]*) ;; *) echo "FAIL: file library gave '$fout'"; exit 1 ;; esac
+# The Python module: installed as PREFIX/share/eigcal/python/eigcal.py, it loads the installed
+# libraries (PREFIX/lib) by itself, from any folder, and projects through them.
+py="$T/root/usr/share/eigcal/python/eigcal.py"
+[ -f "$py" ] || { echo "FAIL: python/eigcal.py not installed"; exit 1; }
+cp examples/stereo640_true.json "$T/cal.json"
+pyout=$(cd "$T" && env -u EIGCAL_LIB PYTHONDONTWRITEBYTECODE=1 /usr/bin/python3 -c "
+import sys; sys.path.insert(0, '$T/root/usr/share/eigcal/python')
+import eigcal
+core, files = eigcal.library_paths()
+assert core.startswith('$T/root/usr/lib/') and files.startswith('$T/root/usr/lib/'), (core, files)
+import json
+m = json.load(open('cal.json'))['model']
+x, y = eigcal.load('cal.json').project([0.0, 0.0, 1.0], as_numpy=False)
+assert abs(x - m['u0']) < 1e-9 and abs(y - m['v0']) < 1e-9, (x, y, m)
+print('%.3f %.3f' % (x, y))") || { echo "FAIL: the installed python module"; exit 1; }
+[ -n "$pyout" ] || { echo "FAIL: no output from the installed python module"; exit 1; }
+echo "installed python module: axis at $pyout"
 echo "install e2e: ok ($out; file library: $fout)"

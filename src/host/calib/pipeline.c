@@ -1184,6 +1184,7 @@ int eigcal_pipeline_check_outputs(const char *output, const char *report_dir, ch
 {
     struct stat st;
     char parent[4096];
+    if (output && strcmp(output, EIGCAL_ATOMIC_STDOUT) == 0) output = NULL; /* stdout */
     if (output) {
         if (!output[0] || output[strlen(output) - 1] == '/') {
             snprintf(err, errlen, "cannot write the calibration to '%s': that names a folder; give a file name with -o", output);

@@ -1,5 +1,5 @@
 /*
- * host/io/calib_io.h: the calibration file (JSON, see DESIGN.md) through jansson.
+ * host/io/calib_io.h: the calibration file (JSON, README.md "File formats") through jansson.
  *
  *   {"format": "eigcal-calibration", "version": 1,
  *    "image": {"width": 640, "height": 480},

@@ -1,5 +1,5 @@
 /*
- * host/io/lines_io.h: the lines file ("eigcal-lines 1", see DESIGN.md) in memory, its reader,
+ * host/io/lines_io.h: the lines file ("eigcal-lines 1", README.md "File formats") in memory, its reader,
  * its writer and a builder for programs that generate lines.
  *
  *   eigcal-lines 1

@@ -1,5 +1,5 @@
 /*
- * host/io/session.h: the session folder (DESIGN.md, "Contract: session folder").
+ * host/io/session.h: the session folder (README.md, "File formats").
  *
  * A session folder holds session.txt and the PNG frames it names:
  *

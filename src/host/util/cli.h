@@ -9,7 +9,7 @@
  * The parsers read the whole string: trailing characters, an empty string or NULL (a
  * missing option value) fail with -EINVAL and leave nothing to free. On failure the output may
  * have been overwritten; callers give up on the argument then. Messages go to stderr; the
- * usage-error functions return 2, the exit status of a usage error (DESIGN.md).
+ * usage-error functions return 2, the exit status of a usage error (README.md).
  */
 #ifndef EIGCAL_HOST_CLI_H
 #define EIGCAL_HOST_CLI_H
