@@ -79,7 +79,7 @@ static void usage(FILE *out)
 }
 
 enum { OPT_FORMAT, OPT_MESH_LOG2, OPT_MASK, OPT_MAX_ERROR, OPT_MAX_BYTES, OPT_BINARY, OPT_NAME,
-       OPT_VIEW, OPT_COVERED_ONLY, OPT_OUT, OPT_CAM_OUT, OPT_CAM_FORMAT };
+       OPT_VIEW, OPT_COVERED_ONLY, OPT_OUT, OPT_CAMERA };
 
 static const struct eigcal_cli_option options[] = {
     {"--format", NULL, 1, OPT_FORMAT, NULL},
@@ -92,8 +92,7 @@ static const struct eigcal_cli_option options[] = {
     EIGCAL_CLI_VIEW_OPTIONS(OPT_VIEW),
     {"--covered-only", NULL, 0, OPT_COVERED_ONLY, NULL},
     {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
-    {"--camera-out", NULL, 1, OPT_CAM_OUT, "--camera-out needs a file name"},
-    {"--camera-format", NULL, 1, OPT_CAM_FORMAT, NULL},
+    EIGCAL_VIEWCAM_CLI_OPTIONS(OPT_CAMERA),
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -111,8 +110,8 @@ int main(int argc, char **argv)
     struct eigcal_lut_info info;
     double max_error = EIGCAL_LUT_DEFAULT_MAX_ERROR;
     size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES, need = 0;
-    const char *calib_path = NULL, *out_path = NULL, *prefix = "eigcal_lut", *cam_out = NULL;
-    int cam_format = -1;
+    const char *calib_path = NULL, *out_path = NULL, *prefix = "eigcal_lut";
+    struct eigcal_viewcam_request cam = { NULL, -1 };
     FILE *msg = stdout; /* stderr when the header goes to stdout */
     char err[1024], command[2048];
     double covered = 0.0;
@@ -178,12 +177,8 @@ int main(int argc, char **argv)
         case OPT_OUT:
             out_path = v;
             break;
-        case OPT_CAM_OUT:
-            cam_out = v;
-            break;
-        case OPT_CAM_FORMAT:
-            if ((cam_format = eigcal_viewcam_format_from_name(v)) < 0)
-                return eigcal_cli_usage_error(TOOL, "--camera-format must be opencv or ros", v);
+        case OPT_CAMERA:
+            if (eigcal_viewcam_cli_option(TOOL, cli.arg, v, &cam) != 0) return 2;
             break;
         case EIGCAL_CLI_OPERAND:
             if (calib_path)
@@ -200,11 +195,8 @@ int main(int argc, char **argv)
         return eigcal_cli_usage_error(TOOL, "-o - is for C headers; write a --binary pack to "
                                             "a file", NULL);
     if (strcmp(out_path, "-") == 0) msg = stderr;
-    if (cam_format >= 0 && !cam_out)
-        return eigcal_cli_usage_error(TOOL, "--camera-format needs --camera-out FILE", NULL);
-    if (cam_format == EIGCAL_VIEWCAM_ROS && req.kind != EIGCAL_VIEW_PERSPECTIVE)
-        return eigcal_cli_usage_error(TOOL, "--camera-format ros describes perspective views "
-                                            "only; use opencv for panoramas", NULL);
+    if (eigcal_viewcam_cli_check(TOOL, &cam, req.kind) != 0)
+        return 2;
 
     eigcal_lut_sanitize_command(argc, argv, command, sizeof command);
 
@@ -334,16 +326,17 @@ int main(int argc, char **argv)
                 eigcal_remap_format_name(format));
         if (format >= EIGCAL_REMAP_MESH) fprintf(msg, " (step %d px)", 1 << t->mesh_log2);
         fprintf(msg, "\n  checked every valid pixel against the exact model: max %.4g px; %ld px "
-               "over --max-error %g px, %ld of them masked\n",
-               checks[i].before.max_px, checks[i].over, max_error, checks[i].masked);
+                "over --max-error %g px, %ld of them masked\n",
+                checks[i].before.max_px, checks[i].over, max_error, checks[i].masked);
         fprintf(msg, "  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n",
-               lv[i].error.max_px, lv[i].error.rms_px, lv[i].error.count);
+                lv[i].error.max_px, lv[i].error.rms_px, lv[i].error.count);
         {
             size_t mb = t->mask ? t->mask_bytes : 0u;
             size_t sb = t->spans && !t->mask ? EIGCAL_SPANS_BYTES(t->height, t->span_runs) : 0u;
-            fprintf(msg, "  memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes", t->map_bytes,
-                   t->frac_bytes, mb, sb, t->map_bytes + t->frac_bytes + mb + sb);
-            if (sb) fprintf(msg, " (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
+            fprintf(msg, "  memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes",
+                    t->map_bytes, t->frac_bytes, mb, sb, t->map_bytes + t->frac_bytes + mb + sb);
+            if (sb)
+                fprintf(msg, " (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
             fprintf(msg, "\n");
         }
         if (checks[i].masked > 0 && checks[i].masked * 100 > checks[i].before.count)
@@ -356,12 +349,7 @@ int main(int argc, char **argv)
             fprintf(stderr, TOOL ": warning: view %s has no valid pixel (is it pointing "
                             "outside the lens?)\n", views[i].name);
     }
-    if (status == 0 && cam_out
-        && eigcal_viewcam_write(cam_out, views, nviews, cam_format < 0 ? 0 : cam_format, err,
-                                sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
-        status = 1;
-    }
+    if (status == 0 && eigcal_viewcam_cli_write(TOOL, &cam, views, nviews) != 0) status = 1;
     if (status == 0) {
         info.calib_path = calib_path;
         info.calib_hash = hash;
@@ -375,11 +363,12 @@ int main(int argc, char **argv)
                                                       sizeof err);
         if (rc) {
             fprintf(stderr, TOOL ": error: %s\n", err);
-            if (cam_out) eigcal_viewcam_remove(cam_out, views, nviews);
+            if (cam.path) eigcal_viewcam_remove(cam.path, views, nviews);
             status = 1;
         } else {
-            fprintf(msg, "wrote %s (%s, %d view%s, calibration hash 0x%016" PRIx64 ")\n", out_path,
-                   binary ? "binary pack" : "C header", nviews, nviews > 1 ? "s" : "", hash);
+            fprintf(msg, "wrote %s (%s, %d view%s, calibration hash 0x%016" PRIx64 ")\n",
+                    out_path, binary ? "binary pack" : "C header", nviews, nviews > 1 ? "s" : "",
+                    hash);
         }
     }
     for (i = 0; i < EIGCAL_LUT_MAX_VIEWS; i++) {

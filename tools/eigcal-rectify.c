@@ -163,8 +163,8 @@ out:
     return status;
 }
 
-enum { OPT_VIEW, OPT_FILL, OPT_MAX_BYTES, OPT_COVERED_ONLY, OPT_GREY, OPT_QUALITY, OPT_CAM_OUT,
-       OPT_CAM_FORMAT };
+enum { OPT_VIEW, OPT_FILL, OPT_MAX_BYTES, OPT_COVERED_ONLY, OPT_GREY, OPT_QUALITY,
+       OPT_CAMERA };
 
 static const struct eigcal_cli_option options[] = {
     EIGCAL_CLI_VIEW_OPTIONS(OPT_VIEW),
@@ -173,8 +173,7 @@ static const struct eigcal_cli_option options[] = {
     {"--covered-only", NULL, 0, OPT_COVERED_ONLY, NULL},
     {"--grey", "--gray", 0, OPT_GREY, NULL},
     {"--quality", NULL, 1, OPT_QUALITY, NULL},
-    {"--camera-out", NULL, 1, OPT_CAM_OUT, "--camera-out needs a file name"},
-    {"--camera-format", NULL, 1, OPT_CAM_FORMAT, NULL},
+    EIGCAL_VIEWCAM_CLI_OPTIONS(OPT_CAMERA),
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -190,8 +189,7 @@ int main(int argc, char **argv)
     size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES;
     int npos = 0, i, nviews, covered_only = 0, grey = 0, rc, status;
     long quality = -1;
-    const char *cam_out = NULL;
-    int cam_format = -1;
+    struct eigcal_viewcam_request cam = { NULL, -1 };
     struct eigcal_cli cli;
 
     memset(&req, 0, sizeof req);
@@ -225,12 +223,8 @@ int main(int argc, char **argv)
             if (eigcal_cli_parse_long(v, 1, 100, &quality) != 0)
                 return eigcal_cli_usage_error(TOOL, "--quality must be an integer 1..100", v);
             break;
-        case OPT_CAM_OUT:
-            cam_out = v;
-            break;
-        case OPT_CAM_FORMAT:
-            if ((cam_format = eigcal_viewcam_format_from_name(v)) < 0)
-                return eigcal_cli_usage_error(TOOL, "--camera-format must be opencv or ros", v);
+        case OPT_CAMERA:
+            if (eigcal_viewcam_cli_option(TOOL, cli.arg, v, &cam) != 0) return 2;
             break;
         case EIGCAL_CLI_OPERAND:
             if (npos == 3) return eigcal_cli_usage_error(TOOL, "too many arguments", cli.arg);
@@ -245,11 +239,8 @@ int main(int argc, char **argv)
         return eigcal_cli_usage_error(TOOL, "OUT must end in .png, .jpg or .jpeg", pos[2]);
     if (quality >= 0 && out_kind(pos[2]) != 1)
         return eigcal_cli_usage_error(TOOL, "--quality is for JPEG outputs (.jpg, .jpeg)", NULL);
-    if (cam_format >= 0 && !cam_out)
-        return eigcal_cli_usage_error(TOOL, "--camera-format needs --camera-out FILE", NULL);
-    if (cam_format == EIGCAL_VIEWCAM_ROS && req.kind != EIGCAL_VIEW_PERSPECTIVE)
-        return eigcal_cli_usage_error(TOOL, "--camera-format ros describes perspective views "
-                                            "only; use opencv for panoramas", NULL);
+    if (eigcal_viewcam_cli_check(TOOL, &cam, req.kind) != 0)
+        return 2;
 
     if (eigcal_calib_read(pos[0], &calib, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
@@ -283,15 +274,13 @@ int main(int argc, char **argv)
     }
     /* all views are rendered, then written under temporary names, then renamed: a failure
      * anywhere leaves none of them */
-    if (cam_out && eigcal_viewcam_write(cam_out, views, nviews, cam_format < 0 ? 0 : cam_format,
-                                        err, sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s\n", err);
+    if (eigcal_viewcam_cli_write(TOOL, &cam, views, nviews) != 0) {
         eigcal_img8_free(&in);
         return 1;
     }
     status = render_and_write(&calib, &in, views, nviews, &bounds, pos[2], (uint8_t)fill,
                               max_bytes, quality < 0 ? EIGCAL_JPEG_DEFAULT_QUALITY : (int)quality);
-    if (status != 0 && cam_out) eigcal_viewcam_remove(cam_out, views, nviews);
+    if (status != 0 && cam.path) eigcal_viewcam_remove(cam.path, views, nviews);
     eigcal_img8_free(&in);
     return status;
 }

@@ -204,6 +204,18 @@ void eigcal_export_report(FILE *out, const struct eigcal_kb_fit *fit, const char
                 fit->theta_monotone_deg);
 }
 
+void eigcal_export_pinhole(double fx, double fy, double cx, double cy, double K[9],
+                           double P[12])
+{
+    memset(K, 0, 9 * sizeof *K);
+    memset(P, 0, 12 * sizeof *P);
+    K[0] = P[0] = fx;
+    K[2] = P[2] = cx;
+    K[4] = P[5] = fy;
+    K[5] = P[6] = cy;
+    K[8] = P[10] = 1.0;
+}
+
 /* theta of theta_d by the fit (Newton from theta_d, kept in a bracket by bisection), or -1
  * when theta_d is beyond the fit's monotone part or 90 degrees. */
 static double kb_theta(const struct eigcal_kb_fit *fit, double theta_d)
@@ -379,11 +391,7 @@ int eigcal_export_format(const struct eigcal_calib *c, const struct eigcal_kb_fi
             snprintf(err, errlen, "the fit is not valid (k%d is not finite)", j + 1);
             return -EINVAL;
         }
-    K[0] = fit->fx; K[1] = 0.0; K[2] = fit->cx;
-    K[3] = 0.0; K[4] = fit->fy; K[5] = fit->cy;
-    K[6] = 0.0; K[7] = 0.0; K[8] = 1.0;
-    memset(P, 0, sizeof P);
-    P[0] = fit->fx; P[2] = fit->cx; P[5] = fit->fy; P[6] = fit->cy; P[10] = 1.0;
+    eigcal_export_pinhole(fit->fx, fit->fy, fit->cx, fit->cy, K, P);
     if (fit->P[10] == 1.0) memcpy(P, fit->P, sizeof P);
 
     f = open_memstream(&buf, &len);

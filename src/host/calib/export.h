@@ -86,8 +86,8 @@ int eigcal_export_fit_kb(const struct eigcal_model *m, double covered_rad,
 
 /* The projection matrix P of the ROS file, for rectifying with R = identity
  * (cv::fisheye::initUndistortRectifyMap(K, D, I, P[:, :3], size)), into fit->P:
- * - balance in [0, 1] (view_fov_deg 0): what cv::fisheye::estimateNewCameraMatrixForUndistortRectify
- *   gives for the file's K and D, image size c->width x c->height, R = identity, new size the
+ * - balance in [0, 1] (view_fov_deg 0): what
+ *   cv::fisheye::estimateNewCameraMatrixForUndistortRectify gives for the file's K and D, image size c->width x c->height, R = identity, new size the
  *   same and fov_scale 1: the midpoints of the four image edges (w/2, 0), (w, h/2), (w/2, h),
  *   (0, h/2) (w/2, h/2 in integers, as OpenCV) are undistorted by the Kannala-Brandt fit;
  *   f = balance fmin + (1 - balance) fmax over the four focal lengths that put each of them
@@ -109,6 +109,10 @@ double eigcal_export_covered(const struct eigcal_calib *c);
 
 /* Print the fit report to out, each line starting with prefix ("" or "# "). */
 void eigcal_export_report(FILE *out, const struct eigcal_kb_fit *fit, const char *prefix);
+
+/* K = [fx 0 cx; 0 fy cy; 0 0 1] and P = [K | 0] (row-major 3x3 and 3x4). */
+void eigcal_export_pinhole(double fx, double fy, double cx, double cy, double K[9],
+                           double P[12]);
 
 /* A double with 17 significant digits that YAML readers take as a float (never an int), and
  * a list "[ a, b, ... ]\n" of n of them (the writers of host/calib share them). */

@@ -11,6 +11,7 @@
 
 #include "host/calib/export.h"
 #include "host/util/atomic.h"
+#include "host/util/cli.h"
 
 #include <errno.h>
 #include <math.h>
@@ -76,15 +77,83 @@ static int view_ok(const struct eigcal_view *v)
     return 1;
 }
 
+/* The OpenCV FileStorage text of view nv (K, P, Rr as in eigcal_viewcam_format). */
+static void put_opencv(FILE *f, const struct eigcal_named_view *nv, const double K[9],
+                       const double P[12], const double Rr[9])
+{
+    const struct eigcal_view *v = &nv->view;
+    const double D[5] = { 0, 0, 0, 0, 0 };
+    fputs("%YAML:1.0\n---\n", f);
+    fprintf(f, "# The %s view \"%s\" of an eigcal rectification (docs/views.md).\n",
+            eigcal_view_kind_name(v->kind), nv->name);
+    fputs("# rectification_matrix Rr takes a ray X of the fisheye camera frame (X right, "
+          "Y down,\n# Z along the optical axis) into the view frame: Xv = Rr X.\n", f);
+    if (v->kind == EIGCAL_VIEW_PERSPECTIVE)
+        fputs("# The view is a pinhole camera without distortion: pixel ~ K Xv = P [Xv; 1]."
+              "\n", f);
+    else if (v->kind == EIGCAL_VIEW_CYLINDRICAL)
+        fputs("# Xv ~ (sin a, (y - cy) / f, cos a), a = (x - cx) / f: pixel x = cx + f "
+              "atan2(Xv0, Xv2),\n# y = cy + f Xv1 / hypot(Xv0, Xv2); f in px per radian. "
+              "elevation is positive downwards.\n", f);
+    else
+        fputs("# Xv = (cos e sin a, sin e, cos e cos a), a = (x - cx) / f, e = (y - cy) / "
+              "f: pixel\n# x = cx + f atan2(Xv0, Xv2), y = cy + f asin(Xv1 / |Xv|); f in "
+              "px per radian. elevation\n# is positive downwards.\n", f);
+    fprintf(f, "view_name: %s\nview_kind: %s\nimage_width: %d\nimage_height: %d\n",
+            nv->name, eigcal_view_kind_name(v->kind), v->width, v->height);
+    if (v->kind == EIGCAL_VIEW_PERSPECTIVE) {
+        put_cv_matrix(f, "camera_matrix", K, 3, 3);
+        put_cv_matrix(f, "distortion_coefficients", D, 1, 5);
+        put_cv_matrix(f, "rectification_matrix", Rr, 3, 3);
+        put_cv_matrix(f, "projection_matrix", P, 3, 4);
+        put_key_num(f, "horizontal_fov_deg",
+                    2.0 * atan(0.5 * v->width / v->focal) * 180.0 / VC_PI);
+    } else {
+        double e0 = (-0.5 - v->cy) / v->focal, e1 = (v->height - 0.5 - v->cy) / v->focal;
+        if (v->kind == EIGCAL_VIEW_CYLINDRICAL) {
+            e0 = atan(e0);
+            e1 = atan(e1);
+        }
+        put_key_num(f, "focal_px_per_rad", v->focal);
+        put_key_num(f, "cx", v->cx);
+        put_key_num(f, "cy", v->cy);
+        put_key_num(f, "azimuth_min_deg", (-0.5 - v->cx) / v->focal * 180.0 / VC_PI);
+        put_key_num(f, "azimuth_max_deg", (v->width - 0.5 - v->cx) / v->focal * 180.0 / VC_PI);
+        put_key_num(f, "elevation_min_deg", e0 * 180.0 / VC_PI);
+        put_key_num(f, "elevation_max_deg", e1 * 180.0 / VC_PI);
+        put_cv_matrix(f, "rectification_matrix", Rr, 3, 3);
+    }
+}
+
+/* The ROS camera_info text of the perspective view nv. */
+static void put_ros(FILE *f, const struct eigcal_named_view *nv, const double K[9],
+                    const double P[12], const double Rr[9])
+{
+    const struct eigcal_view *v = &nv->view;
+    const double I[9] = { 1, 0, 0, 0, 1, 0, 0, 0, 1 }, D[5] = { 0, 0, 0, 0, 0 };
+    fprintf(f, "# ROS camera_info of the rectified perspective view \"%s\" of an eigcal "
+            "rectification\n# (docs/views.md): the image is already rectified, so D = 0 "
+            "and R = identity.\n# eigcal_rectification_matrix takes a ray of the fisheye "
+            "camera frame into this\n# view's frame.\n", nv->name);
+    fprintf(f, "image_width: %d\nimage_height: %d\ncamera_name: %s\n", v->width,
+            v->height, nv->name);
+    put_ros_matrix(f, "camera_matrix", K, 3, 3);
+    fputs("distortion_model: plumb_bob\n", f);
+    put_ros_matrix(f, "distortion_coefficients", D, 1, 5);
+    put_ros_matrix(f, "rectification_matrix", I, 3, 3);
+    put_ros_matrix(f, "projection_matrix", P, 3, 4);
+    put_ros_matrix(f, "eigcal_rectification_matrix", Rr, 3, 3);
+}
+
 int eigcal_viewcam_format(const struct eigcal_named_view *nv, int format, char **text,
                           char *err, size_t errlen)
 {
     const struct eigcal_view *v;
-    double K[9], P[12], Rr[9], I[9] = { 1, 0, 0, 0, 1, 0, 0, 0, 1 }, D[5] = { 0, 0, 0, 0, 0 };
+    double K[9], P[12], Rr[9];
     char *buf = NULL;
     size_t len = 0;
     FILE *f;
-    int i, j;
+    int i, j, bad = 0;
 
     if (text) *text = NULL;
     if (!nv || !text || (format != EIGCAL_VIEWCAM_OPENCV && format != EIGCAL_VIEWCAM_ROS)) {
@@ -104,73 +173,15 @@ int eigcal_viewcam_format(const struct eigcal_named_view *nv, int format, char *
     }
     for (i = 0; i < 3; i++)
         for (j = 0; j < 3; j++) Rr[3 * i + j] = v->R[3 * j + i];
-    K[0] = v->focal; K[1] = 0.0; K[2] = v->cx;
-    K[3] = 0.0; K[4] = v->focal; K[5] = v->cy;
-    K[6] = 0.0; K[7] = 0.0; K[8] = 1.0;
-    memset(P, 0, sizeof P);
-    P[0] = v->focal; P[2] = v->cx; P[5] = v->focal; P[6] = v->cy; P[10] = 1.0;
+    eigcal_export_pinhole(v->focal, v->focal, v->cx, v->cy, K, P);
 
     f = open_memstream(&buf, &len);
-    if (!f) {
-        eigcal_set_err(err, errlen, "out of memory");
-        return -ENOMEM;
+    if (f) {
+        (format == EIGCAL_VIEWCAM_OPENCV ? put_opencv : put_ros)(f, nv, K, P, Rr);
+        bad = ferror(f) != 0;
+        bad |= fclose(f) != 0;
     }
-    if (format == EIGCAL_VIEWCAM_OPENCV) {
-        fputs("%YAML:1.0\n---\n", f);
-        fprintf(f, "# The %s view \"%s\" of an eigcal rectification (docs/views.md).\n",
-                eigcal_view_kind_name(v->kind), nv->name);
-        fputs("# rectification_matrix Rr takes a ray X of the fisheye camera frame (X right, "
-              "Y down,\n# Z along the optical axis) into the view frame: Xv = Rr X.\n", f);
-        if (v->kind == EIGCAL_VIEW_PERSPECTIVE)
-            fputs("# The view is a pinhole camera without distortion: pixel ~ K Xv = P [Xv; 1]."
-                  "\n", f);
-        else if (v->kind == EIGCAL_VIEW_CYLINDRICAL)
-            fputs("# Xv ~ (sin a, (y - cy) / f, cos a), a = (x - cx) / f: pixel x = cx + f "
-                  "atan2(Xv0, Xv2),\n# y = cy + f Xv1 / hypot(Xv0, Xv2); f in px per radian. "
-                  "elevation is positive downwards.\n", f);
-        else
-            fputs("# Xv = (cos e sin a, sin e, cos e cos a), a = (x - cx) / f, e = (y - cy) / "
-                  "f: pixel\n# x = cx + f atan2(Xv0, Xv2), y = cy + f asin(Xv1 / |Xv|); f in "
-                  "px per radian. elevation\n# is positive downwards.\n", f);
-        fprintf(f, "view_name: %s\nview_kind: %s\nimage_width: %d\nimage_height: %d\n",
-                nv->name, eigcal_view_kind_name(v->kind), v->width, v->height);
-        if (v->kind == EIGCAL_VIEW_PERSPECTIVE) {
-            put_cv_matrix(f, "camera_matrix", K, 3, 3);
-            put_cv_matrix(f, "distortion_coefficients", D, 1, 5);
-            put_cv_matrix(f, "rectification_matrix", Rr, 3, 3);
-            put_cv_matrix(f, "projection_matrix", P, 3, 4);
-            put_key_num(f, "horizontal_fov_deg",
-                        2.0 * atan(0.5 * v->width / v->focal) * 180.0 / VC_PI);
-        } else {
-            double e0 = (-0.5 - v->cy) / v->focal, e1 = (v->height - 0.5 - v->cy) / v->focal;
-            if (v->kind == EIGCAL_VIEW_CYLINDRICAL) {
-                e0 = atan(e0);
-                e1 = atan(e1);
-            }
-            put_key_num(f, "focal_px_per_rad", v->focal);
-            put_key_num(f, "cx", v->cx);
-            put_key_num(f, "cy", v->cy);
-            put_key_num(f, "azimuth_min_deg", (-0.5 - v->cx) / v->focal * 180.0 / VC_PI);
-            put_key_num(f, "azimuth_max_deg", (v->width - 0.5 - v->cx) / v->focal * 180.0 / VC_PI);
-            put_key_num(f, "elevation_min_deg", e0 * 180.0 / VC_PI);
-            put_key_num(f, "elevation_max_deg", e1 * 180.0 / VC_PI);
-            put_cv_matrix(f, "rectification_matrix", Rr, 3, 3);
-        }
-    } else {
-        fprintf(f, "# ROS camera_info of the rectified perspective view \"%s\" of an eigcal "
-                "rectification\n# (docs/views.md): the image is already rectified, so D = 0 "
-                "and R = identity.\n# eigcal_rectification_matrix takes a ray of the fisheye "
-                "camera frame into this\n# view's frame.\n", nv->name);
-        fprintf(f, "image_width: %d\nimage_height: %d\ncamera_name: %s\n", v->width,
-                v->height, nv->name);
-        put_ros_matrix(f, "camera_matrix", K, 3, 3);
-        fputs("distortion_model: plumb_bob\n", f);
-        put_ros_matrix(f, "distortion_coefficients", D, 1, 5);
-        put_ros_matrix(f, "rectification_matrix", I, 3, 3);
-        put_ros_matrix(f, "projection_matrix", P, 3, 4);
-        put_ros_matrix(f, "eigcal_rectification_matrix", Rr, 3, 3);
-    }
-    if (ferror(f) || fclose(f) != 0) {
+    if (!f || bad) {
         free(buf);
         eigcal_set_err(err, errlen, "out of memory");
         return -ENOMEM;
@@ -218,4 +229,42 @@ int eigcal_viewcam_write(const char *path, const struct eigcal_named_view *views
     if (rc != 0 && written > 0) remove_first(path, views, n, written);
     for (i = 0; i < n; i++) free(texts[i]);
     return rc;
+}
+
+int eigcal_viewcam_cli_option(const char *tool, const char *a, const char *v,
+                              struct eigcal_viewcam_request *r)
+{
+    if (strcmp(a, "--camera-out") == 0) {
+        r->path = v;
+        return 0;
+    }
+    r->format = eigcal_viewcam_format_from_name(v);
+    if (r->format < 0)
+        return eigcal_cli_usage_error(tool, "--camera-format must be opencv or ros", v);
+    return 0;
+}
+
+int eigcal_viewcam_cli_check(const char *tool, const struct eigcal_viewcam_request *r,
+                             int kind)
+{
+    if (r->format >= 0 && !r->path)
+        return eigcal_cli_usage_error(tool, "--camera-format needs --camera-out FILE", NULL);
+    if (r->format == EIGCAL_VIEWCAM_ROS && kind != EIGCAL_VIEW_PERSPECTIVE)
+        return eigcal_cli_usage_error(tool, "--camera-format ros describes perspective views "
+                                            "only; use opencv for panoramas", NULL);
+    return 0;
+}
+
+int eigcal_viewcam_cli_write(const char *tool, const struct eigcal_viewcam_request *r,
+                             const struct eigcal_named_view *views, int n)
+{
+    char err[1024];
+    if (!r->path) return 0;
+    if (eigcal_viewcam_write(r->path, views, n,
+                             r->format < 0 ? EIGCAL_VIEWCAM_OPENCV : r->format, err,
+                             sizeof err) != 0) {
+        fprintf(stderr, "%s: error: %s\n", tool, err);
+        return 1;
+    }
+    return 0;
 }

@@ -66,4 +66,31 @@ int eigcal_viewcam_write(const char *path, const struct eigcal_named_view *views
 /* Remove the files eigcal_viewcam_write wrote (when a later output of the tool failed). */
 void eigcal_viewcam_remove(const char *path, const struct eigcal_named_view *views, int n);
 
+/* ---- The tools' options: --camera-out FILE and --camera-format opencv|ros ---- */
+
+struct eigcal_viewcam_request {
+    const char *path; /* --camera-out, NULL: none */
+    int format;       /* --camera-format, -1: not given (opencv) */
+};
+
+/* The option table entries, both with id ID (see host/util/cli.h). */
+#define EIGCAL_VIEWCAM_CLI_OPTIONS(ID)                                                       \
+    {"--camera-out", NULL, 1, (ID), "--camera-out needs a file name"},                       \
+    {"--camera-format", NULL, 1, (ID), NULL}
+
+/* Take option a (one of the two above) with value v into r. Returns 0, or 2 after printing
+ * a usage error. */
+int eigcal_viewcam_cli_option(const char *tool, const char *a, const char *v,
+                              struct eigcal_viewcam_request *r);
+
+/* After the options, for views of the given kind: 0 when r is consistent, else 2 after a
+ * usage error (--camera-format without --camera-out; ros for a panorama). */
+int eigcal_viewcam_cli_check(const char *tool, const struct eigcal_viewcam_request *r,
+                             int kind);
+
+/* Write r's files for the views (nothing without --camera-out). Returns 0, or 1 after
+ * printing "TOOL: error: ..." */
+int eigcal_viewcam_cli_write(const char *tool, const struct eigcal_viewcam_request *r,
+                             const struct eigcal_named_view *views, int n);
+
 #endif

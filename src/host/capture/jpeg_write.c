@@ -13,16 +13,11 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <jpeglib.h>
+#include "host/capture/jpeg_jump.h"
 
-struct jw_jump {
-    struct jpeg_error_mgr mgr;
-    jmp_buf env;
-};
-
-static void jw_fail(j_common_ptr c)
+void eigcal_jpeg_jump_fail(j_common_ptr c)
 {
-    struct jw_jump *j = (struct jw_jump *)c->err;
+    struct eigcal_jpeg_jump *j = (struct eigcal_jpeg_jump *)c->err;
     longjmp(j->env, 1);
 }
 
@@ -30,7 +25,7 @@ int eigcal_jpeg_write8(const char *path, const struct eigcal_img8 *img, int qual
                        size_t errlen)
 {
     struct jpeg_compress_struct c;
-    struct jw_jump jj;
+    struct eigcal_jpeg_jump jj;
     unsigned char *volatile out = NULL;
     unsigned char *buf = NULL;
     unsigned long len = 0;
@@ -48,7 +43,7 @@ int eigcal_jpeg_write8(const char *path, const struct eigcal_img8 *img, int qual
         return -EINVAL;
     }
     c.err = jpeg_std_error(&jj.mgr);
-    jj.mgr.error_exit = jw_fail;
+    jj.mgr.error_exit = eigcal_jpeg_jump_fail;
     if (setjmp(jj.env) != 0) {
         jpeg_destroy_compress(&c);
         free(out);

@@ -16,6 +16,8 @@
 #include <unistd.h>
 
 #include <jpeglib.h>
+
+#include "host/capture/jpeg_jump.h"
 #include <linux/videodev2.h>
 
 /* The order of preference: cheapest exact grey first, then formats that carry grey in a
@@ -87,18 +89,6 @@ int eigcal_v4l2cap_supported(uint32_t fourcc, int width, int height, int *out_w,
     return 1;
 }
 
-/* libjpeg reports errors through a callback that must not return: jump back out. */
-struct jpeg_jump {
-    struct jpeg_error_mgr mgr;
-    jmp_buf env;
-};
-
-static void jpeg_fail(j_common_ptr c)
-{
-    struct jpeg_jump *j = (struct jpeg_jump *)c->err;
-    longjmp(j->env, 1);
-}
-
 static void jpeg_quiet(j_common_ptr c, int level)
 {
     (void)c;
@@ -110,13 +100,13 @@ static void jpeg_quiet(j_common_ptr c, int level)
 static int decode_jpeg(const unsigned char *data, size_t len, struct eigcal_img8 *out)
 {
     struct jpeg_decompress_struct d;
-    struct jpeg_jump jj;
+    struct eigcal_jpeg_jump jj;
     volatile int rc = -EIO;
 
     if (len < 4 || len > (size_t)0xffffffffUL)
         return -EIO;
     d.err = jpeg_std_error(&jj.mgr);
-    jj.mgr.error_exit = jpeg_fail;
+    jj.mgr.error_exit = eigcal_jpeg_jump_fail;
     jj.mgr.emit_message = jpeg_quiet;
     if (setjmp(jj.env) != 0) {
         jpeg_destroy_decompress(&d);
