@@ -196,6 +196,63 @@ static void test_format_ros_numbers_read_back(void **state)
     free(text);
 }
 
+/* An equidistant lens is Kannala-Brandt with k = 0, so an edge midpoint p undistorts to
+ * (p - c) / f * tan(t) / t, t = |p - c| / f: with P at balance 1 all four such points land
+ * inside the image and one on its edge, at balance 0 none inside and one on its edge. */
+static void test_ros_projection_balance_edges(void **state)
+{
+    static const double bal[2] = { 0.0, 1.0 };
+    struct eigcal_kb_fit fit;
+    const double w = 1280.0, h = 800.0;
+    const double mid[4][2] = { { 640, 0 }, { 1280, 400 }, { 640, 800 }, { 0, 400 } };
+    char err[256];
+    int b, i;
+    (void)state;
+    make_calib(EIGCAL_PROJ_EQUIDISTANT, 500.0, NULL, 0); /* edges at 73.5 deg at most */
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    for (b = 0; b < 2; b++) {
+        double on_edge = 1e9;
+        int inside = 0;
+        assert_int_equal(eigcal_export_ros_projection(&calib, &fit, bal[b], 0.0, err,
+                                                      sizeof err), 0);
+        assert_true(fit.P[0] > 0.0 && fit.P[0] == fit.P[5] && fit.P[10] == 1.0 && fit.P[3] == 0.0);
+        for (i = 0; i < 4; i++) {
+            double x = (mid[i][0] - fit.cx) / fit.fx, y = (mid[i][1] - fit.cy) / fit.fx;
+            double t = hypot(x, y), s = t > 0.0 ? tan(t) / t : 1.0;
+            double u = fit.P[0] * x * s + fit.P[2], v = fit.P[5] * y * s + fit.P[6];
+            double d = i == 0 ? v : i == 1 ? w - u : i == 2 ? h - v : u; /* inward distance */
+            if (d > -1e-6) inside++;
+            if (fabs(d) < on_edge) on_edge = fabs(d);
+        }
+        assert_true(on_edge < 1e-6);
+        if (b == 1) assert_int_equal(inside, 4);
+        else assert_int_equal(inside, 1);
+    }
+}
+
+/* --view-fov gives the perspective focal length and the centred principal point; a bad
+ * balance or field of view is refused, and an equisolid lens whose edges lie past 90 deg
+ * (theta_d clamped to pi/2 reaches 90 deg) is refused for --balance. */
+static void test_ros_projection_fov_and_refusals(void **state)
+{
+    struct eigcal_kb_fit fit;
+    char err[256];
+    (void)state;
+    make_calib(EIGCAL_PROJ_EQUIDISTANT, 400.0, NULL, 0);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_ros_projection(&calib, &fit, 0.0, 90.0, err, sizeof err), 0);
+    assert_true(fabs(fit.P[0] - 640.0) < 1e-9 && fit.P[2] == 639.5 && fit.P[6] == 399.5);
+    assert_int_equal(eigcal_export_ros_projection(&calib, &fit, 1.5, 0.0, err, sizeof err),
+                     -EINVAL);
+    assert_int_equal(eigcal_export_ros_projection(&calib, &fit, 0.0, 180.0, err, sizeof err),
+                     -EINVAL);
+    make_calib(EIGCAL_PROJ_EQUISOLID, 300.0, NULL, 0);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_ros_projection(&calib, &fit, 0.5, 0.0, err, sizeof err),
+                     -EINVAL);
+    assert_non_null(strstr(err, "--view-fov"));
+}
+
 /* A camera name YAML would misread is refused. */
 static void test_format_bad_camera_name_refused(void **state)
 {
@@ -252,6 +309,8 @@ int main(void)
         cmocka_unit_test(test_format_opencv_numbers_read_back),
         cmocka_unit_test(test_format_ros_numbers_read_back),
         cmocka_unit_test(test_format_bad_camera_name_refused),
+        cmocka_unit_test(test_ros_projection_balance_edges),
+        cmocka_unit_test(test_ros_projection_fov_and_refusals),
         cmocka_unit_test(test_write_file_atomic),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
