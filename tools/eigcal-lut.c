@@ -4,6 +4,7 @@
  */
 #include "eigcal/remap.h"
 #include "eigcal/view.h"
+#include "host/calib/viewcam.h"
 #include "host/io/calib_io.h"
 #include "host/calib/tool.h"
 #include "host/util/cli.h"
@@ -63,7 +64,14 @@ static void usage(FILE *out)
             "  4096x3072 in steps of 8; TI LDC: up to 16383 px a side, rows up to 65535\n"
             "  bytes). A lens model with non-finite or absurd numbers is refused.\n"
             "Output:\n"
-            "  -o OUT                 the header or pack (written atomically)\n"
+            "  -o OUT                 the header or pack (written atomically); -o - writes the\n"
+            "                         header to stdout (the messages go to stderr then)\n"
+            "  --camera-out FILE      also write each view's camera (K, R, P, size; the\n"
+            "                         panoramas' focal, centre and ranges) as YAML, one file\n"
+            "                         per view: cam.yaml -> cam_front.yaml, ... when there\n"
+            "                         are several (docs/views.md)\n"
+            "  --camera-format F      opencv (FileStorage YAML, default) or ros (camera_info,\n"
+            "                         perspective views only)\n"
             "  -q, --quiet            no \"wrote\" line (the tables' errors still print)\n"
             "  -h, --help             this help\n"
             "  --version              the version\n"
@@ -72,7 +80,7 @@ static void usage(FILE *out)
 }
 
 enum { OPT_FORMAT, OPT_MESH_LOG2, OPT_MASK, OPT_MAX_ERROR, OPT_MAX_BYTES, OPT_BINARY, OPT_NAME,
-       OPT_VIEW, OPT_COVERED_ONLY, OPT_OUT };
+       OPT_VIEW, OPT_COVERED_ONLY, OPT_OUT, OPT_CAMERA };
 
 static const struct eigcal_cli_option options[] = {
     {"--format", NULL, 1, OPT_FORMAT, NULL},
@@ -85,6 +93,7 @@ static const struct eigcal_cli_option options[] = {
     EIGCAL_CLI_VIEW_OPTIONS(OPT_VIEW),
     {"--covered-only", NULL, 0, OPT_COVERED_ONLY, NULL},
     {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
+    EIGCAL_VIEWCAM_CLI_OPTIONS(OPT_CAMERA),
     {NULL, NULL, 0, 0, NULL}};
 
 /* The options besides the views. */
@@ -92,6 +101,8 @@ struct request {
     struct eigcal_lut_build_options b;
     const char *calib_path, *out_path, *prefix, *mesh_opt, *name_opt;
     int binary, covered_only, quiet;
+    struct eigcal_viewcam_request cam;
+    FILE *msg; /* stdout, or stderr when the header goes to stdout */
 };
 
 /* Parse argv into q and req: -1 to go on, else the exit status. */
@@ -141,6 +152,9 @@ static int parse(int argc, char **argv, struct request *q, struct eigcal_view_re
             break;
         case OPT_COVERED_ONLY: q->covered_only = 1; break;
         case OPT_OUT: q->out_path = v; break;
+        case OPT_CAMERA:
+            if (eigcal_viewcam_cli_option(TOOL, cli.arg, v, &q->cam) != 0) return 2;
+            break;
         case EIGCAL_CLI_OPERAND:
             if (eigcal_cli_operand(TOOL, &q->calib_path, 1, cli.arg, "more than one calibration file"))
                 return 2;
@@ -159,7 +173,13 @@ static int parse(int argc, char **argv, struct request *q, struct eigcal_view_re
     }
     if (q->name_opt && q->binary)
         return eigcal_cli_mode_error(TOOL, "--name", "--binary (a pack has no C symbols)");
-    return eigcal_cli_view_check(TOOL, req) != 0 ? 2 : -1;
+    if (strcmp(q->out_path, "-") == 0 && q->binary)
+        return eigcal_cli_usage_error(TOOL, "-o - is for C headers; write a --binary pack to "
+                                            "a file", NULL);
+    q->msg = strcmp(q->out_path, "-") == 0 ? stderr : stdout;
+    if (eigcal_cli_view_check(TOOL, req) != 0)
+        return 2;
+    return eigcal_viewcam_cli_check(TOOL, &q->cam, req->kind) != 0 ? 2 : -1;
 }
 
 /* What the check of table i found, on stdout (and a warning for a view mostly masked or
@@ -172,18 +192,21 @@ static void print_view(const struct request *q, const struct eigcal_lut_set *s, 
     const struct eigcal_remap_error *e = &s->lv[i].error;
     size_t mb = t->mask ? t->mask_bytes : 0u;
     size_t sb = t->spans && !t->mask ? EIGCAL_SPANS_BYTES(t->height, t->span_runs) : 0u;
-    printf("view %s: %s %dx%d, format %s", s->lv[i].name, eigcal_view_kind_name(v->kind),
-           v->width, v->height, eigcal_remap_format_name(q->b.format));
-    if (q->b.format >= EIGCAL_REMAP_MESH) printf(" (step %d px)", 1 << t->mesh_log2);
-    printf("\n  checked every valid pixel against the exact model: max %.4g px; %ld px "
+    FILE *out = q->msg;
+    fprintf(out, "view %s: %s %dx%d, f %.2f px%s, cx %.2f, cy %.2f, format %s", s->lv[i].name,
+            eigcal_view_kind_name(v->kind), v->width, v->height, v->focal,
+            v->kind == EIGCAL_VIEW_PERSPECTIVE ? "" : " per radian", v->cx, v->cy,
+            eigcal_remap_format_name(q->b.format));
+    if (q->b.format >= EIGCAL_REMAP_MESH) fprintf(out, " (step %d px)", 1 << t->mesh_log2);
+    fprintf(out, "\n  checked every valid pixel against the exact model: max %.4g px; %ld px "
            "over --max-error %g px, %ld of them masked\n",
            c->before.max_px, c->over, q->b.max_error, c->masked);
-    printf("  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n", e->max_px,
+    fprintf(out, "  error vs exact map: max %.4g px, RMS %.4g px over %ld valid px\n", e->max_px,
            e->rms_px, e->count);
-    printf("  memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes", t->map_bytes,
+    fprintf(out, "  memory: map %zu + frac %zu + mask %zu + spans %zu = %zu bytes", t->map_bytes,
            t->frac_bytes, mb, sb, t->map_bytes + t->frac_bytes + mb + sb);
-    if (sb) printf(" (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
-    printf("\n");
+    if (sb) fprintf(out, " (%d run%s per row)", t->span_runs, t->span_runs > 1 ? "s" : "");
+    fprintf(out, "\n");
     if (c->masked > 0 && c->masked * 100 > c->before.count)
         fprintf(stderr, TOOL ": warning: view %s: %ld of %ld valid px (%.1f%%) were masked "
                         "for being more than %g px off; a smaller --mesh-log2 or view keeps "
@@ -209,6 +232,7 @@ int main(int argc, char **argv)
     uint64_t hash;
 
     memset(&q, 0, sizeof q);
+    q.cam.format = -1;
     q.b = eigcal_lut_build_options_default();
     q.prefix = "eigcal_lut";
     memset(&req, 0, sizeof req);
@@ -248,6 +272,10 @@ int main(int argc, char **argv)
     }
     for (i = 0; i < nviews; i++)
         print_view(&q, &set, i);
+    if (eigcal_viewcam_cli_write(TOOL, &q.cam, views, nviews) != 0) {
+        eigcal_lut_set_free(&set);
+        return 1;
+    }
     info.calib_path = q.calib_path;
     info.calib_hash = hash;
     info.src_width = calib.width;
@@ -260,9 +288,10 @@ int main(int argc, char **argv)
                                                     err, sizeof err);
     if (rc) {
         fprintf(stderr, TOOL ": error: %s\n", err);
+        if (q.cam.path) eigcal_viewcam_remove(q.cam.path, views, nviews);
         status = 1;
     } else if (!q.quiet) {
-        printf("wrote %s (%s, %d view%s, calibration hash 0x%016" PRIx64 ")\n", q.out_path,
+        fprintf(q.msg, "wrote %s (%s, %d view%s, calibration hash 0x%016" PRIx64 ")\n", q.out_path,
                q.binary ? "binary pack" : "C header", nviews, nviews > 1 ? "s" : "", hash);
     }
     eigcal_lut_set_free(&set);
