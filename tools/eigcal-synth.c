@@ -57,13 +57,15 @@ static void usage(FILE *out)
             "  --seed N               scene and noise seed (default 1)\n"
             "  --bits 8|16            PNG bit depth (default 8)\n"
             "  --no-white-black       leave out the white and black reference frames\n"
+            "%s"
             "Output:\n"
             "  -o SESSION             output folder (must not exist or be empty)\n"
             "  --force                replace an existing non-empty SESSION\n"
             "  -h, --help             this help\n"
             "  --version              the version\n"
             "\n"
-            "Exit status: 0 success, 1 rendering or writing failed, 2 usage error.\n");
+            "Exit status: 0 success, 1 rendering or writing failed, 2 usage error.\n",
+            eigcal_effects_help());
 }
 
 /* 1 when dir exists and holds anything, 0 when missing or empty, -1 if unreadable. */
@@ -166,7 +168,7 @@ static double screen_period(const struct eigcal_model *lens, const struct eigcal
 enum {
     OPT_FORCE, OPT_NO_CLUTTER, OPT_NO_WHITE_BLACK, OPT_O, OPT_LENS, OPT_PROJECTION, OPT_FOV,
     OPT_SIZE, OPT_POSITIONS, OPT_ANGLES, OPT_PERIOD, OPT_SCREEN_FOV, OPT_NOISE, OPT_BLUR,
-    OPT_GAMMA, OPT_VIGNETTING, OPT_SUPERSAMPLE, OPT_SEED, OPT_BITS
+    OPT_GAMMA, OPT_VIGNETTING, OPT_SUPERSAMPLE, OPT_SEED, OPT_BITS, OPT_EFFECT
 };
 
 static const struct eigcal_cli_option options[] = {
@@ -189,6 +191,7 @@ static const struct eigcal_cli_option options[] = {
     {"--supersample", NULL, 1, OPT_SUPERSAMPLE, "option %s needs a value"},
     {"--seed", NULL, 1, OPT_SEED, "option %s needs a value"},
     {"--bits", NULL, 1, OPT_BITS, "option %s needs a value"},
+    {"--effect", NULL, 1, OPT_EFFECT, "option %s needs a value"},
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -208,8 +211,11 @@ int main(int argc, char **argv)
     char outbuf[4096], tmpdir[4200], path[8500], err[8700], name[64], tag[32];
     int made_tmp = 0, nframes = 0, k;
     struct eigcal_cli cli;
+    struct eigcal_effects fx;
 
     eigcal_render_options_default(&o);
+    eigcal_effects_default(&fx);
+    o.effects = &fx;
     eigcal_session_init(&sess, 0, 0);
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     cli.unknown_fmt = "unknown option '%s'";
@@ -328,6 +334,10 @@ int main(int argc, char **argv)
             if (eigcal_cli_parse_long(val, 8, 16, &l) != 0 || (l != 8 && l != 16))
                 return eigcal_cli_usage_errorf(TOOL, "bad --bits '%s': 8 or 16", val);
             o.bits = (int)l;
+            break;
+        case OPT_EFFECT:
+            if (eigcal_effects_parse(&fx, val, err, sizeof err) != 0)
+                return eigcal_cli_usage_errorf(TOOL, "bad --effect: %s", err);
             break;
         }
     }

@@ -997,3 +997,46 @@ int eigcal_diag_bow_sentence(const struct eigcal_bow *b, const struct eigcal_lin
              ls && ls->group_id ? ls->group_id[worst] : worst, bow_size(&b->groups[worst]));
     return 1;
 }
+
+int eigcal_diag_curved_sentence(const struct eigcal_bow *b, const struct eigcal_lineset *ls,
+                                double min_px, char *buf, size_t len)
+{
+    int k, g, bowed = 0, curved = 0;
+    double worst = 0.0;
+    if (len) buf[0] = '\0';
+    if (!b || !ls || b->npositions < 1) return 0;
+    /* A cylinder bends its lines by their angle to its axis: at a position, the lines
+     * along the axis stay straight while those across it bow; an error of the lens bends
+     * every direction through the same part of the image alike. */
+    for (k = 0; k < b->npositions; k++) {
+        const struct eigcal_bow_unit *u = &b->positions[k];
+        double lo = HUGE_VAL, hi = 0.0;
+        int hi_z = 0, ng = 0;
+        if (u->nlines == 0 || !(u->z > EIGCAL_DIAG_BOW_Z) || !(bow_size(u) > min_px)) continue;
+        bowed++;
+        for (g = 0; g < b->ngroups && g < ls->ngroups; g++) {
+            const struct eigcal_bow_unit *gu = &b->groups[g];
+            double sz;
+            if (gu->nlines < 2 || eigcal_diag_group_position(ls, g) != u->id) continue;
+            sz = bow_size(gu);
+            ng++;
+            if (sz < lo) lo = sz;
+            if (sz > hi) {
+                hi = sz;
+                hi_z = gu->z > EIGCAL_DIAG_BOW_Z;
+            }
+        }
+        if (ng >= 2 && hi_z && hi > min_px && lo < EIGCAL_DIAG_CURVED_RATIO * hi) {
+            curved++;
+            if (hi > worst) worst = hi;
+        }
+    }
+    if (curved < 2 || 2 * curved < bowed) return 0;
+    snprintf(buf, len,
+             "the screen looks curved (a curved monitor?): at %d of %d positions whose lines bow, "
+             "the lines of one direction are straight while the others bow by up to %.1g px, as on "
+             "a cylinder; no lens does that and the calibration absorbs it: calibrate on a flat "
+             "screen",
+             curved, bowed, worst);
+    return 1;
+}

@@ -293,4 +293,18 @@ void eigcal_diag_bow_free(struct eigcal_bow *b);
 int eigcal_diag_bow_sentence(const struct eigcal_bow *b, const struct eigcal_lineset *ls, char *buf,
                              size_t len);
 
+/* The ratio of the least to the most bowing direction of a position below which its lines
+ * bow as on a cylinder (eigcal_diag_curved_sentence). */
+#define EIGCAL_DIAG_CURVED_RATIO 0.35
+
+/* A screen curved about one axis (a curved monitor, radius 1000-1800 mm) bends the lines
+ * of a position by their angle to that axis: those along it stay straight, those across
+ * it bow. "the screen looks curved (a curved monitor?): at 7 of 10 positions ..." when at
+ * two positions or more, and at least half of those whose bow exceeds EIGCAL_DIAG_BOW_Z
+ * and min_px, the least bowing group (at least 2 lines) is below EIGCAL_DIAG_CURVED_RATIO
+ * of the most bowing one, which itself exceeds the z and min_px. ls gives the positions.
+ * Returns 1 and fills buf, or 0 (buf = ""). */
+int eigcal_diag_curved_sentence(const struct eigcal_bow *b, const struct eigcal_lineset *ls,
+                                double min_px, char *buf, size_t len);
+
 #endif

@@ -789,6 +789,8 @@ static void bow_step(const struct eigcal_lm_options *o, struct eigcal_pipeline_r
             warn(r, EIGCAL_PIPELINE_W_BOW, "%s", msg);
         }
     }
+    if (eigcal_diag_curved_sentence(&r->bow, &r->lines, EIGCAL_PIPELINE_BOW_MIN_PX, msg, sizeof msg))
+        warn(r, EIGCAL_PIPELINE_W_BOW, "%s", msg);
 }
 
 /* ---- step 6c: the jackknife, each replicate fitted as the full fit was ---- */

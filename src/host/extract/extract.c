@@ -504,32 +504,13 @@ nomem:
     return -ENOMEM;
 }
 
-int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
-                         const struct eigcal_extract_options *o, struct eigcal_chains *out,
-                         struct eigcal_edge_stats *st, float *norm, char *err, size_t errlen)
+/* The normalised frame N = (I - B) / (W - B) in linear light over the bounding box bb, and
+ * the mask there. */
+static void normalise(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
+                      struct bbox bb, float *N, unsigned char *cmask, float *norm)
 {
-    if (refs == NULL || refs->mask == NULL || stripe == NULL || stripe->data == NULL ||
-        stripe->width != refs->width || stripe->height != refs->height) {
-        eigcal_set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
-                       stripe ? stripe->width : 0, stripe ? stripe->height : 0);
-        return -EINVAL;
-    }
-    int w = refs->width, h = refs->height;
-    struct bbox bb = mask_bbox(refs->mask, w, h, (int)ceil(3.0 * o->edge.sigma) + 2);
-    if (norm != NULL)
-        for (size_t i = 0; i < (size_t)w * (size_t)h; i++)
-            norm[i] = 0.5f;
-    if (bb.w < 3 || bb.h < 3)
-        return 0; /* no screen: no edges */
-    size_t cn = (size_t)bb.w * (size_t)bb.h;
-    float *N = malloc(cn * sizeof *N);
-    unsigned char *cmask = malloc(cn);
-    if (N == NULL || cmask == NULL) {
-        free(N);
-        free(cmask);
-        eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
-        return -ENOMEM;
-    }
+    int w = refs->width;
+
     for (int y = 0; y < bb.h; y++) {
         size_t row = (size_t)(y + bb.y0) * (size_t)w + (size_t)bb.x0;
         float *nr = N + (size_t)y * (size_t)bb.w;
@@ -545,10 +526,251 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
         if (norm != NULL)
             memcpy(norm + row, nr, (size_t)bb.w * sizeof *nr);
     }
+}
+
+static int cmp_float(const void *a, const void *b)
+{
+    float x = *(const float *)a, y = *(const float *)b;
+    return (x > y) - (x < y);
+}
+
+#define ROW_MIN_SAMPLES 8   /* plateau pixels a row needs for its own level */
+#define ROW_ENVELOPE 12     /* rows either side a black row looks for white (see below) */
+#define ROW_SMOOTH 2        /* half window of the smoothing of the row levels, rows */
+#define ROW_DEV_MIN 0.04    /* row levels closer than this to 1 and 0 are left alone */
+#define ROW_CONTRAST_MIN 0.4 /* a frame with rows below this fraction of the contrast is
+                                spoiled: noise would move the half level there */
+
+/* The light of the white and of the black stripes row by row, as fractions of the
+ * references' (1 and 0 when the frame was lit like them): the medians of N over the masked
+ * pixels of a row above 0.75 and below 0.25, rows without enough of them interpolated from
+ * their neighbours, then a moving mean over 2 ROW_SMOOTH + 1 rows. A flickering backlight
+ * seen through a rolling shutter, or an exposure that changed between the frames, makes
+ * them differ from row to row or from (1, 0) in all rows. Returns the number of rows with
+ * levels (0: none), the largest deviation from (1, 0) in *dev and the smallest contrast
+ * wl - bl in *cmin (the row in *cmin_row). */
+#define PLATEAU_GAP 3 /* a plateau pixel's neighbours this far away are on it too */
+
+/* White (black) plateau: above 3/4 (below 1/4) of the row's white envelope e. */
+static int on_plateau(float v, int black, float e)
+{
+    return black ? v < 0.25f * e : v > 0.75f * e;
+}
+
+static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
+                      double *dev, double *cmin, int *cmin_row)
+{
+    float *buf = malloc(sizeof *buf * (size_t)w), *tmp = malloc(sizeof *tmp * (size_t)h);
+    float *envl = malloc(sizeof *envl * (size_t)h);
+    int rows = 0;
+
+    *dev = 0.0;
+    *cmin = 1.0;
+    *cmin_row = -1;
+    if (buf == NULL || tmp == NULL || envl == NULL) {
+        free(buf);
+        free(tmp);
+        free(envl);
+        return -ENOMEM;
+    }
+    /* The brightest of each row (its 95th percentile of N), then the largest over
+     * ROW_ENVELOPE rows either side (a row inside a black stripe parallel to the rows has
+     * white stripes that near): a row band that even so stays dark was not lit. */
+    for (int y = 0; y < h; y++) {
+        int n = 0;
+        for (int x = 0; x < w; x++)
+            if (m[(size_t)y * (size_t)w + (size_t)x])
+                buf[n++] = N[(size_t)y * (size_t)w + (size_t)x];
+        tmp[y] = NAN;
+        if (n < 2 * ROW_MIN_SAMPLES)
+            continue;
+        qsort(buf, (size_t)n, sizeof *buf, cmp_float);
+        tmp[y] = buf[(n * 95) / 100];
+        rows++;
+    }
+    for (int y = 0; y < h; y++) {
+        double env = -1.0;
+        envl[y] = 1.0f;
+        if (isnan(tmp[y]))
+            continue;
+        for (int d = -ROW_ENVELOPE; d <= ROW_ENVELOPE; d++)
+            if (y + d >= 0 && y + d < h && !isnan(tmp[y + d]) && (double)tmp[y + d] > env)
+                env = (double)tmp[y + d];
+        if (env < *cmin) {
+            *cmin = env;
+            *cmin_row = y;
+        }
+        envl[y] = (float)env;
+    }
+    for (int pass = 0; pass < 2; pass++) {
+        float *lv = pass == 0 ? wl : bl;
+        int last = -1;
+        for (int y = 0; y < h; y++) {
+            int n = 0;
+            for (int x = PLATEAU_GAP; x < w - PLATEAU_GAP && y >= PLATEAU_GAP &&
+                                      y < h - PLATEAU_GAP; x++) {
+                size_t i = (size_t)y * (size_t)w + (size_t)x, dy = (size_t)PLATEAU_GAP * (size_t)w;
+                float v = N[i];
+                float e = envl[y];
+                if (m[i] && on_plateau(v, pass, e) && on_plateau(N[i - PLATEAU_GAP], pass, e) &&
+                    on_plateau(N[i + PLATEAU_GAP], pass, e) && on_plateau(N[i - dy], pass, e) &&
+                    on_plateau(N[i + dy], pass, e))
+                    buf[n++] = v;
+            }
+            lv[y] = NAN;
+            if (n < ROW_MIN_SAMPLES)
+                continue;
+            qsort(buf, (size_t)n, sizeof *buf, cmp_float);
+            lv[y] = buf[n / 2];
+            /* Fill the gap since the last row with a level linearly. */
+            for (int g = last + 1; g < y; g++)
+                lv[g] = last < 0 ? lv[y]
+                                 : lv[last] + (lv[y] - lv[last]) * (float)(g - last) /
+                                                  (float)(y - last);
+            last = y;
+        }
+        if (last < 0) {
+            free(buf);
+            free(tmp);
+            free(envl);
+            return 0;
+        }
+        for (int g = last + 1; g < h; g++)
+            lv[g] = lv[last];
+        for (int y = 0; y < h; y++) {
+            double acc = 0.0;
+            int c = 0;
+            for (int d = -ROW_SMOOTH; d <= ROW_SMOOTH; d++)
+                if (y + d >= 0 && y + d < h) {
+                    acc += (double)lv[y + d];
+                    c++;
+                }
+            tmp[y] = (float)(acc / c);
+        }
+        memcpy(lv, tmp, sizeof *lv * (size_t)h);
+    }
+    for (int y = 0; y < h; y++) {
+        double dv = fmax(fabs((double)wl[y] - 1.0), fabs((double)bl[y]));
+        *dev = dv > *dev ? dv : *dev;
+    }
+    free(buf);
+    free(tmp);
+    free(envl);
+    return rows;
+}
+
+/* The normalised frame and its row levels; NULL levels when there is no screen. */
+struct normed {
+    struct bbox bb;
+    float *N, *wl, *bl;
+    unsigned char *cmask;
+    int rows;
+    double dev, cmin;
+    int cmin_row;
+};
+
+static void normed_free(struct normed *nm)
+{
+    free(nm->N);
+    free(nm->wl);
+    free(nm->bl);
+    free(nm->cmask);
+}
+
+static int normed_make(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
+                       double sigma, float *norm, struct normed *nm)
+{
+    memset(nm, 0, sizeof *nm);
+    nm->bb = mask_bbox(refs->mask, refs->width, refs->height, (int)ceil(3.0 * sigma) + 2);
+    if (nm->bb.w < 3 || nm->bb.h < 3)
+        return 0;
+    size_t cn = (size_t)nm->bb.w * (size_t)nm->bb.h;
+    nm->N = malloc(cn * sizeof *nm->N);
+    nm->cmask = malloc(cn);
+    nm->wl = malloc((size_t)nm->bb.h * sizeof *nm->wl);
+    nm->bl = malloc((size_t)nm->bb.h * sizeof *nm->bl);
+    if (nm->N == NULL || nm->cmask == NULL || nm->wl == NULL || nm->bl == NULL) {
+        normed_free(nm);
+        return -ENOMEM;
+    }
+    normalise(refs, stripe, nm->bb, nm->N, nm->cmask, norm);
+    nm->rows = row_levels(nm->N, nm->cmask, nm->bb.w, nm->bb.h, nm->wl, nm->bl, &nm->dev,
+                          &nm->cmin, &nm->cmin_row);
+    if (nm->rows < 0) {
+        normed_free(nm);
+        return -ENOMEM;
+    }
+    return 0;
+}
+
+static int check_frame(const struct eigcal_extract_refs *refs, const struct normed *nm,
+                       char *why, size_t whylen)
+{
+    (void)refs;
+    if (nm->rows > 0 && nm->cmin < ROW_CONTRAST_MIN) {
+        eigcal_set_err(why, whylen,
+                       "brightness bands across the rows (a flickering backlight or the "
+                       "refresh through a rolling shutter): row %d keeps %.0f%% of the "
+                       "screen's contrast in the references (%.0f%% needed)",
+                       nm->cmin_row + nm->bb.y0, 100.0 * nm->cmin, 100.0 * ROW_CONTRAST_MIN);
+        return 1;
+    }
+    return 0;
+}
+
+int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
+                               const struct eigcal_grayf *stripe, char *why, size_t whylen)
+{
+    struct normed nm;
+    int rc;
+
+    if (refs == NULL || refs->mask == NULL || stripe == NULL || stripe->data == NULL ||
+        stripe->width != refs->width || stripe->height != refs->height)
+        return -EINVAL;
+    if ((rc = normed_make(refs, stripe, 1.0, NULL, &nm)) != 0)
+        return rc;
+    rc = check_frame(refs, &nm, why, whylen);
+    normed_free(&nm);
+    return rc;
+}
+
+int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
+                         const struct eigcal_extract_options *o, struct eigcal_chains *out,
+                         struct eigcal_edge_stats *st, float *norm, char *err, size_t errlen)
+{
+    struct normed nm;
+    int rc;
+
+    if (refs == NULL || refs->mask == NULL || stripe == NULL || stripe->data == NULL ||
+        stripe->width != refs->width || stripe->height != refs->height) {
+        eigcal_set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
+                       stripe ? stripe->width : 0, stripe ? stripe->height : 0);
+        return -EINVAL;
+    }
+    if (norm != NULL)
+        for (size_t i = 0; i < (size_t)refs->width * (size_t)refs->height; i++)
+            norm[i] = 0.5f;
+    if ((rc = normed_make(refs, stripe, o->edge.sigma, norm, &nm)) != 0) {
+        eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", refs->width, refs->height);
+        return rc;
+    }
+    if (nm.N == NULL)
+        return 0; /* no screen: no edges */
+    /* Light that changed between this frame and the references (flicker bands, an
+     * automatic exposure): each row renormalised to its own white and black. */
+    if (nm.rows > 0 && nm.dev > ROW_DEV_MIN)
+        for (int y = 0; y < nm.bb.h; y++) {
+            float *nr = nm.N + (size_t)y * (size_t)nm.bb.w, b = nm.bl[y];
+            float c = nm.wl[y] - b;
+            for (int x = 0; x < nm.bb.w; x++) {
+                float v = (nr[x] - b) / c;
+                nr[x] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
+            }
+        }
     int first = out->nchains;
-    int rc = eigcal_edges_find(N, bb.w, bb.h, cmask, &o->edge, out, st);
-    free(N);
-    free(cmask);
+    rc = eigcal_edges_find(nm.N, nm.bb.w, nm.bb.h, nm.cmask, &o->edge, out, st);
+    struct bbox bb = nm.bb;
+    normed_free(&nm);
     if (rc != 0) {
         eigcal_set_err(err, errlen, "edge tracing failed: %s", strerror(-rc));
         return rc;
@@ -860,6 +1082,20 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             ch.nchains = ch.npoints = 0;
             struct eigcal_edge_stats st;
             memset(&st, 0, sizeof st);
+            char why[300];
+            if ((rc = eigcal_extract_frame_check(refs, &imgs[2 + k], why, sizeof why)) < 0) {
+                eigcal_set_err(err, errlen, "%s: out of memory", f->file);
+                goto done;
+            }
+            if (rc == 1) {
+                char msg[400];
+                snprintf(msg, sizeof msg, "%.60s left out: %.300s", f->file, why);
+                add_warning(rep, msg);
+                rep->frames_left_out++;
+                gidx[k] = -1;
+                rc = 0;
+                continue;
+            }
             if ((rc = eigcal_extract_frame(refs, &imgs[2 + k], &oo, &ch, &st, NULL, err, errlen)) != 0)
                 goto done;
             int usable = 0;

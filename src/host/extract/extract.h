@@ -90,6 +90,8 @@ struct eigcal_extract_report {
     int positions;
     int groups, ortho_pairs, lines;
     int frames_without_group;                 /* stripe frames with fewer than 2 lines */
+    int frames_left_out;                      /* stripe frames eigcal_extract_frame_check
+                                                 refused (each named in warning) */
     long points;
     struct eigcal_edge_stats edges;           /* totals over all frames */
     double gamma;                             /* given, or estimated (0: neither) */
@@ -143,6 +145,16 @@ void eigcal_extract_refs_free(struct eigcal_extract_refs *refs);
 int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
                          const struct eigcal_extract_options *o, struct eigcal_chains *out,
                          struct eigcal_edge_stats *st, float *norm, char *err, size_t errlen);
+
+/* Whether stripe frame can be used with refs: 0 when it can, 1 when it is spoiled (its
+ * light differs from the references' row by row so much that some rows keep less than 40%
+ * of the contrast: a flickering backlight or the refresh seen through a rolling shutter),
+ * with the reason in why; -EINVAL, -ENOMEM. Smaller differences (flicker bands, an exposure
+ * that changed between the frames) eigcal_extract_frame undoes: it renormalises each row of
+ * N to the white and black stripe levels of that row (their medians, smoothed over 9 rows)
+ * when they differ from 1 and 0 by more than 0.02. */
+int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
+                               const struct eigcal_grayf *stripe, char *why, size_t whylen);
 
 /* The encoding gamma of the camera, from the stripes themselves: stripes of a screen pattern
  * are as wide black as white, and the half level of light is the only one at which they

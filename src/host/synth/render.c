@@ -43,6 +43,7 @@ void eigcal_render_options_default(struct eigcal_render_options *o)
     o->background = 0.18;
     o->frame = 0;
     o->max_theta_deg = 0.0;
+    o->effects = NULL;
 }
 
 /* splitmix64: a tiny, well-mixed generator; the state is the caller's. */
@@ -338,8 +339,7 @@ static int clutter_cache(struct eigcal_renderer *r, unsigned long seed)
     return EIGCAL_OK;
 }
 
-/* Separable Gaussian blur of a width x height image in place, borders clamped. */
-static int blur(float *img, int width, int height, double sigma)
+int eigcal_render_blur(float *img, int width, int height, double sigma)
 {
     int rad = (int)ceil(3.5 * sigma), i, x, y, n = width > height ? width : height;
     double *k, *line, sum = 0.0;
@@ -387,6 +387,70 @@ static int blur(float *img, int width, int height, double sigma)
     return EIGCAL_OK;
 }
 
+/* The light of an active-area point (s, t) of the pattern. */
+static double pattern_level(int pattern, double su, double tv, double ca, double sa,
+                            double phase, double inv_half)
+{
+    if (pattern == EIGCAL_PATTERN_WHITE)
+        return EIGCAL_RENDER_WHITE;
+    if (pattern == EIGCAL_PATTERN_BLACK)
+        return EIGCAL_RENDER_BLACK;
+    /* floor() and fmod() are library calls at -O2; the stripe index by a cast, in range by
+     * the check on inv_half in the caller. */
+    double m = ((-sa * su + ca * tv) - phase) * inv_half;
+    long long li = (long long)m;
+    li -= (double)li > m;
+    return li % 2 == 0 ? EIGCAL_RENDER_WHITE : EIGCAL_RENDER_BLACK;
+}
+
+/* The screen-coordinate extent (s, t) of one supersample of the pixel whose samples start at
+ * k0: from its first sample and its neighbours along x and y (0 when they miss the screen,
+ * or with one sample per pixel). */
+static void footprint(const struct eigcal_renderer *r, const struct eigcal_effects *fx,
+                      const struct eigcal_screen *scr, size_t k0, double foot[2])
+{
+    double st[3][2], cv;
+    size_t ks[3] = {k0, k0 + 1, k0 + (size_t)r->ss};
+
+    foot[0] = foot[1] = 0.0;
+    if (r->ss < 2)
+        return;
+    for (int i = 0; i < 3; i++) {
+        const float *df = &r->ray[3 * ks[i]];
+        double d[3] = {(double)df[0], (double)df[1], (double)df[2]};
+        if (!r->valid[ks[i]] || !eigcal_effects_hit(fx, scr, d, &st[i][0], &st[i][1], &cv))
+            return;
+    }
+    for (int a = 0; a < 2; a++)
+        foot[a] = fmax(fabs(st[1][a] - st[0][a]), fabs(st[2][a] - st[0][a]));
+}
+
+/* The stages after the optical blur that effects add in linear light, the blur of the
+ * colour planes included; frees the planes. */
+static int linear_effects(const struct eigcal_renderer *r, const struct eigcal_effects *fx,
+                          double blur_sigma, float *out, float *rgb[3])
+{
+    int rc = 0;
+
+    for (int c = 0; c < 3 && rgb[0] != NULL && rc == 0 && blur_sigma > 0.0; c++)
+        rc = eigcal_render_blur(rgb[c], r->width, r->height, blur_sigma);
+    /* The rim: the image circle, or the farthest corner when the circle overfills the frame. */
+    double rim = 0.0;
+    for (int c = 0; c < 4; c++) {
+        double d = hypot((c & 1 ? r->width - 1 : 0) - r->lens.u0, (c & 2 ? r->height - 1 : 0) - r->lens.v0);
+        rim = d > rim ? d : rim;
+    }
+    rim = rim < r->r_max ? rim : r->r_max;
+    if (rc == 0)
+        rc = eigcal_effects_linear(fx, out, rgb[0] != NULL ? rgb : NULL, r->width, r->height,
+                                   r->lens.u0, r->lens.v0, rim);
+    for (int c = 0; c < 3; c++) {
+        free(rgb[c]);
+        rgb[c] = NULL;
+    }
+    return rc;
+}
+
 int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen *scr,
                           int pattern, double angle_deg, double period,
                           const struct eigcal_render_options *o, struct eigcal_grayf *out)
@@ -396,6 +460,9 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
     int have_spare = 0, cull;
     int x, y, tx, ty, ss2, rc, clutter;
     uint64_t rng;
+    const struct eigcal_effects *fx = eigcal_effects_any(o != NULL ? o->effects : NULL)
+                                          ? o->effects : NULL;
+    float *rgb[3] = {NULL, NULL, NULL};
 
     if (out != NULL) {
         out->width = out->height = 0;
@@ -414,6 +481,15 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
         return rc;
     if (eigcal_grayf_alloc(out, r->width, r->height) != 0)
         return -ENOMEM;
+    if (eigcal_effects_colour(fx)) {
+        for (int c = 0; c < 3; c++)
+            rgb[c] = calloc((size_t)r->width * (size_t)r->height, sizeof *rgb[c]);
+        if (rgb[0] == NULL || rgb[1] == NULL || rgb[2] == NULL) {
+            (void)linear_effects(r, NULL, 0.0, out->data, rgb);
+            eigcal_grayf_free(out);
+            return -ENOMEM;
+        }
+    }
 
     eigcal_cross3(scr->ex, scr->ey, n);
     cn = eigcal_dot3(scr->center, n);
@@ -462,13 +538,17 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
             for (y = ty * TILE; y < (ty + 1) * TILE && y < r->height; y++) {
                 for (x = tx * TILE; x < (tx + 1) * TILE && x < r->width; x++) {
                     size_t p = (size_t)y * (size_t)r->width + (size_t)x, k;
-                    double acc = 0.0;
+                    double acc = 0.0, foot[2] = {0.0, 0.0};
                     int j;
                     if (!shade) {
                         out->data[p] = clutter ? r->bg_mean[p]
                                                : (float)(o->background * (double)r->vfrac[p]);
+                        if (rgb[0] != NULL)
+                            rgb[0][p] = rgb[1][p] = rgb[2][p] = out->data[p];
                         continue;
                     }
+                    if (fx != NULL && fx->grid)
+                        footprint(r, fx, scr, p * (size_t)ss2, foot);
                     for (j = 0, k = p * (size_t)ss2; j < ss2; j++, k++) {
                         const float *df = &r->ray[3 * k];
                         double d[3], dn, t, q[3], su, tv, v;
@@ -478,6 +558,24 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
                         d[1] = (double)df[1];
                         d[2] = (double)df[2];
                         v = clutter ? (double)r->bg[k] : o->background;
+                        if (fx != NULL) {
+                            double cv, ap[3] = {1.0, 1.0, 1.0};
+                            if (eigcal_effects_hit(fx, scr, d, &su, &tv, &cv)) {
+                                if (fabs(su) <= hw && fabs(tv) <= hh) {
+                                    eigcal_effects_pixel(fx, scr, &su, &tv, foot, ap);
+                                    v = eigcal_effects_view(
+                                        fx, pattern_level(pattern, su, tv, ca, sa, o->phase,
+                                                          inv_half), cv);
+                                } else if (fabs(su) <= bw && fabs(tv) <= bh) {
+                                    v = EIGCAL_RENDER_BEZEL;
+                                }
+                            }
+                            if (rgb[0] != NULL)
+                                for (int c = 0; c < 3; c++)
+                                    rgb[c][p] += (float)(v * ap[c] / ss2);
+                            acc += v * (ap[0] + ap[1] + ap[2]) / 3.0;
+                            continue;
+                        }
                         dn = eigcal_dot3(d, n);
                         if (dn != 0.0 && (t = cn / dn) > 0.0) {
                             q[0] = t * d[0] - scr->center[0];
@@ -485,24 +583,10 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
                             q[2] = t * d[2] - scr->center[2];
                             su = eigcal_dot3(q, scr->ex);
                             tv = eigcal_dot3(q, scr->ey);
-                            if (fabs(su) <= hw && fabs(tv) <= hh) {
-                                if (pattern == EIGCAL_PATTERN_WHITE) {
-                                    v = EIGCAL_RENDER_WHITE;
-                                } else if (pattern == EIGCAL_PATTERN_BLACK) {
-                                    v = EIGCAL_RENDER_BLACK;
-                                } else {
-                                    /* floor() and fmod() are library calls at -O2; the
-                                     * stripe index by a cast, in range by the check on
-                                     * inv_half above. */
-                                    double m = ((-sa * su + ca * tv) - o->phase) * inv_half;
-                                    long long li = (long long)m;
-                                    li -= (double)li > m;
-                                    v = li % 2 == 0 ? EIGCAL_RENDER_WHITE
-                                                    : EIGCAL_RENDER_BLACK;
-                                }
-                            } else if (fabs(su) <= bw && fabs(tv) <= bh) {
+                            if (fabs(su) <= hw && fabs(tv) <= hh)
+                                v = pattern_level(pattern, su, tv, ca, sa, o->phase, inv_half);
+                            else if (fabs(su) <= bw && fabs(tv) <= bh)
                                 v = EIGCAL_RENDER_BEZEL;
-                            }
                         }
                         acc += v;
                     }
@@ -512,7 +596,12 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
         }
     }
 
-    if (o->blur_sigma > 0.0 && (rc = blur(out->data, r->width, r->height, o->blur_sigma)) != 0) {
+    if (o->blur_sigma > 0.0 && (rc = eigcal_render_blur(out->data, r->width, r->height, o->blur_sigma)) != 0) {
+        (void)linear_effects(r, NULL, 0.0, out->data, rgb);
+        eigcal_grayf_free(out);
+        return rc;
+    }
+    if (fx != NULL && (rc = linear_effects(r, fx, o->blur_sigma, out->data, rgb)) != 0) {
         eigcal_grayf_free(out);
         return rc;
     }
@@ -531,7 +620,10 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
             if (rr > 1.0)
                 rr = 1.0;
             v *= 1.0 - o->vignetting * rr;
-            if (inv_gamma != 1.0)
+            if (fx != NULL)
+                v = eigcal_effects_encode(fx, v * eigcal_effects_gain(fx, o->seed, o->frame, y),
+                                          o->gamma);
+            else if (inv_gamma != 1.0)
                 v = v > 0.0 ? pow(v, inv_gamma) : 0.0;
             if (o->noise_sigma > 0.0) {
                 /* Marsaglia's polar method: two normals per accepted pair of uniforms,
@@ -557,6 +649,10 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
             v = v < 0.0 ? 0.0 : v > 1.0 ? 1.0 : v;
             out->data[p] = (float)(floor(v * levels + 0.5) / levels);
         }
+    }
+    if (fx != NULL && (rc = eigcal_effects_jpeg(fx, out->data, r->width, r->height, o->bits)) != 0) {
+        eigcal_grayf_free(out);
+        return rc;
     }
     return EIGCAL_OK;
 }

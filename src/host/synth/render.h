@@ -65,6 +65,7 @@
 #include "eigcal/model.h"
 #include "host/io/png_io.h"
 #include "host/io/session.h"
+#include "host/synth/effects.h"
 
 /* Linear light levels of the screen. */
 #define EIGCAL_RENDER_WHITE 0.92
@@ -93,6 +94,8 @@ struct eigcal_render_options {
                             same clutter) get independent noise; default 0 */
     double max_theta_deg; /* field stop: incidence angles beyond it are black (a circular
                              fisheye's image circle); 0 = the lens's own limit; default 0 */
+    const struct eigcal_effects *effects; /* real camera and screen effects
+                                             (host/synth/effects.h); NULL = none (default) */
 };
 
 /* The defaults listed above. */
@@ -115,6 +118,10 @@ int eigcal_renderer_create(const struct eigcal_model *lens, int width, int heigh
 int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen *scr,
                           int pattern, double angle_deg, double period,
                           const struct eigcal_render_options *o, struct eigcal_grayf *out);
+
+/* Separable Gaussian blur of sigma px of a width x height image in place, borders clamped.
+ * 0 or -ENOMEM. */
+int eigcal_render_blur(float *img, int width, int height, double sigma);
 
 /* Release a renderer; NULL is fine. */
 void eigcal_renderer_free(struct eigcal_renderer *r);
