@@ -5,8 +5,9 @@
  * refuses are left out and counted), measures each edge point against the true image of
  * its stripe edge, calibrates the lines as eigcal-calibrate does and compares the result
  * with the true lens over 0-90 degrees (eigcal-compare). Prints one line:
- *   mean_px rms_px calib_max_px frames_left_out warnings
- * (warnings: the codes the calibration named, comma-separated, or "-"). scripts/effects-table.sh
+ *   mean_px rms_px calib_max_px frames_left_out warnings screen
+ * (warnings: the codes the calibration named, comma-separated, or "-"; screen: "curved" when
+ * the calibration said the screen looks curved, else "flat"). scripts/effects-table.sh
  * makes the README's table from it.
  */
 #include "eigcal/model.h"
@@ -33,7 +34,8 @@ static void usage(FILE *out)
             "effects, extract, calibrate, and print: mean and RMS edge offset from the true\n"
             "edges (px, positive towards white), the calibration's largest difference from\n"
             "the true lens over 0-90 degrees (px), the stripe frames the extractor left out,\n"
-            "and the calibration's warning codes.\n"
+            "the calibration's warning codes, and \"curved\" when it found the screen curved\n"
+            "(else \"flat\").\n"
             "\n"
             "%s"
             "  --positions N          screen positions (default 10)\n"
@@ -227,7 +229,10 @@ int main(int argc, char **argv)
         if (verbose)
             fprintf(stderr, TOOL ": calibration warning: %s\n", res.warnings[w].text);
     }
-    printf("%s\n", res.nwarnings ? "" : "-");
+    int curved = 0;
+    for (int w = 0; w < res.nwarnings; w++)
+        curved |= strstr(res.warnings[w].text, "screen looks curved") != NULL;
+    printf("%s %s\n", res.nwarnings ? "" : "-", curved ? "curved" : "flat");
     eigcal_compare_result_free(&cmp);
     status = 0;
 done:

@@ -1,0 +1,36 @@
+#!/bin/sh
+# The README's table of what real cameras and screens do to eigcal: for each effect of
+# host/synth/effects.h alone at its default (realistic) strength, then all together, a
+# session of the eigcal-synth default lens rendered, extracted, calibrated and compared with
+# the true lens by build/bin/eigcal-effects. Columns: the mean and RMS edge offset from the
+# true edges (px), the calibration's largest difference from the true lens over 0-90
+# degrees (px), stripe frames left out, and pass/FAIL against the targets of issue 14
+# (|mean| <= 0.02, RMS <= 0.15, calibration <= 0.05 px alone and 0.1 px all together; the
+# curved screen passes when the calibration names it).
+#
+#   sh scripts/effects-table.sh [EFFECT...]     (default: every effect; POSITIONS=24)
+#   BIN=build/bin POSITIONS=10 sh scripts/effects-table.sh flicker jpeg
+# Exit status: 0 when every row passes, 1 otherwise.
+set -u
+BIN=${BIN:-${EIGCAL_BIN:-build/bin}}
+POSITIONS=${POSITIONS:-24}
+effects=${*:-"none grid subpixels viewangle chroma fieldblur bayer exposure flicker response jpeg flicker=0.8 all curved"}
+status=0
+echo "| effect | edge offset (px) | RMS (px) | calibration error 0-90 deg (px) | frames left out | verdict |"
+echo "|---|---|---|---|---|---|"
+for e in $effects; do
+    if [ "$e" = none ]; then set --; else set -- --effect "$e"; fi
+    out=$("$BIN/eigcal-effects" --positions "$POSITIONS" "$@") || { echo "| $e | failed | | | | FAIL |"; status=1; continue; }
+    set -- $out
+    verdict=$(awk -v e="$e" -v m="$1" -v r="$2" -v c="$3" -v s="$6" 'BEGIN {
+        if (e ~ /^curved/) { print (s == "curved" ? "pass (named curved)" : "FAIL (not named)"); exit }
+        lim = (e == "all") ? 0.1 : 0.05
+        v = "pass"
+        if (m < -0.02 || m > 0.02) v = "FAIL (offset)"
+        else if (r > 0.15) v = "FAIL (RMS)"
+        else if (c > lim) v = "FAIL (calibration)"
+        print v }')
+    case $verdict in FAIL*) status=1 ;; esac
+    echo "| $e | $1 | $2 | $3 | $4 | $verdict |"
+done
+exit $status

@@ -1,0 +1,45 @@
+#!/bin/sh
+# End to end: rendering effects (eigcal-synth --effect, host/synth/effects.h) and what the
+# extractor and the calibration make of them. Quick: a bad --effect is a usage error; a
+# session with strong flicker has its spoiled frames named and left out by eigcal-extract;
+# JPEG and an exposure that changes between frames keep the edges within the targets of
+# issue 14 (mean 0.02 px, RMS 0.15 px); a curved screen is named by the calibration.
+# EIGCAL_LONG=1: scripts/effects-table.sh over the effects that meet every target.
+set -eu
+. "$(dirname "$0")/lib.sh"
+e2e_tmpdir effects
+
+# 1. usage errors
+rc=0; "$BIN/eigcal-synth" --effect sparkle -o "$T/x" 2> "$T/err1.txt" || rc=$?
+[ "$rc" -eq 2 ] || fail "unknown effect: exit $rc, expected 2"
+grep -q "unknown effect 'sparkle'" "$T/err1.txt" || fail "unknown effect not named"
+rc=0; "$BIN/eigcal-synth" --effect jpeg=500 -o "$T/x" 2> "$T/err2.txt" || rc=$?
+[ "$rc" -eq 2 ] || fail "bad strength: exit $rc, expected 2"
+grep -q "jpeg takes 1..100" "$T/err2.txt" || fail "bad strength not explained"
+
+# 2. flicker that no renormalisation undoes: the frames are named and left out
+"$BIN/eigcal-synth" --effect flicker=0.8 --positions 2 --seed 3 -o "$T/s1" > /dev/null
+"$BIN/eigcal-extract" "$T/s1" -o "$T/s1.lines" > "$T/out2.txt" 2> "$T/err3.txt" || true
+grep -q "p00[01]_a[0-9]*\.png left out: brightness bands across the rows" "$T/err3.txt" ||
+    fail "spoiled frame not named: $(cat "$T/err3.txt")"
+
+# 3. edges through JPEG and a changing exposure, measured against the true edges
+for e in jpeg exposure; do
+    set -- $("$BIN/eigcal-effects" --effect "$e" --positions 4)
+    echo "effect $e: mean $1 rms $2 calibration $3 left out $4"
+    awk -v m="$1" -v r="$2" 'BEGIN { exit !(m >= -0.02 && m <= 0.02 && r <= 0.15) }' ||
+        fail "effect $e: edges off the targets (mean $1, RMS $2)"
+    [ "$4" -eq 0 ] || fail "effect $e: $4 frames left out"
+    [ "$6" = flat ] || fail "effect $e: a flat screen named curved"
+done
+
+# 4. a curved monitor (radius 1500 mm) is named (and absorbed by the lens if not named)
+set -- $("$BIN/eigcal-effects" --effect curved --positions 6)
+[ "$6" = curved ] || fail "curved screen not named: $*"
+awk -v c="$3" 'BEGIN { exit !(c > 0.5) }' || fail "curved screen: calibration error $3 (the lens absorbed nothing?)"
+
+if [ "${EIGCAL_LONG:-0}" = 1 ]; then
+    BIN=$BIN sh scripts/effects-table.sh none viewangle fieldblur bayer exposure response jpeg \
+        curved || fail "effects table: a row missed its target"
+fi
+echo "effects: OK"
