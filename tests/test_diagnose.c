@@ -575,6 +575,56 @@ static void test_robust_ortho_default(void **state)
     eigcal_lineset_free(&ls);
 }
 
+/* The curved-screen sentence: at most bowing positions one direction straight and the other
+ * bowing names it; every direction bowing alike (a lens error) or too few positions does not. */
+static void test_curved_screen_named(void **state)
+{
+    struct eigcal_lineset ls;
+    struct eigcal_bow_unit pos[3], grp[6];
+    struct eigcal_bow b;
+    char msg[512], attrs[64];
+    int p, k;
+    (void)state;
+    eigcal_lineset_init(&ls, 640, 480);
+    memset(pos, 0, sizeof pos);
+    memset(grp, 0, sizeof grp);
+    for (p = 0; p < 3; p++) {
+        pos[p].id = p;
+        pos[p].nlines = 20;
+        pos[p].bow_px = pos[p].rms_px = 0.6;
+        pos[p].z = 40.0;
+        for (k = 0; k < 2; k++) {
+            struct eigcal_bow_unit *g = &grp[2 * p + k];
+            snprintf(attrs, sizeof attrs, "position=%d angle=%d", p, 90 * k);
+            assert_int_equal(eigcal_lineset_add_group(&ls, 2 * p + k, attrs), 2 * p + k);
+            g->id = 2 * p + k;
+            g->nlines = 10;
+            g->bow_px = g->rms_px = k == 0 ? 1.0 : 0.05; /* along the axis: straight */
+            g->z = k == 0 ? 60.0 : 0.5;
+        }
+    }
+    memset(&b, 0, sizeof b);
+    b.npositions = 3;
+    b.positions = pos;
+    b.ngroups = 6;
+    b.groups = grp;
+    b.worst_position = 0;
+    assert_int_equal(eigcal_diag_curved_sentence(&b, &ls, 0.1, msg, sizeof msg), 1);
+    assert_non_null(strstr(msg, "the screen looks curved (a curved monitor?): at 3 of 3 positions"));
+    /* both directions bow alike: not a cylinder */
+    for (p = 0; p < 3; p++) {
+        grp[2 * p + 1].bow_px = grp[2 * p + 1].rms_px = 0.8;
+        grp[2 * p + 1].z = 50.0;
+    }
+    assert_int_equal(eigcal_diag_curved_sentence(&b, &ls, 0.1, msg, sizeof msg), 0);
+    assert_string_equal(msg, "");
+    /* one cylinder-like position of three is not enough */
+    grp[1].bow_px = grp[1].rms_px = 0.05;
+    grp[1].z = 0.5;
+    assert_int_equal(eigcal_diag_curved_sentence(&b, &ls, 0.1, msg, sizeof msg), 0);
+    eigcal_lineset_free(&ls);
+}
+
 /* A bow of about 0.3 px in position 3 is found there, with its size; clean lines give none. */
 static void test_bow_found_in_one_position(void **state)
 {
@@ -778,6 +828,7 @@ int main(void)
         cmocka_unit_test(test_skew_detected_and_downweighted),
         cmocka_unit_test(test_robust_ortho_default),
         cmocka_unit_test(test_bow_found_in_one_position),
+        cmocka_unit_test(test_curved_screen_named),
         cmocka_unit_test(test_fisheye1_real_board),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
