@@ -27,6 +27,16 @@ static void tilted_screen(struct eigcal_screen *s)
     s->bezel = 0.03;
 }
 
+/* The tilted screen and the effects with `effect` on (NULL: none). */
+static void fixture(struct eigcal_screen *s, struct eigcal_effects *e, const char *effect)
+{
+    char err[128];
+    tilted_screen(s);
+    eigcal_effects_default(e);
+    if (effect != NULL)
+        assert_int_equal(eigcal_effects_parse(e, effect, err, sizeof err), 0);
+}
+
 /* Names, strengths and their limits; "all" turns on everything but curved. */
 static void test_parse_names_and_limits(void **state)
 {
@@ -57,13 +67,9 @@ static void test_hit_inverts_screen_point(void **state)
 {
     struct eigcal_screen s;
     struct eigcal_effects e;
-    char err[64];
     (void)state;
-    tilted_screen(&s);
-    eigcal_effects_default(&e);
     for (int curved = 0; curved < 2; curved++) {
-        if (curved)
-            assert_int_equal(eigcal_effects_parse(&e, "curved=1000", err, sizeof err), 0);
+        fixture(&s, &e, curved ? "curved=1000" : NULL);
         for (double su = -0.55; su <= 0.55; su += 0.1)
             for (double tv = -0.35; tv <= 0.35; tv += 0.1) {
                 double X[3], s2, t2, cv;
@@ -93,11 +99,8 @@ static void test_grid_keeps_the_mean(void **state)
 {
     struct eigcal_screen s;
     struct eigcal_effects e;
-    char err[64];
     (void)state;
-    tilted_screen(&s);
-    eigcal_effects_default(&e);
-    assert_int_equal(eigcal_effects_parse(&e, "subpixels=0.5", err, sizeof err), 0);
+    fixture(&s, &e, "subpixels=0.5");
     double p = s.width / e.grid_pixels, sum[3] = {0, 0, 0}, foot0[2] = {0, 0};
     int n = 0;
     for (int i = 0; i < 300; i++)

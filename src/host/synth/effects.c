@@ -15,11 +15,9 @@
 
 void eigcal_effects_default(struct eigcal_effects *e)
 {
-    memset(e, 0, sizeof *e);
-    e->screen_mm = 600.0;
-    e->grid_pixels = 1920.0;
-    e->grid_fill = 0.7;
-    e->flicker_rows = 120.0;
+    static const struct eigcal_effects none = {
+        .screen_mm = 600.0, .grid_pixels = 1920.0, .grid_fill = 0.7, .flicker_rows = 120.0};
+    *e = none;
 }
 
 int eigcal_effects_any(const struct eigcal_effects *e)
