@@ -5,6 +5,7 @@
  */
 #include "eigcal/model.h"
 #include "host/io/calib_io.h"
+#include "host/synth/effects.h"
 #include "host/synth/synth_session.h"
 #include "host/util/cli.h"
 
@@ -48,6 +49,7 @@ static void usage(FILE *out)
             "  --seed N               scene and noise seed (default 1)\n"
             "  --bits 8|16            PNG bit depth (default 8)\n"
             "  --no-white-black       leave out the white and black reference frames\n"
+            "%s"
             "Output:\n"
             "  -o SESSION             output folder (must not exist or be empty)\n"
             "  --force                replace an existing non-empty SESSION\n"
@@ -55,13 +57,14 @@ static void usage(FILE *out)
             "  -h, --help             this help\n"
             "  --version              the version\n"
             "\n"
-            "Exit status: 0 success, 1 rendering or writing failed, 2 usage error.\n");
+            "Exit status: 0 success, 1 rendering or writing failed, 2 usage error.\n",
+            eigcal_effects_help());
 }
 
 enum {
     OPT_FORCE, OPT_NO_CLUTTER, OPT_NO_WHITE_BLACK, OPT_O, OPT_LENS, OPT_BASE, OPT_CIRCLE_FOV,
     OPT_SIZE, OPT_POSITIONS, OPT_ANGLES, OPT_PERIOD, OPT_SCREEN_FOV, OPT_NOISE, OPT_BLUR,
-    OPT_GAMMA, OPT_VIGNETTING, OPT_SUPERSAMPLE, OPT_SEED, OPT_BITS
+    OPT_GAMMA, OPT_VIGNETTING, OPT_SUPERSAMPLE, OPT_SEED, OPT_BITS, OPT_EFFECT
 };
 
 #define NEEDS "option %s needs a value"
@@ -78,6 +81,7 @@ static const struct eigcal_cli_option options[] = {
     {"--supersample", NULL, 1, OPT_SUPERSAMPLE, NEEDS}, {"--seed", NULL, 1, OPT_SEED, NEEDS},
     {"--bits", NULL, 1, OPT_BITS, NEEDS}, {"--no-clutter", NULL, 0, OPT_NO_CLUTTER, NULL},
     {"--no-white-black", NULL, 0, OPT_NO_WHITE_BLACK, NULL},
+    {"--effect", NULL, 1, OPT_EFFECT, NEEDS},
     /* output */
     {"-o", NULL, 1, OPT_O, NEEDS}, {"--force", NULL, 0, OPT_FORCE, NULL},
     {NULL, NULL, 0, 0, NULL}};
@@ -90,6 +94,7 @@ struct request {
     const char *out, *lens_path, *base;
     int width, height, have_size, have_fov, quiet;
     double fov;
+    struct eigcal_effects *fx; /* --effect, rendered through o->render.effects */
 };
 
 /* d in [lo, hi] (strict parse), or 0 with bad set: the value of a real option. */
@@ -191,6 +196,10 @@ static int parse(int argc, char **argv, struct eigcal_synth_options *o, struct r
             ro->bits = (int)int_in(v, 8, 16, &bad, "bad --bits '%s': 8 or 16");
             if (ro->bits != 8 && ro->bits != 16) bad = "bad --bits '%s': 8 or 16";
             break;
+        case OPT_EFFECT:
+            if (eigcal_effects_parse(q->fx, v, err, sizeof err) != 0)
+                return eigcal_cli_usage_errorf(TOOL, "bad --effect: %s", err);
+            break;
         }
         if (bad != NULL)
             return eigcal_cli_usage_errorf(TOOL, bad, v);
@@ -243,7 +252,8 @@ static int make_lens(struct request *q, struct eigcal_synth_options *o, struct e
 
 int main(int argc, char **argv)
 {
-    struct request q = {NULL, NULL, NULL, 640, 480, 0, 0, 0, 200.0};
+    static struct eigcal_effects fx;
+    struct request q = {NULL, NULL, NULL, 640, 480, 0, 0, 0, 200.0, &fx};
     struct eigcal_synth_options o;
     struct eigcal_synth_result res;
     struct eigcal_model lens;
@@ -251,6 +261,8 @@ int main(int argc, char **argv)
     int i, rc;
 
     eigcal_synth_options_default(&o);
+    eigcal_effects_default(&fx);
+    o.render.effects = &fx;
     o.tool = TOOL;
     if ((rc = parse(argc, argv, &o, &q)) >= 0)
         return rc;
