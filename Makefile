@@ -1,5 +1,6 @@
 # eigcal: plain Makefile. `make` builds the libraries and tools into build/.
-# Targets: all test sanitize fuzz bench demo cross firmware check-core install uninstall clean deps
+# Targets: all test sanitize fuzz bench demo cross cross-linux test-cross-linux firmware check-core
+# install uninstall clean deps
 
 VERSION   := 0.1.0
 SOVERSION := 0
@@ -10,6 +11,7 @@ INCDIR    ?= $(PREFIX)/include
 BINDIR    ?= $(PREFIX)/bin
 
 CC       ?= cc
+PKG_CONFIG ?= pkg-config
 OPT      ?= -O2 -g
 WARN     := -std=c99 -pedantic -Wall -Wextra -Wshadow -Wstrict-prototypes \
             -Wmissing-prototypes -Wdouble-promotion -Werror
@@ -56,7 +58,8 @@ LIBIOSO   := $(B)/lib/libeigcal-files.so.$(VERSION)
 LIBHOST   := $(foreach d,$(HOST_DIRS),$(B)/lib/libeigcal-$(d).a)
 DEPS      := $(B)/.deps-ok
 
-.PHONY: all test test-long sanitize fuzz fuzz-build bench bench-run demo cross firmware check-core install uninstall clean deps
+.PHONY: all test test-long sanitize fuzz fuzz-build bench bench-run demo cross cross-linux cross-linux-one \
+  test-cross-linux firmware check-core install uninstall clean deps
 all: $(LIBA) $(LIBSO) $(LIBIOA) $(LIBIOSO) $(B)/eigcal.pc $(B)/eigcal-files.pc $(TOOLS)
 
 deps: $(DEPS)
@@ -96,7 +99,7 @@ $(foreach d,$(HOST_DIRS),$(eval $(call HOST_ARCHIVE,$(d))))
 
 # Include paths beyond the core's: cairo for the folders that draw, the test helpers for the
 # tests and benchmarks.
-CAIRO_CFLAGS := $(shell pkg-config --cflags cairo 2>/dev/null)
+CAIRO_CFLAGS := $(shell $(PKG_CONFIG) --cflags cairo 2>/dev/null)
 $(B)/obj/src/host/calib/%.o $(B)/obj/src/host/extract/%.o: CPPFLAGS += $(CAIRO_CFLAGS)
 $(B)/obj/tests/%.o $(B)/obj/bench/%.o: CPPFLAGS += -Itests/support $(CAIRO_CFLAGS)
 $(B)/obj/src/host/util/cli.o $(B)/pic/src/host/util/cli.o: CPPFLAGS += -DEIGCAL_VERSION='"$(VERSION)"'
@@ -232,6 +235,31 @@ cross:
 	@arm-none-eabi-ar rcs $(B)/cross/libeigcal-m4.a $(B)/cross/m4/*.o
 	@echo "core for Cortex-M7 (fpv5-d16, -Os):"; arm-none-eabi-size -t $(B)/cross/libeigcal-m7.a | tail -n 1
 	@echo "core for Cortex-M4 (fpv4-sp-d16, -Os):"; arm-none-eabi-size -t $(B)/cross/libeigcal-m4.a | tail -n 1
+
+# The tools and the fake camera for ARM Linux boards with Debian's cross toolchains and
+# multiarch libraries (installed by scripts/deps.sh --cross-linux, which `make test` never
+# needs): build/aarch64/bin/ (arm64) and build/armhf/bin/ (32-bit ARMv7, hard float).
+# CROSS_LINUX=aarch64 builds one of them. -std=c99 already keeps GCC from contracting a*b+c
+# into fused multiply-adds (ISO C mode means -ffp-contract=off), which the boards' FPUs
+# have and x86-64 without -mfma does not: test-cross-linux relies on it.
+CROSS_LINUX ?= aarch64 armhf
+CROSS_TRIPLET_aarch64 := aarch64-linux-gnu
+CROSS_TRIPLET_armhf   := arm-linux-gnueabihf
+cross-linux:
+	@sh scripts/deps.sh --cross-linux
+	@for a in $(CROSS_LINUX); do \
+	  t=$$(case $$a in aarch64) echo $(CROSS_TRIPLET_aarch64);; armhf) echo $(CROSS_TRIPLET_armhf);; \
+	       *) echo "eigcal: error: CROSS_LINUX: unknown board architecture $$a (aarch64 or armhf)" >&2;; esac); \
+	  [ -n "$$t" ] || exit 1; \
+	  $(MAKE) --no-print-directory BUILD_SUFFIX=/$$a CC=$$t-gcc PKG_CONFIG=$$t-pkg-config cross-linux-one || exit 1; \
+	  echo "eigcal: $$a tools in build/$$a/bin:" $$(ls build/$$a/bin); \
+	done
+cross-linux-one: all $(SHIMS)
+
+# The capture end-to-end test under qemu-user on each board build, and the session and
+# calibration compared with the native run's (scripts/test-cross-linux.sh).
+test-cross-linux: all $(SHIMS) cross-linux
+	@sh scripts/test-cross-linux.sh $(CROSS_LINUX)
 
 # Prove with nm that the core calls no allocator, stdio, exit or errno.
 check-core: $(LIBA)

@@ -26,9 +26,20 @@ for v in $(env | sed -n 's/^\(EIGCAL_FAKECAM_[A-Z_]*\)=.*/\1/p'); do unset "$v";
 # A sanitizer build (make sanitize) must have its runtime first in the preload list.
 ASAN=$(ldd "$BIN/eigcal-capture" 2>/dev/null | sed -n 's/.*libasan[^ ]* => \([^ ]*\) .*/\1/p' | head -n 1)
 [ -n "$ASAN" ] && SHIM="$ASAN $SHIM"
+# EIGCAL_RUN: a command prefix for every tool (make test-cross-linux: qemu-aarch64 -L
+# /usr/aarch64-linux-gnu); the shim then reaches the tool only through the variable
+# EIGCAL_PRELOAD_ENV names (QEMU_SET_ENV=LD_PRELOAD: the guest's environment), never the
+# host's timeout and env. EIGCAL_CAPTURE_KEEP=DIR: the closed loop runs without camera noise
+# (whose draws follow the wall clock) and its session, lines and calibration are copied to
+# DIR, for comparing two builds.
+RUN=${EIGCAL_RUN:-}
+PRE="${EIGCAL_PRELOAD_ENV:-LD_PRELOAD}=$SHIM"
+KEEP=${EIGCAL_CAPTURE_KEEP:-}
+# (an emulated run is some five times slower: a longer limit per capture)
+TMO=60; [ -n "$RUN" ] && TMO=300
 # 60 frames per second and a short warm-up keep the runs quick; latency 3 frames = 50 ms.
 export EIGCAL_FAKECAM_FPS=60
-cap() { LD_PRELOAD="$SHIM" EIGCAL_FAKECAM_LENS=$LENS timeout 60 "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
+cap() { env "$PRE" EIGCAL_FAKECAM_LENS=$LENS timeout $TMO $RUN "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
 enters() { i=0; while [ "$i" -lt "$1" ]; do echo; i=$((i + 1)); done; }
 # Every frame session.txt lists exists and is a PNG; prints the frame count.
 check_session() {
@@ -48,26 +59,30 @@ near() { awk -v a="$1" -v b="$2" -v t="$3" 'BEGIN { d = a - b; if (d < 0) d = -d
 
 # 1. The closed loop: 6 positions (the feedback after each is checked with --resume below).
 start=$(date +%s)
+[ -n "$KEEP" ] && export EIGCAL_FAKECAM_NOISE=0
 enters 6 | cap --display fb:/dev/fb0 --positions 6 --period 100 --no-feedback \
     -o "$T/s1" > "$T/out1.txt" 2> "$T/err1.txt" || { cat "$T/out1.txt" "$T/err1.txt"; fail "closed-loop capture failed"; }
 cat "$T/out1.txt"
+unset EIGCAL_FAKECAM_NOISE
 n=$(check_session "$T/s1")
 [ "$n" -eq 36 ] || fail "expected 36 frames, got $n"
 grep -qx "image 640 480" "$T/s1/session.txt" || fail "bad image line"
 grep -q "display-to-camera latency: [0-9]* ms" "$T/out1.txt" || fail "no latency report"
 lat=$(sed -n 's/display-to-camera latency: \([0-9]*\) ms.*/\1/p' "$T/out1.txt")
 # 3 frames at 60 fps: the switch falls somewhere in a frame period, so 33..50 ms (+ slack
-# for a loaded machine)
-[ "$lat" -ge 25 ] && [ "$lat" -le 90 ] || fail "latency $lat ms, expected about 33-50"
+# for a loaded machine). Under an emulator (EIGCAL_RUN) the tool runs several times slower
+# than the fake camera's clock and has measured 20 ms: there only the upper bound holds.
+lo=25; [ -n "$RUN" ] && lo=1
+[ "$lat" -ge "$lo" ] && [ "$lat" -le 90 ] || fail "latency $lat ms, expected about 33-50"
 grep -q "camera controls: exposure locked" "$T/out1.txt" || fail "exposure not locked"
 echo "closed-loop capture: $(( $(date +%s) - start )) s"
 
-"$BIN/eigcal-extract" "$T/s1" -o "$T/lines1.txt" > "$T/ext1.txt" || fail "eigcal-extract failed on the capture"
+$RUN "$BIN/eigcal-extract" "$T/s1" -o "$T/lines1.txt" > "$T/ext1.txt" || fail "eigcal-extract failed on the capture"
 nl=$(grep -c '^line ' "$T/lines1.txt")
 echo "lines extracted: $nl"
 [ "$nl" -ge 100 ] || fail "only $nl lines from the capture"
-if [ -x "$BIN/eigcal-calibrate" ] && "$BIN/eigcal-calibrate" --help 2>&1 | grep -qi session; then
-    "$BIN/eigcal-calibrate" "$T/s1" -o "$T/calib.json" > "$T/cal1.txt" 2>&1 ||
+if [ -x "$BIN/eigcal-calibrate" ] && $RUN "$BIN/eigcal-calibrate" --help 2>&1 | grep -qi session; then
+    $RUN "$BIN/eigcal-calibrate" "$T/s1" -o "$T/calib.json" > "$T/cal1.txt" 2>&1 ||
         { cat "$T/cal1.txt"; fail "eigcal-calibrate failed on the capture"; }
     u0=$(json_num "$T/calib.json" u0); v0=$(json_num "$T/calib.json" v0); f=$(json_num "$T/calib.json" f)
     echo "recovered: u0 $u0 v0 $v0 f $f (true 322.5 237.5 125)"
@@ -77,11 +92,15 @@ if [ -x "$BIN/eigcal-calibrate" ] && "$BIN/eigcal-calibrate" --help 2>&1 | grep 
 else
     echo "eigcal-calibrate does not read sessions yet: checked extraction only"
 fi
+if [ -n "$KEEP" ]; then
+    mkdir -p "$KEEP" && cp -r "$T/s1" "$KEEP/session" && cp "$T/lines1.txt" "$KEEP/lines.txt" &&
+        cp "$T/calib.json" "$KEEP/calib.json" || fail "cannot copy the closed loop's results to $KEEP"
+fi
 
 # 2. Formats and drivers, one position of two angles each: frames of the right size.
 one() { # NAME EXPECTED_IMAGE_LINE ENV...
     name=$1; want=$2; shift 2
-    enters 1 | env "$@" LD_PRELOAD="$SHIM" EIGCAL_FAKECAM_LENS=$LENS timeout 60 "$BIN/eigcal-capture" \
+    enters 1 | env "$@" "$PRE" EIGCAL_FAKECAM_LENS=$LENS timeout $TMO $RUN "$BIN/eigcal-capture" \
         --warmup 0.2 --display fb:/dev/fb0 --positions 1 --angles 0,90 --period 100 --no-feedback \
         -o "$T/$name" > "$T/$name.out" 2>&1 || { cat "$T/$name.out"; fail "$name: capture failed"; }
     [ "$(check_session "$T/$name")" -eq 4 ] || fail "$name: expected 4 frames"
@@ -122,7 +141,7 @@ cat "$T/van.err"
 grep -q "eigcal-capture: error: the camera /dev/video0 vanished" "$T/van.err" || fail "unclear vanish message"
 n=$(check_session "$T/van")
 [ "$n" -ge 6 ] && [ "$n" -lt 18 ] || fail "vanish: $n frames, expected a partial session"
-"$BIN/eigcal-extract" "$T/van" -o "$T/lines_van.txt" > /dev/null || fail "the partial session does not extract"
+$RUN "$BIN/eigcal-extract" "$T/van" -o "$T/lines_van.txt" > /dev/null || fail "the partial session does not extract"
 echo "ok vanish: $n frames kept"
 
 # 4. --resume: a capture that stopped in its first position (only the white frame saved;
@@ -156,7 +175,7 @@ set -e
 echo "ok resume after a stop in the first position: position 0 taken again, $n1 frames"
 
 # 5. Ctrl-C mid-session (unattended --interval rig): exit 1, session valid.
-EIGCAL_FAKECAM_LENS=$LENS LD_PRELOAD="$SHIM" "$BIN/eigcal-capture" --display fb:/dev/fb0 \
+env EIGCAL_FAKECAM_LENS=$LENS "$PRE" $RUN "$BIN/eigcal-capture" --display fb:/dev/fb0 \
     --warmup 0.2 --positions 20 --interval 0 --period 100 --no-feedback -o "$T/int" \
     < /dev/null > "$T/int.out" 2> "$T/int.err" &
 pid=$!
@@ -204,9 +223,9 @@ grep -q "^show .*patterns/white.png (white) full screen, then press Enter" "$T/n
     fail "display none: no prompt"
 set +e
 enters 1 | cap --display fb:/dev/fb0 --positions 1 -o "$T/s1" > /dev/null 2> "$T/e1.txt"; rc1=$?
-"$BIN/eigcal-capture" --display fb:/dev/fb0 > /dev/null 2> "$T/e2.txt"; rc2=$?
-"$BIN/eigcal-capture" --display vga -o "$T/x" > /dev/null 2> "$T/e3.txt"; rc3=$?
-"$BIN/eigcal-capture" --help > "$T/help.txt"; rc4=$?
+$RUN "$BIN/eigcal-capture" --display fb:/dev/fb0 > /dev/null 2> "$T/e2.txt"; rc2=$?
+$RUN "$BIN/eigcal-capture" --display vga -o "$T/x" > /dev/null 2> "$T/e3.txt"; rc3=$?
+$RUN "$BIN/eigcal-capture" --help > "$T/help.txt"; rc4=$?
 set -e
 [ "$rc1" -eq 2 ] && grep -q "already holds a session.*--resume" "$T/e1.txt" || fail "existing session not refused ($rc1)"
 [ "$rc2" -eq 2 ] && grep -q "eigcal-capture: error: no session folder" "$T/e2.txt" || fail "missing -o: exit $rc2"
@@ -222,7 +241,7 @@ mkdir "$T/ro"
 if [ "$(id -u)" = 0 ]; then mount -t tmpfs -o ro,size=64k tmpfs "$T/ro"; else chmod 0555 "$T/ro"; fi
 set +e
 enters 1 | cap --display fb:/dev/fb0 --positions 1 -o "$T/ro/s" > "$T/ro.out" 2> "$T/ro.err"; rc1=$?
-enters 1 | "$BIN/eigcal-capture" --display none --device "$T/no-such-camera" -o "$T/nocam" \
+enters 1 | $RUN "$BIN/eigcal-capture" --display none --device "$T/no-such-camera" -o "$T/nocam" \
     > /dev/null 2> "$T/nocam.err"; rc2=$?
 set -e
 if [ "$(id -u)" = 0 ]; then umount "$T/ro"; else chmod 0755 "$T/ro"; fi

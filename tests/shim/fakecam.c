@@ -94,6 +94,7 @@ static int (*real_openat)(int, const char *, int, ...);
 static int (*real_close)(int);
 static int (*real_ioctl)(int, unsigned long, ...);
 static void *(*real_mmap)(void *, size_t, int, int, int, off_t);
+static void *(*real_mmap64)(void *, size_t, int, int, int, off64_t);
 static int (*real_munmap)(void *, size_t);
 static int (*real_poll)(struct pollfd *, nfds_t, int);
 static int (*real_select)(int, fd_set *, fd_set *, fd_set *, struct timeval *);
@@ -118,6 +119,7 @@ static void resolve(void)
     resolve1(&real_close, "close");
     resolve1(&real_ioctl, "ioctl");
     resolve1(&real_mmap, "mmap");
+    resolve1(&real_mmap64, "mmap64");
     resolve1(&real_munmap, "munmap");
     resolve1(&real_poll, "poll");
     resolve1(&real_select, "select");
@@ -1672,9 +1674,14 @@ void *mmap(void *addr, size_t len, int prot, int flags, int fd, off_t off)
     return real_mmap(addr, len, prot, flags, fd, off);
 }
 
-void *mmap64(void *addr, size_t len, int prot, int flags, int fd, off_t off)
+/* (off64_t: on 32-bit ARM off_t is 32 bits and mmap64 is a separate entry point.) */
+void *mmap64(void *addr, size_t len, int prot, int flags, int fd, off64_t off)
 {
-    return mmap(addr, len, prot, flags, fd, off);
+    if (off != (off_t)off) { /* beyond the fake devices' offsets: never one of ours */
+        resolve();
+        return real_mmap64 != NULL ? real_mmap64(addr, len, prot, flags, fd, off) : MAP_FAILED;
+    }
+    return mmap(addr, len, prot, flags, fd, (off_t)off);
 }
 
 /* Is p one of the fake mappings? They stay until the device is closed. */

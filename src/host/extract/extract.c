@@ -384,7 +384,9 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
     int has_refs = white != NULL;
     int rr = o->ref_radius > 0 ? o->ref_radius : ((w < h ? w : h) / 40 > 4 ? (w < h ? w : h) / 40 : 4);
     float *we = NULL, *be = NULL;
-    float *c = malloc(n * sizeof *c);
+    /* (calloc: every path fills c, but GCC 12 for armhf cannot see it and warns that
+     * positive_quantile may read it uninitialised.) */
+    float *c = calloc(n, sizeof *c);
     unsigned char *mask = malloc(n);
     refs->white = malloc(n * sizeof *refs->white);
     refs->black = malloc(n * sizeof *refs->black);

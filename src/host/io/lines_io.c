@@ -406,6 +406,10 @@ struct eigcal_lines eigcal_lineset_view(const struct eigcal_lineset *ls)
     L.nlines = ls->nlines;
     L.ngroups = ls->ngroups;
     L.northo = ls->northo;
+    /* (Unweighted. These were once left unset: on x86-64 the stack happened to hold zeros,
+     * the aarch64 build under qemu read garbage weights and crashed.) */
+    L.line_weight = NULL;
+    L.ortho_weight = NULL;
     return L;
 }
 
