@@ -516,7 +516,8 @@ static void feedback(struct cap *c)
     struct eigcal_extract_report rep;
     struct eigcal_lineset ls;
     struct eigcal_capture_coverage cov;
-    char err[4200], line[256];
+    struct eigcal_capture_advice adv;
+    char err[4200], line[256], aerr[300];
     int i, j;
     size_t n;
 
@@ -553,12 +554,26 @@ static void feedback(struct cap *c)
         }
         say(ev, EIGCAL_CAPTURE_INFO, "%s", line);
     }
-    if (cov.next_ring >= 0)
+    if (eigcal_capture_advise(&ls, c->o->fov, &adv, aerr, sizeof aerr) == 0) {
+        cov.advice = &adv;
+        if (adv.sector < 0)
+            n = (size_t)snprintf(line, sizeof line, "the centre of the image");
+        else
+            n = (size_t)snprintf(line, sizeof line, "%s of the image, about %.0f degrees off the axis",
+                                 eigcal_capture_sector_name(adv.sector), adv.theta);
+        say(ev, EIGCAL_CAPTURE_INFO,
+            "next: turn the camera so the screen appears toward the %s (its centre near pixel "
+            "%.0f, %.0f): of the %d places inside the image and the lens's field, it is expected "
+            "to reduce the fit's image-position uncertainty over 0-%.0f degrees the most, from "
+            "%.3g to %.3g px", line, adv.x, adv.y, adv.candidates, adv.theta_eval, adv.now_px,
+            adv.next_px);
+    } else if (cov.next_ring >= 0) {
         say(ev, EIGCAL_CAPTURE_INFO,
             "next: turn the camera so the screen appears toward the %s of the image, about %d "
-            "degrees off the axis (%ld points there so far)",
+            "degrees off the axis (%ld points there so far; by coverage: %s)",
             eigcal_capture_sector_name(cov.next_sector), (int)cov.next_theta,
-            cov.count[cov.next_ring][cov.next_sector]);
+            cov.count[cov.next_ring][cov.next_sector], aerr);
+    }
     if (rep.warning[0] != '\0')
         say(ev, EIGCAL_CAPTURE_INFO, "extraction: %s", rep.warning);
     if (c->o->coverage_png != NULL) {

@@ -48,6 +48,7 @@ struct eigcal_synthlines_options eigcal_synthlines_defaults(int width, int heigh
     o.skew_deg = 0.0;
     o.bow_position = -1;
     o.bow = 0.0;
+    o.centers = NULL;
     return o;
 }
 
@@ -133,6 +134,10 @@ int eigcal_synthlines_make(const struct eigcal_model *lens, const struct eigcal_
         const double ring[3] = {0.4, 0.72, 1.0};
         double tc = p == 0 ? 0.0 : tcmax * ring[(p - 1) % 3];
         double ph = 2.39996322972865332 * (double)p + 0.3;
+        if (o->centers != NULL) {
+            tc = o->centers[2 * p] * EIGCAL_PI / 180.0;
+            ph = o->centers[2 * p + 1] * EIGCAL_PI / 180.0;
+        }
         double d[3], ex[3], ey[3], up[3] = {0.0, 1.0, 0.0}, roll = 2.0 * EIGCAL_PI * eigcal_rand_uniform(&rng);
         d[0] = sin(tc) * cos(ph);
         d[1] = sin(tc) * sin(ph);

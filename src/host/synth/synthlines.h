@@ -23,6 +23,9 @@ struct eigcal_synthlines_options {
     double noise;           /* Gaussian sigma on x and y, px (default 0) */
     double theta_keep_deg;  /* drop points beyond this incidence (default: 0.98 of the lens limit) */
     unsigned long seed;     /* PRNG seed for noise and placement jitter */
+    const double *centers;  /* NULL (default): the placement below; else 2 x positions
+                               degrees, (theta, azimuth) of each screen centre (azimuth 0
+                               toward +x, 90 toward +y: right and down in the image) */
     /* Target defects, for the diagnostics' tests (both 0 by default: a perfect target). */
     double skew_deg;        /* families at nominal angles in [90, 180) are drawn this much
                                further round (the pairs then meet at 90 + skew_deg degrees) */
