@@ -35,7 +35,8 @@ ASAN=$(ldd "$BIN/eigcal-capture" 2>/dev/null | sed -n 's/.*libasan[^ ]* => \([^ 
 RUN=${EIGCAL_RUN:-}
 PRE="${EIGCAL_PRELOAD_ENV:-LD_PRELOAD}=$SHIM"
 KEEP=${EIGCAL_CAPTURE_KEEP:-}
-# (an emulated run is some five times slower: a longer limit per capture)
+# (an emulated run is five to twenty times slower: longer limits per capture and for the
+# first position of the Ctrl-C run)
 TMO=60; [ -n "$RUN" ] && TMO=300
 # 60 frames per second and a short warm-up keep the runs quick; latency 3 frames = 50 ms.
 export EIGCAL_FAKECAM_FPS=60
@@ -180,7 +181,7 @@ env EIGCAL_FAKECAM_LENS=$LENS "$PRE" $RUN "$BIN/eigcal-capture" --display fb:/de
     < /dev/null > "$T/int.out" 2> "$T/int.err" &
 pid=$!
 i=0
-while [ "$i" -lt 200 ] && ! grep -q "^position 0: " "$T/int.out" 2>/dev/null; do
+while [ "$i" -lt "$((TMO * 10 / 3))" ] && ! grep -q "^position 0: " "$T/int.out" 2>/dev/null; do
     sleep 0.1; i=$((i + 1))
 done
 kill -INT "$pid"

@@ -554,7 +554,10 @@ static void feedback(struct cap *c)
         }
         say(ev, EIGCAL_CAPTURE_INFO, "%s", line);
     }
-    if (eigcal_capture_advise(&ls, c->o->fov, &adv, aerr, sizeof aerr) == 0) {
+    /* (One position cannot determine a fit: the cells advise until there are two, which
+     * spares a slow board the pipeline's attempts.) */
+    snprintf(aerr, sizeof aerr, "one position: no fit yet");
+    if (rep.positions >= 2 && eigcal_capture_advise(&ls, c->o->fov, &adv, aerr, sizeof aerr) == 0) {
         cov.advice = &adv;
         if (adv.sector < 0)
             n = (size_t)snprintf(line, sizeof line, "the centre of the image");
