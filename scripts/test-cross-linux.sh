@@ -18,7 +18,7 @@
 set -eu
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || set -- aarch64 armhf
-OUT=build/cross-linux
+OUT=${EIGCAL_CROSS_OUT:-build/cross-linux} # (one per run: the two can run side by side)
 rm -rf "$OUT"
 mkdir -p "$OUT"
 fail() { echo "FAIL: $*" >&2; exit 1; }

@@ -35,12 +35,13 @@ ASAN=$(ldd "$BIN/eigcal-capture" 2>/dev/null | sed -n 's/.*libasan[^ ]* => \([^ 
 RUN=${EIGCAL_RUN:-}
 PRE="${EIGCAL_PRELOAD_ENV:-LD_PRELOAD}=$SHIM"
 KEEP=${EIGCAL_CAPTURE_KEEP:-}
-# (an emulated run is five to twenty times slower: longer limits per capture and for the
-# first position of the Ctrl-C run)
+# (an emulated run is five to twenty times slower: longer limits per capture, per pattern
+# and for the first position of the Ctrl-C run)
 TMO=60; [ -n "$RUN" ] && TMO=300
+SLOW=; [ -n "$RUN" ] && SLOW="--timeout 60"
 # 60 frames per second and a short warm-up keep the runs quick; latency 3 frames = 50 ms.
 export EIGCAL_FAKECAM_FPS=60
-cap() { env "$PRE" EIGCAL_FAKECAM_LENS=$LENS timeout $TMO $RUN "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
+cap() { env "$PRE" EIGCAL_FAKECAM_LENS=$LENS timeout $TMO $RUN "$BIN/eigcal-capture" --warmup 0.2 $SLOW "$@"; }
 enters() { i=0; while [ "$i" -lt "$1" ]; do echo; i=$((i + 1)); done; }
 # Every frame session.txt lists exists and is a PNG; prints the frame count.
 check_session() {
@@ -101,7 +102,7 @@ fi
 # 2. Formats and drivers, one position of two angles each: frames of the right size.
 one() { # NAME EXPECTED_IMAGE_LINE ENV...
     name=$1; want=$2; shift 2
-    enters 1 | env "$@" "$PRE" EIGCAL_FAKECAM_LENS=$LENS timeout $TMO $RUN "$BIN/eigcal-capture" \
+    enters 1 | env "$@" "$PRE" EIGCAL_FAKECAM_LENS=$LENS timeout $TMO $RUN "$BIN/eigcal-capture" $SLOW \
         --warmup 0.2 --display fb:/dev/fb0 --positions 1 --angles 0,90 --period 100 --no-feedback \
         -o "$T/$name" > "$T/$name.out" 2>&1 || { cat "$T/$name.out"; fail "$name: capture failed"; }
     [ "$(check_session "$T/$name")" -eq 4 ] || fail "$name: expected 4 frames"
