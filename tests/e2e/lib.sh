@@ -71,7 +71,7 @@ near() { awk -v a="$1" -v b="$2" -v t="$3" 'BEGIN { d = a - b; if (d < 0) d = -d
 # Calibrate session $1 into $2 and check the fake camera's lens (stereographic, u0 322.5,
 # v0 237.5, f 125) comes back within 2 px (centre) and 3 px (f); prints the recovered values.
 check_fake_lens() {
-    "$BIN/eigcal-calibrate" "$1" -o "$2" > "$2.log" 2>&1 || { cat "$2.log"; fail "eigcal-calibrate failed on $1"; }
+    ${RUN:-} "$BIN/eigcal-calibrate" "$1" -o "$2" > "$2.log" 2>&1 || { cat "$2.log"; fail "eigcal-calibrate failed on $1"; }
     u0=$(json_num "$2" u0); v0=$(json_num "$2" v0); f=$(json_num "$2" f)
     echo "recovered: u0 $u0 v0 $v0 f $f (true 322.5 237.5 125)"
     near "$u0" 322.5 2.0 || fail "u0 $u0, true 322.5"
