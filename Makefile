@@ -102,6 +102,10 @@ $(foreach d,$(HOST_DIRS),$(eval $(call HOST_ARCHIVE,$(d))))
 # Include paths beyond the core's: cairo for the folders that draw, the test helpers for the
 # tests and benchmarks.
 CAIRO_CFLAGS := $(shell $(PKG_CONFIG) --cflags cairo 2>/dev/null)
+# 64-bit file offsets and inode numbers in the host code and tools on 32-bit boards (armhf):
+# without it readdir() fails with EOVERFLOW on file systems with 64-bit inodes. No effect on
+# 64-bit targets. (Not for the shims: they define mmap and mmap64 both.)
+$(B)/obj/src/host/%.o $(B)/pic/src/host/%.o $(B)/obj/tools/%.o: CPPFLAGS += -D_FILE_OFFSET_BITS=64
 # The kernel's DRM/KMS uapi headers (drm.h, drm_mode.h) come with libdrm-dev; its library is
 # not linked. -isystem: they use anonymous unions, which -pedantic C99 refuses.
 DRM_CFLAGS := $(patsubst -I%,-isystem %,$(shell $(PKG_CONFIG) --cflags libdrm 2>/dev/null))

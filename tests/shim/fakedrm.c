@@ -557,9 +557,11 @@ void *mmap(void *addr, size_t len, int prot, int flags, int fd, off_t off)
     return nx.mmap(addr, len, prot, flags, fd, off);
 }
 
-void *mmap64(void *addr, size_t len, int prot, int flags, int fd, off_t off)
+/* (off64_t: on 32-bit ARM off_t is 32 bits and mmap64 is a separate entry point; the fake
+ * card's offsets are small.) */
+void *mmap64(void *addr, size_t len, int prot, int flags, int fd, off64_t off)
 {
-    return mmap(addr, len, prot, flags, fd, off);
+    return mmap(addr, len, prot, flags, fd, (off_t)off);
 }
 
 int munmap(void *addr, size_t len)
