@@ -20,6 +20,11 @@
 #      eigcal-compare, required within 1e-3 px (measured: 3.4e-5 px over 0-116 degrees: the
 #      ulp-level differences of the points move where the LM stops within its tolerance; the
 #      1e-9 px the issue hoped for holds for neither build against the other).
+#   0. before any capture, the deterministic pipeline: a native eigcal-synth session extracted
+#      on the board (lines within 1e-9 px of the native extraction) and the native lines
+#      calibrated on the board (within 1e-9 px of the native calibration over the image;
+#      measured 2.5e-13 px on aarch64, 3.3e-11 px on armhf). EIGCAL_CROSS_CAPTURE=0 stops
+#      after this stage (CI: the capture run under qemu does not pass reliably yet).
 set -eu
 cd "$(dirname "$0")/.."
 [ $# -gt 0 ] || set -- aarch64 armhf
@@ -30,15 +35,16 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 command -v qemu-aarch64 > /dev/null || fail "no qemu-aarch64: sh scripts/deps.sh --cross-linux"
 
 # The calibrations A and B: "bit-identical", or their largest difference over the image
-# (exit 1 beyond 1e-3 px). The "input" member, the session's path, is left out.
+# (exit 1 beyond TOL px, default 1e-3). The "input" member, the session's path, is left out.
 same_calib() {
+    tol=${4:-1e-3}
     sed '/^  "input": /d' "$1" > "$3.a"
     sed '/^  "input": /d' "$2" > "$3.b"
     if cmp -s "$3.a" "$3.b"; then
         echo "bit-identical"
     else
-        build/bin/eigcal-compare "$1" "$2" --max-px 1e-3 --json "$3.json" > "$3" 2>&1 ||
-            { cat "$3" >&2; fail "$1 and $2 differ by more than 1e-3 px"; }
+        build/bin/eigcal-compare "$1" "$2" --max-px "$tol" --json "$3.json" > "$3" 2>&1 ||
+            { cat "$3" >&2; fail "$1 and $2 differ by more than $tol px"; }
         echo "not bit-identical, largest difference $(sed -n 's/.*"max_px": \([^,}]*\).*/\1/p' "$3.json" | head -n 1) px"
     fi
 }
@@ -62,17 +68,45 @@ same_session() {
     echo "$(wc -l < "$OUT/files-a.txt") files byte-identical"
 }
 
+board() { # ARCH: sets q (the qemu program) and t (the triplet)
+    case "$1" in
+    aarch64) q=qemu-aarch64 t=aarch64-linux-gnu ;;
+    armhf) q=qemu-arm t=arm-linux-gnueabihf ;;
+    *) fail "unknown board architecture $1 (aarch64 or armhf)" ;;
+    esac
+}
+
+start=$(date +%s)
+build/bin/eigcal-synth --positions 6 -q -o "$OUT/pipe-session" || fail "native eigcal-synth"
+build/bin/eigcal-extract -q "$OUT/pipe-session" -o "$OUT/pipe-lines.txt" || fail "native eigcal-extract"
+build/bin/eigcal-calibrate "$OUT/pipe-lines.txt" -o "$OUT/pipe-calib.json" > /dev/null 2>&1 ||
+    fail "native eigcal-calibrate"
+for a in "$@"; do
+    board "$a"
+    [ -x "build/$a/bin/eigcal-extract" ] || fail "no build/$a: make cross-linux"
+    $q -L "/usr/$t" "build/$a/bin/eigcal-extract" -q "$OUT/pipe-session" -o "$OUT/pipe-lines-$a.txt" ||
+        fail "$a eigcal-extract under $q"
+    d=$(same_lines "$OUT/pipe-lines.txt" "$OUT/pipe-lines-$a.txt") ||
+        fail "$a: its lines differ from the native ones (largest $d px)"
+    cmp -s "$OUT/pipe-lines.txt" "$OUT/pipe-lines-$a.txt" && d="byte-identical" || d="within $d px"
+    echo "$a lines of a synthetic session against the native ones: $d"
+    $q -L "/usr/$t" "build/$a/bin/eigcal-calibrate" "$OUT/pipe-lines.txt" -o "$OUT/pipe-calib-$a.json" \
+        > "$OUT/pipe-calib-$a.log" 2>&1 || { cat "$OUT/pipe-calib-$a.log"; fail "$a eigcal-calibrate under $q"; }
+    echo "$a calibration of the native lines against the native one: $(same_calib "$OUT/pipe-calib.json" "$OUT/pipe-calib-$a.json" "$OUT/pipe-$a-cmp" 1e-9)"
+done
+echo "pipeline under qemu: $(( $(date +%s) - start )) s"
+if [ "${EIGCAL_CROSS_CAPTURE:-1}" = 0 ]; then
+    echo "test-cross-linux passed (pipeline only, EIGCAL_CROSS_CAPTURE=0): $*"
+    exit 0
+fi
+
 start=$(date +%s)
 EIGCAL_QUICK=1 EIGCAL_CAPTURE_KEEP="$OUT/native" EIGCAL_BIN=build/bin EIGCAL_BUILD=build \
     sh tests/e2e/capture.sh > "$OUT/native.log" 2>&1 || { cat "$OUT/native.log"; fail "native capture test"; }
 echo "native capture test: $(( $(date +%s) - start )) s"
 
 for a in "$@"; do
-    case "$a" in
-    aarch64) q=qemu-aarch64 t=aarch64-linux-gnu ;;
-    armhf) q=qemu-arm t=arm-linux-gnueabihf ;;
-    *) fail "unknown board architecture $a (aarch64 or armhf)" ;;
-    esac
+    board "$a"
     [ -x "build/$a/bin/eigcal-capture" ] && [ -f "build/$a/tests/libfakecam.so" ] ||
         fail "no build/$a: make cross-linux"
     run="$q -L /usr/$t"
