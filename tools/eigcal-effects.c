@@ -41,7 +41,10 @@ static void usage(FILE *out)
             "  --positions N          screen positions (default 10)\n"
             "  --seed N               scene and noise seed (default 1)\n"
             "  --verbose              the extractor's and calibration's messages on stderr\n"
-            "  -h, --help             this help\n",
+            "  -q, --quiet            accepted for the tools' convention: without --verbose\n"
+            "                         only the result line and errors are printed anyway\n"
+            "  -h, --help             this help\n"
+            "  --version              the version\n",
             eigcal_effects_help());
 }
 
