@@ -81,10 +81,8 @@ static void test_gradient_matches_finite_differences(void **state)
     (void)state;
     skewed_lines(0.3, 0.2, &ls, &lens);
     L = eigcal_lineset_view(&ls);
-    lw = malloc(sizeof(double) * (size_t)L.nlines);
-    ow = malloc(sizeof(double) * (size_t)L.northo);
-    assert_non_null(lw);
-    assert_non_null(ow);
+    lw = tu_doubles(L.nlines);
+    ow = tu_doubles(L.northo);
     for (k = 0; k < L.nlines; k++) lw[k] = 0.5 + (double)(k % 7) / 7.0;
     for (k = 0; k < L.northo; k++) ow[k] = 1e4 * (1.0 + (double)(k % 3));
     L.line_weight = lw;

@@ -242,9 +242,9 @@ static void test_jackknife_matches_spread_over_trials(void **state)
         L = eigcal_lineset_view(&ls);
         n = eigcal_lm_work_doubles(lens.model.degree + 3, L.nlines);
         work = malloc(n * sizeof *work);
-        lw = malloc(sizeof(double) * (size_t)L.nlines);
-        ow = malloc(sizeof(double) * (size_t)L.northo);
-        assert_true(work && lw && ow);
+        lw = tu_doubles(L.nlines);
+        ow = tu_doubles(L.northo);
+        assert_non_null(work);
         m = lens.model;
         o.stat_only = 1;
         o.line_weight_out = lw;

@@ -39,6 +39,16 @@ struct pcase {
     struct eigcal_pipeline_result r;
 };
 
+/* The common fit: tu_lens 0 with 0.3 px noise, stereographic base at the given degree. */
+static void stereo_fit(struct pcase *pc, int degree)
+{
+    pc->o = eigcal_pipeline_options_default();
+    lens_lines(0, 0.3, &pc->lens, &pc->ls);
+    pc->o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
+    pc->o.degree = degree;
+    assert_int_equal(eigcal_pipeline_run(&pc->ls, &pc->o, &pc->r), 0);
+}
+
 /* Whether r holds a warning of this code. */
 static int has_warning(const struct eigcal_pipeline_result *r, int code)
 {
@@ -75,10 +85,8 @@ static void test_residuals_exact_and_marked(void **state)
     (void)state;
     lens_lines(0, 0.0, &lens, &ls);
     L = eigcal_lineset_view(&ls);
-    lr = malloc(sizeof(double) * (size_t)ls.nlines);
-    pt = malloc(sizeof(double) * (size_t)ls.npoints);
-    assert_non_null(lr);
-    assert_non_null(pt);
+    lr = tu_doubles(ls.nlines);
+    pt = tu_doubles(ls.npoints);
     assert_int_equal(eigcal_line_residuals(&lens.model, &L, lr, pt), 0);
     for (k = 0; k < ls.nlines; k++) assert_true(lr[k] < 1e-6);
     /* move the middle point of line 3 by 2 px across the line (the line is short enough to
@@ -225,11 +233,7 @@ static void test_uncertainty_from_fit(void **state)
     double cov[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], sd[EIGCAL_MAX_PARAMS], rs;
     int k, P;
     (void)state;
-    pc.o = eigcal_pipeline_options_default();
-    lens_lines(0, 0.3, &pc.lens, &pc.ls);
-    pc.o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
-    pc.o.degree = 3;
-    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    stereo_fit(&pc, 3);
     P = pc.r.model.degree + 3;
     assert_true(pc.r.has_cov);
     assert_non_null(pc.r.fit.line_weight);
@@ -524,11 +528,7 @@ static void test_write_all_or_nothing(void **state)
     char dir[512], p[600], q[600], err[4400];
     FILE *f;
     (void)state;
-    pc.o = eigcal_pipeline_options_default();
-    lens_lines(0, 0.3, &pc.lens, &pc.ls);
-    pc.o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
-    pc.o.degree = 2;
-    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), 0);
+    stereo_fit(&pc, 2);
     eigcal_pipeline_calib(&pc.r, &pc.o, &cal);
     tu_make_tmpdir(dir, sizeof dir, "pipeline");
     snprintf(p, sizeof p, "%s/afile", dir);

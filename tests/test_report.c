@@ -98,8 +98,7 @@ static void fixture_make(struct fixture *fx, int positions, double center_max_de
     fx->cov[18] = 1e-6;
     fx->cov[24] = 1e-8;
     fx->cov[2 * 5 + 3] = fx->cov[3 * 5 + 2] = -1e-4;
-    fx->rms = malloc(sizeof(double) * (size_t)fx->ls.nlines);
-    assert_non_null(fx->rms);
+    fx->rms = tu_doubles(fx->ls.nlines);
     for (k = 0; k < fx->ls.nlines; k++) fx->rms[k] = 0.05 + 0.2 * (double)(k % 7) / 7.0;
     fx->rms[3] = 2.5; /* one bad line, for the advice */
 }
@@ -166,6 +165,17 @@ static void fixture_done(struct fixture *fx, const char *dir)
 static void report_teardown(struct report_case *rc)
 {
     fixture_done(&rc->fx, rc->dir);
+}
+
+/* Write the report of in into a new temporary folder (its name in dir) and return the text
+ * of its report.txt (free it). */
+static char *write_report_text(const struct eigcal_report_input *in, char *dir, size_t dirlen)
+{
+    char p[1024], err[512] = "";
+    tu_make_tmpdir(dir, dirlen, "report");
+    assert_int_equal(eigcal_report_write(dir, in, err, sizeof err), 0);
+    snprintf(p, sizeof p, "%s/report.txt", dir);
+    return tu_slurp(p, NULL);
 }
 
 /* All four files appear, the PNGs read back at their sizes with real content, the text names
@@ -277,7 +287,7 @@ static void test_report_write_computes_residuals(void **state)
 {
     struct fixture fx;
     struct eigcal_report_input in;
-    char dir[512], p[1024], err[512] = "";
+    char dir[512];
     char *txt, *at;
     double rms = -1.0;
     (void)state;
@@ -286,10 +296,7 @@ static void test_report_write_computes_residuals(void **state)
     in.line_rms_px = NULL;
     in.rms_px = in.median_px = in.max_px = -1.0;
     in.theta_max_deg = -1.0;
-    tu_make_tmpdir(dir, sizeof dir, "report");
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
-    snprintf(p, sizeof p, "%s/report.txt", dir);
-    txt = tu_slurp(p, NULL);
+    txt = write_report_text(&in, dir, sizeof dir);
     at = strstr(txt, "points:       rms ");
     assert_non_null(at);
     assert_int_equal(sscanf(at, "points:       rms %lf", &rms), 1);
@@ -335,16 +342,14 @@ static void test_report_write_real_fit(void **state)
     struct eigcal_lm_options o = eigcal_lm_options_default();
     double cov[36], *lw, *ow, *work;
     size_t n;
-    char dir[512], p[1024], err[512] = "";
+    char dir[512];
     char *txt;
     int k;
     (void)state;
     tu_lens(0, &lens);
     assert_int_equal(tu_lines(&lens, 0.3, 7, &ls), 0);
-    lw = malloc(sizeof(double) * (size_t)ls.nlines);
-    ow = malloc(sizeof(double) * (size_t)(ls.northo > 0 ? ls.northo : 1));
-    assert_non_null(lw);
-    assert_non_null(ow);
+    lw = tu_doubles(ls.nlines);
+    ow = tu_doubles(ls.northo);
     for (k = 1; k <= 3; k++)
         assert_true(tu_calibrate_weights(&ls, EIGCAL_PROJ_STEREOGRAPHIC, k, EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS,
                                          &models[k - 1], &rep, lw, ow) == EIGCAL_OK);
@@ -371,10 +376,7 @@ static void test_report_write_real_fit(void **state)
     in.constraints = "cpo";
     in.input = "tu_lens 0, 0.3 px noise";
     for (k = 0; k < 3; k++) in.j[k] = rep.j_final[k];
-    tu_make_tmpdir(dir, sizeof dir, "report");
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
-    snprintf(p, sizeof p, "%s/report.txt", dir);
-    txt = tu_slurp(p, NULL);
+    txt = write_report_text(&in, dir, sizeof dir);
     assert_null(strstr(txt, "no lines beyond"));
     assert_non_null(strstr(txt, "  a3 "));
     assert_non_null(strstr(txt, "2 std (px)"));
@@ -403,7 +405,7 @@ static void test_report_advice_empty_sectors(void **state)
     struct fixture fx;
     struct eigcal_lineset half;
     struct eigcal_report_input in;
-    char dir[512], p[1024], err[512] = "";
+    char dir[512];
     char *txt;
     int k, i;
     (void)state;
@@ -420,10 +422,7 @@ static void test_report_advice_empty_sectors(void **state)
     in.lines = eigcal_lineset_view(&half);
     in.line_rms_px = NULL;
     in.npositions = 0;
-    tu_make_tmpdir(dir, sizeof dir, "report");
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
-    snprintf(p, sizeof p, "%s/report.txt", dir);
-    txt = tu_slurp(p, NULL);
+    txt = write_report_text(&in, dir, sizeof dir);
     assert_non_null(strstr(txt, "azimuth sectors have no line points"));
     assert_non_null(strstr(txt, "no orthogonal pairs"));
     assert_null(strstr(txt, "positions:"));
@@ -442,7 +441,7 @@ static void test_report_write_circle_inside_frame(void **state)
     struct tu_lens lens;
     struct eigcal_lineset ls;
     struct eigcal_report_input in = eigcal_report_input_default();
-    char dir[512], p[1024], err[512] = "";
+    char dir[512];
     char *txt;
     double rms = -1.0;
     (void)state;
@@ -452,10 +451,7 @@ static void test_report_write_circle_inside_frame(void **state)
     in.lines = eigcal_lineset_view(&ls);
     in.width = ls.width;
     in.height = ls.height;
-    tu_make_tmpdir(dir, sizeof dir, "report");
-    assert_int_equal(eigcal_report_write(dir, &in, err, sizeof err), 0);
-    snprintf(p, sizeof p, "%s/report.txt", dir);
-    txt = tu_slurp(p, NULL);
+    txt = write_report_text(&in, dir, sizeof dir);
     assert_null(strstr(txt, "no lines beyond"));
     assert_int_equal(sscanf(strstr(txt, "points:       rms "), "points:       rms %lf", &rms), 1);
     assert_true(rms >= 0.0 && rms < 1e-3);

@@ -179,3 +179,13 @@ double *tu_cost_work(int nparams, const struct eigcal_lines *L, size_t *n)
     *n = eigcal_cost_work_doubles(nparams, L->nlines);
     return malloc(*n * sizeof(double));
 }
+
+double *tu_doubles(int n)
+{
+    double *p = malloc(sizeof(double) * (size_t)(n > 0 ? n : 1));
+    if (p == NULL) {
+        fprintf(stderr, "tu_doubles: out of memory for %d doubles\n", n);
+        abort();
+    }
+    return p;
+}

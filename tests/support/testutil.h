@@ -68,4 +68,8 @@ int tu_stereo2(struct eigcal_model *m, double f0, double u0, double v0, double f
  * doubles that eigcal_cost_eval needs, its size in *n; NULL when malloc fails. */
 double *tu_cost_work(int nparams, const struct eigcal_lines *L, size_t *n);
 
+/* A malloc'ed array of n doubles (at least one; free it); aborts the test program when
+ * malloc fails, so it never returns NULL. */
+double *tu_doubles(int n);
+
 #endif

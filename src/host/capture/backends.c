@@ -50,21 +50,18 @@ static int fb_show(void *user, int kind, double angle, const struct eigcal_img8 
     return eigcal_fbdisplay_show(user, picture);
 }
 
-/* A screen the run switches itself. */
-static void switched_display(struct eigcal_capture_display *d, void *user, int width, int height,
-                             int (*show)(void *, int, double, const struct eigcal_img8 *))
+/* A screen of width x height shown through show(user, ...); manual 0: the run switches it
+ * itself, 1: a person does when asked. No lost hook. */
+static void set_display(struct eigcal_capture_display *d, void *user, int width, int height,
+                        int manual, int (*show)(void *, int, double, const struct eigcal_img8 *))
 {
-    d->user = user;
-    d->width = width;
-    d->height = height;
-    d->manual = 0;
-    d->show = show;
-    d->lost = NULL;
+    const struct eigcal_capture_display z = {user, width, height, manual, show, NULL};
+    *d = z;
 }
 
 void eigcal_capture_display_fb(struct eigcal_capture_display *d, struct eigcal_fbdisplay *fb)
 {
-    switched_display(d, fb, fb->xres, fb->yres, fb_show);
+    set_display(d, fb, fb->xres, fb->yres, 0, fb_show);
 }
 
 static int drm_show(void *user, int kind, double angle, const struct eigcal_img8 *picture)
@@ -76,7 +73,7 @@ static int drm_show(void *user, int kind, double angle, const struct eigcal_img8
 
 void eigcal_capture_display_drm(struct eigcal_capture_display *d, struct eigcal_drmdisplay *drm)
 {
-    switched_display(d, drm, drm->width, drm->height, drm_show);
+    set_display(d, drm, drm->width, drm->height, 0, drm_show);
 }
 
 static int manual_show(void *user, int kind, double angle, const struct eigcal_img8 *picture)
@@ -97,12 +94,7 @@ void eigcal_capture_display_manual(struct eigcal_capture_display *d,
 {
     state->ev = ev;
     state->outdir = outdir;
-    d->user = state;
-    d->width = width;
-    d->height = height;
-    d->manual = 1;
-    d->show = manual_show;
-    d->lost = NULL;
+    set_display(d, state, width, height, 1, manual_show);
 }
 
 /* The --display forms: a prefix and the device after it, or a word alone. */
