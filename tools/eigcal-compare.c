@@ -38,15 +38,14 @@ static void usage(FILE *f)
             "Exit status: 0 pass (or no threshold), 1 fail or bad input, 2 usage error.\n");
 }
 
-enum { OPT_MAX_PX, OPT_THETA_MAX, OPT_STEP, OPT_COVERED_ONLY, OPT_JSON, OPT_REPORT };
+enum { OPT_MAX_PX, OPT_THETA_MAX, OPT_STEP, OPT_COVERED_ONLY, OPT_OUTPUT };
 
 static const struct eigcal_cli_option options[] = {
     {"--max-px", NULL, 1, OPT_MAX_PX, NULL},
     {"--theta-max", NULL, 1, OPT_THETA_MAX, NULL},
     {"--step", NULL, 1, OPT_STEP, NULL},
     {"--covered-only", NULL, 0, OPT_COVERED_ONLY, NULL},
-    {"--json", NULL, 1, OPT_JSON, "--json needs a file name"},
-    {"--report", NULL, 1, OPT_REPORT, "--report needs a folder"},
+    EIGCAL_TOOL_OUTPUT_OPTIONS(OPT_OUTPUT),
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -83,11 +82,8 @@ int main(int argc, char **argv)
         case OPT_COVERED_ONLY:
             covered = 1;
             break;
-        case OPT_JSON:
-        case OPT_REPORT:
-            if (eigcal_cli_text(TOOL, cli.arg, val, i == OPT_JSON ? "a file name" : "a folder",
-                                i == OPT_JSON ? &json : &report))
-                return 2;
+        case OPT_OUTPUT:
+            if (eigcal_tool_output_option(TOOL, cli.arg, val, &json, &report)) return 2;
             break;
         case EIGCAL_CLI_OPERAND:
             if (eigcal_cli_operand(TOOL, files, 2, cli.arg, "more than two calibration files given"))

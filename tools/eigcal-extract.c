@@ -67,11 +67,24 @@ int main(int argc, char **argv)
     struct eigcal_cli cli;
     const char *session = NULL, *output = NULL;
     int quiet = 0, k;
+    const struct eigcal_cli_number numbers[] = {
+        {OPT_GAMMA, 0.1, 10.0, &o.gamma, NULL, "--gamma needs a number in 0.1..10"},
+        {OPT_SIGMA, 0.0, 10.0, &o.edge.sigma, NULL, "--sigma needs a number in 0..10 (px)"},
+        {OPT_MIN_LENGTH, 3.0, 1e6, &o.edge.min_length, NULL,
+         "--min-length needs a length of 3 px or more"},
+        {OPT_SPACING, 0.25, 1000.0, &o.edge.spacing, NULL,
+         "--spacing needs a length in 0.25..1000 px"},
+        {OPT_MARGIN, 0.0, 1000.0, NULL, &o.mask_margin,
+         "--margin needs a whole number of pixels (0..1000)"},
+        {OPT_MASK_THRESHOLD, 0.01, 0.99, &o.mask_threshold, NULL,
+         "--mask-threshold needs a fraction in 0.01..0.99"},
+        {OPT_REF_RADIUS, 1.0, 1000.0, NULL, &o.ref_radius,
+         "--ref-radius needs a whole number of pixels (1..1000)"},
+        {0, 0.0, 0.0, NULL, NULL, NULL}};
     eigcal_extract_options_default(&o);
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
         const char *val = cli.value;
-        double d;
         switch (k) {
         case EIGCAL_CLI_EXIT:
             return cli.status;
@@ -85,45 +98,8 @@ int main(int argc, char **argv)
         case OPT_DEBUG:
             o.debug_dir = val;
             break;
-        case OPT_GAMMA:
-            if (eigcal_cli_parse_double_range(val, 0.1, 10.0, &d) != 0)
-                return eigcal_cli_usage_error(TOOL, "--gamma needs a number in 0.1..10", val);
-            o.gamma = d;
-            break;
-        case OPT_SIGMA:
-            if (eigcal_cli_parse_double_range(val, 0.0, 10.0, &d) != 0)
-                return eigcal_cli_usage_error(TOOL, "--sigma needs a number in 0..10 (px)", val);
-            o.edge.sigma = d;
-            break;
-        case OPT_MIN_LENGTH:
-            if (eigcal_cli_parse_double_range(val, 3.0, 1e6, &d) != 0)
-                return eigcal_cli_usage_error(
-                    TOOL, "--min-length needs a length of 3 px or more", val);
-            o.edge.min_length = d;
-            break;
-        case OPT_SPACING:
-            if (eigcal_cli_parse_double_range(val, 0.25, 1000.0, &d) != 0)
-                return eigcal_cli_usage_error(
-                    TOOL, "--spacing needs a length in 0.25..1000 px", val);
-            o.edge.spacing = d;
-            break;
-        case OPT_MARGIN:
-            if (eigcal_cli_parse_double_range(val, 0.0, 1000.0, &d) != 0 || d != floor(d))
-                return eigcal_cli_usage_error(
-                    TOOL, "--margin needs a whole number of pixels (0..1000)", val);
-            o.mask_margin = (int)d;
-            break;
-        case OPT_MASK_THRESHOLD:
-            if (eigcal_cli_parse_double_range(val, 0.01, 0.99, &d) != 0)
-                return eigcal_cli_usage_error(
-                    TOOL, "--mask-threshold needs a fraction in 0.01..0.99", val);
-            o.mask_threshold = d;
-            break;
-        case OPT_REF_RADIUS:
-            if (eigcal_cli_parse_double_range(val, 1.0, 1000.0, &d) != 0 || d != floor(d))
-                return eigcal_cli_usage_error(
-                    TOOL, "--ref-radius needs a whole number of pixels (1..1000)", val);
-            o.ref_radius = (int)d;
+        default:
+            if (eigcal_cli_number_option(TOOL, numbers, k, val) == 2) return 2;
             break;
         }
     }

@@ -49,13 +49,12 @@ static void print_stat(const char *label, const struct eigcal_validate_stat *s)
     printf("  %-18s %6d %8ld %8.3f %8.3f\n", label, s->nlines, s->npoints, s->rms_px, s->max_px);
 }
 
-enum { OPT_MAX_RMS, OPT_MAX_PX, OPT_JSON, OPT_REPORT };
+enum { OPT_MAX_RMS, OPT_MAX_PX, OPT_OUTPUT };
 
 static const struct eigcal_cli_option options[] = {
     {"--max-rms", NULL, 1, OPT_MAX_RMS, NULL},
     {"--max-px", NULL, 1, OPT_MAX_PX, NULL},
-    {"--json", NULL, 1, OPT_JSON, "--json needs a file name"},
-    {"--report", NULL, 1, OPT_REPORT, "--report needs a folder"},
+    EIGCAL_TOOL_OUTPUT_OPTIONS(OPT_OUTPUT),
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -81,11 +80,8 @@ int main(int argc, char **argv)
         case OPT_MAX_PX:
             if (parse_px(cli.arg, val, &meta.max_px)) return 2;
             break;
-        case OPT_JSON:
-        case OPT_REPORT:
-            if (eigcal_cli_text(TOOL, cli.arg, val, i == OPT_JSON ? "a file name" : "a folder",
-                                i == OPT_JSON ? &json : &report))
-                return 2;
+        case OPT_OUTPUT:
+            if (eigcal_tool_output_option(TOOL, cli.arg, val, &json, &report)) return 2;
             break;
         case EIGCAL_CLI_OPERAND:
             if (eigcal_cli_operand(TOOL, args, 2, cli.arg, "more than two arguments given"))

@@ -58,6 +58,14 @@ int eigcal_tool_max_bytes(const char *tool, const char *v, size_t *max_bytes)
                                         "67108864 or 64M)", v);
 }
 
+int eigcal_tool_output_option(const char *tool, const char *opt, const char *v,
+                              const char **json, const char **report)
+{
+    int is_json = strcmp(opt, "--json") == 0;
+    return eigcal_cli_text(tool, opt, v, is_json ? "a file name" : "a folder",
+                           is_json ? json : report);
+}
+
 int eigcal_tool_check_outputs(const char *tool, const char *json, const char *report)
 {
     char err[4200];

@@ -34,6 +34,18 @@ int eigcal_tool_read_lines(const char *tool, const char *input, int quiet,
  * 0, or 2 after printing a usage error. */
 int eigcal_tool_max_bytes(const char *tool, const char *v, size_t *max_bytes);
 
+/* The table entries (host/util/cli.h) of --json FILE and --report DIR, the outputs of
+ * eigcal-validate and eigcal-compare, both with id ID: pass cli.arg and cli.value to
+ * eigcal_tool_output_option when eigcal_cli_next returns ID. */
+#define EIGCAL_TOOL_OUTPUT_OPTIONS(ID)                                                       \
+    {"--json", NULL, 1, (ID), "--json needs a file name"},                                   \
+    {"--report", NULL, 1, (ID), "--report needs a folder"}
+
+/* Option opt of those two with value v into *json or *report. Returns 0, or 2 after the
+ * usage error for an empty value (eigcal_cli_text). */
+int eigcal_tool_output_option(const char *tool, const char *opt, const char *v,
+                              const char **json, const char **report);
+
 /* Before any work: --json FILE and --report DIR (either may be NULL) can be written
  * (eigcal_output_check). Returns 0, or 1 after printing the error. */
 int eigcal_tool_check_outputs(const char *tool, const char *json, const char *report);

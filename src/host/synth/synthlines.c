@@ -28,26 +28,14 @@ double eigcal_rand_normal(unsigned long long *state)
 
 struct eigcal_synthlines_options eigcal_synthlines_defaults(int width, int height)
 {
-    struct eigcal_synthlines_options o;
-    memset(&o, 0, sizeof o);
+    /* What is not named is 0: no noise, skew or bow, theta limits from the lens. */
+    static const struct eigcal_synthlines_options defaults = {
+        .positions = 10, .nangles = 4, .angles = {0.0, 45.0, 90.0, 135.0},
+        .lines_per_family = 9, .screen_half_deg = 32.0, .spacing = 4.0, .seed = 1,
+        .bow_position = -1};
+    struct eigcal_synthlines_options o = defaults;
     o.width = width;
     o.height = height;
-    o.positions = 10;
-    o.nangles = 4;
-    o.angles[0] = 0.0;
-    o.angles[1] = 45.0;
-    o.angles[2] = 90.0;
-    o.angles[3] = 135.0;
-    o.lines_per_family = 9;
-    o.screen_half_deg = 32.0;
-    o.theta_center_max_deg = 0.0;
-    o.spacing = 4.0;
-    o.noise = 0.0;
-    o.theta_keep_deg = 0.0;
-    o.seed = 1;
-    o.skew_deg = 0.0;
-    o.bow_position = -1;
-    o.bow = 0.0;
     return o;
 }
 

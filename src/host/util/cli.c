@@ -137,6 +137,26 @@ int eigcal_cli_view_check(const char *tool, const struct eigcal_view_request *re
     return 0;
 }
 
+int eigcal_cli_number_option(const char *tool, const struct eigcal_cli_number *t, int id,
+                             const char *v)
+{
+    double d;
+    for (; t->msg != NULL; t++) {
+        if (t->id != id)
+            continue;
+        if (eigcal_cli_parse_double_range(v, t->lo, t->hi, &d) != 0
+            || (t->whole != NULL && d != floor(d))) {
+            if (strstr(t->msg, "%s") != NULL)
+                return eigcal_cli_usage_errorf(tool, t->msg, v ? v : "");
+            return eigcal_cli_usage_error(tool, t->msg, v);
+        }
+        if (t->whole != NULL) *t->whole = (int)d;
+        else *t->real = d;
+        return 1;
+    }
+    return 0;
+}
+
 int eigcal_cli_covered_theta(const char *tool, const struct eigcal_calib *c, const char *path,
                              double *theta)
 {

@@ -70,6 +70,24 @@ int eigcal_cli_view_option(const char *tool, const char *a, const char *v,
  * --fov and --focal, or named views together with a rotation). */
 int eigcal_cli_view_check(const char *tool, const struct eigcal_view_request *req);
 
+/* A number option of a tool, for a table ended by a NULL msg: its id, the range [lo, hi]
+ * accepted, where the value goes (exactly one of real and whole non-NULL; whole takes only
+ * whole numbers) and the usage error "TOOL: error: MSG: VALUE" (MSG alone when the value is
+ * missing; a MSG holding %s is a format for the value instead). */
+struct eigcal_cli_number {
+    int id;
+    double lo, hi;
+    double *real;
+    int *whole;
+    const char *msg;
+};
+
+/* When id is an entry of table t: its value v (eigcal_cli_parse_double_range) into the
+ * entry's place. Returns 1 when taken, 0 when id is not in t, 2 after printing the usage
+ * error. */
+int eigcal_cli_number_option(const char *tool, const struct eigcal_cli_number *t, int id,
+                             const char *v);
+
 /* For --covered-only: the covered theta (radians) of a calibration read from path into
  * *theta. Returns 0, or 1 after printing an error when the file records no coverage. */
 int eigcal_cli_covered_theta(const char *tool, const struct eigcal_calib *c, const char *path,
