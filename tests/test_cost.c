@@ -266,21 +266,17 @@ static void test_line_moment_matches_j1(void **state)
 static void test_workspace_macro_and_too_small(void **state)
 {
     static double work[EIGCAL_COST_WORK_DOUBLES(6, 400)];
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_lines L;
+    struct tu_data d;
     double one[3] = {1, 1, 1}, t, g[6], H[36];
     (void)state;
-    tu_lens(0, &lens);
-    assert_int_equal(tu_lines(&lens, 0.1, 2, &ls), 0);
-    L = eigcal_lineset_view(&ls);
-    assert_true(L.nlines <= 400);
+    assert_int_equal(tu_data_make(&d, 0, 0.1, 2), 0);
+    assert_true(d.L.nlines <= 400);
     assert_int_equal(eigcal_cost_work_doubles(6, 400), sizeof work / sizeof work[0]);
-    assert_int_equal(eigcal_cost_eval(&lens.model, &L, EIGCAL_USE_ALL, one, NULL, &t, g, H, work,
+    assert_int_equal(eigcal_cost_eval(&d.lens.model, &d.L, EIGCAL_USE_ALL, one, NULL, &t, g, H, work,
                                       sizeof work / sizeof work[0]), EIGCAL_OK);
-    assert_int_equal(eigcal_cost_eval(&lens.model, &L, EIGCAL_USE_ALL, one, NULL, &t, g, H, work,
-                                      eigcal_cost_work_doubles(6, L.nlines) - 1), EIGCAL_ENOMEM);
-    eigcal_lineset_free(&ls);
+    assert_int_equal(eigcal_cost_eval(&d.lens.model, &d.L, EIGCAL_USE_ALL, one, NULL, &t, g, H, work,
+                                      eigcal_cost_work_doubles(6, d.L.nlines) - 1), EIGCAL_ENOMEM);
+    eigcal_lineset_free(&d.ls);
 }
 
 /* Points beyond the lens's valid branch and NaN coordinates are reported, not propagated. */

@@ -182,23 +182,19 @@ static void test_uncertainty_matches_spread(void **state)
 static void test_workspace_macro(void **state)
 {
     static double work[EIGCAL_LM_WORK_DOUBLES(6, 400)];
-    struct tu_lens lens;
-    struct eigcal_lineset ls;
-    struct eigcal_lines L;
+    struct tu_data d;
     struct eigcal_model m;
     struct eigcal_lm_options o = eigcal_lm_options_default();
     struct eigcal_lm_report rep;
     (void)state;
-    tu_lens(0, &lens);
-    assert_int_equal(tu_lines(&lens, 0.1, 3, &ls), 0);
-    L = eigcal_lineset_view(&ls);
-    assert_true(L.nlines <= 400);
-    assert_int_equal(eigcal_guess(&m, 0, 640, 480, &L, NULL, 0.0), EIGCAL_OK);
-    assert_int_equal(eigcal_calibrate(&m, &L, 3, &o, &rep, work, eigcal_lm_work_doubles(6, L.nlines) - 1), EIGCAL_ENOMEM);
-    assert_int_equal(eigcal_calibrate(&m, &L, 3, &o, &rep, work, sizeof work / sizeof work[0]), EIGCAL_OK);
+    assert_int_equal(tu_data_make(&d, 0, 0.1, 3), 0);
+    assert_true(d.L.nlines <= 400);
+    assert_int_equal(eigcal_guess(&m, 0, 640, 480, &d.L, NULL, 0.0), EIGCAL_OK);
+    assert_int_equal(eigcal_calibrate(&m, &d.L, 3, &o, &rep, work, eigcal_lm_work_doubles(6, d.L.nlines) - 1), EIGCAL_ENOMEM);
+    assert_int_equal(eigcal_calibrate(&m, &d.L, 3, &o, &rep, work, sizeof work / sizeof work[0]), EIGCAL_OK);
     assert_int_equal(rep.stop, EIGCAL_STOP_CONVERGED);
     assert_string_equal(eigcal_stop_name(rep.stop), "converged");
-    eigcal_lineset_free(&ls);
+    eigcal_lineset_free(&d.ls);
 }
 
 /* The guess puts the farthest point at half the field of view. */

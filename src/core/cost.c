@@ -104,6 +104,19 @@ static void hess_rank1(int P, double v, const double *q, double gamma, double *h
     }
 }
 
+/* The start of one level's derivative pass from the eigenvectors V of its moment matrix
+ * (columns in ascending eigenvalue order): e0 of the smallest eigenvalue, e_hi of the
+ * largest and e_mid of the middle one, and the sums A1, A2 and gsum set to zero. */
+static void level_start(int P, const double V[9], double e0[3], double e_hi[3], double e_mid[3],
+                        double *A1, double *A2, double *gsum)
+{
+    int c;
+    col3(V, 0, e0);
+    col3(V, 2, e_hi);
+    col3(V, 1, e_mid);
+    for (c = 0; c < P; c++) A1[c] = A2[c] = gsum[c] = 0.0;
+}
+
 /* The end of one level (lines for J1, groups for J2) once its sums A1, A2 and gsum are
  * formed: the eigenvector derivative de (eq. 30) for the next level and, when the level's
  * cost is used (weight gamma), its gradient and Hessian terms. */
@@ -237,14 +250,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
             double n[3], n1[3], n2[3];
             double jac_l[3 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
-            col3(V, 0, n);
-            col3(V, 2, n1);
-            col3(V, 1, n2);
-            for (c = 0; c < P; c++) {
-                A1[c] = 0.0;
-                A2[c] = 0.0;
-                gn[c] = 0.0;
-            }
+            level_start(P, V, n, n1, n2, A1, A2, gn);
             for (i = i0; i < i1; i++) {
                 double ray_l[3], pn, p1, p2, qn[EIGCAL_MAX_PARAMS], pw = 1.0, dw_l[EIGCAL_MAX_PARAMS];
                 const double *ray = ray_l, *jac = jac_l, *dw = dw_l;
@@ -322,14 +328,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
             if (w[0] < 0.0) w[0] = 0.0;
             if (use_p) jj[1] += w[0] > 0.0 ? w[0] : 0.0;
             if (!want_d) continue;
-            col3(V, 0, l);
-            col3(V, 2, l1);
-            col3(V, 1, l2);
-            for (c = 0; c < P; c++) {
-                B1[c] = 0.0;
-                B2[c] = 0.0;
-                g_loc[c] = 0.0;
-            }
+            level_start(P, V, l, l1, l2, B1, B2, g_loc);
             for (q = j0; q < j1; q++) {
                 const double *lrec, *dn;
                 double nn[3], pl, p1, p2, ql[EIGCAL_MAX_PARAMS];

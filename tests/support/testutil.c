@@ -68,6 +68,16 @@ int tu_lines(const struct tu_lens *lens, double noise, unsigned long seed, struc
     return tu_synth(lens, &o, ls);
 }
 
+int tu_data_make(struct tu_data *d, int which, double noise, unsigned long seed)
+{
+    int rc;
+    tu_lens(which, &d->lens);
+    rc = tu_lines(&d->lens, noise, seed, &d->ls);
+    if (rc == 0)
+        d->L = eigcal_lineset_view(&d->ls);
+    return rc;
+}
+
 int tu_defect_lines(double noise, unsigned long seed, double skew_deg, int bow_position,
                     double bow, struct tu_lens *lens, struct eigcal_lineset *ls)
 {

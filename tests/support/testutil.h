@@ -23,6 +23,18 @@ void tu_lens(int which, struct tu_lens *out);
 /* Exact (noise = 0) or noisy projected stripe lines, 10 positions x 4 angles. */
 int tu_lines(const struct tu_lens *lens, double noise, unsigned long seed, struct eigcal_lineset *ls);
 
+/* What most cases start from: a lens of tu_lens, its lines (free them with
+ * eigcal_lineset_free(&d.ls)) and their view. */
+struct tu_data {
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_lines L;
+};
+
+/* tu_lens(which) and tu_lines(noise, seed) into d, d->L the view of d->ls. Returns what
+ * tu_lines returns (0 on success; d->ls holds nothing otherwise). */
+int tu_data_make(struct tu_data *d, int which, double noise, unsigned long seed);
+
 /* The options tu_lines uses: eigcal_synthlines_defaults for the lens's image with noise (px),
  * seed and theta_keep_deg half the lens's field; change more before tu_synth. */
 struct eigcal_synthlines_options tu_synth_options(const struct tu_lens *lens, double noise,
