@@ -88,6 +88,7 @@
 #include <linux/videodev2.h>
 
 #include "eigcal/model.h"
+#include "host/util/vec3.h"
 
 #define FAKE_PI 3.14159265358979323846
 #define MAXBUF 8
@@ -831,7 +832,7 @@ static int cam_build_map(void)
     struct eigcal_model m = cam.lens;
     const struct pose *p = &cam.poses[pose];
     double sx = (double)cam.w / cam.sensor_w, sy = (double)cam.h / cam.sensor_h;
-    double c[3], a[3], ex[3], ey[3], ex2[3], ey2[3], cr, sr, n, fw, fh, rmax, tmax;
+    double c[3], ex2[3], ey2[3], fw, fh, rmax, tmax;
     double th = p->theta * FAKE_PI / 180.0, ph = p->phi * FAKE_PI / 180.0;
     double stop = 0.5 * cam.fov * FAKE_PI / 180.0;
     int x, y, i, j, k;
@@ -869,28 +870,8 @@ static int cam_build_map(void)
     c[0] = sin(th) * cos(ph);
     c[1] = sin(th) * sin(ph);
     c[2] = cos(th);
-    a[0] = 0.0;
-    a[1] = 1.0;
-    a[2] = 0.0;
-    if (fabs(c[1]) > 0.9) {
-        a[0] = 1.0;
-        a[1] = 0.0;
-    }
-    ex[0] = a[1] * c[2] - a[2] * c[1];
-    ex[1] = a[2] * c[0] - a[0] * c[2];
-    ex[2] = a[0] * c[1] - a[1] * c[0];
-    n = sqrt(ex[0] * ex[0] + ex[1] * ex[1] + ex[2] * ex[2]);
-    for (k = 0; k < 3; k++)
-        ex[k] /= n;
-    ey[0] = c[1] * ex[2] - c[2] * ex[1];
-    ey[1] = c[2] * ex[0] - c[0] * ex[2];
-    ey[2] = c[0] * ex[1] - c[1] * ex[0];
-    cr = cos(p->roll * FAKE_PI / 180.0);
-    sr = sin(p->roll * FAKE_PI / 180.0);
-    for (k = 0; k < 3; k++) {
-        ex2[k] = cr * ex[k] + sr * ey[k];
-        ey2[k] = -sr * ex[k] + cr * ey[k];
-    }
+    if (eigcal_screen_frame(c, p->roll * FAKE_PI / 180.0, ex2, ey2) != 0)
+        return -1;
     fw = (double)fb.var.xres > 0 ? (double)fb.var.xres : 800.0;
     fh = (double)fb.var.yres > 0 ? (double)fb.var.yres : 480.0;
     for (y = 0; y < cam.h; y++)

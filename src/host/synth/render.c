@@ -635,27 +635,14 @@ int eigcal_render_positions_upto(const struct eigcal_model *lens, int n, double 
         double st = sqrt(fmax(0.0, 1.0 - ct * ct));
         double phi = i * 2.39996322972865332;
         double roll = 20.0 * DEG * sin(1.7 * i);
-        double u[3], a[3], ex[3], ey[3];
+        double u[3];
         struct eigcal_screen *s = &out[i];
         u[0] = st * cos(phi);
         u[1] = st * sin(phi);
         u[2] = ct;
-        a[0] = 0.0;
-        a[1] = 1.0;
-        a[2] = 0.0;
-        if (fabs(u[1]) > 0.9) {
-            a[0] = 1.0;
-            a[1] = 0.0;
-        }
-        eigcal_cross3(a, u, ex);
-        if (eigcal_normalize3(ex) != 0)
+        if (eigcal_screen_frame(u, roll, s->ex, s->ey) != 0)
             return -EDOM;
-        eigcal_cross3(u, ex, ey);
         memcpy(s->center, u, sizeof u);
-        for (int c = 0; c < 3; c++) {
-            s->ex[c] = cos(roll) * ex[c] + sin(roll) * ey[c];
-            s->ey[c] = -sin(roll) * ex[c] + cos(roll) * ey[c];
-        }
         s->width = w;
         s->height = w * 10.0 / 16.0;
         s->bezel = 0.03 * w;

@@ -35,4 +35,30 @@ static inline int eigcal_normalize3(double a[3])
     return 0;
 }
 
+/* The frame of a screen seen in unit direction u (its centre), turned by roll radians about
+ * u: ex, ey orthonormal and perpendicular to u. Before the roll, ex is perpendicular to the
+ * y axis (to the x axis when |u_y| > 0.9) and ey = u x ex. Returns 0, or -EINVAL when u is
+ * zero, not finite or along the axis used. Shared by the renderer and the fake camera, so
+ * that both place a screen alike. */
+static inline int eigcal_screen_frame(const double u[3], double roll, double ex[3], double ey[3])
+{
+    double a[3] = {0.0, 1.0, 0.0}, e0[3], e1[3];
+    const double cr = cos(roll), sr = sin(roll);
+    int k;
+
+    if (fabs(u[1]) > 0.9) {
+        a[0] = 1.0;
+        a[1] = 0.0;
+    }
+    eigcal_cross3(a, u, e0);
+    if (eigcal_normalize3(e0) != 0)
+        return -EINVAL;
+    eigcal_cross3(u, e0, e1);
+    for (k = 0; k < 3; k++) {
+        ex[k] = cr * e0[k] + sr * e1[k];
+        ey[k] = -sr * e0[k] + cr * e1[k];
+    }
+    return 0;
+}
+
 #endif
