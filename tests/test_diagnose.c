@@ -86,6 +86,17 @@ static void fit_from(const struct eigcal_lineset *ls, const struct eigcal_model 
     assert_true(rc == EIGCAL_OK || rc == EIGCAL_ENOCONV);
 }
 
+/* make_lines, then fit_from with USE_STD into m and rep: returns the view of ls. */
+static struct eigcal_lines fitted_lines(double noise, unsigned long seed, double skew_deg,
+                                        int bow_position, double bow, struct eigcal_lineset *ls,
+                                        struct tu_lens *lens, struct eigcal_model *m,
+                                        struct eigcal_lm_report *rep)
+{
+    make_lines(noise, seed, skew_deg, bow_position, bow, ls, lens);
+    fit_from(ls, &lens->model, USE_STD, m, rep);
+    return eigcal_lineset_view(ls);
+}
+
 /* The jackknife of a mean is exact: its std equals the standard error s / sqrt(n). */
 static void test_jackknife_std_of_mean_is_exact(void **state)
 {
@@ -342,9 +353,7 @@ static void test_consistency_clean_near_one(void **state)
     struct eigcal_consistency cs, ce;
     struct eigcal_lines L;
     (void)state;
-    make_lines(0.3, 11, 0.0, -1, 0.0, &ls, &lens);
-    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
-    L = eigcal_lineset_view(&ls);
+    L = fitted_lines(0.3, 11, 0.0, -1, 0.0, &ls, &lens, &m, &rep);
     assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.3, &cs), EIGCAL_OK);
     assert_int_equal(cs.sigma_estimated, 0);
     print_message("clean: ratio J1 %.3f J2 %.3f J3 %.3f (dof %.0f %.0f %.0f, leverage %.2f %.2f %.2f)\n",
@@ -431,9 +440,7 @@ static void test_skew_detected_and_downweighted(void **state)
     char msg[256];
     int p;
     (void)state;
-    make_lines(0.3, 12, 0.2, -1, 0.0, &ls, &lens);
-    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
-    L = eigcal_lineset_view(&ls);
+    L = fitted_lines(0.3, 12, 0.2, -1, 0.0, &ls, &lens, &m, &rep);
     assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
     assert_true(cs.ratio[2] > 10.0);
     assert_true(cs.ratio[1] < 2.0); /* the parallel families are intact */
@@ -450,9 +457,7 @@ static void test_skew_detected_and_downweighted(void **state)
     /* the two robust refits, on lines of little noise (0.05 px) so that the pull of the skew,
      * not the noise, decides: the centre and r(theta) are pulled less */
     eigcal_lineset_free(&ls);
-    make_lines(0.05, 12, 0.2, -1, 0.0, &ls, &lens);
-    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
-    L = eigcal_lineset_view(&ls);
+    L = fitted_lines(0.05, 12, 0.2, -1, 0.0, &ls, &lens, &m, &rep);
     assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
     {
         struct eigcal_lm_options o = eigcal_lm_options_default();
@@ -481,9 +486,7 @@ static void test_skew_detected_and_downweighted(void **state)
     }
     /* clean data: the skew is within its error and no sentence */
     eigcal_lineset_free(&ls);
-    make_lines(0.3, 12, 0.0, -1, 0.0, &ls, &lens);
-    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
-    L = eigcal_lineset_view(&ls);
+    L = fitted_lines(0.3, 12, 0.0, -1, 0.0, &ls, &lens, &m, &rep);
     assert_int_equal(eigcal_diag_skew(&m, &L, USE_STD, &sk, NULL), EIGCAL_OK);
     assert_true(fabs(sk.skew_deg) < 0.02);
     assert_int_equal(eigcal_diag_skew_sentence(&sk, msg, sizeof msg), 0);
@@ -530,9 +533,7 @@ static void test_robust_ortho_default(void **state)
     struct eigcal_lines L;
     struct eigcal_lm_options o = eigcal_lm_options_default();
     (void)state;
-    make_lines(0.05, 12, 0.2, -1, 0.0, &ls, &lens);
-    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
-    L = eigcal_lineset_view(&ls);
+    L = fitted_lines(0.05, 12, 0.2, -1, 0.0, &ls, &lens, &m, &rep);
     assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
     t = m;
     assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), EIGCAL_OK);
@@ -554,9 +555,7 @@ static void test_robust_ortho_default(void **state)
     eigcal_lineset_free(&mixed);
     eigcal_lineset_free(&ls);
 
-    make_lines(0.3, 12, 0.0, -1, 0.0, &ls, &lens);
-    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
-    L = eigcal_lineset_view(&ls);
+    L = fitted_lines(0.3, 12, 0.0, -1, 0.0, &ls, &lens, &m, &rep);
     assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
     t = m;
     assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), EIGCAL_OK);
@@ -593,9 +592,7 @@ static void test_bow_found_in_one_position(void **state)
                   exact.positions[exact.worst_position].rms_px);
     eigcal_lineset_free(&ls);
 
-    make_lines(0.3, 13, 0.0, 3, 0.0034, &ls, &lens);
-    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
-    L = eigcal_lineset_view(&ls);
+    L = fitted_lines(0.3, 13, 0.0, 3, 0.0034, &ls, &lens, &m, &rep);
     assert_int_equal(eigcal_diag_bow(&m, &L, &ls, USE_STD, 0.0, &bow), EIGCAL_OK);
     assert_int_equal(bow.npositions, 10);
     w = &bow.positions[bow.worst_position];
@@ -624,9 +621,7 @@ static void test_bow_found_in_one_position(void **state)
     eigcal_diag_bow_free(&exact);
     eigcal_lineset_free(&ls);
 
-    make_lines(0.3, 13, 0.0, -1, 0.0, &ls, &lens);
-    fit_from(&ls, &lens.model, USE_STD, &m, &rep);
-    L = eigcal_lineset_view(&ls);
+    L = fitted_lines(0.3, 13, 0.0, -1, 0.0, &ls, &lens, &m, &rep);
     assert_int_equal(eigcal_diag_bow(&m, &L, &ls, USE_STD, 0.0, &bow), EIGCAL_OK);
     w = &bow.positions[bow.worst_position];
     print_message("clean: worst position %d z %.2f\n", w->id, w->z);

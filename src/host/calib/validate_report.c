@@ -99,6 +99,16 @@ static void jnum_then(FILE *f, double x, const char *key, double y)
     jnum(f, y);
 }
 
+/* The opening of theta band b's entry in "by_theta" (after a comma unless it is the first):
+ * its range, then the caller's fields. */
+static void band_open(FILE *f, int b, int *first)
+{
+    double lo, hi;
+    eigcal_validate_band_range(b, &lo, &hi);
+    fprintf(f, "%s\n    {\"theta_min_deg\": %g, \"theta_max_deg\": %g, ", *first ? "" : ",", lo, hi);
+    *first = 0;
+}
+
 static void jint_or_null(FILE *f, int v)
 {
     if (v >= 0) fprintf(f, "%d", v);
@@ -185,14 +195,12 @@ int eigcal_validate_json(const struct eigcal_validate_result *v, const struct ei
     }
     fprintf(f, "\n  ],\n  \"by_theta\": [");
     for (b = 0, first = 1; b < EIGCAL_VALIDATE_NBANDS; b++) {
-        double lo, hi;
         if (v->bands[b].npoints == 0) continue;
-        eigcal_validate_band_range(b, &lo, &hi);
-        fprintf(f, "%s\n    {\"theta_min_deg\": %g, \"theta_max_deg\": %g, \"lines\": %d, \"points\": %ld, \"rms_px\": ",
-                first ? "" : ",", lo, hi, v->bands[b].nlines, v->bands[b].npoints);
+        band_open(f, b, &first);
+        fprintf(f, "\"lines\": %d, \"points\": %ld, \"rms_px\": ", v->bands[b].nlines,
+                v->bands[b].npoints);
         jnum_then(f, v->bands[b].rms_px, "max_px", v->bands[b].max_px);
         fputc('}', f);
-        first = 0;
     }
     fprintf(f, "\n  ],\n  \"parallel\": {\"groups\": %d, \"rms_deg\": ", v->groups_valid);
     jnum_then(f, v->groups_valid ? v->parallel_rms_deg : (double)NAN, "max_deg", v->groups_valid ? v->parallel_max_deg : (double)NAN);
@@ -272,14 +280,11 @@ int eigcal_compare_json(const struct eigcal_compare_result *c, const struct eigc
     jnum_then(f, c->ba.rms_px, "max_px", c->ba.max_px);
     fprintf(f, "},\n  \"by_theta\": [");
     for (b = 0, first = 1; b < EIGCAL_VALIDATE_NBANDS; b++) {
-        double lo, hi;
         if (c->bands[b].n == 0) continue;
-        eigcal_validate_band_range(b, &lo, &hi);
-        fprintf(f, "%s\n    {\"theta_min_deg\": %g, \"theta_max_deg\": %g, \"samples\": %ld, \"rms_px\": ",
-                first ? "" : ",", lo, hi, c->bands[b].n);
+        band_open(f, b, &first);
+        fprintf(f, "\"samples\": %ld, \"rms_px\": ", c->bands[b].n);
         jnum_then(f, c->bands[b].rms_px, "max_px", c->bands[b].max_px);
         fputc('}', f);
-        first = 0;
     }
     fprintf(f, "\n  ],\n  \"r_theta_difference\": [");
     for (b = 0; b < c->ncurve; b++) {
