@@ -456,7 +456,7 @@ static void measure(const struct ew_truth *t, struct eigcal_wide_fit *w)
             X[1] = st * sin(phi);
             X[2] = ct;
             if (eigcal_model_project_bounded(t->m, X, t->r_lim, &xe, &ye) != EIGCAL_OK) continue;
-            if (eigcal_wide_project(w, X, &xm, &ym) != EIGCAL_OK) {
+            if (eigcal_wide_project(w, X, &xm, &ym) != 0) {
                 ok = 0;
                 continue;
             }
