@@ -1,5 +1,5 @@
 /*
- * host/synth/synth_session.h: a whole synthetic calibration session (DESIGN.md) rendered
+ * host/synth/synth_session.h: a whole synthetic calibration session (the session folder of the README's "File formats") rendered
  * into a folder, the work of eigcal-synth: the lens presets, the screen positions, one frame
  * per pattern and position, session.txt and the true lens as true_lens.json.
  *
