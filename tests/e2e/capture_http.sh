@@ -141,15 +141,9 @@ ls "$T/s" | grep -q '\.tmp' && fail "temporary file left behind"
 echo "ok browser run: $n frames in $NPOS positions, position $K taken again after the page closed ($(( $(date +%s) - start )) s)"
 
 # 3. It calibrates as the fbdev session does (the checks of tests/e2e/capture.sh).
-json_num() { sed -n '/"model"/,$p' "$1" | tr ',{}' '\n\n\n' | sed -n "s/^ *\"$2\": *\([-0-9.eE+]*\).*/\1/p" | head -n 1; }
-near() { awk -v a="$1" -v b="$2" -v t="$3" 'BEGIN { d = a - b; if (d < 0) d = -d; exit !(d <= t) }'; }
 "$BIN/eigcal-extract" "$T/s" -o "$T/lines.txt" > /dev/null || fail "eigcal-extract failed on the browser session"
 nl=$(grep -c '^line ' "$T/lines.txt")
 [ "$nl" -ge 60 ] || fail "only $nl lines from the browser session"
-"$BIN/eigcal-calibrate" "$T/s" -o "$T/calib.json" > "$T/cal.txt" 2>&1 || { cat "$T/cal.txt"; fail "eigcal-calibrate failed on the browser session"; }
-u0=$(json_num "$T/calib.json" u0); v0=$(json_num "$T/calib.json" v0); f=$(json_num "$T/calib.json" f)
-echo "recovered from the browser session: $nl lines, u0 $u0 v0 $v0 f $f (true 322.5 237.5 125)"
-near "$u0" 322.5 2.0 || fail "u0 $u0, true 322.5"
-near "$v0" 237.5 2.0 || fail "v0 $v0, true 237.5"
-near "$f" 125 3.0 || fail "f $f, true 125"
+echo "lines from the browser session: $nl"
+check_fake_lens "$T/s" "$T/calib.json"
 echo "all browser capture checks passed in $(( $(date +%s) - start )) s"
