@@ -66,6 +66,8 @@ set +e
 "$BIN/eigcal-lut" "$T/calib.json" --camera-format yaml --camera-out "$T/x.yaml" -o "$T/x.h" \
     2> /dev/null; rc=$?
 [ "$rc" -eq 2 ] || fail "bad --camera-format: exit $rc"
+"$BIN/eigcal-lut" "$T/calib.json" --camera-out - -o "$T/x.h" > /dev/null 2> "$T/err"; rc=$?
+[ "$rc" -eq 2 ] && grep -q "not stdout" "$T/err" && [ ! -e "$T/x.h" ] || fail "--camera-out -: exit $rc"
 "$BIN/eigcal-lut" "$T/calib.json" --view front,left --camera-out "$T/nodir/c.yaml" \
     -o "$T/y.h" > /dev/null 2>&1; rc=$?
 [ "$rc" -eq 1 ] && [ ! -e "$T/y.h" ] || fail "unwritable --camera-out: exit $rc, or a header left"

@@ -235,6 +235,10 @@ int eigcal_viewcam_cli_option(const char *tool, const char *a, const char *v,
                               struct eigcal_viewcam_request *r)
 {
     if (strcmp(a, "--camera-out") == 0) {
+        /* Not stdout: the tools print their own lines there, and a file per view. */
+        if (strcmp(v, "-") == 0)
+            return eigcal_cli_usage_error(tool, "--camera-out needs a file name (the cameras "
+                                                "are one file per view, not stdout)", v);
         r->path = v;
         return 0;
     }
