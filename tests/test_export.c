@@ -212,7 +212,7 @@ static void test_ros_projection_balance_edges(void **state)
     int b, i;
     (void)state;
     make_calib(EIGCAL_PROJ_EQUIDISTANT, 500.0, NULL, 0); /* edges at 73.5 deg at most */
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, NULL, 0), 0);
     for (b = 0; b < 2; b++) {
         double on_edge = 1e9;
         int inside = 0;
@@ -242,7 +242,7 @@ static void test_ros_projection_fov_and_refusals(void **state)
     char err[256];
     (void)state;
     make_calib(EIGCAL_PROJ_EQUIDISTANT, 400.0, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, NULL, 0), 0);
     assert_int_equal(eigcal_export_ros_projection(&calib, &fit, 0.0, 90.0, err, sizeof err), 0);
     assert_true(fabs(fit.P[0] - 640.0) < 1e-9 && fit.P[2] == 639.5 && fit.P[6] == 399.5);
     assert_int_equal(eigcal_export_ros_projection(&calib, &fit, 1.5, 0.0, err, sizeof err),
@@ -250,7 +250,7 @@ static void test_ros_projection_fov_and_refusals(void **state)
     assert_int_equal(eigcal_export_ros_projection(&calib, &fit, 0.0, 180.0, err, sizeof err),
                      -EINVAL);
     make_calib(EIGCAL_PROJ_EQUISOLID, 300.0, NULL, 0);
-    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit), EIGCAL_OK);
+    assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, NULL, 0), 0);
     assert_int_equal(eigcal_export_ros_projection(&calib, &fit, 0.5, 0.0, err, sizeof err),
                      -EINVAL);
     assert_non_null(strstr(err, "--view-fov"));
