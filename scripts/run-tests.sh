@@ -7,11 +7,24 @@
 # full-frame session) run only with EIGCAL_LONG=1 (`make test-long`); otherwise EIGCAL_QUICK=1
 # is set for the suites, which is what they test to skip them.
 #
+# EIGCAL_TEST_TIMES=FILE also writes one line per job to FILE, "NAME WALL USER SYS" in
+# seconds (user and system CPU include the job's children), measured with /usr/bin/time.
+#
 # Usage: scripts/run-tests.sh BUILD            (everything)
 #        scripts/run-tests.sh BUILD one NAME   (internal: run one suite or script)
 set -u
 B=${1:-build}
 R="$B/test-results"
+
+# timed FILE CMD...: run CMD; with EIGCAL_TEST_TIMES set, write "WALL USER SYS" to FILE.
+timed() {
+    f=$1; shift
+    if [ -n "${EIGCAL_TEST_TIMES:-}" ] && [ -x /usr/bin/time ]; then
+        /usr/bin/time -f "%e %U %S" -o "$f" "$@"
+    else
+        "$@"
+    fi
+}
 
 # One job: a CMocka binary (test_*) or an e2e script (e2e/NAME); writes R/NAME.{log,res}
 # where .res is "passed failed".
@@ -21,7 +34,8 @@ run_one() {
     e2e/*)
         s="tests/$name.sh"; base=$(basename "$name")
         log="$R/e2e-$base.log"
-        if EIGCAL_BIN="$B/bin" EIGCAL_BUILD="$B" sh "$s" >"$log" 2>&1; then
+        if timed "$R/e2e-$base.time" env EIGCAL_BIN="$B/bin" EIGCAL_BUILD="$B" sh "$s" \
+            >"$log" 2>&1; then
             echo "1 0" >"$R/e2e-$base.res"
         else
             echo "0 1" >"$R/e2e-$base.res"
@@ -29,7 +43,7 @@ run_one() {
         ;;
     *)
         log="$R/$name.log"
-        "$B/tests/$name" >"$log" 2>&1; rc=$?
+        timed "$R/$name.time" "$B/tests/$name" >"$log" 2>&1; rc=$?
         n_ok=$(sed -n 's/^\[  PASSED  \] \([0-9]*\) test.*/\1/p' "$log" | tail -n 1)
         n_bad=$(sed -n 's/^\[  FAILED  \] \([0-9]*\) test.*/\1/p' "$log" | tail -n 1)
         [ -n "$n_ok" ] || n_ok=0
@@ -88,6 +102,11 @@ for s in tests/e2e/*.sh; do
         echo "ok   e2e/$name"
     fi
 done
+if [ -n "${EIGCAL_TEST_TIMES:-}" ]; then
+    for f in "$R"/*.time; do
+        [ -f "$f" ] && echo "$(basename "$f" .time) $(tail -n 1 "$f")"
+    done >"$EIGCAL_TEST_TIMES"
+fi
 [ -n "$failures" ] && echo "failing:$failures"
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ]
