@@ -60,11 +60,18 @@ check_bad missing.lines "missing.lines"
 #    The fit it reaches is the drift of the paper's section 7.4 (f about 1600 for 148), so
 #    it is refused (exit 1, no file); --allow-degenerate writes it, converged and marked,
 #    with the spurious-solution warning.
-"$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/conly.json" --constraints c --degree 8 --fov-guess 230 --quiet 2>"$T/err"; rc=$?
+#    (EIGCAL_QUICK: every third point of each line, the same drift in a third of the time)
+conly_in=examples/stereo640_noisy.lines
+if [ -n "${EIGCAL_QUICK:-}" ]; then
+    conly_in=$T/thin.lines
+    awk '/^line /{ print $1, $2, int(($3 + 2) / 3); i = 0; next }
+         /^[-0-9]/{ if (i++ % 3 == 0) print; next } { print }' examples/stereo640_noisy.lines > "$conly_in"
+fi
+"$BIN/eigcal-calibrate" "$conly_in" -o "$T/conly.json" --constraints c --degree 8 --fov-guess 230 --quiet 2>"$T/err"; rc=$?
 [ "$rc" -eq 1 ] || { cat "$T/err"; fail "collinearity-only fit: exit $rc, wanted 1"; }
 grep -q "the fit ran away: f went from" "$T/err" || { cat "$T/err"; fail "no run-away message"; }
 [ ! -e "$T/conly.json" ] || fail "a refused fit left a file"
-"$BIN/eigcal-calibrate" examples/stereo640_noisy.lines -o "$T/conly.json" --constraints c --degree 8 --fov-guess 230 --allow-degenerate --quiet 2>"$T/err" || { cat "$T/err"; fail "collinearity-only fit with --allow-degenerate exited $?"; }
+"$BIN/eigcal-calibrate" "$conly_in" -o "$T/conly.json" --constraints c --degree 8 --fov-guess 230 --allow-degenerate --quiet 2>"$T/err" || { cat "$T/err"; fail "collinearity-only fit with --allow-degenerate exited $?"; }
 grep -q "no orthogonality constraint" "$T/err" || fail "no spurious-solution warning"
 python3 -c "
 import json,sys; d=json.load(open(sys.argv[1]))

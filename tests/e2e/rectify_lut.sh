@@ -269,10 +269,15 @@ int main(void)
 }
 EOF
 hashes=""
-for cc_opt in "$CC -O0" "$CC -O3" "clang -O2" "clang -O0 -fsanitize=undefined -fno-sanitize-recover=all"; do
+# EIGCAL_QUICK: two of the four builds, still two compilers and two optimization levels
+compilers='"$CC -O0" "$CC -O3" "clang -O2" "clang -O0 -fsanitize=undefined -fno-sanitize-recover=all"'
+[ -n "${EIGCAL_QUICK:-}" ] && compilers='"$CC -O3" "clang -O0 -fsanitize=undefined -fno-sanitize-recover=all"'
+eval "set -- $compilers"
+for cc_opt in "$@"; do
     set -- $cc_opt
     command -v "$1" > /dev/null 2>&1 || continue
-    $cc_opt $CFLAGS -o "$T/det" "$T/det.c" "$ROOT"/src/core/*.c -lm || fail "det.c: $cc_opt"
+    # (the runtime alone: det.c calls only eigcal_remap_u8)
+    $cc_opt $CFLAGS -o "$T/det" "$T/det.c" "$ROOT"/src/core/remap_run.c -lm || fail "det.c: $cc_opt"
     hv=$("$T/det") || fail "det run: $cc_opt"
     echo "runtime output hash with $cc_opt: $hv"
     hashes="$hashes $hv"
