@@ -221,10 +221,15 @@ static void test_remap_mesh_cubic_error(void **state)
     struct tu_table lin, cub, cub5;
     struct eigcal_remap_error el, ec, ec5;
     int d, fi;
+    /* EIGCAL_QUICK: front, left and down (right and up nearly mirror them: the lens is
+     * symmetric and its centre near the middle) */
+    const int quick = getenv("EIGCAL_QUICK") != NULL;
     (void)state;
     lens190(&m, &b);
     for (fi = 0; fi < 2; fi++)
         for (d = 0; d < EIGCAL_DIR_COUNT; d++) {
+            if (quick && (d == EIGCAL_DIR_RIGHT || d == EIGCAL_DIR_UP))
+                continue;
             assert_int_equal(eigcal_view_init_perspective(&v, 1280, 800, fovs[fi]), EIGCAL_OK);
             assert_int_equal(eigcal_view_set_direction(&v, d), EIGCAL_OK);
             tu_table_build(&lin, EIGCAL_REMAP_MESH, 4, &m, &v, &b);
