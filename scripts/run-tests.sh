@@ -62,15 +62,23 @@ fi
 if [ "${EIGCAL_LONG:-}" = 1 ]; then unset EIGCAL_QUICK; else export EIGCAL_QUICK=1; fi
 rm -rf "$R"; mkdir -p "$R"
 jobs=${EIGCAL_TEST_JOBS:-$(nproc 2>/dev/null || echo 2)}
-# The slowest first, so that the jobs end together. A script that measures wall-clock timing
+# The slowest first, so that the jobs end together: those of SLOW (the longest by CPU time,
+# measured with EIGCAL_TEST_TIMES), then the rest. A script that measures wall-clock timing
 # (it says "# eigcal-test: serial") runs afterwards, alone; one that says "# eigcal-test:
 # library" (tests/e2e/lib.sh) is sourced by the others and never run.
-{
+SLOW="e2e/firmware test_pipeline e2e/rectify_lut test_remap_small test_remap test_extract
+e2e/python e2e/export_wide e2e/calibrate_session e2e/validate"
+all_jobs() {
     for s in tests/e2e/*.sh; do
         [ -f "$s" ] && ! grep -q '^# eigcal-test: \(serial\|library\)' "$s" \
             && echo "e2e/$(basename "$s" .sh)"
     done
     for t in "$B"/tests/test_*; do [ -x "$t" ] && basename "$t"; done
+}
+all_jobs >"$R/jobs"
+{
+    for j in $SLOW; do grep -qx "$j" "$R/jobs" && echo "$j"; done
+    for j in $(cat "$R/jobs"); do echo " $SLOW " | tr '\n' ' ' | grep -q " $j " || echo "$j"; done
 } | xargs -P "$jobs" -n 1 sh "$0" "$B" one
 for s in tests/e2e/*.sh; do
     [ -f "$s" ] && grep -q '^# eigcal-test: serial' "$s" && run_one "e2e/$(basename "$s" .sh)"
