@@ -19,13 +19,16 @@ LENS=stereographic:150:322.5:237.5:125
 # 60 frames per second and a short warm-up keep the runs quick; latency 3 frames = 50 ms.
 export EIGCAL_FAKECAM_FPS=60
 cap() { LD_PRELOAD="$SHIM" EIGCAL_FAKECAM_LENS=$LENS timeout 60 "$BIN/eigcal-capture" --warmup 0.2 "$@"; }
-# 1. The closed loop: 6 positions (the feedback after each is checked with --resume below).
+# 1. The closed loop: 6 positions (the feedback after each is checked with --resume below;
+# EIGCAL_QUICK: 3, as few as still calibrate within the tolerances, as in capture_http.sh).
+NPOS=6
+[ -n "${EIGCAL_QUICK:-}" ] && NPOS=3
 start=$(date +%s)
-enters 6 | cap --display fb:/dev/fb0 --positions 6 --period 100 --no-feedback \
+enters $NPOS | cap --display fb:/dev/fb0 --positions $NPOS --period 100 --no-feedback \
     -o "$T/s1" > "$T/out1.txt" 2> "$T/err1.txt" || { cat "$T/out1.txt" "$T/err1.txt"; fail "closed-loop capture failed"; }
 cat "$T/out1.txt"
 n=$(check_session "$T/s1")
-[ "$n" -eq 36 ] || fail "expected 36 frames, got $n"
+[ "$n" -eq $((6 * NPOS)) ] || fail "expected $((6 * NPOS)) frames, got $n"
 grep -qx "image 640 480" "$T/s1/session.txt" || fail "bad image line"
 grep -q "display-to-camera latency: [0-9]* ms" "$T/out1.txt" || fail "no latency report"
 lat=$(sed -n 's/display-to-camera latency: \([0-9]*\) ms.*/\1/p' "$T/out1.txt")
@@ -176,7 +179,7 @@ set -e
 [ "$rc2" -eq 2 ] && grep -q "eigcal-capture: error: no session folder" "$T/e2.txt" || fail "missing -o: exit $rc2"
 [ "$rc3" -eq 2 ] || fail "bad --display: exit $rc3"
 [ "$rc4" -eq 0 ] && grep -q "^Usage: eigcal-capture" "$T/help.txt" || fail "--help"
-[ "$(check_session "$T/s1")" -eq 36 ] || fail "refused run touched the session"
+[ "$(check_session "$T/s1")" -eq $((6 * NPOS)) ] || fail "refused run touched the session"
 echo "ok display none, usage"
 
 # 8. The session folder is checked before any device is opened: a read-only folder (a

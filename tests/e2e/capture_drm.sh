@@ -14,20 +14,21 @@ export EIGCAL_FAKECAM_FPS=60
 cap() { LD_PRELOAD="$SHIM" timeout 60 "$BIN/eigcal-capture" --warmup 0.2 --period 100 --no-feedback "$@"; }
 start=$(date +%s)
 
-# 1. The closed loop: 6 positions (2 stripe angles under EIGCAL_QUICK, 4 otherwise).
-angles=0,45,90,135
-[ -n "${EIGCAL_QUICK:-}" ] && angles=0,90
+# 1. The closed loop: 6 positions of 4 stripe angles (EIGCAL_QUICK: 3 positions of 2, as
+# few as still calibrate within the tolerances).
+angles=0,45,90,135 NPOS=6
+[ -n "${EIGCAL_QUICK:-}" ] && angles=0,90 NPOS=3
 nang=$(echo "$angles" | tr ',' '\n' | wc -l)
-enters 6 | EIGCAL_FAKEDRM_STATE="$T/state1" cap --display drm:/dev/dri/card0 --positions 6 \
+enters $NPOS | EIGCAL_FAKEDRM_STATE="$T/state1" cap --display drm:/dev/dri/card0 --positions $NPOS \
     --angles "$angles" -o "$T/s1" > "$T/out1" 2> "$T/err1" || { cat "$T/out1" "$T/err1"; fail "drm capture failed"; }
 grep -q "^screen: /dev/dri/card0 connector HDMI-A-1 (id 31), 800x480 at 60 Hz" "$T/out1" || { cat "$T/out1"; fail "screen not described"; }
 n=$(check_session "$T/s1")
-[ "$n" -eq $((6 * (2 + nang))) ] || fail "expected $((6 * (2 + nang))) frames, got $n"
+[ "$n" -eq $((NPOS * (2 + nang))) ] || fail "expected $((NPOS * (2 + nang))) frames, got $n"
 grep -q "display-to-camera latency: [0-9]* ms" "$T/out1" || fail "no latency report"
 # every pattern was a flip; at exit the console's framebuffer (99) is back on the CRTC and
 # master dropped
 flips=$(sed -n 's/.*flips=\([0-9]*\).*/\1/p' "$T/state1")
-[ "$flips" -ge $((6 * (3 + 2 * nang))) ] || fail "only $flips page flips"
+[ "$flips" -ge $((NPOS * (3 + 2 * nang))) ] || fail "only $flips page flips"
 grep -q "^crtc_fb=99 .*master=0 lost=0" "$T/state1" || { cat "$T/state1"; fail "previous CRTC not restored"; }
 echo "drm capture: $n frames, $flips flips, $(( $(date +%s) - start )) s"
 check_fake_lens "$T/s1" "$T/calib1.json"
