@@ -63,8 +63,15 @@ grep -q "taking it again" "$T/err4" && { cat "$T/err4"; fail "drift with lock: r
 set +e
 EIGCAL_FAKECAM_AE_DRIFT=0.3 cap --no-lock -o "$T/s5" > /dev/null 2> "$T/err5"; rc=$?
 set -e
-[ "$rc" -eq 1 ] && grep -q "the white level is [0-9]*% of the position's white frame" "$T/err5" ||
-    { cat "$T/err5"; fail "drift without lock: not caught"; }
+# Caught: a stripes frame retaken for its white level, or the error after the retakes (the
+# drift's phase follows the wall clock, so a retake may land back on the white level).
+if [ "$rc" -eq 1 ]; then
+    grep -q "the white level is [0-9]*% of the position's white frame" "$T/err5" ||
+        { cat "$T/err5"; fail "drift without lock: failed, but not for the white level"; }
+else
+    [ "$rc" -eq 0 ] && grep -q "the white level moved to [0-9]*% of the white frame's; taking it again" "$T/err5" ||
+        { cat "$T/err5"; fail "drift without lock: not caught (exit $rc)"; }
+fi
 grep -q "camera controls" "$T/err5" && fail "--no-lock touched the controls"
 echo "ok drift stopped by the lock only"
 echo "all control checks passed in $(( $(date +%s) - start )) s"
