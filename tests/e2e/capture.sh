@@ -29,6 +29,7 @@ KEEP=${EIGCAL_CAPTURE_KEEP:-}
 # and for the first position of the Ctrl-C run)
 TMO=60; [ -n "$RUN" ] && TMO=300
 SLOW=; [ -n "$RUN" ] && SLOW="--timeout 60"
+PATTERN_TMO=1; [ -n "$RUN" ] && PATTERN_TMO=60 # (a step that gives its own --timeout)
 # 60 frames per second and a short warm-up keep the runs quick; latency 3 frames = 50 ms.
 export EIGCAL_FAKECAM_FPS=60
 cap() { env "$PRE" EIGCAL_FAKECAM_LENS=$LENS timeout $TMO $RUN "$BIN/eigcal-capture" --warmup 0.2 $SLOW "$@"; }
@@ -182,7 +183,7 @@ fi
 # 7. --display none writes the patterns once and asks for each; a session already there is
 # refused; usage errors exit 2; --help exits 0.
 set +e
-enters 4 | cap --display none --screen 640x360 --positions 1 --angles 0,90 --timeout 1 \
+enters 4 | cap --display none --screen 640x360 --positions 1 --angles 0,90 --timeout $PATTERN_TMO \
     --no-feedback -o "$T/none" > "$T/none.out" 2>&1; rc=$?
 set -e
 for p in white black a000 a090; do
