@@ -181,6 +181,33 @@ static void test_cli_quiet_and_renamed(void **state)
 }
 
 /* Operands fill the slots in order; one more is a usage error that keeps the slots. */
+/* The number options' values: in range, the open lower end, and bad left alone when good. */
+static void test_cli_real_int_in(void **state)
+{
+    const char *bad = NULL;
+    (void)state;
+    assert_true(eigcal_cli_real_in("2.5", 0.0, 3.0, 0, &bad, "m") == 2.5);
+    assert_null(bad);
+    assert_true(eigcal_cli_real_in("0", 0.0, 3.0, 0, &bad, "m") == 0.0);
+    assert_null(bad);
+    eigcal_cli_real_in("0", 0.0, 3.0, 1, &bad, "open");
+    assert_string_equal(bad, "open");
+    bad = NULL;
+    eigcal_cli_real_in("3.5", 0.0, 3.0, 0, &bad, "high");
+    assert_string_equal(bad, "high");
+    bad = NULL;
+    eigcal_cli_real_in("nan", 0.0, 3.0, 0, &bad, "nan");
+    assert_string_equal(bad, "nan");
+    bad = NULL;
+    eigcal_cli_real_in("1x", 0.0, 3.0, 0, &bad, "junk");
+    assert_string_equal(bad, "junk");
+    bad = NULL;
+    assert_int_equal(eigcal_cli_int_in("60", 50, 60, &bad, "m"), 60);
+    assert_null(bad);
+    eigcal_cli_int_in("61", 50, 60, &bad, "int");
+    assert_string_equal(bad, "int");
+}
+
 static void test_cli_operand_slots(void **state)
 {
     const char *slots[2] = {NULL, NULL};
@@ -203,6 +230,7 @@ int main(void)
         cmocka_unit_test(test_cli_parsers_einval),
         cmocka_unit_test(test_cli_quiet_and_renamed),
         cmocka_unit_test(test_cli_operand_slots),
+        cmocka_unit_test(test_cli_real_int_in),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

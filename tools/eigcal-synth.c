@@ -97,24 +97,6 @@ struct request {
     struct eigcal_effects *fx; /* --effect, rendered through o->render.effects */
 };
 
-/* d in [lo, hi] (strict parse), or 0 with bad set: the value of a real option. */
-static double real_in(const char *v, double lo, double hi, const char **bad, const char *msg)
-{
-    double d = 0.0;
-    if (eigcal_cli_parse_double_strict(v, &d) != 0 || !(d >= lo) || !(d <= hi))
-        *bad = msg;
-    return d;
-}
-
-/* The same for an integer. */
-static long int_in(const char *v, long lo, long hi, const char **bad, const char *msg)
-{
-    long l = 0;
-    if (eigcal_cli_parse_long(v, lo, hi, &l) != 0)
-        *bad = msg;
-    return l;
-}
-
 /* Parse argv into o and q: -1 to go on, else the exit status. */
 static int parse(int argc, char **argv, struct eigcal_synth_options *o, struct request *q)
 {
@@ -146,8 +128,8 @@ static int parse(int argc, char **argv, struct eigcal_synth_options *o, struct r
             q->base = v;
             break;
         case OPT_CIRCLE_FOV:
-            q->fov = real_in(v, 0.0, 360.0, &bad, "bad --circle-fov '%s': degrees in (0, 360]");
-            if (!(q->fov > 0.0)) bad = "bad --circle-fov '%s': degrees in (0, 360]";
+            q->fov = eigcal_cli_real_in(v, 0.0, 360.0, 1, &bad,
+                                        "bad --circle-fov '%s': degrees in (0, 360]");
             q->have_fov = 1;
             break;
         case OPT_SIZE:
@@ -158,7 +140,7 @@ static int parse(int argc, char **argv, struct eigcal_synth_options *o, struct r
             q->have_size = 1;
             break;
         case OPT_POSITIONS:
-            o->positions = (int)int_in(v, 1, EIGCAL_SYNTH_MAX_POSITIONS, &bad,
+            o->positions = (int)eigcal_cli_int_in(v, 1, EIGCAL_SYNTH_MAX_POSITIONS, &bad,
                                        "bad --positions '%s': an integer 1..1000");
             break;
         case OPT_ANGLES:
@@ -166,34 +148,40 @@ static int parse(int argc, char **argv, struct eigcal_synth_options *o, struct r
                 bad = "bad --angles '%s': comma-separated degrees (at most 32)";
             break;
         case OPT_PERIOD:
-            o->period_px = real_in(v, 2.0, HUGE_VAL, &bad, "bad --period '%s': pixels, at least 2");
+            o->period_px = eigcal_cli_real_in(v, 2.0, HUGE_VAL, 0, &bad,
+                                              "bad --period '%s': pixels, at least 2");
             break;
         case OPT_SCREEN_FOV:
-            o->screen_fov = real_in(v, 1.0, 150.0, &bad, "bad --screen-fov '%s': degrees in (1, 150)");
+            o->screen_fov = eigcal_cli_real_in(v, 1.0, 150.0, 0, &bad,
+                                               "bad --screen-fov '%s': degrees in (1, 150)");
             if (o->screen_fov == 1.0 || o->screen_fov == 150.0)
                 bad = "bad --screen-fov '%s': degrees in (1, 150)";
             break;
         case OPT_NOISE:
-            ro->noise_sigma = real_in(v, 0.0, 255.0, &bad, "bad --noise '%s': grey levels 0..255");
+            ro->noise_sigma = eigcal_cli_real_in(v, 0.0, 255.0, 0, &bad,
+                                                 "bad --noise '%s': grey levels 0..255");
             break;
         case OPT_BLUR:
-            ro->blur_sigma = real_in(v, 0.0, 50.0, &bad, "bad --blur '%s': sigma in px, 0..50");
+            ro->blur_sigma = eigcal_cli_real_in(v, 0.0, 50.0, 0, &bad,
+                                                "bad --blur '%s': sigma in px, 0..50");
             break;
         case OPT_GAMMA:
-            ro->gamma = real_in(v, 0.1, 10.0, &bad, "bad --gamma '%s': 0.1..10");
+            ro->gamma = eigcal_cli_real_in(v, 0.1, 10.0, 0, &bad, "bad --gamma '%s': 0.1..10");
             break;
         case OPT_VIGNETTING:
-            ro->vignetting = real_in(v, 0.0, 1.0, &bad, "bad --vignetting '%s': 0..1");
+            ro->vignetting = eigcal_cli_real_in(v, 0.0, 1.0, 0, &bad,
+                                                "bad --vignetting '%s': 0..1");
             break;
         case OPT_SUPERSAMPLE:
-            ro->supersample = (int)int_in(v, 1, 32, &bad, "bad --supersample '%s': an integer 1..32");
+            ro->supersample = (int)eigcal_cli_int_in(v, 1, 32, &bad,
+                                                     "bad --supersample '%s': an integer 1..32");
             break;
         case OPT_SEED:
-            ro->seed = (unsigned long)int_in(v, 0, 2147483647L, &bad,
+            ro->seed = (unsigned long)eigcal_cli_int_in(v, 0, 2147483647L, &bad,
                                              "bad --seed '%s': an integer 0..2147483647");
             break;
         case OPT_BITS:
-            ro->bits = (int)int_in(v, 8, 16, &bad, "bad --bits '%s': 8 or 16");
+            ro->bits = (int)eigcal_cli_int_in(v, 8, 16, &bad, "bad --bits '%s': 8 or 16");
             if (ro->bits != 8 && ro->bits != 16) bad = "bad --bits '%s': 8 or 16";
             break;
         case OPT_EFFECT:

@@ -33,25 +33,6 @@ static const struct eigcal_cli_option options[] = {
 static const struct eigcal_cli_rename renamed[] = {
     {"--fov", "--lens-fov"}, {"--format", "--pixel-format"}, {NULL, NULL}};
 
-/* v as a number in [lo, hi] (lo excluded when open_lo); else *bad = msg. */
-static double real_in(const char *v, double lo, double hi, int open_lo, const char **bad,
-                      const char *msg)
-{
-    double d = 0.0;
-    if (eigcal_cli_parse_double_strict(v, &d) != 0 || d < lo || d > hi || (open_lo && d == lo))
-        *bad = msg;
-    return d;
-}
-
-/* The same for an integer. */
-static int int_in(const char *v, long lo, long hi, const char **bad, const char *msg)
-{
-    long l = 0;
-    if (eigcal_cli_parse_long(v, lo, hi, &l) != 0)
-        *bad = msg;
-    return (int)l;
-}
-
 /* One option with a value into o or a: NULL, or the usage message for a bad value. */
 static const char *take(int k, const char *arg, const char *val,
                         struct eigcal_capture_options *o, struct eigcal_capture_args *a)
@@ -72,36 +53,43 @@ static const char *take(int k, const char *arg, const char *val,
                                                                  : a->screen.path;
         break;
     case OPT_WAIT_BROWSER:
-        a->wait_browser = real_in(val, 0.0, 86400.0, 1, &bad,
+        a->wait_browser = eigcal_cli_real_in(val, 0.0, 86400.0, 1, &bad,
                                          "--wait-browser wants seconds > 0, not '%s'");
         break;
     case OPT_MAINS:
-        a->mains = int_in(val, 50, 60, &bad, "--mains wants 50 or 60 (Hz), not '%s'");
+        a->mains = (int)eigcal_cli_int_in(val, 50, 60, &bad,
+                                          "--mains wants 50 or 60 (Hz), not '%s'");
         if (a->mains != 50 && a->mains != 60)
             bad = "--mains wants 50 or 60 (Hz), not '%s'";
         break;
     case OPT_O: o->outdir = val; break;
     case OPT_POSITIONS:
-        o->positions = int_in(val, 1, 1000, &bad, "--positions wants a count 1..1000, not '%s'");
+        o->positions = (int)eigcal_cli_int_in(val, 1, 1000, &bad,
+                                              "--positions wants a count 1..1000, not '%s'");
         break;
     case OPT_INTERVAL:
-        o->interval = real_in(val, 0.0, 86400.0, 0, &bad, "--interval wants seconds >= 0, not '%s'");
+        o->interval = eigcal_cli_real_in(val, 0.0, 86400.0, 0, &bad,
+                                         "--interval wants seconds >= 0, not '%s'");
         break;
     case OPT_TIMEOUT:
-        o->timeout = real_in(val, 0.0, 3600.0, 1, &bad, "--timeout wants seconds > 0, not '%s'");
+        o->timeout = eigcal_cli_real_in(val, 0.0, 3600.0, 1, &bad,
+                                        "--timeout wants seconds > 0, not '%s'");
         break;
     case OPT_WARMUP:
-        o->warmup = real_in(val, 0.0, 60.0, 0, &bad, "--warmup wants seconds 0..60, not '%s'");
+        o->warmup = eigcal_cli_real_in(val, 0.0, 60.0, 0, &bad,
+                                       "--warmup wants seconds 0..60, not '%s'");
         break;
     case OPT_SETTLE:
-        o->settle = int_in(val, 1, 100, &bad, "--settle wants a count 1..100, not '%s'");
+        o->settle = (int)eigcal_cli_int_in(val, 1, 100, &bad,
+                                           "--settle wants a count 1..100, not '%s'");
         break;
     case OPT_STABLE:
-        o->stable = real_in(val, 0.0, 255.0, 1, &bad,
+        o->stable = eigcal_cli_real_in(val, 0.0, 255.0, 1, &bad,
                             "--stable wants a grey level difference in (0, 255], not '%s'");
         break;
     case OPT_PERIOD:
-        o->period = real_in(val, 4.0, 1e300, 0, &bad, "--period wants screen pixels >= 4, not '%s'");
+        o->period = eigcal_cli_real_in(val, 4.0, 1e300, 0, &bad,
+                                       "--period wants screen pixels >= 4, not '%s'");
         break;
     case OPT_ANGLES:
         bad = eigcal_cli_parse_list(val, o->angles, EIGCAL_CAPTURE_MAX_ANGLES, &o->nangles) == 0
@@ -122,7 +110,8 @@ static const char *take(int k, const char *arg, const char *val,
                   "JPEG BA81 GBRG GRBG RGGB BG10 GB10 BA10 RG10, not '%s'";
         break;
     case OPT_LENS_FOV:
-        o->fov = real_in(val, 0.0, 360.0, 1, &bad, "--lens-fov wants degrees in (0, 360], not '%s'");
+        o->fov = eigcal_cli_real_in(val, 0.0, 360.0, 1, &bad,
+                                    "--lens-fov wants degrees in (0, 360], not '%s'");
         break;
     case OPT_COVERAGE: o->coverage_png = val; break;
     }

@@ -42,6 +42,23 @@ int eigcal_cli_parse_double_strict(const char *s, double *v)
     return (*end != '\0' || errno == ERANGE || !isfinite(*v)) ? -EINVAL : 0;
 }
 
+double eigcal_cli_real_in(const char *v, double lo, double hi, int open_lo, const char **bad,
+                          const char *msg)
+{
+    double d = 0.0;
+    if (eigcal_cli_parse_double_strict(v, &d) != 0 || d < lo || d > hi || (open_lo && d == lo))
+        *bad = msg;
+    return d;
+}
+
+long eigcal_cli_int_in(const char *v, long lo, long hi, const char **bad, const char *msg)
+{
+    long l = 0;
+    if (eigcal_cli_parse_long(v, lo, hi, &l) != 0)
+        *bad = msg;
+    return l;
+}
+
 int eigcal_cli_parse_double_range(const char *s, double lo, double hi, double *v)
 {
     double d;

@@ -88,6 +88,16 @@ struct eigcal_cli_number {
 int eigcal_cli_number_option(const char *tool, const struct eigcal_cli_number *t, int id,
                              const char *v);
 
+/* The value of a number option inside an option loop: v parsed strictly (finite, nothing
+ * after it) and in [lo, hi] (lo excluded when open_lo), else *bad = msg (a usage message
+ * with one %s for the value; *bad is left alone when the value is good). Returns the value
+ * parsed (0 when it did not parse). */
+double eigcal_cli_real_in(const char *v, double lo, double hi, int open_lo, const char **bad,
+                          const char *msg);
+
+/* The same for an integer in [lo, hi] (eigcal_cli_parse_long). */
+long eigcal_cli_int_in(const char *v, long lo, long hi, const char **bad, const char *msg);
+
 /* For --covered-only: the covered theta (radians) of a calibration read from path into
  * *theta. Returns 0, or 1 after printing an error when the file records no coverage. */
 int eigcal_cli_covered_theta(const char *tool, const struct eigcal_calib *c, const char *path,
