@@ -31,13 +31,25 @@ CHROMIUM=$(command -v chromium || command -v chromium-browser || true)
 # page is opened and closed as a tab through the DevTools HTTP endpoints (/json/new,
 # /json/close), which is what closing and reopening it in a real browser does.
 if [ -n "$CHROMIUM" ]; then
-    "$CHROMIUM" --headless=new --no-sandbox --disable-gpu --no-first-run \
+    # (its own process group: the wrapper script, the browser and its helper processes all
+    # stop at exit, before the profile folder is removed)
+    setsid "$CHROMIUM" --headless=new --no-sandbox --disable-gpu --no-first-run \
         --no-default-browser-check --disable-background-timer-throttling \
         --disable-renderer-backgrounding --disable-backgrounding-occluded-windows \
         --disable-extensions --user-data-dir="$T/prof" --remote-debugging-address=127.0.0.1 \
         --remote-debugging-port=0 --window-size=640,400 about:blank > "$T/chromium.log" 2>&1 &
     bpid=$!
-    trap 'kill "$bpid" 2>/dev/null; wait "$bpid" 2>/dev/null; rm -rf "$T"' EXIT
+    stop_browser() { # (under set -e: nothing here may fail)
+        kill -s TERM -- "-$bpid" 2>/dev/null || true
+        wait "$bpid" 2>/dev/null || true
+        i=0
+        while kill -0 -- "-$bpid" 2>/dev/null && [ "$i" -lt 50 ]; do sleep 0.1; i=$((i + 1)); done
+        kill -s KILL -- "-$bpid" 2>/dev/null || true
+        # a helper process may still be writing the profile for a moment
+        i=0
+        until rm -rf "$T" 2>/dev/null || [ "$i" -ge 20 ]; do sleep 0.2; i=$((i + 1)); done
+    }
+    trap 'st=$?; stop_browser; exit $st' EXIT
 fi
 devtools() { # PATH: the DevTools endpoint's answer
     curl -s -m 10 -X PUT "http://127.0.0.1:$(head -n 1 "$T/prof/DevToolsActivePort")$1"
