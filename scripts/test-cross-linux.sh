@@ -57,13 +57,14 @@ same_lines() {
                d = $i - f[i]; if (d < 0) d = -d; if (d > m) m = d } }
          END { if (bad || FNR != length(a)) exit 1; printf "%g\n", m + 0; exit !(m <= 1e-9) }' "$1" "$2"
 }
-# Every file of session folder A is byte-identical in B and the other way round.
+# Every file of session folder A is byte-identical in B and the other way round (prints the
+# count; else says the first difference and returns 1: reported, not required).
 same_session() {
     (cd "$1" && find . -type f | sort) > "$OUT/files-a.txt"
     (cd "$2" && find . -type f | sort) > "$OUT/files-b.txt"
-    cmp -s "$OUT/files-a.txt" "$OUT/files-b.txt" || fail "$1 and $2 list different files"
+    cmp -s "$OUT/files-a.txt" "$OUT/files-b.txt" || { echo "the two list different files"; return 1; }
     while read -r f; do
-        cmp -s "$1/$f" "$2/$f" || fail "$1/$f and $2/$f differ"
+        cmp -s "$1/$f" "$2/$f" || { echo "${f#./} first differs"; return 1; }
     done < "$OUT/files-a.txt"
     echo "$(wc -l < "$OUT/files-a.txt") files byte-identical"
 }

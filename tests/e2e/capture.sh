@@ -145,15 +145,17 @@ set -e
 echo "ok resume after a stop in the first position: position 0 taken again, $n1 frames"
 
 # 5. Ctrl-C mid-session (unattended --interval rig): exit 1, session valid.
-env EIGCAL_FAKECAM_LENS=$LENS "$PRE" $RUN "$BIN/eigcal-capture" --display fb:/dev/fb0 \
+# (under an emulator on a loaded machine a pattern can take longer than the default
+# --timeout: $SLOW; the wait for position 0 is bounded by the clock, not by a count of polls)
+env EIGCAL_FAKECAM_LENS=$LENS "$PRE" $RUN "$BIN/eigcal-capture" --display fb:/dev/fb0 $SLOW \
     --warmup 0.2 --positions 20 --interval 0 --period 100 --no-feedback -o "$T/int" \
     < /dev/null > "$T/int.out" 2> "$T/int.err" &
 pid=$!
-i=0
-while [ "$i" -lt "$((TMO * 10 / 3))" ] && ! grep -q "^position 0: " "$T/int.out" 2>/dev/null; do
-    sleep 0.1; i=$((i + 1))
+until_s=$(( $(date +%s) + TMO / 3 ))
+while [ "$(date +%s)" -lt "$until_s" ] && ! grep -q "^position 0: [0-9]* frames saved" "$T/int.out" 2>/dev/null; do
+    sleep 0.1
 done
-kill -INT "$pid"
+kill -INT "$pid" 2>/dev/null || { cat "$T/int.out" "$T/int.err"; fail "Ctrl-C: the capture had already ended"; }
 set +e
 wait "$pid"; rc=$?
 set -e
