@@ -79,6 +79,47 @@ int eigcal_chains_append(struct eigcal_chains *c, int n, const double *xy)
 
 /* ---- Gaussian smoothing ---------------------------------------------------------------- */
 
+/* The passes run in blocks of GAUSS_BLOCK pixels, a count the vectoriser of GCC's -O2 takes
+ * (its cheap cost model refuses loops of unknown length); each output is still the sum
+ * 0 + k[0] p[0] + k[1] p[1] + ... in that order, so the bytes do not change. */
+#define GAUSS_BLOCK 8
+
+/* out[x] = sum of k[i] line[x + i], i = 0..2r, for x in [0, w). */
+static void gauss_row(const float *restrict line, float *restrict out, int w,
+                      const float *restrict k, int r)
+{
+    int x = 0;
+    for (; x + GAUSS_BLOCK <= w; x += GAUSS_BLOCK) {
+        float acc[GAUSS_BLOCK];
+        for (int j = 0; j < GAUSS_BLOCK; j++)
+            acc[j] = 0.0f;
+        for (int i = 0; i <= 2 * r; i++) {
+            float kk = k[i];
+            for (int j = 0; j < GAUSS_BLOCK; j++)
+                acc[j] += kk * line[x + i + j];
+        }
+        for (int j = 0; j < GAUSS_BLOCK; j++)
+            out[x + j] = acc[j];
+    }
+    for (; x < w; x++) {
+        float acc = 0.0f;
+        for (int i = 0; i <= 2 * r; i++)
+            acc += k[i] * line[x + i];
+        out[x] = acc;
+    }
+}
+
+/* out[x] += kk src[x] for x in [0, w). */
+static void gauss_acc(float *restrict out, const float *restrict src, float kk, int w)
+{
+    int x = 0;
+    for (; x + GAUSS_BLOCK <= w; x += GAUSS_BLOCK)
+        for (int j = 0; j < GAUSS_BLOCK; j++)
+            out[x + j] += kk * src[x + j];
+    for (; x < w; x++)
+        out[x] += kk * src[x];
+}
+
 int eigcal_edges_gauss(float *img, int w, int h, double sigma)
 {
     if (w <= 0 || h <= 0 || img == NULL)
@@ -115,14 +156,7 @@ int eigcal_edges_gauss(float *img, int w, int h, double sigma)
             line[r + w + i] = row[w - 1];
         }
         memcpy(line + r, row, (size_t)w * sizeof *row);
-        float *out = tmp + (size_t)y * (size_t)w;
-        for (int x = 0; x < w; x++) {
-            const float *p = line + x;
-            float acc = 0.0f;
-            for (int i = 0; i <= 2 * r; i++)
-                acc += k[i] * p[i];
-            out[x] = acc;
-        }
+        gauss_row(line, tmp + (size_t)y * (size_t)w, w, k, r);
     }
     /* Columns: accumulate whole rows (cache friendly), from tmp back into img. */
     for (int y = 0; y < h; y++) {
@@ -132,10 +166,7 @@ int eigcal_edges_gauss(float *img, int w, int h, double sigma)
         for (int i = -r; i <= r; i++) {
             int yy = y + i;
             yy = yy < 0 ? 0 : (yy >= h ? h - 1 : yy);
-            const float *src = tmp + (size_t)yy * (size_t)w;
-            float kk = k[i + r];
-            for (int x = 0; x < w; x++)
-                out[x] += kk * src[x];
+            gauss_acc(out, tmp + (size_t)yy * (size_t)w, k[i + r], w);
         }
     }
     free(line);
@@ -206,18 +237,22 @@ int eigcal_edges_maxmin(const float *in, int w, int h, int r, float *out_max, fl
 
 /* ---- Mask morphology ------------------------------------------------------------------ */
 
-/* One pass of the square erosion along a line of n samples spaced by step. */
-static void erode_line(unsigned char *m, int n, ptrdiff_t step, int r, int *run)
+/* The square erosion runs row by row: each pass keeps, per line, the count of inside samples
+ * in a row up to the one read, and a sample r behind it stays inside when that count covers
+ * its whole window of 2r + 1 (the vertical pass does all columns at once, reading the mask
+ * in memory order). Outside the image counts as outside. */
+static void erode_row(unsigned char *m, int n, int r)
 {
-    /* run[i] = number of inside samples among the first i. */
-    run[0] = 0;
-    for (int i = 0; i < n; i++)
-        run[i + 1] = run[i] + (m[(ptrdiff_t)i * step] != 0);
-    for (int i = 0; i < n; i++) {
-        int a = i - r, b = i + r + 1;
-        int inside = (a >= 0 && b <= n && run[b] - run[a] == 2 * r + 1);
-        m[(ptrdiff_t)i * step] = (unsigned char)inside;
+    int cnt = 0;
+    for (int j = 0; j < n; j++) {
+        cnt = m[j] ? cnt + 1 : 0;
+        if (j >= 2 * r)
+            m[j - r] = (unsigned char)(cnt >= 2 * r + 1);
     }
+    for (int i = 0; i < n && i < r; i++)
+        m[i] = 0;
+    for (int i = n - r > 0 ? n - r : 0; i < n; i++)
+        m[i] = 0;
 }
 
 int eigcal_edges_erode(unsigned char *mask, int w, int h, int r)
@@ -226,14 +261,25 @@ int eigcal_edges_erode(unsigned char *mask, int w, int h, int r)
         return -EINVAL;
     if (r == 0)
         return 0;
-    int *run = malloc(((size_t)(w > h ? w : h) + 1) * sizeof *run);
-    if (run == NULL)
+    int *cnt = calloc((size_t)w, sizeof *cnt);
+    if (cnt == NULL)
         return -ENOMEM;
     for (int y = 0; y < h; y++)
-        erode_line(mask + (size_t)y * (size_t)w, w, 1, r, run);
-    for (int x = 0; x < w; x++)
-        erode_line(mask + x, h, w, r, run);
-    free(run);
+        erode_row(mask + (size_t)y * (size_t)w, w, r);
+    for (int j = 0; j < h; j++) {
+        const unsigned char *in = mask + (size_t)j * (size_t)w;
+        for (int x = 0; x < w; x++)
+            cnt[x] = in[x] ? cnt[x] + 1 : 0;
+        if (j >= 2 * r) {
+            unsigned char *out = mask + (size_t)(j - r) * (size_t)w;
+            for (int x = 0; x < w; x++)
+                out[x] = (unsigned char)(cnt[x] >= 2 * r + 1);
+        }
+    }
+    for (int y = 0; y < h; y++)
+        if (y < r || y >= h - r)
+            memset(mask + (size_t)y * (size_t)w, 0, (size_t)w);
+    free(cnt);
     return 0;
 }
 
@@ -250,73 +296,96 @@ int eigcal_edges_dilate(unsigned char *mask, int w, int h, int r)
     return rc;
 }
 
+/* A run of inside pixels [x0, x1) of one row, and its union-find parent (a run index). */
+struct mask_run {
+    int x0, x1, parent;
+    long area; /* the component's, at its root */
+};
+
+static int run_root(struct mask_run *r, int i)
+{
+    int root = i;
+    while (r[root].parent != root)
+        root = r[root].parent;
+    while (r[i].parent != root) {
+        int next = r[i].parent;
+        r[i].parent = root;
+        i = next;
+    }
+    return root;
+}
+
+/* The components are found on runs, not pixels (a screen mask has a few runs per row): each
+ * run is joined to the runs of the row above that share a column with it. */
 long eigcal_edges_keep_large(unsigned char *mask, int w, int h, double frac)
 {
     if (mask == NULL || w <= 0 || h <= 0)
         return -EINVAL;
-    size_t n = (size_t)w * (size_t)h;
-    int *label = calloc(n, sizeof *label);
-    int *queue = malloc(n * sizeof *queue);
-    long *area = NULL;
-    size_t cap = 0;
-    int nlab = 0;
-    if (label == NULL || queue == NULL) {
-        free(label);
-        free(queue);
+    struct mask_run *run = NULL;
+    int *row_start = malloc(((size_t)h + 1) * sizeof *row_start);
+    size_t nrun = 0, cap = 0;
+    if (row_start == NULL)
         return -ENOMEM;
-    }
-    for (size_t s = 0; s < n; s++) {
-        if (!mask[s] || label[s])
-            continue;
-        if ((size_t)nlab + 1 >= cap) {
-            size_t nc = cap ? 2 * cap : 64;
-            long *a = realloc(area, nc * sizeof *a);
-            if (a == NULL) {
-                free(label);
-                free(queue);
-                free(area);
-                return -ENOMEM;
+    for (int y = 0; y < h; y++) {
+        const unsigned char *m = mask + (size_t)y * (size_t)w;
+        row_start[y] = (int)nrun;
+        for (int x = 0; x < w;) {
+            if (!m[x]) {
+                x++;
+                continue;
             }
-            area = a;
-            cap = nc;
-        }
-        int id = ++nlab;
-        long cnt = 0;
-        size_t qh = 0, qt = 0;
-        queue[qt++] = (int)s;
-        label[s] = id;
-        while (qh < qt) {
-            int p = queue[qh++];
-            int x = p % w, y = p / w;
-            cnt++;
-            int nb[4] = {x > 0 ? p - 1 : -1, x < w - 1 ? p + 1 : -1, y > 0 ? p - w : -1,
-                         y < h - 1 ? p + w : -1};
-            for (int k = 0; k < 4; k++) {
-                int q = nb[k];
-                if (q >= 0 && mask[q] && !label[q]) {
-                    label[q] = id;
-                    queue[qt++] = q;
+            int x0 = x;
+            while (x < w && m[x])
+                x++;
+            if (nrun == cap || nrun >= (size_t)INT_MAX) {
+                size_t nc = cap ? 2 * cap : 1024;
+                struct mask_run *p = nrun < (size_t)INT_MAX ? realloc(run, nc * sizeof *p) : NULL;
+                if (p == NULL) {
+                    free(run);
+                    free(row_start);
+                    return -ENOMEM;
                 }
+                run = p;
+                cap = nc;
             }
+            run[nrun].x0 = x0;
+            run[nrun].x1 = x;
+            run[nrun].parent = (int)nrun;
+            run[nrun].area = 0;
+            nrun++;
         }
-        area[id] = cnt;
+    }
+    row_start[h] = (int)nrun;
+    for (int y = 1; y < h; y++) {
+        int a = row_start[y - 1], ae = row_start[y], b = row_start[y], be = row_start[y + 1];
+        while (a < ae && b < be) {
+            if (run[a].x1 > run[b].x0 && run[b].x1 > run[a].x0) {
+                int ra = run_root(run, a), rb = run_root(run, b);
+                if (ra != rb)
+                    run[ra > rb ? ra : rb].parent = ra < rb ? ra : rb;
+            }
+            if (run[a].x1 < run[b].x1)
+                a++;
+            else
+                b++;
+        }
     }
     long best = 0, kept = 0;
-    for (int i = 1; i <= nlab; i++)
-        if (area[i] > best)
-            best = area[i];
-    for (size_t s = 0; s < n; s++) {
-        if (!mask[s])
-            continue;
-        if ((double)area[label[s]] >= frac * (double)best) {
-            kept++;
-        } else {
-            mask[s] = 0;
+    for (size_t i = 0; i < nrun; i++)
+        run[run_root(run, (int)i)].area += run[i].x1 - run[i].x0;
+    for (size_t i = 0; i < nrun; i++)
+        if (run[i].parent == (int)i && run[i].area > best)
+            best = run[i].area;
+    for (int y = 0; y < h; y++)
+        for (int i = row_start[y]; i < row_start[y + 1]; i++) {
+            if ((double)run[run_root(run, i)].area >= frac * (double)best)
+                kept += run[i].x1 - run[i].x0;
+            else
+                memset(mask + (size_t)y * (size_t)w + (size_t)run[i].x0, 0,
+                       (size_t)(run[i].x1 - run[i].x0));
         }
-    }
-    free(label);
-    free(queue);
-    free(area);
+    free(run);
+    free(row_start);
     return kept;
 }
 
