@@ -27,6 +27,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -63,8 +64,10 @@ void eigcal_extract_refs_free(struct eigcal_extract_refs *refs)
     free(refs->white);
     free(refs->black);
     free(refs->mask);
-    refs->white = refs->black = NULL;
+    free(refs->scratch);
+    refs->white = refs->black = refs->scratch = NULL;
     refs->mask = NULL;
+    refs->cap = 0;
 }
 
 static int idx16(float v)
@@ -83,21 +86,39 @@ struct bbox {
     int x0, y0, w, h;
 };
 
+/* Whether the n bytes at p are all zero (eight at a time: most rows of a mask are). */
+static int all_zero(const unsigned char *p, int n)
+{
+    int i = 0;
+    for (; i + 8 <= n; i += 8) {
+        uint64_t v;
+        memcpy(&v, p + i, sizeof v);
+        if (v != 0)
+            return 0;
+    }
+    for (; i < n; i++)
+        if (p[i])
+            return 0;
+    return 1;
+}
+
 static struct bbox mask_bbox(const unsigned char *mask, int w, int h, int pad)
 {
     int x0 = w, y0 = h, x1 = -1, y1 = -1;
     for (int y = 0; y < h; y++) {
         const unsigned char *row = mask + (size_t)y * (size_t)w;
-        for (int x = 0; x < w; x++)
-            if (row[x]) {
-                if (x < x0)
-                    x0 = x;
-                if (x > x1)
-                    x1 = x;
-                if (y < y0)
-                    y0 = y;
-                y1 = y;
-            }
+        if (all_zero(row, w))
+            continue;
+        int a = 0, b = w - 1;
+        while (!row[a])
+            a++;
+        while (!row[b])
+            b--;
+        x0 = a < x0 ? a : x0;
+        x1 = b > x1 ? b : x1;
+        if (y < y0)
+            y0 = y;
+        y1 = y;
     }
     struct bbox b = {0, 0, 0, 0};
     if (x1 < 0)
@@ -176,13 +197,15 @@ static void scan_widths(const float *N, const unsigned char *mask, int w, int h,
 }
 
 /* The mean (black - white) width imbalance of the frames linearised with gamma g, inside the
- * box bb (cmask: the mask cropped to it; N: bb.w * bb.h floats of work). */
-static double width_imbalance(const float *we, const float *be, int w, struct bbox bb,
-                              const unsigned char *cmask,
-                              const struct eigcal_grayf *const *stripes, int nstripes,
-                              double sigma, double g, float *lut, float *N, long *count)
+ * box of cn pixels and bw columns (cmask: the mask cropped to it; N: cn floats of work). The
+ * frames come as 16-bit indices over the box (ix: white, black, then nf stripe frames, cn
+ * each), computed once for the whole search. */
+static double width_imbalance(const unsigned short *ix, int nf, int bw, int bh,
+                              const unsigned char *cmask, double sigma, double g, float *lut,
+                              float *N, long *count)
 {
     struct width_sum ws = {0.0, 0};
+    size_t cn = (size_t)bw * (size_t)bh;
     /* lut[65536 ...] lists the indices in use (count first): 256 of them for 8-bit frames. */
     const float *used = lut + 65536;
     int nused = (int)used[0];
@@ -190,19 +213,17 @@ static double width_imbalance(const float *we, const float *be, int w, struct bb
         int i = (int)used[k];
         lut[i] = (float)pow((double)i / 65535.0, g);
     }
-    for (int f = 0; f < nstripes && f < GAMMA_MAX_FRAMES; f++) {
-        const float *e = stripes[f]->data;
-        for (int y = 0; y < bb.h; y++)
-            for (int x = 0; x < bb.w; x++) {
-                size_t i = (size_t)(y + bb.y0) * (size_t)w + (size_t)(x + bb.x0);
-                float wl = lut[idx16(we[i])], bl = lut[idx16(be[i])], c = wl - bl;
-                float v = c > 1e-4f ? (lut[idx16(e[i])] - bl) / c : 0.5f;
-                N[(size_t)y * (size_t)bb.w + (size_t)x] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
-            }
-        if (eigcal_edges_gauss(N, bb.w, bb.h, sigma) != 0)
+    for (int f = 0; f < nf; f++) {
+        const unsigned short *iw = ix, *ib = ix + cn, *ie = ix + (size_t)(2 + f) * cn;
+        for (size_t i = 0; i < cn; i++) {
+            float wl = lut[iw[i]], bl = lut[ib[i]], c = wl - bl;
+            float v = c > 1e-4f ? (lut[ie[i]] - bl) / c : 0.5f;
+            N[i] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
+        }
+        if (eigcal_edges_gauss(N, bw, bh, sigma) != 0)
             break;
-        scan_widths(N, cmask, bb.w, bb.h, 0, &ws);
-        scan_widths(N, cmask, bb.w, bb.h, 1, &ws);
+        scan_widths(N, cmask, bw, bh, 0, &ws);
+        scan_widths(N, cmask, bw, bh, 1, &ws);
     }
     *count = ws.n;
     return ws.n ? ws.sum / (double)ws.n : 0.0;
@@ -225,12 +246,14 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
     if (bb.w < 8 || bb.h < 8)
         return 0.0;
     size_t cn = (size_t)bb.w * (size_t)bb.h;
+    int nf = nstripes < GAMMA_MAX_FRAMES ? nstripes : GAMMA_MAX_FRAMES;
     float *lut = malloc(2 * 65536 * sizeof *lut + sizeof *lut);
     float *N = malloc(cn * sizeof *N);
     unsigned char *cmask = malloc(cn);
+    unsigned short *ix = malloc((size_t)(2 + nf) * cn * sizeof *ix);
     double g = 0.0;
     long cnt = 0;
-    if (lut == NULL || N == NULL || cmask == NULL)
+    if (lut == NULL || N == NULL || cmask == NULL || ix == NULL)
         goto done;
     {
         /* The encoded values that occur (references and the frames used), so that each
@@ -238,13 +261,18 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
         unsigned char *seen = calloc(65536, 1);
         if (seen == NULL)
             goto done;
-        for (int y = 0; y < bb.h; y++)
-            for (int x = 0; x < bb.w; x++) {
-                size_t i = (size_t)(y + bb.y0) * (size_t)w + (size_t)(x + bb.x0);
-                seen[idx16(white->data[i])] = seen[idx16(black->data[i])] = 1;
-                for (int f = 0; f < nstripes && f < GAMMA_MAX_FRAMES; f++)
-                    seen[idx16(stripes[f]->data[i])] = 1;
+        for (int f = 0; f < 2 + nf; f++) {
+            const float *src = f == 0 ? white->data : f == 1 ? black->data : stripes[f - 2]->data;
+            unsigned short *dst = ix + (size_t)f * cn;
+            for (int y = 0; y < bb.h; y++) {
+                const float *row = src + (size_t)(y + bb.y0) * (size_t)w + (size_t)bb.x0;
+                for (int x = 0; x < bb.w; x++) {
+                    int k = idx16(row[x]);
+                    seen[k] = 1;
+                    *dst++ = (unsigned short)k;
+                }
             }
+        }
         int nu = 0;
         for (int i = 0; i < 65536; i++)
             if (seen[i])
@@ -258,12 +286,10 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
     /* The imbalance grows with gamma (too low a gamma leaves the half level on the dark side
      * of every edge: white stripes look wider). Regula falsi (Illinois) on 0.4..4. */
     double a = 1.0, b = 3.0;
-    double fa = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes, sigma,
-                                a, lut, N, &cnt);
+    double fa = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, a, lut, N, &cnt);
     if (cnt < 100)
         goto done;
-    double fb = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes, sigma,
-                                b, lut, N, &cnt);
+    double fb = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, b, lut, N, &cnt);
     if (cnt < 100)
         goto done;
     if ((fa < 0.0) == (fb < 0.0)) {
@@ -272,14 +298,12 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
             a = b;
             fa = fb;
             b = 4.0;
-            fb = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
-                                 sigma, b, lut, N, &cnt);
+            fb = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, b, lut, N, &cnt);
         } else {
             b = a;
             fb = fa;
             a = 0.4;
-            fa = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
-                                 sigma, a, lut, N, &cnt);
+            fa = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, a, lut, N, &cnt);
         }
         if (cnt < 100 || (fa < 0.0) == (fb < 0.0))
             goto done;
@@ -290,8 +314,7 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
         double m = (a * fb - b * fa) / (fb - fa);
         if (!(m > a && m < b))
             m = 0.5 * (a + b);
-        double fm = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
-                                    sigma, m, lut, N, &cnt);
+        double fm = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, m, lut, N, &cnt);
         if ((fm < 0.0) == (fa < 0.0)) {
             a = m;
             fa = fm;
@@ -316,13 +339,15 @@ done:
     free(lut);
     free(N);
     free(cmask);
+    free(ix);
     return g;
 }
 
 /* ---- references and mask --------------------------------------------------------------- */
 
-/* The q-quantile (0..1) of the positive values of c (n of them), by a histogram over 0..1. */
-static double positive_quantile(const float *c, size_t n, double q)
+/* The q-quantile (0..1) of the positive values of a - b (b NULL: of a; n of them), by a
+ * histogram over 0..1. */
+static double positive_quantile(const float *a, const float *b, size_t n, double q)
 {
     enum { NB = 4096 };
     static const int nb = NB;
@@ -330,21 +355,22 @@ static double positive_quantile(const float *c, size_t n, double q)
     long total = 0;
     memset(hist, 0, sizeof hist);
     for (size_t i = 0; i < n; i++) {
-        if (!(c[i] > 0.0f))
+        float c = b != NULL ? a[i] - b[i] : a[i];
+        if (!(c > 0.0f))
             continue;
-        int b = (int)((double)c[i] * (double)nb);
-        if (b >= nb)
-            b = nb - 1;
-        hist[b]++;
+        int k = (int)((double)c * (double)nb);
+        if (k >= nb)
+            k = nb - 1;
+        hist[k]++;
         total++;
     }
     if (total == 0)
         return 0.0;
     long target = (long)(q * (double)total), acc = 0;
-    for (int b = 0; b < nb; b++) {
-        acc += hist[b];
+    for (int k = 0; k < nb; k++) {
+        acc += hist[k];
         if (acc > target)
-            return ((double)b + 0.5) / (double)nb;
+            return ((double)k + 0.5) / (double)nb;
     }
     return 1.0;
 }
@@ -355,6 +381,39 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
                               const struct eigcal_extract_options *o, char *err, size_t errlen)
 {
     memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
+    return eigcal_extract_refs_rebuild(refs, white, black, stripes, nstripes, o, err, errlen);
+}
+
+/* White, black, mask and (with scratch) five frames of work for n pixels in refs, kept from
+ * an earlier build when large enough. 0 or -ENOMEM. */
+static int refs_reserve(struct eigcal_extract_refs *refs, size_t n, int scratch)
+{
+    if (refs->cap < n) {
+        eigcal_extract_refs_free(refs);
+        refs->white = malloc(n * sizeof *refs->white);
+        refs->black = malloc(n * sizeof *refs->black);
+        refs->mask = malloc(n);
+        if (refs->white == NULL || refs->black == NULL || refs->mask == NULL)
+            return -ENOMEM;
+        refs->cap = n;
+    }
+    if (scratch && refs->scratch == NULL) {
+        refs->scratch = malloc(5 * refs->cap * sizeof *refs->scratch);
+        if (refs->scratch == NULL)
+            return -ENOMEM;
+    }
+    return 0;
+}
+
+int eigcal_extract_refs_rebuild(struct eigcal_extract_refs *refs, const struct eigcal_grayf *white,
+                                const struct eigcal_grayf *black,
+                                const struct eigcal_grayf *const *stripes, int nstripes,
+                                const struct eigcal_extract_options *o, char *err, size_t errlen)
+{
+    refs->width = refs->height = 0;
+    refs->gamma = 0.0;
+    refs->gamma_estimated = 0;
+    refs->mask_pixels = 0;
     if (o == NULL || nstripes < 0 || (nstripes > 0 && stripes == NULL) ||
         ((white == NULL) != (black == NULL)) || (white == NULL && nstripes < 1)) {
         eigcal_set_err(err, errlen, "extract: bad arguments (no references and no stripes)");
@@ -383,31 +442,18 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
     size_t n = (size_t)w * (size_t)h;
     int has_refs = white != NULL;
     int rr = o->ref_radius > 0 ? o->ref_radius : ((w < h ? w : h) / 40 > 4 ? (w < h ? w : h) / 40 : 4);
-    float *we = NULL, *be = NULL;
-    /* (calloc: every path fills c, but GCC 12 for armhf cannot see it and warns that
-     * positive_quantile may read it uninitialised.) */
-    float *c = calloc(n, sizeof *c);
-    unsigned char *mask = malloc(n);
-    refs->white = malloc(n * sizeof *refs->white);
-    refs->black = malloc(n * sizeof *refs->black);
-    if (c == NULL || mask == NULL || refs->white == NULL || refs->black == NULL)
+    float *we, *be;
+    if (refs_reserve(refs, n, !has_refs) != 0)
         goto nomem;
+    unsigned char *mask = refs->mask;
     if (has_refs) {
         we = white->data;
         be = black->data;
     } else {
         /* Estimates: per-pixel extremes over the stripes, spread over rr px. */
-        float *mx = malloc(n * sizeof *mx), *mn = malloc(n * sizeof *mn);
-        we = malloc(n * sizeof *we);
-        be = malloc(n * sizeof *be);
-        if (mx == NULL || mn == NULL || we == NULL || be == NULL) {
-            free(mx);
-            free(mn);
-            free(we);
-            free(be);
-            we = be = NULL;
-            goto nomem;
-        }
+        float *mx = refs->scratch, *mn = mx + n, *wes = mn + n, *bes = wes + n, *c = bes + n;
+        we = wes;
+        be = bes;
         /* Extremes of lightly smoothed frames: the maximum of raw noisy samples would sit
          * three noise deviations above the white. */
         int rc = 0;
@@ -424,9 +470,9 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
          * in every frame. A single frame changes nowhere: then its local range has to do,
          * which the background's own edges can pass (the session reports it). */
         if (nstripes == 1 && rc == 0) {
-            rc = eigcal_edges_maxmin(mx, w, h, rr, we, NULL);
+            rc = eigcal_edges_maxmin(mx, w, h, rr, wes, NULL);
             if (rc == 0)
-                rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, be);
+                rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, bes);
             for (size_t i = 0; i < n && rc == 0; i++)
                 c[i] = we[i] - be[i];
         } else {
@@ -436,7 +482,7 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
         /* (From one frame, at least half the screen's contrast: the background's local
          * range comes close to a quarter of it.) */
         double frac = nstripes == 1 && o->mask_threshold < 0.5 ? 0.5 : o->mask_threshold;
-        double thr0 = frac * positive_quantile(c, n, 0.99);
+        double thr0 = frac * positive_quantile(c, NULL, n, 0.99);
         if (thr0 < 4.0 / 255.0)
             thr0 = 4.0 / 255.0;
         for (size_t i = 0; i < n; i++)
@@ -446,22 +492,18 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
         if (rc == 0 && nstripes > 1)
             rc = eigcal_edges_erode(mask, w, h, rr);
         if (rc == 0 && nstripes > 1)
-            rc = eigcal_edges_maxmin(mx, w, h, rr, we, NULL);
+            rc = eigcal_edges_maxmin(mx, w, h, rr, wes, NULL);
         if (rc == 0 && nstripes > 1)
-            rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, be);
-        free(mx);
-        free(mn);
+            rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, bes);
         if (rc != 0)
             goto nomem;
     }
     if (has_refs) {
-        for (size_t i = 0; i < n; i++)
-            c[i] = we[i] - be[i];
-        double thr = o->mask_threshold * positive_quantile(c, n, 0.99);
+        double thr = o->mask_threshold * positive_quantile(we, be, n, 0.99);
         if (thr < 4.0 / 255.0)
             thr = 4.0 / 255.0;
         for (size_t i = 0; i < n; i++)
-            mask[i] = (unsigned char)((double)c[i] > thr);
+            mask[i] = (unsigned char)((double)(we[i] - be[i]) > thr);
     }
     if (eigcal_edges_keep_large(mask, w, h, 0.2) < 0)
         goto nomem;
@@ -485,22 +527,10 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
         refs->black[i] = refs->lut[idx16(be[i])];
         refs->mask_pixels += mask[i] != 0;
     }
-    refs->mask = mask;
     refs->width = w;
     refs->height = h;
-    free(c);
-    if (!has_refs) {
-        free(we);
-        free(be);
-    }
     return 0;
 nomem:
-    free(c);
-    free(mask);
-    if (!has_refs) {
-        free(we);
-        free(be);
-    }
     eigcal_extract_refs_free(refs);
     eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
     return -ENOMEM;
@@ -530,10 +560,35 @@ static void normalise(const struct eigcal_extract_refs *refs, const struct eigca
     }
 }
 
-static int cmp_float(const void *a, const void *b)
+/* The k-th smallest of a[0..n) (a is reordered): the value a sort would put at a[k], in
+ * linear time (Hoare's selection). N holds no NaN and no negative zero (its differences of
+ * equal non-negative values are +0), so equal keys are equal bytes and the choice among
+ * them cannot show. */
+static float kth_smallest(float *a, int n, int k)
 {
-    float x = *(const float *)a, y = *(const float *)b;
-    return (x > y) - (x < y);
+    int lo = 0, hi = n - 1;
+    while (lo < hi) {
+        float pivot = a[lo + (hi - lo) / 2];
+        int i = lo, j = hi;
+        while (i <= j) {
+            while (a[i] < pivot)
+                i++;
+            while (a[j] > pivot)
+                j--;
+            if (i <= j) {
+                float t = a[i];
+                a[i++] = a[j];
+                a[j--] = t;
+            }
+        }
+        if (k <= j)
+            hi = j;
+        else if (k >= i)
+            lo = i;
+        else
+            break;
+    }
+    return a[k];
 }
 
 #define ROW_MIN_SAMPLES 8   /* plateau pixels a row needs for its own level */
@@ -586,8 +641,7 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
         tmp[y] = NAN;
         if (n < 2 * ROW_MIN_SAMPLES)
             continue;
-        qsort(buf, (size_t)n, sizeof *buf, cmp_float);
-        tmp[y] = buf[(n * 95) / 100];
+        tmp[y] = kth_smallest(buf, n, (n * 95) / 100);
         rows++;
     }
     for (int y = 0; y < h; y++) {
@@ -622,8 +676,7 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
             lv[y] = NAN;
             if (n < ROW_MIN_SAMPLES)
                 continue;
-            qsort(buf, (size_t)n, sizeof *buf, cmp_float);
-            lv[y] = buf[n / 2];
+            lv[y] = kth_smallest(buf, n, n / 2);
             /* Fill the gap since the last row with a level linearly. */
             for (int g = last + 1; g < y; g++)
                 lv[g] = last < 0 ? lv[y]

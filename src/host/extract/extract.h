@@ -124,6 +124,8 @@ struct eigcal_extract_refs {
     float *white, *black;     /* linear light, width * height */
     unsigned char *mask;      /* eroded mask, nonzero inside */
     long mask_pixels;
+    float *scratch;           /* work memory kept for eigcal_extract_refs_rebuild */
+    size_t cap;               /* pixels white, black and mask (and scratch / 5) can hold */
     float lut[65536];         /* encoded value (16-bit index) -> linear light */
 };
 
@@ -135,6 +137,14 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
                               const struct eigcal_grayf *black,
                               const struct eigcal_grayf *const *stripes, int nstripes,
                               const struct eigcal_extract_options *o, char *err, size_t errlen);
+
+/* The same on a refs that eigcal_extract_refs_build (or this) filled before: its memory is
+ * reused (a session's positions share one image size; fresh pages cost more than the pass
+ * that fills them). Free it with eigcal_extract_refs_free, also after a failure. */
+int eigcal_extract_refs_rebuild(struct eigcal_extract_refs *refs, const struct eigcal_grayf *white,
+                                const struct eigcal_grayf *black,
+                                const struct eigcal_grayf *const *stripes, int nstripes,
+                                const struct eigcal_extract_options *o, char *err, size_t errlen);
 
 /* Release the buffers of refs. NULL is fine. */
 void eigcal_extract_refs_free(struct eigcal_extract_refs *refs);
