@@ -38,6 +38,8 @@ static void usage(FILE *out)
             "  --ref-radius PX        without white/black frames: the spread of the\n"
             "                         references taken from the stripes, at least half a\n"
             "                         stripe period (default: min(width, height) / 40)\n"
+            "  --jobs N               threads over the positions (default: one per core;\n"
+            "                         the output is the same for every N)\n"
             "  -q, --quiet            no summary on standard output\n"
             "  -h, --help             this help\n"
             "  --version              the version\n"
@@ -47,7 +49,7 @@ static void usage(FILE *out)
 }
 
 enum { OPT_OUT, OPT_DEBUG, OPT_GAMMA, OPT_SIGMA, OPT_MIN_LENGTH, OPT_SPACING,
-       OPT_MARGIN, OPT_MASK_THRESHOLD, OPT_REF_RADIUS };
+       OPT_MARGIN, OPT_MASK_THRESHOLD, OPT_REF_RADIUS, OPT_JOBS };
 
 static const struct eigcal_cli_option options[] = {
     {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
@@ -59,6 +61,7 @@ static const struct eigcal_cli_option options[] = {
     {"--margin", NULL, 1, OPT_MARGIN, NULL},
     {"--mask-threshold", NULL, 1, OPT_MASK_THRESHOLD, NULL},
     {"--ref-radius", NULL, 1, OPT_REF_RADIUS, NULL},
+    {"--jobs", NULL, 1, OPT_JOBS, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -80,6 +83,7 @@ int main(int argc, char **argv)
          "--mask-threshold needs a fraction in 0.01..0.99"},
         {OPT_REF_RADIUS, 1.0, 1000.0, NULL, &o.ref_radius,
          "--ref-radius needs a whole number of pixels (1..1000)"},
+        {OPT_JOBS, 1.0, 1024.0, NULL, &o.jobs, "--jobs needs a whole number of threads (1..1024)"},
         {0, 0.0, 0.0, NULL, NULL, NULL}};
     eigcal_extract_options_default(&o);
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);

@@ -32,6 +32,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <pthread.h>
+#include <unistd.h>
 #include <cairo/cairo.h>
 
 #include "host/io/session.h"
@@ -983,6 +985,312 @@ static void debug_name(char *buf, size_t len, const char *ddir, const char *file
     snprintf(buf, len, "%s/%s%s", ddir, base, suffix);
 }
 
+/* ---- the session: positions spread over threads, results put together in order ------- */
+
+/* What one stripe frame gave. */
+struct frame_out {
+    struct eigcal_chains ch;
+    struct eigcal_edge_stats st;
+    int left_out; /* eigcal_extract_frame_check refused it (the reason is a warning) */
+};
+
+/* What one position gave, filled by the thread that ran it. The session is put together
+ * from these in the order of the positions afterwards, by the calling thread, so that the
+ * lines file, the report and the first error are those of a run in order, whatever the
+ * number of threads. */
+struct pos_job {
+    int rc;                 /* 0, or the position's first error (message in err) */
+    char *err;              /* errlen bytes, or NULL */
+    int frames_read, ns;
+    int done;               /* stripe frames finished (the ones before the error) */
+    int refs_built, refs_given, gamma_estimated;
+    double gamma;
+    long mask_pixels;
+    int *fidx;              /* session frame of each stripe frame */
+    struct frame_out *fr;
+    char **warn;            /* warnings in the order a run in order adds them */
+    int nwarn;
+};
+
+struct session_run {
+    const char *dir;
+    const struct eigcal_session *s;
+    const struct eigcal_extract_options *o;
+    const int *pos;
+    int npos;
+    size_t errlen;
+    struct pos_job *jobs;
+    pthread_mutex_t lock;
+    pthread_cond_t cond;
+    int next;               /* the next position to take */
+    int stop;               /* positions from here on need not run (one before failed) */
+    int resolved;           /* positions [0, resolved) know their gamma */
+    unsigned char *gamma_done; /* per position: its gamma is settled */
+    double gamma;           /* given, or the first estimate in position order (0: none yet) */
+};
+
+static int job_warn(struct pos_job *j, const char *text)
+{
+    char **w = realloc(j->warn, (size_t)(j->nwarn + 1) * sizeof *w);
+    if (w == NULL)
+        return -ENOMEM;
+    j->warn = w;
+    w[j->nwarn] = malloc(strlen(text) + 1);
+    if (w[j->nwarn] == NULL)
+        return -ENOMEM;
+    strcpy(w[j->nwarn++], text);
+    return 0;
+}
+
+static void job_free(struct pos_job *j)
+{
+    free(j->err);
+    free(j->fidx);
+    if (j->fr != NULL)
+        for (int k = 0; k < j->ns; k++)
+            eigcal_chains_free(&j->fr[k].ch);
+    free(j->fr);
+    for (int i = 0; i < j->nwarn; i++)
+        free(j->warn[i]);
+    free(j->warn);
+}
+
+/* Position pi's gamma is settled (estimated, not estimable, or the position failed). */
+static void gamma_settle(struct session_run *r, int pi, double estimate)
+{
+    pthread_mutex_lock(&r->lock);
+    if (!(r->gamma > 0.0) && estimate > 0.0)
+        r->gamma = estimate;
+    r->gamma_done[pi] = 1;
+    while (r->resolved < r->npos && r->gamma_done[r->resolved])
+        r->resolved++;
+    pthread_cond_broadcast(&r->cond);
+    pthread_mutex_unlock(&r->lock);
+}
+
+/* The gamma position pi is to use: that of the first earlier position that estimated one,
+ * once all earlier positions are settled (0: none, estimate it here). */
+static double gamma_wait(struct session_run *r, int pi)
+{
+    pthread_mutex_lock(&r->lock);
+    while (r->resolved < pi)
+        pthread_cond_wait(&r->cond, &r->lock);
+    double g = r->gamma;
+    pthread_mutex_unlock(&r->lock);
+    return g;
+}
+
+/* Read, reference and trace the frames of position pi into its job; imgs (nframes + 2) and
+ * sp (nframes) are the thread's, refs its references (rebuilt in place). */
+static int run_position(struct session_run *r, int pi, struct eigcal_grayf *imgs,
+                        const struct eigcal_grayf **sp, struct eigcal_extract_refs *refs)
+{
+    const struct eigcal_session *s = r->s;
+    const struct eigcal_extract_options *o = r->o;
+    struct pos_job *j = &r->jobs[pi];
+    char *err = j->err;
+    size_t errlen = r->errlen;
+    int p = r->pos[pi], nw = 0, nb = 0, ns = 0, rc;
+    int settled = 0;
+    char msg[400];
+    j->fidx = malloc((size_t)(s->nframes > 0 ? s->nframes : 1) * sizeof *j->fidx);
+    if (j->fidx == NULL) {
+        eigcal_set_err(err, errlen, "%s: out of memory", r->dir);
+        rc = -ENOMEM;
+        goto done;
+    }
+    /* imgs[0] = white (mean), imgs[1] = black (mean), imgs[2..] = stripes. */
+    for (int i = 0; i < s->nframes; i++) {
+        const struct eigcal_session_frame *f = &s->frames[i];
+        if (f->position != p || f->pattern == EIGCAL_PATTERN_OTHER)
+            continue;
+        if (f->pattern == EIGCAL_PATTERN_STRIPES) {
+            if ((rc = read_frame(s, r->dir, i, &imgs[2 + ns], err, errlen)) != 0)
+                goto done;
+            j->fidx[ns++] = i;
+        } else {
+            int slot = f->pattern == EIGCAL_PATTERN_WHITE ? 0 : 1;
+            struct eigcal_grayf tmp;
+            if ((rc = read_frame(s, r->dir, i, &tmp, err, errlen)) != 0)
+                goto done;
+            if (imgs[slot].data == NULL) {
+                imgs[slot] = tmp;
+            } else {
+                size_t n = (size_t)tmp.width * (size_t)tmp.height;
+                for (size_t k = 0; k < n; k++)
+                    imgs[slot].data[k] += tmp.data[k];
+                eigcal_grayf_free(&tmp);
+            }
+            if (slot == 0)
+                nw++;
+            else
+                nb++;
+        }
+        j->frames_read++;
+    }
+    for (int slot = 0; slot < 2; slot++) {
+        int cnt = slot == 0 ? nw : nb;
+        if (cnt > 1) {
+            size_t n = (size_t)imgs[slot].width * (size_t)imgs[slot].height;
+            for (size_t k = 0; k < n; k++)
+                imgs[slot].data[k] /= (float)cnt;
+        }
+    }
+    j->ns = ns;
+    rc = -ENOMEM;
+    if (ns == 0) {
+        snprintf(msg, sizeof msg, "position %d has no stripe frame (ignored)", p);
+        if (job_warn(j, msg) != 0)
+            goto nomem;
+        rc = 0;
+        goto done;
+    }
+    j->fr = calloc((size_t)ns, sizeof *j->fr);
+    if (j->fr == NULL)
+        goto nomem;
+    if ((nw > 0) != (nb > 0)) {
+        snprintf(msg, sizeof msg,
+                 "position %d has a %s frame but no %s one: references estimated from the "
+                 "stripes", p, nw ? "white" : "black", nw ? "black" : "white");
+        if (job_warn(j, msg) != 0)
+            goto nomem;
+    }
+    int refs_given = nw > 0 && nb > 0;
+    if (!refs_given && ns == 1) {
+        snprintf(msg, sizeof msg,
+                 "position %d has one stripe frame and no white/black frames: its screen "
+                 "mask comes from that frame alone and may let background edges in", p);
+        if (job_warn(j, msg) != 0)
+            goto nomem;
+    }
+    for (int k = 0; k < ns; k++)
+        sp[k] = &imgs[2 + k];
+    /* The camera's gamma does not change with the position: the first estimate serves all
+     * later positions. */
+    struct eigcal_extract_options oo = *o;
+    if (!(oo.gamma > 0.0))
+        oo.gamma = gamma_wait(r, pi);
+    rc = eigcal_extract_refs_rebuild(refs, refs_given ? &imgs[0] : NULL,
+                                     refs_given ? &imgs[1] : NULL, sp, ns, &oo, err, errlen);
+    if (rc != 0)
+        goto done;
+    j->refs_built = 1;
+    j->gamma_estimated = refs->gamma_estimated;
+    gamma_settle(r, pi, refs->gamma_estimated ? refs->gamma : 0.0);
+    settled = 1;
+    j->refs_given = refs_given;
+    j->gamma = refs->gamma;
+    j->mask_pixels = refs->mask_pixels;
+    if (o->debug_dir != NULL) {
+        char path[8192];
+        snprintf(path, sizeof path, "%s/p%03d_mask.png", o->debug_dir, p);
+        if ((rc = debug_mask(path, refs->mask, refs->width, refs->height, err, errlen)) != 0)
+            goto done;
+    }
+    for (int k = 0; k < ns; k++) {
+        const struct eigcal_session_frame *f = &s->frames[j->fidx[k]];
+        struct frame_out *fo = &j->fr[k];
+        char why[300];
+        eigcal_chains_init(&fo->ch);
+        if ((rc = eigcal_extract_frame_check(refs, &imgs[2 + k], why, sizeof why)) < 0) {
+            eigcal_set_err(err, errlen, "%s: out of memory", f->file);
+            goto done;
+        }
+        if (rc == 1) {
+            snprintf(msg, sizeof msg, "%.60s left out: %.300s", f->file, why);
+            if (job_warn(j, msg) != 0)
+                goto nomem;
+            fo->left_out = 1;
+            j->done++;
+            continue;
+        }
+        if ((rc = eigcal_extract_frame(refs, &imgs[2 + k], &oo, &fo->ch, &fo->st, NULL, err,
+                                       errlen)) != 0)
+            goto done;
+        if (o->debug_dir != NULL) {
+            char path[8192];
+            debug_name(path, sizeof path, o->debug_dir, f->file, "_edges.png");
+            if ((rc = debug_edges(path, &imgs[2 + k], refs->mask, &fo->ch, err, errlen)) != 0)
+                goto done;
+        }
+        j->done++;
+    }
+    rc = 0;
+    goto done;
+nomem:
+    eigcal_set_err(err, errlen, "%s: out of memory", r->dir);
+    rc = -ENOMEM;
+done:
+    if (!settled)
+        gamma_settle(r, pi, 0.0);
+    for (int k = 0; k < s->nframes + 2; k++)
+        eigcal_grayf_free(&imgs[k]);
+    j->rc = rc;
+    return rc;
+}
+
+/* One thread: positions in increasing order until none is left or one before failed. */
+static void *session_worker(void *arg)
+{
+    struct session_run *r = arg;
+    size_t nf = (size_t)r->s->nframes;
+    struct eigcal_grayf *imgs = calloc(nf + 2, sizeof *imgs);
+    const struct eigcal_grayf **sp = malloc((nf > 0 ? nf : 1) * sizeof *sp);
+    struct eigcal_extract_refs *refs = malloc(sizeof *refs);
+    if (refs != NULL)
+        memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
+    for (;;) {
+        pthread_mutex_lock(&r->lock);
+        int pi = r->next < r->stop ? r->next++ : -1;
+        pthread_mutex_unlock(&r->lock);
+        if (pi < 0)
+            break;
+        if (imgs == NULL || sp == NULL || refs == NULL) {
+            eigcal_set_err(r->jobs[pi].err, r->errlen, "%s: out of memory", r->dir);
+            r->jobs[pi].rc = -ENOMEM;
+            gamma_settle(r, pi, 0.0);
+        } else if (run_position(r, pi, imgs, sp, refs) == 0) {
+            continue;
+        }
+        pthread_mutex_lock(&r->lock);
+        if (pi < r->stop)
+            r->stop = pi;
+        pthread_mutex_unlock(&r->lock);
+    }
+    free(imgs);
+    free(sp);
+    eigcal_extract_refs_free(refs);
+    free(refs);
+    return NULL;
+}
+
+/* The threads a session uses: o->jobs, or all online cores; at most one per position. */
+static int session_threads(const struct eigcal_extract_options *o, int npos)
+{
+    long n = o->jobs > 0 ? (long)o->jobs : sysconf(_SC_NPROCESSORS_ONLN);
+    if (n < 1)
+        n = 1;
+    if (n > npos)
+        n = npos;
+    return n < 1 ? 1 : (int)n;
+}
+
+/* Run the positions of r over nt threads, the calling one among them (with fewer when the
+ * system refuses more: the calling thread alone still runs them all). */
+static void session_run_all(struct session_run *r, int nt)
+{
+    pthread_t *th = nt > 1 ? malloc((size_t)(nt - 1) * sizeof *th) : NULL;
+    int started = 0;
+    if (th != NULL)
+        for (; started < nt - 1; started++)
+            if (pthread_create(&th[started], NULL, session_worker, r) != 0)
+                break;
+    session_worker(r);
+    for (int i = 0; i < started; i++)
+        pthread_join(th[i], NULL);
+    free(th);
+}
+
 int eigcal_extract_session(const char *dir, const struct eigcal_extract_options *o,
                            struct eigcal_lineset *out, struct eigcal_extract_report *rep,
                            char *err, size_t errlen)
@@ -990,9 +1298,11 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     struct eigcal_extract_report local;
     struct eigcal_session s;
     struct eigcal_extract_options def;
+    struct session_run run;
     if (rep == NULL)
         rep = &local;
     memset(rep, 0, sizeof *rep);
+    memset(&run, 0, sizeof run);
     eigcal_lineset_init(out, 0, 0);
     if (o == NULL) {
         eigcal_extract_options_default(&def);
@@ -1007,23 +1317,23 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     eigcal_lineset_init(out, s.width, s.height);
     int npos = eigcal_session_positions(&s, NULL, 0);
     int *pos = malloc((size_t)(npos > 0 ? npos : 1) * sizeof *pos);
-    int *fidx = malloc((size_t)s.nframes * sizeof *fidx);
-    int *gidx = malloc((size_t)s.nframes * sizeof *gidx);
-    struct eigcal_grayf *imgs = calloc((size_t)s.nframes + 2, sizeof *imgs);
-    const struct eigcal_grayf **sp = malloc((size_t)s.nframes * sizeof *sp);
+    int *gidx = malloc((size_t)(s.nframes > 0 ? s.nframes : 1) * sizeof *gidx);
+    struct pos_job *jobs = calloc((size_t)(npos > 0 ? npos : 1), sizeof *jobs);
+    unsigned char *gdone = calloc((size_t)(npos > 0 ? npos : 1), 1);
+    int locks = 0;
     rep->per_position = calloc((size_t)(npos > 0 ? npos : 1), sizeof *rep->per_position);
-    struct eigcal_chains ch;
-    struct eigcal_extract_refs *refs = malloc(sizeof *refs);
     rc = -EINVAL;
-    eigcal_chains_init(&ch);
-    if (refs != NULL)
-        memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
-    if (pos == NULL || fidx == NULL || gidx == NULL || imgs == NULL || sp == NULL ||
-        rep->per_position == NULL || refs == NULL) {
+    if (pos == NULL || gidx == NULL || jobs == NULL || gdone == NULL || rep->per_position == NULL) {
         eigcal_set_err(err, errlen, "%s: out of memory", dir);
         rc = -ENOMEM;
         goto done;
     }
+    for (int pi = 0; pi < npos && err != NULL && errlen > 0; pi++)
+        if ((jobs[pi].err = calloc(errlen, 1)) == NULL) {
+            eigcal_set_err(err, errlen, "%s: out of memory", dir);
+            rc = -ENOMEM;
+            goto done;
+        }
     eigcal_session_positions(&s, pos, npos);
     rep->positions = npos;
     struct eigcal_extract_options oo = *o;
@@ -1039,123 +1349,68 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                      strerror(-rc));
         goto done;
     }
+    if (pthread_mutex_init(&run.lock, NULL) != 0) {
+        eigcal_set_err(err, errlen, "%s: cannot make a lock", dir);
+        rc = -EAGAIN;
+        goto done;
+    }
+    if (pthread_cond_init(&run.cond, NULL) != 0) {
+        pthread_mutex_destroy(&run.lock);
+        eigcal_set_err(err, errlen, "%s: cannot make a condition variable", dir);
+        rc = -EAGAIN;
+        goto done;
+    }
+    locks = 1;
+    run.dir = dir;
+    run.s = &s;
+    run.o = o;
+    run.pos = pos;
+    run.npos = npos;
+    run.errlen = err != NULL ? errlen : 0;
+    run.jobs = jobs;
+    run.stop = npos;
+    run.gamma_done = gdone;
+    run.gamma = o->gamma > 0.0 ? o->gamma : 0.0;
+    session_run_all(&run, session_threads(o, npos));
+
     int next_gid = 0;
     for (int pi = 0; pi < npos; pi++) {
         int p = pos[pi];
+        struct pos_job *j = &jobs[pi];
         struct eigcal_extract_position *pr = &rep->per_position[pi];
+        int ns = j->ns;
         pr->position = p;
-        int nw = 0, nb = 0, ns = 0;
-        /* imgs[0] = white (mean), imgs[1] = black (mean), imgs[2..] = stripes. */
-        for (int i = 0; i < s.nframes; i++) {
-            const struct eigcal_session_frame *f = &s.frames[i];
-            if (f->position != p || f->pattern == EIGCAL_PATTERN_OTHER)
-                continue;
-            if (f->pattern == EIGCAL_PATTERN_STRIPES) {
-                if ((rc = read_frame(&s, dir, i, &imgs[2 + ns], err, errlen)) != 0)
-                    goto done;
-                fidx[ns++] = i;
-            } else {
-                int slot = f->pattern == EIGCAL_PATTERN_WHITE ? 0 : 1;
-                struct eigcal_grayf tmp;
-                if ((rc = read_frame(&s, dir, i, &tmp, err, errlen)) != 0)
-                    goto done;
-                if (imgs[slot].data == NULL) {
-                    imgs[slot] = tmp;
-                } else {
-                    size_t n = (size_t)tmp.width * (size_t)tmp.height;
-                    for (size_t k = 0; k < n; k++)
-                        imgs[slot].data[k] += tmp.data[k];
-                    eigcal_grayf_free(&tmp);
-                }
-                if (slot == 0)
-                    nw++;
-                else
-                    nb++;
-            }
-            rep->frames_read++;
-        }
-        for (int slot = 0; slot < 2; slot++) {
-            int cnt = slot == 0 ? nw : nb;
-            if (cnt > 1) {
-                size_t n = (size_t)imgs[slot].width * (size_t)imgs[slot].height;
-                for (size_t k = 0; k < n; k++)
-                    imgs[slot].data[k] /= (float)cnt;
-            }
-        }
+        rep->frames_read += j->frames_read;
         pr->stripe_frames = ns;
         rep->stripe_frames += ns;
-        if (ns == 0) {
-            char msg[160];
-            snprintf(msg, sizeof msg, "position %d has no stripe frame (ignored)", p);
-            add_warning(rep, msg);
-            eigcal_grayf_free(&imgs[0]);
-            eigcal_grayf_free(&imgs[1]);
+        for (int i = 0; i < j->nwarn; i++)
+            add_warning(rep, j->warn[i]);
+        if (ns == 0 && j->rc == 0)
             continue;
-        }
-        if ((nw > 0) != (nb > 0)) {
-            char msg[200];
-            snprintf(msg, sizeof msg,
-                     "position %d has a %s frame but no %s one: references estimated from the "
-                     "stripes", p, nw ? "white" : "black", nw ? "black" : "white");
-            add_warning(rep, msg);
-        }
-        int refs_given = nw > 0 && nb > 0;
-        if (!refs_given && ns == 1) {
-            char msg[200];
-            snprintf(msg, sizeof msg,
-                     "position %d has one stripe frame and no white/black frames: its screen "
-                     "mask comes from that frame alone and may let background edges in", p);
-            add_warning(rep, msg);
-        }
-        for (int k = 0; k < ns; k++)
-            sp[k] = &imgs[2 + k];
-        rc = eigcal_extract_refs_build(refs, refs_given ? &imgs[0] : NULL,
-                                       refs_given ? &imgs[1] : NULL, sp, ns, &oo, err, errlen);
-        if (rc != 0)
-            goto done;
-        if (!(oo.gamma > 0.0) && refs->gamma_estimated) {
-            /* The camera's gamma does not change with the position: keep the first. */
-            oo.gamma = refs->gamma;
-            rep->gamma = refs->gamma;
+        if (j->refs_built && !(oo.gamma > 0.0) && j->gamma_estimated) {
+            oo.gamma = j->gamma;
+            rep->gamma = j->gamma;
             rep->gamma_position = p;
         }
-        pr->has_refs = refs_given;
-        pr->gamma = refs->gamma;
-        pr->mask_pixels = refs->mask_pixels;
-        if (o->debug_dir != NULL) {
-            char path[8192];
-            snprintf(path, sizeof path, "%s/p%03d_mask.png", o->debug_dir, p);
-            if ((rc = debug_mask(path, refs->mask, refs->width, refs->height, err, errlen)) != 0)
-                goto done;
-        }
-        for (int k = 0; k < ns; k++) {
-            const struct eigcal_session_frame *f = &s.frames[fidx[k]];
+        pr->has_refs = j->refs_given;
+        pr->gamma = j->gamma;
+        pr->mask_pixels = j->mask_pixels;
+        for (int k = 0; k < j->done; k++) {
+            const struct eigcal_session_frame *f = &s.frames[j->fidx[k]];
+            struct frame_out *fo = &j->fr[k];
+            struct eigcal_chains *ch = &fo->ch;
             char attrs[128], ang[40];
             format_angle(ang, sizeof ang, f->angle);
             snprintf(attrs, sizeof attrs, "position=%d angle=%s", p, ang);
             int gid = next_gid++;
-            ch.nchains = ch.npoints = 0;
-            struct eigcal_edge_stats st;
-            memset(&st, 0, sizeof st);
-            char why[300];
-            if ((rc = eigcal_extract_frame_check(refs, &imgs[2 + k], why, sizeof why)) < 0) {
-                eigcal_set_err(err, errlen, "%s: out of memory", f->file);
-                goto done;
-            }
-            if (rc == 1) {
-                char msg[400];
-                snprintf(msg, sizeof msg, "%.60s left out: %.300s", f->file, why);
-                add_warning(rep, msg);
+            if (fo->left_out) {
                 rep->frames_left_out++;
                 gidx[k] = -1;
-                rc = 0;
                 continue;
             }
-            if ((rc = eigcal_extract_frame(refs, &imgs[2 + k], &oo, &ch, &st, NULL, err, errlen)) != 0)
-                goto done;
             int usable = 0;
-            for (int c = 0; c < ch.nchains; c++)
-                usable += ch.start[c + 1] - ch.start[c] >= EIGCAL_LINES_MIN_POINTS;
+            for (int c = 0; c < ch->nchains; c++)
+                usable += ch->start[c + 1] - ch->start[c] >= EIGCAL_LINES_MIN_POINTS;
             /* A family needs two lines for a direction: with fewer the frame gives no group
              * (its one line, if any, still counts for collinearity). */
             int g = -1;
@@ -1172,11 +1427,11 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             } else {
                 rep->frames_without_group++;
             }
-            for (int c = 0; c < ch.nchains; c++) {
-                int np = ch.start[c + 1] - ch.start[c];
+            for (int c = 0; c < ch->nchains; c++) {
+                int np = ch->start[c + 1] - ch->start[c];
                 if (np < EIGCAL_LINES_MIN_POINTS)
                     continue;
-                if (eigcal_lineset_add_line(out, g, np, ch.xy + 2 * (size_t)ch.start[c]) < 0) {
+                if (eigcal_lineset_add_line(out, g, np, ch->xy + 2 * (size_t)ch->start[c]) < 0) {
                     eigcal_set_err(err, errlen, "%s: cannot add a line (out of memory)", dir);
                     rc = -ENOMEM;
                     goto done;
@@ -1184,25 +1439,26 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                 pr->lines++;
                 pr->points += np;
             }
-            pr->edges.points += st.points;
-            pr->edges.weak += st.weak;
-            pr->edges.chains += st.chains;
-            pr->edges.closed += st.closed;
-            pr->edges.short_dropped += st.short_dropped;
-            pr->edges.corner_splits += st.corner_splits;
-            pr->edges.kept += st.kept;
-            pr->edges.samples += st.samples;
-            if (o->debug_dir != NULL) {
-                char path[8192];
-                debug_name(path, sizeof path, o->debug_dir, f->file, "_edges.png");
-                if ((rc = debug_edges(path, &imgs[2 + k], refs->mask, &ch, err, errlen)) != 0)
-                    goto done;
-            }
+            pr->edges.points += fo->st.points;
+            pr->edges.weak += fo->st.weak;
+            pr->edges.chains += fo->st.chains;
+            pr->edges.closed += fo->st.closed;
+            pr->edges.short_dropped += fo->st.short_dropped;
+            pr->edges.corner_splits += fo->st.corner_splits;
+            pr->edges.kept += fo->st.kept;
+            pr->edges.samples += fo->st.samples;
+        }
+        if (j->rc != 0) {
+            if (err != NULL && errlen > 0)
+                memcpy(err, j->err, errlen);
+            rc = j->rc;
+            goto done;
         }
         /* Orthogonal pairs: angles 90 degrees apart (mod 180). */
         for (int a = 0; a < ns; a++)
             for (int b = a + 1; b < ns; b++) {
-                double d = fmod(fabs(s.frames[fidx[a]].angle - s.frames[fidx[b]].angle), 180.0);
+                double d = fmod(fabs(s.frames[j->fidx[a]].angle - s.frames[j->fidx[b]].angle),
+                                180.0);
                 if (gidx[a] >= 0 && gidx[b] >= 0 && fabs(d - 90.0) < 1e-6 &&
                     eigcal_lineset_add_ortho(out, gidx[a], gidx[b]) == 0)
                     rep->ortho_pairs++;
@@ -1217,9 +1473,6 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         rep->edges.corner_splits += pr->edges.corner_splits;
         rep->edges.kept += pr->edges.kept;
         rep->edges.samples += pr->edges.samples;
-        eigcal_extract_refs_free(refs);
-        for (int k = 0; k < ns + 2; k++)
-            eigcal_grayf_free(&imgs[k]);
     }
     if (rep->frames_without_group > 0) {
         char msg[200];
@@ -1244,17 +1497,17 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     }
     rc = 0;
 done:
-    if (imgs != NULL)
-        for (int k = 0; k < s.nframes + 2; k++)
-            eigcal_grayf_free(&imgs[k]);
-    eigcal_extract_refs_free(refs);
-    free(refs);
-    eigcal_chains_free(&ch);
+    if (locks) {
+        pthread_mutex_destroy(&run.lock);
+        pthread_cond_destroy(&run.cond);
+    }
+    if (jobs != NULL)
+        for (int pi = 0; pi < npos; pi++)
+            job_free(&jobs[pi]);
+    free(jobs);
+    free(gdone);
     free(pos);
-    free(fidx);
     free(gidx);
-    free(imgs);
-    free(sp);
     eigcal_session_free(&s);
     if (rep == &local)
         eigcal_extract_report_free(rep);

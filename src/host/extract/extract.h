@@ -67,6 +67,9 @@ struct eigcal_extract_options {
                                  ceil(3 sigma) + 4, plus ref_radius / 2 without references */
     int ref_radius;           /* spread of the references estimated from stripes, px;
                                  0 = automatic (min(width, height) / 40, at least 4) */
+    int jobs;                 /* threads eigcal_extract_session spreads the positions over;
+                                 0 = one per online core (default). The output is the same
+                                 for every count. */
 };
 
 /* The defaults above. */
