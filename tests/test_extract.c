@@ -460,6 +460,64 @@ static void test_edges_keep_large_components(void **state)
     free(m);
 }
 
+/* Random masks: the components kept are those a pixel flood fill finds large enough. */
+static void test_edges_keep_large_matches_flood_fill(void **state)
+{
+    (void)state;
+    int w = 61, h = 47;
+    size_t n = (size_t)w * (size_t)h;
+    unsigned char *m = malloc(n), *m0 = malloc(n);
+    int *label = malloc(n * sizeof *label), *stack = malloc(n * sizeof *stack);
+    long *area = malloc((n + 1) * sizeof *area);
+    assert_non_null(m);
+    assert_non_null(m0);
+    assert_non_null(label);
+    assert_non_null(stack);
+    assert_non_null(area);
+    unsigned long long s = 777;
+    for (int trial = 0; trial < 20; trial++) {
+        int density = 3 + trial % 5; /* inside with probability density / 10 */
+        for (size_t i = 0; i < n; i++) {
+            s = s * 6364136223846793005ull + 1442695040888963407ull;
+            m0[i] = m[i] = (unsigned char)((s >> 33) % 10 < (unsigned)density);
+            label[i] = 0;
+        }
+        int nlab = 0;
+        long best = 0, kept = 0;
+        for (size_t i = 0; i < n; i++) {
+            if (!m0[i] || label[i])
+                continue;
+            int sp = 0;
+            area[++nlab] = 0;
+            label[i] = nlab;
+            stack[sp++] = (int)i;
+            while (sp > 0) {
+                int p = stack[--sp], x = p % w, y = p / w;
+                area[nlab]++;
+                int nb[4] = {x > 0 ? p - 1 : -1, x < w - 1 ? p + 1 : -1, y > 0 ? p - w : -1,
+                             y < h - 1 ? p + w : -1};
+                for (int k = 0; k < 4; k++)
+                    if (nb[k] >= 0 && m0[nb[k]] && !label[nb[k]]) {
+                        label[nb[k]] = nlab;
+                        stack[sp++] = nb[k];
+                    }
+            }
+            best = area[nlab] > best ? area[nlab] : best;
+        }
+        double frac = trial < 10 ? 0.2 : 1.0;
+        for (size_t i = 0; i < n; i++)
+            kept += m0[i] && (double)area[label[i]] >= frac * (double)best;
+        assert_int_equal(eigcal_edges_keep_large(m, w, h, frac), kept);
+        for (size_t i = 0; i < n; i++)
+            assert_int_equal(m[i] != 0, m0[i] && (double)area[label[i]] >= frac * (double)best);
+    }
+    free(m);
+    free(m0);
+    free(label);
+    free(stack);
+    free(area);
+}
+
 /* ---- rendered frames -------------------------------------------------------------------- */
 
 /* Accuracy on straight edges (a perspective lens): the contour lies on the true line. */
@@ -660,6 +718,146 @@ static void test_extract_session_groups_and_ortho(void **state)
     tu_remove_tree(dir);
 }
 
+/* The lines file of session dir extracted with jobs threads, as bytes (free them); the
+ * report's warnings in warn. */
+static char *session_bytes(const char *dir, int jobs, size_t *len, char *warn, size_t wlen)
+{
+    char err[4200], path[4200];
+    struct eigcal_extract_options o;
+    struct eigcal_extract_report rep;
+    struct eigcal_lineset ls;
+    eigcal_extract_options_default(&o);
+    o.jobs = jobs;
+    int rc = eigcal_extract_session(dir, &o, &ls, &rep, err, sizeof err);
+    if (rc != 0)
+        printf("    %s\n", err);
+    assert_int_equal(rc, 0);
+    snprintf(warn, wlen, "%s", rep.warning);
+    snprintf(path, sizeof path, "%s/lines-%d.txt", dir, jobs);
+    assert_int_equal(eigcal_lineset_write(path, &ls, err, sizeof err), 0);
+    eigcal_lineset_free(&ls);
+    eigcal_extract_report_free(&rep);
+    char *bytes = tu_slurp(path, len);
+    assert_non_null(bytes);
+    return bytes;
+}
+
+/* One thread or several, the same lines file byte for byte, the same warnings, and the same
+ * first error (the earliest position's) when two positions have a broken frame. */
+static void test_extract_session_same_for_every_thread_count(void **state)
+{
+    (void)state;
+    char dir[64], w1[512], wn[512], err1[4200], errn[4200], path[4200];
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    static const int pos[3] = {0, 2, 4};
+    make_session(dir, sizeof dir, &lens, scr, pos, 3, 8);
+    size_t n1, nn;
+    char *b1 = session_bytes(dir, 1, &n1, w1, sizeof w1);
+    static const int jobs[2] = {2, 5};
+    for (int t = 0; t < 2; t++) {
+        char *bn = session_bytes(dir, jobs[t], &nn, wn, sizeof wn);
+        assert_true(n1 > 1000);
+        assert_int_equal(nn, n1);
+        assert_memory_equal(bn, b1, n1);
+        assert_string_equal(wn, w1);
+        free(bn);
+    }
+    free(b1);
+    /* Break a stripe frame of the last position and the white frame of the second. */
+    snprintf(path, sizeof path, "%s/p004_a045.png", dir);
+    tu_write_file(path, "not a png", 9);
+    snprintf(path, sizeof path, "%s/p002_white.png", dir);
+    tu_write_file(path, "\x89PNG", 4);
+    struct eigcal_extract_options o;
+    struct eigcal_lineset ls;
+    eigcal_extract_options_default(&o);
+    o.jobs = 1;
+    int rc1 = eigcal_extract_session(dir, &o, &ls, NULL, err1, sizeof err1);
+    eigcal_lineset_free(&ls);
+    o.jobs = 3;
+    int rcn = eigcal_extract_session(dir, &o, &ls, NULL, errn, sizeof errn);
+    eigcal_lineset_free(&ls);
+    assert_int_equal(rc1, -EINVAL);
+    assert_int_equal(rcn, rc1);
+    assert_non_null(strstr(err1, "p002_white.png"));
+    assert_string_equal(errn, err1);
+    tu_remove_tree(dir);
+}
+
+/* References rebuilt in place (a position after another, then a smaller frame) are those a
+ * fresh build gives. */
+static void test_extract_refs_rebuild_same_as_build(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options ro;
+    struct eigcal_renderer *r = NULL;
+    struct eigcal_extract_options o;
+    struct position_frames pf[2];
+    char err[512];
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    eigcal_render_options_default(&ro);
+    eigcal_extract_options_default(&o);
+    assert_int_equal(eigcal_renderer_create(&lens, W, H, &ro, &r), EIGCAL_OK);
+    render_position(r, &scr[1], &ro, &pf[0]);
+    render_position(r, &scr[5], &ro, &pf[1]);
+    struct eigcal_extract_refs *a = malloc(sizeof *a), *b = malloc(sizeof *b);
+    assert_non_null(a);
+    assert_non_null(b);
+    assert_int_equal(eigcal_extract_refs_build(a, &pf[0].white, &pf[0].black, pf[0].sp, 4, &o, err,
+                                               sizeof err), 0);
+    for (int step = 0; step < 3; step++) {
+        /* step 0: another position with references; 1: without; 2: a 320x200 crop */
+        struct position_frames *q = &pf[step == 0 ? 1 : 0];
+        struct eigcal_grayf crop[6];
+        const struct eigcal_grayf *csp[4];
+        const struct eigcal_grayf *wh = step == 1 ? NULL : &q->white;
+        const struct eigcal_grayf *bl = step == 1 ? NULL : &q->black;
+        const struct eigcal_grayf *const *sp = q->sp;
+        if (step == 2) {
+            for (int k = 0; k < 6; k++) {
+                const struct eigcal_grayf *src =
+                    k == 0 ? &q->white : k == 1 ? &q->black : &q->stripes[k - 2];
+                assert_int_equal(eigcal_grayf_alloc(&crop[k], 320, 200), 0);
+                for (int y = 0; y < 200; y++)
+                    memcpy(crop[k].data + (size_t)y * 320, src->data + (size_t)(y + 140) * W + 160,
+                           320 * sizeof(float));
+                if (k >= 2)
+                    csp[k - 2] = &crop[k];
+            }
+            wh = &crop[0];
+            bl = &crop[1];
+            sp = csp;
+        }
+        assert_int_equal(eigcal_extract_refs_rebuild(a, wh, bl, sp, 4, &o, err, sizeof err), 0);
+        assert_int_equal(eigcal_extract_refs_build(b, wh, bl, sp, 4, &o, err, sizeof err), 0);
+        size_t n = (size_t)a->width * (size_t)a->height;
+        assert_int_equal(a->width, b->width);
+        assert_int_equal(a->height, b->height);
+        assert_true(a->gamma == b->gamma);
+        assert_int_equal(a->gamma_estimated, b->gamma_estimated);
+        assert_int_equal(a->mask_pixels, b->mask_pixels);
+        assert_true(a->mask_pixels > 1000);
+        assert_memory_equal(a->white, b->white, n * sizeof *a->white);
+        assert_memory_equal(a->black, b->black, n * sizeof *a->black);
+        assert_memory_equal(a->mask, b->mask, n);
+        assert_memory_equal(a->lut, b->lut, sizeof a->lut);
+        eigcal_extract_refs_free(b);
+        if (step == 2)
+            for (int k = 0; k < 6; k++)
+                eigcal_grayf_free(&crop[k]);
+    }
+    eigcal_extract_refs_free(a);
+    free(a);
+    free(b);
+    free_position(&pf[0]);
+    free_position(&pf[1]);
+    eigcal_renderer_free(r);
+}
+
 /* 16-bit frames of one position: read in full, lines found, and a warning that one
  * position makes a weak calibration; debug images are written, one per frame and a mask. */
 static void test_extract_one_position_16bit_warns_and_debugs(void **state)
@@ -849,11 +1047,14 @@ int main(void)
         cmocka_unit_test(test_edges_mask_cuts_chains),
         cmocka_unit_test(test_edges_morphology_matches_brute_force),
         cmocka_unit_test(test_edges_keep_large_components),
+        cmocka_unit_test(test_edges_keep_large_matches_flood_fill),
         cmocka_unit_test(test_extract_accuracy_straight_edges),
         cmocka_unit_test(test_extract_accuracy_fisheye),
         cmocka_unit_test(test_extract_gamma_estimate_follows_camera),
         cmocka_unit_test(test_extract_without_references),
         cmocka_unit_test(test_extract_session_groups_and_ortho),
+        cmocka_unit_test(test_extract_session_same_for_every_thread_count),
+        cmocka_unit_test(test_extract_refs_rebuild_same_as_build),
         cmocka_unit_test(test_extract_one_position_16bit_warns_and_debugs),
         cmocka_unit_test(test_extract_colour_frames_same_as_grey),
         cmocka_unit_test(test_extract_bad_frames_named),
