@@ -786,7 +786,7 @@ static void test_extract_session_same_for_every_thread_count(void **state)
 }
 
 /* References rebuilt in place (a position after another, then a smaller frame) are those a
- * fresh build gives. */
+ * fresh build gives; the checked frame step equals the check and the frame in turn. */
 static void test_extract_refs_rebuild_same_as_build(void **state)
 {
     (void)state;
@@ -849,6 +849,40 @@ static void test_extract_refs_rebuild_same_as_build(void **state)
         if (step == 2)
             for (int k = 0; k < 6; k++)
                 eigcal_grayf_free(&crop[k]);
+    }
+    /* The session's per-frame step: the chains of eigcal_extract_frame, or the refusal of
+     * eigcal_extract_frame_check (a frame with bands of 60 rows at 20% of the light). */
+    assert_int_equal(eigcal_extract_refs_rebuild(a, &pf[0].white, &pf[0].black, pf[0].sp, 4, &o,
+                                                 err, sizeof err), 0);
+    for (int k = 0; k < 5; k++) {
+        struct eigcal_grayf dim;
+        const struct eigcal_grayf *f = k < 4 ? &pf[0].stripes[k] : &dim;
+        if (k == 4) {
+            assert_int_equal(eigcal_grayf_alloc(&dim, W, H), 0);
+            for (size_t i = 0; i < (size_t)W * H; i++)
+                dim.data[i] = pf[0].stripes[0].data[i] * ((i / W / 60) % 2 ? 0.2f : 1.0f);
+        }
+        struct eigcal_chains c1, c2;
+        char why1[300] = "", why2[300] = "";
+        eigcal_chains_init(&c1);
+        eigcal_chains_init(&c2);
+        int r1 = eigcal_extract_frame_check(a, f, why1, sizeof why1);
+        if (r1 == 0)
+            assert_int_equal(eigcal_extract_frame(a, f, &o, &c1, NULL, NULL, err, sizeof err), 0);
+        int r2 = eigcal_extract_frame_checked(a, f, &o, &c2, NULL, why2, sizeof why2, err,
+                                              sizeof err);
+        assert_int_equal(r2, r1);
+        assert_int_equal(r1, k == 4);
+        assert_string_equal(why2, why1);
+        assert_int_equal(c2.nchains, c1.nchains);
+        assert_int_equal(c2.npoints, c1.npoints);
+        if (c1.npoints > 0)
+            assert_memory_equal(c2.xy, c1.xy, 2 * (size_t)c1.npoints * sizeof *c1.xy);
+        assert_true(k == 4 || c1.nchains >= 5);
+        eigcal_chains_free(&c1);
+        eigcal_chains_free(&c2);
+        if (k == 4)
+            eigcal_grayf_free(&dim);
     }
     eigcal_extract_refs_free(a);
     free(a);

@@ -791,6 +791,22 @@ int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
     return rc;
 }
 
+static int frame_edges(struct normed *nm, const struct eigcal_extract_options *o,
+                       struct eigcal_chains *out, struct eigcal_edge_stats *st, char *err,
+                       size_t errlen);
+
+static int frame_args_ok(const struct eigcal_extract_refs *refs,
+                         const struct eigcal_grayf *stripe, char *err, size_t errlen)
+{
+    if (refs == NULL || refs->mask == NULL || stripe == NULL || stripe->data == NULL ||
+        stripe->width != refs->width || stripe->height != refs->height) {
+        eigcal_set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
+                       stripe ? stripe->width : 0, stripe ? stripe->height : 0);
+        return 0;
+    }
+    return 1;
+}
+
 int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
                          const struct eigcal_extract_options *o, struct eigcal_chains *out,
                          struct eigcal_edge_stats *st, float *norm, char *err, size_t errlen)
@@ -798,12 +814,8 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
     struct normed nm;
     int rc;
 
-    if (refs == NULL || refs->mask == NULL || stripe == NULL || stripe->data == NULL ||
-        stripe->width != refs->width || stripe->height != refs->height) {
-        eigcal_set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
-                       stripe ? stripe->width : 0, stripe ? stripe->height : 0);
+    if (!frame_args_ok(refs, stripe, err, errlen))
         return -EINVAL;
-    }
     if (norm != NULL)
         for (size_t i = 0; i < (size_t)refs->width * (size_t)refs->height; i++)
             norm[i] = 0.5f;
@@ -811,6 +823,41 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
         eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", refs->width, refs->height);
         return rc;
     }
+    return frame_edges(&nm, o, out, st, err, errlen);
+}
+
+/* (The check reads only the masked pixels' row levels, which do not depend on how far the
+ * box around the mask reaches: one normalisation serves both.) */
+int eigcal_extract_frame_checked(const struct eigcal_extract_refs *refs,
+                                 const struct eigcal_grayf *stripe,
+                                 const struct eigcal_extract_options *o, struct eigcal_chains *out,
+                                 struct eigcal_edge_stats *st, char *why, size_t whylen, char *err,
+                                 size_t errlen)
+{
+    struct normed nm;
+    int rc;
+
+    if (!frame_args_ok(refs, stripe, err, errlen))
+        return -EINVAL;
+    if ((rc = normed_make(refs, stripe, o->edge.sigma, NULL, &nm)) != 0) {
+        eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", refs->width, refs->height);
+        return rc;
+    }
+    if (check_frame(refs, &nm, why, whylen) == 1) {
+        normed_free(&nm);
+        return 1;
+    }
+    return frame_edges(&nm, o, out, st, err, errlen);
+}
+
+/* The chains of the normalised frame nm (released here), appended to out. */
+static int frame_edges(struct normed *nmp, const struct eigcal_extract_options *o,
+                       struct eigcal_chains *out, struct eigcal_edge_stats *st, char *err,
+                       size_t errlen)
+{
+    struct normed nm = *nmp;
+    int rc;
+
     if (nm.N == NULL)
         return 0; /* no screen: no edges */
     /* Light that changed between this frame and the references (flicker bands, an
@@ -1192,10 +1239,10 @@ static int run_position(struct session_run *r, int pi, struct eigcal_grayf *imgs
         struct frame_out *fo = &j->fr[k];
         char why[300];
         eigcal_chains_init(&fo->ch);
-        if ((rc = eigcal_extract_frame_check(refs, &imgs[2 + k], why, sizeof why)) < 0) {
-            eigcal_set_err(err, errlen, "%s: out of memory", f->file);
+        rc = eigcal_extract_frame_checked(refs, &imgs[2 + k], &oo, &fo->ch, &fo->st, why,
+                                          sizeof why, err, errlen);
+        if (rc < 0)
             goto done;
-        }
         if (rc == 1) {
             snprintf(msg, sizeof msg, "%.60s left out: %.300s", f->file, why);
             if (job_warn(j, msg) != 0)
@@ -1204,9 +1251,6 @@ static int run_position(struct session_run *r, int pi, struct eigcal_grayf *imgs
             j->done++;
             continue;
         }
-        if ((rc = eigcal_extract_frame(refs, &imgs[2 + k], &oo, &fo->ch, &fo->st, NULL, err,
-                                       errlen)) != 0)
-            goto done;
         if (o->debug_dir != NULL) {
             char path[8192];
             debug_name(path, sizeof path, o->debug_dir, f->file, "_edges.png");

@@ -169,6 +169,16 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
 int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
                                const struct eigcal_grayf *stripe, char *why, size_t whylen);
 
+/* eigcal_extract_frame_check, then (when it passes) eigcal_extract_frame, on one
+ * normalisation: 1 with the reason in why when the frame is spoiled (out untouched), 0 with
+ * the chains appended, or -EINVAL / -ENOMEM with err. What eigcal_extract_session does per
+ * stripe frame. */
+int eigcal_extract_frame_checked(const struct eigcal_extract_refs *refs,
+                                 const struct eigcal_grayf *stripe,
+                                 const struct eigcal_extract_options *o, struct eigcal_chains *out,
+                                 struct eigcal_edge_stats *st, char *why, size_t whylen, char *err,
+                                 size_t errlen);
+
 /* The encoding gamma of the camera, from the stripes themselves: stripes of a screen pattern
  * are as wide black as white, and the half level of light is the only one at which they
  * look so in every blur (any other level, or the half level of a wrongly linearised frame,
