@@ -412,6 +412,27 @@ static void test_edges_morphology_matches_brute_force(void **state)
     }
     assert_int_equal(eigcal_edges_maxmin(in, w, h, r, mx, mn), 0);
     assert_int_equal(eigcal_edges_erode(m, w, h, 2), 0);
+    /* Also a mask whose top and bottom rows are empty (eroded as a band of rows). */
+    unsigned char *b = malloc(n), *b0 = malloc(n);
+    assert_non_null(b);
+    assert_non_null(b0);
+    for (size_t i = 0; i < n; i++)
+        b0[i] = b[i] = (unsigned char)(i >= (size_t)(4 * w) && i < (size_t)(17 * w) && m0[i]);
+    b0[(size_t)(16 * w)] = b[(size_t)(16 * w)] = 0;
+    assert_int_equal(eigcal_edges_erode(b, w, h, 1), 0);
+    for (int y = 0; y < h; y++)
+        for (int x = 0; x < w; x++) {
+            int all = 1;
+            for (int dy = -1; dy <= 1; dy++)
+                for (int dx = -1; dx <= 1; dx++) {
+                    int xx = x + dx, yy = y + dy;
+                    if (xx < 0 || yy < 0 || xx >= w || yy >= h || !b0[yy * w + xx])
+                        all = 0;
+                }
+            assert_int_equal(b[y * w + x] != 0, all);
+        }
+    free(b);
+    free(b0);
     for (int y = 0; y < h; y++)
         for (int x = 0; x < w; x++) {
             float bmx = -1.0f, bmn = 2.0f;

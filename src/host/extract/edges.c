@@ -17,6 +17,7 @@
 #include <float.h>
 #include <limits.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -255,30 +256,64 @@ static void erode_row(unsigned char *m, int n, int r)
         m[i] = 0;
 }
 
+/* Whether row m of n bytes is all zero (eight at a time). */
+static int row_empty(const unsigned char *m, int n)
+{
+    int i = 0;
+    for (; i + 8 <= n; i += 8) {
+        uint64_t v;
+        memcpy(&v, m + i, sizeof v);
+        if (v != 0)
+            return 0;
+    }
+    for (; i < n; i++)
+        if (m[i])
+            return 0;
+    return 1;
+}
+
 int eigcal_edges_erode(unsigned char *mask, int w, int h, int r)
 {
     if (mask == NULL || w <= 0 || h <= 0 || r < 0)
         return -EINVAL;
     if (r == 0)
         return 0;
+    /* Only the band of rows [y0, y1] holds inside pixels; the empty rows around it stay
+     * empty and count as outside, like the image border, so the band alone is eroded. */
+    int y0 = 0, y1 = h - 1;
+    while (y0 <= y1 && row_empty(mask + (size_t)y0 * (size_t)w, w))
+        y0++;
+    while (y1 >= y0 && row_empty(mask + (size_t)y1 * (size_t)w, w))
+        y1--;
+    if (y0 > y1)
+        return 0;
+    unsigned char *band = mask + (size_t)y0 * (size_t)w;
+    int bh = y1 - y0 + 1;
     int *cnt = calloc((size_t)w, sizeof *cnt);
     if (cnt == NULL)
         return -ENOMEM;
-    for (int y = 0; y < h; y++)
-        erode_row(mask + (size_t)y * (size_t)w, w, r);
-    for (int j = 0; j < h; j++) {
-        const unsigned char *in = mask + (size_t)j * (size_t)w;
-        for (int x = 0; x < w; x++)
+    for (int y = 0; y < bh; y++)
+        erode_row(band + (size_t)y * (size_t)w, w, r);
+    for (int j = 0; j < bh; j++) {
+        const unsigned char *in = band + (size_t)j * (size_t)w;
+        int x = 0;
+        for (; x + 16 <= w; x += 16)
+            for (int k = 0; k < 16; k++)
+                cnt[x + k] = in[x + k] ? cnt[x + k] + 1 : 0;
+        for (; x < w; x++)
             cnt[x] = in[x] ? cnt[x] + 1 : 0;
         if (j >= 2 * r) {
-            unsigned char *out = mask + (size_t)(j - r) * (size_t)w;
-            for (int x = 0; x < w; x++)
+            unsigned char *out = band + (size_t)(j - r) * (size_t)w;
+            for (x = 0; x + 16 <= w; x += 16)
+                for (int k = 0; k < 16; k++)
+                    out[x + k] = (unsigned char)(cnt[x + k] >= 2 * r + 1);
+            for (; x < w; x++)
                 out[x] = (unsigned char)(cnt[x] >= 2 * r + 1);
         }
     }
-    for (int y = 0; y < h; y++)
-        if (y < r || y >= h - r)
-            memset(mask + (size_t)y * (size_t)w, 0, (size_t)w);
+    for (int y = 0; y < bh; y++)
+        if (y < r || y >= bh - r)
+            memset(band + (size_t)y * (size_t)w, 0, (size_t)w);
     free(cnt);
     return 0;
 }

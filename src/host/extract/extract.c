@@ -82,6 +82,25 @@ static int idx16(float v)
     return (int)d;
 }
 
+/* out[i] = lut[idx16(in[i])] for i in [0, n), the indices in blocks of 8 (vectorised). */
+static void linearise(const float *lut, const float *in, float *out, size_t n)
+{
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        int k[8];
+        for (int j = 0; j < 8; j++) {
+            double d = (double)in[i + j] * 65535.0 + 0.5;
+            d = d > 0.0 ? d : 0.0; /* (NaN too) */
+            d = d < 65535.0 ? d : 65535.0;
+            k[j] = (int)d;
+        }
+        for (int j = 0; j < 8; j++)
+            out[i + j] = lut[k[j]];
+    }
+    for (; i < n; i++)
+        out[i] = lut[idx16(in[i])];
+}
+
 /* The bounding box of the mask grown by pad px (clipped to the image); empty when the mask
  * is. Everything per frame is done inside it: the screen is often a tenth of the view. */
 struct bbox {
@@ -523,12 +542,14 @@ int eigcal_extract_refs_rebuild(struct eigcal_extract_refs *refs, const struct e
     if (!(g > 0.0))
         g = 1.0; /* too few edges to tell: the caller sees the gamma in the report */
     refs->gamma = g;
-    fill_lut(refs->lut, g);
-    for (size_t i = 0; i < n; i++) {
-        refs->white[i] = refs->lut[idx16(we[i])];
-        refs->black[i] = refs->lut[idx16(be[i])];
-        refs->mask_pixels += mask[i] != 0;
+    if (refs->lut_gamma != g) {
+        fill_lut(refs->lut, g);
+        refs->lut_gamma = g;
     }
+    linearise(refs->lut, we, refs->white, n);
+    linearise(refs->lut, be, refs->black, n);
+    for (size_t i = 0; i < n; i++)
+        refs->mask_pixels += mask[i] != 0;
     refs->width = w;
     refs->height = h;
     return 0;

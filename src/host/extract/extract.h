@@ -129,6 +129,8 @@ struct eigcal_extract_refs {
     long mask_pixels;
     float *scratch;           /* work memory kept for eigcal_extract_refs_rebuild */
     size_t cap;               /* pixels white, black and mask (and scratch / 5) can hold */
+    double lut_gamma;         /* the gamma lut holds (0: none yet); a rebuild at the same
+                                 gamma keeps it */
     float lut[65536];         /* encoded value (16-bit index) -> linear light */
 };
 
