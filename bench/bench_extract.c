@@ -1,8 +1,14 @@
-/* bench extract: edge extraction per stripe frame (frames rendered in memory by host/synth/render.h,
- * references built once per position and shared by its four stripe frames) at 640x480 and
- * 1280x800, and eigcal_extract_session over a 10-position 640x480 session folder (PNG
- * decoding included). Times are CPU time of this process (the code is single-threaded: one
- * core), so a busy machine does not inflate them. */
+/* bench extract: a session's work per stripe frame (frames rendered in memory by
+ * host/synth/render.h), done as eigcal_extract_session does it: references built once per
+ * position and shared by its four stripe frames, rebuilt in place from one position to the
+ * next, the gamma estimated at the first position and given to the others (here the first
+ * position is estimated at each of its repetitions: a third of the builds, against a tenth
+ * in a 10-position session), each frame checked and traced (eigcal_extract_frame_checked),
+ * at 640x480 and 1280x800 (best of the repetitions of each position), and
+ * eigcal_extract_session over a 10-position 640x480 session folder (PNG decoding included).
+ * The per-frame times are CPU time of this process on one core, so a busy machine does not
+ * inflate them; the session runs on one thread and on all cores in turn (wall time, best of
+ * five each, interleaved). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -21,6 +27,13 @@
 
 #define NANGLES 4
 #define PERIOD 0.1
+
+static double wall_now(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
 
 static double cpu_now(void)
 {
@@ -65,7 +78,7 @@ static int render_position(struct eigcal_renderer *r, const struct eigcal_screen
 }
 
 /* ms per stripe frame (references included, shared by the position's frames) over the
- * positions pos[0..npos), repeated reps times. */
+ * positions pos[0..npos), each the best of reps repetitions (the machine is shared). */
 static int bench_frames(int w, int h, const int *pos, int npos, int reps, double *ms_frame,
                         double *ms_refs, double *ms_edges, long *lines)
 {
@@ -76,7 +89,7 @@ static int bench_frames(int w, int h, const int *pos, int npos, int reps, double
     struct eigcal_extract_options o;
     struct eigcal_extract_refs *refs = malloc(sizeof *refs);
     char err[512];
-    double t_refs = 0.0, t_frames = 0.0;
+    double t_refs = 0.0, t_frames = 0.0, gamma = 0.0;
     long nframes = 0, nlines = 0;
     if (refs == NULL || make_lens(w, h, &lens) != 0 ||
         eigcal_render_positions(&lens, 10, 60.0, scr) != 10)
@@ -93,44 +106,62 @@ static int bench_frames(int w, int h, const int *pos, int npos, int reps, double
             return -1;
         for (int k = 0; k < NANGLES; k++)
             sp[k] = &f[2 + k];
+        double best_refs = 0.0, best_frames = 0.0;
         for (int rep = 0; rep < reps; rep++) {
             double t0 = cpu_now();
-            if (eigcal_extract_refs_build(refs, &f[0], &f[1], sp, NANGLES, &o, err, sizeof err) != 0) {
+            int (*build)(struct eigcal_extract_refs *, const struct eigcal_grayf *,
+                         const struct eigcal_grayf *, const struct eigcal_grayf *const *, int,
+                         const struct eigcal_extract_options *, char *, size_t) =
+                i == 0 && rep == 0 ? eigcal_extract_refs_build : eigcal_extract_refs_rebuild;
+            o.gamma = i == 0 ? 0.0 : gamma;
+            if (build(refs, &f[0], &f[1], sp, NANGLES, &o, err, sizeof err) != 0) {
                 fprintf(stderr, "bench extract: %s\n", err);
                 return -1;
             }
+            if (i == 0)
+                gamma = refs->gamma;
             double t1 = cpu_now();
             for (int k = 0; k < NANGLES; k++) {
                 struct eigcal_chains ch;
                 eigcal_chains_init(&ch);
-                if (eigcal_extract_frame(refs, &f[2 + k], &o, &ch, NULL, NULL, err, sizeof err) != 0) {
+                char why[300];
+                int rc = eigcal_extract_frame_checked(refs, &f[2 + k], &o, &ch, NULL, why,
+                                                      sizeof why, err, sizeof err);
+                if (rc < 0) {
                     fprintf(stderr, "bench extract: %s\n", err);
                     return -1;
                 }
+                if (rc == 1 && rep == 0)
+                    fprintf(stderr, "bench extract: %dx%d position %d angle %d left out: %s\n",
+                            w, h, pos[i], k, why);
                 if (rep == 0)
                     nlines += ch.nchains;
                 eigcal_chains_free(&ch);
             }
             double t2 = cpu_now();
-            t_refs += t1 - t0;
-            t_frames += t2 - t1;
-            nframes += NANGLES;
-            eigcal_extract_refs_free(refs);
+            if (rep == 0 || t2 - t0 < best_refs + best_frames) {
+                best_refs = t1 - t0;
+                best_frames = t2 - t1;
+            }
         }
+        t_refs += best_refs;
+        t_frames += best_frames;
+        nframes += NANGLES;
         for (int k = 0; k < 2 + NANGLES; k++)
             eigcal_grayf_free(&f[k]);
     }
     eigcal_renderer_free(r);
+    eigcal_extract_refs_free(refs);
     free(refs);
     *ms_frame = 1e3 * (t_refs + t_frames) / (double)nframes;
-    *ms_refs = 1e3 * t_refs / (double)(npos * reps);
+    *ms_refs = 1e3 * t_refs / (double)npos;
     *ms_edges = 1e3 * t_frames / (double)nframes;
     *lines = nlines;
     return 0;
 }
 
 /* A 10-position 640x480 session folder, then eigcal_extract_session over it. */
-static int bench_session(double *seconds, int *nlines, long *npoints)
+static int bench_session(double *seconds, double wall[2], int *nlines, long *npoints)
 {
     struct eigcal_model lens;
     struct eigcal_screen scr[10];
@@ -175,14 +206,23 @@ static int bench_session(double *seconds, int *nlines, long *npoints)
     struct eigcal_extract_options o;
     struct eigcal_lineset ls;
     eigcal_extract_options_default(&o);
-    double t0 = cpu_now();
-    int rc = eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err);
-    *seconds = cpu_now() - t0;
-    if (rc != 0)
-        fprintf(stderr, "bench extract: %s\n", err);
-    *nlines = ls.nlines;
-    *npoints = ls.npoints;
-    eigcal_lineset_free(&ls);
+    int rc = 0;
+    wall[0] = wall[1] = 1e30;
+    for (int rep = 0; rep < 5 && rc == 0; rep++)
+        for (int t = 0; t < 2 && rc == 0; t++) {
+            o.jobs = t == 0 ? 1 : 0;
+            double c0 = cpu_now(), w0 = wall_now();
+            rc = eigcal_extract_session(dir, &o, &ls, NULL, err, sizeof err);
+            double dw = wall_now() - w0;
+            if (t == 0 && rep == 0)
+                *seconds = cpu_now() - c0;
+            wall[t] = dw < wall[t] ? dw : wall[t];
+            if (rc != 0)
+                fprintf(stderr, "bench extract: %s\n", err);
+            *nlines = ls.nlines;
+            *npoints = ls.npoints;
+            eigcal_lineset_free(&ls);
+        }
     tu_remove_tree(dir);
     return rc;
 }
@@ -196,16 +236,20 @@ int main(void)
     if (bench_frames(640, 480, pos, 3, 5, &ms, &ms_refs, &ms_edges, &lines) != 0)
         return 1;
     printf("bench extract 640x480: %.2f ms/frame (edges %.2f ms per stripe frame + references "
-           "and gamma estimate %.2f ms per position of %d stripe frames; %ld lines)\n", ms,
-           ms_edges, ms_refs, NANGLES, lines);
+           "and gamma %.2f ms per position of %d stripe frames; %ld lines; one core) vs "
+           "target 3.00 ms/frame (%.2fx)\n", ms, ms_edges, ms_refs, NANGLES, lines, 3.0 / ms);
     if (bench_frames(1280, 800, pos, 3, 3, &ms, &ms_refs, &ms_edges, &lines) != 0)
         return 1;
     printf("bench extract 1280x800: %.2f ms/frame (edges %.2f ms per stripe frame + references "
-           "and gamma estimate %.2f ms per position of %d stripe frames; %ld lines)\n", ms,
-           ms_edges, ms_refs, NANGLES, lines);
-    if (bench_session(&sec, &nl, &points) != 0)
+           "and gamma %.2f ms per position of %d stripe frames; %ld lines; one core)\n",
+           ms, ms_edges, ms_refs, NANGLES, lines);
+    double wall[2];
+    if (bench_session(&sec, wall, &nl, &points) != 0)
         return 1;
     printf("bench session 10 positions 640x480: %.3f s (60 PNG frames read, %d lines, %ld "
-           "points; CPU time)\n", sec, nl, points);
+           "points; CPU time, one thread)\n", sec, nl, points);
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    printf("bench extract-session 10 positions 640x480: %.3f s (%ld threads, wall) vs 1 thread "
+           "%.3f s (%.2fx)\n", wall[1], cores > 10 ? 10 : cores, wall[0], wall[0] / wall[1]);
     return 0;
 }
