@@ -811,14 +811,14 @@ static void test_extract_session_same_for_every_thread_count(void **state)
 static void test_extract_refs_rebuild_same_as_build(void **state)
 {
     (void)state;
+    struct position_frames pf[2];
+    struct eigcal_extract_options o;
+    char err[512];
     struct eigcal_model lens;
     struct eigcal_screen scr[10];
+    fisheye(&lens);
     struct eigcal_render_options ro;
     struct eigcal_renderer *r = NULL;
-    struct eigcal_extract_options o;
-    struct position_frames pf[2];
-    char err[512];
-    fisheye(&lens);
     assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
     eigcal_render_options_default(&ro);
     eigcal_extract_options_default(&o);

@@ -256,10 +256,9 @@ static void erode_row(unsigned char *m, int n, int r)
         m[i] = 0;
 }
 
-/* Whether row m of n bytes is all zero (eight at a time). */
-static int row_empty(const unsigned char *m, int n)
+int eigcal_edges_mask_empty(const unsigned char *m, size_t n)
 {
-    int i = 0;
+    size_t i = 0;
     for (; i + 8 <= n; i += 8) {
         uint64_t v;
         memcpy(&v, m + i, sizeof v);
@@ -281,9 +280,9 @@ int eigcal_edges_erode(unsigned char *mask, int w, int h, int r)
     /* Only the band of rows [y0, y1] holds inside pixels; the empty rows around it stay
      * empty and count as outside, like the image border, so the band alone is eroded. */
     int y0 = 0, y1 = h - 1;
-    while (y0 <= y1 && row_empty(mask + (size_t)y0 * (size_t)w, w))
+    while (y0 <= y1 && eigcal_edges_mask_empty(mask + (size_t)y0 * (size_t)w, (size_t)w))
         y0++;
-    while (y1 >= y0 && row_empty(mask + (size_t)y1 * (size_t)w, w))
+    while (y1 >= y0 && eigcal_edges_mask_empty(mask + (size_t)y1 * (size_t)w, (size_t)w))
         y1--;
     if (y0 > y1)
         return 0;
@@ -356,14 +355,25 @@ long eigcal_edges_keep_large(unsigned char *mask, int w, int h, double frac)
 {
     if (mask == NULL || w <= 0 || h <= 0)
         return -EINVAL;
-    struct mask_run *run = NULL;
     int *row_start = malloc(((size_t)h + 1) * sizeof *row_start);
-    size_t nrun = 0, cap = 0;
+    size_t nrun = 0;
     if (row_start == NULL)
         return -ENOMEM;
+    /* Count the runs of each row first, then fill them in. */
     for (int y = 0; y < h; y++) {
         const unsigned char *m = mask + (size_t)y * (size_t)w;
-        row_start[y] = (int)nrun;
+        row_start[y] = nrun < (size_t)INT_MAX ? (int)nrun : INT_MAX;
+        for (int x = 0; x < w; x++)
+            nrun += m[x] && (x == 0 || !m[x - 1]);
+    }
+    struct mask_run *run = nrun < (size_t)INT_MAX ? malloc((nrun ? nrun : 1) * sizeof *run) : NULL;
+    if (run == NULL) {
+        free(row_start);
+        return -ENOMEM;
+    }
+    nrun = 0;
+    for (int y = 0; y < h; y++) {
+        const unsigned char *m = mask + (size_t)y * (size_t)w;
         for (int x = 0; x < w;) {
             if (!m[x]) {
                 x++;
@@ -372,17 +382,6 @@ long eigcal_edges_keep_large(unsigned char *mask, int w, int h, double frac)
             int x0 = x;
             while (x < w && m[x])
                 x++;
-            if (nrun == cap || nrun >= (size_t)INT_MAX) {
-                size_t nc = cap ? 2 * cap : 1024;
-                struct mask_run *p = nrun < (size_t)INT_MAX ? realloc(run, nc * sizeof *p) : NULL;
-                if (p == NULL) {
-                    free(run);
-                    free(row_start);
-                    return -ENOMEM;
-                }
-                run = p;
-                cap = nc;
-            }
             run[nrun].x0 = x0;
             run[nrun].x1 = x;
             run[nrun].parent = (int)nrun;

@@ -100,6 +100,9 @@ int eigcal_edges_erode(unsigned char *mask, int w, int h, int r);
  * image border the mask grows towards it). */
 int eigcal_edges_dilate(unsigned char *mask, int w, int h, int r);
 
+/* Whether the n bytes of mask m are all zero (read eight at a time). */
+int eigcal_edges_mask_empty(const unsigned char *m, size_t n);
+
 /* Keep only the 4-connected components of mask whose area is at least frac times the area
  * of the largest one (frac 1 keeps the largest only). Returns the pixels kept, or a
  * negative errno value. */

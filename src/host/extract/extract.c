@@ -27,7 +27,6 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
-#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -107,29 +106,13 @@ struct bbox {
     int x0, y0, w, h;
 };
 
-/* Whether the n bytes at p are all zero (eight at a time: most rows of a mask are). */
-static int all_zero(const unsigned char *p, int n)
-{
-    int i = 0;
-    for (; i + 8 <= n; i += 8) {
-        uint64_t v;
-        memcpy(&v, p + i, sizeof v);
-        if (v != 0)
-            return 0;
-    }
-    for (; i < n; i++)
-        if (p[i])
-            return 0;
-    return 1;
-}
-
 static struct bbox mask_bbox(const unsigned char *mask, int w, int h, int pad)
 {
     int x0 = w, y0 = h, x1 = -1, y1 = -1;
     for (int y = 0; y < h; y++) {
         const unsigned char *row = mask + (size_t)y * (size_t)w;
-        if (all_zero(row, w))
-            continue;
+        if (eigcal_edges_mask_empty(row, (size_t)w))
+            continue; /* (most rows of a mask are) */
         int a = 0, b = w - 1;
         while (!row[a])
             a++;
@@ -1097,6 +1080,18 @@ struct session_run {
     double gamma;           /* given, or the first estimate in position order (0: none yet) */
 };
 
+static void stats_add(struct eigcal_edge_stats *to, const struct eigcal_edge_stats *from)
+{
+    to->points += from->points;
+    to->weak += from->weak;
+    to->chains += from->chains;
+    to->closed += from->closed;
+    to->short_dropped += from->short_dropped;
+    to->corner_splits += from->corner_splits;
+    to->kept += from->kept;
+    to->samples += from->samples;
+}
+
 static int job_warn(struct pos_job *j, const char *text)
 {
     char **w = realloc(j->warn, (size_t)(j->nwarn + 1) * sizeof *w);
@@ -1504,14 +1499,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                 pr->lines++;
                 pr->points += np;
             }
-            pr->edges.points += fo->st.points;
-            pr->edges.weak += fo->st.weak;
-            pr->edges.chains += fo->st.chains;
-            pr->edges.closed += fo->st.closed;
-            pr->edges.short_dropped += fo->st.short_dropped;
-            pr->edges.corner_splits += fo->st.corner_splits;
-            pr->edges.kept += fo->st.kept;
-            pr->edges.samples += fo->st.samples;
+            stats_add(&pr->edges, &fo->st);
         }
         if (j->rc != 0) {
             if (err != NULL && errlen > 0)
@@ -1530,14 +1518,7 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             }
         rep->lines += pr->lines;
         rep->points += pr->points;
-        rep->edges.points += pr->edges.points;
-        rep->edges.weak += pr->edges.weak;
-        rep->edges.chains += pr->edges.chains;
-        rep->edges.closed += pr->edges.closed;
-        rep->edges.short_dropped += pr->edges.short_dropped;
-        rep->edges.corner_splits += pr->edges.corner_splits;
-        rep->edges.kept += pr->edges.kept;
-        rep->edges.samples += pr->edges.samples;
+        stats_add(&rep->edges, &pr->edges);
     }
     if (rep->frames_without_group > 0) {
         char msg[200];
