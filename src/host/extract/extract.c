@@ -31,6 +31,8 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <pthread.h>
+#include <unistd.h>
 #include <cairo/cairo.h>
 
 #include "host/io/session.h"
@@ -63,8 +65,10 @@ void eigcal_extract_refs_free(struct eigcal_extract_refs *refs)
     free(refs->white);
     free(refs->black);
     free(refs->mask);
-    refs->white = refs->black = NULL;
+    free(refs->scratch);
+    refs->white = refs->black = refs->scratch = NULL;
     refs->mask = NULL;
+    refs->cap = 0;
 }
 
 static int idx16(float v)
@@ -75,6 +79,25 @@ static int idx16(float v)
     if (d >= 65535.0)
         return 65535;
     return (int)d;
+}
+
+/* out[i] = lut[idx16(in[i])] for i in [0, n), the indices in blocks of 8 (vectorised). */
+static void linearise(const float *lut, const float *in, float *out, size_t n)
+{
+    size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        int k[8];
+        for (int j = 0; j < 8; j++) {
+            double d = (double)in[i + j] * 65535.0 + 0.5;
+            d = d > 0.0 ? d : 0.0; /* (NaN too) */
+            d = d < 65535.0 ? d : 65535.0;
+            k[j] = (int)d;
+        }
+        for (int j = 0; j < 8; j++)
+            out[i + j] = lut[k[j]];
+    }
+    for (; i < n; i++)
+        out[i] = lut[idx16(in[i])];
 }
 
 /* The bounding box of the mask grown by pad px (clipped to the image); empty when the mask
@@ -88,16 +111,18 @@ static struct bbox mask_bbox(const unsigned char *mask, int w, int h, int pad)
     int x0 = w, y0 = h, x1 = -1, y1 = -1;
     for (int y = 0; y < h; y++) {
         const unsigned char *row = mask + (size_t)y * (size_t)w;
-        for (int x = 0; x < w; x++)
-            if (row[x]) {
-                if (x < x0)
-                    x0 = x;
-                if (x > x1)
-                    x1 = x;
-                if (y < y0)
-                    y0 = y;
-                y1 = y;
-            }
+        if (eigcal_edges_mask_empty(row, (size_t)w))
+            continue; /* (most rows of a mask are) */
+        int a = 0, b = w - 1;
+        while (!row[a])
+            a++;
+        while (!row[b])
+            b--;
+        x0 = a < x0 ? a : x0;
+        x1 = b > x1 ? b : x1;
+        if (y < y0)
+            y0 = y;
+        y1 = y;
     }
     struct bbox b = {0, 0, 0, 0};
     if (x1 < 0)
@@ -176,13 +201,15 @@ static void scan_widths(const float *N, const unsigned char *mask, int w, int h,
 }
 
 /* The mean (black - white) width imbalance of the frames linearised with gamma g, inside the
- * box bb (cmask: the mask cropped to it; N: bb.w * bb.h floats of work). */
-static double width_imbalance(const float *we, const float *be, int w, struct bbox bb,
-                              const unsigned char *cmask,
-                              const struct eigcal_grayf *const *stripes, int nstripes,
-                              double sigma, double g, float *lut, float *N, long *count)
+ * box of cn pixels and bw columns (cmask: the mask cropped to it; N: cn floats of work). The
+ * frames come as 16-bit indices over the box (ix: white, black, then nf stripe frames, cn
+ * each), computed once for the whole search. */
+static double width_imbalance(const unsigned short *ix, int nf, int bw, int bh,
+                              const unsigned char *cmask, double sigma, double g, float *lut,
+                              float *N, long *count)
 {
     struct width_sum ws = {0.0, 0};
+    size_t cn = (size_t)bw * (size_t)bh;
     /* lut[65536 ...] lists the indices in use (count first): 256 of them for 8-bit frames. */
     const float *used = lut + 65536;
     int nused = (int)used[0];
@@ -190,19 +217,17 @@ static double width_imbalance(const float *we, const float *be, int w, struct bb
         int i = (int)used[k];
         lut[i] = (float)pow((double)i / 65535.0, g);
     }
-    for (int f = 0; f < nstripes && f < GAMMA_MAX_FRAMES; f++) {
-        const float *e = stripes[f]->data;
-        for (int y = 0; y < bb.h; y++)
-            for (int x = 0; x < bb.w; x++) {
-                size_t i = (size_t)(y + bb.y0) * (size_t)w + (size_t)(x + bb.x0);
-                float wl = lut[idx16(we[i])], bl = lut[idx16(be[i])], c = wl - bl;
-                float v = c > 1e-4f ? (lut[idx16(e[i])] - bl) / c : 0.5f;
-                N[(size_t)y * (size_t)bb.w + (size_t)x] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
-            }
-        if (eigcal_edges_gauss(N, bb.w, bb.h, sigma) != 0)
+    for (int f = 0; f < nf; f++) {
+        const unsigned short *iw = ix, *ib = ix + cn, *ie = ix + (size_t)(2 + f) * cn;
+        for (size_t i = 0; i < cn; i++) {
+            float wl = lut[iw[i]], bl = lut[ib[i]], c = wl - bl;
+            float v = c > 1e-4f ? (lut[ie[i]] - bl) / c : 0.5f;
+            N[i] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
+        }
+        if (eigcal_edges_gauss(N, bw, bh, sigma) != 0)
             break;
-        scan_widths(N, cmask, bb.w, bb.h, 0, &ws);
-        scan_widths(N, cmask, bb.w, bb.h, 1, &ws);
+        scan_widths(N, cmask, bw, bh, 0, &ws);
+        scan_widths(N, cmask, bw, bh, 1, &ws);
     }
     *count = ws.n;
     return ws.n ? ws.sum / (double)ws.n : 0.0;
@@ -225,12 +250,14 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
     if (bb.w < 8 || bb.h < 8)
         return 0.0;
     size_t cn = (size_t)bb.w * (size_t)bb.h;
+    int nf = nstripes < GAMMA_MAX_FRAMES ? nstripes : GAMMA_MAX_FRAMES;
     float *lut = malloc(2 * 65536 * sizeof *lut + sizeof *lut);
     float *N = malloc(cn * sizeof *N);
     unsigned char *cmask = malloc(cn);
+    unsigned short *ix = malloc((size_t)(2 + nf) * cn * sizeof *ix);
     double g = 0.0;
     long cnt = 0;
-    if (lut == NULL || N == NULL || cmask == NULL)
+    if (lut == NULL || N == NULL || cmask == NULL || ix == NULL)
         goto done;
     {
         /* The encoded values that occur (references and the frames used), so that each
@@ -238,13 +265,18 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
         unsigned char *seen = calloc(65536, 1);
         if (seen == NULL)
             goto done;
-        for (int y = 0; y < bb.h; y++)
-            for (int x = 0; x < bb.w; x++) {
-                size_t i = (size_t)(y + bb.y0) * (size_t)w + (size_t)(x + bb.x0);
-                seen[idx16(white->data[i])] = seen[idx16(black->data[i])] = 1;
-                for (int f = 0; f < nstripes && f < GAMMA_MAX_FRAMES; f++)
-                    seen[idx16(stripes[f]->data[i])] = 1;
+        for (int f = 0; f < 2 + nf; f++) {
+            const float *src = f == 0 ? white->data : f == 1 ? black->data : stripes[f - 2]->data;
+            unsigned short *dst = ix + (size_t)f * cn;
+            for (int y = 0; y < bb.h; y++) {
+                const float *row = src + (size_t)(y + bb.y0) * (size_t)w + (size_t)bb.x0;
+                for (int x = 0; x < bb.w; x++) {
+                    int k = idx16(row[x]);
+                    seen[k] = 1;
+                    *dst++ = (unsigned short)k;
+                }
             }
+        }
         int nu = 0;
         for (int i = 0; i < 65536; i++)
             if (seen[i])
@@ -258,12 +290,10 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
     /* The imbalance grows with gamma (too low a gamma leaves the half level on the dark side
      * of every edge: white stripes look wider). Regula falsi (Illinois) on 0.4..4. */
     double a = 1.0, b = 3.0;
-    double fa = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes, sigma,
-                                a, lut, N, &cnt);
+    double fa = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, a, lut, N, &cnt);
     if (cnt < 100)
         goto done;
-    double fb = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes, sigma,
-                                b, lut, N, &cnt);
+    double fb = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, b, lut, N, &cnt);
     if (cnt < 100)
         goto done;
     if ((fa < 0.0) == (fb < 0.0)) {
@@ -272,14 +302,12 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
             a = b;
             fa = fb;
             b = 4.0;
-            fb = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
-                                 sigma, b, lut, N, &cnt);
+            fb = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, b, lut, N, &cnt);
         } else {
             b = a;
             fb = fa;
             a = 0.4;
-            fa = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
-                                 sigma, a, lut, N, &cnt);
+            fa = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, a, lut, N, &cnt);
         }
         if (cnt < 100 || (fa < 0.0) == (fb < 0.0))
             goto done;
@@ -290,8 +318,7 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
         double m = (a * fb - b * fa) / (fb - fa);
         if (!(m > a && m < b))
             m = 0.5 * (a + b);
-        double fm = width_imbalance(white->data, black->data, w, bb, cmask, stripes, nstripes,
-                                    sigma, m, lut, N, &cnt);
+        double fm = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, m, lut, N, &cnt);
         if ((fm < 0.0) == (fa < 0.0)) {
             a = m;
             fa = fm;
@@ -316,13 +343,15 @@ done:
     free(lut);
     free(N);
     free(cmask);
+    free(ix);
     return g;
 }
 
 /* ---- references and mask --------------------------------------------------------------- */
 
-/* The q-quantile (0..1) of the positive values of c (n of them), by a histogram over 0..1. */
-static double positive_quantile(const float *c, size_t n, double q)
+/* The q-quantile (0..1) of the positive values of a - b (b NULL: of a; n of them), by a
+ * histogram over 0..1. */
+static double positive_quantile(const float *a, const float *b, size_t n, double q)
 {
     enum { NB = 4096 };
     static const int nb = NB;
@@ -330,21 +359,22 @@ static double positive_quantile(const float *c, size_t n, double q)
     long total = 0;
     memset(hist, 0, sizeof hist);
     for (size_t i = 0; i < n; i++) {
-        if (!(c[i] > 0.0f))
+        float c = b != NULL ? a[i] - b[i] : a[i];
+        if (!(c > 0.0f))
             continue;
-        int b = (int)((double)c[i] * (double)nb);
-        if (b >= nb)
-            b = nb - 1;
-        hist[b]++;
+        int k = (int)((double)c * (double)nb);
+        if (k >= nb)
+            k = nb - 1;
+        hist[k]++;
         total++;
     }
     if (total == 0)
         return 0.0;
     long target = (long)(q * (double)total), acc = 0;
-    for (int b = 0; b < nb; b++) {
-        acc += hist[b];
+    for (int k = 0; k < nb; k++) {
+        acc += hist[k];
         if (acc > target)
-            return ((double)b + 0.5) / (double)nb;
+            return ((double)k + 0.5) / (double)nb;
     }
     return 1.0;
 }
@@ -355,6 +385,39 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
                               const struct eigcal_extract_options *o, char *err, size_t errlen)
 {
     memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
+    return eigcal_extract_refs_rebuild(refs, white, black, stripes, nstripes, o, err, errlen);
+}
+
+/* White, black, mask and (with scratch) five frames of work for n pixels in refs, kept from
+ * an earlier build when large enough. 0 or -ENOMEM. */
+static int refs_reserve(struct eigcal_extract_refs *refs, size_t n, int scratch)
+{
+    if (refs->cap < n) {
+        eigcal_extract_refs_free(refs);
+        refs->white = malloc(n * sizeof *refs->white);
+        refs->black = malloc(n * sizeof *refs->black);
+        refs->mask = malloc(n);
+        if (refs->white == NULL || refs->black == NULL || refs->mask == NULL)
+            return -ENOMEM;
+        refs->cap = n;
+    }
+    if (scratch && refs->scratch == NULL) {
+        refs->scratch = malloc(5 * refs->cap * sizeof *refs->scratch);
+        if (refs->scratch == NULL)
+            return -ENOMEM;
+    }
+    return 0;
+}
+
+int eigcal_extract_refs_rebuild(struct eigcal_extract_refs *refs, const struct eigcal_grayf *white,
+                                const struct eigcal_grayf *black,
+                                const struct eigcal_grayf *const *stripes, int nstripes,
+                                const struct eigcal_extract_options *o, char *err, size_t errlen)
+{
+    refs->width = refs->height = 0;
+    refs->gamma = 0.0;
+    refs->gamma_estimated = 0;
+    refs->mask_pixels = 0;
     if (o == NULL || nstripes < 0 || (nstripes > 0 && stripes == NULL) ||
         ((white == NULL) != (black == NULL)) || (white == NULL && nstripes < 1)) {
         eigcal_set_err(err, errlen, "extract: bad arguments (no references and no stripes)");
@@ -383,31 +446,18 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
     size_t n = (size_t)w * (size_t)h;
     int has_refs = white != NULL;
     int rr = o->ref_radius > 0 ? o->ref_radius : ((w < h ? w : h) / 40 > 4 ? (w < h ? w : h) / 40 : 4);
-    float *we = NULL, *be = NULL;
-    /* (calloc: every path fills c, but GCC 12 for armhf cannot see it and warns that
-     * positive_quantile may read it uninitialised.) */
-    float *c = calloc(n, sizeof *c);
-    unsigned char *mask = malloc(n);
-    refs->white = malloc(n * sizeof *refs->white);
-    refs->black = malloc(n * sizeof *refs->black);
-    if (c == NULL || mask == NULL || refs->white == NULL || refs->black == NULL)
+    float *we, *be;
+    if (refs_reserve(refs, n, !has_refs) != 0)
         goto nomem;
+    unsigned char *mask = refs->mask;
     if (has_refs) {
         we = white->data;
         be = black->data;
     } else {
         /* Estimates: per-pixel extremes over the stripes, spread over rr px. */
-        float *mx = malloc(n * sizeof *mx), *mn = malloc(n * sizeof *mn);
-        we = malloc(n * sizeof *we);
-        be = malloc(n * sizeof *be);
-        if (mx == NULL || mn == NULL || we == NULL || be == NULL) {
-            free(mx);
-            free(mn);
-            free(we);
-            free(be);
-            we = be = NULL;
-            goto nomem;
-        }
+        float *mx = refs->scratch, *mn = mx + n, *wes = mn + n, *bes = wes + n, *c = bes + n;
+        we = wes;
+        be = bes;
         /* Extremes of lightly smoothed frames: the maximum of raw noisy samples would sit
          * three noise deviations above the white. */
         int rc = 0;
@@ -424,9 +474,9 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
          * in every frame. A single frame changes nowhere: then its local range has to do,
          * which the background's own edges can pass (the session reports it). */
         if (nstripes == 1 && rc == 0) {
-            rc = eigcal_edges_maxmin(mx, w, h, rr, we, NULL);
+            rc = eigcal_edges_maxmin(mx, w, h, rr, wes, NULL);
             if (rc == 0)
-                rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, be);
+                rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, bes);
             for (size_t i = 0; i < n && rc == 0; i++)
                 c[i] = we[i] - be[i];
         } else {
@@ -436,7 +486,7 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
         /* (From one frame, at least half the screen's contrast: the background's local
          * range comes close to a quarter of it.) */
         double frac = nstripes == 1 && o->mask_threshold < 0.5 ? 0.5 : o->mask_threshold;
-        double thr0 = frac * positive_quantile(c, n, 0.99);
+        double thr0 = frac * positive_quantile(c, NULL, n, 0.99);
         if (thr0 < 4.0 / 255.0)
             thr0 = 4.0 / 255.0;
         for (size_t i = 0; i < n; i++)
@@ -446,22 +496,18 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
         if (rc == 0 && nstripes > 1)
             rc = eigcal_edges_erode(mask, w, h, rr);
         if (rc == 0 && nstripes > 1)
-            rc = eigcal_edges_maxmin(mx, w, h, rr, we, NULL);
+            rc = eigcal_edges_maxmin(mx, w, h, rr, wes, NULL);
         if (rc == 0 && nstripes > 1)
-            rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, be);
-        free(mx);
-        free(mn);
+            rc = eigcal_edges_maxmin(mn, w, h, rr, NULL, bes);
         if (rc != 0)
             goto nomem;
     }
     if (has_refs) {
-        for (size_t i = 0; i < n; i++)
-            c[i] = we[i] - be[i];
-        double thr = o->mask_threshold * positive_quantile(c, n, 0.99);
+        double thr = o->mask_threshold * positive_quantile(we, be, n, 0.99);
         if (thr < 4.0 / 255.0)
             thr = 4.0 / 255.0;
         for (size_t i = 0; i < n; i++)
-            mask[i] = (unsigned char)((double)c[i] > thr);
+            mask[i] = (unsigned char)((double)(we[i] - be[i]) > thr);
     }
     if (eigcal_edges_keep_large(mask, w, h, 0.2) < 0)
         goto nomem;
@@ -479,28 +525,18 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
     if (!(g > 0.0))
         g = 1.0; /* too few edges to tell: the caller sees the gamma in the report */
     refs->gamma = g;
-    fill_lut(refs->lut, g);
-    for (size_t i = 0; i < n; i++) {
-        refs->white[i] = refs->lut[idx16(we[i])];
-        refs->black[i] = refs->lut[idx16(be[i])];
-        refs->mask_pixels += mask[i] != 0;
+    if (refs->lut_gamma != g) {
+        fill_lut(refs->lut, g);
+        refs->lut_gamma = g;
     }
-    refs->mask = mask;
+    linearise(refs->lut, we, refs->white, n);
+    linearise(refs->lut, be, refs->black, n);
+    for (size_t i = 0; i < n; i++)
+        refs->mask_pixels += mask[i] != 0;
     refs->width = w;
     refs->height = h;
-    free(c);
-    if (!has_refs) {
-        free(we);
-        free(be);
-    }
     return 0;
 nomem:
-    free(c);
-    free(mask);
-    if (!has_refs) {
-        free(we);
-        free(be);
-    }
     eigcal_extract_refs_free(refs);
     eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", w, h);
     return -ENOMEM;
@@ -530,10 +566,35 @@ static void normalise(const struct eigcal_extract_refs *refs, const struct eigca
     }
 }
 
-static int cmp_float(const void *a, const void *b)
+/* The k-th smallest of a[0..n) (a is reordered): the value a sort would put at a[k], in
+ * linear time (Hoare's selection). N holds no NaN and no negative zero (its differences of
+ * equal non-negative values are +0), so equal keys are equal bytes and the choice among
+ * them cannot show. */
+static float kth_smallest(float *a, int n, int k)
 {
-    float x = *(const float *)a, y = *(const float *)b;
-    return (x > y) - (x < y);
+    int lo = 0, hi = n - 1;
+    while (lo < hi) {
+        float pivot = a[lo + (hi - lo) / 2];
+        int i = lo, j = hi;
+        while (i <= j) {
+            while (a[i] < pivot)
+                i++;
+            while (a[j] > pivot)
+                j--;
+            if (i <= j) {
+                float t = a[i];
+                a[i++] = a[j];
+                a[j--] = t;
+            }
+        }
+        if (k <= j)
+            hi = j;
+        else if (k >= i)
+            lo = i;
+        else
+            break;
+    }
+    return a[k];
 }
 
 #define ROW_MIN_SAMPLES 8   /* plateau pixels a row needs for its own level */
@@ -586,8 +647,7 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
         tmp[y] = NAN;
         if (n < 2 * ROW_MIN_SAMPLES)
             continue;
-        qsort(buf, (size_t)n, sizeof *buf, cmp_float);
-        tmp[y] = buf[(n * 95) / 100];
+        tmp[y] = kth_smallest(buf, n, (n * 95) / 100);
         rows++;
     }
     for (int y = 0; y < h; y++) {
@@ -622,8 +682,7 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
             lv[y] = NAN;
             if (n < ROW_MIN_SAMPLES)
                 continue;
-            qsort(buf, (size_t)n, sizeof *buf, cmp_float);
-            lv[y] = buf[n / 2];
+            lv[y] = kth_smallest(buf, n, n / 2);
             /* Fill the gap since the last row with a level linearly. */
             for (int g = last + 1; g < y; g++)
                 lv[g] = last < 0 ? lv[y]
@@ -736,6 +795,22 @@ int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
     return rc;
 }
 
+static int frame_edges(struct normed *nm, const struct eigcal_extract_options *o,
+                       struct eigcal_chains *out, struct eigcal_edge_stats *st, char *err,
+                       size_t errlen);
+
+static int frame_args_ok(const struct eigcal_extract_refs *refs,
+                         const struct eigcal_grayf *stripe, char *err, size_t errlen)
+{
+    if (refs == NULL || refs->mask == NULL || stripe == NULL || stripe->data == NULL ||
+        stripe->width != refs->width || stripe->height != refs->height) {
+        eigcal_set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
+                       stripe ? stripe->width : 0, stripe ? stripe->height : 0);
+        return 0;
+    }
+    return 1;
+}
+
 int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
                          const struct eigcal_extract_options *o, struct eigcal_chains *out,
                          struct eigcal_edge_stats *st, float *norm, char *err, size_t errlen)
@@ -743,12 +818,8 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
     struct normed nm;
     int rc;
 
-    if (refs == NULL || refs->mask == NULL || stripe == NULL || stripe->data == NULL ||
-        stripe->width != refs->width || stripe->height != refs->height) {
-        eigcal_set_err(err, errlen, "the stripe frame size %dx%d does not match the references",
-                       stripe ? stripe->width : 0, stripe ? stripe->height : 0);
+    if (!frame_args_ok(refs, stripe, err, errlen))
         return -EINVAL;
-    }
     if (norm != NULL)
         for (size_t i = 0; i < (size_t)refs->width * (size_t)refs->height; i++)
             norm[i] = 0.5f;
@@ -756,6 +827,41 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
         eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", refs->width, refs->height);
         return rc;
     }
+    return frame_edges(&nm, o, out, st, err, errlen);
+}
+
+/* (The check reads only the masked pixels' row levels, which do not depend on how far the
+ * box around the mask reaches: one normalisation serves both.) */
+int eigcal_extract_frame_checked(const struct eigcal_extract_refs *refs,
+                                 const struct eigcal_grayf *stripe,
+                                 const struct eigcal_extract_options *o, struct eigcal_chains *out,
+                                 struct eigcal_edge_stats *st, char *why, size_t whylen, char *err,
+                                 size_t errlen)
+{
+    struct normed nm;
+    int rc;
+
+    if (!frame_args_ok(refs, stripe, err, errlen))
+        return -EINVAL;
+    if ((rc = normed_make(refs, stripe, o->edge.sigma, NULL, &nm)) != 0) {
+        eigcal_set_err(err, errlen, "out of memory for a %dx%d frame", refs->width, refs->height);
+        return rc;
+    }
+    if (check_frame(refs, &nm, why, whylen) == 1) {
+        normed_free(&nm);
+        return 1;
+    }
+    return frame_edges(&nm, o, out, st, err, errlen);
+}
+
+/* The chains of the normalised frame nm (released here), appended to out. */
+static int frame_edges(struct normed *nmp, const struct eigcal_extract_options *o,
+                       struct eigcal_chains *out, struct eigcal_edge_stats *st, char *err,
+                       size_t errlen)
+{
+    struct normed nm = *nmp;
+    int rc;
+
     if (nm.N == NULL)
         return 0; /* no screen: no edges */
     /* Light that changed between this frame and the references (flicker bands, an
@@ -930,6 +1036,321 @@ static void debug_name(char *buf, size_t len, const char *ddir, const char *file
     snprintf(buf, len, "%s/%s%s", ddir, base, suffix);
 }
 
+/* ---- the session: positions spread over threads, results put together in order ------- */
+
+/* What one stripe frame gave. */
+struct frame_out {
+    struct eigcal_chains ch;
+    struct eigcal_edge_stats st;
+    int left_out; /* eigcal_extract_frame_check refused it (the reason is a warning) */
+};
+
+/* What one position gave, filled by the thread that ran it. The session is put together
+ * from these in the order of the positions afterwards, by the calling thread, so that the
+ * lines file, the report and the first error are those of a run in order, whatever the
+ * number of threads. */
+struct pos_job {
+    int rc;                 /* 0, or the position's first error (message in err) */
+    char *err;              /* errlen bytes, or NULL */
+    int frames_read, ns;
+    int done;               /* stripe frames finished (the ones before the error) */
+    int refs_built, refs_given, gamma_estimated;
+    double gamma;
+    long mask_pixels;
+    int *fidx;              /* session frame of each stripe frame */
+    struct frame_out *fr;
+    char **warn;            /* warnings in the order a run in order adds them */
+    int nwarn;
+};
+
+struct session_run {
+    const char *dir;
+    const struct eigcal_session *s;
+    const struct eigcal_extract_options *o;
+    const int *pos;
+    int npos;
+    size_t errlen;
+    struct pos_job *jobs;
+    pthread_mutex_t lock;
+    pthread_cond_t cond;
+    int next;               /* the next position to take */
+    int stop;               /* positions from here on need not run (one before failed) */
+    int resolved;           /* positions [0, resolved) know their gamma */
+    unsigned char *gamma_done; /* per position: its gamma is settled */
+    double gamma;           /* given, or the first estimate in position order (0: none yet) */
+};
+
+static void stats_add(struct eigcal_edge_stats *to, const struct eigcal_edge_stats *from)
+{
+    to->points += from->points;
+    to->weak += from->weak;
+    to->chains += from->chains;
+    to->closed += from->closed;
+    to->short_dropped += from->short_dropped;
+    to->corner_splits += from->corner_splits;
+    to->kept += from->kept;
+    to->samples += from->samples;
+}
+
+static int job_warn(struct pos_job *j, const char *text)
+{
+    char **w = realloc(j->warn, (size_t)(j->nwarn + 1) * sizeof *w);
+    if (w == NULL)
+        return -ENOMEM;
+    j->warn = w;
+    w[j->nwarn] = malloc(strlen(text) + 1);
+    if (w[j->nwarn] == NULL)
+        return -ENOMEM;
+    strcpy(w[j->nwarn++], text);
+    return 0;
+}
+
+static void job_free(struct pos_job *j)
+{
+    free(j->err);
+    free(j->fidx);
+    if (j->fr != NULL)
+        for (int k = 0; k < j->ns; k++)
+            eigcal_chains_free(&j->fr[k].ch);
+    free(j->fr);
+    for (int i = 0; i < j->nwarn; i++)
+        free(j->warn[i]);
+    free(j->warn);
+}
+
+/* Position pi's gamma is settled (estimated, not estimable, or the position failed). */
+static void gamma_settle(struct session_run *r, int pi, double estimate)
+{
+    pthread_mutex_lock(&r->lock);
+    if (!(r->gamma > 0.0) && estimate > 0.0)
+        r->gamma = estimate;
+    r->gamma_done[pi] = 1;
+    while (r->resolved < r->npos && r->gamma_done[r->resolved])
+        r->resolved++;
+    pthread_cond_broadcast(&r->cond);
+    pthread_mutex_unlock(&r->lock);
+}
+
+/* The gamma position pi is to use: that of the first earlier position that estimated one,
+ * once all earlier positions are settled (0: none, estimate it here). */
+static double gamma_wait(struct session_run *r, int pi)
+{
+    pthread_mutex_lock(&r->lock);
+    while (r->resolved < pi)
+        pthread_cond_wait(&r->cond, &r->lock);
+    double g = r->gamma;
+    pthread_mutex_unlock(&r->lock);
+    return g;
+}
+
+/* Read, reference and trace the frames of position pi into its job; imgs (nframes + 2) and
+ * sp (nframes) are the thread's, refs its references (rebuilt in place). */
+static int run_position(struct session_run *r, int pi, struct eigcal_grayf *imgs,
+                        const struct eigcal_grayf **sp, struct eigcal_extract_refs *refs)
+{
+    const struct eigcal_session *s = r->s;
+    const struct eigcal_extract_options *o = r->o;
+    struct pos_job *j = &r->jobs[pi];
+    char *err = j->err;
+    size_t errlen = r->errlen;
+    int p = r->pos[pi], nw = 0, nb = 0, ns = 0, rc;
+    int settled = 0;
+    char msg[400];
+    j->fidx = malloc((size_t)(s->nframes > 0 ? s->nframes : 1) * sizeof *j->fidx);
+    if (j->fidx == NULL) {
+        eigcal_set_err(err, errlen, "%s: out of memory", r->dir);
+        rc = -ENOMEM;
+        goto done;
+    }
+    /* imgs[0] = white (mean), imgs[1] = black (mean), imgs[2..] = stripes. */
+    for (int i = 0; i < s->nframes; i++) {
+        const struct eigcal_session_frame *f = &s->frames[i];
+        if (f->position != p || f->pattern == EIGCAL_PATTERN_OTHER)
+            continue;
+        if (f->pattern == EIGCAL_PATTERN_STRIPES) {
+            if ((rc = read_frame(s, r->dir, i, &imgs[2 + ns], err, errlen)) != 0)
+                goto done;
+            j->fidx[ns++] = i;
+        } else {
+            int slot = f->pattern == EIGCAL_PATTERN_WHITE ? 0 : 1;
+            struct eigcal_grayf tmp;
+            if ((rc = read_frame(s, r->dir, i, &tmp, err, errlen)) != 0)
+                goto done;
+            if (imgs[slot].data == NULL) {
+                imgs[slot] = tmp;
+            } else {
+                size_t n = (size_t)tmp.width * (size_t)tmp.height;
+                for (size_t k = 0; k < n; k++)
+                    imgs[slot].data[k] += tmp.data[k];
+                eigcal_grayf_free(&tmp);
+            }
+            if (slot == 0)
+                nw++;
+            else
+                nb++;
+        }
+        j->frames_read++;
+    }
+    for (int slot = 0; slot < 2; slot++) {
+        int cnt = slot == 0 ? nw : nb;
+        if (cnt > 1) {
+            size_t n = (size_t)imgs[slot].width * (size_t)imgs[slot].height;
+            for (size_t k = 0; k < n; k++)
+                imgs[slot].data[k] /= (float)cnt;
+        }
+    }
+    j->ns = ns;
+    rc = -ENOMEM;
+    if (ns == 0) {
+        snprintf(msg, sizeof msg, "position %d has no stripe frame (ignored)", p);
+        if (job_warn(j, msg) != 0)
+            goto nomem;
+        rc = 0;
+        goto done;
+    }
+    j->fr = calloc((size_t)ns, sizeof *j->fr);
+    if (j->fr == NULL)
+        goto nomem;
+    if ((nw > 0) != (nb > 0)) {
+        snprintf(msg, sizeof msg,
+                 "position %d has a %s frame but no %s one: references estimated from the "
+                 "stripes", p, nw ? "white" : "black", nw ? "black" : "white");
+        if (job_warn(j, msg) != 0)
+            goto nomem;
+    }
+    int refs_given = nw > 0 && nb > 0;
+    if (!refs_given && ns == 1) {
+        snprintf(msg, sizeof msg,
+                 "position %d has one stripe frame and no white/black frames: its screen "
+                 "mask comes from that frame alone and may let background edges in", p);
+        if (job_warn(j, msg) != 0)
+            goto nomem;
+    }
+    for (int k = 0; k < ns; k++)
+        sp[k] = &imgs[2 + k];
+    /* The camera's gamma does not change with the position: the first estimate serves all
+     * later positions. */
+    struct eigcal_extract_options oo = *o;
+    if (!(oo.gamma > 0.0))
+        oo.gamma = gamma_wait(r, pi);
+    rc = eigcal_extract_refs_rebuild(refs, refs_given ? &imgs[0] : NULL,
+                                     refs_given ? &imgs[1] : NULL, sp, ns, &oo, err, errlen);
+    if (rc != 0)
+        goto done;
+    j->refs_built = 1;
+    j->gamma_estimated = refs->gamma_estimated;
+    gamma_settle(r, pi, refs->gamma_estimated ? refs->gamma : 0.0);
+    settled = 1;
+    j->refs_given = refs_given;
+    j->gamma = refs->gamma;
+    j->mask_pixels = refs->mask_pixels;
+    if (o->debug_dir != NULL) {
+        char path[8192];
+        snprintf(path, sizeof path, "%s/p%03d_mask.png", o->debug_dir, p);
+        if ((rc = debug_mask(path, refs->mask, refs->width, refs->height, err, errlen)) != 0)
+            goto done;
+    }
+    for (int k = 0; k < ns; k++) {
+        const struct eigcal_session_frame *f = &s->frames[j->fidx[k]];
+        struct frame_out *fo = &j->fr[k];
+        char why[300];
+        eigcal_chains_init(&fo->ch);
+        rc = eigcal_extract_frame_checked(refs, &imgs[2 + k], &oo, &fo->ch, &fo->st, why,
+                                          sizeof why, err, errlen);
+        if (rc < 0)
+            goto done;
+        if (rc == 1) {
+            snprintf(msg, sizeof msg, "%.60s left out: %.300s", f->file, why);
+            if (job_warn(j, msg) != 0)
+                goto nomem;
+            fo->left_out = 1;
+            j->done++;
+            continue;
+        }
+        if (o->debug_dir != NULL) {
+            char path[8192];
+            debug_name(path, sizeof path, o->debug_dir, f->file, "_edges.png");
+            if ((rc = debug_edges(path, &imgs[2 + k], refs->mask, &fo->ch, err, errlen)) != 0)
+                goto done;
+        }
+        j->done++;
+    }
+    rc = 0;
+    goto done;
+nomem:
+    eigcal_set_err(err, errlen, "%s: out of memory", r->dir);
+    rc = -ENOMEM;
+done:
+    if (!settled)
+        gamma_settle(r, pi, 0.0);
+    for (int k = 0; k < s->nframes + 2; k++)
+        eigcal_grayf_free(&imgs[k]);
+    j->rc = rc;
+    return rc;
+}
+
+/* One thread: positions in increasing order until none is left or one before failed. */
+static void *session_worker(void *arg)
+{
+    struct session_run *r = arg;
+    size_t nf = (size_t)r->s->nframes;
+    struct eigcal_grayf *imgs = calloc(nf + 2, sizeof *imgs);
+    const struct eigcal_grayf **sp = malloc((nf > 0 ? nf : 1) * sizeof *sp);
+    struct eigcal_extract_refs *refs = malloc(sizeof *refs);
+    if (refs != NULL)
+        memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
+    for (;;) {
+        pthread_mutex_lock(&r->lock);
+        int pi = r->next < r->stop ? r->next++ : -1;
+        pthread_mutex_unlock(&r->lock);
+        if (pi < 0)
+            break;
+        if (imgs == NULL || sp == NULL || refs == NULL) {
+            eigcal_set_err(r->jobs[pi].err, r->errlen, "%s: out of memory", r->dir);
+            r->jobs[pi].rc = -ENOMEM;
+            gamma_settle(r, pi, 0.0);
+        } else if (run_position(r, pi, imgs, sp, refs) == 0) {
+            continue;
+        }
+        pthread_mutex_lock(&r->lock);
+        if (pi < r->stop)
+            r->stop = pi;
+        pthread_mutex_unlock(&r->lock);
+    }
+    free(imgs);
+    free(sp);
+    eigcal_extract_refs_free(refs);
+    free(refs);
+    return NULL;
+}
+
+/* The threads a session uses: o->jobs, or all online cores; at most one per position. */
+static int session_threads(const struct eigcal_extract_options *o, int npos)
+{
+    long n = o->jobs > 0 ? (long)o->jobs : sysconf(_SC_NPROCESSORS_ONLN);
+    if (n < 1)
+        n = 1;
+    if (n > npos)
+        n = npos;
+    return n < 1 ? 1 : (int)n;
+}
+
+/* Run the positions of r over nt threads, the calling one among them (with fewer when the
+ * system refuses more: the calling thread alone still runs them all). */
+static void session_run_all(struct session_run *r, int nt)
+{
+    pthread_t *th = nt > 1 ? malloc((size_t)(nt - 1) * sizeof *th) : NULL;
+    int started = 0;
+    if (th != NULL)
+        for (; started < nt - 1; started++)
+            if (pthread_create(&th[started], NULL, session_worker, r) != 0)
+                break;
+    session_worker(r);
+    for (int i = 0; i < started; i++)
+        pthread_join(th[i], NULL);
+    free(th);
+}
+
 int eigcal_extract_session(const char *dir, const struct eigcal_extract_options *o,
                            struct eigcal_lineset *out, struct eigcal_extract_report *rep,
                            char *err, size_t errlen)
@@ -937,9 +1358,11 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     struct eigcal_extract_report local;
     struct eigcal_session s;
     struct eigcal_extract_options def;
+    struct session_run run;
     if (rep == NULL)
         rep = &local;
     memset(rep, 0, sizeof *rep);
+    memset(&run, 0, sizeof run);
     eigcal_lineset_init(out, 0, 0);
     if (o == NULL) {
         eigcal_extract_options_default(&def);
@@ -954,23 +1377,23 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     eigcal_lineset_init(out, s.width, s.height);
     int npos = eigcal_session_positions(&s, NULL, 0);
     int *pos = malloc((size_t)(npos > 0 ? npos : 1) * sizeof *pos);
-    int *fidx = malloc((size_t)s.nframes * sizeof *fidx);
-    int *gidx = malloc((size_t)s.nframes * sizeof *gidx);
-    struct eigcal_grayf *imgs = calloc((size_t)s.nframes + 2, sizeof *imgs);
-    const struct eigcal_grayf **sp = malloc((size_t)s.nframes * sizeof *sp);
+    int *gidx = malloc((size_t)(s.nframes > 0 ? s.nframes : 1) * sizeof *gidx);
+    struct pos_job *jobs = calloc((size_t)(npos > 0 ? npos : 1), sizeof *jobs);
+    unsigned char *gdone = calloc((size_t)(npos > 0 ? npos : 1), 1);
+    int locks = 0;
     rep->per_position = calloc((size_t)(npos > 0 ? npos : 1), sizeof *rep->per_position);
-    struct eigcal_chains ch;
-    struct eigcal_extract_refs *refs = malloc(sizeof *refs);
     rc = -EINVAL;
-    eigcal_chains_init(&ch);
-    if (refs != NULL)
-        memset(refs, 0, offsetof(struct eigcal_extract_refs, lut));
-    if (pos == NULL || fidx == NULL || gidx == NULL || imgs == NULL || sp == NULL ||
-        rep->per_position == NULL || refs == NULL) {
+    if (pos == NULL || gidx == NULL || jobs == NULL || gdone == NULL || rep->per_position == NULL) {
         eigcal_set_err(err, errlen, "%s: out of memory", dir);
         rc = -ENOMEM;
         goto done;
     }
+    for (int pi = 0; pi < npos && err != NULL && errlen > 0; pi++)
+        if ((jobs[pi].err = calloc(errlen, 1)) == NULL) {
+            eigcal_set_err(err, errlen, "%s: out of memory", dir);
+            rc = -ENOMEM;
+            goto done;
+        }
     eigcal_session_positions(&s, pos, npos);
     rep->positions = npos;
     struct eigcal_extract_options oo = *o;
@@ -986,123 +1409,68 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                      strerror(-rc));
         goto done;
     }
+    if (pthread_mutex_init(&run.lock, NULL) != 0) {
+        eigcal_set_err(err, errlen, "%s: cannot make a lock", dir);
+        rc = -EAGAIN;
+        goto done;
+    }
+    if (pthread_cond_init(&run.cond, NULL) != 0) {
+        pthread_mutex_destroy(&run.lock);
+        eigcal_set_err(err, errlen, "%s: cannot make a condition variable", dir);
+        rc = -EAGAIN;
+        goto done;
+    }
+    locks = 1;
+    run.dir = dir;
+    run.s = &s;
+    run.o = o;
+    run.pos = pos;
+    run.npos = npos;
+    run.errlen = err != NULL ? errlen : 0;
+    run.jobs = jobs;
+    run.stop = npos;
+    run.gamma_done = gdone;
+    run.gamma = o->gamma > 0.0 ? o->gamma : 0.0;
+    session_run_all(&run, session_threads(o, npos));
+
     int next_gid = 0;
     for (int pi = 0; pi < npos; pi++) {
         int p = pos[pi];
+        struct pos_job *j = &jobs[pi];
         struct eigcal_extract_position *pr = &rep->per_position[pi];
+        int ns = j->ns;
         pr->position = p;
-        int nw = 0, nb = 0, ns = 0;
-        /* imgs[0] = white (mean), imgs[1] = black (mean), imgs[2..] = stripes. */
-        for (int i = 0; i < s.nframes; i++) {
-            const struct eigcal_session_frame *f = &s.frames[i];
-            if (f->position != p || f->pattern == EIGCAL_PATTERN_OTHER)
-                continue;
-            if (f->pattern == EIGCAL_PATTERN_STRIPES) {
-                if ((rc = read_frame(&s, dir, i, &imgs[2 + ns], err, errlen)) != 0)
-                    goto done;
-                fidx[ns++] = i;
-            } else {
-                int slot = f->pattern == EIGCAL_PATTERN_WHITE ? 0 : 1;
-                struct eigcal_grayf tmp;
-                if ((rc = read_frame(&s, dir, i, &tmp, err, errlen)) != 0)
-                    goto done;
-                if (imgs[slot].data == NULL) {
-                    imgs[slot] = tmp;
-                } else {
-                    size_t n = (size_t)tmp.width * (size_t)tmp.height;
-                    for (size_t k = 0; k < n; k++)
-                        imgs[slot].data[k] += tmp.data[k];
-                    eigcal_grayf_free(&tmp);
-                }
-                if (slot == 0)
-                    nw++;
-                else
-                    nb++;
-            }
-            rep->frames_read++;
-        }
-        for (int slot = 0; slot < 2; slot++) {
-            int cnt = slot == 0 ? nw : nb;
-            if (cnt > 1) {
-                size_t n = (size_t)imgs[slot].width * (size_t)imgs[slot].height;
-                for (size_t k = 0; k < n; k++)
-                    imgs[slot].data[k] /= (float)cnt;
-            }
-        }
+        rep->frames_read += j->frames_read;
         pr->stripe_frames = ns;
         rep->stripe_frames += ns;
-        if (ns == 0) {
-            char msg[160];
-            snprintf(msg, sizeof msg, "position %d has no stripe frame (ignored)", p);
-            add_warning(rep, msg);
-            eigcal_grayf_free(&imgs[0]);
-            eigcal_grayf_free(&imgs[1]);
+        for (int i = 0; i < j->nwarn; i++)
+            add_warning(rep, j->warn[i]);
+        if (ns == 0 && j->rc == 0)
             continue;
-        }
-        if ((nw > 0) != (nb > 0)) {
-            char msg[200];
-            snprintf(msg, sizeof msg,
-                     "position %d has a %s frame but no %s one: references estimated from the "
-                     "stripes", p, nw ? "white" : "black", nw ? "black" : "white");
-            add_warning(rep, msg);
-        }
-        int refs_given = nw > 0 && nb > 0;
-        if (!refs_given && ns == 1) {
-            char msg[200];
-            snprintf(msg, sizeof msg,
-                     "position %d has one stripe frame and no white/black frames: its screen "
-                     "mask comes from that frame alone and may let background edges in", p);
-            add_warning(rep, msg);
-        }
-        for (int k = 0; k < ns; k++)
-            sp[k] = &imgs[2 + k];
-        rc = eigcal_extract_refs_build(refs, refs_given ? &imgs[0] : NULL,
-                                       refs_given ? &imgs[1] : NULL, sp, ns, &oo, err, errlen);
-        if (rc != 0)
-            goto done;
-        if (!(oo.gamma > 0.0) && refs->gamma_estimated) {
-            /* The camera's gamma does not change with the position: keep the first. */
-            oo.gamma = refs->gamma;
-            rep->gamma = refs->gamma;
+        if (j->refs_built && !(oo.gamma > 0.0) && j->gamma_estimated) {
+            oo.gamma = j->gamma;
+            rep->gamma = j->gamma;
             rep->gamma_position = p;
         }
-        pr->has_refs = refs_given;
-        pr->gamma = refs->gamma;
-        pr->mask_pixels = refs->mask_pixels;
-        if (o->debug_dir != NULL) {
-            char path[8192];
-            snprintf(path, sizeof path, "%s/p%03d_mask.png", o->debug_dir, p);
-            if ((rc = debug_mask(path, refs->mask, refs->width, refs->height, err, errlen)) != 0)
-                goto done;
-        }
-        for (int k = 0; k < ns; k++) {
-            const struct eigcal_session_frame *f = &s.frames[fidx[k]];
+        pr->has_refs = j->refs_given;
+        pr->gamma = j->gamma;
+        pr->mask_pixels = j->mask_pixels;
+        for (int k = 0; k < j->done; k++) {
+            const struct eigcal_session_frame *f = &s.frames[j->fidx[k]];
+            struct frame_out *fo = &j->fr[k];
+            struct eigcal_chains *ch = &fo->ch;
             char attrs[128], ang[40];
             format_angle(ang, sizeof ang, f->angle);
             snprintf(attrs, sizeof attrs, "position=%d angle=%s", p, ang);
             int gid = next_gid++;
-            ch.nchains = ch.npoints = 0;
-            struct eigcal_edge_stats st;
-            memset(&st, 0, sizeof st);
-            char why[300];
-            if ((rc = eigcal_extract_frame_check(refs, &imgs[2 + k], why, sizeof why)) < 0) {
-                eigcal_set_err(err, errlen, "%s: out of memory", f->file);
-                goto done;
-            }
-            if (rc == 1) {
-                char msg[400];
-                snprintf(msg, sizeof msg, "%.60s left out: %.300s", f->file, why);
-                add_warning(rep, msg);
+            if (fo->left_out) {
                 rep->frames_left_out++;
                 gidx[k] = -1;
-                rc = 0;
                 continue;
             }
-            if ((rc = eigcal_extract_frame(refs, &imgs[2 + k], &oo, &ch, &st, NULL, err, errlen)) != 0)
-                goto done;
             int usable = 0;
-            for (int c = 0; c < ch.nchains; c++)
-                usable += ch.start[c + 1] - ch.start[c] >= EIGCAL_LINES_MIN_POINTS;
+            for (int c = 0; c < ch->nchains; c++)
+                usable += ch->start[c + 1] - ch->start[c] >= EIGCAL_LINES_MIN_POINTS;
             /* A family needs two lines for a direction: with fewer the frame gives no group
              * (its one line, if any, still counts for collinearity). */
             int g = -1;
@@ -1119,11 +1487,11 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             } else {
                 rep->frames_without_group++;
             }
-            for (int c = 0; c < ch.nchains; c++) {
-                int np = ch.start[c + 1] - ch.start[c];
+            for (int c = 0; c < ch->nchains; c++) {
+                int np = ch->start[c + 1] - ch->start[c];
                 if (np < EIGCAL_LINES_MIN_POINTS)
                     continue;
-                if (eigcal_lineset_add_line(out, g, np, ch.xy + 2 * (size_t)ch.start[c]) < 0) {
+                if (eigcal_lineset_add_line(out, g, np, ch->xy + 2 * (size_t)ch->start[c]) < 0) {
                     eigcal_set_err(err, errlen, "%s: cannot add a line (out of memory)", dir);
                     rc = -ENOMEM;
                     goto done;
@@ -1131,42 +1499,26 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                 pr->lines++;
                 pr->points += np;
             }
-            pr->edges.points += st.points;
-            pr->edges.weak += st.weak;
-            pr->edges.chains += st.chains;
-            pr->edges.closed += st.closed;
-            pr->edges.short_dropped += st.short_dropped;
-            pr->edges.corner_splits += st.corner_splits;
-            pr->edges.kept += st.kept;
-            pr->edges.samples += st.samples;
-            if (o->debug_dir != NULL) {
-                char path[8192];
-                debug_name(path, sizeof path, o->debug_dir, f->file, "_edges.png");
-                if ((rc = debug_edges(path, &imgs[2 + k], refs->mask, &ch, err, errlen)) != 0)
-                    goto done;
-            }
+            stats_add(&pr->edges, &fo->st);
+        }
+        if (j->rc != 0) {
+            if (err != NULL && errlen > 0)
+                memcpy(err, j->err, errlen);
+            rc = j->rc;
+            goto done;
         }
         /* Orthogonal pairs: angles 90 degrees apart (mod 180). */
         for (int a = 0; a < ns; a++)
             for (int b = a + 1; b < ns; b++) {
-                double d = fmod(fabs(s.frames[fidx[a]].angle - s.frames[fidx[b]].angle), 180.0);
+                double d = fmod(fabs(s.frames[j->fidx[a]].angle - s.frames[j->fidx[b]].angle),
+                                180.0);
                 if (gidx[a] >= 0 && gidx[b] >= 0 && fabs(d - 90.0) < 1e-6 &&
                     eigcal_lineset_add_ortho(out, gidx[a], gidx[b]) == 0)
                     rep->ortho_pairs++;
             }
         rep->lines += pr->lines;
         rep->points += pr->points;
-        rep->edges.points += pr->edges.points;
-        rep->edges.weak += pr->edges.weak;
-        rep->edges.chains += pr->edges.chains;
-        rep->edges.closed += pr->edges.closed;
-        rep->edges.short_dropped += pr->edges.short_dropped;
-        rep->edges.corner_splits += pr->edges.corner_splits;
-        rep->edges.kept += pr->edges.kept;
-        rep->edges.samples += pr->edges.samples;
-        eigcal_extract_refs_free(refs);
-        for (int k = 0; k < ns + 2; k++)
-            eigcal_grayf_free(&imgs[k]);
+        stats_add(&rep->edges, &pr->edges);
     }
     if (rep->frames_without_group > 0) {
         char msg[200];
@@ -1191,17 +1543,17 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     }
     rc = 0;
 done:
-    if (imgs != NULL)
-        for (int k = 0; k < s.nframes + 2; k++)
-            eigcal_grayf_free(&imgs[k]);
-    eigcal_extract_refs_free(refs);
-    free(refs);
-    eigcal_chains_free(&ch);
+    if (locks) {
+        pthread_mutex_destroy(&run.lock);
+        pthread_cond_destroy(&run.cond);
+    }
+    if (jobs != NULL)
+        for (int pi = 0; pi < npos; pi++)
+            job_free(&jobs[pi]);
+    free(jobs);
+    free(gdone);
     free(pos);
-    free(fidx);
     free(gidx);
-    free(imgs);
-    free(sp);
     eigcal_session_free(&s);
     if (rep == &local)
         eigcal_extract_report_free(rep);

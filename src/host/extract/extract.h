@@ -67,6 +67,9 @@ struct eigcal_extract_options {
                                  ceil(3 sigma) + 4, plus ref_radius / 2 without references */
     int ref_radius;           /* spread of the references estimated from stripes, px;
                                  0 = automatic (min(width, height) / 40, at least 4) */
+    int jobs;                 /* threads eigcal_extract_session spreads the positions over;
+                                 0 = one per online core (default). The output is the same
+                                 for every count. */
 };
 
 /* The defaults above. */
@@ -124,6 +127,10 @@ struct eigcal_extract_refs {
     float *white, *black;     /* linear light, width * height */
     unsigned char *mask;      /* eroded mask, nonzero inside */
     long mask_pixels;
+    float *scratch;           /* work memory kept for eigcal_extract_refs_rebuild */
+    size_t cap;               /* pixels white, black and mask (and scratch / 5) can hold */
+    double lut_gamma;         /* the gamma lut holds (0: none yet); a rebuild at the same
+                                 gamma keeps it */
     float lut[65536];         /* encoded value (16-bit index) -> linear light */
 };
 
@@ -135,6 +142,14 @@ int eigcal_extract_refs_build(struct eigcal_extract_refs *refs, const struct eig
                               const struct eigcal_grayf *black,
                               const struct eigcal_grayf *const *stripes, int nstripes,
                               const struct eigcal_extract_options *o, char *err, size_t errlen);
+
+/* The same on a refs that eigcal_extract_refs_build (or this) filled before: its memory is
+ * reused (a session's positions share one image size; fresh pages cost more than the pass
+ * that fills them). Free it with eigcal_extract_refs_free, also after a failure. */
+int eigcal_extract_refs_rebuild(struct eigcal_extract_refs *refs, const struct eigcal_grayf *white,
+                                const struct eigcal_grayf *black,
+                                const struct eigcal_grayf *const *stripes, int nstripes,
+                                const struct eigcal_extract_options *o, char *err, size_t errlen);
 
 /* Release the buffers of refs. NULL is fine. */
 void eigcal_extract_refs_free(struct eigcal_extract_refs *refs);
@@ -155,6 +170,16 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
  * when they differ from 1 and 0 by more than 0.02. */
 int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
                                const struct eigcal_grayf *stripe, char *why, size_t whylen);
+
+/* eigcal_extract_frame_check, then (when it passes) eigcal_extract_frame, on one
+ * normalisation: 1 with the reason in why when the frame is spoiled (out untouched), 0 with
+ * the chains appended, or -EINVAL / -ENOMEM with err. What eigcal_extract_session does per
+ * stripe frame. */
+int eigcal_extract_frame_checked(const struct eigcal_extract_refs *refs,
+                                 const struct eigcal_grayf *stripe,
+                                 const struct eigcal_extract_options *o, struct eigcal_chains *out,
+                                 struct eigcal_edge_stats *st, char *why, size_t whylen, char *err,
+                                 size_t errlen);
 
 /* The encoding gamma of the camera, from the stripes themselves: stripes of a screen pattern
  * are as wide black as white, and the half level of light is the only one at which they
