@@ -153,6 +153,20 @@ $(B)/small/remap_run.o: src/core/remap_run.c | $(DEPS)
 $(B)/tests/test_remap_small: $(B)/obj/tests/test_remap.o $(B)/small/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -o $@ $< $(B)/small/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
+# And against the portable host build (-DEIGCAL_NO_HOST_SIMD: the chunked fast paths without
+# the x86-64 AVX-512 path that eigcal_remap_u8 picks at run time), so that each of the two
+# host fast paths is compared with the general loop (test_remap_u8_fast_paths_match_general).
+TESTS += $(B)/tests/test_remap_portable
+$(B)/portable/remap_run.o: src/core/remap_run.c | $(DEPS)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) $(CFLAGS) $(REMAP_OPT) -DEIGCAL_NO_HOST_SIMD -MMD -MP -c $< -o $@
+# Only the runtime's own cases (test_remap_u8_*) run there.
+$(B)/portable/test_remap.o: tests/test_remap.c | $(DEPS)
+	@mkdir -p $(@D)
+	$(CC) $(CPPFLAGS) -Itests/support $(CAIRO_CFLAGS) $(CFLAGS) -DTEST_REMAP_FILTER='"test_remap_u8_*"' -MMD -MP -c $< -o $@
+$(B)/tests/test_remap_portable: $(B)/portable/test_remap.o $(B)/portable/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
+	@mkdir -p $(@D)
+	$(CC) $(CFLAGS) -o $@ $< $(B)/portable/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
 
 $(B)/bench/%: $(B)/obj/bench/%.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)

@@ -10,6 +10,9 @@ for s in $undef; do
         sqrt|cbrt|sin|cos|sincos|tan|atan|atan2|asin|acos|exp|log|fabs|hypot|pow|floor|ceil|fmod|round|lround|isnan|__isnan|memset|memcpy|memmove|strcmp) ;;
         eigcal_*) ;;
         __stack_chk_fail|_GLOBAL_OFFSET_TABLE_) ;;
+        # the CPU features libgcc reads once at start-up, for __builtin_cpu_supports (the
+        # x86-64 remap path of src/core/remap_run.c): read-only, no state of ours
+        __cpu_model|__cpu_features2) ;;
         *) bad="$bad $s" ;;
     esac
 done

@@ -1510,5 +1510,9 @@ int main(void)
         cmocka_unit_test(test_remap_pack_hostile_values_remap_inside),
         cmocka_unit_test(test_remap_pack_corpus_refused),
     };
+#ifdef TEST_REMAP_FILTER
+    /* a variant build of the runtime (Makefile: test_remap_portable) runs its own tests only */
+    cmocka_set_test_filter(TEST_REMAP_FILTER);
+#endif
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -240,7 +240,10 @@ int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal
  * Speed: one-channel full planes of MESH, MESH_CUBIC and OPENCV tables take a fast path
  * that works in chunks of up to 128 pixels of a row and uses about 1.3 KB of stack (MESH_CUBIC
  * about 1 KB more); it is written for a compiler's vectoriser (gcc -O3: src/core/remap_run.c)
- * and gives the same bytes as the general path. Sources
+ * and gives the same bytes as the general path. On x86-64 CPUs with AVX-512 (F, BW, VBMI;
+ * checked at run time) MESH and MESH_CUBIC tables with steps of 8 px and more take an
+ * AVX-512 form of it instead, again with the same bytes (built unless
+ * -DEIGCAL_NO_HOST_SIMD or -DEIGCAL_SMALL; it needs stride * height below 2^31). Sources
  * with stride * height above 2^32 bytes, or a negative stride, use the general path.
  * Tables from eigcal_remap_build or eigcal_remap_pack_view are safe for any source; a table
  * written by other means must keep MESH and MESH_CUBIC nodes within +-16384 px (the

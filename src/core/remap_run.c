@@ -35,8 +35,18 @@
  *
  * Speed: the one-channel fast paths (remap_mesh_u8, remap_cubic_u8, remap_dense_u8) queue
  * the pixels whose 2x2 neighbourhood is known to lie inside the source in chunks and run
- * them in passes written for a vectoriser; everything else is tested pixel by pixel. Both
- * give the bytes of the general path, which tests/test_remap.c checks.
+ * them in passes written for a vectoriser; everything else is tested pixel by pixel. On an
+ * x86-64 host with AVX-512 the mesh paths sample those segments 16 pixels at a time in
+ * registers instead (x86_mesh_segment, x86_cubic_segment; chosen at run time, the chunk
+ * passes being the portable form). All give the bytes of the general path, which
+ * tests/test_remap.c checks for each (test_remap_portable builds without the AVX-512 path).
+ * Where the time went in the chunk passes (perf, bench_remap's 1280x800 front view, m = 4):
+ * MESH 26% the gather of the 2x2 neighbourhoods, 22% their bilinear sums, 23% the
+ * coordinates, 17% the per-cell set-up; MESH_CUBIC 20% gather, 16% sums, 28% the cubic
+ * along x, 8% the column values, 20% per-cell set-up and tests. The AVX-512 path keeps
+ * the coordinates and sums in registers and takes the neighbourhoods from rows loaded once
+ * per 16 pixels where it can (the gather instruction is slow): 1.6x (MESH) and 1.5x
+ * (MESH_CUBIC) faster there.
  */
 #include <stddef.h>
 #include <stdint.h>
@@ -44,6 +54,13 @@
 
 #include "eigcal/remap.h"
 #include "core/remap_internal.h"
+
+/* The x86-64 host fast path (AVX-512, chosen at run time): see remap_x86_ok. */
+#if !defined(EIGCAL_SMALL) && !defined(EIGCAL_NO_HOST_SIMD) && defined(__x86_64__) \
+    && defined(__GNUC__)
+#define REMAP_X86 1
+#include <immintrin.h>
+#endif
 
 /* floor(n / d) for d > 0 in 64 bits. */
 static int64_t floor_div64(int64_t n, int64_t d)
@@ -455,6 +472,146 @@ static void mesh_chunk_flush(struct mesh_chunk *c, const struct eigcal_image8 *s
     c->n = 0;
 }
 
+#ifdef REMAP_X86
+/* The AVX-512 path: one segment (a cell's pixels of one row, all sampling inside the source)
+ * 16 pixels at a time, coordinates, gather and bilinear sum in registers, with no queue.
+ * Same integers as the chunk passes (so the same bytes): the running sums become
+ * q0 + j step (mod 2^32, as the sums are), the 2x2 neighbourhood is two 32-bit gathers,
+ * row iy at off (bytes 0, 1; bytes 2, 3 lie before row iy + 1 ends, which exists) and row
+ * iy + 1 at off + stride - 2 (bytes 2, 3; byte 0 lies at or after row iy's start,
+ * stride >= 2), and the sum is (256 - fy) top + fy bot = 256 top + fy (bot - top). Gather
+ * indices are signed, so this path needs stride * height < 2^31 (remap_x86_ok). */
+#define X86_TARGET __attribute__((target("avx512f,avx512bw,avx512vbmi")))
+
+/* Whether the AVX-512 path can take src on this CPU. */
+static int remap_x86_ok(const struct eigcal_image8 *src)
+{
+    return src->stride >= 2 && (uint64_t)src->stride * (uint64_t)src->height < ((uint64_t)1 << 31)
+           && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw")
+           && __builtin_cpu_supports("avx512vbmi");
+}
+
+/* Sample the 16 Q.8 points (px, py) (lanes in km) into o[0..15]. Their integer parts lie
+ * in [ixlo, ixhi] x [iylo, iyhi] (inside the source with the 2x2 neighbourhood): when that
+ * box is at most 62 px wide and 2 rows high, its rows are loaded once (64 bytes each,
+ * masked to the box) and the neighbourhoods picked from them by byte permutes (VBMI),
+ * else each is gathered from memory. */
+X86_TARGET static inline void x86_sample16(const struct eigcal_image8 *src, __m512i px,
+                                           __m512i py, __mmask16 km, uint8_t *o, int ixlo,
+                                           int ixhi, int iylo, int iyhi)
+{
+    const __m512i b255 = _mm512_set1_epi32(255), zero = _mm512_setzero_si512();
+    const __m512i ix = _mm512_srli_epi32(px, 8), iy = _mm512_srli_epi32(py, 8);
+    const __m512i fx = _mm512_and_si512(px, b255), fy = _mm512_and_si512(py, b255);
+    /* (256 - fx, fx) as 16-bit pairs: madd gives (256 - fx) a + fx b */
+    const __m512i wx = _mm512_add_epi32(_mm512_set1_epi32(256),
+                                        _mm512_sub_epi32(_mm512_slli_epi32(fx, 16), fx));
+    __m512i ab, cd, top, bot, r;
+    if (ixhi - ixlo <= 61 && iyhi - iylo <= 1) {
+        /* the box's rows iylo .. iyhi + 1, bytes ixlo .. ixhi + 1; per lane the byte
+         * indices (a, b) at bytes 0 and 2, into rows (0, 1) for the top, (1, 2) below */
+        const uint8_t *p = src->data + (ptrdiff_t)iylo * src->stride + ixlo;
+        const __mmask64 len = ((__mmask64)1 << (ixhi - ixlo + 2)) - 1;
+        const __mmask64 even = (__mmask64)0x5555555555555555ull;
+        const __m512i r0 = _mm512_maskz_loadu_epi8(len, p);
+        const __m512i r1 = _mm512_maskz_loadu_epi8(len, p + src->stride);
+        const __m512i r2 = iyhi > iylo ? _mm512_maskz_loadu_epi8(len, p + 2 * src->stride) : zero;
+        const __m512i rel = _mm512_add_epi32(
+            _mm512_slli_epi32(_mm512_sub_epi32(iy, _mm512_set1_epi32(iylo)), 6),
+            _mm512_sub_epi32(ix, _mm512_set1_epi32(ixlo)));
+        const __m512i idx = _mm512_add_epi32(_mm512_or_si512(rel, _mm512_slli_epi32(rel, 16)),
+                                             _mm512_set1_epi32(1 << 16));
+        ab = _mm512_maskz_permutex2var_epi8(even, r0, idx, r1);
+        cd = _mm512_maskz_permutex2var_epi8(even, r1, idx, r2);
+    } else {
+        /* per 32-bit lane: bytes 0, 1 (a, b) or 2, 3 (c, d) widened to 16 bits */
+        const __m512i lo = _mm512_broadcast_i32x4(_mm_setr_epi8(
+            0, -128, 1, -128, 4, -128, 5, -128, 8, -128, 9, -128, 12, -128, 13, -128));
+        const __m512i hi = _mm512_broadcast_i32x4(_mm_setr_epi8(
+            2, -128, 3, -128, 6, -128, 7, -128, 10, -128, 11, -128, 14, -128, 15, -128));
+        const uint32_t stride = (uint32_t)src->stride;
+        const __m512i off = _mm512_add_epi32(
+            _mm512_mullo_epi32(iy, _mm512_set1_epi32((int)stride)), ix);
+        const __m512i g0 = _mm512_mask_i32gather_epi32(zero, km, off, src->data, 1);
+        const __m512i g1 = _mm512_mask_i32gather_epi32(
+            zero, km, _mm512_add_epi32(off, _mm512_set1_epi32((int)stride - 2)), src->data, 1);
+        ab = _mm512_shuffle_epi8(g0, lo);
+        cd = _mm512_shuffle_epi8(g1, hi);
+    }
+    top = _mm512_madd_epi16(ab, wx);
+    bot = _mm512_madd_epi16(cd, wx);
+    r = _mm512_add_epi32(_mm512_slli_epi32(top, 8),
+                         _mm512_mullo_epi32(fy, _mm512_sub_epi32(bot, top)));
+    r = _mm512_srli_epi32(_mm512_add_epi32(r, _mm512_set1_epi32(32768)), 16);
+    _mm512_mask_cvtepi32_storeu_epi8(o, km, r);
+}
+
+/* The lanes of the first n (>= 1) of 16 pixels. */
+static __mmask16 x86_lanes(int n)
+{
+    return n >= 16 ? (__mmask16)0xffffu : (__mmask16)((1u << n) - 1u);
+}
+
+/* mesh_chunk_add's segment sampled into o[0..n-1]. */
+X86_TARGET static void x86_mesh_segment(const struct eigcal_image8 *src, uint8_t *o, int n,
+                                        int k, uint32_t qx, uint32_t qy, uint32_t sx, uint32_t sy)
+{
+    const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    const __m128i shift = _mm_cvtsi32_si128(k);
+    const __m512i stepx = _mm512_set1_epi32((int)(sx * 16u)), stepy = _mm512_set1_epi32((int)(sy * 16u));
+    __m512i ax = _mm512_add_epi32(_mm512_set1_epi32((int)qx),
+                                  _mm512_mullo_epi32(iota, _mm512_set1_epi32((int)sx)));
+    __m512i ay = _mm512_add_epi32(_mm512_set1_epi32((int)qy),
+                                  _mm512_mullo_epi32(iota, _mm512_set1_epi32((int)sy)));
+    int j;
+    for (j = 0; j < n; j += 16) {
+        /* the coordinates are monotone along the segment: its block's end pixels bound it */
+        const uint32_t jl = (uint32_t)(n - j > 16 ? j + 15 : n - 1);
+        const int xa = (int)(((qx + (uint32_t)j * sx) >> k) >> 8), xb = (int)(((qx + jl * sx) >> k) >> 8);
+        const int ya = (int)(((qy + (uint32_t)j * sy) >> k) >> 8), yb = (int)(((qy + jl * sy) >> k) >> 8);
+        x86_sample16(src, _mm512_srl_epi32(ax, shift), _mm512_srl_epi32(ay, shift),
+                     x86_lanes(n - j), o + j, xa < xb ? xa : xb, xa < xb ? xb : xa,
+                     ya < yb ? ya : yb, ya < yb ? yb : ya);
+        ax = _mm512_add_epi32(ax, stepx);
+        ay = _mm512_add_epi32(ay, stepy);
+    }
+}
+
+/* cubic_chunk_add's segment sampled into o[0..n-1]; wp[j] = (w0, w3) of pixel j as 16-bit
+ * pairs, so one madd forms w0 a + w3 b; box (Q.8 x and y ranges, cubic_inside) bounds the
+ * segment's coordinates. */
+X86_TARGET static void x86_cubic_segment(const struct eigcal_image8 *src, uint8_t *o, int n,
+                                         const int32_t *wp, uint32_t px1, uint32_t lx,
+                                         uint32_t dlx, int16_t ax, int16_t bx, uint32_t py1,
+                                         uint32_t ly, uint32_t dly, int16_t ay, int16_t by,
+                                         const int32_t box[4])
+{
+    const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    const __m512i abx = _mm512_set1_epi32((int)((uint32_t)(uint16_t)ax | (uint32_t)(uint16_t)bx << 16));
+    const __m512i aby = _mm512_set1_epi32((int)((uint32_t)(uint16_t)ay | (uint32_t)(uint16_t)by << 16));
+    const uint32_t bias = (1u << 13) + (1u << 31);
+    const __m512i ox = _mm512_set1_epi32((int)(px1 - (1u << 17)));
+    const __m512i oy = _mm512_set1_epi32((int)(py1 - (1u << 17)));
+    const __m512i stepx = _mm512_set1_epi32((int)(dlx * 16u)), stepy = _mm512_set1_epi32((int)(dly * 16u));
+    __m512i lxv = _mm512_add_epi32(_mm512_set1_epi32((int)(lx + bias)),
+                                   _mm512_mullo_epi32(iota, _mm512_set1_epi32((int)dlx)));
+    __m512i lyv = _mm512_add_epi32(_mm512_set1_epi32((int)(ly + bias)),
+                                   _mm512_mullo_epi32(iota, _mm512_set1_epi32((int)dly)));
+    int j;
+    for (j = 0; j < n; j += 16) {
+        const __mmask16 km = x86_lanes(n - j);
+        const __m512i w = _mm512_maskz_loadu_epi32(km, wp + j);
+        const __m512i ex = _mm512_add_epi32(lxv, _mm512_madd_epi16(w, abx));
+        const __m512i ey = _mm512_add_epi32(lyv, _mm512_madd_epi16(w, aby));
+        x86_sample16(src, _mm512_add_epi32(ox, _mm512_srli_epi32(ex, 14)),
+                     _mm512_add_epi32(oy, _mm512_srli_epi32(ey, 14)), km, o + j, box[0] >> 8,
+                     box[1] >> 8, box[2] >> 8, box[3] >> 8);
+        lxv = _mm512_add_epi32(lxv, stepx);
+        lyv = _mm512_add_epi32(lyv, stepy);
+    }
+}
+#endif /* REMAP_X86 */
+
 /* One mesh segment near the source border or under a bit mask: every pixel tested. */
 static void mesh_segment_edge(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
                               uint8_t *out, int x, int xend, int yo, int k, int32_t lx,
@@ -501,6 +658,9 @@ static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigca
     const int32_t xmax = (int32_t)(src->width - 1) * 256, ymax = (int32_t)(src->height - 1) * 256;
     const int use_spans = !t->mask && t->spans;
     const int chunked = chunk_stride_ok(src);
+#ifdef REMAP_X86
+    const int x86 = m >= 3 && remap_x86_ok(src); /* cells of 8 px and more: whole vectors */
+#endif
     struct mesh_chunk ch;
     int y;
     ch.n = 0;
@@ -541,12 +701,20 @@ static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigca
                 if (chunked && n <= MESH_CHUNK && lx >= 0 && rx >= 0 && ly >= 0 && ry >= 0
                     && lx < xmax && rx < xmax && ly < ymax && ry < ymax
                     && (!t->mask || mask_run_set(t->mask, t->width, x, xend, yo))) {
+                    const uint32_t qx = (uint32_t)((int64_t)lx * half * 2 + dx * tx0 + half);
+                    const uint32_t qy = (uint32_t)((int64_t)ly * half * 2 + dy * tx0 + half);
+#ifdef REMAP_X86
+                    if (x86) {
+                        x86_mesh_segment(src, out + x, n, k, qx, qy, (uint32_t)(uint64_t)dx,
+                                         (uint32_t)(uint64_t)dy);
+                        x = xend;
+                        continue;
+                    }
+#endif
                     if (ch.n + n > MESH_CHUNK) mesh_chunk_flush(&ch, src, out);
                     if (!ch.n) ch.x = x;
-                    mesh_chunk_add(&ch, n, k, (uint32_t)((int64_t)lx * half * 2 + dx * tx0 + half),
-                                   (uint32_t)((int64_t)ly * half * 2 + dy * tx0 + half),
-                                   (uint32_t)(uint64_t)dx, (uint32_t)(uint64_t)dy,
-                                   (uint32_t)src->stride);
+                    mesh_chunk_add(&ch, n, k, qx, qy, (uint32_t)(uint64_t)dx,
+                                   (uint32_t)(uint64_t)dy, (uint32_t)src->stride);
                 } else {
                     if (ch.n) mesh_chunk_flush(&ch, src, out);
                     mesh_segment_edge(t, src, out, x, xend, yo, k, lx, ly, dx, dy, tx0, half);
@@ -603,9 +771,11 @@ static void cubic_chunk_add(struct mesh_chunk *c, int n, const int16_t *restrict
 /* Whether a cubic segment through column values p[4] (p[1] at s = 0) stays in [0, qmax)
  * and fits cubic_chunk_add: |p2 - p1| below 2^16 and the second differences in 16 bits.
  * |w0|, |w3| <= 0.075 and the line lies between p1 and p2, so the coordinate lies within
- * (|second differences|) / 8 + 2 of [min(p1, p2), max(p1, p2)]. Column values lie within
+ * (|second differences|) / 8 + 2 of [min(p1, p2), max(p1, p2)], the range returned. Column
+ * values lie within
  * +-2^24 (nodes within +-2^22, overshoot below 1.2x), so everything fits 32 bits. */
-static int cubic_inside(const int32_t p[4], int32_t qmax, int32_t *d, int16_t *a, int16_t *b)
+static int cubic_inside(const int32_t p[4], int32_t qmax, int32_t *d, int16_t *a, int16_t *b,
+                        int32_t range[2])
 {
     const int32_t d2 = p[2] - p[1], s1 = p[0] - 2 * p[1] + p[2], s2 = p[1] - 2 * p[2] + p[3];
     const int32_t a1 = s1 < 0 ? -s1 : s1, a2 = s2 < 0 ? -s2 : s2;
@@ -616,6 +786,8 @@ static int cubic_inside(const int32_t p[4], int32_t qmax, int32_t *d, int16_t *a
     *d = d2;
     *a = (int16_t)s1;
     *b = (int16_t)s2;
+    range[0] = p[1] + (d2 < 0 ? d2 : 0) - margin;
+    range[1] = p[1] + (d2 > 0 ? d2 : 0) + margin;
     return 1;
 }
 
@@ -635,10 +807,17 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
     int32_t colx[CUBIC_BLOCK + 4], coly[CUBIC_BLOCK + 4];
     struct mesh_chunk ch;
     int y, s;
+#ifdef REMAP_X86
+    const int x86 = m >= 3 && remap_x86_ok(src); /* cells of 8 px and more: whole vectors */
+    int32_t wp[MESH_STEP_MAX + 1];               /* (w0, w3) as 16-bit pairs */
+#endif
     for (s = 0; s <= T; s++) {
         const struct cubic_w w = cubic_weight(m, s);
         w0[s] = w.w0;
         w3[s] = w.w3;
+#ifdef REMAP_X86
+        wp[s] = (int32_t)((uint32_t)(uint16_t)w.w0 | (uint32_t)(uint16_t)w.w3 << 16);
+#endif
     }
     ch.n = 0;
     ch.x = 0;
@@ -675,7 +854,7 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
                 for (i = ib; i <= ie && x < xe; i++) {
                     const int xend = i == cols - 2 || ((i + 1) << m) > xe ? xe : (i + 1) << m;
                     const int n = xend - x;
-                    int32_t px[4], py[4], dx, dy;
+                    int32_t px[4], py[4], dx, dy, box[4];
                     int16_t ax, bx, ay, by;
                     for (k = 0; k < 4; k++) {
                         px[k] = colx[i - 1 + k - base];
@@ -686,10 +865,21 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
                         cubic_extend(py, i == 0, i + 2 >= cols, cols);
                     }
                     sx = x - (i << m);
-                    if (chunked && n <= MESH_CHUNK && cubic_inside(px, xmax, &dx, &ax, &bx)
-                        && cubic_inside(py, ymax, &dy, &ay, &by)
+                    if (chunked && n <= MESH_CHUNK && cubic_inside(px, xmax, &dx, &ax, &bx, box)
+                        && cubic_inside(py, ymax, &dy, &ay, &by, box + 2)
                         && (!t->mask || mask_run_set(t->mask, t->width, x, xend, yo))) {
                         const uint32_t q = (uint32_t)(CUBIC_ONE >> m);
+#ifdef REMAP_X86
+                        if (x86) {
+                            x86_cubic_segment(src, out + x, n, wp + sx, (uint32_t)px[1],
+                                              (uint32_t)sx * q * (uint32_t)dx, q * (uint32_t)dx,
+                                              ax, bx, (uint32_t)py[1],
+                                              (uint32_t)sx * q * (uint32_t)dy, q * (uint32_t)dy,
+                                              ay, by, box);
+                            x = xend;
+                            continue;
+                        }
+#endif
                         if (ch.n + n > MESH_CHUNK) mesh_chunk_flush(&ch, src, out);
                         if (!ch.n) ch.x = x;
                         cubic_chunk_add(&ch, n, w0 + sx, w3 + sx, (uint32_t)px[1],
