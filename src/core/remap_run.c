@@ -774,7 +774,7 @@ static void cubic_chunk_add(struct mesh_chunk *c, int n, const int16_t *restrict
  * (|second differences|) / 8 + 2 of [min(p1, p2), max(p1, p2)], the range returned. Column
  * values lie within
  * +-2^24 (nodes within +-2^22, overshoot below 1.2x), so everything fits 32 bits. */
-static int cubic_inside(const int32_t p[4], int32_t qmax, int32_t *d, int16_t *a, int16_t *b,
+static inline int cubic_inside(const int32_t p[4], int32_t qmax, int32_t *d, int16_t *a, int16_t *b,
                         int32_t range[2])
 {
     const int32_t d2 = p[2] - p[1], s1 = p[0] - 2 * p[1] + p[2], s2 = p[1] - 2 * p[2] + p[3];
