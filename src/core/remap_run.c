@@ -62,26 +62,33 @@
 #include <immintrin.h>
 #endif
 
-/* floor(n / d) for d > 0 in 64 bits. */
-static int64_t floor_div64(int64_t n, int64_t d)
+/* floor(n / 2^k) for 0 <= k <= 40 and |n| < 2^40 (a result that fits 32 bits), without a
+ * signed shift. */
+static int32_t floor_shift(int64_t n, int k)
 {
-    return n >= 0 ? n / d : -((-n + d - 1) / d);
+    const int64_t bias = (int64_t)1 << 40;
+    return (int32_t)((int64_t)((uint64_t)(n + bias) >> k) - (bias >> k));
 }
 
-/* round(n / d) for d > 0, halves upwards. The steps d are powers of two except the last
- * DW100 block; those take shifts (written for negative n without a signed shift). */
+/* round(n / d) for d > 0, halves upwards (|n| < 2^38). The steps d are powers of two except
+ * the last DW100 block; those take shifts. */
 static int32_t round_div(int64_t n, int32_t d)
 {
     int64_t q, num = 2 * n + d, den = 2 * (int64_t)d;
     if ((d & (d - 1)) == 0) {
         int k = 1;
         while ((1 << (k - 1)) < d) k++;
-        q = num >= 0 ? num >> k : -((-num + den - 1) >> k);
-        return (int32_t)q;
+        return floor_shift(num, k);
     }
     q = num / den;
     if (num % den != 0 && num < 0) q--;
     return (int32_t)q;
+}
+
+/* a + round((b - a) s / d), a where d = 0 (a cell of zero width: the last DW100 block). */
+static int32_t lerp_round(int32_t a, int32_t b, int s, int d)
+{
+    return d ? a + round_div((int64_t)(b - a) * s, d) : a;
 }
 
 /* Node (i, j) in Q.8. */
@@ -109,13 +116,12 @@ static void get_node(const struct eigcal_remap_table *t, int i, int j, int32_t *
 struct cell_row {
     int i, y;           /* cell column and output row it is for; i = -1: empty */
     int x0, x1;         /* output x of the cell's left and right nodes */
-    int32_t lx, ly, rx, ry;
+    int32_t q[4];       /* left node x, y and right node x, y at row y */
 };
 
 static void cell_row_fill(const struct eigcal_remap_table *t, int i, int y, struct cell_row *c)
 {
-    int j = y >> t->mesh_log2, y0, y1;
-    int32_t ax, ay, bx, by, cx, cy, dx, dy;
+    int j = y >> t->mesh_log2, y0, y1, k;
     if (j > t->rows - 2) j = t->rows - 2;
     if (j < 0) j = 0;
     c->i = i;
@@ -124,17 +130,12 @@ static void cell_row_fill(const struct eigcal_remap_table *t, int i, int y, stru
     c->x1 = node_pos(t, i + 1, t->width);
     y0 = node_pos(t, j, t->height);
     y1 = node_pos(t, j + 1, t->height);
-    get_node(t, i, j, &ax, &ay);
-    get_node(t, i + 1, j, &bx, &by);
-    get_node(t, i, j + 1, &cx, &cy);
-    get_node(t, i + 1, j + 1, &dx, &dy);
-    if (y1 == y0) {
-        c->lx = ax; c->ly = ay; c->rx = bx; c->ry = by;
-    } else {
-        c->lx = ax + round_div((int64_t)(cx - ax) * (y - y0), y1 - y0);
-        c->ly = ay + round_div((int64_t)(cy - ay) * (y - y0), y1 - y0);
-        c->rx = bx + round_div((int64_t)(dx - bx) * (y - y0), y1 - y0);
-        c->ry = by + round_div((int64_t)(dy - by) * (y - y0), y1 - y0);
+    for (k = 0; k < 2; k++) { /* the left and the right node column */
+        int32_t a[2], b[2];
+        get_node(t, i + k, j, &a[0], &a[1]);
+        get_node(t, i + k, j + 1, &b[0], &b[1]);
+        c->q[2 * k] = lerp_round(a[0], b[0], y - y0, y1 - y0);
+        c->q[2 * k + 1] = lerp_round(a[1], b[1], y - y0, y1 - y0);
     }
 }
 
@@ -165,8 +166,8 @@ static struct cubic_w cubic_weight(int m, int s_)
     const int64_t T = (int64_t)1 << m, T3 = T * T * T, s = s_;
     struct cubic_w w;
     w.lin = (int32_t)(s * (CUBIC_ONE >> m));
-    w.w0 = (int16_t)floor_div64(-s * (T - s) * (T - s) * CUBIC_ONE + T3, 2 * T3);
-    w.w3 = (int16_t)floor_div64(-s * s * (T - s) * CUBIC_ONE + T3, 2 * T3);
+    w.w0 = (int16_t)floor_shift(-s * (T - s) * (T - s) * CUBIC_ONE + T3, 3 * m + 1);
+    w.w3 = (int16_t)floor_shift(-s * s * (T - s) * CUBIC_ONE + T3, 3 * m + 1);
     return w;
 }
 
@@ -185,19 +186,16 @@ static int32_t cubic_1d(struct cubic_w w, int64_t p0, int64_t p1, int64_t p2, in
  * along the axis): quadratic extension through three nodes where there are three
  * (p(-1) = 3 p(0) - 3 p(1) + p(2)), which keeps the cubic's accuracy at the border, and
  * linear with only two; clamped to the Q.8 node range. */
+static int32_t cubic_extend_one(int64_t a, int64_t b, int64_t c, int three)
+{
+    const int64_t e = three ? 3 * a - 3 * b + c : 2 * a - b;
+    return (int32_t)(e < -MESH_CLAMP ? -MESH_CLAMP : e > MESH_CLAMP ? MESH_CLAMP : e);
+}
+
 static void cubic_extend(int32_t p[4], int first, int last, int n)
 {
-    int64_t e;
-    if (first) {
-        e = n > 2 && !last ? 3 * (int64_t)p[1] - 3 * (int64_t)p[2] + p[3]
-                           : 2 * (int64_t)p[1] - p[2];
-        p[0] = (int32_t)(e < -MESH_CLAMP ? -MESH_CLAMP : e > MESH_CLAMP ? MESH_CLAMP : e);
-    }
-    if (last) {
-        e = n > 2 && !first ? 3 * (int64_t)p[2] - 3 * (int64_t)p[1] + p[0]
-                            : 2 * (int64_t)p[2] - p[1];
-        p[3] = (int32_t)(e < -MESH_CLAMP ? -MESH_CLAMP : e > MESH_CLAMP ? MESH_CLAMP : e);
-    }
+    if (first) p[0] = cubic_extend_one(p[1], p[2], p[3], n > 2 && !last);
+    if (last) p[3] = cubic_extend_one(p[2], p[1], p[0], n > 2 && !first);
 }
 
 /* The node rows j-1 .. j+2 of a MESH_CUBIC table, NULL where a row is missing (extended). */
@@ -290,13 +288,8 @@ static void coord_q8(const struct eigcal_remap_table *t, int x, int y, int32_t *
         if (i > t->cols - 2) i = t->cols - 2;
         if (i < 0) i = 0;
         if (!cache || c->i != i || c->y != y) cell_row_fill(t, i, y, c);
-        if (c->x1 == c->x0) {
-            *qx = c->lx;
-            *qy = c->ly;
-        } else {
-            *qx = c->lx + round_div((int64_t)(c->rx - c->lx) * (x - c->x0), c->x1 - c->x0);
-            *qy = c->ly + round_div((int64_t)(c->ry - c->ly) * (x - c->x0), c->x1 - c->x0);
-        }
+        *qx = lerp_round(c->q[0], c->q[2], x - c->x0, c->x1 - c->x0);
+        *qy = lerp_round(c->q[1], c->q[3], x - c->x0, c->x1 - c->x0);
     }
 }
 
@@ -348,13 +341,6 @@ static void plane_size(int plane, int w, int h, int *pw, int *ph, int *lx, int *
  * of eigcal_remap_u8, which gives the same bytes (tests/test_remap.c compares the two on the
  * host with EIGCAL_SMALL set) in 5 KB less code. */
 #ifndef EIGCAL_SMALL
-/* floor(n / 2^k) for 0 <= k <= 8 and |n| < 2^40, without a signed shift. */
-static int32_t floor_shift(int64_t n, int k)
-{
-    const int64_t bias = (int64_t)1 << 40;
-    return (int32_t)((int64_t)((uint64_t)(n + bias) >> k) - (bias >> k));
-}
-
 /* Whether the mask bits of pixels [x, xe) of row y are all set. */
 static int mask_run_set(const uint8_t *mask, int w, int x, int xe, int y)
 {
