@@ -20,7 +20,8 @@
  * out what only the host tools use, 11 KB of Cortex-M7 code: the one-channel fast paths of
  * eigcal_remap_u8 (every table then takes the general loop, with the same bytes), the fit's
  * reports (eigcal_uncertainty, eigcal_radius_std, eigcal_diagnose, eigcal_cost_line_stats,
- * eigcal_chol_inverse, eigcal_sym_eig; cost_skew.c and remap_exact.c are not compiled), and
+ * eigcal_chol_inverse, eigcal_sym_eig), a table's error report (eigcal_remap_measure;
+ * cost_skew.c and remap_exact.c are not compiled), and
  * the cost's per-line point buffer (24 KB of stack; the points are evaluated again, to the
  * same bits). It keeps the lens model, the costs and their derivatives, the 3x3 eigensolver,
  * Cholesky, LM and eigcal_calibrate, the views, table building, packs and the

@@ -222,7 +222,8 @@ int eigcal_remap_lookup(const struct eigcal_remap_table *t, int x, int y, double
 
 /* Compare table t with the exact map of (m, v, b) over the pixels that are valid for both
  * (eigcal_view_source and the mask or spans). step > 1 compares every step-th pixel in x
- * and y only (a quick estimate); step <= 1 compares all. */
+ * and y only (a quick estimate); step <= 1 compares all. Host only: not in the firmware
+ * configuration (-DEIGCAL_SMALL, eigcal/eigcal.h). */
 int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal_model *m,
                          const struct eigcal_view *v, const struct eigcal_view_bounds *b,
                          int step, struct eigcal_remap_error *e);

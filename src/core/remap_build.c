@@ -280,6 +280,7 @@ int eigcal_remap_build_spans(struct eigcal_remap_table *t, int k, uint16_t *span
     return EIGCAL_OK;
 }
 
+#ifndef EIGCAL_SMALL /* a report for the host tools (see eigcal/eigcal.h) */
 int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal_model *m,
                          const struct eigcal_view *v, const struct eigcal_view_bounds *b,
                          int step, struct eigcal_remap_error *e)
@@ -310,3 +311,4 @@ int eigcal_remap_measure(const struct eigcal_remap_table *t, const struct eigcal
     e->rms_px = n > 0 ? sqrt(sum / (double)n) : 0.0;
     return EIGCAL_OK;
 }
+#endif /* !EIGCAL_SMALL */
