@@ -157,7 +157,7 @@ int eigcal_remap_pack_view(const void *pack, size_t bytes, int index,
     const uint16_t one = 1;
     uint32_t n, hdr, recsz, format, w, h, mlog2, mask_bytes, span_runs, spans_bytes, kind;
     uint32_t sw, sh;
-    uint64_t off_map, off_frac, off_mask, off_spans, start;
+    uint64_t off[4], size[4], start; /* map, frac, mask, spans (the record's order) */
     struct eigcal_remap_table lay;
     unsigned char first;
     int i;
@@ -193,44 +193,44 @@ int eigcal_remap_pack_view(const void *pack, size_t bytes, int index,
     mask_bytes = rd32(rec + PACK_R_MASK_BYTES);
     span_runs = rd32(rec + PACK_R_SPAN_RUNS);
     spans_bytes = rd32(rec + PACK_R_SPANS_BYTES);
-    if ((uint32_t)lay.frac_bits != rd32(rec + PACK_R_FRAC_BITS)
-        || (uint32_t)lay.cols != rd32(rec + PACK_R_COLS)
-        || (uint32_t)lay.rows != rd32(rec + PACK_R_ROWS)
-        || lay.stride != (size_t)rd32(rec + PACK_R_STRIDE)
-        || lay.map_bytes != (size_t)rd32(rec + PACK_R_MAP_BYTES)
-        || lay.frac_bytes != (size_t)rd32(rec + PACK_R_FRAC_BYTES)
-        || (mask_bytes != 0 && (size_t)mask_bytes != lay.mask_bytes)
+    {
+        /* frac bits, cols, rows, stride, map and frac bytes: consecutive u32 fields */
+        const uint64_t want[6] = { (uint32_t)lay.frac_bits, (uint32_t)lay.cols,
+                                   (uint32_t)lay.rows, lay.stride, lay.map_bytes,
+                                   lay.frac_bytes };
+        for (i = 0; i < 6; i++)
+            if ((uint64_t)rd32(rec + PACK_R_FRAC_BITS + 4 * i) != want[i]) return EIGCAL_EFORMAT;
+    }
+    if ((mask_bytes != 0 && (size_t)mask_bytes != lay.mask_bytes)
         || span_runs > (uint32_t)EIGCAL_MAX_SPAN_RUNS
         || (size_t)spans_bytes != EIGCAL_SPANS_BYTES(h, span_runs))
         return EIGCAL_EFORMAT;
-    off_map = rd64(rec + PACK_R_OFF_MAP);
-    off_frac = rd64(rec + PACK_R_OFF_FRAC);
-    off_mask = rd64(rec + PACK_R_OFF_MASK);
-    off_spans = rd64(rec + PACK_R_OFF_SPANS);
-    if (!in_pack(off_map, lay.map_bytes, start, bytes)
-        || (lay.frac_bytes ? !in_pack(off_frac, lay.frac_bytes, start, bytes) : off_frac != 0)
-        || (mask_bytes ? !in_pack(off_mask, mask_bytes, start, bytes) : off_mask != 0)
-        || (spans_bytes ? !in_pack(off_spans, spans_bytes, start, bytes) : off_spans != 0))
-        return EIGCAL_EFORMAT;
+    size[0] = lay.map_bytes;
+    size[1] = lay.frac_bytes;
+    size[2] = mask_bytes;
+    size[3] = spans_bytes;
+    for (i = 0; i < 4; i++) { /* the map always present, the others where their size is not 0 */
+        off[i] = rd64(rec + PACK_R_OFF_MAP + 8 * i);
+        if (i == 0 || size[i] ? !in_pack(off[i], size[i], start, bytes) : off[i] != 0)
+            return EIGCAL_EFORMAT;
+    }
 
     kind = rd32(rec + PACK_R_VIEW_KIND);
-    if (kind > (uint32_t)EIGCAL_VIEW_EQUIRECT || !finite64(rec + PACK_R_FOCAL)
-        || !finite64(rec + PACK_R_CX) || !finite64(rec + PACK_R_CY))
-        return EIGCAL_EINVAL;
-    for (i = 0; i < 9; i++)
-        if (!finite64(rec + PACK_R_ROT + 8 * i)) return EIGCAL_EINVAL;
-    if (!table_values_ok(&lay, p + off_map, lay.frac_bytes ? p + off_frac : NULL)
-        || (spans_bytes && !spans_ok(p + off_spans, (int)h, (int)w, (int)span_runs)))
+    if (kind > (uint32_t)EIGCAL_VIEW_EQUIRECT) return EIGCAL_EINVAL;
+    for (i = 0; i < 12; i++) /* focal, cx, cy and R: consecutive f64 fields */
+        if (!finite64(rec + PACK_R_FOCAL + 8 * i)) return EIGCAL_EINVAL;
+    if (!table_values_ok(&lay, p + off[0], lay.frac_bytes ? p + off[1] : NULL)
+        || (spans_bytes && !spans_ok(p + off[3], (int)h, (int)w, (int)span_runs)))
         return EIGCAL_EINVAL;
 
     *t = lay;
     t->src_width = (int)sw;
     t->src_height = (int)sh;
-    t->map = p + off_map;
-    t->frac = lay.frac_bytes ? (const uint16_t *)(const void *)(p + off_frac) : NULL;
-    t->mask = mask_bytes ? p + off_mask : NULL;
+    t->map = p + off[0];
+    t->frac = lay.frac_bytes ? (const uint16_t *)(const void *)(p + off[1]) : NULL;
+    t->mask = mask_bytes ? p + off[2] : NULL;
     t->span_runs = spans_bytes ? (int)span_runs : 0;
-    t->spans = spans_bytes ? (const uint16_t *)(const void *)(p + off_spans) : NULL;
+    t->spans = spans_bytes ? (const uint16_t *)(const void *)(p + off[3]) : NULL;
     if (v) {
         v->kind = (int)kind;
         v->width = (int)w;
