@@ -209,24 +209,24 @@ static void cubic_rows(const struct eigcal_remap_table *t, int j, const int32_t 
                    : NULL;
 }
 
+/* The cubic through p[0..3] at weights w, the missing first or last of n nodes extended. */
+static int32_t cubic_seg(struct cubic_w w, int32_t p[4], int first, int last, int n)
+{
+    cubic_extend(p, first, last, n);
+    return cubic_1d(w, p[0], p[1], p[2], p[3]);
+}
+
 /* Node column i interpolated along y (weights w) from the node rows r[0..3] of cubic_rows:
  * a missing first or last row extended (cubic_extend). */
 static void cubic_column_rows(const int32_t *const r[4], int rows, struct cubic_w w, int i,
                               int32_t *vx, int32_t *vy)
 {
-    int32_t x[4] = { 0, 0, 0, 0 }, y[4] = { 0, 0, 0, 0 };
-    int k;
-    for (k = 0; k < 4; k++)
-        if (r[k]) {
-            x[k] = r[k][2 * i];
-            y[k] = r[k][2 * i + 1];
-        }
-    if (!r[0] || !r[3]) {
-        cubic_extend(x, !r[0], !r[3], rows);
-        cubic_extend(y, !r[0], !r[3], rows);
+    int32_t p[4];
+    int a, k;
+    for (a = 0; a < 2; a++) { /* x, then y */
+        for (k = 0; k < 4; k++) p[k] = r[k] ? r[k][2 * i + a] : 0;
+        *(a ? vy : vx) = cubic_seg(w, p, !r[0], !r[3], rows);
     }
-    *vx = cubic_1d(w, x[0], x[1], x[2], x[3]);
-    *vy = cubic_1d(w, y[0], y[1], y[2], y[3]);
 }
 
 /* The cell (i, j) and offsets (sx, sy) of output pixel (x, y): the cell index clamped so
@@ -242,32 +242,24 @@ static void cubic_cell(const struct eigcal_remap_table *t, int x, int y, int *i,
     *sy = y - (*j << t->mesh_log2);
 }
 
-/* The four column values around cell i at row (j, sy), extended linearly at the ends. */
-static void cubic_columns(const struct eigcal_remap_table *t, struct cubic_w w, int i, int j,
-                          int32_t vx[4], int32_t vy[4])
-{
-    const int32_t *rp[4];
-    int k;
-    cubic_rows(t, j, rp);
-    for (k = 0; k < 4; k++) vx[k] = vy[k] = 0;
-    for (k = 0; k < 4; k++) {
-        const int c = i - 1 + k;
-        if (c >= 0 && c < t->cols) cubic_column_rows(rp, t->rows, w, c, &vx[k], &vy[k]);
-    }
-    cubic_extend(vx, i == 0, i + 2 >= t->cols, t->cols);
-    cubic_extend(vy, i == 0, i + 2 >= t->cols, t->cols);
-}
-
+/* The four column values around cell i at the pixel's row (missing columns extended at the
+ * ends), then the cubic between them along x. */
 static void cubic_coord(const struct eigcal_remap_table *t, int x, int y, int32_t *qx, int32_t *qy)
 {
-    int32_t vx[4], vy[4];
-    int i, j, sx, sy;
-    struct cubic_w wx;
+    const int32_t *rp[4];
+    int32_t v[2][4] = { { 0, 0, 0, 0 }, { 0, 0, 0, 0 } };
+    int i, j, sx, sy, k;
+    struct cubic_w w;
     cubic_cell(t, x, y, &i, &j, &sx, &sy);
-    cubic_columns(t, cubic_weight(t->mesh_log2, sy), i, j, vx, vy);
-    wx = cubic_weight(t->mesh_log2, sx);
-    *qx = cubic_1d(wx, vx[0], vx[1], vx[2], vx[3]);
-    *qy = cubic_1d(wx, vy[0], vy[1], vy[2], vy[3]);
+    w = cubic_weight(t->mesh_log2, sy);
+    cubic_rows(t, j, rp);
+    for (k = 0; k < 4; k++) {
+        const int c = i - 1 + k;
+        if (c >= 0 && c < t->cols) cubic_column_rows(rp, t->rows, w, c, &v[0][k], &v[1][k]);
+    }
+    w = cubic_weight(t->mesh_log2, sx);
+    *qx = cubic_seg(w, v[0], i == 0, i + 2 >= t->cols, t->cols);
+    *qy = cubic_seg(w, v[1], i == 0, i + 2 >= t->cols, t->cols);
 }
 
 /* The Q.8 source coordinate of output pixel (x, y) (inside the view). cache may be NULL;
