@@ -67,9 +67,14 @@ int eigcal_view_dir_from_name(const char *name)
     return name_index(dir_names, EIGCAL_DIR_COUNT, name);
 }
 
-int eigcal_view_init(struct eigcal_view *v, int kind, int width, int height, double focal)
+static void identity3(double R[9])
 {
     int i;
+    for (i = 0; i < 9; i++) R[i] = (i % 4 == 0) ? 1.0 : 0.0;
+}
+
+int eigcal_view_init(struct eigcal_view *v, int kind, int width, int height, double focal)
+{
     if (!v) return EIGCAL_EINVAL;
     if (!isfinite(focal)) return EIGCAL_ENONFINITE;
     if (kind < 0 || kind >= EIGCAL_VIEW_KIND_COUNT || width <= 0 || height <= 0 || !(focal > 0.0))
@@ -80,7 +85,7 @@ int eigcal_view_init(struct eigcal_view *v, int kind, int width, int height, dou
     v->focal = focal;
     v->cx = 0.5 * (double)(width - 1);
     v->cy = 0.5 * (double)(height - 1);
-    for (i = 0; i < 9; i++) v->R[i] = (i % 4 == 0) ? 1.0 : 0.0;
+    identity3(v->R);
     return EIGCAL_OK;
 }
 
@@ -126,29 +131,30 @@ static void mat_mul(const double A[9], const double B[9], double C[9])
             C[3 * i + j] = A[3 * i] * B[j] + A[3 * i + 1] * B[3 + j] + A[3 * i + 2] * B[6 + j];
 }
 
+/* The rotation by deg about coordinate axis a (0 = x, 1 = y, 2 = z), right-handed: with
+ * (p, q) the next two axes in cyclic order, R_pp = R_qq = cos, R_pq = -sin, R_qp = sin. */
+static void axis_rotation(int a, double deg, double R[9])
+{
+    const int p = (a + 1) % 3, q = (a + 2) % 3;
+    const double c = cos(deg * DEG), s = sin(deg * DEG);
+    identity3(R);
+    R[3 * p + p] = c;
+    R[3 * p + q] = -s;
+    R[3 * q + p] = s;
+    R[3 * q + q] = c;
+}
+
 int eigcal_view_rotate(struct eigcal_view *v, double yaw_deg, double pitch_deg, double roll_deg)
 {
-    double cy, sy, cp, sp, cr, sr, Ry[9], Rx[9], Rz[9], T[9];
+    double Ry[9], Rx[9], Rz[9], T[9];
     if (!v) return EIGCAL_EINVAL;
     if (!isfinite(yaw_deg) || !isfinite(pitch_deg) || !isfinite(roll_deg))
         return EIGCAL_ENONFINITE;
-    cy = cos(yaw_deg * DEG);
-    sy = sin(yaw_deg * DEG);
-    cp = cos(pitch_deg * DEG);
-    sp = sin(pitch_deg * DEG);
-    cr = cos(roll_deg * DEG);
-    sr = sin(roll_deg * DEG);
     /* Ry (0,0,1) = (sin yaw, 0, cos yaw): turns right. Rx (0,0,1) = (0, -sin p, cos p): up
      * (Y points down). Rz (1,0,0) = (cos r, sin r, 0): the view's x axis tilts downwards. */
-    Ry[0] = cy;  Ry[1] = 0.0; Ry[2] = sy;
-    Ry[3] = 0.0; Ry[4] = 1.0; Ry[5] = 0.0;
-    Ry[6] = -sy; Ry[7] = 0.0; Ry[8] = cy;
-    Rx[0] = 1.0; Rx[1] = 0.0; Rx[2] = 0.0;
-    Rx[3] = 0.0; Rx[4] = cp;  Rx[5] = -sp;
-    Rx[6] = 0.0; Rx[7] = sp;  Rx[8] = cp;
-    Rz[0] = cr;  Rz[1] = -sr; Rz[2] = 0.0;
-    Rz[3] = sr;  Rz[4] = cr;  Rz[5] = 0.0;
-    Rz[6] = 0.0; Rz[7] = 0.0; Rz[8] = 1.0;
+    axis_rotation(1, yaw_deg, Ry);
+    axis_rotation(0, pitch_deg, Rx);
+    axis_rotation(2, roll_deg, Rz);
     mat_mul(Ry, Rx, T);
     mat_mul(T, Rz, v->R);
     return EIGCAL_OK;
