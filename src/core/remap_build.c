@@ -154,20 +154,21 @@ static void mesh_correction(const struct eigcal_remap_table *t, const struct eig
     double ex = 0.0, ey = 0.0;
     for (dj = -1; dj <= 0; dj++)
         for (di = -1; di <= 0; di++) {
-            int ci = i + di, cj = j + dj;
-            double x0, x1, y0, y1, ax, ay, bx, by, qx, qy, wx, wy, mx, my;
+            int ci = i + di, cj = j + dj, k;
+            double x0, x1, y0, y1, sx = 0.0, sy = 0.0, px, py, mx, my;
             if (ci < 0 || cj < 0 || ci >= t->cols - 1 || cj >= t->rows - 1) continue;
             x0 = (double)node_pos(t, ci, t->width);
             x1 = (double)node_pos(t, ci + 1, t->width);
             y0 = (double)node_pos(t, cj, t->height);
             y1 = (double)node_pos(t, cj + 1, t->height);
-            mesh_point(m, v, b, x0, y0, &ax, &ay);
-            mesh_point(m, v, b, x1, y0, &bx, &by);
-            mesh_point(m, v, b, x0, y1, &qx, &qy);
-            mesh_point(m, v, b, x1, y1, &wx, &wy);
+            for (k = 0; k < 4; k++) { /* the corners (x0, y0), (x1, y0), (x0, y1), (x1, y1) */
+                mesh_point(m, v, b, k & 1 ? x1 : x0, k & 2 ? y1 : y0, &px, &py);
+                sx += px;
+                sy += py;
+            }
             mesh_point(m, v, b, 0.5 * (x0 + x1), 0.5 * (y0 + y1), &mx, &my);
-            ex += mx - 0.25 * (ax + bx + qx + wx);
-            ey += my - 0.25 * (ay + by + qy + wy);
+            ex += mx - 0.25 * sx;
+            ey += my - 0.25 * sy;
             n++;
         }
     *cx = n ? 0.5 * ex / (double)n : 0.0;
