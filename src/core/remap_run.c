@@ -161,13 +161,15 @@ struct cubic_w {
     int16_t w0, w3;
 };
 
-static struct cubic_w cubic_weight(int m, int s_)
+static struct cubic_w cubic_weight(int m, int s)
 {
-    const int64_t T = (int64_t)1 << m, T3 = T * T * T, s = s_;
+    /* s (T - s)^2 and s^2 (T - s) are below 2^21 (T <= 2^7): int32, then 64-bit for 2^14 */
+    const int32_t T = (int32_t)1 << m, u = s * (T - s);
+    const int64_t T3 = (int64_t)1 << (3 * m);
     struct cubic_w w;
-    w.lin = (int32_t)(s * (CUBIC_ONE >> m));
-    w.w0 = (int16_t)floor_shift(-s * (T - s) * (T - s) * CUBIC_ONE + T3, 3 * m + 1);
-    w.w3 = (int16_t)floor_shift(-s * s * (T - s) * CUBIC_ONE + T3, 3 * m + 1);
+    w.lin = s * (CUBIC_ONE >> m);
+    w.w0 = (int16_t)floor_shift(T3 - (int64_t)(u * (T - s)) * CUBIC_ONE, 3 * m + 1);
+    w.w3 = (int16_t)floor_shift(T3 - (int64_t)(u * s) * CUBIC_ONE, 3 * m + 1);
     return w;
 }
 
