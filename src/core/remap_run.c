@@ -173,11 +173,15 @@ static struct cubic_w cubic_weight(int m, int s)
     return w;
 }
 
-/* p1 + the rounded cubic term, in 64 bits (any node values). */
-static int32_t cubic_1d(struct cubic_w w, int64_t p0, int64_t p1, int64_t p2, int64_t p3)
+/* p1 + the rounded cubic term (column or node values within 2^23). */
+static int32_t cubic_1d(struct cubic_w w, int32_t p0, int32_t p1, int32_t p2, int32_t p3)
 {
-    const int64_t e = (int64_t)w.lin * (p2 - p1) + (int64_t)w.w0 * (p0 - 2 * p1 + p2)
-                    + (int64_t)w.w3 * (p1 - 2 * p2 + p3);
+    /* the differences in 32 bits (below 2^26 for values within 2^23, which the node range
+     * gives: see the top of the file; wrapping, not undefined, for any other table) */
+    const int32_t d = (int32_t)((uint32_t)p2 - (uint32_t)p1);
+    const int32_t s1 = (int32_t)((uint32_t)p0 - 2u * (uint32_t)p1 + (uint32_t)p2);
+    const int32_t s2 = (int32_t)((uint32_t)p1 - 2u * (uint32_t)p2 + (uint32_t)p3);
+    const int64_t e = (int64_t)w.lin * d + (int64_t)w.w0 * s1 + (int64_t)w.w3 * s2;
     /* floor((e + 2^13) / 2^14) for |e| < 2^61, without a signed shift or a division */
     const uint64_t bias = (uint64_t)1 << 61;
     return (int32_t)(p1 + ((int64_t)(((uint64_t)e + CUBIC_ONE / 2 + bias) >> 14)
@@ -715,8 +719,7 @@ static void cubic_columns_fast(const int32_t *const r[4], struct cubic_w w, int 
     const int32_t *const a = r[0], *const b = r[1], *const c = r[2], *const d = r[3];
     int k;
     for (k = 2 * c0; k <= 2 * c1 + 1; k++) {
-        const int64_t p1 = b[k];
-        const int32_t v = cubic_1d(w, a[k], p1, c[k], d[k]);
+        const int32_t v = cubic_1d(w, a[k], b[k], c[k], d[k]);
         if (k & 1) vy[(k >> 1) - c0] = v;
         else vx[(k >> 1) - c0] = v;
     }
