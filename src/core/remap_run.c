@@ -35,8 +35,18 @@
  *
  * Speed: the one-channel fast paths (remap_mesh_u8, remap_cubic_u8, remap_dense_u8) queue
  * the pixels whose 2x2 neighbourhood is known to lie inside the source in chunks and run
- * them in passes written for a vectoriser; everything else is tested pixel by pixel. Both
- * give the bytes of the general path, which tests/test_remap.c checks.
+ * them in passes written for a vectoriser; everything else is tested pixel by pixel. On an
+ * x86-64 host with AVX-512 the mesh paths sample those segments 16 pixels at a time in
+ * registers instead (x86_mesh_segment, x86_cubic_segment; chosen at run time, the chunk
+ * passes being the portable form). All give the bytes of the general path, which
+ * tests/test_remap.c checks for each (test_remap_portable builds without the AVX-512 path).
+ * Where the time went in the chunk passes (perf, bench_remap's 1280x800 front view, m = 4):
+ * MESH 26% the gather of the 2x2 neighbourhoods, 22% their bilinear sums, 23% the
+ * coordinates, 17% the per-cell set-up; MESH_CUBIC 20% gather, 16% sums, 28% the cubic
+ * along x, 8% the column values, 20% per-cell set-up and tests. The AVX-512 path keeps
+ * the coordinates and sums in registers and takes the neighbourhoods from rows loaded once
+ * per 16 pixels where it can (the gather instruction is slow): 1.6x (MESH) and 1.5x
+ * (MESH_CUBIC) faster there.
  */
 #include <stddef.h>
 #include <stdint.h>
@@ -45,26 +55,40 @@
 #include "eigcal/remap.h"
 #include "core/remap_internal.h"
 
-/* floor(n / d) for d > 0 in 64 bits. */
-static int64_t floor_div64(int64_t n, int64_t d)
+/* The x86-64 host fast path (AVX-512, chosen at run time): see remap_x86_ok. */
+#if !defined(EIGCAL_SMALL) && !defined(EIGCAL_NO_HOST_SIMD) && defined(__x86_64__) \
+    && defined(__GNUC__)
+#define REMAP_X86 1
+#include <immintrin.h>
+#endif
+
+/* floor(n / 2^k) for 0 <= k <= 40 and |n| < 2^40 (a result that fits 32 bits), without a
+ * signed shift. */
+static int32_t floor_shift(int64_t n, int k)
 {
-    return n >= 0 ? n / d : -((-n + d - 1) / d);
+    const int64_t bias = (int64_t)1 << 40;
+    return (int32_t)((int64_t)((uint64_t)(n + bias) >> k) - (bias >> k));
 }
 
-/* round(n / d) for d > 0, halves upwards. The steps d are powers of two except the last
- * DW100 block; those take shifts (written for negative n without a signed shift). */
+/* round(n / d) for d > 0, halves upwards (|n| < 2^38). The steps d are powers of two except
+ * the last DW100 block; those take shifts. */
 static int32_t round_div(int64_t n, int32_t d)
 {
     int64_t q, num = 2 * n + d, den = 2 * (int64_t)d;
     if ((d & (d - 1)) == 0) {
         int k = 1;
         while ((1 << (k - 1)) < d) k++;
-        q = num >= 0 ? num >> k : -((-num + den - 1) >> k);
-        return (int32_t)q;
+        return floor_shift(num, k);
     }
     q = num / den;
     if (num % den != 0 && num < 0) q--;
     return (int32_t)q;
+}
+
+/* a + round((b - a) s / d), a where d = 0 (a cell of zero width: the last DW100 block). */
+static int32_t lerp_round(int32_t a, int32_t b, int s, int d)
+{
+    return d ? a + round_div((int64_t)(b - a) * s, d) : a;
 }
 
 /* Node (i, j) in Q.8. */
@@ -92,13 +116,12 @@ static void get_node(const struct eigcal_remap_table *t, int i, int j, int32_t *
 struct cell_row {
     int i, y;           /* cell column and output row it is for; i = -1: empty */
     int x0, x1;         /* output x of the cell's left and right nodes */
-    int32_t lx, ly, rx, ry;
+    int32_t q[4];       /* left node x, y and right node x, y at row y */
 };
 
 static void cell_row_fill(const struct eigcal_remap_table *t, int i, int y, struct cell_row *c)
 {
-    int j = y >> t->mesh_log2, y0, y1;
-    int32_t ax, ay, bx, by, cx, cy, dx, dy;
+    int j = y >> t->mesh_log2, y0, y1, k;
     if (j > t->rows - 2) j = t->rows - 2;
     if (j < 0) j = 0;
     c->i = i;
@@ -107,17 +130,12 @@ static void cell_row_fill(const struct eigcal_remap_table *t, int i, int y, stru
     c->x1 = node_pos(t, i + 1, t->width);
     y0 = node_pos(t, j, t->height);
     y1 = node_pos(t, j + 1, t->height);
-    get_node(t, i, j, &ax, &ay);
-    get_node(t, i + 1, j, &bx, &by);
-    get_node(t, i, j + 1, &cx, &cy);
-    get_node(t, i + 1, j + 1, &dx, &dy);
-    if (y1 == y0) {
-        c->lx = ax; c->ly = ay; c->rx = bx; c->ry = by;
-    } else {
-        c->lx = ax + round_div((int64_t)(cx - ax) * (y - y0), y1 - y0);
-        c->ly = ay + round_div((int64_t)(cy - ay) * (y - y0), y1 - y0);
-        c->rx = bx + round_div((int64_t)(dx - bx) * (y - y0), y1 - y0);
-        c->ry = by + round_div((int64_t)(dy - by) * (y - y0), y1 - y0);
+    for (k = 0; k < 2; k++) { /* the left and the right node column */
+        int32_t a[2], b[2];
+        get_node(t, i + k, j, &a[0], &a[1]);
+        get_node(t, i + k, j + 1, &b[0], &b[1]);
+        c->q[2 * k] = lerp_round(a[0], b[0], y - y0, y1 - y0);
+        c->q[2 * k + 1] = lerp_round(a[1], b[1], y - y0, y1 - y0);
     }
 }
 
@@ -143,21 +161,27 @@ struct cubic_w {
     int16_t w0, w3;
 };
 
-static struct cubic_w cubic_weight(int m, int s_)
+static struct cubic_w cubic_weight(int m, int s)
 {
-    const int64_t T = (int64_t)1 << m, T3 = T * T * T, s = s_;
+    /* s (T - s)^2 and s^2 (T - s) are below 2^21 (T <= 2^7): int32, then 64-bit for 2^14 */
+    const int32_t T = (int32_t)1 << m, u = s * (T - s);
+    const int64_t T3 = (int64_t)1 << (3 * m);
     struct cubic_w w;
-    w.lin = (int32_t)(s * (CUBIC_ONE >> m));
-    w.w0 = (int16_t)floor_div64(-s * (T - s) * (T - s) * CUBIC_ONE + T3, 2 * T3);
-    w.w3 = (int16_t)floor_div64(-s * s * (T - s) * CUBIC_ONE + T3, 2 * T3);
+    w.lin = s * (CUBIC_ONE >> m);
+    w.w0 = (int16_t)floor_shift(T3 - (int64_t)(u * (T - s)) * CUBIC_ONE, 3 * m + 1);
+    w.w3 = (int16_t)floor_shift(T3 - (int64_t)(u * s) * CUBIC_ONE, 3 * m + 1);
     return w;
 }
 
-/* p1 + the rounded cubic term, in 64 bits (any node values). */
-static int32_t cubic_1d(struct cubic_w w, int64_t p0, int64_t p1, int64_t p2, int64_t p3)
+/* p1 + the rounded cubic term (column or node values within 2^23). */
+static int32_t cubic_1d(struct cubic_w w, int32_t p0, int32_t p1, int32_t p2, int32_t p3)
 {
-    const int64_t e = (int64_t)w.lin * (p2 - p1) + (int64_t)w.w0 * (p0 - 2 * p1 + p2)
-                    + (int64_t)w.w3 * (p1 - 2 * p2 + p3);
+    /* the differences in 32 bits (below 2^26 for values within 2^23, which the node range
+     * gives: see the top of the file; wrapping, not undefined, for any other table) */
+    const int32_t d = (int32_t)((uint32_t)p2 - (uint32_t)p1);
+    const int32_t s1 = (int32_t)((uint32_t)p0 - 2u * (uint32_t)p1 + (uint32_t)p2);
+    const int32_t s2 = (int32_t)((uint32_t)p1 - 2u * (uint32_t)p2 + (uint32_t)p3);
+    const int64_t e = (int64_t)w.lin * d + (int64_t)w.w0 * s1 + (int64_t)w.w3 * s2;
     /* floor((e + 2^13) / 2^14) for |e| < 2^61, without a signed shift or a division */
     const uint64_t bias = (uint64_t)1 << 61;
     return (int32_t)(p1 + ((int64_t)(((uint64_t)e + CUBIC_ONE / 2 + bias) >> 14)
@@ -168,19 +192,16 @@ static int32_t cubic_1d(struct cubic_w w, int64_t p0, int64_t p1, int64_t p2, in
  * along the axis): quadratic extension through three nodes where there are three
  * (p(-1) = 3 p(0) - 3 p(1) + p(2)), which keeps the cubic's accuracy at the border, and
  * linear with only two; clamped to the Q.8 node range. */
+static int32_t cubic_extend_one(int64_t a, int64_t b, int64_t c, int three)
+{
+    const int64_t e = three ? 3 * a - 3 * b + c : 2 * a - b;
+    return (int32_t)(e < -MESH_CLAMP ? -MESH_CLAMP : e > MESH_CLAMP ? MESH_CLAMP : e);
+}
+
 static void cubic_extend(int32_t p[4], int first, int last, int n)
 {
-    int64_t e;
-    if (first) {
-        e = n > 2 && !last ? 3 * (int64_t)p[1] - 3 * (int64_t)p[2] + p[3]
-                           : 2 * (int64_t)p[1] - p[2];
-        p[0] = (int32_t)(e < -MESH_CLAMP ? -MESH_CLAMP : e > MESH_CLAMP ? MESH_CLAMP : e);
-    }
-    if (last) {
-        e = n > 2 && !first ? 3 * (int64_t)p[2] - 3 * (int64_t)p[1] + p[0]
-                            : 2 * (int64_t)p[2] - p[1];
-        p[3] = (int32_t)(e < -MESH_CLAMP ? -MESH_CLAMP : e > MESH_CLAMP ? MESH_CLAMP : e);
-    }
+    if (first) p[0] = cubic_extend_one(p[1], p[2], p[3], n > 2 && !last);
+    if (last) p[3] = cubic_extend_one(p[2], p[1], p[0], n > 2 && !first);
 }
 
 /* The node rows j-1 .. j+2 of a MESH_CUBIC table, NULL where a row is missing (extended). */
@@ -194,24 +215,24 @@ static void cubic_rows(const struct eigcal_remap_table *t, int j, const int32_t 
                    : NULL;
 }
 
+/* The cubic through p[0..3] at weights w, the missing first or last of n nodes extended. */
+static int32_t cubic_seg(struct cubic_w w, int32_t p[4], int first, int last, int n)
+{
+    cubic_extend(p, first, last, n);
+    return cubic_1d(w, p[0], p[1], p[2], p[3]);
+}
+
 /* Node column i interpolated along y (weights w) from the node rows r[0..3] of cubic_rows:
  * a missing first or last row extended (cubic_extend). */
 static void cubic_column_rows(const int32_t *const r[4], int rows, struct cubic_w w, int i,
                               int32_t *vx, int32_t *vy)
 {
-    int32_t x[4] = { 0, 0, 0, 0 }, y[4] = { 0, 0, 0, 0 };
-    int k;
-    for (k = 0; k < 4; k++)
-        if (r[k]) {
-            x[k] = r[k][2 * i];
-            y[k] = r[k][2 * i + 1];
-        }
-    if (!r[0] || !r[3]) {
-        cubic_extend(x, !r[0], !r[3], rows);
-        cubic_extend(y, !r[0], !r[3], rows);
+    int32_t p[4];
+    int a, k;
+    for (a = 0; a < 2; a++) { /* x, then y */
+        for (k = 0; k < 4; k++) p[k] = r[k] ? r[k][2 * i + a] : 0;
+        *(a ? vy : vx) = cubic_seg(w, p, !r[0], !r[3], rows);
     }
-    *vx = cubic_1d(w, x[0], x[1], x[2], x[3]);
-    *vy = cubic_1d(w, y[0], y[1], y[2], y[3]);
 }
 
 /* The cell (i, j) and offsets (sx, sy) of output pixel (x, y): the cell index clamped so
@@ -227,32 +248,24 @@ static void cubic_cell(const struct eigcal_remap_table *t, int x, int y, int *i,
     *sy = y - (*j << t->mesh_log2);
 }
 
-/* The four column values around cell i at row (j, sy), extended linearly at the ends. */
-static void cubic_columns(const struct eigcal_remap_table *t, struct cubic_w w, int i, int j,
-                          int32_t vx[4], int32_t vy[4])
-{
-    const int32_t *rp[4];
-    int k;
-    cubic_rows(t, j, rp);
-    for (k = 0; k < 4; k++) vx[k] = vy[k] = 0;
-    for (k = 0; k < 4; k++) {
-        const int c = i - 1 + k;
-        if (c >= 0 && c < t->cols) cubic_column_rows(rp, t->rows, w, c, &vx[k], &vy[k]);
-    }
-    cubic_extend(vx, i == 0, i + 2 >= t->cols, t->cols);
-    cubic_extend(vy, i == 0, i + 2 >= t->cols, t->cols);
-}
-
+/* The four column values around cell i at the pixel's row (missing columns extended at the
+ * ends), then the cubic between them along x. */
 static void cubic_coord(const struct eigcal_remap_table *t, int x, int y, int32_t *qx, int32_t *qy)
 {
-    int32_t vx[4], vy[4];
-    int i, j, sx, sy;
-    struct cubic_w wx;
+    const int32_t *rp[4];
+    int32_t v[2][4] = { { 0, 0, 0, 0 }, { 0, 0, 0, 0 } };
+    int i, j, sx, sy, k;
+    struct cubic_w w;
     cubic_cell(t, x, y, &i, &j, &sx, &sy);
-    cubic_columns(t, cubic_weight(t->mesh_log2, sy), i, j, vx, vy);
-    wx = cubic_weight(t->mesh_log2, sx);
-    *qx = cubic_1d(wx, vx[0], vx[1], vx[2], vx[3]);
-    *qy = cubic_1d(wx, vy[0], vy[1], vy[2], vy[3]);
+    w = cubic_weight(t->mesh_log2, sy);
+    cubic_rows(t, j, rp);
+    for (k = 0; k < 4; k++) {
+        const int c = i - 1 + k;
+        if (c >= 0 && c < t->cols) cubic_column_rows(rp, t->rows, w, c, &v[0][k], &v[1][k]);
+    }
+    w = cubic_weight(t->mesh_log2, sx);
+    *qx = cubic_seg(w, v[0], i == 0, i + 2 >= t->cols, t->cols);
+    *qy = cubic_seg(w, v[1], i == 0, i + 2 >= t->cols, t->cols);
 }
 
 /* The Q.8 source coordinate of output pixel (x, y) (inside the view). cache may be NULL;
@@ -273,13 +286,8 @@ static void coord_q8(const struct eigcal_remap_table *t, int x, int y, int32_t *
         if (i > t->cols - 2) i = t->cols - 2;
         if (i < 0) i = 0;
         if (!cache || c->i != i || c->y != y) cell_row_fill(t, i, y, c);
-        if (c->x1 == c->x0) {
-            *qx = c->lx;
-            *qy = c->ly;
-        } else {
-            *qx = c->lx + round_div((int64_t)(c->rx - c->lx) * (x - c->x0), c->x1 - c->x0);
-            *qy = c->ly + round_div((int64_t)(c->ry - c->ly) * (x - c->x0), c->x1 - c->x0);
-        }
+        *qx = lerp_round(c->q[0], c->q[2], x - c->x0, c->x1 - c->x0);
+        *qy = lerp_round(c->q[1], c->q[3], x - c->x0, c->x1 - c->x0);
     }
 }
 
@@ -331,13 +339,6 @@ static void plane_size(int plane, int w, int h, int *pw, int *ph, int *lx, int *
  * of eigcal_remap_u8, which gives the same bytes (tests/test_remap.c compares the two on the
  * host with EIGCAL_SMALL set) in 5 KB less code. */
 #ifndef EIGCAL_SMALL
-/* floor(n / 2^k) for 0 <= k <= 8 and |n| < 2^40, without a signed shift. */
-static int32_t floor_shift(int64_t n, int k)
-{
-    const int64_t bias = (int64_t)1 << 40;
-    return (int32_t)((int64_t)((uint64_t)(n + bias) >> k) - (bias >> k));
-}
-
 /* Whether the mask bits of pixels [x, xe) of row y are all set. */
 static int mask_run_set(const uint8_t *mask, int w, int x, int xe, int y)
 {
@@ -455,6 +456,146 @@ static void mesh_chunk_flush(struct mesh_chunk *c, const struct eigcal_image8 *s
     c->n = 0;
 }
 
+#ifdef REMAP_X86
+/* The AVX-512 path: one segment (a cell's pixels of one row, all sampling inside the source)
+ * 16 pixels at a time, coordinates, gather and bilinear sum in registers, with no queue.
+ * Same integers as the chunk passes (so the same bytes): the running sums become
+ * q0 + j step (mod 2^32, as the sums are), the 2x2 neighbourhood is two 32-bit gathers,
+ * row iy at off (bytes 0, 1; bytes 2, 3 lie before row iy + 1 ends, which exists) and row
+ * iy + 1 at off + stride - 2 (bytes 2, 3; byte 0 lies at or after row iy's start,
+ * stride >= 2), and the sum is (256 - fy) top + fy bot = 256 top + fy (bot - top). Gather
+ * indices are signed, so this path needs stride * height < 2^31 (remap_x86_ok). */
+#define X86_TARGET __attribute__((target("avx512f,avx512bw,avx512vbmi")))
+
+/* Whether the AVX-512 path can take src on this CPU. */
+static int remap_x86_ok(const struct eigcal_image8 *src)
+{
+    return src->stride >= 2 && (uint64_t)src->stride * (uint64_t)src->height < ((uint64_t)1 << 31)
+           && __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw")
+           && __builtin_cpu_supports("avx512vbmi");
+}
+
+/* Sample the 16 Q.8 points (px, py) (lanes in km) into o[0..15]. Their integer parts lie
+ * in [ixlo, ixhi] x [iylo, iyhi] (inside the source with the 2x2 neighbourhood): when that
+ * box is at most 62 px wide and 2 rows high, its rows are loaded once (64 bytes each,
+ * masked to the box) and the neighbourhoods picked from them by byte permutes (VBMI),
+ * else each is gathered from memory. */
+X86_TARGET static inline void x86_sample16(const struct eigcal_image8 *src, __m512i px,
+                                           __m512i py, __mmask16 km, uint8_t *o, int ixlo,
+                                           int ixhi, int iylo, int iyhi)
+{
+    const __m512i b255 = _mm512_set1_epi32(255), zero = _mm512_setzero_si512();
+    const __m512i ix = _mm512_srli_epi32(px, 8), iy = _mm512_srli_epi32(py, 8);
+    const __m512i fx = _mm512_and_si512(px, b255), fy = _mm512_and_si512(py, b255);
+    /* (256 - fx, fx) as 16-bit pairs: madd gives (256 - fx) a + fx b */
+    const __m512i wx = _mm512_add_epi32(_mm512_set1_epi32(256),
+                                        _mm512_sub_epi32(_mm512_slli_epi32(fx, 16), fx));
+    __m512i ab, cd, top, bot, r;
+    if (ixhi - ixlo <= 61 && iyhi - iylo <= 1) {
+        /* the box's rows iylo .. iyhi + 1, bytes ixlo .. ixhi + 1; per lane the byte
+         * indices (a, b) at bytes 0 and 2, into rows (0, 1) for the top, (1, 2) below */
+        const uint8_t *p = src->data + (ptrdiff_t)iylo * src->stride + ixlo;
+        const __mmask64 len = ((__mmask64)1 << (ixhi - ixlo + 2)) - 1;
+        const __mmask64 even = (__mmask64)0x5555555555555555ull;
+        const __m512i r0 = _mm512_maskz_loadu_epi8(len, p);
+        const __m512i r1 = _mm512_maskz_loadu_epi8(len, p + src->stride);
+        const __m512i r2 = iyhi > iylo ? _mm512_maskz_loadu_epi8(len, p + 2 * src->stride) : zero;
+        const __m512i rel = _mm512_add_epi32(
+            _mm512_slli_epi32(_mm512_sub_epi32(iy, _mm512_set1_epi32(iylo)), 6),
+            _mm512_sub_epi32(ix, _mm512_set1_epi32(ixlo)));
+        const __m512i idx = _mm512_add_epi32(_mm512_or_si512(rel, _mm512_slli_epi32(rel, 16)),
+                                             _mm512_set1_epi32(1 << 16));
+        ab = _mm512_maskz_permutex2var_epi8(even, r0, idx, r1);
+        cd = _mm512_maskz_permutex2var_epi8(even, r1, idx, r2);
+    } else {
+        /* per 32-bit lane: bytes 0, 1 (a, b) or 2, 3 (c, d) widened to 16 bits */
+        const __m512i lo = _mm512_broadcast_i32x4(_mm_setr_epi8(
+            0, -128, 1, -128, 4, -128, 5, -128, 8, -128, 9, -128, 12, -128, 13, -128));
+        const __m512i hi = _mm512_broadcast_i32x4(_mm_setr_epi8(
+            2, -128, 3, -128, 6, -128, 7, -128, 10, -128, 11, -128, 14, -128, 15, -128));
+        const uint32_t stride = (uint32_t)src->stride;
+        const __m512i off = _mm512_add_epi32(
+            _mm512_mullo_epi32(iy, _mm512_set1_epi32((int)stride)), ix);
+        const __m512i g0 = _mm512_mask_i32gather_epi32(zero, km, off, src->data, 1);
+        const __m512i g1 = _mm512_mask_i32gather_epi32(
+            zero, km, _mm512_add_epi32(off, _mm512_set1_epi32((int)stride - 2)), src->data, 1);
+        ab = _mm512_shuffle_epi8(g0, lo);
+        cd = _mm512_shuffle_epi8(g1, hi);
+    }
+    top = _mm512_madd_epi16(ab, wx);
+    bot = _mm512_madd_epi16(cd, wx);
+    r = _mm512_add_epi32(_mm512_slli_epi32(top, 8),
+                         _mm512_mullo_epi32(fy, _mm512_sub_epi32(bot, top)));
+    r = _mm512_srli_epi32(_mm512_add_epi32(r, _mm512_set1_epi32(32768)), 16);
+    _mm512_mask_cvtepi32_storeu_epi8(o, km, r);
+}
+
+/* The lanes of the first n (>= 1) of 16 pixels. */
+static __mmask16 x86_lanes(int n)
+{
+    return n >= 16 ? (__mmask16)0xffffu : (__mmask16)((1u << n) - 1u);
+}
+
+/* mesh_chunk_add's segment sampled into o[0..n-1]. */
+X86_TARGET static void x86_mesh_segment(const struct eigcal_image8 *src, uint8_t *o, int n,
+                                        int k, uint32_t qx, uint32_t qy, uint32_t sx, uint32_t sy)
+{
+    const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    const __m128i shift = _mm_cvtsi32_si128(k);
+    const __m512i stepx = _mm512_set1_epi32((int)(sx * 16u)), stepy = _mm512_set1_epi32((int)(sy * 16u));
+    __m512i ax = _mm512_add_epi32(_mm512_set1_epi32((int)qx),
+                                  _mm512_mullo_epi32(iota, _mm512_set1_epi32((int)sx)));
+    __m512i ay = _mm512_add_epi32(_mm512_set1_epi32((int)qy),
+                                  _mm512_mullo_epi32(iota, _mm512_set1_epi32((int)sy)));
+    int j;
+    for (j = 0; j < n; j += 16) {
+        /* the coordinates are monotone along the segment: its block's end pixels bound it */
+        const uint32_t jl = (uint32_t)(n - j > 16 ? j + 15 : n - 1);
+        const int xa = (int)(((qx + (uint32_t)j * sx) >> k) >> 8), xb = (int)(((qx + jl * sx) >> k) >> 8);
+        const int ya = (int)(((qy + (uint32_t)j * sy) >> k) >> 8), yb = (int)(((qy + jl * sy) >> k) >> 8);
+        x86_sample16(src, _mm512_srl_epi32(ax, shift), _mm512_srl_epi32(ay, shift),
+                     x86_lanes(n - j), o + j, xa < xb ? xa : xb, xa < xb ? xb : xa,
+                     ya < yb ? ya : yb, ya < yb ? yb : ya);
+        ax = _mm512_add_epi32(ax, stepx);
+        ay = _mm512_add_epi32(ay, stepy);
+    }
+}
+
+/* cubic_chunk_add's segment sampled into o[0..n-1]; wp[j] = (w0, w3) of pixel j as 16-bit
+ * pairs, so one madd forms w0 a + w3 b; box (Q.8 x and y ranges, cubic_inside) bounds the
+ * segment's coordinates. */
+X86_TARGET static void x86_cubic_segment(const struct eigcal_image8 *src, uint8_t *o, int n,
+                                         const int32_t *wp, uint32_t px1, uint32_t lx,
+                                         uint32_t dlx, int16_t ax, int16_t bx, uint32_t py1,
+                                         uint32_t ly, uint32_t dly, int16_t ay, int16_t by,
+                                         const int32_t box[4])
+{
+    const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    const __m512i abx = _mm512_set1_epi32((int)((uint32_t)(uint16_t)ax | (uint32_t)(uint16_t)bx << 16));
+    const __m512i aby = _mm512_set1_epi32((int)((uint32_t)(uint16_t)ay | (uint32_t)(uint16_t)by << 16));
+    const uint32_t bias = (1u << 13) + (1u << 31);
+    const __m512i ox = _mm512_set1_epi32((int)(px1 - (1u << 17)));
+    const __m512i oy = _mm512_set1_epi32((int)(py1 - (1u << 17)));
+    const __m512i stepx = _mm512_set1_epi32((int)(dlx * 16u)), stepy = _mm512_set1_epi32((int)(dly * 16u));
+    __m512i lxv = _mm512_add_epi32(_mm512_set1_epi32((int)(lx + bias)),
+                                   _mm512_mullo_epi32(iota, _mm512_set1_epi32((int)dlx)));
+    __m512i lyv = _mm512_add_epi32(_mm512_set1_epi32((int)(ly + bias)),
+                                   _mm512_mullo_epi32(iota, _mm512_set1_epi32((int)dly)));
+    int j;
+    for (j = 0; j < n; j += 16) {
+        const __mmask16 km = x86_lanes(n - j);
+        const __m512i w = _mm512_maskz_loadu_epi32(km, wp + j);
+        const __m512i ex = _mm512_add_epi32(lxv, _mm512_madd_epi16(w, abx));
+        const __m512i ey = _mm512_add_epi32(lyv, _mm512_madd_epi16(w, aby));
+        x86_sample16(src, _mm512_add_epi32(ox, _mm512_srli_epi32(ex, 14)),
+                     _mm512_add_epi32(oy, _mm512_srli_epi32(ey, 14)), km, o + j, box[0] >> 8,
+                     box[1] >> 8, box[2] >> 8, box[3] >> 8);
+        lxv = _mm512_add_epi32(lxv, stepx);
+        lyv = _mm512_add_epi32(lyv, stepy);
+    }
+}
+#endif /* REMAP_X86 */
+
 /* One mesh segment near the source border or under a bit mask: every pixel tested. */
 static void mesh_segment_edge(const struct eigcal_remap_table *t, const struct eigcal_image8 *src,
                               uint8_t *out, int x, int xend, int yo, int k, int32_t lx,
@@ -501,6 +642,9 @@ static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigca
     const int32_t xmax = (int32_t)(src->width - 1) * 256, ymax = (int32_t)(src->height - 1) * 256;
     const int use_spans = !t->mask && t->spans;
     const int chunked = chunk_stride_ok(src);
+#ifdef REMAP_X86
+    const int x86 = m >= 3 && remap_x86_ok(src); /* cells of 8 px and more: whole vectors */
+#endif
     struct mesh_chunk ch;
     int y;
     ch.n = 0;
@@ -541,12 +685,20 @@ static void remap_mesh_u8(const struct eigcal_remap_table *t, const struct eigca
                 if (chunked && n <= MESH_CHUNK && lx >= 0 && rx >= 0 && ly >= 0 && ry >= 0
                     && lx < xmax && rx < xmax && ly < ymax && ry < ymax
                     && (!t->mask || mask_run_set(t->mask, t->width, x, xend, yo))) {
+                    const uint32_t qx = (uint32_t)((int64_t)lx * half * 2 + dx * tx0 + half);
+                    const uint32_t qy = (uint32_t)((int64_t)ly * half * 2 + dy * tx0 + half);
+#ifdef REMAP_X86
+                    if (x86) {
+                        x86_mesh_segment(src, out + x, n, k, qx, qy, (uint32_t)(uint64_t)dx,
+                                         (uint32_t)(uint64_t)dy);
+                        x = xend;
+                        continue;
+                    }
+#endif
                     if (ch.n + n > MESH_CHUNK) mesh_chunk_flush(&ch, src, out);
                     if (!ch.n) ch.x = x;
-                    mesh_chunk_add(&ch, n, k, (uint32_t)((int64_t)lx * half * 2 + dx * tx0 + half),
-                                   (uint32_t)((int64_t)ly * half * 2 + dy * tx0 + half),
-                                   (uint32_t)(uint64_t)dx, (uint32_t)(uint64_t)dy,
-                                   (uint32_t)src->stride);
+                    mesh_chunk_add(&ch, n, k, qx, qy, (uint32_t)(uint64_t)dx,
+                                   (uint32_t)(uint64_t)dy, (uint32_t)src->stride);
                 } else {
                     if (ch.n) mesh_chunk_flush(&ch, src, out);
                     mesh_segment_edge(t, src, out, x, xend, yo, k, lx, ly, dx, dy, tx0, half);
@@ -567,8 +719,7 @@ static void cubic_columns_fast(const int32_t *const r[4], struct cubic_w w, int 
     const int32_t *const a = r[0], *const b = r[1], *const c = r[2], *const d = r[3];
     int k;
     for (k = 2 * c0; k <= 2 * c1 + 1; k++) {
-        const int64_t p1 = b[k];
-        const int32_t v = cubic_1d(w, a[k], p1, c[k], d[k]);
+        const int32_t v = cubic_1d(w, a[k], b[k], c[k], d[k]);
         if (k & 1) vy[(k >> 1) - c0] = v;
         else vx[(k >> 1) - c0] = v;
     }
@@ -603,9 +754,11 @@ static void cubic_chunk_add(struct mesh_chunk *c, int n, const int16_t *restrict
 /* Whether a cubic segment through column values p[4] (p[1] at s = 0) stays in [0, qmax)
  * and fits cubic_chunk_add: |p2 - p1| below 2^16 and the second differences in 16 bits.
  * |w0|, |w3| <= 0.075 and the line lies between p1 and p2, so the coordinate lies within
- * (|second differences|) / 8 + 2 of [min(p1, p2), max(p1, p2)]. Column values lie within
+ * (|second differences|) / 8 + 2 of [min(p1, p2), max(p1, p2)], the range returned. Column
+ * values lie within
  * +-2^24 (nodes within +-2^22, overshoot below 1.2x), so everything fits 32 bits. */
-static int cubic_inside(const int32_t p[4], int32_t qmax, int32_t *d, int16_t *a, int16_t *b)
+static inline int cubic_inside(const int32_t p[4], int32_t qmax, int32_t *d, int16_t *a, int16_t *b,
+                        int32_t range[2])
 {
     const int32_t d2 = p[2] - p[1], s1 = p[0] - 2 * p[1] + p[2], s2 = p[1] - 2 * p[2] + p[3];
     const int32_t a1 = s1 < 0 ? -s1 : s1, a2 = s2 < 0 ? -s2 : s2;
@@ -616,6 +769,8 @@ static int cubic_inside(const int32_t p[4], int32_t qmax, int32_t *d, int16_t *a
     *d = d2;
     *a = (int16_t)s1;
     *b = (int16_t)s2;
+    range[0] = p[1] + (d2 < 0 ? d2 : 0) - margin;
+    range[1] = p[1] + (d2 > 0 ? d2 : 0) + margin;
     return 1;
 }
 
@@ -635,10 +790,17 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
     int32_t colx[CUBIC_BLOCK + 4], coly[CUBIC_BLOCK + 4];
     struct mesh_chunk ch;
     int y, s;
+#ifdef REMAP_X86
+    const int x86 = m >= 3 && remap_x86_ok(src); /* cells of 8 px and more: whole vectors */
+    int32_t wp[MESH_STEP_MAX + 1];               /* (w0, w3) as 16-bit pairs */
+#endif
     for (s = 0; s <= T; s++) {
         const struct cubic_w w = cubic_weight(m, s);
         w0[s] = w.w0;
         w3[s] = w.w3;
+#ifdef REMAP_X86
+        wp[s] = (int32_t)((uint32_t)(uint16_t)w.w0 | (uint32_t)(uint16_t)w.w3 << 16);
+#endif
     }
     ch.n = 0;
     ch.x = 0;
@@ -675,7 +837,7 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
                 for (i = ib; i <= ie && x < xe; i++) {
                     const int xend = i == cols - 2 || ((i + 1) << m) > xe ? xe : (i + 1) << m;
                     const int n = xend - x;
-                    int32_t px[4], py[4], dx, dy;
+                    int32_t px[4], py[4], dx, dy, box[4];
                     int16_t ax, bx, ay, by;
                     for (k = 0; k < 4; k++) {
                         px[k] = colx[i - 1 + k - base];
@@ -686,10 +848,21 @@ static void remap_cubic_u8(const struct eigcal_remap_table *t, const struct eigc
                         cubic_extend(py, i == 0, i + 2 >= cols, cols);
                     }
                     sx = x - (i << m);
-                    if (chunked && n <= MESH_CHUNK && cubic_inside(px, xmax, &dx, &ax, &bx)
-                        && cubic_inside(py, ymax, &dy, &ay, &by)
+                    if (chunked && n <= MESH_CHUNK && cubic_inside(px, xmax, &dx, &ax, &bx, box)
+                        && cubic_inside(py, ymax, &dy, &ay, &by, box + 2)
                         && (!t->mask || mask_run_set(t->mask, t->width, x, xend, yo))) {
                         const uint32_t q = (uint32_t)(CUBIC_ONE >> m);
+#ifdef REMAP_X86
+                        if (x86) {
+                            x86_cubic_segment(src, out + x, n, wp + sx, (uint32_t)px[1],
+                                              (uint32_t)sx * q * (uint32_t)dx, q * (uint32_t)dx,
+                                              ax, bx, (uint32_t)py[1],
+                                              (uint32_t)sx * q * (uint32_t)dy, q * (uint32_t)dy,
+                                              ay, by, box);
+                            x = xend;
+                            continue;
+                        }
+#endif
                         if (ch.n + n > MESH_CHUNK) mesh_chunk_flush(&ch, src, out);
                         if (!ch.n) ch.x = x;
                         cubic_chunk_add(&ch, n, w0 + sx, w3 + sx, (uint32_t)px[1],
