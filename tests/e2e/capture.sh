@@ -151,10 +151,12 @@ env EIGCAL_FAKECAM_LENS=$LENS "$PRE" $RUN "$BIN/eigcal-capture" --display fb:/de
     --warmup 0.2 --positions 20 --interval 0 --period 100 --no-feedback -o "$T/int" \
     < /dev/null > "$T/int.out" 2> "$T/int.err" &
 pid=$!
-until_s=$(( $(date +%s) + TMO / 3 ))
+until_s=$(( $(date +%s) + TMO ))
 while [ "$(date +%s)" -lt "$until_s" ] && ! grep -q "^position 0: [0-9]* frames saved" "$T/int.out" 2>/dev/null; do
     sleep 0.1
 done
+grep -q "^position 0: [0-9]* frames saved" "$T/int.out" ||
+    { kill -KILL "$pid" 2>/dev/null; cat "$T/int.out" "$T/int.err"; fail "Ctrl-C: position 0 not saved within $TMO s"; }
 kill -INT "$pid" 2>/dev/null || { cat "$T/int.out" "$T/int.err"; fail "Ctrl-C: the capture had already ended"; }
 set +e
 wait "$pid"; rc=$?
