@@ -2,6 +2,7 @@
  * exact answers and the analytic covariance, the consistency ratios on clean and skewed
  * lines, the skew estimate and the down-weighted fit, the bow detector, and the real
  * checkerboard set tests/data/fisheye1.lines. */
+#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -217,7 +218,7 @@ static void test_jackknife_units_and_subsets(void **state)
         }
         assert_int_equal(eigcal_diag_jackknife(&two, &m, EIGCAL_JK_POSITION, fit_mean, NULL, NULL, 0, &jk,
                                                NULL, NULL, err, sizeof err),
-                         -1);
+                         -EINVAL);
         assert_non_null(strstr(err, "at least 3"));
         eigcal_lineset_free(&two);
     }

@@ -3,6 +3,7 @@
  */
 #include "host/calib/lut_build.h"
 
+#include <errno.h>
 #include <string.h>
 
 #include <setjmp.h>
@@ -65,7 +66,7 @@ static void test_lut_build_budget_first(void **state)
     o.format = EIGCAL_REMAP_FLOAT;
     o.max_bytes = 1000;
     assert_int_equal(eigcal_lut_set_build(&set, &o, &lens, 640, 480, views, n, &bounds, err,
-                                          sizeof err), -1);
+                                          sizeof err), -EINVAL);
     assert_non_null(strstr(err, "--max-bytes"));
     assert_null(set.maps[0]);
     eigcal_lut_set_free(&set);
@@ -80,7 +81,7 @@ static void test_lut_build_spans_and_none(void **state)
     int n = two_views();
     (void)state;
     assert_int_equal(eigcal_lut_mask_from_name("spans"), EIGCAL_LUT_MASK_SPANS);
-    assert_int_equal(eigcal_lut_mask_from_name("nope"), -1);
+    assert_int_equal(eigcal_lut_mask_from_name("nope"), -EINVAL);
     o.mask = EIGCAL_LUT_MASK_SPANS;
     assert_int_equal(eigcal_lut_set_build(&set, &o, &lens, 640, 480, views, n, &bounds, err,
                                           sizeof err), 0);
@@ -91,7 +92,7 @@ static void test_lut_build_spans_and_none(void **state)
     o.mesh_log2 = 7;
     o.max_error = 1e-6;
     assert_int_equal(eigcal_lut_set_build(&set, &o, &lens, 640, 480, views, n, &bounds, err,
-                                          sizeof err), -1);
+                                          sizeof err), -EINVAL);
     assert_non_null(strstr(err, "--mask none"));
     eigcal_lut_set_free(&set);
 }

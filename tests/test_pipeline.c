@@ -1,5 +1,6 @@
 /* Tests of host/calib/pipeline: the calibration policy (base, degree, rejection, weights and
  * uncertainty, refusals) and the shared pixel residual. */
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -299,28 +300,29 @@ static void test_errors(void **state)
     eigcal_lineset_init(&two, 640, 480);
     assert_true(eigcal_lineset_add_line(&two, -1, ls.line_start[1], ls.xy) >= 0);
     assert_true(eigcal_lineset_add_line(&two, -1, ls.line_start[2] - ls.line_start[1], ls.xy + 2 * ls.line_start[1]) >= 0);
-    assert_int_equal(eigcal_pipeline_run(&two, &o, &r), -1);
+    assert_int_equal(eigcal_pipeline_run(&two, &o, &r), -EINVAL);
     assert_int_equal(r.failure, EIGCAL_PIPELINE_EINVAL);
     assert_non_null(strstr(r.error, "only 2 lines"));
     eigcal_pipeline_result_free(&r);
     eigcal_lineset_free(&two);
 
     o.degree = EIGCAL_MAX_DEGREE + 1;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -EINVAL);
     assert_int_equal(r.failure, EIGCAL_PIPELINE_EINVAL);
+    assert_non_null(strstr(r.error, "out of range (degree"));
     eigcal_pipeline_result_free(&r);
 
     o = eigcal_pipeline_options_default();
     o.projection = EIGCAL_PROJ_STEREOGRAPHIC;
     o.degree = 3;
     o.max_iter = 1;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -EINVAL);
     assert_int_equal(r.failure, EIGCAL_PIPELINE_EFIT);
     assert_non_null(strstr(r.error, "--max-iter"));
     eigcal_pipeline_result_free(&r);
 
     err[0] = '\0';
-    assert_int_equal(eigcal_pipeline_load("/nonexistent/eigcal.lines", &o, &two, err, sizeof err), -1);
+    assert_int_equal(eigcal_pipeline_load("/nonexistent/eigcal.lines", &o, &two, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, "/nonexistent/eigcal.lines"));
     eigcal_lineset_free(&two);
     eigcal_lineset_free(&ls);
@@ -346,7 +348,7 @@ static void test_refuse_line_without_extent(void **state)
     pc.o = eigcal_pipeline_options_default();
     lens_lines(0, 0.3, &pc.lens, &pc.ls);
     assert_true(eigcal_lineset_add_line(&pc.ls, -1, 4, same) >= 0);
-    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), -1);
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), -EINVAL);
     assert_int_equal(pc.r.failure, EIGCAL_PIPELINE_ENOEXTENT);
     assert_non_null(strstr(pc.r.error, "no extent"));
     assert_non_null(strstr(pc.r.error, "4 points"));
@@ -356,7 +358,7 @@ static void test_refuse_line_without_extent(void **state)
     lens_lines(0, 0.3, &pc.lens, &pc.ls);
     assert_true(eigcal_lineset_add_line(&pc.ls, -1, 4, tiny) >= 0);
     pc.o.allow_degenerate = 1; /* input errors are never allowed */
-    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), -1);
+    assert_int_equal(eigcal_pipeline_run(&pc.ls, &pc.o, &pc.r), -EINVAL);
     assert_int_equal(pc.r.failure, EIGCAL_PIPELINE_ENOEXTENT);
     eigcal_pipeline_result_free(&pc.r);
     eigcal_lineset_free(&pc.ls);
@@ -388,7 +390,7 @@ static void test_refuse_undetermined_real_lines(void **state)
         o = eigcal_pipeline_options_default();
         if (bad[k].use) o.use = bad[k].use;
         if (bad[k].projection >= 0) o.projection = bad[k].projection;
-        assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+        assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -EINVAL);
         assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
         assert_true(r.degeneracy & bad[k].flag);
         assert_non_null(strstr(r.error, bad[k].why));
@@ -432,7 +434,7 @@ static void test_refuse_stretch_without_ortho(void **state)
     o.center[0] = 319.5;
     o.center[1] = 239.5;
     o.max_iter = 300;
-    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -1);
+    assert_int_equal(eigcal_pipeline_run(&ls, &o, &r), -EINVAL);
     assert_int_equal(r.failure, EIGCAL_PIPELINE_EDEGENERATE);
     assert_int_equal(r.degeneracy, EIGCAL_PIPELINE_D_STRETCH);
     assert_true(r.fit.model.f > 300.0); /* the drift it caught */
@@ -501,21 +503,21 @@ static void test_check_outputs(void **state)
     snprintf(p, sizeof p, "%s/c.json", dir);
     snprintf(q, sizeof q, "%s/report", dir);
     assert_int_equal(eigcal_pipeline_check_outputs(p, q, err, sizeof err), 0);
-    assert_int_equal(eigcal_pipeline_check_outputs(dir, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_pipeline_check_outputs(dir, NULL, err, sizeof err), -EISDIR);
     assert_non_null(strstr(err, "a folder"));
     snprintf(p, sizeof p, "%s/missing/c.json", dir);
-    assert_int_equal(eigcal_pipeline_check_outputs(p, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_pipeline_check_outputs(p, NULL, err, sizeof err), -ENOENT);
     assert_non_null(strstr(err, "missing"));
     snprintf(p, sizeof p, "%s/afile", dir);
     f = fopen(p, "w");
     assert_non_null(f);
     fclose(f);
     snprintf(q, sizeof q, "%s/c.json", dir);
-    assert_int_equal(eigcal_pipeline_check_outputs(q, p, err, sizeof err), -1);
+    assert_int_equal(eigcal_pipeline_check_outputs(q, p, err, sizeof err), -ENOTDIR);
     assert_non_null(strstr(err, "not a folder"));
-    assert_int_equal(eigcal_pipeline_check_outputs(q, q, err, sizeof err), -1);
+    assert_int_equal(eigcal_pipeline_check_outputs(q, q, err, sizeof err), -EINVAL);
     snprintf(q, sizeof q, "%s/afile/sub", dir);
-    assert_int_equal(eigcal_pipeline_check_outputs(NULL, q, err, sizeof err), -1);
+    assert_int_equal(eigcal_pipeline_check_outputs(NULL, q, err, sizeof err), -ENOTDIR);
     unlink(p);
     tu_remove_tmpdir(dir);
 }
@@ -537,7 +539,7 @@ static void test_write_all_or_nothing(void **state)
     fclose(f);
     snprintf(p, sizeof p, "%s/c.json", dir);
     snprintf(q, sizeof q, "%s/afile/report", dir);
-    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &pc.r, &pc.o, NULL, err, sizeof err), -1);
+    assert_int_equal(eigcal_pipeline_write(p, &cal, q, &pc.r, &pc.o, NULL, err, sizeof err), -ENOTDIR);
     assert_non_null(strstr(err, "the report could not be written"));
     assert_int_equal(tu_count_entries(dir), 1); /* only afile: no c.json, no temporary */
     snprintf(q, sizeof q, "%s/report", dir);

@@ -69,7 +69,7 @@ int eigcal_diag_units(const struct eigcal_lineset *ls, int mode, int *unit_of_gr
 {
     int g, n = 0;
     int *tmp = malloc(sizeof(int) * (size_t)(ls->ngroups > 0 ? ls->ngroups : 1) * 2);
-    if (!tmp) return -1;
+    if (!tmp) return -ENOMEM;
     if (mode == EIGCAL_JK_POSITION) {
         /* distinct positions in ascending order */
         int *pos = tmp, np = 0, i;
@@ -145,13 +145,13 @@ int eigcal_diag_jackknife(const struct eigcal_lineset *ls, const struct eigcal_m
                           size_t errlen)
 {
     const int P = full ? full->degree + 3 : 0;
-    int *uog = NULL, n, i, c, t, rc = -1, used = 0;
+    int *uog = NULL, n, i, c, t, rc = -EINVAL, used = 0;
     double *par = NULL, *rad = NULL, *col = NULL, *rfull = NULL;
     int *rbad = NULL;
     if (!ls || !full || !fn || !out || ntheta < 0 || (ntheta > 0 && (!theta || !r_std)) ||
         eigcal_model_check(full) != EIGCAL_OK) {
         seterr(err, errlen, "jackknife: bad arguments");
-        return -1;
+        return -EINVAL;
     }
     memset(out, 0, sizeof *out);
     out->nparams = P;
@@ -247,7 +247,7 @@ int eigcal_diag_jackknife(const struct eigcal_lineset *ls, const struct eigcal_m
     goto done;
 nomem:
     seterr(err, errlen, "jackknife: out of memory");
-    rc = -1;
+    rc = -ENOMEM;
 done:
     free(uog);
     free(par);

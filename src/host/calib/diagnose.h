@@ -73,7 +73,7 @@
  *   eigcal_diag_bow_free(&bow);
  *
  * Host code: may allocate. Functions returning int give 0 (EIGCAL_OK) or a negative
- * eigcal status (or -1 with err filled where err is taken).
+ * eigcal status, except those that take err: 0 or a negative errno with err filled.
  */
 #ifndef EIGCAL_HOST_DIAGNOSE_H
 #define EIGCAL_HOST_DIAGNOSE_H
@@ -122,8 +122,9 @@ struct eigcal_jackknife {
 /* Jackknife of the fit `full` (the fit of all of ls) with the callback fn. For each theta[t]
  * (radians, ntheta >= 0) r_std[t] gets the jackknife std of r(theta) and r_shift[t] (may be
  * NULL) the largest |r_i(theta) - r_full(theta)| of one replicate. A replicate whose model
- * does not reach theta[t] makes r_std[t] NaN (unknown). Returns 0, or -1 with err filled:
- * fewer than 3 units, fewer than 3 successful replicates, bad arguments, no memory. */
+ * does not reach theta[t] makes r_std[t] NaN (unknown). Returns 0, or with err filled
+ * -ENOMEM (no memory) or -EINVAL (fewer than 3 units, fewer than 3 successful replicates,
+ * bad arguments). */
 int eigcal_diag_jackknife(const struct eigcal_lineset *ls, const struct eigcal_model *full, int unit,
                           eigcal_diag_fit_fn fn, void *user, const double *theta, int ntheta,
                           struct eigcal_jackknife *out, double *r_std, double *r_shift, char *err,
@@ -134,7 +135,7 @@ double eigcal_diag_jackknife_std(const double *x, int n);
 
 /* The unit of each group of ls for the given mode (EIGCAL_JK_POSITION or EIGCAL_JK_PAIR):
  * unit_of_group[g] in 0..n-1 (n returned). For positions: -1 when group g has no
- * `position=` attribute (then such a group is never left out). Returns n, or -1 (no memory). */
+ * `position=` attribute (then such a group is never left out). Returns n, or -ENOMEM. */
 int eigcal_diag_units(const struct eigcal_lineset *ls, int mode, int *unit_of_group);
 
 /* The `position=N` attribute of group g, or -1 when absent. */

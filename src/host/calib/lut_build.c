@@ -24,10 +24,10 @@ int eigcal_lut_mask_from_name(const char *name)
     for (k = 0; name != NULL && k < 3; k++)
         if (strcmp(name, names[k]) == 0)
             return k;
-    return -1;
+    return -EINVAL;
 }
 
-/* Every size, against the device and the budget, before anything is allocated. */
+/* Every size, against the device and the budget, before anything is allocated: 0 or -EINVAL. */
 static int check_sizes(struct eigcal_lut_set *s, const struct eigcal_lut_build_options *o,
                        int src_w, int src_h, const struct eigcal_named_view *views, int n,
                        char *err, size_t errlen)
@@ -42,12 +42,12 @@ static int check_sizes(struct eigcal_lut_set *s, const struct eigcal_lut_build_o
         if (eigcal_remap_layout(&s->tables[i], o->format, v->width, v->height, o->mesh_log2)) {
             snprintf(err, errlen, "a %s table cannot hold a %dx%d view", fmt, v->width,
                      v->height);
-            return -1;
+            return -EINVAL;
         }
         if (eigcal_lut_check_device(o->format, v->width, v->height, src_w, src_h, o->mesh_log2,
                                     why, sizeof why)) {
             snprintf(err, errlen, "view %s: %s", views[i].name, why);
-            return -1;
+            return -EINVAL;
         }
         bytes = eigcal_lut_table_bytes(o->format, v->width, v->height, o->mesh_log2);
         need = bytes == 0 || need > (size_t)-1 - bytes ? (size_t)-1 : need + bytes;
@@ -58,12 +58,13 @@ static int check_sizes(struct eigcal_lut_set *s, const struct eigcal_lut_build_o
                               "a mesh format, fewer views, or raise --max-bytes", n, fmt,
                  n > 1 ? "s" : "", views[0].view.width, views[0].view.height, need,
                  o->max_bytes);
-        return -1;
+        return -EINVAL;
     }
     return 0;
 }
 
-/* Table i built, checked and given its mask kind. */
+/* Table i built, checked and given its mask kind: 0, -ENOMEM, -EINVAL, or the check's
+ * -errno. */
 static int build_one(struct eigcal_lut_set *s, int i, const struct eigcal_lut_build_options *o,
                      const struct eigcal_model *m, const struct eigcal_named_view *nv,
                      const struct eigcal_view_bounds *bounds, char *err, size_t errlen)
@@ -78,19 +79,19 @@ static int build_one(struct eigcal_lut_set *s, int i, const struct eigcal_lut_bu
     s->masks[i] = calloc(1, t->mask_bytes);
     if (!s->maps[i] || !s->masks[i] || (t->frac_bytes && !s->fracs[i])) {
         snprintf(err, errlen, "no memory for the %s view's table", nv->name);
-        return -1;
+        return -ENOMEM;
     }
     rc = eigcal_remap_build(t, m, v, bounds, s->maps[i], s->fracs[i], s->masks[i]);
     if (rc) {
         snprintf(err, errlen, "view %s: %s", nv->name, eigcal_strerror(rc));
-        return -1;
+        return -EINVAL;
     }
     rc = eigcal_lut_check_table(t, s->masks[i], m, v, bounds, o->max_error,
                                 o->mask != EIGCAL_LUT_MASK_NONE, c);
     if (rc) {
         snprintf(err, errlen, "view %s: cannot check the table against the model: %s", nv->name,
                  rc == -EINVAL ? "a NaN in the model or the table" : strerror(-rc));
-        return -1;
+        return rc < 0 ? rc : -EINVAL;
     }
     if (o->mask == EIGCAL_LUT_MASK_NONE && c->over > 0) {
         snprintf(err, errlen, "view %s: %ld valid px of the %s table are more than --max-error "
@@ -98,7 +99,7 @@ static int build_one(struct eigcal_lut_set *s, int i, const struct eigcal_lut_bu
                               "mark them invalid; use --mask bits or spans, a smaller "
                               "--mesh-log2 or view, or a larger --max-error", nv->name, c->over,
                  eigcal_remap_format_name(o->format), o->max_error, c->before.max_px);
-        return -1;
+        return -EINVAL;
     }
     s->lv[i].error = c->after;
     if (o->mask == EIGCAL_LUT_MASK_SPANS) {
@@ -106,14 +107,14 @@ static int build_one(struct eigcal_lut_set *s, int i, const struct eigcal_lut_bu
         s->spans[i] = malloc(EIGCAL_SPANS_BYTES(v->height, EIGCAL_MAX_SPAN_RUNS));
         if (!s->spans[i]) {
             snprintf(err, errlen, "no memory for the %s view's spans", nv->name);
-            return -1;
+            return -ENOMEM;
         }
         for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS && rc == EIGCAL_EFORMAT; k++)
             rc = eigcal_remap_build_spans(t, k, s->spans[i]);
         if (rc) {
             snprintf(err, errlen, "view %s: some row has more than %d valid runs; use --mask "
                                   "bits", nv->name, EIGCAL_MAX_SPAN_RUNS);
-            return -1;
+            return -EINVAL;
         }
     }
     if (o->mask != EIGCAL_LUT_MASK_BITS)
@@ -129,18 +130,18 @@ int eigcal_lut_set_build(struct eigcal_lut_set *s, const struct eigcal_lut_build
                          const struct eigcal_named_view *views, int n,
                          const struct eigcal_view_bounds *bounds, char *err, size_t errlen)
 {
-    int i;
+    int i, rc;
     memset(s, 0, sizeof *s);
     if (n < 1 || n > EIGCAL_LUT_MAX_VIEWS) {
         snprintf(err, errlen, "%d views: 1..%d can be built", n, EIGCAL_LUT_MAX_VIEWS);
-        return -1;
+        return -EINVAL;
     }
     s->n = n;
-    if (check_sizes(s, o, src_w, src_h, views, n, err, errlen) != 0)
-        return -1;
+    if ((rc = check_sizes(s, o, src_w, src_h, views, n, err, errlen)) != 0)
+        return rc;
     for (i = 0; i < n; i++)
-        if (build_one(s, i, o, m, &views[i], bounds, err, errlen) != 0)
-            return -1;
+        if ((rc = build_one(s, i, o, m, &views[i], bounds, err, errlen)) != 0)
+            return rc;
     return 0;
 }
 

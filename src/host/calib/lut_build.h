@@ -49,14 +49,14 @@ struct eigcal_lut_set {
     uint16_t *spans[EIGCAL_LUT_MAX_VIEWS];
 };
 
-/* The "%s" names of the mask kinds ("bits", "spans", "none"): the kind, or -1. */
+/* The "%s" names of the mask kinds ("bits", "spans", "none"): the kind, or -EINVAL. */
 int eigcal_lut_mask_from_name(const char *name);
 
 /* Build the tables of views[0..n-1] (1..EIGCAL_LUT_MAX_VIEWS; kept by pointer in s->lv) of
- * model m over a src_w x src_h image into s. Returns 0; or -1 with err saying what to change
+ * model m over a src_w x src_h image into s. Returns 0; or -ENOMEM (no memory) or -EINVAL
  * (a view too large for the format or device, the budget, a table off by more than
- * max_error with mask none, more span runs than EIGCAL_MAX_SPAN_RUNS, no memory). s is to
- * be freed either way. */
+ * max_error with mask none, more span runs than EIGCAL_MAX_SPAN_RUNS) with err saying what
+ * to change. s is to be freed either way. */
 int eigcal_lut_set_build(struct eigcal_lut_set *s, const struct eigcal_lut_build_options *o,
                          const struct eigcal_model *m, int src_w, int src_h,
                          const struct eigcal_named_view *views, int n,

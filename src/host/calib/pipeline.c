@@ -78,7 +78,8 @@ static void warn(struct eigcal_pipeline_result *r, int code, const char *fmt, ..
     r->nwarnings++;
 }
 
-/* Record the failure and its message (printf-style) in r; -1. */
+/* Record the failure and its message (printf-style) in r; -ENOMEM for
+ * EIGCAL_PIPELINE_ENOMEM, else -EINVAL. */
 static int fail(struct eigcal_pipeline_result *r, int failure, const char *fmt, ...)
     EIGCAL_PRINTF(3, 4);
 static int fail(struct eigcal_pipeline_result *r, int failure, const char *fmt, ...)
@@ -88,7 +89,7 @@ static int fail(struct eigcal_pipeline_result *r, int failure, const char *fmt, 
     vsnprintf(r->error, sizeof r->error, fmt, ap);
     va_end(ap);
     r->failure = failure;
-    return -1;
+    return failure == EIGCAL_PIPELINE_ENOMEM ? -ENOMEM : -EINVAL;
 }
 
 static const char *param_name(int i, char *buf, size_t n)
@@ -119,22 +120,22 @@ static double residual_ss(const struct eigcal_model *m, const struct eigcal_line
 }
 
 /* Copy ls without the lines flagged in drop[] (NULL: none), groups with fewer than 2 lines
- * pruned. */
+ * pruned. Returns 0 or -ENOMEM. */
 static int copy_without(const struct eigcal_lineset *ls, const unsigned char *drop, struct eigcal_lineset *out)
 {
     int g, k, p;
     eigcal_lineset_init(out, ls->width, ls->height);
     for (g = 0; g < ls->ngroups; g++)
-        if (eigcal_lineset_add_group(out, ls->group_id[g], ls->group_attrs[g]) < 0) return -1;
+        if (eigcal_lineset_add_group(out, ls->group_id[g], ls->group_attrs[g]) < 0) return -ENOMEM;
     for (p = 0; p < ls->northo; p++)
-        if (eigcal_lineset_add_ortho(out, ls->ortho[2 * p], ls->ortho[2 * p + 1]) < 0) return -1;
+        if (eigcal_lineset_add_ortho(out, ls->ortho[2 * p], ls->ortho[2 * p + 1]) < 0) return -ENOMEM;
     for (k = 0; k < ls->nlines; k++) {
         if (drop && drop[k]) continue;
         if (eigcal_lineset_add_line(out, ls->line_group[k], ls->line_start[k + 1] - ls->line_start[k],
                                     ls->xy + 2 * ls->line_start[k]) < 0)
-            return -1;
+            return -ENOMEM;
     }
-    return eigcal_lineset_prune_groups(out, 2) < 0 ? -1 : 0;
+    return eigcal_lineset_prune_groups(out, 2) < 0 ? -ENOMEM : 0;
 }
 
 void eigcal_pipeline_fit_free(struct eigcal_pipeline_fit *f)
@@ -217,10 +218,12 @@ int eigcal_pipeline_load(const char *input, const struct eigcal_pipeline_options
 {
     struct stat st;
     char e[4400];
+    int rc;
     eigcal_lineset_init(ls, 0, 0);
     if (stat(input, &st) != 0) {
-        snprintf(err, errlen, "cannot open %s: %s", input, strerror(errno));
-        return -1;
+        rc = -errno;
+        snprintf(err, errlen, "cannot open %s: %s", input, strerror(-rc));
+        return rc;
     }
     if (S_ISDIR(st.st_mode)) {
         struct eigcal_extract_options eo;
@@ -228,26 +231,27 @@ int eigcal_pipeline_load(const char *input, const struct eigcal_pipeline_options
         eigcal_extract_options_default(&eo);
         memset(&er, 0, sizeof er);
         say(o, EIGCAL_PIPELINE_INFO, "extracting lines from session %s", input);
-        if (eigcal_extract_session(input, &eo, ls, &er, e, sizeof e) != 0) {
+        rc = eigcal_extract_session(input, &eo, ls, &er, e, sizeof e);
+        if (rc != 0) {
             snprintf(err, errlen, "%s", e);
             eigcal_extract_report_free(&er);
-            return -1;
+            return rc < 0 ? rc : -EINVAL;
         }
         if (er.warning[0]) say(o, EIGCAL_PIPELINE_NOTICE, "%s", er.warning);
         eigcal_extract_report_free(&er);
-    } else if (eigcal_lineset_read(input, ls, e, sizeof e) != 0) {
+    } else if ((rc = eigcal_lineset_read(input, ls, e, sizeof e)) != 0) {
         snprintf(err, errlen, "%s", e);
-        return -1;
+        return rc < 0 ? rc : -EINVAL;
     }
     if (eigcal_lineset_prune_groups(ls, 2) < 0) {
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     if (ls->nlines < 3) {
         snprintf(err, errlen,
                  "%s has only %d lines; at least 3 are needed (10 positions x 4 stripe angles is typical)",
                  input, ls->nlines);
-        return -1;
+        return -EINVAL;
     }
     say(o, EIGCAL_PIPELINE_INFO, "%d lines, %d points, %d groups, %d orthogonal pairs, image %dx%d", ls->nlines,
         ls->npoints, ls->ngroups, ls->northo, ls->width, ls->height);
@@ -800,16 +804,16 @@ static int jk_fit(void *user, struct eigcal_lineset *sub, const struct eigcal_mo
     struct eigcal_pipeline_fit f;
     struct eigcal_lines L;
     int rc;
-    if (eigcal_lineset_prune_groups(sub, 2) < 0 || sub->nlines < 3) return -1;
+    if (eigcal_lineset_prune_groups(sub, 2) < 0 || sub->nlines < 3) return -EINVAL;
     rc = eigcal_pipeline_refit(sub, start, start->degree, x->po, &f);
     *out = f.model;
     eigcal_pipeline_fit_free(&f);
-    if (rc != EIGCAL_OK && rc != EIGCAL_ENOCONV) return -1;
+    if (rc != EIGCAL_OK && rc != EIGCAL_ENOCONV) return -EINVAL;
     L = eigcal_lineset_view(sub);
     if (x->method == EIGCAL_ORTHO_SKEW) rc = eigcal_diag_fit_skew(out, &L, x->o, x->sigma, NULL, NULL);
     else if (x->method == EIGCAL_ORTHO_DOWNWEIGHT) rc = eigcal_diag_fit_downweighted(out, &L, x->o, x->sigma, x->scale, NULL);
     else rc = EIGCAL_OK;
-    return rc == EIGCAL_OK || rc == EIGCAL_ENOCONV ? 0 : -1;
+    return rc == EIGCAL_OK || rc == EIGCAL_ENOCONV ? 0 : -EINVAL;
 }
 
 /* The number of replicates the jackknife of ls would fit (positions, else pairs/groups). */
@@ -948,7 +952,7 @@ int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pip
 
     /* ---- step 3: the degree ---- */
     if (po->degree < 0) {
-        if (choose_degree(&r->lines, po, &o, r) != 0) return -1;
+        if ((rc = choose_degree(&r->lines, po, &o, r)) != 0) return rc;
     } else {
         say(po, EIGCAL_PIPELINE_INFO, "fitting degree 0..%d with constraints %s", po->degree,
             eigcal_pipeline_constraints_name(po->use));
@@ -969,9 +973,9 @@ int eigcal_pipeline_run(const struct eigcal_lineset *in, const struct eigcal_pip
                     eigcal_stop_name(r->fit.rep.stop));
 
     /* ---- steps 5 and 6 ---- */
-    if (po->reject && reject_lines(po, &o, r) != 0) return -1;
+    if (po->reject && (rc = reject_lines(po, &o, r)) != 0) return rc;
     ortho_step(po, &o, r);
-    if (describe(po, &o, r) != 0) return -1;
+    if ((rc = describe(po, &o, r)) != 0) return rc;
     r->model = r->fit.model;
     bow_step(&o, r);
     resample_step(po, &o, r);
@@ -1145,22 +1149,26 @@ int eigcal_pipeline_report(const char *dir, const struct eigcal_pipeline_result 
     return eigcal_report_write(dir, &ri, err, errlen);
 }
 
-/* 0 when folder dir exists and files can be created in it; else -1 with err naming what. */
+/* 0 when folder dir exists and files can be created in it; else the -errno of stat or
+ * access (-ENOTDIR for a file) with err naming what. */
 static int check_folder(const char *dir, const char *what, const char *opt, char *err, size_t errlen)
 {
     struct stat st;
+    int rc;
     if (stat(dir, &st) != 0) {
+        rc = -errno;
         snprintf(err, errlen, "cannot write %s: folder %s: %s; create it or give another %s", what, dir,
-                 strerror(errno), opt);
-        return -1;
+                 strerror(-rc), opt);
+        return rc;
     }
     if (!S_ISDIR(st.st_mode)) {
         snprintf(err, errlen, "cannot write %s: %s is not a folder; give another %s", what, dir, opt);
-        return -1;
+        return -ENOTDIR;
     }
     if (access(dir, W_OK | X_OK) != 0) {
-        snprintf(err, errlen, "cannot write %s: folder %s: %s; give another %s", what, dir, strerror(errno), opt);
-        return -1;
+        rc = -errno;
+        snprintf(err, errlen, "cannot write %s: folder %s: %s; give another %s", what, dir, strerror(-rc), opt);
+        return rc;
     }
     return 0;
 }
@@ -1178,38 +1186,40 @@ int eigcal_pipeline_check_outputs(const char *output, const char *report_dir, ch
 {
     struct stat st;
     char parent[4096];
+    int rc;
     if (output && strcmp(output, EIGCAL_ATOMIC_STDOUT) == 0) output = NULL; /* stdout */
     if (output) {
         if (!output[0] || output[strlen(output) - 1] == '/') {
             snprintf(err, errlen, "cannot write the calibration to '%s': that names a folder; give a file name with -o", output);
-            return -1;
+            return -EISDIR;
         }
         if (stat(output, &st) == 0 && !S_ISREG(st.st_mode)) {
             snprintf(err, errlen, "cannot write the calibration to %s: it is %s, not a file; give another -o", output,
                      S_ISDIR(st.st_mode) ? "a folder" : "a special file");
-            return -1;
+            return S_ISDIR(st.st_mode) ? -EISDIR : -EINVAL;
         }
         parent_of(output, parent, sizeof parent);
-        if (check_folder(parent, "the calibration", "-o", err, errlen) != 0) return -1;
+        if ((rc = check_folder(parent, "the calibration", "-o", err, errlen)) != 0) return rc;
     }
     if (report_dir) {
         if (output && strcmp(output, report_dir) == 0) {
             snprintf(err, errlen, "-o and --report both name %s; give the report its own folder", output);
-            return -1;
+            return -EINVAL;
         }
         if (stat(report_dir, &st) == 0) {
             if (!S_ISDIR(st.st_mode)) {
                 snprintf(err, errlen, "cannot write the report into %s: it is a file, not a folder; give --report a folder (it is created if missing)", report_dir);
-                return -1;
+                return -ENOTDIR;
             }
             return check_folder(report_dir, "the report", "--report", err, errlen);
         }
         if (errno != ENOENT) {
-            snprintf(err, errlen, "cannot write the report into %s: %s; give another --report", report_dir, strerror(errno));
-            return -1;
+            rc = -errno;
+            snprintf(err, errlen, "cannot write the report into %s: %s; give another --report", report_dir, strerror(-rc));
+            return rc;
         }
         parent_of(report_dir, parent, sizeof parent);
-        if (check_folder(parent, "the report", "--report", err, errlen) != 0) return -1;
+        if ((rc = check_folder(parent, "the report", "--report", err, errlen)) != 0) return rc;
     }
     return 0;
 }
@@ -1224,18 +1234,20 @@ int eigcal_pipeline_write(const char *output, const struct eigcal_calib *c, cons
     FILE *f;
     int had[4] = {0, 0, 0, 0}, had_dir = 0, k, rc;
     struct stat st;
-    if (eigcal_calib_format(c, &text, err, errlen) != 0) return -1;
+    if ((rc = eigcal_calib_format(c, &text, err, errlen)) != 0) return rc < 0 ? rc : -EINVAL;
     f = eigcal_atomic_open(output, tmp, sizeof tmp);
     if (!f) {
-        snprintf(err, errlen, "cannot create %s: %s", output, strerror(errno));
+        rc = -errno;
+        snprintf(err, errlen, "cannot create %s: %s", output, strerror(-rc));
         free(text);
-        return -1;
+        return rc;
     }
     if (fputs(text, f) == EOF) {
-        snprintf(err, errlen, "cannot write %s: %s", output, strerror(errno));
+        rc = errno ? -errno : -EIO;
+        snprintf(err, errlen, "cannot write %s: %s", output, strerror(-rc));
         eigcal_atomic_abort(f, tmp);
         free(text);
-        return -1;
+        return rc;
     }
     free(text);
     if (report_dir) {
@@ -1245,7 +1257,7 @@ int eigcal_pipeline_write(const char *output, const struct eigcal_calib *c, cons
             snprintf(p, sizeof p, "%s/%s", report_dir, report_files[k]);
             had[k] = stat(p, &st) == 0;
         }
-        if (eigcal_pipeline_report(report_dir, r, o, input, e, sizeof e) != 0) {
+        if ((rc = eigcal_pipeline_report(report_dir, r, o, input, e, sizeof e)) != 0) {
             snprintf(err, errlen, "the report could not be written: %s", e);
             eigcal_atomic_abort(f, tmp);
             goto undo_report;
@@ -1255,7 +1267,7 @@ int eigcal_pipeline_write(const char *output, const struct eigcal_calib *c, cons
     if (rc != 0) {
         snprintf(err, errlen, "cannot write %s: %s", output, strerror(-rc));
         if (report_dir) goto undo_report;
-        return -1;
+        return rc;
     }
     return 0;
 undo_report:
@@ -1267,5 +1279,5 @@ undo_report:
         unlink(p);
     }
     if (!had_dir) rmdir(report_dir);
-    return -1;
+    return rc < 0 ? rc : -EINVAL;
 }

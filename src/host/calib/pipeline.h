@@ -52,9 +52,10 @@
  * 7. Refusals of a fit the data do not determine (enum eigcal_pipeline_degeneracy below);
  *    allow_degenerate keeps it, marked. Before step 1, a line with no extent is refused.
  *
- * Errors: functions return 0, or -1 with a message (one sentence saying what is missing and
- * what to do; no "error:" prefix) and, for eigcal_pipeline_run, r->failure set to an
- * enum eigcal_pipeline_failure.
+ * Errors: functions return 0, or a negative errno (-EINVAL for data or options that give no
+ * calibration, -ENOMEM, a system call's -errno for files) with a message (one sentence
+ * saying what is missing and what to do; no "error:" prefix) and, for eigcal_pipeline_run,
+ * r->failure set to an enum eigcal_pipeline_failure.
  */
 #ifndef EIGCAL_HOST_PIPELINE_H
 #define EIGCAL_HOST_PIPELINE_H
@@ -289,13 +290,15 @@ struct eigcal_pipeline_result {
 /* The lines of input: a session folder (edge extraction with default options; the
  * extraction's warning goes to o->message as EIGCAL_PIPELINE_NOTICE) or a lines file, groups
  * with fewer than 2 lines pruned, at least 3 lines. ls is initialised here (free it with
- * eigcal_lineset_free, also after a failure). Returns 0 or -1 with err filled. */
+ * eigcal_lineset_free, also after a failure). Returns 0 or a negative errno with err filled:
+ * stat's or the reader's (-ENOENT, ...), -EINVAL (bad file, fewer than 3 lines), -ENOMEM. */
 int eigcal_pipeline_load(const char *input, const struct eigcal_pipeline_options *o,
                          struct eigcal_lineset *ls, char *err, size_t errlen);
 
 /* Steps 1-6 on ls (not changed). r is initialised here; free it with
- * eigcal_pipeline_result_free, also after a failure. Returns 0, or -1 with r->failure and
- * r->error set. */
+ * eigcal_pipeline_result_free, also after a failure. Returns 0, or -ENOMEM
+ * (EIGCAL_PIPELINE_ENOMEM) or -EINVAL (every other failure) with r->failure and r->error
+ * set. */
 int eigcal_pipeline_run(const struct eigcal_lineset *ls, const struct eigcal_pipeline_options *o,
                         struct eigcal_pipeline_result *r);
 
@@ -340,14 +343,17 @@ int eigcal_pipeline_report(const char *dir, const struct eigcal_pipeline_result 
 
 /* Check, before any work, that the calibration can be written to output (not a folder, its
  * folder exists and is writable) and the report into report_dir (a folder or a new name in
- * a writable folder, not output); either may be NULL. Returns 0 or -1 with err filled. */
+ * a writable folder, not output); either may be NULL. Returns 0 or a negative errno with err
+ * filled: stat's or access's (-ENOENT, -EACCES), -EISDIR (output names a folder), -ENOTDIR
+ * (a folder that is a file), -EINVAL (a special file, output and report_dir the same). */
 int eigcal_pipeline_check_outputs(const char *output, const char *report_dir, char *err, size_t errlen);
 
 /* Write c to output and (report_dir not NULL) the report of r into report_dir, all or
  * nothing: the calibration goes to a temporary name, the report is written, and only then
  * is the calibration renamed into place; on any failure the temporary file, the report
- * files this call created and a report folder it created are removed. Returns 0 or -1 with
- * err filled ("the report could not be written: ..." for the report). */
+ * files this call created and a report folder it created are removed. Returns 0 or a
+ * negative errno with err filled (the write's, the report's: "the report could not be
+ * written: ..."). */
 int eigcal_pipeline_write(const char *output, const struct eigcal_calib *c, const char *report_dir,
                           const struct eigcal_pipeline_result *r, const struct eigcal_pipeline_options *o,
                           const char *input, char *err, size_t errlen);

@@ -26,7 +26,7 @@ int eigcal_viewcam_format_from_name(const char *name)
 {
     if (name && strcmp(name, "opencv") == 0) return EIGCAL_VIEWCAM_OPENCV;
     if (name && strcmp(name, "ros") == 0) return EIGCAL_VIEWCAM_ROS;
-    return -1;
+    return -EINVAL;
 }
 
 void eigcal_viewcam_path(const char *path, const char *name, int n, char *buf, size_t len)

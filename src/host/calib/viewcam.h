@@ -48,7 +48,7 @@ enum eigcal_viewcam_format {
     EIGCAL_VIEWCAM_ROS = 1     /* ROS camera_info YAML (perspective only) */
 };
 
-/* "opencv" or "ros" to the enum value, or -1. */
+/* "opencv" or "ros" to the enum value, or -EINVAL. */
 int eigcal_viewcam_format_from_name(const char *name);
 
 /* PATH for view NAME of n views: PATH itself when n == 1, else with "_NAME" inserted before

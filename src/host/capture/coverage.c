@@ -156,23 +156,24 @@ double eigcal_capture_position_std(const struct eigcal_model *m, const double *c
     return n > 0 ? sqrt(sum / n) : (double)NAN;
 }
 
-/* Append src's groups (ids shifted by id_offset), lines and orthogonal pairs to dst. */
+/* Append src's groups (ids shifted by id_offset), lines and orthogonal pairs to dst: 0 or
+ * -ENOMEM. */
 static int append_lines(struct eigcal_lineset *dst, const struct eigcal_lineset *src,
                         int id_offset)
 {
     int g0 = dst->ngroups, i;
     for (i = 0; i < src->ngroups; i++)
         if (eigcal_lineset_add_group(dst, src->group_id[i] + id_offset, src->group_attrs[i]) < 0)
-            return -1;
+            return -ENOMEM;
     for (i = 0; i < src->nlines; i++) {
         int a = src->line_start[i], g = src->line_group[i];
         if (eigcal_lineset_add_line(dst, g < 0 ? -1 : g0 + g, src->line_start[i + 1] - a,
                                     src->xy + 2 * a) < 0)
-            return -1;
+            return -ENOMEM;
     }
     for (i = 0; i < src->northo; i++)
         if (eigcal_lineset_add_ortho(dst, g0 + src->ortho[2 * i], g0 + src->ortho[2 * i + 1]) < 0)
-            return -1;
+            return -ENOMEM;
     return 0;
 }
 
@@ -221,7 +222,7 @@ static double screen_half_angle(const struct eigcal_lineset *ls, const struct ei
 
 /* Fit f's statistical weights extended to aug, whose first base_lines lines and base_ortho
  * pairs are f's: the new ones get the mean weight of the old (they are as good as the
- * average line; only the covariance's shape matters for the ranking). */
+ * average line; only the covariance's shape matters for the ranking). 0 or -ENOMEM. */
 static int extend_weights(const struct eigcal_pipeline_fit *f, int base_lines, int base_ortho,
                           const struct eigcal_lineset *aug, struct eigcal_pipeline_fit *out)
 {
@@ -230,7 +231,7 @@ static int extend_weights(const struct eigcal_pipeline_fit *f, int base_lines, i
     if (f->line_weight != NULL) {
         double mean = 0.0;
         if ((out->line_weight = malloc(sizeof(double) * (size_t)aug->nlines)) == NULL)
-            return -1;
+            return -ENOMEM;
         for (int i = 0; i < base_lines; i++)
             mean += (out->line_weight[i] = f->line_weight[i]) / base_lines;
         for (int i = base_lines; i < aug->nlines; i++)
@@ -239,7 +240,7 @@ static int extend_weights(const struct eigcal_pipeline_fit *f, int base_lines, i
     if (f->ortho_weight != NULL && aug->northo > 0) {
         double mean = 0.0;
         if ((out->ortho_weight = malloc(sizeof(double) * (size_t)aug->northo)) == NULL)
-            return -1;
+            return -ENOMEM;
         for (int i = 0; i < base_ortho; i++)
             mean += (out->ortho_weight[i] = f->ortho_weight[i]) / (base_ortho > 0 ? base_ortho : 1);
         for (int i = base_ortho; i < aug->northo; i++)
@@ -269,13 +270,13 @@ int eigcal_capture_advise(const struct eigcal_lineset *ls, double fov,
     const struct eigcal_model *m;
     double theta_lim, r_lim, cov[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], best = INFINITY;
     double dof_now, field;
-    int P, rc = -1, fitted;
+    int P, rc = -EINVAL, fitted;
 
     memset(adv, 0, sizeof *adv);
     memset(&fk, 0, sizeof fk);
     if (r == NULL) {
         snprintf(err, errlen, "out of memory");
-        return -1;
+        return -ENOMEM;
     }
     po.resample = 0; /* the jackknife's std is not used here, and it is most of the time */
     if ((fitted = eigcal_pipeline_run(ls, &po, r) == 0) == 0 || !r->has_cov) {

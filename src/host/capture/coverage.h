@@ -64,8 +64,9 @@ void eigcal_capture_coverage_count(const struct eigcal_lineset *ls, double fov,
  * the covariance of the fit on ls plus those lines (eigcal_pipeline_uncertainty, its
  * residual variance kept at the current fit's). The score is the expected RMS image-position
  * error of a ray over theta 0..theta_eval, averaged over azimuth: sqrt(mean over theta of
- * var u0 + var v0 + var r(theta)) px. The lowest score wins. Returns 0, or -1 with err
- * filled (no fit or covariance yet, e.g. after the first position: then advise by cells). */
+ * var u0 + var v0 + var r(theta)) px. The lowest score wins. Returns 0, or -ENOMEM or
+ * -EINVAL (no fit or covariance yet, e.g. after the first position: then advise by cells)
+ * with err filled. */
 int eigcal_capture_advise(const struct eigcal_lineset *ls, double fov,
                           struct eigcal_capture_advice *adv, char *err, size_t errlen);
 

@@ -225,7 +225,8 @@ static void conn_close(struct eigcal_httpdisplay *h, struct eigcal_http_conn *c)
     c->fd = -1;
 }
 
-/* Write all of buf (the socket blocks on writes, with a send timeout). */
+/* Write all of buf (the socket blocks on writes, with a send timeout): 0, or send's -errno
+ * (-EPIPE when the peer took nothing). */
 static int send_all(int fd, const void *buf, size_t len)
 {
     const unsigned char *p = buf;
@@ -234,7 +235,7 @@ static int send_all(int fd, const void *buf, size_t len)
         if (n < 0 && errno == EINTR)
             continue;
         if (n <= 0)
-            return -1;
+            return n < 0 ? -errno : -EPIPE;
         p += n;
         len -= (size_t)n;
     }
@@ -253,9 +254,10 @@ static int respond(struct eigcal_http_conn *c, int status, const char *type, con
                      "Cache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\n"
                      "Referrer-Policy: no-referrer\r\n%s\r\n", status, reason, type, len,
                      status == 200 ? "" : "Connection: close\r\n");
-    if (send_all(c->fd, head, (size_t)n) != 0 || send_all(c->fd, body, len) != 0)
-        return -1;
-    return status == 200 ? 0 : -1; /* errors close the connection */
+    int rc;
+    if ((rc = send_all(c->fd, head, (size_t)n)) != 0 || (rc = send_all(c->fd, body, len)) != 0)
+        return rc;
+    return status == 200 ? 0 : -EPROTO; /* refused requests close the connection */
 }
 
 static int respond_text(struct eigcal_http_conn *c, int status, const char *text)
@@ -444,7 +446,7 @@ static int parse_requests(struct eigcal_httpdisplay *h, struct eigcal_http_conn 
         }
         rc = handle(h, c, method, target, c->in + hlen, clen);
         if (rc != 0 || c->fd < 0)
-            return -1;
+            return rc != 0 ? rc : -ECONNRESET;
         memmove(c->in, c->in + hlen + clen, c->inlen - hlen - clen);
         c->inlen -= hlen + clen;
     }
