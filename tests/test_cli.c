@@ -5,6 +5,7 @@
 
 #include <errno.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include <setjmp.h>
@@ -180,27 +181,28 @@ static void test_cli_quiet_and_renamed(void **state)
     assert_int_equal(c.status, 2);
 }
 
-/* Operands fill the slots in order; one more is a usage error that keeps the slots. */
 /* The number options' values: in range, the open lower end, and bad left alone when good. */
 static void test_cli_real_int_in(void **state)
 {
-    const char *bad = NULL;
+    static const struct {
+        const char *v;
+        int open_lo, good;
+    } cases[] = {{"2.5", 0, 1}, {"0", 0, 1}, {"0", 1, 0}, {"3.5", 0, 0},
+                 {"nan", 0, 0}, {"1x", 0, 0}, {"1e-400", 0, 0}, {NULL, 0, 0}};
+    const char *bad;
+    size_t k;
+    double d;
     (void)state;
-    assert_true(eigcal_cli_real_in("2.5", 0.0, 3.0, 0, &bad, "m") == 2.5);
-    assert_null(bad);
-    assert_true(eigcal_cli_real_in("0", 0.0, 3.0, 0, &bad, "m") == 0.0);
-    assert_null(bad);
-    eigcal_cli_real_in("0", 0.0, 3.0, 1, &bad, "open");
-    assert_string_equal(bad, "open");
-    bad = NULL;
-    eigcal_cli_real_in("3.5", 0.0, 3.0, 0, &bad, "high");
-    assert_string_equal(bad, "high");
-    bad = NULL;
-    eigcal_cli_real_in("nan", 0.0, 3.0, 0, &bad, "nan");
-    assert_string_equal(bad, "nan");
-    bad = NULL;
-    eigcal_cli_real_in("1x", 0.0, 3.0, 0, &bad, "junk");
-    assert_string_equal(bad, "junk");
+    for (k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        bad = NULL;
+        d = eigcal_cli_real_in(cases[k].v, 0.0, 3.0, cases[k].open_lo, &bad, "m");
+        if (cases[k].good) {
+            assert_null(bad);
+            assert_true(d == atof(cases[k].v));
+        } else {
+            assert_string_equal(bad, "m");
+        }
+    }
     bad = NULL;
     assert_int_equal(eigcal_cli_int_in("60", 50, 60, &bad, "m"), 60);
     assert_null(bad);
@@ -208,6 +210,89 @@ static void test_cli_real_int_in(void **state)
     assert_string_equal(bad, "int");
 }
 
+/* A number table: strict entries refuse what the plain reading takes (1e1 for a whole
+ * number, an underflow), the open end refuses lo; a good value lands in its place. */
+static void test_cli_number_table(void **state)
+{
+    double plain = -1.0, open = -1.0;
+    int whole = -1, strict_whole = -1;
+    const struct eigcal_cli_number t[] = {
+        {1, 0.0, 100.0, &plain, NULL, "plain", 0},
+        {2, 0.0, 100.0, &open, NULL, "open '%s'", EIGCAL_CLI_STRICT | EIGCAL_CLI_OPEN_LO},
+        {3, 0.0, 100.0, NULL, &whole, "whole", 0},
+        {4, 0.0, 100.0, NULL, &strict_whole, "strict", EIGCAL_CLI_STRICT},
+        {0, 0.0, 0.0, NULL, NULL, NULL, 0}};
+    (void)state;
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 9, "1"), 0);
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 1, "1e-400"), 1);
+    assert_true(plain == 0.0);
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 2, "1e-400"), 2);
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 2, "0"), 2);
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 2, "0.5"), 1);
+    assert_true(open == 0.5);
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 3, "1e1"), 1);
+    assert_int_equal(whole, 10);
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 3, "2.5"), 2);
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 4, "1e1"), 2);
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 4, "12"), 1);
+    assert_int_equal(strict_whole, 12);
+    assert_int_equal(eigcal_cli_number_option("eigcal-test", t, 4, NULL), 2);
+}
+
+/* What eigcal_cli_parse hands on: options with their values, operands into the slots. */
+struct taken {
+    int n, ids[8];
+    const char *vals[8];
+};
+
+static int take_all(void *user, int id, const char *arg, const char *value)
+{
+    struct taken *t = user;
+    t->ids[t->n] = id;
+    t->vals[t->n++] = id == EIGCAL_CLI_OPERAND ? arg : value;
+    return id == OPT_NAMED ? 7 : 0; /* a callback's nonzero status ends the parse */
+}
+
+/* The parse loop: every option to the callback, operands into the slots (one too many is
+ * the usage error), the callback's status and the loop's own exits (--version) returned. */
+static void test_cli_parse_callback(void **state)
+{
+    char *argv[] = {(char *)"tool", (char *)"-o", (char *)"x", (char *)"a",
+                    (char *)"--gamma=2", (char *)"b", (char *)"c", (char *)"--named", (char *)"v"};
+    const char *slots[2];
+    struct taken t;
+    struct eigcal_cli c;
+    (void)state;
+    memset(&t, 0, sizeof t);
+    slots[0] = slots[1] = NULL;
+    eigcal_cli_init(&c, "eigcal-test", 6, argv, opts, NULL);
+    eigcal_cli_operands(&c, slots, 2, "too many");
+    assert_int_equal(eigcal_cli_parse(&c, take_all, &t), -1);
+    assert_int_equal(t.n, 2);
+    assert_int_equal(t.ids[0], OPT_OUT);
+    assert_string_equal(t.vals[0], "x");
+    assert_int_equal(t.ids[1], OPT_GAMMA);
+    assert_string_equal(t.vals[1], "2");
+    assert_string_equal(slots[0], "a");
+    assert_string_equal(slots[1], "b");
+    slots[0] = slots[1] = NULL;
+    eigcal_cli_init(&c, "eigcal-test", 7, argv, opts, NULL);
+    eigcal_cli_operands(&c, slots, 2, "too many");
+    assert_int_equal(eigcal_cli_parse(&c, take_all, &t), 2); /* "c" */
+    /* without slots operands go to the callback; its status ends the parse */
+    memset(&t, 0, sizeof t);
+    argv[1] = (char *)"c";
+    eigcal_cli_init(&c, "eigcal-test", 9, argv, opts, NULL);
+    assert_int_equal(eigcal_cli_parse(&c, take_all, &t), 7);
+    assert_int_equal(t.ids[0], EIGCAL_CLI_OPERAND);
+    assert_string_equal(t.vals[0], "c");
+    assert_int_equal(t.ids[t.n - 1], OPT_NAMED);
+    argv[1] = (char *)"--version";
+    eigcal_cli_init(&c, "eigcal-test", 2, argv, opts, NULL);
+    assert_int_equal(eigcal_cli_parse(&c, take_all, &t), 0);
+}
+
+/* Operands fill the slots in order; one more is a usage error that keeps the slots. */
 static void test_cli_operand_slots(void **state)
 {
     const char *slots[2] = {NULL, NULL};
@@ -231,6 +316,8 @@ int main(void)
         cmocka_unit_test(test_cli_quiet_and_renamed),
         cmocka_unit_test(test_cli_operand_slots),
         cmocka_unit_test(test_cli_real_int_in),
+        cmocka_unit_test(test_cli_number_table),
+        cmocka_unit_test(test_cli_parse_callback),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

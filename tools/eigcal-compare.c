@@ -48,54 +48,64 @@ static const struct eigcal_cli_option options[] = {
     EIGCAL_TOOL_OUTPUT_OPTIONS(OPT_OUTPUT),
     {NULL, NULL, 0, 0, NULL}};
 
+/* The command line. */
+struct request {
+    int covered;
+    struct eigcal_compare_options o;
+    struct eigcal_validate_meta meta;
+    const char *files[2], *json, *report;
+};
+
+/* One option into the request (user). */
+static int take(void *user, int i, const char *arg, const char *v)
+{
+    struct request *q = user;
+    long s;
+    switch (i) {
+    case OPT_MAX_PX:
+        if (eigcal_cli_parse_double(v, &q->meta.max_px) != 0 || !(q->meta.max_px > 0.0))
+            return eigcal_cli_usage_errorf(TOOL, "--max-px needs a positive number of px, not '%s'", v ? v : "");
+        break;
+    case OPT_THETA_MAX:
+        if (eigcal_cli_parse_double_range(v, 1e-6, 180.0, &q->o.theta_max_deg) != 0)
+            return eigcal_cli_usage_errorf(TOOL, "--theta-max needs degrees in (0, 180], not '%s'", v ? v : "");
+        break;
+    case OPT_STEP:
+        if (eigcal_cli_parse_long(v, 1, 4096, &s) != 0)
+            return eigcal_cli_usage_errorf(TOOL, "--step needs a whole number of px in 1..4096, not '%s'", v ? v : "");
+        q->o.step = (int)s;
+        break;
+    case OPT_COVERED_ONLY:
+        q->covered = 1;
+        break;
+    case OPT_OUTPUT:
+        if (eigcal_tool_output_option(TOOL, arg, v, &q->json, &q->report)) return 2;
+        break;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static struct eigcal_calib ca, cb;
-    struct eigcal_compare_options o = eigcal_compare_options_default();
+    struct request q = {.files = {NULL, NULL}, .json = NULL, .report = NULL, .covered = 0};
     struct eigcal_compare_result c;
-    struct eigcal_validate_meta meta = eigcal_validate_meta_default();
     struct eigcal_cli cli;
     char err[4200], why[256], plots[2][EIGCAL_TOOL_PATH_LEN];
-    const char *files[2] = {NULL, NULL}, *pa, *pb, *json = NULL, *report = NULL;
-    int i, k, covered = 0, verdict;
+    const char *pa, *pb;
+    int k, verdict, rc;
 
+    q.o = eigcal_compare_options_default();
+    q.meta = eigcal_validate_meta_default();
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        const char *val = cli.value;
-        long s;
-        switch (i) {
-        case EIGCAL_CLI_EXIT:
-            return cli.status;
-        case OPT_MAX_PX:
-            if (eigcal_cli_parse_double(val, &meta.max_px) != 0 || !(meta.max_px > 0.0))
-                return eigcal_cli_usage_errorf(TOOL, "--max-px needs a positive number of px, not '%s'", val ? val : "");
-            break;
-        case OPT_THETA_MAX:
-            if (eigcal_cli_parse_double_range(val, 1e-6, 180.0, &o.theta_max_deg) != 0)
-                return eigcal_cli_usage_errorf(TOOL, "--theta-max needs degrees in (0, 180], not '%s'", val ? val : "");
-            break;
-        case OPT_STEP:
-            if (eigcal_cli_parse_long(val, 1, 4096, &s) != 0)
-                return eigcal_cli_usage_errorf(TOOL, "--step needs a whole number of px in 1..4096, not '%s'", val ? val : "");
-            o.step = (int)s;
-            break;
-        case OPT_COVERED_ONLY:
-            covered = 1;
-            break;
-        case OPT_OUTPUT:
-            if (eigcal_tool_output_option(TOOL, cli.arg, val, &json, &report)) return 2;
-            break;
-        case EIGCAL_CLI_OPERAND:
-            if (eigcal_cli_operand(TOOL, files, 2, cli.arg, "more than two calibration files given"))
-                return 2;
-            break;
-        }
-    }
-    pa = files[0];
-    pb = files[1];
+    eigcal_cli_operands(&cli, q.files, 2, "more than two calibration files given");
+    if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
+        return rc;
+    pa = q.files[0];
+    pb = q.files[1];
     if (!pb) return eigcal_cli_usage_error(TOOL, "give two calibration files, A and B", NULL);
 
-    if (eigcal_tool_check_outputs(TOOL, json, report) != 0 ||
+    if (eigcal_tool_check_outputs(TOOL, q.json, q.report) != 0 ||
         eigcal_tool_read_calib(TOOL, pa, &ca) != 0 || eigcal_tool_read_calib(TOOL, pb, &cb) != 0)
         return 1;
     if (ca.width != cb.width || ca.height != cb.height) {
@@ -103,7 +113,7 @@ int main(int argc, char **argv)
                 "camera mode\n", pa, ca.width, ca.height, pb, cb.width, cb.height);
         return 1;
     }
-    if (covered) {
+    if (q.covered) {
         /* A golden unit's file may hold only the model: the other file's coverage then
          * decides; with neither, the helper says what is missing. */
         double ta = HUGE_VAL, tb = HUGE_VAL, t;
@@ -116,15 +126,15 @@ int main(int argc, char **argv)
         if (ha && eigcal_cli_covered_theta(TOOL, &ca, pa, &ta) != 0) return 1;
         if (hb && eigcal_cli_covered_theta(TOOL, &cb, pb, &tb) != 0) return 1;
         t = (ta < tb ? ta : tb) * 180.0 / EIGCAL_PI;
-        if (o.theta_max_deg <= 0.0 || t < o.theta_max_deg) o.theta_max_deg = t;
+        if (q.o.theta_max_deg <= 0.0 || t < q.o.theta_max_deg) q.o.theta_max_deg = t;
     }
-    if (eigcal_compare_models(&ca.model, &cb.model, ca.width, ca.height, &o, &c, err, sizeof err) != 0) {
+    if (eigcal_compare_models(&ca.model, &cb.model, ca.width, ca.height, &q.o, &c, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s and %s: %s\n", pa, pb, err);
         return 1;
     }
 
-    eigcal_tool_meta(&meta, VERSION_STRING, pa, pb, ca.width, ca.height);
-    if (eigcal_tool_write_outputs(TOOL, EIGCAL_TOOL_COMPARISON, &c, &meta, json, report, plots)) {
+    eigcal_tool_meta(&q.meta, VERSION_STRING, pa, pb, ca.width, ca.height);
+    if (eigcal_tool_write_outputs(TOOL, EIGCAL_TOOL_COMPARISON, &c, &q.meta, q.json, q.report, plots)) {
         eigcal_compare_result_free(&c);
         return 1;
     }
@@ -142,7 +152,7 @@ int main(int argc, char **argv)
     }
     printf("  %-18s %8ld %8.3f %8.3f\n", "overall", c.overall.n, c.overall.rms_px, c.overall.max_px);
     printf("largest A->B difference at (%.0f, %.0f)\n", c.max_x, c.max_y);
-    verdict = eigcal_compare_verdict(&c, &meta, why, sizeof why);
+    verdict = eigcal_compare_verdict(&c, &q.meta, why, sizeof why);
     eigcal_compare_result_free(&c);
-    return eigcal_tool_finish(json, report, plots, verdict, why);
+    return eigcal_tool_finish(q.json, q.report, plots, verdict, why);
 }

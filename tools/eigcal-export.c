@@ -88,84 +88,92 @@ static const struct eigcal_cli_option options[] = {
     {"--view-fov", NULL, 1, OPT_VIEW_FOV, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
+/* The command line. */
+struct request {
+    const char *calib_path, *out_path, *camera_name;
+    int format;
+    double balance, view_fov;
+};
+
+/* One option into the request (user). */
+static int take(void *user, int opt, const char *arg, const char *v)
+{
+    struct request *q = user;
+    int i;
+    switch (opt) {
+    case OPT_FORMAT:
+        for (i = 0; v && i < NFORMATS; i++)
+            if (strcmp(v, formats[i].name) == 0) q->format = formats[i].format;
+        if (q->format < 0)
+            return eigcal_cli_usage_error(TOOL, "--format must be opencv, ros, omnidir, "
+                                          "ds-kalibr, ds-basalt, eucm-kalibr, eucm-basalt, "
+                                          "ocamcalib or mrcal", v);
+        break;
+    case OPT_CAMERA_NAME:
+        if (eigcal_cli_text(TOOL, arg, v, "a name", &q->camera_name)) return 2;
+        break;
+    case OPT_OUT:
+        q->out_path = v;
+        break;
+    case OPT_BALANCE:
+        if (eigcal_cli_parse_double_range(v, 0.0, 1.0, &q->balance) != 0)
+            return eigcal_cli_usage_error(TOOL, "--balance must be a number in [0, 1]", v);
+        break;
+    case OPT_VIEW_FOV:
+        if (eigcal_cli_parse_double(v, &q->view_fov) != 0 || !(q->view_fov > 0.0)
+            || !(q->view_fov < 180.0))
+            return eigcal_cli_usage_error(TOOL, "--view-fov must be degrees in (0, 180)", v);
+        break;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
     struct eigcal_kb_fit fit;
     struct eigcal_wide_fit *wide;
     struct eigcal_cli cli;
-    const char *calib_path = NULL, *out_path = NULL, *camera_name = NULL;
+    struct request q = {NULL, NULL, NULL, -1, -1.0, 0.0};
     char err[1024];
-    int i, format = -1, rc, opt;
-    double balance = -1.0, view_fov = 0.0;
+    int i, rc;
     FILE *msg = stdout; /* stderr when the output goes to stdout */
 
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    while ((opt = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        const char *v = cli.value;
-        switch (opt) {
-        case EIGCAL_CLI_EXIT:
-            return cli.status;
-        case OPT_FORMAT:
-            for (i = 0; v && i < NFORMATS; i++)
-                if (strcmp(v, formats[i].name) == 0) format = formats[i].format;
-            if (format < 0)
-                return eigcal_cli_usage_error(TOOL, "--format must be opencv, ros, omnidir, "
-                                              "ds-kalibr, ds-basalt, eucm-kalibr, eucm-basalt, "
-                                              "ocamcalib or mrcal", v);
-            break;
-        case OPT_CAMERA_NAME:
-            if (eigcal_cli_text(TOOL, cli.arg, v, "a name", &camera_name)) return 2;
-            break;
-        case OPT_OUT:
-            out_path = v;
-            break;
-        case OPT_BALANCE:
-            if (eigcal_cli_parse_double_range(v, 0.0, 1.0, &balance) != 0)
-                return eigcal_cli_usage_error(TOOL, "--balance must be a number in [0, 1]", v);
-            break;
-        case OPT_VIEW_FOV:
-            if (eigcal_cli_parse_double(v, &view_fov) != 0 || !(view_fov > 0.0)
-                || !(view_fov < 180.0))
-                return eigcal_cli_usage_error(TOOL, "--view-fov must be degrees in (0, 180)", v);
-            break;
-        case EIGCAL_CLI_OPERAND:
-            if (eigcal_cli_operand(TOOL, &calib_path, 1, cli.arg, "more than one calibration file"))
-                return 2;
-            break;
-        }
-    }
-    if (!calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
-    if (format < 0) return eigcal_cli_usage_error(TOOL, "no --format given (see --help)", NULL);
-    if (!out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o OUT)", NULL);
-    if (camera_name && format != EIGCAL_EXPORT_ROS)
+    eigcal_cli_operands(&cli, &q.calib_path, 1, "more than one calibration file");
+    if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
+        return rc;
+    if (!q.calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
+    if (q.format < 0) return eigcal_cli_usage_error(TOOL, "no --format given (see --help)", NULL);
+    if (!q.out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o OUT)", NULL);
+    if (q.camera_name && q.format != EIGCAL_EXPORT_ROS)
         return eigcal_cli_usage_error(TOOL, "--camera-name is for --format ros only", NULL);
-    if ((balance >= 0.0 || view_fov > 0.0) && format != EIGCAL_EXPORT_ROS)
+    if ((q.balance >= 0.0 || q.view_fov > 0.0) && q.format != EIGCAL_EXPORT_ROS)
         return eigcal_cli_usage_error(TOOL, "--balance and --view-fov are for --format ros "
                                             "only", NULL);
-    if (balance >= 0.0 && view_fov > 0.0)
+    if (q.balance >= 0.0 && q.view_fov > 0.0)
         return eigcal_cli_usage_error(TOOL, "give --balance or --view-fov, not both", NULL);
-    if (strcmp(out_path, "-") == 0) msg = stderr;
+    if (strcmp(q.out_path, "-") == 0) msg = stderr;
 
-    if (eigcal_tool_read_calib(TOOL, calib_path, &calib) != 0)
+    if (eigcal_tool_read_calib(TOOL, q.calib_path, &calib) != 0)
         return 1;
     if (eigcal_export_check_model(&calib, err, sizeof err) != 0) {
-        fprintf(stderr, TOOL ": error: %s: %s; nothing written\n", calib_path, err);
+        fprintf(stderr, TOOL ": error: %s: %s; nothing written\n", q.calib_path, err);
         return 1;
     }
-    if (eigcal_export_format_kind(format) >= 0) {
+    if (eigcal_export_format_kind(q.format) >= 0) {
         wide = malloc(sizeof *wide);
         if (!wide) {
             fprintf(stderr, TOOL ": error: out of memory\n");
             return 1;
         }
-        if (eigcal_export_fit_wide(&calib, eigcal_export_format_kind(format), wide, err,
+        if (eigcal_export_fit_wide(&calib, eigcal_export_format_kind(q.format), wide, err,
                                    sizeof err) != 0) {
-            fprintf(stderr, TOOL ": error: %s: the fit failed: %s\n", calib_path, err);
+            fprintf(stderr, TOOL ": error: %s: the fit failed: %s\n", q.calib_path, err);
             free(wide);
             return 1;
         }
-        if (eigcal_export_wide_write(out_path, &calib, wide, format, err, sizeof err) != 0) {
+        if (eigcal_export_wide_write(q.out_path, &calib, wide, q.format, err, sizeof err) != 0) {
             fprintf(stderr, TOOL ": error: %s\n", err);
             free(wide);
             return 1;
@@ -173,34 +181,34 @@ int main(int argc, char **argv)
         eigcal_wide_report(msg, wide, "");
         free(wide);
         for (i = 0; i < NFORMATS && !cli.quiet; i++)
-            if (formats[i].format == format)
-                fprintf(msg, "wrote %s (%s)\n", out_path, formats[i].what);
+            if (formats[i].format == q.format)
+                fprintf(msg, "wrote %s (%s)\n", q.out_path, formats[i].what);
         return 0;
     }
     rc = eigcal_export_fit_kb(&calib.model, eigcal_export_covered(&calib), &fit, err, sizeof err);
     if (rc != 0) {
-        fprintf(stderr, TOOL ": error: %s: %s; check the model in the file\n", calib_path, err);
+        fprintf(stderr, TOOL ": error: %s: %s; check the model in the file\n", q.calib_path, err);
         return 1;
     }
-    rc = balance >= 0.0 || view_fov > 0.0
-             ? eigcal_export_ros_projection(&calib, &fit, balance < 0.0 ? 0.0 : balance,
-                                            view_fov, err, sizeof err) : 0;
+    rc = q.balance >= 0.0 || q.view_fov > 0.0
+             ? eigcal_export_ros_projection(&calib, &fit, q.balance < 0.0 ? 0.0 : q.balance,
+                                            q.view_fov, err, sizeof err) : 0;
     if (rc < 0) {
-        fprintf(stderr, TOOL ": error: %s: %s; nothing written\n", calib_path, err);
+        fprintf(stderr, TOOL ": error: %s: %s; nothing written\n", q.calib_path, err);
         return 1;
     }
     if (rc > 0) fprintf(stderr, TOOL ": warning: --balance: %s\n", err);
-    if (eigcal_export_write(out_path, &calib, &fit, format, camera_name, err, sizeof err) != 0) {
+    if (eigcal_export_write(q.out_path, &calib, &fit, q.format, q.camera_name, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         return 1;
     }
     eigcal_export_report(msg, &fit, "");
     if (fit.P[10] == 1.0)
         fprintf(msg, "projection matrix P: f %.4f px, cx %.4f, cy %.4f (%s)\n", fit.P[0],
-                fit.P[2], fit.P[6], view_fov > 0.0 ? "--view-fov" : "--balance");
+                fit.P[2], fit.P[6], q.view_fov > 0.0 ? "--view-fov" : "--balance");
     if (!cli.quiet)
-        fprintf(msg, "wrote %s (%s)\n", out_path,
-           format == EIGCAL_EXPORT_OPENCV ? "OpenCV FileStorage YAML, cv::fisheye"
+        fprintf(msg, "wrote %s (%s)\n", q.out_path,
+           q.format == EIGCAL_EXPORT_OPENCV ? "OpenCV FileStorage YAML, cv::fisheye"
                                           : "ROS camera_info YAML, equidistant");
     return 0;
 }

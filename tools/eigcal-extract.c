@@ -61,58 +61,60 @@ static const struct eigcal_cli_option options[] = {
     {"--ref-radius", NULL, 1, OPT_REF_RADIUS, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
+/* The command line: the options and the session, the output. */
+struct request {
+    struct eigcal_extract_options o;
+    const char *session, *output;
+};
+
+/* One option into the request (user). */
+static int take(void *user, int id, const char *arg, const char *v)
+{
+    struct request *q = user;
+    const struct eigcal_cli_number numbers[] = {
+        {OPT_GAMMA, 0.1, 10.0, &q->o.gamma, NULL, "--gamma needs a number in 0.1..10", 0},
+        {OPT_SIGMA, 0.0, 10.0, &q->o.edge.sigma, NULL, "--sigma needs a number in 0..10 (px)", 0},
+        {OPT_MIN_LENGTH, 3.0, 1e6, &q->o.edge.min_length, NULL,
+         "--min-length needs a length of 3 px or more", 0},
+        {OPT_SPACING, 0.25, 1000.0, &q->o.edge.spacing, NULL,
+         "--spacing needs a length in 0.25..1000 px", 0},
+        {OPT_MARGIN, 0.0, 1000.0, NULL, &q->o.mask_margin,
+         "--margin needs a whole number of pixels (0..1000)", 0},
+        {OPT_MASK_THRESHOLD, 0.01, 0.99, &q->o.mask_threshold, NULL,
+         "--mask-threshold needs a fraction in 0.01..0.99", 0},
+        {OPT_REF_RADIUS, 1.0, 1000.0, NULL, &q->o.ref_radius,
+         "--ref-radius needs a whole number of pixels (1..1000)", 0},
+        {0, 0.0, 0.0, NULL, NULL, NULL, 0}};
+    (void)arg;
+    if (id == OPT_OUT)
+        q->output = v;
+    else if (id == OPT_DEBUG)
+        q->o.debug_dir = v;
+    else if (eigcal_cli_number_option(TOOL, numbers, id, v) == 2)
+        return 2;
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
-    struct eigcal_extract_options o;
+    struct request q = {.session = NULL, .output = NULL};
     struct eigcal_cli cli;
-    const char *session = NULL, *output = NULL;
-    int quiet = 0, k;
-    const struct eigcal_cli_number numbers[] = {
-        {OPT_GAMMA, 0.1, 10.0, &o.gamma, NULL, "--gamma needs a number in 0.1..10"},
-        {OPT_SIGMA, 0.0, 10.0, &o.edge.sigma, NULL, "--sigma needs a number in 0..10 (px)"},
-        {OPT_MIN_LENGTH, 3.0, 1e6, &o.edge.min_length, NULL,
-         "--min-length needs a length of 3 px or more"},
-        {OPT_SPACING, 0.25, 1000.0, &o.edge.spacing, NULL,
-         "--spacing needs a length in 0.25..1000 px"},
-        {OPT_MARGIN, 0.0, 1000.0, NULL, &o.mask_margin,
-         "--margin needs a whole number of pixels (0..1000)"},
-        {OPT_MASK_THRESHOLD, 0.01, 0.99, &o.mask_threshold, NULL,
-         "--mask-threshold needs a fraction in 0.01..0.99"},
-        {OPT_REF_RADIUS, 1.0, 1000.0, NULL, &o.ref_radius,
-         "--ref-radius needs a whole number of pixels (1..1000)"},
-        {0, 0.0, 0.0, NULL, NULL, NULL}};
-    eigcal_extract_options_default(&o);
+    int quiet, rc;
+    eigcal_extract_options_default(&q.o);
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        const char *val = cli.value;
-        switch (k) {
-        case EIGCAL_CLI_EXIT:
-            return cli.status;
-        case EIGCAL_CLI_OPERAND:
-            if (eigcal_cli_operand(TOOL, &session, 1, cli.arg, "more than one session folder given"))
-                return 2;
-            break;
-        case OPT_OUT:
-            output = val;
-            break;
-        case OPT_DEBUG:
-            o.debug_dir = val;
-            break;
-        default:
-            if (eigcal_cli_number_option(TOOL, numbers, k, val) == 2) return 2;
-            break;
-        }
-    }
+    eigcal_cli_operands(&cli, &q.session, 1, "more than one session folder given");
+    if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
+        return rc;
     quiet = cli.quiet;
-    if (session == NULL)
+    if (q.session == NULL)
         return eigcal_cli_usage_error(TOOL, "no session folder given", NULL);
-    if (output == NULL)
+    if (q.output == NULL)
         return eigcal_cli_usage_error(TOOL, "no output given (-o LINES)", NULL);
 
     struct eigcal_lineset ls;
     struct eigcal_extract_report rep;
     char err[8192];
-    if (eigcal_extract_session(session, &o, &ls, &rep, err, sizeof err) != 0) {
+    if (eigcal_extract_session(q.session, &q.o, &ls, &rep, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         eigcal_lineset_free(&ls);
         eigcal_extract_report_free(&rep);
@@ -120,7 +122,7 @@ int main(int argc, char **argv)
     }
     if (rep.warning[0] != '\0')
         fprintf(stderr, TOOL ": warning: %s\n", rep.warning);
-    if (eigcal_lineset_write(output, &ls, err, sizeof err) != 0) {
+    if (eigcal_lineset_write(q.output, &ls, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         eigcal_lineset_free(&ls);
         eigcal_extract_report_free(&rep);
@@ -129,7 +131,7 @@ int main(int argc, char **argv)
     if (!quiet) {
         printf("%s: %d positions, %d frames read (%d stripe frames): %d groups, %d orthogonal "
                "pairs, %d lines, %ld points\n",
-               output, rep.positions, rep.frames_read, rep.stripe_frames, rep.groups,
+               q.output, rep.positions, rep.frames_read, rep.stripe_frames, rep.groups,
                rep.ortho_pairs, rep.lines, rep.points);
         for (int p = 0; p < rep.positions; p++) {
             const struct eigcal_extract_position *pp = &rep.per_position[p];

@@ -178,85 +178,95 @@ static const struct eigcal_cli_option options[] = {
     EIGCAL_VIEWCAM_CLI_OPTIONS(OPT_CAMERA),
     {NULL, NULL, 0, 0, NULL}};
 
+/* The command line. */
+struct request {
+    struct eigcal_view_request req;
+    const char *pos[3];
+    double fill;
+    size_t max_bytes;
+    int covered_only, grey;
+    long quality;
+    struct eigcal_viewcam_request cam;
+};
+
+/* One option into the request (user). */
+static int take(void *user, int i, const char *arg, const char *v)
+{
+    struct request *q = user;
+    switch (i) {
+    case OPT_VIEW:
+        if (eigcal_cli_view_option(TOOL, arg, v, &q->req) == 2) return 2;
+        break;
+    case OPT_FILL:
+        if (eigcal_cli_parse_double(v, &q->fill) || q->fill < 0.0 || q->fill > 255.0
+            || q->fill != floor(q->fill))
+            return eigcal_cli_usage_error(TOOL, "--fill must be an integer 0..255", v);
+        break;
+    case OPT_MAX_BYTES:
+        if (eigcal_tool_max_bytes(TOOL, v, &q->max_bytes)) return 2;
+        break;
+    case OPT_COVERED_ONLY:
+        q->covered_only = 1;
+        break;
+    case OPT_GREY:
+        q->grey = 1;
+        break;
+    case OPT_QUALITY:
+        if (eigcal_cli_parse_long(v, 1, 100, &q->quality) != 0)
+            return eigcal_cli_usage_error(TOOL, "--quality must be an integer 1..100", v);
+        break;
+    case OPT_CAMERA:
+        if (eigcal_viewcam_cli_option(TOOL, arg, v, &q->cam) != 0) return 2;
+        break;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
-    struct eigcal_view_request req;
     struct eigcal_named_view views[EIGCAL_LUT_MAX_VIEWS];
     struct eigcal_view_bounds bounds;
     struct eigcal_img8 in;
-    const char *pos[3] = {NULL, NULL, NULL};
+    struct request q = {.pos = {NULL, NULL, NULL}, .fill = 0.0,
+                        .max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES, .covered_only = 0,
+                        .grey = 0, .quality = -1, .cam = {NULL, -1}};
     char err[1024];
-    double covered = 0.0, fill = 0.0;
-    size_t max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES;
-    int i, nviews, covered_only = 0, grey = 0, rc, status;
-    long quality = -1;
-    struct eigcal_viewcam_request cam = { NULL, -1 };
+    double covered = 0.0;
+    int nviews, rc, status;
     struct eigcal_cli cli;
 
-    memset(&req, 0, sizeof req);
-    req.kind = EIGCAL_VIEW_PERSPECTIVE;
+    q.req.kind = EIGCAL_VIEW_PERSPECTIVE;
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        const char *v = cli.value;
-        switch (i) {
-        case EIGCAL_CLI_EXIT:
-            return cli.status;
-        case OPT_VIEW:
-            if (eigcal_cli_view_option(TOOL, cli.arg, v, &req) == 2) return 2;
-            break;
-        case OPT_FILL:
-            if (eigcal_cli_parse_double(v, &fill) || fill < 0.0 || fill > 255.0
-                || fill != floor(fill))
-                return eigcal_cli_usage_error(TOOL, "--fill must be an integer 0..255", v);
-            break;
-        case OPT_MAX_BYTES:
-            if (eigcal_tool_max_bytes(TOOL, v, &max_bytes)) return 2;
-            break;
-        case OPT_COVERED_ONLY:
-            covered_only = 1;
-            break;
-        case OPT_GREY:
-            grey = 1;
-            break;
-        case OPT_QUALITY:
-            if (eigcal_cli_parse_long(v, 1, 100, &quality) != 0)
-                return eigcal_cli_usage_error(TOOL, "--quality must be an integer 1..100", v);
-            break;
-        case OPT_CAMERA:
-            if (eigcal_viewcam_cli_option(TOOL, cli.arg, v, &cam) != 0) return 2;
-            break;
-        case EIGCAL_CLI_OPERAND:
-            if (eigcal_cli_operand(TOOL, pos, 3, cli.arg, "too many arguments")) return 2;
-            break;
-        }
-    }
-    if (!pos[2]) return eigcal_cli_usage_error(TOOL, "expected CALIB.json IN.png OUT.png", NULL);
-    if (eigcal_cli_view_check(TOOL, &req) != 0)
+    eigcal_cli_operands(&cli, q.pos, 3, "too many arguments");
+    if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
+        return rc;
+    if (!q.pos[2]) return eigcal_cli_usage_error(TOOL, "expected CALIB.json IN.png OUT.png", NULL);
+    if (eigcal_cli_view_check(TOOL, &q.req) != 0)
         return 2;
-    if (out_kind(pos[2]) < 0)
-        return eigcal_cli_usage_error(TOOL, "OUT must end in .png, .jpg or .jpeg", pos[2]);
-    if (quality >= 0 && out_kind(pos[2]) != 1)
+    if (out_kind(q.pos[2]) < 0)
+        return eigcal_cli_usage_error(TOOL, "OUT must end in .png, .jpg or .jpeg", q.pos[2]);
+    if (q.quality >= 0 && out_kind(q.pos[2]) != 1)
         return eigcal_cli_usage_error(TOOL, "--quality is for JPEG outputs (.jpg, .jpeg)", NULL);
-    if (eigcal_viewcam_cli_check(TOOL, &cam, req.kind) != 0)
+    if (eigcal_viewcam_cli_check(TOOL, &q.cam, q.req.kind) != 0)
         return 2;
 
-    if (eigcal_tool_read_calib(TOOL, pos[0], &calib) != 0)
+    if (eigcal_tool_read_calib(TOOL, q.pos[0], &calib) != 0)
         return 1;
-    if (covered_only && eigcal_cli_covered_theta(TOOL, &calib, pos[0], &covered) != 0)
+    if (q.covered_only && eigcal_cli_covered_theta(TOOL, &calib, q.pos[0], &covered) != 0)
         return 1;
-    if (eigcal_png_read8(pos[1], grey ? 1 : 0, &in, err, sizeof err) != 0) {
+    if (eigcal_png_read8(q.pos[1], q.grey ? 1 : 0, &in, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         return 1;
     }
     if (in.width != calib.width || in.height != calib.height) {
         fprintf(stderr, TOOL ": error: %s is %dx%d but %s was calibrated for %dx%d; rectify "
-                        "images of the calibrated camera at its full resolution\n", pos[1],
-                in.width, in.height, pos[0], calib.width, calib.height);
+                        "images of the calibrated camera at its full resolution\n", q.pos[1],
+                in.width, in.height, q.pos[0], calib.width, calib.height);
         eigcal_img8_free(&in);
         return 1;
     }
-    nviews = eigcal_view_request_build(&req, in.width, in.height, views, EIGCAL_LUT_MAX_VIEWS,
+    nviews = eigcal_view_request_build(&q.req, in.width, in.height, views, EIGCAL_LUT_MAX_VIEWS,
                                        err, sizeof err);
     if (nviews < 0) {
         eigcal_img8_free(&in);
@@ -264,20 +274,20 @@ int main(int argc, char **argv)
     }
     rc = eigcal_view_bounds_init(&bounds, &calib.model, in.width, in.height, covered);
     if (rc) {
-        fprintf(stderr, TOOL ": error: %s: the lens model has no valid range (%s)\n", pos[0],
+        fprintf(stderr, TOOL ": error: %s: the lens model has no valid range (%s)\n", q.pos[0],
                 eigcal_strerror(rc));
         eigcal_img8_free(&in);
         return 1;
     }
     /* all views are rendered, then written under temporary names, then renamed: a failure
      * anywhere leaves none of them */
-    if (eigcal_viewcam_cli_write(TOOL, &cam, views, nviews) != 0) {
+    if (eigcal_viewcam_cli_write(TOOL, &q.cam, views, nviews) != 0) {
         eigcal_img8_free(&in);
         return 1;
     }
-    status = render_and_write(&calib, &in, views, nviews, &bounds, pos[2], (uint8_t)fill,
-                              max_bytes, quality < 0 ? EIGCAL_JPEG_DEFAULT_QUALITY : (int)quality);
-    if (status != 0 && cam.path) eigcal_viewcam_remove(cam.path, views, nviews);
+    status = render_and_write(&calib, &in, views, nviews, &bounds, q.pos[2], (uint8_t)q.fill,
+                              q.max_bytes, q.quality < 0 ? EIGCAL_JPEG_DEFAULT_QUALITY : (int)q.quality);
+    if (status != 0 && q.cam.path) eigcal_viewcam_remove(q.cam.path, views, nviews);
     eigcal_img8_free(&in);
     return status;
 }

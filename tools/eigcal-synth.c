@@ -95,103 +95,102 @@ struct request {
     int width, height, have_size, have_fov, quiet;
     double fov;
     struct eigcal_effects *fx; /* --effect, rendered through o->render.effects */
+    struct eigcal_synth_options *o;
 };
+
+/* One option or operand into the request (user) and its session options. */
+static int take(void *user, int k, const char *arg, const char *v)
+{
+    struct request *q = user;
+    struct eigcal_render_options *ro = &q->o->render;
+    const char *bad = NULL;
+    char err[256];
+    int rc;
+    const struct eigcal_cli_number numbers[] = {
+        {OPT_POSITIONS, 1, EIGCAL_SYNTH_MAX_POSITIONS, NULL, &q->o->positions,
+         "bad --positions '%s': an integer 1..1000", EIGCAL_CLI_STRICT},
+        {OPT_PERIOD, 2.0, HUGE_VAL, &q->o->period_px, NULL, "bad --period '%s': pixels, at least 2",
+         EIGCAL_CLI_STRICT},
+        {OPT_NOISE, 0.0, 255.0, &ro->noise_sigma, NULL, "bad --noise '%s': grey levels 0..255",
+         EIGCAL_CLI_STRICT},
+        {OPT_BLUR, 0.0, 50.0, &ro->blur_sigma, NULL, "bad --blur '%s': sigma in px, 0..50",
+         EIGCAL_CLI_STRICT},
+        {OPT_GAMMA, 0.1, 10.0, &ro->gamma, NULL, "bad --gamma '%s': 0.1..10", EIGCAL_CLI_STRICT},
+        {OPT_VIGNETTING, 0.0, 1.0, &ro->vignetting, NULL, "bad --vignetting '%s': 0..1",
+         EIGCAL_CLI_STRICT},
+        {OPT_SUPERSAMPLE, 1, 32, NULL, &ro->supersample, "bad --supersample '%s': an integer 1..32",
+         EIGCAL_CLI_STRICT},
+        {0, 0.0, 0.0, NULL, NULL, NULL, 0}};
+    if ((rc = eigcal_cli_number_option(TOOL, numbers, k, v)) != 0)
+        return rc == 2 ? 2 : 0;
+    switch (k) {
+    case EIGCAL_CLI_OPERAND:
+        return eigcal_cli_usage_errorf(
+            TOOL, "unexpected argument '%s' (the output folder goes after -o)", arg);
+    case OPT_FORCE: q->o->force = 1; break;
+    case OPT_NO_CLUTTER: ro->clutter = 0; break;
+    case OPT_NO_WHITE_BLACK: q->o->white_black = 0; break;
+    case OPT_O: q->out = v; break;
+    case OPT_LENS: q->lens_path = v; break;
+    case OPT_BASE:
+        if (eigcal_projection_from_name(v) < 0)
+            bad = "unknown base projection '%s' (stereographic, equidistant, equisolid, "
+                  "orthographic, perspective)";
+        q->base = v;
+        break;
+    case OPT_CIRCLE_FOV:
+        q->fov = eigcal_cli_real_in(v, 0.0, 360.0, 1, &bad,
+                                    "bad --circle-fov '%s': degrees in (0, 360]");
+        q->have_fov = 1;
+        break;
+    case OPT_SIZE:
+        /* A lowercase x only, as this tool has always read WxH. */
+        if (strchr(v, 'X') != NULL
+            || eigcal_cli_parse_size(v, 16, 8192, &q->width, &q->height) != 0)
+            bad = "bad --size '%s': expected WxH, 16..8192 each";
+        q->have_size = 1;
+        break;
+    case OPT_ANGLES:
+        if (eigcal_cli_parse_list(v, q->o->angles, EIGCAL_SYNTH_MAX_ANGLES, &q->o->nangles) != 0)
+            bad = "bad --angles '%s': comma-separated degrees (at most 32)";
+        break;
+    case OPT_SCREEN_FOV:
+        q->o->screen_fov = eigcal_cli_real_in(v, 1.0, 150.0, 0, &bad,
+                                           "bad --screen-fov '%s': degrees in (1, 150)");
+        if (q->o->screen_fov == 1.0 || q->o->screen_fov == 150.0)
+            bad = "bad --screen-fov '%s': degrees in (1, 150)";
+        break;
+    case OPT_SEED:
+        ro->seed = (unsigned long)eigcal_cli_int_in(v, 0, 2147483647L, &bad,
+                                         "bad --seed '%s': an integer 0..2147483647");
+        break;
+    case OPT_BITS:
+        ro->bits = (int)eigcal_cli_int_in(v, 8, 16, &bad, "bad --bits '%s': 8 or 16");
+        if (ro->bits != 8 && ro->bits != 16) bad = "bad --bits '%s': 8 or 16";
+        break;
+    case OPT_EFFECT:
+        if (eigcal_effects_parse(q->fx, v, err, sizeof err) != 0)
+            return eigcal_cli_usage_errorf(TOOL, "bad --effect: %s", err);
+        break;
+    }
+    if (bad != NULL)
+        return eigcal_cli_usage_errorf(TOOL, bad, v);
+    return 0;
+}
 
 /* Parse argv into o and q: -1 to go on, else the exit status. */
 static int parse(int argc, char **argv, struct eigcal_synth_options *o, struct request *q)
 {
-    struct eigcal_render_options *ro = &o->render;
     struct eigcal_cli cli;
     char err[256];
-    int k;
+    int rc;
 
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     cli.unknown_fmt = "unknown option '%s'";
     cli.renamed = renamed;
-    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        const char *v = cli.value, *bad = NULL;
-        switch (k) {
-        case EIGCAL_CLI_EXIT:
-            return cli.status;
-        case EIGCAL_CLI_OPERAND:
-            return eigcal_cli_usage_errorf(
-                TOOL, "unexpected argument '%s' (the output folder goes after -o)", cli.arg);
-        case OPT_FORCE: o->force = 1; break;
-        case OPT_NO_CLUTTER: ro->clutter = 0; break;
-        case OPT_NO_WHITE_BLACK: o->white_black = 0; break;
-        case OPT_O: q->out = v; break;
-        case OPT_LENS: q->lens_path = v; break;
-        case OPT_BASE:
-            if (eigcal_projection_from_name(v) < 0)
-                bad = "unknown base projection '%s' (stereographic, equidistant, equisolid, "
-                      "orthographic, perspective)";
-            q->base = v;
-            break;
-        case OPT_CIRCLE_FOV:
-            q->fov = eigcal_cli_real_in(v, 0.0, 360.0, 1, &bad,
-                                        "bad --circle-fov '%s': degrees in (0, 360]");
-            q->have_fov = 1;
-            break;
-        case OPT_SIZE:
-            /* A lowercase x only, as this tool has always read WxH. */
-            if (strchr(v, 'X') != NULL
-                || eigcal_cli_parse_size(v, 16, 8192, &q->width, &q->height) != 0)
-                bad = "bad --size '%s': expected WxH, 16..8192 each";
-            q->have_size = 1;
-            break;
-        case OPT_POSITIONS:
-            o->positions = (int)eigcal_cli_int_in(v, 1, EIGCAL_SYNTH_MAX_POSITIONS, &bad,
-                                       "bad --positions '%s': an integer 1..1000");
-            break;
-        case OPT_ANGLES:
-            if (eigcal_cli_parse_list(v, o->angles, EIGCAL_SYNTH_MAX_ANGLES, &o->nangles) != 0)
-                bad = "bad --angles '%s': comma-separated degrees (at most 32)";
-            break;
-        case OPT_PERIOD:
-            o->period_px = eigcal_cli_real_in(v, 2.0, HUGE_VAL, 0, &bad,
-                                              "bad --period '%s': pixels, at least 2");
-            break;
-        case OPT_SCREEN_FOV:
-            o->screen_fov = eigcal_cli_real_in(v, 1.0, 150.0, 0, &bad,
-                                               "bad --screen-fov '%s': degrees in (1, 150)");
-            if (o->screen_fov == 1.0 || o->screen_fov == 150.0)
-                bad = "bad --screen-fov '%s': degrees in (1, 150)";
-            break;
-        case OPT_NOISE:
-            ro->noise_sigma = eigcal_cli_real_in(v, 0.0, 255.0, 0, &bad,
-                                                 "bad --noise '%s': grey levels 0..255");
-            break;
-        case OPT_BLUR:
-            ro->blur_sigma = eigcal_cli_real_in(v, 0.0, 50.0, 0, &bad,
-                                                "bad --blur '%s': sigma in px, 0..50");
-            break;
-        case OPT_GAMMA:
-            ro->gamma = eigcal_cli_real_in(v, 0.1, 10.0, 0, &bad, "bad --gamma '%s': 0.1..10");
-            break;
-        case OPT_VIGNETTING:
-            ro->vignetting = eigcal_cli_real_in(v, 0.0, 1.0, 0, &bad,
-                                                "bad --vignetting '%s': 0..1");
-            break;
-        case OPT_SUPERSAMPLE:
-            ro->supersample = (int)eigcal_cli_int_in(v, 1, 32, &bad,
-                                                     "bad --supersample '%s': an integer 1..32");
-            break;
-        case OPT_SEED:
-            ro->seed = (unsigned long)eigcal_cli_int_in(v, 0, 2147483647L, &bad,
-                                             "bad --seed '%s': an integer 0..2147483647");
-            break;
-        case OPT_BITS:
-            ro->bits = (int)eigcal_cli_int_in(v, 8, 16, &bad, "bad --bits '%s': 8 or 16");
-            if (ro->bits != 8 && ro->bits != 16) bad = "bad --bits '%s': 8 or 16";
-            break;
-        case OPT_EFFECT:
-            if (eigcal_effects_parse(q->fx, v, err, sizeof err) != 0)
-                return eigcal_cli_usage_errorf(TOOL, "bad --effect: %s", err);
-            break;
-        }
-        if (bad != NULL)
-            return eigcal_cli_usage_errorf(TOOL, bad, v);
-    }
+    q->o = o;
+    if ((rc = eigcal_cli_parse(&cli, take, q)) >= 0)
+        return rc;
     q->quiet = cli.quiet;
     if (q->out == NULL)
         return eigcal_cli_usage_errorf(TOOL, "%s", "no output folder: give -o SESSION");
@@ -241,7 +240,7 @@ static int make_lens(struct request *q, struct eigcal_synth_options *o, struct e
 int main(int argc, char **argv)
 {
     static struct eigcal_effects fx;
-    struct request q = {NULL, NULL, NULL, 640, 480, 0, 0, 0, 200.0, &fx};
+    struct request q = {NULL, NULL, NULL, 640, 480, 0, 0, 0, 200.0, &fx, NULL};
     struct eigcal_synth_options o;
     struct eigcal_synth_result res;
     struct eigcal_model lens;

@@ -57,46 +57,45 @@ static const struct eigcal_cli_option options[] = {
     EIGCAL_TOOL_OUTPUT_OPTIONS(OPT_OUTPUT),
     {NULL, NULL, 0, 0, NULL}};
 
+/* The command line. */
+struct request {
+    struct eigcal_validate_meta meta;
+    const char *args[2], *json, *report;
+};
+
+/* One option into the request (user). */
+static int take(void *user, int i, const char *arg, const char *v)
+{
+    struct request *q = user;
+    if (i == OPT_OUTPUT)
+        return eigcal_tool_output_option(TOOL, arg, v, &q->json, &q->report) ? 2 : 0;
+    return parse_px(arg, v, i == OPT_MAX_PX ? &q->meta.max_px : &q->meta.max_rms_px) ? 2 : 0;
+}
+
 int main(int argc, char **argv)
 {
     static struct eigcal_calib calib;
     struct eigcal_lineset ls;
     struct eigcal_validate_result v;
-    struct eigcal_validate_meta meta = eigcal_validate_meta_default();
+    struct request q = {.args = {NULL, NULL}, .json = NULL, .report = NULL};
     struct eigcal_cli cli;
     char err[4200], why[256], plots[2][EIGCAL_TOOL_PATH_LEN];
-    const char *args[2] = {NULL, NULL}, *calib_path, *input, *json = NULL, *report = NULL;
-    int i, k, verdict, quiet;
+    const char *calib_path, *input;
+    int k, verdict, quiet, rc;
 
+    q.meta = eigcal_validate_meta_default();
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        const char *val = cli.value;
-        switch (i) {
-        case EIGCAL_CLI_EXIT:
-            return cli.status;
-        case OPT_MAX_RMS:
-            if (parse_px(cli.arg, val, &meta.max_rms_px)) return 2;
-            break;
-        case OPT_MAX_PX:
-            if (parse_px(cli.arg, val, &meta.max_px)) return 2;
-            break;
-        case OPT_OUTPUT:
-            if (eigcal_tool_output_option(TOOL, cli.arg, val, &json, &report)) return 2;
-            break;
-        case EIGCAL_CLI_OPERAND:
-            if (eigcal_cli_operand(TOOL, args, 2, cli.arg, "more than two arguments given"))
-                return 2;
-            break;
-        }
-    }
-    calib_path = args[0];
-    input = args[1];
+    eigcal_cli_operands(&cli, q.args, 2, "more than two arguments given");
+    if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
+        return rc;
+    calib_path = q.args[0];
+    input = q.args[1];
     if (!input)
         return eigcal_cli_usage_error(TOOL, "give a calibration file and a lines file or session folder", NULL);
     quiet = cli.quiet;
 
     /* Outputs first: nothing is worth computing that cannot be written. */
-    if (eigcal_tool_check_outputs(TOOL, json, report) != 0 ||
+    if (eigcal_tool_check_outputs(TOOL, q.json, q.report) != 0 ||
         eigcal_tool_read_calib(TOOL, calib_path, &calib) != 0 ||
         eigcal_tool_read_lines(TOOL, input, quiet, &ls) != 0)
         return 1;
@@ -113,8 +112,8 @@ int main(int argc, char **argv)
         return 1;
     }
 
-    eigcal_tool_meta(&meta, VERSION_STRING, calib_path, input, calib.width, calib.height);
-    if (eigcal_tool_write_outputs(TOOL, EIGCAL_TOOL_VALIDATION, &v, &meta, json, report, plots)) {
+    eigcal_tool_meta(&q.meta, VERSION_STRING, calib_path, input, calib.width, calib.height);
+    if (eigcal_tool_write_outputs(TOOL, EIGCAL_TOOL_VALIDATION, &v, &q.meta, q.json, q.report, plots)) {
         eigcal_validate_result_free(&v);
         eigcal_lineset_free(&ls);
         return 1;
@@ -147,8 +146,8 @@ int main(int argc, char **argv)
                v.pairs_valid, v.ortho_rms_deg, v.ortho_max_deg);
     else
         printf("orthogonal pairs: none\n");
-    verdict = eigcal_validate_verdict(&v, &meta, why, sizeof why);
+    verdict = eigcal_validate_verdict(&v, &q.meta, why, sizeof why);
     eigcal_validate_result_free(&v);
     eigcal_lineset_free(&ls);
-    return eigcal_tool_finish(json, report, plots, verdict, why);
+    return eigcal_tool_finish(q.json, q.report, plots, verdict, why);
 }

@@ -52,10 +52,6 @@ static const char *take(int k, const char *arg, const char *val,
                           : a->screen.kind == EIGCAL_SCREEN_HTTP ? "the browser's page"
                                                                  : a->screen.path;
         break;
-    case OPT_WAIT_BROWSER:
-        a->wait_browser = eigcal_cli_real_in(val, 0.0, 86400.0, 1, &bad,
-                                         "--wait-browser wants seconds > 0, not '%s'");
-        break;
     case OPT_MAINS:
         a->mains = (int)eigcal_cli_int_in(val, 50, 60, &bad,
                                           "--mains wants 50 or 60 (Hz), not '%s'");
@@ -63,34 +59,6 @@ static const char *take(int k, const char *arg, const char *val,
             bad = "--mains wants 50 or 60 (Hz), not '%s'";
         break;
     case OPT_O: o->outdir = val; break;
-    case OPT_POSITIONS:
-        o->positions = (int)eigcal_cli_int_in(val, 1, 1000, &bad,
-                                              "--positions wants a count 1..1000, not '%s'");
-        break;
-    case OPT_INTERVAL:
-        o->interval = eigcal_cli_real_in(val, 0.0, 86400.0, 0, &bad,
-                                         "--interval wants seconds >= 0, not '%s'");
-        break;
-    case OPT_TIMEOUT:
-        o->timeout = eigcal_cli_real_in(val, 0.0, 3600.0, 1, &bad,
-                                        "--timeout wants seconds > 0, not '%s'");
-        break;
-    case OPT_WARMUP:
-        o->warmup = eigcal_cli_real_in(val, 0.0, 60.0, 0, &bad,
-                                       "--warmup wants seconds 0..60, not '%s'");
-        break;
-    case OPT_SETTLE:
-        o->settle = (int)eigcal_cli_int_in(val, 1, 100, &bad,
-                                           "--settle wants a count 1..100, not '%s'");
-        break;
-    case OPT_STABLE:
-        o->stable = eigcal_cli_real_in(val, 0.0, 255.0, 1, &bad,
-                            "--stable wants a grey level difference in (0, 255], not '%s'");
-        break;
-    case OPT_PERIOD:
-        o->period = eigcal_cli_real_in(val, 4.0, 1e300, 0, &bad,
-                                       "--period wants screen pixels >= 4, not '%s'");
-        break;
     case OPT_ANGLES:
         bad = eigcal_cli_parse_list(val, o->angles, EIGCAL_CAPTURE_MAX_ANGLES, &o->nangles) == 0
                   ? NULL : "--angles wants degrees A,B,... (at most 32), not '%s'";
@@ -109,10 +77,6 @@ static const char *take(int k, const char *arg, const char *val,
             bad = "--pixel-format wants one of GREY Y16 YUYV UYVY NV12 NM12 MJPG "
                   "JPEG BA81 GBRG GRBG RGGB BG10 GB10 BA10 RG10, not '%s'";
         break;
-    case OPT_LENS_FOV:
-        o->fov = eigcal_cli_real_in(val, 0.0, 360.0, 1, &bad,
-                                    "--lens-fov wants degrees in (0, 360], not '%s'");
-        break;
     case OPT_COVERAGE: o->coverage_png = val; break;
     }
     return bad;
@@ -123,7 +87,21 @@ int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
 {
     struct eigcal_cli cli;
     const char *given[OPT_COVERAGE + 1];
-    int k, screen = 0;
+    int k, screen = 0, rc;
+    const int S = EIGCAL_CLI_STRICT, SO = EIGCAL_CLI_STRICT | EIGCAL_CLI_OPEN_LO;
+    const struct eigcal_cli_number numbers[] = {
+        {OPT_WAIT_BROWSER, 0.0, 86400.0, &a->wait_browser, NULL,
+         "--wait-browser wants seconds > 0, not '%s'", SO},
+        {OPT_POSITIONS, 1, 1000, NULL, &o->positions, "--positions wants a count 1..1000, not '%s'", S},
+        {OPT_INTERVAL, 0.0, 86400.0, &o->interval, NULL, "--interval wants seconds >= 0, not '%s'", S},
+        {OPT_TIMEOUT, 0.0, 3600.0, &o->timeout, NULL, "--timeout wants seconds > 0, not '%s'", SO},
+        {OPT_WARMUP, 0.0, 60.0, &o->warmup, NULL, "--warmup wants seconds 0..60, not '%s'", S},
+        {OPT_SETTLE, 1, 100, NULL, &o->settle, "--settle wants a count 1..100, not '%s'", S},
+        {OPT_STABLE, 0.0, 255.0, &o->stable, NULL,
+         "--stable wants a grey level difference in (0, 255], not '%s'", SO},
+        {OPT_PERIOD, 4.0, 1e300, &o->period, NULL, "--period wants screen pixels >= 4, not '%s'", S},
+        {OPT_LENS_FOV, 0.0, 360.0, &o->fov, NULL, "--lens-fov wants degrees in (0, 360], not '%s'", SO},
+        {0, 0.0, 0.0, NULL, NULL, NULL, 0}};
     memset(a, 0, sizeof *a);
     memset(given, 0, sizeof given);
     a->device = "/dev/video0";
@@ -147,7 +125,8 @@ int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
         if (k == OPT_RESUME) o->resume = 1;
         else if (k == OPT_NO_LOCK) o->lock = 0;
         else if (k == OPT_NO_FEEDBACK) o->feedback = 0;
-        else bad = take(k, cli.arg, cli.value, o, a);
+        else if ((rc = eigcal_cli_number_option(TOOL, numbers, k, cli.value)) == 2) return 2;
+        else if (rc == 0) bad = take(k, cli.arg, cli.value, o, a);
         if (bad != NULL)
             return eigcal_cli_usage_errorf(TOOL, bad, cli.value);
     }

@@ -42,11 +42,32 @@ int eigcal_cli_parse_double_strict(const char *s, double *v)
     return (*end != '\0' || errno == ERANGE || !isfinite(*v)) ? -EINVAL : 0;
 }
 
+/* v as the number entry t asks for, into *d (0 when it does not parse): 0 or -EINVAL. */
+static int number_parse(const struct eigcal_cli_number *t, const char *v, double *d)
+{
+    long l = 0;
+    *d = 0.0;
+    if (!(t->flags & EIGCAL_CLI_STRICT))
+        return eigcal_cli_parse_double_range(v, t->lo, t->hi, d) != 0
+                       || (t->whole != NULL && *d != floor(*d)) ? -EINVAL : 0;
+    if (t->whole != NULL) {
+        int rc = eigcal_cli_parse_long(v, (long)t->lo, (long)t->hi, &l);
+        *d = (double)l;
+        return rc;
+    }
+    if (eigcal_cli_parse_double_strict(v, d) != 0 || *d < t->lo || *d > t->hi
+        || ((t->flags & EIGCAL_CLI_OPEN_LO) && *d == t->lo))
+        return -EINVAL;
+    return 0;
+}
+
 double eigcal_cli_real_in(const char *v, double lo, double hi, int open_lo, const char **bad,
                           const char *msg)
 {
-    double d = 0.0;
-    if (eigcal_cli_parse_double_strict(v, &d) != 0 || d < lo || d > hi || (open_lo && d == lo))
+    double d;
+    const struct eigcal_cli_number t = {0, lo, hi, &d, NULL, msg,
+                                        EIGCAL_CLI_STRICT | (open_lo ? EIGCAL_CLI_OPEN_LO : 0)};
+    if (number_parse(&t, v, &d) != 0)
         *bad = msg;
     return d;
 }
@@ -161,8 +182,7 @@ int eigcal_cli_number_option(const char *tool, const struct eigcal_cli_number *t
     for (; t->msg != NULL; t++) {
         if (t->id != id)
             continue;
-        if (eigcal_cli_parse_double_range(v, t->lo, t->hi, &d) != 0
-            || (t->whole != NULL && d != floor(d))) {
+        if (number_parse(t, v, &d) != 0) {
             if (strstr(t->msg, "%s") != NULL)
                 return eigcal_cli_usage_errorf(tool, t->msg, v ? v : "");
             return eigcal_cli_usage_error(tool, t->msg, v);
@@ -263,6 +283,29 @@ static int cli_exit(struct eigcal_cli *c, int status)
 {
     c->status = status;
     return EIGCAL_CLI_EXIT;
+}
+
+void eigcal_cli_operands(struct eigcal_cli *c, const char **slots, int n, const char *too_many)
+{
+    c->operands = slots;
+    c->noperands = n;
+    c->too_many = too_many;
+}
+
+int eigcal_cli_parse(struct eigcal_cli *c, eigcal_cli_take_fn take, void *user)
+{
+    int k, rc;
+    while ((k = eigcal_cli_next(c)) != EIGCAL_CLI_END) {
+        if (k == EIGCAL_CLI_EXIT)
+            return c->status;
+        if (k == EIGCAL_CLI_OPERAND && c->operands != NULL)
+            rc = eigcal_cli_operand(c->tool, c->operands, c->noperands, c->arg, c->too_many);
+        else
+            rc = take(user, k, c->arg, c->value);
+        if (rc != 0)
+            return rc;
+    }
+    return -1;
 }
 
 int eigcal_cli_next(struct eigcal_cli *c)

@@ -72,15 +72,21 @@ int eigcal_cli_view_check(const char *tool, const struct eigcal_view_request *re
 
 /* A number option of a tool, for a table ended by a NULL msg: its id, the range [lo, hi]
  * accepted, where the value goes (exactly one of real and whole non-NULL; whole takes only
- * whole numbers) and the usage error "TOOL: error: MSG: VALUE" (MSG alone when the value is
- * missing; a MSG holding %s is a format for the value instead). */
+ * whole numbers), the usage error "TOOL: error: MSG: VALUE" (MSG alone when the value is
+ * missing; a MSG holding %s is a format for the value instead) and flags: 0 reads the value
+ * as eigcal_cli_parse_double_range (a whole number may be written 1e2),
+ * EIGCAL_CLI_STRICT as eigcal_cli_real_in (eigcal_cli_int_in for whole: digits only),
+ * EIGCAL_CLI_OPEN_LO with it refuses lo itself. */
 struct eigcal_cli_number {
     int id;
     double lo, hi;
     double *real;
     int *whole;
     const char *msg;
+    int flags;
 };
+
+enum { EIGCAL_CLI_STRICT = 1, EIGCAL_CLI_OPEN_LO = 2 };
 
 /* When id is an entry of table t: its value v (eigcal_cli_parse_double_range) into the
  * entry's place. Returns 1 when taken, 0 when id is not in t, 2 after printing the usage
@@ -192,6 +198,9 @@ struct eigcal_cli {
                               * with one %s for the argument; NULL: "unknown option: ARG" */
     const struct eigcal_cli_rename *renamed; /* set after init: old spellings (may be NULL) */
     int quiet;                               /* 1 after -q or --quiet */
+    const char **operands; /* eigcal_cli_operands: where eigcal_cli_parse puts operands */
+    int noperands;
+    const char *too_many;
 };
 
 /* Start the loop over argv[1..argc-1] with the options of table opts (ended by a NULL name);
@@ -201,6 +210,33 @@ void eigcal_cli_init(struct eigcal_cli *c, const char *tool, int argc, char **ar
 
 /* The next argument: an option's id, or one of the EIGCAL_CLI_ codes above. */
 int eigcal_cli_next(struct eigcal_cli *c);
+
+/* What eigcal_cli_parse hands each argument to: id is the option's id, EIGCAL_CLI_OPERAND
+ * (when c->operands is NULL) or EIGCAL_CLI_HELP, arg and value are c->arg and c->value of
+ * the loop above. Returns 0 to go on, else the exit status that ends the parse (2 after a
+ * usage error). */
+typedef int (*eigcal_cli_take_fn)(void *user, int id, const char *arg, const char *value);
+
+/* The whole loop over c (after eigcal_cli_init): every option, and every operand unless
+ * c->operands is set, to take(user, id, arg, value). Returns -1 when all were taken
+ * (c->quiet then says whether -q was given), else the exit status: after --help or
+ * --version, a usage error, or take's nonzero return.
+ *
+ *   static int take(void *user, int id, const char *arg, const char *v)
+ *   {
+ *       struct request *q = user;
+ *       if (id == OPT_OUT) q->out = v;
+ *       return 0;
+ *   }
+ *   ...
+ *   eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
+ *   eigcal_cli_operands(&cli, q.files, 2, "more than two files given");
+ *   if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0) return rc; */
+int eigcal_cli_parse(struct eigcal_cli *c, eigcal_cli_take_fn take, void *user);
+
+/* For eigcal_cli_parse: the operands into the first NULL of slots[0..n-1], one more the
+ * usage error "TOOL: error: TOO_MANY: ARG" (eigcal_cli_operand). */
+void eigcal_cli_operands(struct eigcal_cli *c, const char **slots, int n, const char *too_many);
 
 /* The value v of option opt into *out when it is not empty; else 2 after the usage error
  * "TOOL: error: OPT needs WHAT" (eigcal_cli_text(TOOL, "--json", v, "a file name", &json)).
