@@ -381,9 +381,9 @@ static void test_writers_padding_and_check_fields(void **state)
     tu_make_tmpdir(dir, sizeof dir, "lutcheck");
     snprintf(path, sizeof path, "%s/t.bin", dir);
     snprintf(hpath, sizeof hpath, "%s/t.h", dir);
-    assert_int_equal(eigcal_lut_write_binary_checked(path, &info, &lv, &c, 1, err, sizeof err),
+    assert_int_equal(eigcal_lut_write_binary(path, &info, &lv, &c, 1, err, sizeof err),
                      0);
-    assert_int_equal(eigcal_lut_write_header_checked(hpath, &info, &lv, &c, 1, err, sizeof err),
+    assert_int_equal(eigcal_lut_write_header(hpath, &info, &lv, &c, 1, err, sizeof err),
                      0);
 
     pack = read_file(path, &size);

@@ -806,7 +806,7 @@ static void test_remap_pack_roundtrip(void **state)
     fd = mkstemp(path);
     assert_true(fd >= 0);
     close(fd);
-    assert_int_equal(eigcal_lut_write_binary(path, &info, lv, 3, err, sizeof err), 0);
+    assert_int_equal(eigcal_lut_write_binary(path, &info, lv, NULL, 3, err, sizeof err), 0);
     f = fopen(path, "rb");
     assert_non_null(f);
     fseek(f, 0, SEEK_END);
@@ -994,7 +994,7 @@ static void write_pack1(char *path, const struct eigcal_lut_info *info, struct e
     fd = mkstemp(path);
     assert_true(fd >= 0);
     close(fd);
-    assert_int_equal(eigcal_lut_write_binary(path, info, lv, 1, err, sizeof err), 0);
+    assert_int_equal(eigcal_lut_write_binary(path, info, lv, NULL, 1, err, sizeof err), 0);
 }
 
 /* The binary pack's file header carries the documented magic, version and sizes. */
@@ -1028,7 +1028,7 @@ static void test_remap_pack_header_fields(void **state)
     /* a bad view name is refused and nothing is written */
     snprintf(hpath, sizeof hpath, "%s.h", path);
     lv.name = "no good";
-    assert_int_equal(eigcal_lut_write_header(hpath, &info, &lv, 1, err, sizeof err), -EINVAL);
+    assert_int_equal(eigcal_lut_write_header(hpath, &info, &lv, NULL, 1, err, sizeof err), -EINVAL);
     assert_non_null(strstr(err, "identifier"));
     assert_int_equal(access(hpath, F_OK), -1);
     assert_true(EIGCAL_LUT_NAME_LEN == EIGCAL_PACK_NAME_LEN);

@@ -103,64 +103,65 @@ struct request {
     int binary, covered_only, quiet;
     struct eigcal_viewcam_request cam;
     FILE *msg; /* stdout, or stderr when the header goes to stdout */
+    struct eigcal_view_request req;
 };
 
-/* Parse argv into q and req: -1 to go on, else the exit status. */
-static int parse(int argc, char **argv, struct request *q, struct eigcal_view_request *req)
+/* One option into the request (user). */
+static int take(void *user, int i, const char *arg, const char *v)
+{
+    struct request *q = user;
+    long m;
+    switch (i) {
+    case OPT_FORMAT:
+        q->b.format = eigcal_remap_format_from_name(v);
+        if (q->b.format < 0)
+            return eigcal_cli_usage_error(
+                TOOL, "--format must be float, opencv, mesh, mesh-cubic, ti-ldc or dw100", v);
+        break;
+    case OPT_MESH_LOG2:
+        if (eigcal_cli_parse_long(v, 0, EIGCAL_MESH_MAX_LOG2, &m) != 0)
+            return eigcal_cli_usage_error(TOOL, "--mesh-log2 must be an integer 0..7", v);
+        q->b.mesh_log2 = (int)m;
+        q->mesh_opt = arg;
+        break;
+    case OPT_MASK:
+        if ((q->b.mask = eigcal_lut_mask_from_name(v)) < 0)
+            return eigcal_cli_usage_error(TOOL, "--mask must be bits, spans or none", v);
+        break;
+    case OPT_MAX_ERROR:
+        if (eigcal_cli_parse_double_range(v, 0.0, 1e6, &q->b.max_error) != 0)
+            return eigcal_cli_usage_error(TOOL, "--max-error must be a number of pixels >= 0", v);
+        break;
+    case OPT_MAX_BYTES:
+        if (eigcal_tool_max_bytes(TOOL, v, &q->b.max_bytes)) return 2;
+        break;
+    case OPT_BINARY: q->binary = 1; break;
+    case OPT_NAME:
+        if (!v || !eigcal_lut_is_identifier(v))
+            return eigcal_cli_usage_error(TOOL, "--name must be a C identifier", v);
+        q->prefix = q->name_opt = v;
+        break;
+    case OPT_VIEW:
+        if (eigcal_cli_view_option(TOOL, arg, v, &q->req) == 2) return 2;
+        break;
+    case OPT_COVERED_ONLY: q->covered_only = 1; break;
+    case OPT_OUT: q->out_path = v; break;
+    case OPT_CAMERA:
+        if (eigcal_viewcam_cli_option(TOOL, arg, v, &q->cam) != 0) return 2;
+        break;
+    }
+    return 0;
+}
+
+/* Parse argv into q: -1 to go on, else the exit status. */
+static int parse(int argc, char **argv, struct request *q)
 {
     struct eigcal_cli cli;
-    int i;
+    int rc;
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    while ((i = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        const char *v = cli.value;
-        long m;
-        switch (i) {
-        case EIGCAL_CLI_EXIT:
-            return cli.status;
-        case OPT_FORMAT:
-            q->b.format = eigcal_remap_format_from_name(v);
-            if (q->b.format < 0)
-                return eigcal_cli_usage_error(
-                    TOOL, "--format must be float, opencv, mesh, mesh-cubic, ti-ldc or dw100", v);
-            break;
-        case OPT_MESH_LOG2:
-            if (eigcal_cli_parse_long(v, 0, EIGCAL_MESH_MAX_LOG2, &m) != 0)
-                return eigcal_cli_usage_error(TOOL, "--mesh-log2 must be an integer 0..7", v);
-            q->b.mesh_log2 = (int)m;
-            q->mesh_opt = cli.arg;
-            break;
-        case OPT_MASK:
-            if ((q->b.mask = eigcal_lut_mask_from_name(v)) < 0)
-                return eigcal_cli_usage_error(TOOL, "--mask must be bits, spans or none", v);
-            break;
-        case OPT_MAX_ERROR:
-            if (eigcal_cli_parse_double_range(v, 0.0, 1e6, &q->b.max_error) != 0)
-                return eigcal_cli_usage_error(TOOL, "--max-error must be a number of pixels "
-                                                    ">= 0", v);
-            break;
-        case OPT_MAX_BYTES:
-            if (eigcal_tool_max_bytes(TOOL, v, &q->b.max_bytes)) return 2;
-            break;
-        case OPT_BINARY: q->binary = 1; break;
-        case OPT_NAME:
-            if (!v || !eigcal_lut_is_identifier(v))
-                return eigcal_cli_usage_error(TOOL, "--name must be a C identifier", v);
-            q->prefix = q->name_opt = v;
-            break;
-        case OPT_VIEW:
-            if (eigcal_cli_view_option(TOOL, cli.arg, v, req) == 2) return 2;
-            break;
-        case OPT_COVERED_ONLY: q->covered_only = 1; break;
-        case OPT_OUT: q->out_path = v; break;
-        case OPT_CAMERA:
-            if (eigcal_viewcam_cli_option(TOOL, cli.arg, v, &q->cam) != 0) return 2;
-            break;
-        case EIGCAL_CLI_OPERAND:
-            if (eigcal_cli_operand(TOOL, &q->calib_path, 1, cli.arg, "more than one calibration file"))
-                return 2;
-            break;
-        }
-    }
+    eigcal_cli_operands(&cli, &q->calib_path, 1, "more than one calibration file");
+    if ((rc = eigcal_cli_parse(&cli, take, q)) >= 0)
+        return rc;
     q->quiet = cli.quiet;
     if (!q->calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
     if (!q->out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o lut.h)", NULL);
@@ -177,9 +178,9 @@ static int parse(int argc, char **argv, struct request *q, struct eigcal_view_re
         return eigcal_cli_usage_error(TOOL, "-o - is for C headers; write a --binary pack to "
                                             "a file", NULL);
     q->msg = strcmp(q->out_path, "-") == 0 ? stderr : stdout;
-    if (eigcal_cli_view_check(TOOL, req) != 0)
+    if (eigcal_cli_view_check(TOOL, &q->req) != 0)
         return 2;
-    return eigcal_viewcam_cli_check(TOOL, &q->cam, req->kind) != 0 ? 2 : -1;
+    return eigcal_viewcam_cli_check(TOOL, &q->cam, q->req.kind) != 0 ? 2 : -1;
 }
 
 /* What the check of table i found, on stdout (and a warning for a view mostly masked or
@@ -222,7 +223,6 @@ int main(int argc, char **argv)
     static struct eigcal_calib calib;
     static struct eigcal_lut_set set;
     struct request q;
-    struct eigcal_view_request req;
     struct eigcal_named_view views[EIGCAL_LUT_MAX_VIEWS];
     struct eigcal_view_bounds bounds;
     struct eigcal_lut_info info;
@@ -235,9 +235,8 @@ int main(int argc, char **argv)
     q.cam.format = -1;
     q.b = eigcal_lut_build_options_default();
     q.prefix = "eigcal_lut";
-    memset(&req, 0, sizeof req);
-    req.kind = EIGCAL_VIEW_PERSPECTIVE;
-    if ((rc = parse(argc, argv, &q, &req)) >= 0)
+    q.req.kind = EIGCAL_VIEW_PERSPECTIVE;
+    if ((rc = parse(argc, argv, &q)) >= 0)
         return rc;
     eigcal_lut_sanitize_command(argc, argv, command, sizeof command);
 
@@ -255,7 +254,7 @@ int main(int argc, char **argv)
     }
     if (q.covered_only && eigcal_cli_covered_theta(TOOL, &calib, q.calib_path, &covered) != 0)
         return 1;
-    nviews = eigcal_view_request_build(&req, calib.width, calib.height, views,
+    nviews = eigcal_view_request_build(&q.req, calib.width, calib.height, views,
                                        EIGCAL_LUT_MAX_VIEWS, err, sizeof err);
     if (nviews < 0) return eigcal_cli_usage_error(TOOL, err, NULL);
     rc = eigcal_view_bounds_init(&bounds, &calib.model, calib.width, calib.height, covered);
@@ -276,16 +275,13 @@ int main(int argc, char **argv)
         eigcal_lut_set_free(&set);
         return 1;
     }
-    info.calib_path = q.calib_path;
-    info.calib_hash = hash;
-    info.src_width = calib.width;
-    info.src_height = calib.height;
-    info.prefix = q.prefix;
-    info.command = command[0] ? command : NULL;
-    rc = q.binary ? eigcal_lut_write_binary_checked(q.out_path, &info, set.lv, set.checks, nviews,
-                                                    err, sizeof err)
-                  : eigcal_lut_write_header_checked(q.out_path, &info, set.lv, set.checks, nviews,
-                                                    err, sizeof err);
+    info = (struct eigcal_lut_info){.calib_path = q.calib_path, .calib_hash = hash,
+                                    .src_width = calib.width, .src_height = calib.height,
+                                    .prefix = q.prefix, .command = command[0] ? command : NULL};
+    rc = q.binary ? eigcal_lut_write_binary(q.out_path, &info, set.lv, set.checks, nviews, err,
+                                            sizeof err)
+                  : eigcal_lut_write_header(q.out_path, &info, set.lv, set.checks, nviews, err,
+                                            sizeof err);
     if (rc) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         if (q.cam.path) eigcal_viewcam_remove(q.cam.path, views, nviews);

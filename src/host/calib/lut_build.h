@@ -4,7 +4,7 @@
  * each table built (eigcal_remap_build), compared with the exact map at every valid pixel
  * (eigcal_lut_check_table, which masks what is off by more than the tolerance), and its
  * invalid pixels kept as a bit mask, as spans or not at all. The set is what
- * eigcal_lut_write_header_checked and eigcal_lut_write_binary_checked write.
+ * eigcal_lut_write_header and eigcal_lut_write_binary write.
  *
  *   static struct eigcal_lut_set set;
  *   struct eigcal_lut_build_options o = eigcal_lut_build_options_default();

@@ -408,16 +408,9 @@ static int finish_write(FILE *f, const char *tmp, const char *path, int bad, cha
 }
 
 int eigcal_lut_write_header(const char *path, const struct eigcal_lut_info *info,
-                            const struct eigcal_lut_view *views, int nviews, char *err,
+                            const struct eigcal_lut_view *views,
+                            const struct eigcal_lut_check *checks, int nviews, char *err,
                             size_t errlen)
-{
-    return eigcal_lut_write_header_checked(path, info, views, NULL, nviews, err, errlen);
-}
-
-int eigcal_lut_write_header_checked(const char *path, const struct eigcal_lut_info *info,
-                                    const struct eigcal_lut_view *views,
-                                    const struct eigcal_lut_check *checks, int nviews,
-                                    char *err, size_t errlen)
 {
     char tmp[4200], base[256];
     FILE *f;
@@ -546,16 +539,9 @@ static int put_map(FILE *f, const struct eigcal_remap_table *t)
 }
 
 int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info,
-                            const struct eigcal_lut_view *views, int nviews, char *err,
+                            const struct eigcal_lut_view *views,
+                            const struct eigcal_lut_check *checks, int nviews, char *err,
                             size_t errlen)
-{
-    return eigcal_lut_write_binary_checked(path, info, views, NULL, nviews, err, errlen);
-}
-
-int eigcal_lut_write_binary_checked(const char *path, const struct eigcal_lut_info *info,
-                                    const struct eigcal_lut_view *views,
-                                    const struct eigcal_lut_check *checks, int nviews,
-                                    char *err, size_t errlen)
 {
     char tmp[4200];
     uint8_t head[EIGCAL_LUT_HEADER_BYTES], rec[EIGCAL_LUT_RECORD_BYTES];

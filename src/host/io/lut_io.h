@@ -5,7 +5,7 @@
  *   struct eigcal_lut_view v[2] = { { "front", &view0, &table0, err0 }, ... };
  *   struct eigcal_lut_info info = { "calib.json", hash, 1280, 800, "eigcal_lut", "..." };
  *   char err[512];
- *   if (eigcal_lut_write_header("lut.h", &info, v, 2, err, sizeof err) != 0) ... print err
+ *   if (eigcal_lut_write_header("lut.h", &info, v, NULL, 2, err, sizeof err) != 0) ... print err
  *
  * The C header holds, per view, `static const` arrays PREFIX_NAME_map (element type per
  * format), PREFIX_NAME_frac (opencv), PREFIX_NAME_mask (when the table has a mask) or
@@ -98,24 +98,17 @@ int eigcal_view_request_build(const struct eigcal_view_request *r, int src_width
 /* 1 when s is a C identifier (letters, digits, '_', not starting with a digit). */
 int eigcal_lut_is_identifier(const char *s);
 
+/* Write views[0..nviews-1] as a C header or a binary pack (docs/remap-formats.md), with
+ * the table check of each view (checks[nviews], eigcal_lut_check_table's results; NULL: not
+ * checked): the header gets a comment per view with it, the pack's records its fields
+ * (record bytes 232-255). Returns 0 or a negative errno with err filled. */
 int eigcal_lut_write_header(const char *path, const struct eigcal_lut_info *info,
-                            const struct eigcal_lut_view *views, int nviews, char *err,
+                            const struct eigcal_lut_view *views,
+                            const struct eigcal_lut_check *checks, int nviews, char *err,
                             size_t errlen);
-
 int eigcal_lut_write_binary(const char *path, const struct eigcal_lut_info *info,
-                            const struct eigcal_lut_view *views, int nviews, char *err,
+                            const struct eigcal_lut_view *views,
+                            const struct eigcal_lut_check *checks, int nviews, char *err,
                             size_t errlen);
-
-/* The same with the table check of each view (checks[nviews], eigcal_lut_check_table's
- * results; NULL: not checked): the header gets a comment per view with it, the pack's
- * records its fields (docs/remap-formats.md, record bytes 232-255). */
-int eigcal_lut_write_header_checked(const char *path, const struct eigcal_lut_info *info,
-                                    const struct eigcal_lut_view *views,
-                                    const struct eigcal_lut_check *checks, int nviews,
-                                    char *err, size_t errlen);
-int eigcal_lut_write_binary_checked(const char *path, const struct eigcal_lut_info *info,
-                                    const struct eigcal_lut_view *views,
-                                    const struct eigcal_lut_check *checks, int nviews,
-                                    char *err, size_t errlen);
 
 #endif
