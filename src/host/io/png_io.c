@@ -58,6 +58,23 @@ static int size_ok(int width, int height)
            (long)width * (long)height <= EIGCAL_PNG_MAX_PIXELS;
 }
 
+/* The libpng structs of st for reading (writing 0) or writing, errors through st: 0, or
+ * -ENOMEM with err filled. */
+static int png_structs(struct png_state *st, int writing, const char *path, char *err,
+                       size_t errlen)
+{
+    st->png = writing
+                  ? png_create_write_struct(PNG_LIBPNG_VER_STRING, st, on_png_error, on_png_warning)
+                  : png_create_read_struct(PNG_LIBPNG_VER_STRING, st, on_png_error, on_png_warning);
+    if (st->png != NULL)
+        st->info = png_create_info_struct(st->png);
+    if (st->png == NULL || st->info == NULL) {
+        eigcal_set_err(err, errlen, "%s: out of memory", path);
+        return -ENOMEM;
+    }
+    return 0;
+}
+
 static void read_cleanup(struct png_state *st)
 {
     if (st->png != NULL)
@@ -115,11 +132,7 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
         read_cleanup(st);
         return -EINVAL;
     }
-    st->png = png_create_read_struct(PNG_LIBPNG_VER_STRING, st, on_png_error, on_png_warning);
-    if (st->png != NULL)
-        st->info = png_create_info_struct(st->png);
-    if (st->png == NULL || st->info == NULL) {
-        eigcal_set_err(err, errlen, "%s: out of memory", path);
+    if (png_structs(st, 0, path, err, errlen) != 0) {
         read_cleanup(st);
         return -ENOMEM;
     }
@@ -385,11 +398,7 @@ static int png_store(const char *path, int width, int height, int ctype, int dep
         write_cleanup(st);
         return -e;
     }
-    st->png = png_create_write_struct(PNG_LIBPNG_VER_STRING, st, on_png_error, on_png_warning);
-    if (st->png != NULL)
-        st->info = png_create_info_struct(st->png);
-    if (st->png == NULL || st->info == NULL) {
-        eigcal_set_err(err, errlen, "%s: out of memory", path);
+    if (png_structs(st, 1, path, err, errlen) != 0) {
         eigcal_atomic_abort(st->f, st->tmp);
         write_cleanup(st);
         return -ENOMEM;
