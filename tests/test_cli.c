@@ -266,7 +266,7 @@ static void test_cli_parse_callback(void **state)
     memset(&t, 0, sizeof t);
     slots[0] = slots[1] = NULL;
     eigcal_cli_init(&c, "eigcal-test", 6, argv, opts, NULL);
-    eigcal_cli_operands(&c, slots, 2, "too many");
+    eigcal_cli_operands(&c, slots, 2, "too many", "too few");
     assert_int_equal(eigcal_cli_parse(&c, take_all, &t), -1);
     assert_int_equal(t.n, 2);
     assert_int_equal(t.ids[0], OPT_OUT);
@@ -277,8 +277,13 @@ static void test_cli_parse_callback(void **state)
     assert_string_equal(slots[1], "b");
     slots[0] = slots[1] = NULL;
     eigcal_cli_init(&c, "eigcal-test", 7, argv, opts, NULL);
-    eigcal_cli_operands(&c, slots, 2, "too many");
+    eigcal_cli_operands(&c, slots, 2, "too many", "too few");
     assert_int_equal(eigcal_cli_parse(&c, take_all, &t), 2); /* "c" */
+    slots[0] = slots[1] = NULL;
+    eigcal_cli_init(&c, "eigcal-test", 4, argv, opts, NULL);
+    eigcal_cli_operands(&c, slots, 2, "too many", "too few");
+    assert_int_equal(eigcal_cli_parse(&c, take_all, &t), 2); /* only "a" */
+    assert_string_equal(slots[0], "a");
     /* without slots operands go to the callback; its status ends the parse */
     memset(&t, 0, sizeof t);
     argv[1] = (char *)"c";

@@ -88,7 +88,8 @@ static int take(void *user, int i, const char *arg, const char *v)
 int main(int argc, char **argv)
 {
     static struct eigcal_calib ca, cb;
-    struct request q = {.files = {NULL, NULL}, .json = NULL, .report = NULL, .covered = 0};
+    struct request q = {.files = {NULL, NULL}, .json = NULL, .report = NULL, .covered = 0,
+                        .meta = eigcal_validate_meta_default()};
     struct eigcal_compare_result c;
     struct eigcal_cli cli;
     char err[4200], why[256], plots[2][EIGCAL_TOOL_PATH_LEN];
@@ -96,14 +97,13 @@ int main(int argc, char **argv)
     int k, verdict, rc;
 
     q.o = eigcal_compare_options_default();
-    q.meta = eigcal_validate_meta_default();
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    eigcal_cli_operands(&cli, q.files, 2, "more than two calibration files given");
+    eigcal_cli_operands(&cli, q.files, 2, "more than two calibration files given",
+                        "give two calibration files, A and B");
     if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
         return rc;
     pa = q.files[0];
     pb = q.files[1];
-    if (!pb) return eigcal_cli_usage_error(TOOL, "give two calibration files, A and B", NULL);
 
     if (eigcal_tool_check_outputs(TOOL, q.json, q.report) != 0 ||
         eigcal_tool_read_calib(TOOL, pa, &ca) != 0 || eigcal_tool_read_calib(TOOL, pb, &cb) != 0)

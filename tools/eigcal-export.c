@@ -140,10 +140,10 @@ int main(int argc, char **argv)
     FILE *msg = stdout; /* stderr when the output goes to stdout */
 
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    eigcal_cli_operands(&cli, &q.calib_path, 1, "more than one calibration file");
+    eigcal_cli_operands(&cli, &q.calib_path, 1, "more than one calibration file",
+                        "no calibration file given");
     if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
         return rc;
-    if (!q.calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
     if (q.format < 0) return eigcal_cli_usage_error(TOOL, "no --format given (see --help)", NULL);
     if (!q.out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o OUT)", NULL);
     if (q.camera_name && q.format != EIGCAL_EXPORT_ROS)

@@ -102,12 +102,11 @@ int main(int argc, char **argv)
     int quiet, rc;
     eigcal_extract_options_default(&q.o);
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    eigcal_cli_operands(&cli, &q.session, 1, "more than one session folder given");
+    eigcal_cli_operands(&cli, &q.session, 1, "more than one session folder given",
+                        "no session folder given");
     if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
         return rc;
     quiet = cli.quiet;
-    if (q.session == NULL)
-        return eigcal_cli_usage_error(TOOL, "no session folder given", NULL);
     if (q.output == NULL)
         return eigcal_cli_usage_error(TOOL, "no output given (-o LINES)", NULL);
 

@@ -159,11 +159,11 @@ static int parse(int argc, char **argv, struct request *q)
     struct eigcal_cli cli;
     int rc;
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    eigcal_cli_operands(&cli, &q->calib_path, 1, "more than one calibration file");
+    eigcal_cli_operands(&cli, &q->calib_path, 1, "more than one calibration file",
+                        "no calibration file given");
     if ((rc = eigcal_cli_parse(&cli, take, q)) >= 0)
         return rc;
     q->quiet = cli.quiet;
-    if (!q->calib_path) return eigcal_cli_usage_error(TOOL, "no calibration file given", NULL);
     if (!q->out_path) return eigcal_cli_usage_error(TOOL, "no output given (-o lut.h)", NULL);
     if (q->mesh_opt && q->b.format != EIGCAL_REMAP_MESH && q->b.format != EIGCAL_REMAP_MESH_CUBIC
         && q->b.format != EIGCAL_REMAP_TI_LDC) {

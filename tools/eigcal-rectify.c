@@ -182,10 +182,9 @@ static const struct eigcal_cli_option options[] = {
 struct request {
     struct eigcal_view_request req;
     const char *pos[3];
-    double fill;
+    int fill, quality;
     size_t max_bytes;
     int covered_only, grey;
-    long quality;
     struct eigcal_viewcam_request cam;
 };
 
@@ -193,33 +192,20 @@ struct request {
 static int take(void *user, int i, const char *arg, const char *v)
 {
     struct request *q = user;
-    switch (i) {
-    case OPT_VIEW:
-        if (eigcal_cli_view_option(TOOL, arg, v, &q->req) == 2) return 2;
-        break;
-    case OPT_FILL:
-        if (eigcal_cli_parse_double(v, &q->fill) || q->fill < 0.0 || q->fill > 255.0
-            || q->fill != floor(q->fill))
-            return eigcal_cli_usage_error(TOOL, "--fill must be an integer 0..255", v);
-        break;
-    case OPT_MAX_BYTES:
-        if (eigcal_tool_max_bytes(TOOL, v, &q->max_bytes)) return 2;
-        break;
-    case OPT_COVERED_ONLY:
-        q->covered_only = 1;
-        break;
-    case OPT_GREY:
-        q->grey = 1;
-        break;
-    case OPT_QUALITY:
-        if (eigcal_cli_parse_long(v, 1, 100, &q->quality) != 0)
-            return eigcal_cli_usage_error(TOOL, "--quality must be an integer 1..100", v);
-        break;
-    case OPT_CAMERA:
-        if (eigcal_viewcam_cli_option(TOOL, arg, v, &q->cam) != 0) return 2;
-        break;
-    }
-    return 0;
+    const struct eigcal_cli_number numbers[] = {
+        {OPT_FILL, 0.0, 255.0, NULL, &q->fill, "--fill must be an integer 0..255", 0},
+        {OPT_QUALITY, 1.0, 100.0, NULL, &q->quality, "--quality must be an integer 1..100",
+         EIGCAL_CLI_STRICT},
+        {0, 0.0, 0.0, NULL, NULL, NULL, 0}};
+    if (i == OPT_VIEW)
+        return eigcal_cli_view_option(TOOL, arg, v, &q->req) == 2 ? 2 : 0;
+    if (i == OPT_MAX_BYTES)
+        return eigcal_tool_max_bytes(TOOL, v, &q->max_bytes) ? 2 : 0;
+    if (i == OPT_CAMERA)
+        return eigcal_viewcam_cli_option(TOOL, arg, v, &q->cam) != 0 ? 2 : 0;
+    q->covered_only |= i == OPT_COVERED_ONLY;
+    q->grey |= i == OPT_GREY;
+    return eigcal_cli_number_option(TOOL, numbers, i, v) == 2 ? 2 : 0;
 }
 
 int main(int argc, char **argv)
@@ -228,7 +214,7 @@ int main(int argc, char **argv)
     struct eigcal_named_view views[EIGCAL_LUT_MAX_VIEWS];
     struct eigcal_view_bounds bounds;
     struct eigcal_img8 in;
-    struct request q = {.pos = {NULL, NULL, NULL}, .fill = 0.0,
+    struct request q = {.pos = {NULL, NULL, NULL}, .fill = 0,
                         .max_bytes = EIGCAL_LUT_DEFAULT_MAX_BYTES, .covered_only = 0,
                         .grey = 0, .quality = -1, .cam = {NULL, -1}};
     char err[1024];
@@ -238,10 +224,9 @@ int main(int argc, char **argv)
 
     q.req.kind = EIGCAL_VIEW_PERSPECTIVE;
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    eigcal_cli_operands(&cli, q.pos, 3, "too many arguments");
+    eigcal_cli_operands(&cli, q.pos, 3, "too many arguments", "expected CALIB.json IN.png OUT.png");
     if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
         return rc;
-    if (!q.pos[2]) return eigcal_cli_usage_error(TOOL, "expected CALIB.json IN.png OUT.png", NULL);
     if (eigcal_cli_view_check(TOOL, &q.req) != 0)
         return 2;
     if (out_kind(q.pos[2]) < 0)
@@ -286,7 +271,7 @@ int main(int argc, char **argv)
         return 1;
     }
     status = render_and_write(&calib, &in, views, nviews, &bounds, q.pos[2], (uint8_t)q.fill,
-                              q.max_bytes, q.quality < 0 ? EIGCAL_JPEG_DEFAULT_QUALITY : (int)q.quality);
+                              q.max_bytes, q.quality < 0 ? EIGCAL_JPEG_DEFAULT_QUALITY : q.quality);
     if (status != 0 && q.cam.path) eigcal_viewcam_remove(q.cam.path, views, nviews);
     eigcal_img8_free(&in);
     return status;

@@ -77,22 +77,21 @@ int main(int argc, char **argv)
     static struct eigcal_calib calib;
     struct eigcal_lineset ls;
     struct eigcal_validate_result v;
-    struct request q = {.args = {NULL, NULL}, .json = NULL, .report = NULL};
+    struct request q = {.args = {NULL, NULL}, .json = NULL, .report = NULL,
+                        .meta = eigcal_validate_meta_default()};
     struct eigcal_cli cli;
     char err[4200], why[256], plots[2][EIGCAL_TOOL_PATH_LEN];
     const char *calib_path, *input;
     int k, verdict, quiet, rc;
 
-    q.meta = eigcal_validate_meta_default();
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    eigcal_cli_operands(&cli, q.args, 2, "more than two arguments given");
+    eigcal_cli_operands(&cli, q.args, 2, "more than two arguments given",
+                        "give a calibration file and a lines file or session folder");
     if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
         return rc;
+    quiet = cli.quiet;
     calib_path = q.args[0];
     input = q.args[1];
-    if (!input)
-        return eigcal_cli_usage_error(TOOL, "give a calibration file and a lines file or session folder", NULL);
-    quiet = cli.quiet;
 
     /* Outputs first: nothing is worth computing that cannot be written. */
     if (eigcal_tool_check_outputs(TOOL, q.json, q.report) != 0 ||

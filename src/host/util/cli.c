@@ -285,11 +285,13 @@ static int cli_exit(struct eigcal_cli *c, int status)
     return EIGCAL_CLI_EXIT;
 }
 
-void eigcal_cli_operands(struct eigcal_cli *c, const char **slots, int n, const char *too_many)
+void eigcal_cli_operands(struct eigcal_cli *c, const char **slots, int n, const char *too_many,
+                         const char *too_few)
 {
     c->operands = slots;
     c->noperands = n;
     c->too_many = too_many;
+    c->too_few = too_few;
 }
 
 int eigcal_cli_parse(struct eigcal_cli *c, eigcal_cli_take_fn take, void *user)
@@ -305,6 +307,8 @@ int eigcal_cli_parse(struct eigcal_cli *c, eigcal_cli_take_fn take, void *user)
         if (rc != 0)
             return rc;
     }
+    if (c->operands != NULL && c->noperands > 0 && c->operands[c->noperands - 1] == NULL)
+        return eigcal_cli_usage_error(c->tool, c->too_few, NULL);
     return -1;
 }
 

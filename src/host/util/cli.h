@@ -200,7 +200,7 @@ struct eigcal_cli {
     int quiet;                               /* 1 after -q or --quiet */
     const char **operands; /* eigcal_cli_operands: where eigcal_cli_parse puts operands */
     int noperands;
-    const char *too_many;
+    const char *too_many, *too_few;
 };
 
 /* Start the loop over argv[1..argc-1] with the options of table opts (ended by a NULL name);
@@ -230,13 +230,15 @@ typedef int (*eigcal_cli_take_fn)(void *user, int id, const char *arg, const cha
  *   }
  *   ...
  *   eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
- *   eigcal_cli_operands(&cli, q.files, 2, "more than two files given");
+ *   eigcal_cli_operands(&cli, q.files, 2, "more than two files given", "give two files");
  *   if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0) return rc; */
 int eigcal_cli_parse(struct eigcal_cli *c, eigcal_cli_take_fn take, void *user);
 
 /* For eigcal_cli_parse: the operands into the first NULL of slots[0..n-1], one more the
- * usage error "TOOL: error: TOO_MANY: ARG" (eigcal_cli_operand). */
-void eigcal_cli_operands(struct eigcal_cli *c, const char **slots, int n, const char *too_many);
+ * usage error "TOOL: error: TOO_MANY: ARG" (eigcal_cli_operand); after the last argument a
+ * slot still NULL is the usage error "TOOL: error: TOO_FEW" (every slot is required). */
+void eigcal_cli_operands(struct eigcal_cli *c, const char **slots, int n, const char *too_many,
+                         const char *too_few);
 
 /* The value v of option opt into *out when it is not empty; else 2 after the usage error
  * "TOOL: error: OPT needs WHAT" (eigcal_cli_text(TOOL, "--json", v, "a file name", &json)).
