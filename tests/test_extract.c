@@ -462,6 +462,34 @@ static void test_edges_keep_large_components(void **state)
 
 /* ---- rendered frames -------------------------------------------------------------------- */
 
+/* The offsets of one frame's contour printed as what, and the bounds every accuracy case
+ * holds: more than min_n points, none off the screen, mean |offset| <= 0.05 px, RMS <= 0.15 px. */
+static void check_offsets(const char *what, const struct offsets *acc, double g, long min_n)
+{
+    printf("    %s: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS %.4f px (gamma %.3f)\n",
+           what, acc->n, acc->mean, acc->mabs, acc->rms, g);
+    assert_true(acc->n > min_n);
+    assert_int_equal(acc->outside, 0);
+    assert_true(acc->mabs <= 0.05);
+    assert_true(acc->rms <= 0.15);
+}
+
+/* The fisheye, its 10 screen positions and a renderer with the default options in o
+ * (supersample > 0 replaces theirs). */
+static struct eigcal_renderer *fisheye_scene(struct eigcal_model *lens,
+                                             struct eigcal_screen scr[10],
+                                             struct eigcal_render_options *o, int supersample)
+{
+    struct eigcal_renderer *r = NULL;
+    fisheye(lens);
+    assert_int_equal(eigcal_render_positions(lens, 10, 60.0, scr), 10);
+    eigcal_render_options_default(o);
+    if (supersample > 0)
+        o->supersample = supersample;
+    assert_int_equal(eigcal_renderer_create(lens, W, H, o, &r), EIGCAL_OK);
+    return r;
+}
+
 /* Accuracy on straight edges (a perspective lens): the contour lies on the true line. */
 static void test_extract_accuracy_straight_edges(void **state)
 {
@@ -478,13 +506,8 @@ static void test_extract_accuracy_straight_edges(void **state)
     eigcal_render_options_default(&o); /* blur 0.8 px, noise 2 levels, gamma 2.2 */
     assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
     accuracy_at(&lens, &sc, r, &o, 1, &acc, &g);
-    printf("    straight edges: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS %.4f px "
-           "(gamma %.3f)\n", acc.n, acc.mean, acc.mabs, acc.rms, g);
-    assert_true(acc.n > 3000);
-    assert_int_equal(acc.outside, 0);
+    check_offsets("straight edges", &acc, g, 3000);
     assert_true(fabs(acc.mean) <= 0.05);
-    assert_true(acc.mabs <= 0.05);
-    assert_true(acc.rms <= 0.15);
     eigcal_renderer_free(r);
 }
 
@@ -496,27 +519,19 @@ static void test_extract_accuracy_fisheye(void **state)
     struct eigcal_model lens;
     struct eigcal_screen scr[10];
     struct eigcal_render_options o;
-    struct eigcal_renderer *r = NULL;
     static const int pos[3] = {0, 2, 4};
-    fisheye(&lens);
-    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    eigcal_render_options_default(&o);
-    assert_true(o.noise_sigma == 2.0 && o.blur_sigma == 0.8);
     /* 6 x 6 samples a pixel: with 4 x 4 the rendered image of an edge along a pixel row
      * itself moves in steps of 1/4 px (errors of up to 0.125 px that are the renderer's). */
-    o.supersample = 6;
-    assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
+    struct eigcal_renderer *r = fisheye_scene(&lens, scr, &o, 6);
+    assert_true(o.noise_sigma == 2.0 && o.blur_sigma == 0.8);
     for (int i = 0; i < 3; i++) {
         struct offsets acc;
+        char what[32];
         double g;
         accuracy_at(&lens, &scr[pos[i]], r, &o, 1, &acc, &g);
-        printf("    fisheye position %d: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS "
-               "%.4f px (gamma %.3f)\n", pos[i], acc.n, acc.mean, acc.mabs, acc.rms, g);
-        assert_true(acc.n > 1500);
-        assert_int_equal(acc.outside, 0);
+        snprintf(what, sizeof what, "fisheye position %d", pos[i]);
+        check_offsets(what, &acc, g, 1500);
         assert_true(fabs(acc.mean) <= 0.05);
-        assert_true(acc.mabs <= 0.05);
-        assert_true(acc.rms <= 0.15);
         assert_true(fabs(g - 2.2) < 0.15);
     }
     eigcal_renderer_free(r);
@@ -561,20 +576,11 @@ static void test_extract_without_references(void **state)
     struct eigcal_model lens;
     struct eigcal_screen scr[10];
     struct eigcal_render_options o;
-    struct eigcal_renderer *r = NULL;
+    struct eigcal_renderer *r = fisheye_scene(&lens, scr, &o, 0);
     struct offsets acc;
     double g;
-    fisheye(&lens);
-    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    eigcal_render_options_default(&o);
-    assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
     accuracy_at(&lens, &scr[2], r, &o, 0, &acc, &g);
-    printf("    no references: %ld points, mean %+.4f px, mean |offset| %.4f px, RMS %.4f px "
-           "(gamma %.3f)\n", acc.n, acc.mean, acc.mabs, acc.rms, g);
-    assert_true(acc.n > 1000);
-    assert_int_equal(acc.outside, 0);
-    assert_true(acc.mabs <= 0.05);
-    assert_true(acc.rms <= 0.15);
+    check_offsets("no references", &acc, g, 1000);
     eigcal_renderer_free(r);
 }
 
