@@ -2,6 +2,7 @@
  * stays in the frame, the fit's advice ranks positions by the expected reduction of the
  * image-position uncertainty, its prediction matches a refit, and (EIGCAL_LONG) following
  * it for 8 positions is at least as accurate as a plain spread of incidence angles. */
+#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -240,6 +241,21 @@ static void test_advice_followed_vs_spread(void **state)
     assert_true(worst[0] <= worst[1]);
 }
 
+/* Too early for the fit's advice (no fit: too few lines; a fit but no covariance): the
+ * advice is refused with -EINVAL and says which, so that the capture falls back to cells. */
+static void test_advise_refuses_without_fit(void **state)
+{
+    struct eigcal_lineset ls;
+    struct eigcal_capture_advice adv;
+    char err[256];
+    (void)state;
+    eigcal_lineset_init(&ls, 640, 480);
+    err[0] = '\0';
+    assert_int_equal(eigcal_capture_advise(&ls, 180.0, &adv, err, sizeof err), -EINVAL);
+    assert_string_equal(err, "no fit yet");
+    eigcal_lineset_free(&ls);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -247,6 +263,7 @@ int main(void)
         cmocka_unit_test(test_position_std_oracle),
         cmocka_unit_test(test_advise_goes_where_the_fit_is_weak),
         cmocka_unit_test(test_advice_followed_vs_spread),
+        cmocka_unit_test(test_advise_refuses_without_fit),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
