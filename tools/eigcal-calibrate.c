@@ -152,91 +152,99 @@ static int word(const char *v, const char *const *names)
     return -1;
 }
 
-/* Parse argv into o, input, output and report_dir. Returns -1 to go on, or an exit status. */
-static int parse(int argc, char **argv, struct eigcal_pipeline_options *o, const char **input,
-                 const char **output, const char **report_dir, int *quiet)
+/* Where the options go. */
+struct request {
+    struct eigcal_pipeline_options *o;
+    const char **output, **report_dir, *ortho_opt;
+};
+
+/* One option into the request (user). */
+static int take(void *user, int k, const char *arg, const char *v)
 {
     static const char *const ortho[] = {"auto", "plain", "skew", "downweight", NULL};
     static const int ortho_v[] = {EIGCAL_PIPELINE_ORTHO_AUTO, EIGCAL_PIPELINE_ORTHO_PLAIN,
                                   EIGCAL_PIPELINE_ORTHO_SKEW, EIGCAL_PIPELINE_ORTHO_DOWNWEIGHT};
     static const char *const weights[] = {"statistical", "variance", "initial", NULL};
-    static const int weights_v[] = {EIGCAL_WEIGHT_STATISTICAL, EIGCAL_WEIGHT_VARIANCE,
-                                    EIGCAL_WEIGHT_INITIAL};
+    static const int weights_v[] = {EIGCAL_WEIGHT_STATISTICAL, EIGCAL_WEIGHT_VARIANCE, EIGCAL_WEIGHT_INITIAL};
     static const char *const sets[] = {"c", "cp", "cpo", NULL};
-    struct eigcal_cli cli;
-    const char *ortho_opt = NULL;
-    int k, i;
+    struct request *q = user;
+    int i;
     long l;
+    switch (k) {
+    case OPT_OUT: *q->output = v; break;
+    case OPT_REPORT: *q->report_dir = v; break;
+    case OPT_FIX_CENTER: q->o->fix_center = 1; break;
+    case OPT_PAPER_J1: q->o->paper_j1 = 1; break;
+    case OPT_NO_REJECT: q->o->reject = 0; break;
+    case OPT_ALLOW_DEGENERATE: q->o->allow_degenerate = 1; break;
+    case OPT_NO_RESAMPLE: q->o->resample = 0; break;
+    case OPT_NO_ROBUST_ORTHO:
+    case OPT_ROBUST_ORTHO:
+        i = k == OPT_NO_ROBUST_ORTHO ? 1 : word(v, ortho);
+        if (i < 0)
+            return eigcal_cli_usage_error(TOOL, "--robust-ortho takes auto, skew, downweight or plain", v);
+        q->o->robust_ortho = ortho_v[i];
+        q->ortho_opt = arg;
+        break;
+    case OPT_DEGREE:
+        if (!strcmp(v, "auto")) q->o->degree = -1;
+        else if (eigcal_cli_parse_long(v, 0, EIGCAL_MAX_DEGREE, &l))
+            return eigcal_cli_usage_error(TOOL, "--degree takes auto or 0..13", v);
+        else q->o->degree = (int)l;
+        break;
+    case OPT_BASE:
+        q->o->projection = eigcal_projection_from_name(v);
+        if (q->o->projection < 0)
+            return eigcal_cli_usage_error(TOOL, "unknown base projection (stereographic, "
+                                          "equidistant, equisolid, orthographic, perspective)", v);
+        break;
+    case OPT_CONSTRAINTS:
+        if (word(v, sets) < 0)
+            return eigcal_cli_usage_error(TOOL, "--constraints takes c, cp or cpo", v);
+        q->o->use = EIGCAL_USE_COLLINEAR | (strchr(v, 'p') ? EIGCAL_USE_PARALLEL : 0u) |
+                 (strchr(v, 'o') ? EIGCAL_USE_ORTHO : 0u);
+        break;
+    case OPT_FOV_GUESS:
+        if (eigcal_cli_parse_double(v, &q->o->fov_deg) || !(q->o->fov_deg > 10.0 && q->o->fov_deg < 360.0))
+            return eigcal_cli_usage_error(TOOL, "--fov-guess takes degrees in 10..360", v);
+        break;
+    case OPT_CENTER:
+        if (!v || sscanf(v, "%lf,%lf", &q->o->center[0], &q->o->center[1]) != 2 || !isfinite(q->o->center[0]) ||
+            !isfinite(q->o->center[1]))
+            return eigcal_cli_usage_error(TOOL, "--center takes X,Y in pixels", v);
+        q->o->have_center = 1;
+        break;
+    case OPT_MAX_ITER:
+        if (eigcal_cli_parse_long(v, 1, 100000, &l))
+            return eigcal_cli_usage_error(TOOL, "--max-iter takes 1..100000", v);
+        q->o->max_iter = (int)l;
+        break;
+    case OPT_WEIGHTING:
+        if ((i = word(v, weights)) < 0)
+            return eigcal_cli_usage_error(TOOL, "--weighting takes statistical, variance or initial", v);
+        q->o->weighting = weights_v[i];
+        break;
+    }
+    return 0;
+}
+
+/* Parse argv into o, input, output and report_dir. Returns -1 to go on, or an exit status. */
+static int parse(int argc, char **argv, struct eigcal_pipeline_options *o, const char **input,
+                 const char **output, const char **report_dir, int *quiet)
+{
+    struct request q = {o, output, report_dir, NULL};
+    struct eigcal_cli cli;
+    int rc;
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     cli.renamed = renamed;
-    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        const char *v = cli.value;
-        if (k == EIGCAL_CLI_EXIT) return cli.status;
-        if (k == EIGCAL_CLI_OPERAND && eigcal_cli_operand(TOOL, input, 1, cli.arg,
-                                                          "more than one input given"))
-            return 2;
-        switch (k) {
-        case OPT_OUT: *output = v; break;
-        case OPT_REPORT: *report_dir = v; break;
-        case OPT_FIX_CENTER: o->fix_center = 1; break;
-        case OPT_PAPER_J1: o->paper_j1 = 1; break;
-        case OPT_NO_REJECT: o->reject = 0; break;
-        case OPT_ALLOW_DEGENERATE: o->allow_degenerate = 1; break;
-        case OPT_NO_RESAMPLE: o->resample = 0; break;
-        case OPT_NO_ROBUST_ORTHO:
-        case OPT_ROBUST_ORTHO:
-            i = k == OPT_NO_ROBUST_ORTHO ? 1 : word(v, ortho);
-            if (i < 0)
-                return eigcal_cli_usage_error(TOOL, "--robust-ortho takes auto, skew, downweight or plain", v);
-            o->robust_ortho = ortho_v[i];
-            ortho_opt = cli.arg;
-            break;
-        case OPT_DEGREE:
-            if (!strcmp(v, "auto")) o->degree = -1;
-            else if (eigcal_cli_parse_long(v, 0, EIGCAL_MAX_DEGREE, &l))
-                return eigcal_cli_usage_error(TOOL, "--degree takes auto or 0..13", v);
-            else o->degree = (int)l;
-            break;
-        case OPT_BASE:
-            o->projection = eigcal_projection_from_name(v);
-            if (o->projection < 0)
-                return eigcal_cli_usage_error(TOOL, "unknown base projection (stereographic, "
-                                              "equidistant, equisolid, orthographic, perspective)", v);
-            break;
-        case OPT_CONSTRAINTS:
-            if (word(v, sets) < 0)
-                return eigcal_cli_usage_error(TOOL, "--constraints takes c, cp or cpo", v);
-            o->use = EIGCAL_USE_COLLINEAR | (strchr(v, 'p') ? EIGCAL_USE_PARALLEL : 0u) |
-                     (strchr(v, 'o') ? EIGCAL_USE_ORTHO : 0u);
-            break;
-        case OPT_FOV_GUESS:
-            if (eigcal_cli_parse_double(v, &o->fov_deg) || !(o->fov_deg > 10.0 && o->fov_deg < 360.0))
-                return eigcal_cli_usage_error(TOOL, "--fov-guess takes degrees in 10..360", v);
-            break;
-        case OPT_CENTER:
-            if (!v || sscanf(v, "%lf,%lf", &o->center[0], &o->center[1]) != 2 || !isfinite(o->center[0]) ||
-                !isfinite(o->center[1]))
-                return eigcal_cli_usage_error(TOOL, "--center takes X,Y in pixels", v);
-            o->have_center = 1;
-            break;
-        case OPT_MAX_ITER:
-            if (eigcal_cli_parse_long(v, 1, 100000, &l))
-                return eigcal_cli_usage_error(TOOL, "--max-iter takes 1..100000", v);
-            o->max_iter = (int)l;
-            break;
-        case OPT_WEIGHTING:
-            if ((i = word(v, weights)) < 0)
-                return eigcal_cli_usage_error(TOOL, "--weighting takes statistical, variance or initial", v);
-            o->weighting = weights_v[i];
-            break;
-        }
-    }
+    eigcal_cli_operands(&cli, input, 1, "more than one input given",
+                        "no input given (a lines file or a session folder)");
+    if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
+        return rc;
     *quiet = cli.quiet;
-    if (!*input)
-        return eigcal_cli_usage_error(TOOL, "no input given (a lines file or a session folder)", NULL);
     if (!*output) return eigcal_cli_usage_error(TOOL, "no output given: add -o CALIB.json", NULL);
-    if (ortho_opt && !(o->use & EIGCAL_USE_ORTHO))
-        return eigcal_cli_mode_error(TOOL, ortho_opt, "--constraints c or cp (no orthogonal pairs are fitted)");
+    if (q.ortho_opt && !(o->use & EIGCAL_USE_ORTHO))
+        return eigcal_cli_mode_error(TOOL, q.ortho_opt, "--constraints c or cp (no orthogonal pairs are fitted)");
     return -1;
 }
 
@@ -251,8 +259,7 @@ int main(int argc, char **argv)
     char err[4400];
     int rc, k;
 
-    rc = parse(argc, argv, &o, &input, &output, &report_dir, &ps.quiet);
-    if (rc >= 0) return rc;
+    if ((rc = parse(argc, argv, &o, &input, &output, &report_dir, &ps.quiet)) >= 0) return rc;
     if (eigcal_pipeline_check_outputs(output, report_dir, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         return 1;
@@ -266,8 +273,7 @@ int main(int argc, char **argv)
         eigcal_lineset_free(&ls);
         return 1;
     }
-    rc = eigcal_pipeline_run(&ls, &o, &r);
-    if (rc != 0) {
+    if (eigcal_pipeline_run(&ls, &o, &r) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", r.error);
         eigcal_pipeline_result_free(&r);
         eigcal_lineset_free(&ls);

@@ -131,11 +131,47 @@ static int position(const struct eigcal_model *lens, const struct eigcal_screen 
     return rc;
 }
 
+/* The command line. */
+struct request {
+    struct eigcal_effects fx;
+    struct eigcal_render_options o;
+    int npos, verbose;
+};
+
+/* One option or operand into the request (user). */
+static int take(void *user, int k, const char *arg, const char *v)
+{
+    struct request *q = user;
+    char err[512];
+    long l;
+    switch (k) {
+    case EIGCAL_CLI_OPERAND:
+        return eigcal_cli_usage_errorf(TOOL, "unexpected argument '%s'", arg);
+    case OPT_EFFECT:
+        if (eigcal_effects_parse(&q->fx, v, err, sizeof err) != 0)
+            return eigcal_cli_usage_errorf(TOOL, "bad --effect: %s", err);
+        break;
+    case OPT_POSITIONS:
+        if (eigcal_cli_parse_long(v, 2, 100, &l) != 0)
+            return eigcal_cli_usage_errorf(TOOL, "bad --positions '%s': 2..100", v);
+        q->npos = (int)l;
+        break;
+    case OPT_SEED:
+        if (eigcal_cli_parse_long(v, 0, 2147483647L, &l) != 0)
+            return eigcal_cli_usage_errorf(TOOL, "bad --seed '%s'", v);
+        q->o.seed = (unsigned long)l;
+        break;
+    case OPT_VERBOSE:
+        q->verbose = 1;
+        break;
+    }
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     static const double angles[4] = {0.0, 45.0, 90.0, 135.0};
-    struct eigcal_effects fx;
-    struct eigcal_render_options o;
+    struct request q = {.npos = 10, .verbose = 0};
     struct eigcal_model lens;
     struct eigcal_screen *scr = NULL;
     struct eigcal_renderer *r = NULL;
@@ -146,40 +182,16 @@ int main(int argc, char **argv)
     struct eigcal_compare_result cmp;
     struct tally t = {0.0, 0.0, 0, 0, 0};
     struct eigcal_cli cli;
-    int npos = 10, verbose = 0, k, status = 1;
-    double theta_vis;
+    int status = 1, rc;
     char err[512];
-    long l;
+    double theta_vis;
 
-    eigcal_effects_default(&fx);
-    eigcal_render_options_default(&o);
+    eigcal_effects_default(&q.fx);
+    eigcal_render_options_default(&q.o);
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
-    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        switch (k) {
-        case EIGCAL_CLI_EXIT:
-            return cli.status;
-        case EIGCAL_CLI_OPERAND:
-            return eigcal_cli_usage_errorf(TOOL, "unexpected argument '%s'", cli.arg);
-        case OPT_EFFECT:
-            if (eigcal_effects_parse(&fx, cli.value, err, sizeof err) != 0)
-                return eigcal_cli_usage_errorf(TOOL, "bad --effect: %s", err);
-            break;
-        case OPT_POSITIONS:
-            if (eigcal_cli_parse_long(cli.value, 2, 100, &l) != 0)
-                return eigcal_cli_usage_errorf(TOOL, "bad --positions '%s': 2..100", cli.value);
-            npos = (int)l;
-            break;
-        case OPT_SEED:
-            if (eigcal_cli_parse_long(cli.value, 0, 2147483647L, &l) != 0)
-                return eigcal_cli_usage_errorf(TOOL, "bad --seed '%s'", cli.value);
-            o.seed = (unsigned long)l;
-            break;
-        case OPT_VERBOSE:
-            verbose = 1;
-            break;
-        }
-    }
-    o.effects = &fx;
+    if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
+        return rc;
+    q.o.effects = &q.fx;
     /* The eigcal-synth default lens at 640x480: stereographic, 216 degrees diagonal. */
     if (eigcal_model_init(&lens, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 321.3, 238.2, 150.0) != 0 ||
         eigcal_model_set_degree(&lens, 2) != 0)
@@ -188,26 +200,26 @@ int main(int argc, char **argv)
     lens.a[1] = 0.002;
     eigcal_lineset_init(&ls, 640, 480);
     memset(&res, 0, sizeof res);
-    scr = calloc((size_t)npos, sizeof *scr);
+    scr = calloc((size_t)q.npos, sizeof *scr);
     if (scr == NULL || eigcal_render_visible_theta(&lens, 640, 480, &theta_vis) != 0 ||
-        eigcal_render_positions_upto(&lens, npos, 60.0, theta_vis, scr) != npos ||
-        eigcal_renderer_create(&lens, 640, 480, &o, &r) != 0) {
+        eigcal_render_positions_upto(&lens, q.npos, 60.0, theta_vis, scr) != q.npos ||
+        eigcal_renderer_create(&lens, 640, 480, &q.o, &r) != 0) {
         fprintf(stderr, TOOL ": error: cannot set up the renderer\n");
         goto done;
     }
-    for (int p = 0; p < npos; p++) {
+    for (int p = 0; p < q.npos; p++) {
         struct eigcal_grayf f[6];
         int ok = 1;
         memset(f, 0, sizeof f);
         for (int i = 0; i < 6 && ok; i++) {
             int pat = i == 0 ? EIGCAL_PATTERN_WHITE : i == 1 ? EIGCAL_PATTERN_BLACK
                                                              : EIGCAL_PATTERN_STRIPES;
-            o.frame = 6 * p + i;
-            ok = eigcal_renderer_frame(r, &scr[p], pat, i < 2 ? 0.0 : angles[i - 2], PERIOD, &o,
+            q.o.frame = 6 * p + i;
+            ok = eigcal_renderer_frame(r, &scr[p], pat, i < 2 ? 0.0 : angles[i - 2], PERIOD, &q.o,
                                        &f[i]) == 0;
         }
         if (ok)
-            ok = position(&lens, &scr[p], &fx, p, f, angles, &ls, &t, verbose) == 0;
+            ok = position(&lens, &scr[p], &q.fx, p, f, angles, &ls, &t, q.verbose) == 0;
         for (int i = 0; i < 6; i++)
             eigcal_grayf_free(&f[i]);
         if (!ok) {
@@ -229,7 +241,7 @@ int main(int argc, char **argv)
            cmp.overall.max_px, t.left_out);
     for (int w = 0; w < res.nwarnings; w++) {
         printf("%s%d", w ? "," : "", res.warnings[w].code);
-        if (verbose)
+        if (q.verbose)
             fprintf(stderr, TOOL ": calibration warning: %s\n", res.warnings[w].text);
     }
     int curved = 0;

@@ -82,12 +82,41 @@ static const char *take(int k, const char *arg, const char *val,
     return bad;
 }
 
+/* The parse's state: where the options go and which were given. */
+struct parse_state {
+    struct eigcal_capture_options *o;
+    struct eigcal_capture_args *a;
+    const struct eigcal_cli_number *numbers;
+    const char *given[OPT_COVERAGE + 1];
+    int screen;
+};
+
+/* One argument of the loop (eigcal_cli_take_fn). */
+static int take_arg(void *user, int k, const char *arg, const char *val)
+{
+    struct parse_state *p = user;
+    const char *bad = NULL;
+    int rc;
+    if (k == EIGCAL_CLI_OPERAND)
+        return eigcal_cli_usage_errorf(TOOL, "unexpected argument '%s'", arg);
+    if (k < 0)
+        return 0;
+    p->given[k] = arg;
+    p->screen |= k == OPT_SIZE && strcmp(arg, "--screen") == 0;
+    if (k == OPT_RESUME) p->o->resume = 1;
+    else if (k == OPT_NO_LOCK) p->o->lock = 0;
+    else if (k == OPT_NO_FEEDBACK) p->o->feedback = 0;
+    else if ((rc = eigcal_cli_number_option(TOOL, p->numbers, k, val)) == 2) return 2;
+    else if (rc == 0) bad = take(k, arg, val, p->o, p->a);
+    return bad != NULL ? eigcal_cli_usage_errorf(TOOL, bad, val) : 0;
+}
+
 int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
                               struct eigcal_capture_options *o, struct eigcal_capture_args *a)
 {
     struct eigcal_cli cli;
-    const char *given[OPT_COVERAGE + 1];
-    int k, screen = 0, rc;
+    struct parse_state p;
+    int rc;
     const int S = EIGCAL_CLI_STRICT, SO = EIGCAL_CLI_STRICT | EIGCAL_CLI_OPEN_LO;
     const struct eigcal_cli_number numbers[] = {
         {OPT_WAIT_BROWSER, 0.0, 86400.0, &a->wait_browser, NULL,
@@ -103,7 +132,10 @@ int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
         {OPT_LENS_FOV, 0.0, 360.0, &o->fov, NULL, "--lens-fov wants degrees in (0, 360], not '%s'", SO},
         {0, 0.0, 0.0, NULL, NULL, NULL, 0}};
     memset(a, 0, sizeof *a);
-    memset(given, 0, sizeof given);
+    memset(&p, 0, sizeof p);
+    p.o = o;
+    p.a = a;
+    p.numbers = numbers;
     a->device = "/dev/video0";
     a->screen_w = 1920;
     a->screen_h = 1080;
@@ -114,22 +146,8 @@ int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     cli.unknown_fmt = "unknown option %s";
     cli.renamed = renamed;
-    while ((k = eigcal_cli_next(&cli)) != EIGCAL_CLI_END) {
-        const char *bad = NULL;
-        if (k == EIGCAL_CLI_EXIT)
-            return cli.status;
-        if (k == EIGCAL_CLI_OPERAND)
-            return eigcal_cli_usage_errorf(TOOL, "unexpected argument '%s'", cli.arg);
-        given[k] = cli.arg;
-        screen |= k == OPT_SIZE && strcmp(cli.arg, "--screen") == 0;
-        if (k == OPT_RESUME) o->resume = 1;
-        else if (k == OPT_NO_LOCK) o->lock = 0;
-        else if (k == OPT_NO_FEEDBACK) o->feedback = 0;
-        else if ((rc = eigcal_cli_number_option(TOOL, numbers, k, cli.value)) == 2) return 2;
-        else if (rc == 0) bad = take(k, cli.arg, cli.value, o, a);
-        if (bad != NULL)
-            return eigcal_cli_usage_errorf(TOOL, bad, cli.value);
-    }
+    if ((rc = eigcal_cli_parse(&cli, take_arg, &p)) >= 0)
+        return rc;
     a->quiet = cli.quiet;
     if (o->outdir == NULL)
         return eigcal_cli_usage_errorf(TOOL, "%s", "no session folder: give -o SESSION");
@@ -141,15 +159,15 @@ int eigcal_capture_args_parse(int argc, char **argv, void (*usage)(FILE *),
         return eigcal_cli_usage_errorf(
             TOOL, "%s", "--interval needs a screen the tool drives (with --display none someone "
             "shows each pattern)");
-    a->screen_given = screen;
+    a->screen_given = p.screen;
     a->screen.wait_browser = a->wait_browser;
-    if (given[OPT_WAIT_BROWSER] && a->screen.kind != EIGCAL_SCREEN_HTTP)
+    if (p.given[OPT_WAIT_BROWSER] && a->screen.kind != EIGCAL_SCREEN_HTTP)
         return eigcal_cli_mode_error(TOOL, "--wait-browser", "a --display other than http:");
-    if ((a->screen.kind == EIGCAL_SCREEN_FB || a->screen.kind == EIGCAL_SCREEN_DRM) && screen)
+    if ((a->screen.kind == EIGCAL_SCREEN_FB || a->screen.kind == EIGCAL_SCREEN_DRM) && p.screen)
         return eigcal_cli_mode_error(TOOL, "--screen", "--display fb: or drm: (the screen's "
                                      "own size is used)");
-    if (!o->feedback && (given[OPT_COVERAGE] || given[OPT_LENS_FOV]))
-        return eigcal_cli_mode_error(TOOL, given[OPT_COVERAGE] ? "--coverage" : "--lens-fov",
+    if (!o->feedback && (p.given[OPT_COVERAGE] || p.given[OPT_LENS_FOV]))
+        return eigcal_cli_mode_error(TOOL, p.given[OPT_COVERAGE] ? "--coverage" : "--lens-fov",
                                      "--no-feedback (no coverage is measured)");
     return -1;
 }
