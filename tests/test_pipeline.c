@@ -419,10 +419,7 @@ static void test_refuse_stretch_without_ortho(void **state)
     struct eigcal_pipeline_result r;
     char err[256];
     (void)state;
-    eigcal_model_init(&lens, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 321.3, 238.2, 150.0);
-    eigcal_model_set_degree(&lens, 2);
-    lens.a[0] = -0.01;
-    lens.a[1] = 0.002;
+    assert_int_equal(tu_stereo2(&lens, 150.0, 321.3, 238.2, 150.0, -0.01, 0.002), EIGCAL_OK);
     so.noise = 0.1;
     so.seed = 3;
     so.positions = 4;
