@@ -1,6 +1,7 @@
 /* Tests of host/lines_io (the lines file reader, writer and builder) and host/atomic. */
 #include <dirent.h>
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -659,6 +660,49 @@ static void test_atomic_commit_replaces(void **state)
     tu_remove_tmpdir(dir);
 }
 
+/* A device or a FIFO is written in place at commit, never replaced by a rename: /dev/null
+ * stays a character device (as root a rename would make it a regular file) and a FIFO's
+ * reader gets the whole content; nothing is written there before the commit. */
+static void test_atomic_special_files_written_in_place(void **state)
+{
+    char dir[512], path[600], tmp[700], buf[64];
+    struct stat st;
+    ssize_t n;
+    int rfd;
+    FILE *f;
+
+    (void)state;
+    f = eigcal_atomic_open("/dev/null", tmp, sizeof tmp);
+    assert_non_null(f);
+    assert_string_equal(tmp, "");
+    fputs("discarded", f);
+    assert_int_equal(eigcal_atomic_commit(f, tmp, "/dev/null"), 0);
+    assert_int_equal(stat("/dev/null", &st), 0);
+    assert_true(S_ISCHR(st.st_mode));
+
+    tu_make_tmpdir(dir, sizeof dir, "lines");
+    snprintf(path, sizeof path, "%s/fifo", dir);
+    assert_int_equal(mkfifo(path, 0600), 0);
+    rfd = open(path, O_RDONLY | O_NONBLOCK);
+    assert_true(rfd >= 0);
+    f = eigcal_atomic_open(path, tmp, sizeof tmp);
+    assert_non_null(f);
+    assert_string_equal(tmp, "");
+    fputs("whole content", f);
+    fflush(f);
+    assert_int_equal(read(rfd, buf, sizeof buf), 0); /* nothing before the commit */
+    assert_int_equal(eigcal_atomic_commit(f, tmp, path), 0);
+    n = read(rfd, buf, sizeof buf - 1);
+    assert_int_equal(n, 13);
+    buf[n] = '\0';
+    assert_string_equal(buf, "whole content");
+    close(rfd);
+    assert_int_equal(stat(path, &st), 0);
+    assert_true(S_ISFIFO(st.st_mode));
+    assert_int_equal(tu_count_entries(dir), 1);
+    tu_remove_tmpdir(dir);
+}
+
 /* Open fails cleanly (NULL, errno) for a missing folder or a too-small name buffer; a
  * failed rename returns -errno and removes the temporary. */
 static void test_atomic_failures(void **state)
@@ -707,6 +751,7 @@ int main(void)
         cmocka_unit_test(test_write_missing_dir_fails),
         cmocka_unit_test(test_atomic_abort_leaves_nothing),
         cmocka_unit_test(test_atomic_commit_replaces),
+        cmocka_unit_test(test_atomic_special_files_written_in_place),
         cmocka_unit_test(test_atomic_failures),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -9,6 +9,14 @@
 #include <sys/types.h>
 #include <unistd.h>
 
+/* 1 when path names an existing file that is neither regular nor a directory (a character
+ * or block device, a FIFO, a socket): it is written in place, never replaced. */
+static int is_special(const char *path)
+{
+    struct stat sb;
+    return stat(path, &sb) == 0 && !S_ISREG(sb.st_mode) && !S_ISDIR(sb.st_mode);
+}
+
 FILE *eigcal_atomic_open(const char *path, char *tmp_path, size_t tmp_len)
 {
     static const char suffix[] = ".tmpXXXXXX";
@@ -21,9 +29,10 @@ FILE *eigcal_atomic_open(const char *path, char *tmp_path, size_t tmp_len)
         errno = EINVAL;
         return NULL;
     }
-    if (strcmp(path, EIGCAL_ATOMIC_STDOUT) == 0) {
-        /* stdout: the output is held in an anonymous file until commit copies it, so that a
-         * failure writes nothing there either */
+    if (strcmp(path, EIGCAL_ATOMIC_STDOUT) == 0 || is_special(path)) {
+        /* stdout, or a device or pipe (/dev/null, a FIFO): the output is held in an anonymous
+         * file until commit copies it, so that a failure writes nothing there either (and a
+         * rename never replaces the device node: as root it would) */
         if (tmp_len < 1) {
             errno = ENAMETOOLONG;
             return NULL;
@@ -93,18 +102,35 @@ static void sync_parent_dir(const char *path)
     (void)close(fd);
 }
 
-/* The stdout case of commit: copy the anonymous file f to stdout and close it. */
-static int commit_stdout(FILE *f)
+/* The stdout and device cases of commit: copy the anonymous file f to out (stdout, or the
+ * device opened for writing) and close f. */
+static int commit_copy(FILE *f, FILE *out)
 {
     char buf[8192];
     size_t n;
     int rc = ferror(f) || fflush(f) != 0 || fseek(f, 0L, SEEK_SET) != 0 ? -EIO : 0;
     while (rc == 0 && (n = fread(buf, 1, sizeof buf, f)) > 0)
-        if (fwrite(buf, 1, n, stdout) != n) rc = errno ? -errno : -EIO;
+        if (fwrite(buf, 1, n, out) != n) rc = errno ? -errno : -EIO;
     if (rc == 0 && ferror(f)) rc = -EIO;
     fclose(f);
     errno = 0;
-    if (fflush(stdout) != 0 && rc == 0) rc = errno ? -errno : -EIO;
+    if (fflush(out) != 0 && rc == 0) rc = errno ? -errno : -EIO;
+    return rc;
+}
+
+/* The device case of commit: open path for writing in place (no creation) and copy. */
+static int commit_special(FILE *f, const char *path)
+{
+    int rc;
+    FILE *out = fopen(path, "wb"); /* (truncation means nothing to a device or a FIFO) */
+    if (out == NULL) {
+        rc = errno ? -errno : -EIO;
+        fclose(f);
+        return rc;
+    }
+    rc = commit_copy(f, out);
+    errno = 0;
+    if (fclose(out) != 0 && rc == 0) rc = errno ? -errno : -EIO;
     return rc;
 }
 
@@ -120,8 +146,9 @@ int eigcal_atomic_commit(FILE *f, const char *tmp_path, const char *path)
             unlink(tmp_path);
         return -EINVAL;
     }
-    if (tmp_path[0] == '\0' && strcmp(path, EIGCAL_ATOMIC_STDOUT) == 0)
-        return commit_stdout(f);
+    if (tmp_path[0] == '\0')
+        return strcmp(path, EIGCAL_ATOMIC_STDOUT) == 0 ? commit_copy(f, stdout)
+                                                        : commit_special(f, path);
     if (ferror(f))
         rc = -EIO; /* an earlier fwrite failed and the caller did not notice */
     errno = 0;

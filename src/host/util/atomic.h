@@ -17,6 +17,9 @@
  * PATH "-" (EIGCAL_ATOMIC_STDOUT) is standard output: the content is held in an anonymous
  * temporary file (tmpfile) and copied to stdout by commit, so a failure before commit writes
  * nothing there; tmp_path is set to "". Tools whose output is not text refuse "-" first.
+ * A PATH that exists and is neither a regular file nor a directory (/dev/null, a FIFO, a
+ * device) is handled the same way and written in place at commit: a rename would replace the
+ * device node itself (as root, /dev/null would become a regular file).
  *
  * Host only (POSIX). Not safe against another process writing the same PATH at the same time
  * (the last rename wins, which is still a whole file).
