@@ -25,12 +25,14 @@ static size_t nwork;
 static unsigned use = EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS;
 static long nevals;
 
-static double now(void)
+static double clock_s(clockid_t id)
 {
     struct timespec t;
-    clock_gettime(CLOCK_MONOTONIC, &t);
+    clock_gettime(id, &t);
     return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
 }
+
+static double now(void) { return clock_s(CLOCK_MONOTONIC); }
 
 /* The cost at parameters c (a large value off the valid branch). */
 static double cost_at(const double *c)
@@ -115,7 +117,7 @@ int main(void)
     struct eigcal_model start, m;
     struct eigcal_lm_options o = eigcal_lm_options_default();
     struct eigcal_lm_report rep;
-    double c0[P], c[P], t0, t_ours, t_fd, t_nm, J_ours, J_fd, J_nm, one[3] = {1, 1, 1}, j0[3];
+    double c0[P], c[P], t0, t_ours = 0.0, t_fd, t_nm, J_ours, J_fd, J_nm, one[3] = {1, 1, 1}, j0[3];
     int it_fd, it_nm = 0, status, i;
     char err[256];
 
@@ -136,25 +138,38 @@ int main(void)
     for (i = 0; i < 3; i++) gamma_w[i] = j0[i];
     eigcal_model_get_params(&start, c0);
 
-    /* ours */
+    /* ours; EIGCAL_BENCH_OURS=N: only eigcal's fit, N times (best wall and CPU time), with J
+     * and the parameters to every digit (for profiling and for checking that a change keeps
+     * the bits) */
     o.weighting = EIGCAL_WEIGHT_FIXED;
     memcpy(o.gamma, gamma_w, sizeof gamma_w);
-    m = start;
-    t0 = now();
-    eigcal_lm_fit(&m, &L, &o, &rep, work, nwork);
-    t_ours = now() - t0;
-    J_ours = rep.total_final;
-
-    /* EIGCAL_BENCH_OURS=1: only eigcal's fit, with J to every digit (for profiling and for
-     * checking that a change keeps the bits) */
-    if (getenv("EIGCAL_BENCH_OURS")) {
-        printf("bench calibrate: %.1f ms (%d it, J=%.17g, c =", 1e3 * t_ours, rep.iterations, J_ours);
-        eigcal_model_get_params(&m, c);
-        for (i = 0; i < P; i++) printf(" %.17g", c[i]);
-        printf(")\n");
-        free(work);
-        eigcal_lineset_free(&ls);
-        return 0;
+    {
+        const char *e = getenv("EIGCAL_BENCH_OURS");
+        const int reps = e ? (atoi(e) > 1 ? atoi(e) : 1) : 1;
+        double t_cpu = 0.0;
+        int r;
+        for (r = 0; r < reps; r++) {
+            double w0, c0s, tw, tc;
+            m = start;
+            c0s = clock_s(CLOCK_PROCESS_CPUTIME_ID);
+            w0 = now();
+            eigcal_lm_fit(&m, &L, &o, &rep, work, nwork);
+            tw = now() - w0;
+            tc = clock_s(CLOCK_PROCESS_CPUTIME_ID) - c0s;
+            if (r == 0 || tw < t_ours) t_ours = tw;
+            if (r == 0 || tc < t_cpu) t_cpu = tc;
+        }
+        J_ours = rep.total_final;
+        if (e) {
+            printf("bench calibrate: %.1f ms (%.1f ms CPU, best of %d; %d it, J=%.17g, c =", 1e3 * t_ours,
+                   1e3 * t_cpu, reps, rep.iterations, J_ours);
+            eigcal_model_get_params(&m, c);
+            for (i = 0; i < P; i++) printf(" %.17g", c[i]);
+            printf(")\n");
+            free(work);
+            eigcal_lineset_free(&ls);
+            return 0;
+        }
     }
 
     /* finite-difference LM */

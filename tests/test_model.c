@@ -28,6 +28,7 @@
 #include <cmocka.h>
 
 #include "eigcal/model.h"
+#include "core/model_internal.h"
 #include "rng.h"
 
 #define DEG (EIGCAL_PI / 180.0)
@@ -283,6 +284,107 @@ static void test_ray_weight_derivative_matches_finite_differences(void **state)
     check_lens_points(12u, N_TINY + N_FAR, check_ray_weight, &wst);
     print_message("  ray weight dw vs central differences, %ld points: worst %.3g overall, "
                   "%.3g per group\n", wst.count, wst.total, wst.group);
+}
+
+/* The fit's point record (eigcal_model_ray_fit): its ray and rank-2 Jacobian (column c =
+ * alpha_c g + beta_c t) as arrays, and its weight and weight derivatives. */
+static void ray_fit_arrays(const struct eigcal_model *m, double x, double y, double ray[3],
+                           double *jac, double *w, double *dw)
+{
+    double rec[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
+    int P = eigcal_model_nparams(m), c;
+    assert_int_equal(eigcal_model_ray_fit(m, x, y, EIGCAL_FIT_WEIGHT | EIGCAL_FIT_DERIV, rec), EIGCAL_OK);
+    ray[0] = rec[0] * rec[2];
+    ray[1] = rec[1] * rec[2];
+    ray[2] = rec[3];
+    for (c = 0; c < P; c++) {
+        const double alpha = c == 0 ? -rec[1] : (c == 1 ? rec[0] : 0.0);
+        const double beta = rec[EIGCAL_FIT_REC_FIXED + c];
+        jac[3 * c + 0] = alpha * rec[4] * rec[1] + beta * rec[0] * rec[3];
+        jac[3 * c + 1] = -alpha * rec[4] * rec[0] + beta * rec[1] * rec[3];
+        jac[3 * c + 2] = -beta * rec[2];
+        dw[c] = rec[EIGCAL_FIT_REC_FIXED + P + c];
+    }
+    *w = rec[5];
+}
+
+/* Worst deviations of the fit's record from the public functions. */
+struct fit_worst {
+    double ray, jac, w, dw;
+};
+
+static double rel_dist(int n, const double *a, const double *b, double floor)
+{
+    double e = 0.0, q = 0.0;
+    int i;
+    for (i = 0; i < n; i++) {
+        e += (a[i] - b[i]) * (a[i] - b[i]);
+        q += b[i] * b[i];
+    }
+    return sqrt(e) / fmax(sqrt(q), floor);
+}
+
+/* eigcal_model_ray_fit at (x, y): its Jacobian and weight derivatives against central
+ * differences of its own ray and weight, and all its values against eigcal_model_ray and
+ * eigcal_model_ray_weight (within 1e-12: the host's stereographic rays are algebraic, and
+ * near theta = pi the libm path loses more to the rounding of theta; worst seen 1.1e-13). */
+static int check_ray_fit_at(const struct eigcal_model *m, double x, double y, struct fd_worst *wst,
+                            struct fit_worst *fw)
+{
+    double ray[3], jac[3 * EIGCAL_MAX_PARAMS], w, dw[EIGCAL_MAX_PARAMS];
+    double ray0[3], jac0[3 * EIGCAL_MAX_PARAMS], w0, dw0[EIGCAL_MAX_PARAMS];
+    double fd[3 * EIGCAL_MAX_PARAMS], fdw[EIGCAL_MAX_PARAMS], e[4];
+    double r = radius_of(m, x, y);
+    int P = eigcal_model_nparams(m), i, j, ok = 1;
+    ray_fit_arrays(m, x, y, ray, jac, &w, dw);
+    assert_int_equal(eigcal_model_ray(m, x, y, ray0, jac0), EIGCAL_OK);
+    assert_int_equal(eigcal_model_ray_weight(m, x, y, &w0, dw0), EIGCAL_OK);
+    if (r > 1e-3) { /* at r = 1e-6 px the steps of ray_step are larger than r */
+        for (j = 0; j < P; j++) {
+            double h = ray_step(m, j, r), rp[3], rm[3], jt[3 * EIGCAL_MAX_PARAMS], wp, wm, dt[EIGCAL_MAX_PARAMS], cp, cm;
+            struct eigcal_model mp = perturbed(m, j, h, &cp), mm = perturbed(m, j, -h, &cm);
+            ray_fit_arrays(&mp, x, y, rp, jt, &wp, dt);
+            ray_fit_arrays(&mm, x, y, rm, jt, &wm, dt);
+            for (i = 0; i < 3; i++) fd[3 * j + i] = (rp[i] - rm[i]) / (cp - cm);
+            fdw[j] = (wp - wm) / (cp - cm);
+        }
+        ok = compare_derivatives(3, P, jac, fd, 1, wst) && compare_derivatives(1, P, dw, fdw, 1, wst);
+    }
+    e[0] = rel_dist(3, ray, ray0, 1.0);
+    e[1] = rel_dist(3 * P, jac, jac0, 0.0);
+    e[2] = fabs(w - w0) / w0;
+    e[3] = rel_dist(P, dw, dw0, 0.0);
+    if (e[0] > fw->ray) fw->ray = e[0];
+    if (e[1] > fw->jac) fw->jac = e[1];
+    if (e[2] > fw->w) fw->w = e[2];
+    /* near the principal point dS/dr = (cos theta' r - sin) / r^2 cancels: an ulp of the sine
+     * is 1e-8 of dw at r = 1e-6 px (the tolerance of test_ray_principal_point_limit there) */
+    if (r > 1e-3 && e[3] > fw->dw) fw->dw = e[3];
+    if (!(e[0] <= 1e-14 && e[1] <= 1e-12 && e[2] <= 1e-12 && e[3] <= (r > 1e-3 ? 1e-12 : 1e-6))) {
+        print_message("ray_fit vs ray/ray_weight: ray %.3g jac %.3g w %.3g dw %.3g\n", e[0], e[1], e[2], e[3]);
+        ok = 0;
+    }
+    return ok;
+}
+
+static struct fit_worst fit_worst_seen;
+
+static int check_ray_fit(const struct eigcal_model *m, double x, double y, struct fd_worst *wst)
+{
+    return check_ray_fit_at(m, x, y, wst, &fit_worst_seen) &&
+           check_ray_fit_at(m, m->u0, m->v0, wst, &fit_worst_seen);
+}
+
+/* The fit's point record equals central differences and the public ray and weight. */
+static void test_ray_fit_matches_ray_and_finite_differences(void **state)
+{
+    struct fd_worst wst = {0, 0, 0};
+    (void)state;
+    check_lens_points(15u, N_TINY + N_FAR, check_ray_fit, &wst);
+    print_message("  fit record vs central differences, %ld points: worst %.3g overall, %.3g per "
+                  "group; vs eigcal_model_ray/_weight: ray %.3g, Jacobian %.3g, w %.3g, dw %.3g (r > 1e-3 px)\n",
+                  wst.count, wst.total, wst.group, fit_worst_seen.ray, fit_worst_seen.jac,
+                  fit_worst_seen.w, fit_worst_seen.dw);
 }
 
 /* The weight equals 2 / (|dm/dx|^2 + |dm/dy|^2) with dm/dx, dm/dy by differences of the ray. */
@@ -952,6 +1054,7 @@ static void test_set_degree_zeroes_new_terms(void **state)
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_ray_fit_matches_ray_and_finite_differences),
         cmocka_unit_test(test_projection_names_round_trip),
         cmocka_unit_test(test_default_f0_paper_value),
         cmocka_unit_test(test_init_invalid_arguments),

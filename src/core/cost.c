@@ -93,15 +93,24 @@ static void eigvec_hessian_term(int P, const double *A1, const double *A2, doubl
             hess[c * P + c2] -= 2.0 * (A1[c] * A1[c2] / gap1 + A2[c] * A2[c2] / gap2) / gamma;
 }
 
-/* One point (or line) of a cost level with weight v and q[c] = e0 . dm/dc: its Gauss-Newton
- * Hessian term 2 v q q^T / gamma into hess's upper triangle. */
-static void hess_rank1(int P, double v, const double *q, double gamma, double *hess)
+/* One point (or line) of a cost level with weight v and q[c] = e0 . dm/dc: v q q^T into the
+ * upper triangle of the level's sum h (added to the Hessian by hess_add). */
+static void hess_rank1(int P, double v, const double *q, double *h)
 {
     int c, c2;
     for (c = 0; c < P; c++) {
-        const double a = 2.0 * v * q[c] / gamma;
-        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * q[c2];
+        const double a = v * q[c];
+        for (c2 = c; c2 < P; c2++) h[c * P + c2] += a * q[c2];
     }
+}
+
+/* The Gauss-Newton Hessian term of a level, 2 sum v q q^T / gamma: hess += scale h (upper
+ * triangles), scale = 2 / gamma. */
+static void hess_add(int P, double scale, const double *h, double *hess)
+{
+    int c, c2;
+    for (c = 0; c < P; c++)
+        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += scale * h[c * P + c2];
 }
 
 /* The start of one level's derivative pass from the eigenvectors V of its moment matrix
@@ -141,38 +150,44 @@ static int eig_moment(const double S[9], double *w, double *V)
     return EIGCAL_OK;
 }
 
-/* Per point of a line, what the derivative pass needs again: the ray, the pixel weight, the
- * ray's Jacobian and the weight's derivatives (4 + 4P doubles). The moment pass keeps them
- * for the first points of each line in a buffer on the stack (not with EIGCAL_SMALL: 24 KB, about 80
- * points at K = 5), so that the derivative pass reads them instead of evaluating the model
- * again; points beyond it are evaluated again, to the same bits. */
+/* Per point of a line, what the derivative pass needs again: the record of
+ * eigcal_model_ray_fit (6 + 2P doubles: the ray, the pixel weight, the rank-2 Jacobian's
+ * factors and the weight's derivatives). The moment pass keeps it for the first points of
+ * each line in a buffer on the stack (not with EIGCAL_SMALL: 24 KB, about 130 points at
+ * K = 5), so that the derivative pass reads it instead of evaluating the model again; points
+ * beyond it are evaluated again, to the same bits. */
 #define POINT_CACHE_DOUBLES 3072
-static size_t point_rec(int P) { return 4u + 4u * (size_t)P; }
+static size_t point_rec(int P) { return EIGCAL_FIT_REC_FIXED + 2u * (size_t)P; }
+
+/* The ray of a point record. */
+static void rec_ray(const double *rec, double ray[3])
+{
+    ray[0] = rec[0] * rec[2];
+    ray[1] = rec[1] * rec[2];
+    ray[2] = rec[3];
+}
 
 /* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
- * point_rec(P) doubles) the first points' values are kept there. */
+ * point_rec(P) doubles) the first points' records, with derivatives, are kept there. */
 static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
                        int pixel_weights, double r_max, double S[9], double *cache, int cap, int P)
 {
     const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
     const size_t pr = point_rec(P);
+    const int what = pixel_weights ? EIGCAL_FIT_WEIGHT : 0;
     int i, rc;
     for (i = 0; i < 9; i++) S[i] = 0.0;
     for (i = i0; i < i1; i++) {
-        double ray_l[3], pw_l = 1.0, *ray = ray_l, *pw = &pw_l, *jac = NULL, *dw = NULL;
+        double rec_l[EIGCAL_FIT_REC_FIXED], *rec = rec_l, ray[3];
         const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
+        const int cached = cache && i - i0 < cap;
         if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
-        if (cache && i - i0 < cap) {
-            ray = cache + (size_t)(i - i0) * pr;
-            pw = ray + 3;
-            jac = ray + 4;
-            dw = jac + 3 * P;
-            *pw = 1.0;
-        }
-        rc = eigcal_model_ray_all(m, L->xy[2 * i], L->xy[2 * i + 1], ray, jac,
-                                  pixel_weights ? pw : NULL, dw);
+        if (cached) rec = cache + (size_t)(i - i0) * pr;
+        rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1],
+                                  cached ? what | EIGCAL_FIT_DERIV : what, rec);
         if (rc) return rc;
-        moment_add(S, *pw, ray);
+        rec_ray(rec, ray);
+        moment_add(S, rec[5], ray);
     }
     S[3] = S[1];
     S[6] = S[2];
@@ -199,6 +214,9 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     const int pixel = (use & EIGCAL_USE_PIXEL_WEIGHTS) != 0;
     const size_t rl = rec_len(P);
     double jj[3] = {0.0, 0.0, 0.0};
+    /* each level's Gauss-Newton sum over its points (or lines), sum v q q^T (upper triangle),
+     * added to hess as 2 hl / gamma once per level */
+    double hl[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS];
     double *lines_w, *groups_w, *g_loc, *by_group, *group_start;
     double theta_max, r_max;
 #ifndef EIGCAL_SMALL
@@ -229,7 +247,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     if (grad)
         for (c = 0; c < P; c++) grad[c] = 0.0;
     if (hess)
-        for (c = 0; c < P * P; c++) hess[c] = 0.0;
+        for (c = 0; c < P * P; c++) hess[c] = hl[c] = 0.0;
 
     /* ---- lines: J1 and the normals (needed by J2, J3 too) ---- */
     for (k = 0; k < L->nlines; k++) {
@@ -248,41 +266,81 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         if (!want_d) continue;
         {
             double n[3], n1[3], n2[3];
-            double jac_l[3 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
+            double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
+            const int what = EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0);
             level_start(P, V, n, n1, n2, A1, A2, gn);
             for (i = i0; i < i1; i++) {
-                double ray_l[3], pn, p1, p2, qn[EIGCAL_MAX_PARAMS], pw = 1.0, dw_l[EIGCAL_MAX_PARAMS];
-                const double *ray = ray_l, *jac = jac_l, *dw = dw_l;
+                double qn[EIGCAL_MAX_PARAMS], pw, pn, p1, p2, tn, t1, t2, gn0, g1, g2;
+                const double *pt = rec_l, *beta, *dw;
                 if (i - i0 < cap) {
-                    ray = cache + (size_t)(i - i0) * point_rec(P);
-                    pw = ray[3];
-                    jac = ray + 4;
-                    dw = jac + 3 * P;
+                    pt = cache + (size_t)(i - i0) * point_rec(P);
                 } else {
-                    rc = eigcal_model_ray_all(m, L->xy[2 * i], L->xy[2 * i + 1], ray_l, jac_l,
-                                              pixel ? &pw : NULL, dw_l);
+                    rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1], what, rec_l);
                     if (rc) return rc;
                 }
-                pn = dot3(ray, n);
-                p1 = dot3(ray, n1);
-                p2 = dot3(ray, n2);
-                /* d M / dc = sum w (m_c m^T + m m_c^T) + w_c m m^T */
-                for (c = 0; c < P; c++) {
-                    const double *mc = jac + 3 * c, wc = pixel ? dw[c] : 0.0;
-                    qn[c] = dot3(mc, n);
-                    A1[c] += pw * (dot3(mc, n1) * pn + p1 * qn[c]) + wc * p1 * pn;
-                    A2[c] += pw * (dot3(mc, n2) * pn + p2 * qn[c]) + wc * p2 * pn;
-                    gn[c] += 2.0 * pw * qn[c] * pn + wc * pn * pn;
+                beta = pt + EIGCAL_FIT_REC_FIXED;
+                dw = beta + P;
+                pw = pt[5];
+                /* the ray, t = dm/dtheta and g (eigcal_model_ray_fit) against the three
+                 * eigenvectors: e . n, (ey, -ex) . n, then m . n, t . n and g . n */
+                {
+                    const double ex = pt[0], ey = pt[1], st = pt[2], ct = pt[3], sr = pt[4];
+                    double e, f;
+                    e = ex * n[0] + ey * n[1];
+                    f = ey * n[0] - ex * n[1];
+                    pn = st * e + ct * n[2];
+                    tn = ct * e - st * n[2];
+                    gn0 = sr * f;
+                    e = ex * n1[0] + ey * n1[1];
+                    f = ey * n1[0] - ex * n1[1];
+                    p1 = st * e + ct * n1[2];
+                    t1 = ct * e - st * n1[2];
+                    g1 = sr * f;
+                    e = ex * n2[0] + ey * n2[1];
+                    f = ey * n2[0] - ex * n2[1];
+                    p2 = st * e + ct * n2[2];
+                    t2 = ct * e - st * n2[2];
+                    g2 = sr * f;
+                    /* d m / dc . v = alpha_c (g . v) + beta_c (t . v), alpha = (-ey, ex, 0, ...) */
+                    qn[0] = -ey * gn0 + beta[0] * tn;
+                    qn[1] = ex * gn0 + beta[1] * tn;
+                    {
+                        const double q10 = -ey * g1 + beta[0] * t1, q11 = ex * g1 + beta[1] * t1;
+                        const double q20 = -ey * g2 + beta[0] * t2, q21 = ex * g2 + beta[1] * t2;
+                        const double wc0 = pixel ? dw[0] : 0.0, wc1 = pixel ? dw[1] : 0.0;
+                        A1[0] += pw * (q10 * pn + p1 * qn[0]) + wc0 * p1 * pn;
+                        A2[0] += pw * (q20 * pn + p2 * qn[0]) + wc0 * p2 * pn;
+                        gn[0] += 2.0 * pw * qn[0] * pn + wc0 * pn * pn;
+                        A1[1] += pw * (q11 * pn + p1 * qn[1]) + wc1 * p1 * pn;
+                        A2[1] += pw * (q21 * pn + p2 * qn[1]) + wc1 * p2 * pn;
+                        gn[1] += 2.0 * pw * qn[1] * pn + wc1 * pn * pn;
+                    }
                 }
-                if (use_c && hess) hess_rank1(P, pw, qn, gamma[0], hess);
+                /* d M / dc = sum w (m_c m^T + m m_c^T) + w_c m m^T; for c >= 2, m_c = beta_c t */
+                {
+                    const double a1 = pw * (t1 * pn + p1 * tn), a2 = pw * (t2 * pn + p2 * tn);
+                    const double an = 2.0 * pw * tn * pn;
+                    for (c = 2; c < P; c++) {
+                        const double wc = pixel ? dw[c] : 0.0;
+                        qn[c] = beta[c] * tn;
+                        A1[c] += beta[c] * a1 + wc * p1 * pn;
+                        A2[c] += beta[c] * a2 + wc * p2 * pn;
+                        gn[c] += beta[c] * an + wc * pn * pn;
+                    }
+                }
+                if (use_c && hess) hess_rank1(P, pw, qn, hl);
             }
             level_finish(P, A1, A2, gap1, gap2, n1, n2, dn, use_c, gamma[0], gn, grad, hess);
         }
     }
 
+    if (use_c && hess) hess_add(P, 2.0 / gamma[0], hl, hess);
+
     /* ---- groups: J2 and the directions l_g (needed by J3 too) ---- */
     if (need_groups) {
+        if (hess)
+            for (c = 0; c < P * P; c++) hl[c] = 0.0;
         /* The lines of each group in index order (a stable counting sort, the indices held
          * as doubles, exact below 2^53), so that both passes below visit each group's lines
          * in the order a scan of all lines per group did, with the same sums, in time
@@ -347,12 +405,14 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                     B2[c] += v * (dot3(dnc, l2) * pl + p2 * ql[c]);
                     g_loc[c] += 2.0 * v * ql[c] * pl;
                 }
-                if (use_p && hess) hess_rank1(P, v, ql, gamma[1], hess);
+                if (use_p && hess) hess_rank1(P, v, ql, hl);
             }
             level_finish(P, B1, B2, w[2] - w[0], w[1] - w[0], l1, l2, dl, use_p, gamma[1], g_loc,
                          grad, hess);
         }
     }
+
+    if (use_p && hess) hess_add(P, 2.0 / gamma[1], hl, hess);
 
     /* ---- orthogonal pairs: J3 ---- */
     if (use_o) {

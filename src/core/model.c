@@ -353,15 +353,14 @@ double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double
 }
 
 /* What the ray, its Jacobian, the pixel weight and its derivatives share at one pixel: one
- * polynomial, one inverse projection, one sine and cosine. eigcal_model_ray,
- * eigcal_model_ray_weight and eigcal_model_ray_all take them from here, so the three give
- * the same bits; the cost (cost.c) calls eigcal_model_ray_all once per point instead of the
- * two public functions twice (about 2/3 of a calibration's time was libm). */
+ * polynomial, one inverse projection, one sine and cosine, and h', h'' when h1 >= 0 (the
+ * fit's fast path sets them). eigcal_model_ray and eigcal_model_ray_weight take them from
+ * here; the cost (cost.c) calls eigcal_model_ray_fit once per point instead. */
 struct ray_base {
-    double dx, dy, r, rho, p, dp, s, t, st, ct;
+    double dx, dy, r, rho, p, dp, s, t, st, ct, h1, h2;
 };
 
-static int ray_base(const struct eigcal_model *m, double x, double y, struct ray_base *b)
+static int ray_base(const struct eigcal_model *m, double x, double y, int fast, struct ray_base *b)
 {
     b->dx = x - m->u0;
     b->dy = y - m->v0;
@@ -372,6 +371,25 @@ static int ray_base(const struct eigcal_model *m, double x, double y, struct ray
     b->s = m->f0 * b->p / m->f;
     if (!isfinite(b->s) || !isfinite(b->dp)) return EIGCAL_ENONFINITE;
     if (!(b->dp > 0.0)) return EIGCAL_EDOMAIN;
+    b->h1 = -1.0;
+#ifndef EIGCAL_SMALL
+    /* The fit's stereographic rays without libm: with u = tan(theta/2) = s/2,
+     * sin(theta) = 2u/(1+u^2), cos(theta) = (1-u)(1+u)/(1+u^2), h' = 1/cos^2(theta/2) = 1+u^2
+     * and h'' = tan(theta/2)/cos^2(theta/2) = u (1+u^2): the same values as the libm path to
+     * a few ulps (test_model). Beyond u = 1e8 (theta within 2e-8 of pi) the libm path
+     * decides the end of the branch as everywhere else. */
+    if (fast && m->projection == EIGCAL_PROJ_STEREOGRAPHIC && b->s <= 2e8) {
+        const double u = 0.5 * b->s, q = 1.0 + u * u, iq = 1.0 / q;
+        b->t = 0.0; /* not used by the fit */
+        b->st = 2.0 * u * iq;
+        b->ct = (1.0 - u) * (1.0 + u) * iq;
+        b->h1 = q;
+        b->h2 = u * q;
+        return EIGCAL_OK;
+    }
+#else
+    (void)fast;
+#endif
     b->t = h_inverse(m->projection, b->s);
     if (b->t < 0.0) return EIGCAL_EDOMAIN;
     b->st = sin(b->t);
@@ -451,54 +469,56 @@ static void weight_from(const struct eigcal_model *m, const struct ray_base *b, 
 {
     /* Q = theta'(r)^2 + (sin(theta)/r)^2 is the sum of the squared lengths of dm/dx and
      * dm/dy (radial and tangential stretch of the ray per pixel); w = 2 / Q. */
-    const double dx = b->dx, dy = b->dy, r = b->r, rho = b->rho, s = b->s;
+    const double r = b->r, rho = b->rho, s = b->s;
     const double st = b->st, ct = b->ct, dp = b->dp;
-    double d2p = 0.0, tp, S, Q, rk, t2;
-    double dt_r, dt_f, dtp_r, dtp_f, dS_r, dS_f, dQ;
-    int k, P = m->degree + 3;
+    const int away = r > 1e-12 * m->f0;
+    double d2p = 0.0, tp, S, Q, rk, t2, ifh, ir, g2, cw, tS;
+    double dt_f, dtp_r, dtp_f, dS_r, dS_f;
+    int k;
 
     tp = dp / (m->f * h1);                       /* theta'(r) */
-    S = r > 1e-12 * m->f0 ? st / r : tp;         /* sin(theta)/r -> theta'(0) */
+    S = away ? st / r : tp;                      /* sin(theta)/r -> theta'(0) */
     Q = tp * tp + S * S;
     *w = 2.0 / Q;
     if (!dw) return;
 
+    /* The derivatives with the reciprocals taken once: ifh = 1/(f h'), ir = 1/r, and
+     * dw = -(w/Q) dQ = -(w^2/2) dQ. */
+    ifh = 1.0 / (m->f * h1);
+    ir = away ? 1.0 / r : 0.0;
+    g2 = tp * h2 * (m->f * ifh);                 /* theta' h'' / h' */
+    cw = -(*w) * (*w);                           /* -(w^2/2) times the 2 of dQ */
+    tS = S * ir;
     t2 = rho * rho;
     for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
     d2p *= rho; /* P'' = sum (2k+1)(2k) a_k rho^(2k-1) */
-    dt_r = tp;
-    dt_f = -s / (m->f * h1);
-    dtp_r = d2p / (m->f0 * m->f * h1) - tp / h1 * h2 * dt_r;
-    dtp_f = -tp / m->f - tp / h1 * h2 * dt_f;
-    dS_r = r > 1e-9 * m->f0 ? (ct * tp * r - st) / (r * r) : 0.0;
+    dt_f = -s * ifh;
+    dtp_r = d2p * ifh / m->f0 - g2 * tp;
+    dtp_f = -tp / m->f - g2 * dt_f;
+    dS_r = r > 1e-9 * m->f0 ? (ct * tp * r - st) * (ir * ir) : 0.0;
     /* at the principal point S = theta'(0) = 1/f, so dS/df = -1/f^2 = -theta'/f */
-    dS_f = r > 1e-12 * m->f0 ? ct * dt_f / r : -tp / m->f;
+    dS_f = away ? ct * dt_f * ir : -tp / m->f;
     /* u0, v0 act through r: d/du0 = -(dx/r) d/dr */
-    dQ = 2.0 * tp * dtp_r + 2.0 * S * dS_r;
-    if (r > 1e-12 * m->f0) {
-        dw[0] = -(*w) / Q * dQ * (-dx / r);
-        dw[1] = -(*w) / Q * dQ * (-dy / r);
-    } else {
-        dw[0] = dw[1] = 0.0;
+    {
+        const double dwr = cw * (tp * dtp_r + S * dS_r);
+        dw[0] = -dwr * b->dx * ir;
+        dw[1] = -dwr * b->dy * ir;
     }
-    dQ = 2.0 * tp * dtp_f + 2.0 * S * dS_f;
-    dw[2] = -(*w) / Q * dQ;
+    dw[2] = cw * (tp * dtp_f + S * dS_f);
     rk = 1.0; /* rho^(2k) */
-    for (k = 1; k <= m->degree && 2 + k < P; k++) {
-        double dt_a, dtp_a, dS_a;
+    for (k = 1; k <= m->degree; k++) {
+        double dt_a;
         rk *= t2;
-        dt_a = m->f0 * rk * rho / (m->f * h1);
-        dtp_a = (double)(2 * k + 1) * rk / (m->f * h1) - tp / h1 * h2 * dt_a;
-        dS_a = r > 1e-12 * m->f0 ? ct * dt_a / r : 0.0;
-        dQ = 2.0 * tp * dtp_a + 2.0 * S * dS_a;
-        dw[2 + k] = -(*w) / Q * dQ;
+        dt_a = m->f0 * rk * rho * ifh;
+        /* tp dtp_a + S dS_a with dtp_a = (2k+1) rho^(2k) ifh - g2 dt_a, dS_a = ct dt_a / r */
+        dw[2 + k] = cw * (tp * ((double)(2 * k + 1) * rk * ifh - g2 * dt_a) + tS * ct * dt_a);
     }
 }
 
 int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)
 {
     struct ray_base b;
-    int rc = ray_base(m, x, y, &b);
+    int rc = ray_base(m, x, y, 0, &b);
     if (rc) return rc;
     ray_from(m, &b, projection_dh2(m->projection, b.t, NULL), ray, jac);
     return EIGCAL_OK;
@@ -508,23 +528,57 @@ int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, do
 {
     struct ray_base b;
     double h1, h2 = 0.0;
-    int rc = ray_base(m, x, y, &b);
+    int rc = ray_base(m, x, y, 0, &b);
     if (rc) return rc;
     h1 = projection_dh2(m->projection, b.t, dw ? &h2 : NULL);
     weight_from(m, &b, h1, h2, w, dw);
     return EIGCAL_OK;
 }
 
-int eigcal_model_ray_all(const struct eigcal_model *m, double x, double y, double ray[3],
-                         double *jac, double *w, double *dw)
+int eigcal_model_ray_fit(const struct eigcal_model *m, double x, double y, int what, double *rec)
 {
+    const int P = m->degree + 3;
     struct ray_base b;
-    double h1, h2 = 0.0;
-    int rc = ray_base(m, x, y, &b);
+    double *const beta = rec + EIGCAL_FIT_REC_FIXED, *const dw = beta + P;
+    int k, rc = ray_base(m, x, y, 1, &b);
     if (rc) return rc;
-    h1 = projection_dh2(m->projection, b.t, w && dw ? &h2 : NULL);
-    ray_from(m, &b, h1, ray, jac);
-    if (w) weight_from(m, &b, h1, h2, w, dw);
+    if (b.h1 < 0.0) b.h1 = projection_dh2(m->projection, b.t, &b.h2);
+    rec[5] = 1.0;
+    if (what & EIGCAL_FIT_WEIGHT)
+        weight_from(m, &b, b.h1, b.h2, rec + 5, what & EIGCAL_FIT_DERIV ? dw : NULL);
+    else if (what & EIGCAL_FIT_DERIV)
+        for (k = 0; k < P; k++) dw[k] = 0.0;
+    if (b.r < 1e-12 * m->f0) {
+        /* the principal point (see ray_from): ray (0, 0, 1), d ray/d u0 = (-1/f, 0, 0) and
+         * d ray/d v0 = (0, -1/f, 0) from e = (1, 0), sr = 1/f and beta = (-1/f, 0, ...) */
+        rec[0] = 1.0;
+        rec[1] = 0.0;
+        rec[2] = 0.0;
+        rec[3] = 1.0;
+        rec[4] = 1.0 / m->f;
+        if (what & EIGCAL_FIT_DERIV) {
+            for (k = 0; k < P; k++) beta[k] = 0.0;
+            beta[0] = -1.0 / m->f;
+        }
+        return EIGCAL_OK;
+    }
+    rec[0] = b.dx / b.r;
+    rec[1] = b.dy / b.r;
+    rec[2] = b.st;
+    rec[3] = b.ct;
+    rec[4] = b.st / b.r;
+    if (what & EIGCAL_FIT_DERIV) {
+        /* the theta factors of eq. (7), as in ray_from */
+        const double dt_ds = 1.0 / b.h1, dt_df = dt_ds / m->f, dt_dr = dt_df * b.dp;
+        double rk = b.rho;
+        beta[0] = -dt_dr * rec[0];
+        beta[1] = -dt_dr * rec[1];
+        beta[2] = -dt_df * b.s;
+        for (k = 1; k <= m->degree; k++) {
+            rk *= b.rho * b.rho;
+            beta[2 + k] = dt_df * m->f0 * rk;
+        }
+    }
     return EIGCAL_OK;
 }
 

@@ -13,10 +13,19 @@
  * no branch scan: for per-pixel maps. */
 double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double r_hi);
 
-/* eigcal_model_ray and, when w is not NULL, eigcal_model_ray_weight at one pixel from one
- * evaluation of the values they share: the same bits as the two calls, in about half the
- * time. jac and dw may be NULL (as for the two functions); returns their codes. */
-int eigcal_model_ray_all(const struct eigcal_model *m, double x, double y, double ray[3],
-                         double *jac, double *w, double *dw);
+/* One point of the fit in the form the cost uses (cost.c): rec[0..1] = e = (ex, ey) the unit
+ * direction from the principal point, rec[2..3] = sin and cos of theta, rec[4] = sin(theta)/r,
+ * rec[5] = the pixel weight (1 without EIGCAL_FIT_WEIGHT); the ray is
+ * m = (ex sin, ey sin, cos). With EIGCAL_FIT_DERIV, rec[6..6+P) = beta and
+ * rec[6+P..6+2P) = the weight's derivatives (0 without EIGCAL_FIT_WEIGHT): the Jacobian (7)
+ * has rank 2, its column c being alpha_c g + beta_c t with t = dm/dtheta =
+ * (ex cos, ey cos, -sin), g = (sin/r) (ey, -ex, 0), alpha = (-ey, ex, 0, ..., 0). The values
+ * are those of eigcal_model_ray and eigcal_model_ray_weight to a few ulps (host builds take
+ * the stereographic sine and cosine algebraically, without libm; EIGCAL_SMALL builds the
+ * same bits as those two for the ray and the weight). Returns their codes. */
+#define EIGCAL_FIT_REC_FIXED 6
+#define EIGCAL_FIT_WEIGHT 1
+#define EIGCAL_FIT_DERIV 2
+int eigcal_model_ray_fit(const struct eigcal_model *m, double x, double y, int what, double *rec);
 
 #endif
