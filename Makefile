@@ -82,6 +82,11 @@ $(B)/pic/%.o: %.c | $(DEPS)
 # with -O3 (identical bytes). `make REMAP_OPT=` builds it with OPT alone.
 REMAP_OPT ?= -O3
 $(B)/obj/src/core/remap_run.o $(B)/pic/src/core/remap_run.o: CFLAGS += $(REMAP_OPT)
+# The fit's per-point loops (cost.c, model.c) likewise: -O3 took the K=5 bench fit from
+# about 79 to 68 ms of CPU (best of 10, interleaved; identical bits: no FP contraction in
+# ISO C, no reassociation). `make FIT_OPT=` builds them with OPT alone.
+FIT_OPT ?= -O3
+$(B)/obj/src/core/cost.o $(B)/pic/src/core/cost.o $(B)/obj/src/core/model.o $(B)/pic/src/core/model.o: CFLAGS += $(FIT_OPT)
 
 $(LIBA): $(CORE_OBJ)
 	@mkdir -p $(@D)

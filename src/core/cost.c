@@ -167,6 +167,16 @@ static void rec_ray(const double *rec, double ray[3])
     ray[2] = rec[3];
 }
 
+/* The ray m, t = dm/dtheta and g of a point record (eigcal_model_ray_fit) against v:
+ * m . v, t . v and g . v, from e . v and (ey, -ex) . v. */
+static void rec_dots(const double *rec, const double v[3], double *pv, double *tv, double *gv)
+{
+    const double e = rec[0] * v[0] + rec[1] * v[1], f = rec[1] * v[0] - rec[0] * v[1];
+    *pv = rec[2] * e + rec[3] * v[2];
+    *tv = rec[3] * e - rec[2] * v[2];
+    *gv = rec[4] * f;
+}
+
 /* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
  * point_rec(P) doubles) the first points' records, with derivatives, are kept there. */
 static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
@@ -269,7 +279,9 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
             double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
             const int what = EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0);
+            double al[EIGCAL_MAX_PARAMS]; /* alpha = (-ey, ex, 0, ..., 0) */
             level_start(P, V, n, n1, n2, A1, A2, gn);
+            for (c = 0; c < P; c++) al[c] = 0.0;
             for (i = i0; i < i1; i++) {
                 double qn[EIGCAL_MAX_PARAMS], pw, pn, p1, p2, tn, t1, t2, gn0, g1, g2;
                 const double *pt = rec_l, *beta, *dw;
@@ -282,52 +294,20 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 beta = pt + EIGCAL_FIT_REC_FIXED;
                 dw = beta + P;
                 pw = pt[5];
-                /* the ray, t = dm/dtheta and g (eigcal_model_ray_fit) against the three
-                 * eigenvectors: e . n, (ey, -ex) . n, then m . n, t . n and g . n */
-                {
-                    const double ex = pt[0], ey = pt[1], st = pt[2], ct = pt[3], sr = pt[4];
-                    double e, f;
-                    e = ex * n[0] + ey * n[1];
-                    f = ey * n[0] - ex * n[1];
-                    pn = st * e + ct * n[2];
-                    tn = ct * e - st * n[2];
-                    gn0 = sr * f;
-                    e = ex * n1[0] + ey * n1[1];
-                    f = ey * n1[0] - ex * n1[1];
-                    p1 = st * e + ct * n1[2];
-                    t1 = ct * e - st * n1[2];
-                    g1 = sr * f;
-                    e = ex * n2[0] + ey * n2[1];
-                    f = ey * n2[0] - ex * n2[1];
-                    p2 = st * e + ct * n2[2];
-                    t2 = ct * e - st * n2[2];
-                    g2 = sr * f;
-                    /* d m / dc . v = alpha_c (g . v) + beta_c (t . v), alpha = (-ey, ex, 0, ...) */
-                    qn[0] = -ey * gn0 + beta[0] * tn;
-                    qn[1] = ex * gn0 + beta[1] * tn;
-                    {
-                        const double q10 = -ey * g1 + beta[0] * t1, q11 = ex * g1 + beta[1] * t1;
-                        const double q20 = -ey * g2 + beta[0] * t2, q21 = ex * g2 + beta[1] * t2;
-                        const double wc0 = pixel ? dw[0] : 0.0, wc1 = pixel ? dw[1] : 0.0;
-                        A1[0] += pw * (q10 * pn + p1 * qn[0]) + wc0 * p1 * pn;
-                        A2[0] += pw * (q20 * pn + p2 * qn[0]) + wc0 * p2 * pn;
-                        gn[0] += 2.0 * pw * qn[0] * pn + wc0 * pn * pn;
-                        A1[1] += pw * (q11 * pn + p1 * qn[1]) + wc1 * p1 * pn;
-                        A2[1] += pw * (q21 * pn + p2 * qn[1]) + wc1 * p2 * pn;
-                        gn[1] += 2.0 * pw * qn[1] * pn + wc1 * pn * pn;
-                    }
-                }
-                /* d M / dc = sum w (m_c m^T + m m_c^T) + w_c m m^T; for c >= 2, m_c = beta_c t */
-                {
-                    const double a1 = pw * (t1 * pn + p1 * tn), a2 = pw * (t2 * pn + p2 * tn);
-                    const double an = 2.0 * pw * tn * pn;
-                    for (c = 2; c < P; c++) {
-                        const double wc = pixel ? dw[c] : 0.0;
-                        qn[c] = beta[c] * tn;
-                        A1[c] += beta[c] * a1 + wc * p1 * pn;
-                        A2[c] += beta[c] * a2 + wc * p2 * pn;
-                        gn[c] += beta[c] * an + wc * pn * pn;
-                    }
+                rec_dots(pt, n, &pn, &tn, &gn0);
+                rec_dots(pt, n1, &p1, &t1, &g1);
+                rec_dots(pt, n2, &p2, &t2, &g2);
+                al[0] = -pt[1];
+                al[1] = pt[0];
+                /* d M / dc = sum w (m_c m^T + m m_c^T) + w_c m m^T with
+                 * d m / dc . v = alpha_c (g . v) + beta_c (t . v) */
+                for (c = 0; c < P; c++) {
+                    const double wc = dw[c];
+                    const double q1 = al[c] * g1 + beta[c] * t1, q2 = al[c] * g2 + beta[c] * t2;
+                    qn[c] = al[c] * gn0 + beta[c] * tn;
+                    A1[c] += pw * (q1 * pn + p1 * qn[c]) + wc * p1 * pn;
+                    A2[c] += pw * (q2 * pn + p2 * qn[c]) + wc * p2 * pn;
+                    gn[c] += 2.0 * pw * qn[c] * pn + wc * pn * pn;
                 }
                 if (use_c && hess) hess_rank1(P, pw, qn, hl);
             }

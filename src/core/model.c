@@ -358,7 +358,20 @@ double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double
  * here; the cost (cost.c) calls eigcal_model_ray_fit once per point instead. */
 struct ray_base {
     double dx, dy, r, rho, p, dp, s, t, st, ct, h1, h2;
+    double ir, ifh, ih1, iff; /* 1/r (0 at r = 0), 1/(f h'), 1/h', 1/f: see recips */
+    int fast;
 };
+
+/* The reciprocals of b (h1 set) that the Jacobian and the weight use, from one division
+ * unless the fast path of ray_base set them. */
+static void recips(const struct eigcal_model *m, struct ray_base *b)
+{
+    if (b->ifh == 0.0) {
+        b->ifh = 1.0 / (m->f * b->h1);
+        b->ih1 = m->f * b->ifh;
+    }
+    b->iff = b->h1 * b->ifh;
+}
 
 static int ray_base(const struct eigcal_model *m, double x, double y, int fast, struct ray_base *b)
 {
@@ -366,25 +379,42 @@ static int ray_base(const struct eigcal_model *m, double x, double y, int fast, 
     b->dy = y - m->v0;
     b->r = sqrt(b->dx * b->dx + b->dy * b->dy);
     if (!isfinite(b->dx) || !isfinite(b->dy)) return EIGCAL_ENONFINITE;
-    b->rho = b->r / m->f0;
-    b->p = poly(m, b->rho, &b->dp);
-    b->s = m->f0 * b->p / m->f;
+    b->h1 = -1.0;
+    b->h2 = 0.0;
+    b->ifh = 0.0;
+    b->fast = 0;
+#ifndef EIGCAL_SMALL
+    fast = fast && m->projection == EIGCAL_PROJ_STEREOGRAPHIC;
+    if (fast) {
+        /* the fit's: the divisions by the model's constants out of the point's chain */
+        b->rho = b->r * (1.0 / m->f0);
+        b->p = poly(m, b->rho, &b->dp);
+        b->s = b->p * (m->f0 / m->f);
+    } else
+#endif
+    {
+        b->rho = b->r / m->f0;
+        b->p = poly(m, b->rho, &b->dp);
+        b->s = m->f0 * b->p / m->f;
+    }
     if (!isfinite(b->s) || !isfinite(b->dp)) return EIGCAL_ENONFINITE;
     if (!(b->dp > 0.0)) return EIGCAL_EDOMAIN;
-    b->h1 = -1.0;
 #ifndef EIGCAL_SMALL
     /* The fit's stereographic rays without libm: with u = tan(theta/2) = s/2,
      * sin(theta) = 2u/(1+u^2), cos(theta) = (1-u)(1+u)/(1+u^2), h' = 1/cos^2(theta/2) = 1+u^2
      * and h'' = tan(theta/2)/cos^2(theta/2) = u (1+u^2): the same values as the libm path to
      * a few ulps (test_model). Beyond u = 1e8 (theta within 2e-8 of pi) the libm path
      * decides the end of the branch as everywhere else. */
-    if (fast && m->projection == EIGCAL_PROJ_STEREOGRAPHIC && b->s <= 2e8) {
-        const double u = 0.5 * b->s, q = 1.0 + u * u, iq = 1.0 / q;
+    if (fast && b->s <= 2e8) {
+        const double u = 0.5 * b->s, q = 1.0 + u * u;
         b->t = 0.0; /* not used by the fit */
-        b->st = 2.0 * u * iq;
-        b->ct = (1.0 - u) * (1.0 + u) * iq;
         b->h1 = q;
         b->h2 = u * q;
+        b->ifh = 1.0 / (m->f * q);
+        b->ih1 = m->f * b->ifh;
+        b->st = 2.0 * u * b->ih1;
+        b->ct = (1.0 - u) * (1.0 + u) * b->ih1;
+        b->fast = 1;
         return EIGCAL_OK;
     }
 #else
@@ -397,112 +427,43 @@ static int ray_base(const struct eigcal_model *m, double x, double y, int fast, 
     return EIGCAL_OK;
 }
 
-/* The ray (6) and, when jac is not NULL, its Jacobian (7) from the shared values; dh = h'. */
-static void ray_from(const struct eigcal_model *m, const struct ray_base *b, double dh,
-                     double ray[3], double *jac)
-{
-    const double r = b->r, rho = b->rho, s = b->s, st = b->st, ct = b->ct;
-    const double dt_ds = 1.0 / dh;
-    double ex, ey;
-    int j, k, P = m->degree + 3;
-
-    if (r < 1e-12 * m->f0) {
-        /* The principal point: the limit of (6) is (0, 0, 1); sin(theta)/r tends to
-         * theta'(0) = 1/f (h'(0) = 1 for every base projection), and the f and a_k
-         * derivatives vanish with theta. */
-        ray[0] = 0.0;
-        ray[1] = 0.0;
-        ray[2] = 1.0;
-        if (jac) {
-            for (j = 0; j < 3 * P; j++) jac[j] = 0.0;
-            jac[0] = -1.0 / m->f;
-            jac[4] = -1.0 / m->f;
-        }
-        return;
-    }
-    ex = b->dx / r;
-    ey = b->dy / r;
-    ray[0] = ex * st;
-    ray[1] = ey * st;
-    ray[2] = ct;
-    if (!jac) return;
-
-    {
-        /* d m / d theta = (ex cos, ey cos, -sin); the unit vector e = (ex, ey) turns with
-         * the principal point: d e / d u0 = (-ey^2, ex ey) / r, d e / d v0 = (ex ey, -ex^2) / r
-         * (the two terms of eq. 7 combined), multiplied by sin(theta). */
-        const double tx = ex * ct, ty = ey * ct, tz = -st;
-        const double dt_dr = dt_ds * b->dp / m->f;
-        const double sr = st / r;
-        double rk, dtc;
-        /* u0 */
-        dtc = -dt_dr * ex;
-        jac[0] = -ey * ey * sr + tx * dtc;
-        jac[1] = ex * ey * sr + ty * dtc;
-        jac[2] = tz * dtc;
-        /* v0 */
-        dtc = -dt_dr * ey;
-        jac[3] = ex * ey * sr + tx * dtc;
-        jac[4] = -ex * ex * sr + ty * dtc;
-        jac[5] = tz * dtc;
-        /* f */
-        dtc = -dt_ds * s / m->f;
-        jac[6] = tx * dtc;
-        jac[7] = ty * dtc;
-        jac[8] = tz * dtc;
-        /* a_k */
-        rk = rho;
-        for (k = 1; k <= m->degree; k++) {
-            rk *= rho * rho;
-            dtc = dt_ds * m->f0 * rk / m->f;
-            jac[3 * (k + 2) + 0] = tx * dtc;
-            jac[3 * (k + 2) + 1] = ty * dtc;
-            jac[3 * (k + 2) + 2] = tz * dtc;
-        }
-    }
-}
-
-/* The pixel weight and, when dw is not NULL, its derivatives from the shared values;
- * h1 = h', h2 = h'' (read only with dw). */
-static void weight_from(const struct eigcal_model *m, const struct ray_base *b, double h1,
-                        double h2, double *w, double *dw)
+/* The pixel weight and, when dw is not NULL, its derivatives from the shared values (h1,
+ * h2 = h'' read only with dw, and the reciprocals set). */
+static void weight_from(const struct eigcal_model *m, const struct ray_base *b, double *w, double *dw)
 {
     /* Q = theta'(r)^2 + (sin(theta)/r)^2 is the sum of the squared lengths of dm/dx and
      * dm/dy (radial and tangential stretch of the ray per pixel); w = 2 / Q. */
-    const double r = b->r, rho = b->rho, s = b->s;
+    const double r = b->r, rho = b->rho, s = b->s, ir = b->ir, ifh = b->ifh, iff = b->iff;
     const double st = b->st, ct = b->ct, dp = b->dp;
     const int away = r > 1e-12 * m->f0;
-    double d2p = 0.0, tp, S, Q, rk, t2, ifh, ir, g2, cw, tS;
+    double d2p = 0.0, tp, S, Q, rk, t2, g2, cw, tS;
     double dt_f, dtp_r, dtp_f, dS_r, dS_f;
     int k;
 
-    tp = dp / (m->f * h1);                       /* theta'(r) */
-    S = away ? st / r : tp;                      /* sin(theta)/r -> theta'(0) */
+    tp = dp * ifh;                               /* theta'(r) */
+    S = away ? st * ir : tp;                     /* sin(theta)/r -> theta'(0) */
     Q = tp * tp + S * S;
     *w = 2.0 / Q;
     if (!dw) return;
 
-    /* The derivatives with the reciprocals taken once: ifh = 1/(f h'), ir = 1/r, and
-     * dw = -(w/Q) dQ = -(w^2/2) dQ. */
-    ifh = 1.0 / (m->f * h1);
-    ir = away ? 1.0 / r : 0.0;
-    g2 = tp * h2 * (m->f * ifh);                 /* theta' h'' / h' */
+    /* dw = -(w/Q) dQ = -(w^2/2) dQ */
+    g2 = tp * b->h2 * b->ih1;                    /* theta' h'' / h' */
     cw = -(*w) * (*w);                           /* -(w^2/2) times the 2 of dQ */
-    tS = S * ir;
+    tS = away ? S * ir : 0.0;
     t2 = rho * rho;
     for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
     d2p *= rho; /* P'' = sum (2k+1)(2k) a_k rho^(2k-1) */
     dt_f = -s * ifh;
     dtp_r = d2p * ifh / m->f0 - g2 * tp;
-    dtp_f = -tp / m->f - g2 * dt_f;
+    dtp_f = -tp * iff - g2 * dt_f;
     dS_r = r > 1e-9 * m->f0 ? (ct * tp * r - st) * (ir * ir) : 0.0;
     /* at the principal point S = theta'(0) = 1/f, so dS/df = -1/f^2 = -theta'/f */
-    dS_f = away ? ct * dt_f * ir : -tp / m->f;
+    dS_f = away ? ct * dt_f * ir : -tp * iff;
     /* u0, v0 act through r: d/du0 = -(dx/r) d/dr */
     {
-        const double dwr = cw * (tp * dtp_r + S * dS_r);
-        dw[0] = -dwr * b->dx * ir;
-        dw[1] = -dwr * b->dy * ir;
+        const double dwr = away ? cw * (tp * dtp_r + S * dS_r) * ir : 0.0;
+        dw[0] = -dwr * b->dx;
+        dw[1] = -dwr * b->dy;
     }
     dw[2] = cw * (tp * dtp_f + S * dS_f);
     rk = 1.0; /* rho^(2k) */
@@ -515,42 +476,25 @@ static void weight_from(const struct eigcal_model *m, const struct ray_base *b, 
     }
 }
 
-int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)
-{
-    struct ray_base b;
-    int rc = ray_base(m, x, y, 0, &b);
-    if (rc) return rc;
-    ray_from(m, &b, projection_dh2(m->projection, b.t, NULL), ray, jac);
-    return EIGCAL_OK;
-}
-
-int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, double *w, double *dw)
-{
-    struct ray_base b;
-    double h1, h2 = 0.0;
-    int rc = ray_base(m, x, y, 0, &b);
-    if (rc) return rc;
-    h1 = projection_dh2(m->projection, b.t, dw ? &h2 : NULL);
-    weight_from(m, &b, h1, h2, w, dw);
-    return EIGCAL_OK;
-}
-
-int eigcal_model_ray_fit(const struct eigcal_model *m, double x, double y, int what, double *rec)
+/* The point record of eigcal_model_ray_fit from the shared values (b->h1 set when what has
+ * EIGCAL_FIT_DERIV): the ray (6), the factors of its Jacobian (7) and the weight. */
+static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, double *rec)
 {
     const int P = m->degree + 3;
-    struct ray_base b;
     double *const beta = rec + EIGCAL_FIT_REC_FIXED, *const dw = beta + P;
-    int k, rc = ray_base(m, x, y, 1, &b);
-    if (rc) return rc;
-    if (b.h1 < 0.0) b.h1 = projection_dh2(m->projection, b.t, &b.h2);
+    int k;
     rec[5] = 1.0;
+    b->ir = b->r > 0.0 ? 1.0 / b->r : 0.0;
+    if (what) recips(m, b);
     if (what & EIGCAL_FIT_WEIGHT)
-        weight_from(m, &b, b.h1, b.h2, rec + 5, what & EIGCAL_FIT_DERIV ? dw : NULL);
+        weight_from(m, b, rec + 5, what & EIGCAL_FIT_DERIV ? dw : NULL);
     else if (what & EIGCAL_FIT_DERIV)
         for (k = 0; k < P; k++) dw[k] = 0.0;
-    if (b.r < 1e-12 * m->f0) {
-        /* the principal point (see ray_from): ray (0, 0, 1), d ray/d u0 = (-1/f, 0, 0) and
-         * d ray/d v0 = (0, -1/f, 0) from e = (1, 0), sr = 1/f and beta = (-1/f, 0, ...) */
+    if (b->r < 1e-12 * m->f0) {
+        /* The principal point: the limit of (6) is (0, 0, 1); sin(theta)/r tends to
+         * theta'(0) = 1/f (h'(0) = 1 for every base projection), and the f and a_k
+         * derivatives vanish with theta: d m/d u0 = (-1/f, 0, 0) and d m/d v0 = (0, -1/f, 0)
+         * from e = (1, 0), sin(theta)/r = 1/f and beta = (-1/f, 0, ...). */
         rec[0] = 1.0;
         rec[1] = 0.0;
         rec[2] = 0.0;
@@ -558,27 +502,80 @@ int eigcal_model_ray_fit(const struct eigcal_model *m, double x, double y, int w
         rec[4] = 1.0 / m->f;
         if (what & EIGCAL_FIT_DERIV) {
             for (k = 0; k < P; k++) beta[k] = 0.0;
-            beta[0] = -1.0 / m->f;
+            beta[0] = -rec[4];
         }
-        return EIGCAL_OK;
+        return;
     }
-    rec[0] = b.dx / b.r;
-    rec[1] = b.dy / b.r;
-    rec[2] = b.st;
-    rec[3] = b.ct;
-    rec[4] = b.st / b.r;
+    /* e with the division of eigcal_model_ray's bits, or the fit's reciprocal */
+    if (b->fast) {
+        rec[0] = b->dx * b->ir;
+        rec[1] = b->dy * b->ir;
+    } else {
+        rec[0] = b->dx / b->r;
+        rec[1] = b->dy / b->r;
+    }
+    rec[2] = b->st;
+    rec[3] = b->ct;
+    rec[4] = b->st * b->ir;
     if (what & EIGCAL_FIT_DERIV) {
-        /* the theta factors of eq. (7), as in ray_from */
-        const double dt_ds = 1.0 / b.h1, dt_df = dt_ds / m->f, dt_dr = dt_df * b.dp;
-        double rk = b.rho;
+        /* d m/dc = alpha_c g + beta_c t: t = d m/d theta = (ex cos, ey cos, -sin) times
+         * d theta/dc = (ds/dc) / h' (the header of this file); the unit vector e = (ex, ey)
+         * turns with the principal point, d e/d u0 = -ey (ey, -ex) / r and
+         * d e/d v0 = ex (ey, -ex) / r (the two terms of eq. 7 combined), times sin(theta). */
+        const double dt_df = b->ifh, dt_dr = dt_df * b->dp;
+        double rk = b->rho;
         beta[0] = -dt_dr * rec[0];
         beta[1] = -dt_dr * rec[1];
-        beta[2] = -dt_df * b.s;
+        beta[2] = -dt_df * b->s;
         for (k = 1; k <= m->degree; k++) {
-            rk *= b.rho * b.rho;
+            rk *= b->rho * b->rho;
             beta[2 + k] = dt_df * m->f0 * rk;
         }
     }
+}
+
+int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)
+{
+    struct ray_base b;
+    double rec[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
+    int c, P = m->degree + 3, rc = ray_base(m, x, y, 0, &b);
+    if (rc) return rc;
+    if (jac) b.h1 = projection_dh2(m->projection, b.t, NULL);
+    fit_rec(m, &b, jac ? EIGCAL_FIT_DERIV : 0, rec);
+    ray[0] = rec[0] * rec[2];
+    ray[1] = rec[1] * rec[2];
+    ray[2] = rec[3];
+    if (jac)
+        for (c = 0; c < P; c++) {
+            const double ga = c == 0 ? -rec[1] * rec[4] : (c == 1 ? rec[0] * rec[4] : 0.0);
+            const double be = rec[EIGCAL_FIT_REC_FIXED + c];
+            jac[3 * c + 0] = ga * rec[1] + be * rec[0] * rec[3];
+            jac[3 * c + 1] = -ga * rec[0] + be * rec[1] * rec[3];
+            jac[3 * c + 2] = -be * rec[2];
+        }
+    return EIGCAL_OK;
+}
+
+int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, double *w, double *dw)
+{
+    struct ray_base b;
+    int rc = ray_base(m, x, y, 0, &b);
+    if (rc) return rc;
+    b.h1 = projection_dh2(m->projection, b.t, dw ? &b.h2 : NULL);
+    b.ir = b.r > 0.0 ? 1.0 / b.r : 0.0;
+    recips(m, &b);
+    weight_from(m, &b, w, dw);
+    return EIGCAL_OK;
+}
+
+int eigcal_model_ray_fit(const struct eigcal_model *m, double x, double y, int what, double *rec)
+{
+    struct ray_base b;
+    int rc = ray_base(m, x, y, 1, &b);
+    if (rc) return rc;
+    if (b.h1 < 0.0 && what)
+        b.h1 = projection_dh2(m->projection, b.t, what == (EIGCAL_FIT_WEIGHT | EIGCAL_FIT_DERIV) ? &b.h2 : NULL);
+    fit_rec(m, &b, what, rec);
     return EIGCAL_OK;
 }
 
