@@ -93,24 +93,32 @@ static void eigvec_hessian_term(int P, const double *A1, const double *A2, doubl
             hess[c * P + c2] -= 2.0 * (A1[c] * A1[c2] / gap1 + A2[c] * A2[c2] / gap2) / gamma;
 }
 
-/* One point (or line) of a cost level with weight v and q[c] = e0 . dm/dc: v q q^T into the
- * upper triangle of the level's sum h (added to the Hessian by hess_add). */
-static void hess_rank1(int P, double v, const double *q, double *h)
+/* One point (or line) of a cost level with q[c] = e0 . dm/dc: its Gauss-Newton Hessian
+ * term v q q^T into hess's upper triangle (v = 2 w / gamma for weight w). */
+static void hess_rank1(int P, double v, const double *q, double *hess)
 {
     int c, c2;
     for (c = 0; c < P; c++) {
         const double a = v * q[c];
-        for (c2 = c; c2 < P; c2++) h[c * P + c2] += a * q[c2];
+        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * q[c2];
     }
 }
 
-/* The Gauss-Newton Hessian term of a level, 2 sum v q q^T / gamma: hess += scale h (upper
- * triangles), scale = 2 / gamma. */
-static void hess_add(int P, double scale, const double *h, double *hess)
+/* One point (or line) of a level's derivative pass, weight v (derivatives wc, or NULL when
+ * fixed): with p = e . m and qc = e . dm/dc for the level's three eigenvectors e0, e_hi,
+ * e_mid, dM/dc = sum v (m_c m^T + m m_c^T) + v_c m m^T gives A1 += e_hi . dM/dc e0,
+ * A2 += e_mid . dM/dc e0 and the gradient's g += e0 . dM/dc e0. */
+static void level_point(int P, double v, double pn, double p1, double p2, const double *qn,
+                        const double *q1, const double *q2, const double *wc, double *A1,
+                        double *A2, double *g)
 {
-    int c, c2;
-    for (c = 0; c < P; c++)
-        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += scale * h[c * P + c2];
+    int c;
+    for (c = 0; c < P; c++) {
+        const double w = wc ? wc[c] : 0.0;
+        A1[c] += v * (q1[c] * pn + p1 * qn[c]) + w * p1 * pn;
+        A2[c] += v * (q2[c] * pn + p2 * qn[c]) + w * p2 * pn;
+        g[c] += 2.0 * v * qn[c] * pn + w * pn * pn;
+    }
 }
 
 /* The start of one level's derivative pass from the eigenvectors V of its moment matrix
@@ -224,9 +232,6 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     const int pixel = (use & EIGCAL_USE_PIXEL_WEIGHTS) != 0;
     const size_t rl = rec_len(P);
     double jj[3] = {0.0, 0.0, 0.0};
-    /* each level's Gauss-Newton sum over its points (or lines), sum v q q^T (upper triangle),
-     * added to hess as 2 hl / gamma once per level */
-    double hl[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS];
     double *lines_w, *groups_w, *g_loc, *by_group, *group_start;
     double theta_max, r_max;
 #ifndef EIGCAL_SMALL
@@ -257,7 +262,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     if (grad)
         for (c = 0; c < P; c++) grad[c] = 0.0;
     if (hess)
-        for (c = 0; c < P * P; c++) hess[c] = hl[c] = 0.0;
+        for (c = 0; c < P * P; c++) hess[c] = 0.0;
 
     /* ---- lines: J1 and the normals (needed by J2, J3 too) ---- */
     for (k = 0; k < L->nlines; k++) {
@@ -279,11 +284,13 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
             double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
             const int what = EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0);
+            const double hs = 2.0 / gamma[0]; /* the Gauss-Newton term's factor */
             double al[EIGCAL_MAX_PARAMS]; /* alpha = (-ey, ex, 0, ..., 0) */
             level_start(P, V, n, n1, n2, A1, A2, gn);
             for (c = 0; c < P; c++) al[c] = 0.0;
             for (i = i0; i < i1; i++) {
-                double qn[EIGCAL_MAX_PARAMS], pw, pn, p1, p2, tn, t1, t2, gn0, g1, g2;
+                double qn[EIGCAL_MAX_PARAMS], q1[EIGCAL_MAX_PARAMS], q2[EIGCAL_MAX_PARAMS];
+                double pw, pn, p1, p2, tn, t1, t2, gn0, g1, g2;
                 const double *pt = rec_l, *beta, *dw;
                 if (i - i0 < cap) {
                     pt = cache + (size_t)(i - i0) * point_rec(P);
@@ -299,28 +306,21 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 rec_dots(pt, n2, &p2, &t2, &g2);
                 al[0] = -pt[1];
                 al[1] = pt[0];
-                /* d M / dc = sum w (m_c m^T + m m_c^T) + w_c m m^T with
-                 * d m / dc . v = alpha_c (g . v) + beta_c (t . v) */
+                /* d m / dc . v = alpha_c (g . v) + beta_c (t . v) */
                 for (c = 0; c < P; c++) {
-                    const double wc = dw[c];
-                    const double q1 = al[c] * g1 + beta[c] * t1, q2 = al[c] * g2 + beta[c] * t2;
                     qn[c] = al[c] * gn0 + beta[c] * tn;
-                    A1[c] += pw * (q1 * pn + p1 * qn[c]) + wc * p1 * pn;
-                    A2[c] += pw * (q2 * pn + p2 * qn[c]) + wc * p2 * pn;
-                    gn[c] += 2.0 * pw * qn[c] * pn + wc * pn * pn;
+                    q1[c] = al[c] * g1 + beta[c] * t1;
+                    q2[c] = al[c] * g2 + beta[c] * t2;
                 }
-                if (use_c && hess) hess_rank1(P, pw, qn, hl);
+                level_point(P, pw, pn, p1, p2, qn, q1, q2, dw, A1, A2, gn);
+                if (use_c && hess) hess_rank1(P, pw * hs, qn, hess);
             }
             level_finish(P, A1, A2, gap1, gap2, n1, n2, dn, use_c, gamma[0], gn, grad, hess);
         }
     }
 
-    if (use_c && hess) hess_add(P, 2.0 / gamma[0], hl, hess);
-
     /* ---- groups: J2 and the directions l_g (needed by J3 too) ---- */
     if (need_groups) {
-        if (hess)
-            for (c = 0; c < P * P; c++) hl[c] = 0.0;
         /* The lines of each group in index order (a stable counting sort, the indices held
          * as doubles, exact below 2^53), so that both passes below visit each group's lines
          * in the order a scan of all lines per group did, with the same sums, in time
@@ -369,7 +369,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
             level_start(P, V, l, l1, l2, B1, B2, g_loc);
             for (q = j0; q < j1; q++) {
                 const double *lrec, *dn;
-                double nn[3], pl, p1, p2, ql[EIGCAL_MAX_PARAMS];
+                double nn[3], pl, p1, p2, ql[EIGCAL_MAX_PARAMS], q1[EIGCAL_MAX_PARAMS], q2[EIGCAL_MAX_PARAMS];
                 k = (int)by_group[q];
                 lrec = lines_w + (size_t)k * rl;
                 dn = lrec + REC_FIXED + 2 * P;
@@ -379,20 +379,17 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 p1 = dot3(nn, l1);
                 p2 = dot3(nn, l2);
                 for (c = 0; c < P; c++) {
-                    const double *dnc = dn + 3 * c;
-                    ql[c] = dot3(dnc, l);
-                    B1[c] += v * (dot3(dnc, l1) * pl + p1 * ql[c]);
-                    B2[c] += v * (dot3(dnc, l2) * pl + p2 * ql[c]);
-                    g_loc[c] += 2.0 * v * ql[c] * pl;
+                    ql[c] = dot3(dn + 3 * c, l);
+                    q1[c] = dot3(dn + 3 * c, l1);
+                    q2[c] = dot3(dn + 3 * c, l2);
                 }
-                if (use_p && hess) hess_rank1(P, v, ql, hl);
+                level_point(P, v, pl, p1, p2, ql, q1, q2, NULL, B1, B2, g_loc);
+                if (use_p && hess) hess_rank1(P, 2.0 * v / gamma[1], ql, hess);
             }
             level_finish(P, B1, B2, w[2] - w[0], w[1] - w[0], l1, l2, dl, use_p, gamma[1], g_loc,
                          grad, hess);
         }
     }
-
-    if (use_p && hess) hess_add(P, 2.0 / gamma[1], hl, hess);
 
     /* ---- orthogonal pairs: J3 ---- */
     if (use_o) {

@@ -358,7 +358,7 @@ double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double
  * here; the cost (cost.c) calls eigcal_model_ray_fit once per point instead. */
 struct ray_base {
     double dx, dy, r, rho, p, dp, s, t, st, ct, h1, h2;
-    double ir, ifh, ih1, iff; /* 1/r (0 at r = 0), 1/(f h'), 1/h', 1/f: see recips */
+    double ir, ifh, ih1, iff; /* 1/r, 1/(f h'), 1/h', 1/f: see recips */
     int fast;
 };
 
@@ -366,7 +366,10 @@ struct ray_base {
  * unless the fast path of ray_base set them. */
 static void recips(const struct eigcal_model *m, struct ray_base *b)
 {
-    if (b->ifh == 0.0) {
+#ifndef EIGCAL_SMALL
+    if (b->ifh == 0.0)
+#endif
+    {
         b->ifh = 1.0 / (m->f * b->h1);
         b->ih1 = m->f * b->ifh;
     }
@@ -381,9 +384,9 @@ static int ray_base(const struct eigcal_model *m, double x, double y, int fast, 
     if (!isfinite(b->dx) || !isfinite(b->dy)) return EIGCAL_ENONFINITE;
     b->h1 = -1.0;
     b->h2 = 0.0;
+#ifndef EIGCAL_SMALL
     b->ifh = 0.0;
     b->fast = 0;
-#ifndef EIGCAL_SMALL
     fast = fast && m->projection == EIGCAL_PROJ_STEREOGRAPHIC;
     if (fast) {
         /* the fit's: the divisions by the model's constants out of the point's chain */
@@ -484,39 +487,37 @@ static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, 
     double *const beta = rec + EIGCAL_FIT_REC_FIXED, *const dw = beta + P;
     int k;
     rec[5] = 1.0;
-    b->ir = b->r > 0.0 ? 1.0 / b->r : 0.0;
+    b->ir = 1.0 / b->r; /* read only away from the principal point */
     if (what) recips(m, b);
     if (what & EIGCAL_FIT_WEIGHT)
         weight_from(m, b, rec + 5, what & EIGCAL_FIT_DERIV ? dw : NULL);
     else if (what & EIGCAL_FIT_DERIV)
         for (k = 0; k < P; k++) dw[k] = 0.0;
     if (b->r < 1e-12 * m->f0) {
-        /* The principal point: the limit of (6) is (0, 0, 1); sin(theta)/r tends to
-         * theta'(0) = 1/f (h'(0) = 1 for every base projection), and the f and a_k
-         * derivatives vanish with theta: d m/d u0 = (-1/f, 0, 0) and d m/d v0 = (0, -1/f, 0)
-         * from e = (1, 0), sin(theta)/r = 1/f and beta = (-1/f, 0, ...). */
+        /* The principal point: the limit of (6) is (0, 0, 1) and sin(theta)/r tends to
+         * theta'(0) = 1/f (h'(0) = 1 for every base projection); with e = (1, 0) the
+         * Jacobian below is d m/d u0 = (-1/f, 0, 0), d m/d v0 = (0, -1/f, 0) (P'(0) = 1),
+         * the f and a_k columns vanishing with theta. */
         rec[0] = 1.0;
         rec[1] = 0.0;
         rec[2] = 0.0;
         rec[3] = 1.0;
         rec[4] = 1.0 / m->f;
-        if (what & EIGCAL_FIT_DERIV) {
-            for (k = 0; k < P; k++) beta[k] = 0.0;
-            beta[0] = -rec[4];
-        }
-        return;
-    }
-    /* e with the division of eigcal_model_ray's bits, or the fit's reciprocal */
-    if (b->fast) {
-        rec[0] = b->dx * b->ir;
-        rec[1] = b->dy * b->ir;
     } else {
-        rec[0] = b->dx / b->r;
-        rec[1] = b->dy / b->r;
+#ifndef EIGCAL_SMALL
+        if (b->fast) { /* the fit's reciprocal */
+            rec[0] = b->dx * b->ir;
+            rec[1] = b->dy * b->ir;
+        } else
+#endif
+        { /* the division of eigcal_model_ray's bits */
+            rec[0] = b->dx / b->r;
+            rec[1] = b->dy / b->r;
+        }
+        rec[2] = b->st;
+        rec[3] = b->ct;
+        rec[4] = b->st * b->ir;
     }
-    rec[2] = b->st;
-    rec[3] = b->ct;
-    rec[4] = b->st * b->ir;
     if (what & EIGCAL_FIT_DERIV) {
         /* d m/dc = alpha_c g + beta_c t: t = d m/d theta = (ex cos, ey cos, -sin) times
          * d theta/dc = (ds/dc) / h' (the header of this file); the unit vector e = (ex, ey)
@@ -534,14 +535,23 @@ static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, 
     }
 }
 
-int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)
+/* The point record at (x, y) (eigcal_model_ray_fit; fast: the fit's forms). */
+static int point_rec(const struct eigcal_model *m, double x, double y, int fast, int what, double *rec)
 {
     struct ray_base b;
-    double rec[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
-    int c, P = m->degree + 3, rc = ray_base(m, x, y, 0, &b);
+    int rc = ray_base(m, x, y, fast, &b);
     if (rc) return rc;
-    if (jac) b.h1 = projection_dh2(m->projection, b.t, NULL);
-    fit_rec(m, &b, jac ? EIGCAL_FIT_DERIV : 0, rec);
+    if (b.h1 < 0.0 && what)
+        b.h1 = projection_dh2(m->projection, b.t, what == (EIGCAL_FIT_WEIGHT | EIGCAL_FIT_DERIV) ? &b.h2 : NULL);
+    fit_rec(m, &b, what, rec);
+    return EIGCAL_OK;
+}
+
+int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)
+{
+    double rec[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
+    int c, P = m->degree + 3, rc = point_rec(m, x, y, 0, jac ? EIGCAL_FIT_DERIV : 0, rec);
+    if (rc) return rc;
     ray[0] = rec[0] * rec[2];
     ray[1] = rec[1] * rec[2];
     ray[2] = rec[3];
@@ -558,25 +568,18 @@ int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ra
 
 int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, double *w, double *dw)
 {
-    struct ray_base b;
-    int rc = ray_base(m, x, y, 0, &b);
+    double rec[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
+    int k, P = m->degree + 3;
+    int rc = point_rec(m, x, y, 0, EIGCAL_FIT_WEIGHT | (dw ? EIGCAL_FIT_DERIV : 0), rec);
     if (rc) return rc;
-    b.h1 = projection_dh2(m->projection, b.t, dw ? &b.h2 : NULL);
-    b.ir = b.r > 0.0 ? 1.0 / b.r : 0.0;
-    recips(m, &b);
-    weight_from(m, &b, w, dw);
+    *w = rec[5];
+    for (k = 0; dw && k < P; k++) dw[k] = rec[EIGCAL_FIT_REC_FIXED + P + k];
     return EIGCAL_OK;
 }
 
 int eigcal_model_ray_fit(const struct eigcal_model *m, double x, double y, int what, double *rec)
 {
-    struct ray_base b;
-    int rc = ray_base(m, x, y, 1, &b);
-    if (rc) return rc;
-    if (b.h1 < 0.0 && what)
-        b.h1 = projection_dh2(m->projection, b.t, what == (EIGCAL_FIT_WEIGHT | EIGCAL_FIT_DERIV) ? &b.h2 : NULL);
-    fit_rec(m, &b, what, rec);
-    return EIGCAL_OK;
+    return point_rec(m, x, y, 1, what, rec);
 }
 
 /* Shared by the two projections: r_max < 0 means "no bound known, search". */
