@@ -93,14 +93,31 @@ static void eigvec_hessian_term(int P, const double *A1, const double *A2, doubl
             hess[c * P + c2] -= 2.0 * (A1[c] * A1[c2] / gap1 + A2[c] * A2[c2] / gap2) / gamma;
 }
 
-/* One point (or line) of a cost level with weight v and q[c] = e0 . dm/dc: its Gauss-Newton
- * Hessian term 2 v q q^T / gamma into hess's upper triangle. */
-static void hess_rank1(int P, double v, const double *q, double gamma, double *hess)
+/* One point (or line) of a cost level with q[c] = e0 . dm/dc: its Gauss-Newton Hessian
+ * term v q q^T into hess's upper triangle (v = 2 w / gamma for weight w). */
+static void hess_rank1(int P, double v, const double *q, double *hess)
 {
     int c, c2;
     for (c = 0; c < P; c++) {
-        const double a = 2.0 * v * q[c] / gamma;
+        const double a = v * q[c];
         for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * q[c2];
+    }
+}
+
+/* One point (or line) of a level's derivative pass, weight v (derivatives wc, or NULL when
+ * fixed): with p = e . m and qc = e . dm/dc for the level's three eigenvectors e0, e_hi,
+ * e_mid, dM/dc = sum v (m_c m^T + m m_c^T) + v_c m m^T gives A1 += e_hi . dM/dc e0,
+ * A2 += e_mid . dM/dc e0 and the gradient's g += e0 . dM/dc e0. */
+static void level_point(int P, double v, double pn, double p1, double p2, const double *qn,
+                        const double *q1, const double *q2, const double *wc, double *A1,
+                        double *A2, double *g)
+{
+    int c;
+    for (c = 0; c < P; c++) {
+        const double w = wc ? wc[c] : 0.0;
+        A1[c] += v * (q1[c] * pn + p1 * qn[c]) + w * p1 * pn;
+        A2[c] += v * (q2[c] * pn + p2 * qn[c]) + w * p2 * pn;
+        g[c] += 2.0 * v * qn[c] * pn + w * pn * pn;
     }
 }
 
@@ -141,38 +158,54 @@ static int eig_moment(const double S[9], double *w, double *V)
     return EIGCAL_OK;
 }
 
-/* Per point of a line, what the derivative pass needs again: the ray, the pixel weight, the
- * ray's Jacobian and the weight's derivatives (4 + 4P doubles). The moment pass keeps them
- * for the first points of each line in a buffer on the stack (not with EIGCAL_SMALL: 24 KB, about 80
- * points at K = 5), so that the derivative pass reads them instead of evaluating the model
- * again; points beyond it are evaluated again, to the same bits. */
+/* Per point of a line, what the derivative pass needs again: the record of
+ * eigcal_model_ray_fit (6 + 2P doubles: the ray, the pixel weight, the rank-2 Jacobian's
+ * factors and the weight's derivatives). The moment pass keeps it for the first points of
+ * each line in a buffer on the stack (not with EIGCAL_SMALL: 24 KB, about 130 points at
+ * K = 5), so that the derivative pass reads it instead of evaluating the model again; points
+ * beyond it are evaluated again, to the same bits. */
 #define POINT_CACHE_DOUBLES 3072
-static size_t point_rec(int P) { return 4u + 4u * (size_t)P; }
+static size_t point_rec(int P) { return EIGCAL_FIT_REC_FIXED + 2u * (size_t)P; }
+
+/* The ray of a point record. */
+static void rec_ray(const double *rec, double ray[3])
+{
+    ray[0] = rec[0] * rec[2];
+    ray[1] = rec[1] * rec[2];
+    ray[2] = rec[3];
+}
+
+/* The ray m, t = dm/dtheta and g of a point record (eigcal_model_ray_fit) against v:
+ * m . v, t . v and g . v, from e . v and (ey, -ex) . v. */
+static void rec_dots(const double *rec, const double v[3], double *pv, double *tv, double *gv)
+{
+    const double e = rec[0] * v[0] + rec[1] * v[1], f = rec[1] * v[0] - rec[0] * v[1];
+    *pv = rec[2] * e + rec[3] * v[2];
+    *tv = rec[3] * e - rec[2] * v[2];
+    *gv = rec[4] * f;
+}
 
 /* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
- * point_rec(P) doubles) the first points' values are kept there. */
+ * point_rec(P) doubles) the first points' records, with derivatives, are kept there. */
 static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
                        int pixel_weights, double r_max, double S[9], double *cache, int cap, int P)
 {
     const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
     const size_t pr = point_rec(P);
+    const int what = pixel_weights ? EIGCAL_FIT_WEIGHT : 0;
     int i, rc;
     for (i = 0; i < 9; i++) S[i] = 0.0;
     for (i = i0; i < i1; i++) {
-        double ray_l[3], pw_l = 1.0, *ray = ray_l, *pw = &pw_l, *jac = NULL, *dw = NULL;
+        double rec_l[EIGCAL_FIT_REC_FIXED], *rec = rec_l, ray[3];
         const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
+        const int cached = cache && i - i0 < cap;
         if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
-        if (cache && i - i0 < cap) {
-            ray = cache + (size_t)(i - i0) * pr;
-            pw = ray + 3;
-            jac = ray + 4;
-            dw = jac + 3 * P;
-            *pw = 1.0;
-        }
-        rc = eigcal_model_ray_all(m, L->xy[2 * i], L->xy[2 * i + 1], ray, jac,
-                                  pixel_weights ? pw : NULL, dw);
+        if (cached) rec = cache + (size_t)(i - i0) * pr;
+        rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1],
+                                  cached ? what | EIGCAL_FIT_DERIV : what, rec);
         if (rc) return rc;
-        moment_add(S, *pw, ray);
+        rec_ray(rec, ray);
+        moment_add(S, rec[5], ray);
     }
     S[3] = S[1];
     S[6] = S[2];
@@ -248,34 +281,39 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         if (!want_d) continue;
         {
             double n[3], n1[3], n2[3];
-            double jac_l[3 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
+            double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
+            const int what = EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0);
+            const double hs = 2.0 / gamma[0]; /* the Gauss-Newton term's factor */
+            double al[EIGCAL_MAX_PARAMS]; /* alpha = (-ey, ex, 0, ..., 0) */
             level_start(P, V, n, n1, n2, A1, A2, gn);
+            for (c = 0; c < P; c++) al[c] = 0.0;
             for (i = i0; i < i1; i++) {
-                double ray_l[3], pn, p1, p2, qn[EIGCAL_MAX_PARAMS], pw = 1.0, dw_l[EIGCAL_MAX_PARAMS];
-                const double *ray = ray_l, *jac = jac_l, *dw = dw_l;
+                double qn[EIGCAL_MAX_PARAMS], q1[EIGCAL_MAX_PARAMS], q2[EIGCAL_MAX_PARAMS];
+                double pw, pn, p1, p2, tn, t1, t2, gn0, g1, g2;
+                const double *pt = rec_l, *beta, *dw;
                 if (i - i0 < cap) {
-                    ray = cache + (size_t)(i - i0) * point_rec(P);
-                    pw = ray[3];
-                    jac = ray + 4;
-                    dw = jac + 3 * P;
+                    pt = cache + (size_t)(i - i0) * point_rec(P);
                 } else {
-                    rc = eigcal_model_ray_all(m, L->xy[2 * i], L->xy[2 * i + 1], ray_l, jac_l,
-                                              pixel ? &pw : NULL, dw_l);
+                    rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1], what, rec_l);
                     if (rc) return rc;
                 }
-                pn = dot3(ray, n);
-                p1 = dot3(ray, n1);
-                p2 = dot3(ray, n2);
-                /* d M / dc = sum w (m_c m^T + m m_c^T) + w_c m m^T */
+                beta = pt + EIGCAL_FIT_REC_FIXED;
+                dw = beta + P;
+                pw = pt[5];
+                rec_dots(pt, n, &pn, &tn, &gn0);
+                rec_dots(pt, n1, &p1, &t1, &g1);
+                rec_dots(pt, n2, &p2, &t2, &g2);
+                al[0] = -pt[1];
+                al[1] = pt[0];
+                /* d m / dc . v = alpha_c (g . v) + beta_c (t . v) */
                 for (c = 0; c < P; c++) {
-                    const double *mc = jac + 3 * c, wc = pixel ? dw[c] : 0.0;
-                    qn[c] = dot3(mc, n);
-                    A1[c] += pw * (dot3(mc, n1) * pn + p1 * qn[c]) + wc * p1 * pn;
-                    A2[c] += pw * (dot3(mc, n2) * pn + p2 * qn[c]) + wc * p2 * pn;
-                    gn[c] += 2.0 * pw * qn[c] * pn + wc * pn * pn;
+                    qn[c] = al[c] * gn0 + beta[c] * tn;
+                    q1[c] = al[c] * g1 + beta[c] * t1;
+                    q2[c] = al[c] * g2 + beta[c] * t2;
                 }
-                if (use_c && hess) hess_rank1(P, pw, qn, gamma[0], hess);
+                level_point(P, pw, pn, p1, p2, qn, q1, q2, dw, A1, A2, gn);
+                if (use_c && hess) hess_rank1(P, pw * hs, qn, hess);
             }
             level_finish(P, A1, A2, gap1, gap2, n1, n2, dn, use_c, gamma[0], gn, grad, hess);
         }
@@ -331,7 +369,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
             level_start(P, V, l, l1, l2, B1, B2, g_loc);
             for (q = j0; q < j1; q++) {
                 const double *lrec, *dn;
-                double nn[3], pl, p1, p2, ql[EIGCAL_MAX_PARAMS];
+                double nn[3], pl, p1, p2, ql[EIGCAL_MAX_PARAMS], q1[EIGCAL_MAX_PARAMS], q2[EIGCAL_MAX_PARAMS];
                 k = (int)by_group[q];
                 lrec = lines_w + (size_t)k * rl;
                 dn = lrec + REC_FIXED + 2 * P;
@@ -341,13 +379,12 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 p1 = dot3(nn, l1);
                 p2 = dot3(nn, l2);
                 for (c = 0; c < P; c++) {
-                    const double *dnc = dn + 3 * c;
-                    ql[c] = dot3(dnc, l);
-                    B1[c] += v * (dot3(dnc, l1) * pl + p1 * ql[c]);
-                    B2[c] += v * (dot3(dnc, l2) * pl + p2 * ql[c]);
-                    g_loc[c] += 2.0 * v * ql[c] * pl;
+                    ql[c] = dot3(dn + 3 * c, l);
+                    q1[c] = dot3(dn + 3 * c, l1);
+                    q2[c] = dot3(dn + 3 * c, l2);
                 }
-                if (use_p && hess) hess_rank1(P, v, ql, gamma[1], hess);
+                level_point(P, v, pl, p1, p2, ql, q1, q2, NULL, B1, B2, g_loc);
+                if (use_p && hess) hess_rank1(P, 2.0 * v / gamma[1], ql, hess);
             }
             level_finish(P, B1, B2, w[2] - w[0], w[1] - w[0], l1, l2, dl, use_p, gamma[1], g_loc,
                          grad, hess);

@@ -353,25 +353,76 @@ double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double
 }
 
 /* What the ray, its Jacobian, the pixel weight and its derivatives share at one pixel: one
- * polynomial, one inverse projection, one sine and cosine. eigcal_model_ray,
- * eigcal_model_ray_weight and eigcal_model_ray_all take them from here, so the three give
- * the same bits; the cost (cost.c) calls eigcal_model_ray_all once per point instead of the
- * two public functions twice (about 2/3 of a calibration's time was libm). */
+ * polynomial, one inverse projection, one sine and cosine, and h', h'' when h1 >= 0 (the
+ * fit's fast path sets them). eigcal_model_ray and eigcal_model_ray_weight take them from
+ * here; the cost (cost.c) calls eigcal_model_ray_fit once per point instead. */
 struct ray_base {
-    double dx, dy, r, rho, p, dp, s, t, st, ct;
+    double dx, dy, r, rho, p, dp, s, t, st, ct, h1, h2;
+    double ir, ifh, ih1, iff; /* 1/r, 1/(f h'), 1/h', 1/f: see recips */
+    int fast;
 };
 
-static int ray_base(const struct eigcal_model *m, double x, double y, struct ray_base *b)
+/* The reciprocals of b (h1 set) that the Jacobian and the weight use, from one division
+ * unless the fast path of ray_base set them. */
+static void recips(const struct eigcal_model *m, struct ray_base *b)
+{
+#ifndef EIGCAL_SMALL
+    if (b->ifh == 0.0)
+#endif
+    {
+        b->ifh = 1.0 / (m->f * b->h1);
+        b->ih1 = m->f * b->ifh;
+    }
+    b->iff = b->h1 * b->ifh;
+}
+
+static int ray_base(const struct eigcal_model *m, double x, double y, int fast, struct ray_base *b)
 {
     b->dx = x - m->u0;
     b->dy = y - m->v0;
     b->r = sqrt(b->dx * b->dx + b->dy * b->dy);
     if (!isfinite(b->dx) || !isfinite(b->dy)) return EIGCAL_ENONFINITE;
-    b->rho = b->r / m->f0;
-    b->p = poly(m, b->rho, &b->dp);
-    b->s = m->f0 * b->p / m->f;
+    b->h1 = -1.0;
+    b->h2 = 0.0;
+#ifndef EIGCAL_SMALL
+    b->ifh = 0.0;
+    b->fast = 0;
+    fast = fast && m->projection == EIGCAL_PROJ_STEREOGRAPHIC;
+    if (fast) {
+        /* the fit's: the divisions by the model's constants out of the point's chain */
+        b->rho = b->r * (1.0 / m->f0);
+        b->p = poly(m, b->rho, &b->dp);
+        b->s = b->p * (m->f0 / m->f);
+    } else
+#endif
+    {
+        b->rho = b->r / m->f0;
+        b->p = poly(m, b->rho, &b->dp);
+        b->s = m->f0 * b->p / m->f;
+    }
     if (!isfinite(b->s) || !isfinite(b->dp)) return EIGCAL_ENONFINITE;
     if (!(b->dp > 0.0)) return EIGCAL_EDOMAIN;
+#ifndef EIGCAL_SMALL
+    /* The fit's stereographic rays without libm: with u = tan(theta/2) = s/2,
+     * sin(theta) = 2u/(1+u^2), cos(theta) = (1-u)(1+u)/(1+u^2), h' = 1/cos^2(theta/2) = 1+u^2
+     * and h'' = tan(theta/2)/cos^2(theta/2) = u (1+u^2): the same values as the libm path to
+     * a few ulps (test_model). Beyond u = 1e8 (theta within 2e-8 of pi) the libm path
+     * decides the end of the branch as everywhere else. */
+    if (fast && b->s <= 2e8) {
+        const double u = 0.5 * b->s, q = 1.0 + u * u;
+        b->t = 0.0; /* not used by the fit */
+        b->h1 = q;
+        b->h2 = u * q;
+        b->ifh = 1.0 / (m->f * q);
+        b->ih1 = m->f * b->ifh;
+        b->st = 2.0 * u * b->ih1;
+        b->ct = (1.0 - u) * (1.0 + u) * b->ih1;
+        b->fast = 1;
+        return EIGCAL_OK;
+    }
+#else
+    (void)fast;
+#endif
     b->t = h_inverse(m->projection, b->s);
     if (b->t < 0.0) return EIGCAL_EDOMAIN;
     b->st = sin(b->t);
@@ -379,153 +430,156 @@ static int ray_base(const struct eigcal_model *m, double x, double y, struct ray
     return EIGCAL_OK;
 }
 
-/* The ray (6) and, when jac is not NULL, its Jacobian (7) from the shared values; dh = h'. */
-static void ray_from(const struct eigcal_model *m, const struct ray_base *b, double dh,
-                     double ray[3], double *jac)
-{
-    const double r = b->r, rho = b->rho, s = b->s, st = b->st, ct = b->ct;
-    const double dt_ds = 1.0 / dh;
-    double ex, ey;
-    int j, k, P = m->degree + 3;
-
-    if (r < 1e-12 * m->f0) {
-        /* The principal point: the limit of (6) is (0, 0, 1); sin(theta)/r tends to
-         * theta'(0) = 1/f (h'(0) = 1 for every base projection), and the f and a_k
-         * derivatives vanish with theta. */
-        ray[0] = 0.0;
-        ray[1] = 0.0;
-        ray[2] = 1.0;
-        if (jac) {
-            for (j = 0; j < 3 * P; j++) jac[j] = 0.0;
-            jac[0] = -1.0 / m->f;
-            jac[4] = -1.0 / m->f;
-        }
-        return;
-    }
-    ex = b->dx / r;
-    ey = b->dy / r;
-    ray[0] = ex * st;
-    ray[1] = ey * st;
-    ray[2] = ct;
-    if (!jac) return;
-
-    {
-        /* d m / d theta = (ex cos, ey cos, -sin); the unit vector e = (ex, ey) turns with
-         * the principal point: d e / d u0 = (-ey^2, ex ey) / r, d e / d v0 = (ex ey, -ex^2) / r
-         * (the two terms of eq. 7 combined), multiplied by sin(theta). */
-        const double tx = ex * ct, ty = ey * ct, tz = -st;
-        const double dt_dr = dt_ds * b->dp / m->f;
-        const double sr = st / r;
-        double rk, dtc;
-        /* u0 */
-        dtc = -dt_dr * ex;
-        jac[0] = -ey * ey * sr + tx * dtc;
-        jac[1] = ex * ey * sr + ty * dtc;
-        jac[2] = tz * dtc;
-        /* v0 */
-        dtc = -dt_dr * ey;
-        jac[3] = ex * ey * sr + tx * dtc;
-        jac[4] = -ex * ex * sr + ty * dtc;
-        jac[5] = tz * dtc;
-        /* f */
-        dtc = -dt_ds * s / m->f;
-        jac[6] = tx * dtc;
-        jac[7] = ty * dtc;
-        jac[8] = tz * dtc;
-        /* a_k */
-        rk = rho;
-        for (k = 1; k <= m->degree; k++) {
-            rk *= rho * rho;
-            dtc = dt_ds * m->f0 * rk / m->f;
-            jac[3 * (k + 2) + 0] = tx * dtc;
-            jac[3 * (k + 2) + 1] = ty * dtc;
-            jac[3 * (k + 2) + 2] = tz * dtc;
-        }
-    }
-}
-
-/* The pixel weight and, when dw is not NULL, its derivatives from the shared values;
- * h1 = h', h2 = h'' (read only with dw). */
-static void weight_from(const struct eigcal_model *m, const struct ray_base *b, double h1,
-                        double h2, double *w, double *dw)
+/* The pixel weight and, when dw is not NULL, its derivatives from the shared values (h1,
+ * h2 = h'' read only with dw, and the reciprocals set). */
+static void weight_from(const struct eigcal_model *m, const struct ray_base *b, double *w, double *dw)
 {
     /* Q = theta'(r)^2 + (sin(theta)/r)^2 is the sum of the squared lengths of dm/dx and
      * dm/dy (radial and tangential stretch of the ray per pixel); w = 2 / Q. */
-    const double dx = b->dx, dy = b->dy, r = b->r, rho = b->rho, s = b->s;
+    const double r = b->r, rho = b->rho, s = b->s, ir = b->ir, ifh = b->ifh, iff = b->iff;
     const double st = b->st, ct = b->ct, dp = b->dp;
-    double d2p = 0.0, tp, S, Q, rk, t2;
-    double dt_r, dt_f, dtp_r, dtp_f, dS_r, dS_f, dQ;
-    int k, P = m->degree + 3;
+    const int away = r > 1e-12 * m->f0;
+    double d2p = 0.0, tp, S, Q, rk, t2, g2, cw, tS;
+    double dt_f, dtp_r, dtp_f, dS_r, dS_f;
+    int k;
 
-    tp = dp / (m->f * h1);                       /* theta'(r) */
-    S = r > 1e-12 * m->f0 ? st / r : tp;         /* sin(theta)/r -> theta'(0) */
+    tp = dp * ifh;                               /* theta'(r) */
+    S = away ? st * ir : tp;                     /* sin(theta)/r -> theta'(0) */
     Q = tp * tp + S * S;
     *w = 2.0 / Q;
     if (!dw) return;
 
+    /* dw = -(w/Q) dQ = -(w^2/2) dQ */
+    g2 = tp * b->h2 * b->ih1;                    /* theta' h'' / h' */
+    cw = -(*w) * (*w);                           /* -(w^2/2) times the 2 of dQ */
+    tS = away ? S * ir : 0.0;
     t2 = rho * rho;
     for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
     d2p *= rho; /* P'' = sum (2k+1)(2k) a_k rho^(2k-1) */
-    dt_r = tp;
-    dt_f = -s / (m->f * h1);
-    dtp_r = d2p / (m->f0 * m->f * h1) - tp / h1 * h2 * dt_r;
-    dtp_f = -tp / m->f - tp / h1 * h2 * dt_f;
-    dS_r = r > 1e-9 * m->f0 ? (ct * tp * r - st) / (r * r) : 0.0;
+    dt_f = -s * ifh;
+    dtp_r = d2p * ifh / m->f0 - g2 * tp;
+    dtp_f = -tp * iff - g2 * dt_f;
+    dS_r = r > 1e-9 * m->f0 ? (ct * tp * r - st) * (ir * ir) : 0.0;
     /* at the principal point S = theta'(0) = 1/f, so dS/df = -1/f^2 = -theta'/f */
-    dS_f = r > 1e-12 * m->f0 ? ct * dt_f / r : -tp / m->f;
+    dS_f = away ? ct * dt_f * ir : -tp * iff;
     /* u0, v0 act through r: d/du0 = -(dx/r) d/dr */
-    dQ = 2.0 * tp * dtp_r + 2.0 * S * dS_r;
-    if (r > 1e-12 * m->f0) {
-        dw[0] = -(*w) / Q * dQ * (-dx / r);
-        dw[1] = -(*w) / Q * dQ * (-dy / r);
-    } else {
-        dw[0] = dw[1] = 0.0;
+    {
+        const double dwr = away ? cw * (tp * dtp_r + S * dS_r) * ir : 0.0;
+        dw[0] = -dwr * b->dx;
+        dw[1] = -dwr * b->dy;
     }
-    dQ = 2.0 * tp * dtp_f + 2.0 * S * dS_f;
-    dw[2] = -(*w) / Q * dQ;
+    dw[2] = cw * (tp * dtp_f + S * dS_f);
     rk = 1.0; /* rho^(2k) */
-    for (k = 1; k <= m->degree && 2 + k < P; k++) {
-        double dt_a, dtp_a, dS_a;
+    for (k = 1; k <= m->degree; k++) {
+        double dt_a;
         rk *= t2;
-        dt_a = m->f0 * rk * rho / (m->f * h1);
-        dtp_a = (double)(2 * k + 1) * rk / (m->f * h1) - tp / h1 * h2 * dt_a;
-        dS_a = r > 1e-12 * m->f0 ? ct * dt_a / r : 0.0;
-        dQ = 2.0 * tp * dtp_a + 2.0 * S * dS_a;
-        dw[2 + k] = -(*w) / Q * dQ;
+        dt_a = m->f0 * rk * rho * ifh;
+        /* tp dtp_a + S dS_a with dtp_a = (2k+1) rho^(2k) ifh - g2 dt_a, dS_a = ct dt_a / r */
+        dw[2 + k] = cw * (tp * ((double)(2 * k + 1) * rk * ifh - g2 * dt_a) + tS * ct * dt_a);
     }
+}
+
+/* The point record of eigcal_model_ray_fit from the shared values (b->h1 set when what has
+ * EIGCAL_FIT_DERIV): the ray (6), the factors of its Jacobian (7) and the weight. */
+static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, double *rec)
+{
+    const int P = m->degree + 3;
+    double *const beta = rec + EIGCAL_FIT_REC_FIXED, *const dw = beta + P;
+    int k;
+    rec[5] = 1.0;
+    b->ir = 1.0 / b->r; /* read only away from the principal point */
+    if (what) recips(m, b);
+    if (what & EIGCAL_FIT_WEIGHT)
+        weight_from(m, b, rec + 5, what & EIGCAL_FIT_DERIV ? dw : NULL);
+    else if (what & EIGCAL_FIT_DERIV)
+        for (k = 0; k < P; k++) dw[k] = 0.0;
+    if (b->r < 1e-12 * m->f0) {
+        /* The principal point: the limit of (6) is (0, 0, 1) and sin(theta)/r tends to
+         * theta'(0) = 1/f (h'(0) = 1 for every base projection); with e = (1, 0) the
+         * Jacobian below is d m/d u0 = (-1/f, 0, 0), d m/d v0 = (0, -1/f, 0) (P'(0) = 1),
+         * the f and a_k columns vanishing with theta. */
+        rec[0] = 1.0;
+        rec[1] = 0.0;
+        rec[2] = 0.0;
+        rec[3] = 1.0;
+        rec[4] = 1.0 / m->f;
+    } else {
+#ifndef EIGCAL_SMALL
+        if (b->fast) { /* the fit's reciprocal */
+            rec[0] = b->dx * b->ir;
+            rec[1] = b->dy * b->ir;
+        } else
+#endif
+        { /* the division of eigcal_model_ray's bits */
+            rec[0] = b->dx / b->r;
+            rec[1] = b->dy / b->r;
+        }
+        rec[2] = b->st;
+        rec[3] = b->ct;
+        rec[4] = b->st * b->ir;
+    }
+    if (what & EIGCAL_FIT_DERIV) {
+        /* d m/dc = alpha_c g + beta_c t: t = d m/d theta = (ex cos, ey cos, -sin) times
+         * d theta/dc = (ds/dc) / h' (the header of this file); the unit vector e = (ex, ey)
+         * turns with the principal point, d e/d u0 = -ey (ey, -ex) / r and
+         * d e/d v0 = ex (ey, -ex) / r (the two terms of eq. 7 combined), times sin(theta). */
+        const double dt_df = b->ifh, dt_dr = dt_df * b->dp;
+        double rk = b->rho;
+        beta[0] = -dt_dr * rec[0];
+        beta[1] = -dt_dr * rec[1];
+        beta[2] = -dt_df * b->s;
+        for (k = 1; k <= m->degree; k++) {
+            rk *= b->rho * b->rho;
+            beta[2 + k] = dt_df * m->f0 * rk;
+        }
+    }
+}
+
+/* The point record at (x, y) (eigcal_model_ray_fit; fast: the fit's forms). */
+static int point_rec(const struct eigcal_model *m, double x, double y, int fast, int what, double *rec)
+{
+    struct ray_base b;
+    int rc = ray_base(m, x, y, fast, &b);
+    if (rc) return rc;
+    if (b.h1 < 0.0 && what)
+        b.h1 = projection_dh2(m->projection, b.t, what == (EIGCAL_FIT_WEIGHT | EIGCAL_FIT_DERIV) ? &b.h2 : NULL);
+    fit_rec(m, &b, what, rec);
+    return EIGCAL_OK;
 }
 
 int eigcal_model_ray(const struct eigcal_model *m, double x, double y, double ray[3], double *jac)
 {
-    struct ray_base b;
-    int rc = ray_base(m, x, y, &b);
+    double rec[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
+    int c, P = m->degree + 3, rc = point_rec(m, x, y, 0, jac ? EIGCAL_FIT_DERIV : 0, rec);
     if (rc) return rc;
-    ray_from(m, &b, projection_dh2(m->projection, b.t, NULL), ray, jac);
+    ray[0] = rec[0] * rec[2];
+    ray[1] = rec[1] * rec[2];
+    ray[2] = rec[3];
+    if (jac)
+        for (c = 0; c < P; c++) {
+            const double ga = c == 0 ? -rec[1] * rec[4] : (c == 1 ? rec[0] * rec[4] : 0.0);
+            const double be = rec[EIGCAL_FIT_REC_FIXED + c];
+            jac[3 * c + 0] = ga * rec[1] + be * rec[0] * rec[3];
+            jac[3 * c + 1] = -ga * rec[0] + be * rec[1] * rec[3];
+            jac[3 * c + 2] = -be * rec[2];
+        }
     return EIGCAL_OK;
 }
 
 int eigcal_model_ray_weight(const struct eigcal_model *m, double x, double y, double *w, double *dw)
 {
-    struct ray_base b;
-    double h1, h2 = 0.0;
-    int rc = ray_base(m, x, y, &b);
+    double rec[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
+    int k, P = m->degree + 3;
+    int rc = point_rec(m, x, y, 0, EIGCAL_FIT_WEIGHT | (dw ? EIGCAL_FIT_DERIV : 0), rec);
     if (rc) return rc;
-    h1 = projection_dh2(m->projection, b.t, dw ? &h2 : NULL);
-    weight_from(m, &b, h1, h2, w, dw);
+    *w = rec[5];
+    for (k = 0; dw && k < P; k++) dw[k] = rec[EIGCAL_FIT_REC_FIXED + P + k];
     return EIGCAL_OK;
 }
 
-int eigcal_model_ray_all(const struct eigcal_model *m, double x, double y, double ray[3],
-                         double *jac, double *w, double *dw)
+int eigcal_model_ray_fit(const struct eigcal_model *m, double x, double y, int what, double *rec)
 {
-    struct ray_base b;
-    double h1, h2 = 0.0;
-    int rc = ray_base(m, x, y, &b);
-    if (rc) return rc;
-    h1 = projection_dh2(m->projection, b.t, w && dw ? &h2 : NULL);
-    ray_from(m, &b, h1, ray, jac);
-    if (w) weight_from(m, &b, h1, h2, w, dw);
-    return EIGCAL_OK;
+    return point_rec(m, x, y, 1, what, rec);
 }
 
 /* Shared by the two projections: r_max < 0 means "no bound known, search". */
