@@ -219,7 +219,9 @@ static uint32_t fourcc_parse(const char *s, size_t n)
 struct version {
     double t;     /* when it appeared on screen */
     float *grey;  /* xres * yres, linear light */
+    unsigned long id; /* which picture (a new one each time one is stored) */
 };
+static unsigned long fb_ids; /* the last id given */
 
 static struct {
     int fd;
@@ -325,6 +327,7 @@ static void fb_snapshot_of(const unsigned char *base, double t)
         }
     }
     v->t = t;
+    v->id = ++fb_ids;
     fb.head = (fb.head + 1) % NVERSIONS;
     if (fb.nv < NVERSIONS)
         fb.nv++;
@@ -352,7 +355,7 @@ static void fb_watch(double t)
 }
 
 /* The picture on screen at time t, NULL when nothing was ever shown. */
-static const float *fb_at(double t)
+static const struct version *fb_at(double t)
 {
     int i, best = -1;
     double bt = -1e300;
@@ -365,7 +368,7 @@ static const float *fb_at(double t)
     }
     if (best < 0 && fb.nv > 0) /* before the oldest kept picture: show the oldest */
         best = (fb.head - fb.nv + NVERSIONS) % NVERSIONS;
-    return best >= 0 ? fb.v[best].grey : NULL;
+    return best >= 0 ? &fb.v[best] : NULL;
 }
 
 static int fb_open(void)
@@ -648,6 +651,11 @@ static struct {
     float *vig;  /* per pixel vignetting */
     float *rays; /* 3 per supersample (the lens's, kept across poses); x NaN: no ray */
     float *img;  /* the rendered linear picture */
+    /* img and its metered mean are those of screen picture img_id (0: none) through the
+     * map of generation img_map (map_gen counts the maps built): a frame of the same
+     * picture through the same map is not rendered again */
+    unsigned long img_id, img_map, map_gen;
+    double img_mean;
     unsigned char *grey;
     double noise;
     uint64_t rng;
@@ -918,6 +926,7 @@ static int cam_build_map(void)
                 }
         }
     cam.map_pose = pose;
+    cam.map_gen++;
     cam.map_w = cam.w;
     cam.map_h = cam.h;
     logmsg("pose %d: theta %.0f phi %.0f dist %.2f roll %.0f", pose, p->theta, p->phi, p->dist,
@@ -928,12 +937,16 @@ static int cam_build_map(void)
 /* Render the picture of the screen as shown at time t into cam.grey (8-bit, gamma). */
 static void cam_render(double t)
 {
-    const float *scr = fb_at(t);
+    const struct version *sv = fb_at(t);
+    const float *scr = sv != NULL ? sv->grey : NULL;
+    unsigned long id = scr != NULL ? sv->id : 0;
     int fw = (int)fb.var.xres, fh = (int)fb.var.yres;
     size_t pix, np = (size_t)cam.w * (size_t)cam.h, nmeter = 0;
+    /* (the picture of the last frame: img and its mean as they are) */
+    size_t nrender = cam.img_id == id && cam.img_map == cam.map_gen ? 0 : np;
     double sum = 0.0, mean, scale, rmeter = 0.3 * (cam.w < cam.h ? cam.w : cam.h);
 
-    for (pix = 0; pix < np; pix++) {
+    for (pix = 0; pix < nrender; pix++) {
         const float *o = cam.map + 2 * SS * SS * pix;
         float acc = 0.0f;
         int s;
@@ -970,7 +983,12 @@ static void cam_render(double t)
             }
         }
     }
-    mean = nmeter > 0 ? sum / (double)nmeter : 0.0;
+    if (nrender > 0) {
+        cam.img_mean = nmeter > 0 ? sum / (double)nmeter : 0.0;
+        cam.img_id = id;
+        cam.img_map = cam.map_gen;
+    }
+    mean = cam.img_mean;
     if (cam.ae_auto != V4L2_EXPOSURE_MANUAL || cam.ag_auto) {
         /* Automatic exposure, centre-weighted as webcams meter: chase a linear level of 0.18
          * (middle grey) over the central disc, so a white, a black and a striped screen in
@@ -1975,6 +1993,7 @@ void eigcal_fakecam_page_show(double t, const unsigned char *grey, int w, int h)
     for (i = 0; i < n; i++)
         v->grey[i] = lin[grey[i]];
     v->t = t;
+    v->id = ++fb_ids;
     fb.head = (fb.head + 1) % NVERSIONS;
     if (fb.nv < NVERSIONS)
         fb.nv++;
