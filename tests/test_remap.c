@@ -40,6 +40,15 @@ static void stereo_lens(struct eigcal_model *m, struct eigcal_view_bounds *b, in
     assert_int_equal(eigcal_view_bounds_init(b, m, w, h, 0.0), EIGCAL_OK);
 }
 
+/* 1 in test_remap_small (this file linked against the firmware configuration of the runtime;
+ * set in main). The table-accuracy cases go through remap_build.c and eigcal_remap_lookup,
+ * the same source in both binaries: under EIGCAL_QUICK only test_remap runs them. */
+static int small_runtime;
+static void skip_quick_small(void)
+{
+    if (small_runtime && getenv("EIGCAL_QUICK") != NULL) skip();
+}
+
 /* A 190-degree stereographic lens with odd deviations on a 1280x800 sensor. */
 static void lens190(struct eigcal_model *m, struct eigcal_view_bounds *b)
 {
@@ -180,6 +189,7 @@ static void test_remap_mesh_error_m4_1280x800(void **state)
     struct eigcal_remap_error e;
     int d, ml;
     (void)state;
+    skip_quick_small();
     lens190(&m, &b);
     assert_int_equal(eigcal_view_init_perspective(&v, 1280, 800, 100.0), EIGCAL_OK);
     for (d = 0; d < EIGCAL_DIR_COUNT; d += 2) {
@@ -225,6 +235,7 @@ static void test_remap_mesh_cubic_error(void **state)
      * symmetric and its centre near the middle) */
     const int quick = getenv("EIGCAL_QUICK") != NULL;
     (void)state;
+    skip_quick_small();
     lens190(&m, &b);
     for (fi = 0; fi < 2; fi++)
         for (d = 0; d < EIGCAL_DIR_COUNT; d++) {
@@ -1483,7 +1494,7 @@ static void test_remap_pack_corpus_refused(void **state)
     }
 }
 
-int main(void)
+int main(int argc, char **argv)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_remap_layout_sizes_per_format),
@@ -1510,5 +1521,6 @@ int main(void)
         cmocka_unit_test(test_remap_pack_hostile_values_remap_inside),
         cmocka_unit_test(test_remap_pack_corpus_refused),
     };
+    small_runtime = argc > 0 && strstr(argv[0], "test_remap_small") != NULL;
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
