@@ -17,6 +17,9 @@ INC  := -I$(OUT) -I. -I../include -I../src
 MCU  := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard
 CORE := $(sort $(wildcard ../src/core/*.c))
 HDR  := $(OUT)/lut_cam.h
+# The core of the two host programs: its sources, or an archive of them built already
+# (tests/e2e/firmware.sh under EIGCAL_QUICK: ../build/lib/libeigcal.a).
+HOST_CORE ?= $(CORE)
 
 FW_SRC   := rectify.c frame.c semihost.c startup.c
 HOST_SRC := rectify.c frame.c host_io.c
@@ -41,11 +44,11 @@ $(OUT)/rectify-m7.elf: $(FW_SRC) $(CORE) frame.h fw_io.h cortex-m7.ld $(HDR)
 	  -nostartfiles -T cortex-m7.ld -Wl,--gc-sections -Wl,-Map=$(OUT)/rectify-m7.map \
 	  --specs=nano.specs --specs=nosys.specs -o $@ $(FW_SRC) $(CORE) -lm
 
-$(OUT)/rectify-host: $(HOST_SRC) $(CORE) frame.h fw_io.h $(HDR)
-	$(HOSTCC) $(WARN) -O2 -g $(INC) -o $@ $(HOST_SRC) $(CORE) -lm
+$(OUT)/rectify-host: $(HOST_SRC) $(HOST_CORE) frame.h fw_io.h $(HDR)
+	$(HOSTCC) $(WARN) -O2 -g $(INC) -o $@ $(HOST_SRC) $(HOST_CORE) -lm
 
-$(OUT)/ecu_rectify: $(ECU_SRC) $(CORE) frame.h $(HDR)
-	$(HOSTCC) $(WARN) -D_POSIX_C_SOURCE=200809L -O2 -g $(INC) -o $@ $(ECU_SRC) $(CORE) -lm
+$(OUT)/ecu_rectify: $(ECU_SRC) $(HOST_CORE) frame.h $(HDR)
+	$(HOSTCC) $(WARN) -D_POSIX_C_SOURCE=200809L -O2 -g $(INC) -o $@ $(ECU_SRC) $(HOST_CORE) -lm
 
 # The firmware under QEMU (an MPS2 board, semihosting) against the host build.
 test: all

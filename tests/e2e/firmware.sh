@@ -19,8 +19,18 @@ if ! command -v arm-none-eabi-gcc > /dev/null 2>&1; then
 fi
 [ -x "$BIN/eigcal-lut" ] || fail "no $BIN/eigcal-lut: run make first"
 
-# 1. build: header, firmware (with its size), host build, ECU example
-make -s -C "$ROOT/firmware_examples" LUT="$BIN/eigcal-lut" OUT="$T/fw" all > "$T/build.txt" 2>&1 \
+# 1. build: header, firmware (with its size), host build, ECU example (EIGCAL_QUICK: the two
+#    host programs link the tree's core archive instead of compiling the core twice more,
+#    unless it is instrumented, as in make sanitize)
+BUILD=${EIGCAL_BUILD:-build}
+case $BUILD in /*) ;; *) BUILD="$ROOT/$BUILD" ;; esac
+host_core=
+if [ -n "${EIGCAL_QUICK:-}" ] && [ -f "$BUILD/lib/libeigcal.a" ] &&
+    ! nm "$BUILD/lib/libeigcal.a" 2> /dev/null | grep -q '__asan\|__ubsan'; then
+    host_core="HOST_CORE=$BUILD/lib/libeigcal.a"
+fi
+# shellcheck disable=SC2086
+make -s -C "$ROOT/firmware_examples" LUT="$BIN/eigcal-lut" OUT="$T/fw" $host_core all > "$T/build.txt" 2>&1 \
     || { cat "$T/build.txt"; fail "firmware build failed"; }
 cat "$T/build.txt"
 grep -q "text.*data.*bss" "$T/build.txt" || fail "no size printed"
