@@ -60,7 +60,7 @@ LIBIOSO   := $(B)/lib/libeigcal-files.so.$(VERSION)
 LIBHOST   := $(foreach d,$(HOST_DIRS),$(B)/lib/libeigcal-$(d).a)
 DEPS      := $(B)/.deps-ok
 
-.PHONY: all test test-long sanitize fuzz fuzz-build bench bench-run bench-size demo cross cross-linux \
+.PHONY: all test test-bin test-long sanitize fuzz fuzz-build bench bench-run bench-size demo cross cross-linux \
   cross-linux-one test-cross-linux firmware check-core install uninstall clean deps
 all: $(LIBA) $(LIBSO) $(LIBIOA) $(LIBIOSO) $(B)/eigcal.pc $(B)/eigcal-files.pc $(TOOLS)
 
@@ -187,9 +187,15 @@ $(B)/fuzz-replay/%: $(B)/san/tests/fuzz/%.o $(B)/san/tests/fuzz/replay.o $(SAN_O
 # The whole suite: CMocka binaries and the end-to-end tool runs in tests/e2e/, one job per
 # core. `make test-long` adds the long cases (EIGCAL_LONG=1): many-trial statistics, 10^6
 # random eigenproblems, every pixel format through the fake camera, the full-frame session.
-test: all $(TESTS) $(SHIMS) $(REPLAYS)
+# What they need (test-bin: the tools, the suites, the shims and the fuzz replays) is built
+# first, one job per core unless make already runs with -j (`make test` alone on two cores:
+# about 15 s of the suite's time instead of 30).
+test-bin: all $(TESTS) $(SHIMS) $(REPLAYS)
+test:
+	@$(MAKE) --no-print-directory $(if $(findstring -j,$(MAKEFLAGS)),,-j$$(nproc)) test-bin
 	@sh scripts/run-tests.sh $(B)
-test-long: all $(TESTS) $(SHIMS) $(REPLAYS)
+test-long:
+	@$(MAKE) --no-print-directory $(if $(findstring -j,$(MAKEFLAGS)),,-j$$(nproc)) test-bin
 	@EIGCAL_LONG=1 sh scripts/run-tests.sh $(B)
 
 # The suite under AddressSanitizer and UndefinedBehaviorSanitizer, in build-sanitize/.
