@@ -22,7 +22,15 @@ import re
 import subprocess
 import sys
 
-import numpy as np
+try:  # the clients, checked here (one start of the interpreter): exit 77 without them
+    import numpy as np
+    import cv2
+    import mrcal
+    import yaml
+    cv2.omnidir  # pylint: disable=pointless-statement
+except (ImportError, AttributeError) as missing:
+    print("export_wide.py: %s" % missing, file=sys.stderr)
+    sys.exit(77)
 
 BIN, TMP = sys.argv[1], sys.argv[2]
 FAILS = []

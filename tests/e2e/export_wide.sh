@@ -49,10 +49,10 @@ set -e
 "$BIN/eigcal-export" --help | grep -q "ds-basalt" || fail "--help does not list ds-basalt"
 
 # 2. every wide format against its client
-if /usr/bin/python3 -c 'import numpy, yaml, cv2, mrcal; cv2.omnidir' 2> /dev/null; then
-    /usr/bin/python3 "$HERE/export_wide.py" "$BIN" "$T" || fail "a wide export does not reproduce the lens"
-else
-    fail "python3-numpy, python3-yaml, python3-opencv and python3-mrcal are needed (sh scripts/deps.sh)"
-fi
+set +e
+/usr/bin/python3 "$HERE/export_wide.py" "$BIN" "$T"; rc=$?
+set -e
+[ "$rc" -eq 77 ] && fail "python3-numpy, python3-yaml, python3-opencv and python3-mrcal are needed (sh scripts/deps.sh)"
+[ "$rc" -eq 0 ] || fail "a wide export does not reproduce the lens"
 ls "$T" | grep -q '\.tmp' && fail "temporary file left behind"
 echo "export_wide: all checks passed"
