@@ -64,10 +64,11 @@ rm -rf "$R"; mkdir -p "$R"
 jobs=${EIGCAL_TEST_JOBS:-$(nproc 2>/dev/null || echo 2)}
 # The slowest first, so that the jobs end together: those of SLOW (the longest by CPU time,
 # measured with EIGCAL_TEST_TIMES), then the rest. A script that measures wall-clock timing
-# (it says "# eigcal-test: serial") runs afterwards, alone; one that says "# eigcal-test:
+# (it says "# eigcal-test: serial") runs afterwards (below); one that says "# eigcal-test:
 # library" (tests/e2e/lib.sh) is sourced by the others and never run.
-SLOW="e2e/firmware test_pipeline e2e/rectify_lut test_remap_small test_remap test_extract
-e2e/python e2e/export_wide e2e/calibrate_session e2e/validate"
+SLOW="test_pipeline test_remap e2e/rectify_lut e2e/effects test_extract e2e/python
+e2e/calibrate_session e2e/validate e2e/readme_commands e2e/export_wide test_remap_small
+e2e/calibrate e2e/firmware e2e/outputs e2e/extract test_lm"
 all_jobs() {
     for s in tests/e2e/*.sh; do
         [ -f "$s" ] && ! grep -q '^# eigcal-test: \(serial\|library\)' "$s" \
@@ -80,9 +81,21 @@ all_jobs >"$R/jobs"
     for j in $SLOW; do grep -qx "$j" "$R/jobs" && echo "$j"; done
     for j in $(cat "$R/jobs"); do echo " $SLOW " | tr '\n' ' ' | grep -q " $j " || echo "$j"; done
 } | xargs -P "$jobs" -n 1 sh "$0" "$B" one
+# The serial scripts then run after the pool, two at a time (one per core of a two-core
+# machine, at most as many as JOBS), the longest first: none shares a device, port or file
+# with another (the fake camera and screens are in-process shims, the ports are chosen by the
+# kernel), and each is mostly waiting on the fake camera's clock, so two fit on two cores
+# where the pool's CPU-bound jobs would starve them. Only capture.sh measures a latency (the
+# fake camera's frames carry their own timestamps, so it does not depend on the load).
+SERIAL="e2e/capture e2e/capture_http e2e/capture_drm e2e/capture_controls"
 for s in tests/e2e/*.sh; do
-    [ -f "$s" ] && grep -q '^# eigcal-test: serial' "$s" && run_one "e2e/$(basename "$s" .sh)"
-done
+    [ -f "$s" ] && grep -q '^# eigcal-test: serial' "$s" && echo "e2e/$(basename "$s" .sh)"
+done >"$R/serial"
+sjobs=2; [ "$jobs" -lt 2 ] && sjobs=$jobs
+{
+    for j in $SERIAL; do grep -qx "$j" "$R/serial" && echo "$j"; done
+    for j in $(cat "$R/serial"); do echo " $SERIAL " | grep -q " $j " || echo "$j"; done
+} | xargs -P "$sjobs" -n 1 sh "$0" "$B" one
 
 passed=0; failed=0; failures=""
 for t in "$B"/tests/test_*; do
