@@ -82,6 +82,11 @@ $(B)/pic/%.o: %.c | $(DEPS)
 # with -O3 (identical bytes). `make REMAP_OPT=` builds it with OPT alone.
 REMAP_OPT ?= -O3
 $(B)/obj/src/core/remap_run.o $(B)/pic/src/core/remap_run.o: CFLAGS += $(REMAP_OPT)
+# The same for the 3x3 eigensolver (and its test, which compiles eig3.c in): bit-identical
+# results (IEEE operations only, no contraction under -std=c99), a few per cent faster.
+# `make EIG3_OPT=` builds it with OPT alone.
+EIG3_OPT ?= -O3
+$(B)/obj/src/core/eig3.o $(B)/pic/src/core/eig3.o $(B)/obj/tests/test_eig3.o: CFLAGS += $(EIG3_OPT)
 
 $(LIBA): $(CORE_OBJ)
 	@mkdir -p $(@D)

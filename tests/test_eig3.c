@@ -26,6 +26,7 @@
 
 #include <lapacke.h>
 
+#define EIG3_BOTH_PICKS /* pick_gt_portable too, to compare with the SSE2 pick_gt */
 #include "core/eig3.c"
 #include "rng.h"
 
@@ -216,12 +217,11 @@ static void check_result(const double A[9], const double w[3], const double V[9]
 /* Replays the solver's normalisation and reports whether the closed form was accepted. */
 static int closed_form_accepted(const double A[9])
 {
-    double a[6] = {A[0], A[1], A[2], A[4], A[5], A[8]}, m, m2, lam[3], X[9];
+    double a[6] = {A[0], A[1], A[2], A[4], A[5], A[8]}, m, m2, unit, lam[3], X[9];
     int k1, k2;
-    if (eig3_normalise(a, &k1, &m, &m2, &k2) < 2)
+    if (eig3_normalise(a, &k1, &m, &m2, &k2, &unit) < 2)
         return 1;
-    eig3_closed(a, lam, X);
-    return eig3_accept(a, lam, X);
+    return eig3_closed(a, unit, lam, X);
 }
 
 /* Solve A (lower triangle poisoned with NaN) and check the result. */
@@ -604,8 +604,7 @@ static void test_eig3_jacobi_fallback_accurate(void **state)
             rotated_diagonal(Q, d, A);
         }
         b[0] = A[0]; b[1] = A[1]; b[2] = A[2]; b[3] = A[4]; b[4] = A[5]; b[5] = A[8];
-        eig3_jacobi(b, lam, X);
-        sort_ascending(lam, X);
+        eig3_jacobi(b, lam, X); /* sorted ascending */
         check_result(A, lam, X, &wst);
     }
     worst_report("Jacobi fallback (forced)", &wst, 0);
@@ -625,16 +624,82 @@ static void test_eig3_acceptance_test_rejects_bad(void **state)
         m = (b[0] + b[3] + b[5]) / 3.0;
         b[0] -= m; b[3] -= m; b[5] -= m;
         scale6(b, -exponent_of(max_abs6(b)));
-        eig3_closed(b, lam, X);
-        assert_true(eig3_accept(b, lam, X));
+        assert_true(eig3_closed(b, 1.0, lam, X)); /* its verdict, on the columns unplaced */
+        assert_true(eig3_accept(b, 1.0, lam, X)); /* and on the placed ones */
         memcpy(Y, X, sizeof Y);
         Y[3 * (n % 3) + (n / 3) % 3] += 1e-13; /* a vector off by 1e-13 */
-        assert_false(eig3_accept(b, lam, Y));
+        assert_false(eig3_accept(b, 1.0, lam, Y));
         memcpy(mu, lam, sizeof mu);
         mu[n % 3] += 1e-13; /* an eigenvalue off by 1e-13 */
-        assert_false(eig3_accept(b, mu, X));
+        assert_false(eig3_accept(b, 1.0, mu, X));
         mu[n % 3] = NAN;
-        assert_false(eig3_accept(b, mu, X));
+        assert_false(eig3_accept(b, 1.0, mu, X));
+    }
+}
+
+/* The blends: the SSE2 pick_gt (on x86-64) and the portable one used elsewhere (armhf,
+ * aarch64, Cortex-M) select the same bits for every class of operand: signed zeros,
+ * subnormals, infinities, NaN (never greater), equal operands. */
+static void test_eig3_picks_agree(void **state)
+{
+    static const double v[] = {0.0, -0.0, 1.0, -1.0, 4.9e-324, -4.9e-324, 1e308, -1e308,
+                               HUGE_VAL, -HUGE_VAL, NAN, 0.5, 2.2250738585072014e-308};
+    const int n = (int)(sizeof v / sizeof v[0]);
+    int i, j, k;
+    (void)state;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j)
+            for (k = 0; k < n; ++k) {
+                const double a = v[k], b = v[(k + 5) % n];
+                const double x = pick_gt(v[i], v[j], a, b);
+                const double y = pick_gt_portable(v[i], v[j], a, b);
+                const double want = v[i] > v[j] ? a : b;
+                assert_memory_equal(&x, &y, sizeof x);
+                assert_memory_equal(&x, &want, sizeof x);
+            }
+}
+
+/* eig3_closed on unit B, unit = 2^e with -32 <= e <= 32 (the range in which eig3_normalise
+ * leaves B unscaled), returns exactly unit times the eigenvalues and the same bits of the
+ * eigenvectors and the same verdict as on the normalised B (largest entry in [1, 2)): the
+ * solver gives the results of always scaling, bit for bit, without the scaling. Over
+ * random, rank-deficient, near-repeated and moment-matrix-like B. */
+static void test_eig3_unscaled_bit_identical(void **state)
+{
+    struct tu_xoshiro r;
+    int n, e;
+    (void)state;
+    tu_xoshiro_seed(&r, 33u);
+    for (n = 0; n < 20000; ++n) {
+        double A[9], Q[9], d[3], b[6], bs[6], lam[3], X[9], lams[3], Xs[9], m, unit;
+        int i, ok, oks;
+        if (n % 2 == 0) {
+            random_symmetric(&r, A);
+        } else { /* near-repeated or tiny eigenvalues */
+            const double t = ldexp(1.0, -(int)(tu_xoshiro_next(&r) % 52));
+            random_rotation(&r, Q);
+            d[0] = rng_sym(&r);
+            d[1] = n % 4 == 1 ? d[0] + t : t;
+            d[2] = n % 4 == 1 ? rng_sym(&r) : 1.0;
+            rotated_diagonal(Q, d, A);
+        }
+        b[0] = A[0]; b[1] = A[1]; b[2] = A[2]; b[3] = A[4]; b[4] = A[5]; b[5] = A[8];
+        m = (b[0] + b[3] + b[5]) / 3.0;
+        b[0] -= m; b[3] -= m; b[5] -= m;
+        if (max_abs6(b) == 0.0)
+            continue;
+        scale6(b, -exponent_of(max_abs6(b)));
+        oks = eig3_closed(b, 1.0, lams, Xs);
+        e = (int)(tu_xoshiro_next(&r) % 65) - 32;
+        unit = ldexp(1.0, e);
+        for (i = 0; i < 6; ++i)
+            bs[i] = b[i] * unit;
+        ok = eig3_closed(bs, unit, lam, X);
+        assert_int_equal(ok, oks);
+        for (i = 0; i < 3; ++i)
+            lams[i] *= unit;
+        assert_memory_equal(lam, lams, sizeof lam);
+        assert_memory_equal(X, Xs, sizeof X);
     }
 }
 
@@ -692,6 +757,8 @@ int main(void)
         cmocka_unit_test(test_eig3_random_uniform),
         cmocka_unit_test(test_eig3_jacobi_fallback_accurate),
         cmocka_unit_test(test_eig3_acceptance_test_rejects_bad),
+        cmocka_unit_test(test_eig3_picks_agree),
+        cmocka_unit_test(test_eig3_unscaled_bit_identical),
         cmocka_unit_test(test_eig3_cubic_root_matches_trig),
         cmocka_unit_test(test_eig3_summary_closed_form_rate),
     };

@@ -54,6 +54,9 @@
 #include <math.h>
 #include <stdint.h>
 #include <string.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 #define EIG3_EPS 2.220446049250313080847e-16
 /* Tolerance of the acceptance test, in units of the normalised B (largest entry in [1, 2),
@@ -115,15 +118,46 @@ static void scale6(double a[6], int k)
     }
 }
 
+/* The largest magnitude of six entries, as a tree of maxima (not a serial chain). */
 static double max_abs6(const double a[6])
 {
-    double m = fabs(a[0]);
-    int i;
-    for (i = 1; i < 6; ++i)
-        if (fabs(a[i]) > m)
-            m = fabs(a[i]);
-    return m;
+    const double x0 = fabs(a[0]), x1 = fabs(a[1]), x2 = fabs(a[2]);
+    const double x3 = fabs(a[3]), x4 = fabs(a[4]), x5 = fabs(a[5]);
+    const double m01 = x0 > x1 ? x0 : x1, m23 = x2 > x3 ? x2 : x3, m45 = x4 > x5 ? x4 : x5;
+    const double m03 = m01 > m23 ? m01 : m23;
+    return m03 > m45 ? m03 : m45;
 }
+
+/* p > q ? a : b, exactly and without a branch: the choices of eig3_closed are coin tosses on
+ * random input, and a mispredicted branch costs more than a blend through a bit mask. On
+ * x86-64 the mask comes from an SSE2 comparison and stays in the vector registers (the
+ * compiler turns a plain ?: into a branch); elsewhere it goes through the integer bits. Both
+ * select the same value, so the results are bit-identical (test_eig3, which defines
+ * EIG3_BOTH_PICKS, compares the two on every class of operand). */
+#if !defined(__SSE2__) || defined(EIG3_PORTABLE) || defined(EIG3_BOTH_PICKS)
+static double pick_gt_portable(double p, double q, double a, double b)
+{
+    const uint64_t m = (uint64_t)0 - (uint64_t)(p > q);
+    uint64_t ua, ub;
+    double r;
+    memcpy(&ua, &a, sizeof ua);
+    memcpy(&ub, &b, sizeof ub);
+    ua = (ua & m) | (ub & ~m);
+    memcpy(&r, &ua, sizeof r);
+    return r;
+}
+#endif
+
+#if defined(__SSE2__) && !defined(EIG3_PORTABLE)
+static double pick_gt(double p, double q, double a, double b)
+{
+    const __m128d m = _mm_cmpgt_sd(_mm_set_sd(p), _mm_set_sd(q));
+    return _mm_cvtsd_f64(_mm_or_pd(_mm_and_pd(m, _mm_set_sd(a)),
+                                   _mm_andnot_pd(m, _mm_set_sd(b))));
+}
+#else
+#define pick_gt pick_gt_portable
+#endif
 
 /* Swap columns i and j of X (and lam) and negate one of them, keeping det(X). */
 static void swap_columns(double lam[3], double X[9], int i, int j)
@@ -164,8 +198,17 @@ static double jacobi_tan(double a, double b, double c)
     return theta < 0.0 ? -t : t;
 }
 
-/* Cyclic Jacobi on the symmetric B (upper triangle b00 b01 b02 b11 b12 b22): the fallback. */
-static void eig3_jacobi(const double b[6], double lam[3], double X[9])
+/* Kept out of line where the compiler allows it: the fallback, inlined, crowds the closed
+ * form's registers (a hint only; the results do not depend on it). */
+#if defined(__GNUC__)
+#define EIG3_COLD __attribute__((noinline, cold))
+#else
+#define EIG3_COLD
+#endif
+
+/* Cyclic Jacobi on the symmetric B (upper triangle b00 b01 b02 b11 b12 b22): the fallback,
+ * with its eigenvalues sorted ascending. */
+EIG3_COLD static void eig3_jacobi(const double b[6], double lam[3], double X[9])
 {
     double S[9];
     const int P[3] = {0, 0, 1}, Q[3] = {1, 2, 2};
@@ -214,18 +257,21 @@ static void eig3_jacobi(const double b[6], double lam[3], double X[9])
     lam[0] = S[0];
     lam[1] = S[4];
     lam[2] = S[8];
+    sort_ascending(lam, X);
 }
 
 /* The acceptance test: the residuals ||B x_j - lambda_j x_j|| of the three columns of X,
- * folded into one maximum and compared once (a single, always-taken branch); a NaN or
- * infinity anywhere fails it. The orthonormality of X is not tested: the closed form makes
+ * folded into one maximum and compared once (a single, always-taken branch) against
+ * EIG3_RES_TOL in units of unit = 2^k <= max|B| < 2^(k+1); a NaN or infinity anywhere fails
+ * it. The orthonormality of X is not tested: the closed form makes
  * it hold to a few eps by construction whenever its intermediates are finite and |c|^2 is
  * not near underflow (eig3_closed turns that case into a NaN): U' . c = 0 exactly, W is the
  * rounded cross product of two orthogonal vectors, the three scalings are correctly rounded
  * square roots and reciprocals, and (cs, sn) is a unit vector to 2 eps. The test suite
  * measures ||V^T V - I|| over all its families. */
-static int eig3_accept(const double b[6], const double lam[3], const double X[9])
+static int eig3_accept(const double b[6], double unit, const double lam[3], const double X[9])
 {
+    const double tol = EIG3_RES_TOL * unit;
     double worst = 0.0, bad = 0.0;
     int j;
     for (j = 0; j < 3; ++j) {
@@ -237,7 +283,7 @@ static int eig3_accept(const double b[6], const double lam[3], const double X[9]
         worst = q > worst ? q : worst;
         bad += q - q; /* NaN if q is NaN or infinite, else 0 */
     }
-    return worst + bad <= EIG3_RES_TOL * EIG3_RES_TOL;
+    return worst + bad <= tol * tol;
 }
 
 /* The largest root y of 4 y^3 - 3 y = beta for 0 <= beta <= 1, i.e. cos(acos(beta) / 3),
@@ -260,16 +306,25 @@ static double cubic_root_largest(double beta)
     return y - ((4.0 * y2 - 3.0) * y - beta) / (12.0 * y2 - 3.0);
 }
 
-/* The closed form of steps 2-5 for B with largest entry in [1, 2). The run time is the
- * latency of a chain of square roots and divisions, so the 2x2 problem is set up in the
+/* The closed form of steps 2-5 for B with 2^-32 <= unit <= max|B| < 2 unit, unit a power of
+ * two (eig3_normalise). Every step is homogeneous in B and its thresholds are scaled by
+ * powers of unit, so for B = unit B' the results are exactly unit times (eigenvalues) or
+ * equal to (eigenvectors) those for the normalised B' (largest entry in [1, 2)): the
+ * intermediates, up to |B|^9, stay far from overflow and underflow in that range, and a
+ * scaling by a power of two commutes with every rounding. The run time is the latency of a
+ * chain of square roots and divisions, so the 2x2 problem is set up in the
  * unnormalised basis (U' from the components of c, g = c x U') and the normalisations
- * 1/|c| and 1/|U'| are applied as scalars, in parallel with it. */
-static void eig3_closed(const double b[6], double lam[3], double X[9])
+ * 1/|c| and 1/|U'| are applied as scalars, in parallel with it. The choices (the sign of
+ * beta, the column of adj(C), the rotation's quadrant, the place of the isolated root) are
+ * exact blends, not branches: they are coin tosses on random input. Returns the verdict of
+ * the acceptance test. */
+static int eig3_closed(const double b[6], double unit, double lam[3], double X[9])
 {
     const double b00 = b[0], b01 = b[1], b02 = b[2], b11 = b[3], b12 = b[4], b22 = b[5];
+    const double unit2 = unit * unit;
     double p2, p, ip2, det, beta, x, c0, c1, c2, nc, s, su, nu, inu, u0, u1, u2;
-    double g0, g1, g2, h0, h1, h2, ea, eb, ec, d, r, cs, sn, mid, sw, cw;
-    double v[3], x1[3], x2[3];
+    double g0, g1, g2, h0, h1, h2, ea, eb, ec, d, r, cs, sn, mid, sw, cw, in, ad, big;
+    double v[3], x1[3], x2[3], l1, l2;
     int i;
 
     p2 = (b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * (b01 * b01 + b02 * b02 + b12 * b12))
@@ -282,39 +337,39 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
     det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
           + b02 * (b01 * b12 - b11 * b02);
     beta = (0.5 * det) * (p * ip2) * ip2; /* det / (2 p^3) */
-    if (beta > 1.0)
-        beta = 1.0;
-    else if (beta < -1.0)
-        beta = -1.0;
-    /* The smallest root of B is minus the largest root of -B (beta -> -beta). */
-    x = 2.0 * p * cubic_root_largest(fabs(beta));
-    if (beta < 0.0)
-        x = -x;
+    /* The smallest root of B is minus the largest root of -B (beta -> -beta); |beta| is
+     * clamped to 1 (rounding pushes it just beyond at double roots). */
+    {
+        const double ab = fabs(beta);
+        x = 2.0 * p * cubic_root_largest(ab < 1.0 ? ab : 1.0);
+        x = pick_gt(0.0, beta, -x, x);
+    }
 
     /* The eigenvector is a column of adj(C), C = B - x I, whose columns are the cross
      * products of rows of C (adj(C) is symmetric: six distinct entries). adj(C) = d1 d2 v v^T
      * with d1 d2 > 0, so the column k of the largest diagonal entry d1 d2 v_k^2 is the
-     * longest, and its k-th entry is its largest in magnitude. (Branch-free versions of
-     * these choices, by indexed loads and exact 0/1 blends, measured slower on x86-64 than
-     * the compiler's branches, even on random input.) */
+     * longest, and its k-th entry is its largest in magnitude. */
     {
         const double d0 = b00 - x, d1 = b11 - x, d2 = b22 - x;
         const double a00 = d1 * d2 - b12 * b12, a11 = d0 * d2 - b02 * b02;
         const double a22 = d0 * d1 - b01 * b01, a01 = b02 * b12 - b01 * d2;
         const double a02 = b01 * b12 - b02 * d1, a12 = b01 * b02 - d0 * b12;
-        const int k1 = a11 > a00, k2 = a22 > (k1 ? a11 : a00);
-        c0 = k2 ? a02 : k1 ? a01 : a00;
-        c1 = k2 ? a12 : k1 ? a11 : a01;
-        c2 = k2 ? a22 : k1 ? a12 : a02;
+        /* k1 = a11 > a00; k2 = a22 > (k1 ? a11 : a00); k = 2 if k2, else k1; k > 0 iff
+         * max(a11, a22) > a00. */
+        const double m01 = pick_gt(a11, a00, a11, a00);
+        const double m12 = pick_gt(a22, a11, a22, a11);
+        c0 = pick_gt(a22, m01, a02, pick_gt(a11, a00, a01, a00));
+        c1 = pick_gt(a22, m01, a12, pick_gt(a11, a00, a11, a01));
+        c2 = pick_gt(a22, m01, a22, pick_gt(a11, a00, a12, a02));
         nc = c0 * c0 + c1 * c1 + c2 * c2;
         /* U' orthogonal to c from c_k and one more entry, |U'|^2 >= c_k^2 >= nc / 3. */
-        u0 = (k1 | k2) ? 0.0 : -c2;
-        u1 = (k1 | k2) ? c2 : 0.0;
-        u2 = (k1 | k2) ? -c1 : c0;
+        u0 = pick_gt(m12, a00, 0.0, -c2);
+        u1 = pick_gt(m12, a00, c2, 0.0);
+        u2 = pick_gt(m12, a00, -c1, c0);
     }
     /* nc >= (|B|/2)^4 / 3 > 0 in exact arithmetic; a tiny one fails the test later. */
     s = sqrt(nc) * (1.0 / nc);
-    if (!(nc >= 0x1p-600)) /* orthonormality by construction needs |c| far from underflow */
+    if (!(nc >= 0x1p-600 * (unit2 * unit2))) /* orthonormality by construction needs |c| far from underflow */
         s = NAN;
 
     nu = u0 * u0 + u1 * u1 + u2 * u2;
@@ -340,17 +395,21 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
      * vector (|d| + r, sgn(d) eb) over its norm sqrt(2 r (r + |d|)), which needs one square
      * root and one division less than going through t. The eigenvalues are mid -+ r, and
      * for d < 0 the rotation by a further quarter turn, (cs, sn) -> (-sn, cs), puts the
-     * smaller first. A block with r below 1e-150 (|B| ~ 1) is a multiple of I to double
+     * smaller first. A block with r below 1e-150 |B| is a multiple of I to double
      * precision (and its squares may underflow): no rotation. */
     d = 0.5 * (ec - ea);
     mid = 0.5 * (ea + ec);
     r = sqrt(d * d + eb * eb);
-    if (r > 1e-150) {
-        const double ad = fabs(d), q = 2.0 * r * (r + ad), in = sqrt(q) * (1.0 / q);
-        const double big = (ad + r) * in, small = eb * in;
-        cs = d >= 0.0 ? big : small;
-        sn = d >= 0.0 ? small : big;
-    } else {
+    ad = fabs(d);
+    {
+        const double q = 2.0 * r * (r + ad);
+        in = sqrt(q) * (1.0 / q);
+    }
+    big = (ad + r) * in;
+    sn = eb * in;
+    cs = pick_gt(0.0, d, sn, big); /* d >= 0: (big, small), else (small, big) */
+    sn = pick_gt(0.0, d, big, sn);
+    if (!(r > 1e-150 * unit)) {
         cs = 1.0;
         sn = 0.0;
         r = 0.0;
@@ -364,21 +423,28 @@ static void eig3_closed(const double b[6], double lam[3], double X[9])
         x1[i] = cs * ui - sw * gi;
         x2[i] = sn * ui + cw * gi;
     }
+    l1 = mid - r;
+    l2 = mid + r;
 
-    /* (v, U, W) is right-handed (W = v x U) and so is (v, x1, x2). */
-    /* beta >= 0: columns (x1, x2, v), a cyclic shift of (v, x1, x2); else (v, x1, x2).
-     * Either way the eigenvalues come out ascending (x is the isolated root, at distance
-     * >= rho from the other two, and r >= 0), so no sort is needed. */
+    /* (v, U, W) is right-handed (W = v x U) and so is (v, x1, x2). beta >= 0: columns
+     * (x1, x2, v), a cyclic shift of (v, x1, x2); else (v, x1, x2). Either way the
+     * eigenvalues come out ascending (x is the isolated root, at distance >= rho from the
+     * other two, and r >= 0), so no sort is needed. The acceptance test runs on the columns
+     * in registers, before they are placed. */
     {
-        const int neg = beta < 0.0;
-        lam[0] = neg ? x : mid - r;
-        lam[1] = neg ? mid - r : mid + r;
-        lam[2] = neg ? mid + r : x;
+        const double ll[3] = {x, l1, l2};
+        const double XX[9] = {v[0], x1[0], x2[0], v[1], x1[1], x2[1], v[2], x1[2], x2[2]};
+        const int ok = eig3_accept(b, unit, ll, XX);
+        const int neg = beta < 0.0, iv = 2 - 2 * neg, i1 = neg, i2 = 1 + neg;
+        lam[iv] = x;
+        lam[i1] = l1;
+        lam[i2] = l2;
         for (i = 0; i < 3; ++i) {
-            X[3 * i] = neg ? v[i] : x1[i];
-            X[3 * i + 1] = neg ? x1[i] : x2[i];
-            X[3 * i + 2] = neg ? x2[i] : v[i];
+            X[3 * i + iv] = v[i];
+            X[3 * i + i1] = x1[i];
+            X[3 * i + i2] = x2[i];
         }
+        return ok;
     }
 }
 
@@ -397,9 +463,13 @@ static void set_nan(double w[3], double V[9])
         V[i] = NAN;
 }
 
-/* Step 1 on the upper triangle a (in place): a <- (a 2^-k1 - (m + m2) I) 2^-k2. Returns 0
- * for the zero matrix, 1 for a multiple of I (eigenvalue (m + m2) 2^k1), else 2. */
-static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2)
+/* Step 1 on the upper triangle a (in place): a <- (a 2^-k1 - (m + m2) I) 2^-k2, with *unit
+ * the power of two 2^e <= max|a| < 2^(e+1) of the result. Returns 0 for the zero matrix, 1
+ * for a multiple of I (eigenvalue (m + m2) 2^k1), else 2. For 2^-32 <= max|B| < 2^33, the
+ * common case, B is not scaled (k2 = 0): eig3_closed is exact in its scale there (see
+ * there), so the results are those for the normalised B, bit for bit, and the exponent
+ * extraction and the six multiplications stay off the chain of dependent operations. */
+static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2, double *unit)
 {
     double amax = max_abs6(a), bmax;
     if (amax == 0.0)
@@ -427,6 +497,17 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2)
     bmax = max_abs6(a);
     if (bmax == 0.0)
         return 1;
+    {
+        uint64_t bits;
+        memcpy(&bits, &bmax, sizeof bits);
+        bits &= (uint64_t)0x7ff << 52; /* bmax > 0: 2^e, or 0 for a subnormal bmax */
+        memcpy(unit, &bits, sizeof *unit);
+    }
+    if (*unit >= 0x1p-32 && *unit <= 0x1p32) {
+        *k2 = 0;
+        return 2;
+    }
+    *unit = 1.0;
     *k2 = exponent_of(bmax);
     if (*k2 >= -1000) { /* the common case, inline: one multiplication per entry */
         const double sc = pow2i(-*k2);
@@ -439,7 +520,7 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2)
 
 int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
 {
-    double a[6], m = 0.0, m2 = 0.0, lam[3];
+    double a[6], m = 0.0, m2 = 0.0, unit = 1.0, lam[3];
     int k1 = 0, k2 = 0, kind;
 
     a[0] = A[0]; a[1] = A[1]; a[2] = A[2];
@@ -451,17 +532,15 @@ int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
         return EIGCAL_ENONFINITE;
     }
 
-    kind = eig3_normalise(a, &k1, &m, &m2, &k2);
+    kind = eig3_normalise(a, &k1, &m, &m2, &k2, &unit);
     if (kind < 2) { /* A = 0 or A = (m + m2) 2^k1 I, exactly */
         w[0] = w[1] = w[2] = kind == 0 ? 0.0 : scale2(m + m2, k1);
         set_identity(V);
         return EIGCAL_OK;
     }
 
-    eig3_closed(a, lam, V);
-    if (!eig3_accept(a, lam, V)) {
+    if (!eig3_closed(a, unit, lam, V)) {
         eig3_jacobi(a, lam, V);
-        sort_ascending(lam, V);
     }
 
     if (k1 >= -1000 && k1 <= 1000 && k2 >= -1000) { /* |w| < 3 2^1001: no overflow */
