@@ -659,7 +659,7 @@ static void test_eig3_picks_agree(void **state)
             }
 }
 
-/* eig3_closed on unit B, unit = 2^e with -32 <= e <= 32 (the range in which eig3_normalise
+/* eig3_closed on unit B, unit = 2^e with -12 <= e <= 32 (the range in which eig3_normalise
  * leaves B unscaled), returns exactly unit times the eigenvalues and the same bits of the
  * eigenvectors and the same verdict as on the normalised B (largest entry in [1, 2)): the
  * solver gives the results of always scaling, bit for bit, without the scaling. Over
@@ -673,10 +673,17 @@ static void test_eig3_unscaled_bit_identical(void **state)
     for (n = 0; n < 20000; ++n) {
         double A[9], Q[9], d[3], b[6], bs[6], lam[3], X[9], lams[3], Xs[9], m, unit;
         int i, ok, oks;
-        if (n % 2 == 0) {
+        if (n % 8 == 3) { /* a pair split only by a coupling t down to 2^-520 (r ~ t) */
+            const int k = (int)(tu_xoshiro_next(&r) % 3), i0 = k == 2 ? 1 : 0;
+            const int j0 = k == 0 ? 1 : 2, l0 = 3 - i0 - j0;
+            memset(A, 0, sizeof A);
+            A[4 * i0] = A[4 * j0] = rng_sym(&r);
+            A[4 * l0] = rng_sym(&r);
+            A[3 * i0 + j0] = A[3 * j0 + i0] = ldexp(rng_sym(&r), -(int)(tu_xoshiro_next(&r) % 520));
+        } else if (n % 2 == 0) {
             random_symmetric(&r, A);
         } else { /* near-repeated or tiny eigenvalues */
-            const double t = ldexp(1.0, -(int)(tu_xoshiro_next(&r) % 52));
+            const double t = ldexp(1.0, -(int)(tu_xoshiro_next(&r) % (n % 8 == 1 ? 500 : 52)));
             random_rotation(&r, Q);
             d[0] = rng_sym(&r);
             d[1] = n % 4 == 1 ? d[0] + t : t;
@@ -690,7 +697,7 @@ static void test_eig3_unscaled_bit_identical(void **state)
             continue;
         scale6(b, -exponent_of(max_abs6(b)));
         oks = eig3_closed(b, 1.0, lams, Xs);
-        e = (int)(tu_xoshiro_next(&r) % 65) - 32;
+        e = (int)(tu_xoshiro_next(&r) % 45) - 12;
         unit = ldexp(1.0, e);
         for (i = 0; i < 6; ++i)
             bs[i] = b[i] * unit;

@@ -306,12 +306,15 @@ static double cubic_root_largest(double beta)
     return y - ((4.0 * y2 - 3.0) * y - beta) / (12.0 * y2 - 3.0);
 }
 
-/* The closed form of steps 2-5 for B with 2^-32 <= unit <= max|B| < 2 unit, unit a power of
+/* The closed form of steps 2-5 for B with 2^-12 <= unit <= max|B| < 2 unit, unit a power of
  * two (eig3_normalise). Every step is homogeneous in B and its thresholds are scaled by
  * powers of unit, so for B = unit B' the results are exactly unit times (eigenvalues) or
- * equal to (eigenvectors) those for the normalised B' (largest entry in [1, 2)): the
- * intermediates, up to |B|^9, stay far from overflow and underflow in that range, and a
- * scaling by a power of two commutes with every rounding. The run time is the latency of a
+ * equal to (eigenvectors) those for the normalised B' (largest entry in [1, 2)): a scaling by
+ * a power of two commutes with every rounding as long as nothing over- or underflows, and
+ * the intermediates (|B|^-8 to |B|^9, and r^2 and q >= 1e-300 |B|^2 where the rotation is
+ * used) stay in range, except products of entries below 2^-460 |B| (subnormal in one
+ * computation and not in the other; their contributions are far below eps |B|) and the
+ * overflow that sends a catastrophically small |c|^2 to the fallback. The run time is the latency of a
  * chain of square roots and divisions, so the 2x2 problem is set up in the
  * unnormalised basis (U' from the components of c, g = c x U') and the normalisations
  * 1/|c| and 1/|U'| are applied as scalars, in parallel with it. The choices (the sign of
@@ -465,7 +468,7 @@ static void set_nan(double w[3], double V[9])
 
 /* Step 1 on the upper triangle a (in place): a <- (a 2^-k1 - (m + m2) I) 2^-k2, with *unit
  * the power of two 2^e <= max|a| < 2^(e+1) of the result. Returns 0 for the zero matrix, 1
- * for a multiple of I (eigenvalue (m + m2) 2^k1), else 2. For 2^-32 <= max|B| < 2^33, the
+ * for a multiple of I (eigenvalue (m + m2) 2^k1), else 2. For 2^-12 <= max|B| < 2^33, the
  * common case, B is not scaled (k2 = 0): eig3_closed is exact in its scale there (see
  * there), so the results are those for the normalised B, bit for bit, and the exponent
  * extraction and the six multiplications stay off the chain of dependent operations. */
@@ -503,7 +506,7 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2, 
         bits &= (uint64_t)0x7ff << 52; /* bmax > 0: 2^e, or 0 for a subnormal bmax */
         memcpy(unit, &bits, sizeof *unit);
     }
-    if (*unit >= 0x1p-32 && *unit <= 0x1p32) {
+    if (*unit >= 0x1p-12 && *unit <= 0x1p32) {
         *k2 = 0;
         return 2;
     }
