@@ -610,12 +610,13 @@ static void test_eig3_jacobi_fallback_accurate(void **state)
     worst_report("Jacobi fallback (forced)", &wst, 0);
 }
 
-/* The acceptance test passes the closed form's result and fails a perturbed or NaN one. */
+/* The acceptance test passes every eigenpair of the closed form's result and fails a
+ * perturbed one or a non-finite probe. */
 static void test_eig3_acceptance_test_rejects_bad(void **state)
 {
     struct tu_xoshiro r;
-    double b[6], lam[3], X[9], Y[9], mu[3], m;
-    int n;
+    double b[6], lam[3], X[9], v[3], m;
+    int n, j, i;
     (void)state;
     tu_xoshiro_seed(&r, 12u);
     for (n = 0; n < 1000; ++n) {
@@ -624,16 +625,16 @@ static void test_eig3_acceptance_test_rejects_bad(void **state)
         m = (b[0] + b[3] + b[5]) / 3.0;
         b[0] -= m; b[3] -= m; b[5] -= m;
         scale6(b, -exponent_of(max_abs6(b)));
-        assert_true(eig3_closed(b, 1.0, lam, X)); /* its verdict, on the columns unplaced */
-        assert_true(eig3_accept(b, 1.0, lam, X)); /* and on the placed ones */
-        memcpy(Y, X, sizeof Y);
-        Y[3 * (n % 3) + (n / 3) % 3] += 1e-13; /* a vector off by 1e-13 */
-        assert_false(eig3_accept(b, 1.0, lam, Y));
-        memcpy(mu, lam, sizeof mu);
-        mu[n % 3] += 1e-13; /* an eigenvalue off by 1e-13 */
-        assert_false(eig3_accept(b, 1.0, mu, X));
-        mu[n % 3] = NAN;
-        assert_false(eig3_accept(b, 1.0, mu, X));
+        assert_true(eig3_closed(b, 1.0, lam, X)); /* its verdict */
+        j = n % 3;
+        for (i = 0; i < 3; ++i)
+            v[i] = X[3 * i + j];
+        assert_true(eig3_accept(b, 1.0, lam[j], v, 1.0));
+        assert_false(eig3_accept(b, 1.0, lam[j], v, NAN));
+        assert_false(eig3_accept(b, 1.0, lam[j], v, HUGE_VAL));
+        assert_false(eig3_accept(b, 1.0, lam[j] + 1e-13, v, 1.0)); /* eigenvalue off by 1e-13 */
+        v[(n / 3) % 3] += 1e-13; /* a vector off by 1e-13 */
+        assert_false(eig3_accept(b, 1.0, lam[j], v, 1.0));
     }
 }
 

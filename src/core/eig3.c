@@ -13,7 +13,10 @@
  *    error allowed anyway; it is applied twice (the second time with the mean of the
  *    shifted diagonal) so that the trace of B is zero to eps |B|, not eps |A|, as the
  *    cubic below assumes. The first scaling is skipped (k1 = 0) when 2^-300 <= max|A| <=
- *    2^300, where it protects nothing: only B's own scaling matters to the invariants.
+ *    2^300, where it protects nothing: only B's own scaling matters to the invariants. The
+ *    second is skipped (k2 = 0) when 2^-12 <= max|B| < 2^33: the closed form is exact in
+ *    its scale there (eig3_closed), so its results are those for the normalised B, bit for
+ *    bit, without the scaling on the chain of dependent operations that sets the run time.
  *
  * 2. B has trace 0, so det(B - x I) = -(x^3 - 3 p^2 x - det B) with p^2 = tr(B^2)/6, and the
  *    substitution x = 2 p y gives 4 y^3 - 3 y = det(B) / (2 p^3) = beta (y = cos(theta) and
@@ -41,8 +44,9 @@
  *    eigenvalues are the other two of B. (v, U, W) is right-handed and the rotation keeps
  *    it so, hence det(V) = +1 without a determinant test.
  *
- * 6. A cheap test checks ||B x_j - lambda_j x_j|| against a few eps (in units of the
- *    normalised B; orthonormality holds by construction, see eig3_accept). If it fails, or a non-finite intermediate shows up,
+ * 6. A cheap test checks ||B v - x v|| of the isolated pair against a few eps (in units of
+ *    the normalised B; orthonormality holds by construction and the other two pairs
+ *    follow, see eig3_accept). If it fails, or a non-finite intermediate shows up,
  *    cyclic Jacobi rotations on B are used instead; they converge quadratically for any
  *    symmetric matrix and need no separation between eigenvalues.
  *
@@ -260,30 +264,27 @@ EIG3_COLD static void eig3_jacobi(const double b[6], double lam[3], double X[9])
     sort_ascending(lam, X);
 }
 
-/* The acceptance test: the residuals ||B x_j - lambda_j x_j|| of the three columns of X,
- * folded into one maximum and compared once (a single, always-taken branch) against
- * EIG3_RES_TOL in units of unit = 2^k <= max|B| < 2^(k+1); a NaN or infinity anywhere fails
- * it. The orthonormality of X is not tested: the closed form makes
- * it hold to a few eps by construction whenever its intermediates are finite and |c|^2 is
- * not near underflow (eig3_closed turns that case into a NaN): U' . c = 0 exactly, W is the
- * rounded cross product of two orthogonal vectors, the three scalings are correctly rounded
- * square roots and reciprocals, and (cs, sn) is a unit vector to 2 eps. The test suite
- * measures ||V^T V - I|| over all its families. */
-static int eig3_accept(const double b[6], double unit, const double lam[3], const double X[9])
+/* The acceptance test, on the isolated eigenpair (x, v) alone: ||B v - x v|| against
+ * EIG3_RES_TOL in units of unit = 2^k <= max|B| < 2^(k+1), one always-taken branch; probe is
+ * a sum of the other intermediates (of the rotation and the basis), so that a NaN or
+ * infinity anywhere fails it too. The other two pairs need no test of their own: (v, U, W)
+ * is orthonormal to a few eps by construction whenever the intermediates are finite and
+ * |c|^2 is not near underflow (eig3_closed turns that case into a NaN): U' . c = 0 exactly,
+ * W is the rounded cross product of two orthogonal vectors, the scalings are correctly
+ * rounded square roots and reciprocals, and (cs, sn) is a unit vector to 2 eps. In that
+ * basis B couples v to the plane of U and W only by [U W]^T (B v - x v), of norm at most
+ * ||B v - x v||, and the plane's 2x2 block is diagonalised by one rotation to a few eps, so
+ * ||B x_j - lambda_j x_j|| <= ||B v - x v|| + a few eps |B| for the other two. The test
+ * suite measures all three residuals and ||V^T V - I|| over all its families. */
+static int eig3_accept(const double b[6], double unit, double x, const double v[3],
+                       double probe)
 {
     const double tol = EIG3_RES_TOL * unit;
-    double worst = 0.0, bad = 0.0;
-    int j;
-    for (j = 0; j < 3; ++j) {
-        const double x0 = X[j], x1 = X[3 + j], x2 = X[6 + j], l = lam[j];
-        const double r0 = (b[0] - l) * x0 + b[1] * x1 + b[2] * x2;
-        const double r1 = b[1] * x0 + (b[3] - l) * x1 + b[4] * x2;
-        const double r2 = b[2] * x0 + b[4] * x1 + (b[5] - l) * x2;
-        const double q = r0 * r0 + r1 * r1 + r2 * r2;
-        worst = q > worst ? q : worst;
-        bad += q - q; /* NaN if q is NaN or infinite, else 0 */
-    }
-    return worst + bad <= tol * tol;
+    const double r0 = (b[0] - x) * v[0] + b[1] * v[1] + b[2] * v[2];
+    const double r1 = b[1] * v[0] + (b[3] - x) * v[1] + b[4] * v[2];
+    const double r2 = b[2] * v[0] + b[4] * v[1] + (b[5] - x) * v[2];
+    /* 0 probe is 0 for a finite probe and NaN otherwise */
+    return r0 * r0 + r1 * r1 + r2 * r2 + 0.0 * probe <= tol * tol;
 }
 
 /* The largest root y of 4 y^3 - 3 y = beta for 0 <= beta <= 1, i.e. cos(acos(beta) / 3),
@@ -432,12 +433,10 @@ static int eig3_closed(const double b[6], double unit, double lam[3], double X[9
     /* (v, U, W) is right-handed (W = v x U) and so is (v, x1, x2). beta >= 0: columns
      * (x1, x2, v), a cyclic shift of (v, x1, x2); else (v, x1, x2). Either way the
      * eigenvalues come out ascending (x is the isolated root, at distance >= rho from the
-     * other two, and r >= 0), so no sort is needed. The acceptance test runs on the columns
-     * in registers, before they are placed. */
+     * other two, and r >= 0), so no sort is needed. The columns are placed by computed
+     * indices, not by a branch. */
     {
-        const double ll[3] = {x, l1, l2};
-        const double XX[9] = {v[0], x1[0], x2[0], v[1], x1[1], x2[1], v[2], x1[2], x2[2]};
-        const int ok = eig3_accept(b, unit, ll, XX);
+        const int ok = eig3_accept(b, unit, x, v, mid + r + cs + sn + su);
         const int neg = beta < 0.0, iv = 2 - 2 * neg, i1 = neg, i2 = 1 + neg;
         lam[iv] = x;
         lam[i1] = l1;
