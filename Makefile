@@ -87,6 +87,11 @@ $(B)/obj/src/core/remap_run.o $(B)/pic/src/core/remap_run.o: CFLAGS += $(REMAP_O
 # ISO C, no reassociation). `make FIT_OPT=` builds them with OPT alone.
 FIT_OPT ?= -O3
 $(B)/obj/src/core/cost.o $(B)/pic/src/core/cost.o $(B)/obj/src/core/model.o $(B)/pic/src/core/model.o: CFLAGS += $(FIT_OPT)
+# The same for the 3x3 eigensolver (and its test, which compiles eig3.c in): bit-identical
+# results (IEEE operations only, no contraction under -std=c99), a few per cent faster.
+# `make EIG3_OPT=` builds it with OPT alone.
+EIG3_OPT ?= -O3
+$(B)/obj/src/core/eig3.o $(B)/pic/src/core/eig3.o $(B)/obj/tests/test_eig3.o: CFLAGS += $(EIG3_OPT)
 
 $(LIBA): $(CORE_OBJ)
 	@mkdir -p $(@D)
