@@ -218,6 +218,50 @@ static void test_rgb8_roundtrip_and_luma(void **state)
     eigcal_grayf_free(&g);
 }
 
+/* eigcal_png_read_channel: each channel of an RGB PNG alone, its luma, colour flagged; a
+ * grey PNG gives its grey for any channel; a channel outside -1..2 is refused. */
+static void test_read_channel_rgb_and_grey(void **state)
+{
+    struct eigcal_img8 c;
+    struct eigcal_grayf g, l;
+    char path[512], gpath[512], err[512];
+    int colour = -1;
+
+    (void)state;
+    tpath(path, sizeof path, "rgb_channel.png");
+    tpath(gpath, sizeof gpath, "grey_channel.png");
+    assert_int_equal(eigcal_img8_alloc(&c, 7, 5, 3), 0);
+    for (int i = 0; i < 7 * 5 * 3; i++)
+        c.data[i] = (unsigned char)(i * 37 % 256);
+    assert_int_equal(eigcal_png_write8(path, &c, err, sizeof err), 0);
+    assert_int_equal(eigcal_png_read_channel(path, EIGCAL_PNG_LUMA, &l, &colour, err, sizeof err),
+                     0);
+    assert_int_equal(colour, 1);
+    for (int ch = 0; ch < 3; ch++) {
+        assert_int_equal(eigcal_png_read_channel(path, ch, &g, NULL, err, sizeof err), 0);
+        for (int p = 0; p < 7 * 5; p++)
+            assert_near(g.data[p], c.data[3 * p + ch] / 255.0, 1e-6);
+        eigcal_grayf_free(&g);
+    }
+    for (int p = 0; p < 7 * 5; p++)
+        assert_near(l.data[p], (0.299 * c.data[3 * p] + 0.587 * c.data[3 * p + 1] +
+                                0.114 * c.data[3 * p + 2]) / 255.0, 1e-6);
+    eigcal_grayf_free(&l);
+    eigcal_img8_free(&c);
+    assert_int_equal(eigcal_img8_alloc(&c, 7, 5, 1), 0);
+    for (int i = 0; i < 7 * 5; i++)
+        c.data[i] = (unsigned char)(i * 53 % 256);
+    assert_int_equal(eigcal_png_write8(gpath, &c, err, sizeof err), 0);
+    assert_int_equal(eigcal_png_read_channel(gpath, 1, &g, &colour, err, sizeof err), 0);
+    assert_int_equal(colour, 0);
+    for (int p = 0; p < 7 * 5; p++)
+        assert_near(g.data[p], c.data[p] / 255.0, 1e-6);
+    eigcal_grayf_free(&g);
+    assert_int_equal(eigcal_png_read_channel(gpath, 3, &g, NULL, err, sizeof err), -EINVAL);
+    assert_null(g.data);
+    eigcal_img8_free(&c);
+}
+
 /* RGBA: alpha is dropped (channels 0 gives RGB), and grey replicated for channels 3. */
 static void test_rgba_read_drops_alpha(void **state)
 {
@@ -571,6 +615,7 @@ int main(void)
         cmocka_unit_test(test_decoded_size_refused_from_header),
         cmocka_unit_test(test_gray16_roundtrip_full_precision),
         cmocka_unit_test(test_rgb8_roundtrip_and_luma),
+        cmocka_unit_test(test_read_channel_rgb_and_grey),
         cmocka_unit_test(test_rgba_read_drops_alpha),
         cmocka_unit_test(test_palette_interlaced_read),
         cmocka_unit_test(test_low_depth_and_gray_alpha16),

@@ -38,6 +38,9 @@ static void usage(FILE *out)
             "(else \"flat\").\n"
             "\n"
             "%s"
+            "  --channel green|luma   what the extractor takes of a colour render (chroma,\n"
+            "                         bayer, subpixels): its green plane (default, as\n"
+            "                         eigcal-extract reads a colour PNG) or its luma\n"
             "  --positions N          screen positions (default 10)\n"
             "  --seed N               scene and noise seed (default 1)\n"
             "  --verbose              the extractor's and calibration's messages on stderr\n"
@@ -48,12 +51,13 @@ static void usage(FILE *out)
             eigcal_effects_help());
 }
 
-enum { OPT_EFFECT, OPT_POSITIONS, OPT_SEED, OPT_VERBOSE };
+enum { OPT_EFFECT, OPT_POSITIONS, OPT_SEED, OPT_VERBOSE, OPT_CHANNEL };
 
 static const struct eigcal_cli_option options[] = {
     {"--effect", NULL, 1, OPT_EFFECT, "option %s needs a value"},
     {"--positions", NULL, 1, OPT_POSITIONS, "option %s needs a value"},
     {"--seed", NULL, 1, OPT_SEED, "option %s needs a value"},
+    {"--channel", NULL, 1, OPT_CHANNEL, "option %s needs a value"},
     {"--verbose", NULL, 0, OPT_VERBOSE, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
@@ -84,6 +88,8 @@ static int position(const struct eigcal_model *lens, const struct eigcal_screen 
         free(refs);
         return -1;
     }
+    if (verbose)
+        fprintf(stderr, TOOL ": position %d gamma %.4f\n", p, refs->gamma);
     for (int k = 0; k < 4 && rc == 0; k++) {
         struct eigcal_chains ch;
         char why[256], attrs[64];
@@ -146,7 +152,7 @@ int main(int argc, char **argv)
     struct eigcal_compare_result cmp;
     struct tally t = {0.0, 0.0, 0, 0, 0};
     struct eigcal_cli cli;
-    int npos = 10, verbose = 0, k, status = 1;
+    int npos = 10, verbose = 0, k, status = 1, channel = 1;
     double theta_vis;
     char err[512];
     long l;
@@ -177,8 +183,15 @@ int main(int argc, char **argv)
         case OPT_VERBOSE:
             verbose = 1;
             break;
+        case OPT_CHANNEL:
+            if (strcmp(cli.value, "green") != 0 && strcmp(cli.value, "luma") != 0)
+                return eigcal_cli_usage_errorf(TOOL, "bad --channel '%s': green or luma",
+                                               cli.value);
+            channel = strcmp(cli.value, "green") == 0 ? 1 : -1;
+            break;
         }
     }
+    fx.channel = channel;
     o.effects = &fx;
     /* The eigcal-synth default lens at 640x480: stereographic, 216 degrees diagonal. */
     if (eigcal_model_init(&lens, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 321.3, 238.2, 150.0) != 0 ||

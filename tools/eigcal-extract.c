@@ -29,6 +29,10 @@ static void usage(FILE *out)
             "                         DIR/pPPP_mask.png per position\n"
             "  --gamma G              the camera's encoding gamma (1 = linear camera);\n"
             "                         default: estimated from the edges of each position\n"
+            "  --channel green|luma   what a colour PNG gives (grey PNGs are read as they are):\n"
+            "                         green (default: lateral chromatic aberration images red\n"
+            "                         and blue at other radii, and the calibration is the\n"
+            "                         green lens) or luma (0.299 R + 0.587 G + 0.114 B)\n"
             "  --sigma PX             smoothing before the edge contour (default 1.0)\n"
             "  --min-length PX        drop chains shorter than this (default 20)\n"
             "  --spacing PX           point spacing along a line (default 3)\n"
@@ -47,7 +51,7 @@ static void usage(FILE *out)
 }
 
 enum { OPT_OUT, OPT_DEBUG, OPT_GAMMA, OPT_SIGMA, OPT_MIN_LENGTH, OPT_SPACING,
-       OPT_MARGIN, OPT_MASK_THRESHOLD, OPT_REF_RADIUS };
+       OPT_MARGIN, OPT_MASK_THRESHOLD, OPT_REF_RADIUS, OPT_CHANNEL };
 
 static const struct eigcal_cli_option options[] = {
     {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
@@ -59,6 +63,7 @@ static const struct eigcal_cli_option options[] = {
     {"--margin", NULL, 1, OPT_MARGIN, NULL},
     {"--mask-threshold", NULL, 1, OPT_MASK_THRESHOLD, NULL},
     {"--ref-radius", NULL, 1, OPT_REF_RADIUS, NULL},
+    {"--channel", NULL, 1, OPT_CHANNEL, "--channel needs green or luma"},
     {NULL, NULL, 0, 0, NULL}};
 
 int main(int argc, char **argv)
@@ -97,6 +102,14 @@ int main(int argc, char **argv)
             break;
         case OPT_DEBUG:
             o.debug_dir = val;
+            break;
+        case OPT_CHANNEL:
+            if (strcmp(val, "green") == 0)
+                o.channel = 1;
+            else if (strcmp(val, "luma") == 0)
+                o.channel = EIGCAL_PNG_LUMA;
+            else
+                return eigcal_cli_usage_errorf(TOOL, "bad --channel '%s': green or luma", val);
             break;
         default:
             if (eigcal_cli_number_option(TOOL, numbers, k, val) == 2) return 2;

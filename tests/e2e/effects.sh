@@ -3,7 +3,8 @@
 # extractor and the calibration make of them. Quick: a bad --effect is a usage error; a
 # session with strong flicker has its spoiled frames named and left out by eigcal-extract;
 # JPEG and an exposure that changes between frames keep the edges within the targets of
-# issue 14 (mean 0.02 px, RMS 0.15 px); a curved screen is named by the calibration.
+# issue 14 (mean 0.02 px, RMS 0.15 px); a curved screen is named by the calibration; colour
+# frames are read on their green channel unless --channel luma.
 # EIGCAL_LONG=1: scripts/effects-table.sh over the effects that meet every target.
 set -eu
 . "$(dirname "$0")/lib.sh"
@@ -37,6 +38,27 @@ done
 set -- $("$BIN/eigcal-effects" --effect curved --positions 6)
 [ "$6" = curved ] || fail "curved screen not named: $*"
 awk -v c="$3" 'BEGIN { exit !(c > 0.5) }' || fail "curved screen: calibration error $3 (the lens absorbed nothing?)"
+
+# 5. colour frames: the extractor reads a colour PNG's green channel (the lens lateral
+# chromatic aberration is measured against); --channel luma the grey of the three
+rc=0; "$BIN/eigcal-extract" --channel blue "$T/s1" -o "$T/x.lines" 2> "$T/err4.txt" || rc=$?
+[ "$rc" -eq 2 ] || fail "bad --channel: exit $rc, expected 2"
+"$BIN/eigcal-synth" --size 320x240 --positions 2 --no-clutter -o "$T/grey" > /dev/null
+cp -r "$T/grey" "$T/colour"
+/usr/bin/python3 - "$T/grey" "$T/colour" <<'PY'
+import glob, os, sys
+import cv2, numpy as np
+for f in glob.glob(os.path.join(sys.argv[1], "*.png")):
+    g = cv2.imread(f, cv2.IMREAD_UNCHANGED)
+    # red 2 px right, blue 2 px left of green (BGR order for cv2)
+    bgr = np.dstack([np.roll(g, -2, axis=1), g, np.roll(g, 2, axis=1)])
+    cv2.imwrite(os.path.join(sys.argv[2], os.path.basename(f)), bgr)
+PY
+"$BIN/eigcal-extract" -q --gamma 2.2 "$T/grey" -o "$T/grey.lines"
+"$BIN/eigcal-extract" -q --gamma 2.2 "$T/colour" -o "$T/green.lines"
+"$BIN/eigcal-extract" -q --gamma 2.2 --channel luma "$T/colour" -o "$T/luma.lines"
+cmp -s "$T/grey.lines" "$T/green.lines" || fail "colour frames: green lines differ from the grey ones"
+cmp -s "$T/grey.lines" "$T/luma.lines" && fail "colour frames: --channel luma gave the green lines"
 
 if [ "${EIGCAL_LONG:-0}" = 1 ]; then
     BIN=$BIN sh scripts/effects-table.sh none viewangle fieldblur bayer exposure response jpeg \

@@ -46,6 +46,7 @@ void eigcal_extract_options_default(struct eigcal_extract_options *o)
     o->mask_threshold = 0.25;
     o->mask_margin = -1;
     o->ref_radius = 0;
+    o->channel = 1;
 }
 
 void eigcal_extract_report_free(struct eigcal_extract_report *r)
@@ -896,12 +897,12 @@ static void format_angle(char *buf, size_t len, double a)
     }
 }
 
-static int read_frame(const struct eigcal_session *s, const char *dir, int idx,
+static int read_frame(const struct eigcal_session *s, const char *dir, int idx, int channel,
                       struct eigcal_grayf *img, char *err, size_t errlen)
 {
     char path[8192];
     snprintf(path, sizeof path, "%s/%s", dir, s->frames[idx].file);
-    int rc = eigcal_png_read_gray(path, img, err, errlen);
+    int rc = eigcal_png_read_channel(path, channel, img, NULL, err, errlen);
     if (rc != 0)
         return rc;
     if (img->width != s->width || img->height != s->height) {
@@ -998,13 +999,13 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
             if (f->position != p || f->pattern == EIGCAL_PATTERN_OTHER)
                 continue;
             if (f->pattern == EIGCAL_PATTERN_STRIPES) {
-                if ((rc = read_frame(&s, dir, i, &imgs[2 + ns], err, errlen)) != 0)
+                if ((rc = read_frame(&s, dir, i, o->channel, &imgs[2 + ns], err, errlen)) != 0)
                     goto done;
                 fidx[ns++] = i;
             } else {
                 int slot = f->pattern == EIGCAL_PATTERN_WHITE ? 0 : 1;
                 struct eigcal_grayf tmp;
-                if ((rc = read_frame(&s, dir, i, &tmp, err, errlen)) != 0)
+                if ((rc = read_frame(&s, dir, i, o->channel, &tmp, err, errlen)) != 0)
                     goto done;
                 if (imgs[slot].data == NULL) {
                     imgs[slot] = tmp;

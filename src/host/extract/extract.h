@@ -67,6 +67,13 @@ struct eigcal_extract_options {
                                  ceil(3 sigma) + 4, plus ref_radius / 2 without references */
     int ref_radius;           /* spread of the references estimated from stripes, px;
                                  0 = automatic (min(width, height) / 40, at least 4) */
+    int channel;              /* what a colour PNG gives (host/io/png_io.h): 1 = its green
+                                 samples (default), EIGCAL_PNG_LUMA = its luminance; 0, 2 =
+                                 red, blue. Green because lateral chromatic aberration images
+                                 red and blue at other radii (their mean in the luminance is
+                                 a lens for white light, not one colour's), and a Bayer
+                                 sensor has twice as many green sites as red or blue. A grey
+                                 PNG gives its grey whatever the channel. */
 };
 
 /* The defaults above. */

@@ -270,15 +270,24 @@ void eigcal_img8_free(struct eigcal_img8 *img)
 
 int eigcal_png_read_gray(const char *path, struct eigcal_grayf *img, char *err, size_t errlen)
 {
+    return eigcal_png_read_channel(path, EIGCAL_PNG_LUMA, img, NULL, err, errlen);
+}
+
+int eigcal_png_read_channel(const char *path, int channel, struct eigcal_grayf *img,
+                            int *colour, char *err, size_t errlen)
+{
     struct raw_png raw;
     int x, y, rc;
 
-    if (img == NULL) {
-        eigcal_set_err(err, errlen, "%s: no output image", path != NULL ? path : "(null)");
+    if (img != NULL) {
+        img->width = img->height = 0;
+        img->data = NULL;
+    }
+    if (img == NULL || channel < EIGCAL_PNG_LUMA || channel > 2) {
+        eigcal_set_err(err, errlen, "%s: no output image or bad channel %d",
+                       path != NULL ? path : "(null)", channel);
         return -EINVAL;
     }
-    img->width = img->height = 0;
-    img->data = NULL;
     rc = png_load(path, &raw, err, errlen);
     if (rc != 0)
         return rc;
@@ -287,11 +296,15 @@ int eigcal_png_read_gray(const char *path, struct eigcal_grayf *img, char *err, 
         free(raw.data);
         return -ENOMEM;
     }
+    if (colour != NULL)
+        *colour = raw.channels >= 3;
     for (y = 0; y < raw.height; y++) {
         const unsigned char *p = raw.data + (size_t)y * raw.rowbytes;
         float *q = img->data + (size_t)y * (size_t)raw.width;
         for (x = 0; x < raw.width; x++)
-            q[x] = (float)raw_luma(&raw, p, x);
+            q[x] = (float)(channel == EIGCAL_PNG_LUMA || raw.channels <= 2
+                               ? raw_luma(&raw, p, x)
+                               : raw_sample(&raw, p, x, channel));
     }
     free(raw.data);
     return 0;

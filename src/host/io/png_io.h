@@ -78,6 +78,14 @@ static inline struct eigcal_image8 eigcal_img8_view(const struct eigcal_img8 *im
  * samples keep their full precision. img is overwritten (not freed first). */
 int eigcal_png_read_gray(const char *path, struct eigcal_grayf *img, char *err, size_t errlen);
 
+/* The same with a choice of what a colour PNG gives: channel EIGCAL_PNG_LUMA (-1) the
+ * luminance above, 0, 1 or 2 its red, green or blue samples alone (a grey PNG gives its grey
+ * whatever the channel). *colour (may be NULL) is set to 1 when the PNG holds colour (RGB,
+ * RGBA or palette), else 0. -EINVAL also for a channel outside -1..2. */
+#define EIGCAL_PNG_LUMA (-1)
+int eigcal_png_read_channel(const char *path, int channel, struct eigcal_grayf *img,
+                            int *colour, char *err, size_t errlen);
+
 /* Read any PNG as 8-bit samples (16-bit samples are reduced by rounding v / 257).
  * channels_wanted: 0 = as stored without alpha (1 for grey, 3 for RGB and palette),
  * 1 = grey (the luminance above, rounded), 3 = RGB (grey replicated). Alpha is dropped.

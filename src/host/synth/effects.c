@@ -16,7 +16,8 @@
 void eigcal_effects_default(struct eigcal_effects *e)
 {
     static const struct eigcal_effects none = {
-        .screen_mm = 600.0, .grid_pixels = 1920.0, .grid_fill = 0.7, .flicker_rows = 120.0};
+        .screen_mm = 600.0, .grid_pixels = 1920.0, .grid_fill = 0.7, .flicker_rows = 120.0,
+        .channel = -1};
     *e = none;
 }
 
@@ -368,6 +369,10 @@ int eigcal_effects_linear(const struct eigcal_effects *e, float *out, float *rgb
     }
     if (e->bayer && (rc = bayer(rgb, width, height)) != 0)
         return rc;
+    if (e->channel >= 0 && e->channel <= 2) {
+        memcpy(out, rgb[e->channel], sizeof *out * (size_t)width * (size_t)height);
+        return 0;
+    }
     for (size_t p = 0; p < (size_t)width * (size_t)height; p++)
         out[p] = (float)(0.299 * (double)rgb[0][p] + 0.587 * (double)rgb[1][p] +
                          0.114 * (double)rgb[2][p]);

@@ -39,7 +39,8 @@
  *   all             every effect above at its default but curved (the calibration must
  *                   absorb none of them; a curved screen it must detect instead).
  * Colour: chroma, bayer and subpixels render three linear planes, converted to grey at the
- * end (0.299 R + 0.587 G + 0.114 B).
+ * end (0.299 R + 0.587 G + 0.114 B), or one of them kept (channel). The truth is the green
+ * plane's lens: chroma magnifies red and shrinks blue about it.
  *
  * Status: 0, or -EINVAL with a message in err (err may be NULL).
  */
@@ -67,6 +68,10 @@ struct eigcal_effects {
     double flicker_rows; /* band period, rows (default 120) */
     double response;     /* 0..1 blend with an S curve; 0 = pure gamma */
     int jpeg_quality;    /* 1..100; 0 = off */
+    int channel;         /* what a colour render's frame holds: -1 = the grey of the planes
+                            (default), 0, 1, 2 = the red, green or blue plane alone, as an
+                            extractor reading one channel of a colour camera's frame sees it
+                            (the camera's stages after it, JPEG included, act on that plane) */
 };
 
 /* Every effect off, the secondary parameters at the defaults above. */
