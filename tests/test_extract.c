@@ -108,14 +108,18 @@ struct position_frames {
     const struct eigcal_grayf *sp[4];
     int nangles;
     double angles[4];
+    double period; /* stripe period, screen units */
 };
 
-static void render_position(struct eigcal_renderer *r, const struct eigcal_screen *sc,
-                            const struct eigcal_render_options *base, struct position_frames *pf)
+/* The frames of screen sc at stripe period `period` (screen units). */
+static void render_position_period(struct eigcal_renderer *r, const struct eigcal_screen *sc,
+                                   const struct eigcal_render_options *base, double period,
+                                   struct position_frames *pf)
 {
     struct eigcal_render_options o = *base;
     static const double angles[4] = {0.0, 45.0, 90.0, 135.0};
     pf->nangles = 4;
+    pf->period = period;
     o.frame = 1;
     assert_int_equal(eigcal_renderer_frame(r, sc, EIGCAL_PATTERN_WHITE, 0.0, PERIOD, &o, &pf->white),
                      EIGCAL_OK);
@@ -125,11 +129,17 @@ static void render_position(struct eigcal_renderer *r, const struct eigcal_scree
     for (int k = 0; k < 4; k++) {
         o.frame = 3 + k;
         pf->angles[k] = angles[k];
-        assert_int_equal(eigcal_renderer_frame(r, sc, EIGCAL_PATTERN_STRIPES, angles[k], PERIOD, &o,
+        assert_int_equal(eigcal_renderer_frame(r, sc, EIGCAL_PATTERN_STRIPES, angles[k], period, &o,
                                                &pf->stripes[k]),
                          EIGCAL_OK);
         pf->sp[k] = &pf->stripes[k];
     }
+}
+
+static void render_position(struct eigcal_renderer *r, const struct eigcal_screen *sc,
+                            const struct eigcal_render_options *base, struct position_frames *pf)
+{
+    render_position_period(r, sc, base, PERIOD, pf);
 }
 
 static void free_position(struct position_frames *pf)
@@ -163,7 +173,7 @@ static void extract_and_measure(const struct eigcal_model *lens, const struct ei
         assert_int_equal(eigcal_extract_frame(refs, &pf->stripes[k], &o, &ch, NULL, NULL, err,
                                               sizeof err),
                          0);
-        measure(lens, sc, pf->angles[k], PERIOD, ch.xy, ch.npoints, acc);
+        measure(lens, sc, pf->angles[k], pf->period, ch.xy, ch.npoints, acc);
         eigcal_chains_free(&ch);
     }
     eigcal_extract_refs_free(refs);
@@ -522,6 +532,54 @@ static void test_extract_accuracy_fisheye(void **state)
     eigcal_renderer_free(r);
 }
 
+/* Flicker bands (amplitude 0.1, a period of 120 rows, another phase in every frame, the
+ * references included) renormalised row by row: at two fisheye positions, stripes of
+ * eigcal-synth's default period (0.2 screen units, about 30 px), the edges stay within
+ * 0.01 px (mean) and 1.25 times the RMS of the same frames without flicker. Known limits,
+ * not asserted: position 0 (the screen on the axis, no vignetting) has its white clipped
+ * in the bright bands (0.92 x 1.1 > 1): mean -0.015 px, RMS 0.070 px against 0.048; and at
+ * half the period (7 px stripes) rows inside a stripe parallel to them have no plateau to
+ * give their level. */
+static void test_extract_flicker_rows_renormalised(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options o;
+    struct eigcal_effects fx;
+    struct eigcal_renderer *r = NULL;
+    static const int pos[2] = {2, 4};
+    char err[256];
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    eigcal_render_options_default(&o);
+    eigcal_effects_default(&fx);
+    assert_int_equal(eigcal_effects_parse(&fx, "flicker=0.1", err, sizeof err), 0);
+    assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
+    for (int i = 0; i < 2; i++) {
+        struct offsets clean, band;
+        struct position_frames pf;
+        o.effects = NULL;
+        render_position_period(r, &scr[pos[i]], &o, 0.2, &pf);
+        memset(&clean, 0, sizeof clean);
+        extract_and_measure(&lens, &scr[pos[i]], &pf, 1, 2.2, &clean, NULL);
+        offsets_finish(&clean);
+        free_position(&pf);
+        o.effects = &fx;
+        render_position_period(r, &scr[pos[i]], &o, 0.2, &pf);
+        memset(&band, 0, sizeof band);
+        extract_and_measure(&lens, &scr[pos[i]], &pf, 1, 2.2, &band, NULL);
+        offsets_finish(&band);
+        free_position(&pf);
+        printf("    flicker 0.1, position %d: mean %+.4f px, RMS %.4f px (without: %+.4f, %.4f)\n",
+               pos[i], band.mean, band.rms, clean.mean, clean.rms);
+        assert_true(band.n > 800);
+        assert_true(fabs(band.mean) <= 0.01);
+        assert_true(band.rms <= 1.25 * clean.rms);
+    }
+    eigcal_renderer_free(r);
+}
+
 /* The gamma estimate follows the camera's gamma (1.0 linear, 1.8) within 0.1. */
 static void test_extract_gamma_estimate_follows_camera(void **state)
 {
@@ -851,6 +909,7 @@ int main(void)
         cmocka_unit_test(test_edges_keep_large_components),
         cmocka_unit_test(test_extract_accuracy_straight_edges),
         cmocka_unit_test(test_extract_accuracy_fisheye),
+        cmocka_unit_test(test_extract_flicker_rows_renormalised),
         cmocka_unit_test(test_extract_gamma_estimate_follows_camera),
         cmocka_unit_test(test_extract_without_references),
         cmocka_unit_test(test_extract_session_groups_and_ortho),

@@ -539,15 +539,16 @@ static int cmp_float(const void *a, const void *b)
 
 #define ROW_MIN_SAMPLES 8   /* plateau pixels a row needs for its own level */
 #define ROW_ENVELOPE 12     /* rows either side a black row looks for white (see below) */
-#define ROW_SMOOTH 2        /* half window of the smoothing of the row levels, rows */
+#define ROW_FIT 12          /* half window of the fit of the row levels, rows (see below) */
+#define ROW_TRIM 0.2        /* fraction trimmed at each end of a row's plateau values */
 #define ROW_DEV_MIN 0.04    /* row levels closer than this to 1 and 0 are left alone */
 #define ROW_CONTRAST_MIN 0.4 /* a frame with rows below this fraction of the contrast is
                                 spoiled: noise would move the half level there */
 
 /* The light of the white and of the black stripes row by row, as fractions of the
- * references' (1 and 0 when the frame was lit like them): the medians of N over the masked
- * pixels of a row above 0.75 and below 0.25, rows without enough of them interpolated from
- * their neighbours, then a moving mean over 2 ROW_SMOOTH + 1 rows. A flickering backlight
+ * references' (1 and 0 when the frame was lit like them): the trimmed means of N over the
+ * masked plateau pixels of a row, then a local quadratic fit across the rows
+ * (local_quadratic) that also fills the rows without enough of them. A flickering backlight
  * seen through a rolling shutter, or an exposure that changed between the frames, makes
  * them differ from row to row or from (1, 0) in all rows. Returns the number of rows with
  * levels (0: none), the largest deviation from (1, 0) in *dev and the smallest contrast
@@ -560,20 +561,76 @@ static int on_plateau(float v, int black, float e)
     return black ? v < 0.25f * e : v > 0.75f * e;
 }
 
+/* The mean of the sorted v[n] without its lowest and highest ROW_TRIM: robust to the odd
+ * pixel of an edge or of dirt, yet not stuck on the quantisation steps a median of 8-bit
+ * frames falls on (one step of 255 is 0.9% of the contrast at white in linear light, and
+ * the median of every row jumped by it: an error correlated along the rows). */
+static double trimmed_mean(const float *v, int n)
+{
+    int lo = (int)(ROW_TRIM * n), hi = n - lo;
+    double acc = 0.0;
+
+    for (int i = lo; i < hi; i++)
+        acc += (double)v[i];
+    return acc / (hi - lo);
+}
+
+/* The level at row y of the row levels lv[h] (NAN where a row had none) weighted by their
+ * sample counts c[h]: a weighted quadratic fit over ROW_FIT rows either side (tricube
+ * weights), the window widened by 4 rows at a time (up to 4 ROW_FIT) until it holds at
+ * least 2 rows with levels on each side of y. A band of flicker is smooth over tens of
+ * rows; rows inside a stripe parallel to them have no plateau of the other level and take
+ * the fit across the gap, and the fit averages the noise of single rows down without the
+ * bias of a moving mean on a curved band. NAN when no window has rows on both sides (the
+ * ends of the screen: the caller copies the nearest fitted row) or the fit is singular. */
+static double local_quadratic(const float *lv, const float *c, int h, int y)
+{
+    for (int half = ROW_FIT; half <= 4 * ROW_FIT; half += 4) {
+        double S[5] = {0.0, 0.0, 0.0, 0.0, 0.0}, T[3] = {0.0, 0.0, 0.0};
+        int below = 0, above = 0;
+        for (int d = -half; d <= half; d++) {
+            int r = y + d;
+            if (r < 0 || r >= h || isnan(lv[r]))
+                continue;
+            double u = (double)d / (half + 1), k = 1.0 - fabs(u * u * u);
+            double wgt = (double)c[r] * k * k * k, p = 1.0;
+            for (int j = 0; j < 5; j++, p *= u)
+                S[j] += wgt * p;
+            T[0] += wgt * (double)lv[r];
+            T[1] += wgt * u * (double)lv[r];
+            T[2] += wgt * u * u * (double)lv[r];
+            below += d <= 0;
+            above += d >= 0;
+        }
+        if (below < 2 || above < 2)
+            continue;
+        /* The constant term of the 3x3 normal equations (Cramer's rule). */
+        double det = S[0] * (S[2] * S[4] - S[3] * S[3]) - S[1] * (S[1] * S[4] - S[3] * S[2]) +
+                     S[2] * (S[1] * S[3] - S[2] * S[2]);
+        if (!(fabs(det) > 1e-9 * S[0] * S[0] * S[0]))
+            return NAN;
+        return (T[0] * (S[2] * S[4] - S[3] * S[3]) - S[1] * (T[1] * S[4] - S[3] * T[2]) +
+                S[2] * (T[1] * S[3] - S[2] * T[2])) /
+               det;
+    }
+    return NAN;
+}
+
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
                       double *dev, double *cmin, int *cmin_row)
 {
     float *buf = malloc(sizeof *buf * (size_t)w), *tmp = malloc(sizeof *tmp * (size_t)h);
-    float *envl = malloc(sizeof *envl * (size_t)h);
+    float *envl = malloc(sizeof *envl * (size_t)h), *cnt = malloc(sizeof *cnt * (size_t)h);
     int rows = 0;
 
     *dev = 0.0;
     *cmin = 1.0;
     *cmin_row = -1;
-    if (buf == NULL || tmp == NULL || envl == NULL) {
+    if (buf == NULL || tmp == NULL || envl == NULL || cnt == NULL) {
         free(buf);
         free(tmp);
         free(envl);
+        free(cnt);
         return -ENOMEM;
     }
     /* The brightest of each row (its 95th percentile of N), then the largest over
@@ -607,7 +664,7 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
     }
     for (int pass = 0; pass < 2; pass++) {
         float *lv = pass == 0 ? wl : bl;
-        int last = -1;
+        int any = 0;
         for (int y = 0; y < h; y++) {
             int n = 0;
             for (int x = PLATEAU_GAP; x < w - PLATEAU_GAP && y >= PLATEAU_GAP &&
@@ -621,44 +678,53 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
                     buf[n++] = v;
             }
             lv[y] = NAN;
+            cnt[y] = 0.0f;
             if (n < ROW_MIN_SAMPLES)
                 continue;
-            qsort(buf, (size_t)n, sizeof *buf, cmp_float);
-            lv[y] = buf[n / 2];
-            /* Fill the gap since the last row with a level linearly. */
-            for (int g = last + 1; g < y; g++)
-                lv[g] = last < 0 ? lv[y]
-                                 : lv[last] + (lv[y] - lv[last]) * (float)(g - last) /
-                                                  (float)(y - last);
-            last = y;
+            lv[y] = (float)trimmed_mean(buf, n);
+            cnt[y] = (float)n;
+            any = 1;
         }
-        if (last < 0) {
+        if (!any) {
             free(buf);
             free(tmp);
             free(envl);
+            free(cnt);
             return 0;
         }
-        for (int g = last + 1; g < h; g++)
-            lv[g] = lv[last];
+        int last = -1;
         for (int y = 0; y < h; y++) {
-            double acc = 0.0;
-            int c = 0;
-            for (int d = -ROW_SMOOTH; d <= ROW_SMOOTH; d++)
-                if (y + d >= 0 && y + d < h) {
-                    acc += (double)lv[y + d];
-                    c++;
-                }
-            tmp[y] = (float)(acc / c);
+            tmp[y] = (float)local_quadratic(lv, cnt, h, y);
+            if (isnan(tmp[y]))
+                continue;
+            for (int g = last + 1; g < y; g++)
+                tmp[g] = last < 0 || y - g < g - last ? tmp[y] : tmp[last];
+            last = y;
         }
+        if (last < 0) { /* too few rows for any fit: their mean */
+            double acc = 0.0, cw = 0.0;
+            for (int r = 0; r < h; r++)
+                if (!isnan(lv[r])) {
+                    acc += (double)cnt[r] * (double)lv[r];
+                    cw += (double)cnt[r];
+                }
+            for (int y = 0; y < h; y++)
+                tmp[y] = (float)(acc / cw);
+        }
+        for (int g = last + 1; g < h && last >= 0; g++)
+            tmp[g] = tmp[last];
         memcpy(lv, tmp, sizeof *lv * (size_t)h);
-    }
-    for (int y = 0; y < h; y++) {
-        double dv = fmax(fabs((double)wl[y] - 1.0), fabs((double)bl[y]));
-        *dev = dv > *dev ? dv : *dev;
+        /* The deviation over the rows with levels of their own (not the filled ends). */
+        for (int y = 0; y < h; y++)
+            if (cnt[y] > 0.0f) {
+                double dv = fabs((double)lv[y] - (pass == 0 ? 1.0 : 0.0));
+                *dev = dv > *dev ? dv : *dev;
+            }
     }
     free(buf);
     free(tmp);
     free(envl);
+    free(cnt);
     return rows;
 }
 
