@@ -580,6 +580,22 @@ static void test_extract_flicker_rows_renormalised(void **state)
     eigcal_renderer_free(r);
 }
 
+/* The verdict on frames left out for bands: nothing when none were, advice (the exposure,
+ * the power-line filter) when some were, a refusal when more than half were. */
+static void test_extract_bands_verdict(void **state)
+{
+    (void)state;
+    char msg[600];
+    assert_int_equal(eigcal_extract_bands_verdict(0, 8, msg, sizeof msg), 0);
+    assert_string_equal(msg, "");
+    assert_int_equal(eigcal_extract_bands_verdict(4, 8, msg, sizeof msg), 0);
+    assert_non_null(strstr(msg, "4 of 8 stripe frames left out"));
+    assert_non_null(strstr(msg, "power-line frequency filter"));
+    assert_null(strstr(msg, "more than half"));
+    assert_int_equal(eigcal_extract_bands_verdict(5, 8, msg, sizeof msg), 1);
+    assert_non_null(strstr(msg, "more than half"));
+}
+
 /* The gamma estimate follows the camera's gamma (1.0 linear, 1.8) within 0.1. */
 static void test_extract_gamma_estimate_follows_camera(void **state)
 {
@@ -910,6 +926,7 @@ int main(void)
         cmocka_unit_test(test_extract_accuracy_straight_edges),
         cmocka_unit_test(test_extract_accuracy_fisheye),
         cmocka_unit_test(test_extract_flicker_rows_renormalised),
+        cmocka_unit_test(test_extract_bands_verdict),
         cmocka_unit_test(test_extract_gamma_estimate_follows_camera),
         cmocka_unit_test(test_extract_without_references),
         cmocka_unit_test(test_extract_session_groups_and_ortho),

@@ -228,8 +228,14 @@ int main(int argc, char **argv)
             goto done;
         }
     }
+    char bands[600];
+    if (eigcal_extract_bands_verdict(t.left_out, 4 * npos, bands, sizeof bands)) {
+        fprintf(stderr, TOOL ": error: %s\n", bands);
+        goto done;
+    }
     if (eigcal_pipeline_run(&ls, &po, &res) != 0) {
-        fprintf(stderr, TOOL ": error: calibration failed: %s\n", res.error);
+        fprintf(stderr, TOOL ": error: calibration failed: %s%s%s\n", res.error,
+                bands[0] ? "; " : "", bands);
         goto done;
     }
     co.theta_max_deg = 90.0;

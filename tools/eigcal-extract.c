@@ -126,6 +126,8 @@ int main(int argc, char **argv)
     struct eigcal_extract_report rep;
     char err[8192];
     if (eigcal_extract_session(session, &o, &ls, &rep, err, sizeof err) != 0) {
+        if (rep.warning[0] != '\0') /* the frames left out, named */
+            fprintf(stderr, TOOL ": warning: %s\n", rep.warning);
         fprintf(stderr, TOOL ": error: %s\n", err);
         eigcal_lineset_free(&ls);
         eigcal_extract_report_free(&rep);
@@ -133,6 +135,16 @@ int main(int argc, char **argv)
     }
     if (rep.warning[0] != '\0')
         fprintf(stderr, TOOL ": warning: %s\n", rep.warning);
+    char bands[600];
+    if (eigcal_extract_bands_verdict(rep.frames_left_out, rep.stripe_frames, bands,
+                                     sizeof bands)) {
+        fprintf(stderr, TOOL ": error: %s (no lines written)\n", bands);
+        eigcal_lineset_free(&ls);
+        eigcal_extract_report_free(&rep);
+        return 1;
+    }
+    if (bands[0] != '\0')
+        fprintf(stderr, TOOL ": warning: %s\n", bands);
     if (eigcal_lineset_write(output, &ls, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         eigcal_lineset_free(&ls);

@@ -18,11 +18,17 @@ rc=0; "$BIN/eigcal-synth" --effect jpeg=500 -o "$T/x" 2> "$T/err2.txt" || rc=$?
 [ "$rc" -eq 2 ] || fail "bad strength: exit $rc, expected 2"
 grep -q "jpeg takes 1..100" "$T/err2.txt" || fail "bad strength not explained"
 
-# 2. flicker that no renormalisation undoes: the frames are named and left out
+# 2. flicker that no renormalisation undoes: the frames are named and left out, and the
+# session refused with what to do
 "$BIN/eigcal-synth" --effect flicker=0.8 --positions 2 --seed 3 -o "$T/s1" > /dev/null
-"$BIN/eigcal-extract" "$T/s1" -o "$T/s1.lines" > "$T/out2.txt" 2> "$T/err3.txt" || true
+rc=0; "$BIN/eigcal-extract" "$T/s1" -o "$T/s1.lines" > "$T/out2.txt" 2> "$T/err3.txt" || rc=$?
 grep -q "p00[01]_a[0-9]*\.png left out: brightness bands across the rows" "$T/err3.txt" ||
     fail "spoiled frame not named: $(cat "$T/err3.txt")"
+# more than half of them spoiled: refused, with what to do, and no lines file
+[ "$rc" -eq 1 ] || fail "flicker=0.8: exit $rc, expected 1 (refused)"
+grep -q "stripe frames left out for brightness bands.*lock the camera's exposure.*power-line" \
+    "$T/err3.txt" || fail "flicker=0.8: no advice: $(cat "$T/err3.txt")"
+[ ! -e "$T/s1.lines" ] || fail "flicker=0.8: a lines file was written"
 
 # 3. edges through JPEG and a changing exposure, measured against the true edges
 for e in jpeg exposure; do

@@ -544,6 +544,8 @@ static int cmp_float(const void *a, const void *b)
 #define ROW_DEV_MIN 0.04    /* row levels closer than this to 1 and 0 are left alone */
 #define ROW_CONTRAST_MIN 0.4 /* a frame with rows below this fraction of the contrast is
                                 spoiled: noise would move the half level there */
+#define ROW_BRIGHT_MAX 1.4   /* ... or with rows lit more than this many times the white
+                                reference (N clips at 1.5) */
 
 /* The light of the white and of the black stripes row by row, as fractions of the
  * references' (1 and 0 when the frame was lit like them): the trimmed means of N over the
@@ -617,7 +619,7 @@ static double local_quadratic(const float *lv, const float *c, int h, int y)
 }
 
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
-                      double *dev, double *cmin, int *cmin_row)
+                      double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row)
 {
     float *buf = malloc(sizeof *buf * (size_t)w), *tmp = malloc(sizeof *tmp * (size_t)h);
     float *envl = malloc(sizeof *envl * (size_t)h), *cnt = malloc(sizeof *cnt * (size_t)h);
@@ -626,6 +628,8 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
     *dev = 0.0;
     *cmin = 1.0;
     *cmin_row = -1;
+    *cmax = 0.0;
+    *cmax_row = -1;
     if (buf == NULL || tmp == NULL || envl == NULL || cnt == NULL) {
         free(buf);
         free(tmp);
@@ -659,6 +663,10 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
         if (env < *cmin) {
             *cmin = env;
             *cmin_row = y;
+        }
+        if ((double)tmp[y] > *cmax) {
+            *cmax = (double)tmp[y];
+            *cmax_row = y;
         }
         envl[y] = (float)env;
     }
@@ -734,8 +742,8 @@ struct normed {
     float *N, *wl, *bl;
     unsigned char *cmask;
     int rows;
-    double dev, cmin;
-    int cmin_row;
+    double dev, cmin, cmax;
+    int cmin_row, cmax_row;
 };
 
 static void normed_free(struct normed *nm)
@@ -764,7 +772,7 @@ static int normed_make(const struct eigcal_extract_refs *refs, const struct eigc
     }
     normalise(refs, stripe, nm->bb, nm->N, nm->cmask, norm);
     nm->rows = row_levels(nm->N, nm->cmask, nm->bb.w, nm->bb.h, nm->wl, nm->bl, &nm->dev,
-                          &nm->cmin, &nm->cmin_row);
+                          &nm->cmin, &nm->cmin_row, &nm->cmax, &nm->cmax_row);
     if (nm->rows < 0) {
         normed_free(nm);
         return -ENOMEM;
@@ -784,6 +792,16 @@ static int check_frame(const struct eigcal_extract_refs *refs, const struct norm
                        nm->cmin_row + nm->bb.y0, 100.0 * nm->cmin, 100.0 * ROW_CONTRAST_MIN);
         return 1;
     }
+    /* N is clipped at 1.5 (normalise): a row whose bright pixels reach it was lit far more
+     * than in the white reference, whose own band there leaves the contrast to noise. */
+    if (nm->rows > 0 && nm->cmax > ROW_BRIGHT_MAX) {
+        eigcal_set_err(why, whylen,
+                       "brightness bands across the rows (a flickering backlight or the "
+                       "refresh through a rolling shutter): row %d is lit more than %.1f "
+                       "times as much as in the white reference (a dark band there)",
+                       nm->cmax_row + nm->bb.y0, ROW_BRIGHT_MAX);
+        return 1;
+    }
     return 0;
 }
 
@@ -801,6 +819,25 @@ int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
     rc = check_frame(refs, &nm, why, whylen);
     normed_free(&nm);
     return rc;
+}
+
+int eigcal_extract_bands_verdict(int left_out, int stripe_frames, char *msg, size_t msglen)
+{
+    if (left_out <= 0 || stripe_frames <= 0) {
+        eigcal_set_err(msg, msglen, "%s", "");
+        return 0;
+    }
+    int refuse = 2 * left_out > stripe_frames;
+    eigcal_set_err(msg, msglen,
+                   "%d of %d stripe frames left out for brightness bands across the rows: the "
+                   "screen's light flickered during the exposure%s; lock the camera's exposure "
+                   "to a multiple of the mains period (10 ms at 50 Hz, 8.3 ms at 60 Hz) or set "
+                   "its power-line frequency filter, set the screen to full brightness (no "
+                   "backlight PWM), and capture again",
+                   left_out, stripe_frames,
+                   refuse ? " (more than half: the rest would give a weak and biased "
+                            "calibration)" : "");
+    return refuse;
 }
 
 int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
@@ -1245,6 +1282,14 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     if (!(oo.gamma > 0.0))
         add_warning(rep, "the camera's gamma could not be estimated (too few stripes): frames "
                          "taken as linear; give --gamma if the camera encodes light");
+    if (rep->lines < EIGCAL_LINES_MIN_LINES && rep->frames_left_out > 0) {
+        char bands[600];
+        (void)eigcal_extract_bands_verdict(rep->frames_left_out, rep->stripe_frames, bands,
+                                           sizeof bands);
+        eigcal_set_err(err, errlen, "%s: %s", dir, bands);
+        rc = -EINVAL;
+        goto done;
+    }
     if (rep->lines < EIGCAL_LINES_MIN_LINES) {
         if (err != NULL && errlen > 0)
             snprintf(err, errlen,

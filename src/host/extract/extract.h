@@ -120,6 +120,13 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                            struct eigcal_lineset *out, struct eigcal_extract_report *rep,
                            char *err, size_t errlen);
 
+/* What to tell the user when left_out of stripe_frames frames were left out for brightness
+ * bands (eigcal_extract_frame_check): a sentence in msg (naming the cause and what to do:
+ * lock the exposure, the power-line filter), "" when none were. Returns 1 when more than
+ * half were left out (refuse the session: what is left is too weak and too biased to
+ * calibrate), else 0. */
+int eigcal_extract_bands_verdict(int left_out, int stripe_frames, char *msg, size_t msglen);
+
 /* ---- One position from frames in memory (the steps above; for tests and benchmarks) ---- */
 
 /* The references of one position: linear-light white and black, the eroded mask. About
