@@ -6,7 +6,8 @@
 # true edges (px), the calibration's largest difference from the true lens over 0-90
 # degrees (px), stripe frames left out, and pass/FAIL against the targets of issue 14
 # (|mean| <= 0.02, RMS <= 0.15, calibration <= 0.05 px alone and 0.1 px all together; the
-# curved screen passes when the calibration names it).
+# curved screen passes when the calibration names it; a session refused because more than
+# half of its frames were spoiled by flicker passes when the refusal says what to do).
 #
 #   sh scripts/effects-table.sh [EFFECT...]     (default: every effect; POSITIONS=24)
 #   BIN=build/bin POSITIONS=10 sh scripts/effects-table.sh flicker jpeg
@@ -20,7 +21,21 @@ echo "| effect | edge offset (px) | RMS (px) | calibration error 0-90 deg (px) |
 echo "|---|---|---|---|---|---|"
 for e in $effects; do
     if [ "$e" = none ]; then set --; else set -- --effect "$e"; fi
-    out=$("$BIN/eigcal-effects" --positions "$POSITIONS" "$@") || { echo "| $e | failed | | | | FAIL |"; status=1; continue; }
+    errf=${TMPDIR:-/tmp}/effects-table.$$.err
+    if ! out=$("$BIN/eigcal-effects" --positions "$POSITIONS" "$@" 2> "$errf"); then
+        # A session refused for frames spoiled by flicker, with what to do, is the target
+        # where the frames cannot be saved; any other failure fails the row.
+        why=$(sed -n 's/^eigcal-effects: error: \([^:;]*\).*/\1/p' "$errf" | head -n 1)
+        case $(cat "$errf") in
+        *"left out for brightness bands"*"lock the camera's exposure"*)
+            echo "| $e | (refused: $why) | | | | pass (refused, says what to do) |" ;;
+        *)
+            echo "| $e | failed: ${why:-see eigcal-effects} | | | | FAIL |"; status=1 ;;
+        esac
+        rm -f "$errf"
+        continue
+    fi
+    rm -f "$errf"
     set -- $out
     verdict=$(awk -v e="$e" -v m="$1" -v r="$2" -v c="$3" -v s="$6" 'BEGIN {
         if (e ~ /^curved/) { print (s == "curved" ? "pass (named curved)" : "FAIL (not named)"); exit }

@@ -150,6 +150,47 @@ static void test_encode_jpeg_gain(void **state)
     assert_true(lo >= 0.9 * 0.8 - 1e-12 && hi <= 1.1 * 1.2 + 1e-12 && hi - lo > 0.3);
 }
 
+/* channel: a chroma render that keeps its green plane is the render without chroma (the
+ * truth is green's lens; red and blue move about it), while its luma is not. */
+static void test_chroma_green_channel_is_the_truth(void **state)
+{
+    struct eigcal_screen s;
+    struct eigcal_effects e;
+    struct eigcal_model lens;
+    struct eigcal_render_options o;
+    struct eigcal_renderer *r = NULL;
+    struct eigcal_grayf plain, green, luma;
+    (void)state;
+    tilted_screen(&s);
+    assert_int_equal(eigcal_model_init(&lens, EIGCAL_PROJ_STEREOGRAPHIC, 80.0, 160.0, 120.0, 80.0),
+                     EIGCAL_OK);
+    eigcal_render_options_default(&o);
+    o.clutter = 0;
+    o.noise_sigma = 0.0;
+    assert_int_equal(eigcal_renderer_create(&lens, 320, 240, &o, &r), EIGCAL_OK);
+    assert_int_equal(eigcal_renderer_frame(r, &s, EIGCAL_PATTERN_STRIPES, 30.0, 0.1, &o, &plain),
+                     EIGCAL_OK);
+    fixture(&s, &e, "chroma=2");
+    o.effects = &e;
+    e.channel = 1;
+    assert_int_equal(eigcal_renderer_frame(r, &s, EIGCAL_PATTERN_STRIPES, 30.0, 0.1, &o, &green),
+                     EIGCAL_OK);
+    e.channel = -1;
+    assert_int_equal(eigcal_renderer_frame(r, &s, EIGCAL_PATTERN_STRIPES, 30.0, 0.1, &o, &luma),
+                     EIGCAL_OK);
+    double dg = 0.0, dl = 0.0;
+    for (int p = 0; p < 320 * 240; p++) {
+        dg = fmax(dg, fabs((double)green.data[p] - (double)plain.data[p]));
+        dl = fmax(dl, fabs((double)luma.data[p] - (double)plain.data[p]));
+    }
+    assert_true(dg <= 1.0 / 255.0 + 1e-6); /* float sums in another order: one level at most */
+    assert_true(dl > 0.05);
+    eigcal_grayf_free(&plain);
+    eigcal_grayf_free(&green);
+    eigcal_grayf_free(&luma);
+    eigcal_renderer_free(r);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -157,6 +198,7 @@ int main(void)
         cmocka_unit_test(test_hit_inverts_screen_point),
         cmocka_unit_test(test_grid_keeps_the_mean),
         cmocka_unit_test(test_encode_jpeg_gain),
+        cmocka_unit_test(test_chroma_green_channel_is_the_truth),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
