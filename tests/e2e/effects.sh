@@ -67,7 +67,7 @@ cmp -s "$T/grey.lines" "$T/green.lines" || fail "colour frames: green lines diff
 cmp -s "$T/grey.lines" "$T/luma.lines" && fail "colour frames: --channel luma gave the green lines"
 
 if [ "${EIGCAL_LONG:-0}" = 1 ]; then
-    BIN=$BIN sh scripts/effects-table.sh none viewangle fieldblur bayer exposure response jpeg \
-        curved || fail "effects table: a row missed its target"
+    BIN=$BIN sh scripts/effects-table.sh none viewangle chroma fieldblur bayer exposure response jpeg \
+        flicker=0.8 curved || fail "effects table: a row missed its target"
 fi
 echo "effects: OK"
