@@ -29,7 +29,7 @@ static void usage(FILE *out)
             "                         DIR/pPPP_mask.png per position\n"
             "  --gamma G              the camera's encoding gamma (1 = linear camera);\n"
             "                         default: estimated from the edges of each position\n"
-            "  --channel green|luma   what a colour PNG gives (grey PNGs are read as they are):\n"
+            "  --channel green|luma   what a colour PNG gives (a grey PNG is read as it is):\n"
             "                         green (default: lateral chromatic aberration images red\n"
             "                         and blue at other radii, and the calibration is the\n"
             "                         green lens) or luma (0.299 R + 0.587 G + 0.114 B)\n"
