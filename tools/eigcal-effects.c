@@ -38,6 +38,9 @@ static void usage(FILE *out)
             "(else \"flat\").\n"
             "\n"
             "%s"
+            "  --channel green|luma   what the extractor takes of a colour render (chroma,\n"
+            "                         bayer, subpixels): its green plane (default, as\n"
+            "                         eigcal-extract reads a colour PNG) or its luma\n"
             "  --positions N          screen positions (default 10)\n"
             "  --seed N               scene and noise seed (default 1)\n"
             "  --verbose              the extractor's and calibration's messages on stderr\n"
@@ -48,12 +51,13 @@ static void usage(FILE *out)
             eigcal_effects_help());
 }
 
-enum { OPT_EFFECT, OPT_POSITIONS, OPT_SEED, OPT_VERBOSE };
+enum { OPT_EFFECT, OPT_POSITIONS, OPT_SEED, OPT_VERBOSE, OPT_CHANNEL };
 
 static const struct eigcal_cli_option options[] = {
     {"--effect", NULL, 1, OPT_EFFECT, "option %s needs a value"},
     {"--positions", NULL, 1, OPT_POSITIONS, "option %s needs a value"},
     {"--seed", NULL, 1, OPT_SEED, "option %s needs a value"},
+    {"--channel", NULL, 1, OPT_CHANNEL, "option %s needs a value"},
     {"--verbose", NULL, 0, OPT_VERBOSE, NULL},
     {NULL, NULL, 0, 0, NULL}};
 
@@ -84,6 +88,8 @@ static int position(const struct eigcal_model *lens, const struct eigcal_screen 
         free(refs);
         return -1;
     }
+    if (verbose)
+        fprintf(stderr, TOOL ": position %d gamma %.4f\n", p, refs->gamma);
     for (int k = 0; k < 4 && rc == 0; k++) {
         struct eigcal_chains ch;
         char why[256], attrs[64];
@@ -135,7 +141,7 @@ static int position(const struct eigcal_model *lens, const struct eigcal_screen 
 struct request {
     struct eigcal_effects fx;
     struct eigcal_render_options o;
-    int npos, verbose;
+    int npos, verbose, channel; /* channel: 1 green, -1 luma (eigcal-effects --channel) */
 };
 
 /* One option or operand into the request (user). */
@@ -164,6 +170,11 @@ static int take(void *user, int k, const char *arg, const char *v)
     case OPT_VERBOSE:
         q->verbose = 1;
         break;
+    case OPT_CHANNEL:
+        if (strcmp(v, "green") != 0 && strcmp(v, "luma") != 0)
+            return eigcal_cli_usage_errorf(TOOL, "bad --channel '%s': green or luma", v);
+        q->channel = strcmp(v, "green") == 0 ? 1 : -1;
+        break;
     }
     return 0;
 }
@@ -171,7 +182,7 @@ static int take(void *user, int k, const char *arg, const char *v)
 int main(int argc, char **argv)
 {
     static const double angles[4] = {0.0, 45.0, 90.0, 135.0};
-    struct request q = {.npos = 10, .verbose = 0};
+    struct request q = {.npos = 10, .verbose = 0, .channel = 1};
     struct eigcal_model lens;
     struct eigcal_screen *scr = NULL;
     struct eigcal_renderer *r = NULL;
@@ -191,6 +202,7 @@ int main(int argc, char **argv)
     eigcal_cli_init(&cli, TOOL, argc, argv, options, usage);
     if ((rc = eigcal_cli_parse(&cli, take, &q)) >= 0)
         return rc;
+    q.fx.channel = q.channel;
     q.o.effects = &q.fx;
     /* The eigcal-synth default lens at 640x480: stereographic, 216 degrees diagonal. */
     if (eigcal_model_init(&lens, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 321.3, 238.2, 150.0) != 0 ||
@@ -227,8 +239,14 @@ int main(int argc, char **argv)
             goto done;
         }
     }
+    char bands[600];
+    if (eigcal_extract_bands_verdict(t.left_out, 4 * q.npos, bands, sizeof bands)) {
+        fprintf(stderr, TOOL ": error: %s\n", bands);
+        goto done;
+    }
     if (eigcal_pipeline_run(&ls, &po, &res) != 0) {
-        fprintf(stderr, TOOL ": error: calibration failed: %s\n", res.error);
+        fprintf(stderr, TOOL ": error: calibration failed: %s%s%s\n", res.error,
+                bands[0] ? "; " : "", bands);
         goto done;
     }
     co.theta_max_deg = 90.0;

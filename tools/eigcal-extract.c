@@ -29,6 +29,10 @@ static void usage(FILE *out)
             "                         DIR/pPPP_mask.png per position\n"
             "  --gamma G              the camera's encoding gamma (1 = linear camera);\n"
             "                         default: estimated from the edges of each position\n"
+            "  --channel green|luma   what a colour PNG gives (a grey PNG is read as it is):\n"
+            "                         green (default: lateral chromatic aberration images red\n"
+            "                         and blue at other radii, and the calibration is the\n"
+            "                         green lens) or luma (0.299 R + 0.587 G + 0.114 B)\n"
             "  --sigma PX             smoothing before the edge contour (default 1.0)\n"
             "  --min-length PX        drop chains shorter than this (default 20)\n"
             "  --spacing PX           point spacing along a line (default 3)\n"
@@ -49,7 +53,7 @@ static void usage(FILE *out)
 }
 
 enum { OPT_OUT, OPT_DEBUG, OPT_GAMMA, OPT_SIGMA, OPT_MIN_LENGTH, OPT_SPACING,
-       OPT_MARGIN, OPT_MASK_THRESHOLD, OPT_REF_RADIUS, OPT_JOBS };
+       OPT_MARGIN, OPT_MASK_THRESHOLD, OPT_REF_RADIUS, OPT_JOBS, OPT_CHANNEL };
 
 static const struct eigcal_cli_option options[] = {
     {"-o", NULL, 1, OPT_OUT, "-o needs a file name"},
@@ -62,6 +66,7 @@ static const struct eigcal_cli_option options[] = {
     {"--mask-threshold", NULL, 1, OPT_MASK_THRESHOLD, NULL},
     {"--ref-radius", NULL, 1, OPT_REF_RADIUS, NULL},
     {"--jobs", NULL, 1, OPT_JOBS, NULL},
+    {"--channel", NULL, 1, OPT_CHANNEL, "--channel needs green or luma"},
     {NULL, NULL, 0, 0, NULL}};
 
 /* The command line: the options and the session, the output. */
@@ -95,6 +100,12 @@ static int take(void *user, int id, const char *arg, const char *v)
         q->output = v;
     else if (id == OPT_DEBUG)
         q->o.debug_dir = v;
+    else if (id == OPT_CHANNEL && strcmp(v, "green") == 0)
+        q->o.channel = 1;
+    else if (id == OPT_CHANNEL && strcmp(v, "luma") == 0)
+        q->o.channel = EIGCAL_PNG_LUMA;
+    else if (id == OPT_CHANNEL)
+        return eigcal_cli_usage_errorf(TOOL, "bad --channel '%s': green or luma", v);
     else if (eigcal_cli_number_option(TOOL, numbers, id, v) == 2)
         return 2;
     return 0;
@@ -119,6 +130,8 @@ int main(int argc, char **argv)
     struct eigcal_extract_report rep;
     char err[8192];
     if (eigcal_extract_session(q.session, &q.o, &ls, &rep, err, sizeof err) != 0) {
+        if (rep.warning[0] != '\0') /* the frames left out, named */
+            fprintf(stderr, TOOL ": warning: %s\n", rep.warning);
         fprintf(stderr, TOOL ": error: %s\n", err);
         eigcal_lineset_free(&ls);
         eigcal_extract_report_free(&rep);
@@ -126,6 +139,16 @@ int main(int argc, char **argv)
     }
     if (rep.warning[0] != '\0')
         fprintf(stderr, TOOL ": warning: %s\n", rep.warning);
+    char bands[600];
+    if (eigcal_extract_bands_verdict(rep.frames_left_out, rep.stripe_frames, bands,
+                                     sizeof bands)) {
+        fprintf(stderr, TOOL ": error: %s (no lines written)\n", bands);
+        eigcal_lineset_free(&ls);
+        eigcal_extract_report_free(&rep);
+        return 1;
+    }
+    if (bands[0] != '\0')
+        fprintf(stderr, TOOL ": warning: %s\n", bands);
     if (eigcal_lineset_write(q.output, &ls, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         eigcal_lineset_free(&ls);

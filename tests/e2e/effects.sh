@@ -3,7 +3,8 @@
 # extractor and the calibration make of them. Quick: a bad --effect is a usage error; a
 # session with strong flicker has its spoiled frames named and left out by eigcal-extract;
 # JPEG and an exposure that changes between frames keep the edges within the targets of
-# issue 14 (mean 0.02 px, RMS 0.15 px); a curved screen is named by the calibration.
+# issue 14 (mean 0.02 px, RMS 0.15 px); a curved screen is named by the calibration; colour
+# frames are read on their green channel unless --channel luma.
 # EIGCAL_LONG=1: scripts/effects-table.sh over the effects that meet every target.
 set -eu
 . "$(dirname "$0")/lib.sh"
@@ -17,11 +18,17 @@ rc=0; "$BIN/eigcal-synth" --effect jpeg=500 -o "$T/x" 2> "$T/err2.txt" || rc=$?
 [ "$rc" -eq 2 ] || fail "bad strength: exit $rc, expected 2"
 grep -q "jpeg takes 1..100" "$T/err2.txt" || fail "bad strength not explained"
 
-# 2. flicker that no renormalisation undoes: the frames are named and left out
+# 2. flicker that no renormalisation undoes: the frames are named and left out, and the
+# session refused with what to do
 "$BIN/eigcal-synth" --effect flicker=0.8 --positions 2 --seed 3 -o "$T/s1" > /dev/null
-"$BIN/eigcal-extract" "$T/s1" -o "$T/s1.lines" > "$T/out2.txt" 2> "$T/err3.txt" || true
+rc=0; "$BIN/eigcal-extract" "$T/s1" -o "$T/s1.lines" > "$T/out2.txt" 2> "$T/err3.txt" || rc=$?
 grep -q "p00[01]_a[0-9]*\.png left out: brightness bands across the rows" "$T/err3.txt" ||
     fail "spoiled frame not named: $(cat "$T/err3.txt")"
+# more than half of them spoiled: refused, with what to do, and no lines file
+[ "$rc" -eq 1 ] || fail "flicker=0.8: exit $rc, expected 1 (refused)"
+grep -q "stripe frames left out for brightness bands.*lock the camera's exposure.*power-line" \
+    "$T/err3.txt" || fail "flicker=0.8: no advice: $(cat "$T/err3.txt")"
+[ ! -e "$T/s1.lines" ] || fail "flicker=0.8: a lines file was written"
 
 # 3. edges through JPEG and a changing exposure, measured against the true edges
 for e in jpeg exposure; do
@@ -38,8 +45,29 @@ set -- $("$BIN/eigcal-effects" --effect curved --positions 6)
 [ "$6" = curved ] || fail "curved screen not named: $*"
 awk -v c="$3" 'BEGIN { exit !(c > 0.5) }' || fail "curved screen: calibration error $3 (the lens absorbed nothing?)"
 
+# 5. colour frames: the extractor reads a colour PNG's green channel (the lens lateral
+# chromatic aberration is measured against); --channel luma the grey of the three
+rc=0; "$BIN/eigcal-extract" --channel blue "$T/s1" -o "$T/x.lines" 2> "$T/err4.txt" || rc=$?
+[ "$rc" -eq 2 ] || fail "bad --channel: exit $rc, expected 2"
+"$BIN/eigcal-synth" --size 320x240 --positions 2 --no-clutter -o "$T/grey" > /dev/null
+cp -r "$T/grey" "$T/colour"
+/usr/bin/python3 - "$T/grey" "$T/colour" <<'PY'
+import glob, os, sys
+import cv2, numpy as np
+for f in glob.glob(os.path.join(sys.argv[1], "*.png")):
+    g = cv2.imread(f, cv2.IMREAD_UNCHANGED)
+    # red 2 px right, blue 2 px left of green (BGR order for cv2)
+    bgr = np.dstack([np.roll(g, -2, axis=1), g, np.roll(g, 2, axis=1)])
+    cv2.imwrite(os.path.join(sys.argv[2], os.path.basename(f)), bgr)
+PY
+"$BIN/eigcal-extract" -q --gamma 2.2 "$T/grey" -o "$T/grey.lines"
+"$BIN/eigcal-extract" -q --gamma 2.2 "$T/colour" -o "$T/green.lines"
+"$BIN/eigcal-extract" -q --gamma 2.2 --channel luma "$T/colour" -o "$T/luma.lines"
+cmp -s "$T/grey.lines" "$T/green.lines" || fail "colour frames: green lines differ from the grey ones"
+cmp -s "$T/grey.lines" "$T/luma.lines" && fail "colour frames: --channel luma gave the green lines"
+
 if [ "${EIGCAL_LONG:-0}" = 1 ]; then
-    BIN=$BIN sh scripts/effects-table.sh none viewangle fieldblur bayer exposure response jpeg \
-        curved || fail "effects table: a row missed its target"
+    BIN=$BIN sh scripts/effects-table.sh none viewangle chroma fieldblur bayer exposure response jpeg \
+        flicker=0.8 curved || fail "effects table: a row missed its target"
 fi
 echo "effects: OK"

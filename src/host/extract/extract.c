@@ -48,6 +48,7 @@ void eigcal_extract_options_default(struct eigcal_extract_options *o)
     o->mask_threshold = 0.25;
     o->mask_margin = -1;
     o->ref_radius = 0;
+    o->channel = 1;
 }
 
 void eigcal_extract_report_free(struct eigcal_extract_report *r)
@@ -599,15 +600,18 @@ static float kth_smallest(float *a, int n, int k)
 
 #define ROW_MIN_SAMPLES 8   /* plateau pixels a row needs for its own level */
 #define ROW_ENVELOPE 12     /* rows either side a black row looks for white (see below) */
-#define ROW_SMOOTH 2        /* half window of the smoothing of the row levels, rows */
+#define ROW_FIT 12          /* half window of the fit of the row levels, rows (see below) */
+#define ROW_TRIM 0.2        /* fraction trimmed at each end of a row's plateau values */
 #define ROW_DEV_MIN 0.04    /* row levels closer than this to 1 and 0 are left alone */
 #define ROW_CONTRAST_MIN 0.4 /* a frame with rows below this fraction of the contrast is
                                 spoiled: noise would move the half level there */
+#define ROW_BRIGHT_MAX 1.4   /* ... or with rows lit more than this many times the white
+                                reference (N clips at 1.5) */
 
 /* The light of the white and of the black stripes row by row, as fractions of the
- * references' (1 and 0 when the frame was lit like them): the medians of N over the masked
- * pixels of a row above 0.75 and below 0.25, rows without enough of them interpolated from
- * their neighbours, then a moving mean over 2 ROW_SMOOTH + 1 rows. A flickering backlight
+ * references' (1 and 0 when the frame was lit like them): the trimmed means of N over the
+ * masked plateau pixels of a row, then a local quadratic fit across the rows
+ * (local_quadratic) that also fills the rows without enough of them. A flickering backlight
  * seen through a rolling shutter, or an exposure that changed between the frames, makes
  * them differ from row to row or from (1, 0) in all rows. Returns the number of rows with
  * levels (0: none), the largest deviation from (1, 0) in *dev and the smallest contrast
@@ -620,20 +624,83 @@ static int on_plateau(float v, int black, float e)
     return black ? v < 0.25f * e : v > 0.75f * e;
 }
 
+/* The mean of v[n] without its lowest and highest ROW_TRIM (by value: v is reordered, two
+ * selections put the kept order statistics in v[lo..hi)): robust to the odd pixel of an
+ * edge or of dirt, yet not stuck on the quantisation steps a median of 8-bit frames falls on
+ * (one step of 255 is 0.9% of the contrast at white in linear light, and the median of
+ * every row jumped by it: an error correlated along the rows). */
+static double trimmed_mean(float *v, int n)
+{
+    int lo = (int)(ROW_TRIM * n), hi = n - lo;
+    double acc = 0.0;
+
+    if (lo > 0) {
+        (void)kth_smallest(v, n, lo);
+        (void)kth_smallest(v + lo, n - lo, hi - lo);
+    }
+    for (int i = lo; i < hi; i++)
+        acc += (double)v[i];
+    return acc / (hi - lo);
+}
+
+/* The level at row y of the row levels lv[h] (NAN where a row had none) weighted by their
+ * sample counts c[h]: a weighted quadratic fit over ROW_FIT rows either side (tricube
+ * weights), the window widened by 4 rows at a time (up to 4 ROW_FIT) until it holds at
+ * least 2 rows with levels on each side of y. A band of flicker is smooth over tens of
+ * rows; rows inside a stripe parallel to them have no plateau of the other level and take
+ * the fit across the gap, and the fit averages the noise of single rows down without the
+ * bias of a moving mean on a curved band. NAN when no window has rows on both sides (the
+ * ends of the screen: the caller copies the nearest fitted row) or the fit is singular. */
+static double local_quadratic(const float *lv, const float *c, int h, int y)
+{
+    for (int half = ROW_FIT; half <= 4 * ROW_FIT; half += 4) {
+        double S[5] = {0.0, 0.0, 0.0, 0.0, 0.0}, T[3] = {0.0, 0.0, 0.0};
+        int below = 0, above = 0;
+        for (int d = -half; d <= half; d++) {
+            int r = y + d;
+            if (r < 0 || r >= h || isnan(lv[r]))
+                continue;
+            double u = (double)d / (half + 1), k = 1.0 - fabs(u * u * u);
+            double wgt = (double)c[r] * k * k * k, p = 1.0;
+            for (int j = 0; j < 5; j++, p *= u)
+                S[j] += wgt * p;
+            T[0] += wgt * (double)lv[r];
+            T[1] += wgt * u * (double)lv[r];
+            T[2] += wgt * u * u * (double)lv[r];
+            below += d <= 0;
+            above += d >= 0;
+        }
+        if (below < 2 || above < 2)
+            continue;
+        /* The constant term of the 3x3 normal equations (Cramer's rule). */
+        double det = S[0] * (S[2] * S[4] - S[3] * S[3]) - S[1] * (S[1] * S[4] - S[3] * S[2]) +
+                     S[2] * (S[1] * S[3] - S[2] * S[2]);
+        if (!(fabs(det) > 1e-9 * S[0] * S[0] * S[0]))
+            return NAN;
+        return (T[0] * (S[2] * S[4] - S[3] * S[3]) - S[1] * (T[1] * S[4] - S[3] * T[2]) +
+                S[2] * (T[1] * S[3] - S[2] * T[2])) /
+               det;
+    }
+    return NAN;
+}
+
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
-                      double *dev, double *cmin, int *cmin_row)
+                      double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row)
 {
     float *buf = malloc(sizeof *buf * (size_t)w), *tmp = malloc(sizeof *tmp * (size_t)h);
-    float *envl = malloc(sizeof *envl * (size_t)h);
+    float *envl = malloc(sizeof *envl * (size_t)h), *cnt = malloc(sizeof *cnt * (size_t)h);
     int rows = 0;
 
     *dev = 0.0;
     *cmin = 1.0;
     *cmin_row = -1;
-    if (buf == NULL || tmp == NULL || envl == NULL) {
+    *cmax = 0.0;
+    *cmax_row = -1;
+    if (buf == NULL || tmp == NULL || envl == NULL || cnt == NULL) {
         free(buf);
         free(tmp);
         free(envl);
+        free(cnt);
         return -ENOMEM;
     }
     /* The brightest of each row (its 95th percentile of N), then the largest over
@@ -662,11 +729,15 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
             *cmin = env;
             *cmin_row = y;
         }
+        if ((double)tmp[y] > *cmax) {
+            *cmax = (double)tmp[y];
+            *cmax_row = y;
+        }
         envl[y] = (float)env;
     }
     for (int pass = 0; pass < 2; pass++) {
         float *lv = pass == 0 ? wl : bl;
-        int last = -1;
+        int any = 0;
         for (int y = 0; y < h; y++) {
             int n = 0;
             for (int x = PLATEAU_GAP; x < w - PLATEAU_GAP && y >= PLATEAU_GAP &&
@@ -680,43 +751,53 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
                     buf[n++] = v;
             }
             lv[y] = NAN;
+            cnt[y] = 0.0f;
             if (n < ROW_MIN_SAMPLES)
                 continue;
-            lv[y] = kth_smallest(buf, n, n / 2);
-            /* Fill the gap since the last row with a level linearly. */
-            for (int g = last + 1; g < y; g++)
-                lv[g] = last < 0 ? lv[y]
-                                 : lv[last] + (lv[y] - lv[last]) * (float)(g - last) /
-                                                  (float)(y - last);
-            last = y;
+            lv[y] = (float)trimmed_mean(buf, n);
+            cnt[y] = (float)n;
+            any = 1;
         }
-        if (last < 0) {
+        if (!any) {
             free(buf);
             free(tmp);
             free(envl);
+            free(cnt);
             return 0;
         }
-        for (int g = last + 1; g < h; g++)
-            lv[g] = lv[last];
+        int last = -1;
         for (int y = 0; y < h; y++) {
-            double acc = 0.0;
-            int c = 0;
-            for (int d = -ROW_SMOOTH; d <= ROW_SMOOTH; d++)
-                if (y + d >= 0 && y + d < h) {
-                    acc += (double)lv[y + d];
-                    c++;
-                }
-            tmp[y] = (float)(acc / c);
+            tmp[y] = (float)local_quadratic(lv, cnt, h, y);
+            if (isnan(tmp[y]))
+                continue;
+            for (int g = last + 1; g < y; g++)
+                tmp[g] = last < 0 || y - g < g - last ? tmp[y] : tmp[last];
+            last = y;
         }
+        if (last < 0) { /* too few rows for any fit: their mean */
+            double acc = 0.0, cw = 0.0;
+            for (int r = 0; r < h; r++)
+                if (!isnan(lv[r])) {
+                    acc += (double)cnt[r] * (double)lv[r];
+                    cw += (double)cnt[r];
+                }
+            for (int y = 0; y < h; y++)
+                tmp[y] = (float)(acc / cw);
+        }
+        for (int g = last + 1; g < h && last >= 0; g++)
+            tmp[g] = tmp[last];
         memcpy(lv, tmp, sizeof *lv * (size_t)h);
-    }
-    for (int y = 0; y < h; y++) {
-        double dv = fmax(fabs((double)wl[y] - 1.0), fabs((double)bl[y]));
-        *dev = dv > *dev ? dv : *dev;
+        /* The deviation over the rows with levels of their own (not the filled ends). */
+        for (int y = 0; y < h; y++)
+            if (cnt[y] > 0.0f) {
+                double dv = fabs((double)lv[y] - (pass == 0 ? 1.0 : 0.0));
+                *dev = dv > *dev ? dv : *dev;
+            }
     }
     free(buf);
     free(tmp);
     free(envl);
+    free(cnt);
     return rows;
 }
 
@@ -726,8 +807,8 @@ struct normed {
     float *N, *wl, *bl;
     unsigned char *cmask;
     int rows;
-    double dev, cmin;
-    int cmin_row;
+    double dev, cmin, cmax;
+    int cmin_row, cmax_row;
 };
 
 static void normed_free(struct normed *nm)
@@ -756,7 +837,7 @@ static int normed_make(const struct eigcal_extract_refs *refs, const struct eigc
     }
     normalise(refs, stripe, nm->bb, nm->N, nm->cmask, norm);
     nm->rows = row_levels(nm->N, nm->cmask, nm->bb.w, nm->bb.h, nm->wl, nm->bl, &nm->dev,
-                          &nm->cmin, &nm->cmin_row);
+                          &nm->cmin, &nm->cmin_row, &nm->cmax, &nm->cmax_row);
     if (nm->rows < 0) {
         normed_free(nm);
         return -ENOMEM;
@@ -774,6 +855,16 @@ static int check_frame(const struct eigcal_extract_refs *refs, const struct norm
                        "refresh through a rolling shutter): row %d keeps %.0f%% of the "
                        "screen's contrast in the references (%.0f%% needed)",
                        nm->cmin_row + nm->bb.y0, 100.0 * nm->cmin, 100.0 * ROW_CONTRAST_MIN);
+        return 1;
+    }
+    /* N is clipped at 1.5 (normalise): a row whose bright pixels reach it was lit far more
+     * than in the white reference, whose own band there leaves the contrast to noise. */
+    if (nm->rows > 0 && nm->cmax > ROW_BRIGHT_MAX) {
+        eigcal_set_err(why, whylen,
+                       "brightness bands across the rows (a flickering backlight or the "
+                       "refresh through a rolling shutter): row %d is lit more than %.1f "
+                       "times as much as in the white reference (a dark band there)",
+                       nm->cmax_row + nm->bb.y0, ROW_BRIGHT_MAX);
         return 1;
     }
     return 0;
@@ -809,6 +900,25 @@ static int frame_args_ok(const struct eigcal_extract_refs *refs,
         return 0;
     }
     return 1;
+}
+
+int eigcal_extract_bands_verdict(int left_out, int stripe_frames, char *msg, size_t msglen)
+{
+    if (left_out <= 0 || stripe_frames <= 0) {
+        eigcal_set_err(msg, msglen, "%s", "");
+        return 0;
+    }
+    int refuse = 2 * left_out > stripe_frames;
+    eigcal_set_err(msg, msglen,
+                   "%d of %d stripe frames left out for brightness bands across the rows: the "
+                   "screen's light flickered during the exposure%s; lock the camera's exposure "
+                   "to a multiple of the mains period (10 ms at 50 Hz, 8.3 ms at 60 Hz) or set "
+                   "its power-line frequency filter, set the screen to full brightness (no "
+                   "backlight PWM), and capture again",
+                   left_out, stripe_frames,
+                   refuse ? " (more than half: the rest would give a weak and biased "
+                            "calibration)" : "");
+    return refuse;
 }
 
 int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
@@ -1002,12 +1112,12 @@ static void format_angle(char *buf, size_t len, double a)
     }
 }
 
-static int read_frame(const struct eigcal_session *s, const char *dir, int idx,
+static int read_frame(const struct eigcal_session *s, const char *dir, int idx, int channel,
                       struct eigcal_grayf *img, char *err, size_t errlen)
 {
     char path[8192];
     snprintf(path, sizeof path, "%s/%s", dir, s->frames[idx].file);
-    int rc = eigcal_png_read_gray(path, img, err, errlen);
+    int rc = eigcal_png_read_channel(path, channel, img, NULL, err, errlen);
     if (rc != 0)
         return rc;
     if (img->width != s->width || img->height != s->height) {
@@ -1168,13 +1278,13 @@ static int run_position(struct session_run *r, int pi, struct eigcal_grayf *imgs
         if (f->position != p || f->pattern == EIGCAL_PATTERN_OTHER)
             continue;
         if (f->pattern == EIGCAL_PATTERN_STRIPES) {
-            if ((rc = read_frame(s, r->dir, i, &imgs[2 + ns], err, errlen)) != 0)
+            if ((rc = read_frame(s, r->dir, i, o->channel, &imgs[2 + ns], err, errlen)) != 0)
                 goto done;
             j->fidx[ns++] = i;
         } else {
             int slot = f->pattern == EIGCAL_PATTERN_WHITE ? 0 : 1;
             struct eigcal_grayf tmp;
-            if ((rc = read_frame(s, r->dir, i, &tmp, err, errlen)) != 0)
+            if ((rc = read_frame(s, r->dir, i, o->channel, &tmp, err, errlen)) != 0)
                 goto done;
             if (imgs[slot].data == NULL) {
                 imgs[slot] = tmp;
@@ -1530,6 +1640,14 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     if (!(oo.gamma > 0.0))
         add_warning(rep, "the camera's gamma could not be estimated (too few stripes): frames "
                          "taken as linear; give --gamma if the camera encodes light");
+    if (rep->lines < EIGCAL_LINES_MIN_LINES && rep->frames_left_out > 0) {
+        char bands[600];
+        (void)eigcal_extract_bands_verdict(rep->frames_left_out, rep->stripe_frames, bands,
+                                           sizeof bands);
+        eigcal_set_err(err, errlen, "%s: %s", dir, bands);
+        rc = -EINVAL;
+        goto done;
+    }
     if (rep->lines < EIGCAL_LINES_MIN_LINES) {
         if (err != NULL && errlen > 0)
             snprintf(err, errlen,

@@ -70,6 +70,13 @@ struct eigcal_extract_options {
     int jobs;                 /* threads eigcal_extract_session spreads the positions over;
                                  0 = one per online core (default). The output is the same
                                  for every count. */
+    int channel;              /* what a colour PNG gives (host/io/png_io.h): 1 = its green
+                                 samples (default), EIGCAL_PNG_LUMA = its luminance; 0, 2 =
+                                 red, blue. Green because lateral chromatic aberration images
+                                 red and blue at other radii (their mean in the luminance is
+                                 a lens for white light, not one colour's), and a Bayer
+                                 sensor has twice as many green sites as red or blue. A grey
+                                 PNG gives its grey whatever the channel. */
 };
 
 /* The defaults above. */
@@ -115,6 +122,13 @@ void eigcal_extract_report_free(struct eigcal_extract_report *r);
 int eigcal_extract_session(const char *dir, const struct eigcal_extract_options *o,
                            struct eigcal_lineset *out, struct eigcal_extract_report *rep,
                            char *err, size_t errlen);
+
+/* What to tell the user when left_out of stripe_frames frames were left out for brightness
+ * bands (eigcal_extract_frame_check): a sentence in msg (naming the cause and what to do:
+ * lock the exposure, the power-line filter), "" when none were. Returns 1 when more than
+ * half were left out (refuse the session: what is left is too weak and too biased to
+ * calibrate), else 0. */
+int eigcal_extract_bands_verdict(int left_out, int stripe_frames, char *msg, size_t msglen);
 
 /* ---- One position from frames in memory (the steps above; for tests and benchmarks) ---- */
 
