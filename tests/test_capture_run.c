@@ -326,6 +326,41 @@ static void rig_free(struct rig *r)
     free(r->s);
 }
 
+/* A test's rig again, fresh (for a second run in one test). */
+static void rig_again(struct rig *r, int manual)
+{
+    rig_free(r);
+    rig_init(r, manual);
+}
+
+/* The group's fixtures: a rig on a switched screen (framebuffer) or a manual display. */
+static int rig_setup_with(void **state, int manual)
+{
+    struct rig *r = calloc(1, sizeof *r);
+    if (r == NULL)
+        return -1;
+    rig_init(r, manual);
+    *state = r;
+    return 0;
+}
+
+static int rig_setup(void **state)
+{
+    return rig_setup_with(state, 0);
+}
+
+static int rig_setup_manual(void **state)
+{
+    return rig_setup_with(state, 1);
+}
+
+static int rig_teardown(void **state)
+{
+    rig_free(*state);
+    free(*state);
+    return 0;
+}
+
 static int logged(const struct rig *r, const char *text)
 {
     return strstr(r->s->log, text) != NULL;
@@ -387,62 +422,56 @@ static void assert_frames_right(const struct rig *r, int position)
  * the frames saved show what they claim. */
 static void test_run_fb_warmup_latency_and_sequence(void **state)
 {
-    struct rig r;
+    struct rig *r = *state;
     int i, n = 0, want[] = {EIGCAL_PATTERN_BLACK, EIGCAL_PATTERN_BLACK, EIGCAL_PATTERN_WHITE,
                             EIGCAL_PATTERN_BLACK, EIGCAL_PATTERN_STRIPES,
                             EIGCAL_PATTERN_BLACK, EIGCAL_PATTERN_STRIPES};
-    (void)state;
-    rig_init(&r, 0);
-    assert_int_equal(rig_run(&r), 0);
-    assert_int_equal(r.res.positions_done, 2);
-    assert_session_on_disk(&r, 8);
-    assert_frames_right(&r, 0);
-    assert_frames_right(&r, 1);
+    assert_int_equal(rig_run(r), 0);
+    assert_int_equal(r->res.positions_done, 2);
+    assert_session_on_disk(r, 8);
+    assert_frames_right(r, 0);
+    assert_frames_right(r, 1);
     /* 3 frames of latency: the first frame showing white is 3..4 periods after the switch. */
-    assert_true(r.res.latency >= 0.1 - 1e-9 && r.res.latency < 0.1 + r.s->dt + 1e-9);
-    assert_true(fabs(r.res.frame_dt - r.s->dt) < 1e-9);
-    assert_true(logged(&r, "I display-to-camera latency: 1"));
-    assert_true(logged(&r, "frames at 30.0 fps)"));
-    assert_true(logged(&r, "N camera controls: exposure locked\n"));
-    assert_false(logged(&r, "camera controls not locked"));
-    assert_int_equal(r.s->locks, 1);
-    assert_int_equal(r.s->starts, 2);
-    assert_int_equal(r.s->stops, 2);
-    assert_int_equal(r.s->asks, 2); /* "move the camera" twice */
-    assert_true(logged(&r, "I move the camera to position 1, then press Enter"));
-    assert_true(logged(&r, "I position 1: 4 frames saved ("));
+    assert_true(r->res.latency >= 0.1 - 1e-9 && r->res.latency < 0.1 + r->s->dt + 1e-9);
+    assert_true(fabs(r->res.frame_dt - r->s->dt) < 1e-9);
+    assert_true(logged(r, "I display-to-camera latency: 1"));
+    assert_true(logged(r, "frames at 30.0 fps)"));
+    assert_true(logged(r, "N camera controls: exposure locked\n"));
+    assert_false(logged(r, "camera controls not locked"));
+    assert_int_equal(r->s->locks, 1);
+    assert_int_equal(r->s->starts, 2);
+    assert_int_equal(r->s->stops, 2);
+    assert_int_equal(r->s->asks, 2); /* "move the camera" twice */
+    assert_true(logged(r, "I move the camera to position 1, then press Enter"));
+    assert_true(logged(r, "I position 1: 4 frames saved ("));
     /* The warm-up's shows: white, black (dark), white; the second position's sequence. */
-    assert_int_equal(r.s->shows[0].kind, EIGCAL_PATTERN_BLACK); /* while moving */
-    assert_int_equal(r.s->shows[1].kind, EIGCAL_PATTERN_WHITE);
-    assert_int_equal(r.s->shows[2].kind, EIGCAL_PATTERN_BLACK);
-    assert_int_equal(r.s->shows[3].kind, EIGCAL_PATTERN_WHITE);
-    for (i = 0; i < r.s->nshows; i++)
-        if (i > 3 && r.s->shows[i].kind == EIGCAL_PATTERN_STRIPES)
+    assert_int_equal(r->s->shows[0].kind, EIGCAL_PATTERN_BLACK); /* while moving */
+    assert_int_equal(r->s->shows[1].kind, EIGCAL_PATTERN_WHITE);
+    assert_int_equal(r->s->shows[2].kind, EIGCAL_PATTERN_BLACK);
+    assert_int_equal(r->s->shows[3].kind, EIGCAL_PATTERN_WHITE);
+    for (i = 0; i < r->s->nshows; i++)
+        if (i > 3 && r->s->shows[i].kind == EIGCAL_PATTERN_STRIPES)
             n++;
     assert_int_equal(n, 4);
     for (i = 0; i < 7; i++)
-        assert_int_equal(r.s->shows[r.s->nshows - 8 + i].kind, want[i]);
-    assert_int_equal(r.s->shows[r.s->nshows - 1].kind, EIGCAL_PATTERN_BLACK); /* at the end */
+        assert_int_equal(r->s->shows[r->s->nshows - 8 + i].kind, want[i]);
+    assert_int_equal(r->s->shows[r->s->nshows - 1].kind, EIGCAL_PATTERN_BLACK); /* at the end */
     /* Frames exposed before a switch were skipped by their timestamps. */
-    assert_true(r.res.stale > 0);
-    rig_free(&r);
+    assert_true(r->res.stale > 0);
 }
 
 /* The latency triples after the warm-up (a display that starts buffering): frames after
  * the switch still show the old pattern; they are rejected by content, never saved. */
 static void test_run_fb_stale_frames_rejected_by_content(void **state)
 {
-    struct rig r;
-    (void)state;
-    rig_init(&r, 0);
-    r.s->latency_after_warmup = 0.3; /* 9 frames; the run measured 3 */
-    r.o.timeout = 2.0;
-    assert_int_equal(rig_run(&r), 0);
-    assert_true(r.res.latency < 0.2);
-    assert_session_on_disk(&r, 8);
-    assert_frames_right(&r, 1);
-    assert_true(r.res.rejected > 0);
-    rig_free(&r);
+    struct rig *r = *state;
+    r->s->latency_after_warmup = 0.3; /* 9 frames; the run measured 3 */
+    r->o.timeout = 2.0;
+    assert_int_equal(rig_run(r), 0);
+    assert_true(r->res.latency < 0.2);
+    assert_session_on_disk(r, 8);
+    assert_frames_right(r, 1);
+    assert_true(r->res.rejected > 0);
 }
 
 /* --display none: Enter comes before the screen has changed (the operator is quicker than
@@ -450,77 +479,67 @@ static void test_run_fb_stale_frames_rejected_by_content(void **state)
  * never saved as the white reference; every pattern is checked against a dark reference. */
 static void test_run_manual_enter_before_screen_changes(void **state)
 {
-    struct rig r;
+    struct rig *r = *state;
     int i, nblack = 0;
-    (void)state;
-    rig_init(&r, 1);
-    r.s->manual_delay = 0.3; /* 9 frames after Enter */
-    assert_int_equal(rig_run(&r), 0);
-    assert_session_on_disk(&r, 8);
-    assert_frames_right(&r, 0);
-    assert_frames_right(&r, 1);
-    assert_true(r.res.rejected > 0);
-    assert_int_equal(r.s->locks, 1);
-    assert_true(logged(&r, "N camera controls: exposure locked (display none: latency not measured)"));
-    assert_true(logged(&r, "I patterns for the screen written to "));
-    assert_true(r.res.latency < 0.0);
+    r->s->manual_delay = 0.3; /* 9 frames after Enter */
+    assert_int_equal(rig_run(r), 0);
+    assert_session_on_disk(r, 8);
+    assert_frames_right(r, 0);
+    assert_frames_right(r, 1);
+    assert_true(r->res.rejected > 0);
+    assert_int_equal(r->s->locks, 1);
+    assert_true(logged(r, "N camera controls: exposure locked (display none: latency not measured)"));
+    assert_true(logged(r, "I patterns for the screen written to "));
+    assert_true(r->res.latency < 0.0);
     /* Per position: a dark reference, white, black, two stripes (no blank between them). */
-    for (i = 0; i < r.s->nshows; i++)
-        nblack += r.s->shows[i].kind == EIGCAL_PATTERN_BLACK;
-    assert_int_equal(r.s->nshows, 10);
+    for (i = 0; i < r->s->nshows; i++)
+        nblack += r->s->shows[i].kind == EIGCAL_PATTERN_BLACK;
+    assert_int_equal(r->s->nshows, 10);
     assert_int_equal(nblack, 4);
-    assert_int_equal(r.s->shows[5].kind, EIGCAL_PATTERN_BLACK);
-    assert_int_equal(r.s->shows[6].kind, EIGCAL_PATTERN_WHITE);
-    rig_free(&r);
+    assert_int_equal(r->s->shows[5].kind, EIGCAL_PATTERN_BLACK);
+    assert_int_equal(r->s->shows[6].kind, EIGCAL_PATTERN_WHITE);
 }
 
 /* The manual display through its real implementation: the prompts name the pattern files,
  * which exist; the end of input in the middle of a position stops the run with a message. */
 static void test_run_manual_prompts_and_end_of_input(void **state)
 {
-    struct rig r;
+    struct rig *r = *state;
     struct eigcal_capture_manual m;
     char path[700];
     struct stat sb;
-    (void)state;
-    rig_init(&r, 1);
-    eigcal_capture_display_manual(&r.disp, &m, &r.ev, r.out, SW, SH);
-    r.s->ask_limit = 3; /* move, black, then the input ends at the white prompt */
-    assert_int_equal(rig_run(&r), EIGCAL_CAPTURE_STOP);
-    assert_int_equal(r.res.end_of_input, 1);
-    assert_int_equal(r.res.interrupted, 0);
-    assert_true(logged(&r, "I move the camera to position 0, then press Enter\n"));
+    eigcal_capture_display_manual(&r->disp, &m, &r->ev, r->out, SW, SH);
+    r->s->ask_limit = 3; /* move, black, then the input ends at the white prompt */
+    assert_int_equal(rig_run(r), EIGCAL_CAPTURE_STOP);
+    assert_int_equal(r->res.end_of_input, 1);
+    assert_int_equal(r->res.interrupted, 0);
+    assert_true(logged(r, "I move the camera to position 0, then press Enter\n"));
     snprintf(path, sizeof path, "I show %s/patterns/white.png (white) full screen, then press "
-             "Enter\n", r.out);
-    assert_true(logged(&r, path));
-    assert_true(logged(&r, "E end of input at position 0 (one line per position"));
-    snprintf(path, sizeof path, "%s/patterns/a090.png", r.out);
+             "Enter\n", r->out);
+    assert_true(logged(r, path));
+    assert_true(logged(r, "E end of input at position 0 (one line per position"));
+    snprintf(path, sizeof path, "%s/patterns/a090.png", r->out);
     assert_int_equal(stat(path, &sb), 0);
-    rig_free(&r);
 }
 
 /* Damaged frames (-EIO) and flickering frames are skipped and counted; the session is right. */
 static void test_run_damaged_and_flickering_frames_retried(void **state)
 {
-    struct rig r;
-    (void)state;
-    rig_init(&r, 0);
-    r.s->eio_every = 5;
-    r.s->flicker_every = 7;
-    assert_int_equal(rig_run(&r), 0);
-    assert_session_on_disk(&r, 8);
-    assert_frames_right(&r, 1);
-    assert_true(r.res.damaged > 0);
-    assert_true(r.res.rejected > 0);
-    assert_true(logged(&r, " damaged)"));
-    rig_free(&r);
+    struct rig *r = *state;
+    r->s->eio_every = 5;
+    r->s->flicker_every = 7;
+    assert_int_equal(rig_run(r), 0);
+    assert_session_on_disk(r, 8);
+    assert_frames_right(r, 1);
+    assert_true(r->res.damaged > 0);
+    assert_true(r->res.rejected > 0);
+    assert_true(logged(r, " damaged)"));
 }
 
 /* One position on a switched screen whose first takes stripes shows are filmed at gain times
  * the white-black range. */
 static void rig_drift(struct rig *r, int takes, double gain)
 {
-    rig_init(r, 0);
     r->o.positions = 1;
     r->s->drift_takes = takes;
     r->s->drift_gain = gain;
@@ -532,26 +551,24 @@ static void rig_drift(struct rig *r, int takes, double gain)
  * warning. */
 static void test_run_white_level_moved_frame_retaken(void **state)
 {
-    struct rig r;
-    (void)state;
-    rig_drift(&r, 1, 0.8);
-    r.s->lock_failed = "gain (no control)";
-    assert_int_equal(rig_run(&r), 0);
-    assert_int_equal(r.res.retaken, 1);
-    assert_true(logged(&r, "N position 0: stripes at 0 degrees: the white level moved to 80% of "
+    struct rig *r = *state;
+    rig_drift(r, 1, 0.8);
+    r->s->lock_failed = "gain (no control)";
+    assert_int_equal(rig_run(r), 0);
+    assert_int_equal(r->res.retaken, 1);
+    assert_true(logged(r, "N position 0: stripes at 0 degrees: the white level moved to 80% of "
                            "the white frame's; taking it again"));
-    assert_true(logged(&r, "W camera controls not locked: gain (no control); the white level is "
+    assert_true(logged(r, "W camera controls not locked: gain (no control); the white level is "
                            "checked"));
-    assert_session_on_disk(&r, 4);
-    assert_frames_right(&r, 0); /* the a000 frame reaches the white level */
-    rig_free(&r);
+    assert_session_on_disk(r, 4);
+    assert_frames_right(r, 0); /* the a000 frame reaches the white level */
 
-    rig_drift(&r, 1, 1.05);
-    assert_int_equal(rig_run(&r), 0);
-    assert_int_equal(r.res.retaken, 0);
-    assert_false(logged(&r, "taking it again"));
-    assert_false(logged(&r, "camera controls not locked"));
-    rig_free(&r);
+    rig_again(r, 0);
+    rig_drift(r, 1, 1.05);
+    assert_int_equal(rig_run(r), 0);
+    assert_int_equal(r->res.retaken, 0);
+    assert_false(logged(r, "taking it again"));
+    assert_false(logged(r, "camera controls not locked"));
 }
 
 /* The screen refuses a pattern (a lost DRM master) in position 1: the run stops, position
@@ -559,106 +576,89 @@ static void test_run_white_level_moved_frame_retaken(void **state)
  * nothing is left, not even the folder. */
 static void test_run_display_lost_drops_the_position(void **state)
 {
-    struct rig r;
+    struct rig *r = *state;
     struct stat sb;
-    (void)state;
-    rig_init(&r, 0);
-    r.s->show_fail_after = 16; /* 3 (warm-up) + 6 per position (2 angles): in position 1 */
-    assert_int_equal(rig_run(&r), -EACCES);
-    assert_true(logged(&r, "E cannot draw on the screen: Permission denied"));
-    assert_true(logged(&r, "N position 1 was not finished: its "));
-    assert_session_on_disk(&r, 4);
-    assert_int_equal(r.res.session.frames[3].position, 0);
-    rig_free(&r);
+    r->s->show_fail_after = 16; /* 3 (warm-up) + 6 per position (2 angles): in position 1 */
+    assert_int_equal(rig_run(r), -EACCES);
+    assert_true(logged(r, "E cannot draw on the screen: Permission denied"));
+    assert_true(logged(r, "N position 1 was not finished: its "));
+    assert_session_on_disk(r, 4);
+    assert_int_equal(r->res.session.frames[3].position, 0);
 
-    rig_init(&r, 0);
-    r.s->show_fail_after = 5; /* after the white of position 0 */
-    assert_int_equal(rig_run(&r), -EACCES);
-    assert_true(logged(&r, "N position 0 was not finished: no session was written"));
-    assert_int_equal(r.res.session.nframes, 0);
-    assert_int_not_equal(stat(r.out, &sb), 0);
-    rig_free(&r);
+    rig_again(r, 0);
+    r->s->show_fail_after = 5; /* after the white of position 0 */
+    assert_int_equal(rig_run(r), -EACCES);
+    assert_true(logged(r, "N position 0 was not finished: no session was written"));
+    assert_int_equal(r->res.session.nframes, 0);
+    assert_int_not_equal(stat(r->out, &sb), 0);
 }
 
 /* A white level that stays off (an exposure that cannot be locked): retakes up to
  * o.retakes, then a clear error; the frames before stay in the session. */
 static void test_run_white_level_keeps_moving_error(void **state)
 {
-    struct rig r;
-    rig_drift(&r, 100, 0.7);
-    (void)state;
-    r.o.retakes = 2;
-    assert_int_equal(rig_run(&r), -ERANGE);
-    assert_int_equal(r.res.retaken, 2);
-    assert_true(logged(&r, "E position 0: stripes at 0 degrees: the white level is 70% of the "
+    struct rig *r = *state;
+    rig_drift(r, 100, 0.7);
+    r->o.retakes = 2;
+    assert_int_equal(rig_run(r), -ERANGE);
+    assert_int_equal(r->res.retaken, 2);
+    assert_true(logged(r, "E position 0: stripes at 0 degrees: the white level is 70% of the "
                            "position's white frame (more than 8% off) in 3 takes: the camera's "
                            "exposure, gain or white balance changes by itself"));
-    assert_session_on_disk(&r, 2); /* white and black of position 0 */
-    assert_int_equal(r.s->stops, r.s->starts);
-    rig_free(&r);
+    assert_session_on_disk(r, 2); /* white and black of position 0 */
+    assert_int_equal(r->s->stops, r->s->starts);
 }
 
 /* 30 damaged frames in a row stop the session with a message; what was saved stays. */
 static void test_run_damaged_in_a_row_stop(void **state)
 {
-    struct rig r;
-    (void)state;
-    rig_init(&r, 0);
-    r.s->eio_from = 60; /* in the second position */
-    r.o.timeout = 2.0;  /* more than 30 frames */
-    assert_int_equal(rig_run(&r), -EIO);
-    assert_true(logged(&r, "E /dev/videoX: capturing "));
-    assert_session_on_disk(&r, r.res.session.nframes);
-    assert_int_equal(r.s->stops, r.s->starts);
-    rig_free(&r);
+    struct rig *r = *state;
+    r->s->eio_from = 60; /* in the second position */
+    r->o.timeout = 2.0;  /* more than 30 frames */
+    assert_int_equal(rig_run(r), -EIO);
+    assert_true(logged(r, "E /dev/videoX: capturing "));
+    assert_session_on_disk(r, r->res.session.nframes);
+    assert_int_equal(r->s->stops, r->s->starts);
 }
 
 /* A pattern that never reaches the screen: the run stops after --timeout with what it saw;
  * a camera that stops delivering says so instead. */
 static void test_run_pattern_not_seen_and_stalled_camera(void **state)
 {
-    struct rig r;
-    (void)state;
-    rig_init(&r, 0);
-    r.s->no_stripes = 1;
-    assert_int_equal(rig_run(&r), -ETIMEDOUT);
-    assert_true(logged(&r, "E position 0: no stable frame showing stripes at 0 degrees within 1 s ("));
-    assert_true(logged(&r, " not matching); check that the screen is in view"));
-    assert_session_on_disk(&r, 2); /* white and black of position 0 */
-    rig_free(&r);
+    struct rig *r = *state;
+    r->s->no_stripes = 1;
+    assert_int_equal(rig_run(r), -ETIMEDOUT);
+    assert_true(logged(r, "E position 0: no stable frame showing stripes at 0 degrees within 1 s ("));
+    assert_true(logged(r, " not matching); check that the screen is in view"));
+    assert_session_on_disk(r, 2); /* white and black of position 0 */
 
-    rig_init(&r, 1);
-    r.s->stall_from = -1;
-    assert_int_equal(rig_run(&r), -ETIMEDOUT);
-    assert_true(logged(&r, "E position 0: the camera delivered no frame for 1 s while waiting for"));
-    rig_free(&r);
+    rig_again(r, 1);
+    r->s->stall_from = -1;
+    assert_int_equal(rig_run(r), -ETIMEDOUT);
+    assert_true(logged(r, "E position 0: the camera delivered no frame for 1 s while waiting for"));
 }
 
 /* The camera vanishes in the middle of position 1: -ENODEV, a message naming it, and a valid
  * session of the frames saved before (position 0 complete, part of position 1). */
 static void test_run_camera_vanishes_mid_position(void **state)
 {
-    struct rig r;
+    struct rig *r = *state;
     long at;
-    (void)state;
-    rig_init(&r, 0);
-    r.o.positions = 1;
-    assert_int_equal(rig_run(&r), 0);
-    at = r.s->frames;
-    rig_free(&r);
+    r->o.positions = 1;
+    assert_int_equal(rig_run(r), 0);
+    at = r->s->frames;
 
-    rig_init(&r, 0);
-    r.s->vanish_after = at + 12; /* in position 1: after its white, before its last stripes */
-    assert_int_equal(rig_run(&r), -ENODEV);
-    assert_int_equal(r.res.vanished, 1);
-    assert_true(logged(&r, "E the camera /dev/videoX vanished (unplugged or reset) while waiting "
+    rig_again(r, 0);
+    r->s->vanish_after = at + 12; /* in position 1: after its white, before its last stripes */
+    assert_int_equal(rig_run(r), -ENODEV);
+    assert_int_equal(r->res.vanished, 1);
+    assert_true(logged(r, "E the camera /dev/videoX vanished (unplugged or reset) while waiting "
                            "for "));
-    assert_true(logged(&r, "; the session so far is kept"));
-    assert_true(r.res.session.nframes > 4 && r.res.session.nframes < 8);
-    assert_session_on_disk(&r, r.res.session.nframes);
-    assert_int_equal(r.res.positions_done, 1);
-    assert_int_equal(r.res.position, 1);
-    rig_free(&r);
+    assert_true(logged(r, "; the session so far is kept"));
+    assert_true(r->res.session.nframes > 4 && r->res.session.nframes < 8);
+    assert_session_on_disk(r, r->res.session.nframes);
+    assert_int_equal(r->res.positions_done, 1);
+    assert_int_equal(r->res.position, 1);
 }
 
 static void copy_file(const char *from, const char *to)
@@ -677,74 +677,68 @@ static void copy_file(const char *from, const char *to)
  * counts after dropping it; the camera must give the session's size. */
 static void test_resume_after_partial_session(void **state)
 {
-    struct rig r;
+    struct rig *r = *state;
     char a[800], b[800];
     FILE *f;
     struct stat sb;
-    (void)state;
-    rig_init(&r, 0);
-    r.o.positions = 1;
-    assert_int_equal(rig_run(&r), 0);
-    eigcal_capture_result_free(&r.res);
-    snprintf(a, sizeof a, "%s/p000_white.png", r.out);
-    snprintf(b, sizeof b, "%s/p001_white.png", r.out);
+    r->o.positions = 1;
+    assert_int_equal(rig_run(r), 0);
+    eigcal_capture_result_free(&r->res);
+    snprintf(a, sizeof a, "%s/p000_white.png", r->out);
+    snprintf(b, sizeof b, "%s/p001_white.png", r->out);
     copy_file(a, b);
-    snprintf(a, sizeof a, "%s/session.txt", r.out);
+    snprintf(a, sizeof a, "%s/session.txt", r->out);
     f = fopen(a, "a");
     assert_non_null(f);
     fputs("frame position=1 pattern=white file=p001_white.png\n", f);
     fclose(f);
-    snprintf(a, sizeof a, "%s/p001_black.png.tmpAb12Cd", r.out);
+    snprintf(a, sizeof a, "%s/p001_black.png.tmpAb12Cd", r->out);
     copy_file(b, a);
-    snprintf(a, sizeof a, "%s/session.txt.tmpXy34Zw", r.out);
+    snprintf(a, sizeof a, "%s/session.txt.tmpXy34Zw", r->out);
     copy_file(b, a);
 
-    r.o.resume = 1;
-    r.o.positions = 2;
-    memset(r.s->log, 0, sizeof r.s->log);
-    r.s->loglen = 0;
-    assert_int_equal(eigcal_capture_prepare(&r.o, &r.ev, &r.res), 0);
-    assert_int_equal(r.res.removed_tmp, 2);
+    r->o.resume = 1;
+    r->o.positions = 2;
+    memset(r->s->log, 0, sizeof r->s->log);
+    r->s->loglen = 0;
+    assert_int_equal(eigcal_capture_prepare(&r->o, &r->ev, &r->res), 0);
+    assert_int_equal(r->res.removed_tmp, 2);
     assert_int_equal(stat(a, &sb), -1);
-    assert_true(logged(&r, "I removed 2 temporary files left by an interrupted run\n"));
-    assert_true(logged(&r, "I position 1 has no stripes frame (the capture stopped there): "
+    assert_true(logged(r, "I removed 2 temporary files left by an interrupted run\n"));
+    assert_true(logged(r, "I position 1 has no stripes frame (the capture stopped there): "
                            "taking it again\n"));
     snprintf(a, sizeof a, "I resuming %s: 4 frames in 1 positions; adding positions 1..2\n",
-             r.out);
-    assert_true(logged(&r, a));
-    assert_int_equal(r.res.start_position, 1);
+             r->out);
+    assert_true(logged(r, a));
+    assert_int_equal(r->res.start_position, 1);
 
     /* A camera of another size is refused. */
-    r.cam.width = FW / 2;
-    assert_int_equal(eigcal_capture_run(&r.o, &r.cam, &r.disp, &r.clk, &r.ev, &r.res), -EINVAL);
-    assert_true(logged(&r, "E the session's frames are 160x120 but the camera gives 80x120"));
-    r.cam.width = FW;
-    assert_int_equal(eigcal_capture_run(&r.o, &r.cam, &r.disp, &r.clk, &r.ev, &r.res), 0);
-    assert_session_on_disk(&r, 12);
-    assert_string_equal(r.res.session.frames[4].file, "p001_white.png");
-    assert_string_equal(r.res.session.frames[11].file, "p002_a090.png");
-    assert_frames_right(&r, 1);
-    assert_frames_right(&r, 2);
-    rig_free(&r);
+    r->cam.width = FW / 2;
+    assert_int_equal(eigcal_capture_run(&r->o, &r->cam, &r->disp, &r->clk, &r->ev, &r->res), -EINVAL);
+    assert_true(logged(r, "E the session's frames are 160x120 but the camera gives 80x120"));
+    r->cam.width = FW;
+    assert_int_equal(eigcal_capture_run(&r->o, &r->cam, &r->disp, &r->clk, &r->ev, &r->res), 0);
+    assert_session_on_disk(r, 12);
+    assert_string_equal(r->res.session.frames[4].file, "p001_white.png");
+    assert_string_equal(r->res.session.frames[11].file, "p002_a090.png");
+    assert_frames_right(r, 1);
+    assert_frames_right(r, 2);
 }
 
 /* --resume of a folder without session.txt, and a new run into an existing session. */
 static void test_prepare_nothing_to_resume_or_existing(void **state)
 {
-    struct rig r;
-    (void)state;
-    rig_init(&r, 0);
-    assert_int_equal(mkdir(r.out, 0777), 0);
-    r.o.resume = 1;
-    assert_int_equal(eigcal_capture_prepare(&r.o, &r.ev, &r.res), -ENOENT);
-    assert_true(logged(&r, "E --resume: nothing to resume in "));
-    eigcal_capture_result_free(&r.res);
-    r.o.resume = 0;
-    r.o.positions = 1;
-    assert_int_equal(rig_run(&r), 0);
-    eigcal_capture_result_free(&r.res);
-    assert_int_equal(eigcal_capture_prepare(&r.o, &r.ev, &r.res), EIGCAL_CAPTURE_EXISTS);
-    rig_free(&r);
+    struct rig *r = *state;
+    assert_int_equal(mkdir(r->out, 0777), 0);
+    r->o.resume = 1;
+    assert_int_equal(eigcal_capture_prepare(&r->o, &r->ev, &r->res), -ENOENT);
+    assert_true(logged(r, "E --resume: nothing to resume in "));
+    eigcal_capture_result_free(&r->res);
+    r->o.resume = 0;
+    r->o.positions = 1;
+    assert_int_equal(rig_run(r), 0);
+    eigcal_capture_result_free(&r->res);
+    assert_int_equal(eigcal_capture_prepare(&r->o, &r->ev, &r->res), EIGCAL_CAPTURE_EXISTS);
 }
 
 /* Run check() with the permissions of an ordinary user: root writes anywhere. */
@@ -804,106 +798,91 @@ static void check_readonly(const char *dir)
  * nothing behind) but by the run. */
 static void test_prepare_checks_writability_first(void **state)
 {
-    struct rig r;
+    struct rig *r = *state;
     char ro[600];
     struct stat sb;
-    (void)state;
-    rig_init(&r, 0);
-    snprintf(ro, sizeof ro, "%s/ro", r.dir);
+    snprintf(ro, sizeof ro, "%s/ro", r->dir);
     assert_int_equal(mkdir(ro, 0555), 0);
-    as_user(check_readonly, r.dir);
+    as_user(check_readonly, r->dir);
     assert_int_equal(chmod(ro, 0755), 0);
 
-    r.o.positions = 1;
-    assert_int_equal(eigcal_capture_prepare(&r.o, &r.ev, &r.res), 0);
-    assert_int_equal(stat(r.out, &sb), -1); /* not yet */
-    assert_int_equal(eigcal_capture_run(&r.o, &r.cam, &r.disp, &r.clk, &r.ev, &r.res), 0);
-    assert_int_equal(stat(r.out, &sb), 0);
-    assert_session_on_disk(&r, 4);
-    rig_free(&r);
+    r->o.positions = 1;
+    assert_int_equal(eigcal_capture_prepare(&r->o, &r->ev, &r->res), 0);
+    assert_int_equal(stat(r->out, &sb), -1); /* not yet */
+    assert_int_equal(eigcal_capture_run(&r->o, &r->cam, &r->disp, &r->clk, &r->ev, &r->res), 0);
+    assert_int_equal(stat(r->out, &sb), 0);
+    assert_session_on_disk(r, 4);
 }
 
 /* A dim screen (white only 40 levels above black) whose black brightens after the white (a
  * light came on): the mask of white minus the saved black is too small, and the run says so. */
 static void test_run_screen_too_small_says_why(void **state)
 {
-    struct rig r;
-    (void)state;
-    rig_init(&r, 1);
-    r.s->dim_white = 60;
-    r.s->late_black = 38;
-    r.o.positions = 1;
-    assert_int_equal(rig_run(&r), -EINVAL);
-    assert_true(logged(&r, "E position 0: the white screen lights up only "));
-    assert_true(logged(&r, " pixels; bring the screen into view (closer) and resume\n"));
-    rig_free(&r);
+    struct rig *r = *state;
+    r->s->dim_white = 60;
+    r->s->late_black = 38;
+    r->o.positions = 1;
+    assert_int_equal(rig_run(r), -EINVAL);
+    assert_true(logged(r, "E position 0: the white screen lights up only "));
+    assert_true(logged(r, " pixels; bring the screen into view (closer) and resume\n"));
 }
 
 /* Ctrl-C in the middle of a position stops at the next frame, with a notice; the session is
  * valid. */
 static void test_run_interrupted(void **state)
 {
-    struct rig r;
-    (void)state;
-    rig_init(&r, 0);
-    r.s->stop_after = 60;
-    assert_int_equal(rig_run(&r), EIGCAL_CAPTURE_STOP);
-    assert_int_equal(r.res.interrupted, 1);
-    assert_true(logged(&r, "N interrupted at position "));
-    assert_true(logged(&r, "; the session so far is kept (add positions with --resume)\n"));
-    assert_session_on_disk(&r, r.res.session.nframes);
-    rig_free(&r);
+    struct rig *r = *state;
+    r->s->stop_after = 60;
+    assert_int_equal(rig_run(r), EIGCAL_CAPTURE_STOP);
+    assert_int_equal(r->res.interrupted, 1);
+    assert_true(logged(r, "N interrupted at position "));
+    assert_true(logged(r, "; the session so far is kept (add positions with --resume)\n"));
+    assert_session_on_disk(r, r->res.session.nframes);
 }
 
 /* An unattended rig (--interval): no Enter is asked, the clock waits the interval between
  * positions. */
 static void test_run_interval_waits_on_the_clock(void **state)
 {
-    struct rig r;
+    struct rig *r = *state;
     int i;
     double t_white0 = -1.0, t_black1 = -1.0;
-    (void)state;
-    rig_init(&r, 0);
-    r.o.interval = 5.0;
-    assert_int_equal(rig_run(&r), 0);
-    assert_int_equal(r.s->asks, 0);
-    assert_true(logged(&r, "I position 1 in 5 s\n"));
+    r->o.interval = 5.0;
+    assert_int_equal(rig_run(r), 0);
+    assert_int_equal(r->s->asks, 0);
+    assert_true(logged(r, "I position 1 in 5 s\n"));
     /* The last stripes of position 0, then black while moving, then 5 s until the next. */
-    for (i = 1; i < r.s->nshows; i++)
-        if (r.s->shows[i - 1].kind == EIGCAL_PATTERN_STRIPES && r.s->shows[i - 1].angle == 90.0 &&
-            r.s->shows[i].kind == EIGCAL_PATTERN_BLACK && t_black1 < 0.0) {
-            t_black1 = r.s->shows[i].t;
-            t_white0 = r.s->shows[i + 1].t;
+    for (i = 1; i < r->s->nshows; i++)
+        if (r->s->shows[i - 1].kind == EIGCAL_PATTERN_STRIPES && r->s->shows[i - 1].angle == 90.0 &&
+            r->s->shows[i].kind == EIGCAL_PATTERN_BLACK && t_black1 < 0.0) {
+            t_black1 = r->s->shows[i].t;
+            t_white0 = r->s->shows[i + 1].t;
         }
     assert_true(t_white0 - t_black1 >= 5.0);
-    assert_session_on_disk(&r, 8);
-    rig_free(&r);
+    assert_session_on_disk(r, 8);
 }
 
 /* The coverage feedback after each position: the lines of the session so far, counted per
  * cell, the advice and the picture. */
 static void test_run_feedback_after_each_position(void **state)
 {
-    struct rig r;
+    struct rig *r = *state;
     char png[700];
     struct stat sb;
-    (void)state;
-    rig_init(&r, 0);
-    r.o.feedback = 1;
-    snprintf(png, sizeof png, "%s/cov.png", r.dir);
-    r.o.coverage_png = png;
-    assert_int_equal(rig_run(&r), 0);
-    assert_int_equal(r.s->nfeedback, 2);
-    assert_int_equal(r.s->feedback_pos[0], 0);
-    assert_int_equal(r.s->feedback_pos[1], 1);
-    assert_true(r.s->feedback_points[0] > 0);
-    assert_true(r.s->feedback_points[1] > r.s->feedback_points[0]);
-    assert_true(logged(&r, "I coverage after position 0: "));
-    assert_true(logged(&r, "I coverage after position 1: "));
-    assert_true(logged(&r, "I next: turn the camera so the screen appears toward the "));
-    assert_true(logged(&r, "I coverage picture: "));
+    r->o.feedback = 1;
+    snprintf(png, sizeof png, "%s/cov.png", r->dir);
+    r->o.coverage_png = png;
+    assert_int_equal(rig_run(r), 0);
+    assert_int_equal(r->s->nfeedback, 2);
+    assert_int_equal(r->s->feedback_pos[0], 0);
+    assert_int_equal(r->s->feedback_pos[1], 1);
+    assert_true(r->s->feedback_points[0] > 0);
+    assert_true(r->s->feedback_points[1] > r->s->feedback_points[0]);
+    assert_true(logged(r, "I coverage after position 0: "));
+    assert_true(logged(r, "I coverage after position 1: "));
+    assert_true(logged(r, "I next: turn the camera so the screen appears toward the "));
+    assert_true(logged(r, "I coverage picture: "));
     assert_int_equal(stat(png, &sb), 0);
-    rig_free(&r);
 }
 
 /* The cells: the centre is ring 0, a point right of it sector 0, below it sector 2; points
@@ -913,46 +892,41 @@ static void test_run_feedback_after_each_position(void **state)
  * losing it stops the run after 5 retries with a message. */
 static void test_run_lost_picture_retakes_position(void **state)
 {
-    struct rig r;
-    (void)state;
-    rig_init(&r, 0);
-    r.disp.lost = sim_lost;
+    struct rig *r = *state;
+    r->disp.lost = sim_lost;
     /* Shows of position 0: warm-up 3, then black white black stripes black stripes; the
      * blank; position 1: black white black stripes (14). */
-    r.s->lose_at = 14;
-    r.s->losses = 1;
-    assert_int_equal(rig_run(&r), 0);
-    assert_int_equal(r.res.positions_done, 2);
-    assert_session_on_disk(&r, 8);
-    assert_frames_right(&r, 0);
-    assert_frames_right(&r, 1);
-    assert_true(logged(&r, "N position 1: the screen lost the picture (page closed or reloaded); "
+    r->s->lose_at = 14;
+    r->s->losses = 1;
+    assert_int_equal(rig_run(r), 0);
+    assert_int_equal(r->res.positions_done, 2);
+    assert_session_on_disk(r, 8);
+    assert_frames_right(r, 0);
+    assert_frames_right(r, 1);
+    assert_true(logged(r, "N position 1: the screen lost the picture (page closed or reloaded); "
                            "taking the position again"));
-    assert_int_equal(r.s->starts, 2); /* the camera kept streaming */
-    assert_true(logged(&r, "I position 1: 4 frames saved ("));
-    rig_free(&r);
+    assert_int_equal(r->s->starts, 2); /* the camera kept streaming */
+    assert_true(logged(r, "I position 1: 4 frames saved ("));
 
     /* Lost after position 1's white and black were saved: session.txt drops them at once. */
-    rig_init(&r, 0);
-    r.disp.lost = sim_lost;
-    r.o.positions = 2;
-    r.s->lose_at = 14;
-    r.s->losses = 100;
-    assert_int_equal(rig_run(&r), -EIO);
-    assert_int_equal(r.res.positions_done, 1);
-    assert_session_on_disk(&r, 4);
-    rig_free(&r);
+    rig_again(r, 0);
+    r->disp.lost = sim_lost;
+    r->o.positions = 2;
+    r->s->lose_at = 14;
+    r->s->losses = 100;
+    assert_int_equal(rig_run(r), -EIO);
+    assert_int_equal(r->res.positions_done, 1);
+    assert_session_on_disk(r, 4);
 
-    rig_init(&r, 0);
-    r.disp.lost = sim_lost;
-    r.s->lose_at = 5;
-    r.s->losses = 100;
-    assert_int_equal(rig_run(&r), -EIO);
-    assert_true(logged(&r, "E position 0: the screen lost the picture 5 times; check the "
+    rig_again(r, 0);
+    r->disp.lost = sim_lost;
+    r->s->lose_at = 5;
+    r->s->losses = 100;
+    assert_int_equal(rig_run(r), -EIO);
+    assert_true(logged(r, "E position 0: the screen lost the picture 5 times; check the "
                            "screen and resume"));
-    assert_int_equal(r.res.positions_done, 0);
-    assert_int_equal(r.res.session.nframes, 0); /* what a retry saved was dropped */
-    rig_free(&r);
+    assert_int_equal(r->res.positions_done, 0);
+    assert_int_equal(r->res.session.nframes, 0); /* what a retry saved was dropped */
 }
 
 static void test_coverage_count_cells(void **state)
@@ -1006,28 +980,32 @@ static void test_coverage_count_cells(void **state)
     assert_int_equal(cov.count[1][2], 1);
 }
 
+/* A case that gets a fresh rig in *state (on a switched screen, or a manual display). */
+#define rig_test(f) cmocka_unit_test_setup_teardown(f, rig_setup, rig_teardown)
+#define rig_test_manual(f) cmocka_unit_test_setup_teardown(f, rig_setup_manual, rig_teardown)
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_run_fb_warmup_latency_and_sequence),
-        cmocka_unit_test(test_run_fb_stale_frames_rejected_by_content),
-        cmocka_unit_test(test_run_manual_enter_before_screen_changes),
-        cmocka_unit_test(test_run_manual_prompts_and_end_of_input),
-        cmocka_unit_test(test_run_damaged_and_flickering_frames_retried),
-        cmocka_unit_test(test_run_damaged_in_a_row_stop),
-        cmocka_unit_test(test_run_pattern_not_seen_and_stalled_camera),
-        cmocka_unit_test(test_run_camera_vanishes_mid_position),
-        cmocka_unit_test(test_resume_after_partial_session),
-        cmocka_unit_test(test_prepare_nothing_to_resume_or_existing),
-        cmocka_unit_test(test_prepare_checks_writability_first),
-        cmocka_unit_test(test_run_screen_too_small_says_why),
-        cmocka_unit_test(test_run_interrupted),
-        cmocka_unit_test(test_run_interval_waits_on_the_clock),
-        cmocka_unit_test(test_run_white_level_moved_frame_retaken),
-        cmocka_unit_test(test_run_white_level_keeps_moving_error),
-        cmocka_unit_test(test_run_display_lost_drops_the_position),
-        cmocka_unit_test(test_run_feedback_after_each_position),
-        cmocka_unit_test(test_run_lost_picture_retakes_position),
+        rig_test(test_run_fb_warmup_latency_and_sequence),
+        rig_test(test_run_fb_stale_frames_rejected_by_content),
+        rig_test_manual(test_run_manual_enter_before_screen_changes),
+        rig_test_manual(test_run_manual_prompts_and_end_of_input),
+        rig_test(test_run_damaged_and_flickering_frames_retried),
+        rig_test(test_run_damaged_in_a_row_stop),
+        rig_test(test_run_pattern_not_seen_and_stalled_camera),
+        rig_test(test_run_camera_vanishes_mid_position),
+        rig_test(test_resume_after_partial_session),
+        rig_test(test_prepare_nothing_to_resume_or_existing),
+        rig_test(test_prepare_checks_writability_first),
+        rig_test_manual(test_run_screen_too_small_says_why),
+        rig_test(test_run_interrupted),
+        rig_test(test_run_interval_waits_on_the_clock),
+        rig_test(test_run_white_level_moved_frame_retaken),
+        rig_test(test_run_white_level_keeps_moving_error),
+        rig_test(test_run_display_lost_drops_the_position),
+        rig_test(test_run_feedback_after_each_position),
+        rig_test(test_run_lost_picture_retakes_position),
         cmocka_unit_test(test_coverage_count_cells),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
