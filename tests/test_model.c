@@ -61,6 +61,25 @@ static void random_model(struct tu_splitmix *g, int proj, int degree, struct eig
     assert_int_equal(eigcal_model_check(m), EIGCAL_OK);
 }
 
+/* The random lenses of a test: n per projection and degree 0..TEST_DEGREE, projection by
+ * projection, drawn from g in turn with what the test draws between them. */
+struct lens_iter {
+    struct tu_splitmix *g;
+    int n;    /* lenses per projection and degree */
+    int done; /* lenses drawn so far */
+};
+
+/* The next lens into *m (random_model); 0 when every one was drawn. */
+static int next_lens(struct lens_iter *it, struct eigcal_model *m)
+{
+    int per_proj = (TEST_DEGREE + 1) * it->n;
+    if (it->done >= EIGCAL_PROJ_COUNT * per_proj)
+        return 0;
+    random_model(it->g, it->done / per_proj, it->done % per_proj / it->n, m);
+    it->done++;
+    return 1;
+}
+
 /* min(r_max, R_IMAGE); r_max, theta_max optional. */
 static double usable_radius(const struct eigcal_model *m, double *r_max, double *theta_max)
 {
@@ -224,25 +243,23 @@ typedef int (*point_check)(const struct eigcal_model *m, double x, double y, str
 static void check_lens_points(uint64_t seed, int npoints, point_check check, struct fd_worst *w)
 {
     struct tu_splitmix g = {seed};
+    struct lens_iter it = {&g, N_LENSES, 0};
     struct eigcal_model m;
-    int proj, deg, l, i, ok;
-    for (proj = 0; proj < EIGCAL_PROJ_COUNT; proj++)
-        for (deg = 0; deg <= TEST_DEGREE; deg++)
-            for (l = 0; l < N_LENSES; l++) {
-                double r_use, x, y;
-                random_model(&g, proj, deg, &m);
-                r_use = usable_radius(&m, NULL, NULL);
-                for (i = 0; i < npoints; i++) {
-                    lens_point(&g, &m, r_use, i, &x, &y);
-                    ok = check(&m, x, y, w);
-                    if (!ok) {
-                        describe_model(&m);
-                        print_message("point (%.17g, %.17g), r = %.17g\n", x, y,
-                                      radius_of(&m, x, y));
-                    }
-                    assert_true(ok);
-                }
+    int i, ok;
+    while (next_lens(&it, &m)) {
+        double r_use, x, y;
+        r_use = usable_radius(&m, NULL, NULL);
+        for (i = 0; i < npoints; i++) {
+            lens_point(&g, &m, r_use, i, &x, &y);
+            ok = check(&m, x, y, w);
+            if (!ok) {
+                describe_model(&m);
+                print_message("point (%.17g, %.17g), r = %.17g\n", x, y,
+                              radius_of(&m, x, y));
             }
+            assert_true(ok);
+        }
+    }
 }
 
 /* The ray Jacobian equals central differences of the ray, all projections, degrees 0..8. */
@@ -392,31 +409,30 @@ static void test_ray_weight_matches_ray_stretch(void **state)
 {
     /* central differences of the ray with steps of 1e-4 px */
     struct tu_splitmix g = {13u};
+    struct lens_iter it = {&g, 1, 0};
     struct eigcal_model m;
     double worst = 0.0;
-    int proj, deg, i, k;
+    int i, k;
     (void)state;
-    for (proj = 0; proj < EIGCAL_PROJ_COUNT; proj++)
-        for (deg = 0; deg <= TEST_DEGREE; deg++) {
-            double r_use, x, y;
-            random_model(&g, proj, deg, &m);
-            r_use = usable_radius(&m, NULL, NULL);
-            for (i = N_TINY; i < N_TINY + N_FAR; i++) {
-                const double h = 1e-4;
-                double w, q = 0.0, a[3], b[3], rel;
-                lens_point(&g, &m, r_use, i, &x, &y);
-                assert_int_equal(eigcal_model_ray_weight(&m, x, y, &w, NULL), EIGCAL_OK);
-                assert_int_equal(eigcal_model_ray(&m, x + h, y, a, NULL), EIGCAL_OK);
-                assert_int_equal(eigcal_model_ray(&m, x - h, y, b, NULL), EIGCAL_OK);
-                for (k = 0; k < 3; k++) q += (a[k] - b[k]) * (a[k] - b[k]) / (4.0 * h * h);
-                assert_int_equal(eigcal_model_ray(&m, x, y + h, a, NULL), EIGCAL_OK);
-                assert_int_equal(eigcal_model_ray(&m, x, y - h, b, NULL), EIGCAL_OK);
-                for (k = 0; k < 3; k++) q += (a[k] - b[k]) * (a[k] - b[k]) / (4.0 * h * h);
-                rel = fabs(w - 2.0 / q) / w;
-                if (rel > worst) worst = rel;
-                assert_true(rel <= 1e-6);
-            }
+    while (next_lens(&it, &m)) {
+        double r_use, x, y;
+        r_use = usable_radius(&m, NULL, NULL);
+        for (i = N_TINY; i < N_TINY + N_FAR; i++) {
+            const double h = 1e-4;
+            double w, q = 0.0, a[3], b[3], rel;
+            lens_point(&g, &m, r_use, i, &x, &y);
+            assert_int_equal(eigcal_model_ray_weight(&m, x, y, &w, NULL), EIGCAL_OK);
+            assert_int_equal(eigcal_model_ray(&m, x + h, y, a, NULL), EIGCAL_OK);
+            assert_int_equal(eigcal_model_ray(&m, x - h, y, b, NULL), EIGCAL_OK);
+            for (k = 0; k < 3; k++) q += (a[k] - b[k]) * (a[k] - b[k]) / (4.0 * h * h);
+            assert_int_equal(eigcal_model_ray(&m, x, y + h, a, NULL), EIGCAL_OK);
+            assert_int_equal(eigcal_model_ray(&m, x, y - h, b, NULL), EIGCAL_OK);
+            for (k = 0; k < 3; k++) q += (a[k] - b[k]) * (a[k] - b[k]) / (4.0 * h * h);
+            rel = fabs(w - 2.0 / q) / w;
+            if (rel > worst) worst = rel;
+            assert_true(rel <= 1e-6);
         }
+    }
     print_message("  ray weight vs 2 / stretch^2 of the ray: worst relative %.3g\n", worst);
 }
 
@@ -424,47 +440,45 @@ static void test_ray_weight_matches_ray_stretch(void **state)
 static void test_ray_principal_point_limit(void **state)
 {
     struct tu_splitmix g = {14u};
+    struct lens_iter it = {&g, 2, 0};
     struct eigcal_model m;
     double worst_j = 0.0, worst_w = 0.0;
-    int proj, deg, l, i, j;
+    int i, j;
     (void)state;
-    for (proj = 0; proj < EIGCAL_PROJ_COUNT; proj++)
-        for (deg = 0; deg <= TEST_DEGREE; deg++)
-            for (l = 0; l < 2; l++) {
-                double ray[3], J0[3 * EIGCAL_MAX_PARAMS], J[3 * EIGCAL_MAX_PARAMS];
-                double w0, dw0[EIGCAL_MAX_PARAMS], w, dw[EIGCAL_MAX_PARAMS];
-                int P;
-                random_model(&g, proj, deg, &m);
-                P = eigcal_model_nparams(&m);
-                assert_int_equal(eigcal_model_ray(&m, m.u0, m.v0, ray, J0), EIGCAL_OK);
-                assert_true(ray[0] == 0.0 && ray[1] == 0.0 && ray[2] == 1.0);
-                assert_int_equal(eigcal_model_ray_weight(&m, m.u0, m.v0, &w0, dw0), EIGCAL_OK);
-                /* w(0) = f^2 since theta'(0) = sin(theta)/r -> 1/f; dw/df = 2 f */
-                assert_true(fabs(w0 - m.f * m.f) <= 1e-12 * m.f * m.f);
-                assert_true(fabs(dw0[2] - 2.0 * m.f) <= 1e-12 * m.f);
-                for (i = 0; i < 8; i++) {
-                    double phi = 2.0 * EIGCAL_PI * (double)i / 8.0 + 0.1, n = 0.0, e = 0.0, nw = 0.0,
-                           ew = 0.0, x = m.u0 + 1e-7 * cos(phi), y = m.v0 + 1e-7 * sin(phi);
-                    assert_int_equal(eigcal_model_ray(&m, x, y, ray, J), EIGCAL_OK);
-                    assert_int_equal(eigcal_model_ray_weight(&m, x, y, &w, dw), EIGCAL_OK);
-                    for (j = 0; j < 3 * P; j++) {
-                        n += J[j] * J[j];
-                        e += (J[j] - J0[j]) * (J[j] - J0[j]);
-                    }
-                    for (j = 0; j < P; j++) {
-                        nw += dw[j] * dw[j];
-                        ew += (dw[j] - dw0[j]) * (dw[j] - dw0[j]);
-                    }
-                    e = sqrt(e / n);
-                    ew = sqrt(ew / nw);
-                    if (e > worst_j) worst_j = e;
-                    if (ew > worst_w) worst_w = ew;
-                    if (!(e <= 1e-6 && ew <= 1e-6)) describe_model(&m);
-                    assert_true(e <= 1e-6);
-                    assert_true(ew <= 1e-6);
-                    assert_true(fabs(w - w0) <= 1e-6 * w0);
-                }
+    while (next_lens(&it, &m)) {
+        double ray[3], J0[3 * EIGCAL_MAX_PARAMS], J[3 * EIGCAL_MAX_PARAMS];
+        double w0, dw0[EIGCAL_MAX_PARAMS], w, dw[EIGCAL_MAX_PARAMS];
+        int P;
+        P = eigcal_model_nparams(&m);
+        assert_int_equal(eigcal_model_ray(&m, m.u0, m.v0, ray, J0), EIGCAL_OK);
+        assert_true(ray[0] == 0.0 && ray[1] == 0.0 && ray[2] == 1.0);
+        assert_int_equal(eigcal_model_ray_weight(&m, m.u0, m.v0, &w0, dw0), EIGCAL_OK);
+        /* w(0) = f^2 since theta'(0) = sin(theta)/r -> 1/f; dw/df = 2 f */
+        assert_true(fabs(w0 - m.f * m.f) <= 1e-12 * m.f * m.f);
+        assert_true(fabs(dw0[2] - 2.0 * m.f) <= 1e-12 * m.f);
+        for (i = 0; i < 8; i++) {
+            double phi = 2.0 * EIGCAL_PI * (double)i / 8.0 + 0.1, n = 0.0, e = 0.0, nw = 0.0,
+                   ew = 0.0, x = m.u0 + 1e-7 * cos(phi), y = m.v0 + 1e-7 * sin(phi);
+            assert_int_equal(eigcal_model_ray(&m, x, y, ray, J), EIGCAL_OK);
+            assert_int_equal(eigcal_model_ray_weight(&m, x, y, &w, dw), EIGCAL_OK);
+            for (j = 0; j < 3 * P; j++) {
+                n += J[j] * J[j];
+                e += (J[j] - J0[j]) * (J[j] - J0[j]);
             }
+            for (j = 0; j < P; j++) {
+                nw += dw[j] * dw[j];
+                ew += (dw[j] - dw0[j]) * (dw[j] - dw0[j]);
+            }
+            e = sqrt(e / n);
+            ew = sqrt(ew / nw);
+            if (e > worst_j) worst_j = e;
+            if (ew > worst_w) worst_w = ew;
+            if (!(e <= 1e-6 && ew <= 1e-6)) describe_model(&m);
+            assert_true(e <= 1e-6);
+            assert_true(ew <= 1e-6);
+            assert_true(fabs(w - w0) <= 1e-6 * w0);
+        }
+    }
     print_message("  principal point vs r = 1e-7 px: Jacobian %.3g, dw %.3g (relative)\n",
                   worst_j, worst_w);
 }
@@ -476,46 +490,44 @@ static void test_theta_radius_inverse(void **state)
 {
     /* bounds: | |ray| - 1 | <= 1e-15, 1e-9 px for the radii, 1e-6 relative for dtheta_dr */
     struct tu_splitmix g = {15u};
+    struct lens_iter it = {&g, N_LENSES, 0};
     struct eigcal_model m;
     double worst_u = 0.0, worst_inv = 0.0, worst_b = 0.0, worst_d = 0.0;
-    int proj, deg, l, i;
+    int i;
     (void)state;
-    for (proj = 0; proj < EIGCAL_PROJ_COUNT; proj++)
-        for (deg = 0; deg <= TEST_DEGREE; deg++)
-            for (l = 0; l < N_LENSES; l++) {
-                double r_max, r_use;
-                random_model(&g, proj, deg, &m);
-                r_use = usable_radius(&m, &r_max, NULL);
-                for (i = 0; i < N_TINY + N_FAR; i++) {
-                    double x, y, r, ray[3], t, dt, r2, r3, tp, tm, h, e;
-                    lens_point(&g, &m, r_use, i, &x, &y);
-                    r = radius_of(&m, x, y);
-                    assert_int_equal(eigcal_model_ray(&m, x, y, ray, NULL), EIGCAL_OK);
-                    e = fabs(sqrt(ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]) - 1.0);
-                    if (e > worst_u) worst_u = e;
-                    assert_true(e <= 1e-15);
-                    assert_int_equal(eigcal_model_theta(&m, r, &t, &dt), EIGCAL_OK);
-                    assert_true(fabs(acos(ray[2]) - t) <= 1e-7 || fabs(cos(t) - ray[2]) <= 1e-15);
-                    assert_int_equal(eigcal_model_radius(&m, t, &r2), EIGCAL_OK);
-                    assert_int_equal(eigcal_model_radius_bounded(&m, t, r_max, &r3), EIGCAL_OK);
-                    e = fabs(r2 - r);
-                    if (e > worst_inv) worst_inv = e;
-                    if (e > 1e-9) {
-                        describe_model(&m);
-                        print_message("r = %.17g theta = %.17g radius = %.17g\n", r, t, r2);
-                    }
-                    assert_true(e <= 1e-9);
-                    e = fabs(r3 - r2);
-                    if (e > worst_b) worst_b = e;
-                    assert_true(e <= 1e-9);
-                    h = r < 1e-3 ? 0.1 * r : 1e-6 * r;
-                    assert_int_equal(eigcal_model_theta(&m, r + h, &tp, NULL), EIGCAL_OK);
-                    assert_int_equal(eigcal_model_theta(&m, r - h, &tm, NULL), EIGCAL_OK);
-                    e = fabs((tp - tm) / (2.0 * h) - dt) / dt;
-                    if (e > worst_d) worst_d = e;
-                    assert_true(e <= 1e-6);
-                }
+    while (next_lens(&it, &m)) {
+        double r_max, r_use;
+        r_use = usable_radius(&m, &r_max, NULL);
+        for (i = 0; i < N_TINY + N_FAR; i++) {
+            double x, y, r, ray[3], t, dt, r2, r3, tp, tm, h, e;
+            lens_point(&g, &m, r_use, i, &x, &y);
+            r = radius_of(&m, x, y);
+            assert_int_equal(eigcal_model_ray(&m, x, y, ray, NULL), EIGCAL_OK);
+            e = fabs(sqrt(ray[0] * ray[0] + ray[1] * ray[1] + ray[2] * ray[2]) - 1.0);
+            if (e > worst_u) worst_u = e;
+            assert_true(e <= 1e-15);
+            assert_int_equal(eigcal_model_theta(&m, r, &t, &dt), EIGCAL_OK);
+            assert_true(fabs(acos(ray[2]) - t) <= 1e-7 || fabs(cos(t) - ray[2]) <= 1e-15);
+            assert_int_equal(eigcal_model_radius(&m, t, &r2), EIGCAL_OK);
+            assert_int_equal(eigcal_model_radius_bounded(&m, t, r_max, &r3), EIGCAL_OK);
+            e = fabs(r2 - r);
+            if (e > worst_inv) worst_inv = e;
+            if (e > 1e-9) {
+                describe_model(&m);
+                print_message("r = %.17g theta = %.17g radius = %.17g\n", r, t, r2);
             }
+            assert_true(e <= 1e-9);
+            e = fabs(r3 - r2);
+            if (e > worst_b) worst_b = e;
+            assert_true(e <= 1e-9);
+            h = r < 1e-3 ? 0.1 * r : 1e-6 * r;
+            assert_int_equal(eigcal_model_theta(&m, r + h, &tp, NULL), EIGCAL_OK);
+            assert_int_equal(eigcal_model_theta(&m, r - h, &tm, NULL), EIGCAL_OK);
+            e = fabs((tp - tm) / (2.0 * h) - dt) / dt;
+            if (e > worst_d) worst_d = e;
+            assert_true(e <= 1e-6);
+        }
+    }
     print_message("  | |ray| - 1 | %.3g; |radius(theta(r)) - r| %.3g px; |bounded - radius| "
                   "%.3g px; dtheta_dr %.3g relative\n", worst_u, worst_inv, worst_b, worst_d);
 }
@@ -544,29 +556,27 @@ static double round_trip_error(const struct eigcal_model *m, double r_max, doubl
 static void test_project_ray_round_trip(void **state)
 {
     struct tu_splitmix g = {16u};
+    struct lens_iter it = {&g, N_LENSES, 0};
     struct eigcal_model m;
     double worst = 0.0;
-    int proj, deg, l, i;
+    int i;
     (void)state;
-    for (proj = 0; proj < EIGCAL_PROJ_COUNT; proj++)
-        for (deg = 0; deg <= TEST_DEGREE; deg++)
-            for (l = 0; l < N_LENSES; l++) {
-                double r_max, r_use, t_hi;
-                random_model(&g, proj, deg, &m);
-                r_use = usable_radius(&m, &r_max, NULL);
-                assert_int_equal(eigcal_model_theta(&m, 0.99 * r_use, &t_hi, NULL), EIGCAL_OK);
-                for (i = 0; i < 50; i++) {
-                    double t = i == 0 ? 1e-9 : (i == 1 ? t_hi : rng_uniform(&g, 0.0, t_hi));
-                    double e = round_trip_error(&m, r_max, t, rng_uniform(&g, -EIGCAL_PI, EIGCAL_PI),
-                                                rng_uniform(&g, 0.1, 10.0));
-                    if (e > worst) worst = e;
-                    if (e > 1e-12) {
-                        describe_model(&m);
-                        print_message("theta = %.17g: error %.3g\n", t, e);
-                    }
-                    assert_true(e <= 1e-12);
-                }
+    while (next_lens(&it, &m)) {
+        double r_max, r_use, t_hi;
+        r_use = usable_radius(&m, &r_max, NULL);
+        assert_int_equal(eigcal_model_theta(&m, 0.99 * r_use, &t_hi, NULL), EIGCAL_OK);
+        for (i = 0; i < 50; i++) {
+            double t = i == 0 ? 1e-9 : (i == 1 ? t_hi : rng_uniform(&g, 0.0, t_hi));
+            double e = round_trip_error(&m, r_max, t, rng_uniform(&g, -EIGCAL_PI, EIGCAL_PI),
+                                        rng_uniform(&g, 0.1, 10.0));
+            if (e > worst) worst = e;
+            if (e > 1e-12) {
+                describe_model(&m);
+                print_message("theta = %.17g: error %.3g\n", t, e);
             }
+            assert_true(e <= 1e-12);
+        }
+    }
     print_message("  ray(project(X)) vs X/|X|, random lenses: worst %.3g\n", worst);
 }
 
