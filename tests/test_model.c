@@ -262,14 +262,22 @@ static void check_lens_points(uint64_t seed, int npoints, point_check check, str
     }
 }
 
+/* check_lens_points with a fresh tally, then the worst deviations printed as "what vs central
+ * differences" over the count of units checked. */
+static void check_lens_points_report(uint64_t seed, int npoints, point_check check,
+                                     const char *what, const char *units)
+{
+    struct fd_worst w = {0, 0, 0};
+    check_lens_points(seed, npoints, check, &w);
+    print_message("  %s vs central differences, %ld %s: worst %.3g overall, %.3g per group\n",
+                  what, w.count, units, w.total, w.group);
+}
+
 /* The ray Jacobian equals central differences of the ray, all projections, degrees 0..8. */
 static void test_ray_jacobian_matches_finite_differences(void **state)
 {
-    struct fd_worst w = {0, 0, 0};
     (void)state;
-    check_lens_points(11u, N_TINY + N_FAR, check_ray_jacobian, &w);
-    print_message("  ray Jacobian vs central differences, %ld points: worst %.3g overall, "
-                  "%.3g per group\n", w.count, w.total, w.group);
+    check_lens_points_report(11u, N_TINY + N_FAR, check_ray_jacobian, "ray Jacobian", "points");
 }
 
 /* dw of eigcal_model_ray_weight at (x, y) against central differences of w. */
@@ -296,11 +304,8 @@ static int check_ray_weight(const struct eigcal_model *m, double x, double y, st
 /* dw of eigcal_model_ray_weight equals central differences of w. */
 static void test_ray_weight_derivative_matches_finite_differences(void **state)
 {
-    struct fd_worst wst = {0, 0, 0};
     (void)state;
-    check_lens_points(12u, N_TINY + N_FAR, check_ray_weight, &wst);
-    print_message("  ray weight dw vs central differences, %ld points: worst %.3g overall, "
-                  "%.3g per group\n", wst.count, wst.total, wst.group);
+    check_lens_points_report(12u, N_TINY + N_FAR, check_ray_weight, "ray weight dw", "points");
 }
 
 /* The fit's point record (eigcal_model_ray_fit): its ray and rank-2 Jacobian (column c =
@@ -815,11 +820,8 @@ static int check_radius_jacobian(const struct eigcal_model *m, double x, double 
 /* radius_jacobian equals differences of radius in f and a_k, and is zero in u0, v0. */
 static void test_radius_jacobian_matches_finite_differences(void **state)
 {
-    struct fd_worst wst = {0, 0, 0};
     (void)state;
-    check_lens_points(18u, N_TINY + 8, check_radius_jacobian, &wst);
-    print_message("  radius Jacobian vs central differences, %ld angles: worst %.3g overall, "
-                  "%.3g per group\n", wst.count, wst.total, wst.group);
+    check_lens_points_report(18u, N_TINY + 8, check_radius_jacobian, "radius Jacobian", "angles");
 }
 
 /* h'(theta) of every base projection equals central differences of h. */
