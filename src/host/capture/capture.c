@@ -211,6 +211,20 @@ static int grab_usable(struct cap *c, int timeout_ms, double *t, const char *wha
     return rc != 0 ? capture_error(c, rc, what) : 0;
 }
 
+/* The next usable frame (grab_usable) before the deadline: 0, -ETIMEDOUT when the deadline
+ * passed without one (the caller says why), EIGCAL_CAPTURE_STOP, or the error after its
+ * message. */
+static int grab_until(struct cap *c, double deadline, int timeout_ms, double *t, const char *what)
+{
+    int rc;
+    do {
+        if (now(c) > deadline)
+            return -ETIMEDOUT;
+        rc = grab_usable(c, timeout_ms, t, what);
+    } while (rc == 1);
+    return rc;
+}
+
 /* The fraction of pixels at least the mask level darker in frame than in bright: a black
  * screen after a white one, before there are references. */
 static double darker_fraction(const struct eigcal_img8 *bright, const struct eigcal_img8 *frame)
@@ -418,19 +432,17 @@ static int warm_up_frames(struct cap *c, double t0, double limit, int lock_phase
     int rc, n = 0;
     double first = -1.0;
     for (;;) {
-        double ts = 0.0, t = now(c);
-        if (t > t0 + limit) {
+        double ts = 0.0;
+        rc = grab_until(c, t0 + limit, 2000, &ts, "the first frames");
+        if (rc == -ETIMEDOUT) {
             if (lock_phase)
                 say(c->ev, EIGCAL_CAPTURE_ERROR, "the picture does not settle after locking "
                     "the exposure; try --no-lock");
             else
                 say(c->ev, EIGCAL_CAPTURE_ERROR, "the camera delivered %d frames in %g s: "
-                    "check the device and its frame rate", n, t - t0);
-            return -ETIMEDOUT;
+                    "check the device and its frame rate", n, now(c) - t0);
+            return rc;
         }
-        rc = grab_usable(c, 2000, &ts, "the first frames");
-        if (rc == 1)
-            continue;
         if (rc != 0)
             return rc;
         /* Only frames exposed after the switch (or the lock) count: a queue of old frames
@@ -500,14 +512,12 @@ static int warm_up(struct cap *c)
     if (rc != 0)
         return rc;
     for (;;) {
-        if (now(c) > ts_switch + c->o->timeout) {
+        rc = grab_until(c, ts_switch + c->o->timeout, 1000, &t, "the latency measurement");
+        if (rc == -ETIMEDOUT) {
             say(c->ev, EIGCAL_CAPTURE_ERROR, "the camera does not see the white screen within "
                 "%g s: point it at the screen and check the screen is on", c->o->timeout);
-            return -ETIMEDOUT;
+            return rc;
         }
-        rc = grab_usable(c, 1000, &t, "the latency measurement");
-        if (rc == 1)
-            continue;
         if (rc != 0)
             return rc;
         /* The frame period: the shortest gap (damaged or dropped frames lengthen others). */
