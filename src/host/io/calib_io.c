@@ -543,6 +543,13 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
     return 0;
 }
 
+/* eigcal_calib_parse as an eigcal_file_parser. */
+static int parse_file(const char *text, size_t len, const char *name, void *c, char *err,
+                      size_t errlen)
+{
+    return eigcal_calib_parse(text, len, name, c, err, errlen);
+}
+
 int eigcal_calib_parse(const char *text, size_t len, const char *name, struct eigcal_calib *c,
                        char *err, size_t errlen)
 {
@@ -580,17 +587,9 @@ int eigcal_calib_parse(const char *text, size_t len, const char *name, struct ei
 
 int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_t errlen)
 {
-    char *text = NULL;
-    size_t len = 0;
-    int rc;
-
     eigcal_calib_init(c);
-    rc = eigcal_file_read_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", &text, &len, err,
-                              errlen);
-    if (rc == 0) /* text is NULL on failure */
-        rc = eigcal_calib_parse(text, len, path, c, err, errlen);
-    free(text);
-    return rc;
+    return eigcal_file_parse_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", parse_file, c,
+                                 err, errlen);
 }
 
 /* ---- writer ---- */

@@ -777,6 +777,13 @@ out:
     return rc;
 }
 
+/* eigcal_lineset_parse as an eigcal_file_parser. */
+static int parse_file(const char *text, size_t len, const char *name, void *ls, char *err,
+                      size_t errlen)
+{
+    return eigcal_lineset_parse(text, len, name, ls, err, errlen);
+}
+
 int eigcal_lineset_parse(const char *text, size_t len, const char *name,
                          struct eigcal_lineset *ls, char *err, size_t errlen)
 {
@@ -800,18 +807,9 @@ int eigcal_lineset_parse(const char *text, size_t len, const char *name,
 
 int eigcal_lineset_read(const char *path, struct eigcal_lineset *ls, char *err, size_t errlen)
 {
-    char *buf = NULL;
-    size_t len = 0;
-    int rc;
-
     eigcal_lineset_init(ls, 0, 0);
-    rc = eigcal_file_read_max(path, EIGCAL_LINES_MAX_BYTES, "lines file", &buf, &len, err,
-                              errlen);
-    if (rc != 0)
-        return rc;
-    rc = eigcal_lineset_parse(buf, len, path, ls, err, errlen);
-    free(buf);
-    return rc;
+    return eigcal_file_parse_max(path, EIGCAL_LINES_MAX_BYTES, "lines file", parse_file, ls, err,
+                                 errlen);
 }
 
 /* ---- writer ---- */

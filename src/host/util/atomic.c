@@ -365,6 +365,19 @@ int eigcal_file_read_max(const char *path, size_t max, const char *what, char **
     return rc;
 }
 
+int eigcal_file_parse_max(const char *path, size_t max, const char *what,
+                          eigcal_file_parser parse, void *out, char *err, size_t errlen)
+{
+    char *text = NULL;
+    size_t len = 0;
+    int rc = eigcal_file_read_max(path, max, what, &text, &len, err, errlen);
+
+    if (rc == 0) /* text is NULL on failure */
+        rc = parse(text, len, path, out, err, errlen);
+    free(text);
+    return rc;
+}
+
 int eigcal_file_read_all(const char *path, char **out, size_t *outlen)
 {
     size_t seen;

@@ -94,6 +94,16 @@ int eigcal_err_input(char *err, size_t errlen, const char *name, int line, const
 int eigcal_file_read_max(const char *path, size_t max, const char *what, char **out,
                          size_t *outlen, char *err, size_t errlen);
 
+/* A parser of a whole file's text (len bytes, NUL after them; name for its messages) into
+ * *out: 0 or an error code with err filled. */
+typedef int (*eigcal_file_parser)(const char *text, size_t len, const char *name, void *out,
+                                  char *err, size_t errlen);
+
+/* Read path as eigcal_file_read_max does and parse its text with path as the name; the
+ * buffer is freed. Returns the read's code (err filled, parse not called) or parse's. */
+int eigcal_file_parse_max(const char *path, size_t max, const char *what,
+                          eigcal_file_parser parse, void *out, char *err, size_t errlen);
+
 /* The same with max = EIGCAL_FILE_MAX_BYTES and the reason as -errno: -EISDIR, -ENODEV (a
  * device), -EFBIG (over the limit), -ENOMEM, or the -errno of open/read. */
 int eigcal_file_read_all(const char *path, char **out, size_t *outlen);
