@@ -95,6 +95,18 @@ enum {
     NULL_NAN = 8   /* null reads as NaN (optional sections: "could not be estimated") */
 };
 
+/* The size of v, the array at sec.key (sec NULL: top level), into *n; anything but an array
+ * is refused: it "must be what". */
+static int get_array(struct rd *r, const json_t *v, const char *sec, const char *key,
+                     const char *what, size_t *n)
+{
+    *n = json_array_size(v); /* 0 for anything but an array */
+    if (!json_is_array(v))
+        return rerr(r, "%s%s%s must be %s", sec != NULL ? sec : "", sec != NULL ? "." : "", key,
+                    what);
+    return 0;
+}
+
 /* A number at sec.key (sec NULL: top level). Missing and not REQUIRED: *out is untouched. */
 static int get_real(struct rd *r, const json_t *obj, const char *sec, const char *key,
                     int flags, double *out)
@@ -250,9 +262,8 @@ static int read_model(struct rd *r, const json_t *root, struct eigcal_calib *c)
     a = json_object_get(m, "a");
     na = 0;
     if (a != NULL) {
-        if (!json_is_array(a))
-            return rerr(r, "model.a must be an array of numbers (may be empty)");
-        na = json_array_size(a);
+        if (get_array(r, a, "model", "a", "an array of numbers (may be empty)", &na) != 0)
+            return -EINVAL;
         if (na > EIGCAL_MAX_DEGREE)
             return rerr(r, "model.a has %zu coefficients: degree too high (this eigcal supports "
                            "at most %d)",
@@ -316,9 +327,8 @@ static int read_std(struct rd *r, const json_t *s, const char *sec, const struct
     a = json_object_get(s, "a");
     if (a == NULL)
         return 0;
-    if (!json_is_array(a))
-        return rerr(r, "%s.a must be an array of numbers", sec);
-    na = json_array_size(a);
+    if (get_array(r, a, sec, "a", "an array of numbers", &na) != 0)
+        return -EINVAL;
     if (na != (size_t)c->model.degree)
         return rerr(r, "%s.a has %zu entries but model.a has %d: they must match", sec, na,
                     c->model.degree);
@@ -370,9 +380,8 @@ static int read_bow(struct rd *r, const json_t *s, struct eigcal_calib *c)
 
     if (p == NULL)
         return 0;
-    if (!json_is_array(p))
-        return rerr(r, "bow.positions must be an array of objects");
-    n = json_array_size(p);
+    if (get_array(r, p, "bow", "positions", "an array of objects", &n) != 0)
+        return -EINVAL;
     for (i = 0; i < n; i++) {
         const json_t *e = json_array_get(p, i);
         struct eigcal_calib_bow b;
@@ -397,9 +406,9 @@ static int read_rtheta(struct rd *r, const json_t *v, struct eigcal_calib *c)
 {
     size_t i, n, j;
 
-    if (!json_is_array(v))
-        return rerr(r, "r_theta must be an array of [theta_deg, r_px, r_std_px] rows");
-    n = json_array_size(v);
+    if (get_array(r, v, NULL, "r_theta", "an array of [theta_deg, r_px, r_std_px] rows",
+                  &n) != 0)
+        return -EINVAL;
     if (n > EIGCAL_CALIB_MAX_RTHETA)
         return rerr(r, "r_theta has %zu rows: at most %d are supported", n,
                     EIGCAL_CALIB_MAX_RTHETA);
@@ -432,9 +441,8 @@ static int read_warnings(struct rd *r, const json_t *v, struct eigcal_calib *c)
 {
     size_t i, n;
 
-    if (!json_is_array(v))
-        return rerr(r, "warnings must be an array of strings");
-    n = json_array_size(v);
+    if (get_array(r, v, NULL, "warnings", "an array of strings", &n) != 0)
+        return -EINVAL;
     for (i = 0; i < n; i++) {
         const json_t *e = json_array_get(v, i);
         if (!json_is_string(e))
