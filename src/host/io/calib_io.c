@@ -189,6 +189,30 @@ static int get_section(struct rd *r, const json_t *root, const char *key, json_t
     return 0;
 }
 
+/* The members of the coverage and residuals sections, in the order of their structs (the
+ * reader and the writer). */
+static const char *const coverage_key[4] = {"theta_min_deg", "theta_max_deg",
+                                            "valid_theta_max_deg", "valid_r_max"};
+static const char *const residuals_key[4] = {"rms_px", "median_px", "max_px", "rms_rad"};
+
+/* The optional section sec of root: n numbers key[i] (flags as get_real) into *out[i], in
+ * order (the reader's put_nums); *has: whether the section is there. */
+static int get_nums_section(struct rd *r, const json_t *root, const char *sec,
+                            const char *const *key, int flags, double *const *out, int n,
+                            int *has)
+{
+    json_t *s;
+    int i;
+
+    if (get_section(r, root, sec, &s) != 0)
+        return -EINVAL;
+    *has = s != NULL;
+    for (i = 0; s != NULL && i < n; i++)
+        if (get_real(r, s, sec, key[i], flags, out[i]) != 0)
+            return -EINVAL;
+    return 0;
+}
+
 /* The array sec.key of exactly n numbers (null allowed as NaN). */
 static int get_triple(struct rd *r, const json_t *obj, const char *sec, const char *key,
                       double *out)
@@ -516,27 +540,16 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
         return -EINVAL;
     if (get_section(r, root, "bow", &s) != 0 || (s != NULL && read_bow(r, s, c) != 0))
         return -EINVAL;
-    if (get_section(r, root, "coverage", &s) != 0)
-        return -EINVAL;
-    if (s != NULL) {
+    {
         struct eigcal_calib_coverage *cv = &c->coverage;
-        c->has_coverage = 1;
-        if (get_real(r, s, "coverage", "theta_min_deg", NULL_NAN, &cv->theta_min_deg) != 0 ||
-            get_real(r, s, "coverage", "theta_max_deg", NULL_NAN, &cv->theta_max_deg) != 0 ||
-            get_real(r, s, "coverage", "valid_theta_max_deg", NULL_NAN,
-                     &cv->valid_theta_max_deg) != 0 ||
-            get_real(r, s, "coverage", "valid_r_max", NULL_NAN, &cv->valid_r_max) != 0)
-            return -EINVAL;
-    }
-    if (get_section(r, root, "residuals", &s) != 0)
-        return -EINVAL;
-    if (s != NULL) {
         struct eigcal_calib_residuals *rs = &c->residuals;
-        c->has_residuals = 1;
-        if (get_real(r, s, "residuals", "rms_px", NONNEG | NULL_NAN, &rs->rms_px) != 0 ||
-            get_real(r, s, "residuals", "median_px", NONNEG | NULL_NAN, &rs->median_px) != 0 ||
-            get_real(r, s, "residuals", "max_px", NONNEG | NULL_NAN, &rs->max_px) != 0 ||
-            get_real(r, s, "residuals", "rms_rad", NONNEG | NULL_NAN, &rs->rms_rad) != 0)
+        double *const cov[4] = {&cv->theta_min_deg, &cv->theta_max_deg, &cv->valid_theta_max_deg,
+                                &cv->valid_r_max};
+        double *const res[4] = {&rs->rms_px, &rs->median_px, &rs->max_px, &rs->rms_rad};
+        if (get_nums_section(r, root, "coverage", coverage_key, NULL_NAN, cov, 4,
+                             &c->has_coverage) != 0 ||
+            get_nums_section(r, root, "residuals", residuals_key, NONNEG | NULL_NAN, res, 4,
+                             &c->has_residuals) != 0)
             return -EINVAL;
     }
     v = json_object_get(root, "r_theta");
@@ -799,21 +812,18 @@ static json_t *build(const struct eigcal_calib *c, struct wr *w)
         put(w, root, "bow", o);
     }
     if (c->has_coverage) {
-        static const char *const key[4] = {"theta_min_deg", "theta_max_deg",
-                                           "valid_theta_max_deg", "valid_r_max"};
         const struct eigcal_calib_coverage *cv = &c->coverage;
         const double v[4] = {cv->theta_min_deg, cv->theta_max_deg, cv->valid_theta_max_deg,
                              cv->valid_r_max};
         o = json_object();
-        put_nums(w, o, key, v, 4);
+        put_nums(w, o, coverage_key, v, 4);
         put(w, root, "coverage", o);
     }
     if (c->has_residuals) {
-        static const char *const key[4] = {"rms_px", "median_px", "max_px", "rms_rad"};
         const struct eigcal_calib_residuals *rs = &c->residuals;
         const double v[4] = {rs->rms_px, rs->median_px, rs->max_px, rs->rms_rad};
         o = json_object();
-        put_nums(w, o, key, v, 4);
+        put_nums(w, o, residuals_key, v, 4);
         put(w, root, "residuals", o);
     }
     if (c->n_r_theta > 0) {
