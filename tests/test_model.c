@@ -80,6 +80,12 @@ static int next_lens(struct lens_iter *it, struct eigcal_model *m)
     return 1;
 }
 
+/* A lens of degree 0 with f0 = 150 at the centre (320, 240) of a 640x480 image. */
+static void centred_lens(struct eigcal_model *m, int proj, double f)
+{
+    assert_int_equal(eigcal_model_init(m, proj, 150.0, 320.0, 240.0, f), EIGCAL_OK);
+}
+
 /* min(r_max, R_IMAGE); r_max, theta_max optional. */
 static double usable_radius(const struct eigcal_model *m, double *r_max, double *theta_max)
 {
@@ -646,8 +652,7 @@ static void test_limits_stereographic_cubic_branch_end(void **state)
     const double rho_end = sqrt(1.0 / 0.15), f = 146.5;
     double t_max, r_max, t_exp, r, ray[3], w, X[3], x, y;
     (void)state;
-    assert_int_equal(eigcal_model_init(&m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 320.0, 240.0, f),
-                     EIGCAL_OK);
+    centred_lens(&m, EIGCAL_PROJ_STEREOGRAPHIC, f);
     assert_int_equal(eigcal_model_set_degree(&m, 1), EIGCAL_OK);
     m.a[0] = -0.05;
     assert_int_equal(eigcal_model_limits(&m, &t_max, &r_max), EIGCAL_OK);
@@ -693,8 +698,7 @@ static void test_limits_orthographic_ninety_degrees(void **state)
     struct eigcal_model m;
     double t_max, r_max, r, ray[3];
     (void)state;
-    assert_int_equal(eigcal_model_init(&m, EIGCAL_PROJ_ORTHOGRAPHIC, 150.0, 320.0, 240.0, 170.0),
-                     EIGCAL_OK);
+    centred_lens(&m, EIGCAL_PROJ_ORTHOGRAPHIC, 170.0);
     assert_int_equal(eigcal_model_limits(&m, &t_max, &r_max), EIGCAL_OK);
     print_message("  orthographic: theta_max = 90 deg %+.3g rad, r_max = f %+.3g px\n",
                   t_max - 0.5 * EIGCAL_PI, r_max - 170.0);
@@ -729,8 +733,7 @@ static void test_radius_beyond_search_cap_degree1(void **state)
     struct eigcal_model m;
     double t_max, r_max, t, r, X[3], x, y;
     (void)state;
-    assert_int_equal(eigcal_model_init(&m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 320.0, 240.0, 150.0),
-                     EIGCAL_OK);
+    centred_lens(&m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0);
     assert_int_equal(eigcal_model_set_degree(&m, 1), EIGCAL_OK);
     m.a[0] = 1e-9;
     assert_int_equal(eigcal_model_limits(&m, &t_max, &r_max), EIGCAL_OK);
@@ -854,8 +857,7 @@ static void test_nonfinite_arguments_rejected(void **state)
     const double Xn[3] = {NAN, 0.0, 1.0}, Xi[3] = {0.0, 0.0, INFINITY};
     double ray[3], w, t, r, x, y, dr[EIGCAL_MAX_PARAMS];
     (void)state;
-    assert_int_equal(eigcal_model_init(&m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 320.0, 240.0, 150.0),
-                     EIGCAL_OK);
+    centred_lens(&m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0);
     assert_int_equal(eigcal_model_ray(&m, NAN, 240.0, ray, NULL), EIGCAL_ENONFINITE);
     assert_int_equal(eigcal_model_ray(&m, 320.0, INFINITY, ray, NULL), EIGCAL_ENONFINITE);
     assert_int_equal(eigcal_model_ray_weight(&m, NAN, 240.0, &w, NULL), EIGCAL_ENONFINITE);
@@ -896,8 +898,7 @@ static void test_nonfinite_model_parameters_rejected(void **state)
     double ray[3], w, t, r = 0.0, x = 0.0, y = 0.0;
     int which, i, rc[2][6];
     (void)state;
-    assert_int_equal(eigcal_model_init(&m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 320.0, 240.0, 150.0),
-                     EIGCAL_OK);
+    centred_lens(&m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0);
     assert_int_equal(eigcal_model_set_degree(&m, 1), EIGCAL_OK);
     m.a[0] = -0.01;
     for (which = 0; which < 2; which++) {
@@ -938,8 +939,7 @@ static void test_init_invalid_arguments(void **state)
     assert_int_equal(eigcal_model_init(NULL, EIGCAL_PROJ_EQUISOLID, 150.0, 320.0, 240.0, 150.0),
                      EIGCAL_EINVAL);
     memset(&m, 0x5a, sizeof m);
-    assert_int_equal(eigcal_model_init(&m, EIGCAL_PROJ_PERSPECTIVE, 150.0, 320.0, 240.0, 150.0),
-                     EIGCAL_OK);
+    centred_lens(&m, EIGCAL_PROJ_PERSPECTIVE, 150.0);
     assert_int_equal(m.projection, EIGCAL_PROJ_PERSPECTIVE);
     assert_int_equal(m.degree, 0);
     assert_true(m.f0 == 150.0 && m.u0 == 320.0 && m.v0 == 240.0 && m.f == 150.0);
@@ -952,8 +952,7 @@ static void test_check_fields(void **state)
 {
     struct eigcal_model m, bad;
     (void)state;
-    assert_int_equal(eigcal_model_init(&m, EIGCAL_PROJ_EQUIDISTANT, 150.0, 320.0, 240.0, 150.0),
-                     EIGCAL_OK);
+    centred_lens(&m, EIGCAL_PROJ_EQUIDISTANT, 150.0);
     assert_int_equal(eigcal_model_set_degree(&m, EIGCAL_MAX_DEGREE), EIGCAL_OK);
     assert_int_equal(eigcal_model_check(&m), EIGCAL_OK);
     assert_int_equal(eigcal_model_check(NULL), EIGCAL_EINVAL);
@@ -1043,8 +1042,7 @@ static void test_set_degree_zeroes_new_terms(void **state)
     struct eigcal_model m;
     int k;
     (void)state;
-    assert_int_equal(eigcal_model_init(&m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0, 320.0, 240.0, 150.0),
-                     EIGCAL_OK);
+    centred_lens(&m, EIGCAL_PROJ_STEREOGRAPHIC, 150.0);
     assert_int_equal(eigcal_model_set_degree(&m, 3), EIGCAL_OK);
     for (k = 0; k < 3; k++) assert_true(m.a[k] == 0.0);
     m.a[0] = 0.01;
