@@ -95,6 +95,18 @@ enum {
     NULL_NAN = 8   /* null reads as NaN (optional sections: "could not be estimated") */
 };
 
+/* The size of v, the array at sec.key (sec NULL: top level), into *n; anything but an array
+ * is refused: it "must be what". */
+static int get_array(struct rd *r, const json_t *v, const char *sec, const char *key,
+                     const char *what, size_t *n)
+{
+    *n = json_array_size(v); /* 0 for anything but an array */
+    if (!json_is_array(v))
+        return rerr(r, "%s%s%s must be %s", sec != NULL ? sec : "", sec != NULL ? "." : "", key,
+                    what);
+    return 0;
+}
+
 /* A number at sec.key (sec NULL: top level). Missing and not REQUIRED: *out is untouched. */
 static int get_real(struct rd *r, const json_t *obj, const char *sec, const char *key,
                     int flags, double *out)
@@ -177,6 +189,30 @@ static int get_section(struct rd *r, const json_t *root, const char *key, json_t
     return 0;
 }
 
+/* The members of the coverage and residuals sections, in the order of their structs (the
+ * reader and the writer). */
+static const char *const coverage_key[4] = {"theta_min_deg", "theta_max_deg",
+                                            "valid_theta_max_deg", "valid_r_max"};
+static const char *const residuals_key[4] = {"rms_px", "median_px", "max_px", "rms_rad"};
+
+/* The optional section sec of root: n numbers key[i] (flags as get_real) into *out[i], in
+ * order (the reader's put_nums); *has: whether the section is there. */
+static int get_nums_section(struct rd *r, const json_t *root, const char *sec,
+                            const char *const *key, int flags, double *const *out, int n,
+                            int *has)
+{
+    json_t *s;
+    int i;
+
+    if (get_section(r, root, sec, &s) != 0)
+        return -EINVAL;
+    *has = s != NULL;
+    for (i = 0; s != NULL && i < n; i++)
+        if (get_real(r, s, sec, key[i], flags, out[i]) != 0)
+            return -EINVAL;
+    return 0;
+}
+
 /* The array sec.key of exactly n numbers (null allowed as NaN). */
 static int get_triple(struct rd *r, const json_t *obj, const char *sec, const char *key,
                       double *out)
@@ -250,9 +286,8 @@ static int read_model(struct rd *r, const json_t *root, struct eigcal_calib *c)
     a = json_object_get(m, "a");
     na = 0;
     if (a != NULL) {
-        if (!json_is_array(a))
-            return rerr(r, "model.a must be an array of numbers (may be empty)");
-        na = json_array_size(a);
+        if (get_array(r, a, "model", "a", "an array of numbers (may be empty)", &na) != 0)
+            return -EINVAL;
         if (na > EIGCAL_MAX_DEGREE)
             return rerr(r, "model.a has %zu coefficients: degree too high (this eigcal supports "
                            "at most %d)",
@@ -316,9 +351,8 @@ static int read_std(struct rd *r, const json_t *s, const char *sec, const struct
     a = json_object_get(s, "a");
     if (a == NULL)
         return 0;
-    if (!json_is_array(a))
-        return rerr(r, "%s.a must be an array of numbers", sec);
-    na = json_array_size(a);
+    if (get_array(r, a, sec, "a", "an array of numbers", &na) != 0)
+        return -EINVAL;
     if (na != (size_t)c->model.degree)
         return rerr(r, "%s.a has %zu entries but model.a has %d: they must match", sec, na,
                     c->model.degree);
@@ -370,9 +404,8 @@ static int read_bow(struct rd *r, const json_t *s, struct eigcal_calib *c)
 
     if (p == NULL)
         return 0;
-    if (!json_is_array(p))
-        return rerr(r, "bow.positions must be an array of objects");
-    n = json_array_size(p);
+    if (get_array(r, p, "bow", "positions", "an array of objects", &n) != 0)
+        return -EINVAL;
     for (i = 0; i < n; i++) {
         const json_t *e = json_array_get(p, i);
         struct eigcal_calib_bow b;
@@ -397,9 +430,9 @@ static int read_rtheta(struct rd *r, const json_t *v, struct eigcal_calib *c)
 {
     size_t i, n, j;
 
-    if (!json_is_array(v))
-        return rerr(r, "r_theta must be an array of [theta_deg, r_px, r_std_px] rows");
-    n = json_array_size(v);
+    if (get_array(r, v, NULL, "r_theta", "an array of [theta_deg, r_px, r_std_px] rows",
+                  &n) != 0)
+        return -EINVAL;
     if (n > EIGCAL_CALIB_MAX_RTHETA)
         return rerr(r, "r_theta has %zu rows: at most %d are supported", n,
                     EIGCAL_CALIB_MAX_RTHETA);
@@ -432,9 +465,8 @@ static int read_warnings(struct rd *r, const json_t *v, struct eigcal_calib *c)
 {
     size_t i, n;
 
-    if (!json_is_array(v))
-        return rerr(r, "warnings must be an array of strings");
-    n = json_array_size(v);
+    if (get_array(r, v, NULL, "warnings", "an array of strings", &n) != 0)
+        return -EINVAL;
     for (i = 0; i < n; i++) {
         const json_t *e = json_array_get(v, i);
         if (!json_is_string(e))
@@ -508,27 +540,16 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
         return -EINVAL;
     if (get_section(r, root, "bow", &s) != 0 || (s != NULL && read_bow(r, s, c) != 0))
         return -EINVAL;
-    if (get_section(r, root, "coverage", &s) != 0)
-        return -EINVAL;
-    if (s != NULL) {
+    {
         struct eigcal_calib_coverage *cv = &c->coverage;
-        c->has_coverage = 1;
-        if (get_real(r, s, "coverage", "theta_min_deg", NULL_NAN, &cv->theta_min_deg) != 0 ||
-            get_real(r, s, "coverage", "theta_max_deg", NULL_NAN, &cv->theta_max_deg) != 0 ||
-            get_real(r, s, "coverage", "valid_theta_max_deg", NULL_NAN,
-                     &cv->valid_theta_max_deg) != 0 ||
-            get_real(r, s, "coverage", "valid_r_max", NULL_NAN, &cv->valid_r_max) != 0)
-            return -EINVAL;
-    }
-    if (get_section(r, root, "residuals", &s) != 0)
-        return -EINVAL;
-    if (s != NULL) {
         struct eigcal_calib_residuals *rs = &c->residuals;
-        c->has_residuals = 1;
-        if (get_real(r, s, "residuals", "rms_px", NONNEG | NULL_NAN, &rs->rms_px) != 0 ||
-            get_real(r, s, "residuals", "median_px", NONNEG | NULL_NAN, &rs->median_px) != 0 ||
-            get_real(r, s, "residuals", "max_px", NONNEG | NULL_NAN, &rs->max_px) != 0 ||
-            get_real(r, s, "residuals", "rms_rad", NONNEG | NULL_NAN, &rs->rms_rad) != 0)
+        double *const cov[4] = {&cv->theta_min_deg, &cv->theta_max_deg, &cv->valid_theta_max_deg,
+                                &cv->valid_r_max};
+        double *const res[4] = {&rs->rms_px, &rs->median_px, &rs->max_px, &rs->rms_rad};
+        if (get_nums_section(r, root, "coverage", coverage_key, NULL_NAN, cov, 4,
+                             &c->has_coverage) != 0 ||
+            get_nums_section(r, root, "residuals", residuals_key, NONNEG | NULL_NAN, res, 4,
+                             &c->has_residuals) != 0)
             return -EINVAL;
     }
     v = json_object_get(root, "r_theta");
@@ -541,6 +562,13 @@ static int read_root(struct rd *r, const json_t *root, struct eigcal_calib *c)
         get_str(r, root, NULL, "input", c->input, sizeof c->input) != 0)
         return -EINVAL;
     return 0;
+}
+
+/* eigcal_calib_parse as an eigcal_file_parser. */
+static int parse_file(const char *text, size_t len, const char *name, void *c, char *err,
+                      size_t errlen)
+{
+    return eigcal_calib_parse(text, len, name, c, err, errlen);
 }
 
 int eigcal_calib_parse(const char *text, size_t len, const char *name, struct eigcal_calib *c,
@@ -580,17 +608,9 @@ int eigcal_calib_parse(const char *text, size_t len, const char *name, struct ei
 
 int eigcal_calib_read(const char *path, struct eigcal_calib *c, char *err, size_t errlen)
 {
-    char *text = NULL;
-    size_t len = 0;
-    int rc;
-
     eigcal_calib_init(c);
-    rc = eigcal_file_read_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", &text, &len, err,
-                              errlen);
-    if (rc == 0) /* text is NULL on failure */
-        rc = eigcal_calib_parse(text, len, path, c, err, errlen);
-    free(text);
-    return rc;
+    return eigcal_file_parse_max(path, EIGCAL_CALIB_MAX_BYTES, "calibration file", parse_file, c,
+                                 err, errlen);
 }
 
 /* ---- writer ---- */
@@ -792,21 +812,18 @@ static json_t *build(const struct eigcal_calib *c, struct wr *w)
         put(w, root, "bow", o);
     }
     if (c->has_coverage) {
-        static const char *const key[4] = {"theta_min_deg", "theta_max_deg",
-                                           "valid_theta_max_deg", "valid_r_max"};
         const struct eigcal_calib_coverage *cv = &c->coverage;
         const double v[4] = {cv->theta_min_deg, cv->theta_max_deg, cv->valid_theta_max_deg,
                              cv->valid_r_max};
         o = json_object();
-        put_nums(w, o, key, v, 4);
+        put_nums(w, o, coverage_key, v, 4);
         put(w, root, "coverage", o);
     }
     if (c->has_residuals) {
-        static const char *const key[4] = {"rms_px", "median_px", "max_px", "rms_rad"};
         const struct eigcal_calib_residuals *rs = &c->residuals;
         const double v[4] = {rs->rms_px, rs->median_px, rs->max_px, rs->rms_rad};
         o = json_object();
-        put_nums(w, o, key, v, 4);
+        put_nums(w, o, residuals_key, v, 4);
         put(w, root, "residuals", o);
     }
     if (c->n_r_theta > 0) {
