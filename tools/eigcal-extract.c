@@ -139,14 +139,9 @@ int main(int argc, char **argv)
     }
     if (rep.warning[0] != '\0')
         fprintf(stderr, TOOL ": warning: %s\n", rep.warning);
-    char bands[600];
-    if (eigcal_extract_bands_verdict(rep.frames_left_out, rep.stripe_frames, bands,
-                                     sizeof bands)) {
-        fprintf(stderr, TOOL ": error: %s (no lines written)\n", bands);
-        eigcal_lineset_free(&ls);
-        eigcal_extract_report_free(&rep);
-        return 1;
-    }
+    char bands[600]; /* (a refusal came back as an error above) */
+    (void)eigcal_extract_bands_verdict(rep.frames_left_out, rep.stripe_frames, bands,
+                                       sizeof bands);
     if (bands[0] != '\0')
         fprintf(stderr, TOOL ": warning: %s\n", bands);
     if (eigcal_lineset_write(q.output, &ls, err, sizeof err) != 0) {

@@ -687,8 +687,9 @@ static double local_quadratic(const float *lv, const float *c, int h, int y)
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
                       double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row)
 {
-    float *buf = malloc(sizeof *buf * (size_t)w), *tmp = malloc(sizeof *tmp * (size_t)h);
-    float *envl = malloc(sizeof *envl * (size_t)h), *cnt = malloc(sizeof *cnt * (size_t)h);
+    /* one block: buf[w] (a row's samples), then tmp, envl and cnt, h each */
+    float *buf = malloc(sizeof *buf * ((size_t)w + 3 * (size_t)h));
+    float *tmp = buf ? buf + w : NULL, *envl = buf ? tmp + h : NULL, *cnt = buf ? envl + h : NULL;
     int rows = 0;
 
     *dev = 0.0;
@@ -696,13 +697,8 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
     *cmin_row = -1;
     *cmax = 0.0;
     *cmax_row = -1;
-    if (buf == NULL || tmp == NULL || envl == NULL || cnt == NULL) {
-        free(buf);
-        free(tmp);
-        free(envl);
-        free(cnt);
+    if (buf == NULL)
         return -ENOMEM;
-    }
     /* The brightest of each row (its 95th percentile of N), then the largest over
      * ROW_ENVELOPE rows either side (a row inside a black stripe parallel to the rows has
      * white stripes that near): a row band that even so stays dark was not lit. */
@@ -760,9 +756,6 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
         }
         if (!any) {
             free(buf);
-            free(tmp);
-            free(envl);
-            free(cnt);
             return 0;
         }
         int last = -1;
@@ -795,9 +788,6 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
             }
     }
     free(buf);
-    free(tmp);
-    free(envl);
-    free(cnt);
     return rows;
 }
 
@@ -1640,10 +1630,12 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     if (!(oo.gamma > 0.0))
         add_warning(rep, "the camera's gamma could not be estimated (too few stripes): frames "
                          "taken as linear; give --gamma if the camera encodes light");
-    if (rep->lines < EIGCAL_LINES_MIN_LINES && rep->frames_left_out > 0) {
-        char bands[600];
-        (void)eigcal_extract_bands_verdict(rep->frames_left_out, rep->stripe_frames, bands,
-                                           sizeof bands);
+    /* More than half of the stripe frames spoiled by bands, or too few lines left without
+     * them: refused with what to do (eigcal-calibrate on a session refuses too). */
+    char bands[600];
+    if (eigcal_extract_bands_verdict(rep->frames_left_out, rep->stripe_frames, bands,
+                                     sizeof bands) ||
+        (rep->lines < EIGCAL_LINES_MIN_LINES && rep->frames_left_out > 0)) {
         eigcal_set_err(err, errlen, "%s: %s", dir, bands);
         rc = -EINVAL;
         goto done;
