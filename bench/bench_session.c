@@ -1,6 +1,7 @@
 /* bench session: the whole job on a rendered 10-position 640x480 session: extraction and
- * fit through the library (the extraction on every core, its default; the fit on one), and the eigcal-calibrate command with its defaults
- * (automatic degree, rejection, report off). The session is rendered by eigcal-synth. */
+ * fit through the library (the extraction on every core, its default; the fit on one), and
+ * the eigcal-calibrate command with its defaults (automatic degree, rejection, report off).
+ * The session is rendered by eigcal-synth. */
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
