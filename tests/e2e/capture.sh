@@ -48,11 +48,14 @@ n=$(check_session "$T/s1")
 grep -qx "image 640 480" "$T/s1/session.txt" || fail "bad image line"
 grep -q "display-to-camera latency: [0-9]* ms" "$T/out1.txt" || fail "no latency report"
 lat=$(sed -n 's/display-to-camera latency: \([0-9]*\) ms.*/\1/p' "$T/out1.txt")
-# 3 frames at 60 fps: the switch falls somewhere in a frame period, so 33..50 ms (+ slack
-# for a loaded machine). Under an emulator (EIGCAL_RUN) the tool runs several times slower
-# than the fake camera's clock and has measured 20 ms: there only the upper bound holds.
+# 3 frames at 60 fps: the first frame exposed 3 frame periods after the pan that shows it
+# comes 50..67 ms after it (the pan falls somewhere in a frame period); slack below for a
+# tool that reads its clock late on a loaded machine. (The fake camera's picture changes
+# when its pan ioctl returns: its own conversion of the picture, milliseconds and more under
+# load, once made this read 13-21 ms.) Under an emulator (EIGCAL_RUN) the tool runs several
+# times slower than the fake camera's clock: there only the upper bound holds.
 lo=25; [ -n "$RUN" ] && lo=1
-[ "$lat" -ge "$lo" ] && [ "$lat" -le 90 ] || fail "latency $lat ms, expected about 33-50"
+[ "$lat" -ge "$lo" ] && [ "$lat" -le 90 ] || fail "latency $lat ms, expected about 50-67"
 grep -q "^eigcal-capture: camera controls: exposure locked at [0-9]* x 100 us, exposure priority off, gain locked at 32, white balance locked at 4600 K" "$T/err1.txt" || fail "exposure not locked"
 grep -q "camera controls not locked" "$T/err1.txt" && fail "a control reported not locked"
 echo "closed-loop capture: $(( $(date +%s) - start )) s"

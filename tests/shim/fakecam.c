@@ -291,7 +291,11 @@ static unsigned field_get(uint32_t p, const struct fb_bitfield *b)
     return (unsigned)(((p >> b->offset) & m) * 255u / m);
 }
 
-/* A new picture appears on the screen: the visible area as grey. */
+/* A new picture appears on the screen: the visible area as grey. t < 0: when this returns
+ * (the time of a pan: the conversion here takes milliseconds, more on a loaded machine, and
+ * must not fall between the picture's time and the return of the program's ioctl, or the
+ * program's own clock reading after the pan would come that much late and its measured
+ * latency that much short). */
 static void fb_snapshot_of(const unsigned char *base, double t)
 {
     int x, y, Bpp = (int)fb.var.bits_per_pixel / 8;
@@ -326,7 +330,7 @@ static void fb_snapshot_of(const unsigned char *base, double t)
                     field_get(p, &fb.var.blue)];
         }
     }
-    v->t = t;
+    v->t = t < 0.0 ? now_s() : t;
     v->id = ++fb_ids;
     fb.head = (fb.head + 1) % NVERSIONS;
     if (fb.nv < NVERSIONS)
@@ -439,7 +443,7 @@ static int fb_ioctl(unsigned long req, void *arg)
         fb.var.xoffset = v->xoffset;
         fb.var.yoffset = v->yoffset;
         fb.pans++;
-        fb_snapshot(now_s());
+        fb_snapshot(-1.0);
         return 0;
     }
     case FBIO_WAITFORVSYNC:
@@ -1992,7 +1996,7 @@ void eigcal_fakecam_page_show(double t, const unsigned char *grey, int w, int h)
         return;
     for (i = 0; i < n; i++)
         v->grey[i] = lin[grey[i]];
-    v->t = t;
+    v->t = t < 0.0 ? now_s() : t;
     v->id = ++fb_ids;
     fb.head = (fb.head + 1) % NVERSIONS;
     if (fb.nv < NVERSIONS)
