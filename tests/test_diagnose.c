@@ -57,8 +57,8 @@ static int refit_robust(void *user, struct eigcal_lineset *sub, const struct eig
     if (rc) return rc;
     L = eigcal_lineset_view(sub);
     rc = eigcal_diag_consistency(out, &L, USE_STD, 0.0, &cs);
-    if (rc && rc != EIGCAL_ESINGULAR) return -1;
-    return eigcal_diag_robust_ortho(out, &L, &o, &cs, &res) == EIGCAL_OK ? 0 : -1;
+    if (rc && rc != -ERANGE) return -1; /* -ERANGE: a singular Hessian, the ratios filled */
+    return eigcal_diag_robust_ortho(out, &L, &o, &cs, &res) == 0 ? 0 : -1;
 }
 
 /* Synthetic lines of lens 0 with noise, skew and bow. */
@@ -303,10 +303,47 @@ static void test_coverage_of_the_data(void **state)
     (void)state;
     make_lines(0.0, 3, 0.0, -1, 0.0, &ls, &lens);
     L = eigcal_lineset_view(&ls);
-    assert_int_equal(eigcal_diag_coverage(&lens.model, &L, &lo, &hi), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_coverage(&lens.model, &L, &lo, &hi), 0);
     print_message("coverage %.3f..%.3f deg\n", lo * 180.0 / EIGCAL_PI, hi * 180.0 / EIGCAL_PI);
     assert_true(hi <= 95.0 * EIGCAL_PI / 180.0 + 1e-9 && hi > 90.0 * EIGCAL_PI / 180.0);
     assert_true(lo >= 0.0 && lo < 5.0 * EIGCAL_PI / 180.0);
+    eigcal_lineset_free(&ls);
+}
+
+/* The host convention (host/util/errors.h): negative errno values, never core codes. */
+static void test_errno_codes(void **state)
+{
+    struct tu_lens lens;
+    struct eigcal_lineset ls;
+    struct eigcal_model m, t;
+    struct eigcal_lm_report rep;
+    struct eigcal_lm_options o = eigcal_lm_options_default();
+    struct eigcal_consistency cs;
+    struct eigcal_ortho_result res;
+    struct eigcal_skew sk;
+    struct eigcal_lines L, none;
+    double lo, hi;
+    (void)state;
+    L = fitted_lines(0.3, 12, 0.0, -1, 0.0, &ls, &lens, &m, &rep);
+    none = L;
+    none.nlines = 0;
+    assert_int_equal(eigcal_diag_coverage(&m, &none, &lo, &hi), -EINVAL);
+    assert_int_equal(eigcal_diag_consistency(NULL, &L, USE_STD, 0.0, &cs), -EINVAL);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD & ~EIGCAL_USE_COLLINEAR, 0.0, &cs), -ENODATA);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), 0);
+    t = m;
+    assert_int_equal(eigcal_diag_fit_downweighted(&t, &L, &o, 0.0, 2.0, NULL), -EINVAL);
+    assert_int_equal(eigcal_diag_fit_downweighted(&t, &L, &o, cs.sigma, 0.5, NULL), -EINVAL);
+    o.use = USE_STD & ~EIGCAL_USE_ORTHO;
+    assert_int_equal(eigcal_diag_fit_skew(&t, &L, &o, cs.sigma, NULL, NULL), -EINVAL);
+    o = eigcal_lm_options_default();
+    assert_int_equal(eigcal_diag_bow(NULL, &L, &ls, USE_STD, 0.0, NULL), -EINVAL);
+    /* without pairs: no skew to measure (-ENODATA), and the robust treatment keeps the fit */
+    L.northo = 0;
+    assert_int_equal(eigcal_diag_skew(&m, &L, USE_STD, &sk, NULL), -ENODATA);
+    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), 0);
+    assert_int_equal(res.method, EIGCAL_ORTHO_PLAIN);
+    assert_memory_equal(&t, &m, sizeof t);
     eigcal_lineset_free(&ls);
 }
 
@@ -355,7 +392,7 @@ static void test_consistency_clean_near_one(void **state)
     struct eigcal_lines L;
     (void)state;
     L = fitted_lines(0.3, 11, 0.0, -1, 0.0, &ls, &lens, &m, &rep);
-    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.3, &cs), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.3, &cs), 0);
     assert_int_equal(cs.sigma_estimated, 0);
     print_message("clean: ratio J1 %.3f J2 %.3f J3 %.3f (dof %.0f %.0f %.0f, leverage %.2f %.2f %.2f)\n",
                   cs.ratio[0], cs.ratio[1], cs.ratio[2], cs.dof[0], cs.dof[1], cs.dof[2], cs.leverage[0],
@@ -373,14 +410,14 @@ static void test_consistency_clean_near_one(void **state)
         char msg[256];
         int i;
         for (i = 0; i < 3; i++) assert_int_equal(eigcal_diag_consistency_sentence(&cs, i, msg, sizeof msg), 0);
-        assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.1, &cl), EIGCAL_OK);
+        assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.1, &cl), 0);
         assert_near(cl.ratio[0], 9.0 * cs.ratio[0], 0.05 * cs.ratio[0]);
         assert_int_equal(eigcal_diag_consistency_sentence(&cl, 0, msg, sizeof msg), 1);
         assert_non_null(strstr(msg, "the lines are not straight: J1 is 9"));
         assert_int_equal(eigcal_diag_consistency_sentence(&cl, 1, msg, sizeof msg), 1);
         assert_non_null(strstr(msg, "the parallel families are not parallel: J2 is"));
     }
-    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &ce), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &ce), 0);
     assert_int_equal(ce.sigma_estimated, 1);
     assert_near(ce.sigma, 0.3, 0.015);
     assert_near(ce.ratio[0], 1.0, 1e-9);
@@ -442,10 +479,10 @@ static void test_skew_detected_and_downweighted(void **state)
     int p;
     (void)state;
     L = fitted_lines(0.3, 12, 0.2, -1, 0.0, &ls, &lens, &m, &rep);
-    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), 0);
     assert_true(cs.ratio[2] > 10.0);
     assert_true(cs.ratio[1] < 2.0); /* the parallel families are intact */
-    assert_int_equal(eigcal_diag_skew(&m, &L, USE_STD, &sk, pair), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_skew(&m, &L, USE_STD, &sk, pair), 0);
     print_message("skew: ratio3 %.1f skew %.4f +- %.4f deg, %d of %d same sign\n", sk.ratio3, sk.skew_deg,
                   sk.se_deg, sk.nsame_sign, sk.npairs);
     assert_int_equal(sk.npairs, 20);
@@ -459,14 +496,14 @@ static void test_skew_detected_and_downweighted(void **state)
      * not the noise, decides: the centre and r(theta) are pulled less */
     eigcal_lineset_free(&ls);
     L = fitted_lines(0.05, 12, 0.2, -1, 0.0, &ls, &lens, &m, &rep);
-    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), 0);
     {
         struct eigcal_lm_options o = eigcal_lm_options_default();
         struct eigcal_model ms = m;
         double dp, dr, ds, ep, er, es, skew;
         mr = m;
-        assert_int_equal(eigcal_diag_fit_downweighted(&mr, &L, &o, cs.sigma, cs.ratio[2], NULL), EIGCAL_OK);
-        assert_int_equal(eigcal_diag_fit_skew(&ms, &L, &o, cs.sigma, &skew, NULL), EIGCAL_OK);
+        assert_int_equal(eigcal_diag_fit_downweighted(&mr, &L, &o, cs.sigma, cs.ratio[2], NULL), 0);
+        assert_int_equal(eigcal_diag_fit_skew(&ms, &L, &o, cs.sigma, &skew, NULL), 0);
         dp = hypot(m.u0 - lens.model.u0, m.v0 - lens.model.v0);
         dr = hypot(mr.u0 - lens.model.u0, mr.v0 - lens.model.v0);
         ds = hypot(ms.u0 - lens.model.u0, ms.v0 - lens.model.v0);
@@ -480,7 +517,7 @@ static void test_skew_detected_and_downweighted(void **state)
         assert_true(ds < 0.5 * dp);
         assert_true(es < 0.5 * ep);
         assert_near(skew, 0.2, 0.01);
-        assert_int_equal(eigcal_diag_skew(&ms, &L, USE_STD, &sk, NULL), EIGCAL_OK);
+        assert_int_equal(eigcal_diag_skew(&ms, &L, USE_STD, &sk, NULL), 0);
         assert_near(sk.skew_deg, skew, 0.01);
         assert_int_equal(eigcal_diag_skew_sentence(&sk, msg, sizeof msg), 1);
         assert_non_null(strstr(msg, "the orthogonal pairs are not orthogonal: about 0.2 degrees of skew"));
@@ -488,7 +525,7 @@ static void test_skew_detected_and_downweighted(void **state)
     /* clean data: the skew is within its error and no sentence */
     eigcal_lineset_free(&ls);
     L = fitted_lines(0.3, 12, 0.0, -1, 0.0, &ls, &lens, &m, &rep);
-    assert_int_equal(eigcal_diag_skew(&m, &L, USE_STD, &sk, NULL), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_skew(&m, &L, USE_STD, &sk, NULL), 0);
     assert_true(fabs(sk.skew_deg) < 0.02);
     assert_int_equal(eigcal_diag_skew_sentence(&sk, msg, sizeof msg), 0);
     assert_string_equal(msg, "");
@@ -535,9 +572,9 @@ static void test_robust_ortho_default(void **state)
     struct eigcal_lm_options o = eigcal_lm_options_default();
     (void)state;
     L = fitted_lines(0.05, 12, 0.2, -1, 0.0, &ls, &lens, &m, &rep);
-    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), 0);
     t = m;
-    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), 0);
     print_message("common: method %d, skew %.4f, ratio3 %.1f -> %.2f\n", res.method, res.skew_deg, res.ratio3,
                   res.ratio3_skew);
     assert_int_equal(res.method, EIGCAL_ORTHO_SKEW);
@@ -547,9 +584,9 @@ static void test_robust_ortho_default(void **state)
     reverse_some(&ls, &mixed);
     L = eigcal_lineset_view(&mixed);
     fit_from(&mixed, &lens.model, USE_STD, &m, &rep);
-    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), 0);
     t = m;
-    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), 0);
     print_message("mixed signs: method %d, skew %.4f +- %.4f\n", res.method, res.skew_deg, res.se_deg);
     assert_int_equal(res.method, EIGCAL_ORTHO_DOWNWEIGHT);
     assert_true(hypot(t.u0 - lens.model.u0, t.v0 - lens.model.v0) < hypot(m.u0 - lens.model.u0, m.v0 - lens.model.v0));
@@ -557,9 +594,9 @@ static void test_robust_ortho_default(void **state)
     eigcal_lineset_free(&ls);
 
     L = fitted_lines(0.3, 12, 0.0, -1, 0.0, &ls, &lens, &m, &rep);
-    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), 0);
     t = m;
-    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_robust_ortho(&t, &L, &o, &cs, &res), 0);
     assert_int_equal(res.method, EIGCAL_ORTHO_PLAIN);
     assert_memory_equal(&t, &m, sizeof t);
     eigcal_lineset_free(&ls);
@@ -630,7 +667,7 @@ static void test_bow_found_in_one_position(void **state)
     /* exact lines first: the size of the rendered bow without noise is the reference */
     make_lines(0.0, 13, 0.0, 3, 0.0034, &ls, &lens);
     L = eigcal_lineset_view(&ls);
-    assert_int_equal(eigcal_diag_bow(&lens.model, &L, &ls, USE_STD, 0.3, &exact), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_bow(&lens.model, &L, &ls, USE_STD, 0.3, &exact), 0);
     assert_true(exact.worst_position >= 0);
     assert_int_equal(exact.positions[exact.worst_position].id, 3);
     {
@@ -644,7 +681,7 @@ static void test_bow_found_in_one_position(void **state)
     eigcal_lineset_free(&ls);
 
     L = fitted_lines(0.3, 13, 0.0, 3, 0.0034, &ls, &lens, &m, &rep);
-    assert_int_equal(eigcal_diag_bow(&m, &L, &ls, USE_STD, 0.0, &bow), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_bow(&m, &L, &ls, USE_STD, 0.0, &bow), 0);
     assert_int_equal(bow.npositions, 10);
     w = &bow.positions[bow.worst_position];
     print_message("noisy bow: position %d, %.4f +- %.4f px, rms %.4f, z %.1f\n", w->id, w->bow_px, w->se_px,
@@ -658,7 +695,7 @@ static void test_bow_found_in_one_position(void **state)
     assert_non_null(strstr(msg, "px: the target is not flat"));
     eigcal_diag_bow_free(&bow);
     /* without positions the worst group is named, and it is one of position 3's */
-    assert_int_equal(eigcal_diag_bow(&m, &L, NULL, USE_STD, 0.0, &bow), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_bow(&m, &L, NULL, USE_STD, 0.0, &bow), 0);
     assert_int_equal(bow.npositions, 0);
     assert_int_equal(eigcal_diag_bow_sentence(&bow, &ls, msg, sizeof msg), 1);
     {
@@ -673,7 +710,7 @@ static void test_bow_found_in_one_position(void **state)
     eigcal_lineset_free(&ls);
 
     L = fitted_lines(0.3, 13, 0.0, -1, 0.0, &ls, &lens, &m, &rep);
-    assert_int_equal(eigcal_diag_bow(&m, &L, &ls, USE_STD, 0.0, &bow), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_bow(&m, &L, &ls, USE_STD, 0.0, &bow), 0);
     w = &bow.positions[bow.worst_position];
     print_message("clean: worst position %d z %.2f\n", w->id, w->z);
     assert_true(w->z < EIGCAL_DIAG_BOW_Z);
@@ -712,14 +749,14 @@ static void test_fisheye1_real_board(void **state)
         assert_near(m.u0, 543.0, 1.0);
         assert_near(m.v0, 377.5, 1.0);
     }
-    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_consistency(&m, &L, USE_STD, 0.0, &cs), 0);
     print_message("fisheye1: sigma %.4f px; ratio J1 %.2f J2 %.2f J3 %.1f (expected %.1f %.1f %.1f)\n", cs.sigma,
                   cs.ratio[0], cs.ratio[1], cs.ratio[2], cs.expected[0], cs.expected[1], cs.expected[2]);
     assert_true(cs.ratio[2] > 50.0);
     assert_true(cs.ratio[1] < EIGCAL_DIAG_RATIO_WARN);
     assert_int_equal(eigcal_diag_consistency_sentence(&cs, 2, msg, sizeof msg), 1);
     print_message("fisheye1: %s\n", msg);
-    assert_int_equal(eigcal_diag_skew(&m, &L, USE_STD, &sk, NULL), EIGCAL_OK);
+    assert_int_equal(eigcal_diag_skew(&m, &L, USE_STD, &sk, NULL), 0);
     print_message("fisheye1: skew %.4f +- %.4f deg, %d of %d pairs same sign\n", sk.skew_deg, sk.se_deg,
                   sk.nsame_sign, sk.npairs);
     assert_near(fabs(sk.skew_deg), 0.17, 0.04);
@@ -730,16 +767,16 @@ static void test_fisheye1_real_board(void **state)
         /* down-weighting J3: the centre moves towards the free-board re-adjustment */
         struct eigcal_model mr = m;
         struct eigcal_lm_options o = eigcal_lm_options_default();
-        assert_int_equal(eigcal_diag_fit_downweighted(&mr, &L, &o, cs.sigma, cs.ratio[2], NULL), EIGCAL_OK);
+        assert_int_equal(eigcal_diag_fit_downweighted(&mr, &L, &o, cs.sigma, cs.ratio[2], NULL), 0);
         print_message("fisheye1: down-weighted centre %.3f %.3f (moved %.3f px)\n", mr.u0, mr.v0,
                       hypot(mr.u0 - m.u0, mr.v0 - m.v0));
         assert_true(hypot(mr.u0 - m.u0, mr.v0 - m.v0) > 0.2);
-        assert_int_equal(eigcal_diag_skew(&mr, &L, USE_STD, &sk, NULL), EIGCAL_OK);
+        assert_int_equal(eigcal_diag_skew(&mr, &L, USE_STD, &sk, NULL), 0);
         print_message("fisheye1: skew at the down-weighted fit %.4f +- %.4f deg\n", sk.skew_deg, sk.se_deg);
         {
             struct eigcal_ortho_result res;
             struct eigcal_model md = m;
-            assert_int_equal(eigcal_diag_robust_ortho(&md, &L, &o, &cs, &res), EIGCAL_OK);
+            assert_int_equal(eigcal_diag_robust_ortho(&md, &L, &o, &cs, &res), 0);
             print_message("fisheye1: default robust method %d: centre %.3f %.3f, skew %.4f +- %.4f deg, "
                           "J3 ratio %.1f -> %.2f\n", res.method, md.u0, md.v0, res.skew_deg, res.se_deg,
                           res.ratio3, res.ratio3_skew);
@@ -753,7 +790,7 @@ static void test_fisheye1_real_board(void **state)
         {
             double skew;
             int it;
-            assert_int_equal(eigcal_diag_fit_skew(&mr, &L, &o, cs.sigma, &skew, &it), EIGCAL_OK);
+            assert_int_equal(eigcal_diag_fit_skew(&mr, &L, &o, cs.sigma, &skew, &it), 0);
             print_message("fisheye1: common-skew fit: centre %.3f %.3f (moved %.3f px), skew %.4f deg, %d steps\n",
                           mr.u0, mr.v0, hypot(mr.u0 - m.u0, mr.v0 - m.v0), skew, it);
         }
@@ -776,7 +813,7 @@ static void test_fisheye1_real_board(void **state)
             struct eigcal_lm_options o = eigcal_lm_options_default();
             struct eigcal_ortho_result res;
             double rstd2, rsh2;
-            assert_int_equal(eigcal_diag_robust_ortho(&mr, &L, &o, &cs, &res), EIGCAL_OK);
+            assert_int_equal(eigcal_diag_robust_ortho(&mr, &L, &o, &cs, &res), 0);
             assert_int_equal(eigcal_diag_jackknife(&ls, &mr, EIGCAL_JK_AUTO, refit_robust, NULL, &th, 1, &jk, &rstd2,
                                                    &rsh2, err, sizeof err),
                              0);
@@ -789,7 +826,7 @@ static void test_fisheye1_real_board(void **state)
     }
     {
         struct eigcal_bow bow;
-        assert_int_equal(eigcal_diag_bow(&m, &L, &ls, USE_STD, cs.sigma, &bow), EIGCAL_OK);
+        assert_int_equal(eigcal_diag_bow(&m, &L, &ls, USE_STD, cs.sigma, &bow), 0);
         if (bow.worst_position >= 0) {
             const struct eigcal_bow_unit *w = &bow.positions[bow.worst_position];
             print_message("fisheye1: worst bow position %d: %.3f +- %.3f px, rms %.3f, z %.1f\n", w->id, w->bow_px,
@@ -809,6 +846,7 @@ int main(void)
         cmocka_unit_test(test_jackknife_units_and_subsets),
         cmocka_unit_test(test_jackknife_matches_spread_over_trials),
         cmocka_unit_test(test_coverage_of_the_data),
+        cmocka_unit_test(test_errno_codes),
         cmocka_unit_test(test_combine_and_band),
         cmocka_unit_test(test_consistency_clean_near_one),
         cmocka_unit_test(test_skew_detected_and_downweighted),

@@ -123,7 +123,7 @@ static void test_fit_kb_bad_input_refused(void **state)
     (void)state;
     make_calib(EIGCAL_PROJ_EQUIDISTANT, 300.0, NULL, 0);
     assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.5 * DEG, &fit, err, sizeof err),
-                     -EINVAL);
+                     -ENODATA);
     assert_non_null(strstr(err, "the Kannala-Brandt fit failed"));
     calib.model.f = -1.0;
     assert_int_equal(eigcal_export_fit_kb(&calib.model, 0.0, &fit, err, sizeof err), -EINVAL);

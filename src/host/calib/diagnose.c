@@ -8,6 +8,7 @@
 #include "eigcal/eig3.h"
 #include "eigcal/linalg.h"
 #include "host/calib/diagnose.h"
+#include "host/util/errors.h"
 
 #define DEG (180.0 / EIGCAL_PI)
 #define DNAN ((double)NAN)
@@ -270,8 +271,8 @@ double eigcal_diag_combine(double analytic, double resampled, int *disagree)
     return DNAN;
 }
 
-int eigcal_diag_coverage(const struct eigcal_model *m, const struct eigcal_lines *L, double *theta_min,
-                         double *theta_max)
+static int coverage_status(const struct eigcal_model *m, const struct eigcal_lines *L, double *theta_min,
+                           double *theta_max)
 {
     struct eigcal_line_stat *st;
     int k, rc;
@@ -333,8 +334,8 @@ static int weighted_view(const struct eigcal_model *m, const struct eigcal_lines
     return rc;
 }
 
-int eigcal_diag_consistency(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
-                            double sigma, struct eigcal_consistency *out)
+static int consistency_status(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
+                              double sigma, struct eigcal_consistency *out)
 {
     const int P = m ? m->degree + 3 : 0;
     const unsigned pix = use & EIGCAL_USE_PIXEL_WEIGHTS;
@@ -466,8 +467,8 @@ static int line_plane(const struct eigcal_model *m, const struct eigcal_lines *L
     return EIGCAL_OK;
 }
 
-int eigcal_diag_skew(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
-                     struct eigcal_skew *out, double *pair_deg)
+static int skew_status(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
+                       struct eigcal_skew *out, double *pair_deg)
 {
     const int pix = (use & EIGCAL_USE_PIXEL_WEIGHTS) != 0;
     struct eigcal_consistency cs;
@@ -479,7 +480,7 @@ int eigcal_diag_skew(const struct eigcal_model *m, const struct eigcal_lines *L,
     if (!m || !L || !out) return EIGCAL_EINVAL;
     memset(out, 0, sizeof *out);
     if (L->northo < 1 || !L->line_group) return EIGCAL_EDATA;
-    rc = eigcal_diag_consistency(m, L, use, 0.0, &cs);
+    rc = consistency_status(m, L, use, 0.0, &cs);
     if (rc && rc != EIGCAL_ESINGULAR) return rc;
     out->ratio3 = cs.ratio[2];
     lw = malloc(sizeof(double) * (size_t)L->nlines);
@@ -613,9 +614,9 @@ static int wbufs_alloc(struct wbufs *b, size_t nw, const struct eigcal_lines *L)
     return EIGCAL_ENOMEM;
 }
 
-int eigcal_diag_fit_downweighted(struct eigcal_model *m, const struct eigcal_lines *L,
-                                 const struct eigcal_lm_options *o, double sigma, double scale,
-                                 struct eigcal_lm_report *rep)
+static int fit_downweighted_status(struct eigcal_model *m, const struct eigcal_lines *L,
+                                   const struct eigcal_lm_options *o, double sigma, double scale,
+                                   struct eigcal_lm_report *rep)
 {
     struct eigcal_lm_options oo = *o;
     struct eigcal_lm_report r;
@@ -670,8 +671,8 @@ static int skew_total(const struct eigcal_model *m, const struct eigcal_lines *W
     return EIGCAL_OK;
 }
 
-int eigcal_diag_fit_skew(struct eigcal_model *m, const struct eigcal_lines *L,
-                         const struct eigcal_lm_options *o, double sigma, double *skew_deg, int *iterations)
+static int fit_skew_status(struct eigcal_model *m, const struct eigcal_lines *L,
+                           const struct eigcal_lm_options *o, double sigma, double *skew_deg, int *iterations)
 {
     const int P = m->degree + 3;
     const double s2 = sigma * sigma;
@@ -762,15 +763,15 @@ static int skew_ratio(const struct eigcal_model *m, const struct eigcal_lines *L
     rc = weighted_view(m, L, use, sigma * sigma, b.lw, b.ow, &W);
     if (rc == EIGCAL_OK)
         rc = eigcal_cost_skew_eval(m, &W, use, 1.0, 1, 0.0, &j3, NULL, NULL, NULL, b.work, b.nw);
-    if (rc == EIGCAL_OK) rc = eigcal_diag_skew(m, L, use, &sk, NULL);
+    if (rc == EIGCAL_OK) rc = skew_status(m, L, use, &sk, NULL);
     if (rc == EIGCAL_OK) *ratio = sk.npairs > 1 ? j3 / (double)(sk.npairs - 1) : 0.0;
     wbufs_free(&b);
     return rc;
 }
 
-int eigcal_diag_robust_ortho(struct eigcal_model *m, const struct eigcal_lines *L,
-                             const struct eigcal_lm_options *o, const struct eigcal_consistency *cs,
-                             struct eigcal_ortho_result *out)
+static int robust_ortho_status(struct eigcal_model *m, const struct eigcal_lines *L,
+                               const struct eigcal_lm_options *o, const struct eigcal_consistency *cs,
+                               struct eigcal_ortho_result *out)
 {
     struct eigcal_skew sk;
     struct eigcal_model t = *m;
@@ -778,13 +779,13 @@ int eigcal_diag_robust_ortho(struct eigcal_model *m, const struct eigcal_lines *
     memset(out, 0, sizeof *out);
     out->method = EIGCAL_ORTHO_PLAIN;
     out->ratio3 = cs->ratio[2];
-    rc = eigcal_diag_skew(m, L, o->use, &sk, NULL);
+    rc = skew_status(m, L, o->use, &sk, NULL);
     if (rc) return rc == EIGCAL_EDATA ? EIGCAL_OK : rc;
     out->skew_deg = sk.skew_deg;
     out->se_deg = sk.se_deg;
     if (!(cs->ratio[2] > EIGCAL_DIAG_RATIO_WARN)) return EIGCAL_OK;
     if (sk.npairs >= 3 && fabs(sk.skew_deg) > 3.0 * sk.se_deg && 5 * sk.nsame_sign >= 4 * sk.npairs) {
-        rc = eigcal_diag_fit_skew(&t, L, o, cs->sigma, NULL, NULL);
+        rc = fit_skew_status(&t, L, o, cs->sigma, NULL, NULL);
         if (rc == EIGCAL_OK) rc = skew_ratio(&t, L, o->use, cs->sigma, &out->ratio3_skew);
         if (rc == EIGCAL_OK && (out->ratio3_skew <= EIGCAL_DIAG_RATIO_WARN || out->ratio3_skew < 0.25 * cs->ratio[2])) {
             out->method = EIGCAL_ORTHO_SKEW;
@@ -792,12 +793,12 @@ int eigcal_diag_robust_ortho(struct eigcal_model *m, const struct eigcal_lines *
         }
         t = *m;
     }
-    rc = eigcal_diag_fit_downweighted(&t, L, o, cs->sigma, cs->ratio[2], NULL);
+    rc = fit_downweighted_status(&t, L, o, cs->sigma, cs->ratio[2], NULL);
     if (rc) return rc;
     out->method = EIGCAL_ORTHO_DOWNWEIGHT;
 measured:
     *m = t;
-    if (eigcal_diag_skew(m, L, o->use, &sk, NULL) == EIGCAL_OK) {
+    if (skew_status(m, L, o->use, &sk, NULL) == EIGCAL_OK) {
         out->skew_deg = sk.skew_deg;
         out->se_deg = sk.se_deg;
     }
@@ -847,8 +848,8 @@ static void pool_end(struct eigcal_bow_unit *u, double sw, double swc, double sq
     if (fabs(u->bow_px) / u->se_px > u->z) u->z = fabs(u->bow_px) / u->se_px;
 }
 
-int eigcal_diag_bow(const struct eigcal_model *m, const struct eigcal_lines *L,
-                    const struct eigcal_lineset *ls, unsigned use, double sigma, struct eigcal_bow *out)
+static int bow_status(const struct eigcal_model *m, const struct eigcal_lines *L,
+                      const struct eigcal_lineset *ls, unsigned use, double sigma, struct eigcal_bow *out)
 {
     const int pix = (use & EIGCAL_USE_PIXEL_WEIGHTS) != 0;
     double *lc = NULL, *lse = NULL, *t = NULL, *e = NULL, *acc = NULL;
@@ -861,7 +862,7 @@ int eigcal_diag_bow(const struct eigcal_model *m, const struct eigcal_lines *L,
     if (rc) return rc;
     if (!(sigma > 0.0)) {
         struct eigcal_consistency cs;
-        rc = eigcal_diag_consistency(m, L, use | EIGCAL_USE_COLLINEAR, 0.0, &cs);
+        rc = consistency_status(m, L, use | EIGCAL_USE_COLLINEAR, 0.0, &cs);
         if (rc && rc != EIGCAL_ESINGULAR) return rc;
         sigma = cs.sigma;
     }
@@ -1047,4 +1048,52 @@ int eigcal_diag_curved_sentence(const struct eigcal_bow *b, const struct eigcal_
              "screen",
              curved, bowed, worst);
     return 1;
+}
+
+/* ------------------------------------------------------------------ the host convention */
+
+/* The public checks: the core codes of the work above mapped once, at the boundary
+ * (host/util/errors.h: EIGCAL_ESINGULAR -ERANGE, EIGCAL_EDATA -ENODATA, EIGCAL_ENOCONV -ETIME). */
+int eigcal_diag_coverage(const struct eigcal_model *m, const struct eigcal_lines *L, double *theta_min,
+                         double *theta_max)
+{
+    return eigcal_host_errno(coverage_status(m, L, theta_min, theta_max));
+}
+
+int eigcal_diag_consistency(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
+                            double sigma, struct eigcal_consistency *out)
+{
+    return eigcal_host_errno(consistency_status(m, L, use, sigma, out));
+}
+
+int eigcal_diag_skew(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
+                     struct eigcal_skew *out, double *pair_deg)
+{
+    return eigcal_host_errno(skew_status(m, L, use, out, pair_deg));
+}
+
+int eigcal_diag_fit_downweighted(struct eigcal_model *m, const struct eigcal_lines *L,
+                                 const struct eigcal_lm_options *o, double sigma, double scale,
+                                 struct eigcal_lm_report *rep)
+{
+    return eigcal_host_errno(fit_downweighted_status(m, L, o, sigma, scale, rep));
+}
+
+int eigcal_diag_fit_skew(struct eigcal_model *m, const struct eigcal_lines *L,
+                         const struct eigcal_lm_options *o, double sigma, double *skew_deg, int *iterations)
+{
+    return eigcal_host_errno(fit_skew_status(m, L, o, sigma, skew_deg, iterations));
+}
+
+int eigcal_diag_robust_ortho(struct eigcal_model *m, const struct eigcal_lines *L,
+                             const struct eigcal_lm_options *o, const struct eigcal_consistency *cs,
+                             struct eigcal_ortho_result *out)
+{
+    return eigcal_host_errno(robust_ortho_status(m, L, o, cs, out));
+}
+
+int eigcal_diag_bow(const struct eigcal_model *m, const struct eigcal_lines *L,
+                    const struct eigcal_lineset *ls, unsigned use, double sigma, struct eigcal_bow *out)
+{
+    return eigcal_host_errno(bow_status(m, L, ls, use, sigma, out));
 }

@@ -72,8 +72,10 @@
  *   eigcal_diag_bow_sentence(&bow, &ls, msg, sizeof msg);     "the lines of position 3 bow ..."
  *   eigcal_diag_bow_free(&bow);
  *
- * Host code: may allocate. Functions returning int give 0 (EIGCAL_OK) or a negative
- * eigcal status, except those that take err: 0 or a negative errno with err filled.
+ * Host code: may allocate. Functions returning int give 0 or a negative errno
+ * (host/util/errors.h: a core status is mapped by eigcal_host_errno, so -EINVAL bad
+ * arguments or data, -ENOMEM, -EDOM a point off the lens's branch, -ERANGE a singular
+ * system, -ETIME no convergence, -ENODATA too few data); those that take err fill it.
  */
 #ifndef EIGCAL_HOST_DIAGNOSE_H
 #define EIGCAL_HOST_DIAGNOSE_H
@@ -151,8 +153,8 @@ int eigcal_diag_subset(const struct eigcal_lineset *ls, const int *unit_of_group
  * than EIGCAL_DIAG_DISAGREE. */
 double eigcal_diag_combine(double analytic, double resampled, int *disagree);
 
-/* Theta range (radians) covered by the data at model m (over all points). Returns 0 or an
- * eigcal status. */
+/* Theta range (radians) covered by the data at model m (over all points). Returns 0, -EINVAL
+ * (no lines, a bad model) or a negative errno. */
 int eigcal_diag_coverage(const struct eigcal_model *m, const struct eigcal_lines *L, double *theta_min,
                          double *theta_max);
 
@@ -183,8 +185,9 @@ struct eigcal_consistency {
 /* Consistency of each constraint at the fitted model m. L without weights (they are
  * computed here for sigma); use as in the fit (EIGCAL_USE_PIXEL_WEIGHTS for px). sigma: the
  * point noise if known (> 0), else 0 to estimate it as sqrt(J1 / (dof1 - leverage1)).
- * Returns EIGCAL_OK or an eigcal status (EIGCAL_ESINGULAR: the Hessian is singular; then
- * the leverages are taken as 0 and the ratios are still filled). */
+ * Returns 0, -ERANGE (the Hessian is singular; then the leverages are taken as 0 and the
+ * ratios are still filled), -ENODATA (no collinearity term, or no noise to measure) or a
+ * negative errno. */
 int eigcal_diag_consistency(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
                             double sigma, struct eigcal_consistency *out);
 
@@ -208,7 +211,8 @@ struct eigcal_skew {
 /* Skew of the orthogonal pairs at model m: per pair the angle between the two group
  * directions, each oriented along its lines' point order, minus 90 degrees; pair_deg
  * (northo, may be NULL) gets them (NaN for a pair without two directions). Also fills
- * ratio3. Returns EIGCAL_OK, EIGCAL_EDATA (no pair has two directions) or a status. */
+ * ratio3. Returns 0, -ENODATA (no pairs, or no pair has two directions) or a negative
+ * errno. */
 int eigcal_diag_skew(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
                      struct eigcal_skew *out, double *pair_deg);
 
@@ -221,7 +225,8 @@ int eigcal_diag_skew_sentence(const struct eigcal_skew *s, char *buf, size_t len
 /* Refit m (in place, at its degree) with J3 down-weighted by `scale` (>= 1; typically the
  * J3 ratio): statistical weights at sigma, gamma = (sigma^2, 1, scale), EIGCAL_WEIGHT_FIXED,
  * two rounds with the weights recomputed. o: the fit's options (use, thresholds). Returns
- * the status of eigcal_lm_fit; rep may be NULL. */
+ * 0, -ETIME (eigcal_lm_fit did not converge in the last round; m is its last iterate) or a
+ * negative errno (-EINVAL: sigma <= 0 or scale < 1); rep may be NULL. */
 int eigcal_diag_fit_downweighted(struct eigcal_model *m, const struct eigcal_lines *L,
                                  const struct eigcal_lm_options *o, double sigma, double scale,
                                  struct eigcal_lm_report *rep);
@@ -231,7 +236,8 @@ int eigcal_diag_fit_downweighted(struct eigcal_model *m, const struct eigcal_lin
  * sigma, two rounds with the weights recomputed, the damped Gauss-Newton step and the
  * stopping thresholds of eigcal_lm_fit (o: use must include EIGCAL_USE_ORTHO). skew_deg (may
  * be NULL): the common skew at the result, degrees (angle - 90, as eigcal_diag_skew);
- * iterations (may be NULL): steps taken. Returns EIGCAL_OK or an eigcal status. */
+ * iterations (may be NULL): steps taken. Returns 0 or a negative errno (-EINVAL: sigma <= 0
+ * or no EIGCAL_USE_ORTHO). */
 int eigcal_diag_fit_skew(struct eigcal_model *m, const struct eigcal_lines *L,
                          const struct eigcal_lm_options *o, double sigma, double *skew_deg, int *iterations);
 
@@ -253,8 +259,9 @@ struct eigcal_ortho_result {
 
 /* The default robust treatment of the orthogonal pairs described at the top: m (the plain
  * fit, changed in place unless the method is EIGCAL_ORTHO_PLAIN) is refitted by (a) or (b).
- * o: the fit's options. cs: eigcal_diag_consistency at the plain fit. Returns EIGCAL_OK or a
- * status (m unchanged then). */
+ * o: the fit's options. cs: eigcal_diag_consistency at the plain fit. Returns 0 (also without
+ * a measurable skew: then the method is EIGCAL_ORTHO_PLAIN) or a negative errno (m unchanged
+ * then; -ETIME when the down-weighted refit did not converge). */
 int eigcal_diag_robust_ortho(struct eigcal_model *m, const struct eigcal_lines *L,
                              const struct eigcal_lm_options *o, const struct eigcal_consistency *cs,
                              struct eigcal_ortho_result *out);
@@ -282,7 +289,7 @@ struct eigcal_bow {
 
 /* Bow of the lines at model m, noise sigma (px; <= 0: estimated from J1 as in
  * eigcal_diag_consistency). ls gives the positions (may be NULL: no per-position pooling).
- * use: EIGCAL_USE_PIXEL_WEIGHTS decides px (set it). Returns EIGCAL_OK or a status; free
+ * use: EIGCAL_USE_PIXEL_WEIGHTS decides px (set it). Returns 0 or a negative errno; free
  * with eigcal_diag_bow_free. */
 int eigcal_diag_bow(const struct eigcal_model *m, const struct eigcal_lines *L,
                     const struct eigcal_lineset *ls, unsigned use, double sigma, struct eigcal_bow *out);

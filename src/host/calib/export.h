@@ -79,8 +79,9 @@ double eigcal_kb_radius(const struct eigcal_kb_fit *fit, double theta);
 
 /* Fit the Kannala-Brandt model to m (see the top). covered_rad is the theta the calibration
  * data reached (radians); <= 0 or NaN means unknown (the lens limit is used). Returns 0,
- * or -EINVAL (a bad model, a usable range below 1 degree, NaN from the model or the fit) or
- * -EDOM (a singular fit), with err filled ("the Kannala-Brandt fit failed (REASON)"). */
+ * or -EINVAL (a bad model, NaN from the model or the fit), -ENODATA (a usable range below
+ * 1 degree) or -ERANGE (a singular fit), with err filled ("the Kannala-Brandt fit failed
+ * (REASON)"). */
 int eigcal_export_fit_kb(const struct eigcal_model *m, double covered_rad,
                          struct eigcal_kb_fit *fit, char *err, size_t errlen);
 

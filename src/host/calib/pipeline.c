@@ -686,14 +686,14 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
     r->plain_model = r->fit.model;
     r->ortho_method = EIGCAL_ORTHO_PLAIN;
     rc = eigcal_diag_consistency(&r->fit.model, &L, o->use, 0.0, cs);
-    if (rc != EIGCAL_OK && rc != EIGCAL_ESINGULAR) return 0; /* nothing to say */
+    if (rc != 0 && rc != -ERANGE) return 0; /* nothing to say (-ERANGE: a singular Hessian, ratios filled) */
     r->has_consistency = 1;
     inconsistent3 = (o->use & EIGCAL_USE_ORTHO) && cs->used[2] && cs->ratio[2] > EIGCAL_DIAG_RATIO_WARN;
     if (inconsistent3) {
         /* the practical floor: the RMS deviation of the pair angles from 90 degrees */
         double *dev = malloc(sizeof(double) * (size_t)(L.northo + 1)), ss = 0.0;
         int np = 0;
-        if (dev && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, dev) == EIGCAL_OK)
+        if (dev && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, dev) == 0)
             for (i = 0; i < L.northo; i++)
                 if (isfinite(dev[i])) ss += dev[i] * dev[i], np++;
         free(dev);
@@ -706,7 +706,7 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
         memset(&orr, 0, sizeof orr);
         if (po->robust_ortho == EIGCAL_PIPELINE_ORTHO_AUTO) {
             rc = eigcal_diag_robust_ortho(&m, &L, o, cs, &orr);
-            if (rc == EIGCAL_OK) r->ratio3_skew = orr.ratio3_skew;
+            if (rc == 0) r->ratio3_skew = orr.ratio3_skew;
         } else if (po->robust_ortho == EIGCAL_PIPELINE_ORTHO_SKEW) {
             rc = eigcal_diag_fit_skew(&m, &L, o, cs->sigma, NULL, NULL);
             orr.method = EIGCAL_ORTHO_SKEW;
@@ -714,7 +714,7 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
             rc = eigcal_diag_fit_downweighted(&m, &L, o, cs->sigma, cs->ratio[2] > 1.0 ? cs->ratio[2] : 1.0, NULL);
             orr.method = EIGCAL_ORTHO_DOWNWEIGHT;
         }
-        if (rc == EIGCAL_OK && eigcal_model_check(&m) == EIGCAL_OK) {
+        if (rc == 0 && eigcal_model_check(&m) == EIGCAL_OK) {
             r->fit.model = m;
             r->ortho_method = orr.method;
             if (orr.method != EIGCAL_ORTHO_PLAIN)
@@ -724,11 +724,11 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
         } else {
             warn(r, EIGCAL_PIPELINE_W_INCONSISTENT,
                  "the robust refit of the orthogonal pairs failed (%s): the plain fit is kept, and the orthogonality cost may pull the centre",
-                 eigcal_strerror(rc));
+                 rc < 0 ? strerror(-rc) : "the refitted model is invalid");
         }
     }
     /* the skew at the final model (the plain fit hides part of it in the lens) */
-    if ((o->use & EIGCAL_USE_ORTHO) && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, NULL) == EIGCAL_OK) {
+    if ((o->use & EIGCAL_USE_ORTHO) && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, NULL) == 0) {
         r->skew_deg = sk.skew_deg;
         r->skew_se_deg = sk.se_deg;
         sk.ratio3 = cs->ratio[2];
@@ -758,7 +758,7 @@ static void bow_step(const struct eigcal_lm_options *o, struct eigcal_pipeline_r
     struct eigcal_lines L = eigcal_lineset_view(&r->lines);
     char msg[EIGCAL_CALIB_WARNING_LEN];
     if (eigcal_diag_bow(&r->fit.model, &L, &r->lines, o->use, r->has_consistency ? r->consistency.sigma : 0.0,
-                        &r->bow) != EIGCAL_OK)
+                        &r->bow) != 0)
         return;
     r->has_bow = 1;
     {
@@ -812,8 +812,8 @@ static int jk_fit(void *user, struct eigcal_lineset *sub, const struct eigcal_mo
     L = eigcal_lineset_view(sub);
     if (x->method == EIGCAL_ORTHO_SKEW) rc = eigcal_diag_fit_skew(out, &L, x->o, x->sigma, NULL, NULL);
     else if (x->method == EIGCAL_ORTHO_DOWNWEIGHT) rc = eigcal_diag_fit_downweighted(out, &L, x->o, x->sigma, x->scale, NULL);
-    else rc = EIGCAL_OK;
-    return rc == EIGCAL_OK || rc == EIGCAL_ENOCONV ? 0 : -EINVAL;
+    else rc = 0;
+    return rc == 0 || rc == -ETIME ? 0 : -EINVAL; /* -ETIME: unconverged, kept as the core fit's ENOCONV */
 }
 
 /* The number of replicates the jackknife of ls would fit (positions, else pairs/groups). */

@@ -6,8 +6,10 @@
  *     -EINVAL  bad data or arguments: a malformed file, a value out of range, an
  *              inconsistent structure;
  *     -ENOMEM  a failed allocation;
- *     -EDOM    a point, angle or model outside the lens model's valid domain, or a numeric
- *              routine that found no answer (no convergence, a singular system);
+ *     -EDOM    a point, angle or model outside the lens model's valid domain;
+ *     -ERANGE  a singular system (a matrix that is not positive definite);
+ *     -ETIME   an iteration that did not converge in the iterations allowed;
+ *     -ENODATA too few points, lines or groups for what was asked;
  *     -ENOENT, -EACCES, -EISDIR, -EIO, ...  what the system call said (its own -errno;
  *              -EIO when the C library gives no errno, e.g. a short fwrite).
  *   Never -1 (strerror would read it as EPERM) and never a core EIGCAL_E* code.
@@ -32,19 +34,31 @@
 
 #include "eigcal/status.h"
 
-/* The host code of a core status: 0 for EIGCAL_OK (and any non-negative value, unchanged),
- * -ENOMEM for EIGCAL_ENOMEM, -EDOM for EIGCAL_EDOMAIN, EIGCAL_ESINGULAR and EIGCAL_ENOCONV,
- * -EINVAL for every other code (bad arguments, non-finite values, too few data, a wrong
- * table layout). */
+/* The host code of a core status, one case per enum eigcal_status value:
+ *   EIGCAL_OK 0 (and any non-negative value, unchanged)   EIGCAL_ENOMEM     -ENOMEM
+ *   EIGCAL_EINVAL     -EINVAL                               EIGCAL_ESINGULAR  -ERANGE
+ *   EIGCAL_ENONFINITE -EINVAL (bad data)                    EIGCAL_ENOCONV    -ETIME
+ *   EIGCAL_EDOMAIN    -EDOM                                 EIGCAL_EDATA      -ENODATA
+ *   EIGCAL_EFORMAT    -EINVAL (a wrong table layout)        any other negative -EINVAL
+ * The codes a caller may treat apart (a singular Hessian whose results are still filled in,
+ * an unconverged but usable fit, too few data) stay distinct. */
 static inline int eigcal_host_errno(int status)
 {
     switch (status) {
     case EIGCAL_ENOMEM:
         return -ENOMEM;
     case EIGCAL_EDOMAIN:
-    case EIGCAL_ESINGULAR:
-    case EIGCAL_ENOCONV:
         return -EDOM;
+    case EIGCAL_ESINGULAR:
+        return -ERANGE;
+    case EIGCAL_ENOCONV:
+        return -ETIME;
+    case EIGCAL_EDATA:
+        return -ENODATA;
+    case EIGCAL_EINVAL:
+    case EIGCAL_ENONFINITE:
+    case EIGCAL_EFORMAT:
+        return -EINVAL;
     default:
         return status >= 0 ? status : -EINVAL;
     }
