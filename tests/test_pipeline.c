@@ -239,7 +239,7 @@ static void test_uncertainty_from_fit(void **state)
     assert_true(pc.r.has_cov);
     assert_non_null(pc.r.fit.line_weight);
     assert_non_null(pc.r.fit.ortho_weight);
-    assert_int_equal(eigcal_pipeline_uncertainty(&pc.r.lines, &pc.r.fit, &pc.o, cov, sd), EIGCAL_OK);
+    assert_int_equal(eigcal_pipeline_uncertainty(&pc.r.lines, &pc.r.fit, &pc.o, cov, sd), 0);
     for (k = 0; k < P; k++) {
         assert_near(sd[k], pc.r.std[k], 1e-12 * fabs(pc.r.std[k]));
         assert_true(sd[k] > 0.0);
@@ -254,12 +254,12 @@ static void test_uncertainty_from_fit(void **state)
     bare = pc.r.fit;
     bare.line_weight = bare.ortho_weight = NULL;
     k = eigcal_pipeline_uncertainty(&pc.r.lines, &bare, &pc.o, cov, sd);
-    assert_true(k != EIGCAL_OK || fabs(sd[2] - pc.r.std[2]) > 1e-6 * pc.r.std[2]);
+    assert_true(k != 0 || fabs(sd[2] - pc.r.std[2]) > 1e-6 * pc.r.std[2]);
 
     /* a refit of the result on its own lines stays there and brings its own weights */
     {
         struct eigcal_pipeline_fit again;
-        assert_int_equal(eigcal_pipeline_refit(&pc.r.lines, &pc.r.model, pc.r.model.degree, &pc.o, &again), EIGCAL_OK);
+        assert_int_equal(eigcal_pipeline_refit(&pc.r.lines, &pc.r.model, pc.r.model.degree, &pc.o, &again), 0);
         assert_near(again.model.f, pc.r.model.f, 1e-3);
         assert_near(again.model.u0, pc.r.model.u0, 1e-3);
         assert_non_null(again.line_weight);

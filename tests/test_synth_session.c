@@ -35,14 +35,14 @@ static void test_synth_circle_lens_rim(void **state)
     (void)state;
     for (k = 0; k < 3; k++) {
         double t = 0.5 * 190.0 * EIGCAL_PI / 180.0, X[3] = {sin(t), 0.0, cos(t)}, x, y;
-        assert_int_equal(eigcal_synth_circle_lens(projs[k], 190.0, 640, 480, &m), EIGCAL_OK);
+        assert_int_equal(eigcal_synth_circle_lens(projs[k], 190.0, 640, 480, &m), 0);
         assert_int_equal(eigcal_model_project(&m, X, &x, &y), EIGCAL_OK);
         assert_true(fabs(hypot(x - m.u0, y - m.v0) - 0.95 * 240.0) < 1e-9);
         assert_true(fabs(m.u0 - 319.5) < 1e-12 && fabs(m.v0 - 239.5) < 1e-12);
     }
     /* a perspective base cannot reach 95 degrees */
     assert_int_equal(eigcal_synth_circle_lens(EIGCAL_PROJ_PERSPECTIVE, 190.0, 640, 480, &m),
-                     EIGCAL_EINVAL);
+                     -EINVAL);
 }
 
 /* The default lens scales with the width: f and the offset of the centre. */
@@ -50,8 +50,8 @@ static void test_synth_default_lens_scales(void **state)
 {
     struct eigcal_model a, b;
     (void)state;
-    assert_int_equal(eigcal_synth_default_lens(640, 480, &a), EIGCAL_OK);
-    assert_int_equal(eigcal_synth_default_lens(1280, 960, &b), EIGCAL_OK);
+    assert_int_equal(eigcal_synth_default_lens(640, 480, &a), 0);
+    assert_int_equal(eigcal_synth_default_lens(1280, 960, &b), 0);
     assert_true(fabs(a.f - 150.0) < 1e-12 && fabs(b.f - 300.0) < 1e-12);
     assert_true(fabs(a.u0 - 321.3) < 1e-12 && fabs(a.v0 - 238.2) < 1e-12);
     assert_true(fabs((b.u0 - 639.5) - 2.0 * (a.u0 - 319.5)) < 1e-12);
@@ -83,7 +83,7 @@ static void test_synth_session_write_refuse_force(void **state)
     tu_make_tmpdir(dir, sizeof dir, "synth");
     snprintf(out, sizeof out, "%s/s", dir);
     small_options(&o);
-    assert_int_equal(eigcal_synth_default_lens(80, 60, &lens), EIGCAL_OK);
+    assert_int_equal(eigcal_synth_default_lens(80, 60, &lens), 0);
     assert_int_equal(eigcal_synth_session_write(out, &lens, 80, 60, &o, &res, err, sizeof err), 0);
     assert_int_equal(res.frames, 6); /* white, black, one stripe frame at 2 positions */
     assert_true(res.theta_deg > 90.0);

@@ -225,12 +225,12 @@ static int make_lens(struct request *q, struct eigcal_synth_options *o, struct e
         if (q->fov > lim || (proj == EIGCAL_PROJ_PERSPECTIVE && q->fov >= lim))
             return eigcal_cli_usage_errorf(TOOL, "--circle-fov too wide for base %s", q->base);
         o->render.max_theta_deg = 0.5 * q->fov;
-        if (eigcal_synth_circle_lens(proj, q->fov, q->width, q->height, lens) != EIGCAL_OK) {
+        if (eigcal_synth_circle_lens(proj, q->fov, q->width, q->height, lens) != 0) {
             fprintf(stderr, TOOL ": error: cannot make a %s lens of %g degrees\n", q->base,
                     q->fov);
             return 2;
         }
-    } else if (eigcal_synth_default_lens(q->width, q->height, lens) != EIGCAL_OK) {
+    } else if (eigcal_synth_default_lens(q->width, q->height, lens) != 0) {
         fprintf(stderr, TOOL ": error: the default lens is invalid (a bug)\n");
         return 1;
     }

@@ -14,6 +14,7 @@
 #include "host/calib/residuals.h"
 #include "host/extract/extract.h"
 #include "host/util/atomic.h"
+#include "host/util/errors.h"
 
 
 struct eigcal_pipeline_options eigcal_pipeline_options_default(void)
@@ -196,7 +197,7 @@ int eigcal_pipeline_refit(const struct eigcal_lineset *ls, const struct eigcal_m
 {
     struct eigcal_lm_options lo = eigcal_pipeline_lm_options(o);
     memset(out, 0, sizeof *out);
-    return fit(ls, start, degree, &lo, out);
+    return eigcal_host_errno(fit(ls, start, degree, &lo, out));
 }
 
 int eigcal_pipeline_uncertainty(const struct eigcal_lineset *ls, const struct eigcal_pipeline_fit *f,
@@ -207,10 +208,10 @@ int eigcal_pipeline_uncertainty(const struct eigcal_lineset *ls, const struct ei
     size_t n = eigcal_lm_work_doubles(f->model.degree + 3, L.nlines);
     double *work = malloc(n * sizeof *work);
     int rc;
-    if (!work) return EIGCAL_ENOMEM;
+    if (!work) return -ENOMEM;
     rc = eigcal_uncertainty(&f->model, &L, &lo, &f->rep, cov, std, work, n);
     free(work);
-    return rc;
+    return eigcal_host_errno(rc);
 }
 
 int eigcal_pipeline_load(const char *input, const struct eigcal_pipeline_options *o,
@@ -475,7 +476,7 @@ static int describe(const struct eigcal_pipeline_options *po, const struct eigca
         free(pt);
         return fail(r, EIGCAL_PIPELINE_ENOMEM, "out of memory");
     }
-    r->has_cov = eigcal_pipeline_uncertainty(&r->lines, &r->fit, po, r->cov, r->std) == EIGCAL_OK;
+    r->has_cov = eigcal_pipeline_uncertainty(&r->lines, &r->fit, po, r->cov, r->std) == 0;
     if (!r->has_cov) {
         for (i = 0; i < P * P; i++) r->cov[i] = NAN;
         for (i = 0; i < P; i++) r->std[i] = NAN;
@@ -808,7 +809,7 @@ static int jk_fit(void *user, struct eigcal_lineset *sub, const struct eigcal_mo
     rc = eigcal_pipeline_refit(sub, start, start->degree, x->po, &f);
     *out = f.model;
     eigcal_pipeline_fit_free(&f);
-    if (rc != EIGCAL_OK && rc != EIGCAL_ENOCONV) return -EINVAL;
+    if (rc != 0 && rc != -ETIME) return -EINVAL; /* -ETIME: unconverged, used as is */
     L = eigcal_lineset_view(sub);
     if (x->method == EIGCAL_ORTHO_SKEW) rc = eigcal_diag_fit_skew(out, &L, x->o, x->sigma, NULL, NULL);
     else if (x->method == EIGCAL_ORTHO_DOWNWEIGHT) rc = eigcal_diag_fit_downweighted(out, &L, x->o, x->sigma, x->scale, NULL);

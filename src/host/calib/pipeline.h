@@ -307,8 +307,9 @@ void eigcal_pipeline_result_free(struct eigcal_pipeline_result *r);
 /* One fit as the pipeline runs it (eigcal_calibrate with the LM options for o, from start
  * to `degree`, keeping the statistical weights of its last round): for refits on subsets
  * of the lines (resampling), started from r->model at r->model.degree. out is initialised
- * here; free it with eigcal_pipeline_fit_free. Returns eigcal_calibrate's status (also in
- * out->rc). */
+ * here; free it with eigcal_pipeline_fit_free. Returns 0 or the negative errno of
+ * eigcal_calibrate's status (host/util/errors.h: -ETIME did not converge, the model usable;
+ * -ENOMEM; ...); out->rc keeps the core status itself. */
 int eigcal_pipeline_refit(const struct eigcal_lineset *ls, const struct eigcal_model *start, int degree,
                           const struct eigcal_pipeline_options *o, struct eigcal_pipeline_fit *out);
 void eigcal_pipeline_fit_free(struct eigcal_pipeline_fit *f);
@@ -319,8 +320,8 @@ struct eigcal_lines eigcal_pipeline_fit_lines(const struct eigcal_lineset *ls,
                                               const struct eigcal_pipeline_fit *f);
 
 /* The covariance (P x P) and std (P, may be NULL) of fit f on ls, with the LM options the
- * pipeline used for o (eigcal_uncertainty on eigcal_pipeline_fit_lines). Returns an
- * EIGCAL_ status (EIGCAL_ESINGULAR: the data do not determine every parameter). */
+ * pipeline used for o (eigcal_uncertainty on eigcal_pipeline_fit_lines). Returns 0 or a
+ * negative errno (-ERANGE: the data do not determine every parameter; -ENOMEM). */
 int eigcal_pipeline_uncertainty(const struct eigcal_lineset *ls, const struct eigcal_pipeline_fit *f,
                                 const struct eigcal_pipeline_options *o, double *cov, double *std);
 

@@ -292,8 +292,8 @@ int eigcal_capture_advise(const struct eigcal_lineset *ls, double fov,
     F = &r->fit;
     memcpy(cov0, r->cov, sizeof cov0);
     if (r->fit.model.degree < EIGCAL_ADVISE_DEGREE &&
-        eigcal_pipeline_refit(&r->lines, &r->fit.model, EIGCAL_ADVISE_DEGREE, &po, &fk) == EIGCAL_OK &&
-        eigcal_pipeline_uncertainty(&r->lines, &fk, &po, cov, NULL) == EIGCAL_OK) {
+        eigcal_pipeline_refit(&r->lines, &r->fit.model, EIGCAL_ADVISE_DEGREE, &po, &fk) == 0 &&
+        eigcal_pipeline_uncertainty(&r->lines, &fk, &po, cov, NULL) == 0) {
         F = &fk;
         memcpy(cov0, cov, sizeof cov0);
     }
@@ -336,7 +336,7 @@ int eigcal_capture_advise(const struct eigcal_lineset *ls, double fov,
                  extend_weights(F, r->lines.nlines, r->lines.northo, &aug, &fa) == 0;
             /* Keep the current residual variance: the candidate's lines are exact through
              * the fit, so J stays and only the degrees of freedom grow; undo that. */
-            if (ok && eigcal_pipeline_uncertainty(&aug, &fa, &po, cov, NULL) == EIGCAL_OK &&
+            if (ok && eigcal_pipeline_uncertainty(&aug, &fa, &po, cov, NULL) == 0 &&
                 (dof_aug = dof_total(&aug, &fa, po.use) - P) > 0.0 && dof_now > 0.0) {
                 for (int k = 0; k < P * P; k++)
                     cov[k] *= dof_aug / dof_now;

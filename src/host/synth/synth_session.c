@@ -5,6 +5,7 @@
 #include "host/io/png_io.h"
 #include "host/io/session.h"
 #include "host/util/cli.h"
+#include "host/util/errors.h"
 
 #include <dirent.h>
 #include <errno.h>
@@ -37,11 +38,11 @@ int eigcal_synth_default_lens(int width, int height, struct eigcal_model *m)
                                (height - 1) / 2.0 - 1.3 * s, 150.0 * s);
 
     if (rc != EIGCAL_OK)
-        return rc;
+        return eigcal_host_errno(rc);
     rc = eigcal_model_set_degree(m, 2);
     m->a[0] = -0.01;
     m->a[1] = 0.002;
-    return rc != EIGCAL_OK ? rc : eigcal_model_check(m);
+    return eigcal_host_errno(rc != EIGCAL_OK ? rc : eigcal_model_check(m));
 }
 
 int eigcal_synth_circle_lens(int proj, double fov_deg, int width, int height,
@@ -51,9 +52,9 @@ int eigcal_synth_circle_lens(int proj, double fov_deg, int width, int height,
     double h = eigcal_projection_h(proj, 0.5 * fov_deg * EIGCAL_PI / 180.0);
 
     if (!(h > 0.0) || !isfinite(h))
-        return EIGCAL_EINVAL;
-    return eigcal_model_init(m, proj, eigcal_model_default_f0(width, height), (width - 1) / 2.0,
-                             (height - 1) / 2.0, R / h);
+        return -EINVAL;
+    return eigcal_host_errno(eigcal_model_init(m, proj, eigcal_model_default_f0(width, height),
+                                               (width - 1) / 2.0, (height - 1) / 2.0, R / h));
 }
 
 int eigcal_synth_check_angles(const double *angles, int n, char *err, size_t errlen)

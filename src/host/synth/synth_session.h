@@ -49,12 +49,12 @@ void eigcal_synth_options_default(struct eigcal_synth_options *o);
 
 /* The default lens of eigcal-synth, scaled from its 640x480 design by the width:
  * stereographic, f0 = f = 150 s, centre 1.8 s right of and 1.3 s above the image centre,
- * a = [-0.01, 0.002]. Returns EIGCAL_OK or a core status. */
+ * a = [-0.01, 0.002]. Returns 0 or a negative errno (-EINVAL: a bad size). */
 int eigcal_synth_default_lens(int width, int height, struct eigcal_model *m);
 
 /* A degree-0 circular fisheye of base projection proj whose image circle (95% of the shorter
- * side) spans fov_deg degrees, centred. Returns EIGCAL_OK, or EIGCAL_EINVAL when the base
- * cannot reach half of fov_deg. */
+ * side) spans fov_deg degrees, centred. Returns 0, or -EINVAL when the base
+ * cannot reach half of fov_deg (or a bad size). */
 int eigcal_synth_circle_lens(int proj, double fov_deg, int width, int height,
                              struct eigcal_model *m);
 
