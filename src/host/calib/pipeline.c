@@ -14,6 +14,7 @@
 #include "host/calib/residuals.h"
 #include "host/extract/extract.h"
 #include "host/util/atomic.h"
+#include "host/util/errors.h"
 
 
 struct eigcal_pipeline_options eigcal_pipeline_options_default(void)
@@ -196,7 +197,7 @@ int eigcal_pipeline_refit(const struct eigcal_lineset *ls, const struct eigcal_m
 {
     struct eigcal_lm_options lo = eigcal_pipeline_lm_options(o);
     memset(out, 0, sizeof *out);
-    return fit(ls, start, degree, &lo, out);
+    return eigcal_host_errno(fit(ls, start, degree, &lo, out));
 }
 
 int eigcal_pipeline_uncertainty(const struct eigcal_lineset *ls, const struct eigcal_pipeline_fit *f,
@@ -207,10 +208,10 @@ int eigcal_pipeline_uncertainty(const struct eigcal_lineset *ls, const struct ei
     size_t n = eigcal_lm_work_doubles(f->model.degree + 3, L.nlines);
     double *work = malloc(n * sizeof *work);
     int rc;
-    if (!work) return EIGCAL_ENOMEM;
+    if (!work) return -ENOMEM;
     rc = eigcal_uncertainty(&f->model, &L, &lo, &f->rep, cov, std, work, n);
     free(work);
-    return rc;
+    return eigcal_host_errno(rc);
 }
 
 int eigcal_pipeline_load(const char *input, const struct eigcal_pipeline_options *o,
@@ -475,7 +476,7 @@ static int describe(const struct eigcal_pipeline_options *po, const struct eigca
         free(pt);
         return fail(r, EIGCAL_PIPELINE_ENOMEM, "out of memory");
     }
-    r->has_cov = eigcal_pipeline_uncertainty(&r->lines, &r->fit, po, r->cov, r->std) == EIGCAL_OK;
+    r->has_cov = eigcal_pipeline_uncertainty(&r->lines, &r->fit, po, r->cov, r->std) == 0;
     if (!r->has_cov) {
         for (i = 0; i < P * P; i++) r->cov[i] = NAN;
         for (i = 0; i < P; i++) r->std[i] = NAN;
@@ -686,14 +687,14 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
     r->plain_model = r->fit.model;
     r->ortho_method = EIGCAL_ORTHO_PLAIN;
     rc = eigcal_diag_consistency(&r->fit.model, &L, o->use, 0.0, cs);
-    if (rc != EIGCAL_OK && rc != EIGCAL_ESINGULAR) return 0; /* nothing to say */
+    if (rc != 0 && rc != -ERANGE) return 0; /* nothing to say (-ERANGE: a singular Hessian, ratios filled) */
     r->has_consistency = 1;
     inconsistent3 = (o->use & EIGCAL_USE_ORTHO) && cs->used[2] && cs->ratio[2] > EIGCAL_DIAG_RATIO_WARN;
     if (inconsistent3) {
         /* the practical floor: the RMS deviation of the pair angles from 90 degrees */
         double *dev = malloc(sizeof(double) * (size_t)(L.northo + 1)), ss = 0.0;
         int np = 0;
-        if (dev && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, dev) == EIGCAL_OK)
+        if (dev && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, dev) == 0)
             for (i = 0; i < L.northo; i++)
                 if (isfinite(dev[i])) ss += dev[i] * dev[i], np++;
         free(dev);
@@ -706,7 +707,7 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
         memset(&orr, 0, sizeof orr);
         if (po->robust_ortho == EIGCAL_PIPELINE_ORTHO_AUTO) {
             rc = eigcal_diag_robust_ortho(&m, &L, o, cs, &orr);
-            if (rc == EIGCAL_OK) r->ratio3_skew = orr.ratio3_skew;
+            if (rc == 0) r->ratio3_skew = orr.ratio3_skew;
         } else if (po->robust_ortho == EIGCAL_PIPELINE_ORTHO_SKEW) {
             rc = eigcal_diag_fit_skew(&m, &L, o, cs->sigma, NULL, NULL);
             orr.method = EIGCAL_ORTHO_SKEW;
@@ -714,7 +715,7 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
             rc = eigcal_diag_fit_downweighted(&m, &L, o, cs->sigma, cs->ratio[2] > 1.0 ? cs->ratio[2] : 1.0, NULL);
             orr.method = EIGCAL_ORTHO_DOWNWEIGHT;
         }
-        if (rc == EIGCAL_OK && eigcal_model_check(&m) == EIGCAL_OK) {
+        if (rc == 0 && eigcal_model_check(&m) == EIGCAL_OK) {
             r->fit.model = m;
             r->ortho_method = orr.method;
             if (orr.method != EIGCAL_ORTHO_PLAIN)
@@ -724,11 +725,11 @@ static int ortho_step(const struct eigcal_pipeline_options *po, const struct eig
         } else {
             warn(r, EIGCAL_PIPELINE_W_INCONSISTENT,
                  "the robust refit of the orthogonal pairs failed (%s): the plain fit is kept, and the orthogonality cost may pull the centre",
-                 eigcal_strerror(rc));
+                 rc < 0 ? strerror(-rc) : "the refitted model is invalid");
         }
     }
     /* the skew at the final model (the plain fit hides part of it in the lens) */
-    if ((o->use & EIGCAL_USE_ORTHO) && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, NULL) == EIGCAL_OK) {
+    if ((o->use & EIGCAL_USE_ORTHO) && eigcal_diag_skew(&r->fit.model, &L, o->use, &sk, NULL) == 0) {
         r->skew_deg = sk.skew_deg;
         r->skew_se_deg = sk.se_deg;
         sk.ratio3 = cs->ratio[2];
@@ -758,7 +759,7 @@ static void bow_step(const struct eigcal_lm_options *o, struct eigcal_pipeline_r
     struct eigcal_lines L = eigcal_lineset_view(&r->lines);
     char msg[EIGCAL_CALIB_WARNING_LEN];
     if (eigcal_diag_bow(&r->fit.model, &L, &r->lines, o->use, r->has_consistency ? r->consistency.sigma : 0.0,
-                        &r->bow) != EIGCAL_OK)
+                        &r->bow) != 0)
         return;
     r->has_bow = 1;
     {
@@ -808,12 +809,12 @@ static int jk_fit(void *user, struct eigcal_lineset *sub, const struct eigcal_mo
     rc = eigcal_pipeline_refit(sub, start, start->degree, x->po, &f);
     *out = f.model;
     eigcal_pipeline_fit_free(&f);
-    if (rc != EIGCAL_OK && rc != EIGCAL_ENOCONV) return -EINVAL;
+    if (rc != 0 && rc != -ETIME) return -EINVAL; /* -ETIME: unconverged, used as is */
     L = eigcal_lineset_view(sub);
     if (x->method == EIGCAL_ORTHO_SKEW) rc = eigcal_diag_fit_skew(out, &L, x->o, x->sigma, NULL, NULL);
     else if (x->method == EIGCAL_ORTHO_DOWNWEIGHT) rc = eigcal_diag_fit_downweighted(out, &L, x->o, x->sigma, x->scale, NULL);
-    else rc = EIGCAL_OK;
-    return rc == EIGCAL_OK || rc == EIGCAL_ENOCONV ? 0 : -EINVAL;
+    else rc = 0;
+    return rc == 0 || rc == -ETIME ? 0 : -EINVAL; /* -ETIME: unconverged, kept as the core fit's ENOCONV */
 }
 
 /* The number of replicates the jackknife of ls would fit (positions, else pairs/groups). */
