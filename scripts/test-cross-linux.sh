@@ -27,6 +27,11 @@
 #      after this stage (CI: the capture run under qemu does not pass reliably yet).
 set -eu
 cd "$(dirname "$0")/.."
+# Debian 12's qemu-user cannot run a guest's pthread_create (qemu-aarch64 hangs in it,
+# qemu-arm crashes: even a five-line program), so the tools extract with one thread here
+# (EIGCAL_JOBS, read by the extraction; the output is the same for every thread count). The
+# threaded extraction itself is tested natively (test_extract: 1, 2 and 5 threads).
+export EIGCAL_JOBS=1
 [ $# -gt 0 ] || set -- aarch64 armhf
 OUT=${EIGCAL_CROSS_OUT:-build/cross-linux} # (one per run: the two can run side by side)
 rm -rf "$OUT"

@@ -1173,6 +1173,25 @@ static void test_extract_missing_session_is_an_error(void **state)
     tu_remove_tree(dir);
 }
 
+/* The default thread count: EIGCAL_JOBS when it is a whole number 1..1024, else the
+ * online cores (junk, 0 and out-of-range values are ignored). */
+static void test_extract_default_jobs_from_environment(void **state)
+{
+    (void)state;
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    assert_int_equal(setenv("EIGCAL_JOBS", "3", 1), 0);
+    assert_int_equal(eigcal_extract_default_jobs(), 3);
+    assert_int_equal(setenv("EIGCAL_JOBS", "1", 1), 0);
+    assert_int_equal(eigcal_extract_default_jobs(), 1);
+    static const char *junk[] = {"0", "-2", "2x", "", "5000"};
+    for (int i = 0; i < 5; i++) {
+        assert_int_equal(setenv("EIGCAL_JOBS", junk[i], 1), 0);
+        assert_int_equal(eigcal_extract_default_jobs(), cores);
+    }
+    assert_int_equal(unsetenv("EIGCAL_JOBS"), 0);
+    assert_int_equal(eigcal_extract_default_jobs(), cores);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -1197,6 +1216,7 @@ int main(void)
         cmocka_unit_test(test_extract_bad_frames_named),
         cmocka_unit_test(test_extract_no_lines_is_an_error),
         cmocka_unit_test(test_extract_missing_session_is_an_error),
+        cmocka_unit_test(test_extract_default_jobs_from_environment),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1424,10 +1424,22 @@ static void *session_worker(void *arg)
     return NULL;
 }
 
-/* The threads a session uses: o->jobs, or all online cores; at most one per position. */
+long eigcal_extract_default_jobs(void)
+{
+    const char *e = getenv("EIGCAL_JOBS");
+    if (e != NULL && *e != '\0') {
+        char *end;
+        long v = strtol(e, &end, 10);
+        if (*end == '\0' && v >= 1 && v <= 1024)
+            return v;
+    }
+    return sysconf(_SC_NPROCESSORS_ONLN);
+}
+
+/* The threads a session uses: o->jobs, or the default above; at most one per position. */
 static int session_threads(const struct eigcal_extract_options *o, int npos)
 {
-    long n = o->jobs > 0 ? (long)o->jobs : sysconf(_SC_NPROCESSORS_ONLN);
+    long n = o->jobs > 0 ? (long)o->jobs : eigcal_extract_default_jobs();
     if (n < 1)
         n = 1;
     if (n > npos)

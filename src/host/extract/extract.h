@@ -68,8 +68,8 @@ struct eigcal_extract_options {
     int ref_radius;           /* spread of the references estimated from stripes, px;
                                  0 = automatic (min(width, height) / 40, at least 4) */
     int jobs;                 /* threads eigcal_extract_session spreads the positions over;
-                                 0 = one per online core (default). The output is the same
-                                 for every count. */
+                                 0 = eigcal_extract_default_jobs() (default). The output is
+                                 the same for every count. */
     int channel;              /* what a colour PNG gives (host/io/png_io.h): 1 = its green
                                  samples (default), EIGCAL_PNG_LUMA = its luminance; 0, 2 =
                                  red, blue. Green because lateral chromatic aberration images
@@ -78,6 +78,12 @@ struct eigcal_extract_options {
                                  sensor has twice as many green sites as red or blue. A grey
                                  PNG gives its grey whatever the channel. */
 };
+
+/* The thread count jobs = 0 means: the environment variable EIGCAL_JOBS when it holds a
+ * whole number 1..1024, else the online cores. (EIGCAL_JOBS=1 where threads cannot be
+ * created: Debian 12's qemu-user hangs or crashes in any guest pthread_create, so
+ * make test-cross-linux runs the board tools with it.) */
+long eigcal_extract_default_jobs(void);
 
 /* The defaults above. */
 void eigcal_extract_options_default(struct eigcal_extract_options *o);
