@@ -199,7 +199,7 @@ static void test_jackknife_units_and_subsets(void **state)
         assert_int_equal(sub.ngroups, 10);
         assert_int_equal(sub.northo, 5);
         assert_int_equal(sub.nlines, 16);
-        for (i = 0; i < sub.ngroups; i++) assert_true(eigcal_diag_group_position(&sub, i) != 5);
+        for (i = 0; i < sub.ngroups; i++) assert_true(eigcal_lineset_group_position(&sub, i) != 5);
         eigcal_lineset_free(&sub);
     }
     /* fewer than three units is refused with a message */
@@ -545,7 +545,7 @@ static void reverse_some(const struct eigcal_lineset *in, struct eigcal_lineset 
         double *xy = malloc(sizeof(double) * 2 * (size_t)n);
         int i;
         g = in->line_group[k];
-        const int pos = eigcal_diag_group_position(in, g), ang = in->group_id[g] % 1000;
+        const int pos = eigcal_lineset_group_position(in, g), ang = in->group_id[g] % 1000;
         const int rev = (pos % 2 == 1) && ang >= 90;
         assert_non_null(xy);
         for (i = 0; i < n; i++) {
@@ -703,7 +703,7 @@ static void test_bow_found_in_one_position(void **state)
         assert_int_equal(sscanf(msg, "the lines of group %d bow", &id), 1);
         g = eigcal_lineset_group_index(&ls, id);
         assert_true(g >= 0);
-        assert_int_equal(eigcal_diag_group_position(&ls, g), 3);
+        assert_int_equal(eigcal_lineset_group_position(&ls, g), 3);
     }
     eigcal_diag_bow_free(&bow);
     eigcal_diag_bow_free(&exact);

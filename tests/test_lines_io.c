@@ -729,6 +729,36 @@ static void test_atomic_failures(void **state)
     tu_remove_tmpdir(dir);
 }
 
+/* The one reader of a group's "position=" attribute: a whole token, a plain decimal. */
+static void test_group_position(void **state)
+{
+    static const struct {
+        const char *attrs;
+        int want;
+    } cases[] = {
+        {"position=4 angle=0", 4},   {"angle=90 position=12", 12}, {"\tposition=7\tangle=0", 7},
+        {"position=0", 0},           {"angle=0", -1},               {"", -1},
+        {"xposition=3", -1},         {"xposition=3 position=5", 5}, {"position=", -1},
+        {"position=-1", -1},         {"position=+2", -1},           {"position=3x", -1},
+        {"position= 3", -1},         {"position=1000000000", 1000000000},
+        {"position=1000000001", -1}, {"position=99999999999999999999", -1},
+    };
+    struct eigcal_lineset ls;
+    size_t k;
+    (void)state;
+    eigcal_lineset_init(&ls, 640, 480);
+    for (k = 0; k < sizeof cases / sizeof cases[0]; k++)
+        assert_int_equal(eigcal_lineset_add_group(&ls, (int)k, cases[k].attrs), (int)k);
+    for (k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        int got = eigcal_lineset_group_position(&ls, (int)k);
+        if (got != cases[k].want) fail_msg("\"%s\": %d, want %d", cases[k].attrs, got, cases[k].want);
+    }
+    assert_int_equal(eigcal_lineset_group_position(&ls, -1), -1);
+    assert_int_equal(eigcal_lineset_group_position(&ls, (int)k), -1);
+    assert_int_equal(eigcal_lineset_group_position(NULL, 0), -1);
+    eigcal_lineset_free(&ls);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -753,6 +783,7 @@ int main(void)
         cmocka_unit_test(test_atomic_commit_replaces),
         cmocka_unit_test(test_atomic_special_files_written_in_place),
         cmocka_unit_test(test_atomic_failures),
+        cmocka_unit_test(test_group_position),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

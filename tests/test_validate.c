@@ -224,10 +224,10 @@ static void test_band_counts(void **state)
         }
         assert_int_equal(eigcal_lineset_add_line(&ls, k, 5, xy), k);
     }
-    assert_int_equal(eigcal_validate_group_position(&ls, 0), 4);
-    assert_int_equal(eigcal_validate_group_position(&ls, 1), 2);
-    assert_int_equal(eigcal_validate_group_position(&ls, 2), -1);
-    assert_int_equal(eigcal_validate_group_position(&ls, -1), -1);
+    assert_int_equal(eigcal_lineset_group_position(&ls, 0), 4);
+    assert_int_equal(eigcal_lineset_group_position(&ls, 1), 2);
+    assert_int_equal(eigcal_lineset_group_position(&ls, 2), -1);
+    assert_int_equal(eigcal_lineset_group_position(&ls, -1), -1);
     assert_int_equal(eigcal_validate_lines(&m, &ls, &v, err, sizeof err), 0);
     assert_int_equal(v.overall.npoints, 15);
     assert_int_equal(v.overall.nlines, 3);

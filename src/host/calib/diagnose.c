@@ -40,23 +40,6 @@ double eigcal_diag_jackknife_std(const double *x, int n)
     return sqrt((double)(n - 1) / (double)n * s);
 }
 
-int eigcal_diag_group_position(const struct eigcal_lineset *ls, int g)
-{
-    const char *s, *a;
-    if (!ls || g < 0 || g >= ls->ngroups || !ls->group_attrs || !ls->group_attrs[g]) return -1;
-    a = ls->group_attrs[g];
-    for (s = a; (s = strstr(s, "position=")) != NULL; s++) {
-        if (s == a || s[-1] == ' ' || s[-1] == '\t') {
-            char *end;
-            long v = strtol(s + 9, &end, 10);
-            if (end != s + 9 && (*end == '\0' || *end == ' ' || *end == '\t') && v >= 0 && v < 1000000000L)
-                return (int)v;
-            return -1;
-        }
-    }
-    return -1;
-}
-
 static int find_root(int *parent, int a)
 {
     while (parent[a] != a) {
@@ -75,7 +58,7 @@ int eigcal_diag_units(const struct eigcal_lineset *ls, int mode, int *unit_of_gr
         /* distinct positions in ascending order */
         int *pos = tmp, np = 0, i;
         for (g = 0; g < ls->ngroups; g++) {
-            int v = eigcal_diag_group_position(ls, g), j;
+            int v = eigcal_lineset_group_position(ls, g), j;
             if (v < 0) continue;
             for (j = 0; j < np && pos[j] != v; j++) {}
             if (j == np) pos[np++] = v;
@@ -86,7 +69,7 @@ int eigcal_diag_units(const struct eigcal_lineset *ls, int mode, int *unit_of_gr
             pos[j] = v;
         }
         for (g = 0; g < ls->ngroups; g++) {
-            int v = eigcal_diag_group_position(ls, g), j;
+            int v = eigcal_lineset_group_position(ls, g), j;
             unit_of_group[g] = -1;
             for (j = 0; v >= 0 && j < np; j++)
                 if (pos[j] == v) unit_of_group[g] = j;
@@ -161,7 +144,7 @@ int eigcal_diag_jackknife(const struct eigcal_lineset *ls, const struct eigcal_m
     if (unit == EIGCAL_JK_AUTO) {
         int g, all = ls->ngroups > 0;
         for (g = 0; g < ls->ngroups; g++)
-            if (eigcal_diag_group_position(ls, g) < 0) all = 0;
+            if (eigcal_lineset_group_position(ls, g) < 0) all = 0;
         unit = EIGCAL_JK_PAIR;
         if (all) {
             n = eigcal_diag_units(ls, EIGCAL_JK_POSITION, uog);
@@ -910,7 +893,7 @@ static int bow_status(const struct eigcal_model *m, const struct eigcal_lines *L
     }
     /* positions */
     for (g = 0; g < L->ngroups; g++) {
-        int v = ls ? eigcal_diag_group_position(ls, g) : -1, j;
+        int v = ls ? eigcal_lineset_group_position(ls, g) : -1, j;
         gpos[g] = -1;
         if (v < 0) continue;
         for (j = 0; j < np && pos[j] != v; j++) {}
@@ -1026,7 +1009,7 @@ int eigcal_diag_curved_sentence(const struct eigcal_bow *b, const struct eigcal_
         for (g = 0; g < b->ngroups && g < ls->ngroups; g++) {
             const struct eigcal_bow_unit *gu = &b->groups[g];
             double sz;
-            if (gu->nlines < 2 || eigcal_diag_group_position(ls, g) != u->id) continue;
+            if (gu->nlines < 2 || eigcal_lineset_group_position(ls, g) != u->id) continue;
             sz = bow_size(gu);
             ng++;
             if (sz < lo) lo = sz;

@@ -140,9 +140,6 @@ double eigcal_diag_jackknife_std(const double *x, int n);
  * `position=` attribute (then such a group is never left out). Returns n, or -ENOMEM. */
 int eigcal_diag_units(const struct eigcal_lineset *ls, int mode, int *unit_of_group);
 
-/* The `position=N` attribute of group g, or -1 when absent. */
-int eigcal_diag_group_position(const struct eigcal_lineset *ls, int g);
-
 /* ls without the groups whose unit is `leave` (their lines, and pairs naming them); ungrouped
  * lines are kept. out is initialised here. Returns 0 or -ENOMEM. */
 int eigcal_diag_subset(const struct eigcal_lineset *ls, const int *unit_of_group, int leave,

@@ -1107,14 +1107,9 @@ int eigcal_pipeline_report(const char *dir, const struct eigcal_pipeline_result 
     for (k = 0; k < r->nwarnings; k++) wp[k] = r->warnings[k].text;
     /* distinct position= attributes of the groups */
     for (g = 0; g < ls->ngroups; g++) {
-        const char *q = strstr(ls->group_attrs[g], "position=");
-        int pos, seen = 0, h;
-        if (!q || sscanf(q + 9, "%d", &pos) != 1) continue;
-        for (h = 0; h < g && !seen; h++) {
-            const char *q2 = strstr(ls->group_attrs[h], "position=");
-            int p2;
-            seen = q2 && sscanf(q2 + 9, "%d", &p2) == 1 && p2 == pos;
-        }
+        int pos = eigcal_lineset_group_position(ls, g), seen = 0, h;
+        if (pos < 0) continue;
+        for (h = 0; h < g && !seen; h++) seen = eigcal_lineset_group_position(ls, h) == pos;
         npos += !seen;
     }
     ri.model = r->model;

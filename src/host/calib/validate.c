@@ -72,25 +72,6 @@ static void acc_init(struct acc *a)
     a->ss = a->mx = 0.0;
 }
 
-int eigcal_validate_group_position(const struct eigcal_lineset *ls, int g)
-{
-    const char *s;
-    if (!ls || g < 0 || g >= ls->ngroups || !ls->group_attrs || !ls->group_attrs[g]) return -1;
-    s = ls->group_attrs[g];
-    while (*s) {
-        while (isspace((unsigned char)*s)) s++;
-        if (strncmp(s, "position=", 9) == 0) {
-            char *end;
-            long v = strtol(s + 9, &end, 10);
-            if (end != s + 9 && (*end == '\0' || isspace((unsigned char)*end)) && v >= 0 && v <= 1000000000L)
-                return (int)v;
-            return -1;
-        }
-        while (*s && !isspace((unsigned char)*s)) s++;
-    }
-    return -1;
-}
-
 void eigcal_validate_result_free(struct eigcal_validate_result *res)
 {
     if (!res) return;
@@ -217,7 +198,7 @@ static void validate_angles(const struct eigcal_lineset *ls, struct eigcal_valid
         int a, b;
         G->group = g;
         G->id = ls->group_id[g];
-        G->position = eigcal_validate_group_position(ls, g);
+        G->position = eigcal_lineset_group_position(ls, g);
         G->nlines = 0;
         G->valid = 0;
         G->rms_deg = G->max_deg = 0.0;
@@ -307,7 +288,7 @@ int eigcal_validate_lines(const struct eigcal_model *m, const struct eigcal_line
     for (k = 0; k < ls->nlines; k++) {
         struct eigcal_validate_line *L = &res->lines[k];
         L->group = ls->line_group[k];
-        L->position = eigcal_validate_group_position(ls, L->group);
+        L->position = eigcal_lineset_group_position(ls, L->group);
         validate_line(m, r_max, ls, k, L, bands, &line_acc);
         res->points_outside += L->noutside;
         if (!L->valid) continue;

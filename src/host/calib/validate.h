@@ -134,10 +134,6 @@ int eigcal_validate_lines(const struct eigcal_model *m, const struct eigcal_line
 /* Release the arrays and zero the result. NULL is fine. */
 void eigcal_validate_result_free(struct eigcal_validate_result *res);
 
-/* The "position=" attribute of group index g of ls (non-negative integer), or -1 when it has
- * none (a value, not an error: the -1 of the position fields above). */
-int eigcal_validate_group_position(const struct eigcal_lineset *ls, int g);
-
 /* ---- Comparing two models ---- */
 
 #define EIGCAL_COMPARE_CURVE 361 /* samples of the r(theta) difference, at most */

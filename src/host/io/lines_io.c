@@ -147,6 +147,29 @@ static int attrs_ok(const char *attrs)
     return strpbrk(attrs, "\n\r#") == NULL;
 }
 
+int eigcal_lineset_group_position(const struct eigcal_lineset *ls, int g)
+{
+    const char *s;
+    if (ls == NULL || g < 0 || g >= ls->ngroups || ls->group_attrs == NULL ||
+        ls->group_attrs[g] == NULL)
+        return -1;
+    for (s = ls->group_attrs[g]; *s != '\0';) {
+        while (*s == ' ' || *s == '\t') s++;
+        if (strncmp(s, "position=", 9) == 0) {
+            char *end;
+            long v;
+            if (s[9] < '0' || s[9] > '9') return -1; /* no sign, no space */
+            errno = 0;
+            v = strtol(s + 9, &end, 10);
+            if (errno == 0 && (*end == '\0' || *end == ' ' || *end == '\t') && v <= 1000000000L)
+                return (int)v;
+            return -1;
+        }
+        while (*s != '\0' && *s != ' ' && *s != '\t') s++;
+    }
+    return -1;
+}
+
 int eigcal_lineset_add_group(struct eigcal_lineset *ls, int id, const char *attrs)
 {
     size_t n, mask, i, cap, alen;

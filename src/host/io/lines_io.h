@@ -103,6 +103,11 @@ int eigcal_lineset_add_group(struct eigcal_lineset *ls, int id, const char *attr
 /* The index of group `id`, or -ENOENT when no group has that ID. */
 int eigcal_lineset_group_index(const struct eigcal_lineset *ls, int id);
 
+/* The "position=P" attribute of group index g (a whitespace-separated token; P a decimal
+ * integer 0..10^9 with nothing after it), or -1 when g is out of range or has none (a value,
+ * not an error: extraction writes it, the diagnostics and validation group by it). */
+int eigcal_lineset_group_position(const struct eigcal_lineset *ls, int g);
+
 /* Mark group indices a and b orthogonal. Returns 0, -EINVAL (out of range or a == b),
  * -EEXIST (the pair, in either order, is already there), -ENOMEM. */
 int eigcal_lineset_add_ortho(struct eigcal_lineset *ls, int a, int b);
