@@ -608,6 +608,50 @@ static void test_write_atomic_and_errors(void **state)
     eigcal_img8_free(NULL);
 }
 
+/* Three float planes as an RGB PNG: 16 bits keep each plane to 1/65535, 8 bits round to
+ * 1/255; each channel reads back its own plane; planes of two sizes, a NaN and a bad depth
+ * are refused with no file left. */
+static void test_rgbf_planes_roundtrip(void **state)
+{
+    struct eigcal_grayf p[3], r;
+    char path[512], err[512];
+    int i, c, bits, colour = 0;
+
+    (void)state;
+    for (c = 0; c < 3; c++) {
+        assert_int_equal(eigcal_grayf_alloc(&p[c], 23, 17), 0);
+        for (i = 0; i < 23 * 17; i++)
+            p[c].data[i] = (float)((((unsigned)i + 977u * (unsigned)c) * 2654435761u % 65536u) /
+                                   65535.0);
+    }
+    for (bits = 8; bits <= 16; bits += 8) {
+        double maxv = bits == 16 ? 65535.0 : 255.0;
+        tpath(path, sizeof path, bits == 16 ? "rgb16.png" : "rgb8.png");
+        assert_int_equal(eigcal_png_write_rgbf(path, p, bits, err, sizeof err), 0);
+        for (c = 0; c < 3; c++) {
+            assert_int_equal(eigcal_png_read_channel(path, c, &r, &colour, err, sizeof err), 0);
+            assert_int_equal(colour, 1);
+            assert_int_equal(r.width, 23);
+            for (i = 0; i < 23 * 17; i++)
+                assert_near(r.data[i], floor((double)p[c].data[i] * maxv + 0.5) / maxv, 1e-7);
+            eigcal_grayf_free(&r);
+        }
+    }
+    tpath(path, sizeof path, "rgbbad.png");
+    assert_int_equal(eigcal_png_write_rgbf(path, p, 12, err, sizeof err), -EINVAL);
+    eigcal_grayf_free(&p[2]);
+    assert_int_equal(eigcal_grayf_alloc(&p[2], 23, 16), 0);
+    assert_int_equal(eigcal_png_write_rgbf(path, p, 8, err, sizeof err), -EINVAL);
+    eigcal_grayf_free(&p[2]);
+    assert_int_equal(eigcal_grayf_alloc(&p[2], 23, 17), 0);
+    p[2].data[40] = NAN;
+    assert_int_equal(eigcal_png_write_rgbf(path, p, 16, err, sizeof err), -EINVAL);
+    assert_non_null(strstr(err, "NaN"));
+    assert_int_equal(access(path, F_OK), -1);
+    assert_int_equal(count_tmp_files(), 0);
+    for (c = 0; c < 3; c++) eigcal_grayf_free(&p[c]);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -615,6 +659,7 @@ int main(void)
         cmocka_unit_test(test_decoded_size_refused_from_header),
         cmocka_unit_test(test_gray16_roundtrip_full_precision),
         cmocka_unit_test(test_rgb8_roundtrip_and_luma),
+        cmocka_unit_test(test_rgbf_planes_roundtrip),
         cmocka_unit_test(test_read_channel_rgb_and_grey),
         cmocka_unit_test(test_rgba_read_drops_alpha),
         cmocka_unit_test(test_palette_interlaced_read),

@@ -2,7 +2,9 @@
  * test_synth_session.c: the session folders of host/synth/synth_session.h (eigcal-synth).
  */
 #include "host/io/calib_io.h"
+#include "host/io/png_io.h"
 #include "host/io/session.h"
+#include "host/synth/effects.h"
 #include "host/synth/synth_session.h"
 
 #include <errno.h>
@@ -111,6 +113,54 @@ static void test_synth_session_write_refuse_force(void **state)
     tu_remove_tree(dir);
 }
 
+/* With colour effects (and no channel chosen) the frames are those of a colour camera: RGB
+ * PNGs whose green plane is the frame rendered with the green channel kept, and whose red
+ * and blue planes differ from it by the lateral aberration. */
+static void test_synth_session_colour_frames(void **state)
+{
+    struct eigcal_synth_options o;
+    struct eigcal_synth_result res;
+    struct eigcal_effects fx, fxg;
+    struct eigcal_model lens;
+    struct eigcal_grayf g = {0, 0, NULL}, ref = {0, 0, NULL}, r = {0, 0, NULL};
+    char dir[512], a[600], b[600], pa[700], pb[700], err[512];
+    int colour = -1;
+    size_t i, n, differ = 0;
+    (void)state;
+    tu_make_tmpdir(dir, sizeof dir, "synthc");
+    snprintf(a, sizeof a, "%s/rgb", dir);
+    snprintf(b, sizeof b, "%s/green", dir);
+    small_options(&o);
+    o.positions = 1;
+    assert_int_equal(eigcal_synth_default_lens(80, 60, &lens), 0);
+    eigcal_effects_default(&fx);
+    assert_int_equal(eigcal_effects_parse(&fx, "chroma=2", err, sizeof err), 0);
+    fxg = fx;
+    fxg.channel = 1;
+    o.render.effects = &fx;
+    assert_int_equal(eigcal_synth_session_write(a, &lens, 80, 60, &o, &res, err, sizeof err), 0);
+    o.render.effects = &fxg;
+    assert_int_equal(eigcal_synth_session_write(b, &lens, 80, 60, &o, &res, err, sizeof err), 0);
+    snprintf(pa, sizeof pa, "%s/p000_a22p5.png", a);
+    snprintf(pb, sizeof pb, "%s/p000_a22p5.png", b);
+    if (eigcal_png_read_channel(pa, 1, &g, &colour, err, sizeof err) != 0) fail_msg("%s", err);
+    assert_int_equal(colour, 1);
+    if (eigcal_png_read_channel(pb, 1, &ref, &colour, err, sizeof err) != 0) fail_msg("%s", err);
+    assert_int_equal(colour, 0); /* a channel chosen: one grey plane, as before */
+    if (eigcal_png_read_channel(pa, 0, &r, NULL, err, sizeof err) != 0) fail_msg("%s", err);
+    n = (size_t)g.width * (size_t)g.height;
+    assert_int_equal(ref.width, g.width);
+    for (i = 0; i < n; i++) {
+        assert_true(g.data[i] == ref.data[i]);
+        differ += fabsf(r.data[i] - g.data[i]) > 2.0f / 255.0f;
+    }
+    assert_true(differ > n / 50); /* red imaged 2 px out at the rim */
+    eigcal_grayf_free(&g);
+    eigcal_grayf_free(&ref);
+    eigcal_grayf_free(&r);
+    tu_remove_tree(dir);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -118,6 +168,7 @@ int main(void)
         cmocka_unit_test(test_synth_default_lens_scales),
         cmocka_unit_test(test_synth_check_angles),
         cmocka_unit_test(test_synth_session_write_refuse_force),
+        cmocka_unit_test(test_synth_session_colour_frames),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

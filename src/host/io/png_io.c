@@ -466,44 +466,81 @@ int eigcal_png_write8(const char *path, const struct eigcal_img8 *img, char *err
     return png_store(path, img->width, img->height, ctype, 8, buf, rowbytes, err, errlen);
 }
 
-static int write_gray(const char *path, const struct eigcal_grayf *img, int depth, char *err,
-                      size_t errlen)
+/* planes[0..np-1] (np 1 or 3, the same size) interleaved into a grey or RGB PNG of depth
+ * 8 or 16: round(clamp(v, 0, 1) * max). */
+static int write_planes(const char *path, const struct eigcal_grayf *const *planes, int np,
+                        int depth, char *err, size_t errlen)
 {
     unsigned char *buf;
     size_t i, n, bps = (size_t)(depth / 8);
     double maxv = depth == 16 ? 65535.0 : 255.0;
+    int c, w, h;
 
-    if (path == NULL || img == NULL || img->data == NULL || !size_ok(img->width, img->height)) {
-        eigcal_set_err(err, errlen, "%s: invalid image to write", path != NULL ? path : "(null)");
-        return -EINVAL;
-    }
-    n = (size_t)img->width * (size_t)img->height;
-    buf = malloc(n * bps);
+    for (c = 0; c < np; c++)
+        if (path == NULL || planes[c] == NULL || planes[c]->data == NULL ||
+            !size_ok(planes[c]->width, planes[c]->height) ||
+            planes[c]->width != planes[0]->width || planes[c]->height != planes[0]->height) {
+            eigcal_set_err(err, errlen, "%s: invalid image to write",
+                           path != NULL ? path : "(null)");
+            return -EINVAL;
+        }
+    w = planes[0]->width;
+    h = planes[0]->height;
+    n = (size_t)w * (size_t)h;
+    buf = malloc(n * bps * (size_t)np);
     if (buf == NULL) {
         eigcal_set_err(err, errlen, "%s: out of memory", path);
         return -ENOMEM;
     }
     for (i = 0; i < n; i++) {
-        double v = (double)img->data[i];
-        unsigned q;
-        if (v != v) {
-            eigcal_set_err(err, errlen, "%s: pixel (%lu, %lu) is NaN", path,
-                           (unsigned long)(i % (size_t)img->width),
-                           (unsigned long)(i / (size_t)img->width));
-            free(buf);
-            return -EINVAL;
-        }
-        v = v < 0.0 ? 0.0 : v > 1.0 ? 1.0 : v;
-        q = (unsigned)floor(v * maxv + 0.5);
-        if (depth == 16) {
-            buf[2 * i] = (unsigned char)(q >> 8);
-            buf[2 * i + 1] = (unsigned char)(q & 0xffu);
-        } else {
-            buf[i] = (unsigned char)q;
+        for (c = 0; c < np; c++) {
+            double v = (double)planes[c]->data[i];
+            unsigned q;
+            unsigned char *o = buf + (i * (size_t)np + (size_t)c) * bps;
+            if (v != v) {
+                eigcal_set_err(err, errlen, "%s: pixel (%lu, %lu) is NaN", path,
+                               (unsigned long)(i % (size_t)w), (unsigned long)(i / (size_t)w));
+                free(buf);
+                return -EINVAL;
+            }
+            v = v < 0.0 ? 0.0 : v > 1.0 ? 1.0 : v;
+            q = (unsigned)floor(v * maxv + 0.5);
+            if (depth == 16) {
+                o[0] = (unsigned char)(q >> 8);
+                o[1] = (unsigned char)(q & 0xffu);
+            } else {
+                o[0] = (unsigned char)q;
+            }
         }
     }
-    return png_store(path, img->width, img->height, PNG_COLOR_TYPE_GRAY, depth, buf,
-                     (size_t)img->width * bps, err, errlen);
+    return png_store(path, w, h, np == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, depth, buf,
+                     (size_t)w * bps * (size_t)np, err, errlen);
+}
+
+static int write_gray(const char *path, const struct eigcal_grayf *img, int depth, char *err,
+                      size_t errlen)
+{
+    const struct eigcal_grayf *planes[1];
+    planes[0] = img;
+    if (img == NULL) {
+        eigcal_set_err(err, errlen, "%s: invalid image to write", path != NULL ? path : "(null)");
+        return -EINVAL;
+    }
+    return write_planes(path, planes, 1, depth, err, errlen);
+}
+
+int eigcal_png_write_rgbf(const char *path, const struct eigcal_grayf rgb[3], int bits,
+                          char *err, size_t errlen)
+{
+    const struct eigcal_grayf *planes[3];
+    if (rgb == NULL || (bits != 8 && bits != 16)) {
+        eigcal_set_err(err, errlen, "%s: invalid image to write", path != NULL ? path : "(null)");
+        return -EINVAL;
+    }
+    planes[0] = &rgb[0];
+    planes[1] = &rgb[1];
+    planes[2] = &rgb[2];
+    return write_planes(path, planes, 3, bits, err, errlen);
 }
 
 int eigcal_png_write_gray16(const char *path, const struct eigcal_grayf *img, char *err,

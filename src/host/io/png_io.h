@@ -106,6 +106,11 @@ int eigcal_png_write_gray16(const char *path, const struct eigcal_grayf *img, ch
 int eigcal_png_write_gray8(const char *path, const struct eigcal_grayf *img, char *err,
                            size_t errlen);
 
+/* Write three float planes (red, green, blue; the same size) as an RGB PNG of 8 or 16 bits
+ * per sample, each round(clamp(v, 0, 1) * max), atomically. NaN is an error. */
+int eigcal_png_write_rgbf(const char *path, const struct eigcal_grayf rgb[3], int bits,
+                          char *err, size_t errlen);
+
 /* Allocate a zeroed width x height grey image. 0, -EINVAL for bad sizes, or -ENOMEM. */
 int eigcal_grayf_alloc(struct eigcal_grayf *img, int width, int height);
 /* Allocate a zeroed image with stride = width * channels (channels 1, 3 or 4). 0, -EINVAL or

@@ -144,6 +144,31 @@ static double screen_period(const struct eigcal_model *lens, const struct eigcal
     return period_px / scale;
 }
 
+/* One frame of a colour camera: the red, green and blue planes each rendered as the camera's
+ * stages after the colour planes see it (effects.h: channel; JPEG then acts on each plane
+ * alone, and the planes share the frame's noise), written as an RGB PNG at path. */
+static int write_colour_frame(struct eigcal_renderer *renderer, const struct eigcal_screen *scr,
+                              int pattern, double angle, double period,
+                              const struct eigcal_render_options *ro, const char *path,
+                              char *err, size_t errlen)
+{
+    struct eigcal_grayf rgb[3] = {{0, 0, NULL}, {0, 0, NULL}, {0, 0, NULL}};
+    struct eigcal_render_options rc1 = *ro;
+    struct eigcal_effects fx = *ro->effects;
+    int c, rc = 0;
+    rc1.effects = &fx;
+    for (c = 0; c < 3 && rc == 0; c++) {
+        fx.channel = c;
+        rc = eigcal_renderer_frame(renderer, scr, pattern, angle, period, &rc1, &rgb[c]);
+        if (rc != 0)
+            snprintf(err, errlen, "rendering %s failed: %s", path, strerror(-rc));
+    }
+    if (rc == 0)
+        rc = eigcal_png_write_rgbf(path, rgb, ro->bits == 16 ? 16 : 8, err, errlen);
+    for (c = 0; c < 3; c++) eigcal_grayf_free(&rgb[c]);
+    return rc;
+}
+
 /* The frames, session.txt and true_lens.json into the existing folder dir. */
 static int render_into(const char *dir, const struct eigcal_model *lens, int width, int height,
                        const struct eigcal_synth_options *o, const struct eigcal_screen *screens,
@@ -156,6 +181,8 @@ static int render_into(const char *dir, const struct eigcal_model *lens, int wid
     struct eigcal_grayf img = {0, 0, NULL};
     char path[8500], name[64], tag[32];
     int p, i, rc, nf = (o->white_black ? 2 : 0) + o->nangles;
+    /* colour effects without a chosen channel: the frames of a colour camera */
+    int colour = ro.effects != NULL && eigcal_effects_colour(ro.effects) && ro.effects->channel < 0;
 
     rc = eigcal_renderer_create(lens, width, height, &ro, &renderer);
     if (rc != 0) {
@@ -177,15 +204,20 @@ static int render_into(const char *dir, const struct eigcal_model *lens, int wid
                 snprintf(tag, sizeof tag, "%s", eigcal_session_pattern_name(pattern));
             snprintf(name, sizeof name, "p%03d_%s.png", p, tag);
             ro.frame = res->frames;
-            rc = eigcal_renderer_frame(renderer, &screens[p], pattern, angle, period, &ro, &img);
-            if (rc != 0) {
+            snprintf(path, sizeof path, "%s/%s", dir, name);
+            rc = colour ? write_colour_frame(renderer, &screens[p], pattern, angle, period, &ro,
+                                             path, err, errlen)
+                        : eigcal_renderer_frame(renderer, &screens[p], pattern, angle, period,
+                                                &ro, &img);
+            if (rc != 0 && !colour) {
                 snprintf(err, errlen, "rendering %s failed: %s", name, strerror(-rc));
                 break;
             }
-            snprintf(path, sizeof path, "%s/%s", dir, name);
-            rc = ro.bits == 16 ? eigcal_png_write_gray16(path, &img, err, errlen)
-                               : eigcal_png_write_gray8(path, &img, err, errlen);
-            eigcal_grayf_free(&img);
+            if (!colour) {
+                rc = ro.bits == 16 ? eigcal_png_write_gray16(path, &img, err, errlen)
+                                   : eigcal_png_write_gray8(path, &img, err, errlen);
+                eigcal_grayf_free(&img);
+            }
             if (rc == 0 && eigcal_session_add(&sess, p, pattern, angle, name) != 0) {
                 snprintf(err, errlen, "out of memory");
                 rc = -ENOMEM;
