@@ -153,16 +153,30 @@ $(B)/tests/%: $(B)/obj/tests/%.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -o $@ $< $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
 
-# tests/test_remap.c once more against the firmware configuration of the runtime remap
-# (-DEIGCAL_SMALL: no fast paths, every table through the general loop), linked before the
-# library so that its eigcal_remap_u8 is the one tested.
-TESTS += $(B)/tests/test_remap_small
-$(B)/small/remap_run.o: src/core/remap_run.c | $(DEPS)
+# Suites once more against the firmware configuration (-DEIGCAL_SMALL, eigcal/eigcal.h): the
+# core objects $(B)/small/NAME.o are built from src/core/NAME.c with it and linked before the
+# library, so that theirs are the functions tested. test_remap_small: the runtime remap with no
+# fast paths (every table through the general loop). test_eig3_small: tests/test_eig3.c,
+# which compiles eig3.c in, built with -DEIGCAL_SMALL (Jacobi alone, the same 64 eps
+# contract). test_cost_small and test_lm_small: the costs, their derivatives and the fits
+# with that eigensolver (and, for the costs, without the per-line point buffer).
+$(B)/small/%.o: src/core/%.c | $(DEPS)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -DEIGCAL_SMALL -MMD -MP -c $< -o $@
-$(B)/tests/test_remap_small: $(B)/obj/tests/test_remap.o $(B)/small/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
+$(B)/small/test_eig3.o: tests/test_eig3.c | $(DEPS)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -o $@ $< $(B)/small/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
+	$(CC) $(CPPFLAGS) -Itests/support $(CFLAGS) -DEIGCAL_SMALL -MMD -MP -c $< -o $@
+# $(1): the suite's object, $(2): the test's name, $(3): the SMALL core objects.
+define SMALL_TEST
+TESTS += $(B)/tests/$(2)
+$(B)/tests/$(2): $(1) $(3:%=$(B)/small/%.o) $(TSUP_OBJ) $(LIBHOST) $(LIBA)
+	@mkdir -p $$(@D)
+	$(CC) $(CFLAGS) -o $$@ $(1) $(3:%=$(B)/small/%.o) $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
+endef
+$(eval $(call SMALL_TEST,$(B)/obj/tests/test_remap.o,test_remap_small,remap_run))
+$(eval $(call SMALL_TEST,$(B)/small/test_eig3.o,test_eig3_small,))
+$(eval $(call SMALL_TEST,$(B)/obj/tests/test_cost.o,test_cost_small,eig3 cost lm model))
+$(eval $(call SMALL_TEST,$(B)/obj/tests/test_lm.o,test_lm_small,eig3 model))
 # And against the portable host build (-DEIGCAL_NO_HOST_SIMD: the chunked fast paths without
 # the x86-64 AVX-512 path that eigcal_remap_u8 picks at run time), so that each of the two
 # host fast paths is compared with the general loop (test_remap_u8_fast_paths_match_general).

@@ -11,6 +11,8 @@
  *
  * The solver source is compiled into this test so that its Jacobi fallback (static) can be
  * tested on its own as well; the library's eig3.o is then not linked for this binary.
+ * test_eig3_small is this file built with -DEIGCAL_SMALL: the firmware configuration's
+ * solver (Jacobi alone) over the same families and bounds, without the closed form's cases.
  */
 #include <float.h>
 #include <math.h>
@@ -214,6 +216,10 @@ static void check_result(const double A[9], const double w[3], const double V[9]
     check_result_slack(A, w, V, 0.0, wst);
 }
 
+#ifdef EIGCAL_SMALL
+/* test_eig3_small: the firmware configuration solves every matrix by Jacobi. */
+#define closed_form_accepted(A) 0
+#else
 /* Replays the solver's normalisation and reports whether the closed form was accepted. */
 static int closed_form_accepted(const double A[9])
 {
@@ -223,6 +229,7 @@ static int closed_form_accepted(const double A[9])
         return 1;
     return eig3_closed(a, unit, lam, X);
 }
+#endif
 
 /* Solve A (lower triangle poisoned with NaN) and check the result. */
 static void check_matrix(const double A[9], struct worst *wst)
@@ -610,6 +617,7 @@ static void test_eig3_jacobi_fallback_accurate(void **state)
     worst_report("Jacobi fallback (forced)", &wst, 0);
 }
 
+#ifndef EIGCAL_SMALL /* the closed form's parts: not in the firmware configuration */
 /* The acceptance test passes every eigenpair of the closed form's result and fails a
  * perturbed one or a non-finite probe. */
 static void test_eig3_acceptance_test_rejects_bad(void **state)
@@ -732,6 +740,8 @@ static void test_eig3_cubic_root_matches_trig(void **state)
     assert_true(worst <= 1.0 * EPS);
 }
 
+#endif /* !EIGCAL_SMALL */
+
 /* Summary over all matrices; the closed form is accepted almost always (speed). */
 static void test_eig3_summary_closed_form_rate(void **state)
 {
@@ -743,7 +753,9 @@ static void test_eig3_summary_closed_form_rate(void **state)
     print_message("  closed form rejected (Jacobi fallback taken) for %ld of %ld matrices\n",
                   n_fallback, n_checked);
     assert_true(total.res <= BOUND && total.orth <= BOUND && total.eig <= BOUND);
+#ifndef EIGCAL_SMALL
     assert_true(n_fallback * 1000 <= n_checked);
+#endif
 }
 
 int main(void)
@@ -764,10 +776,12 @@ int main(void)
         cmocka_unit_test(test_eig3_subnormal_input),
         cmocka_unit_test(test_eig3_random_uniform),
         cmocka_unit_test(test_eig3_jacobi_fallback_accurate),
+#ifndef EIGCAL_SMALL
         cmocka_unit_test(test_eig3_acceptance_test_rejects_bad),
         cmocka_unit_test(test_eig3_picks_agree),
         cmocka_unit_test(test_eig3_unscaled_bit_identical),
         cmocka_unit_test(test_eig3_cubic_root_matches_trig),
+#endif
         cmocka_unit_test(test_eig3_summary_closed_form_rate),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -71,6 +71,7 @@
 #define EIG3_RES_TOL (24.0 * EIG3_EPS)
 #define EIG3_JACOBI_SWEEPS 32
 
+#ifndef EIGCAL_SMALL /* the closed form's exact scaling (the firmware's is simpler) */
 /* 2^k as a double for -1022 <= k <= 1023, built from its bits. */
 static double pow2i(int k)
 {
@@ -122,6 +123,8 @@ static void scale6(double a[6], int k)
     }
 }
 
+#endif /* !EIGCAL_SMALL */
+
 /* The largest magnitude of six entries, as a tree of maxima (not a serial chain). */
 static double max_abs6(const double a[6])
 {
@@ -132,6 +135,10 @@ static double max_abs6(const double a[6])
     return m03 > m45 ? m03 : m45;
 }
 
+/* The firmware configuration (EIGCAL_SMALL, eigcal/eigcal.h) keeps only the fallback,
+ * cyclic Jacobi, and solves every matrix with it (eigcal_eig3_sym at the end): the closed
+ * form is the solver's speed, not its accuracy, and 2.7 KB of Cortex-M7 code. */
+#ifndef EIGCAL_SMALL
 /* p > q ? a : b, exactly and without a branch: the choices of eig3_closed are coin tosses on
  * random input, and a mispredicted branch costs more than a blend through a bit mask. On
  * x86-64 the mask comes from an SSE2 comparison and stays in the vector registers (the
@@ -162,6 +169,8 @@ static double pick_gt(double p, double q, double a, double b)
 #else
 #define pick_gt pick_gt_portable
 #endif
+
+#endif /* !EIGCAL_SMALL */
 
 /* Swap columns i and j of X (and lam) and negate one of them, keeping det(X). */
 static void swap_columns(double lam[3], double X[9], int i, int j)
@@ -264,6 +273,7 @@ EIG3_COLD static void eig3_jacobi(const double b[6], double lam[3], double X[9])
     sort_ascending(lam, X);
 }
 
+#ifndef EIGCAL_SMALL
 /* The acceptance test, on the isolated eigenpair (x, v) alone: ||B v - x v|| against
  * EIG3_RES_TOL in units of unit = 2^k <= max|B| < 2^(k+1), one always-taken branch; probe is
  * a sum of the other intermediates (of the rotation and the basis), so that a NaN or
@@ -456,6 +466,8 @@ static void set_identity(double V[9])
     V[0] = V[4] = V[8] = 1.0;
 }
 
+#endif /* !EIGCAL_SMALL */
+
 static void set_nan(double w[3], double V[9])
 {
     int i;
@@ -465,6 +477,7 @@ static void set_nan(double w[3], double V[9])
         V[i] = NAN;
 }
 
+#ifndef EIGCAL_SMALL
 /* Step 1 on the upper triangle a (in place): a <- (a 2^-k1 - (m + m2) I) 2^-k2, with *unit
  * the power of two 2^e <= max|a| < 2^(e+1) of the result. Returns 0 for the zero matrix, 1
  * for a multiple of I (eigenvalue (m + m2) 2^k1), else 2. For 2^-12 <= max|B| < 2^33, the
@@ -561,3 +574,50 @@ int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
     }
     return EIGCAL_OK;
 }
+
+#else /* EIGCAL_SMALL */
+
+/* Cyclic Jacobi is backward stable for any symmetric matrix without the closed form's shift
+ * (its residual and orthogonality are a few eps ||A|| whatever the spread of the entries),
+ * and its tests are relative: A is only scaled by exact powers of two, first by 2^200 when
+ * it is tiny (subnormal entries become normal), then by 1/unit, unit the power of two with
+ * unit <= max|A| < 2 unit, so that the rotations' squares neither over- nor underflow. The
+ * zero matrix comes out as w = 0, V = I, no rotation taken. test_eig3_small holds this path
+ * to the host's contract (64 eps) over the same families. */
+int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
+{
+    static const unsigned char upper[6] = {0, 1, 2, 4, 5, 8};
+    double a[6], lam[3], amax, pre, unit = 1.0, inv, probe = 0.0;
+    int i;
+
+    for (i = 0; i < 6; ++i) {
+        a[i] = A[upper[i]];
+        probe += 0.0 * a[i]; /* NaN for a NaN or an infinity */
+    }
+    if (!(probe == 0.0)) {
+        set_nan(w, V);
+        return EIGCAL_ENONFINITE;
+    }
+    amax = max_abs6(a);
+    pre = amax < 0x1p-900 ? 0x1p200 : 1.0;
+    amax *= pre;
+    if (amax > 0.0) {
+        uint64_t bits;
+        memcpy(&bits, &amax, sizeof bits);
+        bits &= (uint64_t)0x7ff << 52; /* amax is normal here: 2^e <= amax */
+        memcpy(&unit, &bits, sizeof unit);
+    }
+    inv = 1.0 / unit;
+    for (i = 0; i < 6; ++i)
+        a[i] = a[i] * pre * inv;
+    eig3_jacobi(a, lam, V);
+    for (i = 0; i < 3; ++i) {
+        w[i] = lam[i] * unit / pre;
+        if (!isfinite(w[i])) { /* beyond DBL_MAX */
+            set_nan(w, V);
+            return EIGCAL_ENONFINITE;
+        }
+    }
+    return EIGCAL_OK;
+}
+#endif /* EIGCAL_SMALL */
