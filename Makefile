@@ -305,10 +305,14 @@ demo:
 
 # The core alone, cross-compiled for Cortex-M7 and Cortex-M4, with its size. The firmware
 # configuration (-DEIGCAL_SMALL, the figure `make bench` reports) leaves out what only the host
-# tools use: the remap's one-channel fast paths (the general loop gives the same bytes), the
-# fit's reports (eigcal_diagnose, eigcal_uncertainty, eigcal_radius_std, the skew cost, the
-# line statistics, eigcal_chol_inverse, eigcal_sym_eig) and the reference renderer. The whole
-# core is cross-compiled too (build/cross/full-m7), so it stays portable.
+# tools use and the host's fast paths (the list is in include/eigcal/eigcal.h): the remap's
+# one-channel fast paths (the general loop gives the same bytes), the closed-form 3x3
+# eigensolver (cyclic Jacobi alone, the same accuracy contract), the fit's reports
+# (eigcal_diagnose, eigcal_uncertainty, eigcal_radius_std, eigcal_model_radius_jacobian, the
+# skew cost, the line statistics, eigcal_chol_inverse, eigcal_sym_eig), the name parsers
+# (eigcal_view_kind_from_name, eigcal_view_dir_from_name, eigcal_remap_format_from_name),
+# eigcal_view_pixel and the reference renderer. The whole core is cross-compiled too
+# (build/cross/full-m7), so it stays portable.
 CROSS_CC ?= arm-none-eabi-gcc
 CROSS_FLAGS := -std=c99 -pedantic -Wall -Wextra -Wshadow -Wstrict-prototypes \
   -Wmissing-prototypes -Wdouble-promotion -Werror -Os -ffunction-sections -fdata-sections -Iinclude -Isrc

@@ -12,7 +12,10 @@
  * product of rows of (A - w I), and checks the result with a cheap residual and
  * orthogonality test; a failing test triggers a Jacobi refinement that always succeeds.
  * Accuracy (tested over 10^6 random and many degenerate matrices, scales 1e-150..1e+150):
- * ||A v - w v|| <= 64 eps ||A|| and ||V^T V - I|| <= 64 eps.
+ * ||A v - w v|| <= 64 eps ||A|| and ||V^T V - I|| <= 64 eps. The firmware configuration
+ * (-DEIGCAL_SMALL, eigcal/eigcal.h) solves every matrix by the Jacobi rotations alone,
+ * within the same bounds (test_eig3_small); its results differ from the host's in the last
+ * bits.
  */
 #ifndef EIGCAL_EIG3_H
 #define EIGCAL_EIG3_H

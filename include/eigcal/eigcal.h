@@ -17,15 +17,20 @@
  * remap.h (remap tables and the integer runtime).
  *
  * Firmware configuration: built with -DEIGCAL_SMALL (as `make cross` does), the core leaves
- * out what only the host tools use, 11 KB of Cortex-M7 code: the one-channel fast paths of
- * eigcal_remap_u8 (every table then takes the general loop, with the same bytes), the fit's
- * reports (eigcal_uncertainty, eigcal_radius_std, eigcal_diagnose, eigcal_cost_line_stats,
- * eigcal_chol_inverse, eigcal_sym_eig), a table's error report (eigcal_remap_measure;
- * cost_skew.c and remap_exact.c are not compiled), and
- * the cost's per-line point buffer (24 KB of stack; the points are evaluated again, to the
- * same bits). It keeps the lens model, the costs and their derivatives, the 3x3 eigensolver,
- * Cholesky, LM and eigcal_calibrate, the views, table building, packs and the
- * runtime remap.
+ * out what only the host tools use and its host fast paths, 15 KB of Cortex-M7 code: the
+ * one-channel fast paths of eigcal_remap_u8 (every table then takes the general loop, with
+ * the same bytes), the closed form of eigcal_eig3_sym (every matrix then goes to cyclic
+ * Jacobi, its fallback, within the same 64 eps contract: test_eig3_small), the fit's reports
+ * (eigcal_uncertainty, eigcal_radius_std, eigcal_model_radius_jacobian, eigcal_diagnose,
+ * eigcal_cost_line_stats, eigcal_chol_inverse, eigcal_sym_eig), a table's error report
+ * (eigcal_remap_measure; cost_skew.c and remap_exact.c are not compiled), the parsers of
+ * names (eigcal_view_kind_from_name, eigcal_view_dir_from_name,
+ * eigcal_remap_format_from_name), the inverse view map eigcal_view_pixel, and the cost's
+ * per-line point buffer (24 KB of stack; the points are evaluated again, to the same bits).
+ * It keeps the lens model, the costs and their derivatives, the 3x3 eigensolver, Cholesky,
+ * LM and eigcal_calibrate, the views, table building, packs and the runtime remap. The
+ * suites test_remap_small, test_eig3_small, test_cost_small and test_lm_small run against
+ * the objects of this configuration on the host.
  */
 #ifndef EIGCAL_EIGCAL_H
 #define EIGCAL_EIGCAL_H

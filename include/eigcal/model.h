@@ -137,7 +137,8 @@ int eigcal_model_project_bounded(const struct eigcal_model *m, const double X[3]
                                  double *x, double *y);
 
 /* d r / d c_j at a fixed theta for j = 0..P-1 (zero for u0, v0): the sensitivity of the
- * r(theta) curve, used for its uncertainty. */
+ * r(theta) curve, used for its uncertainty. Host only: not in the firmware configuration
+ * (-DEIGCAL_SMALL, eigcal/eigcal.h), like eigcal_radius_std. */
 int eigcal_model_radius_jacobian(const struct eigcal_model *m, double theta, double *dr_dc);
 
 #ifdef __cplusplus

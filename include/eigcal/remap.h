@@ -159,7 +159,8 @@ struct eigcal_remap_error {
 /* "float", "opencv", "mesh", "ti-ldc", "dw100", "mesh-cubic" (the enum order); NULL for an
  * unknown format. */
 const char *eigcal_remap_format_name(int format);
-/* The enum value for a name above, or -1. */
+/* The enum value for a name above, or -1. Host only: not in the firmware configuration
+ * (-DEIGCAL_SMALL, eigcal/eigcal.h). */
 int eigcal_remap_format_from_name(const char *name);
 
 /* Fill the descriptor t (all fields; src size 0, pointers NULL) for a table of the format

@@ -88,11 +88,12 @@ struct eigcal_view_bounds {
 
 /* "perspective", "cylindrical", "equirect"; NULL for an unknown kind. */
 const char *eigcal_view_kind_name(int kind);
-/* The enum value for a name above, or -1. */
+/* The enum value for a name above, or -1. Host only: not in the firmware configuration
+ * (-DEIGCAL_SMALL, eigcal/eigcal.h). */
 int eigcal_view_kind_from_name(const char *name);
 /* "front", "left", "right", "up", "down"; NULL for an unknown value. */
 const char *eigcal_view_dir_name(int dir);
-/* The enum value for a name above, or -1. */
+/* The enum value for a name above, or -1. Host only, as above. */
 int eigcal_view_dir_from_name(const char *name);
 
 /* A view of the given kind, size and focal length (see the top for its units), centred,
@@ -126,7 +127,8 @@ int eigcal_view_dir_angles(int dir, double *yaw_deg, double *pitch_deg, double *
 int eigcal_view_ray(const struct eigcal_view *v, double x, double y, double ray[3]);
 /* The inverse: the output pixel of a camera-frame direction X (any length > 0).
  * EIGCAL_EDOMAIN when the view cannot show it (behind a perspective view, at the poles of a
- * cylinder, the zero vector). */
+ * cylinder, the zero vector). Host only: not in the firmware configuration (-DEIGCAL_SMALL,
+ * eigcal/eigcal.h). */
 int eigcal_view_pixel(const struct eigcal_view *v, const double X[3], double *x, double *y);
 
 /* Bounds for source images of width x height with model m: theta_max is the lens limit

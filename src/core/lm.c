@@ -55,37 +55,38 @@ size_t eigcal_lm_work_doubles(int nparams, int nlines)
     return EIGCAL_LM_WORK_DOUBLES(nparams, nlines);
 }
 
+/* The lines of group g: count[g] when counted in scratch (dof_counted), else counted here. */
+static double group_lines(const struct eigcal_lines *L, const double *count, int g)
+{
+    int k, n = 0;
+    if (count) return count[g];
+    for (k = 0; k < L->nlines; k++) n += L->line_group[k] == g;
+    return (double)n;
+}
+
 /* Lines per group counted in scratch (ngroups doubles), one pass: linear in lines + groups
  * (a count over all lines per group and per pair was quadratic: 5 s per call at 10^5 lines
- * in 11111 groups). */
+ * in 11111 groups). Without scratch (eigcal_cost_dof) the count is taken per group and per
+ * pair, with the same sums. */
 static void dof_counted(const struct eigcal_lines *L, unsigned use, double dof[3], double *count)
 {
     int k, g, p;
     dof[0] = dof[1] = dof[2] = 0.0;
     for (k = 0; k < L->nlines; k++) dof[0] += (double)(L->line_start[k + 1] - L->line_start[k] - 2);
-    if (L->line_group && count) {
-        for (g = 0; g < L->ngroups; g++) count[g] = 0.0;
-        for (k = 0; k < L->nlines; k++)
-            if (L->line_group[k] >= 0 && L->line_group[k] < L->ngroups) count[L->line_group[k]] += 1.0;
-        for (g = 0; g < L->ngroups; g++)
-            if (count[g] > 2.0) dof[1] += count[g] - 2.0;
+    if (L->line_group) {
+        if (count) {
+            for (g = 0; g < L->ngroups; g++) count[g] = 0.0;
+            for (k = 0; k < L->nlines; k++)
+                if (L->line_group[k] >= 0 && L->line_group[k] < L->ngroups) count[L->line_group[k]] += 1.0;
+        }
+        for (g = 0; g < L->ngroups; g++) {
+            const double n = group_lines(L, count, g);
+            if (n > 2.0) dof[1] += n - 2.0;
+        }
         /* pairs whose groups both have a direction (two lines or more) */
         for (p = 0; p < L->northo; p++)
-            dof[2] += count[L->ortho[2 * p]] >= 2.0 && count[L->ortho[2 * p + 1]] >= 2.0;
-    } else if (L->line_group) {
-        for (g = 0; g < L->ngroups; g++) {
-            int cnt = 0;
-            for (k = 0; k < L->nlines; k++) cnt += L->line_group[k] == g;
-            if (cnt > 2) dof[1] += (double)(cnt - 2);
-        }
-        for (p = 0; p < L->northo; p++) {
-            int ca = 0, cb = 0;
-            for (k = 0; k < L->nlines; k++) {
-                ca += L->line_group[k] == L->ortho[2 * p];
-                cb += L->line_group[k] == L->ortho[2 * p + 1];
-            }
-            dof[2] += ca >= 2 && cb >= 2;
-        }
+            dof[2] += group_lines(L, count, L->ortho[2 * p]) >= 2.0
+                      && group_lines(L, count, L->ortho[2 * p + 1]) >= 2.0;
     }
     if (!(use & EIGCAL_USE_COLLINEAR)) dof[0] = 0.0;
     if (!(use & EIGCAL_USE_PARALLEL) || L->ngroups == 0) dof[1] = 0.0;

@@ -615,6 +615,7 @@ int eigcal_model_project_bounded(const struct eigcal_model *m, const double X[3]
     return project(m, X, r_max, x, y);
 }
 
+#ifndef EIGCAL_SMALL /* for the uncertainty reports of the host tools (see eigcal/eigcal.h) */
 int eigcal_model_radius_jacobian(const struct eigcal_model *m, double theta, double *dr_dc)
 {
     /* At fixed theta, P(rho) = f h(theta) / f0: P'(rho) d rho = h / f0 df - sum rho^(2k+1) da_k. */
@@ -634,3 +635,4 @@ int eigcal_model_radius_jacobian(const struct eigcal_model *m, double theta, dou
     }
     return EIGCAL_OK;
 }
+#endif /* !EIGCAL_SMALL */

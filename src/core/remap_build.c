@@ -22,6 +22,7 @@ const char *eigcal_remap_format_name(int format)
     return format >= 0 && format < EIGCAL_REMAP_FORMAT_COUNT ? format_names[format] : NULL;
 }
 
+#ifndef EIGCAL_SMALL /* a parser for the host tools (see eigcal/eigcal.h) */
 int eigcal_remap_format_from_name(const char *name)
 {
     int i;
@@ -30,6 +31,7 @@ int eigcal_remap_format_from_name(const char *name)
         if (strcmp(name, format_names[i]) == 0) return i;
     return -1;
 }
+#endif /* !EIGCAL_SMALL */
 
 int eigcal_remap_layout(struct eigcal_remap_table *t, int format, int width, int height,
                         int mesh_log2)

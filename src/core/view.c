@@ -33,6 +33,7 @@ static const double dir_angles[EIGCAL_DIR_COUNT][3] = {
     { 0.0, -90.0, 0.0 }
 };
 
+#ifndef EIGCAL_SMALL /* the parsers of names, for the host tools (see eigcal/eigcal.h) */
 static int str_eq(const char *a, const char *b)
 {
     return a && b && strcmp(a, b) == 0;
@@ -47,24 +48,25 @@ static int name_index(const char *const *names, int n, const char *name)
     return -1;
 }
 
-const char *eigcal_view_kind_name(int kind)
-{
-    return kind >= 0 && kind < EIGCAL_VIEW_KIND_COUNT ? kind_names[kind] : NULL;
-}
-
 int eigcal_view_kind_from_name(const char *name)
 {
     return name_index(kind_names, EIGCAL_VIEW_KIND_COUNT, name);
 }
 
-const char *eigcal_view_dir_name(int dir)
-{
-    return dir >= 0 && dir < EIGCAL_DIR_COUNT ? dir_names[dir] : NULL;
-}
-
 int eigcal_view_dir_from_name(const char *name)
 {
     return name_index(dir_names, EIGCAL_DIR_COUNT, name);
+}
+#endif /* !EIGCAL_SMALL */
+
+const char *eigcal_view_kind_name(int kind)
+{
+    return kind >= 0 && kind < EIGCAL_VIEW_KIND_COUNT ? kind_names[kind] : NULL;
+}
+
+const char *eigcal_view_dir_name(int dir)
+{
+    return dir >= 0 && dir < EIGCAL_DIR_COUNT ? dir_names[dir] : NULL;
 }
 
 static void identity3(double R[9])
@@ -212,6 +214,7 @@ int eigcal_view_ray(const struct eigcal_view *v, double x, double y, double ray[
     return EIGCAL_OK;
 }
 
+#ifndef EIGCAL_SMALL /* the inverse of eigcal_view_ray, for the host (see eigcal/eigcal.h) */
 int eigcal_view_pixel(const struct eigcal_view *v, const double X[3], double *x, double *y)
 {
     double d[3], n, q;
@@ -242,6 +245,7 @@ int eigcal_view_pixel(const struct eigcal_view *v, const double X[3], double *x,
         return EIGCAL_EINVAL;
     }
 }
+#endif /* !EIGCAL_SMALL */
 
 int eigcal_view_bounds_init(struct eigcal_view_bounds *b, const struct eigcal_model *m,
                             int width, int height, double covered_theta_max)
