@@ -27,10 +27,9 @@ static const char *const kind_names[EIGCAL_VIEW_KIND_COUNT] = {
 static const char *const dir_names[EIGCAL_DIR_COUNT] = {
     "front", "left", "right", "up", "down"
 };
-/* yaw, pitch, roll per named direction */
-static const double dir_angles[EIGCAL_DIR_COUNT][3] = {
-    { 0.0, 0.0, 0.0 }, { -90.0, 0.0, 0.0 }, { 90.0, 0.0, 0.0 }, { 0.0, 90.0, 0.0 },
-    { 0.0, -90.0, 0.0 }
+/* yaw, pitch, roll per named direction, in degrees (whole numbers: exact as doubles) */
+static const signed char dir_angles[EIGCAL_DIR_COUNT][3] = {
+    { 0, 0, 0 }, { -90, 0, 0 }, { 90, 0, 0 }, { 0, 90, 0 }, { 0, -90, 0 }
 };
 
 #ifndef EIGCAL_SMALL /* the parsers of names, for the host tools (see eigcal/eigcal.h) */
