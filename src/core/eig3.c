@@ -71,7 +71,11 @@
 #define EIG3_RES_TOL (24.0 * EIG3_EPS)
 #define EIG3_JACOBI_SWEEPS 32
 
-#ifndef EIGCAL_SMALL /* the closed form's exact scaling (the firmware's is simpler) */
+/* The firmware configuration (EIGCAL_SMALL, eigcal/eigcal.h) keeps only the fallback,
+ * cyclic Jacobi, and solves every matrix with it (eigcal_eig3_sym at the end): the closed
+ * form, its exact scaling and shift are the solver's speed, not its accuracy, and 3 KB of
+ * Cortex-M7 code. */
+#ifndef EIGCAL_SMALL
 /* 2^k as a double for -1022 <= k <= 1023, built from its bits. */
 static double pow2i(int k)
 {
@@ -123,8 +127,6 @@ static void scale6(double a[6], int k)
     }
 }
 
-#endif /* !EIGCAL_SMALL */
-
 /* The largest magnitude of six entries, as a tree of maxima (not a serial chain). */
 static double max_abs6(const double a[6])
 {
@@ -135,10 +137,6 @@ static double max_abs6(const double a[6])
     return m03 > m45 ? m03 : m45;
 }
 
-/* The firmware configuration (EIGCAL_SMALL, eigcal/eigcal.h) keeps only the fallback,
- * cyclic Jacobi, and solves every matrix with it (eigcal_eig3_sym at the end): the closed
- * form is the solver's speed, not its accuracy, and 2.7 KB of Cortex-M7 code. */
-#ifndef EIGCAL_SMALL
 /* p > q ? a : b, exactly and without a branch: the choices of eig3_closed are coin tosses on
  * random input, and a mispredicted branch costs more than a blend through a bit mask. On
  * x86-64 the mask comes from an SSE2 comparison and stays in the vector registers (the
@@ -587,18 +585,19 @@ int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
 int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
 {
     static const unsigned char upper[6] = {0, 1, 2, 4, 5, 8};
-    double a[6], lam[3], amax, pre, unit = 1.0, inv, probe = 0.0;
+    double a[6], lam[3], amax = 0.0, pre, unit = 1.0, inv, probe = 0.0;
     int i;
 
     for (i = 0; i < 6; ++i) {
         a[i] = A[upper[i]];
         probe += 0.0 * a[i]; /* NaN for a NaN or an infinity */
+        if (fabs(a[i]) > amax)
+            amax = fabs(a[i]);
     }
     if (!(probe == 0.0)) {
         set_nan(w, V);
         return EIGCAL_ENONFINITE;
     }
-    amax = max_abs6(a);
     pre = amax < 0x1p-900 ? 0x1p200 : 1.0;
     amax *= pre;
     if (amax > 0.0) {
