@@ -448,7 +448,6 @@ int eigcal_guess(struct eigcal_model *m, int projection, int width, int height,
 int eigcal_guess_scan(struct eigcal_model *m, const struct eigcal_lines *L, double *work,
                       size_t work_len)
 {
-    static const double gamma[3] = { 1.0, 1.0, 1.0 };
     const unsigned use = EIGCAL_USE_COLLINEAR | EIGCAL_USE_PIXEL_WEIGHTS;
     struct eigcal_model t;
     double best = HUGE_VAL, fbest = 0.0;
@@ -460,7 +459,7 @@ int eigcal_guess_scan(struct eigcal_model *m, const struct eigcal_lines *L, doub
     for (k = -8; k <= 8; k++) {
         double j[3];
         t.f = m->f * pow(2.0, 0.25 * (double)k);
-        rc = eigcal_cost_eval(&t, L, use, gamma, j, NULL, NULL, NULL, work, work_len);
+        rc = raw_costs(&t, L, use, j, work, work_len);
         if (rc == EIGCAL_ENOMEM || rc == EIGCAL_EINVAL) return rc;
         if (rc != EIGCAL_OK || !isfinite(j[0])) continue;
         if (j[0] < best) {
