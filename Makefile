@@ -153,16 +153,31 @@ $(B)/tests/%: $(B)/obj/tests/%.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
 	@mkdir -p $(@D)
 	$(CC) $(CFLAGS) -o $@ $< $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
 
-# tests/test_remap.c once more against the firmware configuration of the runtime remap
-# (-DEIGCAL_SMALL: no fast paths, every table through the general loop), linked before the
-# library so that its eigcal_remap_u8 is the one tested.
-TESTS += $(B)/tests/test_remap_small
-$(B)/small/remap_run.o: src/core/remap_run.c | $(DEPS)
+# Suites once more against the firmware configuration (-DEIGCAL_SMALL, eigcal/eigcal.h): the
+# core objects $(B)/small/NAME.o are built from src/core/NAME.c with it and linked before the
+# library, so that theirs are the functions tested. test_remap_small: the runtime remap with no
+# fast paths (every table through the general loop). test_eig3_small: tests/test_eig3.c,
+# which compiles eig3.c in, built with -DEIGCAL_SMALL (Jacobi alone, the same 64 eps
+# contract). test_cost_small: the costs and their derivatives with that eigensolver, the
+# firmware's model and LM objects and without the per-line point buffer. test_lm_small: the
+# fits with that eigensolver (its uncertainty and diagnostics cases need the host's lm.o).
+$(B)/small/%.o: src/core/%.c | $(DEPS)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -DEIGCAL_SMALL -MMD -MP -c $< -o $@
-$(B)/tests/test_remap_small: $(B)/obj/tests/test_remap.o $(B)/small/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
+$(B)/small/test_eig3.o: tests/test_eig3.c | $(DEPS)
 	@mkdir -p $(@D)
-	$(CC) $(CFLAGS) -o $@ $< $(B)/small/remap_run.o $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
+	$(CC) $(CPPFLAGS) -Itests/support $(CFLAGS) -DEIGCAL_SMALL -MMD -MP -c $< -o $@
+# $(1): the suite's object, $(2): the test's name, $(3): the SMALL core objects.
+define SMALL_TEST
+TESTS += $(B)/tests/$(2)
+$(B)/tests/$(2): $(1) $(3:%=$(B)/small/%.o) $(TSUP_OBJ) $(LIBHOST) $(LIBA)
+	@mkdir -p $$(@D)
+	$(CC) $(CFLAGS) -o $$@ $(1) $(3:%=$(B)/small/%.o) $(TSUP_OBJ) $(LIBHOST) $(LIBA) $(HOST_LIBS) $(TEST_LIBS) $(LDFLAGS)
+endef
+$(eval $(call SMALL_TEST,$(B)/obj/tests/test_remap.o,test_remap_small,remap_run))
+$(eval $(call SMALL_TEST,$(B)/small/test_eig3.o,test_eig3_small,))
+$(eval $(call SMALL_TEST,$(B)/obj/tests/test_cost.o,test_cost_small,eig3 cost lm model))
+$(eval $(call SMALL_TEST,$(B)/obj/tests/test_lm.o,test_lm_small,eig3))
 # And against the portable host build (-DEIGCAL_NO_HOST_SIMD: the chunked fast paths without
 # the x86-64 AVX-512 path that eigcal_remap_u8 picks at run time), so that each of the two
 # host fast paths is compared with the general loop (test_remap_u8_fast_paths_match_general).
@@ -291,10 +306,14 @@ demo:
 
 # The core alone, cross-compiled for Cortex-M7 and Cortex-M4, with its size. The firmware
 # configuration (-DEIGCAL_SMALL, the figure `make bench` reports) leaves out what only the host
-# tools use: the remap's one-channel fast paths (the general loop gives the same bytes), the
-# fit's reports (eigcal_diagnose, eigcal_uncertainty, eigcal_radius_std, the skew cost, the
-# line statistics, eigcal_chol_inverse, eigcal_sym_eig) and the reference renderer. The whole
-# core is cross-compiled too (build/cross/full-m7), so it stays portable.
+# tools use and the host's fast paths (the list is in include/eigcal/eigcal.h): the remap's
+# one-channel fast paths (the general loop gives the same bytes), the closed-form 3x3
+# eigensolver (cyclic Jacobi alone, the same accuracy contract), the fit's reports
+# (eigcal_diagnose, eigcal_uncertainty, eigcal_radius_std, eigcal_model_radius_jacobian, the
+# skew cost, the line statistics, eigcal_chol_inverse, eigcal_sym_eig), the name parsers
+# (eigcal_view_kind_from_name, eigcal_view_dir_from_name, eigcal_remap_format_from_name),
+# eigcal_view_pixel and the reference renderer. The whole core is cross-compiled too
+# (build/cross/full-m7), so it stays portable.
 CROSS_CC ?= arm-none-eabi-gcc
 CROSS_FLAGS := -std=c99 -pedantic -Wall -Wextra -Wshadow -Wstrict-prototypes \
   -Wmissing-prototypes -Wdouble-promotion -Werror -Os -ffunction-sections -fdata-sections -Iinclude -Isrc
