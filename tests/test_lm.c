@@ -15,6 +15,38 @@
 #include "host/synth/synthlines.h"
 #include "testutil.h"
 
+/* The fit's eigensolver, with optional noise: the real one compiled in under another name,
+ * and eigcal_eig3_sym (which the cost calls; the archive's is then not linked) adding to each
+ * eigenvalue a pseudo-random offset of up to eig3_noise |A| (a function of the matrix's bits
+ * and eig3_noise_seed, as another solver's or another libm's last bits would be). */
+#define eigcal_eig3_sym eig3_exact
+#include "core/eig3.c"
+#undef eigcal_eig3_sym
+int eigcal_eig3_sym(const double A[9], double w[3], double V[9]);
+
+static double eig3_noise;
+static uint64_t eig3_noise_seed;
+
+int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
+{
+    int rc = eig3_exact(A, w, V), i;
+    if (rc == EIGCAL_OK && eig3_noise > 0.0) {
+        uint64_t h = eig3_noise_seed * 0x9e3779b97f4a7c15u, bits;
+        const double norm = fabs(w[0]) > fabs(w[2]) ? fabs(w[0]) : fabs(w[2]);
+        for (i = 0; i < 9; i++) {
+            memcpy(&bits, &A[i], sizeof bits);
+            h = (h ^ bits) * 0xff51afd7ed558ccdu;
+            h ^= h >> 33;
+        }
+        for (i = 0; i < 3; i++) {
+            h = (h ^ (uint64_t)i) * 0xc4ceb9fe1a85ec53u;
+            h ^= h >> 29;
+            w[i] += eig3_noise * norm * ((double)(h >> 11) * (2.0 / 9007199254740992.0) - 1.0);
+        }
+    }
+    return rc;
+}
+
 
 static int lines_dense(const struct tu_lens *lens, double noise, unsigned long seed, double spacing,
                        struct eigcal_lineset *ls)
@@ -255,6 +287,43 @@ static void test_guess_scan_full_frame(void **state)
 }
 
 /* Diagnostics: lines through the principal point and a missing orthogonal pair are seen. */
+/* The result does not hang on the cost's last bits: eigenvalues moved by up to 1e-15 |A|
+ * (two seeds; a different libm moves them by as much) move the K = 5 calibrations of noisy
+ * lines through the three lenses by less than 1e-9 px over the lens's field, principal
+ * point included. With the test Jn <= J alone, a coin toss at convergence (the difference
+ * below the cost's rounding), they moved by 3e-7..2e-5 px. */
+static void test_result_robust_to_cost_rounding(void **state)
+{
+    const unsigned use = EIGCAL_USE_ALL | EIGCAL_USE_PIXEL_WEIGHTS;
+    double worst = 0.0;
+    int which, seed;
+    (void)state;
+    for (which = 0; which < 3; which++) {
+        struct tu_lens lens;
+        struct eigcal_lineset ls;
+        struct eigcal_model m0, m;
+        struct eigcal_lm_report rep;
+        tu_lens(which, &lens);
+        assert_int_equal(tu_lines(&lens, 0.3, 91, &ls), 0);
+        eig3_noise = 0.0;
+        assert_int_equal(tu_calibrate(&ls, lens.model.projection, 5, use, &m0, &rep), EIGCAL_OK);
+        for (seed = 1; seed <= 2; seed++) {
+            double d;
+            eig3_noise = 1e-15;
+            eig3_noise_seed = (uint64_t)seed;
+            assert_int_equal(tu_calibrate(&ls, lens.model.projection, 5, use, &m, &rep), EIGCAL_OK);
+            d = tu_rtheta_error(&m, &m0, 0.5 * lens.fov_deg);
+            if (hypot(m.u0 - m0.u0, m.v0 - m0.v0) > d) d = hypot(m.u0 - m0.u0, m.v0 - m0.v0);
+            print_message("%s seed %d: %.2e px\n", lens.name, seed, d);
+            if (d > worst) worst = d;
+        }
+        eig3_noise = 0.0;
+        eigcal_lineset_free(&ls);
+    }
+    print_message("largest difference with eigenvalues moved by 1e-15 |A|: %.2e px\n", worst);
+    assert_true(worst < 1e-9);
+}
+
 static void test_diagnostics_flag_weak_data(void **state)
 {
     struct tu_lens lens;
@@ -296,6 +365,7 @@ int main(void)
         cmocka_unit_test(test_guess_from_extent),
         cmocka_unit_test(test_guess_scan_full_frame),
         cmocka_unit_test(test_diagnostics_flag_weak_data),
+        cmocka_unit_test(test_result_robust_to_cost_rounding),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -113,6 +113,15 @@ int eigcal_lm_fit(struct eigcal_model *m, const struct eigcal_lines *L,
                   const struct eigcal_lm_options *o, struct eigcal_lm_report *rep,
                   double *work, size_t work_len);
 
+/* The step test of eigcal_lm_fit, for fits that run their own damped loop: whether the step
+ * dc (nparams values, the solution of (H + lambda D) dc = -grad with D a positive diagonal),
+ * whose largest increment is `step` times its threshold (eps_center, eps_a1...), is taken
+ * from the cost J to the cost Jn after it (HUGE_VAL when the trial is invalid: refused).
+ * *converged (NULL: not wanted) is set to whether the fit stops with it. The test does not
+ * hang on the last bits of J and Jn (see lm.c). */
+int eigcal_lm_step_test(int nparams, const double *grad, const double *dc, double step,
+                        double lambda, double J, double Jn, int *converged);
+
 /* The degree ladder: fit at m->degree, then raise the degree by one and refit from the last
  * result, up to `degree`. rep describes the last fit and the total iteration count. */
 int eigcal_calibrate(struct eigcal_model *m, const struct eigcal_lines *L, int degree,

@@ -189,6 +189,43 @@ static int damped_step(int P, const double *H, const double *g, double lambda, i
     }
 }
 
+/* The resolution of the cost, relative to J: far coarser than its ulps. Each line's
+ * smallest eigenvalue carries an error of eps times its moment matrix's norm, (f / sigma)^2
+ * times the eigenvalue itself (4e6 for fisheye1): glibc's libm without AVX2 and FMA
+ * (GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2,-FMA) moved J by 3e-11 of itself at the same
+ * parameters, and sharper lines through a longer lens give some 10 times more. The last steps
+ * of a fit lower J by 1e-11..1e-16 of itself (predicted), so the test Jn <= J there was a coin
+ * toss decided by the last bits of the eigenvalues: one platform took a step and another did
+ * not, or refused it and went on with more damping, and the calibrations differed by up to
+ * 1e-4 px. */
+#define LM_J_RESOLUTION 1e-9
+/* A converged step is still refused when J rises by more than this, relative to J: far
+ * beyond the rounding, a failure of the quadratic model. */
+#define LM_J_RISE 1e-6
+
+/* Converged (the paper's rule, section 7.3): every increment below its threshold (step < 1),
+ * or, while the damping is light, a decrease predicted by the damped model,
+ * pred = -g.dc - dc.(H + lambda D).dc / 2 = -g.dc / 2, within the cost's resolution (J can
+ * confirm nothing more, and a further step could not be judged by it). A converged step is
+ * taken unless J rose by more than LM_J_RISE |J| (with the cost's rounding noise Jn - J decides
+ * nothing), and the fit stops when it is taken or when the damping is light (then no smaller
+ * step can lower J). Any other step is taken when J does not rise: its predicted decrease
+ * exceeds the noise of both costs, so that test is decided by the decrease, not by the
+ * rounding. Each of the three boundaries lies far from the noise, so the fit's path and its
+ * result do not depend on the last bits of the cost (test_lm moves every eigenvalue by up
+ * to 1e-15 |A|; the calibrations agree to 1e-11 px). */
+int eigcal_lm_step_test(int nparams, const double *grad, const double *dc, double step,
+                        double lambda, double J, double Jn, int *converged)
+{
+    double pred = 0.0;
+    int i, settled, taken;
+    for (i = 0; i < nparams; i++) pred -= 0.5 * grad[i] * dc[i];
+    settled = step < 1.0 || (lambda <= 1.0 && pred <= LM_J_RESOLUTION * fabs(J));
+    taken = Jn < HUGE_VAL && Jn <= J + (settled ? LM_J_RISE * fabs(J) : 0.0);
+    if (converged) *converged = settled && (taken || lambda <= 1.0);
+    return taken;
+}
+
 static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
                      const struct eigcal_lm_options *o, const double gamma[3],
                      struct eigcal_lm_report *rep, double *work, size_t work_len)
@@ -253,11 +290,7 @@ static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
                     }
                 }
                 if (rc != EIGCAL_OK) Jn = HUGE_VAL; /* off the valid branch: reject */
-                accepted = Jn <= J;
-                /* Converged: every increment below its threshold (the paper's rule), for a step
-                 * that was taken, or for any step while the damping is light (then no smaller
-                 * step can lower J: the point is a minimum within rounding). */
-                if (step < 1.0 && (accepted || lambda <= 1.0)) done = 1;
+                accepted = eigcal_lm_step_test(P, g, dc, step, lambda, J, Jn, &done);
                 if (accepted || done) break;
             }
             lambda *= 10.0;

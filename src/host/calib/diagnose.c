@@ -698,7 +698,7 @@ static int fit_skew_status(struct eigcal_model *m, const struct eigcal_lines *L,
         /* the damped Gauss-Newton step of eigcal_lm_fit, on this cost */
         for (it = 0; it < (o->max_iter > 0 ? o->max_iter : 200) && !done_fit; it++) {
             double A[EIGCAL_MAX_PARAMS * EIGCAL_MAX_PARAMS], dc[EIGCAL_MAX_PARAMS], cpar[EIGCAL_MAX_PARAMS];
-            int c, accepted = 0;
+            int c, accepted = 0, converged = 0;
             iters++;
             while (!accepted) {
                 struct eigcal_model t = *m;
@@ -721,17 +721,19 @@ static int fit_skew_status(struct eigcal_model *m, const struct eigcal_lines *L,
                 eigcal_model_get_params(m, cpar);
                 for (c = 0; c < P; c++) cpar[c] += dc[c];
                 eigcal_model_set_params(&t, cpar);
-                if (eigcal_model_check(&t) == EIGCAL_OK &&
-                    skew_total(&t, &W, o->use, s2, &tt, NULL, NULL, NULL, b.work, b.nw) == EIGCAL_OK && tt <= total) {
+                if (eigcal_model_check(&t) != EIGCAL_OK ||
+                    skew_total(&t, &W, o->use, s2, &tt, NULL, NULL, NULL, b.work, b.nw) != EIGCAL_OK)
+                    tt = HUGE_VAL;
+                if (eigcal_lm_step_test(P, g, dc, big, lambda, total, tt, &converged)) {
                     *m = t;
                     accepted = 1;
                     lambda = lambda > 1e-12 ? lambda / 10.0 : lambda;
                     rc = skew_total(m, &W, o->use, s2, &total, g, H, &dbar, b.work, b.nw);
                     if (rc) { done_fit = 1; break; }
-                    if (big < 1.0) done_fit = 1;
+                    if (converged) done_fit = 1;
                 } else {
                     lambda *= 10.0;
-                    if (lambda > 1e16 || big < 1e-3) { done_fit = 1; break; }
+                    if (lambda > 1e16 || big < 1e-3 || converged) { done_fit = 1; break; }
                 }
             }
         }
