@@ -23,7 +23,8 @@
 #   0. before any capture, the deterministic pipeline: a native eigcal-synth session extracted
 #      on the board (lines within 1e-9 px of the native extraction) and the native lines
 #      calibrated on the board (within 1e-9 px of the native calibration over the image;
-#      measured 2.5e-13 px on aarch64, 3.3e-11 px on armhf). EIGCAL_CROSS_CAPTURE=0 stops
+#      measured 2.5e-13 px on aarch64 and on armhf, 3.3e-11 px on armhf before lm.c's step
+#      test stopped hanging on the cost's last bits). EIGCAL_CROSS_CAPTURE=0 stops
 #      after this stage (CI: the capture run under qemu does not pass reliably yet).
 set -eu
 cd "$(dirname "$0")/.."
