@@ -160,11 +160,13 @@ $(B)/tests/%: $(B)/obj/tests/%.o $(TSUP_OBJ) $(LIBHOST) $(LIBA)
 # which compiles eig3.c in, built with -DEIGCAL_SMALL (Jacobi alone, the same 64 eps
 # contract). test_cost_small: the costs and their derivatives with that eigensolver, the
 # firmware's model and LM objects and without the per-line point buffer. test_lm_small: the
-# fits with that eigensolver (its uncertainty and diagnostics cases need the host's lm.o).
+# fits with that eigensolver (tests/test_lm.c compiles eig3.c in, to wrap it with rounding
+# noise: built with -DEIGCAL_SMALL like test_eig3; its uncertainty and diagnostics cases need
+# the host's lm.o).
 $(B)/small/%.o: src/core/%.c | $(DEPS)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) $(CFLAGS) -DEIGCAL_SMALL -MMD -MP -c $< -o $@
-$(B)/small/test_eig3.o: tests/test_eig3.c | $(DEPS)
+$(B)/small/test_eig3.o $(B)/small/test_lm.o: $(B)/small/%.o: tests/%.c | $(DEPS)
 	@mkdir -p $(@D)
 	$(CC) $(CPPFLAGS) -Itests/support $(CFLAGS) -DEIGCAL_SMALL -MMD -MP -c $< -o $@
 # $(1): the suite's object, $(2): the test's name, $(3): the SMALL core objects.
@@ -177,7 +179,7 @@ endef
 $(eval $(call SMALL_TEST,$(B)/obj/tests/test_remap.o,test_remap_small,remap_run))
 $(eval $(call SMALL_TEST,$(B)/small/test_eig3.o,test_eig3_small,))
 $(eval $(call SMALL_TEST,$(B)/obj/tests/test_cost.o,test_cost_small,eig3 cost lm model))
-$(eval $(call SMALL_TEST,$(B)/obj/tests/test_lm.o,test_lm_small,eig3))
+$(eval $(call SMALL_TEST,$(B)/small/test_lm.o,test_lm_small,))
 # And against the portable host build (-DEIGCAL_NO_HOST_SIMD: the chunked fast paths without
 # the x86-64 AVX-512 path that eigcal_remap_u8 picks at run time), so that each of the two
 # host fast paths is compared with the general loop (test_remap_u8_fast_paths_match_general).
