@@ -242,8 +242,10 @@ static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
                  * gradient and Hessian along: the derivative pass then reuses the rays of
                  * the cost pass, and the evaluation at the new point is not repeated. The
                  * numbers are those of the separate evaluation, bit for bit (and where the
-                 * derivatives fail, the step is judged by its cost as before). */
-                have_d = tries++ == 0;
+                 * derivatives fail, the step is judged by its cost as before). A step below
+                 * every threshold needs none: taken, it ends the fit; refused, its point is
+                 * left. */
+                have_d = tries++ == 0 && !(step < 1.0);
                 if (rc == EIGCAL_OK) {
                     rc = eigcal_cost_eval(&trial, L, o->use, gamma, jn, &Jn, have_d ? gn : NULL,
                                           have_d ? Hn : NULL, work, cw);
