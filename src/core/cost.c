@@ -161,10 +161,11 @@ static int eig_moment(const double S[9], double *w, double *V)
 /* Per point of a line, what the derivative pass needs again: the record of
  * eigcal_model_ray_fit (6 + 2P doubles: the ray, the pixel weight, the rank-2 Jacobian's
  * factors and the weight's derivatives). The moment pass keeps it for the first points of
- * each line in a buffer on the stack (not with EIGCAL_SMALL: 24 KB, about 130 points at
- * K = 5), so that the derivative pass reads it instead of evaluating the model again; points
- * beyond it are evaluated again, to the same bits. */
-#define POINT_CACHE_DOUBLES 3072
+ * each line in a buffer on the stack (not with EIGCAL_SMALL: 48 KB, 279 points at K = 5;
+ * 24 KB left 12 % of the bench's points, on lines of up to 245, to be evaluated twice), so
+ * that the derivative pass reads it instead of evaluating the model again; points beyond it
+ * are evaluated again, to the same bits. */
+#define POINT_CACHE_DOUBLES 6144
 static size_t point_rec(int P) { return EIGCAL_FIT_REC_FIXED + 2u * (size_t)P; }
 
 /* The ray of a point record. */
@@ -183,6 +184,70 @@ static void rec_dots(const double *rec, const double v[3], double *pv, double *t
     *pv = rec[2] * e + rec[3] * v[2];
     *tv = rec[3] * e - rec[2] * v[2];
     *gv = rec[4] * f;
+}
+
+/* One point of a line's derivative pass from its record pt (eigcal_model_ray_fit with
+ * derivatives) and the line's eigenvectors n, n1 (largest eigenvalue), n2 (middle one):
+ * with dm/dc = alpha_c g + beta_c t, the terms of level_point regroup as
+ *     A1[c] += alpha_c X1 + beta_c Y1 + w_c Z1,
+ *     X1 = w (g.n1 m.n + m.n1 g.n), Y1 = w (t.n1 m.n + m.n1 t.n), Z1 = (m.n1)(m.n),
+ * likewise A2 with n2 and the gradient's sum with X = 2 w (g.n)(m.n), Y = 2 w (t.n)(m.n),
+ * Z = (m.n)^2: nine scalars per point, then one pass over the parameters (which the
+ * compiler vectorises; alpha is zero beyond c = 1). q (when not NULL) receives
+ * n . dm/dc for the Gauss-Newton term. */
+static void line_point(int P, const double *pt, const double n[3], const double n1[3],
+                       const double n2[3], double *restrict A1, double *restrict A2,
+                       double *restrict gs, double *restrict q)
+{
+    const double *restrict beta = pt + EIGCAL_FIT_REC_FIXED;
+    const double *restrict dw = beta + P;
+    const double pw = pt[5];
+    double pn, tn, gn, p1, t1, g1, p2, t2, g2, x1, y1, z1, x2, y2, z2, xg, yg, zg;
+    int c;
+    rec_dots(pt, n, &pn, &tn, &gn);
+    rec_dots(pt, n1, &p1, &t1, &g1);
+    rec_dots(pt, n2, &p2, &t2, &g2);
+    x1 = pw * (g1 * pn + p1 * gn);
+    y1 = pw * (t1 * pn + p1 * tn);
+    z1 = p1 * pn;
+    x2 = pw * (g2 * pn + p2 * gn);
+    y2 = pw * (t2 * pn + p2 * tn);
+    z2 = p2 * pn;
+    xg = 2.0 * pw * gn * pn;
+    yg = 2.0 * pw * tn * pn;
+    zg = pn * pn;
+    for (c = 0; c < P; c++) {
+        const double b = beta[c], d = dw[c];
+        A1[c] += b * y1 + d * z1;
+        A2[c] += b * y2 + d * z2;
+        gs[c] += b * yg + d * zg;
+    }
+    /* alpha = (-ey, ex, 0, ..., 0) */
+    A1[0] -= pt[1] * x1;
+    A1[1] += pt[0] * x1;
+    A2[0] -= pt[1] * x2;
+    A2[1] += pt[0] * x2;
+    gs[0] -= pt[1] * xg;
+    gs[1] += pt[0] * xg;
+    if (!q) return;
+    for (c = 0; c < P; c++) q[c] = beta[c] * tn;
+    q[0] -= pt[1] * gn;
+    q[1] += pt[0] * gn;
+}
+
+/* Two points' Gauss-Newton terms a q q^T + b r r^T added to hess's upper triangle in one
+ * sweep (b = 0, r = q for a single point). Each row starts at an even column, so that an
+ * odd row also writes the entry left of its diagonal: that lower entry is overwritten by
+ * derivs_finish, and the rows stay in pairs for the vectoriser. */
+static void hess_rank2(int P, double a, const double *restrict q, double b, const double *restrict r,
+                       double *restrict hess)
+{
+    int c, c2;
+    for (c = 0; c < P; c++) {
+        const double x = a * q[c], y = b * r[c];
+        double *restrict h = hess + (size_t)c * (size_t)P;
+        for (c2 = c & ~1; c2 < P; c2++) h[c2] += x * q[c2] + y * r[c2];
+    }
 }
 
 /* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
@@ -238,7 +303,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     double cache[POINT_CACHE_DOUBLES];
     const int cap = (int)(POINT_CACHE_DOUBLES / point_rec(P));
 #else
-    double *const cache = NULL; /* firmware: no 24 KB of stack; the points are evaluated again */
+    double *const cache = NULL; /* firmware: no 48 KB of stack; the points are evaluated again */
     const int cap = 0;
 #endif
     int rc, k, g, c, c2;
@@ -280,41 +345,34 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         if (use_c) jj[0] += w[0] > 0.0 ? w[0] : 0.0;
         if (!want_d) continue;
         {
-            double n[3], n1[3], n2[3];
-            double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], gn[EIGCAL_MAX_PARAMS];
+            double n[3], n1[3], n2[3], gn[EIGCAL_MAX_PARAMS];
+            double qa[EIGCAL_MAX_PARAMS], qb[EIGCAL_MAX_PARAMS], va = 0.0;
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
             const int what = EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0);
             const double hs = 2.0 / gamma[0]; /* the Gauss-Newton term's factor */
-            double al[EIGCAL_MAX_PARAMS]; /* alpha = (-ey, ex, 0, ..., 0) */
+            const int gn_hess = use_c && hess != NULL;
             level_start(P, V, n, n1, n2, A1, A2, gn);
-            for (c = 0; c < P; c++) al[c] = 0.0;
             for (i = i0; i < i1; i++) {
-                double qn[EIGCAL_MAX_PARAMS], q1[EIGCAL_MAX_PARAMS], q2[EIGCAL_MAX_PARAMS];
-                double pw, pn, p1, p2, tn, t1, t2, gn0, g1, g2;
-                const double *pt = rec_l, *beta, *dw;
+                double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], *q = va != 0.0 ? qb : qa;
+                const double *pt = rec_l;
                 if (i - i0 < cap) {
                     pt = cache + (size_t)(i - i0) * point_rec(P);
                 } else {
                     rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1], what, rec_l);
                     if (rc) return rc;
                 }
-                beta = pt + EIGCAL_FIT_REC_FIXED;
-                dw = beta + P;
-                pw = pt[5];
-                rec_dots(pt, n, &pn, &tn, &gn0);
-                rec_dots(pt, n1, &p1, &t1, &g1);
-                rec_dots(pt, n2, &p2, &t2, &g2);
-                al[0] = -pt[1];
-                al[1] = pt[0];
-                /* d m / dc . v = alpha_c (g . v) + beta_c (t . v) */
-                for (c = 0; c < P; c++) {
-                    qn[c] = al[c] * gn0 + beta[c] * tn;
-                    q1[c] = al[c] * g1 + beta[c] * t1;
-                    q2[c] = al[c] * g2 + beta[c] * t2;
+                line_point(P, pt, n, n1, n2, A1, A2, gn, gn_hess ? q : NULL);
+                if (!gn_hess) continue;
+                /* the Gauss-Newton terms two points at a time */
+                if (va == 0.0) {
+                    va = pt[5] * hs;
+                    if (va == 0.0) continue; /* a point of weight 0 adds nothing */
+                } else {
+                    hess_rank2(P, va, qa, pt[5] * hs, qb, hess);
+                    va = 0.0;
                 }
-                level_point(P, pw, pn, p1, p2, qn, q1, q2, dw, A1, A2, gn);
-                if (use_c && hess) hess_rank1(P, pw * hs, qn, hess);
             }
+            if (va != 0.0) hess_rank2(P, va, qa, 0.0, qa, hess);
             level_finish(P, A1, A2, gap1, gap2, n1, n2, dn, use_c, gamma[0], gn, grad, hess);
         }
     }
