@@ -403,6 +403,40 @@ static int check_ray_fit(const struct eigcal_model *m, double x, double y, struc
            check_ray_fit_at(m, m->u0, m->v0, wst, &fit_worst_seen);
 }
 
+/* The two-step record (EIGCAL_FIT_BASE, then eigcal_model_fit_expand over three records a
+ * stride apart: the point, the principal point, the point mirrored) against the one-step
+ * record of EIGCAL_FIT_DERIV, with and without the pixel weight: the same bits. */
+static int check_fit_expand(const struct eigcal_model *m, double x, double y, struct fd_worst *wst)
+{
+    enum { STRIDE = EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS + EIGCAL_FIT_BASE_DOUBLES };
+    const double px[3] = {x, m->u0, 2.0 * m->u0 - x}, py[3] = {y, m->v0, 2.0 * m->v0 - y};
+    const int P = eigcal_model_nparams(m), len = EIGCAL_FIT_REC_FIXED + 2 * P;
+    int what, i, ok = 1;
+    (void)wst;
+    for (what = 0; what <= EIGCAL_FIT_WEIGHT; what++) {
+        double two[3 * STRIDE], one[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
+        for (i = 0; i < 3; i++)
+            assert_int_equal(eigcal_model_ray_fit(m, px[i], py[i], what | EIGCAL_FIT_BASE, two + i * STRIDE), EIGCAL_OK);
+        eigcal_model_fit_expand(m, 3, two, STRIDE, what);
+        for (i = 0; i < 3; i++) {
+            assert_int_equal(eigcal_model_ray_fit(m, px[i], py[i], what | EIGCAL_FIT_DERIV, one), EIGCAL_OK);
+            if (memcmp(one, two + i * STRIDE, (size_t)len * sizeof one[0]) != 0) {
+                print_message("fit_expand differs from the one-step record (what %d, point %d)\n", what, i);
+                ok = 0;
+            }
+        }
+    }
+    return ok;
+}
+
+/* eigcal_model_fit_expand gives the records of EIGCAL_FIT_DERIV bit for bit. */
+static void test_fit_expand_matches_one_step_record(void **state)
+{
+    struct fd_worst wst = {0, 0, 0};
+    (void)state;
+    check_lens_points(16u, N_TINY + N_FAR, check_fit_expand, &wst);
+}
+
 /* The fit's point record equals central differences and the public ray and weight. */
 static void test_ray_fit_matches_ray_and_finite_differences(void **state)
 {
@@ -1065,6 +1099,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ray_fit_matches_ray_and_finite_differences),
+        cmocka_unit_test(test_fit_expand_matches_one_step_record),
         cmocka_unit_test(test_projection_names_round_trip),
         cmocka_unit_test(test_default_f0_paper_value),
         cmocka_unit_test(test_init_invalid_arguments),

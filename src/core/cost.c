@@ -93,17 +93,6 @@ static void eigvec_hessian_term(int P, const double *A1, const double *A2, doubl
             hess[c * P + c2] -= 2.0 * (A1[c] * A1[c2] / gap1 + A2[c] * A2[c2] / gap2) / gamma;
 }
 
-/* One point (or line) of a cost level with q[c] = e0 . dm/dc: its Gauss-Newton Hessian
- * term v q q^T into hess's upper triangle (v = 2 w / gamma for weight w). */
-static void hess_rank1(int P, double v, const double *q, double *hess)
-{
-    int c, c2;
-    for (c = 0; c < P; c++) {
-        const double a = v * q[c];
-        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * q[c2];
-    }
-}
-
 /* One point (or line) of a level's derivative pass, weight v (derivatives wc, or NULL when
  * fixed): with p = e . m and qc = e . dm/dc for the level's three eigenvectors e0, e_hi,
  * e_mid, dM/dc = sum v (m_c m^T + m m_c^T) + v_c m m^T gives A1 += e_hi . dM/dc e0,
@@ -166,7 +155,11 @@ static int eig_moment(const double S[9], double *w, double *V)
  * that the derivative pass reads it instead of evaluating the model again; points beyond it
  * are evaluated again, to the same bits. */
 #define POINT_CACHE_DOUBLES 6144
-static size_t point_rec(int P) { return EIGCAL_FIT_REC_FIXED + 2u * (size_t)P; }
+static size_t point_rec(int P)
+{
+    const size_t d = 2u * (size_t)P;
+    return EIGCAL_FIT_REC_FIXED + (d > EIGCAL_FIT_BASE_DOUBLES ? d : EIGCAL_FIT_BASE_DOUBLES);
+}
 
 /* The ray of a point record. */
 static void rec_ray(const double *rec, double ray[3])
@@ -186,6 +179,7 @@ static void rec_dots(const double *rec, const double v[3], double *pv, double *t
     *gv = rec[4] * f;
 }
 
+#ifndef EIGCAL_SMALL
 /* One point of a line's derivative pass from its record pt (eigcal_model_ray_fit with
  * derivatives) and the line's eigenvectors n, n1 (largest eigenvalue), n2 (middle one):
  * with dm/dc = alpha_c g + beta_c t, the terms of level_point regroup as
@@ -234,6 +228,27 @@ static void line_point(int P, const double *pt, const double n[3], const double 
     q[0] -= pt[1] * gn;
     q[1] += pt[0] * gn;
 }
+#else
+/* Firmware: the same sums from the three vectors v . dm/dc and level_point (smaller code,
+ * the last bits differ). */
+static void line_point(int P, const double *pt, const double n[3], const double n1[3],
+                       const double n2[3], double *A1, double *A2, double *gs, double *qn)
+{
+    const double *beta = pt + EIGCAL_FIT_REC_FIXED;
+    double q1[EIGCAL_MAX_PARAMS], q2[EIGCAL_MAX_PARAMS], pn, p1, p2, tn, t1, t2, gn, g1, g2;
+    int c;
+    rec_dots(pt, n, &pn, &tn, &gn);
+    rec_dots(pt, n1, &p1, &t1, &g1);
+    rec_dots(pt, n2, &p2, &t2, &g2);
+    for (c = 0; c < P; c++) { /* d m / dc . v = alpha_c (g . v) + beta_c (t . v) */
+        const double al = c == 0 ? -pt[1] : (c == 1 ? pt[0] : 0.0);
+        qn[c] = al * gn + beta[c] * tn;
+        q1[c] = al * g1 + beta[c] * t1;
+        q2[c] = al * g2 + beta[c] * t2;
+    }
+    level_point(P, pt[5], pn, p1, p2, qn, q1, q2, beta + P, A1, A2, gs);
+}
+#endif
 
 /* Two points' Gauss-Newton terms a q q^T + b r r^T added to hess's upper triangle in one
  * sweep (b = 0, r = q for a single point). Each row starts at an even column, so that an
@@ -251,7 +266,8 @@ static void hess_rank2(int P, double a, const double *restrict q, double b, cons
 }
 
 /* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
- * point_rec(P) doubles) the first points' records, with derivatives, are kept there. */
+ * point_rec(P) doubles) the first points' records are kept there, with the values of their
+ * derivatives (EIGCAL_FIT_BASE: eigcal_model_fit_expand forms them). */
 static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
                        int pixel_weights, double r_max, double S[9], double *cache, int cap, int P)
 {
@@ -267,7 +283,7 @@ static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *
         if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
         if (cached) rec = cache + (size_t)(i - i0) * pr;
         rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1],
-                                  cached ? what | EIGCAL_FIT_DERIV : what, rec);
+                                  cached ? what | EIGCAL_FIT_BASE : what, rec);
         if (rc) return rc;
         rec_ray(rec, ray);
         moment_add(S, rec[5], ray);
@@ -352,6 +368,10 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
             const double hs = 2.0 / gamma[0]; /* the Gauss-Newton term's factor */
             const int gn_hess = use_c && hess != NULL;
             level_start(P, V, n, n1, n2, A1, A2, gn);
+#ifndef EIGCAL_SMALL
+            eigcal_model_fit_expand(m, i1 - i0 < cap ? i1 - i0 : cap, cache, point_rec(P),
+                                    pixel ? EIGCAL_FIT_WEIGHT : 0);
+#endif
             for (i = i0; i < i1; i++) {
                 double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], *q = va != 0.0 ? qb : qa;
                 const double *pt = rec_l;
@@ -361,6 +381,11 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                     rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1], what, rec_l);
                     if (rc) return rc;
                 }
+#ifdef EIGCAL_SMALL
+                line_point(P, pt, n, n1, n2, A1, A2, gn, qa);
+                if (gn_hess) hess_rank2(P, pt[5] * hs, qa, 0.0, qa, hess);
+                continue;
+#endif
                 line_point(P, pt, n, n1, n2, A1, A2, gn, gn_hess ? q : NULL);
                 if (!gn_hess) continue;
                 /* the Gauss-Newton terms two points at a time */
@@ -442,7 +467,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                     q2[c] = dot3(dn + 3 * c, l2);
                 }
                 level_point(P, v, pl, p1, p2, ql, q1, q2, NULL, B1, B2, g_loc);
-                if (use_p && hess) hess_rank1(P, 2.0 * v / gamma[1], ql, hess);
+                if (use_p && hess) hess_rank2(P, 2.0 * v / gamma[1], ql, 0.0, ql, hess);
             }
             level_finish(P, B1, B2, w[2] - w[0], w[1] - w[0], l1, l2, dl, use_p, gamma[1], g_loc,
                          grad, hess);

@@ -359,6 +359,7 @@ double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double
 struct ray_base {
     double dx, dy, r, rho, p, dp, s, t, st, ct, h1, h2;
     double ir, ifh, ih1, iff; /* 1/r, 1/(f h'), 1/h', 1/f: see recips */
+    double tp, S;             /* theta'(r) and sin(theta)/r, set by weight_from */
     int fast;
 };
 
@@ -430,28 +431,40 @@ static int ray_base(const struct eigcal_model *m, double x, double y, int fast, 
     return EIGCAL_OK;
 }
 
+static inline void weight_deriv(const struct eigcal_model *m, const struct ray_base *b, double w, double *dw);
+
 /* The pixel weight and, when dw is not NULL, its derivatives from the shared values (h1,
  * h2 = h'' read only with dw, and the reciprocals set). */
-static void weight_from(const struct eigcal_model *m, const struct ray_base *b, double *w, double *dw)
+static void weight_from(const struct eigcal_model *m, struct ray_base *b, double *w, double *dw)
 {
     /* Q = theta'(r)^2 + (sin(theta)/r)^2 is the sum of the squared lengths of dm/dx and
      * dm/dy (radial and tangential stretch of the ray per pixel); w = 2 / Q. */
-    const double r = b->r, rho = b->rho, s = b->s, ir = b->ir, ifh = b->ifh, iff = b->iff;
-    const double st = b->st, ct = b->ct, dp = b->dp;
+    const double r = b->r, ir = b->ir, ifh = b->ifh, st = b->st, dp = b->dp;
     const int away = r > 1e-12 * m->f0;
-    double d2p = 0.0, tp, S, Q, rk, t2, g2, cw, tS;
+    double tp, S, Q;
+
+    b->tp = tp = dp * ifh;                               /* theta'(r) */
+    b->S = S = away ? st * ir : tp;              /* sin(theta)/r -> theta'(0) */
+    Q = tp * tp + S * S;
+    *w = 2.0 / Q;
+    if (dw) weight_deriv(m, b, *w, dw);
+}
+
+/* The pixel weight's derivatives dw from the shared values and the weight w of weight_from
+ * (h2 = h'' set, and the reciprocals). */
+static inline void weight_deriv(const struct eigcal_model *m, const struct ray_base *b, double w, double *dw)
+{
+    const double r = b->r, rho = b->rho, s = b->s, ir = b->ir, ifh = b->ifh, iff = b->iff;
+    const double st = b->st, ct = b->ct;
+    const int away = r > 1e-12 * m->f0;
+    const double tp = b->tp, S = b->S;
+    double d2p = 0.0, rk, t2, g2, cw, tS;
     double dt_f, dtp_r, dtp_f, dS_r, dS_f;
     int k;
 
-    tp = dp * ifh;                               /* theta'(r) */
-    S = away ? st * ir : tp;                     /* sin(theta)/r -> theta'(0) */
-    Q = tp * tp + S * S;
-    *w = 2.0 / Q;
-    if (!dw) return;
-
     /* dw = -(w/Q) dQ = -(w^2/2) dQ */
     g2 = tp * b->h2 * b->ih1;                    /* theta' h'' / h' */
-    cw = -(*w) * (*w);                           /* -(w^2/2) times the 2 of dQ */
+    cw = -w * w;                                 /* -(w^2/2) times the 2 of dQ */
     tS = away ? S * ir : 0.0;
     t2 = rho * rho;
     for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
@@ -481,6 +494,25 @@ static void weight_from(const struct eigcal_model *m, const struct ray_base *b, 
             kk += 2.0;
             dw[2 + k] = rk * (ca * kk + cb);
         }
+    }
+}
+
+/* beta of the record rec (its e = rec[0..1] set) from the shared values. */
+static void beta_from(const struct eigcal_model *m, const struct ray_base *b, const double *rec, double *beta)
+{
+    /* d m/dc = alpha_c g + beta_c t: t = d m/d theta = (ex cos, ey cos, -sin) times
+     * d theta/dc = (ds/dc) / h' (the header of this file); the unit vector e = (ex, ey)
+     * turns with the principal point, d e/d u0 = -ey (ey, -ex) / r and
+     * d e/d v0 = ex (ey, -ex) / r (the two terms of eq. 7 combined), times sin(theta). */
+    const double dt_df = b->ifh, dt_dr = dt_df * b->dp;
+    double rk = b->rho;
+    int k;
+    beta[0] = -dt_dr * rec[0];
+    beta[1] = -dt_dr * rec[1];
+    beta[2] = -dt_df * b->s;
+    for (k = 1; k <= m->degree; k++) {
+        rk *= b->rho * b->rho;
+        beta[2 + k] = dt_df * m->f0 * rk;
     }
 }
 
@@ -523,22 +555,58 @@ static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, 
         rec[3] = b->ct;
         rec[4] = b->st * b->ir;
     }
-    if (what & EIGCAL_FIT_DERIV) {
-        /* d m/dc = alpha_c g + beta_c t: t = d m/d theta = (ex cos, ey cos, -sin) times
-         * d theta/dc = (ds/dc) / h' (the header of this file); the unit vector e = (ex, ey)
-         * turns with the principal point, d e/d u0 = -ey (ey, -ex) / r and
-         * d e/d v0 = ex (ey, -ex) / r (the two terms of eq. 7 combined), times sin(theta). */
-        const double dt_df = b->ifh, dt_dr = dt_df * b->dp;
-        double rk = b->rho;
-        beta[0] = -dt_dr * rec[0];
-        beta[1] = -dt_dr * rec[1];
-        beta[2] = -dt_df * b->s;
-        for (k = 1; k <= m->degree; k++) {
-            rk *= b->rho * b->rho;
-            beta[2 + k] = dt_df * m->f0 * rk;
-        }
+    if (what & EIGCAL_FIT_DERIV) beta_from(m, b, rec, beta);
+#ifndef EIGCAL_SMALL
+    if (what & EIGCAL_FIT_BASE) { /* for eigcal_model_fit_expand */
+        double *const o = rec + EIGCAL_FIT_REC_FIXED;
+        o[0] = b->r;
+        o[1] = b->rho;
+        o[2] = b->s;
+        o[3] = b->ir;
+        o[4] = b->ifh;
+        o[5] = b->iff;
+        o[6] = b->dp;
+        o[11] = b->tp;
+        o[12] = b->S;
+        o[7] = b->h2;
+        o[8] = b->ih1;
+        o[9] = b->dx;
+        o[10] = b->dy;
+    }
+#endif
+}
+
+#ifndef EIGCAL_SMALL
+void eigcal_model_fit_expand(const struct eigcal_model *m, int n, double *rec, size_t stride, int what)
+{
+    const int P = m->degree + 3;
+    int i, k;
+    for (i = 0; i < n; i++, rec += stride) {
+        double *const o = rec + EIGCAL_FIT_REC_FIXED;
+        struct ray_base b;
+        b.r = o[0];
+        b.rho = o[1];
+        b.s = o[2];
+        b.ir = o[3];
+        b.ifh = o[4];
+        b.iff = o[5];
+        b.dp = o[6];
+        b.tp = o[11];
+        b.S = o[12];
+        b.h2 = o[7];
+        b.ih1 = o[8];
+        b.dx = o[9];
+        b.dy = o[10];
+        b.st = rec[2]; /* as b->st and b->ct wherever weight_deriv reads them (away from */
+        b.ct = rec[3]; /* the principal point) */
+        if (what & EIGCAL_FIT_WEIGHT)
+            weight_deriv(m, &b, rec[5], o + P);
+        else
+            for (k = 0; k < P; k++) o[P + k] = 0.0;
+        beta_from(m, &b, rec, o);
     }
 }
+#endif
 
 /* The point record at (x, y) (eigcal_model_ray_fit; fast: the fit's forms). */
 static int point_rec(const struct eigcal_model *m, double x, double y, int fast, int what, double *rec)
@@ -547,7 +615,7 @@ static int point_rec(const struct eigcal_model *m, double x, double y, int fast,
     int rc = ray_base(m, x, y, fast, &b);
     if (rc) return rc;
     if (b.h1 < 0.0 && what)
-        b.h1 = projection_dh2(m->projection, b.t, what == (EIGCAL_FIT_WEIGHT | EIGCAL_FIT_DERIV) ? &b.h2 : NULL);
+        b.h1 = projection_dh2(m->projection, b.t, (what & EIGCAL_FIT_WEIGHT) && what > EIGCAL_FIT_WEIGHT ? &b.h2 : NULL);
     fit_rec(m, &b, what, rec);
     return EIGCAL_OK;
 }

@@ -28,4 +28,19 @@ double eigcal_model_radius_in(const struct eigcal_model *m, double theta, double
 #define EIGCAL_FIT_DERIV 2
 int eigcal_model_ray_fit(const struct eigcal_model *m, double x, double y, int what, double *rec);
 
+/* The derivative part of the record in two steps (host builds): eigcal_model_ray_fit with
+ * EIGCAL_FIT_BASE instead of EIGCAL_FIT_DERIV stores, after the 6 fixed doubles, the
+ * EIGCAL_FIT_BASE_DOUBLES values the derivatives are made of (so that a record then needs
+ * 6 + max(2P, EIGCAL_FIT_BASE_DOUBLES) doubles); eigcal_model_fit_expand turns n such
+ * records, stride doubles apart, into those of EIGCAL_FIT_DERIV in place, to the same bits
+ * (what: EIGCAL_FIT_WEIGHT as given to eigcal_model_ray_fit). The cost's moment pass thus
+ * stays the plain evaluation's, and the derivatives are formed in one loop over the line's
+ * points, whose iterations are independent (the per-point call had them at the end of
+ * the chain of the square root and the two divisions). */
+#define EIGCAL_FIT_BASE 4
+#define EIGCAL_FIT_BASE_DOUBLES 13
+#ifndef EIGCAL_SMALL
+void eigcal_model_fit_expand(const struct eigcal_model *m, int n, double *rec, size_t stride, int what);
+#endif
+
 #endif
