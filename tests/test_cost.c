@@ -188,6 +188,48 @@ static void test_hessian_exact_at_noise_free_solution(void **state)
     }
 }
 
+/* Lines longer than the derivative pass's point cache (their last points evaluated again)
+ * and of odd lengths (the Gauss-Newton terms go two points at a time): the gradient against
+ * central differences at perturbed parameters and the Hessian at the noise-free solution,
+ * plain and pixel-weighted. */
+static void test_long_lines_derivatives_match_finite_differences(void **state)
+{
+    const double gamma[3] = {1.0, 1e-3, 1e-4};
+    struct tu_lens lens;
+    struct eigcal_synthlines_options o;
+    struct eigcal_lineset ls;
+    struct eigcal_lines L;
+    unsigned long long rng = 7;
+    int k, longest = 0, odd = 0, s;
+    (void)state;
+    tu_lens(0, &lens);
+    o = tu_synth_options(&lens, 0.0, 5);
+    o.spacing = 0.5;
+    assert_int_equal(tu_synth(&lens, &o, &ls), 0);
+    L = eigcal_lineset_view(&ls);
+    for (k = 0; k < L.nlines; k++) {
+        const int n = L.line_start[k + 1] - L.line_start[k];
+        if (n > longest) longest = n;
+        odd += n % 2;
+    }
+    /* the cache holds 6144 / (6 + 2 P) points: 341 at P = 6 */
+    assert_true(longest > 400);
+    assert_true(odd > 0);
+    for (s = 0; s < 3; s++) {
+        struct eigcal_model m = lens.model;
+        double e;
+        eigcal_model_set_degree(&m, 3);
+        e = fmax(hess_error(&m, &L, subsets[s], gamma), hess_error(&m, &L, subsets[s] | EIGCAL_USE_PIXEL_WEIGHTS, gamma));
+        print_message("longest line %d points, use %u: Hessian error %.2e\n", longest, subsets[s], e);
+        assert_true(e <= 1e-4);
+        perturb(&m, &rng);
+        e = fmax(grad_error(&m, &L, subsets[s], gamma), grad_error(&m, &L, subsets[s] | EIGCAL_USE_PIXEL_WEIGHTS, gamma));
+        print_message("  perturbed: gradient error %.2e\n", e);
+        assert_true(e <= 1e-6);
+    }
+    eigcal_lineset_free(&ls);
+}
+
 /* Lines of tu_lens(0) (noise px, seed) with their view and cost work (free it) of *n doubles. */
 static double *lens_lines_work(double noise, unsigned long seed, struct tu_lens *lens,
                                struct eigcal_lineset *ls, struct eigcal_lines *L, size_t *n)
@@ -340,6 +382,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_gradient_matches_finite_differences),
         cmocka_unit_test(test_hessian_exact_at_noise_free_solution),
+        cmocka_unit_test(test_long_lines_derivatives_match_finite_differences),
         cmocka_unit_test(test_costs_vanish_at_truth),
         cmocka_unit_test(test_line_moment_matches_j1),
         cmocka_unit_test(test_workspace_macro_and_too_small),

@@ -93,6 +93,17 @@ static void eigvec_hessian_term(int P, const double *A1, const double *A2, doubl
             hess[c * P + c2] -= 2.0 * (A1[c] * A1[c2] / gap1 + A2[c] * A2[c2] / gap2) / gamma;
 }
 
+/* One point (or line) of a cost level with q[c] = e0 . dm/dc: its Gauss-Newton Hessian
+ * term v q q^T into hess's upper triangle (v = 2 w / gamma for weight w). */
+static void hess_rank1(int P, double v, const double *q, double *hess)
+{
+    int c, c2;
+    for (c = 0; c < P; c++) {
+        const double a = v * q[c];
+        for (c2 = c; c2 < P; c2++) hess[c * P + c2] += a * q[c2];
+    }
+}
+
 /* One point (or line) of a level's derivative pass, weight v (derivatives wc, or NULL when
  * fixed): with p = e . m and qc = e . dm/dc for the level's three eigenvectors e0, e_hi,
  * e_mid, dM/dc = sum v (m_c m^T + m m_c^T) + v_c m m^T gives A1 += e_hi . dM/dc e0,
@@ -250,10 +261,11 @@ static void line_point(int P, const double *pt, const double n[3], const double 
 }
 #endif
 
+#ifndef EIGCAL_SMALL
 /* Two points' Gauss-Newton terms a q q^T + b r r^T added to hess's upper triangle in one
- * sweep (b = 0, r = q for a single point). Each row starts at an even column, so that an
- * odd row also writes the entry left of its diagonal: that lower entry is overwritten by
- * derivs_finish, and the rows stay in pairs for the vectoriser. */
+ * sweep (half the loads and stores of two hess_rank1). Each row starts at an even column,
+ * so that an odd row also writes the entry left of its diagonal: that lower entry is
+ * overwritten by derivs_finish, and the rows stay in pairs for the vectoriser. */
 static void hess_rank2(int P, double a, const double *restrict q, double b, const double *restrict r,
                        double *restrict hess)
 {
@@ -264,6 +276,7 @@ static void hess_rank2(int P, double a, const double *restrict q, double b, cons
         for (c2 = c & ~1; c2 < P; c2++) h[c2] += x * q[c2] + y * r[c2];
     }
 }
+#endif
 
 /* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
  * point_rec(P) doubles) the first points' records are kept there, with the values of their
@@ -362,7 +375,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         if (!want_d) continue;
         {
             double n[3], n1[3], n2[3], gn[EIGCAL_MAX_PARAMS];
-            double qa[EIGCAL_MAX_PARAMS], qb[EIGCAL_MAX_PARAMS], va = 0.0;
+            double qa[2 * EIGCAL_MAX_PARAMS], va = 0.0; /* a point pending, and the next */
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
             const int what = EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0);
             const double hs = 2.0 / gamma[0]; /* the Gauss-Newton term's factor */
@@ -373,7 +386,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                                     pixel ? EIGCAL_FIT_WEIGHT : 0);
 #endif
             for (i = i0; i < i1; i++) {
-                double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], *q = va != 0.0 ? qb : qa;
+                double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
                 const double *pt = rec_l;
                 if (i - i0 < cap) {
                     pt = cache + (size_t)(i - i0) * point_rec(P);
@@ -383,21 +396,21 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                 }
 #ifdef EIGCAL_SMALL
                 line_point(P, pt, n, n1, n2, A1, A2, gn, qa);
-                if (gn_hess) hess_rank2(P, pt[5] * hs, qa, 0.0, qa, hess);
-                continue;
-#endif
-                line_point(P, pt, n, n1, n2, A1, A2, gn, gn_hess ? q : NULL);
+                if (gn_hess) hess_rank1(P, pt[5] * hs, qa, hess);
+#else
+                line_point(P, pt, n, n1, n2, A1, A2, gn, !gn_hess ? NULL : qa + (va != 0.0 ? EIGCAL_MAX_PARAMS : 0));
                 if (!gn_hess) continue;
                 /* the Gauss-Newton terms two points at a time */
                 if (va == 0.0) {
                     va = pt[5] * hs;
                     if (va == 0.0) continue; /* a point of weight 0 adds nothing */
                 } else {
-                    hess_rank2(P, va, qa, pt[5] * hs, qb, hess);
+                    hess_rank2(P, va, qa, pt[5] * hs, qa + EIGCAL_MAX_PARAMS, hess);
                     va = 0.0;
                 }
+#endif
             }
-            if (va != 0.0) hess_rank2(P, va, qa, 0.0, qa, hess);
+            if (va != 0.0) hess_rank1(P, va, qa, hess);
             level_finish(P, A1, A2, gap1, gap2, n1, n2, dn, use_c, gamma[0], gn, grad, hess);
         }
     }
@@ -467,7 +480,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
                     q2[c] = dot3(dn + 3 * c, l2);
                 }
                 level_point(P, v, pl, p1, p2, ql, q1, q2, NULL, B1, B2, g_loc);
-                if (use_p && hess) hess_rank2(P, 2.0 * v / gamma[1], ql, 0.0, ql, hess);
+                if (use_p && hess) hess_rank1(P, 2.0 * v / gamma[1], ql, hess);
             }
             level_finish(P, B1, B2, w[2] - w[0], w[1] - w[0], l1, l2, dl, use_p, gamma[1], g_loc,
                          grad, hess);

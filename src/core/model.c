@@ -482,18 +482,13 @@ static inline void weight_deriv(const struct eigcal_model *m, const struct ray_b
         dw[1] = -dwr * b->dy;
     }
     dw[2] = cw * (tp * dtp_f + S * dS_f);
-    {
-        /* tp dtp_a + S dS_a with dtp_a = (2k+1) rho^(2k) ifh - g2 dt_a, dS_a = ct dt_a / r and
-         * dt_a = f0 rho^(2k+1) ifh is rho^(2k) ((2k+1) tp ifh + (tS ct - tp g2) f0 rho ifh):
-         * two factors per point, then two operations per coefficient */
-        const double ca = cw * tp * ifh, cb = cw * (tS * ct - tp * g2) * (m->f0 * rho * ifh);
-        double kk = 1.0;
-        rk = 1.0; /* rho^(2k) */
-        for (k = 1; k <= m->degree; k++) {
-            rk *= t2;
-            kk += 2.0;
-            dw[2 + k] = rk * (ca * kk + cb);
-        }
+    rk = 1.0; /* rho^(2k) */
+    for (k = 1; k <= m->degree; k++) {
+        double dt_a;
+        rk *= t2;
+        dt_a = m->f0 * rk * rho * ifh;
+        /* tp dtp_a + S dS_a with dtp_a = (2k+1) rho^(2k) ifh - g2 dt_a, dS_a = ct dt_a / r */
+        dw[2 + k] = cw * (tp * ((double)(2 * k + 1) * rk * ifh - g2 * dt_a) + tS * ct * dt_a);
     }
 }
 
