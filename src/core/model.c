@@ -511,6 +511,27 @@ static void beta_from(const struct eigcal_model *m, const struct ray_base *b, co
     }
 }
 
+#ifndef EIGCAL_SMALL
+/* The values of b the derivatives are made of (EIGCAL_FIT_BASE) to o (to_rec) or back. */
+static void base_copy(struct ray_base *b, double *o, int to_rec)
+{
+    static const size_t off[EIGCAL_FIT_BASE_DOUBLES] = {
+        offsetof(struct ray_base, r),  offsetof(struct ray_base, rho), offsetof(struct ray_base, s),
+        offsetof(struct ray_base, ir), offsetof(struct ray_base, ifh), offsetof(struct ray_base, iff),
+        offsetof(struct ray_base, dp), offsetof(struct ray_base, h2),  offsetof(struct ray_base, ih1),
+        offsetof(struct ray_base, dx), offsetof(struct ray_base, dy),  offsetof(struct ray_base, tp),
+        offsetof(struct ray_base, S)};
+    int i;
+    for (i = 0; i < EIGCAL_FIT_BASE_DOUBLES; i++) {
+        double *const v = (double *)(void *)((char *)b + off[i]);
+        if (to_rec)
+            o[i] = *v;
+        else
+            *v = o[i];
+    }
+}
+#endif
+
 /* The point record of eigcal_model_ray_fit from the shared values (b->h1 set when what has
  * EIGCAL_FIT_DERIV): the ray (6), the factors of its Jacobian (7) and the weight. */
 static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, double *rec)
@@ -552,22 +573,7 @@ static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, 
     }
     if (what & EIGCAL_FIT_DERIV) beta_from(m, b, rec, beta);
 #ifndef EIGCAL_SMALL
-    if (what & EIGCAL_FIT_BASE) { /* for eigcal_model_fit_expand */
-        double *const o = rec + EIGCAL_FIT_REC_FIXED;
-        o[0] = b->r;
-        o[1] = b->rho;
-        o[2] = b->s;
-        o[3] = b->ir;
-        o[4] = b->ifh;
-        o[5] = b->iff;
-        o[6] = b->dp;
-        o[11] = b->tp;
-        o[12] = b->S;
-        o[7] = b->h2;
-        o[8] = b->ih1;
-        o[9] = b->dx;
-        o[10] = b->dy;
-    }
+    if (what & EIGCAL_FIT_BASE) base_copy(b, rec + EIGCAL_FIT_REC_FIXED, 1); /* for eigcal_model_fit_expand */
 #endif
 }
 
@@ -579,19 +585,7 @@ void eigcal_model_fit_expand(const struct eigcal_model *m, int n, double *rec, s
     for (i = 0; i < n; i++, rec += stride) {
         double *const o = rec + EIGCAL_FIT_REC_FIXED;
         struct ray_base b;
-        b.r = o[0];
-        b.rho = o[1];
-        b.s = o[2];
-        b.ir = o[3];
-        b.ifh = o[4];
-        b.iff = o[5];
-        b.dp = o[6];
-        b.tp = o[11];
-        b.S = o[12];
-        b.h2 = o[7];
-        b.ih1 = o[8];
-        b.dx = o[9];
-        b.dy = o[10];
+        base_copy(&b, o, 0);
         b.st = rec[2]; /* as b->st and b->ct wherever weight_deriv reads them (away from */
         b.ct = rec[3]; /* the principal point) */
         if (what & EIGCAL_FIT_WEIGHT)
