@@ -48,7 +48,8 @@ static double cost_at(const double *c)
 static const double scale[P] = {1e-3, 1e-3, 1e-3, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10};
 
 /* LM with central-difference gradient and Hessian (the way calibrations were done before
- * analytic eigenvalue derivatives): same damping and stopping rule as eigcal's. */
+ * analytic eigenvalue derivatives): same damping, and the same step test and stopping rule
+ * as eigcal's (eigcal_lm_step_test). */
 static int fd_lm(double *c, int max_iter, double *Jout)
 {
     double J = cost_at(c), lambda = 1e-4;
@@ -82,14 +83,13 @@ static int fd_lm(double *c, int max_iter, double *Jout)
             if (eigcal_chol_solve(P, Hd, dc) == EIGCAL_OK) {
                 for (i = 0; i < P; i++) { cn[i] = c[i] + dc[i]; step = fmax(step, fabs(dc[i]) / scale[i]); }
                 Jn = cost_at(cn);
-                if (Jn <= J) {
+                if (eigcal_lm_step_test(P, g, dc, step, lambda, J, Jn, &done)) {
                     memcpy(c, cn, sizeof cn);
                     J = Jn;
                     lambda = fmax(lambda / 10, 1e-12);
-                    if (step < 1.0) done = 1;
                     break;
                 }
-                if (step < 1.0 && lambda <= 1.0) { done = 1; break; }
+                if (done) break;
             }
             lambda *= 10;
             if (lambda > 1e16) { done = 1; break; }
