@@ -6,6 +6,7 @@
 #include <stdint.h>
 #include <setjmp.h>
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -208,6 +209,49 @@ static void test_pattern_render_orientation(void **state)
     assert_int_equal(eigcal_pattern_render(&img, EIGCAL_PATTERN_WHITE, 0.0, 0.0), 0);
     assert_int_equal(img.data[47 * 64 + 63], 255);
     assert_int_equal(eigcal_pattern_render(&img, EIGCAL_PATTERN_STRIPES, 0.0, 1.0), -EINVAL);
+    eigcal_img8_free(&img);
+}
+
+/* The stripes' antialiasing is linear in the light of a display of gamma
+ * EIGCAL_PATTERN_GAMMA: a column of horizontal stripes whose edges fall inside pixels emits
+ * the light of the ideal stripes (no edge moves towards black or white), which the levels
+ * 255 v (linear in the level) would not (each edge 0.19 px towards white). */
+static void test_pattern_render_linear_light(void **state)
+{
+    struct eigcal_img8 img;
+    double light = 0.0, ideal = 0.0, old = 0.0, period = 16.5;
+    (void)state;
+    assert_int_equal(eigcal_img8_alloc(&img, 8, 48, 1), 0);
+    assert_int_equal(eigcal_pattern_render(&img, EIGCAL_PATTERN_STRIPES, 0.0, period), 0);
+    for (int y = 0; y < 48; y++) {
+        int l = img.data[y * img.stride];
+        double s = y - 23.5, p = s - period * floor(s / period), h = 0.5 * period;
+        double d = p < h ? fmin(p, h - p) : -fmin(p - h, period - p);
+        light += pow(l / 255.0, 2.2); /* an sRGB-like display */
+        old += fmin(1.0, fmax(0.0, 0.5 + d));
+        assert_int_equal(l, eigcal_pattern_edge_level(d, EIGCAL_PATTERN_GAMMA));
+    }
+    for (int k = 0; k < 48000; k++) {
+        double s = -24.0 + (k + 0.5) / 1000.0, p = s - period * floor(s / period);
+        ideal += (p < 0.5 * period) / 1000.0;
+    }
+    assert_true(fabs(light - ideal) < 0.05);
+    /* the coverages themselves are the ideal stripes box-filtered over each pixel */
+    assert_true(fabs(old - ideal) < 1e-9);
+    /* levels 255 v lit at gamma 2.2 fall short by about 0.19 px at each of the 6 edges */
+    {
+        double short_by = 0.0;
+        for (int y = 0; y < 48; y++) {
+            double s = y - 23.5, p = s - period * floor(s / period), h = 0.5 * period;
+            double d = p < h ? fmin(p, h - p) : -fmin(p - h, period - p);
+            short_by += fmin(1.0, fmax(0.0, 0.5 + d)) - pow(eigcal_pattern_edge_level(d, 1.0) / 255.0, 2.2);
+        }
+        assert_true(short_by > 5 * 0.15);
+    }
+    assert_int_equal(eigcal_pattern_edge_level(-0.6, EIGCAL_PATTERN_GAMMA), 0);
+    assert_int_equal(eigcal_pattern_edge_level(0.5, EIGCAL_PATTERN_GAMMA), 255);
+    assert_int_equal(eigcal_pattern_edge_level(0.0, 1.0), 128);
+    assert_int_equal(eigcal_pattern_edge_level(0.0, 2.2), 186);
     eigcal_img8_free(&img);
 }
 
@@ -417,6 +461,7 @@ int main(void)
         cmocka_unit_test(test_convert_mjpeg_decodes),
         cmocka_unit_test(test_fourcc_parse_and_print),
         cmocka_unit_test(test_pattern_render_orientation),
+        cmocka_unit_test(test_pattern_render_linear_light),
         cmocka_unit_test(test_pattern_check_classifies),
         cmocka_unit_test(test_pattern_lit_fraction_thresholds),
         cmocka_unit_test(test_fbdisplay_pack_formats),

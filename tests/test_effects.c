@@ -52,6 +52,8 @@ static void test_parse_names_and_limits(void **state)
     assert_true(e.curve_mm == 1500.0);
     assert_int_equal(eigcal_effects_parse(&e, "jpeg=0", err, sizeof err), -22);
     assert_non_null(strstr(err, "jpeg takes 1..100"));
+    assert_int_equal(eigcal_effects_parse(&e, "display=4", err, sizeof err), -22);
+    assert_non_null(strstr(err, "display takes 1..3.5"));
     assert_int_equal(eigcal_effects_parse(&e, "sparkle", err, sizeof err), -22);
     assert_non_null(strstr(err, "unknown effect 'sparkle'"));
     eigcal_effects_default(&e);
@@ -116,6 +118,82 @@ static void test_grid_keeps_the_mean(void **state)
     eigcal_effects_pixel(&e, &s, &su, &tv, foot, ap);
     for (int c = 0; c < 3; c++)
         assert_true(fabs(ap[c] - 1.0) < 0.06);
+}
+
+/* A screen pixel of a stripe frame is lit as eigcal_pattern_render's level for it on a
+ * display of gamma 2.2: its light is its coverage by the white stripe (within the 8-bit
+ * steps), so an edge keeps its place; on a display of gamma 2.6 the edge pixels are darker
+ * and the edge moves towards white, on one of 1.8 towards black. */
+static void test_grid_pixel_light_is_its_coverage(void **state)
+{
+    struct eigcal_screen s;
+    struct eigcal_effects e;
+    double shift[3];
+    const char *which[3] = {"grid", "display=2.6", "display=1.8"};
+    (void)state;
+    for (int k = 0; k < 3; k++) {
+        fixture(&s, &e, which[k]);
+        assert_true(e.grid && fabs(eigcal_effects_pitch(&e, &s) - s.width / 1920.0) < 1e-15);
+        shift[k] = 0.0;
+        for (int i = 0; i < 1400; i++) {
+            double d = -0.7 + (i + 0.5) / 1000.0, v = fmin(1.0, fmax(0.0, 0.5 + d));
+            double f = (eigcal_effects_stripe_light(&e, d) - EIGCAL_RENDER_BLACK) /
+                       (EIGCAL_RENDER_WHITE - EIGCAL_RENDER_BLACK);
+            if (k == 0)
+                assert_true(fabs(f - v) < 0.006);
+            shift[k] += ((d > 0.0) - f) / 1000.0; /* the light the edge lost, pixels */
+        }
+    }
+    assert_true(fabs(shift[0]) < 0.002);
+    assert_true(shift[1] > 0.03 && shift[2] < -0.03);
+    eigcal_effects_default(&e);
+    assert_true(eigcal_effects_pitch(&e, &s) == 0.0);
+}
+
+/* A sample's footprint integrates the screen pixels' light: ap lv of a footprint is the
+ * mean of ap times the pixel's light over point samples filling it (the oracle), near an
+ * edge of oblique stripes, for whole pixels and for subpixels; far from the edges it is
+ * the stripe's light. */
+static void test_stripe_sample_integrates_the_footprint(void **state)
+{
+    struct eigcal_screen s;
+    struct eigcal_effects e;
+    double a = 30.0 * EIGCAL_PI / 180.0;
+    struct eigcal_stripes st = {cos(a), sin(a), 0.003, 2.0 / 0.05};
+    const char *which[2] = {"grid", "subpixels"};
+    (void)state;
+    for (int k = 0; k < 2; k++) {
+        fixture(&s, &e, which[k]);
+        double p = eigcal_effects_pitch(&e, &s), foot[2] = {2.7 * p, 2.3 * p}, zero[2] = {0, 0};
+        double worst = 0.0, spread = 0.0;
+        for (int q = 0; q < 24; q++) {
+            /* across the edge w = phase (t = phase / cos a at s = 0) */
+            double su = (q - 12) * 0.31 * p * -sin(a), tv = 0.003 / cos(a) + (q - 12) * 0.31 * p * cos(a);
+            double ap[3], lv[3], want[3] = {0, 0, 0};
+            eigcal_effects_stripe_sample(&e, &s, &st, su, tv, foot, ap, lv);
+            const int n = 300; /* the oracle is within 0.005 (grid) and 0.015 (subpixels) */
+            for (int i = 0; i < n; i++)
+                for (int j = 0; j < n; j++) {
+                    double ps = su + foot[0] * ((i + 0.5) / n - 0.5);
+                    double pt = tv + foot[1] * ((j + 0.5) / n - 0.5), apt[3], d;
+                    eigcal_effects_pixel(&e, &s, &ps, &pt, zero, apt);
+                    int white = eigcal_stripes_at(&st, ps, pt, &d);
+                    double L = eigcal_effects_stripe_light(&e, white ? d / p : -d / p);
+                    for (int c = 0; c < 3; c++)
+                        want[c] += apt[c] * L / (n * n);
+                }
+            for (int c = 0; c < 3; c++) {
+                worst = fmax(worst, fabs(ap[c] * lv[c] - want[c]));
+                spread = fmax(spread, fabs(lv[c] - lv[0]) + fabs(want[c] - 0.5));
+            }
+        }
+        assert_true(worst < 0.02);
+        assert_true(spread > 0.3); /* the samples did cross the edge */
+        double ap[3], lv[3];
+        eigcal_effects_stripe_sample(&e, &s, &st, 0.0, 0.003 / cos(a) + 0.0125, foot, ap, lv);
+        for (int c = 0; c < 3; c++)
+            assert_true(lv[c] == EIGCAL_RENDER_WHITE || lv[c] == EIGCAL_RENDER_BLACK);
+    }
 }
 
 /* Encoding: a pure gamma without the response effect; monotone with it. JPEG at quality
@@ -197,6 +275,8 @@ int main(void)
         cmocka_unit_test(test_parse_names_and_limits),
         cmocka_unit_test(test_hit_inverts_screen_point),
         cmocka_unit_test(test_grid_keeps_the_mean),
+        cmocka_unit_test(test_grid_pixel_light_is_its_coverage),
+        cmocka_unit_test(test_stripe_sample_integrates_the_footprint),
         cmocka_unit_test(test_encode_jpeg_gain),
         cmocka_unit_test(test_chroma_green_channel_is_the_truth),
     };

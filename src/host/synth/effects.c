@@ -1,4 +1,5 @@
 #include "host/synth/effects.h"
+#include "host/synth/pattern.h"
 #include "host/synth/render.h"
 #include "host/util/atomic.h"
 #include "host/util/cli.h"
@@ -16,8 +17,8 @@
 void eigcal_effects_default(struct eigcal_effects *e)
 {
     static const struct eigcal_effects none = {
-        .screen_mm = 600.0, .grid_pixels = 1920.0, .grid_fill = 0.7, .flicker_rows = 120.0,
-        .channel = -1};
+        .screen_mm = 600.0, .grid_pixels = 1920.0, .grid_fill = 0.7, .display_gamma = 2.2,
+        .flicker_rows = 120.0, .channel = -1};
     *e = none;
 }
 
@@ -41,7 +42,8 @@ const char *eigcal_effects_help(void)
            "                         1500), grid[=FILL] (screen pixels, 0.7), subpixels,\n"
            "                         viewangle[=S] (TN panel 1), chroma[=PX] (1), fieldblur[=PX]\n"
            "                         (1), bayer, exposure[=REL] (0.05), flicker[=AMP] (0.1),\n"
-           "                         response[=S] (1), jpeg[=Q] (60), all (all but curved)\n";
+           "                         response[=S] (1), jpeg[=Q] (60), all (all but curved),\n"
+           "                         display=G (the screen's gamma, 2.2; implies grid)\n";
 }
 
 /* One name: its strength from "=S" (or the default), checked against [lo, hi]. */
@@ -54,8 +56,8 @@ static const struct effect_name names[] = {
     {"curved", 1500.0, 100.0, 100000.0}, {"grid", 0.7, 0.05, 1.0},  {"subpixels", 0.7, 0.05, 1.0},
     {"viewangle", 1.0, 0.0, 2.0},        {"chroma", 1.0, -10.0, 10.0}, {"fieldblur", 1.0, 0.0, 10.0},
     {"bayer", 1.0, 1.0, 1.0},            {"exposure", 0.05, 0.0, 0.5}, {"flicker", 0.1, 0.0, 0.9},
-    {"response", 1.0, 0.0, 1.0},         {"jpeg", 60.0, 1.0, 100.0},   {"all", 1.0, 1.0, 1.0},
-    {NULL, 0.0, 0.0, 0.0}};
+    {"response", 1.0, 0.0, 1.0},         {"jpeg", 60.0, 1.0, 100.0},   {"display", 2.2, 1.0, 3.5},
+    {"all", 1.0, 1.0, 1.0},              {NULL, 0.0, 0.0, 0.0}};
 
 static void set_effect(struct eigcal_effects *e, int which, double v)
 {
@@ -71,6 +73,7 @@ static void set_effect(struct eigcal_effects *e, int which, double v)
     case 8: e->flicker = v; break;
     case 9: e->response = v; break;
     case 10: e->jpeg_quality = (int)lround(v); break;
+    case 11: e->grid = 1; e->display_gamma = v; break;
     default:
         for (int k = 1; k < 11; k++)
             set_effect(e, k, names[k].def);
@@ -90,7 +93,7 @@ int eigcal_effects_parse(struct eigcal_effects *e, const char *arg, char *err, s
     if (names[i].name == NULL) {
         eigcal_set_err(err, errlen,
                        "unknown effect '%.*s' (curved, grid, subpixels, viewangle, chroma, "
-                       "fieldblur, bayer, exposure, flicker, response, jpeg, all)",
+                       "fieldblur, bayer, exposure, flicker, response, jpeg, display, all)",
                        (int)len, arg);
         return -EINVAL;
     }
@@ -230,6 +233,82 @@ void eigcal_effects_pixel(const struct eigcal_effects *e, const struct eigcal_sc
     for (int c = 0; c < 3; c++)
         ap[c] = 3.0 * ct * coverage(us - c * p3 - 0.5 * (p3 - s3), foot[0], s3, p) /
                 e->grid_fill;
+}
+
+double eigcal_effects_pitch(const struct eigcal_effects *e, const struct eigcal_screen *scr)
+{
+    return e != NULL && e->grid ? scr->width / e->grid_pixels : 0.0;
+}
+
+double eigcal_effects_stripe_light(const struct eigcal_effects *e, double d)
+{
+    int l = eigcal_pattern_edge_level(d, EIGCAL_PATTERN_GAMMA);
+
+    if (l == 0 || l == 255)
+        return l == 0 ? EIGCAL_RENDER_BLACK : EIGCAL_RENDER_WHITE;
+    return EIGCAL_RENDER_BLACK +
+           (EIGCAL_RENDER_WHITE - EIGCAL_RENDER_BLACK) * pow(l / 255.0, e->display_gamma);
+}
+
+/* The length of [lo, hi] inside [a, a + w]. */
+static double overlap(double lo, double hi, double a, double w)
+{
+    double l = fmax(lo, a), h = fmin(hi, a + w);
+    return h > l ? h - l : 0.0;
+}
+
+/* The light of the screen pixel whose centre is (s, t). */
+static double pixel_light(const struct eigcal_effects *e, const struct eigcal_stripes *st,
+                          double s, double t, double p)
+{
+    double d;
+    int white = eigcal_stripes_at(st, s, t, &d);
+    return eigcal_effects_stripe_light(e, white ? d / p : -d / p);
+}
+
+void eigcal_effects_stripe_sample(const struct eigcal_effects *e, const struct eigcal_screen *scr,
+                                  const struct eigcal_stripes *st, double s, double t,
+                                  const double foot[2], double ap[3], double lv[3])
+{
+    double p = eigcal_effects_pitch(e, scr), sc = s, tc = t, d;
+    int white = eigcal_stripes_at(st, s, t, &d);
+
+    eigcal_effects_pixel(e, scr, &sc, &tc, foot, ap);
+    lv[0] = lv[1] = lv[2] = white ? EIGCAL_RENDER_WHITE : EIGCAL_RENDER_BLACK;
+    /* The pixel centres in the footprint lie within (foot_s + foot_t) / 2 + p across the
+     * stripes of (s, t), and only those within p / 2 of an edge are partly lit. */
+    if (!(p > 0.0) || d > 0.5 * (foot[0] + foot[1]) + 1.5 * p)
+        return;
+    if (!(foot[0] > 1e-3 * p && foot[1] > 1e-3 * p)) {
+        lv[0] = lv[1] = lv[2] = pixel_light(e, st, sc, tc, p);
+        return;
+    }
+    /* Every pixel the footprint meets, weighted by its apertures' overlap with it (the sum
+     * of the weights is ap's coverage). */
+    double hw = 0.5 * scr->width, hh = 0.5 * scr->height, side = sqrt(e->grid_fill) * p;
+    double ls = s + hw - 0.5 * foot[0], hs = s + hw + 0.5 * foot[0];
+    double lt = t + hh - 0.5 * foot[1], ht = t + hh + 0.5 * foot[1];
+    double num[3] = {0.0, 0.0, 0.0}, den[3] = {0.0, 0.0, 0.0};
+    int nc = e->subpixels ? 3 : 1;
+    double w = side / nc, cell = p / nc;
+    for (long j = (long)floor(lt / p); j <= (long)floor(ht / p); j++) {
+        double wt = overlap(lt, ht, j * p + 0.5 * (p - side), side);
+        if (wt <= 0.0)
+            continue;
+        for (long i = (long)floor(ls / p); i <= (long)floor(hs / p); i++) {
+            double L = pixel_light(e, st, (i + 0.5) * p - hw, (j + 0.5) * p - hh, p);
+            for (int c = 0; c < nc; c++) {
+                double ws = wt * overlap(ls, hs, i * p + c * cell + 0.5 * (cell - w), w);
+                num[c] += ws * L;
+                den[c] += ws;
+            }
+        }
+    }
+    for (int c = 0; c < nc; c++)
+        if (den[c] > 0.0)
+            lv[c] = num[c] / den[c];
+    if (nc == 1)
+        lv[1] = lv[2] = lv[0];
 }
 
 double eigcal_effects_view(const struct eigcal_effects *e, double level, double cos_view)

@@ -17,9 +17,14 @@
  *                   screen_mm (600) wide: its s lines (along ex) are arcs in space.
  *   grid[=FILL]     the screen's own pixels: grid_pixels (1920) across its width, square,
  *                   each lit over a square aperture of area fraction FILL (default 0.7),
- *                   dark between; the pattern is drawn in whole screen pixels (a 45 degree
- *                   edge is a staircase). subpixels: with colour, each pixel is three
- *                   vertical R, G, B stripes (implies grid).
+ *                   dark between; each pixel shows the level eigcal_pattern_render gives a
+ *                   pixel there (host/synth/pattern.h: whole pixels, a 45 degree edge a
+ *                   staircase, antialiased across the edge), turned into light by the
+ *                   display gamma. subpixels: with colour, each pixel is three vertical
+ *                   R, G, B stripes (implies grid).
+ *   display=G       the screen's gamma G (default 2.2): level l lights (l / 255)^G of the
+ *                   white (implies grid; eigcal_pattern_render encodes its antialiasing
+ *                   for EIGCAL_PATTERN_GAMMA).
  *   viewangle[=S]   LCD viewing angle: at angle phi from the screen normal the light is
  *                   (1 - 0.5 S (1 - cos phi)) L + 0.04 S (1 - cos phi) white (brightness
  *                   falls and black rises; S = 1 a TN panel, default 1).
@@ -52,12 +57,33 @@
 
 struct eigcal_screen;
 
+/* A stripe frame of host/synth/render.h: cos and sin of its angle, its phase and 2 / period
+ * (screen units). */
+struct eigcal_stripes {
+    double ca, sa, phase, inv_half;
+};
+
+/* 1 when screen point (s, t) lies in a white stripe of st, 0 in a black one; *dist its
+ * distance across the stripes to the nearest edge (screen units). The stripe index by a
+ * cast (floor() is a library call at -O2), so |s| + |t| + |phase| must keep it in range. */
+static inline int eigcal_stripes_at(const struct eigcal_stripes *st, double s, double t,
+                                    double *dist)
+{
+    double m = ((-st->sa * s + st->ca * t) - st->phase) * st->inv_half, f;
+    long long li = (long long)m;
+    li -= (double)li > m;
+    f = m - (double)li;
+    *dist = (f < 0.5 ? f : 1.0 - f) / st->inv_half;
+    return li % 2 == 0;
+}
+
 struct eigcal_effects {
     double curve_mm;     /* cylinder radius, mm; 0 = flat (default) */
     double screen_mm;    /* screen width, mm, for curve_mm (default 600) */
     int grid;            /* 1: screen pixels (default 0) */
     double grid_pixels;  /* screen pixels across the width (default 1920) */
     double grid_fill;    /* lit area fraction of a screen pixel, (0, 1] (default 0.7) */
+    double display_gamma; /* the screen's gamma, with grid (default 2.2) */
     int subpixels;       /* 1: R, G, B subpixel stripes (default 0) */
     double viewangle;    /* 0 = off; 1 = a TN panel */
     double chroma_px;    /* lateral CA at the rim, px; 0 = off */
@@ -110,6 +136,24 @@ int eigcal_effects_hit(const struct eigcal_effects *e, const struct eigcal_scree
  * a camera pixel averages it instead of aliasing. Without the grid (s, t) stay, ap = 1. */
 void eigcal_effects_pixel(const struct eigcal_effects *e, const struct eigcal_screen *scr,
                           double *s, double *t, const double foot[2], double ap[3]);
+
+/* The screen pixel pitch in screen units with the pixel grid, else 0. */
+double eigcal_effects_pitch(const struct eigcal_effects *e, const struct eigcal_screen *scr);
+
+/* With the pixel grid: the light (EIGCAL_RENDER_BLACK..EIGCAL_RENDER_WHITE) of a stripe
+ * frame's screen pixel whose centre lies d pixels from the nearest edge (positive on the
+ * white side), as eigcal_pattern_render's level for it is lit at the display gamma. */
+double eigcal_effects_stripe_light(const struct eigcal_effects *e, double d);
+
+/* With the pixel grid, a sample at (s, t) of stripe frame st with footprint foot (as for
+ * eigcal_effects_pixel): ap[3] as eigcal_effects_pixel gives it, and lv[3] the mean light
+ * (before the viewing angle) that each colour's apertures in the footprint emit, every
+ * screen pixel lit at eigcal_effects_stripe_light of its centre's distance to the nearest
+ * edge: the footprint integrates the antialiased staircase as a camera pixel does instead
+ * of point-sampling it. A point sample (foot 0) sees its own pixel. */
+void eigcal_effects_stripe_sample(const struct eigcal_effects *e, const struct eigcal_screen *scr,
+                                  const struct eigcal_stripes *st, double s, double t,
+                                  const double foot[2], double ap[3], double lv[3]);
 
 /* The light leaving a lit screen sample of pattern level L, seen at cos_view. */
 double eigcal_effects_view(const struct eigcal_effects *e, double level, double cos_view);

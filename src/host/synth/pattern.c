@@ -9,6 +9,17 @@
 
 #define PATTERN_PI 3.14159265358979323846
 
+int eigcal_pattern_edge_level(double d, double gamma)
+{
+    double v = 0.5 + d;
+
+    if (!(v > 0.0))
+        return 0;
+    if (v >= 1.0)
+        return 255;
+    return (int)lrint(255.0 * (gamma == 1.0 ? v : pow(v, 1.0 / gamma)));
+}
+
 int eigcal_pattern_render(struct eigcal_img8 *img, int kind, double angle_deg, double period)
 {
     int x, y;
@@ -35,19 +46,13 @@ int eigcal_pattern_render(struct eigcal_img8 *img, int kind, double angle_deg, d
     for (y = 0; y < img->height; y++) {
         unsigned char *row = img->data + (size_t)y * img->stride;
         for (x = 0; x < img->width; x++) {
-            /* Position within the period in pixels, 0..period: white on [0, period/2). The
-             * distance to the nearest edge, clamped to half a pixel, is a box-filtered
-             * coverage that keeps oblique edges from stair-stepping. */
+            /* Position within the period in pixels, 0..period: white on [0, period/2); the
+             * signed distance to the nearest edge. */
             double s = (x - cx) * nx + (y - cy) * ny;
             double p = s - period * floor(s / period);
             double h = 0.5 * period;
             double d = p < h ? fmin(p, h - p) : -fmin(p - h, period - p);
-            double v = 0.5 + d;
-            if (v < 0.0)
-                v = 0.0;
-            if (v > 1.0)
-                v = 1.0;
-            row[x] = (unsigned char)lrint(255.0 * v);
+            row[x] = (unsigned char)eigcal_pattern_edge_level(d, EIGCAL_PATTERN_GAMMA);
         }
     }
     return 0;

@@ -17,8 +17,8 @@
  * screen pixel coordinates (x right, y down) from the x axis toward the y axis, so angle 0
  * gives horizontal stripes (the brightness changes along y) and 90 vertical ones. One
  * period is one white and one black stripe of equal width; the edges are antialiased by a
- * one-pixel box filter so oblique stripes do not alias on the screen. The stripe with
- * phase 0 starts white at the screen centre.
+ * one-pixel box filter so oblique stripes do not alias on the screen
+ * (eigcal_pattern_edge_level). The stripe with phase 0 starts white at the screen centre.
  *
  * Pattern kinds are the session's EIGCAL_PATTERN_WHITE / _BLACK / _STRIPES (host/io/session.h).
  * Functions returning int give 0 on success and a negative errno value on failure.
@@ -34,6 +34,17 @@
 #define EIGCAL_PATTERN_MASK_LEVEL 24
 /* A mask must cover at least this fraction of the frame to count as "screen in view". */
 #define EIGCAL_PATTERN_MIN_SCREEN 0.005
+
+/* The display gamma the stripes' antialiasing is encoded for: a screen turns level l into
+ * light (l / 255)^2.2 (sRGB-like), so a pixel a fraction v of which the white stripe covers
+ * gets level 255 v^(1 / 2.2) and emits v of the white's light. */
+#define EIGCAL_PATTERN_GAMMA 2.2
+
+/* The level (0..255) of a screen pixel whose centre lies d pixels from the nearest stripe
+ * edge (positive on the white side): the coverage v = 0.5 + d of a one-pixel box filter
+ * across the edge, clamped to 0..1, encoded for the display gamma gamma (1: level 255 v,
+ * linear in the level; EIGCAL_PATTERN_GAMMA: linear in light). */
+int eigcal_pattern_edge_level(double d, double gamma);
 
 /* Fill img (channels must be 1) with the pattern: 255 for white, 0 for black, stripes of
  * the given angle (degrees) and period (screen pixels, >= 2). -EINVAL for bad arguments. */

@@ -388,19 +388,16 @@ int eigcal_render_blur(float *img, int width, int height, double sigma)
 }
 
 /* The light of an active-area point (s, t) of the pattern. */
-static double pattern_level(int pattern, double su, double tv, double ca, double sa,
-                            double phase, double inv_half)
+static double pattern_level(int pattern, double su, double tv, const struct eigcal_stripes *st)
 {
+    double d;
+
     if (pattern == EIGCAL_PATTERN_WHITE)
         return EIGCAL_RENDER_WHITE;
     if (pattern == EIGCAL_PATTERN_BLACK)
         return EIGCAL_RENDER_BLACK;
-    /* floor() and fmod() are library calls at -O2; the stripe index by a cast, in range by
-     * the check on inv_half in the caller. */
-    double m = ((-sa * su + ca * tv) - phase) * inv_half;
-    long long li = (long long)m;
-    li -= (double)li > m;
-    return li % 2 == 0 ? EIGCAL_RENDER_WHITE : EIGCAL_RENDER_BLACK;
+    /* In range by the check on inv_half in the caller. */
+    return eigcal_stripes_at(st, su, tv, &d) ? EIGCAL_RENDER_WHITE : EIGCAL_RENDER_BLACK;
 }
 
 /* The screen-coordinate extent (s, t) of one supersample of the pixel whose samples start at
@@ -457,7 +454,8 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
 {
     double n[3], cn, hw, hh, bw, bh, ca, sa, inv_half, levels, inv_gamma, spare = 0.0;
     double alpha = 0.0, cdir[3] = {0.0, 0.0, 1.0};
-    int have_spare = 0, cull;
+    struct eigcal_stripes stg;
+    int grid_stripes, have_spare = 0, cull;
     int x, y, tx, ty, ss2, rc, clutter;
     uint64_t rng;
     const struct eigcal_effects *fx = eigcal_effects_any(o != NULL ? o->effects : NULL)
@@ -507,6 +505,11 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
         return -EINVAL;
     }
     ss2 = r->ss * r->ss;
+    stg.ca = ca;
+    stg.sa = sa;
+    stg.phase = o->phase;
+    stg.inv_half = inv_half;
+    grid_stripes = pattern == EIGCAL_PATTERN_STRIPES && eigcal_effects_pitch(fx, scr) > 0.0;
 
     /* Only tiles whose cone of rays can meet the screen's bounding sphere (angular radius
      * alpha about its centre direction cdir) are shaded sample by sample; the others see
@@ -559,21 +562,30 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
                         d[2] = (double)df[2];
                         v = clutter ? (double)r->bg[k] : o->background;
                         if (fx != NULL) {
-                            double cv, ap[3] = {1.0, 1.0, 1.0};
+                            double cv, ap[3] = {1.0, 1.0, 1.0}, lv[3];
                             if (eigcal_effects_hit(fx, scr, d, &su, &tv, &cv)) {
-                                if (fabs(su) <= hw && fabs(tv) <= hh) {
+                                if (fabs(su) <= hw && fabs(tv) <= hh && grid_stripes) {
+                                    eigcal_effects_stripe_sample(fx, scr, &stg, su, tv, foot,
+                                                                 ap, lv);
+                                } else if (fabs(su) <= hw && fabs(tv) <= hh) {
                                     eigcal_effects_pixel(fx, scr, &su, &tv, foot, ap);
-                                    v = eigcal_effects_view(
-                                        fx, pattern_level(pattern, su, tv, ca, sa, o->phase,
-                                                          inv_half), cv);
-                                } else if (fabs(su) <= bw && fabs(tv) <= bh) {
-                                    v = EIGCAL_RENDER_BEZEL;
+                                    v = pattern_level(pattern, su, tv, &stg);
+                                    lv[0] = lv[1] = lv[2] = v;
+                                } else {
+                                    v = fabs(su) <= bw && fabs(tv) <= bh ? EIGCAL_RENDER_BEZEL
+                                                                         : v;
+                                    lv[0] = lv[1] = lv[2] = v;
                                 }
+                                if (fabs(su) <= hw && fabs(tv) <= hh)
+                                    for (int c = 0; c < 3; c++)
+                                        lv[c] = eigcal_effects_view(fx, lv[c], cv);
+                            } else {
+                                lv[0] = lv[1] = lv[2] = v;
                             }
                             if (rgb[0] != NULL)
                                 for (int c = 0; c < 3; c++)
-                                    rgb[c][p] += (float)(v * ap[c] / ss2);
-                            acc += v * (ap[0] + ap[1] + ap[2]) / 3.0;
+                                    rgb[c][p] += (float)(lv[c] * ap[c] / ss2);
+                            acc += (lv[0] * ap[0] + lv[1] * ap[1] + lv[2] * ap[2]) / 3.0;
                             continue;
                         }
                         dn = eigcal_dot3(d, n);
@@ -584,7 +596,7 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
                             su = eigcal_dot3(q, scr->ex);
                             tv = eigcal_dot3(q, scr->ey);
                             if (fabs(su) <= hw && fabs(tv) <= hh)
-                                v = pattern_level(pattern, su, tv, ca, sa, o->phase, inv_half);
+                                v = pattern_level(pattern, su, tv, &stg);
                             else if (fabs(su) <= bw && fabs(tv) <= bh)
                                 v = EIGCAL_RENDER_BEZEL;
                         }

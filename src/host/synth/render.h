@@ -39,7 +39,8 @@
  * and  w = -sin A s + cos A t  (the coordinate across the stripes), the screen is white
  * where floor((w - phase) / (period / 2)) is even and black where odd. The stripe edges are
  * the straight lines w = phase + k period / 2 (k any integer): hard edges, antialiased only
- * by supersampling.
+ * by supersampling (with the effects' pixel grid, the screen's pixels show the antialiased
+ * levels of eigcal_pattern_render instead: host/synth/effects.h).
  *
  * Radiometry (linear light, 0..1): white EIGCAL_RENDER_WHITE, screen black
  * EIGCAL_RENDER_BLACK, bezel EIGCAL_RENDER_BEZEL, plain background o->background; with
