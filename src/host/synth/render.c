@@ -564,10 +564,11 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
                         if (fx != NULL) {
                             double cv, ap[3] = {1.0, 1.0, 1.0}, lv[3];
                             if (eigcal_effects_hit(fx, scr, d, &su, &tv, &cv)) {
-                                if (fabs(su) <= hw && fabs(tv) <= hh && grid_stripes) {
+                                int active = fabs(su) <= hw && fabs(tv) <= hh;
+                                if (active && grid_stripes) {
                                     eigcal_effects_stripe_sample(fx, scr, &stg, su, tv, foot,
                                                                  ap, lv);
-                                } else if (fabs(su) <= hw && fabs(tv) <= hh) {
+                                } else if (active) {
                                     eigcal_effects_pixel(fx, scr, &su, &tv, foot, ap);
                                     v = pattern_level(pattern, su, tv, &stg);
                                     lv[0] = lv[1] = lv[2] = v;
@@ -576,9 +577,8 @@ int eigcal_renderer_frame(struct eigcal_renderer *r, const struct eigcal_screen 
                                                                          : v;
                                     lv[0] = lv[1] = lv[2] = v;
                                 }
-                                if (fabs(su) <= hw && fabs(tv) <= hh)
-                                    for (int c = 0; c < 3; c++)
-                                        lv[c] = eigcal_effects_view(fx, lv[c], cv);
+                                for (int c = 0; c < 3 && active; c++)
+                                    lv[c] = eigcal_effects_view(fx, lv[c], cv);
                             } else {
                                 lv[0] = lv[1] = lv[2] = v;
                             }
