@@ -179,6 +179,9 @@ $CC $CFLAGS -o "$T/mkpng" "$T/mkpng.c" "$BUILD/lib/libeigcal-io.a" "$BUILD/lib/l
 "$T/mkpng" "$T/in.png" "$T/in_rgb.png"
 "$BIN/eigcal-rectify" "$T/calib.json" "$T/in.png" "$T/out.png" --view front,left --fov 100
 [ -f "$T/out_front.png" ] && [ -f "$T/out_left.png" ] || fail "no per-view outputs"
+# (the view compared with the runtime below: 320x240 keeps the generated headers, compiled
+# into the programs below and for the Cortex-M4, a quarter of the 640x480 size)
+"$BIN/eigcal-rectify" "$T/calib.json" "$T/in.png" "$T/small.png" --fov 100 --size 320x240
 "$BIN/eigcal-rectify" "$T/calib.json" "$T/in_rgb.png" "$T/rot.png" --yaw 30 --pitch 10 --size 320x240
 [ -f "$T/rot.png" ] || fail "no rotated output"
 "$BIN/eigcal-rectify" "$T/calib.json" "$T/in.png" "$T/pano.png" --projection equirect --fov 200 --size 400x200
@@ -189,33 +192,50 @@ set -e
 [ "$rc" = 1 ] || fail "--covered-only without coverage gave $rc, expected 1"
 [ ! -e "$T/cov.png" ] || fail "failed rectify left a file"
 
-"$BIN/eigcal-lut" "$T/calib.json" --view front --format opencv --fov 100 --name ocv \
-    -o "$T/lut_ocv.h" > /dev/null
-"$BIN/eigcal-lut" "$T/calib.json" --view front --format mesh-cubic --fov 100 --name cub \
-    -o "$T/lut_cub.h" > /dev/null
+"$BIN/eigcal-lut" "$T/calib.json" --view front --format opencv --fov 100 --size 320x240 \
+    --name ocv -o "$T/lut_ocv.h" > /dev/null
+"$BIN/eigcal-lut" "$T/calib.json" --view front --format mesh-cubic --fov 100 --size 320x240 \
+    --name cub -o "$T/lut_cub.h" > /dev/null
+# The generated tables are compiled once, into tables.o (data only: -O0, no sanitizer), which the
+# comparison and the programs of section 6 link: rl_tables[] = the three mesh views, the
+# opencv and the mesh-cubic view.
+cat > "$T/tables.h" <<EOF
+#include "eigcal/remap.h"
+extern const struct eigcal_remap_table *const rl_tables[5];
+EOF
+cat > "$T/tables.c" <<EOF
+#include "$T/tables.h"
+#include "$T/lut_mesh.h"
+#include "$T/lut_ocv.h"
+#include "$T/lut_cub.h"
+const struct eigcal_remap_table *const rl_tables[5] = {
+    &cam_front_table, &cam_left_table, &cam_right_table, &ocv_front_table, &cub_front_table
+};
+EOF
+$CC $BASEFLAGS -O0 -c -o "$T/tables.o" "$T/tables.c" || fail "the generated tables do not compile"
 cat > "$T/cmp.c" <<EOF
 #include <stdio.h>
 #include <stdlib.h>
-#include "eigcal/remap.h"
 #include "host/io/png_io.h"
-#include "$T/lut_ocv.h"
-#include "$T/lut_cub.h"
+#include "$T/tables.h"
 int main(void)
 {
-    const struct eigcal_remap_table *t[2] = { &ocv_front_table, &cub_front_table };
+    const struct eigcal_remap_table *const *t = rl_tables + 3; /* opencv, mesh-cubic */
     struct eigcal_img8 in, ref;
-    static uint8_t out[640 * 480];
+    static uint8_t out[320 * 240];
     char err[256];
     int i, k, worst_all = 0;
     if (eigcal_png_read8("$T/in.png", 1, &in, err, sizeof err)) return 1;
-    if (eigcal_png_read8("$T/out_front.png", 1, &ref, err, sizeof err)) return 2;
+    if (eigcal_png_read8("$T/small.png", 1, &ref, err, sizeof err)) return 2;
+    if (ref.width != 320 || ref.height != 240) return 5;
     for (k = 0; k < 2; k++) {
         struct eigcal_image8 s = { in.width, in.height, 1, (ptrdiff_t)in.stride, in.data };
-        struct eigcal_image8 d = { 640, 480, 1, 640, out };
+        struct eigcal_image8 d = { 320, 240, 1, 320, out };
         int worst = 0, diff = 0;
+        if (t[k]->width != 320 || t[k]->height != 240) return 6;
         if (eigcal_remap_u8(t[k], &s, &d, 0, 0, EIGCAL_PLANE_FULL, 0)) return 3;
-        for (i = 0; i < 640 * 480; i++) {
-            int e = abs((int)out[i] - (int)ref.data[(i / 640) * ref.stride + i % 640]);
+        for (i = 0; i < 320 * 240; i++) {
+            int e = abs((int)out[i] - (int)ref.data[(i / 320) * ref.stride + i % 320]);
             if (e > worst) worst = e;
             diff += e != 0;
         }
@@ -228,17 +248,14 @@ int main(void)
     return worst_all <= 1 ? 0 : 4;
 }
 EOF
-$CC $CFLAGS -o "$T/cmp" "$T/cmp.c" "$BUILD/lib/libeigcal-io.a" "$BUILD/lib/libeigcal-util.a" "$BUILD/lib/libeigcal.a" -lpng -lm \
+$CC $CFLAGS -o "$T/cmp" "$T/cmp.c" "$T/tables.o" "$BUILD/lib/libeigcal-io.a" "$BUILD/lib/libeigcal-util.a" "$BUILD/lib/libeigcal.a" -lpng -lm \
     || fail "cannot build the comparison"
 "$T/cmp" || fail "runtime remap differs from eigcal-rectify by more than 1 grey level"
 # 6. the integer runtime gives the same bytes whatever the compiler and optimisation: the
 #    core compiled into one program per compiler, fed the same generated tables
 cat > "$T/det.c" <<EOF
 #include <stdio.h>
-#include "eigcal/remap.h"
-#include "$T/lut_mesh.h"
-#include "$T/lut_ocv.h"
-#include "$T/lut_cub.h"
+#include "$T/tables.h"
 static uint8_t frame[640 * 480], chroma[320 * 240], out[640 * 480];
 static uint64_t fnv(uint64_t h, const uint8_t *p, size_t n)
 {
@@ -247,45 +264,51 @@ static uint64_t fnv(uint64_t h, const uint8_t *p, size_t n)
 }
 int main(void)
 {
-    const struct eigcal_remap_table *t[5] = { &cam_front_table, &cam_left_table, &cam_right_table,
-                                              &ocv_front_table, &cub_front_table };
+    const struct eigcal_remap_table *const *t = rl_tables;
     struct eigcal_image8 src = { 640, 480, 1, 640, frame }, csrc = { 320, 240, 1, 320, chroma };
     uint64_t h = UINT64_C(0xcbf29ce484222325);
     int i, y;
     for (i = 0; i < 640 * 480; i++) frame[i] = (uint8_t)((i * 2654435761u) >> 24);
     for (i = 0; i < 320 * 240; i++) chroma[i] = (uint8_t)((i * 40503u) >> 8);
     for (i = 0; i < 5; i++) {
-        struct eigcal_image8 d = { 640, 480, 1, 640, out }, c = { 320, 240, 1, 320, out };
+        const int w = t[i]->width, ht = t[i]->height, cw = w / 2, ch = ht / 2;
+        struct eigcal_image8 d = { w, ht, 1, w, out };
         if (eigcal_remap_u8(t[i], &src, &d, 0, 0, EIGCAL_PLANE_FULL, 0)) return 1;
-        h = fnv(h, out, 640 * 480);
-        for (y = 0; y < 240; y += 16) {  /* 4:2:0 chroma in 16-row strips */
-            struct eigcal_image8 s = { 320, 16, 1, 320, out + y * 320 };
+        h = fnv(h, out, (size_t)w * (size_t)ht);
+        for (y = 0; y < ch; y += 16) {  /* 4:2:0 chroma in 16-row strips */
+            struct eigcal_image8 s = { cw, ch - y < 16 ? ch - y : 16, 1, cw, out + y * cw };
             if (eigcal_remap_u8(t[i], &csrc, &s, 0, y, EIGCAL_PLANE_420, 128)) return 2;
         }
-        h = fnv(h, c.data, 320 * 240);
+        h = fnv(h, out, (size_t)cw * (size_t)ch);
     }
     printf("%016llx\n", (unsigned long long)h);
     return 0;
 }
 EOF
-hashes=""
-# EIGCAL_QUICK: two of the four builds, still two compilers and two optimization levels
+# The library's own build (libeigcal.a: $CC with the Makefile's REMAP_OPT, -O3) first, then
+# the runtime compiled from source by each compiler (det.c calls only eigcal_remap_u8).
+# EIGCAL_QUICK: the library and one build from source, still two compilers and two
+# optimization levels (the library's $CC -O3 stands for the "$CC -O3" build).
+$CC $CFLAGS -o "$T/det" "$T/det.c" "$T/tables.o" "$BUILD/lib/libeigcal.a" -lm || fail "det.c: libeigcal.a"
+hashes=$("$T/det") || fail "det run: libeigcal.a"
+echo "runtime output hash with libeigcal.a: $hashes"
 compilers='"$CC -O0" "$CC -O3" "clang -O2" "clang -O0 -fsanitize=undefined -fno-sanitize-recover=all"'
-[ -n "${EIGCAL_QUICK:-}" ] && compilers='"$CC -O3" "clang -O0 -fsanitize=undefined -fno-sanitize-recover=all"'
+[ -n "${EIGCAL_QUICK:-}" ] && compilers='"clang -O0 -fsanitize=undefined -fno-sanitize-recover=all"'
 eval "set -- $compilers"
 for cc_opt in "$@"; do
     set -- $cc_opt
     command -v "$1" > /dev/null 2>&1 || continue
-    # (the runtime alone: det.c calls only eigcal_remap_u8)
-    $cc_opt $CFLAGS -o "$T/det" "$T/det.c" "$ROOT"/src/core/remap_run.c -lm || fail "det.c: $cc_opt"
+    $cc_opt $CFLAGS -o "$T/det" "$T/det.c" "$T/tables.o" "$ROOT"/src/core/remap_run.c -lm || fail "det.c: $cc_opt"
     hv=$("$T/det") || fail "det run: $cc_opt"
     echo "runtime output hash with $cc_opt: $hv"
     hashes="$hashes $hv"
 done
 [ "$(echo $hashes | tr ' ' '\n' | sort -u | wc -l)" = 1 ] || fail "runtime bytes differ between compilers"
 if command -v arm-none-eabi-gcc > /dev/null 2>&1; then
-    arm-none-eabi-gcc $BASEFLAGS -mthumb -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -Os \
-        -c -o "$T/det_m4.o" "$T/det.c" || fail "det.c does not build for Cortex-M4"
+    for f in det tables; do
+        arm-none-eabi-gcc $BASEFLAGS -mthumb -mcpu=cortex-m4 -mfpu=fpv4-sp-d16 -mfloat-abi=hard -Os \
+            -c -o "$T/${f}_m4.o" "$T/$f.c" || fail "$f.c does not build for Cortex-M4"
+    done
 fi
 
 echo "rectify_lut: all checks passed"
