@@ -221,7 +221,9 @@ static void test_remap_mesh_error_m4_1280x800(void **state)
 /* The bicubic mesh, on the same nodes as MESH: on the 100-degree views of the 190-degree
  * lens its error is at most 0.011 px (about the Q.8 rounding: bilinear 0.014 to 0.07 px),
  * on the 150-degree views a tenth of the bilinear error or that; with a step twice as long
- * (a quarter of the memory) it still beats MESH. */
+ * (a quarter of the memory) it still beats MESH. (The exact map at every pixel is nearly
+ * all of the time: EIGCAL_QUICK compares every second pixel in x and y, 256000 of the
+ * 1024000, which still holds the worst cells' centres; make test-long compares all.) */
 static void test_remap_mesh_cubic_error(void **state)
 {
     static const double fovs[] = { 100.0, 150.0 };
@@ -233,7 +235,7 @@ static void test_remap_mesh_cubic_error(void **state)
     int d, fi;
     /* EIGCAL_QUICK: front, left and down (right and up nearly mirror them: the lens is
      * symmetric and its centre near the middle) */
-    const int quick = getenv("EIGCAL_QUICK") != NULL;
+    const int quick = getenv("EIGCAL_QUICK") != NULL, step = quick ? 2 : 1;
     (void)state;
     skip_quick_small();
     lens190(&m, &b);
@@ -247,9 +249,9 @@ static void test_remap_mesh_cubic_error(void **state)
             tu_table_build(&cub, EIGCAL_REMAP_MESH_CUBIC, 4, &m, &v, &b);
             tu_table_build(&cub5, EIGCAL_REMAP_MESH_CUBIC, 5, &m, &v, &b);
             assert_int_equal(cub.t.map_bytes, lin.t.map_bytes);
-            assert_int_equal(eigcal_remap_measure(&lin.t, &m, &v, &b, 1, &el), EIGCAL_OK);
-            assert_int_equal(eigcal_remap_measure(&cub.t, &m, &v, &b, 1, &ec), EIGCAL_OK);
-            assert_int_equal(eigcal_remap_measure(&cub5.t, &m, &v, &b, 1, &ec5), EIGCAL_OK);
+            assert_int_equal(eigcal_remap_measure(&lin.t, &m, &v, &b, step, &el), EIGCAL_OK);
+            assert_int_equal(eigcal_remap_measure(&cub.t, &m, &v, &b, step, &ec), EIGCAL_OK);
+            assert_int_equal(eigcal_remap_measure(&cub5.t, &m, &v, &b, step, &ec5), EIGCAL_OK);
             printf("%s %.0f deg: mesh m=4 max %.4f px; mesh-cubic m=4 max %.4f rms %.4f px, "
                    "m=5 max %.4f px\n", eigcal_view_dir_name(d), fovs[fi], el.max_px, ec.max_px,
                    ec.rms_px, ec5.max_px);
