@@ -193,6 +193,20 @@ def ocam_cam2world_angle(o, q):
     return np.arctan2(r, -zp)
 
 
+def within_valid_region(m, q):
+    """mrcal.is_within_valid_intrinsics_region(q, m), the same GEOS "contains" on the same
+    polygon, vectorised (mrcal tests one shapely Point at a time: 3.7 s of this script for
+    the 84000 rays); mrcal's own function agrees on every 50th point."""
+    import mrcal
+    from shapely.geometry import Polygon
+    import shapely.vectorized
+    r = m.valid_intrinsics_region()
+    assert r is not None, "no valid-intrinsics region"
+    mask = shapely.vectorized.contains(Polygon(r), q[:, 0], q[:, 1])
+    assert (mrcal.is_within_valid_intrinsics_region(q[::50], m) == mask[::50]).all()
+    return mask
+
+
 def project_mrcal(path, X):
     import mrcal
     m = mrcal.cameramodel(path)
@@ -206,12 +220,12 @@ def project_mrcal(path, X):
     w, h = m.imagersize()
     inside = ((q[:, 0] > 1) & (q[:, 0] < w - 2) & (q[:, 1] > 1) & (q[:, 1] < h - 2) &
               (th < th.max() - np.radians(1.0)))
-    mask = mrcal.is_within_valid_intrinsics_region(q[inside], m)
-    assert mask is not None and mask.all(), "rays outside the valid-intrinsics region"
+    mask = within_valid_region(m, q[inside])
+    assert mask.all(), "rays outside the valid-intrinsics region"
     far = mrcal.project(np.array([[np.sin(th.max() + 0.1), 0, np.cos(th.max() + 0.1)]]),
                         lensmodel, intr)
     if 0 < far[0, 0] < w - 1:
-        assert not mrcal.is_within_valid_intrinsics_region(far, m).any(), \
+        assert not within_valid_region(m, far).any(), \
             "a ray beyond the valid field lies in the valid-intrinsics region"
     return q, np.ones(len(X), bool)
 
