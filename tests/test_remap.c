@@ -481,7 +481,8 @@ static void test_remap_u8_tiles_bit_identical(void **state)
  * give the same bytes as the general sampler, which a three-channel frame with equal
  * channels runs through: mesh steps 1 to 128 px and the OpenCV layout; with a bit mask,
  * with spans and with neither; a padded source stride; a source cropped so that cells
- * cross its right and lower borders; and tiles of 37 x 13 equal to one whole call. */
+ * cross its right and lower borders; and tiles of 37 x 13 equal to one whole call. (The
+ * full and the cropped source share the wide view: its nine tables are built once.) */
 static void test_remap_u8_fast_paths_match_general(void **state)
 {
     static const int cases[][2] = { { EIGCAL_REMAP_MESH, 0 }, { EIGCAL_REMAP_MESH, 2 },
@@ -497,32 +498,45 @@ static void test_remap_u8_fast_paths_match_general(void **state)
     uint8_t *frame = make_frame(SW + PAD, SH, 1);
     uint8_t *frame3 = malloc((size_t)SW * SH * 3), *o1 = malloc((size_t)W * H),
             *o3 = malloc((size_t)W * H * 3), *ot = malloc((size_t)W * H);
-    uint16_t *spans = malloc(EIGCAL_SPANS_BYTES(H, EIGCAL_MAX_SPAN_RUNS));
+    const size_t span_n = EIGCAL_SPANS_BYTES(H, EIGCAL_MAX_SPAN_RUNS) / sizeof(uint16_t);
+    uint16_t *spans_all = malloc(9 * span_n * sizeof(uint16_t));
+    struct tu_table bts[9];
+    int ks[9];
     size_t i;
     int ci, cr, mode, x, y, n_checked = 0;
     (void)state;
-    assert_true(frame3 && o1 && o3 && ot && spans);
+    assert_true(frame3 && o1 && o3 && ot && spans_all);
     lens190(&m, &b);
     for (cr = 0; cr < 3; cr++) {
         const int cw = crops[cr][0], chh = crops[cr][1];
-        /* a wide view reaching past the lens and the sensor; then a front view, nearly all
-         * of it in the chunked path */
-        assert_int_equal(eigcal_view_init_perspective(&v, W, H, cr < 2 ? 170.0 : 100.0),
-                         EIGCAL_OK);
-        if (cr < 2) assert_int_equal(eigcal_view_rotate(&v, 60.0, 10.0, -5.0), EIGCAL_OK);
+        /* a wide view reaching past the lens and the sensor (crops 0 and 1); then a front
+         * view, nearly all of it in the chunked path */
+        if (cr != 1) {
+            if (cr == 2)
+                for (ci = 0; ci < 9; ci++) tu_table_free(&bts[ci]);
+            assert_int_equal(eigcal_view_init_perspective(&v, W, H, cr < 2 ? 170.0 : 100.0),
+                             EIGCAL_OK);
+            if (cr < 2) assert_int_equal(eigcal_view_rotate(&v, 60.0, 10.0, -5.0), EIGCAL_OK);
+            for (ci = 0; ci < 9; ci++) {
+                int k;
+                tu_table_build(&bts[ci], cases[ci][0], cases[ci][1], &m, &v, &b);
+                for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++)
+                    if (eigcal_remap_build_spans(&bts[ci].t, k, spans_all + ci * span_n)
+                        == EIGCAL_OK)
+                        break;
+                assert_true(k <= EIGCAL_MAX_SPAN_RUNS);
+                ks[ci] = k;
+            }
+        }
         for (y = 0; y < chh; y++)
             for (x = 0; x < cw; x++)
                 for (i = 0; i < 3; i++)
                     frame3[((size_t)y * cw + x) * 3 + i] = frame[(size_t)y * (SW + PAD) + x];
         for (ci = 0; ci < 9; ci++) {
-            struct tu_table bt;
-            const uint8_t *mask;
-            int k;
-            tu_table_build(&bt, cases[ci][0], cases[ci][1], &m, &v, &b);
-            mask = bt.t.mask;
-            for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++)
-                if (eigcal_remap_build_spans(&bt.t, k, spans) == EIGCAL_OK) break;
-            assert_true(k <= EIGCAL_MAX_SPAN_RUNS);
+            struct tu_table bt = bts[ci];
+            const uint8_t *mask = bt.t.mask;
+            const uint16_t *spans = spans_all + ci * span_n;
+            const int k = ks[ci];
             for (mode = 0; mode < 3; mode++) { /* mask, spans, neither */
                 struct eigcal_image8 s1 = { cw, chh, 1, SW + PAD, frame };
                 struct eigcal_image8 s3 = { cw, chh, 3, (ptrdiff_t)cw * 3, frame3 };
@@ -556,18 +570,16 @@ static void test_remap_u8_fast_paths_match_general(void **state)
                 assert_memory_equal(o1, ot, (size_t)W * H);
                 n_checked++;
             }
-            bt.t.mask = mask;
-            bt.t.spans = NULL;
-            tu_table_free(&bt);
         }
     }
     assert_int_equal(n_checked, 81);
+    for (ci = 0; ci < 9; ci++) tu_table_free(&bts[ci]);
     free(frame);
     free(frame3);
     free(o1);
     free(o3);
     free(ot);
-    free(spans);
+    free(spans_all);
 }
 
 /* Hand-made identity tables (mesh nodes and OpenCV entries at the pixel centres) give back
