@@ -63,12 +63,13 @@ if [ "${EIGCAL_LONG:-}" = 1 ]; then unset EIGCAL_QUICK; else export EIGCAL_QUICK
 rm -rf "$R"; mkdir -p "$R"
 jobs=${EIGCAL_TEST_JOBS:-$(nproc 2>/dev/null || echo 2)}
 # The slowest first, so that the jobs end together: those of SLOW (the longest by CPU time,
-# measured with EIGCAL_TEST_TIMES), then the rest. A script that measures wall-clock timing
-# (it says "# eigcal-test: serial") runs afterwards (below); one that says "# eigcal-test:
+# measured with EIGCAL_TEST_TIMES), then the rest. A script on the wall clock (it says
+# "# eigcal-test: serial") runs beside the pool (below); one that says "# eigcal-test:
 # library" (tests/e2e/lib.sh) is sourced by the others and never run.
-SLOW="test_pipeline test_remap e2e/rectify_lut e2e/effects test_extract e2e/python
-e2e/calibrate_session e2e/validate e2e/readme_commands e2e/export_wide test_remap_small
-e2e/calibrate e2e/firmware e2e/outputs e2e/extract test_lm"
+SLOW="test_extract e2e/effects test_pipeline test_remap e2e/python e2e/calibrate_session
+e2e/validate e2e/firmware e2e/rectify_lut test_remap_small e2e/extract e2e/outputs
+e2e/readme_commands test_validate e2e/calibrate_refuse test_render e2e/lut_refuse test_lm
+e2e/calibrate e2e/export_wide"
 all_jobs() {
     for s in tests/e2e/*.sh; do
         [ -f "$s" ] && ! grep -q '^# eigcal-test: \(serial\|library\)' "$s" \
@@ -77,25 +78,42 @@ all_jobs() {
     for t in "$B"/tests/test_*; do [ -x "$t" ] && basename "$t"; done
 }
 all_jobs >"$R/jobs"
-{
-    for j in $SLOW; do grep -qx "$j" "$R/jobs" && echo "$j"; done
-    for j in $(cat "$R/jobs"); do echo " $SLOW " | tr '\n' ' ' | grep -q " $j " || echo "$j"; done
-} | xargs -P "$jobs" -n 1 sh "$0" "$B" one
-# The serial scripts then run after the pool, two at a time (one per core of a two-core
-# machine, at most as many as JOBS), the longest first: none shares a device, port or file
-# with another (the fake camera and screens are in-process shims, the ports are chosen by the
-# kernel), and each is mostly waiting on the fake camera's clock, so two fit on two cores
-# where the pool's CPU-bound jobs would starve them. Only capture.sh measures a latency (the
-# fake camera's frames carry their own timestamps, so it does not depend on the load).
+# The scripts on the fake camera's wall clock (they say "# eigcal-test: serial") run beside
+# the pool, two at a time (one per core of a two-core machine, at most as many as JOBS), the
+# longest first, at the normal priority while the pool runs at nice 19: each of them is
+# mostly waiting on the fake camera's clock and gets a core the moment it wakes, the pool
+# takes what they leave (the kernel's fair scheduler, nice weight 15 against 1024), so they
+# no longer add their wall time after the pool. None shares a device, port or file with
+# another job (the fake camera and screens are in-process shims, the ports are chosen by the
+# kernel, the folders are mktemp's). Only capture.sh measures a latency (the fake camera's
+# frames carry their own timestamps). EIGCAL_TEST_SERIAL_AFTER=1: the old order, the serial
+# scripts after the pool.
 SERIAL="e2e/capture e2e/capture_http e2e/capture_drm e2e/capture_controls"
 for s in tests/e2e/*.sh; do
     [ -f "$s" ] && grep -q '^# eigcal-test: serial' "$s" && echo "e2e/$(basename "$s" .sh)"
 done >"$R/serial"
 sjobs=2; [ "$jobs" -lt 2 ] && sjobs=$jobs
-{
-    for j in $SERIAL; do grep -qx "$j" "$R/serial" && echo "$j"; done
-    for j in $(cat "$R/serial"); do echo " $SERIAL " | grep -q " $j " || echo "$j"; done
-} | xargs -P "$sjobs" -n 1 sh "$0" "$B" one
+run_serial() {
+    {
+        for j in $SERIAL; do grep -qx "$j" "$R/serial" && echo "$j"; done
+        for j in $(cat "$R/serial"); do echo " $SERIAL " | grep -q " $j " || echo "$j"; done
+    } | xargs -P "$sjobs" -n 1 sh "$0" "$B" one
+}
+run_pool() {
+    {
+        for j in $SLOW; do grep -qx "$j" "$R/jobs" && echo "$j"; done
+        for j in $(cat "$R/jobs"); do echo " $SLOW " | tr '\n' ' ' | grep -q " $j " || echo "$j"; done
+    } | nice -n 19 xargs -P "$jobs" -n 1 sh "$0" "$B" one
+}
+if [ "${EIGCAL_TEST_SERIAL_AFTER:-}" = 1 ]; then
+    run_pool
+    run_serial
+else
+    run_serial &
+    serial_pid=$!
+    run_pool
+    wait "$serial_pid"
+fi
 
 passed=0; failed=0; failures=""
 for t in "$B"/tests/test_*; do
