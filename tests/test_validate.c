@@ -146,6 +146,9 @@ static void test_perturbed_f(void **state)
     struct eigcal_validate_result v1, v2;
     struct eigcal_model m1, m2;
     char err[512];
+    /* the brute-force oracle (4001 projections per point) is nearly all of the time:
+     * EIGCAL_QUICK checks every sixth line against it, make test-long every third */
+    const int every = getenv("EIGCAL_QUICK") != NULL ? 6 : 3;
     int k, checked = 0;
     (void)state;
     tu_lens(0, &lens);
@@ -159,7 +162,7 @@ static void test_perturbed_f(void **state)
     assert_near(v2.overall.rms_px / v1.overall.rms_px, 2.0, 0.1);
     /* the outer bands bend more than the centre */
     assert_true(v1.bands[2].rms_px > v1.bands[0].rms_px);
-    for (k = 0; k < ls.nlines; k += 3) {
+    for (k = 0; k < ls.nlines; k += every) {
         const struct eigcal_validate_line *L = &v1.lines[k];
         double ss = 0.0, d, M[9] = {0};
         int i, a, b;
@@ -186,6 +189,7 @@ static void test_perturbed_f(void **state)
         assert_near(L->rms_px, d, 0.02 * d + 2e-4);
         checked++;
     }
+    printf("perturbed f: %d lines checked against the oracle (every %d)\n", checked, every);
     assert_true(checked > 20);
     eigcal_validate_result_free(&v1);
     eigcal_validate_result_free(&v2);
