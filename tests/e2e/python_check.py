@@ -134,7 +134,16 @@ check(np.allclose(np.linalg.norm(back, axis=1), 1.0, atol=1e-15, rtol=0), "unit 
 rt_ray = np.abs(back - unit).max()
 print("round trip ray -> pixel -> ray: max %.3g over %d rays" % (rt_ray, n))
 check(rt_ray < 1e-9, "ray round trip error %.3g" % rt_ray)
-ys, xs = np.mgrid[0:cal.height:0.5, 0:cal.width:0.5]
+# every half pixel (1.2 million points, most of this script's time: make test-long); under
+# EIGCAL_QUICK every pixel row, the odd rows shifted by half a pixel (whole and half-pixel
+# positions still, a quarter of the points)
+if os.environ.get("EIGCAL_QUICK"):
+    ys, xs = np.mgrid[0:cal.height:1.0, 0:cal.width:1.0]
+    xs = xs + 0.5 * (ys % 2)
+    grid = "staggered whole-pixel"
+else:
+    ys, xs = np.mgrid[0:cal.height:0.5, 0:cal.width:0.5]
+    grid = "half-pixel"
 pix = np.stack([xs.ravel(), ys.ravel()], 1)
 r = np.hypot(pix[:, 0] - cal.u0, pix[:, 1] - cal.v0)
 inside = r <= cal.r_max
@@ -143,8 +152,8 @@ check(not np.isnan(rays_p[inside]).any(), "valid pixels give NaN")
 check(np.isnan(rays_p[~inside]).all(), "pixels beyond r_max are not NaN")
 again = cal.project(rays_p[inside])
 rt_px = np.abs(again - pix[inside]).max()
-print("round trip pixel -> ray -> pixel: max %.3g px over %d half-pixel points (r <= %.2f px;"
-      " %d beyond give NaN)" % (rt_px, inside.sum(), cal.r_max, (~inside).sum()))
+print("round trip pixel -> ray -> pixel: max %.3g px over %d %s points (r <= %.2f px;"
+      " %d beyond give NaN)" % (rt_px, inside.sum(), grid, cal.r_max, (~inside).sum()))
 check(rt_px < 1e-9, "pixel round trip error %.3g px" % rt_px)
 # the image lies within r_max: pixels beyond it, in any direction
 ang = rng.uniform(-math.pi, math.pi, 100)
