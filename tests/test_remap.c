@@ -221,7 +221,9 @@ static void test_remap_mesh_error_m4_1280x800(void **state)
 /* The bicubic mesh, on the same nodes as MESH: on the 100-degree views of the 190-degree
  * lens its error is at most 0.011 px (about the Q.8 rounding: bilinear 0.014 to 0.07 px),
  * on the 150-degree views a tenth of the bilinear error or that; with a step twice as long
- * (a quarter of the memory) it still beats MESH. */
+ * (a quarter of the memory) it still beats MESH. (The exact map at every pixel is nearly
+ * all of the time: EIGCAL_QUICK compares every second pixel in x and y, 256000 of the
+ * 1024000, which still holds the worst cells' centres; make test-long compares all.) */
 static void test_remap_mesh_cubic_error(void **state)
 {
     static const double fovs[] = { 100.0, 150.0 };
@@ -233,7 +235,7 @@ static void test_remap_mesh_cubic_error(void **state)
     int d, fi;
     /* EIGCAL_QUICK: front, left and down (right and up nearly mirror them: the lens is
      * symmetric and its centre near the middle) */
-    const int quick = getenv("EIGCAL_QUICK") != NULL;
+    const int quick = getenv("EIGCAL_QUICK") != NULL, step = quick ? 2 : 1;
     (void)state;
     skip_quick_small();
     lens190(&m, &b);
@@ -247,9 +249,9 @@ static void test_remap_mesh_cubic_error(void **state)
             tu_table_build(&cub, EIGCAL_REMAP_MESH_CUBIC, 4, &m, &v, &b);
             tu_table_build(&cub5, EIGCAL_REMAP_MESH_CUBIC, 5, &m, &v, &b);
             assert_int_equal(cub.t.map_bytes, lin.t.map_bytes);
-            assert_int_equal(eigcal_remap_measure(&lin.t, &m, &v, &b, 1, &el), EIGCAL_OK);
-            assert_int_equal(eigcal_remap_measure(&cub.t, &m, &v, &b, 1, &ec), EIGCAL_OK);
-            assert_int_equal(eigcal_remap_measure(&cub5.t, &m, &v, &b, 1, &ec5), EIGCAL_OK);
+            assert_int_equal(eigcal_remap_measure(&lin.t, &m, &v, &b, step, &el), EIGCAL_OK);
+            assert_int_equal(eigcal_remap_measure(&cub.t, &m, &v, &b, step, &ec), EIGCAL_OK);
+            assert_int_equal(eigcal_remap_measure(&cub5.t, &m, &v, &b, step, &ec5), EIGCAL_OK);
             printf("%s %.0f deg: mesh m=4 max %.4f px; mesh-cubic m=4 max %.4f rms %.4f px, "
                    "m=5 max %.4f px\n", eigcal_view_dir_name(d), fovs[fi], el.max_px, ec.max_px,
                    ec.rms_px, ec5.max_px);
@@ -479,7 +481,8 @@ static void test_remap_u8_tiles_bit_identical(void **state)
  * give the same bytes as the general sampler, which a three-channel frame with equal
  * channels runs through: mesh steps 1 to 128 px and the OpenCV layout; with a bit mask,
  * with spans and with neither; a padded source stride; a source cropped so that cells
- * cross its right and lower borders; and tiles of 37 x 13 equal to one whole call. */
+ * cross its right and lower borders; and tiles of 37 x 13 equal to one whole call. (The
+ * full and the cropped source share the wide view: its nine tables are built once.) */
 static void test_remap_u8_fast_paths_match_general(void **state)
 {
     static const int cases[][2] = { { EIGCAL_REMAP_MESH, 0 }, { EIGCAL_REMAP_MESH, 2 },
@@ -495,32 +498,45 @@ static void test_remap_u8_fast_paths_match_general(void **state)
     uint8_t *frame = make_frame(SW + PAD, SH, 1);
     uint8_t *frame3 = malloc((size_t)SW * SH * 3), *o1 = malloc((size_t)W * H),
             *o3 = malloc((size_t)W * H * 3), *ot = malloc((size_t)W * H);
-    uint16_t *spans = malloc(EIGCAL_SPANS_BYTES(H, EIGCAL_MAX_SPAN_RUNS));
+    const size_t span_n = EIGCAL_SPANS_BYTES(H, EIGCAL_MAX_SPAN_RUNS) / sizeof(uint16_t);
+    uint16_t *spans_all = malloc(9 * span_n * sizeof(uint16_t));
+    struct tu_table bts[9];
+    int ks[9];
     size_t i;
     int ci, cr, mode, x, y, n_checked = 0;
     (void)state;
-    assert_true(frame3 && o1 && o3 && ot && spans);
+    assert_true(frame3 && o1 && o3 && ot && spans_all);
     lens190(&m, &b);
     for (cr = 0; cr < 3; cr++) {
         const int cw = crops[cr][0], chh = crops[cr][1];
-        /* a wide view reaching past the lens and the sensor; then a front view, nearly all
-         * of it in the chunked path */
-        assert_int_equal(eigcal_view_init_perspective(&v, W, H, cr < 2 ? 170.0 : 100.0),
-                         EIGCAL_OK);
-        if (cr < 2) assert_int_equal(eigcal_view_rotate(&v, 60.0, 10.0, -5.0), EIGCAL_OK);
+        /* a wide view reaching past the lens and the sensor (crops 0 and 1); then a front
+         * view, nearly all of it in the chunked path */
+        if (cr != 1) {
+            if (cr == 2)
+                for (ci = 0; ci < 9; ci++) tu_table_free(&bts[ci]);
+            assert_int_equal(eigcal_view_init_perspective(&v, W, H, cr < 2 ? 170.0 : 100.0),
+                             EIGCAL_OK);
+            if (cr < 2) assert_int_equal(eigcal_view_rotate(&v, 60.0, 10.0, -5.0), EIGCAL_OK);
+            for (ci = 0; ci < 9; ci++) {
+                int k;
+                tu_table_build(&bts[ci], cases[ci][0], cases[ci][1], &m, &v, &b);
+                for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++)
+                    if (eigcal_remap_build_spans(&bts[ci].t, k, spans_all + ci * span_n)
+                        == EIGCAL_OK)
+                        break;
+                assert_true(k <= EIGCAL_MAX_SPAN_RUNS);
+                ks[ci] = k;
+            }
+        }
         for (y = 0; y < chh; y++)
             for (x = 0; x < cw; x++)
                 for (i = 0; i < 3; i++)
                     frame3[((size_t)y * cw + x) * 3 + i] = frame[(size_t)y * (SW + PAD) + x];
         for (ci = 0; ci < 9; ci++) {
-            struct tu_table bt;
-            const uint8_t *mask;
-            int k;
-            tu_table_build(&bt, cases[ci][0], cases[ci][1], &m, &v, &b);
-            mask = bt.t.mask;
-            for (k = 1; k <= EIGCAL_MAX_SPAN_RUNS; k++)
-                if (eigcal_remap_build_spans(&bt.t, k, spans) == EIGCAL_OK) break;
-            assert_true(k <= EIGCAL_MAX_SPAN_RUNS);
+            struct tu_table bt = bts[ci];
+            const uint8_t *mask = bt.t.mask;
+            const uint16_t *spans = spans_all + ci * span_n;
+            const int k = ks[ci];
             for (mode = 0; mode < 3; mode++) { /* mask, spans, neither */
                 struct eigcal_image8 s1 = { cw, chh, 1, SW + PAD, frame };
                 struct eigcal_image8 s3 = { cw, chh, 3, (ptrdiff_t)cw * 3, frame3 };
@@ -554,18 +570,16 @@ static void test_remap_u8_fast_paths_match_general(void **state)
                 assert_memory_equal(o1, ot, (size_t)W * H);
                 n_checked++;
             }
-            bt.t.mask = mask;
-            bt.t.spans = NULL;
-            tu_table_free(&bt);
         }
     }
     assert_int_equal(n_checked, 81);
+    for (ci = 0; ci < 9; ci++) tu_table_free(&bts[ci]);
     free(frame);
     free(frame3);
     free(o1);
     free(o3);
     free(ot);
-    free(spans);
+    free(spans_all);
 }
 
 /* Hand-made identity tables (mesh nodes and OpenCV entries at the pixel centres) give back
