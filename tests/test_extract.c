@@ -721,6 +721,47 @@ static void test_extract_gamma_estimate_follows_camera(void **state)
     }
 }
 
+/* The gamma estimate on frames with flicker bands (amplitude 0.1, another phase in every
+ * frame, the references included) stays within 0.06 of the camera's 2.2 at four positions
+ * (the balance of the stripes' widths read at a half level that the bands moved gave
+ * 1.85 to 2.63 before the rows were renormalised in the search). */
+static void test_extract_gamma_estimate_under_flicker(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options o;
+    struct eigcal_effects fx;
+    struct eigcal_renderer *r = NULL;
+    static const int pos[6] = {0, 1, 2, 3, 4, 5};
+    char err[256];
+    double worst = 0.0;
+    fisheye(&lens);
+    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
+    eigcal_render_options_default(&o);
+    eigcal_effects_default(&fx);
+    assert_int_equal(eigcal_effects_parse(&fx, "flicker=0.1", err, sizeof err), 0);
+    o.effects = &fx;
+    assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
+    for (int i = 0; i < 6; i++) {
+        struct position_frames pf;
+        o.seed = (unsigned long)(1 + i); /* another flicker phase in every frame */
+        render_position(r, &scr[pos[i]], &o, &pf);
+        unsigned char *mask = malloc((size_t)W * H);
+        assert_non_null(mask);
+        for (size_t k = 0; k < (size_t)W * H; k++)
+            mask[k] = (unsigned char)(pf.white.data[k] - pf.black.data[k] > 0.2f);
+        assert_int_equal(eigcal_edges_erode(mask, W, H, 8), 0);
+        double g = eigcal_extract_estimate_gamma(&pf.white, &pf.black, mask, pf.sp, 4, 1.0);
+        printf("    flicker 0.1, position %d: gamma estimated %.3f (camera 2.2)\n", pos[i], g);
+        worst = fabs(g - 2.2) > worst ? fabs(g - 2.2) : worst;
+        free(mask);
+        free_position(&pf);
+    }
+    eigcal_renderer_free(r);
+    assert_true(worst < 0.06);
+}
+
 /* Without white and black frames the references come from the stripes: still on the curve
  * and never off the screen. */
 static void test_extract_without_references(void **state)
@@ -1205,6 +1246,7 @@ int main(void)
         cmocka_unit_test(test_extract_accuracy_straight_edges),
         cmocka_unit_test(test_extract_accuracy_fisheye),
         cmocka_unit_test(test_extract_flicker_rows_renormalised),
+        cmocka_unit_test(test_extract_gamma_estimate_under_flicker),
         cmocka_unit_test(test_extract_bands_verdict),
         cmocka_unit_test(test_extract_gamma_estimate_follows_camera),
         cmocka_unit_test(test_extract_without_references),

@@ -201,13 +201,20 @@ static void scan_widths(const float *N, const unsigned char *mask, int w, int h,
     }
 }
 
+static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
+                      double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row);
+static void renormalise_rows(float *N, int w, int h, const float *wl, const float *bl);
+
+#define ROW_DEV_MIN 0.04 /* row levels closer than this to 1 and 0 are left alone */
+
 /* The mean (black - white) width imbalance of the frames linearised with gamma g, inside the
- * box of cn pixels and bw columns (cmask: the mask cropped to it; N: cn floats of work). The
+ * box of cn pixels and bw columns (cmask: the mask cropped to it, one per frame, cn each; N:
+ * cn floats of work; lv: 2 bh floats of work). The
  * frames come as 16-bit indices over the box (ix: white, black, then nf stripe frames, cn
  * each), computed once for the whole search. */
 static double width_imbalance(const unsigned short *ix, int nf, int bw, int bh,
                               const unsigned char *cmask, double sigma, double g, float *lut,
-                              float *N, long *count)
+                              float *N, float *lv, long *count)
 {
     struct width_sum ws = {0.0, 0};
     size_t cn = (size_t)bw * (size_t)bh;
@@ -225,13 +232,114 @@ static double width_imbalance(const unsigned short *ix, int nf, int bw, int bh,
             float v = c > 1e-4f ? (lut[ie[i]] - bl) / c : 0.5f;
             N[i] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
         }
+        /* A frame lit otherwise than its references (flicker bands, an exposure that
+         * moved) has its half level elsewhere than 0.5 in N: the frame's stripes of one
+         * colour would look wider whatever the gamma (estimates of 1.85 to 2.63 for a true
+         * 2.2 under 10% flicker). Renormalised by rows as for the edges, the bands go. */
+        double dev, cmin, cmax;
+        int cmin_row, cmax_row;
+        const unsigned char *fm = cmask + (size_t)f * cn;
+        if (row_levels(N, fm, bw, bh, lv, lv + bh, &dev, &cmin, &cmin_row, &cmax, &cmax_row) >
+                0 &&
+            dev > ROW_DEV_MIN)
+            renormalise_rows(N, bw, bh, lv, lv + bh);
         if (eigcal_edges_gauss(N, bw, bh, sigma) != 0)
             break;
-        scan_widths(N, cmask, bw, bh, 0, &ws);
-        scan_widths(N, cmask, bw, bh, 1, &ws);
+        scan_widths(N, fm, bw, bh, 0, &ws);
+        scan_widths(N, fm, bw, bh, 1, &ws);
     }
     *count = ws.n;
     return ws.n ? ws.sum / (double)ws.n : 0.0;
+}
+
+/* The masks of the nf frames of the gamma search (cmask: nf masks of cn = bw bh, then the
+ * screen's) from the 16-bit indices ix (white, black, then the frames): the screen's, and
+ * with clipped_out without the pixels within 3 sigma + 1 of a clipped pixel of the white or
+ * of the frame (a bright flicker band, an exposure that rose, over a white near the top of
+ * the range): a white stripe's top cut off (or a white reference's) moves the half level,
+ * and the balance would answer with another gamma (2.46 for 2.2 on the axis under 10%
+ * flicker). clip: cn bytes of work. 0 or -ENOMEM. */
+static int gamma_masks(unsigned char *cmask, const unsigned short *ix, int nf, int bw, int bh,
+                       int clipped_out, double sigma, unsigned char *clip)
+{
+    size_t cn = (size_t)bw * (size_t)bh;
+    const unsigned char *screen = cmask + (size_t)nf * cn;
+    for (int f = 0; f < nf; f++) {
+        const unsigned short *ie = ix + (size_t)(2 + f) * cn;
+        unsigned char *fm = cmask + (size_t)f * cn;
+        if (!clipped_out) {
+            memcpy(fm, screen, cn);
+            continue;
+        }
+        for (size_t i = 0; i < cn; i++)
+            clip[i] = (unsigned char)(ix[i] == 65535 || ie[i] == 65535);
+        if (eigcal_edges_dilate(clip, bw, bh, (int)ceil(3.0 * sigma) + 1) != 0)
+            return -ENOMEM;
+        for (size_t i = 0; i < cn; i++)
+            fm[i] = (unsigned char)(screen[i] && !clip[i]);
+    }
+    return 0;
+}
+
+/* The gamma at which the frames' width imbalance changes sign, 0 when too few runs of
+ * stripes tell (the arguments as for width_imbalance). */
+static double gamma_search(const unsigned short *ix, int nf, int bw, int bh,
+                           const unsigned char *cmask, double sigma, float *lut, float *N,
+                           float *lv)
+{
+    /* The imbalance grows with gamma (too low a gamma leaves the half level on the dark side
+     * of every edge: white stripes look wider). Regula falsi (Illinois) on 0.4..4. */
+    double a = 1.0, b = 3.0;
+    long cnt = 0;
+    double fa = width_imbalance(ix, nf, bw, bh, cmask, sigma, a, lut, N, lv, &cnt);
+    if (cnt < 100)
+        return 0.0;
+    double fb = width_imbalance(ix, nf, bw, bh, cmask, sigma, b, lut, N, lv, &cnt);
+    if (cnt < 100)
+        return 0.0;
+    if ((fa < 0.0) == (fb < 0.0)) {
+        /* Outside the usual range: widen the bracket on the side the imbalance points to. */
+        if (fa < 0.0) {
+            a = b;
+            fa = fb;
+            b = 4.0;
+            fb = width_imbalance(ix, nf, bw, bh, cmask, sigma, b, lut, N, lv, &cnt);
+        } else {
+            b = a;
+            fb = fa;
+            a = 0.4;
+            fa = width_imbalance(ix, nf, bw, bh, cmask, sigma, a, lut, N, lv, &cnt);
+        }
+        if (cnt < 100 || (fa < 0.0) == (fb < 0.0))
+            return 0.0;
+    }
+    int side = 0;
+    double prev = 0.0;
+    for (int it = 0; it < 30 && b - a > 0.004; it++) {
+        double m = (a * fb - b * fa) / (fb - fa);
+        if (!(m > a && m < b))
+            m = 0.5 * (a + b);
+        double fm = width_imbalance(ix, nf, bw, bh, cmask, sigma, m, lut, N, lv, &cnt);
+        if ((fm < 0.0) == (fa < 0.0)) {
+            a = m;
+            fa = fm;
+            if (side == -1)
+                fb *= 0.5;
+            side = -1;
+        } else {
+            b = m;
+            fb = fm;
+            if (side == 1)
+                fa *= 0.5;
+            side = 1;
+        }
+        if (fabs(fm) < 1e-4 || (it > 0 && fabs(m - prev) < 0.002)) {
+            a = b = m;
+            break;
+        }
+        prev = m;
+    }
+    return 0.5 * (a + b);
 }
 
 double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const struct eigcal_grayf *black,
@@ -254,11 +362,11 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
     int nf = nstripes < GAMMA_MAX_FRAMES ? nstripes : GAMMA_MAX_FRAMES;
     float *lut = malloc(2 * 65536 * sizeof *lut + sizeof *lut);
     float *N = malloc(cn * sizeof *N);
-    unsigned char *cmask = malloc(cn);
+    unsigned char *cmask = malloc((size_t)(nf + 1) * cn);
     unsigned short *ix = malloc((size_t)(2 + nf) * cn * sizeof *ix);
+    float *lv = malloc(2 * (size_t)bb.h * sizeof *lv); /* row levels: white, then black */
     double g = 0.0;
-    long cnt = 0;
-    if (lut == NULL || N == NULL || cmask == NULL || ix == NULL)
+    if (lut == NULL || N == NULL || cmask == NULL || ix == NULL || lv == NULL)
         goto done;
     {
         /* The encoded values that occur (references and the frames used), so that each
@@ -286,65 +394,22 @@ double eigcal_extract_estimate_gamma(const struct eigcal_grayf *white, const str
         free(seen);
     }
     for (int y = 0; y < bb.h; y++)
-        memcpy(cmask + (size_t)y * (size_t)bb.w, mask + (size_t)(y + bb.y0) * (size_t)w + (size_t)bb.x0,
-               (size_t)bb.w);
-    /* The imbalance grows with gamma (too low a gamma leaves the half level on the dark side
-     * of every edge: white stripes look wider). Regula falsi (Illinois) on 0.4..4. */
-    double a = 1.0, b = 3.0;
-    double fa = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, a, lut, N, &cnt);
-    if (cnt < 100)
-        goto done;
-    double fb = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, b, lut, N, &cnt);
-    if (cnt < 100)
-        goto done;
-    if ((fa < 0.0) == (fb < 0.0)) {
-        /* Outside the usual range: widen the bracket on the side the imbalance points to. */
-        if (fa < 0.0) {
-            a = b;
-            fa = fb;
-            b = 4.0;
-            fb = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, b, lut, N, &cnt);
-        } else {
-            b = a;
-            fb = fa;
-            a = 0.4;
-            fa = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, a, lut, N, &cnt);
-        }
-        if (cnt < 100 || (fa < 0.0) == (fb < 0.0))
+        memcpy(cmask + (size_t)nf * cn + (size_t)y * (size_t)bb.w,
+               mask + (size_t)(y + bb.y0) * (size_t)w + (size_t)bb.x0, (size_t)bb.w);
+    /* Clipped pixels left out, and when too few stripes are left so, kept. */
+    for (int clipped_out = 1; clipped_out >= 0 && !(g > 0.0); clipped_out--) {
+        /* (N as the work bytes: cn floats) */
+        if (gamma_masks(cmask, ix, nf, bb.w, bb.h, clipped_out, sigma,
+                        (unsigned char *)(void *)N) != 0)
             goto done;
+        g = gamma_search(ix, nf, bb.w, bb.h, cmask, sigma, lut, N, lv);
     }
-    int side = 0;
-    double prev = 0.0;
-    for (int it = 0; it < 30 && b - a > 0.004; it++) {
-        double m = (a * fb - b * fa) / (fb - fa);
-        if (!(m > a && m < b))
-            m = 0.5 * (a + b);
-        double fm = width_imbalance(ix, nf, bb.w, bb.h, cmask, sigma, m, lut, N, &cnt);
-        if ((fm < 0.0) == (fa < 0.0)) {
-            a = m;
-            fa = fm;
-            if (side == -1)
-                fb *= 0.5;
-            side = -1;
-        } else {
-            b = m;
-            fb = fm;
-            if (side == 1)
-                fa *= 0.5;
-            side = 1;
-        }
-        if (fabs(fm) < 1e-4 || (it > 0 && fabs(m - prev) < 0.002)) {
-            a = b = m;
-            break;
-        }
-        prev = m;
-    }
-    g = 0.5 * (a + b);
 done:
     free(lut);
     free(N);
     free(cmask);
     free(ix);
+    free(lv);
     return g;
 }
 
@@ -602,7 +667,6 @@ static float kth_smallest(float *a, int n, int k)
 #define ROW_ENVELOPE 12     /* rows either side a black row looks for white (see below) */
 #define ROW_FIT 12          /* half window of the fit of the row levels, rows (see below) */
 #define ROW_TRIM 0.2        /* fraction trimmed at each end of a row's plateau values */
-#define ROW_DEV_MIN 0.04    /* row levels closer than this to 1 and 0 are left alone */
 #define ROW_CONTRAST_MIN 0.4 /* a frame with rows below this fraction of the contrast is
                                 spoiled: noise would move the half level there */
 #define ROW_BRIGHT_MAX 1.4   /* ... or with rows lit more than this many times the white
@@ -791,6 +855,19 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
     return rows;
 }
 
+/* Each row y of N[w * h] renormalised to its own white wl[y] and black bl[y]. */
+static void renormalise_rows(float *N, int w, int h, const float *wl, const float *bl)
+{
+    for (int y = 0; y < h; y++) {
+        float *nr = N + (size_t)y * (size_t)w, b = bl[y];
+        float c = wl[y] - b;
+        for (int x = 0; x < w; x++) {
+            float v = (nr[x] - b) / c;
+            nr[x] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
+        }
+    }
+}
+
 /* The normalised frame and its row levels; NULL levels when there is no screen. */
 struct normed {
     struct bbox bb;
@@ -967,14 +1044,7 @@ static int frame_edges(struct normed *nmp, const struct eigcal_extract_options *
     /* Light that changed between this frame and the references (flicker bands, an
      * automatic exposure): each row renormalised to its own white and black. */
     if (nm.rows > 0 && nm.dev > ROW_DEV_MIN)
-        for (int y = 0; y < nm.bb.h; y++) {
-            float *nr = nm.N + (size_t)y * (size_t)nm.bb.w, b = nm.bl[y];
-            float c = nm.wl[y] - b;
-            for (int x = 0; x < nm.bb.w; x++) {
-                float v = (nr[x] - b) / c;
-                nr[x] = v < -0.5f ? -0.5f : (v > 1.5f ? 1.5f : v);
-            }
-        }
+        renormalise_rows(nm.N, nm.bb.w, nm.bb.h, nm.wl, nm.bl);
     int first = out->nchains;
     rc = eigcal_edges_find(nm.N, nm.bb.w, nm.bb.h, nm.cmask, &o->edge, out, st);
     struct bbox bb = nm.bb;
