@@ -139,11 +139,6 @@ int main(int argc, char **argv)
     }
     if (rep.warning[0] != '\0')
         fprintf(stderr, TOOL ": warning: %s\n", rep.warning);
-    char bands[600]; /* (a refusal came back as an error above) */
-    (void)eigcal_extract_bands_verdict(rep.frames_left_out, rep.stripe_frames, bands,
-                                       sizeof bands);
-    if (bands[0] != '\0')
-        fprintf(stderr, TOOL ": warning: %s\n", bands);
     if (eigcal_lineset_write(q.output, &ls, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         eigcal_lineset_free(&ls);

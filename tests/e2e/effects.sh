@@ -30,6 +30,20 @@ grep -q "stripe frames left out for brightness bands.*lock the camera's exposure
     "$T/err3.txt" || fail "flicker=0.8: no advice: $(cat "$T/err3.txt")"
 [ ! -e "$T/s1.lines" ] || fail "flicker=0.8: a lines file was written"
 
+# 2b. one position spoiled of three (its stripes from a flicker=0.8 render of the same
+# scene): its frames left out, the rest extracted, and the advice given once, in the
+# library's report that the tool prints, beside the frames it sums up
+"$BIN/eigcal-synth" --positions 3 --seed 3 -o "$T/s2" > /dev/null
+"$BIN/eigcal-synth" --effect flicker=0.8 --positions 3 --seed 3 -o "$T/s3" > /dev/null
+cp "$T"/s3/p000_a*.png "$T/s2/"
+rc=0; "$BIN/eigcal-extract" "$T/s2" -o "$T/s2.lines" -q 2> "$T/err4.txt" || rc=$?
+[ "$rc" -eq 0 ] || fail "one spoiled position: exit $rc: $(cat "$T/err4.txt")"
+[ "$(grep -c "lock the camera's exposure" "$T/err4.txt")" -eq 1 ] ||
+    fail "one spoiled position: the advice not given exactly once: $(cat "$T/err4.txt")"
+grep -q "warning: 4 of 12 stripe frames left out for brightness bands.*p000_a000\.png left out" \
+    "$T/err4.txt" || fail "one spoiled position: advice and frames not in one warning"
+[ -s "$T/s2.lines" ] || fail "one spoiled position: no lines file"
+
 # 3. edges through JPEG and a changing exposure, measured against the true edges
 for e in jpeg exposure; do
     set -- $("$BIN/eigcal-effects" --effect "$e" --positions 4)

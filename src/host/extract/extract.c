@@ -1722,6 +1722,16 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         rc = -EINVAL;
         goto done;
     }
+    /* Some left out: the advice once, in the report the tools print, before the frames it
+     * sums up (they may fill the rest). */
+    if (bands[0] != '\0') {
+        char named[sizeof rep->warning];
+        memcpy(named, rep->warning, sizeof named);
+        rep->warning[0] = '\0';
+        add_warning(rep, bands);
+        if (named[0] != '\0')
+            add_warning(rep, named);
+    }
     if (rep->lines < EIGCAL_LINES_MIN_LINES) {
         if (err != NULL && errlen > 0)
             snprintf(err, errlen,

@@ -113,7 +113,9 @@ struct eigcal_extract_report {
     double gamma;                             /* given, or estimated (0: neither) */
     int gamma_position;                       /* where it was estimated (-1: given, none) */
     struct eigcal_extract_position *per_position; /* positions entries, owned */
-    char warning[512];                        /* "" or warnings, "; "-separated */
+    char warning[4096];                       /* "" or warnings, "; "-separated; with
+                                                 frames left out, the advice on flicker
+                                                 (eigcal_extract_bands_verdict) first */
 };
 
 /* Release per_position and zero the report. NULL is fine. */
