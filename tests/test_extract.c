@@ -626,6 +626,24 @@ static void test_extract_accuracy_fisheye(void **state)
     eigcal_renderer_free(r);
 }
 
+/* The fisheye, its 10 screens, default render options (o->effects NULL) and flicker of
+ * amplitude 0.1 in fx: a renderer of them. */
+static struct eigcal_renderer *flicker_renderer(struct eigcal_model *lens,
+                                                struct eigcal_screen *scr,
+                                                struct eigcal_render_options *o,
+                                                struct eigcal_effects *fx)
+{
+    struct eigcal_renderer *r = NULL;
+    char err[256];
+    fisheye(lens);
+    assert_int_equal(eigcal_render_positions(lens, 10, 60.0, scr), 10);
+    eigcal_render_options_default(o);
+    eigcal_effects_default(fx);
+    assert_int_equal(eigcal_effects_parse(fx, "flicker=0.1", err, sizeof err), 0);
+    assert_int_equal(eigcal_renderer_create(lens, W, H, o, &r), EIGCAL_OK);
+    return r;
+}
+
 /* Flicker bands (amplitude 0.1, a period of 120 rows, another phase in every frame, the
  * references included) renormalised row by row: at two fisheye positions, stripes of
  * eigcal-synth's default period (0.2 screen units, about 30 px), the edges stay within
@@ -641,15 +659,8 @@ static void test_extract_flicker_rows_renormalised(void **state)
     struct eigcal_screen scr[10];
     struct eigcal_render_options o;
     struct eigcal_effects fx;
-    struct eigcal_renderer *r = NULL;
     static const int pos[2] = {2, 4};
-    char err[256];
-    fisheye(&lens);
-    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    eigcal_render_options_default(&o);
-    eigcal_effects_default(&fx);
-    assert_int_equal(eigcal_effects_parse(&fx, "flicker=0.1", err, sizeof err), 0);
-    assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
+    struct eigcal_renderer *r = flicker_renderer(&lens, scr, &o, &fx);
     for (int i = 0; i < 2; i++) {
         struct offsets clean, band;
         struct position_frames pf;
@@ -690,6 +701,24 @@ static void test_extract_bands_verdict(void **state)
     assert_non_null(strstr(msg, "more than half"));
 }
 
+/* The gamma estimated from the frames of screen sc (mask: white - black above 0.2,
+ * eroded by 8 px). */
+static double estimate_gamma_at(struct eigcal_renderer *r, const struct eigcal_screen *sc,
+                                const struct eigcal_render_options *o)
+{
+    struct position_frames pf;
+    render_position(r, sc, o, &pf);
+    unsigned char *mask = malloc((size_t)W * H);
+    assert_non_null(mask);
+    for (size_t k = 0; k < (size_t)W * H; k++)
+        mask[k] = (unsigned char)(pf.white.data[k] - pf.black.data[k] > 0.2f);
+    assert_int_equal(eigcal_edges_erode(mask, W, H, 8), 0);
+    double g = eigcal_extract_estimate_gamma(&pf.white, &pf.black, mask, pf.sp, 4, 1.0);
+    free(mask);
+    free_position(&pf);
+    return g;
+}
+
 /* The gamma estimate follows the camera's gamma (1.0 linear, 1.8) within 0.1. */
 static void test_extract_gamma_estimate_follows_camera(void **state)
 {
@@ -702,21 +731,12 @@ static void test_extract_gamma_estimate_follows_camera(void **state)
     for (int i = 0; i < 2; i++) {
         struct eigcal_render_options o;
         struct eigcal_renderer *r = NULL;
-        struct position_frames pf;
         eigcal_render_options_default(&o);
         o.gamma = gammas[i];
         assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
-        render_position(r, &scr[4], &o, &pf);
-        unsigned char *mask = malloc((size_t)W * H);
-        assert_non_null(mask);
-        for (size_t k = 0; k < (size_t)W * H; k++)
-            mask[k] = (unsigned char)(pf.white.data[k] - pf.black.data[k] > 0.2f);
-        assert_int_equal(eigcal_edges_erode(mask, W, H, 8), 0);
-        double g = eigcal_extract_estimate_gamma(&pf.white, &pf.black, mask, pf.sp, 4, 1.0);
+        double g = estimate_gamma_at(r, &scr[4], &o);
         printf("    camera gamma %.2f: estimated %.3f\n", gammas[i], g);
         assert_true(fabs(g - gammas[i]) < 0.1);
-        free(mask);
-        free_position(&pf);
         eigcal_renderer_free(r);
     }
 }
@@ -732,31 +752,15 @@ static void test_extract_gamma_estimate_under_flicker(void **state)
     struct eigcal_screen scr[10];
     struct eigcal_render_options o;
     struct eigcal_effects fx;
-    struct eigcal_renderer *r = NULL;
     static const int pos[6] = {0, 1, 2, 3, 4, 5};
-    char err[256];
     double worst = 0.0;
-    fisheye(&lens);
-    assert_int_equal(eigcal_render_positions(&lens, 10, 60.0, scr), 10);
-    eigcal_render_options_default(&o);
-    eigcal_effects_default(&fx);
-    assert_int_equal(eigcal_effects_parse(&fx, "flicker=0.1", err, sizeof err), 0);
+    struct eigcal_renderer *r = flicker_renderer(&lens, scr, &o, &fx);
     o.effects = &fx;
-    assert_int_equal(eigcal_renderer_create(&lens, W, H, &o, &r), EIGCAL_OK);
     for (int i = 0; i < 6; i++) {
-        struct position_frames pf;
         o.seed = (unsigned long)(1 + i); /* another flicker phase in every frame */
-        render_position(r, &scr[pos[i]], &o, &pf);
-        unsigned char *mask = malloc((size_t)W * H);
-        assert_non_null(mask);
-        for (size_t k = 0; k < (size_t)W * H; k++)
-            mask[k] = (unsigned char)(pf.white.data[k] - pf.black.data[k] > 0.2f);
-        assert_int_equal(eigcal_edges_erode(mask, W, H, 8), 0);
-        double g = eigcal_extract_estimate_gamma(&pf.white, &pf.black, mask, pf.sp, 4, 1.0);
+        double g = estimate_gamma_at(r, &scr[pos[i]], &o);
         printf("    flicker 0.1, position %d: gamma estimated %.3f (camera 2.2)\n", pos[i], g);
         worst = fabs(g - 2.2) > worst ? fabs(g - 2.2) : worst;
-        free(mask);
-        free_position(&pf);
     }
     eigcal_renderer_free(r);
     assert_true(worst < 0.06);
@@ -889,7 +893,7 @@ static char *session_bytes(const char *dir, int jobs, size_t *len, char *warn, s
 static void test_extract_session_same_for_every_thread_count(void **state)
 {
     (void)state;
-    char dir[64], w1[512], wn[512], err1[4200], errn[4200], path[4200];
+    char dir[64], w1[4096], wn[4096], err1[4200], errn[4200], path[4200];
     struct eigcal_model lens;
     struct eigcal_screen scr[10];
     static const int pos[3] = {0, 2, 4};
