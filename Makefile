@@ -294,7 +294,7 @@ bench-size: cross
 	@fw=$$(arm-none-eabi-size -t $(B)/cross/libeigcal-m7.a | awk 'END { print $$1 }'); \
 	 full=$$(arm-none-eabi-size -t $(B)/cross/libeigcal-full-m7.a | awk 'END { print $$1 }'); \
 	 rt=$$(cd $(B)/cross/m7 && arm-none-eabi-size -t $(CORE_RUNTIME_OBJ:%=%.o) | awk 'END { print $$1 }'); \
-	 awk -v fw=$$fw -v full=$$full -v rt=$$rt 'BEGIN { printf "bench core-cortex-m7 -Os: %.1f KB text (-DEIGCAL_SMALL) vs whole core %.1f KB (%.2fx smaller); runtime part %.1f KB; target 24 KB\n", fw / 1000, full / 1000, full / fw, rt / 1000 }'
+	 awk -v fw=$$fw -v full=$$full -v rt=$$rt 'BEGIN { printf "bench core-cortex-m7 -Os: %.1f KB text (%d bytes, -DEIGCAL_SMALL) vs whole core %.1f KB (%.2fx smaller); runtime part %.1f KB; target 24 KB (24000 bytes: %s)\n", fw / 1000, fw, full / 1000, full / fw, rt / 1000, fw <= 24000 ? "met" : "not met" }'
 
 # make demo: the build in parallel and quiet (its log is shown only when it fails, without
 # the command lines), then scripts/demo.sh, which ends with a one-line verdict.
