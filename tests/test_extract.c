@@ -685,6 +685,45 @@ static void test_extract_flicker_rows_renormalised(void **state)
     eigcal_renderer_free(r);
 }
 
+/* A stripe frame lit 3% more than its references (an exposure that moved a little between
+ * the frames: below the 4% at which the extractor once started to renormalise the rows, so
+ * that its half level sat 1.5% of the contrast off): renormalised, its edges stay within
+ * 0.004 px (mean) of those of the same frames without the change (0.011 px off when left
+ * alone). */
+static void test_extract_small_exposure_change_renormalised(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options o;
+    struct eigcal_effects fx;
+    struct eigcal_renderer *r = flicker_renderer(&lens, scr, &o, &fx);
+    struct offsets clean, lit;
+    struct position_frames pf;
+    float scale = (float)pow(1.03, 1.0 / 2.2); /* linear gain 1.03 in the encoded frame */
+
+    o.effects = NULL;
+    render_position(r, &scr[2], &o, &pf);
+    memset(&clean, 0, sizeof clean);
+    extract_and_measure(&lens, &scr[2], &pf, 1, 2.2, &clean, NULL);
+    offsets_finish(&clean);
+    for (int k = 0; k < pf.nangles; k++) {
+        struct eigcal_grayf *f = &pf.stripes[k];
+        for (size_t i = 0; i < (size_t)f->width * (size_t)f->height; i++)
+            f->data[i] = f->data[i] * scale > 1.0f ? 1.0f : f->data[i] * scale;
+    }
+    memset(&lit, 0, sizeof lit);
+    extract_and_measure(&lens, &scr[2], &pf, 1, 2.2, &lit, NULL);
+    offsets_finish(&lit);
+    free_position(&pf);
+    printf("    stripes lit 3%% more: mean %+.4f px, RMS %.4f px (without: %+.4f, %.4f)\n",
+           lit.mean, lit.rms, clean.mean, clean.rms);
+    assert_true(lit.n > 800);
+    assert_true(fabs(lit.mean - clean.mean) <= 0.004);
+    assert_true(lit.rms <= 1.1 * clean.rms);
+    eigcal_renderer_free(r);
+}
+
 /* The verdict on frames left out for bands: nothing when none were, advice (the exposure,
  * the power-line filter) when some were, a refusal when more than half were. */
 static void test_extract_bands_verdict(void **state)
@@ -1250,6 +1289,7 @@ int main(void)
         cmocka_unit_test(test_extract_accuracy_straight_edges),
         cmocka_unit_test(test_extract_accuracy_fisheye),
         cmocka_unit_test(test_extract_flicker_rows_renormalised),
+        cmocka_unit_test(test_extract_small_exposure_change_renormalised),
         cmocka_unit_test(test_extract_gamma_estimate_under_flicker),
         cmocka_unit_test(test_extract_bands_verdict),
         cmocka_unit_test(test_extract_gamma_estimate_follows_camera),

@@ -205,7 +205,11 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
                       double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row);
 static void renormalise_rows(float *N, int w, int h, const float *wl, const float *bl);
 
-#define ROW_DEV_MIN 0.04 /* row levels closer than this to 1 and 0 are left alone */
+/* Row levels closer than this to 1 and 0 are left alone: clean frames stay untouched (their
+ * levels' noise: no frame of the effects table's clean session reaches 0.015), yet a small
+ * change of the light is undone (a frame lit 3% more, its half level 1.5% of the contrast
+ * off, had its edges 0.05 px off when the bound was 0.04). */
+#define ROW_DEV_MIN 0.02
 
 /* The mean (black - white) width imbalance of the frames linearised with gamma g, inside the
  * box of cn pixels and bw columns (cmask: the mask cropped to it, one per frame, cn each; N:
