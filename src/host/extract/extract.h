@@ -188,8 +188,9 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
  * of the contrast: a flickering backlight or the refresh seen through a rolling shutter),
  * with the reason in why; -EINVAL, -ENOMEM. Smaller differences (flicker bands, an exposure
  * that changed between the frames) eigcal_extract_frame undoes: it renormalises each row of
- * N to the white and black stripe levels of that row (their medians, smoothed over 9 rows)
- * when they differ from 1 and 0 by more than 0.02. */
+ * N to the white and black stripe levels of that row (trimmed means of its plateau pixels,
+ * fitted across the rows by a local quadratic) when they differ from 1 and 0 by more than
+ * 0.02. */
 int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
                                const struct eigcal_grayf *stripe, char *why, size_t whylen);
 
