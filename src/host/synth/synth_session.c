@@ -144,28 +144,34 @@ static double screen_period(const struct eigcal_model *lens, const struct eigcal
     return period_px / scale;
 }
 
-/* One frame of a colour camera: the red, green and blue planes each rendered as the camera's
- * stages after the colour planes see it (effects.h: channel; JPEG then acts on each plane
- * alone, and the planes share the frame's noise), written as an RGB PNG at path. */
-static int write_colour_frame(struct eigcal_renderer *renderer, const struct eigcal_screen *scr,
-                              int pattern, double angle, double period,
-                              const struct eigcal_render_options *ro, const char *path,
-                              char *err, size_t errlen)
+/* One frame rendered and written as the PNG at path (name for messages). colour: the frame
+ * of a colour camera, its red, green and blue planes each rendered as the camera's stages
+ * after the colour planes see it (effects.h: channel; JPEG then acts on each plane alone,
+ * and the planes share the frame's noise), written as an RGB PNG; else one grey plane. */
+static int write_frame(struct eigcal_renderer *renderer, const struct eigcal_screen *scr,
+                       int pattern, double angle, double period,
+                       const struct eigcal_render_options *ro, int colour, const char *path,
+                       const char *name, char *err, size_t errlen)
 {
-    struct eigcal_grayf rgb[3] = {{0, 0, NULL}, {0, 0, NULL}, {0, 0, NULL}};
-    struct eigcal_render_options rc1 = *ro;
-    struct eigcal_effects fx = *ro->effects;
-    int c, rc = 0;
-    rc1.effects = &fx;
-    for (c = 0; c < 3 && rc == 0; c++) {
-        fx.channel = c;
-        rc = eigcal_renderer_frame(renderer, scr, pattern, angle, period, &rc1, &rgb[c]);
+    struct eigcal_grayf planes[3] = {{0, 0, NULL}, {0, 0, NULL}, {0, 0, NULL}};
+    struct eigcal_render_options rp = *ro;
+    struct eigcal_effects fx;
+    int c, rc = 0, np = colour ? 3 : 1;
+    if (colour) {
+        fx = *ro->effects;
+        rp.effects = &fx;
+    }
+    for (c = 0; c < np && rc == 0; c++) {
+        if (colour) fx.channel = c;
+        rc = eigcal_renderer_frame(renderer, scr, pattern, angle, period, &rp, &planes[c]);
         if (rc != 0)
-            snprintf(err, errlen, "rendering %s failed: %s", path, strerror(-rc));
+            snprintf(err, errlen, "rendering %s failed: %s", name, strerror(-rc));
     }
     if (rc == 0)
-        rc = eigcal_png_write_rgbf(path, rgb, ro->bits == 16 ? 16 : 8, err, errlen);
-    for (c = 0; c < 3; c++) eigcal_grayf_free(&rgb[c]);
+        rc = colour ? eigcal_png_write_rgbf(path, planes, ro->bits == 16 ? 16 : 8, err, errlen)
+             : ro->bits == 16 ? eigcal_png_write_gray16(path, &planes[0], err, errlen)
+                              : eigcal_png_write_gray8(path, &planes[0], err, errlen);
+    for (c = 0; c < np; c++) eigcal_grayf_free(&planes[c]);
     return rc;
 }
 
@@ -178,7 +184,6 @@ static int render_into(const char *dir, const struct eigcal_model *lens, int wid
     struct eigcal_calib *calib;
     struct eigcal_renderer *renderer = NULL;
     struct eigcal_session sess;
-    struct eigcal_grayf img = {0, 0, NULL};
     char path[8500], name[64], tag[32];
     int p, i, rc, nf = (o->white_black ? 2 : 0) + o->nangles;
     /* colour effects without a chosen channel: the frames of a colour camera */
@@ -205,19 +210,8 @@ static int render_into(const char *dir, const struct eigcal_model *lens, int wid
             snprintf(name, sizeof name, "p%03d_%s.png", p, tag);
             ro.frame = res->frames;
             snprintf(path, sizeof path, "%s/%s", dir, name);
-            rc = colour ? write_colour_frame(renderer, &screens[p], pattern, angle, period, &ro,
-                                             path, err, errlen)
-                        : eigcal_renderer_frame(renderer, &screens[p], pattern, angle, period,
-                                                &ro, &img);
-            if (rc != 0 && !colour) {
-                snprintf(err, errlen, "rendering %s failed: %s", name, strerror(-rc));
-                break;
-            }
-            if (!colour) {
-                rc = ro.bits == 16 ? eigcal_png_write_gray16(path, &img, err, errlen)
-                                   : eigcal_png_write_gray8(path, &img, err, errlen);
-                eigcal_grayf_free(&img);
-            }
+            rc = write_frame(renderer, &screens[p], pattern, angle, period, &ro, colour, path,
+                             name, err, errlen);
             if (rc == 0 && eigcal_session_add(&sess, p, pattern, angle, name) != 0) {
                 snprintf(err, errlen, "out of memory");
                 rc = -ENOMEM;
