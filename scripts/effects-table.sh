@@ -6,7 +6,8 @@
 # true edges (px), the calibration's largest difference from the true lens over 0-90
 # degrees (px), stripe frames left out, and pass/FAIL against the targets of issue 14
 # (|mean| <= 0.02, RMS <= 0.15, calibration <= 0.05 px alone and 0.1 px all together; the
-# curved screen passes when the calibration names it; a session refused because more than
+# curved screen passes when the calibration names it, a flat one fails when it is named
+# curved (a false alarm); a session refused because more than
 # half of its frames were spoiled by flicker passes when the refusal says what to do).
 #
 #   sh scripts/effects-table.sh [EFFECT...]     (default: every effect; POSITIONS=24)
@@ -44,6 +45,7 @@ for e in $effects; do
         if (m < -0.02 || m > 0.02) v = "FAIL (offset)"
         else if (r > 0.15) v = "FAIL (RMS)"
         else if (c > lim) v = "FAIL (calibration)"
+        if (s == "curved") v = (v == "pass" ? "FAIL" : v) " (flat screen named curved)"
         print v }')
     case $verdict in FAIL*) status=1 ;; esac
     echo "| $e | $1 | $2 | $3 | $4 | $verdict |"

@@ -652,6 +652,28 @@ static struct eigcal_renderer *flicker_renderer(struct eigcal_model *lens,
  * in the bright bands (0.92 x 1.1 > 1): mean -0.015 px, RMS 0.070 px against 0.048; and at
  * half the period (7 px stripes) rows inside a stripe parallel to them have no plateau to
  * give their level. */
+/* The edge offsets at screen position pos with stripes of the given period, rendered
+ * without (clean) and with (band) the flicker of fx. */
+static void flicker_offsets(struct eigcal_renderer *r, const struct eigcal_model *lens,
+                            const struct eigcal_screen *sc, struct eigcal_render_options *o,
+                            struct eigcal_effects *fx, double period, struct offsets *clean,
+                            struct offsets *band)
+{
+    struct position_frames pf;
+    o->effects = NULL;
+    render_position_period(r, sc, o, period, &pf);
+    memset(clean, 0, sizeof *clean);
+    extract_and_measure(lens, sc, &pf, 1, 2.2, clean, NULL);
+    offsets_finish(clean);
+    free_position(&pf);
+    o->effects = fx;
+    render_position_period(r, sc, o, period, &pf);
+    memset(band, 0, sizeof *band);
+    extract_and_measure(lens, sc, &pf, 1, 2.2, band, NULL);
+    offsets_finish(band);
+    free_position(&pf);
+}
+
 static void test_extract_flicker_rows_renormalised(void **state)
 {
     (void)state;
@@ -663,24 +685,40 @@ static void test_extract_flicker_rows_renormalised(void **state)
     struct eigcal_renderer *r = flicker_renderer(&lens, scr, &o, &fx);
     for (int i = 0; i < 2; i++) {
         struct offsets clean, band;
-        struct position_frames pf;
-        o.effects = NULL;
-        render_position_period(r, &scr[pos[i]], &o, 0.2, &pf);
-        memset(&clean, 0, sizeof clean);
-        extract_and_measure(&lens, &scr[pos[i]], &pf, 1, 2.2, &clean, NULL);
-        offsets_finish(&clean);
-        free_position(&pf);
-        o.effects = &fx;
-        render_position_period(r, &scr[pos[i]], &o, 0.2, &pf);
-        memset(&band, 0, sizeof band);
-        extract_and_measure(&lens, &scr[pos[i]], &pf, 1, 2.2, &band, NULL);
-        offsets_finish(&band);
-        free_position(&pf);
+        flicker_offsets(r, &lens, &scr[pos[i]], &o, &fx, 0.2, &clean, &band);
         printf("    flicker 0.1, position %d: mean %+.4f px, RMS %.4f px (without: %+.4f, %.4f)\n",
                pos[i], band.mean, band.rms, clean.mean, clean.rms);
         assert_true(band.n > 800);
         assert_true(fabs(band.mean) <= 0.01);
         assert_true(band.rms <= 1.25 * clean.rms);
+    }
+    eigcal_renderer_free(r);
+}
+
+/* Stripes of half the period (7 px in the image): rows inside a stripe parallel to them,
+ * and the rows at the screen's ends, have no plateau of one level, and the levels the fit
+ * carries to them from rows beyond are off under flicker. Such rows farther than 4 rows
+ * from levels of their own are left out: the edges kept stay within 0.01 px (mean) and 1.3
+ * times the RMS of the same frames without flicker, with at least 70% of their points
+ * (all rows kept, position 2 had its RMS at 0.059 px against 0.025 without flicker). */
+static void test_extract_flicker_unlevelled_rows_left_out(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options o;
+    struct eigcal_effects fx;
+    static const int pos[2] = {2, 4};
+    struct eigcal_renderer *r = flicker_renderer(&lens, scr, &o, &fx);
+    for (int i = 0; i < 2; i++) {
+        struct offsets clean, band;
+        flicker_offsets(r, &lens, &scr[pos[i]], &o, &fx, 0.1, &clean, &band);
+        printf("    flicker 0.1, period 0.1, position %d: %ld points, mean %+.4f px, RMS %.4f px "
+               "(without: %ld, %+.4f, %.4f)\n",
+               pos[i], band.n, band.mean, band.rms, clean.n, clean.mean, clean.rms);
+        assert_true(band.n >= 7 * clean.n / 10);
+        assert_true(fabs(band.mean) <= 0.01);
+        assert_true(band.rms <= 1.3 * clean.rms);
     }
     eigcal_renderer_free(r);
 }
@@ -1289,6 +1327,7 @@ int main(void)
         cmocka_unit_test(test_extract_accuracy_straight_edges),
         cmocka_unit_test(test_extract_accuracy_fisheye),
         cmocka_unit_test(test_extract_flicker_rows_renormalised),
+        cmocka_unit_test(test_extract_flicker_unlevelled_rows_left_out),
         cmocka_unit_test(test_extract_small_exposure_change_renormalised),
         cmocka_unit_test(test_extract_gamma_estimate_under_flicker),
         cmocka_unit_test(test_extract_bands_verdict),

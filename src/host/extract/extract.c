@@ -202,7 +202,8 @@ static void scan_widths(const float *N, const unsigned char *mask, int w, int h,
 }
 
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
-                      double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row);
+                      double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row,
+                      unsigned char *own);
 static void renormalise_rows(float *N, int w, int h, const float *wl, const float *bl);
 
 /* Row levels closer than this to 1 and 0 are left alone: clean frames stay untouched (their
@@ -243,7 +244,7 @@ static double width_imbalance(const unsigned short *ix, int nf, int bw, int bh,
         double dev, cmin, cmax;
         int cmin_row, cmax_row;
         const unsigned char *fm = cmask + (size_t)f * cn;
-        if (row_levels(N, fm, bw, bh, lv, lv + bh, &dev, &cmin, &cmin_row, &cmax, &cmax_row) >
+        if (row_levels(N, fm, bw, bh, lv, lv + bh, &dev, &cmin, &cmin_row, &cmax, &cmax_row, NULL) >
                 0 &&
             dev > ROW_DEV_MIN)
             renormalise_rows(N, bw, bh, lv, lv + bh);
@@ -753,7 +754,8 @@ static double local_quadratic(const float *lv, const float *c, int h, int y)
 }
 
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
-                      double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row)
+                      double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row,
+                      unsigned char *own)
 {
     /* one block: buf[w] (a row's samples), then tmp, envl and cnt, h each */
     float *buf = malloc(sizeof *buf * ((size_t)w + 3 * (size_t)h));
@@ -767,6 +769,8 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
     *cmax_row = -1;
     if (buf == NULL)
         return -ENOMEM;
+    if (own != NULL)
+        memset(own, 0, (size_t)h);
     /* The brightest of each row (its 95th percentile of N), then the largest over
      * ROW_ENVELOPE rows either side (a row inside a black stripe parallel to the rows has
      * white stripes that near): a row band that even so stays dark was not lit. */
@@ -820,6 +824,8 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
                 continue;
             lv[y] = (float)trimmed_mean(buf, n);
             cnt[y] = (float)n;
+            if (own != NULL)
+                own[y] |= (unsigned char)(1 << pass);
             any = 1;
         }
         if (!any) {
@@ -876,7 +882,7 @@ static void renormalise_rows(float *N, int w, int h, const float *wl, const floa
 struct normed {
     struct bbox bb;
     float *N, *wl, *bl;
-    unsigned char *cmask;
+    unsigned char *cmask, *own;
     int rows;
     double dev, cmin, cmax;
     int cmin_row, cmax_row;
@@ -888,6 +894,7 @@ static void normed_free(struct normed *nm)
     free(nm->wl);
     free(nm->bl);
     free(nm->cmask);
+    free(nm->own);
 }
 
 static int normed_make(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
@@ -902,13 +909,14 @@ static int normed_make(const struct eigcal_extract_refs *refs, const struct eigc
     nm->cmask = malloc(cn);
     nm->wl = malloc((size_t)nm->bb.h * sizeof *nm->wl);
     nm->bl = malloc((size_t)nm->bb.h * sizeof *nm->bl);
-    if (nm->N == NULL || nm->cmask == NULL || nm->wl == NULL || nm->bl == NULL) {
+    nm->own = malloc((size_t)nm->bb.h);
+    if (nm->N == NULL || nm->cmask == NULL || nm->wl == NULL || nm->bl == NULL || nm->own == NULL) {
         normed_free(nm);
         return -ENOMEM;
     }
     normalise(refs, stripe, nm->bb, nm->N, nm->cmask, norm);
     nm->rows = row_levels(nm->N, nm->cmask, nm->bb.w, nm->bb.h, nm->wl, nm->bl, &nm->dev,
-                          &nm->cmin, &nm->cmin_row, &nm->cmax, &nm->cmax_row);
+                          &nm->cmin, &nm->cmin_row, &nm->cmax, &nm->cmax_row, nm->own);
     if (nm->rows < 0) {
         normed_free(nm);
         return -ENOMEM;
@@ -1035,6 +1043,37 @@ int eigcal_extract_frame_checked(const struct eigcal_extract_refs *refs,
     return frame_edges(&nm, o, out, st, err, errlen);
 }
 
+/* Rows farther than this from any row with white plateau pixels of its own, or from any row
+ * with black ones, take the levels the fit carried across from rows beyond (local_quadratic)
+ * or copied from the last fitted row at the ends of the screen. Under flicker bands a level
+ * carried that far is off by up to 0.1 of the contrast (a half level 0.05 off: edges 0.2 px
+ * off), and the frames of stripes parallel to the rows have such rows at both ends of the
+ * screen and inside wide stripes. Measured on the effects table's flicker sessions (24
+ * positions, seeds 1-6, calibration error over 0-90 degrees): all rows kept 0.058 px mean;
+ * rows within 3, 4, 5 and 6 rows of levels kept 0.031, 0.029, 0.030 and 0.032 (seeds 1-3
+ * within 2: 0.068, against 0.059 for all kept: too few edges left). */
+#define ROW_REACH 4
+
+/* The mask rows of the renormalised frame nm whose white or black level lies more than
+ * ROW_REACH rows from a row with levels of its own (nm->own) cleared: their edges are left
+ * out rather than put where a carried level says. */
+static void unlevelled_rows_out(struct normed *nm)
+{
+    int h = nm->bb.h;
+    for (int y = 0; y < h; y++) {
+        int ok = 1;
+        for (int pass = 0; pass < 2 && ok; pass++) {
+            int found = 0;
+            for (int d = 0; d <= ROW_REACH && !found; d++)
+                found = (y - d >= 0 && (nm->own[y - d] >> pass & 1)) ||
+                        (y + d < h && (nm->own[y + d] >> pass & 1));
+            ok = found;
+        }
+        if (!ok)
+            memset(nm->cmask + (size_t)y * (size_t)nm->bb.w, 0, (size_t)nm->bb.w);
+    }
+}
+
 /* The chains of the normalised frame nm (released here), appended to out. */
 static int frame_edges(struct normed *nmp, const struct eigcal_extract_options *o,
                        struct eigcal_chains *out, struct eigcal_edge_stats *st, char *err,
@@ -1047,8 +1086,10 @@ static int frame_edges(struct normed *nmp, const struct eigcal_extract_options *
         return 0; /* no screen: no edges */
     /* Light that changed between this frame and the references (flicker bands, an
      * automatic exposure): each row renormalised to its own white and black. */
-    if (nm.rows > 0 && nm.dev > ROW_DEV_MIN)
+    if (nm.rows > 0 && nm.dev > ROW_DEV_MIN) {
         renormalise_rows(nm.N, nm.bb.w, nm.bb.h, nm.wl, nm.bl);
+        unlevelled_rows_out(&nm);
+    }
     int first = out->nchains;
     rc = eigcal_edges_find(nm.N, nm.bb.w, nm.bb.h, nm.cmask, &o->edge, out, st);
     struct bbox bb = nm.bb;

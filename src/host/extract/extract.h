@@ -190,7 +190,8 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
  * that changed between the frames) eigcal_extract_frame undoes: it renormalises each row of
  * N to the white and black stripe levels of that row (trimmed means of its plateau pixels,
  * fitted across the rows by a local quadratic) when they differ from 1 and 0 by more than
- * 0.02. */
+ * 0.02, and then leaves out the edges of rows farther than 4 rows from rows with white, or
+ * with black, plateau pixels of their own (their levels are carried too far to hold). */
 int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
                                const struct eigcal_grayf *stripe, char *why, size_t whylen);
 
