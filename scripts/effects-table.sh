@@ -8,7 +8,8 @@
 # (|mean| <= 0.02, RMS <= 0.15, calibration <= 0.05 px alone and 0.1 px all together; the
 # curved screen passes when the calibration names it, a flat one fails when it is named
 # curved (a false alarm); a session refused because more than
-# half of its frames were spoiled by flicker passes when the refusal says what to do).
+# half of its frames were spoiled by flicker passes when the refusal says what to do, except
+# all together, which must calibrate).
 #
 #   sh scripts/effects-table.sh [EFFECT...]     (default: every effect; POSITIONS=24)
 #   BIN=build/bin POSITIONS=10 sh scripts/effects-table.sh flicker jpeg
@@ -27,7 +28,11 @@ for e in $effects; do
         # A session refused for frames spoiled by flicker, with what to do, is the target
         # where the frames cannot be saved; any other failure fails the row.
         why=$(sed -n 's/^eigcal-effects: error: \([^:;]*\).*/\1/p' "$errf" | head -n 1)
-        case $(cat "$errf") in
+        case $e:$(cat "$errf") in
+        all:*"left out for brightness bands"*"lock the camera's exposure"*)
+            # all together must calibrate (0.1 px): a refusal, however well explained,
+            # misses that target
+            echo "| $e | (refused: $why) | | | | not met (refused, says what to do) |"; status=1 ;;
         *"left out for brightness bands"*"lock the camera's exposure"*)
             echo "| $e | (refused: $why) | | | | pass (refused, says what to do) |" ;;
         *)

@@ -659,24 +659,23 @@ static void flicker_offsets(struct eigcal_renderer *r, const struct eigcal_model
                             struct eigcal_effects *fx, double period, struct offsets *clean,
                             struct offsets *band)
 {
-    struct position_frames pf;
-    o->effects = NULL;
-    render_position_period(r, sc, o, period, &pf);
-    memset(clean, 0, sizeof *clean);
-    extract_and_measure(lens, sc, &pf, 1, 2.2, clean, NULL);
-    offsets_finish(clean);
-    free_position(&pf);
-    o->effects = fx;
-    render_position_period(r, sc, o, period, &pf);
-    memset(band, 0, sizeof *band);
-    extract_and_measure(lens, sc, &pf, 1, 2.2, band, NULL);
-    offsets_finish(band);
-    free_position(&pf);
+    struct offsets *acc[2] = {clean, band};
+    for (int k = 0; k < 2; k++) {
+        struct position_frames pf;
+        o->effects = k ? fx : NULL;
+        render_position_period(r, sc, o, period, &pf);
+        memset(acc[k], 0, sizeof *acc[k]);
+        extract_and_measure(lens, sc, &pf, 1, 2.2, acc[k], NULL);
+        offsets_finish(acc[k]);
+        free_position(&pf);
+    }
 }
 
-static void test_extract_flicker_rows_renormalised(void **state)
+/* At fisheye positions 2 and 4, stripes of the given period under flicker keep at least
+ * min_kept of the points of the same frames without flicker, within 0.01 px (mean) and
+ * rms_factor times their RMS. */
+static void check_flicker_edges(double period, double min_kept, double rms_factor)
 {
-    (void)state;
     struct eigcal_model lens;
     struct eigcal_screen scr[10];
     struct eigcal_render_options o;
@@ -685,14 +684,22 @@ static void test_extract_flicker_rows_renormalised(void **state)
     struct eigcal_renderer *r = flicker_renderer(&lens, scr, &o, &fx);
     for (int i = 0; i < 2; i++) {
         struct offsets clean, band;
-        flicker_offsets(r, &lens, &scr[pos[i]], &o, &fx, 0.2, &clean, &band);
-        printf("    flicker 0.1, position %d: mean %+.4f px, RMS %.4f px (without: %+.4f, %.4f)\n",
-               pos[i], band.mean, band.rms, clean.mean, clean.rms);
+        flicker_offsets(r, &lens, &scr[pos[i]], &o, &fx, period, &clean, &band);
+        printf("    flicker 0.1, period %.1f, position %d: %ld points, mean %+.4f px, RMS %.4f px "
+               "(without: %ld, %+.4f, %.4f)\n",
+               period, pos[i], band.n, band.mean, band.rms, clean.n, clean.mean, clean.rms);
         assert_true(band.n > 800);
+        assert_true((double)band.n >= min_kept * (double)clean.n);
         assert_true(fabs(band.mean) <= 0.01);
-        assert_true(band.rms <= 1.25 * clean.rms);
+        assert_true(band.rms <= rms_factor * clean.rms);
     }
     eigcal_renderer_free(r);
+}
+
+static void test_extract_flicker_rows_renormalised(void **state)
+{
+    (void)state;
+    check_flicker_edges(0.2, 0.9, 1.25);
 }
 
 /* Stripes of half the period (7 px in the image): rows inside a stripe parallel to them,
@@ -704,23 +711,7 @@ static void test_extract_flicker_rows_renormalised(void **state)
 static void test_extract_flicker_unlevelled_rows_left_out(void **state)
 {
     (void)state;
-    struct eigcal_model lens;
-    struct eigcal_screen scr[10];
-    struct eigcal_render_options o;
-    struct eigcal_effects fx;
-    static const int pos[2] = {2, 4};
-    struct eigcal_renderer *r = flicker_renderer(&lens, scr, &o, &fx);
-    for (int i = 0; i < 2; i++) {
-        struct offsets clean, band;
-        flicker_offsets(r, &lens, &scr[pos[i]], &o, &fx, 0.1, &clean, &band);
-        printf("    flicker 0.1, period 0.1, position %d: %ld points, mean %+.4f px, RMS %.4f px "
-               "(without: %ld, %+.4f, %.4f)\n",
-               pos[i], band.n, band.mean, band.rms, clean.n, clean.mean, clean.rms);
-        assert_true(band.n >= 7 * clean.n / 10);
-        assert_true(fabs(band.mean) <= 0.01);
-        assert_true(band.rms <= 1.3 * clean.rms);
-    }
-    eigcal_renderer_free(r);
+    check_flicker_edges(0.1, 0.7, 1.3);
 }
 
 /* A stripe frame lit 3% more than its references (an exposure that moved a little between
@@ -759,6 +750,57 @@ static void test_extract_small_exposure_change_renormalised(void **state)
     assert_true(lit.n > 800);
     assert_true(fabs(lit.mean - clean.mean) <= 0.004);
     assert_true(lit.rms <= 1.1 * clean.rms);
+    eigcal_renderer_free(r);
+}
+
+/* The white at the top of the camera's range: eigcal-synth's default white reads 245 of
+ * 255 (below EIGCAL_EXTRACT_WHITE_CEILING), its response curve (strength 1) puts it at 254.
+ * With flicker on top, the white stripes no longer show the bands: such frames are spoiled
+ * and named so; without flicker the same frames are used (nothing to renormalise). */
+static void test_extract_white_at_ceiling(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options o;
+    struct eigcal_effects fx, resp;
+    char err[256], why[300];
+    struct eigcal_renderer *r = flicker_renderer(&lens, scr, &o, &fx);
+    eigcal_effects_default(&resp);
+    assert_int_equal(eigcal_effects_parse(&resp, "response", err, sizeof err), 0);
+    assert_int_equal(eigcal_effects_parse(&fx, "response", err, sizeof err), 0);
+    const struct eigcal_effects *cases[3] = {NULL, &resp, &fx};
+    for (int c = 0; c < 3; c++) {
+        struct position_frames pf;
+        struct eigcal_extract_options eo;
+        struct eigcal_extract_refs *refs = calloc(1, sizeof *refs);
+        assert_non_null(refs);
+        o.effects = cases[c];
+        render_position(r, &scr[2], &o, &pf);
+        eigcal_extract_options_default(&eo);
+        assert_int_equal(eigcal_extract_refs_build(refs, &pf.white, &pf.black, pf.sp, pf.nangles,
+                                                   &eo, err, sizeof err),
+                         0);
+        int spoiled = 0;
+        for (int k = 0; k < pf.nangles; k++) {
+            int rc = eigcal_extract_frame_check(refs, &pf.stripes[k], why, sizeof why);
+            assert_true(rc == 0 || rc == 1);
+            spoiled += rc;
+            if (rc == 1)
+                assert_non_null(strstr(why, "white reference at the top of the camera's range"));
+        }
+        printf("    %s: white median %.1f of 255, %d of %d frames spoiled\n",
+               c == 0 ? "default" : c == 1 ? "response" : "response and flicker",
+               255.0 * refs->white_top, spoiled, pf.nangles);
+        if (c == 0)
+            assert_true(refs->white_top < EIGCAL_EXTRACT_WHITE_CEILING && refs->white_top > 0.9);
+        else
+            assert_true(refs->white_top >= EIGCAL_EXTRACT_WHITE_CEILING);
+        assert_int_equal(spoiled, c == 2 ? pf.nangles : 0);
+        eigcal_extract_refs_free(refs);
+        free(refs);
+        free_position(&pf);
+    }
     eigcal_renderer_free(r);
 }
 
@@ -1328,6 +1370,7 @@ int main(void)
         cmocka_unit_test(test_extract_accuracy_fisheye),
         cmocka_unit_test(test_extract_flicker_rows_renormalised),
         cmocka_unit_test(test_extract_flicker_unlevelled_rows_left_out),
+        cmocka_unit_test(test_extract_white_at_ceiling),
         cmocka_unit_test(test_extract_small_exposure_change_renormalised),
         cmocka_unit_test(test_extract_gamma_estimate_under_flicker),
         cmocka_unit_test(test_extract_bands_verdict),

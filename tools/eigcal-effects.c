@@ -65,6 +65,8 @@ struct tally {
     double sum, sum2;
     long n, outside;
     int left_out;
+    int at_top, top_first; /* positions with the white at the camera's ceiling, the first */
+    double top_max;        /* their largest white median (fraction of full scale) */
 };
 
 /* Extract the stripe frames f[2..5] of one position against references from f[0], f[1],
@@ -89,7 +91,13 @@ static int position(const struct eigcal_model *lens, const struct eigcal_screen 
         return -1;
     }
     if (verbose)
-        fprintf(stderr, TOOL ": position %d gamma %.4f\n", p, refs->gamma);
+        fprintf(stderr, TOOL ": position %d gamma %.4f white %.1f%%\n", p, refs->gamma,
+                100.0 * refs->white_top);
+    if (refs->white_top >= EIGCAL_EXTRACT_WHITE_CEILING) {
+        if (t->at_top++ == 0)
+            t->top_first = p;
+        t->top_max = refs->white_top > t->top_max ? refs->white_top : t->top_max;
+    }
     for (int k = 0; k < 4 && rc == 0; k++) {
         struct eigcal_chains ch;
         char why[256], attrs[64];
@@ -191,7 +199,7 @@ int main(int argc, char **argv)
     struct eigcal_pipeline_result res;
     struct eigcal_compare_options co = eigcal_compare_options_default();
     struct eigcal_compare_result cmp;
-    struct tally t = {0.0, 0.0, 0, 0, 0};
+    struct tally t = {0.0, 0.0, 0, 0, 0, 0, -1, 0.0};
     struct eigcal_cli cli;
     int status = 1, rc;
     char err[512];
@@ -239,11 +247,15 @@ int main(int argc, char **argv)
             goto done;
         }
     }
-    char bands[600];
+    char bands[600], top[400] = "";
+    if (t.at_top > 0)
+        eigcal_extract_ceiling_advice(t.at_top, q.npos, t.top_first, t.top_max, top, sizeof top);
     if (eigcal_extract_bands_verdict(t.left_out, 4 * q.npos, bands, sizeof bands)) {
-        fprintf(stderr, TOOL ": error: %s\n", bands);
+        fprintf(stderr, TOOL ": error: %s%s%s\n", bands, top[0] ? "; " : "", top);
         goto done;
     }
+    if (top[0] != '\0' && q.verbose)
+        fprintf(stderr, TOOL ": warning: %s\n", top);
     if (eigcal_pipeline_run(&ls, &po, &res) != 0) {
         fprintf(stderr, TOOL ": error: calibration failed: %s%s%s\n", res.error,
                 bands[0] ? "; " : "", bands);

@@ -44,6 +44,25 @@ grep -q "warning: 4 of 12 stripe frames left out for brightness bands.*p000_a000
     "$T/err4.txt" || fail "one spoiled position: advice and frames not in one warning"
 [ -s "$T/s2.lines" ] || fail "one spoiled position: no lines file"
 
+# 2c. flicker with the white at the top of the camera's range (a tone curve's shoulder:
+# eigcal-synth's response curve puts it at 254 of 255): the bands cannot be measured there,
+# so the banded frames are left out and the session refused, with the exposure advice; the
+# same curve without flicker is used, with the advice as a warning
+"$BIN/eigcal-synth" --effect flicker --effect response --positions 2 --seed 3 -o "$T/s4" > /dev/null
+rc=0; "$BIN/eigcal-extract" "$T/s4" -o "$T/s4.lines" > /dev/null 2> "$T/err5.txt" || rc=$?
+[ "$rc" -eq 1 ] || fail "flicker at the ceiling: exit $rc, expected 1 (refused)"
+grep -q "left out: brightness bands across the rows that cannot be measured with the white reference at the top" \
+    "$T/err5.txt" || fail "flicker at the ceiling: frames not named: $(cat "$T/err5.txt")"
+grep -q "error: .*left out for brightness bands.*2 of 2 positions.*lower the exposure or gain" \
+    "$T/err5.txt" || fail "flicker at the ceiling: no exposure advice: $(cat "$T/err5.txt")"
+[ ! -e "$T/s4.lines" ] || fail "flicker at the ceiling: a lines file was written"
+"$BIN/eigcal-synth" --effect response --positions 2 --seed 3 -o "$T/s5" > /dev/null
+rc=0; "$BIN/eigcal-extract" "$T/s5" -o "$T/s5.lines" > /dev/null 2> "$T/err6.txt" || rc=$?
+[ "$rc" -eq 0 ] || fail "white at the ceiling without flicker: exit $rc: $(cat "$T/err6.txt")"
+grep -q "warning: 2 of 2 positions (position 0 first) have their white reference at the top" \
+    "$T/err6.txt" || fail "white at the ceiling: no warning: $(cat "$T/err6.txt")"
+[ -s "$T/s5.lines" ] || fail "white at the ceiling without flicker: no lines file"
+
 # 3. edges through JPEG and a changing exposure, measured against the true edges
 for e in jpeg exposure; do
     set -- $("$BIN/eigcal-effects" --effect "$e" --positions 4)
@@ -81,7 +100,7 @@ cmp -s "$T/grey.lines" "$T/green.lines" || fail "colour frames: green lines diff
 cmp -s "$T/grey.lines" "$T/luma.lines" && fail "colour frames: --channel luma gave the green lines"
 
 if [ "${EIGCAL_LONG:-0}" = 1 ]; then
-    BIN=$BIN sh scripts/effects-table.sh none viewangle chroma fieldblur bayer exposure response jpeg \
-        flicker=0.8 curved || fail "effects table: a row missed its target"
+    BIN=$BIN sh scripts/effects-table.sh none grid subpixels viewangle chroma fieldblur bayer exposure \
+        flicker response jpeg flicker=0.8 curved || fail "effects table: a row missed its target"
 fi
 echo "effects: OK"

@@ -480,6 +480,28 @@ static int refs_reserve(struct eigcal_extract_refs *refs, size_t n, int scratch)
     return 0;
 }
 
+static float kth_smallest(float *a, int n, int k);
+
+/* refs->white_top: the median of the encoded white we[n] over the mask (refs->mask_pixels
+ * of them). 0, or -ENOMEM. */
+static int white_median(struct eigcal_extract_refs *refs, const float *we,
+                        const unsigned char *mask, size_t n)
+{
+    refs->white_top = 0.0;
+    if (refs->mask_pixels <= 0 || refs->mask_pixels > INT_MAX)
+        return 0;
+    float *v = malloc((size_t)refs->mask_pixels * sizeof *v);
+    if (v == NULL)
+        return -ENOMEM;
+    int k = 0;
+    for (size_t i = 0; i < n; i++)
+        if (mask[i])
+            v[k++] = we[i];
+    refs->white_top = (double)kth_smallest(v, k, k / 2);
+    free(v);
+    return 0;
+}
+
 int eigcal_extract_refs_rebuild(struct eigcal_extract_refs *refs, const struct eigcal_grayf *white,
                                 const struct eigcal_grayf *black,
                                 const struct eigcal_grayf *const *stripes, int nstripes,
@@ -489,6 +511,7 @@ int eigcal_extract_refs_rebuild(struct eigcal_extract_refs *refs, const struct e
     refs->gamma = 0.0;
     refs->gamma_estimated = 0;
     refs->mask_pixels = 0;
+    refs->white_top = 0.0;
     if (o == NULL || nstripes < 0 || (nstripes > 0 && stripes == NULL) ||
         ((white == NULL) != (black == NULL)) || (white == NULL && nstripes < 1)) {
         eigcal_set_err(err, errlen, "extract: bad arguments (no references and no stripes)");
@@ -600,10 +623,12 @@ int eigcal_extract_refs_rebuild(struct eigcal_extract_refs *refs, const struct e
         fill_lut(refs->lut, g);
         refs->lut_gamma = g;
     }
-    linearise(refs->lut, we, refs->white, n);
-    linearise(refs->lut, be, refs->black, n);
     for (size_t i = 0; i < n; i++)
         refs->mask_pixels += mask[i] != 0;
+    if (white_median(refs, we, mask, n) != 0)
+        goto nomem;
+    linearise(refs->lut, we, refs->white, n);
+    linearise(refs->lut, be, refs->black, n);
     refs->width = w;
     refs->height = h;
     return 0;
@@ -676,6 +701,7 @@ static float kth_smallest(float *a, int n, int k)
                                 spoiled: noise would move the half level there */
 #define ROW_BRIGHT_MAX 1.4   /* ... or with rows lit more than this many times the white
                                 reference (N clips at 1.5) */
+#define WHITE_CEILING EIGCAL_EXTRACT_WHITE_CEILING
 
 /* The light of the white and of the black stripes row by row, as fractions of the
  * references' (1 and 0 when the frame was lit like them): the trimmed means of N over the
@@ -927,7 +953,17 @@ static int normed_make(const struct eigcal_extract_refs *refs, const struct eigc
 static int check_frame(const struct eigcal_extract_refs *refs, const struct normed *nm,
                        char *why, size_t whylen)
 {
-    (void)refs;
+    /* Bands need the white plateau to show them: at the top of the camera's range (clipped,
+     * or a tone curve's shoulder) the white stripes keep their level whatever the light,
+     * while the edges between them move with it, and no renormalisation can follow. */
+    if (nm->rows > 0 && nm->dev > ROW_DEV_MIN && refs->white_top >= WHITE_CEILING) {
+        eigcal_set_err(why, whylen,
+                       "brightness bands across the rows that cannot be measured with the "
+                       "white reference at the top of the camera's range (median %.1f%% of "
+                       "full scale)",
+                       100.0 * refs->white_top);
+        return 1;
+    }
     if (nm->rows > 0 && nm->cmin < ROW_CONTRAST_MIN) {
         eigcal_set_err(why, whylen,
                        "brightness bands across the rows (a flickering backlight or the "
@@ -998,6 +1034,17 @@ int eigcal_extract_bands_verdict(int left_out, int stripe_frames, char *msg, siz
                    refuse ? " (more than half: the rest would give a weak and biased "
                             "calibration)" : "");
     return refuse;
+}
+
+void eigcal_extract_ceiling_advice(int at_top, int positions, int first, double top_max,
+                                   char *msg, size_t msglen)
+{
+    eigcal_set_err(msg, msglen,
+                   "%d of %d positions (position %d first) have their white reference at the "
+                   "top of the camera's range (median up to %.1f%% of full scale: overexposed, "
+                   "or a tone curve that compresses the highlights): lower the exposure or gain "
+                   "until the white screen reads about 85-95%% of full scale",
+                   at_top, positions, first, 100.0 * top_max);
 }
 
 int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
@@ -1272,6 +1319,7 @@ struct pos_job {
     int refs_built, refs_given, gamma_estimated;
     double gamma;
     long mask_pixels;
+    double white_top;       /* the references' white_top */
     int *fidx;              /* session frame of each stripe frame */
     struct frame_out *fr;
     char **warn;            /* warnings in the order a run in order adds them */
@@ -1459,6 +1507,7 @@ static int run_position(struct session_run *r, int pi, struct eigcal_grayf *imgs
     j->refs_given = refs_given;
     j->gamma = refs->gamma;
     j->mask_pixels = refs->mask_pixels;
+    j->white_top = refs->white_top;
     if (o->debug_dir != NULL) {
         char path[8192];
         snprintf(path, sizeof path, "%s/p%03d_mask.png", o->debug_dir, p);
@@ -1660,7 +1709,8 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
     run.gamma = o->gamma > 0.0 ? o->gamma : 0.0;
     session_run_all(&run, session_threads(o, npos));
 
-    int next_gid = 0;
+    int next_gid = 0, ceiling = 0, ceiling_first = -1;
+    double ceiling_max = 0.0;
     for (int pi = 0; pi < npos; pi++) {
         int p = pos[pi];
         struct pos_job *j = &jobs[pi];
@@ -1682,6 +1732,11 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         pr->has_refs = j->refs_given;
         pr->gamma = j->gamma;
         pr->mask_pixels = j->mask_pixels;
+        if (j->refs_built && j->white_top >= WHITE_CEILING) {
+            if (ceiling++ == 0)
+                ceiling_first = p;
+            ceiling_max = j->white_top > ceiling_max ? j->white_top : ceiling_max;
+        }
         for (int k = 0; k < j->done; k++) {
             const struct eigcal_session_frame *f = &s.frames[j->fidx[k]];
             struct frame_out *fo = &j->fr[k];
@@ -1759,9 +1814,21 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
                          "taken as linear; give --gamma if the camera encodes light");
     /* More than half of the stripe frames spoiled by bands, or too few lines left without
      * them: refused with what to do (eigcal-calibrate on a session refuses too). */
-    char bands[600];
-    if (eigcal_extract_bands_verdict(rep->frames_left_out, rep->stripe_frames, bands,
-                                     sizeof bands) ||
+    char bands[900];
+    int refuse = eigcal_extract_bands_verdict(rep->frames_left_out, rep->stripe_frames, bands,
+                                              sizeof bands);
+    if (ceiling > 0) {
+        /* The white at the top of the range: said once, with the bands' advice when frames
+         * were left out (their bands could not be measured there). */
+        char top[400];
+        eigcal_extract_ceiling_advice(ceiling, npos, ceiling_first, ceiling_max, top + 2,
+                                      sizeof top - 2);
+        top[0] = ';';
+        top[1] = ' ';
+        size_t bl = strlen(bands);
+        snprintf(bands + bl, sizeof bands - bl, "%s", bl > 0 ? top : top + 2);
+    }
+    if (refuse ||
         (rep->lines < EIGCAL_LINES_MIN_LINES && rep->frames_left_out > 0)) {
         eigcal_set_err(err, errlen, "%s: %s", dir, bands);
         rc = -EINVAL;

@@ -149,6 +149,8 @@ struct eigcal_extract_refs {
     float *white, *black;     /* linear light, width * height */
     unsigned char *mask;      /* eroded mask, nonzero inside */
     long mask_pixels;
+    double white_top;         /* the white reference's median over the mask, encoded, as a
+                                 fraction of full scale (0 with an empty mask) */
     float *scratch;           /* work memory kept for eigcal_extract_refs_rebuild */
     size_t cap;               /* pixels white, black and mask (and scratch / 5) can hold */
     double lut_gamma;         /* the gamma lut holds (0: none yet); a rebuild at the same
@@ -183,6 +185,23 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
                          const struct eigcal_extract_options *o, struct eigcal_chains *out,
                          struct eigcal_edge_stats *st, float *norm, char *err, size_t errlen);
 
+/* A white reference whose median (eigcal_extract_refs.white_top) is at least this fraction
+ * of full scale (253 of 255) is at the top of the camera's range: clipped, or on the
+ * shoulder of a tone curve, where the white stripes keep their level whatever the light.
+ * Flicker bands cannot be measured there (eigcal_extract_frame_check leaves such frames out
+ * when they have bands). eigcal-synth's response curve (strength 1) puts its white at 254,
+ * where 10% flicker moves the white stripes by about one code value and the edges by up to
+ * 0.2 px (calibration 0.06-0.24 px over seeds 1-3, the flat screen named curved); the same
+ * session with its white at 218 gives 0.010-0.038. Without effects the white is at 245,
+ * under 10% flicker 247, with 5% more exposure 250. */
+#define EIGCAL_EXTRACT_WHITE_CEILING (252.5 / 255.0)
+
+/* The advice for at_top of positions positions (the first of them first) whose white
+ * reference is at the top of the camera's range (the largest median top_max, a fraction of
+ * full scale), as a sentence in msg: what it means and what to do. */
+void eigcal_extract_ceiling_advice(int at_top, int positions, int first, double top_max,
+                                   char *msg, size_t msglen);
+
 /* Whether stripe frame can be used with refs: 0 when it can, 1 when it is spoiled (its
  * light differs from the references' row by row so much that some rows keep less than 40%
  * of the contrast: a flickering backlight or the refresh seen through a rolling shutter),
@@ -191,7 +210,9 @@ int eigcal_extract_frame(const struct eigcal_extract_refs *refs, const struct ei
  * N to the white and black stripe levels of that row (trimmed means of its plateau pixels,
  * fitted across the rows by a local quadratic) when they differ from 1 and 0 by more than
  * 0.02, and then leaves out the edges of rows farther than 4 rows from rows with white, or
- * with black, plateau pixels of their own (their levels are carried too far to hold). */
+ * with black, plateau pixels of their own (their levels are carried too far to hold). A
+ * frame with such differences whose white reference is at the top of the camera's range
+ * (EIGCAL_EXTRACT_WHITE_CEILING) is spoiled too: its bands cannot be measured. */
 int eigcal_extract_frame_check(const struct eigcal_extract_refs *refs,
                                const struct eigcal_grayf *stripe, char *why, size_t whylen);
 
