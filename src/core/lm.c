@@ -280,10 +280,21 @@ static int fit_fixed(struct eigcal_model *m, const struct eigcal_lines *L,
                  * gradient and Hessian along: the derivative pass then reuses the rays of
                  * the cost pass, and the evaluation at the new point is not repeated. The
                  * numbers are those of the separate evaluation, bit for bit (and where the
-                 * derivatives fail, the step is judged by its cost as before). A step below
-                 * every threshold needs none: taken, it ends the fit; refused, its point is
-                 * left. */
+                 * derivatives fail, the step is judged by its cost as before). A settled
+                 * step needs none: taken, it ends the fit; refused, its point is left. */
                 have_d = tries++ == 0 && !(step < 1.0);
+#ifndef EIGCAL_SMALL
+                /* Host builds also spare the last evaluation of a fit that converges by the
+                 * predicted decrease (the bench's, one evaluation in 13): the step test
+                 * tells a settled step before J is known, since a step that lowers J
+                 * without bound (Jn = -HUGE_VAL) is taken and then converges exactly when it
+                 * is settled. */
+                if (have_d) {
+                    int settled;
+                    (void)eigcal_lm_step_test(P, g, dc, step, lambda, J, -HUGE_VAL, &settled);
+                    have_d = !settled;
+                }
+#endif
                 if (rc == EIGCAL_OK) {
                     rc = eigcal_cost_eval(&trial, L, o->use, gamma, jn, &Jn, have_d ? gn : NULL,
                                           have_d ? Hn : NULL, work, cw);
