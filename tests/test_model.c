@@ -17,6 +17,7 @@
  * (u0 v0 | f | a_1..a_K) against max(||D_group||, 1e-4 ||D||), so that a wrong u0 column
  * cannot hide behind the large a_k columns.
  */
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
@@ -403,25 +404,49 @@ static int check_ray_fit(const struct eigcal_model *m, double x, double y, struc
            check_ray_fit_at(m, m->u0, m->v0, wst, &fit_worst_seen);
 }
 
-/* The two-step record (EIGCAL_FIT_BASE, then eigcal_model_fit_expand over three records a
+/* The two-step record (EIGCAL_FIT_BASE, then eigcal_model_fit_factors over three records a
  * stride apart: the point, the principal point, the point mirrored) against the one-step
- * record of EIGCAL_FIT_DERIV, with and without the pixel weight: the same bits. */
-static int check_fit_expand(const struct eigcal_model *m, double x, double y, struct fd_worst *wst)
+ * record of EIGCAL_FIT_DERIV, with and without the pixel weight: the same fixed part bit for
+ * bit, and beta and dw from the factors (beta_(2+k) = t2^k B, dw_(2+k) = t2^k ((2k+1) E + F))
+ * within a few ulps of the vector's length (worst seen printed). */
+static double factors_worst;
+
+static int check_fit_factors(const struct eigcal_model *m, double x, double y, struct fd_worst *wst)
 {
     enum { STRIDE = EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS + EIGCAL_FIT_BASE_DOUBLES };
     const double px[3] = {x, m->u0, 2.0 * m->u0 - x}, py[3] = {y, m->v0, 2.0 * m->v0 - y};
-    const int P = eigcal_model_nparams(m), len = EIGCAL_FIT_REC_FIXED + 2 * P;
-    int what, i, ok = 1;
+    const int P = eigcal_model_nparams(m);
+    int what, i, k, ok = 1;
     (void)wst;
     for (what = 0; what <= EIGCAL_FIT_WEIGHT; what++) {
         double two[3 * STRIDE], one[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
         for (i = 0; i < 3; i++)
             assert_int_equal(eigcal_model_ray_fit(m, px[i], py[i], what | EIGCAL_FIT_BASE, two + i * STRIDE), EIGCAL_OK);
-        eigcal_model_fit_expand(m, 3, two, STRIDE, what);
+        eigcal_model_fit_factors(m, 3, two, STRIDE, what);
         for (i = 0; i < 3; i++) {
+            const double *f = two + i * STRIDE + EIGCAL_FIT_REC_FIXED;
+            double beta[EIGCAL_MAX_PARAMS], dw[EIGCAL_MAX_PARAMS], tk = 1.0, eb, ed;
             assert_int_equal(eigcal_model_ray_fit(m, px[i], py[i], what | EIGCAL_FIT_DERIV, one), EIGCAL_OK);
-            if (memcmp(one, two + i * STRIDE, (size_t)len * sizeof one[0]) != 0) {
-                print_message("fit_expand differs from the one-step record (what %d, point %d)\n", what, i);
+            if (memcmp(one, two + i * STRIDE, EIGCAL_FIT_REC_FIXED * sizeof one[0]) != 0) {
+                print_message("the fixed part differs from the one-step record (what %d, point %d)\n", what, i);
+                ok = 0;
+            }
+            for (k = 0; k < 3; k++) {
+                beta[k] = f[EIGCAL_FF_BETA + k];
+                dw[k] = f[EIGCAL_FF_DW + k];
+            }
+            for (k = 1; k < P - 2; k++) {
+                tk *= f[EIGCAL_FF_T2];
+                beta[2 + k] = tk * f[EIGCAL_FF_B];
+                dw[2 + k] = tk * ((double)(2 * k + 1) * f[EIGCAL_FF_E] + f[EIGCAL_FF_F]);
+            }
+            eb = rel_dist(P, beta, one + EIGCAL_FIT_REC_FIXED, DBL_MIN);
+            ed = rel_dist(P, dw, one + EIGCAL_FIT_REC_FIXED + P, DBL_MIN);
+            if (what == 0 && ed != 0.0) ed = 1.0; /* no weight: dw = 0 exactly */
+            if (eb > factors_worst) factors_worst = eb;
+            if (ed > factors_worst) factors_worst = ed;
+            if (!(eb <= 1e-13 && ed <= 1e-13)) {
+                print_message("factors vs the one-step record (what %d, point %d): beta %.3g dw %.3g\n", what, i, eb, ed);
                 ok = 0;
             }
         }
@@ -429,12 +454,13 @@ static int check_fit_expand(const struct eigcal_model *m, double x, double y, st
     return ok;
 }
 
-/* eigcal_model_fit_expand gives the records of EIGCAL_FIT_DERIV bit for bit. */
-static void test_fit_expand_matches_one_step_record(void **state)
+/* eigcal_model_fit_factors gives the derivatives of the records of EIGCAL_FIT_DERIV. */
+static void test_fit_factors_match_one_step_record(void **state)
 {
     struct fd_worst wst = {0, 0, 0};
     (void)state;
-    check_lens_points(16u, N_TINY + N_FAR, check_fit_expand, &wst);
+    check_lens_points(16u, N_TINY + N_FAR, check_fit_factors, &wst);
+    print_message("  fit factors vs the one-step record: worst %.3g of the vector's length\n", factors_worst);
 }
 
 /* The fit's point record equals central differences and the public ray and weight. */
@@ -1099,7 +1125,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_ray_fit_matches_ray_and_finite_differences),
-        cmocka_unit_test(test_fit_expand_matches_one_step_record),
+        cmocka_unit_test(test_fit_factors_match_one_step_record),
         cmocka_unit_test(test_projection_names_round_trip),
         cmocka_unit_test(test_default_f0_paper_value),
         cmocka_unit_test(test_init_invalid_arguments),

@@ -23,6 +23,9 @@
 #include "eigcal/eig3.h"
 #include "core/cost_internal.h"
 #include "core/model_internal.h"
+#if defined(__SSE2__) && !defined(EIGCAL_SMALL)
+#include <emmintrin.h>
+#endif
 
 /* Per-line and per-group records inside the caller's workspace. */
 #define REC_FIXED 12 /* w[3], V[9] */
@@ -180,6 +183,7 @@ static void rec_ray(const double *rec, double ray[3])
     ray[2] = rec[3];
 }
 
+#ifdef EIGCAL_SMALL
 /* The ray m, t = dm/dtheta and g of a point record (eigcal_model_ray_fit) against v:
  * m . v, t . v and g . v, from e . v and (ey, -ex) . v. */
 static void rec_dots(const double *rec, const double v[3], double *pv, double *tv, double *gv)
@@ -190,56 +194,6 @@ static void rec_dots(const double *rec, const double v[3], double *pv, double *t
     *gv = rec[4] * f;
 }
 
-#ifndef EIGCAL_SMALL
-/* One point of a line's derivative pass from its record pt (eigcal_model_ray_fit with
- * derivatives) and the line's eigenvectors n, n1 (largest eigenvalue), n2 (middle one):
- * with dm/dc = alpha_c g + beta_c t, the terms of level_point regroup as
- *     A1[c] += alpha_c X1 + beta_c Y1 + w_c Z1,
- *     X1 = w (g.n1 m.n + m.n1 g.n), Y1 = w (t.n1 m.n + m.n1 t.n), Z1 = (m.n1)(m.n),
- * likewise A2 with n2 and the gradient's sum with X = 2 w (g.n)(m.n), Y = 2 w (t.n)(m.n),
- * Z = (m.n)^2: nine scalars per point, then one pass over the parameters (which the
- * compiler vectorises; alpha is zero beyond c = 1). q (when not NULL) receives
- * n . dm/dc for the Gauss-Newton term. */
-static void line_point(int P, const double *pt, const double n[3], const double n1[3],
-                       const double n2[3], double *restrict A1, double *restrict A2,
-                       double *restrict gs, double *restrict q)
-{
-    const double *restrict beta = pt + EIGCAL_FIT_REC_FIXED;
-    const double *restrict dw = beta + P;
-    const double pw = pt[5];
-    double pn, tn, gn, p1, t1, g1, p2, t2, g2, x1, y1, z1, x2, y2, z2, xg, yg, zg;
-    int c;
-    rec_dots(pt, n, &pn, &tn, &gn);
-    rec_dots(pt, n1, &p1, &t1, &g1);
-    rec_dots(pt, n2, &p2, &t2, &g2);
-    x1 = pw * (g1 * pn + p1 * gn);
-    y1 = pw * (t1 * pn + p1 * tn);
-    z1 = p1 * pn;
-    x2 = pw * (g2 * pn + p2 * gn);
-    y2 = pw * (t2 * pn + p2 * tn);
-    z2 = p2 * pn;
-    xg = 2.0 * pw * gn * pn;
-    yg = 2.0 * pw * tn * pn;
-    zg = pn * pn;
-    for (c = 0; c < P; c++) {
-        const double b = beta[c], d = dw[c];
-        A1[c] += b * y1 + d * z1;
-        A2[c] += b * y2 + d * z2;
-        gs[c] += b * yg + d * zg;
-    }
-    /* alpha = (-ey, ex, 0, ..., 0) */
-    A1[0] -= pt[1] * x1;
-    A1[1] += pt[0] * x1;
-    A2[0] -= pt[1] * x2;
-    A2[1] += pt[0] * x2;
-    gs[0] -= pt[1] * xg;
-    gs[1] += pt[0] * xg;
-    if (!q) return;
-    for (c = 0; c < P; c++) q[c] = beta[c] * tn;
-    q[0] -= pt[1] * gn;
-    q[1] += pt[0] * gn;
-}
-#else
 /* Firmware: the same sums from the three vectors v . dm/dc and level_point (smaller code,
  * the last bits differ). */
 static void line_point(int P, const double *pt, const double n[3], const double n1[3],
@@ -262,19 +216,156 @@ static void line_point(int P, const double *pt, const double n[3], const double 
 #endif
 
 #ifndef EIGCAL_SMALL
-/* Two points' Gauss-Newton terms a q q^T + b r r^T added to hess's upper triangle in one
- * sweep (half the loads and stores of two hess_rank1). Each row starts at an even column,
- * so that an odd row also writes the entry left of its diagonal: that lower entry is
- * overwritten by derivs_finish, and the rows stay in pairs for the vectoriser. */
-static void hess_rank2(int P, double a, const double *restrict q, double b, const double *restrict r,
-                       double *restrict hess)
+/* The derivative pass of a line two points at a time, one in each lane of an SSE2 register
+ * (the same lane-wise arithmetic, in a pair of doubles, elsewhere). */
+#if defined(__SSE2__)
+typedef __m128d lane2;
+static inline lane2 l2_add(lane2 a, lane2 b) { return _mm_add_pd(a, b); }
+static inline lane2 l2_sub(lane2 a, lane2 b) { return _mm_sub_pd(a, b); }
+static inline lane2 l2_mul(lane2 a, lane2 b) { return _mm_mul_pd(a, b); }
+static inline lane2 l2_set(double a) { return _mm_set1_pd(a); }
+static inline lane2 l2_zero(void) { return _mm_setzero_pd(); }
+static inline lane2 l2_load(const double *p, const double *q) { return _mm_loadh_pd(_mm_load_sd(p), q); }
+static inline double l2_sum(lane2 a) { return _mm_cvtsd_f64(_mm_add_sd(a, _mm_unpackhi_pd(a, a))); }
+#else
+typedef struct { double a, b; } lane2;
+static inline lane2 l2_make(double a, double b) { lane2 r; r.a = a; r.b = b; return r; }
+static inline lane2 l2_add(lane2 x, lane2 y) { return l2_make(x.a + y.a, x.b + y.b); }
+static inline lane2 l2_sub(lane2 x, lane2 y) { return l2_make(x.a - y.a, x.b - y.b); }
+static inline lane2 l2_mul(lane2 x, lane2 y) { return l2_make(x.a * y.a, x.b * y.b); }
+static inline lane2 l2_set(double a) { return l2_make(a, a); }
+static inline lane2 l2_zero(void) { return l2_make(0.0, 0.0); }
+static inline lane2 l2_load(const double *p, const double *q) { return l2_make(*p, *q); }
+static inline double l2_sum(lane2 x) { return x.a + x.b; }
+#endif
+
+/* A line's derivative sums per lane. With the factors of eigcal_model_fit_factors, the
+ * parameter c = 2 + k (k = 1..K) enters every term of a point through rho^(2k) alone:
+ *   A_j[2+k] += t2^k (B y_j + F z_j + (2k+1) E z_j)              (line_point's sums, j = 0..2)
+ *   H[c][2+k] += t2^k v q_c B tn  (c = 0, 1, 2),   H[2+k][2+k'] += t2^(k+k') v (B tn)^2
+ * (the Gauss-Newton term v q q^T with q_(2+k) = t2^k B tn), so that the K x K block takes
+ * 2K - 1 sums per point instead of K (K + 1) / 2, and no per-parameter vector is formed. */
+struct line_sums {
+    lane2 a[3][EIGCAL_MAX_PARAMS];     /* gs (n), A1 (n1), A2 (n2) */
+    lane2 h3[6];                       /* H[c][c'], c <= c' < 3 */
+    lane2 hx[3][EIGCAL_MAX_DEGREE + 1]; /* H[c][2+k], c < 3 */
+    lane2 hk[2 * EIGCAL_MAX_DEGREE + 1]; /* sums of v (B tn)^2 t2^j */
+};
+
+/* n point records (factors formed, stride apart) into s: e the line's eigenvectors n, n1, n2,
+ * hs the Gauss-Newton factor (2 / gamma), gn whether the Gauss-Newton sums are wanted. */
+static void line_chunk(int K, const double *rec, int n, size_t stride, const double *const e[3],
+                       double hs, int gn, struct line_sums *restrict s)
 {
-    int c, c2;
-    for (c = 0; c < P; c++) {
-        const double x = a * q[c], y = b * r[c];
-        double *restrict h = hess + (size_t)c * (size_t)P;
-        for (c2 = c & ~1; c2 < P; c2++) h[c2] += x * q[c2] + y * r[c2];
+    static const double pad[EIGCAL_FIT_REC_FIXED + EIGCAL_FIT_BASE_DOUBLES]; /* weight 0: adds 0 */
+    int i, j, k;
+    for (i = 0; i < n; i += 2) {
+        const double *const p = rec + (size_t)i * stride, *const q = i + 1 < n ? p + stride : pad;
+        const double *const fp = p + EIGCAL_FIT_REC_FIXED, *const fq = q + EIGCAL_FIT_REC_FIXED;
+        const lane2 ex = l2_load(p, q), ey = l2_load(p + 1, q + 1), st = l2_load(p + 2, q + 2);
+        const lane2 ct = l2_load(p + 3, q + 3), g0 = l2_load(p + 4, q + 4), w = l2_load(p + 5, q + 5);
+        const lane2 b0 = l2_load(fp + EIGCAL_FF_BETA, fq + EIGCAL_FF_BETA);
+        const lane2 b1 = l2_load(fp + EIGCAL_FF_BETA + 1, fq + EIGCAL_FF_BETA + 1);
+        const lane2 b2 = l2_load(fp + EIGCAL_FF_BETA + 2, fq + EIGCAL_FF_BETA + 2);
+        const lane2 d0 = l2_load(fp + EIGCAL_FF_DW, fq + EIGCAL_FF_DW);
+        const lane2 d1 = l2_load(fp + EIGCAL_FF_DW + 1, fq + EIGCAL_FF_DW + 1);
+        const lane2 d2 = l2_load(fp + EIGCAL_FF_DW + 2, fq + EIGCAL_FF_DW + 2);
+        const lane2 B = l2_load(fp + EIGCAL_FF_B, fq + EIGCAL_FF_B), E = l2_load(fp + EIGCAL_FF_E, fq + EIGCAL_FF_E);
+        const lane2 F = l2_load(fp + EIGCAL_FF_F, fq + EIGCAL_FF_F), t2 = l2_load(fp + EIGCAL_FF_T2, fq + EIGCAL_FF_T2);
+        lane2 pv[3], tv[3], gv[3], rk[EIGCAL_MAX_DEGREE + 1];
+        rk[0] = l2_set(1.0);
+        for (k = 1; k <= K; k++) rk[k] = l2_mul(rk[k - 1], t2);
+        for (j = 0; j < 3; j++) { /* m, t = dm/dtheta and g against e_j (rec_dots) */
+            const lane2 vx = l2_set(e[j][0]), vy = l2_set(e[j][1]), vz = l2_set(e[j][2]);
+            const lane2 ee = l2_add(l2_mul(ex, vx), l2_mul(ey, vy)), ff = l2_sub(l2_mul(ey, vx), l2_mul(ex, vy));
+            pv[j] = l2_add(l2_mul(st, ee), l2_mul(ct, vz));
+            tv[j] = l2_sub(l2_mul(ct, ee), l2_mul(st, vz));
+            gv[j] = l2_mul(g0, ff);
+        }
+        for (j = 0; j < 3; j++) { /* line_point's X, Y, Z for e_j (j = 0: the gradient's) */
+            const lane2 x = l2_mul(w, l2_add(l2_mul(gv[j], pv[0]), l2_mul(pv[j], gv[0])));
+            const lane2 y = l2_mul(w, l2_add(l2_mul(tv[j], pv[0]), l2_mul(pv[j], tv[0])));
+            const lane2 z = l2_mul(pv[j], pv[0]);
+            const lane2 v = l2_mul(E, z), v2 = l2_add(v, v);
+            lane2 *const a = s->a[j], wk = l2_add(l2_add(l2_mul(B, y), l2_mul(F, z)), v);
+            /* alpha = (-ey, ex, 0, ..., 0) */
+            a[0] = l2_add(a[0], l2_sub(l2_add(l2_mul(b0, y), l2_mul(d0, z)), l2_mul(ey, x)));
+            a[1] = l2_add(a[1], l2_add(l2_add(l2_mul(b1, y), l2_mul(d1, z)), l2_mul(ex, x)));
+            a[2] = l2_add(a[2], l2_add(l2_mul(b2, y), l2_mul(d2, z)));
+            for (k = 1; k <= K; k++) {
+                wk = l2_add(wk, v2); /* B y + F z + (2k+1) E z */
+                a[2 + k] = l2_add(a[2 + k], l2_mul(rk[k], wk));
+            }
+        }
+        if (gn) {
+            const lane2 tn = tv[0], gnv = gv[0], vw = l2_mul(w, l2_set(hs)), Q = l2_mul(B, tn);
+            const lane2 q0 = l2_sub(l2_mul(b0, tn), l2_mul(ey, gnv)), q1 = l2_add(l2_mul(b1, tn), l2_mul(ex, gnv));
+            const lane2 q2 = l2_mul(b2, tn);
+            const lane2 vq0 = l2_mul(vw, q0), vq1 = l2_mul(vw, q1), vq2 = l2_mul(vw, q2), vQ = l2_mul(vw, Q);
+            const lane2 G0 = l2_mul(vq0, Q), G1 = l2_mul(vq1, Q), G2 = l2_mul(vq2, Q);
+            lane2 t = l2_mul(vQ, Q);
+            s->h3[0] = l2_add(s->h3[0], l2_mul(vq0, q0));
+            s->h3[1] = l2_add(s->h3[1], l2_mul(vq0, q1));
+            s->h3[2] = l2_add(s->h3[2], l2_mul(vq0, q2));
+            s->h3[3] = l2_add(s->h3[3], l2_mul(vq1, q1));
+            s->h3[4] = l2_add(s->h3[4], l2_mul(vq1, q2));
+            s->h3[5] = l2_add(s->h3[5], l2_mul(vq2, q2));
+            for (k = 1; k <= K; k++) {
+                s->hx[0][k] = l2_add(s->hx[0][k], l2_mul(rk[k], G0));
+                s->hx[1][k] = l2_add(s->hx[1][k], l2_mul(rk[k], G1));
+                s->hx[2][k] = l2_add(s->hx[2][k], l2_mul(rk[k], G2));
+            }
+            t = l2_mul(t, t2);
+            for (k = 2; k <= 2 * K; k++) {
+                t = l2_mul(t, t2);
+                s->hk[k] = l2_add(s->hk[k], t);
+            }
+        }
     }
+}
+
+/* The derivative pass of line k (points i0..i1, with the records of its first cap points in
+ * cache from the moment pass, the others evaluated again cap at a time): its sums A1, A2, gs
+ * (zero on entry) along its eigenvectors n, n1, n2, and its Gauss-Newton terms, factor hs,
+ * added to hess's upper triangle (hess NULL: none). */
+static int line_derivs(const struct eigcal_model *m, const struct eigcal_lines *L, int k, int pixel,
+                       double *cache, int cap, const double n[3], const double n1[3],
+                       const double n2[3], double hs, double *hess, double *A1, double *A2, double *gs)
+{
+    const int P = m->degree + 3, K = m->degree, i0 = L->line_start[k], i1 = L->line_start[k + 1];
+    const int what = pixel ? EIGCAL_FIT_WEIGHT : 0;
+    const size_t pr = point_rec(P);
+    const double *const e[3] = {n, n1, n2};
+    double *const out[3] = {gs, A1, A2};
+    struct line_sums s;
+    int i, j, c, c2, rc;
+    for (j = 0; j < 3; j++)
+        for (c = 0; c < P; c++) s.a[j][c] = l2_zero();
+    for (c = 0; c < 6; c++) s.h3[c] = l2_zero();
+    for (j = 0; j < 3; j++)
+        for (c = 0; c <= K; c++) s.hx[j][c] = l2_zero();
+    for (c = 0; c <= 2 * K; c++) s.hk[c] = l2_zero();
+    for (i = i0; i < i1; i += cap) {
+        const int cnt = i1 - i < cap ? i1 - i : cap;
+        for (j = 0; i > i0 && j < cnt; j++) { /* beyond the moment pass's records */
+            rc = eigcal_model_ray_fit(m, L->xy[2 * (i + j)], L->xy[2 * (i + j) + 1], what | EIGCAL_FIT_BASE,
+                                      cache + (size_t)j * pr);
+            if (rc) return rc;
+        }
+        eigcal_model_fit_factors(m, cnt, cache, pr, what);
+        line_chunk(K, cache, cnt, pr, e, hs, hess != NULL, &s);
+    }
+    for (j = 0; j < 3; j++)
+        for (c = 0; c < P; c++) out[j][c] += l2_sum(s.a[j][c]);
+    if (!hess) return EIGCAL_OK;
+    for (c = 0, i = 0; c < 3; c++)
+        for (c2 = c; c2 < 3; c2++) hess[c * P + c2] += l2_sum(s.h3[i++]);
+    for (c = 0; c < 3; c++)
+        for (c2 = 1; c2 <= K; c2++) hess[c * P + 2 + c2] += l2_sum(s.hx[c][c2]);
+    for (c = 1; c <= K; c++) {
+        for (c2 = c; c2 <= K; c2++) hess[(2 + c) * P + 2 + c2] += l2_sum(s.hk[c + c2]);
+    }
+    return EIGCAL_OK;
 }
 #endif
 
@@ -363,9 +454,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         double *rec = lines_w + (size_t)k * rl;
         double *w = rec, *V = rec + 3, *A1 = rec + REC_FIXED, *A2 = A1 + P, *dn = A2 + P;
         double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-        const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
         const int in_group = L->line_group && L->line_group[k] >= 0;
-        int i;
         if (!use_c && !(need_groups && in_group)) continue;
         rc = line_moment(m, L, k, pixel, r_max, S, want_d ? cache : NULL, cap, P);
         if (rc) return rc;
@@ -375,42 +464,24 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         if (!want_d) continue;
         {
             double n[3], n1[3], n2[3], gn[EIGCAL_MAX_PARAMS];
-            double qa[2 * EIGCAL_MAX_PARAMS], va = 0.0; /* a point pending, and the next */
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
-            const int what = EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0);
             const double hs = 2.0 / gamma[0]; /* the Gauss-Newton term's factor */
             const int gn_hess = use_c && hess != NULL;
             level_start(P, V, n, n1, n2, A1, A2, gn);
 #ifndef EIGCAL_SMALL
-            eigcal_model_fit_expand(m, i1 - i0 < cap ? i1 - i0 : cap, cache, point_rec(P),
-                                    pixel ? EIGCAL_FIT_WEIGHT : 0);
-#endif
-            for (i = i0; i < i1; i++) {
-                double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
-                const double *pt = rec_l;
-                if (i - i0 < cap) {
-                    pt = cache + (size_t)(i - i0) * point_rec(P);
-                } else {
-                    rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1], what, rec_l);
-                    if (rc) return rc;
-                }
-#ifdef EIGCAL_SMALL
-                line_point(P, pt, n, n1, n2, A1, A2, gn, qa);
-                if (gn_hess) hess_rank1(P, pt[5] * hs, qa, hess);
+            rc = line_derivs(m, L, k, pixel, cache, cap, n, n1, n2, hs, gn_hess ? hess : NULL, A1, A2, gn);
+            if (rc) return rc;
 #else
-                line_point(P, pt, n, n1, n2, A1, A2, gn, !gn_hess ? NULL : qa + (va != 0.0 ? EIGCAL_MAX_PARAMS : 0));
-                if (!gn_hess) continue;
-                /* the Gauss-Newton terms two points at a time */
-                if (va == 0.0) {
-                    va = pt[5] * hs;
-                    if (va == 0.0) continue; /* a point of weight 0 adds nothing */
-                } else {
-                    hess_rank2(P, va, qa, pt[5] * hs, qa + EIGCAL_MAX_PARAMS, hess);
-                    va = 0.0;
-                }
-#endif
+            int i;
+            for (i = L->line_start[k]; i < L->line_start[k + 1]; i++) {
+                double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], qa[EIGCAL_MAX_PARAMS];
+                rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1],
+                                          EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0), rec_l);
+                if (rc) return rc;
+                line_point(P, rec_l, n, n1, n2, A1, A2, gn, qa);
+                if (gn_hess) hess_rank1(P, rec_l[5] * hs, qa, hess);
             }
-            if (va != 0.0) hess_rank1(P, va, qa, hess);
+#endif
             level_finish(P, A1, A2, gap1, gap2, n1, n2, dn, use_c, gamma[0], gn, grad, hess);
         }
     }

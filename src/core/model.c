@@ -450,22 +450,25 @@ static void weight_from(const struct eigcal_model *m, struct ray_base *b, double
     if (dw) weight_deriv(m, b, *w, dw);
 }
 
-/* The pixel weight's derivatives dw from the shared values and the weight w of weight_from
- * (h2 = h'' set, and the reciprocals). */
-static inline void weight_deriv(const struct eigcal_model *m, const struct ray_base *b, double w, double *dw)
+/* The pixel weight's derivatives in u0, v0 and f (dw[0..2]) from the shared values and the
+ * weight w of weight_from (h2 = h'' set, and the reciprocals), and what those in the a_k are
+ * made of besides: *cwp = -w^2, *g2p = theta' h'' / h' and *tSp = sin(theta) / r^2 (0 at the
+ * principal point). */
+static inline void weight_deriv_head(const struct eigcal_model *m, const struct ray_base *b, double w,
+                                     double *dw, double *cwp, double *g2p, double *tSp)
 {
     const double r = b->r, rho = b->rho, s = b->s, ir = b->ir, ifh = b->ifh, iff = b->iff;
     const double st = b->st, ct = b->ct;
     const int away = r > 1e-12 * m->f0;
     const double tp = b->tp, S = b->S;
-    double d2p = 0.0, rk, t2, g2, cw, tS;
+    double d2p = 0.0, t2, g2, cw;
     double dt_f, dtp_r, dtp_f, dS_r, dS_f;
     int k;
 
     /* dw = -(w/Q) dQ = -(w^2/2) dQ */
-    g2 = tp * b->h2 * b->ih1;                    /* theta' h'' / h' */
-    cw = -w * w;                                 /* -(w^2/2) times the 2 of dQ */
-    tS = away ? S * ir : 0.0;
+    *g2p = g2 = tp * b->h2 * b->ih1;             /* theta' h'' / h' */
+    *cwp = cw = -w * w;                          /* -(w^2/2) times the 2 of dQ */
+    *tSp = away ? S * ir : 0.0;
     t2 = rho * rho;
     for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
     d2p *= rho; /* P'' = sum (2k+1)(2k) a_k rho^(2k-1) */
@@ -482,6 +485,17 @@ static inline void weight_deriv(const struct eigcal_model *m, const struct ray_b
         dw[1] = -dwr * b->dy;
     }
     dw[2] = cw * (tp * dtp_f + S * dS_f);
+}
+
+/* The pixel weight's derivatives dw from the shared values and the weight w of weight_from
+ * (h2 = h'' set, and the reciprocals). */
+static inline void weight_deriv(const struct eigcal_model *m, const struct ray_base *b, double w, double *dw)
+{
+    const double rho = b->rho, ifh = b->ifh, ct = b->ct, tp = b->tp, t2 = rho * rho;
+    double rk, g2, cw, tS;
+    int k;
+
+    weight_deriv_head(m, b, w, dw, &cw, &g2, &tS);
     rk = 1.0; /* rho^(2k) */
     for (k = 1; k <= m->degree; k++) {
         double dt_a;
@@ -578,21 +592,32 @@ static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, 
 }
 
 #ifndef EIGCAL_SMALL
-void eigcal_model_fit_expand(const struct eigcal_model *m, int n, double *rec, size_t stride, int what)
+void eigcal_model_fit_factors(const struct eigcal_model *m, int n, double *rec, size_t stride, int what)
 {
-    const int P = m->degree + 3;
     int i, k;
     for (i = 0; i < n; i++, rec += stride) {
         double *const o = rec + EIGCAL_FIT_REC_FIXED;
         struct ray_base b;
+        double B, dt_dr;
         base_copy(&b, o, 0);
         b.st = rec[2]; /* as b->st and b->ct wherever weight_deriv reads them (away from */
         b.ct = rec[3]; /* the principal point) */
-        if (what & EIGCAL_FIT_WEIGHT)
-            weight_deriv(m, &b, rec[5], o + P);
-        else
-            for (k = 0; k < P; k++) o[P + k] = 0.0;
-        beta_from(m, &b, rec, o);
+        /* beta_from, with beta_(2+k) = rho^(2k) dt_df f0 rho */
+        B = b.ifh * m->f0 * b.rho;
+        dt_dr = b.ifh * b.dp;
+        o[EIGCAL_FF_BETA + 0] = -dt_dr * rec[0];
+        o[EIGCAL_FF_BETA + 1] = -dt_dr * rec[1];
+        o[EIGCAL_FF_BETA + 2] = -b.ifh * b.s;
+        o[EIGCAL_FF_B] = B;
+        o[EIGCAL_FF_T2] = b.rho * b.rho;
+        if (what & EIGCAL_FIT_WEIGHT) {
+            /* weight_deriv, with dw_(2+k) = rho^(2k) (cw tp ifh (2k+1) + cw (tS ct - tp g2) B) */
+            double cw, g2, tS;
+            weight_deriv_head(m, &b, rec[5], o + EIGCAL_FF_DW, &cw, &g2, &tS);
+            o[EIGCAL_FF_E] = cw * b.tp * b.ifh;
+            o[EIGCAL_FF_F] = cw * (tS * b.ct - b.tp * g2) * B;
+        } else
+            for (k = EIGCAL_FF_DW; k <= EIGCAL_FF_F; k++) o[k] = 0.0;
     }
 }
 #endif

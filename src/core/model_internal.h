@@ -31,16 +31,26 @@ int eigcal_model_ray_fit(const struct eigcal_model *m, double x, double y, int w
 /* The derivative part of the record in two steps (host builds): eigcal_model_ray_fit with
  * EIGCAL_FIT_BASE instead of EIGCAL_FIT_DERIV stores, after the 6 fixed doubles, the
  * EIGCAL_FIT_BASE_DOUBLES values the derivatives are made of (so that a record then needs
- * 6 + max(2P, EIGCAL_FIT_BASE_DOUBLES) doubles); eigcal_model_fit_expand turns n such
- * records, stride doubles apart, into those of EIGCAL_FIT_DERIV in place, to the same bits
- * (what: EIGCAL_FIT_WEIGHT as given to eigcal_model_ray_fit). The cost's moment pass thus
- * stays the plain evaluation's, and the derivatives are formed in one loop over the line's
- * points, whose iterations are independent (the per-point call had them at the end of
- * the chain of the square root and the two divisions). */
+ * 6 + max(2P, EIGCAL_FIT_BASE_DOUBLES) doubles); eigcal_model_fit_factors turns n such
+ * records, stride doubles apart, in place into the factors of the Jacobian's beta and the
+ * weight's derivatives dw (what: EIGCAL_FIT_WEIGHT as given to eigcal_model_ray_fit; dw = 0
+ * without it): after the 6 fixed doubles, beta_c and dw_c for c = 0, 1, 2 at EIGCAL_FF_BETA
+ * and EIGCAL_FF_DW, and for c = 2 + k, k = 1..K,
+ *     beta_c = t2^k B,   dw_c = t2^k ((2k+1) E + F),   t2 = rho^2,
+ * with B, E, F and t2 at EIGCAL_FF_B, _E, _F and _T2: the values of EIGCAL_FIT_DERIV to a few
+ * ulps (test_model), in the form the cost's derivative pass sums per power of rho^2 (cost.c).
+ * The cost's moment pass thus stays the plain evaluation's, and the derivatives are formed
+ * in one loop over the line's points, whose iterations are independent. */
 #define EIGCAL_FIT_BASE 4
 #define EIGCAL_FIT_BASE_DOUBLES 13
+#define EIGCAL_FF_BETA 0
+#define EIGCAL_FF_B 3
+#define EIGCAL_FF_T2 4
+#define EIGCAL_FF_DW 5
+#define EIGCAL_FF_E 8
+#define EIGCAL_FF_F 9
 #ifndef EIGCAL_SMALL
-void eigcal_model_fit_expand(const struct eigcal_model *m, int n, double *rec, size_t stride, int what);
+void eigcal_model_fit_factors(const struct eigcal_model *m, int n, double *rec, size_t stride, int what);
 #endif
 
 #endif
