@@ -453,9 +453,10 @@ static void weight_from(const struct eigcal_model *m, struct ray_base *b, double
 /* The pixel weight's derivatives in u0, v0 and f (dw[0..2]) from the shared values and the
  * weight w of weight_from (h2 = h'' set, and the reciprocals), and what those in the a_k are
  * made of besides: *cwp = -w^2, *g2p = theta' h'' / h' and *tSp = sin(theta) / r^2 (0 at the
- * principal point). */
+ * principal point). c2: the coefficients (2k+1)(2k) a_k of P''(rho) / rho, formed here when
+ * NULL (the same products). */
 static inline void weight_deriv_head(const struct eigcal_model *m, const struct ray_base *b, double w,
-                                     double *dw, double *cwp, double *g2p, double *tSp)
+                                     const double *c2, double *dw, double *cwp, double *g2p, double *tSp)
 {
     const double r = b->r, rho = b->rho, s = b->s, ir = b->ir, ifh = b->ifh, iff = b->iff;
     const double st = b->st, ct = b->ct;
@@ -470,7 +471,8 @@ static inline void weight_deriv_head(const struct eigcal_model *m, const struct 
     *cwp = cw = -w * w;                          /* -(w^2/2) times the 2 of dQ */
     *tSp = away ? S * ir : 0.0;
     t2 = rho * rho;
-    for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
+    for (k = m->degree; k >= 1; k--)
+        d2p = d2p * t2 + (c2 ? c2[k - 1] : (double)((2 * k + 1) * (2 * k)) * m->a[k - 1]);
     d2p *= rho; /* P'' = sum (2k+1)(2k) a_k rho^(2k-1) */
     dt_f = -s * ifh;
     dtp_r = d2p * ifh / m->f0 - g2 * tp;
@@ -495,7 +497,7 @@ static inline void weight_deriv(const struct eigcal_model *m, const struct ray_b
     double rk, g2, cw, tS;
     int k;
 
-    weight_deriv_head(m, b, w, dw, &cw, &g2, &tS);
+    weight_deriv_head(m, b, w, NULL, dw, &cw, &g2, &tS);
     rk = 1.0; /* rho^(2k) */
     for (k = 1; k <= m->degree; k++) {
         double dt_a;
@@ -594,7 +596,9 @@ static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, 
 #ifndef EIGCAL_SMALL
 void eigcal_model_fit_factors(const struct eigcal_model *m, int n, double *rec, size_t stride, int what)
 {
+    double c2[EIGCAL_MAX_DEGREE]; /* P'' / rho's coefficients, as weight_deriv forms them */
     int i, k;
+    for (k = 1; k <= m->degree; k++) c2[k - 1] = (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
     for (i = 0; i < n; i++, rec += stride) {
         double *const o = rec + EIGCAL_FIT_REC_FIXED;
         struct ray_base b;
@@ -613,7 +617,7 @@ void eigcal_model_fit_factors(const struct eigcal_model *m, int n, double *rec, 
         if (what & EIGCAL_FIT_WEIGHT) {
             /* weight_deriv, with dw_(2+k) = rho^(2k) (cw tp ifh (2k+1) + cw (tS ct - tp g2) B) */
             double cw, g2, tS;
-            weight_deriv_head(m, &b, rec[5], o + EIGCAL_FF_DW, &cw, &g2, &tS);
+            weight_deriv_head(m, &b, rec[5], c2, o + EIGCAL_FF_DW, &cw, &g2, &tS);
             o[EIGCAL_FF_E] = cw * b.tp * b.ifh;
             o[EIGCAL_FF_F] = cw * (tS * b.ct - b.tp * g2) * B;
         } else
