@@ -404,27 +404,35 @@ static int check_ray_fit(const struct eigcal_model *m, double x, double y, struc
            check_ray_fit_at(m, m->u0, m->v0, wst, &fit_worst_seen);
 }
 
-/* The two-step record (EIGCAL_FIT_BASE, then eigcal_model_fit_factors over three records a
- * stride apart: the point, the principal point, the point mirrored) against the one-step
- * record of EIGCAL_FIT_DERIV, with and without the pixel weight: the same fixed part bit for
- * bit, and beta and dw from the factors (beta_(2+k) = t2^k B, dw_(2+k) = t2^k ((2k+1) E + F))
- * within a few ulps of the vector's length (worst seen printed). */
+/* The two-step record (EIGCAL_FIT_BASE, then eigcal_fit_factors2 on the point with the
+ * principal point, and the point mirrored with itself) against the one-step record of
+ * EIGCAL_FIT_DERIV, with and without the pixel weight: the same fixed part bit for bit, and
+ * beta and dw from the factors (beta_(2+k) = t2^k B, dw_(2+k) = t2^k ((2k+1) E + F)) within a
+ * few ulps of the vector's length (worst seen printed). */
 static double factors_worst;
 
 static int check_fit_factors(const struct eigcal_model *m, double x, double y, struct fd_worst *wst)
 {
     enum { STRIDE = EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS + EIGCAL_FIT_BASE_DOUBLES };
-    const double px[3] = {x, m->u0, 2.0 * m->u0 - x}, py[3] = {y, m->v0, 2.0 * m->v0 - y};
+    const double px[4] = {x, m->u0, 2.0 * m->u0 - x, 2.0 * m->u0 - x};
+    const double py[4] = {y, m->v0, 2.0 * m->v0 - y, 2.0 * m->v0 - y};
     const int P = eigcal_model_nparams(m);
+    struct eigcal_fit_consts fc;
     int what, i, k, ok = 1;
     (void)wst;
+    eigcal_fit_consts(m, &fc);
     for (what = 0; what <= EIGCAL_FIT_WEIGHT; what++) {
-        double two[3 * STRIDE], one[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
-        for (i = 0; i < 3; i++)
+        double two[4 * STRIDE], one[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
+        double fs[4][EIGCAL_FIT_FACTORS];
+        lane2 ff[EIGCAL_FIT_FACTORS];
+        for (i = 0; i < 4; i++)
             assert_int_equal(eigcal_model_ray_fit(m, px[i], py[i], what | EIGCAL_FIT_BASE, two + i * STRIDE), EIGCAL_OK);
-        eigcal_model_fit_factors(m, 3, two, STRIDE, what);
-        for (i = 0; i < 3; i++) {
-            const double *f = two + i * STRIDE + EIGCAL_FIT_REC_FIXED;
+        for (i = 0; i < 4; i += 2) {
+            eigcal_fit_factors2(&fc, two + i * STRIDE, two + (i + 1) * STRIDE, what, ff);
+            for (k = 0; k < EIGCAL_FIT_FACTORS; k++) l2_store(ff[k], &fs[i][k], &fs[i + 1][k]);
+        }
+        for (i = 0; i < 4; i++) {
+            const double *f = fs[i];
             double beta[EIGCAL_MAX_PARAMS], dw[EIGCAL_MAX_PARAMS], tk = 1.0, eb, ed;
             assert_int_equal(eigcal_model_ray_fit(m, px[i], py[i], what | EIGCAL_FIT_DERIV, one), EIGCAL_OK);
             if (memcmp(one, two + i * STRIDE, EIGCAL_FIT_REC_FIXED * sizeof one[0]) != 0) {
@@ -442,7 +450,6 @@ static int check_fit_factors(const struct eigcal_model *m, double x, double y, s
             }
             eb = rel_dist(P, beta, one + EIGCAL_FIT_REC_FIXED, DBL_MIN);
             ed = rel_dist(P, dw, one + EIGCAL_FIT_REC_FIXED + P, DBL_MIN);
-            if (what == 0 && ed != 0.0) ed = 1.0; /* no weight: dw = 0 exactly */
             if (eb > factors_worst) factors_worst = eb;
             if (ed > factors_worst) factors_worst = ed;
             if (!(eb <= 1e-13 && ed <= 1e-13)) {
@@ -454,7 +461,7 @@ static int check_fit_factors(const struct eigcal_model *m, double x, double y, s
     return ok;
 }
 
-/* eigcal_model_fit_factors gives the derivatives of the records of EIGCAL_FIT_DERIV. */
+/* eigcal_fit_factors2 gives the derivatives of the records of EIGCAL_FIT_DERIV. */
 static void test_fit_factors_match_one_step_record(void **state)
 {
     struct fd_worst wst = {0, 0, 0};

@@ -23,9 +23,6 @@
 #include "eigcal/eig3.h"
 #include "core/cost_internal.h"
 #include "core/model_internal.h"
-#if defined(__SSE2__) && !defined(EIGCAL_SMALL)
-#include <emmintrin.h>
-#endif
 
 /* Per-line and per-group records inside the caller's workspace. */
 #define REC_FIXED 12 /* w[3], V[9] */
@@ -216,30 +213,8 @@ static void line_point(int P, const double *pt, const double n[3], const double 
 #endif
 
 #ifndef EIGCAL_SMALL
-/* The derivative pass of a line two points at a time, one in each lane of an SSE2 register
- * (the same lane-wise arithmetic, in a pair of doubles, elsewhere). */
-#if defined(__SSE2__)
-typedef __m128d lane2;
-static inline lane2 l2_add(lane2 a, lane2 b) { return _mm_add_pd(a, b); }
-static inline lane2 l2_sub(lane2 a, lane2 b) { return _mm_sub_pd(a, b); }
-static inline lane2 l2_mul(lane2 a, lane2 b) { return _mm_mul_pd(a, b); }
-static inline lane2 l2_set(double a) { return _mm_set1_pd(a); }
-static inline lane2 l2_zero(void) { return _mm_setzero_pd(); }
-static inline lane2 l2_load(const double *p, const double *q) { return _mm_loadh_pd(_mm_load_sd(p), q); }
-static inline double l2_sum(lane2 a) { return _mm_cvtsd_f64(_mm_add_sd(a, _mm_unpackhi_pd(a, a))); }
-#else
-typedef struct { double a, b; } lane2;
-static inline lane2 l2_make(double a, double b) { lane2 r; r.a = a; r.b = b; return r; }
-static inline lane2 l2_add(lane2 x, lane2 y) { return l2_make(x.a + y.a, x.b + y.b); }
-static inline lane2 l2_sub(lane2 x, lane2 y) { return l2_make(x.a - y.a, x.b - y.b); }
-static inline lane2 l2_mul(lane2 x, lane2 y) { return l2_make(x.a * y.a, x.b * y.b); }
-static inline lane2 l2_set(double a) { return l2_make(a, a); }
-static inline lane2 l2_zero(void) { return l2_make(0.0, 0.0); }
-static inline lane2 l2_load(const double *p, const double *q) { return l2_make(*p, *q); }
-static inline double l2_sum(lane2 x) { return x.a + x.b; }
-#endif
-
-/* A line's derivative sums per lane. With the factors of eigcal_model_fit_factors, the
+/* A line's derivative sums, two points at a time (one in each lane: core/lane2.h). With the
+ * factors of eigcal_fit_factors2, the
  * parameter c = 2 + k (k = 1..K) enters every term of a point through rho^(2k) alone:
  *   A_j[2+k] += t2^k (B y_j + F z_j + (2k+1) E z_j)              (line_point's sums, j = 0..2)
  *   H[c][2+k] += t2^k v q_c B tn  (c = 0, 1, 2),   H[2+k][2+k'] += t2^(k+k') v (B tn)^2
@@ -252,26 +227,24 @@ struct line_sums {
     lane2 hk[2 * EIGCAL_MAX_DEGREE + 1]; /* sums of v (B tn)^2 t2^j */
 };
 
-/* n point records (factors formed, stride apart) into s: e the line's eigenvectors n, n1, n2,
- * hs the Gauss-Newton factor (2 / gamma), gn whether the Gauss-Newton sums are wanted. */
-static void line_chunk(int K, const double *rec, int n, size_t stride, const double *const e[3],
-                       double hs, int gn, struct line_sums *restrict s)
+/* n point records (EIGCAL_FIT_BASE, stride apart) into s: e the line's eigenvectors n, n1,
+ * n2, hs the Gauss-Newton factor (2 / gamma), gn whether the Gauss-Newton sums are wanted,
+ * weight whether the records carry the pixel weight. */
+static void line_chunk(const struct eigcal_fit_consts *fc, const double *rec, int n, size_t stride,
+                       const double *const e[3], double hs, int gn, int weight, struct line_sums *restrict s)
 {
+    const int K = fc->degree;
     static const double pad[EIGCAL_FIT_REC_FIXED + EIGCAL_FIT_BASE_DOUBLES]; /* weight 0: adds 0 */
     int i, j, k;
     for (i = 0; i < n; i += 2) {
         const double *const p = rec + (size_t)i * stride, *const q = i + 1 < n ? p + stride : pad;
-        const double *const fp = p + EIGCAL_FIT_REC_FIXED, *const fq = q + EIGCAL_FIT_REC_FIXED;
         const lane2 ex = l2_load(p, q), ey = l2_load(p + 1, q + 1), st = l2_load(p + 2, q + 2);
         const lane2 ct = l2_load(p + 3, q + 3), g0 = l2_load(p + 4, q + 4), w = l2_load(p + 5, q + 5);
-        const lane2 b0 = l2_load(fp + EIGCAL_FF_BETA, fq + EIGCAL_FF_BETA);
-        const lane2 b1 = l2_load(fp + EIGCAL_FF_BETA + 1, fq + EIGCAL_FF_BETA + 1);
-        const lane2 b2 = l2_load(fp + EIGCAL_FF_BETA + 2, fq + EIGCAL_FF_BETA + 2);
-        const lane2 d0 = l2_load(fp + EIGCAL_FF_DW, fq + EIGCAL_FF_DW);
-        const lane2 d1 = l2_load(fp + EIGCAL_FF_DW + 1, fq + EIGCAL_FF_DW + 1);
-        const lane2 d2 = l2_load(fp + EIGCAL_FF_DW + 2, fq + EIGCAL_FF_DW + 2);
-        const lane2 B = l2_load(fp + EIGCAL_FF_B, fq + EIGCAL_FF_B), E = l2_load(fp + EIGCAL_FF_E, fq + EIGCAL_FF_E);
-        const lane2 F = l2_load(fp + EIGCAL_FF_F, fq + EIGCAL_FF_F), t2 = l2_load(fp + EIGCAL_FF_T2, fq + EIGCAL_FF_T2);
+        lane2 fa[EIGCAL_FIT_FACTORS];
+        eigcal_fit_factors2(fc, p, q, weight, fa);
+        const lane2 b0 = fa[EIGCAL_FF_BETA], b1 = fa[EIGCAL_FF_BETA + 1], b2 = fa[EIGCAL_FF_BETA + 2];
+        const lane2 d0 = fa[EIGCAL_FF_DW], d1 = fa[EIGCAL_FF_DW + 1], d2 = fa[EIGCAL_FF_DW + 2];
+        const lane2 B = fa[EIGCAL_FF_B], E = fa[EIGCAL_FF_E], F = fa[EIGCAL_FF_F], t2 = fa[EIGCAL_FF_T2];
         lane2 pv[3], tv[3], gv[3], rk[EIGCAL_MAX_DEGREE + 1];
         rk[0] = l2_set(1.0);
         for (k = 1; k <= K; k++) rk[k] = l2_mul(rk[k - 1], t2);
@@ -338,7 +311,9 @@ static int line_derivs(const struct eigcal_model *m, const struct eigcal_lines *
     const double *const e[3] = {n, n1, n2};
     double *const out[3] = {gs, A1, A2};
     struct line_sums s;
+    struct eigcal_fit_consts fc;
     int i, j, c, c2, rc;
+    eigcal_fit_consts(m, &fc);
     for (j = 0; j < 3; j++)
         for (c = 0; c < P; c++) s.a[j][c] = l2_zero();
     for (c = 0; c < 6; c++) s.h3[c] = l2_zero();
@@ -352,8 +327,7 @@ static int line_derivs(const struct eigcal_model *m, const struct eigcal_lines *
                                       cache + (size_t)j * pr);
             if (rc) return rc;
         }
-        eigcal_model_fit_factors(m, cnt, cache, pr, what);
-        line_chunk(K, cache, cnt, pr, e, hs, hess != NULL, &s);
+        line_chunk(&fc, cache, cnt, pr, e, hs, hess != NULL, pixel, &s);
     }
     for (j = 0; j < 3; j++)
         for (c = 0; c < P; c++) out[j][c] += l2_sum(s.a[j][c]);

@@ -450,29 +450,24 @@ static void weight_from(const struct eigcal_model *m, struct ray_base *b, double
     if (dw) weight_deriv(m, b, *w, dw);
 }
 
-/* The pixel weight's derivatives in u0, v0 and f (dw[0..2]) from the shared values and the
- * weight w of weight_from (h2 = h'' set, and the reciprocals), and what those in the a_k are
- * made of besides: *cwp = -w^2, *g2p = theta' h'' / h' and *tSp = sin(theta) / r^2 (0 at the
- * principal point). c2: the coefficients (2k+1)(2k) a_k of P''(rho) / rho, formed here when
- * NULL (the same products). */
-static inline void weight_deriv_head(const struct eigcal_model *m, const struct ray_base *b, double w,
-                                     const double *c2, double *dw, double *cwp, double *g2p, double *tSp)
+/* The pixel weight's derivatives dw from the shared values and the weight w of weight_from
+ * (h2 = h'' set, and the reciprocals). */
+static inline void weight_deriv(const struct eigcal_model *m, const struct ray_base *b, double w, double *dw)
 {
     const double r = b->r, rho = b->rho, s = b->s, ir = b->ir, ifh = b->ifh, iff = b->iff;
     const double st = b->st, ct = b->ct;
     const int away = r > 1e-12 * m->f0;
     const double tp = b->tp, S = b->S;
-    double d2p = 0.0, t2, g2, cw;
+    double d2p = 0.0, rk, t2, g2, cw, tS;
     double dt_f, dtp_r, dtp_f, dS_r, dS_f;
     int k;
 
     /* dw = -(w/Q) dQ = -(w^2/2) dQ */
-    *g2p = g2 = tp * b->h2 * b->ih1;             /* theta' h'' / h' */
-    *cwp = cw = -w * w;                          /* -(w^2/2) times the 2 of dQ */
-    *tSp = away ? S * ir : 0.0;
+    g2 = tp * b->h2 * b->ih1;                    /* theta' h'' / h' */
+    cw = -w * w;                                 /* -(w^2/2) times the 2 of dQ */
+    tS = away ? S * ir : 0.0;
     t2 = rho * rho;
-    for (k = m->degree; k >= 1; k--)
-        d2p = d2p * t2 + (c2 ? c2[k - 1] : (double)((2 * k + 1) * (2 * k)) * m->a[k - 1]);
+    for (k = m->degree; k >= 1; k--) d2p = d2p * t2 + (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
     d2p *= rho; /* P'' = sum (2k+1)(2k) a_k rho^(2k-1) */
     dt_f = -s * ifh;
     dtp_r = d2p * ifh / m->f0 - g2 * tp;
@@ -487,17 +482,6 @@ static inline void weight_deriv_head(const struct eigcal_model *m, const struct 
         dw[1] = -dwr * b->dy;
     }
     dw[2] = cw * (tp * dtp_f + S * dS_f);
-}
-
-/* The pixel weight's derivatives dw from the shared values and the weight w of weight_from
- * (h2 = h'' set, and the reciprocals). */
-static inline void weight_deriv(const struct eigcal_model *m, const struct ray_base *b, double w, double *dw)
-{
-    const double rho = b->rho, ifh = b->ifh, ct = b->ct, tp = b->tp, t2 = rho * rho;
-    double rk, g2, cw, tS;
-    int k;
-
-    weight_deriv_head(m, b, w, NULL, dw, &cw, &g2, &tS);
     rk = 1.0; /* rho^(2k) */
     for (k = 1; k <= m->degree; k++) {
         double dt_a;
@@ -528,23 +512,20 @@ static void beta_from(const struct eigcal_model *m, const struct ray_base *b, co
 }
 
 #ifndef EIGCAL_SMALL
-/* The values of b the derivatives are made of (EIGCAL_FIT_BASE) to o (to_rec) or back. */
-static void base_copy(struct ray_base *b, double *o, int to_rec)
+/* The values of b the derivatives are made of (EIGCAL_FIT_BASE, in the order of EIGCAL_FB_*)
+ * to o. */
+static void base_copy(const struct ray_base *b, double *o)
 {
     static const size_t off[EIGCAL_FIT_BASE_DOUBLES] = {
-        offsetof(struct ray_base, r),  offsetof(struct ray_base, rho), offsetof(struct ray_base, s),
-        offsetof(struct ray_base, ir), offsetof(struct ray_base, ifh), offsetof(struct ray_base, iff),
-        offsetof(struct ray_base, dp), offsetof(struct ray_base, h2),  offsetof(struct ray_base, ih1),
-        offsetof(struct ray_base, dx), offsetof(struct ray_base, dy),  offsetof(struct ray_base, tp),
-        offsetof(struct ray_base, S)};
+        [EIGCAL_FB_R] = offsetof(struct ray_base, r),     [EIGCAL_FB_RHO] = offsetof(struct ray_base, rho),
+        [EIGCAL_FB_S] = offsetof(struct ray_base, s),     [EIGCAL_FB_IR] = offsetof(struct ray_base, ir),
+        [EIGCAL_FB_IFH] = offsetof(struct ray_base, ifh), [EIGCAL_FB_IFF] = offsetof(struct ray_base, iff),
+        [EIGCAL_FB_DP] = offsetof(struct ray_base, dp),   [EIGCAL_FB_H2] = offsetof(struct ray_base, h2),
+        [EIGCAL_FB_IH1] = offsetof(struct ray_base, ih1), [EIGCAL_FB_DX] = offsetof(struct ray_base, dx),
+        [EIGCAL_FB_DY] = offsetof(struct ray_base, dy),   [EIGCAL_FB_TP] = offsetof(struct ray_base, tp),
+        [EIGCAL_FB_SR] = offsetof(struct ray_base, S)};
     int i;
-    for (i = 0; i < EIGCAL_FIT_BASE_DOUBLES; i++) {
-        double *const v = (double *)(void *)((char *)b + off[i]);
-        if (to_rec)
-            o[i] = *v;
-        else
-            *v = o[i];
-    }
+    for (i = 0; i < EIGCAL_FIT_BASE_DOUBLES; i++) o[i] = *(const double *)(const void *)((const char *)b + off[i]);
 }
 #endif
 
@@ -589,42 +570,9 @@ static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, 
     }
     if (what & EIGCAL_FIT_DERIV) beta_from(m, b, rec, beta);
 #ifndef EIGCAL_SMALL
-    if (what & EIGCAL_FIT_BASE) base_copy(b, rec + EIGCAL_FIT_REC_FIXED, 1); /* for eigcal_model_fit_expand */
+    if (what & EIGCAL_FIT_BASE) base_copy(b, rec + EIGCAL_FIT_REC_FIXED); /* for eigcal_fit_factors2 */
 #endif
 }
-
-#ifndef EIGCAL_SMALL
-void eigcal_model_fit_factors(const struct eigcal_model *m, int n, double *rec, size_t stride, int what)
-{
-    double c2[EIGCAL_MAX_DEGREE]; /* P'' / rho's coefficients, as weight_deriv forms them */
-    int i, k;
-    for (k = 1; k <= m->degree; k++) c2[k - 1] = (double)((2 * k + 1) * (2 * k)) * m->a[k - 1];
-    for (i = 0; i < n; i++, rec += stride) {
-        double *const o = rec + EIGCAL_FIT_REC_FIXED;
-        struct ray_base b;
-        double B, dt_dr;
-        base_copy(&b, o, 0);
-        b.st = rec[2]; /* as b->st and b->ct wherever weight_deriv reads them (away from */
-        b.ct = rec[3]; /* the principal point) */
-        /* beta_from, with beta_(2+k) = rho^(2k) dt_df f0 rho */
-        B = b.ifh * m->f0 * b.rho;
-        dt_dr = b.ifh * b.dp;
-        o[EIGCAL_FF_BETA + 0] = -dt_dr * rec[0];
-        o[EIGCAL_FF_BETA + 1] = -dt_dr * rec[1];
-        o[EIGCAL_FF_BETA + 2] = -b.ifh * b.s;
-        o[EIGCAL_FF_B] = B;
-        o[EIGCAL_FF_T2] = b.rho * b.rho;
-        if (what & EIGCAL_FIT_WEIGHT) {
-            /* weight_deriv, with dw_(2+k) = rho^(2k) (cw tp ifh (2k+1) + cw (tS ct - tp g2) B) */
-            double cw, g2, tS;
-            weight_deriv_head(m, &b, rec[5], c2, o + EIGCAL_FF_DW, &cw, &g2, &tS);
-            o[EIGCAL_FF_E] = cw * b.tp * b.ifh;
-            o[EIGCAL_FF_F] = cw * (tS * b.ct - b.tp * g2) * B;
-        } else
-            for (k = EIGCAL_FF_DW; k <= EIGCAL_FF_F; k++) o[k] = 0.0;
-    }
-}
-#endif
 
 /* The point record at (x, y) (eigcal_model_ray_fit; fast: the fit's forms). */
 static int point_rec(const struct eigcal_model *m, double x, double y, int fast, int what, double *rec)
