@@ -159,18 +159,14 @@ static int eig_moment(const double S[9], double *w, double *V)
 }
 
 /* Per point of a line, what the derivative pass needs again: the record of
- * eigcal_model_ray_fit (6 + 2P doubles: the ray, the pixel weight, the rank-2 Jacobian's
- * factors and the weight's derivatives). The moment pass keeps it for the first points of
- * each line in a buffer on the stack (not with EIGCAL_SMALL: 48 KB, 279 points at K = 5;
- * 24 KB left 12 % of the bench's points, on lines of up to 245, to be evaluated twice), so
- * that the derivative pass reads it instead of evaluating the model again; points beyond it
- * are evaluated again, to the same bits. */
+ * eigcal_model_ray_fit with EIGCAL_FIT_BASE (19 doubles: the ray, the pixel weight and the
+ * values its derivatives are made of). The moment pass keeps it for the first points of
+ * each line in a buffer on the stack (not with EIGCAL_SMALL: 48 KB, 323 points; 24 KB had
+ * left 12 % of the bench's points, on lines of up to 245, to be evaluated twice), so that
+ * the derivative pass reads it instead of evaluating the model again; points beyond it are
+ * evaluated again, to the same bits. */
 #define POINT_CACHE_DOUBLES 6144
-static size_t point_rec(int P)
-{
-    const size_t d = 2u * (size_t)P;
-    return EIGCAL_FIT_REC_FIXED + (d > EIGCAL_FIT_BASE_DOUBLES ? d : EIGCAL_FIT_BASE_DOUBLES);
-}
+#define POINT_REC (EIGCAL_FIT_REC_FIXED + EIGCAL_FIT_BASE_DOUBLES)
 
 /* The ray of a point record. */
 static void rec_ray(const double *rec, double ray[3])
@@ -234,7 +230,7 @@ static void line_chunk(const struct eigcal_fit_consts *fc, const double *rec, in
                        const double *const e[3], double hs, int gn, int weight, struct line_sums *restrict s)
 {
     const int K = fc->degree;
-    static const double pad[EIGCAL_FIT_REC_FIXED + EIGCAL_FIT_BASE_DOUBLES]; /* weight 0: adds 0 */
+    static const double pad[POINT_REC]; /* weight 0: adds 0 */
     int i, j, k;
     for (i = 0; i < n; i += 2) {
         const double *const p = rec + (size_t)i * stride, *const q = i + 1 < n ? p + stride : pad;
@@ -307,7 +303,7 @@ static int line_derivs(const struct eigcal_model *m, const struct eigcal_lines *
 {
     const int P = m->degree + 3, K = m->degree, i0 = L->line_start[k], i1 = L->line_start[k + 1];
     const int what = pixel ? EIGCAL_FIT_WEIGHT : 0;
-    const size_t pr = point_rec(P);
+    const size_t pr = POINT_REC;
     const double *const e[3] = {n, n1, n2};
     double *const out[3] = {gs, A1, A2};
     struct line_sums s;
@@ -343,14 +339,13 @@ static int line_derivs(const struct eigcal_model *m, const struct eigcal_lines *
 }
 #endif
 
-/* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
- * point_rec(P) doubles) the first points' records are kept there, with the values of their
- * derivatives (EIGCAL_FIT_BASE: eigcal_model_fit_expand forms them). */
+/* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of POINT_REC
+ * doubles) the first points' records are kept there, with the values of their derivatives
+ * (EIGCAL_FIT_BASE: eigcal_fit_factors2 forms them). */
 static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
-                       int pixel_weights, double r_max, double S[9], double *cache, int cap, int P)
+                       int pixel_weights, double r_max, double S[9], double *cache, int cap)
 {
     const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
-    const size_t pr = point_rec(P);
     const int what = pixel_weights ? EIGCAL_FIT_WEIGHT : 0;
     int i, rc;
     for (i = 0; i < 9; i++) S[i] = 0.0;
@@ -359,7 +354,7 @@ static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *
         const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
         const int cached = cache && i - i0 < cap;
         if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
-        if (cached) rec = cache + (size_t)(i - i0) * pr;
+        if (cached) rec = cache + (size_t)(i - i0) * POINT_REC;
         rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1],
                                   cached ? what | EIGCAL_FIT_BASE : what, rec);
         if (rc) return rc;
@@ -375,7 +370,7 @@ static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *
 int eigcal_cost_line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
                             int pixel_weights, double r_max, double S[9])
 {
-    return line_moment(m, L, k, pixel_weights, r_max, S, NULL, 0, m->degree + 3);
+    return line_moment(m, L, k, pixel_weights, r_max, S, NULL, 0);
 }
 
 int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
@@ -395,7 +390,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     double theta_max, r_max;
 #ifndef EIGCAL_SMALL
     double cache[POINT_CACHE_DOUBLES];
-    const int cap = (int)(POINT_CACHE_DOUBLES / point_rec(P));
+    const int cap = POINT_CACHE_DOUBLES / POINT_REC;
 #else
     double *const cache = NULL; /* firmware: no 48 KB of stack; the points are evaluated again */
     const int cap = 0;
@@ -430,7 +425,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
         const int in_group = L->line_group && L->line_group[k] >= 0;
         if (!use_c && !(need_groups && in_group)) continue;
-        rc = line_moment(m, L, k, pixel, r_max, S, want_d ? cache : NULL, cap, P);
+        rc = line_moment(m, L, k, pixel, r_max, S, want_d ? cache : NULL, cap);
         if (rc) return rc;
         rc = eig_moment(S, w, V);
         if (rc) return rc;
