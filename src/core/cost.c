@@ -217,10 +217,13 @@ static void line_point(int P, const double *pt, const double n[3], const double 
  * (the Gauss-Newton term v q q^T with q_(2+k) = t2^k B tn), so that the K x K block takes
  * 2K - 1 sums per point instead of K (K + 1) / 2, and no per-parameter vector is formed. */
 struct line_sums {
-    lane2 a[3][EIGCAL_MAX_PARAMS];     /* gs (n), A1 (n1), A2 (n2) */
-    lane2 h3[6];                       /* H[c][c'], c <= c' < 3 */
-    lane2 hx[3][EIGCAL_MAX_DEGREE + 1]; /* H[c][2+k], c < 3 */
-    lane2 hk[2 * EIGCAL_MAX_DEGREE + 1]; /* sums of v (B tn)^2 t2^j */
+    lane2 a[3][3]; /* gs (n), A1 (n1), A2 (n2) at c < 3 */
+    lane2 h3[6];   /* H[c][c'], c <= c' < 3 */
+    struct {
+        lane2 a[3];  /* gs, A1, A2 at c = 2 + k */
+        lane2 hx[3]; /* H[c][2+k], c < 3 */
+        lane2 hk[2]; /* sums of v (B tn)^2 t2^j, j = 2k - 1 and 2k */
+    } k[EIGCAL_MAX_DEGREE + 1]; /* k = 1..K */
 };
 
 /* n point records (EIGCAL_FIT_BASE, stride apart) into s: e the line's eigenvectors n, n1,
@@ -241,9 +244,7 @@ static void line_chunk(const struct eigcal_fit_consts *fc, const double *rec, in
         const lane2 b0 = fa[EIGCAL_FF_BETA], b1 = fa[EIGCAL_FF_BETA + 1], b2 = fa[EIGCAL_FF_BETA + 2];
         const lane2 d0 = fa[EIGCAL_FF_DW], d1 = fa[EIGCAL_FF_DW + 1], d2 = fa[EIGCAL_FF_DW + 2];
         const lane2 B = fa[EIGCAL_FF_B], E = fa[EIGCAL_FF_E], F = fa[EIGCAL_FF_F], t2 = fa[EIGCAL_FF_T2];
-        lane2 pv[3], tv[3], gv[3], rk[EIGCAL_MAX_DEGREE + 1];
-        rk[0] = l2_set(1.0);
-        for (k = 1; k <= K; k++) rk[k] = l2_mul(rk[k - 1], t2);
+        lane2 pv[3], tv[3], gv[3], wk[3], v2[3], G[3], rk = t2, t;
         for (j = 0; j < 3; j++) { /* m, t = dm/dtheta and g against e_j (rec_dots) */
             const lane2 vx = l2_set(e[j][0]), vy = l2_set(e[j][1]), vz = l2_set(e[j][2]);
             const lane2 ee = l2_add(l2_mul(ex, vx), l2_mul(ey, vy)), ff = l2_sub(l2_mul(ey, vx), l2_mul(ex, vy));
@@ -255,40 +256,44 @@ static void line_chunk(const struct eigcal_fit_consts *fc, const double *rec, in
             const lane2 x = l2_mul(w, l2_add(l2_mul(gv[j], pv[0]), l2_mul(pv[j], gv[0])));
             const lane2 y = l2_mul(w, l2_add(l2_mul(tv[j], pv[0]), l2_mul(pv[j], tv[0])));
             const lane2 z = l2_mul(pv[j], pv[0]);
-            const lane2 v = l2_mul(E, z), v2 = l2_add(v, v);
-            lane2 *const a = s->a[j], wk = l2_add(l2_add(l2_mul(B, y), l2_mul(F, z)), v);
+            const lane2 v = l2_mul(E, z);
+            lane2 *const a = s->a[j];
+            v2[j] = l2_add(v, v);
+            wk[j] = l2_add(l2_add(l2_mul(B, y), l2_mul(F, z)), v);
             /* alpha = (-ey, ex, 0, ..., 0) */
             a[0] = l2_add(a[0], l2_sub(l2_add(l2_mul(b0, y), l2_mul(d0, z)), l2_mul(ey, x)));
             a[1] = l2_add(a[1], l2_add(l2_add(l2_mul(b1, y), l2_mul(d1, z)), l2_mul(ex, x)));
             a[2] = l2_add(a[2], l2_add(l2_mul(b2, y), l2_mul(d2, z)));
-            for (k = 1; k <= K; k++) {
-                wk = l2_add(wk, v2); /* B y + F z + (2k+1) E z */
-                a[2 + k] = l2_add(a[2 + k], l2_mul(rk[k], wk));
-            }
         }
         if (gn) {
             const lane2 tn = tv[0], gnv = gv[0], vw = l2_mul(w, l2_set(hs)), Q = l2_mul(B, tn);
             const lane2 q0 = l2_sub(l2_mul(b0, tn), l2_mul(ey, gnv)), q1 = l2_add(l2_mul(b1, tn), l2_mul(ex, gnv));
             const lane2 q2 = l2_mul(b2, tn);
             const lane2 vq0 = l2_mul(vw, q0), vq1 = l2_mul(vw, q1), vq2 = l2_mul(vw, q2), vQ = l2_mul(vw, Q);
-            const lane2 G0 = l2_mul(vq0, Q), G1 = l2_mul(vq1, Q), G2 = l2_mul(vq2, Q);
-            lane2 t = l2_mul(vQ, Q);
+            G[0] = l2_mul(vq0, Q);
+            G[1] = l2_mul(vq1, Q);
+            G[2] = l2_mul(vq2, Q);
+            t = l2_mul(vQ, Q);
             s->h3[0] = l2_add(s->h3[0], l2_mul(vq0, q0));
             s->h3[1] = l2_add(s->h3[1], l2_mul(vq0, q1));
             s->h3[2] = l2_add(s->h3[2], l2_mul(vq0, q2));
             s->h3[3] = l2_add(s->h3[3], l2_mul(vq1, q1));
             s->h3[4] = l2_add(s->h3[4], l2_mul(vq1, q2));
             s->h3[5] = l2_add(s->h3[5], l2_mul(vq2, q2));
-            for (k = 1; k <= K; k++) {
-                s->hx[0][k] = l2_add(s->hx[0][k], l2_mul(rk[k], G0));
-                s->hx[1][k] = l2_add(s->hx[1][k], l2_mul(rk[k], G1));
-                s->hx[2][k] = l2_add(s->hx[2][k], l2_mul(rk[k], G2));
+        } else
+            G[0] = G[1] = G[2] = t = l2_zero();
+        for (k = 1; k <= K; k++) { /* rk = t2^k, t = v (B tn)^2 t2^(2k - 2) */
+            lane2 *const a = s->k[k].a, *const hx = s->k[k].hx, *const hk = s->k[k].hk;
+            for (j = 0; j < 3; j++) {
+                wk[j] = l2_add(wk[j], v2[j]); /* B y + F z + (2k+1) E z */
+                a[j] = l2_add(a[j], l2_mul(rk, wk[j]));
+                hx[j] = l2_add(hx[j], l2_mul(rk, G[j]));
             }
             t = l2_mul(t, t2);
-            for (k = 2; k <= 2 * K; k++) {
-                t = l2_mul(t, t2);
-                s->hk[k] = l2_add(s->hk[k], t);
-            }
+            hk[0] = l2_add(hk[0], t);
+            t = l2_mul(t, t2);
+            hk[1] = l2_add(hk[1], t);
+            rk = l2_mul(rk, t2);
         }
     }
 }
@@ -310,12 +315,12 @@ static int line_derivs(const struct eigcal_model *m, const struct eigcal_lines *
     struct eigcal_fit_consts fc;
     int i, j, c, c2, rc;
     eigcal_fit_consts(m, &fc);
-    for (j = 0; j < 3; j++)
-        for (c = 0; c < P; c++) s.a[j][c] = l2_zero();
+    for (j = 0; j < 3; j++) {
+        for (c = 0; c < 3; c++) s.a[j][c] = l2_zero();
+        for (c = 1; c <= K; c++) s.k[c].a[j] = s.k[c].hx[j] = l2_zero();
+    }
     for (c = 0; c < 6; c++) s.h3[c] = l2_zero();
-    for (j = 0; j < 3; j++)
-        for (c = 0; c <= K; c++) s.hx[j][c] = l2_zero();
-    for (c = 0; c <= 2 * K; c++) s.hk[c] = l2_zero();
+    for (c = 1; c <= K; c++) s.k[c].hk[0] = s.k[c].hk[1] = l2_zero();
     for (i = i0; i < i1; i += cap) {
         const int cnt = i1 - i < cap ? i1 - i : cap;
         for (j = 0; i > i0 && j < cnt; j++) { /* beyond the moment pass's records */
@@ -325,16 +330,17 @@ static int line_derivs(const struct eigcal_model *m, const struct eigcal_lines *
         }
         line_chunk(&fc, cache, cnt, pr, e, hs, hess != NULL, pixel, &s);
     }
-    for (j = 0; j < 3; j++)
-        for (c = 0; c < P; c++) out[j][c] += l2_sum(s.a[j][c]);
+    for (j = 0; j < 3; j++) {
+        for (c = 0; c < 3; c++) out[j][c] += l2_sum(s.a[j][c]);
+        for (c = 1; c <= K; c++) out[j][2 + c] += l2_sum(s.k[c].a[j]);
+    }
     if (!hess) return EIGCAL_OK;
     for (c = 0, i = 0; c < 3; c++)
         for (c2 = c; c2 < 3; c2++) hess[c * P + c2] += l2_sum(s.h3[i++]);
     for (c = 0; c < 3; c++)
-        for (c2 = 1; c2 <= K; c2++) hess[c * P + 2 + c2] += l2_sum(s.hx[c][c2]);
-    for (c = 1; c <= K; c++) {
-        for (c2 = c; c2 <= K; c2++) hess[(2 + c) * P + 2 + c2] += l2_sum(s.hk[c + c2]);
-    }
+        for (c2 = 1; c2 <= K; c2++) hess[c * P + 2 + c2] += l2_sum(s.k[c2].hx[c]);
+    for (c = 1; c <= K; c++) /* t2^(c + c2) is the sum j = c + c2 */
+        for (c2 = c; c2 <= K; c2++) hess[(2 + c) * P + 2 + c2] += l2_sum(s.k[(c + c2 + 1) / 2].hk[(c + c2 + 1) % 2]);
     return EIGCAL_OK;
 }
 #endif
