@@ -159,18 +159,14 @@ static int eig_moment(const double S[9], double *w, double *V)
 }
 
 /* Per point of a line, what the derivative pass needs again: the record of
- * eigcal_model_ray_fit (6 + 2P doubles: the ray, the pixel weight, the rank-2 Jacobian's
- * factors and the weight's derivatives). The moment pass keeps it for the first points of
- * each line in a buffer on the stack (not with EIGCAL_SMALL: 48 KB, 279 points at K = 5;
- * 24 KB left 12 % of the bench's points, on lines of up to 245, to be evaluated twice), so
- * that the derivative pass reads it instead of evaluating the model again; points beyond it
- * are evaluated again, to the same bits. */
+ * eigcal_model_ray_fit with EIGCAL_FIT_BASE (19 doubles: the ray, the pixel weight and the
+ * values its derivatives are made of). The moment pass keeps it for the first points of
+ * each line in a buffer on the stack (not with EIGCAL_SMALL: 48 KB, 323 points; 24 KB had
+ * left 12 % of the bench's points, on lines of up to 245, to be evaluated twice), so that
+ * the derivative pass reads it instead of evaluating the model again; points beyond it are
+ * evaluated again, to the same bits. */
 #define POINT_CACHE_DOUBLES 6144
-static size_t point_rec(int P)
-{
-    const size_t d = 2u * (size_t)P;
-    return EIGCAL_FIT_REC_FIXED + (d > EIGCAL_FIT_BASE_DOUBLES ? d : EIGCAL_FIT_BASE_DOUBLES);
-}
+#define POINT_REC (EIGCAL_FIT_REC_FIXED + EIGCAL_FIT_BASE_DOUBLES)
 
 /* The ray of a point record. */
 static void rec_ray(const double *rec, double ray[3])
@@ -180,6 +176,7 @@ static void rec_ray(const double *rec, double ray[3])
     ray[2] = rec[3];
 }
 
+#ifdef EIGCAL_SMALL
 /* The ray m, t = dm/dtheta and g of a point record (eigcal_model_ray_fit) against v:
  * m . v, t . v and g . v, from e . v and (ey, -ex) . v. */
 static void rec_dots(const double *rec, const double v[3], double *pv, double *tv, double *gv)
@@ -190,56 +187,6 @@ static void rec_dots(const double *rec, const double v[3], double *pv, double *t
     *gv = rec[4] * f;
 }
 
-#ifndef EIGCAL_SMALL
-/* One point of a line's derivative pass from its record pt (eigcal_model_ray_fit with
- * derivatives) and the line's eigenvectors n, n1 (largest eigenvalue), n2 (middle one):
- * with dm/dc = alpha_c g + beta_c t, the terms of level_point regroup as
- *     A1[c] += alpha_c X1 + beta_c Y1 + w_c Z1,
- *     X1 = w (g.n1 m.n + m.n1 g.n), Y1 = w (t.n1 m.n + m.n1 t.n), Z1 = (m.n1)(m.n),
- * likewise A2 with n2 and the gradient's sum with X = 2 w (g.n)(m.n), Y = 2 w (t.n)(m.n),
- * Z = (m.n)^2: nine scalars per point, then one pass over the parameters (which the
- * compiler vectorises; alpha is zero beyond c = 1). q (when not NULL) receives
- * n . dm/dc for the Gauss-Newton term. */
-static void line_point(int P, const double *pt, const double n[3], const double n1[3],
-                       const double n2[3], double *restrict A1, double *restrict A2,
-                       double *restrict gs, double *restrict q)
-{
-    const double *restrict beta = pt + EIGCAL_FIT_REC_FIXED;
-    const double *restrict dw = beta + P;
-    const double pw = pt[5];
-    double pn, tn, gn, p1, t1, g1, p2, t2, g2, x1, y1, z1, x2, y2, z2, xg, yg, zg;
-    int c;
-    rec_dots(pt, n, &pn, &tn, &gn);
-    rec_dots(pt, n1, &p1, &t1, &g1);
-    rec_dots(pt, n2, &p2, &t2, &g2);
-    x1 = pw * (g1 * pn + p1 * gn);
-    y1 = pw * (t1 * pn + p1 * tn);
-    z1 = p1 * pn;
-    x2 = pw * (g2 * pn + p2 * gn);
-    y2 = pw * (t2 * pn + p2 * tn);
-    z2 = p2 * pn;
-    xg = 2.0 * pw * gn * pn;
-    yg = 2.0 * pw * tn * pn;
-    zg = pn * pn;
-    for (c = 0; c < P; c++) {
-        const double b = beta[c], d = dw[c];
-        A1[c] += b * y1 + d * z1;
-        A2[c] += b * y2 + d * z2;
-        gs[c] += b * yg + d * zg;
-    }
-    /* alpha = (-ey, ex, 0, ..., 0) */
-    A1[0] -= pt[1] * x1;
-    A1[1] += pt[0] * x1;
-    A2[0] -= pt[1] * x2;
-    A2[1] += pt[0] * x2;
-    gs[0] -= pt[1] * xg;
-    gs[1] += pt[0] * xg;
-    if (!q) return;
-    for (c = 0; c < P; c++) q[c] = beta[c] * tn;
-    q[0] -= pt[1] * gn;
-    q[1] += pt[0] * gn;
-}
-#else
 /* Firmware: the same sums from the three vectors v . dm/dc and level_point (smaller code,
  * the last bits differ). */
 static void line_point(int P, const double *pt, const double n[3], const double n1[3],
@@ -262,30 +209,149 @@ static void line_point(int P, const double *pt, const double n[3], const double 
 #endif
 
 #ifndef EIGCAL_SMALL
-/* Two points' Gauss-Newton terms a q q^T + b r r^T added to hess's upper triangle in one
- * sweep (half the loads and stores of two hess_rank1). Each row starts at an even column,
- * so that an odd row also writes the entry left of its diagonal: that lower entry is
- * overwritten by derivs_finish, and the rows stay in pairs for the vectoriser. */
-static void hess_rank2(int P, double a, const double *restrict q, double b, const double *restrict r,
-                       double *restrict hess)
+/* A line's derivative sums, two points at a time (one in each lane: core/lane2.h). With the
+ * factors of eigcal_fit_factors2, the
+ * parameter c = 2 + k (k = 1..K) enters every term of a point through rho^(2k) alone:
+ *   A_j[2+k] += t2^k (B y_j + F z_j + (2k+1) E z_j)              (line_point's sums, j = 0..2)
+ *   H[c][2+k] += t2^k v q_c B tn  (c = 0, 1, 2),   H[2+k][2+k'] += t2^(k+k') v (B tn)^2
+ * (the Gauss-Newton term v q q^T with q_(2+k) = t2^k B tn), so that the K x K block takes
+ * 2K - 1 sums per point instead of K (K + 1) / 2, and no per-parameter vector is formed. */
+struct line_sums {
+    lane2 a[3][3]; /* gs (n), A1 (n1), A2 (n2) at c < 3 */
+    lane2 h3[6];   /* H[c][c'], c <= c' < 3 */
+    struct {
+        lane2 a[3];  /* gs, A1, A2 at c = 2 + k */
+        lane2 hx[3]; /* H[c][2+k], c < 3 */
+        lane2 hk[2]; /* sums of v (B tn)^2 t2^j, j = 2k - 1 and 2k */
+    } k[EIGCAL_MAX_DEGREE + 1]; /* k = 1..K */
+};
+
+/* n point records (EIGCAL_FIT_BASE, stride apart) into s: e the line's eigenvectors n, n1,
+ * n2, hs the Gauss-Newton factor (2 / gamma), gn whether the Gauss-Newton sums are wanted,
+ * weight whether the records carry the pixel weight. */
+static void line_chunk(const struct eigcal_fit_consts *fc, const double *rec, int n, size_t stride,
+                       const double *const e[3], double hs, int gn, int weight, struct line_sums *restrict s)
 {
-    int c, c2;
-    for (c = 0; c < P; c++) {
-        const double x = a * q[c], y = b * r[c];
-        double *restrict h = hess + (size_t)c * (size_t)P;
-        for (c2 = c & ~1; c2 < P; c2++) h[c2] += x * q[c2] + y * r[c2];
+    const int K = fc->degree;
+    static const double pad[POINT_REC]; /* weight 0: adds 0 */
+    int i, j, k;
+    for (i = 0; i < n; i += 2) {
+        const double *const p = rec + (size_t)i * stride, *const q = i + 1 < n ? p + stride : pad;
+        const lane2 ex = l2_load(p, q), ey = l2_load(p + 1, q + 1), st = l2_load(p + 2, q + 2);
+        const lane2 ct = l2_load(p + 3, q + 3), g0 = l2_load(p + 4, q + 4), w = l2_load(p + 5, q + 5);
+        lane2 fa[EIGCAL_FIT_FACTORS];
+        eigcal_fit_factors2(fc, p, q, weight, fa);
+        const lane2 b0 = fa[EIGCAL_FF_BETA], b1 = fa[EIGCAL_FF_BETA + 1], b2 = fa[EIGCAL_FF_BETA + 2];
+        const lane2 d0 = fa[EIGCAL_FF_DW], d1 = fa[EIGCAL_FF_DW + 1], d2 = fa[EIGCAL_FF_DW + 2];
+        const lane2 B = fa[EIGCAL_FF_B], E = fa[EIGCAL_FF_E], F = fa[EIGCAL_FF_F], t2 = fa[EIGCAL_FF_T2];
+        lane2 pv[3], tv[3], gv[3], wk[3], v2[3], G[3], rk = t2, t;
+        for (j = 0; j < 3; j++) { /* m, t = dm/dtheta and g against e_j (rec_dots) */
+            const lane2 vx = l2_set(e[j][0]), vy = l2_set(e[j][1]), vz = l2_set(e[j][2]);
+            const lane2 ee = l2_add(l2_mul(ex, vx), l2_mul(ey, vy)), ff = l2_sub(l2_mul(ey, vx), l2_mul(ex, vy));
+            pv[j] = l2_add(l2_mul(st, ee), l2_mul(ct, vz));
+            tv[j] = l2_sub(l2_mul(ct, ee), l2_mul(st, vz));
+            gv[j] = l2_mul(g0, ff);
+        }
+        for (j = 0; j < 3; j++) { /* line_point's X, Y, Z for e_j (j = 0: the gradient's) */
+            const lane2 x = l2_mul(w, l2_add(l2_mul(gv[j], pv[0]), l2_mul(pv[j], gv[0])));
+            const lane2 y = l2_mul(w, l2_add(l2_mul(tv[j], pv[0]), l2_mul(pv[j], tv[0])));
+            const lane2 z = l2_mul(pv[j], pv[0]);
+            const lane2 v = l2_mul(E, z);
+            lane2 *const a = s->a[j];
+            v2[j] = l2_add(v, v);
+            wk[j] = l2_add(l2_add(l2_mul(B, y), l2_mul(F, z)), v);
+            /* alpha = (-ey, ex, 0, ..., 0) */
+            a[0] = l2_add(a[0], l2_sub(l2_add(l2_mul(b0, y), l2_mul(d0, z)), l2_mul(ey, x)));
+            a[1] = l2_add(a[1], l2_add(l2_add(l2_mul(b1, y), l2_mul(d1, z)), l2_mul(ex, x)));
+            a[2] = l2_add(a[2], l2_add(l2_mul(b2, y), l2_mul(d2, z)));
+        }
+        if (gn) {
+            const lane2 tn = tv[0], gnv = gv[0], vw = l2_mul(w, l2_set(hs)), Q = l2_mul(B, tn);
+            const lane2 q0 = l2_sub(l2_mul(b0, tn), l2_mul(ey, gnv)), q1 = l2_add(l2_mul(b1, tn), l2_mul(ex, gnv));
+            const lane2 q2 = l2_mul(b2, tn);
+            const lane2 vq0 = l2_mul(vw, q0), vq1 = l2_mul(vw, q1), vq2 = l2_mul(vw, q2), vQ = l2_mul(vw, Q);
+            G[0] = l2_mul(vq0, Q);
+            G[1] = l2_mul(vq1, Q);
+            G[2] = l2_mul(vq2, Q);
+            t = l2_mul(vQ, Q);
+            s->h3[0] = l2_add(s->h3[0], l2_mul(vq0, q0));
+            s->h3[1] = l2_add(s->h3[1], l2_mul(vq0, q1));
+            s->h3[2] = l2_add(s->h3[2], l2_mul(vq0, q2));
+            s->h3[3] = l2_add(s->h3[3], l2_mul(vq1, q1));
+            s->h3[4] = l2_add(s->h3[4], l2_mul(vq1, q2));
+            s->h3[5] = l2_add(s->h3[5], l2_mul(vq2, q2));
+        } else
+            G[0] = G[1] = G[2] = t = l2_zero();
+        for (k = 1; k <= K; k++) { /* rk = t2^k, t = v (B tn)^2 t2^(2k - 2) */
+            lane2 *const a = s->k[k].a, *const hx = s->k[k].hx, *const hk = s->k[k].hk;
+            for (j = 0; j < 3; j++) {
+                wk[j] = l2_add(wk[j], v2[j]); /* B y + F z + (2k+1) E z */
+                a[j] = l2_add(a[j], l2_mul(rk, wk[j]));
+                hx[j] = l2_add(hx[j], l2_mul(rk, G[j]));
+            }
+            t = l2_mul(t, t2);
+            hk[0] = l2_add(hk[0], t);
+            t = l2_mul(t, t2);
+            hk[1] = l2_add(hk[1], t);
+            rk = l2_mul(rk, t2);
+        }
     }
+}
+
+/* The derivative pass of line k (points i0..i1, with the records of its first cap points in
+ * cache from the moment pass, the others evaluated again cap at a time): its sums A1, A2, gs
+ * (zero on entry) along its eigenvectors n, n1, n2, and its Gauss-Newton terms, factor hs,
+ * added to hess's upper triangle (hess NULL: none). */
+static int line_derivs(const struct eigcal_model *m, const struct eigcal_lines *L, int k, int pixel,
+                       double *cache, int cap, const double n[3], const double n1[3],
+                       const double n2[3], double hs, double *hess, double *A1, double *A2, double *gs)
+{
+    const int P = m->degree + 3, K = m->degree, i0 = L->line_start[k], i1 = L->line_start[k + 1];
+    const int what = pixel ? EIGCAL_FIT_WEIGHT : 0;
+    const size_t pr = POINT_REC;
+    const double *const e[3] = {n, n1, n2};
+    double *const out[3] = {gs, A1, A2};
+    struct line_sums s;
+    struct eigcal_fit_consts fc;
+    int i, j, c, c2, rc;
+    eigcal_fit_consts(m, &fc);
+    for (j = 0; j < 3; j++) {
+        for (c = 0; c < 3; c++) s.a[j][c] = l2_zero();
+        for (c = 1; c <= K; c++) s.k[c].a[j] = s.k[c].hx[j] = l2_zero();
+    }
+    for (c = 0; c < 6; c++) s.h3[c] = l2_zero();
+    for (c = 1; c <= K; c++) s.k[c].hk[0] = s.k[c].hk[1] = l2_zero();
+    for (i = i0; i < i1; i += cap) {
+        const int cnt = i1 - i < cap ? i1 - i : cap;
+        for (j = 0; i > i0 && j < cnt; j++) { /* beyond the moment pass's records */
+            rc = eigcal_model_ray_fit(m, L->xy[2 * (i + j)], L->xy[2 * (i + j) + 1], what | EIGCAL_FIT_BASE,
+                                      cache + (size_t)j * pr);
+            if (rc) return rc;
+        }
+        line_chunk(&fc, cache, cnt, pr, e, hs, hess != NULL, pixel, &s);
+    }
+    for (j = 0; j < 3; j++) {
+        for (c = 0; c < 3; c++) out[j][c] += l2_sum(s.a[j][c]);
+        for (c = 1; c <= K; c++) out[j][2 + c] += l2_sum(s.k[c].a[j]);
+    }
+    if (!hess) return EIGCAL_OK;
+    for (c = 0, i = 0; c < 3; c++)
+        for (c2 = c; c2 < 3; c2++) hess[c * P + c2] += l2_sum(s.h3[i++]);
+    for (c = 0; c < 3; c++)
+        for (c2 = 1; c2 <= K; c2++) hess[c * P + 2 + c2] += l2_sum(s.k[c2].hx[c]);
+    for (c = 1; c <= K; c++) /* t2^(c + c2) is the sum j = c + c2 */
+        for (c2 = c; c2 <= K; c2++) hess[(2 + c) * P + 2 + c2] += l2_sum(s.k[(c + c2 + 1) / 2].hk[(c + c2 + 1) % 2]);
+    return EIGCAL_OK;
 }
 #endif
 
-/* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of
- * point_rec(P) doubles) the first points' records are kept there, with the values of their
- * derivatives (EIGCAL_FIT_BASE: eigcal_model_fit_expand forms them). */
+/* The moment matrix of line k (eigcal_cost_line_moment); with cache (cap points of POINT_REC
+ * doubles) the first points' records are kept there, with the values of their derivatives
+ * (EIGCAL_FIT_BASE: eigcal_fit_factors2 forms them). */
 static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
-                       int pixel_weights, double r_max, double S[9], double *cache, int cap, int P)
+                       int pixel_weights, double r_max, double S[9], double *cache, int cap)
 {
     const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
-    const size_t pr = point_rec(P);
     const int what = pixel_weights ? EIGCAL_FIT_WEIGHT : 0;
     int i, rc;
     for (i = 0; i < 9; i++) S[i] = 0.0;
@@ -294,7 +360,7 @@ static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *
         const double dx = L->xy[2 * i] - m->u0, dy = L->xy[2 * i + 1] - m->v0;
         const int cached = cache && i - i0 < cap;
         if (dx * dx + dy * dy > r_max * r_max) return EIGCAL_EDOMAIN;
-        if (cached) rec = cache + (size_t)(i - i0) * pr;
+        if (cached) rec = cache + (size_t)(i - i0) * POINT_REC;
         rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1],
                                   cached ? what | EIGCAL_FIT_BASE : what, rec);
         if (rc) return rc;
@@ -310,7 +376,7 @@ static int line_moment(const struct eigcal_model *m, const struct eigcal_lines *
 int eigcal_cost_line_moment(const struct eigcal_model *m, const struct eigcal_lines *L, int k,
                             int pixel_weights, double r_max, double S[9])
 {
-    return line_moment(m, L, k, pixel_weights, r_max, S, NULL, 0, m->degree + 3);
+    return line_moment(m, L, k, pixel_weights, r_max, S, NULL, 0);
 }
 
 int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L, unsigned use,
@@ -330,7 +396,7 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
     double theta_max, r_max;
 #ifndef EIGCAL_SMALL
     double cache[POINT_CACHE_DOUBLES];
-    const int cap = (int)(POINT_CACHE_DOUBLES / point_rec(P));
+    const int cap = POINT_CACHE_DOUBLES / POINT_REC;
 #else
     double *const cache = NULL; /* firmware: no 48 KB of stack; the points are evaluated again */
     const int cap = 0;
@@ -363,11 +429,9 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         double *rec = lines_w + (size_t)k * rl;
         double *w = rec, *V = rec + 3, *A1 = rec + REC_FIXED, *A2 = A1 + P, *dn = A2 + P;
         double S[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
-        const int i0 = L->line_start[k], i1 = L->line_start[k + 1];
         const int in_group = L->line_group && L->line_group[k] >= 0;
-        int i;
         if (!use_c && !(need_groups && in_group)) continue;
-        rc = line_moment(m, L, k, pixel, r_max, S, want_d ? cache : NULL, cap, P);
+        rc = line_moment(m, L, k, pixel, r_max, S, want_d ? cache : NULL, cap);
         if (rc) return rc;
         rc = eig_moment(S, w, V);
         if (rc) return rc;
@@ -375,42 +439,24 @@ int eigcal_cost_eval(const struct eigcal_model *m, const struct eigcal_lines *L,
         if (!want_d) continue;
         {
             double n[3], n1[3], n2[3], gn[EIGCAL_MAX_PARAMS];
-            double qa[2 * EIGCAL_MAX_PARAMS], va = 0.0; /* a point pending, and the next */
             const double gap1 = w[2] - w[0], gap2 = w[1] - w[0];
-            const int what = EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0);
             const double hs = 2.0 / gamma[0]; /* the Gauss-Newton term's factor */
             const int gn_hess = use_c && hess != NULL;
             level_start(P, V, n, n1, n2, A1, A2, gn);
 #ifndef EIGCAL_SMALL
-            eigcal_model_fit_expand(m, i1 - i0 < cap ? i1 - i0 : cap, cache, point_rec(P),
-                                    pixel ? EIGCAL_FIT_WEIGHT : 0);
-#endif
-            for (i = i0; i < i1; i++) {
-                double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS];
-                const double *pt = rec_l;
-                if (i - i0 < cap) {
-                    pt = cache + (size_t)(i - i0) * point_rec(P);
-                } else {
-                    rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1], what, rec_l);
-                    if (rc) return rc;
-                }
-#ifdef EIGCAL_SMALL
-                line_point(P, pt, n, n1, n2, A1, A2, gn, qa);
-                if (gn_hess) hess_rank1(P, pt[5] * hs, qa, hess);
+            rc = line_derivs(m, L, k, pixel, cache, cap, n, n1, n2, hs, gn_hess ? hess : NULL, A1, A2, gn);
+            if (rc) return rc;
 #else
-                line_point(P, pt, n, n1, n2, A1, A2, gn, !gn_hess ? NULL : qa + (va != 0.0 ? EIGCAL_MAX_PARAMS : 0));
-                if (!gn_hess) continue;
-                /* the Gauss-Newton terms two points at a time */
-                if (va == 0.0) {
-                    va = pt[5] * hs;
-                    if (va == 0.0) continue; /* a point of weight 0 adds nothing */
-                } else {
-                    hess_rank2(P, va, qa, pt[5] * hs, qa + EIGCAL_MAX_PARAMS, hess);
-                    va = 0.0;
-                }
-#endif
+            int i;
+            for (i = L->line_start[k]; i < L->line_start[k + 1]; i++) {
+                double rec_l[EIGCAL_FIT_REC_FIXED + 2 * EIGCAL_MAX_PARAMS], qa[EIGCAL_MAX_PARAMS];
+                rc = eigcal_model_ray_fit(m, L->xy[2 * i], L->xy[2 * i + 1],
+                                          EIGCAL_FIT_DERIV | (pixel ? EIGCAL_FIT_WEIGHT : 0), rec_l);
+                if (rc) return rc;
+                line_point(P, rec_l, n, n1, n2, A1, A2, gn, qa);
+                if (gn_hess) hess_rank1(P, rec_l[5] * hs, qa, hess);
             }
-            if (va != 0.0) hess_rank1(P, va, qa, hess);
+#endif
             level_finish(P, A1, A2, gap1, gap2, n1, n2, dn, use_c, gamma[0], gn, grad, hess);
         }
     }

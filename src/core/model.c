@@ -512,23 +512,20 @@ static void beta_from(const struct eigcal_model *m, const struct ray_base *b, co
 }
 
 #ifndef EIGCAL_SMALL
-/* The values of b the derivatives are made of (EIGCAL_FIT_BASE) to o (to_rec) or back. */
-static void base_copy(struct ray_base *b, double *o, int to_rec)
+/* The values of b the derivatives are made of (EIGCAL_FIT_BASE, in the order of EIGCAL_FB_*)
+ * to o. */
+static void base_copy(const struct ray_base *b, double *o)
 {
     static const size_t off[EIGCAL_FIT_BASE_DOUBLES] = {
-        offsetof(struct ray_base, r),  offsetof(struct ray_base, rho), offsetof(struct ray_base, s),
-        offsetof(struct ray_base, ir), offsetof(struct ray_base, ifh), offsetof(struct ray_base, iff),
-        offsetof(struct ray_base, dp), offsetof(struct ray_base, h2),  offsetof(struct ray_base, ih1),
-        offsetof(struct ray_base, dx), offsetof(struct ray_base, dy),  offsetof(struct ray_base, tp),
-        offsetof(struct ray_base, S)};
+        [EIGCAL_FB_R] = offsetof(struct ray_base, r),     [EIGCAL_FB_RHO] = offsetof(struct ray_base, rho),
+        [EIGCAL_FB_S] = offsetof(struct ray_base, s),     [EIGCAL_FB_IR] = offsetof(struct ray_base, ir),
+        [EIGCAL_FB_IFH] = offsetof(struct ray_base, ifh), [EIGCAL_FB_IFF] = offsetof(struct ray_base, iff),
+        [EIGCAL_FB_DP] = offsetof(struct ray_base, dp),   [EIGCAL_FB_H2] = offsetof(struct ray_base, h2),
+        [EIGCAL_FB_IH1] = offsetof(struct ray_base, ih1), [EIGCAL_FB_DX] = offsetof(struct ray_base, dx),
+        [EIGCAL_FB_DY] = offsetof(struct ray_base, dy),   [EIGCAL_FB_TP] = offsetof(struct ray_base, tp),
+        [EIGCAL_FB_SR] = offsetof(struct ray_base, S)};
     int i;
-    for (i = 0; i < EIGCAL_FIT_BASE_DOUBLES; i++) {
-        double *const v = (double *)(void *)((char *)b + off[i]);
-        if (to_rec)
-            o[i] = *v;
-        else
-            *v = o[i];
-    }
+    for (i = 0; i < EIGCAL_FIT_BASE_DOUBLES; i++) o[i] = *(const double *)(const void *)((const char *)b + off[i]);
 }
 #endif
 
@@ -573,29 +570,9 @@ static void fit_rec(const struct eigcal_model *m, struct ray_base *b, int what, 
     }
     if (what & EIGCAL_FIT_DERIV) beta_from(m, b, rec, beta);
 #ifndef EIGCAL_SMALL
-    if (what & EIGCAL_FIT_BASE) base_copy(b, rec + EIGCAL_FIT_REC_FIXED, 1); /* for eigcal_model_fit_expand */
+    if (what & EIGCAL_FIT_BASE) base_copy(b, rec + EIGCAL_FIT_REC_FIXED); /* for eigcal_fit_factors2 */
 #endif
 }
-
-#ifndef EIGCAL_SMALL
-void eigcal_model_fit_expand(const struct eigcal_model *m, int n, double *rec, size_t stride, int what)
-{
-    const int P = m->degree + 3;
-    int i, k;
-    for (i = 0; i < n; i++, rec += stride) {
-        double *const o = rec + EIGCAL_FIT_REC_FIXED;
-        struct ray_base b;
-        base_copy(&b, o, 0);
-        b.st = rec[2]; /* as b->st and b->ct wherever weight_deriv reads them (away from */
-        b.ct = rec[3]; /* the principal point) */
-        if (what & EIGCAL_FIT_WEIGHT)
-            weight_deriv(m, &b, rec[5], o + P);
-        else
-            for (k = 0; k < P; k++) o[P + k] = 0.0;
-        beta_from(m, &b, rec, o);
-    }
-}
-#endif
 
 /* The point record at (x, y) (eigcal_model_ray_fit; fast: the fit's forms). */
 static int point_rec(const struct eigcal_model *m, double x, double y, int fast, int what, double *rec)
