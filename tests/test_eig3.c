@@ -28,7 +28,7 @@
 
 #include <lapacke.h>
 
-#define EIG3_BOTH_PICKS /* pick_gt_portable too, to compare with the SSE2 pick_gt */
+#define EIG3_BOTH_PATHS /* the scalar closed form too, to compare with the SSE2 lanes */
 #include "core/eig3.c"
 #include "rng.h"
 
@@ -220,14 +220,31 @@ static void check_result(const double A[9], const double w[3], const double V[9]
 /* test_eig3_small: the firmware configuration solves every matrix by Jacobi. */
 #define closed_form_accepted(A) 0
 #else
-/* Replays the solver's normalisation and reports whether the closed form was accepted. */
+/* Replays the solver's normalisation and reports whether the closed form was accepted. On
+ * x86-64 the solver's closed form is the SSE2 one (eig3_closed_lanes): it must return the
+ * scalar closed form's verdict, eigenvalues and eigenvectors bit for bit, and the solver's
+ * lanes entry (eig3_sym_lanes) the results of its scalar definition (eig3_sym_general). */
 static int closed_form_accepted(const double A[9])
 {
     double a[6] = {A[0], A[1], A[2], A[4], A[5], A[8]}, m, m2, unit, lam[3], X[9];
-    int k1, k2;
+    int k1, k2, ok;
     if (eig3_normalise(a, &k1, &m, &m2, &k2, &unit) < 2)
         return 1;
-    return eig3_closed(a, unit, lam, X);
+    ok = eig3_closed(a, unit, lam, X);
+#if EIG3_LANES
+    {
+        double in[9], w[3], V[9], ws[3], Vs[9], lams[3], Xs[9];
+        assert_int_equal(eig3_closed_scalar(a, unit, lams, Xs), ok);
+        assert_memory_equal(lam, lams, sizeof lam);
+        assert_memory_equal(X, Xs, sizeof X);
+        memcpy(in, A, sizeof in);
+        in[3] = in[6] = in[7] = NAN;
+        assert_int_equal(eigcal_eig3_sym(in, w, V), eig3_sym_general(in, ws, Vs));
+        assert_memory_equal(w, ws, sizeof w);
+        assert_memory_equal(V, Vs, sizeof V);
+    }
+#endif
+    return ok;
 }
 #endif
 
@@ -646,9 +663,8 @@ static void test_eig3_acceptance_test_rejects_bad(void **state)
     }
 }
 
-/* The blends: the SSE2 pick_gt (on x86-64) and the portable one used elsewhere (armhf,
- * aarch64, Cortex-M) select the same bits for every class of operand: signed zeros,
- * subnormals, infinities, NaN (never greater), equal operands. */
+/* The scalar closed form's blend selects the bits of p > q ? a : b for every class of
+ * operand: signed zeros, subnormals, infinities, NaN (never greater), equal operands. */
 static void test_eig3_picks_agree(void **state)
 {
     static const double v[] = {0.0, -0.0, 1.0, -1.0, 4.9e-324, -4.9e-324, 1e308, -1e308,
@@ -661,9 +677,7 @@ static void test_eig3_picks_agree(void **state)
             for (k = 0; k < n; ++k) {
                 const double a = v[k], b = v[(k + 5) % n];
                 const double x = pick_gt(v[i], v[j], a, b);
-                const double y = pick_gt_portable(v[i], v[j], a, b);
                 const double want = v[i] > v[j] ? a : b;
-                assert_memory_equal(&x, &y, sizeof x);
                 assert_memory_equal(&x, &want, sizeof x);
             }
 }

@@ -137,14 +137,28 @@ static double max_abs6(const double a[6])
     return m03 > m45 ? m03 : m45;
 }
 
+/* Two implementations of the closed form give the same bits: a scalar one (below, any
+ * C99 target) and, on x86-64 (SSE2 is in its baseline), one that does the same IEEE
+ * operations two at a time in the lanes of __m128d (eig3_closed_lanes). An operation on a
+ * lane is the scalar operation, so only the number of instructions differs. EIG3_PORTABLE
+ * forces the scalar one; test_eig3 defines EIG3_BOTH_PATHS to build both and compare them
+ * on every matrix of its families. */
+#if defined(__SSE2__) && !defined(EIG3_PORTABLE)
+#define EIG3_LANES 1
+#else
+#define EIG3_LANES 0
+#endif
+#if !EIG3_LANES || defined(EIG3_BOTH_PATHS)
+#define EIG3_SCALAR 1
+#else
+#define EIG3_SCALAR 0
+#endif
+
+#if EIG3_SCALAR
 /* p > q ? a : b, exactly and without a branch: the choices of eig3_closed are coin tosses on
- * random input, and a mispredicted branch costs more than a blend through a bit mask. On
- * x86-64 the mask comes from an SSE2 comparison and stays in the vector registers (the
- * compiler turns a plain ?: into a branch); elsewhere it goes through the integer bits. Both
- * select the same value, so the results are bit-identical (test_eig3, which defines
- * EIG3_BOTH_PICKS, compares the two on every class of operand). */
-#if !defined(__SSE2__) || defined(EIG3_PORTABLE) || defined(EIG3_BOTH_PICKS)
-static double pick_gt_portable(double p, double q, double a, double b)
+ * random input, and a mispredicted branch costs more than a blend through a bit mask (the
+ * compiler turns a plain ?: into a branch). */
+static double pick_gt(double p, double q, double a, double b)
 {
     const uint64_t m = (uint64_t)0 - (uint64_t)(p > q);
     uint64_t ua, ub;
@@ -155,17 +169,6 @@ static double pick_gt_portable(double p, double q, double a, double b)
     memcpy(&r, &ua, sizeof r);
     return r;
 }
-#endif
-
-#if defined(__SSE2__) && !defined(EIG3_PORTABLE)
-static double pick_gt(double p, double q, double a, double b)
-{
-    const __m128d m = _mm_cmpgt_sd(_mm_set_sd(p), _mm_set_sd(q));
-    return _mm_cvtsd_f64(_mm_or_pd(_mm_and_pd(m, _mm_set_sd(a)),
-                                   _mm_andnot_pd(m, _mm_set_sd(b))));
-}
-#else
-#define pick_gt pick_gt_portable
 #endif
 
 #endif /* !EIGCAL_SMALL */
@@ -272,6 +275,7 @@ EIG3_COLD static void eig3_jacobi(const double b[6], double lam[3], double X[9])
 }
 
 #ifndef EIGCAL_SMALL
+#if EIG3_SCALAR
 /* The acceptance test, on the isolated eigenpair (x, v) alone: ||B v - x v|| against
  * EIG3_RES_TOL in units of unit = 2^k <= max|B| < 2^(k+1), one always-taken branch; probe is
  * a sum of the other intermediates (of the rotation and the basis), so that a NaN or
@@ -294,6 +298,7 @@ static int eig3_accept(const double b[6], double unit, double x, const double v[
     /* 0 probe is 0 for a finite probe and NaN otherwise */
     return r0 * r0 + r1 * r1 + r2 * r2 + 0.0 * probe <= tol * tol;
 }
+#endif /* EIG3_SCALAR */
 
 /* The largest root y of 4 y^3 - 3 y = beta for 0 <= beta <= 1, i.e. cos(acos(beta) / 3),
  * without acos and cos. On this branch y lies in [sqrt(3)/2, 1] and f'(y) = 12 y^2 - 3 >= 6,
@@ -315,6 +320,8 @@ static double cubic_root_largest(double beta)
     return y - ((4.0 * y2 - 3.0) * y - beta) / (12.0 * y2 - 3.0);
 }
 
+#if EIG3_SCALAR
+
 /* The closed form of steps 2-5 for B with 2^-12 <= unit <= max|B| < 2 unit, unit a power of
  * two (eig3_normalise). Every step is homogeneous in B and its thresholds are scaled by
  * powers of unit, so for B = unit B' the results are exactly unit times (eigenvalues) or
@@ -330,7 +337,7 @@ static double cubic_root_largest(double beta)
  * beta, the column of adj(C), the rotation's quadrant, the place of the isolated root) are
  * exact blends, not branches: they are coin tosses on random input. Returns the verdict of
  * the acceptance test. */
-static int eig3_closed(const double b[6], double unit, double lam[3], double X[9])
+static int eig3_closed_scalar(const double b[6], double unit, double lam[3], double X[9])
 {
     const double b00 = b[0], b01 = b[1], b02 = b[2], b11 = b[3], b12 = b[4], b22 = b[5];
     const double unit2 = unit * unit;
@@ -458,6 +465,180 @@ static int eig3_closed(const double b[6], double unit, double lam[3], double X[9
     }
 }
 
+#endif /* EIG3_SCALAR */
+
+#if EIG3_LANES
+/* Lane helpers: (a1, b0) etc. name which lanes of which operand land where. */
+#define LO_HI(a, b) _mm_shuffle_pd((a), (b), 2) /* (a0, b1) */
+#define HI_LO(a, b) _mm_shuffle_pd((a), (b), 1) /* (a1, b0) */
+#define SWAP(a) _mm_shuffle_pd((a), (a), 1)     /* (a1, a0) */
+#define SPLAT0(a) _mm_unpacklo_pd((a), (a))     /* (a0, a0) */
+#define SPLAT1(a) _mm_unpackhi_pd((a), (a))     /* (a1, a1) */
+/* m ? a : b lane by lane, m all ones or all zeros in each lane. */
+#define BLEND(m, a, b) _mm_or_pd(_mm_and_pd((m), (a)), _mm_andnot_pd((m), (b)))
+
+/* eig3_closed_scalar in lanes, operation for operation, on B given as X = (b00, b01),
+ * Y = (b11, b02), Z = (b22, b12): every diagonal entry shares its vector with an
+ * off-diagonal one, so that subtracting (x, 0) shifts the diagonal alone (y - 0 = y
+ * exactly) and the adjugate's six entries come out as three vectors
+ * (a00, a01), (a11, a02), (a22, a12). The vectors of the eigenvector step are (c_i, u_i)
+ * (|c|^2 and |U'|^2 together, one square root and one division for both) and then
+ * (u_i, g_i) (B U' and B g together). Writes the columns of X, puts the isolated root in
+ * *x and the other two, ascending, in *l12, and *neg = beta < 0 (the root's column is
+ * 2 - 2 neg, the pair's neg and neg + 1). Returns the verdict of the acceptance test. */
+static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, double unit, double V[9],
+                             double *x_out, __m128d *l12, int *neg_out)
+{
+    const __m128d zero = _mm_setzero_pd(), sign0 = _mm_set_sd(-0.0), one = _mm_set1_pd(1.0);
+    const __m128d lo = _mm_castsi128_pd(_mm_set_epi32(0, 0, -1, -1)); /* lane 0 all ones */
+    const __m128d b00 = SPLAT0(X), b01 = SPLAT1(X), b11 = SPLAT0(Y), b02 = SPLAT1(Y);
+    const __m128d b22 = SPLAT0(Z), b12 = SPLAT1(Z);
+    const double unit2 = unit * unit;
+    __m128d q, t12, p, ip2, beta, x, xm, Xd, Yd, Zd, P1, P2, P3, H23, k1, k2, kpos, C01, C2;
+    __m128d U01, U2, CU0, CU1, CU2, nn, S, inv, T0, T1, T2, G01, G2, UG0, UG1, UG2;
+    __m128d H0, H1, H2, dd, ebd, is, iss, E, DM, eb, r, ad, rad, qq, in, BS, md, CS, CW, NW;
+    __m128d su, s, L, R01, R2, sum, probe;
+    double det;
+    int i, neg, ok;
+
+    /* p^2 = ((b00^2 + b11^2) + b22^2 + 2 ((b01^2 + b02^2) + b12^2)) / 6 */
+    q = _mm_add_pd(_mm_add_pd(_mm_mul_pd(X, X), _mm_mul_pd(Y, Y)), _mm_mul_pd(Z, Z));
+    q = _mm_mul_sd(_mm_add_sd(q, _mm_mul_sd(_mm_set_sd(2.0), SPLAT1(q))),
+                   _mm_set_sd(1.0 / 6.0));
+    p = _mm_sqrt_sd(q, q);
+    ip2 = _mm_div_sd(one, q);
+    /* det = (b00 t0 - b01 t1) + b02 t2, (t1, t2) = (b01 b22 - b12 b02, b01 b12 - b11 b02) */
+    t12 = _mm_sub_pd(_mm_mul_pd(b01, Z), _mm_mul_pd(HI_LO(Z, Y), b02));
+    {
+        const __m128d t0 = _mm_sub_sd(_mm_mul_sd(Y, Z), _mm_mul_sd(b12, b12));
+        const __m128d bt = _mm_mul_pd(_mm_unpackhi_pd(X, Y), t12); /* (b01 t1, b02 t2) */
+        det = _mm_cvtsd_f64(_mm_add_sd(_mm_sub_sd(_mm_mul_sd(X, t0), bt), SPLAT1(bt)));
+    }
+    beta = _mm_mul_sd(_mm_mul_sd(_mm_set_sd(0.5 * det), _mm_mul_sd(p, ip2)), ip2);
+    {
+        const double ab = fabs(_mm_cvtsd_f64(beta));
+        x = _mm_mul_sd(_mm_mul_sd(_mm_set_sd(2.0), p),
+                       _mm_set_sd(cubic_root_largest(ab < 1.0 ? ab : 1.0)));
+    }
+    neg = _mm_cvtsd_f64(beta) < 0.0;
+    x = BLEND(_mm_cmplt_sd(beta, zero), _mm_xor_pd(x, sign0), x);
+    xm = _mm_and_pd(x, lo); /* (x, 0) */
+
+    /* adj(C), C = B - x I: (a00, a01), (a11, a02), (a22, a12) */
+    Xd = _mm_sub_pd(X, xm); /* (d0, b01) */
+    Yd = _mm_sub_pd(Y, xm); /* (d1, b02) */
+    Zd = _mm_sub_pd(Z, xm); /* (d2, b12) */
+    P1 = _mm_sub_pd(_mm_mul_pd(Yd, Zd), _mm_mul_pd(SWAP(Zd), _mm_unpackhi_pd(Z, X)));
+    P2 = _mm_sub_pd(_mm_mul_pd(Xd, Zd), _mm_mul_pd(SWAP(Yd), b02));
+    P3 = _mm_sub_pd(_mm_mul_pd(Xd, Yd), _mm_mul_pd(SWAP(Xd), _mm_unpackhi_pd(X, Z)));
+    /* k1 = a11 > a00, k2 = a22 > max(a11, a00), kpos = max(a22, a11) > a00 (maxsd is
+     * exactly pick_gt(p, q, p, q)) */
+    k1 = SPLAT0(_mm_cmpgt_sd(P2, P1));
+    k2 = SPLAT0(_mm_cmpgt_sd(P3, _mm_max_sd(P2, P1)));
+    kpos = SPLAT0(_mm_cmpgt_sd(_mm_max_sd(P3, P2), P1));
+    H23 = _mm_unpackhi_pd(P2, P3); /* (a02, a12) */
+    C01 = BLEND(k2, H23, BLEND(k1, HI_LO(P1, P2), P1));  /* (c0, c1) */
+    C2 = BLEND(k2, P3, BLEND(k1, SWAP(H23), H23));       /* (c2, -) */
+    /* U' = kpos ? (0, c2, -c1) : (-c2, 0, c0) */
+    U01 = _mm_and_pd(_mm_xor_pd(SPLAT0(C2), sign0), _mm_xor_pd(kpos, lo));
+    U2 = BLEND(kpos, _mm_xor_pd(SWAP(C01), sign0), C01);
+    CU0 = _mm_unpacklo_pd(C01, U01); /* (c0, u0) */
+    CU1 = _mm_unpackhi_pd(C01, U01); /* (c1, u1) */
+    CU2 = _mm_unpacklo_pd(C2, U2);   /* (c2, u2) */
+    nn = _mm_add_pd(_mm_add_pd(_mm_mul_pd(CU0, CU0), _mm_mul_pd(CU1, CU1)),
+                    _mm_mul_pd(CU2, CU2)); /* (|c|^2, |U'|^2) */
+    inv = _mm_div_pd(one, nn);
+    S = _mm_mul_pd(_mm_sqrt_pd(nn), inv); /* (s, su) */
+    if (!(_mm_cvtsd_f64(nn) >= 0x1p-600 * (unit2 * unit2)))
+        S = _mm_move_sd(S, _mm_set_sd(NAN));
+    /* g = c x U': g_i = c_(i+1) u_(i+2) - c_(i+2) u_(i+1) */
+    T0 = _mm_mul_pd(CU1, SWAP(CU2));
+    T1 = _mm_mul_pd(CU2, SWAP(CU0));
+    T2 = _mm_mul_pd(CU0, SWAP(CU1));
+    G01 = _mm_sub_pd(_mm_unpacklo_pd(T0, T1), _mm_unpackhi_pd(T0, T1)); /* (g0, g1) */
+    G2 = _mm_sub_sd(T2, SPLAT1(T2));                                    /* (g2, -) */
+    UG0 = HI_LO(CU0, G01);           /* (u0, g0) */
+    UG1 = _mm_unpackhi_pd(CU1, G01); /* (u1, g1) */
+    UG2 = HI_LO(CU2, G2);            /* (u2, g2) */
+
+    /* (B U')_i and (B g)_i together; the 2x2 block's entries ea, eb, ec */
+    H0 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(b00, UG0), _mm_mul_pd(b01, UG1)), _mm_mul_pd(b02, UG2));
+    H1 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(b01, UG0), _mm_mul_pd(b11, UG1)), _mm_mul_pd(b12, UG2));
+    H2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(b02, UG0), _mm_mul_pd(b12, UG1)), _mm_mul_pd(b22, UG2));
+    dd = _mm_add_pd(_mm_add_pd(_mm_mul_pd(UG0, H0), _mm_mul_pd(UG1, H1)), _mm_mul_pd(UG2, H2));
+    ebd = _mm_add_sd(_mm_add_sd(_mm_mul_sd(G01, H0), _mm_mul_sd(SPLAT1(G01), H1)),
+                     _mm_mul_sd(G2, H2));
+    s = SPLAT0(S);
+    su = SPLAT1(S);
+    is = _mm_mul_sd(SPLAT1(inv), S); /* inu s */
+    iss = _mm_mul_sd(is, S);         /* inu s s */
+    E = _mm_mul_pd(dd, HI_LO(inv, iss)); /* (ea, ec) */
+    eb = _mm_mul_sd(ebd, is);
+
+    /* One Jacobi rotation (see eig3_closed_scalar): (d, mid) = 0.5 (ec - ea, ea + ec) */
+    DM = _mm_mul_pd(_mm_add_pd(SWAP(E), _mm_xor_pd(E, sign0)), _mm_set1_pd(0.5));
+    r = _mm_add_sd(_mm_mul_sd(DM, DM), _mm_mul_sd(eb, eb));
+    r = _mm_sqrt_sd(r, r);
+    ad = _mm_andnot_pd(sign0, DM);
+    rad = _mm_add_sd(r, ad);
+    qq = _mm_mul_sd(_mm_mul_sd(_mm_set_sd(2.0), r), rad);
+    in = _mm_mul_sd(_mm_sqrt_sd(qq, qq), _mm_div_sd(one, qq));
+    BS = _mm_mul_pd(_mm_unpacklo_pd(rad, eb), SPLAT0(in)); /* (big, sn) */
+    md = SPLAT0(_mm_cmpgt_sd(zero, DM));
+    CS = BLEND(md, SWAP(BS), BS); /* (cs, sn) */
+    if (!(_mm_cvtsd_f64(r) > 1e-150 * unit)) {
+        CS = _mm_set_sd(1.0);
+        r = zero;
+    }
+    CW = _mm_mul_pd(CS, s);            /* (cw, sw) */
+    NW = _mm_xor_pd(SWAP(CW), sign0);  /* (-sw, cw) */
+    L = _mm_add_pd(SPLAT1(DM), _mm_xor_pd(SPLAT0(r), sign0)); /* (mid - r, mid + r) */
+
+    /* The acceptance test on (x, v), v = c s (eig3_accept): (r0, r1) and r2 of B v - x v */
+    {
+        const __m128d v01 = _mm_mul_pd(C01, s), v2 = SPLAT0(_mm_mul_sd(C2, s));
+        const __m128d v0 = SPLAT0(v01), v1 = SPLAT1(v01), w02 = _mm_unpackhi_pd(Yd, Zd);
+        const __m128d tol = _mm_set_sd(EIG3_RES_TOL * unit);
+        R01 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(Xd, v0), _mm_mul_pd(HI_LO(Xd, Yd), v1)),
+                         _mm_mul_pd(w02, v2));
+        R2 = _mm_mul_pd(w02, v01);
+        R2 = _mm_add_sd(_mm_add_sd(R2, SPLAT1(R2)), _mm_mul_sd(Zd, v2));
+        R01 = _mm_mul_pd(R01, R01);
+        sum = _mm_add_sd(_mm_add_sd(R01, SPLAT1(R01)), _mm_mul_sd(R2, R2));
+        probe = _mm_add_sd(_mm_add_sd(_mm_add_sd(SPLAT1(L), CS), SPLAT1(CS)), su);
+        sum = _mm_add_sd(sum, _mm_mul_sd(zero, probe));
+        ok = _mm_cvtsd_f64(sum) <= _mm_cvtsd_f64(_mm_mul_sd(tol, tol));
+        for (i = 0; i < 3; ++i)
+            V[3 * i + 2 - 2 * neg] = _mm_cvtsd_f64(i == 0 ? v01 : i == 1 ? v1 : v2);
+    }
+    /* The pair's columns: (x1, x2)_i = (cs, sn) ui + (-sw, cw) gi, (ui, gi) = (u_i, g_i) su */
+    for (i = 0; i < 3; ++i) {
+        const __m128d ug = _mm_mul_pd(i == 0 ? UG0 : i == 1 ? UG1 : UG2, su);
+        _mm_storeu_pd(V + 3 * i + neg,
+                      _mm_add_pd(_mm_mul_pd(CS, SPLAT0(ug)), _mm_mul_pd(NW, SPLAT1(ug))));
+    }
+    *x_out = _mm_cvtsd_f64(x);
+    *l12 = L;
+    *neg_out = neg;
+    return ok;
+}
+
+/* eig3_closed_scalar's interface and results, by eig3_closed_lanes. */
+static int eig3_closed(const double b[6], double unit, double lam[3], double X[9])
+{
+    __m128d l12;
+    double x;
+    int neg;
+    const int ok = eig3_closed_lanes(_mm_loadu_pd(b), SWAP(_mm_loadu_pd(b + 2)),
+                                     SWAP(_mm_loadu_pd(b + 4)), unit, X, &x, &l12, &neg);
+    lam[2 - 2 * neg] = x;
+    _mm_storeu_pd(lam + neg, l12);
+    return ok;
+}
+#else
+#define eig3_closed eig3_closed_scalar
+#endif
+
 static void set_identity(double V[9])
 {
     memset(V, 0, 9 * sizeof V[0]);
@@ -531,7 +712,11 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2, 
     return 2;
 }
 
-int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
+/* The whole solver for any finite A (the definition of its results). */
+#if EIG3_LANES
+EIG3_COLD
+#endif
+static int eig3_sym_general(const double A[9], double w[3], double V[9])
 {
     double a[6], m = 0.0, m2 = 0.0, unit = 1.0, lam[3];
     int k1 = 0, k2 = 0, kind;
@@ -571,6 +756,64 @@ int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
         return EIGCAL_ENONFINITE;
     }
     return EIGCAL_OK;
+}
+
+#if EIG3_LANES
+/* eig3_sym_general's common case in lanes: every entry finite, 2^-300 <= max|A| <= 2^300
+ * (A is not scaled, k1 = 0), 2^-12 <= max|B| < 2^33 (B is not scaled, k2 = 0) and the closed
+ * form accepted; then w = m + (m2 + lam), which is (m + (m2 + lam 2^k2)) 2^k1 there, and the
+ * results are eig3_sym_general's, bit for bit. Returns 0, having written at most V, when A
+ * is not such a case. A is held as X = (a00, a01), Y = (a11, a02), Z = (a22, a12), as
+ * eig3_closed_lanes takes it, and the shifts by (m, 0) leave the off-diagonal entries. */
+static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
+{
+    const __m128d sign = _mm_set1_pd(-0.0), lim = _mm_set1_pd(0x1p300);
+    const __m128d lo = _mm_castsi128_pd(_mm_set_epi32(0, 0, -1, -1));
+    const __m128d third = _mm_set_sd(1.0 / 3.0);
+    __m128d X = _mm_loadu_pd(A);
+    __m128d Y = _mm_loadh_pd(_mm_load_sd(A + 4), A + 2);
+    __m128d Z = _mm_loadh_pd(_mm_load_sd(A + 8), A + 5);
+    __m128d ax = _mm_andnot_pd(sign, X), ay = _mm_andnot_pd(sign, Y), az = _mm_andnot_pd(sign, Z);
+    __m128d mx, m, m2, l12;
+    double unit, x;
+    int neg;
+    /* every |entry| <= 2^300, false for NaN and infinities */
+    if (_mm_movemask_pd(_mm_and_pd(_mm_and_pd(_mm_cmple_pd(ax, lim), _mm_cmple_pd(ay, lim)),
+                                   _mm_cmple_pd(az, lim))) != 3)
+        return 0;
+    mx = _mm_max_pd(_mm_max_pd(ax, ay), az);
+    if (!(_mm_cvtsd_f64(_mm_max_sd(mx, SPLAT1(mx))) >= 0x1p-300))
+        return 0;
+    m = _mm_and_pd(_mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third), lo);
+    X = _mm_sub_pd(X, m);
+    Y = _mm_sub_pd(Y, m);
+    Z = _mm_sub_pd(Z, m);
+    m2 = _mm_and_pd(_mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third), lo);
+    X = _mm_sub_pd(X, m2);
+    Y = _mm_sub_pd(Y, m2);
+    Z = _mm_sub_pd(Z, m2);
+    mx = _mm_max_pd(_mm_max_pd(_mm_andnot_pd(sign, X), _mm_andnot_pd(sign, Y)),
+                    _mm_andnot_pd(sign, Z));
+    /* unit = 2^e <= max|B| < 2^(e+1) from the exponent bits (0 for B = 0) */
+    unit = _mm_cvtsd_f64(_mm_and_pd(_mm_max_sd(mx, SPLAT1(mx)),
+                                    _mm_castsi128_pd(_mm_set_epi32(0, 0, 0x7ff00000, 0))));
+    if (!(unit >= 0x1p-12 && unit <= 0x1p32))
+        return 0;
+    if (!eig3_closed_lanes(X, Y, Z, unit, V, &x, &l12, &neg))
+        return 0;
+    _mm_storeu_pd(w + neg, _mm_add_pd(SPLAT0(m), _mm_add_pd(SPLAT0(m2), l12)));
+    w[2 - 2 * neg] = _mm_cvtsd_f64(m) + (_mm_cvtsd_f64(m2) + x);
+    return 1;
+}
+#endif
+
+int eigcal_eig3_sym(const double A[9], double w[3], double V[9])
+{
+#if EIG3_LANES
+    if (eig3_sym_lanes(A, w, V))
+        return EIGCAL_OK;
+#endif
+    return eig3_sym_general(A, w, V);
 }
 
 #else /* EIGCAL_SMALL */
