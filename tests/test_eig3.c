@@ -235,8 +235,10 @@ static int closed_form_accepted(const double A[9])
     {
         double in[9], w[3], V[9], ws[3], Vs[9], lams[3], Xs[9];
         assert_int_equal(eig3_closed_scalar(a, unit, lams, Xs), ok);
-        assert_memory_equal(lam, lams, sizeof lam);
-        assert_memory_equal(X, Xs, sizeof X);
+        if (ok) { /* a rejected result is discarded (its NaNs may differ in sign) */
+            assert_memory_equal(lam, lams, sizeof lam);
+            assert_memory_equal(X, Xs, sizeof X);
+        }
         memcpy(in, A, sizeof in);
         in[3] = in[6] = in[7] = NAN;
         assert_int_equal(eigcal_eig3_sym(in, w, V), eig3_sym_general(in, ws, Vs));

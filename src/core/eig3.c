@@ -490,13 +490,14 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, double unit, doubl
                              double *x_out, __m128d *l12, int *neg_out)
 {
     const __m128d zero = _mm_setzero_pd(), sign0 = _mm_set_sd(-0.0), one = _mm_set1_pd(1.0);
+    const __m128d signs = _mm_set1_pd(-0.0), half = _mm_set1_pd(0.5), two = _mm_set1_pd(2.0);
     const __m128d lo = _mm_castsi128_pd(_mm_set_epi32(0, 0, -1, -1)); /* lane 0 all ones */
     const __m128d b00 = SPLAT0(X), b01 = SPLAT1(X), b11 = SPLAT0(Y), b02 = SPLAT1(Y);
     const __m128d b22 = SPLAT0(Z), b12 = SPLAT1(Z);
     const double unit2 = unit * unit;
-    __m128d q, t12, p, ip2, beta, x, xm, Xd, Yd, Zd, P1, P2, P3, H23, k1, k2, kpos, C01, C2;
+    __m128d q, t12, p, ip2, beta, x, Xd, Yd, Zd, P1, P2, P3, H23, k1, k2, kpos, C01, C2;
     __m128d U01, U2, CU0, CU1, CU2, nn, S, inv, T0, T1, T2, G01, G2, UG0, UG1, UG2;
-    __m128d H0, H1, H2, dd, ebd, is, iss, E, DM, eb, r, ad, rad, qq, in, BS, md, CS, CW, NW;
+    __m128d H0, H1, H2, dd, ebd, is, iss, ea, eb, ec, d, mid, r, rad, qq, in, md, CS, NW;
     __m128d su, s, L, R01, R2, sum, probe;
     double det;
     int i, neg, ok;
@@ -516,18 +517,19 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, double unit, doubl
     }
     beta = _mm_mul_sd(_mm_mul_sd(_mm_set_sd(0.5 * det), _mm_mul_sd(p, ip2)), ip2);
     {
+        /* x = (2 p) y, negated for beta < 0: the sign goes on 2 p ((-a) b = -(a b)), off
+         * the chain through the cubic */
         const double ab = fabs(_mm_cvtsd_f64(beta));
-        x = _mm_mul_sd(_mm_mul_sd(_mm_set_sd(2.0), p),
-                       _mm_set_sd(cubic_root_largest(ab < 1.0 ? ab : 1.0)));
+        const __m128d p2s = _mm_xor_pd(_mm_mul_sd(_mm_set_sd(2.0), p),
+                                       _mm_and_pd(_mm_cmplt_sd(beta, zero), sign0));
+        x = _mm_mul_sd(p2s, _mm_set_sd(cubic_root_largest(ab < 1.0 ? ab : 1.0)));
     }
     neg = _mm_cvtsd_f64(beta) < 0.0;
-    x = BLEND(_mm_cmplt_sd(beta, zero), _mm_xor_pd(x, sign0), x);
-    xm = _mm_and_pd(x, lo); /* (x, 0) */
 
     /* adj(C), C = B - x I: (a00, a01), (a11, a02), (a22, a12) */
-    Xd = _mm_sub_pd(X, xm); /* (d0, b01) */
-    Yd = _mm_sub_pd(Y, xm); /* (d1, b02) */
-    Zd = _mm_sub_pd(Z, xm); /* (d2, b12) */
+    Xd = _mm_sub_sd(X, x); /* (d0, b01) */
+    Yd = _mm_sub_sd(Y, x); /* (d1, b02) */
+    Zd = _mm_sub_sd(Z, x); /* (d2, b12) */
     P1 = _mm_sub_pd(_mm_mul_pd(Yd, Zd), _mm_mul_pd(SWAP(Zd), _mm_unpackhi_pd(Z, X)));
     P2 = _mm_sub_pd(_mm_mul_pd(Xd, Zd), _mm_mul_pd(SWAP(Yd), b02));
     P3 = _mm_sub_pd(_mm_mul_pd(Xd, Yd), _mm_mul_pd(SWAP(Xd), _mm_unpackhi_pd(X, Z)));
@@ -570,29 +572,33 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, double unit, doubl
                      _mm_mul_sd(G2, H2));
     s = SPLAT0(S);
     su = SPLAT1(S);
-    is = _mm_mul_sd(SPLAT1(inv), S); /* inu s */
-    iss = _mm_mul_sd(is, S);         /* inu s s */
-    E = _mm_mul_pd(dd, HI_LO(inv, iss)); /* (ea, ec) */
-    eb = _mm_mul_sd(ebd, is);
+    is = _mm_mul_pd(SPLAT1(inv), s); /* inu s */
+    iss = _mm_mul_pd(is, s);         /* inu s s */
+    ea = _mm_mul_pd(SPLAT0(dd), SPLAT1(inv));
+    ec = _mm_mul_pd(SPLAT1(dd), iss);
+    eb = _mm_mul_pd(SPLAT0(ebd), is);
 
-    /* One Jacobi rotation (see eig3_closed_scalar): (d, mid) = 0.5 (ec - ea, ea + ec) */
-    DM = _mm_mul_pd(_mm_add_pd(SWAP(E), _mm_xor_pd(E, sign0)), _mm_set1_pd(0.5));
-    r = _mm_add_sd(_mm_mul_sd(DM, DM), _mm_mul_sd(eb, eb));
-    r = _mm_sqrt_sd(r, r);
-    ad = _mm_andnot_pd(sign0, DM);
-    rad = _mm_add_sd(r, ad);
-    qq = _mm_mul_sd(_mm_mul_sd(_mm_set_sd(2.0), r), rad);
-    in = _mm_mul_sd(_mm_sqrt_sd(qq, qq), _mm_div_sd(one, qq));
-    BS = _mm_mul_pd(_mm_unpacklo_pd(rad, eb), SPLAT0(in)); /* (big, sn) */
-    md = SPLAT0(_mm_cmpgt_sd(zero, DM));
-    CS = BLEND(md, SWAP(BS), BS); /* (cs, sn) */
+    /* One Jacobi rotation (see eig3_closed_scalar), from here on in both lanes (no shuffles
+     * on the chain): d = 0.5 (ec - ea), mid = 0.5 (ea + ec), r, |d| + r and the rotation's
+     * vector before its scaling by 1/sqrt(q), (|d| + r, eb) or, for d < 0, (eb, |d| + r). */
+    d = _mm_mul_pd(_mm_sub_pd(ec, ea), half);
+    mid = _mm_mul_pd(_mm_add_pd(ea, ec), half);
+    r = _mm_add_pd(_mm_mul_pd(d, d), _mm_mul_pd(eb, eb));
+    r = _mm_sqrt_pd(r);
+    rad = _mm_add_pd(r, _mm_andnot_pd(signs, d));
+    qq = _mm_mul_pd(_mm_mul_pd(two, r), rad);
+    md = _mm_cmpgt_pd(zero, d);
+    CS = BLEND(md, _mm_unpacklo_pd(eb, rad), _mm_unpacklo_pd(rad, eb));
+    NW = _mm_xor_pd(SWAP(CS), sign0);
+    in = _mm_mul_pd(_mm_sqrt_pd(qq), _mm_div_pd(one, qq));
+    CS = _mm_mul_pd(CS, in);                  /* (cs, sn) */
+    NW = _mm_mul_pd(_mm_mul_pd(NW, in), s);   /* (-sn, cs) s = (-sw, cw) */
     if (!(_mm_cvtsd_f64(r) > 1e-150 * unit)) {
         CS = _mm_set_sd(1.0);
+        NW = _mm_xor_pd(SWAP(_mm_mul_pd(CS, s)), sign0);
         r = zero;
     }
-    CW = _mm_mul_pd(CS, s);            /* (cw, sw) */
-    NW = _mm_xor_pd(SWAP(CW), sign0);  /* (-sw, cw) */
-    L = _mm_add_pd(SPLAT1(DM), _mm_xor_pd(SPLAT0(r), sign0)); /* (mid - r, mid + r) */
+    L = _mm_add_pd(mid, _mm_xor_pd(r, sign0)); /* (mid - r, mid + r) */
 
     /* The acceptance test on (x, v), v = c s (eig3_accept): (r0, r1) and r2 of B v - x v */
     {
@@ -764,11 +770,10 @@ static int eig3_sym_general(const double A[9], double w[3], double V[9])
  * form accepted; then w = m + (m2 + lam), which is (m + (m2 + lam 2^k2)) 2^k1 there, and the
  * results are eig3_sym_general's, bit for bit. Returns 0, having written at most V, when A
  * is not such a case. A is held as X = (a00, a01), Y = (a11, a02), Z = (a22, a12), as
- * eig3_closed_lanes takes it, and the shifts by (m, 0) leave the off-diagonal entries. */
+ * eig3_closed_lanes takes it, and the shifts act on lane 0 alone. */
 static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
 {
     const __m128d sign = _mm_set1_pd(-0.0), lim = _mm_set1_pd(0x1p300);
-    const __m128d lo = _mm_castsi128_pd(_mm_set_epi32(0, 0, -1, -1));
     const __m128d third = _mm_set_sd(1.0 / 3.0);
     __m128d X = _mm_loadu_pd(A);
     __m128d Y = _mm_loadh_pd(_mm_load_sd(A + 4), A + 2);
@@ -784,14 +789,14 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
     mx = _mm_max_pd(_mm_max_pd(ax, ay), az);
     if (!(_mm_cvtsd_f64(_mm_max_sd(mx, SPLAT1(mx))) >= 0x1p-300))
         return 0;
-    m = _mm_and_pd(_mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third), lo);
-    X = _mm_sub_pd(X, m);
-    Y = _mm_sub_pd(Y, m);
-    Z = _mm_sub_pd(Z, m);
-    m2 = _mm_and_pd(_mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third), lo);
-    X = _mm_sub_pd(X, m2);
-    Y = _mm_sub_pd(Y, m2);
-    Z = _mm_sub_pd(Z, m2);
+    m = _mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third);
+    X = _mm_sub_sd(X, m);
+    Y = _mm_sub_sd(Y, m);
+    Z = _mm_sub_sd(Z, m);
+    m2 = _mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third);
+    X = _mm_sub_sd(X, m2);
+    Y = _mm_sub_sd(Y, m2);
+    Z = _mm_sub_sd(Z, m2);
     mx = _mm_max_pd(_mm_max_pd(_mm_andnot_pd(sign, X), _mm_andnot_pd(sign, Y)),
                     _mm_andnot_pd(sign, Z));
     /* unit = 2^e <= max|B| < 2^(e+1) from the exponent bits (0 for B = 0) */
