@@ -477,17 +477,27 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
 /* m ? a : b lane by lane, m all ones or all zeros in each lane. */
 #define BLEND(m, a, b) _mm_or_pd(_mm_and_pd((m), (a)), _mm_andnot_pd((m), (b)))
 
+/* 2 ((b01^2 + b02^2) + b12^2) in lane 0, from the off-diagonal lanes of X, Y, Z (below):
+ * passed to eig3_closed_lanes apart, since it does not depend on the shifts of the
+ * diagonal. */
+static __m128d off_squares2(__m128d X, __m128d Y, __m128d Z)
+{
+    const __m128d q = _mm_add_pd(_mm_add_pd(_mm_mul_pd(X, X), _mm_mul_pd(Y, Y)),
+                                 _mm_mul_pd(Z, Z));
+    return _mm_mul_sd(_mm_set_sd(2.0), SPLAT1(q));
+}
+
 /* eig3_closed_scalar in lanes, operation for operation, on B given as X = (b00, b01),
  * Y = (b11, b02), Z = (b22, b12): every diagonal entry shares its vector with an
- * off-diagonal one, so that subtracting (x, 0) shifts the diagonal alone (y - 0 = y
- * exactly) and the adjugate's six entries come out as three vectors
- * (a00, a01), (a11, a02), (a22, a12). The vectors of the eigenvector step are (c_i, u_i)
- * (|c|^2 and |U'|^2 together, one square root and one division for both) and then
- * (u_i, g_i) (B U' and B g together). Writes the columns of X, puts the isolated root in
- * *x and the other two, ascending, in *l12, and *neg = beta < 0 (the root's column is
+ * off-diagonal one, so that subtracting x from lane 0 (subsd) shifts the diagonal alone and
+ * the adjugate's six entries come out as three vectors (a00, a01), (a11, a02), (a22, a12).
+ * The vectors of the eigenvector step are (c_i, u_i) (|c|^2 and |U'|^2 together, one
+ * square root and one division for both) and then (u_i, g_i) (B U' and B g together).
+ * off2 is off_squares2(X, Y, Z). Writes the columns of V, puts the isolated root in *x_out
+ * and the other two, ascending, in *l12, and *neg_out = beta < 0 (the root's column is
  * 2 - 2 neg, the pair's neg and neg + 1). Returns the verdict of the acceptance test. */
-static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, double unit, double V[9],
-                             double *x_out, __m128d *l12, int *neg_out)
+static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, double unit,
+                             double V[9], double *x_out, __m128d *l12, int *neg_out)
 {
     const __m128d zero = _mm_setzero_pd(), sign0 = _mm_set_sd(-0.0), one = _mm_set1_pd(1.0);
     const __m128d signs = _mm_set1_pd(-0.0), half = _mm_set1_pd(0.5), two = _mm_set1_pd(2.0);
@@ -502,10 +512,9 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, double unit, doubl
     double det;
     int i, neg, ok;
 
-    /* p^2 = ((b00^2 + b11^2) + b22^2 + 2 ((b01^2 + b02^2) + b12^2)) / 6 */
-    q = _mm_add_pd(_mm_add_pd(_mm_mul_pd(X, X), _mm_mul_pd(Y, Y)), _mm_mul_pd(Z, Z));
-    q = _mm_mul_sd(_mm_add_sd(q, _mm_mul_sd(_mm_set_sd(2.0), SPLAT1(q))),
-                   _mm_set_sd(1.0 / 6.0));
+    /* p^2 = ((b00^2 + b11^2) + b22^2 + off2) / 6 */
+    q = _mm_add_sd(_mm_add_sd(_mm_mul_sd(X, X), _mm_mul_sd(Y, Y)), _mm_mul_sd(Z, Z));
+    q = _mm_mul_sd(_mm_add_sd(q, off2), _mm_set_sd(1.0 / 6.0));
     p = _mm_sqrt_sd(q, q);
     ip2 = _mm_div_sd(one, q);
     /* det = (b00 t0 - b01 t1) + b02 t2, (t1, t2) = (b01 b22 - b12 b02, b01 b12 - b11 b02) */
@@ -635,8 +644,10 @@ static int eig3_closed(const double b[6], double unit, double lam[3], double X[9
     __m128d l12;
     double x;
     int neg;
-    const int ok = eig3_closed_lanes(_mm_loadu_pd(b), SWAP(_mm_loadu_pd(b + 2)),
-                                     SWAP(_mm_loadu_pd(b + 4)), unit, X, &x, &l12, &neg);
+    const __m128d Xb = _mm_loadu_pd(b), Yb = SWAP(_mm_loadu_pd(b + 2));
+    const __m128d Zb = SWAP(_mm_loadu_pd(b + 4));
+    const int ok = eig3_closed_lanes(Xb, Yb, Zb, off_squares2(Xb, Yb, Zb), unit, X, &x, &l12,
+                                     &neg);
     lam[2 - 2 * neg] = x;
     _mm_storeu_pd(lam + neg, l12);
     return ok;
@@ -779,7 +790,7 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
     __m128d Y = _mm_loadh_pd(_mm_load_sd(A + 4), A + 2);
     __m128d Z = _mm_loadh_pd(_mm_load_sd(A + 8), A + 5);
     __m128d ax = _mm_andnot_pd(sign, X), ay = _mm_andnot_pd(sign, Y), az = _mm_andnot_pd(sign, Z);
-    __m128d mx, m, m2, l12;
+    __m128d mx, m, m2, off2, l12;
     double unit, x;
     int neg;
     /* every |entry| <= 2^300, false for NaN and infinities */
@@ -789,6 +800,7 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
     mx = _mm_max_pd(_mm_max_pd(ax, ay), az);
     if (!(_mm_cvtsd_f64(_mm_max_sd(mx, SPLAT1(mx))) >= 0x1p-300))
         return 0;
+    off2 = off_squares2(X, Y, Z); /* from the loads, in parallel with the shifts */
     m = _mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third);
     X = _mm_sub_sd(X, m);
     Y = _mm_sub_sd(Y, m);
@@ -804,7 +816,7 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
                                     _mm_castsi128_pd(_mm_set_epi32(0, 0, 0x7ff00000, 0))));
     if (!(unit >= 0x1p-12 && unit <= 0x1p32))
         return 0;
-    if (!eig3_closed_lanes(X, Y, Z, unit, V, &x, &l12, &neg))
+    if (!eig3_closed_lanes(X, Y, Z, off2, unit, V, &x, &l12, &neg))
         return 0;
     _mm_storeu_pd(w + neg, _mm_add_pd(SPLAT0(m), _mm_add_pd(SPLAT0(m2), l12)));
     w[2 - 2 * neg] = _mm_cvtsd_f64(m) + (_mm_cvtsd_f64(m2) + x);
