@@ -489,12 +489,12 @@ static __m128d off_squares2(__m128d X, __m128d Y, __m128d Z)
 
 /* eig3_closed_scalar in lanes, operation for operation, on B given as X = (b00, b01),
  * Y = (b11, b02), Z = (b22, b12): every diagonal entry shares its vector with an
- * off-diagonal one, so that subtracting x from lane 0 (subsd) shifts the diagonal alone and
- * the adjugate's six entries come out as three vectors (a00, a01), (a11, a02), (a22, a12).
- * The vectors of the eigenvector step are (c_i, u_i) (|c|^2 and |U'|^2 together, one
- * square root and one division for both) and then (u_i, g_i) (B U' and B g together).
- * off2 is off_squares2(X, Y, Z). Writes the columns of V, puts the isolated root in *x_out
- * and the other two, ascending, in *l12, and *neg_out = beta < 0 (the root's column is
+ * off-diagonal one, so that subtracting (x, 0) shifts the diagonal alone (y - 0 = y
+ * exactly) and the adjugate's six entries come out as three vectors
+ * (a00, a01), (a11, a02), (a22, a12). The vectors of the eigenvector step are (c_i, u_i)
+ * (|c|^2 and |U'|^2 together, one square root and one division for both) and then
+ * (u_i, g_i) (B U' and B g together). Writes the columns of X, puts the isolated root in
+ * *x and the other two, ascending, in *l12, and *neg = beta < 0 (the root's column is
  * 2 - 2 neg, the pair's neg and neg + 1). Returns the verdict of the acceptance test. */
 static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, double unit,
                              double V[9], double *x_out, __m128d *l12, int *neg_out)
@@ -543,10 +543,11 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, doub
     P2 = _mm_sub_pd(_mm_mul_pd(Xd, Zd), _mm_mul_pd(SWAP(Yd), b02));
     P3 = _mm_sub_pd(_mm_mul_pd(Xd, Yd), _mm_mul_pd(SWAP(Xd), _mm_unpackhi_pd(X, Z)));
     /* k1 = a11 > a00, k2 = a22 > max(a11, a00), kpos = max(a22, a11) > a00 (maxsd is
-     * exactly pick_gt(p, q, p, q)) */
-    k1 = SPLAT0(_mm_cmpgt_sd(P2, P1));
-    k2 = SPLAT0(_mm_cmpgt_sd(P3, _mm_max_sd(P2, P1)));
-    kpos = SPLAT0(_mm_cmpgt_sd(_mm_max_sd(P3, P2), P1));
+     * exactly pick_gt(p, q, p, q); cmpltsd with swapped operands, since GCC emulates
+     * cmpgtsd by cmpltsd and a shuffle) */
+    k1 = SPLAT0(_mm_cmplt_sd(P1, P2));
+    k2 = SPLAT0(_mm_cmplt_sd(_mm_max_sd(P2, P1), P3));
+    kpos = SPLAT0(_mm_cmplt_sd(P1, _mm_max_sd(P3, P2)));
     H23 = _mm_unpackhi_pd(P2, P3); /* (a02, a12) */
     C01 = BLEND(k2, H23, BLEND(k1, HI_LO(P1, P2), P1));  /* (c0, c1) */
     C2 = BLEND(k2, P3, BLEND(k1, SWAP(H23), H23));       /* (c2, -) */
