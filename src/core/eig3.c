@@ -474,6 +474,14 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
 #define SWAP(a) _mm_shuffle_pd((a), (a), 1)     /* (a1, a0) */
 #define SPLAT0(a) _mm_unpacklo_pd((a), (a))     /* (a0, a0) */
 #define SPLAT1(a) _mm_unpackhi_pd((a), (a))     /* (a1, a1) */
+/* An order of issue the compiler keeps: the instruction that uses a after this point is
+ * emitted after the one that computed b (an empty asm: no instruction, no dependence at run
+ * time). */
+#if defined(__GNUC__)
+#define EIG3_AFTER(a, b) __asm__("" : "+x"(a) : "x"(b))
+#else
+#define EIG3_AFTER(a, b) ((void)0)
+#endif
 /* m ? a : b lane by lane, m all ones or all zeros in each lane. */
 #define BLEND(m, a, b) _mm_or_pd(_mm_and_pd((m), (a)), _mm_andnot_pd((m), (b)))
 
@@ -489,12 +497,12 @@ static __m128d off_squares2(__m128d X, __m128d Y, __m128d Z)
 
 /* eig3_closed_scalar in lanes, operation for operation, on B given as X = (b00, b01),
  * Y = (b11, b02), Z = (b22, b12): every diagonal entry shares its vector with an
- * off-diagonal one, so that subtracting (x, 0) shifts the diagonal alone (y - 0 = y
- * exactly) and the adjugate's six entries come out as three vectors
- * (a00, a01), (a11, a02), (a22, a12). The vectors of the eigenvector step are (c_i, u_i)
- * (|c|^2 and |U'|^2 together, one square root and one division for both) and then
- * (u_i, g_i) (B U' and B g together). Writes the columns of X, puts the isolated root in
- * *x and the other two, ascending, in *l12, and *neg = beta < 0 (the root's column is
+ * off-diagonal one, so that subtracting x from lane 0 (subsd) shifts the diagonal alone and
+ * the adjugate's six entries come out as three vectors (a00, a01), (a11, a02), (a22, a12).
+ * The vectors of the eigenvector step are (c_i, u_i) (|c|^2 and |U'|^2 together, one
+ * square root and one division for both) and then (u_i, g_i) (B U' and B g together).
+ * off2 is off_squares2(X, Y, Z). Writes the columns of V, puts the isolated root in *x_out
+ * and the other two, ascending, in *l12, and *neg_out = beta < 0 (the root's column is
  * 2 - 2 neg, the pair's neg and neg + 1). Returns the verdict of the acceptance test. */
 static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, double unit,
                              double V[9], double *x_out, __m128d *l12, int *neg_out)
@@ -559,8 +567,12 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, doub
     CU2 = _mm_unpacklo_pd(C2, U2);   /* (c2, u2) */
     nn = _mm_add_pd(_mm_add_pd(_mm_mul_pd(CU0, CU0), _mm_mul_pd(CU1, CU1)),
                     _mm_mul_pd(CU2, CU2)); /* (|c|^2, |U'|^2) */
+    /* the square root first: the divider takes the division while the root is under way
+     * (the other order delays the root by the division's occupancy) */
+    S = _mm_sqrt_pd(nn);
+    EIG3_AFTER(nn, S);
     inv = _mm_div_pd(one, nn);
-    S = _mm_mul_pd(_mm_sqrt_pd(nn), inv); /* (s, su) */
+    S = _mm_mul_pd(S, inv); /* (s, su) */
     if (!(_mm_cvtsd_f64(nn) >= 0x1p-600 * (unit2 * unit2)))
         S = _mm_move_sd(S, _mm_set_sd(NAN));
     /* g = c x U': g_i = c_(i+1) u_(i+2) - c_(i+2) u_(i+1) */
