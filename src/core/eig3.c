@@ -482,6 +482,18 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
 #else
 #define EIG3_AFTER(a, b) ((void)0)
 #endif
+/* A double as lane 0 of a vector whose lane 1 is left as it is (the ops that take it use
+ * lane 0 alone): no instruction, where _mm_set_sd must clear lane 1. */
+#if defined(__GNUC__)
+static __m128d lane0(double a)
+{
+    __m128d v;
+    __asm__("" : "=x"(v) : "0"(a));
+    return v;
+}
+#else
+#define lane0 _mm_set_sd
+#endif
 /* m ? a : b lane by lane, m all ones or all zeros in each lane. */
 #define BLEND(m, a, b) _mm_or_pd(_mm_and_pd((m), (a)), _mm_andnot_pd((m), (b)))
 
@@ -539,7 +551,7 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, doub
         const double ab = fabs(_mm_cvtsd_f64(beta));
         const __m128d p2s = _mm_xor_pd(_mm_mul_sd(_mm_set_sd(2.0), p),
                                        _mm_and_pd(_mm_cmplt_sd(beta, zero), sign0));
-        x = _mm_mul_sd(p2s, _mm_set_sd(cubic_root_largest(ab < 1.0 ? ab : 1.0)));
+        x = _mm_mul_sd(p2s, lane0(cubic_root_largest(ab < 1.0 ? ab : 1.0)));
     }
     neg = _mm_cvtsd_f64(beta) < 0.0;
 
