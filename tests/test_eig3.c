@@ -568,6 +568,35 @@ static void test_eig3_nonfinite_input_rejected(void **state)
         }
 }
 
+/* The same over random matrices at several scales, one entry NaN or infinite at a time
+ * (the SSE2 entry does not test for NaN itself: its closed form must reject the result,
+ * which this asserts directly, and the general path report it). */
+static void test_eig3_nonfinite_random_rejected(void **state)
+{
+    static const int up[6] = {0, 1, 2, 4, 5, 8};
+    const double bad[4] = {NAN, -NAN, INFINITY, -INFINITY};
+    struct tu_xoshiro r;
+    double A[9], B[9], w[3], V[9];
+    int n, i, k, j;
+    (void)state;
+    tu_xoshiro_seed(&r, 77u);
+    for (n = 0; n < 3000; ++n) {
+        random_symmetric(&r, A);
+        scale_matrix(A, ldexp(1.0, (int)(tu_xoshiro_next(&r) % 80) - 40));
+        for (i = 0; i < 6; ++i)
+            for (k = 0; k < 4; ++k) {
+                memcpy(B, A, sizeof B);
+                B[up[i]] = bad[k];
+#if !defined(EIGCAL_SMALL) && EIG3_LANES
+                assert_int_equal(eig3_sym_lanes(B, w, V), 0);
+#endif
+                assert_int_equal(eigcal_eig3_sym(B, w, V), EIGCAL_ENONFINITE);
+                for (j = 0; j < 3; ++j) assert_true(isnan(w[j]));
+                for (j = 0; j < 9; ++j) assert_true(isnan(V[j]));
+            }
+    }
+}
+
 /* Eigenvalues beyond DBL_MAX (finite input) are reported as EIGCAL_ENONFINITE, NaN outputs;
  * entries near DBL_MAX with representable eigenvalues still work. */
 static void test_eig3_eigenvalue_overflow_reported(void **state)
@@ -779,6 +808,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_eig3_header_example_values),
         cmocka_unit_test(test_eig3_nonfinite_input_rejected),
+        cmocka_unit_test(test_eig3_nonfinite_random_rejected),
         cmocka_unit_test(test_eig3_eigenvalue_overflow_reported),
         cmocka_unit_test(test_eig3_lower_triangle_ignored),
         cmocka_unit_test(test_eig3_zero_matrix),

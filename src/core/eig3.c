@@ -801,7 +801,7 @@ static int eig3_sym_general(const double A[9], double w[3], double V[9])
 }
 
 #if EIG3_LANES
-/* eig3_sym_general's common case in lanes: every entry finite, 2^-300 <= max|A| <= 2^300
+/* eig3_sym_general's common case in lanes: 2^-300 <= max|A| <= 2^300
  * (A is not scaled, k1 = 0), 2^-12 <= max|B| < 2^33 (B is not scaled, k2 = 0) and the closed
  * form accepted; then w = m + (m2 + lam), which is (m + (m2 + lam 2^k2)) 2^k1 there, and the
  * results are eig3_sym_general's, bit for bit. Returns 0, having written at most V, when A
@@ -809,21 +809,22 @@ static int eig3_sym_general(const double A[9], double w[3], double V[9])
  * eig3_closed_lanes takes it, and the shifts act on lane 0 alone. */
 static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
 {
-    const __m128d sign = _mm_set1_pd(-0.0), lim = _mm_set1_pd(0x1p300);
+    const __m128d sign = _mm_set1_pd(-0.0);
     const __m128d third = _mm_set_sd(1.0 / 3.0);
     __m128d X = _mm_loadu_pd(A);
     __m128d Y = _mm_loadh_pd(_mm_load_sd(A + 4), A + 2);
     __m128d Z = _mm_loadh_pd(_mm_load_sd(A + 8), A + 5);
-    __m128d ax = _mm_andnot_pd(sign, X), ay = _mm_andnot_pd(sign, Y), az = _mm_andnot_pd(sign, Z);
     __m128d mx, m, m2, off2, l12;
-    double unit, x;
+    double amax, unit, x;
     int neg;
-    /* every |entry| <= 2^300, false for NaN and infinities */
-    if (_mm_movemask_pd(_mm_and_pd(_mm_and_pd(_mm_cmple_pd(ax, lim), _mm_cmple_pd(ay, lim)),
-                                   _mm_cmple_pd(az, lim))) != 3)
-        return 0;
-    mx = _mm_max_pd(_mm_max_pd(ax, ay), az);
-    if (!(_mm_cvtsd_f64(_mm_max_sd(mx, SPLAT1(mx))) >= 0x1p-300))
+    /* 2^-300 <= max|A| <= 2^300, false for infinities. maxpd may drop a NaN (it returns
+     * its second operand when either is one), but a NaN anywhere in A makes p^2, p and x
+     * NaN, hence every entry of adj(C), c and |U'|^2, and su in the acceptance test's probe:
+     * the closed form rejects its result and eig3_sym_general reports the NaN. */
+    mx = _mm_max_pd(_mm_max_pd(_mm_andnot_pd(sign, X), _mm_andnot_pd(sign, Y)),
+                    _mm_andnot_pd(sign, Z));
+    amax = _mm_cvtsd_f64(_mm_max_sd(mx, SPLAT1(mx)));
+    if (!(amax >= 0x1p-300 && amax <= 0x1p300))
         return 0;
     off2 = off_squares2(X, Y, Z); /* from the loads, in parallel with the shifts */
     m = _mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third);
