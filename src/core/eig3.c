@@ -754,7 +754,8 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2, 
     return 2;
 }
 
-/* The whole solver for any finite A (the definition of its results). */
+/* The whole solver, for any A: the definition of its results (eig3_sym_lanes gives the same
+ * bits for its common case). */
 #if EIG3_LANES
 EIG3_COLD
 #endif
