@@ -695,7 +695,6 @@ static float kth_smallest(float *a, int n, int k)
 
 #define ROW_MIN_SAMPLES 8   /* plateau pixels a row needs for its own level */
 #define ROW_ENVELOPE 12     /* rows either side a black row looks for white (see below) */
-#define ROW_LIT_MIN 0.1     /* a row whose brightest is below this has no white stripe */
 #define ROW_FIT 12          /* half window of the fit of the row levels, rows (see below) */
 #define ROW_TRIM 0.2        /* fraction trimmed at each end of a row's plateau values */
 #define ROW_CONTRAST_MIN 0.4 /* a frame with rows below this fraction of the contrast is
@@ -817,19 +816,9 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
         envl[y] = 1.0f;
         if (isnan(tmp[y]))
             continue;
-        /* Rows without any white (inside a black stripe parallel to them, wider than the
-         * window at high resolutions: 1280x800 frames had one left out) say nothing about
-         * the light: they neither give the envelope nor are tested (a dark band has rows
-         * of dimmed white around them), and one with no lit row in reach keeps 1. */
         for (int d = -ROW_ENVELOPE; d <= ROW_ENVELOPE; d++)
-            if (y + d >= 0 && y + d < h && !isnan(tmp[y + d]) &&
-                (double)tmp[y + d] >= ROW_LIT_MIN && (double)tmp[y + d] > env)
+            if (y + d >= 0 && y + d < h && !isnan(tmp[y + d]) && (double)tmp[y + d] > env)
                 env = (double)tmp[y + d];
-        if (env < 0.0)
-            continue;
-        envl[y] = (float)env;
-        if ((double)tmp[y] < ROW_LIT_MIN)
-            continue;
         if (env < *cmin) {
             *cmin = env;
             *cmin_row = y;
@@ -838,6 +827,7 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
             *cmax = (double)tmp[y];
             *cmax_row = y;
         }
+        envl[y] = (float)env;
     }
     for (int pass = 0; pass < 2; pass++) {
         float *lv = pass == 0 ? wl : bl;
