@@ -753,6 +753,45 @@ static void test_extract_small_exposure_change_renormalised(void **state)
     eigcal_renderer_free(r);
 }
 
+/* Wide stripes parallel to the rows (a black stripe taller than the envelope's window of
+ * 25 rows, as at 1280x800): the rows inside it have no white, which is no band; every frame
+ * of a clean render passes eigcal_extract_frame_check (before, such rows read as a band
+ * keeping 3% of the contrast, and bench_extract's 1280x800 session lost a frame; the deep
+ * bands of test_extract_refs_rebuild_same_as_build, as dark, are still found). */
+static void test_extract_wide_black_stripe_is_no_band(void **state)
+{
+    (void)state;
+    struct eigcal_model lens;
+    struct eigcal_screen scr[10];
+    struct eigcal_render_options o;
+    struct eigcal_effects fx;
+    char err[256], why[300];
+    struct eigcal_renderer *r = flicker_renderer(&lens, scr, &o, &fx);
+    static const int pos[3] = {0, 2, 4};
+    o.effects = NULL;
+    for (int i = 0; i < 3; i++) {
+        struct position_frames pf;
+        struct eigcal_extract_options eo;
+        struct eigcal_extract_refs *refs = calloc(1, sizeof *refs);
+        assert_non_null(refs);
+        render_position_period(r, &scr[pos[i]], &o, 0.6, &pf);
+        eigcal_extract_options_default(&eo);
+        assert_int_equal(eigcal_extract_refs_build(refs, &pf.white, &pf.black, pf.sp, pf.nangles,
+                                                   &eo, err, sizeof err),
+                         0);
+        for (int k = 0; k < pf.nangles; k++) {
+            int rc = eigcal_extract_frame_check(refs, &pf.stripes[k], why, sizeof why);
+            if (rc != 0)
+                printf("    position %d angle %g: %s\n", pos[i], pf.angles[k], why);
+            assert_int_equal(rc, 0);
+        }
+        eigcal_extract_refs_free(refs);
+        free(refs);
+        free_position(&pf);
+    }
+    eigcal_renderer_free(r);
+}
+
 /* The white at the top of the camera's range: eigcal-synth's default white reads 245 of
  * 255 (below EIGCAL_EXTRACT_WHITE_CEILING), its response curve (strength 1) puts it at 254.
  * With flicker on top, the white stripes no longer show the bands: such frames are spoiled
@@ -1371,6 +1410,7 @@ int main(void)
         cmocka_unit_test(test_extract_flicker_rows_renormalised),
         cmocka_unit_test(test_extract_flicker_unlevelled_rows_left_out),
         cmocka_unit_test(test_extract_white_at_ceiling),
+        cmocka_unit_test(test_extract_wide_black_stripe_is_no_band),
         cmocka_unit_test(test_extract_small_exposure_change_renormalised),
         cmocka_unit_test(test_extract_gamma_estimate_under_flicker),
         cmocka_unit_test(test_extract_bands_verdict),

@@ -203,7 +203,7 @@ static void scan_widths(const float *N, const unsigned char *mask, int w, int h,
 
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
                       double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row,
-                      unsigned char *own);
+                      unsigned char *own, const float *beta_row);
 static void renormalise_rows(float *N, int w, int h, const float *wl, const float *bl);
 
 /* Row levels closer than this to 1 and 0 are left alone: clean frames stay untouched (their
@@ -244,7 +244,7 @@ static double width_imbalance(const unsigned short *ix, int nf, int bw, int bh,
         double dev, cmin, cmax;
         int cmin_row, cmax_row;
         const unsigned char *fm = cmask + (size_t)f * cn;
-        if (row_levels(N, fm, bw, bh, lv, lv + bh, &dev, &cmin, &cmin_row, &cmax, &cmax_row, NULL) >
+        if (row_levels(N, fm, bw, bh, lv, lv + bh, &dev, &cmin, &cmin_row, &cmax, &cmax_row, NULL, NULL) >
                 0 &&
             dev > ROW_DEV_MIN)
             renormalise_rows(N, bw, bh, lv, lv + bh);
@@ -695,6 +695,9 @@ static float kth_smallest(float *a, int n, int k)
 
 #define ROW_MIN_SAMPLES 8   /* plateau pixels a row needs for its own level */
 #define ROW_ENVELOPE 12     /* rows either side a black row looks for white (see below) */
+#define ROW_LIT_MIN 0.1     /* a row whose brightest is below this has no white stripe */
+#define ROW_BETA_MIN 0.005  /* the least black (to the contrast) by which a row in a black
+                               stripe is told from one in a deep band (see row_levels) */
 #define ROW_FIT 12          /* half window of the fit of the row levels, rows (see below) */
 #define ROW_TRIM 0.2        /* fraction trimmed at each end of a row's plateau values */
 #define ROW_CONTRAST_MIN 0.4 /* a frame with rows below this fraction of the contrast is
@@ -781,11 +784,12 @@ static double local_quadratic(const float *lv, const float *c, int h, int y)
 
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
                       double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row,
-                      unsigned char *own)
+                      unsigned char *own, const float *beta_row)
 {
-    /* one block: buf[w] (a row's samples), then tmp, envl and cnt, h each */
-    float *buf = malloc(sizeof *buf * ((size_t)w + 3 * (size_t)h));
+    /* one block: buf[w] (a row's samples), then tmp, envl, cnt and med, h each */
+    float *buf = malloc(sizeof *buf * ((size_t)w + 4 * (size_t)h));
     float *tmp = buf ? buf + w : NULL, *envl = buf ? tmp + h : NULL, *cnt = buf ? envl + h : NULL;
+    float *med = buf ? cnt + h : NULL;
     int rows = 0;
 
     *dev = 0.0;
@@ -809,6 +813,7 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
         if (n < 2 * ROW_MIN_SAMPLES)
             continue;
         tmp[y] = kth_smallest(buf, n, (n * 95) / 100);
+        med[y] = kth_smallest(buf, n, n / 2);
         rows++;
     }
     for (int y = 0; y < h; y++) {
@@ -816,9 +821,27 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
         envl[y] = 1.0f;
         if (isnan(tmp[y]))
             continue;
+        /* A row without any white (inside a black stripe parallel to the rows, taller than
+         * the window at high resolutions: a clean 1280x800 frame was left out as a band
+         * keeping 1% of the contrast) says nothing about the light, but neither does its
+         * brightness tell it from a row in a deep band (test_extract_refs_rebuild_same_as_build:
+         * bands at 3% of the light). The black does: a deep band dims the screen's black
+         * too, which puts N near -beta (beta = black / (white - black) of the references),
+         * where a black stripe lit as the references keeps it near 0. Such a row, with a
+         * black of at least ROW_BETA_MIN to tell by and its median above -beta / 2, is not
+         * tested, nor gives the envelope; one with no other row in reach keeps 1. */
+        int exempt = beta_row != NULL && (double)tmp[y] < ROW_LIT_MIN &&
+                     (double)beta_row[y] >= ROW_BETA_MIN &&
+                     (double)med[y] >= -0.5 * (double)beta_row[y];
         for (int d = -ROW_ENVELOPE; d <= ROW_ENVELOPE; d++)
-            if (y + d >= 0 && y + d < h && !isnan(tmp[y + d]) && (double)tmp[y + d] > env)
+            if (y + d >= 0 && y + d < h && !isnan(tmp[y + d]) &&
+                (!exempt || (double)tmp[y + d] >= ROW_LIT_MIN) && (double)tmp[y + d] > env)
                 env = (double)tmp[y + d];
+        if (env < 0.0)
+            continue;
+        envl[y] = (float)env;
+        if (exempt)
+            continue;
         if (env < *cmin) {
             *cmin = env;
             *cmin_row = y;
@@ -827,7 +850,6 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
             *cmax = (double)tmp[y];
             *cmax_row = y;
         }
-        envl[y] = (float)env;
     }
     for (int pass = 0; pass < 2; pass++) {
         float *lv = pass == 0 ? wl : bl;
@@ -907,7 +929,7 @@ static void renormalise_rows(float *N, int w, int h, const float *wl, const floa
 /* The normalised frame and its row levels; NULL levels when there is no screen. */
 struct normed {
     struct bbox bb;
-    float *N, *wl, *bl;
+    float *N, *wl, *bl, *beta;
     unsigned char *cmask, *own;
     int rows;
     double dev, cmin, cmax;
@@ -921,6 +943,26 @@ static void normed_free(struct normed *nm)
     free(nm->bl);
     free(nm->cmask);
     free(nm->own);
+    free(nm->beta);
+}
+
+/* The references' black to contrast, black / (white - black) in linear light, row by row
+ * over the box bb: the median over the row's mask pixels (cmask, bb's size; row: bb.w
+ * floats of work), 0 for a row without them. */
+static void row_betas(const struct eigcal_extract_refs *refs, struct bbox bb,
+                      const unsigned char *cmask, float *row, float *beta)
+{
+    for (int y = 0; y < bb.h; y++) {
+        size_t r0 = (size_t)(y + bb.y0) * (size_t)refs->width + (size_t)bb.x0;
+        int n = 0;
+        for (int x = 0; x < bb.w; x++) {
+            size_t i = r0 + (size_t)x;
+            float c = refs->white[i] - refs->black[i];
+            if (cmask[(size_t)y * (size_t)bb.w + (size_t)x] && c > 1e-4f)
+                row[n++] = refs->black[i] / c;
+        }
+        beta[y] = n > 0 ? kth_smallest(row, n, n / 2) : 0.0f;
+    }
 }
 
 static int normed_make(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
@@ -936,13 +978,19 @@ static int normed_make(const struct eigcal_extract_refs *refs, const struct eigc
     nm->wl = malloc((size_t)nm->bb.h * sizeof *nm->wl);
     nm->bl = malloc((size_t)nm->bb.h * sizeof *nm->bl);
     nm->own = malloc((size_t)nm->bb.h);
-    if (nm->N == NULL || nm->cmask == NULL || nm->wl == NULL || nm->bl == NULL || nm->own == NULL) {
+    nm->beta = malloc((size_t)nm->bb.h * sizeof *nm->beta);
+    float *row = malloc((size_t)nm->bb.w * sizeof *row);
+    if (nm->N == NULL || nm->cmask == NULL || nm->wl == NULL || nm->bl == NULL || nm->own == NULL ||
+        nm->beta == NULL || row == NULL) {
+        free(row);
         normed_free(nm);
         return -ENOMEM;
     }
     normalise(refs, stripe, nm->bb, nm->N, nm->cmask, norm);
+    row_betas(refs, nm->bb, nm->cmask, row, nm->beta);
+    free(row);
     nm->rows = row_levels(nm->N, nm->cmask, nm->bb.w, nm->bb.h, nm->wl, nm->bl, &nm->dev,
-                          &nm->cmin, &nm->cmin_row, &nm->cmax, &nm->cmax_row, nm->own);
+                          &nm->cmin, &nm->cmin_row, &nm->cmax, &nm->cmax_row, nm->own, nm->beta);
     if (nm->rows < 0) {
         normed_free(nm);
         return -ENOMEM;
