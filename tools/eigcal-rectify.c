@@ -80,29 +80,22 @@ static int out_kind(const char *out)
     return -1;
 }
 
-/* Render every view of in into memory, write them to temporary files beside their outputs,
- * and rename them only when all are written. Returns the exit status (0 or 1, with the
- * message printed). */
-static int render_and_write(const struct eigcal_calib *calib, const struct eigcal_img8 *in,
-                            const struct eigcal_named_view *views, int nviews,
-                            const struct eigcal_view_bounds *bounds, const char *out,
-                            uint8_t fill, size_t max_bytes, int quality)
+/* Whether the input (width x height of the given channels) and the nviews views fit the
+ * memory budget, and no output name is a directory: 1, or 0 with the message printed. */
+static int within_budget(int width, int height, int channels,
+                         const struct eigcal_named_view *views, int nviews, const char *out,
+                         size_t max_bytes)
 {
-    static char paths[EIGCAL_LUT_MAX_VIEWS][PATH_LEN], tmps[EIGCAL_LUT_MAX_VIEWS][PATH_LEN + 16];
-    struct eigcal_img8 imgs[EIGCAL_LUT_MAX_VIEWS];
-    char err[1024];
-    size_t need = in->stride * (size_t)in->height;
-    int i, k, status = 1, ntmp = 0, done = 0;
-    memset(imgs, 0, sizeof imgs);
-    for (i = 0; i < nviews; i++) {
+    char path[PATH_LEN];
+    size_t need = (size_t)width * (size_t)height * (size_t)channels;
+    for (int i = 0; i < nviews; i++) {
         struct stat st;
         const struct eigcal_view *v = &views[i].view;
-        size_t bytes = (size_t)v->width * (size_t)v->height * (size_t)in->channels;
-        eigcal_viewcam_path(out, views[i].name, nviews, paths[i], sizeof paths[i]);
-        if (stat(paths[i], &st) == 0 && S_ISDIR(st.st_mode)) {
-            fprintf(stderr, TOOL ": error: %s is a directory; give another output name\n",
-                    paths[i]);
-            return 1;
+        size_t bytes = (size_t)v->width * (size_t)v->height * (size_t)channels;
+        eigcal_viewcam_path(out, views[i].name, nviews, path, sizeof path);
+        if (stat(path, &st) == 0 && S_ISDIR(st.st_mode)) {
+            fprintf(stderr, TOOL ": error: %s is a directory; give another output name\n", path);
+            return 0;
         }
         need = need > (size_t)-1 - bytes ? (size_t)-1 : need + bytes;
     }
@@ -112,8 +105,26 @@ static int render_and_write(const struct eigcal_calib *calib, const struct eigca
                         "--size, fewer views, or raise --max-bytes\n", nviews,
                 nviews > 1 ? "s" : "", views[0].view.width, views[0].view.height, need,
                 max_bytes);
-        return 1;
+        return 0;
     }
+    return 1;
+}
+
+/* Render every view of in into memory, write them to temporary files beside their outputs,
+ * and rename them only when all are written. Returns the exit status (0 or 1, with the
+ * message printed). */
+static int render_and_write(const struct eigcal_calib *calib, const struct eigcal_img8 *in,
+                            const struct eigcal_named_view *views, int nviews,
+                            const struct eigcal_view_bounds *bounds, const char *out,
+                            uint8_t fill, int quality)
+{
+    static char paths[EIGCAL_LUT_MAX_VIEWS][PATH_LEN], tmps[EIGCAL_LUT_MAX_VIEWS][PATH_LEN + 16];
+    struct eigcal_img8 imgs[EIGCAL_LUT_MAX_VIEWS];
+    char err[1024];
+    int i, k, status = 1, ntmp = 0, done = 0;
+    memset(imgs, 0, sizeof imgs);
+    for (i = 0; i < nviews; i++)
+        eigcal_viewcam_path(out, views[i].name, nviews, paths[i], sizeof paths[i]);
     for (i = 0; i < nviews; i++) {
         struct eigcal_image8 s, d;
         const struct eigcal_view *v = &views[i].view;
@@ -219,7 +230,7 @@ int main(int argc, char **argv)
                         .grey = 0, .quality = -1, .cam = {NULL, -1}};
     char err[1024];
     double covered = 0.0;
-    int nviews, rc, status;
+    int nviews, rc, status, iw, ih, colour;
     struct eigcal_cli cli;
 
     q.req.kind = EIGCAL_VIEW_PERSPECTIVE;
@@ -240,22 +251,26 @@ int main(int argc, char **argv)
         return 1;
     if (q.covered_only && eigcal_cli_covered_theta(TOOL, &calib, q.pos[0], &covered) != 0)
         return 1;
-    if (eigcal_png_read8(q.pos[1], q.grey ? 1 : 0, &in, err, sizeof err) != 0) {
+    /* The input's size and the memory budget from its header, before it is decoded. */
+    if (eigcal_png_size(q.pos[1], &iw, &ih, &colour, err, sizeof err) != 0) {
         fprintf(stderr, TOOL ": error: %s\n", err);
         return 1;
     }
-    if (in.width != calib.width || in.height != calib.height) {
+    if (iw != calib.width || ih != calib.height) {
         fprintf(stderr, TOOL ": error: %s is %dx%d but %s was calibrated for %dx%d; rectify "
                         "images of the calibrated camera at its full resolution\n", q.pos[1],
-                in.width, in.height, q.pos[0], calib.width, calib.height);
-        eigcal_img8_free(&in);
+                iw, ih, q.pos[0], calib.width, calib.height);
         return 1;
     }
-    nviews = eigcal_view_request_build(&q.req, in.width, in.height, views, EIGCAL_LUT_MAX_VIEWS,
-                                       err, sizeof err);
-    if (nviews < 0) {
-        eigcal_img8_free(&in);
+    nviews = eigcal_view_request_build(&q.req, iw, ih, views, EIGCAL_LUT_MAX_VIEWS, err,
+                                       sizeof err);
+    if (nviews < 0)
         return eigcal_cli_usage_error(TOOL, err, NULL);
+    if (!within_budget(iw, ih, q.grey || !colour ? 1 : 3, views, nviews, q.pos[2], q.max_bytes))
+        return 1;
+    if (eigcal_png_read8(q.pos[1], q.grey ? 1 : 0, &in, err, sizeof err) != 0) {
+        fprintf(stderr, TOOL ": error: %s\n", err);
+        return 1;
     }
     rc = eigcal_view_bounds_init(&bounds, &calib.model, in.width, in.height, covered);
     if (rc) {
@@ -271,7 +286,7 @@ int main(int argc, char **argv)
         return 1;
     }
     status = render_and_write(&calib, &in, views, nviews, &bounds, q.pos[2], (uint8_t)q.fill,
-                              q.max_bytes, q.quality < 0 ? EIGCAL_JPEG_DEFAULT_QUALITY : q.quality);
+                              q.quality < 0 ? EIGCAL_JPEG_DEFAULT_QUALITY : q.quality);
     if (status != 0 && q.cam.path) eigcal_viewcam_remove(q.cam.path, views, nviews);
     eigcal_img8_free(&in);
     return status;

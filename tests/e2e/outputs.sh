@@ -138,6 +138,27 @@ expect 2 "$BIN/eigcal-rectify" "$T/calib.json" "$T/in8.png" "$T/v"
 expect 2 "$BIN/eigcal-rectify" "$T/calib.json" "$T/in8.png" "$T/v2.png" --quality 80
 expect 2 "$BIN/eigcal-rectify" "$T/calib.json" "$T/in8.png" "$T/v2.jpg" --quality 0
 [ ! -e "$T/v.bmp" ] && [ ! -e "$T/v2.jpg" ] || fail "a refused output was written"
+# the input's size and the memory budget are checked from its header, before decoding: a
+# PNG whose header says 8000x6000 (and one row follows) is refused for its size, one of
+# the calibrated size with one row for the budget, neither as a truncated file
+$PY - "$T" <<'PY'
+import struct, sys, zlib
+def chunk(kind, data):
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+def header_only(path, w, h):  # the header and the first row's data only
+    row = zlib.compress(bytes(w + 1))
+    open(path, "wb").write(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 0, 0, 0, 0)) + chunk(b"IDAT", row))
+header_only(sys.argv[1] + "/huge.png", 8000, 6000)
+header_only(sys.argv[1] + "/hollow.png", 1280, 800)
+PY
+expect 1 "$BIN/eigcal-rectify" "$T/calib.json" "$T/huge.png" "$T/h.png"
+grep -q "huge.png is 8000x6000 but .*calibrated for 1280x800" "$T/err" || fail "wrong size not found from the header: $(cat "$T/err")"
+expect 1 "$BIN/eigcal-rectify" "$T/calib.json" "$T/hollow.png" "$T/h.png" --max-bytes 1000000
+grep -q "more than the memory budget of 1000000 bytes" "$T/err" || fail "budget not checked before decoding: $(cat "$T/err")"
+expect 1 "$BIN/eigcal-rectify" "$T/calib.json" "$T/hollow.png" "$T/h.png"
+grep -q "truncated PNG\|corrupt PNG" "$T/err" || fail "a PNG without pixels: $(cat "$T/err")"
+[ ! -e "$T/h.png" ] || fail "a refused input left an output"
+
 
 # 4. reproducible headers: two folders, relative and absolute paths, the same bytes
 mkdir -p "$T/a" "$T/deep/er/b"

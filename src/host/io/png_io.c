@@ -88,7 +88,8 @@ static void read_cleanup(struct png_state *st)
 
 /* Decode path to 8/16-bit samples with palettes expanded to RGB and grey below 8 bits
  * scaled to 8, alpha kept (the callers drop it). */
-static int png_load(const char *path, struct raw_png *raw, char *err, size_t errlen)
+static int png_load(const char *path, struct raw_png *raw, int header_only, char *err,
+                    size_t errlen)
 {
     struct png_state *st;
     unsigned char sig[8];
@@ -178,6 +179,10 @@ static int png_load(const char *path, struct raw_png *raw, char *err, size_t err
         read_cleanup(st);
         memset(raw, 0, sizeof *raw);
         return -EINVAL;
+    }
+    if (header_only) { /* the size and layout alone: nothing decoded */
+        read_cleanup(st);
+        return 0;
     }
     /* rowbytes <= 32768 * 8 and h <= 32768: the product fits in 2^33, below SIZE_MAX on
      * the 64-bit hosts we build for; checked anyway for 32-bit ones. */
@@ -281,6 +286,20 @@ void eigcal_img8_free(struct eigcal_img8 *img)
     memset(img, 0, sizeof *img);
 }
 
+int eigcal_png_size(const char *path, int *width, int *height, int *colour, char *err,
+                    size_t errlen)
+{
+    struct raw_png raw;
+    int rc = png_load(path, &raw, 1, err, errlen);
+    if (rc != 0)
+        return rc;
+    *width = raw.width;
+    *height = raw.height;
+    if (colour != NULL)
+        *colour = raw.channels >= 3;
+    return 0;
+}
+
 int eigcal_png_read_gray(const char *path, struct eigcal_grayf *img, char *err, size_t errlen)
 {
     return eigcal_png_read_channel(path, EIGCAL_PNG_LUMA, img, NULL, err, errlen);
@@ -301,7 +320,7 @@ int eigcal_png_read_channel(const char *path, int channel, struct eigcal_grayf *
                        path != NULL ? path : "(null)", channel);
         return -EINVAL;
     }
-    rc = png_load(path, &raw, err, errlen);
+    rc = png_load(path, &raw, 0, err, errlen);
     if (rc != 0)
         return rc;
     if (eigcal_grayf_alloc(img, raw.width, raw.height) != 0) {
@@ -346,7 +365,7 @@ int eigcal_png_read8(const char *path, int channels_wanted, struct eigcal_img8 *
                        path != NULL ? path : "(null)", channels_wanted);
         return -EINVAL;
     }
-    rc = png_load(path, &raw, err, errlen);
+    rc = png_load(path, &raw, 0, err, errlen);
     if (rc != 0)
         return rc;
     ch = channels_wanted != 0 ? channels_wanted : (raw.channels <= 2 ? 1 : 3);

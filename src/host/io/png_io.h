@@ -71,6 +71,13 @@ static inline struct eigcal_image8 eigcal_img8_view(const struct eigcal_img8 *im
     return v;
 }
 
+/* The size of a PNG (and *colour, may be NULL: 1 for RGB, RGBA or palette) from its header
+ * alone, nothing decoded: what a tool checks before it allocates for the image. The same
+ * errors as the readers for a file that is not a PNG or too large; a PNG damaged after its
+ * header passes here and fails the read. */
+int eigcal_png_size(const char *path, int *width, int *height, int *colour, char *err,
+                    size_t errlen);
+
 /* Read any PNG (bit depth 1, 2, 4, 8 or 16; grey, grey+alpha, RGB, RGBA or palette;
  * interlaced or not) as luminance: Y = 0.299 R + 0.587 G + 0.114 B of the stored values,
  * scaled to 0..1 by the bit depth (low bit depths are scaled so their maximum is 1). No
