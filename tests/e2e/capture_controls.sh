@@ -4,7 +4,8 @@
 # them back at exit; a camera whose controls cannot be set is reported and its automatic
 # exposure, which keeps pumping between the white and the stripes frames, is caught by the
 # white-level check (retakes, then a clear error); an automatic exposure that drifts by
-# itself is stopped by the lock and only by it. The retake that succeeds is tested frame by
+# itself is stopped by the lock and only by it; a white screen at the top of the camera's
+# range is warned about. The retake that succeeds is tested frame by
 # frame in tests/test_capture_run.c.
 set -eu
 . "$(dirname "$0")/lib.sh"
@@ -74,4 +75,14 @@ else
 fi
 grep -q "camera controls" "$T/err5" && fail "--no-lock touched the controls"
 echo "ok drift stopped by the lock only"
+
+# 5. A white screen at the top of the camera's range (the picture 8 times as bright whatever
+# the controls): a warning per position with what to do, while the capture goes on; the
+# normal exposure of case 1 gave none.
+grep -q "at the top of the camera's range" "$T/err1" && fail "a normal white was called overexposed"
+EIGCAL_FAKECAM_EXPOSURE_SCALE=8 cap -o "$T/s6" > /dev/null 2> "$T/err6" ||
+    { cat "$T/err6"; fail "capture with an overexposed white failed"; }
+grep -q "^eigcal-capture: warning: position 0: the white screen reads 25[3-5] of 255, at the top of the camera's range .*lower the exposure or gain" "$T/err6" ||
+    { cat "$T/err6"; fail "overexposed white not reported"; }
+echo "ok overexposed white reported: $(grep -o "reads [0-9]* of 255" "$T/err6")"
 echo "all control checks passed in $(( $(date +%s) - start )) s"

@@ -62,6 +62,8 @@
  *   EIGCAL_FAKECAM_AE_DRIFT=0.3       while auto exposure is on, the picture also wanders by
  *                                     this fraction (sine, 4 s period): stopped by locking only
  *   EIGCAL_FAKECAM_CTRL_STATE=FILE    at close, write the automatic controls' values there
+ *   EIGCAL_FAKECAM_EXPOSURE_SCALE=S   the picture S times as bright whatever the exposure
+ *                                     and gain (S = 8: a white screen at the top of the range)
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -644,6 +646,7 @@ static struct {
     int gain_ctl, wb_temp, power_line; /* V4L2_CID_GAIN, _WHITE_BALANCE_TEMPERATURE, ... */
     int ctrl_mode;       /* 0 controls work, 1 they refuse to be set, 2 there are none */
     double ae_drift;     /* amplitude of the automatic exposure's slow drift */
+    double exposure_scale; /* a sensor this many times as sensitive (an overexposed white) */
     double gain;         /* the exposure (V4L2_CID_EXPOSURE_ABSOLUTE = 166 * gain) */
     /* rendering */
     struct eigcal_model lens;
@@ -723,6 +726,7 @@ static void cam_defaults(void)
     s = getenv("EIGCAL_FAKECAM_CTRL");
     cam.ctrl_mode = s == NULL ? 0 : strcmp(s, "readonly") == 0 ? 1 : strcmp(s, "none") == 0 ? 2 : 0;
     cam.ae_drift = env_double("EIGCAL_FAKECAM_AE_DRIFT", 0.0);
+    cam.exposure_scale = env_double("EIGCAL_FAKECAM_EXPOSURE_SCALE", 1.0);
     /* The camera encodes linear light with gamma 2.2, as webcams do. */
     for (i = 0; i < 4096; i++)
         cam.gamma_lut[i] = (unsigned char)lrint(255.0 * pow(i / 4095.0, 1.0 / 2.2));
@@ -1003,7 +1007,7 @@ static void cam_render(double t)
     }
     /* The picture's scale: exposure, gain (32 = 1x) and, while the automatic exposure is on,
      * its slow wander (a 4 s period) on top of the chase. */
-    scale = cam.gain * cam.gain_ctl / 32.0;
+    scale = cam.gain * cam.gain_ctl / 32.0 * cam.exposure_scale;
     if (cam.ae_auto != V4L2_EXPOSURE_MANUAL && cam.ae_drift > 0.0)
         scale *= 1.0 + cam.ae_drift * sin(2.0 * FAKE_PI * t / 4.0);
     for (pix = 0; pix < np; pix++) {

@@ -356,6 +356,35 @@ static double white_level(const struct eigcal_pattern_refs *r, const struct eigc
     return 0.5 + ((double)b + 0.5) / 256.0;
 }
 
+/* The white screen's median over the screen mask, 0..255 (-1 without mask pixels); at the
+ * top of the camera's range (EIGCAL_EXTRACT_WHITE_CEILING, as the extractor judges it) a
+ * warning with what to do, while the user can still change the exposure. */
+static void warn_white_at_top(struct cap *c, const struct eigcal_img8 *white)
+{
+    long hist[256], n = 0, acc = 0;
+    int x, y, v;
+    memset(hist, 0, sizeof hist);
+    for (y = 0; y < white->height; y++) {
+        const unsigned char *row = white->data + (size_t)y * white->stride;
+        for (x = 0; x < white->width; x++)
+            if (c->refs.mask[(size_t)y * (size_t)c->refs.width + (size_t)x]) {
+                hist[row[x]]++;
+                n++;
+            }
+    }
+    if (n == 0)
+        return;
+    for (v = 0; v < 256 && acc < (n + 1) / 2; v++)
+        acc += hist[v];
+    v--;
+    if ((double)v >= EIGCAL_EXTRACT_WHITE_CEILING * 255.0)
+        say(c->ev, EIGCAL_CAPTURE_WARNING,
+            "position %d: the white screen reads %d of 255, at the top of the camera's range "
+            "(overexposed, or a tone curve that compresses the highlights): lower the exposure "
+            "or gain until it reads about 215-240; flicker bands cannot be undone up there",
+            c->res->position, v);
+}
+
 /* A stripes frame whose white level moved from the position's white frame is taken again
  * (see capture.h); then the accepted frame is in c->accepted. */
 static int capture_stripes(struct cap *c, double angle)
@@ -578,6 +607,8 @@ static int capture_position(struct cap *c)
         rc = refs_error(c, rc);
     if (rc == 0)
         rc = check_screen_size(c);
+    if (rc == 0)
+        warn_white_at_top(c, &white);
     if (rc == 0)
         rc = capture_pattern(c, EIGCAL_PATTERN_BLACK, 0.0, 1);
     if (rc == 0)
