@@ -226,9 +226,9 @@ static void check_result(const double A[9], const double w[3], const double V[9]
  * lanes entry (eig3_sym_lanes) the results of its scalar definition (eig3_sym_general). */
 static int closed_form_accepted(const double A[9])
 {
-    double a[6] = {A[0], A[1], A[2], A[4], A[5], A[8]}, m, m2, unit, lam[3], X[9];
+    double a[6] = {A[0], A[1], A[2], A[4], A[5], A[8]}, m, unit, lam[3], X[9];
     int k1, k2, ok;
-    if (eig3_normalise(a, &k1, &m, &m2, &k2, &unit) < 2)
+    if (eig3_normalise(a, &k1, &m, &k2, &unit) < 2)
         return 1;
     ok = eig3_closed(a, unit, lam, X);
 #if EIG3_LANES

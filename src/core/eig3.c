@@ -9,20 +9,25 @@
  *    entry lies in [1, 2). Both scalings are exact, so inputs from the subnormal range up to
  *    DBL_MAX neither overflow nor underflow in the invariants below, and the second scaling
  *    keeps tr(B^2) away from underflow when A is a tiny perturbation of a multiple of I.
- *    The shift costs at most one rounding of the diagonal, eps |A|, which is the backward
- *    error allowed anyway; it is applied twice (the second time with the mean of the
- *    shifted diagonal) so that the trace of B is zero to eps |B|, not eps |A|, as the
- *    cubic below assumes. The first scaling is skipped (k1 = 0) when 2^-300 <= max|A| <=
- *    2^300, where it protects nothing: only B's own scaling matters to the invariants. The
- *    second is skipped (k2 = 0) when 2^-12 <= max|B| < 2^33: the closed form is exact in
- *    its scale there (eig3_closed), so its results are those for the normalised B, bit for
- *    bit, without the scaling on the chain of dependent operations that sets the run time.
+ *    B's diagonal is not a_ii - m but the deviation from the mean formed from differences,
+ *    b00 = ((a00 - a11) + (a00 - a22)) / 3 and so on: each difference is one rounding of a
+ *    number of size |B|, so the trace of B is zero to eps |B|, not eps |A|, as the cubic
+ *    below assumes (a_ii - m leaves eps |A|, large against B when A is near a multiple of
+ *    I), and B does not wait for m, which only enters the eigenvalues m + lambda at the
+ *    end (one rounding of the diagonal, eps |A|, the backward error allowed anyway; it
+ *    replaced a second shift by the mean of a_ii - m, two dependent shifts on the chain
+ *    of dependent operations that sets the run time). The first scaling is skipped
+ *    (k1 = 0) when 2^-300 <= max|A| <= 2^300, where it protects nothing: only B's own
+ *    scaling matters to the invariants. The second is skipped (k2 = 0) when
+ *    2^-12 <= max|B| < 2^33: the closed form is exact in its scale there (eig3_closed), so
+ *    its results are those for the normalised B, bit for bit, without the scaling on the
+ *    chain.
  *
  * 2. B has trace 0, so det(B - x I) = -(x^3 - 3 p^2 x - det B) with p^2 = tr(B^2)/6, and the
  *    substitution x = 2 p y gives 4 y^3 - 3 y = det(B) / (2 p^3) = beta (y = cos(theta) and
  *    beta = cos(3 theta)). beta is clamped to [-1, 1] (rounding pushes it just outside for
  *    double roots), and the largest root y of the cubic for |beta| is found without acos and
- *    cos, by a polynomial start and one Newton step (cubic_root_largest).
+ *    cos, by one polynomial of degree 20 (cubic_root_largest).
  *
  * 3. Only the root farthest from the other two is taken from the cubic: the largest when
  *    beta >= 0, the smallest when beta < 0 (as minus the largest root of -B). With trace 0
@@ -710,15 +715,16 @@ static void set_nan(double w[3], double V[9])
 }
 
 #ifndef EIGCAL_SMALL
-/* Step 1 on the upper triangle a (in place): a <- (a 2^-k1 - (m + m2) I) 2^-k2, with *unit
- * the power of two 2^e <= max|a| < 2^(e+1) of the result. Returns 0 for the zero matrix, 1
- * for a multiple of I (eigenvalue (m + m2) 2^k1), else 2. For 2^-12 <= max|B| < 2^33, the
+/* Step 1 on the upper triangle a (in place): a <- (a 2^-k1 - m I) 2^-k2, with *unit
+ * the power of two 2^e <= max|a| < 2^(e+1) of the result (the shifted diagonal is
+ * computed from differences, see step 1). Returns 0 for the zero matrix, 1 for a multiple of
+ * I (eigenvalue m 2^k1), else 2. For 2^-12 <= max|B| < 2^33, the
  * common case, B is not scaled (k2 = 0): eig3_closed is exact in its scale there (see
  * there), so the results are those for the normalised B, bit for bit, and the exponent
  * extraction and the six multiplications stay off the chain of dependent operations. */
-static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2, double *unit)
+static int eig3_normalise(double a[6], int *k1, double *m, int *k2, double *unit)
 {
-    double amax = max_abs6(a), bmax;
+    double amax = max_abs6(a), bmax, a00;
     if (amax == 0.0)
         return 0;
     /* For 2^-300 <= max|A| <= 2^300 the scaling of A can be skipped: the shift below then
@@ -731,19 +737,18 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2, 
         scale6(a, -*k1);
     }
     *m = (a[0] + a[3] + a[5]) * (1.0 / 3.0);
-    a[0] -= *m;
-    a[3] -= *m;
-    a[5] -= *m;
-    /* The rounded m leaves a trace of order eps |A|, which is large against B when A is
-     * near a multiple of I (even A = c I gives B = diag(d, d, d) with d != 0). A second
-     * shift, computed from B itself, brings the trace down to eps |B|. */
-    *m2 = (a[0] + a[3] + a[5]) * (1.0 / 3.0);
-    a[0] -= *m2;
-    a[3] -= *m2;
-    a[5] -= *m2;
+    a00 = a[0];
+    {
+        const double a11 = a[3], a22 = a[5];
+        a[0] = ((a00 - a11) + (a00 - a22)) * (1.0 / 3.0);
+        a[3] = ((a11 - a00) + (a11 - a22)) * (1.0 / 3.0);
+        a[5] = ((a22 - a00) + (a22 - a11)) * (1.0 / 3.0);
+    }
     bmax = max_abs6(a);
-    if (bmax == 0.0)
+    if (bmax == 0.0) { /* equal diagonal entries (their differences are 0): A is a00 I */
+        *m = a00;
         return 1;
+    }
     {
         uint64_t bits;
         memcpy(&bits, &bmax, sizeof bits);
@@ -772,7 +777,7 @@ EIG3_COLD
 #endif
 static int eig3_sym_general(const double A[9], double w[3], double V[9])
 {
-    double a[6], m = 0.0, m2 = 0.0, unit = 1.0, lam[3];
+    double a[6], m = 0.0, unit = 1.0, lam[3];
     int k1 = 0, k2 = 0, kind;
 
     a[0] = A[0]; a[1] = A[1]; a[2] = A[2];
@@ -784,9 +789,9 @@ static int eig3_sym_general(const double A[9], double w[3], double V[9])
         return EIGCAL_ENONFINITE;
     }
 
-    kind = eig3_normalise(a, &k1, &m, &m2, &k2, &unit);
-    if (kind < 2) { /* A = 0 or A = (m + m2) 2^k1 I, exactly */
-        w[0] = w[1] = w[2] = kind == 0 ? 0.0 : scale2(m + m2, k1);
+    kind = eig3_normalise(a, &k1, &m, &k2, &unit);
+    if (kind < 2) { /* A = 0 or A = m 2^k1 I, exactly */
+        w[0] = w[1] = w[2] = kind == 0 ? 0.0 : scale2(m, k1);
         set_identity(V);
         return EIGCAL_OK;
     }
@@ -797,14 +802,14 @@ static int eig3_sym_general(const double A[9], double w[3], double V[9])
 
     if (k1 >= -1000 && k1 <= 1000 && k2 >= -1000) { /* |w| < 3 2^1001: no overflow */
         const double s1 = pow2i(k1), s2 = pow2i(k2);
-        w[0] = (m + (m2 + lam[0] * s2)) * s1;
-        w[1] = (m + (m2 + lam[1] * s2)) * s1;
-        w[2] = (m + (m2 + lam[2] * s2)) * s1;
+        w[0] = (m + lam[0] * s2) * s1;
+        w[1] = (m + lam[1] * s2) * s1;
+        w[2] = (m + lam[2] * s2) * s1;
         return EIGCAL_OK;
     }
-    w[0] = scale2(m + (m2 + scale2(lam[0], k2)), k1);
-    w[1] = scale2(m + (m2 + scale2(lam[1], k2)), k1);
-    w[2] = scale2(m + (m2 + scale2(lam[2], k2)), k1);
+    w[0] = scale2(m + scale2(lam[0], k2), k1);
+    w[1] = scale2(m + scale2(lam[1], k2), k1);
+    w[2] = scale2(m + scale2(lam[2], k2), k1);
     if (!(isfinite(w[0]) && isfinite(w[1]) && isfinite(w[2]))) { /* beyond DBL_MAX */
         set_nan(w, V);
         return EIGCAL_ENONFINITE;
@@ -815,10 +820,10 @@ static int eig3_sym_general(const double A[9], double w[3], double V[9])
 #if EIG3_LANES
 /* eig3_sym_general's common case in lanes: 2^-300 <= max|A| <= 2^300
  * (A is not scaled, k1 = 0), 2^-12 <= max|B| < 2^33 (B is not scaled, k2 = 0) and the closed
- * form accepted; then w = m + (m2 + lam), which is (m + (m2 + lam 2^k2)) 2^k1 there, and the
+ * form accepted; then w = m + lam, which is (m + lam 2^k2) 2^k1 there, and the
  * results are eig3_sym_general's, bit for bit. Returns 0, having written at most V, when A
  * is not such a case. A is held as X = (a00, a01), Y = (a11, a02), Z = (a22, a12), as
- * eig3_closed_lanes takes it, and the shifts act on lane 0 alone. */
+ * eig3_closed_lanes takes it, and the shift acts on lane 0 alone. */
 static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
 {
     const __m128d sign = _mm_set1_pd(-0.0);
@@ -826,7 +831,7 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
     __m128d X = _mm_loadu_pd(A);
     __m128d Y = _mm_loadh_pd(_mm_load_sd(A + 4), A + 2);
     __m128d Z = _mm_loadh_pd(_mm_load_sd(A + 8), A + 5);
-    __m128d mx, m, m2, off2, l12;
+    __m128d mx, m, off2, l12;
     double amax, unit, x;
     int neg;
     /* 2^-300 <= max|A| <= 2^300, false for infinities. maxpd may drop a NaN (it returns
@@ -840,13 +845,13 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
         return 0;
     off2 = off_squares2(X, Y, Z); /* from the loads, in parallel with the shifts */
     m = _mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third);
-    X = _mm_sub_sd(X, m);
-    Y = _mm_sub_sd(Y, m);
-    Z = _mm_sub_sd(Z, m);
-    m2 = _mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third);
-    X = _mm_sub_sd(X, m2);
-    Y = _mm_sub_sd(Y, m2);
-    Z = _mm_sub_sd(Z, m2);
+    {
+        /* b00 = ((a00 - a11) + (a00 - a22)) / 3 etc. (eig3_normalise), lane 1 kept */
+        const __m128d X0 = X, Y0 = Y;
+        X = _mm_mul_sd(_mm_add_sd(_mm_sub_sd(X, Y0), _mm_sub_sd(X, Z)), third);
+        Y = _mm_mul_sd(_mm_add_sd(_mm_sub_sd(Y, X0), _mm_sub_sd(Y, Z)), third);
+        Z = _mm_mul_sd(_mm_add_sd(_mm_sub_sd(Z, X0), _mm_sub_sd(Z, Y0)), third);
+    }
     mx = _mm_max_pd(_mm_max_pd(_mm_andnot_pd(sign, X), _mm_andnot_pd(sign, Y)),
                     _mm_andnot_pd(sign, Z));
     /* unit = 2^e <= max|B| < 2^(e+1) from the exponent bits (0 for B = 0) */
@@ -856,8 +861,8 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
         return 0;
     if (!eig3_closed_lanes(X, Y, Z, off2, unit, V, &x, &l12, &neg))
         return 0;
-    _mm_storeu_pd(w + neg, _mm_add_pd(SPLAT0(m), _mm_add_pd(SPLAT0(m2), l12)));
-    w[2 - 2 * neg] = _mm_cvtsd_f64(m) + (_mm_cvtsd_f64(m2) + x);
+    _mm_storeu_pd(w + neg, _mm_add_pd(SPLAT0(m), l12));
+    w[2 - 2 * neg] = _mm_cvtsd_f64(m) + x;
     return 1;
 }
 #endif
