@@ -359,6 +359,7 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
     const double unit2 = unit * unit;
     double p2, p, ip2, det, beta, x, c0, c1, c2, nc, s, su, nu, inu, u0, u1, u2;
     double g0, g1, g2, h0, h1, h2, ea, eb, ec, d, r, cs, sn, mid, sw, cw, in, ad, big;
+    double ic, icu, ebd, eb2;
     double v[3], x1[3], x2[3], l1, l2;
     int i;
 
@@ -403,7 +404,8 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
         u2 = pick_gt(m12, a00, -c1, c0);
     }
     /* nc >= (|B|/2)^4 / 3 > 0 in exact arithmetic; a tiny one fails the test later. */
-    s = sqrt(nc) * (1.0 / nc);
+    ic = 1.0 / nc;
+    s = sqrt(nc) * ic;
     if (!(nc >= 0x1p-600 * (unit2 * unit2))) /* orthonormality by construction needs |c| far from underflow */
         s = NAN;
 
@@ -414,16 +416,25 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
     g1 = c2 * u0 - c0 * u2;
     g2 = c0 * u1 - c1 * u0;
 
-    /* The 2x2 matrix [U W]^T B [U W], U = U' su, W = g su s. */
+    /* The 2x2 matrix [U W]^T B [U W], U = U' su, W = g su s. ec and eb^2 have the
+     * factor s^2 = 1/|c|^2 as ic = 1/nc, the division that runs beside the square root:
+     * the rotation's r waits for neither sqrt(nc) nor s (only eb itself has s). eb^2 is
+     * (ebd inu) (ebd inu ic), factors of the size unit^3 t and t / unit for a coupling t
+     * of the pair (ebd^2 inu^2 ic would pass through unit^14 t^2 and underflow for a t the
+     * rotation still resolves): the results keep their exact scaling with unit. */
+    icu = ic * inu;
     h0 = b00 * u0 + b01 * u1 + b02 * u2;
     h1 = b01 * u0 + b11 * u1 + b12 * u2;
     h2 = b02 * u0 + b12 * u1 + b22 * u2;
     ea = (u0 * h0 + u1 * h1 + u2 * h2) * inu;
-    eb = (g0 * h0 + g1 * h1 + g2 * h2) * (inu * s);
+    ebd = g0 * h0 + g1 * h1 + g2 * h2;
+    eb = ebd * (inu * s);
+    eb2 = ebd * inu;
+    eb2 = eb2 * (eb2 * ic); /* |B|^2 t^2 from |B|^3 t and t / |B| (ebd = |B|^7 t) */
     h0 = b00 * g0 + b01 * g1 + b02 * g2;
     h1 = b01 * g0 + b11 * g1 + b12 * g2;
     h2 = b02 * g0 + b12 * g1 + b22 * g2;
-    ec = (g0 * h0 + g1 * h1 + g2 * h2) * (inu * s * s);
+    ec = (g0 * h0 + g1 * h1 + g2 * h2) * icu;
 
     /* One Jacobi rotation. Its tangent sgn(d) eb / (|d| + r), r = sqrt(d^2 + eb^2), is the
      * root of smaller magnitude of t^2 + 2 (d / eb) t - 1; the rotation (cs, sn) is the
@@ -434,23 +445,26 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
      * precision (and its squares may underflow): no rotation. */
     d = 0.5 * (ec - ea);
     mid = 0.5 * (ea + ec);
-    r = sqrt(d * d + eb * eb);
+    r = sqrt(d * d + eb2);
     ad = fabs(d);
     {
         const double q = 2.0 * r * (r + ad);
         in = sqrt(q) * (1.0 / q);
     }
-    big = (ad + r) * in;
-    sn = eb * in;
-    cs = pick_gt(0.0, d, sn, big); /* d >= 0: (big, small), else (small, big) */
-    sn = pick_gt(0.0, d, big, sn);
+    big = ad + r;
+    cs = pick_gt(0.0, d, eb, big); /* d >= 0: (big, small), else (small, big) */
+    sn = pick_gt(0.0, d, big, eb);
+    sw = (sn * s) * in; /* sn s before in is known, off the chain */
+    cw = (cs * s) * in;
+    cs *= in;
+    sn *= in;
     if (!(r > 1e-150 * unit)) {
         cs = 1.0;
         sn = 0.0;
         r = 0.0;
+        sw = sn * s;
+        cw = cs * s;
     }
-    sw = sn * s;
-    cw = cs * s;
     for (i = 0; i < 3; ++i) {
         const double ui = (i == 0 ? u0 : i == 1 ? u1 : u2) * su;
         const double gi = (i == 0 ? g0 : i == 1 ? g1 : g2) * su;
@@ -543,7 +557,7 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, doub
     const double unit2 = unit * unit;
     __m128d q, t12, p, ip2, beta, x, Xd, Yd, Zd, P1, P2, P3, H23, k1, k2, kpos, C01, C2;
     __m128d U01, U2, CU0, CU1, CU2, nn, S, inv, T0, T1, T2, G01, G2, UG0, UG1, UG2;
-    __m128d H0, H1, H2, dd, ebd, is, iss, ea, eb, ec, d, mid, r, rad, qq, in, md, CS, NW;
+    __m128d H0, H1, H2, dd, ebd, is, icu, eb2, ea, eb, ec, d, mid, r, rad, qq, in, md, CS, NW;
     __m128d su, s, L, R01, R2, sum, probe;
     double det;
     int i, neg, ok;
@@ -622,27 +636,29 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, doub
                      _mm_mul_sd(G2, H2));
     s = SPLAT0(S);
     su = SPLAT1(S);
-    is = _mm_mul_pd(SPLAT1(inv), s); /* inu s */
-    iss = _mm_mul_pd(is, s);         /* inu s s */
+    is = _mm_mul_pd(SPLAT1(inv), s);                /* inu s */
+    icu = _mm_mul_pd(SPLAT0(inv), SPLAT1(inv));     /* ic inu */
     ea = _mm_mul_pd(SPLAT0(dd), SPLAT1(inv));
-    ec = _mm_mul_pd(SPLAT1(dd), iss);
+    ec = _mm_mul_pd(SPLAT1(dd), icu);
     eb = _mm_mul_pd(SPLAT0(ebd), is);
+    eb2 = _mm_mul_pd(SPLAT0(ebd), SPLAT1(inv));
+    eb2 = _mm_mul_pd(eb2, _mm_mul_pd(eb2, SPLAT0(inv)));
 
     /* One Jacobi rotation (see eig3_closed_scalar), from here on in both lanes (no shuffles
      * on the chain): d = 0.5 (ec - ea), mid = 0.5 (ea + ec), r, |d| + r and the rotation's
      * vector before its scaling by 1/sqrt(q), (|d| + r, eb) or, for d < 0, (eb, |d| + r). */
     d = _mm_mul_pd(_mm_sub_pd(ec, ea), half);
     mid = _mm_mul_pd(_mm_add_pd(ea, ec), half);
-    r = _mm_add_pd(_mm_mul_pd(d, d), _mm_mul_pd(eb, eb));
+    r = _mm_add_pd(_mm_mul_pd(d, d), eb2);
     r = _mm_sqrt_pd(r);
     rad = _mm_add_pd(r, _mm_andnot_pd(signs, d));
     qq = _mm_mul_pd(_mm_mul_pd(two, r), rad);
     md = _mm_cmpgt_pd(zero, d);
     CS = BLEND(md, _mm_unpacklo_pd(eb, rad), _mm_unpacklo_pd(rad, eb));
-    NW = _mm_xor_pd(SWAP(CS), sign0);
+    NW = _mm_mul_pd(_mm_xor_pd(SWAP(CS), sign0), s); /* before in, off the chain */
     in = _mm_mul_pd(_mm_sqrt_pd(qq), _mm_div_pd(one, qq));
-    CS = _mm_mul_pd(CS, in);                  /* (cs, sn) */
-    NW = _mm_mul_pd(_mm_mul_pd(NW, in), s);   /* (-sn, cs) s = (-sw, cw) */
+    CS = _mm_mul_pd(CS, in); /* (cs, sn) */
+    NW = _mm_mul_pd(NW, in); /* (-sn, cs) s = (-sw, cw) */
     if (!(_mm_cvtsd_f64(r) > 1e-150 * unit)) {
         CS = _mm_set_sd(1.0);
         NW = _mm_xor_pd(SWAP(_mm_mul_pd(CS, s)), sign0);
