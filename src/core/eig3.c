@@ -372,7 +372,7 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
     ip2 = 1.0 / p2;
     det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
           + b02 * (b01 * b12 - b11 * b02);
-    beta = (0.5 * det) * (p * ip2) * ip2; /* det / (2 p^3) */
+    beta = ((0.5 * det) * ip2) * ip2 * p; /* det / (2 p^3); the root, slower, last */
     /* The smallest root of B is minus the largest root of -B (beta -> -beta); |beta| is
      * clamped to 1 (rounding pushes it just beyond at double roots). */
     {
@@ -574,7 +574,7 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, doub
         const __m128d bt = _mm_mul_pd(_mm_unpackhi_pd(X, Y), t12); /* (b01 t1, b02 t2) */
         det = _mm_cvtsd_f64(_mm_add_sd(_mm_sub_sd(_mm_mul_sd(X, t0), bt), SPLAT1(bt)));
     }
-    beta = _mm_mul_sd(_mm_mul_sd(_mm_set_sd(0.5 * det), _mm_mul_sd(p, ip2)), ip2);
+    beta = _mm_mul_sd(_mm_mul_sd(_mm_mul_sd(_mm_set_sd(0.5 * det), ip2), ip2), p);
     {
         /* x = (2 p) y, negated for beta < 0: the sign goes on 2 p ((-a) b = -(a b)), off
          * the chain through the cubic */
