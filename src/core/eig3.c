@@ -309,31 +309,33 @@ static int eig3_accept(const double b[6], double unit, double x, const double v[
  * without acos and cos. On this branch y lies in [sqrt(3)/2, 1] and the root is analytic in
  * beta on [0, 1] (its nearest singularity is the double root at beta = -1, three half-widths
  * from the middle), so a polynomial in t = beta - 1/2 converges geometrically: degree 20
- * (Chebyshev interpolation in 60-digit arithmetic, then rounded to doubles) gives 1.24 ulp
+ * (Chebyshev interpolation in 60-digit arithmetic, then rounded to doubles) gives 1.14 ulp
  * at most, evaluated in this order and measured against long double over 2 10^7 points of
  * [0, 1] (a degree-8 start and one Newton step gave 0.47 ulp; either is a few eps |B| in
- * the isolated eigenvalue, far inside the acceptance test). No division: the Newton step's cost
- * 4 y^3 - 3 y - beta over 12 y^2 - 3 was some 20 cycles of the chain, the polynomial's
- * extra levels of Estrin's scheme (pairs, then t^2, t^4, t^8, t^16) are about 6 each and
- * run in parallel with the powers of t. y(1) = 1 exactly, y(0) = sqrt(3)/2 + 1 ulp. */
+ * the isolated eigenvalue, far inside the acceptance test). No division: the Newton step's
+ * 4 y^3 - 3 y - beta over 12 y^2 - 3 was some 20 cycles of the chain; Estrin's scheme has
+ * 5 levels of a multiplication and an addition, in parallel with the powers of t, and c_0
+ * joins last so that only that sum rounds at the size of y (Estrin on all 21 coefficients,
+ * one addition shorter, gave 3.5 ulp). y(1) = 1 exactly, y(0) = sqrt(3)/2 + 1 ulp. */
 static double cubic_root_largest(double beta)
 {
     const double t = beta - 0.5, t2 = t * t, t4 = t2 * t2, t8 = t4 * t4, t16 = t8 * t8;
-    /* the pairs c_(2i+1) + c_(2i+2) t, then levels in t^2, t^4, t^8, t^16 */
-    const double e0 = 0.13164361454489948 + -0.025725655950656342 * t;
-    const double e1 = 0.008853239646705903 + -0.0037383244706254018 * t;
-    const double e2 = 0.0017572613955909072 + -0.00088264181042924626 * t;
-    const double e3 = 0.00046378108517347176 + -0.0002517855995605848 * t;
-    const double e4 = 0.00014012212325185085 + -7.9510144969348486e-05 * t;
-    const double e5 = 4.5831333346930234e-05 + -2.6759086175330437e-05 * t;
-    const double e6 = 1.5770253793989906e-05 + -9.3924631169115098e-06 * t;
-    const double e7 = 5.7557724167909965e-06 + -3.4811410859366565e-06 * t;
-    const double e8 = 1.744696264460405e-06 + -1.0627647317207453e-06 * t;
-    const double e9 = 1.3143036809364301e-06 + -8.1379975651256929e-07 * t;
+    /* Estrin on y - c_0: the pairs c_(2i) + c_(2i+1) t (c_1 t alone), then levels in t^2,
+     * t^4, t^8, t^16; c_0 is added last, the only sum of the size of y */
+    const double e0 = 0.13164361454489948 * t;
+    const double e1 = -0.025725655950656342 + 0.008853239646705903 * t;
+    const double e2 = -0.0037383244706254018 + 0.0017572613955909072 * t;
+    const double e3 = -0.00088264181042924626 + 0.00046378108517347176 * t;
+    const double e4 = -0.0002517855995605848 + 0.00014012212325185085 * t;
+    const double e5 = -7.9510144969348486e-05 + 4.5831333346930234e-05 * t;
+    const double e6 = -2.6759086175330437e-05 + 1.5770253793989906e-05 * t;
+    const double e7 = -9.3924631169115098e-06 + 5.7557724167909965e-06 * t;
+    const double e8 = -3.4811410859366565e-06 + 1.744696264460405e-06 * t;
+    const double e9 = -1.0627647317207453e-06 + 1.3143036809364301e-06 * t;
     const double f0 = e0 + e1 * t2, f1 = e2 + e3 * t2, f2 = e4 + e5 * t2;
-    const double f3 = e6 + e7 * t2, f4 = e8 + e9 * t2;
+    const double f3 = e6 + e7 * t2, f4 = (e8 + e9 * t2) + -8.1379975651256929e-07 * t4;
     const double g0 = f0 + f1 * t4, g1 = f2 + f3 * t4;
-    return 0.93969262078590843 + t * ((g0 + g1 * t8) + f4 * t16);
+    return 0.93969262078590843 + (g0 + (g1 * t8 + f4 * t16));
 }
 
 #if EIG3_SCALAR
