@@ -764,7 +764,7 @@ static void test_eig3_unscaled_bit_identical(void **state)
     }
 }
 
-/* The polynomial-plus-Newton root of 4 y^3 - 3 y = beta equals cos(acos(beta) / 3) (the
+/* The degree-20 polynomial root of 4 y^3 - 3 y = beta equals cos(acos(beta) / 3) (the
  * trigonometric formula it replaces, in long double) to 1 ulp over [0, 1] and at its ends. */
 static void test_eig3_cubic_root_matches_trig(void **state)
 {
