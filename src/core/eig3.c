@@ -861,7 +861,7 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
     amax = _mm_cvtsd_f64(_mm_max_sd(mx, SPLAT1(mx)));
     if (!(amax >= 0x1p-300 && amax <= 0x1p300))
         return 0;
-    off2 = off_squares2(X, Y, Z); /* from the loads, in parallel with the shifts */
+    off2 = off_squares2(X, Y, Z); /* from the loads, in parallel with the shift */
     m = _mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third);
     {
         /* b00 = ((a00 - a11) + (a00 - a22)) / 3 etc. (eig3_normalise), lane 1 kept */
