@@ -9,20 +9,25 @@
  *    entry lies in [1, 2). Both scalings are exact, so inputs from the subnormal range up to
  *    DBL_MAX neither overflow nor underflow in the invariants below, and the second scaling
  *    keeps tr(B^2) away from underflow when A is a tiny perturbation of a multiple of I.
- *    The shift costs at most one rounding of the diagonal, eps |A|, which is the backward
- *    error allowed anyway; it is applied twice (the second time with the mean of the
- *    shifted diagonal) so that the trace of B is zero to eps |B|, not eps |A|, as the
- *    cubic below assumes. The first scaling is skipped (k1 = 0) when 2^-300 <= max|A| <=
- *    2^300, where it protects nothing: only B's own scaling matters to the invariants. The
- *    second is skipped (k2 = 0) when 2^-12 <= max|B| < 2^33: the closed form is exact in
- *    its scale there (eig3_closed), so its results are those for the normalised B, bit for
- *    bit, without the scaling on the chain of dependent operations that sets the run time.
+ *    B's diagonal is not a_ii - m but the deviation from the mean formed from differences,
+ *    b00 = ((a00 - a11) + (a00 - a22)) / 3 and so on: each difference is one rounding of a
+ *    number of size |B|, so the trace of B is zero to eps |B|, not eps |A|, as the cubic
+ *    below assumes (a_ii - m leaves eps |A|, large against B when A is near a multiple of
+ *    I), and B does not wait for m, which only enters the eigenvalues m + lambda at the
+ *    end (one rounding of the diagonal, eps |A|, the backward error allowed anyway; it
+ *    replaced a second shift by the mean of a_ii - m, two dependent shifts on the chain
+ *    of dependent operations that sets the run time). The first scaling is skipped
+ *    (k1 = 0) when 2^-300 <= max|A| <= 2^300, where it protects nothing: only B's own
+ *    scaling matters to the invariants. The second is skipped (k2 = 0) when
+ *    2^-12 <= max|B| < 2^33: the closed form is exact in its scale there (eig3_closed), so
+ *    its results are those for the normalised B, bit for bit, without the scaling on the
+ *    chain.
  *
  * 2. B has trace 0, so det(B - x I) = -(x^3 - 3 p^2 x - det B) with p^2 = tr(B^2)/6, and the
  *    substitution x = 2 p y gives 4 y^3 - 3 y = det(B) / (2 p^3) = beta (y = cos(theta) and
  *    beta = cos(3 theta)). beta is clamped to [-1, 1] (rounding pushes it just outside for
  *    double roots), and the largest root y of the cubic for |beta| is found without acos and
- *    cos, by a polynomial start and one Newton step (cubic_root_largest).
+ *    cos, by one polynomial of degree 20 (cubic_root_largest).
  *
  * 3. Only the root farthest from the other two is taken from the cubic: the largest when
  *    beta >= 0, the smallest when beta < 0 (as minus the largest root of -B). With trace 0
@@ -301,23 +306,36 @@ static int eig3_accept(const double b[6], double unit, double x, const double v[
 #endif /* EIG3_SCALAR */
 
 /* The largest root y of 4 y^3 - 3 y = beta for 0 <= beta <= 1, i.e. cos(acos(beta) / 3),
- * without acos and cos. On this branch y lies in [sqrt(3)/2, 1] and f'(y) = 12 y^2 - 3 >= 6,
- * so the root is simple and analytic in beta on [0, 1] (its nearest singularity is the
- * double root at beta = -1). A degree-8 polynomial in s = 2 beta - 1 (Chebyshev fit, max
- * error 1.6e-9) starts one Newton step, whose error is below 2 e0^2 (f'' / (2 f') <= 2):
- * 5e-18, far below the rounding of the step itself (0.47 ulp seen over 10^7 points, as libm's
- * cos(acos(beta) / 3)). */
+ * without acos and cos. On this branch y lies in [sqrt(3)/2, 1] and the root is analytic in
+ * beta on [0, 1] (its nearest singularity is the double root at beta = -1, three half-widths
+ * from the middle), so a polynomial in t = beta - 1/2 converges geometrically: degree 20
+ * (Chebyshev interpolation in 60-digit arithmetic, then rounded to doubles) gives 1.14 ulp
+ * at most, evaluated in this order and measured against long double over 2 10^7 points of
+ * [0, 1] (a degree-8 start and one Newton step gave 0.47 ulp; either is a few eps |B| in
+ * the isolated eigenvalue, far inside the acceptance test). No division: the Newton step's
+ * 4 y^3 - 3 y - beta over 12 y^2 - 3 was some 20 cycles of the chain; Estrin's scheme has
+ * 5 levels of a multiplication and an addition, in parallel with the powers of t, and c_0
+ * joins last so that only that sum rounds at the size of y (Estrin on all 21 coefficients,
+ * one addition shorter, gave 3.5 ulp). y(1) = 1 exactly, y(0) = sqrt(3)/2 + 1 ulp. */
 static double cubic_root_largest(double beta)
 {
-    const double s = 2.0 * beta - 1.0, s2 = s * s, s4 = s2 * s2;
-    /* Estrin's scheme: the four pairs and the two quads are independent. */
-    const double p01 = 0.93969262059295788 + 0.065821795421740534 * s;
-    const double p23 = -0.0064314044282307711 + 0.0011068109410117156 * s;
-    const double p45 = -0.00023372067059530976 + 5.4364739881673245e-05 * s;
-    const double p67 = -1.3585118328416167e-05 + 4.325623634147391e-06 * s;
-    const double y = (p01 + p23 * s2) + s4 * ((p45 + p67 * s2) + s4 * -1.208281667414064e-06);
-    const double y2 = y * y;
-    return y - ((4.0 * y2 - 3.0) * y - beta) / (12.0 * y2 - 3.0);
+    const double t = beta - 0.5, t2 = t * t, t4 = t2 * t2, t8 = t4 * t4, t16 = t8 * t8;
+    /* Estrin on y - c_0: the pairs c_(2i) + c_(2i+1) t (c_1 t alone), then levels in t^2,
+     * t^4, t^8, t^16; c_0 is added last, the only sum of the size of y */
+    const double e0 = 0.13164361454489948 * t;
+    const double e1 = -0.025725655950656342 + 0.008853239646705903 * t;
+    const double e2 = -0.0037383244706254018 + 0.0017572613955909072 * t;
+    const double e3 = -0.00088264181042924626 + 0.00046378108517347176 * t;
+    const double e4 = -0.0002517855995605848 + 0.00014012212325185085 * t;
+    const double e5 = -7.9510144969348486e-05 + 4.5831333346930234e-05 * t;
+    const double e6 = -2.6759086175330437e-05 + 1.5770253793989906e-05 * t;
+    const double e7 = -9.3924631169115098e-06 + 5.7557724167909965e-06 * t;
+    const double e8 = -3.4811410859366565e-06 + 1.744696264460405e-06 * t;
+    const double e9 = -1.0627647317207453e-06 + 1.3143036809364301e-06 * t;
+    const double f0 = e0 + e1 * t2, f1 = e2 + e3 * t2, f2 = e4 + e5 * t2;
+    const double f3 = e6 + e7 * t2, f4 = (e8 + e9 * t2) + -8.1379975651256929e-07 * t4;
+    const double g0 = f0 + f1 * t4, g1 = f2 + f3 * t4;
+    return 0.93969262078590843 + (g0 + (g1 * t8 + f4 * t16));
 }
 
 #if EIG3_SCALAR
@@ -343,6 +361,7 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
     const double unit2 = unit * unit;
     double p2, p, ip2, det, beta, x, c0, c1, c2, nc, s, su, nu, inu, u0, u1, u2;
     double g0, g1, g2, h0, h1, h2, ea, eb, ec, d, r, cs, sn, mid, sw, cw, in, ad, big;
+    double ic, icu, ebd, eb2;
     double v[3], x1[3], x2[3], l1, l2;
     int i;
 
@@ -355,7 +374,7 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
     ip2 = 1.0 / p2;
     det = b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02)
           + b02 * (b01 * b12 - b11 * b02);
-    beta = (0.5 * det) * (p * ip2) * ip2; /* det / (2 p^3) */
+    beta = ((0.5 * det) * ip2) * ip2 * p; /* det / (2 p^3); the root, slower, last */
     /* The smallest root of B is minus the largest root of -B (beta -> -beta); |beta| is
      * clamped to 1 (rounding pushes it just beyond at double roots). */
     {
@@ -387,7 +406,8 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
         u2 = pick_gt(m12, a00, -c1, c0);
     }
     /* nc >= (|B|/2)^4 / 3 > 0 in exact arithmetic; a tiny one fails the test later. */
-    s = sqrt(nc) * (1.0 / nc);
+    ic = 1.0 / nc;
+    s = sqrt(nc) * ic;
     if (!(nc >= 0x1p-600 * (unit2 * unit2))) /* orthonormality by construction needs |c| far from underflow */
         s = NAN;
 
@@ -398,16 +418,25 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
     g1 = c2 * u0 - c0 * u2;
     g2 = c0 * u1 - c1 * u0;
 
-    /* The 2x2 matrix [U W]^T B [U W], U = U' su, W = g su s. */
+    /* The 2x2 matrix [U W]^T B [U W], U = U' su, W = g su s. ec and eb^2 have the
+     * factor s^2 = 1/|c|^2 as ic = 1/nc, the division that runs beside the square root:
+     * the rotation's r waits for neither sqrt(nc) nor s (only eb itself has s). eb^2 is
+     * (ebd inu) (ebd inu ic), factors of the size unit^3 t and t / unit for a coupling t
+     * of the pair (ebd^2 inu^2 ic would pass through unit^14 t^2 and underflow for a t the
+     * rotation still resolves): the results keep their exact scaling with unit. */
+    icu = ic * inu;
     h0 = b00 * u0 + b01 * u1 + b02 * u2;
     h1 = b01 * u0 + b11 * u1 + b12 * u2;
     h2 = b02 * u0 + b12 * u1 + b22 * u2;
     ea = (u0 * h0 + u1 * h1 + u2 * h2) * inu;
-    eb = (g0 * h0 + g1 * h1 + g2 * h2) * (inu * s);
+    ebd = g0 * h0 + g1 * h1 + g2 * h2;
+    eb = ebd * (inu * s);
+    eb2 = ebd * inu;
+    eb2 = eb2 * (eb2 * ic); /* |B|^2 t^2 from |B|^3 t and t / |B| (ebd = |B|^7 t) */
     h0 = b00 * g0 + b01 * g1 + b02 * g2;
     h1 = b01 * g0 + b11 * g1 + b12 * g2;
     h2 = b02 * g0 + b12 * g1 + b22 * g2;
-    ec = (g0 * h0 + g1 * h1 + g2 * h2) * (inu * s * s);
+    ec = (g0 * h0 + g1 * h1 + g2 * h2) * icu;
 
     /* One Jacobi rotation. Its tangent sgn(d) eb / (|d| + r), r = sqrt(d^2 + eb^2), is the
      * root of smaller magnitude of t^2 + 2 (d / eb) t - 1; the rotation (cs, sn) is the
@@ -418,23 +447,26 @@ static int eig3_closed_scalar(const double b[6], double unit, double lam[3], dou
      * precision (and its squares may underflow): no rotation. */
     d = 0.5 * (ec - ea);
     mid = 0.5 * (ea + ec);
-    r = sqrt(d * d + eb * eb);
+    r = sqrt(d * d + eb2);
     ad = fabs(d);
     {
         const double q = 2.0 * r * (r + ad);
         in = sqrt(q) * (1.0 / q);
     }
-    big = (ad + r) * in;
-    sn = eb * in;
-    cs = pick_gt(0.0, d, sn, big); /* d >= 0: (big, small), else (small, big) */
-    sn = pick_gt(0.0, d, big, sn);
+    big = ad + r;
+    cs = pick_gt(0.0, d, eb, big); /* d >= 0: (big, small), else (small, big) */
+    sn = pick_gt(0.0, d, big, eb);
+    sw = (sn * s) * in; /* sn s before in is known, off the chain */
+    cw = (cs * s) * in;
+    cs *= in;
+    sn *= in;
     if (!(r > 1e-150 * unit)) {
         cs = 1.0;
         sn = 0.0;
         r = 0.0;
+        sw = sn * s;
+        cw = cs * s;
     }
-    sw = sn * s;
-    cw = cs * s;
     for (i = 0; i < 3; ++i) {
         const double ui = (i == 0 ? u0 : i == 1 ? u1 : u2) * su;
         const double gi = (i == 0 ? g0 : i == 1 ? g1 : g2) * su;
@@ -527,7 +559,7 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, doub
     const double unit2 = unit * unit;
     __m128d q, t12, p, ip2, beta, x, Xd, Yd, Zd, P1, P2, P3, H23, k1, k2, kpos, C01, C2;
     __m128d U01, U2, CU0, CU1, CU2, nn, S, inv, T0, T1, T2, G01, G2, UG0, UG1, UG2;
-    __m128d H0, H1, H2, dd, ebd, is, iss, ea, eb, ec, d, mid, r, rad, qq, in, md, CS, NW;
+    __m128d H0, H1, H2, dd, ebd, is, icu, eb2, ea, eb, ec, d, mid, r, rad, qq, in, md, CS, NW;
     __m128d su, s, L, R01, R2, sum, probe;
     double det;
     int i, neg, ok;
@@ -544,7 +576,7 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, doub
         const __m128d bt = _mm_mul_pd(_mm_unpackhi_pd(X, Y), t12); /* (b01 t1, b02 t2) */
         det = _mm_cvtsd_f64(_mm_add_sd(_mm_sub_sd(_mm_mul_sd(X, t0), bt), SPLAT1(bt)));
     }
-    beta = _mm_mul_sd(_mm_mul_sd(_mm_set_sd(0.5 * det), _mm_mul_sd(p, ip2)), ip2);
+    beta = _mm_mul_sd(_mm_mul_sd(_mm_mul_sd(_mm_set_sd(0.5 * det), ip2), ip2), p);
     {
         /* x = (2 p) y, negated for beta < 0: the sign goes on 2 p ((-a) b = -(a b)), off
          * the chain through the cubic */
@@ -606,27 +638,29 @@ static int eig3_closed_lanes(__m128d X, __m128d Y, __m128d Z, __m128d off2, doub
                      _mm_mul_sd(G2, H2));
     s = SPLAT0(S);
     su = SPLAT1(S);
-    is = _mm_mul_pd(SPLAT1(inv), s); /* inu s */
-    iss = _mm_mul_pd(is, s);         /* inu s s */
+    is = _mm_mul_pd(SPLAT1(inv), s);                /* inu s */
+    icu = _mm_mul_pd(SPLAT0(inv), SPLAT1(inv));     /* ic inu */
     ea = _mm_mul_pd(SPLAT0(dd), SPLAT1(inv));
-    ec = _mm_mul_pd(SPLAT1(dd), iss);
+    ec = _mm_mul_pd(SPLAT1(dd), icu);
     eb = _mm_mul_pd(SPLAT0(ebd), is);
+    eb2 = _mm_mul_pd(SPLAT0(ebd), SPLAT1(inv));
+    eb2 = _mm_mul_pd(eb2, _mm_mul_pd(eb2, SPLAT0(inv)));
 
     /* One Jacobi rotation (see eig3_closed_scalar), from here on in both lanes (no shuffles
      * on the chain): d = 0.5 (ec - ea), mid = 0.5 (ea + ec), r, |d| + r and the rotation's
      * vector before its scaling by 1/sqrt(q), (|d| + r, eb) or, for d < 0, (eb, |d| + r). */
     d = _mm_mul_pd(_mm_sub_pd(ec, ea), half);
     mid = _mm_mul_pd(_mm_add_pd(ea, ec), half);
-    r = _mm_add_pd(_mm_mul_pd(d, d), _mm_mul_pd(eb, eb));
+    r = _mm_add_pd(_mm_mul_pd(d, d), eb2);
     r = _mm_sqrt_pd(r);
     rad = _mm_add_pd(r, _mm_andnot_pd(signs, d));
     qq = _mm_mul_pd(_mm_mul_pd(two, r), rad);
     md = _mm_cmpgt_pd(zero, d);
     CS = BLEND(md, _mm_unpacklo_pd(eb, rad), _mm_unpacklo_pd(rad, eb));
-    NW = _mm_xor_pd(SWAP(CS), sign0);
+    NW = _mm_mul_pd(_mm_xor_pd(SWAP(CS), sign0), s); /* before in, off the chain */
     in = _mm_mul_pd(_mm_sqrt_pd(qq), _mm_div_pd(one, qq));
-    CS = _mm_mul_pd(CS, in);                  /* (cs, sn) */
-    NW = _mm_mul_pd(_mm_mul_pd(NW, in), s);   /* (-sn, cs) s = (-sw, cw) */
+    CS = _mm_mul_pd(CS, in); /* (cs, sn) */
+    NW = _mm_mul_pd(NW, in); /* (-sn, cs) s = (-sw, cw) */
     if (!(_mm_cvtsd_f64(r) > 1e-150 * unit)) {
         CS = _mm_set_sd(1.0);
         NW = _mm_xor_pd(SWAP(_mm_mul_pd(CS, s)), sign0);
@@ -699,15 +733,16 @@ static void set_nan(double w[3], double V[9])
 }
 
 #ifndef EIGCAL_SMALL
-/* Step 1 on the upper triangle a (in place): a <- (a 2^-k1 - (m + m2) I) 2^-k2, with *unit
- * the power of two 2^e <= max|a| < 2^(e+1) of the result. Returns 0 for the zero matrix, 1
- * for a multiple of I (eigenvalue (m + m2) 2^k1), else 2. For 2^-12 <= max|B| < 2^33, the
+/* Step 1 on the upper triangle a (in place): a <- (a 2^-k1 - m I) 2^-k2, with *unit
+ * the power of two 2^e <= max|a| < 2^(e+1) of the result (the shifted diagonal is
+ * computed from differences, see step 1). Returns 0 for the zero matrix, 1 for a multiple of
+ * I (eigenvalue m 2^k1), else 2. For 2^-12 <= max|B| < 2^33, the
  * common case, B is not scaled (k2 = 0): eig3_closed is exact in its scale there (see
  * there), so the results are those for the normalised B, bit for bit, and the exponent
  * extraction and the six multiplications stay off the chain of dependent operations. */
-static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2, double *unit)
+static int eig3_normalise(double a[6], int *k1, double *m, int *k2, double *unit)
 {
-    double amax = max_abs6(a), bmax;
+    double amax = max_abs6(a), bmax, a00;
     if (amax == 0.0)
         return 0;
     /* For 2^-300 <= max|A| <= 2^300 the scaling of A can be skipped: the shift below then
@@ -720,19 +755,18 @@ static int eig3_normalise(double a[6], int *k1, double *m, double *m2, int *k2, 
         scale6(a, -*k1);
     }
     *m = (a[0] + a[3] + a[5]) * (1.0 / 3.0);
-    a[0] -= *m;
-    a[3] -= *m;
-    a[5] -= *m;
-    /* The rounded m leaves a trace of order eps |A|, which is large against B when A is
-     * near a multiple of I (even A = c I gives B = diag(d, d, d) with d != 0). A second
-     * shift, computed from B itself, brings the trace down to eps |B|. */
-    *m2 = (a[0] + a[3] + a[5]) * (1.0 / 3.0);
-    a[0] -= *m2;
-    a[3] -= *m2;
-    a[5] -= *m2;
+    a00 = a[0];
+    {
+        const double a11 = a[3], a22 = a[5];
+        a[0] = ((a00 - a11) + (a00 - a22)) * (1.0 / 3.0);
+        a[3] = ((a11 - a00) + (a11 - a22)) * (1.0 / 3.0);
+        a[5] = ((a22 - a00) + (a22 - a11)) * (1.0 / 3.0);
+    }
     bmax = max_abs6(a);
-    if (bmax == 0.0)
+    if (bmax == 0.0) { /* equal diagonal entries (their differences are 0): A is a00 I */
+        *m = a00;
         return 1;
+    }
     {
         uint64_t bits;
         memcpy(&bits, &bmax, sizeof bits);
@@ -761,7 +795,7 @@ EIG3_COLD
 #endif
 static int eig3_sym_general(const double A[9], double w[3], double V[9])
 {
-    double a[6], m = 0.0, m2 = 0.0, unit = 1.0, lam[3];
+    double a[6], m = 0.0, unit = 1.0, lam[3];
     int k1 = 0, k2 = 0, kind;
 
     a[0] = A[0]; a[1] = A[1]; a[2] = A[2];
@@ -773,9 +807,9 @@ static int eig3_sym_general(const double A[9], double w[3], double V[9])
         return EIGCAL_ENONFINITE;
     }
 
-    kind = eig3_normalise(a, &k1, &m, &m2, &k2, &unit);
-    if (kind < 2) { /* A = 0 or A = (m + m2) 2^k1 I, exactly */
-        w[0] = w[1] = w[2] = kind == 0 ? 0.0 : scale2(m + m2, k1);
+    kind = eig3_normalise(a, &k1, &m, &k2, &unit);
+    if (kind < 2) { /* A = 0 or A = m 2^k1 I, exactly */
+        w[0] = w[1] = w[2] = kind == 0 ? 0.0 : scale2(m, k1);
         set_identity(V);
         return EIGCAL_OK;
     }
@@ -786,14 +820,14 @@ static int eig3_sym_general(const double A[9], double w[3], double V[9])
 
     if (k1 >= -1000 && k1 <= 1000 && k2 >= -1000) { /* |w| < 3 2^1001: no overflow */
         const double s1 = pow2i(k1), s2 = pow2i(k2);
-        w[0] = (m + (m2 + lam[0] * s2)) * s1;
-        w[1] = (m + (m2 + lam[1] * s2)) * s1;
-        w[2] = (m + (m2 + lam[2] * s2)) * s1;
+        w[0] = (m + lam[0] * s2) * s1;
+        w[1] = (m + lam[1] * s2) * s1;
+        w[2] = (m + lam[2] * s2) * s1;
         return EIGCAL_OK;
     }
-    w[0] = scale2(m + (m2 + scale2(lam[0], k2)), k1);
-    w[1] = scale2(m + (m2 + scale2(lam[1], k2)), k1);
-    w[2] = scale2(m + (m2 + scale2(lam[2], k2)), k1);
+    w[0] = scale2(m + scale2(lam[0], k2), k1);
+    w[1] = scale2(m + scale2(lam[1], k2), k1);
+    w[2] = scale2(m + scale2(lam[2], k2), k1);
     if (!(isfinite(w[0]) && isfinite(w[1]) && isfinite(w[2]))) { /* beyond DBL_MAX */
         set_nan(w, V);
         return EIGCAL_ENONFINITE;
@@ -804,10 +838,10 @@ static int eig3_sym_general(const double A[9], double w[3], double V[9])
 #if EIG3_LANES
 /* eig3_sym_general's common case in lanes: 2^-300 <= max|A| <= 2^300
  * (A is not scaled, k1 = 0), 2^-12 <= max|B| < 2^33 (B is not scaled, k2 = 0) and the closed
- * form accepted; then w = m + (m2 + lam), which is (m + (m2 + lam 2^k2)) 2^k1 there, and the
+ * form accepted; then w = m + lam, which is (m + lam 2^k2) 2^k1 there, and the
  * results are eig3_sym_general's, bit for bit. Returns 0, having written at most V, when A
  * is not such a case. A is held as X = (a00, a01), Y = (a11, a02), Z = (a22, a12), as
- * eig3_closed_lanes takes it, and the shifts act on lane 0 alone. */
+ * eig3_closed_lanes takes it, and the shift acts on lane 0 alone. */
 static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
 {
     const __m128d sign = _mm_set1_pd(-0.0);
@@ -815,7 +849,7 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
     __m128d X = _mm_loadu_pd(A);
     __m128d Y = _mm_loadh_pd(_mm_load_sd(A + 4), A + 2);
     __m128d Z = _mm_loadh_pd(_mm_load_sd(A + 8), A + 5);
-    __m128d mx, m, m2, off2, l12;
+    __m128d mx, m, off2, l12;
     double amax, unit, x;
     int neg;
     /* 2^-300 <= max|A| <= 2^300, false for infinities. maxpd may drop a NaN (it returns
@@ -827,15 +861,15 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
     amax = _mm_cvtsd_f64(_mm_max_sd(mx, SPLAT1(mx)));
     if (!(amax >= 0x1p-300 && amax <= 0x1p300))
         return 0;
-    off2 = off_squares2(X, Y, Z); /* from the loads, in parallel with the shifts */
+    off2 = off_squares2(X, Y, Z); /* from the loads, in parallel with the shift */
     m = _mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third);
-    X = _mm_sub_sd(X, m);
-    Y = _mm_sub_sd(Y, m);
-    Z = _mm_sub_sd(Z, m);
-    m2 = _mm_mul_sd(_mm_add_sd(_mm_add_sd(X, Y), Z), third);
-    X = _mm_sub_sd(X, m2);
-    Y = _mm_sub_sd(Y, m2);
-    Z = _mm_sub_sd(Z, m2);
+    {
+        /* b00 = ((a00 - a11) + (a00 - a22)) / 3 etc. (eig3_normalise), lane 1 kept */
+        const __m128d X0 = X, Y0 = Y;
+        X = _mm_mul_sd(_mm_add_sd(_mm_sub_sd(X, Y0), _mm_sub_sd(X, Z)), third);
+        Y = _mm_mul_sd(_mm_add_sd(_mm_sub_sd(Y, X0), _mm_sub_sd(Y, Z)), third);
+        Z = _mm_mul_sd(_mm_add_sd(_mm_sub_sd(Z, X0), _mm_sub_sd(Z, Y0)), third);
+    }
     mx = _mm_max_pd(_mm_max_pd(_mm_andnot_pd(sign, X), _mm_andnot_pd(sign, Y)),
                     _mm_andnot_pd(sign, Z));
     /* unit = 2^e <= max|B| < 2^(e+1) from the exponent bits (0 for B = 0) */
@@ -845,8 +879,8 @@ static int eig3_sym_lanes(const double A[9], double w[3], double V[9])
         return 0;
     if (!eig3_closed_lanes(X, Y, Z, off2, unit, V, &x, &l12, &neg))
         return 0;
-    _mm_storeu_pd(w + neg, _mm_add_pd(SPLAT0(m), _mm_add_pd(SPLAT0(m2), l12)));
-    w[2 - 2 * neg] = _mm_cvtsd_f64(m) + (_mm_cvtsd_f64(m2) + x);
+    _mm_storeu_pd(w + neg, _mm_add_pd(SPLAT0(m), l12));
+    w[2 - 2 * neg] = _mm_cvtsd_f64(m) + x;
     return 1;
 }
 #endif
