@@ -201,9 +201,35 @@ static void scan_widths(const float *N, const unsigned char *mask, int w, int h,
     }
 }
 
+/* Where row_levels finds the references' black to contrast of a row (see there). */
+struct beta_src {
+    const struct eigcal_extract_refs *refs;
+    struct bbox bb;             /* the box the rows are numbered in */
+    const unsigned char *cmask; /* the mask over it */
+};
+
+static float kth_smallest(float *a, int n, int k);
+
+/* The references' black / (white - black) in linear light at row y of bs's box: the median
+ * over the row's mask pixels (work: bb.w floats), 0 for a row without them. Asked only for
+ * the rare rows without white, so computed on demand. */
+static double row_beta(const struct beta_src *bs, int y, float *work)
+{
+    const struct eigcal_extract_refs *refs = bs->refs;
+    size_t r0 = (size_t)(y + bs->bb.y0) * (size_t)refs->width + (size_t)bs->bb.x0;
+    int n = 0;
+    for (int x = 0; x < bs->bb.w; x++) {
+        size_t i = r0 + (size_t)x;
+        float c = refs->white[i] - refs->black[i];
+        if (bs->cmask[(size_t)y * (size_t)bs->bb.w + (size_t)x] && c > 1e-4f)
+            work[n++] = refs->black[i] / c;
+    }
+    return n > 0 ? (double)kth_smallest(work, n, n / 2) : 0.0;
+}
+
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
                       double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row,
-                      unsigned char *own, const float *beta_row);
+                      unsigned char *own, const struct beta_src *bs);
 static void renormalise_rows(float *N, int w, int h, const float *wl, const float *bl);
 
 /* Row levels closer than this to 1 and 0 are left alone: clean frames stay untouched (their
@@ -784,7 +810,7 @@ static double local_quadratic(const float *lv, const float *c, int h, int y)
 
 static int row_levels(const float *N, const unsigned char *m, int w, int h, float *wl, float *bl,
                       double *dev, double *cmin, int *cmin_row, double *cmax, int *cmax_row,
-                      unsigned char *own, const float *beta_row)
+                      unsigned char *own, const struct beta_src *bs)
 {
     /* one block: buf[w] (a row's samples), then tmp, envl, cnt and med, h each */
     float *buf = malloc(sizeof *buf * ((size_t)w + 4 * (size_t)h));
@@ -813,7 +839,8 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
         if (n < 2 * ROW_MIN_SAMPLES)
             continue;
         tmp[y] = kth_smallest(buf, n, (n * 95) / 100);
-        med[y] = kth_smallest(buf, n, n / 2);
+        /* the median only where it is asked for: rows without white (below) */
+        med[y] = (double)tmp[y] < ROW_LIT_MIN ? kth_smallest(buf, n, n / 2) : 0.0f;
         rows++;
     }
     for (int y = 0; y < h; y++) {
@@ -830,9 +857,11 @@ static int row_levels(const float *N, const unsigned char *m, int w, int h, floa
          * where a black stripe lit as the references keeps it near 0. Such a row, with a
          * black of at least ROW_BETA_MIN to tell by and its median above -beta / 2, is not
          * tested, nor gives the envelope; one with no other row in reach keeps 1. */
-        int exempt = beta_row != NULL && (double)tmp[y] < ROW_LIT_MIN &&
-                     (double)beta_row[y] >= ROW_BETA_MIN &&
-                     (double)med[y] >= -0.5 * (double)beta_row[y];
+        int exempt = 0;
+        if (bs != NULL && (double)tmp[y] < ROW_LIT_MIN) {
+            double beta = row_beta(bs, y, buf);
+            exempt = beta >= ROW_BETA_MIN && (double)med[y] >= -0.5 * beta;
+        }
         for (int d = -ROW_ENVELOPE; d <= ROW_ENVELOPE; d++)
             if (y + d >= 0 && y + d < h && !isnan(tmp[y + d]) &&
                 (!exempt || (double)tmp[y + d] >= ROW_LIT_MIN) && (double)tmp[y + d] > env)
@@ -929,7 +958,7 @@ static void renormalise_rows(float *N, int w, int h, const float *wl, const floa
 /* The normalised frame and its row levels; NULL levels when there is no screen. */
 struct normed {
     struct bbox bb;
-    float *N, *wl, *bl, *beta;
+    float *N, *wl, *bl;
     unsigned char *cmask, *own;
     int rows;
     double dev, cmin, cmax;
@@ -943,26 +972,6 @@ static void normed_free(struct normed *nm)
     free(nm->bl);
     free(nm->cmask);
     free(nm->own);
-    free(nm->beta);
-}
-
-/* The references' black to contrast, black / (white - black) in linear light, row by row
- * over the box bb: the median over the row's mask pixels (cmask, bb's size; row: bb.w
- * floats of work), 0 for a row without them. */
-static void row_betas(const struct eigcal_extract_refs *refs, struct bbox bb,
-                      const unsigned char *cmask, float *row, float *beta)
-{
-    for (int y = 0; y < bb.h; y++) {
-        size_t r0 = (size_t)(y + bb.y0) * (size_t)refs->width + (size_t)bb.x0;
-        int n = 0;
-        for (int x = 0; x < bb.w; x++) {
-            size_t i = r0 + (size_t)x;
-            float c = refs->white[i] - refs->black[i];
-            if (cmask[(size_t)y * (size_t)bb.w + (size_t)x] && c > 1e-4f)
-                row[n++] = refs->black[i] / c;
-        }
-        beta[y] = n > 0 ? kth_smallest(row, n, n / 2) : 0.0f;
-    }
 }
 
 static int normed_make(const struct eigcal_extract_refs *refs, const struct eigcal_grayf *stripe,
@@ -978,19 +987,14 @@ static int normed_make(const struct eigcal_extract_refs *refs, const struct eigc
     nm->wl = malloc((size_t)nm->bb.h * sizeof *nm->wl);
     nm->bl = malloc((size_t)nm->bb.h * sizeof *nm->bl);
     nm->own = malloc((size_t)nm->bb.h);
-    nm->beta = malloc((size_t)nm->bb.h * sizeof *nm->beta);
-    float *row = malloc((size_t)nm->bb.w * sizeof *row);
-    if (nm->N == NULL || nm->cmask == NULL || nm->wl == NULL || nm->bl == NULL || nm->own == NULL ||
-        nm->beta == NULL || row == NULL) {
-        free(row);
+    if (nm->N == NULL || nm->cmask == NULL || nm->wl == NULL || nm->bl == NULL || nm->own == NULL) {
         normed_free(nm);
         return -ENOMEM;
     }
     normalise(refs, stripe, nm->bb, nm->N, nm->cmask, norm);
-    row_betas(refs, nm->bb, nm->cmask, row, nm->beta);
-    free(row);
+    struct beta_src bs = {refs, nm->bb, nm->cmask};
     nm->rows = row_levels(nm->N, nm->cmask, nm->bb.w, nm->bb.h, nm->wl, nm->bl, &nm->dev,
-                          &nm->cmin, &nm->cmin_row, &nm->cmax, &nm->cmax_row, nm->own, nm->beta);
+                          &nm->cmin, &nm->cmin_row, &nm->cmax, &nm->cmax_row, nm->own, &bs);
     if (nm->rows < 0) {
         normed_free(nm);
         return -ENOMEM;
