@@ -270,8 +270,8 @@ static double width_imbalance(const unsigned short *ix, int nf, int bw, int bh,
         double dev, cmin, cmax;
         int cmin_row, cmax_row;
         const unsigned char *fm = cmask + (size_t)f * cn;
-        if (row_levels(N, fm, bw, bh, lv, lv + bh, &dev, &cmin, &cmin_row, &cmax, &cmax_row, NULL, NULL) >
-                0 &&
+        if (row_levels(N, fm, bw, bh, lv, lv + bh, &dev, &cmin, &cmin_row, &cmax, &cmax_row,
+                       NULL, NULL) > 0 &&
             dev > ROW_DEV_MIN)
             renormalise_rows(N, bw, bh, lv, lv + bh);
         if (eigcal_edges_gauss(N, bw, bh, sigma) != 0)
@@ -505,8 +505,6 @@ static int refs_reserve(struct eigcal_extract_refs *refs, size_t n, int scratch)
     }
     return 0;
 }
-
-static float kth_smallest(float *a, int n, int k);
 
 /* refs->white_top: the median of the encoded white we[n] over the mask (refs->mask_pixels
  * of them). 0, or -ENOMEM. */
@@ -1873,12 +1871,9 @@ int eigcal_extract_session(const char *dir, const struct eigcal_extract_options 
         /* The white at the top of the range: said once, with the bands' advice when frames
          * were left out (their bands could not be measured there). */
         char top[400];
-        eigcal_extract_ceiling_advice(ceiling, npos, ceiling_first, ceiling_max, top + 2,
-                                      sizeof top - 2);
-        top[0] = ';';
-        top[1] = ' ';
         size_t bl = strlen(bands);
-        snprintf(bands + bl, sizeof bands - bl, "%s", bl > 0 ? top : top + 2);
+        eigcal_extract_ceiling_advice(ceiling, npos, ceiling_first, ceiling_max, top, sizeof top);
+        snprintf(bands + bl, sizeof bands - bl, "%s%s", bl > 0 ? "; " : "", top);
     }
     if (refuse ||
         (rep->lines < EIGCAL_LINES_MIN_LINES && rep->frames_left_out > 0)) {
